@@ -17,3 +17,11 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __all__ = ["Stiffness", "profiles"]
 __version__ = "0.1.0"
+
+from .scene import Scene
+from .solver import SolverOptions
+from .result import Shape
+from .forward import solve, SolveError
+from .branches import equilibria
+
+__all__ += ["Scene", "SolverOptions", "Shape", "solve", "SolveError", "equilibria"]

@@ -1,0 +1,229 @@
+"""Solver layer: build the NLP once per model, solve it many times.
+
+A built :class:`MarginNLP` holds the CasADi ``nlpsol`` (IPOPT) for one
+:class:`~wingopt.model.ModelSpec`; the stiffness samples, F, p, d and clamp
+angles are NLP *parameters*, so sweeps pay only the solve.  Built solvers are
+cached by spec (:func:`get_nlp`).
+
+The stability of a solution is the inertia of the Hessian of the Lagrangian
+restricted to the tangent space of the constraints (:func:`reduced_inertia`).
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import scipy.linalg as sla
+
+from .model import Kinematics, ModelSpec, Parameters, area_expression, model_terms
+
+__all__ = ["SolverOptions", "MarginNLP", "get_nlp", "RawSolution", "reduced_inertia"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT settings (one home for solver defaults).
+
+    ``verbose`` 0..3 maps to IPOPT's ``print_level`` 0, 3, 5, 8.
+    """
+
+    tolerance: float = 1e-12
+    max_iterations: int = 200
+    verbose: int = 0
+    linear_solver: str = "mumps"
+
+    def ipopt(self) -> dict:
+        return {
+            "ipopt.print_level": [0, 3, 5, 8][max(0, min(3, int(self.verbose)))],
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.tol": self.tolerance,
+            "ipopt.constr_viol_tol": max(self.tolerance, 1e-14),
+            "ipopt.max_iter": int(self.max_iterations),
+            "ipopt.linear_solver": self.linear_solver,
+            "ipopt.hessian_approximation": "exact",
+        }
+
+
+@dataclass
+class RawSolution:
+    """Nondimensional output of one IPOPT solve."""
+
+    theta: np.ndarray          # (N,) segment angles
+    x: np.ndarray              # (N+1,)
+    y: np.ndarray              # (N+1,)
+    force: float
+    reaction: float
+    objective: float
+    status: str
+    success: bool
+    iterations: int
+    solve_time: float
+    multipliers: np.ndarray = field(repr=False, default=None)
+    parameters: np.ndarray = field(repr=False, default=None)
+    spec: ModelSpec = None
+
+
+class MarginNLP:
+    """The IPOPT problem for one model spec, built once."""
+
+    def __init__(self, spec: ModelSpec, options: SolverOptions = SolverOptions()):
+        t0 = time.perf_counter()
+        self.spec, self.options = spec, options
+        kin, par = Kinematics(spec), Parameters(spec.segments)
+        self.terms = model_terms(spec)
+        f = sum(term.expression(kin, par) for term in self.terms)
+        g = [kin.lifting, kin.y[spec.segments]]
+        if spec.control == "displacement":
+            g.append(kin.x[spec.segments] - par.chord)
+        g = ca.vertcat(*g)
+        self.n_lifting = kin.lifting.numel()
+        self.n_w = kin.w.numel()
+        self._kin, self._par, self._f, self._g = kin, par, f, g
+        nlp = {"x": kin.w, "p": par.vector, "f": f, "g": g}
+        self.solver = ca.nlpsol("margin", "ipopt", nlp, dict(options.ipopt(), expand=True))
+        self.nodes = ca.Function("nodes", [kin.w], [kin.x, kin.y])
+        self._hess = None
+        self.build_time = time.perf_counter() - t0
+        log.debug("built %s in %.3f s", spec, self.build_time)
+
+    # ------------------------------------------------------------------ helpers
+    def lift(self, theta: np.ndarray) -> np.ndarray:
+        """Unknown vector w for segment angles ``theta`` (N,)."""
+        theta = np.asarray(theta, dtype=float)
+        if self.spec.formulation == "angles":
+            return theta
+        h = 1.0 / self.spec.segments
+        return np.concatenate([theta, np.cumsum(h * np.cos(theta)), np.cumsum(h * np.sin(theta))])
+
+    def solve(self, theta0: np.ndarray, params: np.ndarray) -> RawSolution:
+        """Solve from initial segment angles ``theta0`` (N,) with packed ``params``."""
+        spec = self.spec
+        n_g = self.n_lifting + (2 if spec.control == "displacement" else 1)
+        t0 = time.perf_counter()
+        sol = self.solver(x0=self.lift(theta0), p=params, lbg=np.zeros(n_g), ubg=np.zeros(n_g))
+        elapsed = time.perf_counter() - t0
+        stats = self.solver.stats()
+        w = np.asarray(sol["x"]).ravel()
+        lam_g = np.asarray(sol["lam_g"]).ravel()
+        x, y = (np.asarray(v).ravel() for v in self.nodes(w))
+        iy = self.n_lifting
+        reaction = float(lam_g[iy])
+        force = float(lam_g[iy + 1]) if spec.control == "displacement" else float(params[spec.segments + 1])
+        status = str(stats.get("return_status", "unknown"))
+        return RawSolution(theta=w[:spec.segments].copy(), x=x, y=y, force=force, reaction=reaction,
+                           objective=float(sol["f"]), status=status, success=bool(stats.get("success", False)),
+                           iterations=int(stats.get("iter_count", -1)), solve_time=elapsed,
+                           multipliers=lam_g, parameters=np.asarray(params, float).copy(), spec=spec)
+
+    # ------------------------------------------------------------------ stability
+    def _hessian_functions(self):
+        if self._hess is None:
+            lam = ca.SX.sym("lam", self._g.numel())
+            lag = self._f + ca.dot(lam, self._g)
+            H = ca.hessian(lag, self._kin.w)[0]
+            J = ca.jacobian(self._g, self._kin.w)
+            self._hess = ca.Function("margin_hessian", [self._kin.w, self._par.vector, lam], [H, J])
+        return self._hess
+
+    def stability(self, raw: RawSolution) -> tuple[int, float]:
+        """(number of unstable directions, smallest reduced eigenvalue / h or NaN)."""
+        H, J = self._hessian_functions()(self.lift(raw.theta), raw.parameters, raw.multipliers)
+        n = self.spec.segments
+        if self.spec.formulation == "lifted":
+            # eliminate the lifting constraints: dw/dtheta = [I; dX/dtheta; dY/dtheta]
+            H = np.asarray(ca.DM(H).full())
+            h = 1.0 / n
+            tril = np.tril(np.ones((n, n)))
+            Z = np.vstack([np.eye(n), tril * (-h * np.sin(raw.theta)), tril * (h * np.cos(raw.theta))])
+            H_theta = Z.T @ H @ Z
+            J_full = np.asarray(ca.DM(J).full())[self.n_lifting:]
+            J_theta = J_full @ Z
+            return reduced_inertia(H_theta, J_theta, h)
+        return reduced_inertia(ca.DM(H).sparse(), np.asarray(ca.DM(J).full()), 1.0 / n)
+
+
+def _tridiagonal_parts(H):
+    H = H.tocsr() if hasattr(H, "tocsr") else None
+    if H is None:
+        return None
+    n = H.shape[0]
+    coo = H.tocoo()
+    if coo.nnz and np.max(np.abs(coo.row - coo.col)) > 1:
+        return None
+    return H.diagonal(0).copy(), H.diagonal(1).copy()
+
+
+def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -> tuple[int, float]:
+    """Inertia of ``H`` restricted to the null space of ``J``.
+
+    Parameters
+    ----------
+    H : ndarray (n, n) or scipy sparse matrix
+        Hessian of the Lagrangian in the segment angles.
+    J : ndarray (m, n)
+        Jacobian of the remaining constraints (full row rank).
+    h : float
+        Segment length; the smallest eigenvalue is reported divided by ``h`` so
+        it approximates the continuum eigenvalue.
+
+    Returns
+    -------
+    n_negative : int
+        Number of negative eigenvalues of the reduced Hessian (0: a strict local
+        minimum, i.e. stable).
+    min_eigenvalue : float
+        Smallest reduced eigenvalue / h, or NaN when only the inertia was counted.
+
+    Notes
+    -----
+    Small problems use an orthonormal null-space basis and a dense eigensolve.
+    Tridiagonal Hessians (the p = 0 angle formulation) of any size use the
+    Haynsworth inertia formula In(KKT) = In(H) + In(-J H^-1 J^T) with a Sturm
+    count of H, which is O(n).
+    """
+    n = J.shape[1]
+    m = J.shape[0]
+    tri = _tridiagonal_parts(H) if not isinstance(H, np.ndarray) else None
+    if tri is None:
+        Hd = H if isinstance(H, np.ndarray) else H.toarray()
+        if n > dense_limit and tri is None:
+            log.warning("stability: dense reduced Hessian of size %d skipped", n)
+            return -1, float("nan")
+        Q, _ = sla.qr(J.T, mode="full")
+        Z = Q[:, m:]
+        ev = sla.eigvalsh(Z.T @ Hd @ Z)
+        scale = max(1.0, float(np.max(np.abs(ev))))
+        neg = int(np.sum(ev < -1e-11 * scale))
+        return neg, float(ev[0] / h)
+    a, b = tri
+    d = np.empty(n)
+    d[0] = a[0]
+    for i in range(1, n):  # Sturm / LDL^T recursion
+        prev = d[i - 1] if d[i - 1] != 0 else 1e-300
+        d[i] = a[i] - b[i - 1] ** 2 / prev
+    n_neg_h = int(np.sum(d < 0))
+    ab = np.zeros((3, n))
+    ab[0, 1:] = b
+    ab[1] = a
+    ab[2, :-1] = b
+    X = sla.solve_banded((1, 1), ab, J.T)
+    S = J @ X
+    n_pos_s = int(np.sum(sla.eigvalsh(0.5 * (S + S.T)) > 0))
+    return n_neg_h + n_pos_s - m, float("nan")
+
+
+@functools.lru_cache(maxsize=64)
+def _cached(spec: ModelSpec, options: SolverOptions) -> MarginNLP:
+    return MarginNLP(spec, options)
+
+
+def get_nlp(spec: ModelSpec, options: SolverOptions = SolverOptions()) -> MarginNLP:
+    """The built NLP for ``spec`` (cached: built at most once per spec and options)."""
+    return _cached(spec, options)
