@@ -25,3 +25,7 @@ from .forward import solve, SolveError
 from .branches import equilibria
 
 __all__ += ["Scene", "SolverOptions", "Shape", "solve", "SolveError", "equilibria"]
+from .continuation import Series, series
+from .area import fixed_area
+
+__all__ += ["Series", "series", "fixed_area"]

@@ -272,8 +272,11 @@ def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None)
                         f"a saddle ({best.unstable_directions} unstable direction(s)); see wingopt.equilibria()")
         log.warning("no stable wing for %s at F=%g", scene.stiffness.name, scene.force)
         return best
-    # no wing at all: below buckling (or tension destroyed the branch); return the straight state
-    straight = _polish(scene, nd, segments, [np.zeros(segments)], options)[0]
-    straight.message = (f"{straight.status}: no wing branch at this load (below the buckling load, or "
-                        "the load destroyed the branch); returning the straight state")
-    return straight
+    # no wing at all: below buckling, or the load destroyed the branch
+    rest = _dedupe(shapes + _polish(scene, nd, segments, [np.zeros(segments)], options))
+    rest.sort(key=lambda sh: (not sh.stable, sh.action))
+    best = rest[0]
+    best.message = (f"{best.status}: no wing branch at this load (below the buckling load, or the load "
+                    f"destroyed the branch); returning the {'stable' if best.stable else 'unstable'} "
+                    f"{best.branch} equilibrium")
+    return best
