@@ -69,6 +69,12 @@ class Series:
         return all(sh.converged for sh in self.shapes)
 
 
+def _jump(a: Shape, b: Shape) -> float:
+    """Largest change of tangent angle between two shapes (resampled to a's segments)."""
+    mid = lambda n: (np.arange(n) + 0.5) / n
+    return float(np.max(np.abs(a.segment_angle - np.interp(mid(a.segments), mid(b.segments), b.segment_angle))))
+
+
 def _scene_at(scene: Scene, parameter: str, value: float) -> Scene:
     if parameter == "force":
         return scene.replace(force=value)
@@ -123,7 +129,8 @@ def series(scene: Scene, parameter: str, values, segments: int = DEFAULT_SEGMENT
         sc = _scene_at(scene, parameter, float(v))
         sh = solve(sc, segments, initial=prev, **solve_options)
         if prev is not None and sc.control == "load" and follow == "wing" and not (
-                sh.converged and sh.branch == "wing" and sh.stable is not False):
+                sh.converged and sh.branch == "wing" and sh.stable is not False
+                and np.sign(sh.area) == np.sign(prev.area) and _jump(sh, prev) <= jump_tolerance):
             landed = sh.branch if sh.converged else "no convergence"
             sh = solve(sc, segments, **solve_options)
             if prev.branch == "wing" and prev.stable:
@@ -137,9 +144,7 @@ def series(scene: Scene, parameter: str, values, segments: int = DEFAULT_SEGMENT
             if sh.stable != last.stable:
                 events.append({"kind": "stability change", "index": i, "value": float(v),
                                "detail": f"stable {last.stable} -> {sh.stable}"})
-            jump = float(np.max(np.abs(sh.segment_angle - np.interp(
-                (np.arange(sh.segments) + 0.5) / sh.segments,
-                (np.arange(last.segments) + 0.5) / last.segments, last.segment_angle))))
+            jump = _jump(sh, last)
             if sh.branch != last.branch or jump > jump_tolerance:
                 events.append({"kind": "branch jump", "index": i, "value": float(v),
                                "detail": f"{last.branch} -> {sh.branch}, max angle change {jump:.3g} rad"})

@@ -45,13 +45,30 @@ def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> M
 
 
 def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
-    """kappa at the joints s_j = j/N, shape (N+1,), validated (finite, > 0)."""
+    """kappa at the joints s_j = j/N, shape (N+1,), validated (finite, > 0).
+
+    For a smooth profile this is kappa(s_j).  When the profile declares
+    breakpoints (jumps or kinks), each joint gets the harmonic mean of kappa over
+    its dual cell [s_j - h/2, s_j + h/2]: the moment kappa phi' is continuous
+    across a jump, so this keeps the scheme second order wherever the jumps fall.
+    """
     s = np.linspace(0.0, 1.0, segments + 1)
     k = nd.stiffness.validated(s)
     # also check between the joints, so a negative dip is not hidden by the grid
     nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))
-    return k
-
+    bps = np.asarray(nd.stiffness.breakpoints, dtype=float)
+    if bps.size == 0:
+        return k
+    h = 1.0 / segments
+    cells = np.clip(np.concatenate([[0.0], (np.arange(segments) + 0.5) * h, [1.0]]), 0.0, 1.0)
+    edges = np.unique(np.concatenate([cells, bps]))
+    owner = np.searchsorted(cells, edges[:-1], side="right") - 1          # dual cell of each piece
+    gx, gw = np.polynomial.legendre.leggauss(4)
+    a, b = edges[:-1, None], edges[1:, None]
+    pts = 0.5 * (a + b) + 0.5 * (b - a) * gx
+    inv = np.sum(0.5 * (b - a) * gw / nd.stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1)
+    integral = np.bincount(owner, weights=inv, minlength=segments + 1)
+    return np.diff(cells) / integral
 
 def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
     return Parameters.pack(kappa_j, nd.force if force is None else force, nd.pressure, nd.chord,
@@ -101,7 +118,11 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     """Turn a nondimensional raw solution into a dimensional :class:`Shape`."""
     n = raw.theta.size
     h = 1.0 / n
-    th, x, y = raw.theta, raw.x, raw.y
+    # the same geometry: remove whole turns IPOPT may have added to every angle
+    # (pinned-pinned only: against a clamp a whole turn is a different state)
+    turns = (np.round(np.mean(raw.theta) / (2 * math.pi))
+             if nd.pinned_pinned and np.all(np.isfinite(raw.theta)) else 0.0)
+    th, x, y = raw.theta - 2 * math.pi * turns, raw.x, raw.y
     F, lam, p = raw.force, raw.reaction, nd.pressure
     phi = node_angles(th, nd)
     m = moments(th, kappa_j, nd)

@@ -1,0 +1,209 @@
+"""The forward solver against independent code paths.
+
+- elliptic closed form for uniform kappa (``wingopt.reference.elliptic_uniform``);
+- high-accuracy solve_ivp shooting on the first-integral form (``wingopt.reference.shoot``);
+- the discrete first integral (holds to round-off for the midpoint-segment scheme);
+- the closed-form inverse kappa = -F y / phi' (pinned-pinned, p = 0).
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.special import ellipe, ellipk
+
+import wingopt
+from wingopt import profiles
+from wingopt import reference as ref
+
+
+def max_error(shape, sol):
+    x, y, _ = sol.sample(shape.s)
+    return float(np.max(np.hypot(shape.x - x, shape.y - y)))
+
+
+def reference_for(shape, scene, **kw):
+    """Shoot the same scene, seeded with the shooting parameters read off ``shape``."""
+    nd = scene.nondimensional()
+    guess = {"phi0": shape.phi[0], "force": shape.force / scene.force, "reaction": shape.reaction / scene.force,
+             "chord": shape.chord / scene.length,
+             "moment": shape.kappa[0] / (scene.force * scene.length ** 2) * 0.0}
+    if nd.start == "clamped":
+        h = 1.0 / shape.segments
+        guess["moment"] = 2 * (shape.kappa[0] / (scene.force * scene.length ** 2)) * (
+            shape.segment_angle[0] - nd.start_angle) / h
+    sol = ref.shoot(nd.stiffness, force=nd.force, pressure=nd.pressure, chord=nd.chord, start=nd.start,
+                    end=nd.end, start_angle=nd.start_angle, end_angle=nd.end_angle, guess=guess, **kw)
+    assert sol.converged, sol.message
+    return sol
+
+
+# ---------------------------------------------------------------- analytic cases
+@pytest.mark.parametrize("ratio", [1.035121, 1.393204, 1.884801])
+def test_uniform_elastica_matches_elliptic_closed_form(ratio):
+    kappa = 1.0 / (math.pi ** 2 * ratio)          # F / F_cr = ratio with F = 1
+    shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=800)
+    assert shape.converged and shape.stable and shape.branch == "wing"
+    alpha = ref.elliptic_alpha_for_force(1.0, kappa)
+    m = math.sin(alpha / 2) ** 2
+    assert shape.chord == pytest.approx(2 * ellipe(m) / ellipk(m) - 1, abs=2e-5)
+    assert shape.max_height == pytest.approx(math.sqrt(m) / ellipk(m), abs=2e-5)
+    assert shape.phi[0] == pytest.approx(alpha, abs=2e-5)
+
+
+def test_ends_meet_at_130_7099_degrees():
+    # F/F_cr = 2.183379 is where the chord vanishes
+    kappa = 1.0 / (math.pi ** 2 * 2.183379)
+    shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
+    assert abs(shape.chord) < 2e-5
+    assert math.degrees(shape.phi[0]) == pytest.approx(130.7099, abs=2e-3)
+
+
+def test_below_buckling_there_is_no_wing_and_the_solve_says_so():
+    kappa = 1.05 / math.pi ** 2                   # F = 0.95 F_cr
+    shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200)
+    assert shape.branch == "straight" and shape.stable
+    assert "no wing" in shape.message
+    with pytest.raises(wingopt.SolveError, match="no wing"):
+        wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200, strict=True)
+
+
+# ---------------------------------------------------------------- convergence rate
+def test_second_order_convergence_on_asymmetric_kappa():
+    k = profiles.asymmetric_bump()
+    scene = wingopt.Scene(stiffness=k)
+    sol = reference_for(wingopt.solve(scene, segments=400), scene)
+    Ns = np.array([50, 100, 200, 400, 800])
+    errs = np.array([max_error(wingopt.solve(scene, segments=int(n)), sol) for n in Ns])
+    order = -np.polyfit(np.log(Ns), np.log(errs), 1)[0]
+    assert order >= 1.95, (order, errs)
+    assert errs[-1] < 3e-6
+
+
+# ---------------------------------------------------------------- agreement across scenes
+CASES = {
+    "uniform-load": dict(stiffness=wingopt.Stiffness.constant(0.06)),
+    "bump-load": dict(stiffness=profiles.asymmetric_bump()),
+    "step-load": dict(stiffness=profiles.step_profile(smoothness=0.0)),
+    "bump-displacement": dict(stiffness=profiles.asymmetric_bump(), chord=0.4),
+    "step-displacement": dict(stiffness=profiles.step_profile(smoothness=0.0), chord=0.3),
+    "bump-clamped": dict(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=-1.2),
+    "bump-clamped-displacement": dict(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=-1.2,
+                                      chord=0.4),
+    "bump-pressure": dict(stiffness=profiles.asymmetric_bump(), pressure=0.5),
+    "bump-tension-displacement": dict(stiffness=profiles.asymmetric_bump(), pressure=-0.5, chord=0.4),
+    "step-pressure-clamped": dict(stiffness=profiles.step_profile(smoothness=0.0), pressure=0.3,
+                                  end="clamped", end_angle=-1.0),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_agrees_with_shooting_reference(name):
+    scene = wingopt.Scene(**CASES[name])
+    shape = wingopt.solve(scene, segments=800)
+    assert shape.converged, shape.message
+    sol = reference_for(shape, scene)
+    tol = 3e-5 if "step" in name else 1e-5
+    assert max_error(shape, sol) < tol
+    assert shape.force == pytest.approx(sol.force, rel=1e-4)
+    assert shape.area == pytest.approx(sol.area, abs=1e-4)
+    assert shape.residuals["first_integral"] < 1e-8
+    assert shape.residuals["end_position"] < 1e-10
+
+
+def test_load_and_displacement_control_agree():
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), force=1.3)
+    load = wingopt.solve(scene, segments=400)
+    disp = wingopt.solve(scene.replace(chord=load.chord), segments=400)
+    assert disp.force == pytest.approx(1.3, rel=1e-8)
+    assert np.max(np.abs(disp.y - load.y)) < 1e-8
+
+
+def test_pinned_pinned_reaction_vanishes_and_first_integral_is_exact():
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(2.5, 0.6)), segments=300)
+    assert abs(shape.reaction) < 1e-9
+    assert shape.residuals["first_integral"] < 1e-11
+    assert shape.residuals["torque"] < 1e-11
+
+
+def test_closed_form_inverse_recovers_the_input_stiffness():
+    """kappa = -F y / phi' with the discrete phi' reproduces the joint stiffness exactly."""
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=400)
+    h = 1.0 / shape.segments
+    dphi = np.diff(shape.segment_angle) / h
+    kappa = -shape.force * shape.y[1:-1] / dphi
+    np.testing.assert_allclose(kappa, shape.kappa[1:-1], rtol=1e-9)
+
+
+# ---------------------------------------------------------------- dimensional input
+def test_dimensional_scene_reports_in_user_units():
+    k_nd = profiles.asymmetric_bump()
+    L, F = 2.5e-3, 4e-6                                    # metres, newtons
+    k_dim = wingopt.Stiffness.from_function(lambda s: k_nd(s / L) * F * L * L, length=L)
+    dim = wingopt.solve(wingopt.Scene(stiffness=k_dim, force=F, pressure=0.3 * F / L), segments=300)
+    nd = wingopt.solve(wingopt.Scene(stiffness=k_nd, pressure=0.3), segments=300)
+    np.testing.assert_allclose(dim.x, nd.x * L, atol=1e-12 * L)
+    assert dim.area == pytest.approx(nd.area * L * L, rel=1e-9)
+    assert dim.force == pytest.approx(F)
+    assert dim.bending_energy == pytest.approx(nd.bending_energy * F * L, rel=1e-9)
+    assert dim.s[-1] == pytest.approx(L)
+
+
+# ---------------------------------------------------------------- model only what the scene requires
+def test_pressure_term_is_only_built_when_needed():
+    from wingopt.forward import model_spec
+    from wingopt.model import model_terms
+    base = wingopt.Scene(stiffness=profiles.asymmetric_bump())
+    names = lambda sc: [t.name for t in model_terms(model_spec(sc.nondimensional(), 50))]
+    assert names(base) == ["bending", "pinching"]
+    assert names(base.replace(pressure=0.2)) == ["bending", "pinching", "pressure"]
+    assert names(base.replace(chord=0.3)) == ["bending"]
+
+
+def test_nlp_is_built_once_per_model():
+    from wingopt.solver import _cached
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), chord=0.5)
+    wingopt.solve(scene, segments=123)
+    before = _cached.cache_info()
+    for d in (0.45, 0.4, 0.35):
+        wingopt.solve(scene.replace(chord=d), segments=123)
+    after = _cached.cache_info()
+    assert after.misses == before.misses
+
+
+# ---------------------------------------------------------------- result object
+def test_sample_save_and_load(tmp_path):
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=200)
+    x, y, phi = shape.sample([0.0, 0.5, 1.0])
+    assert x[0] == pytest.approx(0) and y[-1] == pytest.approx(0, abs=1e-12)
+    sol = reference_for(shape, wingopt.Scene(stiffness=profiles.asymmetric_bump()))
+    xr, yr, _ = sol.sample(np.array([0.37]))
+    xs, ys, _ = shape.sample(0.37)
+    assert math.hypot(xs - xr[0], ys - yr[0]) < 1e-4
+    for suffix in (".csv", ".npz"):
+        back = wingopt.Shape.load(shape.save(tmp_path / f"shape{suffix}"))
+        np.testing.assert_allclose(back.y, shape.y, rtol=1e-15, atol=1e-15)
+        assert back.force == shape.force and back.branch == shape.branch and back.stable == shape.stable
+
+
+def test_self_intersection_is_flagged():
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(1.0)), segments=300)
+    assert shape.branch == "wing" and shape.chord < 0
+    assert shape.self_intersecting
+    assert not wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=300).self_intersecting
+
+
+# ---------------------------------------------------------------- fixed area
+def test_fixed_area_rescaling_keeps_the_nondimensional_solution():
+    ser = wingopt.series(wingopt.Scene(stiffness=profiles.asymmetric_bump()), "stiffness_factor",
+                         [0.8, 1.0, 1.2], segments=200)
+    scaled = wingopt.fixed_area(ser, area=2.0)
+    for sh, sc in zip(ser, scaled):
+        assert sc.area == pytest.approx(2.0)
+        lam = sc.length / sh.length
+        assert sc.y.max() == pytest.approx(lam * sh.y.max())
+        # kappa/(F L^2) is unchanged, so the rescaled shape solves its own scene
+        k = wingopt.Stiffness.from_samples(sc.s, sc.kappa)
+        direct = wingopt.solve(wingopt.Scene(stiffness=k, force=sc.force), segments=200)
+        assert direct.area == pytest.approx(2.0, rel=1e-3)
+    with pytest.raises(ValueError, match="area"):
+        wingopt.fixed_area(ser[0], area=-1)
