@@ -29,3 +29,6 @@ from .continuation import Series, series
 from .area import fixed_area
 
 __all__ += ["Series", "series", "fixed_area"]
+from .accuracy import solve_richardson, solve_to_tolerance
+
+__all__ += ["solve_richardson", "solve_to_tolerance"]
