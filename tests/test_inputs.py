@@ -1,0 +1,72 @@
+"""Bad input raises ValueError/TypeError naming the argument; failed solves are reported."""
+import math
+
+import numpy as np
+import pytest
+
+import wingopt
+from wingopt import profiles
+
+K = profiles.asymmetric_bump()
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: wingopt.Stiffness.from_function(lambda s: np.full_like(s, np.nan)).validated([0.5]), "non-finite"),
+    (lambda: wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.from_function(lambda s: s - 0.5))), "> 0"),
+    (lambda: wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.from_function(lambda s: np.nan * s))),
+     "non-finite"),
+    (lambda: wingopt.Stiffness.constant(-1.0), "value"),
+    (lambda: wingopt.Scene(stiffness=K, length=-1.0), "length"),
+    (lambda: wingopt.Scene(stiffness=K, length=0.0), "length"),
+    (lambda: wingopt.solve(wingopt.Scene(stiffness=K), segments=3), "segments"),
+    (lambda: wingopt.Scene(stiffness=K, start="hinged"), "start"),
+    (lambda: wingopt.Scene(stiffness=K, end="fixed"), "did you mean 'clamped'"),
+    (lambda: wingopt.Scene(stiffness=K, end="clamped"), "end_angle"),
+    (lambda: wingopt.Scene(stiffness=K, start_angle=0.3), "start_angle"),
+    (lambda: wingopt.Scene(stiffness=K, chord=1.0), "chord"),
+    (lambda: wingopt.Scene(stiffness=K, chord=-1.5), "chord"),
+    (lambda: wingopt.Scene(stiffness=K, force=0.0), "force"),
+    (lambda: wingopt.Scene(stiffness=K, force=float("nan")), "force"),
+    (lambda: wingopt.Stiffness.from_samples([0.1, 0.5, 1.0], [1, 2, 3]), "cover"),
+    (lambda: wingopt.Stiffness.from_samples([0.0, 0.5, 0.9], [1, 2, 3], length=1.0), "cover"),
+    (lambda: wingopt.Stiffness.from_samples([0.0, 0.5, 0.4, 1.0], [1, 2, 3, 4]), "increasing"),
+    (lambda: wingopt.Stiffness.from_samples([0.0, 1.0], [1.0, -2.0]), "values"),
+    (lambda: wingopt.Stiffness.from_samples([0.0, 1.0], [1.0, 2.0], kind="cubic"), "kind"),
+    (lambda: wingopt.solve(wingopt.Scene(stiffness=K), scheme="rk4"), "scheme"),
+    (lambda: wingopt.solve(wingopt.Scene(stiffness=K), tolerance=0.0), "tolerance"),
+    (lambda: wingopt.series(wingopt.Scene(stiffness=K), "temperature", [1.0]), "parameter"),
+    (lambda: wingopt.equilibria(wingopt.Scene(stiffness=K, chord=0.5)), "load-control"),
+])
+def test_value_errors_name_the_argument(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: wingopt.Scene(stiffness=lambda s: s), "Stiffness.from_function"),
+    (lambda: wingopt.Scene(stiffness=K, force="1"), "force"),
+    (lambda: wingopt.solve(wingopt.Scene(stiffness=K), segments=10.5), "segments"),
+    (lambda: wingopt.solve("scene"), "scene"),
+])
+def test_type_errors_name_the_argument(make, match):
+    with pytest.raises(TypeError, match=match):
+        make()
+
+
+def test_failed_solve_returns_converged_false_with_ipopt_message():
+    opts = wingopt.SolverOptions(max_iterations=2)
+    shape = wingopt.solve(wingopt.Scene(stiffness=K, chord=0.2), segments=100, options=opts)
+    assert not shape.converged
+    assert "Maximum_Iterations_Exceeded" in shape.message
+    assert shape.stable is None
+    with pytest.raises(wingopt.SolveError, match="Maximum_Iterations"):
+        wingopt.solve(wingopt.Scene(stiffness=K, chord=0.2), segments=100, options=opts, strict=True)
+
+
+def test_crossed_ends_under_displacement_control_are_not_silently_wrong():
+    shape = wingopt.solve(wingopt.Scene(stiffness=K, chord=-0.3), segments=100)
+    if shape.converged:
+        # if IPOPT claims success, the shape must satisfy the equations
+        assert shape.residuals["first_integral"] < 1e-8 and abs(shape.chord + 0.3) < 1e-9
+    else:
+        assert shape.message
