@@ -32,3 +32,6 @@ __all__ += ["Series", "series", "fixed_area"]
 from .accuracy import solve_richardson, solve_to_tolerance
 
 __all__ += ["solve_richardson", "solve_to_tolerance"]
+from .inference import infer_stiffness, pressure_interval, StiffnessEstimate
+
+__all__ += ["infer_stiffness", "pressure_interval", "StiffnessEstimate"]

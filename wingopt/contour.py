@@ -1,0 +1,839 @@
+"""From a wing image or contour file to a smooth, normalised margin with curvature.
+
+Pipeline
+--------
+1. :func:`read_image` / :func:`read_contour_csv` -- load a PNG/JPEG/TIFF image
+   (grey, floats in [0, 1]) or a CSV of ``x, y`` points.
+2. :func:`wing_mask` -- segment the wing:
+
+   - ``"mask"``: images that already are masks (flat background, e.g. the
+     processed mosquito wings): threshold above the background level;
+   - ``"texture"``: brightfield images whose membrane is as pale as the
+     background (Drosophila): high-pass, local RMS energy, hysteresis
+     threshold, closing, hole filling, opening, largest component;
+   - ``"dark"``: a wing darker than a slowly varying light background (raw
+     photographs): background by a large median, hysteresis threshold on the
+     darkness, then the same clean-up.
+
+   ``"auto"`` picks ``"mask"`` when >= 20 % of pixels sit at the minimum grey
+   level, else ``"texture"`` when its mask has solidity >= 0.9, else whichever of
+   ``"texture"``/``"dark"`` has the larger solidity.
+3. :func:`outline_from_mask` -- the longest iso-contour of the 1-px padded mask,
+   in pixel coordinates ``(x, y) = (column, row)``.
+4. :func:`select_margin` -- the open margin between two hinge points, either
+   given by the user (first point = anterior) or found by :func:`auto_hinge`.
+5. :func:`normalise_margin` -- translate, rotate, reflect and scale so that the
+   margin runs from ``(0, 0)`` to ``(d, 0)`` above the chord, clockwise.
+6. :func:`smooth_margin` -- smoothing in arc length with an automatically
+   chosen level, giving ``phi``, ``phi'`` and ``phi''`` with ``y = phi' = 0`` at
+   the hinges.
+
+Coordinates: the normalised margin has length 1 (the length of the smoothed
+curve), the force line (chord) along +x, and the blade between margin and chord
+at ``y > 0``.  In these coordinates a margin that turns towards the chord has
+``phi' y <= 0``, and the pinned-pinned first integral reads
+``kappa phi' = -y + (p/2)(|r - c|^2 - |c|^2)``.
+"""
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage as ndi
+
+__all__ = [
+    "read_image", "read_contour_csv", "wing_mask", "outline_from_mask", "auto_hinge",
+    "select_margin", "normalise_margin", "smooth_margin", "validate_points",
+    "NormalisedMargin", "SmoothMargin", "MarginSelection", "load_margin",
+]
+
+log = logging.getLogger(__name__)
+
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+
+
+# ----------------------------------------------------------------------------- input
+def validate_points(points, name: str = "points", *, min_points: int = 10,
+                    check_self_intersection: bool = True) -> np.ndarray:
+    """Check an open polyline and return it as a float array.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2)
+        Ordered points.
+    name : str
+        Argument name used in error messages.
+    min_points : int
+        Minimum number of points.
+    check_self_intersection : bool
+        Reject polylines whose segments cross.
+
+    Returns
+    -------
+    ndarray, shape (M', 2)
+        The points with exact consecutive duplicates removed.
+
+    Raises
+    ------
+    TypeError
+        If ``points`` is not numeric.
+    ValueError
+        Wrong shape, too few points, NaN/inf, zero length or self-intersection.
+    """
+    try:
+        pts = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a numeric array of shape (M, 2), "
+                        f"got {type(points).__name__}") from None
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (M, 2), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"{name} contains NaN or inf values "
+                         f"({int(np.sum(~np.isfinite(pts)))} entries)")
+    if pts.shape[0] >= 2:
+        keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
+        pts = pts[keep]
+    if pts.shape[0] < min_points:
+        raise ValueError(f"{name} needs at least {min_points} distinct points, got {pts.shape[0]}")
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    if seg.sum() <= 0:
+        raise ValueError(f"{name} has zero length")
+    if np.linalg.norm(pts[-1] - pts[0]) < 1e-9 * seg.sum():
+        raise ValueError(f"{name} must be the open margin from hinge to hinge, but its ends "
+                         "coincide (a closed outline?); cut it at the hinge points first")
+    if check_self_intersection:
+        hit = _first_self_intersection(pts)
+        if hit is not None:
+            i, j = hit
+            raise ValueError(f"{name} is self-intersecting: segment {i} crosses segment {j} "
+                             f"near ({pts[i, 0]:.4g}, {pts[i, 1]:.4g})")
+    return pts
+
+
+def _first_self_intersection(pts: np.ndarray, max_points: int = 300):
+    """Return indices (i, j) of two crossing non-adjacent segments, or None.
+
+    Crossings at the scale of the point spacing (noise) are not reported: the
+    polyline is first averaged over ``k = ceil(M / max_points)`` points and
+    decimated by k, and segments fewer than 3 apart are not compared.
+    """
+    k = max(1, int(np.ceil(pts.shape[0] / max_points)))
+    if k > 1:
+        ker = np.ones(k) / k
+        sm = np.column_stack([np.convolve(pts[:, i], ker, mode="valid") for i in (0, 1)])
+        p = np.vstack([pts[:1], sm[::k], pts[-1:]])
+        idx = np.r_[0, np.arange(0, sm.shape[0], k) + k // 2, pts.shape[0] - 1]
+    else:
+        p, idx = pts, np.arange(pts.shape[0])
+    a, b = p[:-1], p[1:]
+    n = a.shape[0]
+    # bounding-box prefilter, then exact orientation test
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    d = b - a
+    for i in range(n - 3):
+        j = np.arange(i + 3, n)
+        m = ((lo[j, 0] <= hi[i, 0]) & (hi[j, 0] >= lo[i, 0]) &
+             (lo[j, 1] <= hi[i, 1]) & (hi[j, 1] >= lo[i, 1]))
+        j = j[m]
+        if j.size == 0:
+            continue
+        c1 = _cross(d[i], a[j] - a[i])
+        c2 = _cross(d[i], b[j] - a[i])
+        c3 = _cross(d[j], a[i] - a[j])
+        c4 = _cross(d[j], b[i] - a[j])
+        hit = (c1 * c2 < 0) & (c3 * c4 < 0)
+        if np.any(hit):
+            return int(idx[i]), int(idx[j[np.argmax(hit)]])
+    return None
+
+
+def _cross(u, v):
+    u = np.asarray(u)
+    v = np.asarray(v)
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def read_contour_csv(path) -> np.ndarray:
+    """Read a CSV of points ``x, y`` (one per row; a header row is skipped).
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+    """
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"path: no such file {path!r}")
+    rows = []
+    with open(path, encoding="utf-8") as fh:
+        for k, line in enumerate(fh):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            parts = [q for q in line.replace(";", ",").replace("\t", ",").split(",") if q.strip()]
+            if len(parts) == 1:
+                parts = line.split()
+            try:
+                rows.append([float(parts[0]), float(parts[1])])
+            except (ValueError, IndexError):
+                if rows:
+                    raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: {line!r}") from None
+                continue          # header
+    if not rows:
+        raise ValueError(f"path: no x, y rows found in {path!r}")
+    return np.asarray(rows, dtype=float)
+
+
+def read_image(path) -> np.ndarray:
+    """Read an image as grey levels in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (H, W), float
+    """
+    from skimage import io, color
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"path: no such file {path!r}")
+    try:
+        im = io.imread(path)
+    except Exception as exc:  # noqa: BLE001 - any decoder failure
+        raise ValueError(f"path: cannot read image {path!r}: {exc}") from None
+    im = np.asarray(im)
+    if im.ndim == 3 and im.shape[-1] in (3, 4):
+        im = color.rgb2gray(im[..., :3])
+    elif im.ndim == 3:
+        im = im[..., 0]
+    if im.ndim != 2:
+        raise ValueError(f"path: expected a 2-D grey or RGB image, got shape {im.shape}")
+    im = im.astype(float)
+    if im.max() > 1.0:
+        im = im / (65535.0 if im.max() > 255 else 255.0)
+    return im
+
+
+# ----------------------------------------------------------------------------- masks
+def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
+    from skimage import measure, morphology
+    pad = 2 * r_close + 1
+    m = np.pad(mask, pad)
+    if r_close > 0:
+        m = ndi.binary_closing(m, morphology.disk(r_close))
+    m = ndi.binary_fill_holes(m[pad:-pad, pad:-pad])
+    if r_open > 0:
+        m = ndi.binary_opening(m, morphology.disk(r_open))
+    lab = measure.label(m)
+    if lab.max() == 0:
+        return np.zeros_like(mask, dtype=bool)
+    big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
+    return lab == big
+
+
+def _texture_mask(g, highpass, energy, r_close, r_open):
+    from skimage import filters
+    hp = g - ndi.gaussian_filter(g, highpass)
+    rms = np.sqrt(ndi.gaussian_filter(hp * hp, energy))
+    e = np.log(rms + np.median(rms) + 1e-12)
+    if np.ptp(e) < 1e-9:
+        return np.zeros_like(g, dtype=bool)
+    t = filters.threshold_otsu(e)
+    hi = np.median(e[e >= t])
+    m = filters.apply_hysteresis_threshold(e, t, t + 0.5 * (hi - t))
+    return _clean(m, r_close, r_open)
+
+
+def _dark_mask(g, r_close, r_open):
+    from skimage import filters
+    step = max(1, int(round(max(g.shape) / 400)))
+    small = g[::step, ::step]
+    bg = ndi.gaussian_filter(ndi.median_filter(small, size=15), max(g.shape) / 20 / step)
+    bg = ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
+    d = ndi.gaussian_filter(bg - g, 1.0)
+    if np.ptp(d) < 1e-9:
+        return np.zeros_like(g, dtype=bool)
+    t = filters.threshold_otsu(d)
+    if t <= 0:
+        return np.zeros_like(g, dtype=bool)
+    return _clean(filters.apply_hysteresis_threshold(d, 0.5 * t, t), r_close, r_open)
+
+
+def _plain_mask(g, r_open):
+    bgv = float(g.min())
+    m = g > bgv + 0.02 * max(float(g.max()) - bgv, 1e-12)
+    return _clean(m, 0, r_open)
+
+
+def _solidity(mask):
+    from skimage import measure
+    if not mask.any():
+        return 0.0
+    return float(measure.regionprops(mask.astype(np.uint8))[0].solidity)
+
+
+def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: float = 4.0,
+              closing: int = 6, opening: int | None = None, min_fraction: float = 0.01):
+    """Segment the wing in a grey image.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        Grey levels (any range).
+    method : {"auto", "texture", "mask", "dark"}
+        See the module docstring for the rules.
+    highpass, energy : float
+        Gaussian widths in pixels of the high-pass and of the local RMS energy
+        (texture method).
+    closing, opening : int
+        Disk radii in pixels of the closing and opening; ``opening`` defaults to
+        8 for texture/dark and 1 for plain masks.
+    min_fraction : float
+        The wing must cover at least this fraction of the image.
+
+    Returns
+    -------
+    mask : ndarray of bool, shape (H, W)
+    method : str
+        The method used.
+
+    Raises
+    ------
+    ValueError
+        If no wing-sized component is found ("an image with no wing").
+    """
+    g = np.asarray(image, dtype=float)
+    if g.ndim != 2:
+        raise ValueError(f"image must be 2-D (grey), got shape {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise ValueError("image contains NaN or inf")
+    if method not in ("auto", "texture", "mask", "dark"):
+        raise ValueError(f"method must be 'auto', 'texture', 'mask' or 'dark', got {method!r}")
+    if np.ptp(g) < 1e-6:
+        raise ValueError("image: no wing found (the image is uniform)")
+    g = (g - g.min()) / np.ptp(g)
+    op = 8 if opening is None else int(opening)
+    chosen = method
+    if method == "auto":
+        flat = np.mean(g <= 1e-6)
+        if flat >= 0.2:
+            chosen = "mask"
+        else:
+            mt = _texture_mask(g, highpass, energy, closing, op)
+            st = _solidity(mt)
+            if st >= 0.9 and mt.mean() >= min_fraction:
+                m, chosen = mt, "texture"
+            else:
+                md = _dark_mask(g, closing, op)
+                sd = _solidity(md)
+                m, chosen = (md, "dark") if sd > st else (mt, "texture")
+            log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
+    if chosen == "mask":
+        m = _plain_mask(g, 1 if opening is None else op)
+    elif chosen == "texture" and method != "auto":
+        m = _texture_mask(g, highpass, energy, closing, op)
+    elif chosen == "dark" and method != "auto":
+        m = _dark_mask(g, closing, op)
+    frac = float(m.mean())
+    if frac < min_fraction or frac > 0.98:
+        raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
+                         f"the image with method {chosen!r})")
+    return m, chosen
+
+
+def outline_from_mask(mask) -> np.ndarray:
+    """Closed outline of a binary mask (1-px padding first, so edge-touching wings close).
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+        ``(x, y) = (column, row)`` pixel coordinates, first point not repeated at the end,
+        traversed so that the signed area in (x, y) is positive.
+    """
+    from skimage import measure
+    m = np.pad(np.asarray(mask, dtype=float), 1)
+    cs = measure.find_contours(m, 0.5)
+    if not cs:
+        raise ValueError("mask: no outline found (empty mask)")
+    c = max(cs, key=len) - 1.0
+    xy = np.column_stack([c[:, 1], c[:, 0]])
+    if np.allclose(xy[0], xy[-1]):
+        xy = xy[:-1]
+    if _signed_area(xy) < 0:
+        xy = xy[::-1]
+    return xy
+
+
+def _signed_area(xy):
+    x, y = xy[:, 0], xy[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+# ----------------------------------------------------------------------------- hinge
+@dataclass(frozen=True)
+class MarginSelection:
+    """The margin cut out of a closed outline.
+
+    Attributes
+    ----------
+    points : ndarray, shape (M, 2)
+        The open margin from the anterior to the posterior hinge point.
+    hinge : ndarray, shape (2, 2)
+        Anterior and posterior hinge points (on the outline).
+    outline : ndarray, shape (N, 2)
+        The closed outline it was cut from.
+    rule : str
+        How the hinge points were found.
+    """
+
+    points: np.ndarray
+    hinge: np.ndarray
+    outline: np.ndarray
+    rule: str
+
+
+def _arc(outline, i, j):
+    """Indices from i to j going forward round the closed outline."""
+    n = outline.shape[0]
+    k = (j - i) % n
+    return (i + np.arange(k + 1)) % n
+
+
+def _straightness(pts):
+    seg = np.hypot(*np.diff(pts, axis=0).T).sum()
+    return np.linalg.norm(pts[-1] - pts[0]) / max(seg, 1e-300)
+
+
+def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
+               skip_fraction: float = 0.03, samples: int = 200):
+    """Automatic hinge points: the narrowest section near the base.
+
+    Rule
+    ----
+    1. The long axis is the principal axis of the outline points.
+    2. The base is the end of the axis whose extreme outline points touch the
+       image border (if ``image_shape`` is given and exactly one end does), else
+       the end whose outline is narrower at 10 % of the length.
+    3. Cuts perpendicular to the axis are swept over the basal ``base_fraction``
+       of the length, skipping the first ``skip_fraction``; the cut with the
+       smallest width between its extreme outline crossings is the hinge section.
+    4. The margin is the outline on the distal side of the cut.  The anterior
+       hinge point is the one that starts the straighter half of the margin
+       (the costal side of a wing is the straighter one).
+
+    Parameters
+    ----------
+    outline : ndarray, shape (N, 2)
+        Closed outline.
+    image_shape : tuple of int, optional
+        ``(H, W)``, used to detect the base by border contact.
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        Anterior and posterior hinge points (points of the outline).
+    """
+    xy = np.asarray(outline, dtype=float)
+    c = xy.mean(axis=0)
+    u, sv, vt = np.linalg.svd(xy - c, full_matrices=False)
+    ax = vt[0]
+    t = (xy - c) @ ax
+    w = (xy - c) @ np.array([-ax[1], ax[0]])
+    tmin, tmax = t.min(), t.max()
+    length = tmax - tmin
+
+    def width_at(tt):
+        band = np.abs(t - tt) < 0.01 * length + 1.0
+        return np.ptp(w[band]) if band.sum() >= 2 else np.inf
+
+    base_sign = None
+    if image_shape is not None:
+        H, W = image_shape[:2]
+        on_border = (xy[:, 0] <= 0.5) | (xy[:, 1] <= 0.5) | (xy[:, 0] >= W - 1.5) | (xy[:, 1] >= H - 1.5)
+        near_lo = on_border & (t < tmin + 0.15 * length)
+        near_hi = on_border & (t > tmax - 0.15 * length)
+        if near_lo.any() != near_hi.any():
+            base_sign = -1 if near_lo.any() else 1
+    if base_sign is None:
+        base_sign = -1 if width_at(tmin + 0.1 * length) < width_at(tmax - 0.1 * length) else 1
+    tb = tmin if base_sign < 0 else tmax
+    best = (np.inf, None)
+    for f in np.linspace(skip_fraction, base_fraction, samples):
+        tt = tb - base_sign * f * length
+        wd = width_at(tt)
+        if wd < best[0]:
+            best = (wd, tt)
+    tcut = best[1]
+    # crossing points: outline indices where t - tcut changes sign; keep the extreme pair in w
+    side = np.sign(t - tcut)
+    side[side == 0] = 1
+    cross = np.nonzero(side != np.roll(side, -1))[0]
+    if cross.size < 2:
+        raise ValueError("outline: automatic hinge rule found no section to cut")
+    wc = w[cross]
+    i0, i1 = cross[np.argmin(wc)], cross[np.argmax(wc)]
+    distal = -base_sign      # distal direction along the axis
+    # the arc from i0 to i1 (forward) or i1 to i0 that lies on the distal side
+    a01, a10 = _arc(xy, i0, i1), _arc(xy, i1, i0)
+    dist01 = np.mean(distal * (t[a01] - tcut) > 0)
+    arc = a01 if dist01 >= np.mean(distal * (t[a10] - tcut) > 0) else a10
+    pts = xy[arc]
+    half = pts.shape[0] // 2
+    if _straightness(pts[:half]) >= _straightness(pts[half:][::-1]):
+        return np.array([pts[0], pts[-1]])
+    return np.array([pts[-1], pts[0]])
+
+
+def select_margin(outline, hinge=None, *, image_shape=None, tolerance: float | None = None):
+    """Cut the open margin out of a closed outline.
+
+    Parameters
+    ----------
+    outline : array_like, shape (N, 2)
+        Closed outline (first point not repeated).
+    hinge : array_like, shape (2, 2), or None or "auto"
+        Anterior and posterior hinge points in the outline's coordinates.  Each
+        is snapped to the nearest outline point; the margin is the longer of the
+        two arcs between them, ordered from the first point to the second.
+        ``None``/``"auto"`` uses :func:`auto_hinge`.
+    image_shape : tuple, optional
+        Passed to :func:`auto_hinge`.
+    tolerance : float, optional
+        Largest allowed distance from a given hinge point to the outline;
+        default ``max(3, 0.02 * perimeter / (2 pi))`` (3 px or 2 % of the outline radius).
+
+    Returns
+    -------
+    MarginSelection
+    """
+    xy = np.asarray(outline, dtype=float)
+    if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] < 10:
+        raise ValueError(f"outline must have shape (N >= 10, 2), got {xy.shape}")
+    rule = "user"
+    if hinge is None or (isinstance(hinge, str) and hinge == "auto"):
+        hinge = auto_hinge(xy, image_shape=image_shape)
+        rule = "auto: narrowest section near the base"
+    hp = np.asarray(hinge, dtype=float)
+    if hp.shape != (2, 2) or not np.all(np.isfinite(hp)):
+        raise ValueError(f"hinge must be two finite points, shape (2, 2), got {hp.shape}")
+    perim = np.hypot(*np.diff(np.vstack([xy, xy[:1]]), axis=0).T).sum()
+    tol = max(3.0, 0.02 * perim / (2 * np.pi)) if tolerance is None else float(tolerance)
+    idx = []
+    for k, q in enumerate(hp):
+        d = np.hypot(*(xy - q).T)
+        j = int(np.argmin(d))
+        if d[j] > tol:
+            raise ValueError(f"hinge point {k} ({q[0]:.4g}, {q[1]:.4g}) is off the contour: "
+                             f"{d[j]:.3g} from the nearest outline point (tolerance {tol:.3g})")
+        idx.append(j)
+    if idx[0] == idx[1]:
+        raise ValueError("hinge points snap to the same outline point; give two distinct points")
+    a, b = _arc(xy, idx[0], idx[1]), _arc(xy, idx[1], idx[0])
+    la = np.hypot(*np.diff(xy[a], axis=0).T).sum()
+    lb = np.hypot(*np.diff(xy[b], axis=0).T).sum()
+    pts = xy[a] if la >= lb else xy[b][::-1]
+    return MarginSelection(pts, np.array([xy[idx[0]], xy[idx[1]]]), xy, rule)
+
+
+def load_margin(path, hinge=None, *, mask_method: str = "auto"):
+    """Load a margin from an image or a CSV file.
+
+    A CSV holds either the open margin (used as is; ``hinge`` must then be None)
+    or, if its ends coincide, a closed outline that is cut like an image outline.
+
+    Returns
+    -------
+    points : ndarray, shape (M, 2)
+        Open margin, anterior to posterior hinge.
+    info : dict
+        ``kind`` ("image" or "csv"), and for images ``image``, ``mask``,
+        ``mask_method``, ``outline``, ``hinge``, ``rule``.
+    """
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".csv", ".txt"):
+        pts = read_contour_csv(path)
+        closed = pts.shape[0] > 2 and np.linalg.norm(pts[0] - pts[-1]) <= 1e-9 * np.ptp(pts)
+        if closed or hinge is not None:
+            outline = pts[:-1] if closed else pts
+            sel = select_margin(outline, hinge)
+            return sel.points, {"kind": "csv", "outline": sel.outline, "hinge": sel.hinge,
+                                "rule": sel.rule}
+        return pts, {"kind": "csv"}
+    if ext not in IMAGE_EXTENSIONS:
+        raise ValueError(f"path: unsupported file type {ext!r}; expected an image "
+                         f"({', '.join(IMAGE_EXTENSIONS)}) or a .csv contour")
+    im = read_image(path)
+    mask, used = wing_mask(im, method=mask_method)
+    outline = outline_from_mask(mask)
+    sel = select_margin(outline, hinge, image_shape=im.shape)
+    return sel.points, {"kind": "image", "image": im, "mask": mask, "mask_method": used,
+                        "outline": outline, "hinge": sel.hinge, "rule": sel.rule}
+
+
+# ----------------------------------------------------------------------------- normalisation
+@dataclass(frozen=True)
+class NormalisedMargin:
+    """A margin in normalised coordinates and the map back to the input's.
+
+    Attributes
+    ----------
+    points : ndarray, shape (M, 2)
+        ``(R (p - origin)) / scale`` with the reflection folded into ``R``:
+        the first point at (0, 0), the last at (d, 0), the margin mostly at y > 0.
+    origin : ndarray, shape (2,)
+    matrix : ndarray, shape (2, 2)
+        Orthogonal (rotation, possibly times a reflection).
+    scale : float
+        Length unit (the polyline length unless reset by :meth:`rescaled`).
+    """
+
+    points: np.ndarray
+    origin: np.ndarray
+    matrix: np.ndarray
+    scale: float
+
+    def to_input(self, xy) -> np.ndarray:
+        """Map normalised points ``(K, 2)`` back to input coordinates."""
+        xy = np.asarray(xy, dtype=float)
+        return (xy * self.scale) @ self.matrix + self.origin
+
+    def rescaled(self, factor: float) -> "NormalisedMargin":
+        """Same map with the length unit multiplied by ``factor``."""
+        return NormalisedMargin(self.points / factor, self.origin, self.matrix, self.scale * factor)
+
+
+def normalise_margin(points) -> NormalisedMargin:
+    """Translate, rotate, reflect and scale an ordered open margin.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2)
+
+    Returns
+    -------
+    NormalisedMargin
+        First point at the origin, last on +x, length 1 (polyline), and the
+        margin on the y > 0 side of the chord (by its signed area), so that it
+        runs clockwise: up, over, down.
+    """
+    pts = np.asarray(points, dtype=float)
+    origin = pts[0].copy()
+    chord = pts[-1] - origin
+    dlen = np.hypot(*chord)
+    if dlen <= 0:
+        raise ValueError("points: the hinge points coincide (zero chord)")
+    e1 = chord / dlen
+    R = np.array([e1, [-e1[1], e1[0]]])        # rows: new x and y axes
+    q = (pts - origin) @ R.T
+    x, y = q[:, 0], q[:, 1]
+    area = 0.5 * np.sum((x[:-1] * y[1:] - x[1:] * y[:-1]))  # closed by the chord (y = 0)
+    if area > 0:      # counter-clockwise above -> the margin is below the chord: reflect
+        R = np.array([R[0], -R[1]])
+    q = (pts - origin) @ R.T
+    L = np.hypot(*np.diff(q, axis=0).T).sum()
+    q /= L
+    q[0] = 0.0
+    q[-1, 1] = 0.0
+    return NormalisedMargin(q, origin, R, float(L))
+
+
+# ----------------------------------------------------------------------------- smoothing
+@dataclass(frozen=True)
+class SmoothMargin:
+    """A smoothed margin on a uniform arc-length grid (normalised units).
+
+    Attributes
+    ----------
+    s : ndarray, shape (n,)
+        Arc length in [0, 1] of the smoothed curve.
+    x, y, phi, dphi, ddphi : ndarray, shape (n,)
+        Position, tangent angle and its first two derivatives in s.
+    width : float
+        Savitzky-Golay window length in units of the margin length.
+    noise : float
+        Estimated contour noise (standard deviation per coordinate), margin lengths.
+    rule : str
+        How ``width`` was chosen ("gcv", "noise" or "user").
+    normalised : NormalisedMargin
+        The map to the input's coordinates (scale = smoothed length).
+    data : ndarray, shape (M, 2)
+        The input points in the same normalised coordinates.
+    gcv : dict
+        The widths tried and their scores.
+    """
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    phi: np.ndarray
+    dphi: np.ndarray
+    ddphi: np.ndarray
+    width: float
+    noise: float
+    rule: str
+    normalised: NormalisedMargin
+    data: np.ndarray
+    gcv: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def chord(self) -> float:
+        """Chord length |r(1) - r(0)| in margin lengths."""
+        return float(np.hypot(self.x[-1] - self.x[0], self.y[-1] - self.y[0]))
+
+
+POLYORDER = 5
+
+
+def _window_samples(width, h, m):
+    """Odd Savitzky-Golay window (samples) for a width in margin lengths."""
+    w = int(round(width / h))
+    w = max(w, POLYORDER + 2)
+    w = min(w, m - 1 if (m - 1) % 2 else m - 2)
+    return w if w % 2 else w + 1
+
+
+def _smooth_xy(X, Y, window):
+    """Savitzky-Golay (order 5) values and derivatives 0..3 per sample, point-reflected ends."""
+    from scipy.signal import savgol_filter
+    pad = window
+    out = []
+    for v in (X, Y):
+        ext = np.pad(v, pad, mode="reflect", reflect_type="odd")
+        out.append([savgol_filter(ext, window, POLYORDER, deriv=k)[pad:-pad] for k in range(4)])
+    return out
+
+
+def _centre_weight(window):
+    from scipy.signal import savgol_coeffs
+    return float(savgol_coeffs(window, POLYORDER)[window // 2])
+
+
+def _noise_estimate(X, Y):
+    """Noise std per coordinate from third differences (robust MAD), sample units."""
+    d = np.concatenate([np.diff(X, 3), np.diff(Y, 3)])
+    return 1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(20.0)
+
+
+def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int | None = None,
+                  widths=None) -> SmoothMargin:
+    """Smooth an ordered open margin and compute phi, phi', phi''.
+
+    Method
+    ------
+    The points are normalised (:func:`normalise_margin`) and parametrised by the
+    arc length ``t`` of a lightly pre-smoothed copy (an 11-point moving average,
+    so that noise does not inflate the length), then resampled uniformly in
+    ``t`` at ``density`` points (default: the input count, clipped to [400, 4000]).
+    The chord line is subtracted from ``x(t)`` (the trend; ``y`` is already 0 at
+    both ends), both coordinates are extended by point reflection through each
+    hinge -- so the smoothed curve keeps its ends and has zero curvature there,
+    ``y = phi' = 0`` at the hinges -- and smoothed by local polynomials of order 5
+    (Savitzky-Golay) with derivatives of orders 0-3.  The window ``width`` is
+
+    - ``"gcv"``: the minimiser of generalised cross-validation
+      ``n RSS / (n - tr H)^2`` over a log grid of windows (``tr H`` is n times
+      the filter's centre weight);
+    - ``"noise"``: the largest window whose residual RMS does not exceed the
+      noise estimated from third differences (discrepancy principle);
+    - a float: the window length in units of the margin length.
+
+    The smoothed curve's own arc length ``s`` is then computed, the unit of
+    length is reset to it (so the margin length is 1), and phi and its
+    derivatives are interpolated onto ``samples`` uniform points in s.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2)
+    smoothing : {"gcv", "noise"} or float
+    samples : int
+        Output grid size n.
+    density : int, optional
+        Resampling density before smoothing.
+    widths : array_like, optional
+        Candidate windows (margin lengths) for "gcv"/"noise".
+
+    Returns
+    -------
+    SmoothMargin
+    """
+    norm = normalise_margin(points)
+    q = norm.points
+    k = 5 if q.shape[0] > 30 else 1
+    qs = np.column_stack([ndi.uniform_filter1d(np.pad(q[:, i], 2 * k, mode="reflect",
+                                                      reflect_type="odd"), 2 * k + 1)[2 * k:-2 * k]
+                          for i in (0, 1)])
+    t_raw = np.r_[0.0, np.cumsum(np.hypot(*np.diff(qs, axis=0).T))]
+    t_raw /= t_raw[-1]
+    m = int(np.clip(q.shape[0] if density is None else density, 400, 4000))
+    t = np.linspace(0.0, 1.0, m)
+    h = t[1] - t[0]
+    X = np.interp(t, t_raw, q[:, 0])
+    Y = np.interp(t, t_raw, q[:, 1])
+    x0, x1 = X[0], X[-1]
+    Xd = X - (x0 + (x1 - x0) * t)
+    noise = _noise_estimate(q[:, 0] - (x0 + (x1 - x0) * t_raw), q[:, 1])
+    if widths is None:
+        wins = np.unique(np.geomspace(POLYORDER + 4, m // 2, 36).astype(int) | 1)
+    else:
+        wins = np.unique([_window_samples(float(w), h, m) for w in np.atleast_1d(widths)])
+    scores, rss_list = [], []
+    if isinstance(smoothing, str):
+        if smoothing not in ("gcv", "noise"):
+            raise ValueError(f"smoothing must be 'gcv', 'noise' or a width > 0, got {smoothing!r}")
+        for W in wins:
+            (xs, *_), (ys, *_) = _smooth_xy(Xd, Y, int(W))
+            rss = float(np.sum((xs - Xd) ** 2 + (ys - Y) ** 2))
+            tr = m * _centre_weight(int(W))
+            rss_list.append(rss)
+            scores.append(2 * m * rss / max(2 * m - 2 * tr, 1e-300) ** 2)
+        scores = np.asarray(scores)
+        if smoothing == "gcv":
+            window = int(wins[int(np.argmin(scores))])
+        else:
+            rms = np.sqrt(np.asarray(rss_list) / (2 * m))
+            ok = np.nonzero(rms <= max(noise, 1e-12))[0]
+            window = int(wins[ok[-1]]) if ok.size else int(wins[0])
+        rule = smoothing
+    else:
+        if isinstance(smoothing, bool):
+            raise TypeError("smoothing must be 'gcv', 'noise' or a float")
+        try:
+            width = float(smoothing)
+        except (TypeError, ValueError):
+            raise TypeError(f"smoothing must be 'gcv', 'noise' or a float, "
+                            f"got {type(smoothing).__name__}") from None
+        if not np.isfinite(width) or width <= 0:
+            raise ValueError(f"smoothing width must be > 0, got {width!r}")
+        window = _window_samples(width, h, m)
+        rule = "user"
+    width = window * h
+    (xs, x1d, x2d, x3d), (ys, y1d, y2d, y3d) = _smooth_xy(Xd, Y, window)
+    xs = xs + x0 + (x1 - x0) * t
+    x1d = x1d / h + (x1 - x0)
+    x2d, x3d = x2d / h**2, x3d / h**3
+    y1d, y2d, y3d = y1d / h, y2d / h**2, y3d / h**3
+    v2 = x1d**2 + y1d**2
+    v = np.sqrt(v2)
+    qc = x1d * y2d - y1d * x2d
+    dq = x1d * y3d - y1d * x3d
+    dv2 = 2 * (x1d * x2d + y1d * y2d)
+    k1 = qc / v**3                                  # phi' per unit length
+    dk1_dt = dq / v**3 - 1.5 * qc * dv2 / v**5
+    k2 = dk1_dt / v
+    phi = np.unwrap(np.arctan2(y1d, x1d))
+    sl = np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * h)]
+    Ls = sl[-1]
+    su = sl / Ls
+    sg = np.linspace(0.0, 1.0, int(samples))
+    xg = np.interp(sg, su, xs) / Ls
+    yg = np.interp(sg, su, ys) / Ls
+    phig = np.interp(sg, su, phi)
+    d1 = np.interp(sg, su, k1) * Ls
+    d2 = np.interp(sg, su, k2) * Ls**2
+    yg[0] = yg[-1] = 0.0
+    d1[0] = d1[-1] = 0.0
+    norm2 = norm.rescaled(Ls)
+    log.debug("smooth_margin: window %.3g (%s), noise %.3g, length factor %.5f",
+              width, rule, noise, Ls)
+    return SmoothMargin(sg, xg, yg, phig, d1, d2, float(width / Ls), float(noise / Ls), rule,
+                        norm2, norm2.points, {"widths": wins * h, "scores": np.asarray(scores)})
