@@ -62,6 +62,17 @@ def _extrapolate(coarse: Shape, mid: Shape, fine: Shape) -> tuple[Shape, float]:
     return shape, est
 
 
+def _assess_stability(shape: Shape, options) -> None:
+    """Fill in the reduced-Hessian stability of a shape solved with ``stability=False``."""
+    from .solver import SolverOptions, get_nlp
+    raw = shape.raw
+    if raw is None or raw.spec is None or not raw.success:
+        return
+    n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
+    shape.stable = None if n_neg < 0 else n_neg == 0
+    shape.unstable_directions, shape.stability_eigenvalue = int(n_neg), ev
+
+
 def _levels_consistent(shapes) -> bool:
     ref = shapes[-1]
     return all(sh.converged and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
@@ -113,14 +124,17 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
     n = check_segments(start_segments)
     L = scene.length
     # one branch search at a resolution that resolves the shape, then warm starts
-    anchor = solve(scene, max(64, 4 * n), initial=initial, strict=strict, options=options)
+    # (a warm-started anchor skips the stability test: only the finest level's is reported,
+    # and it is assessed once, after the loop; the branch search always classifies)
+    anchor = solve(scene, max(64, 4 * n), initial=initial, strict=strict, options=options,
+                   stability=initial is None)
     if not anchor.converged:
         return anchor
     cache = {anchor.segments: anchor}
 
     def level(m):
         if m not in cache:
-            cache[m] = solve(scene, m, initial=anchor, options=options, stability=(m == 4 * n))
+            cache[m] = solve(scene, m, initial=anchor, options=options, stability=False)
         return cache[m]
 
     while True:
@@ -131,10 +145,17 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
         if consistent and rel <= tolerance:
             shape.error_estimate = rel
             finest = cache[4 * n]
+            if finest.unstable_directions < 0 and finest.converged:
+                _assess_stability(finest, options)
             shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
             shape.stability_eigenvalue = finest.stability_eigenvalue
             return shape
         if 8 * n > max_segments:
+            finest = cache[4 * n]
+            if finest.unstable_directions < 0 and finest.converged:
+                _assess_stability(finest, options)
+            shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
+            shape.stability_eigenvalue = finest.stability_eigenvalue
             shape.error_estimate = rel
             shape.converged = False
             shape.message = (f"tolerance {tolerance:g} not reached: estimate {rel:.2e} with N up to "

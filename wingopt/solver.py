@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse
 
 from .model import Kinematics, ModelSpec, Parameters, area_expression, model_terms
 
@@ -124,21 +125,27 @@ class MarginNLP:
 
     # ------------------------------------------------------------------ stability
     def _hessian_functions(self):
+        """(w, params, lam_g) -> (upper-triangular Hessian of the Lagrangian, constraint Jacobian).
+
+        These are the functions IPOPT already uses (``nlp_hess_l`` with objective
+        weight 1, ``nlp_jac_g``), so no second symbolic Hessian is built.
+        """
         if self._hess is None:
-            lam = ca.SX.sym("lam", self._g.numel())
-            lag = self._f + ca.dot(lam, self._g)
-            H = ca.hessian(lag, self._kin.w)[0]
-            J = ca.jacobian(self._g, self._kin.w)
-            self._hess = ca.Function("margin_hessian", [self._kin.w, self._par.vector, lam], [H, J])
+            hess_l = self.solver.get_function("nlp_hess_l")
+            jac_g = self.solver.get_function("nlp_jac_g")
+
+            def evaluate(w, params, lam):
+                return hess_l(w, params, 1.0, lam), jac_g(w, params)[1]
+            self._hess = evaluate
         return self._hess
 
     def stability(self, raw: RawSolution) -> tuple[int, float]:
         """(number of unstable directions, smallest reduced eigenvalue / h or NaN)."""
-        H, J = self._hessian_functions()(self.lift(raw.theta), raw.parameters, raw.multipliers)
+        H_upper, J = self._hessian_functions()(self.lift(raw.theta), raw.parameters, raw.multipliers)
         n = self.spec.segments
         if self.spec.formulation == "lifted":
             # eliminate the lifting constraints: dw/dtheta = [I; dX/dtheta; dY/dtheta]
-            H = np.asarray(ca.DM(H).full())
+            H = _symmetric_dense(H_upper)
             h = 1.0 / n
             tril = np.tril(np.ones((n, n)))
             Z = np.vstack([np.eye(n), tril * (-h * np.sin(raw.theta)), tril * (h * np.cos(raw.theta))])
@@ -146,7 +153,27 @@ class MarginNLP:
             J_full = np.asarray(ca.DM(J).full())[self.n_lifting:]
             J_theta = J_full @ Z
             return reduced_inertia(H_theta, J_theta, h)
-        return reduced_inertia(ca.DM(H).sparse(), np.asarray(ca.DM(J).full()), 1.0 / n)
+        return reduced_inertia(_symmetric_sparse(H_upper), np.asarray(ca.DM(J).full()), 1.0 / n)
+
+
+def _upper_csc(H_upper):
+    """scipy CSC matrix from a CasADi DM, read straight from its sparsity pattern."""
+    H_upper = ca.DM(H_upper)
+    sp = H_upper.sparsity()
+    colind, row = sp.get_ccs()
+    return scipy.sparse.csc_matrix((np.asarray(H_upper.nonzeros(), dtype=float), row, colind),
+                                   shape=(sp.size1(), sp.size2()))
+
+
+def _symmetric_sparse(H_upper):
+    """The full symmetric matrix from its upper triangle (scipy sparse)."""
+    U = _upper_csc(H_upper)
+    return (U + scipy.sparse.triu(U, k=1).T).tocsc()
+
+
+def _symmetric_dense(H_upper):
+    U = np.triu(np.asarray(ca.DM(H_upper).full()))
+    return U + np.triu(U, k=1).T
 
 
 def _tridiagonal_parts(H):
