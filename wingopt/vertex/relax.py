@@ -352,6 +352,11 @@ def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=No
     new_len = 1.5 * t1_length if t1_new_length is None else float(t1_new_length)
     t0 = time.perf_counter()
     mask = free_mask(tissue)
+    # the energy is invariant under x-translation along the proximal line; fix the x of the
+    # s = 0 hinge in the NLP to remove that zero mode (the net x-force vanishes identically,
+    # so the minimiser is an equilibrium of the unpinned problem; max|F| still counts it)
+    solve_mask = mask.copy()
+    solve_mask[tissue.margin[0], 0] = False
     n_t1, iters = 0, 0
     hist = {"energy": [], "max_force": [], "time": [], "t1": [], "ipopt_status": []}
     status, message = "max_rounds", f"reached max_rounds = {max_rounds}"
@@ -362,8 +367,8 @@ def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=No
         cb = None
         if t1_length > 0 and stop_on_short_edge:
             eligible = t1_eligible_edges(tissue)
-            cb = _make_t1_callback(tissue.positions, mask, eligible, t1_length)
-        p, st = _ipopt_solve(energy, tissue.positions, mask, 0.5 * tol, max_iter, ipopt_options, cb)
+            cb = _make_t1_callback(tissue.positions, solve_mask, eligible, t1_length)
+        p, st = _ipopt_solve(energy, tissue.positions, solve_mask, 0.5 * tol, max_iter, ipopt_options, cb)
         iters += int(st.get("iter_count", 0))
         E, g = energy(p)
         fmax = max_force(g, mask)
