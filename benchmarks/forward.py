@@ -1,0 +1,469 @@
+#!/usr/bin/env python
+"""Forward-solver benchmark: wingopt against solve_bvp, solve_ivp shooting and the paper's Euler shooting.
+
+Run ``python benchmarks/forward.py`` (about 2 minutes) or ``--quick``.  It prints one markdown
+table set, writes it to ``benchmarks/forward_results.md`` and plots the error-time fronts to
+``benchmarks/forward_front.png``.
+
+Problems (pinned-pinned, F = 1, load control): the asymmetric smooth kappa, the step profile
+(jumps, smoothness 0) and the uniform elastica kappa = 0.06.  Every method is scored by its max
+node position error against ``reference.shoot(rtol=1e-13, atol=1e-14)``.
+
+Timings
+-------
+- *first solve*: a cold call.  wingopt's NLP cache is cleared first, so NLP build and branch search
+  are included.  Peers start from what they would get without help (solve_bvp: its generic
+  uniform-elastica arc; shooting: its own scan on phi(0)).  Best of ``repeats`` calls (the machine
+  is shared; the minimum is the least disturbed measurement).
+- *warm step*: the mean time per step of a load sweep F -> F + 0.003, each step started from the
+  previous solution (wingopt: ``initial=previous``; solve_bvp: ``guess=previous`` on the previous
+  final mesh size; the shooting peers restart their own scan with the previous phi(0) as hint).
+  The warm error is measured at the last F of the sweep.
+- *matched accuracy*: each method's (error, time) points form a front; it is interpolated in
+  log-log at 1e-4, 1e-7 and 1e-10.  A method whose cheapest point is already more accurate than the
+  target is charged that point's time; a target beyond a method's most accurate point is "n/r".
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import re
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+import wingopt  # noqa: E402
+import wingopt.solver  # noqa: E402
+from wingopt import profiles  # noqa: E402
+from wingopt import reference as ref  # noqa: E402
+
+log = logging.getLogger("benchmarks.forward")
+HERE = Path(__file__).resolve().parent
+TARGETS = (1e-4, 1e-7, 1e-10)
+DF = 0.003                      # load step of the sweeps (100 steps: F = 1 .. 1.3)
+
+
+# ----------------------------------------------------------------------------- helpers
+def clear_cache():
+    wingopt.solver._cached.cache_clear()
+
+
+def best_time(fn, repeats, cold=False, budget=0.4):
+    """(result of the last call, min wall time); stop repeating once a call takes > budget s."""
+    best, out = math.inf, None
+    for _ in range(max(1, repeats)):
+        if cold:
+            clear_cache()
+        t0 = time.perf_counter()
+        out = fn()
+        dt = time.perf_counter() - t0
+        best = min(best, dt)
+        if dt > budget:
+            break
+    return out, best
+
+
+def shape_error(sh, R) -> float:
+    """Max node position error of a wingopt Shape or a peer ReferenceSolution."""
+    x, y, _ = R.sample(np.asarray(sh.s, float))
+    return float(np.max(np.hypot(np.asarray(sh.x) - x, np.asarray(sh.y) - y)))
+
+
+def bvp_mesh(sol) -> int:
+    m = re.search(r"\((\d+) nodes x (\d+) segments", sol.message)
+    return int(m.group(1)) * int(m.group(2)) if m else 50
+
+
+def reference(stiffness, force):
+    """Tight shooting on the equilibrium wingopt reports as the stable wing (phi(0) seeded from it).
+
+    Unseeded, the shooting picks the first wing root of its scan, which for the step profile is a
+    saddle (phi(0) = 1.74 against the stable, self-crossing wing at 2.57).
+    """
+    seed = wingopt.solve(wingopt.Scene(stiffness=stiffness, force=force), segments=800)
+    sol = ref.shoot(stiffness, force=force, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
+    if not sol.converged:
+        raise RuntimeError(f"reference did not converge: {sol.message}")
+    return sol
+
+
+def front_time(points, target):
+    """Time to reach max error <= target on the lower front of (error, time) points (log-log)."""
+    pts = sorted((e, t) for e, t in points if np.isfinite(e) and e > 0)
+    if not pts:
+        return math.nan
+    front = []                                   # errors decreasing, times increasing
+    for e, t in sorted(pts, key=lambda p: p[1]):
+        if not front or e < front[-1][0]:
+            front.append((e, t))
+    if target >= front[0][0]:
+        return front[0][1]
+    if target < front[-1][0]:
+        return math.nan
+    for (e0, t0), (e1, t1) in zip(front[:-1], front[1:]):
+        if e1 <= target <= e0:
+            w = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            return math.exp((1 - w) * math.log(t0) + w * math.log(t1))
+    return math.nan
+
+
+def fmt_t(t):
+    if not np.isfinite(t):
+        return "n/r"
+    return f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
+
+
+def fmt_r(r):
+    return "n/r" if not np.isfinite(r) else f"{r:.2g}x"
+
+
+# ----------------------------------------------------------------------------- methods
+class Method:
+    """One method at one setting: a cold solve, and a warm solve from the previous solution."""
+
+    def __init__(self, family, label, cold, warm, key):
+        self.family, self.label, self.cold, self.warm, self.key = family, label, cold, warm, key
+
+
+def methods_for(scene, quick):
+    K = scene.stiffness
+    out = []
+    Ns = [50, 100, 200, 400, 800] if quick else [50, 100, 200, 400, 800, 1600]
+    for n in Ns:
+        out.append(Method("wingopt midpoint", f"N={n}",
+                          lambda F, n=n: wingopt.solve(scene.replace(force=F), segments=n),
+                          lambda F, prev, n=n: wingopt.solve(scene.replace(force=F), segments=n, initial=prev), n))
+    for n in ([16, 32, 64] if quick else [16, 32, 64, 128, 256]):
+        out.append(Method("wingopt richardson", f"N={n}",
+                          lambda F, n=n: wingopt.solve(scene.replace(force=F), segments=n, scheme="richardson"),
+                          lambda F, prev, n=n: wingopt.solve(scene.replace(force=F), segments=n, scheme="richardson",
+                                                             initial=prev), n))
+    tols = [1e-3, 1e-4, 1e-7, 1e-10] if quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11]
+    if K.breakpoints:            # Richardson degrades to second order at jumps: 1e-9 takes ~3 s already
+        tols = [t for t in tols if t >= 1e-8]
+    for tol in tols:
+        out.append(Method("wingopt tolerance", f"tol={tol:g}",
+                          lambda F, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol),
+                          lambda F, prev, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, initial=prev),
+                          tol))
+    for tol in ([1e-3, 1e-5, 1e-7, 1e-9] if quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]):
+        out.append(Method("solve_bvp", f"tol={tol:g}",
+                          lambda F, tol=tol: ref.bvp_peer(K, F, tol=tol),
+                          lambda F, prev, tol=tol: ref.bvp_peer(K, F, tol=tol, guess=prev, nodes=bvp_mesh(prev)),
+                          tol))
+    for rtol in ([1e-5, 1e-8, 1e-11] if quick else [1e-4, 1e-6, 1e-8, 1e-10, 1e-12]):
+        out.append(Method("solve_ivp shooting", f"rtol={rtol:g}",
+                          lambda F, rtol=rtol: ref.shoot(K, force=F, rtol=rtol, atol=rtol / 10),
+                          lambda F, prev, rtol=rtol: ref.shoot(K, force=F, rtol=rtol, atol=rtol / 10,
+                                                              guess={"phi0": prev.phi0}),
+                          rtol))
+    for steps in ([250, 1000] if quick else [250, 1000, 4000]):
+        out.append(Method("Euler shooting (paper)", f"steps={steps}",
+                          lambda F, steps=steps: ref.euler_shooting(K, F, steps=steps),
+                          lambda F, prev, steps=steps: ref.euler_shooting(K, F, steps=steps, phi0_hint=prev.phi0),
+                          steps))
+    return out
+
+
+def converged(sol):
+    return bool(getattr(sol, "converged", False))
+
+
+def run_problem(name, scene, quick, warm_steps, repeats):
+    log.info("problem %s: references", name)
+    R0 = reference(scene.stiffness, scene.force)
+    F_end = scene.force + warm_steps * DF
+    R1 = reference(scene.stiffness, F_end)
+    R1_short = reference(scene.stiffness, scene.force + DF)
+    rows = []
+    for m in methods_for(scene, quick):
+        t_start = time.perf_counter()
+        sol, t_cold = best_time(lambda: m.cold(scene.force), repeats, cold=True)
+        err = shape_error(sol, R0)
+        ok = converged(sol)
+        # warm: re-solve and a short load sweep from the cold solution (warm NLP cache)
+        prev, t_sum, w_ok = sol, 0.0, ok
+        F = scene.force
+        for _ in range(1 if "shooting" in m.family else warm_steps):   # the shooting peers re-scan anyway
+            F += DF
+            t0 = time.perf_counter()
+            prev = m.warm(F, prev)
+            t_sum += time.perf_counter() - t0
+            w_ok = w_ok and converged(prev)
+        werr = shape_error(prev, R1_short if "shooting" in m.family else R1)
+        n_w = 1 if "shooting" in m.family else warm_steps
+        rows.append(dict(family=m.family, label=m.label, key=m.key, err=err, t_cold=t_cold, ok=ok,
+                         werr=werr, t_warm=t_sum / n_w, w_ok=w_ok))
+        log.info("%-10s %-24s %-11s err %.2e cold %8.2f ms | warm err %.2e %7.2f ms/step  (%.1f s)",
+                 name, m.family, m.label, err, 1e3 * t_cold, werr, 1e3 * t_sum / n_w,
+                 time.perf_counter() - t_start)
+    return rows
+
+
+# ----------------------------------------------------------------------------- headline sweeps
+def headline_sweeps(scene, quick):
+    """100-step load sweeps on the asymmetric kappa: wingopt tolerance solves and solve_bvp."""
+    steps = 30 if quick else 100
+    K = scene.stiffness
+    R_end = {}
+    out = []
+
+    def ref_at(k):
+        F = scene.force + k * DF
+        if k not in R_end:
+            R_end[k] = reference(K, F)
+        return R_end[k]
+
+    configs = [("wingopt tolerance", f"tol={t:g}", t) for t in TARGETS]
+    configs += [("wingopt midpoint", "N=400", 400)]
+    configs += [("solve_bvp", f"tol={t:g}", t) for t in TARGETS]
+    for family, label, key in configs:
+        n_steps = steps
+        if family == "solve_bvp" and key <= 1e-10:
+            n_steps = min(steps, 10 if quick else 25)         # ~0.4 s per step
+        if family == "wingopt tolerance":
+            first = wingopt.solve(scene, tolerance=key)
+            step = lambda F, prev, key=key: wingopt.solve(scene.replace(force=F), tolerance=key, initial=prev)
+            resolve = lambda prev, key=key: wingopt.solve(scene, tolerance=key, initial=prev)
+        elif family == "wingopt midpoint":
+            first = wingopt.solve(scene, segments=key)
+            step = lambda F, prev, key=key: wingopt.solve(scene.replace(force=F), segments=key, initial=prev)
+            resolve = lambda prev, key=key: wingopt.solve(scene, segments=key, initial=prev)
+        else:
+            first = ref.bvp_peer(K, scene.force, tol=key)
+            step = lambda F, prev, key=key: ref.bvp_peer(K, F, tol=key, guess=prev, nodes=bvp_mesh(prev))
+            resolve = lambda prev, key=key: ref.bvp_peer(K, scene.force, tol=key, guess=prev, nodes=bvp_mesh(prev))
+        _, t_resolve = best_time(lambda: resolve(first), 5)
+        prev, times, ok, worst = first, [], True, 0.0
+        F = scene.force
+        for k in range(1, n_steps + 1):
+            F += DF
+            t0 = time.perf_counter()
+            prev = step(F, prev)
+            times.append(time.perf_counter() - t0)
+            ok = ok and converged(prev)
+            if k in (n_steps // 2, n_steps):
+                worst = max(worst, shape_error(prev, ref_at(k)))
+        out.append(dict(family=family, label=label, key=key, steps=n_steps, t_resolve=t_resolve,
+                        t_step=float(np.mean(times)), t_step_med=float(np.median(times)), ok=ok, err=worst))
+        log.info("sweep %-18s %-10s %3d steps: %.2f ms/step (median %.2f), re-solve %.2f ms, err %.2e, ok=%s",
+                 family, label, n_steps, 1e3 * np.mean(times), 1e3 * np.median(times), 1e3 * t_resolve, worst, ok)
+    return out
+
+
+# ----------------------------------------------------------------------------- pressure term and options
+def pressure_cost(scene, quick):
+    """The lifted model with the pressure term at p = 0 against the p = 0 angle model (issue item 7)."""
+    import casadi as ca
+
+    from wingopt.forward import joint_stiffness, make_shape, model_spec, pack
+    from wingopt.solver import MarginNLP, SolverOptions
+    nd = scene.nondimensional()
+    rows = []
+    for n in ([200, 800] if quick else [200, 800, 1600]):
+        base = wingopt.solve(scene, segments=n)
+        kj = joint_stiffness(nd, n)
+        p_same, p_step = pack(nd, kj), pack(nd, kj, force=nd.force + DF)
+        res = {}
+        for tag, with_p in (("angles (no pressure term)", False), ("lifted, pressure term at p = 0", True)):
+            spec = model_spec(nd, n, pressure_term=with_p)
+            t0 = time.perf_counter()
+            nlp = MarginNLP(spec, SolverOptions())
+            t_build = time.perf_counter() - t0
+            raw, t_step = best_time(lambda: nlp.solve(base.segment_angle, p_step), 5)
+            _, t_same = best_time(lambda: nlp.solve(base.segment_angle, p_same), 5)
+            if n <= 1500:
+                _, t_stab = best_time(lambda: nlp.stability(raw), 3)
+            else:
+                t_stab = math.nan
+            sh = make_shape(raw, nd, scene.replace(force=nd.force + DF), kj, stability=False)
+            res[tag] = sh
+            rows.append(dict(n=n, model=tag, n_w=nlp.n_w, build=t_build, step=t_step, same=t_same, stab=t_stab,
+                             iters=raw.iterations))
+        a, b = res.values()
+        rows[-1]["diff"] = float(np.max(np.hypot(a.x - b.x, a.y - b.y)))
+        rows[-2]["diff"] = 0.0
+    # CasADi / IPOPT options on the p = 0 model
+    n = 400
+    base = wingopt.solve(scene, segments=n)
+    spec = model_spec(nd, n)
+    kin_nlp = wingopt.solver.get_nlp(spec)
+    nlp_def = {"x": kin_nlp._kin.w, "p": kin_nlp._par.vector, "f": kin_nlp._f, "g": kin_nlp._g}
+    kj = joint_stiffness(nd, n)
+    p_step = pack(nd, kj, force=nd.force + DF)
+    opts = SolverOptions().ipopt()
+    variants = [("expand=True (default)", dict(expand=True)), ("expand=False", dict(expand=False)),
+                ("nlp_scaling_method=none", dict(expand=True, **{"ipopt.nlp_scaling_method": "none"})),
+                ("calc_lam_p=False", dict(expand=True, calc_lam_p=False)),
+                ("ipopt.tol=1e-10", dict(expand=True, **{"ipopt.tol": 1e-10}))]
+    orows = []
+    for tag, extra in variants:
+        t0 = time.perf_counter()
+        S = ca.nlpsol("bench", "ipopt", nlp_def, dict(opts, **extra))
+        t_build = time.perf_counter() - t0
+        _, t_call = best_time(lambda: S(x0=base.segment_angle, p=p_step, lbg=0, ubg=0), 7)
+        orows.append(dict(option=tag, build=t_build, call=t_call, iters=int(S.stats()["iter_count"])))
+    return rows, orows
+
+
+# ----------------------------------------------------------------------------- report
+def matched_table(all_rows, kind):
+    """Rows: problem x target; columns: wingopt tolerance time and the ratio of each peer to it."""
+    peers = ["solve_bvp", "solve_ivp shooting", "Euler shooting (paper)"]
+    own = ["wingopt tolerance", "wingopt richardson", "wingopt midpoint"]
+    ek, tk = ("err", "t_cold") if kind == "first" else ("werr", "t_warm")
+    lines = ["| problem | max error | " + " | ".join(f"{f}" for f in own) + " | "
+             + " | ".join(f"{p} (ratio)" for p in peers) + " |",
+             "|---" * (2 + len(own) + len(peers)) + "|"]
+    ratios = {}
+    for prob, rows in all_rows.items():
+        for target in TARGETS:
+            fam_t = {}
+            for fam in own + peers:
+                pts = [(r[ek], r[tk]) for r in rows if r["family"] == fam and (r["ok"] if kind == "first" else r["w_ok"])]
+                fam_t[fam] = front_time(pts, target)
+            w = fam_t["wingopt tolerance"]
+            cells = [fmt_t(fam_t[f]) for f in own]
+            for p in peers:
+                r = fam_t[p] / w if np.isfinite(w) and np.isfinite(fam_t[p]) else math.nan
+                ratios[(prob, target, p)] = r
+                cells.append(f"{fmt_t(fam_t[p])} ({fmt_r(r)})")
+            lines.append(f"| {prob} | {target:.0e} | " + " | ".join(cells) + " |")
+    return lines, ratios
+
+
+def raw_table(all_rows):
+    lines = ["| problem | method | setting | max error (first) | first solve | max error (warm) | warm step |",
+             "|---|---|---|---|---|---|---|"]
+    for prob, rows in all_rows.items():
+        for r in rows:
+            flag = "" if r["ok"] else " (not converged)"
+            flag += " (another equilibrium)" if r["err"] > 1e-2 and "Euler" not in r["family"] else ""
+            wflag = "" if r["w_ok"] else " (not converged)"
+            lines.append(f"| {prob} | {r['family']} | {r['label']} | {r['err']:.2e}{flag} | {fmt_t(r['t_cold'])} | "
+                         f"{r['werr']:.2e}{wflag} | {fmt_t(r['t_warm'])} |")
+    return lines
+
+
+def targets_table(all_rows, sweeps):
+    rows = all_rows["asymmetric"]
+    bvp_first = [(r["err"], r["t_cold"]) for r in rows if r["family"] == "solve_bvp" and r["ok"]]
+    lines = ["| target | wingopt `solve(tolerance=e)` first solve (error) | solve_bvp first solve at error e | "
+             "first: holds? | wingopt re-solve / sweep step | solve_bvp re-solve / sweep step (tol=e; its error) | "
+             "sweep ratio | warm: >= 3x? |",
+             "|---|---|---|---|---|---|---|---|"]
+    verdict = {}
+    for e in TARGETS:
+        w = next(r for r in rows if r["family"] == "wingopt tolerance" and r["key"] == e)
+        tb = front_time(bvp_first, e)
+        first_ok = np.isfinite(tb) and w["t_cold"] <= tb
+        sw = next(s for s in sweeps if s["family"] == "wingopt tolerance" and s["key"] == e)
+        sb = next(s for s in sweeps if s["family"] == "solve_bvp" and s["key"] == e)
+        ratio = sb["t_step"] / sw["t_step"]
+        ratio_re = sb["t_resolve"] / sw["t_resolve"]
+        warm_ok = ratio >= 3 and ratio_re >= 3 and sw["err"] <= max(sb["err"], e)
+        verdict[e] = (first_ok, warm_ok, tb / w["t_cold"] if np.isfinite(tb) else math.nan, ratio_re, ratio)
+        lines.append(
+            f"| {e:.0e} | {fmt_t(w['t_cold'])} ({w['err']:.1e}) | {fmt_t(tb)} | "
+            f"{'yes' if first_ok else 'NO'} ({fmt_r(tb / w['t_cold'])}) | "
+            f"{fmt_t(sw['t_resolve'])} / {fmt_t(sw['t_step'])} ({sw['err']:.1e}) | "
+            f"{fmt_t(sb['t_resolve'])} / {fmt_t(sb['t_step'])} ({sb['err']:.1e}, {sb['steps']} steps) | "
+            f"{fmt_r(ratio_re)} / {fmt_r(ratio)} | {'yes' if warm_ok else 'NO'} |")
+    return lines, verdict
+
+
+def plot(all_rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    styles = {"wingopt midpoint": ("C0", "o-"), "wingopt richardson": ("C1", "s-"), "wingopt tolerance": ("C3", "D-"),
+              "solve_bvp": ("C2", "^--"), "solve_ivp shooting": ("C4", "v--"), "Euler shooting (paper)": ("C7", "x:")}
+    probs = list(all_rows)
+    fig, axes = plt.subplots(2, len(probs), figsize=(5.2 * len(probs), 8.5), squeeze=False)
+    for j, prob in enumerate(probs):
+        for i, (ek, tk, title) in enumerate((("err", "t_cold", "first solve (build incl.)"),
+                                             ("werr", "t_warm", "warm step of a load sweep"))):
+            ax = axes[i, j]
+            for fam, (c, st) in styles.items():
+                pts = sorted((r[tk], r[ek]) for r in all_rows[prob] if r["family"] == fam)
+                if pts:
+                    t, e = zip(*pts)
+                    ax.loglog(np.array(t) * 1e3, np.maximum(e, 1e-16), st, color=c, label=fam, ms=4)
+            for e in TARGETS:
+                ax.axhline(e, color="0.8", lw=0.8, zorder=0)
+            ax.set_title(f"{prob}: {title}", fontsize=10)
+            ax.set_xlabel("time [ms]")
+            ax.set_ylabel("max node position error")
+            ax.grid(True, which="major", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer settings and shorter sweeps (~30 s)")
+    ap.add_argument("--out", default=str(HERE / "forward_results.md"))
+    ap.add_argument("--plot", default=str(HERE / "forward_front.png"))
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    logging.getLogger("wingopt").setLevel(logging.ERROR)
+    t_all = time.perf_counter()
+    problems = {"asymmetric": wingopt.Scene(stiffness=profiles.asymmetric_bump()),
+                "step": wingopt.Scene(stiffness=profiles.step_profile(smoothness=0.0)),
+                "uniform 0.06": wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.06))}
+    warm_steps = 3 if args.quick else 6
+    repeats = 2 if args.quick else 3
+    all_rows = {name: run_problem(name, sc, args.quick, warm_steps, repeats) for name, sc in problems.items()}
+    sweeps = headline_sweeps(problems["asymmetric"], args.quick)
+    p_rows, o_rows = pressure_cost(problems["asymmetric"], args.quick)
+
+    md = ["# Forward solver benchmark", "",
+          f"`python benchmarks/forward.py{' --quick' if args.quick else ''}`; pinned-pinned, F = 1; max node position "
+          "error against `reference.shoot(rtol=1e-13, atol=1e-14)`.  First solves include the NLP build and the "
+          "branch search (wingopt's cache cleared; best of a few calls).  Warm steps: load sweep F -> F + "
+          f"{DF:g}, each started from the previous solution.  Ratios are peer time / wingopt-tolerance time at "
+          "matched accuracy (log-log front interpolation); > 1 means wingopt is faster; n/r: not reached.", ""]
+    tl, verdict = targets_table(all_rows, sweeps)
+    md += ["## Targets (asymmetric kappa)", "",
+           "First solve: `solve(scene, tolerance=e)` against solve_bvp's time to error e.  Warm: re-solve of "
+           "the same scene from its own solution / mean step of a "
+           f"{sweeps[0]['steps']}-step load sweep; solve_bvp at tol = e warm-started on its previous mesh.", ""] + tl
+    md += ["", "## Matched accuracy: first solve", ""] + matched_table(all_rows, "first")[0]
+    md += ["", "## Matched accuracy: warm step", ""] + matched_table(all_rows, "warm")[0]
+    md += ["", "## Load sweeps (asymmetric kappa)", "",
+           "| method | setting | steps | re-solve | mean step | median step | max error (middle, end) | all converged |",
+           "|---|---|---|---|---|---|---|---|"]
+    for s in sweeps:
+        md.append(f"| {s['family']} | {s['label']} | {s['steps']} | {fmt_t(s['t_resolve'])} | {fmt_t(s['t_step'])} | "
+                  f"{fmt_t(s['t_step_med'])} | {s['err']:.2e} | {s['ok']} |")
+    md += ["", "## Pressure term at p = 0 (issue item 7; asymmetric kappa)", "",
+           "| N | model | unknowns | NLP build | warm step | re-solve | stability | IPOPT iterations | shape difference |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in p_rows:
+        md.append(f"| {r['n']} | {r['model']} | {r['n_w']} | {fmt_t(r['build'])} | {fmt_t(r['step'])} | "
+                  f"{fmt_t(r['same'])} | {fmt_t(r['stab'])} | {r['iters']} | {r['diff']:.1e} |")
+    md += ["", "## CasADi/IPOPT options (p = 0 model, N = 400, one warm step)", "",
+           "| option | build | IPOPT call | iterations |", "|---|---|---|---|"]
+    for r in o_rows:
+        md.append(f"| {r['option']} | {fmt_t(r['build'])} | {fmt_t(r['call'])} | {r['iters']} |")
+    md += ["", "## All runs", ""] + raw_table(all_rows)
+    md += ["", f"Total benchmark time {time.perf_counter() - t_all:.0f} s.", ""]
+    text = "\n".join(md)
+    print(text)
+    Path(args.out).write_text(text)
+    plot(all_rows, args.plot)
+    log.info("wrote %s and %s", args.out, args.plot)
+    return verdict
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,154 @@
+"""The forward solver at the edges of its range.
+
+Every case either converges to an independent reference (elliptic closed form or seeded
+``reference.shoot``) or says clearly that it did not (``converged=False``, or a branch and
+message saying there is no wing) -- never a silently wrong shape.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import wingopt
+from wingopt import profiles
+from wingopt import reference as ref
+
+
+def max_error(shape, sol):
+    x, y, _ = sol.sample(np.asarray(shape.s) / shape.length)
+    return float(np.max(np.hypot(shape.x - x * shape.length, shape.y - y * shape.length)))
+
+
+def reference_for(shape, scene, **kw):
+    """Shoot the same scene, seeded with the shooting parameters read off ``shape``."""
+    nd = scene.nondimensional()
+    guess = {"phi0": float(shape.phi[0]), "force": shape.force / scene.force,
+             "reaction": shape.reaction / scene.force, "chord": shape.chord / scene.length, "moment": 0.0}
+    if nd.start == "clamped":
+        h = 1.0 / shape.segments
+        guess["moment"] = 2 * (shape.kappa[0] / (scene.force * scene.length ** 2)) * (
+            shape.segment_angle[0] - nd.start_angle) / h
+    sol = ref.shoot(nd.stiffness, force=nd.force, pressure=nd.pressure, chord=nd.chord, start=nd.start,
+                    end=nd.end, start_angle=nd.start_angle, end_angle=nd.end_angle, guess=guess, **kw)
+    if not sol.converged and nd.pinned_pinned and nd.pressure == 0 and nd.chord is None:
+        # reference.shoot's coarse RK4 scan (181 angles) can lose the bracket of a root next to a
+        # jump ("every bracket lost its sign change"); the finer exhaustive scan finds it
+        roots = [r for r in ref.shoot_all_pinned(nd.stiffness, nd.force) if r.converged]
+        if roots:
+            sol = min(roots, key=lambda r: abs(r.phi0 - guess["phi0"]))
+    return sol
+
+
+def assert_right_or_reported(shape, scene, tol):
+    """A converged wing must match the seeded shooting reference; anything else must say so.
+
+    Returns the reference (or None when the solve reported a failure).
+    """
+    if not shape.converged or shape.branch != "wing":
+        assert (not shape.converged) or ("no wing" in shape.message) or ("saddle" in shape.message), shape.message
+        return None
+    sol = reference_for(shape, scene)
+    assert sol.converged, f"reference failed for a shape wingopt calls converged: {sol.message}"
+    err = max_error(shape, sol)
+    assert err < tol * scene.length, (err, shape.message)
+    assert shape.residuals["end_position"] < 1e-9
+    return sol
+
+
+# ---------------------------------------------------------------- around the buckling load
+def test_just_above_buckling_matches_the_elliptic_closed_form():
+    kappa = 1.0 / (math.pi ** 2 * 1.001)                 # F = 1.001 F_cr
+    # the amplitude is ill-conditioned here: d alpha / alpha = d(F/F_cr) / (2 * 0.001), so the
+    # O(h^2) shift of the discrete buckling load is amplified 500x; N = 1600 keeps it at 2e-4
+    shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
+    assert shape.converged and shape.branch == "wing" and shape.stable, shape.message
+    alpha = ref.elliptic_alpha_for_force(1.0, kappa)     # about 5.1 degrees
+    ell = ref.elliptic_uniform(alpha, kappa)
+    assert shape.phi[0] == pytest.approx(alpha, rel=1e-3)
+    assert max_error(shape, ell) < 2e-5
+    assert shape.max_height == pytest.approx(ell.y_max, rel=1e-3)
+
+
+def test_just_below_buckling_reports_no_wing():
+    kappa = 1.0 / (math.pi ** 2 * 0.999)                 # F = 0.999 F_cr
+    scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa))
+    shape = wingopt.solve(scene, segments=400)
+    assert shape.branch == "straight" and shape.stable
+    assert "no wing" in shape.message
+    with pytest.raises(wingopt.SolveError, match="no wing"):
+        wingopt.solve(scene, segments=400, strict=True)
+
+
+# ---------------------------------------------------------------- loops: phi(0) close to pi
+@pytest.mark.parametrize("alpha", [2.2, 2.8, 3.0, 3.1])
+def test_loops_match_the_elliptic_closed_form(alpha):
+    """Up to the ends meeting (alpha = 130.71 deg) the wing is stable; past it (ends crossed, a loop)
+    wingopt still returns the right equilibrium but reports it as a saddle under load control (the
+    reduced eigenvalue passes through 0 at chord 0, where a rigid rotation about the hinges costs
+    nothing)."""
+    kappa = 1.0 / (math.pi ** 2 * ref.elliptic_uniform(alpha).force_ratio)
+    assert ref.elliptic_alpha_for_force(1.0, kappa) == pytest.approx(alpha, abs=1e-9)
+    shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
+    assert shape.converged and shape.branch == "wing", shape.message
+    ell = ref.elliptic_uniform(alpha, kappa)
+    assert shape.phi[0] == pytest.approx(alpha, abs=1e-4)
+    assert shape.chord == pytest.approx(ell.chord, abs=1e-4)
+    assert max_error(shape, ell) < 1e-4
+    if ell.chord > 0:
+        assert shape.stable and not shape.self_intersecting
+    else:
+        assert shape.self_intersecting                       # the ends have crossed: a loop
+        assert shape.stable is False and shape.unstable_directions == 1
+        assert "saddle" in shape.message and "no stable wing" in shape.message
+
+
+# ---------------------------------------------------------------- stiffness contrast 10^4
+def test_stiffness_ratio_ten_thousand():
+    k = wingopt.Stiffness.from_function(lambda s: 0.01 + 100.0 * np.exp(-((s - 0.4) / 0.12) ** 2),
+                                        name="contrast 1e4")
+    vals = k(np.linspace(0, 1, 2001))
+    assert vals.max() / vals.min() > 9e3
+    scene = wingopt.Scene(stiffness=k)
+    shape = wingopt.solve(scene, segments=1600)
+    assert shape.converged and shape.branch == "wing", shape.message
+    assert assert_right_or_reported(shape, scene, 2e-4) is not None
+
+
+# ---------------------------------------------------------------- discontinuous steps
+@pytest.mark.parametrize("values", [[0.1, 0.01, 0.05], [0.02, 0.2, 0.04]])
+def test_discontinuous_steps(values):
+    k = wingopt.Stiffness.domains(values, [0.25, 0.6], smoothness=0)
+    scene = wingopt.Scene(stiffness=k)
+    shape = wingopt.solve(scene, segments=800)
+    assert shape.converged, shape.message
+    sol = assert_right_or_reported(shape, scene, 5e-5)
+    assert sol is not None or "no wing" in shape.message
+
+
+# ---------------------------------------------------------------- resolution range
+@pytest.mark.parametrize("segments, tol", [(8, 3e-2), (20, 4e-3), (20000, 1e-8)])
+def test_resolution_range(segments, tol):
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump())
+    shape = wingopt.solve(scene, segments=segments)
+    assert shape.converged and shape.branch == "wing" and shape.stable is not False, shape.message
+    assert shape.x.size == segments + 1
+    assert assert_right_or_reported(shape, scene, tol) is not None
+
+
+# ---------------------------------------------------------------- pressure up to and past buckling
+@pytest.mark.parametrize("force_ratio, pressure", [(0.9, 0.5), (0.9, 3.0), (1.5, 2.0), (1.5, 8.0), (1.5, -2.0)])
+def test_pressure_below_and_past_buckling(force_ratio, pressure):
+    kappa = 1.0 / (math.pi ** 2 * force_ratio)
+    scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa), pressure=pressure)
+    shape = wingopt.solve(scene, segments=800)
+    assert_right_or_reported(shape, scene, 2e-5)
+
+
+# ---------------------------------------------------------------- pinned-clamped, extreme clamp angles
+@pytest.mark.parametrize("end_angle", [-3.0, -2.5, -0.05, 0.0, 0.5, 1.5])
+def test_pinned_clamped_extreme_angles(end_angle):
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=end_angle)
+    shape = wingopt.solve(scene, segments=800)
+    assert_right_or_reported(shape, scene, 2e-5)
+    if shape.converged and shape.branch == "wing":
+        assert shape.segment_angle[-1] == pytest.approx(end_angle, abs=0.05)
