@@ -1,0 +1,271 @@
+"""Shared helpers of the problem scripts (not part of the ``wingopt`` package).
+
+The scripts in ``problems/`` are importable modules with ``run``, ``plot`` and
+``main``; they import this file as a sibling module (each adds its own folder to
+``sys.path``).  Contents: the command-line skeleton, CSV writing, shape
+measurements the tests assert (inflections, tip, bulge, mirror error), and a
+small independent shooting reference for pinned-pinned margins without
+pressure (used when :mod:`wingopt.reference` is not available).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger("wingopt.problems")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------------- CLI skeleton
+def parser(name: str, doc: str, segments: int) -> argparse.ArgumentParser:
+    """The common ``--out`` / ``--segments`` / ``--quiet`` parser of a problem script."""
+    p = argparse.ArgumentParser(prog=name, description=(doc or "").strip().splitlines()[0])
+    p.add_argument("--out", default=str(Path("out") / name),
+                   help=f"output folder (default out/{name})")
+    p.add_argument("--segments", type=int, default=segments,
+                   help=f"segments per solve (default {segments})")
+    p.add_argument("--progress", action="store_true", help="show a progress bar for series")
+    return p
+
+
+def out_dir(out) -> Path:
+    path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def matplotlib_agg():
+    """Import pyplot with a non-interactive backend unless one was chosen."""
+    import matplotlib
+    if "MPLBACKEND" not in os.environ:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+# ---------------------------------------------------------------------------- CSV
+def write_shapes_csv(path, shapes, labels: dict[str, list]) -> Path:
+    """One long CSV: a row per node of every shape, with per-shape label columns.
+
+    Parameters
+    ----------
+    path : path-like
+    shapes : list of Shape
+    labels : dict of str -> list
+        Columns constant within a shape (e.g. ``{"force": [...]}``), one entry per shape.
+    """
+    path = Path(path)
+    keys = list(labels)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["member", *keys, "s", "x", "y", "phi", "kappa"])
+        for i, sh in enumerate(shapes):
+            lab = [labels[k][i] for k in keys]
+            for row in zip(sh.s, sh.x, sh.y, sh.phi, sh.kappa):
+                w.writerow([i, *lab, *(f"{v:.10g}" for v in row)])
+    return path
+
+
+def write_table_csv(path, rows: list[dict]) -> Path:
+    """A CSV with one row per dict (keys of the first row as the header)."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return path
+
+
+def write_json(path, obj) -> Path:
+    path = Path(path)
+    path.write_text(json.dumps(obj, indent=2, default=_json_default))
+    return path
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+# ---------------------------------------------------------------------------- measurements
+def curvature(shape) -> np.ndarray:
+    """phi'(s) at the segment midpoints, shape (N,)."""
+    return np.diff(shape.phi) / np.diff(shape.s)
+
+
+def inflections(shape, rel_tol: float = 1e-3) -> int:
+    """Number of interior sign changes of phi' (ignoring |phi'| below rel_tol * max)."""
+    c = curvature(shape)
+    c = c[np.abs(c) > rel_tol * np.max(np.abs(c))]
+    return int(np.count_nonzero(np.diff(np.sign(c))))
+
+
+def tip(shape) -> dict:
+    """The distal tip: the node farthest from the chord midpoint."""
+    d = np.hypot(shape.x - shape.chord / 2, shape.y)
+    i = int(np.argmax(d))
+    return {"index": i, "s": float(shape.s[i]), "x": float(shape.x[i]), "y": float(shape.y[i])}
+
+
+def mirror_error(shape) -> float:
+    """max |r(s) - M r(L - s)|, M the reflection about the perpendicular bisector of the chord."""
+    xr, yr = shape.chord - shape.x[::-1], shape.y[::-1]
+    return float(np.max(np.hypot(shape.x - xr, shape.y - yr)))
+
+
+def posterior_bulge(shape, after_s: float) -> dict:
+    """The posterior bulge: the strongest local maximum of the curvature |phi'| for s > after_s.
+
+    With pinned ends and no pressure the margin turns one way only
+    (kappa phi' = -F y), so a bulge is a stretch that bends much more sharply than
+    its neighbours: an interior local maximum of |phi'|.  Its ``prominence`` is
+    the peak |phi'| minus the smallest |phi'| between the distal tip and the peak
+    (0 when there is no local maximum behind ``after_s``).
+
+    Returns
+    -------
+    dict
+        ``s`` (arc length of the peak, NaN if none), ``curvature`` and ``prominence``.
+    """
+    c = np.abs(curvature(shape))
+    sm = 0.5 * (shape.s[1:] + shape.s[:-1])
+    L = shape.s[-1]
+    best = {"s": float("nan"), "curvature": 0.0, "prominence": 0.0, "x": float("nan"),
+            "y": float("nan")}
+    i_tip = min(tip(shape)["index"], c.size - 1)
+    inner = np.arange(1, c.size - 1)
+    peaks = inner[(c[inner] > c[inner - 1]) & (c[inner] >= c[inner + 1])
+                  & (sm[inner] > after_s * L) & (inner > i_tip)]
+    for i in peaks:
+        prom = float(c[i] - np.min(c[i_tip:i + 1]))
+        if prom > best["prominence"]:
+            xm, ym = 0.5 * (shape.x[i] + shape.x[i + 1]), 0.5 * (shape.y[i] + shape.y[i + 1])
+            best = {"s": float(sm[i]), "curvature": float(c[i]), "prominence": prom,
+                    "x": float(xm), "y": float(ym)}
+    return best
+
+
+def soft_after(stiffness, s_from: float, frac: float = 0.5) -> float:
+    """First s > s_from where kappa drops below ``frac`` of its max on [s_from, 1]: the end
+    of a peak that starts before s_from."""
+    s = np.linspace(s_from, 1.0, 2001)
+    k = np.asarray(stiffness(s))
+    below = np.nonzero(k < frac * k.max())[0]
+    return float(s[below[0]]) if below.size else 1.0
+
+
+# ---------------------------------------------------------------------------- reference
+def reference_pinned(kappa, force: float = 1.0, phi0_hint: float | None = None):
+    """Independent pinned-pinned, p = 0 reference: ``(s, x, y, phi)`` callables via shooting.
+
+    Uses :func:`wingopt.reference.shoot` when available, else ``solve_ivp`` +
+    ``brentq`` on phi' = -F y / kappa, x' = cos phi, y' = sin phi (the first
+    integral with a pinned start), shooting on phi(0) for y(1) = 0.
+
+    Returns
+    -------
+    callable
+        ``sample(s) -> (x, y, phi)``.
+    """
+    try:
+        from wingopt.reference import shoot
+    except ImportError:
+        shoot = None
+    if shoot is not None:
+        ref = shoot(kappa, force=force, phi0_hint=phi0_hint)
+        if ref.converged:
+            return ref.sample
+        log.warning("wingopt.reference.shoot failed (%s); using the local shooting", ref.message)
+    return _local_shoot(kappa, force, phi0_hint)
+
+
+def _local_shoot(kappa, force, phi0_hint):
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    kf = kappa.on_unit_interval() if hasattr(kappa, "on_unit_interval") else kappa
+
+    def rhs(s, z):
+        return [-force * z[2] / float(kf(np.array([s]))[0]), np.cos(z[0]), np.sin(z[0])]
+
+    def y1(a, dense=False):
+        sol = solve_ivp(rhs, (0.0, 1.0), [a, 0.0, 0.0], method="DOP853", rtol=1e-11, atol=1e-12,
+                        dense_output=dense)
+        return sol if dense else sol.y[2, -1]
+
+    grid = np.linspace(0.02, np.pi - 0.02, 60)
+    vals = np.array([y1(a) for a in grid])
+    roots = [brentq(y1, a, b, xtol=1e-13) for a, b, va, vb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:])
+             if va * vb < 0]
+    if not roots:
+        raise RuntimeError("local shooting bracketed no root of y(1) in phi(0) in (0, pi)")
+    hint = roots[0] if phi0_hint is None else phi0_hint
+    a = min(roots, key=lambda r: abs(r - hint))
+    sol = y1(a, dense=True)
+
+    def sample(s):
+        z = sol.sol(np.asarray(s, dtype=float))
+        return z[1], z[2], z[0]
+    return sample
+
+
+def max_distance(shape, sample) -> float:
+    """max over the nodes of |r(s) - r_ref(s)| (shape on [0, 1])."""
+    xr, yr, _ = sample(shape.s / shape.s[-1])
+    return float(np.max(np.hypot(shape.x - xr, shape.y - yr)))
+
+
+def first_integral_residual(shape) -> float:
+    return float(shape.residuals.get("first_integral", float("nan")))
+
+
+# ---------------------------------------------------------------------------- elliptic oracle
+def elliptic(force_ratio: float, n: int = 401) -> dict:
+    """Closed-form pinned-pinned uniform elastica (first mode) at F/F_cr = ``force_ratio``.
+
+    ``F/F_cr = (2K(m)/pi)^2``, ``x(L) = 2E(m)/K(m) - 1``, ``y_max = sqrt(m)/K(m)``,
+    ``m = sin^2(phi0/2)``; the curve from ``wingopt.reference.elliptic_uniform`` when
+    that exists, else from the Jacobi-function form with scipy.special.
+
+    Returns
+    -------
+    dict
+        ``m``, ``phi0``, ``chord``, ``y_max`` and arrays ``s, x, y`` of length n (L = 1).
+    """
+    from scipy import special
+    from scipy.optimize import brentq
+
+    if not force_ratio > 1.0:
+        raise ValueError(f"force_ratio must be > 1 (above buckling), got {force_ratio}")
+    target = np.pi * np.sqrt(force_ratio) / 2.0          # K(m)
+    m = brentq(lambda mm: special.ellipk(mm) - target, 1e-14, 1 - 1e-14, xtol=1e-15)
+    K, E = special.ellipk(m), special.ellipe(m)
+    phi0 = 2.0 * np.arcsin(np.sqrt(m))
+    out = {"m": float(m), "phi0": float(phi0), "chord": float(2 * E / K - 1),
+           "y_max": float(np.sqrt(m) / K)}
+    try:
+        from wingopt.reference import elliptic_uniform
+    except ImportError:
+        elliptic_uniform = None
+    if elliptic_uniform is not None:
+        sol = elliptic_uniform(phi0, kappa=1.0 / np.pi ** 2, n=n)
+        out.update(s=sol.s, x=sol.x, y=sol.y, source="wingopt.reference.elliptic_uniform")
+        return out
+    s = np.linspace(0.0, 1.0, n)
+    u = 2 * K * s + K
+    sn, cn, dn, am = special.ellipj(u, m)
+    x = (special.ellipeinc(am, m) - E) / K - s
+    y = -np.sqrt(m) * cn / K
+    out.update(s=s, x=x, y=y, source="scipy.special")
+    return out
