@@ -207,3 +207,33 @@ def test_fixed_area_rescaling_keeps_the_nondimensional_solution():
         assert direct.area == pytest.approx(2.0, rel=1e-3)
     with pytest.raises(ValueError, match="area"):
         wingopt.fixed_area(ser[0], area=-1)
+
+
+def test_self_intersection_check_on_simple_cases():
+    from wingopt.result import self_intersects
+    t = np.linspace(0, np.pi, 50)
+    assert not self_intersects(np.cos(t), np.sin(t))                     # convex arc (fast path)
+    t = np.linspace(0, 1.8 * np.pi, 80)
+    assert not self_intersects(np.cos(t), np.sin(t))                     # convex, turning > pi, open
+    t = np.linspace(-0.3, 2 * np.pi + 0.3, 90)
+    assert self_intersects(np.cos(t), np.sin(t))                         # overlapping circle
+    s = np.linspace(-1.2, 1.2, 101)
+    assert self_intersects(s ** 2, s ** 3 - s)                           # a loop (alpha curve)
+    assert not self_intersects(s, np.sin(3 * s))                         # wavy but a graph
+
+
+@pytest.mark.parametrize("profile", ["asymmetric", "step", "irrational-step"])
+@pytest.mark.parametrize("tolerance", [1e-4, 1e-7])
+def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
+    k = {"asymmetric": profiles.asymmetric_bump(), "step": profiles.step_profile(0.0),
+         "irrational-step": wingopt.Stiffness.domains([0.128, 0.048, 0.096], [1 / 3, 2 ** -0.5],
+                                                      smoothness=0.0)}[profile]
+    scene = wingopt.Scene(stiffness=k)
+    if profile == "irrational-step" and tolerance < 1e-6:
+        pytest.skip("second-order fallback: 1e-7 needs ~10^4 segments")
+    shape = wingopt.solve(scene, tolerance=tolerance)
+    assert shape.converged and shape.stable
+    sol = reference_for(wingopt.solve(scene, segments=800), scene, rtol=1e-13, atol=1e-14)
+    err = max_error(shape, sol)
+    assert err <= shape.error_estimate + 1e-12      # the estimate is honest
+    assert shape.error_estimate <= tolerance and err <= tolerance

@@ -25,7 +25,7 @@ from .forward import check_segments, solve
 from .scene import Scene
 from .result import Shape, self_intersects
 
-__all__ = ["solve_richardson", "solve_to_tolerance"]
+__all__ = ["solve_richardson", "solve_to_tolerance", "grid_alignment"]
 
 log = logging.getLogger(__name__)
 
@@ -96,24 +96,71 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, strict=False,
     return shape
 
 
+def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
+    """Smallest q such that every breakpoint of the stiffness sits on a joint when q divides N.
+
+    1 for a profile without breakpoints; None if no q <= ``limit`` works
+    (then Richardson's expansion does not hold and the tolerance solve falls
+    back to the second-order scheme with its own error estimate).
+    """
+    bps = np.asarray(scene.stiffness.unit_breakpoints, dtype=float)
+    if bps.size == 0:
+        return 1
+    for q in range(1, limit + 1):
+        if np.all(np.abs(bps * q - np.round(bps * q)) < 1e-9 * q):
+            return q
+    return None
+
+
+def _finish(shape: Shape, finest: Shape, rel: float, options) -> Shape:
+    if finest.unstable_directions < 0 and finest.converged:
+        _assess_stability(finest, options)
+    shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
+    shape.stability_eigenvalue = finest.stability_eigenvalue
+    shape.error_estimate = rel
+    return shape
+
+
+def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
+    """The finest midpoint solution, with the conservative estimate max |r_4n - r_2n|."""
+    dx = fine.x[::2] - mid.x
+    dy = fine.y[::2] - mid.y
+    est = float(np.max(np.hypot(dx, dy)))
+    shape = dataclasses.replace(fine, error_estimate=est, message=(
+        f"{fine.message}; stiffness breakpoints off the joints: second-order midpoint result on "
+        f"N = {fine.segments}, error estimate max|r(N) - r(N/2)| = {est:.2e}"))
+    return shape, est
+
+
 def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=False, options=None,
-                       start_segments: int = 16, max_segments: int = 40000) -> Shape:
+                       start_segments: int = 8, max_segments: int = 40000) -> Shape:
     """Solve to a target max shape error (relative to the margin length).
 
     Parameters
     ----------
     scene : Scene
     tolerance : float
-        Target max |r - r_exact| / L over the nodes, in (1e-13, 1).
+        Target max |r - r_exact| / L over the nodes, in [1e-13, 1).
+    initial : Shape, optional
+        Warm start.  A previous tolerance solve also passes on its resolution,
+        so a sweep does not search for N again at every step.
     start_segments, max_segments : int
         The coarsest N tried and the cap on the finest level 4N.
 
     Returns
     -------
     Shape
-        Sixth-order Richardson result with ``error_estimate`` (relative to L).
+        Sixth-order Richardson result on N, 2N, 4N (N a multiple of the
+        breakpoint alignment, see :func:`grid_alignment`) with
+        ``error_estimate`` (relative to L).  For breakpoints that fit no grid the
+        second-order midpoint result is returned with its own estimate.
         ``converged`` is False, with a message, if the tolerance was not met
         within ``max_segments``.
+
+    Notes
+    -----
+    The estimate |R2 - R1| behaves like N^-4 (R1's error); after each try N is
+    doubled, or scaled straight to the predicted value when that is larger.
     """
     try:
         tolerance = float(tolerance)
@@ -121,42 +168,48 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
         raise TypeError(f"tolerance must be a number, got {type(tolerance).__name__}") from None
     if not (1e-13 <= tolerance < 1):
         raise ValueError(f"tolerance must lie in [1e-13, 1), got {tolerance}")
-    n = check_segments(start_segments)
     L = scene.length
-    # one branch search at a resolution that resolves the shape, then warm starts
-    # (a warm-started anchor skips the stability test: only the finest level's is reported,
-    # and it is assessed once, after the loop; the branch search always classifies)
-    anchor = solve(scene, max(64, 4 * n), initial=initial, strict=strict, options=options,
+    q = grid_alignment(scene)
+    order = 4 if q is not None else 2
+    q = q or 1
+    up = lambda m: int(q * math.ceil(m / q))
+    n = up(check_segments(start_segments))
+    if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % q == 0:
+        n = initial.segments
+        if initial.error_estimate > 0 and np.isfinite(initial.error_estimate):
+            n = up(max(4, n * (initial.error_estimate / initial.length / tolerance) ** (1 / order) * 0.8))
+    # one branch search (or warm solve) on the finest level, then warm starts
+    anchor = solve(scene, max(32, 4 * n), initial=initial, strict=strict, options=options,
                    stability=initial is None)
     if not anchor.converged:
         return anchor
     cache = {anchor.segments: anchor}
 
+    # a saddle cannot be warm-started with a minimiser (IPOPT would leave it): each level
+    # then repeats the branch search, which finds it by exact discrete shooting
+    warm = anchor.stable is not False
+
     def level(m):
         if m not in cache:
-            cache[m] = solve(scene, m, initial=anchor, options=options, stability=False)
+            start = cache[max(cache)]
+            cache[m] = (solve(scene, m, initial=start, options=options, stability=False) if warm
+                        else solve(scene, m, options=options))
         return cache[m]
 
     while True:
-        shape, est = _extrapolate(level(n), level(2 * n), level(4 * n))
+        if order == 4:
+            shape, est = _extrapolate(level(n), level(2 * n), level(4 * n))
+        else:
+            shape, est = _second_order(level(2 * n), level(4 * n))
         rel = est / L
-        consistent = _levels_consistent([cache[n], cache[2 * n], cache[4 * n]])
+        consistent = _levels_consistent([cache[m] for m in (n, 2 * n, 4 * n) if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
         if consistent and rel <= tolerance:
-            shape.error_estimate = rel
-            finest = cache[4 * n]
-            if finest.unstable_directions < 0 and finest.converged:
-                _assess_stability(finest, options)
-            shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
-            shape.stability_eigenvalue = finest.stability_eigenvalue
-            return shape
-        if 8 * n > max_segments:
-            finest = cache[4 * n]
-            if finest.unstable_directions < 0 and finest.converged:
-                _assess_stability(finest, options)
-            shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
-            shape.stability_eigenvalue = finest.stability_eigenvalue
-            shape.error_estimate = rel
+            return _finish(shape, cache[4 * n], rel, options)
+        predicted = n * (rel / tolerance) ** (1 / order) * 1.1 if consistent and rel > 0 else 2 * n
+        n_next = up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
+        if 4 * n_next > max_segments:
+            shape = _finish(shape, cache[4 * n], rel, options)
             shape.converged = False
             shape.message = (f"tolerance {tolerance:g} not reached: estimate {rel:.2e} with N up to "
                              f"{4 * n} (max_segments={max_segments})")
@@ -164,4 +217,4 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
                 from .forward import SolveError
                 raise SolveError(shape.message)
             return shape
-        n *= 2
+        n = n_next

@@ -186,6 +186,14 @@ def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> b
     ``max_segments`` are first decimated (a crossing at coarser resolution).
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 4:
+        return False
+    # fast exact path: a polyline whose turning angles all have one sign and add up to at
+    # most pi is a convex arc, which cannot cross itself
+    ang = np.arctan2(np.diff(y), np.diff(x))
+    turn = np.angle(np.exp(1j * np.diff(ang)))
+    if (np.all(turn >= 0) or np.all(turn <= 0)) and abs(np.sum(turn)) <= np.pi:
+        return False
     if x.size - 1 > max_segments:
         idx = np.unique(np.linspace(0, x.size - 1, max_segments + 1).round().astype(int))
         x, y = x[idx], y[idx]
