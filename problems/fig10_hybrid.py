@@ -25,9 +25,11 @@ arc length u.  Facts checked:
   mean curvature over u in [0.56, 0.74] (that stiff peak).  A value above 1
   is a bulge: the margin bends more behind the stiff peak than on it.
 
-The pure-margin shape for the same kappa (``wingopt.solve(Scene(stiffness=k,
-force=1.0), segments=400)``) is overlaid and its distance reported, with the
-same normalisation.
+The pure-margin shape for the same kappa is overlaid and its distance
+reported, with the same normalisation.  Because the tissue sets its own force
+scale, the pure margin is solved under displacement control at the hybrid's
+chord (``wingopt.solve(Scene(stiffness=k, chord=d), segments=400)``), and its
+force comes out of the solve.
 
 Run: ``python -m problems.fig10_hybrid --out out/fig10 [--cells 2107]``.
 """
@@ -118,15 +120,20 @@ def bulge_index(points: np.ndarray) -> float:
     return float(a.max() / max(b.mean(), 1e-12))
 
 
-def pure_margin(stiffness: Stiffness):
-    """The pure-margin solution for ``stiffness`` at F = 1, or ``(None, reason)``."""
+def pure_margin(stiffness: Stiffness, chord: float):
+    """The pure-margin solution for ``stiffness`` at the hybrid's chord, or ``(None, reason)``.
+
+    The vertex model sets its own force scale, so the pure-margin margin is solved
+    under displacement control at the same chord (in units of the margin length);
+    the force then comes out of the solve.
+    """
     try:
         import wingopt
         solve, Scene = wingopt.solve, wingopt.Scene
     except (ImportError, AttributeError) as exc:
         return None, f"pure-margin solver unavailable ({exc})"
     try:
-        sol = solve(Scene(stiffness=stiffness, force=1.0), segments=400)
+        sol = solve(Scene(stiffness=stiffness, chord=chord), segments=400)
     except Exception as exc:  # the other solver's failure must not kill the figure
         return None, f"pure-margin solve failed: {exc}"
     msg = str(getattr(sol, "message", ""))
@@ -186,7 +193,8 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
                    wall_time=res.wall_time, energy=res.energy, message=res.message,
                    pure_shape=None, pure_status="not computed", pure_distance=(np.nan, np.nan))
         if compare_pure:
-            sol, why = pure_margin(stiff)
+            chord = float(rec["shape"][-1, 0] - rec["shape"][0, 0])
+            sol, why = pure_margin(stiff, chord)
             rec["pure_status"] = why
             if sol is not None:
                 ps = normalise(np.stack([np.asarray(sol.x), np.asarray(sol.y)], axis=1))
@@ -240,7 +248,7 @@ def plot(result: dict, path: str) -> str:
         if r["pure_shape"] is not None:
             p = r["pure_shape"]
             ax.plot(p[:, 0], p[:, 1], color=colors[r["key"]], lw=1, ls="--",
-                    label=f"({r['key']}) pure margin, F=1: max dist {r['pure_distance'][0]:.2f}")
+                    label=f"({r['key']}) pure margin, same chord: max dist {r['pure_distance'][0]:.2f}")
     s0 = normalise(result["initial"].positions[result["initial"].margin])
     ax.plot(s0[:, 0], s0[:, 1], "k:", lw=1, label="initial outline")
     ax.set_aspect("equal")
