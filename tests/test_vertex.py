@@ -161,8 +161,13 @@ def test_relaxation_with_t1s_keeps_mesh_valid():
 
 def test_fig10_small_facts():
     from problems.fig10_hybrid import run
-    r = run(cells=150, lloyd_iterations=20, compare_pure=False, progress=False)
+    r = run(cells=150, lloyd_iterations=20, compare_pure=True, progress=False)
     assert all(c["converged"] for c in r["cases"])
+    # the hybrid keeps the essential feature of the margin model: at the same chord the
+    # pure-margin shape (an independent solver) lies within 5% of the margin length
+    for c in r["cases"]:
+        assert c["pure_shape"] is not None, c["pure_status"]
+        assert c["pure_distance"][0] < 0.05
     # (b) differs from (a) in the distal region (by > 5% of the margin length)
     assert r["distal_change"][0] > 0.05
     # (c) has a posterior bulge; (a) and (b) do not
