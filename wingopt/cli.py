@@ -242,7 +242,10 @@ def _infer(argv) -> int:
                        f"imported ({exc})", 2) from None
     if not hasattr(mod, "infer_main"):
         raise CLIError("'wingopt infer' is not available: wingopt.inference_cli has no infer_main", 2)
-    rc = mod.infer_main(list(argv))
+    try:
+        rc = mod.infer_main(list(argv))
+    except SystemExit as exc:              # argparse --help / usage errors inside infer_main
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
 
 

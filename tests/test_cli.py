@@ -1,0 +1,120 @@
+"""The wingopt command end to end, and scene-file validation."""
+import json
+from pathlib import Path
+
+import pytest
+
+from wingopt import cli
+from wingopt.scenes import load_scene
+
+SCENES = Path(__file__).resolve().parents[1] / "problems" / "scenes"
+
+
+def test_every_shipped_scene_loads():
+    files = sorted(SCENES.glob("*.toml"))
+    assert len(files) >= 4
+    for f in files:
+        scene, settings = load_scene(f)
+        assert settings["segments"] >= 4
+
+
+def test_solve_scene_end_to_end(tmp_path, capsys):
+    rc = cli.main(["solve", str(SCENES / "two_bump_wing.toml"), "--out", str(tmp_path), "--segments", "100"])
+    assert rc == 0
+    csv = tmp_path / "two_bump_wing.csv"
+    meta = json.loads((tmp_path / "two_bump_wing.json").read_text())
+    assert csv.stat().st_size > 1000 and (tmp_path / "two_bump_wing.png").stat().st_size > 1000
+    assert meta["shapes"][0]["converged"] and meta["shapes"][0]["branch"] == "wing"
+
+
+def test_solve_series_scene(tmp_path):
+    rc = cli.main(["solve", str(SCENES / "uniform_force_series.toml"), "--out", str(tmp_path),
+                   "--segments", "60", "--quiet"])
+    assert rc == 0
+    assert len(list(tmp_path.glob("uniform_force_series_*.csv"))) == 5
+
+
+def _write(tmp_path, text, name="bad.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+GOOD = """
+[stiffness]
+kind = "constant"
+value = 0.05
+[loads]
+force = 1.0
+"""
+
+
+@pytest.mark.parametrize("text, exc, needle", [
+    (GOOD + "colour = 'red'\n", ValueError, "colour"),
+    (GOOD.replace("[loads]", "[loads]\nfroce = 2.0"), ValueError, "froce"),
+    (GOOD.replace("force = 1.0", "force = 'big'"), TypeError, "force"),
+    (GOOD.replace("value = 0.05", "value = -0.05"), ValueError, "value"),
+    ("[stiffness]\nkind='domains'\nvalues=[0.1, -0.2]\nboundaries=[0.5]\n[loads]\nforce=1.0\n", ValueError,
+     "values"),
+    ("[stiffness]\nkind='constant'\nvalue=0.05\n", ValueError, "[loads]"),
+    (GOOD.replace("force = 1.0", "pressure = 0.5"), ValueError, "force"),
+    (GOOD.replace("force = 1.0", "force = 1.0\npressure = 0.5") + "[model]\nterms=['bending','pinching']\n",
+     ValueError, "pressure"),
+    (GOOD + "[boundary]\nend = 'clamped'\n", ValueError, "end_angle"),
+    ("[stiffness]\nkind='profile'\nname='nope'\n[loads]\nforce=1.0\n", ValueError, "nope"),
+])
+def test_bad_scene_names_key_and_file(tmp_path, text, exc, needle):
+    p = _write(tmp_path, text)
+    with pytest.raises(exc) as info:
+        load_scene(p)
+    msg = str(info.value)
+    assert needle in msg and str(p) in msg
+
+
+def test_cli_rejects_bad_scene_with_one_line(tmp_path, capsys):
+    p = _write(tmp_path, GOOD + "colour = 'red'\n")
+    rc = cli.main(["solve", str(p), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "colour" in err and str(p) in err
+
+
+def test_help_on_every_subcommand(capsys):
+    for argv in (["--help"], ["solve", "--help"], ["reproduce", "--help"]):
+        assert cli.main(argv) == 0
+    assert "reproduce" in capsys.readouterr().out
+
+
+def test_reproduce_selection(tmp_path, capsys):
+    names = [p.stem for p in cli.find_problems(["fig2", "fig5", "sec23"])]
+    assert names == ["fig2b_elastica", "fig2c_nonuniform", "fig5_case_study", "sec23_fixed_area"]
+    assert cli.main(["reproduce", "fig99", "--out", str(tmp_path)]) == 2
+    assert "fig99" in capsys.readouterr().err
+    if (cli.problems_dir() / "fig10_hybrid.py").exists():
+        assert [p.stem for p in cli.find_problems(["fig10"])] == ["fig10_hybrid"]
+        with pytest.raises(cli.CLIError):
+            cli.find_problems(["fig1"])                  # fig1 is no prefix of fig10
+
+
+def test_reproduce_runs_a_script(tmp_path):
+    rc = cli.main(["reproduce", "fig2b", "--out", str(tmp_path), "--quiet"])
+    assert rc == 0
+    assert (tmp_path / "fig2b_elastica" / "fig2b_elastica.png").exists()
+    assert (tmp_path / "fig2b_elastica" / "fig2b_elastica_table.csv").exists()
+
+
+def test_reproduce_reports_a_failing_script(tmp_path, monkeypatch, capsys):
+    folder = tmp_path / "problems"
+    folder.mkdir()
+    (folder / "fig1_broken.py").write_text("def main(argv):\n    raise RuntimeError('boom')\n")
+    monkeypatch.setenv(cli.PROBLEMS_ENV, str(folder))
+    rc = cli.main(["reproduce", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "fig1_broken" in err and "boom" in err
+
+
+def test_infer_delegates_or_explains(capsys):
+    rc = cli.main(["infer", "--help"])
+    out = capsys.readouterr()
+    assert rc in (0, 2)
+    if rc == 2:
+        assert "inference_cli" in out.err
