@@ -46,12 +46,16 @@ from scipy import ndimage as ndi
 __all__ = [
     "read_image", "read_contour_csv", "wing_mask", "outline_from_mask", "auto_hinge",
     "select_margin", "normalise_margin", "smooth_margin", "validate_points",
-    "NormalisedMargin", "SmoothMargin", "MarginSelection", "load_margin",
+    "NormalisedMargin", "SmoothMargin", "MarginSelection", "load_margin", "IMAGE_MIN_WIDTH",
 ]
 
 log = logging.getLogger(__name__)
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+
+#: Default floor (margin lengths) on the smoothing window for margins traced from images:
+#: a local quintic over 8 % of L, about a Gaussian of 1 % of L.
+IMAGE_MIN_WIDTH = 0.08
 
 
 # ----------------------------------------------------------------------------- input
@@ -417,8 +421,9 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
        of the length, skipping the first ``skip_fraction``; the cut with the
        smallest width between its extreme outline crossings is the hinge section.
     4. The margin is the outline on the distal side of the cut.  The anterior
-       hinge point is the one that starts the straighter half of the margin
-       (the costal side of a wing is the straighter one).
+       hinge point is the one with the smaller y coordinate, i.e. the upper one
+       in an image (rows grow downwards): the shared images all have the costa
+       at the top.  Give the points explicitly for other orientations.
 
     Parameters
     ----------
@@ -477,8 +482,7 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
     dist01 = np.mean(distal * (t[a01] - tcut) > 0)
     arc = a01 if dist01 >= np.mean(distal * (t[a10] - tcut) > 0) else a10
     pts = xy[arc]
-    half = pts.shape[0] // 2
-    if _straightness(pts[:half]) >= _straightness(pts[half:][::-1]):
+    if pts[0, 1] <= pts[-1, 1]:
         return np.array([pts[0], pts[-1]])
     return np.array([pts[-1], pts[0]])
 
@@ -715,7 +719,7 @@ def _noise_estimate(X, Y):
 
 
 def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int | None = None,
-                  widths=None) -> SmoothMargin:
+                  widths=None, min_width: float = 0.0) -> SmoothMargin:
     """Smooth an ordered open margin and compute phi, phi', phi''.
 
     Method
@@ -751,6 +755,10 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
         Resampling density before smoothing.
     widths : array_like, optional
         Candidate windows (margin lengths) for "gcv"/"noise".
+    min_width : float
+        Floor on the automatically chosen window (margin lengths).  Pixel outlines
+        need one: GCV sees bristle- and fringe-scale wiggles as signal and picks
+        windows below 1 % of L (see :data:`IMAGE_MIN_WIDTH`).
 
     Returns
     -------
@@ -794,6 +802,9 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
             ok = np.nonzero(rms <= max(noise, 1e-12))[0]
             window = int(wins[ok[-1]]) if ok.size else int(wins[0])
         rule = smoothing
+        if min_width > 0 and window * h < min_width:
+            window = _window_samples(float(min_width), h, m)
+            rule = f"{smoothing} (raised to the floor {min_width:g})"
     else:
         if isinstance(smoothing, bool):
             raise TypeError("smoothing must be 'gcv', 'noise' or a float")

@@ -31,7 +31,7 @@ Methods behind :func:`infer_stiffness` (all return a :class:`StiffnessEstimate`)
   form) matches the contour, with CasADi/IPOPT; started from (c).
 
 Every estimate carries ``rebuilt``: the forward solution for its kappa (positive
-part, floored at 1e-4 of its maximum), solved from the smoothed data's angles
+part, floored at 1e-4 of its median), solved from the smoothed data's angles
 with the same discrete equilibrium at 400 segments, and ``rebuild_error``: the
 symmetric Hausdorff distance between rebuilt and input margins in margin lengths.
 
@@ -148,11 +148,15 @@ class StiffnessEstimate:
 
 
 def _positive(k, floor=1e-4):
+    """Positive part of kappa for a forward solve: non-finite values -> the largest finite
+    value, values below ``floor * median(positive values)`` -> that floor."""
     k = np.asarray(k, dtype=float)
     fin = k[np.isfinite(k)]
-    top = float(fin.max()) if fin.size and fin.max() > 0 else 1.0
+    pos = fin[fin > 0]
+    scale = float(np.median(pos)) if pos.size else 1.0
+    top = float(fin.max()) if fin.size and fin.max() > 0 else scale
     out = np.where(np.isfinite(k), k, top)
-    return np.maximum(out, floor * top)
+    return np.maximum(out, floor * scale)
 
 
 # ----------------------------------------------------------------------------- moment balance
@@ -384,7 +388,7 @@ def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400)
     th = z[:N]
     xy = np.column_stack([z[N:2 * N + 1], z[2 * N + 1:]])
     g = np.asarray(_forward_residual(N)(z, np.r_[kj, pressure])).ravel()
-    ok = ok and bool(np.all(np.isfinite(g))) and float(np.max(np.abs(g))) < 1e-9
+    ok = ok and bool(np.all(np.isfinite(g))) and float(np.max(np.abs(g))) < 1e-8 * max(1.0, float(kj.max()))
     del th
     return xy, ok
 
@@ -515,7 +519,7 @@ def infer_stiffness(points, pressure: float = 0.0, *, method: str = "lsq",
                     total_pressure: float | None = None, smoothing="gcv", samples: int = 401,
                     kappa0: float | None = None, dkappa0: float = 0.0, nodes: int | None = None,
                     lam: float | None = None, profile: str = "free", do_rebuild: bool = True,
-                    band: int = 0, seed: int = 0) -> StiffnessEstimate:
+                    band: int = 0, seed: int = 0, min_width: float = 0.0) -> StiffnessEstimate:
     """Infer kappa(s) / (F L^2) from an ordered open margin.
 
     Parameters
@@ -551,6 +555,9 @@ def infer_stiffness(points, pressure: float = 0.0, *, method: str = "lsq",
         If > 0, the number of bootstrap replicates for ``band``.
     seed : int
         Bootstrap seed.
+    min_width : float
+        Floor on the automatic smoothing window (margin lengths); the CLI uses
+        ``wingopt.contour.IMAGE_MIN_WIDTH`` for image outlines.
 
     Returns
     -------
@@ -559,7 +566,7 @@ def infer_stiffness(points, pressure: float = 0.0, *, method: str = "lsq",
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     pts = validate_points(points, "points")
-    geom = smooth_margin(pts, smoothing=smoothing, samples=samples)
+    geom = smooth_margin(pts, smoothing=smoothing, samples=samples, min_width=min_width)
     d = geom.chord
     if d <= 1e-6:
         raise ValueError("points: the hinge points coincide after smoothing (zero chord)")
@@ -608,15 +615,20 @@ def _with_rebuild(est: StiffnessEstimate, pts):
     kpos = _positive(est.kappa)
     N = 400
     sm = (np.arange(N) + 0.5) / N
+    th_fit = est.info.get("theta") if isinstance(est.info, dict) else None
+    if th_fit is not None:      # start from the fitted equilibrium (output least squares)
+        sf = (np.arange(th_fit.size) + 0.5) / th_fit.size
+        guess = lambda q: np.interp(q, sf, th_fit)  # noqa: E731
+    else:
+        guess = lambda q: np.interp(q, geom.s, geom.phi)  # noqa: E731
     try:
-        xy, ok = rebuild(geom.s, kpos, pressure=est.pressure,
-                         guess=lambda q: np.interp(q, geom.s, geom.phi), segments=N)
+        xy, ok = rebuild(geom.s, kpos, pressure=est.pressure, guess=guess, segments=N)
     except Exception as exc:  # noqa: BLE001 - report, do not crash
         log.warning("rebuild failed: %s", exc)
         return replace(est, message=est.message + f"; rebuild failed: {exc}")
     del sm
     err = hausdorff(xy, geom.data)
-    msg = est.message if ok else est.message + "; rebuild: IPOPT did not converge"
+    msg = est.message if ok else est.message + "; rebuild: Newton did not converge"
     return replace(est, rebuilt=geom.normalised.to_input(xy), rebuilt_normalised=xy,
                    rebuild_error=err, message=msg)
 
@@ -681,16 +693,17 @@ class TensionStudy:
     totals : ndarray, shape (m,)
         Total pressures P = p d / F swept.
     violation : ndarray, shape (m,)
-        Depth of the kappa >= 0 violation of the closed form on the window:
-        ``max |N|`` over points where ``N phi' < 0`` (margin lengths).
+        Depth of the kappa >= 0 violation on the window (margin lengths): the
+        largest sagitta of the stretches where ``N phi' < 0``.
     min_kappa : ndarray, shape (m,)
         Minimum of the closed-form kappa on the window.
     lsq_misfit : ndarray, shape (m,)
         Max moment residual ``|kappa phi' - N|`` of the constrained (kappa >= 0) fit.
     interval : tuple of float
-        Total pressures where the violation stays within ``tolerance``.
+        Total pressures where the violation depth stays within ``tolerance``
+        (``pressure_interval(..., tolerance="auto")``).
     strict_interval : tuple of float
-        The same with the noise tolerance only (may be empty: (nan, nan)).
+        The closed form's exact interval (``tolerance="strict"``; may be empty: (nan, nan)).
     lsq_interval : tuple of float
         The grid points where the constrained fit's misfit stays within ``tolerance``
         (the check of ``interval`` against method "lsq").
@@ -734,18 +747,69 @@ def _interval_from_constraints(geom, window, tol):
 
 
 def _violation(geom, total, window):
+    """Depth of the kappa >= 0 violation at total pressure ``total``.
+
+    Points of the window where ``N phi' < 0`` (kappa would be negative) form
+    stretches; a kappa >= 0 equilibrium can at best run straight across such a
+    stretch, so its depth -- the largest distance of the stretch from the line
+    joining its ends -- measures how far the shape is from being rebuildable.
+    Returns the largest depth (margin lengths).
+    """
     N0, _ = moment_balance(geom, 0.0)
     Q = _pressure_Q(geom)
     N = N0 + total / geom.chord * Q
     sel = (geom.s >= window[0]) & (geom.s <= window[1])
     bad = sel & (N * geom.dphi < 0)
-    return float(np.max(np.abs(N[bad]))) if np.any(bad) else 0.0
+    if not np.any(bad):
+        return 0.0
+    edges = np.diff(np.r_[0, bad.astype(int), 0])
+    starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    depth = 0.0
+    n = geom.s.size
+    for a, b in zip(starts, stops):
+        i, j = max(a - 1, 0), min(b, n - 1)
+        px, py = geom.x[i:j + 1], geom.y[i:j + 1]
+        ex, ey = px[-1] - px[0], py[-1] - py[0]
+        ln = np.hypot(ex, ey)
+        if ln <= 0:
+            dist = np.hypot(px - px[0], py - py[0])
+        else:
+            dist = np.abs(ex * (py - py[0]) - ey * (px - px[0])) / ln
+        depth = max(depth, float(dist.max()))
+    return depth
 
 
-def _geom_for(points, smoothing, samples):
+def _depth_interval(geom, window, tol, grid=None):
+    """Interval of total pressure around 0 where the violation depth stays <= tol."""
+    grid = np.linspace(-2.0, 2.0, 401) if grid is None else np.asarray(grid, dtype=float)
+    ok = np.array([_violation(geom, P, window) <= tol for P in grid])
+    i0 = int(np.argmin(np.abs(grid)))
+    if not ok[i0]:
+        return (float("nan"), float("nan"))
+
+    def edge(direction):
+        i = i0
+        while 0 <= i + direction < grid.size and ok[i + direction]:
+            i += direction
+        if i + direction < 0 or i + direction >= grid.size:
+            return -np.inf if direction < 0 else np.inf
+        a, b = grid[i], grid[i + direction]        # a ok, b not ok: bisect
+        for _ in range(30):
+            m = 0.5 * (a + b)
+            if _violation(geom, m, window) <= tol:
+                a = m
+            else:
+                b = m
+        return float(a)
+
+    return (edge(-1), edge(1))
+
+
+def _geom_for(points, smoothing, samples, min_width=0.0):
     if isinstance(points, SmoothMargin):
         return points
-    return smooth_margin(validate_points(points, "points"), smoothing=smoothing, samples=samples)
+    return smooth_margin(validate_points(points, "points"), smoothing=smoothing, samples=samples,
+                         min_width=min_width)
 
 
 def _noise_tolerance(geom):
@@ -753,14 +817,25 @@ def _noise_tolerance(geom):
 
 
 def pressure_interval(points, *, window=(0.05, 0.95), tolerance="auto", smoothing="gcv",
-                      samples: int = 401):
+                      samples: int = 401, min_width: float = 0.0):
     """Total pressures P = p |r(L)| / F for which a kappa >= 0 fit exists.
 
     At fixed shape the moment ``N = -y + (P / (2 d)) (|r - c|^2 - |c|^2)`` is
-    affine in P, and kappa = N / phi' >= 0 at a point iff ``sgn(phi') N >= 0``.
-    Allowing a violation of depth ``tol`` (a moment, i.e. a length), each point
-    of the window gives one linear inequality in P; their intersection is the
-    interval, computed exactly.
+    affine in P, and kappa = N / phi' >= 0 at a point iff ``N phi' >= 0``.
+
+    - ``tolerance="strict"`` -- the closed form, exactly: every point of the
+      window must satisfy ``sgn(phi') N >= -3 sigma`` (sigma the estimated contour
+      noise, floor 1e-6).  Each point gives one linear inequality in P; the
+      interval is their intersection.  Real outlines, which have small concave
+      stretches (phi' y > 0) even at P = 0, give an empty interval.
+    - ``tolerance="auto"`` (default) -- by violation depth: the stretches where
+      ``N phi' < 0`` can at best be rebuilt straight, so a kappa >= 0 fit exists
+      to within the depth of those stretches (largest distance from the line
+      joining their ends).  The interval is the connected range of P around 0
+      whose depth does not exceed ``max(3 sigma, depth at P = 0) + 1e-3 max(d, 0.01)``,
+      found on a grid over [-2, 2] and refined by bisection; +-inf where it
+      reaches the grid ends.  On clean synthetic shapes it equals "strict".
+    - a float: the depth tolerance in margin lengths.
 
     Parameters
     ----------
@@ -768,33 +843,33 @@ def pressure_interval(points, *, window=(0.05, 0.95), tolerance="auto", smoothin
     window : (float, float)
         Arc-length window checked (the hinge ends are 0/0).
     tolerance : "auto", "strict" or float
-        "strict": ``3 sigma`` (the estimated contour noise, floor 1e-6);
-        "auto": ``max(strict, violation at P = 0)`` -- real outlines violate
-        kappa >= 0 at P = 0 by their concave stretches (phi' y > 0), and the
-        interval is then the range of P that does not make that worse;
-        a float: the tolerance in margin lengths.
+    smoothing, samples, min_width :
+        Passed to :func:`wingopt.contour.smooth_margin`.
 
     Returns
     -------
     lo, hi : float
         Interval ends (``-inf``/``inf`` when unbounded; ``nan, nan`` when empty).
-        p > 0 pushes the margin outward.
+        p > 0 pushes the margin outward; P < 0 is tension.
     """
-    geom = _geom_for(points, smoothing, samples)
+    geom = _geom_for(points, smoothing, samples, min_width)
     w = _check_window(window)
     ntol = _noise_tolerance(geom)
     if isinstance(tolerance, str):
         if tolerance == "strict":
-            tol = ntol
-        elif tolerance == "auto":
-            tol = max(ntol, _violation(geom, 0.0, w))
-        else:
+            return _interval_from_constraints(geom, w, ntol)
+        if tolerance != "auto":
             raise ValueError(f"tolerance must be 'auto', 'strict' or a float, got {tolerance!r}")
+        tol = _auto_depth_tolerance(geom, w)
     else:
         tol = float(tolerance)
         if not np.isfinite(tol) or tol < 0:
             raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
-    return _interval_from_constraints(geom, w, tol * (1 + 1e-9) + 1e-15)
+    return _depth_interval(geom, w, tol)
+
+
+def _auto_depth_tolerance(geom, w):
+    return max(_noise_tolerance(geom), _violation(geom, 0.0, w)) + 1e-3 * max(geom.chord, 0.01)
 
 
 def _check_window(window):
@@ -826,7 +901,7 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
     totals = np.linspace(-0.4, 0.4, 81) if totals is None else np.asarray(totals, dtype=float)
     ntol = _noise_tolerance(geom)
     floor = _violation(geom, 0.0, w)
-    tol = max(ntol, floor)
+    tol = _auto_depth_tolerance(geom, w)
     sel = (geom.s >= w[0]) & (geom.s <= w[1])
     viol, mink, mis = [], [], []
     for P in totals:
@@ -849,9 +924,8 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
     else:
         lsq_int = (float("nan"), float("nan"))
     return TensionStudy(totals, np.asarray(viol), np.asarray(mink), mis,
-                        _interval_from_constraints(geom, w, tol * (1 + 1e-9) + 1e-15),
-                        _interval_from_constraints(geom, w, ntol), lsq_int, tol, ntol, floor, w,
-                        geom.chord)
+                        _depth_interval(geom, w, tol), _interval_from_constraints(geom, w, ntol),
+                        lsq_int, tol, ntol, floor, w, geom.chord)
 
 
 # ----------------------------------------------------------------------------- synthetic shapes
