@@ -149,7 +149,7 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
 
 def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
     """Seeds from a displacement-control continuation in the chord (any boundary conditions)."""
-    chords = np.linspace(0.97, 0.03, 48) if chords is None else np.asarray(chords)
+    chords = np.linspace(0.97, 0.03, 32) if chords is None else np.asarray(chords)
     nd_d = nd.replace(chord=float(chords[0]))
     nlp_d = get_nlp(model_spec(nd_d, segments), options)
     kappa_j = joint_stiffness(nd, segments)

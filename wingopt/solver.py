@@ -144,16 +144,57 @@ class MarginNLP:
         H_upper, J = self._hessian_functions()(self.lift(raw.theta), raw.parameters, raw.multipliers)
         n = self.spec.segments
         if self.spec.formulation == "lifted":
-            # eliminate the lifting constraints: dw/dtheta = [I; dX/dtheta; dY/dtheta]
-            H = _symmetric_dense(H_upper)
             h = 1.0 / n
-            tril = np.tril(np.ones((n, n)))
-            Z = np.vstack([np.eye(n), tril * (-h * np.sin(raw.theta)), tril * (h * np.cos(raw.theta))])
-            H_theta = Z.T @ H @ Z
+            H_theta = _eliminate_lifting(_symmetric_sparse(H_upper).tocsr(), raw.theta, h)
             J_full = np.asarray(ca.DM(J).full())[self.n_lifting:]
-            J_theta = J_full @ Z
+            a, b = -h * np.sin(raw.theta), h * np.cos(raw.theta)
+            J_theta = (J_full[:, :n] + _rev_cumsum(J_full[:, n:2 * n], axis=1) * a
+                       + _rev_cumsum(J_full[:, 2 * n:], axis=1) * b)
             return reduced_inertia(H_theta, J_theta, h)
         return reduced_inertia(_symmetric_sparse(H_upper), np.asarray(ca.DM(J).full()), 1.0 / n)
+
+
+def _rev_cumsum(M: np.ndarray, axis: int) -> np.ndarray:
+    """Suffix sums along ``axis``: out[i] = sum_{k >= i} M[k]."""
+    return np.flip(np.cumsum(np.flip(M, axis=axis), axis=axis), axis=axis)
+
+
+def _eliminate_lifting(H, theta: np.ndarray, h: float) -> np.ndarray:
+    """Hessian in the angles, Z^T H Z, for the lifted unknowns w = (theta, x_1..x_N, y_1..y_N).
+
+    The node coordinates depend on the angles through x_{k+1} = x_k + h cos theta_k, so
+    dw/dtheta = Z = [I; T diag(a); T diag(b)] with T lower-triangular ones,
+    a = -h sin theta, b = h cos theta.  Products with T are suffix sums, so the
+    elimination costs O(N^2) rather than the O(N^3) of dense matrix products.
+
+    Parameters
+    ----------
+    H : scipy sparse matrix, shape (3N, 3N)
+    theta : ndarray, shape (N,)
+
+    Returns
+    -------
+    ndarray, shape (N, N)
+    """
+    n = theta.size
+    a, b = -h * np.sin(theta), h * np.cos(theta)
+    blocks = [slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)]
+    scale = [None, a, b]
+
+    def right(M, j):            # M @ Z_j
+        if j == 0:
+            return M
+        return _rev_cumsum(M, axis=1) * scale[j][None, :]
+
+    out = np.zeros((n, n))
+    for i, bi in enumerate(blocks):
+        for j, bj in enumerate(blocks):
+            block = H[bi, bj]
+            if block.nnz == 0:
+                continue
+            M = right(block.toarray(), j)            # H_ij Z_j
+            out += M if i == 0 else scale[i][:, None] * _rev_cumsum(M, axis=0)
+    return 0.5 * (out + out.T)
 
 
 def _upper_csc(H_upper):
@@ -171,11 +212,6 @@ def _symmetric_sparse(H_upper):
     return (U + scipy.sparse.triu(U, k=1).T).tocsc()
 
 
-def _symmetric_dense(H_upper):
-    U = np.triu(np.asarray(ca.DM(H_upper).full()))
-    return U + np.triu(U, k=1).T
-
-
 def _tridiagonal_parts(H):
     H = H.tocsr() if hasattr(H, "tocsr") else None
     if H is None:
@@ -185,6 +221,30 @@ def _tridiagonal_parts(H):
     if coo.nnz and np.max(np.abs(coo.row - coo.col)) > 1:
         return None
     return H.diagonal(0).copy(), H.diagonal(1).copy()
+
+
+def _reduce_by_householder(H: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Q^T H Q restricted to the null space of J, with Q the Householder QR factor of J^T.
+
+    Applies the m reflectors from both sides in O(m n^2), shape (n - m, n - m).
+    """
+    A = J.T.copy()
+    n, m = A.shape
+    for k in range(m):
+        x = A[k:, k]
+        v = x.copy()
+        v[0] += (np.sign(x[0]) or 1.0) * np.linalg.norm(x)
+        nv = np.linalg.norm(v)
+        if nv == 0:
+            continue
+        v /= nv
+        A[k:, k:] -= 2.0 * np.outer(v, v @ A[k:, k:])
+        Hv = H[:, k:] @ v
+        H[:, k:] -= 2.0 * np.outer(Hv, v)
+        vH = v @ H[k:, :]
+        H[k:, :] -= 2.0 * np.outer(v, vH)
+    R = H[m:, m:]
+    return 0.5 * (R + R.T)
 
 
 def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -> tuple[int, float]:
@@ -223,9 +283,14 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
         if n > dense_limit and tri is None:
             log.warning("stability: dense reduced Hessian of size %d skipped", n)
             return -1, float("nan")
-        Q, _ = sla.qr(J.T, mode="full")
-        Z = Q[:, m:]
-        ev = sla.eigvalsh(Z.T @ Hd @ Z)
+        R = _reduce_by_householder(np.array(Hd, dtype=float), np.array(J, dtype=float))
+        try:   # positive definite (the common, stable case): Cholesky is enough for the count
+            sla.cholesky(R, lower=True, check_finite=False)
+            ev0 = sla.eigvalsh(R, subset_by_index=[0, 0], check_finite=False)[0] if n <= 400 else float("nan")
+            return 0, float(ev0 / h)
+        except np.linalg.LinAlgError:
+            pass
+        ev = sla.eigvalsh(R, check_finite=False)
         scale = max(1.0, float(np.max(np.abs(ev))))
         neg = int(np.sum(ev < -1e-11 * scale))
         return neg, float(ev[0] / h)
