@@ -176,10 +176,13 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
     n = up(check_segments(start_segments))
     if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % q == 0:
         n = initial.segments
-        if initial.error_estimate > 0 and np.isfinite(initial.error_estimate):
-            n = up(max(4, n * (initial.error_estimate / initial.length / tolerance) ** (1 / order) * 0.8))
-    # one branch search (or warm solve) on the finest level, then warm starts
-    anchor = solve(scene, max(32, 4 * n), initial=initial, strict=strict, options=options,
+        est0 = initial.error_estimate / initial.length
+        if np.isfinite(est0) and est0 > tolerance:
+            n = up(n * (est0 / tolerance) ** (1 / order) * 1.1)
+    elif initial is None:
+        n = max(n, up(8))
+    # one branch search (or warm solve) on the finest level 4n, then warm starts
+    anchor = solve(scene, 4 * n, initial=initial, strict=strict, options=options,
                    stability=initial is None)
     if not anchor.converged:
         return anchor
