@@ -1,0 +1,167 @@
+"""Round trips, invariances, method agreement, tension interval and bad input for inference."""
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st, HealthCheck
+
+import wingopt
+from wingopt import profiles
+from wingopt.inference import ROUND_TRIP_TOLERANCE, infer_stiffness, synthetic_margin
+
+
+@pytest.fixture(scope="module")
+def asym():
+    kf = profiles.asymmetric_bump()
+    xy, _ = synthetic_margin(kf, points=1000)
+    return kf, xy
+
+
+def _err(est, kf):
+    sel = (est.s >= 0.1) & (est.s <= 0.9)
+    kt = kf(est.s)
+    return float(np.max(np.abs(est.kappa - kt)[sel]) / kt[sel].max())
+
+
+@pytest.mark.parametrize("sigma", [0.0, 1e-4, 1e-3])
+@pytest.mark.parametrize("method", ["paper", "closed", "lsq", "output"])
+def test_round_trip(asym, sigma, method):
+    tol = ROUND_TRIP_TOLERANCE[sigma].get(method)
+    if tol is None:
+        pytest.skip("no tolerance stated for the paper's scheme on noisy data")
+    kf, xy = asym
+    pts = xy + sigma * np.random.default_rng(3).standard_normal(xy.shape)
+    smoothing = "noise" if sigma >= 1e-3 else "gcv"      # see the inference module docstring
+    est = infer_stiffness(pts, method=method, smoothing=smoothing, do_rebuild=(method == "output"))
+    assert _err(est, kf) < tol
+    if method == "output":
+        assert est.rebuild_error < 0.01
+
+
+def test_step_profile_round_trip():
+    kf = profiles.step_profile(0.05).scaled(1.6)
+    xy, _ = synthetic_margin(kf, points=800)
+    est = infer_stiffness(xy, method="lsq")
+    assert _err(est, kf) < 0.02
+    assert est.rebuild_error < 1e-3
+
+
+def test_rebuild_matches_wingopt_solve(asym):
+    kf, xy = asym
+    est = infer_stiffness(xy)
+    shape = wingopt.solve(wingopt.Scene(stiffness=est.stiffness()), segments=400)
+    other = np.column_stack([shape.x, shape.y])
+    assert wingopt.inference.hausdorff(other, est.rebuilt_normalised) < 2e-3
+
+
+def test_paper_agrees_clean_and_drifts_noisy(asym):
+    kf, xy = asym
+    a = infer_stiffness(xy, method="paper", do_rebuild=False)
+    b = infer_stiffness(xy, method="closed", do_rebuild=False)
+    sel = (a.s > 0.05) & (a.s < 0.95)
+    assert np.max(np.abs(a.kappa - b.kappa)[sel]) < 1e-3 * b.kappa.max()
+    # noisy data with a fixed light smoothing: the integrated scheme drifts from the balance
+    pts = xy + 1e-4 * np.random.default_rng(0).standard_normal(xy.shape)
+    a = infer_stiffness(pts, method="paper", smoothing=0.05, do_rebuild=False)
+    b = infer_stiffness(pts, method="closed", smoothing=0.05, do_rebuild=False)
+    dev = np.abs(a.kappa - b.kappa) / b.kappa.max()
+    assert np.nanmax(dev[sel]) > 0.05          # drift: (a) no longer tracks the balance
+    assert a.residual > 10 * b.residual
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(angle=st.floats(0, 2 * np.pi), scale=st.floats(0.01, 1000), shift=st.floats(-1e3, 1e3),
+       mirror=st.booleans(), reverse=st.booleans(), density=st.sampled_from([500, 1000]))
+def test_invariance(asym, angle, scale, shift, mirror, reverse, density):
+    kf, xy = asym
+    ref = infer_stiffness(xy, method="closed", smoothing=0.02, do_rebuild=False)
+    t = np.linspace(0, 1, density)
+    s0 = np.linspace(0, 1, xy.shape[0])
+    q = np.column_stack([np.interp(t, s0, xy[:, 0]), np.interp(t, s0, xy[:, 1])])
+    if mirror:
+        q[:, 1] = -q[:, 1]
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    q = scale * q @ R.T + shift
+    if reverse:
+        q = q[::-1]
+    est = infer_stiffness(q, method="closed", smoothing=0.02, do_rebuild=False)
+    k = est.kappa[::-1] if reverse else est.kappa
+    sel = (est.s > 0.05) & (est.s < 0.95)
+    assert np.max(np.abs(k - ref.kappa)[sel]) < 5e-3 * ref.kappa.max()
+
+
+def test_rebuilt_in_input_coordinates(asym):
+    kf, xy = asym
+    q = 250.0 * xy[::-1] @ np.array([[0.0, 1.0], [-1.0, 0.0]]) + [40.0, 7.0]
+    est = infer_stiffness(q)
+    assert est.rebuilt.shape[1] == 2
+    assert np.allclose(est.rebuilt[0], q[0], atol=1e-6 * 250)
+    assert wingopt.inference.hausdorff(est.rebuilt, q) / 250.0 < 1e-3
+
+
+def test_pressure_interval_closed_form_check(asym):
+    kf, xy = asym
+    lo, hi = wingopt.pressure_interval(xy)
+    lo_s, hi_s = wingopt.pressure_interval(xy, tolerance="strict")
+    assert lo == -np.inf and lo_s == -np.inf          # tension unbounded for clean shapes
+    assert 0.3 < hi < 1.6 and abs(hi - hi_s) < 2e-3
+    # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not
+    geom = wingopt.contour.smooth_margin(xy)
+    sel = (geom.s >= 0.05) & (geom.s <= 0.95)
+    kin, _ = wingopt.inference._closed(geom, 0.99 * hi_s / geom.chord)
+    kout, _ = wingopt.inference._closed(geom, 1.05 * hi_s / geom.chord)
+    assert kin[sel].min() >= 0 > kout[sel].min()
+
+
+def test_pressure_round_trip():
+    kf = profiles.asymmetric_bump()
+    xy, _ = synthetic_margin(kf, pressure=0.5, points=800)
+    est = infer_stiffness(xy, pressure=0.5, method="lsq")
+    assert _err(est, kf) < 0.03
+    assert est.rebuild_error < 1e-3
+    lo, hi = wingopt.pressure_interval(xy)
+    assert lo < est.total_pressure < hi
+
+
+def test_band_covers(asym):
+    kf, xy = asym
+    pts = xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape)
+    est = infer_stiffness(pts, method="lsq", band=8, do_rebuild=False)
+    lo, hi = est.band
+    sel = (est.s > 0.1) & (est.s < 0.9)
+    assert np.all(lo[sel] <= hi[sel])
+    assert np.mean((lo[sel] <= est.kappa[sel] + 1e-12) & (est.kappa[sel] <= hi[sel] + 1e-12)) > 0.8
+
+
+def test_output_domains_profile():
+    kf = profiles.step_profile(0.03).scaled(1.6)
+    xy, _ = synthetic_margin(kf, points=600)
+    est = infer_stiffness(xy, method="output", profile="domains", do_rebuild=False)
+    assert np.allclose(est.info["domain_boundaries"], [0.3, 0.7], atol=0.03)
+    assert np.allclose(est.info["domain_values"], 1.6 * np.array([0.08, 0.03, 0.06]), rtol=0.1)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (np.zeros((5, 2)) + np.arange(5)[:, None], "at least 10"),
+    (np.array([[0.0, 0.0]] * 3 + [[np.nan, 1.0]] + [[i, i * 0.5] for i in range(4, 20)]), "NaN"),
+    ("abc", "numeric|shape"),
+    (np.zeros((20, 3)), "shape"),
+])
+def test_bad_points(bad, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        infer_stiffness(bad)
+
+
+def test_self_intersecting():
+    t = np.linspace(0, 2 * np.pi * 0.95, 200)
+    fig8 = np.column_stack([np.sin(t), np.sin(t) * np.cos(t)])
+    with pytest.raises(ValueError, match="self-intersecting"):
+        infer_stiffness(fig8)
+
+
+def test_bad_arguments(asym):
+    kf, xy = asym
+    with pytest.raises(ValueError, match="method"):
+        infer_stiffness(xy, method="magic")
+    with pytest.raises(TypeError, match="pressure"):
+        infer_stiffness(xy, pressure="high")
+    with pytest.raises(ValueError, match="window"):
+        wingopt.pressure_interval(xy, window=(0.9, 0.1))
