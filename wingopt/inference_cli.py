@@ -144,7 +144,10 @@ def _plots(out, pts, info, est, study):
     ax.set_title(f"inferred stiffness, total pressure {est.total_pressure:.3g} F", fontsize=9)
     lo = np.nanpercentile(est.kappa, 1)
     hi = np.nanpercentile(est.kappa if est.band is None else np.r_[est.kappa, est.band[1]], 99)
-    if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
+    kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
+    if kpos.size and kpos.max() > 50 * np.median(kpos):     # straight stretches: kappa huge
+        ax.set_yscale("log")
+    elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
     ax.legend(fontsize=8)
     fig.tight_layout()
