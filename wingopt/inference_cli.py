@@ -160,7 +160,8 @@ def _plots(out, pts, info, est, study):
     ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:red", lw=2.5, alpha=0.7, label="input margin")
     if est.rebuilt is not None:
         ax.plot(est.rebuilt[:, 0], est.rebuilt[:, 1], "-", color="tab:blue", lw=1.2,
-                label=f"rebuilt (max distance {100 * est.rebuild_error:.2f}% L)")
+                label=f"rebuilt (max distance {100 * est.rebuild_error:.2f}% L)"
+                      + ("" if est.converged else " -- FIT DID NOT CONVERGE"))
     if info.get("image") is None:
         ax.set_aspect("equal")
     ax.legend(fontsize=8)
@@ -191,6 +192,10 @@ def infer_main(argv=None) -> int:
           f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
           f"(violation at 0: {summary['violation_at_zero']:.2e} L); "
           f"outputs in {args.out or os.path.join('out', 'infer', os.path.splitext(os.path.basename(args.input))[0])}")
+    if not summary.get("converged", True):
+        print(f"wingopt infer: fit did not converge: {summary.get('message', '')} "
+              "(outputs written for inspection; try --hinge X0,Y0 X1,Y1)", file=sys.stderr)
+        return 1
     return 0
 
 
