@@ -146,7 +146,7 @@ class MarginNLP:
         if self.spec.formulation == "lifted":
             h = 1.0 / n
             H_theta = _eliminate_lifting(_symmetric_sparse(H_upper).tocsr(), raw.theta, h)
-            J_full = np.asarray(ca.DM(J).full())[self.n_lifting:]
+            J_full = _upper_csc(J).tocsr()[self.n_lifting:].toarray()   # (any sparse DM)
             a, b = -h * np.sin(raw.theta), h * np.cos(raw.theta)
             J_theta = (J_full[:, :n] + _rev_cumsum(J_full[:, n:2 * n], axis=1) * a
                        + _rev_cumsum(J_full[:, 2 * n:], axis=1) * b)
@@ -198,7 +198,7 @@ def _eliminate_lifting(H, theta: np.ndarray, h: float) -> np.ndarray:
 
 
 def _upper_csc(H_upper):
-    """scipy CSC matrix from a CasADi DM, read straight from its sparsity pattern."""
+    """scipy CSC matrix from a CasADi DM (any sparse DM), read straight from its sparsity pattern."""
     H_upper = ca.DM(H_upper)
     sp = H_upper.sparsity()
     colind, row = sp.get_ccs()
