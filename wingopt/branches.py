@@ -140,6 +140,10 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
             polished = nlp.solve(roots[:, j], params)   # a minimum: IPOPT must stay and confirm it
             if polished.success and np.max(np.abs(polished.theta - roots[:, j])) < 1e-6:
                 sh = make_shape(polished, nd, scene, kappa_j, nlp=nlp)
+            else:
+                sh.message = (f"equilibrium from the exact discrete shooting; IPOPT's confirmation "
+                              f"ended with {polished.status}")
+                sh.status = "Discrete_Shooting_Root"
         else:
             sh.message = ("equilibrium from the exact discrete shooting (a saddle of the action, so "
                           "IPOPT, a minimiser, would leave it)")

@@ -323,31 +323,10 @@ def _resample_angle(geom, N):
     return np.interp(sm, geom.s, geom.phi)
 
 
-_SOLVER_CACHE: dict = {}
-
-
 def _ipopt_options(verbose=False, max_iter=300):
     return {"ipopt.print_level": 0 if not verbose else 5, "print_time": False,
             "ipopt.sb": "yes", "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10,
             "ipopt.acceptable_tol": 1e-7}
-
-
-def _forward_solver(N):
-    import casadi as ca
-    key = ("fwd", N)
-    if key not in _SOLVER_CACHE:
-        th = ca.SX.sym("th", N)
-        x = ca.SX.sym("x", N + 1)
-        y = ca.SX.sym("y", N + 1)
-        kj = ca.SX.sym("k", N - 1)
-        p = ca.SX.sym("p")
-        g = _discrete_equations(ca, th, x, y, kj, p, 1.0 / N)
-        z = ca.vertcat(th, x, y)
-        rf = ca.Function("G", [z, ca.vertcat(kj, p)], [g])
-        _SOLVER_CACHE[key] = ca.rootfinder("fwd", "newton", rf,
-                                           {"error_on_fail": False, "max_iter": 100,
-                                            "abstol": 1e-12})
-    return _SOLVER_CACHE[key]
 
 
 def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400):
@@ -371,13 +350,15 @@ def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400)
     ok : bool
         Whether the discrete equilibrium was solved.
     """
+    from .forward import solve
+    from .scene import Scene
+    from .stiffness import Stiffness
+
     N = int(segments)
     s = np.asarray(s, dtype=float)
     k = np.asarray(kappa, dtype=float)
     if np.any(~np.isfinite(k)) or np.any(k <= 0):
         raise ValueError("kappa must be finite and > 0 for a rebuild")
-    sj = np.arange(1, N) / N
-    kj = np.interp(sj, s, k)
     sm = (np.arange(N) + 0.5) / N
     if guess is None:
         th0 = 2.0 * (1 - 2 * sm)
@@ -385,29 +366,15 @@ def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400)
         th0 = np.asarray(guess(sm), dtype=float)
     else:
         th0 = np.asarray(guess, dtype=float)
-    solver = _forward_solver(N)
-    x0 = np.r_[0, np.cumsum(np.cos(th0))] / N
-    y0 = np.r_[0, np.cumsum(np.sin(th0))] / N
-    z = np.asarray(solver(np.r_[th0, x0, y0], np.r_[kj, pressure])).ravel()
-    ok = bool(solver.stats()["success"])
-    th = z[:N]
-    xy = np.column_stack([z[N:2 * N + 1], z[2 * N + 1:]])
-    g = np.asarray(_forward_residual(N)(z, np.r_[kj, pressure])).ravel()
-    ok = ok and bool(np.all(np.isfinite(g))) and float(np.max(np.abs(g))) < 1e-8 * max(1.0, float(kj.max()))
-    del th
-    return xy, ok
-
-
-def _forward_residual(N):
-    import casadi as ca
-    key = ("res", N)
-    if key not in _SOLVER_CACHE:
-        z = ca.SX.sym("z", 3 * N + 2)
-        q = ca.SX.sym("q", N)
-        g = _discrete_equations(ca, z[:N], z[N:2 * N + 1], z[2 * N + 1:], q[:N - 1], q[N - 1],
-                                1.0 / N)
-        _SOLVER_CACHE[key] = ca.Function("res", [z, q], [g])
-    return _SOLVER_CACHE[key]
+    # the project's forward solver, warm-started on the fitted branch (the guess selects it)
+    scene = Scene(stiffness=Stiffness.from_samples(s, k, length=1.0), force=1.0, pressure=pressure)
+    shape = solve(scene, N, initial=th0, stability=False)
+    if not shape.converged:      # IPOPT could not polish the fitted branch: take the stable wing
+        log.info("rebuild: warm start failed (%s); using the default branch search", shape.status)
+        shape = solve(scene, N)
+    ok = bool(shape.converged and shape.residuals["first_integral"] < 1e-8 * max(1.0, float(k.max()))
+              and shape.residuals["end_position"] < 1e-10)
+    return shape.points, ok
 
 
 def hausdorff(a, b, densify: int = 4000) -> float:
@@ -605,6 +572,16 @@ def _estimate(geom, p, method, *, kappa0=None, dkappa0=0.0, nodes=None, lam=None
         k, info, conv = _output_ls(geom, p, k_init, nodes=41 if nodes is None else nodes,
                                    reg=lam, profile=profile)
         msg = "ok" if conv else "IPOPT did not converge (estimate is the last iterate)"
+        if not conv and nodes is None and profile == "free":
+            # stated fallback: fewer kappa nodes (a smoother profile), then three domains
+            for retry in ({"nodes": 21, "profile": "free"}, {"nodes": 41, "profile": "domains"}):
+                k2, info2, conv2 = _output_ls(geom, p, k_init, reg=lam, **retry)
+                if conv2:
+                    k, info, conv = k2, info2, True
+                    msg = (f"ok (41-node fit did not converge; fell back to "
+                           f"{retry['nodes'] if retry['profile'] == 'free' else 'three-domain'} "
+                           f"{'nodes' if retry['profile'] == 'free' else 'profile'})")
+                    break
     N, _ = moment_balance(geom, p)
     with np.errstate(invalid="ignore"):
         r = k * geom.dphi - N
