@@ -173,6 +173,11 @@ def _plots(out, pts, info, est, study):
     plt.close(fig)
 
 
+def _say(line: str, stream=None) -> None:
+    """The command's one-line report (this module is the ``wingopt infer`` command line)."""
+    (stream or sys.stdout).write(line + "\n")
+
+
 def infer_main(argv=None) -> int:
     """Entry point for ``wingopt infer``; returns the exit code."""
     parser = build_parser()
@@ -184,17 +189,17 @@ def infer_main(argv=None) -> int:
                                 method=args.method, smoothing=args.smoothing, band=args.band,
                                 mask=args.mask, out=args.out)
     except (ValueError, TypeError, OSError) as exc:
-        print(f"wingopt infer: error: {exc}", file=sys.stderr)
+        _say(f"wingopt infer: error: {exc}", sys.stderr)
         return 2
     lo, hi = summary["tension_interval"]
-    print(f"{os.path.basename(args.input)}: method {summary['method']}, "
+    _say(f"{os.path.basename(args.input)}: method {summary['method']}, "
           f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
           f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
           f"(violation at 0: {summary['violation_at_zero']:.2e} L); "
           f"outputs in {args.out or os.path.join('out', 'infer', os.path.splitext(os.path.basename(args.input))[0])}")
     if not summary.get("converged", True):
-        print(f"wingopt infer: fit did not converge: {summary.get('message', '')} "
-              "(outputs written for inspection; try --hinge X0,Y0 X1,Y1)", file=sys.stderr)
+        _say(f"wingopt infer: fit did not converge: {summary.get('message', '')} "
+             "(outputs written for inspection; try --hinge X0,Y0 X1,Y1)", sys.stderr)
         return 1
     return 0
 

@@ -3,7 +3,7 @@
 All are nondimensional (kappa / (F L^2)) on s in [0, 1].  The paper gives its
 profiles only as plots; these are hand-constructed to follow its description
 (anterior and posterior peaks, a soft distal region), and the problem scripts
-assert the shape facts the paper states for them.
+check the shape facts the paper states for them.
 """
 from __future__ import annotations
 
