@@ -18,7 +18,10 @@ Enumeration
   positive chords, so a continuation in the chord d from 0.97 L to 0.03 L traces
   the first-mode branch, F(d) comes out as the multiplier, and every crossing
   F(d) = F seeds a load-control polish.  The trivial straight and inverted
-  states are added where they are equilibria.
+  states are added where they are equilibria.  Here IPOPT (a minimiser) does
+  the polishing, so a saddle seed slides to a neighbouring minimum: the list is
+  complete only for the pinned-pinned p = 0 model, and only the first-mode
+  branch traced by the chord sweep is searched otherwise.
 """
 from __future__ import annotations
 
