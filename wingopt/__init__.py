@@ -7,31 +7,31 @@ pressure p.  Equilibria solve
     (kappa phi')' = -F sin(phi) + p u.(r - r(L)/2).
 
 Nondimensional units: L = 1, F = 1 (kappa means kappa/(F L^2), p means p L/F).
+
+Layers: model (:mod:`.stiffness`, :mod:`.scene`, :mod:`.model`), solver
+(:mod:`.solver`, :mod:`.branches`, :mod:`.continuation`, :mod:`.accuracy`),
+result (:mod:`.result`); inverse problem (:mod:`.contour`, :mod:`.inference`);
+hybrid vertex model (:mod:`.vertex`); independent references (:mod:`.reference`).
 """
 import logging
 
-from .stiffness import Stiffness
 from . import profiles
+from .accuracy import solve_richardson, solve_to_tolerance
+from .area import fixed_area
+from .branches import equilibria
+from .continuation import Series, series
+from .forward import SolveError, solve
+from .inference import StiffnessEstimate, infer_stiffness, pressure_interval
+from .result import Shape
+from .scene import Scene
+from .solver import SolverOptions
+from .stiffness import Stiffness
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
-__all__ = ["Stiffness", "profiles"]
+__all__ = [
+    "Stiffness", "Scene", "SolverOptions", "Shape", "Series", "SolveError", "StiffnessEstimate",
+    "solve", "solve_richardson", "solve_to_tolerance", "equilibria", "series", "fixed_area",
+    "infer_stiffness", "pressure_interval", "profiles",
+]
 __version__ = "0.1.0"
-
-from .scene import Scene
-from .solver import SolverOptions
-from .result import Shape
-from .forward import solve, SolveError
-from .branches import equilibria
-
-__all__ += ["Scene", "SolverOptions", "Shape", "solve", "SolveError", "equilibria"]
-from .continuation import Series, series
-from .area import fixed_area
-
-__all__ += ["Series", "series", "fixed_area"]
-from .accuracy import solve_richardson, solve_to_tolerance
-
-__all__ += ["solve_richardson", "solve_to_tolerance"]
-from .inference import infer_stiffness, pressure_interval, StiffnessEstimate
-
-__all__ += ["infer_stiffness", "pressure_interval", "StiffnessEstimate"]
