@@ -167,57 +167,19 @@ def soft_after(stiffness, s_from: float, frac: float = 0.5) -> float:
 
 # ---------------------------------------------------------------------------- reference
 def reference_pinned(kappa, force: float = 1.0, phi0_hint: float | None = None):
-    """Independent pinned-pinned, p = 0 reference: ``(s, x, y, phi)`` callables via shooting.
-
-    Uses :func:`wingopt.reference.shoot` when available, else ``solve_ivp`` +
-    ``brentq`` on phi' = -F y / kappa, x' = cos phi, y' = sin phi (the first
-    integral with a pinned start), shooting on phi(0) for y(1) = 0.
+    """Independent pinned-pinned, p = 0 reference via :func:`wingopt.reference.shoot`.
 
     Returns
     -------
     callable
         ``sample(s) -> (x, y, phi)``.
     """
-    try:
-        from wingopt.reference import shoot
-    except ImportError:
-        shoot = None
-    if shoot is not None:
-        ref = shoot(kappa, force=force, phi0_hint=phi0_hint)
-        if ref.converged:
-            return ref.sample
-        log.warning("wingopt.reference.shoot failed (%s); using the local shooting", ref.message)
-    return _local_shoot(kappa, force, phi0_hint)
+    from wingopt.reference import shoot
 
-
-def _local_shoot(kappa, force, phi0_hint):
-    from scipy.integrate import solve_ivp
-    from scipy.optimize import brentq
-
-    kf = kappa.on_unit_interval() if hasattr(kappa, "on_unit_interval") else kappa
-
-    def rhs(s, z):
-        return [-force * z[2] / float(kf(np.array([s]))[0]), np.cos(z[0]), np.sin(z[0])]
-
-    def y1(a, dense=False):
-        sol = solve_ivp(rhs, (0.0, 1.0), [a, 0.0, 0.0], method="DOP853", rtol=1e-11, atol=1e-12,
-                        dense_output=dense)
-        return sol if dense else sol.y[2, -1]
-
-    grid = np.linspace(0.02, np.pi - 0.02, 60)
-    vals = np.array([y1(a) for a in grid])
-    roots = [brentq(y1, a, b, xtol=1e-13) for a, b, va, vb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:])
-             if va * vb < 0]
-    if not roots:
-        raise RuntimeError("local shooting bracketed no root of y(1) in phi(0) in (0, pi)")
-    hint = roots[0] if phi0_hint is None else phi0_hint
-    a = min(roots, key=lambda r: abs(r - hint))
-    sol = y1(a, dense=True)
-
-    def sample(s):
-        z = sol.sol(np.asarray(s, dtype=float))
-        return z[1], z[2], z[0]
-    return sample
+    ref = shoot(kappa, force=force, phi0_hint=phi0_hint)
+    if not ref.converged:
+        raise RuntimeError(f"reference shooting failed: {ref.message}")
+    return ref.sample
 
 
 def max_distance(shape, sample) -> float:
@@ -235,37 +197,19 @@ def elliptic(force_ratio: float, n: int = 401) -> dict:
     """Closed-form pinned-pinned uniform elastica (first mode) at F/F_cr = ``force_ratio``.
 
     ``F/F_cr = (2K(m)/pi)^2``, ``x(L) = 2E(m)/K(m) - 1``, ``y_max = sqrt(m)/K(m)``,
-    ``m = sin^2(phi0/2)``; the curve from ``wingopt.reference.elliptic_uniform`` when
-    that exists, else from the Jacobi-function form with scipy.special.
+    ``m = sin^2(phi0/2)``, all from :mod:`wingopt.reference` (kappa = 1/pi^2, so F_cr = 1).
 
     Returns
     -------
     dict
         ``m``, ``phi0``, ``chord``, ``y_max`` and arrays ``s, x, y`` of length n (L = 1).
     """
-    from scipy import special
-    from scipy.optimize import brentq
+    from wingopt.reference import elliptic_alpha_for_force, elliptic_uniform
 
     if not force_ratio > 1.0:
         raise ValueError(f"force_ratio must be > 1 (above buckling), got {force_ratio}")
-    target = np.pi * np.sqrt(force_ratio) / 2.0          # K(m)
-    m = brentq(lambda mm: special.ellipk(mm) - target, 1e-14, 1 - 1e-14, xtol=1e-15)
-    K, E = special.ellipk(m), special.ellipe(m)
-    phi0 = 2.0 * np.arcsin(np.sqrt(m))
-    out = {"m": float(m), "phi0": float(phi0), "chord": float(2 * E / K - 1),
-           "y_max": float(np.sqrt(m) / K)}
-    try:
-        from wingopt.reference import elliptic_uniform
-    except ImportError:
-        elliptic_uniform = None
-    if elliptic_uniform is not None:
-        sol = elliptic_uniform(phi0, kappa=1.0 / np.pi ** 2, n=n)
-        out.update(s=sol.s, x=sol.x, y=sol.y, source="wingopt.reference.elliptic_uniform")
-        return out
-    s = np.linspace(0.0, 1.0, n)
-    u = 2 * K * s + K
-    sn, cn, dn, am = special.ellipj(u, m)
-    x = (special.ellipeinc(am, m) - E) / K - s
-    y = -np.sqrt(m) * cn / K
-    out.update(s=s, x=x, y=y, source="scipy.special")
-    return out
+    kappa = 1.0 / np.pi ** 2
+    phi0 = elliptic_alpha_for_force(force_ratio, kappa)
+    sol = elliptic_uniform(phi0, kappa=kappa, n=n)
+    return {"m": float(sol.m), "phi0": float(phi0), "chord": float(sol.chord), "y_max": float(sol.y_max),
+            "s": sol.s, "x": sol.x, "y": sol.y, "source": "wingopt.reference.elliptic_uniform"}
