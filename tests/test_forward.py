@@ -15,24 +15,11 @@ import wingopt
 from wingopt import profiles
 from wingopt import reference as ref
 
-
-def max_error(shape, sol):
-    x, y, _ = sol.sample(shape.s)
-    return float(np.max(np.hypot(shape.x - x, shape.y - y)))
+from _helpers import max_error, reference_for as shared_reference_for  # noqa: E402
 
 
 def reference_for(shape, scene, **kw):
-    """Shoot the same scene, seeded with the shooting parameters read off ``shape``."""
-    nd = scene.nondimensional()
-    guess = {"phi0": shape.phi[0], "force": shape.force / scene.force, "reaction": shape.reaction / scene.force,
-             "chord": shape.chord / scene.length,
-             "moment": shape.kappa[0] / (scene.force * scene.length ** 2) * 0.0}
-    if nd.start == "clamped":
-        h = 1.0 / shape.segments
-        guess["moment"] = 2 * (shape.kappa[0] / (scene.force * scene.length ** 2)) * (
-            shape.segment_angle[0] - nd.start_angle) / h
-    sol = ref.shoot(nd.stiffness, force=nd.force, pressure=nd.pressure, chord=nd.chord, start=nd.start,
-                    end=nd.end, start_angle=nd.start_angle, end_angle=nd.end_angle, guess=guess, **kw)
+    sol = shared_reference_for(shape, scene, **kw)
     assert sol.converged, sol.message
     return sol
 
