@@ -96,6 +96,20 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, strict=False,
     return shape
 
 
+def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
+    """Shapes on the resolutions ``ms``, solved together in one cached multi-level NLP."""
+    from .forward import initial_angles, joint_stiffness, make_shape, model_spec, pack
+    from .solver import SolverOptions, get_bundle
+
+    bundle = get_bundle(tuple(model_spec(nd, m) for m in ms), options or SolverOptions())
+    kappas = [joint_stiffness(nd, m) for m in ms]
+    known = start.level_angles or {}
+    thetas = [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms]
+    raws = bundle.solve(thetas, [pack(nd, k) for k in kappas])
+    return [make_shape(raw, nd, scene, k, stability=False, check_crossing=False)
+            for raw, k in zip(raws, kappas)]
+
+
 def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
     """Smallest q such that every breakpoint of the stiffness sits on a joint when q divides N.
 
@@ -181,29 +195,50 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
             n = up(n * (est0 / tolerance) ** (1 / order) * 1.1)
     elif initial is None:
         n = max(n, up(8))
-    # one branch search (or warm solve) on the finest level 4n, then warm starts
-    anchor = solve(scene, 4 * n, initial=initial, strict=strict, options=options,
-                   stability=initial is None)
-    if not anchor.converged:
-        return anchor
-    cache = {anchor.segments: anchor}
+    nd = scene.nondimensional()
+    cache = {}
+    if isinstance(initial, Shape) and initial.converged:
+        start, warm = initial, True           # a sweep step: all levels in one warm IPOPT call
+    else:
+        # one branch search (or a solve from the user's start) on the finest level 4n
+        anchor = solve(scene, 4 * n, initial=initial, strict=strict, options=options,
+                       stability=initial is None)
+        if not anchor.converged:
+            return anchor
+        cache[anchor.segments] = anchor
+        start = anchor
+        # a saddle cannot be warm-started with a minimiser (IPOPT would leave it): each level
+        # then repeats the branch search, which finds it by exact discrete shooting
+        warm = anchor.stable is not False
 
-    # a saddle cannot be warm-started with a minimiser (IPOPT would leave it): each level
-    # then repeats the branch search, which finds it by exact discrete shooting
-    warm = anchor.stable is not False
-
-    def level(m):
-        if m not in cache:
-            start = cache[max(cache)]
-            cache[m] = (solve(scene, m, initial=start, options=options, stability=False) if warm
-                        else solve(scene, m, options=options))
-        return cache[m]
+    def levels(ms):
+        nonlocal warm, start
+        if all(m in cache for m in ms):
+            return [cache[m] for m in ms]
+        if warm:
+            got = _solve_levels(scene, nd, tuple(ms), start, options)
+            if all(sh.converged for sh in got):
+                for m, sh in zip(ms, got):
+                    cache.setdefault(m, sh)
+                return [cache[m] for m in ms]
+            if not cache:          # the warm start failed: fall back to the branch search
+                warm = False
+                anchor = solve(scene, 4 * n, strict=strict, options=options)
+                cache[anchor.segments] = anchor
+                start, warm = anchor, anchor.stable is not False
+                return levels(ms)
+        for m in ms:
+            if m not in cache:
+                cache[m] = (solve(scene, m, initial=start, options=options, stability=False) if warm
+                            else solve(scene, m, options=options))
+        return [cache[m] for m in ms]
 
     while True:
         if order == 4:
-            shape, est = _extrapolate(level(n), level(2 * n), level(4 * n))
+            shape, est = _extrapolate(*levels((n, 2 * n, 4 * n)))
         else:
-            shape, est = _second_order(level(2 * n), level(4 * n))
+            shape, est = _second_order(*levels((2 * n, 4 * n)))
+        shape.level_angles = {m: cache[m].segment_angle for m in (n, 2 * n, 4 * n) if m in cache}
         rel = est / L
         consistent = _levels_consistent([cache[m] for m in (n, 2 * n, 4 * n) if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)

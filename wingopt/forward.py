@@ -114,8 +114,12 @@ def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
 
 
 def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *, stability: bool = True,
-               nlp=None, scheme: str = "midpoint") -> Shape:
-    """Turn a nondimensional raw solution into a dimensional :class:`Shape`."""
+               nlp=None, scheme: str = "midpoint", check_crossing: bool = True) -> Shape:
+    """Turn a nondimensional raw solution into a dimensional :class:`Shape`.
+
+    ``check_crossing=False`` skips the self-intersection test (for intermediate
+    Richardson levels, whose extrapolated shape is tested instead).
+    """
     n = raw.theta.size
     h = 1.0 / n
     # the same geometry: remove whole turns IPOPT may have added to every angle
@@ -152,7 +156,7 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
         reaction=lam * F0, area=area * L * L, bending_energy=bend * F0 * L, action=action * F0 * L,
         converged=bool(raw.success), status=raw.status, message=message, iterations=raw.iterations,
         solve_time=raw.solve_time, stable=stable, unstable_directions=int(n_neg), stability_eigenvalue=ev,
-        branch=branch, self_intersecting=self_intersects(x, y),
+        branch=branch, self_intersecting=self_intersects(x, y) if check_crossing else False,
         residuals={"first_integral": first_integral, "end_position": float(end_err), "torque": torque},
         segments=n, scheme=scheme, length=L, control=nd.control, scene=scene, raw=raw)
 

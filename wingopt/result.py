@@ -92,6 +92,7 @@ class Shape:
     error_estimate: float = float("nan")
     scene: object = field(default=None, repr=False, compare=False)
     raw: object = field(default=None, repr=False, compare=False)
+    level_angles: dict = field(default=None, repr=False, compare=False)   # Richardson: N -> angles (N,)
 
     # ------------------------------------------------------------------ views
     def __repr__(self) -> str:

@@ -22,7 +22,7 @@ import scipy.sparse
 
 from .model import Kinematics, ModelSpec, Parameters, area_expression, model_terms
 
-__all__ = ["SolverOptions", "MarginNLP", "get_nlp", "RawSolution", "reduced_inertia"]
+__all__ = ["SolverOptions", "MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "RawSolution", "reduced_inertia"]
 
 log = logging.getLogger(__name__)
 
@@ -142,16 +142,80 @@ class MarginNLP:
     def stability(self, raw: RawSolution) -> tuple[int, float]:
         """(number of unstable directions, smallest reduced eigenvalue / h or NaN)."""
         H_upper, J = self._hessian_functions()(self.lift(raw.theta), raw.parameters, raw.multipliers)
-        n = self.spec.segments
-        if self.spec.formulation == "lifted":
-            h = 1.0 / n
-            H_theta = _eliminate_lifting(_symmetric_sparse(H_upper).tocsr(), raw.theta, h)
-            J_full = _upper_csc(J).tocsr()[self.n_lifting:].toarray()   # (any sparse DM)
-            a, b = -h * np.sin(raw.theta), h * np.cos(raw.theta)
-            J_theta = (J_full[:, :n] + _rev_cumsum(J_full[:, n:2 * n], axis=1) * a
-                       + _rev_cumsum(J_full[:, 2 * n:], axis=1) * b)
-            return reduced_inertia(H_theta, J_theta, h)
-        return reduced_inertia(_symmetric_sparse(H_upper), np.asarray(ca.DM(J).full()), 1.0 / n)
+        return _classify(self.spec, self.n_lifting, _symmetric_sparse(H_upper), _upper_csc(J), raw.theta)
+
+
+class BundleNLP:
+    """Several resolutions of one model in a single IPOPT problem (Richardson levels).
+
+    The levels share no unknowns, so the NLP is block-separable: one build and
+    one IPOPT call solve all of them, instead of one of each per level.
+    """
+
+    def __init__(self, specs: tuple, options: SolverOptions = SolverOptions()):
+        t0 = time.perf_counter()
+        self.specs, self.options = tuple(specs), options
+        ws, ps, fs, gs, self._nodes, self._sizes = [], [], [], [], [], []
+        for spec in self.specs:
+            kin, par = Kinematics(spec), Parameters(spec.segments)
+            fs.append(sum(term.expression(kin, par) for term in model_terms(spec)))
+            g = [kin.lifting, kin.y[spec.segments]]
+            if spec.control == "displacement":
+                g.append(kin.x[spec.segments] - par.chord)
+            g = ca.vertcat(*g)
+            ws.append(kin.w)
+            ps.append(par.vector)
+            gs.append(g)
+            self._nodes.append(ca.Function("nodes", [kin.w], [kin.x, kin.y]))
+            self._sizes.append((kin.w.numel(), g.numel(), par.vector.numel(), kin.lifting.numel()))
+        nlp = {"x": ca.vertcat(*ws), "p": ca.vertcat(*ps), "f": sum(fs), "g": ca.vertcat(*gs)}
+        self.solver = ca.nlpsol("margin_levels", "ipopt", nlp, dict(options.ipopt(), expand=True))
+        self.build_time = time.perf_counter() - t0
+
+    def solve(self, thetas, params) -> list:
+        """Solve every level from its start; ``thetas`` and ``params`` are lists, one per level."""
+        lifts = []
+        for spec, th in zip(self.specs, thetas):
+            th = np.asarray(th, dtype=float)
+            if spec.formulation == "lifted":
+                h = 1.0 / spec.segments
+                th = np.concatenate([th, np.cumsum(h * np.cos(th)), np.cumsum(h * np.sin(th))])
+            lifts.append(th)
+        n_g = sum(s[1] for s in self._sizes)
+        t0 = time.perf_counter()
+        sol = self.solver(x0=np.concatenate(lifts), p=np.concatenate(params), lbg=np.zeros(n_g),
+                          ubg=np.zeros(n_g))
+        elapsed = time.perf_counter() - t0
+        stats = self.solver.stats()
+        w_all = np.asarray(sol["x"]).ravel()
+        lam_all = np.asarray(sol["lam_g"]).ravel()
+        out, ow, og = [], 0, 0
+        for spec, nodes, (nw, ng, _, nl), prm in zip(self.specs, self._nodes, self._sizes, params):
+            w, lam = w_all[ow:ow + nw], lam_all[og:og + ng]
+            x, y = (np.asarray(v).ravel() for v in nodes(w))
+            force = float(lam[nl + 1]) if spec.control == "displacement" else float(prm[spec.segments + 1])
+            out.append(RawSolution(theta=w[:spec.segments].copy(), x=x, y=y, force=force,
+                                   reaction=float(lam[nl]), objective=float("nan"),
+                                   status=str(stats.get("return_status", "unknown")),
+                                   success=bool(stats.get("success", False)),
+                                   iterations=int(stats.get("iter_count", -1)), solve_time=elapsed,
+                                   multipliers=lam, parameters=np.asarray(prm, float).copy(), spec=spec))
+            ow, og = ow + nw, og + ng
+        return out
+
+
+def _classify(spec: ModelSpec, n_lifting: int, H, J, theta: np.ndarray) -> tuple[int, float]:
+    """Reduced-Hessian inertia from the sparse Lagrangian Hessian ``H`` and Jacobian ``J`` of one level."""
+    n = spec.segments
+    h = 1.0 / n
+    if spec.formulation == "lifted":
+        H_theta = _eliminate_lifting(H.tocsr(), theta, h)
+        J_full = J.tocsr()[n_lifting:].toarray()
+        a, b = -h * np.sin(theta), h * np.cos(theta)
+        J_theta = (J_full[:, :n] + _rev_cumsum(J_full[:, n:2 * n], axis=1) * a
+                   + _rev_cumsum(J_full[:, 2 * n:], axis=1) * b)
+        return reduced_inertia(H_theta, J_theta, h)
+    return reduced_inertia(H, J.toarray(), h)
 
 
 def _rev_cumsum(M: np.ndarray, axis: int) -> np.ndarray:
@@ -319,3 +383,9 @@ def _cached(spec: ModelSpec, options: SolverOptions) -> MarginNLP:
 def get_nlp(spec: ModelSpec, options: SolverOptions = SolverOptions()) -> MarginNLP:
     """The built NLP for ``spec`` (cached: built at most once per spec and options)."""
     return _cached(spec, options)
+
+
+@functools.lru_cache(maxsize=32)
+def get_bundle(specs: tuple, options: SolverOptions = SolverOptions()) -> BundleNLP:
+    """The built multi-level NLP for a tuple of specs (cached like :func:`get_nlp`)."""
+    return BundleNLP(specs, options)
