@@ -86,10 +86,14 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, strict=False,
     ``initial`` is given); the coarser levels start from it.
     """
     segments = check_segments(segments)
+    levels = (segments, 2 * segments, 4 * segments)
     fine = solve(scene, 4 * segments, initial=initial, strict=strict, options=options)
-    mid = solve(scene, 2 * segments, initial=fine, options=options, stability=False)
-    coarse = solve(scene, segments, initial=fine, options=options, stability=False)
+    if fine.converged and fine.stable is not False:
+        coarse, mid, _ = _solve_levels(scene, scene.nondimensional(), levels, fine, options)
+    else:   # a saddle (or a failure): re-find each level rather than let a minimiser leave it
+        coarse, mid = (solve(scene, m, options=options, stability=False) for m in levels[:2])
     shape, _ = _extrapolate(coarse, mid, fine)
+    shape.level_angles = {sh.segments: sh.segment_angle for sh in (coarse, mid, fine)}
     if not _levels_consistent([coarse, mid, fine]):
         shape.converged = False
         shape.message = "Richardson levels landed on different branches; refine segments"
