@@ -913,13 +913,12 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
 # ----------------------------------------------------------------------------- synthetic shapes
 def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_guess=None,
                      rtol: float = 1e-10):
-    """A margin shape from an independent shooting integrator (F = 1, pinned-pinned).
+    """A margin shape from the independent shooting reference (F = 1, pinned-pinned).
 
-    Integrates ``phi' = (-y + (p/2)(x^2 - d x + y^2)) / kappa``, ``x' = cos phi``,
-    ``y' = sin phi`` with ``solve_ivp`` (DOP853) and shoots on ``phi(0)`` (and
-    ``d`` when p != 0) so that ``y(1) = 0`` (and ``x(1) = d``).  The root with the
-    smallest ``phi(0)`` in (0, pi) whose shape stays above the chord is taken
-    unless ``phi0_guess`` is given.
+    Uses :func:`wingopt.reference.shoot` (solve_ivp on the first-integral form,
+    shooting on ``phi(0)``, and on the chord when p != 0).  Without
+    ``phi0_guess`` the wing root (above the chord) with the smallest ``phi(0)``
+    in (0, pi) is taken.
 
     Parameters
     ----------
@@ -937,54 +936,20 @@ def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_g
     phi0 : float
         The shooting angle.
     """
-    from scipy.integrate import solve_ivp
-    from scipy.optimize import brentq, fsolve
+    from .reference import shoot, shoot_all_pinned
 
-    def rhs(s, u, d):
-        phi, x, y = u
-        k = float(np.asarray(kappa(np.array([s]))).ravel()[0])
-        return [(-y + 0.5 * pressure * (x * x - d * x + y * y)) / k, np.cos(phi), np.sin(phi)]
-
-    def shoot(phi0, d, dense=False):
-        return solve_ivp(rhs, (0, 1), [phi0, 0, 0], args=(d,), method="DOP853", rtol=rtol,
-                         atol=rtol * 1e-2, dense_output=dense)
-
-    def end_y(phi0, d=0.0):
-        return shoot(phi0, d).y[2, -1]
-
-    if pressure == 0.0:
-        if phi0_guess is None:
-            grid = np.linspace(0.02, np.pi - 0.02, 60)
-            vals = [end_y(a) for a in grid]
-            phi0 = None
-            for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
-                if fa * fb < 0:
-                    r = brentq(end_y, a, b, xtol=1e-14)
-                    sol = shoot(r, 0.0, dense=True)
-                    yy = sol.sol(np.linspace(0, 1, 201))[2]
-                    if np.all(yy[1:-1] > 0):
-                        phi0 = r
-                        break
-            if phi0 is None:
-                raise ValueError("kappa: no wing-shaped equilibrium found by the phi(0) scan")
-        else:
-            phi0 = brentq(end_y, phi0_guess - 0.3, phi0_guess + 0.3, xtol=1e-14)
-        d = 0.0
-    else:
-        base, a0 = synthetic_margin(kappa, pressure=0.0, points=50, phi0_guess=phi0_guess,
-                                    rtol=1e-8)
-
-        def F(v):
-            sol = shoot(v[0], v[1])
-            return [sol.y[2, -1], sol.y[1, -1] - v[1]]
-
-        v, info, ier, mesg = fsolve(F, [a0, base[-1, 0]], full_output=True, xtol=1e-13)
-        if ier != 1:
-            raise ValueError(f"pressure: shooting with p = {pressure} did not converge ({mesg})")
-        phi0, d = v
-    sol = shoot(phi0, d, dense=True)
+    if phi0_guess is None:
+        wings = [r for r in shoot_all_pinned(kappa, 1.0, rtol=rtol, atol=rtol * 1e-2)
+                 if r.converged and 0 < r.phi0 < np.pi and r.is_wing]
+        if not wings:
+            raise ValueError("kappa: no wing-shaped equilibrium found by the phi(0) scan")
+        phi0_guess = min(r.phi0 for r in wings)
+    ref = shoot(kappa, force=1.0, pressure=pressure, guess={"phi0": phi0_guess}, rtol=rtol,
+                atol=rtol * 1e-2, phi0_hint=phi0_guess)
+    if not ref.converged:
+        raise ValueError(f"pressure: shooting with p = {pressure} did not converge ({ref.message})")
     ss = np.linspace(0, 1, int(points))
-    u = sol.sol(ss)
-    xy = np.column_stack([u[1], u[2]])
+    x, y, _ = ref.sample(ss)
+    xy = np.column_stack([x, y])
     xy[0] = 0.0
-    return xy, float(phi0)
+    return xy, float(ref.phi0)
