@@ -16,6 +16,8 @@ one line to stderr.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import importlib
 import importlib.util
 import json
@@ -119,7 +121,11 @@ def _reproduce(args) -> int:
         try:
             module = load_problem(path)
             argv = ["--out", str(out / path.stem)]
-            rc = module.main(argv)
+            if args.quiet:     # the scripts report their files on stdout; --quiet drops that
+                with contextlib.redirect_stdout(io.StringIO()):
+                    rc = module.main(argv)
+            else:
+                rc = module.main(argv)
             rc = 0 if rc is None else int(rc)
         except SystemExit as exc:
             rc = exc.code if isinstance(exc.code, int) else 1

@@ -135,8 +135,13 @@ def _plots(out, pts, info, est, study):
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     if est.band is not None:
-        ax.fill_between(est.s, est.band[0], est.band[1], color="tab:blue", alpha=0.25,
-                        label="90% bootstrap band (lsq)")
+        ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
+                        label="90% bootstrap band of the kappa >= 0 LSQ fit")
+        if est.method != "lsq":    # the band belongs to the LSQ estimate: draw that too
+            from .inference import infer_stiffness
+            lsq = infer_stiffness(pts, pressure=est.pressure, method="lsq", do_rebuild=False,
+                                  smoothing=est.geometry.width)
+            ax.plot(lsq.s, lsq.kappa, "--", color="tab:orange", lw=1, label="kappa (lsq)")
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("s / L (anterior -> posterior hinge)")
