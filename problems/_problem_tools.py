@@ -35,6 +35,37 @@ def parser(name: str, doc: str, segments: int) -> argparse.ArgumentParser:
     return p
 
 
+def run_main(name: str, doc: str, segments: int, argv, run, save, plot, report=None) -> int:
+    """The whole ``main(argv)`` of a problem script: parse, ``run(args)``, write, report.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(args) -> result`` (args from :func:`parser`).
+    save, plot : callable
+        ``save(result, out) -> list of paths`` and ``plot(result, out) -> path``.
+    report : callable, optional
+        ``report(result) -> list of str``: lines printed before the file list.
+    """
+    args = parser(name, doc, segments).parse_args(argv)
+    res = run(args)
+    paths = save(res, args.out) + [plot(res, args.out)]
+    for line in (report(res) if report else []):
+        print(line)
+    print(f"{name}: wrote {', '.join(str(p) for p in paths)}")
+    return 0
+
+
+def save_figure(fig, out, name: str, dpi: int = 110, **layout) -> Path:
+    """Lay out (``tight_layout(**layout)``), write ``out/<name>.png`` and close; returns the path."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout(**layout)
+    path = Path(out) / f"{name}.png"
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def out_dir(out) -> Path:
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)

@@ -98,20 +98,11 @@ def plot(result: dict, out) -> Path:
     bx.set_xlabel("F / F$_{cr}$")
     bx.set_title(f"closed form vs solver (N = {result['segments']})", fontsize=9)
     bx.legend(fontsize=7, frameon=False)
-    fig.tight_layout()
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME)
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments, progress=args.progress)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    worst = max(r["shape_error"] for r in res["rows"])
-    print(f"{NAME}: max shape error vs closed form {worst:.2e}; wrote {', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments, progress=a.progress), save, plot, lambda r: [f"max shape error vs closed form {max(x['shape_error'] for x in r['rows']):.2e}"])
 
 
 if __name__ == "__main__":

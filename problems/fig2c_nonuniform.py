@@ -85,19 +85,11 @@ def plot(result: dict, out) -> Path:
     kx.set_xlabel("s / L")
     kx.set_ylabel("$\\kappa(s) / (F_0 L^2)$")
     kx.set_title("stiffness profile", fontsize=9)
-    fig.tight_layout()
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME)
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments, progress=args.progress)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    print(f"{NAME}: reference error {res['reference_error']:.2e}; wrote {', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments, progress=a.progress), save, plot, lambda r: [f"reference error {r['reference_error']:.2e}"])
 
 
 if __name__ == "__main__":

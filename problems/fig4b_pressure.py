@@ -98,20 +98,11 @@ def plot(result: dict, out) -> Path:
     bx.set_ylabel("blade area A / L$^2$")
     bx.set_title(f"F = {result['force']:g}, $\\varphi(L)$ = {np.degrees(result['end_angle']):.1f}$^\\circ$",
                  fontsize=9)
-    fig.tight_layout()
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME)
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments, progress=args.progress)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    print(f"{NAME}: {len(res['shapes'])} shapes, {len(res['events'])} events; wrote "
-          f"{', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments, progress=a.progress), save, plot, lambda r: [f"{len(r['shapes'])} shapes, {len(r['events'])} events"])
 
 
 if __name__ == "__main__":

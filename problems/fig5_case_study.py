@@ -108,22 +108,16 @@ def plot(result: dict, out) -> Path:
         kx.set_ylim(0, 0.18)
         kx.set_xlabel("s / L")
         kx.set_title(f"({key}2) $\\kappa(s)/(F L^2)$", fontsize=9)
-    fig.tight_layout()
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME)
+
+
+def _report(res) -> list:
+    return [f"  ({r['case']}) tip s = {r['tip_s']:.3f}, mirror error {r['mirror_error']:.1e}, "
+            f"bulge at s = {r['bulge_s']:.3f} prominence {r['bulge_prominence']:.3f}" for r in rows(res)]
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    for r in rows(res):
-        print(f"  ({r['case']}) tip s = {r['tip_s']:.3f}, mirror error {r['mirror_error']:.1e}, "
-              f"bulge at s = {r['bulge_s']:.3f} prominence {r['bulge_prominence']:.3f}")
-    print(f"{NAME}: wrote {', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments), save, plot, _report)
 
 
 if __name__ == "__main__":

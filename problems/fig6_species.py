@@ -107,19 +107,11 @@ def plot(result: dict, out) -> Path:
         kx.tick_params(labelsize=7)
         if j == 0:
             kx.set_ylabel("$\\kappa(s)/(F L^2)$", fontsize=8)
-    fig.tight_layout(h_pad=5)
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME, h_pad=5)
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    print(f"{NAME}: wrote {', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments), save, plot)
 
 
 if __name__ == "__main__":

@@ -130,21 +130,11 @@ def plot(result, out):
     fig.suptitle(f"pinned-pinned, chord d = {result['chord']:g} L (displacement control); "
                  "p > 0 increases A = $\\frac{1}{2}\\int (\\cos\\varphi\\, y - \\sin\\varphi\\, x)\\,ds$",
                  fontsize=9)
-    fig.tight_layout()
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME)
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments, progress=args.progress)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    for key, c in res["cases"].items():
-        print(f"  ({key}) inflections {c['inflections']} at p = {list(c['pressures'])}")
-    print(f"{NAME}: wrote {', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments, progress=a.progress), save, plot, lambda r: [f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}" for k, c in r["cases"].items()])
 
 
 if __name__ == "__main__":

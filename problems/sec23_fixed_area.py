@@ -84,19 +84,11 @@ def plot(result, out):
     cx.set_xlabel("stiffness factor c")
     cx.legend(fontsize=7, frameon=False)
     cx.set_title("fixed area: L, x(L) and $\\kappa$ = c $\\lambda^2\\kappa_0$ change", fontsize=9)
-    fig.tight_layout()
-    path = out / f"{NAME}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return pt.save_figure(fig, out, NAME)
 
 
 def main(argv=None) -> int:
-    args = pt.parser(NAME, __doc__, SEGMENTS).parse_args(argv)
-    res = run(segments=args.segments, progress=args.progress)
-    paths = save(res, args.out) + [plot(res, args.out)]
-    print(f"{NAME}: wrote {', '.join(str(p) for p in paths)}")
-    return 0
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, lambda a: run(segments=a.segments, progress=a.progress), save, plot)
 
 
 if __name__ == "__main__":
