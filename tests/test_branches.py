@@ -1,5 +1,4 @@
 """Branch finding, stability, multistability, continuation and invariances."""
-import math
 
 import numpy as np
 import pytest

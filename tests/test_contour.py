@@ -1,5 +1,4 @@
 """Image and contour handling: masks on the real wings, hinge selection, CSV input, bad input."""
-import os
 from pathlib import Path
 
 import numpy as np

@@ -1,5 +1,4 @@
 """Bad input raises ValueError/TypeError naming the argument; failed solves are reported."""
-import math
 
 import numpy as np
 import pytest

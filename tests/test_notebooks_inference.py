@@ -1,5 +1,4 @@
 """Run the inference notebooks (jupytext py:percent) at small size."""
-import os
 import runpy
 from pathlib import Path
 

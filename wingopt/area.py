@@ -13,8 +13,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 
+from ._checks import real
 from .result import Shape
 
 __all__ = ["fixed_area"]
@@ -40,12 +40,7 @@ def fixed_area(shape, area: float, keep: str = "force"):
     """
     if keep not in ("force", "stiffness"):
         raise ValueError(f"keep must be 'force' or 'stiffness', got {keep!r}")
-    try:
-        area = float(area)
-    except (TypeError, ValueError):
-        raise TypeError(f"area must be a number, got {type(area).__name__}") from None
-    if not math.isfinite(area) or area <= 0:
-        raise ValueError(f"area must be finite and > 0, got {area}")
+    area = real("area", area, positive=True)
     if not isinstance(shape, Shape):
         return [fixed_area(sh, area, keep) for sh in shape]
     if not shape.area > 0:

@@ -9,7 +9,6 @@ import argparse
 import logging
 from pathlib import Path
 
-import numpy as np
 
 from . import profiles
 from .branches import equilibria

@@ -57,7 +57,6 @@ varies 2x between noise seeds; the tolerance holds with ``smoothing="noise"``
 from __future__ import annotations
 
 import logging
-import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -260,7 +259,7 @@ def _lsq_system(geom, pressure, nodes):
 
 
 def _gcv_lambda(A, b, D, lams):
-    AtA, Atb, DtD = A.T @ A, A.T @ b, D.T @ D
+    AtA, DtD = A.T @ A, D.T @ D
     n = A.shape[0]
     scores = []
     for lam in lams:

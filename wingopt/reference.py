@@ -44,6 +44,8 @@ from typing import Callable
 import numpy as np
 from scipy import integrate, optimize, special
 
+from ._checks import real
+
 __all__ = [
     "EllipticSolution",
     "ReferenceSolution",
@@ -64,21 +66,6 @@ _CONVERGED_TOL = 1e-9
 
 
 # ============================================================================ input checks
-def _real(name: str, value, *, positive: bool = False) -> float:
-    """Return ``value`` as a finite float, or raise naming ``name``."""
-    if isinstance(value, (bool, np.bool_)) or value is None:
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out!r}")
-    if positive and out <= 0:
-        raise ValueError(f"{name} must be > 0, got {out!r}")
-    return out
-
-
 def _count(name: str, value, minimum: int) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
@@ -107,7 +94,7 @@ class _Kappa:
             self.label = kappa.name
         elif (isinstance(kappa, (int, float, np.integer, np.floating))
               and not isinstance(kappa, bool)):
-            value = _real(name, kappa, positive=True)
+            value = real(name, kappa, positive=True)
             self.constant = value
             fun = lambda s: np.full(np.shape(s), value)  # noqa: E731
             bps = ()
@@ -386,10 +373,10 @@ def elliptic_uniform(alpha, kappa=1.0, n: int = 401) -> EllipticSolution:
         ``force``, ``chord`` (= x(1)), ``y_max`` and arrays ``s, x, y, phi,
         kappa_phi_prime`` of shape ``(n,)``.
     """
-    alpha = _real("alpha", alpha)
+    alpha = real("alpha", alpha)
     if not 0.0 < alpha < math.pi:
         raise ValueError(f"alpha must lie in (0, pi) radians, got {alpha!r}")
-    kappa = _real("kappa", kappa, positive=True)
+    kappa = real("kappa", kappa, positive=True)
     n = _count("n", n, 2)
     m = math.sin(alpha / 2.0) ** 2
     K = float(special.ellipkm1(math.cos(alpha / 2.0) ** 2))  # = K(m), accurate near m = 1
@@ -433,8 +420,8 @@ def elliptic_alpha_for_force(force, kappa=1.0) -> float:
     ValueError
         If ``force <= pi^2 kappa`` (below buckling only the straight rod exists).
     """
-    force = _real("force", force)
-    kappa = _real("kappa", kappa, positive=True)
+    force = real("force", force)
+    kappa = real("kappa", kappa, positive=True)
     f_cr = math.pi ** 2 * kappa
     if force <= f_cr:
         raise ValueError(f"force must exceed the buckling force pi^2 kappa = {f_cr:.6g} "
@@ -759,7 +746,7 @@ def _parse_guess(guess) -> dict:
     unknown = set(guess) - set(_GUESS_KEYS)
     if unknown:
         raise ValueError(f"guess has unknown keys {sorted(unknown)}; allowed: {list(_GUESS_KEYS)}")
-    return {k: _real(f"guess[{k!r}]", v) for k, v in guess.items()}
+    return {k: real(f"guess[{k!r}]", v) for k, v in guess.items()}
 
 
 def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinned",
@@ -831,35 +818,35 @@ def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinne
     K = _Kappa(kappa)
     start = _end_name("start", start)
     end = _end_name("end", end)
-    pressure = _real("pressure", pressure)
-    rtol = _real("rtol", rtol, positive=True)
-    atol = _real("atol", atol, positive=True)
+    pressure = real("pressure", pressure)
+    rtol = real("rtol", rtol, positive=True)
+    atol = real("atol", atol, positive=True)
     n_out = _count("n_out", n_out, 2)
     if method not in ("DOP853", "Radau", "RK45", "LSODA"):
         raise ValueError(f"method must be one of DOP853, Radau, RK45, LSODA; got {method!r}")
     if chord is not None:
-        chord = _real("chord", chord)
+        chord = real("chord", chord)
         if not -1.0 < chord < 1.0:
             raise ValueError(f"chord must lie in (-1, 1) (the margin has unit length), "
                              f"got {chord!r}")
         force_given = None
     else:
-        force_given = _real("force", force)
+        force_given = real("force", force)
     if start == "clamped":
         if start_angle is None:
             raise ValueError("start_angle is required when start='clamped'")
-        start_angle = _real("start_angle", start_angle)
+        start_angle = real("start_angle", start_angle)
     elif start_angle is not None:
         raise ValueError("start_angle is only used with start='clamped' (a pinned start has "
                          "phi(0) free; pass guess={'phi0': ...} or phi0_hint to choose a root)")
     if end == "clamped":
         if end_angle is None:
             raise ValueError("end_angle is required when end='clamped'")
-        end_angle = _real("end_angle", end_angle)
+        end_angle = real("end_angle", end_angle)
     elif end_angle is not None:
         raise ValueError("end_angle is only used with end='clamped'")
     g = _parse_guess(guess)
-    hint = g.get("phi0", None if phi0_hint is None else _real("phi0_hint", phi0_hint))
+    hint = g.get("phi0", None if phi0_hint is None else real("phi0_hint", phi0_hint))
 
     case = _Case(start, end, start_angle, end_angle, force_given, chord, pressure)
     unknowns = case.unknowns
@@ -998,10 +985,10 @@ def shoot_all_pinned(kappa, force=1.0, n=721, *, rtol=1e-11, atol=1e-12, method=
         Sorted by ``phi0``; each has ``is_wing`` and ``crossings`` to classify it.
     """
     K = _Kappa(kappa)
-    force = _real("force", force)
+    force = real("force", force)
     n = _count("n", n, 3)
-    roots = _PinnedRoots(K, force, method, _real("rtol", rtol, positive=True),
-                         _real("atol", atol, positive=True))
+    roots = _PinnedRoots(K, force, method, real("rtol", rtol, positive=True),
+                         real("atol", atol, positive=True))
     grid = np.linspace(0.0, 2.0 * math.pi, n)[1:-1]
     vals = _rk4_pinned_y1(K, force, grid)
     found: list[float] = []
@@ -1089,7 +1076,7 @@ def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None
         linearly.
     """
     K = _Kappa(kappa)
-    F = _real("force", force)
+    F = real("force", force)
     steps = _count("steps", steps, 2)
     n_scan = _count("n_scan", n_scan, 2)
     if K.breakpoints:
@@ -1106,7 +1093,7 @@ def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None
         kp = np.broadcast_to(np.asarray(dkappa(s), dtype=float), s.shape).astype(float)
         if not np.all(np.isfinite(kp)):
             raise ValueError("dkappa returned non-finite values")
-    hint = None if phi0_hint is None else _real("phi0_hint", phi0_hint)
+    hint = None if phi0_hint is None else real("phi0_hint", phi0_hint)
     klist, kplist = k.tolist(), kp.tolist()
     grid = _scan_grid(0.0, math.pi, n_scan)
     vals = _euler_y1_batch(grid, h, F, k, kp)
@@ -1180,8 +1167,8 @@ def _guess_shape(guess, F_default):
         raise ValueError("guess s must be strictly increasing and s, phi finite")
     if abs(s[0]) > 1e-9 or abs(s[-1] - 1.0) > 1e-9:
         raise ValueError(f"guess s must cover [0, 1], got [{s[0]}, {s[-1]}]")
-    force = F_default if force is None else _real("guess['force']", force)
-    reaction = 0.0 if reaction is None else _real("guess['reaction']", reaction)
+    force = F_default if force is None else real("guess['force']", force)
+    reaction = 0.0 if reaction is None else real("guess['reaction']", reaction)
     return s, phi, force, reaction
 
 
@@ -1225,13 +1212,13 @@ def bvp_peer(kappa, force=1.0, chord=None, tol=1e-6, guess=None, nodes=50, *,
         Same attributes as :func:`shoot`; ``sample`` uses the collocation interpolant.
     """
     K = _Kappa(kappa)
-    F0 = _real("force", force)
-    tol = _real("tol", tol, positive=True)
+    F0 = real("force", force)
+    tol = real("tol", tol, positive=True)
     nodes = _count("nodes", nodes, 3)
     max_nodes = _count("max_nodes", max_nodes, nodes)
     n_out = _count("n_out", n_out, 2)
     if chord is not None:
-        chord = _real("chord", chord)
+        chord = real("chord", chord)
         if not -1.0 < chord < 1.0:
             raise ValueError(f"chord must lie in (-1, 1), got {chord!r}")
     # Each stiffness segment [a_i, b_i] is mapped onto t in [0, 1] and its states

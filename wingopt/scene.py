@@ -14,27 +14,16 @@ is blade tension.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._checks import real
 from .stiffness import Stiffness
 
 __all__ = ["Scene", "BOUNDARY_CONDITIONS"]
 
 BOUNDARY_CONDITIONS = ("pinned", "clamped")
-
-
-def _real(name, value, *, allow_none=False):
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -78,26 +67,26 @@ class Scene:
                 raise TypeError("stiffness must be a wingopt.Stiffness; wrap a callable with "
                                 "Stiffness.from_function(f)")
             raise TypeError(f"stiffness must be a wingopt.Stiffness, got {type(self.stiffness).__name__}")
-        length = self.stiffness.length if self.length is None else _real("length", self.length)
+        length = self.stiffness.length if self.length is None else real("length", self.length)
         if length <= 0:
             raise ValueError(f"length must be > 0, got {length}")
         object.__setattr__(self, "length", length)
-        force = _real("force", self.force)
+        force = real("force", self.force)
         if force <= 0:
             raise ValueError(f"force must be > 0 (a pinching force; the chord direction is fixed), got {force}")
         object.__setattr__(self, "force", force)
-        chord = _real("chord", self.chord, allow_none=True)
+        chord = real("chord", self.chord, allow_none=True)
         if chord is not None and abs(chord) >= length:
             raise ValueError(f"chord must satisfy |chord| < length = {length} (an inextensible margin), got {chord}")
         object.__setattr__(self, "chord", chord)
-        object.__setattr__(self, "pressure", _real("pressure", self.pressure))
+        object.__setattr__(self, "pressure", real("pressure", self.pressure))
         for end_name, angle_name in (("start", "start_angle"), ("end", "end_angle")):
             bc = getattr(self, end_name)
             if not isinstance(bc, str) or bc.lower() not in BOUNDARY_CONDITIONS:
                 hint = " (did you mean 'clamped'?)" if isinstance(bc, str) and bc.lower() in ("fixed", "clamp") else ""
                 raise ValueError(f"{end_name} must be one of {BOUNDARY_CONDITIONS}, got {bc!r}{hint}")
             object.__setattr__(self, end_name, bc.lower())
-            angle = _real(angle_name, getattr(self, angle_name), allow_none=True)
+            angle = real(angle_name, getattr(self, angle_name), allow_none=True)
             if bc.lower() == "clamped" and angle is None:
                 raise ValueError(f"{angle_name} is required when {end_name}='clamped' (radians from the chord)")
             if bc.lower() == "pinned" and angle is not None:

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse
 
-from .model import Kinematics, ModelSpec, Parameters, area_expression, model_terms
+from .model import Kinematics, ModelSpec, Parameters, model_terms
 
 __all__ = ["SolverOptions", "MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "RawSolution", "reduced_inertia"]
 
@@ -280,7 +280,6 @@ def _tridiagonal_parts(H):
     H = H.tocsr() if hasattr(H, "tocsr") else None
     if H is None:
         return None
-    n = H.shape[0]
     coo = H.tocoo()
     if coo.nnz and np.max(np.abs(coo.row - coo.col)) > 1:
         return None

@@ -20,17 +20,13 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
+from ._checks import real
+
 __all__ = ["Stiffness"]
 
 
-def _check_positive_finite(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
+def _positive(name: str, value) -> float:
+    return real(name, value, positive=True)
 
 
 @dataclass(frozen=True)
@@ -59,7 +55,7 @@ class Stiffness:
     def __post_init__(self):
         if not callable(self.function):
             raise TypeError(f"function must be callable, got {type(self.function).__name__}")
-        object.__setattr__(self, "length", _check_positive_finite("length", self.length))
+        object.__setattr__(self, "length", _positive("length", self.length))
         bps = tuple(sorted(float(b) for b in self.breakpoints))
         for b in bps:
             if not (0.0 < b < self.length):
@@ -104,7 +100,7 @@ class Stiffness:
     # ------------------------------------------------------------------ transforms
     def scaled(self, factor: float) -> "Stiffness":
         """Return ``factor * kappa`` (an overall stiffness factor)."""
-        factor = _check_positive_finite("factor", factor)
+        factor = _positive("factor", factor)
         f = self.function
         return Stiffness(lambda s: factor * np.asarray(f(s), dtype=float), self.length,
                          self.breakpoints, self.name, dict(self.description, factor=factor))
@@ -118,7 +114,7 @@ class Stiffness:
 
     def with_length(self, length: float) -> "Stiffness":
         """Stretch the same profile shape onto ``[0, length]`` (values unchanged)."""
-        length = _check_positive_finite("length", length)
+        length = _positive("length", length)
         f, L0 = self.function, self.length
         return Stiffness(lambda s: f(np.asarray(s, dtype=float) * (L0 / length)), length,
                          tuple(b * length / L0 for b in self.breakpoints), self.name, self.description)
@@ -166,7 +162,7 @@ class Stiffness:
             raise ValueError("s must be strictly increasing")
         if np.any(values <= 0):
             raise ValueError(f"values must be > 0 (stiffness), got min {values.min():.3g}")
-        L = float(s[-1]) if length is None else _check_positive_finite("length", length)
+        L = float(s[-1]) if length is None else _positive("length", length)
         tol = 1e-9 * L
         if abs(s[0]) > tol or abs(s[-1] - L) > tol:
             raise ValueError(f"samples must cover [0, {L}]: s runs from {s[0]} to {s[-1]}")
@@ -193,7 +189,7 @@ class Stiffness:
     @classmethod
     def constant(cls, value: float, *, length: float = 1.0, name: str = "uniform") -> "Stiffness":
         """Uniform stiffness ``kappa(s) = value``."""
-        value = _check_positive_finite("value", value)
+        value = _positive("value", value)
         return cls(lambda s: np.full(np.shape(s), value), length, (), name,
                    {"kind": "constant", "value": value})
 
@@ -210,8 +206,8 @@ class Stiffness:
             ``centre`` and ``width`` are in units of the length (in ``[0, 1]``);
             amplitudes may be negative as long as kappa stays positive.
         """
-        base = _check_positive_finite("base", base)
-        scale = _check_positive_finite("scale", scale)
+        base = _positive("base", base)
+        scale = _positive("scale", scale)
         b = np.asarray(bumps, dtype=float).reshape(-1, 3) if len(bumps) else np.zeros((0, 3))
         if np.any(b[:, 2] <= 0):
             raise ValueError("bumps: every width must be > 0")

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm.auto import tqdm
 
-from .energy import Energy, VertexParameters, margin_stiffness
+from .energy import Energy, VertexParameters
 from .tissue import Tissue, find_short_edges, t1_eligible_edges, t1_transition
 
 __all__ = ["RelaxResult", "free_mask", "max_force", "relax_dynamics", "relax_ipopt", "apply_t1s"]
