@@ -9,10 +9,15 @@ Problems (pinned-pinned, F = 1, load control): the asymmetric smooth kappa, the 
 (jumps, smoothness 0) and the uniform elastica kappa = 0.06.  Every method is scored by its max
 node position error against ``reference.shoot(rtol=1e-13, atol=1e-14)``.
 
+wingopt families: ``midpoint`` (IPOPT, N segments), ``richardson`` (``scheme="richardson"``),
+``tolerance`` (``solve(scene, tolerance=e)`` with the default backend: exact discrete branch search
+and Newton on the analytic KKT system, no solver build) and ``tolerance (IPOPT)`` (the same
+accuracy-driven solve with ``SolverOptions(backend="ipopt")``: every level by IPOPT).
+
 Timings
 -------
-- *first solve*: a cold call.  wingopt's NLP cache is cleared first, so NLP build and branch search
-  are included.  Peers start from what they would get without help (solve_bvp: its generic
+- *first solve*: a cold call.  ``wingopt.clear_caches()`` runs first (built NLPs, multi-level NLPs,
+  stiffness samples), so any NLP build and the branch search are included.  Peers start from what they would get without help (solve_bvp: its generic
   uniform-elastica arc; shooting: its own scan on phi(0)).  Best of ``repeats`` calls (the machine
   is shared; the minimum is the least disturbed measurement).
 - *warm step*: the mean time per step of a load sweep F -> F + 0.003, each step started from the
@@ -52,7 +57,7 @@ DF = 0.003                      # load step of the sweeps (100 steps: F = 1 .. 1
 
 # ----------------------------------------------------------------------------- helpers
 def clear_cache():
-    wingopt.solver._cached.cache_clear()
+    wingopt.clear_caches()      # built NLPs, multi-level NLPs and stiffness samples
 
 
 def best_time(fn, repeats, cold=False, budget=0.4):
@@ -152,6 +157,15 @@ def methods_for(scene, quick):
         out.append(Method("wingopt tolerance", f"tol={tol:g}",
                           lambda F, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol),
                           lambda F, prev, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, initial=prev),
+                          tol))
+    ipopt = wingopt.SolverOptions(backend="ipopt")
+    for tol in ([1e-4, 1e-7] if quick else [1e-3, 1e-4, 1e-7, 1e-10]):
+        if K.breakpoints and tol < 1e-8:
+            continue
+        out.append(Method("wingopt tolerance (IPOPT)", f"tol={tol:g}",
+                          lambda F, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, options=ipopt),
+                          lambda F, prev, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, initial=prev,
+                                                                 options=ipopt),
                           tol))
     for tol in ([1e-3, 1e-5, 1e-7, 1e-9] if quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]):
         out.append(Method("solve_bvp", f"tol={tol:g}",
@@ -303,13 +317,27 @@ def pressure_cost(scene, quick):
                 ("nlp_scaling_method=none", dict(expand=True, **{"ipopt.nlp_scaling_method": "none"})),
                 ("calc_lam_p=False", dict(expand=True, calc_lam_p=False)),
                 ("ipopt.tol=1e-10", dict(expand=True, **{"ipopt.tol": 1e-10}))]
+    if not quick:   # code generation: CasADi writes C for every NLP function and compiles it with gcc
+        variants.append(("jit=True (C code generation, gcc -O2)",
+                         dict(expand=True, jit=True, compiler="shell",
+                              jit_options={"flags": ["-O2"], "verbose": False})))
     orows = []
     for tag, extra in variants:
         t0 = time.perf_counter()
-        S = ca.nlpsol("bench", "ipopt", nlp_def, dict(opts, **extra))
+        try:
+            S = ca.nlpsol("bench", "ipopt", nlp_def, dict(opts, **extra))
+        except RuntimeError as exc:          # no C compiler on this machine
+            log.warning("option %s unavailable: %s", tag, str(exc).splitlines()[0])
+            continue
         t_build = time.perf_counter() - t0
         _, t_call = best_time(lambda: S(x0=base.segment_angle, p=p_step, lbg=0, ubg=0), 7)
         orows.append(dict(option=tag, build=t_build, call=t_call, iters=int(S.stats()["iter_count"])))
+    # the same warm step without IPOPT: Newton on the analytic KKT system (what tolerance solves use)
+    from wingopt import newton
+    raws, t_newton = best_time(lambda: newton.solve_levels([spec], [base.segment_angle], [p_step]), 7)
+    diff = float(np.max(np.abs(raws[0].theta - kin_nlp.solve(base.segment_angle, p_step).theta)))
+    orows.append(dict(option=f"no IPOPT: wingopt.newton (angles differ from IPOPT's by {diff:.0e})", build=0.0,
+                      call=t_newton, iters=raws[0].iterations))
     return rows, orows
 
 
@@ -317,7 +345,7 @@ def pressure_cost(scene, quick):
 def matched_table(all_rows, kind):
     """Rows: problem x target; columns: wingopt tolerance time and the ratio of each peer to it."""
     peers = ["solve_bvp", "solve_ivp shooting", "Euler shooting (paper)"]
-    own = ["wingopt tolerance", "wingopt richardson", "wingopt midpoint"]
+    own = ["wingopt tolerance", "wingopt tolerance (IPOPT)", "wingopt richardson", "wingopt midpoint"]
     ek, tk = ("err", "t_cold") if kind == "first" else ("werr", "t_warm")
     lines = ["| problem | max error | " + " | ".join(f"{f}" for f in own) + " | "
              + " | ".join(f"{p} (ratio)" for p in peers) + " |",
@@ -384,6 +412,7 @@ def plot(all_rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     styles = {"wingopt midpoint": ("C0", "o-"), "wingopt richardson": ("C1", "s-"), "wingopt tolerance": ("C3", "D-"),
+              "wingopt tolerance (IPOPT)": ("C5", "d:"),
               "solve_bvp": ("C2", "^--"), "solve_ivp shooting": ("C4", "v--"), "Euler shooting (paper)": ("C7", "x:")}
     probs = list(all_rows)
     fig, axes = plt.subplots(2, len(probs), figsize=(5.2 * len(probs), 8.5), squeeze=False)

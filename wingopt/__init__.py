@@ -20,7 +20,7 @@ from .accuracy import solve_richardson, solve_to_tolerance
 from .area import fixed_area
 from .branches import equilibria
 from .continuation import Series, series
-from .forward import SolveError, solve
+from .forward import SolveError, clear_caches, solve
 from .inference import StiffnessEstimate, infer_stiffness, pressure_interval
 from .result import Shape
 from .scene import Scene
@@ -32,6 +32,6 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = [
     "Stiffness", "Scene", "SolverOptions", "Shape", "Series", "SolveError", "StiffnessEstimate",
     "solve", "solve_richardson", "solve_to_tolerance", "equilibria", "series", "fixed_area",
-    "infer_stiffness", "pressure_interval", "profiles",
+    "infer_stiffness", "pressure_interval", "profiles", "clear_caches",
 ]
 __version__ = "0.1.0"

@@ -24,10 +24,14 @@ import numpy as np
 from .forward import check_segments, solve
 from .scene import Scene
 from .result import Shape, self_intersects
+from .solver import SolverOptions
 
 __all__ = ["solve_richardson", "solve_to_tolerance", "grid_alignment"]
 
 log = logging.getLogger(__name__)
+
+SCAN_SEGMENTS = 64     # the fast branch search scans on the finest level up to this resolution
+NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
 
 
 def _extrapolate(coarse: Shape, mid: Shape, fine: Shape) -> tuple[Shape, float]:
@@ -62,13 +66,21 @@ def _extrapolate(coarse: Shape, mid: Shape, fine: Shape) -> tuple[Shape, float]:
     return shape, est
 
 
+def _newton_ok(options) -> bool:
+    return options is None or options.backend == "auto"
+
+
 def _assess_stability(shape: Shape, options) -> None:
     """Fill in the reduced-Hessian stability of a shape solved with ``stability=False``."""
+    from . import newton
     from .solver import SolverOptions, get_nlp
     raw = shape.raw
     if raw is None or raw.spec is None or not raw.success:
         return
-    n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
+    if _newton_ok(options) and newton.supports(raw.spec):
+        n_neg, ev = newton.stability(raw)        # analytic Hessian: no IPOPT build for this level
+    else:
+        n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
     shape.stable = None if n_neg < 0 else n_neg == 0
     shape.unstable_directions, shape.stability_eigenvalue = int(n_neg), ev
 
@@ -102,14 +114,23 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, strict=False,
 
 def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
     """Shapes on the resolutions ``ms``, solved together in one cached multi-level NLP."""
-    from .forward import initial_angles, joint_stiffness, make_shape, model_spec, pack
-    from .solver import SolverOptions, get_bundle
+    from . import newton
+    from .forward import initial_angles, make_shape, model_spec, pack, scene_joint_stiffness
+    from .solver import get_bundle
 
-    bundle = get_bundle(tuple(model_spec(nd, m) for m in ms), options or SolverOptions())
-    kappas = [joint_stiffness(nd, m) for m in ms]
+    specs = tuple(model_spec(nd, m) for m in ms)
+    kappas = [scene_joint_stiffness(scene, m) for m in ms]
     known = start.level_angles or {}
     thetas = [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms]
-    raws = bundle.solve(thetas, [pack(nd, k) for k in kappas])
+    params = [pack(nd, k) for k in kappas]
+    raws = None
+    if _newton_ok(options) and all(newton.supports(sp) for sp in specs):
+        raws = newton.solve_levels(specs, thetas, params)
+        if not all(r.success for r in raws):
+            log.debug("Newton levels %s failed (%s); IPOPT takes over", ms, raws[0].status)
+            raws = None
+    if raws is None:
+        raws = get_bundle(specs, options or SolverOptions()).solve(thetas, params)
     return [make_shape(raw, nd, scene, k, stability=False, check_crossing=False)
             for raw, k in zip(raws, kappas)]
 
@@ -136,6 +157,9 @@ def _finish(shape: Shape, finest: Shape, rel: float, options) -> Shape:
     shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
     shape.stability_eigenvalue = finest.stability_eigenvalue
     shape.error_estimate = rel
+    if shape.converged and " branch" not in shape.message:
+        kind = {True: "stable", False: "unstable", None: "unclassified"}[shape.stable]
+        shape.message = f"{shape.message}; {kind} {shape.branch} branch"
     return shape
 
 
@@ -201,12 +225,25 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
         n = max(n, up(8))
     nd = scene.nondimensional()
     cache = {}
+    fast = False
     if isinstance(initial, Shape) and initial.converged:
         start, warm = initial, True           # a sweep step: all levels in one warm IPOPT call
     else:
-        # one branch search (or a solve from the user's start) on the finest level 4n
-        anchor = solve(scene, 4 * n, initial=initial, strict=strict, options=options,
-                       stability=initial is None)
+        anchor = None
+        fast = (initial is None and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0
+                and nd.control == "load")
+        if fast:
+            # the exact discrete branch search on a coarse level, no solver build; the levels are
+            # then Newton-polished from it and the finest is classified again (see below)
+            from .branches import find_wing
+            m_scan = max([m for m in (n, 2 * n, 4 * n) if m <= SCAN_SEGMENTS], default=n)
+            anchor = find_wing(scene, m_scan, options, polish="newton")
+            if not (anchor.converged and anchor.stable and anchor.branch == "wing"):
+                anchor, fast = None, False        # no clear stable wing there: the full search below
+        if anchor is None:
+            # one branch search (or a solve from the user's start) on the finest level 4n
+            anchor = solve(scene, 4 * n, initial=initial, strict=strict, options=options,
+                           stability=initial is None)
         if not anchor.converged:
             return anchor
         cache[anchor.segments] = anchor
@@ -247,7 +284,17 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
         consistent = _levels_consistent([cache[m] for m in (n, 2 * n, 4 * n) if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
         if consistent and rel <= tolerance:
-            return _finish(shape, cache[4 * n], rel, options)
+            shape = _finish(shape, cache[4 * n], rel, options)
+            newton_levels = _newton_ok(options) and cache[4 * n].status in NEWTON_STATUSES
+            expected_stable = fast or (isinstance(initial, Shape) and initial.stable)
+            if newton_levels and expected_stable and not shape.stable:
+                # Newton (a root finder, unlike IPOPT) reached an unstable state from a stable start, or
+                # the coarse search's wing did not stay stable on the fine levels: redo it with IPOPT
+                log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", 4 * n)
+                return solve_to_tolerance(scene, tolerance, initial=initial, strict=strict,
+                                          options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
+                                          start_segments=start_segments, max_segments=max_segments)
+            return shape
         predicted = n * (rel / tolerance) ** (1 / order) * 1.1 if consistent and rel > 0 else 2 * n
         n_next = up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
         if 4 * n_next > max_segments:

@@ -129,13 +129,33 @@ def _raw_from_angles(nlp, theta: np.ndarray, params: np.ndarray, status: str) ->
                        spec=nlp.spec)
 
 
-def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOptions, phi_max, n_angles):
-    """Every pinned-pinned p = 0 equilibrium in the scan range, IPOPT-polished where it is a minimum."""
-    nlp = get_nlp(model_spec(nd, segments), options)
+def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOptions, phi_max, n_angles,
+                       polish: str = "ipopt"):
+    """Every pinned-pinned p = 0 equilibrium in the scan range.
+
+    ``polish="ipopt"``: minima are confirmed by IPOPT and classified with its
+    Hessian.  ``polish="newton"``: the exact roots are checked against the
+    analytic KKT residual and classified with the analytic Hessian
+    (:mod:`wingopt.newton`), with no solver build.
+    """
+    from . import newton
     kappa_j = joint_stiffness(nd, segments)
     params = pack(nd, kappa_j)
     shapes = []
     roots = _pinned_roots(nd, segments, phi_max, n_angles)
+    spec = model_spec(nd, segments)
+    if polish == "newton":
+        for j in range(roots.shape[1]):
+            raw = newton.raw_from_angles(spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root")
+            sh = make_shape(raw, nd, scene, kappa_j, stability=False)
+            if raw.success:
+                n_neg, ev = newton.stability(raw)
+                sh.stable, sh.unstable_directions, sh.stability_eigenvalue = n_neg == 0, n_neg, ev
+            sh.message = ("equilibrium from the exact discrete shooting, classified by the analytic "
+                          "reduced Hessian")
+            shapes.append(sh)
+        return shapes
+    nlp = get_nlp(spec, options)
     for j in range(roots.shape[1]):
         raw = _raw_from_angles(nlp, roots[:, j], params, "Discrete_Shooting_Root")
         sh = make_shape(raw, nd, scene, kappa_j, nlp=nlp)
@@ -254,12 +274,16 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
     return shapes
 
 
-def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None) -> Shape:
-    """The stable wing of a load-control scene, with a message saying what was found."""
+def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None, polish: str = "ipopt") -> Shape:
+    """The stable wing of a load-control scene, with a message saying what was found.
+
+    ``polish`` ("ipopt" or "newton") only matters for the pinned-pinned p = 0
+    model; see :func:`_pinned_equilibria`.
+    """
     options = options or SolverOptions()
     nd = scene.nondimensional()
     if nd.pinned_pinned and nd.pressure == 0:
-        shapes = _dedupe(_pinned_equilibria(scene, nd, segments, options, math.pi, 360))
+        shapes = _dedupe(_pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish))
     else:
         shapes = _dedupe(_polish(scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]],
                                  options))

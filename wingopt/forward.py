@@ -18,7 +18,7 @@ from .result import Shape, self_intersects
 from .scene import Scene
 from .solver import RawSolution, SolverOptions, get_nlp
 
-__all__ = ["solve", "DEFAULT_SEGMENTS", "SolveError"]
+__all__ = ["solve", "DEFAULT_SEGMENTS", "SolveError", "clear_caches"]
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +69,37 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     inv = np.sum(0.5 * (b - a) * gw / nd.stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1)
     integral = np.bincount(owner, weights=inv, minlength=segments + 1)
     return np.diff(cells) / integral
+
+_JOINT_CACHE: dict = {}
+
+
+def scene_joint_stiffness(scene: Scene, segments: int) -> np.ndarray:
+    """``joint_stiffness(scene.nondimensional(), segments)``, cached per profile, length and N.
+
+    The nondimensional stiffness is kappa(s L) / (F L^2) and the harmonic
+    dual-cell means are linear in kappa, so the samples for F = 1 serve every
+    force: a load sweep evaluates the user's profile once per resolution.
+    """
+    key = (scene.stiffness, scene.length, segments)
+    try:
+        base = _JOINT_CACHE.get(key)
+    except TypeError:                         # an unhashable profile: no caching
+        return joint_stiffness(scene.nondimensional(), segments)
+    if base is None:
+        base = joint_stiffness(scene.replace(force=1.0).nondimensional(), segments)
+        if len(_JOINT_CACHE) > 256:
+            _JOINT_CACHE.clear()
+        _JOINT_CACHE[key] = base
+    return base / scene.force_unit
+
+
+def clear_caches() -> None:
+    """Forget every built IPOPT problem and cached stiffness sample (the next solve is a first solve)."""
+    from .solver import _cached, get_bundle
+    _cached.cache_clear()
+    get_bundle.cache_clear()
+    _JOINT_CACHE.clear()
+
 
 def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
     return Parameters.pack(kappa_j, nd.force if force is None else force, nd.pressure, nd.chord,
@@ -124,23 +155,26 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     h = 1.0 / n
     # the same geometry: remove whole turns IPOPT may have added to every angle
     # (pinned-pinned only: against a clamp a whole turn is a different state)
-    turns = (np.round(np.mean(raw.theta) / (2 * math.pi))
-             if nd.pinned_pinned and np.all(np.isfinite(raw.theta)) else 0.0)
-    th, x, y = raw.theta - 2 * math.pi * turns, raw.x, raw.y
+    mean = float(raw.theta.sum()) / n
+    turns = round(mean / (2 * math.pi)) if nd.pinned_pinned and math.isfinite(mean) else 0
+    th = raw.theta - 2 * math.pi * turns if turns else raw.theta
+    x, y = raw.x, raw.y
     F, lam, p = raw.force, raw.reaction, nd.pressure
     phi = node_angles(th, nd)
     m = moments(th, kappa_j, nd)
-    c = np.array([x[-1], y[-1]]) / 2
-    rhs = m[0] - F * y + lam * x + 0.5 * p * ((x - c[0]) ** 2 + (y - c[1]) ** 2 - c @ c)
+    c0, c1 = x[-1] / 2, y[-1] / 2
+    rhs = m[0] - F * y + lam * x
+    if p:
+        rhs += 0.5 * p * ((x - c0) ** 2 + (y - c1) ** 2 - (c0 * c0 + c1 * c1))
     first_integral = float(np.max(np.abs(m[1:-1] - rhs[1:-1]))) if n > 2 else 0.0
     torque = float(abs(m[-1] - rhs[-1]))
     end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
-    bend = float(np.sum(kappa_j[1:-1] * np.diff(th) ** 2) / (2 * h))
+    bend = 0.5 * h * float(np.dot(m[1:-1], m[1:-1] / kappa_j[1:-1])) if n > 1 else 0.0
     if nd.start == "clamped":
         bend += float(kappa_j[0] * (th[0] - nd.start_angle) ** 2 / h)
     if nd.end == "clamped":
         bend += float(kappa_j[-1] * (nd.end_angle - th[-1]) ** 2 / h)
-    area = float(h / 2 * np.sum(np.cos(th) * y[:-1] - np.sin(th) * x[:-1]))
+    area = float(h / 2 * (np.dot(np.cos(th), y[:-1]) - np.dot(np.sin(th), x[:-1])))
     action = bend - p * area + (F * x[-1] if nd.control == "load" else 0.0)
     if stability and nlp is not None and raw.success:
         n_neg, ev = nlp.stability(raw)

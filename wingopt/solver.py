@@ -22,7 +22,8 @@ import scipy.sparse
 
 from .model import Kinematics, ModelSpec, Parameters, model_terms
 
-__all__ = ["SolverOptions", "MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "RawSolution", "reduced_inertia"]
+__all__ = ["SolverOptions", "MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "RawSolution", "reduced_inertia",
+           "tridiagonal_inertia"]
 
 log = logging.getLogger(__name__)
 
@@ -32,12 +33,29 @@ class SolverOptions:
     """IPOPT settings (one home for solver defaults).
 
     ``verbose`` 0..3 maps to IPOPT's ``print_level`` 0, 3, 5, 8.
+
+    ``backend`` chooses how accuracy-driven solves (``solve(scene,
+    tolerance=...)`` and ``scheme="richardson"``) solve their levels:
+
+    - ``"auto"`` (default): where the model is the p = 0 angle formulation,
+      Newton's method on the analytic KKT system (:mod:`wingopt.newton`) from
+      the branch search's exact roots or the previous solution -- the same
+      discrete equations without an IPOPT build or call -- falling back to
+      IPOPT whenever Newton fails; IPOPT for every other model;
+    - ``"ipopt"``: IPOPT for every level.
+
+    Plain midpoint solves (``solve(scene, segments=N)``) always use IPOPT.
     """
 
     tolerance: float = 1e-12
     max_iterations: int = 200
     verbose: int = 0
     linear_solver: str = "mumps"
+    backend: str = "auto"
+
+    def __post_init__(self):
+        if self.backend not in ("auto", "ipopt"):
+            raise ValueError(f"backend must be 'auto' or 'ipopt', got {self.backend!r}")
 
     def ipopt(self) -> dict:
         return {
@@ -357,21 +375,44 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
         scale = max(1.0, float(np.max(np.abs(ev))))
         neg = int(np.sum(ev < -1e-11 * scale))
         return neg, float(ev[0] / h)
-    a, b = tri
-    d = np.empty(n)
-    d[0] = a[0]
-    for i in range(1, n):  # Sturm / LDL^T recursion
-        prev = d[i - 1] if d[i - 1] != 0 else 1e-300
-        d[i] = a[i] - b[i - 1] ** 2 / prev
-    n_neg_h = int(np.sum(d < 0))
-    ab = np.zeros((3, n))
+    return tridiagonal_inertia(*tri, J), float("nan")
+
+
+def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.ndarray) -> int:
+    """Negative eigenvalues of a symmetric tridiagonal H restricted to the null space of J.
+
+    Haynsworth: In(KKT) = In(H) + In(-J H^-1 J^T), so the count is
+    n_neg(H) + n_pos(J H^-1 J^T) - m, with n_neg(H) from LAPACK's Sturm
+    bisection (O(n)) and one banded solve.
+
+    Parameters
+    ----------
+    diagonal : ndarray, shape (n,)
+    off_diagonal : ndarray, shape (n-1,)
+    J : ndarray, shape (m, n)
+        Constraint Jacobian (full row rank).
+    """
+    a = np.asarray(diagonal, dtype=float)
+    b = np.asarray(off_diagonal, dtype=float)
+    J = np.atleast_2d(np.asarray(J, dtype=float))
+    m = J.shape[0]
+    if a.size <= 4000:         # the Sturm / LDL^T pivots, in plain floats (faster than LAPACK calls here)
+        n_neg_h, d = 0, float(a[0])
+        n_neg_h += d < 0
+        for ai, bi in zip(a[1:].tolist(), (b * b).tolist()):
+            d = ai - bi / (d if d != 0.0 else 1e-300)
+            n_neg_h += d < 0
+    else:
+        neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
+        n_neg_h = int(np.sum(neg < 0))
+    ab = np.zeros((3, a.size))
     ab[0, 1:] = b
     ab[1] = a
     ab[2, :-1] = b
-    X = sla.solve_banded((1, 1), ab, J.T)
+    X = sla.solve_banded((1, 1), ab, J.T, check_finite=False)
     S = J @ X
-    n_pos_s = int(np.sum(sla.eigvalsh(0.5 * (S + S.T)) > 0))
-    return n_neg_h + n_pos_s - m, float("nan")
+    n_pos_s = int(S[0, 0] > 0) if m == 1 else int(np.sum(np.linalg.eigvalsh(0.5 * (S + S.T)) > 0))
+    return int(n_neg_h) + n_pos_s - m
 
 
 @functools.lru_cache(maxsize=64)

@@ -1,0 +1,126 @@
+"""The analytic KKT Newton backend: the same discrete equations as IPOPT, and honest failures."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import wingopt
+from wingopt import newton, profiles
+from wingopt.accuracy import NEWTON_STATUSES
+from wingopt.forward import initial_angles, joint_stiffness, model_spec, pack
+from wingopt.solver import get_nlp
+
+from _helpers import max_error, reference_for
+
+K = profiles.asymmetric_bump()
+SCENES = {
+    "pinned, load": wingopt.Scene(stiffness=K),
+    "pinned, chord": wingopt.Scene(stiffness=K, chord=0.5),
+    "clamped-pinned, chord": wingopt.Scene(stiffness=K, start="clamped", start_angle=1.0, chord=0.6),
+    "clamped-clamped, load": wingopt.Scene(stiffness=K, start="clamped", end="clamped", start_angle=1.0,
+                                           end_angle=-1.2),
+    "dimensional, chord": wingopt.Scene(stiffness=K.with_length(2.0).scaled(3.0), length=2.0, force=5.0,
+                                        chord=1.1),
+}
+IPOPT = wingopt.SolverOptions(backend="ipopt")
+
+
+def _levels(scene, ms=(16, 32, 64), kick=0.02):
+    nd = scene.nondimensional()
+    base = wingopt.solve(scene, 64)
+    specs = [model_spec(nd, m) for m in ms]
+    thetas = [initial_angles(base, m) + kick * np.sin(np.arange(m)) for m in ms]
+    params = [pack(nd, joint_stiffness(nd, m)) for m in ms]
+    return specs, thetas, params
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_newton_levels_match_ipopt_to_round_off(name):
+    specs, thetas, params = _levels(SCENES[name])
+    raws = newton.solve_levels(specs, thetas, params)
+    for spec, th, prm, raw in zip(specs, thetas, params, raws):
+        assert raw.success and raw.status == newton.STATUS and raw.iterations <= 8
+        nlp = get_nlp(spec)
+        ip = nlp.solve(th, prm)
+        assert ip.success
+        np.testing.assert_allclose(raw.theta, ip.theta, atol=1e-11)
+        np.testing.assert_allclose(raw.x, ip.x, atol=1e-12)
+        np.testing.assert_allclose(raw.y, ip.y, atol=1e-12)
+        assert raw.force == pytest.approx(ip.force, abs=1e-10)         # multiplier under displacement control
+        assert raw.reaction == pytest.approx(ip.reaction, abs=1e-10)
+        assert newton.stability(raw)[0] == nlp.stability(ip)[0]
+
+
+def test_analytic_stability_matches_ipopt_hessian_on_every_equilibrium():
+    """Stable wings, saddles, the straight and the inverted rod: the same inertia both ways."""
+    counts = []
+    for scene in (wingopt.Scene(stiffness=profiles.two_bump(1.0)),
+                  wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(0.02, [(0.1, 0.2, 0.1),
+                                                                                (0.1, 0.8, 0.1)]))):
+        for e in wingopt.equilibria(scene, segments=60):
+            n_neg, _ = newton.stability(e.raw)
+            assert n_neg == e.unstable_directions, e
+            counts.append(n_neg)
+    assert 0 in counts and max(counts) >= 1
+
+
+def test_newton_reports_failure_instead_of_a_wrong_shape():
+    specs, thetas, params = _levels(SCENES["pinned, load"], kick=0.3)
+    raws = newton.solve_levels(specs, thetas, params, max_iterations=1)
+    assert all(not r.success for r in raws) and raws[0].status == "Newton_Maximum_Iterations"
+    bad = [t.copy() for t in thetas]
+    bad[0][3] = np.nan
+    with pytest.raises(ValueError, match="thetas"):
+        newton.solve_levels(specs, bad, params)
+    pressure = model_spec(wingopt.Scene(stiffness=K, pressure=0.1), 16)
+    with pytest.raises(ValueError, match="specs"):
+        newton.solve_levels([pressure], thetas[:1], params[:1])
+
+
+@pytest.mark.parametrize("tolerance", [1e-4, 1e-8])
+def test_tolerance_solve_is_the_same_with_either_backend(tolerance):
+    scene = SCENES["pinned, load"]
+    fast = wingopt.solve(scene, tolerance=tolerance)
+    slow = wingopt.solve(scene, tolerance=tolerance, options=IPOPT)
+    assert fast.converged and slow.converged and fast.stable and slow.stable
+    assert fast.status in NEWTON_STATUSES and slow.status not in NEWTON_STATUSES
+    assert fast.segments == slow.segments
+    np.testing.assert_allclose(fast.x, slow.x, atol=1e-11)
+    np.testing.assert_allclose(fast.y, slow.y, atol=1e-11)
+    assert fast.error_estimate == pytest.approx(slow.error_estimate, rel=1e-3, abs=1e-12)
+    assert "stable wing branch" in fast.message
+
+
+def test_newton_sweep_stays_on_the_stable_wing_and_within_tolerance():
+    scene = SCENES["pinned, load"]
+    shape = wingopt.solve(scene, tolerance=1e-7)
+    for k in range(12):
+        shape = wingopt.solve(scene.replace(force=1.0 + 0.02 * (k + 1)), tolerance=1e-7, initial=shape)
+        assert shape.converged and shape.stable and shape.branch == "wing"
+        assert shape.status in NEWTON_STATUSES
+    end = scene.replace(force=1.0 + 0.02 * 12)
+    err = max_error(shape, reference_for(shape, end, rtol=1e-13, atol=1e-14))
+    assert err <= shape.error_estimate + 1e-12 and err <= 1e-7
+
+
+def test_failed_newton_falls_back_to_ipopt(monkeypatch):
+    scene = SCENES["pinned, chord"]
+    good = wingopt.solve(scene, tolerance=1e-6)
+
+    def failing(specs, thetas, params, **kw):
+        return [dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations")
+                for r in real(specs, thetas, params, **kw)]
+    real = newton.solve_levels
+    monkeypatch.setattr(newton, "solve_levels", failing)
+    again = wingopt.solve(scene.replace(chord=0.49), tolerance=1e-6, initial=good)
+    assert again.converged and again.status not in NEWTON_STATUSES
+    monkeypatch.undo()
+    ref = wingopt.solve(scene.replace(chord=0.49), tolerance=1e-6, initial=good)
+    assert ref.status in NEWTON_STATUSES
+    np.testing.assert_allclose(again.y, ref.y, atol=1e-10)
+
+
+def test_backend_is_validated():
+    with pytest.raises(ValueError, match="backend"):
+        wingopt.SolverOptions(backend="newton-raphson")
