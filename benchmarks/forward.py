@@ -31,6 +31,7 @@ Timings
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import math
 import re
@@ -66,9 +67,14 @@ def best_time(fn, repeats, cold=False, budget=0.4):
     for _ in range(max(1, repeats)):
         if cold:
             clear_cache()
-        t0 = time.perf_counter()
-        out = fn()
-        dt = time.perf_counter() - t0
+        gc.collect()             # like timeit: no collector pauses inside the timed call
+        gc.disable()
+        try:
+            t0 = time.perf_counter()
+            out = fn()
+            dt = time.perf_counter() - t0
+        finally:
+            gc.enable()
         best = min(best, dt)
         if dt > budget:
             break
@@ -457,8 +463,8 @@ def main(argv=None):
 
     md = ["# Forward solver benchmark", "",
           f"`python benchmarks/forward.py{' --quick' if args.quick else ''}`; pinned-pinned, F = 1; max node position "
-          "error against `reference.shoot(rtol=1e-13, atol=1e-14)`.  First solves include the NLP build and the "
-          "branch search (wingopt's cache cleared; best of a few calls).  Warm steps: load sweep F -> F + "
+          "error against `reference.shoot(rtol=1e-13, atol=1e-14)`.  First solves include any NLP build and the "
+          "branch search (`wingopt.clear_caches()` before each call; best of a few calls).  Warm steps: load sweep F -> F + "
           f"{DF:g}, each started from the previous solution.  Ratios are peer time / wingopt-tolerance time at "
           "matched accuracy (log-log front interpolation); > 1 means wingopt is faster; n/r: not reached.", ""]
     tl, verdict = targets_table(all_rows, sweeps)
@@ -466,6 +472,9 @@ def main(argv=None):
            "First solve: `solve(scene, tolerance=e)` against solve_bvp's time to error e.  Warm: re-solve of "
            "the same scene from its own solution / mean step of a "
            f"{sweeps[0]['steps']}-step load sweep; solve_bvp at tol = e warm-started on its previous mesh.", ""] + tl
+    missed = [f"{kind} at {e:.0e}" for e, v in verdict.items()
+              for ok, kind in ((v[0], "first solve"), (v[1], "warm >= 3x")) if not ok]
+    md += ["", "**All targets hold in this run.**" if not missed else f"**Targets missed in this run:** {', '.join(missed)}."]
     md += ["", "## Matched accuracy: first solve", ""] + matched_table(all_rows, "first")[0]
     md += ["", "## Matched accuracy: warm step", ""] + matched_table(all_rows, "warm")[0]
     md += ["", "## Load sweeps (asymmetric kappa)", "",
@@ -481,7 +490,7 @@ def main(argv=None):
         md.append(f"| {r['n']} | {r['model']} | {r['n_w']} | {fmt_t(r['build'])} | {fmt_t(r['step'])} | "
                   f"{fmt_t(r['same'])} | {fmt_t(r['stab'])} | {r['iters']} | {r['diff']:.1e} |")
     md += ["", "## CasADi/IPOPT options (p = 0 model, N = 400, one warm step)", "",
-           "| option | build | IPOPT call | iterations |", "|---|---|---|---|"]
+           "| option | build | solve call | iterations |", "|---|---|---|---|"]
     for r in o_rows:
         md.append(f"| {r['option']} | {fmt_t(r['build'])} | {fmt_t(r['call'])} | {r['iters']} |")
     md += ["", "## All runs", ""] + raw_table(all_rows)

@@ -131,3 +131,42 @@ def test_pinned_clamped_extreme_angles(end_angle):
     assert_right_or_reported(shape, scene, 2e-5)
     if shape.converged and shape.branch == "wing":
         assert shape.segment_angle[-1] == pytest.approx(end_angle, abs=0.05)
+
+
+# ---------------------------------------------------------------- the accuracy-driven solve at the extremes
+def _uniform(force_ratio=None, alpha=None):
+    if alpha is not None:
+        force_ratio = ref.elliptic_uniform(alpha).force_ratio
+    return wingopt.Stiffness.constant(1.0 / (math.pi ** 2 * force_ratio))
+
+
+TOLERANCE_CASES = {
+    "F = 1.001 F_cr": lambda: wingopt.Scene(stiffness=_uniform(1.001)),
+    "F = 0.999 F_cr": lambda: wingopt.Scene(stiffness=_uniform(0.999)),
+    "ends nearly meeting, phi(0) = 2.2": lambda: wingopt.Scene(stiffness=_uniform(alpha=2.2)),
+    "loop, phi(0) = 3.1 (crossed ends)": lambda: wingopt.Scene(stiffness=_uniform(alpha=3.1)),
+    "contrast 1e4": lambda: wingopt.Scene(stiffness=wingopt.Stiffness.from_function(
+        lambda s: 0.01 + 100.0 * np.exp(-((s - 0.4) / 0.12) ** 2))),
+    "steps": lambda: wingopt.Scene(stiffness=wingopt.Stiffness.domains([0.1, 0.01, 0.05], [0.25, 0.6],
+                                                                       smoothness=0)),
+    "clamp -2.5": lambda: wingopt.Scene(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=-2.5),
+    "clamp 1.5": lambda: wingopt.Scene(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=1.5),
+    "pressure past buckling": lambda: wingopt.Scene(stiffness=_uniform(1.5), pressure=2.0),
+}
+
+
+@pytest.mark.parametrize("case", TOLERANCE_CASES)
+def test_tolerance_solve_at_the_extremes_is_right_or_reported(case):
+    """``solve(scene, tolerance=1e-6)`` (Newton levels where they apply): the reference within the
+    tolerance and within the reported estimate, or a clear report."""
+    scene = TOLERANCE_CASES[case]()
+    shape = wingopt.solve(scene, tolerance=1e-6)
+    sol = assert_right_or_reported(shape, scene, 1e-6)
+    if sol is not None:
+        assert max_error(shape, sol) <= shape.error_estimate + 1e-12, shape.message
+    if case == "F = 0.999 F_cr":
+        assert shape.branch == "straight" and "no wing" in shape.message
+    if case == "loop, phi(0) = 3.1 (crossed ends)":
+        assert shape.stable is False and "saddle" in shape.message
+    if case in ("F = 1.001 F_cr", "ends nearly meeting, phi(0) = 2.2", "contrast 1e4", "steps"):
+        assert shape.converged and shape.branch == "wing" and shape.stable, shape.message
