@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 import wingopt
 from wingopt import newton, profiles
@@ -124,3 +125,20 @@ def test_failed_newton_falls_back_to_ipopt(monkeypatch):
 def test_backend_is_validated():
     with pytest.raises(ValueError, match="backend"):
         wingopt.SolverOptions(backend="newton-raphson")
+
+
+@settings(deadline=None, max_examples=8, suppress_health_check=[HealthCheck.too_slow])
+@given(base=st.floats(0.02, 0.08), height=st.floats(0.0, 0.15), centre=st.floats(0.15, 0.85),
+       width=st.floats(0.06, 0.3), chord=st.one_of(st.none(), st.floats(0.2, 0.9)))
+def test_backends_agree_on_random_profiles(base, height, centre, width, chord):
+    """Property: for any smooth one-bump profile the Newton and IPOPT tolerance solves are the same
+    shape (or both say why not)."""
+    scene = wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(base, [(height, centre, width)]), chord=chord)
+    fast = wingopt.solve(scene, tolerance=1e-6)
+    slow = wingopt.solve(scene, tolerance=1e-6, options=IPOPT)
+    assert fast.converged == slow.converged and fast.branch == slow.branch and fast.stable == slow.stable
+    if fast.converged and fast.segments == slow.segments:
+        np.testing.assert_allclose(fast.y, slow.y, atol=1e-9)
+    elif fast.converged:          # different resolutions: both within the tolerance of each other
+        x, y, _ = slow.sample(fast.s)
+        assert np.max(np.hypot(fast.x - x, fast.y - y)) < 3e-6
