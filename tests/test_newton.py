@@ -142,3 +142,15 @@ def test_backends_agree_on_random_profiles(base, height, centre, width, chord):
     elif fast.converged:          # different resolutions: both within the tolerance of each other
         x, y, _ = slow.sample(fast.s)
         assert np.max(np.hypot(fast.x - x, fast.y - y)) < 3e-6
+
+
+@pytest.mark.parametrize("name", ["pinned, load", "clamped-pinned, chord"])
+def test_richardson_scheme_is_the_same_with_either_backend(name):
+    scene = SCENES[name]
+    fast = wingopt.solve(scene, 32, scheme="richardson")
+    slow = wingopt.solve(scene, 32, scheme="richardson", options=IPOPT)
+    assert fast.converged and slow.converged and fast.stable and slow.stable
+    np.testing.assert_allclose(fast.y, slow.y, atol=1e-11)
+    step = wingopt.solve(scene.replace(force=scene.force * 1.01), 32, scheme="richardson", initial=fast)
+    assert step.converged and step.stable and step.status in NEWTON_STATUSES
+    assert "stable wing branch" in step.message

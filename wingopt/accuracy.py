@@ -99,17 +99,55 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, strict=False,
     """
     segments = check_segments(segments)
     levels = (segments, 2 * segments, 4 * segments)
-    fine = solve(scene, 4 * segments, initial=initial, strict=strict, options=options)
-    if fine.converged and fine.stable is not False:
-        coarse, mid, _ = _solve_levels(scene, scene.nondimensional(), levels, fine, options)
-    else:   # a saddle (or a failure): re-find each level rather than let a minimiser leave it
-        coarse, mid = (solve(scene, m, options=options, stability=False) for m in levels[:2])
+    shapes = _richardson_by_newton(scene, levels, initial, options)
+    if shapes is not None:
+        coarse, mid, fine = shapes
+    else:
+        fine = solve(scene, 4 * segments, initial=initial, strict=strict, options=options)
+        if fine.converged and fine.stable is not False:
+            coarse, mid, _ = _solve_levels(scene, scene.nondimensional(), levels, fine, options)
+        else:   # a saddle (or a failure): re-find each level rather than let a minimiser leave it
+            coarse, mid = (solve(scene, m, options=options, stability=False) for m in levels[:2])
     shape, _ = _extrapolate(coarse, mid, fine)
     shape.level_angles = {sh.segments: sh.segment_angle for sh in (coarse, mid, fine)}
     if not _levels_consistent([coarse, mid, fine]):
         shape.converged = False
         shape.message = "Richardson levels landed on different branches; refine segments"
+    _say_branch(shape)
     return shape
+
+
+def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
+    """The three levels by Newton on the analytic KKT system, or None where that does not apply.
+
+    It applies to the p = 0 model with the default backend, started from a
+    converged Shape or (pinned-pinned, load control, no start) from the exact
+    discrete branch search on a coarse level.  None also when Newton fails, or
+    when the finest level is not stable although the start was: the caller then
+    takes the IPOPT path.
+    """
+    from . import newton
+    from .forward import model_spec
+    nd = scene.nondimensional()
+    if not (_newton_ok(options) and newton.supports(model_spec(nd, levels[0]))):
+        return None
+    if isinstance(initial, Shape) and initial.converged:
+        start = initial
+    elif initial is None and nd.pinned_pinned and nd.control == "load":
+        from .branches import find_wing
+        start = find_wing(scene, max([m for m in levels if m <= SCAN_SEGMENTS], default=levels[0]), options,
+                          polish="newton")
+        if not (start.converged and start.stable and start.branch == "wing"):
+            return None
+    else:
+        return None
+    shapes = _solve_levels(scene, nd, levels, start, options)
+    if not all(sh.converged and sh.status in NEWTON_STATUSES for sh in shapes):
+        return None
+    _assess_stability(shapes[-1], options)
+    if start.stable and not shapes[-1].stable:
+        return None
+    return shapes
 
 
 def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
@@ -157,10 +195,15 @@ def _finish(shape: Shape, finest: Shape, rel: float, options) -> Shape:
     shape.stable, shape.unstable_directions = finest.stable, finest.unstable_directions
     shape.stability_eigenvalue = finest.stability_eigenvalue
     shape.error_estimate = rel
+    _say_branch(shape)
+    return shape
+
+
+def _say_branch(shape: Shape) -> None:
+    """Append which branch the result is on, unless the message already says it."""
     if shape.converged and " branch" not in shape.message:
         kind = {True: "stable", False: "unstable", None: "unclassified"}[shape.stable]
         shape.message = f"{shape.message}; {kind} {shape.branch} branch"
-    return shape
 
 
 def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
