@@ -9,7 +9,8 @@ pressure p.  Equilibria solve
 Nondimensional units: L = 1, F = 1 (kappa means kappa/(F L^2), p means p L/F).
 
 Layers: model (:mod:`.stiffness`, :mod:`.scene`, :mod:`.model`), solver
-(:mod:`.solver`, :mod:`.branches`, :mod:`.continuation`, :mod:`.accuracy`),
+(:mod:`.solver` for IPOPT, :mod:`.newton` for Newton on the analytic KKT system
+of the p = 0 model, :mod:`.branches`, :mod:`.continuation`, :mod:`.accuracy`),
 result (:mod:`.result`); inverse problem (:mod:`.contour`, :mod:`.inference`);
 hybrid vertex model (:mod:`.vertex`); independent references (:mod:`.reference`).
 """
