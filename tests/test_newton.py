@@ -154,3 +154,68 @@ def test_richardson_scheme_is_the_same_with_either_backend(name):
     step = wingopt.solve(scene.replace(force=scene.force * 1.01), 32, scheme="richardson", initial=fast)
     assert step.converged and step.stable and step.status in NEWTON_STATUSES
     assert "stable wing branch" in step.message
+
+
+def test_straight_start_under_displacement_control_is_handled():
+    """A straight start makes the chord row of the multiplier estimate vanish: no crash, the wing."""
+    straight = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(3.0, 0.6), force=0.5), tolerance=1e-6)
+    assert straight.branch == "straight"
+    scene = wingopt.Scene(stiffness=profiles.two_bump(3.0, 0.6), chord=0.5)
+    for kw in (dict(tolerance=1e-6), dict(segments=16, scheme="richardson")):
+        shape = wingopt.solve(scene, initial=straight, **kw)
+        slow = wingopt.solve(scene, initial=straight, options=IPOPT, **kw)
+        assert shape.converged == slow.converged and shape.branch == slow.branch
+        if slow.converged:
+            assert shape.stable == slow.stable and shape.chord == pytest.approx(0.5, abs=1e-9)
+        else:    # IPOPT from the exactly straight rod: the chord constraint is degenerate; it says so
+            assert "different branches" in shape.message or "Infeasible" in shape.message
+    assert wingopt.solve(scene, initial=straight, tolerance=1e-6).stable
+
+
+def test_sweep_from_a_saddle_is_the_same_with_either_backend():
+    """Newton follows a saddle where IPOPT slides off it; unstable results are therefore IPOPT's."""
+    scene = wingopt.Scene(stiffness=profiles.two_bump(1.0, 0.6))
+    saddle = wingopt.solve(scene, tolerance=1e-6)
+    assert saddle.stable is False
+    nxt = scene.replace(force=1.2)
+    fast = wingopt.solve(nxt, tolerance=1e-6, initial=saddle)
+    slow = wingopt.solve(nxt, tolerance=1e-6, initial=saddle, options=IPOPT)
+    assert fast.stable == slow.stable and fast.branch == slow.branch
+    np.testing.assert_allclose(fast.y, slow.y, atol=1e-9)
+
+
+def test_stiffness_samples_follow_a_callable_changed_in_place():
+    class Profile:
+        scale = 1.0
+
+        def __call__(self, s):
+            return self.scale * (0.03 + 0.02 * np.exp(-((s - 0.3) / 0.15) ** 2))
+    prof = Profile()
+    scene = wingopt.Scene(stiffness=wingopt.Stiffness.from_function(prof))
+    first = wingopt.solve(scene, tolerance=1e-7)
+    prof.scale = 1.3
+    again = wingopt.solve(scene, tolerance=1e-7, initial=first)
+    np.testing.assert_allclose(again.kappa, prof(again.s), rtol=1e-12)     # sampled again
+    assert max_error(again, reference_for(again, scene, rtol=1e-13, atol=1e-14)) <= 1e-7
+
+
+def test_tridiagonal_inertia_matches_a_dense_count_even_when_H_is_singular():
+    """Haynsworth's count needs H^-1; with an eigenvalue of H at 0 the dense path takes over."""
+    from wingopt.solver import tridiagonal_inertia
+    rng = np.random.default_rng(7)
+    checked = 0
+    for t in range(400):
+        n, m = 12, int(rng.integers(1, 3))
+        a, b = rng.normal(size=n), rng.normal(size=n - 1)
+        if t % 2:       # shift an eigenvalue of H exactly onto 0
+            H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
+            a = a - np.linalg.eigvalsh(H)[int(rng.integers(n))]
+        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
+        J = rng.normal(size=(m, n))
+        Z = np.linalg.qr(J.T, mode="complete")[0][:, m:]
+        ev = np.linalg.eigvalsh(Z.T @ H @ Z)
+        if np.min(np.abs(ev)) < 1e-6:
+            continue
+        assert tridiagonal_inertia(a, b, J) == int(np.sum(ev < 0)), t
+        checked += 1
+    assert checked > 300

@@ -122,9 +122,8 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
 
     It applies to the p = 0 model with the default backend, started from a
     converged Shape or (pinned-pinned, load control, no start) from the exact
-    discrete branch search on a coarse level.  None also when Newton fails, or
-    when the finest level is not stable although the start was: the caller then
-    takes the IPOPT path.
+    discrete branch search on a coarse level.  None also when Newton fails or
+    the finest level is not stable: the caller then takes the IPOPT path.
     """
     from . import newton
     from .forward import model_spec
@@ -145,7 +144,7 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     if not all(sh.converged and sh.status in NEWTON_STATUSES for sh in shapes):
         return None
     _assess_stability(shapes[-1], options)
-    if start.stable and not shapes[-1].stable:
+    if not shapes[-1].stable:       # unstable results are IPOPT's (see solve_to_tolerance)
         return None
     return shapes
 
@@ -329,10 +328,10 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
         if consistent and rel <= tolerance:
             shape = _finish(shape, cache[4 * n], rel, options)
             newton_levels = _newton_ok(options) and cache[4 * n].status in NEWTON_STATUSES
-            expected_stable = fast or (isinstance(initial, Shape) and initial.stable)
-            if newton_levels and expected_stable and not shape.stable:
-                # Newton (a root finder, unlike IPOPT) reached an unstable state from a stable start, or
-                # the coarse search's wing did not stay stable on the fine levels: redo it with IPOPT
+            if newton_levels and not shape.stable:
+                # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
+                # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
+                # results are therefore IPOPT's, exactly as with backend="ipopt".
                 log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", 4 * n)
                 return solve_to_tolerance(scene, tolerance, initial=initial, strict=strict,
                                           options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),

@@ -150,7 +150,8 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
             sh = make_shape(raw, nd, scene, kappa_j, stability=False)
             if raw.success:
                 n_neg, ev = newton.stability(raw)
-                sh.stable, sh.unstable_directions, sh.stability_eigenvalue = n_neg == 0, n_neg, ev
+                sh.stable = None if n_neg < 0 else n_neg == 0
+                sh.unstable_directions, sh.stability_eigenvalue = n_neg, ev
             sh.message = ("equilibrium from the exact discrete shooting, classified by the analytic "
                           "reduced Hessian")
             shapes.append(sh)

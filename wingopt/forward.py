@@ -71,6 +71,7 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     return np.diff(cells) / integral
 
 _JOINT_CACHE: dict = {}
+_PROBE = np.array([0.0, 0.1234, 0.2718, 0.5, 0.6180, 0.8413, 1.0])
 
 
 def scene_joint_stiffness(scene: Scene, segments: int) -> np.ndarray:
@@ -78,9 +79,13 @@ def scene_joint_stiffness(scene: Scene, segments: int) -> np.ndarray:
 
     The nondimensional stiffness is kappa(s L) / (F L^2) and the harmonic
     dual-cell means are linear in kappa, so the samples for F = 1 serve every
-    force: a load sweep evaluates the user's profile once per resolution.
+    force: a load sweep evaluates the user's profile once per resolution.  The
+    key holds kappa at a few fixed points too, so a profile whose callable is
+    changed in place is sampled again.
     """
-    key = (scene.stiffness, scene.length, segments)
+    k = scene.stiffness
+    probe = k(_PROBE * k.length)
+    key = (k, scene.length, segments, probe.tobytes())
     try:
         base = _JOINT_CACHE.get(key)
     except TypeError:                         # an unhashable profile: no caching

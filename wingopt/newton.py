@@ -156,7 +156,7 @@ class _Stack:
         self.clamp_idx = np.array(clamp_idx, dtype=int)
         self.clamp_k = np.array(clamp_k, dtype=float)
         self.clamp_a = np.array(clamp_a, dtype=float)
-        self.const_diag[self.clamp_idx] += self.clamp_k
+        np.add.at(self.const_diag, self.clamp_idx, self.clamp_k)
         self.starts = self.offsets[:-1]
 
     def sums(self, v):
@@ -172,7 +172,7 @@ class _Stack:
         grad[1:] += t
         grad[:-1] -= t
         if self.clamp_idx.size:
-            grad[self.clamp_idx] += self.clamp_k * (theta[self.clamp_idx] - self.clamp_a)
+            np.add.at(grad, self.clamp_idx, self.clamp_k * (theta[self.clamp_idx] - self.clamp_a))
         diag = self.const_diag - self.force * hc - ly * hs
         g = np.zeros((self.starts.size, 2))
         g[:, 0] = self.sums(hs)
@@ -202,7 +202,10 @@ class _Stack:
         grad, _, jy, jx, _ = self.evaluate(theta, np.zeros((self.starts.size, 2)))
         S = self.gram(jy, jx, jy, jx)
         r = np.column_stack([self.sums(jy * grad), self.sums(jx * grad) if jx is not None else 0 * self.chord])
-        return -np.linalg.solve(S, r[..., None])[..., 0]
+        try:
+            return -np.linalg.solve(S, r[..., None])[..., 0]
+        except np.linalg.LinAlgError:      # e.g. a straight start: the chord row vanishes
+            return np.zeros((self.starts.size, 2))   # the multipliers enter linearly; Newton finds them
 
 
 def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolerance: float = 1e-13,
@@ -276,6 +279,7 @@ def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolera
         if size > max_step:
             dtheta *= max_step / size
             dlam *= max_step / size
+            size = max_step
         theta = theta + dtheta
         lam = lam + dlam
         # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is round-off

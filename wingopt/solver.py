@@ -396,20 +396,40 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     b = np.asarray(off_diagonal, dtype=float)
     J = np.atleast_2d(np.asarray(J, dtype=float))
     m = J.shape[0]
+    scale = float(np.max(np.abs(a))) + (float(np.max(np.abs(b))) if b.size else 0.0)
     if a.size <= 4000:         # the Sturm / LDL^T pivots, in plain floats (faster than LAPACK calls here)
         n_neg_h, d = 0, float(a[0])
         n_neg_h += d < 0
+        smallest = abs(d)
         for ai, bi in zip(a[1:].tolist(), (b * b).tolist()):
             d = ai - bi / (d if d != 0.0 else 1e-300)
             n_neg_h += d < 0
+            smallest = min(smallest, abs(d))
+        near_singular = smallest < 1e-11 * scale
     else:
         neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
         n_neg_h = int(np.sum(neg < 0))
+        near_singular = bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
     ab = np.zeros((3, a.size))
     ab[0, 1:] = b
     ab[1] = a
     ab[2, :-1] = b
-    X = sla.solve_banded((1, 1), ab, J.T, check_finite=False)
+    if not near_singular:
+        try:
+            X = sla.solve_banded((1, 1), ab, J.T, check_finite=False)
+            # |H^-1 J^T| far beyond |J| / |H| means an eigenvalue of H near 0 (a tiny pivot need not show it)
+            near_singular = not (np.max(np.abs(X)) * scale < 1e12 * np.max(np.abs(J)))
+        except np.linalg.LinAlgError:
+            near_singular = True
+    if near_singular:
+        # H itself is (nearly) singular, so Haynsworth's H^-1 is unreliable although the reduced
+        # Hessian may be fine: count on the reduced Hessian directly (dense), or report "unknown"
+        if a.size > 1500:
+            log.warning("stability: singular tridiagonal Hessian of size %d; not assessed", a.size)
+            return -1
+        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
+        ev = sla.eigvalsh(_reduce_by_householder(H, J.copy()), check_finite=False)
+        return int(np.sum(ev < -1e-11 * max(1.0, float(np.max(np.abs(ev))))))
     S = J @ X
     n_pos_s = int(S[0, 0] > 0) if m == 1 else int(np.sum(np.linalg.eigvalsh(0.5 * (S + S.T)) > 0))
     return int(n_neg_h) + n_pos_s - m
