@@ -156,7 +156,7 @@ def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> 
     from .solver import get_bundle
 
     specs = tuple(model_spec(nd, m) for m in ms)
-    kappas = [scene_joint_stiffness(scene, m) for m in ms]
+    kappas = scene_joint_stiffness(scene, tuple(ms))
     known = start.level_angles or {}
     thetas = [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms]
     params = [pack(nd, k) for k in kappas]

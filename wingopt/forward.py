@@ -74,7 +74,7 @@ _JOINT_CACHE: dict = {}
 _PROBE = np.array([0.0, 0.1234, 0.2718, 0.5, 0.6180, 0.8413, 1.0])
 
 
-def scene_joint_stiffness(scene: Scene, segments: int) -> np.ndarray:
+def scene_joint_stiffness(scene: Scene, segments, probe=None):
     """``joint_stiffness(scene.nondimensional(), segments)``, cached per profile, length and N.
 
     The nondimensional stiffness is kappa(s L) / (F L^2) and the harmonic
@@ -82,10 +82,16 @@ def scene_joint_stiffness(scene: Scene, segments: int) -> np.ndarray:
     force: a load sweep evaluates the user's profile once per resolution.  The
     key holds kappa at a few fixed points too, so a profile whose callable is
     changed in place is sampled again.
+
+    ``segments`` may be an int (returns an array of shape (N+1,)) or a tuple
+    of ints (returns a list, one array per resolution, with one probe).
     """
     k = scene.stiffness
-    probe = k(_PROBE * k.length)
-    key = (k, scene.length, segments, probe.tobytes())
+    if probe is None:
+        probe = np.asarray(k.function(_PROBE * k.length), dtype=float).tobytes()
+    if not isinstance(segments, (int, np.integer)):
+        return [scene_joint_stiffness(scene, m, probe) for m in segments]
+    key = (k, scene.length, segments, probe)
     try:
         base = _JOINT_CACHE.get(key)
     except TypeError:                         # an unhashable profile: no caching

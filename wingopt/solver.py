@@ -398,14 +398,14 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     m = J.shape[0]
     scale = float(np.max(np.abs(a))) + (float(np.max(np.abs(b))) if b.size else 0.0)
     if a.size <= 4000:         # the Sturm / LDL^T pivots, in plain floats (faster than LAPACK calls here)
-        n_neg_h, d = 0, float(a[0])
-        n_neg_h += d < 0
-        smallest = abs(d)
+        d = float(a[0])
+        pivots = [d]
         for ai, bi in zip(a[1:].tolist(), (b * b).tolist()):
             d = ai - bi / (d if d != 0.0 else 1e-300)
-            n_neg_h += d < 0
-            smallest = min(smallest, abs(d))
-        near_singular = smallest < 1e-11 * scale
+            pivots.append(d)
+        pivots = np.array(pivots)
+        n_neg_h = int(np.count_nonzero(pivots < 0))
+        near_singular = bool(np.min(np.abs(pivots)) < 1e-11 * scale)
     else:
         neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
         n_neg_h = int(np.sum(neg < 0))
