@@ -106,9 +106,9 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
 
 def clear_caches() -> None:
     """Forget every built IPOPT problem and cached stiffness sample (the next solve is a first solve)."""
-    from .solver import _cached, get_bundle
+    from .solver import _cached, _cached_bundle
     _cached.cache_clear()
-    get_bundle.cache_clear()
+    _cached_bundle.cache_clear()
     _JOINT_CACHE.clear()
 
 

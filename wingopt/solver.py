@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -441,11 +441,20 @@ def _cached(spec: ModelSpec, options: SolverOptions) -> MarginNLP:
 
 
 def get_nlp(spec: ModelSpec, options: SolverOptions = SolverOptions()) -> MarginNLP:
-    """The built NLP for ``spec`` (cached: built at most once per spec and options)."""
-    return _cached(spec, options)
+    """The built NLP for ``spec`` (cached: built at most once per spec and IPOPT settings)."""
+    return _cached(spec, _ipopt_key(options))
+
+
+def _ipopt_key(options: SolverOptions) -> SolverOptions:
+    """The options with ``backend`` normalised: it does not change the IPOPT problem."""
+    return options if options.backend == "auto" else replace(options, backend="auto")
+
+
+def get_bundle(specs: tuple, options: SolverOptions = SolverOptions()) -> BundleNLP:
+    """The built multi-level NLP for a tuple of specs (cached like :func:`get_nlp`)."""
+    return _cached_bundle(specs, _ipopt_key(options))
 
 
 @functools.lru_cache(maxsize=32)
-def get_bundle(specs: tuple, options: SolverOptions = SolverOptions()) -> BundleNLP:
-    """The built multi-level NLP for a tuple of specs (cached like :func:`get_nlp`)."""
+def _cached_bundle(specs: tuple, options: SolverOptions) -> BundleNLP:
     return BundleNLP(specs, options)
