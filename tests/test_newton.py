@@ -219,3 +219,14 @@ def test_tridiagonal_inertia_matches_a_dense_count_even_when_H_is_singular():
         assert tridiagonal_inertia(a, b, J) == int(np.sum(ev < 0)), t
         checked += 1
     assert checked > 300
+
+
+def test_series_takes_the_accuracy_driven_solve():
+    scene = SCENES["pinned, load"]
+    forces = np.linspace(1.0, 1.2, 9)
+    run = wingopt.series(scene, "force", forces, tolerance=1e-8)
+    assert run.converged and not run.events
+    assert all(sh.stable and sh.status in NEWTON_STATUSES and sh.error_estimate <= 1e-8 for sh in run)
+    last = run[-1]
+    err = max_error(last, reference_for(last, scene.replace(force=forces[-1]), rtol=1e-13, atol=1e-14))
+    assert err <= 1e-8
