@@ -130,15 +130,9 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     nd = scene.nondimensional()
     if not (_newton_ok(options) and newton.supports(model_spec(nd, levels[0]))):
         return None
-    if isinstance(initial, Shape) and initial.converged:
-        start = initial
-    elif initial is None and nd.pinned_pinned and nd.control == "load":
-        from .branches import find_wing
-        start = find_wing(scene, max([m for m in levels if m <= SCAN_SEGMENTS], default=levels[0]), options,
-                          polish="newton")
-        if not (start.converged and start.stable and start.branch == "wing"):
-            return None
-    else:
+    start = initial if isinstance(initial, Shape) and initial.converged else (
+        _coarse_wing(scene, levels, options) if initial is None else None)
+    if start is None:
         return None
     shapes = _solve_levels(scene, nd, levels, start, options)
     if not all(sh.converged and sh.status in NEWTON_STATUSES for sh in shapes):
@@ -149,8 +143,31 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     return shapes
 
 
+def _coarse_wing(scene: Scene, levels: tuple, options) -> Shape | None:
+    """The stable wing from the exact discrete branch search on a coarse level, or None.
+
+    Only for the pinned-pinned p = 0 load-control model with the default
+    backend; the level is the finest of ``levels`` up to ``SCAN_SEGMENTS``.  No
+    solver is built (roots classified by the analytic reduced Hessian).  None
+    when the search finds no clear stable wing: the caller then searches on its
+    finest level with IPOPT.
+    """
+    nd = scene.nondimensional()
+    if not (_newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"):
+        return None
+    from .branches import find_wing
+    wing = find_wing(scene, max([m for m in levels if m <= SCAN_SEGMENTS], default=min(levels)), options,
+                     polish="newton")
+    return wing if wing.converged and wing.stable and wing.branch == "wing" else None
+
+
 def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
-    """Shapes on the resolutions ``ms``, solved together in one cached multi-level NLP."""
+    """Shapes on the resolutions ``ms``, warm-started from ``start``.
+
+    By Newton on the analytic KKT system where it applies (all levels in one
+    stacked solve), else -- and whenever Newton fails -- by one cached
+    multi-level IPOPT problem.
+    """
     from . import newton
     from .forward import initial_angles, make_shape, model_spec, pack, scene_joint_stiffness
     from .solver import get_bundle
@@ -267,21 +284,12 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, strict=F
         n = max(n, up(8))
     nd = scene.nondimensional()
     cache = {}
-    fast = False
     if isinstance(initial, Shape) and initial.converged:
-        start, warm = initial, True           # a sweep step: all levels in one warm IPOPT call
+        start, warm = initial, True           # a sweep step: all levels in one warm solve
     else:
-        anchor = None
-        fast = (initial is None and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0
-                and nd.control == "load")
-        if fast:
-            # the exact discrete branch search on a coarse level, no solver build; the levels are
-            # then Newton-polished from it and the finest is classified again (see below)
-            from .branches import find_wing
-            m_scan = max([m for m in (n, 2 * n, 4 * n) if m <= SCAN_SEGMENTS], default=n)
-            anchor = find_wing(scene, m_scan, options, polish="newton")
-            if not (anchor.converged and anchor.stable and anchor.branch == "wing"):
-                anchor, fast = None, False        # no clear stable wing there: the full search below
+        # the exact discrete branch search on a coarse level, no solver build (the finest level is
+        # classified again below), where it applies and finds a stable wing
+        anchor = _coarse_wing(scene, (n, 2 * n, 4 * n), options) if initial is None else None
         if anchor is None:
             # one branch search (or a solve from the user's start) on the finest level 4n
             anchor = solve(scene, 4 * n, initial=initial, strict=strict, options=options,
