@@ -230,3 +230,46 @@ def test_series_takes_the_accuracy_driven_solve():
     last = run[-1]
     err = max_error(last, reference_for(last, scene.replace(force=forces[-1]), rtol=1e-13, atol=1e-14))
     assert err <= 1e-8
+
+
+@pytest.mark.parametrize("start, end, chord", [("pinned", "pinned", None), ("clamped", "pinned", 0.6),
+                                               ("pinned", "clamped", None), ("clamped", "clamped", 0.4)])
+def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
+    """Gradient and Hessian diagonal of the Lagrangian against central differences of the action,
+    written out here from the model's definition (an independent code path)."""
+    angles = dict(start_angle=0.9 if start == "clamped" else None, end_angle=-0.7 if end == "clamped" else None)
+    scene = wingopt.Scene(stiffness=K, start=start, end=end, chord=chord, **angles)
+    nd, n = scene.nondimensional(), 24
+    h = 1.0 / n
+    spec = model_spec(nd, n)
+    kappa = joint_stiffness(nd, n)
+    params = pack(nd, kappa)
+    rng = np.random.default_rng(3)
+    theta = 1.5 * np.cos(np.pi * (np.arange(n) + 0.5) / n) + 0.1 * rng.normal(size=n)
+    lam = rng.normal(size=1 if chord is None else 2)
+
+    def lagrangian(th):
+        f = np.sum(kappa[1:n] * np.diff(th) ** 2) / (2 * h)
+        f += kappa[0] * (th[0] - 0.9) ** 2 / h if start == "clamped" else 0.0
+        f += kappa[n] * (-0.7 - th[-1]) ** 2 / h if end == "clamped" else 0.0
+        f += h * np.sum(np.cos(th)) if chord is None else 0.0          # F = 1
+        g = [h * np.sum(np.sin(th))] + ([] if chord is None else [h * np.sum(np.cos(th)) - chord])
+        return f + float(np.dot(lam, g))
+
+    _, _, grad, diag, J, g = newton._single(spec, params, theta, lam)
+    eps = 1e-6
+    e = np.eye(n)
+    fd_grad = np.array([(lagrangian(theta + eps * e[i]) - lagrangian(theta - eps * e[i])) / (2 * eps)
+                        for i in range(n)])
+    e2 = 1e-4          # second differences: larger step, round-off ~ 1e-16 |L| / e2^2
+    fd_diag = np.array([(lagrangian(theta + e2 * e[i]) - 2 * lagrangian(theta) + lagrangian(theta - e2 * e[i]))
+                        / e2 ** 2 for i in range(n)])
+    np.testing.assert_allclose(grad, fd_grad, atol=1e-7)
+    np.testing.assert_allclose(diag, fd_diag, rtol=1e-6, atol=1e-6)
+    st = newton._Stack([spec], [params])
+    fd_off = np.array([(lagrangian(theta + e2 * (e[i] + e[i + 1])) - lagrangian(theta + e2 * (e[i] - e[i + 1]))
+                        - lagrangian(theta - e2 * (e[i] - e[i + 1])) + lagrangian(theta - e2 * (e[i] + e[i + 1])))
+                       / (4 * e2 ** 2) for i in range(n - 1)])
+    np.testing.assert_allclose(-st.kin, fd_off, rtol=1e-6, atol=1e-6)
+    assert g[0] == pytest.approx(h * np.sum(np.sin(theta)), abs=1e-15)
+    np.testing.assert_allclose(J[0], h * np.cos(theta), atol=1e-15)

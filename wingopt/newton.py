@@ -57,51 +57,19 @@ def _unpack(spec: ModelSpec, params: np.ndarray):
     return kappa, float(force), float(chord), float(a0), float(a1)
 
 
-def _level(spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam: np.ndarray):
-    """Gradient of the Lagrangian (N,), Hessian diagonals (N,), (N-1,), constraints (m,), Jacobian (m, N)."""
-    n = spec.segments
-    h = 1.0 / n
-    kappa, force, chord, a0, a1 = _unpack(spec, params)
-    c, s = np.cos(theta), np.sin(theta)
-    kin = kappa[1:n] / h                       # joint stiffness over h at the interior joints
-    dth = np.diff(theta)
-    grad = np.zeros(n)
-    grad[1:] += kin * dth
-    grad[:-1] -= kin * dth
-    diag = np.zeros(n)
-    diag[1:] += kin
-    diag[:-1] += kin
-    off = -kin
-    if spec.start == "clamped":
-        grad[0] += 2 * kappa[0] * (theta[0] - a0) / h
-        diag[0] += 2 * kappa[0] / h
-    if spec.end == "clamped":
-        grad[-1] -= 2 * kappa[n] * (a1 - theta[-1]) / h
-        diag[-1] += 2 * kappa[n] / h
-    rows = [h * c]
-    g = [h * np.sum(s)]
-    # y-constraint multiplier: lam_0 * h sum sin theta -> Hessian -lam_0 h sin theta
-    diag -= lam[0] * h * s
-    if spec.control == "load":
-        grad -= force * h * s
-        diag -= force * h * c
-    else:
-        rows.append(-h * s)
-        g.append(h * np.sum(c) - chord)
-        diag -= lam[1] * h * c
-    J = np.vstack(rows)
-    grad += J.T @ lam
-    return grad, diag, off, np.array(g), J
-
-
 def _n_constraints(spec: ModelSpec) -> int:
     return 1 if spec.control == "load" else 2
 
 
-def _initial_multipliers(spec, params, theta):
+def _single(spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam=None):
+    """One level: (stack, theta, multipliers (1, 2), gradient, Hessian diagonal, J (m, N), g (m,))."""
+    st = _Stack([spec], [np.asarray(params, float)])
+    theta = np.asarray(theta, dtype=float)
     m = _n_constraints(spec)
-    grad, _, _, _, J = _level(spec, params, theta, np.zeros(m))
-    return -np.linalg.solve(J @ J.T, J @ grad)       # least-squares multipliers
+    lam2 = st.multipliers(theta) if lam is None else np.pad(np.asarray(lam, float), (0, 2 - m))[None, :]
+    grad, diag, jy, jx, g = st.evaluate(theta, lam2)
+    J = np.vstack([jy] if m == 1 else [jy, jx])
+    return st, lam2, grad, diag, J, g[0, :m]
 
 
 def raw_from_angles(spec: ModelSpec, theta: np.ndarray, params: np.ndarray, lam=None, *, status: str = STATUS,
@@ -111,11 +79,13 @@ def raw_from_angles(spec: ModelSpec, theta: np.ndarray, params: np.ndarray, lam=
     h = 1.0 / spec.segments
     x = np.concatenate([[0.0], np.cumsum(h * np.cos(theta))])
     y = np.concatenate([[0.0], np.cumsum(h * np.sin(theta))])
-    lam = _initial_multipliers(spec, params, theta) if lam is None else np.asarray(lam, float)
+    if lam is None or success is None:
+        _, lam2, grad, _, _, g = _single(spec, params, theta, lam)
+        lam = lam2[0, :_n_constraints(spec)]
+        if success is None:
+            success = bool(np.max(np.abs(g)) < 1e-10 and np.max(np.abs(grad)) < 1e-9)
+    lam = np.asarray(lam, dtype=float)
     force = float(lam[1]) if spec.control == "displacement" else float(params[spec.segments + 1])
-    if success is None:
-        grad, _, _, g, _ = _level(spec, params, theta, lam)
-        success = bool(np.max(np.abs(g)) < 1e-10 and np.max(np.abs(grad)) < 1e-9)
     return RawSolution(theta=theta.copy(), x=x, y=y, force=force, reaction=float(lam[0]),
                        objective=float("nan"), status=status, success=bool(success), iterations=iterations,
                        solve_time=solve_time, multipliers=lam.copy(), parameters=np.asarray(params, float).copy(),
@@ -314,5 +284,5 @@ def stability(raw: RawSolution) -> tuple[int, float]:
     spec = raw.spec
     if spec is None or not supports(spec):
         raise ValueError("raw: stability needs a solution of the angle formulation without pressure")
-    _, diag, off, _, J = _level(spec, raw.parameters, raw.theta, raw.multipliers)
-    return tridiagonal_inertia(diag, off, J), float("nan")
+    st, _, _, diag, J, _ = _single(spec, raw.parameters, raw.theta, raw.multipliers)
+    return tridiagonal_inertia(diag, -st.kin, J), float("nan")
