@@ -410,17 +410,10 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
         neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
         n_neg_h = int(np.sum(neg < 0))
         near_singular = bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
-    ab = np.zeros((3, a.size))
-    ab[0, 1:] = b
-    ab[1] = a
-    ab[2, :-1] = b
     if not near_singular:
-        try:
-            X = sla.solve_banded((1, 1), ab, J.T, check_finite=False)
-            # |H^-1 J^T| far beyond |J| / |H| means an eigenvalue of H near 0 (a tiny pivot need not show it)
-            near_singular = not (np.max(np.abs(X)) * scale < 1e12 * np.max(np.abs(J)))
-        except np.linalg.LinAlgError:
-            near_singular = True
+        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, J.T)        # H^-1 J^T (partial pivoting)
+        # |H^-1 J^T| far beyond |J| / |H| means an eigenvalue of H near 0 (a tiny pivot need not show it)
+        near_singular = info != 0 or not (np.max(np.abs(X)) * scale < 1e12 * np.max(np.abs(J)))
     if near_singular:
         # H itself is (nearly) singular, so Haynsworth's H^-1 is unreliable although the reduced
         # Hessian may be fine: count on the reduced Hessian directly (dense), or report "unknown"
