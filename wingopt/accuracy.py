@@ -73,7 +73,7 @@ def _newton_ok(options) -> bool:
 def _assess_stability(shape: Shape, options) -> None:
     """Fill in the reduced-Hessian stability of a shape solved with ``stability=False``."""
     from . import newton
-    from .solver import SolverOptions, get_nlp
+    from .solver import get_nlp
     raw = shape.raw
     if raw is None or raw.spec is None or not raw.success:
         return

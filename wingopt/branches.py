@@ -34,7 +34,7 @@ from .forward import (arc_guess, check_segments, joint_stiffness, make_shape, mo
                       DEFAULT_SEGMENTS)
 from .result import Shape
 from .scene import Scene
-from .solver import RawSolution, SolverOptions, get_nlp
+from .solver import SolverOptions, get_nlp
 
 __all__ = ["equilibria", "find_wing", "discrete_shoot"]
 
@@ -119,16 +119,6 @@ def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
     return theta
 
 
-def _raw_from_angles(nlp, theta: np.ndarray, params: np.ndarray, status: str) -> RawSolution:
-    """A RawSolution for given exact equilibrium angles (pinned-pinned: lam = 0)."""
-    x, y = (np.asarray(v).ravel() for v in nlp.nodes(nlp.lift(theta)))
-    n_g = nlp.n_lifting + (2 if nlp.spec.control == "displacement" else 1)
-    return RawSolution(theta=theta.copy(), x=x, y=y, force=float(params[theta.size + 1]), reaction=0.0,
-                       objective=float("nan"), status=status, success=bool(abs(y[-1]) < 1e-10),
-                       iterations=0, solve_time=0.0, multipliers=np.zeros(n_g), parameters=params,
-                       spec=nlp.spec)
-
-
 def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOptions, phi_max, n_angles,
                        polish: str = "ipopt"):
     """Every pinned-pinned p = 0 equilibrium in the scan range.
@@ -144,9 +134,11 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
     shapes = []
     roots = _pinned_roots(nd, segments, phi_max, n_angles)
     spec = model_spec(nd, segments)
-    if polish == "newton":
-        for j in range(roots.shape[1]):
-            raw = newton.raw_from_angles(spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root")
+    nlp = get_nlp(spec, options) if polish == "ipopt" else None
+    for j in range(roots.shape[1]):
+        # an exact root: pinned-pinned, so lam = 0; nodes by cumulative sums
+        raw = newton.raw_from_angles(spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root")
+        if nlp is None:
             sh = make_shape(raw, nd, scene, kappa_j, stability=False)
             if raw.success:
                 n_neg, ev = newton.stability(raw)
@@ -155,10 +147,7 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
             sh.message = ("equilibrium from the exact discrete shooting, classified by the analytic "
                           "reduced Hessian")
             shapes.append(sh)
-        return shapes
-    nlp = get_nlp(spec, options)
-    for j in range(roots.shape[1]):
-        raw = _raw_from_angles(nlp, roots[:, j], params, "Discrete_Shooting_Root")
+            continue
         sh = make_shape(raw, nd, scene, kappa_j, nlp=nlp)
         if sh.stable:
             polished = nlp.solve(roots[:, j], params)   # a minimum: IPOPT must stay and confirm it

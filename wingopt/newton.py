@@ -83,7 +83,9 @@ def raw_from_angles(spec: ModelSpec, theta: np.ndarray, params: np.ndarray, lam=
         _, lam2, grad, _, _, g = _single(spec, params, theta, lam)
         lam = lam2[0, :_n_constraints(spec)]
         if success is None:
-            success = bool(np.max(np.abs(g)) < 1e-10 and np.max(np.abs(grad)) < 1e-9)
+            # round-off of the gradient grows like max(kappa) N eps: allow for it at large N
+            floor = 1e-9 + 1e-12 * float(np.max(params[:spec.segments + 1])) * spec.segments
+            success = bool(np.max(np.abs(g)) < 1e-10 and np.max(np.abs(grad)) < floor)
     lam = np.asarray(lam, dtype=float)
     force = float(lam[1]) if spec.control == "displacement" else float(params[spec.segments + 1])
     return RawSolution(theta=theta.copy(), x=x, y=y, force=force, reaction=float(lam[0]),

@@ -382,8 +382,11 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     """Negative eigenvalues of a symmetric tridiagonal H restricted to the null space of J.
 
     Haynsworth: In(KKT) = In(H) + In(-J H^-1 J^T), so the count is
-    n_neg(H) + n_pos(J H^-1 J^T) - m, with n_neg(H) from LAPACK's Sturm
-    bisection (O(n)) and one banded solve.
+    n_neg(H) + n_pos(J H^-1 J^T) - m, with n_neg(H) from the LDL^T (Sturm)
+    pivots (LAPACK's bisection above 4000 unknowns) and one tridiagonal solve:
+    O(n).  When H itself is nearly singular that formula is unreliable, and the
+    reduced Hessian is counted densely instead (up to 1500 unknowns; beyond,
+    -1 is returned: not assessed).
 
     Parameters
     ----------
@@ -391,6 +394,11 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     off_diagonal : ndarray, shape (n-1,)
     J : ndarray, shape (m, n)
         Constraint Jacobian (full row rank).
+
+    Returns
+    -------
+    int
+        Number of unstable directions, or -1.
     """
     a = np.asarray(diagonal, dtype=float)
     b = np.asarray(off_diagonal, dtype=float)
