@@ -348,6 +348,12 @@ def pressure_cost(scene, quick):
 
 
 # ----------------------------------------------------------------------------- report
+def md_table(headers, rows) -> list:
+    """Markdown table lines from a header list and rows of cells."""
+    return (["| " + " | ".join(headers) + " |", "|---" * len(headers) + "|"]
+            + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
+
+
 def matched_table(all_rows, kind):
     """Rows: problem x target; columns: wingopt tolerance time and the ratio of each peer to it."""
     peers = ["solve_bvp", "solve_ivp shooting", "Euler shooting (paper)"]
@@ -477,22 +483,19 @@ def main(argv=None):
     md += ["", "**All targets hold in this run.**" if not missed else f"**Targets missed in this run:** {', '.join(missed)}."]
     md += ["", "## Matched accuracy: first solve", ""] + matched_table(all_rows, "first")[0]
     md += ["", "## Matched accuracy: warm step", ""] + matched_table(all_rows, "warm")[0]
-    md += ["", "## Load sweeps (asymmetric kappa)", "",
-           "| method | setting | steps | re-solve | mean step | median step | max error (middle, end) | all converged |",
-           "|---|---|---|---|---|---|---|---|"]
-    for s in sweeps:
-        md.append(f"| {s['family']} | {s['label']} | {s['steps']} | {fmt_t(s['t_resolve'])} | {fmt_t(s['t_step'])} | "
-                  f"{fmt_t(s['t_step_med'])} | {s['err']:.2e} | {s['ok']} |")
-    md += ["", "## Pressure term at p = 0 (issue item 7; asymmetric kappa)", "",
-           "| N | model | unknowns | NLP build | warm step | re-solve | stability | IPOPT iterations | shape difference |",
-           "|---|---|---|---|---|---|---|---|---|"]
-    for r in p_rows:
-        md.append(f"| {r['n']} | {r['model']} | {r['n_w']} | {fmt_t(r['build'])} | {fmt_t(r['step'])} | "
-                  f"{fmt_t(r['same'])} | {fmt_t(r['stab'])} | {r['iters']} | {r['diff']:.1e} |")
-    md += ["", "## CasADi/IPOPT options (p = 0 model, N = 400, one warm step)", "",
-           "| option | build | solve call | iterations |", "|---|---|---|---|"]
-    for r in o_rows:
-        md.append(f"| {r['option']} | {fmt_t(r['build'])} | {fmt_t(r['call'])} | {r['iters']} |")
+    md += ["", "## Load sweeps (asymmetric kappa)", ""] + md_table(
+        ["method", "setting", "steps", "re-solve", "mean step", "median step", "max error (middle, end)",
+         "all converged"],
+        [[s["family"], s["label"], s["steps"], fmt_t(s["t_resolve"]), fmt_t(s["t_step"]), fmt_t(s["t_step_med"]),
+          f"{s['err']:.2e}", s["ok"]] for s in sweeps])
+    md += ["", "## Pressure term at p = 0 (issue item 7; asymmetric kappa)", ""] + md_table(
+        ["N", "model", "unknowns", "NLP build", "warm step", "re-solve", "stability", "IPOPT iterations",
+         "shape difference"],
+        [[r["n"], r["model"], r["n_w"], fmt_t(r["build"]), fmt_t(r["step"]), fmt_t(r["same"]), fmt_t(r["stab"]),
+          r["iters"], f"{r['diff']:.1e}"] for r in p_rows])
+    md += ["", "## CasADi/IPOPT options (p = 0 model, N = 400, one warm step)", ""] + md_table(
+        ["option", "build", "solve call", "iterations"],
+        [[r["option"], fmt_t(r["build"]), fmt_t(r["call"]), r["iters"]] for r in o_rows])
     md += ["", "## All runs", ""] + raw_table(all_rows)
     md += ["", f"Total benchmark time {time.perf_counter() - t_all:.0f} s.", ""]
     text = "\n".join(md)
