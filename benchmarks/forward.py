@@ -46,9 +46,9 @@ if str(ROOT) not in sys.path:
 import numpy as np  # noqa: E402
 
 import wingopt  # noqa: E402
-import wingopt.solver  # noqa: E402
+import wingopt.solvers.ipopt  # noqa: E402
 from wingopt import profiles  # noqa: E402
-from wingopt import reference as ref  # noqa: E402
+from wingopt import references as ref  # noqa: E402
 
 log = logging.getLogger("benchmarks.forward")
 HERE = Path(__file__).resolve().parent
@@ -100,7 +100,7 @@ def reference(stiffness, force):
     """
     seed = wingopt.solve(wingopt.Scene(stiffness=stiffness, force=force), segments=800)
     sol = ref.shoot(stiffness, force=force, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
-    if not sol.converged:
+    if not sol.success:
         raise RuntimeError(f"reference did not converge: {sol.message}")
     return sol
 
@@ -283,8 +283,10 @@ def pressure_cost(scene, quick):
     """The lifted model with the pressure term at p = 0 against the p = 0 angle model (issue item 7)."""
     import casadi as ca
 
-    from wingopt.forward import joint_stiffness, make_shape, model_spec, pack
-    from wingopt.solver import MarginNLP, SolverOptions
+    from wingopt.discretisation.midpoint import joint_stiffness, pack
+    from wingopt.forward.assemble import make_shape, model_spec
+    from wingopt.solvers.ipopt import MarginNLP
+    from wingopt.solvers.options import SolverOptions
     nd = scene.nondimensional()
     rows = []
     for n in ([200, 800] if quick else [200, 800, 1600]):
@@ -306,7 +308,7 @@ def pressure_cost(scene, quick):
             sh = make_shape(raw, nd, scene.replace(force=nd.force + DF), kj, stability=False)
             res[tag] = sh
             rows.append(dict(n=n, model=tag, n_w=nlp.n_w, build=t_build, step=t_step, same=t_same, stab=t_stab,
-                             iters=raw.iterations))
+                             iters=raw.nit))
         a, b = res.values()
         rows[-1]["diff"] = float(np.max(np.hypot(a.x - b.x, a.y - b.y)))
         rows[-2]["diff"] = 0.0
@@ -314,7 +316,7 @@ def pressure_cost(scene, quick):
     n = 400
     base = wingopt.solve(scene, segments=n)
     spec = model_spec(nd, n)
-    kin_nlp = wingopt.solver.get_nlp(spec)
+    kin_nlp = wingopt.solvers.ipopt.get_nlp(spec)
     nlp_def = {"x": kin_nlp._kin.w, "p": kin_nlp._par.vector, "f": kin_nlp._f, "g": kin_nlp._g}
     kj = joint_stiffness(nd, n)
     p_step = pack(nd, kj, force=nd.force + DF)
@@ -342,8 +344,8 @@ def pressure_cost(scene, quick):
     from wingopt import newton
     raws, t_newton = best_time(lambda: newton.solve_levels([spec], [base.segment_angle], [p_step]), 7)
     diff = float(np.max(np.abs(raws[0].theta - kin_nlp.solve(base.segment_angle, p_step).theta)))
-    orows.append(dict(option=f"no IPOPT: wingopt.newton (angles differ from IPOPT's by {diff:.0e})", build=0.0,
-                      call=t_newton, iters=raws[0].iterations))
+    orows.append(dict(option=f"no IPOPT: wingopt.solvers.newton (angles differ from IPOPT's by {diff:.0e})", build=0.0,
+                      call=t_newton, iters=raws[0].nit))
     return rows, orows
 
 

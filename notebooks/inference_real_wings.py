@@ -11,8 +11,8 @@ import glob
 import os
 import numpy as np
 import matplotlib.pyplot as plt
-from wingopt.contour import IMAGE_MIN_WIDTH, load_margin
-from wingopt.inference import infer_stiffness, pressure_interval
+from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+from wingopt.inverse.methods import infer_stiffness, pressure_interval
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"
 here = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() else os.getcwd()

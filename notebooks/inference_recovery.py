@@ -8,7 +8,7 @@ import os
 import numpy as np
 import matplotlib.pyplot as plt
 from wingopt import profiles
-from wingopt.inference import infer_stiffness, synthetic_margin
+from wingopt.inverse.methods import infer_stiffness, synthetic_margin
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"
 kf = profiles.asymmetric_bump()

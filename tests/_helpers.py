@@ -1,7 +1,7 @@
 """Shared test helpers: independent shooting references seeded from a wingopt shape."""
 import numpy as np
 
-from wingopt import reference as ref
+from wingopt import references as ref
 
 
 def max_error(shape, sol):
@@ -20,10 +20,10 @@ def reference_for(shape, scene, **kw):
             shape.segment_angle[0] - nd.start_angle) / h
     sol = ref.shoot(nd.stiffness, force=nd.force, pressure=nd.pressure, chord=nd.chord, start=nd.start,
                     end=nd.end, start_angle=nd.start_angle, end_angle=nd.end_angle, guess=guess, **kw)
-    if not sol.converged and nd.pinned_pinned and nd.pressure == 0 and nd.chord is None:
+    if not sol.success and nd.pinned_pinned and nd.pressure == 0 and nd.chord is None:
         # reference.shoot's coarse RK4 scan (181 angles) can lose the bracket of a root next to a
         # jump ("every bracket lost its sign change"); the finer exhaustive scan finds it
-        roots = [r for r in ref.shoot_all_pinned(nd.stiffness, nd.force) if r.converged]
+        roots = [r for r in ref.shoot_all_pinned(nd.stiffness, nd.force) if r.success]
         if roots:
             sol = min(roots, key=lambda r: abs(r.phi0 - guess["phi0"]))
     return sol

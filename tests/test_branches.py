@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import wingopt
 from wingopt import profiles
-from wingopt.branches import discrete_shoot
+from wingopt.forward.branches import discrete_shoot
 
 
 def naive_ipopt(scene, segments=200):
@@ -20,7 +20,7 @@ def naive_ipopt(scene, segments=200):
 def test_default_solve_lands_on_the_stable_wing(c, shift):
     scene = wingopt.Scene(stiffness=profiles.two_bump(c, shift))
     shape = wingopt.solve(scene, segments=200)
-    assert shape.converged and shape.branch == "wing" and shape.stable, shape.message
+    assert shape.success and shape.branch == "wing" and shape.stable, shape.message
     assert np.all(shape.y >= -1e-12)                       # one side of the chord
     assert np.all(np.diff(shape.segment_angle) <= 1e-12)   # phi monotone (p = 0, pinned-pinned)
     # it is a local minimum: small random perturbations raise the action
@@ -33,7 +33,7 @@ def test_naive_minimisation_fails_where_the_default_does_not(c, shift):
     """The warning in the brief is real: from a plain arc IPOPT slides to the inverted rod."""
     scene = wingopt.Scene(stiffness=profiles.two_bump(c, shift))
     naive = naive_ipopt(scene)
-    assert naive.converged and naive.branch == "inverted"
+    assert naive.success and naive.branch == "inverted"
     good = wingopt.solve(scene, segments=200)
     assert good.branch == "wing" and good.stable
 
@@ -73,7 +73,7 @@ def test_symmetric_kappa_has_mirror_pair_of_saddles():
 def test_no_stable_wing_is_reported_not_hidden():
     shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(1.0, 0.6)), segments=200)
     assert shape.branch == "wing" and shape.stable is False
-    assert "no stable wing" in shape.message
+    assert shape.status is wingopt.Status.NO_STABLE_WING and shape.stable is False
 
 
 def test_discrete_shooting_roots_are_ipopt_stationary_points():
@@ -130,7 +130,7 @@ def test_force_series_reports_the_fold_and_stays_on_the_wing():
 def test_chord_series_is_smooth_and_force_rises():
     ser = wingopt.series(wingopt.Scene(stiffness=profiles.asymmetric_bump()), "chord",
                          np.linspace(0.9, 0.1, 9), segments=150)
-    assert ser.converged
+    assert ser.success
     assert np.all(np.diff(ser.column("force")) > 0)
     area = ser.column("area")
     assert 0 < np.argmax(area) < len(area) - 1       # the blade area peaks at an intermediate chord

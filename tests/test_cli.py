@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pytest
 
-from wingopt import cli
-from wingopt.scenes import load_scene
+from wingopt.cli import commands as cli
+from wingopt.io.scenes import load_scene
 
-SCENES = Path(__file__).resolve().parents[1] / "problems" / "scenes"
+SCENES = Path(__file__).resolve().parents[1] / "wingopt" / "problems" / "scenes"
 
 
 def test_every_shipped_scene_loads():
@@ -24,7 +24,7 @@ def test_solve_scene_end_to_end(tmp_path, capsys):
     csv = tmp_path / "two_bump_wing.csv"
     meta = json.loads((tmp_path / "two_bump_wing.json").read_text())
     assert csv.stat().st_size > 1000 and (tmp_path / "two_bump_wing.png").stat().st_size > 1000
-    assert meta["shapes"][0]["converged"] and meta["shapes"][0]["branch"] == "wing"
+    assert meta["shapes"][0]["success"] and meta["shapes"][0]["branch"] == "wing"
 
 
 def test_solve_series_scene(tmp_path):

@@ -4,9 +4,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wingopt import contour
-from wingopt.inference_cli import infer_main
-from wingopt.inference import synthetic_margin
+from wingopt.inverse import contour
+from wingopt.cli.infer import infer_main
+from wingopt.inverse.methods import synthetic_margin
 from wingopt import profiles
 
 WINGS = Path(__file__).resolve().parents[2] / "shared" / "wings"

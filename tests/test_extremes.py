@@ -1,7 +1,7 @@
 """The forward solver at the edges of its range.
 
 Every case either converges to an independent reference (elliptic closed form or seeded
-``reference.shoot``) or says clearly that it did not (``converged=False``, or a branch and
+``reference.shoot``) or says clearly that it did not (``success=False``, or a branch and
 message saying there is no wing) -- never a silently wrong shape.
 """
 import math
@@ -11,7 +11,7 @@ import pytest
 
 import wingopt
 from wingopt import profiles
-from wingopt import reference as ref
+from wingopt import references as ref
 
 from _helpers import max_error, reference_for  # noqa: E402
 
@@ -23,11 +23,11 @@ def assert_right_or_reported(shape, scene, tol):
 
     Returns the reference (or None when the solve reported a failure).
     """
-    if not shape.converged or shape.branch != "wing":
-        assert (not shape.converged) or ("no wing" in shape.message) or ("saddle" in shape.message), shape.message
+    if not shape.success or shape.branch != "wing":
+        assert (not shape.success) or shape.status in (wingopt.Status.NO_WING, wingopt.Status.NO_STABLE_WING), shape.message
         return None
     sol = reference_for(shape, scene)
-    assert sol.converged, f"reference failed for a shape wingopt calls converged: {sol.message}"
+    assert sol.success, f"reference failed for a shape wingopt calls converged: {sol.message}"
     err = max_error(shape, sol)
     assert err < tol * scene.length, (err, shape.message)
     assert shape.residuals["end_position"] < 1e-9
@@ -40,7 +40,7 @@ def test_just_above_buckling_matches_the_elliptic_closed_form():
     # the amplitude is ill-conditioned here: d alpha / alpha = d(F/F_cr) / (2 * 0.001), so the
     # O(h^2) shift of the discrete buckling load is amplified 500x; N = 1600 keeps it at 2e-4
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
-    assert shape.converged and shape.branch == "wing" and shape.stable, shape.message
+    assert shape.success and shape.branch == "wing" and shape.stable, shape.message
     alpha = ref.elliptic_alpha_for_force(1.0, kappa)     # about 5.1 degrees
     ell = ref.elliptic_uniform(alpha, kappa)
     assert shape.phi[0] == pytest.approx(alpha, rel=1e-3)
@@ -53,7 +53,7 @@ def test_just_below_buckling_reports_no_wing():
     scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa))
     shape = wingopt.solve(scene, segments=400)
     assert shape.branch == "straight" and shape.stable
-    assert "no wing" in shape.message
+    assert shape.status is wingopt.Status.NO_WING
     with pytest.raises(wingopt.SolveError, match="no wing"):
         wingopt.solve(scene, segments=400, strict=True)
 
@@ -68,7 +68,7 @@ def test_loops_match_the_elliptic_closed_form(alpha):
     kappa = 1.0 / (math.pi ** 2 * ref.elliptic_uniform(alpha).force_ratio)
     assert ref.elliptic_alpha_for_force(1.0, kappa) == pytest.approx(alpha, abs=1e-9)
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
-    assert shape.converged and shape.branch == "wing", shape.message
+    assert shape.success and shape.branch == "wing", shape.message
     ell = ref.elliptic_uniform(alpha, kappa)
     assert shape.phi[0] == pytest.approx(alpha, abs=1e-4)
     assert shape.chord == pytest.approx(ell.chord, abs=1e-4)
@@ -78,7 +78,7 @@ def test_loops_match_the_elliptic_closed_form(alpha):
     else:
         assert shape.self_intersecting                       # the ends have crossed: a loop
         assert shape.stable is False and shape.unstable_directions == 1
-        assert "saddle" in shape.message and "no stable wing" in shape.message
+        assert shape.stable is False and shape.status is wingopt.Status.NO_STABLE_WING
 
 
 # ---------------------------------------------------------------- stiffness contrast 10^4
@@ -89,7 +89,7 @@ def test_stiffness_ratio_ten_thousand():
     assert vals.max() / vals.min() > 9e3
     scene = wingopt.Scene(stiffness=k)
     shape = wingopt.solve(scene, segments=1600)
-    assert shape.converged and shape.branch == "wing", shape.message
+    assert shape.success and shape.branch == "wing", shape.message
     assert assert_right_or_reported(shape, scene, 2e-4) is not None
 
 
@@ -99,9 +99,9 @@ def test_discontinuous_steps(values):
     k = wingopt.Stiffness.domains(values, [0.25, 0.6], smoothness=0)
     scene = wingopt.Scene(stiffness=k)
     shape = wingopt.solve(scene, segments=800)
-    assert shape.converged, shape.message
+    assert shape.success, shape.message
     sol = assert_right_or_reported(shape, scene, 5e-5)
-    assert sol is not None or "no wing" in shape.message
+    assert sol is not None or shape.status is wingopt.Status.NO_WING
 
 
 # ---------------------------------------------------------------- resolution range
@@ -109,7 +109,7 @@ def test_discontinuous_steps(values):
 def test_resolution_range(segments, tol):
     scene = wingopt.Scene(stiffness=profiles.asymmetric_bump())
     shape = wingopt.solve(scene, segments=segments)
-    assert shape.converged and shape.branch == "wing" and shape.stable is not False, shape.message
+    assert shape.success and shape.branch == "wing" and shape.stable is not False, shape.message
     assert shape.x.size == segments + 1
     assert assert_right_or_reported(shape, scene, tol) is not None
 
@@ -129,7 +129,7 @@ def test_pinned_clamped_extreme_angles(end_angle):
     scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=end_angle)
     shape = wingopt.solve(scene, segments=800)
     assert_right_or_reported(shape, scene, 2e-5)
-    if shape.converged and shape.branch == "wing":
+    if shape.success and shape.branch == "wing":
         assert shape.segment_angle[-1] == pytest.approx(end_angle, abs=0.05)
 
 
@@ -165,8 +165,8 @@ def test_tolerance_solve_at_the_extremes_is_right_or_reported(case):
     if sol is not None:
         assert max_error(shape, sol) <= shape.error_estimate + 1e-12, shape.message
     if case == "F = 0.999 F_cr":
-        assert shape.branch == "straight" and "no wing" in shape.message
+        assert shape.branch == "straight" and shape.status is wingopt.Status.NO_WING
     if case == "loop, phi(0) = 3.1 (crossed ends)":
-        assert shape.stable is False and "saddle" in shape.message
+        assert shape.stable is False and shape.status is wingopt.Status.NO_STABLE_WING
     if case in ("F = 1.001 F_cr", "ends nearly meeting, phi(0) = 2.2", "contrast 1e4", "steps"):
-        assert shape.converged and shape.branch == "wing" and shape.stable, shape.message
+        assert shape.success and shape.branch == "wing" and shape.stable, shape.message

@@ -1,7 +1,7 @@
 """The forward solver against independent code paths.
 
-- elliptic closed form for uniform kappa (``wingopt.reference.elliptic_uniform``);
-- high-accuracy solve_ivp shooting on the first-integral form (``wingopt.reference.shoot``);
+- elliptic closed form for uniform kappa (``wingopt.references.elliptic_uniform``);
+- high-accuracy solve_ivp shooting on the first-integral form (``wingopt.references.shoot``);
 - the discrete first integral (holds to round-off for the midpoint-segment scheme);
 - the closed-form inverse kappa = -F y / phi' (pinned-pinned, p = 0).
 """
@@ -13,14 +13,14 @@ from scipy.special import ellipe, ellipk
 
 import wingopt
 from wingopt import profiles
-from wingopt import reference as ref
+from wingopt import references as ref
 
 from _helpers import max_error, reference_for as shared_reference_for  # noqa: E402
 
 
 def reference_for(shape, scene, **kw):
     sol = shared_reference_for(shape, scene, **kw)
-    assert sol.converged, sol.message
+    assert sol.success, sol.message
     return sol
 
 
@@ -29,7 +29,7 @@ def reference_for(shape, scene, **kw):
 def test_uniform_elastica_matches_elliptic_closed_form(ratio):
     kappa = 1.0 / (math.pi ** 2 * ratio)          # F / F_cr = ratio with F = 1
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=800)
-    assert shape.converged and shape.stable and shape.branch == "wing"
+    assert shape.success and shape.stable and shape.branch == "wing"
     alpha = ref.elliptic_alpha_for_force(1.0, kappa)
     m = math.sin(alpha / 2) ** 2
     assert shape.chord == pytest.approx(2 * ellipe(m) / ellipk(m) - 1, abs=2e-5)
@@ -49,7 +49,7 @@ def test_below_buckling_there_is_no_wing_and_the_solve_says_so():
     kappa = 1.05 / math.pi ** 2                   # F = 0.95 F_cr
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200)
     assert shape.branch == "straight" and shape.stable
-    assert "no wing" in shape.message
+    assert shape.status is wingopt.Status.NO_WING
     with pytest.raises(wingopt.SolveError, match="no wing"):
         wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200, strict=True)
 
@@ -87,7 +87,7 @@ CASES = {
 def test_agrees_with_shooting_reference(name):
     scene = wingopt.Scene(**CASES[name])
     shape = wingopt.solve(scene, segments=800)
-    assert shape.converged, shape.message
+    assert shape.success, shape.message
     sol = reference_for(shape, scene)
     tol = 3e-5 if "step" in name else 1e-5
     assert max_error(shape, sol) < tol
@@ -137,8 +137,8 @@ def test_dimensional_scene_reports_in_user_units():
 
 # ---------------------------------------------------------------- model only what the scene requires
 def test_pressure_term_is_only_built_when_needed():
-    from wingopt.forward import model_spec
-    from wingopt.model import model_terms
+    from wingopt.forward.assemble import model_spec
+    from wingopt.model.energy import model_terms
     base = wingopt.Scene(stiffness=profiles.asymmetric_bump())
     names = lambda sc: [t.name for t in model_terms(model_spec(sc.nondimensional(), 50))]
     assert names(base) == ["bending", "pinching"]
@@ -147,7 +147,7 @@ def test_pressure_term_is_only_built_when_needed():
 
 
 def test_nlp_is_built_once_per_model():
-    from wingopt.solver import _cached
+    from wingopt.solvers.ipopt import _cached
     scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), chord=0.5)
     wingopt.solve(scene, segments=123)
     before = _cached.cache_info()
@@ -197,7 +197,7 @@ def test_fixed_area_rescaling_keeps_the_nondimensional_solution():
 
 
 def test_self_intersection_check_on_simple_cases():
-    from wingopt.result import self_intersects
+    from wingopt.results.shape import self_intersects
     t = np.linspace(0, np.pi, 50)
     assert not self_intersects(np.cos(t), np.sin(t))                     # convex arc (fast path)
     t = np.linspace(0, 1.8 * np.pi, 80)
@@ -219,7 +219,7 @@ def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
     if profile == "irrational-step" and tolerance < 1e-6:
         pytest.skip("second-order fallback: 1e-7 needs ~10^4 segments")
     shape = wingopt.solve(scene, tolerance=tolerance)
-    assert shape.converged and shape.stable
+    assert shape.success and shape.stable
     sol = reference_for(wingopt.solve(scene, segments=800), scene, rtol=1e-13, atol=1e-14)
     err = max_error(shape, sol)
     assert err <= shape.error_estimate + 1e-12      # the estimate is honest

@@ -5,7 +5,7 @@ from hypothesis import given, settings, strategies as st, HealthCheck
 
 import wingopt
 from wingopt import profiles
-from wingopt.inference import ROUND_TRIP_TOLERANCE, infer_stiffness, synthetic_margin
+from wingopt.inverse.methods import ROUND_TRIP_TOLERANCE, infer_stiffness, synthetic_margin
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,7 @@ def test_rebuild_matches_wingopt_solve(asym):
     est = infer_stiffness(xy)
     shape = wingopt.solve(wingopt.Scene(stiffness=est.stiffness()), segments=400)
     other = np.column_stack([shape.x, shape.y])
-    assert wingopt.inference.hausdorff(other, est.rebuilt_normalised) < 2e-3
+    assert wingopt.inverse.methods.hausdorff(other, est.rebuilt_normalised) < 2e-3
 
 
 def test_paper_agrees_clean_and_drifts_noisy(asym):
@@ -94,7 +94,7 @@ def test_rebuilt_in_input_coordinates(asym):
     est = infer_stiffness(q)
     assert est.rebuilt.shape[1] == 2
     assert np.allclose(est.rebuilt[0], q[0], atol=1e-6 * 250)
-    assert wingopt.inference.hausdorff(est.rebuilt, q) / 250.0 < 1e-3
+    assert wingopt.inverse.methods.hausdorff(est.rebuilt, q) / 250.0 < 1e-3
 
 
 def test_pressure_interval_closed_form_check(asym):
@@ -104,10 +104,10 @@ def test_pressure_interval_closed_form_check(asym):
     assert lo == -np.inf and lo_s == -np.inf          # tension unbounded for clean shapes
     assert 0.3 < hi < 1.6 and abs(hi - hi_s) < 2e-3
     # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not
-    geom = wingopt.contour.smooth_margin(xy)
+    geom = wingopt.inverse.contour.smooth_margin(xy)
     sel = (geom.s >= 0.05) & (geom.s <= 0.95)
-    kin, _ = wingopt.inference._closed(geom, 0.99 * hi_s / geom.chord)
-    kout, _ = wingopt.inference._closed(geom, 1.05 * hi_s / geom.chord)
+    kin, _ = wingopt.inverse.methods._closed(geom, 0.99 * hi_s / geom.chord)
+    kout, _ = wingopt.inverse.methods._closed(geom, 1.05 * hi_s / geom.chord)
     assert kin[sel].min() >= 0 > kout[sel].min()
 
 

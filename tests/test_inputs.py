@@ -52,11 +52,11 @@ def test_type_errors_name_the_argument(make, match):
         make()
 
 
-def test_failed_solve_returns_converged_false_with_ipopt_message():
+def test_failed_solve_returns_success_false_with_ipopt_status():
     opts = wingopt.SolverOptions(max_iterations=2)
     shape = wingopt.solve(wingopt.Scene(stiffness=K, chord=0.2), segments=100, options=opts)
-    assert not shape.converged
-    assert "Maximum_Iterations_Exceeded" in shape.message
+    assert not shape.success
+    assert shape.solver_status == "Maximum_Iterations_Exceeded" and shape.status is wingopt.Status.NOT_CONVERGED
     assert shape.stable is None
     with pytest.raises(wingopt.SolveError, match="Maximum_Iterations"):
         wingopt.solve(wingopt.Scene(stiffness=K, chord=0.2), segments=100, options=opts, strict=True)
@@ -64,7 +64,7 @@ def test_failed_solve_returns_converged_false_with_ipopt_message():
 
 def test_crossed_ends_under_displacement_control_are_not_silently_wrong():
     shape = wingopt.solve(wingopt.Scene(stiffness=K, chord=-0.3), segments=100)
-    if shape.converged:
+    if shape.success:
         # if IPOPT claims success, the shape must satisfy the equations
         assert shape.residuals["first_integral"] < 1e-8 and abs(shape.chord + 0.3) < 1e-9
     else:

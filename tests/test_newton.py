@@ -7,10 +7,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import wingopt
-from wingopt import newton, profiles
-from wingopt.accuracy import NEWTON_STATUSES
-from wingopt.forward import initial_angles, joint_stiffness, model_spec, pack
-from wingopt.solver import get_nlp
+from wingopt import profiles
+from wingopt.solvers import newton
+from wingopt.forward.accuracy import NEWTON_STATUSES
+from wingopt.forward.assemble import initial_angles, model_spec
+from wingopt.discretisation.midpoint import joint_stiffness, pack
+from wingopt.solvers.ipopt import get_nlp
 
 from _helpers import max_error, reference_for
 
@@ -41,7 +43,7 @@ def test_newton_levels_match_ipopt_to_round_off(name):
     specs, thetas, params = _levels(SCENES[name])
     raws = newton.solve_levels(specs, thetas, params)
     for spec, th, prm, raw in zip(specs, thetas, params, raws):
-        assert raw.success and raw.status == newton.STATUS and raw.iterations <= 8
+        assert raw.success and raw.status == newton.STATUS and raw.nit <= 8
         nlp = get_nlp(spec)
         ip = nlp.solve(th, prm)
         assert ip.success
@@ -84,13 +86,13 @@ def test_tolerance_solve_is_the_same_with_either_backend(tolerance):
     scene = SCENES["pinned, load"]
     fast = wingopt.solve(scene, tolerance=tolerance)
     slow = wingopt.solve(scene, tolerance=tolerance, options=IPOPT)
-    assert fast.converged and slow.converged and fast.stable and slow.stable
-    assert fast.status in NEWTON_STATUSES and slow.status not in NEWTON_STATUSES
+    assert fast.success and slow.success and fast.stable and slow.stable
+    assert fast.solver_status in NEWTON_STATUSES and slow.solver_status not in NEWTON_STATUSES
     assert fast.segments == slow.segments
     np.testing.assert_allclose(fast.x, slow.x, atol=1e-11)
     np.testing.assert_allclose(fast.y, slow.y, atol=1e-11)
     assert fast.error_estimate == pytest.approx(slow.error_estimate, rel=1e-3, abs=1e-12)
-    assert "stable wing branch" in fast.message
+    assert fast.status is wingopt.Status.SUCCESS
 
 
 def test_newton_sweep_stays_on_the_stable_wing_and_within_tolerance():
@@ -98,8 +100,8 @@ def test_newton_sweep_stays_on_the_stable_wing_and_within_tolerance():
     shape = wingopt.solve(scene, tolerance=1e-7)
     for k in range(12):
         shape = wingopt.solve(scene.replace(force=1.0 + 0.02 * (k + 1)), tolerance=1e-7, initial=shape)
-        assert shape.converged and shape.stable and shape.branch == "wing"
-        assert shape.status in NEWTON_STATUSES
+        assert shape.success and shape.stable and shape.branch == "wing"
+        assert shape.solver_status in NEWTON_STATUSES
     end = scene.replace(force=1.0 + 0.02 * 12)
     err = max_error(shape, reference_for(shape, end, rtol=1e-13, atol=1e-14))
     assert err <= shape.error_estimate + 1e-12 and err <= 1e-7
@@ -115,10 +117,10 @@ def test_failed_newton_falls_back_to_ipopt(monkeypatch):
     real = newton.solve_levels
     monkeypatch.setattr(newton, "solve_levels", failing)
     again = wingopt.solve(scene.replace(chord=0.49), tolerance=1e-6, initial=good)
-    assert again.converged and again.status not in NEWTON_STATUSES
+    assert again.success and again.solver_status not in NEWTON_STATUSES
     monkeypatch.undo()
     ref = wingopt.solve(scene.replace(chord=0.49), tolerance=1e-6, initial=good)
-    assert ref.status in NEWTON_STATUSES
+    assert ref.solver_status in NEWTON_STATUSES
     np.testing.assert_allclose(again.y, ref.y, atol=1e-10)
 
 
@@ -136,10 +138,10 @@ def test_backends_agree_on_random_profiles(base, height, centre, width, chord):
     scene = wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(base, [(height, centre, width)]), chord=chord)
     fast = wingopt.solve(scene, tolerance=1e-6)
     slow = wingopt.solve(scene, tolerance=1e-6, options=IPOPT)
-    assert fast.converged == slow.converged and fast.branch == slow.branch and fast.stable == slow.stable
-    if fast.converged and fast.segments == slow.segments:
+    assert fast.success == slow.success and fast.branch == slow.branch and fast.stable == slow.stable
+    if fast.success and fast.segments == slow.segments:
         np.testing.assert_allclose(fast.y, slow.y, atol=1e-9)
-    elif fast.converged:          # different resolutions: both within the tolerance of each other
+    elif fast.success:          # different resolutions: both within the tolerance of each other
         x, y, _ = slow.sample(fast.s)
         assert np.max(np.hypot(fast.x - x, fast.y - y)) < 3e-6
 
@@ -149,11 +151,11 @@ def test_richardson_scheme_is_the_same_with_either_backend(name):
     scene = SCENES[name]
     fast = wingopt.solve(scene, 32, scheme="richardson")
     slow = wingopt.solve(scene, 32, scheme="richardson", options=IPOPT)
-    assert fast.converged and slow.converged and fast.stable and slow.stable
+    assert fast.success and slow.success and fast.stable and slow.stable
     np.testing.assert_allclose(fast.y, slow.y, atol=1e-11)
     step = wingopt.solve(scene.replace(force=scene.force * 1.01), 32, scheme="richardson", initial=fast)
-    assert step.converged and step.stable and step.status in NEWTON_STATUSES
-    assert "stable wing branch" in step.message
+    assert step.success and step.stable and step.solver_status in NEWTON_STATUSES
+    assert step.status is wingopt.Status.SUCCESS
 
 
 def test_straight_start_under_displacement_control_is_handled():
@@ -164,11 +166,11 @@ def test_straight_start_under_displacement_control_is_handled():
     for kw in (dict(tolerance=1e-6), dict(segments=16, scheme="richardson")):
         shape = wingopt.solve(scene, initial=straight, **kw)
         slow = wingopt.solve(scene, initial=straight, options=IPOPT, **kw)
-        assert shape.converged == slow.converged and shape.branch == slow.branch
-        if slow.converged:
+        assert shape.success == slow.success and shape.branch == slow.branch
+        if slow.success:
             assert shape.stable == slow.stable and shape.chord == pytest.approx(0.5, abs=1e-9)
         else:    # IPOPT from the exactly straight rod: the chord constraint is degenerate; it says so
-            assert "different branches" in shape.message or "Infeasible" in shape.message
+            assert shape.status in (wingopt.Status.LEVELS_DISAGREE, wingopt.Status.NOT_CONVERGED)
     assert wingopt.solve(scene, initial=straight, tolerance=1e-6).stable
 
 
@@ -201,7 +203,7 @@ def test_stiffness_samples_follow_a_callable_changed_in_place():
 
 def test_tridiagonal_inertia_matches_a_dense_count_even_when_H_is_singular():
     """Haynsworth's count needs H^-1; with an eigenvalue of H at 0 the dense path takes over."""
-    from wingopt.solver import tridiagonal_inertia
+    from wingopt.solvers.stability import tridiagonal_inertia
     rng = np.random.default_rng(7)
     checked = 0
     for t in range(400):
@@ -225,8 +227,8 @@ def test_series_takes_the_accuracy_driven_solve():
     scene = SCENES["pinned, load"]
     forces = np.linspace(1.0, 1.2, 9)
     run = wingopt.series(scene, "force", forces, tolerance=1e-8)
-    assert run.converged and not run.events
-    assert all(sh.stable and sh.status in NEWTON_STATUSES and sh.error_estimate <= 1e-8 for sh in run)
+    assert run.success and not run.events
+    assert all(sh.stable and sh.solver_status in NEWTON_STATUSES and sh.error_estimate <= 1e-8 for sh in run)
     last = run[-1]
     err = max_error(last, reference_for(last, scene.replace(force=forces[-1]), rtol=1e-13, atol=1e-14))
     assert err <= 1e-8

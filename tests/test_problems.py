@@ -1,21 +1,14 @@
 """Problem scripts at reduced resolution: the facts the paper states, and a reference check per series."""
-import importlib.util
-import sys
-from pathlib import Path
+import importlib
 
 import numpy as np
 import pytest
 
-PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-sys.path.insert(0, str(PROBLEMS))
-import _problem_tools as pt  # noqa: E402
+from wingopt.problems import _problem_tools as pt
 
 
 def load(name):
-    spec = importlib.util.spec_from_file_location(f"wingopt_problem_{name}", PROBLEMS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return importlib.import_module(f"wingopt.problems.{name}")
 
 
 def test_fig2b_matches_elliptic_closed_form(tmp_path):
@@ -119,7 +112,7 @@ def test_fig7_buckled_inflections():
     assert all(n == 0 for n in c["inflections"])                      # outward pressure only inflates
     assert np.all(np.diff(c["forces"]) > 0)
     for case in (a, b, c):
-        assert all(sh.converged for sh in case["shapes"])
+        assert all(sh.success for sh in case["shapes"])
         assert max(sh.residuals["first_integral"] for sh in case["shapes"]) < 1e-8
 
 

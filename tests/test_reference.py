@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from wingopt import Stiffness, profiles
-from wingopt import reference as ref
+from wingopt import references as ref
 
 # alpha (deg), F/F_cr, x(1), y_max  -- physics.md oracle table
 ORACLE = [
@@ -93,7 +93,7 @@ def test_shoot_uniform_matches_elliptic(alpha_deg):
     kappa = 0.1
     e = ref.elliptic_uniform(math.radians(alpha_deg), kappa=kappa)
     sol = ref.shoot(Stiffness.constant(kappa), force=e.force)
-    assert sol.converged and sol.status == 0
+    assert sol.success and sol.status == 0
     assert sol.phi0 == pytest.approx(e.alpha, abs=1e-9)
     assert sol.chord == pytest.approx(e.chord, abs=1e-9)
     assert ref.max_shape_error(sol.s, sol.x, sol.y, e) < 1e-9
@@ -129,7 +129,7 @@ def test_shoot_all_pinned_uniform_roots():
     assert phi0[2] == pytest.approx(2 * math.pi - alpha, abs=1e-9)  # mirror image
     assert roots[0].is_wing and not roots[1].is_wing and not roots[2].is_wing
     assert roots[1].chord == pytest.approx(-1.0, abs=1e-9)
-    assert all(r.converged for r in roots)
+    assert all(r.success for r in roots)
 
 
 # --------------------------------------------------------------------------- shooting, non-uniform
@@ -137,7 +137,7 @@ def test_shoot_all_pinned_uniform_roots():
                          ids=["two_bump2", "asymmetric"])
 def test_shoot_nonuniform_first_integral_and_bc(kappa):
     sol = ref.shoot(kappa, force=1.0)
-    assert sol.converged and sol.is_wing
+    assert sol.success and sol.is_wing
     assert abs(sol.y[-1]) < 1e-9
     assert abs(sol.kappa_phi_prime[0]) < 1e-12 and abs(sol.kappa_phi_prime[-1]) < 1e-9
     # Moment integrated from (kappa phi')' = -F sin phi agrees with the first integral.
@@ -152,9 +152,9 @@ def test_shoot_nonuniform_first_integral_and_bc(kappa):
 def test_step_profile_breakpoints_are_restarts():
     kappa = profiles.step_profile(0.0)  # sharp jumps at 0.3 and 0.7
     sol = ref.shoot(kappa, force=1.0)
-    assert sol.converged and abs(sol.y[-1]) < 1e-9
+    assert sol.success and abs(sol.y[-1]) < 1e-9
     bvp = ref.bvp_peer(kappa, force=1.0, tol=1e-8, guess=sol)
-    assert bvp.converged
+    assert bvp.success
     assert ref.max_shape_error(sol.s, sol.x, sol.y, bvp) < 1e-7
 
 
@@ -162,12 +162,12 @@ def test_displacement_control_round_trip():
     kappa = profiles.asymmetric_bump()
     load = ref.shoot(kappa, force=1.0)
     disp = ref.shoot(kappa, chord=load.chord)
-    assert disp.converged
+    assert disp.success
     assert disp.force == pytest.approx(1.0, abs=1e-9)
     assert disp.phi0 == pytest.approx(load.phi0, abs=1e-9)
     # And the other way: a given chord -> F -> load control gives the chord back.
     disp2 = ref.shoot(kappa, chord=0.3)
-    assert disp2.converged and disp2.is_wing
+    assert disp2.success and disp2.is_wing
     assert disp2.chord == pytest.approx(0.3, abs=1e-10)
     back = ref.shoot(kappa, force=disp2.force, guess={"phi0": disp2.phi0})
     assert back.chord == pytest.approx(0.3, abs=1e-9)
@@ -182,7 +182,7 @@ def test_euler_shooting_first_order():
     errors = []
     for n in steps:
         e = ref.euler_shooting(kappa, force=1.0, steps=int(n))
-        assert e.converged and e.s.shape == (n + 1,)
+        assert e.success and e.s.shape == (n + 1,)
         assert abs(e.y[-1]) < 1e-12
         errors.append(ref.max_shape_error(e.s, e.x, e.y, exact))
     slope = np.polyfit(np.log(steps), np.log(errors), 1)[0]
@@ -195,7 +195,7 @@ def test_bvp_peer_agrees_with_shoot():
     kappa = profiles.asymmetric_bump()
     sol = ref.shoot(kappa, force=1.0)
     bvp = ref.bvp_peer(kappa, force=1.0, tol=1e-6)  # default plain-arc guess
-    assert bvp.converged and bvp.is_wing
+    assert bvp.success and bvp.is_wing
     assert ref.max_shape_error(sol.s, sol.x, sol.y, bvp) < 1e-6
     assert bvp.phi0 == pytest.approx(sol.phi0, abs=1e-6)
     assert abs(bvp.reaction) < 1e-8
@@ -208,10 +208,10 @@ def test_bvp_peer_from_guess_and_displacement_control():
     kappa = profiles.two_bump(2)
     sol = ref.shoot(kappa, force=1.0)
     bvp = ref.bvp_peer(kappa, force=1.0, tol=1e-8, guess={"s": sol.s, "phi": sol.phi})
-    assert bvp.converged
+    assert bvp.success
     assert ref.max_shape_error(sol.s, sol.x, sol.y, bvp) < 1e-8
     disp = ref.bvp_peer(kappa, chord=sol.chord, tol=1e-8, guess=sol)
-    assert disp.converged
+    assert disp.success
     assert disp.force == pytest.approx(1.0, abs=1e-7)
     assert disp.chord == pytest.approx(sol.chord, abs=1e-9)
 
@@ -223,11 +223,11 @@ def test_pinned_clamped_boundary_conditions_and_first_integral():
     pp = ref.shoot(kappa, force=1.0)
     # Clamped at the pinned-pinned end angle: the same solution, lam = 0.
     same = ref.shoot(kappa, force=1.0, end="clamped", end_angle=pp.phi[-1], guess=pp)
-    assert same.converged
+    assert same.success
     assert abs(same.reaction) < 1e-9 and same.phi0 == pytest.approx(pp.phi0, abs=1e-9)
     target = pp.phi[-1] + 0.1
     pc = ref.shoot(kappa, force=1.0, end="clamped", end_angle=target)  # default guess
-    assert pc.converged and pc.end == "clamped"
+    assert pc.success and pc.end == "clamped"
     assert abs(pc.y[-1]) < 1e-9 and abs(pc.phi[-1] - target) < 1e-9
     assert abs(pc.kappa_phi_prime[0]) < 1e-12  # pinned start
     assert abs(pc.reaction) > 1e-3               # a clamped end carries a vertical reaction
@@ -237,7 +237,7 @@ def test_pinned_clamped_boundary_conditions_and_first_integral():
     # Clamped start, pinned end.
     cp = ref.shoot(kappa, force=1.0, start="clamped", start_angle=pp.phi0 + 0.1,
                    guess={"moment": 0.0, "reaction": 0.0})
-    assert cp.converged and cp.phi0 == pytest.approx(pp.phi0 + 0.1, abs=1e-15)
+    assert cp.success and cp.phi0 == pytest.approx(pp.phi0 + 0.1, abs=1e-15)
     assert abs(cp.y[-1]) < 1e-9 and abs(cp.kappa_phi_prime[-1]) < 1e-9
     s, m_fd = fd_moment(cp, kfun)
     assert np.max(np.abs(m_fd - generalized_first_integral(cp, s))) < 1e-8
@@ -248,7 +248,7 @@ def test_pressure_boundary_conditions_and_first_integral():
     kfun = kappa.on_unit_interval()
     base = ref.shoot(kappa, force=1.0)
     inflated = ref.shoot(kappa, force=1.0, pressure=0.5)  # default: continuation from p = 0
-    assert inflated.converged and inflated.pressure == 0.5
+    assert inflated.success and inflated.pressure == 0.5
     assert inflated.residual < 1e-9  # y(1) = 0, kappa phi'(1) = 0 and x(1) = d
     assert abs(inflated.y[-1]) < 1e-9 and abs(inflated.kappa_phi_prime[-1]) < 1e-9
     assert inflated.area > base.area  # p > 0 pushes outward
@@ -257,16 +257,16 @@ def test_pressure_boundary_conditions_and_first_integral():
     s, m_fd = fd_moment(inflated, kfun)
     assert np.max(np.abs(m_fd - generalized_first_integral(inflated, s))) < 1e-8
     tense = ref.shoot(kappa, force=1.0, pressure=-0.5, guess=base)
-    assert tense.converged and tense.area < base.area
+    assert tense.success and tense.area < base.area
     # Displacement control with pressure: F is solved for at the given chord.
     disp0 = ref.shoot(profiles.two_bump(2), chord=0.3)
     disp = ref.shoot(profiles.two_bump(2), chord=0.3, pressure=2.0, guess=disp0)
     assert disp.force != pytest.approx(disp0.force, abs=1e-3)
-    assert disp.converged and abs(disp.chord - 0.3) < 1e-9 and abs(disp.y[-1]) < 1e-9
+    assert disp.success and abs(disp.chord - 0.3) < 1e-9 and abs(disp.y[-1]) < 1e-9
     assert disp.first_integral_residual < 1e-9
     # Round trip: load control at that F and p gives the chord back.
     back = ref.shoot(profiles.two_bump(2), force=disp.force, pressure=2.0, guess=disp)
-    assert back.converged and back.chord == pytest.approx(0.3, abs=1e-9)
+    assert back.success and back.chord == pytest.approx(0.3, abs=1e-9)
 
 
 # --------------------------------------------------------------------------- bad input
@@ -304,4 +304,4 @@ def test_bad_types_raise_type_error():
 
 def test_below_buckling_is_reported_not_raised():
     sol = ref.shoot(1.0, force=1.0)  # F = 1 < pi^2: only the straight rod
-    assert not sol.converged and sol.status == 2 and "sign change" in sol.message
+    assert not sol.success and sol.status == 2 and "sign change" in sol.message

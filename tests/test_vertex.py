@@ -98,7 +98,7 @@ def test_energy_decreases_along_dynamics(small):
 def test_ipopt_reaches_equilibrium_and_keeps_constraints(small):
     k = margin_stiffness(small, profiles.fig5_shifted(), scale=_scale(small))
     res = relax_ipopt(small, None, k, tol=1e-7, progress=False)
-    assert res.converged, res.message
+    assert res.success, res.message
     assert res.max_force < 1e-7
     e = Energy(res.tissue, VertexParameters(), k)
     g = e(res.tissue.positions)[1]
@@ -107,7 +107,7 @@ def test_ipopt_reaches_equilibrium_and_keeps_constraints(small):
     assert np.all(res.tissue.positions[res.tissue.proximal, 1] == 0)
     # the dynamics started from the IPOPT equilibrium is already converged
     d = relax_dynamics(res.tissue, None, k, tol=1e-6, max_steps=10, progress=False)
-    assert d.converged
+    assert d.success
 
 
 def test_t1_transitions_keep_mesh_and_margin_valid():
@@ -151,7 +151,7 @@ def test_relaxation_with_t1s_keeps_mesh_valid():
     k = margin_stiffness(t, 0.062, scale=_scale(t, force=2.5))  # stiff margin: forces rearrangements
     res = relax_ipopt(t, None, k, tol=1e-6, progress=False)
     assert res.n_t1 > 0
-    assert res.converged, res.message
+    assert res.success, res.message
     info = res.tissue.validate()
     assert info["euler"] == 1 and info["min_area"] > 0
     assert np.array_equal(res.tissue.margin, t.margin)
@@ -160,9 +160,9 @@ def test_relaxation_with_t1s_keeps_mesh_valid():
 
 
 def test_fig10_small_facts():
-    from problems.fig10_hybrid import run
+    from wingopt.problems.fig10_hybrid import run
     r = run(cells=150, lloyd_iterations=20, compare_pure=True, progress=False)
-    assert all(c["converged"] for c in r["cases"])
+    assert all(c["success"] for c in r["cases"])
     # the hybrid keeps the essential feature of the margin model: at the same chord the
     # pure-margin shape (an independent solver) lies within 5% of the margin length
     for c in r["cases"]:

@@ -8,31 +8,31 @@ pressure p.  Equilibria solve
 
 Nondimensional units: L = 1, F = 1 (kappa means kappa/(F L^2), p means p L/F).
 
-Layers: model (:mod:`.stiffness`, :mod:`.scene`, :mod:`.model`), solver
-(:mod:`.solver` for IPOPT, :mod:`.newton` for Newton on the analytic KKT system
-of the p = 0 model, :mod:`.branches`, :mod:`.continuation`, :mod:`.accuracy`),
-result (:mod:`.result`); inverse problem (:mod:`.contour`, :mod:`.inference`);
-hybrid vertex model (:mod:`.vertex`); independent references (:mod:`.reference`).
+Layers, each a subpackage (lower layers never import higher ones):
+
+- :mod:`wingopt.model`: Stiffness, Scene, energy terms, profiles;
+- :mod:`wingopt.discretisation`: the midpoint-segment scheme;
+- :mod:`wingopt.solvers`: SolverOptions, IPOPT NLPs, Newton, stability;
+- :mod:`wingopt.results`: Shape and the shared Status contract;
+- :mod:`wingopt.forward`: solve, branches, continuation, accuracy;
+- :mod:`wingopt.inverse`: contours, kappa inference, tension;
+- :mod:`wingopt.references`: independent oracles and peers;
+- :mod:`wingopt.vertex`: the hybrid cell vertex model;
+- :mod:`wingopt.io`, :mod:`wingopt.cli`, :mod:`wingopt.problems`.
 """
 import logging
 
-from . import profiles
-from .accuracy import solve_richardson, solve_to_tolerance
-from .area import fixed_area
-from .branches import equilibria
-from .continuation import Series, series
-from .forward import SolveError, clear_caches, solve
-from .inference import StiffnessEstimate, infer_stiffness, pressure_interval
-from .result import Shape
-from .scene import Scene
-from .solver import SolverOptions
-from .stiffness import Stiffness
+from .forward import Series, SolveError, clear_caches, equilibria, fixed_area, series, solve
+from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
+from .model import Scene, Stiffness, profiles
+from .results import Shape, Status
+from .solvers import SolverOptions
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __all__ = [
-    "Stiffness", "Scene", "SolverOptions", "Shape", "Series", "SolveError", "StiffnessEstimate",
-    "solve", "solve_richardson", "solve_to_tolerance", "equilibria", "series", "fixed_area",
-    "infer_stiffness", "pressure_interval", "profiles", "clear_caches",
+    "Stiffness", "Scene", "SolverOptions", "Shape", "Status", "Series", "SolveError",
+    "StiffnessEstimate", "solve", "equilibria", "series", "fixed_area", "infer_stiffness",
+    "pressure_interval", "profiles", "clear_caches",
 ]
 __version__ = "0.1.0"

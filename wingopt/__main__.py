@@ -1,4 +1,4 @@
 """``python -m wingopt``: the wingopt command (see :mod:`wingopt.cli`)."""
-from .cli import main
+from wingopt.cli.commands import main
 
 raise SystemExit(main())

@@ -65,13 +65,13 @@ class RelaxResult:
     """
 
     tissue: Tissue
-    converged: bool
+    success: bool
     status: str
     message: str
     max_force: float
     energy: float
     n_t1: int
-    iterations: int
+    nit: int
     wall_time: float
     history: dict = field(default_factory=dict)
 

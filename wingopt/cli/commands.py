@@ -1,0 +1,333 @@
+"""The ``wingopt`` command.
+
+Subcommands
+-----------
+``wingopt solve SCENE.toml [--out DIR]``
+    Solve a scene file (or its ``[series]``): shape CSV, JSON metadata and a PNG.
+``wingopt reproduce [FIG ...] [--out DIR]``
+    Run the paper's problem scripts in ``problems/`` (all when no FIG is given);
+    FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
+``wingopt infer ...``
+    Stiffness inference, delegated to :func:`wingopt.inference_cli.infer_main`.
+
+Exit codes: 0 success, 1 a run failed, 2 bad usage or input.  Failures print
+one line to stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import importlib
+import importlib.util
+import json
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main", "problems_dir", "find_problems"]
+
+PROBLEMS_ENV = "WINGOPT_PROBLEMS"
+
+
+class CLIError(Exception):
+    """A failure reported as one line on stderr with exit code ``code``."""
+
+    def __init__(self, message: str, code: int = 1):
+        super().__init__(message)
+        self.code = code
+
+
+# ---------------------------------------------------------------------------- problems
+def problems_dir() -> Path:
+    """The folder of the installed :mod:`wingopt.problems` package (``$WINGOPT_PROBLEMS`` overrides)."""
+    import os
+
+    from wingopt import problems
+    env = os.environ.get(PROBLEMS_ENV)
+    return Path(env) if env else Path(problems.__file__).resolve().parent
+
+
+def find_problems(names=None, folder: Path | None = None) -> list[Path]:
+    """Problem scripts matching ``names`` (all when empty), in a stable order.
+
+    A name matches a script ``fig5_case_study.py`` if it is the full stem
+    (``fig5_case_study``), the part before the first underscore (``fig5``), or a
+    prefix of that part followed by a letter (``fig2`` matches ``fig2b`` and
+    ``fig2c`` but ``fig1`` does not match ``fig10``).
+    """
+    folder = problems_dir() if folder is None else Path(folder)
+    if not folder.is_dir():
+        raise CLIError(f"problems folder not found: {folder} (run from a source checkout "
+                       f"or set {PROBLEMS_ENV})", 2)
+    scripts = sorted((p for p in folder.glob("*.py") if not p.name.startswith("_")),
+                     key=lambda p: _sort_key(p.stem))
+    if not names:
+        return scripts
+    chosen = []
+    for name in names:
+        name = name[:-3] if name.endswith(".py") else name
+        hits = [p for p in scripts if _matches(p.stem, name)]
+        if not hits:
+            known = ", ".join(p.stem.split("_")[0] for p in scripts)
+            raise CLIError(f"no problem script matches {name!r} (known: {known})", 2)
+        chosen += [h for h in hits if h not in chosen]
+    return chosen
+
+
+def _sort_key(stem: str):
+    import re
+    m = re.match(r"([a-z]+)(\d+)([a-z]*)", stem)
+    if not m:
+        return (2, stem)
+    return (0 if m.group(1) == "fig" else 1, int(m.group(2)), m.group(3), stem)
+
+
+def _matches(stem: str, name: str) -> bool:
+    head = stem.split("_")[0]
+    if name in (stem, head):
+        return True
+    return head.startswith(name) and head[len(name):].isalpha()
+
+
+def load_problem(path: Path):
+    """Import a problem script: ``wingopt.problems.<stem>`` when it is one, else by file path."""
+    from wingopt import problems
+    path = Path(path)
+    if path.resolve().parent == Path(problems.__file__).resolve().parent:
+        module = importlib.import_module(f"wingopt.problems.{path.stem}")
+    else:
+        spec = importlib.util.spec_from_file_location(f"wingopt_problem_{path.stem}", path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+    if not hasattr(module, "main"):
+        raise CLIError(f"{path}: a problem script must define main(argv)", 2)
+    return module
+
+
+# ---------------------------------------------------------------------------- subcommands
+def _reproduce(args) -> int:
+    scripts = find_problems(args.figures)
+    out = Path(args.out)
+    failures = []
+    t_all = time.perf_counter()
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # pragma: no cover
+        def tqdm(x, **_):
+            return x
+    bar = tqdm(scripts, desc="reproduce", unit="fig", disable=args.quiet or len(scripts) < 2)
+    for path in bar:
+        if hasattr(bar, "set_postfix_str"):
+            bar.set_postfix_str(path.stem)
+        t0 = time.perf_counter()
+        try:
+            module = load_problem(path)
+            argv = ["--out", str(out / path.stem)]
+            if args.quiet:     # the scripts report their files on stdout; --quiet drops that
+                with contextlib.redirect_stdout(io.StringIO()):
+                    rc = module.main(argv)
+            else:
+                rc = module.main(argv)
+            rc = 0 if rc is None else int(rc)
+        except SystemExit as exc:
+            rc = exc.code if isinstance(exc.code, int) else 1
+        except CLIError:
+            raise
+        except Exception as exc:  # a failing figure must not stop the others
+            rc = 1
+            print(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        dt = time.perf_counter() - t0
+        if rc:
+            failures.append(path.stem)
+        if not args.quiet:
+            print(f"[{'ok' if not rc else 'FAILED'}] {path.stem} ({dt:.1f} s) -> {out / path.stem}")
+    if not args.quiet:
+        print(f"reproduced {len(scripts) - len(failures)}/{len(scripts)} figures in "
+              f"{time.perf_counter() - t_all:.1f} s under {out}")
+    if failures:
+        raise CLIError(f"{len(failures)} figure(s) failed: {', '.join(failures)}", 1)
+    return 0
+
+
+def _solve(args) -> int:
+    import numpy as np
+
+    from wingopt.forward.continuation import series as run_series
+    from wingopt.forward.solve import solve
+    from wingopt.io.scenes import load_scene
+
+    try:
+        scene, settings = load_scene(args.scene)
+    except (ValueError, TypeError) as exc:
+        raise CLIError(str(exc), 2) from None
+    segments = args.segments or settings["segments"]
+    name = Path(args.scene).stem
+    out = Path(args.out or settings.get("output_dir") or Path("out") / name)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ser = settings["series"]
+    if ser:
+        result = run_series(scene, ser["parameter"], np.asarray(ser["values"], float), segments=segments,
+                            progress=not args.quiet)
+        shapes, values, events = list(result.shapes), list(result.values), list(result.events)
+    else:
+        shapes, values, events = [solve(scene, segments=segments)], [None], []
+    elapsed = time.perf_counter() - t0
+    written = []
+    for i, sh in enumerate(shapes):
+        stem = name if len(shapes) == 1 else f"{name}_{i:02d}"
+        written.append(sh.save(out / f"{stem}.csv"))
+    meta = {"scene_file": str(args.scene), "settings": settings, "scene": scene.describe(),
+            "segments": segments, "elapsed_s": elapsed, "events": events,
+            "shapes": [dict(sh.metadata(), **({} if v is None else {ser["parameter"]: float(v)}))
+                       for sh, v in zip(shapes, values)]}
+    meta_path = out / f"{name}.json"
+    meta_path.write_text(json.dumps(meta, indent=2, default=_json_default))
+    written.append(meta_path)
+    written.append(_plot_solution(shapes, values, settings, scene, out / f"{name}.png"))
+    if not args.quiet:
+        for sh, v in zip(shapes, values):
+            tag = "" if v is None else f"{ser['parameter']} = {v:g}: "
+            print(f"{tag}{sh!r}")
+        print(f"wrote {len(written)} files to {out} ({elapsed:.2f} s)")
+    bad = [i for i, sh in enumerate(shapes) if not sh.success]
+    if bad:
+        raise CLIError(f"{len(bad)} of {len(shapes)} solve(s) did not converge "
+                       f"(first: {shapes[bad[0]].message}); results written to {out}", 1)
+    return 0
+
+
+def _json_default(o):
+    try:
+        import numpy as np
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+    except ImportError:  # pragma: no cover
+        pass
+    return str(o)
+
+
+def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
+    import os
+
+    import matplotlib
+    if "MPLBACKEND" not in os.environ:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, (ax, kx) = plt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.4, 1]})
+    cmap = plt.get_cmap("viridis")
+    par = settings["series"]["parameter"] if settings["series"] else None
+    for i, (sh, v) in enumerate(zip(shapes, values)):
+        col = cmap(i / max(1, len(shapes) - 1)) if len(shapes) > 1 else "k"
+        ax.plot(sh.x, sh.y, color=col, lw=1.8, label=None if v is None else f"{par} = {v:g}")
+    ax.plot([0], [0], "k^", ms=7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(settings["name"], fontsize=10)
+    if par:
+        ax.legend(fontsize=7, frameon=False)
+    s = np.linspace(0, scene.length, 400)
+    kx.plot(s, scene.stiffness(s), "k-")
+    kx.set_ylim(0, None)
+    kx.set_xlabel("s")
+    kx.set_title("$\\kappa(s)$", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _infer(argv) -> int:
+    try:
+        mod = importlib.import_module("wingopt.inference_cli")
+    except ImportError as exc:
+        raise CLIError(f"'wingopt infer' is not available: wingopt.inference_cli could not be "
+                       f"imported ({exc})", 2) from None
+    if not hasattr(mod, "infer_main"):
+        raise CLIError("'wingopt infer' is not available: wingopt.inference_cli has no infer_main", 2)
+    try:
+        rc = mod.infer_main(list(argv))
+    except SystemExit as exc:              # argparse --help / usage errors inside infer_main
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return 0 if rc is None else int(rc)
+
+
+# ---------------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    from wingopt import __version__
+    p = argparse.ArgumentParser(prog="wingopt", description="Mechanics of insect wing margins: solve "
+                                "scene files, reproduce the paper's figures, infer stiffness.")
+    p.add_argument("--version", action="version", version=f"wingopt {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,infer}")
+    ps = sub.add_parser("solve", help="solve a TOML scene file",
+                        description="Solve a TOML scene file (see problems/scenes/) and write the shape "
+                                    "CSV, JSON metadata and a PNG.  A [series] table solves a sweep.")
+    ps.add_argument("scene", help="scene file (.toml)")
+    ps.add_argument("--out", help="output folder (default: [output] dir of the file, else out/<scene>)")
+    ps.add_argument("--segments", type=int, help="override [solve] segments")
+    ps.add_argument("--quiet", action="store_true", help="no progress or summary output")
+    pr = sub.add_parser("reproduce", help="run the paper's problem scripts",
+                        description="Run the problem scripts in problems/ (all when no FIG is given) and "
+                                    "write their PNG and CSV files under OUT/<script>/.")
+    pr.add_argument("figures", nargs="*", metavar="FIG",
+                    help="script names or prefixes, e.g. fig2b fig5 fig10 sec23")
+    pr.add_argument("--out", default="out", help="output folder (default: out)")
+    pr.add_argument("--list", action="store_true", help="list the matching scripts and exit")
+    pr.add_argument("--quiet", action="store_true", help="no progress output")
+    sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.inference_cli)",
+                   add_help=False, description="Delegates to wingopt.inference_cli.infer_main.")
+    return p
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``wingopt`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit code: 0 success, 1 a run failed, 2 bad usage or input.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] == "infer":
+            return _infer(argv[1:])
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:          # --help (0) or a usage error (2)
+            return exc.code if isinstance(exc.code, int) else 2
+        if args.command is None:
+            parser.print_help(sys.stderr)
+            return 2
+        if args.command == "reproduce":
+            if args.list:
+                for p in find_problems(args.figures):
+                    print(p)
+                return 0
+            return _reproduce(args)
+        return _solve(args)
+    except CLIError as exc:
+        print(f"wingopt: error: {exc}", file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        print("wingopt: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # last resort: one line, not a traceback
+        print(f"wingopt: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

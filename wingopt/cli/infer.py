@@ -1,0 +1,213 @@
+"""``wingopt infer``: stiffness inference from a wing image or a contour CSV.
+
+Writes into ``--out`` (default ``out/infer/<input stem>``):
+
+- ``kappa.csv``       -- s, kappa/(F L^2), band, kappa/F in input units^2;
+- ``contour.png``     -- the image (or points) with outline, margin, hinge points and chord;
+- ``kappa.png``       -- kappa(s) with the bootstrap band;
+- ``rebuilt.png``     -- the rebuilt margin over the input;
+- ``tension.csv``     -- the total-pressure sweep, and ``summary.json`` with the intervals.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+
+import numpy as np
+
+__all__ = ["infer_main", "build_parser", "run_inference"]
+
+log = logging.getLogger(__name__)
+
+
+def _point(text: str):
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}") from None
+    return (x, y)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="wingopt infer",
+        description="Infer the margin bending stiffness kappa(s)/(F L^2) from a wing image "
+                    "(PNG/JPEG/TIFF) or a CSV of x, y points.")
+    p.add_argument("input", help="image or CSV (open margin hinge to hinge, or a closed outline)")
+    p.add_argument("--hinge", nargs=2, type=_point, metavar=("X0,Y0", "X1,Y1"),
+                   help="anterior and posterior hinge points in pixel/input coordinates "
+                        "(default: the narrowest section near the base)")
+    p.add_argument("--pressure", type=float, default=0.0,
+                   help="blade pressure p L / F (p > 0 pushes outward; p < 0 is tension)")
+    p.add_argument("--method", choices=("paper", "closed", "lsq", "output"), default="output",
+                   help="inference method (default: output least squares)")
+    p.add_argument("--smoothing", default="gcv",
+                   help="'gcv', 'noise' or a window in margin lengths (default gcv; for "
+                        "images the automatic window is at least 0.08 L)")
+    p.add_argument("--band", type=int, default=20,
+                   help="bootstrap replicates for the uncertainty band (0: none)")
+    p.add_argument("--mask", default="auto", choices=("auto", "texture", "mask", "dark"),
+                   help="segmentation method for images")
+    p.add_argument("--out", default=None, help="output directory")
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    return p
+
+
+def run_inference(path, *, hinge=None, pressure=0.0, method="output", smoothing="gcv", band=20,
+                  mask="auto", out=None):
+    """Run the whole pipeline and write the outputs; returns a summary dict."""
+    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+    from wingopt.inverse.methods import infer_stiffness, tension_study
+
+    pts, info = load_margin(path, hinge, mask_method=mask)
+    try:
+        sm = float(smoothing)
+    except (TypeError, ValueError):
+        sm = smoothing
+    floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
+    est = infer_stiffness(pts, pressure=pressure, method=method, smoothing=sm, band=band,
+                          min_width=floor)
+    study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
+    if out is None:
+        out = os.path.join("out", "infer", os.path.splitext(os.path.basename(path))[0])
+    os.makedirs(out, exist_ok=True)
+    k_in = est.kappa_in_input_units()
+    cols = [est.s, est.kappa]
+    header = "s,kappa"
+    if est.band is not None:
+        cols += [est.band[0], est.band[1]]
+        header += ",band_lo,band_hi"
+    cols.append(k_in)
+    header += ",kappa_input_units"
+    np.savetxt(os.path.join(out, "kappa.csv"), np.column_stack(cols), delimiter=",",
+               header=header, comments="")
+    np.savetxt(os.path.join(out, "tension.csv"),
+               np.column_stack([study.totals, study.violation, study.min_kappa, study.lsq_misfit]),
+               delimiter=",", header="total_pressure,violation,min_kappa_closed,lsq_misfit",
+               comments="")
+    summary = {
+        "input": os.path.abspath(path), "kind": info["kind"], "method": est.method,
+        "pressure": est.pressure, "total_pressure": est.total_pressure,
+        "margin_length_input_units": est.length, "chord": est.chord,
+        "smoothing_window": est.geometry.width, "smoothing_rule": est.geometry.rule,
+        "noise": est.geometry.noise, "rebuild_error": est.rebuild_error,
+        "converged": est.success, "message": est.message,
+        "tension_interval": list(study.interval), "tension_interval_strict": list(study.strict_interval),
+        "tension_interval_lsq_check": list(study.lsq_interval),
+        "tension_tolerance": study.tolerance, "violation_at_zero": study.floor,
+        "mask_method": info.get("mask_method"), "hinge_rule": info.get("rule"),
+        "hinge": None if info.get("hinge") is None else np.asarray(info["hinge"]).tolist(),
+    }
+    with open(os.path.join(out, "summary.json"), "w", encoding="utf-8") as fh:
+        json.dump(summary, fh, indent=2, default=float)
+    _plots(out, pts, info, est, study)
+    return summary
+
+
+def _plots(out, pts, info, est, study):
+    import matplotlib
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    if info.get("image") is not None:
+        ax.imshow(info["image"], cmap="gray")
+    if info.get("outline") is not None:
+        o = info["outline"]
+        ax.plot(np.r_[o[:, 0], o[:1, 0]], np.r_[o[:, 1], o[:1, 1]], "-", color="tab:orange",
+                lw=0.8, label="outline")
+    ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:red", lw=1.4, label="margin")
+    ax.plot(pts[[0, -1], 0], pts[[0, -1], 1], "--", color="tab:cyan", lw=1.2, label="chord")
+    ax.plot(*pts[0], "o", color="lime", label="anterior hinge")
+    ax.plot(*pts[-1], "s", color="magenta", label="posterior hinge")
+    if info.get("image") is None:
+        ax.set_aspect("equal")
+        ax.invert_yaxis() if info.get("kind") == "image" else None
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"{os.path.basename(out)}: margin ({info.get('rule', 'given points')})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "contour.png"), dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    if est.band is not None:
+        ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
+                        label="90% bootstrap band of the kappa >= 0 LSQ fit")
+        if est.method != "lsq":    # the band belongs to the LSQ estimate: draw that too
+            from wingopt.inverse.methods import infer_stiffness
+            lsq = infer_stiffness(pts, pressure=est.pressure, method="lsq", do_rebuild=False,
+                                  smoothing=est.geometry.width)
+            ax.plot(lsq.s, lsq.kappa, "--", color="tab:orange", lw=1, label="kappa (lsq)")
+    ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("s / L (anterior -> posterior hinge)")
+    ax.set_ylabel("kappa / (F L^2)")
+    ax.set_title(f"inferred stiffness, total pressure {est.total_pressure:.3g} F", fontsize=9)
+    lo = np.nanpercentile(est.kappa, 1)
+    hi = np.nanpercentile(est.kappa if est.band is None else np.r_[est.kappa, est.band[1]], 99)
+    kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
+    if kpos.size and kpos.max() > 50 * np.median(kpos):     # straight stretches: kappa huge
+        ax.set_yscale("log")
+    elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
+        ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "kappa.png"), dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    if info.get("image") is not None:
+        ax.imshow(info["image"], cmap="gray", alpha=0.6)
+    ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:red", lw=2.5, alpha=0.7, label="input margin")
+    if est.rebuilt is not None:
+        ax.plot(est.rebuilt[:, 0], est.rebuilt[:, 1], "-", color="tab:blue", lw=1.2,
+                label=f"rebuilt (max distance {100 * est.rebuild_error:.2f}% L)"
+                      + ("" if est.success else " -- FIT DID NOT CONVERGE"))
+    if info.get("image") is None:
+        ax.set_aspect("equal")
+    ax.legend(fontsize=8)
+    lo_t, hi_t = study.interval
+    ax.set_title(f"rebuilt margin; kappa >= 0 for total pressure in [{lo_t:.3g}, {hi_t:.3g}] F",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "rebuilt.png"), dpi=110)
+    plt.close(fig)
+
+
+def _say(line: str, stream=None) -> None:
+    """The command's one-line report (this module is the ``wingopt infer`` command line)."""
+    (stream or sys.stdout).write(line + "\n")
+
+
+def infer_main(argv=None) -> int:
+    """Entry point for ``wingopt infer``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.verbose:
+        logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    try:
+        summary = run_inference(args.input, hinge=args.hinge, pressure=args.pressure,
+                                method=args.method, smoothing=args.smoothing, band=args.band,
+                                mask=args.mask, out=args.out)
+    except (ValueError, TypeError, OSError) as exc:
+        _say(f"wingopt infer: error: {exc}", sys.stderr)
+        return 2
+    lo, hi = summary["tension_interval"]
+    _say(f"{os.path.basename(args.input)}: method {summary['method']}, "
+          f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
+          f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
+          f"(violation at 0: {summary['violation_at_zero']:.2e} L); "
+          f"outputs in {args.out or os.path.join('out', 'infer', os.path.splitext(os.path.basename(args.input))[0])}")
+    if not summary.get("converged", True):
+        _say(f"wingopt infer: fit did not converge: {summary.get('message', '')} "
+             "(outputs written for inspection; try --hinge X0,Y0 X1,Y1)", sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(infer_main())

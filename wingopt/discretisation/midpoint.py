@@ -1,0 +1,115 @@
+"""The midpoint-segment discretisation on a joint grid s_j = j/N (nondimensional).
+
+Joint stiffness, node angles, bending moments and the exact discrete first integral:
+the one home of these equations for the IPOPT model, Newton, the branch search and inference.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .kinematics import Parameters
+
+if TYPE_CHECKING:   # the scene is duck-typed here: the discretisation does not import the model
+    from ..model.scene import Scene
+
+__all__ = ["joint_stiffness", "scene_joint_stiffness", "clear_joint_cache", "pack", "node_angles", "moments"]
+
+
+
+def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
+    """kappa at the joints s_j = j/N, shape (N+1,), validated (finite, > 0).
+
+    For a smooth profile this is kappa(s_j).  When the profile declares
+    breakpoints (jumps or kinks), each joint gets the harmonic mean of kappa over
+    its dual cell [s_j - h/2, s_j + h/2]: the moment kappa phi' is continuous
+    across a jump, so this keeps the scheme second order wherever the jumps fall.
+    """
+    s = np.linspace(0.0, 1.0, segments + 1)
+    k = nd.stiffness.validated(s)
+    # also check between the joints, so a negative dip is not hidden by the grid
+    nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))
+    bps = np.asarray(nd.stiffness.breakpoints, dtype=float)
+    if bps.size == 0:
+        return k
+    h = 1.0 / segments
+    cells = np.clip(np.concatenate([[0.0], (np.arange(segments) + 0.5) * h, [1.0]]), 0.0, 1.0)
+    edges = np.unique(np.concatenate([cells, bps]))
+    owner = np.searchsorted(cells, edges[:-1], side="right") - 1          # dual cell of each piece
+    gx, gw = np.polynomial.legendre.leggauss(4)
+    a, b = edges[:-1, None], edges[1:, None]
+    pts = 0.5 * (a + b) + 0.5 * (b - a) * gx
+    inv = np.sum(0.5 * (b - a) * gw / nd.stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1)
+    integral = np.bincount(owner, weights=inv, minlength=segments + 1)
+    return np.diff(cells) / integral
+
+
+_JOINT_CACHE: dict = {}
+
+
+_PROBE = np.array([0.0, 0.1234, 0.2718, 0.5, 0.6180, 0.8413, 1.0])
+
+
+def scene_joint_stiffness(scene: Scene, segments, probe=None):
+    """``joint_stiffness(scene.nondimensional(), segments)``, cached per profile, length and N.
+
+    The nondimensional stiffness is kappa(s L) / (F L^2) and the harmonic
+    dual-cell means are linear in kappa, so the samples for F = 1 serve every
+    force: a load sweep evaluates the user's profile once per resolution.  The
+    key holds kappa at a few fixed points too, so a profile whose callable is
+    changed in place is sampled again.
+
+    ``segments`` may be an int (returns an array of shape (N+1,)) or a tuple
+    of ints (returns a list, one array per resolution, with one probe).
+    """
+    k = scene.stiffness
+    if probe is None:
+        probe = np.asarray(k.function(_PROBE * k.length), dtype=float).tobytes()
+    if not isinstance(segments, (int, np.integer)):
+        return [scene_joint_stiffness(scene, m, probe) for m in segments]
+    key = (k, scene.length, segments, probe)
+    try:
+        base = _JOINT_CACHE.get(key)
+    except TypeError:                         # an unhashable profile: no caching
+        return joint_stiffness(scene.nondimensional(), segments)
+    if base is None:
+        base = joint_stiffness(scene.replace(force=1.0).nondimensional(), segments)
+        if len(_JOINT_CACHE) > 256:
+            _JOINT_CACHE.clear()
+        _JOINT_CACHE[key] = base
+    return base / scene.force_unit
+
+
+def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
+    return Parameters.pack(kappa_j, nd.force if force is None else force, nd.pressure, nd.chord,
+                           nd.start_angle, nd.end_angle)
+
+
+def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
+    """Tangent angle at the N+1 nodes from segment angles (N,)."""
+    phi = np.empty(theta.size + 1)
+    phi[1:-1] = 0.5 * (theta[1:] + theta[:-1])
+    # pinned: phi' = 0 at the end, so phi(0) = theta_0 - (theta_1 - theta_0)/8 + O(h^3)
+    phi[0] = nd.start_angle if nd.start == "clamped" else theta[0] - (theta[1] - theta[0]) / 8
+    phi[-1] = nd.end_angle if nd.end == "clamped" else theta[-1] + (theta[-1] - theta[-2]) / 8
+    return phi
+
+
+def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
+    """Discrete bending moment kappa phi' at the joints 0..N, shape (N+1,)."""
+    n = theta.size
+    h = 1.0 / n
+    m = np.zeros(n + 1)
+    m[1:-1] = kappa_j[1:-1] * np.diff(theta) / h
+    if nd.start == "clamped":
+        m[0] = 2 * kappa_j[0] * (theta[0] - nd.start_angle) / h
+    if nd.end == "clamped":
+        m[-1] = 2 * kappa_j[-1] * (nd.end_angle - theta[-1]) / h
+    return m
+
+
+
+def clear_joint_cache() -> None:
+    """Forget the cached joint-stiffness samples."""
+    _JOINT_CACHE.clear()

@@ -1,0 +1,359 @@
+"""Higher order and accuracy-driven solves: Richardson extrapolation of the midpoint scheme.
+
+The midpoint-segment scheme's node positions have an error expansion in even
+powers of h = 1/N for smooth kappa (and for kappa with jumps once the harmonic
+dual-cell average is used and the jumps sit on the joints of every level).
+With solutions on N, 2N and 4N segments, at the N + 1 coarse nodes,
+
+    R1 = (4 r_4N - r_2N) / 3,   R0 = (4 r_2N - r_N) / 3      (fourth order)
+    R2 = (16 R1 - R0) / 15                                   (sixth order)
+
+``scheme="richardson"`` returns R2 with the error estimate max |R2 - R1|,
+which bounds R2's error when the expansion holds (it is R1's error to leading
+order).  :func:`solve_to_tolerance` doubles N until that estimate meets the
+requested tolerance.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+
+from ..discretisation.midpoint import pack, scene_joint_stiffness
+from ..model.scene import Scene
+from ..results.shape import Shape, self_intersects
+from ..results.status import Status
+from ..solvers import newton
+from ..solvers.ipopt import get_bundle, get_nlp
+from ..solvers.options import SolverOptions
+from .assemble import check_segments, initial_angles, make_shape, model_spec
+from .branches import find_wing, search_status
+from .single import solve_midpoint
+
+__all__ = ["solve_richardson", "solve_to_tolerance", "grid_alignment"]
+
+log = logging.getLogger(__name__)
+
+SCAN_SEGMENTS = 64     # the fast branch search scans on the finest level up to this resolution
+NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
+
+
+def _extrapolate(coarse: Shape, mid: Shape, fine: Shape) -> tuple[Shape, float]:
+    n = coarse.segments
+    take2 = slice(None, None, 2)
+    take4 = slice(None, None, 4)
+    out = {}
+    est = 0.0
+    for name in ("x", "y", "phi"):
+        a, b, c = getattr(coarse, name), getattr(mid, name)[take2], getattr(fine, name)[take4]
+        r0 = (4 * b - a) / 3
+        r1 = (4 * c - b) / 3
+        r2 = (16 * r1 - r0) / 15
+        out[name] = r2
+        if name != "phi":
+            out["d" + name] = r2 - r1
+    est = float(np.max(np.hypot(out["dx"], out["dy"])))
+    scalars = {}
+    for name in ("force", "chord", "area", "bending_energy", "action", "reaction"):
+        a, b, c = getattr(coarse, name), getattr(mid, name), getattr(fine, name)
+        r0, r1 = (4 * b - a) / 3, (4 * c - b) / 3
+        scalars[name] = (16 * r1 - r0) / 15
+    shape = dataclasses.replace(
+        fine, s=coarse.s.copy(), x=out["x"], y=out["y"], phi=out["phi"], kappa=coarse.kappa.copy(),
+        segment_angle=coarse.segment_angle.copy(), segments=n, scheme="richardson",
+        success=coarse.success and mid.success and fine.success,
+        nit=coarse.nit + mid.nit + fine.nit,
+        wall_time=coarse.wall_time + mid.wall_time + fine.wall_time,
+        error_estimate=est, self_intersecting=self_intersects(out["x"], out["y"]),
+        message=f"{fine.message}; Richardson on N = {n}, {2 * n}, {4 * n}, error estimate {est:.2e}",
+        **scalars)
+    return shape, est
+
+
+def _newton_ok(options) -> bool:
+    return options is None or options.backend == "auto"
+
+
+def _assess_stability(shape: Shape, options) -> Shape:
+    """The shape with the reduced-Hessian stability of a level solved with ``stability=False``."""
+    raw = shape.raw
+    if raw is None or raw.spec is None or not raw.success:
+        return shape
+    if _newton_ok(options) and newton.supports(raw.spec):
+        n_neg, ev = newton.stability(raw)        # analytic Hessian: no IPOPT build for this level
+    else:
+        n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
+    return dataclasses.replace(shape, stable=None if n_neg < 0 else n_neg == 0,
+                               unstable_directions=int(n_neg), stability_eigenvalue=ev)
+
+
+def _levels_consistent(shapes) -> bool:
+    ref = shapes[-1]
+    return all(sh.success and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
+               for sh in shapes)
+
+
+def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None) -> Shape:
+    """Sixth-order Richardson solve on ``segments``, 2x and 4x segments (see module docstring).
+
+    The finest level is solved first (branch search under load control unless
+    ``initial`` is given); the coarser levels start from it.
+    """
+    segments = check_segments(segments)
+    levels = (segments, 2 * segments, 4 * segments)
+    shapes = _richardson_by_newton(scene, levels, initial, options)
+    if shapes is not None:
+        coarse, mid, fine = shapes
+    else:
+        fine = solve_midpoint(scene, 4 * segments, initial=initial, options=options)
+        if fine.success and fine.stable is not False:
+            coarse, mid, _ = _solve_levels(scene, scene.nondimensional(), levels, fine, options)
+        else:   # a saddle (or a failure): re-find each level rather than let a minimiser leave it
+            coarse, mid = (solve_midpoint(scene, m, options=options, stability=False) for m in levels[:2])
+    shape, _ = _extrapolate(coarse, mid, fine)
+    shape = dataclasses.replace(shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)})
+    if not _levels_consistent([coarse, mid, fine]):
+        return dataclasses.replace(shape, success=False, status=Status.LEVELS_DISAGREE,
+                                   message="Richardson levels landed on different branches; refine segments")
+    return _with_branch(shape, searched=initial is None and scene.control == "load")
+
+
+def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
+    """The three levels by Newton on the analytic KKT system, or None where that does not apply.
+
+    It applies to the p = 0 model with the default backend, started from a
+    converged Shape or (pinned-pinned, load control, no start) from the exact
+    discrete branch search on a coarse level.  None also when Newton fails or
+    the finest level is not stable: the caller then takes the IPOPT path.
+    """
+    nd = scene.nondimensional()
+    if not (_newton_ok(options) and newton.supports(model_spec(nd, levels[0]))):
+        return None
+    start = initial if isinstance(initial, Shape) and initial.success else (
+        _coarse_wing(scene, levels, options) if initial is None else None)
+    if start is None:
+        return None
+    shapes = _solve_levels(scene, nd, levels, start, options)
+    if not all(sh.success and sh.solver_status in NEWTON_STATUSES for sh in shapes):
+        return None
+    shapes[-1] = _assess_stability(shapes[-1], options)
+    if not shapes[-1].stable:       # unstable results are IPOPT's (see solve_to_tolerance)
+        return None
+    return shapes
+
+
+def _coarse_wing(scene: Scene, levels: tuple, options) -> Shape | None:
+    """The stable wing from the exact discrete branch search on a coarse level, or None.
+
+    Only for the pinned-pinned p = 0 load-control model with the default
+    backend; the level is the finest of ``levels`` up to ``SCAN_SEGMENTS``.  No
+    solver is built (roots classified by the analytic reduced Hessian).  None
+    when the search finds no clear stable wing: the caller then searches on its
+    finest level with IPOPT.
+    """
+    nd = scene.nondimensional()
+    if not (_newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"):
+        return None
+    wing = find_wing(scene, max([m for m in levels if m <= SCAN_SEGMENTS], default=min(levels)), options,
+                     polish="newton")
+    return wing if wing.success and wing.stable and wing.branch == "wing" else None
+
+
+def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
+    """Shapes on the resolutions ``ms``, warm-started from ``start``.
+
+    By Newton on the analytic KKT system where it applies (all levels in one
+    stacked solve), else -- and whenever Newton fails -- by one cached
+    multi-level IPOPT problem.
+    """
+
+    specs = tuple(model_spec(nd, m) for m in ms)
+    kappas = scene_joint_stiffness(scene, tuple(ms))
+    known = start.level_angles or {}
+    thetas = [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms]
+    params = [pack(nd, k) for k in kappas]
+    raws = None
+    if _newton_ok(options) and all(newton.supports(sp) for sp in specs):
+        raws = newton.solve_levels(specs, thetas, params)
+        if not all(r.success for r in raws):
+            log.debug("Newton levels %s failed (%s); IPOPT takes over", ms, raws[0].status)
+            raws = None
+    if raws is None:
+        raws = get_bundle(specs, options or SolverOptions()).solve(thetas, params)
+    return [make_shape(raw, nd, scene, k, stability=False, check_crossing=False)
+            for raw, k in zip(raws, kappas)]
+
+
+def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
+    """Smallest q such that every breakpoint of the stiffness sits on a joint when q divides N.
+
+    1 for a profile without breakpoints; None if no q <= ``limit`` works
+    (then Richardson's expansion does not hold and the tolerance solve falls
+    back to the second-order scheme with its own error estimate).
+    """
+    bps = np.asarray(scene.stiffness.unit_breakpoints, dtype=float)
+    if bps.size == 0:
+        return 1
+    for q in range(1, limit + 1):
+        if np.all(np.abs(bps * q - np.round(bps * q)) < 1e-9 * q):
+            return q
+    return None
+
+
+def _finish(shape: Shape, finest: Shape, rel: float, options, searched: bool) -> Shape:
+    if finest.unstable_directions < 0 and finest.success:
+        finest = _assess_stability(finest, options)
+    return _with_branch(dataclasses.replace(
+        shape, stable=finest.stable, unstable_directions=finest.unstable_directions,
+        stability_eigenvalue=finest.stability_eigenvalue, error_estimate=rel), searched)
+
+
+def _with_branch(shape: Shape, searched: bool = False) -> Shape:
+    """The shape with its stability and branch stated at the end of its message.
+
+    ``searched``: the result answers a load-control branch search, so its
+    status says whether a stable wing was found (as :func:`~.branches.find_wing` does).
+    """
+    if not shape.success:
+        return shape
+    kind = {True: "stable", False: "unstable", None: "unclassified"}[shape.stable]
+    status = search_status(shape) if searched else shape.status
+    return dataclasses.replace(shape, status=status, message=f"{shape.message}; result: {kind} {shape.branch}")
+
+
+def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
+    """The finest midpoint solution, with the conservative estimate max |r_4n - r_2n|."""
+    dx = fine.x[::2] - mid.x
+    dy = fine.y[::2] - mid.y
+    est = float(np.max(np.hypot(dx, dy)))
+    shape = dataclasses.replace(fine, error_estimate=est, message=(
+        f"{fine.message}; stiffness breakpoints off the joints: second-order midpoint result on "
+        f"N = {fine.segments}, error estimate max|r(N) - r(N/2)| = {est:.2e}"))
+    return shape, est
+
+
+def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=None,
+                       start_segments: int = 8, max_segments: int = 40000) -> Shape:
+    """Solve to a target max shape error (relative to the margin length).
+
+    Parameters
+    ----------
+    scene : Scene
+    tolerance : float
+        Target max |r - r_exact| / L over the nodes, in [1e-13, 1).
+    initial : Shape, optional
+        Warm start.  A previous tolerance solve also passes on its resolution,
+        so a sweep does not search for N again at every step.
+    start_segments, max_segments : int
+        The coarsest N tried and the cap on the finest level 4N.
+
+    Returns
+    -------
+    Shape
+        Sixth-order Richardson result on N, 2N, 4N (N a multiple of the
+        breakpoint alignment, see :func:`grid_alignment`) with
+        ``error_estimate`` (relative to L).  For breakpoints that fit no grid the
+        second-order midpoint result is returned with its own estimate.
+        ``converged`` is False, with a message, if the tolerance was not met
+        within ``max_segments``.
+
+    Notes
+    -----
+    The estimate |R2 - R1| behaves like N^-4 (R1's error); after each try N is
+    doubled, or scaled straight to the predicted value when that is larger.
+    """
+    try:
+        tolerance = float(tolerance)
+    except (TypeError, ValueError):
+        raise TypeError(f"tolerance must be a number, got {type(tolerance).__name__}") from None
+    if not (1e-13 <= tolerance < 1):
+        raise ValueError(f"tolerance must lie in [1e-13, 1), got {tolerance}")
+    L = scene.length
+    q = grid_alignment(scene)
+    order = 4 if q is not None else 2
+    q = q or 1
+    up = lambda m: int(q * math.ceil(m / q))
+    n = up(check_segments(start_segments))
+    if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % q == 0:
+        n = initial.segments
+        est0 = initial.error_estimate / initial.length
+        if np.isfinite(est0) and est0 > tolerance:
+            n = up(n * (est0 / tolerance) ** (1 / order) * 1.1)
+    elif initial is None:
+        n = max(n, up(8))
+    nd = scene.nondimensional()
+    searched = initial is None and nd.control == "load"
+    cache = {}
+    if isinstance(initial, Shape) and initial.success:
+        start, warm = initial, True           # a sweep step: all levels in one warm solve
+    else:
+        # the exact discrete branch search on a coarse level, no solver build (the finest level is
+        # classified again below), where it applies and finds a stable wing
+        anchor = _coarse_wing(scene, (n, 2 * n, 4 * n), options) if initial is None else None
+        if anchor is None:
+            # one branch search (or a solve from the user's start) on the finest level 4n
+            anchor = solve_midpoint(scene, 4 * n, initial=initial, options=options,
+                                    stability=initial is None)
+        if not anchor.success:
+            return anchor
+        cache[anchor.segments] = anchor
+        start = anchor
+        # a saddle cannot be warm-started with a minimiser (IPOPT would leave it): each level
+        # then repeats the branch search, which finds it by exact discrete shooting
+        warm = anchor.stable is not False
+
+    def levels(ms):
+        nonlocal warm, start
+        if all(m in cache for m in ms):
+            return [cache[m] for m in ms]
+        if warm:
+            got = _solve_levels(scene, nd, tuple(ms), start, options)
+            if all(sh.success for sh in got):
+                for m, sh in zip(ms, got):
+                    cache.setdefault(m, sh)
+                return [cache[m] for m in ms]
+            if not cache:          # the warm start failed: fall back to the branch search
+                warm = False
+                anchor = solve_midpoint(scene, 4 * n, options=options)
+                cache[anchor.segments] = anchor
+                start, warm = anchor, anchor.stable is not False
+                return levels(ms)
+        for m in ms:
+            if m not in cache:
+                cache[m] = (solve_midpoint(scene, m, initial=start, options=options, stability=False)
+                            if warm else solve_midpoint(scene, m, options=options))
+        return [cache[m] for m in ms]
+
+    while True:
+        if order == 4:
+            shape, est = _extrapolate(*levels((n, 2 * n, 4 * n)))
+        else:
+            shape, est = _second_order(*levels((2 * n, 4 * n)))
+        shape = dataclasses.replace(
+            shape, level_angles={m: cache[m].segment_angle for m in (n, 2 * n, 4 * n) if m in cache})
+        rel = est / L
+        consistent = _levels_consistent([cache[m] for m in (n, 2 * n, 4 * n) if m in cache])
+        log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
+        if consistent and rel <= tolerance:
+            shape = _finish(shape, cache[4 * n], rel, options, searched)
+            newton_levels = _newton_ok(options) and cache[4 * n].solver_status in NEWTON_STATUSES
+            if newton_levels and not shape.stable:
+                # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
+                # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
+                # results are therefore IPOPT's, exactly as with backend="ipopt".
+                log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", 4 * n)
+                return solve_to_tolerance(scene, tolerance, initial=initial,
+                                          options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
+                                          start_segments=start_segments, max_segments=max_segments)
+            return shape
+        predicted = n * (rel / tolerance) ** (1 / order) * 1.1 if consistent and rel > 0 else 2 * n
+        n_next = up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
+        if 4 * n_next > max_segments:
+            shape = _finish(shape, cache[4 * n], rel, options, searched)
+            return dataclasses.replace(
+                shape, success=False, status=Status.TOLERANCE_NOT_MET,
+                message=(f"tolerance {tolerance:g} not reached: estimate {rel:.2e} with N up to "
+                         f"{4 * n} (max_segments={max_segments})"))
+        n = n_next

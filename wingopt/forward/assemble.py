@@ -1,0 +1,153 @@
+"""Helpers of the forward solve: resolution checks, model choice, starts and the Shape assembly."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..discretisation.kinematics import ModelSpec
+from ..discretisation.midpoint import moments, node_angles
+from ..model.scene import Scene
+from ..results.shape import Shape, self_intersects
+from ..results.status import Status
+from ..solvers.raw import RawSolution
+
+__all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "make_shape",
+           "initial_angles", "arc_guess"]
+
+
+DEFAULT_SEGMENTS = 400
+
+
+class SolveError(RuntimeError):
+    """Raised by ``solve(..., strict=True)`` when IPOPT fails or no wing exists."""
+
+
+def check_segments(segments) -> int:
+    if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)):
+        raise TypeError(f"segments must be an integer, got {type(segments).__name__}")
+    if segments < 4:
+        raise ValueError(f"segments must be >= 4, got {segments}")
+    return int(segments)
+
+
+def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> ModelSpec:
+    """The smallest model the nondimensional scene needs."""
+    with_p = (nd.pressure != 0.0) if pressure_term is None else bool(pressure_term)
+    return ModelSpec(segments=segments, start=nd.start, end=nd.end, control=nd.control,
+                     pressure=with_p, formulation="lifted" if with_p else "angles")
+
+
+def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
+    """Branch label of a nondimensional shape (see :class:`~wingopt.result.Shape`)."""
+    ymax, ymin = float(np.max(y)), float(np.min(y))
+    height = max(abs(ymax), abs(ymin))
+    turning = float(np.max(phi) - np.min(phi))
+    if turning > 2 * math.pi + 1e-6:
+        return "wound"
+    if height < 1e-6:
+        return "straight" if x[-1] > 0 else "inverted"
+    tol = 1e-9 + 1e-6 * height
+    if ymin >= -tol or ymax <= tol:
+        return "wing"
+    return "buckled"
+
+
+def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *, stability: bool = True,
+               nlp=None, scheme: str = "midpoint", check_crossing: bool = True) -> Shape:
+    """Turn a nondimensional raw solution into a dimensional :class:`Shape`.
+
+    ``check_crossing=False`` skips the self-intersection test (for intermediate
+    Richardson levels, whose extrapolated shape is tested instead).
+    """
+    n = raw.theta.size
+    h = 1.0 / n
+    # the same geometry: remove whole turns IPOPT may have added to every angle
+    # (pinned-pinned only: against a clamp a whole turn is a different state)
+    mean = float(raw.theta.sum()) / n
+    turns = round(mean / (2 * math.pi)) if nd.pinned_pinned and math.isfinite(mean) else 0
+    th = raw.theta - 2 * math.pi * turns if turns else raw.theta
+    x, y = raw.x, raw.y
+    F, lam, p = raw.force, raw.reaction, nd.pressure
+    phi = node_angles(th, nd)
+    m = moments(th, kappa_j, nd)
+    c0, c1 = x[-1] / 2, y[-1] / 2
+    rhs = m[0] - F * y + lam * x
+    if p:
+        rhs += 0.5 * p * ((x - c0) ** 2 + (y - c1) ** 2 - (c0 * c0 + c1 * c1))
+    first_integral = float(np.max(np.abs(m[1:-1] - rhs[1:-1]))) if n > 2 else 0.0
+    torque = float(abs(m[-1] - rhs[-1]))
+    end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
+    bend = 0.5 * h * float(np.dot(m[1:-1], m[1:-1] / kappa_j[1:-1])) if n > 1 else 0.0
+    if nd.start == "clamped":
+        bend += float(kappa_j[0] * (th[0] - nd.start_angle) ** 2 / h)
+    if nd.end == "clamped":
+        bend += float(kappa_j[-1] * (nd.end_angle - th[-1]) ** 2 / h)
+    area = float(h / 2 * (np.dot(np.cos(th), y[:-1]) - np.dot(np.sin(th), x[:-1])))
+    action = bend - p * area + (F * x[-1] if nd.control == "load" else 0.0)
+    if stability and nlp is not None and raw.success:
+        n_neg, ev = nlp.stability(raw)
+        stable = None if n_neg < 0 else n_neg == 0
+    else:
+        n_neg, ev, stable = -1, float("nan"), None
+    L, F0 = scene.length, scene.force_unit
+    branch = classify(x, y, phi)
+    if raw.success:
+        status, message = Status.SUCCESS, f"{raw.status}: {branch} equilibrium"
+    else:
+        status, message = Status.NOT_CONVERGED, f"{raw.status}: the solver did not converge"
+    return Shape(
+        s=np.linspace(0.0, L, n + 1), x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
+        segment_angle=th.copy(), force=F * F0, pressure=p * F0 / L, chord=float(x[-1] * L),
+        reaction=lam * F0, area=area * L * L, bending_energy=bend * F0 * L, action=action * F0 * L,
+        success=bool(raw.success), status=status, solver_status=raw.status, message=message, nit=raw.nit,
+        wall_time=raw.wall_time, stable=stable, unstable_directions=int(n_neg), stability_eigenvalue=ev,
+        branch=branch, self_intersecting=self_intersects(x, y) if check_crossing else False,
+        residuals={"first_integral": first_integral, "end_position": float(end_err), "torque": torque},
+        segments=n, scheme=scheme, length=L, control=nd.control, scene=scene, raw=raw)
+
+
+def initial_angles(initial, segments: int, length: float = 1.0) -> np.ndarray:
+    """Segment angles (N,) from a user's initial guess.
+
+    ``initial`` may be a :class:`Shape` (any resolution), an array of N segment
+    angles, an array of node angles (N+1), or a callable phi(s) on [0, L].
+    """
+    mid = (np.arange(segments) + 0.5) / segments
+    if isinstance(initial, Shape):
+        if initial.segments == segments:
+            return np.asarray(initial.segment_angle, float).copy()
+        sm = (np.arange(initial.segments) + 0.5) / initial.segments
+        return np.interp(mid, sm, initial.segment_angle)
+    if callable(initial):
+        th = np.asarray(initial(mid * length), dtype=float)
+    else:
+        th = np.asarray(initial, dtype=float)
+        if th.ndim != 1 or th.size < 2:
+            raise ValueError(f"initial must be a Shape, a callable phi(s) or a 1-D array of angles, got shape {th.shape}")
+        if th.size != segments:
+            src = (np.arange(th.size) + 0.5) / th.size if th.size != segments + 1 else np.linspace(0, 1, th.size)
+            th = np.interp(mid, src, th)
+    if th.shape != (segments,) or not np.all(np.isfinite(th)):
+        raise ValueError("initial must give finite angles at the segment midpoints")
+    return th
+
+
+def arc_guess(nd: Scene, segments: int) -> np.ndarray:
+    """A plain first-mode arc theta(s) = a cos(pi s) (plus clamp terms) with chord near the target."""
+    mid = (np.arange(segments) + 0.5) / segments
+    target = 0.6 if nd.chord is None else nd.chord
+    # uniform-elastica chord for amplitude a: x(1) = 2E(m)/K(m) - 1, m = sin^2(a/2)
+    from scipy.special import ellipe, ellipk
+    grid = np.linspace(1e-3, math.radians(175), 400)
+    mm = np.sin(grid / 2) ** 2
+    chords = 2 * ellipe(mm) / ellipk(mm) - 1
+    a = float(np.interp(-target, -chords, grid))
+    th = a * np.cos(math.pi * mid)
+    if nd.start == "clamped":
+        th += (nd.start_angle - a) * (1 - mid) ** 2
+    if nd.end == "clamped":
+        th += (nd.end_angle + a) * mid ** 2
+    return th
+
+

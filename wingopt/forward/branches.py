@@ -1,0 +1,315 @@
+"""Finding every equilibrium, and the stable wing among them (load control).
+
+Under load control the wing is *not* the global minimum of the action: the
+inverted rod (phi = pi) is lower, and naive minimisation from an arc lands on
+it, on wound shapes or on straight states.  So the default solve does not
+minimise from one start.  It enumerates equilibria, polishes each with IPOPT,
+classifies each by the reduced-Hessian inertia, and returns the stable wing.
+
+Enumeration
+-----------
+- **Pinned-pinned, p = 0** (the paper's main model): the first integral
+  kappa phi' = -F y makes shooting one-dimensional in phi(0), and for the
+  midpoint-segment scheme it is an explicit recursion (:func:`discrete_shoot`).
+  A vectorised scan over many starting angles brackets every root of
+  y_N(theta_0) = 0; Newton refines each to an exact discrete equilibrium,
+  minima are confirmed by IPOPT, saddles are reported as saddles.
+- **Other scenes** (clamped ends, pressure): displacement control is robust for
+  positive chords, so a continuation in the chord d from 0.97 L to 0.03 L traces
+  the first-mode branch, F(d) comes out as the multiplier, and every crossing
+  F(d) = F seeds a load-control polish.  The trivial straight and inverted
+  states are added where they are equilibria.  Here IPOPT (a minimiser) does
+  the polishing, so a saddle seed slides to a neighbouring minimum: the list is
+  complete only for the pinned-pinned p = 0 model, and only the first-mode
+  branch traced by the chord sweep is searched otherwise.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from wingopt.forward.assemble import arc_guess, check_segments, make_shape, model_spec, DEFAULT_SEGMENTS
+from wingopt.discretisation.midpoint import joint_stiffness, pack
+from wingopt.results.shape import Shape
+from wingopt.results.status import Status
+from wingopt.model.scene import Scene
+from wingopt.solvers.options import SolverOptions
+from wingopt.solvers.ipopt import get_nlp
+
+__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status"]
+
+log = logging.getLogger(__name__)
+
+
+def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
+    """Shoot the pinned-pinned, p = 0 *discrete* equations from many starts at once.
+
+    The midpoint-segment scheme's Euler-Lagrange equations with a pinned start
+    are the explicit recursion (the discrete first integral with lam = 0)
+
+        theta_j = theta_{j-1} - h F y_j / kappa_j,   y_{j+1} = y_j + h sin theta_j,
+
+    so a root of y_N(theta_0) = 0 is an exact equilibrium of the discrete
+    action -- stable or not.
+
+    Parameters
+    ----------
+    kappa_j : ndarray, shape (N+1,)
+        Joint stiffness (nondimensional).
+    force : float
+        Nondimensional force.
+    theta0 : ndarray, shape (m,)
+        Angles of the first segment.
+
+    Returns
+    -------
+    theta : ndarray, shape (N, m)
+        Segment angles.
+    x_end, y_end : ndarray, shape (m,)
+    dy_end : ndarray, shape (m,)
+        d y_N / d theta_0 (forward sensitivity, for Newton steps).
+    """
+    n = kappa_j.size - 1
+    h = 1.0 / n
+    a = h * force / kappa_j
+    th = np.array(theta0, dtype=float)
+    dth = np.ones_like(th)
+    x = h * np.cos(th)
+    y = h * np.sin(th)
+    dy = h * np.cos(th) * dth
+    out = np.empty((n, th.size))
+    out[0] = th
+    for j in range(1, n):
+        th = th - a[j] * y
+        dth = dth - a[j] * dy
+        c, s = np.cos(th), np.sin(th)
+        x = x + h * c
+        y = y + h * s
+        dy = dy + h * c * dth
+        out[j] = th
+    return out, x, y, dy
+
+
+def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
+    """Segment angles (N, k) of every root of y_N(theta_0) = 0 for theta_0 in (0, phi_max)."""
+    kappa_j = joint_stiffness(nd, segments)
+    grid = np.linspace(0.0, phi_max, n_angles + 1)[1:-1] if phi_max >= math.pi else \
+        np.linspace(0.0, phi_max, n_angles + 1)[1:]
+    _, _, y_end, _ = discrete_shoot(kappa_j, nd.force, grid)
+    sign = np.sign(y_end)
+    idx = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+    if idx.size == 0:
+        return np.zeros((segments, 0))
+    a, b = grid[idx], grid[idx + 1]
+    ya, yb = y_end[idx], y_end[idx + 1]
+    r = a - ya * (b - a) / (yb - ya)
+    for _ in range(60):  # safeguarded Newton, vectorised over the brackets
+        theta, _, yr, dyr = discrete_shoot(kappa_j, nd.force, r)
+        if np.all(np.abs(yr) < 1e-15):
+            break
+        left = np.sign(yr) == np.sign(ya)
+        a, ya = np.where(left, r, a), np.where(left, yr, ya)
+        b, yb = np.where(left, b, r), np.where(left, yb, yr)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = r - yr / dyr
+        bisect = 0.5 * (a + b)
+        ok = np.isfinite(newton) & (newton > np.minimum(a, b)) & (newton < np.maximum(a, b))
+        r = np.where(ok, newton, bisect)
+    theta, _, _, _ = discrete_shoot(kappa_j, nd.force, r)
+    return theta
+
+
+def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOptions, phi_max, n_angles,
+                       polish: str = "ipopt"):
+    """Every pinned-pinned p = 0 equilibrium in the scan range.
+
+    ``polish="ipopt"``: minima are confirmed by IPOPT and classified with its
+    Hessian.  ``polish="newton"``: the exact roots are checked against the
+    analytic KKT residual and classified with the analytic Hessian
+    (:mod:`wingopt.newton`), with no solver build.
+    """
+    from wingopt.solvers import newton
+    kappa_j = joint_stiffness(nd, segments)
+    params = pack(nd, kappa_j)
+    shapes = []
+    roots = _pinned_roots(nd, segments, phi_max, n_angles)
+    spec = model_spec(nd, segments)
+    nlp = get_nlp(spec, options) if polish == "ipopt" else None
+    for j in range(roots.shape[1]):
+        # an exact root: pinned-pinned, so lam = 0; nodes by cumulative sums
+        raw = newton.raw_from_angles(spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root")
+        if nlp is None:
+            sh = make_shape(raw, nd, scene, kappa_j, stability=False)
+            if raw.success:
+                n_neg, ev = newton.stability(raw)
+                sh = replace(sh, stable=None if n_neg < 0 else n_neg == 0, unstable_directions=n_neg,
+                             stability_eigenvalue=ev)
+            sh = replace(sh, message="equilibrium from the exact discrete shooting, classified by the "
+                                     "analytic reduced Hessian")
+            shapes.append(sh)
+            continue
+        sh = make_shape(raw, nd, scene, kappa_j, nlp=nlp)
+        if sh.stable:
+            polished = nlp.solve(roots[:, j], params)   # a minimum: IPOPT must stay and confirm it
+            if polished.success and np.max(np.abs(polished.theta - roots[:, j])) < 1e-6:
+                sh = make_shape(polished, nd, scene, kappa_j, nlp=nlp)
+            else:
+                sh = replace(sh, message=f"equilibrium from the exact discrete shooting; IPOPT's "
+                                         f"confirmation ended with {polished.status}")
+        else:
+            sh = replace(sh, message="equilibrium from the exact discrete shooting (a saddle of the "
+                                     "action, so IPOPT, a minimiser, would leave it)")
+        shapes.append(sh)
+    return shapes
+
+
+def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
+    """Seeds from a displacement-control continuation in the chord (any boundary conditions)."""
+    chords = np.linspace(0.97, 0.03, 32) if chords is None else np.asarray(chords)
+    nd_d = nd.replace(chord=float(chords[0]))
+    nlp_d = get_nlp(model_spec(nd_d, segments), options)
+    kappa_j = joint_stiffness(nd, segments)
+    theta = arc_guess(nd_d, segments)
+    path = []
+    for d in chords:
+        raw = nlp_d.solve(theta, pack(nd.replace(chord=float(d)), kappa_j))
+        if not raw.success:
+            log.debug("chord sweep stopped at d=%.3f: %s", d, raw.status)
+            break
+        theta = raw.theta
+        path.append((float(d), raw.force, raw.theta.copy()))
+    seeds = []
+    for (d0, f0, t0), (d1, f1, t1) in zip(path[:-1], path[1:]):
+        g0, g1 = f0 - nd.force, f1 - nd.force
+        if g0 == 0 or g0 * g1 < 0:
+            w = g0 / (g0 - g1) if g0 != g1 else 0.0
+            seeds.append(((1 - w) * d0 + w * d1, (1 - w) * t0 + w * t1))
+    return seeds, path
+
+
+def _polish(scene: Scene, nd: Scene, segments: int, seeds, options: SolverOptions, stability=True):
+    nlp = get_nlp(model_spec(nd, segments), options)
+    kappa_j = joint_stiffness(nd, segments)
+    params = pack(nd, kappa_j)
+    shapes = []
+    for theta0 in seeds:
+        raw = nlp.solve(theta0, params)
+        shapes.append(make_shape(raw, nd, scene, kappa_j, stability=stability, nlp=nlp))
+    return shapes
+
+
+def _dedupe(shapes, tol=1e-6):
+    kept = []
+    for sh in shapes:
+        if not sh.success:
+            continue
+        if any(np.max(np.abs(sh.segment_angle - k.segment_angle)) < tol * max(1.0, np.max(np.abs(k.segment_angle)))
+               or (np.max(np.abs(sh.x - k.x)) + np.max(np.abs(sh.y - k.y)) < 1e-7 * sh.length) for k in kept):
+            continue
+        kept.append(sh)
+    return kept
+
+
+def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: float = math.pi,
+               angles: int = 720, options: SolverOptions | None = None, include_trivial: bool = True) -> list:
+    """Every equilibrium found for a load-control scene, sorted by action.
+
+    Parameters
+    ----------
+    scene : Scene
+        A load-control scene (``chord=None``).
+    segments : int
+        Resolution of the polished solutions.
+    max_angle : float
+        Pinned-pinned p = 0: scan phi(0) in (0, max_angle).  The default pi is
+        exhaustive up to the scan resolution: the shooting ODE is invariant
+        under phi -> phi + 2 pi and under the mirror image phi -> -phi, y -> -y,
+        so every other start repeats a shape found here (mirror images are not
+        listed twice).
+    angles : int
+        Number of scan angles.
+    include_trivial : bool
+        Add the straight and inverted rods where they are equilibria.
+
+    Returns
+    -------
+    list of Shape
+        Each with ``branch``, ``stable``, ``unstable_directions`` and ``action``.
+    """
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    if scene.control != "load":
+        raise ValueError("equilibria needs a load-control scene (chord=None); under displacement "
+                         "control the chord is prescribed and the solve is unique on the wing branch")
+    segments = check_segments(segments)
+    options = options or SolverOptions()
+    nd = scene.nondimensional()
+    seeds, found = [], []
+    if nd.pinned_pinned and nd.pressure == 0:
+        found = _pinned_equilibria(scene, nd, segments, options, max_angle, angles)
+    else:
+        seeds += [th for _, th in _sweep_seeds(nd, segments, options)[0]]
+    if include_trivial:
+        n = segments
+        trivial = []
+        if nd.pressure == 0 and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
+                                    for e in ("start", "end")):
+            trivial.append(np.zeros(n))
+        if nd.pinned_pinned and nd.pressure == 0:
+            trivial.append(np.full(n, math.pi))
+        seeds += trivial
+    shapes = _dedupe(found + _polish(scene, nd, segments, seeds, options))
+    shapes.sort(key=lambda sh: sh.action)
+    return shapes
+
+
+def search_status(shape: Shape) -> Status:
+    """What a load-control branch search found, judged from its result: a stable wing
+    (``SUCCESS``), only saddle wings (``NO_STABLE_WING``) or no wing (``NO_WING``)."""
+    if not shape.success:
+        return shape.status
+    if shape.branch != "wing":
+        return Status.NO_WING
+    return Status.SUCCESS if shape.stable else Status.NO_STABLE_WING
+
+
+def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None, polish: str = "ipopt") -> Shape:
+    """The stable wing of a load-control scene, with a message saying what was found.
+
+    ``polish`` ("ipopt" or "newton") only matters for the pinned-pinned p = 0
+    model; see :func:`_pinned_equilibria`.
+    """
+    options = options or SolverOptions()
+    nd = scene.nondimensional()
+    if nd.pinned_pinned and nd.pressure == 0:
+        shapes = _dedupe(_pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish))
+    else:
+        shapes = _dedupe(_polish(scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]],
+                                 options))
+    wings = [sh for sh in shapes if sh.branch == "wing"]
+    stable = sorted([sh for sh in wings if sh.stable], key=lambda sh: (sh.self_intersecting, sh.action))
+    if stable:
+        best = stable[0]
+        others = len(shapes) - 1
+        return replace(best, status=Status.SUCCESS, message=(
+            f"{best.solver_status}: stable wing branch"
+            + (f" ({len(stable)} stable wings; lowest action returned)" if len(stable) > 1 else "")
+            + (f"; {others} other equilibria found, see wingopt.equilibria()" if others else "")
+            + ("; the margin crosses itself" if best.self_intersecting else "")))
+    if wings:
+        best = sorted(wings, key=lambda sh: (sh.unstable_directions, sh.action))[0]
+        log.warning("no stable wing for %s at F=%g", scene.stiffness.name, scene.force)
+        return replace(best, status=Status.NO_STABLE_WING if best.success else best.status, message=(
+            f"{best.solver_status}: no stable wing at this load; returning a wing equilibrium that is "
+            f"a saddle ({best.unstable_directions} unstable direction(s)); see wingopt.equilibria()"))
+    # no wing at all: below buckling, or the load destroyed the branch
+    rest = _dedupe(shapes + _polish(scene, nd, segments, [np.zeros(segments)], options))
+    rest.sort(key=lambda sh: (not sh.stable, sh.action))
+    best = rest[0]
+    return replace(best, status=Status.NO_WING if best.success else best.status, message=(
+        f"{best.solver_status}: no wing branch at this load (below the buckling load, or the load "
+        f"destroyed the branch); returning the {'stable' if best.stable else 'unstable'} "
+        f"{best.branch} equilibrium"))

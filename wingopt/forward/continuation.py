@@ -1,0 +1,162 @@
+"""Warm-started series (continuation) in F, d, p or an overall stiffness factor.
+
+Each step starts IPOPT from the previous shape, so a sweep pays only solve
+time on the cached NLP.  Events along the way are reported, not hidden:
+
+- ``"fold"``: the force passes an extremum along a chord series, or a
+  load-control step leaves the branch it was on (a fold of the wing branch);
+- ``"stability change"``: the reduced-Hessian inertia changes;
+- ``"branch jump"``: the branch label changes or the shape jumps;
+- ``"failed"``: IPOPT did not converge at that step.
+
+Under load control with ``follow="wing"`` (the default) a step that lands off
+the stable wing is redone with the branch search of :func:`wingopt.solve`.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from wingopt.forward.solve import solve
+from wingopt.results.shape import Shape
+from wingopt.model.scene import Scene
+
+__all__ = ["Series", "series", "PARAMETERS"]
+
+log = logging.getLogger(__name__)
+
+PARAMETERS = ("force", "chord", "pressure", "stiffness_factor")
+
+
+@dataclass
+class Series:
+    """Shapes along a parameter sweep.
+
+    Attributes
+    ----------
+    parameter : str
+        One of ``PARAMETERS``.
+    values : ndarray, shape (n,)
+        Parameter values, in sweep order.
+    shapes : list of Shape, length n
+    events : list of dict
+        Each with ``kind``, ``index``, ``value`` and ``detail``.
+    """
+
+    parameter: str
+    values: np.ndarray
+    shapes: list
+    events: list = field(default_factory=list)
+
+    def __len__(self):
+        return len(self.shapes)
+
+    def __iter__(self):
+        return iter(self.shapes)
+
+    def __getitem__(self, i) -> Shape:
+        return self.shapes[i]
+
+    def column(self, name: str) -> np.ndarray:
+        """A scalar attribute of every shape, e.g. ``column("area")``, shape (n,)."""
+        return np.array([getattr(sh, name) for sh in self.shapes], dtype=float)
+
+    @property
+    def success(self) -> bool:
+        """Every step of the series succeeded."""
+        return all(sh.success for sh in self.shapes)
+
+
+def _jump(a: Shape, b: Shape) -> float:
+    """Largest change of tangent angle between two shapes (resampled to a's segments)."""
+    mid = lambda n: (np.arange(n) + 0.5) / n
+    return float(np.max(np.abs(a.segment_angle - np.interp(mid(a.segments), mid(b.segments), b.segment_angle))))
+
+
+def _scene_at(scene: Scene, parameter: str, value: float) -> Scene:
+    if parameter == "force":
+        return scene.replace(force=value)
+    if parameter == "chord":
+        return scene.replace(chord=value)
+    if parameter == "pressure":
+        return scene.replace(pressure=value)
+    return scene.replace(stiffness=scene.stiffness.scaled(value))
+
+
+def series(scene: Scene, parameter: str, values, segments: int | None = None, *, initial=None,
+           follow: str = "wing", progress: bool = False, jump_tolerance: float = 0.5, **solve_options) -> Series:
+    """Solve ``scene`` along ``values`` of ``parameter``, warm-starting each step.
+
+    Parameters
+    ----------
+    scene : Scene
+        The base scene; ``parameter`` overrides one field.  A ``"chord"`` series
+        is displacement control.
+    parameter : {"force", "chord", "pressure", "stiffness_factor"}
+    values : array_like, shape (n,)
+        Parameter values in sweep order (small steps track a branch).
+    segments : int, optional
+        Resolution of every solve (default 400); not with ``tolerance=``.
+    initial : Shape, optional
+        Start of the first step (else the default branch search).
+    follow : {"wing", "branch"}
+        ``"wing"``: under load control, redo a step that left the stable wing
+        with the branch search.  ``"branch"``: plain warm-started continuation.
+    progress : bool
+        Show a tqdm bar.
+    jump_tolerance : float
+        A step whose segment angles move by more than this (radians) while the
+        parameter moves by one step counts as a jump.
+
+    Returns
+    -------
+    Series
+    """
+    if parameter not in PARAMETERS:
+        raise ValueError(f"parameter must be one of {PARAMETERS}, got {parameter!r}")
+    if follow not in ("wing", "branch"):
+        raise ValueError(f"follow must be 'wing' or 'branch', got {follow!r}")
+    values = np.atleast_1d(np.asarray(values, dtype=float))
+    if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
+        raise ValueError("values must be a non-empty 1-D array of finite numbers")
+    if parameter == "chord" and scene.control == "load":
+        log.debug("chord series: displacement control")
+    shapes, events = [], []
+    prev = initial
+    for i, v in enumerate(tqdm(values, desc=f"{parameter} series", disable=not progress, leave=False)):
+        sc = _scene_at(scene, parameter, float(v))
+        sh = solve(sc, segments, initial=prev, **solve_options)
+        if prev is not None and sc.control == "load" and follow == "wing" and not (
+                sh.success and sh.branch == "wing" and sh.stable is not False
+                and np.sign(sh.area) == np.sign(prev.area) and _jump(sh, prev) <= jump_tolerance):
+            landed = sh.branch if sh.success else "no convergence"
+            sh = solve(sc, segments, **solve_options)
+            if prev.branch == "wing" and prev.stable:
+                events.append({"kind": "fold", "index": i, "value": float(v),
+                               "detail": f"the wing branch ended: the warm start landed on '{landed}'; "
+                                         f"the branch search returned '{sh.branch}' (stable={sh.stable})"})
+        if not sh.success:
+            events.append({"kind": "failed", "index": i, "value": float(v), "detail": sh.message})
+        if shapes:
+            last = shapes[-1]
+            if sh.stable != last.stable:
+                events.append({"kind": "stability change", "index": i, "value": float(v),
+                               "detail": f"stable {last.stable} -> {sh.stable}"})
+            jump = _jump(sh, last)
+            if sh.branch != last.branch or jump > jump_tolerance:
+                events.append({"kind": "branch jump", "index": i, "value": float(v),
+                               "detail": f"{last.branch} -> {sh.branch}, max angle change {jump:.3g} rad"})
+            if parameter == "chord" and len(shapes) >= 2:
+                f0, f1, f2 = shapes[-2].force, last.force, sh.force
+                if (f1 - f0) * (f2 - f1) < 0:
+                    events.append({"kind": "fold", "index": i - 1, "value": float(values[i - 1]),
+                                   "detail": f"force extremum F = {f1:.6g} along the chord series"})
+        if sh.success:
+            prev = sh
+        shapes.append(sh)
+    for e in events:
+        log.info("series event: %s", e)
+    return Series(parameter, values, shapes, events)

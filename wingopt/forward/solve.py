@@ -1,0 +1,104 @@
+"""The forward problem: kappa(s) in, equilibrium margin out.
+
+:func:`solve` is the one public entry point, a dispatcher:
+
+- ``solve(scene, segments=N)``: the second-order midpoint scheme on N segments
+  (:mod:`.single`);
+- ``solve(scene, segments=N, scheme="richardson")``: sixth-order Richardson
+  extrapolation of the midpoint scheme on N, 2N and 4N (:mod:`.accuracy`);
+- ``solve(scene, tolerance=e)``: scheme and resolution chosen for a target
+  shape error e (:mod:`.accuracy`).
+
+It returns a :class:`~wingopt.results.Shape` in the scene's units.
+"""
+from __future__ import annotations
+
+import logging
+
+from ..discretisation.midpoint import clear_joint_cache
+from ..model.scene import Scene
+from ..results.shape import Shape
+from ..results.status import Status
+from ..solvers.ipopt import clear_nlp_cache
+from ..solvers.options import SolverOptions
+from .accuracy import solve_richardson, solve_to_tolerance
+from .assemble import DEFAULT_SEGMENTS, SolveError, check_segments
+from .single import solve_midpoint
+
+__all__ = ["solve", "DEFAULT_SEGMENTS", "SolveError", "clear_caches"]
+
+log = logging.getLogger(__name__)
+
+SCHEMES = ("midpoint", "richardson")
+
+
+def clear_caches() -> None:
+    """Forget every built IPOPT problem and cached stiffness sample (the next solve is a first solve)."""
+    clear_nlp_cache()
+    clear_joint_cache()
+
+
+def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None = None,
+          scheme: str | None = None, initial=None, strict: bool = False,
+          options: SolverOptions | None = None, stability: bool | None = None) -> Shape:
+    """Equilibrium margin of ``scene``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Stiffness, loads and boundary conditions (any units).
+    segments : int, optional
+        Resolution: the number of straight segments N (>= 4, default 400); the
+        result has N+1 nodes.  The midpoint scheme's shape error is O(N^-2).
+        Not allowed together with ``tolerance``, which chooses N itself.
+    tolerance : float, optional
+        Target shape error: the max node distance to the exact margin, relative
+        to L, in [1e-13, 1).  Scheme and resolution are chosen for it (see
+        :func:`wingopt.forward.accuracy.solve_to_tolerance`), and the result
+        carries its ``error_estimate``.
+    initial : Shape, callable or array, optional
+        Start for IPOPT.  Without it, load-control solves search for the stable
+        wing branch (:func:`wingopt.equilibria` lists all equilibria found);
+        displacement control starts from a plain arc of the right chord.
+    strict : bool
+        Raise :class:`SolveError` instead of returning ``success=False``, or a
+        load-control result that is not a wing.
+    options : SolverOptions, optional
+        IPOPT tolerance, iteration limit, verbosity.
+    stability : bool, optional
+        Classify the solution by the reduced-Hessian inertia (default True).
+        Accuracy-driven and Richardson solves always classify their finest level.
+    scheme : {"midpoint", "richardson"}, optional
+        Discretisation for a given ``segments``: the second-order midpoint rule
+        (default), or Richardson extrapolation of it on N, 2N and 4N (sixth
+        order for smooth kappa, with an ``error_estimate``).
+
+    Returns
+    -------
+    Shape
+    """
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    if scheme is not None and scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    if tolerance is not None:
+        given = [name for name, v in (("segments", segments), ("scheme", scheme), ("stability", stability))
+                 if v is not None]
+        if given:
+            raise ValueError(f"tolerance chooses the scheme and resolution itself: do not pass "
+                             f"{' or '.join(given)} with it (got {', '.join(given)})")
+        shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options)
+    else:
+        n = check_segments(DEFAULT_SEGMENTS if segments is None else segments)
+        if scheme == "richardson":
+            if stability is not None:
+                raise ValueError("scheme='richardson' always classifies its finest level: do not pass stability")
+            shape = solve_richardson(scene, n, initial=initial, options=options)
+        else:
+            shape = solve_midpoint(scene, n, initial=initial, options=options,
+                                   stability=True if stability is None else bool(stability))
+    if strict and not shape.success:
+        raise SolveError(shape.message)
+    if strict and initial is None and shape.control == "load" and shape.status is not Status.SUCCESS:
+        raise SolveError(shape.message)
+    return shape

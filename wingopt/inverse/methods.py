@@ -1,0 +1,941 @@
+r"""Stiffness inference from a margin shape.
+
+Model (nondimensional, L = F = 1, pinned at both hinges).  With the chord along
++x from r(0) = 0 to r(1) = (d, 0) and c = r(1)/2, the equilibrium
+``(kappa phi')' = -sin phi + p u.(r - c)`` integrates once to the moment balance
+
+    kappa(s) phi'(s) = N(s) := C - y(s) + (p/2) (|r(s) - c|^2 - |c|^2),   C = kappa(0) phi'(0) = 0.
+
+Sign convention: the margin runs clockwise (up, over, down) above the chord;
+p > 0 pushes it outward and increases the blade area, p < 0 is blade tension.
+The *total pressure* is ``P = p d`` (the paper's ``p |r(L)|`` in units of F).
+
+Methods behind :func:`infer_stiffness` (all return a :class:`StiffnessEstimate`):
+
+- ``"paper"`` (a): the paper's difference equation (its Eq. 7, with the pressure
+  term) integrated from ``kappa(0)``, ``kappa'(0)``.  A faithful baseline; it
+  integrates a first-order ODE whose homogeneous solution ``C/phi'`` lets
+  errors drift.
+- ``"closed"`` (b): ``kappa = N / phi'``; the 0/0 at the hinges is resolved by
+  blending in the differentiated balance ``kappa phi'' = N'`` (exact where
+  phi' = 0): ``kappa = (N phi' + e N' phi'') / (phi'^2 + e phi''^2)`` with
+  ``e(s) = l^2 exp(-(min(s, 1-s)/l)^2)``, ``l = max(0.02, w / 6)`` (w the smoothing window).
+- ``"lsq"`` (c): constrained least squares on the moment balance,
+  ``min_k  int (k phi' - N)^2 ds + lam int (k'')^2 ds  s.t. k >= 0``; k is
+  piecewise linear on ``nodes`` points, the residual is a moment in units of
+  F L, and ``lam`` minimises GCV of the unconstrained problem.  Solved as a
+  bounded least-squares QP (``scipy.optimize.lsq_linear``, BVLS).
+- ``"output"`` (d): output least squares: ``log kappa`` (piecewise linear on
+  ``nodes`` points, or the three-domain profile with ``profile="domains"``) is
+  fitted so that the discrete equilibrium (midpoint-segment scheme, first-integral
+  form) matches the contour, with CasADi/IPOPT; started from (c).
+
+Every estimate carries ``rebuilt``: the forward solution for its kappa (positive
+part, floored at 1e-4 of its median), solved from the smoothed data's angles
+with the same discrete equilibrium at 400 segments, and ``rebuild_error``: the
+symmetric Hausdorff distance between rebuilt and input margins in margin lengths.
+
+Round-trip tolerances (tests/test_inference.py; shapes from an independent
+shooting integrator, 1000 points, Gaussian noise sigma on both coordinates,
+kappa compared on s in [0.1, 0.9] relative to max kappa there):
+
+=========  ======  =========  ==========  ==========
+sigma / L  paper   closed     lsq         output
+=========  ======  =========  ==========  ==========
+0          3 %     1 %        2 %         2 %
+1e-4       --      8 %        8 %         8 %
+1e-3 (*)   --      --         20 %        20 %
+=========  ======  =========  ==========  ==========
+
+(The table is the contract the tests enforce; see ``ROUND_TRIP_TOLERANCE``.  The
+paper's scheme and the closed form have no stated tolerance where marked --: the
+closed form divides by a noisy phi' and failed by factors of 10 for some noise
+seeds at sigma = 1e-3.  (*) At sigma = 1e-3 the GCV score is flat and its window
+varies 2x between noise seeds; the tolerance holds with ``smoothing="noise"``
+(discrepancy principle), which the test uses.)
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from wingopt.inverse.contour import SmoothMargin, smooth_margin, validate_points
+from wingopt.results.shape import hausdorff
+
+__all__ = [
+    "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study",
+    "TensionStudy", "moment_balance", "rebuild", "synthetic_margin", "stiffness_band",
+    "hausdorff", "METHODS", "ROUND_TRIP_TOLERANCE",
+]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("paper", "closed", "lsq", "output")
+
+#: Relative max error of kappa on s in [0.1, 0.9] (relative to max kappa there), by noise level
+#: sigma/L and method: the contract checked by tests/test_inference.py.
+ROUND_TRIP_TOLERANCE = {
+    0.0: {"paper": 0.03, "closed": 0.01, "lsq": 0.02, "output": 0.02},
+    1e-4: {"closed": 0.08, "lsq": 0.08, "output": 0.08},
+    1e-3: {"lsq": 0.20, "output": 0.20},   # with smoothing="noise" (*)
+}
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class StiffnessEstimate:
+    """An inferred stiffness profile.
+
+    Attributes
+    ----------
+    s : ndarray, shape (n,)
+        Arc length in [0, 1] from the first input point.
+    kappa : ndarray, shape (n,)
+        kappa / (F L^2).
+    method : str
+    pressure : float
+        p L / F used.
+    total_pressure : float
+        p d (the paper's p |r(L)| / F).
+    chord : float
+        d / L of the smoothed data.
+    rebuilt : ndarray, shape (K, 2) or None
+        Forward solution for ``kappa`` in the input's coordinates.
+    rebuilt_normalised : ndarray, shape (K, 2) or None
+        The same in normalised coordinates.
+    rebuild_error : float
+        Hausdorff distance between rebuilt and input margins, in margin lengths
+        (nan if not rebuilt).
+    band : ndarray, shape (2, n) or None
+        Lower and upper uncertainty band on kappa (bootstrap), if computed.
+    geometry : SmoothMargin
+        The smoothed data used.
+    residual : float
+        RMS moment residual ``kappa phi' - N`` over s (units of F L).
+    converged : bool
+    message : str
+    info : dict
+        Method-specific details (``lam``, ``kappa0``, solver status, ...).
+    """
+
+    s: np.ndarray
+    kappa: np.ndarray
+    method: str
+    pressure: float
+    total_pressure: float
+    chord: float
+    geometry: SmoothMargin
+    rebuilt: np.ndarray | None = None
+    rebuilt_normalised: np.ndarray | None = None
+    rebuild_error: float = float("nan")
+    band: np.ndarray | None = None
+    residual: float = float("nan")
+    success: bool = True
+    message: str = ""
+    info: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def length(self) -> float:
+        """Margin length in the input's units."""
+        return self.geometry.normalised.scale
+
+    def kappa_in_input_units(self) -> np.ndarray:
+        """kappa / F in the input's length units squared (e.g. px^2), shape (n,)."""
+        return self.kappa * self.length**2
+
+    def stiffness(self, floor: float = 1e-4):
+        """The estimate as a :class:`wingopt.Stiffness` on [0, 1] (positive part, floored)."""
+        from wingopt.model.stiffness import Stiffness
+        k = _positive(self.kappa, floor)
+        return Stiffness.from_samples(self.s, k, kind="linear", name=f"inferred ({self.method})")
+
+
+def _positive(k, floor=1e-4):
+    """Positive part of kappa for a forward solve: non-finite values -> the largest finite
+    value, values below ``floor * median(positive values)`` -> that floor."""
+    k = np.asarray(k, dtype=float)
+    fin = k[np.isfinite(k)]
+    pos = fin[fin > 0]
+    scale = float(np.median(pos)) if pos.size else 1.0
+    top = float(fin.max()) if fin.size and fin.max() > 0 else scale
+    out = np.where(np.isfinite(k), k, top)
+    return np.maximum(out, floor * scale)
+
+
+# ----------------------------------------------------------------------------- moment balance
+def moment_balance(geom: SmoothMargin, pressure: float = 0.0):
+    """The moment ``N(s)`` and its derivative ``N'(s)`` for pinned ends.
+
+    Parameters
+    ----------
+    geom : SmoothMargin
+    pressure : float
+        p L / F.
+
+    Returns
+    -------
+    N, dN : ndarray, shape (n,)
+    """
+    x, y, phi = geom.x, geom.y, geom.phi
+    d = geom.x[-1]
+    Q = 0.5 * (x * x - d * x + y * y)
+    N = -y + pressure * Q
+    dN = -np.sin(phi) + pressure * (np.cos(phi) * (x - 0.5 * d) + np.sin(phi) * y)
+    return N, dN
+
+
+def _pressure_Q(geom):
+    x, y = geom.x, geom.y
+    d = geom.x[-1]
+    return 0.5 * (x * x - d * x + y * y)
+
+
+# ----------------------------------------------------------------------------- methods
+def _closed(geom, pressure, end_scale=None):
+    N, dN = moment_balance(geom, pressure)
+    d1, d2 = geom.dphi, geom.ddphi
+    ell = max(0.02, geom.width / 6.0) if end_scale is None else float(end_scale)
+    dist = np.minimum(geom.s, 1.0 - geom.s)
+    eps = ell**2 * np.exp(-((dist / ell) ** 2))
+    den = d1 * d1 + eps * d2 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = (N * d1 + eps * dN * d2) / den
+    return k, {"end_scale": ell}
+
+
+def _paper(geom, pressure, kappa0=None, dkappa0=0.0):
+    """The paper's Eq. (7) with the pressure term, on the uniform grid."""
+    N, dN = moment_balance(geom, pressure)
+    d1, d2 = geom.dphi, geom.ddphi
+    rhs = dN                       # -sin phi + p u.(r - c)
+    h = geom.s[1] - geom.s[0]
+    n = geom.s.size
+    if kappa0 is None:
+        kappa0 = dN[0] / d2[0] if d2[0] != 0 else np.nan
+    k = np.empty(n)
+    kd = np.empty(n)
+    k[0], kd[0] = float(kappa0), float(dkappa0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for i in range(1, n):
+            kd[i] = ((k[i - 1] + 0.5 * h * kd[i - 1]) * d2[i] - rhs[i]) / (d1[i] + 0.5 * h * d2[i])
+            kd[i] = -kd[i]
+            k[i] = k[i - 1] + (kd[i - 1] + kd[i]) * 0.5 * h
+    return k, {"kappa0": float(kappa0), "dkappa0": float(dkappa0)}
+
+
+def _interp_matrix(s, nodes):
+    """Piecewise-linear interpolation matrix, shape (len(s), len(nodes))."""
+    K = nodes.size
+    j = np.clip(np.searchsorted(nodes, s, side="right") - 1, 0, K - 2)
+    t = (s - nodes[j]) / (nodes[j + 1] - nodes[j])
+    P = np.zeros((s.size, K))
+    P[np.arange(s.size), j] = 1 - t
+    P[np.arange(s.size), j + 1] = t
+    return P
+
+
+def _second_diff(K, hK):
+    D = np.zeros((K - 2, K))
+    i = np.arange(K - 2)
+    D[i, i], D[i, i + 1], D[i, i + 2] = 1.0, -2.0, 1.0
+    return D / hK**2
+
+
+def _lsq_system(geom, pressure, nodes):
+    N, _ = moment_balance(geom, pressure)
+    s = geom.s
+    h = s[1] - s[0]
+    w = np.full(s.size, h)
+    w[0] = w[-1] = h / 2
+    sw = np.sqrt(w)
+    tn = np.linspace(0.0, 1.0, int(nodes))
+    P = _interp_matrix(s, tn)
+    A = sw[:, None] * (geom.dphi[:, None] * P)
+    b = sw * N
+    hK = tn[1] - tn[0]
+    D = _second_diff(tn.size, hK) * np.sqrt(hK)
+    return A, b, D, tn, P
+
+
+def _gcv_lambda(A, b, D, lams):
+    AtA, DtD = A.T @ A, D.T @ D
+    n = A.shape[0]
+    scores = []
+    for lam in lams:
+        M = AtA + lam * DtD
+        try:
+            Minv_At = np.linalg.solve(M, A.T)
+        except np.linalg.LinAlgError:
+            scores.append(np.inf)
+            continue
+        kap = Minv_At @ b
+        tr = np.einsum("ij,ji->", A, Minv_At)
+        r = A @ kap - b
+        scores.append(n * float(r @ r) / max(n - tr, 1e-12) ** 2)
+    scores = np.asarray(scores)
+    return float(lams[int(np.argmin(scores))]), scores
+
+
+def _lsq(geom, pressure, nodes=101, lam=None, nonnegative=True):
+    from scipy.optimize import lsq_linear
+    A, b, D, tn, P = _lsq_system(geom, pressure, nodes)
+    lams = np.geomspace(1e-14, 1e-2, 37)
+    if lam is None:
+        lam, scores = _gcv_lambda(A, b, D, lams)
+        rule = "gcv"
+    else:
+        lam, scores, rule = float(lam), None, "user"
+    Aa = np.vstack([A, np.sqrt(lam) * D])
+    ba = np.r_[b, np.zeros(D.shape[0])]
+    lb = 0.0 if nonnegative else -np.inf
+    res = lsq_linear(Aa, ba, bounds=(lb, np.inf), method="bvls", lsmr_tol="auto")
+    kn = res.x
+    k = P @ kn
+    return k, {"lam": lam, "lam_rule": rule, "nodes": tn, "kappa_nodes": kn,
+               "active": int(np.sum(kn <= 1e-14)) if nonnegative else 0,
+               "status": int(res.status), "gcv_scores": scores}
+
+
+# ----------------------------------------------------------------------------- discrete model
+def _discrete_equations(ca, theta, x, y, kj, pressure, h):
+    """Residuals of the discrete equilibrium (sparse form).
+
+    theta : (N,) segment angles; x, y : (N+1,) joint positions; kj : (N-1,) kappa at
+    interior joints.  Returns the stacked residuals of ``r_0 = 0``,
+    ``r_{j+1} = r_j + h u(theta_j)``, the first integral at interior joints
+    ``kappa_j (theta_j - theta_{j-1}) / h = -y_j + (p/2)(x_j^2 - d x_j + y_j^2)``
+    (d = x_N) and ``y_N = 0``.
+    """
+    N = theta.shape[0]
+    d = x[N]
+    xi, yi = x[1:N], y[1:N]
+    mom = kj * (theta[1:] - theta[:-1]) / h
+    rhs = -yi + 0.5 * pressure * (xi * xi - d * xi + yi * yi)
+    return ca.vertcat(x[0], y[0], x[1:] - x[:-1] - h * ca.cos(theta),
+                      y[1:] - y[:-1] - h * ca.sin(theta), mom - rhs, y[N])
+
+
+def _resample_angle(geom, N):
+    """Segment angles (N,) and joint positions (N+1, 2) from the smoothed data."""
+    sm = (np.arange(N) + 0.5) / N
+    return np.interp(sm, geom.s, geom.phi)
+
+
+def _ipopt_options(verbose=False, max_iter=300):
+    return {"ipopt.print_level": 0 if not verbose else 5, "print_time": False,
+            "ipopt.sb": "yes", "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10,
+            "ipopt.acceptable_tol": 1e-7}
+
+
+def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400):
+    """Forward solution (pinned-pinned, F = 1) for a kappa profile.
+
+    Parameters
+    ----------
+    s, kappa : array_like, shape (n,)
+        Profile on [0, 1] (linear interpolation; must be > 0).
+    pressure : float
+        p L / F.
+    guess : callable or ndarray, optional
+        Initial tangent angle ``phi(s)`` (callable) or segment angles (segments,);
+        this selects the branch.  Default: the arc ``2 (1 - 2 s)``.
+    segments : int
+
+    Returns
+    -------
+    xy : ndarray, shape (segments + 1, 2)
+        Joint positions, r(0) = 0.
+    ok : bool
+        Whether the discrete equilibrium was solved.
+    """
+    from wingopt.forward.solve import solve
+    from wingopt.model.scene import Scene
+    from wingopt.model.stiffness import Stiffness
+
+    N = int(segments)
+    s = np.asarray(s, dtype=float)
+    k = np.asarray(kappa, dtype=float)
+    if np.any(~np.isfinite(k)) or np.any(k <= 0):
+        raise ValueError("kappa must be finite and > 0 for a rebuild")
+    sm = (np.arange(N) + 0.5) / N
+    if guess is None:
+        th0 = 2.0 * (1 - 2 * sm)
+    elif callable(guess):
+        th0 = np.asarray(guess(sm), dtype=float)
+    else:
+        th0 = np.asarray(guess, dtype=float)
+    # the project's forward solver, warm-started on the fitted branch (the guess selects it)
+    scene = Scene(stiffness=Stiffness.from_samples(s, k, length=1.0), force=1.0, pressure=pressure)
+    shape = solve(scene, N, initial=th0, stability=False)
+    if not shape.success:      # IPOPT could not polish the fitted branch: take the stable wing
+        log.info("rebuild: warm start failed (%s); using the default branch search", shape.status)
+        shape = solve(scene, N)
+    ok = bool(shape.success and shape.residuals["first_integral"] < 1e-8 * max(1.0, float(k.max()))
+              and shape.residuals["end_position"] < 1e-10)
+    return shape.points, ok
+
+
+def _output_ls(geom, pressure, kappa_init, nodes=41, segments=200, reg=None, profile="free",
+               verbose=False):
+    """Output least squares with CasADi/IPOPT."""
+    import casadi as ca
+    N = int(segments)
+    h = 1.0 / N
+    sj = np.arange(N + 1) / N
+    data = np.column_stack([np.interp(sj, geom.s, geom.x), np.interp(sj, geom.s, geom.y)])
+    th0 = _resample_angle(geom, N)
+    k0 = _positive(np.interp(sj[1:-1], geom.s, kappa_init), 1e-2)
+    k0 = np.clip(k0, 1e-3 * k0.max(), None)
+    opti = ca.Opti()
+    th = opti.variable(N)
+    if profile == "free":
+        tn = np.linspace(0, 1, int(nodes))
+        P = _interp_matrix(sj[1:-1], tn)
+        lk = opti.variable(tn.size)
+        kj = ca.exp(ca.mtimes(ca.DM(P), lk))
+        lk_init = np.log(np.interp(tn, sj[1:-1], k0))
+        hK = tn[1] - tn[0]
+        D = ca.DM(_second_diff(tn.size, hK) * np.sqrt(hK))
+        # stated rule: a fixed alpha = 1e-11 (misfit = mean squared distance in margin
+        # lengths; penalty = int (log kappa)''^2 ds), best of 1e-13..1e-9 on sigma 0..1e-3 L
+        alpha = 1e-11 if reg is None else float(reg)
+        penalty = alpha * ca.sumsqr(ca.mtimes(D, lk))
+        opti.set_initial(lk, lk_init)
+    elif profile == "domains":
+        # three domains joined by tanh steps of width 0.03: log-values v0, v1, v2; boundaries b1 < b2
+        lv = opti.variable(3)
+        bb = opti.variable(2)
+        w = 0.03
+        sjj = ca.DM(sj[1:-1])
+        st1 = 0.5 * (1 + ca.tanh((sjj - bb[0]) / w))
+        st2 = 0.5 * (1 + ca.tanh((sjj - bb[1]) / w))
+        lkj = lv[0] + (lv[1] - lv[0]) * st1 + (lv[2] - lv[1]) * st2
+        kj = ca.exp(lkj)
+        opti.subject_to(opti.bounded(0.05, bb[0], 0.9))
+        opti.subject_to(opti.bounded(0.1, bb[1], 0.95))
+        opti.subject_to(bb[1] - bb[0] >= 0.05)
+        kk = np.log(k0)
+        thirds = np.array_split(kk, 3)
+        opti.set_initial(lv, [np.mean(q) for q in thirds])
+        opti.set_initial(bb, [1 / 3, 2 / 3])
+        penalty = 0
+        alpha = 0.0
+        tn = None
+    else:
+        raise ValueError(f"profile must be 'free' or 'domains', got {profile!r}")
+    x = opti.variable(N + 1)
+    y = opti.variable(N + 1)
+    g = _discrete_equations(ca, th, x, y, kj, pressure, h)
+    opti.subject_to(g == 0)
+    opti.set_initial(x, np.r_[0, np.cumsum(np.cos(th0))] * h)
+    opti.set_initial(y, np.r_[0, np.cumsum(np.sin(th0))] * h)
+    mis = ca.sumsqr(x - ca.DM(data[:, 0])) + ca.sumsqr(y - ca.DM(data[:, 1]))
+    opti.minimize(mis / (N + 1) + penalty)
+    opti.set_initial(th, th0)
+    opti.solver("ipopt", _ipopt_options(verbose, max_iter=500))
+    try:
+        sol = opti.solve()
+        ok = True
+        get = sol.value
+    except RuntimeError:
+        ok = False
+        get = opti.debug.value
+    kj_val = np.asarray(get(kj)).ravel()
+    kfull = np.interp(geom.s, sj[1:-1], kj_val)
+    info = {"segments": N, "reg": alpha, "profile": profile, "solver_ok": ok,
+            "misfit_rms": float(np.sqrt(get(mis) / (N + 1))), "theta": np.asarray(get(th)).ravel()}
+    if profile == "domains":
+        info["domain_values"] = np.exp(np.asarray(get(lv)).ravel())
+        info["domain_boundaries"] = np.asarray(get(bb)).ravel()
+    return kfull, info, ok
+
+
+# ----------------------------------------------------------------------------- main entry
+def _check_pressure(pressure, total_pressure, chord):
+    if total_pressure is not None:
+        if pressure not in (None, 0.0, 0):
+            raise ValueError("give either pressure (p L / F) or total_pressure (p d / F), not both")
+        try:
+            total_pressure = float(total_pressure)
+        except (TypeError, ValueError):
+            raise TypeError("total_pressure must be a real number") from None
+        if not np.isfinite(total_pressure):
+            raise ValueError(f"total_pressure must be finite, got {total_pressure}")
+        return total_pressure / chord
+    try:
+        p = float(0.0 if pressure is None else pressure)
+    except (TypeError, ValueError):
+        raise TypeError(f"pressure must be a real number, got {type(pressure).__name__}") from None
+    if not np.isfinite(p):
+        raise ValueError(f"pressure must be finite, got {p}")
+    return p
+
+
+def infer_stiffness(points, pressure: float = 0.0, *, method: str = "lsq",
+                    total_pressure: float | None = None, smoothing="gcv", samples: int = 401,
+                    kappa0: float | None = None, dkappa0: float = 0.0, nodes: int | None = None,
+                    lam: float | None = None, profile: str = "free", do_rebuild: bool = True,
+                    band: int = 0, seed: int = 0, min_width: float = 0.0) -> StiffnessEstimate:
+    """Infer kappa(s) / (F L^2) from an ordered open margin.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2)
+        The open margin, hinge to hinge, in any units and orientation.  s = 0 is
+        the first point.  At least 10 points, finite, not self-intersecting.
+    pressure : float
+        Blade pressure p L / F (p > 0 pushes outward; p < 0 is tension).
+    method : {"paper", "closed", "lsq", "output"}
+        See the module docstring.  Default "lsq" (constrained least squares).
+    total_pressure : float, optional
+        Alternatively the total pressure p d / F (the paper's p |r(L)|).
+    smoothing : {"gcv", "noise"} or float
+        Smoothing rule or width (margin lengths); see :func:`smooth_margin`.
+    samples : int
+        Output grid size n.
+    kappa0, dkappa0 : float
+        Initial values for ``method="paper"`` (nondimensional); ``kappa0=None``
+        uses the moment balance at the hinge, ``N'(0)/phi''(0)``.  The paper's
+        ``kappa(0) = 1 px^2`` is ``1 / L_px^2`` here.
+    nodes : int, optional
+        Number of kappa nodes for "lsq" (default 101) and "output" (default 41).
+    lam : float, optional
+        Regularisation weight for "lsq" (default: GCV); for "output" the weight of
+        the log-kappa curvature penalty (default 1e-11, the best of 1e-13 .. 1e-9 on
+        synthetic shapes with sigma = 0 .. 1e-3 L).
+    profile : {"free", "domains"}
+        Parametrisation for "output".
+    do_rebuild : bool
+        Forward-solve the estimate (``rebuilt``, ``rebuild_error``).
+    band : int
+        If > 0, the number of bootstrap replicates for ``band``.
+    seed : int
+        Bootstrap seed.
+    min_width : float
+        Floor on the automatic smoothing window (margin lengths); the CLI uses
+        ``wingopt.contour.IMAGE_MIN_WIDTH`` for image outlines.
+
+    Returns
+    -------
+    StiffnessEstimate
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    pts = validate_points(points, "points")
+    geom = smooth_margin(pts, smoothing=smoothing, samples=samples, min_width=min_width)
+    d = geom.chord
+    if d <= 1e-6:
+        raise ValueError("points: the hinge points coincide after smoothing (zero chord)")
+    p = _check_pressure(pressure, total_pressure, d)
+    est = _estimate(geom, p, method, kappa0=kappa0, dkappa0=dkappa0, nodes=nodes, lam=lam,
+                    profile=profile)
+    if do_rebuild:
+        est = _with_rebuild(est, pts)
+    if band:
+        lo, hi = stiffness_band(pts, pressure=p, method=method if method != "output" else "lsq",
+                                replicates=int(band), seed=seed, geom=geom, nodes=nodes, lam=lam,
+                                kappa0=kappa0, dkappa0=dkappa0)
+        est = replace(est, band=np.vstack([lo, hi]))
+    return est
+
+
+def _estimate(geom, p, method, *, kappa0=None, dkappa0=0.0, nodes=None, lam=None,
+              profile="free"):
+    d = geom.chord
+    conv, msg = True, "ok"
+    if method == "paper":
+        k, info = _paper(geom, p, kappa0, dkappa0)
+    elif method == "closed":
+        k, info = _closed(geom, p)
+    elif method == "lsq":
+        k, info = _lsq(geom, p, nodes=101 if nodes is None else nodes, lam=lam)
+    else:
+        k_init, _ = _lsq(geom, p, nodes=101, lam=None)
+        kc, _ = _closed(geom, p)
+        k_init = np.where(kc > 0, kc, k_init)
+        k, info, conv = _output_ls(geom, p, k_init, nodes=41 if nodes is None else nodes,
+                                   reg=lam, profile=profile)
+        msg = "ok" if conv else "IPOPT did not converge (estimate is the last iterate)"
+        if not conv and nodes is None and profile == "free":
+            # stated fallback: fewer kappa nodes (a smoother profile), then three domains
+            for retry in ({"nodes": 21, "profile": "free"}, {"nodes": 41, "profile": "domains"}):
+                k2, info2, conv2 = _output_ls(geom, p, k_init, reg=lam, **retry)
+                if conv2:
+                    k, info, conv = k2, info2, True
+                    msg = (f"ok (41-node fit did not converge; fell back to "
+                           f"{retry['nodes'] if retry['profile'] == 'free' else 'three-domain'} "
+                           f"{'nodes' if retry['profile'] == 'free' else 'profile'})")
+                    break
+    N, _ = moment_balance(geom, p)
+    with np.errstate(invalid="ignore"):
+        r = k * geom.dphi - N
+    resid = float(np.sqrt(np.nanmean(r * r)))
+    if not np.all(np.isfinite(k)):
+        conv, msg = False, "kappa has non-finite values (division by phi' ~ 0)"
+    return StiffnessEstimate(geom.s, k, method, p, p * d, d, geom, residual=resid,
+                             success=conv, message=msg, info=info)
+
+
+def _with_rebuild(est: StiffnessEstimate, pts):
+    geom = est.geometry
+    kpos = _positive(est.kappa)
+    N = 400
+    sm = (np.arange(N) + 0.5) / N
+    th_fit = est.info.get("theta") if isinstance(est.info, dict) else None
+    if th_fit is not None:      # start from the fitted equilibrium (output least squares)
+        sf = (np.arange(th_fit.size) + 0.5) / th_fit.size
+        guess = lambda q: np.interp(q, sf, th_fit)  # noqa: E731
+    else:
+        guess = lambda q: np.interp(q, geom.s, geom.phi)  # noqa: E731
+    try:
+        xy, ok = rebuild(geom.s, kpos, pressure=est.pressure, guess=guess, segments=N)
+    except Exception as exc:  # noqa: BLE001 - report, do not crash
+        log.warning("rebuild failed: %s", exc)
+        return replace(est, message=est.message + f"; rebuild failed: {exc}")
+    del sm
+    err = hausdorff(xy, geom.data)
+    msg = est.message if ok else est.message + "; rebuild: Newton did not converge"
+    return replace(est, rebuilt=geom.normalised.to_input(xy), rebuilt_normalised=xy,
+                   rebuild_error=err, message=msg)
+
+
+# ----------------------------------------------------------------------------- uncertainty
+def stiffness_band(points, *, pressure: float = 0.0, method: str = "lsq", replicates: int = 30,
+                   level: float = 0.9, seed: int = 0, geom: SmoothMargin | None = None,
+                   **kwargs):
+    """Bootstrap band on kappa(s) from contour noise.
+
+    The smoothed margin plus resampled residuals (moving blocks of length
+    ``max(1, 2 w / h)`` samples, w the smoothing width) makes each replicate;
+    each is smoothed with the same width and re-inferred.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (n,)
+        Pointwise ``(1 - level)/2`` and ``(1 + level)/2`` quantiles.
+    """
+    pts = validate_points(points, "points")
+    if geom is None:
+        geom = smooth_margin(pts)
+    norm = geom.normalised
+    data = norm.points if geom.data is None else geom.data
+    # smoothed curve at the data's own arc-length positions
+    t = np.r_[0, np.cumsum(np.hypot(*np.diff(data, axis=0).T))]
+    t /= t[-1]
+    fit = np.column_stack([np.interp(t, geom.s, geom.x), np.interp(t, geom.s, geom.y)])
+    res = data - fit
+    res[0] = res[-1] = 0.0
+    m = data.shape[0]
+    block = max(1, int(round(2 * geom.width * m)))
+    rng = np.random.default_rng(seed)
+    kw = {k: v for k, v in kwargs.items() if k in ("nodes", "lam", "kappa0", "dkappa0") and v is not None}
+    ks = []
+    for _ in range(int(replicates)):
+        starts = rng.integers(0, max(1, m - block), size=m // block + 1)
+        idx = np.concatenate([np.arange(a, a + block) for a in starts])[:m]
+        idx = np.clip(idx, 0, m - 1)
+        rep = fit + res[idx]
+        rep[0], rep[-1] = fit[0], fit[-1]
+        try:
+            g = smooth_margin(rep, smoothing=geom.width, samples=geom.s.size)
+            e = _estimate(g, pressure, method, **kw)
+            ks.append(np.interp(geom.s, g.s, e.kappa))
+        except ValueError as exc:
+            log.debug("bootstrap replicate failed: %s", exc)
+    if not ks:
+        raise ValueError("points: every bootstrap replicate failed")
+    ks = np.asarray(ks)
+    q = (1 - level) / 2
+    return np.nanquantile(ks, q, axis=0), np.nanquantile(ks, 1 - q, axis=0)
+
+
+# ----------------------------------------------------------------------------- tension
+@dataclass(frozen=True)
+class TensionStudy:
+    """kappa >= 0 feasibility against total pressure.
+
+    Attributes
+    ----------
+    totals : ndarray, shape (m,)
+        Total pressures P = p d / F swept.
+    violation : ndarray, shape (m,)
+        Depth of the kappa >= 0 violation on the window (margin lengths): the
+        largest sagitta of the stretches where ``N phi' < 0``.
+    min_kappa : ndarray, shape (m,)
+        Minimum of the closed-form kappa on the window.
+    lsq_misfit : ndarray, shape (m,)
+        Max moment residual ``|kappa phi' - N|`` of the constrained (kappa >= 0) fit.
+    interval : tuple of float
+        Total pressures where the violation depth stays within ``tolerance``
+        (``pressure_interval(..., tolerance="auto")``).
+    strict_interval : tuple of float
+        The closed form's exact interval (``tolerance="strict"``; may be empty: (nan, nan)).
+    lsq_interval : tuple of float
+        The grid points where the constrained fit's misfit stays within ``tolerance``
+        (the check of ``interval`` against method "lsq").
+    tolerance, noise_tolerance, floor : float
+        ``tolerance = max(noise_tolerance, floor)``; ``floor`` is the violation at P = 0.
+    window : tuple of float
+    """
+
+    totals: np.ndarray
+    violation: np.ndarray
+    min_kappa: np.ndarray
+    lsq_misfit: np.ndarray
+    interval: tuple
+    strict_interval: tuple
+    lsq_interval: tuple
+    tolerance: float
+    noise_tolerance: float
+    floor: float
+    window: tuple
+    chord: float
+
+
+def _interval_from_constraints(geom, window, tol):
+    """Exact interval of P with sgn(phi') N(P) >= -tol on the window."""
+    N0, _ = moment_balance(geom, 0.0)
+    Q = _pressure_Q(geom)
+    d = geom.chord
+    sel = (geom.s >= window[0]) & (geom.s <= window[1]) & (geom.dphi != 0)
+    sg = np.sign(geom.dphi[sel])
+    a = sg * Q[sel] / d
+    b = -tol - sg * N0[sel]
+    lo, hi = -np.inf, np.inf
+    pos, neg, zer = a > 0, a < 0, a == 0
+    if np.any(pos):
+        lo = float(np.max(b[pos] / a[pos]))
+    if np.any(neg):
+        hi = float(np.min(b[neg] / a[neg]))
+    if np.any(zer & (b > 0)) or lo > hi:
+        return (float("nan"), float("nan"))
+    return (lo, hi)
+
+
+def _violation(geom, total, window):
+    """Depth of the kappa >= 0 violation at total pressure ``total``.
+
+    Points of the window where ``N phi' < 0`` (kappa would be negative) form
+    stretches; a kappa >= 0 equilibrium can at best run straight across such a
+    stretch, so its depth -- the largest distance of the stretch from the line
+    joining its ends -- measures how far the shape is from being rebuildable.
+    Returns the largest depth (margin lengths).
+    """
+    N0, _ = moment_balance(geom, 0.0)
+    Q = _pressure_Q(geom)
+    N = N0 + total / geom.chord * Q
+    sel = (geom.s >= window[0]) & (geom.s <= window[1])
+    bad = sel & (N * geom.dphi < 0)
+    if not np.any(bad):
+        return 0.0
+    edges = np.diff(np.r_[0, bad.astype(int), 0])
+    starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    depth = 0.0
+    n = geom.s.size
+    for a, b in zip(starts, stops):
+        i, j = max(a - 1, 0), min(b, n - 1)
+        px, py = geom.x[i:j + 1], geom.y[i:j + 1]
+        ex, ey = px[-1] - px[0], py[-1] - py[0]
+        ln = np.hypot(ex, ey)
+        if ln <= 0:
+            dist = np.hypot(px - px[0], py - py[0])
+        else:
+            dist = np.abs(ex * (py - py[0]) - ey * (px - px[0])) / ln
+        depth = max(depth, float(dist.max()))
+    return depth
+
+
+def _depth_interval(geom, window, tol, grid=None):
+    """Interval of total pressure around 0 where the violation depth stays <= tol."""
+    grid = np.linspace(-2.0, 2.0, 401) if grid is None else np.asarray(grid, dtype=float)
+    ok = np.array([_violation(geom, P, window) <= tol for P in grid])
+    i0 = int(np.argmin(np.abs(grid)))
+    if not ok[i0]:
+        return (float("nan"), float("nan"))
+
+    def edge(direction):
+        i = i0
+        while 0 <= i + direction < grid.size and ok[i + direction]:
+            i += direction
+        if i + direction < 0 or i + direction >= grid.size:
+            return -np.inf if direction < 0 else np.inf
+        a, b = grid[i], grid[i + direction]        # a ok, b not ok: bisect
+        for _ in range(30):
+            m = 0.5 * (a + b)
+            if _violation(geom, m, window) <= tol:
+                a = m
+            else:
+                b = m
+        return float(a)
+
+    return (edge(-1), edge(1))
+
+
+def _geom_for(points, smoothing, samples, min_width=0.0):
+    if isinstance(points, SmoothMargin):
+        return points
+    return smooth_margin(validate_points(points, "points"), smoothing=smoothing, samples=samples,
+                         min_width=min_width)
+
+
+def _noise_tolerance(geom):
+    return max(3.0 * geom.noise, 1e-6)
+
+
+def pressure_interval(points, *, window=(0.05, 0.95), tolerance="auto", smoothing="gcv",
+                      samples: int = 401, min_width: float = 0.0):
+    """Total pressures P = p |r(L)| / F for which a kappa >= 0 fit exists.
+
+    At fixed shape the moment ``N = -y + (P / (2 d)) (|r - c|^2 - |c|^2)`` is
+    affine in P, and kappa = N / phi' >= 0 at a point iff ``N phi' >= 0``.
+
+    - ``tolerance="strict"`` -- the closed form, exactly: every point of the
+      window must satisfy ``sgn(phi') N >= -3 sigma`` (sigma the estimated contour
+      noise, floor 1e-6).  Each point gives one linear inequality in P; the
+      interval is their intersection.  Real outlines, which have small concave
+      stretches (phi' y > 0) even at P = 0, give an empty interval.
+    - ``tolerance="auto"`` (default) -- by violation depth: the stretches where
+      ``N phi' < 0`` can at best be rebuilt straight, so a kappa >= 0 fit exists
+      to within the depth of those stretches (largest distance from the line
+      joining their ends).  The interval is the connected range of P around 0
+      whose depth does not exceed ``max(3 sigma, depth at P = 0) + 1e-3 max(d, 0.01)``,
+      found on a grid over [-2, 2] and refined by bisection; +-inf where it
+      reaches the grid ends.  On clean synthetic shapes it equals "strict".
+    - a float: the depth tolerance in margin lengths.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2), or SmoothMargin
+    window : (float, float)
+        Arc-length window checked (the hinge ends are 0/0).
+    tolerance : "auto", "strict" or float
+    smoothing, samples, min_width :
+        Passed to :func:`wingopt.contour.smooth_margin`.
+
+    Returns
+    -------
+    lo, hi : float
+        Interval ends (``-inf``/``inf`` when unbounded; ``nan, nan`` when empty).
+        p > 0 pushes the margin outward; P < 0 is tension.
+    """
+    geom = _geom_for(points, smoothing, samples, min_width)
+    w = _check_window(window)
+    ntol = _noise_tolerance(geom)
+    if isinstance(tolerance, str):
+        if tolerance == "strict":
+            return _interval_from_constraints(geom, w, ntol)
+        if tolerance != "auto":
+            raise ValueError(f"tolerance must be 'auto', 'strict' or a float, got {tolerance!r}")
+        tol = _auto_depth_tolerance(geom, w)
+    else:
+        tol = float(tolerance)
+        if not np.isfinite(tol) or tol < 0:
+            raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+    return _depth_interval(geom, w, tol)
+
+
+def _auto_depth_tolerance(geom, w):
+    return max(_noise_tolerance(geom), _violation(geom, 0.0, w)) + 1e-3 * max(geom.chord, 0.01)
+
+
+def _check_window(window):
+    try:
+        a, b = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise TypeError("window must be a pair of floats (s0, s1)") from None
+    if not (0 <= a < b <= 1):
+        raise ValueError(f"window must satisfy 0 <= s0 < s1 <= 1, got {window!r}")
+    return (a, b)
+
+
+def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
+                  samples: int = 401, lsq: bool = True) -> TensionStudy:
+    """Sweep total pressure and check the kappa >= 0 interval two ways.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2), or SmoothMargin
+    totals : array_like, optional
+        Total pressures P = p d / F; default ``linspace(-0.4, 0.4, 81)``.
+
+    Returns
+    -------
+    TensionStudy
+    """
+    geom = _geom_for(points, smoothing, samples)
+    w = _check_window(window)
+    totals = np.linspace(-0.4, 0.4, 81) if totals is None else np.asarray(totals, dtype=float)
+    ntol = _noise_tolerance(geom)
+    floor = _violation(geom, 0.0, w)
+    tol = _auto_depth_tolerance(geom, w)
+    sel = (geom.s >= w[0]) & (geom.s <= w[1])
+    viol, mink, mis = [], [], []
+    for P in totals:
+        p = P / geom.chord
+        viol.append(_violation(geom, P, w))
+        kc, _ = _closed(geom, p)
+        mink.append(float(np.nanmin(kc[sel])))
+        if lsq:
+            k, _ = _lsq(geom, p, nodes=101, lam=None)
+            N, _ = moment_balance(geom, p)
+            mis.append(float(np.max(np.abs(k * geom.dphi - N)[sel])))
+        else:
+            mis.append(np.nan)
+    mis = np.asarray(mis)
+    if lsq:
+        mis0 = float(np.interp(0.0, totals, mis)) if totals.min() <= 0 <= totals.max() else 0.0
+        ok = mis <= max(tol, mis0) * 1.5
+        lsq_int = ((float(totals[ok].min()), float(totals[ok].max())) if ok.any()
+                   else (float("nan"), float("nan")))
+    else:
+        lsq_int = (float("nan"), float("nan"))
+    return TensionStudy(totals, np.asarray(viol), np.asarray(mink), mis,
+                        _depth_interval(geom, w, tol), _interval_from_constraints(geom, w, ntol),
+                        lsq_int, tol, ntol, floor, w, geom.chord)
+
+
+# ----------------------------------------------------------------------------- synthetic shapes
+def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_guess=None,
+                     rtol: float = 1e-10):
+    """A margin shape from the independent shooting reference (F = 1, pinned-pinned).
+
+    Uses :func:`wingopt.reference.shoot` (solve_ivp on the first-integral form,
+    shooting on ``phi(0)``, and on the chord when p != 0).  Without
+    ``phi0_guess`` the wing root (above the chord) with the smallest ``phi(0)``
+    in (0, pi) is taken.
+
+    Parameters
+    ----------
+    kappa : callable
+        Vectorised ``s -> kappa(s)`` on [0, 1] (e.g. a :class:`wingopt.Stiffness`).
+    pressure : float
+        p L / F.
+    points : int
+        Number of output points M.
+
+    Returns
+    -------
+    xy : ndarray, shape (M, 2)
+        Points at uniform arc length, from (0, 0) to (d, 0).
+    phi0 : float
+        The shooting angle.
+    """
+    from wingopt.references._all import shoot, shoot_all_pinned
+
+    if phi0_guess is None:
+        wings = [r for r in shoot_all_pinned(kappa, 1.0, rtol=rtol, atol=rtol * 1e-2)
+                 if r.success and 0 < r.phi0 < np.pi and r.is_wing]
+        if not wings:
+            raise ValueError("kappa: no wing-shaped equilibrium found by the phi(0) scan")
+        phi0_guess = min(r.phi0 for r in wings)
+    ref = shoot(kappa, force=1.0, pressure=pressure, guess={"phi0": phi0_guess}, rtol=rtol,
+                atol=rtol * 1e-2, phi0_hint=phi0_guess)
+    if not ref.success:
+        raise ValueError(f"pressure: shooting with p = {pressure} did not converge ({ref.message})")
+    ss = np.linspace(0, 1, int(points))
+    x, y, _ = ref.sample(ss)
+    xy = np.column_stack([x, y])
+    xy[0] = 0.0
+    return xy, float(ref.phi0)

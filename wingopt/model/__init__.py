@@ -1,0 +1,19 @@
+"""Model layer: what a scene is made of.
+
+- :class:`Stiffness` (:mod:`.stiffness`): kappa(s) on [0, L], built from a
+  function, samples, Gaussian bumps or domains; :mod:`.profiles` holds the
+  paper's named families.
+- :class:`Scene` (:mod:`.scene`): stiffness, loads (F or the chord d, pressure
+  p), boundary conditions, and the nondimensional map (L = 1, F = 1).
+- :mod:`.energy`: the action as a sum of small terms (``BendingEnergy``,
+  ``PinchingWork``, ``PressureWork``); :func:`~.energy.model_terms` adds only
+  the terms a scene needs.  The terms are written on the discretisation's
+  kinematics (:mod:`wingopt.discretisation`), which they are handed.
+"""
+from . import profiles
+from .energy import BendingEnergy, PinchingWork, PressureWork, model_terms
+from .scene import Scene
+from .stiffness import Stiffness
+
+__all__ = ["Stiffness", "Scene", "BendingEnergy", "PinchingWork", "PressureWork", "model_terms",
+           "profiles"]

@@ -1,0 +1,134 @@
+"""The scene: what loads and boundary conditions act on the margin.
+
+A :class:`Scene` is a frozen description in the user's units.  Solvers work on
+its nondimensional form (:meth:`Scene.nondimensional`): lengths in units of the
+margin length L, forces in units of a force scale F0 (the applied force under
+load control, the ``force`` argument as a unit under displacement control), so
+
+    kappa~ = kappa / (F0 L^2),   p~ = p L / F0,   d~ = d / L.
+
+Sign conventions: the chord runs along +x from the anterior hinge r(0) = 0 to
+r(L) = (d, 0); a wing margin runs up, over and down (clockwise) above it.
+Pressure p > 0 pushes the margin outward and increases the blade area; p < 0
+is blade tension.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from wingopt._checks import real
+from wingopt.model.stiffness import Stiffness
+
+__all__ = ["Scene", "BOUNDARY_CONDITIONS"]
+
+BOUNDARY_CONDITIONS = ("pinned", "clamped")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Loads and boundary conditions on a margin of stiffness ``stiffness``.
+
+    Parameters
+    ----------
+    stiffness : Stiffness
+        kappa(s) on ``[0, L]``, in force x length^2 (nondimensional when L = F = 1).
+    force : float
+        Pinching force F (> 0) under load control.  Under displacement control it
+        only sets the force unit; the force is then an output.
+    chord : float or None
+        None for load control; otherwise the prescribed end-to-end distance d
+        along the chord (|d| < L): displacement control.
+    pressure : float
+        Homogeneous blade pressure p (force per length); p < 0 is tension.
+        The pressure term is only built into the model when p != 0.
+    start, end : {"pinned", "clamped"}
+        Boundary condition at s = 0 (anterior hinge) and s = L (posterior hinge).
+    start_angle, end_angle : float or None
+        Tangent angle (radians, from the +x chord direction) at a clamped end.
+    length : float or None
+        Margin length L; defaults to ``stiffness.length``.
+    """
+
+    stiffness: Stiffness
+    force: float = 1.0
+    chord: float | None = None
+    pressure: float = 0.0
+    start: str = "pinned"
+    end: str = "pinned"
+    start_angle: float | None = None
+    end_angle: float | None = None
+    length: float | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.stiffness, Stiffness):
+            if callable(self.stiffness):
+                raise TypeError("stiffness must be a wingopt.Stiffness; wrap a callable with "
+                                "Stiffness.from_function(f)")
+            raise TypeError(f"stiffness must be a wingopt.Stiffness, got {type(self.stiffness).__name__}")
+        length = self.stiffness.length if self.length is None else real("length", self.length)
+        if length <= 0:
+            raise ValueError(f"length must be > 0, got {length}")
+        object.__setattr__(self, "length", length)
+        force = real("force", self.force)
+        if force <= 0:
+            raise ValueError(f"force must be > 0 (a pinching force; the chord direction is fixed), got {force}")
+        object.__setattr__(self, "force", force)
+        chord = real("chord", self.chord, allow_none=True)
+        if chord is not None and abs(chord) >= length:
+            raise ValueError(f"chord must satisfy |chord| < length = {length} (an inextensible margin), got {chord}")
+        object.__setattr__(self, "chord", chord)
+        object.__setattr__(self, "pressure", real("pressure", self.pressure))
+        for end_name, angle_name in (("start", "start_angle"), ("end", "end_angle")):
+            bc = getattr(self, end_name)
+            if not isinstance(bc, str) or bc.lower() not in BOUNDARY_CONDITIONS:
+                hint = " (did you mean 'clamped'?)" if isinstance(bc, str) and bc.lower() in ("fixed", "clamp") else ""
+                raise ValueError(f"{end_name} must be one of {BOUNDARY_CONDITIONS}, got {bc!r}{hint}")
+            object.__setattr__(self, end_name, bc.lower())
+            angle = real(angle_name, getattr(self, angle_name), allow_none=True)
+            if bc.lower() == "clamped" and angle is None:
+                raise ValueError(f"{angle_name} is required when {end_name}='clamped' (radians from the chord)")
+            if bc.lower() == "pinned" and angle is not None:
+                raise ValueError(f"{angle_name} only applies to a clamped {end_name}; got {end_name}='pinned'")
+            object.__setattr__(self, angle_name, angle)
+        if abs(self.stiffness.length - length) > 1e-12 * length:
+            raise ValueError(f"length = {length} differs from stiffness.length = {self.stiffness.length}; "
+                             "use stiffness.with_length(length)")
+
+    # ------------------------------------------------------------------ views
+    @property
+    def control(self) -> str:
+        """``"load"`` (force given) or ``"displacement"`` (chord given)."""
+        return "load" if self.chord is None else "displacement"
+
+    @property
+    def force_unit(self) -> float:
+        return self.force
+
+    @property
+    def pinned_pinned(self) -> bool:
+        return self.start == "pinned" and self.end == "pinned"
+
+    def replace(self, **changes) -> "Scene":
+        """A new scene with the given fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def nondimensional(self) -> "Scene":
+        """The same scene with L = 1 and force unit 1 (kappa/(F L^2), p L/F, d/L)."""
+        L, F0 = self.length, self.force_unit
+        if L == 1.0 and F0 == 1.0:
+            return self
+        k = self.stiffness
+        unit = Stiffness(lambda sig: np.asarray(k(np.asarray(sig, dtype=float) * L)) / (F0 * L * L),
+                         1.0, k.unit_breakpoints, k.name, dict(k.description, nondimensionalised=True))
+        return Scene(stiffness=unit, force=1.0, chord=None if self.chord is None else self.chord / L,
+                     pressure=self.pressure * L / F0, start=self.start, end=self.end,
+                     start_angle=self.start_angle, end_angle=self.end_angle, length=1.0)
+
+    def describe(self) -> dict:
+        """JSON-friendly summary."""
+        return {"stiffness": self.stiffness.name, "stiffness_description": self.stiffness.description,
+                "length": self.length, "force": self.force, "chord": self.chord,
+                "pressure": self.pressure, "control": self.control, "start": self.start, "end": self.end,
+                "start_angle": self.start_angle, "end_angle": self.end_angle}

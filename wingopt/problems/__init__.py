@@ -1,0 +1,1 @@
+"""Problem scripts: the paper's figures as importable modules (``run``, ``plot``, ``main``)."""

@@ -1,0 +1,246 @@
+"""Shared helpers of the problem scripts (not part of the ``wingopt`` package).
+
+The scripts in ``problems/`` are importable modules with ``run``, ``plot`` and
+``main``; they import this file as a sibling module (each adds its own folder to
+``sys.path``).  Contents: the command-line skeleton, CSV writing, shape
+measurements the tests assert (inflections, tip, bulge, mirror error), and a
+small independent shooting reference for pinned-pinned margins without
+pressure (used when :mod:`wingopt.reference` is not available).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger("wingopt.problems")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------------- CLI skeleton
+def parser(name: str, doc: str, segments: int) -> argparse.ArgumentParser:
+    """The common ``--out`` / ``--segments`` / ``--quiet`` parser of a problem script."""
+    p = argparse.ArgumentParser(prog=name, description=(doc or "").strip().splitlines()[0])
+    p.add_argument("--out", default=str(Path("out") / name),
+                   help=f"output folder (default out/{name})")
+    p.add_argument("--segments", type=int, default=segments,
+                   help=f"segments per solve (default {segments})")
+    p.add_argument("--progress", action="store_true", help="show a progress bar for series")
+    return p
+
+
+def run_main(name: str, doc: str, segments: int, argv, run, save, plot, report=None) -> int:
+    """The whole ``main(argv)`` of a problem script: parse, ``run(args)``, write, report.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(args) -> result`` (args from :func:`parser`).
+    save, plot : callable
+        ``save(result, out) -> list of paths`` and ``plot(result, out) -> path``.
+    report : callable, optional
+        ``report(result) -> list of str``: lines printed before the file list.
+    """
+    args = parser(name, doc, segments).parse_args(argv)
+    res = run(args)
+    paths = save(res, args.out) + [plot(res, args.out)]
+    for line in (report(res) if report else []):
+        print(line)
+    print(f"{name}: wrote {', '.join(str(p) for p in paths)}")
+    return 0
+
+
+def save_figure(fig, out, name: str, dpi: int = 110, **layout) -> Path:
+    """Lay out (``tight_layout(**layout)``), write ``out/<name>.png`` and close; returns the path."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout(**layout)
+    path = Path(out) / f"{name}.png"
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def out_dir(out) -> Path:
+    path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def matplotlib_agg():
+    """Import pyplot with a non-interactive backend unless one was chosen."""
+    import matplotlib
+    if "MPLBACKEND" not in os.environ:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+# ---------------------------------------------------------------------------- CSV
+def write_shapes_csv(path, shapes, labels: dict[str, list]) -> Path:
+    """One long CSV: a row per node of every shape, with per-shape label columns.
+
+    Parameters
+    ----------
+    path : path-like
+    shapes : list of Shape
+    labels : dict of str -> list
+        Columns constant within a shape (e.g. ``{"force": [...]}``), one entry per shape.
+    """
+    path = Path(path)
+    keys = list(labels)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["member", *keys, "s", "x", "y", "phi", "kappa"])
+        for i, sh in enumerate(shapes):
+            lab = [labels[k][i] for k in keys]
+            for row in zip(sh.s, sh.x, sh.y, sh.phi, sh.kappa):
+                w.writerow([i, *lab, *(f"{v:.10g}" for v in row)])
+    return path
+
+
+def write_table_csv(path, rows: list[dict]) -> Path:
+    """A CSV with one row per dict (keys of the first row as the header)."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return path
+
+
+def write_json(path, obj) -> Path:
+    path = Path(path)
+    path.write_text(json.dumps(obj, indent=2, default=_json_default))
+    return path
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+# ---------------------------------------------------------------------------- measurements
+def curvature(shape) -> np.ndarray:
+    """phi'(s) at the segment midpoints, shape (N,)."""
+    return np.diff(shape.phi) / np.diff(shape.s)
+
+
+def inflections(shape, rel_tol: float = 1e-3) -> int:
+    """Number of interior sign changes of phi' (ignoring |phi'| below rel_tol * max)."""
+    c = curvature(shape)
+    c = c[np.abs(c) > rel_tol * np.max(np.abs(c))]
+    return int(np.count_nonzero(np.diff(np.sign(c))))
+
+
+def tip(shape) -> dict:
+    """The distal tip: the node farthest from the chord midpoint."""
+    d = np.hypot(shape.x - shape.chord / 2, shape.y)
+    i = int(np.argmax(d))
+    return {"index": i, "s": float(shape.s[i]), "x": float(shape.x[i]), "y": float(shape.y[i])}
+
+
+def mirror_error(shape) -> float:
+    """max |r(s) - M r(L - s)|, M the reflection about the perpendicular bisector of the chord."""
+    xr, yr = shape.chord - shape.x[::-1], shape.y[::-1]
+    return float(np.max(np.hypot(shape.x - xr, shape.y - yr)))
+
+
+def posterior_bulge(shape, after_s: float) -> dict:
+    """The posterior bulge: the strongest local maximum of the curvature |phi'| for s > after_s.
+
+    With pinned ends and no pressure the margin turns one way only
+    (kappa phi' = -F y), so a bulge is a stretch that bends much more sharply than
+    its neighbours: an interior local maximum of |phi'|.  Its ``prominence`` is
+    the peak |phi'| minus the smallest |phi'| between the distal tip and the peak
+    (0 when there is no local maximum behind ``after_s``).
+
+    Returns
+    -------
+    dict
+        ``s`` (arc length of the peak, NaN if none), ``curvature`` and ``prominence``.
+    """
+    c = np.abs(curvature(shape))
+    sm = 0.5 * (shape.s[1:] + shape.s[:-1])
+    L = shape.s[-1]
+    best = {"s": float("nan"), "curvature": 0.0, "prominence": 0.0, "x": float("nan"),
+            "y": float("nan")}
+    i_tip = min(tip(shape)["index"], c.size - 1)
+    inner = np.arange(1, c.size - 1)
+    peaks = inner[(c[inner] > c[inner - 1]) & (c[inner] >= c[inner + 1])
+                  & (sm[inner] > after_s * L) & (inner > i_tip)]
+    for i in peaks:
+        prom = float(c[i] - np.min(c[i_tip:i + 1]))
+        if prom > best["prominence"]:
+            xm, ym = 0.5 * (shape.x[i] + shape.x[i + 1]), 0.5 * (shape.y[i] + shape.y[i + 1])
+            best = {"s": float(sm[i]), "curvature": float(c[i]), "prominence": prom,
+                    "x": float(xm), "y": float(ym)}
+    return best
+
+
+def soft_after(stiffness, s_from: float, frac: float = 0.5) -> float:
+    """First s > s_from where kappa drops below ``frac`` of its max on [s_from, 1]: the end
+    of a peak that starts before s_from."""
+    s = np.linspace(s_from, 1.0, 2001)
+    k = np.asarray(stiffness(s))
+    below = np.nonzero(k < frac * k.max())[0]
+    return float(s[below[0]]) if below.size else 1.0
+
+
+# ---------------------------------------------------------------------------- reference
+def reference_pinned(kappa, force: float = 1.0, phi0_hint: float | None = None):
+    """Independent pinned-pinned, p = 0 reference via :func:`wingopt.references.shoot`.
+
+    Returns
+    -------
+    callable
+        ``sample(s) -> (x, y, phi)``.
+    """
+    from wingopt.references._all import shoot
+
+    ref = shoot(kappa, force=force, phi0_hint=phi0_hint)
+    if not ref.success:
+        raise RuntimeError(f"reference shooting failed: {ref.message}")
+    return ref.sample
+
+
+def max_distance(shape, sample) -> float:
+    """max over the nodes of |r(s) - r_ref(s)| (shape on [0, 1])."""
+    xr, yr, _ = sample(shape.s / shape.s[-1])
+    return float(np.max(np.hypot(shape.x - xr, shape.y - yr)))
+
+
+def first_integral_residual(shape) -> float:
+    return float(shape.residuals.get("first_integral", float("nan")))
+
+
+# ---------------------------------------------------------------------------- elliptic oracle
+def elliptic(force_ratio: float, n: int = 401) -> dict:
+    """Closed-form pinned-pinned uniform elastica (first mode) at F/F_cr = ``force_ratio``.
+
+    ``F/F_cr = (2K(m)/pi)^2``, ``x(L) = 2E(m)/K(m) - 1``, ``y_max = sqrt(m)/K(m)``,
+    ``m = sin^2(phi0/2)``, all from :mod:`wingopt.reference` (kappa = 1/pi^2, so F_cr = 1).
+
+    Returns
+    -------
+    dict
+        ``m``, ``phi0``, ``chord``, ``y_max`` and arrays ``s, x, y`` of length n (L = 1).
+    """
+    from wingopt.references._all import elliptic_alpha_for_force, elliptic_uniform
+
+    if not force_ratio > 1.0:
+        raise ValueError(f"force_ratio must be > 1 (above buckling), got {force_ratio}")
+    kappa = 1.0 / np.pi ** 2
+    phi0 = elliptic_alpha_for_force(force_ratio, kappa)
+    sol = elliptic_uniform(phi0, kappa=kappa, n=n)
+    return {"m": float(sol.m), "phi0": float(phi0), "chord": float(sol.chord), "y_max": float(sol.y_max),
+            "s": sol.s, "x": sol.x, "y": sol.y, "source": "wingopt.references.elliptic_uniform"}

@@ -1,0 +1,151 @@
+"""Fig. 7: buckled margins of the pressure model, pinned-pinned, with interior inflection points.
+
+Displacement control (chord d fixed; F is the multiplier of x(L) = d), warm-
+started sweeps in p from the p = 0 wing.
+
+Sign convention.  wingopt minimises S = E_bend + F x(L) - p A with
+A = 1/2 int u x r ds = 1/2 int (cos phi y - sin phi x) ds.  The paper's App. C
+uses exactly this action, and its Eq. (6), (kappa phi')' = -F sin phi +
+p u.(r - r(L)/2), is its Euler-Lagrange equation with the same sign; A > 0 for a
+margin running clockwise above the chord (App. A takes phi(0) > 0, phi
+decreasing).  So in the paper's stated convention, as in ours, p > 0 is outward
+pressure on a clockwise margin.  Eq. (6) is invariant under the mirror
+(y, phi, p) -> (-y, -phi, -p): on a counter-clockwise margin (A < 0) the same
+p > 0 acts as tension.
+
+(a) tension p < 0 on the clockwise margin: the margin buckles, with an
+inflection near each hinge once the chord-parallel end force F turns tensile.
+(b) p > 0 in Eq. (6) on the counter-clockwise margin (below the chord, A < 0):
+buckled as well; physically this is blade tension.  This is how a "positive
+pressure" buckled shape (the paper's Fig. 7 b1) arises from Eq. (6).
+(c) p > 0 on the clockwise margin (true outward pressure): the margin only
+inflates, F grows and no inflection appears.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from wingopt.problems import _problem_tools as pt
+
+import numpy as np
+
+import wingopt
+
+NAME = "fig7_buckled"
+SEGMENTS = 150
+CHORD = 0.2
+CASES = {
+    "a": dict(label="tension, p < 0 (A > 0)", profile="two_bump", side=+1,
+              pressures=(0.0, -0.75, -1.5, -2.5)),
+    "b": dict(label="p > 0 in Eq. (6), margin below (A < 0)", profile="two_bump_shifted", side=-1,
+              pressures=(0.0, 0.75, 1.5, 2.5)),
+    "c": dict(label="outward pressure, p > 0 (A > 0)", profile="two_bump", side=+1,
+              pressures=(0.0, 2.0, 4.0, 8.0)),
+}
+
+
+def _profile(name):
+    if name == "two_bump_shifted":
+        return wingopt.profiles.two_bump(1.0, shift=0.7)
+    return wingopt.profiles.named(name)
+
+
+def run(segments: int = SEGMENTS, chord: float = CHORD, progress: bool = False) -> dict:
+    """Run the three pressure sweeps.
+
+    Returns
+    -------
+    dict
+        ``cases``: {key: {"label", "stiffness", "pressures", "shapes",
+        "inflections" (per shape), "forces", "areas"}}.
+    """
+    cases = {}
+    for key, spec in CASES.items():
+        kappa = _profile(spec["profile"])
+        scene = wingopt.Scene(stiffness=kappa, chord=chord)
+        base = wingopt.solve(scene, segments=segments)
+        start = base if spec["side"] > 0 else -base.segment_angle
+        ps = np.asarray(spec["pressures"], float)
+        ser = wingopt.series(scene, "pressure", ps, segments=segments, initial=start, progress=progress)
+        cases[key] = {"label": spec["label"], "stiffness": kappa, "pressures": ps, "shapes": ser.shapes,
+                      "events": ser.events, "inflections": [pt.inflections(s) for s in ser.shapes],
+                      "forces": [s.force for s in ser.shapes], "areas": [s.area for s in ser.shapes]}
+    return {"cases": cases, "chord": chord, "segments": segments}
+
+
+def rows(result):
+    out = []
+    for key, c in result["cases"].items():
+        for p, sh, n in zip(c["pressures"], c["shapes"], c["inflections"]):
+            out.append({"case": key, "pressure": float(p), "inflections": n, "force": sh.force,
+                        "area": sh.area, "y_min": float(np.min(sh.y)), "y_max": float(np.max(sh.y)),
+                        "first_integral_residual": pt.first_integral_residual(sh), "stable": sh.stable,
+                        "converged": sh.success})
+    return out
+
+
+def save(result, out):
+    out = pt.out_dir(out)
+    shapes, case, pres = [], [], []
+    for key, c in result["cases"].items():
+        shapes += list(c["shapes"])
+        case += [key] * len(c["shapes"])
+        pres += [float(p) for p in c["pressures"]]
+    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": case, "pressure": pres}),
+            pt.write_table_csv(out / f"{NAME}_table.csv", rows(result))]
+
+
+def plot(result, out):
+    plt = pt.matplotlib_agg()
+    out = pt.out_dir(out)
+    fig, axes = plt.subplots(2, 3, figsize=(10.5, 5.8), gridspec_kw={"height_ratios": [1.7, 1]})
+    s = np.linspace(0, 1, 400)
+    for j, (key, c) in enumerate(result["cases"].items()):
+        ax, kx = axes[0, j], axes[1, j]
+        n = len(c["shapes"])
+        for i, (p, sh, k) in enumerate(zip(c["pressures"], c["shapes"], c["inflections"])):
+            last = i == n - 1
+            ax.plot(sh.x, sh.y, color="k" if last else plt.get_cmap("Greys")(0.3 + 0.4 * i / n),
+                    lw=2 if last else 1, label=f"p = {p:+.2g}, F = {sh.force:+.2f}, {k} infl.")
+        sh = c["shapes"][-1]
+        cu = pt.curvature(sh)
+        idx = np.nonzero(np.diff(np.sign(cu[np.abs(cu) > 1e-3 * np.abs(cu).max()])))[0]
+        big = np.nonzero(np.abs(cu) > 1e-3 * np.abs(cu).max())[0]
+        for i in big[idx]:
+            ax.plot(sh.x[i + 1], sh.y[i + 1], "o", color="C3", ms=6)
+        ax.plot([], [], "o", color="C3", label="inflection ($\\varphi'$ changes sign)")
+        ax.plot([0, result["chord"]], [0, 0], "k^", ms=7)
+        ax.axhline(0, color="0.8", lw=0.6)
+        ax.set_aspect("equal")
+        ax.set_ylim(-0.55, 0.55)
+        ax.set_xlim(-0.25, 0.45)
+        ax.set_title(f"({key}1) {c['label']}", fontsize=9)
+        ax.legend(fontsize=6, loc="lower left" if key != "b" else "upper left", frameon=False)
+        kx.plot(s, c["stiffness"](s), "k-")
+        kx.set_ylim(0, None)
+        kx.set_xlabel("s / L")
+        kx.set_title(f"({key}2) $\\kappa(s)/(F_0 L^2)$", fontsize=9)
+    fig.suptitle(f"pinned-pinned, chord d = {result['chord']:g} L (displacement control); "
+                 "p > 0 increases A = $\\frac{1}{2}\\int (\\cos\\varphi\\, y - \\sin\\varphi\\, x)\\,ds$",
+                 fontsize=9)
+    return pt.save_figure(fig, out, NAME)
+
+
+def _run(args):
+    """run() with the command-line arguments."""
+    return run(segments=args.segments, progress=args.progress)
+
+
+def _report(result):
+    """The summary lines main() prints."""
+    return [f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}" for k, c in result["cases"].items()]
+
+
+def main(argv=None) -> int:
+    """Command line: run, write the CSVs and the figure, print a summary."""
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, _run, save, plot, _report)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

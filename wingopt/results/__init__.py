@@ -1,0 +1,13 @@
+"""Result layer: what every solve returns.
+
+:class:`Shape` is the equilibrium margin (node arrays in the scene's units,
+loads, stability, branch, residual checks); :class:`Status` is the enumerated
+outcome shared by every result in wingopt (see :mod:`.status` for the
+contract: ``success``, ``status``, ``message``, ``nit``, ``wall_time``).
+:func:`self_intersects` and :func:`hausdorff` are the geometric checks results
+use.
+"""
+from .shape import Shape, hausdorff, self_intersects
+from .status import FAILURES, Status
+
+__all__ = ["Shape", "Status", "FAILURES", "self_intersects", "hausdorff"]

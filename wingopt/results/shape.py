@@ -1,0 +1,256 @@
+"""Result layer: the equilibrium margin as a scipy-style object.
+
+A :class:`Shape` carries node arrays in the user's units, the loads, IPOPT's
+report, stability, the branch label and residual checks.  A failed solve is
+still a Shape (``success=False``, ``message`` holds IPOPT's status), so it can
+be inspected.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .status import Status
+
+__all__ = ["Shape", "self_intersects", "hausdorff"]
+
+_ARRAYS = ("s", "x", "y", "phi", "kappa")
+_SCALARS = ("force", "pressure", "chord", "reaction", "area", "bending_energy", "action",
+            "success", "status", "solver_status", "message", "nit", "wall_time", "stable",
+            "unstable_directions", "stability_eigenvalue", "branch", "self_intersecting",
+            "segments", "scheme", "length", "control", "error_estimate")
+
+
+@dataclass(frozen=True)
+class Shape:
+    """An equilibrium margin.
+
+    Attributes
+    ----------
+    s, x, y, phi, kappa : ndarray, shape (segments + 1,)
+        Arc length, node positions, tangent angle (radians) and stiffness at the
+        nodes, in the scene's units.  r(0) = (0, 0); the chord runs along +x.
+    segment_angle : ndarray, shape (segments,)
+        The discrete unknowns: tangent angle of each straight segment.
+    force, pressure, chord : float
+        Pinching force F, pressure p and end-to-end distance x(L).
+    reaction : float
+        Vertical end reaction lam (0 for pinned-pinned).
+    area : float
+        Blade area A between margin and chord (positive above the chord).
+    bending_energy, action : float
+        E_bend and the minimised action (E_bend + F x(L) - p A under load
+        control, E_bend - p A under displacement control).
+    success : bool
+        The discrete equations were solved (IPOPT or Newton converged, and for
+        accuracy-driven solves the error estimate meets the target).
+    status : Status
+        The outcome, for code to branch on (:class:`~wingopt.results.Status`):
+        ``SUCCESS``, ``NO_STABLE_WING`` or ``NO_WING`` for a load-control branch
+        search, ``NOT_CONVERGED``, ``TOLERANCE_NOT_MET``, ``LEVELS_DISAGREE``.
+    solver_status : str
+        The solver's own report (IPOPT's return status, ``"Newton_KKT_Converged"``
+        or ``"Discrete_Shooting_Root"``).
+    message : str
+        What was found, for a person.
+    nit, wall_time : int, float
+        Solver iterations and seconds.
+    stable : bool or None
+        The reduced Hessian is positive definite (a local minimum of the action
+        under the scene's control); None if not assessed.
+    unstable_directions : int
+        Number of negative reduced-Hessian eigenvalues (-1: not assessed).
+    branch : str
+        ``"wing"`` (one side of the chord), ``"straight"``, ``"inverted"``,
+        ``"buckled"`` (crosses the chord) or ``"wound"`` (turns more than 2 pi).
+    self_intersecting : bool
+        The margin crosses itself.
+    residuals : dict
+        ``first_integral``, ``end_position``, ``torque``: nondimensional maxima.
+    """
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    phi: np.ndarray
+    kappa: np.ndarray
+    segment_angle: np.ndarray
+    force: float
+    pressure: float
+    chord: float
+    reaction: float
+    area: float
+    bending_energy: float
+    action: float
+    success: bool
+    status: Status
+    solver_status: str
+    message: str
+    nit: int
+    wall_time: float
+    stable: bool | None
+    unstable_directions: int
+    stability_eigenvalue: float
+    branch: str
+    self_intersecting: bool
+    residuals: dict
+    segments: int
+    scheme: str = "midpoint"
+    length: float = 1.0
+    control: str = "load"
+    error_estimate: float = float("nan")
+    scene: object = field(default=None, repr=False, compare=False)
+    raw: object = field(default=None, repr=False, compare=False)
+    level_angles: dict = field(default=None, repr=False, compare=False)   # Richardson: N -> angles (N,)
+
+    # ------------------------------------------------------------------ views
+    def __repr__(self) -> str:
+        flag = "" if self.success else f" FAILED: {self.status.name}"
+        st = {True: "stable", False: "unstable", None: "stability n/a"}[self.stable]
+        return (f"Shape({self.branch}, {st}{flag}, N={self.segments}, F={self.force:.6g}, "
+                f"chord={self.chord:.6g}, area={self.area:.6g}, phi(0)={np.degrees(self.phi[0]):.3f} deg)")
+
+    @property
+    def points(self) -> np.ndarray:
+        """Node positions, shape (segments + 1, 2)."""
+        return np.column_stack([self.x, self.y])
+
+    @property
+    def max_height(self) -> float:
+        """max y over the nodes."""
+        return float(np.max(self.y))
+
+    def sample(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x, y, phi) at arc length(s) ``s`` (cubic interpolation through the nodes)."""
+        s = np.asarray(s, dtype=float)
+        if np.any(s < -1e-12 * self.length) or np.any(s > self.length * (1 + 1e-12)):
+            raise ValueError(f"s must lie in [0, {self.length}]")
+        out = []
+        for arr in (self.x, self.y, self.phi):
+            out.append(CubicSpline(self.s, arr)(s))
+        return tuple(out)
+
+    # ------------------------------------------------------------------ I/O
+    def metadata(self) -> dict:
+        meta = {}
+        for name in _SCALARS:
+            v = getattr(self, name)
+            meta[name] = v.name if isinstance(v, Status) else (v.item() if isinstance(v, np.generic) else v)
+        meta["residuals"] = {k: float(v) for k, v in self.residuals.items()}
+        if self.scene is not None:
+            meta["scene"] = self.scene.describe()
+        return meta
+
+    def save(self, path) -> Path:
+        """Write ``.csv`` (with a ``# {json}`` metadata line) or ``.npz``."""
+        path = Path(path)
+        meta = self.metadata()
+        if path.suffix == ".npz":
+            np.savez(path, s=self.s, x=self.x, y=self.y, phi=self.phi, kappa=self.kappa,
+                     segment_angle=self.segment_angle, metadata=json.dumps(meta, default=str))
+        elif path.suffix == ".csv":
+            buf = io.StringIO()
+            buf.write("# " + json.dumps(meta, default=str) + "\n")
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(_ARRAYS)
+            for row in zip(*(getattr(self, a) for a in _ARRAYS)):
+                w.writerow([repr(float(v)) for v in row])
+            path.write_text(buf.getvalue())
+        else:
+            raise ValueError(f"path must end in .csv or .npz, got {path.name!r}")
+        return path
+
+    @classmethod
+    def load(cls, path) -> "Shape":
+        """Read a file written by :meth:`save`."""
+        path = Path(path)
+        if path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as d:
+                arrays = {k: d[k] for k in (*_ARRAYS, "segment_angle")}
+                meta = json.loads(str(d["metadata"]))
+        elif path.suffix == ".csv":
+            lines = path.read_text().splitlines()
+            if not lines or not lines[0].startswith("# "):
+                raise ValueError(f"{path}: not a wingopt shape CSV (missing metadata line)")
+            meta = json.loads(lines[0][2:])
+            data = np.loadtxt(lines[2:], delimiter=",", ndmin=2)
+            arrays = {a: data[:, i] for i, a in enumerate(_ARRAYS)}
+            xs, ys = arrays["x"], arrays["y"]
+            arrays["segment_angle"] = np.arctan2(np.diff(ys), np.diff(xs))
+        else:
+            raise ValueError(f"path must end in .csv or .npz, got {path.name!r}")
+        meta.pop("scene", None)
+        residuals = meta.pop("residuals", {})
+        kwargs = {f.name: meta[f.name] for f in fields(cls) if f.name in meta}
+        kwargs["status"] = Status[kwargs["status"]] if isinstance(kwargs.get("status"), str) else Status(kwargs.get("status", 0))
+        return cls(**arrays, residuals=residuals, **kwargs)
+
+
+def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bool:
+    """True if the open polyline (x, y), shape (n,), crosses itself.
+
+    Non-adjacent segment pairs are tested exactly; polylines longer than
+    ``max_segments`` are first decimated (a crossing at coarser resolution).
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 4:
+        return False
+    # fast exact path: a polyline whose turning angles all have one sign and add up to at
+    # most pi is a convex arc, which cannot cross itself
+    ang = np.arctan2(np.diff(y), np.diff(x))
+    turn = np.angle(np.exp(1j * np.diff(ang)))
+    if (np.all(turn >= 0) or np.all(turn <= 0)) and abs(np.sum(turn)) <= np.pi:
+        return False
+    if x.size - 1 > max_segments:
+        idx = np.unique(np.linspace(0, x.size - 1, max_segments + 1).round().astype(int))
+        x, y = x[idx], y[idx]
+    p = np.column_stack([x[:-1], y[:-1]])
+    q = np.column_stack([x[1:], y[1:]])
+    n = len(p)
+    if n < 3:
+        return False
+    lo, hi = np.minimum(p, q), np.maximum(p, q)
+    d = q - p
+    chunk = max(1, 2_000_000 // n)
+    for i0 in range(0, n, chunk):
+        i = np.arange(i0, min(n, i0 + chunk))[:, None]
+        j = np.arange(n)[None, :]
+        mask = j > i + 1
+        box = (lo[i, 0] <= hi[j, 0]) & (lo[j, 0] <= hi[i, 0]) & (lo[i, 1] <= hi[j, 1]) & (lo[j, 1] <= hi[i, 1])
+        cand = np.argwhere(mask & box)
+        if cand.size == 0:
+            continue
+        a, b = cand[:, 0] + i0, cand[:, 1]
+        # shared end point of the whole curve (closed loops touching) is not a crossing
+        def orient(o, u, v):
+            return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
+        o1 = orient(p[a], q[a], p[b]); o2 = orient(p[a], q[a], q[b])
+        o3 = orient(p[b], q[b], p[a]); o4 = orient(p[b], q[b], q[a])
+        scale = np.hypot(d[a, 0], d[a, 1]) * np.hypot(d[b, 0], d[b, 1])
+        eps = 1e-12 * scale
+        hit = (o1 * o2 < -eps ** 2) & (o3 * o4 < -eps ** 2)
+        if np.any(hit):
+            return True
+    return False
+
+
+def hausdorff(a, b, densify: int = 4000) -> float:
+    """Symmetric Hausdorff distance between two polylines ``(K, 2)`` and ``(M, 2)``."""
+    from scipy.spatial import cKDTree
+
+    def dense(p):
+        p = np.asarray(p, dtype=float)
+        t = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T))]
+        tt = np.linspace(0, t[-1], max(densify, p.shape[0]))
+        return np.column_stack([np.interp(tt, t, p[:, 0]), np.interp(tt, t, p[:, 1])])
+
+    A, B = dense(a), dense(b)
+    return float(max(cKDTree(B).query(A)[0].max(), cKDTree(A).query(B)[0].max()))
+
+

@@ -1,0 +1,57 @@
+"""One result contract for every wingopt result: ``success``, an enumerated ``status``, a ``message``.
+
+Every result object (:class:`~wingopt.results.Shape`,
+:class:`~wingopt.inverse.StiffnessEstimate`, the vertex model's
+:class:`~wingopt.vertex.RelaxResult`, :class:`~wingopt.references.ReferenceSolution`)
+is a frozen dataclass, changed with :func:`dataclasses.replace`, and carries
+
+- ``success`` (bool): the answer is right by the result's own check (a residual,
+  a rebuild distance, an error estimate);
+- ``status`` (:class:`Status`): what happened, for code to branch on;
+- ``message`` (str): the same for a person, with numbers.  No code decides
+  anything from ``message``;
+- ``nit`` (iterations) and ``wall_time`` (seconds), where they apply.
+"""
+from __future__ import annotations
+
+import enum
+
+__all__ = ["Status", "FAILURES"]
+
+
+class Status(enum.IntEnum):
+    """The outcome of a solve, a fit or a relaxation."""
+
+    #: Solved, and the result passes its own checks (for a load-control branch
+    #: search: a stable wing was found).
+    SUCCESS = 0
+    #: Load control: the only wing equilibria are saddles; the result is the best one (stable=False).
+    NO_STABLE_WING = 1
+    #: Load control: no wing branch at this load (below buckling); the result is the straight rod.
+    NO_WING = 2
+    #: The solver did not converge (iteration limit, restoration failure, ...).
+    NOT_CONVERGED = 3
+    #: An accuracy-driven solve did not reach its target shape error.
+    TOLERANCE_NOT_MET = 4
+    #: Richardson levels landed on different branches.
+    LEVELS_DISAGREE = 5
+    #: Inference: the rebuilt margin misses the input by more than the allowed distance.
+    REBUILD_MISS = 10
+    #: Inference: the rebuild is not an equilibrium of the returned kappa at another resolution.
+    NOT_AN_EQUILIBRIUM = 11
+    #: Inference: the fit did not converge.
+    FIT_NOT_CONVERGED = 12
+    #: Inference: the data cannot determine kappa (a straight or nearly straight margin).
+    UNDETERMINED = 13
+    #: Inference: the fitted equilibrium is a saddle of its own kappa, or not its stable wing.
+    UNSTABLE_FIT = 14
+    #: Batch: the input could not be read or was malformed.
+    INVALID_INPUT = 20
+    #: Batch: an unexpected error in one item (the batch went on).
+    ERROR = 21
+
+
+#: Statuses that mean the result is not usable (``success`` is False).
+FAILURES = frozenset({Status.NOT_CONVERGED, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE,
+                      Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM, Status.FIT_NOT_CONVERGED,
+                      Status.UNDETERMINED, Status.INVALID_INPUT, Status.ERROR})

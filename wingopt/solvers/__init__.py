@@ -1,0 +1,17 @@
+"""Solver layer: how discrete equations are solved, and how solutions are classified.
+
+- :mod:`.options`: :class:`SolverOptions`, the one home of solver settings
+  (IPOPT tolerances, iteration limits, verbosity), used by forward, inverse and
+  vertex solves;
+- :mod:`.ipopt`: one cached CasADi/IPOPT NLP per model spec (kappa, F, p, d as
+  parameters), and a multi-level NLP for Richardson levels;
+- :mod:`.newton`: Newton's method on the analytic KKT system of the p = 0 angle
+  model (a tridiagonal solve per step, no solver build);
+- :mod:`.stability`: the inertia of the reduced Hessian (dense, or an O(N)
+  Sturm/Haynsworth count for tridiagonal Hessians);
+- :mod:`.raw`: the nondimensional :class:`RawSolution` every solver returns.
+"""
+from .options import SolverOptions
+from .raw import RawSolution
+
+__all__ = ["SolverOptions", "RawSolution"]

@@ -1,0 +1,50 @@
+"""One home for solver settings: IPOPT options and tolerances used by forward, inverse and vertex solves."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["SolverOptions"]
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT settings (one home for solver defaults).
+
+    ``verbose`` 0..3 maps to IPOPT's ``print_level`` 0, 3, 5, 8.
+
+    ``backend`` chooses how accuracy-driven solves (``solve(scene,
+    tolerance=...)`` and ``scheme="richardson"``) solve their levels:
+
+    - ``"auto"`` (default): where the model is the p = 0 angle formulation,
+      Newton's method on the analytic KKT system (:mod:`wingopt.newton`) from
+      the branch search's exact roots or the previous solution -- the same
+      discrete equations without an IPOPT build or call -- falling back to
+      IPOPT whenever Newton fails; IPOPT for every other model;
+    - ``"ipopt"``: IPOPT for every level.
+
+    Plain midpoint solves (``solve(scene, segments=N)``) always use IPOPT.
+    """
+
+    tolerance: float = 1e-12
+    max_iterations: int = 200
+    verbose: int = 0
+    linear_solver: str = "mumps"
+    backend: str = "auto"
+
+    def __post_init__(self):
+        if self.backend not in ("auto", "ipopt"):
+            raise ValueError(f"backend must be 'auto' or 'ipopt', got {self.backend!r}")
+
+    def ipopt(self) -> dict:
+        return {
+            "ipopt.print_level": [0, 3, 5, 8][max(0, min(3, int(self.verbose)))],
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.tol": self.tolerance,
+            "ipopt.constr_viol_tol": max(self.tolerance, 1e-14),
+            "ipopt.max_iter": int(self.max_iterations),
+            "ipopt.linear_solver": self.linear_solver,
+            "ipopt.hessian_approximation": "exact",
+        }
+
+

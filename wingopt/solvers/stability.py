@@ -1,0 +1,230 @@
+"""Stability: inertia of the Hessian of the Lagrangian on the constraint tangent space."""
+from __future__ import annotations
+
+import logging
+
+import casadi as ca
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse
+from ..discretisation.kinematics import ModelSpec
+
+__all__ = ["reduced_inertia", "tridiagonal_inertia"]
+
+log = logging.getLogger(__name__)
+
+
+def _classify(spec: ModelSpec, n_lifting: int, H, J, theta: np.ndarray) -> tuple[int, float]:
+    """Reduced-Hessian inertia from the sparse Lagrangian Hessian ``H`` and Jacobian ``J`` of one level."""
+    n = spec.segments
+    h = 1.0 / n
+    if spec.formulation == "lifted":
+        H_theta = _eliminate_lifting(H.tocsr(), theta, h)
+        J_full = J.tocsr()[n_lifting:].toarray()
+        a, b = -h * np.sin(theta), h * np.cos(theta)
+        J_theta = (J_full[:, :n] + _rev_cumsum(J_full[:, n:2 * n], axis=1) * a
+                   + _rev_cumsum(J_full[:, 2 * n:], axis=1) * b)
+        return reduced_inertia(H_theta, J_theta, h)
+    return reduced_inertia(H, J.toarray(), h)
+
+
+def _rev_cumsum(M: np.ndarray, axis: int) -> np.ndarray:
+    """Suffix sums along ``axis``: out[i] = sum_{k >= i} M[k]."""
+    return np.flip(np.cumsum(np.flip(M, axis=axis), axis=axis), axis=axis)
+
+
+def _eliminate_lifting(H, theta: np.ndarray, h: float) -> np.ndarray:
+    """Hessian in the angles, Z^T H Z, for the lifted unknowns w = (theta, x_1..x_N, y_1..y_N).
+
+    The node coordinates depend on the angles through x_{k+1} = x_k + h cos theta_k, so
+    dw/dtheta = Z = [I; T diag(a); T diag(b)] with T lower-triangular ones,
+    a = -h sin theta, b = h cos theta.  Products with T are suffix sums, so the
+    elimination costs O(N^2) rather than the O(N^3) of dense matrix products.
+
+    Parameters
+    ----------
+    H : scipy sparse matrix, shape (3N, 3N)
+    theta : ndarray, shape (N,)
+
+    Returns
+    -------
+    ndarray, shape (N, N)
+    """
+    n = theta.size
+    a, b = -h * np.sin(theta), h * np.cos(theta)
+    blocks = [slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)]
+    scale = [None, a, b]
+
+    def right(M, j):            # M @ Z_j
+        if j == 0:
+            return M
+        return _rev_cumsum(M, axis=1) * scale[j][None, :]
+
+    out = np.zeros((n, n))
+    for i, bi in enumerate(blocks):
+        for j, bj in enumerate(blocks):
+            block = H[bi, bj]
+            if block.nnz == 0:
+                continue
+            M = right(block.toarray(), j)            # H_ij Z_j
+            out += M if i == 0 else scale[i][:, None] * _rev_cumsum(M, axis=0)
+    return 0.5 * (out + out.T)
+
+
+def _upper_csc(H_upper):
+    """scipy CSC matrix from a CasADi DM (any sparse DM), read straight from its sparsity pattern."""
+    H_upper = ca.DM(H_upper)
+    sp = H_upper.sparsity()
+    colind, row = sp.get_ccs()
+    return scipy.sparse.csc_matrix((np.asarray(H_upper.nonzeros(), dtype=float), row, colind),
+                                   shape=(sp.size1(), sp.size2()))
+
+
+def _symmetric_sparse(H_upper):
+    """The full symmetric matrix from its upper triangle (scipy sparse)."""
+    U = _upper_csc(H_upper)
+    return (U + scipy.sparse.triu(U, k=1).T).tocsc()
+
+
+def _tridiagonal_parts(H):
+    H = H.tocsr() if hasattr(H, "tocsr") else None
+    if H is None:
+        return None
+    coo = H.tocoo()
+    if coo.nnz and np.max(np.abs(coo.row - coo.col)) > 1:
+        return None
+    return H.diagonal(0).copy(), H.diagonal(1).copy()
+
+
+def _reduce_by_householder(H: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Q^T H Q restricted to the null space of J, with Q the Householder QR factor of J^T.
+
+    Applies the m reflectors from both sides in O(m n^2), shape (n - m, n - m).
+    """
+    A = J.T.copy()
+    n, m = A.shape
+    for k in range(m):
+        x = A[k:, k]
+        v = x.copy()
+        v[0] += (np.sign(x[0]) or 1.0) * np.linalg.norm(x)
+        nv = np.linalg.norm(v)
+        if nv == 0:
+            continue
+        v /= nv
+        A[k:, k:] -= 2.0 * np.outer(v, v @ A[k:, k:])
+        Hv = H[:, k:] @ v
+        H[:, k:] -= 2.0 * np.outer(Hv, v)
+        vH = v @ H[k:, :]
+        H[k:, :] -= 2.0 * np.outer(v, vH)
+    R = H[m:, m:]
+    return 0.5 * (R + R.T)
+
+
+def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -> tuple[int, float]:
+    """Inertia of ``H`` restricted to the null space of ``J``.
+
+    Parameters
+    ----------
+    H : ndarray (n, n) or scipy sparse matrix
+        Hessian of the Lagrangian in the segment angles.
+    J : ndarray (m, n)
+        Jacobian of the remaining constraints (full row rank).
+    h : float
+        Segment length; the smallest eigenvalue is reported divided by ``h`` so
+        it approximates the continuum eigenvalue.
+
+    Returns
+    -------
+    n_negative : int
+        Number of negative eigenvalues of the reduced Hessian (0: a strict local
+        minimum, i.e. stable).
+    min_eigenvalue : float
+        Smallest reduced eigenvalue / h, or NaN when only the inertia was counted.
+
+    Notes
+    -----
+    Small problems use an orthonormal null-space basis and a dense eigensolve.
+    Tridiagonal Hessians (the p = 0 angle formulation) of any size use the
+    Haynsworth inertia formula In(KKT) = In(H) + In(-J H^-1 J^T) with a Sturm
+    count of H, which is O(n).
+    """
+    n = J.shape[1]
+    m = J.shape[0]
+    tri = _tridiagonal_parts(H) if not isinstance(H, np.ndarray) else None
+    if tri is None:
+        Hd = H if isinstance(H, np.ndarray) else H.toarray()
+        if n > dense_limit and tri is None:
+            log.warning("stability: dense reduced Hessian of size %d skipped", n)
+            return -1, float("nan")
+        R = _reduce_by_householder(np.array(Hd, dtype=float), np.array(J, dtype=float))
+        try:   # positive definite (the common, stable case): Cholesky is enough for the count
+            sla.cholesky(R, lower=True, check_finite=False)
+            ev0 = sla.eigvalsh(R, subset_by_index=[0, 0], check_finite=False)[0] if n <= 400 else float("nan")
+            return 0, float(ev0 / h)
+        except np.linalg.LinAlgError:
+            pass
+        ev = sla.eigvalsh(R, check_finite=False)
+        scale = max(1.0, float(np.max(np.abs(ev))))
+        neg = int(np.sum(ev < -1e-11 * scale))
+        return neg, float(ev[0] / h)
+    return tridiagonal_inertia(*tri, J), float("nan")
+
+
+def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.ndarray) -> int:
+    """Negative eigenvalues of a symmetric tridiagonal H restricted to the null space of J.
+
+    Haynsworth: In(KKT) = In(H) + In(-J H^-1 J^T), so the count is
+    n_neg(H) + n_pos(J H^-1 J^T) - m, with n_neg(H) from the LDL^T (Sturm)
+    pivots (LAPACK's bisection above 4000 unknowns) and one tridiagonal solve:
+    O(n).  When H itself is nearly singular that formula is unreliable, and the
+    reduced Hessian is counted densely instead (up to 1500 unknowns; beyond,
+    -1 is returned: not assessed).
+
+    Parameters
+    ----------
+    diagonal : ndarray, shape (n,)
+    off_diagonal : ndarray, shape (n-1,)
+    J : ndarray, shape (m, n)
+        Constraint Jacobian (full row rank).
+
+    Returns
+    -------
+    int
+        Number of unstable directions, or -1.
+    """
+    a = np.asarray(diagonal, dtype=float)
+    b = np.asarray(off_diagonal, dtype=float)
+    J = np.atleast_2d(np.asarray(J, dtype=float))
+    m = J.shape[0]
+    scale = float(np.max(np.abs(a))) + (float(np.max(np.abs(b))) if b.size else 0.0)
+    if a.size <= 4000:         # the Sturm / LDL^T pivots, in plain floats (faster than LAPACK calls here)
+        d = float(a[0])
+        pivots = [d]
+        for ai, bi in zip(a[1:].tolist(), (b * b).tolist()):
+            d = ai - bi / (d if d != 0.0 else 1e-300)
+            pivots.append(d)
+        pivots = np.array(pivots)
+        n_neg_h = int(np.count_nonzero(pivots < 0))
+        near_singular = bool(np.min(np.abs(pivots)) < 1e-11 * scale)
+    else:
+        neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
+        n_neg_h = int(np.sum(neg < 0))
+        near_singular = bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
+    if not near_singular:
+        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, J.T)        # H^-1 J^T (partial pivoting)
+        # |H^-1 J^T| far beyond |J| / |H| means an eigenvalue of H near 0 (a tiny pivot need not show it)
+        near_singular = info != 0 or not (np.max(np.abs(X)) * scale < 1e12 * np.max(np.abs(J)))
+    if near_singular:
+        # H itself is (nearly) singular, so Haynsworth's H^-1 is unreliable although the reduced
+        # Hessian may be fine: count on the reduced Hessian directly (dense), or report "unknown"
+        if a.size > 1500:
+            log.warning("stability: singular tridiagonal Hessian of size %d; not assessed", a.size)
+            return -1
+        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
+        ev = sla.eigvalsh(_reduce_by_householder(H, J.copy()), check_finite=False)
+        return int(np.sum(ev < -1e-11 * max(1.0, float(np.max(np.abs(ev))))))
+    S = J @ X
+    n_pos_s = int(S[0, 0] > 0) if m == 1 else int(np.sum(np.linalg.eigvalsh(0.5 * (S + S.T)) > 0))
+    return int(n_neg_h) + n_pos_s - m
+
+
