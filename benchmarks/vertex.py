@@ -49,12 +49,12 @@ def main(argv=None) -> int:
         kk = margin_stiffness(tissue, stiff, scale=scale)
         r = relax_ipopt(tissue, None, kk, tol=1e-6, progress=False)
         rows.append((f"IPOPT+T1 to equilibrium ({key}) {label}", f"{r.wall_time:.1f} s",
-                     f"{r.status}, max|F| {r.max_force:.1e}, {r.n_t1} T1, {r.nit} it"))
+                     f"{r.reason}, max|F| {r.max_force:.1e}, {r.n_t1} T1, {r.nit} it"))
     kk = margin_stiffness(tissue, cases()[0][2], scale=scale)
     r = relax_dynamics(tissue, None, kk, tol=1e-6, time_limit=a.dynamics_seconds, max_steps=10 ** 9,
                        progress=False)
     rows.append((f"dynamics (a), {a.dynamics_seconds:g} s budget", f"{r.wall_time:.1f} s",
-                 f"{r.status}, {r.nit} steps, max|F| {r.history['max_force'][0]:.1e} -> "
+                 f"{r.reason}, {r.nit} steps, max|F| {r.history['max_force'][0]:.1e} -> "
                  f"{r.max_force:.1e}, {r.n_t1} T1"))
     w = max(len(x[0]) for x in rows)
     print(f"hybrid vertex model, {a.cells} cells, {tissue.n_vertices} vertices, "

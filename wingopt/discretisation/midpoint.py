@@ -14,7 +14,8 @@ from .kinematics import Parameters
 if TYPE_CHECKING:   # the scene is duck-typed here: the discretisation does not import the model
     from ..model.scene import Scene
 
-__all__ = ["joint_stiffness", "scene_joint_stiffness", "clear_joint_cache", "pack", "node_angles", "moments"]
+__all__ = ["joint_stiffness", "scene_joint_stiffness", "clear_joint_cache", "pack", "node_angles", "moments",
+           "first_integral_residual"]
 
 
 
@@ -113,3 +114,33 @@ def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
 def clear_joint_cache() -> None:
     """Forget the cached joint-stiffness samples."""
     _JOINT_CACHE.clear()
+
+
+def first_integral_residual(theta, x, y, kappa_inner, *, force=1.0, pressure=0.0, reaction=0.0,
+                            moment0=0.0):
+    """The exact discrete first integral at the interior joints, as a residual, shape (N-1,).
+
+    ``kappa_j (theta_j - theta_{j-1}) / h - (M_0 - F y_j + lam x_j + (p/2)(|r_j - c|^2 - |c|^2))``
+    with c = r_N / 2 and h = 1/N.  It is zero, to round-off, at every equilibrium
+    of the midpoint scheme, so it is both a residual check for a solver and the
+    equation an inference fit imposes.  Works on NumPy arrays and on CasADi
+    symbols alike (slicing and arithmetic only).
+
+    Parameters
+    ----------
+    theta : array, shape (N,)
+        Segment angles.
+    x, y : array, shape (N+1,)
+        Node positions, r_0 = 0.
+    kappa_inner : array, shape (N-1,)
+        kappa at the interior joints s_j = j/N, j = 1..N-1.
+    force, pressure, reaction, moment0 : float
+        F, p, the vertical reaction lam and the end moment M_0 = kappa(0) phi'(0).
+    """
+    n = theta.shape[0]
+    h = 1.0 / n
+    cx, cy = 0.5 * x[n], 0.5 * y[n]
+    xi, yi = x[1:n], y[1:n]
+    moment = kappa_inner * (theta[1:] - theta[:-1]) / h
+    g = 0.5 * ((xi - cx) * (xi - cx) + (yi - cy) * (yi - cy) - (cx * cx + cy * cy))
+    return moment - (moment0 - force * yi + reaction * xi + pressure * g)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ..discretisation.kinematics import ModelSpec
-from ..discretisation.midpoint import moments, node_angles
+from ..discretisation.midpoint import first_integral_residual, moments, node_angles
 from ..model.scene import Scene
 from ..results.shape import Shape, self_intersects
 from ..results.status import Status
@@ -71,12 +71,11 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     F, lam, p = raw.force, raw.reaction, nd.pressure
     phi = node_angles(th, nd)
     m = moments(th, kappa_j, nd)
+    fi = first_integral_residual(th, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0])
+    first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
     c0, c1 = x[-1] / 2, y[-1] / 2
-    rhs = m[0] - F * y + lam * x
-    if p:
-        rhs += 0.5 * p * ((x - c0) ** 2 + (y - c1) ** 2 - (c0 * c0 + c1 * c1))
-    first_integral = float(np.max(np.abs(m[1:-1] - rhs[1:-1]))) if n > 2 else 0.0
-    torque = float(abs(m[-1] - rhs[-1]))
+    end_rhs = m[0] - F * y[-1] + lam * x[-1] + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
+    torque = float(abs(m[-1] - end_rhs))
     end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
     bend = 0.5 * h * float(np.dot(m[1:-1], m[1:-1] / kappa_j[1:-1])) if n > 1 else 0.0
     if nd.start == "clamped":

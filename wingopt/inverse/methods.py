@@ -63,6 +63,8 @@ import numpy as np
 
 from wingopt.inverse.contour import SmoothMargin, smooth_margin, validate_points
 from wingopt.results.shape import hausdorff
+from wingopt.discretisation.midpoint import first_integral_residual
+from wingopt.solvers.options import SolverOptions
 
 __all__ = [
     "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study",
@@ -300,21 +302,13 @@ def _lsq(geom, pressure, nodes=101, lam=None, nonnegative=True):
 
 # ----------------------------------------------------------------------------- discrete model
 def _discrete_equations(ca, theta, x, y, kj, pressure, h):
-    """Residuals of the discrete equilibrium (sparse form).
-
-    theta : (N,) segment angles; x, y : (N+1,) joint positions; kj : (N-1,) kappa at
-    interior joints.  Returns the stacked residuals of ``r_0 = 0``,
-    ``r_{j+1} = r_j + h u(theta_j)``, the first integral at interior joints
-    ``kappa_j (theta_j - theta_{j-1}) / h = -y_j + (p/2)(x_j^2 - d x_j + y_j^2)``
-    (d = x_N) and ``y_N = 0``.
-    """
+    """Residuals of the discrete equilibrium (sparse form): ``r_0 = 0``, the segment
+    kinematics, the first integral at interior joints (one home:
+    :func:`wingopt.discretisation.midpoint.first_integral_residual`) and ``y_N = 0``."""
     N = theta.shape[0]
-    d = x[N]
-    xi, yi = x[1:N], y[1:N]
-    mom = kj * (theta[1:] - theta[:-1]) / h
-    rhs = -yi + 0.5 * pressure * (xi * xi - d * xi + yi * yi)
     return ca.vertcat(x[0], y[0], x[1:] - x[:-1] - h * ca.cos(theta),
-                      y[1:] - y[:-1] - h * ca.sin(theta), mom - rhs, y[N])
+                      y[1:] - y[:-1] - h * ca.sin(theta),
+                      first_integral_residual(theta, x, y, kj, pressure=pressure), y[N])
 
 
 def _resample_angle(geom, N):
@@ -324,9 +318,8 @@ def _resample_angle(geom, N):
 
 
 def _ipopt_options(verbose=False, max_iter=300):
-    return {"ipopt.print_level": 0 if not verbose else 5, "print_time": False,
-            "ipopt.sb": "yes", "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10,
-            "ipopt.acceptable_tol": 1e-7}
+    return SolverOptions(tolerance=1e-10, max_iterations=max_iter, verbose=3 if verbose else 0).ipopt(
+        acceptable_tol=1e-7)
 
 
 def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400):

@@ -185,7 +185,7 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
         res = relax_ipopt(tissue0, params, kappa, tol=tol, t1_length=t1_length, progress=progress)
         margin = res.tissue.positions[res.tissue.margin]
         rec = dict(key=key, label=label, stiffness=stiff, tissue=res.tissue, kappa=kappa,
-                   margin=margin, shape=normalise(margin), status=res.status,
+                   margin=margin, shape=normalise(margin), status=res.reason,
                    success=res.success, max_force=res.max_force, n_t1=res.n_t1,
                    wall_time=res.wall_time, energy=res.energy, message=res.message,
                    pure_shape=None, pure_status="not computed", pure_distance=(np.nan, np.nan))
@@ -197,7 +197,7 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
                 ps = normalise(np.stack([np.asarray(sol.x), np.asarray(sol.y)], axis=1))
                 rec["pure_shape"] = ps
                 rec["pure_distance"] = shape_distance(rec["shape"], ps)
-        log.info("case %s: %s, max|F| = %.2e, %d T1s, %.1f s", key, res.status, res.max_force,
+        log.info("case %s: %s, max|F| = %.2e, %d T1s, %.1f s", key, res.reason, res.max_force,
                  res.n_t1, res.wall_time)
         out.append(rec)
     by = {r["key"]: r for r in out}

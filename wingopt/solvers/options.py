@@ -35,8 +35,10 @@ class SolverOptions:
         if self.backend not in ("auto", "ipopt"):
             raise ValueError(f"backend must be 'auto' or 'ipopt', got {self.backend!r}")
 
-    def ipopt(self) -> dict:
-        return {
+    def ipopt(self, **settings) -> dict:
+        """CasADi ``nlpsol`` options for IPOPT; ``settings`` add or override IPOPT options by name
+        (``ipopt(nlp_scaling_method="none")``)."""
+        opts = {
             "ipopt.print_level": [0, 3, 5, 8][max(0, min(3, int(self.verbose)))],
             "ipopt.sb": "yes",
             "print_time": False,
@@ -46,5 +48,5 @@ class SolverOptions:
             "ipopt.linear_solver": self.linear_solver,
             "ipopt.hessian_approximation": "exact",
         }
-
-
+        opts.update({f"ipopt.{k}": v for k, v in settings.items()})
+        return opts

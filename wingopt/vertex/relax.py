@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..results.status import Status
+from ..solvers.options import SolverOptions
 from .energy import Energy, VertexParameters
 from .tissue import Tissue, find_short_edges, t1_eligible_edges, t1_transition
 
@@ -35,7 +37,7 @@ __all__ = ["RelaxResult", "free_mask", "max_force", "relax_dynamics", "relax_ipo
 log = logging.getLogger(__name__)
 
 
-@dataclass
+@dataclass(frozen=True)
 class RelaxResult:
     """Outcome of a relaxation (inspectable whether or not it converged).
 
@@ -66,14 +68,19 @@ class RelaxResult:
 
     tissue: Tissue
     success: bool
-    status: str
+    status: Status
     message: str
+    reason: str
     max_force: float
     energy: float
     n_t1: int
     nit: int
     wall_time: float
     history: dict = field(default_factory=dict)
+
+
+def _status(reason: str) -> Status:
+    return Status.SUCCESS if reason == "converged" else Status.NOT_CONVERGED
 
 
 def free_mask(tissue: Tissue) -> np.ndarray:
@@ -236,7 +243,7 @@ def relax_dynamics(tissue: Tissue, params: VertexParameters | None = None, kappa
     hist["t1"].append(n_t1)
     tissue = tissue.with_positions(p)
     log.info("dynamics: %s after %d steps, max|F| = %.3g, %d T1s", status, step, fmax, n_t1)
-    return RelaxResult(tissue, status == "converged", status, message, fmax, float(E), n_t1, step,
+    return RelaxResult(tissue, status == "converged", _status(status), message, status, fmax, float(E), n_t1, step,
                        time.perf_counter() - t0, hist)
 
 
@@ -294,14 +301,10 @@ def _ipopt_solve(energy: Energy, positions: np.ndarray, mask: np.ndarray, tol: f
     free = mask.ravel()
     x = ca.SX.sym("x", int(free.sum()))
     f = energy.casadi_energy(x, positions, mask)
-    opts = {"print_time": False,
-            "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "dual_inf_tol": tol,
-                      "acceptable_iter": 0, "max_iter": max_iter,
-                      "nlp_scaling_method": "none", "hessian_approximation": "exact"}}
+    opts = SolverOptions(tolerance=tol, max_iterations=max_iter).ipopt(
+        dual_inf_tol=tol, acceptable_iter=0, nlp_scaling_method="none", **(options or {}))
     if callback is not None:
         opts["iteration_callback"] = callback
-    if options:
-        opts["ipopt"].update(options)
     solver = ca.nlpsol("vertex", "ipopt", {"x": x, "f": f}, opts)
     sol = solver(x0=positions.ravel()[free])
     st = solver.stats()
@@ -405,5 +408,5 @@ def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=No
         fmax = max_force(g, mask)
         if status == "converged" and fmax >= tol:
             status = "max_rounds"
-    return RelaxResult(tissue, status == "converged", status, message, fmax, float(E), n_t1, iters,
+    return RelaxResult(tissue, status == "converged", _status(status), message, status, fmax, float(E), n_t1, iters,
                        time.perf_counter() - t0, hist)

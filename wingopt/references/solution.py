@@ -1,0 +1,144 @@
+"""What the numerical reference solvers return: :class:`ReferenceSolution`.
+
+It follows wingopt's result contract (:mod:`wingopt.results.status`): frozen
+dataclasses, changed with :func:`dataclasses.replace`, with ``success``, an
+enumerated ``status`` (:attr:`Status.SUCCESS` or :attr:`Status.NOT_CONVERGED`),
+a ``message`` for people, ``nfev`` and ``wall_time``; it has
+``sample(s) -> (x, y, phi)`` and ``parameters`` (a ``guess`` for
+:func:`wingopt.references.shoot`).  The closed form's
+:class:`~wingopt.references.elliptic.EllipticSolution` follows the same contract.
+
+All quantities are nondimensional: unit length, forces in units of the force
+scale (see :meth:`wingopt.Scene.nondimensional`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..results.status import Status
+
+__all__ = ["ReferenceSolution", "status_of"]
+
+
+def status_of(success: bool) -> Status:
+    """The result status for a solve that did (or did not) pass its own check."""
+    return Status.SUCCESS if success else Status.NOT_CONVERGED
+
+
+@dataclass(frozen=True)
+class ReferenceSolution:
+    """Result of a reference solver (scipy-like: a failed solve stays inspectable).
+
+    Attributes
+    ----------
+    success : bool
+        True when the boundary conditions hold to about 1e-9 (shooting) or the
+        solver reported success (``solve_bvp``, Euler search).
+    status : Status
+        ``Status.SUCCESS`` when ``success``, else ``Status.NOT_CONVERGED`` (the
+        reason, e.g. no sign change of ``y(1)`` in the scan, is in ``message``).
+    message : str
+        Human-readable outcome, with numbers.  Code branches on ``status``.
+    method : str
+        ``"shoot"``, ``"euler"`` or ``"bvp"``.
+    start, end : str
+        End conditions, ``"pinned"`` or ``"clamped"`` (the Scene's names).
+    s, x, y, phi, kappa_phi_prime : ndarray, shape (n,)
+        Nodes in arc length and the solution there; ``kappa_phi_prime`` is the
+        bending moment ``kappa phi'``.
+    force : float
+        Pinching force ``F`` (given, or solved for under displacement control).
+    reaction : float
+        Vertical end reaction ``lam`` (0 for pinned-pinned).
+    chord : float
+        ``x(1)``.
+    pressure : float
+        Blade pressure ``p``.
+    phi0 : float
+        ``phi(0)``.
+    moment0 : float
+        ``kappa(0) phi'(0)`` (0 for a pinned start).
+    area : float
+        Blade area ``1/2 int (cos phi y - sin phi x) ds``.
+    energy : float
+        Bending energy ``1/2 int kappa phi'^2 ds``.
+    residual : float
+        Max abs of the boundary-condition residuals at the returned solution.
+    first_integral_residual : float
+        Max over the nodes of ``|q(s) - m(s)|``, where ``m`` is the first-integral
+        moment and ``q`` the moment obtained by integrating the Euler-Lagrange
+        equation ``q' = -F sin phi + lam cos phi + p u.(r - c)`` directly (shooting),
+        or the solver's own moment (``bvp``, Euler).  NaN when not available.
+    nfev : int
+        Evaluations of the function the solver drives: shooting residuals (one
+        ``solve_ivp`` trajectory each), Euler trajectories (the vectorised scan
+        counts as one), or calls of the collocation right-hand side (``bvp``).
+    wall_time : float
+        Seconds spent in the public call that returned this result
+        (:func:`~wingopt.references.shoot_all_pinned`: the whole scan).
+    mesh_size : int or None
+        ``bvp``: the final collocation mesh, nodes summed over the stiffness
+        segments (a good ``nodes`` for a warm restart); None for the others.
+    """
+
+    success: bool
+    status: Status
+    message: str
+    method: str
+    start: str
+    end: str
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    phi: np.ndarray
+    kappa_phi_prime: np.ndarray
+    force: float
+    reaction: float
+    chord: float
+    pressure: float
+    phi0: float
+    moment0: float
+    area: float
+    energy: float
+    residual: float
+    first_integral_residual: float = float("nan")
+    nfev: int = 0
+    wall_time: float = float("nan")
+    mesh_size: int | None = None
+    _sampler: Callable | None = field(default=None, repr=False, compare=False)
+
+    def sample(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, y, phi)`` at arc lengths ``s`` (any shape, in [0, 1]), each of the shape of ``s``.
+
+        Uses the integrator's dense output (shooting), the collocation
+        interpolant (``bvp``) or linear interpolation (Euler).
+        """
+        s = np.asarray(s, dtype=float)
+        if self._sampler is None:
+            flat = s.ravel()
+            out = [np.interp(flat, self.s, v).reshape(s.shape) for v in (self.x, self.y, self.phi)]
+            return out[0], out[1], out[2]
+        return self._sampler(s)
+
+    @property
+    def parameters(self) -> dict:
+        """Shooting parameters of this solution, usable as ``guess`` for :func:`shoot`."""
+        return {"phi0": self.phi0, "moment": self.moment0, "force": self.force,
+                "reaction": self.reaction, "chord": self.chord}
+
+    @property
+    def is_wing(self) -> bool:
+        """True for a first-mode wing: ``0 < phi0 < pi`` and the margin above the chord."""
+        inner = self.y[1:-1]
+        return bool(0.0 < self.phi0 < np.pi and inner.size and np.all(inner > -1e-10)
+                    and inner.max() > 1e-8)
+
+    @property
+    def crossings(self) -> int:
+        """Number of interior sign changes of ``y`` (0 for a wing)."""
+        inner = self.y[1:-1]
+        sig = np.sign(inner[np.abs(inner) > 1e-10])
+        return int(np.count_nonzero(np.diff(sig)))
