@@ -115,6 +115,4 @@ def test_reproduce_reports_a_failing_script(tmp_path, monkeypatch, capsys):
 def test_infer_delegates_or_explains(capsys):
     rc = cli.main(["infer", "--help"])
     out = capsys.readouterr()
-    assert rc in (0, 2)
-    if rc == 2:
-        assert "inference_cli" in out.err
+    assert rc == 0 and "wingopt infer" in out.out

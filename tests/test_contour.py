@@ -9,8 +9,27 @@ from wingopt.cli.infer import infer_main
 from wingopt.inverse.methods import synthetic_margin
 from wingopt import profiles
 
-WINGS = Path(__file__).resolve().parents[2] / "shared" / "wings"
-needs_wings = pytest.mark.skipif(not WINGS.is_dir(), reason="../shared/wings absent")
+def _find_wings():
+    import os
+    env = os.environ.get("WINGOPT_WINGS")
+    if env:
+        return Path(env)
+    for parent in Path(__file__).resolve().parents:
+        if (parent / "shared" / "wings").is_dir():
+            return parent / "shared" / "wings"
+    return Path(__file__).resolve().parents[2] / "shared" / "wings"
+
+
+WINGS = _find_wings()
+needs_wings = pytest.mark.skipif(not WINGS.is_dir(), reason=f"{WINGS} absent")
+
+
+@pytest.fixture
+def wings():
+    """The shared wing images; skips (with the reason) when the folder is absent."""
+    if not WINGS.is_dir():
+        pytest.skip(f"shared wing images not found at {WINGS} (set WINGOPT_WINGS)")
+    return WINGS
 
 
 def test_smoothing_ends_pinned():
@@ -67,3 +86,196 @@ def test_cli_help_and_errors(tmp_path, capsys):
     assert e.value.code == 0
     assert infer_main([str(tmp_path / "missing.png")]) == 2
     assert "error" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- masks
+def _stalked_ellipse(shape=(160, 300)):
+    """An ellipse (blade) with a narrow stalk and a knob on its right (the base)."""
+    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    m = ((xx - 120) / 95.0) ** 2 + ((yy - 80) / 50.0) ** 2 <= 1
+    m |= (xx >= 200) & (xx <= 250) & (np.abs(yy - 80) <= 8)          # stalk
+    m |= ((xx - 255) / 12.0) ** 2 + ((yy - 80) / 18.0) ** 2 <= 1      # knob
+    return m
+
+
+def _edge_distance(outline, mask):
+    from scipy.spatial import cKDTree
+    din = cKDTree(np.argwhere(mask)[:, ::-1]).query(outline)[0]
+    dout = cKDTree(np.argwhere(~mask)[:, ::-1]).query(outline)[0]
+    return np.maximum(din, dout)
+
+
+@pytest.mark.parametrize("wing, background", [(255, 0), (90, 255), (0, 200)])
+def test_binary_mask_any_polarity(tmp_path, wing, background):
+    from skimage import io
+    m = _stalked_ellipse()
+    im = np.where(m, wing, background).astype(np.uint8)
+    p = tmp_path / "mask.png"
+    io.imsave(p, im, check_contrast=False)
+    pts, info = contour.load_margin(p)
+    assert info["mask_method"] == "binary"
+    assert np.array_equal(info["mask"], m)
+    ed = _edge_distance(info["outline"], m)
+    assert ed.max() <= 0.75          # on the edge between wing and background pixels
+    # the hinge cut is at the stalk, distal of the knob, not through the knob
+    h = info["hinge"]
+    assert 200 <= h[:, 0].min() and h[:, 0].max() <= 246, h
+    assert np.ptp(h[:, 1]) <= 18
+    assert h[0, 1] < h[1, 1]
+
+
+def test_binary_levels_jpeg_like_noise():
+    m = _stalked_ellipse()
+    rng = np.random.default_rng(1)
+    g = np.where(m, 0.3, 0.95) + 0.01 * rng.standard_normal(m.shape)
+    assert contour.binary_levels(g) is not None
+    photo = np.where(m, 0.5 + 0.2 * rng.random(m.shape), 0.9)
+    assert contour.binary_levels(photo) is None
+    mask, used = contour.wing_mask(g)
+    assert used == "binary" and np.array_equal(mask, m)
+
+
+def test_base_end_by_concavity():
+    """Widths alone cannot tell the ends of an ellipse; a bite (notch) near one end marks the base."""
+    yy, xx = np.mgrid[:200, :400]
+    m = ((xx - 200) / 150.0) ** 2 + ((yy - 100) / 60.0) ** 2 <= 1
+    m &= (xx - 80) ** 2 + (yy - 48) ** 2 > 20 ** 2
+    outline = contour.outline_from_mask(m)
+    hinge, det = contour.auto_hinge(outline, details=True)
+    assert det["base_sign"] * det["axis"][0] < 0           # base at small x
+    assert hinge[:, 0].max() < 120
+
+
+# ----------------------------------------------------------------------------- TPS
+def test_tps_round_trip(tmp_path):
+    from wingopt.io import tps
+    p = tmp_path / "a.tps"
+    p.write_text("LM=3\n1 2\n3.5 4\n5 6\nCURVES=2\nPOINTS=2\n0 0\n1 1\nPOINTS=3\n2 2\n3 3\n4 5\n"
+                 "IMAGE=w1.jpg\nID=7\nSCALE=0.01\nLM=2\n10 20\n30 40\nIMAGE=w2.jpg\nID=8\n")
+    recs = tps.read_tps(p)
+    assert len(recs) == 2 and recs[0].id == "7" and recs[0].image == "w1.jpg"
+    assert recs[0].scale == 0.01 and recs[1].scale is None
+    assert recs[0].landmarks.shape == (3, 2) and len(recs[0].curves) == 2
+    assert recs[0].curves[1].shape == (3, 2)
+    q = tmp_path / "b.tps"
+    tps.write_tps(q, recs)
+    back = tps.read_tps(q)
+    for a, b in zip(recs, back):
+        assert a.id == b.id and a.image == b.image and a.scale == b.scale and a.index == b.index
+        assert np.array_equal(a.landmarks, b.landmarks)
+        assert len(a.curves) == len(b.curves)
+        assert all(np.array_equal(c, d) for c, d in zip(a.curves, b.curves))
+    px = tps.to_pixels(recs[1].landmarks, 100)
+    assert np.array_equal(px, [[10, 80], [30, 60]])
+    assert np.array_equal(tps.from_pixels(px, 100), recs[1].landmarks)
+    h = tps.hinge_from_landmarks(recs[0], (1, 3), 50)
+    assert np.array_equal(h, [[1, 48], [5, 44]])
+    with pytest.raises(ValueError, match="out of range"):
+        tps.hinge_from_landmarks(recs[0], (1, 4), 50)
+    assert tps.find_record(recs, "/x/y/w2.png").id == "8"
+
+
+def test_tps_bad_files(tmp_path):
+    from wingopt.io import tps
+    p = tmp_path / "bad.tps"
+    p.write_text("LM=3\n1 2\n3 4\n")
+    with pytest.raises(ValueError, match="ends inside"):
+        tps.read_tps(p)
+    p.write_text("")
+    with pytest.raises(ValueError, match="no LM= records"):
+        tps.read_tps(p)
+    p.write_text("LM=1\n1 x\n")
+    with pytest.raises(ValueError, match="line 2"):
+        tps.read_tps(p)
+
+
+def test_mlmorph_landmarks_on_image(wings):
+    """The ml-morph TPS y runs up from the image bottom: landmarks land inside the wing."""
+    from wingopt.io import tps
+    recs = tps.read_tps(wings / "drosophila_mlmorph_tps-example.tps")
+    f = wings / "drosophila_mlmorph_63001.jpg"
+    im = contour.read_image(f)
+    mask, _ = contour.wing_mask(im)
+    rec = tps.find_record(recs, f)
+    inside = lambda p: mask[np.clip(p[:, 1].round().astype(int), 0, im.shape[0] - 1),
+                            np.clip(p[:, 0].round().astype(int), 0, im.shape[1] - 1)]
+    assert inside(tps.to_pixels(rec.landmarks, im.shape[0])).all()
+    assert not inside(tps.to_pixels(rec.landmarks, im.shape[0], y_up=False)).all()
+    pts, info = contour.load_margin(f, tps.LandmarkHinge(wings / "drosophila_mlmorph_tps-example.tps"))
+    assert "landmarks" in info["rule"] and 0.15 < info["curvature"].chord < 0.3
+
+
+def test_binary_masks_on_edge(wings):
+    for f in sorted(wings.glob("mask_salcedo_*.png")):
+        pts, info = contour.load_margin(f)
+        assert info["mask_method"] == "binary"
+        assert _edge_distance(info["outline"], info["mask"]).max() <= 0.75, f.name
+    # the bee's base is on the right
+    pts, info = contour.load_margin(wings / "mask_salcedo_Hymenoptera_b1.png")
+    assert info["hinge"][:, 0].min() > 0.85 * info["image"].shape[1]
+
+
+# ----------------------------------------------------------------------------- bad input
+def _write_csv(path, xy):
+    np.savetxt(path, xy, delimiter=",", header="x,y", comments="")
+
+
+def test_bad_csvs(tmp_path):
+    xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=100)
+    p = tmp_path / "inf.csv"
+    xy2 = xy.copy()
+    xy2[5, 1] = np.inf
+    _write_csv(p, xy2)
+    with pytest.raises(ValueError, match="non-finite"):
+        contour.load_margin(p)
+    p = tmp_path / "empty.csv"
+    p.write_text("")
+    with pytest.raises(ValueError, match="empty"):
+        contour.load_margin(p)
+    p = tmp_path / "one.csv"
+    p.write_text("x\n" + "\n".join(str(v) for v in xy[:, 0]))
+    with pytest.raises(ValueError, match="single column"):
+        contour.load_margin(p)
+    p = tmp_path / "few.csv"
+    _write_csv(p, xy[::30])
+    with pytest.raises(ValueError, match="at least 10"):
+        contour.load_margin(p)
+
+
+def test_self_intersecting_curves(tmp_path):
+    # open curve that crosses itself at the origin: x = sin 2t, y = sin t, t slightly beyond [0, pi]
+    t = np.linspace(-0.2, np.pi + 0.2, 300)
+    fig8 = np.column_stack([np.sin(2 * t), np.sin(t)])
+    with pytest.raises(ValueError, match="self-intersecting"):
+        contour.validate_points(fig8)
+    p = tmp_path / "fig8_open.csv"
+    _write_csv(p, fig8)
+    with pytest.raises(ValueError, match="self-intersecting"):
+        contour.load_margin(p)
+    # the closed figure-eight (t in [0, 2 pi]) read as an outline
+    t = np.linspace(0, 2 * np.pi, 400)
+    p = tmp_path / "fig8_closed.csv"
+    _write_csv(p, np.column_stack([np.sin(2 * t), np.sin(t)]))
+    with pytest.raises(ValueError, match="self-intersecting"):
+        contour.load_margin(p)
+
+
+def test_corrupt_image(tmp_path):
+    p = tmp_path / "broken.jpg"
+    p.write_bytes(b"\xff\xd8\xff\xe0 this is not really a jpeg" * 3)
+    with pytest.raises(ValueError, match="not a readable image"):
+        contour.load_margin(p)
+    p = tmp_path / "empty.png"
+    p.write_bytes(b"")
+    with pytest.raises(ValueError, match="not a readable image"):
+        contour.load_margin(p)
+
+
+def test_curvature_content():
+    x = np.linspace(0, 1, 200)
+    straight = np.column_stack([x, 1e-3 * np.sin(7 * x)])
+    cc = contour.curvature_content(straight)
+    assert cc.straight and cc.height < 0.01 and cc.chord > 0.99
+    xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=300)
+    cc = contour.curvature_content(xy)
+    assert not cc.straight and cc.height > 0.1 and cc.turning > 1.0

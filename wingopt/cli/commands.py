@@ -8,7 +8,7 @@ Subcommands
     Run the paper's problem scripts in ``problems/`` (all when no FIG is given);
     FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
 ``wingopt infer ...``
-    Stiffness inference, delegated to :func:`wingopt.inference_cli.infer_main`.
+    Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
 
 Exit codes: 0 success, 1 a run failed, 2 bad usage or input.  Failures print
 one line to stderr.
@@ -245,15 +245,9 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
 
 
 def _infer(argv) -> int:
+    from .infer import infer_main
     try:
-        mod = importlib.import_module("wingopt.inference_cli")
-    except ImportError as exc:
-        raise CLIError(f"'wingopt infer' is not available: wingopt.inference_cli could not be "
-                       f"imported ({exc})", 2) from None
-    if not hasattr(mod, "infer_main"):
-        raise CLIError("'wingopt infer' is not available: wingopt.inference_cli has no infer_main", 2)
-    try:
-        rc = mod.infer_main(list(argv))
+        rc = infer_main(list(argv))
     except SystemExit as exc:              # argparse --help / usage errors inside infer_main
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
@@ -281,8 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--out", default="out", help="output folder (default: out)")
     pr.add_argument("--list", action="store_true", help="list the matching scripts and exit")
     pr.add_argument("--quiet", action="store_true", help="no progress output")
-    sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.inference_cli)",
-                   add_help=False, description="Delegates to wingopt.inference_cli.infer_main.")
+    sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
+                   add_help=False, description="Delegates to wingopt.cli.infer.infer_main.")
     return p
 
 

@@ -3,10 +3,16 @@
 Writes into ``--out`` (default ``out/infer/<input stem>``):
 
 - ``kappa.csv``       -- s, kappa/(F L^2), band, kappa/F in input units^2;
+- ``margin.csv``      -- the extracted margin in input coordinates, hinge to hinge (x, y);
+- ``rebuilt.csv``     -- the rebuilt margin in input coordinates (x, y);
 - ``contour.png``     -- the image (or points) with outline, margin, hinge points and chord;
 - ``kappa.png``       -- kappa(s) with the bootstrap band;
 - ``rebuilt.png``     -- the rebuilt margin over the input;
-- ``tension.csv``     -- the total-pressure sweep, and ``summary.json`` with the intervals.
+- ``tension.csv``     -- the total-pressure sweep, and ``summary.json`` with ``success``,
+  ``status``, ``message``, ``rebuild_error``, ``equilibrium_error`` and the intervals.
+
+When the estimate fails its own check the command prints ``FAILED: <reason>``,
+titles every PNG with it, and exits 1.
 """
 from __future__ import annotations
 
@@ -40,36 +46,59 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hinge", nargs=2, type=_point, metavar=("X0,Y0", "X1,Y1"),
                    help="anterior and posterior hinge points in pixel/input coordinates "
                         "(default: the narrowest section near the base)")
+    p.add_argument("--landmarks", metavar="TPS",
+                   help="take the hinge cut from two landmarks of this TPS file (the record whose "
+                        "IMAGE= matches the input): the cut runs along the line through them")
+    p.add_argument("--landmark-numbers", default="6,12", metavar="I,J",
+                   help="1-based landmark numbers for --landmarks (default 6,12: ml-morph's last "
+                        "costal and last vein landmark before the base)")
+    p.add_argument("--max-rebuild-error", type=float, default=0.02,
+                   help="rebuild distance (fraction of L) above which the estimate fails (default 0.02)")
     p.add_argument("--pressure", type=float, default=0.0,
                    help="blade pressure p L / F (p > 0 pushes outward; p < 0 is tension)")
-    p.add_argument("--method", choices=("paper", "closed", "lsq", "output"), default="output",
-                   help="inference method (default: output least squares)")
+    p.add_argument("--method", choices=("shape", "output", "lsq", "paper", "closed"), default="shape",
+                   help="inference method (default: shape, the shape-space fit)")
     p.add_argument("--smoothing", default="gcv",
                    help="'gcv', 'noise' or a window in margin lengths (default gcv; for "
                         "images the automatic window is at least 0.08 L)")
-    p.add_argument("--band", type=int, default=20,
-                   help="bootstrap replicates for the uncertainty band (0: none)")
-    p.add_argument("--mask", default="auto", choices=("auto", "texture", "mask", "dark"),
+    p.add_argument("--band", type=int, default=0,
+                   help="bootstrap replicates for an uncertainty band of the kappa >= 0 LSQ fit "
+                        "(default 0: none)")
+    p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark"),
                    help="segmentation method for images")
     p.add_argument("--out", default=None, help="output directory")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
 
 
-def run_inference(path, *, hinge=None, pressure=0.0, method="output", smoothing="gcv", band=20,
-                  mask="auto", out=None):
+def _hinge(hinge, landmarks, numbers):
+    if landmarks is None:
+        return hinge
+    if hinge is not None:
+        raise ValueError("give either --hinge or --landmarks, not both")
+    from wingopt.io.tps import LandmarkHinge
+    try:
+        i, j = (int(v) for v in str(numbers).split(","))
+    except ValueError:
+        raise ValueError(f"--landmark-numbers must be two integers I,J, got {numbers!r}") from None
+    return LandmarkHinge(landmarks, (i, j))
+
+
+def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers="6,12", pressure=0.0,
+                  method="shape", smoothing="gcv", band=0, mask="auto", out=None,
+                  max_rebuild_error=0.02):
     """Run the whole pipeline and write the outputs; returns a summary dict."""
     from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
     from wingopt.inverse.methods import infer_stiffness, tension_study
 
-    pts, info = load_margin(path, hinge, mask_method=mask)
+    pts, info = load_margin(path, _hinge(hinge, landmarks, landmark_numbers), mask_method=mask)
     try:
         sm = float(smoothing)
     except (TypeError, ValueError):
         sm = smoothing
     floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
     est = infer_stiffness(pts, pressure=pressure, method=method, smoothing=sm, band=band,
-                          min_width=floor)
+                          min_width=floor, max_rebuild_error=max_rebuild_error)
     study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
     if out is None:
         out = os.path.join("out", "infer", os.path.splitext(os.path.basename(path))[0])
@@ -84,17 +113,24 @@ def run_inference(path, *, hinge=None, pressure=0.0, method="output", smoothing=
     header += ",kappa_input_units"
     np.savetxt(os.path.join(out, "kappa.csv"), np.column_stack(cols), delimiter=",",
                header=header, comments="")
+    np.savetxt(os.path.join(out, "margin.csv"), pts, delimiter=",", header="x,y", comments="")
+    if est.rebuilt is not None:
+        np.savetxt(os.path.join(out, "rebuilt.csv"), est.rebuilt, delimiter=",", header="x,y",
+                   comments="")
     np.savetxt(os.path.join(out, "tension.csv"),
                np.column_stack([study.totals, study.violation, study.min_kappa, study.lsq_misfit]),
                delimiter=",", header="total_pressure,violation,min_kappa_closed,lsq_misfit",
                comments="")
     summary = {
         "input": os.path.abspath(path), "kind": info["kind"], "method": est.method,
+        "success": bool(est.success), "status": est.status.name, "message": est.message,
+        "rebuild_error": est.rebuild_error, "max_rebuild_error": est.max_rebuild_error,
+        "equilibrium_error": est.equilibrium_error, "moment_residual": est.residual,
+        "branch": est.branch, "stable": est.stable,
         "pressure": est.pressure, "total_pressure": est.total_pressure,
         "margin_length_input_units": est.length, "chord": est.chord,
         "smoothing_window": est.geometry.width, "smoothing_rule": est.geometry.rule,
-        "noise": est.geometry.noise, "rebuild_error": est.rebuild_error,
-        "converged": est.success, "message": est.message,
+        "noise": est.geometry.noise, "wall_time_fit": est.wall_time,
         "tension_interval": list(study.interval), "tension_interval_strict": list(study.strict_interval),
         "tension_interval_lsq_check": list(study.lsq_interval),
         "tension_tolerance": study.tolerance, "violation_at_zero": study.floor,
@@ -105,6 +141,13 @@ def run_inference(path, *, hinge=None, pressure=0.0, method="output", smoothing=
         json.dump(summary, fh, indent=2, default=float)
     _plots(out, pts, info, est, study)
     return summary
+
+
+def _verdict(est) -> str:
+    """The title line every figure carries: the outcome, first."""
+    if est.success:
+        return f"{est.status.name}: rebuild {est.rebuild_error:.2%} of L"
+    return f"FAILED ({est.status.name}): {est.message}"
 
 
 def _plots(out, pts, info, est, study):
@@ -128,7 +171,8 @@ def _plots(out, pts, info, est, study):
         ax.set_aspect("equal")
         ax.invert_yaxis() if info.get("kind") == "image" else None
     ax.legend(fontsize=7, loc="best")
-    ax.set_title(f"{os.path.basename(out)}: margin ({info.get('rule', 'given points')})", fontsize=9)
+    ax.set_title(_wrap(f"{_verdict(est)}\n{os.path.basename(out)}: margin ({info.get('rule', 'given points')})"),
+                 fontsize=8, color="k" if est.success else "tab:red")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "contour.png"), dpi=110)
     plt.close(fig)
@@ -139,14 +183,15 @@ def _plots(out, pts, info, est, study):
                         label="90% bootstrap band of the kappa >= 0 LSQ fit")
         if est.method != "lsq":    # the band belongs to the LSQ estimate: draw that too
             from wingopt.inverse.methods import infer_stiffness
-            lsq = infer_stiffness(pts, pressure=est.pressure, method="lsq", do_rebuild=False,
+            lsq = infer_stiffness(pts, pressure=est.pressure, method="lsq", rebuild=False,
                                   smoothing=est.geometry.width)
             ax.plot(lsq.s, lsq.kappa, "--", color="tab:orange", lw=1, label="kappa (lsq)")
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("s / L (anterior -> posterior hinge)")
     ax.set_ylabel("kappa / (F L^2)")
-    ax.set_title(f"inferred stiffness, total pressure {est.total_pressure:.3g} F", fontsize=9)
+    ax.set_title(_wrap(f"{_verdict(est)}\ninferred stiffness, total pressure {est.total_pressure:.3g} F"),
+                 fontsize=8, color="k" if est.success else "tab:red")
     lo = np.nanpercentile(est.kappa, 1)
     hi = np.nanpercentile(est.kappa if est.band is None else np.r_[est.kappa, est.band[1]], 99)
     kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
@@ -166,16 +211,21 @@ def _plots(out, pts, info, est, study):
     if est.rebuilt is not None:
         ax.plot(est.rebuilt[:, 0], est.rebuilt[:, 1], "-", color="tab:blue", lw=1.2,
                 label=f"rebuilt (max distance {100 * est.rebuild_error:.2f}% L)"
-                      + ("" if est.success else " -- FIT DID NOT CONVERGE"))
+                      + ("" if est.success else f" -- FAILED: {est.status.name}"))
     if info.get("image") is None:
         ax.set_aspect("equal")
     ax.legend(fontsize=8)
     lo_t, hi_t = study.interval
-    ax.set_title(f"rebuilt margin; kappa >= 0 for total pressure in [{lo_t:.3g}, {hi_t:.3g}] F",
-                 fontsize=9)
+    ax.set_title(_wrap(f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
+                       f"[{lo_t:.3g}, {hi_t:.3g}] F"), fontsize=8, color="k" if est.success else "tab:red")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "rebuilt.png"), dpi=110)
     plt.close(fig)
+
+
+def _wrap(text: str, width: int = 90) -> str:
+    import textwrap
+    return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
 
 
 def _say(line: str, stream=None) -> None:
@@ -190,22 +240,23 @@ def infer_main(argv=None) -> int:
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     try:
-        summary = run_inference(args.input, hinge=args.hinge, pressure=args.pressure,
+        summary = run_inference(args.input, hinge=args.hinge, landmarks=args.landmarks,
+                                landmark_numbers=args.landmark_numbers, pressure=args.pressure,
                                 method=args.method, smoothing=args.smoothing, band=args.band,
-                                mask=args.mask, out=args.out)
+                                mask=args.mask, out=args.out, max_rebuild_error=args.max_rebuild_error)
     except (ValueError, TypeError, OSError) as exc:
         _say(f"wingopt infer: error: {exc}", sys.stderr)
         return 2
-    lo, hi = summary["tension_interval"]
-    _say(f"{os.path.basename(args.input)}: method {summary['method']}, "
-          f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
-          f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
-          f"(violation at 0: {summary['violation_at_zero']:.2e} L); "
-          f"outputs in {args.out or os.path.join('out', 'infer', os.path.splitext(os.path.basename(args.input))[0])}")
-    if not summary.get("converged", True):
-        _say(f"wingopt infer: fit did not converge: {summary.get('message', '')} "
-             "(outputs written for inspection; try --hinge X0,Y0 X1,Y1)", sys.stderr)
+    out = args.out or os.path.join("out", "infer", os.path.splitext(os.path.basename(args.input))[0])
+    name = os.path.basename(args.input)
+    if not summary["success"]:
+        _say(f"{name}: FAILED: {summary['status']}: {summary['message']} (outputs for inspection in {out})")
         return 1
+    lo, hi = summary["tension_interval"]
+    _say(f"{name}: {summary['status']}, method {summary['method']}, "
+         f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
+         f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
+         f"(violation at 0: {summary['violation_at_zero']:.2e} L); outputs in {out}")
     return 0
 
 

@@ -47,9 +47,13 @@ __all__ = [
     "read_image", "read_contour_csv", "wing_mask", "outline_from_mask", "auto_hinge",
     "select_margin", "normalise_margin", "smooth_margin", "validate_points",
     "NormalisedMargin", "SmoothMargin", "MarginSelection", "load_margin", "IMAGE_MIN_WIDTH",
+    "binary_levels", "width_profile", "hinge_from_line", "curvature_content", "CurvatureContent",
+    "MASK_METHODS",
 ]
 
 log = logging.getLogger(__name__)
+
+MASK_METHODS = ("auto", "binary", "mask", "texture", "dark")
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
 
@@ -104,15 +108,15 @@ def validate_points(points, name: str = "points", *, min_points: int = 10,
     seg = np.hypot(*np.diff(pts, axis=0).T)
     if seg.sum() <= 0:
         raise ValueError(f"{name} has zero length")
-    if np.linalg.norm(pts[-1] - pts[0]) < 1e-9 * seg.sum():
-        raise ValueError(f"{name} must be the open margin from hinge to hinge, but its ends "
-                         "coincide (a closed outline?); cut it at the hinge points first")
     if check_self_intersection:
         hit = _first_self_intersection(pts)
         if hit is not None:
             i, j = hit
             raise ValueError(f"{name} is self-intersecting: segment {i} crosses segment {j} "
                              f"near ({pts[i, 0]:.4g}, {pts[i, 1]:.4g})")
+    if np.linalg.norm(pts[-1] - pts[0]) < 1e-9 * seg.sum():
+        raise ValueError(f"{name} must be the open margin from hinge to hinge, but its ends "
+                         "coincide (a closed outline?); cut it at the hinge points first")
     return pts
 
 
@@ -162,29 +166,62 @@ def _cross(u, v):
 def read_contour_csv(path) -> np.ndarray:
     """Read a CSV of points ``x, y`` (one per row; a header row is skipped).
 
+    Separators may be commas, semicolons, tabs or spaces; ``#`` starts a comment
+    line.  Extra columns after the first two are ignored.
+
     Returns
     -------
     ndarray, shape (M, 2)
+
+    Raises
+    ------
+    ValueError
+        No such file, an empty file, rows with fewer than two columns, an
+        unparsable row, or a NaN/inf entry (the message names the line).
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"path: no such file {path!r}")
     rows = []
-    with open(path, encoding="utf-8") as fh:
+    one_column = 0
+    with open(path, encoding="utf-8", errors="replace") as fh:
         for k, line in enumerate(fh):
             line = line.strip()
             if not line or line.startswith("#"):
                 continue
-            parts = [q for q in line.replace(";", ",").replace("\t", ",").split(",") if q.strip()]
+            parts = [q.strip() for q in line.replace(";", ",").replace("\t", ",").split(",")
+                     if q.strip()]
             if len(parts) == 1:
                 parts = line.split()
+            if len(parts) < 2:
+                try:
+                    float(parts[0])
+                    one_column += 1
+                    continue
+                except ValueError:
+                    if rows:
+                        raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: "
+                                         f"{line!r}") from None
+                    continue      # one-word header
             try:
-                rows.append([float(parts[0]), float(parts[1])])
-            except (ValueError, IndexError):
+                xy = [float(parts[0]), float(parts[1])]
+            except ValueError:
                 if rows:
                     raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: {line!r}") from None
                 continue          # header
+            if not np.all(np.isfinite(xy)):
+                raise ValueError(f"path: line {k + 1} of {path!r} has a non-finite coordinate "
+                                 f"({line!r}); expected finite x, y")
+            rows.append(xy)
+    if one_column and not rows:
+        raise ValueError(f"path: {path!r} has a single column ({one_column} numeric rows); "
+                         "expected two columns x, y")
+    if one_column:
+        raise ValueError(f"path: {one_column} rows of {path!r} have a single column; "
+                         "expected two columns x, y on every row")
     if not rows:
+        if os.path.getsize(path) == 0:
+            raise ValueError(f"path: {path!r} is empty; expected rows of x, y")
         raise ValueError(f"path: no x, y rows found in {path!r}")
     return np.asarray(rows, dtype=float)
 
@@ -200,10 +237,13 @@ def read_image(path) -> np.ndarray:
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"path: no such file {path!r}")
+    if os.path.getsize(path) == 0:
+        raise ValueError(f"path: {path!r} is empty, not a readable image")
     try:
         im = io.imread(path)
     except Exception as exc:  # noqa: BLE001 - any decoder failure
-        raise ValueError(f"path: cannot read image {path!r}: {exc}") from None
+        raise ValueError(f"path: {path!r} is not a readable image (the decoder failed: "
+                         f"{type(exc).__name__}); is the file truncated or mislabelled?") from None
     im = np.asarray(im)
     if im.ndim == 3 and im.shape[-1] in (3, 4):
         im = color.rgb2gray(im[..., :3])
@@ -262,10 +302,93 @@ def _dark_mask(g, r_close, r_open):
     return _clean(filters.apply_hysteresis_threshold(d, 0.5 * t, t), r_close, r_open)
 
 
+def _border_level(g):
+    """Median grey level of the image border (the background level)."""
+    return float(np.median(np.r_[g[0], g[-1], g[1:-1, 0], g[1:-1, -1]]))
+
+
+def binary_levels(image, *, tolerance: float = 0.05, fraction: float = 0.98):
+    """The two grey levels of a (near-)binary image, or None.
+
+    An image is a (near-)binary mask when at least ``fraction`` of its pixels lie
+    within ``tolerance`` (of the grey range) of two levels at least 0.25 apart:
+    the two most populated levels of a 64-bin histogram.  JPEG ringing and
+    anti-aliased edges stay below the tolerance; photographs and processed
+    images with a textured wing do not pass.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        Grey levels (any range).
+
+    Returns
+    -------
+    (low, high) : tuple of float, or None
+        The two levels in the units of ``image``, or None if the image is not binary.
+    """
+    g = np.asarray(image, dtype=float)
+    lo, span = float(g.min()), float(np.ptp(g))
+    if span <= 0:
+        return None
+    q = (g - lo) / span
+    h, edges = np.histogram(q, bins=64, range=(0.0, 1.0))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    order = np.argsort(h)[::-1]
+    a = centres[order[0]]
+    far = [k for k in order[1:] if abs(centres[k] - a) >= 0.25]
+    if not far:
+        return None
+    b = centres[far[0]]
+    a = float(np.median(q[np.abs(q - a) <= tolerance]))
+    b = float(np.median(q[np.abs(q - b) <= tolerance]))
+    near = (np.abs(q - a) <= tolerance) | (np.abs(q - b) <= tolerance)
+    if near.mean() < fraction:
+        return None
+    a, b = sorted((a, b))
+    return lo + a * span, lo + b * span
+
+
+def _binary_mask(g, levels):
+    """Wing of a binary mask of either polarity: the class that is not the background.
+
+    The image is split at the mid-level; the background is the class holding
+    most of the border pixels.  The wing is the largest component of the other
+    class with its holes filled; no morphology, so its edge is the mask's edge.
+    """
+    from skimage import measure
+    hi = g > 0.5 * (levels[0] + levels[1])
+    border = np.r_[hi[0], hi[-1], hi[1:-1, 0], hi[1:-1, -1]]
+    wing = ~hi if border.mean() > 0.5 else hi
+    lab = measure.label(wing, connectivity=2)
+    if lab.max() == 0:
+        return np.zeros_like(wing)
+    big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
+    return ndi.binary_fill_holes(lab == big)
+
+
 def _plain_mask(g, r_open):
-    bgv = float(g.min())
-    m = g > bgv + 0.02 * max(float(g.max()) - bgv, 1e-12)
+    """Wing on a flat background of either polarity: pixels away from the border level."""
+    bgv = _border_level(g)
+    m = np.abs(g - bgv) > 0.02 * max(float(np.ptp(g)), 1e-12)
     return _clean(m, 0, r_open)
+
+
+def _at_working_size(fn, g, max_side, *args):
+    """Run a photograph segmentation ``fn(g, *args)`` on ``g`` block-averaged to at most
+    ``max_side`` pixels a side, and bring the mask back to full size (bilinear, 0.5 level).
+
+    The filter widths and disk radii are in working pixels, so photographs of any
+    size are treated alike, and the morphology costs the same for all of them.
+    """
+    f = int(np.ceil(max(g.shape) / max_side)) if max_side else 1
+    if f <= 1:
+        return fn(g, *args)
+    H, W = g.shape
+    h, w = H // f, W // f
+    small = g[:h * f, :w * f].reshape(h, f, w, f).mean(axis=(1, 3))
+    ms = fn(small, *args).astype(float)
+    big = ndi.zoom(ms, (H / h, W / w), order=1, grid_mode=True, mode="nearest") >= 0.5
+    return _clean(big, 0, 0)
 
 
 def _solidity(mask):
@@ -276,15 +399,18 @@ def _solidity(mask):
 
 
 def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: float = 4.0,
-              closing: int = 6, opening: int | None = None, min_fraction: float = 0.01):
+              closing: int = 6, opening: int | None = None, min_fraction: float = 0.01,
+              max_side: int | None = None):
     """Segment the wing in a grey image.
 
     Parameters
     ----------
     image : ndarray, shape (H, W)
         Grey levels (any range).
-    method : {"auto", "texture", "mask", "dark"}
-        See the module docstring for the rules.
+    method : {"auto", "binary", "mask", "texture", "dark"}
+        See the module docstring for the rules.  A (near-)binary image
+        (:func:`binary_levels`) is always read as a binary mask, whatever its
+        polarity, unless "texture" or "dark" is asked for.
     highpass, energy : float
         Gaussian widths in pixels of the high-pass and of the local RMS energy
         (texture method).
@@ -293,6 +419,13 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         8 for texture/dark and 1 for plain masks.
     min_fraction : float
         The wing must cover at least this fraction of the image.
+    max_side : int or None
+        The texture and dark methods run on the image block-averaged to at most
+        this many pixels a side (the mask is brought back to full size); None
+        (default): always at full size.  Faster on large photographs, but the
+        filter widths then act at the coarser scale (on the 1505-px mosquito
+        photograph, 800 halves the time but lets debris into the texture mask).
+        Binary masks are always read at full size.
 
     Returns
     -------
@@ -310,33 +443,41 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         raise ValueError(f"image must be 2-D (grey), got shape {g.shape}")
     if not np.all(np.isfinite(g)):
         raise ValueError("image contains NaN or inf")
-    if method not in ("auto", "texture", "mask", "dark"):
-        raise ValueError(f"method must be 'auto', 'texture', 'mask' or 'dark', got {method!r}")
+    if method not in MASK_METHODS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, MASK_METHODS))}, "
+                         f"got {method!r}")
     if np.ptp(g) < 1e-6:
         raise ValueError("image: no wing found (the image is uniform)")
     g = (g - g.min()) / np.ptp(g)
     op = 8 if opening is None else int(opening)
     chosen = method
-    if method == "auto":
-        flat = np.mean(g <= 1e-6)
+    levels = binary_levels(g) if method in ("auto", "mask", "binary") else None
+    if method == "binary" and levels is None:
+        raise ValueError("image is not a binary mask (fewer than 98 % of its pixels sit at "
+                         "two grey levels); use method='auto', 'mask', 'texture' or 'dark'")
+    if levels is not None:
+        chosen = "binary"
+        m = _binary_mask(g, levels)
+    elif method == "auto":
+        flat = np.mean(np.abs(g - _border_level(g)) <= 1e-6)
         if flat >= 0.2:
             chosen = "mask"
         else:
-            mt = _texture_mask(g, highpass, energy, closing, op)
+            mt = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
             st = _solidity(mt)
             if st >= 0.9 and mt.mean() >= min_fraction:
                 m, chosen = mt, "texture"
             else:
-                md = _dark_mask(g, closing, op)
+                md = _at_working_size(_dark_mask, g, max_side, closing, op)
                 sd = _solidity(md)
                 m, chosen = (md, "dark") if sd > st else (mt, "texture")
             log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
     if chosen == "mask":
         m = _plain_mask(g, 1 if opening is None else op)
     elif chosen == "texture" and method != "auto":
-        m = _texture_mask(g, highpass, energy, closing, op)
+        m = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
     elif chosen == "dark" and method != "auto":
-        m = _dark_mask(g, closing, op)
+        m = _at_working_size(_dark_mask, g, max_side, closing, op)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
         raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
@@ -407,23 +548,125 @@ def _straightness(pts):
     return np.linalg.norm(pts[-1] - pts[0]) / max(seg, 1e-300)
 
 
-def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
-               skip_fraction: float = 0.03, samples: int = 200):
-    """Automatic hinge points: the narrowest section near the base.
+def _polygon_axes(xy):
+    """Area centroid and unit principal (long) axis of a closed polygon."""
+    x, y = xy[:, 0], xy[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cr = x * y1 - x1 * y
+    a = 0.5 * cr.sum()
+    if abs(a) < 1e-12:
+        c = xy.mean(axis=0)
+        return c, np.linalg.svd(xy - c, full_matrices=False)[2][0]
+    cx = ((x + x1) * cr).sum() / (6 * a)
+    cy = ((y + y1) * cr).sum() / (6 * a)
+    sxx = ((x * x + x * x1 + x1 * x1) * cr).sum() / (12 * a) - cx * cx
+    syy = ((y * y + y * y1 + y1 * y1) * cr).sum() / (12 * a) - cy * cy
+    sxy = ((x * y1 + 2 * x * y + 2 * x1 * y1 + x1 * y) * cr).sum() / (24 * a) - cx * cy
+    vals, vecs = np.linalg.eigh(np.array([[sxx, sxy], [sxy, syy]]))
+    return np.array([cx, cy]), vecs[:, int(np.argmax(vals))]
 
-    Rule
+
+def _clipped_area(t, w, t0, upper):
+    """Area of the polygon (t, w) clipped to t >= t0 (upper) or t <= t0 (Sutherland-Hodgman)."""
+    s = (t - t0) if upper else (t0 - t)
+    s1, t1, w1 = np.roll(s, -1), np.roll(t, -1), np.roll(w, -1)
+    pt, pw = [], []
+    for k in range(t.size):
+        if s[k] >= 0:
+            pt.append(t[k]); pw.append(w[k])
+        if (s[k] >= 0) != (s1[k] >= 0):
+            lam = s[k] / (s[k] - s1[k])
+            pt.append(t[k] + lam * (t1[k] - t[k])); pw.append(w[k] + lam * (w1[k] - w[k]))
+    if len(pt) < 3:
+        return 0.0
+    return abs(_signed_area(np.column_stack([pt, pw])))
+
+
+def _hull_deficit(t, w, t0, upper):
+    """Area between the convex hull and the outline beyond the cut t0, over the hull's area there."""
+    from scipy.spatial import ConvexHull
+    hv = ConvexHull(np.column_stack([t, w])).vertices
+    ah = _clipped_area(t[hv], w[hv], t0, upper)
+    return (ah - _clipped_area(t, w, t0, upper)) / max(ah, 1e-300)
+
+
+def width_profile(outline, *, samples: int = 241):
+    """Cross-section widths of a closed outline along its principal axis.
+
+    Parameters
+    ----------
+    outline : array_like, shape (N, 2)
+        Closed outline (first point not repeated).
+    samples : int
+        Number of cuts, evenly spaced strictly inside the axial extent.
+
+    Returns
+    -------
+    t : ndarray, shape (samples,)
+        Axial positions of the cuts (from the area centroid, along ``axis``).
+    width : ndarray, shape (samples,)
+        Distance between the extreme crossings of the outline with each cut.
+    centroid, axis : ndarray, shape (2,)
+        Area centroid and unit long axis (the principal axis of the area).
+    """
+    xy = np.asarray(outline, dtype=float)
+    c, ax = _polygon_axes(xy)
+    t = (xy - c) @ ax
+    w = (xy - c) @ np.array([-ax[1], ax[0]])
+    g = np.linspace(t.min(), t.max(), samples + 2)[1:-1]
+    return g, _widths_at(t, w, g), c, ax
+
+
+def _widths_at(t, w, g):
+    t1, w1 = np.roll(t, -1), np.roll(w, -1)
+    lo, hi = np.minimum(t, t1), np.maximum(t, t1)
+    out = np.zeros(g.size)
+    for k, tt in enumerate(g):
+        s = (lo < tt) & (hi >= tt) & (t != t1)
+        if s.sum() < 2:
+            continue
+        lam = (tt - t[s]) / (t1[s] - t[s])
+        ww = w[s] + lam * (w1[s] - w[s])
+        out[k] = ww.max() - ww.min()
+    return out
+
+
+def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
+               skip_fraction: float = 0.03, end_fraction: float = 0.25,
+               knob_fraction: float = 0.1, prominence: float = 0.05, samples: int = 241, details: bool = False):
+    """Automatic hinge points: the narrowest neck of the outline near the wing base.
+
+    Rule (geometric; the same for every order)
     ----
-    1. The long axis is the principal axis of the outline points.
-    2. The base is the end of the axis whose extreme outline points touch the
-       image border (if ``image_shape`` is given and exactly one end does), else
-       the end whose outline is narrower at 10 % of the length.
-    3. Cuts perpendicular to the axis are swept over the basal ``base_fraction``
-       of the length, skipping the first ``skip_fraction``; the cut with the
-       smallest width between its extreme outline crossings is the hinge section.
-    4. The margin is the outline on the distal side of the cut.  The anterior
-       hinge point is the one with the smaller y coordinate, i.e. the upper one
-       in an image (rows grow downwards): the shared images all have the costa
-       at the top.  Give the points explicitly for other orientations.
+    1. **Axis.**  The long axis is the principal axis of the area enclosed by the
+       outline; ``t`` is the position along it and the width ``w(t)`` is the
+       distance between the extreme crossings of the outline with the cut
+       perpendicular to the axis at ``t`` (:func:`width_profile`).
+    2. **Base end.**  If ``image_shape`` is given and exactly one end of the axis
+       (its outer 15 %) touches the image border, that end is the base: a wing
+       cut by the frame is cut at the body.  Otherwise the base is the end whose
+       outline is the less convex: the wing narrows into the hinge through a
+       neck or notch, while the apex is a convex cap.  Concavity is the area
+       between the convex hull and the outline within the outer ``end_fraction``
+       of the length, as a fraction of the hull's area there.  (Width alone does
+       not decide it: a mayfly forewing is as wide near its base as near its
+       rounded apex.)
+    3. **Cut.**  The hinge section is the narrowest cut in the base region,
+       from ``u0`` to ``base_fraction`` of the length from the base tip.  ``u0``
+       excludes the terminal cap, where the outline closes and the width falls
+       to zero: normally ``u0 = skip_fraction``, but if the profile has a neck
+       within ``knob_fraction`` of the base tip -- a local minimum of ``w``
+       (3-point averaged) with a section at least ``prominence`` times the
+       largest width wider on its basal side, i.e. a knob of hinge sclerites
+       beyond a constriction (bees) -- ``u0`` is the most basal such neck, so the
+       cut never falls inside the knob.  A wing that tapers monotonically into a
+       pointed base (mayflies) is thus cut at ``skip_fraction``; a wing cut by
+       the frame (Drosophila) at its narrowest section near the frame.
+    4. The hinge points are the extreme crossings of that cut, and the margin is
+       the outline on the distal side.  The anterior hinge point is the one with
+       the smaller ``y``, i.e. the upper one in an image (rows grow downwards):
+       all shared images have the costa at the top.  Give the points explicitly
+       (or from landmarks) for other orientations.
 
     Parameters
     ----------
@@ -431,44 +674,59 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
         Closed outline.
     image_shape : tuple of int, optional
         ``(H, W)``, used to detect the base by border contact.
+    base_fraction, skip_fraction, end_fraction, knob_fraction : float
+        Fractions of the axial length (see the rule).
+    prominence : float
+        Minimum depth of a neck, as a fraction of the largest width.
+    samples : int
+        Number of cuts in the width profile.
+    details : bool
+        Also return a dict with the profile, base end, cut position and reason.
 
     Returns
     -------
     ndarray, shape (2, 2)
         Anterior and posterior hinge points (points of the outline).
+    dict, optional
+        Only with ``details=True``.
     """
     xy = np.asarray(outline, dtype=float)
-    c = xy.mean(axis=0)
-    u, sv, vt = np.linalg.svd(xy - c, full_matrices=False)
-    ax = vt[0]
+    if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] < 10:
+        raise ValueError(f"outline must have shape (N >= 10, 2), got {xy.shape}")
+    c, ax = _polygon_axes(xy)
     t = (xy - c) @ ax
     w = (xy - c) @ np.array([-ax[1], ax[0]])
     tmin, tmax = t.min(), t.max()
     length = tmax - tmin
-
-    def width_at(tt):
-        band = np.abs(t - tt) < 0.01 * length + 1.0
-        return np.ptp(w[band]) if band.sum() >= 2 else np.inf
-
-    base_sign = None
+    base_sign, reason = None, ""
     if image_shape is not None:
         H, W = image_shape[:2]
-        on_border = (xy[:, 0] <= 0.5) | (xy[:, 1] <= 0.5) | (xy[:, 0] >= W - 1.5) | (xy[:, 1] >= H - 1.5)
-        near_lo = on_border & (t < tmin + 0.15 * length)
-        near_hi = on_border & (t > tmax - 0.15 * length)
-        if near_lo.any() != near_hi.any():
-            base_sign = -1 if near_lo.any() else 1
+        on_border = ((xy[:, 0] <= 0.5) | (xy[:, 1] <= 0.5) |
+                     (xy[:, 0] >= W - 1.5) | (xy[:, 1] >= H - 1.5))
+        near_lo = bool(np.any(on_border & (t < tmin + 0.15 * length)))
+        near_hi = bool(np.any(on_border & (t > tmax - 0.15 * length)))
+        if near_lo != near_hi:
+            base_sign, reason = (-1 if near_lo else 1), "base end touches the image border"
+    conc = (_hull_deficit(t, w, tmin + end_fraction * length, False),
+            _hull_deficit(t, w, tmax - end_fraction * length, True))
     if base_sign is None:
-        base_sign = -1 if width_at(tmin + 0.1 * length) < width_at(tmax - 0.1 * length) else 1
-    tb = tmin if base_sign < 0 else tmax
-    best = (np.inf, None)
-    for f in np.linspace(skip_fraction, base_fraction, samples):
-        tt = tb - base_sign * f * length
-        wd = width_at(tt)
-        if wd < best[0]:
-            best = (wd, tt)
-    tcut = best[1]
-    # crossing points: outline indices where t - tcut changes sign; keep the extreme pair in w
+        base_sign = -1 if conc[0] > conc[1] else 1
+        reason = f"base end less convex (hull deficit {max(conc):.3f} vs {min(conc):.3f})"
+    # width profile from the base tip (u = 0) towards the apex
+    g = np.linspace(0.0, base_fraction, samples)
+    tt = (tmin + g * length) if base_sign < 0 else (tmax - g * length)
+    wd = _widths_at(t, w, tt)
+    ws = np.convolve(np.pad(wd, 1, mode="edge"), np.ones(3) / 3, mode="valid")
+    wmax = np.ptp(w)
+    basal_max = np.maximum.accumulate(ws)
+    necks = [k for k in range(1, samples - 1)
+             if g[k] <= knob_fraction and ws[k] <= ws[k - 1] and ws[k] <= ws[k + 1]
+             and basal_max[k] - ws[k] >= prominence * wmax]
+    k0 = necks[0] if necks else int(np.searchsorted(g, skip_fraction))
+    k = k0 + int(np.argmin(ws[k0:]))
+    how = (f"narrowest section distal of the knob (neck at {g[k0]:.3f} L)" if necks else
+           f"narrowest section from {skip_fraction:g} L")
+    tcut = tt[k]
     side = np.sign(t - tcut)
     side[side == 0] = 1
     cross = np.nonzero(side != np.roll(side, -1))[0]
@@ -476,15 +734,58 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
         raise ValueError("outline: automatic hinge rule found no section to cut")
     wc = w[cross]
     i0, i1 = cross[np.argmin(wc)], cross[np.argmax(wc)]
-    distal = -base_sign      # distal direction along the axis
-    # the arc from i0 to i1 (forward) or i1 to i0 that lies on the distal side
+    distal = -base_sign
     a01, a10 = _arc(xy, i0, i1), _arc(xy, i1, i0)
     dist01 = np.mean(distal * (t[a01] - tcut) > 0)
     arc = a01 if dist01 >= np.mean(distal * (t[a10] - tcut) > 0) else a10
     pts = xy[arc]
-    if pts[0, 1] <= pts[-1, 1]:
-        return np.array([pts[0], pts[-1]])
-    return np.array([pts[-1], pts[0]])
+    hinge = np.array([pts[0], pts[-1]]) if pts[0, 1] <= pts[-1, 1] else np.array([pts[-1], pts[0]])
+    if not details:
+        return hinge
+    return hinge, {"axis": ax, "centroid": c, "base_sign": base_sign, "base_reason": reason,
+                   "concavity": conc, "cut_fraction": float(g[k]), "cut_rule": how,
+                   "profile": (g, ws / max(wmax, 1e-300))}
+
+
+def hinge_from_line(outline, p, q) -> np.ndarray:
+    """Hinge points where the line through ``p`` and ``q`` crosses a closed outline.
+
+    The line is ``p + s (q - p)``; the first hinge point is the crossing nearest
+    ``p`` (smallest ``|s|``), the second the first crossing beyond ``q`` (smallest
+    ``s > max(1, s_first)``), so two seed points inside the wing base (e.g.
+    landmarks on veins) give a cut right across it.
+
+    Parameters
+    ----------
+    outline : array_like, shape (N, 2)
+    p, q : array_like, shape (2,)
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        The two crossing points (on the outline's segments).
+    """
+    xy = np.asarray(outline, dtype=float)
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    d = q - p
+    if not np.all(np.isfinite(np.r_[p, q])) or np.hypot(*d) == 0:
+        raise ValueError("hinge seeds must be two distinct finite points")
+    nrm = np.array([-d[1], d[0]])
+    side = (xy - p) @ nrm
+    s1 = np.roll(side, -1)
+    k = np.nonzero((side <= 0) != (s1 <= 0))[0]
+    if k.size < 2:
+        raise ValueError("hinge seeds: the line through them does not cross the outline twice")
+    lam = side[k] / (side[k] - s1[k])
+    x = xy[k] + lam[:, None] * (np.roll(xy, -1, axis=0)[k] - xy[k])
+    s = (x - p) @ d / (d @ d)
+    a = int(np.argmin(np.abs(s)))
+    beyond = np.nonzero(s > max(1.0, s[a]))[0]
+    if beyond.size == 0:
+        raise ValueError("hinge seeds: the line through them leaves the outline before the "
+                         "second seed")
+    b = beyond[np.argmin(s[beyond])]
+    return np.array([x[a], x[b]])
 
 
 def select_margin(outline, hinge=None, *, image_shape=None, tolerance: float | None = None):
@@ -544,34 +845,127 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
     A CSV holds either the open margin (used as is; ``hinge`` must then be None)
     or, if its ends coincide, a closed outline that is cut like an image outline.
 
+    Parameters
+    ----------
+    path : str or path-like
+        Image (``.png``, ``.jpg``, ...) or ``.csv``/``.txt`` file of points.
+    hinge : None, "auto", array_like (2, 2), or a landmark hinge
+        None/"auto": :func:`auto_hinge`; two points: snapped to the outline
+        (anterior first); an object with ``points(image_path, image_shape)``
+        returning two seeds and a ``mode`` ("points" or "line"), e.g.
+        ``wingopt.tps.LandmarkHinge("file.tps", (6, 12))``: images only.
+    mask_method : str
+        Passed to :func:`wing_mask`.
+
     Returns
     -------
     points : ndarray, shape (M, 2)
         Open margin, anterior to posterior hinge.
     info : dict
-        ``kind`` ("image" or "csv"), and for images ``image``, ``mask``,
-        ``mask_method``, ``outline``, ``hinge``, ``rule``.
+        ``kind`` ("image" or "csv"), ``curvature`` (:func:`curvature_content`),
+        and for images ``image``, ``mask``, ``mask_method``, ``outline``,
+        ``hinge``, ``rule``.
+
+    Raises
+    ------
+    ValueError
+        Unreadable or empty file, too few points, NaN/inf, a self-intersecting
+        curve, no wing in the image, or hinge points off the outline.
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
     if ext in (".csv", ".txt"):
         pts = read_contour_csv(path)
-        closed = pts.shape[0] > 2 and np.linalg.norm(pts[0] - pts[-1]) <= 1e-9 * np.ptp(pts)
+        if pts.shape[0] < 10:
+            raise ValueError(f"path: {path!r} has {pts.shape[0]} points; a margin needs at "
+                             "least 10")
+        closed = np.linalg.norm(pts[0] - pts[-1]) <= 1e-9 * np.ptp(pts)
         if closed or hinge is not None:
             outline = pts[:-1] if closed else pts
+            hit = _first_self_intersection(np.vstack([outline, outline[:1]]))
+            if hit is not None:
+                raise ValueError(f"path: the closed outline in {path!r} is self-intersecting "
+                                 f"(segment {hit[0]} crosses segment {hit[1]}); expected a "
+                                 "simple closed curve")
             sel = select_margin(outline, hinge)
             return sel.points, {"kind": "csv", "outline": sel.outline, "hinge": sel.hinge,
-                                "rule": sel.rule}
-        return pts, {"kind": "csv"}
+                                "rule": sel.rule, "curvature": curvature_content(sel.points)}
+        pts = validate_points(pts, f"the points in {path!r}")
+        return pts, {"kind": "csv", "curvature": curvature_content(pts)}
     if ext not in IMAGE_EXTENSIONS:
         raise ValueError(f"path: unsupported file type {ext!r}; expected an image "
                          f"({', '.join(IMAGE_EXTENSIONS)}) or a .csv contour")
     im = read_image(path)
     mask, used = wing_mask(im, method=mask_method)
     outline = outline_from_mask(mask)
-    sel = select_margin(outline, hinge, image_shape=im.shape)
-    return sel.points, {"kind": "image", "image": im, "mask": mask, "mask_method": used,
-                        "outline": outline, "hinge": sel.hinge, "rule": sel.rule}
+    tol, rule = None, None
+    if hasattr(hinge, "points") and callable(hinge.points):     # e.g. tps.LandmarkHinge
+        seeds = np.asarray(hinge.points(path, im.shape), dtype=float)
+        numbers = getattr(hinge, "numbers", "")
+        if getattr(hinge, "mode", "points") == "line":
+            hinge = hinge_from_line(outline, seeds[0], seeds[1])
+            rule = f"landmarks {numbers}: line cut"
+        else:
+            tol = getattr(hinge, "tolerance", None)
+            hinge, rule = seeds, "landmarks: nearest outline points"
+    sel = select_margin(outline, hinge, image_shape=im.shape, tolerance=tol)
+    pts = validate_points(sel.points, "margin", check_self_intersection=False)
+    return pts, {"kind": "image", "image": im, "mask": mask, "mask_method": used,
+                 "outline": outline, "hinge": sel.hinge, "rule": rule or sel.rule,
+                 "curvature": curvature_content(pts)}
+
+
+@dataclass(frozen=True)
+class CurvatureContent:
+    """How much a margin bends: lets a caller refuse to infer kappa from a straight line.
+
+    Attributes
+    ----------
+    height : float
+        Largest distance of the margin from its chord, in margin lengths (``max |y| / L``).
+    turning : float
+        Total absolute turning of the tangent (radians) of the margin resampled at
+        ``samples`` equal arc-length steps (coarse enough to ignore pixel noise).
+    chord : float
+        Chord over length, ``d / L``.
+    straight : bool
+        ``height < height_tol``: too straight for stiffness inference.
+    """
+
+    height: float
+    turning: float
+    chord: float
+    straight: bool
+
+
+def curvature_content(points, *, height_tol: float = 0.02, samples: int = 64) -> CurvatureContent:
+    """Curvature content of an ordered open margin (see :class:`CurvatureContent`).
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2)
+    height_tol : float
+        A margin whose largest distance from the chord is below this fraction of
+        its length is reported ``straight`` (a straight margin carries no
+        information on kappa: the first integral is 0 = 0).
+    samples : int
+        Resampling for the turning.
+    """
+    pts = np.asarray(points, dtype=float)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    L = seg.sum()
+    if not L > 0:
+        raise ValueError("points: the margin has zero length")
+    chord = pts[-1] - pts[0]
+    d = float(np.hypot(*chord))
+    e = chord / d if d > 0 else np.array([1.0, 0.0])
+    height = float(np.max(np.abs(_cross(e, pts - pts[0])))) / L
+    s = np.r_[0.0, np.cumsum(seg)]
+    u = np.linspace(0.0, L, int(samples) + 1)
+    r = np.column_stack([np.interp(u, s, pts[:, 0]), np.interp(u, s, pts[:, 1])])
+    ang = np.unwrap(np.arctan2(*np.diff(r, axis=0).T[::-1]))
+    turning = float(np.sum(np.abs(np.diff(ang))))
+    return CurvatureContent(height, turning, d / L, bool(height < height_tol))
 
 
 # ----------------------------------------------------------------------------- normalisation

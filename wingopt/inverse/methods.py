@@ -57,14 +57,21 @@ varies 2x between noise seeds; the tolerance holds with ``smoothing="noise"``
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from wingopt.inverse.contour import SmoothMargin, smooth_margin, validate_points
+from wingopt._checks import real
+from wingopt.forward.solve import solve
+from wingopt.inverse.contour import SmoothMargin, curvature_content, smooth_margin, validate_points
+from wingopt.inverse.fit import fit_shape
+from wingopt.model.scene import Scene
 from wingopt.results.shape import hausdorff
 from wingopt.discretisation.midpoint import first_integral_residual
 from wingopt.solvers.options import SolverOptions
+from wingopt.results.status import Status
+from wingopt.model.stiffness import Stiffness
 
 __all__ = [
     "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study",
@@ -74,7 +81,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-METHODS = ("paper", "closed", "lsq", "output")
 
 #: Relative max error of kappa on s in [0.1, 0.9] (relative to max kappa there), by noise level
 #: sigma/L and method: the contract checked by tests/test_inference.py.
@@ -88,14 +94,21 @@ ROUND_TRIP_TOLERANCE = {
 # ----------------------------------------------------------------------------- result
 @dataclass(frozen=True)
 class StiffnessEstimate:
-    """An inferred stiffness profile.
+    """An inferred stiffness profile, with its own quality check.
+
+    ``success`` is True only when the estimate passes its checks: the fit
+    converged, the data determine kappa (the margin is curved), the forward
+    solve of the returned kappa at another resolution is the fitted equilibrium
+    (``equilibrium_error``), and that rebuilt margin lies within
+    ``max_rebuild_error`` of the input (``rebuild_error``).  Otherwise
+    ``status`` names the first check that failed and ``message`` says why.
 
     Attributes
     ----------
     s : ndarray, shape (n,)
         Arc length in [0, 1] from the first input point.
     kappa : ndarray, shape (n,)
-        kappa / (F L^2).
+        kappa / (F L^2); all NaN when the data cannot determine it.
     method : str
     pressure : float
         p L / F used.
@@ -103,23 +116,41 @@ class StiffnessEstimate:
         p d (the paper's p |r(L)| / F).
     chord : float
         d / L of the smoothed data.
+    geometry : SmoothMargin
+        The smoothed data used.
+    success : bool
+    status : Status
+        ``SUCCESS``, ``UNSTABLE_FIT`` (a good rebuild on a saddle of its own
+        kappa; success stays True and the branch is reported), or the failure:
+        ``UNDETERMINED``, ``FIT_NOT_CONVERGED``, ``NOT_AN_EQUILIBRIUM``, ``REBUILD_MISS``.
+    message : str
     rebuilt : ndarray, shape (K, 2) or None
-        Forward solution for ``kappa`` in the input's coordinates.
+        Forward solution of ``kappa`` (the project's solver, on the fitted branch) in the
+        input's coordinates.
     rebuilt_normalised : ndarray, shape (K, 2) or None
         The same in normalised coordinates.
     rebuild_error : float
-        Hausdorff distance between rebuilt and input margins, in margin lengths
-        (nan if not rebuilt).
+        Symmetric Hausdorff distance between rebuilt and input margins, in margin lengths.
+    equilibrium_error : float
+        Largest distance between the fitted curve and the forward solution of the
+        returned kappa at another resolution, in margin lengths (nan where the method
+        fits no curve).
+    max_rebuild_error : float
+        The allowed rebuild distance used for ``success``.
+    branch : str or None
+        Branch label of the rebuilt equilibrium (``"wing"`` for a margin on one side).
+    stable : bool or None
+        Stability of the rebuilt equilibrium under load control (reduced Hessian).
     band : ndarray, shape (2, n) or None
         Lower and upper uncertainty band on kappa (bootstrap), if computed.
-    geometry : SmoothMargin
-        The smoothed data used.
     residual : float
         RMS moment residual ``kappa phi' - N`` over s (units of F L).
-    converged : bool
-    message : str
+    nit : int
+        Solver iterations of the fit.
+    wall_time : float
+        Seconds for the whole estimate.
     info : dict
-        Method-specific details (``lam``, ``kappa0``, solver status, ...).
+        Method-specific details.
     """
 
     s: np.ndarray
@@ -129,13 +160,20 @@ class StiffnessEstimate:
     total_pressure: float
     chord: float
     geometry: SmoothMargin
+    success: bool = False
+    status: Status = Status.FIT_NOT_CONVERGED
+    message: str = ""
     rebuilt: np.ndarray | None = None
     rebuilt_normalised: np.ndarray | None = None
     rebuild_error: float = float("nan")
+    equilibrium_error: float = float("nan")
+    max_rebuild_error: float = 0.02
+    branch: str | None = None
+    stable: bool | None = None
     band: np.ndarray | None = None
     residual: float = float("nan")
-    success: bool = True
-    message: str = ""
+    nit: int = 0
+    wall_time: float = float("nan")
     info: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -149,9 +187,84 @@ class StiffnessEstimate:
 
     def stiffness(self, floor: float = 1e-4):
         """The estimate as a :class:`wingopt.Stiffness` on [0, 1] (positive part, floored)."""
-        from wingopt.model.stiffness import Stiffness
+        if not np.any(np.isfinite(self.kappa)):
+            raise ValueError(f"this estimate has no kappa ({self.status.name}: {self.message})")
         k = _positive(self.kappa, floor)
-        return Stiffness.from_samples(self.s, k, kind="linear", name=f"inferred ({self.method})")
+        return Stiffness.from_samples(self.s, k, kind="pchip", name=f"inferred ({self.method})")
+
+
+# ----------------------------------------------------------------------------- method options
+@dataclass(frozen=True)
+class ShapeSpace:
+    """The default method: fit the discrete *shape*, get kappa algebraically.
+
+    The unknowns are the segment angles of an N-segment curve kept in the set
+    of shapes the model can reach (moment and curvature of one sign, kappa
+    capped at ``contrast`` times the uniform rod's for the data's chord); each
+    such curve is an exact discrete equilibrium of
+    kappa_j = h (-y_j + p G_j) / (theta_j - theta_{j-1}).  The fit minimises the
+    distance to the data plus a penalty on (log kappa)'' whose weight follows the
+    discrepancy principle (the noise estimate), raised until kappa is resolved
+    at 2N.  See :mod:`wingopt.inverse.fit`.
+    """
+
+    name = "shape"
+    segments: int = 200
+    contrast: float = 100.0
+
+
+@dataclass(frozen=True)
+class OutputFit:
+    """Output least squares: log kappa on ``nodes`` points fitted so that its equilibrium
+    matches the contour (``profile="domains"``: a three-domain profile)."""
+
+    name = "output"
+    nodes: int = 41
+    regularisation: float | None = None
+    profile: str = "free"
+
+
+@dataclass(frozen=True)
+class MomentLeastSquares:
+    """The card's constrained least squares on the moment balance, kappa >= 0
+    (``regularisation=None``: GCV).  Nodes can reach kappa = 0 (a hinge), whose
+    rebuild is a straight rod: the quality check then reports the miss."""
+
+    name = "lsq"
+    nodes: int = 101
+    regularisation: float | None = None
+
+
+@dataclass(frozen=True)
+class PaperScheme:
+    """The paper's Eq. (8) difference scheme from kappa(0) and kappa'(0)
+    (``kappa0=None``: the moment balance at the hinge)."""
+
+    name = "paper"
+    kappa0: float | None = None
+    dkappa0: float = 0.0
+
+
+@dataclass(frozen=True)
+class ClosedForm:
+    """kappa = N / phi' with the 0/0 at the hinges resolved (module docstring)."""
+
+    name = "closed"
+
+
+METHOD_OPTIONS = {m.name: m for m in (ShapeSpace, OutputFit, MomentLeastSquares, PaperScheme, ClosedForm)}
+METHODS = tuple(METHOD_OPTIONS)
+DEFAULT_METHOD = "shape"
+
+
+def method_options(method):
+    """The options object for ``method`` (a name from ``METHODS`` or an options object)."""
+    if isinstance(method, tuple(METHOD_OPTIONS.values())):
+        return method
+    if isinstance(method, str) and method in METHOD_OPTIONS:
+        return METHOD_OPTIONS[method]()
+    raise ValueError(f"method must be one of {METHODS} or an options object "
+                     f"({', '.join(c.__name__ for c in METHOD_OPTIONS.values())}), got {method!r}")
 
 
 def _positive(k, floor=1e-4):
@@ -466,12 +579,11 @@ def _check_pressure(pressure, total_pressure, chord):
     return p
 
 
-def infer_stiffness(points, pressure: float = 0.0, *, method: str = "lsq",
+def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
                     total_pressure: float | None = None, smoothing="gcv", samples: int = 401,
-                    kappa0: float | None = None, dkappa0: float = 0.0, nodes: int | None = None,
-                    lam: float | None = None, profile: str = "free", do_rebuild: bool = True,
-                    band: int = 0, seed: int = 0, min_width: float = 0.0) -> StiffnessEstimate:
-    """Infer kappa(s) / (F L^2) from an ordered open margin.
+                    rebuild: bool = True, max_rebuild_error: float = 0.02, band: int = 0,
+                    seed: int = 0, min_width: float = 0.0) -> StiffnessEstimate:
+    """Infer kappa(s) / (F L^2) from an ordered open margin, and check the answer.
 
     Parameters
     ----------
@@ -480,118 +592,158 @@ def infer_stiffness(points, pressure: float = 0.0, *, method: str = "lsq",
         the first point.  At least 10 points, finite, not self-intersecting.
     pressure : float
         Blade pressure p L / F (p > 0 pushes outward; p < 0 is tension).
-    method : {"paper", "closed", "lsq", "output"}
-        See the module docstring.  Default "lsq" (constrained least squares).
+    method : str or options object
+        ``"shape"`` (default, :class:`ShapeSpace`), ``"output"`` (:class:`OutputFit`),
+        ``"lsq"`` (:class:`MomentLeastSquares`, the card's kappa >= 0 least squares),
+        ``"paper"`` (:class:`PaperScheme`) or ``"closed"`` (:class:`ClosedForm`); an
+        options object carries that method's own settings.
     total_pressure : float, optional
         Alternatively the total pressure p d / F (the paper's p |r(L)|).
     smoothing : {"gcv", "noise"} or float
         Smoothing rule or width (margin lengths); see :func:`smooth_margin`.
     samples : int
         Output grid size n.
-    kappa0, dkappa0 : float
-        Initial values for ``method="paper"`` (nondimensional); ``kappa0=None``
-        uses the moment balance at the hinge, ``N'(0)/phi''(0)``.  The paper's
-        ``kappa(0) = 1 px^2`` is ``1 / L_px^2`` here.
-    nodes : int, optional
-        Number of kappa nodes for "lsq" (default 101) and "output" (default 41).
-    lam : float, optional
-        Regularisation weight for "lsq" (default: GCV); for "output" the weight of
-        the log-kappa curvature penalty (default 1e-11, the best of 1e-13 .. 1e-9 on
-        synthetic shapes with sigma = 0 .. 1e-3 L).
-    profile : {"free", "domains"}
-        Parametrisation for "output".
-    do_rebuild : bool
-        Forward-solve the estimate (``rebuilt``, ``rebuild_error``).
+    rebuild : bool
+        Forward-solve the estimate and check it (``rebuilt``, ``rebuild_error``,
+        ``equilibrium_error``, ``success``).  Without it ``success`` only says the
+        fit converged.
+    max_rebuild_error : float
+        The rebuild distance (margin lengths) above which the estimate fails.
     band : int
         If > 0, the number of bootstrap replicates for ``band``.
     seed : int
         Bootstrap seed.
     min_width : float
         Floor on the automatic smoothing window (margin lengths); the CLI uses
-        ``wingopt.contour.IMAGE_MIN_WIDTH`` for image outlines.
+        ``wingopt.inverse.contour.IMAGE_MIN_WIDTH`` for image outlines.
 
     Returns
     -------
     StiffnessEstimate
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    t0 = time.perf_counter()
+    opts = method_options(method)
+    max_rebuild_error = real("max_rebuild_error", max_rebuild_error, positive=True)
     pts = validate_points(points, "points")
     geom = smooth_margin(pts, smoothing=smoothing, samples=samples, min_width=min_width)
     d = geom.chord
     if d <= 1e-6:
         raise ValueError("points: the hinge points coincide after smoothing (zero chord)")
     p = _check_pressure(pressure, total_pressure, d)
-    est = _estimate(geom, p, method, kappa0=kappa0, dkappa0=dkappa0, nodes=nodes, lam=lam,
-                    profile=profile)
-    if do_rebuild:
-        est = _with_rebuild(est, pts)
+    curved = curvature_content(geom.data)
+    if curved.straight:
+        nan = np.full_like(geom.s, np.nan)
+        return StiffnessEstimate(
+            geom.s, nan, opts.name, p, p * d, d, geom, success=False, status=Status.UNDETERMINED,
+            message=(f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
+                     f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"),
+            max_rebuild_error=max_rebuild_error, wall_time=time.perf_counter() - t0)
+    est = _estimate(geom, p, opts)
+    est = replace(est, max_rebuild_error=max_rebuild_error)
+    if rebuild and est.success:
+        est = _with_rebuild(est)
     if band:
-        lo, hi = stiffness_band(pts, pressure=p, method=method if method != "output" else "lsq",
-                                replicates=int(band), seed=seed, geom=geom, nodes=nodes, lam=lam,
-                                kappa0=kappa0, dkappa0=dkappa0)
+        lo, hi = stiffness_band(pts, pressure=p, method=opts if opts.name not in ("output", "shape")
+                                else "lsq", replicates=int(band), seed=seed, geom=geom)
         est = replace(est, band=np.vstack([lo, hi]))
-    return est
+    return replace(est, wall_time=time.perf_counter() - t0)
 
 
-def _estimate(geom, p, method, *, kappa0=None, dkappa0=0.0, nodes=None, lam=None,
-              profile="free"):
+def _estimate(geom, p, opts) -> StiffnessEstimate:
+    """Run one method; ``success`` here only says the fit itself converged."""
     d = geom.chord
-    conv, msg = True, "ok"
-    if method == "paper":
-        k, info = _paper(geom, p, kappa0, dkappa0)
-    elif method == "closed":
+    conv, msg, nit = True, "fit converged", 0
+    if opts.name == "shape":
+        fit = fit_shape(geom, p, segments=opts.segments, contrast=opts.contrast)
+        sf, kf = fit.kappa_full()
+        k = np.exp(np.interp(geom.s, sf, np.log(kf)))
+        info = {"theta": fit.theta, "fitted": fit.xy, "alpha": fit.alpha, "misfit": fit.misfit,
+                "noise": fit.noise, "kappa_max": fit.kappa_max, "cap_active": fit.active,
+                "segments": opts.segments, "kappa_joints": (sf, kf), "solves": fit.solves}
+        conv, nit = fit.converged, fit.iterations
+        msg = ("shape fit converged" if conv else "shape fit did not converge") + f" ({fit.message})"
+    elif opts.name == "paper":
+        k, info = _paper(geom, p, opts.kappa0, opts.dkappa0)
+    elif opts.name == "closed":
         k, info = _closed(geom, p)
-    elif method == "lsq":
-        k, info = _lsq(geom, p, nodes=101 if nodes is None else nodes, lam=lam)
+    elif opts.name == "lsq":
+        k, info = _lsq(geom, p, nodes=opts.nodes, lam=opts.regularisation)
     else:
         k_init, _ = _lsq(geom, p, nodes=101, lam=None)
         kc, _ = _closed(geom, p)
         k_init = np.where(kc > 0, kc, k_init)
-        k, info, conv = _output_ls(geom, p, k_init, nodes=41 if nodes is None else nodes,
-                                   reg=lam, profile=profile)
-        msg = "ok" if conv else "IPOPT did not converge (estimate is the last iterate)"
-        if not conv and nodes is None and profile == "free":
-            # stated fallback: fewer kappa nodes (a smoother profile), then three domains
-            for retry in ({"nodes": 21, "profile": "free"}, {"nodes": 41, "profile": "domains"}):
-                k2, info2, conv2 = _output_ls(geom, p, k_init, reg=lam, **retry)
-                if conv2:
-                    k, info, conv = k2, info2, True
-                    msg = (f"ok (41-node fit did not converge; fell back to "
-                           f"{retry['nodes'] if retry['profile'] == 'free' else 'three-domain'} "
-                           f"{'nodes' if retry['profile'] == 'free' else 'profile'})")
-                    break
+        k, info, conv = _output_ls(geom, p, k_init, nodes=opts.nodes, reg=opts.regularisation,
+                                   profile=opts.profile)
+        msg = "output fit converged" if conv else "IPOPT did not converge (estimate is the last iterate)"
     N, _ = moment_balance(geom, p)
     with np.errstate(invalid="ignore"):
         r = k * geom.dphi - N
     resid = float(np.sqrt(np.nanmean(r * r)))
     if not np.all(np.isfinite(k)):
         conv, msg = False, "kappa has non-finite values (division by phi' ~ 0)"
-    return StiffnessEstimate(geom.s, k, method, p, p * d, d, geom, residual=resid,
-                             success=conv, message=msg, info=info)
+    return StiffnessEstimate(geom.s, k, opts.name, p, p * d, d, geom, residual=resid,
+                             success=bool(conv), status=Status.SUCCESS if conv else Status.FIT_NOT_CONVERGED,
+                             message=msg, nit=int(nit), info=info)
 
 
-def _with_rebuild(est: StiffnessEstimate, pts):
+#: Largest distance (margin lengths) between a fitted curve and the forward solution of
+#: its kappa at twice the resolution for the fit to count as that kappa's equilibrium.
+EQUILIBRIUM_TOLERANCE = 5e-3
+
+
+def _rebuild_scene(est: StiffnessEstimate):
+    """The scene of the estimate: its kappa (pchip through the joint values), F = 1, p."""
+    joints = est.info.get("kappa_joints")
+    s, k = joints if joints is not None else (est.s, _positive(est.kappa))
+    stiffness = Stiffness.from_samples(s, k, kind="pchip", name=f"inferred ({est.method})")
+    return Scene(stiffness=stiffness, force=1.0, pressure=est.pressure)
+
+
+def _with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
+    """Forward-solve the estimate on its fitted branch at another resolution and judge it."""
     geom = est.geometry
-    kpos = _positive(est.kappa)
-    N = 400
-    sm = (np.arange(N) + 0.5) / N
-    th_fit = est.info.get("theta") if isinstance(est.info, dict) else None
-    if th_fit is not None:      # start from the fitted equilibrium (output least squares)
-        sf = (np.arange(th_fit.size) + 0.5) / th_fit.size
-        guess = lambda q: np.interp(q, sf, th_fit)  # noqa: E731
+    fitted = est.info.get("fitted")
+    theta = est.info.get("theta")
+    if theta is not None:          # the fitted equilibrium selects the branch
+        sf = (np.arange(theta.size) + 0.5) / theta.size
+        segments = 2 * theta.size
     else:
-        guess = lambda q: np.interp(q, geom.s, geom.phi)  # noqa: E731
-    try:
-        xy, ok = rebuild(geom.s, kpos, pressure=est.pressure, guess=guess, segments=N)
-    except Exception as exc:  # noqa: BLE001 - report, do not crash
-        log.warning("rebuild failed: %s", exc)
-        return replace(est, message=est.message + f"; rebuild failed: {exc}")
-    del sm
+        sf, theta, segments = geom.s, geom.phi, 400
+    guess = lambda q: np.interp(q, sf, theta)  # noqa: E731
+    scene = _rebuild_scene(est)
+    shape = solve(scene, segments, initial=guess)
+    if not shape.success:
+        log.info("rebuild: warm start failed (%s); using the default branch search", shape.solver_status)
+        shape = solve(scene, segments)
+    xy = shape.points
     err = hausdorff(xy, geom.data)
-    msg = est.message if ok else est.message + "; rebuild: Newton did not converge"
-    return replace(est, rebuilt=geom.normalised.to_input(xy), rebuilt_normalised=xy,
-                   rebuild_error=err, message=msg)
+    eq_err = float("nan")
+    if fitted is not None:
+        eq_err = hausdorff(xy, fitted)
+    out = replace(est, rebuilt=geom.normalised.to_input(xy), rebuilt_normalised=xy, rebuild_error=err,
+                  equilibrium_error=eq_err, branch=shape.branch, stable=shape.stable)
+    where = f"rebuild {err:.2%} of L from the data (allowed {est.max_rebuild_error:.2%})"
+    if not shape.success:
+        return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
+                       message=f"the forward solve of the returned kappa failed ({shape.message}); {where}")
+    if np.isfinite(eq_err) and eq_err > EQUILIBRIUM_TOLERANCE:
+        return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
+                       message=(f"the fitted margin is not an equilibrium of the returned kappa at "
+                                f"{segments} segments: the forward solve lies {eq_err:.2%} of L away "
+                                f"(allowed {EQUILIBRIUM_TOLERANCE:.1%}), on the {shape.branch} branch; {where}"))
+    if not err <= est.max_rebuild_error:
+        return replace(out, success=False, status=Status.REBUILD_MISS,
+                       message=f"{where}: a miss ({shape.branch} branch, {_stability(shape.stable)})")
+    if shape.stable is False:
+        return replace(out, success=True, status=Status.UNSTABLE_FIT,
+                       message=(f"{where}; the fitted equilibrium is a saddle of its own kappa "
+                                f"({shape.unstable_directions} unstable direction(s)) on the {shape.branch} branch"))
+    return replace(out, success=True, status=Status.SUCCESS,
+                   message=f"{where}; {_stability(shape.stable)} {shape.branch} equilibrium of the returned kappa")
+
+
+def _stability(stable) -> str:
+    return {True: "stable", False: "unstable", None: "stability not assessed"}[stable]
 
 
 # ----------------------------------------------------------------------------- uncertainty
@@ -915,7 +1067,7 @@ def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_g
     phi0 : float
         The shooting angle.
     """
-    from wingopt.references._all import shoot, shoot_all_pinned
+    from wingopt.references import shoot, shoot_all_pinned
 
     if phi0_guess is None:
         wings = [r for r in shoot_all_pinned(kappa, 1.0, rtol=rtol, atol=rtol * 1e-2)

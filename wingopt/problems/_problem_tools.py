@@ -205,7 +205,7 @@ def reference_pinned(kappa, force: float = 1.0, phi0_hint: float | None = None):
     callable
         ``sample(s) -> (x, y, phi)``.
     """
-    from wingopt.references._all import shoot
+    from wingopt.references import shoot
 
     ref = shoot(kappa, force=force, phi0_hint=phi0_hint)
     if not ref.success:
@@ -235,7 +235,7 @@ def elliptic(force_ratio: float, n: int = 401) -> dict:
     dict
         ``m``, ``phi0``, ``chord``, ``y_max`` and arrays ``s, x, y`` of length n (L = 1).
     """
-    from wingopt.references._all import elliptic_alpha_for_force, elliptic_uniform
+    from wingopt.references import elliptic_alpha_for_force, elliptic_uniform
 
     if not force_ratio > 1.0:
         raise ValueError(f"force_ratio must be > 1 (above buckling), got {force_ratio}")

@@ -6,6 +6,7 @@ a callable on [0, 1] or a positive number into one object with a vectorised
 """
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import replace
@@ -17,8 +18,17 @@ from .._checks import real
 from ..model.scene import BOUNDARY_CONDITIONS
 from ..model.stiffness import Stiffness
 
-__all__ = ["CONVERGED_TOL", "Kappa", "count", "end_name", "chord_value", "scan_grid", "brackets",
-           "uniform_estimate_for_chord", "finished"]
+__all__ = [
+    "CONVERGED_TOL",
+    "Kappa",
+    "brackets",
+    "chord_value",
+    "count",
+    "end_name",
+    "finished",
+    "scan_grid",
+    "uniform_estimate_for_chord",
+]
 
 #: Boundary residual below which a shooting solution counts as converged.
 CONVERGED_TOL = 1e-9
@@ -94,7 +104,7 @@ class Kappa:
               and not isinstance(kappa, bool)):
             value = real(name, kappa, positive=True)
             self.constant = value
-            fun = lambda s: np.full(np.shape(s), value)  # noqa: E731
+            fun = lambda s: np.full(np.shape(s), value)
             bps = ()
             self.label = f"uniform {value:g}"
         elif callable(kappa):
@@ -138,7 +148,7 @@ class Kappa:
     def segments(self) -> list[tuple[float, float]]:
         """The intervals ``(a, b)`` between consecutive breakpoints, covering [0, 1]."""
         knots = (0.0, *self.breakpoints, 1.0)
-        return list(zip(knots[:-1], knots[1:]))
+        return list(itertools.pairwise(knots))
 
     def derivative(self, s, h: float = 1e-5) -> np.ndarray:
         """Central finite difference of kappa (one-sided at the ends), shape of ``s``."""

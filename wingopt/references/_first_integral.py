@@ -21,7 +21,7 @@ from scipy import integrate
 from ._common import CONVERGED_TOL, Kappa
 from .solution import ReferenceSolution, status_of
 
-__all__ = ["Params", "Case", "moment", "integrate_state", "dense_eval", "build_result"]
+__all__ = ["Case", "Params", "build_result", "dense_eval", "integrate_state", "moment"]
 
 
 @dataclass

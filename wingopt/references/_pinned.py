@@ -19,7 +19,7 @@ from ._common import Kappa, brackets, scan_grid
 from ._first_integral import Case, Params, build_result, integrate_state
 from .solution import ReferenceSolution
 
-__all__ = ["rk4_pinned_y1", "PinnedRoots", "pinned_first_root"]
+__all__ = ["PinnedRoots", "pinned_first_root", "rk4_pinned_y1"]
 
 logger = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ def rk4_pinned_y1(K: Kappa, force: float, phi0: np.ndarray, steps_per_unit: int 
     x = np.zeros_like(phi)
     y = np.zeros_like(phi)
     for a, b in K.segments():
-        n = max(8, int(math.ceil(n_total * (b - a))))
+        n = max(8, math.ceil(n_total * (b - a)))
         h = (b - a) / n
         nodes = a + h * np.arange(n + 1)
         kn = K.f(nodes)

@@ -22,7 +22,7 @@ from .._checks import real
 from ..results.status import Status
 from ._common import count, finished
 
-__all__ = ["EllipticSolution", "elliptic_uniform", "elliptic_alpha_for_force", "elliptic_fields"]
+__all__ = ["EllipticSolution", "elliptic_alpha_for_force", "elliptic_fields", "elliptic_uniform"]
 
 
 @dataclass(frozen=True)
@@ -130,7 +130,7 @@ def elliptic_fields(m: float, s: np.ndarray):
     E = float(special.ellipe(m))
     omega = 2.0 * K
     u = omega * s + K
-    sn, cn, dn, am = special.ellipj(u, m)
+    sn, cn, _, am = special.ellipj(u, m)
     eps = _ellipeinc(am, m)
     x = (2.0 / omega) * (eps - E) - s
     y = -(2.0 * k / omega) * cn
@@ -223,7 +223,7 @@ def elliptic_alpha_for_force(force, kappa=1.0) -> float:
                          f"for a buckled first mode, got {force!r}")
     target = 0.5 * math.sqrt(force / kappa)  # K(m)
     # K as a function of the complementary parameter m1 = cos^2(alpha/2) is monotone.
-    g = lambda m1: float(special.ellipkm1(m1)) - target  # noqa: E731
+    g = lambda m1: float(special.ellipkm1(m1)) - target
     lo = 1e-300
     if g(lo) < 0:
         raise ValueError(f"force {force!r} is too large to invert in double precision")

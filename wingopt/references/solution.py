@@ -13,8 +13,8 @@ scale (see :meth:`wingopt.Scene.nondimensional`).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 

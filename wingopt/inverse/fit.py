@@ -1,0 +1,594 @@
+"""Shape-space inference of the bending stiffness of a pinned-pinned wing margin.
+
+Idea
+----
+Instead of parametrising by kappa and solving the forward problem inside an
+optimiser (output least squares), parametrise by the discrete shape: N segment
+angles theta_i of length h = 1/N, nodes r_j = h cumsum(cos, sin).  The exact
+discrete first integral of the pinned-pinned midpoint scheme,
+
+    kappa_j (theta_j - theta_{j-1}) / h = M_j := -y_j + p G_j,
+    G_j = (|r_j - c|^2 - |c|^2) / 2,  c = r_N / 2,  y_N = 0,
+
+makes ANY discrete curve with y_N = 0 and sign(dtheta_j) = sign(M_j) an exact
+discrete equilibrium of kappa_j = h M_j / dtheta_j > 0.  So the fit is
+
+    min_theta  misfit(theta) / (2 sigma^2) + alpha * h * sum (D2 theta / h^2)^2
+    s.t.       y_N = 0,
+               M_j <= 0                                  (one-signed moment: no inflection)
+               dtheta_j / h <= M_j / kappa_max - eps0    (=> 0 < kappa_j <= kappa_max)
+
+and kappa follows in closed form.  With p = 0 the second constraint alone makes
+theta strictly decreasing, hence (with theta in [-pi, pi] and y_N = 0) the
+margin lies strictly above the chord: M_j < 0 at every interior joint.
+
+Data term
+---------
+The raw points (normalised: hinge at 0, chord on +x, margin above, length unit
+the length of the lightly smoothed curve from :func:`wingopt.inverse.contour.smooth_margin`)
+are given arc-length positions s_k by projecting them on that smoothed curve;
+the model position at s_k is the linear interpolation between nodes.  The
+misfit is the mean squared point-to-model distance (a quadratic form in the
+nodes with a tridiagonal matrix, so the NLP is sparse and built once per N).
+Optionally the correspondences are refreshed by projecting the data on the
+fitted polygon (``refine``).
+
+Regularisation rule (discrepancy principle)
+------------------------------------------
+sigma is the contour noise per coordinate estimated from third differences
+(robust MAD) by ``smooth_margin``.  alpha is the largest value for which the fit
+WITHOUT the sign constraints has a mean squared distance of 2 sigma^2 (the
+expected residual of pure noise); it is found by a bracketed secant search in
+log alpha.  The sign constraints are then switched on at that alpha: whatever
+misfit they add is model error (concave stretches the p = 0 model cannot
+follow), not noise, and is reported separately.
+
+kappa_max = ``contrast`` x the median closed-form kappa of the unconstrained
+fit (default contrast 100): a stated modelling cap that replaces the infinite
+stiffness a straight or concave stretch would need.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+__all__ = ["fit_shape", "ShapeFit", "data_correspondence"]
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass
+class ShapeFit:
+    """Result of :func:`fit_shape` (normalised units: L = 1, F = 1).
+
+    Attributes
+    ----------
+    s : ndarray (N-1,)      joint arc lengths j/N, j = 1..N-1
+    kappa : ndarray (N-1,)  joint stiffness (finite, > 0)
+    theta : ndarray (N,)    fitted segment angles
+    xy : ndarray (N+1, 2)   fitted nodes
+    moment : ndarray (N-1,) M_j = -y_j + p G_j
+    misfit : float          RMS point-to-model distance (L units) of the constrained fit
+    misfit_free : float     same for the unconstrained fit at the same alpha
+    noise : float           sigma, per coordinate
+    alpha : float           smoothing weight (discrepancy principle)
+    kappa_max : float       the cap
+    active : int            joints where the curvature cap (kappa = kappa_max) is active
+    converged : bool
+    iterations : int        IPOPT iterations over all solves
+    solves : int
+    time : float            seconds (fit only, after the data preparation)
+    time_total : float      including smoothing and correspondences
+    pressure : float
+    data : ndarray (M, 2)   normalised data points
+    data_s : ndarray (M,)   their arc-length positions
+    normalised : object     the NormalisedMargin map of the data
+    message : str
+    """
+
+    s: np.ndarray
+    kappa: np.ndarray
+    theta: np.ndarray
+    xy: np.ndarray
+    moment: np.ndarray
+    misfit: float
+    misfit_free: float
+    noise: float
+    alpha: float
+    kappa_max: float
+    active: int
+    converged: bool
+    iterations: int
+    solves: int
+    time: float
+    time_total: float
+    pressure: float
+    data: np.ndarray = field(repr=False)
+    data_s: np.ndarray = field(repr=False)
+    normalised: object = field(default=None, repr=False)
+    message: str = ""
+
+    def kappa_full(self):
+        """(s, kappa) on [0, 1] with the end values extrapolated (constant): for Stiffness.from_samples."""
+        s = np.r_[0.0, self.s, 1.0]
+        k = np.r_[self.kappa[0], self.kappa, self.kappa[-1]]
+        return s, k
+
+
+# ----------------------------------------------------------------------------- NLP (built once per N)
+NPAR = 5          # c, inv2s2, alpha_u (log-kappa), alpha_t (theta), p
+
+
+@functools.lru_cache(maxsize=8)
+def _nlp(N: int):
+    """IPOPT problem in w = [theta (N), x, y (N+1), q, m (N-1)], built once per N.
+
+    q_j = -dtheta_j / h > 0 (curvature magnitude) and m_j = -M_j > 0 (moment
+    magnitude) are lifted so that their positivity is a BOUND (which IPOPT never
+    violates), and u_j = log kappa_j = log m_j - log q_j is always defined.
+    """
+    import casadi as ca
+    h = 1.0 / N
+    th = ca.MX.sym("theta", N)
+    x = ca.MX.sym("x", N + 1)
+    y = ca.MX.sym("y", N + 1)
+    q = ca.MX.sym("q", N - 1)
+    m = ca.MX.sym("m", N - 1)
+    w = ca.vertcat(th, x, y, q, m)
+    Ad = ca.MX.sym("Ad", N + 1)
+    Ao = ca.MX.sym("Ao", N)
+    bx = ca.MX.sym("bx", N + 1)
+    by = ca.MX.sym("by", N + 1)
+    sc = ca.MX.sym("sc", NPAR)
+    c0, inv2s2, alpha_u, alpha_t, p = (sc[i] for i in range(NPAR))
+    P = ca.vertcat(Ad, Ao, bx, by, sc)
+
+    def quad(v):
+        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
+
+    mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
+    u = ca.log(m) - ca.log(q)
+    pen_u = h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2)
+    pen_t = h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2)
+    f = mis * inv2s2 + alpha_u * pen_u + alpha_t * pen_t
+    xj, yj = x[1:-1], y[1:-1]
+    M = -yj + p * 0.5 * (xj ** 2 - xj * x[N] + yj ** 2)
+    g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
+                   (th[1:] - th[:-1]) / h + q, m + M, u)
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.max_iter": 1000, "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6,
+            "ipopt.mu_strategy": "adaptive", "ipopt.bound_relax_factor": 0.0}
+    prob = {"x": w, "p": P, "f": f, "g": g}
+    solver = ca.nlpsol("shapefit", "ipopt", prob, opts)
+    # warm starts (continuation in alpha): primal-dual start, small barrier parameter
+    wopts = dict(opts, **{"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                          "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
+                          "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.mu_strategy": "monotone"})
+    warm = ca.nlpsol("shapefit_warm", "ipopt", prob, wopts)
+    aux = ca.Function("aux", [w, P], [mis, pen_u, M, u])
+    return (solver, warm), aux
+
+
+def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor):
+    inf = np.inf
+    n = 3 * N + 2 + 2 * (N - 1)
+    lbx, ubx = -inf * np.ones(n), inf * np.ones(n)
+    lbx[:N], ubx[:N] = -np.pi, np.pi
+    ix0, iy0, iq, im = N, 2 * N + 1, 3 * N + 2, 4 * N + 1
+    lbx[ix0] = ubx[ix0] = 0.0
+    lbx[iy0] = ubx[iy0] = 0.0
+    lbx[iq - 1] = ubx[iq - 1] = 0.0                      # y_N = 0
+    if fix_chord:
+        lbx[2 * N] = ubx[2 * N] = chord
+    else:
+        lbx[2 * N] = -1.0
+    lbx[iq:im] = eps0
+    lbx[im:] = m_floor
+    lbg = np.r_[np.zeros(2 * N + 2 * (N - 1)), -inf * np.ones(N - 1)]
+    ubg = np.r_[np.zeros(2 * N + 2 * (N - 1)), np.full(N - 1, log_kmax)]
+    return lbx, ubx, lbg, ubg
+
+
+# ----------------------------------------------------------------------------- data
+def data_correspondence(geom, dense: int = 8000):
+    """Arc-length position of each normalised data point: nearest point of the smoothed curve."""
+    from scipy.spatial import cKDTree
+    sd = np.linspace(0.0, 1.0, dense)
+    cx = np.interp(sd, geom.s, geom.x)
+    cy = np.interp(sd, geom.s, geom.y)
+    d = np.asarray(geom.data, float)
+    _, idx = cKDTree(np.column_stack([cx, cy])).query(d)
+    s = sd[idx]
+    s[0], s[-1] = 0.0, 1.0
+    return d, s
+
+
+def _project_on_polygon(xy, d):
+    """Arc length (uniform nodes, s_j = j/N) of the closest point of the polygon to each point."""
+    from scipy.spatial import cKDTree
+    N = xy.shape[0] - 1
+    k = 8
+    t = np.linspace(0, 1, N * k + 1)
+    px = np.interp(t, np.linspace(0, 1, N + 1), xy[:, 0])
+    py = np.interp(t, np.linspace(0, 1, N + 1), xy[:, 1])
+    _, idx = cKDTree(np.column_stack([px, py])).query(d)
+    # local refinement on the two neighbouring sub-segments
+    s = t[idx]
+    for off in (-1, 0):
+        j = np.clip(idx + off, 0, t.size - 2)
+        a = np.column_stack([px[j], py[j]])
+        b = np.column_stack([px[j + 1], py[j + 1]])
+        ab = b - a
+        u = np.clip(np.sum((d - a) * ab, 1) / np.maximum(np.sum(ab * ab, 1), 1e-300), 0, 1)
+        q = a + u[:, None] * ab
+        better = np.hypot(*(d - q).T) < np.hypot(*(d - np.column_stack([np.interp(s, t, px),
+                                                                         np.interp(s, t, py)])).T)
+        s = np.where(better, t[j] + u * (t[j + 1] - t[j]), s)
+    s[0], s[-1] = 0.0, 1.0
+    return s
+
+
+def _normal_equations(N, d, s):
+    """Tridiagonal P^T P / M and P^T d / M, |d|^2 / M for linear interpolation at s."""
+    M = d.shape[0]
+    u = np.clip(s, 0, 1) * N
+    j = np.minimum(np.floor(u).astype(int), N - 1)
+    w = u - j
+    a0, a1 = 1 - w, w
+    Ad = np.bincount(j, a0 * a0, N + 1) + np.bincount(j + 1, a1 * a1, N + 1)
+    Ao = np.bincount(j, a0 * a1, N)
+    bx = np.bincount(j, a0 * d[:, 0], N + 1) + np.bincount(j + 1, a1 * d[:, 0], N + 1)
+    by = np.bincount(j, a0 * d[:, 1], N + 1) + np.bincount(j + 1, a1 * d[:, 1], N + 1)
+    c = float(np.sum(d * d))
+    return Ad / M, Ao / M, bx / M, by / M, c / M
+
+
+def _lift(theta, N):
+    h = 1.0 / N
+    x = np.r_[0.0, np.cumsum(np.cos(theta))] * h
+    y = np.r_[0.0, np.cumsum(np.sin(theta))] * h
+    return np.r_[theta, x, y]
+
+
+def _close_y(theta):
+    """Rotate-free fix of a start so that y_N = 0: subtract a multiple of a bump."""
+    N = theta.size
+    sm = (np.arange(N) + 0.5) / N
+    for _ in range(20):
+        yN = np.mean(np.sin(theta))
+        dy = np.mean(np.cos(theta) * np.sin(np.pi * sm))
+        if abs(yN) < 1e-14 or abs(dy) < 1e-12:
+            break
+        theta = theta - yN / dy * np.sin(np.pi * sm)
+    return theta
+
+
+# ----------------------------------------------------------------------------- main
+def uniform_kappa_for_chord(chord: float) -> float:
+    """kappa of the uniform pinned-pinned elastica (F = 1, first mode) whose chord is ``chord``."""
+    from scipy.special import ellipe, ellipk
+    a = np.linspace(1e-3, np.radians(179), 2000)
+    mm = np.sin(a / 2) ** 2
+    K = ellipk(mm)
+    chords = 2 * ellipe(mm) / K - 1
+    kap = 1.0 / (4 * K ** 2)            # F / F_cr = (2K/pi)^2, F_cr = pi^2 kappa
+    return float(np.interp(-np.clip(chord, chords.min(), chords.max()), -chords, kap))
+
+
+def _start(theta, N, eps0):
+    """Strictly decreasing angles (steps <= -eps0 h) close to theta, shifted so that y_N = 0."""
+    from scipy.optimize import brentq
+    th = np.asarray(theta, float)
+    try:
+        from scipy.optimize import isotonic_regression
+        th = isotonic_regression(th, increasing=False).x
+    except Exception:  # noqa: BLE001 - older scipy
+        th = np.minimum.accumulate(th)
+    step = 2 * eps0 / N / N
+    shift = -step * np.arange(N)
+    th = np.minimum.accumulate(th - shift) + shift
+    f = lambda c: np.mean(np.sin(np.clip(th + c, -np.pi, np.pi)))
+    lo, hi = -np.pi - th[-1] + 1e-9, np.pi - th[0] - 1e-9
+    try:
+        c = brentq(f, lo, hi) if f(lo) * f(hi) < 0 else 0.0
+    except ValueError:
+        c = 0.0
+    th = np.clip(th + c, -np.pi + 1e-6, np.pi - 1e-6)
+    return th
+
+
+def _lift_all(theta, N, p, eps0, m_floor):
+    h = 1.0 / N
+    x = np.r_[0.0, np.cumsum(np.cos(theta))] * h
+    y = np.r_[0.0, np.cumsum(np.sin(theta))] * h
+    y = y - np.linspace(0, 1, N + 1) * y[-1]
+    q = np.maximum(-np.diff(theta) / h, 1.01 * eps0)
+    xj, yj = x[1:-1], y[1:-1]
+    M = -yj + p * 0.5 * (xj ** 2 - xj * x[-1] + yj ** 2)
+    m = np.maximum(-M, 10 * m_floor)
+    return np.r_[theta, x, y, q, m]
+
+
+def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, contrast: float = 100.0,
+              eps0: float = 1e-3, alpha=None, noise=None, fix_chord: bool = False, refine: int = 1,
+              min_width: float = 0.0, smoothing="gcv", noise_floor: float = 1e-6,
+              alpha_range=(1e-12, 1e0), m_floor: float = 1e-9,
+              resolve_tol: float | None = 1e-3, warm_starts: bool = True) -> ShapeFit:
+    """Fit the discrete shape theta and return the kappa of which it is an exact equilibrium.
+
+    Parameters
+    ----------
+    geom_or_points : SmoothMargin or array_like (M, 2)
+        A smoothed margin (``wingopt.inverse.contour.smooth_margin``; its ``data`` are
+        used as the data) or ordered raw points from the anterior to the
+        posterior hinge (any rotation, scale and orientation; reversing the
+        points maps s -> 1 - s).
+    pressure : float
+        p L / F.  Sign condition with M = -y + p G; only one-signed moments
+        (M < 0 at every interior joint: no inflection) are fitted.
+    segments : int
+        N (segments of the fitted discrete curve).
+    contrast : float
+        kappa_max = contrast * kappa of the uniform elastica with the data's chord.
+    eps0 : float
+        Curvature floor |phi'| >= eps0 (1/L), so kappa = |M|/|phi'| stays finite.
+    alpha : float, optional
+        Weight of int (log kappa)''^2 ds; default: discrepancy principle (module docstring).
+    noise : float, optional
+        sigma per coordinate (L units); default: the estimate of ``smooth_margin``.
+    fix_chord : bool
+        Fix x_N to the data's chord; default: free (load control, as the forward model).
+    refine : int
+        Rounds of re-projecting the data on the fitted polygon (correspondence update).
+    min_width, smoothing :
+        Passed to ``smooth_margin`` when raw points are given (used only for the
+        normalisation, the initial correspondences, the start and the noise estimate).
+    noise_floor : float
+        Lower bound on sigma (noise-free synthetic data).
+
+    Returns
+    -------
+    ShapeFit
+    """
+    from wingopt.inverse.contour import SmoothMargin, smooth_margin
+
+    t_all = time.perf_counter()
+    N = int(segments)
+    if N < 10:
+        raise ValueError("segments must be >= 10")
+    p = float(pressure)
+    geom = geom_or_points if isinstance(geom_or_points, SmoothMargin) else \
+        smooth_margin(geom_or_points, smoothing=smoothing, min_width=min_width)
+    d, sd = data_correspondence(geom)
+    Mpts = d.shape[0]
+    sigma = max(float(geom.noise if noise is None else noise), noise_floor)
+    chord = float(d[-1, 0])
+    kmax = contrast * uniform_kappa_for_chord(chord)
+    t0 = time.perf_counter()
+
+    solvers, aux = _nlp(N)
+    sm = (np.arange(N) + 0.5) / N
+    w0 = _lift_all(_start(np.interp(sm, geom.s, geom.phi), N, eps0), N, p, eps0, m_floor)
+    bounds = _bounds(N, fix_chord, chord, np.log(kmax), eps0, m_floor)
+    stats = {"iter": 0, "solves": 0}
+    ne = _normal_equations(N, d, sd)
+
+    def run(w_start, a, ne):
+        lbx, ubx, lbg, ubg = bounds
+        par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma ** 2), a, 0.0, p]
+        if isinstance(w_start, dict) and warm_starts:      # a previous result: primal-dual warm start
+            slv = solvers[1]
+            sol = slv(x0=w_start["w"], lam_x0=w_start["lam_x"], lam_g0=w_start["lam_g"], p=par,
+                      lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            if not slv.stats().get("success", False):
+                slv = solvers[0]
+                sol = slv(x0=w_start["w"], p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        else:
+            slv = solvers[0]
+            w0_ = w_start["w"] if isinstance(w_start, dict) else w_start
+            sol = slv(x0=np.clip(w0_, lbx, ubx), p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        st = slv.stats()
+        stats["iter"] += int(st.get("iter_count", 0))
+        stats["solves"] += 1
+        status = st.get("return_status")
+        ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        wv = np.asarray(sol["x"]).ravel()
+        mis, pen, M, u = (np.asarray(v).ravel() for v in aux(wv, par))
+        log.debug("  alpha %.3g: %s, rms %.3g, %d it", a, status, np.sqrt(max(mis.item(), 0)),
+                  st.get("iter_count", 0))
+        return {"w": wv, "ok": ok, "ms": max(mis.item(), 0.0), "M": M, "u": u, "status": status,
+                "alpha": a, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel()}
+
+    if alpha is None:
+        # discrepancy principle: squared misfit = that of the (nearly) unregularised fit
+        # + the noise variance it absorbed (N of M degrees of freedom)
+        lo, hi = np.log10(alpha_range[0]), np.log10(alpha_range[1])
+        r_hi = run(w0, 10 ** hi, ne)
+        r_lo = run(r_hi["w"], 10 ** lo, ne)
+        target = r_lo["ms"] + sigma ** 2 * min(N / Mpts, 1.0)
+        F = lambda r: np.log(max(r["ms"], 1e-300) / target)
+        fl, fh = F(r_lo), F(r_hi)
+        best = r_hi if fh <= 0 else r_lo
+        if fh > 0 > fl:
+            side = 0
+            for _ in range(25):
+                la = (lo * fh - hi * fl) / (fh - fl)
+                near = r_lo if abs(la - lo) < abs(la - hi) else r_hi
+                r = run(near, 10 ** la, ne)
+                fm = F(r)
+                best = r
+                if abs(fm) < 0.01 or hi - lo < 1e-3:
+                    break
+                if fm > 0:
+                    hi, fh, r_hi = la, fm, r
+                    if side == -1:
+                        fl /= 2
+                    side = -1
+                else:
+                    lo, fl, r_lo = la, fm, r
+                    if side == 1:
+                        fh /= 2
+                    side = 1
+        res = best
+        ms0 = r_lo["ms"]
+    else:
+        res = run(w0, float(alpha), ne)
+        ms0 = float("nan")
+    a_disc = a = res["alpha"]
+    # resolution rule: the smallest alpha (>= the discrepancy one) whose kappa is resolved,
+    # i.e. its equilibrium at 2N (Newton from the fit) lies within resolve_tol of the fit
+    checks = []
+    if resolve_tol is not None and alpha is None:
+        fail_a, pass_res = None, None
+        cur = res
+        for _ in range(12):
+            dist, okc, _ = resolution_check(_as_fit(cur, N, p, kmax))
+            checks.append((cur["alpha"], dist))
+            if okc and dist <= resolve_tol:
+                pass_res = cur
+                break
+            fail_a = cur["alpha"]
+            if cur["alpha"] >= alpha_range[1]:
+                break
+            cur = run(cur, min(cur["alpha"] * 100.0, alpha_range[1]), ne)
+        if pass_res is not None and fail_a is not None and pass_res["alpha"] / fail_a > 20:
+            mid = run(pass_res, np.sqrt(pass_res["alpha"] * fail_a), ne)
+            dist, okc, _ = resolution_check(_as_fit(mid, N, p, kmax))
+            checks.append((mid["alpha"], dist))
+            if okc and dist <= resolve_tol:
+                pass_res = mid
+        res = pass_res if pass_res is not None else cur
+        a = res["alpha"]
+    for _ in range(int(refine)):
+        w = res["w"]
+        xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
+        sd2 = _project_on_polygon(xy, d)
+        r2 = run(res, a, _normal_equations(N, d, sd2))
+        if r2["ok"]:
+            res, sd = r2, sd2
+    w = res["w"]
+    theta = w[:N]
+    xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
+    # kappa from the closed form on the final curve (the exact discrete equilibrium)
+    h = 1.0 / N
+    xj, yj = xy[1:-1, 0], xy[1:-1, 1]
+    M = -yj + p * 0.5 * (xj ** 2 - xj * xy[-1, 0] + yj ** 2)
+    dth = np.diff(theta)
+    kappa = h * M / dth
+    fine = bool(np.all(np.isfinite(kappa)) and np.all(kappa > 0) and abs(xy[-1, 1]) < 1e-8)
+    active = int(np.sum(kappa > 0.99 * kmax))
+    t_fit = time.perf_counter() - t0
+    msg = (f"{res['status']}; alpha {a:.3g} (discrepancy {a_disc:.3g}), sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
+           f"(unregularised {np.sqrt(ms0):.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
+           f"cap {kmax:.3g} active at {active} joints")
+    log.info("fit_shape: %s; %.3f s, %d solves", msg, t_fit, stats["solves"])
+    return ShapeFit(s=np.arange(1, N) / N, kappa=kappa, theta=theta, xy=xy, moment=M,
+                    misfit=float(np.sqrt(res["ms"])), misfit_free=float(np.sqrt(ms0)),
+                    noise=sigma, alpha=a, kappa_max=kmax, active=active,
+                    converged=bool(res["ok"] and fine), iterations=stats["iter"],
+                    solves=stats["solves"], time=t_fit, time_total=time.perf_counter() - t_all,
+                    pressure=p, data=d, data_s=sd, normalised=geom.normalised, message=msg)
+
+
+# ----------------------------------------------------------------------------- resolution check
+@dataclass
+class _Lite:
+    s: np.ndarray
+    kappa: np.ndarray
+    theta: np.ndarray
+    xy: np.ndarray
+    pressure: float
+
+
+def _as_fit(res, N, p, kmax):
+    w = res["w"]
+    theta = w[:N]
+    xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
+    xj, yj = xy[1:-1, 0], xy[1:-1, 1]
+    M = -yj + p * 0.5 * (xj ** 2 - xj * xy[-1, 0] + yj ** 2)
+    kappa = M / (np.diff(theta) * N)
+    kappa = np.where(np.isfinite(kappa) & (kappa > 0), kappa, kmax)
+    return _Lite(np.arange(1, N) / N, kappa, theta, xy, p)
+
+
+def resample_kappa(s, kappa, M):
+    """Joint values at j/M (j = 1..M-1) of the profile through the joint samples (pchip in log kappa)."""
+    from scipy.interpolate import PchipInterpolator
+    sj = np.arange(1, M) / M
+    f = PchipInterpolator(s, np.log(kappa), extrapolate=True)
+    return np.exp(f(sj))
+
+
+def newton_equilibrium(kappa_j, theta0, pressure=0.0, *, tol=1e-11, max_iter=30):
+    """Solve the discrete pinned-pinned equilibrium (first integral + y_M = 0) by Newton.
+
+    A root-finder, not a minimiser: it finds the equilibrium near theta0 whether
+    or not it is stable.  kappa_j: (M-1,) joint values; theta0: (M,) start.
+
+    Returns (theta, converged, iterations, residual).
+    """
+    th = np.asarray(theta0, float).copy()
+    M = th.size
+    h = 1.0 / M
+    p = float(pressure)
+    L = np.tril(np.ones((M + 1, M)), -1)            # node j gets segments i < j
+    res = np.inf
+    for it in range(max_iter):
+        c, s_ = np.cos(th), np.sin(th)
+        x = h * (L @ c)
+        y = h * (L @ s_)
+        Dx = -h * L * s_                              # (M+1, M)
+        Dy = h * L * c
+        xj, yj = x[1:-1], y[1:-1]
+        Mj = -yj + 0.5 * p * (xj ** 2 - xj * x[-1] + yj ** 2)
+        dM = -Dy[1:-1]
+        if p:
+            dM = dM + 0.5 * p * ((2 * xj - x[-1])[:, None] * Dx[1:-1] - xj[:, None] * Dx[-1][None, :]
+                                 + 2 * yj[:, None] * Dy[1:-1])
+        R = np.r_[kappa_j * np.diff(th) / h - Mj, y[-1]]
+        J = np.zeros((M, M))
+        idx = np.arange(M - 1)
+        J[idx, idx + 1] += kappa_j / h
+        J[idx, idx] -= kappa_j / h
+        J[:-1] -= dM
+        J[-1] = Dy[-1]
+        res = float(np.max(np.abs(R)))
+        if res < tol:
+            return th, True, it, res
+        try:
+            step = np.linalg.solve(J, -R)
+        except np.linalg.LinAlgError:
+            return th, False, it, res
+        # damped: limit the angle change per step
+        sc = min(1.0, 0.5 / max(np.max(np.abs(step)), 1e-300))
+        th = th + sc * step
+    return th, res < 1e-8, max_iter, res
+
+
+def nodes(theta):
+    h = 1.0 / theta.size
+    return np.column_stack([np.r_[0.0, np.cumsum(np.cos(theta))] * h,
+                            np.r_[0.0, np.cumsum(np.sin(theta))] * h])
+
+
+def resolution_check(fit, M=None):
+    """Equilibrium of the fitted kappa at another resolution M (default 2N), by Newton from the fit.
+
+    Returns (max node distance to the fitted curve at equal arc length, converged, theta_M).
+    """
+    N = fit.theta.size
+    M = 2 * N if M is None else int(M)
+    kj = resample_kappa(fit.s, fit.kappa, M)
+    th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(N) + 0.5) / N, fit.theta)
+    th, ok, it, res = newton_equilibrium(kj, th0, fit.pressure)
+    xyM = nodes(th)
+    sN = np.linspace(0, 1, N + 1)
+    sM = np.linspace(0, 1, M + 1)
+    ref = np.column_stack([np.interp(sM, sN, fit.xy[:, 0]), np.interp(sM, sN, fit.xy[:, 1])])
+    dist = float(np.max(np.hypot(*(xyM - ref).T)))
+    return dist, ok, th
