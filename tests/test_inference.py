@@ -5,7 +5,8 @@ from hypothesis import given, settings, strategies as st, HealthCheck
 
 import wingopt
 from wingopt import profiles
-from wingopt.inverse.methods import ROUND_TRIP_TOLERANCE, infer_stiffness, synthetic_margin
+from wingopt.inverse.methods import ROUND_TRIP_TOLERANCE, OutputFit, infer_stiffness, synthetic_margin
+from wingopt.results import Status
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +23,7 @@ def _err(est, kf):
 
 
 @pytest.mark.parametrize("sigma", [0.0, 1e-4, 1e-3])
-@pytest.mark.parametrize("method", ["paper", "closed", "lsq", "output"])
+@pytest.mark.parametrize("method", ["paper", "closed", "lsq", "output", "shape"])
 def test_round_trip(asym, sigma, method):
     tol = ROUND_TRIP_TOLERANCE[sigma].get(method)
     if tol is None:
@@ -30,10 +31,10 @@ def test_round_trip(asym, sigma, method):
     kf, xy = asym
     pts = xy + sigma * np.random.default_rng(3).standard_normal(xy.shape)
     smoothing = "noise" if sigma >= 1e-3 else "gcv"      # see the inference module docstring
-    est = infer_stiffness(pts, method=method, smoothing=smoothing, do_rebuild=(method == "output"))
+    est = infer_stiffness(pts, method=method, smoothing=smoothing, rebuild=method in ("output", "shape"))
     assert _err(est, kf) < tol
-    if method == "output":
-        assert est.rebuild_error < 0.01
+    if method in ("output", "shape"):
+        assert est.success and est.status is Status.SUCCESS and est.rebuild_error < 0.01
 
 
 def test_step_profile_round_trip():
@@ -54,14 +55,14 @@ def test_rebuild_matches_wingopt_solve(asym):
 
 def test_paper_agrees_clean_and_drifts_noisy(asym):
     kf, xy = asym
-    a = infer_stiffness(xy, method="paper", do_rebuild=False)
-    b = infer_stiffness(xy, method="closed", do_rebuild=False)
+    a = infer_stiffness(xy, method="paper", rebuild=False)
+    b = infer_stiffness(xy, method="closed", rebuild=False)
     sel = (a.s > 0.05) & (a.s < 0.95)
     assert np.max(np.abs(a.kappa - b.kappa)[sel]) < 1e-3 * b.kappa.max()
     # noisy data with a fixed light smoothing: the integrated scheme drifts from the balance
     pts = xy + 1e-4 * np.random.default_rng(0).standard_normal(xy.shape)
-    a = infer_stiffness(pts, method="paper", smoothing=0.05, do_rebuild=False)
-    b = infer_stiffness(pts, method="closed", smoothing=0.05, do_rebuild=False)
+    a = infer_stiffness(pts, method="paper", smoothing=0.05, rebuild=False)
+    b = infer_stiffness(pts, method="closed", smoothing=0.05, rebuild=False)
     dev = np.abs(a.kappa - b.kappa) / b.kappa.max()
     assert np.nanmax(dev[sel]) > 0.05          # drift: (a) no longer tracks the balance
     assert a.residual > 10 * b.residual
@@ -72,7 +73,7 @@ def test_paper_agrees_clean_and_drifts_noisy(asym):
        mirror=st.booleans(), reverse=st.booleans(), density=st.sampled_from([500, 1000]))
 def test_invariance(asym, angle, scale, shift, mirror, reverse, density):
     kf, xy = asym
-    ref = infer_stiffness(xy, method="closed", smoothing=0.02, do_rebuild=False)
+    ref = infer_stiffness(xy, method="closed", smoothing=0.02, rebuild=False)
     t = np.linspace(0, 1, density)
     s0 = np.linspace(0, 1, xy.shape[0])
     q = np.column_stack([np.interp(t, s0, xy[:, 0]), np.interp(t, s0, xy[:, 1])])
@@ -82,7 +83,7 @@ def test_invariance(asym, angle, scale, shift, mirror, reverse, density):
     q = scale * q @ R.T + shift
     if reverse:
         q = q[::-1]
-    est = infer_stiffness(q, method="closed", smoothing=0.02, do_rebuild=False)
+    est = infer_stiffness(q, method="closed", smoothing=0.02, rebuild=False)
     k = est.kappa[::-1] if reverse else est.kappa
     sel = (est.s > 0.05) & (est.s < 0.95)
     assert np.max(np.abs(k - ref.kappa)[sel]) < 5e-3 * ref.kappa.max()
@@ -124,7 +125,7 @@ def test_pressure_round_trip():
 def test_band_covers(asym):
     kf, xy = asym
     pts = xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape)
-    est = infer_stiffness(pts, method="lsq", band=8, do_rebuild=False)
+    est = infer_stiffness(pts, method="lsq", band=8, rebuild=False)
     lo, hi = est.band
     sel = (est.s > 0.1) & (est.s < 0.9)
     assert np.all(lo[sel] <= hi[sel])
@@ -134,7 +135,7 @@ def test_band_covers(asym):
 def test_output_domains_profile():
     kf = profiles.step_profile(0.03).scaled(1.6)
     xy, _ = synthetic_margin(kf, points=600)
-    est = infer_stiffness(xy, method="output", profile="domains", do_rebuild=False)
+    est = infer_stiffness(xy, method=OutputFit(profile="domains"), rebuild=False)
     assert np.allclose(est.info["domain_boundaries"], [0.3, 0.7], atol=0.03)
     assert np.allclose(est.info["domain_values"], 1.6 * np.array([0.08, 0.03, 0.06]), rtol=0.1)
 
@@ -165,3 +166,54 @@ def test_bad_arguments(asym):
         infer_stiffness(xy, pressure="high")
     with pytest.raises(ValueError, match="window"):
         wingopt.pressure_interval(xy, window=(0.9, 0.1))
+
+
+def _rel_l2(est_s, est_k, kf, flip=False):
+    sel = (est_s >= 0.1) & (est_s <= 0.9)
+    kt = kf(1 - est_s if flip else est_s)
+    return float(np.linalg.norm((est_k - kt)[sel]) / np.linalg.norm(kt[sel]))
+
+
+@pytest.mark.parametrize("contrast", [3.0, 10.0])
+def test_default_method_recovers_strong_contrast_under_noise_and_transforms(contrast):
+    """Wing-like profiles with kappa max/min up to 10, noise 1e-4 L, random rotation, scale and
+    reversal: the default method is within 8 % relative L2 on [0.1, 0.9] and says success."""
+    base = 0.06 / np.sqrt(contrast)      # soft enough to be a wing, stiff enough not to loop
+    kf = wingopt.Stiffness.gaussian_bumps(base, [(base * (contrast - 1), 0.3, 0.12),
+                                                 (base * (contrast - 1) * 0.6, 0.72, 0.1)])
+    xy, _ = synthetic_margin(kf, points=1000)
+    rng = np.random.default_rng(int(contrast))
+    a = rng.uniform(0, 2 * np.pi)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    scale = rng.uniform(10, 500)
+    pts = scale * (xy + 1e-4 * rng.standard_normal(xy.shape)) @ R.T
+    for flip in (False, True):
+        est = infer_stiffness(pts[::-1] if flip else pts)
+        assert est.success and est.rebuild_error < 0.01, est.message
+        assert _rel_l2(est.s, est.kappa, kf, flip) < 0.08
+
+
+def test_straight_margin_says_kappa_is_undetermined():
+    x = np.linspace(0, 1, 200)
+    est = infer_stiffness(np.column_stack([x, 1e-4 * np.sin(7 * x)]))
+    assert not est.success and est.status is Status.UNDETERMINED
+    assert np.all(np.isnan(est.kappa))
+    with pytest.raises(ValueError, match="no kappa"):
+        est.stiffness()
+
+
+def test_unreachable_margin_is_reported_as_a_miss():
+    """A notch 6 % of L deep: no p = 0 pinned margin follows it, so the estimate must fail."""
+    t = np.linspace(0, np.pi, 800)
+    xy = np.column_stack([0.5 - 0.5 * np.cos(t), 0.35 * np.sin(t)])
+    xy[:, 1] -= 0.06 * np.exp(-((t - 1.6) / 0.12) ** 2)
+    est = infer_stiffness(xy)
+    assert not est.success and est.status is Status.REBUILD_MISS
+    assert est.rebuild_error > est.max_rebuild_error
+
+
+def test_card_lsq_is_available_and_honest(asym):
+    """The kappa >= 0 least squares stays available; whatever it returns, success matches the check."""
+    kf, xy = asym
+    est = infer_stiffness(xy, method="lsq")
+    assert est.success == (est.rebuild_error <= est.max_rebuild_error)

@@ -85,8 +85,8 @@ log = logging.getLogger(__name__)
 #: Relative max error of kappa on s in [0.1, 0.9] (relative to max kappa there), by noise level
 #: sigma/L and method: the contract checked by tests/test_inference.py.
 ROUND_TRIP_TOLERANCE = {
-    0.0: {"paper": 0.03, "closed": 0.01, "lsq": 0.02, "output": 0.02},
-    1e-4: {"closed": 0.08, "lsq": 0.08, "output": 0.08},
+    0.0: {"paper": 0.03, "closed": 0.01, "lsq": 0.02, "output": 0.02, "shape": 0.02},
+    1e-4: {"closed": 0.08, "lsq": 0.08, "output": 0.08, "shape": 0.08},
     1e-3: {"lsq": 0.20, "output": 0.20},   # with smoothing="noise" (*)
 }
 
