@@ -34,7 +34,6 @@ import argparse
 import gc
 import logging
 import math
-import re
 import sys
 import time
 from pathlib import Path
@@ -88,8 +87,8 @@ def shape_error(sh, R) -> float:
 
 
 def bvp_mesh(sol) -> int:
-    m = re.search(r"\((\d+) nodes x (\d+) segments", sol.message)
-    return int(m.group(1)) * int(m.group(2)) if m else 50
+    """solve_bvp's final mesh of a previous bvp_peer result (50 for any other start)."""
+    return getattr(sol, "mesh_size", None) or 50
 
 
 def reference(stiffness, force):
@@ -193,7 +192,7 @@ def methods_for(scene, quick):
 
 
 def converged(sol):
-    return bool(getattr(sol, "converged", False))
+    return bool(getattr(sol, "success", False))
 
 
 def run_problem(name, scene, quick, warm_steps, repeats):

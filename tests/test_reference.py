@@ -1,13 +1,15 @@
-"""Tests of the independent reference solvers (wingopt.reference).
+"""Tests of the independent reference solvers (wingopt.references).
 
 Oracle values are from /work/shared/notes/physics.md (uniform elastica table).
 """
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from wingopt import Stiffness, profiles
+import wingopt
+from wingopt import Scene, Status, Stiffness, profiles
 from wingopt import references as ref
 
 # alpha (deg), F/F_cr, x(1), y_max  -- physics.md oracle table
@@ -93,7 +95,7 @@ def test_shoot_uniform_matches_elliptic(alpha_deg):
     kappa = 0.1
     e = ref.elliptic_uniform(math.radians(alpha_deg), kappa=kappa)
     sol = ref.shoot(Stiffness.constant(kappa), force=e.force)
-    assert sol.success and sol.status == 0
+    assert sol.success and sol.status is Status.SUCCESS
     assert sol.phi0 == pytest.approx(e.alpha, abs=1e-9)
     assert sol.chord == pytest.approx(e.chord, abs=1e-9)
     assert ref.max_shape_error(sol.s, sol.x, sol.y, e) < 1e-9
@@ -273,6 +275,7 @@ def test_pressure_boundary_conditions_and_first_integral():
 @pytest.mark.parametrize("call, name", [
     (lambda: ref.shoot(0.1, force=float("nan")), "force"),
     (lambda: ref.shoot(0.1, force=1.0, end="free"), "end"),
+    (lambda: ref.shoot(0.1, force=1.0, end="fixed", end_angle=0.1), "end"),  # Scene's term: clamped
     (lambda: ref.shoot(0.1, force=1.0, start="hinged"), "start"),
     (lambda: ref.shoot(0.1, force=1.0, end="clamped"), "end_angle"),
     (lambda: ref.shoot(0.1, force=1.0, start="clamped"), "start_angle"),
@@ -304,4 +307,66 @@ def test_bad_types_raise_type_error():
 
 def test_below_buckling_is_reported_not_raised():
     sol = ref.shoot(1.0, force=1.0)  # F = 1 < pi^2: only the straight rod
-    assert not sol.success and sol.status == 2 and "sign change" in sol.message
+    assert not sol.success and sol.status is Status.NOT_CONVERGED
+    assert sol.message  # the reason (no sign change of y(1)) is for people, not for code
+    euler = ref.euler_shooting(1.0, force=1.0, steps=200)
+    assert not euler.success and euler.status is Status.NOT_CONVERGED
+
+
+# --------------------------------------------------------------------------- result contract
+def test_results_share_one_frozen_contract():
+    kappa = profiles.asymmetric_bump()
+    results = [ref.shoot(kappa, force=1.0), ref.shoot(kappa, chord=0.3),
+               ref.euler_shooting(kappa, force=1.0, steps=500),
+               ref.bvp_peer(kappa, force=1.0, tol=1e-6), *ref.shoot_all_pinned(kappa, 1.0),
+               ref.elliptic_uniform(1.0, kappa=0.1)]
+    for sol in results:
+        assert dataclasses.is_dataclass(sol)
+        assert isinstance(sol.success, bool) and sol.success
+        assert isinstance(sol.status, Status) and sol.status is Status.SUCCESS
+        assert isinstance(sol.message, str) and sol.message
+        assert isinstance(sol.nfev, int) and isinstance(sol.wall_time, float)
+        assert sol.wall_time > 0.0
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            sol.success = False
+    for sol in results[:4]:
+        assert sol.nfev > 0
+    assert ref.bvp_peer(kappa, force=1.0, tol=1e-6).mesh_size >= 50
+    changed = dataclasses.replace(results[0], message="edited")
+    assert changed.message == "edited" and results[0].message != "edited"
+
+
+def test_fixed_end_is_rejected_with_the_scene_term():
+    with pytest.raises(ValueError, match=r"end must be one of .*did you mean 'clamped'"):
+        ref.shoot(0.1, force=1.0, end="fixed", end_angle=0.1)
+    sol = ref.shoot(profiles.asymmetric_bump(), force=1.0, end="CLAMPED", end_angle=-1.0)
+    assert sol.success and sol.end == "clamped"
+
+
+# --------------------------------------------------------------------------- Scene input
+@pytest.mark.parametrize("changes", [{}, {"pressure": 0.6, "end": "clamped", "end_angle": -1.0},
+                                     {"chord": 0.8}], ids=["load", "pressure_clamped", "chord"])
+def test_shoot_accepts_the_scene_given_to_solve(changes):
+    # Dimensional units: L = 2, F = 3; shoot works on scene.nondimensional().
+    stiffness = profiles.asymmetric_bump().with_length(2.0).scaled(12.0)
+    scene = Scene(stiffness=stiffness, force=3.0, **changes)
+    shape = wingopt.solve(scene, segments=400)
+    sol = ref.shoot(scene)
+    assert shape.success and sol.success and sol.status is Status.SUCCESS
+    assert sol.start == scene.start and sol.end == scene.end
+    x, y, _ = sol.sample(np.asarray(shape.s) / scene.length)
+    err = np.max(np.hypot(shape.x - x * scene.length, shape.y - y * scene.length))
+    assert err < 1e-4 * scene.length  # the midpoint scheme's O(N^-2) error at N = 400
+    nd = scene.nondimensional()
+    same = ref.shoot(nd.stiffness, force=nd.force, pressure=nd.pressure, chord=nd.chord,
+                     start=nd.start, end=nd.end, start_angle=nd.start_angle,
+                     end_angle=nd.end_angle)
+    np.testing.assert_array_equal(sol.y, same.y)
+
+
+@pytest.mark.parametrize("kwargs, name", [({"force": 2.0}, "force"), ({"pressure": 0.1}, "pressure"),
+                                          ({"chord": 0.5}, "chord"), ({"end": "clamped"}, "end")])
+def test_shoot_scene_conflicting_arguments_raise(kwargs, name):
+    scene = Scene(stiffness=profiles.asymmetric_bump(), force=1.0)
+    with pytest.raises(ValueError, match=name):
+        ref.shoot(scene, **kwargs)
