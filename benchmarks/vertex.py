@@ -19,8 +19,15 @@ import numpy as np
 if __name__ == "__main__" and __package__ in (None, ""):
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from wingopt.vertex import (Energy, VertexParameters, build_tissue, elastica_outline,  # noqa: E402
-                            margin_stiffness, relax_dynamics, relax_ipopt)
+from wingopt.vertex import (  # noqa: E402
+    Energy,
+    VertexParameters,
+    build_tissue,
+    elastica_outline,
+    margin_stiffness,
+    relax_dynamics,
+    relax_ipopt,
+)
 
 
 def main(argv=None) -> int:

@@ -5,8 +5,10 @@
 
 # %%
 import os
-import numpy as np
+
 import matplotlib.pyplot as plt
+import numpy as np
+
 from wingopt import profiles
 from wingopt.inverse.methods import infer_stiffness, synthetic_margin
 
@@ -24,7 +26,7 @@ for ax, sig in zip(axs[0], sigmas):
     ax.plot(np.linspace(0, 1, 201), kf(np.linspace(0, 1, 201)), "k-", lw=2, label="true")
     for m in methods:
         est = infer_stiffness(pts, method=m, smoothing="noise" if sig >= 1e-3 else "gcv",
-                              do_rebuild=False)
+                              rebuild=False)
         sel = (est.s >= 0.1) & (est.s <= 0.9)
         errors[(sig, m)] = float(np.max(np.abs(est.kappa - kf(est.s))[sel]) / kf(est.s)[sel].max())
         ax.plot(est.s, est.kappa, label=f"{m} ({100 * errors[(sig, m)]:.1f}%)")
@@ -33,7 +35,7 @@ for ax, sig in zip(axs[0], sigmas):
     ax.set_xlabel("s")
     ax.legend(fontsize=7)
 fig.tight_layout()
-errors
+print(errors)
 
 # %%
 assert errors[(0.0, "closed")] < 0.01 and errors[(0.0, "lsq")] < 0.02

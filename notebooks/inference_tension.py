@@ -6,8 +6,10 @@
 
 # %%
 import os
-import numpy as np
+
 import matplotlib.pyplot as plt
+import numpy as np
+
 import wingopt
 from wingopt import profiles
 from wingopt.inverse.methods import synthetic_margin, tension_study

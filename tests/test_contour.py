@@ -4,10 +4,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wingopt.inverse import contour
-from wingopt.cli.infer import infer_main
-from wingopt.inverse.methods import synthetic_margin
 from wingopt import profiles
+from wingopt.cli.infer import infer_main
+from wingopt.inverse import contour
+from wingopt.inverse.methods import synthetic_margin
+
 
 def _find_wings():
     import os

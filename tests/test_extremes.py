@@ -8,14 +8,11 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import max_error, reference_for  # noqa: E402
 
 import wingopt
 from wingopt import profiles
 from wingopt import references as ref
-
-from _helpers import max_error, reference_for  # noqa: E402
-
-
 
 
 def assert_right_or_reported(shape, scene, tol):

@@ -9,13 +9,13 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import max_error  # noqa: E402
+from _helpers import reference_for as shared_reference_for
 from scipy.special import ellipe, ellipk
 
 import wingopt
 from wingopt import profiles
 from wingopt import references as ref
-
-from _helpers import max_error, reference_for as shared_reference_for  # noqa: E402
 
 
 def reference_for(shape, scene, **kw):

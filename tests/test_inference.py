@@ -1,11 +1,17 @@
 """Round trips, invariances, method agreement, tension interval and bad input for inference."""
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st, HealthCheck
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import wingopt
 from wingopt import profiles
-from wingopt.inverse.methods import ROUND_TRIP_TOLERANCE, OutputFit, infer_stiffness, synthetic_margin
+from wingopt.inverse.methods import (
+    ROUND_TRIP_TOLERANCE,
+    OutputFit,
+    infer_stiffness,
+    synthetic_margin,
+)
 from wingopt.results import Status
 
 

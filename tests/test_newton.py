@@ -4,17 +4,17 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from _helpers import max_error, reference_for
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import wingopt
 from wingopt import profiles
-from wingopt.solvers import newton
+from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.accuracy import NEWTON_STATUSES
 from wingopt.forward.assemble import initial_angles, model_spec
-from wingopt.discretisation.midpoint import joint_stiffness, pack
+from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
-
-from _helpers import max_error, reference_for
 
 K = profiles.asymmetric_bump()
 SCENES = {

@@ -1,15 +1,22 @@
 """Run the inference notebooks (jupytext py:percent) at small size."""
+import os
 import runpy
 from pathlib import Path
 
 import pytest
 
 NB = Path(__file__).resolve().parents[1] / "notebooks"
+WINGS = Path(os.environ.get("WINGOPT_WINGS", Path(__file__).resolve().parents[2] / "shared" / "wings"))
 
 
 @pytest.mark.parametrize("name", ["inference_recovery.py", "inference_tension.py",
                                   "inference_real_wings.py"])
 def test_notebook(name, monkeypatch):
+    if name == "inference_real_wings.py":
+        if not WINGS.is_dir():
+            pytest.skip(f"shared wing images not found at {WINGS} (set WINGOPT_WINGS)")
+        monkeypatch.setenv("WINGOPT_WINGS", str(WINGS))
+        monkeypatch.setenv("WINGOPT_REQUIRE_WINGS", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("WINGOPT_SMALL", "1")
     import matplotlib

@@ -3,9 +3,21 @@ import numpy as np
 import pytest
 
 from wingopt import profiles
-from wingopt.vertex import (Energy, VertexParameters, build_tissue, check_gradient, elastica_outline,
-                            find_short_edges, free_mask, margin_stiffness, relax_dynamics,
-                            relax_ipopt, semicircle_outline, t1_eligible_edges, t1_transition)
+from wingopt.vertex import (
+    Energy,
+    VertexParameters,
+    build_tissue,
+    check_gradient,
+    elastica_outline,
+    find_short_edges,
+    free_mask,
+    margin_stiffness,
+    relax_dynamics,
+    relax_ipopt,
+    semicircle_outline,
+    t1_eligible_edges,
+    t1_transition,
+)
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Run the whole test suite in the project's own environment (bootstrapped on first use).
+# Lint, then run the whole test suite in the project's own environment (bootstrapped on first use).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/env.sh
 export MPLBACKEND=Agg
+# one thread per numeric library: two pytest workers share two cores
+export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+.venv/bin/ruff check .                 # the project's own lint configuration (pyproject.toml)
 exec .venv/bin/python -m pytest -n 2 -q "$@"

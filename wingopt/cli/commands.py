@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import io
 import importlib
 import importlib.util
+import io
 import json
 import sys
 import time

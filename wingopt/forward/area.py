@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-
 from wingopt._checks import real
 from wingopt.results.shape import Shape
 

@@ -31,13 +31,19 @@ from dataclasses import replace
 
 import numpy as np
 
-from wingopt.forward.assemble import arc_guess, check_segments, make_shape, model_spec, DEFAULT_SEGMENTS
 from wingopt.discretisation.midpoint import joint_stiffness, pack
+from wingopt.forward.assemble import (
+    DEFAULT_SEGMENTS,
+    arc_guess,
+    check_segments,
+    make_shape,
+    model_spec,
+)
+from wingopt.model.scene import Scene
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
-from wingopt.model.scene import Scene
-from wingopt.solvers.options import SolverOptions
 from wingopt.solvers.ipopt import get_nlp
+from wingopt.solvers.options import SolverOptions
 
 __all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status"]
 

@@ -21,8 +21,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from wingopt.forward.solve import solve
-from wingopt.results.shape import Shape
 from wingopt.model.scene import Scene
+from wingopt.results.shape import Shape
 
 __all__ = ["Series", "series", "PARAMETERS"]
 

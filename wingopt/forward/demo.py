@@ -9,10 +9,9 @@ import argparse
 import logging
 from pathlib import Path
 
-
-from wingopt.model import profiles
 from wingopt.forward.branches import equilibria
 from wingopt.forward.solve import solve
+from wingopt.model import profiles
 from wingopt.model.scene import Scene
 from wingopt.model.stiffness import Stiffness
 

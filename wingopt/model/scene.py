@@ -110,11 +110,11 @@ class Scene:
     def pinned_pinned(self) -> bool:
         return self.start == "pinned" and self.end == "pinned"
 
-    def replace(self, **changes) -> "Scene":
+    def replace(self, **changes) -> Scene:
         """A new scene with the given fields changed (validated again)."""
         return replace(self, **changes)
 
-    def nondimensional(self) -> "Scene":
+    def nondimensional(self) -> Scene:
         """The same scene with L = 1 and force unit 1 (kappa/(F L^2), p L/F, d/L)."""
         L, F0 = self.length, self.force_unit
         if L == 1.0 and F0 == 1.0:

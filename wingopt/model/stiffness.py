@@ -14,8 +14,8 @@ Factories
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
@@ -98,7 +98,7 @@ class Stiffness:
         return tuple(b / self.length for b in self.breakpoints)
 
     # ------------------------------------------------------------------ transforms
-    def scaled(self, factor: float) -> "Stiffness":
+    def scaled(self, factor: float) -> Stiffness:
         """Return ``factor * kappa`` (an overall stiffness factor)."""
         factor = _positive("factor", factor)
         f = self.function
@@ -112,14 +112,14 @@ class Stiffness:
 
     __rmul__ = __mul__
 
-    def with_length(self, length: float) -> "Stiffness":
+    def with_length(self, length: float) -> Stiffness:
         """Stretch the same profile shape onto ``[0, length]`` (values unchanged)."""
         length = _positive("length", length)
         f, L0 = self.function, self.length
         return Stiffness(lambda s: f(np.asarray(s, dtype=float) * (L0 / length)), length,
                          tuple(b * length / L0 for b in self.breakpoints), self.name, self.description)
 
-    def reversed(self) -> "Stiffness":
+    def reversed(self) -> Stiffness:
         """Profile read from the other end: ``kappa(L - s)``."""
         f, L = self.function, self.length
         return Stiffness(lambda s: f(L - np.asarray(s, dtype=float)), L,
@@ -128,7 +128,7 @@ class Stiffness:
     # ------------------------------------------------------------------ factories
     @classmethod
     def from_function(cls, function, *, length: float = 1.0, breakpoints: Sequence[float] = (),
-                      name: str = "kappa") -> "Stiffness":
+                      name: str = "kappa") -> Stiffness:
         """Wrap a vectorised callable ``s (n,) -> kappa (n,)`` defined on ``[0, length]``."""
         if not callable(function):
             raise TypeError(f"function must be callable, got {type(function).__name__}")
@@ -136,7 +136,7 @@ class Stiffness:
 
     @classmethod
     def from_samples(cls, s, values, *, kind: str = "linear", length: float | None = None,
-                     name: str = "kappa") -> "Stiffness":
+                     name: str = "kappa") -> Stiffness:
         """Build a profile from samples.
 
         Parameters
@@ -187,7 +187,7 @@ class Stiffness:
         return st
 
     @classmethod
-    def constant(cls, value: float, *, length: float = 1.0, name: str = "uniform") -> "Stiffness":
+    def constant(cls, value: float, *, length: float = 1.0, name: str = "uniform") -> Stiffness:
         """Uniform stiffness ``kappa(s) = value``."""
         value = _positive("value", value)
         return cls(lambda s: np.full(np.shape(s), value), length, (), name,
@@ -195,7 +195,7 @@ class Stiffness:
 
     @classmethod
     def gaussian_bumps(cls, base: float, bumps: Sequence[Sequence[float]], *, scale: float = 1.0,
-                       length: float = 1.0, name: str = "bumps") -> "Stiffness":
+                       length: float = 1.0, name: str = "bumps") -> Stiffness:
         """``scale * (base + sum_i a_i exp(-((s/L - c_i)/w_i)^2))``.
 
         Parameters
@@ -224,7 +224,7 @@ class Stiffness:
 
     @classmethod
     def domains(cls, values: Sequence[float], boundaries: Sequence[float], *, smoothness: float = 0.02,
-                length: float = 1.0, name: str = "domains") -> "Stiffness":
+                length: float = 1.0, name: str = "domains") -> Stiffness:
         """Piecewise-constant domains joined by smooth (tanh) steps.
 
         Parameters

@@ -3,7 +3,7 @@
 A thin problem-script wrapper around :mod:`wingopt.forward.demo` (``run``, ``plot``,
 ``main``), so that ``wingopt reproduce`` draws it with the paper's figures.
 """
-from wingopt.forward.demo import main, plot, run
+from wingopt.forward.demo import main
 
 if __name__ == "__main__":
     import logging

@@ -46,8 +46,13 @@ import numpy as np
 
 from wingopt import profiles
 from wingopt.model.stiffness import Stiffness
-from wingopt.vertex import (VertexParameters, build_tissue, elastica_outline,
-                            margin_stiffness, relax_ipopt)
+from wingopt.vertex import (
+    VertexParameters,
+    build_tissue,
+    elastica_outline,
+    margin_stiffness,
+    relax_ipopt,
+)
 
 log = logging.getLogger("fig10_hybrid")
 

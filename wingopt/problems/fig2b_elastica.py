@@ -6,14 +6,12 @@ y_max = sqrt(m)/K(m), F/F_cr = (2K(m)/pi)^2, m = sin^2(phi0/2).
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
 
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "fig2b_elastica"
 SEGMENTS = 200

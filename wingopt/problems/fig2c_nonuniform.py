@@ -6,14 +6,12 @@ at the origin, so the s = L end moves with the chord.
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
 
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "fig2c_nonuniform"
 SEGMENTS = 200

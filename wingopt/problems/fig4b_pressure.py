@@ -9,14 +9,12 @@ and one towards pressure.
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
 
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "fig4b_pressure"
 SEGMENTS = 150

@@ -15,14 +15,12 @@ tip and the peak).
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
 
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "fig5_case_study"
 SEGMENTS = 300

@@ -8,14 +8,12 @@ mirror asymmetry).
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
 
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "fig6_species"
 SEGMENTS = 300

@@ -23,14 +23,10 @@ inflates, F grows and no inflection appears.
 """
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
-
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "fig7_buckled"
 SEGMENTS = 150

@@ -9,14 +9,10 @@ rescaled margin is still an equilibrium; only L, kappa and x(L) change.
 """
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-from wingopt.problems import _problem_tools as pt
-
 import numpy as np
 
 import wingopt
+from wingopt.problems import _problem_tools as pt
 
 NAME = "sec23_fixed_area"
 SEGMENTS = 200

@@ -167,7 +167,7 @@ class Shape:
         return path
 
     @classmethod
-    def load(cls, path) -> "Shape":
+    def load(cls, path) -> Shape:
         """Read a file written by :meth:`save`."""
         path = Path(path)
         if path.suffix == ".npz":
@@ -230,8 +230,8 @@ def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> b
         # shared end point of the whole curve (closed loops touching) is not a crossing
         def orient(o, u, v):
             return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
-        o1 = orient(p[a], q[a], p[b]); o2 = orient(p[a], q[a], q[b])
-        o3 = orient(p[b], q[b], p[a]); o4 = orient(p[b], q[b], q[a])
+        o1, o2 = orient(p[a], q[a], p[b]), orient(p[a], q[a], q[b])
+        o3, o4 = orient(p[b], q[b], p[a]), orient(p[b], q[b], q[a])
         scale = np.hypot(d[a, 0], d[a, 1]) * np.hypot(d[b, 0], d[b, 1])
         eps = 1e-12 * scale
         hit = (o1 * o2 < -eps ** 2) & (o3 * o4 < -eps ** 2)

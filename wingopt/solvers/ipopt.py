@@ -20,6 +20,7 @@ import numpy as np
 
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
 from wingopt.model.energy import model_terms
+
 from .options import SolverOptions
 from .raw import RawSolution
 from .stability import _classify, _symmetric_sparse, _upper_csc

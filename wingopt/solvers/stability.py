@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse
+
 from ..discretisation.kinematics import ModelSpec
 
 __all__ = ["reduced_inertia", "tridiagonal_inertia"]
@@ -149,7 +150,6 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
     count of H, which is O(n).
     """
     n = J.shape[1]
-    m = J.shape[0]
     tri = _tridiagonal_parts(H) if not isinstance(H, np.ndarray) else None
     if tri is None:
         Hd = H if isinstance(H, np.ndarray) else H.toarray()

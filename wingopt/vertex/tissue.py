@@ -160,7 +160,7 @@ class Tissue:
         s = np.concatenate([[0.0], np.cumsum(d)])
         return s / s[-1]
 
-    def with_positions(self, positions: np.ndarray) -> "Tissue":
+    def with_positions(self, positions: np.ndarray) -> Tissue:
         """Return a copy with new vertex positions (same topology)."""
         positions = np.asarray(positions, dtype=float)
         if positions.shape != self.positions.shape:
@@ -415,7 +415,7 @@ def _clip_cells(seeds: np.ndarray, region: _Region, full_outline: bool, vor: Vor
 
 def _lloyd(seeds: np.ndarray, region: _Region, iterations: int) -> np.ndarray:
     n = seeds.shape[0]
-    for it in range(iterations):
+    for _ in range(iterations):
         vor = _voronoi(seeds)
         V = vor.vertices
         regions = [vor.regions[r] for r in vor.point_region[:n]]
