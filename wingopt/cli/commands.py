@@ -9,6 +9,8 @@ Subcommands
     FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
 ``wingopt infer ...``
     Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
+``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
+    The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.design.cli.design_main`.
 
 Exit codes: 0 success, 1 a run failed, 2 bad usage or input.  Failures print
 one line to stderr.
@@ -253,13 +255,22 @@ def _infer(argv) -> int:
     return 0 if rc is None else int(rc)
 
 
+def _design(argv) -> int:
+    from wingopt.design.cli import design_main
+    try:
+        rc = design_main(list(argv))
+    except SystemExit as exc:              # argparse --help / usage errors
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return 0 if rc is None else int(rc)
+
+
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     from wingopt import __version__
     p = argparse.ArgumentParser(prog="wingopt", description="Mechanics of insect wing margins: solve "
                                 "scene files, reproduce the paper's figures, infer stiffness.")
     p.add_argument("--version", action="version", version=f"wingopt {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,infer}")
+    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,infer,design}")
     ps = sub.add_parser("solve", help="solve a TOML scene file",
                         description="Solve a TOML scene file (see problems/scenes/) and write the shape "
                                     "CSV, JSON metadata and a PNG.  A [series] table solves a sweep.")
@@ -277,6 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--quiet", action="store_true", help="no progress output")
     sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
                    add_help=False, description="Delegates to wingopt.cli.infer.infer_main.")
+    sub.add_parser("design", help="interactive kappa designer in the browser (extra wingopt[design])",
+                   add_help=False, description="Delegates to wingopt.design.cli.design_main.")
     return p
 
 
@@ -297,6 +310,8 @@ def main(argv=None) -> int:
     try:
         if argv and argv[0] == "infer":
             return _infer(argv[1:])
+        if argv and argv[0] == "design":
+            return _design(argv[1:])
         parser = build_parser()
         try:
             args = parser.parse_args(argv)

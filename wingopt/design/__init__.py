@@ -1,0 +1,47 @@
+"""wingopt design: an interactive kappa designer in the browser or a Jupyter cell.
+
+``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]`` serves the page on
+127.0.0.1; ``wingopt.design.app(scene)`` returns the same page as a Panel layout.
+
+The page needs the optional extra ``pip install 'wingopt[design]'`` (Panel and
+Bokeh).  This package imports them only when a page is built, so ``import
+wingopt`` and ``import wingopt.design`` work without them; the state, export
+and coalescing solver (:mod:`~wingopt.design.state`, :mod:`~wingopt.design.live`)
+are plain Python.
+"""
+from __future__ import annotations
+
+from .live import CoalescingSolver, live_solve
+from .state import DesignState, KappaError
+
+__all__ = ["app", "serve", "DesignState", "KappaError", "CoalescingSolver", "live_solve",
+           "require_extra", "EXTRA_HINT"]
+
+EXTRA_HINT = "pip install 'wingopt[design]'"
+
+
+def require_extra() -> None:
+    """Raise ImportError with the install command when Panel or Bokeh is missing."""
+    missing = []
+    for name in ("panel", "bokeh"):
+        try:
+            __import__(name)
+        except ImportError:
+            missing.append(name)
+    if missing:
+        raise ImportError(f"the designer needs {' and '.join(missing)} (the optional 'design' extra); "
+                          f"install it with: {EXTRA_HINT}")
+
+
+def app(scene=None, **kwargs):
+    """The designer as a Panel layout (see :func:`wingopt.design.page.app`)."""
+    require_extra()
+    from .page import app as _app
+    return _app(scene, **kwargs)
+
+
+def serve(scene=None, **kwargs):
+    """Serve the designer (see :func:`wingopt.design.page.serve`)."""
+    require_extra()
+    from .page import serve as _serve
+    return _serve(scene, **kwargs)

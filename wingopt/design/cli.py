@@ -1,0 +1,86 @@
+"""``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``: serve the kappa designer.
+
+The input is optional: a scene file starts the designer on that scene; a
+kappa CSV (a header naming ``kappa``, as the page exports) starts it on those
+control points; an image or an outline CSV is shown under the margin, aligned
+by its hinges, and can be fitted.  Exit codes: 0 after the server stops, 2 for
+bad input or a missing ``design`` extra.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["design_main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="wingopt design",
+        description="Serve the interactive kappa designer on 127.0.0.1 and print its URL. "
+                    "Needs the optional extra: pip install 'wingopt[design]'.")
+    p.add_argument("input", nargs="?", metavar="IMAGE|CSV|SCENE.toml",
+                   help="scene file, kappa CSV (s,kappa), or a wing image / outline CSV to show and fit")
+    p.add_argument("--port", type=int, default=0, help="port (default: a free one)")
+    p.add_argument("--open", action="store_true", help="open the page in the default browser")
+    p.add_argument("--hinge", nargs=2, metavar="X,Y", help="hinge points of an image/outline "
+                   "(anterior first), as for wingopt infer")
+    return p
+
+
+def _fail(msg: str, code: int = 2) -> int:
+    print(f"wingopt design: error: {msg}", file=sys.stderr)
+    return code
+
+
+def load_input(path, hinge=None):
+    """(scene or DesignState or None, overlay or None) for the command-line input."""
+    from wingopt.design.state import DesignState, is_kappa_csv, read_kappa_csv
+    if path is None:
+        return None, None
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: no such file")
+    if p.suffix.lower() == ".toml":
+        from wingopt.io.scenes import load_scene
+        scene, settings = load_scene(p)
+        return DesignState.from_scene(scene, settings), None
+    if p.suffix.lower() in (".csv", ".txt") and is_kappa_csv(p):
+        s, k = read_kappa_csv(p)
+        if abs(s[0]) > 1e-9 or s[-1] <= 0:
+            raise ValueError(f"{p}: s must run from 0 to L")
+        return DesignState().with_points(s / s[-1], k), None
+    from wingopt.design.overlay import load_overlay
+    hinge_pts = None
+    if hinge:
+        try:
+            hinge_pts = [[float(v) for v in h.split(",")] for h in hinge]
+        except ValueError:
+            raise ValueError(f"--hinge needs X,Y X,Y, got {' '.join(hinge)}") from None
+    return None, load_overlay(p, hinge_pts)
+
+
+def design_main(argv=None) -> int:
+    """Entry point of ``wingopt design`` (returns an exit code)."""
+    args = build_parser().parse_args(argv)
+    from wingopt.design import require_extra
+    try:
+        require_extra()
+    except ImportError as exc:
+        return _fail(str(exc))
+    if args.port < 0 or args.port > 65535:
+        return _fail(f"--port must be in 0..65535, got {args.port}")
+    try:
+        start, overlay = load_input(args.input, args.hinge)
+    except (ValueError, TypeError) as exc:
+        return _fail(str(exc))
+    from wingopt.design.page import serve
+
+    def ready(url):
+        print(f"wingopt design: serving at {url}  (Ctrl-C stops)", flush=True)
+
+    try:
+        return serve(start, overlay=overlay, port=args.port, show=args.open, on_ready=ready)
+    except OSError as exc:          # port in use, cannot bind
+        return _fail(f"cannot serve on port {args.port}: {exc}")

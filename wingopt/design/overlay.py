@@ -1,0 +1,86 @@
+"""A wing image or outline under the designed margin, aligned by its hinge points.
+
+:func:`load_overlay` reads an image or a contour CSV with
+:func:`wingopt.inverse.contour.load_margin` (the margin hinge to hinge) and maps
+it into the designer's coordinates: anterior hinge at the origin, posterior
+hinge on +x, margin length 1, wing above the chord (the same map as
+:func:`~wingopt.inverse.contour.normalise_margin`).  A solved margin of the
+same length then lies on the traced one when kappa is right.  Images are
+resampled onto a grid in those coordinates, so they appear rotated and scaled
+with the outline.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from wingopt.inverse import contour
+
+__all__ = ["Overlay", "load_overlay"]
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """A traced margin in designer coordinates.
+
+    Attributes
+    ----------
+    path : str
+    kind : {"image", "csv"}
+    points : ndarray, shape (M, 2)
+        The margin as loaded (input coordinates, anterior hinge first): what the
+        fit button hands to :func:`wingopt.infer_stiffness`.
+    margin : ndarray, shape (M, 2)
+        The same in designer coordinates (length 1, hinges at (0, 0) and (d, 0)).
+    outline : ndarray, shape (K, 2) or None
+        The whole closed outline, mapped the same way.
+    image : ndarray, shape (H, W) or None
+        The image resampled onto ``extent`` (rows from y0 upwards), grey in [0, 1].
+    extent : (x0, y0, width, height)
+    min_width : float
+        Smoothing floor for the fit (``IMAGE_MIN_WIDTH`` for images, else 0).
+    """
+
+    path: str
+    kind: str
+    points: np.ndarray
+    margin: np.ndarray
+    outline: np.ndarray | None
+    image: np.ndarray | None
+    extent: tuple
+    min_width: float
+
+
+def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
+    """Load an image or contour CSV and align it by its hinges (raises ValueError)."""
+    path = os.fspath(path)
+    points, info = contour.load_margin(path, hinge)
+    nm = contour.normalise_margin(points)
+    margin = nm.points
+
+    def to_design(xy):
+        return ((np.asarray(xy, float) - nm.origin) @ nm.matrix.T) / nm.scale
+
+    outline = info.get("outline")
+    outline = None if outline is None else to_design(outline)
+    allpts = margin if outline is None else np.vstack([margin, outline])
+    lo, hi = allpts.min(axis=0), allpts.max(axis=0)
+    lo = np.minimum(lo, [0.0, 0.0])
+    pad = 0.08 * max(hi - lo)
+    lo, hi = lo - pad, hi + pad
+    extent = (float(lo[0]), float(lo[1]), float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+    image = None
+    if info.get("kind") == "image" and info.get("image") is not None:
+        im = np.asarray(info["image"], dtype=float)
+        w = pixels
+        h = max(2, int(round(pixels * extent[3] / extent[2])))
+        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], w), np.linspace(lo[1], hi[1], h))
+        src = nm.to_input(np.c_[gx.ravel(), gy.ravel()])        # (x, y) = (column, row)
+        image = ndi.map_coordinates(im, [src[:, 1], src[:, 0]], order=1, mode="constant",
+                                    cval=1.0).reshape(h, w)
+    kind = info.get("kind", "csv")
+    return Overlay(path, kind, np.asarray(points, float), margin, outline, image, extent,
+                   contour.IMAGE_MIN_WIDTH if kind == "image" else 0.0)
