@@ -22,7 +22,17 @@ Layers, each a subpackage (lower layers never import higher ones):
 """
 import logging
 
-from .forward import Series, SolveError, clear_caches, equilibria, fixed_area, series, solve
+from .forward import (
+    Diagram,
+    Series,
+    SolveError,
+    clear_caches,
+    diagram,
+    equilibria,
+    fixed_area,
+    series,
+    solve,
+)
 from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
 from .model import Scene, Stiffness, profiles
 from .results import Shape, Status
@@ -33,6 +43,6 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = [
     "Stiffness", "Scene", "SolverOptions", "Shape", "Status", "Series", "SolveError",
     "StiffnessEstimate", "solve", "equilibria", "series", "fixed_area", "infer_stiffness",
-    "pressure_interval", "profiles", "clear_caches",
+    "pressure_interval", "profiles", "clear_caches", "diagram", "Diagram",
 ]
 __version__ = "0.1.0"

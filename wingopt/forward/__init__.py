@@ -12,7 +12,8 @@ from .area import fixed_area
 from .assemble import DEFAULT_SEGMENTS, SolveError
 from .branches import equilibria
 from .continuation import Series, series
+from .diagram import Diagram, diagram
 from .solve import clear_caches, solve
 
 __all__ = ["solve", "equilibria", "series", "Series", "fixed_area", "clear_caches", "SolveError",
-           "DEFAULT_SEGMENTS"]
+           "DEFAULT_SEGMENTS", "diagram", "Diagram"]
