@@ -150,15 +150,68 @@ def _verdict(est) -> str:
     return f"FAILED ({est.status.name}): {est.message}"
 
 
+#: PNG settings of the three figures: 110 dpi; zlib level 1 (lossless like the default 6,
+#: several times faster to encode, files about as large: the figures are mostly flat colour).
+_DPI = 110
+_PNG = {"compress_level": 1}
+
+
+class _Shown:
+    """The grey image as it is drawn.
+
+    The same 256 grey levels as ``cmap="gray"`` (min -> black, max -> white), as RGB so that
+    matplotlib does not colour-map it at every draw, and -- once the axes are laid out --
+    block-averaged by the largest integer factor that keeps it at least as fine as the device
+    pixels it covers (matplotlib would resample it to that size anyway; the drawn extent is the
+    full image's, in pixel coordinates).
+    """
+
+    def __init__(self, image):
+        g = np.asarray(image, dtype=float)
+        self.shape = g.shape
+        lo, span = float(g.min()), float(np.ptp(g))
+        self.grey = (g - lo) / span if span > 0 else np.zeros_like(g)
+        H, W = g.shape
+        self.extent = (-0.5, W - 0.5, H - 0.5, -0.5)
+        self._cache = {}
+
+    def rgb(self, k=1):
+        if k not in self._cache:
+            g = self.grey
+            if k > 1:
+                H, W = self.shape
+                g = g[:H // k * k, :W // k * k].reshape(H // k, k, W // k, k).mean(axis=(1, 3))
+            q = np.clip((g * 256).astype(np.int16), 0, 255).astype(np.uint8)
+            self._cache[k] = np.repeat(q[:, :, None], 3, axis=2)
+        return self._cache[k]
+
+    def draw(self, ax, **kwargs):
+        return ax.imshow(self.rgb(1), extent=self.extent, **kwargs)
+
+    def coarsen(self, ax, artist):
+        """After the layout: swap in the coarsest copy still finer than the axes' pixels."""
+        ax.apply_aspect()
+        bb = ax.get_window_extent()
+        H, W = self.shape
+        k = int(max(1, min(H / max(bb.height, 1), W / max(bb.width, 1))))
+        if k > 1:
+            H2, W2 = H // k * k, W // k * k
+            artist.set_data(self.rgb(k))
+            artist.set_extent((-0.5, W2 - 0.5, H2 - 0.5, -0.5))
+
+
 def _plots(out, pts, info, est, study):
     import matplotlib
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 5.5))
-    if info.get("image") is not None:
-        ax.imshow(info["image"], cmap="gray")
+    fig = plt.figure(figsize=(7, 5.5), dpi=_DPI)      # one figure, cleared for each PNG
+    shown = _Shown(info["image"]) if info.get("image") is not None else None
+
+    ax = fig.add_subplot()
+    if shown is not None:
+        art = shown.draw(ax)
     if info.get("outline") is not None:
         o = info["outline"]
         ax.plot(np.r_[o[:, 0], o[:1, 0]], np.r_[o[:, 1], o[:1, 1]], "-", color="tab:orange",
@@ -174,10 +227,13 @@ def _plots(out, pts, info, est, study):
     ax.set_title(_wrap(f"{_verdict(est)}\n{os.path.basename(out)}: margin ({info.get('rule', 'given points')})"),
                  fontsize=8, color="k" if est.success else "tab:red")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "contour.png"), dpi=110)
-    plt.close(fig)
+    if shown is not None:
+        shown.coarsen(ax, art)
+    fig.savefig(os.path.join(out, "contour.png"), dpi=_DPI, pil_kwargs=_PNG)
 
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig.clf()
+    fig.set_size_inches(6.5, 4)
+    ax = fig.add_subplot()
     if est.band is not None:
         ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
                         label="90% bootstrap band of the kappa >= 0 LSQ fit")
@@ -201,12 +257,13 @@ def _plots(out, pts, info, est, study):
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "kappa.png"), dpi=110)
-    plt.close(fig)
+    fig.savefig(os.path.join(out, "kappa.png"), dpi=_DPI, pil_kwargs=_PNG)
 
-    fig, ax = plt.subplots(figsize=(7, 5.5))
-    if info.get("image") is not None:
-        ax.imshow(info["image"], cmap="gray", alpha=0.6)
+    fig.clf()
+    fig.set_size_inches(7, 5.5)
+    ax = fig.add_subplot()
+    if shown is not None:
+        art = shown.draw(ax, alpha=0.6)
     ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:red", lw=2.5, alpha=0.7, label="input margin")
     if est.rebuilt is not None:
         ax.plot(est.rebuilt[:, 0], est.rebuilt[:, 1], "-", color="tab:blue", lw=1.2,
@@ -219,7 +276,9 @@ def _plots(out, pts, info, est, study):
     ax.set_title(_wrap(f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
                        f"[{lo_t:.3g}, {hi_t:.3g}] F"), fontsize=8, color="k" if est.success else "tab:red")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "rebuilt.png"), dpi=110)
+    if shown is not None:
+        shown.coarsen(ax, art)
+    fig.savefig(os.path.join(out, "rebuilt.png"), dpi=_DPI, pil_kwargs=_PNG)
     plt.close(fig)
 
 

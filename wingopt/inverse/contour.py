@@ -1090,20 +1090,63 @@ def _window_samples(width, h, m):
     return w if w % 2 else w + 1
 
 
+def _savgol_coeffs(window, derivs=range(4)):
+    """Savitzky-Golay (order 5) convolution kernels for the derivatives ``derivs`` (per sample).
+
+    The least-squares fit of a quintic to ``window`` samples, in the scaled abscissa
+    ``x / half`` (well conditioned for any window) via a QR factorisation; row ``d`` of the
+    result is the kernel (in convolution order) of the d-th derivative at the centre --
+    :func:`scipy.signal.savgol_coeffs` ``(window, 5, deriv=d)``.
+    """
+    half = window // 2
+    x = np.arange(half, -half - 1, -1, dtype=float) / max(half, 1)      # reversed: convolution
+    V = x[:, None] ** np.arange(POLYORDER + 1)[None, :]
+    Q, R = np.linalg.qr(V)
+    out = []
+    for d in derivs:
+        e = np.zeros(POLYORDER + 1)
+        e[d] = float(np.prod(np.arange(1, d + 1))) / max(half, 1) ** d
+        out.append(Q @ np.linalg.solve(R.T, e))
+    return np.asarray(out)
+
+
+def _fft_len(n):
+    return 1 << max(int(n) - 1, 1).bit_length()
+
+
+class _Extended:
+    """Both coordinates extended by point reflection through each hinge, and their spectra.
+
+    One extension (``pad`` samples each side) and one FFT serve every window up to ``pad``:
+    the odd reflection of a shorter pad is the inner part of the longer one.
+    """
+
+    def __init__(self, X, Y, pad):
+        self.m = X.size
+        self.pad = int(pad)
+        ext = np.pad(np.vstack([X, Y]), ((0, 0), (self.pad, self.pad)), mode="reflect",
+                     reflect_type="odd")
+        self.n = _fft_len(ext.shape[1] + self.pad)
+        self.spec = np.fft.rfft(ext, self.n, axis=1)
+
+    def filter(self, window, derivs=range(4)):
+        """Smoothed values/derivatives (per sample): array (len(derivs), 2, m)."""
+        if window > self.pad:
+            raise ValueError("window longer than the reflected extension")
+        K = np.fft.rfft(_savgol_coeffs(window, derivs), self.n, axis=1)
+        full = np.fft.irfft(self.spec[None, :, :] * K[:, None, :], self.n, axis=2)
+        a = self.pad + window // 2
+        return full[:, :, a:a + self.m]
+
+
 def _smooth_xy(X, Y, window):
     """Savitzky-Golay (order 5) values and derivatives 0..3 per sample, point-reflected ends."""
-    from scipy.signal import savgol_filter
-    pad = window
-    out = []
-    for v in (X, Y):
-        ext = np.pad(v, pad, mode="reflect", reflect_type="odd")
-        out.append([savgol_filter(ext, window, POLYORDER, deriv=k)[pad:-pad] for k in range(4)])
-    return out
+    f = _Extended(X, Y, window).filter(window)
+    return [[f[k, 0] for k in range(4)], [f[k, 1] for k in range(4)]]
 
 
 def _centre_weight(window):
-    from scipy.signal import savgol_coeffs
-    return float(savgol_coeffs(window, POLYORDER)[window // 2])
+    return float(_savgol_coeffs(window, (0,))[0, window // 2])
 
 
 def _noise_estimate(X, Y):
@@ -1182,8 +1225,9 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     if isinstance(smoothing, str):
         if smoothing not in ("gcv", "noise"):
             raise ValueError(f"smoothing must be 'gcv', 'noise' or a width > 0, got {smoothing!r}")
+        ext = _Extended(Xd, Y, int(np.max(wins)))      # one extension and FFT for all windows
         for W in wins:
-            (xs, *_), (ys, *_) = _smooth_xy(Xd, Y, int(W))
+            xs, ys = ext.filter(int(W), (0,))[0]
             rss = float(np.sum((xs - Xd) ** 2 + (ys - Y) ** 2))
             tr = m * _centre_weight(int(W))
             rss_list.append(rss)

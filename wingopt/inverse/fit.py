@@ -39,7 +39,9 @@ sigma is the contour noise per coordinate estimated from third differences
 (robust MAD) by ``smooth_margin``.  alpha is the largest value for which the fit
 WITHOUT the sign constraints has a mean squared distance of 2 sigma^2 (the
 expected residual of pure noise); it is found by a bracketed secant search in
-log alpha.  The sign constraints are then switched on at that alpha: whatever
+log alpha (when the lower end of the alpha range already meets that target to the
+search tolerance -- real outlines, whose model error dwarfs the noise -- it is the
+root and no bracket is solved).  The sign constraints are then switched on at that alpha: whatever
 misfit they add is model error (concave stretches the p = 0 model cannot
 follow), not noise, and is reported separately.
 
@@ -408,12 +410,23 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
         # discrepancy principle: squared misfit = that of the (nearly) unregularised fit
         # + the noise variance it absorbed (N of M degrees of freedom)
         lo, hi = np.log10(alpha_range[0]), np.log10(alpha_range[1])
-        r_hi = run(w0, 10 ** hi, ne)
-        r_lo = run(r_hi["w"], 10 ** lo, ne)
+        # the lower end first: when it already meets the target to the search tolerance
+        # (|F| < 0.01; real outlines, whose model error dwarfs the noise), it is the root and
+        # needs no bracket; otherwise bracket as before (upper end, lower end warm from it)
+        r_lo = run(w0, 10 ** lo, ne)
         target = r_lo["ms"] + sigma ** 2 * min(N / Mpts, 1.0)
         F = lambda r: np.log(max(r["ms"], 1e-300) / target)
-        fl, fh = F(r_lo), F(r_hi)
-        best = r_hi if fh <= 0 else r_lo
+        fl = F(r_lo)
+        fh = None
+        if abs(fl) < 0.01:
+            fh, best = 0.0, r_lo
+        else:
+            r_hi = run(w0, 10 ** hi, ne)
+            r_lo = run(r_hi["w"], 10 ** lo, ne)
+            target = r_lo["ms"] + sigma ** 2 * min(N / Mpts, 1.0)
+            F = lambda r: np.log(max(r["ms"], 1e-300) / target)
+            fl, fh = F(r_lo), F(r_hi)
+            best = r_hi if fh <= 0 else r_lo
         if fh > 0 > fl:
             side = 0
             for _ in range(25):

@@ -358,15 +358,20 @@ def _second_diff(K, hK):
     return D / hK**2
 
 
-def _lsq_system(geom, pressure, nodes):
-    N, _ = moment_balance(geom, pressure)
+def _lsq_weights(geom):
+    """Square roots of the trapezoid weights on the uniform grid."""
     s = geom.s
     h = s[1] - s[0]
     w = np.full(s.size, h)
     w[0] = w[-1] = h / 2
-    sw = np.sqrt(w)
+    return np.sqrt(w)
+
+
+def _lsq_system(geom, pressure, nodes):
+    N, _ = moment_balance(geom, pressure)
+    sw = _lsq_weights(geom)
     tn = np.linspace(0.0, 1.0, int(nodes))
-    P = _interp_matrix(s, tn)
+    P = _interp_matrix(geom.s, tn)
     A = sw[:, None] * (geom.dphi[:, None] * P)
     b = sw * N
     hK = tn[1] - tn[0]
@@ -374,43 +379,74 @@ def _lsq_system(geom, pressure, nodes):
     return A, b, D, tn, P
 
 
-def _gcv_lambda(A, b, D, lams):
+#: Candidate regularisation weights of the moment least squares (GCV picks one).
+_LAMS = np.geomspace(1e-14, 1e-2, 37)
+
+
+def _gcv_scores(A, B, D, lams):
+    """GCV scores ``n RSS / (n - tr H)^2`` of the unconstrained problem, shape (len(lams), K),
+    for every right-hand side (column) of ``B`` (n, K): the hat matrix does not depend on the
+    right-hand side, so one solve per lambda serves all columns."""
     AtA, DtD = A.T @ A, D.T @ D
     n = A.shape[0]
-    scores = []
-    for lam in lams:
+    B = np.asarray(B, dtype=float).reshape(n, -1)
+    scores = np.full((len(lams), B.shape[1]), np.inf)
+    for i, lam in enumerate(lams):
         M = AtA + lam * DtD
         try:
             Minv_At = np.linalg.solve(M, A.T)
         except np.linalg.LinAlgError:
-            scores.append(np.inf)
             continue
-        kap = Minv_At @ b
+        kap = Minv_At @ B
         tr = np.einsum("ij,ji->", A, Minv_At)
-        r = A @ kap - b
-        scores.append(n * float(r @ r) / max(n - tr, 1e-12) ** 2)
-    scores = np.asarray(scores)
+        r = A @ kap - B
+        scores[i] = n * np.einsum("ij,ij->j", r, r) / max(n - tr, 1e-12) ** 2
+    return scores
+
+
+def _gcv_lambda(A, b, D, lams):
+    scores = _gcv_scores(A, b, D, lams)[:, 0]
     return float(lams[int(np.argmin(scores))]), scores
 
 
-def _lsq(geom, pressure, nodes=101, lam=None, nonnegative=True):
+def _lsq_solve(A, b, D, lam, nonnegative=True):
+    """min |A k - b|^2 + lam |D k|^2 (s.t. k >= 0): BVLS on the stacked system."""
     from scipy.optimize import lsq_linear
+    Aa = np.vstack([A, np.sqrt(lam) * D])
+    ba = np.r_[b, np.zeros(D.shape[0])]
+    lb = 0.0 if nonnegative else -np.inf
+    return lsq_linear(Aa, ba, bounds=(lb, np.inf), method="bvls", lsmr_tol="auto")
+
+
+def _lsq(geom, pressure, nodes=101, lam=None, nonnegative=True):
     A, b, D, tn, P = _lsq_system(geom, pressure, nodes)
-    lams = np.geomspace(1e-14, 1e-2, 37)
+    lams = _LAMS
     if lam is None:
         lam, scores = _gcv_lambda(A, b, D, lams)
         rule = "gcv"
     else:
         lam, scores, rule = float(lam), None, "user"
-    Aa = np.vstack([A, np.sqrt(lam) * D])
-    ba = np.r_[b, np.zeros(D.shape[0])]
-    lb = 0.0 if nonnegative else -np.inf
-    res = lsq_linear(Aa, ba, bounds=(lb, np.inf), method="bvls", lsmr_tol="auto")
+    res = _lsq_solve(A, b, D, lam, nonnegative)
     kn = res.x
     k = P @ kn
     return k, {"lam": lam, "lam_rule": rule, "nodes": tn, "kappa_nodes": kn,
                "active": int(np.sum(kn <= 1e-14)) if nonnegative else 0,
                "status": int(res.status), "gcv_scores": scores}
+
+
+def _lsq_sweep(geom, pressures, nodes=101):
+    """``_lsq(geom, p, nodes, lam=None)[0]`` for every p of ``pressures``, shape (len, n).
+
+    The matrix of the moment balance does not depend on p (only N does, affinely), so the
+    GCV factorisations are shared by the whole sweep: each p still gets its own GCV lambda.
+    """
+    A, _, D, tn, P = _lsq_system(geom, 0.0, nodes)
+    sw = _lsq_weights(geom)
+    pressures = np.asarray(pressures, dtype=float)
+    B = np.column_stack([sw * moment_balance(geom, float(p))[0] for p in pressures])
+    scores = _gcv_scores(A, B, D, _LAMS)
+    lam = _LAMS[np.argmin(scores, axis=0)]
+    return np.array([P @ _lsq_solve(A, B[:, j], D, float(lam[j])).x for j in range(pressures.size)])
 
 
 # ----------------------------------------------------------------------------- discrete model
@@ -868,34 +904,46 @@ def _violation(geom, total, window):
     joining its ends -- measures how far the shape is from being rebuildable.
     Returns the largest depth (margin lengths).
     """
+    return float(_violations(geom, [total], window)[0])
+
+
+def _violations(geom, totals, window):
+    """:func:`_violation` for every total pressure of ``totals`` (array, same shape)."""
+    totals = np.asarray(totals, dtype=float)
     N0, _ = moment_balance(geom, 0.0)
     Q = _pressure_Q(geom)
-    N = N0 + total / geom.chord * Q
+    N = N0[None, :] + (totals.ravel() / geom.chord)[:, None] * Q[None, :]
     sel = (geom.s >= window[0]) & (geom.s <= window[1])
-    bad = sel & (N * geom.dphi < 0)
-    if not np.any(bad):
-        return 0.0
-    edges = np.diff(np.r_[0, bad.astype(int), 0])
-    starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
-    depth = 0.0
+    bad = sel[None, :] & (N * geom.dphi[None, :] < 0)
+    out = np.zeros(bad.shape[0])
     n = geom.s.size
-    for a, b in zip(starts, stops):
-        i, j = max(a - 1, 0), min(b, n - 1)
-        px, py = geom.x[i:j + 1], geom.y[i:j + 1]
-        ex, ey = px[-1] - px[0], py[-1] - py[0]
-        ln = np.hypot(ex, ey)
-        if ln <= 0:
-            dist = np.hypot(px - px[0], py - py[0])
-        else:
-            dist = np.abs(ex * (py - py[0]) - ey * (px - px[0])) / ln
-        depth = max(depth, float(dist.max()))
-    return depth
+    x, y = geom.x, geom.y
+    cache = {}
+    for k in np.nonzero(bad.any(axis=1))[0]:
+        edges = np.diff(np.r_[0, bad[k].astype(np.int8), 0])
+        starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+        depth = 0.0
+        for a, b in zip(starts, stops):
+            i, j = max(a - 1, 0), min(b, n - 1)
+            dist = cache.get((i, j))
+            if dist is None:
+                px, py = x[i:j + 1], y[i:j + 1]
+                ex, ey = px[-1] - px[0], py[-1] - py[0]
+                ln = np.hypot(ex, ey)
+                if ln <= 0:
+                    dist = float(np.hypot(px - px[0], py - py[0]).max())
+                else:
+                    dist = float((np.abs(ex * (py - py[0]) - ey * (px - px[0])) / ln).max())
+                cache[(i, j)] = dist
+            depth = max(depth, dist)
+        out[k] = depth
+    return out.reshape(totals.shape)
 
 
 def _depth_interval(geom, window, tol, grid=None):
     """Interval of total pressure around 0 where the violation depth stays <= tol."""
     grid = np.linspace(-2.0, 2.0, 401) if grid is None else np.asarray(grid, dtype=float)
-    ok = np.array([_violation(geom, P, window) <= tol for P in grid])
+    ok = _violations(geom, grid, window) <= tol
     i0 = int(np.argmin(np.abs(grid)))
     if not ok[i0]:
         return (float("nan"), float("nan"))
@@ -1016,19 +1064,14 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
     floor = _violation(geom, 0.0, w)
     tol = _auto_depth_tolerance(geom, w)
     sel = (geom.s >= w[0]) & (geom.s <= w[1])
-    viol, mink, mis = [], [], []
-    for P in totals:
-        p = P / geom.chord
-        viol.append(_violation(geom, P, w))
-        kc, _ = _closed(geom, p)
-        mink.append(float(np.nanmin(kc[sel])))
-        if lsq:
-            k, _ = _lsq(geom, p, nodes=101, lam=None)
-            N, _ = moment_balance(geom, p)
-            mis.append(float(np.max(np.abs(k * geom.dphi - N)[sel])))
-        else:
-            mis.append(np.nan)
-    mis = np.asarray(mis)
+    viol = _violations(geom, totals, w)
+    mink = np.array([float(np.nanmin(_closed(geom, P / geom.chord)[0][sel])) for P in totals])
+    if lsq:
+        ks = _lsq_sweep(geom, totals / geom.chord, nodes=101)
+        mis = np.array([float(np.max(np.abs(k * geom.dphi - moment_balance(geom, P / geom.chord)[0])[sel]))
+                        for k, P in zip(ks, totals)])
+    else:
+        mis = np.full(totals.shape, np.nan)
     if lsq:
         mis0 = float(np.interp(0.0, totals, mis)) if totals.min() <= 0 <= totals.max() else 0.0
         ok = mis <= max(tol, mis0) * 1.5
@@ -1036,7 +1079,7 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
                    else (float("nan"), float("nan")))
     else:
         lsq_int = (float("nan"), float("nan"))
-    return TensionStudy(totals, np.asarray(viol), np.asarray(mink), mis,
+    return TensionStudy(totals, viol, mink, mis,
                         _depth_interval(geom, w, tol), _interval_from_constraints(geom, w, ntol),
                         lsq_int, tol, ntol, floor, w, geom.chord)
 

@@ -1,0 +1,218 @@
+#!/usr/bin/env python
+"""Inference pipeline benchmark: ``wingopt infer`` on every shared wing photograph, stage by stage.
+
+Run ``python benchmarks/inference.py`` (about a minute).  The images are read from
+``/work/shared/wings`` (or the folder next to a parent of this file, or ``$WINGOPT_WINGS``);
+without them the script says so and exits 0.  It prints one markdown table and writes it to
+``benchmarks/inference_results.md``.
+
+Stages (in-process, after imports; the same calls and arguments as ``wingopt infer IMAGE``):
+
+- *segmentation*: ``load_margin`` (read, mask, outline, hinge cut);
+- *smoothing*: ``smooth_margin`` with the CLI's image floor ``IMAGE_MIN_WIDTH``;
+- *fit*: the method's fit (``methods._estimate``, i.e. ``fit_shape`` for the default method),
+  including the CasADi NLP build, which every fresh ``wingopt infer`` process pays;
+- *rebuild*: the forward-solve check (``methods._with_rebuild``);
+- *tension*: ``tension_study`` over the CLI's 41 total pressures;
+- *plots*: the CLI's three PNGs (``cli.infer._plots``).
+
+``total`` is the sum of the stages; ``CLI`` is a second, end-to-end ``run_inference`` call (the
+command without its argument parsing, CSV/JSON writing included) with every cache cleared first.
+Timings are wall-clock seconds of one run each on a shared machine: expect +-20 %.
+
+Threads: :func:`limit_threads` caps the BLAS/OpenMP pools at one thread.  On a 2-core machine
+two concurrent runs otherwise oversubscribe the cores (numpy's, scipy's and CasADi's own
+OpenBLAS each start a pool); call it before numpy is imported (the environment variables are
+read when the libraries load), e.g. first thing in ``wingopt.cli.infer.infer_main``'s module or
+in the console entry point.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+
+def limit_threads(n: int = 1) -> None:
+    """Cap the numeric libraries' thread pools at ``n`` (default 1) threads.
+
+    Sets ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and
+    ``NUMEXPR_NUM_THREADS`` unless the user set them (effective for libraries not yet loaded:
+    numpy/scipy's OpenBLAS, CasADi's bundled OpenBLAS, IPOPT's MUMPS), and, when threadpoolctl
+    is installed, also limits pools that are already loaded.
+    """
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+        os.environ.setdefault(var, str(int(n)))
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return
+    threadpool_limits(int(n))
+
+
+limit_threads()
+
+import json  # noqa: E402
+import statistics  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from dataclasses import replace  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+STAGES = ("segmentation", "smoothing", "fit", "rebuild", "tension", "plots")
+IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
+
+
+def find_wings() -> Path:
+    env = os.environ.get("WINGOPT_WINGS")
+    if env:
+        return Path(env)
+    for parent in Path(__file__).resolve().parents:
+        if (parent / "shared" / "wings").is_dir():
+            return parent / "shared" / "wings"
+    return Path("/work/shared/wings")
+
+
+def _imports():
+    """Import everything the pipeline loads lazily, so that no stage is charged an import."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+    import casadi  # noqa: F401
+    import scipy.interpolate  # noqa: F401
+    import scipy.optimize  # noqa: F401
+    import scipy.signal  # noqa: F401
+    import scipy.spatial  # noqa: F401
+    import scipy.special  # noqa: F401
+    import skimage.color  # noqa: F401
+    import skimage.filters  # noqa: F401
+    import skimage.io  # noqa: F401
+    import skimage.measure  # noqa: F401
+    import skimage.morphology  # noqa: F401
+    import wingopt.cli.infer  # noqa: F401
+    import wingopt.inverse.methods  # noqa: F401
+
+
+def _clear_caches():
+    import wingopt
+    from wingopt.inverse import fit
+    wingopt.clear_caches()
+    fit._nlp.cache_clear()
+
+
+def run_one(path: Path, out: Path) -> dict:
+    """The CLI's pipeline for one image, stage by stage; returns timings and the outcome."""
+    from wingopt.cli.infer import _plots, run_inference
+    from wingopt.inverse import methods
+    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, curvature_content, load_margin, smooth_margin, \
+        validate_points
+
+    _clear_caches()
+    t = {}
+    c = time.perf_counter()
+    pts, info = load_margin(path, None, mask_method="auto")
+    t["segmentation"] = time.perf_counter() - c
+
+    c = time.perf_counter()
+    floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
+    geom = smooth_margin(validate_points(pts, "points"), smoothing="gcv", samples=401, min_width=floor)
+    t["smoothing"] = time.perf_counter() - c
+    if curvature_content(geom.data).straight:
+        raise ValueError("straight margin")
+
+    c = time.perf_counter()
+    est = methods._estimate(geom, 0.0, methods.method_options("shape"))
+    est = replace(est, max_rebuild_error=0.02)
+    t["fit"] = time.perf_counter() - c
+
+    c = time.perf_counter()
+    if est.success:
+        est = methods._with_rebuild(est)
+    t["rebuild"] = time.perf_counter() - c
+
+    c = time.perf_counter()
+    study = methods.tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
+    t["tension"] = time.perf_counter() - c
+
+    c = time.perf_counter()
+    stage_out = out / "stages"
+    stage_out.mkdir(parents=True, exist_ok=True)
+    _plots(str(stage_out), pts, info, est, study)
+    t["plots"] = time.perf_counter() - c
+
+    _clear_caches()
+    c = time.perf_counter()
+    summary = run_inference(str(path), out=str(out / "cli"))
+    t_cli = time.perf_counter() - c
+    return {"image": path.name, "success": bool(est.success), "status": est.status.name,
+            "rebuild_error": float(est.rebuild_error), "times": t, "total": sum(t.values()),
+            "cli": t_cli, "cli_success": summary["success"],
+            "cli_rebuild_error": summary["rebuild_error"],
+            "solves": est.info.get("solves"), "width": geom.width, "interval": list(study.interval)}
+
+
+def md_table(headers, rows) -> list:
+    """Markdown table lines from a header list and rows of cells."""
+    return (["| " + " | ".join(headers) + " |", "|---" * len(headers) + "|"]
+            + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
+
+
+def table(results) -> list:
+    headers = ["image", "success", "status", "rebuild error %"] + list(STAGES) + ["total", "CLI"]
+    rows = []
+    for r in results:
+        rows.append([r["image"], r["success"], r["status"], f"{100 * r['rebuild_error']:.2f}"]
+                    + [f"{r['times'][s]:.2f}" for s in STAGES] + [f"{r['total']:.2f}", f"{r['cli']:.2f}"])
+    if results:
+        med = lambda v: statistics.median(v)  # noqa: E731
+        rows.append(["**median**", f"{sum(r['success'] for r in results)}/{len(results)}", "",
+                     f"{100 * med([r['rebuild_error'] for r in results]):.2f}"]
+                    + [f"{med([r['times'][s] for r in results]):.2f}" for s in STAGES]
+                    + [f"{med([r['total'] for r in results]):.2f}", f"{med([r['cli'] for r in results]):.2f}"])
+    return md_table(headers, rows)
+
+
+def main(argv=None) -> int:
+    wings = find_wings()
+    if not wings.is_dir():
+        print(f"benchmarks/inference.py: no wing images at {wings} (set WINGOPT_WINGS); skipped")
+        return 0
+    images = sorted(p for p in wings.iterdir() if p.suffix.lower() in IMAGE_EXT)
+    if not images:
+        print(f"benchmarks/inference.py: no images in {wings}; skipped")
+        return 0
+    warnings.filterwarnings("ignore")
+    _imports()
+    results = []
+    with tempfile.TemporaryDirectory(prefix="wingopt-bench-") as tmp:
+        for p in images:
+            try:
+                r = run_one(p, Path(tmp) / p.stem)
+            except (ValueError, RuntimeError) as exc:
+                print(f"{p.name}: error: {exc}", file=sys.stderr)
+                continue
+            results.append(r)
+            print(f"{p.name}: {r['status']}, rebuild {100 * r['rebuild_error']:.2f}% L, "
+                  f"total {r['total']:.2f} s, CLI {r['cli']:.2f} s", file=sys.stderr, flush=True)
+    import platform
+    md = ["# Inference pipeline timings (`wingopt infer IMAGE`, after imports)", "",
+          f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}; "
+          "wall seconds of one run per stage (see the module docstring).", ""] + table(results)
+    text = "\n".join(md) + "\n"
+    print(text)
+    (HERE / "inference_results.md").write_text(text, encoding="utf-8")
+    if os.environ.get("WINGOPT_BENCH_JSON"):
+        Path(os.environ["WINGOPT_BENCH_JSON"]).write_text(json.dumps(results, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
