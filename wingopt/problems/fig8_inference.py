@@ -1,0 +1,363 @@
+"""Fig. 8: kappa(s) inferred from real wing images, and a numerical test of the paper's common profile.
+
+Every image in ``../shared/wings`` (``$WINGOPT_WINGS`` overrides; the script
+skips cleanly, with a message, when the folder is absent; no image is copied
+into the repository) is cut to its margin by ``load_margin`` (automatic hinge
+rule), and kappa(s) / (F L^2) is inferred twice:
+
+- **paper**: the paper's difference scheme, Eq. (8), integrated from
+  kappa(0) = 1 px^2 (kappa0 = 1 / L_px^2 nondimensionally) and dkappa/ds(0) = 0;
+- **shape**: the project's default method (shape-space fit, exact discrete
+  equilibria; its default settings).
+
+Both are sampled on a common grid s / L in [0, 1]; each estimate is rebuilt by
+the forward solver and the rebuilt margin is drawn over its image.
+
+The paper's claim (Sec. 3.2): "in all cases, the bending stiffness exhibits
+asymmetric peak profiles in the anterior and posterior domains and takes small
+values in the distal domain".  Measured on the shape-method kappa (the paper
+scheme's kappa is not usable, see below), per wing: the distal tip s_tip (the
+point farthest from the chord midpoint); the anterior peak (largest kappa on
+[0.02, s_tip]) and the posterior peak (on [s_tip, 0.98]), their positions and
+heights (relative to the median kappa); the distal minimum (smallest kappa
+between the peaks), its position and its depth 1 - k_min / min(peak heights).
+A wing *has the profile* when both peaks are interior (not at the window edge),
+the minimum lies between them, and the depth is at least 0.5.
+
+What we find (default run; numbers in ``fig8_inference_table.csv`` and the
+summary CSV):
+
+- **Where the claim holds.**  A soft distal region between two stiffer flanks
+  is the norm: the distal minimum is deep (depth >= 0.5) on every wing but a
+  few, and it sits near the distal tip.  The *Drosophila* photographs and the
+  two processed mosquito images show it on most wings.
+- **Where it does not.**  The peaks are not at common positions: their s
+  spreads over tenths of the margin length within one genus, and the heights
+  relative to the median spread by an order of magnitude; several wings have a
+  peak at the window edge (the stiffness keeps rising into the hinge) rather
+  than an interior anterior or posterior peak.  The three masks of other orders
+  (mayfly, bee, scorpionfly) give three different profiles.  So "two peaks and a
+  soft distal region" is a qualitative pattern of most of these margins, not a
+  common profile with shared positions or heights.
+- **The paper's scheme itself** does not give a usable kappa on any of these
+  outlines: real outlines have concave stretches (phi' changes sign), where
+  Eq. (8) divides by phi' + (Delta s / 2) phi'' ~ 0; kappa jumps by orders of
+  magnitude and changes sign, and no rebuild from it comes near the image.  The
+  common-profile test therefore uses the shape method only.
+"""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+from wingopt.inverse.methods import PaperScheme, infer_stiffness
+from wingopt.problems import _problem_tools as pt
+
+NAME = "fig8_inference"
+SEGMENTS = 200                      # unused by the inference (shape method defaults); CLI symmetry
+GRID = 101
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff")
+EDGE = 0.02                         # peaks are searched on [EDGE, 1 - EDGE]
+DEPTH = 0.5                         # a "soft distal region": k_min <= (1 - DEPTH) * min(peaks)
+
+
+def wings_dir() -> Path:
+    """The shared wing folder (``$WINGOPT_WINGS`` overrides ``<repo>/../shared/wings``)."""
+    env = os.environ.get("WINGOPT_WINGS")
+    return Path(env) if env else pt.REPO.parent.parent / "shared" / "wings"
+
+
+def group_of(name: str) -> str:
+    """'drosophila', 'mosquito' or 'other' (the masks of other orders) from the file name."""
+    n = name.lower()
+    if n.startswith("drosophila"):
+        return "drosophila"
+    if n.startswith("mosquito"):
+        return "mosquito"
+    return "other"
+
+
+def wing_files(folder=None, limit: int | None = None, names=None) -> list[Path]:
+    folder = wings_dir() if folder is None else Path(folder)
+    if not folder.is_dir():
+        return []
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if names is not None:
+        files = [p for p in files if any(n in p.name for n in names)]
+    return files[:limit] if limit else files
+
+
+def _thumbnail(image, max_side=360):
+    k = int(max(1, np.ceil(max(image.shape[:2]) / max_side)))
+    return image[::k, ::k], k
+
+
+def short_name(name: str) -> str:
+    """A legend label: the file name without the collection prefix and the extension."""
+    stem = Path(name).stem
+    for prefix in ("drosophila_mlmorph_", "mosquito_balrog_", "mask_salcedo_"):
+        stem = stem.removeprefix(prefix)
+    return stem[:16]
+
+
+def tip_s(geom) -> float:
+    """Arc length of the point farthest from the chord midpoint."""
+    d = geom.x[-1]
+    return float(geom.s[int(np.argmax(np.hypot(geom.x - d / 2, geom.y)))])
+
+
+def profile_features(s, kappa, s_tip, kappa_cap=float("inf")) -> dict:
+    """Peaks, distal minimum and depth of one kappa(s) on the grid s (see the module docstring)."""
+    k = np.asarray(kappa, float)
+    med = float(np.nanmedian(k))
+    inside = (s >= EDGE) & (s <= 1 - EDGE)
+    ant = inside & (s <= s_tip)
+    post = inside & (s >= s_tip)
+    nan = float("nan")
+    if not (np.any(ant) and np.any(post)) or not np.all(np.isfinite(k[inside])):
+        return dict(s_tip=s_tip, s_ant=nan, k_ant=nan, s_post=nan, k_post=nan, s_min=nan, k_min=nan,
+                    depth=nan, ant_interior=False, post_interior=False, ant_capped=False,
+                    post_capped=False, k_distal=nan, min_distal=False, profile=False)
+    ia = np.nonzero(ant)[0][int(np.argmax(k[ant]))]
+    ip = np.nonzero(post)[0][int(np.argmax(k[post]))]
+    between = np.arange(ia, ip + 1)
+    im = between[int(np.argmin(k[between]))]
+    depth = 1.0 - k[im] / min(k[ia], k[ip])
+    k_distal = float(np.mean(k[np.abs(s - s_tip) <= 0.1]) / med)
+    ant_int = bool(s[ia] > EDGE + 1e-9 and ia < np.nonzero(ant)[0][-1])
+    post_int = bool(s[ip] < 1 - EDGE - 1e-9 and ip > np.nonzero(post)[0][0])
+    return dict(s_tip=s_tip, s_ant=float(s[ia]), k_ant=float(k[ia] / med), s_post=float(s[ip]),
+                k_post=float(k[ip] / med), s_min=float(s[im]), k_min=float(k[im] / med),
+                depth=float(depth), ant_interior=ant_int, post_interior=post_int,
+                ant_capped=bool(k[ia] >= 0.99 * kappa_cap), post_capped=bool(k[ip] >= 0.99 * kappa_cap),
+                k_distal=k_distal, min_distal=bool(abs(s[im] - s_tip) <= 0.15),
+                profile=bool(ant_int and post_int and ia < im < ip and depth >= DEPTH and k_distal < 1.0))
+
+
+def infer_wing(path) -> dict:
+    """Both estimates for one image, on the common grid, with the image thumbnail."""
+    t0 = time.perf_counter()
+    pts, info = load_margin(path)
+    mw = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
+    shape = infer_stiffness(pts, min_width=mw)
+    L = shape.length
+    paper = infer_stiffness(pts, method=PaperScheme(kappa0=1.0 / L**2, dkappa0=0.0), min_width=mw)
+    s = np.linspace(0.0, 1.0, GRID)
+    ks = np.interp(s, shape.s, shape.kappa)
+    kp = np.interp(s, paper.s, paper.kappa)
+    thumb, step = _thumbnail(info["image"]) if "image" in info else (None, 1)
+    return {"name": Path(path).name, "group": group_of(Path(path).name), "points": pts,
+            "thumb": thumb, "step": step, "image_shape": None if thumb is None else info["image"].shape,
+            "estimates": {"shape": shape, "paper": paper}, "s": s, "kappa": {"shape": ks, "paper": kp},
+            "features": profile_features(s, ks, tip_s(shape.geometry),
+                                         shape.info.get("kappa_max", float("inf"))), "length_px": L,
+            "seconds": time.perf_counter() - t0}
+
+
+def spread(values) -> dict:
+    v = np.asarray([x for x in values if np.isfinite(x)], float)
+    if v.size == 0:
+        return {"n": 0, "median": float("nan"), "min": float("nan"), "max": float("nan")}
+    return {"n": int(v.size), "median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
+
+
+def summarise(wings) -> list[dict]:
+    """Per group: how many wings have the profile, and the spread of each feature."""
+    out = []
+    for group in ("drosophila", "mosquito", "other"):
+        ws = [w for w in wings if w["group"] == group and w["estimates"]["shape"].success]
+        if not ws:
+            continue
+        row = {"group": group, "wings": len(ws), "with_profile": sum(w["features"]["profile"] for w in ws)}
+        row["min_distal"] = sum(w["features"]["min_distal"] for w in ws)
+        row["ant_capped"] = sum(w["features"]["ant_capped"] for w in ws)
+        row["post_capped"] = sum(w["features"]["post_capped"] for w in ws)
+        for key in ("s_ant", "k_ant", "s_post", "k_post", "s_min", "depth", "k_distal"):
+            sp = spread([w["features"][key] for w in ws])
+            row.update({f"{key}_median": sp["median"], f"{key}_min": sp["min"], f"{key}_max": sp["max"]})
+        out.append(row)
+    return out
+
+
+def _infer_or_none(path):
+    try:
+        return infer_wing(path)
+    except ValueError as exc:          # an unreadable image or no margin: reported, not fatal
+        pt.log.warning("fig8: %s skipped: %s", Path(path).name, exc)
+        return None
+
+
+def run(folder=None, limit: int | None = None, names=None, workers: int = 2) -> dict:
+    """Infer kappa(s) from every wing image with both methods.
+
+    Parameters
+    ----------
+    folder : path-like, optional
+        Wing folder (default :func:`wings_dir`).
+    limit : int, optional
+        Use only the first ``limit`` images (sorted by name).
+    names : sequence of str, optional
+        Use only images whose name contains one of these.
+    workers : int
+        Processes (spawned) over which the images are shared; 1 runs in this process.
+
+    Returns
+    -------
+    dict
+        ``wings`` (one dict per image: estimates, kappa on the grid, features),
+        ``summary`` (per group), ``folder``, ``skipped`` (a reason, or None).
+    """
+    folder = wings_dir() if folder is None else Path(folder)
+    files = wing_files(folder, limit, names)
+    if not files:
+        return {"wings": [], "summary": [], "folder": str(folder),
+                "skipped": f"no wing images at {folder} (set WINGOPT_WINGS)"}
+    workers = max(1, min(int(workers), len(files), os.cpu_count() or 1))
+    if workers > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            found = list(pool.map(_infer_or_none, files))
+    else:
+        found = [_infer_or_none(f) for f in files]
+    wings = [w for w in found if w is not None]
+    return {"wings": wings, "summary": summarise(wings), "folder": str(folder), "skipped": None}
+
+
+def rows(result) -> list[dict]:
+    out = []
+    for w in result["wings"]:
+        for method, est in w["estimates"].items():
+            k = w["kappa"][method]
+            row = {"image": w["name"], "group": w["group"], "method": method, "success": est.success,
+                   "status": est.status.name, "rebuild_error": est.rebuild_error, "chord": est.chord,
+                   "length_px": w["length_px"], "kappa_min": float(np.nanmin(k)),
+                   "kappa_max": float(np.nanmax(k)), "negative_fraction": float(np.mean(k < 0))}
+            f = w["features"] if method == "shape" else {}
+            for key in ("s_tip", "s_ant", "k_ant", "ant_capped", "s_post", "k_post", "post_capped", "s_min",
+                        "k_min", "depth", "k_distal", "min_distal", "profile"):
+                row[key] = f.get(key, "")
+            out.append(row)
+    return out
+
+
+def save(result, out):
+    out = pt.out_dir(out)
+    if not result["wings"]:
+        return []
+    paths = [pt.write_table_csv(out / f"{NAME}_table.csv", rows(result))]
+    if result["summary"]:
+        paths.append(pt.write_table_csv(out / f"{NAME}_summary.csv", result["summary"]))
+    kap = []
+    for w in result["wings"]:
+        for method in ("shape", "paper"):
+            for s, k in zip(w["s"], w["kappa"][method]):
+                kap.append({"image": w["name"], "method": method, "s": float(s), "kappa": float(k)})
+    paths.append(pt.write_table_csv(out / f"{NAME}_kappa.csv", kap))
+    return paths
+
+
+def _plot_margins(result, out):
+    plt = pt.matplotlib_agg()
+    wings = result["wings"]
+    ncol = 5
+    nrow = int(np.ceil(len(wings) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(2.6 * ncol, 2.2 * nrow), squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for ax, w in zip(axes.ravel(), wings):
+        sh = w["estimates"]["shape"]
+        if w["thumb"] is not None:
+            H, W = w["image_shape"][:2]
+            ax.imshow(w["thumb"], cmap="gray", extent=(-0.5, W - 0.5, H - 0.5, -0.5))
+        p = w["points"]
+        ax.plot(p[:, 0], p[:, 1], color="C1", lw=1.6, label="margin (data)")
+        if sh.rebuilt is not None:
+            ax.plot(sh.rebuilt[:, 0], sh.rebuilt[:, 1], color="C0", lw=1.0, ls="--", label="rebuilt (shape)")
+        ax.plot(p[[0, -1], 0], p[[0, -1], 1], "^", color="C3", ms=4)
+        ax.set_title(f"{w['name'][:30]}\n{'ok' if sh.success else sh.status.name}, "
+                     f"rebuild {sh.rebuild_error:.1%}", fontsize=6.5)
+        ax.set_aspect("equal")
+    axes.ravel()[0].legend(fontsize=5.5, loc="lower left", frameon=True)
+    fig.suptitle("Fig. 8: margins (orange) and the shape-method rebuild (blue dashed); "
+                 "triangles: hinge ends", fontsize=9)
+    return pt.save_figure(fig, out, f"{NAME}_margins", dpi=100)
+
+
+def plot(result, out):
+    """Two PNGs: kappa(s) by group and method (``fig8_inference.png``, returned) and the margins
+    over the images (``fig8_margins.png``)."""
+    plt = pt.matplotlib_agg()
+    out = pt.out_dir(out)
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.4))
+    if not result["wings"]:
+        for ax in axes.ravel():
+            ax.axis("off")
+        axes[0, 0].text(0, 0.5, result["skipped"] or "no wings", fontsize=9)
+        return pt.save_figure(fig, out, NAME)
+    titles = {"drosophila": "Drosophila", "mosquito": "mosquito", "other": "masks of other orders"}
+    for j, group in enumerate(("drosophila", "mosquito", "other")):
+        ws = [w for w in result["wings"] if w["group"] == group]
+        ax, bx = axes[0, j], axes[1, j]
+        for i, w in enumerate(ws):
+            sh = w["estimates"]["shape"]
+            k = w["kappa"]["shape"]
+            med = np.nanmedian(k)
+            c = plt.get_cmap("tab20")(i % 20)
+            ax.plot(w["s"], k / med, color=c, lw=1.0 if sh.success else 0.6,
+                    ls="-" if sh.success else ":", label=short_name(w["name"]))
+            f = w["features"]
+            if f["profile"]:
+                ax.plot([f["s_ant"], f["s_post"]], [f["k_ant"], f["k_post"]], "v", color=c, ms=4)
+                ax.plot(f["s_min"], f["k_min"], "o", color=c, ms=3)
+            kp = w["kappa"]["paper"] * w["length_px"] ** 2          # px^2, as the paper plots it
+            bx.plot(w["s"], kp, color=c, lw=0.8)
+        n_ok = sum(w["estimates"]["shape"].success for w in ws)
+        n_prof = sum(w["features"]["profile"] for w in ws if w["estimates"]["shape"].success)
+        ax.set_yscale("log")
+        ax.set_title(f"{titles[group]}: shape method, kappa / median\n{n_prof} of {n_ok} rebuilt wings: "
+                     "2 interior peaks, soft distal region", fontsize=8)
+        ax.legend(fontsize=5, ncol=2, frameon=False)
+        bx.set_yscale("symlog", linthresh=1.0)
+        bx.set_title(f"{titles[group]}: paper's Eq. (8) [px$^2$]\n"
+                     "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=8)
+        bx.set_xlabel("s / L")
+        bx.axhline(0, color="0.6", lw=0.6)
+    axes[0, 0].set_ylabel("kappa / median kappa")
+    axes[1, 0].set_ylabel("kappa / F [px$^2$] (symlog)")
+    fig.suptitle("Fig. 8: inferred bending stiffness on a common s grid (markers: peaks and distal "
+                 "minimum of wings with the paper's profile)", fontsize=9)
+    path = pt.save_figure(fig, out, NAME)
+    _plot_margins(result, out)
+    return path
+
+
+def _run(args):
+    """run() with the command-line arguments."""
+    return run()
+
+
+def _report(result):
+    """The summary lines main() prints."""
+    if result["skipped"]:
+        return [f"  skipped: {result['skipped']}"]
+    lines = []
+    for r in result["summary"]:
+        lines.append(f"  {r['group']}: {r['with_profile']} of {r['wings']} rebuilt wings have the two-peak "
+                     f"profile; anterior peak s in [{r['s_ant_min']:.2f}, {r['s_ant_max']:.2f}], posterior "
+                     f"[{r['s_post_min']:.2f}, {r['s_post_max']:.2f}], distal depth "
+                     f"[{r['depth_min']:.2f}, {r['depth_max']:.2f}]")
+    return lines
+
+
+def main(argv=None) -> int:
+    """Command line: run, write the CSVs and the figures, print a summary."""
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, _run, save, plot, _report)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

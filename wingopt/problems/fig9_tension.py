@@ -1,0 +1,363 @@
+"""Fig. 9: the tension threshold T of the inferred kappa(s) on a real Drosophila image.
+
+The paper's procedure (Sec. 3.2): infer kappa(s) with its difference scheme,
+Eq. (8) with the pressure term of Eq. (5), from kappa(0) = 1 px^2 and
+dkappa/ds(0) = 0, for total pressures p|r(L)| from 0 to -0.2 F, and find the
+threshold T at which kappa first turns negative (the paper: T ~ 0.01).
+Here kappa >= 0 is checked pointwise over the whole margin, ends included.
+
+Image: ``drosophila_mlmorph_63014.jpg`` from ``../shared/wings``
+(``$WINGOPT_WINGS`` overrides; skipped cleanly when absent), hinge from the
+ml-morph TPS landmarks 6 and 12 (a line cut), the image-outline smoothing
+floor ``IMAGE_MIN_WIDTH``.  Two curves from it:
+
+- **outline**: the smoothed image outline itself, as the paper used it;
+- **fit**: the project's shape-space fit of that outline (default method,
+  within about 1 % of L of the outline), smoothed at 0.02 L: the nearest curve
+  the pinned p = 0 model with kappa > 0 can produce.
+
+Eq. (8) is affine in p, so kappa(s; P) = kappa_A(s) + P kappa_B(s) exactly, and
+the first P at which a point with kappa >= 0 at P = 0 turns negative is
+max over s of -kappa_A / kappa_B (where kappa_A >= 0, kappa_B > 0); the script
+also checks it by running the scheme just before and after that P.
+
+The first integral explains the sign.  kappa phi' = C - y + p G with
+G = (|r - c|^2 - |c|^2) / 2, c = r(L)/2, so pressure changes kappa by p G / phi'.
+The margin runs clockwise (phi' < 0).  Where G > 0 (outside the circle that has
+the chord as diameter: most of a wing) tension raises kappa; where G < 0 (inside
+that circle, next to a hinge the margin leaves at a small angle phi0 to the chord)
+tension lowers it, and kappa = 0 is reached at P = d y / G, which tends to
+-2 tan(phi0) at the hinge.  So T ~ 2 tan(phi0): T = 0.01 needs a margin that
+leaves the hinge within 0.3 deg of the chord.
+
+What we find (numbers in ``fig9_tension_table.csv``):
+
+- On the **outline** the paper's scheme gives kappa < 0 on 56 % of the margin
+  already at P = 0: the outline has concave stretches, and Eq. (8) passes
+  singular points (phi' + (Delta s / 2) phi'' = 0) where kappa jumps and changes
+  sign.  The first *new* negative kappa appears at T = -0.004 F, at s = 0.09 L,
+  inside the G < 0 region of the anterior hinge, at a point whose kappa at P = 0
+  is already nearly 0: a threshold of the paper's order (0.01) that measures a
+  near-zero of the P = 0 profile, not a property of the wing.
+- On the **fit** kappa >= 0 holds over the whole margin, ends included, at
+  P = 0 and over the paper's whole range 0 to -0.2 F.  It first turns negative
+  at the anterior hinge (s = 0.0025 L), inside the G < 0 region, at T = -5.08
+  (closed form d y / G: -4.93; 2 tan(phi0) = 4.8 with phi0 = 67 deg): some 500
+  times the paper's 0.01.
+- The project's exact interval (``pressure_interval``) on the fit, strict
+  tolerance: [-10.4, 1.02] on the default window [0.05, 0.95] and [-4.94, 1.02]
+  over the whole margin (the window hides most of the G < 0 region); the depth
+  rule ("auto") leaves tension unbounded.  On the outline the strict interval is
+  empty (concave stretches) and the depth rule gives (-inf, 1.05].  Pixel y
+  down and y up give the same intervals (the margin is normalised to run
+  clockwise before p is applied); the other sign convention (p > 0 in Eq. (5)
+  as typed in a counter-clockwise frame, where it is tension) mirrors them,
+  P -> -P, so the same data then bound "tension" at -1.02 to -1.05 where our
+  convention bounds outward pressure.  No reading of this image gives a
+  threshold of 0.01 that is a property of the wing.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin, smooth_margin
+from wingopt.inverse.methods import _paper, infer_stiffness, pressure_interval
+from wingopt.io.tps import LandmarkHinge
+from wingopt.problems import _problem_tools as pt
+
+NAME = "fig9_tension"
+SEGMENTS = 200
+IMAGE = "drosophila_mlmorph_63014.jpg"
+TPS = "drosophila_mlmorph_tps-example.tps"
+TOTALS = tuple(np.round(np.linspace(0.0, -0.2, 9), 4))       # the paper's range, units of F
+FIT_SMOOTHING = 0.02
+
+
+def wings_dir() -> Path:
+    env = os.environ.get("WINGOPT_WINGS")
+    return Path(env) if env else pt.REPO.parent.parent / "shared" / "wings"
+
+
+def G_of(geom) -> np.ndarray:
+    """G = (|r - c|^2 - |c|^2) / 2 with c = r(L)/2 on the geometry's grid."""
+    d = geom.x[-1]
+    return 0.5 * ((geom.x - d / 2) ** 2 + geom.y ** 2 - (d / 2) ** 2)
+
+
+def mirrored(geom):
+    """The same margin traced on the other side of the chord (y, phi, phi', phi'' -> minus)."""
+    return replace(geom, y=-geom.y, phi=-geom.phi, dphi=-geom.dphi, ddphi=-geom.ddphi)
+
+
+def paper_parts(geom, kappa0):
+    """Eq. (8) as kappa(P) = kA + P kB (P total pressure p d / F)."""
+    d = geom.x[-1]
+    kA, _ = _paper(geom, 0.0, kappa0, 0.0)
+    k1, _ = _paper(geom, 1.0 / d, kappa0, 0.0)
+    return kA, k1 - kA
+
+
+def threshold(geom, kappa0, sign: float = -1.0) -> dict:
+    """First total pressure (of the given sign) at which a point with kappa >= 0 at P = 0 turns
+    negative under Eq. (8), with its s, G, y and the closed-form prediction."""
+    kA, kB = paper_parts(geom, kappa0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = -kA / kB
+        ok = np.isfinite(kA) & (kA >= 0) & np.isfinite(cross) & (np.sign(cross) == sign)
+    nan = float("nan")
+    if not np.any(ok):
+        return {"T": nan, "s": nan, "G": nan, "phi_deg": nan, "kappa_min_P0": float(np.nanmin(kA)),
+                "negative_fraction_P0": float(np.mean(kA < 0))}
+    idx = np.nonzero(ok)[0]
+    i = int(idx[np.argmin(np.abs(cross[idx]))])
+    T = float(cross[i])
+    d = geom.x[-1]
+    # check by running the scheme just before and after T
+    before = _paper(geom, 0.999 * T / d, kappa0, 0.0)[0][i]
+    after = _paper(geom, 1.001 * T / d, kappa0, 0.0)[0][i]
+    return {"T": T, "s": float(geom.s[i]), "G": float(G_of(geom)[i]), "y": float(geom.y[i]),
+            "phi_deg": float(np.degrees(geom.phi[i])), "kappa_before": float(before),
+            "kappa_after": float(after), "kappa_min_P0": float(np.nanmin(kA)),
+            "negative_fraction_P0": float(np.mean(kA < 0))}
+
+
+def closed_form_threshold(geom) -> dict:
+    """max over G < 0, phi' < 0, y > 0 of d y / G: where tension first makes -y + p G positive."""
+    G = G_of(geom)
+    d = geom.x[-1]
+    sel = (G < 0) & (geom.dphi < 0) & (geom.y > 0)
+    if not np.any(sel):
+        return {"T": float("nan"), "s": float("nan")}
+    v = np.where(sel, d * geom.y / np.where(G < 0, G, -1.0), -np.inf)
+    i = int(np.argmax(v))
+    return {"T": float(v[i]), "s": float(geom.s[i])}
+
+
+def g_negative_region(geom) -> dict:
+    """The stretches with G < 0 at each hinge (s extent) and the hinge angles to the chord."""
+    G = G_of(geom)
+    neg = G[1:-1] < 0
+    s = geom.s[1:-1]
+    near0 = s[neg & (s < 0.5)]
+    near1 = s[neg & (s >= 0.5)]
+    phi0 = float(geom.phi[1])
+    phiL = float(geom.phi[-2])
+    return {"s_end_anterior": float(near0.max()) if near0.size else 0.0,
+            "s_start_posterior": float(near1.min()) if near1.size else 1.0,
+            "phi0_deg": float(np.degrees(phi0)), "phiL_deg": float(np.degrees(phiL)),
+            "two_tan_phi0": float(2 * np.tan(phi0)),
+            "two_tan_phiL": float(-2 * np.tan(phiL))}
+
+
+def intervals(points_px, fit_geom, outline_geom) -> list[dict]:
+    """pressure_interval on the outline (pixel y down and y up) and on the fit, both windows, in
+    both sign conventions ("outward": p > 0 increases the blade area, wingopt's; "mirrored":
+    p > 0 in Eq. (5) as typed in the counter-clockwise frame, P -> -P)."""
+    out = []
+    flip = points_px * np.array([1.0, -1.0])
+    cases = [("outline, pixel y down", points_px, dict(min_width=IMAGE_MIN_WIDTH)),
+             ("outline, y up", flip, dict(min_width=IMAGE_MIN_WIDTH)),
+             ("fit", fit_geom, {})]
+    for label, pts, kw in cases:
+        for window in ((0.05, 0.95), (0.0, 1.0)):
+            for tol in ("strict", "auto"):
+                lo, hi = pressure_interval(pts, window=window, tolerance=tol, **kw)
+                for conv, (a, b) in (("outward", (lo, hi)), ("mirrored", (-hi, -lo))):
+                    out.append({"curve": label, "window": f"[{window[0]:g}, {window[1]:g}]",
+                                "tolerance": tol, "convention": conv, "lo": float(a), "hi": float(b)})
+    del outline_geom
+    return out
+
+
+def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
+    """The paper's tension sweep and thresholds on one Drosophila image.
+
+    Returns
+    -------
+    dict
+        ``skipped`` (a reason or None), ``curves`` {"outline", "fit"}: geometry, kappa per
+        total pressure (units of F, kappa in px^2), ``threshold``, ``closed_form``, ``G``
+        region; ``orientation_check`` (Eq. (8) on the mirrored trace with -P against the
+        original with P), ``intervals`` (rows), ``estimate`` (the shape fit).
+    """
+    folder = wings_dir() if folder is None else Path(folder)
+    path = folder / (image or IMAGE)
+    if not path.exists():
+        return {"skipped": f"{path} not found (set WINGOPT_WINGS)", "curves": {}, "intervals": []}
+    tps = folder / TPS
+    hinge = LandmarkHinge(str(tps)) if tps.exists() else None
+    pts, info = load_margin(path, hinge)
+    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
+    L = est.length
+    kappa0 = 1.0 / L**2                       # kappa(0) = 1 px^2
+    outline = est.geometry
+    fit = smooth_margin(est.info["fitted"], smoothing=FIT_SMOOTHING)
+    totals = np.asarray(totals, float)
+    curves = {}
+    for key, geom in (("outline", outline), ("fit", fit)):
+        d = geom.x[-1]
+        ks = np.array([_paper(geom, P / d, kappa0, 0.0)[0] for P in totals]) * L**2
+        curves[key] = {"geometry": geom, "kappa_px2": ks, "threshold": threshold(geom, kappa0),
+                       "threshold_positive": threshold(geom, kappa0, +1.0),
+                       "closed_form": closed_form_threshold(geom), "G_region": g_negative_region(geom),
+                       "min_kappa_px2": ks.min(axis=1)}
+    d = fit.x[-1]
+    k_m = _paper(mirrored(fit), 0.1 / d, kappa0, 0.0)[0]
+    k_o = _paper(fit, -0.1 / d, kappa0, 0.0)[0]
+    check = float(np.nanmax(np.abs(k_m - k_o)) / np.nanmax(np.abs(k_o)))
+    return {"skipped": None, "image": path.name, "hinge_rule": info.get("rule"), "length_px": L,
+            "totals": totals, "curves": curves, "estimate": est, "orientation_check": check,
+            "intervals": intervals(pts, fit, outline)}
+
+
+def rows(result) -> list[dict]:
+    out = []
+    for key, c in result["curves"].items():
+        t, tp, cf, g = c["threshold"], c["threshold_positive"], c["closed_form"], c["G_region"]
+        out.append({"curve": key, "image": result["image"], "chord": float(c["geometry"].x[-1]),
+                    "kappa_negative_fraction_P0": t["negative_fraction_P0"],
+                    "kappa_min_P0_px2": t["kappa_min_P0"] * result["length_px"] ** 2,
+                    "T_tension": t["T"], "s_at_T": t["s"], "G_at_T": t["G"],
+                    "T_closed_form": cf["T"], "s_closed_form": cf["s"],
+                    "T_pressure": tp["T"], "s_at_T_pressure": tp["s"],
+                    "phi0_deg": g["phi0_deg"], "two_tan_phi0": g["two_tan_phi0"],
+                    "G_negative_anterior_to_s": g["s_end_anterior"],
+                    "G_negative_posterior_from_s": g["s_start_posterior"], "T_paper": -0.01})
+    return out
+
+
+def save(result, out):
+    out = pt.out_dir(out)
+    if result["skipped"]:
+        return []
+    paths = [pt.write_table_csv(out / f"{NAME}_table.csv", rows(result)),
+             pt.write_table_csv(out / f"{NAME}_intervals.csv", result["intervals"])]
+    kap = []
+    for key, c in result["curves"].items():
+        for P, k in zip(result["totals"], c["kappa_px2"]):
+            for s, v in zip(c["geometry"].s, k):
+                kap.append({"curve": key, "total_pressure": float(P), "s": float(s), "kappa_px2": float(v)})
+    paths.append(pt.write_table_csv(out / f"{NAME}_kappa.csv", kap))
+    return paths
+
+
+def plot(result, out):
+    plt = pt.matplotlib_agg()
+    out = pt.out_dir(out)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    if result["skipped"]:
+        for ax in axes.ravel():
+            ax.axis("off")
+        axes[0, 0].text(0, 0.5, result["skipped"], fontsize=9)
+        return pt.save_figure(fig, out, NAME)
+    cmap = plt.get_cmap("viridis")
+    totals = result["totals"]
+    for j, key in enumerate(("outline", "fit")):
+        c = result["curves"][key]
+        g = c["geometry"]
+        ax = axes[0, j]
+        for i, (P, k) in enumerate(zip(totals, c["kappa_px2"])):
+            ax.plot(g.s, k, color=cmap(i / max(len(totals) - 1, 1)), lw=0.9,
+                    label=f"p|r(L)| = {P:+.3f} F" if i in (0, len(totals) - 1) else None)
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_yscale("symlog", linthresh=1e2 if key == "outline" else 1e3)
+        t = c["threshold"]
+        ax.set_title(f"({'ab'[j]}) Eq. (8) on the {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} "
+                     f"of s at P = 0\nfirst new kappa < 0 at T = {t['T']:.3g} (s = {t['s']:.3f})",
+                     fontsize=8)
+        ax.set_xlabel("s / L")
+        ax.set_ylabel("kappa / F [px$^2$]")
+        ax.legend(fontsize=7, frameon=False)
+    # (c) the fit: min kappa over s against P, extended past T
+    c = result["curves"]["fit"]
+    g = c["geometry"]
+    T = c["threshold"]["T"]
+    kappa0 = 1.0 / result["length_px"] ** 2
+    kA, kB = paper_parts(g, kappa0)
+    Ps = np.linspace(0, 1.3 * T if np.isfinite(T) else -1.0, 200)
+    mins = [np.nanmin(kA + P * kB) * result["length_px"] ** 2 for P in Ps]
+    cx = axes[0, 2]
+    cx.plot(Ps, mins, "k-")
+    cx.axhline(0, color="0.5", lw=0.6)
+    cx.axvline(T, color="C3", ls="--", label=f"T = {T:.3g} (Eq. 8)")
+    cf = c["closed_form"]["T"]
+    cx.axvline(cf, color="C0", ls=":", label=f"d y / G = {cf:.3g} (first integral)")
+    cx.axvline(-0.01, color="C1", ls="-.", label="paper: -0.01")
+    cx.axvspan(-0.2, 0, color="C1", alpha=0.1, label="paper's sweep 0 .. -0.2 F")
+    cx.set_yscale("symlog", linthresh=1.0)
+    cx.set_xlabel("total pressure p|r(L)| / F")
+    cx.set_ylabel("min over s of kappa [px$^2$]")
+    cx.set_title("(c) fit: min kappa over the whole margin (ends included)", fontsize=8)
+    cx.legend(fontsize=7, frameon=False)
+    # (d) the fit with the G < 0 region and the circle on the chord
+    dx = axes[1, 0]
+    d = g.x[-1]
+    G = G_of(g)
+    dx.plot(g.x, g.y, "k-", lw=1)
+    dx.plot(g.x[G < 0], g.y[G < 0], "o", color="C3", ms=2, label="G < 0 (inside the circle)")
+    th = np.linspace(0, np.pi, 100)
+    dx.plot(d / 2 + d / 2 * np.cos(th), d / 2 * np.sin(th), color="C0", lw=0.8, label="circle on the chord")
+    dx.plot([0, d], [0, 0], "k^", ms=6)
+    i = int(np.argmin(np.abs(g.s - c["threshold"]["s"])))
+    dx.plot(g.x[i], g.y[i], "*", color="C1", ms=10, label="first kappa < 0 at T")
+    dx.set_aspect("equal")
+    dx.set_xlim(-0.1, d + 0.1)
+    dx.set_ylim(-0.02, 0.25)
+    gr = c["G_region"]
+    dx.set_title(f"(d) fit near the hinges: phi0 = {gr['phi0_deg']:.1f} deg, 2 tan(phi0) = "
+                 f"{gr['two_tan_phi0']:.2f}", fontsize=8)
+    dx.legend(fontsize=7, frameon=False, loc="upper right")
+    # (e) pressure shift of kappa: kB against G / (d phi')
+    ex = axes[1, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pred = G / (d * g.dphi)
+    ex.plot(g.s, kB, "k-", lw=1, label="Eq. (8): dkappa/dP")
+    ex.plot(g.s, pred, "C3--", lw=1, label="first integral: G / (d phi')")
+    ex.axhline(0, color="0.5", lw=0.6)
+    ex.set_yscale("symlog", linthresh=1e-2)
+    ex.set_xlabel("s / L")
+    ex.set_title("(e) fit: kappa changes by P G / (d phi'); < 0 only where G < 0", fontsize=8)
+    ex.legend(fontsize=7, frameon=False)
+    # (f) the intervals as text
+    fx = axes[1, 2]
+    fx.axis("off")
+    lines = ["pressure_interval (total pressure / F):"]
+    for r in result["intervals"]:
+        if r["tolerance"] == "strict" or r["curve"] != "fit":
+            lines.append(f"{r['curve'][:22]:22s} {r['window']:11s} {r['tolerance']:6s} {r['convention']:8s} "
+                         f"[{r['lo']:.3g}, {r['hi']:.3g}]")
+    fx.text(0, 1, "\n".join(lines[:26]), family="monospace", fontsize=5.6, va="top")
+    fig.suptitle(f"Fig. 9: tension threshold on {result['image']} ({result['hinge_rule']}); "
+                 "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=9)
+    return pt.save_figure(fig, out, NAME)
+
+
+def _run(args):
+    """run() with the command-line arguments."""
+    return run()
+
+
+def _report(result):
+    """The summary lines main() prints."""
+    if result["skipped"]:
+        return [f"  skipped: {result['skipped']}"]
+    lines = []
+    for key, c in result["curves"].items():
+        t = c["threshold"]
+        lines.append(f"  {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} of s at P = 0; T = {t['T']:.4g} "
+                     f"at s = {t['s']:.4f} (closed form {c['closed_form']['T']:.4g}, 2 tan(phi0) = "
+                     f"{c['G_region']['two_tan_phi0']:.3g}; paper 0.01)")
+    return lines
+
+
+def main(argv=None) -> int:
+    """Command line: run, write the CSVs and the figure, print a summary."""
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, _run, save, plot, _report)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
