@@ -722,9 +722,10 @@ def _estimate(geom, p, opts) -> StiffnessEstimate:
                              message=msg, nit=int(nit), info=info)
 
 
-#: Largest distance (margin lengths) between a fitted curve and the forward solution of
-#: its kappa at twice the resolution for the fit to count as that kappa's equilibrium.
-EQUILIBRIUM_TOLERANCE = 5e-3
+#: The forward solution of the returned kappa at twice the resolution must lie within this
+#: fraction of ``max_rebuild_error`` of the fitted curve: closer to the fit than half the
+#: allowed distance to the data, so that a passing rebuild is not an accident of resolution.
+EQUILIBRIUM_FRACTION = 0.5
 
 
 def _rebuild_scene(est: StiffnessEstimate):
@@ -762,11 +763,12 @@ def _with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     if not shape.success:
         return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
                        message=f"the forward solve of the returned kappa failed ({shape.message}); {where}")
-    if np.isfinite(eq_err) and eq_err > EQUILIBRIUM_TOLERANCE:
+    eq_tol = EQUILIBRIUM_FRACTION * est.max_rebuild_error
+    if np.isfinite(eq_err) and eq_err > eq_tol:
         return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
                        message=(f"the fitted margin is not an equilibrium of the returned kappa at "
                                 f"{segments} segments: the forward solve lies {eq_err:.2%} of L away "
-                                f"(allowed {EQUILIBRIUM_TOLERANCE:.1%}), on the {shape.branch} branch; {where}"))
+                                f"(allowed {eq_tol:.2%}), on the {shape.branch} branch; {where}"))
     if not err <= est.max_rebuild_error:
         return replace(out, success=False, status=Status.REBUILD_MISS,
                        message=f"{where}: a miss ({shape.branch} branch, {_stability(shape.stable)})")
