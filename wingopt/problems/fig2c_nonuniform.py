@@ -1,7 +1,10 @@
 """Fig. 2(c): a non-uniform kappa(s), pinned-pinned, as a series in the force F.
 
 kappa is :func:`wingopt.profiles.fig2c_nonuniform` (a stiff anterior peak and a
-milder posterior one).  The wing grows taller and leans as F rises; r(0) stays
+milder posterior one).  Its buckling load, from the linearised eigenproblem
+kappa y'' = -F y, y(0) = y(L) = 0 (and by ``wingopt.solve`` just below and above:
+straight at F = 0.505, a wing at F = 0.51), is F_cr = 0.5098; the series starts
+at F = 0.57, about 1.12 F_cr.  The wing grows taller and leans as F rises; r(0) stays
 at the origin, so the s = L end moves with the chord.
 """
 from __future__ import annotations

@@ -20,6 +20,19 @@ buckled as well; physically this is blade tension.  This is how a "positive
 pressure" buckled shape (the paper's Fig. 7 b1) arises from Eq. (6).
 (c) p > 0 on the clockwise margin (true outward pressure): the margin only
 inflates, F grows and no inflection appears.
+
+Whether the paper's "positive pressure" buckled shape (its Fig. 7 b1) is this
+mirror-side case (b) is a hypothesis: it is one way Eq. (6) yields such a
+shape, and the paper does not state its orientation or control mode.
+
+Load control in the paper's regime (``fig7_load_control.png``): F = +1 (the
+paper's normalisation), uniform kappa = 0.09, p = -8.  Independent shooting
+(``wingopt.references.shoot``) finds the margin above the chord (A > 0) with
+two inflections next to the hinges (phi' changes sign at s ~ 0.02 and 0.98,
+weakly: below 1e-3 of max |phi'|).  ``wingopt.solve`` on the same scene returns
+a different stable equilibrium: the margin traced below the chord (A < 0),
+where p = -8 acts as outward pressure, with no inflection; it is reported
+beside the shooting solution, not in place of it.
 """
 from __future__ import annotations
 
@@ -67,7 +80,38 @@ def run(segments: int = SEGMENTS, chord: float = CHORD, progress: bool = False) 
         cases[key] = {"label": spec["label"], "stiffness": kappa, "pressures": ps, "shapes": ser.shapes,
                       "events": ser.events, "inflections": [pt.inflections(s) for s in ser.shapes],
                       "forces": [s.force for s in ser.shapes], "areas": [s.area for s in ser.shapes]}
-    return {"cases": cases, "chord": chord, "segments": segments}
+    return {"cases": cases, "chord": chord, "segments": segments, "load_control": load_control(segments)}
+
+
+LOAD_CONTROL = dict(kappa=0.09, force=1.0, pressures=(-8.0, -10.0))
+
+
+def sign_changes(s, phi, rel_tol: float = 1e-6) -> list[float]:
+    """Arc lengths where phi' changes sign (|phi'| below rel_tol * max ignored)."""
+    c = np.diff(phi) / np.diff(s)
+    sm = 0.5 * (s[1:] + s[:-1])
+    keep = np.abs(c) > rel_tol * np.max(np.abs(c))
+    c, sm = c[keep], sm[keep]
+    idx = np.nonzero(np.diff(np.sign(c)))[0]
+    return [float(0.5 * (sm[i] + sm[i + 1])) for i in idx]
+
+
+def load_control(segments: int = SEGMENTS, kappa: float = LOAD_CONTROL["kappa"],
+                 pressures=LOAD_CONTROL["pressures"]) -> list[dict]:
+    """Load control at F = +1, uniform kappa, tension: shooting and ``wingopt.solve`` side by side."""
+    from wingopt.references import shoot
+
+    out = []
+    for p in pressures:
+        scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa), force=1.0, pressure=float(p))
+        ref = shoot(scene)
+        sh = wingopt.solve(scene, segments=segments)
+        out.append({"pressure": float(p), "kappa": kappa, "shoot": ref, "solve": sh,
+                    "shoot_inflections": sign_changes(np.asarray(ref.s), np.asarray(ref.phi)),
+                    "solve_inflections": sign_changes(sh.s, sh.phi),
+                    "shoot_area": float(ref.area), "solve_area": float(sh.area),
+                    "shoot_chord": float(ref.chord), "solve_chord": float(sh.chord)})
+    return out
 
 
 def rows(result):
@@ -88,8 +132,43 @@ def save(result, out):
         shapes += list(c["shapes"])
         case += [key] * len(c["shapes"])
         pres += [float(p) for p in c["pressures"]]
-    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": case, "pressure": pres}),
-            pt.write_table_csv(out / f"{NAME}_table.csv", rows(result))]
+    lc = [{"pressure": r["pressure"], "kappa": r["kappa"],
+           "shoot_inflections": len(r["shoot_inflections"]),
+           "shoot_inflection_s": " ".join(f"{v:.3f}" for v in r["shoot_inflections"]),
+           "shoot_area": r["shoot_area"], "shoot_chord": r["shoot_chord"],
+           "solve_inflections": len(r["solve_inflections"]), "solve_area": r["solve_area"],
+           "solve_chord": r["solve_chord"], "solve_stable": r["solve"].stable}
+          for r in result.get("load_control", [])]
+    paths = [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": case, "pressure": pres}),
+             pt.write_table_csv(out / f"{NAME}_table.csv", rows(result))]
+    if lc:
+        paths.append(pt.write_table_csv(out / f"{NAME}_load_control.csv", lc))
+    return paths
+
+
+def plot_load_control(result, out):
+    """``fig7_load_control.png``: F = +1, uniform kappa, tension; shooting vs wingopt.solve."""
+    plt = pt.matplotlib_agg()
+    lc = result.get("load_control", [])
+    fig, axes = plt.subplots(1, max(len(lc), 1), figsize=(4.6 * max(len(lc), 1), 3.6), squeeze=False)
+    for ax, r in zip(axes[0], lc):
+        ref, sh = r["shoot"], r["solve"]
+        ax.plot(ref.x, ref.y, "k-", lw=2, label=f"shooting: A = {r['shoot_area']:+.3f}, "
+                f"{len(r['shoot_inflections'])} inflections")
+        for s0 in r["shoot_inflections"]:
+            i = int(np.argmin(np.abs(np.asarray(ref.s) - s0)))
+            ax.plot(ref.x[i], ref.y[i], "o", color="C3", ms=6)
+        ax.plot(sh.x, sh.y, "C0--", lw=1.2, label=f"wingopt.solve: A = {r['solve_area']:+.3f}, "
+                f"{len(r['solve_inflections'])} inflections, {'stable' if sh.stable else 'unstable'}")
+        ax.plot([0, r["shoot_chord"]], [0, 0], "k^", ms=7)
+        ax.axhline(0, color="0.8", lw=0.6)
+        ax.set_aspect("equal")
+        ax.set_title(f"F = +1, kappa = {r['kappa']:g} uniform, p = {r['pressure']:g} (load control)\n"
+                     f"inflections (red) at s = {', '.join(f'{v:.3f}' for v in r['shoot_inflections'])}",
+                     fontsize=8)
+        ax.legend(fontsize=6.5, loc="lower center", frameon=False)
+        ax.set_ylim(-0.45, 0.45)
+    return pt.save_figure(fig, out, f"{NAME}_load_control")
 
 
 def plot(result, out):
@@ -125,7 +204,10 @@ def plot(result, out):
     fig.suptitle(f"pinned-pinned, chord d = {result['chord']:g} L (displacement control); "
                  "p > 0 increases A = $\\frac{1}{2}\\int (\\cos\\varphi\\, y - \\sin\\varphi\\, x)\\,ds$",
                  fontsize=9)
-    return pt.save_figure(fig, out, NAME)
+    path = pt.save_figure(fig, out, NAME)
+    if result.get("load_control"):
+        plot_load_control(result, out)
+    return path
 
 
 def _run(args):
@@ -135,7 +217,14 @@ def _run(args):
 
 def _report(result):
     """The summary lines main() prints."""
-    return [f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}" for k, c in result["cases"].items()]
+    lines = [f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}"
+             for k, c in result["cases"].items()]
+    for r in result.get("load_control", []):
+        lines.append(f"  load control F = 1, kappa = {r['kappa']}, p = {r['pressure']}: shooting "
+                     f"{len(r['shoot_inflections'])} inflections at s = {r['shoot_inflections']} (A = "
+                     f"{r['shoot_area']:.3f}); wingopt.solve A = {r['solve_area']:.3f}, "
+                     f"{len(r['solve_inflections'])} inflections")
+    return lines
 
 
 def main(argv=None) -> int:

@@ -69,8 +69,8 @@ def plot(result, out):
         a.plot([0], [0], "k^", ms=7)
         a.legend(fontsize=6.5, frameon=False, loc="upper right")
         a.set_xlabel("x")
-    ax.set_xlim(-0.1, 0.75)
-    bx.set_xlim(-0.1, 0.75)
+    ax.set_xlim(-0.1, 0.95)
+    bx.set_xlim(-0.1, 0.95)
     rows = result["rows"]
     cx.plot([r["stiffness_factor"] for r in rows], [r["length"] for r in rows], "o-", label="margin length L")
     cx.plot([r["stiffness_factor"] for r in rows], [r["chord"] for r in rows], "s-", label="chord x(L)")
