@@ -127,3 +127,43 @@ def test_sec23_fixed_area():
     # the series reference point: the nondimensional c = 1 member against shooting
     sh = res["series"].shapes[0]
     assert pt.max_distance(sh, pt.reference_pinned(res["stiffness"], 1.0, sh.phi[0])) < 1e-3
+
+
+def _wings_or_skip():
+    from wingopt.problems.fig8_inference import wing_files, wings_dir
+    if not wing_files():
+        pytest.skip(f"shared wing images not found at {wings_dir()} (set WINGOPT_WINGS)")
+
+
+def test_fig8_inference_small():
+    _wings_or_skip()
+    mod = load("fig8_inference")
+    res = mod.run(names=["63012", "cx_pipiens", "Mecoptera"], workers=1)
+    assert len(res["wings"]) == 3
+    for w in res["wings"]:
+        assert all(np.all(np.isfinite(w["kappa"][m])) for m in ("shape", "paper"))
+        for est in w["estimates"].values():
+            if est.success:
+                assert est.rebuild_error <= 0.02
+    table = mod.rows(res)
+    assert {r["image"] for r in table} == {w["name"] for w in res["wings"]}
+    assert len(table) == 2 * len(res["wings"])
+
+
+def test_fig9_tension_threshold():
+    _wings_or_skip()
+    res = load("fig9_tension").run()
+    if res["skipped"]:
+        pytest.skip(res["skipped"])
+    t = res["curves"]["fit"]["threshold"]
+    assert np.isfinite(t["T"]) and t["T"] < 0 and np.isfinite(t["s"])
+    assert t["kappa_before"] >= 0 > t["kappa_after"]
+    g = res["curves"]["fit"]["G_region"]
+    assert g["s_end_anterior"] > 0 or g["s_start_posterior"] < 1      # G < 0 next to a hinge
+    assert res["orientation_check"] < 1e-8
+
+
+def test_fig7_load_control_two_inflections():
+    r = load("fig7_buckled").load_control(segments=100, pressures=(-8.0,))[0]
+    assert len(r["shoot_inflections"]) == 2 and r["shoot_area"] > 0
+    assert r["shoot_inflections"][0] < 0.1 and r["shoot_inflections"][1] > 0.9

@@ -5,24 +5,24 @@ started sweeps in p from the p = 0 wing.
 
 Sign convention.  wingopt minimises S = E_bend + F x(L) - p A with
 A = 1/2 int u x r ds = 1/2 int (cos phi y - sin phi x) ds.  The paper's App. C
-uses exactly this action, and its Eq. (6), (kappa phi')' = -F sin phi +
+uses exactly this action, and its Eq. (5), (kappa phi')' = -F sin phi +
 p u.(r - r(L)/2), is its Euler-Lagrange equation with the same sign; A > 0 for a
 margin running clockwise above the chord (App. A takes phi(0) > 0, phi
 decreasing).  So in the paper's stated convention, as in ours, p > 0 is outward
-pressure on a clockwise margin.  Eq. (6) is invariant under the mirror
+pressure on a clockwise margin.  Eq. (5) is invariant under the mirror
 (y, phi, p) -> (-y, -phi, -p): on a counter-clockwise margin (A < 0) the same
 p > 0 acts as tension.
 
 (a) tension p < 0 on the clockwise margin: the margin buckles, with an
 inflection near each hinge once the chord-parallel end force F turns tensile.
-(b) p > 0 in Eq. (6) on the counter-clockwise margin (below the chord, A < 0):
+(b) p > 0 in Eq. (5) on the counter-clockwise margin (below the chord, A < 0):
 buckled as well; physically this is blade tension.  This is how a "positive
-pressure" buckled shape (the paper's Fig. 7 b1) arises from Eq. (6).
+pressure" buckled shape (the paper's Fig. 7 b1) arises from Eq. (5).
 (c) p > 0 on the clockwise margin (true outward pressure): the margin only
 inflates, F grows and no inflection appears.
 
 Whether the paper's "positive pressure" buckled shape (its Fig. 7 b1) is this
-mirror-side case (b) is a hypothesis: it is one way Eq. (6) yields such a
+mirror-side case (b) is a hypothesis: it is one way Eq. (5) yields such a
 shape, and the paper does not state its orientation or control mode.
 
 Load control in the paper's regime (``fig7_load_control.png``): F = +1 (the
@@ -47,7 +47,7 @@ CHORD = 0.2
 CASES = {
     "a": dict(label="tension, p < 0 (A > 0)", profile="two_bump", side=+1,
               pressures=(0.0, -0.75, -1.5, -2.5)),
-    "b": dict(label="p > 0 in Eq. (6), margin below (A < 0)", profile="two_bump_shifted", side=-1,
+    "b": dict(label="p > 0 in Eq. (5), margin below (A < 0)", profile="two_bump_shifted", side=-1,
               pressures=(0.0, 0.75, 1.5, 2.5)),
     "c": dict(label="outward pressure, p > 0 (A > 0)", profile="two_bump", side=+1,
               pressures=(0.0, 2.0, 4.0, 8.0)),
