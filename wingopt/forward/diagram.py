@@ -195,6 +195,7 @@ class Diagram:
     segments: int
     scene: Scene = field(repr=False, default=None)
     stats: dict = field(repr=False, default_factory=dict)
+    _problem: object = field(repr=False, default=None, compare=False)
 
     def __repr__(self):
         kinds = [p.kind for p in self.points]
@@ -207,15 +208,28 @@ class Diagram:
         return sorted((p for p in self.points if p.kind == kind), key=lambda p: p.value)
 
     def solutions_at(self, value: float, *, exclude=()) -> list:
-        """Every branch crossing of ``value``: list of (branch index, Shape) -- the nearest traced point, or
-        the exact end point when ``value`` is an end of the range."""
+        """Every crossing of ``value`` by a branch, solved there exactly: list of (branch index, Shape).
+
+        Each crossing is interpolated between its two neighbouring points and
+        polished by Newton's method on the same discrete equations at the fixed
+        parameter, then classified by the reduced-Hessian inertia.
+        """
+        prob = self._problem
         out = []
         for k, br in enumerate(self.branches):
             if br.label in exclude:
                 continue
             for hit in br.at(value):
-                sh = hit if isinstance(hit, Shape) else (hit[0] if hit[2] < 0.5 else hit[1])
-                out.append((k, sh))
+                if isinstance(hit, Shape):
+                    out.append((k, hit))
+                    continue
+                a, b, w = hit
+                ua, ub = prob.state_of(a, br.values), prob.state_of(b, br.values)
+                guess = (1 - w) * ua + w * ub
+                guess[-1] = value
+                u, ok, _ = prob.newton_fixed(guess, max_iterations=20)
+                if ok:
+                    out.append((k, prob.shape(u, prob.inertia(u))))
         return out
 
     # ------------------------------------------------------------------ output
@@ -299,8 +313,8 @@ class Diagram:
                 br = self.branches[k]
                 i = int(np.argmin(np.abs(br.values - val)))
                 sh, v = br.shapes[i], float(br.values[i])
-            n = len(insets)
-            box = [0.02 + j * 0.96 / n, 0.70, 0.9 / n, 0.28]
+            n = max(len(insets), 4)
+            box = [0.02 + j * 0.96 / n, 0.74, 0.8 / n, 0.24]
             ia = ax.inset_axes(box)
             ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.2)
             ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
@@ -425,6 +439,16 @@ class _Problem:
         R = self.kkt.residual(u[:-1], self.params(float(u[-1])))
         return u, bool(np.max(np.abs(R)) < 1e-9), max_iterations
 
+    def state_of(self, shape: Shape, values=None) -> np.ndarray:
+        """The continuation state u of a Shape this problem made."""
+        raw = shape.raw
+        mu = float(self.value_of(raw.parameters))
+        return np.concatenate([self.kkt.lift(raw.theta), raw.multipliers, [mu]])
+
+    def value_of(self, params: np.ndarray) -> float:
+        i = int(np.argmax(np.abs(self.dP)))
+        return float((params[i] - self.P0[i]) / self.dP[i])
+
     def raw(self, u) -> RawSolution:
         n, kkt = self.segments, self.kkt
         w, lam, mu = u[:kkt.n_w], u[kkt.n_w:-1], float(u[-1])
@@ -536,6 +560,8 @@ class _Tracer:
         for it in range(1, max_iterations + 1):
             R, _, B = self._bordered(u, c)
             rhs = np.concatenate([R, [float(np.dot(c, u - pred))]])
+            if it > 2 and float(np.max(np.abs(rhs))) < 1e-13:
+                return u, True, it      # at round-off (steps near a branch point need not shrink further)
             try:
                 d = -scipy.sparse.linalg.splu(B).solve(rhs)
             except RuntimeError:
@@ -592,7 +618,7 @@ class _Tracer:
         res = {}
 
         def f(s):
-            v, ok, _ = self.corrector(u + s * t, t)
+            v, ok, _ = self.corrector(u + s * t, t, max_iterations=30)
             if not ok:
                 return None
             tv, Jz = self.tangent(v, t)
@@ -627,7 +653,7 @@ class _Tracer:
         v, tv, Jz = res[best]
         return v, tv, Jz
 
-    def _bp_locate(self, u, t, neg, ds):
+    def _bp_locate(self, u, t, neg, ds, t1):
         """Bisection in arclength on the inertia count over (0, ds)."""
         a, b = 0.0, ds
         vb = None
@@ -635,7 +661,7 @@ class _Tracer:
             if b - a < 1e-10 * max(1.0, ds):
                 break
             s = 0.5 * (a + b)
-            v, ok, _ = self.corrector(u + s * t, t)
+            v, ok, _ = self.corrector(u + s * t, t, max_iterations=30)
             if not ok:
                 break
             if self.p.inertia(v) != neg:
@@ -646,7 +672,11 @@ class _Tracer:
             vb, ok, _ = self.corrector(u + b * t, t)
             if not ok:
                 return None
-        tv, Jz = self.tangent(vb, t)
+        # the bordered Jacobian is singular at the branch point itself: take the branch's tangent
+        # from the two ends of the step instead
+        tv = t + t1
+        tv /= self.wnorm(tv)
+        _, Jz, _ = self.p.evaluate(vb)
         return vb, tv, Jz
 
     # ---------------------------------------------------------------- tracing
@@ -704,9 +734,10 @@ class _Tracer:
             if fold:
                 special = ("fold", self._fold_locate(u, t, ds))
             elif dneg:
-                special = ("bifurcation", self._bp_locate(u, t, neg, ds))
-                if special[1] is not None and abs(special[1][1][-1]) / self.span < 1e-3:
+                if abs(t1[-1]) / self.span < 1e-3 and abs(t[-1]) > abs(t1[-1]):
                     special = None      # the inertia change of a fold the next step will find
+                else:
+                    special = ("bifurcation", self._bp_locate(u, t, neg, ds, t1))
             if special and special[1] is not None and self.lo <= special[1][0][-1] <= self.hi:
                 kind, (v, tv, Jzv) = special
                 add(v, self.p.inertia(v, Jzv), kind)
@@ -769,13 +800,12 @@ class _Tracer:
         return self.trace(u1, t1, origin, prefix=v)
 
     def seed(self, u, sign, origin):
-        if self.on_branch(u, 1e-6) is not None:
-            return None
-        for br in self.branches:     # exact end points
-            for v in (br["us"][0], br["us"][-1]):
-                if np.linalg.norm(self.coords(v) - self.coords(u)) < 1e-6:
-                    return None
         t = self.initial_tangent(u, sign)
+        if self.on_branch(u, 1e-6) is not None:
+            # on a traced branch -- or at a branch point where another branch crosses it: one trial step decides
+            trial, ok, _ = self.corrector(u + self.ds0 * t, t)
+            if not ok or self.on_branch(trial, 0.1 * self.ds0) is not None:
+                return None
         return self.trace(u, t, origin)
 
     def run_queue(self):
@@ -811,8 +841,12 @@ def _known_solutions(prob: _Problem, mu: float, angles: int):
         if sh.success:
             thetas.append(np.asarray(sh.segment_angle, float))
         thetas.append(arc_guess(nd, n))
-    if all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end")) \
-            and nd.control == "load":
+    level = all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end"))
+    if level and nd.pressure == 0 and not prob.symmetric:
+        # y -> -y is a symmetry at this end only (e.g. p = 0 in a pressure diagram): the mirror images
+        # found by the scan's (0, pi) convention are distinct branches once p moves
+        thetas += [-th for th in thetas if np.ptp(th) > 1e-9]
+    if level and nd.control == "load":
         thetas.append(np.zeros(n))
         if nd.pinned_pinned:
             thetas.append(np.full(n, math.pi))
@@ -823,7 +857,7 @@ def _deflation(prob: _Problem, mu: float, known: list, max_solutions: int = 12, 
     """Deflated Newton at fixed mu from perturbations of the known solutions; returns new states u."""
     n = prob.segments
     s = (np.arange(n) + 0.5) / n
-    modes = [np.cos(math.pi * s), np.sin(math.pi * s), np.cos(2 * math.pi * s), np.sin(2 * math.pi * s)]
+    modes = [np.cos(math.pi * s), np.sin(math.pi * s), np.sin(2 * math.pi * s)]
     found_theta = [u[:n].copy() for u in known]
     new = []
     starts = [u[:n] + sg * amplitude * m for u in known for m in modes for sg in (1.0, -1.0)]
@@ -833,7 +867,7 @@ def _deflation(prob: _Problem, mu: float, known: list, max_solutions: int = 12, 
             u0 = prob.state(th0, mu)
         except Exception:       # pragma: no cover - a degenerate start
             continue
-        v, ok, _ = prob.newton_fixed(u0, max_iterations=60, deflate=found_theta)
+        v, ok, _ = prob.newton_fixed(u0, max_iterations=40, deflate=found_theta)
         if not ok:
             continue
         v, ok, _ = prob.newton_fixed(v, max_iterations=10)
@@ -852,7 +886,7 @@ def _deflation(prob: _Problem, mu: float, known: list, max_solutions: int = 12, 
 def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: float = 0.02,
             ds_min: float = 1e-6, ds_max: float = 0.08, max_steps: int = 2000, mirrors: bool = False,
             deflation: bool | None = None, trivial: bool = True, angles: int = 360,
-            ends=("start", "stop")) -> Diagram:
+            ends=("start", "stop"), max_deflated: int = 8) -> Diagram:
     """The bifurcation diagram of ``scene`` in ``parameter`` over ``range_``.
 
     Parameters
@@ -883,6 +917,8 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
         Scan angles of the exact discrete shooting for the seeds.
     ends : tuple of {"start", "stop"}
         Ends of the range seeded with known and deflated solutions.
+    max_deflated : int
+        New solutions the deflated search may add at each end.
 
     Returns
     -------
@@ -925,7 +961,7 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
                 states.append(u)
         use_deflation = (not _exact_scan_applies(nd)) if deflation is None else deflation
         if use_deflation and states:
-            more = _deflation(prob, mu, states)
+            more = _deflation(prob, mu, states, max_solutions=max_deflated)
             deflated += len(more)
             states += more
         for u in states:
@@ -962,4 +998,4 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
              "solves_per_point": prob.solves / max(1, sum(len(b) for b in branches))}
     return Diagram(parameter=parameter, range=(start, stop), branches=tuple(branches), points=tuple(points),
                    success=not bad, status=Status.SUCCESS if not bad else Status.NOT_CONVERGED, message=msg,
-                   nit=prob.solves, wall_time=elapsed, segments=n, scene=scene, stats=stats)
+                   nit=prob.solves, wall_time=elapsed, segments=n, scene=scene, stats=stats, _problem=prob)
