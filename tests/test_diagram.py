@@ -164,3 +164,17 @@ def test_bad_arguments():
         wingopt.diagram(sc, "force", (0.0, 2.0))
     with pytest.raises(ValueError):
         wingopt.diagram(sc, "force", (1.0, 1.0))
+
+
+def test_cli_diagram(tmp_path):
+    from wingopt.cli.commands import main
+    path = tmp_path / "s.toml"
+    path.write_text('[stiffness]\nkind = "constant"\nvalue = 1.0\n[loads]\nforce = 1.0\n')
+    rc = main(["diagram", str(path), "--parameter", "force", "--range", "5", "15", "--segments", "24",
+               "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc == 0
+    assert (tmp_path / "o" / "s_diagram.csv").is_file() and (tmp_path / "o" / "s_diagram.png").is_file()
+    import json
+    meta = json.loads((tmp_path / "o" / "s_diagram.json").read_text())
+    assert [p["kind"] for p in meta["points"]] == ["bifurcation"]
+    assert abs(meta["points"][0]["value"] / math.pi ** 2 - 1) < 5e-3

@@ -7,6 +7,8 @@ Subcommands
 ``wingopt reproduce [FIG ...] [--out DIR]``
     Run the paper's problem scripts in ``problems/`` (all when no FIG is given);
     FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
+``wingopt diagram SCENE.toml --parameter force --range A B [--out DIR]``
+    Bifurcation diagram (:func:`wingopt.diagram`): CSV, special points JSON and a PNG.
 ``wingopt infer ...``
     Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
 ``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
@@ -246,6 +248,43 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     return path
 
 
+def _diagram(args) -> int:
+    from wingopt.forward.diagram import diagram
+    from wingopt.io.scenes import load_scene
+
+    try:
+        scene, settings = load_scene(args.scene)
+    except (ValueError, TypeError) as exc:
+        raise CLIError(str(exc), 2) from None
+    name = Path(args.scene).stem
+    out = Path(args.out or Path("out") / f"{name}_diagram")
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        d = diagram(scene, args.parameter, tuple(args.range), args.segments or 100)
+    except ValueError as exc:
+        raise CLIError(str(exc), 2) from None
+    written = [d.to_csv(out / f"{name}_diagram.csv")]
+    pts = [{"kind": p.kind, "value": p.value, "branch": p.branch, "unstable_directions": list(p.unstable_directions),
+            "chord": p.shape.chord, "phi0_deg": float(p.shape.phi[0] * 180 / 3.141592653589793)} for p in d.points]
+    meta = out / f"{name}_diagram.json"
+    meta.write_text(json.dumps({"scene_file": str(args.scene), "parameter": args.parameter, "range": args.range,
+                                "message": d.message, "status": d.status.name, "points": pts,
+                                "branches": [{"origin": b.origin, "end": b.end, "label": b.label, "points": len(b)}
+                                             for b in d.branches]}, indent=2, default=_json_default))
+    written.append(meta)
+    d.plot(args.measure, path=out / f"{name}_diagram.png")
+    written.append(out / f"{name}_diagram.png")
+    if not args.quiet:
+        print(d.message)
+        for p in d.points:
+            print(f"  {p.kind} at {args.parameter} = {p.value:.6g} (branch {p.branch}, unstable directions "
+                  f"{p.unstable_directions[0]} -> {p.unstable_directions[1]})")
+        print(f"wrote {len(written)} files to {out}")
+    if not d.success:
+        raise CLIError(d.message, 1)
+    return 0
+
+
 def _infer(argv) -> int:
     from .infer import infer_main
     try:
@@ -286,6 +325,16 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--out", default="out", help="output folder (default: out)")
     pr.add_argument("--list", action="store_true", help="list the matching scripts and exit")
     pr.add_argument("--quiet", action="store_true", help="no progress output")
+    pd = sub.add_parser("diagram", help="bifurcation diagram of a TOML scene file",
+                        description="Trace every branch reachable over a parameter range (wingopt.diagram) "
+                                    "and write a CSV, the special points as JSON and a PNG.")
+    pd.add_argument("scene", help="scene file (.toml)")
+    pd.add_argument("--parameter", required=True, choices=["force", "chord", "pressure", "stiffness_factor"])
+    pd.add_argument("--range", required=True, nargs=2, type=float, metavar=("START", "STOP"))
+    pd.add_argument("--measure", default="phi0", help="plotted measure: phi0, chord, area, action, force")
+    pd.add_argument("--segments", type=int, help="segments (default 100)")
+    pd.add_argument("--out", help="output folder (default out/<scene>_diagram)")
+    pd.add_argument("--quiet", action="store_true", help="no summary output")
     sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
                    add_help=False, description="Delegates to wingopt.cli.infer.infer_main.")
     sub.add_parser("design", help="interactive kappa designer in the browser (extra wingopt[design])",
@@ -326,6 +375,8 @@ def main(argv=None) -> int:
                     print(p)
                 return 0
             return _reproduce(args)
+        if args.command == "diagram":
+            return _diagram(args)
         return _solve(args)
     except CLIError as exc:
         print(f"wingopt: error: {exc}", file=sys.stderr)
