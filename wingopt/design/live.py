@@ -2,7 +2,7 @@
 coalescing worker that only ever solves the latest state.
 
 :func:`live_solve` tries ``wingopt.solve(scene, tolerance=1e-4, initial=previous)``
-(about 1 ms warm) and accepts it only when it stays on a good branch (a wing;
+(about 1 ms warm; its finest level capped at the previous resolution) and accepts it only when it stays on a good branch (a wing;
 under load control a stable one); otherwise it runs the branch search
 ``solve(scene, tolerance=1e-4)`` and, if that fails too, the plain
 ``solve(scene)``.  A solve that still fails is reported with its reason and
@@ -23,15 +23,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wingopt.forward.accuracy import solve_to_tolerance
 from wingopt.forward.solve import solve
 from wingopt.results import FAILURES
 
-__all__ = ["LIVE_TOLERANCE", "Outcome", "live_solve", "CoalescingSolver"]
+__all__ = ["LIVE_TOLERANCE", "Outcome", "live_solve", "CoalescingSolver", "display_curve"]
 
 log = logging.getLogger(__name__)
 
 #: Target shape error (margin lengths) of the live solve.
 LIVE_TOLERANCE = 1e-4
+#: Cap on the finest level of a warm-started live solve: 4 x the previous shape's N (its own
+#: finest Richardson level), at least 64.  A warm start that slides onto another branch (e.g. the
+#: inverted rod) would otherwise refine to thousands of segments for seconds; capped, it fails
+#: in a few ms and the branch search takes over.
+WARM_MIN_CAP, WARM_MAX_CAP = 64, 1024
 
 
 @dataclass(frozen=True)
@@ -74,7 +80,8 @@ def live_solve(scene, previous=None, tolerance: float = LIVE_TOLERANCE):
     reasons = []
     if previous is not None:
         try:
-            sh = solve(scene, tolerance=tolerance, initial=previous)
+            cap = int(np.clip(4 * int(getattr(previous, "segments", 16)), WARM_MIN_CAP, WARM_MAX_CAP))
+            sh = solve_to_tolerance(scene, tolerance, initial=previous, max_segments=cap)
             if _good_warm(sh, scene):
                 return sh, "warm", None
         except Exception as exc:  # a warm start that breaks is only an optimisation lost
@@ -205,3 +212,19 @@ def _solve_state(state, previous):
                 (scene.start, scene.end, scene.control, bool(scene.pressure)):
             previous = None
     return live_solve(scene, previous)
+
+
+def display_curve(shape, points: int = 241):
+    """The margin for drawing: cubic Hermite curves in s through the solved nodes.
+
+    Accuracy-driven solves return few, accurate nodes (Richardson on N = 8 and up);
+    each piece matches the node positions and tangents (cos phi, sin phi), so the
+    drawn curve is smooth (within about 1e-3 L of the exact margin at N = 8).
+    """
+    from scipy.interpolate import CubicHermiteSpline
+    s, x, y = np.asarray(shape.s), np.asarray(shape.x), np.asarray(shape.y)
+    if s.size >= points or s.size < 2:
+        return x, y
+    phi = np.asarray(shape.phi)
+    q = np.linspace(s[0], s[-1], points)
+    return CubicHermiteSpline(s, x, np.cos(phi))(q), CubicHermiteSpline(s, y, np.sin(phi))(q)

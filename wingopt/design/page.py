@@ -8,6 +8,7 @@ hand-written JavaScript.
 """
 from __future__ import annotations
 
+import html
 import io
 import logging
 import math
@@ -20,7 +21,7 @@ import panel as pn
 from bokeh.models import ColumnDataSource, PointDrawTool
 from bokeh.plotting import figure
 
-from wingopt.design.live import LIVE_TOLERANCE, CoalescingSolver, Outcome
+from wingopt.design.live import LIVE_TOLERANCE, CoalescingSolver, Outcome, display_curve
 from wingopt.design.state import (
     KAPPA_MAX,
     KAPPA_MIN,
@@ -38,6 +39,18 @@ log = logging.getLogger(__name__)
 POINTS = "control points (drag)"
 FIT_POINTS = 21
 _STABLE, _UNSTABLE = "#1b9e77", "#d95f02"
+
+
+def _label(text):
+    """A widget's label in the spelling of the installed Panel (1.9 renamed ``name``)."""
+    return {"label": text} if "label" in pn.widgets.Widget.param else {"name": text}
+
+
+def _button(label, color):
+    """Button label and colour in the spelling of the installed Panel (1.9 renamed both)."""
+    if "color" in pn.widgets.Button.param:
+        return {**_label(label), "color": color}
+    return {**_label(label), "button_type": color}
 
 
 def _fmt(v, nd=4):
@@ -61,6 +74,8 @@ class DesignApp:
         self.last_outcome = None
         self.redraw_ms = []               # server-side edit-to-redraw times
         self._syncing = False
+        self.error_message = ""
+        self._sync_due = False
         self._busy = threading.Lock()
         self._doc = pn.state.curdoc
         self._build_figures()
@@ -128,33 +143,33 @@ class DesignApp:
     def _build_widgets(self):
         st = self.state
         w = pn.widgets
-        self.mode = w.Select(name="kappa", options=[POINTS] + sorted(profiles.NAMED),
+        self.mode = w.Select(**_label("kappa"), options=[POINTS] + sorted(profiles.NAMED),
                              value=POINTS if st.mode != "profile" else st.profile)
         self.param_box = pn.Column()
-        self.scale = w.FloatSlider(name="stiffness factor (profile)", start=0.2, end=5.0, step=0.01,
+        self.scale = w.FloatSlider(**_label("stiffness factor (profile)"), start=0.2, end=5.0, step=0.01,
                                    value=st.scale, disabled=st.mode == "points")
-        self.npoints = w.IntInput(name="control points", value=len(st.s), start=3, end=41)
-        self.kappa_text = w.TextInput(name="kappa at the control points (> 0)",
-                                      value=self._kappa_text(st))
-        self.control = w.RadioButtonGroup(name="load", options=["force F", "chord d"],
+        self.npoints = w.IntInput(**_label("control points"), value=len(st.s), start=3, end=41)
+        self.kappa_text = w.TextInput(**_label("kappa at the control points (> 0)"),
+                                      value=self._kappa_text(st), css_classes=["wingopt-kappa-text"])
+        self.control = w.RadioButtonGroup(**_label("load"), options=["force F", "chord d"],
                                           value="chord d" if st.control == "chord" else "force F")
-        self.force = w.FloatSlider(name="F", start=0.1, end=5.0, step=0.01, value=st.force)
-        self.chord = w.FloatSlider(name="chord d / L", start=-0.9, end=0.95, step=0.005, value=st.chord)
-        self.pressure = w.FloatSlider(name="pressure p L / F", start=-2.0, end=2.0, step=0.01,
+        self.force = w.FloatSlider(**_label("F"), start=0.1, end=5.0, step=0.01, value=st.force)
+        self.chord = w.FloatSlider(**_label("chord d / L"), start=-0.9, end=0.95, step=0.005, value=st.chord)
+        self.pressure = w.FloatSlider(**_label("pressure p L / F"), start=-2.0, end=2.0, step=0.01,
                                       value=st.pressure)
-        self.start = w.Select(name="start (anterior) end", options=["pinned", "clamped"], value=st.start)
-        self.end = w.Select(name="end (posterior) end", options=["pinned", "clamped"], value=st.end)
-        self.start_angle = w.FloatSlider(name="start angle (deg)", start=-180, end=180, step=0.5,
+        self.start = w.Select(**_label("start (anterior) end"), options=["pinned", "clamped"], value=st.start)
+        self.end = w.Select(**_label("end (posterior) end"), options=["pinned", "clamped"], value=st.end)
+        self.start_angle = w.FloatSlider(**_label("start angle (deg)"), start=-180, end=180, step=0.5,
                                          value=st.start_angle_deg, visible=st.start == "clamped")
-        self.end_angle = w.FloatSlider(name="end angle (deg)", start=-180, end=180, step=0.5,
+        self.end_angle = w.FloatSlider(**_label("end angle (deg)"), start=-180, end=180, step=0.5,
                                        value=st.end_angle_deg, visible=st.end == "clamped")
-        self.eq_button = w.Button(name="all equilibria", button_type="default")
-        self.fit_button = w.Button(name="fit kappa to the outline", button_type="primary",
+        self.eq_button = w.Button(**_button("all equilibria", "default"))
+        self.fit_button = w.Button(**_button("fit kappa to the outline", "primary"),
                                    disabled=self.overlay is None)
         self.toml_dl = w.FileDownload(callback=self._toml_file, filename="wing.toml",
-                                      label="export scene (.toml)", button_type="success")
+                                      **_button("export scene (.toml)", "success"))
         self.csv_dl = w.FileDownload(callback=self._csv_file, filename="kappa.csv",
-                                     label="export kappa (.csv)", button_type="success")
+                                     **_button("export kappa (.csv)", "success"))
         self.status = pn.pane.HTML("solving ...", name="status", css_classes=["wingopt-status"],
                                    sizing_mode="stretch_width")
         self.error = pn.pane.Alert("", alert_type="danger", visible=False, name="error",
@@ -189,7 +204,7 @@ class DesignApp:
         if st.mode == "profile":
             given = dict(st.params)
             for pname, (lo, hi, default) in profile_parameters(st.profile).items():
-                s = pn.widgets.FloatSlider(name=pname, start=lo, end=hi, step=(hi - lo) / 200,
+                s = pn.widgets.FloatSlider(**_label(pname), start=lo, end=hi, step=(hi - lo) / 200,
                                            value=float(given.get(pname, default)))
                 s.param.watch(partial(self._on_param, pname), "value")
                 sliders.append(s)
@@ -201,7 +216,8 @@ class DesignApp:
 
     # ------------------------------------------------------------------ edits
     def _show_error(self, msg):
-        self.error.object = msg
+        self.error_message = msg
+        self.error.object = f"<span class='wingopt-error-text'>{html.escape(msg)}</span>" if msg else ""
         self.error.visible = bool(msg)
 
     def _edit(self, **changes):
@@ -217,13 +233,15 @@ class DesignApp:
             return False
         self.state = new
         self._show_error("")
-        self._sync_points()
         self._submit()
         return True
 
     def _submit(self):
-        self.eq_src.data = dict(xs=[], ys=[], color=[])
+        """Hand the state to the solver first; the kappa plot and text follow the new margin."""
         self.solver.submit(self.state)
+        self._sync_due = True
+        if len(self.eq_src.data["xs"]):
+            self.eq_src.data = dict(xs=[], ys=[], color=[])
 
     def _on_points_dragged(self, attr, old, new):
         if self._syncing:
@@ -238,7 +256,6 @@ class DesignApp:
         self.state = state
         self._show_error("")
         self._set_mode_widget(POINTS)
-        self._sync_points()
         self._submit()
 
     def _on_kappa_text(self, event):
@@ -256,7 +273,6 @@ class DesignApp:
         self.state = state
         self._show_error("")
         self._set_mode_widget(POINTS)
-        self._sync_points()
         self._submit()
 
     def _set_mode_widget(self, value):
@@ -284,7 +300,6 @@ class DesignApp:
                 return
             self.state = new
             self._build_params()
-            self._sync_points()
             self._show_error("")
             self._submit()
             ok = True
@@ -301,7 +316,6 @@ class DesignApp:
             return
         self.state = new
         self._show_error("")
-        self._sync_points()
         self._submit()
 
     def _on_npoints(self, event):
@@ -335,16 +349,22 @@ class DesignApp:
         st = self.state
         self._syncing = True
         try:
-            s = np.linspace(0.0, 1.0, 301)
+            s = np.linspace(0.0, 1.0, 201)
             try:
                 kk = st.stiffness()(s)
             except (ValueError, TypeError):
                 kk = np.interp(s, st.s, st.kappa)
             self.curve_src.data = dict(s=s, k=kk)
-            self.pts_src.data = dict(s=list(st.s), k=list(st.kappa))
-            self.kappa_text.value = self._kappa_text(st)
+            pts = dict(s=list(st.s), k=list(st.kappa))
+            shown = self.pts_src.data
+            if list(shown.get("s", [])) != pts["s"] or list(shown.get("k", [])) != pts["k"]:
+                self.pts_src.data = pts            # no echo of a drag the browser already shows
+            text = self._kappa_text(st)
+            if self.kappa_text.value != text:
+                self.kappa_text.value = text
             if self.npoints.value != len(st.s):
                 self.npoints.value = len(st.s)
+            self._sync_due = False
         finally:
             self._syncing = False
 
@@ -368,12 +388,14 @@ class DesignApp:
             self.margin_src.data = dict(x=x, y=y)
             self._grow_ranges(x, y)
             self.hinge_src.data = dict(x=[0.0, float(sh.x[-1])], y=[0.0, float(sh.y[-1])])
-            if out.seq == self.solver.submitted and self.error.object.startswith("solve failed"):
+            if out.seq == self.solver.submitted and self.error_message.startswith("solve failed"):
                 self._show_error("")
         else:
             self._show_error(f"solve failed: {out.error} (showing the last good shape)")
+        if self._sync_due:
+            self._sync_points()
         self.redraw_ms.append(1e3 * (time.perf_counter() - out.submitted_at))
-        self.status.object = self._status_html(out)
+        self.status.object = f"<div class='wingopt-status-text'>{self._status_html(out)}</div>"
 
     def _grow_ranges(self, x, y):
         """Widen the margin plot's ranges (never shrink them) so the whole margin shows."""
@@ -399,7 +421,7 @@ class DesignApp:
                 f" | status <code>{sh.status.name}</code> | F = {_fmt(sh.force)}, chord = "
                 f"{_fmt(sh.chord)}, area = {_fmt(sh.area)}, N = {sh.segments}, error estimate "
                 f"{_fmt(sh.error_estimate, 2)} (target {LIVE_TOLERANCE:g})<br>"
-                f"<small>{sh.message}</small><br><small>{timing} | {counts} | "
+                f"<small>{html.escape(sh.message)}</small><br><small>{timing} | {counts} | "
                 f"<span class='wingopt-seq'>solved edit {out.seq}</span></small>")
 
     # ------------------------------------------------------------------ actions
@@ -484,7 +506,6 @@ class DesignApp:
             return
         self._set_mode_widget(POINTS)
         self.solver.reset_previous()
-        self._sync_points()
         self._submit()
 
     # ------------------------------------------------------------------ export
@@ -496,20 +517,6 @@ class DesignApp:
 
     def close(self):
         self.solver.close()
-
-
-def display_curve(shape, points: int = 241):
-    """The margin for drawing: a cubic spline in s through the solved nodes.
-
-    Accuracy-driven solves return few, accurate nodes (Richardson on N = 16 and up);
-    the spline draws the smooth curve through them instead of a coarse polygon.
-    """
-    from scipy.interpolate import CubicSpline
-    s, x, y = np.asarray(shape.s), np.asarray(shape.x), np.asarray(shape.y)
-    if s.size >= points or s.size < 4:
-        return x, y
-    q = np.linspace(s[0], s[-1], points)
-    return CubicSpline(s, x)(q), CubicSpline(s, y)(q)
 
 
 # ---------------------------------------------------------------------------- entry points

@@ -1,0 +1,323 @@
+"""The interactive kappa designer (``wingopt design``): state, export, coalescing, and the page in
+a real headless browser (Debian's Chromium driven by Playwright; skipped where none is installed)."""
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import threading
+import time
+
+import _browser as br
+import numpy as np
+import pytest
+
+import wingopt
+from wingopt.cli import commands as cli
+from wingopt.design import CoalescingSolver, DesignState, KappaError, live_solve
+from wingopt.design.state import parse_kappa_text
+from wingopt.io.scenes import load_scene
+from wingopt.results import Shape
+
+try:
+    import panel  # noqa: F401
+    HAS_PANEL = True
+except ImportError:
+    HAS_PANEL = False
+needs_panel = pytest.mark.skipif(not HAS_PANEL, reason="panel is not installed (pip install 'wingopt[design]')")
+needs_browser = pytest.mark.skipif(br.skip_reason() is not None, reason=str(br.skip_reason()))
+
+
+def _shape_distance(a, b) -> float:
+    """Largest distance between two margins compared at equal arc length."""
+    from wingopt.design.live import display_curve
+    (ax, ay), (bx, by) = display_curve(a, 401), display_curve(b, 401)
+    if len(ax) != len(bx):
+        q = np.linspace(0, 1, 401)
+        ax, ay = np.interp(q, a.s, a.x), np.interp(q, a.s, a.y)
+        bx, by = np.interp(q, b.s, b.x), np.interp(q, b.s, b.y)
+    return float(np.max(np.hypot(ax - bx, ay - by)))
+
+
+def _solve_file(tmp_path, text, name="designed"):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    out = tmp_path / f"out_{name}"
+    assert cli.main(["solve", str(path), "--out", str(out), "--quiet"]) == 0
+    return Shape.load(out / f"{name}.csv")
+
+
+def _outline_csv(tmp_path, kappa=None):
+    """A traced margin made from a known kappa: the solved wing, rotated, scaled and shifted."""
+    scene = wingopt.Scene(stiffness=kappa or wingopt.profiles.fig5_shifted(), force=1.0)
+    sh = wingopt.solve(scene, segments=200)
+    a = np.radians(25)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    pts = 180.0 * np.c_[sh.x, sh.y] @ R.T + [40.0, 60.0]
+    path = tmp_path / "outline.csv"
+    path.write_text("x,y\n" + "\n".join(f"{float(x)!r},{float(y)!r}" for x, y in pts))
+    return path, sh
+
+
+# ---------------------------------------------------------------------------- no browser
+def test_import_wingopt_does_not_import_panel():
+    code = "import sys, wingopt, wingopt.design; print('panel' in sys.modules or 'bokeh' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_design_without_the_extra_says_how_to_install():
+    code = ("import sys; sys.modules['panel'] = None; sys.modules['bokeh'] = None\n"
+            "from wingopt.cli import main; raise SystemExit(main(['design']))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 2
+    assert "pip install 'wingopt[design]'" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_bad_input_file_exits_2(tmp_path, capsys):
+    assert cli.main(["design", str(tmp_path / "missing.toml")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_non_positive_kappa_is_refused():
+    st = DesignState()
+    k = np.array(st.kappa)
+    for bad in (0.0, -0.01, np.nan):
+        k2 = k.copy()
+        k2[3] = bad
+        with pytest.raises(KappaError):
+            st.with_points(st.s, k2)
+    with pytest.raises(KappaError, match="> 0"):
+        parse_kappa_text("0.1, -0.2, 0.3")
+    with pytest.raises(KappaError, match="not a number"):
+        parse_kappa_text("0.1, abc")
+    # drags are clamped into [0, 1] with fixed ends and sorted, kappa kept in its positive band
+    s = np.array(st.s)
+    s[0], s[4] = 0.2, 1.7
+    moved = st.with_points(s, k * 1e5)
+    assert moved.s[0] == 0.0 and moved.s[-1] == 1.0 and np.all(np.diff(moved.s) > 0)
+    assert max(moved.kappa) <= 1e2 and min(moved.kappa) > 0
+
+
+STATES = {
+    "points": DesignState(),
+    "points, chord control": DesignState(control="chord", chord=0.25),
+    "points, pressure, clamped end": DesignState(pressure=0.4, end="clamped", end_angle_deg=-105.0),
+    "two_bump with parameters": DesignState(mode="profile", profile="two_bump",
+                                            params=(("c", 1.6), ("shift", 0.7))),
+    "step profile, smooth": DesignState(mode="profile", profile="step_profile",
+                                        params=(("smoothness", 0.03),)),
+    "named profile, scaled": DesignState(mode="profile", profile="fig5_shifted", scale=1.2),
+}
+
+
+@pytest.mark.parametrize("name", list(STATES))
+def test_export_round_trips_through_wingopt_solve(tmp_path, name):
+    st = STATES[name]
+    text = st.to_toml()
+    path = tmp_path / "x.toml"
+    path.write_text(text)
+    scene, settings = load_scene(path)
+    s = np.linspace(0, 1, 1001)
+    np.testing.assert_allclose(scene.stiffness(s), st.stiffness()(s), rtol=1e-12, atol=0)
+    assert (scene.start, scene.end, scene.control) == (st.scene().start, st.scene().end, st.scene().control)
+    live, method, err = live_solve(st.scene())
+    assert err is None, err
+    solved = _solve_file(tmp_path, text)
+    assert solved.branch == live.branch
+    assert _shape_distance(solved, live) < 2e-3          # N = 400 midpoint against the 1e-4 solve
+
+
+def test_kappa_csv_reads_back(tmp_path):
+    from wingopt.design.cli import load_input
+    st = DesignState().with_points(np.linspace(0, 1, 7), [0.1, 0.05, 0.04, 0.06, 0.08, 0.05, 0.04])
+    path = tmp_path / "kappa.csv"
+    path.write_text(st.kappa_csv())
+    back, overlay = load_input(path)
+    assert overlay is None
+    np.testing.assert_array_equal(back.s, st.s)
+    np.testing.assert_array_equal(back.kappa, st.kappa)
+    assert _shape_distance(_solve_file(tmp_path, back.to_toml()), live_solve(st.scene())[0]) < 2e-3
+
+
+def test_scene_file_loads_into_the_designer(tmp_path):
+    from wingopt.design.cli import load_input
+    scenes = cli.problems_dir() / "scenes"
+    st, _ = load_input(scenes / "two_bump_wing.toml")
+    scene, _ = load_scene(scenes / "two_bump_wing.toml")
+    s = np.linspace(0, 1, 501)
+    np.testing.assert_allclose(st.stiffness()(s), scene.stiffness(s), rtol=1e-12)
+    assert "gaussian_bumps" in st.to_toml()
+
+
+def test_coalescing_solves_only_the_latest_state():
+    """Edits faster than solves: at most one waits, the newest is solved, nothing queues up."""
+    done, lock = [], threading.Lock()
+
+    def slow(state, previous):
+        time.sleep(0.02)
+        return ("shape", state), "fake", None
+
+    def record(out):
+        with lock:
+            done.append(out)
+
+    solver = CoalescingSolver(record, solve_state=slow)
+    try:
+        for i in range(300):
+            solver.submit(i)
+        assert solver.wait_idle(10)
+        assert solver.submitted == 300
+        assert solver.solved < 10                      # not 300 solves
+        assert solver.solved + solver.coalesced == 300
+        assert done[-1].state == 299 and done[-1].seq == 300
+        assert solver.alive
+    finally:
+        solver.close()
+
+
+def test_coalescing_with_real_solves_and_a_bad_state():
+    outs = []
+    solver = CoalescingSolver(outs.append)
+    try:
+        st = DesignState()
+        k = np.array(st.kappa)
+        for i in range(40):
+            solver.submit(st.with_points(st.s, k * (1 + 0.01 * i)))
+        solver.submit("not a state")                    # raises inside the worker
+        assert solver.wait_idle(60)
+        assert outs[-1].error and not outs[-1].ok and solver.alive
+        final = st.with_points(st.s, k * 1.5)
+        solver.submit(final)
+        assert solver.wait_idle(60)
+        assert outs[-1].ok and outs[-1].state is final
+        assert solver.solved < solver.submitted
+    finally:
+        solver.close()
+
+
+@needs_panel
+def test_page_keeps_the_last_good_shape_when_a_solve_fails():
+    from wingopt.design.page import DesignApp
+    page = DesignApp(DesignState())
+    try:
+        assert page.solver.wait_idle(60)
+        good = dict(page.margin_src.data)
+        assert page.shape is not None and page.shape.branch == "wing"
+        page.solver._solve_state = lambda state, prev: (None, "failed", "the solver exploded")
+        page._edit(force=1.3)
+        assert page.solver.wait_idle(10)
+        assert page.error.visible and "the solver exploded" in page.error_message
+        np.testing.assert_array_equal(page.margin_src.data["x"], good["x"])
+        # a refused entry: the state and the text stay as they were
+        before = page.state
+        page.kappa_text.value = "0.1, " * (len(before.s) - 1) + "-1"
+        assert page.state is before and "refused" in page.error_message
+        assert page.kappa_text.value == page._kappa_text(before)
+    finally:
+        page.close()
+
+
+@needs_panel
+def test_fit_button_loads_the_inferred_kappa(tmp_path):
+    from wingopt.design.overlay import load_overlay
+    from wingopt.design.page import DesignApp
+    path, truth = _outline_csv(tmp_path)
+    ov = load_overlay(path)
+    assert np.max(np.abs(ov.margin[-1] - [truth.x[-1], truth.y[-1]])) < 1e-6   # hinge aligned
+    page = DesignApp(DesignState(), overlay=ov)
+    try:
+        page._on_fit()
+        for _ in range(600):
+            if not page._busy.locked() and "fit:" in page.info.object:
+                break
+            time.sleep(0.05)
+        assert "success = True" in page.info.object, page.info.object
+        assert len(page.state.s) == 21 and page.state.mode == "points"
+        assert page.solver.wait_idle(60)
+        assert _shape_distance(page.shape, truth) < 0.02
+    finally:
+        page.close()
+
+
+@needs_panel
+def test_notebook_app_builds():
+    import panel as pn
+    layout = wingopt.design.app(wingopt.Scene(stiffness=wingopt.profiles.two_bump(), force=1.0))
+    assert isinstance(layout, pn.layout.Panel)
+    root = layout.get_root()
+    assert root is not None
+
+
+# ---------------------------------------------------------------------------- real browser
+@needs_browser
+def test_browser_drag_redraws_the_margin(tmp_path):
+    outline, _ = _outline_csv(tmp_path)
+    with br.design_server(outline) as (url, proc), br.browser_page() as page:
+        br.wait_ready(page, url)
+        assert "wing" in br.status_text(page)
+        latencies = []
+        for i, dy in ((5, -40), (3, 30), (8, -25), (5, 20), (2, -15), (7, 25)):
+            before = br.source_data(page, "margin")
+            latencies.append(br.drag_point(page, i, dy))
+            after = br.source_data(page, "margin")
+            assert np.max(np.abs(np.array(after["y"]) - np.array(before["y"]))) > 1e-4
+            assert br.error_text(page) is None, br.error_text(page)
+        page.screenshot(path=str(tmp_path / "design.png"))
+        assert (tmp_path / "design.png").stat().st_size > 10000
+        print(f"edit-to-redraw in the page (ms): {[round(t, 1) for t in latencies]}, "
+              f"median {statistics.median(latencies):.1f}")
+        assert statistics.median(latencies) < 300       # README: measured well under 100 ms
+
+        # a non-positive kappa typed into the page is refused, the margin stays
+        n = len(br.source_data(page, "kappa-points")["k"])
+        before = br.source_data(page, "margin")
+        br.type_kappa(page, ", ".join(["0.05"] * (n - 1) + ["-0.1"]))
+        page.wait_for_function("() => true")
+        page.locator(".wingopt-error-text").first.wait_for(state="visible", timeout=10000)
+        assert "refused" in br.error_text(page)
+        assert br.source_data(page, "margin") == before
+
+        # many quick edits: the server coalesces them, stays up and ends on the newest state
+        for k in range(25):
+            br.type_kappa(page, ", ".join([f"{0.04 + 0.001 * k:.4f}"] * n))
+        page.wait_for_function("() => /coalesced/.test(document.body.innerText) || true")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            status = br.status_text(page)
+            edits = int(status.split("edits ")[1].split(",")[0])
+            if f"solved edit {edits}" in status:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail(f"the newest edit was never solved: {status}")
+        assert proc.poll() is None
+        assert not [e for e in page.errors if "favicon" not in e], page.errors
+
+
+@needs_browser
+def test_browser_export_round_trips_through_wingopt_solve(tmp_path):
+    with br.design_server() as (url, proc), br.browser_page() as page:
+        br.wait_ready(page, url)
+        br.drag_point(page, 4, -30)
+        page.wait_for_timeout(300)
+        with page.expect_download(timeout=20000) as dl:
+            page.get_by_text("export scene (.toml)").click()
+        toml_path = tmp_path / "wing.toml"
+        dl.value.save_as(toml_path)
+        with page.expect_download(timeout=20000) as dl:
+            page.get_by_text("export kappa (.csv)").click()
+        csv_path = tmp_path / "kappa.csv"
+        dl.value.save_as(csv_path)
+        shown = br.source_data(page, "margin")
+        pts = br.source_data(page, "kappa-points")
+    scene, _ = load_scene(toml_path)
+    np.testing.assert_allclose(scene.stiffness(np.array(pts["s"])), pts["k"], rtol=1e-12)
+    solved = _solve_file(tmp_path, toml_path.read_text(), "wing")
+    # the page's margin (accuracy-driven solve, drawn as a spline) against wingopt solve at N = 400
+    q = np.linspace(0, 1, len(shown["x"]))
+    d = np.hypot(np.interp(q, solved.s, solved.x) - shown["x"], np.interp(q, solved.s, solved.y) - shown["y"])
+    assert d.max() < 2e-3
+    from wingopt.design.cli import load_input
+    back, _ = load_input(csv_path)
+    np.testing.assert_allclose(back.kappa, pts["k"], rtol=1e-12)
