@@ -39,11 +39,15 @@ What we find (numbers in ``fig9_tension_table.csv``):
   inside the G < 0 region of the anterior hinge, at a point whose kappa at P = 0
   is already nearly 0: a threshold of the paper's order (0.01) that measures a
   near-zero of the P = 0 profile, not a property of the wing.
-- On the **fit** kappa >= 0 holds over the whole margin, ends included, at
-  P = 0 and over the paper's whole range 0 to -0.2 F.  It first turns negative
-  at the anterior hinge (s = 0.0025 L), inside the G < 0 region, at T = -5.08
-  (closed form d y / G: -4.93; 2 tan(phi0) = 4.8 with phi0 = 67 deg): some 500
-  times the paper's 0.01.
+- On the **fit** kappa >= 0 holds at P = 0 over the margin except, in some
+  runs, the last ~1 % at the posterior hinge, where Eq. (8) drifts (the smoothed
+  phi' is forced to 0 there).  The first integral (Eq. (8) follows it,
+  panel e) puts the tension threshold inside the G < 0 region at the anterior
+  hinge: T = d y / G = -4.7 to -4.9 (2 tan(phi0) = 4.6-4.8, phi0 = 66-67 deg),
+  some 500 times the paper's 0.01; one run gave the Eq. (8) crossing there
+  at -5.08.  When the posterior end drift is present, the first Eq. (8)
+  crossing is instead at T ~ -0.015 at s ~ 0.99, where G > 0: an artefact of
+  the scheme's end, not of tension (the first integral has no sign change there).
 - The project's exact interval (``pressure_interval``) on the fit, strict
   tolerance: [-10.4, 1.02] on the default window [0.05, 0.95] and [-4.94, 1.02]
   over the whole margin (the window hides most of the G < 0 region); the depth
