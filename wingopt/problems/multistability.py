@@ -1,0 +1,107 @@
+"""Multistability map and a pressure bifurcation diagram (wingopt.diagram).
+
+(a) The number of stable wing equilibria of the two-bump profile
+:func:`wingopt.profiles.two_bump` against the force F and an overall stiffness
+factor c, counted on the bifurcation diagram in F of each c (mirror images
+y -> -y counted once).  Only kappa/F enters the model, so the map depends on
+F/c alone: its bands are rays through the origin, a check of that scaling.
+(b) The pressure model at F = +1 with uniform kappa = 0.09, p from 0 to -10:
+the p = 0 wing is destroyed by tension at a fold; the branches that survive
+carry the buckled margins of the physics notes.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import wingopt
+from wingopt.problems import _problem_tools as pt
+
+NAME = "multistability"
+SEGMENTS = 40
+FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+FORCE_RANGE = (0.4, 2.0)
+
+
+def _stable_wings(d, value: float) -> int:
+    n = 0
+    for br in d.branches:
+        v = br.values
+        for i in range(len(v) - 1):
+            if (v[i] - value) * (v[i + 1] - value) <= 0 and v[i] != v[i + 1]:
+                a, b = br.shapes[i], br.shapes[i + 1]
+                if a.stable and b.stable and a.branch == "wing" and b.branch == "wing":
+                    n += 1
+    return n
+
+
+def run(segments: int = SEGMENTS, factors=FACTORS, forces=None, pressure: bool = True) -> dict:
+    """Diagrams in F for each stiffness factor, the map on a force grid, and the pressure diagram."""
+    forces = np.linspace(FORCE_RANGE[0] + 0.01, FORCE_RANGE[1] - 0.01, 60) if forces is None else np.asarray(forces)
+    diagrams, counts = [], np.zeros((len(factors), len(forces)), dtype=int)
+    for i, c in enumerate(factors):
+        d = wingopt.diagram(wingopt.Scene(stiffness=wingopt.profiles.two_bump(c), force=1.0), "force",
+                            FORCE_RANGE, segments)
+        diagrams.append(d)
+        counts[i] = [_stable_wings(d, f) for f in forces]
+    pdiag = None
+    if pressure:
+        sc = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09), force=1.0)
+        pdiag = wingopt.diagram(sc, "pressure", (0.0, -10.0), segments)
+    return {"factors": np.asarray(factors, float), "forces": forces, "counts": counts, "diagrams": diagrams,
+            "pressure": pdiag, "segments": segments}
+
+
+def save(result: dict, out) -> list[Path]:
+    out = pt.out_dir(out)
+    rows = [{"stiffness_factor": float(c), "force": float(f), "stable_wings": int(n)}
+            for c, row in zip(result["factors"], result["counts"]) for f, n in zip(result["forces"], row)]
+    paths = [pt.write_table_csv(out / f"{NAME}_map.csv", rows)]
+    if result["pressure"] is not None:
+        paths.append(result["pressure"].to_csv(out / f"{NAME}_pressure_diagram.csv"))
+    k = list(result["factors"]).index(3.0) if 3.0 in list(result["factors"]) else 0
+    paths.append(result["diagrams"][k].to_csv(out / f"{NAME}_force_diagram_c{result['factors'][k]:g}.csv"))
+    return paths
+
+
+def plot(result: dict, out) -> Path:
+    plt = pt.matplotlib_agg()
+    out = pt.out_dir(out)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    f, c = result["forces"], result["factors"]
+    im = axes[0].pcolormesh(f, c, result["counts"], shading="nearest", cmap="viridis",
+                            vmin=0, vmax=max(1, int(result["counts"].max())))
+    fig.colorbar(im, ax=axes[0], label="stable wings")
+    axes[0].set_xlabel("F")
+    axes[0].set_ylabel("stiffness factor c (two_bump)")
+    axes[0].set_title("(a) number of stable wings", fontsize=10)
+    k = list(c).index(3.0) if 3.0 in list(c) else 0
+    result["diagrams"][k].plot("phi0", ax=axes[1], exclude=("inverted", "straight"), insets=[0, 1],
+                               title=f"(b) two_bump(c={c[k]:g}): diagram in F")
+    if result["pressure"] is not None:
+        pd = result["pressure"]
+        ins = [i for i, p in enumerate(pd.points) if p.kind == "fold"][:2]
+        pd.plot("area", ax=axes[2], exclude=("inverted", "straight"), insets=ins,
+                title="(c) uniform kappa 0.09, F = 1: diagram in p")
+    return pt.save_figure(fig, out, NAME)
+
+
+def _run(args):
+    return run(segments=args.segments)
+
+
+def _report(result):
+    lines = [f"max stable wings {int(result['counts'].max())}"]
+    if result["pressure"] is not None:
+        lines.append(result["pressure"].message)
+    return lines
+
+
+def main(argv=None) -> int:
+    """Command line: run, write the CSVs and the figure, print a summary."""
+    return pt.run_main(NAME, __doc__, SEGMENTS, argv, _run, save, plot, _report)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
