@@ -185,8 +185,10 @@ def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor):
     lbx[ix0] = ubx[ix0] = 0.0
     lbx[iy0] = ubx[iy0] = 0.0
     lbx[iq - 1] = ubx[iq - 1] = 0.0                      # y_N = 0
-    if fix_chord:
+    if fix_chord is True:
         lbx[2 * N] = ubx[2 * N] = chord
+    elif fix_chord:                                      # a slack: |x_N - chord| <= fix_chord
+        lbx[2 * N], ubx[2 * N] = chord - float(fix_chord), chord + float(fix_chord)
     else:
         lbx[2 * N] = -1.0
     lbx[iq:im] = eps0

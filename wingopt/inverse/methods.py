@@ -206,11 +206,17 @@ class ShapeSpace:
     distance to the data plus a penalty on (log kappa)'' whose weight follows the
     discrepancy principle (the noise estimate), raised until kappa is resolved
     at 2N.  See :mod:`wingopt.inverse.fit`.
+
+    The chord of the fitted curve may differ from the data's by at most
+    ``chord_slack`` (margin lengths; default half the allowed rebuild distance):
+    the posterior hinge is a data point like any other, and the rebuild is judged
+    by its largest distance, which a free end would otherwise take.
     """
 
     name = "shape"
     segments: int = 200
     contrast: float = 100.0
+    chord_slack: float | None = None
 
 
 @dataclass(frozen=True)
@@ -674,7 +680,7 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
             message=(f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
                      f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"),
             max_rebuild_error=max_rebuild_error, wall_time=time.perf_counter() - t0)
-    est = _estimate(geom, p, opts)
+    est = _estimate(geom, p, opts, max_rebuild_error)
     est = replace(est, max_rebuild_error=max_rebuild_error)
     if rebuild and est.success:
         est = _with_rebuild(est)
@@ -685,12 +691,13 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     return replace(est, wall_time=time.perf_counter() - t0)
 
 
-def _estimate(geom, p, opts) -> StiffnessEstimate:
+def _estimate(geom, p, opts, max_rebuild_error: float = 0.02) -> StiffnessEstimate:
     """Run one method; ``success`` here only says the fit itself converged."""
     d = geom.chord
     conv, msg, nit = True, "fit converged", 0
     if opts.name == "shape":
-        fit = fit_shape(geom, p, segments=opts.segments, contrast=opts.contrast)
+        slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
+        fit = fit_shape(geom, p, segments=opts.segments, contrast=opts.contrast, fix_chord=slack)
         sf, kf = fit.kappa_full()
         k = np.exp(np.interp(geom.s, sf, np.log(kf)))
         info = {"theta": fit.theta, "fitted": fit.xy, "alpha": fit.alpha, "misfit": fit.misfit,
@@ -823,7 +830,7 @@ def stiffness_band(points, *, pressure: float = 0.0, method: str = "lsq", replic
         rep[0], rep[-1] = fit[0], fit[-1]
         try:
             g = smooth_margin(rep, smoothing=geom.width, samples=geom.s.size)
-            e = _estimate(g, pressure, method, **kw)
+            e = _estimate(g, pressure, method_options(method), **kw)
             ks.append(np.interp(geom.s, g.s, e.kappa))
         except ValueError as exc:
             log.debug("bootstrap replicate failed: %s", exc)
