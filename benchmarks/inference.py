@@ -84,8 +84,8 @@ def _imports():
     """Import everything the pipeline loads lazily, so that no stage is charged an import."""
     import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
     import casadi  # noqa: F401
+    import matplotlib.pyplot  # noqa: F401
     import scipy.interpolate  # noqa: F401
     import scipy.optimize  # noqa: F401
     import scipy.signal  # noqa: F401
@@ -96,6 +96,7 @@ def _imports():
     import skimage.io  # noqa: F401
     import skimage.measure  # noqa: F401
     import skimage.morphology  # noqa: F401
+
     import wingopt.cli.infer  # noqa: F401
     import wingopt.inverse.methods  # noqa: F401
 
@@ -111,8 +112,13 @@ def run_one(path: Path, out: Path) -> dict:
     """The CLI's pipeline for one image, stage by stage; returns timings and the outcome."""
     from wingopt.cli.infer import _plots, run_inference
     from wingopt.inverse import methods
-    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, curvature_content, load_margin, smooth_margin, \
-        validate_points
+    from wingopt.inverse.contour import (
+        IMAGE_MIN_WIDTH,
+        curvature_content,
+        load_margin,
+        smooth_margin,
+        validate_points,
+    )
 
     _clear_caches()
     t = {}

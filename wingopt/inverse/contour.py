@@ -233,7 +233,7 @@ def read_image(path) -> np.ndarray:
     -------
     ndarray, shape (H, W), float
     """
-    from skimage import io, color
+    from skimage import color, io
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"path: no such file {path!r}")
@@ -573,10 +573,12 @@ def _clipped_area(t, w, t0, upper):
     pt, pw = [], []
     for k in range(t.size):
         if s[k] >= 0:
-            pt.append(t[k]); pw.append(w[k])
+            pt.append(t[k])
+            pw.append(w[k])
         if (s[k] >= 0) != (s1[k] >= 0):
             lam = s[k] / (s[k] - s1[k])
-            pt.append(t[k] + lam * (t1[k] - t[k])); pw.append(w[k] + lam * (w1[k] - w[k]))
+            pt.append(t[k] + lam * (t1[k] - t[k]))
+            pw.append(w[k] + lam * (w1[k] - w[k]))
     if len(pt) < 3:
         return 0.0
     return abs(_signed_area(np.column_stack([pt, pw])))
@@ -995,7 +997,7 @@ class NormalisedMargin:
         xy = np.asarray(xy, dtype=float)
         return (xy * self.scale) @ self.matrix + self.origin
 
-    def rescaled(self, factor: float) -> "NormalisedMargin":
+    def rescaled(self, factor: float) -> NormalisedMargin:
         """Same map with the length unit multiplied by ``factor``."""
         return NormalisedMargin(self.points / factor, self.origin, self.matrix, self.scale * factor)
 
@@ -1024,7 +1026,7 @@ def normalise_margin(points) -> NormalisedMargin:
     R = np.array([e1, [-e1[1], e1[0]]])        # rows: new x and y axes
     q = (pts - origin) @ R.T
     x, y = q[:, 0], q[:, 1]
-    area = 0.5 * np.sum((x[:-1] * y[1:] - x[1:] * y[:-1]))  # closed by the chord (y = 0)
+    area = 0.5 * np.sum(x[:-1] * y[1:] - x[1:] * y[:-1])  # closed by the chord (y = 0)
     if area > 0:      # counter-clockwise above -> the margin is below the chord: reflect
         R = np.array([R[0], -R[1]])
     q = (pts - origin) @ R.T

@@ -63,15 +63,15 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from wingopt._checks import real
+from wingopt.discretisation.midpoint import first_integral_residual
 from wingopt.forward.solve import solve
 from wingopt.inverse.contour import SmoothMargin, curvature_content, smooth_margin, validate_points
 from wingopt.inverse.fit import fit_shape
 from wingopt.model.scene import Scene
-from wingopt.results.shape import hausdorff
-from wingopt.discretisation.midpoint import first_integral_residual
-from wingopt.solvers.options import SolverOptions
-from wingopt.results.status import Status
 from wingopt.model.stiffness import Stiffness
+from wingopt.results.shape import hausdorff
+from wingopt.results.status import Status
+from wingopt.solvers.options import SolverOptions
 
 __all__ = [
     "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study",
