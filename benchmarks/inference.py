@@ -20,44 +20,22 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
 command without its argument parsing, CSV/JSON writing included) with every cache cleared first.
 Timings are wall-clock seconds of one run each on a shared machine: expect +-20 %.
 
-Threads: :func:`limit_threads` caps the BLAS/OpenMP pools at one thread.  On a 2-core machine
-two concurrent runs otherwise oversubscribe the cores (numpy's, scipy's and CasADi's own
-OpenBLAS each start a pool); call it before numpy is imported (the environment variables are
-read when the libraries load), e.g. first thing in ``wingopt.cli.infer.infer_main``'s module or
-in the console entry point.
+Threads: ``import wingopt`` caps the BLAS/OpenMP pools at one thread (:mod:`wingopt._threads`);
+on a 2-core machine two concurrent runs otherwise oversubscribe the cores.
 """
 from __future__ import annotations
 
-import os
-import sys
-
-
-def limit_threads(n: int = 1) -> None:
-    """Cap the numeric libraries' thread pools at ``n`` (default 1) threads.
-
-    Sets ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and
-    ``NUMEXPR_NUM_THREADS`` unless the user set them (effective for libraries not yet loaded:
-    numpy/scipy's OpenBLAS, CasADi's bundled OpenBLAS, IPOPT's MUMPS), and, when threadpoolctl
-    is installed, also limits pools that are already loaded.
-    """
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-        os.environ.setdefault(var, str(int(n)))
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(int(n))
-
-
-limit_threads()
-
 import json  # noqa: E402
+import os
 import statistics  # noqa: E402
+import sys
 import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+import wingopt  # first: its import caps the BLAS thread pools (wingopt._threads)
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -102,7 +80,6 @@ def _imports():
 
 
 def _clear_caches():
-    import wingopt
     from wingopt.inverse import fit
     wingopt.clear_caches()
     fit._nlp.cache_clear()

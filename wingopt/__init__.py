@@ -22,6 +22,10 @@ Layers, each a subpackage (lower layers never import higher ones):
 """
 import logging
 
+from ._threads import limit_threads
+
+limit_threads()       # before numpy, scipy and CasADi load their BLAS (see wingopt._threads)
+
 from .forward import (
     Diagram,
     Series,
