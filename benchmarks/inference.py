@@ -134,11 +134,28 @@ def run_one(path: Path, out: Path) -> dict:
     c = time.perf_counter()
     summary = run_inference(str(path), out=str(out / "cli"))
     t_cli = time.perf_counter() - c
+    landmark = _landmark_run(path)
     return {"image": path.name, "success": bool(est.success), "status": est.status.name,
+            "landmark": landmark,
             "rebuild_error": float(est.rebuild_error), "times": t, "total": sum(t.values()),
             "cli": t_cli, "cli_success": summary["success"],
             "cli_rebuild_error": summary["rebuild_error"],
             "solves": est.info.get("solves"), "width": geom.width, "interval": list(study.interval)}
+
+
+def _landmark_run(path: Path):
+    """The same inference with the hinge cut along TPS landmarks 6 and 12, where the folder's
+    TPS file has a record for this image: (success, status, rebuild error), else None."""
+    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+    from wingopt.inverse.methods import infer_stiffness
+    from wingopt.io.tps import LandmarkHinge, find_record, read_tps
+    for tps in sorted(path.parent.glob("*.tps")):
+        if find_record(read_tps(tps), path.name) is None:
+            continue
+        pts, _ = load_margin(path, LandmarkHinge(str(tps), (6, 12)))
+        est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
+        return bool(est.success), est.status.name, float(est.rebuild_error)
+    return None
 
 
 def md_table(headers, rows) -> list:
@@ -148,17 +165,23 @@ def md_table(headers, rows) -> list:
 
 
 def table(results) -> list:
-    headers = ["image", "success", "status", "rebuild error %"] + list(STAGES) + ["total", "CLI"]
+    headers = (["image", "success", "status", "rebuild error %"] + list(STAGES) + ["total", "CLI"]
+               + ["landmark hinge (6, 12)"])
     rows = []
     for r in results:
+        lm = r.get("landmark")
+        lm_cell = "--" if lm is None else f"{lm[1]}, {100 * lm[2]:.2f} %"
         rows.append([r["image"], r["success"], r["status"], f"{100 * r['rebuild_error']:.2f}"]
-                    + [f"{r['times'][s]:.2f}" for s in STAGES] + [f"{r['total']:.2f}", f"{r['cli']:.2f}"])
+                    + [f"{r['times'][s]:.2f}" for s in STAGES] + [f"{r['total']:.2f}", f"{r['cli']:.2f}",
+                                                                 lm_cell])
     if results:
         med = lambda v: statistics.median(v)  # noqa: E731
         rows.append(["**median**", f"{sum(r['success'] for r in results)}/{len(results)}", "",
                      f"{100 * med([r['rebuild_error'] for r in results]):.2f}"]
                     + [f"{med([r['times'][s] for r in results]):.2f}" for s in STAGES]
-                    + [f"{med([r['total'] for r in results]):.2f}", f"{med([r['cli'] for r in results]):.2f}"])
+                    + [f"{med([r['total'] for r in results]):.2f}", f"{med([r['cli'] for r in results]):.2f}",
+                       f"{sum(bool(r['landmark'] and r['landmark'][0]) for r in results)}/"
+                       f"{sum(r['landmark'] is not None for r in results)} succeed"])
     return md_table(headers, rows)
 
 
@@ -173,6 +196,7 @@ def main(argv=None) -> int:
         return 0
     warnings.filterwarnings("ignore")
     _imports()
+    load_start = os.getloadavg()[0]
     results = []
     with tempfile.TemporaryDirectory(prefix="wingopt-bench-") as tmp:
         for p in images:
@@ -187,7 +211,8 @@ def main(argv=None) -> int:
     import platform
     md = ["# Inference pipeline timings (`wingopt infer IMAGE`, after imports)", "",
           f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
-          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}, "
+          f"1-minute load {load_start:.2f} at the start and {os.getloadavg()[0]:.2f} at the end; "
           "wall seconds of one run per stage (see the module docstring).", ""] + table(results)
     text = "\n".join(md) + "\n"
     print(text)
