@@ -18,18 +18,26 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import time
 
 import numpy as np
 
 from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import Scene
-from ..results.shape import Shape, self_intersects
+from ..results.shape import Shape
 from ..results.status import Status
 from ..solvers import newton
 from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
-from .assemble import check_segments, initial_angles, make_shape, model_spec
-from .branches import find_wing, search_status
+from .assemble import (
+    check_segments,
+    crosses_itself,
+    initial_angles,
+    level_values,
+    make_shape,
+    model_spec,
+)
+from .branches import find_wing, scan_stable_wing, search_status
 from .single import solve_midpoint
 
 __all__ = ["solve_richardson", "solve_to_tolerance", "grid_alignment"]
@@ -40,7 +48,9 @@ SCAN_SEGMENTS = 64     # the fast branch search scans on the finest level up to 
 NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
 
 
-def _extrapolate(coarse: Shape, mid: Shape, fine: Shape) -> tuple[Shape, float]:
+def _extrapolate(coarse: Shape, mid: Shape, fine: Shape, base: Shape | None = None) -> tuple[Shape, float]:
+    """R2 and max |R2 - R1| from three levels; the result is ``base`` (default ``fine``, a Shape) updated."""
+    base = fine if base is None else base
     n = coarse.segments
     take2 = slice(None, None, 2)
     take4 = slice(None, None, 4)
@@ -61,13 +71,13 @@ def _extrapolate(coarse: Shape, mid: Shape, fine: Shape) -> tuple[Shape, float]:
         r0, r1 = (4 * b - a) / 3, (4 * c - b) / 3
         scalars[name] = (16 * r1 - r0) / 15
     shape = dataclasses.replace(
-        fine, s=coarse.s.copy(), x=out["x"], y=out["y"], phi=out["phi"], kappa=coarse.kappa.copy(),
+        base, s=coarse.s.copy(), x=out["x"], y=out["y"], phi=out["phi"], kappa=coarse.kappa.copy(),
         segment_angle=coarse.segment_angle.copy(), segments=n, scheme="richardson",
         success=coarse.success and mid.success and fine.success,
         nit=coarse.nit + mid.nit + fine.nit,
         wall_time=coarse.wall_time + mid.wall_time + fine.wall_time,
-        error_estimate=est, self_intersecting=self_intersects(out["x"], out["y"]),
-        message=f"{fine.message}; Richardson on N = {n}, {2 * n}, {4 * n}, error estimate {est:.2e}",
+        error_estimate=est, self_intersecting=crosses_itself(out["x"], out["y"], out["phi"]),
+        message=f"{base.message}; Richardson on N = {n}, {2 * n}, {4 * n}, error estimate {est:.2e}",
         **scalars)
     return shape, est
 
@@ -182,8 +192,10 @@ def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> 
             raws = None
     if raws is None:
         raws = get_bundle(specs, options or SolverOptions()).solve(thetas, params)
-    return [make_shape(raw, nd, scene, k, stability=False, check_crossing=False)
-            for raw, k in zip(raws, kappas)]
+    # only the finest level becomes a full Shape (the result is built from it); the others
+    # contribute their positions and scalars to the extrapolation
+    return ([level_values(raw, nd, scene, k) for raw, k in zip(raws[:-1], kappas[:-1])]
+            + [make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False)])
 
 
 def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
@@ -234,6 +246,124 @@ def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
     return shape, est
 
 
+#: the calibrated planning rule of first solves: the sixth-order error behaves like C N^-6 with
+#: C ~ 0.16 (1 / (16.7 kappa_min))^3.2 (nondimensional kappa; fitted on the benchmark and test
+#: profiles, within a factor ~3 for smooth kappa, so N within ~20 %)
+PLAN_C0, PLAN_K0, PLAN_POWER = 0.16, 16.7, 3.2
+PLAN_AIM = 0.8           # aim the estimate at this fraction of the tolerance
+
+
+def _planned_segments(nd: Scene, tolerance: float) -> float:
+    """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_C0``)."""
+    kmin = float(np.min(nd.stiffness(np.linspace(0.0, 1.0, 65))))
+    c = PLAN_C0 * (1.0 / (PLAN_K0 * kmin)) ** PLAN_POWER
+    return (SHARP_SAFETY * c / (PLAN_AIM * tolerance)) ** (1 / 6)
+
+
+def _next_segments(n: int, rel: float, tolerance: float, consistent: bool, up) -> int:
+    """The next N after an estimate ``rel`` above ``tolerance`` at N (sixth order, aimed at PLAN_AIM)."""
+    if not (consistent and np.isfinite(rel) and rel > 0):
+        return up(2 * n)
+    predicted = n * (rel / (PLAN_AIM * tolerance)) ** (1 / 6) * 1.02
+    return up(max(predicted, n + 1))
+
+
+def _r2_positions(coarse, mid, fine):
+    """Sixth-order positions (x, y) at the coarse nodes and max |R2 - R1|."""
+    out = []
+    for name in ("x", "y"):
+        a, b, c = getattr(coarse, name), getattr(mid, name)[::2], getattr(fine, name)[::4]
+        r0, r1 = (4 * b - a) / 3, (4 * c - b) / 3
+        r2 = (16 * r1 - r0) / 15
+        out.append(r2)
+        out.append(r2 - r1)
+    return out[0], out[2], float(np.max(np.hypot(out[1], out[3])))
+
+
+SHARP_SAFETY = 1.25     # the estimate is this times |R2(N) - R2(2N)|
+
+
+def tolerance_levels(n: int) -> tuple:
+    """The four resolutions N, 2N, 4N, 8N of a tolerance solve with base N (see :func:`_extrapolate_sharp`)."""
+    return (n, 2 * n, 4 * n, 8 * n)
+
+
+def _extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
+    """R2 on N, 2N, 4N (the result) with an error estimate from R2 on 2N, 4N, 8N.
+
+    R2(N) - R2(2N) is R2(N)'s error up to R2(2N)'s, which is 64 times smaller
+    in the asymptotic range, so 1.25 |R2(N) - R2(2N)| bounds R2(N)'s error as
+    long as R2 gains at least 5x from N to 2N: a sharp estimate (about 1.25x
+    the error), so a target is met without overshooting it.  It is used when
+    the fourth-order differences |R2 - R1| fall from N to 2N (ratio >= 4; 16 in
+    the asymptotic range); otherwise, where the levels are not yet converging
+    (near buckling, say), the estimate is the larger of it and |R2 - R1| of N
+    (R1's error, the estimate of ``scheme="richardson"``).
+    """
+    shape, d_r1 = _extrapolate(l0, l1, l2, base=l3)
+    x2, y2, d_r1_fine = _r2_positions(l1, l2, l3)
+    d = float(np.max(np.hypot(shape.x - x2[::2], shape.y - y2[::2])))
+    rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
+    est = SHARP_SAFETY * d if rho >= 4.0 else max(SHARP_SAFETY * d, d_r1)
+    n = l0.segments
+    shape = dataclasses.replace(shape, error_estimate=est, wall_time=l0.wall_time + l1.wall_time + l2.wall_time
+                                + l3.wall_time, nit=l0.nit + l1.nit + l2.nit + l3.nit,
+                                success=l0.success and l1.success and l2.success and l3.success,
+                                message=(f"{l3.message}; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate "
+                                         f"against N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}"))
+    return shape, est
+
+
+def _fast_first_solve(scene: Scene, nd: Scene, tolerance: float, n: int, up, max_segments: int):
+    """The accuracy-driven first solve of the pinned-pinned p = 0 load-control model, or None.
+
+    One lean branch scan on a coarse level (:func:`~.branches.scan_stable_wing`),
+    the four Richardson levels by one stacked Newton solve from it, re-planned
+    from the sharp estimate until it meets the tolerance, and one stability
+    classification of the finest level.  The result is the same discrete
+    solution the general path computes (same N, same levels).  None -- the
+    caller then runs the general path, which reports saddles, missing wings and
+    failures -- when the scan finds no stable wing, Newton fails, the levels
+    disagree or the finest level is not stable.
+    """
+    t0 = time.perf_counter()
+    L = scene.length
+    levels = tolerance_levels(n)
+    ns = max([m for m in levels if m <= SCAN_SEGMENTS], default=levels[0])
+    theta_scan = scan_stable_wing(scene_joint_stiffness(scene, ns), nd.force)
+    if theta_scan is None:
+        return None
+    src_n, src = ns, theta_scan
+    while True:
+        ms = tolerance_levels(n)
+        specs = tuple(model_spec(nd, m) for m in ms)
+        kappas = scene_joint_stiffness(scene, ms)
+        thetas = [src if m == src_n else np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
+                  for m in ms]
+        raws = newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas])
+        if not all(r.success for r in raws):
+            return None
+        got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
+        got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
+        if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
+            return None
+        shape, est = _extrapolate_sharp(*got)
+        rel = est / L
+        if rel <= tolerance:
+            break
+        n_next = _next_segments(n, rel, tolerance, True, up)
+        if tolerance_levels(n_next)[-1] > max_segments:
+            return None
+        n, src_n, src = n_next, ms[-1], raws[-1].theta
+    n_neg, ev = newton.stability(raws[-1])
+    if n_neg != 0:
+        return None
+    shape = dataclasses.replace(
+        shape, stable=True, unstable_directions=0, stability_eigenvalue=ev, error_estimate=rel,
+        level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t0)
+    return _with_branch(shape, searched=True)
+
+
 def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=None,
                        start_segments: int = 8, max_segments: int = 40000) -> Shape:
     """Solve to a target max shape error (relative to the margin length).
@@ -252,17 +382,22 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     Returns
     -------
     Shape
-        Sixth-order Richardson result on N, 2N, 4N (N a multiple of the
+        Sixth-order Richardson result on N, 2N, 4N (N an even multiple of the
         breakpoint alignment, see :func:`grid_alignment`) with
-        ``error_estimate`` (relative to L).  For breakpoints that fit no grid the
+        ``error_estimate`` (relative to L) from a fourth level 8N (see
+        :func:`_extrapolate_sharp`).  For breakpoints that fit no grid the
         second-order midpoint result is returned with its own estimate.
         ``converged`` is False, with a message, if the tolerance was not met
         within ``max_segments``.
 
     Notes
     -----
-    The estimate |R2 - R1| behaves like N^-4 (R1's error); after each try N is
-    doubled, or scaled straight to the predicted value when that is larger.
+    A first solve takes N from a calibrated rule (the sixth-order error
+    constant against the smallest stiffness, ``PLAN_C0``), aiming the estimate
+    at 0.8 of the tolerance, and re-plans from the estimate when it is missed.
+    For the pinned-pinned p = 0 model with the default backend this runs the
+    lean path :func:`_fast_first_solve`; every other case, and every case it
+    declines, takes the general path below (the same N and levels).
     """
     try:
         tolerance = float(tolerance)
@@ -275,6 +410,7 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     order = 4 if q is not None else 2
     q = q or 1
     up = lambda m: int(q * math.ceil(m / q))
+    nd = scene.nondimensional()
     n = up(check_segments(start_segments))
     if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % q == 0:
         n = initial.segments
@@ -283,18 +419,25 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
             n = up(n * (est0 / tolerance) ** (1 / order) * 1.1)
     elif initial is None:
         n = max(n, up(8))
-    nd = scene.nondimensional()
+        if order == 4:
+            n = max(n, up(_planned_segments(nd, tolerance)))
     searched = initial is None and nd.control == "load"
+    if (order == 4 and initial is None and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0
+            and nd.control == "load" and tolerance_levels(n)[-1] <= max_segments):
+        fast = _fast_first_solve(scene, nd, tolerance, n, up, max_segments)
+        if fast is not None:
+            return fast
+    ms_of = tolerance_levels if order == 4 else (lambda m: (2 * m, 4 * m))
     cache = {}
     if isinstance(initial, Shape) and initial.success:
         start, warm = initial, True           # a sweep step: all levels in one warm solve
     else:
         # the exact discrete branch search on a coarse level, no solver build (the finest level is
         # classified again below), where it applies and finds a stable wing
-        anchor = _coarse_wing(scene, (n, 2 * n, 4 * n), options) if initial is None else None
+        anchor = _coarse_wing(scene, ms_of(n), options) if initial is None else None
         if anchor is None:
-            # one branch search (or a solve from the user's start) on the finest level 4n
-            anchor = solve_midpoint(scene, 4 * n, initial=initial, options=options,
+            # one branch search (or a solve from the user's start) on the finest level
+            anchor = solve_midpoint(scene, ms_of(n)[-1], initial=initial, options=options,
                                     stability=initial is None)
         if not anchor.success:
             return anchor
@@ -316,7 +459,7 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
                 return [cache[m] for m in ms]
             if not cache:          # the warm start failed: fall back to the branch search
                 warm = False
-                anchor = solve_midpoint(scene, 4 * n, options=options)
+                anchor = solve_midpoint(scene, ms[-1], options=options)
                 cache[anchor.segments] = anchor
                 start, warm = anchor, anchor.stable is not False
                 return levels(ms)
@@ -327,33 +470,36 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
         return [cache[m] for m in ms]
 
     while True:
+        ms = ms_of(n)
         if order == 4:
-            shape, est = _extrapolate(*levels((n, 2 * n, 4 * n)))
+            shape, est = _extrapolate_sharp(*levels(ms))
         else:
-            shape, est = _second_order(*levels((2 * n, 4 * n)))
-        shape = dataclasses.replace(
-            shape, level_angles={m: cache[m].segment_angle for m in (n, 2 * n, 4 * n) if m in cache})
+            shape, est = _second_order(*levels(ms))
+        shape = dataclasses.replace(shape, level_angles={m: cache[m].segment_angle for m in ms if m in cache})
         rel = est / L
-        consistent = _levels_consistent([cache[m] for m in (n, 2 * n, 4 * n) if m in cache])
+        consistent = _levels_consistent([cache[m] for m in ms if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
         if consistent and rel <= tolerance:
-            shape = _finish(shape, cache[4 * n], rel, options, searched)
-            newton_levels = _newton_ok(options) and cache[4 * n].solver_status in NEWTON_STATUSES
+            shape = _finish(shape, cache[ms[-1]], rel, options, searched)
+            newton_levels = _newton_ok(options) and cache[ms[-1]].solver_status in NEWTON_STATUSES
             if newton_levels and not shape.stable:
                 # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
                 # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
                 # results are therefore IPOPT's, exactly as with backend="ipopt".
-                log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", 4 * n)
+                log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", ms[-1])
                 return solve_to_tolerance(scene, tolerance, initial=initial,
                                           options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
                                           start_segments=start_segments, max_segments=max_segments)
             return shape
-        predicted = n * (rel / tolerance) ** (1 / order) * 1.1 if consistent and rel > 0 else 2 * n
-        n_next = up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
-        if 4 * n_next > max_segments:
-            shape = _finish(shape, cache[4 * n], rel, options, searched)
+        if order == 4:
+            n_next = _next_segments(n, rel, tolerance, consistent, up)
+        else:
+            predicted = n * (rel / tolerance) ** (1 / order) * 1.1 if consistent and rel > 0 else 2 * n
+            n_next = up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
+        if ms_of(n_next)[-1] > max_segments:
+            shape = _finish(shape, cache[ms[-1]], rel, options, searched)
             return dataclasses.replace(
                 shape, success=False, status=Status.TOLERANCE_NOT_MET,
                 message=(f"tolerance {tolerance:g} not reached: estimate {rel:.2e} with N up to "
-                         f"{4 * n} (max_segments={max_segments})"))
+                         f"{ms[-1]} (max_segments={max_segments})"))
         n = n_next

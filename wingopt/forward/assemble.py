@@ -13,7 +13,7 @@ from ..results.status import Status
 from ..solvers.raw import RawSolution
 
 __all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "make_shape",
-           "initial_angles", "arc_guess"]
+           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess"]
 
 
 DEFAULT_SEGMENTS = 400
@@ -51,6 +51,61 @@ def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
     if ymin >= -tol or ymax <= tol:
         return "wing"
     return "buckled"
+
+
+def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
+    """The self-intersection test, run only on candidate loops.
+
+    A polyline whose tangent angles span less than pi moves monotonically along
+    the bisecting direction and cannot cross itself, so only shapes turning by
+    pi or more pay for :func:`~wingopt.results.shape.self_intersects`.
+    """
+    if float(np.max(phi) - np.min(phi)) < math.pi - 1e-12:
+        return False
+    return self_intersects(x, y)
+
+
+class LevelValues:
+    """What an intermediate Richardson level contributes, without a full :class:`Shape`.
+
+    Dimensional node positions, node angles and the scalars the extrapolation
+    combines; ``success``, ``branch`` and ``area`` for the level-consistency test.
+    """
+
+    __slots__ = ("segments", "s", "x", "y", "phi", "kappa", "segment_angle", "force", "chord", "area",
+                 "bending_energy", "action", "reaction", "success", "nit", "wall_time", "branch",
+                 "solver_status", "level_angles")
+
+    def __init__(self, **kw):
+        self.level_angles = None
+        for k, v in kw.items():
+            setattr(self, k, v)
+
+
+def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray) -> LevelValues:
+    """The :class:`LevelValues` of a raw solution (the scalars exactly as :func:`make_shape` has them)."""
+    n = raw.theta.size
+    h = 1.0 / n
+    mean = float(raw.theta.sum()) / n
+    turns = round(mean / (2 * math.pi)) if nd.pinned_pinned and math.isfinite(mean) else 0
+    th = raw.theta - 2 * math.pi * turns if turns else raw.theta
+    x, y = raw.x, raw.y
+    F, lam, p = raw.force, raw.reaction, nd.pressure
+    phi = node_angles(th, nd)
+    m = moments(th, kappa_j, nd)
+    bend = 0.5 * h * float(np.dot(m[1:-1], m[1:-1] / kappa_j[1:-1])) if n > 1 else 0.0
+    if nd.start == "clamped":
+        bend += float(kappa_j[0] * (th[0] - nd.start_angle) ** 2 / h)
+    if nd.end == "clamped":
+        bend += float(kappa_j[-1] * (nd.end_angle - th[-1]) ** 2 / h)
+    area = float(h / 2 * (np.dot(np.cos(th), y[:-1]) - np.dot(np.sin(th), x[:-1])))
+    action = bend - p * area + (F * x[-1] if nd.control == "load" else 0.0)
+    L, F0 = scene.length, scene.force_unit
+    return LevelValues(
+        segments=n, s=np.linspace(0.0, L, n + 1), x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
+        segment_angle=th, force=F * F0, chord=float(x[-1] * L), area=area * L * L, bending_energy=bend * F0 * L,
+        action=action * F0 * L, reaction=lam * F0, success=bool(raw.success), nit=raw.nit,
+        wall_time=raw.wall_time, branch=classify(x, y, phi), solver_status=raw.status)
 
 
 def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *, stability: bool = True,
@@ -101,7 +156,7 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
         reaction=lam * F0, area=area * L * L, bending_energy=bend * F0 * L, action=action * F0 * L,
         success=bool(raw.success), status=status, solver_status=raw.status, message=message, nit=raw.nit,
         wall_time=raw.wall_time, stable=stable, unstable_directions=int(n_neg), stability_eigenvalue=ev,
-        branch=branch, self_intersecting=self_intersects(x, y) if check_crossing else False,
+        branch=branch, self_intersecting=crosses_itself(x, y, phi) if check_crossing else False,
         residuals={"first_integral": first_integral, "end_position": float(end_err), "torque": torque},
         segments=n, scheme=scheme, length=L, control=nd.control, scene=scene, raw=raw)
 

@@ -45,7 +45,7 @@ from wingopt.results.status import Status
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
 
-__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status"]
+__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing"]
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +97,89 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
         dy = dy + h * c * dth
         out[j] = th
     return out, x, y, dy
+
+
+def _scan_end_heights(kappa_j: np.ndarray, force: float, grid: np.ndarray):
+    """The lean scan: segment angles (N, m) and y_N (m,) of the discrete shooting from ``grid``.
+
+    Only the two recursions theta_j = theta_{j-1} - a_j y_j and y_{j+1} = y_j + h sin theta_j,
+    written into preallocated buffers (about 3 numpy calls a joint).
+    """
+    n = kappa_j.size - 1
+    h = 1.0 / n
+    a = (h * force) / kappa_j
+    out = np.empty((n, grid.size))
+    out[0] = grid
+    y = h * np.sin(grid)
+    tmp = np.empty_like(y)
+    for j in range(1, n):
+        np.multiply(y, a[j], out=tmp)
+        row = out[j]
+        np.subtract(out[j - 1], tmp, out=row)
+        np.sin(row, out=tmp)
+        tmp *= h
+        y += tmp
+    return out, y
+
+
+def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = 360):
+    """Segment angles (N,) near the stable wing of the pinned-pinned p = 0 load-control scheme, or None.
+
+    The fast branch search of accuracy-driven first solves: one vectorised
+    discrete-shooting scan over theta_0 in (0, pi) brackets every root of
+    y_N(theta_0) = 0; each bracket gives a start by linear interpolation of the
+    two scanned angle profiles (accurate to the square of the scan spacing,
+    close enough for Newton).  Each candidate is labelled (wing or not) and
+    classified by the analytic reduced-Hessian inertia at that start; the
+    stable wing of lowest action is returned (ties on self-crossing broken as
+    :func:`find_wing` does, the crossing test only run on candidates turning by
+    more than pi).  None when no candidate is a stable wing: the caller then
+    runs the full search, which reports saddles and missing wings.
+    """
+    from wingopt.solvers.stability import tridiagonal_inertia
+    n = kappa_j.size - 1
+    h = 1.0 / n
+    grid = np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
+    out, y_end = _scan_end_heights(kappa_j, force, grid)
+    sign = np.sign(y_end)
+    idx = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+    if idx.size == 0:
+        return None
+    ya, yb = y_end[idx], y_end[idx + 1]
+    w = ya / (ya - yb)
+    starts = out[:, idx] * (1 - w) + out[:, idx + 1] * w           # (N, k)
+    ys = np.cumsum(h * np.sin(starts), axis=0)
+    height = np.max(np.abs(ys), axis=0)
+    wing = (np.min(ys, axis=0) >= -1e-9 - 1e-6 * height) | (np.max(ys, axis=0) <= 1e-9 + 1e-6 * height)
+    wing &= height > 1e-6
+    if not np.any(wing):
+        return None
+    kin = kappa_j[1:n] * n
+    const = np.zeros(n)
+    const[1:] += kin
+    const[:-1] += kin
+    best = []
+    for j in np.nonzero(wing)[0]:
+        th = starts[:, j]
+        c = np.cos(th)
+        if tridiagonal_inertia(const - force * h * c, -kin, (h * c)[None, :]) != 0:
+            continue
+        action = 0.5 * float(np.dot(kin, np.diff(th) ** 2)) + force * h * float(np.sum(c))
+        best.append((action, j))
+    if not best:
+        return None
+    best.sort()
+    if len(best) > 1:        # several stable wings: a margin that crosses itself ranks last
+        from wingopt.results.shape import self_intersects
+
+        def crossing(j):
+            th = starts[:, j]
+            if np.max(th) - np.min(th) < math.pi:
+                return False
+            xs = np.concatenate([[0.0], np.cumsum(h * np.cos(th))])
+            return self_intersects(xs, np.concatenate([[0.0], ys[:, j]]))
+        best.sort(key=lambda aj: (crossing(aj[1]), aj[0]))
+    return starts[:, best[0][1]].copy()
 
 
 def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
