@@ -186,6 +186,75 @@ def _stiffness(where, table) -> Stiffness:
     return k
 
 
+def _loads(where, loads, length):
+    """(force, chord, pressure) from the [loads] table."""
+    if "force" not in loads and "chord" not in loads:
+        raise _err(where, "missing load in [loads]: give force (load control) or chord (displacement control)")
+    force = float(loads.get("force", 1.0))
+    if force <= 0:
+        raise _err(where, f"[loads] force must be > 0 (a pinching force), got {force}")
+    chord = loads.get("chord")
+    if chord is not None and not abs(float(chord)) < length:
+        raise _err(where, f"[loads] chord must satisfy |chord| < margin length {length}, got {chord}")
+    return force, None if chord is None else float(chord), float(loads.get("pressure", 0.0))
+
+
+def _terms(where, model, pressure):
+    """The energy terms of [model], checked against the loads."""
+    terms = model.get("terms", ["bending", "pinching"] + (["pressure"] if pressure else []))
+    for t in terms:
+        if t not in TERMS:
+            raise _err(where, f"[model] terms: unknown term {t!r} (known: {', '.join(TERMS)})")
+    for t in ("bending", "pinching"):
+        if t not in terms:
+            raise _err(where, f"[model] terms must include {t!r} (the margin model needs it)")
+    if pressure != 0.0 and "pressure" not in terms:
+        raise _err(where, "[loads] pressure is non-zero but [model] terms does not list 'pressure'")
+    return list(terms)
+
+
+def _boundary(where, bc):
+    """Scene keywords start, end, start_angle, end_angle from the [boundary] table."""
+    kw = {}
+    for end in ("start", "end"):
+        cond = bc.get(end, "pinned")
+        if cond not in ("pinned", "clamped"):
+            raise _err(where, f"[boundary] {end} must be 'pinned' or 'clamped', got {cond!r}")
+        kw[end] = cond
+        rad, deg = bc.get(f"{end}_angle"), bc.get(f"{end}_angle_deg")
+        if rad is not None and deg is not None:
+            raise _err(where, f"[boundary] give {end}_angle or {end}_angle_deg, not both")
+        angle = math.radians(deg) if deg is not None else (None if rad is None else float(rad))
+        if cond == "clamped" and angle is None:
+            raise _err(where, f"[boundary] {end} = 'clamped' needs {end}_angle_deg (or {end}_angle)")
+        if cond == "pinned" and angle is not None:
+            raise _err(where, f"[boundary] {end}_angle given but {end} is 'pinned'")
+        kw[f"{end}_angle"] = angle
+    return kw
+
+
+def _series(where, st, terms, chord):
+    """{"parameter", "values"} from the [series] table."""
+    if "parameter" not in st:
+        raise _err(where, "missing key 'parameter' in [series]")
+    if st["parameter"] not in ("force", "chord", "pressure", "stiffness_factor"):
+        raise _err(where, f"[series] parameter must be force, chord, pressure or stiffness_factor, "
+                          f"got {st['parameter']!r}")
+    if "values" in st:
+        values = [float(v) for v in st["values"]]
+    elif all(k in st for k in ("start", "stop", "num")):
+        values = np.linspace(float(st["start"]), float(st["stop"]), int(st["num"])).tolist()
+    else:
+        raise _err(where, "[series] needs values = [...] or start, stop and num")
+    if not values:
+        raise _err(where, "[series] values must not be empty")
+    if st["parameter"] == "pressure" and "pressure" not in terms:
+        raise _err(where, "[series] parameter 'pressure' needs 'pressure' in [model] terms")
+    if st["parameter"] == "force" and chord is not None:
+        raise _err(where, "[series] parameter 'force' needs load control: remove [loads] chord")
+    return {"parameter": st["parameter"], "values": values}
+
+
 def parse_scene(data: dict, where: str = "<scene>") -> tuple[Scene, dict]:
     """Build a scene from an already-parsed TOML mapping.
 
@@ -212,78 +281,19 @@ def parse_scene(data: dict, where: str = "<scene>") -> tuple[Scene, dict]:
     for t in ("loads", "boundary", "model", "solve", "series", "output"):
         _check_table(where, t, data.get(t, {}), SCHEMA[t])
     kappa = _stiffness(where, data["stiffness"])
-
-    loads = data["loads"]
-    if "force" not in loads and "chord" not in loads:
-        raise _err(where, "missing load in [loads]: give force (load control) or chord (displacement control)")
-    force = float(loads.get("force", 1.0))
-    if force <= 0:
-        raise _err(where, f"[loads] force must be > 0 (a pinching force), got {force}")
-    chord = loads.get("chord")
-    if chord is not None and not abs(float(chord)) < kappa.length:
-        raise _err(where, f"[loads] chord must satisfy |chord| < margin length {kappa.length}, got {chord}")
-    pressure = float(loads.get("pressure", 0.0))
-
-    terms = data.get("model", {}).get("terms", ["bending", "pinching"] + (["pressure"] if pressure else []))
-    for t in terms:
-        if t not in TERMS:
-            raise _err(where, f"[model] terms: unknown term {t!r} (known: {', '.join(TERMS)})")
-    for t in ("bending", "pinching"):
-        if t not in terms:
-            raise _err(where, f"[model] terms must include {t!r} (the margin model needs it)")
-    if pressure != 0.0 and "pressure" not in terms:
-        raise _err(where, "[loads] pressure is non-zero but [model] terms does not list 'pressure'")
-
-    bc = data.get("boundary", {})
-    kw = {}
-    for end in ("start", "end"):
-        cond = bc.get(end, "pinned")
-        if cond not in ("pinned", "clamped"):
-            raise _err(where, f"[boundary] {end} must be 'pinned' or 'clamped', got {cond!r}")
-        kw[end] = cond
-        rad, deg = bc.get(f"{end}_angle"), bc.get(f"{end}_angle_deg")
-        if rad is not None and deg is not None:
-            raise _err(where, f"[boundary] give {end}_angle or {end}_angle_deg, not both")
-        angle = math.radians(deg) if deg is not None else (None if rad is None else float(rad))
-        if cond == "clamped" and angle is None:
-            raise _err(where, f"[boundary] {end} = 'clamped' needs {end}_angle_deg (or {end}_angle)")
-        if cond == "pinned" and angle is not None:
-            raise _err(where, f"[boundary] {end}_angle given but {end} is 'pinned'")
-        kw[f"{end}_angle"] = angle
-
+    force, chord, pressure = _loads(where, data["loads"], kappa.length)
+    terms = _terms(where, data.get("model", {}), pressure)
+    kw = _boundary(where, data.get("boundary", {}))
     segments = data.get("solve", {}).get("segments", 400)
     if segments < 4:
         raise _err(where, f"[solve] segments must be >= 4, got {segments}")
-
-    series = None
-    if "series" in data:
-        st = data["series"]
-        if "parameter" not in st:
-            raise _err(where, "missing key 'parameter' in [series]")
-        if st["parameter"] not in ("force", "chord", "pressure", "stiffness_factor"):
-            raise _err(where, f"[series] parameter must be force, chord, pressure or stiffness_factor, "
-                              f"got {st['parameter']!r}")
-        if "values" in st:
-            values = [float(v) for v in st["values"]]
-        elif all(k in st for k in ("start", "stop", "num")):
-            values = np.linspace(float(st["start"]), float(st["stop"]), int(st["num"])).tolist()
-        else:
-            raise _err(where, "[series] needs values = [...] or start, stop and num")
-        if not values:
-            raise _err(where, "[series] values must not be empty")
-        if st["parameter"] == "pressure" and "pressure" not in terms:
-            raise _err(where, "[series] parameter 'pressure' needs 'pressure' in [model] terms")
-        if st["parameter"] == "force" and chord is not None:
-            raise _err(where, "[series] parameter 'force' needs load control: remove [loads] chord")
-        series = {"parameter": st["parameter"], "values": values}
-
+    series = _series(where, data["series"], terms, chord) if "series" in data else None
     try:
-        scene = Scene(stiffness=kappa, force=force, chord=None if chord is None else float(chord),
-                      pressure=pressure, **kw)
+        scene = Scene(stiffness=kappa, force=force, chord=chord, pressure=pressure, **kw)
     except (ValueError, TypeError) as exc:
         raise _err(where, str(exc)) from None
     settings = {"name": data.get("name", Path(where).stem), "description": data.get("description", ""),
-                "segments": int(segments), "terms": list(terms), "series": series,
+                "segments": int(segments), "terms": terms, "series": series,
                 "output_dir": data.get("output", {}).get("dir")}
     return scene, settings
 
