@@ -68,7 +68,19 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     if probe is None:
         probe = np.asarray(k.function(_PROBE * k.length), dtype=float).tobytes()
     if not isinstance(segments, (int, np.integer)):
-        return [scene_joint_stiffness(scene, m, probe) for m in segments]
+        ms = [int(m) for m in segments]
+        top = max(ms)
+        if not k.breakpoints and all(top % m == 0 for m in ms):
+            # smooth profile, nested grids: one evaluation on the finest grid serves every level
+            try:
+                missing = (k, scene.length, top, probe) not in _JOINT_CACHE
+            except TypeError:
+                missing = False
+            if missing:
+                base = scene_joint_stiffness(scene, top, probe) * scene.force_unit
+                for m in ms:
+                    _JOINT_CACHE.setdefault((k, scene.length, m, probe), base[::top // m].copy())
+        return [scene_joint_stiffness(scene, m, probe) for m in ms]
     key = (k, scene.length, segments, probe)
     try:
         base = _JOINT_CACHE.get(key)

@@ -246,18 +246,19 @@ def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
     return shape, est
 
 
-#: the calibrated planning rule of first solves: the sixth-order error behaves like C N^-6 with
-#: C ~ 0.16 (1 / (16.7 kappa_min))^3.2 (nondimensional kappa; fitted on the benchmark and test
-#: profiles, within a factor ~3 for smooth kappa, so N within ~20 %)
-PLAN_C0, PLAN_K0, PLAN_POWER = 0.16, 16.7, 3.2
-PLAN_AIM = 0.8           # aim the estimate at this fraction of the tolerance
+#: the calibrated planning rule of first solves: N = A (0.035 / kappa_min)^0.2 tol^-0.135
+#: (nondimensional kappa), fitted to the N the estimate needs on the benchmark and test profiles
+#: (A from 1.4 for a uniform kappa to 5 for the Fig. 5 profiles; the exponent of tol, 0.135 rather
+#: than 1/6, because the error falls faster than N^-6 before the asymptotic range).  A low guess
+#: costs one more Newton solve, a high one overshoots: A = 2.9 sits at the upper middle.
+PLAN_A, PLAN_K, PLAN_KPOWER, PLAN_TPOWER = 2.9, 0.035, 0.2, 0.135
+PLAN_AIM = 0.8           # re-planning aims the estimate at this fraction of the tolerance
 
 
 def _planned_segments(nd: Scene, tolerance: float) -> float:
-    """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_C0``)."""
+    """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
     kmin = float(np.min(nd.stiffness(np.linspace(0.0, 1.0, 65))))
-    c = PLAN_C0 * (1.0 / (PLAN_K0 * kmin)) ** PLAN_POWER
-    return (SHARP_SAFETY * c / (PLAN_AIM * tolerance)) ** (1 / 6)
+    return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance ** -PLAN_TPOWER
 
 
 def _next_segments(n: int, rel: float, tolerance: float, consistent: bool, up) -> int:
@@ -330,6 +331,7 @@ def _fast_first_solve(scene: Scene, nd: Scene, tolerance: float, n: int, up, max
     L = scene.length
     levels = tolerance_levels(n)
     ns = max([m for m in levels if m <= SCAN_SEGMENTS], default=levels[0])
+    scene_joint_stiffness(scene, levels)          # one evaluation of kappa for every level
     theta_scan = scan_stable_wing(scene_joint_stiffness(scene, ns), nd.force)
     if theta_scan is None:
         return None

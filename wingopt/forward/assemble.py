@@ -72,7 +72,7 @@ class LevelValues:
     combines; ``success``, ``branch`` and ``area`` for the level-consistency test.
     """
 
-    __slots__ = ("segments", "s", "x", "y", "phi", "kappa", "segment_angle", "force", "chord", "area",
+    __slots__ = ("segments", "length", "x", "y", "phi", "kappa", "segment_angle", "force", "chord", "area",
                  "bending_energy", "action", "reaction", "success", "nit", "wall_time", "branch",
                  "solver_status", "level_angles")
 
@@ -80,6 +80,11 @@ class LevelValues:
         self.level_angles = None
         for k, v in kw.items():
             setattr(self, k, v)
+
+    @property
+    def s(self) -> np.ndarray:
+        """Arc length at the nodes (made on demand)."""
+        return np.linspace(0.0, self.length, self.segments + 1)
 
 
 def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray) -> LevelValues:
@@ -102,7 +107,7 @@ def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray)
     action = bend - p * area + (F * x[-1] if nd.control == "load" else 0.0)
     L, F0 = scene.length, scene.force_unit
     return LevelValues(
-        segments=n, s=np.linspace(0.0, L, n + 1), x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
+        segments=n, length=L, x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
         segment_angle=th, force=F * F0, chord=float(x[-1] * L), area=area * L * L, bending_energy=bend * F0 * L,
         action=action * F0 * L, reaction=lam * F0, success=bool(raw.success), nit=raw.nit,
         wall_time=raw.wall_time, branch=classify(x, y, phi), solver_status=raw.status)
