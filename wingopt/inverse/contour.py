@@ -1205,6 +1205,28 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     """
     norm = normalise_margin(points)
     q = norm.points
+    t, X, Y, t_raw = _resample(q, density)
+    h = t[1] - t[0]
+    x0, x1 = X[0], X[-1]
+    Xd = X - (x0 + (x1 - x0) * t)              # the chord line is the trend
+    noise = _noise_estimate(q[:, 0] - (x0 + (x1 - x0) * t_raw), q[:, 1])
+    window, rule, wins, scores = _choose_window(Xd, Y, h, noise, smoothing, widths, min_width)
+    width = window * h
+    (xs, x1d, x2d, x3d), (ys, y1d, y2d, y3d) = _smooth_xy(Xd, Y, window)
+    xs = xs + x0 + (x1 - x0) * t
+    x1d = x1d / h + (x1 - x0)
+    derivs = (x1d, x2d / h**2, x3d / h**3, y1d / h, y2d / h**2, y3d / h**3)
+    sg, xg, yg, phig, d1, d2, Ls = _on_arc_length(xs, ys, derivs, h, int(samples))
+    norm2 = norm.rescaled(Ls)
+    log.debug("smooth_margin: window %.3g (%s), noise %.3g, length factor %.5f",
+              width, rule, noise, Ls)
+    return SmoothMargin(sg, xg, yg, phig, d1, d2, float(width / Ls), float(noise / Ls), rule,
+                        norm2, norm2.points, {"widths": wins * h, "scores": np.asarray(scores)})
+
+
+def _resample(q, density):
+    """Uniform resampling in the arc length of a lightly pre-smoothed copy:
+    (t (m,), X (m,), Y (m,), t_raw (M,) the raw points' parameters)."""
     k = 5 if q.shape[0] > 30 else 1
     qs = np.column_stack([ndi.uniform_filter1d(np.pad(q[:, i], 2 * k, mode="reflect",
                                                       reflect_type="odd"), 2 * k + 1)[2 * k:-2 * k]
@@ -1213,39 +1235,17 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     t_raw /= t_raw[-1]
     m = int(np.clip(q.shape[0] if density is None else density, 400, 4000))
     t = np.linspace(0.0, 1.0, m)
-    h = t[1] - t[0]
-    X = np.interp(t, t_raw, q[:, 0])
-    Y = np.interp(t, t_raw, q[:, 1])
-    x0, x1 = X[0], X[-1]
-    Xd = X - (x0 + (x1 - x0) * t)
-    noise = _noise_estimate(q[:, 0] - (x0 + (x1 - x0) * t_raw), q[:, 1])
+    return t, np.interp(t, t_raw, q[:, 0]), np.interp(t, t_raw, q[:, 1]), t_raw
+
+
+def _choose_window(Xd, Y, h, noise, smoothing, widths, min_width):
+    """The Savitzky-Golay window (samples) by the smoothing rule: (window, rule, candidates, scores)."""
+    m = Xd.size
     if widths is None:
         wins = np.unique(np.geomspace(POLYORDER + 4, m // 2, 36).astype(int) | 1)
     else:
         wins = np.unique([_window_samples(float(w), h, m) for w in np.atleast_1d(widths)])
-    scores, rss_list = [], []
-    if isinstance(smoothing, str):
-        if smoothing not in ("gcv", "noise"):
-            raise ValueError(f"smoothing must be 'gcv', 'noise' or a width > 0, got {smoothing!r}")
-        ext = _Extended(Xd, Y, int(np.max(wins)))      # one extension and FFT for all windows
-        for W in wins:
-            xs, ys = ext.filter(int(W), (0,))[0]
-            rss = float(np.sum((xs - Xd) ** 2 + (ys - Y) ** 2))
-            tr = m * _centre_weight(int(W))
-            rss_list.append(rss)
-            scores.append(2 * m * rss / max(2 * m - 2 * tr, 1e-300) ** 2)
-        scores = np.asarray(scores)
-        if smoothing == "gcv":
-            window = int(wins[int(np.argmin(scores))])
-        else:
-            rms = np.sqrt(np.asarray(rss_list) / (2 * m))
-            ok = np.nonzero(rms <= max(noise, 1e-12))[0]
-            window = int(wins[ok[-1]]) if ok.size else int(wins[0])
-        rule = smoothing
-        if min_width > 0 and window * h < min_width:
-            window = _window_samples(float(min_width), h, m)
-            rule = f"{smoothing} (raised to the floor {min_width:g})"
-    else:
+    if not isinstance(smoothing, str):
         if isinstance(smoothing, bool):
             raise TypeError("smoothing must be 'gcv', 'noise' or a float")
         try:
@@ -1255,14 +1255,35 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
                             f"got {type(smoothing).__name__}") from None
         if not np.isfinite(width) or width <= 0:
             raise ValueError(f"smoothing width must be > 0, got {width!r}")
-        window = _window_samples(width, h, m)
-        rule = "user"
-    width = window * h
-    (xs, x1d, x2d, x3d), (ys, y1d, y2d, y3d) = _smooth_xy(Xd, Y, window)
-    xs = xs + x0 + (x1 - x0) * t
-    x1d = x1d / h + (x1 - x0)
-    x2d, x3d = x2d / h**2, x3d / h**3
-    y1d, y2d, y3d = y1d / h, y2d / h**2, y3d / h**3
+        return _window_samples(width, h, m), "user", wins, []
+    if smoothing not in ("gcv", "noise"):
+        raise ValueError(f"smoothing must be 'gcv', 'noise' or a width > 0, got {smoothing!r}")
+    scores, rss_list = [], []
+    ext = _Extended(Xd, Y, int(np.max(wins)))      # one extension and FFT for all windows
+    for W in wins:
+        xs, ys = ext.filter(int(W), (0,))[0]
+        rss = float(np.sum((xs - Xd) ** 2 + (ys - Y) ** 2))
+        tr = m * _centre_weight(int(W))
+        rss_list.append(rss)
+        scores.append(2 * m * rss / max(2 * m - 2 * tr, 1e-300) ** 2)
+    scores = np.asarray(scores)
+    if smoothing == "gcv":
+        window = int(wins[int(np.argmin(scores))])
+    else:
+        rms = np.sqrt(np.asarray(rss_list) / (2 * m))
+        ok = np.nonzero(rms <= max(noise, 1e-12))[0]
+        window = int(wins[ok[-1]]) if ok.size else int(wins[0])
+    rule = smoothing
+    if min_width > 0 and window * h < min_width:
+        window = _window_samples(float(min_width), h, m)
+        rule = f"{smoothing} (raised to the floor {min_width:g})"
+    return window, rule, wins, scores
+
+
+def _on_arc_length(xs, ys, derivs, h, samples):
+    """Tangent angle and its derivatives on ``samples`` uniform points of the smoothed
+    curve's own arc length, with the unit of length reset to that curve's length."""
+    x1d, x2d, x3d, y1d, y2d, y3d = derivs
     v2 = x1d**2 + y1d**2
     v = np.sqrt(v2)
     qc = x1d * y2d - y1d * x2d
@@ -1275,7 +1296,7 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     sl = np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * h)]
     Ls = sl[-1]
     su = sl / Ls
-    sg = np.linspace(0.0, 1.0, int(samples))
+    sg = np.linspace(0.0, 1.0, samples)
     xg = np.interp(sg, su, xs) / Ls
     yg = np.interp(sg, su, ys) / Ls
     phig = np.interp(sg, su, phi)
@@ -1283,8 +1304,4 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     d2 = np.interp(sg, su, k2) * Ls**2
     yg[0] = yg[-1] = 0.0
     d1[0] = d1[-1] = 0.0
-    norm2 = norm.rescaled(Ls)
-    log.debug("smooth_margin: window %.3g (%s), noise %.3g, length factor %.5f",
-              width, rule, noise, Ls)
-    return SmoothMargin(sg, xg, yg, phig, d1, d2, float(width / Ls), float(noise / Ls), rule,
-                        norm2, norm2.points, {"widths": wins * h, "scores": np.asarray(scores)})
+    return sg, xg, yg, phig, d1, d2, Ls
