@@ -11,6 +11,8 @@ Subcommands
     Bifurcation diagram (:func:`wingopt.diagram`): CSV, special points JSON and a PNG.
 ``wingopt infer ...``
     Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
+``wingopt batch INPUT... --out DIR [--workers N | --scheduler ADDRESS]``
+    Inference for many wings, delegated to :func:`wingopt.cli.batch.batch_main`.
 ``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
     The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.design.cli.design_main`.
 
@@ -294,6 +296,15 @@ def _infer(argv) -> int:
     return 0 if rc is None else int(rc)
 
 
+def _batch(argv) -> int:
+    from .batch import batch_main
+    try:
+        rc = batch_main(list(argv))
+    except SystemExit as exc:              # argparse --help / usage errors
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return 0 if rc is None else int(rc)
+
+
 def _design(argv) -> int:
     from wingopt.design.cli import design_main
     try:
@@ -309,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wingopt", description="Mechanics of insect wing margins: solve "
                                 "scene files, reproduce the paper's figures, infer stiffness.")
     p.add_argument("--version", action="version", version=f"wingopt {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,infer,design}")
+    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,diagram,infer,batch,design}")
     ps = sub.add_parser("solve", help="solve a TOML scene file",
                         description="Solve a TOML scene file (see problems/scenes/) and write the shape "
                                     "CSV, JSON metadata and a PNG.  A [series] table solves a sweep.")
@@ -337,6 +348,8 @@ def build_parser() -> argparse.ArgumentParser:
     pd.add_argument("--quiet", action="store_true", help="no summary output")
     sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
                    add_help=False, description="Delegates to wingopt.cli.infer.infer_main.")
+    sub.add_parser("batch", help="infer kappa(s) for many wings (wingopt.cli.batch)",
+                   add_help=False, description="Delegates to wingopt.cli.batch.batch_main.")
     sub.add_parser("design", help="interactive kappa designer in the browser (extra wingopt[design])",
                    add_help=False, description="Delegates to wingopt.design.cli.design_main.")
     return p
@@ -361,6 +374,8 @@ def main(argv=None) -> int:
             return _infer(argv[1:])
         if argv and argv[0] == "design":
             return _design(argv[1:])
+        if argv and argv[0] == "batch":
+            return _batch(argv[1:])
         parser = build_parser()
         try:
             args = parser.parse_args(argv)

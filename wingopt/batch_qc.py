@@ -1,0 +1,188 @@
+"""QC figures of a batch run: one overlay per wing and a one-page overview.
+
+Both use matplotlib's object API (``Figure`` + Agg canvas: no pyplot state, safe in
+dask workers).  A failed wing's figure title starts with ``FAILED: <STATUS>: <reason>``.
+"""
+from __future__ import annotations
+
+import os
+import textwrap
+
+import numpy as np
+
+__all__ = ["qc_figure", "overview_figure", "qc_name", "verdict"]
+
+_PNG = {"compress_level": 1}
+
+
+def qc_name(file: str) -> str:
+    from wingopt.batch import _safe
+    return _safe(file) + ".png"
+
+
+def verdict(row) -> str:
+    if row.get("success"):
+        err = row.get("rebuild_error")
+        return f"{row['status']}: rebuild {err:.2%} of L" if err is not None else str(row["status"])
+    return f"FAILED: {row.get('status')}: {row.get('message')}"
+
+
+def _wrap(text, width=70, lines=3):
+    out = textwrap.wrap(str(text), width)
+    return "\n".join(out[:lines] + (["..."] if len(out) > lines else []))
+
+
+def _figure(w, h, dpi):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(w, h), dpi=dpi)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _thumb(image, max_side=320):
+    g = np.asarray(image, float)
+    if g.ndim == 3:
+        g = g[..., :3].mean(axis=2)
+    k = int(max(1, np.ceil(max(g.shape[:2]) / max_side)))
+    return g[::k, ::k], k
+
+
+def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
+    """``out/qc/<wing>.png``: the image (if any) with outline, hinge, margin and rebuilt
+    margin, and kappa(s) beside it.  Returns the path."""
+    row = res["row"]
+    folder = os.path.join(out, "qc")
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, qc_name(row["file"]))
+    fig = _figure(8.0, 3.6, dpi)
+    ax, ak = fig.add_axes([0.02, 0.05, 0.5, 0.72]), fig.add_axes([0.6, 0.14, 0.37, 0.6])
+    if image is not None:
+        t, k = _thumb(image)
+        H, W = np.shape(image)[:2]
+        ax.imshow(t, cmap="gray", extent=(-0.5, W - 0.5, H - 0.5, -0.5), interpolation="nearest")
+    if res.get("outline") is not None:
+        o = res["outline"]
+        ax.plot(np.r_[o[:, 0], o[:1, 0]], np.r_[o[:, 1], o[:1, 1]], "-", color="tab:orange", lw=0.7,
+                label="outline")
+    m = res.get("margin")
+    if m is not None:
+        ax.plot(m[:, 0], m[:, 1], "-", color="tab:red", lw=1.6, alpha=0.8, label="margin")
+        ax.plot(*m[0], "o", color="lime", ms=5, label="anterior hinge")
+        ax.plot(*m[-1], "s", color="magenta", ms=5, label="posterior hinge")
+        ax.plot(m[[0, -1], 0], m[[0, -1], 1], "--", color="tab:cyan", lw=0.8)
+    if res.get("rebuilt") is not None:
+        r = res["rebuilt"]
+        ax.plot(r[:, 0], r[:, 1], "-", color="tab:blue", lw=1.0, label="rebuilt")
+    ax.set_aspect("equal")
+    if image is None and row.get("kind") == "image":
+        ax.invert_yaxis()
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if m is not None:
+        ax.legend(fontsize=6, loc="best", framealpha=0.6)
+    k = res.get("kappa")
+    if k is not None:
+        s = np.linspace(0, 1, len(k))
+        if res.get("band_lo") is not None:
+            ak.fill_between(s, res["band_lo"], res["band_hi"], color="tab:orange", alpha=0.3,
+                            label="band")
+        ak.plot(s, k, color="tab:blue" if row.get("success") else "tab:red")
+        kp = k[np.isfinite(k) & (k > 0)]
+        if kp.size and kp.max() > 50 * np.median(kp):
+            ak.set_yscale("log")
+    else:
+        ak.text(0.5, 0.5, "no kappa", ha="center", va="center", transform=ak.transAxes)
+    ak.set_xlabel("s / L (anterior -> posterior)", fontsize=7)
+    ak.set_ylabel("kappa / (F L^2)", fontsize=7)
+    ak.tick_params(labelsize=6)
+    ok = bool(row.get("success"))
+    extra = ""
+    if row.get("pressure_hi") is not None:
+        extra = f"; kappa >= 0 for p|r(L)|/F in [{row['pressure_lo']:.3g}, {row['pressure_hi']:.3g}]"
+    fig.suptitle(_wrap(verdict(row), 110) + f"\n{row['file']} ({row.get('hinge_rule') or '-'}"
+                 f"{', ' + str(row['side']) + (' -> mirrored' if row.get('mirrored') else '') if row.get('side') else ''})"
+                 f"{extra}", fontsize=7, color="k" if ok else "tab:red", x=0.02, ha="left", y=0.99)
+    fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
+    return path
+
+
+def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) -> str:
+    """One page for the whole batch: every kappa(s) with the median, the status counts, the
+    failed wings named, and a contact sheet of margins (input red, rebuilt blue; failures
+    first when there are more wings than panels)."""
+    rows = [r["row"] for r in ordered]
+    n, nok = len(rows), sum(bool(r.get("success")) for r in rows)
+    fails = [r for r in rows if not r.get("success")]
+    order = [i for i, r in enumerate(rows) if not r.get("success")] + \
+            [i for i, r in enumerate(rows) if r.get("success")]
+    shown = sorted(order[:max_panels]) if n > max_panels else list(range(n))
+    cols = 8
+    nrow = max(1, int(np.ceil(len(shown) / cols)))
+    head, cell = 3.4, 1.45                      # inches: kappa/summary strip, contact-sheet row
+    H = head + cell * nrow + 0.2
+    fig = _figure(12, H, dpi)
+    top = (cell * nrow + 0.2) / H               # figure fraction where the contact sheet ends
+    ak = fig.add_axes([0.06, top + 0.7 / H, 0.42, (head - 1.1) / H])
+    ks = [np.asarray(r["kappa"]) for r in ordered if r.get("kappa") is not None and r["row"].get("success")]
+    if ks:
+        K = np.vstack(ks)
+        s = np.linspace(0, 1, K.shape[1])
+        for k in K:
+            ak.plot(s, k, color="0.6", lw=0.6)
+        ak.plot(s, np.nanmedian(K, axis=0), color="tab:blue", lw=2, label=f"median of {len(ks)}")
+        kp = K[np.isfinite(K) & (K > 0)]
+        if kp.size and kp.max() > 50 * np.median(kp):
+            ak.set_yscale("log")
+        ak.legend(fontsize=7)
+    ak.set_xlabel("s / L", fontsize=8)
+    ak.set_ylabel("kappa / (F L^2)", fontsize=8)
+    ak.set_title("kappa(s) of the successful wings", fontsize=9)
+    ak.tick_params(labelsize=7)
+    at = fig.add_axes([0.53, top + 0.3 / H, 0.45, (head - 0.7) / H])
+    at.axis("off")
+    counts = {}
+    for r in rows:
+        counts[r.get("status")] = counts.get(r.get("status"), 0) + 1
+    lines = [f"{nok} of {n} wings succeeded" + (f"; {len(fails)} FAILED" if fails else ""),
+             "status: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items(), key=lambda kv: str(kv[0])))]
+    if params is not None:
+        lines.append(f"method {params.method}, pressure {params.pressure}, max rebuild "
+                     f"{params.max_rebuild_error}, mirror {params.mirror}")
+    lines.append("")
+    for r in fails[:14]:
+        t = f"FAILED {r['file']}: {r.get('status')}: {r.get('message')}"
+        lines.append(t if len(t) <= 95 else t[:92] + "...")
+    if len(fails) > 14:
+        lines.append(f"... and {len(fails) - 14} more (wings.csv)")
+    at.text(0, 1, "\n".join(lines), va="top", ha="left", fontsize=7.5, family="monospace",
+            color="k", transform=at.transAxes)
+    h = cell / H
+    for j, i in enumerate(shown):
+        r, row = ordered[i], rows[i]
+        a = fig.add_axes([0.005 + (j % cols) / cols, top - (j // cols + 1) * h,
+                          1 / cols - 0.01, h - 0.35 / H])
+        m = r.get("margin")
+        if m is not None:
+            a.plot(m[:, 0], m[:, 1], "-", color="tab:red", lw=1.2)
+        if r.get("rebuilt") is not None:
+            rb = r["rebuilt"]
+            a.plot(rb[:, 0], rb[:, 1], "-", color="tab:blue", lw=0.8)
+        if row.get("kind") in ("image", "tps_image"):
+            a.invert_yaxis()
+        a.set_aspect("equal", adjustable="datalim")
+        a.set_xticks([])
+        a.set_yticks([])
+        ok = bool(row.get("success"))
+        label = os.path.basename(str(row["file"]))[-24:]
+        a.set_title(label + ("" if ok else f"\nFAILED: {row.get('status')}"), fontsize=6,
+                    color="k" if ok else "tab:red")
+        if not ok:
+            for sp in a.spines.values():
+                sp.set_color("tab:red")
+    if n > len(shown):
+        fig.text(0.5, 0.002, f"contact sheet: {len(shown)} of {n} wings (all failures first)",
+                 ha="center", fontsize=7)
+    fig.suptitle(f"wingopt batch: {nok}/{n} wings succeeded", fontsize=11, y=0.995)
+    fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
+    return path
