@@ -18,7 +18,7 @@ SMALL = os.environ.get("WINGOPT_SMALL") == "1"
 xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=600)
 totals = np.linspace(-0.4, 1.6, 21 if SMALL else 81)
 study = tension_study(xy, totals, lsq=not SMALL)
-strict = wingopt.pressure_interval(xy, tolerance="strict")
+strict = wingopt.pressure_interval(xy, violation_tolerance="strict")
 auto = wingopt.pressure_interval(xy)
 print("closed form (strict):", strict, " depth rule:", auto, " lsq sweep:", study.lsq_interval)
 

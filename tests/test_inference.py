@@ -107,7 +107,7 @@ def test_rebuilt_in_input_coordinates(asym):
 def test_pressure_interval_closed_form_check(asym):
     kf, xy = asym
     lo, hi = wingopt.pressure_interval(xy)
-    lo_s, hi_s = wingopt.pressure_interval(xy, tolerance="strict")
+    lo_s, hi_s = wingopt.pressure_interval(xy, violation_tolerance="strict")
     assert lo == -np.inf and lo_s == -np.inf          # tension unbounded for clean shapes
     assert 0.3 < hi < 1.6 and abs(hi - hi_s) < 2e-3
     # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not

@@ -473,7 +473,7 @@ def _resample_angle(geom, N):
 
 
 def _ipopt_options(verbose=False, max_iter=300):
-    return SolverOptions(tolerance=1e-10, max_iterations=max_iter, verbose=3 if verbose else 0).ipopt(
+    return SolverOptions(optimality_tolerance=1e-10, max_iterations=max_iter, verbose=3 if verbose else 0).ipopt(
         acceptable_tol=1e-7)
 
 
@@ -859,9 +859,9 @@ class TensionStudy:
         Max moment residual ``|kappa phi' - N|`` of the constrained (kappa >= 0) fit.
     interval : tuple of float
         Total pressures where the violation depth stays within ``tolerance``
-        (``pressure_interval(..., tolerance="auto")``).
+        (``pressure_interval(..., violation_tolerance="auto")``).
     strict_interval : tuple of float
-        The closed form's exact interval (``tolerance="strict"``; may be empty: (nan, nan)).
+        The closed form's exact interval (``violation_tolerance="strict"``; may be empty: (nan, nan)).
     lsq_interval : tuple of float
         The grid points where the constrained fit's misfit stays within ``tolerance``
         (the check of ``interval`` against method "lsq").
@@ -986,19 +986,19 @@ def _noise_tolerance(geom):
     return max(3.0 * geom.noise, 1e-6)
 
 
-def pressure_interval(points, *, window=(0.05, 0.95), tolerance="auto", smoothing="gcv",
+def pressure_interval(points, *, window=(0.05, 0.95), violation_tolerance="auto", smoothing="gcv",
                       samples: int = 401, min_width: float = 0.0):
     """Total pressures P = p |r(L)| / F for which a kappa >= 0 fit exists.
 
     At fixed shape the moment ``N = -y + (P / (2 d)) (|r - c|^2 - |c|^2)`` is
     affine in P, and kappa = N / phi' >= 0 at a point iff ``N phi' >= 0``.
 
-    - ``tolerance="strict"`` -- the closed form, exactly: every point of the
+    - ``violation_tolerance="strict"`` -- the closed form, exactly: every point of the
       window must satisfy ``sgn(phi') N >= -3 sigma`` (sigma the estimated contour
       noise, floor 1e-6).  Each point gives one linear inequality in P; the
       interval is their intersection.  Real outlines, which have small concave
       stretches (phi' y > 0) even at P = 0, give an empty interval.
-    - ``tolerance="auto"`` (default) -- by violation depth: the stretches where
+    - ``violation_tolerance="auto"`` (default) -- by violation depth: the stretches where
       ``N phi' < 0`` can at best be rebuilt straight, so a kappa >= 0 fit exists
       to within the depth of those stretches (largest distance from the line
       joining their ends).  The interval is the connected range of P around 0
@@ -1012,7 +1012,7 @@ def pressure_interval(points, *, window=(0.05, 0.95), tolerance="auto", smoothin
     points : array_like, shape (M, 2), or SmoothMargin
     window : (float, float)
         Arc-length window checked (the hinge ends are 0/0).
-    tolerance : "auto", "strict" or float
+    violation_tolerance : "auto", "strict" or float
     smoothing, samples, min_width :
         Passed to :func:`wingopt.contour.smooth_margin`.
 
@@ -1025,16 +1025,16 @@ def pressure_interval(points, *, window=(0.05, 0.95), tolerance="auto", smoothin
     geom = _geom_for(points, smoothing, samples, min_width)
     w = _check_window(window)
     ntol = _noise_tolerance(geom)
-    if isinstance(tolerance, str):
-        if tolerance == "strict":
+    if isinstance(violation_tolerance, str):
+        if violation_tolerance == "strict":
             return _interval_from_constraints(geom, w, ntol)
-        if tolerance != "auto":
-            raise ValueError(f"tolerance must be 'auto', 'strict' or a float, got {tolerance!r}")
+        if violation_tolerance != "auto":
+            raise ValueError(f"violation_tolerance must be 'auto', 'strict' or a float, got {violation_tolerance!r}")
         tol = _auto_depth_tolerance(geom, w)
     else:
-        tol = float(tolerance)
+        tol = float(violation_tolerance)
         if not np.isfinite(tol) or tol < 0:
-            raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+            raise ValueError(f"violation_tolerance must be >= 0, got {violation_tolerance!r}")
     return _depth_interval(geom, w, tol)
 
 

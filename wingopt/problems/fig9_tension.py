@@ -169,7 +169,7 @@ def intervals(points_px, fit_geom, outline_geom) -> list[dict]:
     for label, pts, kw in cases:
         for window in ((0.05, 0.95), (0.0, 1.0)):
             for tol in ("strict", "auto"):
-                lo, hi = pressure_interval(pts, window=window, tolerance=tol, **kw)
+                lo, hi = pressure_interval(pts, window=window, violation_tolerance=tol, **kw)
                 for conv, (a, b) in (("outward", (lo, hi)), ("mirrored", (-hi, -lo))):
                     out.append({"curve": label, "window": f"[{window[0]:g}, {window[1]:g}]",
                                 "tolerance": tol, "convention": conv, "lo": float(a), "hi": float(b)})

@@ -25,7 +25,7 @@ class SolverOptions:
     Plain midpoint solves (``solve(scene, segments=N)``) always use IPOPT.
     """
 
-    tolerance: float = 1e-12
+    optimality_tolerance: float = 1e-12
     max_iterations: int = 200
     verbose: int = 0
     linear_solver: str = "mumps"
@@ -42,8 +42,8 @@ class SolverOptions:
             "ipopt.print_level": [0, 3, 5, 8][max(0, min(3, int(self.verbose)))],
             "ipopt.sb": "yes",
             "print_time": False,
-            "ipopt.tol": self.tolerance,
-            "ipopt.constr_viol_tol": max(self.tolerance, 1e-14),
+            "ipopt.tol": self.optimality_tolerance,
+            "ipopt.constr_viol_tol": max(self.optimality_tolerance, 1e-14),
             "ipopt.max_iter": int(self.max_iterations),
             "ipopt.linear_solver": self.linear_solver,
             "ipopt.hessian_approximation": "exact",

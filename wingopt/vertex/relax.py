@@ -301,7 +301,7 @@ def _ipopt_solve(energy: Energy, positions: np.ndarray, mask: np.ndarray, tol: f
     free = mask.ravel()
     x = ca.SX.sym("x", int(free.sum()))
     f = energy.casadi_energy(x, positions, mask)
-    opts = SolverOptions(tolerance=tol, max_iterations=max_iter).ipopt(
+    opts = SolverOptions(optimality_tolerance=tol, max_iterations=max_iter).ipopt(
         dual_inf_tol=tol, acceptable_iter=0, nlp_scaling_method="none", **(options or {}))
     if callback is not None:
         opts["iteration_callback"] = callback
