@@ -38,6 +38,7 @@ from .forward import (
     solve,
 )
 from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
+from .inverse.morphospace import Morphospace, morphospace
 from .model import Scene, Stiffness, profiles
 from .results import Shape, Status
 from .solvers import SolverOptions
@@ -48,5 +49,6 @@ __all__ = [
     "Stiffness", "Scene", "SolverOptions", "Shape", "Status", "Series", "SolveError",
     "StiffnessEstimate", "solve", "equilibria", "series", "fixed_area", "infer_stiffness",
     "pressure_interval", "profiles", "clear_caches", "diagram", "Diagram",
+    "morphospace", "Morphospace",
 ]
 __version__ = "0.1.0"

@@ -41,7 +41,6 @@ return plain arrays and dicts; they write the QC figures themselves.
 from __future__ import annotations
 
 import glob as _glob
-import hashlib
 import json
 import logging
 import os
@@ -50,6 +49,8 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from wingopt.batch_qc import safe_name as _safe
 
 __all__ = ["BatchParams", "expand_inputs", "run_job", "infer_many", "read_batch", "kappa_table",
            "start_cluster", "THREAD_ENV", "WING_COLUMNS", "IMAGE_SUFFIXES", "CONTOUR_SUFFIXES"]
@@ -389,11 +390,6 @@ def run_job(job: dict, params) -> dict:
 
 
 # ---------------------------------------------------------------------------------- storage
-def _safe(name: str) -> str:
-    h = hashlib.sha1(name.encode()).hexdigest()[:8]
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", name)[-80:].lstrip("._") + "-" + h
-
-
 def _jsonable(v):
     if isinstance(v, np.ndarray):
         return v.tolist()

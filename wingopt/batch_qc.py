@@ -5,19 +5,26 @@ dask workers).  A failed wing's figure title starts with ``FAILED: <STATUS>: <re
 """
 from __future__ import annotations
 
+import hashlib
 import os
+import re
 import textwrap
 
 import numpy as np
 
-__all__ = ["qc_figure", "overview_figure", "qc_name", "verdict"]
+__all__ = ["qc_figure", "overview_figure", "qc_name", "safe_name", "verdict"]
 
 _PNG = {"compress_level": 1}
 
 
+def safe_name(name: str) -> str:
+    """A file name for a wing: its name's safe characters and a hash of the whole name."""
+    h = hashlib.sha1(name.encode()).hexdigest()[:8]
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name)[-80:].lstrip("._") + "-" + h
+
+
 def qc_name(file: str) -> str:
-    from wingopt.batch import _safe
-    return _safe(file) + ".png"
+    return safe_name(file) + ".png"
 
 
 def verdict(row) -> str:
@@ -80,7 +87,7 @@ def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
     ax.set_xticks([])
     ax.set_yticks([])
     if m is not None:
-        ax.legend(fontsize=6, loc="best", framealpha=0.6)
+        ax.legend(fontsize=5, loc="lower left", framealpha=0.5)
     k = res.get("kappa")
     if k is not None:
         s = np.linspace(0, 1, len(k))
