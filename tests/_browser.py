@@ -179,3 +179,11 @@ def error_text(page) -> str | None:
     """The error shown in the page, or None when no error is visible."""
     loc = page.locator(".wingopt-error-text")
     return loc.first.inner_text() if loc.count() and loc.first.is_visible() else None
+
+
+def info_text(page) -> str:
+    """Text of the info pane (fit and equilibria reports), read through its shadow root."""
+    loc = page.locator(".wingopt-info")
+    if not loc.count():
+        return ""
+    return loc.first.evaluate("e => (e.shadowRoot || e).textContent || ''")

@@ -224,16 +224,17 @@ def test_fit_button_loads_the_inferred_kappa(tmp_path):
     from wingopt.design.page import DesignApp
     path, truth = _outline_csv(tmp_path)
     ov = load_overlay(path)
-    assert np.max(np.abs(ov.margin[-1] - [truth.x[-1], truth.y[-1]])) < 1e-6   # hinge aligned
+    assert np.max(np.abs(ov.margin[0])) < 1e-12 and abs(ov.margin[-1, 1]) < 1e-12   # hinges on the chord
+    assert np.max(np.abs(ov.margin[-1] - [truth.x[-1], truth.y[-1]])) < 1e-4      # length unit L
     page = DesignApp(DesignState(), overlay=ov)
     try:
         page._on_fit()
-        for _ in range(600):
+        for _ in range(2400):                               # up to 2 minutes on a loaded machine
             if not page._busy.locked() and "fit:" in page.info.object:
                 break
             time.sleep(0.05)
         assert "success = True" in page.info.object, page.info.object
-        assert len(page.state.s) == 21 and page.state.mode == "points"
+        assert len(page.state.s) == 21 and page.state.mode == "scene"     # the fit, loaded exactly
         assert page.solver.wait_idle(60)
         assert _shape_distance(page.shape, truth) < 0.02
     finally:

@@ -3,8 +3,8 @@
 :func:`load_overlay` reads an image or a contour CSV with
 :func:`wingopt.inverse.contour.load_margin` (the margin hinge to hinge) and maps
 it into the designer's coordinates: anterior hinge at the origin, posterior
-hinge on +x, margin length 1, wing above the chord (the same map as
-:func:`~wingopt.inverse.contour.normalise_margin`).  A solved margin of the
+hinge on +x, margin length 1 (the length of the smoothed margin, the unit
+:func:`wingopt.infer_stiffness` uses), wing above the chord.  A solved margin of the
 same length then lies on the traced one when kappa is right.  Images are
 resampled onto a grid in those coordinates, so they appear rotated and scaled
 with the outline.
@@ -58,8 +58,13 @@ def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
     """Load an image or contour CSV and align it by its hinges (raises ValueError)."""
     path = os.fspath(path)
     points, info = contour.load_margin(path, hinge)
-    nm = contour.normalise_margin(points)
-    margin = nm.points
+    kind = info.get("kind", "csv")
+    min_width = contour.IMAGE_MIN_WIDTH if kind == "image" else 0.0
+    # the same smoothing and length unit as wingopt.infer_stiffness: the unit is the length of the
+    # smoothed margin (a pixel outline's own polyline is longer by its noise)
+    sm = contour.smooth_margin(points, min_width=min_width)
+    nm = sm.normalised
+    margin = np.asarray(sm.data, dtype=float)
 
     def to_design(xy):
         return ((np.asarray(xy, float) - nm.origin) @ nm.matrix.T) / nm.scale
@@ -81,6 +86,4 @@ def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
         src = nm.to_input(np.c_[gx.ravel(), gy.ravel()])        # (x, y) = (column, row)
         image = ndi.map_coordinates(im, [src[:, 1], src[:, 0]], order=1, mode="constant",
                                     cval=1.0).reshape(h, w)
-    kind = info.get("kind", "csv")
-    return Overlay(path, kind, np.asarray(points, float), margin, outline, image, extent,
-                   contour.IMAGE_MIN_WIDTH if kind == "image" else 0.0)
+    return Overlay(path, kind, np.asarray(points, float), margin, outline, image, extent, min_width)

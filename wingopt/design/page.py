@@ -25,18 +25,21 @@ from wingopt.design.live import LIVE_TOLERANCE, CoalescingSolver, Outcome, displ
 from wingopt.design.state import (
     KAPPA_MAX,
     KAPPA_MIN,
+    MAX_POINTS,
     DesignState,
     KappaError,
     parse_kappa_text,
     profile_parameters,
 )
 from wingopt.model import profiles
+from wingopt.model.stiffness import Stiffness
 
 __all__ = ["DesignApp", "app", "serve"]
 
 log = logging.getLogger(__name__)
 
 POINTS = "control points (drag)"
+LOADED = "loaded / fitted kappa"
 FIT_POINTS = 21
 _STABLE, _UNSTABLE = "#1b9e77", "#d95f02"
 
@@ -98,7 +101,7 @@ class DesignApp:
         self.outline_src = ColumnDataSource(dict(x=[], y=[]), name="outline")
         m.line("x", "y", source=self.outline_src, color="#999999", line_width=1, line_dash="dotted")
         self.trace_src = ColumnDataSource(dict(x=[], y=[]), name="trace")
-        m.line("x", "y", source=self.trace_src, color="#7570b3", line_width=3, alpha=0.5,
+        m.line("x", "y", source=self.trace_src, color="#ff7f00", line_width=2.5, alpha=0.9,
                **({"legend_label": "traced margin"} if self.overlay is not None else {}))
         self.eq_src = ColumnDataSource(dict(xs=[], ys=[], color=[]), name="equilibria")
         m.multi_line("xs", "ys", source=self.eq_src, color="color", line_dash="dashed", line_width=1.5)
@@ -143,12 +146,12 @@ class DesignApp:
     def _build_widgets(self):
         st = self.state
         w = pn.widgets
-        self.mode = w.Select(**_label("kappa"), options=[POINTS] + sorted(profiles.NAMED),
-                             value=POINTS if st.mode != "profile" else st.profile)
+        self.mode = w.Select(**_label("kappa"), options=self._mode_options(st),
+                             value=self._mode_value(st))
         self.param_box = pn.Column()
         self.scale = w.FloatSlider(**_label("stiffness factor (profile)"), start=0.2, end=5.0, step=0.01,
                                    value=st.scale, disabled=st.mode == "points")
-        self.npoints = w.IntInput(**_label("control points"), value=len(st.s), start=3, end=41)
+        self.npoints = w.IntInput(**_label("control points"), value=len(st.s), start=3, end=MAX_POINTS)
         self.kappa_text = w.TextInput(**_label("kappa at the control points (> 0)"),
                                       value=self._kappa_text(st), css_classes=["wingopt-kappa-text"])
         self.control = w.RadioButtonGroup(**_label("load"), options=["force F", "chord d"],
@@ -275,10 +278,19 @@ class DesignApp:
         self._set_mode_widget(POINTS)
         self._submit()
 
+    @staticmethod
+    def _mode_options(st):
+        return [POINTS] + ([LOADED] if st.loaded is not None else []) + sorted(profiles.NAMED)
+
+    @staticmethod
+    def _mode_value(st):
+        return {"points": POINTS, "scene": LOADED}.get(st.mode, st.profile)
+
     def _set_mode_widget(self, value):
-        if self.mode.value != value:
+        if self.mode.value != value or self.mode.options != self._mode_options(self.state):
             self._syncing = True
             try:
+                self.mode.options = self._mode_options(self.state)
                 self.mode.value = value
                 self.scale.disabled = value == POINTS
                 self._build_params() if value != POINTS else setattr(self.param_box, "objects", [])
@@ -290,6 +302,9 @@ class DesignApp:
             return
         if event.new == POINTS:
             ok = self._edit(mode="points")
+        elif event.new == LOADED:
+            ok = self._edit(mode="scene")
+            self.param_box.objects = []
         else:
             params = tuple((p, v[2]) for p, v in profile_parameters(event.new).items())
             try:
@@ -355,6 +370,12 @@ class DesignApp:
             except (ValueError, TypeError):
                 kk = np.interp(s, st.s, st.kappa)
             self.curve_src.data = dict(s=s, k=kk)
+            rng = self.kappa_fig.y_range                 # grow (never shrink) to show all of kappa
+            lo, hi = float(np.min(kk)) / 1.5, float(np.max(kk)) * 1.5
+            if lo < rng.start:
+                rng.start = max(lo, KAPPA_MIN)
+            if hi > rng.end:
+                rng.end = min(hi, KAPPA_MAX)
             pts = dict(s=list(st.s), k=list(st.kappa))
             shown = self.pts_src.data
             if list(shown.get("s", [])) != pts["s"] or list(shown.get("k", [])) != pts["k"]:
@@ -488,9 +509,11 @@ class DesignApp:
         if not (np.all(np.isfinite(k)) and np.all(k > 0)):
             self.info.object = head + "\n\nNo usable kappa: the designer keeps the current one."
             return
-        s = np.linspace(0.0, 1.0, FIT_POINTS)
-        kc = np.clip(np.interp(s, est.s, k), KAPPA_MIN, KAPPA_MAX)
-        self.info.object = head + f"\n\nLoaded as {FIT_POINTS} control points (F = 1, pinned-pinned)."
+        s = np.clip(np.asarray(est.s, float) / float(est.s[-1]), 0.0, 1.0)
+        s[0], s[-1] = 0.0, 1.0
+        fitted = Stiffness.from_samples(s, np.clip(k, KAPPA_MIN, KAPPA_MAX), kind="pchip", name="fitted")
+        self.info.object = head + (f"\n\nLoaded exactly ({len(s)} samples, F = 1, pinned-pinned); "
+                                   f"dragging one of its {FIT_POINTS} control points edits a copy.")
         self._syncing = True
         try:
             self.control.value, self.force.value = "force F", 1.0
@@ -500,11 +523,13 @@ class DesignApp:
             self._syncing = False
         try:
             self.state = self.state.replace(control="force", force=1.0, start="pinned", end="pinned",
-                                            pressure=float(est.pressure)).with_points(s, kc)
+                                            pressure=float(est.pressure), mode="scene", loaded=fitted,
+                                            scale=1.0).resampled(FIT_POINTS)
         except (KappaError, ValueError) as exc:
             self._show_error(f"refused: {exc}")
             return
-        self._set_mode_widget(POINTS)
+        self._set_mode_widget(LOADED)
+        self.scale.value = 1.0
         self.solver.reset_previous()
         self._submit()
 

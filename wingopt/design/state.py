@@ -27,6 +27,8 @@ __all__ = ["DesignState", "KappaError", "PARAM_RANGES", "profile_parameters", "s
 
 #: Bounds a dragged or typed control point is kept in (log scale, always > 0).
 KAPPA_MIN, KAPPA_MAX = 1e-4, 1e2
+#: Most control points the page edits (a longer sampled kappa is kept exactly as a loaded one).
+MAX_POINTS = 41
 #: Interpolation between control points: monotone cubic, never below the smaller neighbour.
 INTERPOLATION = "pchip"
 #: Slider ranges (start, end, default) of the named profiles' parameters.
@@ -257,7 +259,7 @@ class DesignState:
             if a is not None:
                 base[f"{end}_angle_deg"] = math.degrees(a)
         if desc.get("kind") == "samples" and desc.get("interpolation") == INTERPOLATION \
-                and "factor" not in desc:
+                and "factor" not in desc and len(desc["s"]) <= MAX_POINTS:
             s = np.asarray(desc["s"], float) / k.length
             return cls(mode="points", s=tuple(s.tolist()), kappa=tuple(desc["values"]), **base)
         state = cls(mode="scene", loaded=k, **base)

@@ -1,0 +1,178 @@
+"""wingopt batch: one row per input, isolation, resume, TPS in and out, dask, morphospace."""
+import os
+
+import numpy as np
+import pytest
+
+pd = pytest.importorskip("pandas")
+
+import wingopt  # noqa: E402
+from wingopt import batch  # noqa: E402
+from wingopt.io import morphometrics as mm  # noqa: E402
+from wingopt.io.tps import TpsRecord, read_tps, write_tps  # noqa: E402
+
+VOLATILE = ["time", "fit_time", "worker", "qc"]
+
+
+@pytest.fixture(scope="module")
+def margin():
+    from wingopt.inverse.methods import synthetic_margin
+    xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
+    return xy
+
+
+def _folder(path, margin):
+    path.mkdir()
+    np.savetxt(path / "syn_a.csv", margin, delimiter=",", header="x,y", comments="")
+    rot = np.array([[0.6, -0.8], [0.8, 0.6]])
+    np.savetxt(path / "syn_b.csv", 250 * margin @ rot.T + [40, 70], delimiter=",")
+    (path / "corrupt.jpg").write_bytes(b"\xff\xd8\xff\xe0 not really a jpeg" * 20)
+    (path / "empty.csv").write_text("")
+    line = np.column_stack([np.linspace(0, 1, 60), np.zeros(60)])
+    np.savetxt(path / "line.csv", line, delimiter=",")
+    return path
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, margin):
+    base = tmp_path_factory.mktemp("batch")
+    inp = _folder(base / "in", margin)
+    out = base / "out"
+    wings = batch.infer_many([inp], out=out, progress=False)
+    return inp, out, wings
+
+
+def test_one_row_per_input_failures_with_reasons(run):
+    inp, out, wings = run
+    assert sorted(wings["file"]) == sorted(os.listdir(inp))
+    by = wings.set_index("file")
+    assert by.loc["syn_a.csv", "success"] and by.loc["syn_b.csv", "success"]
+    assert by.loc["syn_a.csv", "rebuild_error"] < 0.005
+    # the rotated, scaled copy: the same kappa; length in its own units
+    assert by.loc["syn_b.csv", "length"] == pytest.approx(250 * by.loc["syn_a.csv", "length"], rel=1e-3)
+    assert by.loc["corrupt.jpg", "status"] == "INVALID_INPUT" and "image" in by.loc["corrupt.jpg", "message"]
+    assert by.loc["empty.csv", "status"] == "INVALID_INPUT" and "empty" in by.loc["empty.csv", "message"]
+    assert by.loc["line.csv", "status"] == "UNDETERMINED" and "straight" in by.loc["line.csv", "message"]
+    assert not wings.loc[~wings["success"], "message"].isna().any()
+    for c in ("file", "id", "success", "status", "message", "rebuild_error", "length", "chord",
+              "hinge_rule", "pressure_lo", "pressure_hi", "time"):
+        assert c in wings.columns
+    assert by.loc["syn_a.csv", "pressure_hi"] > 0 and by.loc["syn_a.csv", "pressure_lo"] < 0
+    # files: tables, a QC figure per wing (FAILED titles are drawn; the file exists), overview
+    disk = pd.read_csv(out / "wings.csv")
+    assert len(disk) == 5 and list(disk.columns) == batch.WING_COLUMNS
+    for q in disk["qc"]:
+        assert (out / q).stat().st_size > 2000
+    assert (out / "overview.png").stat().st_size > 5000
+    kappa = pd.read_csv(out / "kappa.csv")
+    assert set(kappa["file"]) == {"syn_a.csv", "syn_b.csv"}
+    assert (kappa.groupby("file").size() == 101).all()
+    ka = kappa[kappa["file"] == "syn_a.csv"]["kappa"].to_numpy()
+    kb = kappa[kappa["file"] == "syn_b.csv"]["kappa"].to_numpy()
+    assert np.max(np.abs(ka - kb)[5:-5]) < 0.05 * ka.max()
+    assert (out / "rebuilt.tps").exists()
+
+
+def test_resume_skips_done_rows_and_checks_parameters(run, monkeypatch):
+    inp, out, wings = run
+
+    def boom(job, params):
+        raise AssertionError(f"{job['file']} ran again")
+
+    monkeypatch.setattr(batch, "run_job", boom)
+    again = batch.infer_many([inp], out=out, progress=False)
+    assert again.attrs["skipped"] == 5
+    pd.testing.assert_frame_equal(again.drop(columns=VOLATILE), wings.drop(columns=VOLATILE))
+    with pytest.raises(ValueError, match="other parameters.*pressure"):
+        batch.infer_many([inp], out=out, pressure=0.1, progress=False)
+
+
+def test_cli_exit_code_and_resume(run, tmp_path, capsys):
+    inp, _, _ = run
+    from wingopt.cli import main
+    out = tmp_path / "cli"
+    files = [str(inp / "syn_a.csv"), str(inp / "empty.csv")]
+    assert main(["batch", *files, "--out", str(out), "--quiet", "--no-qc"]) == 1
+    said = capsys.readouterr().out
+    assert "1 of 2 wings FAILED" in said and str(out / "wings.csv") in said
+    assert main(["batch", files[0], "--out", str(out / "ok"), "--quiet", "--no-qc"]) == 0
+    assert main(["batch", *files, "--out", str(out), "--quiet", "--pressure", "0.2"]) == 2
+    assert "--restart" in capsys.readouterr().err
+
+
+def test_side_rule_and_mirror(margin):
+    assert mm.wing_side(margin) == "right"                 # chord +x, wing above, y up
+    flipped = mm.mirror_x(margin, 0.0)
+    assert mm.wing_side(flipped) == "left"
+    img = margin * [1, -1]                                  # the same wing in row-down pixels
+    assert mm.wing_side(img, y_up=False) == "right"
+
+
+def test_tps_curves_round_trip(tmp_path, margin):
+    px = 300 * margin + [50, 40]                            # pixels, y up
+    recs = [TpsRecord(0, "w1", None, px[[0, -1]], (px[::4],), 0.01),
+            TpsRecord(1, "w2", None, px[[0, -1]], (mm.mirror_x(px, 50)[::4],), None),
+            TpsRecord(2, "w3", "nowhere.jpg", px[[0, -1]])]
+    tps = tmp_path / "wings.tps"
+    write_tps(tps, recs)
+    out = tmp_path / "out"
+    wings = batch.infer_many([tps], out=out, progress=False, qc=False, mirror="auto")
+    assert list(wings["file"]) == ["wings.tps#1", "wings.tps#2", "wings.tps#3"]
+    w1, w2, w3 = (wings.iloc[i] for i in range(3))
+    assert w1.success and w2.success
+    assert w3.status == "INVALID_INPUT" and "image not found" in w3.message
+    assert w1.id == "w1" and w1.side == "right" and not w1.mirrored
+    assert w2.side == "left" and w2.mirrored
+    assert w1.length_physical == pytest.approx(0.01 * w1.length)
+    kappa = wings.attrs["kappa"]
+    k1 = kappa[kappa["file"] == "wings.tps#1"]
+    assert np.allclose(k1["kappa_physical"], k1["kappa"] * w1.length_physical**2)
+    back = read_tps(out / "rebuilt.tps")
+    assert [r.id for r in back] == ["wings.tps#1", "wings.tps#2"]
+    assert back[0].scale == 0.01 and back[0].curves[0].shape == (50, 2)
+    L = w1.length
+    for r in back:        # both come out as the input's right wing (w2 mirrored back)
+        c = r.curves[0]
+        d = np.min(np.hypot(*(c[:, None, :] - px[None, :, :]).transpose(2, 0, 1)), axis=1)
+        assert d.max() < 0.01 * L
+        assert np.allclose(r.landmarks, c[[0, -1]])
+
+
+def test_in_process_and_local_cluster_agree(tmp_path, margin):
+    inp = tmp_path / "in"
+    inp.mkdir()
+    np.savetxt(inp / "a.csv", margin, delimiter=",")
+    np.savetxt(inp / "b.csv", 3 * margin[::-1], delimiter=",")     # traced from the other hinge
+    (inp / "empty.csv").write_text("")
+    local = batch.infer_many([inp], out=tmp_path / "one", progress=False, qc=False)
+    client, cluster = batch.start_cluster(2)
+    try:
+        assert len(client.scheduler_info()["workers"]) == 2
+        dist = batch.infer_many([inp], client, out=tmp_path / "two", progress=False, qc=False)
+        pids = set(dist["worker"])
+    finally:
+        client.close()
+        cluster.close()
+    assert os.getpid() not in {int(w.split(":")[1]) for w in pids}
+    pd.testing.assert_frame_equal(local.drop(columns=VOLATILE), dist.drop(columns=VOLATILE))
+    pd.testing.assert_frame_equal(local.attrs["kappa"], dist.attrs["kappa"])
+
+
+def test_morphospace_recovers_a_one_parameter_family():
+    s = np.linspace(0, 1, 101)
+    base = wingopt.profiles.asymmetric_bump()(s)
+    a = np.linspace(-0.6, 0.6, 15)
+    bump = np.exp(-((s - 0.5) / 0.15) ** 2)
+    rng = np.random.default_rng(1)
+    K = base * np.exp(np.outer(a, bump) + 0.01 * rng.standard_normal((15, 101)))
+    ms = wingopt.morphospace(K, groups=lambda f: "low" if int(f[4:]) < 7 else "high")
+    assert ms.explained[0] > 0.9
+    pc1 = ms.components[0]
+    assert abs(pc1 @ bump / np.linalg.norm(bump)) > 0.99      # the axis is the family's direction
+    assert abs(np.corrcoef(ms.scores[:, 0], a)[0, 1]) > 0.99
+    g = ms.group_summary()
+    assert set(g) == {"low", "high"} and g["low"]["n"] == 7
+    assert np.all(g["low"]["lo"] <= g["low"]["mean"] + 1e-12)
+    assert np.allclose(ms.kappa_at([0.0]), np.exp(ms.log_mean))
+    shape = ms.margin([0.5 * ms.sd[0]], segments=100)
+    assert shape.success and shape.chord > 0
