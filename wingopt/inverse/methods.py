@@ -64,6 +64,7 @@ import numpy as np
 
 from wingopt._checks import real
 from wingopt.discretisation.midpoint import first_integral_residual
+from wingopt.forward.branches import equilibria
 from wingopt.forward.solve import solve
 from wingopt.inverse.contour import SmoothMargin, curvature_content, smooth_margin, validate_points
 from wingopt.inverse.fit import fit_shape
@@ -498,9 +499,6 @@ def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400)
     ok : bool
         Whether the discrete equilibrium was solved.
     """
-    from wingopt.forward.solve import solve
-    from wingopt.model.scene import Scene
-    from wingopt.model.stiffness import Stiffness
 
     N = int(segments)
     s = np.asarray(s, dtype=float)
@@ -779,12 +777,38 @@ def _with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     if not err <= est.max_rebuild_error:
         return replace(out, success=False, status=Status.REBUILD_MISS,
                        message=f"{where}: a miss ({shape.branch} branch, {_stability(shape.stable)})")
+    others = _other_stable_wings(scene, shape, segments, eq_tol)
+    out = replace(out, info={**out.info, "other_stable_wings": others})
     if shape.stable is False:
         return replace(out, success=True, status=Status.UNSTABLE_FIT,
                        message=(f"{where}; the fitted equilibrium is a saddle of its own kappa "
-                                f"({shape.unstable_directions} unstable direction(s)) on the {shape.branch} branch"))
+                                f"({shape.unstable_directions} unstable direction(s)) on the {shape.branch} branch"
+                                + (f"; its kappa has {len(others)} stable wing(s) elsewhere, the nearest "
+                                   f"{min(others):.1%} of L away" if others else "")))
+    which = ("the only stable wing of the returned kappa" if not others else
+             f"one of {len(others) + 1} stable wings of the returned kappa (the others "
+             f"{', '.join(f'{d:.1%}' for d in others)} of L away)")
     return replace(out, success=True, status=Status.SUCCESS,
-                   message=f"{where}; {_stability(shape.stable)} {shape.branch} equilibrium of the returned kappa")
+                   message=f"{where}; {which}" if shape.stable else
+                   f"{where}; {_stability(shape.stable)} {shape.branch} equilibrium of the returned kappa")
+
+
+def _other_stable_wings(scene, shape, segments, tol):
+    """Distances (margin lengths) from ``shape`` to the other stable wings of its scene.
+
+    For the pinned p = 0 model :func:`wingopt.equilibria` enumerates every equilibrium
+    exactly (about 0.07 s at 400 segments), so the result can say whether the rebuild is
+    *the* stable wing of its kappa; for pressure scenes the enumeration is a chord sweep
+    that can miss branches, and the list is only what it found.
+    """
+    try:
+        found = equilibria(scene, segments=segments)
+    except (ValueError, RuntimeError) as exc:     # report, do not fail the estimate
+        log.info("equilibria of the rebuilt kappa failed: %s", exc)
+        return []
+    dists = [hausdorff(sh.points, shape.points) for sh in found
+             if sh.branch == "wing" and sh.stable and sh.success]
+    return sorted(d for d in dists if d > tol)
 
 
 def _stability(stable) -> str:
