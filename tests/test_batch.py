@@ -176,3 +176,24 @@ def test_morphospace_recovers_a_one_parameter_family():
     assert np.allclose(ms.kappa_at([0.0]), np.exp(ms.log_mean))
     shape = ms.margin([0.5 * ms.sd[0]], segments=100)
     assert shape.success and shape.chord > 0
+
+
+def test_morphospace_problem_script(tmp_path):
+    from wingopt.problems import morphospace as prob
+    empty = tmp_path / "none"
+    empty.mkdir()
+    res = prob.run(folder=empty, out=tmp_path / "o0")
+    assert res["skipped"] and prob.plot(res, tmp_path / "o0").exists()
+    shared = prob.wings_dir()
+    pick = ["mosquito_balrog_ae_aegypti_01.png", "mosquito_balrog_cx_pipiens_01.png",
+            "drosophila_mlmorph_63012.jpg"]
+    if not all((shared / p).is_file() for p in pick):
+        pytest.skip(f"shared wing images not found at {shared} (set WINGOPT_WINGS)")
+    folder = tmp_path / "wings"
+    folder.mkdir()
+    for p in pick:                       # links in a tmp folder: no image enters the repository
+        (folder / p).symlink_to(shared / p)
+    res = prob.run(folder=folder, out=tmp_path / "o1", segments=100)
+    assert res["ms"].n == 3 and set(res["ms"].groups) == {"drosophila", "mosquito"}
+    paths = prob.save(res, tmp_path / "o1") + [prob.plot(res, tmp_path / "o1")]
+    assert all(p.stat().st_size > 200 for p in paths)
