@@ -52,6 +52,9 @@ from wingopt import references as ref  # noqa: E402
 log = logging.getLogger("benchmarks.forward")
 HERE = Path(__file__).resolve().parent
 TARGETS = (1e-4, 1e-7, 1e-10)
+FRESH_TARGETS = (1e-3, 1e-4, 1e-7, 1e-10)
+#: the held-out kappa of the fresh-process first solves (never used to calibrate the N rule)
+HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])"
 DF = 0.003                      # load step of the sweeps (100 steps: F = 1 .. 1.3)
 
 
@@ -340,12 +343,126 @@ def pressure_cost(scene, quick):
         _, t_call = best_time(lambda: S(x0=base.segment_angle, p=p_step, lbg=0, ubg=0), 7)
         orows.append(dict(option=tag, build=t_build, call=t_call, iters=int(S.stats()["iter_count"])))
     # the same warm step without IPOPT: Newton on the analytic KKT system (what tolerance solves use)
-    from wingopt import newton
+    from wingopt.solvers import newton
     raws, t_newton = best_time(lambda: newton.solve_levels([spec], [base.segment_angle], [p_step]), 7)
     diff = float(np.max(np.abs(raws[0].theta - kin_nlp.solve(base.segment_angle, p_step).theta)))
     orows.append(dict(option=f"no IPOPT: wingopt.solvers.newton (angles differ from IPOPT's by {diff:.0e})", build=0.0,
                       call=t_newton, iters=raws[0].nit))
     return rows, orows
+
+
+# ----------------------------------------------------------------------------- fresh-process first solves
+FRESH_SCRIPT = r"""
+import gc, json, sys, time
+import numpy as np
+import wingopt
+from wingopt import references as ref
+tol, r = float(sys.argv[1]), int(sys.argv[2])
+base = {held}
+if sys.argv[3] == "wingopt":
+    k = base           # a new process: never solved before
+    wingopt.clear_caches()
+    gc.collect(); gc.disable()
+    t0 = time.perf_counter()
+    sh = wingopt.solve(wingopt.Scene(stiffness=k), tolerance=tol)
+    t = time.perf_counter() - t0
+    gc.enable()
+    t1 = time.perf_counter()
+    again = wingopt.solve(wingopt.Scene(stiffness=k), tolerance=tol, initial=sh)
+    t_re = time.perf_counter() - t1
+    out = dict(t=t, t_re=t_re, s=sh.s.tolist(), x=sh.x.tolist(), y=sh.y.tolist(), est=sh.error_estimate,
+               N=sh.segments, stable=bool(sh.stable))
+else:
+    k = base
+    gc.collect(); gc.disable()
+    t0 = time.perf_counter()
+    b = ref.bvp_peer(k, 1.0, tol=tol)
+    t = time.perf_counter() - t0
+    gc.enable()
+    t1 = time.perf_counter()
+    again = ref.bvp_peer(k, 1.0, tol=tol, guess=b, nodes=b.mesh_size)
+    t_re = time.perf_counter() - t1
+    s = np.linspace(0, 1, 401)
+    x, y, _ = b.sample(s)
+    out = dict(t=t, t_re=t_re, s=s.tolist(), x=x.tolist(), y=y.tolist())
+print(json.dumps(out))
+"""
+
+
+def fresh_first_solves(quick):
+    """First solves in fresh processes (``import wingopt``, ``clear_caches()``, one solve) on the held-out
+    kappa: wingopt ``solve(tolerance=e)`` against the fastest solve_bvp (also a fresh process) at least as
+    accurate; min over a few processes each.  Repeat solve: the same scene again from the result."""
+    import json
+    import subprocess
+    script = FRESH_SCRIPT.replace("{held}", HELD_OUT)
+    K = eval(HELD_OUT, {"wingopt": wingopt})
+    seed = wingopt.solve(wingopt.Scene(stiffness=K), segments=800)
+    R = ref.shoot(K, force=1.0, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
+    reps = 3 if quick else 5
+
+    def run(tol, who):
+        best = None
+        for r in range(reps):
+            got = subprocess.run([sys.executable, "-c", script, repr(tol), str(r), who], capture_output=True,
+                                 text=True, cwd=str(ROOT), check=False)
+            if got.returncode != 0:
+                log.warning("fresh %s at %g failed: %s", who, tol, got.stderr.strip().splitlines()[-1:])
+                continue
+            d = json.loads(got.stdout.strip().splitlines()[-1])
+            if best is None or d["t"] < best["t"]:
+                best = dict(d, t_re=min(d["t_re"], best["t_re"]) if best else d["t_re"])
+            else:
+                best["t_re"] = min(best["t_re"], d["t_re"])
+        x, y, _ = R.sample(np.asarray(best["s"]))
+        best["err"] = float(np.max(np.hypot(np.asarray(best["x"]) - x, np.asarray(best["y"]) - y)))
+        return best
+
+    bvp = {tol: run(tol, "bvp") for tol in ([1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8])}
+    rows = []
+    for e in FRESH_TARGETS:
+        w = run(e, "wingopt")
+        fast = [(b["t"], b["t_re"], b["err"], t) for t, b in bvp.items() if b["err"] <= e]
+        tb, tb_re, eb, tolb = min(fast) if fast else (math.nan, math.nan, math.nan, math.nan)
+        rows.append(dict(target=e, t=w["t"], t_re=w["t_re"], err=w["err"], est=w["est"], N=w["N"],
+                         stable=w["stable"], t_bvp=tb, t_bvp_re=tb_re, err_bvp=eb, tol_bvp=tolb))
+        log.info("fresh %.0e: wingopt %.2f ms (err %.1e, N=%d) solve_bvp %.2f ms (tol %g, err %.1e)", e,
+                 1e3 * w["t"], w["err"], w["N"], 1e3 * tb, tolb, eb)
+    return rows
+
+
+def first_solve_profile(top=14):
+    """cProfile of 20 first solves at 1e-4 on fresh kappas (clear_caches before each): where the time goes."""
+    import cProfile
+    import io
+    import pstats
+    pr = cProfile.Profile()
+    t_plain = []
+    for r in range(20):
+        k = wingopt.Stiffness.gaussian_bumps(0.035 * (1 + 1e-4 * r), [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])
+        clear_cache()
+        t0 = time.perf_counter()
+        wingopt.solve(wingopt.Scene(stiffness=k), tolerance=1e-4)
+        t_plain.append(time.perf_counter() - t0)
+        clear_cache()
+        pr.enable()
+        wingopt.solve(wingopt.Scene(stiffness=k), tolerance=1e-4)
+        pr.disable()
+    buf = io.StringIO()
+    st = pstats.Stats(pr, stream=buf)
+    st.sort_stats("tottime")
+    rows = []
+    for (fn, line, name), (_cc, nc, tt, ct, _) in sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]:
+        short = fn.split("site-packages/")[-1].split("/work/main/")[-1]
+        rows.append([f"`{short}:{line}({name})`", f"{nc / 20:.1f}", f"{tt / 20 * 1e3:.3f} ms", f"{ct / 20 * 1e3:.3f} ms"])
+    return rows, float(np.min(t_plain)), float(np.median(t_plain))
+
+
+def load_average() -> str:
+    try:
+        return Path("/proc/loadavg").read_text().split()[0]
+    except OSError:
+        return "n/a"
 
 
 # ----------------------------------------------------------------------------- report
@@ -459,6 +576,9 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     logging.getLogger("wingopt").setLevel(logging.ERROR)
     t_all = time.perf_counter()
+    load_start = load_average()
+    fresh = fresh_first_solves(args.quick)
+    prof_rows, prof_min, prof_med = first_solve_profile()
     problems = {"asymmetric": wingopt.Scene(stiffness=profiles.asymmetric_bump()),
                 "step": wingopt.Scene(stiffness=profiles.step_profile(smoothness=0.0)),
                 "uniform 0.06": wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.06))}
@@ -482,6 +602,32 @@ def main(argv=None):
     missed = [f"{kind} at {e:.0e}" for e, v in verdict.items()
               for ok, kind in ((v[0], "first solve"), (v[1], "warm >= 3x")) if not ok]
     md += ["", "**All targets hold in this run.**" if not missed else f"**Targets missed in this run:** {', '.join(missed)}."]
+    fresh_lines = md_table(
+        ["target e", "wingopt first solve (fresh process): time, error, N", "fastest solve_bvp with error <= e: "
+         "time (tol, error)", "first-solve ratio", "repeat solve wingopt / solve_bvp", "repeat ratio"],
+        [[f"{r['target']:.0e}", f"{fmt_t(r['t'])}, {r['err']:.1e} (estimate {r['est']:.1e}), N={r['N']}",
+          f"{fmt_t(r['t_bvp'])} (tol {r['tol_bvp']:g}, {r['err_bvp']:.1e})", fmt_r(r["t_bvp"] / r["t"]),
+          f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r["t_bvp_re"] / r["t_re"])] for r in fresh])
+    summary = []
+    for r in fresh:
+        v = verdict.get(r["target"])
+        summary.append([f"{r['target']:.0e}", f"{fmt_t(r['t'])} / {fmt_t(r['t_bvp'])}", fmt_r(r["t_bvp"] / r["t"]),
+                        "yes" if r["t_bvp"] >= 3 * r["t"] else "NO",
+                        f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r["t_bvp_re"] / r["t_re"]),
+                        fmt_r(v[4]) if v else "--", f"{r['err']:.1e}"])
+    md += ["", "## Summary: the three ratios, one run", "",
+           "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
+           "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.", ""]
+    md += md_table(["target e", "first solve wingopt / solve_bvp", "first ratio", ">= 3x?", "repeat solve "
+                    "wingopt / solve_bvp", "repeat ratio", "sweep-step ratio", "wingopt error"], summary)
+    md += ["", "## First solves in a fresh process (held-out kappa)", "",
+           f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of a few fresh processes (`import "
+           "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before); solve_bvp from its "
+           "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
+           "scene again from the result (solve_bvp: from its own solution and mesh).", ""] + fresh_lines
+    md += ["", "## Where a first solve goes (cProfile, 20 first solves at 1e-4, per solve)", "",
+           f"Without the profiler: min {fmt_t(prof_min)}, median {fmt_t(prof_med)} per first solve (in-process, "
+           "caches cleared).", ""] + md_table(["function", "calls", "own time", "cumulative"], prof_rows)
     md += ["", "## Matched accuracy: first solve", ""] + matched_table(all_rows, "first")[0]
     md += ["", "## Matched accuracy: warm step", ""] + matched_table(all_rows, "warm")[0]
     md += ["", "## Load sweeps (asymmetric kappa)", ""] + md_table(
@@ -498,7 +644,8 @@ def main(argv=None):
         ["option", "build", "solve call", "iterations"],
         [[r["option"], fmt_t(r["build"]), fmt_t(r["call"]), r["iters"]] for r in o_rows])
     md += ["", "## All runs", ""] + raw_table(all_rows)
-    md += ["", f"Total benchmark time {time.perf_counter() - t_all:.0f} s.", ""]
+    md += ["", f"Total benchmark time {time.perf_counter() - t_all:.0f} s; 1-minute load average "
+           f"{load_start} at the start and {load_average()} at the end (2-core machine, shared).", ""]
     text = "\n".join(md)
     print(text)
     Path(args.out).write_text(text)

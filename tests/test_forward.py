@@ -224,3 +224,34 @@ def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
     err = max_error(shape, sol)
     assert err <= shape.error_estimate + 1e-12      # the estimate is honest
     assert shape.error_estimate <= tolerance and err <= tolerance
+
+
+HELD_OUT = wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])
+
+
+@pytest.mark.parametrize("tolerance", [1e-3, 1e-4, 1e-7, 1e-10])
+def test_tolerance_solve_meets_the_target_without_overshooting_it(tolerance):
+    """Issue 13: the sharp estimate bounds the error, meets the target, and the error is within 10x
+    of the target (no wasted resolution) on a kappa the N rule was not fitted to."""
+    scene = wingopt.Scene(stiffness=HELD_OUT)
+    wingopt.clear_caches()
+    shape = wingopt.solve(scene, tolerance=tolerance)
+    assert shape.success and shape.stable and shape.status is wingopt.Status.SUCCESS
+    sol = reference_for(wingopt.solve(scene, segments=800), scene, rtol=1e-13, atol=1e-14)
+    err = max_error(shape, sol)
+    assert err <= shape.error_estimate + 1e-12 <= tolerance + 1e-12
+    assert err >= tolerance / 10, (err, shape.segments)
+
+
+def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
+    from wingopt.discretisation.midpoint import joint_stiffness
+    from wingopt.forward.branches import find_wing, scan_stable_wing
+    for k in (HELD_OUT, profiles.two_bump(2.0), profiles.asymmetric_bump()):
+        scene = wingopt.Scene(stiffness=k)
+        full = find_wing(scene, 64, polish="newton")
+        start = scan_stable_wing(joint_stiffness(scene.nondimensional(), 64), 1.0)
+        assert full.stable and start is not None
+        assert np.max(np.abs(start - full.segment_angle)) < 1e-2
+    # no stable wing (a loop with crossed ends, only a saddle): the scan declines, the full search reports
+    loop = wingopt.Stiffness.constant(1.0 / (math.pi ** 2 * ref.elliptic_uniform(3.1).force_ratio))
+    assert scan_stable_wing(joint_stiffness(wingopt.Scene(stiffness=loop).nondimensional(), 64), 1.0) is None
