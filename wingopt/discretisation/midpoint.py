@@ -15,7 +15,7 @@ if TYPE_CHECKING:   # the scene is duck-typed here: the discretisation does not 
     from ..model.scene import Scene
 
 __all__ = ["joint_stiffness", "scene_joint_stiffness", "clear_joint_cache", "pack", "node_angles", "moments",
-           "first_integral_residual"]
+           "first_integral_residual", "joint_moment"]
 
 
 
@@ -150,9 +150,27 @@ def first_integral_residual(theta, x, y, kappa_inner, *, force=1.0, pressure=0.0
         F, p, the vertical reaction lam and the end moment M_0 = kappa(0) phi'(0).
     """
     n = theta.shape[0]
-    h = 1.0 / n
+    moment = kappa_inner * (theta[1:] - theta[:-1]) * n
+    return moment - joint_moment(x, y, force=force, pressure=pressure, reaction=reaction, moment0=moment0)
+
+
+def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0):
+    """The bending moment the loads put on the interior joints, shape (N-1,).
+
+    ``M_j = M_0 - F y_j + lam x_j + p G_j`` with ``G_j = (|r_j - c|^2 - |c|^2) / 2`` and
+    c = r_N / 2: the right side of the discrete first integral, so that an
+    equilibrium has ``kappa_j (theta_j - theta_{j-1}) / h = M_j``.  Inference reads
+    kappa off it (``kappa_j = h M_j / (theta_j - theta_{j-1})``).  NumPy arrays or
+    CasADi symbols.
+
+    Parameters
+    ----------
+    x, y : array, shape (N+1,)
+        Node positions, r_0 = 0.
+    force, pressure, reaction, moment0 : float
+    """
+    n = x.shape[0] - 1
     cx, cy = 0.5 * x[n], 0.5 * y[n]
     xi, yi = x[1:n], y[1:n]
-    moment = kappa_inner * (theta[1:] - theta[:-1]) / h
     g = 0.5 * ((xi - cx) * (xi - cx) + (yi - cy) * (yi - cy) - (cx * cx + cy * cy))
-    return moment - (moment0 - force * yi + reaction * xi + pressure * g)
+    return moment0 - force * yi + reaction * xi + pressure * g

@@ -58,13 +58,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wingopt.discretisation.midpoint import joint_moment
+from wingopt.solvers.options import SolverOptions
+
 log = logging.getLogger(__name__)
 
 __all__ = ["fit_shape", "ShapeFit", "data_correspondence"]
 
 
 # ----------------------------------------------------------------------------- result
-@dataclass
+@dataclass(frozen=True)
 class ShapeFit:
     """Result of :func:`fit_shape` (normalised units: L = 1, F = 1).
 
@@ -158,13 +161,11 @@ def _nlp(N: int):
     pen_u = h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2)
     pen_t = h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2)
     f = mis * inv2s2 + alpha_u * pen_u + alpha_t * pen_t
-    xj, yj = x[1:-1], y[1:-1]
-    M = -yj + p * 0.5 * (xj ** 2 - xj * x[N] + yj ** 2)
+    M = joint_moment(x, y, pressure=p)
     g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
                    (th[1:] - th[:-1]) / h + q, m + M, u)
-    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-            "ipopt.max_iter": 1000, "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6,
-            "ipopt.mu_strategy": "adaptive", "ipopt.bound_relax_factor": 0.0}
+    opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
+        acceptable_tol=1e-6, constr_viol_tol=1e-4, mu_strategy="adaptive", bound_relax_factor=0.0)
     prob = {"x": w, "p": P, "f": f, "g": g}
     solver = ca.nlpsol("shapefit", "ipopt", prob, opts)
     # warm starts (continuation in alpha): primal-dual start, small barrier parameter
@@ -312,8 +313,7 @@ def _lift_all(theta, N, p, eps0, m_floor):
     y = np.r_[0.0, np.cumsum(np.sin(theta))] * h
     y = y - np.linspace(0, 1, N + 1) * y[-1]
     q = np.maximum(-np.diff(theta) / h, 1.01 * eps0)
-    xj, yj = x[1:-1], y[1:-1]
-    M = -yj + p * 0.5 * (xj ** 2 - xj * x[-1] + yj ** 2)
+    M = joint_moment(x, y, pressure=p)
     m = np.maximum(-M, 10 * m_floor)
     return np.r_[theta, x, y, q, m]
 
@@ -491,8 +491,7 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
     xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
     # kappa from the closed form on the final curve (the exact discrete equilibrium)
     h = 1.0 / N
-    xj, yj = xy[1:-1, 0], xy[1:-1, 1]
-    M = -yj + p * 0.5 * (xj ** 2 - xj * xy[-1, 0] + yj ** 2)
+    M = joint_moment(xy[:, 0], xy[:, 1], pressure=p)
     dth = np.diff(theta)
     kappa = h * M / dth
     fine = bool(np.all(np.isfinite(kappa)) and np.all(kappa > 0) and abs(xy[-1, 1]) < 1e-8)
@@ -511,7 +510,7 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
 
 
 # ----------------------------------------------------------------------------- resolution check
-@dataclass
+@dataclass(frozen=True)
 class _Lite:
     s: np.ndarray
     kappa: np.ndarray
@@ -524,8 +523,7 @@ def _as_fit(res, N, p, kmax):
     w = res["w"]
     theta = w[:N]
     xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
-    xj, yj = xy[1:-1, 0], xy[1:-1, 1]
-    M = -yj + p * 0.5 * (xj ** 2 - xj * xy[-1, 0] + yj ** 2)
+    M = joint_moment(xy[:, 0], xy[:, 1], pressure=p)
     kappa = M / (np.diff(theta) * N)
     kappa = np.where(np.isfinite(kappa) & (kappa > 0), kappa, kmax)
     return _Lite(np.arange(1, N) / N, kappa, theta, xy, p)
