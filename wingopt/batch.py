@@ -178,6 +178,8 @@ def _job(file, path, kind, **kw) -> dict:
     job = dict(file=file, path=os.path.abspath(path), kind=kind, record=None, id=None,
                image=None, scale=None, curve=None, tps_record=None, error=None)
     job.update(kw)
+    # the resume key: the absolute path (and record), whatever the row's display name
+    job["key"] = job["path"] + ("" if job["record"] is None else f"#{job['record']}")
     return job
 
 
@@ -247,7 +249,8 @@ def expand_inputs(inputs, *, tps=None) -> list[dict]:
 # ---------------------------------------------------------------------------------- one wing
 def _base_row(job) -> dict:
     row = {c: None for c in WING_COLUMNS}
-    row.update(file=job["file"], id=job.get("id"), kind=job["kind"], record=job.get("record"),
+    row.update(file=job["file"], key=job["key"], id=job.get("id"), kind=job["kind"],
+               record=job.get("record"),
                image=None if job.get("image") is None else os.path.basename(str(job["image"])),
                scale=job.get("scale"), success=False, worker=f"{os.uname().nodename}:{os.getpid()}")
     return row
@@ -413,15 +416,15 @@ def _store(out, res) -> None:
     d["row"] = {k: _jsonable(v) for k, v in res["row"].items()}
     folder = os.path.join(out, _RECORDS)
     os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, _safe(res["row"]["file"]) + ".json")
+    path = os.path.join(folder, _safe(res["row"]["key"]) + ".json")
     tmp = path + f".{os.getpid()}.tmp"
     with open(tmp, "w", encoding="utf-8") as fh:
         json.dump(d, fh)
     os.replace(tmp, path)
 
 
-def _load_record(out, file):
-    path = os.path.join(out, _RECORDS, _safe(file) + ".json")
+def _load_record(out, job):
+    path = os.path.join(out, _RECORDS, _safe(job["key"]) + ".json")
     if not os.path.isfile(path):
         return None
     try:
@@ -432,6 +435,7 @@ def _load_record(out, file):
     res = {k: _dejson(k, v) for k, v in d.items()}
     res["row"] = {k: (float(v) if isinstance(v, str) and v in ("nan", "inf", "-inf") else v)
                   for k, v in d["row"].items()}
+    res["row"]["file"] = job["file"]          # the display name of this run
     return res
 
 
@@ -477,6 +481,8 @@ def _progress(total, progress):
 
 
 def _run(todo, pdict, client, progress, on_result):
+    if not todo:
+        return
     bar = _progress(len(todo), progress)
     try:
         if client is None:
@@ -547,18 +553,18 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
         out = os.path.abspath(os.fspath(out))
         _check_params(out, params, restart)
         for job in jobs:
-            rec = _load_record(out, job["file"])
+            rec = _load_record(out, job)
             if rec is not None and rec["row"].get("status") != "ERROR":
-                results[job["file"]] = rec
+                results[job["key"]] = rec
     skipped = len(results)
-    todo = [j for j in jobs if j["file"] not in results]
+    todo = [j for j in jobs if j["key"] not in results]
     pdict = params.to_dict()
     pdict["landmarks"] = tuple(pdict["landmarks"])
     if out is not None:
         pdict["out"] = out
 
     def on_result(res):
-        results[res["row"]["file"]] = res
+        results[res["row"]["key"]] = res
         if out is not None:
             _store(out, res)
 
@@ -577,7 +583,7 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
             own[1].close()
         elif own is not None:
             own.close()
-    ordered = [results[j["file"]] for j in jobs]
+    ordered = [results[j["key"]] for j in jobs]
     wings, kappa = _tables(ordered, params)
     wings.attrs["out"] = out
     wings.attrs["skipped"] = skipped
