@@ -474,6 +474,13 @@ def start_cluster(workers: int):
     return client, cluster
 
 
+def _cost(job) -> float:
+    try:
+        return float(os.path.getsize(job["image"] or job["path"]))
+    except (OSError, TypeError):
+        return 0.0
+
+
 def _progress(total, progress):
     from tqdm.auto import tqdm
     return tqdm(total=total, desc="wingopt batch", unit="wing",
@@ -491,6 +498,9 @@ def _run(todo, pdict, client, progress, on_result):
                 bar.update(1)
             return
         from dask.distributed import as_completed
+        # largest files first (longest-processing-time order): a big image left for last
+        # would keep one worker busy while the others idle
+        todo = sorted(todo, key=_cost, reverse=True)
         futures = client.map(run_job, todo, params=pdict, pure=False)
         index = {f.key: j for f, j in zip(futures, todo)}
         for fut in as_completed(futures):
