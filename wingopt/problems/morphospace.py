@@ -81,10 +81,12 @@ def plot(result, out):
     plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     if result["skipped"]:
-        fig, ax = plt.subplots(figsize=(5, 1.5))
-        ax.axis("off")
-        ax.text(0, 0.5, result["skipped"], fontsize=9)
-        return pt.save_figure(fig, out, NAME)
+        fig = plt.figure(figsize=(9, 1.2))
+        fig.text(0.02, 0.5, result["skipped"], fontsize=8, va="center", wrap=True)
+        path = Path(out) / f"{NAME}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return path
     ms, series = result["ms"], result["series"]
     fig, axes = plt.subplots(2, 3, figsize=(14, 8.2))
     ax = axes[0, 0]
