@@ -505,26 +505,3 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
                 message=(f"tolerance {tolerance:g} not reached: estimate {rel:.2e} with N up to "
                          f"{ms[-1]} (max_segments={max_segments})"))
         n = n_next
-
-
-def _prime() -> None:
-    """Run the lean path once on a tiny uniform scene at import.
-
-    The first call of each numpy/LAPACK kernel in a process costs several
-    milliseconds (first-use set-up, cold caches); doing that here, for about
-    10 ms of an import that takes over a second, makes the user's first solve
-    as fast as later ones.  Nothing is kept: the stiffness samples are dropped.
-    """
-    from ..discretisation.midpoint import clear_joint_cache
-    from ..model.stiffness import Stiffness
-    try:
-        scene = Scene(stiffness=Stiffness.constant(0.06))
-        solve_to_tolerance(scene, 1e-4)
-        solve_to_tolerance(scene, 1e-4, initial=solve_to_tolerance(scene, 1e-3))
-    except Exception:          # priming is an optimisation only  # noqa: BLE001
-        log.debug("priming the lean tolerance path failed", exc_info=True)
-    finally:
-        clear_joint_cache()
-
-
-_prime()
