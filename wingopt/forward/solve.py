@@ -86,7 +86,7 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
                  if v is not None]
         if given:
             raise ValueError(f"tolerance chooses the scheme and resolution itself: do not pass "
-                             f"{' or '.join(given)} with it (got {', '.join(given)})")
+                             f"{' or '.join(given)} with it")
         shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options)
     else:
         n = check_segments(DEFAULT_SEGMENTS if segments is None else segments)

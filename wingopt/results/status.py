@@ -50,6 +50,13 @@ class Status(enum.IntEnum):
     #: Batch: an unexpected error in one item (the batch went on).
     ERROR = 21
 
+    def __str__(self) -> str:
+        return self.name
+
+    def __format__(self, spec: str) -> str:       # print and f-strings show the name, not the int
+        return format(self.name, spec)
+
+
 
 #: Statuses that mean the result is not usable (``success`` is False).
 FAILURES = frozenset({Status.NOT_CONVERGED, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE,
