@@ -369,144 +369,182 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
     geom = geom_or_points if isinstance(geom_or_points, SmoothMargin) else \
         smooth_margin(geom_or_points, smoothing=smoothing, min_width=min_width)
     d, sd = data_correspondence(geom)
-    Mpts = d.shape[0]
     sigma = max(float(geom.noise if noise is None else noise), noise_floor)
     chord = float(d[-1, 0])
     kmax = contrast * uniform_kappa_for_chord(chord)
     t0 = time.perf_counter()
-
-    solvers, aux = _nlp(N)
-    sm = (np.arange(N) + 0.5) / N
-    w0 = _lift_all(_start(np.interp(sm, geom.s, geom.phi), N, eps0), N, p, eps0, m_floor)
     bounds = _bounds(N, fix_chord, chord, np.log(kmax), eps0, m_floor)
-    stats = {"iter": 0, "solves": 0}
-    ne = _normal_equations(N, d, sd)
+    prob = _FitProblem(N, p, sigma, bounds, _normal_equations(N, d, sd), warm_starts)
+    w0 = _lift_all(_start(np.interp((np.arange(N) + 0.5) / N, geom.s, geom.phi), N, eps0), N, p, eps0, m_floor)
+    if alpha is None:
+        res, ms0 = _discrepancy_alpha(prob, w0, alpha_range, d.shape[0])
+    else:
+        res, ms0 = prob.solve(w0, float(alpha)), float("nan")
+    a_disc = res["alpha"]
+    if resolve_tol is not None and alpha is None:
+        res = _resolution_alpha(prob, res, kmax, alpha_range[1], resolve_tol)
+    res, sd = _refine(prob, res, d, sd, refine)
+    return _shape_fit(prob, res, ms0, a_disc, kmax, (d, sd), geom.normalised, (t0, t_all))
 
-    def run(w_start, a, ne):
-        lbx, ubx, lbg, ubg = bounds
-        par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma ** 2), a, 0.0, p]
-        if isinstance(w_start, dict) and warm_starts:      # a previous result: primal-dual warm start
-            slv = solvers[1]
-            sol = slv(x0=w_start["w"], lam_x0=w_start["lam_x"], lam_g0=w_start["lam_g"], p=par,
-                      lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            if not slv.stats().get("success", False):
-                slv = solvers[0]
-                sol = slv(x0=w_start["w"], p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        else:
-            slv = solvers[0]
-            w0_ = w_start["w"] if isinstance(w_start, dict) else w_start
-            sol = slv(x0=np.clip(w0_, lbx, ubx), p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+
+# ----------------------------------------------------------------------------- fit steps
+def _nodes_of(w, N):
+    """The (N+1, 2) nodes of an NLP vector w."""
+    return np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
+
+
+class _FitProblem:
+    """The NLP of one fit (solvers built once per N, bounds, normal equations, sigma, p) and its solve counts."""
+
+    def __init__(self, N, p, sigma, bounds, ne, warm_starts):
+        self.N, self.p, self.sigma, self.bounds, self.ne = N, p, sigma, bounds, ne
+        self.warm_starts = warm_starts
+        self.solvers, self.aux = _nlp(N)
+        self.iterations = 0
+        self.solves = 0
+
+    def solve(self, start, alpha, ne=None):
+        """One fit at ``alpha`` from a vector w (cold) or a previous result dict (primal-dual warm): a result dict."""
+        ne = self.ne if ne is None else ne
+        par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * self.sigma ** 2), alpha, 0.0, self.p]
+        slv, sol = self._ipopt(start, par)
         st = slv.stats()
-        stats["iter"] += int(st.get("iter_count", 0))
-        stats["solves"] += 1
+        self.iterations += int(st.get("iter_count", 0))
+        self.solves += 1
         status = st.get("return_status")
         ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
         wv = np.asarray(sol["x"]).ravel()
-        mis, pen, M, u = (np.asarray(v).ravel() for v in aux(wv, par))
-        log.debug("  alpha %.3g: %s, rms %.3g, %d it", a, status, np.sqrt(max(mis.item(), 0)),
+        mis, pen, M, u = (np.asarray(v).ravel() for v in self.aux(wv, par))
+        log.debug("  alpha %.3g: %s, rms %.3g, %d it", alpha, status, np.sqrt(max(mis.item(), 0)),
                   st.get("iter_count", 0))
         return {"w": wv, "ok": ok, "ms": max(mis.item(), 0.0), "M": M, "u": u, "status": status,
-                "alpha": a, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel()}
+                "alpha": alpha, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel()}
 
-    if alpha is None:
-        # discrepancy principle: squared misfit = that of the (nearly) unregularised fit
-        # + the noise variance it absorbed (N of M degrees of freedom)
-        lo, hi = np.log10(alpha_range[0]), np.log10(alpha_range[1])
-        # the lower end first: when it already meets the target to the search tolerance
-        # (|F| < 0.01; real outlines, whose model error dwarfs the noise), it is the root and
-        # needs no bracket; otherwise bracket as before (upper end, lower end warm from it)
-        r_lo = run(w0, 10 ** lo, ne)
-        target = r_lo["ms"] + sigma ** 2 * min(N / Mpts, 1.0)
-        F = lambda r: np.log(max(r["ms"], 1e-300) / target)
-        fl = F(r_lo)
-        fh = None
-        if abs(fl) < 0.01:
-            fh, best = 0.0, r_lo
+    def _ipopt(self, start, par):
+        """(solver used, solution): warm from a result dict (cold retry on failure), else cold from clipped w."""
+        lbx, ubx, lbg, ubg = self.bounds
+        if isinstance(start, dict) and self.warm_starts:
+            slv = self.solvers[1]
+            sol = slv(x0=start["w"], lam_x0=start["lam_x"], lam_g0=start["lam_g"], p=par,
+                      lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            if not slv.stats().get("success", False):
+                slv = self.solvers[0]
+                sol = slv(x0=start["w"], p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            return slv, sol
+        slv = self.solvers[0]
+        w0 = start["w"] if isinstance(start, dict) else start
+        return slv, slv(x0=np.clip(w0, lbx, ubx), p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+
+
+def _log_ratio(res, target):
+    """The discrepancy function log(ms / target) of a result."""
+    return np.log(max(res["ms"], 1e-300) / target)
+
+
+def _discrepancy_alpha(prob, w0, alpha_range, n_data):
+    """The fit at the discrepancy-principle alpha and the mean square of the low-alpha end: (result, ms0).
+
+    The target is the squared misfit of the (nearly) unregularised fit plus the
+    noise variance it absorbed (N of ``n_data`` degrees of freedom).  The lower
+    end is solved first: when it already meets the target to the search
+    tolerance (|F| < 0.01; real outlines, whose model error dwarfs the noise) it
+    is the root; otherwise the range is bracketed (upper end, lower end warm from it).
+    """
+    lo, hi = np.log10(alpha_range[0]), np.log10(alpha_range[1])
+    excess = prob.sigma ** 2 * min(prob.N / n_data, 1.0)
+    r_lo = prob.solve(w0, 10 ** lo)
+    if abs(_log_ratio(r_lo, r_lo["ms"] + excess)) < 0.01:
+        return r_lo, r_lo["ms"]
+    r_hi = prob.solve(w0, 10 ** hi)
+    r_lo = prob.solve(r_hi["w"], 10 ** lo)
+    target = r_lo["ms"] + excess
+    fl, fh = _log_ratio(r_lo, target), _log_ratio(r_hi, target)
+    if not fh > 0 > fl:
+        return (r_hi if fh <= 0 else r_lo), r_lo["ms"]
+    return _secant_alpha(prob, target, [lo, fl, r_lo], [hi, fh, r_hi])
+
+
+def _secant_alpha(prob, target, low, high):
+    """Illinois secant in log10 alpha on a bracket [log alpha, F, result] x 2: (last result, lower end's ms)."""
+    (lo, fl, r_lo), (hi, fh, r_hi) = low, high
+    side = 0
+    for _ in range(25):
+        la = (lo * fh - hi * fl) / (fh - fl)
+        near = r_lo if abs(la - lo) < abs(la - hi) else r_hi
+        r = prob.solve(near, 10 ** la)
+        fm = _log_ratio(r, target)
+        if abs(fm) < 0.01 or hi - lo < 1e-3:
+            break
+        if fm > 0:
+            hi, fh, r_hi = la, fm, r
+            if side == -1:
+                fl /= 2
+            side = -1
         else:
-            r_hi = run(w0, 10 ** hi, ne)
-            r_lo = run(r_hi["w"], 10 ** lo, ne)
-            target = r_lo["ms"] + sigma ** 2 * min(N / Mpts, 1.0)
-            F = lambda r: np.log(max(r["ms"], 1e-300) / target)
-            fl, fh = F(r_lo), F(r_hi)
-            best = r_hi if fh <= 0 else r_lo
-        if fh > 0 > fl:
-            side = 0
-            for _ in range(25):
-                la = (lo * fh - hi * fl) / (fh - fl)
-                near = r_lo if abs(la - lo) < abs(la - hi) else r_hi
-                r = run(near, 10 ** la, ne)
-                fm = F(r)
-                best = r
-                if abs(fm) < 0.01 or hi - lo < 1e-3:
-                    break
-                if fm > 0:
-                    hi, fh, r_hi = la, fm, r
-                    if side == -1:
-                        fl /= 2
-                    side = -1
-                else:
-                    lo, fl, r_lo = la, fm, r
-                    if side == 1:
-                        fh /= 2
-                    side = 1
-        res = best
-        ms0 = r_lo["ms"]
-    else:
-        res = run(w0, float(alpha), ne)
-        ms0 = float("nan")
-    a_disc = a = res["alpha"]
-    # resolution rule: the smallest alpha (>= the discrepancy one) whose kappa is resolved,
-    # i.e. its equilibrium at 2N (Newton from the fit) lies within resolve_tol of the fit
-    checks = []
-    if resolve_tol is not None and alpha is None:
-        fail_a, pass_res = None, None
-        cur = res
-        for _ in range(12):
-            dist, okc, _ = resolution_check(_as_fit(cur, N, p, kmax))
-            checks.append((cur["alpha"], dist))
-            if okc and dist <= resolve_tol:
-                pass_res = cur
-                break
-            fail_a = cur["alpha"]
-            if cur["alpha"] >= alpha_range[1]:
-                break
-            cur = run(cur, min(cur["alpha"] * 100.0, alpha_range[1]), ne)
-        if pass_res is not None and fail_a is not None and pass_res["alpha"] / fail_a > 20:
-            mid = run(pass_res, np.sqrt(pass_res["alpha"] * fail_a), ne)
-            dist, okc, _ = resolution_check(_as_fit(mid, N, p, kmax))
-            checks.append((mid["alpha"], dist))
-            if okc and dist <= resolve_tol:
-                pass_res = mid
-        res = pass_res if pass_res is not None else cur
-        a = res["alpha"]
-    for _ in range(int(refine)):
-        w = res["w"]
-        xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
-        sd2 = _project_on_polygon(xy, d)
-        r2 = run(res, a, _normal_equations(N, d, sd2))
+            lo, fl, r_lo = la, fm, r
+            if side == 1:
+                fh /= 2
+            side = 1
+    return r, r_lo["ms"]
+
+
+def _resolved(prob, res, kmax, resolve_tol):
+    """Whether a result's kappa is resolved: its equilibrium at 2N lies within ``resolve_tol`` of the fit."""
+    dist, ok, _ = resolution_check(_as_fit(res, prob.N, prob.p, kmax))
+    return ok and dist <= resolve_tol
+
+
+def _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol):
+    """The fit at the smallest alpha (>= res's; x100 steps, then one geometric midpoint) whose kappa is resolved."""
+    fail_a, pass_res = None, None
+    cur = res
+    for _ in range(12):
+        if _resolved(prob, cur, kmax, resolve_tol):
+            pass_res = cur
+            break
+        fail_a = cur["alpha"]
+        if cur["alpha"] >= alpha_max:
+            break
+        cur = prob.solve(cur, min(cur["alpha"] * 100.0, alpha_max))
+    if pass_res is not None and fail_a is not None and pass_res["alpha"] / fail_a > 20:
+        mid = prob.solve(pass_res, np.sqrt(pass_res["alpha"] * fail_a))
+        if _resolved(prob, mid, kmax, resolve_tol):
+            pass_res = mid
+    return pass_res if pass_res is not None else cur
+
+
+def _refine(prob, res, d, sd, rounds):
+    """``rounds`` refits on the data re-projected on the fitted polygon (kept when converged): (result, data_s)."""
+    a = res["alpha"]
+    for _ in range(int(rounds)):
+        sd2 = _project_on_polygon(_nodes_of(res["w"], prob.N), d)
+        r2 = prob.solve(res, a, _normal_equations(prob.N, d, sd2))
         if r2["ok"]:
             res, sd = r2, sd2
-    w = res["w"]
-    theta = w[:N]
-    xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
-    # kappa from the closed form on the final curve (the exact discrete equilibrium)
-    h = 1.0 / N
+    return res, sd
+
+
+def _shape_fit(prob, res, ms0, a_disc, kmax, data, normalised, times):
+    """The ShapeFit of the final result, with kappa in closed form on its curve (the exact discrete equilibrium)."""
+    (d, sd), (t0, t_all) = data, times
+    N, p, a, sigma = prob.N, prob.p, res["alpha"], prob.sigma
+    theta = res["w"][:N]
+    xy = _nodes_of(res["w"], N)
     M = joint_moment(xy[:, 0], xy[:, 1], pressure=p)
-    dth = np.diff(theta)
-    kappa = h * M / dth
+    kappa = (1.0 / N) * M / np.diff(theta)
     fine = bool(np.all(np.isfinite(kappa)) and np.all(kappa > 0) and abs(xy[-1, 1]) < 1e-8)
     active = int(np.sum(kappa > 0.99 * kmax))
     t_fit = time.perf_counter() - t0
     msg = (f"{res['status']}; alpha {a:.3g} (discrepancy {a_disc:.3g}), sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
            f"(unregularised {np.sqrt(ms0):.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
            f"cap {kmax:.3g} active at {active} joints")
-    log.info("fit_shape: %s; %.3f s, %d solves", msg, t_fit, stats["solves"])
+    log.info("fit_shape: %s; %.3f s, %d solves", msg, t_fit, prob.solves)
     return ShapeFit(s=np.arange(1, N) / N, kappa=kappa, theta=theta, xy=xy, moment=M,
                     misfit=float(np.sqrt(res["ms"])), misfit_free=float(np.sqrt(ms0)),
                     noise=sigma, alpha=a, kappa_max=kmax, active=active,
-                    converged=bool(res["ok"] and fine), iterations=stats["iter"],
-                    solves=stats["solves"], time=t_fit, time_total=time.perf_counter() - t_all,
-                    pressure=p, data=d, data_s=sd, normalised=geom.normalised, message=msg)
+                    converged=bool(res["ok"] and fine), iterations=prob.iterations,
+                    solves=prob.solves, time=t_fit, time_total=time.perf_counter() - t_all,
+                    pressure=p, data=d, data_s=sd, normalised=normalised, message=msg)
 
 
 # ----------------------------------------------------------------------------- resolution check
