@@ -401,107 +401,176 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     lean path :func:`_fast_first_solve`; every other case, and every case it
     declines, takes the general path below (the same N and levels).
     """
+    plan = _TolerancePlan.of(scene, tolerance, max_segments)
+    nd = scene.nondimensional()
+    n = plan.first_segments(nd, initial, start_segments)
+    if _fast_path_applies(nd, plan, n, initial, options):
+        fast = _fast_first_solve(scene, nd, plan.tolerance, n, plan.up, max_segments)
+        if fast is not None:
+            return fast
+    levels = _LevelCache(scene, nd, options)
+    failed = levels.anchor(initial, plan.levels(n))
+    if failed is not None:
+        return failed
+    shape = _refine_to_tolerance(levels, plan, n, searched=initial is None and nd.control == "load")
+    if shape is None:
+        # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
+        # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
+        # results are therefore IPOPT's, exactly as with backend="ipopt".
+        return solve_to_tolerance(scene, plan.tolerance, initial=initial,
+                                  options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
+                                  start_segments=start_segments, max_segments=max_segments)
+    return shape
+
+
+# ----------------------------------------------------------------------------- tolerance-solve steps
+def _checked_tolerance(tolerance) -> float:
+    """The tolerance as a float in [1e-13, 1) (TypeError / ValueError otherwise)."""
     try:
         tolerance = float(tolerance)
     except (TypeError, ValueError):
         raise TypeError(f"tolerance must be a number, got {type(tolerance).__name__}") from None
     if not (1e-13 <= tolerance < 1):
         raise ValueError(f"tolerance must lie in [1e-13, 1), got {tolerance}")
-    L = scene.length
-    q = grid_alignment(scene)
-    order = 4 if q is not None else 2
-    q = q or 1
-    up = lambda m: int(q * math.ceil(m / q))
-    nd = scene.nondimensional()
-    n = up(check_segments(start_segments))
-    if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % q == 0:
-        n = initial.segments
-        est0 = initial.error_estimate / initial.length
-        if np.isfinite(est0) and est0 > tolerance:
-            n = up(n * (est0 / tolerance) ** (1 / order) * 1.1)
-    elif initial is None:
-        n = max(n, up(8))
-        if order == 4:
-            n = max(n, up(_planned_segments(nd, tolerance)))
-    searched = initial is None and nd.control == "load"
-    if (order == 4 and initial is None and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0
-            and nd.control == "load" and tolerance_levels(n)[-1] <= max_segments):
-        fast = _fast_first_solve(scene, nd, tolerance, n, up, max_segments)
-        if fast is not None:
-            return fast
-    ms_of = tolerance_levels if order == 4 else (lambda m: (2 * m, 4 * m))
-    cache = {}
-    if isinstance(initial, Shape) and initial.success:
-        start, warm = initial, True           # a sweep step: all levels in one warm solve
-    else:
-        # the exact discrete branch search on a coarse level, no solver build (the finest level is
-        # classified again below), where it applies and finds a stable wing
-        anchor = _coarse_wing(scene, ms_of(n), options) if initial is None else None
+    return tolerance
+
+
+@dataclasses.dataclass(frozen=True)
+class _TolerancePlan:
+    """The resolution rules of one tolerance solve: tolerance, grid alignment q, extrapolation order, cap."""
+
+    tolerance: float
+    q: int
+    order: int          # 4: Richardson on the grid-aligned levels; 2: second order (breakpoints off any grid)
+    max_segments: int
+
+    @classmethod
+    def of(cls, scene: Scene, tolerance, max_segments: int) -> _TolerancePlan:
+        """The plan of ``scene`` (tolerance checked)."""
+        tolerance = _checked_tolerance(tolerance)
+        q = grid_alignment(scene)
+        return cls(tolerance, q or 1, 4 if q is not None else 2, max_segments)
+
+    def up(self, m) -> int:
+        """m rounded up to a multiple of q."""
+        return int(self.q * math.ceil(m / self.q))
+
+    def levels(self, n: int) -> tuple:
+        """The resolutions solved for base N."""
+        return tolerance_levels(n) if self.order == 4 else (2 * n, 4 * n)
+
+    def extrapolate(self, shapes) -> tuple[Shape, float]:
+        """(result, error estimate in the scene's length unit) from the level Shapes."""
+        return _extrapolate_sharp(*shapes) if self.order == 4 else _second_order(*shapes)
+
+    def first_segments(self, nd: Scene, initial, start_segments: int) -> int:
+        """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""
+        n = self.up(check_segments(start_segments))
+        if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % self.q == 0:
+            n = initial.segments
+            est0 = initial.error_estimate / initial.length
+            if np.isfinite(est0) and est0 > self.tolerance:
+                n = self.up(n * (est0 / self.tolerance) ** (1 / self.order) * 1.1)
+        elif initial is None:
+            n = max(n, self.up(8))
+            if self.order == 4:
+                n = max(n, self.up(_planned_segments(nd, self.tolerance)))
+        return n
+
+    def next_segments(self, n: int, rel: float, consistent: bool) -> int:
+        """The next base N after the estimate ``rel`` (relative to L) missed the tolerance at N."""
+        if self.order == 4:
+            return _next_segments(n, rel, self.tolerance, consistent, self.up)
+        predicted = n * (rel / self.tolerance) ** (1 / self.order) * 1.1 if consistent and rel > 0 else 2 * n
+        return self.up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
+
+
+def _fast_path_applies(nd: Scene, plan: _TolerancePlan, n: int, initial, options) -> bool:
+    """Whether a first solve may take :func:`_fast_first_solve` (pinned-pinned p = 0 load control, Newton)."""
+    return (plan.order == 4 and initial is None and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0
+            and nd.control == "load" and tolerance_levels(n)[-1] <= plan.max_segments)
+
+
+class _LevelCache:
+    """The level Shapes of a tolerance solve by resolution, solved from one start (warm, or by branch search)."""
+
+    def __init__(self, scene: Scene, nd: Scene, options):
+        self.scene, self.nd, self.options = scene, nd, options
+        self.shapes = {}
+        self.start, self.warm = None, True
+
+    def anchor(self, initial, ms: tuple):
+        """Set the start for the levels ``ms``: the failed search's Shape, else None.
+
+        A converged ``initial`` is a sweep step (all levels in one warm solve).
+        Otherwise the exact discrete branch search on a coarse level, where it
+        applies and finds a stable wing, else one branch search (or a solve from
+        the user's start) on the finest level.  A saddle cannot be warm-started
+        with a minimiser (IPOPT would leave it): each level then repeats the
+        branch search, which finds it by exact discrete shooting.
+        """
+        if isinstance(initial, Shape) and initial.success:
+            self.start, self.warm = initial, True
+            return None
+        anchor = _coarse_wing(self.scene, ms, self.options) if initial is None else None
         if anchor is None:
-            # one branch search (or a solve from the user's start) on the finest level
-            anchor = solve_midpoint(scene, ms_of(n)[-1], initial=initial, options=options,
+            anchor = solve_midpoint(self.scene, ms[-1], initial=initial, options=self.options,
                                     stability=initial is None)
         if not anchor.success:
             return anchor
-        cache[anchor.segments] = anchor
-        start = anchor
-        # a saddle cannot be warm-started with a minimiser (IPOPT would leave it): each level
-        # then repeats the branch search, which finds it by exact discrete shooting
-        warm = anchor.stable is not False
+        self.shapes[anchor.segments] = anchor
+        self.start, self.warm = anchor, anchor.stable is not False
+        return None
 
-    def levels(ms):
-        nonlocal warm, start
+    def get(self, ms: tuple) -> list:
+        """The Shapes on ``ms``: cached, else by one warm multi-level solve, else level by level."""
+        cache = self.shapes
         if all(m in cache for m in ms):
             return [cache[m] for m in ms]
-        if warm:
-            got = _solve_levels(scene, nd, tuple(ms), start, options)
+        if self.warm:
+            got = _solve_levels(self.scene, self.nd, tuple(ms), self.start, self.options)
             if all(sh.success for sh in got):
                 for m, sh in zip(ms, got):
                     cache.setdefault(m, sh)
                 return [cache[m] for m in ms]
             if not cache:          # the warm start failed: fall back to the branch search
-                warm = False
-                anchor = solve_midpoint(scene, ms[-1], options=options)
+                anchor = solve_midpoint(self.scene, ms[-1], options=self.options)
                 cache[anchor.segments] = anchor
-                start, warm = anchor, anchor.stable is not False
-                return levels(ms)
+                self.start, self.warm = anchor, anchor.stable is not False
+                return self.get(ms)
         for m in ms:
             if m not in cache:
-                cache[m] = (solve_midpoint(scene, m, initial=start, options=options, stability=False)
-                            if warm else solve_midpoint(scene, m, options=options))
+                cache[m] = (solve_midpoint(self.scene, m, initial=self.start, options=self.options, stability=False)
+                            if self.warm else solve_midpoint(self.scene, m, options=self.options))
         return [cache[m] for m in ms]
 
+
+def _refine_to_tolerance(levels: _LevelCache, plan: _TolerancePlan, n: int, searched: bool):
+    """Raise N from ``n`` until the estimate meets the tolerance: the Shape, or None if Newton's levels are unstable."""
+    L, cache, options = levels.scene.length, levels.shapes, levels.options
     while True:
-        ms = ms_of(n)
-        if order == 4:
-            shape, est = _extrapolate_sharp(*levels(ms))
-        else:
-            shape, est = _second_order(*levels(ms))
+        ms = plan.levels(n)
+        shape, est = plan.extrapolate(levels.get(ms))
         shape = dataclasses.replace(shape, level_angles={m: cache[m].segment_angle for m in ms if m in cache})
         rel = est / L
         consistent = _levels_consistent([cache[m] for m in ms if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
-        if consistent and rel <= tolerance:
-            shape = _finish(shape, cache[ms[-1]], rel, options, searched)
-            newton_levels = _newton_ok(options) and cache[ms[-1]].solver_status in NEWTON_STATUSES
-            if newton_levels and not shape.stable:
-                # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
-                # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
-                # results are therefore IPOPT's, exactly as with backend="ipopt".
-                log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", ms[-1])
-                return solve_to_tolerance(scene, tolerance, initial=initial,
-                                          options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
-                                          start_segments=start_segments, max_segments=max_segments)
-            return shape
-        if order == 4:
-            n_next = _next_segments(n, rel, tolerance, consistent, up)
-        else:
-            predicted = n * (rel / tolerance) ** (1 / order) * 1.1 if consistent and rel > 0 else 2 * n
-            n_next = up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
-        if ms_of(n_next)[-1] > max_segments:
+        if consistent and rel <= plan.tolerance:
+            return _accepted(shape, cache[ms[-1]], rel, options, searched)
+        n_next = plan.next_segments(n, rel, consistent)
+        if plan.levels(n_next)[-1] > plan.max_segments:
             shape = _finish(shape, cache[ms[-1]], rel, options, searched)
             return dataclasses.replace(
                 shape, success=False, status=Status.TOLERANCE_NOT_MET,
-                message=(f"tolerance {tolerance:g} not reached: estimate {rel:.2e} with N up to "
-                         f"{ms[-1]} (max_segments={max_segments})"))
+                message=(f"tolerance {plan.tolerance:g} not reached: estimate {rel:.2e} with N up to "
+                         f"{ms[-1]} (max_segments={plan.max_segments})"))
         n = n_next
+
+
+def _accepted(shape: Shape, finest: Shape, rel: float, options, searched: bool):
+    """The finished result that met the tolerance, or None when its levels are Newton's and not stable."""
+    shape = _finish(shape, finest, rel, options, searched)
+    if _newton_ok(options) and finest.solver_status in NEWTON_STATUSES and not shape.stable:
+        log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", finest.segments)
+        return None
+    return shape
