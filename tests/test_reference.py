@@ -370,3 +370,80 @@ def test_shoot_scene_conflicting_arguments_raise(kwargs, name):
     scene = Scene(stiffness=profiles.asymmetric_bump(), force=1.0)
     with pytest.raises(ValueError, match=name):
         ref.shoot(scene, **kwargs)
+
+
+# --------------------------------------------------------------------------- solve_bvp peer: pressure, clamped
+def _fig4b_scene(pressure=1.0, end="clamped"):
+    """wingopt.problems.fig4b_pressure: Fig 2(c) kappa, F = 0.8, clamped at phi(L) of the p = 0 wing."""
+    kappa = profiles.fig2c_nonuniform()
+    if end == "pinned":
+        return Scene(stiffness=kappa, force=0.8, pressure=pressure)
+    base = wingopt.solve(Scene(stiffness=kappa, force=0.8), segments=150)
+    return Scene(stiffness=kappa, force=0.8, pressure=pressure, end="clamped", end_angle=float(base.phi[-1]))
+
+
+def _clamped_scene():
+    """Clamped-clamped with p != 0 in dimensional units (L = 2, F = 3.6): the benchmark's second scene."""
+    stiffness = profiles.asymmetric_bump().with_length(2.0).scaled(12.0)
+    return Scene(stiffness=stiffness, force=3.6, pressure=0.9, start="clamped", start_angle=1.3,
+                 end="clamped", end_angle=-1.6)
+
+
+@pytest.mark.parametrize("make", [_fig4b_scene, lambda: _fig4b_scene(end="pinned"),
+                                  lambda: _fig4b_scene(pressure=-0.6), _clamped_scene],
+                         ids=["fig4b", "fig4b_kappa_pinned_pinned", "fig4b_tension", "clamped_clamped"])
+def test_bvp_scene_peer_agrees_with_shoot_and_solve(make):
+    scene = make()
+    nd = scene.nondimensional()
+    sol = ref.shoot(scene, rtol=1e-12, atol=1e-13)
+    bvp = ref.bvp_scene_peer(scene, tol=1e-8)  # from its plain arc
+    assert sol.success and bvp.success and bvp.status is Status.SUCCESS and bvp.is_wing
+    assert (bvp.start, bvp.end, bvp.pressure) == (scene.start, scene.end, nd.pressure)
+    # two independent code paths (collocation on m' vs shooting on the first integral)
+    assert ref.max_shape_error(sol.s, sol.x, sol.y, bvp) < 1e-9
+    assert bvp.reaction == pytest.approx(sol.reaction, abs=1e-8)
+    assert bvp.chord == pytest.approx(sol.chord, abs=1e-9)
+    assert bvp.moment0 == pytest.approx(sol.moment0, abs=1e-7)
+    assert bvp.area == pytest.approx(sol.area, abs=1e-8)
+    assert bvp.first_integral_residual < 1e-9 and bvp.residual < 1e-9
+    assert abs(bvp.y[-1]) < 1e-12
+    for which, i, angle in (("start", 0, nd.start_angle), ("end", -1, nd.end_angle)):
+        if getattr(nd, which) == "clamped":
+            assert bvp.phi[i] == pytest.approx(angle, abs=1e-10)
+        else:
+            assert abs(bvp.kappa_phi_prime[i]) < 1e-10
+    if nd.pinned_pinned:
+        assert abs(bvp.reaction) < 1e-8
+    # IPOPT lifted model at N = 400 (midpoint, second order), resampled with Shape.sample
+    shape = wingopt.solve(scene, segments=400)
+    L = scene.length
+    assert shape.success
+    xs, ys, _ = shape.sample(bvp.s * L)
+    assert np.max(np.hypot(xs - bvp.x * L, ys - bvp.y * L)) < 1e-4 * L
+    xs, ys, _ = shape.sample(sol.s * L)
+    assert np.max(np.hypot(xs - sol.x * L, ys - sol.y * L)) < 1e-4 * L
+    # warm starts: from the wingopt Shape (scene units) and from the shooting result
+    for guess in (shape, sol):
+        warm = ref.bvp_scene_peer(scene, tol=1e-8, guess=guess)
+        assert warm.success and ref.max_shape_error(sol.s, sol.x, sol.y, warm) < 1e-9
+
+
+def test_bvp_scene_peer_contract_and_displacement_control():
+    scene = _fig4b_scene(end="pinned")
+    bvp = ref.bvp_scene_peer(scene, tol=1e-8, n_out=501)
+    assert dataclasses.is_dataclass(bvp) and bvp.method == "bvp" and bvp.s.shape == (501,)
+    assert bvp.nfev > 0 and bvp.wall_time > 0 and bvp.mesh_size >= 50
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        bvp.success = False
+    # p = 0 pinned-pinned: the same equilibrium as the p = 0 peer
+    p0 = scene.replace(pressure=0.0)
+    assert ref.max_shape_error(bvp.s, *ref.bvp_peer(p0.nondimensional().stiffness, tol=1e-8).sample(bvp.s)[:2],
+                               ref.bvp_scene_peer(p0, tol=1e-8)) < 1e-9
+    # displacement control at the load-control chord gives back F (unit force scale)
+    disp = ref.bvp_scene_peer(scene.replace(chord=bvp.chord), tol=1e-8, guess=bvp)
+    assert disp.success and disp.force == pytest.approx(1.0, abs=1e-7)
+    assert ref.max_shape_error(bvp.s, bvp.x, bvp.y, disp) < 1e-8
+    with pytest.raises(TypeError, match="scene"):
+        ref.bvp_scene_peer(profiles.fig2c_nonuniform())
+    with pytest.raises(ValueError, match="tol"):
+        ref.bvp_scene_peer(scene, tol=-1.0)

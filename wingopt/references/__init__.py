@@ -26,7 +26,8 @@ Modules
 - :mod:`.euler` -- :func:`euler_shooting`: the paper's explicit Euler on
   ``kappa phi'' + kappa' phi' = -F sin phi`` with a search on ``phi(0)``.
 - :mod:`.bvp` -- :func:`bvp_peer`: ``scipy.integrate.solve_bvp`` on the
-  pinned-pinned problem.
+  pinned-pinned problem; :func:`bvp_scene_peer`: the same on a
+  :class:`wingopt.Scene` with pressure and pinned or clamped ends.
 - :mod:`.errors` -- :func:`max_shape_error`.
 - :mod:`.solution` -- :class:`ReferenceSolution`, the result of the numerical
   solvers (:class:`EllipticSolution` is the closed form's).
@@ -39,7 +40,7 @@ Every result is a frozen dataclass with ``success``, ``status``
 ``nfev``, ``wall_time`` and ``sample(s) -> (x, y, phi)``.  End conditions use
 the :class:`wingopt.Scene` names ``"pinned"`` and ``"clamped"``.
 """
-from .bvp import bvp_peer
+from .bvp import bvp_peer, bvp_scene_peer
 from .elliptic import EllipticSolution, elliptic_alpha_for_force, elliptic_uniform
 from .errors import max_shape_error
 from .euler import euler_shooting
@@ -50,6 +51,7 @@ __all__ = [
            "EllipticSolution",
            "ReferenceSolution",
            "bvp_peer",
+           "bvp_scene_peer",
            "elliptic_alpha_for_force",
            "elliptic_uniform",
            "euler_shooting",

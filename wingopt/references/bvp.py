@@ -1,4 +1,8 @@
-"""Pinned-pinned equilibria with ``scipy.integrate.solve_bvp``: :func:`bvp_peer`.
+"""Equilibria with ``scipy.integrate.solve_bvp``: :func:`bvp_peer` and :func:`bvp_scene_peer`.
+
+:func:`bvp_peer` is the pinned-pinned ``p = 0`` peer; :func:`bvp_scene_peer` takes a
+:class:`wingopt.Scene` with pressure and pinned or clamped ends (state
+``(x, y, phi, m)``, the pressure centre ``c = r(1)/2`` as unknown parameters).
 
 State ``(phi, m, x, y)`` with ``m = kappa phi'``; the first integral is not used,
 so this is an independent check of the shooting solvers.  Each stiffness
@@ -18,11 +22,12 @@ import numpy as np
 from scipy import integrate
 
 from .._checks import real
+from ..model.scene import Scene
 from ._common import Kappa, chord_value, count, finished, uniform_estimate_for_chord
 from .elliptic import elliptic_alpha_for_force
 from .solution import ReferenceSolution, status_of
 
-__all__ = ["bvp_peer"]
+__all__ = ["bvp_peer", "bvp_scene_peer"]
 
 logger = logging.getLogger(__name__)
 
@@ -288,3 +293,205 @@ def bvp_peer(kappa, force=1.0, chord=None, tol=1e-6, guess=None, nodes=50, *,
     sol = integrate.solve_bvp(system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol,
                               max_nodes=max_nodes)
     return finished(_bvp_result(system, sol, n_out), started)
+
+
+# ============================================================================ scene peer
+class _SceneBvp:
+    """The pressure model with pinned or clamped ends, stacked over the stiffness segments.
+
+    State per segment ``(x, y, phi, m)``, shape ``(4 nseg, n)``.  Parameters
+    ``(lam, cx, cy)`` and, under displacement control, ``F``: ``p = (lam, cx, cy[, F])``.
+    """
+
+    def __init__(self, K: Kappa, segs: _Segments, scene: Scene):
+        self.K, self.segs, self.scene = K, segs, scene
+        self.disp = scene.chord is not None
+        self.force = scene.force
+        self.pressure = scene.pressure
+        self.nfev = 0
+
+    def initial(self, gs, gphi, F_guess: float, lam_guess: float):
+        """Mesh values ``Y0`` (first-integral moment of the guess) and parameters ``p0``."""
+        gx = integrate.cumulative_trapezoid(np.cos(gphi), gs, initial=0.0)
+        gy = integrate.cumulative_trapezoid(np.sin(gphi), gs, initial=0.0)
+        cx, cy = 0.5 * gx[-1], 0.5 * gy[-1]
+        gm = (-F_guess * gy + lam_guess * gx
+              + 0.5 * self.pressure * ((gx - cx) ** 2 + (gy - cy) ** 2 - cx * cx - cy * cy))
+        if self.scene.start == "clamped" or self.scene.end == "clamped":
+            gm = gm - np.interp(0.5, gs, gm)   # an unknown end moment: centre the guess
+        blocks = []
+        for i in range(self.segs.count):
+            sm = self.segs.start[i] + self.segs.length[i] * self.segs.t_mesh
+            blocks.append(np.vstack([np.interp(sm, gs, v) for v in (gx, gy, gphi, gm)]))
+        p0 = [lam_guess, cx, cy] + ([F_guess] if self.disp else [])
+        return np.vstack(blocks), np.array(p0)
+
+    def rhs(self, t, Y, p):
+        """``dY/dt`` on the mesh ``t`` (shape (n,)), ``Y`` of shape ``(4 nseg, n)``."""
+        self.nfev += 1
+        lam, cx, cy = p[0], p[1], p[2]
+        F = p[3] if self.disp else self.force
+        pr = self.pressure
+        out = np.empty_like(Y)
+        for i in range(self.segs.count):
+            x, y, phi, m = Y[4 * i:4 * i + 4]
+            c, sn = np.cos(phi), np.sin(phi)
+            L = self.segs.length[i]
+            out[4 * i] = L * c
+            out[4 * i + 1] = L * sn
+            out[4 * i + 2] = L * m / self.K.f(self.segs.s_of(i, t))
+            out[4 * i + 3] = L * (-F * sn + lam * c + pr * (c * (x - cx) + sn * (y - cy)))
+        return out
+
+    def bc(self, ya, yb, p):
+        """End, continuity and centre residuals, shape ``(4 nseg + len(p),)``."""
+        sc = self.scene
+        res = [ya[0], ya[1], ya[2] - sc.start_angle if sc.start == "clamped" else ya[3]]
+        for i in range(self.segs.count - 1):
+            res.extend(yb[4 * i:4 * i + 4] - ya[4 * i + 4:4 * i + 8])
+        xb, yb_, phib, mb = yb[4 * (self.segs.count - 1):]
+        res.extend([phib - sc.end_angle if sc.end == "clamped" else mb, yb_,
+                    p[1] - 0.5 * xb, p[2] - 0.5 * yb_])
+        if self.disp:
+            res.append(xb - sc.chord)
+        return np.array(res)
+
+    def evaluate(self, sol, q) -> np.ndarray:
+        """``(x, y, phi, m)`` at ``s = q`` (1-D, shape (n,)): shape (4, n)."""
+        segs = self.segs
+        q = np.clip(np.asarray(q, dtype=float), 0.0, 1.0)
+        idx = np.clip(np.searchsorted(segs.start, q, side="right") - 1, 0, segs.count - 1)
+        out = np.empty((4, q.size))
+        for i in range(segs.count):
+            sel = idx == i
+            if np.any(sel):
+                out[:, sel] = sol.sol((q[sel] - segs.start[i]) / segs.length[i])[4 * i:4 * i + 4]
+        return out
+
+
+def _scene_start(K: Kappa, scene: Scene, guess):
+    """``(s, phi, force, reaction)`` to start from: the guess (nondimensional) or a plain arc.
+
+    The arc has constant curvature: ``phi(0) = a`` and ``phi(1) = -a`` at a pinned end
+    (``a`` from the uniform elastica with the Rayleigh-averaged stiffness, as for
+    :func:`bvp_peer`), the given angle at a clamped end.
+    """
+    if guess is not None:
+        if hasattr(guess, "length") and hasattr(guess, "s") and hasattr(guess, "phi"):
+            # a wingopt Shape (scene units): s / L, the reaction in units of the force scale
+            unit = getattr(getattr(guess, "scene", None), "force_unit", None) or 1.0
+            guess = {"s": np.asarray(guess.s, float) / guess.length, "phi": guess.phi,
+                     "force": float(guess.force) / unit, "reaction": float(guess.reaction) / unit}
+        gs, gphi, F_guess, lam_guess = _guess_shape(guess, scene.force)
+        if scene.chord is None:
+            F_guess = scene.force
+        return gs, gphi, F_guess, lam_guess
+    if scene.chord is not None:
+        a, F_guess = uniform_estimate_for_chord(scene.chord, K.effective)
+    else:
+        F_guess = scene.force
+        try:
+            a = elliptic_alpha_for_force(scene.force, K.effective)
+        except ValueError:
+            a = 1.5
+        a = min(max(a, 0.3), 2.6)
+    a0 = scene.start_angle if scene.start == "clamped" else a
+    a1 = scene.end_angle if scene.end == "clamped" else -a
+    gs = np.linspace(0.0, 1.0, 401)
+    return gs, a0 + (a1 - a0) * gs, F_guess, 0.0
+
+
+def _scene_result(system: _SceneBvp, sol, n_out: int) -> ReferenceSolution:
+    """Sample the collocation solution on ``n_out`` nodes and package it."""
+    nseg = system.segs.count
+    lam, cx, cy = (float(v) for v in sol.p[:3])
+    F = float(sol.p[3]) if system.disp else system.force
+    pr = system.pressure
+    s = np.linspace(0.0, 1.0, n_out)
+    x, y, phi, m = system.evaluate(sol, s)
+    area = 0.5 * float(integrate.simpson(np.cos(phi) * y - np.sin(phi) * x, x=s))
+    energy = 0.5 * float(integrate.simpson(m * m / system.K.f(s), x=s))
+    res = system.bc(sol.y[:, 0], sol.y[:, -1], sol.p)
+    m0 = float(m[0])
+    fi = m0 - F * y + lam * x + 0.5 * pr * ((x - cx) ** 2 + (y - cy) ** 2 - cx * cx - cy * cy)
+    fi_res = float(np.max(np.abs(m - fi)))
+
+    def sampler(q):
+        q = np.asarray(q, dtype=float)
+        Yq = system.evaluate(sol, q.ravel())
+        return Yq[0].reshape(q.shape), Yq[1].reshape(q.shape), Yq[2].reshape(q.shape)
+
+    converged = bool(sol.success)
+    sc = system.scene
+    return ReferenceSolution(
+        success=converged, status=status_of(converged), message=_bvp_message(sol, nseg, y),
+        method="bvp", start=sc.start, end=sc.end, s=s, x=x, y=y, phi=phi, kappa_phi_prime=m,
+        force=F, reaction=lam, chord=float(x[-1]), pressure=pr, phi0=float(phi[0]), moment0=m0,
+        area=area, energy=energy, residual=float(np.max(np.abs(res))),
+        first_integral_residual=fi_res, nfev=system.nfev, mesh_size=int(sol.x.size * nseg),
+        _sampler=sampler)
+
+
+def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=100000,
+                   n_out=2001) -> ReferenceSolution:
+    """Equilibrium of a :class:`wingopt.Scene` (pressure, pinned or clamped ends) with ``solve_bvp``.
+
+    Solved in the scene's nondimensional form (``scene.nondimensional()``: L = 1,
+    forces in units of ``scene.force``), like ``shoot(scene)``.  State
+    ``(x, y, phi, m)`` with ``m = kappa phi'``:
+
+        x' = cos phi,  y' = sin phi,  phi' = m / kappa,
+        m' = -F sin phi + lam cos phi + p u.(r - c),   u = (cos phi, sin phi),
+
+    with unknown parameters ``lam`` (the vertical end reaction), the pressure
+    centre ``c = (cx, cy)`` (closed by ``cx = x(1)/2``, ``cy = y(1)/2``) and, under
+    displacement control, ``F`` (closed by ``x(1) = chord``).  Boundary
+    conditions: ``x(0) = y(0) = 0``, ``y(1) = 0``; a pinned end has ``m = 0``, a
+    clamped end ``phi = start_angle`` / ``end_angle`` (its moment free).  The
+    first integral is not used, so ``first_integral_residual`` is an independent
+    check.  Stiffness breakpoints split the problem into stacked segments, as in
+    :func:`bvp_peer`.
+
+    Parameters
+    ----------
+    scene : Scene
+        Stiffness, force (or chord), pressure, ends and clamp angles.
+    tol : float
+        ``solve_bvp`` tolerance on the relative collocation residual.
+    guess : dict, tuple, solution object or None
+        Starting shape, nondimensional: ``{"s": (n,), "phi": (n,)[, "force",
+        "reaction"]}`` on ``s in [0, 1]``, an ``(s, phi)`` tuple, a
+        :class:`ReferenceSolution`, or a :class:`wingopt.Shape` (its ``s`` is divided
+        by its length).  Default: a constant-curvature arc, ``phi(0) = a``,
+        ``phi(1) = -a`` at pinned ends (``a`` from the uniform elastica with the
+        Rayleigh-averaged stiffness) and the clamp angle at a clamped end.
+    nodes : int
+        Initial mesh size (shared out between the segments), >= 3.
+    max_nodes : int
+        ``solve_bvp`` mesh limit (>= ``nodes``).
+    n_out : int
+        Number of output nodes.
+
+    Returns
+    -------
+    ReferenceSolution
+        Frozen; ``success``, ``status`` (:class:`wingopt.Status`), ``message``,
+        ``nfev`` (right-hand-side calls), ``wall_time``, arrays of shape
+        ``(n_out,)``, ``reaction`` = lam, ``moment0`` = ``m(0)``, ``mesh_size`` (use
+        it as ``nodes`` for a warm restart) and ``sample`` on the interpolant.
+    """
+    started = time.perf_counter()
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    tol = real("tol", tol, positive=True)
+    nodes = count("nodes", nodes, 3)
+    max_nodes = count("max_nodes", max_nodes, nodes)
+    n_out = count("n_out", n_out, 2)
+    nd = scene.nondimensional()
+    K = Kappa(nd.stiffness)
+    segs = _Segments.of(K, nodes)
+    system = _SceneBvp(K, segs, nd)
+    Y0, p0 = system.initial(*_scene_start(K, nd, guess))
+    sol = integrate.solve_bvp(system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol,
+                              max_nodes=max_nodes)
+    return finished(_scene_result(system, sol, n_out), started)
