@@ -46,6 +46,7 @@ def test_one_row_per_input_failures_with_reasons(run):
     inp, out, wings = run
     assert sorted(wings["file"]) == sorted(os.listdir(inp))
     by = wings.set_index("file")
+    assert by.loc["syn_a.csv", "id"] == "syn_a"
     assert by.loc["syn_a.csv", "success"] and by.loc["syn_b.csv", "success"]
     assert by.loc["syn_a.csv", "rebuild_error"] < 0.005
     # the rotated, scaled copy: the same kappa; length in its own units
@@ -121,7 +122,7 @@ def test_tps_curves_round_trip(tmp_path, margin):
     w1, w2, w3 = (wings.iloc[i] for i in range(3))
     assert w1.success and w2.success
     assert w3.status == "INVALID_INPUT" and "image not found" in w3.message
-    assert w1.id == "w1" and w1.side == "right" and not w1.mirrored
+    assert w3.id == "w3" and w1.id == "w1" and w1.side == "right" and not w1.mirrored
     assert w2.side == "left" and w2.mirrored
     assert w1.length_physical == pytest.approx(0.01 * w1.length)
     kappa = wings.attrs["kappa"]
@@ -150,12 +151,14 @@ def test_in_process_and_local_cluster_agree(tmp_path, margin):
         assert len(client.scheduler_info()["workers"]) == 2
         dist = batch.infer_many([inp], client, out=tmp_path / "two", progress=False, qc=False)
         pids = set(dist["worker"])
+        joined = batch.infer_many([inp], scheduler=cluster.scheduler_address, progress=False)
     finally:
         client.close()
         cluster.close()
     assert os.getpid() not in {int(w.split(":")[1]) for w in pids}
     pd.testing.assert_frame_equal(local.drop(columns=VOLATILE), dist.drop(columns=VOLATILE))
     pd.testing.assert_frame_equal(local.attrs["kappa"], dist.attrs["kappa"])
+    pd.testing.assert_frame_equal(local.drop(columns=VOLATILE), joined.drop(columns=VOLATILE))
 
 
 def test_morphospace_recovers_a_one_parameter_family():

@@ -178,6 +178,9 @@ def _job(file, path, kind, **kw) -> dict:
     job = dict(file=file, path=os.path.abspath(path), kind=kind, record=None, id=None,
                image=None, scale=None, curve=None, tps_record=None, error=None)
     job.update(kw)
+    if job["id"] is None:         # a TPS record's ID=, else the file's stem (or the record number)
+        job["id"] = (os.path.splitext(os.path.basename(path))[0] if job["record"] is None
+                     else str(job["record"]))
     # the resume key: the absolute path (and record), whatever the row's display name
     job["key"] = job["path"] + ("" if job["record"] is None else f"#{job['record']}")
     return job
