@@ -26,6 +26,28 @@ def wings_dir() -> Path:
     return Path(env) if env else HERE.parents[1] / "shared" / "wings"
 
 
+def _burn(n=3_000_000):
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i * i % 7
+    return time.perf_counter() - t0
+
+
+def machine_ceiling() -> float:
+    """What 2 processes of plain CPU work get over 1 on this machine right now (2.0 on
+    two free cores): the same pure-Python loop alone, then twice at once."""
+    import multiprocessing as mp
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(2) as pool:
+        pool.map(_burn, [10_000, 10_000])          # start-up out of the clock
+        t1 = pool.apply(_burn)
+        t0 = time.perf_counter()
+        pool.map(_burn, [3_000_000, 3_000_000])
+        t2 = time.perf_counter() - t0
+    return 2 * t1 / t2
+
+
 def one_run(folder, workers, out):
     from wingopt import batch
     shutil.rmtree(out, ignore_errors=True)
@@ -58,6 +80,8 @@ def main(argv=None) -> int:
         print(f"benchmarks/batch.py: no wing folder {folder} (set WINGOPT_WINGS); nothing to measure")
         return 0
     runs = []
+    ceiling = machine_ceiling()
+    print(f"machine check: 2 CPU-bound processes get {ceiling:.2f}x the work of 1")
     for r in range(args.rounds):
         for w in (1, 2):
             res = one_run(folder, w, Path(args.out) / f"w{w}_r{r}")
@@ -76,6 +100,8 @@ def main(argv=None) -> int:
                  "3 other orders), QC figures and all tables included; dask LocalCluster of N "
                  "process workers, one thread each, cold workers; 2-core machine shared with "
                  "other work (1-minute load average before -> after each run).", "",
+                 f"Machine check before the runs: two plain CPU-bound processes got {ceiling:.2f}x "
+                 "the work of one (2.00x on two free cores).", "",
                  "| round | workers | wings (ok) | wall s | wings/min | cluster start s | load before -> after |",
                  "|---|---|---|---|---|---|---|"]
         for i, r in enumerate(runs):
