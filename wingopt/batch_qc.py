@@ -181,7 +181,8 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         a.set_xticks([])
         a.set_yticks([])
         ok = bool(row.get("success"))
-        label = os.path.basename(str(row["file"]))[-24:]
+        label = os.path.basename(str(row["file"]))
+        label = label if len(label) <= 26 else "..." + label[-23:]
         a.set_title(label + ("" if ok else f"\nFAILED: {row.get('status')}"), fontsize=6,
                     color="k" if ok else "tab:red")
         if not ok:
