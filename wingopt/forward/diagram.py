@@ -269,67 +269,88 @@ class Diagram:
         -------
         matplotlib Axes
         """
-        import matplotlib
-        if ax is None and path is not None:
-            import os
-            if "MPLBACKEND" not in os.environ:
-                matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig = None
-        if ax is None:
-            fig, ax = plt.subplots(figsize=(7.5, 4.8))
+        plt, fig, ax = _plot_axes(ax, path)
         colors = plt.get_cmap("tab10")
         for k, br in enumerate(self.branches):
-            if br.label in exclude or len(br) < 2:
-                continue
-            v, m, st = br.values, br.measure(measure), br.stable
-            col = colors(k % 10)
-            start = 0
-            for i in range(1, len(v) + 1):
-                if i == len(v) or st[i] != st[start]:
-                    j = min(i + 1, len(v))
-                    ax.plot(v[start:j], m[start:j], "-" if st[start] else "--", color=col, lw=1.6 if st[start] else 1.1,
-                            label=f"{k}: {br.label}" if start == 0 else None)
-                    start = i
-        marker = {"fold": ("o", "k"), "bifurcation": ("s", "r")}
-        for kind, (mk, col) in marker.items():
+            if br.label not in exclude and len(br) >= 2:
+                _plot_branch(ax, br, k, measure, colors(k % 10))
+        for kind, (mk, col) in {"fold": ("o", "k"), "bifurcation": ("s", "r")}.items():
             pts = [p for p in self.points if p.kind == kind and self.branches[p.branch].label not in exclude]
             if pts:
                 ax.plot([p.value for p in pts], [_measure(p.shape, measure) for p in pts], mk, color=col,
                         mfc="none", ms=7, mew=1.5, label=kind + "s", ls="none")
-        ax.set_xlabel(_LABELS.get(self.parameter, self.parameter))
-        ax.set_ylabel(_LABELS.get(measure, measure))
-        ax.plot([], [], "k-", label="stable")
-        ax.plot([], [], "k--", lw=1.1, label="unstable")
-        ax.legend(fontsize=7, frameon=False, loc="best", ncol=2)
-        if title:
-            ax.set_title(title, fontsize=10)
+        _plot_labels(ax, self.parameter, measure, title)
         for j, item in enumerate(insets or ()):
-            if isinstance(item, (int, np.integer)):
-                p = self.points[int(item)]
-                sh, v = p.shape, p.value
-            else:
-                k, val = item
-                br = self.branches[k]
-                i = int(np.argmin(np.abs(br.values - val)))
-                sh, v = br.shapes[i], float(br.values[i])
-            n = max(len(insets), 4)
-            box = [0.02 + j * 0.96 / n, 0.74, 0.8 / n, 0.24]
-            ia = ax.inset_axes(box)
-            ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.2)
-            ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
-            ia.set_aspect("equal", adjustable="datalim")
-            ia.set_xticks([])
-            ia.set_yticks([])
-            ia.set_title(f"{_LABELS.get(self.parameter, self.parameter)}={v:.3g}", fontsize=6, pad=1)
-            ax.annotate("", xy=(v, _measure(sh, measure)), xytext=(box[0] + box[2] / 2, box[1]),
-                        textcoords="axes fraction", arrowprops=dict(arrowstyle="-", color="0.6", lw=0.6))
+            sh, v = self._inset_point(item)
+            _plot_inset(ax, sh, v, j, max(len(insets), 4), self.parameter, measure)
         if path is not None:
             (fig or ax.figure).tight_layout()
             (fig or ax.figure).savefig(path, dpi=120)
             if fig is not None:
                 plt.close(fig)
         return ax
+
+    def _inset_point(self, item):
+        """(Shape, parameter value) of an inset item: a point index, or (branch, value) for the nearest traced point."""
+        if isinstance(item, (int, np.integer)):
+            p = self.points[int(item)]
+            return p.shape, p.value
+        k, val = item
+        br = self.branches[k]
+        i = int(np.argmin(np.abs(br.values - val)))
+        return br.shapes[i], float(br.values[i])
+
+
+# ============================================================================ plotting steps
+def _plot_axes(ax, path):
+    """(pyplot, the figure made here or None, axes): a new figure unless ``ax`` is given (Agg when only saving)."""
+    import matplotlib
+    if ax is None and path is not None:
+        import os
+        if "MPLBACKEND" not in os.environ:
+            matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    return plt, fig, ax
+
+
+def _plot_branch(ax, br: Branch, k: int, measure: str, col):
+    """Draw branch ``k`` in colour ``col``: one line per run of equal stability (stable solid, unstable dashed)."""
+    v, m, st = br.values, br.measure(measure), br.stable
+    start = 0
+    for i in range(1, len(v) + 1):
+        if i == len(v) or st[i] != st[start]:
+            j = min(i + 1, len(v))
+            ax.plot(v[start:j], m[start:j], "-" if st[start] else "--", color=col, lw=1.6 if st[start] else 1.1,
+                    label=f"{k}: {br.label}" if start == 0 else None)
+            start = i
+
+
+def _plot_labels(ax, parameter: str, measure: str, title):
+    """Axis labels, the stable / unstable legend entries, the legend and the title."""
+    ax.set_xlabel(_LABELS.get(parameter, parameter))
+    ax.set_ylabel(_LABELS.get(measure, measure))
+    ax.plot([], [], "k-", label="stable")
+    ax.plot([], [], "k--", lw=1.1, label="unstable")
+    ax.legend(fontsize=7, frameon=False, loc="best", ncol=2)
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def _plot_inset(ax, sh: Shape, v: float, j: int, n: int, parameter: str, measure: str):
+    """Draw shape ``sh`` (at parameter ``v``) as inset j of n along the top, linked to its point."""
+    box = [0.02 + j * 0.96 / n, 0.74, 0.8 / n, 0.24]
+    ia = ax.inset_axes(box)
+    ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.2)
+    ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
+    ia.set_aspect("equal", adjustable="datalim")
+    ia.set_xticks([])
+    ia.set_yticks([])
+    ia.set_title(f"{_LABELS.get(parameter, parameter)}={v:.3g}", fontsize=6, pad=1)
+    ax.annotate("", xy=(v, _measure(sh, measure)), xytext=(box[0] + box[2] / 2, box[1]),
+                textcoords="axes fraction", arrowprops=dict(arrowstyle="-", color="0.6", lw=0.6))
 
 
 # ============================================================================ the discrete problem
@@ -694,78 +715,101 @@ class _Tracer:
         k = len(self.branches)
         br = {"us": [], "negs": [], "origin": origin, "end": "step limit", "success": False, "coords": np.zeros((0, 0))}
         self.branches.append(br)
-
-        def add(u, neg, kind=None):
-            br["us"].append(u)
-            br["negs"].append(neg)
-            c = self.coords(u)[None, :]
-            br["coords"] = c if br["coords"].size == 0 else np.vstack([br["coords"], c])
-            if kind:
-                self.points.append((kind, k, len(br["us"]) - 1))
-
         if prefix is not None:
-            add(prefix, self.p.inertia(prefix))
+            self._add(k, prefix, self.p.inertia(prefix))
         u, t = u0, t0
         neg = self.p.inertia(u)
-        add(u, neg)
+        self._add(k, u, neg)
         ds = self.ds0
         steps = 0
         while steps < self.max_steps:
             steps += 1
-            u1, ok, its = self.corrector(u + ds * t, t)
-            if ok:
-                t1, Jz1 = self.tangent(u1, t)
-                ok = float(np.dot(self.W * t1, t)) > 0.9 or ds <= self.ds_min
-                step = self.wnorm(u1 - u)
-                ok = ok and step < 2.5 * ds
-            if not ok:
+            step = self._step(u, t, ds)
+            if step is None:
                 ds *= 0.5
                 if ds < self.ds_min:
                     br["end"] = "corrector failed"
                     break
                 continue
+            u1, t1, Jz1, its = step
             neg1 = self.p.inertia(u1, Jz1)
             fold = t[-1] != 0 and np.sign(t1[-1]) != np.sign(t[-1])
             dneg = (neg1 - neg) if neg >= 0 and neg1 >= 0 else 0
             if (abs(dneg) > 1 or (fold and abs(dneg) != 1)) and ds > 4 * self.ds_min:
                 ds *= 0.5          # isolate one event per step
                 continue
-            special = None
-            if fold:
-                special = ("fold", self._fold_locate(u, t, ds))
-            elif dneg:
-                if abs(t1[-1]) / self.span < 1e-3 and abs(t[-1]) > abs(t1[-1]):
-                    special = None      # the inertia change of a fold the next step will find
-                else:
-                    special = ("bifurcation", self._bp_locate(u, t, neg, ds, t1))
-            if special and special[1] is not None and self.lo <= special[1][0][-1] <= self.hi:
-                kind, (v, tv, Jzv) = special
-                add(v, self.p.inertia(v, Jzv), kind)
-                if kind == "bifurcation":
-                    self._queue_switch(v, tv, k)
-            mu1 = float(u1[-1])
-            if mu1 > self.hi or mu1 < self.lo:
-                v = self._boundary_point(u, u1)
-                if v is not None:
-                    add(v, self.p.inertia(v))
-                br["end"], br["success"] = "left the range", v is not None
-                break
-            add(u1, neg1)
-            self.accepted += 1
-            joined = self.on_branch(u1, 1e-4, exclude=k)
-            if joined is not None:
-                br["end"], br["success"] = f"joined branch {joined}", True
-                break
-            if steps > 4 and np.linalg.norm(self.coords(u1) - br["coords"][0]) < 0.5 * ds:
-                br["end"], br["success"] = "closed loop", True
+            self._record_special(k, self._locate_special(u, t, t1, neg, ds, fold, dneg))
+            end = self._advance(k, u, u1, neg1, ds, steps)
+            if end is not None:
+                br["end"], br["success"] = end
                 break
             u, t, neg = u1, t1, neg1
-            if its <= 2:
-                ds = min(1.6 * ds, self.ds_max)
-            elif its >= 5:
-                ds = max(0.6 * ds, self.ds_min)
+            ds = self._adapted_step(ds, its)
         log.info("branch %d (%s): %d points, %s", k, origin, len(br["us"]), br["end"])
         return k
+
+    def _add(self, k, u, neg, kind=None):
+        """Append state u (``neg`` unstable directions) to branch k, as a special point of ``kind`` if given."""
+        br = self.branches[k]
+        br["us"].append(u)
+        br["negs"].append(neg)
+        c = self.coords(u)[None, :]
+        br["coords"] = c if br["coords"].size == 0 else np.vstack([br["coords"], c])
+        if kind:
+            self.points.append((kind, k, len(br["us"]) - 1))
+
+    def _step(self, u, t, ds):
+        """One predictor-corrector step of length ds: (u1, t1, Jz1, corrector iterations), or None if rejected."""
+        u1, ok, its = self.corrector(u + ds * t, t)
+        if not ok:
+            return None
+        t1, Jz1 = self.tangent(u1, t)
+        ok = float(np.dot(self.W * t1, t)) > 0.9 or ds <= self.ds_min
+        if not (ok and self.wnorm(u1 - u) < 2.5 * ds):
+            return None
+        return u1, t1, Jz1, its
+
+    def _locate_special(self, u, t, t1, neg, ds, fold, dneg):
+        """(kind, located point or None) of the event in the step u -> u + ds t, or None if there is none to locate."""
+        if fold:
+            return "fold", self._fold_locate(u, t, ds)
+        if dneg and not (abs(t1[-1]) / self.span < 1e-3 and abs(t[-1]) > abs(t1[-1])):
+            # (an inertia change next to a nearly vertical tangent is a fold the next step will find)
+            return "bifurcation", self._bp_locate(u, t, neg, ds, t1)
+        return None
+
+    def _record_special(self, k, special):
+        """Add a located special point inside the range to branch k (queueing the branch switch at a bifurcation)."""
+        if special and special[1] is not None and self.lo <= special[1][0][-1] <= self.hi:
+            kind, (v, tv, Jzv) = special
+            self._add(k, v, self.p.inertia(v, Jzv), kind)
+            if kind == "bifurcation":
+                self._queue_switch(v, tv, k)
+
+    def _advance(self, k, u, u1, neg1, ds, steps):
+        """Accept u1 on branch k: None to go on, else (end, success) when it left the range, joined or closed."""
+        mu1 = float(u1[-1])
+        if mu1 > self.hi or mu1 < self.lo:
+            v = self._boundary_point(u, u1)
+            if v is not None:
+                self._add(k, v, self.p.inertia(v))
+            return "left the range", v is not None
+        self._add(k, u1, neg1)
+        self.accepted += 1
+        joined = self.on_branch(u1, 1e-4, exclude=k)
+        if joined is not None:
+            return f"joined branch {joined}", True
+        if steps > 4 and np.linalg.norm(self.coords(u1) - self.branches[k]["coords"][0]) < 0.5 * ds:
+            return "closed loop", True
+        return None
+
+    def _adapted_step(self, ds, its):
+        """The next arclength step after a corrector that took ``its`` iterations."""
+        if its <= 2:
+            return min(1.6 * ds, self.ds_max)
+        if its >= 5:
+            return max(0.6 * ds, self.ds_min)
+        return ds
 
     def _queue_switch(self, v, tv, k):
         # the same branch point reached again (from an emanating branch)?
@@ -925,6 +969,25 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
     Diagram
     """
     t_start = time.perf_counter()
+    start, stop = _checked_range(scene, parameter, range_)
+    lo, hi = min(start, stop), max(start, stop)
+    segments = check_segments(segments)
+    prob = _Problem(scene, parameter, start, segments)
+    tracer = _Tracer(prob, lo, hi, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps, mirrors=mirrors)
+    deflated = 0
+    for end in ends:
+        mu = start if end == "start" else stop
+        states, n_deflated = _seed_states(prob, mu, angles, trivial, deflation, max_deflated)
+        deflated += n_deflated
+        for u in states:
+            tracer.seed(u, 1.0 if (mu == lo) else -1.0, f"{end} seed at {parameter}={mu:g}")
+            tracer.run_queue()
+    branches, points = _assemble(prob, tracer)
+    return _diagram_result(prob, (start, stop), branches, points, deflated, time.perf_counter() - t_start)
+
+
+def _checked_range(scene: Scene, parameter: str, range_) -> tuple:
+    """(start, stop) as floats, after checking the scene, the parameter and the range (TypeError / ValueError)."""
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
     if parameter not in PARAMETERS:
@@ -942,32 +1005,29 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
         raise ValueError(f"a chord range must lie inside (-L, L) = (-{scene.length}, {scene.length})")
     if parameter != "chord" and scene.control == "displacement" and parameter == "force":
         raise ValueError("a force diagram needs a load-control scene (chord=None)")
-    segments = check_segments(segments)
-    prob = _Problem(scene, parameter, start, segments)
-    tracer = _Tracer(prob, lo, hi, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps, mirrors=mirrors)
-    n = segments
-    deflated = 0
-    for end in ends:
-        mu = start if end == "start" else stop
-        sign = 1.0 if (mu == lo) else -1.0
-        nd = prob.nd_at(mu)
-        thetas = _known_solutions(prob, mu, angles)
-        if not trivial:
-            thetas = [th for th in thetas if np.ptp(th) > 1e-9]
-        states = []
-        for th in thetas:
-            u, ok, _ = prob.newton_fixed(prob.state(th, mu), max_iterations=30)
-            if ok and not any(np.max(np.abs(u[:n] - v[:n])) < 1e-8 for v in states):
-                states.append(u)
-        use_deflation = (not _exact_scan_applies(nd)) if deflation is None else deflation
-        if use_deflation and states:
-            more = _deflation(prob, mu, states, max_solutions=max_deflated)
-            deflated += len(more)
-            states += more
-        for u in states:
-            tracer.seed(u, sign, f"{end} seed at {parameter}={mu:g}")
-            tracer.run_queue()
-    # ------------------------------------------------------------ assemble the result
+    return start, stop
+
+
+def _seed_states(prob: _Problem, mu: float, angles: int, trivial: bool, deflation, max_deflated: int):
+    """(distinct converged states at mu from the known and deflated solutions, number found by deflation)."""
+    n = prob.segments
+    thetas = _known_solutions(prob, mu, angles)
+    if not trivial:
+        thetas = [th for th in thetas if np.ptp(th) > 1e-9]
+    states = []
+    for th in thetas:
+        u, ok, _ = prob.newton_fixed(prob.state(th, mu), max_iterations=30)
+        if ok and not any(np.max(np.abs(u[:n] - v[:n])) < 1e-8 for v in states):
+            states.append(u)
+    use_deflation = (not _exact_scan_applies(prob.nd_at(mu))) if deflation is None else deflation
+    if not (use_deflation and states):
+        return states, 0
+    more = _deflation(prob, mu, states, max_solutions=max_deflated)
+    return states + more, len(more)
+
+
+def _assemble(prob: _Problem, tracer: _Tracer) -> tuple:
+    """(Branch list, SpecialPoint list) from the tracer's branches of at least two points."""
     branches, points, index_map = [], [], {}
     for k, br in enumerate(tracer.branches):
         if len(br["us"]) < 2:
@@ -985,8 +1045,15 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
         kb = index_map[k]
         points.append(SpecialPoint(kind=kind, value=float(br["us"][i][-1]), shape=branches[kb].shapes[i],
                                    branch=kb, index=i, unstable_directions=(int(before), int(after))))
+    return branches, points
+
+
+def _diagram_result(prob: _Problem, range_: tuple, branches: list, points: list, deflated: int,
+                    elapsed: float) -> Diagram:
+    """The Diagram with its status, message and statistics."""
+    parameter, n = prob.parameter, prob.segments
+    lo, hi = min(range_), max(range_)
     bad = [k for k, b in enumerate(branches) if not b.success]
-    elapsed = time.perf_counter() - t_start
     kinds = [p.kind for p in points]
     msg = (f"{len(branches)} branches, {kinds.count('fold')} folds, {kinds.count('bifurcation')} "
            f"bifurcations over {parameter} in [{lo:g}, {hi:g}] (N = {n}, {prob.solves} Newton solves, "
@@ -996,6 +1063,6 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
     stats = {"points": sum(len(b) for b in branches), "solves": prob.solves,
              "deflation_solutions": deflated, "special_points": len(points),
              "solves_per_point": prob.solves / max(1, sum(len(b) for b in branches))}
-    return Diagram(parameter=parameter, range=(start, stop), branches=tuple(branches), points=tuple(points),
+    return Diagram(parameter=parameter, range=range_, branches=tuple(branches), points=tuple(points),
                    success=not bad, status=Status.SUCCESS if not bad else Status.NOT_CONVERGED, message=msg,
-                   nit=prob.solves, wall_time=elapsed, segments=n, scene=scene, stats=stats, _problem=prob)
+                   nit=prob.solves, wall_time=elapsed, segments=n, scene=prob.scene, stats=stats, _problem=prob)
