@@ -150,7 +150,9 @@ def _landmark_run(path: Path):
     from wingopt.inverse.methods import infer_stiffness
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps
     for tps in sorted(path.parent.glob("*.tps")):
-        if find_record(read_tps(tps), path.name) is None:
+        try:
+            find_record(read_tps(tps), path.name)
+        except ValueError:                      # no record for this image
             continue
         pts, _ = load_margin(path, LandmarkHinge(str(tps), (6, 12)))
         est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
