@@ -36,15 +36,14 @@ def _burn(n=3_000_000):
 
 def machine_ceiling() -> float:
     """What 2 processes of plain CPU work get over 1 on this machine right now (2.0 on
-    two free cores): the same pure-Python loop alone, then twice at once."""
+    two free cores): the same pure-Python loop alone, then twice at once (best of 3 each;
+    the loop's own time, so start-up is out of it)."""
     import multiprocessing as mp
     ctx = mp.get_context("spawn")
     with ctx.Pool(2) as pool:
         pool.map(_burn, [10_000, 10_000])          # start-up out of the clock
-        t1 = pool.apply(_burn)
-        t0 = time.perf_counter()
-        pool.map(_burn, [3_000_000, 3_000_000])
-        t2 = time.perf_counter() - t0
+        t1 = min(pool.apply(_burn) for _ in range(3))
+        t2 = min(max(pool.map(_burn, [3_000_000, 3_000_000], chunksize=1)) for _ in range(3))
     return 2 * t1 / t2
 
 
