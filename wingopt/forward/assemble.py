@@ -120,16 +120,10 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     ``check_crossing=False`` skips the self-intersection test (for intermediate
     Richardson levels, whose extrapolated shape is tested instead).
     """
-    n = raw.theta.size
-    h = 1.0 / n
-    # the same geometry: remove whole turns IPOPT may have added to every angle
-    # (pinned-pinned only: against a clamp a whole turn is a different state)
-    mean = float(raw.theta.sum()) / n
-    turns = round(mean / (2 * math.pi)) if nd.pinned_pinned and math.isfinite(mean) else 0
-    th = raw.theta - 2 * math.pi * turns if turns else raw.theta
+    lv = level_values(raw, nd, scene, kappa_j)
+    n, th = lv.segments, lv.segment_angle
     x, y = raw.x, raw.y
     F, lam, p = raw.force, raw.reaction, nd.pressure
-    phi = node_angles(th, nd)
     m = moments(th, kappa_j, nd)
     fi = first_integral_residual(th, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0])
     first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
@@ -137,33 +131,24 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     end_rhs = m[0] - F * y[-1] + lam * x[-1] + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
     torque = float(abs(m[-1] - end_rhs))
     end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
-    bend = 0.5 * h * float(np.dot(m[1:-1], m[1:-1] / kappa_j[1:-1])) if n > 1 else 0.0
-    if nd.start == "clamped":
-        bend += float(kappa_j[0] * (th[0] - nd.start_angle) ** 2 / h)
-    if nd.end == "clamped":
-        bend += float(kappa_j[-1] * (nd.end_angle - th[-1]) ** 2 / h)
-    area = float(h / 2 * (np.dot(np.cos(th), y[:-1]) - np.dot(np.sin(th), x[:-1])))
-    action = bend - p * area + (F * x[-1] if nd.control == "load" else 0.0)
     if stability and nlp is not None and raw.success:
         n_neg, ev = nlp.stability(raw)
         stable = None if n_neg < 0 else n_neg == 0
     else:
         n_neg, ev, stable = -1, float("nan"), None
-    L, F0 = scene.length, scene.force_unit
-    branch = classify(x, y, phi)
     if raw.success:
-        status, message = Status.SUCCESS, f"{raw.status}: {branch} equilibrium"
+        status, message = Status.SUCCESS, f"{raw.status}: {lv.branch} equilibrium"
     else:
         status, message = Status.NOT_CONVERGED, f"{raw.status}: the solver did not converge"
     return Shape(
-        s=np.linspace(0.0, L, n + 1), x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
-        segment_angle=th.copy(), force=F * F0, pressure=p * F0 / L, chord=float(x[-1] * L),
-        reaction=lam * F0, area=area * L * L, bending_energy=bend * F0 * L, action=action * F0 * L,
-        success=bool(raw.success), status=status, solver_status=raw.status, message=message, nit=raw.nit,
-        wall_time=raw.wall_time, stable=stable, unstable_directions=int(n_neg), stability_eigenvalue=ev,
-        branch=branch, self_intersecting=crosses_itself(x, y, phi) if check_crossing else False,
+        s=lv.s, x=lv.x, y=lv.y, phi=lv.phi, kappa=lv.kappa, segment_angle=th.copy(), force=lv.force,
+        pressure=p * scene.force_unit / scene.length, chord=lv.chord, reaction=lv.reaction, area=lv.area,
+        bending_energy=lv.bending_energy, action=lv.action, success=lv.success, status=status,
+        solver_status=raw.status, message=message, nit=raw.nit, wall_time=raw.wall_time, stable=stable,
+        unstable_directions=int(n_neg), stability_eigenvalue=ev, branch=lv.branch,
+        self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else False,
         residuals={"first_integral": first_integral, "end_position": float(end_err), "torque": torque},
-        segments=n, scheme=scheme, length=L, control=nd.control, scene=scene, raw=raw)
+        segments=n, scheme=scheme, length=lv.length, control=nd.control, scene=scene, raw=raw)
 
 
 def initial_angles(initial, segments: int, length: float = 1.0) -> np.ndarray:

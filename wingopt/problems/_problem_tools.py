@@ -1,11 +1,10 @@
-"""Shared helpers of the problem scripts (not part of the ``wingopt`` package).
+"""Shared helpers of the problem scripts (``wingopt.problems``).
 
-The scripts in ``problems/`` are importable modules with ``run``, ``plot`` and
-``main``; they import this file as a sibling module (each adds its own folder to
-``sys.path``).  Contents: the command-line skeleton, CSV writing, shape
-measurements the tests assert (inflections, tip, bulge, mirror error), and a
-small independent shooting reference for pinned-pinned margins without
-pressure (used when :mod:`wingopt.reference` is not available).
+The scripts in ``wingopt/problems/`` are importable modules with ``run``, ``plot`` and
+``main``; they import this module as ``from wingopt.problems import _problem_tools as pt``.
+Contents: the command-line skeleton (``run_main``, ``say``), CSV writing, shape
+measurements the tests assert (inflections, tip, bulge, mirror error), and the
+independent references they compare against (from :mod:`wingopt.references`).
 """
 from __future__ import annotations
 
@@ -14,6 +13,7 @@ import csv
 import json
 import logging
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -51,9 +51,14 @@ def run_main(name: str, doc: str, segments: int, argv, run, save, plot, report=N
     res = run(args)
     paths = save(res, args.out) + [plot(res, args.out)]
     for line in (report(res) if report else []):
-        print(line)
-    print(f"{name}: wrote {', '.join(str(p) for p in paths)}")
+        say(line)
+    say(f"{name}: wrote {', '.join(str(p) for p in paths)}")
     return 0
+
+
+def say(line: str) -> None:
+    """A problem script's command-line report (its ``main`` is a command, not library code)."""
+    sys.stdout.write(line + "\n")
 
 
 def save_figure(fig, out, name: str, dpi: int = 110, **layout) -> Path:

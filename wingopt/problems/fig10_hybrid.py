@@ -31,7 +31,7 @@ scale, the pure margin is solved under displacement control at the hybrid's
 chord (``wingopt.solve(Scene(stiffness=k, chord=d), segments=400)``), and its
 force comes out of the solve.
 
-Run: ``python -m problems.fig10_hybrid --out out/fig10 [--cells 2107]``.
+Run: ``python -m wingopt.problems.fig10_hybrid --out out/fig10 [--cells 2107]``.
 """
 from __future__ import annotations
 
@@ -46,6 +46,7 @@ import numpy as np
 
 from wingopt import profiles
 from wingopt.model.stiffness import Stiffness
+from wingopt.problems._problem_tools import say
 from wingopt.vertex import (
     VertexParameters,
     build_tissue,
@@ -319,13 +320,13 @@ def main(argv=None) -> int:
               progress=not a.quiet)
     png = plot(res, os.path.join(a.out, "fig10_hybrid.png"))
     paths = write_csv(res, a.out)
-    print(f"{'case':5} {'status':10} {'max|F|':>9} {'T1':>4} {'time/s':>7} {'bulge':>6} {'pure dist':>9}")
+    say(f"{'case':5} {'status':10} {'max|F|':>9} {'T1':>4} {'time/s':>7} {'bulge':>6} {'pure dist':>9}")
     for r in res["cases"]:
-        print(f"{r['key']:5} {r['status']:10} {r['max_force']:9.2e} {r['n_t1']:4d} {r['wall_time']:7.1f} "
+        say(f"{r['key']:5} {r['status']:10} {r['max_force']:9.2e} {r['n_t1']:4d} {r['wall_time']:7.1f} "
               f"{res['bulge_index'][r['key']]:6.2f} {r['pure_distance'][0]:9.3f}  {r['pure_status'][:60]}")
-    print(f"distal change (a) vs (b): max {res['distal_change'][0]:.4f}, rms {res['distal_change'][1]:.4f}"
+    say(f"distal change (a) vs (b): max {res['distal_change'][0]:.4f}, rms {res['distal_change'][1]:.4f}"
           " (unit margin length)")
-    print("wrote", png, *paths)
+    say(" ".join(["wrote", str(png), *map(str, paths)]))
     return 0
 
 
