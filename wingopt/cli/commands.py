@@ -36,6 +36,11 @@ __all__ = ["main", "problems_dir", "find_problems"]
 PROBLEMS_ENV = "WINGOPT_PROBLEMS"
 
 
+def _say(line, stream=None) -> None:
+    """The command line's report (this layer is the one that prints)."""
+    (stream or sys.stdout).write(f"{line}\n")
+
+
 class CLIError(Exception):
     """A failure reported as one line on stderr with exit code ``code``."""
 
@@ -143,14 +148,14 @@ def _reproduce(args) -> int:
             raise
         except Exception as exc:  # a failing figure must not stop the others
             rc = 1
-            print(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+            _say(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", sys.stderr)
         dt = time.perf_counter() - t0
         if rc:
             failures.append(path.stem)
         if not args.quiet:
-            print(f"[{'ok' if not rc else 'FAILED'}] {path.stem} ({dt:.1f} s) -> {out / path.stem}")
+            _say(f"[{'ok' if not rc else 'FAILED'}] {path.stem} ({dt:.1f} s) -> {out / path.stem}")
     if not args.quiet:
-        print(f"reproduced {len(scripts) - len(failures)}/{len(scripts)} figures in "
+        _say(f"reproduced {len(scripts) - len(failures)}/{len(scripts)} figures in "
               f"{time.perf_counter() - t_all:.1f} s under {out}")
     if failures:
         raise CLIError(f"{len(failures)} figure(s) failed: {', '.join(failures)}", 1)
@@ -196,8 +201,8 @@ def _solve(args) -> int:
     if not args.quiet:
         for sh, v in zip(shapes, values):
             tag = "" if v is None else f"{ser['parameter']} = {v:g}: "
-            print(f"{tag}{sh!r}")
-        print(f"wrote {len(written)} files to {out} ({elapsed:.2f} s)")
+            _say(f"{tag}{sh!r}")
+        _say(f"wrote {len(written)} files to {out} ({elapsed:.2f} s)")
     bad = [i for i, sh in enumerate(shapes) if not sh.success]
     if bad:
         raise CLIError(f"{len(bad)} of {len(shapes)} solve(s) did not converge "
@@ -277,11 +282,11 @@ def _diagram(args) -> int:
     d.plot(args.measure, path=out / f"{name}_diagram.png")
     written.append(out / f"{name}_diagram.png")
     if not args.quiet:
-        print(d.message)
+        _say(d.message)
         for p in d.points:
-            print(f"  {p.kind} at {args.parameter} = {p.value:.6g} (branch {p.branch}, unstable directions "
+            _say(f"  {p.kind} at {args.parameter} = {p.value:.6g} (branch {p.branch}, unstable directions "
                   f"{p.unstable_directions[0]} -> {p.unstable_directions[1]})")
-        print(f"wrote {len(written)} files to {out}")
+        _say(f"wrote {len(written)} files to {out}")
     if not d.success:
         raise CLIError(d.message, 1)
     return 0
@@ -387,20 +392,20 @@ def main(argv=None) -> int:
         if args.command == "reproduce":
             if args.list:
                 for p in find_problems(args.figures):
-                    print(p)
+                    _say(p)
                 return 0
             return _reproduce(args)
         if args.command == "diagram":
             return _diagram(args)
         return _solve(args)
     except CLIError as exc:
-        print(f"wingopt: error: {exc}", file=sys.stderr)
+        _say(f"wingopt: error: {exc}", sys.stderr)
         return exc.code
     except KeyboardInterrupt:
-        print("wingopt: interrupted", file=sys.stderr)
+        _say("wingopt: interrupted", sys.stderr)
         return 130
     except Exception as exc:  # last resort: one line, not a traceback
-        print(f"wingopt: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        _say(f"wingopt: error: {type(exc).__name__}: {exc}", sys.stderr)
         return 1
 
 
