@@ -184,15 +184,7 @@ class _PinnedBvp:
 
     def evaluate(self, sol, q) -> np.ndarray:
         """``(phi, m, x, y)`` at ``s = q`` (1-D, shape (n,)) from the interpolant: shape (4, n)."""
-        segs = self.segs
-        q = np.clip(np.asarray(q, dtype=float), 0.0, 1.0)
-        idx = np.clip(np.searchsorted(segs.start, q, side="right") - 1, 0, segs.count - 1)
-        out = np.empty((4, q.size))
-        for i in range(segs.count):
-            sel = idx == i
-            if np.any(sel):
-                out[:, sel] = sol.sol((q[sel] - segs.start[i]) / segs.length[i])[4 * i:4 * i + 4]
-        return out
+        return _evaluate_pieces(self.segs, sol, q)
 
 
 # ============================================================================ result
@@ -358,15 +350,7 @@ class _SceneBvp:
 
     def evaluate(self, sol, q) -> np.ndarray:
         """``(x, y, phi, m)`` at ``s = q`` (1-D, shape (n,)): shape (4, n)."""
-        segs = self.segs
-        q = np.clip(np.asarray(q, dtype=float), 0.0, 1.0)
-        idx = np.clip(np.searchsorted(segs.start, q, side="right") - 1, 0, segs.count - 1)
-        out = np.empty((4, q.size))
-        for i in range(segs.count):
-            sel = idx == i
-            if np.any(sel):
-                out[:, sel] = sol.sol((q[sel] - segs.start[i]) / segs.length[i])[4 * i:4 * i + 4]
-        return out
+        return _evaluate_pieces(self.segs, sol, q)
 
 
 def _scene_start(K: Kappa, scene: Scene, guess):
@@ -495,3 +479,16 @@ def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=10
     sol = integrate.solve_bvp(system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol,
                               max_nodes=max_nodes)
     return finished(_scene_result(system, sol, n_out), started)
+
+
+def _evaluate_pieces(segs, sol, q) -> np.ndarray:
+    """The 4 state components at ``s = q`` (1-D, shape (n,)) from a piecewise solve_bvp
+    interpolant (4 components per stiffness piece): shape (4, n)."""
+    q = np.clip(np.asarray(q, dtype=float), 0.0, 1.0)
+    idx = np.clip(np.searchsorted(segs.start, q, side="right") - 1, 0, segs.count - 1)
+    out = np.empty((4, q.size))
+    for i in range(segs.count):
+        sel = idx == i
+        if np.any(sel):
+            out[:, sel] = sol.sol((q[sel] - segs.start[i]) / segs.length[i])[4 * i:4 * i + 4]
+    return out
