@@ -69,3 +69,28 @@ def test_crossed_ends_under_displacement_control_are_not_silently_wrong():
         assert shape.residuals["first_integral"] < 1e-8 and abs(shape.chord + 0.3) < 1e-9
     else:
         assert shape.message
+
+
+def test_results_are_frozen_and_share_the_contract():
+    """Shape and StiffnessEstimate: frozen, with success (bool), an enumerated status and a message."""
+    import dataclasses
+
+    from wingopt.inverse.methods import synthetic_margin
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), 64)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        shape.x = None
+    xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=300)
+    est = wingopt.infer_stiffness(xy, rebuild=False)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        est.kappa = None
+    for result in (shape, est):
+        assert isinstance(result.success, bool) and isinstance(result.status, wingopt.Status)
+        assert result.message and isinstance(result.nit, int) and result.wall_time >= 0
+
+
+@pytest.mark.parametrize("kwargs, name", [({"segments": 100}, "segments"), ({"scheme": "richardson"}, "scheme"),
+                                          ({"stability": False}, "stability")])
+def test_solve_rejects_arguments_that_conflict_with_tolerance(kwargs, name):
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump())
+    with pytest.raises(ValueError, match=name):
+        wingopt.solve(scene, tolerance=1e-6, **kwargs)
