@@ -15,15 +15,9 @@ import logging
 import os
 import sys
 
+from ._args import index_pair
+
 __all__ = ["batch_main", "build_parser"]
-
-
-def _pair(text: str):
-    try:
-        i, j = (int(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected I,J (two integers), got {text!r}") from None
-    return (i, j)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "process (default 1)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="join an existing dask cluster (e.g. tcp://host:8786) instead")
-    p.add_argument("--landmarks", type=_pair, default=(6, 12), metavar="I,J",
+    p.add_argument("--landmarks", type=index_pair, default=(6, 12), metavar="I,J",
                    help="1-based TPS landmark numbers of the hinge cut (default 6,12)")
     p.add_argument("--tps", metavar="FILE",
                    help="take the hinge of every image from this TPS file's matching record "

@@ -24,17 +24,11 @@ import sys
 
 import numpy as np
 
+from ._args import index_pair, point
+
 __all__ = ["infer_main", "build_parser", "run_inference"]
 
 log = logging.getLogger(__name__)
-
-
-def _point(text: str):
-    try:
-        x, y = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}") from None
-    return (x, y)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,13 +37,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Infer the margin bending stiffness kappa(s)/(F L^2) from a wing image "
                     "(PNG/JPEG/TIFF) or a CSV of x, y points.")
     p.add_argument("input", help="image or CSV (open margin hinge to hinge, or a closed outline)")
-    p.add_argument("--hinge", nargs=2, type=_point, metavar=("X0,Y0", "X1,Y1"),
+    p.add_argument("--hinge", nargs=2, type=point, metavar=("X0,Y0", "X1,Y1"),
                    help="anterior and posterior hinge points in pixel/input coordinates "
                         "(default: the narrowest section near the base)")
     p.add_argument("--landmarks", metavar="TPS",
                    help="take the hinge cut from two landmarks of this TPS file (the record whose "
                         "IMAGE= matches the input): the cut runs along the line through them")
-    p.add_argument("--landmark-numbers", default="6,12", metavar="I,J",
+    p.add_argument("--landmark-numbers", type=index_pair, default=(6, 12), metavar="I,J",
                    help="1-based landmark numbers for --landmarks (default 6,12: ml-morph's last "
                         "costal and last vein landmark before the base)")
     p.add_argument("--max-rebuild-error", type=float, default=0.02,
@@ -78,13 +72,13 @@ def _hinge(hinge, landmarks, numbers):
         raise ValueError("give either --hinge or --landmarks, not both")
     from wingopt.io.tps import LandmarkHinge
     try:
-        i, j = (int(v) for v in str(numbers).split(","))
-    except ValueError:
-        raise ValueError(f"--landmark-numbers must be two integers I,J, got {numbers!r}") from None
-    return LandmarkHinge(landmarks, (i, j))
+        pair = index_pair(numbers)
+    except argparse.ArgumentTypeError as exc:
+        raise ValueError(f"landmark numbers: {exc}") from None
+    return LandmarkHinge(landmarks, pair)
 
 
-def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers="6,12", pressure=0.0,
+def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers=(6, 12), pressure=0.0,
                   method="shape", smoothing="gcv", band=0, mask="auto", out=None,
                   max_rebuild_error=0.02):
     """Run the whole pipeline and write the outputs; returns a summary dict."""

@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from wingopt.cli._args import point
+
 __all__ = ["design_main", "build_parser"]
 
 
@@ -55,9 +57,9 @@ def load_input(path, hinge=None):
     hinge_pts = None
     if hinge:
         try:
-            hinge_pts = [[float(v) for v in h.split(",")] for h in hinge]
-        except ValueError:
-            raise ValueError(f"--hinge needs X,Y X,Y, got {' '.join(hinge)}") from None
+            hinge_pts = [list(point(h)) for h in hinge]
+        except argparse.ArgumentTypeError as exc:
+            raise ValueError(f"--hinge needs X,Y X,Y: {exc}") from None
     return None, load_overlay(p, hinge_pts)
 
 
