@@ -22,8 +22,8 @@ HERE = Path(__file__).resolve().parent
 
 
 def wings_dir() -> Path:
-    env = os.environ.get("WINGOPT_WINGS")
-    return Path(env) if env else HERE.parents[1] / "shared" / "wings"
+    from wingopt.problems._problem_tools import wings_dir as shared
+    return shared()
 
 
 def _burn(n=3_000_000):

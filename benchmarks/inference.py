@@ -49,13 +49,8 @@ IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 
 
 def find_wings() -> Path:
-    env = os.environ.get("WINGOPT_WINGS")
-    if env:
-        return Path(env)
-    for parent in Path(__file__).resolve().parents:
-        if (parent / "shared" / "wings").is_dir():
-            return parent / "shared" / "wings"
-    return Path("/work/shared/wings")
+    from wingopt.problems._problem_tools import wings_dir
+    return wings_dir()
 
 
 def _imports():

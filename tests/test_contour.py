@@ -1,5 +1,4 @@
 """Image and contour handling: masks on the real wings, hinge selection, CSV input, bad input."""
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,14 +10,8 @@ from wingopt.inverse.methods import synthetic_margin
 
 
 def _find_wings():
-    import os
-    env = os.environ.get("WINGOPT_WINGS")
-    if env:
-        return Path(env)
-    for parent in Path(__file__).resolve().parents:
-        if (parent / "shared" / "wings").is_dir():
-            return parent / "shared" / "wings"
-    return Path(__file__).resolve().parents[2] / "shared" / "wings"
+    from wingopt.problems._problem_tools import wings_dir
+    return wings_dir()
 
 
 WINGS = _find_wings()

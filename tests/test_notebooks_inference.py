@@ -1,12 +1,13 @@
 """Run the inference notebooks (jupytext py:percent) at small size."""
-import os
 import runpy
 from pathlib import Path
 
 import pytest
 
+from wingopt.problems._problem_tools import wings_dir
+
 NB = Path(__file__).resolve().parents[1] / "notebooks"
-WINGS = Path(os.environ.get("WINGOPT_WINGS", Path(__file__).resolve().parents[2] / "shared" / "wings"))
+WINGS = wings_dir()
 
 
 @pytest.mark.parametrize("name", ["inference_recovery.py", "inference_tension.py",

@@ -5,16 +5,15 @@ Drosophila photograph, a mosquito mask and a bee mask.  The slow test runs every
 shared image and asserts honesty: success exactly when the estimate's own check
 holds, and no success with a rebuild worse than 2 % of L.
 """
-import os
-from pathlib import Path
 
 import pytest
 
 from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
 from wingopt.inverse.methods import infer_stiffness
+from wingopt.problems._problem_tools import wings_dir
 from wingopt.results import Status
 
-WINGS = Path(os.environ.get("WINGOPT_WINGS", Path(__file__).resolve().parents[2] / "shared" / "wings"))
+WINGS = wings_dir()
 
 
 @pytest.fixture(scope="module")

@@ -23,6 +23,20 @@ log = logging.getLogger("wingopt.problems")
 REPO = Path(__file__).resolve().parents[1]
 
 
+def wings_dir() -> Path:
+    """The shared wing images: ``$WINGOPT_WINGS``, else the first ``shared/wings`` folder above
+    the working directory or this package (a checkout next to ``../shared``), else that path
+    even if absent -- callers skip cleanly when it does not exist."""
+    env = os.environ.get("WINGOPT_WINGS")
+    if env:
+        return Path(env)
+    for start in (Path.cwd(), REPO):
+        for parent in (start, *start.parents):
+            if (parent / "shared" / "wings").is_dir():
+                return parent / "shared" / "wings"
+    return REPO.parent.parent / "shared" / "wings"
+
+
 # ---------------------------------------------------------------------------- CLI skeleton
 def parser(name: str, doc: str, segments: int) -> argparse.ArgumentParser:
     """The common ``--out`` / ``--segments`` / ``--quiet`` parser of a problem script."""

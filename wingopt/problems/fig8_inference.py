@@ -65,10 +65,7 @@ EDGE = 0.02                         # peaks are searched on [EDGE, 1 - EDGE]
 DEPTH = 0.5                         # a "soft distal region": k_min <= (1 - DEPTH) * min(peaks)
 
 
-def wings_dir() -> Path:
-    """The shared wing folder (``$WINGOPT_WINGS`` overrides ``<repo>/../shared/wings``)."""
-    env = os.environ.get("WINGOPT_WINGS")
-    return Path(env) if env else pt.REPO.parent.parent / "shared" / "wings"
+wings_dir = pt.wings_dir
 
 
 def group_of(name: str) -> str:

@@ -62,7 +62,6 @@ What we find (numbers in ``fig9_tension_table.csv``):
 """
 from __future__ import annotations
 
-import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -81,9 +80,7 @@ TOTALS = tuple(np.round(np.linspace(0.0, -0.2, 9), 4))       # the paper's range
 FIT_SMOOTHING = 0.02
 
 
-def wings_dir() -> Path:
-    env = os.environ.get("WINGOPT_WINGS")
-    return Path(env) if env else pt.REPO.parent.parent / "shared" / "wings"
+wings_dir = pt.wings_dir
 
 
 def G_of(geom) -> np.ndarray:

@@ -17,7 +17,6 @@ wing), ``morphospace_axes.csv`` (mean log kappa and the first axes on s).
 from __future__ import annotations
 
 import csv
-import os
 from pathlib import Path
 
 from wingopt.problems import _problem_tools as pt
@@ -28,9 +27,7 @@ GROUPS = ("drosophila", "mosquito")
 COLOURS = {"drosophila": "tab:blue", "mosquito": "tab:red"}
 
 
-def wings_dir() -> Path:
-    env = os.environ.get("WINGOPT_WINGS")
-    return Path(env) if env else pt.REPO.parent.parent / "shared" / "wings"
+wings_dir = pt.wings_dir
 
 
 def group_of(file: str) -> str:
