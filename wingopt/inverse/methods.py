@@ -10,10 +10,14 @@ Sign convention: the margin runs clockwise (up, over, down) above the chord;
 p > 0 pushes it outward and increases the blade area, p < 0 is blade tension.
 The *total pressure* is ``P = p d`` (the paper's ``p |r(L)|`` in units of F).
 
-Methods behind :func:`infer_stiffness` (all return a :class:`StiffnessEstimate`):
+Methods behind :func:`infer_stiffness` (all return a :class:`StiffnessEstimate`;
+each has a small options object, :class:`ShapeSpace` and friends):
 
-- ``"paper"`` (a): the paper's difference equation (its Eq. 7, with the pressure
-  term) integrated from ``kappa(0)``, ``kappa'(0)``.  A faithful baseline; it
+- ``"shape"`` (default, :mod:`wingopt.inverse.fit`): fit the discrete shape within
+  the margins the model can reach; kappa follows algebraically from the first
+  integral, and the fitted curve is an exact discrete equilibrium of it.
+- ``"paper"`` (a): the paper's difference scheme (its Eq. 8 for the inference
+  ODE, Eq. 7, with the pressure term) integrated from ``kappa(0)``, ``kappa'(0)``.  A faithful baseline; it
   integrates a first-order ODE whose homogeneous solution ``C/phi'`` lets
   errors drift.
 - ``"closed"`` (b): ``kappa = N / phi'``; the 0/0 at the hinges is resolved by
@@ -30,10 +34,11 @@ Methods behind :func:`infer_stiffness` (all return a :class:`StiffnessEstimate`)
   fitted so that the discrete equilibrium (midpoint-segment scheme, first-integral
   form) matches the contour, with CasADi/IPOPT; started from (c).
 
-Every estimate carries ``rebuilt``: the forward solution for its kappa (positive
-part, floored at 1e-4 of its median), solved from the smoothed data's angles
-with the same discrete equilibrium at 400 segments, and ``rebuild_error``: the
-symmetric Hausdorff distance between rebuilt and input margins in margin lengths.
+Every estimate checks itself (:class:`StiffnessEstimate`): ``rebuilt`` is the
+project's forward solve of the returned kappa, warm-started on the fitted branch
+at twice the fit's resolution; ``rebuild_error`` is the symmetric Hausdorff
+distance between rebuilt and input margins in margin lengths; ``success``,
+``status`` and ``message`` say whether the estimate passed.
 
 Round-trip tolerances (tests/test_inference.py; shapes from an independent
 shooting integrator, 1000 points, Gaussian noise sigma on both coordinates,
@@ -76,7 +81,7 @@ from wingopt.solvers.options import SolverOptions
 
 __all__ = [
     "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study",
-    "TensionStudy", "moment_balance", "rebuild", "synthetic_margin", "stiffness_band",
+    "TensionStudy", "moment_balance", "synthetic_margin", "stiffness_band",
     "hausdorff", "METHODS", "ROUND_TRIP_TOLERANCE",
 ]
 
@@ -476,51 +481,6 @@ def _resample_angle(geom, N):
 def _ipopt_options(verbose=False, max_iter=300):
     return SolverOptions(optimality_tolerance=1e-10, max_iterations=max_iter, verbose=3 if verbose else 0).ipopt(
         acceptable_tol=1e-7)
-
-
-def rebuild(s, kappa, *, pressure: float = 0.0, guess=None, segments: int = 400):
-    """Forward solution (pinned-pinned, F = 1) for a kappa profile.
-
-    Parameters
-    ----------
-    s, kappa : array_like, shape (n,)
-        Profile on [0, 1] (linear interpolation; must be > 0).
-    pressure : float
-        p L / F.
-    guess : callable or ndarray, optional
-        Initial tangent angle ``phi(s)`` (callable) or segment angles (segments,);
-        this selects the branch.  Default: the arc ``2 (1 - 2 s)``.
-    segments : int
-
-    Returns
-    -------
-    xy : ndarray, shape (segments + 1, 2)
-        Joint positions, r(0) = 0.
-    ok : bool
-        Whether the discrete equilibrium was solved.
-    """
-
-    N = int(segments)
-    s = np.asarray(s, dtype=float)
-    k = np.asarray(kappa, dtype=float)
-    if np.any(~np.isfinite(k)) or np.any(k <= 0):
-        raise ValueError("kappa must be finite and > 0 for a rebuild")
-    sm = (np.arange(N) + 0.5) / N
-    if guess is None:
-        th0 = 2.0 * (1 - 2 * sm)
-    elif callable(guess):
-        th0 = np.asarray(guess(sm), dtype=float)
-    else:
-        th0 = np.asarray(guess, dtype=float)
-    # the project's forward solver, warm-started on the fitted branch (the guess selects it)
-    scene = Scene(stiffness=Stiffness.from_samples(s, k, length=1.0), force=1.0, pressure=pressure)
-    shape = solve(scene, N, initial=th0, stability=False)
-    if not shape.success:      # IPOPT could not polish the fitted branch: take the stable wing
-        log.info("rebuild: warm start failed (%s); using the default branch search", shape.status)
-        shape = solve(scene, N)
-    ok = bool(shape.success and shape.residuals["first_integral"] < 1e-8 * max(1.0, float(k.max()))
-              and shape.residuals["end_position"] < 1e-10)
-    return shape.points, ok
 
 
 def _output_ls(geom, pressure, kappa_init, nodes=41, segments=200, reg=None, profile="free",
