@@ -7,7 +7,8 @@
 - ``solve(scene, segments=N, scheme="richardson")``: sixth-order Richardson
   extrapolation of the midpoint scheme on N, 2N and 4N (:mod:`.accuracy`);
 - ``solve(scene, tolerance=e)``: scheme and resolution chosen for a target
-  shape error e (:mod:`.accuracy`).
+  shape error e (:mod:`.accuracy`; pressure and clamped scenes first try the
+  lean Newton path of :mod:`.lean`, falling back to it).
 
 It returns a :class:`~wingopt.results.Shape` in the scene's units.
 """
@@ -23,6 +24,7 @@ from ..solvers.ipopt import clear_nlp_cache
 from ..solvers.options import SolverOptions
 from .accuracy import solve_richardson, solve_to_tolerance
 from .assemble import DEFAULT_SEGMENTS, SolveError, check_segments
+from .lean import solve_to_tolerance_lean
 from .single import solve_midpoint
 
 __all__ = ["solve", "DEFAULT_SEGMENTS", "SolveError", "clear_caches"]
@@ -87,7 +89,10 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
         if given:
             raise ValueError(f"tolerance chooses the scheme and resolution itself: do not pass "
                              f"{' or '.join(given)} with it")
-        shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options)
+        # pressure and clamped scenes: Newton on the first-integral equations, IPOPT as the safety net
+        shape = solve_to_tolerance_lean(scene, tolerance, initial=initial, options=options)
+        if shape is None:
+            shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options)
     else:
         n = check_segments(DEFAULT_SEGMENTS if segments is None else segments)
         if scheme == "richardson":

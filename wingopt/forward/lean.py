@@ -1,0 +1,231 @@
+"""Accuracy-driven solves of pressure and clamped scenes without an IPOPT build.
+
+:func:`solve_to_tolerance_lean` is the lean path of ``solve(scene, tolerance=e)``
+for every scene except the pinned-pinned p = 0 model (which has its own,
+:func:`wingopt.forward.accuracy._fast_first_solve`).  It uses the resolution
+plan, the level set N, 2N, 4N, 8N, the sharp Richardson estimate and the
+re-planning of :mod:`.accuracy` unchanged, and solves the levels with
+:func:`wingopt.solvers.scene_newton.solve_levels` -- Newton on the exact
+first-integral form of the same discrete equations as the IPOPT model, all
+four levels in one triangular band solve per step.
+
+Starts
+------
+- a sweep step (``initial`` a converged Shape): the previous levels' angles;
+- a first solve under load control: the branch search of
+  :func:`~.branches.find_wing` for these scenes -- a displacement-control sweep
+  of the chord from 0.97 L to 0.03 L (the same 32 chords), each F(d) = F
+  crossing polished under load control, the stable wing of lowest action
+  (self-crossing margins last) -- on a coarse level of ``SCAN_SEGMENTS``
+  segments, with all chords solved at once by Newton from plain arcs rather
+  than one after the other by IPOPT.
+
+Stability: the reduced-Hessian inertia of the coarsest level, counted densely
+(:func:`wingopt.solvers.scene_newton.stability`), and on every level the parity
+of the count from the sign of the Newton Jacobian's determinant (which changes
+whenever one eigenvalue of the reduced Hessian crosses zero).  A result is
+only returned when every level is a stable wing; otherwise -- and whenever
+Newton fails, the levels disagree or the search finds no stable wing --
+:func:`solve_to_tolerance_lean` returns None and the caller takes the general
+IPOPT path, which reports saddles, missing wings and failures.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+
+import numpy as np
+
+from ..discretisation.midpoint import pack, scene_joint_stiffness
+from ..model.scene import Scene
+from ..results.shape import Shape
+from ..solvers import scene_newton
+from .accuracy import _extrapolate_sharp, _newton_ok, _TolerancePlan, _with_branch, tolerance_levels
+from .assemble import crosses_itself, level_values, make_shape, model_spec
+
+__all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "SCAN_SEGMENTS", "SCAN_CHORDS"]
+
+log = logging.getLogger(__name__)
+
+SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search
+SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
+DET_SIGN = {"load": -1.0, "displacement": 1.0}   # sign(det Newton Jacobian) of a stable level
+
+
+def lean_applies(nd: Scene, initial, options) -> bool:
+    """Whether :func:`solve_to_tolerance_lean` may try ``nd`` (nondimensional) with this start and options.
+
+    Not the pinned-pinned p = 0 model (the accuracy module's own fast path);
+    only the default backend; a first solve under load control, or a sweep
+    step from a converged tolerance solve.
+    """
+    if not _newton_ok(options) or (nd.pinned_pinned and nd.pressure == 0):
+        return False
+    if initial is None:
+        return nd.control == "load"
+    return isinstance(initial, Shape) and bool(initial.success) and initial.scheme == "richardson"
+
+
+def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
+    """:func:`~.assemble.arc_guess` for many chords at once, shape (len(chords), N)."""
+    from scipy.special import ellipe, ellipk
+    grid = np.linspace(1e-3, math.radians(175), 400)
+    mm = np.sin(grid / 2) ** 2
+    table = 2 * ellipe(mm) / ellipk(mm) - 1
+    a = np.interp(-chords, -table, grid)[:, None]
+    mid = ((np.arange(segments) + 0.5) / segments)[None, :]
+    th = a * np.cos(math.pi * mid)
+    if nd.start == "clamped":
+        th = th + (nd.start_angle - a) * (1 - mid) ** 2
+    if nd.end == "clamped":
+        th = th + (nd.end_angle + a) * mid ** 2
+    return th
+
+
+def _dense_unstable(raw) -> int:
+    return scene_newton.stability(raw)[0]
+
+
+def _parity_ok(raws) -> bool:
+    """Every level's Jacobian determinant has the sign of a stable solution (an even count)."""
+    return all(r.objective == DET_SIGN[r.spec.control] for r in raws)
+
+
+def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
+    """The stable wing of a load-control scene on ``segments`` segments, or None.
+
+    The vectorised chord sweep described in the module docstring.
+
+    Returns
+    -------
+    ndarray, shape (segments,), or None
+        Segment angles of the stable wing of lowest action (self-crossing margins
+        last), or None when the sweep finds no stable wing (or a chord fails
+        before any crossing).
+    """
+    k = scene_joint_stiffness(scene, segments)
+    nd_d = nd.replace(chord=float(SCAN_CHORDS[0]))
+    spec_d = model_spec(nd_d, segments)
+    arcs = _unit_arcs(nd, SCAN_CHORDS, segments)
+    base = pack(nd_d, k)
+    params = []
+    for d in SCAN_CHORDS:
+        pr = base.copy()
+        pr[segments + 3] = d
+        params.append(pr)
+    raws = scene_newton.solve_levels([spec_d] * SCAN_CHORDS.size, list(arcs), params, check=False)
+    path = []
+    for d, r in zip(SCAN_CHORDS, raws):
+        if not r.success:          # the sequential sweep stops at its first failure
+            break
+        path.append((float(d), r.force, r.theta))
+    seeds = []
+    for (_, f0, t0), (_, f1, t1) in zip(path[:-1], path[1:]):
+        g0, g1 = f0 - nd.force, f1 - nd.force
+        if g0 == 0 or g0 * g1 < 0:
+            w = g0 / (g0 - g1) if g0 != g1 else 0.0
+            seeds.append((1 - w) * t0 + w * t1)
+    if not seeds:
+        return None
+    spec = model_spec(nd, segments)
+    prm = pack(nd, k)
+    polished = scene_newton.solve_levels([spec] * len(seeds), seeds, [prm] * len(seeds), check=False)
+    best = []
+    for r in polished:
+        if not r.success:
+            continue
+        lv = level_values(r, nd, scene, k)
+        if lv.branch != "wing" or r.objective != DET_SIGN["load"] or _dense_unstable(r) != 0:
+            continue
+        best.append((crosses_itself(r.x, r.y, lv.phi), lv.action, r.theta))
+    if not best:
+        return None
+    best.sort(key=lambda b: (b[0], b[1]))
+    return best[0][2]
+
+
+def _interp(theta: np.ndarray, m: int) -> np.ndarray:
+    n = theta.size
+    if n == m:
+        return theta
+    return np.interp((np.arange(m) + 0.5) / m, (np.arange(n) + 0.5) / n, theta)
+
+
+def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, options=None,
+                            start_segments: int = 8, max_segments: int = 40000) -> Shape | None:
+    """``solve_to_tolerance`` for pressure and clamped scenes by Newton, or None (take the general path).
+
+    Parameters
+    ----------
+    scene : Scene
+    tolerance : float
+        Target max |r - r_exact| / L over the nodes, in [1e-13, 1).
+    initial : Shape, optional
+        A converged tolerance solve to start from (a sweep step).
+    options : SolverOptions, optional
+        Only the default backend takes this path.
+    start_segments, max_segments : int
+        As for :func:`wingopt.forward.accuracy.solve_to_tolerance`.
+
+    Returns
+    -------
+    Shape or None
+        The same result the general path computes (same N, levels and
+        estimate; the levels solved by Newton), stable wing only; None when
+        this path does not apply or declines (see module docstring).
+    """
+    plan = _TolerancePlan.of(scene, tolerance, max_segments)
+    nd = scene.nondimensional()
+    if plan.order != 4 or not lean_applies(nd, initial, options):
+        return None
+    t_start = time.perf_counter()
+    L = scene.length
+    n = plan.first_segments(nd, initial, start_segments)
+    if tolerance_levels(n)[-1] > max_segments:
+        return None
+    searched = initial is None
+    if searched:
+        src = scan_wing(scene, nd)
+        if src is None:
+            log.debug("lean tolerance solve: no stable wing in the coarse chord sweep; general path")
+            return None
+        known = {}
+    else:
+        known = dict(initial.level_angles or {})
+        src = np.asarray(initial.segment_angle, dtype=float)
+    while True:
+        ms = tolerance_levels(n)
+        specs = [model_spec(nd, m) for m in ms]
+        kappas = scene_joint_stiffness(scene, ms)
+        thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
+        raws = scene_newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas], check=False)
+        if not all(r.success for r in raws):
+            log.debug("lean tolerance solve: Newton failed on %s (%s); general path", ms,
+                      [r.status for r in raws])
+            return None
+        got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
+        got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
+        if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
+            return None
+        shape, est = _extrapolate_sharp(*got)
+        rel = est / L
+        if rel <= plan.tolerance:
+            break
+        n_next = plan.next_segments(n, rel, True)
+        if tolerance_levels(n_next)[-1] > max_segments:
+            return None
+        n, known, src = n_next, {}, raws[-1].theta
+    if not _parity_ok(raws):
+        log.debug("lean tolerance solve: a level is not stable (Jacobian sign); general path")
+        return None
+    n_neg = _dense_unstable(raws[0])
+    if n_neg != 0:
+        return None
+    shape = dataclasses.replace(
+        shape, stable=True, unstable_directions=0, stability_eigenvalue=float("nan"), error_estimate=rel,
+        level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t_start,
+        message=(f"{shape.message}; levels by Newton on the first-integral equations; stable (reduced-Hessian "
+                 f"inertia on N = {ms[0]}, its parity on every level)"))
+    return _with_branch(shape, searched=searched)

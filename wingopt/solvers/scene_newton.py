@@ -1,0 +1,462 @@
+"""Newton's method on the first-integral form of the discrete equations, for any scene.
+
+The KKT conditions of the midpoint-segment model of :mod:`wingopt.model` --
+bending, clamped or pinned ends, the pinching work and the pressure term -p A,
+constraints y_N = 0 and, under displacement control, x_N = d -- telescope
+into the exact discrete first integral (see
+:func:`wingopt.discretisation.midpoint.first_integral_residual`): with the
+joint moments m_j = kappa_j (theta_j - theta_{j-1}) / h (j = 1..N-1), the
+end moments m_0 = 2 kappa_0 (theta_0 - a) / h (clamped start, else 0) and
+m_N = 2 kappa_N (b - theta_{N-1}) / h (clamped end, else 0),
+
+    m_j = m_0 - F y_j + lam x_j + p G_j,   G_j = (|r_j - c|^2 - |c|^2) / 2,  c = r_N / 2,
+
+for j = 1..N.  With y_N = 0, ``lam x_j + p G_j = mu x_j + (p/2)(x_j^2 + y_j^2)``
+with mu = lam - p x_N / 2, so the pressure centre drops out and the unknowns
+are the angles, the nodes and three constants (mu, m_0, F).  This module
+solves that system -- the same discrete equations as the IPOPT model, not an
+approximation of them -- by Newton's method on its Jacobian, which is banded
+when the unknowns are ordered node by node and the constants are carried
+along the rod (mu_{j+1} = mu_j, ...): per block j the unknowns are
+``(theta_j, x_{j+1}, y_{j+1}, mu_j, m0_j, F_j)`` and one LAPACK band solve
+(lower bandwidth 8, upper 6) is one Newton step, O(N), for several
+resolutions at once (the Richardson levels, stacked).
+
+It is a *local* method: it polishes a start close to an equilibrium (a
+previous sweep step, a coarser level, a continuation step).  Stability is the
+inertia of the reduced Hessian of the Lagrangian in the angles (dense: the
+area term couples every pair of segments), like
+:meth:`wingopt.solvers.ipopt.MarginNLP.stability`.
+"""
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.linalg.lapack import dtbtrs as _tbtrs
+
+from wingopt.discretisation.kinematics import ModelSpec
+from wingopt.solvers.raw import RawSolution
+from wingopt.solvers.stability import _reduce_by_householder
+
+__all__ = ["STATUS", "solve_levels", "stability", "lagrangian_hessian", "kkt_residual"]
+
+log = logging.getLogger(__name__)
+
+STATUS = "Scene_Newton_Converged"
+KD = 3                   # lower bandwidth of the node-by-node ordering (see module docstring)
+
+
+def _unpack(spec: ModelSpec, params: np.ndarray):
+    n = spec.segments
+    kappa = np.asarray(params[:n + 1], dtype=float)
+    force, pressure, chord, a0, a1 = (float(v) for v in params[n + 1:n + 6])
+    return kappa, force, pressure, chord, a0, a1
+
+
+class _Stack:
+    """Several levels as one set of concatenated arrays: one triangular band system per Newton step.
+
+    Band unknowns per level: u = (theta_0, x_1, y_1, theta_1, x_2, y_2, ...), shape (3N,);
+    per level three constants q = (t0, mu, F) (t0 = theta_0, the start angle).
+    """
+
+    def __init__(self, specs, params):
+        self.specs = specs
+        ns = np.array([sp.segments for sp in specs])
+        nl = ns.size
+        self.ns, self.nl = ns, nl
+        self.offsets = np.concatenate([[0], np.cumsum(ns)])
+        nb = int(self.offsets[-1])
+        self.nb = nb
+        self.starts = self.offsets[:-1]
+        self.ends = self.offsets[1:] - 1
+        self.level = np.repeat(np.arange(nl), ns)
+        self.h = np.repeat(1.0 / ns, ns)
+        first = np.zeros(nb, dtype=bool)
+        first[self.starts] = True
+        self.first = first
+        prev = np.arange(-1, nb - 1) + 1                    # index into (0, xs...) of the node before block j
+        prev[self.starts] = 0
+        self.prev = prev
+        vals = np.array([[float(v) for v in pr[sp.segments + 1:sp.segments + 6]] + [float(pr[0]), float(pr[sp.segments])]
+                         for sp, pr in zip(specs, params)])
+        self.force, p, self.chord, a0, a1, kap0, kapN = vals.T
+        with_p = np.array([sp.pressure for sp in specs])
+        self.pressure = np.where(with_p, p, 0.0)
+        cs = np.array([sp.start == "clamped" for sp in specs])
+        ce = np.array([sp.end == "clamped" for sp in specs])
+        self.k0 = np.where(cs, 2 * kap0 * ns, 0.0)          # 2 kappa_0 / h at a clamped start, else 0
+        self.kN = np.where(ce, 2 * kapN * ns, 0.0)
+        self.a0, self.a1 = np.where(cs, a0, 0.0), np.where(ce, a1, 0.0)
+        self.displacement = np.array([sp.control == "displacement" for sp in specs])
+        kj = np.concatenate([np.asarray(pr[:sp.segments], dtype=float) for sp, pr in zip(specs, params)])
+        kj *= np.repeat(ns, ns)
+        kj[first] = 1.0                                     # the theta_0 row is theta_0 - t0
+        self.kj = kj
+        self.p_blk = self.pressure[self.level]
+        # the constant part of the lower band (LAPACK 'L' storage: ab[i - j, j] = A[i, j])
+        ab = np.zeros((KD + 1, 3 * nb))
+        ab[0, 0::3] = kj
+        ab[0, 1::3] = 1.0
+        ab[0, 2::3] = 1.0
+        inner = np.nonzero(~first)[0]
+        ab[3, 3 * inner - 3] = -kj[inner]                   # -kappa_j theta_{j-1} / h
+        ab[3, 3 * inner - 2] = -1.0                         # -x_j in the x_{j+1} row
+        ab[3, 3 * inner - 1] = -1.0                         # -y_j in the y_{j+1} row
+        self._ab0, self._inner_idx = ab, inner
+        self._col_x = 3 * inner - 2
+        self._col_y = 3 * inner - 1
+        g0 = np.where(first, -1.0, -self.k0[self.level])    # d theta rows / d t0
+        self._g0 = g0
+        self._rhs = np.zeros((3 * nb, 4), order="F")
+        self._rhs[0::3, 1] = -g0
+        self._blk3 = np.repeat(np.arange(nl), 3 * ns)
+        e = self.ends
+        self._ie = np.stack([3 * e, 3 * e + 1, 3 * e + 2], axis=1)           # (levels, 3)
+        Eu = np.zeros((nl, 3, 3))
+        Eq = np.zeros((nl, 3, 3))
+        Eu[:, 0, 2] = 1.0
+        Eu[:, 1, 0] = -self.kN
+        Eq[:, 1, 0] = -self.k0
+        Eu[self.displacement, 2, 1] = 1.0
+        Eq[~self.displacement, 2, 2] = 1.0
+        self._Eu, self._Eq = Eu, Eq
+
+    def residuals(self, u, q):
+        """Band residuals (3 nb,), end residuals (levels, 3) and what the step reuses."""
+        th, xs, ys = u[0::3], u[1::3], u[2::3]
+        lev = self.level
+        t0, mu, F = q[:, 0], q[:, 1], q[:, 2]
+        c, s = np.cos(th), np.sin(th)
+        xp = np.concatenate([[0.0], xs])[self.prev]
+        yp = np.concatenate([[0.0], ys])[self.prev]
+        mub, Fb = mu[lev], F[lev]
+        m0 = self.k0 * (t0 - self.a0)
+        r = np.empty(3 * self.nb)
+        r0 = self.kj * (th - th[self.prev - 1]) - (m0[lev] - Fb * yp + mub * xp
+                                                  + (0.5 * self.p_blk) * (xp * xp + yp * yp))
+        r0[self.first] = th[self.starts] - t0
+        r[0::3] = r0
+        r[1::3] = xs - xp - self.h * c
+        r[2::3] = ys - yp - self.h * s
+        e = self.ends
+        xN, yN, p = xs[e], ys[e], self.pressure
+        end = np.empty((self.nl, 3))
+        end[:, 0] = yN
+        end[:, 1] = self.kN * (self.a1 - th[e]) - (m0 - F * yN + mu * xN + 0.5 * p * (xN * xN + yN * yN))
+        end[:, 2] = np.where(self.displacement, xN - self.chord, F - self.force)
+        return r, end, (c, s, xp, yp, mub, Fb)
+
+    def step(self, u, q, r, end, cache):
+        """The Newton step (du (3 nb,), dq (levels, 3), M (levels, 3, 3)), or None when singular."""
+        c, s, xp, yp, mub, Fb = cache
+        h, p = self.h, self.p_blk
+        ab = self._ab0.copy()
+        ab[1, 0::3] = h * s                                 # d x_{j+1} row / d theta_j
+        ab[2, 0::3] = -h * c                                # d y_{j+1} row / d theta_j
+        inner = self._inner_idx
+        ab[2, self._col_x] = -(mub[inner] + p[inner] * xp[inner])       # d theta_j row / d x_j
+        ab[1, self._col_y] = Fb[inner] - p[inner] * yp[inner]           # d theta_j row / d y_j
+        rhs = self._rhs
+        rhs[:, 0] = -r
+        rhs[0::3, 2] = xp                                   # -(d theta rows / d mu)
+        rhs[0::3, 3] = -yp                                  # -(d theta rows / d F)
+        sol, info = _tbtrs(ab, rhs, uplo="L")
+        if info != 0:
+            return None
+        mu, F = q[:, 1], q[:, 2]
+        u_end = u[self._ie]                                 # (theta_{N-1}, x_N, y_N) per level
+        xN, yN, pl = u_end[:, 1], u_end[:, 2], self.pressure
+        Eu, Eq = self._Eu.copy(), self._Eq.copy()
+        Eu[:, 1, 1] = -(mu + pl * xN)
+        Eu[:, 1, 2] = F - pl * yN
+        Eq[:, 1, 1] = -xN
+        Eq[:, 1, 2] = yN
+        S = sol[self._ie]                                   # (levels, 3, 4): [a | B] at the last block
+        M = Eu @ S[:, :, 1:] + Eq
+        b = -end - np.einsum("kij,kj->ki", Eu, S[:, :, 0])
+        try:
+            dq = np.linalg.solve(M, b[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return None
+        du = sol[:, 0] + np.einsum("ij,ij->i", sol[:, 1:], dq[self._blk3])
+        return du, dq, M
+
+    def initial(self, thetas, lams=None, forces=None):
+        """Starting (u, q) from segment angles; mu (and F) by least squares unless given."""
+        th = np.concatenate([np.asarray(t, dtype=float) for t in thetas])
+        h, starts = self.h, self.starts
+        cx = np.cumsum(h * np.cos(th))
+        cy = np.cumsum(h * np.sin(th))
+        base = np.concatenate([[0.0], cx])[starts]
+        xs = cx - base[self.level]
+        base = np.concatenate([[0.0], cy])[starts]
+        ys = cy - base[self.level]
+        xp = np.concatenate([[0.0], xs])[self.prev]
+        yp = np.concatenate([[0.0], ys])[self.prev]
+        t0 = th[starts]
+        m0 = self.k0 * (t0 - self.a0)
+        lev = self.level
+        inner = (~self.first).astype(float)
+        rhs = (self.kj * (th - th[self.prev - 1]) - m0[lev] - 0.5 * self.p_blk * (xp * xp + yp * yp)) * inner
+        F = self.force.copy() if forces is None else np.asarray(forces, dtype=float).copy()
+        if lams is not None:
+            mu = np.asarray(lams, dtype=float) - 0.5 * self.pressure * xs[self.ends]
+        else:
+            sxx = np.add.reduceat(xp * xp, starts)
+            sxr = np.add.reduceat(xp * rhs, starts)
+            sxy = np.add.reduceat(xp * yp, starts)
+            mu = (sxr + F * sxy) / np.where(sxx > 0, sxx, 1.0)
+            disp = self.displacement
+            if forces is None and np.any(disp):
+                syy = np.add.reduceat(yp * yp, starts)
+                syr = np.add.reduceat(yp * rhs, starts)
+                # min |rhs - mu x + F y|^2 over (mu, F)
+                det = sxx * syy - sxy * sxy
+                det = np.where(np.abs(det) > 0, det, 1.0)
+                mu_d = (syy * sxr - sxy * syr) / det
+                F_d = (sxy * sxr - sxx * syr) / det
+                mu = np.where(disp, mu_d, mu)
+                F = np.where(disp, F_d, F)
+        u = np.empty(3 * self.nb)
+        u[0::3], u[1::3], u[2::3] = th, xs, ys
+        return u, np.column_stack([t0, mu, F])
+
+    def converged(self, r, end):
+        """Per level: the equations at round-off (geometry 1e-12, moments 1e-10 relative to max kappa/h)."""
+        rr = np.abs(r).reshape(self.nb, 3)
+        geom = np.maximum(np.maximum.reduceat(np.max(rr[:, 1:], axis=1), self.starts), np.abs(end[:, 0]))
+        geom = np.maximum(geom, np.where(self.displacement, np.abs(end[:, 2]), 0.0))
+        scale = 1.0 + np.maximum.reduceat(self.kj, self.starts)
+        mom = np.maximum(np.maximum.reduceat(rr[:, 0], self.starts), np.abs(end[:, 1])) / scale
+        return (geom < 1e-12) & (mom < 1e-10)
+
+
+def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
+                 max_step: float = 0.5, check: bool = True):
+    """Newton-solve several independent levels of any scene from their starts.
+
+    Parameters
+    ----------
+    specs : sequence of ModelSpec
+        One per level (any ends, control and pressure; the formulation is ignored:
+        the equations are the same).
+    thetas : sequence of ndarray, shapes (N_k,)
+        Starting segment angles, one per level.
+    params : sequence of ndarray, shapes (N_k + 6,)
+        Packed parameters (:meth:`wingopt.discretisation.kinematics.Parameters.pack`).
+    lams, forces : sequence of float, optional
+        Starting reaction lam (and force under displacement control) per level;
+        by least squares on the first integral when not given.
+    max_iterations : int
+        Newton iterations before giving up.
+    max_step : float
+        Angle updates longer than this (radians, max norm) are shortened to it, per level.
+    check : bool
+        Validate the arguments (internal callers that built them pass False).
+
+    Returns
+    -------
+    list of RawSolution
+        One per level, ``multipliers`` = (lam,) or (lam, F).  Each level converges
+        or fails on its own (``success``; ``status`` says why).  ``objective``
+        holds the sign of the determinant of the Newton Jacobian at the last
+        iterate (see :func:`jacobian_sign`).
+    """
+    specs = list(specs)
+    if check:
+        if len(specs) == 0 or len(thetas) != len(specs) or len(params) != len(specs):
+            raise ValueError("specs, thetas and params: one of each per level, at least one level")
+        for sp, th, pr in zip(specs, thetas, params):
+            if not isinstance(sp, ModelSpec):
+                raise TypeError(f"specs: expected ModelSpec, got {type(sp).__name__}")
+            if np.shape(th) != (sp.segments,) or not np.all(np.isfinite(th)):
+                raise ValueError(f"thetas: expected {sp.segments} finite angles for N = {sp.segments}")
+            if np.shape(pr) != (sp.segments + 6,):
+                raise ValueError(f"params: expected shape ({sp.segments + 6},) for N = {sp.segments}")
+    t0 = time.perf_counter()
+    st = _Stack(specs, params)
+    u, q = st.initial(thetas, lams, forces)
+    nl = st.nl
+    done = np.zeros(nl, dtype=bool)          # converged (or given up) levels: no more updates
+    failed = np.zeros(nl, dtype=bool)
+    status = ["Newton_Maximum_Iterations"] * nl
+    previous = np.full(nl, np.inf)
+    it, M = 0, None
+    for it in range(1, max_iterations + 1):
+        r, end, cache = st.residuals(u, q)
+        got = st.step(u, q, r, end, cache)
+        if got is None:
+            for k in np.nonzero(~done)[0]:
+                status[k] = "Newton_Singular_Jacobian"
+            failed |= ~done
+            done[:] = True
+            break
+        du, dq, M = got
+        size = np.maximum.reduceat(np.abs(du[0::3]), st.starts)
+        bad = ~(np.isfinite(size) & np.isfinite(dq).all(axis=1)) & ~done
+        if bad.any():
+            for k in np.nonzero(bad)[0]:
+                status[k] = "Newton_Diverged"
+            failed |= bad
+            done |= bad
+            du = np.where(np.isfinite(du), du, 0.0)
+            dq = np.where(np.isfinite(dq), dq, 0.0)
+            size = np.where(bad, 0.0, size)
+        scale = np.where(done, 0.0, np.minimum(1.0, max_step / np.maximum(size, 1e-300)))
+        if scale.min() == 1.0:
+            u = u + du
+            q = q + dq
+        else:
+            u = u + du * scale[st._blk3]
+            q = q + dq * scale[:, None]
+        size = np.minimum(size, max_step)
+        newly = ~done & (((it > 1) & (size < 1e-6) & (size ** 3 <= 1e-16 * previous ** 2)) | (size <= 1e-14))
+        previous = size
+        done |= newly
+        if done.all():
+            break
+    r, end, cache = st.residuals(u, q)
+    ok = st.converged(r, end) & done & ~failed
+    sign = np.full(nl, np.nan)
+    if ok.any():
+        got = st.step(u, q, r, end, cache)       # the Jacobian at the solution (for its determinant)
+        if got is not None:
+            sign = np.sign(np.linalg.det(got[2]))
+    elapsed = time.perf_counter() - t0
+    th, xs, ys = u[0::3], u[1::3], u[2::3]
+    lam = q[:, 1] + 0.5 * st.pressure * xs[st.ends]
+    out = []
+    for k, (sp, pr) in enumerate(zip(specs, params)):
+        a, b = st.offsets[k], st.offsets[k + 1]
+        if ok[k]:
+            status[k] = STATUS
+        elif done[k] and not failed[k]:
+            status[k] = "Newton_Residual_Too_Large"
+        x = np.concatenate([[0.0], xs[a:b]])
+        y = np.concatenate([[0.0], ys[a:b]])
+        force = float(q[k, 2])
+        mult = np.array([lam[k], force]) if sp.control == "displacement" else np.array([lam[k]])
+        out.append(RawSolution(theta=th[a:b].copy(), x=x, y=y, force=force, reaction=float(lam[k]),
+                               objective=float(sign[k]), status=status[k], success=bool(ok[k]), nit=it,
+                               wall_time=elapsed, multipliers=mult, parameters=np.asarray(pr, dtype=float),
+                               spec=sp))
+    log.debug("scene Newton on %s levels: %d converged after %d iterations (%.2f ms)", list(st.ns), int(ok.sum()),
+              it, 1e3 * elapsed)
+    return out
+
+
+# ----------------------------------------------------------------------------- checks and stability
+def kkt_residual(raw: RawSolution) -> float:
+    """Max |gradient of the Lagrangian in the angles| of a solution (the IPOPT model's KKT residual).
+
+    Parameters
+    ----------
+    raw : RawSolution
+        With ``spec``, ``parameters``, ``theta`` (N,), ``reaction`` and ``force``.
+    """
+    spec = raw.spec
+    kappa, force, pressure, _, a0, a1 = _unpack(spec, raw.parameters)
+    th = np.asarray(raw.theta, dtype=float)
+    n = th.size
+    h = 1.0 / n
+    c, s = np.cos(th), np.sin(th)
+    x = np.concatenate([[0.0], np.cumsum(h * c)])
+    y = np.concatenate([[0.0], np.cumsum(h * s)])
+    m = np.zeros(n + 1)
+    m[1:n] = kappa[1:n] * np.diff(th) / h
+    if spec.start == "clamped":
+        m[0] = 2 * kappa[0] * (th[0] - a0) / h
+    if spec.end == "clamped":
+        m[n] = 2 * kappa[n] * (a1 - th[-1]) / h
+    F = raw.force
+    lam = raw.reaction
+    p = pressure if spec.pressure else 0.0
+    cx, cy = x[-1] / 2, y[-1] / 2
+    G = 0.5 * ((x - cx) ** 2 + (y - cy) ** 2 - (cx * cx + cy * cy))
+    grad = m[:-1] - m[1:] - F * np.diff(y) + lam * np.diff(x) + p * np.diff(G)
+    return float(np.max(np.abs(grad)))
+
+
+def lagrangian_hessian(raw: RawSolution) -> tuple[np.ndarray, np.ndarray]:
+    """Hessian of the Lagrangian in the segment angles and the constraint Jacobian.
+
+    Parameters
+    ----------
+    raw : RawSolution
+        A solution (``spec``, ``parameters``, ``theta`` (N,), ``reaction``, ``force``).
+
+    Returns
+    -------
+    H : ndarray, shape (N, N)
+        Bending (tridiagonal) + pinching and reaction terms (diagonal) - p d^2A
+        (dense; d^2A/dtheta_m dtheta_n = h^2/2 sin(theta_m - theta_n) for m < n, rows
+        summing to zero).
+    J : ndarray, shape (m, N)
+        d y_N / d theta (and d x_N / d theta under displacement control).
+    """
+    spec = raw.spec
+    kappa, _, pressure, _, _, _ = _unpack(spec, raw.parameters)
+    th = np.asarray(raw.theta, dtype=float)
+    n = th.size
+    h = 1.0 / n
+    c, s = np.cos(th), np.sin(th)
+    kin = kappa[1:n] / h
+    diag = np.zeros(n)
+    diag[1:] += kin
+    diag[:-1] += kin
+    if spec.start == "clamped":
+        diag[0] += 2 * kappa[0] / h
+    if spec.end == "clamped":
+        diag[-1] += 2 * kappa[n] / h
+    diag += -raw.force * h * c - raw.reaction * h * s
+    p = pressure if spec.pressure else 0.0
+    if p:
+        S = np.outer(s, c) - np.outer(c, s)                 # sin(theta_m - theta_n)
+        A2 = (0.5 * h * h) * np.where(np.arange(n)[:, None] < np.arange(n)[None, :], S, -S)
+        np.fill_diagonal(A2, 0.0)
+        np.fill_diagonal(A2, -A2.sum(axis=1))
+        H = -p * A2
+    else:
+        H = np.zeros((n, n))
+    H[np.diag_indices(n)] += diag
+    idx = np.arange(n - 1)
+    H[idx, idx + 1] -= kin
+    H[idx + 1, idx] -= kin
+    J = (h * c)[None, :] if spec.control == "load" else np.vstack([h * c, -h * s])
+    return H, J
+
+
+def stability(raw: RawSolution, eigenvalue: bool = False) -> tuple[int, float]:
+    """The reduced-Hessian inertia of a solution: (number of unstable directions, eigenvalue or NaN).
+
+    The Hessian of the Lagrangian (:func:`lagrangian_hessian`) restricted to the
+    tangent space of the end constraints (Householder null-space basis); a
+    Cholesky factorisation settles the common stable case, otherwise the
+    eigenvalues are counted.
+
+    Parameters
+    ----------
+    raw : RawSolution
+        A solution with its ``spec`` and ``parameters``.
+    eigenvalue : bool
+        Also return the smallest reduced eigenvalue / h (as
+        :meth:`wingopt.solvers.ipopt.MarginNLP.stability` does); otherwise it is
+        NaN for a stable solution.
+    """
+    if raw.spec is None or raw.parameters is None:
+        raise ValueError("raw: stability needs a solution with its spec and parameters")
+    H, J = lagrangian_hessian(raw)
+    R = _reduce_by_householder(H, J.copy())
+    if not eigenvalue:
+        try:
+            sla.cholesky(R, lower=True, check_finite=False)
+            return 0, float("nan")
+        except np.linalg.LinAlgError:
+            pass
+    ev = sla.eigvalsh(R, check_finite=False)
+    scale = max(1.0, float(np.max(np.abs(ev))))
+    return int(np.sum(ev < -1e-11 * scale)), float(ev[0] * raw.spec.segments)
