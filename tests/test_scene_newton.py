@@ -77,7 +77,7 @@ def test_several_levels_in_one_solve_match_separate_solves():
     specs, prms = zip(*(level(scene, m) for m in ms))
     starts = [np.interp((np.arange(m) + 0.5) / m, (np.arange(96) + 0.5) / 96, ref_shape.segment_angle) for m in ms]
     together = sn.solve_levels(specs, starts, prms)
-    for k, m in enumerate(ms):
+    for k in range(len(ms)):
         alone = sn.solve_levels([specs[k]], [starts[k]], [prms[k]])[0]
         assert together[k].success and alone.success
         assert np.max(np.abs(together[k].theta - alone.theta)) < 1e-12
