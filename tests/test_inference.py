@@ -13,6 +13,7 @@ from wingopt.inverse.methods import (
     synthetic_margin,
 )
 from wingopt.results import Status
+from wingopt.results.shape import hausdorff
 
 
 @pytest.fixture(scope="module")
@@ -208,14 +209,32 @@ def test_straight_margin_says_kappa_is_undetermined():
         est.stiffness()
 
 
-def test_unreachable_margin_is_reported_as_a_miss():
-    """A notch 6 % of L deep: no p = 0 pinned margin follows it, so the estimate must fail."""
+def _notched(depth):
     t = np.linspace(0, np.pi, 800)
     xy = np.column_stack([0.5 - 0.5 * np.cos(t), 0.35 * np.sin(t)])
-    xy[:, 1] -= 0.06 * np.exp(-((t - 1.6) / 0.12) ** 2)
+    xy[:, 1] -= depth * np.exp(-((t - 1.6) / 0.12) ** 2)
+    return xy, float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+
+
+def test_unreachable_margin_is_reported_as_a_miss():
+    """A notch 8 % of L deep: no p = 0 pinned margin comes within 2 % of L of it, so the estimate must fail."""
+    xy, _ = _notched(0.12)
     est = infer_stiffness(xy)
     assert not est.success and est.status is Status.REBUILD_MISS
     assert est.rebuild_error > est.max_rebuild_error
+
+
+def test_minimax_refits_reach_a_notch_least_squares_misses():
+    """A notch 4.4 % of L deep: the least-squares fit's rebuild misses it by more than 2 % of L;
+    Lawson's minimax refits split the notch and pass, by a distance measured here independently."""
+    from wingopt.inverse.methods import ShapeSpace
+    xy, L = _notched(0.06)
+    lsq = infer_stiffness(xy, method=ShapeSpace(minimax_rounds=0))
+    assert not lsq.success and lsq.status is Status.REBUILD_MISS
+    est = infer_stiffness(xy)
+    assert est.success and est.info["minimax_refits"] > 0, est.message
+    assert hausdorff(est.rebuilt, xy) / L <= est.max_rebuild_error
+    assert est.rebuild_error < lsq.rebuild_error
 
 
 def test_card_lsq_is_available_and_honest(asym):

@@ -79,6 +79,8 @@ class ShapeFit:
     xy : ndarray (N+1, 2)   fitted nodes
     moment : ndarray (N-1,) M_j = -y_j + p G_j
     misfit : float          RMS point-to-model distance (L units) of the constrained fit
+    largest : float         largest distance of the 2N rebuild to the data (``max_distance`` given; else NaN)
+    minimax_refits : int    Lawson refits made towards the minimax fit (0: least squares only)
     misfit_free : float     same for the unconstrained fit at the same alpha
     noise : float           sigma, per coordinate
     alpha : float           smoothing weight (discrepancy principle)
@@ -117,6 +119,8 @@ class ShapeFit:
     data_s: np.ndarray = field(repr=False)
     normalised: object = field(default=None, repr=False)
     message: str = ""
+    largest: float = float("nan")
+    minimax_refits: int = 0
 
     def kappa_full(self):
         """(s, kappa) on [0, 1] with the end values extrapolated (constant): for Stiffness.from_samples."""
@@ -177,7 +181,7 @@ def _nlp(N: int):
     return (solver, warm), aux
 
 
-def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor):
+def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor, log_kmin=-np.inf):
     inf = np.inf
     n = 3 * N + 2 + 2 * (N - 1)
     lbx, ubx = -inf * np.ones(n), inf * np.ones(n)
@@ -194,7 +198,7 @@ def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor):
         lbx[2 * N] = -1.0
     lbx[iq:im] = eps0
     lbx[im:] = m_floor
-    lbg = np.r_[np.zeros(2 * N + 2 * (N - 1)), -inf * np.ones(N - 1)]
+    lbg = np.r_[np.zeros(2 * N + 2 * (N - 1)), np.full(N - 1, log_kmin)]
     ubg = np.r_[np.zeros(2 * N + 2 * (N - 1)), np.full(N - 1, log_kmax)]
     return lbx, ubx, lbg, ubg
 
@@ -238,19 +242,29 @@ def _project_on_polygon(xy, d):
     return s
 
 
-def _normal_equations(N, d, s):
-    """Tridiagonal P^T P / M and P^T d / M, |d|^2 / M for linear interpolation at s."""
+def _normal_equations(N, d, s, weights=None):
+    """Tridiagonal P^T W P / M and P^T W d / M, d^T W d / M for linear interpolation at s.
+
+    ``weights`` (M,), default 1: the per-point weights of the misfit (mean 1 keeps its scale).
+    """
     M = d.shape[0]
+    wt = np.ones(M) if weights is None else np.asarray(weights, float)
     u = np.clip(s, 0, 1) * N
     j = np.minimum(np.floor(u).astype(int), N - 1)
     w = u - j
-    a0, a1 = 1 - w, w
-    Ad = np.bincount(j, a0 * a0, N + 1) + np.bincount(j + 1, a1 * a1, N + 1)
-    Ao = np.bincount(j, a0 * a1, N)
+    a0, a1 = wt * (1 - w), wt * w
+    Ad = np.bincount(j, a0 * (1 - w), N + 1) + np.bincount(j + 1, a1 * w, N + 1)
+    Ao = np.bincount(j, a0 * w, N)
     bx = np.bincount(j, a0 * d[:, 0], N + 1) + np.bincount(j + 1, a1 * d[:, 0], N + 1)
     by = np.bincount(j, a0 * d[:, 1], N + 1) + np.bincount(j + 1, a1 * d[:, 1], N + 1)
-    c = float(np.sum(d * d))
+    c = float(np.sum(wt[:, None] * d * d))
     return Ad / M, Ao / M, bx / M, by / M, c / M
+
+
+def _distances(xy, d, s):
+    """Distance of each data point to the polygon ``xy`` (N+1, 2) at arc positions s (uniform nodes)."""
+    t = np.linspace(0.0, 1.0, xy.shape[0])
+    return np.hypot(d[:, 0] - np.interp(s, t, xy[:, 0]), d[:, 1] - np.interp(s, t, xy[:, 1]))
 
 
 def _lift(theta, N):
@@ -322,7 +336,8 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
               eps0: float = 1e-3, alpha=None, noise=None, fix_chord: bool = False, refine: int = 1,
               min_width: float = 0.0, smoothing="gcv", noise_floor: float = 1e-6,
               alpha_range=(1e-12, 1e0), m_floor: float = 1e-9,
-              resolve_tol: float | None = 1e-3, warm_starts: bool = True) -> ShapeFit:
+              resolve_tol: float | None = 1e-3, warm_starts: bool = True,
+              max_distance: float | None = None, minimax_rounds: int = 6) -> ShapeFit:
     """Fit the discrete shape theta and return the kappa of which it is an exact equilibrium.
 
     Parameters
@@ -354,6 +369,11 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
         normalisation, the initial correspondences, the start and the noise estimate).
     noise_floor : float
         Lower bound on sigma (noise-free synthetic data).
+    max_distance : float, optional
+        Target largest distance of the fit's rebuild at 2N to the data (L units):
+        when the least-squares fit's exceeds it, at most ``minimax_rounds`` Lawson
+        refits move it towards the minimax fit (:func:`_minimax`); None (default):
+        least squares only.
 
     Returns
     -------
@@ -373,7 +393,7 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
     chord = float(d[-1, 0])
     kmax = contrast * uniform_kappa_for_chord(chord)
     t0 = time.perf_counter()
-    bounds = _bounds(N, fix_chord, chord, np.log(kmax), eps0, m_floor)
+    bounds = _bounds(N, fix_chord, chord, np.log(kmax), eps0, m_floor, np.log(kmax / contrast ** 2))
     prob = _FitProblem(N, p, sigma, bounds, _normal_equations(N, d, sd), warm_starts)
     w0 = _lift_all(_start(np.interp((np.arange(N) + 0.5) / N, geom.s, geom.phi), N, eps0), N, p, eps0, m_floor)
     if alpha is None:
@@ -384,6 +404,12 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
     if resolve_tol is not None and alpha is None:
         res = _resolution_alpha(prob, res, kmax, alpha_range[1], resolve_tol)
     res, sd = _refine(prob, res, d, sd, refine)
+    if max_distance is not None:
+        res, largest, minimax_refits = _minimax(prob, res, d, sd, max_distance, minimax_rounds,
+                                                lambda r: _rebuild_score(prob, r, kmax, d))
+    else:
+        largest, minimax_refits = float("nan"), 0
+    res = dict(res, largest=largest, minimax_refits=minimax_refits)
     return _shape_fit(prob, res, ms0, a_disc, kmax, (d, sd), geom.normalised, (t0, t_all))
 
 
@@ -524,6 +550,74 @@ def _refine(prob, res, d, sd, rounds):
     return res, sd
 
 
+def _rebuild_score(prob, res, kmax, d):
+    """Largest distance to the data ``d`` of the kappa's equilibrium at 2N near the fit; inf if none or unstable.
+
+    The same scene as the rebuild (pchip through the joint values, cell
+    averages at 2N).  For p = 0 the equilibrium is polished by the project's
+    Newton (:func:`wingopt.solvers.newton.solve_levels`) and must be stable (a
+    saddle would not be the rebuild); for p != 0 by :func:`newton_equilibrium`.
+    """
+    from wingopt.results.shape import hausdorff
+    fit = _as_fit(res, prob.N, prob.p, kmax)
+    M = 2 * prob.N
+    th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(prob.N) + 0.5) / prob.N, fit.theta)
+    if prob.p != 0.0:
+        _, ok, th = resolution_check(fit, M)
+        return hausdorff(nodes(th), d) if ok else np.inf
+    from wingopt.discretisation.midpoint import joint_stiffness, pack
+    from wingopt.forward.assemble import model_spec
+    from wingopt.model import Scene, Stiffness
+    from wingopt.solvers import newton
+    sf, kf = np.r_[0.0, fit.s, 1.0], np.r_[fit.kappa[0], fit.kappa, fit.kappa[-1]]
+    nd = Scene(stiffness=Stiffness.from_samples(sf, kf, kind="pchip"), force=1.0).nondimensional()
+    raw = newton.solve_levels([model_spec(nd, M)], [th0], [pack(nd, joint_stiffness(nd, M))])[0]
+    if not raw.success or newton.stability(raw)[0] != 0:
+        return np.inf
+    return hausdorff(np.column_stack([raw.x, raw.y]), d)
+
+
+def _minimax(prob, res, d, sd, target, rounds, score):
+    """Lawson's iteration from the least-squares fit towards the smallest *largest* distance.
+
+    The rebuild is judged by its largest distance to the data, and a least-squares
+    fit spreads the model error of a stretch the model cannot follow (a notch, a
+    lobe by the hinge) as a tall narrow peak.  When ``score(result)`` (the largest
+    data distance of the result's rebuild, :func:`_rebuild_score`) exceeds
+    ``target``, Lawson's update multiplies each point's weight by its distance
+    (correspondences fixed, same alpha) for at most ``rounds`` warm refits, which
+    moves the weighted least-squares fit towards the minimax one.  The result
+    with the lowest score is kept.
+
+    Returns
+    -------
+    (result, score, refits) : the kept result (its ``ms`` the unweighted mean
+    square), its score and the number of refits made.
+    """
+    N = prob.N
+    best, best_score, used = res, score(res), 0
+    if not (target is not None and best_score > target):
+        return best, best_score, used
+    wt, cur = np.ones(d.shape[0]), res
+    for _ in range(int(rounds)):
+        dk = _distances(_nodes_of(cur["w"], N), d, sd)
+        wt = np.maximum(wt * dk / max(float(dk.mean()), 1e-300), 0.0)
+        wt = np.maximum(wt / wt.mean(), 1e-3)
+        r2 = prob.solve(cur, cur["alpha"], _normal_equations(N, d, sd, wt))
+        used += 1
+        if not r2["ok"]:
+            break
+        cur = r2
+        sc = score(cur)
+        if sc < best_score:
+            xy = _nodes_of(cur["w"], N)
+            best, best_score = dict(cur, ms=float(np.mean(_distances(xy, d, sd) ** 2))), sc
+        if best_score <= target:
+            break
+    log.info("fit_shape: %d minimax refit(s), rebuild distance %.4g (target %.4g)", used, best_score, target)
+    return best, best_score, used
+
+
 def _shape_fit(prob, res, ms0, a_disc, kmax, data, normalised, times):
     """The ShapeFit of the final result, with kappa in closed form on its curve (the exact discrete equilibrium)."""
     (d, sd), (t0, t_all) = data, times
@@ -537,14 +631,16 @@ def _shape_fit(prob, res, ms0, a_disc, kmax, data, normalised, times):
     t_fit = time.perf_counter() - t0
     msg = (f"{res['status']}; alpha {a:.3g} (discrepancy {a_disc:.3g}), sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
            f"(unregularised {np.sqrt(ms0):.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
-           f"cap {kmax:.3g} active at {active} joints")
+           f"cap {kmax:.3g} active at {active} joints, rebuild distance {res.get('largest', np.nan):.3g}"
+           + (f" after {res['minimax_refits']} minimax refit(s)" if res.get("minimax_refits") else ""))
     log.info("fit_shape: %s; %.3f s, %d solves", msg, t_fit, prob.solves)
     return ShapeFit(s=np.arange(1, N) / N, kappa=kappa, theta=theta, xy=xy, moment=M,
                     misfit=float(np.sqrt(res["ms"])), misfit_free=float(np.sqrt(ms0)),
                     noise=sigma, alpha=a, kappa_max=kmax, active=active,
                     converged=bool(res["ok"] and fine), iterations=prob.iterations,
                     solves=prob.solves, time=t_fit, time_total=time.perf_counter() - t_all,
-                    pressure=p, data=d, data_s=sd, normalised=normalised, message=msg)
+                    pressure=p, data=d, data_s=sd, normalised=normalised, message=msg,
+                    largest=float(res.get("largest", np.nan)), minimax_refits=int(res.get("minimax_refits", 0)))
 
 
 # ----------------------------------------------------------------------------- resolution check

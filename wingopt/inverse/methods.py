@@ -199,6 +199,11 @@ class StiffnessEstimate:
         return Stiffness.from_samples(self.s, k, kind="pchip", name=f"inferred ({self.method})")
 
 
+#: The shape fit aims for a largest data-to-fit distance of this fraction of ``max_rebuild_error``
+#: (Lawson refits when least squares does not reach it), leaving the rest for the rebuild's own
+#: distance from the fit (at most ``EQUILIBRIUM_FRACTION``, typically a few tenths of a percent of L).
+MINIMAX_FRACTION = 0.75
+
 # ----------------------------------------------------------------------------- method options
 @dataclass(frozen=True)
 class ShapeSpace:
@@ -217,12 +222,19 @@ class ShapeSpace:
     ``chord_slack`` (margin lengths; default half the allowed rebuild distance):
     the posterior hinge is a data point like any other, and the rebuild is judged
     by its largest distance, which a free end would otherwise take.
+
+    For the same reason, when the least-squares fit lies farther than
+    ``MINIMAX_FRACTION`` of the allowed rebuild distance from some data point, up
+    to ``minimax_rounds`` Lawson refits move it towards the minimax fit (0: least
+    squares only); the rest of the allowance is left for the rebuild's distance
+    from the fit.
     """
 
     name = "shape"
     segments: int = 200
     contrast: float = 100.0
     chord_slack: float | None = None
+    minimax_rounds: int = 6
 
 
 @dataclass(frozen=True)
@@ -655,12 +667,14 @@ def _estimate(geom, p, opts, max_rebuild_error: float = 0.02) -> StiffnessEstima
     conv, msg, nit = True, "fit converged", 0
     if opts.name == "shape":
         slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
-        fit = fit_shape(geom, p, segments=opts.segments, contrast=opts.contrast, fix_chord=slack)
+        fit = fit_shape(geom, p, segments=opts.segments, contrast=opts.contrast, fix_chord=slack,
+                        max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds)
         sf, kf = fit.kappa_full()
         k = np.exp(np.interp(geom.s, sf, np.log(kf)))
         info = {"theta": fit.theta, "fitted": fit.xy, "alpha": fit.alpha, "misfit": fit.misfit,
                 "noise": fit.noise, "kappa_max": fit.kappa_max, "cap_active": fit.active,
-                "segments": opts.segments, "kappa_joints": (sf, kf), "solves": fit.solves}
+                "segments": opts.segments, "kappa_joints": (sf, kf), "solves": fit.solves,
+                "fit_largest_distance": fit.largest, "minimax_refits": fit.minimax_refits}
         conv, nit = fit.converged, fit.iterations
         msg = ("shape fit converged" if conv else "shape fit did not converge") + f" ({fit.message})"
     elif opts.name == "paper":
