@@ -45,9 +45,22 @@ root and no bracket is solved).  The sign constraints are then switched on at th
 misfit they add is model error (concave stretches the p = 0 model cannot
 follow), not noise, and is reported separately.
 
-kappa_max = ``contrast`` x the median closed-form kappa of the unconstrained
-fit (default contrast 100): a stated modelling cap that replaces the infinite
-stiffness a straight or concave stretch would need.
+kappa_max = ``contrast`` x the kappa of the uniform elastica with the data's
+chord (default contrast 100): a stated modelling cap that replaces the infinite
+stiffness a straight or concave stretch would need; kappa_max / contrast^2 is
+the matching floor (without it the joints next to a hinge, where M -> 0, take
+kappa ~ 1e-8, and the forward solvers lose the equilibrium to round-off).
+
+Largest distance (Lawson's minimax refits)
+-----------------------------------------
+The rebuild is judged by its *largest* distance to the data.  Least squares
+leaves the model error of a stretch the model cannot follow (a notch, the lobes
+by the posterior hinge) as one tall peak.  When the largest distance of the
+fit's rebuild at 2N (``_rebuild_score``: the project's Newton polish, stable
+equilibria only) exceeds ``max_distance``, Lawson's iteration multiplies each
+point's weight by its distance and refits warm at the same alpha, at most
+``minimax_rounds`` times; the refit whose rebuild lies closest is kept.  On a
+synthetic notch 4.4 % of L deep this takes the rebuild from 2.7 % to 1.8 % of L.
 """
 from __future__ import annotations
 
