@@ -267,3 +267,76 @@ def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
     # no stable wing (a loop with crossed ends, only a saddle): the scan declines, the full search reports
     loop = wingopt.Stiffness.constant(1.0 / (math.pi ** 2 * ref.elliptic_uniform(3.1).force_ratio))
     assert scan_stable_wing(joint_stiffness(wingopt.Scene(stiffness=loop).nondimensional(), 64), 1.0) is None
+
+
+def _general_path(scene, tolerance, initial=None):
+    """``solve(scene, tolerance=...)`` by the general path (the lean path skipped)."""
+    from wingopt.forward import accuracy
+    plan = accuracy._TolerancePlan.of(scene, tolerance, 40000)
+    nd = scene.nondimensional()
+    n = plan.first_segments(nd, initial, 8)
+    return accuracy._general_tolerance_solve(scene, plan, nd, n, initial, None, 8, 40000)
+
+
+@pytest.mark.parametrize("stiffness", [HELD_OUT, profiles.asymmetric_bump(), wingopt.Stiffness.constant(0.06),
+                                       profiles.fig6_crambidae()], ids=["held-out", "asymmetric", "uniform", "fig6d"])
+@pytest.mark.parametrize("tolerance", [1e-3, 1e-7, 1e-10])
+def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolerance):
+    """The lean path (one scan, stacked Newton, level values on stacked arrays, one Shape) returns what
+    the general path returns: the same N, positions to round-off, the same estimate, labels, stability
+    and message -- for first solves and for repeat solves from the result."""
+    from wingopt.forward.accuracy import NEWTON_STATUSES
+    for length, force in ((1.0, 1.0), (2.0, 1.5)):
+        k = stiffness if length == 1.0 else stiffness.with_length(length).scaled(force * length ** 2)
+        scene = wingopt.Scene(stiffness=k, force=force, length=length)
+        wingopt.clear_caches()
+        lean = wingopt.solve(scene, tolerance=tolerance)
+        assert lean.solver_status == "Newton_KKT_Converged"            # the lean path answered
+        for start in (None, lean):
+            got = lean if start is None else wingopt.solve(scene, tolerance=tolerance, initial=start)
+            ref = _general_path(scene, tolerance, initial=None if start is None else _general_path(scene, tolerance))
+            assert got.segments == ref.segments and got.scheme == ref.scheme == "richardson"
+            assert got.status is ref.status is wingopt.Status.SUCCESS
+            assert got.stable and ref.stable and got.unstable_directions == ref.unstable_directions == 0
+            assert got.branch == ref.branch and got.self_intersecting == ref.self_intersecting
+            assert got.solver_status in NEWTON_STATUSES and ref.solver_status in NEWTON_STATUSES
+            for name in ("s", "x", "y", "kappa"):
+                np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=0, atol=1e-13 * length)
+            np.testing.assert_allclose(got.phi, ref.phi, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(got.segment_angle, ref.segment_angle, rtol=0, atol=1e-13)
+            for name in ("force", "chord", "area", "bending_energy", "action"):
+                assert getattr(got, name) == pytest.approx(getattr(ref, name), rel=1e-12, abs=1e-13)
+            assert abs(got.reaction - ref.reaction) < 1e-12
+            assert got.error_estimate == pytest.approx(ref.error_estimate, rel=1e-4, abs=1e-14)
+            assert sorted(got.level_angles) == sorted(ref.level_angles)
+            for m, th in got.level_angles.items():
+                np.testing.assert_allclose(th, ref.level_angles[m], rtol=0, atol=1e-13)
+            def richardson(msg):
+                return msg[msg.index("; Richardson"):msg.rindex("):")]
+            assert richardson(got.message) == richardson(ref.message)
+            assert got.message.endswith("; result: stable wing") and ref.message.endswith("; result: stable wing")
+            for name, value in got.residuals.items():
+                assert value < 1e-12 and ref.residuals[name] < 1e-12
+            assert got.raw.spec.segments == 8 * got.segments and got.raw.success
+
+
+def test_lean_scan_level_and_segment_crossing():
+    from wingopt.forward.accuracy import _lean_scan_level
+    from wingopt.forward.branches import _scan_end_heights, discrete_shoot
+    from wingopt.results.shape import segments_cross, self_intersects
+    assert _lean_scan_level((8, 16, 32, 64)) == 32
+    assert _lean_scan_level((11, 22, 44, 88)) == 44
+    assert _lean_scan_level((26, 52, 104, 208)) == 52
+    assert _lean_scan_level((65, 130, 260, 520)) == 32
+    # the lean scan's recursion (y carried as y / h) is the discrete shooting to round-off
+    kj = wingopt.Scene(stiffness=HELD_OUT).nondimensional().stiffness(np.linspace(0, 1, 45))
+    grid = np.linspace(0.01, 3.1, 50)
+    out, y_end = _scan_end_heights(kj, 1.0, grid)
+    theta, _, y_ref, _ = discrete_shoot(kj, 1.0, grid)
+    np.testing.assert_allclose(out, theta, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(y_end, y_ref, rtol=0, atol=1e-14)
+    # the pair test without the convex shortcut agrees with self_intersects
+    for t in (np.linspace(0, 1.8 * np.pi, 40), np.linspace(-0.3, 2 * np.pi + 0.3, 90)):
+        assert segments_cross(np.cos(t), np.sin(t)) == self_intersects(np.cos(t), np.sin(t))
+    s = np.linspace(-1.2, 1.2, 101)
+    assert segments_cross(s ** 2, s ** 3 - s) and not segments_cross(s, np.sin(3 * s))

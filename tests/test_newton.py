@@ -275,3 +275,44 @@ def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
     np.testing.assert_allclose(-st.kin, fd_off, rtol=1e-6, atol=1e-6)
     assert g[0] == pytest.approx(h * np.sum(np.sin(theta)), abs=1e-15)
     np.testing.assert_allclose(J[0], h * np.cos(theta), atol=1e-15)
+
+
+@pytest.mark.parametrize("ms", [(8, 16, 32, 64), (11, 22, 44, 88), (65, 130, 260, 520)])
+def test_pinned_levels_take_the_same_newton_steps_as_solve_levels(ms):
+    """The lean stacked Newton of the tolerance solve (pinned-pinned, load, p = 0) against the general
+    solver: the same angles to the last bit, the same iterations and multipliers, the same inertia."""
+    from wingopt.forward.branches import scan_stable_wing
+    scene = wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)]))
+    nd = scene.nondimensional()
+    kappas = [joint_stiffness(nd, m) for m in ms]
+    src = scan_stable_wing(joint_stiffness(nd, 32), 1.0)
+    thetas = [np.interp((np.arange(m) + 0.5) / m, (np.arange(32) + 0.5) / 32, src) for m in ms]
+    raws = newton.solve_levels([model_spec(nd, m) for m in ms], thetas, [pack(nd, k) for k in kappas])
+    stack = newton.PinnedLevels(ms, kappas, nd.force)
+    theta, lam, it, status, ok = stack.solve(np.concatenate(thetas))
+    assert ok and status == raws[0].status and it == raws[0].nit
+    np.testing.assert_array_equal(theta, np.concatenate([r.theta for r in raws]))
+    np.testing.assert_array_equal(lam, [r.multipliers[0] for r in raws])
+    assert stack.finest_inertia(theta, lam) == newton.stability(raws[-1])[0] == 0
+    with pytest.raises(ValueError, match="theta"):
+        stack.solve(np.zeros(3))
+
+
+def test_ldlt_pivots_are_the_sturm_recurrence():
+    """dpttrf restarted behind each negative pivot gives the plain recurrence d_i = a_i - b^2 / d_{i-1}."""
+    from wingopt.solvers.stability import ldlt_pivots
+    rng = np.random.default_rng(11)
+    for t in range(300):
+        n = int(rng.integers(1, 40))
+        a, b = rng.normal(size=n) + rng.uniform(-1, 3), rng.normal(size=n - 1)
+        if t % 5 == 0:
+            a[int(rng.integers(n))] = 0.0
+        d, ref = float(a[0]), [float(a[0])]
+        for ai, bi in zip(a[1:], b):
+            d = ai - bi * bi / (d if d != 0.0 else 1e-300)
+            ref.append(d)
+        got = ldlt_pivots(a, b)
+        ref = np.array(ref)
+        if np.min(np.abs(ref)) > 1e-8:
+            assert np.sum(got < 0) == np.sum(ref < 0), t
+            np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-12)

@@ -29,6 +29,7 @@ from ..results.status import Status
 from ..solvers import newton
 from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
+from ..solvers.raw import RawSolution
 from .assemble import (
     check_segments,
     crosses_itself,
@@ -36,6 +37,7 @@ from .assemble import (
     level_values,
     make_shape,
     model_spec,
+    residuals,
 )
 from .branches import find_wing, scan_stable_wing, search_status
 from .single import solve_midpoint
@@ -255,9 +257,12 @@ PLAN_A, PLAN_K, PLAN_KPOWER, PLAN_TPOWER = 2.9, 0.035, 0.2, 0.135
 PLAN_AIM = 0.8           # re-planning aims the estimate at this fraction of the tolerance
 
 
+_PLAN_GRID = np.linspace(0.0, 1.0, 65)     # where the rule samples the smallest stiffness (a constant table)
+
+
 def _planned_segments(nd: Scene, tolerance: float) -> float:
     """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
-    kmin = float(np.min(nd.stiffness(np.linspace(0.0, 1.0, 65))))
+    kmin = float(nd.stiffness(_PLAN_GRID).min())
     return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance ** -PLAN_TPOWER
 
 
@@ -315,55 +320,214 @@ def _extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
     return shape, est
 
 
-def _fast_first_solve(scene: Scene, nd: Scene, tolerance: float, n: int, up, max_segments: int):
-    """The accuracy-driven first solve of the pinned-pinned p = 0 load-control model, or None.
+LEAN_SCAN_SEGMENTS = 32      # the lean first solve scans the discrete shooting on at least this resolution
 
-    One lean branch scan on a coarse level (:func:`~.branches.scan_stable_wing`),
-    the four Richardson levels by one stacked Newton solve from it, re-planned
-    from the sharp estimate until it meets the tolerance, and one stability
-    classification of the finest level.  The result is the same discrete
-    solution the general path computes (same N, same levels).  None -- the
-    caller then runs the general path, which reports saddles, missing wings and
-    failures -- when the scan finds no stable wing, Newton fails, the levels
-    disagree or the finest level is not stable.
+
+def _lean_scan_level(levels: tuple) -> int:
+    """The resolution of the lean branch scan: the coarsest level from ``LEAN_SCAN_SEGMENTS`` up to
+    ``SCAN_SEGMENTS`` (its stiffness is already sampled), else ``LEAN_SCAN_SEGMENTS``."""
+    return min([m for m in levels if LEAN_SCAN_SEGMENTS <= m <= SCAN_SEGMENTS], default=LEAN_SCAN_SEGMENTS)
+
+
+def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
+    """Segment angles on m segments from angles on ``src_n`` (the same as :func:`initial_angles` does)."""
+    if m == src_n:
+        return np.asarray(src, float).copy()
+    return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
+
+
+class _LeanLevels:
+    """The values of the stacked levels N, 2N, 4N, 8N of one lean Newton solve (nondimensional, then scaled).
+
+    Built from :class:`~wingopt.solvers.newton.PinnedLevels` and its converged
+    angles: the node positions and angles of every level, and per level the
+    scalars, the branch label and the area sign -- all by a few calls on the
+    stacked arrays, with the same formulas as :func:`~.assemble.level_values`
+    (positions and angles agree to the last bit, scalars to round-off).
+    """
+
+    def __init__(self, stack, theta: np.ndarray, lam: np.ndarray, scene: Scene, nd: Scene):
+        ms, off = stack.segments, stack.offsets
+        K = len(ms)
+        n_arr = np.array(ms)
+        self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
+        mean = np.add.reduceat(theta, stack.starts) / n_arr
+        th = theta
+        if np.abs(mean).max() > math.pi:           # a level turned by whole turns (as level_values undoes it)
+            turns = np.round(mean / (2 * math.pi)) if np.all(np.isfinite(mean)) else np.zeros(K)
+            th = theta - (2 * math.pi) * turns[stack.level]
+        self.th = th
+        # nodes: per-level cumulative sums of h cos, h sin into one (2, N_total + K) array
+        L = scene.length
+        hcs = np.empty((2, stack.ntot))
+        np.multiply(stack.h, np.cos(theta), out=hcs[0])
+        np.multiply(stack.h, np.sin(theta), out=hcs[1])
+        xy = np.zeros((2, stack.ntot + K))
+        for k in range(K):
+            np.cumsum(hcs[:, off[k]:off[k + 1]], axis=1, out=xy[:, off[k] + k + 1:off[k + 1] + k + 1])
+        self.xy = xy
+        node0 = [off[k] + k for k in range(K + 1)]            # first node of each level (and the end)
+        self.node0 = node0
+        # node angles (node_angles for pinned ends)
+        phi = np.empty(stack.ntot + K)
+        mid = 0.5 * (th[1:] + th[:-1])
+        first, last = stack.starts, np.array(off[1:]) - 1
+        inner = np.ones(stack.ntot - 1, dtype=bool)
+        inner[last[:-1]] = False
+        phi[np.flatnonzero(inner) + stack.level[:-1][inner] + 1] = mid[inner]
+        phi[first + np.arange(K)] = th[first] - (th[first + 1] - th[first]) / 8
+        phi[last + np.arange(K) + 1] = th[last] + (th[last] - th[last - 1]) / 8
+        self.phi = phi
+        # scalars per level (level_values' formulas; p = 0, load control)
+        F = nd.force
+        dth = th[1:] - th[:-1]
+        bend = 0.5 * np.add.reduceat(stack.kin * dth * dth, stack.starts)
+        seg_node = np.arange(stack.ntot) + stack.level         # node at the start of each segment
+        c_y = np.cos(th) * xy[1, seg_node] - np.sin(th) * xy[0, seg_node]
+        area = 0.5 / n_arr * np.add.reduceat(c_y, stack.starts)
+        chord = xy[0, np.array(node0[1:]) - 1]
+        action = bend + F * chord
+        F0 = scene.force_unit
+        self.scalars = np.array([np.full(K, F * F0), chord * L, area * L * L, bend * F0 * L, action * F0 * L,
+                                 lam * F0])
+        # branch labels (classify) from per-level extremes
+        nodes = np.array(node0[:-1])
+        ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
+        turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
+        self.branch = [_label(*v) for v in zip(ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist())]
+        self.area_sign = np.sign(area)
+
+    def level_xy(self, k: int) -> np.ndarray:
+        """Dimensional node positions (2, N_k + 1) of level k."""
+        a, b = self.node0[k], self.node0[k + 1]
+        return self.xy[:, a:b] * self.scene.length
+
+    def level_phi(self, k: int) -> np.ndarray:
+        return self.phi[self.node0[k]:self.node0[k + 1]]
+
+    def level_theta(self, k: int) -> np.ndarray:
+        return self.th[self.stack.offsets[k]:self.stack.offsets[k + 1]]
+
+    def consistent(self, wing: bool) -> bool:
+        """Every level on the finest level's branch (a wing, if ``wing``) with its area sign."""
+        ref = "wing" if wing else self.branch[-1]
+        return all(b == ref for b in self.branch) and bool(np.all(self.area_sign == self.area_sign[-1]))
+
+
+def _label(ymax: float, ymin: float, turning: float, chord: float) -> str:
+    """:func:`~.assemble.classify` from a level's extremes."""
+    height = max(abs(ymax), abs(ymin))
+    if turning > 2 * math.pi + 1e-6:
+        return "wound"
+    if height < 1e-6:
+        return "straight" if chord > 0 else "inverted"
+    tol = 1e-9 + 1e-6 * height
+    if ymin >= -tol or ymax <= tol:
+        return "wing"
+    return "buckled"
+
+
+def _richardson3(a, b, c):
+    """R2 and R1 of three levels' values at common points: (16 R1 - R0) / 15 and (4 c - b) / 3."""
+    r0 = (4 * b - a) / 3
+    r1 = (4 * c - b) / 3
+    return (16 * r1 - r0) / 15, r1
+
+
+def _lean_estimate(lv: _LeanLevels):
+    """(R2 positions (2, N+1), R2 node angles, R2 scalars, estimate) as :func:`_extrapolate_sharp` has them."""
+    p0, p1, p2, p3 = (lv.level_xy(k) for k in range(4))
+    r2, r1 = _richardson3(p0, p1[:, ::2], p2[:, ::4])
+    d = r2 - r1
+    d_r1 = float(np.max(np.hypot(d[0], d[1])))
+    r2f, r1f = _richardson3(p1, p2[:, ::2], p3[:, ::4])
+    d = r2f - r1f
+    d_r1_fine = float(np.max(np.hypot(d[0], d[1])))
+    d = r2 - r2f[:, ::2]
+    dd = float(np.max(np.hypot(d[0], d[1])))
+    rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
+    est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
+    phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])
+    sc = lv.scalars
+    scalars, _ = _richardson3(sc[:, 0], sc[:, 1], sc[:, 2])
+    return r2, phi, scalars, est
+
+
+def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: _TolerancePlan, n: int, initial, max_segments: int):
+    """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
+
+    A first solve (``initial`` None) starts from one lean branch scan on
+    ``LEAN_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_stable_wing`); a
+    warm solve from a converged ``initial`` Shape (its level angles where it
+    has them).  The four levels are solved by one stacked Newton solve
+    (:class:`~wingopt.solvers.newton.PinnedLevels`), their values computed
+    on the stacked arrays (:class:`_LeanLevels`), re-planned from the sharp
+    estimate until it meets the tolerance; the finest level is classified once
+    and one Shape is built.  The result is the discrete solution, N and error
+    estimate the general path computes (same levels, same formulas), with the
+    same fields.  None -- the caller then runs the general path, which reports
+    saddles, missing wings and failures -- when the scan finds no stable wing,
+    Newton fails, the levels disagree, the cap is reached or the finest level
+    is not stable.
     """
     t0 = time.perf_counter()
-    L = scene.length
-    levels = tolerance_levels(n)
-    ns = max([m for m in levels if m <= SCAN_SEGMENTS], default=levels[0])
-    scene_joint_stiffness(scene, levels)          # one evaluation of kappa for every level
-    theta_scan = scan_stable_wing(scene_joint_stiffness(scene, ns), nd.force)
-    if theta_scan is None:
-        return None
-    src_n, src = ns, theta_scan
+    L, F = scene.length, nd.force
+    searched = initial is None
+    ms = tolerance_levels(n)
+    kappas = scene_joint_stiffness(scene, ms)
+    if searched:
+        ns = _lean_scan_level(ms)
+        src = scan_stable_wing(kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F)
+        if src is None:
+            return None
+        src_n, known = ns, {}
+    else:
+        src, src_n, known = initial.segment_angle, initial.segments, initial.level_angles or {}
     while True:
-        ms = tolerance_levels(n)
-        specs = tuple(model_spec(nd, m) for m in ms)
-        kappas = scene_joint_stiffness(scene, ms)
-        thetas = [src if m == src_n else np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
-                  for m in ms]
-        raws = newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas])
-        if not all(r.success for r in raws):
+        stack = newton.PinnedLevels(ms, kappas, F)
+        theta, lam, it, status, ok = stack.solve(
+            np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms]))
+        if not ok:
             return None
-        got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
-        got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
-        if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
+        lv = _LeanLevels(stack, theta, lam, scene, nd)
+        if not lv.consistent(wing=searched):
             return None
-        shape, est = _extrapolate_sharp(*got)
+        xy, phi, scalars, est = _lean_estimate(lv)
         rel = est / L
-        if rel <= tolerance:
+        if rel <= plan.tolerance:
             break
-        n_next = _next_segments(n, rel, tolerance, True, up)
+        n_next = plan.next_segments(n, rel, True)
         if tolerance_levels(n_next)[-1] > max_segments:
             return None
-        n, src_n, src = n_next, ms[-1], raws[-1].theta
-    n_neg, ev = newton.stability(raws[-1])
-    if n_neg != 0:
+        n, src_n, src, known = n_next, ms[-1], theta[stack.offsets[-2]:], {}
+        ms = tolerance_levels(n)
+        kappas = scene_joint_stiffness(scene, ms)
+    if stack.finest_inertia(theta, lam) != 0:
         return None
-    shape = dataclasses.replace(
-        shape, stable=True, unstable_directions=0, stability_eigenvalue=ev, error_estimate=rel,
-        level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t0)
-    return _with_branch(shape, searched=True)
+    a = stack.offsets[-2]
+    nf = ms[-1]
+    x_f, y_f = lv.xy[0, lv.node0[3]:lv.node0[4]].copy(), lv.xy[1, lv.node0[3]:lv.node0[4]].copy()
+    th_f = lv.level_theta(3)
+    raw = RawSolution(theta=theta[a:].copy(), x=x_f, y=y_f, force=F, reaction=float(lam[-1]), objective=float("nan"),
+                      status=status, success=True, nit=it, wall_time=0.0, multipliers=lam[-1:].copy(),
+                      parameters=pack(nd, kappas[-1]), spec=model_spec(nd, nf))
+    branch = lv.branch[-1]
+    force, chord, area, bend, action, reaction = scalars.tolist()
+    x, y = xy[0], xy[1]
+    elapsed = time.perf_counter() - t0
+    raw.wall_time = elapsed
+    msg = (f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "
+           f"N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}; result: stable {branch}")
+    return Shape(
+        s=np.linspace(0.0, L, n + 1), x=x, y=y, phi=phi, kappa=kappas[0] * scene.force_unit * L * L,
+        segment_angle=lv.level_theta(0).copy(), force=force, pressure=nd.pressure * scene.force_unit / L,
+        chord=chord, reaction=reaction, area=area, bending_energy=bend, action=action, success=True,
+        status=Status.SUCCESS, solver_status=status, message=msg, nit=4 * it, wall_time=elapsed, stable=True,
+        unstable_directions=0, stability_eigenvalue=float("nan"), branch=branch,
+        self_intersecting=crosses_itself(x, y, phi),
+        residuals=residuals(th_f, x_f, y_f, kappas[-1], nd, F, float(lam[-1])), segments=n, scheme="richardson",
+        length=L, control=nd.control, error_estimate=rel, scene=scene, raw=raw,
+        level_angles={m: lv.level_theta(k).copy() for k, m in enumerate(ms)})
 
 
 def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=None,
@@ -404,10 +568,16 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     plan = _TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional()
     n = plan.first_segments(nd, initial, start_segments)
-    if _fast_path_applies(nd, plan, n, initial, options):
-        fast = _fast_first_solve(scene, nd, plan.tolerance, n, plan.up, max_segments)
-        if fast is not None:
-            return fast
+    if _lean_path_applies(nd, plan, n, initial, options):
+        lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments)
+        if lean is not None:
+            return lean
+    return _general_tolerance_solve(scene, plan, nd, n, initial, options, start_segments, max_segments)
+
+
+def _general_tolerance_solve(scene: Scene, plan: _TolerancePlan, nd: Scene, n: int, initial, options,
+                             start_segments: int, max_segments: int) -> Shape:
+    """The general path of :func:`solve_to_tolerance` (any model and backend) from the base N ``n``."""
     levels = _LevelCache(scene, nd, options)
     failed = levels.anchor(initial, plan.levels(n))
     if failed is not None:
@@ -485,10 +655,12 @@ class _TolerancePlan:
         return self.up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
 
 
-def _fast_path_applies(nd: Scene, plan: _TolerancePlan, n: int, initial, options) -> bool:
-    """Whether a first solve may take :func:`_fast_first_solve` (pinned-pinned p = 0 load control, Newton)."""
-    return (plan.order == 4 and initial is None and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0
-            and nd.control == "load" and tolerance_levels(n)[-1] <= plan.max_segments)
+def _lean_path_applies(nd: Scene, plan: _TolerancePlan, n: int, initial, options) -> bool:
+    """Whether a solve may take :func:`_lean_tolerance_solve`: the pinned-pinned p = 0 load-control model
+    with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
+    return (plan.order == 4 and (initial is None or (isinstance(initial, Shape) and initial.success))
+            and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
+            and tolerance_levels(n)[-1] <= plan.max_segments)
 
 
 class _LevelCache:

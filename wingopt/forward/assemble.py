@@ -8,12 +8,12 @@ import numpy as np
 from ..discretisation.kinematics import ModelSpec
 from ..discretisation.midpoint import first_integral_residual, moments, node_angles
 from ..model.scene import Scene
-from ..results.shape import Shape, self_intersects
+from ..results.shape import Shape, segments_cross
 from ..results.status import Status
 from ..solvers.raw import RawSolution
 
 __all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "make_shape",
-           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess"]
+           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess", "residuals"]
 
 
 DEFAULT_SEGMENTS = 400
@@ -58,11 +58,13 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
 
     A polyline whose tangent angles span less than pi moves monotonically along
     the bisecting direction and cannot cross itself, so only shapes turning by
-    pi or more pay for :func:`~wingopt.results.shape.self_intersects`.
+    pi or more pay for the pair test (:func:`~wingopt.results.shape.segments_cross`;
+    the convex-arc shortcut of :func:`~wingopt.results.shape.self_intersects`
+    applies only to arcs turning by at most pi, so it is skipped).
     """
-    if float(np.max(phi) - np.min(phi)) < math.pi - 1e-12:
+    if float(phi.max() - phi.min()) < math.pi - 1e-12:
         return False
-    return self_intersects(x, y)
+    return segments_cross(x, y)
 
 
 class LevelValues:
@@ -113,6 +115,41 @@ def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray)
         wall_time=raw.wall_time, branch=classify(x, y, phi), solver_status=raw.status)
 
 
+def residuals(theta: np.ndarray, x: np.ndarray, y: np.ndarray, kappa_j: np.ndarray, nd: Scene, force: float,
+              reaction: float) -> dict:
+    """The residual checks of a nondimensional solution: ``first_integral``, ``end_position``, ``torque``.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (N,)
+        Segment angles.
+    x, y : ndarray, shape (N+1,)
+        Nondimensional node positions.
+    kappa_j : ndarray, shape (N+1,)
+        Nondimensional joint stiffness.
+    nd : Scene
+        The nondimensional scene.
+    force, reaction : float
+        Nondimensional F and lam of the solution.
+
+    Returns
+    -------
+    dict
+        The maxima of the discrete first integral's residual, of the end-position error and of
+        the end-torque balance.
+    """
+    n = theta.size
+    F, lam, p = force, reaction, nd.pressure
+    m = moments(theta, kappa_j, nd)
+    fi = first_integral_residual(theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0])
+    first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
+    c0, c1 = x[-1] / 2, y[-1] / 2
+    end_rhs = m[0] - F * y[-1] + lam * x[-1] + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
+    torque = float(abs(m[-1] - end_rhs))
+    end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
+    return {"first_integral": first_integral, "end_position": float(end_err), "torque": torque}
+
+
 def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *, stability: bool = True,
                nlp=None, scheme: str = "midpoint", check_crossing: bool = True) -> Shape:
     """Turn a nondimensional raw solution into a dimensional :class:`Shape`.
@@ -123,14 +160,7 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     lv = level_values(raw, nd, scene, kappa_j)
     n, th = lv.segments, lv.segment_angle
     x, y = raw.x, raw.y
-    F, lam, p = raw.force, raw.reaction, nd.pressure
-    m = moments(th, kappa_j, nd)
-    fi = first_integral_residual(th, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0])
-    first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
-    c0, c1 = x[-1] / 2, y[-1] / 2
-    end_rhs = m[0] - F * y[-1] + lam * x[-1] + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
-    torque = float(abs(m[-1] - end_rhs))
-    end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
+    p = nd.pressure
     if stability and nlp is not None and raw.success:
         n_neg, ev = nlp.stability(raw)
         stable = None if n_neg < 0 else n_neg == 0
@@ -147,7 +177,7 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
         solver_status=raw.status, message=message, nit=raw.nit, wall_time=raw.wall_time, stable=stable,
         unstable_directions=int(n_neg), stability_eigenvalue=ev, branch=lv.branch,
         self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else False,
-        residuals={"first_integral": first_integral, "end_position": float(end_err), "torque": torque},
+        residuals=residuals(th, x, y, kappa_j, nd, raw.force, raw.reaction),
         segments=n, scheme=scheme, length=lv.length, control=nd.control, scene=scene, raw=raw)
 
 

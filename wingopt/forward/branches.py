@@ -40,10 +40,11 @@ from wingopt.forward.assemble import (
     model_spec,
 )
 from wingopt.model.scene import Scene
-from wingopt.results.shape import Shape
+from wingopt.results.shape import Shape, self_intersects
 from wingopt.results.status import Status
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
+from wingopt.solvers.stability import tridiagonal_inertia
 
 __all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing"]
 
@@ -102,27 +103,36 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
 def _scan_end_heights(kappa_j: np.ndarray, force: float, grid: np.ndarray):
     """The lean scan: segment angles (N, m) and y_N (m,) of the discrete shooting from ``grid``.
 
-    Only the two recursions theta_j = theta_{j-1} - a_j y_j and y_{j+1} = y_j + h sin theta_j,
-    written into preallocated buffers (about 3 numpy calls a joint).
+    The two recursions theta_j = theta_{j-1} - a_j y_j and y_{j+1} = y_j + h sin theta_j, with
+    y carried as Y = y / h (theta_j = theta_{j-1} - h a_j Y_j, Y_{j+1} = Y_j + sin theta_j), so
+    a joint costs four numpy calls into preallocated buffers.
     """
     n = kappa_j.size - 1
     h = 1.0 / n
-    a = (h * force) / kappa_j
+    ah = ((h * h * force) / kappa_j).tolist()
     out = np.empty((n, grid.size))
     out[0] = grid
-    y = h * np.sin(grid)
-    tmp = np.empty_like(y)
+    Y = np.sin(grid)
+    tmp = np.empty_like(Y)
+    multiply, subtract, sin, add = np.multiply, np.subtract, np.sin, np.add
+    prev = out[0]
     for j in range(1, n):
-        np.multiply(y, a[j], out=tmp)
         row = out[j]
-        np.subtract(out[j - 1], tmp, out=row)
-        np.sin(row, out=tmp)
-        tmp *= h
-        y += tmp
-    return out, y
+        multiply(Y, ah[j], out=tmp)
+        subtract(prev, tmp, out=row)
+        sin(row, out=tmp)
+        add(Y, tmp, out=Y)
+        prev = row
+    Y *= h
+    return out, Y
 
 
-def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = 360):
+SCAN_ANGLES = 360
+#: the scan's starting angles theta_0 in (0, pi) (a constant table, built at import)
+_SCAN_GRID = np.linspace(0.0, math.pi, SCAN_ANGLES + 1)[1:-1]
+
+
+def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANGLES):
     """Segment angles (N,) near the stable wing of the pinned-pinned p = 0 load-control scheme, or None.
 
     The fast branch search of accuracy-driven first solves: one vectorised
@@ -136,42 +146,38 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = 360):
     more than pi).  None when no candidate is a stable wing: the caller then
     runs the full search, which reports saddles and missing wings.
     """
-    from wingopt.solvers.stability import tridiagonal_inertia
     n = kappa_j.size - 1
     h = 1.0 / n
-    grid = np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
+    grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
     out, y_end = _scan_end_heights(kappa_j, force, grid)
     sign = np.sign(y_end)
-    idx = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+    idx = np.flatnonzero(sign[:-1] * sign[1:] < 0)
     if idx.size == 0:
         return None
     ya, yb = y_end[idx], y_end[idx + 1]
     w = ya / (ya - yb)
     starts = out[:, idx] * (1 - w) + out[:, idx + 1] * w           # (N, k)
     ys = np.cumsum(h * np.sin(starts), axis=0)
-    height = np.max(np.abs(ys), axis=0)
-    wing = (np.min(ys, axis=0) >= -1e-9 - 1e-6 * height) | (np.max(ys, axis=0) <= 1e-9 + 1e-6 * height)
+    top, bottom = ys.max(axis=0), ys.min(axis=0)
+    height = np.maximum(top, -bottom)
+    wing = (bottom >= -1e-9 - 1e-6 * height) | (top <= 1e-9 + 1e-6 * height)
     wing &= height > 1e-6
-    if not np.any(wing):
+    if not wing.any():
         return None
     kin = kappa_j[1:n] * n
     const = np.zeros(n)
     const[1:] += kin
     const[:-1] += kin
-    best = []
-    for j in np.nonzero(wing)[0]:
-        th = starts[:, j]
-        c = np.cos(th)
-        if tridiagonal_inertia(const - force * h * c, -kin, (h * c)[None, :]) != 0:
-            continue
-        action = 0.5 * float(np.dot(kin, np.diff(th) ** 2)) + force * h * float(np.sum(c))
-        best.append((action, j))
+    cand = np.flatnonzero(wing)
+    c = np.cos(starts[:, cand])                                      # (N, candidates)
+    actions = 0.5 * (kin @ np.diff(starts[:, cand], axis=0) ** 2) + force * h * c.sum(axis=0)
+    off = -kin
+    best = [(float(actions[i]), int(j)) for i, j in enumerate(cand)
+            if tridiagonal_inertia(const - force * h * c[:, i], off, (h * c[:, i])[None, :]) == 0]
     if not best:
         return None
     best.sort()
     if len(best) > 1:        # several stable wings: a margin that crosses itself ranks last
-        from wingopt.results.shape import self_intersects
-
         def crossing(j):
             th = starts[:, j]
             if np.max(th) - np.min(th) < math.pi:

@@ -18,7 +18,7 @@ from scipy.interpolate import CubicSpline
 
 from .status import Status
 
-__all__ = ["Shape", "self_intersects", "hausdorff"]
+__all__ = ["Shape", "self_intersects", "segments_cross", "hausdorff"]
 
 _ARRAYS = ("s", "x", "y", "phi", "kappa")
 _SCALARS = ("force", "pressure", "chord", "reaction", "area", "bending_energy", "action",
@@ -206,6 +206,15 @@ def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> b
     ang = np.arctan2(np.diff(y), np.diff(x))
     turn = np.angle(np.exp(1j * np.diff(ang)))
     if (np.all(turn >= 0) or np.all(turn <= 0)) and abs(np.sum(turn)) <= np.pi:
+        return False
+    return segments_cross(x, y, max_segments)
+
+
+def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bool:
+    """:func:`self_intersects` without its convex-arc shortcut: the exact test of every non-adjacent
+    segment pair (for callers that already know the polyline turns by pi or more)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 4:
         return False
     if x.size - 1 > max_segments:
         idx = np.unique(np.linspace(0, x.size - 1, max_segments + 1).round().astype(int))

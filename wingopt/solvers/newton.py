@@ -39,7 +39,7 @@ from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.stability import tridiagonal_inertia
 
-__all__ = ["supports", "solve_levels", "stability", "raw_from_angles"]
+__all__ = ["supports", "solve_levels", "stability", "raw_from_angles", "PinnedLevels"]
 
 log = logging.getLogger(__name__)
 
@@ -276,6 +276,111 @@ def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolera
     log.debug("Newton on %s levels: %s after %d iterations (%.2f ms)", [sp.segments for sp in specs], status, it,
               1e3 * elapsed)
     return out
+
+
+class PinnedLevels:
+    """The levels of a pinned-pinned, load-control, p = 0 solve, stacked for Newton with no general set-up.
+
+    The same KKT system, steps and stopping rule as :func:`solve_levels` on
+    these levels (the angles agree to the last bit; the tests check it), for
+    the one case the lean tolerance solve needs: one constraint per level
+    (y_N = 0), no clamps, a scalar force.  The arrays shared by the Newton
+    steps, the stability count of the finest level and the level values
+    (offsets, segment lengths, joint stiffness times N) are built once.
+
+    Parameters
+    ----------
+    segments : sequence of int
+        N_k of each level.
+    kappas : sequence of ndarray, shapes (N_k + 1,)
+        Nondimensional joint stiffness of each level.
+    force : float
+        Nondimensional force.
+    """
+
+    def __init__(self, segments, kappas, force: float):
+        self.segments = tuple(int(m) for m in segments)
+        offsets = [0]
+        for m in self.segments:
+            offsets.append(offsets[-1] + m)
+        self.offsets = offsets
+        self.ntot = offsets[-1]
+        ns = np.array(self.segments)
+        self.starts = np.array(offsets[:-1])
+        self.level = np.repeat(np.arange(ns.size), ns)
+        self.h = np.repeat(1.0 / ns, ns)
+        kin = np.zeros(max(self.ntot - 1, 0))
+        for a, m, kappa in zip(offsets, self.segments, kappas):
+            kin[a:a + m - 1] = kappa[1:m] * m
+        const = np.zeros(self.ntot)
+        const[1:] += kin
+        const[:-1] += kin
+        self.kin, self.const_diag = kin, const
+        self.off = -kin
+        self.force = float(force)
+
+    def solve(self, theta, *, max_iterations: int = 30, step_tolerance: float = 1e-13, max_step: float = 0.5):
+        """Newton from the stacked start ``theta`` (N_total,): (theta, lam (K,), iterations, status, converged)."""
+        h, level, starts, kin, off, const, F = (self.h, self.level, self.starts, self.kin, self.off,
+                                                self.const_diag, self.force)
+        theta = np.array(theta, dtype=float)
+        if theta.size != self.ntot or not np.all(np.isfinite(theta)):
+            raise ValueError("theta: expected N_total finite starting angles")
+        lam = np.zeros(starts.size)
+        rhs = np.empty((self.ntot, 2), order="F")
+        add_at = np.add.reduceat
+        converged, status, it, previous = False, "Newton_Maximum_Iterations", 0, np.inf
+        for it in range(1, max_iterations + 1):
+            hc = h * np.cos(theta)
+            hs = h * np.sin(theta)
+            ly = lam[level]
+            grad = ly * hc - F * hs
+            t = kin * (theta[1:] - theta[:-1])
+            grad[1:] += t
+            grad[:-1] -= t
+            diag = const - F * hc - ly * hs
+            g = add_at(hs, starts)
+            rhs[:, 0] = grad
+            rhs[:, 1] = hc
+            _, _, _, sol, info = _gtsv(off, diag, off, rhs, overwrite_d=True, overwrite_b=True)
+            if info != 0:
+                status = "Newton_Singular_Hessian"
+                break
+            u, xy = sol[:, 0], sol[:, 1]
+            dlam = (g - add_at(hc * u, starts)) / add_at(hc * xy, starts)
+            dtheta = -u - xy * dlam[level]
+            size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
+            if not np.isfinite(size):
+                status = "Newton_Diverged"
+                break
+            if size > max_step:
+                dtheta *= max_step / size
+                dlam *= max_step / size
+                size = max_step
+            theta = theta + dtheta
+            lam = lam + dlam
+            quadratic = it > 1 and size < 1e-6 and size ** 3 <= 1e-16 * previous ** 2
+            previous = size
+            if quadratic:
+                converged, status = True, STATUS
+                break
+            if size <= step_tolerance:
+                residual = max(float(np.abs(grad).max()), float(np.abs(g).max()))
+                converged = residual < 1e-9
+                status = STATUS if converged else "Newton_Residual_Too_Large"
+                break
+        return theta, lam, it, status, converged
+
+    def finest_inertia(self, theta, lam) -> int:
+        """Unstable directions of the finest level at the stacked ``theta`` and multipliers ``lam``
+        (as :func:`stability` counts them)."""
+        a, n = self.offsets[-2], self.segments[-1]
+        th = theta[a:]
+        hc = self.h[a:] * np.cos(th)
+        hs = self.h[a:] * np.sin(th)
+        ly = float(lam[-1])
+        diag = self.const_diag[a:] - self.force * hc - ly * hs
+        return tridiagonal_inertia(diag, self.off[a:a + n - 1], hc[None, :])
 
 
 def stability(raw: RawSolution) -> tuple[int, float]:

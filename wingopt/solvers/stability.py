@@ -7,10 +7,11 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse
+from scipy.linalg.lapack import dpttrf as _pttrf
 
 from ..discretisation.kinematics import ModelSpec
 
-__all__ = ["reduced_inertia", "tridiagonal_inertia"]
+__all__ = ["reduced_inertia", "tridiagonal_inertia", "ldlt_pivots"]
 
 log = logging.getLogger(__name__)
 
@@ -170,6 +171,47 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
     return tridiagonal_inertia(*tri, J), float("nan")
 
 
+def ldlt_pivots(diagonal: np.ndarray, off_diagonal: np.ndarray) -> np.ndarray:
+    """The pivots d of the unpivoted LDL^T factorisation of a symmetric tridiagonal matrix.
+
+    d_0 = a_0, d_i = a_i - b_{i-1}^2 / d_{i-1}: their signs are the Sturm count (Sylvester's
+    law of inertia), so the number of negative pivots is the number of negative eigenvalues.
+    LAPACK's ``dpttrf`` runs the recurrence in compiled code and stops at the first pivot
+    that is not positive; it is restarted behind that pivot, so the cost is one call per
+    negative pivot (plus one).  An exact zero pivot is replaced by 1e-300 to continue (the
+    caller treats such a matrix as nearly singular).
+
+    Parameters
+    ----------
+    diagonal : ndarray, shape (n,)
+    off_diagonal : ndarray, shape (n-1,)
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    a = np.array(diagonal, dtype=float)
+    b = np.asarray(off_diagonal, dtype=float)
+    n = a.size
+    out = np.empty(n)
+    start = 0
+    while start < n:
+        if start == n - 1:                   # one pivot left (dpttrf's wrapper needs n >= 2)
+            out[start] = a[start]
+            break
+        d, _, info = _pttrf(a[start:], b[start:])
+        if info == 0:
+            out[start:] = d
+            break
+        k = start + info - 1                 # d[k] is the first pivot that is not positive
+        out[start:k + 1] = d[:info]
+        if k + 1 < n:
+            dk = out[k] if out[k] != 0.0 else 1e-300
+            a[k + 1] -= b[k] * b[k] / dk
+        start = k + 1
+    return out
+
+
 def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.ndarray) -> int:
     """Negative eigenvalues of a symmetric tridiagonal H restricted to the null space of J.
 
@@ -196,16 +238,11 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     b = np.asarray(off_diagonal, dtype=float)
     J = np.atleast_2d(np.asarray(J, dtype=float))
     m = J.shape[0]
-    scale = float(np.max(np.abs(a))) + (float(np.max(np.abs(b))) if b.size else 0.0)
-    if a.size <= 4000:         # the Sturm / LDL^T pivots, in plain floats (faster than LAPACK calls here)
-        d = float(a[0])
-        pivots = [d]
-        for ai, bi in zip(a[1:].tolist(), (b * b).tolist()):
-            d = ai - bi / (d if d != 0.0 else 1e-300)
-            pivots.append(d)
-        pivots = np.array(pivots)
+    scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
+    if a.size <= 4000:         # the Sturm / LDL^T pivots (LAPACK's dpttrf, restarted at each negative pivot)
+        pivots = ldlt_pivots(a, b)
         n_neg_h = int(np.count_nonzero(pivots < 0))
-        near_singular = bool(np.min(np.abs(pivots)) < 1e-11 * scale)
+        near_singular = bool(np.abs(pivots).min() < 1e-11 * scale)
     else:
         neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
         n_neg_h = int(np.sum(neg < 0))
