@@ -111,15 +111,15 @@ def _saddles_and_minima():
     spec, prm = level(scene, 24)
     s = (np.arange(24) + 0.5) / 24
     starts = [a * np.cos(mode * math.pi * s) for a in (0.5, 1.5, 2.5) for mode in (1, 2, 3)]
-    raws = sn.solve_levels([spec] * len(starts), starts, [prm] * len(starts))
-    return spec, [r for r in raws if r.success]
+    raws, signs = sn.solve_levels([spec] * len(starts), starts, [prm] * len(starts), with_signs=True)
+    return spec, [(r, sg) for r, sg in zip(raws, signs) if r.success]
 
 
 def test_stability_matches_ipopt_and_the_jacobian_sign_gives_its_parity():
     spec, raws = _saddles_and_minima()
     nlp = get_nlp(spec)
     counts = set()
-    for r in raws:
+    for r, _ in raws:
         n_neg, ev = sn.stability(r, eigenvalue=True)
         # IPOPT's classification of the same point: lifted multipliers from one IPOPT solve there
         ip = nlp.solve(r.theta, r.parameters)
@@ -130,8 +130,8 @@ def test_stability_matches_ipopt_and_the_jacobian_sign_gives_its_parity():
         assert ev == pytest.approx(ip_ev, rel=1e-6, abs=1e-8)
         counts.add(n_neg)
     assert 0 in counts
-    parities = {(sn.stability(r)[0] % 2, r.objective) for r in raws}
-    assert parities <= {(0, lean.DET_SIGN["load"]), (1, -lean.DET_SIGN["load"])}
+    parities = {(sn.stability(r)[0] % 2, sg) for r, sg in raws}
+    assert parities <= {(0, sn.STABLE_SIGN["load"]), (1, -sn.STABLE_SIGN["load"])}
     assert len(parities) == 2          # both a minimum and a saddle were found
 
 
@@ -237,11 +237,11 @@ def test_fallback_to_ipopt_when_newton_fails(monkeypatch):
     calls = []
 
     def failing(specs, thetas, params, **kw):      # the scan works, the levels fail
-        raws = original(specs, thetas, params, **kw)
+        raws, signs = original(specs, thetas, params, **{**kw, "with_signs": True})
         calls.append(len(specs))
         if len(specs) == 4:
-            return [dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations") for r in raws]
-        return raws
+            raws = [dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations") for r in raws]
+        return (raws, signs) if kw.get("with_signs") else raws
 
     monkeypatch.setattr(sn, "solve_levels", failing)
     sh = wingopt.solve(scene, tolerance=1e-4)

@@ -51,7 +51,6 @@ log = logging.getLogger(__name__)
 
 SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
-DET_SIGN = {"load": -1.0, "displacement": 1.0}   # sign(det Newton Jacobian) of a stable level
 
 
 def lean_applies(nd: Scene, initial, options) -> bool:
@@ -88,9 +87,9 @@ def _dense_unstable(raw) -> int:
     return scene_newton.stability(raw)[0]
 
 
-def _parity_ok(raws) -> bool:
+def _parity_ok(raws, signs) -> bool:
     """Every level's Jacobian determinant has the sign of a stable solution (an even count)."""
-    return all(r.objective == DET_SIGN[r.spec.control] for r in raws)
+    return all(sg == scene_newton.STABLE_SIGN[r.spec.control] for r, sg in zip(raws, signs))
 
 
 def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
@@ -115,12 +114,12 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
         pr = base.copy()
         pr[segments + 3] = d
         params.append(pr)
-    raws = scene_newton.solve_levels([spec_d] * SCAN_CHORDS.size, list(arcs), params, check=False)
+    lanes = scene_newton._newton([spec_d] * SCAN_CHORDS.size, list(arcs), params)
     path = []
-    for d, r in zip(SCAN_CHORDS, raws):
-        if not r.success:          # the sequential sweep stops at its first failure
+    for lane, d in enumerate(SCAN_CHORDS):
+        if not lanes.ok[lane]:     # the sequential sweep stops at its first failure
             break
-        path.append((float(d), r.force, r.theta))
+        path.append((float(d), float(lanes.q[lane, 2]), lanes.theta(lane)))
     seeds = []
     for (_, f0, t0), (_, f1, t1) in zip(path[:-1], path[1:]):
         g0, g1 = f0 - nd.force, f1 - nd.force
@@ -131,13 +130,14 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
         return None
     spec = model_spec(nd, segments)
     prm = pack(nd, k)
-    polished = scene_newton.solve_levels([spec] * len(seeds), seeds, [prm] * len(seeds), check=False)
+    polished, signs = scene_newton.solve_levels([spec] * len(seeds), seeds, [prm] * len(seeds), check=False,
+                                                with_signs=True)
     best = []
-    for r in polished:
+    for r, sg in zip(polished, signs):
         if not r.success:
             continue
         lv = level_values(r, nd, scene, k)
-        if lv.branch != "wing" or r.objective != DET_SIGN["load"] or _dense_unstable(r) != 0:
+        if lv.branch != "wing" or sg != scene_newton.STABLE_SIGN["load"] or _dense_unstable(r) != 0:
             continue
         best.append((crosses_itself(r.x, r.y, lv.phi), lv.action, r.theta))
     if not best:
@@ -200,7 +200,8 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         specs = [model_spec(nd, m) for m in ms]
         kappas = scene_joint_stiffness(scene, ms)
         thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
-        raws = scene_newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas], check=False)
+        raws, signs = scene_newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas], check=False,
+                                                with_signs=True)
         if not all(r.success for r in raws):
             log.debug("lean tolerance solve: Newton failed on %s (%s); general path", ms,
                       [r.status for r in raws])
@@ -217,7 +218,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         if tolerance_levels(n_next)[-1] > max_segments:
             return None
         n, known, src = n_next, {}, raws[-1].theta
-    if not _parity_ok(raws):
+    if not _parity_ok(raws, signs):
         log.debug("lean tolerance solve: a level is not stable (Jacobian sign); general path")
         return None
     n_neg = _dense_unstable(raws[0])

@@ -30,6 +30,7 @@ area term couples every pair of segments), like
 """
 from __future__ import annotations
 
+import functools
 import logging
 import time
 
@@ -41,7 +42,7 @@ from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.stability import _reduce_by_householder
 
-__all__ = ["STATUS", "solve_levels", "stability", "lagrangian_hessian", "kkt_residual"]
+__all__ = ["STATUS", "STABLE_SIGN", "solve_levels", "stability", "lagrangian_hessian", "kkt_residual"]
 
 log = logging.getLogger(__name__)
 
@@ -56,15 +57,27 @@ def _unpack(spec: ModelSpec, params: np.ndarray):
     return kappa, force, pressure, chord, a0, a1
 
 
-class _Stack:
-    """Several levels as one set of concatenated arrays: one triangular band system per Newton step.
+def _solve3(M: np.ndarray, b: np.ndarray):
+    """Batched 3 x 3 solves by Cramer's rule: (x (k, 3), det (k,)) for M (k, 3, 3), b (k, 3)."""
+    a, bb, c = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2]
+    d, e, f = M[:, 1, 0], M[:, 1, 1], M[:, 1, 2]
+    g, h, i = M[:, 2, 0], M[:, 2, 1], M[:, 2, 2]
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g          # cofactors of the first row
+    det = a * A + bb * B + c * C
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / det
+        r0, r1, r2 = b[:, 0], b[:, 1], b[:, 2]
+        x = np.empty_like(b)
+        x[:, 0] = (A * r0 + (c * h - bb * i) * r1 + (bb * f - c * e) * r2) * inv
+        x[:, 1] = (B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) * inv
+        x[:, 2] = (C * r0 + (bb * g - a * h) * r1 + (a * e - bb * d) * r2) * inv
+    return x, det
 
-    Band unknowns per level: u = (theta_0, x_1, y_1, theta_1, x_2, y_2, ...), shape (3N,);
-    per level three constants q = (t0, mu, F) (t0 = theta_0, the start angle).
-    """
 
-    def __init__(self, specs, params):
-        self.specs = specs
+class _Structure:
+    """What a stack of levels shares for any parameters: sizes, index arrays, fixed band entries."""
+
+    def __init__(self, specs: tuple):
         ns = np.array([sp.segments for sp in specs])
         nl = ns.size
         self.ns, self.nl = ns, nl
@@ -75,133 +88,150 @@ class _Stack:
         self.ends = self.offsets[1:] - 1
         self.level = np.repeat(np.arange(nl), ns)
         self.h = np.repeat(1.0 / ns, ns)
-        first = np.zeros(nb, dtype=bool)
-        first[self.starts] = True
-        self.first = first
-        prev = np.arange(-1, nb - 1) + 1                    # index into (0, xs...) of the node before block j
-        prev[self.starts] = 0
-        self.prev = prev
-        vals = np.array([[float(v) for v in pr[sp.segments + 1:sp.segments + 6]] + [float(pr[0]), float(pr[sp.segments])]
-                         for sp, pr in zip(specs, params)])
-        self.force, p, self.chord, a0, a1, kap0, kapN = vals.T
-        with_p = np.array([sp.pressure for sp in specs])
-        self.pressure = np.where(with_p, p, 0.0)
-        cs = np.array([sp.start == "clamped" for sp in specs])
-        ce = np.array([sp.end == "clamped" for sp in specs])
-        self.k0 = np.where(cs, 2 * kap0 * ns, 0.0)          # 2 kappa_0 / h at a clamped start, else 0
-        self.kN = np.where(ce, 2 * kapN * ns, 0.0)
-        self.a0, self.a1 = np.where(cs, a0, 0.0), np.where(ce, a1, 0.0)
+        self.nrep = np.repeat(ns.astype(float), ns)
+        notfirst = np.ones(nb)
+        notfirst[self.starts] = 0.0
+        self.notfirst = notfirst
+        self.with_p = np.array([sp.pressure for sp in specs])
+        self.clamped_start = np.array([sp.start == "clamped" for sp in specs])
+        self.clamped_end = np.array([sp.end == "clamped" for sp in specs])
         self.displacement = np.array([sp.control == "displacement" for sp in specs])
-        kj = np.concatenate([np.asarray(pr[:sp.segments], dtype=float) for sp, pr in zip(specs, params)])
-        kj *= np.repeat(ns, ns)
-        kj[first] = 1.0                                     # the theta_0 row is theta_0 - t0
-        self.kj = kj
-        self.p_blk = self.pressure[self.level]
-        # the constant part of the lower band (LAPACK 'L' storage: ab[i - j, j] = A[i, j])
-        ab = np.zeros((KD + 1, 3 * nb))
-        ab[0, 0::3] = kj
+        self.blk3 = np.repeat(np.arange(nl), 3 * ns)
+        e = self.ends
+        self.ie = np.stack([3 * e, 3 * e + 1, 3 * e + 2], axis=1)           # (levels, 3)
+        ab = np.zeros((KD + 1, 3 * nb))     # LAPACK 'L' band storage: ab[i - j, j] = A[i, j]
         ab[0, 1::3] = 1.0
         ab[0, 2::3] = 1.0
-        inner = np.nonzero(~first)[0]
-        ab[3, 3 * inner - 3] = -kj[inner]                   # -kappa_j theta_{j-1} / h
-        ab[3, 3 * inner - 2] = -1.0                         # -x_j in the x_{j+1} row
-        ab[3, 3 * inner - 1] = -1.0                         # -y_j in the y_{j+1} row
-        self._ab0, self._inner_idx = ab, inner
-        self._col_x = 3 * inner - 2
-        self._col_y = 3 * inner - 1
-        g0 = np.where(first, -1.0, -self.k0[self.level])    # d theta rows / d t0
-        self._g0 = g0
-        self._rhs = np.zeros((3 * nb, 4), order="F")
-        self._rhs[0::3, 1] = -g0
-        self._blk3 = np.repeat(np.arange(nl), 3 * ns)
-        e = self.ends
-        self._ie = np.stack([3 * e, 3 * e + 1, 3 * e + 2], axis=1)           # (levels, 3)
+        ab[3, 1::3][:-1] = -notfirst[1:]    # -x_j in the x_{j+1} row
+        ab[3, 2::3][:-1] = -notfirst[1:]    # -y_j in the y_{j+1} row
+        self.ab = ab
         Eu = np.zeros((nl, 3, 3))
         Eq = np.zeros((nl, 3, 3))
         Eu[:, 0, 2] = 1.0
-        Eu[:, 1, 0] = -self.kN
-        Eq[:, 1, 0] = -self.k0
         Eu[self.displacement, 2, 1] = 1.0
         Eq[~self.displacement, 2, 2] = 1.0
-        self._Eu, self._Eq = Eu, Eq
+        self.Eu, self.Eq = Eu, Eq
+
+
+@functools.lru_cache(maxsize=64)
+def _structure(specs: tuple) -> _Structure:
+    return _Structure(specs)
+
+
+class _Stack:
+    """Several levels as one set of concatenated arrays: one triangular band system per Newton step.
+
+    Band unknowns per level: u = (theta_0, x_1, y_1, theta_1, x_2, y_2, ...), shape (3N,);
+    per level three constants q = (t0, mu, F) (t0 = theta_0, the start angle).
+    """
+
+    def __init__(self, specs, params):
+        s = _structure(tuple(specs))
+        self.s = s
+        self.nb, self.nl, self.ns, self.starts, self.ends = s.nb, s.nl, s.ns, s.starts, s.ends
+        self.offsets, self.level, self.h, self.notfirst = s.offsets, s.level, s.h, s.notfirst
+        self.displacement = s.displacement
+        vals = np.array([[float(v) for v in pr[sp.segments + 1:sp.segments + 6]] + [float(pr[0]), float(pr[sp.segments])]
+                         for sp, pr in zip(specs, params)])
+        self.force, p, self.chord, a0, a1, kap0, kapN = vals.T
+        self.pressure = np.where(s.with_p, p, 0.0)
+        self.k0 = np.where(s.clamped_start, 2 * kap0 * s.ns, 0.0)     # 2 kappa_0 / h at a clamped start, else 0
+        self.kN = np.where(s.clamped_end, 2 * kapN * s.ns, 0.0)
+        self.a0, self.a1 = np.where(s.clamped_start, a0, 0.0), np.where(s.clamped_end, a1, 0.0)
+        kj = np.concatenate([np.asarray(pr[:sp.segments], dtype=float) for sp, pr in zip(specs, params)])
+        kj *= s.nrep
+        kj[s.starts] = 1.0                                  # the theta_0 row is theta_0 - t0
+        self.kj = kj
+        self.ph = 0.5 * self.pressure[s.level]
+        self.p_blk = 2 * self.ph
+        ab = s.ab.copy()
+        ab[0, 0::3] = kj
+        ab[3, 0::3][:-1] = -(kj[1:] * s.notfirst[1:])       # -kappa_j theta_{j-1} / h
+        self._ab0 = ab
+        self._rhs = np.zeros((3 * s.nb, 4), order="F")
+        self._rhs[0::3, 1] = np.where(s.notfirst > 0, self.k0[s.level], 1.0)    # -(d theta rows / d t0)
+        self._Eu, self._Eq = s.Eu.copy(), s.Eq.copy()
+        self._Eu[:, 1, 0] = -self.kN
+        self._Eq[:, 1, 0] = -self.k0
 
     def residuals(self, u, q):
         """Band residuals (3 nb,), end residuals (levels, 3) and what the step reuses."""
         th, xs, ys = u[0::3], u[1::3], u[2::3]
-        lev = self.level
-        t0, mu, F = q[:, 0], q[:, 1], q[:, 2]
+        nf = self.notfirst
         c, s = np.cos(th), np.sin(th)
-        xp = np.concatenate([[0.0], xs])[self.prev]
-        yp = np.concatenate([[0.0], ys])[self.prev]
-        mub, Fb = mu[lev], F[lev]
+        xp = np.concatenate(([0.0], xs[:-1])) * nf
+        yp = np.concatenate(([0.0], ys[:-1])) * nf
+        t0, mu, F = q[:, 0], q[:, 1], q[:, 2]
         m0 = self.k0 * (t0 - self.a0)
-        r = np.empty(3 * self.nb)
-        r0 = self.kj * (th - th[self.prev - 1]) - (m0[lev] - Fb * yp + mub * xp
-                                                  + (0.5 * self.p_blk) * (xp * xp + yp * yp))
-        r0[self.first] = th[self.starts] - t0
-        r[0::3] = r0
-        r[1::3] = xs - xp - self.h * c
-        r[2::3] = ys - yp - self.h * s
+        qm = q.copy()
+        qm[:, 0] = m0
+        qb = qm[self.level]
+        mub, Fb = qb[:, 1], qb[:, 2]
+        r = np.empty((self.nb, 3))
+        r0 = r[:, 0]
+        np.multiply(self.kj, th - np.concatenate(([0.0], th[:-1])), out=r0)
+        r0 -= qb[:, 0] - Fb * yp + mub * xp + self.ph * (xp * xp + yp * yp)
+        r0[self.starts] = th[self.starts] - t0
+        r[:, 1] = xs - xp - self.h * c
+        r[:, 2] = ys - yp - self.h * s
         e = self.ends
         xN, yN, p = xs[e], ys[e], self.pressure
         end = np.empty((self.nl, 3))
         end[:, 0] = yN
         end[:, 1] = self.kN * (self.a1 - th[e]) - (m0 - F * yN + mu * xN + 0.5 * p * (xN * xN + yN * yN))
         end[:, 2] = np.where(self.displacement, xN - self.chord, F - self.force)
-        return r, end, (c, s, xp, yp, mub, Fb)
+        return r.ravel(), end, (c, s, xp, yp, mub, Fb)
 
     def step(self, u, q, r, end, cache):
-        """The Newton step (du (3 nb,), dq (levels, 3), M (levels, 3, 3)), or None when singular."""
+        """The Newton step (du (3 nb,), dq (levels, 3), det M (levels,)), or None when singular."""
         c, s, xp, yp, mub, Fb = cache
-        h, p = self.h, self.p_blk
+        h, nf = self.h, self.notfirst
         ab = self._ab0.copy()
         ab[1, 0::3] = h * s                                 # d x_{j+1} row / d theta_j
         ab[2, 0::3] = -h * c                                # d y_{j+1} row / d theta_j
-        inner = self._inner_idx
-        ab[2, self._col_x] = -(mub[inner] + p[inner] * xp[inner])       # d theta_j row / d x_j
-        ab[1, self._col_y] = Fb[inner] - p[inner] * yp[inner]           # d theta_j row / d y_j
+        ab[2, 1::3][:-1] = ((mub + self.p_blk * xp) * nf)[1:]     # -(d theta_j row / d x_j)
+        np.negative(ab[2, 1::3], out=ab[2, 1::3])
+        ab[1, 2::3][:-1] = ((Fb - self.p_blk * yp) * nf)[1:]      # d theta_j row / d y_j
         rhs = self._rhs
-        rhs[:, 0] = -r
+        np.negative(r, out=rhs[:, 0])
         rhs[0::3, 2] = xp                                   # -(d theta rows / d mu)
-        rhs[0::3, 3] = -yp                                  # -(d theta rows / d F)
+        np.negative(yp, out=rhs[0::3, 3])                   # -(d theta rows / d F)
         sol, info = _tbtrs(ab, rhs, uplo="L")
         if info != 0:
             return None
         mu, F = q[:, 1], q[:, 2]
-        u_end = u[self._ie]                                 # (theta_{N-1}, x_N, y_N) per level
+        u_end = u[self.s.ie]                                # (theta_{N-1}, x_N, y_N) per level
         xN, yN, pl = u_end[:, 1], u_end[:, 2], self.pressure
-        Eu, Eq = self._Eu.copy(), self._Eq.copy()
+        Eu, Eq = self._Eu, self._Eq
         Eu[:, 1, 1] = -(mu + pl * xN)
         Eu[:, 1, 2] = F - pl * yN
         Eq[:, 1, 1] = -xN
         Eq[:, 1, 2] = yN
-        S = sol[self._ie]                                   # (levels, 3, 4): [a | B] at the last block
+        S = sol[self.s.ie]                                  # (levels, 3, 4): [a | B] at the last block
         M = Eu @ S[:, :, 1:] + Eq
-        b = -end - np.einsum("kij,kj->ki", Eu, S[:, :, 0])
-        try:
-            dq = np.linalg.solve(M, b[..., None])[..., 0]
-        except np.linalg.LinAlgError:
+        b = -end - (Eu @ S[:, :, :1])[:, :, 0]
+        dq, det = _solve3(M, b)
+        if not np.all(np.isfinite(dq)):
             return None
-        du = sol[:, 0] + np.einsum("ij,ij->i", sol[:, 1:], dq[self._blk3])
-        return du, dq, M
+        du = sol[:, 0] + np.einsum("ij,ij->i", sol[:, 1:], dq[self.s.blk3])
+        return du, dq, det
 
     def initial(self, thetas, lams=None, forces=None):
         """Starting (u, q) from segment angles; mu (and F) by least squares unless given."""
-        th = np.concatenate([np.asarray(t, dtype=float) for t in thetas])
-        h, starts = self.h, self.starts
+        th = np.concatenate([np.asarray(t, dtype=float) for t in thetas]) if len(thetas) > 1 else \
+            np.array(thetas[0], dtype=float)
+        h, starts, lev, nf = self.h, self.starts, self.level, self.notfirst
         cx = np.cumsum(h * np.cos(th))
         cy = np.cumsum(h * np.sin(th))
-        base = np.concatenate([[0.0], cx])[starts]
-        xs = cx - base[self.level]
-        base = np.concatenate([[0.0], cy])[starts]
-        ys = cy - base[self.level]
-        xp = np.concatenate([[0.0], xs])[self.prev]
-        yp = np.concatenate([[0.0], ys])[self.prev]
+        if self.nl > 1:
+            cx -= np.concatenate([[0.0], cx])[starts][lev]
+            cy -= np.concatenate([[0.0], cy])[starts][lev]
+        xs, ys = cx, cy
+        xp = np.concatenate(([0.0], xs[:-1])) * nf
+        yp = np.concatenate(([0.0], ys[:-1])) * nf
         t0 = th[starts]
         m0 = self.k0 * (t0 - self.a0)
-        lev = self.level
-        inner = (~self.first).astype(float)
-        rhs = (self.kj * (th - th[self.prev - 1]) - m0[lev] - 0.5 * self.p_blk * (xp * xp + yp * yp)) * inner
+        rhs = (self.kj * (th - np.concatenate(([0.0], th[:-1]))) - m0[lev] - self.ph * (xp * xp + yp * yp)) * nf
         F = self.force.copy() if forces is None else np.asarray(forces, dtype=float).copy()
         if lams is not None:
             mu = np.asarray(lams, dtype=float) - 0.5 * self.pressure * xs[self.ends]
@@ -211,24 +241,24 @@ class _Stack:
             sxy = np.add.reduceat(xp * yp, starts)
             mu = (sxr + F * sxy) / np.where(sxx > 0, sxx, 1.0)
             disp = self.displacement
-            if forces is None and np.any(disp):
+            if forces is None and disp.any():
                 syy = np.add.reduceat(yp * yp, starts)
                 syr = np.add.reduceat(yp * rhs, starts)
                 # min |rhs - mu x + F y|^2 over (mu, F)
                 det = sxx * syy - sxy * sxy
                 det = np.where(np.abs(det) > 0, det, 1.0)
-                mu_d = (syy * sxr - sxy * syr) / det
-                F_d = (sxy * sxr - sxx * syr) / det
-                mu = np.where(disp, mu_d, mu)
-                F = np.where(disp, F_d, F)
-        u = np.empty(3 * self.nb)
-        u[0::3], u[1::3], u[2::3] = th, xs, ys
-        return u, np.column_stack([t0, mu, F])
+                mu = np.where(disp, (syy * sxr - sxy * syr) / det, mu)
+                F = np.where(disp, (sxy * sxr - sxx * syr) / det, F)
+        u = np.empty((self.nb, 3))
+        u[:, 0], u[:, 1], u[:, 2] = th, xs, ys
+        q = np.empty((self.nl, 3))
+        q[:, 0], q[:, 1], q[:, 2] = t0, mu, F
+        return u.ravel(), q
 
     def converged(self, r, end):
         """Per level: the equations at round-off (geometry 1e-12, moments 1e-10 relative to max kappa/h)."""
         rr = np.abs(r).reshape(self.nb, 3)
-        geom = np.maximum(np.maximum.reduceat(np.max(rr[:, 1:], axis=1), self.starts), np.abs(end[:, 0]))
+        geom = np.maximum(np.maximum.reduceat(np.maximum(rr[:, 1], rr[:, 2]), self.starts), np.abs(end[:, 0]))
         geom = np.maximum(geom, np.where(self.displacement, np.abs(end[:, 2]), 0.0))
         scale = 1.0 + np.maximum.reduceat(self.kj, self.starts)
         mom = np.maximum(np.maximum.reduceat(rr[:, 0], self.starts), np.abs(end[:, 1])) / scale
@@ -236,7 +266,7 @@ class _Stack:
 
 
 def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
-                 max_step: float = 0.5, check: bool = True):
+                 max_step: float = 0.5, check: bool = True, with_signs: bool = False):
     """Newton-solve several independent levels of any scene from their starts.
 
     Parameters
@@ -257,14 +287,18 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
         Angle updates longer than this (radians, max norm) are shortened to it, per level.
     check : bool
         Validate the arguments (internal callers that built them pass False).
+    with_signs : bool
+        Also return the sign of the Newton Jacobian's determinant per level.
 
     Returns
     -------
     list of RawSolution
         One per level, ``multipliers`` = (lam,) or (lam, F).  Each level converges
-        or fails on its own (``success``; ``status`` says why).  ``objective``
-        holds the sign of the determinant of the Newton Jacobian at the last
-        iterate (see :func:`jacobian_sign`).
+        or fails on its own (``success``; ``status`` says why).
+    signs : ndarray, shape (levels,)
+        Only with ``with_signs``: sign(det) of the Newton Jacobian at the last
+        iterate; ``STABLE_SIGN[control] * (-1)^(unstable directions)`` at an
+        equilibrium (the parity of the reduced-Hessian inertia).
     """
     specs = list(specs)
     if check:
@@ -277,15 +311,56 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
                 raise ValueError(f"thetas: expected {sp.segments} finite angles for N = {sp.segments}")
             if np.shape(pr) != (sp.segments + 6,):
                 raise ValueError(f"params: expected shape ({sp.segments + 6},) for N = {sp.segments}")
+    res = _newton(specs, thetas, params, lams, forces, max_iterations, max_step)
+    st, u, q = res.stack, res.u, res.q
+    th, xs, ys = u[0::3], u[1::3], u[2::3]
+    lam = q[:, 1] + 0.5 * st.pressure * xs[st.ends]
+    out = []
+    for k, (sp, pr) in enumerate(zip(specs, params)):
+        a, b = st.offsets[k], st.offsets[k + 1]
+        x = np.concatenate([[0.0], xs[a:b]])
+        y = np.concatenate([[0.0], ys[a:b]])
+        force = float(q[k, 2])
+        mult = np.array([lam[k], force]) if sp.control == "displacement" else np.array([lam[k]])
+        out.append(RawSolution(theta=th[a:b].copy(), x=x, y=y, force=force, reaction=float(lam[k]),
+                               objective=float("nan"), status=res.status[k], success=bool(res.ok[k]), nit=res.nit,
+                               wall_time=res.elapsed, multipliers=mult, parameters=np.asarray(pr, dtype=float),
+                               spec=sp))
+    return (out, res.sign) if with_signs else out
+
+
+#: sign(det) of the Newton Jacobian at a stable equilibrium (an even number of unstable directions)
+STABLE_SIGN = {"load": -1.0, "displacement": 1.0}
+
+
+class _Result:
+    """What :func:`_newton` found: the stack, the iterate (u, q) and per level ok, sign, status."""
+
+    __slots__ = ("stack", "u", "q", "ok", "sign", "status", "nit", "elapsed")
+
+    def __init__(self, **kw):
+        for k, v in kw.items():
+            setattr(self, k, v)
+
+    def theta(self, k: int) -> np.ndarray:
+        """Segment angles of level k, shape (N_k,)."""
+        o = self.stack.offsets
+        return self.u[0::3][o[k]:o[k + 1]].copy()
+
+
+def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int = 40, max_step: float = 0.5):
+    """The Newton iteration of :func:`solve_levels` on arrays (no argument checks, no RawSolutions)."""
     t0 = time.perf_counter()
     st = _Stack(specs, params)
     u, q = st.initial(thetas, lams, forces)
+    u_start, q_start = u.copy(), q.copy()
     nl = st.nl
+    blk3 = st.s.blk3
     done = np.zeros(nl, dtype=bool)          # converged (or given up) levels: no more updates
     failed = np.zeros(nl, dtype=bool)
     status = ["Newton_Maximum_Iterations"] * nl
     previous = np.full(nl, np.inf)
-    it, M = 0, None
+    it, det = 0, None
     for it in range(1, max_iterations + 1):
         r, end, cache = st.residuals(u, q)
         got = st.step(u, q, r, end, cache)
@@ -295,58 +370,47 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
             failed |= ~done
             done[:] = True
             break
-        du, dq, M = got
+        du, dq, det = got
         size = np.maximum.reduceat(np.abs(du[0::3]), st.starts)
-        bad = ~(np.isfinite(size) & np.isfinite(dq).all(axis=1)) & ~done
-        if bad.any():
+        bad = ~(np.isfinite(size) & np.isfinite(dq).all(axis=1) & (np.abs(q).max(axis=1) < 1e12)) & ~done
+        if bad.any():                 # a diverging level: frozen at its (finite) start, so it cannot spoil the rest
             for k in np.nonzero(bad)[0]:
                 status[k] = "Newton_Diverged"
             failed |= bad
             done |= bad
-            du = np.where(np.isfinite(du), du, 0.0)
-            dq = np.where(np.isfinite(dq), dq, 0.0)
+            mask = bad[blk3]
+            u = np.where(mask, u_start, u)
+            q = np.where(bad[:, None], q_start, q)
+            du = np.where(mask, 0.0, du)
+            dq = np.where(bad[:, None], 0.0, dq)
             size = np.where(bad, 0.0, size)
         scale = np.where(done, 0.0, np.minimum(1.0, max_step / np.maximum(size, 1e-300)))
         if scale.min() == 1.0:
             u = u + du
             q = q + dq
         else:
-            u = u + du * scale[st._blk3]
+            u = u + du * scale[blk3]
             q = q + dq * scale[:, None]
         size = np.minimum(size, max_step)
+        # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is round-off
         newly = ~done & (((it > 1) & (size < 1e-6) & (size ** 3 <= 1e-16 * previous ** 2)) | (size <= 1e-14))
         previous = size
         done |= newly
         if done.all():
             break
-    r, end, cache = st.residuals(u, q)
+    r, end, _ = st.residuals(u, q)
     ok = st.converged(r, end) & done & ~failed
-    sign = np.full(nl, np.nan)
-    if ok.any():
-        got = st.step(u, q, r, end, cache)       # the Jacobian at the solution (for its determinant)
-        if got is not None:
-            sign = np.sign(np.linalg.det(got[2]))
-    elapsed = time.perf_counter() - t0
-    th, xs, ys = u[0::3], u[1::3], u[2::3]
-    lam = q[:, 1] + 0.5 * st.pressure * xs[st.ends]
-    out = []
-    for k, (sp, pr) in enumerate(zip(specs, params)):
-        a, b = st.offsets[k], st.offsets[k + 1]
+    for k in range(nl):
         if ok[k]:
             status[k] = STATUS
         elif done[k] and not failed[k]:
             status[k] = "Newton_Residual_Too_Large"
-        x = np.concatenate([[0.0], xs[a:b]])
-        y = np.concatenate([[0.0], ys[a:b]])
-        force = float(q[k, 2])
-        mult = np.array([lam[k], force]) if sp.control == "displacement" else np.array([lam[k]])
-        out.append(RawSolution(theta=th[a:b].copy(), x=x, y=y, force=force, reaction=float(lam[k]),
-                               objective=float(sign[k]), status=status[k], success=bool(ok[k]), nit=it,
-                               wall_time=elapsed, multipliers=mult, parameters=np.asarray(pr, dtype=float),
-                               spec=sp))
+    # the determinant's sign from the last Newton matrix (an iterate within ~1e-10 of the solution)
+    sign = np.sign(det) if det is not None else np.full(nl, np.nan)
+    elapsed = time.perf_counter() - t0
     log.debug("scene Newton on %s levels: %d converged after %d iterations (%.2f ms)", list(st.ns), int(ok.sum()),
               it, 1e3 * elapsed)
-    return out
+    return _Result(stack=st, u=u, q=q, ok=ok, sign=sign, status=status, nit=it, elapsed=elapsed)
 
 
 # ----------------------------------------------------------------------------- checks and stability
