@@ -349,9 +349,8 @@ class _LeanLevels:
     def __init__(self, stack, theta: np.ndarray, lam: np.ndarray, scene: Scene, nd: Scene):
         ms, off = stack.segments, stack.offsets
         K = len(ms)
-        n_arr = np.array(ms)
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
-        mean = np.add.reduceat(theta, stack.starts) / n_arr
+        mean = np.add.reduceat(theta, stack.starts) / np.array(ms)
         th = theta
         if np.abs(mean).max() > math.pi:           # a level turned by whole turns (as level_values undoes it)
             turns = np.round(mean / (2 * math.pi)) if np.all(np.isfinite(mean)) else np.zeros(K)
@@ -363,35 +362,31 @@ class _LeanLevels:
         np.multiply(stack.h, np.cos(theta), out=hcs[0])
         np.multiply(stack.h, np.sin(theta), out=hcs[1])
         xy = np.zeros((2, stack.ntot + K))
-        for k in range(K):
-            np.cumsum(hcs[:, off[k]:off[k + 1]], axis=1, out=xy[:, off[k] + k + 1:off[k + 1] + k + 1])
-        self.xy = xy
-        node0 = [off[k] + k for k in range(K + 1)]            # first node of each level (and the end)
-        self.node0 = node0
-        # node angles (node_angles for pinned ends)
-        phi = np.empty(stack.ntot + K)
+        node0 = [a + k for k, a in enumerate(off)]            # first node of each level (and the end)
         mid = 0.5 * (th[1:] + th[:-1])
-        first, last = stack.starts, np.array(off[1:]) - 1
-        inner = np.ones(stack.ntot - 1, dtype=bool)
-        inner[last[:-1]] = False
-        phi[np.flatnonzero(inner) + stack.level[:-1][inner] + 1] = mid[inner]
-        phi[first + np.arange(K)] = th[first] - (th[first + 1] - th[first]) / 8
-        phi[last + np.arange(K) + 1] = th[last] + (th[last] - th[last - 1]) / 8
-        self.phi = phi
+        phi = np.empty(stack.ntot + K)                         # node angles (node_angles, pinned ends)
+        for k in range(K):
+            a, b, p = off[k], off[k + 1], node0[k]
+            np.cumsum(hcs[:, a:b], axis=1, out=xy[:, p + 1:p + 1 + b - a])
+            phi[p + 1:p + b - a] = mid[a:b - 1]
+            t0, t1, u1, u0 = th[a], th[a + 1], th[b - 2], th[b - 1]
+            phi[p] = t0 - (t1 - t0) / 8
+            phi[p + b - a] = u0 + (u0 - u1) / 8
+        self.xy, self.node0, self.phi = xy, node0, phi
+        self.xyd = xy * L
         # scalars per level (level_values' formulas; p = 0, load control)
         F = nd.force
         dth = th[1:] - th[:-1]
         bend = 0.5 * np.add.reduceat(stack.kin * dth * dth, stack.starts)
         seg_node = np.arange(stack.ntot) + stack.level         # node at the start of each segment
-        c_y = np.cos(th) * xy[1, seg_node] - np.sin(th) * xy[0, seg_node]
-        area = 0.5 / n_arr * np.add.reduceat(c_y, stack.starts)
-        chord = xy[0, np.array(node0[1:]) - 1]
-        action = bend + F * chord
+        area = 0.5 * np.add.reduceat(hcs[0] * xy[1, seg_node] - hcs[1] * xy[0, seg_node], stack.starts)
+        ends = np.array(node0[1:]) - 1
+        chord = xy[0, ends]
         F0 = scene.force_unit
-        self.scalars = np.array([np.full(K, F * F0), chord * L, area * L * L, bend * F0 * L, action * F0 * L,
-                                 lam * F0])
+        self.scalars = np.array([np.full(K, F), chord, area, bend, bend + F * chord, lam]) * np.array(
+            [[F0], [L], [L * L], [F0 * L], [F0 * L], [F0]])
         # branch labels (classify) from per-level extremes
-        nodes = np.array(node0[:-1])
+        nodes = ends - np.array(ms)
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
         self.branch = [_label(*v) for v in zip(ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist())]
@@ -399,8 +394,7 @@ class _LeanLevels:
 
     def level_xy(self, k: int) -> np.ndarray:
         """Dimensional node positions (2, N_k + 1) of level k."""
-        a, b = self.node0[k], self.node0[k + 1]
-        return self.xy[:, a:b] * self.scene.length
+        return self.xyd[:, self.node0[k]:self.node0[k + 1]]
 
     def level_phi(self, k: int) -> np.ndarray:
         return self.phi[self.node0[k]:self.node0[k + 1]]
