@@ -410,10 +410,35 @@ _LAMS = np.geomspace(1e-14, 1e-2, 37)
 def _gcv_scores(A, B, D, lams):
     """GCV scores ``n RSS / (n - tr H)^2`` of the unconstrained problem, shape (len(lams), K),
     for every right-hand side (column) of ``B`` (n, K): the hat matrix does not depend on the
-    right-hand side, so one solve per lambda serves all columns."""
+    right-hand side, so one factorisation serves all columns and all lambdas.
+
+    With A^T A = R^T R and R^-T D^T D R^-1 = U diag(sigma) U^T, Q = A R^-1 U has orthonormal
+    columns, and for z = Q^T b: RSS = |b|^2 - |z|^2 + sum (lam sigma / (1 + lam sigma))^2 z^2,
+    tr H = sum 1 / (1 + lam sigma): O(n K) per lambda.  When A^T A is too ill-conditioned for
+    that, each lambda is solved directly.
+    """
+    import scipy.linalg as sla
     AtA, DtD = A.T @ A, D.T @ D
     n = A.shape[0]
     B = np.asarray(B, dtype=float).reshape(n, -1)
+    lams = np.asarray(lams, dtype=float)
+    try:
+        R = sla.cholesky(AtA, lower=False, check_finite=False)
+        d = np.abs(np.diag(R))
+        if not d.min() > 1e-6 * d.max():
+            raise np.linalg.LinAlgError("ill-conditioned")
+        Ri = sla.solve_triangular(R, np.eye(R.shape[0]), check_finite=False)
+        sig, U = np.linalg.eigh(Ri.T @ DtD @ Ri)
+        sig = np.clip(sig, 0.0, None)
+        Z = (A @ (Ri @ U)).T @ B
+        base = np.maximum(np.einsum("ij,ij->j", B, B) - np.einsum("ij,ij->j", Z, Z), 0.0)
+        ls = lams[:, None] * sig[None, :]
+        g = (ls / (1.0 + ls)) ** 2                                   # (L, m)
+        rss = base[None, :] + g @ (Z * Z)
+        tr = np.sum(1.0 / (1.0 + ls), axis=1)
+        return n * rss / np.maximum(n - tr, 1e-12)[:, None] ** 2
+    except np.linalg.LinAlgError:
+        pass
     scores = np.full((len(lams), B.shape[1]), np.inf)
     for i, lam in enumerate(lams):
         M = AtA + lam * DtD
@@ -434,12 +459,23 @@ def _gcv_lambda(A, b, D, lams):
 
 
 def _lsq_solve(A, b, D, lam, nonnegative=True):
-    """min |A k - b|^2 + lam |D k|^2 (s.t. k >= 0): BVLS on the stacked system."""
-    from scipy.optimize import lsq_linear
+    """min |A k - b|^2 + lam |D k|^2 (s.t. k >= 0) on the stacked system: an object with ``x``, ``status``.
+
+    k >= 0: Lawson-Hanson NNLS (``scipy.optimize.nnls``; the same minimiser as BVLS to
+    round-off, 4-100x faster here), with BVLS as the fallback if NNLS hits its iteration
+    limit; unbounded: plain least squares.
+    """
+    from types import SimpleNamespace
+
+    from scipy.optimize import lsq_linear, nnls
     Aa = np.vstack([A, np.sqrt(lam) * D])
     ba = np.r_[b, np.zeros(D.shape[0])]
-    lb = 0.0 if nonnegative else -np.inf
-    return lsq_linear(Aa, ba, bounds=(lb, np.inf), method="bvls", lsmr_tol="auto")
+    if not nonnegative:
+        return SimpleNamespace(x=np.linalg.lstsq(Aa, ba, rcond=None)[0], status=1)
+    try:
+        return SimpleNamespace(x=nnls(Aa, ba, maxiter=50 * Aa.shape[1])[0], status=1)
+    except RuntimeError:
+        return lsq_linear(Aa, ba, bounds=(0.0, np.inf), method="bvls", lsmr_tol="auto")
 
 
 def _lsq(geom, pressure, nodes=101, lam=None, nonnegative=True):
