@@ -18,7 +18,9 @@ Starts
   crossing polished under load control, the stable wing of lowest action
   (self-crossing margins last) -- on a coarse level of ``SCAN_SEGMENTS``
   segments, with all chords solved at once by Newton from plain arcs rather
-  than one after the other by IPOPT.
+  than one after the other by IPOPT.  A crossing is taken between two solved
+  neighbouring chords on the same branch (angles within ``SCAN_JUMP``); chords
+  Newton does not solve within ``SCAN_ITERATIONS`` steps bracket none.
 
 Stability: the reduced-Hessian inertia of the coarsest level, counted densely
 (:func:`wingopt.solvers.scene_newton.stability`), and on every level the parity
@@ -51,6 +53,8 @@ log = logging.getLogger(__name__)
 
 SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
+SCAN_ITERATIONS = 7      # Newton iterations per chord; a chord not solved by then brackets no crossing
+SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
 
 
 def lean_applies(nd: Scene, initial, options) -> bool:
@@ -101,8 +105,7 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
     -------
     ndarray, shape (segments,), or None
         Segment angles of the stable wing of lowest action (self-crossing margins
-        last), or None when the sweep finds no stable wing (or a chord fails
-        before any crossing).
+        last), or None when the sweep finds no stable wing.
     """
     k = scene_joint_stiffness(scene, segments)
     nd_d = nd.replace(chord=float(SCAN_CHORDS[0]))
@@ -114,15 +117,15 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
         pr = base.copy()
         pr[segments + 3] = d
         params.append(pr)
-    lanes = scene_newton._newton([spec_d] * SCAN_CHORDS.size, list(arcs), params)
-    path = []
-    for lane, d in enumerate(SCAN_CHORDS):
-        if not lanes.ok[lane]:     # the sequential sweep stops at its first failure
-            break
-        path.append((float(d), float(lanes.q[lane, 2]), lanes.theta(lane)))
+    lanes = scene_newton._newton([spec_d] * SCAN_CHORDS.size, list(arcs), params, max_iterations=SCAN_ITERATIONS)
     seeds = []
-    for (_, f0, t0), (_, f1, t1) in zip(path[:-1], path[1:]):
-        g0, g1 = f0 - nd.force, f1 - nd.force
+    for i in range(SCAN_CHORDS.size - 1):
+        if not (lanes.ok[i] and lanes.ok[i + 1]):     # a crossing needs two solved neighbours
+            continue
+        t0, t1 = lanes.theta(i), lanes.theta(i + 1)
+        if np.max(np.abs(t1 - t0)) > SCAN_JUMP:        # neighbours on different branches: no crossing
+            continue
+        g0, g1 = lanes.q[i, 2] - nd.force, lanes.q[i + 1, 2] - nd.force
         if g0 == 0 or g0 * g1 < 0:
             w = g0 / (g0 - g1) if g0 != g1 else 0.0
             seeds.append((1 - w) * t0 + w * t1)

@@ -255,18 +255,19 @@ class _Stack:
         q[:, 0], q[:, 1], q[:, 2] = t0, mu, F
         return u.ravel(), q
 
-    def converged(self, r, end):
-        """Per level: the equations at round-off (geometry 1e-12, moments 1e-10 relative to max kappa/h)."""
+    def converged(self, r, end, accuracy: float = 1e-16):
+        """Per level: the equations at round-off (geometry 1e-12, moments 1e-10 relative to max kappa/h),
+        or at ``accuracy`` when that is larger."""
         rr = np.abs(r).reshape(self.nb, 3)
         geom = np.maximum(np.maximum.reduceat(np.maximum(rr[:, 1], rr[:, 2]), self.starts), np.abs(end[:, 0]))
         geom = np.maximum(geom, np.where(self.displacement, np.abs(end[:, 2]), 0.0))
         scale = 1.0 + np.maximum.reduceat(self.kj, self.starts)
         mom = np.maximum(np.maximum.reduceat(rr[:, 0], self.starts), np.abs(end[:, 1])) / scale
-        return (geom < 1e-12) & (mom < 1e-10)
+        return (geom < max(1e-12, accuracy)) & (mom < max(1e-10, accuracy))
 
 
 def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
-                 max_step: float = 0.5, check: bool = True, with_signs: bool = False):
+                 max_step: float = 0.5, accuracy: float = 1e-16, check: bool = True, with_signs: bool = False):
     """Newton-solve several independent levels of any scene from their starts.
 
     Parameters
@@ -285,6 +286,12 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
         Newton iterations before giving up.
     max_step : float
         Angle updates longer than this (radians, max norm) are shortened to it, per level.
+    accuracy : float
+        A level has converged once the next update is predicted (from the
+        quadratic contraction of the last two) below this, in radians; the
+        default, 1e-16, is round-off.  Callers that need the angles only to a
+        looser accuracy (a tolerance solve aiming at 1e-4, say) save an
+        iteration with a larger value.
     check : bool
         Validate the arguments (internal callers that built them pass False).
     with_signs : bool
@@ -311,7 +318,9 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
                 raise ValueError(f"thetas: expected {sp.segments} finite angles for N = {sp.segments}")
             if np.shape(pr) != (sp.segments + 6,):
                 raise ValueError(f"params: expected shape ({sp.segments + 6},) for N = {sp.segments}")
-    res = _newton(specs, thetas, params, lams, forces, max_iterations, max_step)
+    if check and not (1e-16 <= accuracy <= 1e-6):
+        raise ValueError(f"accuracy must lie in [1e-16, 1e-6], got {accuracy}")
+    res = _newton(specs, thetas, params, lams, forces, max_iterations, max_step, accuracy)
     st, u, q = res.stack, res.u, res.q
     th, xs, ys = u[0::3], u[1::3], u[2::3]
     lam = q[:, 1] + 0.5 * st.pressure * xs[st.ends]
@@ -348,7 +357,8 @@ class _Result:
         return self.u[0::3][o[k]:o[k + 1]].copy()
 
 
-def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int = 40, max_step: float = 0.5):
+def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int = 40, max_step: float = 0.5,
+            accuracy: float = 1e-16):
     """The Newton iteration of :func:`solve_levels` on arrays (no argument checks, no RawSolutions)."""
     t0 = time.perf_counter()
     st = _Stack(specs, params)
@@ -392,14 +402,14 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
             u = u + du * scale[blk3]
             q = q + dq * scale[:, None]
         size = np.minimum(size, max_step)
-        # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is round-off
-        newly = ~done & (((it > 1) & (size < 1e-6) & (size ** 3 <= 1e-16 * previous ** 2)) | (size <= 1e-14))
+        # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is below accuracy
+        newly = ~done & (((it > 1) & (size < 1e-4) & (size ** 3 <= accuracy * previous ** 2)) | (size <= 1e-14))
         previous = size
         done |= newly
         if done.all():
             break
     r, end, _ = st.residuals(u, q)
-    ok = st.converged(r, end) & done & ~failed
+    ok = st.converged(r, end, accuracy) & done & ~failed
     for k in range(nl):
         if ok[k]:
             status[k] = STATUS
