@@ -10,8 +10,9 @@ With solutions on N, 2N and 4N segments, at the N + 1 coarse nodes,
 
 ``scheme="richardson"`` returns R2 with the error estimate max |R2 - R1|,
 which bounds R2's error when the expansion holds (it is R1's error to leading
-order).  :func:`solve_to_tolerance` doubles N until that estimate meets the
-requested tolerance.
+order).  :func:`solve_to_tolerance` chooses N from a calibrated rule and raises it
+until a sharper estimate (a fourth level 8N, see :func:`_extrapolate_sharp`) meets
+the requested tolerance.
 """
 from __future__ import annotations
 
@@ -552,12 +553,13 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
 
     Notes
     -----
-    A first solve takes N from a calibrated rule (the sixth-order error
-    constant against the smallest stiffness, ``PLAN_C0``), aiming the estimate
-    at 0.8 of the tolerance, and re-plans from the estimate when it is missed.
-    For the pinned-pinned p = 0 model with the default backend this runs the
-    lean path :func:`_fast_first_solve`; every other case, and every case it
-    declines, takes the general path below (the same N and levels).
+    A first solve takes N from a calibrated rule (against the smallest
+    stiffness, see ``PLAN_A``), aiming the estimate at 0.8 of the tolerance,
+    and re-plans from the estimate when it is missed.  For the pinned-pinned
+    p = 0 load-control model with the default backend, first solves and solves
+    from a converged Shape run the lean path :func:`_lean_tolerance_solve`;
+    every other case, and every case it declines, takes the general path
+    :func:`_general_tolerance_solve` (the same N, levels and result).
     """
     plan = _TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional()

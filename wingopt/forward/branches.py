@@ -170,13 +170,15 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     const[:-1] += kin
     cand = np.flatnonzero(wing)
     c = np.cos(starts[:, cand])                                      # (N, candidates)
-    actions = 0.5 * (kin @ np.diff(starts[:, cand], axis=0) ** 2) + force * h * c.sum(axis=0)
     off = -kin
-    best = [(float(actions[i]), int(j)) for i, j in enumerate(cand)
-            if tridiagonal_inertia(const - force * h * c[:, i], off, (h * c[:, i])[None, :]) == 0]
-    if not best:
+    stable = [i for i in range(cand.size)
+              if tridiagonal_inertia(const - force * h * c[:, i], off, (h * c[:, i])[None, :]) == 0]
+    if not stable:
         return None
-    best.sort()
+    if len(stable) == 1:
+        return starts[:, cand[stable[0]]].copy()
+    actions = 0.5 * (kin @ np.diff(starts[:, cand[stable]], axis=0) ** 2) + force * h * c[:, stable].sum(axis=0)
+    best = sorted(zip(actions.tolist(), cand[stable].tolist()))
     if len(best) > 1:        # several stable wings: a margin that crosses itself ranks last
         def crossing(j):
             th = starts[:, j]
