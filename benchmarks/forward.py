@@ -52,7 +52,7 @@ from wingopt import references as ref  # noqa: E402
 log = logging.getLogger("benchmarks.forward")
 HERE = Path(__file__).resolve().parent
 TARGETS = (1e-4, 1e-7, 1e-10)
-FRESH_TARGETS = (1e-3, 1e-4, 1e-7, 1e-10)
+FRESH_TARGETS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)   # every decade of the issue's range
 #: the held-out kappa of the fresh-process first solves (never used to calibrate the N rule)
 HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])"
 DF = 0.003                      # load step of the sweeps (100 steps: F = 1 .. 1.3)
@@ -431,6 +431,64 @@ def fresh_first_solves(quick):
     return rows
 
 
+FRESH_PHASES_SCRIPT = r"""
+import json, sys, time
+import wingopt
+from wingopt.forward import accuracy as acc
+from wingopt.solvers import newton
+T = {}
+def wrap(owner, name, label):
+    f = getattr(owner, name)
+    def timed(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            T[label] = T.get(label, 0.0) + time.perf_counter() - t0
+    setattr(owner, name, timed)
+for owner, name, label in [(acc, "_planned_segments", "N plan (kappa_min on 65 points)"),
+                           (acc, "scene_joint_stiffness", "kappa at the joints of every level (one evaluation)"),
+                           (acc, "scan_stable_wing", "branch scan (discrete shooting, 358 angles) + classification"),
+                           (newton.PinnedLevels, "__init__", "Newton set-up (stacked levels)"),
+                           (newton.PinnedLevels, "solve", "Newton iterations (all four levels at once)"),
+                           (acc._LeanLevels, "__init__", "level values (nodes, angles, scalars, labels)"),
+                           (acc, "_lean_estimate", "Richardson R2 and the sharp estimate"),
+                           (newton.PinnedLevels, "finest_inertia", "stability of the finest level"),
+                           (acc, "crosses_itself", "self-intersection test"),
+                           (acc, "residuals", "residual checks of the finest level")]:
+    wrap(owner, name, label)
+k = {held}
+wingopt.clear_caches()
+t0 = time.perf_counter()
+sh = wingopt.solve(wingopt.Scene(stiffness=k), tolerance=float(sys.argv[1]))
+T["total"] = time.perf_counter() - t0
+print(json.dumps(T))
+"""
+
+
+def fresh_first_solve_phases(tol=1e-4, reps=5):
+    """Where the first solve of a fresh process goes: perf_counter around each stage of the lean path
+    (the first call after ``import wingopt``), the median of each stage over ``reps`` processes."""
+    import json
+    import subprocess
+    script = FRESH_PHASES_SCRIPT.replace("{held}", HELD_OUT)
+    runs = []
+    for _ in range(reps):
+        got = subprocess.run([sys.executable, "-c", script, repr(tol)], capture_output=True, text=True,
+                             cwd=str(ROOT), check=False)
+        if got.returncode == 0:
+            runs.append(json.loads(got.stdout.strip().splitlines()[-1]))
+    if not runs:
+        return [], math.nan
+    # the median of each stage over the processes (one preempted stage does not distort the table)
+    med = {label: float(np.median([r.get(label, 0.0) for r in runs])) for label in runs[0]}
+    total = med["total"]
+    rows = [[label, fmt_t(t), f"{100 * t / total:.0f} %"] for label, t in med.items() if label != "total"]
+    rest = total - sum(t for label, t in med.items() if label != "total")
+    rows.append(["the rest (dispatch, tolerance plan, starts, one Shape)", fmt_t(rest), f"{100 * rest / total:.0f} %"])
+    return rows, total
+
+
 def first_solve_profile(top=14):
     """cProfile of 20 first solves at 1e-4 on fresh kappas (clear_caches before each): where the time goes."""
     import cProfile
@@ -577,7 +635,10 @@ def main(argv=None):
     logging.getLogger("wingopt").setLevel(logging.ERROR)
     t_all = time.perf_counter()
     load_start = load_average()
+    load_fresh = [load_average()]
     fresh = fresh_first_solves(args.quick)
+    load_fresh.append(load_average())
+    phase_rows, phase_total = fresh_first_solve_phases()
     prof_rows, prof_min, prof_med = first_solve_profile()
     problems = {"asymmetric": wingopt.Scene(stiffness=profiles.asymmetric_bump()),
                 "step": wingopt.Scene(stiffness=profiles.step_profile(smoothness=0.0)),
@@ -608,26 +669,43 @@ def main(argv=None):
         [[f"{r['target']:.0e}", f"{fmt_t(r['t'])}, {r['err']:.1e} (estimate {r['est']:.1e}), N={r['N']}",
           f"{fmt_t(r['t_bvp'])} (tol {r['tol_bvp']:g}, {r['err_bvp']:.1e})", fmt_r(r["t_bvp"] / r["t"]),
           f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r["t_bvp_re"] / r["t_re"])] for r in fresh])
-    summary = []
+    summary, goal_missed = [], []
     for r in fresh:
         v = verdict.get(r["target"])
-        summary.append([f"{r['target']:.0e}", f"{fmt_t(r['t'])} / {fmt_t(r['t_bvp'])}", fmt_r(r["t_bvp"] / r["t"]),
-                        "yes" if r["t_bvp"] >= 3 * r["t"] else "NO",
-                        f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r["t_bvp_re"] / r["t_re"]),
-                        fmt_r(v[4]) if v else "--", f"{r['err']:.1e}"])
+        e = r["target"]
+        r_first, r_re = r["t_bvp"] / r["t"], r["t_bvp_re"] / r["t_re"]
+        err_ok = e / 10 <= r["err"] <= 2 * e and r["stable"]
+        ok = r_first >= 3 and r_re >= 3 and err_ok
+        if not ok:
+            goal_missed.append(f"{e:.0e}")
+        summary.append([f"{e:.0e}", f"{fmt_t(r['t'])} / {fmt_t(r['t_bvp'])}", fmt_r(r_first),
+                        f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r_re),
+                        f"{r['err']:.1e} ({r['est']:.1e})", "yes" if err_ok else "NO", "yes" if ok else "NO",
+                        fmt_r(v[4]) if v else "--"])
     md += ["", "## Summary: the three ratios, one run", "",
            "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
-           "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.", ""]
-    md += md_table(["target e", "first solve wingopt / solve_bvp", "first ratio", ">= 3x?", "repeat solve "
-                    "wingopt / solve_bvp", "repeat ratio", "sweep-step ratio", "wingopt error"], summary)
+           "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
+           "The goal (issue 13) at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
+           "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
+           f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).", ""]
+    md += md_table(["target e", "first solve wingopt / solve_bvp", "first ratio", "repeat solve wingopt / solve_bvp",
+                    "repeat ratio", "wingopt error (estimate)", "error in [e/10, 2e]", "goal met", "sweep-step ratio"],
+                   summary)
+    md += ["", f"**Goal met at every target e = {FRESH_TARGETS[0]:.0e} .. {FRESH_TARGETS[-1]:.0e} in this run.**"
+           if not goal_missed else f"**Goal missed in this run at e = {', '.join(goal_missed)}.**"]
+    if phase_rows:
+        md += ["", "## Where a fresh-process first solve goes (held-out kappa, 1e-4)", "",
+               "`perf_counter` around each stage of the lean path in the first `solve` after `import wingopt` "
+               f"and `clear_caches()` (median of each stage over 5 fresh processes; {fmt_t(phase_total)} in all, the "
+               "timers add a little).", ""] + md_table(["stage", "time", "share"], phase_rows)
     md += ["", "## First solves in a fresh process (held-out kappa)", "",
            f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of a few fresh processes (`import "
            "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before); solve_bvp from its "
            "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
            "scene again from the result (solve_bvp: from its own solution and mesh).", ""] + fresh_lines
-    md += ["", "## Where a first solve goes (cProfile, 20 first solves at 1e-4, per solve)", "",
+    md += ["", "## Where a later first solve goes in one process (cProfile, 20 new kappas at 1e-4, per solve)", "",
            f"Without the profiler: min {fmt_t(prof_min)}, median {fmt_t(prof_med)} per first solve (in-process, "
-           "caches cleared).", ""] + md_table(["function", "calls", "own time", "cumulative"], prof_rows)
+           "caches cleared before each, so only the process's first-call costs are gone).", ""] + md_table(["function", "calls", "own time", "cumulative"], prof_rows)
     md += ["", "## Matched accuracy: first solve", ""] + matched_table(all_rows, "first")[0]
     md += ["", "## Matched accuracy: warm step", ""] + matched_table(all_rows, "warm")[0]
     md += ["", "## Load sweeps (asymmetric kappa)", ""] + md_table(
