@@ -59,19 +59,17 @@ def _unpack(spec: ModelSpec, params: np.ndarray):
 
 def _solve3(M: np.ndarray, b: np.ndarray):
     """Batched 3 x 3 solves by Cramer's rule: (x (k, 3), det (k,)) for M (k, 3, 3), b (k, 3)."""
-    a, bb, c = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2]
-    d, e, f = M[:, 1, 0], M[:, 1, 1], M[:, 1, 2]
-    g, h, i = M[:, 2, 0], M[:, 2, 1], M[:, 2, 2]
+    a, bb, c, d, e, f, g, h, i = M.reshape(-1, 9).T.copy()
+    r0, r1, r2 = b.T.copy()
     A, B, C = e * i - f * h, f * g - d * i, d * h - e * g          # cofactors of the first row
     det = a * A + bb * B + c * C
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / det
-        r0, r1, r2 = b[:, 0], b[:, 1], b[:, 2]
-        x = np.empty_like(b)
-        x[:, 0] = (A * r0 + (c * h - bb * i) * r1 + (bb * f - c * e) * r2) * inv
-        x[:, 1] = (B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) * inv
-        x[:, 2] = (C * r0 + (bb * g - a * h) * r1 + (a * e - bb * d) * r2) * inv
-    return x, det
+        x = np.empty((3, det.size))
+        x[0] = (A * r0 + (c * h - bb * i) * r1 + (bb * f - c * e) * r2) * inv
+        x[1] = (B * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) * inv
+        x[2] = (C * r0 + (bb * g - a * h) * r1 + (a * e - bb * d) * r2) * inv
+    return x.T, det
 
 
 class _Structure:
@@ -97,6 +95,7 @@ class _Structure:
         self.clamped_end = np.array([sp.end == "clamped" for sp in specs])
         self.displacement = np.array([sp.control == "displacement" for sp in specs])
         self.blk3 = np.repeat(np.arange(nl), 3 * ns)
+        self.ns3 = 3 * ns
         e = self.ends
         self.ie = np.stack([3 * e, 3 * e + 1, 3 * e + 2], axis=1)           # (levels, 3)
         ab = np.zeros((KD + 1, 3 * nb))     # LAPACK 'L' band storage: ab[i - j, j] = A[i, j]
@@ -142,14 +141,14 @@ class _Stack:
         kj *= s.nrep
         kj[s.starts] = 1.0                                  # the theta_0 row is theta_0 - t0
         self.kj = kj
-        self.ph = 0.5 * self.pressure[s.level]
+        self.ph = np.repeat(0.5 * self.pressure, s.ns)
         self.p_blk = 2 * self.ph
         ab = s.ab.copy()
         ab[0, 0::3] = kj
         ab[3, 0::3][:-1] = -(kj[1:] * s.notfirst[1:])       # -kappa_j theta_{j-1} / h
         self._ab0 = ab
         self._rhs = np.zeros((3 * s.nb, 4), order="F")
-        self._rhs[0::3, 1] = np.where(s.notfirst > 0, self.k0[s.level], 1.0)    # -(d theta rows / d t0)
+        self._rhs[0::3, 1] = np.where(s.notfirst > 0, np.repeat(self.k0, s.ns), 1.0)    # -(d theta rows / d t0)
         self._Eu, self._Eq = s.Eu.copy(), s.Eq.copy()
         self._Eu[:, 1, 0] = -self.kN
         self._Eq[:, 1, 0] = -self.k0
@@ -165,7 +164,7 @@ class _Stack:
         m0 = self.k0 * (t0 - self.a0)
         qm = q.copy()
         qm[:, 0] = m0
-        qb = qm[self.level]
+        qb = np.repeat(qm, self.ns, axis=0)
         mub, Fb = qb[:, 1], qb[:, 2]
         r = np.empty((self.nb, 3))
         r0 = r[:, 0]
@@ -213,25 +212,26 @@ class _Stack:
         dq, det = _solve3(M, b)
         if not np.all(np.isfinite(dq)):
             return None
-        du = sol[:, 0] + np.einsum("ij,ij->i", sol[:, 1:], dq[self.s.blk3])
+        rep = np.repeat(dq, self.s.ns3, axis=0)
+        du = sol[:, 0] + sol[:, 1] * rep[:, 0] + sol[:, 2] * rep[:, 1] + sol[:, 3] * rep[:, 2]
         return du, dq, det
 
     def initial(self, thetas, lams=None, forces=None):
         """Starting (u, q) from segment angles; mu (and F) by least squares unless given."""
         th = np.concatenate([np.asarray(t, dtype=float) for t in thetas]) if len(thetas) > 1 else \
             np.array(thetas[0], dtype=float)
-        h, starts, lev, nf = self.h, self.starts, self.level, self.notfirst
+        h, starts, nf = self.h, self.starts, self.notfirst
         cx = np.cumsum(h * np.cos(th))
         cy = np.cumsum(h * np.sin(th))
         if self.nl > 1:
-            cx -= np.concatenate([[0.0], cx])[starts][lev]
-            cy -= np.concatenate([[0.0], cy])[starts][lev]
+            cx -= np.repeat(np.concatenate([[0.0], cx])[starts], self.ns)
+            cy -= np.repeat(np.concatenate([[0.0], cy])[starts], self.ns)
         xs, ys = cx, cy
         xp = np.concatenate(([0.0], xs[:-1])) * nf
         yp = np.concatenate(([0.0], ys[:-1])) * nf
         t0 = th[starts]
         m0 = self.k0 * (t0 - self.a0)
-        rhs = (self.kj * (th - np.concatenate(([0.0], th[:-1]))) - m0[lev] - self.ph * (xp * xp + yp * yp)) * nf
+        rhs = (self.kj * (th - np.concatenate(([0.0], th[:-1]))) - np.repeat(m0, self.ns) - self.ph * (xp * xp + yp * yp)) * nf
         F = self.force.copy() if forces is None else np.asarray(forces, dtype=float).copy()
         if lams is not None:
             mu = np.asarray(lams, dtype=float) - 0.5 * self.pressure * xs[self.ends]
@@ -365,7 +365,6 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     u, q = st.initial(thetas, lams, forces)
     u_start, q_start = u.copy(), q.copy()
     nl = st.nl
-    blk3 = st.s.blk3
     done = np.zeros(nl, dtype=bool)          # converged (or given up) levels: no more updates
     failed = np.zeros(nl, dtype=bool)
     status = ["Newton_Maximum_Iterations"] * nl
@@ -388,7 +387,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
                 status[k] = "Newton_Diverged"
             failed |= bad
             done |= bad
-            mask = bad[blk3]
+            mask = np.repeat(bad, st.s.ns3)
             u = np.where(mask, u_start, u)
             q = np.where(bad[:, None], q_start, q)
             du = np.where(mask, 0.0, du)
@@ -399,7 +398,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
             u = u + du
             q = q + dq
         else:
-            u = u + du * scale[blk3]
+            u = u + du * np.repeat(scale, st.s.ns3)
             q = q + dq * scale[:, None]
         size = np.minimum(size, max_step)
         # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is below accuracy
