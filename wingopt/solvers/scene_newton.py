@@ -345,7 +345,7 @@ STABLE_SIGN = {"load": -1.0, "displacement": 1.0}
 class _Result:
     """What :func:`_newton` found: the stack, the iterate (u, q) and per level ok, sign, status."""
 
-    __slots__ = ("stack", "u", "q", "ok", "sign", "status", "nit", "elapsed")
+    __slots__ = ("stack", "u", "q", "ok", "sign", "status", "nit", "elapsed", "done", "failed")
 
     def __init__(self, **kw):
         for k, v in kw.items():
@@ -357,20 +357,30 @@ class _Result:
         return self.u[0::3][o[k]:o[k + 1]].copy()
 
 
+COMPACT_LEVELS = 8      # stacks of at least this many levels drop their converged levels half way
+
+
 def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int = 40, max_step: float = 0.5,
-            accuracy: float = 1e-16):
-    """The Newton iteration of :func:`solve_levels` on arrays (no argument checks, no RawSolutions)."""
+            accuracy: float = 1e-16, resume=None):
+    """The Newton iteration of :func:`solve_levels` on arrays (no argument checks, no RawSolutions).
+
+    ``resume = (u, q, u_start, q_start, previous, it0)`` continues an iteration (on a subset of
+    levels: once half of a large stack has converged, the rest go on in a smaller stack).
+    """
     t0 = time.perf_counter()
     st = _Stack(specs, params)
-    u, q = st.initial(thetas, lams, forces)
-    u_start, q_start = u.copy(), q.copy()
+    if resume is None:
+        u, q = st.initial(thetas, lams, forces)
+        u_start, q_start = u.copy(), q.copy()
+        previous, it0 = np.full(st.nl, np.inf), 0
+    else:
+        u, q, u_start, q_start, previous, it0 = resume
     nl = st.nl
     done = np.zeros(nl, dtype=bool)          # converged (or given up) levels: no more updates
     failed = np.zeros(nl, dtype=bool)
     status = ["Newton_Maximum_Iterations"] * nl
-    previous = np.full(nl, np.inf)
-    it, det = 0, None
-    for it in range(1, max_iterations + 1):
+    it, det, sub = it0, None, None
+    for it in range(it0 + 1, max_iterations + 1):
         r, end, cache = st.residuals(u, q)
         got = st.step(u, q, r, end, cache)
         if got is None:
@@ -407,6 +417,18 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
         done |= newly
         if done.all():
             break
+        if nl >= COMPACT_LEVELS and 2 * int(done.sum()) >= nl and it < max_iterations:
+            act = np.nonzero(~done)[0]
+            sel = np.repeat(~done, st.s.ns3)
+            sub = _newton([specs[k] for k in act], None, [params[k] for k in act], max_iterations=max_iterations,
+                          max_step=max_step, accuracy=accuracy,
+                          resume=(u[sel], q[act], u_start[sel], q_start[act], previous[act], it))
+            u[sel], q[act] = sub.u, sub.q
+            done[act], failed[act] = sub.done, sub.failed
+            for j, k in enumerate(act):
+                status[k] = sub.status[j]
+            it = sub.nit
+            break
     r, end, _ = st.residuals(u, q)
     ok = st.converged(r, end, accuracy) & done & ~failed
     for k in range(nl):
@@ -416,10 +438,13 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
             status[k] = "Newton_Residual_Too_Large"
     # the determinant's sign from the last Newton matrix (an iterate within ~1e-10 of the solution)
     sign = np.sign(det) if det is not None else np.full(nl, np.nan)
+    if sub is not None:
+        sign[act] = sub.sign
     elapsed = time.perf_counter() - t0
     log.debug("scene Newton on %s levels: %d converged after %d iterations (%.2f ms)", list(st.ns), int(ok.sum()),
               it, 1e3 * elapsed)
-    return _Result(stack=st, u=u, q=q, ok=ok, sign=sign, status=status, nit=it, elapsed=elapsed)
+    return _Result(stack=st, u=u, q=q, ok=ok, sign=sign, status=status, nit=it, elapsed=elapsed, done=done,
+                   failed=failed)
 
 
 # ----------------------------------------------------------------------------- checks and stability
