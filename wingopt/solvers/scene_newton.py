@@ -182,7 +182,7 @@ class _Stack:
         return r.ravel(), end, (c, s, xp, yp, mub, Fb)
 
     def step(self, u, q, r, end, cache):
-        """The Newton step (du (3 nb,), dq (levels, 3), det M (levels,)), or None when singular."""
+        """The Newton step (du (3 nb,), dq (levels, 3), M (levels, 3, 3)), or None when singular."""
         c, s, xp, yp, mub, Fb = cache
         h, nf = self.h, self.notfirst
         ab = self._ab0.copy()
@@ -209,12 +209,13 @@ class _Stack:
         S = sol[self.s.ie]                                  # (levels, 3, 4): [a | B] at the last block
         M = Eu @ S[:, :, 1:] + Eq
         b = -end - (Eu @ S[:, :, :1])[:, :, 0]
-        dq, det = _solve3(M, b)
-        if not np.all(np.isfinite(dq)):
-            return None
+        try:
+            dq = np.linalg.solve(M, b[..., None])[..., 0]
+        except np.linalg.LinAlgError:      # a singular level: Cramer's rule gives it non-finite updates
+            dq = _solve3(M, b)[0]
         rep = np.repeat(dq, self.s.ns3, axis=0)
         du = sol[:, 0] + sol[:, 1] * rep[:, 0] + sol[:, 2] * rep[:, 1] + sol[:, 3] * rep[:, 2]
-        return du, dq, det
+        return du, dq, M
 
     def initial(self, thetas, lams=None, forces=None):
         """Starting (u, q) from segment angles; mu (and F) by least squares unless given."""
@@ -379,7 +380,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     done = np.zeros(nl, dtype=bool)          # converged (or given up) levels: no more updates
     failed = np.zeros(nl, dtype=bool)
     status = ["Newton_Maximum_Iterations"] * nl
-    it, det, sub = it0, None, None
+    it, M, sub = it0, None, None
     for it in range(it0 + 1, max_iterations + 1):
         r, end, cache = st.residuals(u, q)
         got = st.step(u, q, r, end, cache)
@@ -389,7 +390,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
             failed |= ~done
             done[:] = True
             break
-        du, dq, det = got
+        du, dq, M = got
         size = np.maximum.reduceat(np.abs(du[0::3]), st.starts)
         bad = ~(np.isfinite(size) & np.isfinite(dq).all(axis=1) & (np.abs(q).max(axis=1) < 1e12)) & ~done
         if bad.any():                 # a diverging level: frozen at its (finite) start, so it cannot spoil the rest
@@ -437,7 +438,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
         elif done[k] and not failed[k]:
             status[k] = "Newton_Residual_Too_Large"
     # the determinant's sign from the last Newton matrix (an iterate within ~1e-10 of the solution)
-    sign = np.sign(det) if det is not None else np.full(nl, np.nan)
+    sign = np.sign(np.linalg.det(M)) if M is not None else np.full(nl, np.nan)
     if sub is not None:
         sign[act] = sub.sign
     elapsed = time.perf_counter() - t0
