@@ -468,7 +468,7 @@ print(json.dumps(T))
 
 def fresh_first_solve_phases(tol=1e-4, reps=5):
     """Where the first solve of a fresh process goes: perf_counter around each stage of the lean path
-    (the first call after ``import wingopt``), the median of each stage over ``reps`` processes."""
+    (the first call after ``import wingopt``), from the process with the median total of ``reps``."""
     import json
     import subprocess
     script = FRESH_PHASES_SCRIPT.replace("{held}", HELD_OUT)
@@ -480,8 +480,8 @@ def fresh_first_solve_phases(tol=1e-4, reps=5):
             runs.append(json.loads(got.stdout.strip().splitlines()[-1]))
     if not runs:
         return [], math.nan
-    # the median of each stage over the processes (one preempted stage does not distort the table)
-    med = {label: float(np.median([r.get(label, 0.0) for r in runs])) for label in runs[0]}
+    # the process with the median total (a preempted process does not set the table; its stages add up)
+    med = sorted(runs, key=lambda r: r["total"])[len(runs) // 2]
     total = med["total"]
     rows = [[label, fmt_t(t), f"{100 * t / total:.0f} %"] for label, t in med.items() if label != "total"]
     rest = total - sum(t for label, t in med.items() if label != "total")
@@ -696,7 +696,7 @@ def main(argv=None):
     if phase_rows:
         md += ["", "## Where a fresh-process first solve goes (held-out kappa, 1e-4)", "",
                "`perf_counter` around each stage of the lean path in the first `solve` after `import wingopt` "
-               f"and `clear_caches()` (median of each stage over 5 fresh processes; {fmt_t(phase_total)} in all, the "
+               f"and `clear_caches()` (the fresh process with the median total of 5: {fmt_t(phase_total)}; the "
                "timers add a little).", ""] + md_table(["stage", "time", "share"], phase_rows)
     md += ["", "## First solves in a fresh process (held-out kappa)", "",
            f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of a few fresh processes (`import "

@@ -340,3 +340,24 @@ def test_lean_scan_level_and_segment_crossing():
         assert segments_cross(np.cos(t), np.sin(t)) == self_intersects(np.cos(t), np.sin(t))
     s = np.linspace(-1.2, 1.2, 101)
     assert segments_cross(s ** 2, s ** 3 - s) and not segments_cross(s, np.sin(3 * s))
+
+
+def test_scalar_pair_test_agrees_with_the_chunked_one(monkeypatch):
+    """Short polylines are tested in plain floats; the answers are the chunked numpy test's."""
+    from wingopt.results import shape as shape_module
+    rng = np.random.default_rng(5)
+    polylines = []
+    for t in range(600):
+        n = int(rng.integers(4, 17))
+        if t % 3 == 0:
+            x, y = np.cumsum(rng.normal(size=n)), np.cumsum(rng.normal(size=n))
+        elif t % 3 == 1:
+            th = np.cumsum(rng.normal(0.5, 0.3, size=n - 1))
+            x, y = np.concatenate([[0], np.cumsum(np.cos(th))]), np.concatenate([[0], np.cumsum(np.sin(th))])
+        else:
+            x, y = np.arange(n, dtype=float), 1e-17 * rng.normal(size=n)          # nearly collinear
+        polylines.append((x, y))
+    scalar = [shape_module.segments_cross(x, y) for x, y in polylines]
+    monkeypatch.setattr(shape_module, "_SCALAR_PAIRS", 0)
+    chunked = [shape_module.segments_cross(x, y) for x, y in polylines]
+    assert scalar == chunked and 50 < sum(scalar) < 550

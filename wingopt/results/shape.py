@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -219,11 +220,13 @@ def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bo
     if x.size - 1 > max_segments:
         idx = np.unique(np.linspace(0, x.size - 1, max_segments + 1).round().astype(int))
         x, y = x[idx], y[idx]
-    p = np.column_stack([x[:-1], y[:-1]])
-    q = np.column_stack([x[1:], y[1:]])
-    n = len(p)
+    n = x.size - 1
     if n < 3:
         return False
+    if n <= _SCALAR_PAIRS:
+        return _segments_cross_scalar(x.tolist(), y.tolist())
+    p = np.column_stack([x[:-1], y[:-1]])
+    q = np.column_stack([x[1:], y[1:]])
     lo, hi = np.minimum(p, q), np.maximum(p, q)
     d = q - p
     chunk = max(1, 2_000_000 // n)
@@ -246,6 +249,31 @@ def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bo
         hit = (o1 * o2 < -eps ** 2) & (o3 * o4 < -eps ** 2)
         if np.any(hit):
             return True
+    return False
+
+
+_SCALAR_PAIRS = 16      # up to this many segments the pairs are tested in plain floats (fewer calls)
+
+
+def _segments_cross_scalar(X: list, Y: list) -> bool:
+    """The chunked pair test of :func:`segments_cross` in plain floats (the same comparisons and formulas)."""
+    n = len(X) - 1
+    for i in range(n - 2):
+        ax, ay, bx, by = X[i], Y[i], X[i + 1], Y[i + 1]
+        dxi, dyi = bx - ax, by - ay
+        lox, hix, loy, hiy = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
+        for j in range(i + 2, n):
+            cx, cy, ex, ey = X[j], Y[j], X[j + 1], Y[j + 1]
+            if not (lox <= max(cx, ex) and min(cx, ex) <= hix and loy <= max(cy, ey) and min(cy, ey) <= hiy):
+                continue
+            o1 = dxi * (cy - ay) - dyi * (cx - ax)
+            o2 = dxi * (ey - ay) - dyi * (ex - ax)
+            dxj, dyj = ex - cx, ey - cy
+            o3 = dxj * (ay - cy) - dyj * (ax - cx)
+            o4 = dxj * (by - cy) - dyj * (bx - cx)
+            eps = 1e-12 * (math.hypot(dxi, dyi) * math.hypot(dxj, dyj))
+            if o1 * o2 < -eps ** 2 and o3 * o4 < -eps ** 2:
+                return True
     return False
 
 
