@@ -120,6 +120,7 @@ def run_scene(name, scene, repeats):
         w_last, w_step, w_ok = sweep(sh, lambda i, prev, e=e: wingopt.solve(
             scene.replace(force=scene.force + i * DF), tolerance=e, initial=prev))
         row = dict(scene=name, target=e, t_w=tw, err_w=ew, N=sh.segments, ok_w=bool(sh.success),
+                   status_w=sh.solver_status, status_w_last=w_last.solver_status, est_w=sh.error_estimate,
                    t_b=tb, tol_b=tol_b, err_b=bvp[tol_b]["err"] if tol_b else math.nan,
                    step_w=w_step, err_w_last=error(w_last, R_last), ok_w_sweep=w_ok)
         row.update(step_b=math.nan, err_b_last=math.nan, ok_b_sweep=False, tol_b_sweep=None)
@@ -183,14 +184,19 @@ def main(argv=None):
     md = ["# Pressure and clamped scenes: wingopt against solve_bvp", "",
           f"`python benchmarks/forward_pressure.py{' --quick' if args.quick else ''}`.  Errors: max node position "
           "error (units of L) against `references.shoot(scene, rtol=1e-12, atol=1e-13)`.  First solve: "
-          "`wingopt.clear_caches()` then `wingopt.solve(scene, tolerance=e)` (tolerance solves are supported for "
-          "these scenes), best of "
+          "`wingopt.clear_caches()` then `wingopt.solve(scene, tolerance=e)` (no IPOPT build: the lean Newton "
+          "path of `wingopt.forward.lean`, IPOPT only as its fallback), best of "
           f"{repeats}; solve_bvp: the fastest cold `references.bvp_scene_peer(scene, tol=t)` from its plain arc "
           "with error <= e.  Sweep step: mean of a "
           f"{STEPS}-step load sweep F -> F + {DF:g}, each step warm-started from the previous solution "
           "(solve_bvp on its previous mesh, at the first solve's tol or the next tighter one that meets e at the "
           "last F); error at the last F.  Ratio = solve_bvp time / "
           "wingopt time.", "", *table(rows), "",
+          "Solver of wingopt's levels (first solve / last sweep step; `Scene_Newton_Converged` is Newton on the "
+          "first-integral equations, `wingopt.forward.lean`; anything else is the IPOPT fallback) and the error "
+          "estimate of the first solve: "
+          + "; ".join(f"{r['scene'].split(' (')[0]} {r['target']:.0e}: {r['status_w']} / {r['status_w_last']}, "
+                      f"estimate {r['est_w']:.1e}" for r in rows) + ".", "",
           f"**Goal (first ratio >= 1, sweep ratio >= 3x):** first solves {'hold' if first_ok else 'do NOT hold'}; "
           f"sweep steps {'hold' if sweep_ok else 'do NOT hold'} in this run.", "",
           "## solve_bvp cold solves (the front the first-solve column picks from)", "",

@@ -18,9 +18,11 @@ Starts
   crossing polished under load control, the stable wing of lowest action
   (self-crossing margins last) -- on a coarse level of ``SCAN_SEGMENTS``
   segments, with all chords solved at once by Newton from plain arcs rather
-  than one after the other by IPOPT.  A crossing is taken between two solved
-  neighbouring chords on the same branch (angles within ``SCAN_JUMP``); chords
-  Newton does not solve within ``SCAN_ITERATIONS`` steps bracket none.
+  than one after the other by IPOPT.  The chords get ``SCAN_ITERATIONS``
+  Newton steps (enough to place F(d) to about 1e-6 where the last step is below
+  ``SCAN_STEP``; the crossings are polished to round-off afterwards); a crossing
+  is taken between two such neighbouring chords on the same branch (angles
+  within ``SCAN_JUMP``), and chords still moving bracket none.
 
 Stability: the reduced-Hessian inertia of the coarsest level, counted densely
 (:func:`wingopt.solvers.scene_newton.stability`), and on every level the parity
@@ -53,7 +55,8 @@ log = logging.getLogger(__name__)
 
 SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
-SCAN_ITERATIONS = 7      # Newton iterations per chord; a chord not solved by then brackets no crossing
+SCAN_ITERATIONS = 4      # Newton iterations per chord; the crossings are polished afterwards
+SCAN_STEP = 1e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
 SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
 
 
@@ -119,8 +122,9 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
         params.append(pr)
     lanes = scene_newton._newton([spec_d] * SCAN_CHORDS.size, list(arcs), params, max_iterations=SCAN_ITERATIONS)
     seeds = []
+    usable = lanes.ok | (lanes.last_step < SCAN_STEP)
     for i in range(SCAN_CHORDS.size - 1):
-        if not (lanes.ok[i] and lanes.ok[i + 1]):     # a crossing needs two solved neighbours
+        if not (usable[i] and usable[i + 1]):          # a crossing needs two (nearly) solved neighbours
             continue
         t0, t1 = lanes.theta(i), lanes.theta(i + 1)
         if np.max(np.abs(t1 - t0)) > SCAN_JUMP:        # neighbours on different branches: no crossing

@@ -346,7 +346,7 @@ STABLE_SIGN = {"load": -1.0, "displacement": 1.0}
 class _Result:
     """What :func:`_newton` found: the stack, the iterate (u, q) and per level ok, sign, status."""
 
-    __slots__ = ("stack", "u", "q", "ok", "sign", "status", "nit", "elapsed", "done", "failed")
+    __slots__ = ("stack", "u", "q", "ok", "sign", "status", "nit", "elapsed", "done", "failed", "last_step")
 
     def __init__(self, **kw):
         for k, v in kw.items():
@@ -381,6 +381,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     failed = np.zeros(nl, dtype=bool)
     status = ["Newton_Maximum_Iterations"] * nl
     it, M, sub = it0, None, None
+    last = np.full(nl, np.inf)
     for it in range(it0 + 1, max_iterations + 1):
         r, end, cache = st.residuals(u, q)
         got = st.step(u, q, r, end, cache)
@@ -412,6 +413,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
             u = u + du * np.repeat(scale, st.s.ns3)
             q = q + dq * scale[:, None]
         size = np.minimum(size, max_step)
+        last = np.where(done, last, size)
         # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is below accuracy
         newly = ~done & (((it > 1) & (size < 1e-4) & (size ** 3 <= accuracy * previous ** 2)) | (size <= 1e-14))
         previous = size
@@ -425,7 +427,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
                           max_step=max_step, accuracy=accuracy,
                           resume=(u[sel], q[act], u_start[sel], q_start[act], previous[act], it))
             u[sel], q[act] = sub.u, sub.q
-            done[act], failed[act] = sub.done, sub.failed
+            done[act], failed[act], last[act] = sub.done, sub.failed, sub.last_step
             for j, k in enumerate(act):
                 status[k] = sub.status[j]
             it = sub.nit
@@ -445,7 +447,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     log.debug("scene Newton on %s levels: %d converged after %d iterations (%.2f ms)", list(st.ns), int(ok.sum()),
               it, 1e3 * elapsed)
     return _Result(stack=st, u=u, q=q, ok=ok, sign=sign, status=status, nit=it, elapsed=elapsed, done=done,
-                   failed=failed)
+                   failed=failed, last_step=np.where(failed, np.inf, last))
 
 
 # ----------------------------------------------------------------------------- checks and stability
