@@ -7,6 +7,9 @@
   parameters), and a multi-level NLP for Richardson levels;
 - :mod:`.newton`: Newton's method on the analytic KKT system of the p = 0 angle
   model (a tridiagonal solve per step, no solver build);
+- :mod:`.scene_newton`: Newton's method on the first-integral form of the
+  equations of any scene (pressure, clamped ends; a triangular band solve per
+  step for all Richardson levels at once);
 - :mod:`.stability`: the inertia of the reduced Hessian (dense, or an O(N)
   Sturm/Haynsworth count for tridiagonal Hessians);
 - :mod:`.raw`: the nondimensional :class:`RawSolution` every solver returns.

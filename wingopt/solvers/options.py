@@ -16,10 +16,14 @@ class SolverOptions:
     tolerance=...)`` and ``scheme="richardson"``) solve their levels:
 
     - ``"auto"`` (default): where the model is the p = 0 angle formulation,
-      Newton's method on the analytic KKT system (:mod:`wingopt.newton`) from
-      the branch search's exact roots or the previous solution -- the same
+      Newton's method on the analytic KKT system (:mod:`wingopt.solvers.newton`)
+      from the branch search's exact roots or the previous solution -- the same
       discrete equations without an IPOPT build or call -- falling back to
-      IPOPT whenever Newton fails; IPOPT for every other model;
+      IPOPT whenever Newton fails; for tolerance solves of every other scene
+      (pressure, clamped ends) Newton on the first-integral form of the same
+      equations (:mod:`wingopt.solvers.scene_newton`, driven by
+      :mod:`wingopt.forward.lean`), again with IPOPT as the fallback; IPOPT
+      otherwise;
     - ``"ipopt"``: IPOPT for every level.
 
     Plain midpoint solves (``solve(scene, segments=N)``) always use IPOPT.

@@ -12,21 +12,34 @@ m_N = 2 kappa_N (b - theta_{N-1}) / h (clamped end, else 0),
     m_j = m_0 - F y_j + lam x_j + p G_j,   G_j = (|r_j - c|^2 - |c|^2) / 2,  c = r_N / 2,
 
 for j = 1..N.  With y_N = 0, ``lam x_j + p G_j = mu x_j + (p/2)(x_j^2 + y_j^2)``
-with mu = lam - p x_N / 2, so the pressure centre drops out and the unknowns
-are the angles, the nodes and three constants (mu, m_0, F).  This module
-solves that system -- the same discrete equations as the IPOPT model, not an
-approximation of them -- by Newton's method on its Jacobian, which is banded
-when the unknowns are ordered node by node and the constants are carried
-along the rod (mu_{j+1} = mu_j, ...): per block j the unknowns are
-``(theta_j, x_{j+1}, y_{j+1}, mu_j, m0_j, F_j)`` and one LAPACK band solve
-(lower bandwidth 8, upper 6) is one Newton step, O(N), for several
-resolutions at once (the Richardson levels, stacked).
+with mu = lam - p x_N / 2, so the pressure centre drops out.  Read from j = 1
+upwards, the first integral is an explicit recursion (discrete shooting):
+theta_j = theta_{j-1} + (m_0 - F y_j + mu x_j + (p/2)(x_j^2 + y_j^2)) / (kappa_j / h),
+x_{j+1} = x_j + h cos theta_j, y_{j+1} = y_j + h sin theta_j, from three
+constants per level q = (theta_0, mu, F) (m_0 follows from theta_0), closed by
+three end conditions: y_N = 0, the end moment (m_N = 0 pinned, the clamp
+moment clamped) and F given (load control) or x_N = d (displacement control).
+
+This module solves that system -- the same discrete equations as the IPOPT
+model, not an approximation of them -- by Newton's method on all its
+unknowns at once (multiple shooting at every node): per block j the unknowns
+are ``(theta_j, x_{j+1}, y_{j+1})``, and with the constants held fixed the
+Jacobian is *lower triangular* with bandwidth 3 (the recursion is explicit).
+One Newton step is therefore one LAPACK forward substitution (``dtbtrs``)
+with four right-hand sides (the residual and the three constants' columns)
+and a 3 x 3 Schur complement per level from the end conditions: O(N), for
+several resolutions at once (the Richardson levels, or the chords of a
+branch scan, stacked as one block-diagonal band).
 
 It is a *local* method: it polishes a start close to an equilibrium (a
-previous sweep step, a coarser level, a continuation step).  Stability is the
-inertia of the reduced Hessian of the Lagrangian in the angles (dense: the
-area term couples every pair of segments), like
-:meth:`wingopt.solvers.ipopt.MarginNLP.stability`.
+previous sweep step, a coarser level, a plain arc of a given chord).
+Stability is the inertia of the reduced Hessian of the Lagrangian in the
+angles (:func:`stability`; dense: the area term couples every pair of
+segments), like :meth:`wingopt.solvers.ipopt.MarginNLP.stability`.  The sign
+of the Newton Jacobian's determinant gives its parity for free
+(:data:`STABLE_SIGN`): the transformations from the KKT matrix to this system
+have a fixed sign, so sign(det) = STABLE_SIGN[control] * (-1)^(unstable
+directions) (checked against the dense count in the tests).
 """
 from __future__ import annotations
 
