@@ -266,3 +266,17 @@ def test_lean_path_declines_what_it_does_not_cover():
     assert not lean.lean_applies(nd.replace(end="pinned", end_angle=None, pressure=0.0), None, None)
     assert not lean.lean_applies(nd.replace(chord=0.4), None, None)     # displacement first solve
     assert not lean.lean_applies(nd, np.zeros(10), None)                # a user's array start
+
+
+def test_lean_displacement_sweep_step_matches_ipopt():
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), chord=0.5, pressure=0.7, end="clamped",
+                          end_angle=-1.0)
+    first = wingopt.solve(scene, tolerance=1e-5)          # displacement first solves: the general path
+    assert first.success and first.solver_status != sn.STATUS
+    step = scene.replace(chord=0.48)
+    sh = wingopt.solve(step, tolerance=1e-5, initial=first)
+    assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+    ip = wingopt.solve(step, tolerance=1e-5, initial=first, options=IPOPT)
+    assert ip.segments == sh.segments
+    assert np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10
+    assert sh.force == pytest.approx(ip.force, abs=1e-9)
