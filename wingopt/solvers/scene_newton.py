@@ -163,11 +163,12 @@ class _Stack:
         self._rhs = np.zeros((3 * s.nb, 4), order="F")
         self._rhs[0::3, 1] = np.where(s.notfirst > 0, np.repeat(self.k0, s.ns), 1.0)    # -(d theta rows / d t0)
         self._Eu, self._Eq = s.Eu.copy(), s.Eq.copy()
+        self._nf3 = s.notfirst[:, None]
         self._Eu[:, 1, 0] = -self.kN
         self._Eq[:, 1, 0] = -self.k0
 
     def residuals(self, u, q):
-        """Band residuals (3 nb,), end residuals (levels, 3) and what the step reuses."""
+        """Band residuals (3 nb,) and end residuals (levels, 3) at (u (3 nb,), q (levels, 3))."""
         th, xs, ys = u[0::3], u[1::3], u[2::3]
         nf = self.notfirst
         c, s = np.cos(th), np.sin(th)
@@ -192,34 +193,59 @@ class _Stack:
         end[:, 0] = yN
         end[:, 1] = self.kN * (self.a1 - th[e]) - (m0 - F * yN + mu * xN + 0.5 * p * (xN * xN + yN * yN))
         end[:, 2] = np.where(self.displacement, xN - self.chord, F - self.force)
-        return r.ravel(), end, (c, s, xp, yp, mub, Fb)
+        return r.ravel(), end
 
-    def step(self, u, q, r, end, cache):
-        """The Newton step (du (3 nb,), dq (levels, 3), M (levels, 3, 3)), or None when singular."""
-        c, s, xp, yp, mub, Fb = cache
-        h, nf = self.h, self.notfirst
-        ab = self._ab0.copy()
-        ab[1, 0::3] = h * s                                 # d x_{j+1} row / d theta_j
-        ab[2, 0::3] = -h * c                                # d y_{j+1} row / d theta_j
-        ab[2, 1::3][:-1] = ((mub + self.p_blk * xp) * nf)[1:]     # -(d theta_j row / d x_j)
-        np.negative(ab[2, 1::3], out=ab[2, 1::3])
-        ab[1, 2::3][:-1] = ((Fb - self.p_blk * yp) * nf)[1:]      # d theta_j row / d y_j
+    def newton_step(self, u, q):
+        """The Newton step at (u, q): (du (3 nb,), dq (levels, 3), M (levels, 3, 3)), or None.
+
+        The residuals (as :meth:`residuals`, negated) and the Jacobian in one pass; M is the
+        per-level 3 x 3 Schur complement of the end conditions (its determinant has the sign of
+        the whole Jacobian's)."""
+        nb, nf = self.nb, self.notfirst
+        U = u.reshape(nb, 3)
+        th = U[:, 0]
+        c, s = np.cos(th), np.sin(th)
+        P = np.empty((nb, 3))                   # (theta_{j-1}, x_j, y_j) per block, zero at level starts
+        P[0] = 0.0
+        P[1:] = U[:-1]
+        P *= self._nf3
+        xp, yp = P[:, 1], P[:, 2]
+        hc, hs = self.h * c, self.h * s
+        t0, mu, F = q[:, 0], q[:, 1], q[:, 2]
+        m0 = self.k0 * (t0 - self.a0)
+        Q = q.copy()
+        Q[:, 0] = m0
+        QB = np.repeat(Q, self.ns, axis=0)
+        mub, Fb = QB[:, 1], QB[:, 2]
         rhs = self._rhs
-        np.negative(r, out=rhs[:, 0])
-        rhs[0::3, 2] = xp                                   # -(d theta rows / d mu)
-        np.negative(yp, out=rhs[0::3, 3])                   # -(d theta rows / d F)
+        R = rhs[:, 0].reshape(nb, 3)            # -residuals, written in place
+        R[:, 0] = QB[:, 0] - Fb * yp + mub * xp + self.ph * (xp * xp + yp * yp) - self.kj * (th - P[:, 0])
+        R[self.starts, 0] = t0 - th[self.starts]
+        R[:, 1] = xp + hc - U[:, 1]
+        R[:, 2] = yp + hs - U[:, 2]
+        rhs[0::3, 2] = xp                       # -(d theta rows / d mu)
+        np.negative(yp, out=rhs[0::3, 3])       # -(d theta rows / d F)
+        ab = self._ab0.copy()
+        ab[1, 0::3] = hs                        # d x_{j+1} row / d theta_j
+        np.negative(hc, out=ab[2, 0::3])        # d y_{j+1} row / d theta_j
+        g = (mub + self.p_blk * xp) * nf
+        np.negative(g[1:], out=ab[2, 1::3][:-1])                   # d theta_j row / d x_j
+        ab[1, 2::3][:-1] = ((Fb - self.p_blk * yp) * nf)[1:]       # d theta_j row / d y_j
         sol, info = _tbtrs(ab, rhs, uplo="L")
         if info != 0:
             return None
-        mu, F = q[:, 1], q[:, 2]
-        u_end = u[self.s.ie]                                # (theta_{N-1}, x_N, y_N) per level
-        xN, yN, pl = u_end[:, 1], u_end[:, 2], self.pressure
+        u_end = u[self.s.ie]                    # (theta_{N-1}, x_N, y_N) per level
+        thN, xN, yN, pl = u_end[:, 0], u_end[:, 1], u_end[:, 2], self.pressure
+        end = np.empty((self.nl, 3))
+        end[:, 0] = yN
+        end[:, 1] = self.kN * (self.a1 - thN) - (m0 - F * yN + mu * xN + 0.5 * pl * (xN * xN + yN * yN))
+        end[:, 2] = np.where(self.displacement, xN - self.chord, F - self.force)
         Eu, Eq = self._Eu, self._Eq
         Eu[:, 1, 1] = -(mu + pl * xN)
         Eu[:, 1, 2] = F - pl * yN
         Eq[:, 1, 1] = -xN
         Eq[:, 1, 2] = yN
-        S = sol[self.s.ie]                                  # (levels, 3, 4): [a | B] at the last block
+        S = sol[self.s.ie]                      # (levels, 3, 4): [a | B] at the last block
         M = Eu @ S[:, :, 1:] + Eq
         b = -end - (Eu @ S[:, :, :1])[:, :, 0]
         try:
@@ -396,8 +422,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     it, M, sub = it0, None, None
     last = np.full(nl, np.inf)
     for it in range(it0 + 1, max_iterations + 1):
-        r, end, cache = st.residuals(u, q)
-        got = st.step(u, q, r, end, cache)
+        got = st.newton_step(u, q)
         if got is None:
             for k in np.nonzero(~done)[0]:
                 status[k] = "Newton_Singular_Jacobian"
@@ -445,7 +470,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
                 status[k] = sub.status[j]
             it = sub.nit
             break
-    r, end, _ = st.residuals(u, q)
+    r, end = st.residuals(u, q)
     ok = st.converged(r, end, accuracy) & done & ~failed
     for k in range(nl):
         if ok[k]:
