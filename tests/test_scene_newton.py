@@ -223,7 +223,10 @@ def test_lean_sweep_steps_warm_start_and_stay_on_the_stable_wing():
 
 
 def test_the_coarse_chord_sweep_picks_the_wing_of_the_full_search():
-    for scene in (fig4b(), clamped_clamped()):
+    # the tension scene's F(d) has a maximum near 0.98 F: two crossings, one of them a saddle
+    tension = wingopt.Scene(stiffness=profiles.asymmetric_bump(), start="clamped", start_angle=1.0, pressure=-0.4,
+                            force=0.975)
+    for scene in (fig4b(), clamped_clamped(), tension):
         theta = lean.scan_wing(scene, scene.nondimensional())
         full = wingopt.solve(scene, segments=lean.SCAN_SEGMENTS)     # IPOPT chord sweep + polish
         assert full.stable and full.branch == "wing"

@@ -19,7 +19,7 @@ Starts
   (self-crossing margins last) -- on a coarse level of ``SCAN_SEGMENTS``
   segments, with all chords solved at once by Newton from plain arcs rather
   than one after the other by IPOPT.  The chords get ``SCAN_ITERATIONS``
-  Newton steps (enough to place F(d) to about 1e-6 where the last step is below
+  Newton steps (enough to place F(d) to about 1e-4 where the last step is below
   ``SCAN_STEP``; the crossings are polished to round-off afterwards); a crossing
   is taken between two such neighbouring chords on the same branch (angles
   within ``SCAN_JUMP``), and chords still moving bracket none.
@@ -55,8 +55,8 @@ log = logging.getLogger(__name__)
 
 SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
-SCAN_ITERATIONS = 4      # Newton iterations per chord; the crossings are polished afterwards
-SCAN_STEP = 1e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
+SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
+SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
 SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
 
 
