@@ -99,10 +99,14 @@ def _parity_ok(raws, signs) -> bool:
     return all(sg == scene_newton.STABLE_SIGN[r.spec.control] for r, sg in zip(raws, signs))
 
 
-def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
+def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS, polish_single: bool = True):
     """The stable wing of a load-control scene on ``segments`` segments, or None.
 
-    The vectorised chord sweep described in the module docstring.
+    The vectorised chord sweep described in the module docstring.  With
+    ``polish_single=False`` a single crossing is returned as its unpolished
+    seed (the caller polishes it on its own levels and checks there that it is
+    a stable wing); several crossings are always polished here to choose
+    between them.
 
     Returns
     -------
@@ -135,6 +139,8 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS):
             seeds.append((1 - w) * t0 + w * t1)
     if not seeds:
         return None
+    if len(seeds) == 1 and not polish_single:
+        return seeds[0]
     spec = model_spec(nd, segments)
     prm = pack(nd, k)
     polished, signs = scene_newton.solve_levels([spec] * len(seeds), seeds, [prm] * len(seeds), check=False,
@@ -194,7 +200,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         return None
     searched = initial is None
     if searched:
-        src = scan_wing(scene, nd)
+        src = scan_wing(scene, nd, polish_single=False)
         if src is None:
             log.debug("lean tolerance solve: no stable wing in the coarse chord sweep; general path")
             return None
