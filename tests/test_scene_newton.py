@@ -175,11 +175,24 @@ def test_lean_tolerance_solve_is_the_ipopt_result():
     assert sh.success and sh.status is wingopt.Status.SUCCESS
     assert sh.solver_status == sn.STATUS and "first-integral" in sh.message
     assert sh.stable and sh.unstable_directions == 0 and sh.branch == "wing"
-    ip = wingopt.solve(scene, tolerance=1e-4, options=IPOPT)
-    assert ip.solver_status != sn.STATUS
-    assert ip.segments == sh.segments and ip.stable and ip.branch == "wing"
+    # the general (IPOPT) path: its own branch search finds the same wing, and from this result at the
+    # same resolution it solves the same discrete equations
+    cold = wingopt.solve(scene, tolerance=1e-4, options=IPOPT)
+    assert cold.solver_status != sn.STATUS and cold.stable and cold.branch == "wing"
+    assert cold.chord == pytest.approx(sh.chord, abs=2e-4) and cold.area == pytest.approx(sh.area, abs=2e-4)
+    assert cold.max_height == pytest.approx(sh.max_height, abs=2e-4)
+    ip = wingopt.solve(scene, tolerance=1e-4, initial=sh, options=IPOPT)
+    assert ip.solver_status != sn.STATUS and ip.segments == sh.segments and ip.stable
     assert np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10
     assert sh.error_estimate == pytest.approx(ip.error_estimate, rel=1e-6, abs=1e-13)
+
+
+def test_a_first_solve_far_below_its_tolerance_is_redone_on_a_coarser_resolution():
+    scene = clamped_clamped()
+    sh = wingopt.solve(scene, tolerance=1e-7)
+    ip = wingopt.solve(scene, tolerance=1e-7, options=IPOPT)        # the calibrated rule's N
+    assert sh.segments < ip.segments
+    assert ip.error_estimate < 1e-7 / lean.OVERSHOOT <= sh.error_estimate <= 1e-7
 
 
 def _check_error(sh, R, tolerance):

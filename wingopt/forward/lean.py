@@ -24,6 +24,13 @@ Starts
   is taken between two such neighbouring chords on the same branch (angles
   within ``SCAN_JUMP``), and chords still moving bracket none.
 
+Resolution: the accuracy module's plan, re-planned from the sharp estimate;
+a first solve whose estimate lands more than ``OVERSHOOT`` times below the
+tolerance (the calibrated rule was fitted to pinned-pinned scenes; clamped
+ends and pressure have smaller error constants) is redone once on the N the
+estimate predicts for 0.8 of the tolerance, and kept only if that meets the
+tolerance too.  Sweep steps keep their start's N, as in the general path.
+
 Stability: the reduced-Hessian inertia of the coarsest level, counted densely
 (:func:`wingopt.solvers.scene_newton.stability`), and on every level the parity
 of the count from the sign of the Newton Jacobian's determinant (which changes
@@ -46,7 +53,14 @@ from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import Scene
 from ..results.shape import Shape
 from ..solvers import scene_newton
-from .accuracy import _extrapolate_sharp, _newton_ok, _TolerancePlan, _with_branch, tolerance_levels
+from .accuracy import (
+    PLAN_AIM,
+    _extrapolate_sharp,
+    _newton_ok,
+    _TolerancePlan,
+    _with_branch,
+    tolerance_levels,
+)
 from .assemble import crosses_itself, level_values, make_shape, model_spec
 
 __all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "SCAN_SEGMENTS", "SCAN_CHORDS"]
@@ -57,6 +71,7 @@ SCAN_SEGMENTS = 16                            # resolution of the first solve's 
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
 SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
 SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
+OVERSHOOT = 10.0         # a first solve whose estimate is this far below the tolerance is redone on a coarser N
 SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
 
 
@@ -185,9 +200,11 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     Returns
     -------
     Shape or None
-        The same result the general path computes (same N, levels and
-        estimate; the levels solved by Newton), stable wing only; None when
-        this path does not apply or declines (see module docstring).
+        Sixth-order Richardson result with the sharp ``error_estimate``, as the
+        general path computes it (same levels, estimate and re-planning; the
+        levels solved by Newton), except that a first solve far more accurate
+        than asked is redone on a coarser N (see module docstring); stable
+        wing only.  None when this path does not apply or declines.
     """
     plan = _TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional()
@@ -196,6 +213,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     t_start = time.perf_counter()
     L = scene.length
     n = plan.first_segments(nd, initial, start_segments)
+    n_min = max(plan.up(8), plan.up(start_segments))
     if tolerance_levels(n)[-1] > max_segments:
         return None
     searched = initial is None
@@ -208,6 +226,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     else:
         known = dict(initial.level_angles or {})
         src = np.asarray(initial.segment_angle, dtype=float)
+    kept = None            # an accepted result while a coarser N is tried (first solves that overshoot)
     while True:
         ms = tolerance_levels(n)
         specs = [model_spec(nd, m) for m in ms]
@@ -215,17 +234,31 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
         raws, signs = scene_newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas], check=False,
                                                 with_signs=True)
-        if not all(r.success for r in raws):
-            log.debug("lean tolerance solve: Newton failed on %s (%s); general path", ms,
-                      [r.status for r in raws])
-            return None
-        got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
-        got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
-        if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
-            return None
+        got = None
+        if all(r.success for r in raws):
+            got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
+            got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
+            if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
+                got = None
+        else:
+            log.debug("lean tolerance solve: Newton failed on %s (%s)", ms, [r.status for r in raws])
+        if got is None:
+            if kept is None:
+                return None          # the general path takes over
+            ms, raws, signs, got, shape, rel = kept
+            break
         shape, est = _extrapolate_sharp(*got)
         rel = est / L
         if rel <= plan.tolerance:
+            n_down = plan.up(max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / 6) * 1.02))
+            if searched and kept is None and rel < plan.tolerance / OVERSHOOT and n_down < n:
+                # far more accurate than asked: the planning rule's N is too fine for this scene
+                kept = (ms, raws, signs, got, shape, rel)
+                n, known, src = n_down, {}, raws[-1].theta
+                continue
+            break
+        if kept is not None:         # the coarser N missed the tolerance: keep the accepted result
+            ms, raws, signs, got, shape, rel = kept
             break
         n_next = plan.next_segments(n, rel, True)
         if tolerance_levels(n_next)[-1] > max_segments:
