@@ -392,7 +392,8 @@ print(json.dumps(out))
 def fresh_first_solves(quick):
     """First solves in fresh processes (``import wingopt``, ``clear_caches()``, one solve) on the held-out
     kappa: wingopt ``solve(tolerance=e)`` against the fastest solve_bvp (also a fresh process) at least as
-    accurate; min over a few processes each.  Repeat solve: the same scene again from the result."""
+    accurate; min over a few processes each, the runs interleaved round by round.  Repeat solve: the same
+    scene again from the result."""
     import json
     import subprocess
     script = FRESH_SCRIPT.replace("{held}", HELD_OUT)
@@ -401,27 +402,36 @@ def fresh_first_solves(quick):
     R = ref.shoot(K, force=1.0, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
     reps = 3 if quick else 5
 
-    def run(tol, who):
-        best = None
-        for r in range(reps):
-            got = subprocess.run([sys.executable, "-c", script, repr(tol), str(r), who], capture_output=True,
-                                 text=True, cwd=str(ROOT), check=False)
-            if got.returncode != 0:
-                log.warning("fresh %s at %g failed: %s", who, tol, got.stderr.strip().splitlines()[-1:])
-                continue
-            d = json.loads(got.stdout.strip().splitlines()[-1])
-            if best is None or d["t"] < best["t"]:
-                best = dict(d, t_re=min(d["t_re"], best["t_re"]) if best else d["t_re"])
-            else:
-                best["t_re"] = min(best["t_re"], d["t_re"])
-        x, y, _ = R.sample(np.asarray(best["s"]))
-        best["err"] = float(np.max(np.hypot(np.asarray(best["x"]) - x, np.asarray(best["y"]) - y)))
-        return best
+    def one(tol, r, who):
+        got = subprocess.run([sys.executable, "-c", script, repr(tol), str(r), who], capture_output=True,
+                             text=True, cwd=str(ROOT), check=False)
+        if got.returncode != 0:
+            log.warning("fresh %s at %g failed: %s", who, tol, got.stderr.strip().splitlines()[-1:])
+            return None
+        return json.loads(got.stdout.strip().splitlines()[-1])
 
-    bvp = {tol: run(tol, "bvp") for tol in ([1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8])}
+    # every round runs every method and setting once, so a drift of the machine's load hits all alike
+    jobs = [("bvp", t) for t in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)] + [("wingopt", e) for e in FRESH_TARGETS]
+    runs = {job: [] for job in jobs}
+    for r in range(reps):
+        for who, tol in jobs:
+            d = one(tol, r, who)
+            if d is not None:
+                runs[(who, tol)].append(d)
+
+    def best(who, tol):
+        got = runs[(who, tol)]
+        if not got:
+            return dict(t=math.nan, t_re=math.nan, err=math.nan, est=math.nan, N=0, stable=False)
+        out = dict(min(got, key=lambda d: d["t"]), t_re=min(d["t_re"] for d in got))
+        x, y, _ = R.sample(np.asarray(out["s"]))
+        out["err"] = float(np.max(np.hypot(np.asarray(out["x"]) - x, np.asarray(out["y"]) - y)))
+        return out
+
+    bvp = {tol: best(who, tol) for who, tol in jobs if who == "bvp"}
     rows = []
     for e in FRESH_TARGETS:
-        w = run(e, "wingopt")
+        w = best("wingopt", e)
         fast = [(b["t"], b["t_re"], b["err"], t) for t, b in bvp.items() if b["err"] <= e]
         tb, tb_re, eb, tolb = min(fast) if fast else (math.nan, math.nan, math.nan, math.nan)
         rows.append(dict(target=e, t=w["t"], t_re=w["t_re"], err=w["err"], est=w["est"], N=w["N"],
