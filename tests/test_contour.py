@@ -273,3 +273,26 @@ def test_curvature_content():
     xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=300)
     cc = contour.curvature_content(xy)
     assert not cc.straight and cc.height > 0.1 and cc.turning > 1.0
+
+
+def test_photograph_on_a_flat_canvas_is_segmented_inside_it():
+    """A textured wing in a photograph (smooth, noisy background) pasted, rotated, on a flat
+    canvas: auto must not take the photograph's rectangle for the wing (the plain-mask route)."""
+    from scipy import ndimage as ndi
+    rng = np.random.default_rng(3)
+    m = _stalked_ellipse((200, 340))
+    photo = 0.75 + 0.01 * rng.standard_normal(m.shape)                  # background: smooth + sensor noise
+    photo[m] = 0.6 + 0.12 * rng.standard_normal(int(m.sum()))           # wing: textured
+    canvas = np.full((420, 520), 0.9)
+    yy, xx = np.mgrid[:420, :520]
+    a = np.radians(30)
+    u = np.cos(a) * (xx - 260) + np.sin(a) * (yy - 210) + 170           # rotated photograph coordinates
+    v = -np.sin(a) * (xx - 260) + np.cos(a) * (yy - 210) + 100
+    inside = (u >= 0) & (u <= 339) & (v >= 0) & (v <= 199)
+    canvas[inside] = ndi.map_coordinates(photo, [v[inside], u[inside]], order=0)
+    truth = np.zeros_like(inside)
+    truth[inside] = ndi.map_coordinates(m.astype(float), [v[inside], u[inside]], order=0) > 0.5
+    mask, method = contour.wing_mask(canvas)
+    assert method == "texture"
+    iou = np.sum(mask & truth) / np.sum(mask | truth)
+    assert iou > 0.8, iou

@@ -15,8 +15,9 @@ Pipeline
      photographs): background by a large median, hysteresis threshold on the
      darkness, then the same clean-up.
 
-   ``"auto"`` picks ``"mask"`` when >= 20 % of pixels sit at the minimum grey
-   level, else ``"texture"`` when its mask has solidity >= 0.9, else whichever of
+   ``"auto"`` picks ``"mask"`` when >= 20 % of pixels sit at the border's grey
+   level (unless the texture route finds, inside that mask, a wing covering
+   under 70 % of it: a photograph pasted on a flat canvas), else ``"texture"`` when its mask has solidity >= 0.9, else whichever of
    ``"texture"``/``"dark"`` has the larger solidity.
 3. :func:`outline_from_mask` -- the longest iso-contour of the 1-px padded mask,
    in pixel coordinates ``(x, y) = (column, row)``.
@@ -274,16 +275,22 @@ def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
     return lab == big
 
 
-def _texture_mask(g, highpass, energy, r_close, r_open):
+def _texture_mask(g, highpass, energy, r_close, r_open, region=None):
+    """Textured (wing) pixels; ``region`` (bool, like g), if given, is where the levels are
+    learnt and outside which nothing is wing (a photograph on a canvas)."""
     from skimage import filters
     hp = g - ndi.gaussian_filter(g, highpass)
     rms = np.sqrt(ndi.gaussian_filter(hp * hp, energy))
-    e = np.log(rms + np.median(rms) + 1e-12)
-    if np.ptp(e) < 1e-9:
+    inside = rms if region is None else rms[region]
+    e = np.log(rms + np.median(inside) + 1e-12)
+    ei = e if region is None else e[region]
+    if np.ptp(ei) < 1e-9:
         return np.zeros_like(g, dtype=bool)
-    t = filters.threshold_otsu(e)
-    hi = np.median(e[e >= t])
+    t = filters.threshold_otsu(ei)
+    hi = np.median(ei[ei >= t])
     m = filters.apply_hysteresis_threshold(e, t, t + 0.5 * (hi - t))
+    if region is not None:
+        m &= region
     return _clean(m, r_close, r_open)
 
 
@@ -391,6 +398,28 @@ def _at_working_size(fn, g, max_side, *args):
     return _clean(big, 0, 0)
 
 
+def _photo_inside(g, plain, max_side, highpass, energy, closing, op, min_fraction):
+    """The texture mask of a photograph pasted on a flat canvas (rotated or padded), or None.
+
+    A wing cut out onto a flat background fills its plain mask; a photograph on a
+    canvas does not: inside it, the texture route finds a wing covering well under
+    the plain mask (< 70 %) with solidity >= 0.9.  Its levels are learnt away from
+    the canvas (the plain mask eroded by three filter widths), and it runs at full size.
+    """
+    if not plain.any():
+        return None
+    h = g.copy()
+    h[~plain] = float(np.median(g[plain]))
+    region = ndi.binary_erosion(plain, iterations=int(np.ceil(3 * (highpass + energy))))
+    if region.mean() < min_fraction:
+        return None
+    mt = _texture_mask(h, highpass, energy, closing, op, region)
+    area = float(mt.sum())
+    if mt.mean() >= min_fraction and area < 0.7 * float(plain.sum()) and _solidity(mt) >= 0.9:
+        return mt
+    return None
+
+
 def _solidity(mask):
     from skimage import measure
     if not mask.any():
@@ -462,6 +491,11 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         flat = np.mean(np.abs(g - _border_level(g)) <= 1e-6)
         if flat >= 0.2:
             chosen = "mask"
+            m = _plain_mask(g, 1 if opening is None else op)
+            inner = _photo_inside(g, m, max_side, highpass, energy, closing, op, min_fraction)
+            if inner is not None:
+                m, chosen = inner, "texture"
+                log.info("wing_mask auto: a photograph on a flat canvas -> texture inside it")
         else:
             mt = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
             st = _solidity(mt)
@@ -472,7 +506,7 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
                 sd = _solidity(md)
                 m, chosen = (md, "dark") if sd > st else (mt, "texture")
             log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
-    if chosen == "mask":
+    if chosen == "mask" and method != "auto":
         m = _plain_mask(g, 1 if opening is None else op)
     elif chosen == "texture" and method != "auto":
         m = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
