@@ -187,12 +187,21 @@ def test_lean_tolerance_solve_is_the_ipopt_result():
     assert sh.error_estimate == pytest.approx(ip.error_estimate, rel=1e-6, abs=1e-13)
 
 
-def test_a_first_solve_far_below_its_tolerance_is_redone_on_a_coarser_resolution():
+def test_lean_first_solves_do_not_overshoot_the_tolerance_far():
     scene = clamped_clamped()
     sh = wingopt.solve(scene, tolerance=1e-7)
     ip = wingopt.solve(scene, tolerance=1e-7, options=IPOPT)        # the calibrated rule's N
     assert sh.segments < ip.segments
     assert ip.error_estimate < 1e-7 / lean.OVERSHOOT <= sh.error_estimate <= 1e-7
+
+
+def test_a_first_solve_far_below_its_tolerance_is_redone_on_a_coarser_resolution(monkeypatch):
+    monkeypatch.setattr(lean, "LEAN_PLAN", 1.0)                      # start on the calibrated rule's N
+    scene = fig4b()
+    sh = wingopt.solve(scene, tolerance=1e-7)
+    ip = wingopt.solve(scene, tolerance=1e-7, options=IPOPT)
+    assert ip.error_estimate < 1e-7 / lean.OVERSHOOT                 # the rule's N overshoots
+    assert sh.segments < ip.segments and 1e-7 / lean.OVERSHOOT <= sh.error_estimate <= 1e-7
 
 
 def _check_error(sh, R, tolerance):

@@ -24,12 +24,15 @@ Starts
   is taken between two such neighbouring chords on the same branch (angles
   within ``SCAN_JUMP``), and chords still moving bracket none.
 
-Resolution: the accuracy module's plan, re-planned from the sharp estimate;
-a first solve whose estimate lands more than ``OVERSHOOT`` times below the
-tolerance (the calibrated rule was fitted to pinned-pinned scenes; clamped
-ends and pressure have smaller error constants) is redone once on the N the
-estimate predicts for 0.8 of the tolerance, and kept only if that meets the
-tolerance too.  Sweep steps keep their start's N, as in the general path.
+Resolution: the accuracy module's plan and re-planning from the sharp
+estimate, with two changes for first solves.  The calibrated rule was fitted
+to pinned-pinned p = 0 scenes; clamped ends and pressure have smaller error
+constants (the rule's N gave errors 15-30x below the tolerance on the
+benchmark scenes), so a first solve starts at ``LEAN_PLAN`` times the rule's
+N, and one whose estimate still lands more than ``OVERSHOOT`` times below the
+tolerance is redone once on the N the estimate predicts for 0.8 of the
+tolerance (kept only if that meets the tolerance too).  A low start costs
+one more round, as in the general path.  Sweep steps keep their start's N.
 
 Stability: the reduced-Hessian inertia of the coarsest level, counted densely
 (:func:`wingopt.solvers.scene_newton.stability`), and on every level the parity
@@ -57,6 +60,7 @@ from .accuracy import (
     PLAN_AIM,
     _extrapolate_sharp,
     _newton_ok,
+    _planned_segments,
     _TolerancePlan,
     _with_branch,
     tolerance_levels,
@@ -71,6 +75,7 @@ SCAN_SEGMENTS = 16                            # resolution of the first solve's 
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
 SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
 SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
+LEAN_PLAN = 0.8          # first solves start at this fraction of the calibrated rule's N (see module docstring)
 OVERSHOOT = 10.0         # a first solve whose estimate is this far below the tolerance is redone on a coarser N
 SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
 
@@ -214,6 +219,8 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     L = scene.length
     n = plan.first_segments(nd, initial, start_segments)
     n_min = max(plan.up(8), plan.up(start_segments))
+    if initial is None:
+        n = max(n_min, plan.up(LEAN_PLAN * _planned_segments(nd, plan.tolerance)))
     if tolerance_levels(n)[-1] > max_segments:
         return None
     searched = initial is None
