@@ -305,3 +305,18 @@ def test_lean_displacement_sweep_step_matches_ipopt():
     assert ip.segments == sh.segments
     assert np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10
     assert sh.force == pytest.approx(ip.force, abs=1e-9)
+
+
+def test_sweep_steps_continue_the_stability_of_their_start():
+    scene = fig4b()
+    first = wingopt.solve(scene, tolerance=1e-5)
+    assert "inertia on N" in first.message
+    step = wingopt.solve(scene.replace(force=0.81), tolerance=1e-5, initial=first)
+    assert step.stable and "continued from a stable start" in step.message
+    # the dense count agrees
+    raw = step.raw
+    assert sn.stability(raw)[0] == 0
+    # a start that was not classified stable is counted densely again
+    unknown = dataclasses.replace(first, stable=None, unstable_directions=-1)
+    again = wingopt.solve(scene.replace(force=0.81), tolerance=1e-5, initial=unknown)
+    assert again.stable and "inertia on N" in again.message

@@ -34,10 +34,14 @@ tolerance is redone once on the N the estimate predicts for 0.8 of the
 tolerance (kept only if that meets the tolerance too).  A low start costs
 one more round, as in the general path.  Sweep steps keep their start's N.
 
-Stability: the reduced-Hessian inertia of the coarsest level, counted densely
-(:func:`wingopt.solvers.scene_newton.stability`), and on every level the parity
-of the count from the sign of the Newton Jacobian's determinant (which changes
-whenever one eigenvalue of the reduced Hessian crosses zero).  A result is
+Stability: on every level the parity of the reduced-Hessian inertia, from the
+sign of the Newton Jacobian's determinant (which flips whenever one eigenvalue
+of the reduced Hessian crosses zero), and on a first solve the inertia of the
+coarsest level counted densely (:func:`wingopt.solvers.scene_newton.stability`).
+A sweep step from a stable start relies on the determinant's sign alone -- the
+test function of numerical continuation: a stability change within one step
+flips it unless two eigenvalues cross zero in the same step (steps that move
+the angles by more than ``CONTINUATION_STEP`` are counted densely).  A result is
 only returned when every level is a stable wing; otherwise -- and whenever
 Newton fails, the levels disagree or the search finds no stable wing --
 :func:`solve_to_tolerance_lean` returns None and the caller takes the general
@@ -76,6 +80,7 @@ SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._swe
 SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
 SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
 LEAN_PLAN = 0.8          # first solves start at this fraction of the calibrated rule's N (see module docstring)
+CONTINUATION_STEP = 0.25  # a sweep step moving the angles further (radians) has its inertia counted densely
 OVERSHOOT = 10.0         # a first solve whose estimate is this far below the tolerance is redone on a coarser N
 SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
 
@@ -274,12 +279,17 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     if not _parity_ok(raws, signs):
         log.debug("lean tolerance solve: a level is not stable (Jacobian sign); general path")
         return None
-    n_neg = _dense_unstable(raws[0])
-    if n_neg != 0:
+    # a sweep step from a stable start: the determinant's sign on every level is the continuation test
+    # (an eigenvalue crossing zero flips it); a first solve counts the inertia densely on N
+    continued = (not searched and initial.stable is True and initial.unstable_directions == 0
+                 and float(np.max(np.abs(raws[0].theta - _interp(np.asarray(initial.segment_angle, float),
+                                                                  ms[0])))) < CONTINUATION_STEP)
+    if not continued and _dense_unstable(raws[0]) != 0:
         return None
+    how = ("parity on every level, continued from a stable start" if continued else
+           f"reduced-Hessian inertia on N = {ms[0]}, its parity on every level")
     shape = dataclasses.replace(
         shape, stable=True, unstable_directions=0, stability_eigenvalue=float("nan"), error_estimate=rel,
         level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t_start,
-        message=(f"{shape.message}; levels by Newton on the first-integral equations; stable (reduced-Hessian "
-                 f"inertia on N = {ms[0]}, its parity on every level)"))
+        message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})")
     return _with_branch(shape, searched=searched)
