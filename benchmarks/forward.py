@@ -400,7 +400,7 @@ def fresh_first_solves(quick):
     K = eval(HELD_OUT, {"wingopt": wingopt})
     seed = wingopt.solve(wingopt.Scene(stiffness=K), segments=800)
     R = ref.shoot(K, force=1.0, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
-    reps = 3 if quick else 5
+    reps = 3 if quick else 7
 
     def one(tol, r, who):
         got = subprocess.run([sys.executable, "-c", script, repr(tol), str(r), who], capture_output=True,
@@ -709,8 +709,9 @@ def main(argv=None):
                f"and `clear_caches()` (the fresh process with the median total of 5: {fmt_t(phase_total)}; the "
                "timers add a little).", ""] + md_table(["stage", "time", "share"], phase_rows)
     md += ["", "## First solves in a fresh process (held-out kappa)", "",
-           f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of a few fresh processes (`import "
-           "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before); solve_bvp from its "
+           f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of {3 if args.quick else 7} fresh processes (`import "
+           "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
+           "methods and settings run round by round, interleaved); solve_bvp from its "
            "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
            "scene again from the result (solve_bvp: from its own solution and mesh).", ""] + fresh_lines
     md += ["", "## Where a later first solve goes in one process (cProfile, 20 new kappas at 1e-4, per solve)", "",

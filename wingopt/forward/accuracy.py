@@ -263,7 +263,7 @@ _PLAN_GRID = np.linspace(0.0, 1.0, 65)     # where the rule samples the smallest
 
 def _planned_segments(nd: Scene, tolerance: float) -> float:
     """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
-    kmin = float(nd.stiffness(_PLAN_GRID).min())
+    kmin = float(np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min())   # kappa(s) as the profile gives it
     return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance ** -PLAN_TPOWER
 
 
