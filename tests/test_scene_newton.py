@@ -320,3 +320,17 @@ def test_sweep_steps_continue_the_stability_of_their_start():
     unknown = dataclasses.replace(first, stable=None, unstable_directions=-1)
     again = wingopt.solve(scene.replace(force=0.81), tolerance=1e-5, initial=unknown)
     assert again.stable and "inertia on N" in again.message
+
+
+def test_sweep_steps_start_from_the_secant_of_the_last_two():
+    scene = clamped_clamped()
+    s0 = wingopt.solve(scene, tolerance=1e-6)
+    s1 = wingopt.solve(scene.replace(force=1.21), tolerance=1e-6, initial=s0)
+    step = scene.replace(force=1.22)
+    assert lean._predicted(step, s1) is not None                 # s1 is the last result, s0 its start
+    assert lean._predicted(step.replace(pressure=0.6), s1) is None   # two fields changed
+    with_secant = wingopt.solve(step, tolerance=1e-6, initial=s1)
+    lean._LAST.clear()
+    plain = wingopt.solve(step, tolerance=1e-6, initial=s1)
+    assert with_secant.raw.nit < plain.raw.nit
+    assert np.max(np.hypot(with_secant.x - plain.x, with_secant.y - plain.y)) < 1e-12

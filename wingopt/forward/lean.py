@@ -53,6 +53,7 @@ import dataclasses
 import logging
 import math
 import time
+import weakref
 
 import numpy as np
 
@@ -184,6 +185,51 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS, polish_sin
     return best[0][2]
 
 
+#: the last result and the start it came from (weakly held): a sweep's next step predicts by the secant
+_LAST: dict = {}
+_SECANT_FIELDS = ("force", "pressure", "chord", "start_angle", "end_angle")
+
+
+def _remember(shape: Shape, initial) -> None:
+    _LAST.clear()
+    if isinstance(initial, Shape) and initial.level_angles and initial.scene is not None:
+        _LAST.update(result=weakref.ref(shape), scene=initial.scene, angles=initial.level_angles)
+
+
+def _predicted(scene: Scene, initial: Shape):
+    """Level angles for a sweep step by the secant through the last two steps, or None.
+
+    Applies when ``initial`` is the last result of this path, its own start is
+    known, and the scene differs from both in the same one scalar (a sweep in
+    F, p, d or a clamp angle); the prediction only changes Newton's start.
+    """
+    ref = _LAST.get("result")
+    if ref is None or ref() is not initial or initial.scene is None or not initial.level_angles:
+        return None
+    s0, s1 = _LAST["scene"], initial.scene
+    changed = [f for f in _SECANT_FIELDS if getattr(s1, f) != getattr(scene, f)]
+    if len(changed) != 1 or s0.stiffness is not s1.stiffness or s1.stiffness is not scene.stiffness:
+        return None
+    f = changed[0]
+    others = [g for g in _SECANT_FIELDS if g != f]
+    if any(getattr(s0, g) != getattr(s1, g) for g in others) or (s0.start, s0.end) != (scene.start, scene.end):
+        return None
+    v0, v1, v2 = getattr(s0, f), getattr(s1, f), getattr(scene, f)
+    if v0 is None or v1 is None or v2 is None or v1 == v0:
+        return None
+    ratio = (v2 - v1) / (v1 - v0)
+    if not (0 < ratio <= 2):
+        return None
+    a0, a1 = _LAST["angles"], initial.level_angles
+    out = {}
+    for m, t1 in a1.items():
+        t0 = a0.get(m)
+        if t0 is None or t0.size != t1.size:
+            return None
+        out[m] = t1 + ratio * (t1 - t0)
+    return out
+
+
 def _interp(theta: np.ndarray, m: int) -> np.ndarray:
     n = theta.size
     if n == m:
@@ -234,9 +280,12 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         if src is None:
             log.debug("lean tolerance solve: no stable wing in the coarse chord sweep; general path")
             return None
-        known = {}
+        known, secant = {}, False
     else:
-        known = dict(initial.level_angles or {})
+        known = _predicted(scene, initial)
+        secant = known is not None
+        if not secant:
+            known = dict(initial.level_angles or {})
         src = np.asarray(initial.segment_angle, dtype=float)
     kept = None            # an accepted result while a coarser N is tried (first solves that overshoot)
     while True:
@@ -244,8 +293,13 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         specs = [model_spec(nd, m) for m in ms]
         kappas = scene_joint_stiffness(scene, ms)
         thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
-        raws, signs = scene_newton.solve_levels(specs, thetas, [pack(nd, k) for k in kappas], check=False,
-                                                with_signs=True)
+        params = [pack(nd, k) for k in kappas]
+        raws, signs = scene_newton.solve_levels(specs, thetas, params, check=False, with_signs=True)
+        if secant and not all(r.success for r in raws):
+            # the secant prediction misled Newton: start again from the previous solution itself
+            known, secant = dict(initial.level_angles or {}), False
+            thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
+            raws, signs = scene_newton.solve_levels(specs, thetas, params, check=False, with_signs=True)
         got = None
         if all(r.success for r in raws):
             got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
@@ -266,7 +320,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
             if searched and kept is None and rel < plan.tolerance / OVERSHOOT and n_down < n:
                 # far more accurate than asked: the planning rule's N is too fine for this scene
                 kept = (ms, raws, signs, got, shape, rel)
-                n, known, src = n_down, {}, raws[-1].theta
+                n, known, src, secant = n_down, {}, raws[-1].theta, False
                 continue
             break
         if kept is not None:         # the coarser N missed the tolerance: keep the accepted result
@@ -275,7 +329,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         n_next = plan.next_segments(n, rel, True)
         if tolerance_levels(n_next)[-1] > max_segments:
             return None
-        n, known, src = n_next, {}, raws[-1].theta
+        n, known, src, secant = n_next, {}, raws[-1].theta, False
     if not _parity_ok(raws, signs):
         log.debug("lean tolerance solve: a level is not stable (Jacobian sign); general path")
         return None
@@ -292,4 +346,6 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         shape, stable=True, unstable_directions=0, stability_eigenvalue=float("nan"), error_estimate=rel,
         level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t_start,
         message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})")
-    return _with_branch(shape, searched=searched)
+    shape = _with_branch(shape, searched=searched)
+    _remember(shape, initial)
+    return shape
