@@ -16,8 +16,8 @@ Starts
   :func:`~.branches.find_wing` for these scenes -- a displacement-control sweep
   of the chord from 0.97 L to 0.03 L (the same 32 chords), each F(d) = F
   crossing polished under load control, the stable wing of lowest action
-  (self-crossing margins last) -- on a coarse level of ``SCAN_SEGMENTS``
-  segments, with all chords solved at once by Newton from plain arcs rather
+  (self-crossing margins last) -- on a coarse level (the solve's own level with
+  N in ``SCAN_RANGE`` if it has one, else ``SCAN_SEGMENTS`` segments), with all chords solved at once by Newton from plain arcs rather
   than one after the other by IPOPT.  The chords get ``SCAN_ITERATIONS``
   Newton steps (enough to place F(d) to about 1e-4 where the last step is below
   ``SCAN_STEP``; the crossings are polished to round-off afterwards); a crossing
@@ -76,7 +76,8 @@ __all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "SCAN_SEGMENT
 
 log = logging.getLogger(__name__)
 
-SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search
+SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search ...
+SCAN_RANGE = (12, 24)                         # ... or the solve's own level in this range, if it has one
 SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
 SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
 SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
@@ -276,7 +277,12 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         return None
     searched = initial is None
     if searched:
-        src = scan_wing(scene, nd, polish_single=False)
+        levels = tolerance_levels(n)
+        # the scan on a level of the solve where one is coarse enough, else SCAN_SEGMENTS; kappa sampled
+        # once on the finest grid for all of them (when nested)
+        scan_n = next((m for m in levels if SCAN_RANGE[0] <= m <= SCAN_RANGE[1]), SCAN_SEGMENTS)
+        scene_joint_stiffness(scene, levels if scan_n in levels else levels + (scan_n,))
+        src = scan_wing(scene, nd, scan_n, polish_single=False)
         if src is None:
             log.debug("lean tolerance solve: no stable wing in the coarse chord sweep; general path")
             return None
