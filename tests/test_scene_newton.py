@@ -334,3 +334,17 @@ def test_sweep_steps_start_from_the_secant_of_the_last_two():
     plain = wingopt.solve(step, tolerance=1e-6, initial=s1)
     assert with_secant.raw.nit < plain.raw.nit
     assert np.max(np.hypot(with_secant.x - plain.x, with_secant.y - plain.y)) < 1e-12
+
+
+def test_dimensional_scene_and_a_change_of_boundary_conditions():
+    kappa = profiles.fig2c_nonuniform().with_length(2.0)
+    base = wingopt.Scene(stiffness=kappa, force=0.2)                       # pinned-pinned p = 0: its own path
+    wing = wingopt.solve(base, tolerance=1e-5)
+    assert wing.success and wing.solver_status != sn.STATUS
+    scene = base.replace(end="clamped", end_angle=float(wing.phi[-1]), pressure=0.1)
+    sh = wingopt.solve(scene, tolerance=1e-5, initial=wing)               # a new scene from the old wing
+    assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+    assert "inertia on N" in sh.message                                   # counted, not continued
+    assert sh.length == 2.0 and sh.error_estimate <= 1e-5          # relative to L, as in the general path
+    ip = wingopt.solve(scene, tolerance=1e-5, initial=sh, options=IPOPT)
+    assert ip.segments == sh.segments and np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10

@@ -341,7 +341,9 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         return None
     # a sweep step from a stable start: the determinant's sign on every level is the continuation test
     # (an eigenvalue crossing zero flips it); a first solve counts the inertia densely on N
-    continued = (not searched and initial.stable is True and initial.unstable_directions == 0
+    prev = None if searched else initial.scene
+    continued = (prev is not None and initial.stable is True and initial.unstable_directions == 0
+                 and (prev.start, prev.end, prev.control) == (scene.start, scene.end, scene.control)
                  and float(np.max(np.abs(raws[0].theta - _interp(np.asarray(initial.segment_angle, float),
                                                                   ms[0])))) < CONTINUATION_STEP)
     if not continued and _dense_unstable(raws[0]) != 0:
