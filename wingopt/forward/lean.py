@@ -2,23 +2,27 @@
 
 :func:`solve_to_tolerance_lean` is the lean path of ``solve(scene, tolerance=e)``
 for every scene except the pinned-pinned p = 0 model (which has its own,
-:func:`wingopt.forward.accuracy._fast_first_solve`).  It uses the resolution
-plan, the level set N, 2N, 4N, 8N, the sharp Richardson estimate and the
-re-planning of :mod:`.accuracy` unchanged, and solves the levels with
+:func:`wingopt.forward.accuracy._fast_first_solve`).  It uses the level set
+N, 2N, 4N, 8N, the sharp Richardson estimate and the re-planning of
+:mod:`.accuracy` (the first N with the changes below), and solves the levels with
 :func:`wingopt.solvers.scene_newton.solve_levels` -- Newton on the exact
 first-integral form of the same discrete equations as the IPOPT model, all
 four levels in one triangular band solve per step.
 
 Starts
 ------
-- a sweep step (``initial`` a converged Shape): the previous levels' angles;
+- a sweep step (``initial`` a converged tolerance solve): the previous levels'
+  angles, or the secant through the last two steps when ``initial`` is this
+  path's last result and the scene changed in the same one scalar (F, p, d or
+  a clamp angle) both times -- one Newton iteration fewer;
 - a first solve under load control: the branch search of
   :func:`~.branches.find_wing` for these scenes -- a displacement-control sweep
   of the chord from 0.97 L to 0.03 L (the same 32 chords), each F(d) = F
   crossing polished under load control, the stable wing of lowest action
   (self-crossing margins last) -- on a coarse level (the solve's own level with
-  N in ``SCAN_RANGE`` if it has one, else ``SCAN_SEGMENTS`` segments), with all chords solved at once by Newton from plain arcs rather
-  than one after the other by IPOPT.  The chords get ``SCAN_ITERATIONS``
+  N in ``SCAN_RANGE`` if it has one, else ``SCAN_SEGMENTS`` segments), with all
+  chords solved at once by Newton from plain arcs rather than one after the
+  other by IPOPT.  The chords get ``SCAN_ITERATIONS``
   Newton steps (enough to place F(d) to about 1e-4 where the last step is below
   ``SCAN_STEP``; the crossings are polished to round-off afterwards); a crossing
   is taken between two such neighbouring chords on the same branch (angles
@@ -50,6 +54,7 @@ IPOPT path, which reports saddles, missing wings and failures.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 import time
@@ -101,12 +106,18 @@ def lean_applies(nd: Scene, initial, options) -> bool:
     return isinstance(initial, Shape) and bool(initial.success) and initial.scheme == "richardson"
 
 
-def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
-    """:func:`~.assemble.arc_guess` for many chords at once, shape (len(chords), N)."""
+@functools.lru_cache(maxsize=1)
+def _chord_table():
+    """Amplitudes a and chords 2E(m)/K(m) - 1 (m = sin^2(a/2)) of the uniform elastica, shapes (400,)."""
     from scipy.special import ellipe, ellipk
     grid = np.linspace(1e-3, math.radians(175), 400)
     mm = np.sin(grid / 2) ** 2
-    table = 2 * ellipe(mm) / ellipk(mm) - 1
+    return grid, 2 * ellipe(mm) / ellipk(mm) - 1
+
+
+def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
+    """:func:`~.assemble.arc_guess` for many chords at once, shape (len(chords), N)."""
+    grid, table = _chord_table()
     a = np.interp(-chords, -table, grid)[:, None]
     mid = ((np.arange(segments) + 0.5) / segments)[None, :]
     th = a * np.cos(math.pi * mid)
