@@ -40,9 +40,10 @@ def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> M
 
 def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
     """Branch label of a nondimensional shape (see :class:`~wingopt.result.Shape`)."""
-    ymax, ymin = float(np.max(y)), float(np.min(y))
+    y, phi = np.asarray(y), np.asarray(phi)
+    ymax, ymin = float(y.max()), float(y.min())        # ndarray methods: a few microseconds less a call
     height = max(abs(ymax), abs(ymin))
-    turning = float(np.max(phi) - np.min(phi))
+    turning = float(phi.max() - phi.min())
     if turning > 2 * math.pi + 1e-6:
         return "wound"
     if height < 1e-6:
