@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wingopt.forward.accuracy import solve_to_tolerance
+from wingopt.forward.lean import solve_to_tolerance_lean
 from wingopt.forward.solve import solve
 from wingopt.results import FAILURES
 
@@ -81,7 +82,9 @@ def live_solve(scene, previous=None, tolerance: float = LIVE_TOLERANCE):
     if previous is not None:
         try:
             cap = int(np.clip(4 * int(getattr(previous, "segments", 16)), WARM_MIN_CAP, WARM_MAX_CAP))
-            sh = solve_to_tolerance(scene, tolerance, initial=previous, max_segments=cap)
+            sh = solve_to_tolerance_lean(scene, tolerance, initial=previous, max_segments=cap)
+            if sh is None:          # the lean Newton path declined: the general one
+                sh = solve_to_tolerance(scene, tolerance, initial=previous, max_segments=cap)
             if _good_warm(sh, scene):
                 return sh, "warm", None
         except Exception as exc:  # a warm start that breaks is only an optimisation lost
