@@ -182,6 +182,30 @@ def table(results) -> list:
     return md_table(headers, rows)
 
 
+def machine_reference() -> tuple:
+    """Seconds of two fixed workloads (best of 3): a 3e6-step Python loop, twenty 300 x 300 matmuls.
+
+    The pipeline is mostly Python-level and small-array work, so the first number is the
+    one to scale this table's times by when comparing runs on different days or machines.
+    """
+    def loop():
+        s = 0
+        for i in range(3_000_000):
+            s += i
+        return s
+    a = np.random.default_rng(0).random((300, 300))
+    best = [np.inf, np.inf]
+    for _ in range(3):
+        c = time.perf_counter()
+        loop()
+        best[0] = min(best[0], time.perf_counter() - c)
+        c = time.perf_counter()
+        for _ in range(20):
+            a @ a
+        best[1] = min(best[1], time.perf_counter() - c)
+    return tuple(best)
+
+
 def main(argv=None) -> int:
     wings = find_wings()
     if not wings.is_dir():
@@ -194,6 +218,7 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore")
     _imports()
     load_start = os.getloadavg()[0]
+    ref = machine_reference()
     results = []
     with tempfile.TemporaryDirectory(prefix="wingopt-bench-") as tmp:
         for p in images:
@@ -210,7 +235,9 @@ def main(argv=None) -> int:
           f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}, "
           f"1-minute load {load_start:.2f} at the start and {os.getloadavg()[0]:.2f} at the end; "
-          "wall seconds of one run per stage (see the module docstring).", ""] + table(results)
+          "wall seconds of one run per stage (see the module docstring).", "",
+          f"Machine reference, same run (to compare tables from different days): a pure-Python loop of "
+          f"3e6 additions {ref[0]:.2f} s, twenty 300 x 300 matrix products {ref[1]:.3f} s.", ""] + table(results)
     text = "\n".join(md) + "\n"
     print(text)
     (HERE / "inference_results.md").write_text(text, encoding="utf-8")
