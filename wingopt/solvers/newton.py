@@ -181,6 +181,32 @@ class _Stack:
             return np.zeros((self.starts.size, 2))   # the multipliers enter linearly; Newton finds them
 
 
+def _limited_step(dtheta, dlam, max_step):
+    """``(dtheta, dlam, size)`` with the step shortened to ``max_step`` (max norm), or None if not finite."""
+    size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
+    if not np.isfinite(size):
+        return None
+    if size > max_step:
+        scale = max_step / size
+        return dtheta * scale, dlam * scale, max_step
+    return dtheta, dlam, size
+
+
+def _stop(it, size, previous, step_tolerance, residual):
+    """None to go on, else ``(converged, status)`` after a step of ``size`` (the previous one ``previous``).
+
+    Quadratic convergence: the next step would be ~ size^3 / previous^2, so stop once that
+    is round-off.  A round-off sized step without seen quadratic contraction counts only if
+    the residual (``residual()``, evaluated just then) is tiny.
+    """
+    if it > 1 and size < 1e-6 and size ** 3 <= 1e-16 * previous ** 2:
+        return True, STATUS
+    if size <= step_tolerance:
+        ok = residual() < 1e-9
+        return ok, (STATUS if ok else "Newton_Residual_Too_Large")
+    return None
+
+
 def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolerance: float = 1e-13,
                  max_step: float = 0.5):
     """Newton-polish several independent levels from their starts.
@@ -245,26 +271,17 @@ def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolera
             dlam = np.zeros((st.starts.size, 2))
             dlam[:, 0] = (g[:, 0] - st.sums(jy * u)) / st.sums(jy * xy)
             dtheta = -u - xy * dlam[st.level, 0]
-        size = float(np.max(np.abs(dtheta))) if dtheta.size else 0.0
-        if not np.isfinite(size):
+        step = _limited_step(dtheta, dlam, max_step)
+        if step is None:
             status = "Newton_Diverged"
             break
-        if size > max_step:
-            dtheta *= max_step / size
-            dlam *= max_step / size
-            size = max_step
+        dtheta, dlam, size = step
         theta = theta + dtheta
         lam = lam + dlam
-        # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is round-off
-        quadratic = it > 1 and size < 1e-6 and size ** 3 <= 1e-16 * previous ** 2
+        stop = _stop(it, size, previous, step_tolerance, lambda: residual)
         previous = size
-        if quadratic:
-            converged, status = True, STATUS
-            break
-        if size <= step_tolerance:
-            # a round-off sized step without seen quadratic contraction: the residual must be tiny
-            converged = residual < 1e-9
-            status = STATUS if converged else "Newton_Residual_Too_Large"
+        if stop is not None:
+            converged, status = stop
             break
     elapsed = time.perf_counter() - t0
     out = []
@@ -349,25 +366,18 @@ class PinnedLevels:
             u, xy = sol[:, 0], sol[:, 1]
             dlam = (g - add_at(hc * u, starts)) / add_at(hc * xy, starts)
             dtheta = -u - xy * dlam[level]
-            size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
-            if not np.isfinite(size):
+            step = _limited_step(dtheta, dlam, max_step)
+            if step is None:
                 status = "Newton_Diverged"
                 break
-            if size > max_step:
-                dtheta *= max_step / size
-                dlam *= max_step / size
-                size = max_step
+            dtheta, dlam, size = step
             theta = theta + dtheta
             lam = lam + dlam
-            quadratic = it > 1 and size < 1e-6 and size ** 3 <= 1e-16 * previous ** 2
+            stop = _stop(it, size, previous, step_tolerance,
+                         lambda: max(float(np.abs(grad).max()), float(np.abs(g).max())))
             previous = size
-            if quadratic:
-                converged, status = True, STATUS
-                break
-            if size <= step_tolerance:
-                residual = max(float(np.abs(grad).max()), float(np.abs(g).max()))
-                converged = residual < 1e-9
-                status = STATUS if converged else "Newton_Residual_Too_Large"
+            if stop is not None:
+                converged, status = stop
                 break
         return theta, lam, it, status, converged
 
