@@ -137,9 +137,12 @@ class ShapeFit:
 
     def kappa_full(self):
         """(s, kappa) on [0, 1] with the end values extrapolated (constant): for Stiffness.from_samples."""
-        s = np.r_[0.0, self.s, 1.0]
-        k = np.r_[self.kappa[0], self.kappa, self.kappa[-1]]
-        return s, k
+        return full_profile(self.s, self.kappa)
+
+
+def full_profile(s, kappa):
+    """Joint samples (s_j, kappa_j), j = 1..N-1, extended to s = 0 and 1 by their end values: (s, kappa)."""
+    return np.r_[0.0, s, 1.0], np.r_[kappa[0], kappa, kappa[-1]]
 
 
 # ----------------------------------------------------------------------------- NLP (built once per N)
@@ -582,7 +585,7 @@ def _rebuild_score(prob, res, kmax, d):
     from wingopt.forward.assemble import model_spec
     from wingopt.model import Scene, Stiffness
     from wingopt.solvers import newton
-    sf, kf = np.r_[0.0, fit.s, 1.0], np.r_[fit.kappa[0], fit.kappa, fit.kappa[-1]]
+    sf, kf = full_profile(fit.s, fit.kappa)
     nd = Scene(stiffness=Stiffness.from_samples(sf, kf, kind="pchip"), force=1.0).nondimensional()
     raw = newton.solve_levels([model_spec(nd, M)], [th0], [pack(nd, joint_stiffness(nd, M))])[0]
     if not raw.success or newton.stability(raw)[0] != 0:
