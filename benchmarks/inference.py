@@ -206,6 +206,33 @@ def machine_reference() -> tuple:
     return tuple(best)
 
 
+def run_study(images, workers: int) -> dict:
+    """``infer_many`` on all images, as a study runs them: wall seconds per wing, start-up included.
+
+    The same per-wing pipeline as ``wingopt batch`` (image -> kappa -> rebuild check ->
+    pressure interval -> one QC figure per wing, no bootstrap band), ``workers`` process
+    workers with one BLAS/OpenMP thread each (a LocalCluster started inside the timing), or
+    this process for ``workers=1`` (its NLP caches cleared first).
+    """
+    from wingopt.batch import infer_many
+    _clear_caches()
+    with tempfile.TemporaryDirectory(prefix="wingopt-study-") as tmp:
+        c = time.perf_counter()
+        df = infer_many([str(p) for p in images], out=tmp, workers=workers, progress=False)
+        wall = time.perf_counter() - c
+        qc = sum(1 for _ in Path(tmp, "qc").glob("*.png"))
+    return {"workers": workers, "wings": len(df), "wall": wall, "per_wing": wall / max(len(df), 1),
+            "success": int(df["success"].sum()), "qc": qc,
+            "median_row_time": float(df["time"].median())}
+
+
+def study_table(studies) -> list:
+    rows = [[s["workers"], s["wings"], f"{s['success']}/{s['wings']}", s["qc"], f"{s['wall']:.1f}",
+             f"{s['per_wing']:.2f}", f"{s['median_row_time']:.2f}"] for s in studies]
+    return md_table(["workers", "wings", "success", "QC figures", "wall s (start-up included)",
+                     "**wall s per wing**", "median s per wing inside a worker"], rows)
+
+
 def main(argv=None) -> int:
     wings = find_wings()
     if not wings.is_dir():
@@ -230,14 +257,26 @@ def main(argv=None) -> int:
             results.append(r)
             print(f"{p.name}: {r['status']}, rebuild {100 * r['rebuild_error']:.2f}% L, "
                   f"total {r['total']:.2f} s, CLI {r['cli']:.2f} s", file=sys.stderr, flush=True)
+    studies = [run_study(images, w) for w in (1, 2)]
+    for st in studies:
+        print(f"study, {st['workers']} worker(s): {st['per_wing']:.2f} s per wing, "
+              f"{st['success']}/{st['wings']} succeed", file=sys.stderr, flush=True)
     import platform
-    md = ["# Inference pipeline timings (`wingopt infer IMAGE`, after imports)", "",
+    md = (["# Inference pipeline timings", "",
           f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}, "
           f"1-minute load {load_start:.2f} at the start and {os.getloadavg()[0]:.2f} at the end; "
           "wall seconds of one run per stage (see the module docstring).", "",
           f"Machine reference, same run (to compare tables from different days): a pure-Python loop of "
-          f"3e6 additions {ref[0]:.2f} s, twenty 300 x 300 matrix products {ref[1]:.3f} s.", ""] + table(results)
+          f"3e6 additions {ref[0]:.2f} s, twenty 300 x 300 matrix products {ref[1]:.3f} s.", "",
+          "## A study: `wingopt batch` on the same images", "",
+          "Image -> kappa -> rebuild check -> pressure interval -> one QC figure per wing, no "
+          "bootstrap band (`infer_many(images, out=DIR, workers=W)`, what `wingopt batch IMAGES "
+          "--out DIR --workers W` runs). Wall seconds per wing include the workers' start-up and imports.", ""]
+          + study_table(studies)
+          + ["", "## One wing at a time: `wingopt infer IMAGE`, stage by stage", "",
+             "The full single-wing report: the 41-pressure tension study, three PNGs, CSVs and JSON.", ""]
+          + table(results))
     text = "\n".join(md) + "\n"
     print(text)
     (HERE / "inference_results.md").write_text(text, encoding="utf-8")

@@ -194,6 +194,17 @@ class _Shown:
             artist.set_extent((-0.5, W2 - 0.5, H2 - 0.5, -0.5))
 
 
+def _frame(fig, ax, labels: bool = False) -> None:
+    """Fixed margins for one axes (instead of ``tight_layout``, which lays the text out once
+    more per figure): room at the top for the title's lines, at the left and bottom for the
+    tick labels, and for axis labels when ``labels``."""
+    w, h = fig.get_size_inches()
+    lines = ax.get_title().count("\n") + 1
+    top = 1.0 - (lines * 8 / 72 * 1.3 + 0.12) / h
+    left, bottom = (0.75 if labels else 0.5) / w, (0.5 if labels else 0.32) / h
+    fig.subplots_adjust(left=left, right=1.0 - 0.12 / w, bottom=bottom, top=max(top, bottom + 0.3))
+
+
 def _plots(out, pts, info, est, study):
     import matplotlib
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
@@ -220,7 +231,7 @@ def _plots(out, pts, info, est, study):
     ax.legend(fontsize=7, loc="best")
     ax.set_title(_wrap(f"{_verdict(est)}\n{os.path.basename(out)}: margin ({info.get('rule', 'given points')})"),
                  fontsize=8, color="k" if est.success else "tab:red")
-    fig.tight_layout()
+    _frame(fig, ax)
     if shown is not None:
         shown.coarsen(ax, art)
     fig.savefig(os.path.join(out, "contour.png"), dpi=_DPI, pil_kwargs=_PNG)
@@ -250,7 +261,7 @@ def _plots(out, pts, info, est, study):
     elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    _frame(fig, ax, labels=True)
     fig.savefig(os.path.join(out, "kappa.png"), dpi=_DPI, pil_kwargs=_PNG)
 
     fig.clf()
@@ -269,7 +280,7 @@ def _plots(out, pts, info, est, study):
     lo_t, hi_t = study.interval
     ax.set_title(_wrap(f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
                        f"[{lo_t:.3g}, {hi_t:.3g}] F"), fontsize=8, color="k" if est.success else "tab:red")
-    fig.tight_layout()
+    _frame(fig, ax)
     if shown is not None:
         shown.coarsen(ax, art)
     fig.savefig(os.path.join(out, "rebuilt.png"), dpi=_DPI, pil_kwargs=_PNG)

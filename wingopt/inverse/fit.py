@@ -147,15 +147,20 @@ def full_profile(s, kappa):
 
 # ----------------------------------------------------------------------------- NLP (built once per N)
 NPAR = 5          # c, inv2s2, alpha_u (log-kappa), alpha_t (theta), p
+RESOLUTION_GUESS = 1e-6   # where the resolution search starts (the usual alpha of real outlines)
 
 
 @functools.lru_cache(maxsize=8)
 def _nlp(N: int):
-    """IPOPT problem in w = [theta (N), x, y (N+1), q, m (N-1)], built once per N.
+    """IPOPT problem in w = [theta (N), x, y (N+1), q, m, u (N-1)], built once per N.
 
     q_j = -dtheta_j / h > 0 (curvature magnitude) and m_j = -M_j > 0 (moment
     magnitude) are lifted so that their positivity is a BOUND (which IPOPT never
-    violates), and u_j = log kappa_j = log m_j - log q_j is always defined.
+    violates), and u_j = log kappa_j = log m_j - log q_j is always defined.  u is
+    lifted too (one equality per joint), so that its range [log kappa_min, log
+    kappa_max] is a bound and the smoothing penalty's Hessian couples u alone:
+    the KKT factorisations are about a third cheaper than with u as an
+    expression in (m, q), for the same optimum.
     """
     import casadi as ca
     h = 1.0 / N
@@ -164,7 +169,8 @@ def _nlp(N: int):
     y = ca.MX.sym("y", N + 1)
     q = ca.MX.sym("q", N - 1)
     m = ca.MX.sym("m", N - 1)
-    w = ca.vertcat(th, x, y, q, m)
+    u = ca.MX.sym("u", N - 1)
+    w = ca.vertcat(th, x, y, q, m, u)
     Ad = ca.MX.sym("Ad", N + 1)
     Ao = ca.MX.sym("Ao", N)
     bx = ca.MX.sym("bx", N + 1)
@@ -177,13 +183,12 @@ def _nlp(N: int):
         return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
 
     mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
-    u = ca.log(m) - ca.log(q)
     pen_u = h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2)
     pen_t = h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2)
     f = mis * inv2s2 + alpha_u * pen_u + alpha_t * pen_t
     M = joint_moment(x, y, pressure=p)
     g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
-                   (th[1:] - th[:-1]) / h + q, m + M, u)
+                   (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)))
     opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
         acceptable_tol=1e-6, constr_viol_tol=1e-4, mu_strategy="adaptive", bound_relax_factor=0.0)
     prob = {"x": w, "p": P, "f": f, "g": g}
@@ -193,13 +198,13 @@ def _nlp(N: int):
                           "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
                           "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.mu_strategy": "monotone"})
     warm = ca.nlpsol("shapefit_warm", "ipopt", prob, wopts)
-    aux = ca.Function("aux", [w, P], [mis, pen_u, M, u])
+    aux = ca.Function("aux", [w, P], [mis, pen_u, M, ca.log(m) - ca.log(q)])
     return (solver, warm), aux
 
 
 def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor, log_kmin=-np.inf):
     inf = np.inf
-    n = 3 * N + 2 + 2 * (N - 1)
+    n = 3 * N + 2 + 3 * (N - 1)
     lbx, ubx = -inf * np.ones(n), inf * np.ones(n)
     lbx[:N], ubx[:N] = -np.pi, np.pi
     ix0, iy0, iq, im = N, 2 * N + 1, 3 * N + 2, 4 * N + 1
@@ -213,9 +218,10 @@ def _bounds(N, fix_chord, chord, log_kmax, eps0, m_floor, log_kmin=-np.inf):
     else:
         lbx[2 * N] = -1.0
     lbx[iq:im] = eps0
-    lbx[im:] = m_floor
-    lbg = np.r_[np.zeros(2 * N + 2 * (N - 1)), np.full(N - 1, log_kmin)]
-    ubg = np.r_[np.zeros(2 * N + 2 * (N - 1)), np.full(N - 1, log_kmax)]
+    iu = im + N - 1
+    lbx[im:iu] = m_floor
+    lbx[iu:], ubx[iu:] = log_kmin, log_kmax
+    lbg = ubg = np.zeros(2 * N + 3 * (N - 1))
     return lbx, ubx, lbg, ubg
 
 
@@ -345,7 +351,7 @@ def _lift_all(theta, N, p, eps0, m_floor):
     q = np.maximum(-np.diff(theta) / h, 1.01 * eps0)
     M = joint_moment(x, y, pressure=p)
     m = np.maximum(-M, 10 * m_floor)
-    return np.r_[theta, x, y, q, m]
+    return np.r_[theta, x, y, q, m, np.log(m) - np.log(q)]
 
 
 def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, contrast: float = 100.0,
@@ -417,9 +423,10 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, con
     else:
         res, ms0 = prob.solve(w0, float(alpha)), float("nan")
     a_disc = res["alpha"]
+    rounds = int(refine)
     if resolve_tol is not None and alpha is None:
-        res = _resolution_alpha(prob, res, kmax, alpha_range[1], resolve_tol)
-    res, sd = _refine(prob, res, d, sd, refine)
+        res, sd, rounds = _search_with_refine(prob, res, d, sd, rounds, kmax, alpha_range[1], resolve_tol)
+    res, sd = _refine(prob, res, d, sd, rounds)
     if max_distance is not None:
         res, largest, minimax_refits = _minimax(prob, res, d, sd, max_distance, minimax_rounds,
                                                 lambda r: _rebuild_score(prob, r, kmax, d))
@@ -536,23 +543,58 @@ def _resolved(prob, res, kmax, resolve_tol):
     return ok and dist <= resolve_tol
 
 
-def _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol):
-    """The fit at the smallest alpha (>= res's; x100 steps, then one geometric midpoint) whose kappa is resolved."""
-    fail_a, pass_res = None, None
-    cur = res
-    for _ in range(12):
-        if _resolved(prob, cur, kmax, resolve_tol):
-            pass_res = cur
-            break
-        fail_a = cur["alpha"]
+def _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol, guess=RESOLUTION_GUESS):
+    """The fit at the smallest alpha on the decade grid res["alpha"] x 10^k (k >= 0) whose kappa is resolved.
+
+    The search starts at the grid point nearest ``guess`` (the usual outcome on real
+    outlines; never below res's alpha): from a resolved start it steps down a decade at a
+    time while the kappa stays resolved, from an unresolved one up until it is resolved
+    (or ``alpha_max``).  Each step is one warm solve.  For a resolution that grows with
+    alpha, this is the answer of an upward scan from res's alpha, in fewer solves.
+    """
+    a0 = res["alpha"]
+    if _resolved(prob, res, kmax, resolve_tol):
+        return res
+    k = max(int(round(np.log10(guess / a0))), 0) if guess is not None else 0
+    # a jump of k decades: a cold solve from res's shape (a primal-dual warm start from so far
+    # away can take several times the iterations of a cold one)
+    cur = prob.solve(res["w"], min(a0 * 10.0 ** k, alpha_max)) if k > 0 else res
+    if _resolved(prob, cur, kmax, resolve_tol) and cur is not res:
+        best = cur                                   # resolved: down while it stays resolved
+        for j in range(k - 1, 0, -1):
+            nxt = prob.solve(best, a0 * 10.0 ** j)
+            if not (nxt["ok"] and _resolved(prob, nxt, kmax, resolve_tol)):
+                break
+            best = nxt
+        return best
+    for _ in range(16):                              # unresolved: up a decade at a time
         if cur["alpha"] >= alpha_max:
             break
-        cur = prob.solve(cur, min(cur["alpha"] * 100.0, alpha_max))
-    if pass_res is not None and fail_a is not None and pass_res["alpha"] / fail_a > 20:
-        mid = prob.solve(pass_res, np.sqrt(pass_res["alpha"] * fail_a))
-        if _resolved(prob, mid, kmax, resolve_tol):
-            pass_res = mid
-    return pass_res if pass_res is not None else cur
+        cur = prob.solve(cur, min(cur["alpha"] * 10.0, alpha_max))
+        if _resolved(prob, cur, kmax, resolve_tol):
+            break
+    return cur
+
+
+def _search_with_refine(prob, res, d, sd, rounds, kmax, alpha_max, resolve_tol):
+    """The resolution search (:func:`_resolution_alpha`) carrying the first correspondence update.
+
+    With ``rounds`` > 0 the data are re-projected on the discrepancy fit's polygon
+    before the search, so that every solve of the search uses them: that spends one
+    refine round without a solve of its own.  If the search made no solve (the
+    discrepancy fit is already resolved) the old correspondences are restored.
+
+    Returns (result, data_s, refine rounds left).
+    """
+    if rounds <= 0:
+        return _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol), sd, rounds
+    sd_new = _project_on_polygon(_nodes_of(res["w"], prob.N), d)
+    ne_old, prob.ne = prob.ne, _normal_equations(prob.N, d, sd_new)
+    found = _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol)
+    if found is res:
+        prob.ne = ne_old
+        return res, sd, rounds
+    return found, sd_new, rounds - (1 if found["ok"] else 0)
 
 
 def _refine(prob, res, d, sd, rounds):
@@ -572,7 +614,7 @@ def _rebuild_score(prob, res, kmax, d):
     The same scene as the rebuild (pchip through the joint values, cell
     averages at 2N).  For p = 0 the equilibrium is polished by the project's
     Newton (:func:`wingopt.solvers.newton.solve_levels`) and must be stable (a
-    saddle would not be the rebuild); for p != 0 by :func:`newton_equilibrium`.
+    saddle would not be the rebuild); for p != 0 by :func:`equilibrium` (stability not tested).
     """
     from wingopt.results.shape import hausdorff
     fit = _as_fit(res, prob.N, prob.p, kmax)
@@ -687,50 +729,36 @@ def resample_kappa(s, kappa, M):
     return np.exp(f(sj))
 
 
-def newton_equilibrium(kappa_j, theta0, pressure=0.0, *, tol=1e-11, max_iter=30):
-    """Solve the discrete pinned-pinned equilibrium (first integral + y_M = 0) by Newton.
+def equilibrium(kappa_j, theta0, pressure=0.0):
+    """The discrete pinned-pinned equilibrium of joint stiffnesses ``kappa_j`` near ``theta0``.
 
-    A root-finder, not a minimiser: it finds the equilibrium near theta0 whether
-    or not it is stable.  kappa_j: (M-1,) joint values; theta0: (M,) start.
+    The project's Newton on the first integral (:func:`wingopt.solvers.scene_newton.solve_levels`,
+    O(M) per step, any p): a root-finder, not a minimiser, so it finds the
+    equilibrium near the start whether or not it is stable.
 
-    Returns (theta, converged, iterations, residual).
+    Parameters
+    ----------
+    kappa_j : ndarray, shape (M-1,)
+        kappa at the joints j/M, j = 1..M-1 (F = 1, L = 1).
+    theta0 : ndarray, shape (M,)
+        Starting segment angles.
+    pressure : float
+        p L / F.
+
+    Returns
+    -------
+    raw : RawSolution
+        Its ``success`` says whether Newton converged; ``theta``, ``x``, ``y`` the equilibrium.
     """
-    th = np.asarray(theta0, float).copy()
-    M = th.size
-    h = 1.0 / M
-    p = float(pressure)
-    L = np.tril(np.ones((M + 1, M)), -1)            # node j gets segments i < j
-    res = np.inf
-    for it in range(max_iter):
-        c, s_ = np.cos(th), np.sin(th)
-        x = h * (L @ c)
-        y = h * (L @ s_)
-        Dx = -h * L * s_                              # (M+1, M)
-        Dy = h * L * c
-        xj, yj = x[1:-1], y[1:-1]
-        Mj = -yj + 0.5 * p * (xj ** 2 - xj * x[-1] + yj ** 2)
-        dM = -Dy[1:-1]
-        if p:
-            dM = dM + 0.5 * p * ((2 * xj - x[-1])[:, None] * Dx[1:-1] - xj[:, None] * Dx[-1][None, :]
-                                 + 2 * yj[:, None] * Dy[1:-1])
-        R = np.r_[kappa_j * np.diff(th) / h - Mj, y[-1]]
-        J = np.zeros((M, M))
-        idx = np.arange(M - 1)
-        J[idx, idx + 1] += kappa_j / h
-        J[idx, idx] -= kappa_j / h
-        J[:-1] -= dM
-        J[-1] = Dy[-1]
-        res = float(np.max(np.abs(R)))
-        if res < tol:
-            return th, True, it, res
-        try:
-            step = np.linalg.solve(J, -R)
-        except np.linalg.LinAlgError:
-            return th, False, it, res
-        # damped: limit the angle change per step
-        sc = min(1.0, 0.5 / max(np.max(np.abs(step)), 1e-300))
-        th = th + sc * step
-    return th, res < 1e-8, max_iter, res
+    from wingopt.discretisation.kinematics import ModelSpec, Parameters
+    from wingopt.solvers import scene_newton
+    th0 = np.asarray(theta0, float)
+    M = th0.size
+    kj = np.asarray(kappa_j, float)
+    ends = np.r_[kj[0], kj, kj[-1]]               # end values: unused with pinned ends
+    spec = ModelSpec(segments=M, pressure=bool(pressure), formulation="lifted" if pressure else "angles")
+    return scene_newton.solve_levels([spec], [th0], [Parameters.pack(ends, 1.0, float(pressure), None, None, None)],
+                                     check=False)[0]
 
 
 def nodes(theta):
@@ -748,8 +776,9 @@ def resolution_check(fit, M=None):
     M = 2 * N if M is None else int(M)
     kj = resample_kappa(fit.s, fit.kappa, M)
     th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(N) + 0.5) / N, fit.theta)
-    th, ok, it, res = newton_equilibrium(kj, th0, fit.pressure)
-    xyM = nodes(th)
+    raw = equilibrium(kj, th0, fit.pressure)
+    th, ok = raw.theta, bool(raw.success)
+    xyM = np.column_stack([raw.x, raw.y])
     sN = np.linspace(0, 1, N + 1)
     sM = np.linspace(0, 1, M + 1)
     ref = np.column_stack([np.interp(sM, sN, fit.xy[:, 0]), np.interp(sM, sN, fit.xy[:, 1])])
