@@ -296,3 +296,20 @@ def test_photograph_on_a_flat_canvas_is_segmented_inside_it():
     assert method == "texture"
     iou = np.sum(mask & truth) / np.sum(mask | truth)
     assert iou > 0.8, iou
+
+
+@pytest.mark.parametrize("r", [1, 2, 6, 8])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_disk_morphology_is_exactly_scipys(r, seed):
+    """The row-decomposed disk erosion and dilation equal scipy's with skimage's disk, borders included."""
+    from scipy import ndimage as ndi
+    from skimage import morphology
+
+    from wingopt.inverse.contour import _disk_morphology
+    rng = np.random.default_rng(seed)
+    m = ndi.gaussian_filter(rng.random((67, 91)), 2.5) > 0.5
+    m[:3] = True                     # the wing touching the border
+    m[:, -2:] = True
+    fp = morphology.disk(r)
+    assert np.array_equal(_disk_morphology(m, r, True), ndi.binary_erosion(m, fp))
+    assert np.array_equal(_disk_morphology(m, r, False), ndi.binary_dilation(m, fp))

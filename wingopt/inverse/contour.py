@@ -259,15 +259,61 @@ def read_image(path) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- masks
+def _disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
+    """Binary erosion (or dilation) by ``skimage.morphology.disk(r)``, outside the image 0.
+
+    Exactly ``ndi.binary_erosion``/``binary_dilation`` with that footprint, about twice as
+    fast: the disk is the union of its rows, a row is a 1-D running min (max) filter, and
+    the erosion (dilation) by a union is the intersection (union) of the row results,
+    each shifted by its row offset.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    r : int
+        Disk radius in pixels.
+    erode : bool
+        Erosion if True, else dilation.
+    """
+    from skimage import morphology
+    rows = morphology.disk(r).sum(axis=1)               # (2r+1,) row lengths, odd
+    m8 = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+    filt = ndi.minimum_filter1d if erode else ndi.maximum_filter1d
+    out = np.full(mask.shape, erode, dtype=bool)
+    H = mask.shape[0]
+    done = {}
+    for dy, n in zip(range(-r, r + 1), rows):
+        if n not in done:
+            done[n] = filt(m8, int(n), axis=1, mode="constant", cval=0).view(bool)
+        e = done[n]
+        if dy == 0:
+            if erode:
+                out &= e
+            else:
+                out |= e
+        elif erode:
+            if dy > 0:
+                out[:H - dy] &= e[dy:]
+                out[H - dy:] = False
+            else:
+                out[-dy:] &= e[:H + dy]
+                out[:-dy] = False
+        elif dy > 0:
+            out[:H - dy] |= e[dy:]
+        else:
+            out[-dy:] |= e[:H + dy]
+    return out
+
+
 def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
-    from skimage import measure, morphology
+    from skimage import measure
     pad = 2 * r_close + 1
     m = np.pad(mask, pad)
     if r_close > 0:
-        m = ndi.binary_closing(m, morphology.disk(r_close))
+        m = _disk_morphology(_disk_morphology(m, r_close, False), r_close, True)
     m = ndi.binary_fill_holes(m[pad:-pad, pad:-pad])
     if r_open > 0:
-        m = ndi.binary_opening(m, morphology.disk(r_open))
+        m = _disk_morphology(_disk_morphology(m, r_open, True), r_open, False)
     lab = measure.label(m)
     if lab.max() == 0:
         return np.zeros_like(mask, dtype=bool)

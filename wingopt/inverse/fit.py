@@ -354,7 +354,7 @@ def _lift_all(theta, N, p, eps0, m_floor):
     return np.r_[theta, x, y, q, m, np.log(m) - np.log(q)]
 
 
-def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 200, contrast: float = 100.0,
+def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, contrast: float = 100.0,
               eps0: float = 1e-3, alpha=None, noise=None, fix_chord: bool = False, refine: int = 1,
               min_width: float = 0.0, smoothing="gcv", noise_floor: float = 1e-6,
               alpha_range=(1e-12, 1e0), m_floor: float = 1e-9,

@@ -231,7 +231,7 @@ class ShapeSpace:
     """
 
     name = "shape"
-    segments: int = 200
+    segments: int = 120         # the resolution trade: benchmarks/inference_resolution.py
     contrast: float = 100.0
     chord_slack: float | None = None
     minimax_rounds: int = 6
