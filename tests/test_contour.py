@@ -313,3 +313,21 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     fp = morphology.disk(r)
     assert np.array_equal(_disk_morphology(m, r, True), ndi.binary_erosion(m, fp))
     assert np.array_equal(_disk_morphology(m, r, False), ndi.binary_dilation(m, fp))
+
+
+def test_photograph_polarity_does_not_matter():
+    """A wing darker than its background and the same photograph inverted give the same mask:
+    the dark route of one is the bright route of the other."""
+    m = _stalked_ellipse((170, 320))
+    rng = np.random.default_rng(4)
+    yy, xx = np.mgrid[:m.shape[0], :m.shape[1]]
+    g = 0.8 + 0.1 * xx / m.shape[1] - 0.35 * m + 0.03 * rng.standard_normal(m.shape)
+    g = np.clip(g, 0, 1)
+    a, used_a = contour.wing_mask(g)
+    b, used_b = contour.wing_mask(1.0 - g)
+    assert used_b == {"dark": "bright", "bright": "dark", "texture": "texture"}[used_a]
+    assert np.mean(a != b) < 1e-3
+    dark, _ = contour.wing_mask(g, method="dark")
+    bright, _ = contour.wing_mask(1.0 - g, method="bright")
+    assert np.array_equal(dark, bright)
+    assert (dark & m).sum() / (dark | m).sum() > 0.95

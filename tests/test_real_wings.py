@@ -53,3 +53,20 @@ def test_every_shared_wing_is_honest(wings):
             assert est.message and est.status is not Status.SUCCESS
             misses.append(path.name)
     assert len(misses) <= max(1, len(wings) // 10), misses
+
+
+def test_inverted_photograph_is_segmented_like_the_original(wings, tmp_path):
+    """A Drosophila photograph the texture route cannot segment (63050: the dark route does),
+    inverted: the bright route gives the same margin and the fit the same rebuild."""
+    import numpy as np
+    from skimage import io, util
+    path = WINGS / "drosophila_mlmorph_63050.jpg"
+    if not path.exists():
+        pytest.skip(f"{path.name} not in {WINGS}")
+    inv = tmp_path / "inverted.png"
+    io.imsave(inv, util.invert(io.imread(path)), check_contrast=False)
+    (p0, i0), (p1, i1) = load_margin(path), load_margin(inv)
+    assert (i0["mask_method"], i1["mask_method"]) == ("dark", "bright")
+    assert np.mean(i0["mask"] != i1["mask"]) < 1e-3
+    est = _infer(inv)
+    assert est.success and est.rebuild_error <= 0.02, est.message

@@ -47,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smoothing", default="gcv", help="'gcv', 'noise' or a window in margin lengths")
     p.add_argument("--max-rebuild-error", type=float, default=0.02,
                    help="rebuild distance (fraction of L) above which a wing fails (default 0.02)")
-    p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark"))
+    p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"))
     p.add_argument("--band", type=int, default=0,
                    help="bootstrap replicates for a kappa band in kappa.csv (default 0: none)")
     p.add_argument("--grid", type=int, default=101, help="points of the common s grid (default 101)")

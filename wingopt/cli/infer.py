@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--band", type=int, default=0,
                    help="bootstrap replicates for an uncertainty band of the kappa >= 0 LSQ fit "
                         "(default 0: none)")
-    p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark"),
+    p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"),
                    help="segmentation method for images")
     p.add_argument("--out", default=None, help="output directory")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")

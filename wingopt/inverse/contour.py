@@ -13,12 +13,15 @@ Pipeline
      threshold, closing, hole filling, opening, largest component;
    - ``"dark"``: a wing darker than a slowly varying light background (raw
      photographs): background by a large median, hysteresis threshold on the
-     darkness, then the same clean-up.
+     darkness, then the same clean-up;
+   - ``"bright"``: the same for a wing brighter than its background (dark-field
+     or inverted photographs): ``"dark"`` of the inverted grey levels.
 
    ``"auto"`` picks ``"mask"`` when >= 20 % of pixels sit at the border's grey
    level (unless the texture route finds, inside that mask, a wing covering
    under 70 % of it: a photograph pasted on a flat canvas), else ``"texture"`` when its mask has solidity >= 0.9, else whichever of
-   ``"texture"``/``"dark"`` has the larger solidity.
+   ``"texture"``/``"dark"``/``"bright"`` has the largest solidity (on a photograph of
+   one polarity the other's mask is empty: its Otsu threshold is not positive).
 3. :func:`outline_from_mask` -- the longest iso-contour of the 1-px padded mask,
    in pixel coordinates ``(x, y) = (column, row)``.
 4. :func:`select_margin` -- the open margin between two hinge points, either
@@ -54,7 +57,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-MASK_METHODS = ("auto", "binary", "mask", "texture", "dark")
+MASK_METHODS = ("auto", "binary", "mask", "texture", "dark", "bright")
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
 
@@ -482,10 +485,10 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
     ----------
     image : ndarray, shape (H, W)
         Grey levels (any range).
-    method : {"auto", "binary", "mask", "texture", "dark"}
+    method : {"auto", "binary", "mask", "texture", "dark", "bright"}
         See the module docstring for the rules.  A (near-)binary image
         (:func:`binary_levels`) is always read as a binary mask, whatever its
-        polarity, unless "texture" or "dark" is asked for.
+        polarity, unless "texture", "dark" or "bright" is asked for.
     highpass, energy : float
         Gaussian widths in pixels of the high-pass and of the local RMS energy
         (texture method).
@@ -548,9 +551,12 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
             if st >= 0.9 and mt.mean() >= min_fraction:
                 m, chosen = mt, "texture"
             else:
-                md = _at_working_size(_dark_mask, g, max_side, closing, op)
-                sd = _solidity(md)
-                m, chosen = (md, "dark") if sd > st else (mt, "texture")
+                m, chosen, best = mt, "texture", st
+                for name, gg in (("dark", g), ("bright", 1.0 - g)):
+                    mc = _at_working_size(_dark_mask, gg, max_side, closing, op)
+                    sc = _solidity(mc)
+                    if sc > best:
+                        m, chosen, best = mc, name, sc
             log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
     if chosen == "mask" and method != "auto":
         m = _plain_mask(g, 1 if opening is None else op)
@@ -558,6 +564,8 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         m = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
     elif chosen == "dark" and method != "auto":
         m = _at_working_size(_dark_mask, g, max_side, closing, op)
+    elif chosen == "bright" and method != "auto":
+        m = _at_working_size(_dark_mask, 1.0 - g, max_side, closing, op)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
         raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
