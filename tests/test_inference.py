@@ -242,3 +242,25 @@ def test_card_lsq_is_available_and_honest(asym):
     kf, xy = asym
     est = infer_stiffness(xy, method="lsq")
     assert est.success == (est.rebuild_error <= est.max_rebuild_error)
+
+
+def test_a_fit_of_the_reversed_margin_maps_back(asym):
+    """The second start of the shape fit (the margin traversed the other way round), mapped
+    back to the margin's own frame: its nodes lie on the data, its kappa is the truth's, and
+    the forward equilibrium of that kappa, placed at its first node, is that curve."""
+    from wingopt.inverse import fit as shape_fit
+    from wingopt.inverse.contour import smooth_margin
+    from wingopt.inverse.methods import _fit_in_frame
+    kf, xy = asym
+    geom = smooth_margin(xy)
+    back = smooth_margin(geom.data[::-1], smoothing=float(geom.width), samples=geom.s.size)
+    other = shape_fit.fit_shape(back, 0.0, segments=120)
+    theta, nodes, sj, kj = _fit_in_frame(other, geom, True)
+    assert hausdorff(nodes, geom.data) < 2e-3
+    sel = (sj >= 0.1) & (sj <= 0.9)
+    assert np.max(np.abs(kj - kf(sj))[sel]) / kf(sj)[sel].max() < 0.02
+    M = 2 * theta.size
+    th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(theta.size) + 0.5) / theta.size, theta)
+    raw = shape_fit.equilibrium(shape_fit.resample_kappa(sj[1:-1], kj[1:-1], M), th0)
+    assert raw.success
+    assert hausdorff(np.column_stack([raw.x, raw.y]) + nodes[0], nodes) < 3e-3

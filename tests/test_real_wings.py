@@ -65,7 +65,7 @@ def test_inverted_photograph_is_segmented_like_the_original(wings, tmp_path):
         pytest.skip(f"{path.name} not in {WINGS}")
     inv = tmp_path / "inverted.png"
     io.imsave(inv, util.invert(io.imread(path)), check_contrast=False)
-    (p0, i0), (p1, i1) = load_margin(path), load_margin(inv)
+    (_, i0), (_, i1) = load_margin(path), load_margin(inv)
     assert (i0["mask_method"], i1["mask_method"]) == ("dark", "bright")
     assert np.mean(i0["mask"] != i1["mask"]) < 1e-3
     est = _infer(inv)

@@ -228,6 +228,11 @@ class ShapeSpace:
     to ``minimax_rounds`` Lawson refits move it towards the minimax fit (0: least
     squares only); the rest of the allowance is left for the rebuild's distance
     from the fit.
+
+    ``reverse_start``: when the fit's own rebuild still misses, the margin is fitted
+    once more traversed the other way round (a second start of the nonconvex fit;
+    the model is symmetric under s -> 1 - s), and the closer fit is kept
+    (``info["reversed_fit"]`` says which).
     """
 
     name = "shape"
@@ -235,6 +240,7 @@ class ShapeSpace:
     contrast: float = 100.0
     chord_slack: float | None = None
     minimax_rounds: int = 6
+    reverse_start: bool = True
 
 
 @dataclass(frozen=True)
@@ -697,22 +703,69 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     return replace(est, wall_time=time.perf_counter() - t0)
 
 
+def _shape_fits(geom, p, opts, max_rebuild_error):
+    """The shape fit, and a second start traversed the other way when the first would miss.
+
+    The model is symmetric under reversing the margin (s -> 1 - s), but the fit is a
+    nonconvex problem solved locally, and on hard margins its two traversals end in
+    different local optima (on a turned *Drosophila* photograph whose hinges swap,
+    1.61 % against 2.02 % of L).  When the fit's own rebuild at 2N lies farther than
+    ``max_rebuild_error`` from the data, the margin is fitted again hinge to hinge the
+    other way round (the same smoothing window) and the fit whose rebuild lies closer
+    is kept.  Returns (fit, reversed?).
+    """
+    from wingopt.inverse.contour import smooth_margin
+    slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
+    kw = dict(segments=opts.segments, contrast=opts.contrast, fix_chord=slack,
+              max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds)
+    fit = fit_shape(geom, p, **kw)
+    if not (opts.reverse_start and fit.largest > max_rebuild_error):
+        return fit, False
+    back = smooth_margin(geom.data[::-1], smoothing=float(geom.width), samples=geom.s.size)
+    other = fit_shape(back, p, **kw)
+    log.info("shape fit: rebuild distance %.4g this way, %.4g the other way round", fit.largest, other.largest)
+    if other.converged and other.largest < fit.largest:
+        return replace(other, solves=fit.solves + other.solves, iterations=fit.iterations + other.iterations), True
+    return replace(fit, solves=fit.solves + other.solves, iterations=fit.iterations + other.iterations), False
+
+
+def _fit_in_frame(fit, geom, reversed_fit):
+    """(theta (N,), nodes (N+1, 2), joint s, joint kappa) of a fit in ``geom``'s frame.
+
+    A fit of the reversed margin lives in its own normalised frame (``fit.normalised``
+    maps it to ``geom``'s): its nodes are mapped back and traversed the other way, its
+    angles follow from the mapped nodes, and kappa(s) becomes kappa(1 - s) (kappa / (F L^2)
+    of a unit rod: the rebuild is that fit's shape at unit length, the two smoothed lengths
+    differing by well under 1 %).  Its first node is then
+    the posterior end of that fit, within the chord slack of the anterior hinge: the
+    rebuild is placed there (``info["anchor"]``).
+    """
+    sf, kf = fit.kappa_full()
+    if not reversed_fit:
+        return fit.theta, fit.xy, sf, kf
+    xy = fit.normalised.to_input(fit.xy)[::-1]
+    d = np.diff(xy, axis=0)
+    theta = np.arctan2(d[:, 1], d[:, 0])
+    return theta, xy, (1.0 - sf)[::-1], kf[::-1]
+
+
 def _estimate(geom, p, opts, max_rebuild_error: float = 0.02) -> StiffnessEstimate:
     """Run one method; ``success`` here only says the fit itself converged."""
     d = geom.chord
     conv, msg, nit = True, "fit converged", 0
     if opts.name == "shape":
-        slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
-        fit = fit_shape(geom, p, segments=opts.segments, contrast=opts.contrast, fix_chord=slack,
-                        max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds)
-        sf, kf = fit.kappa_full()
+        fit, reversed_fit = _shape_fits(geom, p, opts, max_rebuild_error)
+        theta, xy, sf, kf = _fit_in_frame(fit, geom, reversed_fit)
         k = np.exp(np.interp(geom.s, sf, np.log(kf)))
-        info = {"theta": fit.theta, "fitted": fit.xy, "alpha": fit.alpha, "misfit": fit.misfit,
+        info = {"theta": theta, "fitted": xy, "alpha": fit.alpha, "misfit": fit.misfit,
                 "noise": fit.noise, "kappa_max": fit.kappa_max, "cap_active": fit.active,
                 "segments": opts.segments, "kappa_joints": (sf, kf), "solves": fit.solves,
-                "fit_largest_distance": fit.largest, "minimax_refits": fit.minimax_refits}
+                "fit_largest_distance": fit.largest, "minimax_refits": fit.minimax_refits,
+                "reversed_fit": reversed_fit, "anchor": xy[0].copy()}
         conv, nit = fit.converged, fit.iterations
-        msg = ("shape fit converged" if conv else "shape fit did not converge") + f" ({fit.message})"
+        msg = (("shape fit converged" if conv else "shape fit did not converge") + f" ({fit.message}"
+               + ("; fitted hinge to hinge the other way round, whose rebuild lies closer" if reversed_fit else "")
+               + ")")
     elif opts.name == "paper":
         k, info = _paper(geom, p, opts.kappa0, opts.dkappa0)
     elif opts.name == "closed":
@@ -767,7 +820,9 @@ def _with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     if not shape.success:
         log.info("rebuild: warm start failed (%s); using the default branch search", shape.solver_status)
         shape = solve(scene, segments)
-    xy = shape.points
+    # placed like the fit: at its first node (the anterior hinge, or where a fit of the
+    # reversed margin put it; the model is translation invariant)
+    xy = shape.points + np.asarray(est.info.get("anchor", (0.0, 0.0)), float)
     err = hausdorff(xy, geom.data)
     eq_err = float("nan")
     if fitted is not None:
