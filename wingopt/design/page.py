@@ -512,8 +512,6 @@ class DesignApp:
         s = np.clip(np.asarray(est.s, float) / float(est.s[-1]), 0.0, 1.0)
         s[0], s[-1] = 0.0, 1.0
         fitted = Stiffness.from_samples(s, np.clip(k, KAPPA_MIN, KAPPA_MAX), kind="pchip", name="fitted")
-        self.info.object = head + (f"\n\nLoaded exactly ({len(s)} samples, F = 1, pinned-pinned); "
-                                   f"dragging one of its {FIT_POINTS} control points edits a copy.")
         self._syncing = True
         try:
             self.control.value, self.force.value = "force F", 1.0
@@ -530,6 +528,9 @@ class DesignApp:
             return
         self._set_mode_widget(LOADED)
         self.scale.value = 1.0
+        # the report last, once the fit is loaded (a reader of the message sees the new state)
+        self.info.object = head + (f"\n\nLoaded exactly ({len(s)} samples, F = 1, pinned-pinned); "
+                                   f"dragging one of its {FIT_POINTS} control points edits a copy.")
         self.solver.reset_previous()
         self._submit()
 

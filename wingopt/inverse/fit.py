@@ -31,7 +31,8 @@ the model position at s_k is the linear interpolation between nodes.  The
 misfit is the mean squared point-to-model distance (a quadratic form in the
 nodes with a tridiagonal matrix, so the NLP is sparse and built once per N).
 Optionally the correspondences are refreshed by projecting the data on the
-fitted polygon (``refine``).
+fitted polygon (``refine``; the first round on the discrepancy fit, so that the
+resolution search's solves use it at no extra solve).
 
 Regularisation rule (discrepancy principle)
 ------------------------------------------
@@ -50,6 +51,15 @@ chord (default contrast 100): a stated modelling cap that replaces the infinite
 stiffness a straight or concave stretch would need; kappa_max / contrast^2 is
 the matching floor (without it the joints next to a hinge, where M -> 0, take
 kappa ~ 1e-8, and the forward solvers lose the equilibrium to round-off).
+
+Resolution rule
+---------------
+alpha is then raised to the smallest value on the decade grid alpha_disc x 10^k
+whose kappa is *resolved*: its equilibrium at 2N (the project's Newton from the
+fit) lies within ``resolve_tol`` (1e-3 L) of the fitted curve.  The search
+starts at the grid point nearest 1e-6 (where real outlines end up) with one cold
+solve and moves a decade at a time (down while resolved, up until resolved);
+for a resolution that improves with alpha this is the upward scan's answer.
 
 Largest distance (Lawson's minimax refits)
 -----------------------------------------
