@@ -206,12 +206,13 @@ def _frame(fig, ax, labels: bool = False) -> None:
 
 
 def _plots(out, pts, info, est, study):
-    import matplotlib
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a bare Agg figure: no pyplot (its import alone costs a fresh process ~0.7 s here) and
+    # no GUI backend, whatever the session's matplotlib backend is
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    fig = plt.figure(figsize=(7, 5.5), dpi=_DPI)      # one figure, cleared for each PNG
+    fig = Figure(figsize=(7, 5.5), dpi=_DPI)          # one figure, cleared for each PNG
+    FigureCanvasAgg(fig)
     shown = _Shown(info["image"]) if info.get("image") is not None else None
 
     ax = fig.add_subplot()
@@ -284,7 +285,6 @@ def _plots(out, pts, info, est, study):
     if shown is not None:
         shown.coarsen(ax, art)
     fig.savefig(os.path.join(out, "rebuilt.png"), dpi=_DPI, pil_kwargs=_PNG)
-    plt.close(fig)
 
 
 def _wrap(text: str, width: int = 90) -> str:
