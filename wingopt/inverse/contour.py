@@ -343,13 +343,23 @@ def _texture_mask(g, highpass, energy, r_close, r_open, region=None):
     return _clean(m, r_close, r_open)
 
 
-def _dark_mask(g, r_close, r_open):
-    from skimage import filters
+def _background(g):
+    """The slowly varying background of a photograph: a large median, then a wide Gaussian
+    (on a copy subsampled to about 400 px a side), brought back to full size."""
     step = max(1, int(round(max(g.shape) / 400)))
     small = g[::step, ::step]
     bg = ndi.gaussian_filter(ndi.median_filter(small, size=15), max(g.shape) / 20 / step)
-    bg = ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
-    d = ndi.gaussian_filter(bg - g, 1.0)
+    return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
+
+
+def _dark_mask(g, r_close, r_open, bright=False, bg=None):
+    """A wing darker (``bright``: brighter) than the background :func:`_background`.
+
+    The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
+    mask of 1 - g, and one background ``bg`` serves both."""
+    from skimage import filters
+    bg = _background(g) if bg is None else bg
+    d = ndi.gaussian_filter(g - bg if bright else bg - g, 1.0)
     if np.ptp(d) < 1e-9:
         return np.zeros_like(g, dtype=bool)
     t = filters.threshold_otsu(d)
@@ -552,8 +562,14 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
                 m, chosen = mt, "texture"
             else:
                 m, chosen, best = mt, "texture", st
-                for name, gg in (("dark", g), ("bright", 1.0 - g)):
-                    mc = _at_working_size(_dark_mask, gg, max_side, closing, op)
+                shared = {}                       # one background for both polarities
+
+                def polar(gg, r_close, r_open, bright):
+                    if "bg" not in shared:
+                        shared["bg"] = _background(gg)
+                    return _dark_mask(gg, r_close, r_open, bright, shared["bg"])
+                for name in ("dark", "bright"):
+                    mc = _at_working_size(polar, g, max_side, closing, op, name == "bright")
                     sc = _solidity(mc)
                     if sc > best:
                         m, chosen, best = mc, name, sc
@@ -562,10 +578,8 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         m = _plain_mask(g, 1 if opening is None else op)
     elif chosen == "texture" and method != "auto":
         m = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
-    elif chosen == "dark" and method != "auto":
-        m = _at_working_size(_dark_mask, g, max_side, closing, op)
-    elif chosen == "bright" and method != "auto":
-        m = _at_working_size(_dark_mask, 1.0 - g, max_side, closing, op)
+    elif chosen in ("dark", "bright") and method != "auto":
+        m = _at_working_size(_dark_mask, g, max_side, closing, op, chosen == "bright")
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
         raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
