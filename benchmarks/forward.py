@@ -46,6 +46,7 @@ import numpy as np  # noqa: E402
 
 import wingopt  # noqa: E402
 import wingopt.solvers.ipopt  # noqa: E402
+from benchmarks._report import md_table  # noqa: E402
 from wingopt import profiles  # noqa: E402
 from wingopt import references as ref  # noqa: E402
 
@@ -534,12 +535,6 @@ def load_average() -> str:
 
 
 # ----------------------------------------------------------------------------- report
-def md_table(headers, rows) -> list:
-    """Markdown table lines from a header list and rows of cells."""
-    return (["| " + " | ".join(headers) + " |", "|---" * len(headers) + "|"]
-            + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
-
-
 def matched_table(all_rows, kind):
     """Rows: problem x target; columns: wingopt tolerance time and the ratio of each peer to it."""
     peers = ["solve_bvp", "solve_ivp shooting", "Euler shooting (paper)"]

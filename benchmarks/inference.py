@@ -43,6 +43,8 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
+from benchmarks._report import md_table  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 STAGES = ("segmentation", "smoothing", "fit", "rebuild", "tension", "plots")
 IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
@@ -153,12 +155,6 @@ def _landmark_run(path: Path):
         est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
         return bool(est.success), est.status.name, float(est.rebuild_error)
     return None
-
-
-def md_table(headers, rows) -> list:
-    """Markdown table lines from a header list and rows of cells."""
-    return (["| " + " | ".join(headers) + " |", "|---" * len(headers) + "|"]
-            + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
 
 
 def table(results) -> list:

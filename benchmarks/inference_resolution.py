@@ -35,6 +35,8 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
+from benchmarks._report import md_table  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 SEGMENTS = (80, 100, 120, 160, 200)
 IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
@@ -131,9 +133,7 @@ def main(argv=None) -> int:
     md = ["# Resolution trade of the default inference method (`ShapeSpace(segments=N)`)", "",
           f"One run; 1-minute load {load0:.2f} at the start and {os.getloadavg()[0]:.2f} at the end. "
           "Contracts: 2 % (noise 0) and 8 % (noise 1e-4) largest error, 8 % relative L2 for the "
-          "contrast profiles; real wings within 2 % of L.", "",
-          "| " + " | ".join(heads) + " |", "|---" * len(heads) + "|"]
-    md += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+          "contrast profiles; real wings within 2 % of L.", ""] + md_table(heads, rows)
     text = "\n".join(md) + "\n"
     print(text)
     (HERE / "inference_resolution_results.md").write_text(text, encoding="utf-8")

@@ -28,6 +28,8 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
+from benchmarks._report import md_table  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 IMAGES = ("drosophila_mlmorph_63001.jpg", "drosophila_mlmorph_63014.jpg", "drosophila_mlmorph_63036.jpg",
           "drosophila_mlmorph_63050.jpg", "drosophila_mlmorph_63064.jpg", "mosquito_balrog_ae_aegypti_01.png",
@@ -87,9 +89,7 @@ def main(argv=None) -> int:
     md = ["# Presentation variants of the shared images (`wingopt infer` calls, default method)", "",
           f"One run; {total[0]} of {total[1]} succeed ("
           + ", ".join(f"{k}: {v[0]}/{v[1]}" for k, v in counts.items()) + f"); 1-minute load "
-          f"{os.getloadavg()[0]:.2f} at the end.", "",
-          "| " + " | ".join(heads) + " |", "|---" * len(heads) + "|"]
-    md += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+          f"{os.getloadavg()[0]:.2f} at the end.", ""] + md_table(heads, rows)
     text = "\n".join(md) + "\n"
     print(text)
     (HERE / "inference_variants_results.md").write_text(text, encoding="utf-8")
