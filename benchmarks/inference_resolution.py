@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from benchmarks._report import md_table  # noqa: E402
+from benchmarks._report import md_table, publish  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 SEGMENTS = (80, 100, 120, 160, 200)
@@ -134,9 +134,7 @@ def main(argv=None) -> int:
           f"One run; 1-minute load {load0:.2f} at the start and {os.getloadavg()[0]:.2f} at the end. "
           "Contracts: 2 % (noise 0) and 8 % (noise 1e-4) largest error, 8 % relative L2 for the "
           "contrast profiles; real wings within 2 % of L.", ""] + md_table(heads, rows)
-    text = "\n".join(md) + "\n"
-    print(text)
-    (HERE / "inference_resolution_results.md").write_text(text, encoding="utf-8")
+    publish(md, HERE / "inference_resolution_results.md")
     return 0
 
 

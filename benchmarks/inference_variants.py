@@ -28,7 +28,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from benchmarks._report import md_table  # noqa: E402
+from benchmarks._report import md_table, publish  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 IMAGES = ("drosophila_mlmorph_63001.jpg", "drosophila_mlmorph_63014.jpg", "drosophila_mlmorph_63036.jpg",
@@ -90,9 +90,7 @@ def main(argv=None) -> int:
           f"One run; {total[0]} of {total[1]} succeed ("
           + ", ".join(f"{k}: {v[0]}/{v[1]}" for k, v in counts.items()) + f"); 1-minute load "
           f"{os.getloadavg()[0]:.2f} at the end.", ""] + md_table(heads, rows)
-    text = "\n".join(md) + "\n"
-    print(text)
-    (HERE / "inference_variants_results.md").write_text(text, encoding="utf-8")
+    publish(md, HERE / "inference_variants_results.md")
     return 0
 
 
