@@ -27,7 +27,7 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-import wingopt  # first: its import caps the BLAS thread pools (wingopt._threads)
+import wingopt  # noqa: F401  first: its import caps the BLAS thread pools (wingopt._threads)
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -53,9 +53,7 @@ def synthetic_cases():
     cases.append(("bump, noise 1e-4", xy + 1e-4 * np.random.default_rng(3).standard_normal(xy.shape),
                   kf, False, "max"))
     for contrast in (3.0, 10.0):
-        base = 0.06 / np.sqrt(contrast)
-        k2 = wingopt.Stiffness.gaussian_bumps(base, [(base * (contrast - 1), 0.3, 0.12),
-                                                     (base * (contrast - 1) * 0.6, 0.72, 0.1)])
+        k2 = profiles.contrast_profile(contrast)
         xy, _ = synthetic_margin(k2, points=1000)
         rng = np.random.default_rng(int(contrast))
         a = rng.uniform(0, 2 * np.pi)

@@ -185,9 +185,9 @@ def _rel_l2(est_s, est_k, kf, flip=False):
 def test_default_method_recovers_strong_contrast_under_noise_and_transforms(contrast):
     """Wing-like profiles with kappa max/min up to 10, noise 1e-4 L, random rotation, scale and
     reversal: the default method is within 8 % relative L2 on [0.1, 0.9] and says success."""
-    base = 0.06 / np.sqrt(contrast)      # soft enough to be a wing, stiff enough not to loop
-    kf = wingopt.Stiffness.gaussian_bumps(base, [(base * (contrast - 1), 0.3, 0.12),
-                                                 (base * (contrast - 1) * 0.6, 0.72, 0.1)])
+    kf = profiles.contrast_profile(contrast)
+    ks = np.linspace(0, 1, 2001)
+    assert 0.7 * contrast < kf(ks).max() / kf(ks).min() < 1.1 * contrast
     xy, _ = synthetic_margin(kf, points=1000)
     rng = np.random.default_rng(int(contrast))
     a = rng.uniform(0, 2 * np.pi)

@@ -11,7 +11,7 @@ import numpy as np
 
 from wingopt.model.stiffness import Stiffness
 
-__all__ = ["two_bump", "fig5_symmetric", "fig5_shifted", "fig5_long_tail", "step_profile",
+__all__ = ["two_bump", "contrast_profile", "fig5_symmetric", "fig5_shifted", "fig5_long_tail", "step_profile",
            "asymmetric_bump", "fig2c_nonuniform", "fig6_drosophila_veinless", "fig6_zygaenidae",
            "fig6_tortricidae", "fig6_crambidae", "fig6_eustheniidae", "SPECIES", "NAMED", "named"]
 
@@ -29,6 +29,15 @@ def two_bump(c: float = 1.0, shift: float | None = None) -> Stiffness:
 def asymmetric_bump() -> Stiffness:
     """A smooth asymmetric profile used for convergence and benchmark runs."""
     return Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)], name="asymmetric")
+
+
+def contrast_profile(contrast: float) -> Stiffness:
+    """A wing-like two-bump profile with kappa max / min about ``contrast`` (the inference
+    issue's recovery family): soft enough to be a wing, stiff enough not to loop."""
+    base = 0.06 / np.sqrt(float(contrast))
+    return Stiffness.gaussian_bumps(base, [(base * (contrast - 1), 0.3, 0.12),
+                                           (base * (contrast - 1) * 0.6, 0.72, 0.1)],
+                                    name=f"contrast {contrast:g}")
 
 
 def step_profile(smoothness: float = 0.0) -> Stiffness:
