@@ -569,7 +569,7 @@ def _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol, guess=RESOLUTION_
     # a jump of k decades: a cold solve from res's shape (a primal-dual warm start from so far
     # away can take several times the iterations of a cold one)
     cur = prob.solve(res["w"], min(a0 * 10.0 ** k, alpha_max)) if k > 0 else res
-    if _resolved(prob, cur, kmax, resolve_tol) and cur is not res:
+    if cur is not res and cur["ok"] and _resolved(prob, cur, kmax, resolve_tol):
         best = cur                                   # resolved: down while it stays resolved
         for j in range(k - 1, 0, -1):
             nxt = prob.solve(best, a0 * 10.0 ** j)

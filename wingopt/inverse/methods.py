@@ -736,9 +736,9 @@ def _fit_in_frame(fit, geom, reversed_fit):
     maps it to ``geom``'s): its nodes are mapped back and traversed the other way, its
     angles follow from the mapped nodes, and kappa(s) becomes kappa(1 - s) (kappa / (F L^2)
     of a unit rod: the rebuild is that fit's shape at unit length, the two smoothed lengths
-    differing by well under 1 %).  Its first node is then
-    the posterior end of that fit, within the chord slack of the anterior hinge: the
-    rebuild is placed there (``info["anchor"]``).
+    differing by well under 1 %).  Its first node is then the posterior end of that fit,
+    within the chord slack of the anterior hinge: the rebuild is placed there
+    (``info["anchor"]``).
     """
     sf, kf = fit.kappa_full()
     if not reversed_fit:
