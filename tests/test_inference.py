@@ -264,3 +264,37 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     raw = shape_fit.equilibrium(shape_fit.resample_kappa(sj[1:-1], kj[1:-1], M), th0)
     assert raw.success
     assert hausdorff(np.column_stack([raw.x, raw.y]) + nodes[0], nodes) < 3e-3
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 30), warm=st.booleans())
+def test_active_set_nnls_is_nnls_or_declines(seed, n, warm):
+    """The tension sweep's active-set solver, from any guess: NNLS's minimiser to round-off, or None."""
+    from scipy.optimize import nnls
+
+    from wingopt.inverse.methods import _active_set_nnls
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n + 5, n))
+    b = rng.standard_normal(n + 5)
+    ref = nnls(A, b)[0]
+    guess = ref > 0 if warm else rng.random(n) < 0.5
+    x = _active_set_nnls(A.T @ A, A.T @ b, guess)
+    if x is not None:
+        assert np.all(x >= 0)
+        assert np.allclose(x, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
+    if warm:
+        assert x is not None                 # from the right set: one solve, certified
+
+
+def test_tension_sweep_equals_one_fit_per_pressure(asym):
+    """The sweep's shared factorisations and warm active sets give each pressure's own
+    kappa >= 0 least squares (GCV lambda, NNLS), and kappa >= 0 is active somewhere."""
+    from wingopt.inverse.contour import smooth_margin
+    from wingopt.inverse.methods import _lsq, _lsq_sweep
+    _, xy = asym
+    geom = smooth_margin(xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape))
+    ps = np.linspace(-5.0, 20.0, 11)               # outward pressure above ~5 drives kappa to 0
+    sweep = _lsq_sweep(geom, ps)
+    one = np.array([_lsq(geom, float(p))[0] for p in ps])
+    assert np.max(np.abs(sweep - one)) <= 1e-9 * np.max(np.abs(one))
+    assert np.any(one <= 0.0)

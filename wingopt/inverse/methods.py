@@ -500,11 +500,47 @@ def _lsq(geom, pressure, nodes=101, lam=None, nonnegative=True):
                "status": int(res.status), "gcv_scores": scores}
 
 
+def _active_set_nnls(H, c, free, max_iterations: int = 25, tol: float = 1e-10):
+    """min 1/2 x^T H x - c^T x subject to x >= 0, by the primal-dual active-set method from
+    the guess ``free`` (bool: the variables expected to be positive), or None.
+
+    Each iteration solves the free block (Cholesky) and moves to the free set
+    {x_i > 0 on the free set} | {mu_i < 0 on the bound set}, mu = H x - c; it stops when the
+    set repeats.  The answer is returned only when it satisfies the KKT conditions
+    (x >= 0, mu >= 0, x_i mu_i = 0, to ``tol`` relative): then it is *the* minimiser (H is
+    positive definite), the one NNLS finds; otherwise None, and the caller uses NNLS.  From
+    a neighbouring problem's set (the next pressure of a sweep) it takes one or two solves.
+    """
+    import scipy.linalg as sla
+    n = c.size
+    scale = max(float(np.max(np.abs(c))), 1e-300)
+    free = np.asarray(free, bool).copy()
+    for _ in range(max_iterations):
+        x = np.zeros(n)
+        if free.any():
+            try:
+                x[free] = sla.cho_solve(sla.cho_factor(H[np.ix_(free, free)], check_finite=False),
+                                        c[free], check_finite=False)
+            except np.linalg.LinAlgError:
+                return None
+        mu = H @ x - c
+        new = (free & (x > 0)) | (~free & (mu < 0))
+        if np.array_equal(new, free):
+            ok = (x.min() >= -tol * scale and mu[~free].min(initial=0.0) >= -tol * scale
+                  and np.max(np.abs(mu[free]), initial=0.0) <= 1e-8 * scale)
+            return np.maximum(x, 0.0) if ok else None
+        free = new
+    return None
+
+
 def _lsq_sweep(geom, pressures, nodes=101):
     """``_lsq(geom, p, nodes, lam=None)[0]`` for every p of ``pressures``, shape (len, n).
 
     The matrix of the moment balance does not depend on p (only N does, affinely), so the
     GCV factorisations are shared by the whole sweep: each p still gets its own GCV lambda.
+    The kappa >= 0 problems are solved on the normal equations by the active-set method,
+    warm from the previous pressure's active set (:func:`_active_set_nnls`, KKT-checked),
+    with NNLS (:func:`_lsq_solve`) wherever that does not certify its answer.
     """
     A, _, D, tn, P = _lsq_system(geom, 0.0, nodes)
     sw = _lsq_weights(geom)
@@ -512,7 +548,16 @@ def _lsq_sweep(geom, pressures, nodes=101):
     B = np.column_stack([sw * moment_balance(geom, float(p))[0] for p in pressures])
     scores = _gcv_scores(A, B, D, _LAMS)
     lam = _LAMS[np.argmin(scores, axis=0)]
-    return np.array([P @ _lsq_solve(A, B[:, j], D, float(lam[j])).x for j in range(pressures.size)])
+    AtA, DtD, AtB = A.T @ A, D.T @ D, A.T @ B
+    free = np.ones(A.shape[1], bool)
+    out = []
+    for j in range(pressures.size):
+        x = _active_set_nnls(AtA + float(lam[j]) * DtD, AtB[:, j], free)
+        if x is None:
+            x = _lsq_solve(A, B[:, j], D, float(lam[j])).x
+        free = x > 0
+        out.append(P @ x)
+    return np.array(out)
 
 
 # ----------------------------------------------------------------------------- discrete model
