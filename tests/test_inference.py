@@ -253,7 +253,10 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     from wingopt.inverse.methods import _fit_in_frame
     kf, xy = asym
     geom = smooth_margin(xy)
-    back = smooth_margin(geom.data[::-1], smoothing=float(geom.width), samples=geom.s.size)
+    back = smooth_margin(geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window,
+                         samples=geom.s.size)
+    assert abs(back.width - geom.width) < 1e-3 * geom.width              # the same smoothing
+    assert abs(back.normalised.scale / geom.normalised.scale - 1) < 1e-3   # and the same length
     other = shape_fit.fit_shape(back, 0.0, segments=120)
     theta, nodes, sj, kj = _fit_in_frame(other, geom, True)
     assert hausdorff(nodes, geom.data) < 2e-3

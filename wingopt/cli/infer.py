@@ -246,7 +246,7 @@ def _plots(out, pts, info, est, study):
         if est.method != "lsq":    # the band belongs to the LSQ estimate: draw that too
             from wingopt.inverse.methods import infer_stiffness
             lsq = infer_stiffness(pts, pressure=est.pressure, method="lsq", rebuild=False,
-                                  smoothing=est.geometry.width)
+                                  smoothing=est.geometry.window)
             ax.plot(lsq.s, lsq.kappa, "--", color="tab:orange", lw=1, label="kappa (lsq)")
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
     ax.axhline(0, color="k", lw=0.5)

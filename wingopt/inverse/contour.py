@@ -1099,6 +1099,10 @@ class NormalisedMargin:
         xy = np.asarray(xy, dtype=float)
         return (xy * self.scale) @ self.matrix + self.origin
 
+    def from_input(self, points) -> np.ndarray:
+        """Map input points ``(K, 2)`` to normalised coordinates (the inverse of :meth:`to_input`)."""
+        return ((np.asarray(points, dtype=float) - self.origin) @ self.matrix.T) / self.scale
+
     def rescaled(self, factor: float) -> NormalisedMargin:
         """Same map with the length unit multiplied by ``factor``."""
         return NormalisedMargin(self.points / factor, self.origin, self.matrix, self.scale * factor)
@@ -1161,7 +1165,10 @@ class SmoothMargin:
     data : ndarray, shape (M, 2)
         The input points in the same normalised coordinates.
     gcv : dict
-        The widths tried and their scores.
+        The widths tried and their scores, and ``"window"``: the window as the ``smoothing``
+        float that reproduces this smoothing on the same points, in any units or orientation
+        (``width`` is in the smoothed length, which is shorter where the window cuts
+        corners).
     """
 
     s: np.ndarray
@@ -1181,6 +1188,11 @@ class SmoothMargin:
     def chord(self) -> float:
         """Chord length |r(1) - r(0)| in margin lengths."""
         return float(np.hypot(self.x[-1] - self.x[0], self.y[-1] - self.y[0]))
+
+    @property
+    def window(self) -> float:
+        """The ``smoothing`` float that reproduces this smoothing (see ``gcv["window"]``)."""
+        return float(self.gcv.get("window", self.width))
 
 
 POLYORDER = 5
@@ -1323,7 +1335,8 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     log.debug("smooth_margin: window %.3g (%s), noise %.3g, length factor %.5f",
               width, rule, noise, Ls)
     return SmoothMargin(sg, xg, yg, phig, d1, d2, float(width / Ls), float(noise / Ls), rule,
-                        norm2, norm2.points, {"widths": wins * h, "scores": np.asarray(scores)})
+                        norm2, norm2.points, {"widths": wins * h, "scores": np.asarray(scores),
+                                              "window": float(width)})
 
 
 def _resample(q, density):

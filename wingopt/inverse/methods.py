@@ -756,7 +756,7 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
     different local optima (on a turned *Drosophila* photograph whose hinges swap,
     1.61 % against 2.02 % of L).  When the fit's own rebuild at 2N lies farther than
     ``max_rebuild_error`` from the data, the margin is fitted again hinge to hinge the
-    other way round (the same smoothing window) and the fit whose rebuild lies closer
+    other way round (the same smoothing window: ``geom.window``) and the fit whose rebuild lies closer
     is kept.  Returns (fit, reversed?).
     """
     from wingopt.inverse.contour import smooth_margin
@@ -766,7 +766,8 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
     fit = fit_shape(geom, p, **kw)
     if not (opts.reverse_start and fit.largest > max_rebuild_error):
         return fit, False
-    back = smooth_margin(geom.data[::-1], smoothing=float(geom.width), samples=geom.s.size)
+    back = smooth_margin(geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window,
+                         samples=geom.s.size)
     other = fit_shape(back, p, **kw)
     log.info("shape fit: rebuild distance %.4g this way, %.4g the other way round", fit.largest, other.largest)
     if other.converged and other.largest < fit.largest:
@@ -778,17 +779,17 @@ def _fit_in_frame(fit, geom, reversed_fit):
     """(theta (N,), nodes (N+1, 2), joint s, joint kappa) of a fit in ``geom``'s frame.
 
     A fit of the reversed margin lives in its own normalised frame (``fit.normalised``
-    maps it to ``geom``'s): its nodes are mapped back and traversed the other way, its
-    angles follow from the mapped nodes, and kappa(s) becomes kappa(1 - s) (kappa / (F L^2)
-    of a unit rod: the rebuild is that fit's shape at unit length, the two smoothed lengths
-    differing by well under 1 %).  Its first node is then the posterior end of that fit,
+    maps it to the input's, ``geom.normalised`` from there to ``geom``'s): its nodes are
+    mapped back and traversed the other way, its angles follow from the mapped nodes, and
+    kappa(s) becomes kappa(1 - s) (the same smoothing window gives the same smoothed length,
+    so the length unit is the same).  Its first node is then the posterior end of that fit,
     within the chord slack of the anterior hinge: the rebuild is placed there
     (``info["anchor"]``).
     """
     sf, kf = fit.kappa_full()
     if not reversed_fit:
         return fit.theta, fit.xy, sf, kf
-    xy = fit.normalised.to_input(fit.xy)[::-1]
+    xy = geom.normalised.from_input(fit.normalised.to_input(fit.xy))[::-1]
     d = np.diff(xy, axis=0)
     theta = np.arctan2(d[:, 1], d[:, 0])
     return theta, xy, (1.0 - sf)[::-1], kf[::-1]
@@ -963,7 +964,7 @@ def stiffness_band(points, *, pressure: float = 0.0, method: str = "lsq", replic
         rep = fit + res[idx]
         rep[0], rep[-1] = fit[0], fit[-1]
         try:
-            g = smooth_margin(rep, smoothing=geom.width, samples=geom.s.size)
+            g = smooth_margin(rep, smoothing=geom.window, samples=geom.s.size)
             e = _estimate(g, pressure, method_options(method), **kw)
             ks.append(np.interp(geom.s, g.s, e.kappa))
         except ValueError as exc:
