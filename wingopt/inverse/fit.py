@@ -629,10 +629,10 @@ def _rebuild_score(prob, res, kmax, d):
     from wingopt.results.shape import hausdorff
     fit = _as_fit(res, prob.N, prob.p, kmax)
     M = 2 * prob.N
-    th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(prob.N) + 0.5) / prob.N, fit.theta)
     if prob.p != 0.0:
-        _, ok, th = resolution_check(fit, M)
-        return hausdorff(nodes(th), d) if ok else np.inf
+        _, ok, xyM = resolution_check(fit, M)
+        return hausdorff(xyM, d) if ok else np.inf
+    th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(prob.N) + 0.5) / prob.N, fit.theta)
     from wingopt.discretisation.midpoint import joint_stiffness, pack
     from wingopt.forward.assemble import model_spec
     from wingopt.model import Scene, Stiffness
@@ -771,26 +771,19 @@ def equilibrium(kappa_j, theta0, pressure=0.0):
                                      check=False)[0]
 
 
-def nodes(theta):
-    h = 1.0 / theta.size
-    return np.column_stack([np.r_[0.0, np.cumsum(np.cos(theta))] * h,
-                            np.r_[0.0, np.cumsum(np.sin(theta))] * h])
-
-
 def resolution_check(fit, M=None):
     """Equilibrium of the fitted kappa at another resolution M (default 2N), by Newton from the fit.
 
-    Returns (max node distance to the fitted curve at equal arc length, converged, theta_M).
+    Returns (max node distance to the fitted curve at equal arc length, converged, nodes (M+1, 2)).
     """
     N = fit.theta.size
     M = 2 * N if M is None else int(M)
     kj = resample_kappa(fit.s, fit.kappa, M)
     th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(N) + 0.5) / N, fit.theta)
     raw = equilibrium(kj, th0, fit.pressure)
-    th, ok = raw.theta, bool(raw.success)
     xyM = np.column_stack([raw.x, raw.y])
     sN = np.linspace(0, 1, N + 1)
     sM = np.linspace(0, 1, M + 1)
     ref = np.column_stack([np.interp(sM, sN, fit.xy[:, 0]), np.interp(sM, sN, fit.xy[:, 1])])
     dist = float(np.max(np.hypot(*(xyM - ref).T)))
-    return dist, ok, th
+    return dist, bool(raw.success), xyM

@@ -770,9 +770,9 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
                          samples=geom.s.size)
     other = fit_shape(back, p, **kw)
     log.info("shape fit: rebuild distance %.4g this way, %.4g the other way round", fit.largest, other.largest)
-    if other.converged and other.largest < fit.largest:
-        return replace(other, solves=fit.solves + other.solves, iterations=fit.iterations + other.iterations), True
-    return replace(fit, solves=fit.solves + other.solves, iterations=fit.iterations + other.iterations), False
+    flip = bool(other.converged and other.largest < fit.largest)
+    kept = other if flip else fit
+    return replace(kept, solves=fit.solves + other.solves, iterations=fit.iterations + other.iterations), flip
 
 
 def _fit_in_frame(fit, geom, reversed_fit):
