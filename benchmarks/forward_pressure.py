@@ -4,7 +4,7 @@
 Run ``python benchmarks/forward_pressure.py`` (about a minute; ``--quick`` uses fewer repeats).
 It prints one markdown table and writes it to ``benchmarks/forward_pressure_results.md``.
 
-Scenes (load control): the Fig. 4(b) scene (``wingopt.problems.fig4b_pressure``: the Fig. 2(c)
+Scenes (load control): the Fig. 4(b) scene (``problems.fig4b_pressure``: the Fig. 2(c)
 kappa, F = 0.8, pinned at s = 0, clamped at s = L at phi(L) of the pinned-pinned p = 0 wing,
 p = 1) and a clamped-clamped scene (asymmetric kappa, F = 1.2, phi(0) = 1.3, phi(L) = -1.6,
 p = 0.5).  Errors are max node position errors against tight shooting

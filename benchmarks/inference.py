@@ -51,7 +51,7 @@ IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 
 
 def find_wings() -> Path:
-    from wingopt.problems._problem_tools import wings_dir
+    from problems._problem_tools import wings_dir
     return wings_dir()
 
 

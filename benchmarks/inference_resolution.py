@@ -73,8 +73,8 @@ def recovery_error(est, kf, flip, metric) -> float:
 
 
 def wing_geometries():
+    from problems._problem_tools import wings_dir
     from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin, smooth_margin, validate_points
-    from wingopt.problems._problem_tools import wings_dir
     folder = wings_dir()
     if not folder.is_dir():
         return []

@@ -64,7 +64,7 @@ def run_variant(path: Path):
 def main(argv=None) -> int:
     from skimage import io
 
-    from wingopt.problems._problem_tools import wings_dir
+    from problems._problem_tools import wings_dir
     warnings.filterwarnings("ignore")
     folder = wings_dir()
     names = [n for n in IMAGES if (folder / n).exists()]

@@ -182,7 +182,7 @@ def test_morphospace_recovers_a_one_parameter_family():
 
 
 def test_morphospace_problem_script(tmp_path):
-    from wingopt.problems import morphospace as prob
+    from problems import morphospace as prob
     empty = tmp_path / "none"
     empty.mkdir()
     res = prob.run(folder=empty, out=tmp_path / "o0")

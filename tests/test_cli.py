@@ -7,7 +7,7 @@ import pytest
 from wingopt.cli import commands as cli
 from wingopt.io.scenes import load_scene
 
-SCENES = Path(__file__).resolve().parents[1] / "wingopt" / "problems" / "scenes"
+SCENES = Path(__file__).resolve().parents[1] / "problems" / "scenes"
 
 
 def test_every_shipped_scene_loads():

@@ -10,7 +10,7 @@ from wingopt.inverse.methods import synthetic_margin
 
 
 def _find_wings():
-    from wingopt.problems._problem_tools import wings_dir
+    from problems._problem_tools import wings_dir
     return wings_dir()
 
 

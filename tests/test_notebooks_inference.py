@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from wingopt.problems._problem_tools import wings_dir
+from problems._problem_tools import wings_dir
 
 NB = Path(__file__).resolve().parents[1] / "notebooks"
 WINGS = wings_dir()

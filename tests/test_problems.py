@@ -4,11 +4,11 @@ import importlib
 import numpy as np
 import pytest
 
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 
 def load(name):
-    return importlib.import_module(f"wingopt.problems.{name}")
+    return importlib.import_module(f"problems.{name}")
 
 
 def test_fig2b_matches_elliptic_closed_form(tmp_path):
@@ -130,7 +130,7 @@ def test_sec23_fixed_area():
 
 
 def _wings_or_skip():
-    from wingopt.problems.fig8_inference import wing_files, wings_dir
+    from problems.fig8_inference import wing_files, wings_dir
     if not wing_files():
         pytest.skip(f"shared wing images not found at {wings_dir()} (set WINGOPT_WINGS)")
 

@@ -374,7 +374,7 @@ def test_shoot_scene_conflicting_arguments_raise(kwargs, name):
 
 # --------------------------------------------------------------------------- solve_bvp peer: pressure, clamped
 def _fig4b_scene(pressure=1.0, end="clamped"):
-    """wingopt.problems.fig4b_pressure: Fig 2(c) kappa, F = 0.8, clamped at phi(L) of the p = 0 wing."""
+    """problems.fig4b_pressure: Fig 2(c) kappa, F = 0.8, clamped at phi(L) of the p = 0 wing."""
     kappa = profiles.fig2c_nonuniform()
     if end == "pinned":
         return Scene(stiffness=kappa, force=0.8, pressure=pressure)

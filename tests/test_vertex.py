@@ -172,7 +172,7 @@ def test_relaxation_with_t1s_keeps_mesh_valid():
 
 
 def test_fig10_small_facts():
-    from wingopt.problems.fig10_hybrid import run
+    from problems.fig10_hybrid import run
     r = run(cells=150, lloyd_iterations=20, compare_pure=True, progress=False)
     assert all(c["success"] for c in r["cases"])
     # the hybrid keeps the essential feature of the margin model: at the same chord the

@@ -18,7 +18,10 @@ Layers, each a subpackage (lower layers never import higher ones):
 - :mod:`wingopt.inverse`: contours, kappa inference, tension;
 - :mod:`wingopt.references`: independent oracles and peers;
 - :mod:`wingopt.vertex`: the hybrid cell vertex model;
-- :mod:`wingopt.io`, :mod:`wingopt.cli`, :mod:`wingopt.problems`.
+- :mod:`wingopt.io`, :mod:`wingopt.cli`.
+
+The paper's figures are the problem scripts of the package :mod:`problems`, installed
+beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 """
 import logging
 

@@ -51,12 +51,32 @@ class CLIError(Exception):
 
 # ---------------------------------------------------------------------------- problems
 def problems_dir() -> Path:
-    """The folder of the installed :mod:`wingopt.problems` package (``$WINGOPT_PROBLEMS`` overrides)."""
+    """The folder of the problem scripts (``$WINGOPT_PROBLEMS`` overrides).
+
+    The scripts are the top-level package :mod:`problems`, installed beside :mod:`wingopt`
+    (a wheel ships both). In a source checkout whose installed package does not carry it,
+    the ``problems/`` folder next to ``wingopt/`` is used and made importable.
+    """
     import os
 
-    from wingopt import problems
     env = os.environ.get(PROBLEMS_ENV)
-    return Path(env) if env else Path(problems.__file__).resolve().parent
+    if env:
+        return Path(env)
+    return _problems_package_dir()
+
+
+def _problems_package_dir() -> Path:
+    """Where ``import problems`` resolves (the checkout's folder when nothing is installed)."""
+    try:
+        import problems
+    except ImportError:
+        import wingopt
+        checkout = Path(wingopt.__file__).resolve().parents[1]
+        if not (checkout / "problems" / "__init__.py").is_file():
+            return checkout / "problems"          # find_problems reports it missing
+        sys.path.insert(0, str(checkout))
+        import problems
+    return Path(problems.__file__).resolve().parent
 
 
 def find_problems(names=None, folder: Path | None = None) -> list[Path]:
@@ -102,11 +122,10 @@ def _matches(stem: str, name: str) -> bool:
 
 
 def load_problem(path: Path):
-    """Import a problem script: ``wingopt.problems.<stem>`` when it is one, else by file path."""
-    from wingopt import problems
+    """Import a problem script: ``problems.<stem>`` when it is one, else by file path."""
     path = Path(path)
-    if path.resolve().parent == Path(problems.__file__).resolve().parent:
-        module = importlib.import_module(f"wingopt.problems.{path.stem}")
+    if path.resolve().parent == _problems_package_dir():
+        module = importlib.import_module(f"problems.{path.stem}")
     else:
         spec = importlib.util.spec_from_file_location(f"wingopt_problem_{path.stem}", path)
         module = importlib.util.module_from_spec(spec)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import wingopt
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "fig2b_elastica"
 SEGMENTS = 200

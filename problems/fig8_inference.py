@@ -53,9 +53,9 @@ from pathlib import Path
 
 import numpy as np
 
+from problems import _problem_tools as pt
 from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
 from wingopt.inverse.methods import PaperScheme, infer_stiffness
-from wingopt.problems import _problem_tools as pt
 
 NAME = "fig8_inference"
 SEGMENTS = 200                      # unused by the inference (shape method defaults); CLI symmetry

@@ -31,7 +31,7 @@ scale, the pure margin is solved under displacement control at the hybrid's
 chord (``wingopt.solve(Scene(stiffness=k, chord=d), segments=400)``), and its
 force comes out of the solve.
 
-Run: ``python -m wingopt.problems.fig10_hybrid --out out/fig10 [--cells 2107]``.
+Run: ``python -m problems.fig10_hybrid --out out/fig10 [--cells 2107]``.
 """
 from __future__ import annotations
 
@@ -44,9 +44,9 @@ import time
 
 import numpy as np
 
+from problems._problem_tools import say
 from wingopt import profiles
 from wingopt.model.stiffness import Stiffness
-from wingopt.problems._problem_tools import say
 from wingopt.vertex import (
     VertexParameters,
     build_tissue,

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import wingopt
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "fig2c_nonuniform"
 SEGMENTS = 200

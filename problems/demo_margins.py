@@ -1,6 +1,6 @@
-"""A small demo: solve and draw a few margins, and the equilibria of one profile.
+"""Demo: a few stable wing margins and every equilibrium of one profile.
 
-``python -m wingopt.demo [--out DIR]`` writes ``demo_margins.png`` and
+``python -m problems.demo_margins [--out DIR]`` writes ``demo_margins.png`` and
 ``demo_equilibria.png`` (also run by ``wingopt reproduce``).
 """
 from __future__ import annotations
@@ -83,7 +83,7 @@ def plot(result: dict, out: Path) -> list[Path]:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m wingopt.demo", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m problems.demo_margins", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     parser.add_argument("--segments", type=int, default=300, help="segments per margin")
     args = parser.parse_args(argv)

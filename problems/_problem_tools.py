@@ -1,7 +1,7 @@
-"""Shared helpers of the problem scripts (``wingopt.problems``).
+"""Shared helpers of the problem scripts (``problems``).
 
-The scripts in ``wingopt/problems/`` are importable modules with ``run``, ``plot`` and
-``main``; they import this module as ``from wingopt.problems import _problem_tools as pt``.
+The scripts in ``problems/`` are importable modules with ``run``, ``plot`` and
+``main``; they import this module as ``from problems import _problem_tools as pt``.
 Contents: the command-line skeleton (``run_main``, ``say``), CSV writing, shape
 measurements the tests assert (inflections, tip, bulge, mirror error), and the
 independent references they compare against (from :mod:`wingopt.references`).
@@ -34,7 +34,7 @@ def wings_dir() -> Path:
         for parent in (start, *start.parents):
             if (parent / "shared" / "wings").is_dir():
                 return parent / "shared" / "wings"
-    return REPO.parent.parent / "shared" / "wings"
+    return REPO.parent / "shared" / "wings"
 
 
 # ---------------------------------------------------------------------------- CLI skeleton

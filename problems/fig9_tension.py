@@ -67,10 +67,10 @@ from pathlib import Path
 
 import numpy as np
 
+from problems import _problem_tools as pt
 from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin, smooth_margin
 from wingopt.inverse.methods import _paper, infer_stiffness, pressure_interval
 from wingopt.io.tps import LandmarkHinge
-from wingopt.problems import _problem_tools as pt
 
 NAME = "fig9_tension"
 SEGMENTS = 200

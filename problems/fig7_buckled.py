@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 import wingopt
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "fig7_buckled"
 SEGMENTS = 150

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 import wingopt
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "sec23_fixed_area"
 SEGMENTS = 200

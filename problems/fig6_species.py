@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 import wingopt
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "fig6_species"
 SEGMENTS = 300

@@ -19,7 +19,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "morphospace"
 SEGMENTS = 200

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import wingopt
-from wingopt.problems import _problem_tools as pt
+from problems import _problem_tools as pt
 
 NAME = "fig5_case_study"
 SEGMENTS = 300
