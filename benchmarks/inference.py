@@ -86,13 +86,9 @@ def run_one(path: Path, out: Path) -> dict:
     """The CLI's pipeline for one image, stage by stage; returns timings and the outcome."""
     from wingopt.cli.infer import _plots, run_inference
     from wingopt.inverse import methods
-    from wingopt.inverse.contour import (
-        IMAGE_MIN_WIDTH,
-        curvature_content,
-        load_margin,
-        smooth_margin,
-        validate_points,
-    )
+    from wingopt.inverse.image import validate_points
+    from wingopt.inverse.margin import load_margin
+    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 
     _clear_caches()
     t = {}
@@ -143,8 +139,9 @@ def run_one(path: Path, out: Path) -> dict:
 def _landmark_run(path: Path):
     """The same inference with the hinge cut along TPS landmarks 6 and 12, where the folder's
     TPS file has a record for this image: (success, status, rebuild error), else None."""
-    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+    from wingopt.inverse.margin import load_margin
     from wingopt.inverse.methods import infer_stiffness
+    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps
     for tps in sorted(path.parent.glob("*.tps")):
         try:

@@ -74,7 +74,9 @@ def recovery_error(est, kf, flip, metric) -> float:
 
 def wing_geometries():
     from problems._problem_tools import wings_dir
-    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin, smooth_margin, validate_points
+    from wingopt.inverse.image import validate_points
+    from wingopt.inverse.margin import load_margin
+    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
     folder = wings_dir()
     if not folder.is_dir():
         return []

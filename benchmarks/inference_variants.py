@@ -49,8 +49,9 @@ def variants():
 
 
 def run_variant(path: Path):
-    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+    from wingopt.inverse.margin import load_margin
     from wingopt.inverse.methods import infer_stiffness
+    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     c = time.perf_counter()
     try:
         pts, info = load_margin(path, None, mask_method="auto")

@@ -12,8 +12,9 @@ import os
 
 import matplotlib.pyplot as plt
 
-from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+from wingopt.inverse.margin import load_margin
 from wingopt.inverse.methods import infer_stiffness, pressure_interval
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"
 here = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() else os.getcwd()

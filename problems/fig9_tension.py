@@ -68,8 +68,9 @@ from pathlib import Path
 import numpy as np
 
 from problems import _problem_tools as pt
-from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin, smooth_margin
+from wingopt.inverse.margin import load_margin
 from wingopt.inverse.methods import _paper, infer_stiffness, pressure_interval
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.io.tps import LandmarkHinge
 
 NAME = "fig9_tension"

@@ -5,8 +5,12 @@ import pytest
 
 from wingopt import profiles
 from wingopt.cli.infer import infer_main
-from wingopt.inverse import contour
+from wingopt.inverse.hinge import auto_hinge, select_margin
+from wingopt.inverse.image import read_image, validate_points
+from wingopt.inverse.margin import load_margin
 from wingopt.inverse.methods import synthetic_margin
+from wingopt.inverse.segmentation import binary_levels, outline_from_mask, wing_mask
+from wingopt.inverse.smoothing import curvature_content, smooth_margin
 
 
 def _find_wings():
@@ -28,7 +32,7 @@ def wings():
 
 def test_smoothing_ends_pinned():
     xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=500)
-    g = contour.smooth_margin(xy + 1e-4 * np.random.default_rng(0).standard_normal(xy.shape))
+    g = smooth_margin(xy + 1e-4 * np.random.default_rng(0).standard_normal(xy.shape))
     assert g.y[0] == 0 and g.y[-1] == 0 and g.dphi[0] == 0 and g.dphi[-1] == 0
     assert abs(g.s[-1] - 1) < 1e-12 and g.width > 0 and g.rule == "gcv"
     assert 5e-5 < g.noise < 2e-4
@@ -38,10 +42,10 @@ def test_smoothing_ends_pinned():
 @pytest.mark.parametrize("name, method", [("drosophila_mlmorph_63006.jpg", "texture"),
                                           ("mosquito_balrog_cx_pipiens_01.png", "mask")])
 def test_real_masks(name, method):
-    im = contour.read_image(WINGS / name)
-    mask, used = contour.wing_mask(im)
+    im = read_image(WINGS / name)
+    mask, used = wing_mask(im)
     assert used == method and 0.2 < mask.mean() < 0.7
-    pts, info = contour.load_margin(WINGS / name)
+    pts, info = load_margin(WINGS / name)
     assert pts.shape[0] > 300 and pts[0, 1] < pts[-1, 1]      # anterior = upper hinge point
 
 
@@ -50,17 +54,17 @@ def test_no_wing_image(tmp_path):
     p = tmp_path / "blank.png"
     io.imsave(p, np.full((60, 80), 200, dtype=np.uint8), check_contrast=False)
     with pytest.raises(ValueError, match="no wing"):
-        contour.load_margin(p)
+        load_margin(p)
     assert infer_main([str(p), "--out", str(tmp_path / "o")]) != 0
 
 
 def test_hinge_off_contour():
     t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     ell = np.column_stack([100 + 80 * np.cos(t), 50 + 30 * np.sin(t)])
-    sel = contour.select_margin(ell, [(20, 50), (100, 80)])
+    sel = select_margin(ell, [(20, 50), (100, 80)])
     assert sel.points.shape[0] > 200
     with pytest.raises(ValueError, match="off the contour"):
-        contour.select_margin(ell, [(20, 50), (100, 50)])
+        select_margin(ell, [(20, 50), (100, 50)])
 
 
 def test_cli_csv(tmp_path, capsys):
@@ -106,7 +110,7 @@ def test_binary_mask_any_polarity(tmp_path, wing, background):
     im = np.where(m, wing, background).astype(np.uint8)
     p = tmp_path / "mask.png"
     io.imsave(p, im, check_contrast=False)
-    pts, info = contour.load_margin(p)
+    pts, info = load_margin(p)
     assert info["mask_method"] == "binary"
     assert np.array_equal(info["mask"], m)
     ed = _edge_distance(info["outline"], m)
@@ -122,10 +126,10 @@ def test_binary_levels_jpeg_like_noise():
     m = _stalked_ellipse()
     rng = np.random.default_rng(1)
     g = np.where(m, 0.3, 0.95) + 0.01 * rng.standard_normal(m.shape)
-    assert contour.binary_levels(g) is not None
+    assert binary_levels(g) is not None
     photo = np.where(m, 0.5 + 0.2 * rng.random(m.shape), 0.9)
-    assert contour.binary_levels(photo) is None
-    mask, used = contour.wing_mask(g)
+    assert binary_levels(photo) is None
+    mask, used = wing_mask(g)
     assert used == "binary" and np.array_equal(mask, m)
 
 
@@ -134,8 +138,8 @@ def test_base_end_by_concavity():
     yy, xx = np.mgrid[:200, :400]
     m = ((xx - 200) / 150.0) ** 2 + ((yy - 100) / 60.0) ** 2 <= 1
     m &= (xx - 80) ** 2 + (yy - 48) ** 2 > 20 ** 2
-    outline = contour.outline_from_mask(m)
-    hinge, det = contour.auto_hinge(outline, details=True)
+    outline = outline_from_mask(m)
+    hinge, det = auto_hinge(outline, details=True)
     assert det["base_sign"] * det["axis"][0] < 0           # base at small x
     assert hinge[:, 0].max() < 120
 
@@ -188,24 +192,24 @@ def test_mlmorph_landmarks_on_image(wings):
     from wingopt.io import tps
     recs = tps.read_tps(wings / "drosophila_mlmorph_tps-example.tps")
     f = wings / "drosophila_mlmorph_63001.jpg"
-    im = contour.read_image(f)
-    mask, _ = contour.wing_mask(im)
+    im = read_image(f)
+    mask, _ = wing_mask(im)
     rec = tps.find_record(recs, f)
     inside = lambda p: mask[np.clip(p[:, 1].round().astype(int), 0, im.shape[0] - 1),
                             np.clip(p[:, 0].round().astype(int), 0, im.shape[1] - 1)]
     assert inside(tps.to_pixels(rec.landmarks, im.shape[0])).all()
     assert not inside(tps.to_pixels(rec.landmarks, im.shape[0], y_up=False)).all()
-    pts, info = contour.load_margin(f, tps.LandmarkHinge(wings / "drosophila_mlmorph_tps-example.tps"))
+    pts, info = load_margin(f, tps.LandmarkHinge(wings / "drosophila_mlmorph_tps-example.tps"))
     assert "landmarks" in info["rule"] and 0.15 < info["curvature"].chord < 0.3
 
 
 def test_binary_masks_on_edge(wings):
     for f in sorted(wings.glob("mask_salcedo_*.png")):
-        pts, info = contour.load_margin(f)
+        pts, info = load_margin(f)
         assert info["mask_method"] == "binary"
         assert _edge_distance(info["outline"], info["mask"]).max() <= 0.75, f.name
     # the bee's base is on the right
-    pts, info = contour.load_margin(wings / "mask_salcedo_Hymenoptera_b1.png")
+    pts, info = load_margin(wings / "mask_salcedo_Hymenoptera_b1.png")
     assert info["hinge"][:, 0].min() > 0.85 * info["image"].shape[1]
 
 
@@ -221,19 +225,19 @@ def test_bad_csvs(tmp_path):
     xy2[5, 1] = np.inf
     _write_csv(p, xy2)
     with pytest.raises(ValueError, match="non-finite"):
-        contour.load_margin(p)
+        load_margin(p)
     p = tmp_path / "empty.csv"
     p.write_text("")
     with pytest.raises(ValueError, match="empty"):
-        contour.load_margin(p)
+        load_margin(p)
     p = tmp_path / "one.csv"
     p.write_text("x\n" + "\n".join(str(v) for v in xy[:, 0]))
     with pytest.raises(ValueError, match="single column"):
-        contour.load_margin(p)
+        load_margin(p)
     p = tmp_path / "few.csv"
     _write_csv(p, xy[::30])
     with pytest.raises(ValueError, match="at least 10"):
-        contour.load_margin(p)
+        load_margin(p)
 
 
 def test_self_intersecting_curves(tmp_path):
@@ -241,37 +245,37 @@ def test_self_intersecting_curves(tmp_path):
     t = np.linspace(-0.2, np.pi + 0.2, 300)
     fig8 = np.column_stack([np.sin(2 * t), np.sin(t)])
     with pytest.raises(ValueError, match="self-intersecting"):
-        contour.validate_points(fig8)
+        validate_points(fig8)
     p = tmp_path / "fig8_open.csv"
     _write_csv(p, fig8)
     with pytest.raises(ValueError, match="self-intersecting"):
-        contour.load_margin(p)
+        load_margin(p)
     # the closed figure-eight (t in [0, 2 pi]) read as an outline
     t = np.linspace(0, 2 * np.pi, 400)
     p = tmp_path / "fig8_closed.csv"
     _write_csv(p, np.column_stack([np.sin(2 * t), np.sin(t)]))
     with pytest.raises(ValueError, match="self-intersecting"):
-        contour.load_margin(p)
+        load_margin(p)
 
 
 def test_corrupt_image(tmp_path):
     p = tmp_path / "broken.jpg"
     p.write_bytes(b"\xff\xd8\xff\xe0 this is not really a jpeg" * 3)
     with pytest.raises(ValueError, match="not a readable image"):
-        contour.load_margin(p)
+        load_margin(p)
     p = tmp_path / "empty.png"
     p.write_bytes(b"")
     with pytest.raises(ValueError, match="not a readable image"):
-        contour.load_margin(p)
+        load_margin(p)
 
 
 def test_curvature_content():
     x = np.linspace(0, 1, 200)
     straight = np.column_stack([x, 1e-3 * np.sin(7 * x)])
-    cc = contour.curvature_content(straight)
+    cc = curvature_content(straight)
     assert cc.straight and cc.height < 0.01 and cc.chord > 0.99
     xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=300)
-    cc = contour.curvature_content(xy)
+    cc = curvature_content(xy)
     assert not cc.straight and cc.height > 0.1 and cc.turning > 1.0
 
 
@@ -292,7 +296,7 @@ def test_photograph_on_a_flat_canvas_is_segmented_inside_it():
     canvas[inside] = ndi.map_coordinates(photo, [v[inside], u[inside]], order=0)
     truth = np.zeros_like(inside)
     truth[inside] = ndi.map_coordinates(m.astype(float), [v[inside], u[inside]], order=0) > 0.5
-    mask, method = contour.wing_mask(canvas)
+    mask, method = wing_mask(canvas)
     assert method == "texture"
     iou = np.sum(mask & truth) / np.sum(mask | truth)
     assert iou > 0.8, iou
@@ -305,7 +309,7 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     from scipy import ndimage as ndi
     from skimage import morphology
 
-    from wingopt.inverse.contour import _disk_morphology
+    from wingopt.inverse.segmentation import _disk_morphology
     rng = np.random.default_rng(seed)
     m = ndi.gaussian_filter(rng.random((67, 91)), 2.5) > 0.5
     m[:3] = True                     # the wing touching the border
@@ -323,11 +327,11 @@ def test_photograph_polarity_does_not_matter():
     yy, xx = np.mgrid[:m.shape[0], :m.shape[1]]
     g = 0.8 + 0.1 * xx / m.shape[1] - 0.35 * m + 0.03 * rng.standard_normal(m.shape)
     g = np.clip(g, 0, 1)
-    a, used_a = contour.wing_mask(g)
-    b, used_b = contour.wing_mask(1.0 - g)
+    a, used_a = wing_mask(g)
+    b, used_b = wing_mask(1.0 - g)
     assert used_b == {"dark": "bright", "bright": "dark", "texture": "texture"}[used_a]
     assert np.mean(a != b) < 1e-3
-    dark, _ = contour.wing_mask(g, method="dark")
-    bright, _ = contour.wing_mask(1.0 - g, method="bright")
+    dark, _ = wing_mask(g, method="dark")
+    bright, _ = wing_mask(1.0 - g, method="bright")
     assert np.array_equal(dark, bright)
     assert (dark & m).sum() / (dark | m).sum() > 0.95

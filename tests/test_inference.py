@@ -112,7 +112,7 @@ def test_pressure_interval_closed_form_check(asym):
     assert lo == -np.inf and lo_s == -np.inf          # tension unbounded for clean shapes
     assert 0.3 < hi < 1.6 and abs(hi - hi_s) < 2e-3
     # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not
-    geom = wingopt.inverse.contour.smooth_margin(xy)
+    geom = wingopt.inverse.smoothing.smooth_margin(xy)
     sel = (geom.s >= 0.05) & (geom.s <= 0.95)
     kin, _ = wingopt.inverse.methods._closed(geom, 0.99 * hi_s / geom.chord)
     kout, _ = wingopt.inverse.methods._closed(geom, 1.05 * hi_s / geom.chord)
@@ -249,8 +249,8 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     back to the margin's own frame: its nodes lie on the data, its kappa is the truth's, and
     the forward equilibrium of that kappa, placed at its first node, is that curve."""
     from wingopt.inverse import fit as shape_fit
-    from wingopt.inverse.contour import smooth_margin
     from wingopt.inverse.methods import _fit_in_frame
+    from wingopt.inverse.smoothing import smooth_margin
     kf, xy = asym
     geom = smooth_margin(xy)
     back = smooth_margin(geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window,
@@ -292,8 +292,8 @@ def test_active_set_nnls_is_nnls_or_declines(seed, n, warm):
 def test_tension_sweep_equals_one_fit_per_pressure(asym):
     """The sweep's shared factorisations and warm active sets give each pressure's own
     kappa >= 0 least squares (GCV lambda, NNLS), and kappa >= 0 is active somewhere."""
-    from wingopt.inverse.contour import smooth_margin
     from wingopt.inverse.methods import _lsq, _lsq_sweep
+    from wingopt.inverse.smoothing import smooth_margin
     _, xy = asym
     geom = smooth_margin(xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape))
     ps = np.linspace(-5.0, 20.0, 11)               # outward pressure above ~5 drives kappa to 0

@@ -1,7 +1,7 @@
 """Stiffness inference for many wings: inputs, isolation, resume, dask workers, tables.
 
 ``infer_many(inputs, client=None, out=DIR)`` runs the per-wing pipeline
-(:func:`wingopt.inverse.contour.load_margin` -> :func:`wingopt.infer_stiffness`
+(:func:`wingopt.inverse.margin.load_margin` -> :func:`wingopt.infer_stiffness`
 -> :func:`wingopt.pressure_interval`) on every wing of ``inputs`` and returns the
 wings table as a pandas DataFrame (one row per input, always); the long kappa
 table is ``df.attrs["kappa"]``.
@@ -261,7 +261,8 @@ def _base_row(job) -> dict:
 
 def _load(job, params: BatchParams):
     """points (M, 2), info, y_up, image_shape for one job."""
-    from wingopt.inverse.contour import curvature_content, load_margin
+    from wingopt.inverse.margin import load_margin
+    from wingopt.inverse.smoothing import curvature_content
     from wingopt.io.tps import LandmarkHinge
     kind = job["kind"]
     if job.get("error"):
@@ -333,8 +334,8 @@ def run_job(job: dict, params) -> dict:
            "image_shape": None, "outline": None}
     info, est = {}, None
     try:
-        from wingopt.inverse.contour import IMAGE_MIN_WIDTH
         from wingopt.inverse.methods import infer_stiffness, pressure_interval
+        from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
         from wingopt.io.morphometrics import mirror_x, wing_side
         pts, info, y_up = _load(job, params)
         shape = None if info.get("image") is None else tuple(np.shape(info["image"])[:2])

@@ -82,8 +82,9 @@ def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers=(6, 12),
                   method="shape", smoothing="gcv", band=0, mask="auto", out=None,
                   max_rebuild_error=0.02):
     """Run the whole pipeline and write the outputs; returns a summary dict."""
-    from wingopt.inverse.contour import IMAGE_MIN_WIDTH, load_margin
+    from wingopt.inverse.margin import load_margin
     from wingopt.inverse.methods import infer_stiffness, tension_study
+    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
     pts, info = load_margin(path, _hinge(hinge, landmarks, landmark_numbers), mask_method=mask)
     try:

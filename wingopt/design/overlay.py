@@ -1,7 +1,7 @@
 """A wing image or outline under the designed margin, aligned by its hinge points.
 
 :func:`load_overlay` reads an image or a contour CSV with
-:func:`wingopt.inverse.contour.load_margin` (the margin hinge to hinge) and maps
+:func:`wingopt.inverse.margin.load_margin` (the margin hinge to hinge) and maps
 it into the designer's coordinates: anterior hinge at the origin, posterior
 hinge on +x, margin length 1 (the length of the smoothed margin, the unit
 :func:`wingopt.infer_stiffness` uses), wing above the chord.  A solved margin of the
@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage as ndi
 
-from wingopt.inverse import contour
+from wingopt.inverse.margin import load_margin
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 
 __all__ = ["Overlay", "load_overlay"]
 
@@ -57,12 +58,12 @@ class Overlay:
 def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
     """Load an image or contour CSV and align it by its hinges (raises ValueError)."""
     path = os.fspath(path)
-    points, info = contour.load_margin(path, hinge)
+    points, info = load_margin(path, hinge)
     kind = info.get("kind", "csv")
-    min_width = contour.IMAGE_MIN_WIDTH if kind == "image" else 0.0
+    min_width = IMAGE_MIN_WIDTH if kind == "image" else 0.0
     # the same smoothing and length unit as wingopt.infer_stiffness: the unit is the length of the
     # smoothed margin (a pixel outline's own polyline is longer by its noise)
-    sm = contour.smooth_margin(points, min_width=min_width)
+    sm = smooth_margin(points, min_width=min_width)
     nm = sm.normalised
     margin = np.asarray(sm.data, dtype=float)
 

@@ -411,7 +411,7 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, con
     -------
     ShapeFit
     """
-    from wingopt.inverse.contour import SmoothMargin, smooth_margin
+    from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
     t_all = time.perf_counter()
     N = int(segments)

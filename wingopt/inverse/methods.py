@@ -71,8 +71,9 @@ from wingopt._checks import real
 from wingopt.discretisation.midpoint import first_integral_residual
 from wingopt.forward.branches import equilibria
 from wingopt.forward.solve import solve
-from wingopt.inverse.contour import SmoothMargin, curvature_content, smooth_margin, validate_points
 from wingopt.inverse.fit import fit_shape
+from wingopt.inverse.image import validate_points
+from wingopt.inverse.smoothing import SmoothMargin, curvature_content, smooth_margin
 from wingopt.model.scene import Scene
 from wingopt.model.stiffness import Stiffness
 from wingopt.results.shape import hausdorff
@@ -759,7 +760,7 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
     other way round (the same smoothing window: ``geom.window``) and the fit whose rebuild lies closer
     is kept.  Returns (fit, reversed?).
     """
-    from wingopt.inverse.contour import smooth_margin
+    from wingopt.inverse.smoothing import smooth_margin
     slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
     kw = dict(segments=opts.segments, contrast=opts.contrast, fix_chord=slack,
               max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds)

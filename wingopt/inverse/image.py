@@ -1,0 +1,214 @@
+"""Reading wing inputs: images as grey levels, contour CSVs as points, and checks on polylines.
+
+- :func:`read_image` -- a PNG/JPEG/TIFF/BMP image as grey levels, floats in [0, 1];
+- :func:`read_contour_csv` -- a CSV of ``x, y`` points;
+- :func:`validate_points` -- an open polyline checked (shape, finiteness, length,
+  self-intersection) before it is used as a margin.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["IMAGE_EXTENSIONS", "read_contour_csv", "read_image", "validate_points"]
+
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+
+
+def validate_points(points, name: str = "points", *, min_points: int = 10,
+                    check_self_intersection: bool = True) -> np.ndarray:
+    """Check an open polyline and return it as a float array.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2)
+        Ordered points.
+    name : str
+        Argument name used in error messages.
+    min_points : int
+        Minimum number of points.
+    check_self_intersection : bool
+        Reject polylines whose segments cross.
+
+    Returns
+    -------
+    ndarray, shape (M', 2)
+        The points with exact consecutive duplicates removed.
+
+    Raises
+    ------
+    TypeError
+        If ``points`` is not numeric.
+    ValueError
+        Wrong shape, too few points, NaN/inf, zero length or self-intersection.
+    """
+    try:
+        pts = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a numeric array of shape (M, 2), "
+                        f"got {type(points).__name__}") from None
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (M, 2), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"{name} contains NaN or inf values "
+                         f"({int(np.sum(~np.isfinite(pts)))} entries)")
+    if pts.shape[0] >= 2:
+        keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
+        pts = pts[keep]
+    if pts.shape[0] < min_points:
+        raise ValueError(f"{name} needs at least {min_points} distinct points, got {pts.shape[0]}")
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    if seg.sum() <= 0:
+        raise ValueError(f"{name} has zero length")
+    if check_self_intersection:
+        hit = _first_self_intersection(pts)
+        if hit is not None:
+            i, j = hit
+            raise ValueError(f"{name} is self-intersecting: segment {i} crosses segment {j} "
+                             f"near ({pts[i, 0]:.4g}, {pts[i, 1]:.4g})")
+    if np.linalg.norm(pts[-1] - pts[0]) < 1e-9 * seg.sum():
+        raise ValueError(f"{name} must be the open margin from hinge to hinge, but its ends "
+                         "coincide (a closed outline?); cut it at the hinge points first")
+    return pts
+
+
+def _first_self_intersection(pts: np.ndarray, max_points: int = 300):
+    """Return indices (i, j) of two crossing non-adjacent segments, or None.
+
+    Crossings at the scale of the point spacing (noise) are not reported: the
+    polyline is first averaged over ``k = ceil(M / max_points)`` points and
+    decimated by k, and segments fewer than 3 apart are not compared.
+    """
+    k = max(1, int(np.ceil(pts.shape[0] / max_points)))
+    if k > 1:
+        ker = np.ones(k) / k
+        sm = np.column_stack([np.convolve(pts[:, i], ker, mode="valid") for i in (0, 1)])
+        p = np.vstack([pts[:1], sm[::k], pts[-1:]])
+        idx = np.r_[0, np.arange(0, sm.shape[0], k) + k // 2, pts.shape[0] - 1]
+    else:
+        p, idx = pts, np.arange(pts.shape[0])
+    a, b = p[:-1], p[1:]
+    n = a.shape[0]
+    # bounding-box prefilter, then exact orientation test
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    d = b - a
+    for i in range(n - 3):
+        j = np.arange(i + 3, n)
+        m = ((lo[j, 0] <= hi[i, 0]) & (hi[j, 0] >= lo[i, 0]) &
+             (lo[j, 1] <= hi[i, 1]) & (hi[j, 1] >= lo[i, 1]))
+        j = j[m]
+        if j.size == 0:
+            continue
+        c1 = _cross(d[i], a[j] - a[i])
+        c2 = _cross(d[i], b[j] - a[i])
+        c3 = _cross(d[j], a[i] - a[j])
+        c4 = _cross(d[j], b[i] - a[j])
+        hit = (c1 * c2 < 0) & (c3 * c4 < 0)
+        if np.any(hit):
+            return int(idx[i]), int(idx[j[np.argmax(hit)]])
+    return None
+
+
+def _cross(u, v):
+    u = np.asarray(u)
+    v = np.asarray(v)
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def read_contour_csv(path) -> np.ndarray:
+    """Read a CSV of points ``x, y`` (one per row; a header row is skipped).
+
+    Separators may be commas, semicolons, tabs or spaces; ``#`` starts a comment
+    line.  Extra columns after the first two are ignored.
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+
+    Raises
+    ------
+    ValueError
+        No such file, an empty file, rows with fewer than two columns, an
+        unparsable row, or a NaN/inf entry (the message names the line).
+    """
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"path: no such file {path!r}")
+    rows = []
+    one_column = 0
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for k, line in enumerate(fh):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            parts = [q.strip() for q in line.replace(";", ",").replace("\t", ",").split(",")
+                     if q.strip()]
+            if len(parts) == 1:
+                parts = line.split()
+            if len(parts) < 2:
+                try:
+                    float(parts[0])
+                    one_column += 1
+                    continue
+                except ValueError:
+                    if rows:
+                        raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: "
+                                         f"{line!r}") from None
+                    continue      # one-word header
+            try:
+                xy = [float(parts[0]), float(parts[1])]
+            except ValueError:
+                if rows:
+                    raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: {line!r}") from None
+                continue          # header
+            if not np.all(np.isfinite(xy)):
+                raise ValueError(f"path: line {k + 1} of {path!r} has a non-finite coordinate "
+                                 f"({line!r}); expected finite x, y")
+            rows.append(xy)
+    if one_column and not rows:
+        raise ValueError(f"path: {path!r} has a single column ({one_column} numeric rows); "
+                         "expected two columns x, y")
+    if one_column:
+        raise ValueError(f"path: {one_column} rows of {path!r} have a single column; "
+                         "expected two columns x, y on every row")
+    if not rows:
+        if os.path.getsize(path) == 0:
+            raise ValueError(f"path: {path!r} is empty; expected rows of x, y")
+        raise ValueError(f"path: no x, y rows found in {path!r}")
+    return np.asarray(rows, dtype=float)
+
+
+def read_image(path) -> np.ndarray:
+    """Read an image as grey levels in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (H, W), float
+    """
+    from skimage import color, io
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"path: no such file {path!r}")
+    if os.path.getsize(path) == 0:
+        raise ValueError(f"path: {path!r} is empty, not a readable image")
+    try:
+        im = io.imread(path)
+    except Exception as exc:  # noqa: BLE001 - any decoder failure
+        raise ValueError(f"path: {path!r} is not a readable image (the decoder failed: "
+                         f"{type(exc).__name__}); is the file truncated or mislabelled?") from None
+    im = np.asarray(im)
+    if im.ndim == 3 and im.shape[-1] in (3, 4):
+        im = color.rgb2gray(im[..., :3])
+    elif im.ndim == 3:
+        im = im[..., 0]
+    if im.ndim != 2:
+        raise ValueError(f"path: expected a 2-D grey or RGB image, got shape {im.shape}")
+    im = im.astype(float)
+    if im.max() > 1.0:
+        im = im / (65535.0 if im.max() > 255 else 255.0)
+    return im
+
+def _signed_area(xy):
+    x, y = xy[:, 0], xy[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))

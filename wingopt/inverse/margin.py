@@ -1,0 +1,100 @@
+"""From a wing image or contour file to the open margin, hinge to hinge.
+
+:func:`load_margin` composes the steps: read the file (:mod:`.image`), segment the
+wing and trace its outline (:mod:`.segmentation`), and cut the margin at the hinge
+(:mod:`.hinge`).  The margin is then normalised and smoothed by :mod:`.smoothing`.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .hinge import hinge_from_line, select_margin
+from .image import (
+    IMAGE_EXTENSIONS,
+    _first_self_intersection,
+    read_contour_csv,
+    read_image,
+    validate_points,
+)
+from .segmentation import outline_from_mask, wing_mask
+from .smoothing import curvature_content
+
+__all__ = ["load_margin"]
+
+
+def load_margin(path, hinge=None, *, mask_method: str = "auto"):
+    """Load a margin from an image or a CSV file.
+
+    A CSV holds either the open margin (used as is; ``hinge`` must then be None)
+    or, if its ends coincide, a closed outline that is cut like an image outline.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Image (``.png``, ``.jpg``, ...) or ``.csv``/``.txt`` file of points.
+    hinge : None, "auto", array_like (2, 2), or a landmark hinge
+        None/"auto": :func:`auto_hinge`; two points: snapped to the outline
+        (anterior first); an object with ``points(image_path, image_shape)``
+        returning two seeds and a ``mode`` ("points" or "line"), e.g.
+        ``wingopt.tps.LandmarkHinge("file.tps", (6, 12))``: images only.
+    mask_method : str
+        Passed to :func:`wing_mask`.
+
+    Returns
+    -------
+    points : ndarray, shape (M, 2)
+        Open margin, anterior to posterior hinge.
+    info : dict
+        ``kind`` ("image" or "csv"), ``curvature`` (:func:`curvature_content`),
+        and for images ``image``, ``mask``, ``mask_method``, ``outline``,
+        ``hinge``, ``rule``.
+
+    Raises
+    ------
+    ValueError
+        Unreadable or empty file, too few points, NaN/inf, a self-intersecting
+        curve, no wing in the image, or hinge points off the outline.
+    """
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".csv", ".txt"):
+        pts = read_contour_csv(path)
+        if pts.shape[0] < 10:
+            raise ValueError(f"path: {path!r} has {pts.shape[0]} points; a margin needs at "
+                             "least 10")
+        closed = np.linalg.norm(pts[0] - pts[-1]) <= 1e-9 * np.ptp(pts)
+        if closed or hinge is not None:
+            outline = pts[:-1] if closed else pts
+            hit = _first_self_intersection(np.vstack([outline, outline[:1]]))
+            if hit is not None:
+                raise ValueError(f"path: the closed outline in {path!r} is self-intersecting "
+                                 f"(segment {hit[0]} crosses segment {hit[1]}); expected a "
+                                 "simple closed curve")
+            sel = select_margin(outline, hinge)
+            return sel.points, {"kind": "csv", "outline": sel.outline, "hinge": sel.hinge,
+                                "rule": sel.rule, "curvature": curvature_content(sel.points)}
+        pts = validate_points(pts, f"the points in {path!r}")
+        return pts, {"kind": "csv", "curvature": curvature_content(pts)}
+    if ext not in IMAGE_EXTENSIONS:
+        raise ValueError(f"path: unsupported file type {ext!r}; expected an image "
+                         f"({', '.join(IMAGE_EXTENSIONS)}) or a .csv contour")
+    im = read_image(path)
+    mask, used = wing_mask(im, method=mask_method)
+    outline = outline_from_mask(mask)
+    tol, rule = None, None
+    if hasattr(hinge, "points") and callable(hinge.points):     # e.g. tps.LandmarkHinge
+        seeds = np.asarray(hinge.points(path, im.shape), dtype=float)
+        numbers = getattr(hinge, "numbers", "")
+        if getattr(hinge, "mode", "points") == "line":
+            hinge = hinge_from_line(outline, seeds[0], seeds[1])
+            rule = f"landmarks {numbers}: line cut"
+        else:
+            tol = getattr(hinge, "tolerance", None)
+            hinge, rule = seeds, "landmarks: nearest outline points"
+    sel = select_margin(outline, hinge, image_shape=im.shape, tolerance=tol)
+    pts = validate_points(sel.points, "margin", check_self_intersection=False)
+    return pts, {"kind": "image", "image": im, "mask": mask, "mask_method": used,
+                 "outline": outline, "hinge": sel.hinge, "rule": rule or sel.rule,
+                 "curvature": curvature_content(pts)}

@@ -1,0 +1,388 @@
+"""Segmenting the wing in a grey image, and its closed outline.
+
+:func:`wing_mask` segments the wing by one of these routes:
+
+- ``"mask"``: images that already are masks (flat background, e.g. the
+  processed mosquito wings): threshold above the background level;
+- ``"texture"``: brightfield images whose membrane is as pale as the
+  background (Drosophila): high-pass, local RMS energy, hysteresis
+  threshold, closing, hole filling, opening, largest component;
+- ``"dark"``: a wing darker than a slowly varying light background (raw
+  photographs): background by a large median, hysteresis threshold on the
+  darkness, then the same clean-up;
+- ``"bright"``: the same for a wing brighter than its background (dark-field
+  or inverted photographs): ``"dark"`` of the inverted grey levels.
+
+``"auto"`` picks ``"mask"`` when >= 20 % of pixels sit at the border's grey
+level (unless the texture route finds, inside that mask, a wing covering
+under 70 % of it: a photograph pasted on a flat canvas), else ``"texture"`` when its
+mask has solidity >= 0.9, else whichever of ``"texture"``/``"dark"``/``"bright"`` has
+the largest solidity (on a photograph of one polarity the other's mask is empty: its
+Otsu threshold is not positive).  A (near-)binary image (:func:`binary_levels`) is
+read as a binary mask.
+
+:func:`outline_from_mask` gives the longest iso-contour of the 1-px padded mask, in
+pixel coordinates ``(x, y) = (column, row)``.
+"""
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from .image import _signed_area
+
+__all__ = ["MASK_METHODS", "binary_levels", "outline_from_mask", "wing_mask"]
+
+log = logging.getLogger(__name__)
+
+MASK_METHODS = ("auto", "binary", "mask", "texture", "dark", "bright")
+
+
+def _disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
+    """Binary erosion (or dilation) by ``skimage.morphology.disk(r)``, outside the image 0.
+
+    Exactly ``ndi.binary_erosion``/``binary_dilation`` with that footprint, about twice as
+    fast: the disk is the union of its rows, a row is a 1-D running min (max) filter, and
+    the erosion (dilation) by a union is the intersection (union) of the row results,
+    each shifted by its row offset.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    r : int
+        Disk radius in pixels.
+    erode : bool
+        Erosion if True, else dilation.
+    """
+    from skimage import morphology
+    rows = morphology.disk(r).sum(axis=1)               # (2r+1,) row lengths, odd
+    m8 = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+    filt = ndi.minimum_filter1d if erode else ndi.maximum_filter1d
+    out = np.full(mask.shape, erode, dtype=bool)
+    H = mask.shape[0]
+    done = {}
+    for dy, n in zip(range(-r, r + 1), rows):
+        if n not in done:
+            done[n] = filt(m8, int(n), axis=1, mode="constant", cval=0).view(bool)
+        e = done[n]
+        if dy == 0:
+            if erode:
+                out &= e
+            else:
+                out |= e
+        elif erode:
+            if dy > 0:
+                out[:H - dy] &= e[dy:]
+                out[H - dy:] = False
+            else:
+                out[-dy:] &= e[:H + dy]
+                out[:-dy] = False
+        elif dy > 0:
+            out[:H - dy] |= e[dy:]
+        else:
+            out[-dy:] |= e[:H + dy]
+    return out
+
+
+def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
+    from skimage import measure
+    pad = 2 * r_close + 1
+    m = np.pad(mask, pad)
+    if r_close > 0:
+        m = _disk_morphology(_disk_morphology(m, r_close, False), r_close, True)
+    m = ndi.binary_fill_holes(m[pad:-pad, pad:-pad])
+    if r_open > 0:
+        m = _disk_morphology(_disk_morphology(m, r_open, True), r_open, False)
+    lab = measure.label(m)
+    if lab.max() == 0:
+        return np.zeros_like(mask, dtype=bool)
+    big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
+    return lab == big
+
+
+def _texture_mask(g, highpass, energy, r_close, r_open, region=None):
+    """Textured (wing) pixels; ``region`` (bool, like g), if given, is where the levels are
+    learnt and outside which nothing is wing (a photograph on a canvas)."""
+    from skimage import filters
+    hp = g - ndi.gaussian_filter(g, highpass)
+    rms = np.sqrt(ndi.gaussian_filter(hp * hp, energy))
+    inside = rms if region is None else rms[region]
+    e = np.log(rms + np.median(inside) + 1e-12)
+    ei = e if region is None else e[region]
+    if np.ptp(ei) < 1e-9:
+        return np.zeros_like(g, dtype=bool)
+    t = filters.threshold_otsu(ei)
+    hi = np.median(ei[ei >= t])
+    m = filters.apply_hysteresis_threshold(e, t, t + 0.5 * (hi - t))
+    if region is not None:
+        m &= region
+    return _clean(m, r_close, r_open)
+
+
+def _background(g):
+    """The slowly varying background of a photograph: a large median, then a wide Gaussian
+    (on a copy subsampled to about 400 px a side), brought back to full size."""
+    step = max(1, int(round(max(g.shape) / 400)))
+    small = g[::step, ::step]
+    bg = ndi.gaussian_filter(ndi.median_filter(small, size=15), max(g.shape) / 20 / step)
+    return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
+
+
+def _dark_mask(g, r_close, r_open, bright=False, bg=None):
+    """A wing darker (``bright``: brighter) than the background :func:`_background`.
+
+    The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
+    mask of 1 - g, and one background ``bg`` serves both."""
+    from skimage import filters
+    bg = _background(g) if bg is None else bg
+    d = ndi.gaussian_filter(g - bg if bright else bg - g, 1.0)
+    if np.ptp(d) < 1e-9:
+        return np.zeros_like(g, dtype=bool)
+    t = filters.threshold_otsu(d)
+    if t <= 0:
+        return np.zeros_like(g, dtype=bool)
+    return _clean(filters.apply_hysteresis_threshold(d, 0.5 * t, t), r_close, r_open)
+
+
+def _border_level(g):
+    """Median grey level of the image border (the background level)."""
+    return float(np.median(np.r_[g[0], g[-1], g[1:-1, 0], g[1:-1, -1]]))
+
+
+def binary_levels(image, *, tolerance: float = 0.05, fraction: float = 0.98):
+    """The two grey levels of a (near-)binary image, or None.
+
+    An image is a (near-)binary mask when at least ``fraction`` of its pixels lie
+    within ``tolerance`` (of the grey range) of two levels at least 0.25 apart:
+    the two most populated levels of a 64-bin histogram.  JPEG ringing and
+    anti-aliased edges stay below the tolerance; photographs and processed
+    images with a textured wing do not pass.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        Grey levels (any range).
+
+    Returns
+    -------
+    (low, high) : tuple of float, or None
+        The two levels in the units of ``image``, or None if the image is not binary.
+    """
+    g = np.asarray(image, dtype=float)
+    lo, span = float(g.min()), float(np.ptp(g))
+    if span <= 0:
+        return None
+    q = (g - lo) / span
+    h, edges = np.histogram(q, bins=64, range=(0.0, 1.0))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    order = np.argsort(h)[::-1]
+    a = centres[order[0]]
+    far = [k for k in order[1:] if abs(centres[k] - a) >= 0.25]
+    if not far:
+        return None
+    b = centres[far[0]]
+    a = float(np.median(q[np.abs(q - a) <= tolerance]))
+    b = float(np.median(q[np.abs(q - b) <= tolerance]))
+    near = (np.abs(q - a) <= tolerance) | (np.abs(q - b) <= tolerance)
+    if near.mean() < fraction:
+        return None
+    a, b = sorted((a, b))
+    return lo + a * span, lo + b * span
+
+
+def _binary_mask(g, levels):
+    """Wing of a binary mask of either polarity: the class that is not the background.
+
+    The image is split at the mid-level; the background is the class holding
+    most of the border pixels.  The wing is the largest component of the other
+    class with its holes filled; no morphology, so its edge is the mask's edge.
+    """
+    from skimage import measure
+    hi = g > 0.5 * (levels[0] + levels[1])
+    border = np.r_[hi[0], hi[-1], hi[1:-1, 0], hi[1:-1, -1]]
+    wing = ~hi if border.mean() > 0.5 else hi
+    lab = measure.label(wing, connectivity=2)
+    if lab.max() == 0:
+        return np.zeros_like(wing)
+    big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
+    return ndi.binary_fill_holes(lab == big)
+
+
+def _plain_mask(g, r_open):
+    """Wing on a flat background of either polarity: pixels away from the border level."""
+    bgv = _border_level(g)
+    m = np.abs(g - bgv) > 0.02 * max(float(np.ptp(g)), 1e-12)
+    return _clean(m, 0, r_open)
+
+
+def _at_working_size(fn, g, max_side, *args):
+    """Run a photograph segmentation ``fn(g, *args)`` on ``g`` block-averaged to at most
+    ``max_side`` pixels a side, and bring the mask back to full size (bilinear, 0.5 level).
+
+    The filter widths and disk radii are in working pixels, so photographs of any
+    size are treated alike, and the morphology costs the same for all of them.
+    """
+    f = int(np.ceil(max(g.shape) / max_side)) if max_side else 1
+    if f <= 1:
+        return fn(g, *args)
+    H, W = g.shape
+    h, w = H // f, W // f
+    small = g[:h * f, :w * f].reshape(h, f, w, f).mean(axis=(1, 3))
+    ms = fn(small, *args).astype(float)
+    big = ndi.zoom(ms, (H / h, W / w), order=1, grid_mode=True, mode="nearest") >= 0.5
+    return _clean(big, 0, 0)
+
+
+def _photo_inside(g, plain, max_side, highpass, energy, closing, op, min_fraction):
+    """The texture mask of a photograph pasted on a flat canvas (rotated or padded), or None.
+
+    A wing cut out onto a flat background fills its plain mask; a photograph on a
+    canvas does not: inside it, the texture route finds a wing covering well under
+    the plain mask (< 70 %) with solidity >= 0.9.  Its levels are learnt away from
+    the canvas (the plain mask eroded by three filter widths), and it runs at full size.
+    """
+    if not plain.any():
+        return None
+    h = g.copy()
+    h[~plain] = float(np.median(g[plain]))
+    region = ndi.binary_erosion(plain, iterations=int(np.ceil(3 * (highpass + energy))))
+    if region.mean() < min_fraction:
+        return None
+    mt = _texture_mask(h, highpass, energy, closing, op, region)
+    area = float(mt.sum())
+    if mt.mean() >= min_fraction and area < 0.7 * float(plain.sum()) and _solidity(mt) >= 0.9:
+        return mt
+    return None
+
+
+def _solidity(mask):
+    from skimage import measure
+    if not mask.any():
+        return 0.0
+    return float(measure.regionprops(mask.astype(np.uint8))[0].solidity)
+
+
+def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: float = 4.0,
+              closing: int = 6, opening: int | None = None, min_fraction: float = 0.01,
+              max_side: int | None = None):
+    """Segment the wing in a grey image.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        Grey levels (any range).
+    method : {"auto", "binary", "mask", "texture", "dark", "bright"}
+        See the module docstring for the rules.  A (near-)binary image
+        (:func:`binary_levels`) is always read as a binary mask, whatever its
+        polarity, unless "texture", "dark" or "bright" is asked for.
+    highpass, energy : float
+        Gaussian widths in pixels of the high-pass and of the local RMS energy
+        (texture method).
+    closing, opening : int
+        Disk radii in pixels of the closing and opening; ``opening`` defaults to
+        8 for texture/dark and 1 for plain masks.
+    min_fraction : float
+        The wing must cover at least this fraction of the image.
+    max_side : int or None
+        The texture and dark methods run on the image block-averaged to at most
+        this many pixels a side (the mask is brought back to full size); None
+        (default): always at full size.  Faster on large photographs, but the
+        filter widths then act at the coarser scale (on the 1505-px mosquito
+        photograph, 800 halves the time but lets debris into the texture mask).
+        Binary masks are always read at full size.
+
+    Returns
+    -------
+    mask : ndarray of bool, shape (H, W)
+    method : str
+        The method used.
+
+    Raises
+    ------
+    ValueError
+        If no wing-sized component is found ("an image with no wing").
+    """
+    g = np.asarray(image, dtype=float)
+    if g.ndim != 2:
+        raise ValueError(f"image must be 2-D (grey), got shape {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise ValueError("image contains NaN or inf")
+    if method not in MASK_METHODS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, MASK_METHODS))}, "
+                         f"got {method!r}")
+    if np.ptp(g) < 1e-6:
+        raise ValueError("image: no wing found (the image is uniform)")
+    g = (g - g.min()) / np.ptp(g)
+    op = 8 if opening is None else int(opening)
+    chosen = method
+    levels = binary_levels(g) if method in ("auto", "mask", "binary") else None
+    if method == "binary" and levels is None:
+        raise ValueError("image is not a binary mask (fewer than 98 % of its pixels sit at "
+                         "two grey levels); use method='auto', 'mask', 'texture' or 'dark'")
+    if levels is not None:
+        chosen = "binary"
+        m = _binary_mask(g, levels)
+    elif method == "auto":
+        flat = np.mean(np.abs(g - _border_level(g)) <= 1e-6)
+        if flat >= 0.2:
+            chosen = "mask"
+            m = _plain_mask(g, 1 if opening is None else op)
+            inner = _photo_inside(g, m, max_side, highpass, energy, closing, op, min_fraction)
+            if inner is not None:
+                m, chosen = inner, "texture"
+                log.info("wing_mask auto: a photograph on a flat canvas -> texture inside it")
+        else:
+            mt = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
+            st = _solidity(mt)
+            if st >= 0.9 and mt.mean() >= min_fraction:
+                m, chosen = mt, "texture"
+            else:
+                m, chosen, best = mt, "texture", st
+                shared = {}                       # one background for both polarities
+
+                def polar(gg, r_close, r_open, bright):
+                    if "bg" not in shared:
+                        shared["bg"] = _background(gg)
+                    return _dark_mask(gg, r_close, r_open, bright, shared["bg"])
+                for name in ("dark", "bright"):
+                    mc = _at_working_size(polar, g, max_side, closing, op, name == "bright")
+                    sc = _solidity(mc)
+                    if sc > best:
+                        m, chosen, best = mc, name, sc
+            log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
+    if chosen == "mask" and method != "auto":
+        m = _plain_mask(g, 1 if opening is None else op)
+    elif chosen == "texture" and method != "auto":
+        m = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
+    elif chosen in ("dark", "bright") and method != "auto":
+        m = _at_working_size(_dark_mask, g, max_side, closing, op, chosen == "bright")
+    frac = float(m.mean())
+    if frac < min_fraction or frac > 0.98:
+        raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
+                         f"the image with method {chosen!r})")
+    return m, chosen
+
+
+def outline_from_mask(mask) -> np.ndarray:
+    """Closed outline of a binary mask (1-px padding first, so edge-touching wings close).
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+        ``(x, y) = (column, row)`` pixel coordinates, first point not repeated at the end,
+        traversed so that the signed area in (x, y) is positive.
+    """
+    from skimage import measure
+    m = np.pad(np.asarray(mask, dtype=float), 1)
+    cs = measure.find_contours(m, 0.5)
+    if not cs:
+        raise ValueError("mask: no outline found (empty mask)")
+    c = max(cs, key=len) - 1.0
+    xy = np.column_stack([c[:, 1], c[:, 0]])
+    if np.allclose(xy[0], xy[-1]):
+        xy = xy[:-1]
+    if _signed_area(xy) < 0:
+        xy = xy[::-1]
+    return xy
