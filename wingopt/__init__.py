@@ -41,6 +41,7 @@ from .forward import (
     solve,
 )
 from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
+from .inverse.junctions import Junctions, junctions
 from .inverse.morphospace import Morphospace, morphospace
 from .model import Scene, Stiffness, profiles
 from .results import Shape, Status
@@ -52,6 +53,6 @@ __all__ = [
     "Stiffness", "Scene", "SolverOptions", "Shape", "Status", "Series", "SolveError",
     "StiffnessEstimate", "solve", "equilibria", "series", "fixed_area", "infer_stiffness",
     "pressure_interval", "profiles", "clear_caches", "diagram", "Diagram",
-    "morphospace", "Morphospace",
+    "morphospace", "Morphospace", "junctions", "Junctions",
 ]
 __version__ = "0.1.0"

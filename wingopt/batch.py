@@ -52,7 +52,7 @@ import numpy as np
 
 from wingopt.batch_qc import safe_name as _safe
 
-__all__ = ["BatchParams", "expand_inputs", "run_job", "infer_many", "read_batch", "kappa_table",
+__all__ = ["BatchParams", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many", "read_batch", "kappa_table",
            "start_cluster", "THREAD_ENV", "WING_COLUMNS", "IMAGE_SUFFIXES", "CONTOUR_SUFFIXES"]
 
 log = logging.getLogger(__name__)
@@ -72,6 +72,9 @@ WING_COLUMNS = [
     "chord", "hinge_rule", "pressure_lo", "pressure_hi", "side", "mirrored", "branch", "stable",
     "method", "kappa_min", "kappa_max", "fit_time", "time", "qc", "worker",
 ]
+
+#: The long junctions table (``junctions.csv`` with ``junctions=``), in this column order.
+JUNCTION_COLUMNS = ["file", "landmark", "s", "distance", "s_kappa", "success"]
 
 _RECORDS = "records"
 _PARAMS_FILE = "batch.json"
@@ -95,6 +98,7 @@ class BatchParams:
     scale: float | None = None
     curve_points: int = 50
     qc: bool = True
+    junctions: tuple | None = None
 
     def __post_init__(self):
         from wingopt.io.morphometrics import MIRROR_MODES
@@ -108,12 +112,16 @@ class BatchParams:
         object.__setattr__(self, "landmarks", lm)
         if self.tps is not None:
             object.__setattr__(self, "tps", os.path.abspath(os.fspath(self.tps)))
+        if self.junctions is not None:
+            from wingopt.inverse.junctions import parse_numbers
+            object.__setattr__(self, "junctions", parse_numbers(self.junctions, name="junctions"))
         if self.scale is not None and not float(self.scale) > 0:
             raise ValueError(f"scale must be > 0 (units per pixel), got {self.scale!r}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["landmarks"] = list(self.landmarks)
+        d["junctions"] = None if self.junctions is None else list(self.junctions)
         return d
 
 
@@ -161,7 +169,7 @@ def _tps_jobs(path: str, label: str) -> list[dict]:
         base = dict(record=rec.index + 1, id=rec.id, scale=rec.scale)
         if rec.curves:
             jobs.append(_job(name, path, "tps_curve", curve=np.asarray(rec.curves[0], float),
-                             **base))
+                             tps_record=rec, **base))
             continue
         img = _image_for_record(rec, folder, images)
         if img is None:
@@ -313,6 +321,19 @@ def _to_yup(p, y_up, image_shape):
     return q
 
 
+def _junction_landmarks(job, params: BatchParams, info, y_up):
+    """The job's TPS landmarks in its margin's coordinates."""
+    from wingopt.io.tps import find_record, read_tps, to_pixels
+    rec = job.get("tps_record")
+    if rec is None:
+        if params.tps is None:
+            raise ValueError("junctions need a TPS file (tps=) or TPS input records")
+        rec = find_record(read_tps(params.tps), job["path"])
+    if info.get("image") is not None and not y_up:
+        return to_pixels(rec.landmarks, np.shape(info["image"])[0], y_up=True)
+    return np.asarray(rec.landmarks, float)
+
+
 def run_job(job: dict, params) -> dict:
     """Run one wing; never raises.  Returns plain data: ``row`` (the wings-table row),
     ``kappa``/``band_lo``/``band_hi`` on the grid (or None), ``margin``/``rebuilt`` (input
@@ -331,7 +352,7 @@ def run_job(job: dict, params) -> dict:
     row = _base_row(job)
     res = {"row": row, "kappa": None, "band_lo": None, "band_hi": None, "margin": None,
            "rebuilt": None, "out_margin": None, "out_rebuilt": None, "hinge": None,
-           "image_shape": None, "outline": None}
+           "image_shape": None, "outline": None, "junctions": None}
     info, est = {}, None
     try:
         from wingopt.inverse.methods import infer_stiffness, pressure_interval
@@ -370,6 +391,13 @@ def run_job(job: dict, params) -> dict:
             row["pressure_lo"], row["pressure_hi"] = float(lo), float(hi)
         except (ValueError, ArithmeticError) as exc:
             row["message"] = f"{row['message']} (no pressure interval: {exc})"
+        if params.junctions is not None:
+            from wingopt.inverse.junctions import junction_table
+            try:
+                lm = _junction_landmarks(job, params, info, y_up)
+                res["junctions"] = [list(r) for r in junction_table(pts, est, lm, params.junctions)]
+            except ValueError as exc:
+                row["message"] = f"{row['message']} (no junctions: {exc})"
         res["rebuilt"] = None if est.rebuilt is None else _thin(est.rebuilt)
         side = wing_side(pts, y_up=y_up)
         mirrored = params.mirror == "x" or (params.mirror == "auto" and side == "left")
@@ -541,7 +569,9 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
     params : BatchParams, optional
         Or its fields as keyword arguments (``pressure``, ``method``, ``smoothing``,
         ``max_rebuild_error``, ``mask``, ``landmarks``, ``tps``, ``mirror``, ``grid``,
-        ``band``, ``scale``, ``curve_points``, ``qc``).
+        ``band``, ``scale``, ``curve_points``, ``qc``, ``junctions``).  ``landmarks`` are the
+        two hinge-cut landmark numbers (``--hinge-landmarks``); ``junctions`` (e.g. ``"1,2,3,4"``)
+        projects those landmarks of each wing's TPS record onto its margin.
     restart : bool
         Discard an earlier run in ``out`` instead of resuming it.
     progress : bool or None
@@ -552,7 +582,9 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
     pandas.DataFrame
         The wings table (:data:`WING_COLUMNS`, input order); ``.attrs["kappa"]`` is the
         long kappa table (file, s, kappa[, band_lo, band_hi], kappa_input[, kappa_physical],
-        success), ``.attrs["out"]`` the folder, ``.attrs["skipped"]`` the number of wings
+        success), ``.attrs["junctions"]`` (with ``junctions``) the long junctions table
+        (:data:`JUNCTION_COLUMNS`: s on the input margin, s_kappa on the smoothed one kappa is
+        given on), ``.attrs["out"]`` the folder, ``.attrs["skipped"]`` the number of wings
         taken from an earlier run.
     """
     if params is None:
@@ -599,11 +631,14 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
             own.close()
     ordered = [results[j["key"]] for j in jobs]
     wings, kappa = _tables(ordered, params)
+    junc = _junction_frame(ordered) if params.junctions is not None else None
     wings.attrs["out"] = out
     wings.attrs["skipped"] = skipped
     if out is not None:
         wings.to_csv(os.path.join(out, "wings.csv"), index=False)
         kappa.to_csv(os.path.join(out, "kappa.csv"), index=False)
+        if junc is not None:
+            junc.to_csv(os.path.join(out, "junctions.csv"), index=False, float_format="%.6g")
         _write_tps(out, ordered, params)
         if overview:
             from wingopt.batch_qc import overview_figure
@@ -612,7 +647,19 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
             except Exception as exc:      # pragma: no cover - the tables are written already
                 log.warning("overview figure failed: %s: %s", type(exc).__name__, exc)
     wings.attrs["kappa"] = kappa
+    if junc is not None:
+        wings.attrs["junctions"] = junc
     return wings
+
+
+def _junction_frame(ordered):
+    import pandas as pd
+    rows = []
+    for r in ordered:
+        for n, s, d, sk in (r.get("junctions") if r.get("junctions") is not None else ()):
+            rows.append((r["row"]["file"], int(n), float(s), float(d), float(sk),
+                         bool(r["row"]["success"])))
+    return pd.DataFrame(rows, columns=JUNCTION_COLUMNS)
 
 
 def _tables(ordered, params: BatchParams):

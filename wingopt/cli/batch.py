@@ -2,7 +2,8 @@
 
 Writes into ``DIR``: ``wings.csv`` (one row per input, always), ``kappa.csv`` (long form on
 a common s grid), ``rebuilt.tps`` (rebuilt margins as TPS curves, for geomorph and
-MorphoJ), ``qc/<wing>.png`` (overlay per wing; ``FAILED: ...`` titles), ``overview.png``
+MorphoJ), ``junctions.csv`` (with ``--tps`` and ``--junctions``: file, landmark, s, distance, s_kappa),
+``qc/<wing>.png`` (overlay per wing; ``FAILED: ...`` titles), ``overview.png``
 (the whole batch on one page) and the resume store (``batch.json``, ``records/``).
 
 Exit codes: 0 every wing succeeded, 1 some failed (the count and the table are printed),
@@ -15,7 +16,7 @@ import logging
 import os
 import sys
 
-from ._args import index_pair
+from ._args import add_landmark_options, resolve_landmark_options
 
 __all__ = ["batch_main", "build_parser"]
 
@@ -33,11 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "process (default 1)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="join an existing dask cluster (e.g. tcp://host:8786) instead")
-    p.add_argument("--landmarks", type=index_pair, default=(6, 12), metavar="I,J",
-                   help="1-based TPS landmark numbers of the hinge cut (default 6,12)")
-    p.add_argument("--tps", metavar="FILE",
-                   help="take the hinge of every image from this TPS file's matching record "
-                        "(and its SCALE=)")
+    add_landmark_options(p)
     p.add_argument("--mirror", choices=("auto", "none", "x"), default="auto",
                    help="orientation of rebuilt.tps: auto mirrors left wings to right ones "
                         "(default), x mirrors all, none keeps them")
@@ -65,9 +62,10 @@ def batch_main(argv=None) -> int:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     from wingopt.batch import BatchParams, infer_many
     try:
+        resolve_landmark_options(args, "wingopt batch", sys.stderr)
         params = BatchParams(pressure=args.pressure, method=args.method, smoothing=args.smoothing,
                              max_rebuild_error=args.max_rebuild_error, mask=args.mask,
-                             landmarks=args.landmarks, tps=args.tps, mirror=args.mirror,
+                             landmarks=args.hinge_landmarks, tps=args.tps, junctions=args.junctions, mirror=args.mirror,
                              grid=args.grid, band=args.band, scale=args.scale, qc=not args.no_qc)
         wings = infer_many(args.inputs, out=args.out, workers=args.workers,
                            scheduler=args.scheduler, params=params, restart=args.restart,

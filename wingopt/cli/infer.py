@@ -8,6 +8,9 @@ Writes into ``--out`` (default ``out/infer/<input stem>``):
 - ``contour.png``     -- the image (or points) with outline, margin, hinge points and chord;
 - ``kappa.png``       -- kappa(s) with the bootstrap band;
 - ``rebuilt.png``     -- the rebuilt margin over the input;
+- ``junctions.csv``   -- with ``--tps`` and ``--junctions``: landmark, s (s/L in ``margin.csv``
+  of the landmark's nearest margin point), distance (landmark to margin, input units) and
+  s_kappa (the same point's s/L on the smoothed margin ``kappa.csv`` is given on);
 - ``tension.csv``     -- the total-pressure sweep, and ``summary.json`` with ``success``,
   ``status``, ``message``, ``rebuild_error``, ``equilibrium_error`` and the intervals.
 
@@ -24,7 +27,7 @@ import sys
 
 import numpy as np
 
-from ._args import index_pair, point
+from ._args import add_landmark_options, index_pair, point, resolve_landmark_options
 
 __all__ = ["infer_main", "build_parser", "run_inference"]
 
@@ -40,12 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hinge", nargs=2, type=point, metavar=("X0,Y0", "X1,Y1"),
                    help="anterior and posterior hinge points in pixel/input coordinates "
                         "(default: the narrowest section near the base)")
-    p.add_argument("--landmarks", metavar="TPS",
-                   help="take the hinge cut from two landmarks of this TPS file (the record whose "
-                        "IMAGE= matches the input): the cut runs along the line through them")
-    p.add_argument("--landmark-numbers", type=index_pair, default=(6, 12), metavar="I,J",
-                   help="1-based landmark numbers for --landmarks (default 6,12: ml-morph's last "
-                        "costal and last vein landmark before the base)")
+    add_landmark_options(p)
     p.add_argument("--max-rebuild-error", type=float, default=0.02,
                    help="rebuild distance (fraction of L) above which the estimate fails (default 0.02)")
     p.add_argument("--pressure", type=float, default=0.0,
@@ -65,28 +63,61 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _hinge(hinge, landmarks, numbers):
-    if landmarks is None:
+def _hinge(hinge, tps, numbers):
+    if tps is None:
         return hinge
     if hinge is not None:
-        raise ValueError("give either --hinge or --landmarks, not both")
+        raise ValueError("give either --hinge or --tps, not both")
     from wingopt.io.tps import LandmarkHinge
     try:
         pair = index_pair(numbers)
     except argparse.ArgumentTypeError as exc:
-        raise ValueError(f"landmark numbers: {exc}") from None
-    return LandmarkHinge(landmarks, pair)
+        raise ValueError(f"hinge landmarks: {exc}") from None
+    return LandmarkHinge(tps, pair)
 
 
-def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers=(6, 12), pressure=0.0,
-                  method="shape", smoothing="gcv", band=0, mask="auto", out=None,
-                  max_rebuild_error=0.02):
-    """Run the whole pipeline and write the outputs; returns a summary dict."""
+def _landmark_pixels(tps, path, info):
+    """The TPS record of ``path``, its landmarks in the margin's coordinates (images: pixel
+    column, row; tpsDig's y runs up from the image bottom)."""
+    from wingopt.io.tps import find_record, read_tps, to_pixels
+    rec = find_record(read_tps(tps), path)
+    if info.get("image") is not None:
+        return to_pixels(rec.landmarks, np.shape(info["image"])[0], y_up=True)
+    return np.asarray(rec.landmarks, float)
+
+
+def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), junctions=None,
+                  pressure=0.0, method="shape", smoothing="gcv", band=0, mask="auto", out=None,
+                  max_rebuild_error=0.02, landmarks=None, landmark_numbers=None):
+    """Run the whole pipeline and write the outputs; returns a summary dict.
+
+    ``tps`` is the TPS landmarks file (the hinge cut from ``hinge_landmarks``; with
+    ``junctions``, e.g. ``"1,2,3,4"``, those landmarks go to ``junctions.csv``).
+    ``landmarks`` and ``landmark_numbers`` are the deprecated names of ``tps`` and
+    ``hinge_landmarks``.
+    """
+    import warnings
+
     from wingopt.inverse.margin import load_margin
+    from wingopt.inverse.junctions import junction_table, parse_numbers
     from wingopt.inverse.methods import infer_stiffness, tension_study
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
-    pts, info = load_margin(path, _hinge(hinge, landmarks, landmark_numbers), mask_method=mask)
+    if landmarks is not None:
+        warnings.warn("run_inference(landmarks=FILE) is deprecated; use tps=FILE",
+                      DeprecationWarning, stacklevel=2)
+        if tps is not None and tps != landmarks:
+            raise ValueError("landmarks and tps name different files; give tps only")
+        tps = landmarks
+    if landmark_numbers is not None:
+        warnings.warn("run_inference(landmark_numbers=...) is deprecated; use hinge_landmarks=",
+                      DeprecationWarning, stacklevel=2)
+        hinge_landmarks = landmark_numbers
+    if junctions is not None:
+        if tps is None:
+            raise ValueError("junctions needs tps (the TPS file holding the landmarks)")
+        junctions = parse_numbers(junctions, name="junctions")
+    pts, info = load_margin(path, _hinge(hinge, tps, hinge_landmarks), mask_method=mask)
     try:
         sm = float(smoothing)
     except (TypeError, ValueError):
@@ -116,6 +147,12 @@ def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers=(6, 12),
                np.column_stack([study.totals, study.violation, study.min_kappa, study.lsq_misfit]),
                delimiter=",", header="total_pressure,violation,min_kappa_closed,lsq_misfit",
                comments="")
+    jrows = None
+    if junctions is not None:
+        jrows = junction_table(pts, est, _landmark_pixels(tps, path, info), junctions)
+        with open(os.path.join(out, "junctions.csv"), "w", encoding="utf-8") as fh:
+            fh.write("landmark,s,distance,s_kappa\n")
+            fh.writelines(f"{n},{s:.6f},{d:.4f},{sk:.6f}\n" for n, s, d, sk in jrows)
     summary = {
         "input": os.path.abspath(path), "kind": info["kind"], "method": est.method,
         "success": bool(est.success), "status": est.status.name, "message": est.message,
@@ -131,10 +168,12 @@ def run_inference(path, *, hinge=None, landmarks=None, landmark_numbers=(6, 12),
         "tension_tolerance": study.tolerance, "violation_at_zero": study.floor,
         "mask_method": info.get("mask_method"), "hinge_rule": info.get("rule"),
         "hinge": None if info.get("hinge") is None else np.asarray(info["hinge"]).tolist(),
+        "junctions": None if jrows is None else [
+            {"landmark": n, "s": s, "distance": d, "s_kappa": sk} for n, s, d, sk in jrows],
     }
     with open(os.path.join(out, "summary.json"), "w", encoding="utf-8") as fh:
         json.dump(summary, fh, indent=2, default=float)
-    _plots(out, pts, info, est, study)
+    _plots(out, pts, info, est, study, jrows)
     return summary
 
 
@@ -206,7 +245,7 @@ def _frame(fig, ax, labels: bool = False) -> None:
     fig.subplots_adjust(left=left, right=1.0 - 0.12 / w, bottom=bottom, top=max(top, bottom + 0.3))
 
 
-def _plots(out, pts, info, est, study):
+def _plots(out, pts, info, est, study, jrows=None):
     # a bare Agg figure: no pyplot (its import alone costs a fresh process ~0.7 s here) and
     # no GUI backend, whatever the session's matplotlib backend is
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -227,6 +266,12 @@ def _plots(out, pts, info, est, study):
     ax.plot(pts[[0, -1], 0], pts[[0, -1], 1], "--", color="tab:cyan", lw=1.2, label="chord")
     ax.plot(*pts[0], "o", color="lime", label="anterior hinge")
     ax.plot(*pts[-1], "s", color="magenta", label="posterior hinge")
+    if jrows:
+        jp = _junction_points(pts, jrows)
+        ax.plot(jp[:, 0], jp[:, 1], "D", color="yellow", mec="k", ms=5, label="junctions")
+        for (n, *_), (x, y) in zip(jrows, jp):
+            ax.annotate(str(n), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7,
+                        color="yellow")
     if info.get("image") is None:
         ax.set_aspect("equal")
         ax.invert_yaxis() if info.get("kind") == "image" else None
@@ -251,6 +296,10 @@ def _plots(out, pts, info, est, study):
             ax.plot(lsq.s, lsq.kappa, "--", color="tab:orange", lw=1, label="kappa (lsq)")
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
     ax.axhline(0, color="k", lw=0.5)
+    for k, (n, _s, _d, sk) in enumerate(jrows or ()):
+        ax.axvline(sk, color="tab:green", lw=0.8, ls=":", label="junctions" if k == 0 else None)
+        ax.annotate(str(n), (sk, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                    textcoords="offset points", fontsize=7, color="tab:green")
     ax.set_xlabel("s / L (anterior -> posterior hinge)")
     ax.set_ylabel("kappa / (F L^2)")
     ax.set_title(_wrap(f"{_verdict(est)}\ninferred stiffness, total pressure {est.total_pressure:.3g} F"),
@@ -260,6 +309,7 @@ def _plots(out, pts, info, est, study):
     kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
     if kpos.size and kpos.max() > 50 * np.median(kpos):     # straight stretches: kappa huge
         ax.set_yscale("log")
+        ax.set_ylim(kpos.min() / 3, kpos.max() * 3)      # not down to the kappa = 0 line
     elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
     ax.legend(fontsize=8)
@@ -288,6 +338,13 @@ def _plots(out, pts, info, est, study):
     fig.savefig(os.path.join(out, "rebuilt.png"), dpi=_DPI, pil_kwargs=_PNG)
 
 
+def _junction_points(pts, jrows) -> np.ndarray:
+    """The margin points at the junctions' s (arc fractions of ``pts``)."""
+    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
+    s = np.array([r[1] for r in jrows]) * arc[-1]
+    return np.column_stack([np.interp(s, arc, pts[:, 0]), np.interp(s, arc, pts[:, 1])])
+
+
 def _wrap(text: str, width: int = 90) -> str:
     import textwrap
     return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
@@ -305,8 +362,10 @@ def infer_main(argv=None) -> int:
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     try:
-        summary = run_inference(args.input, hinge=args.hinge, landmarks=args.landmarks,
-                                landmark_numbers=args.landmark_numbers, pressure=args.pressure,
+        resolve_landmark_options(args, "wingopt infer", sys.stderr)
+        summary = run_inference(args.input, hinge=args.hinge, tps=args.tps,
+                                hinge_landmarks=args.hinge_landmarks, junctions=args.junctions,
+                                pressure=args.pressure,
                                 method=args.method, smoothing=args.smoothing, band=args.band,
                                 mask=args.mask, out=args.out, max_rebuild_error=args.max_rebuild_error)
     except (ValueError, TypeError, OSError) as exc:
