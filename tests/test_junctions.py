@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import wingopt
+from problems._problem_tools import wings_dir
 from wingopt.cli._args import resolve_landmark_options
 from wingopt.inverse.junctions import junctions, project_onto_polyline
-from problems._problem_tools import wings_dir
 
 WINGS = wings_dir()
 TPS = WINGS / "drosophila_mlmorph_tps-example.tps"

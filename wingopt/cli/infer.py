@@ -98,8 +98,8 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     """
     import warnings
 
-    from wingopt.inverse.margin import load_margin
     from wingopt.inverse.junctions import junction_table, parse_numbers
+    from wingopt.inverse.margin import load_margin
     from wingopt.inverse.methods import infer_stiffness, tension_study
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
