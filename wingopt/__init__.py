@@ -43,14 +43,14 @@ from .forward import (
 from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
 from .inverse.junctions import Junctions, junctions
 from .inverse.morphospace import Morphospace, morphospace
-from .model import Scene, Stiffness, profiles
+from .model import Scene, Stiffness, Vein, profiles
 from .results import Shape, Status
 from .solvers import SolverOptions
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __all__ = [
-    "Stiffness", "Scene", "SolverOptions", "Shape", "Status", "Series", "SolveError",
+    "Stiffness", "Scene", "Vein", "SolverOptions", "Shape", "Status", "Series", "SolveError",
     "StiffnessEstimate", "solve", "equilibria", "series", "fixed_area", "infer_stiffness",
     "pressure_interval", "profiles", "clear_caches", "diagram", "Diagram",
     "morphospace", "Morphospace", "junctions", "Junctions",

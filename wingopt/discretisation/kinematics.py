@@ -18,6 +18,7 @@ class ModelSpec:
     control: str = "load"          # "load" | "displacement"
     pressure: bool = False         # include the -p A term
     formulation: str = "angles"    # "angles" | "lifted"
+    veins: tuple = ()              # per vein, the segment k holding its junction (node k <= s_v N < k + 1)
 
 
 class Kinematics:
@@ -47,24 +48,35 @@ class Kinematics:
 
 
 class Parameters:
-    """Symbolic parameters: joint stiffness (n+1), F, p, d, clamp angles."""
+    """Symbolic parameters: joint stiffness (n+1), F, p, d, clamp angles, and per vein (w, b_x, b_y, t).
 
-    def __init__(self, n: int):
+    A vein's junction lies on segment k (the spec's ``veins``) at r_v = (1 - w) r_k + w r_{k+1};
+    b is its anchor and t its tension.  Scenes without veins have exactly the first n + 6 entries.
+    """
+
+    def __init__(self, n: int, veins: int = 0):
         self.kappa = ca.SX.sym("kappa", n + 1)
         self.force = ca.SX.sym("force")
         self.pressure = ca.SX.sym("pressure")
         self.chord = ca.SX.sym("chord")
         self.start_angle = ca.SX.sym("start_angle")
         self.end_angle = ca.SX.sym("end_angle")
-        self.vector = ca.vertcat(self.kappa, self.force, self.pressure, self.chord,
-                                 self.start_angle, self.end_angle)
+        parts = [self.kappa, self.force, self.pressure, self.chord, self.start_angle, self.end_angle]
+        self.veins = ca.SX.sym("veins", 4, veins) if veins else None    # columns (w, b_x, b_y, t)
+        if veins:
+            parts.append(ca.vec(self.veins))
+        self.vector = ca.vertcat(*parts)
 
     @staticmethod
-    def pack(kappa, force, pressure, chord, start_angle, end_angle):
+    def pack(kappa, force, pressure, chord, start_angle, end_angle, veins=()):
+        """The numeric parameter vector; ``veins`` is a sequence of (w, b_x, b_y, t), one per vein."""
         import numpy as np
-        return np.concatenate([np.asarray(kappa, float),
-                               [force, pressure, 0.0 if chord is None else chord,
-                                0.0 if start_angle is None else start_angle,
-                                0.0 if end_angle is None else end_angle]])
+        parts = [np.asarray(kappa, float),
+                 [force, pressure, 0.0 if chord is None else chord,
+                  0.0 if start_angle is None else start_angle,
+                  0.0 if end_angle is None else end_angle]]
+        if len(veins):
+            parts.append(np.asarray(veins, dtype=float).ravel())
+        return np.concatenate(parts)
 
 

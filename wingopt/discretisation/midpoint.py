@@ -15,7 +15,8 @@ if TYPE_CHECKING:   # the scene is duck-typed here: the discretisation does not 
     from ..model.scene import Scene
 
 __all__ = ["joint_stiffness", "scene_joint_stiffness", "clear_joint_cache", "pack", "node_angles", "moments",
-           "first_integral_residual", "joint_moment"]
+           "first_integral_residual", "joint_moment", "vein_segments", "vein_loads", "vein_moment",
+           "vein_energy"]
 
 
 
@@ -95,8 +96,77 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
 
 
 def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
+    tail = vein_loads(nd, kappa_j.shape[0] - 1)[:, 1:] if nd.veins else ()
     return Parameters.pack(kappa_j, nd.force if force is None else force, nd.pressure, nd.chord,
-                           nd.start_angle, nd.end_angle)
+                           nd.start_angle, nd.end_angle, tail)
+
+
+def vein_segments(nd: Scene, segments: int) -> list:
+    """Per vein of the nondimensional scene, (k, w): its junction s_v = (k + w) h on segment k, 0 <= w < 1.
+
+    A junction within 1e-9 of a node is put on it (w = 0), so a vein at s_v = k h acts at node k.
+    """
+    out = []
+    for v in nd.veins:
+        u = v.s * segments
+        k = min(int(np.floor(u + 1e-9)), segments - 1)
+        out.append((k, max(u - k, 0.0)))
+    return out
+
+
+def vein_loads(nd: Scene, segments: int) -> np.ndarray:
+    """The veins of a nondimensional scene on N segments, shape (V, 5): columns (k, w, b_x, b_y, t)."""
+    rows = [(k, w, v.anchor[0], v.anchor[1], v.tension) for (k, w), v in zip(vein_segments(nd, segments), nd.veins)]
+    return np.array(rows, dtype=float).reshape(len(rows), 5)
+
+
+def _vein_points(x, y, loads):
+    """Junctions r_v (V,), (V,) and forces f = -t (r_v - b) / |r_v - b| (V,), (V,) of ``loads`` (V, 5)."""
+    k = loads[:, 0].astype(int)
+    w = loads[:, 1]
+    xv = (1 - w) * x[k] + w * x[k + 1]
+    yv = (1 - w) * y[k] + w * y[k + 1]
+    dx, dy = xv - loads[:, 2], yv - loads[:, 3]
+    dist = np.hypot(dx, dy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fx = np.where(dist > 0, -loads[:, 4] * dx / dist, 0.0)
+        fy = np.where(dist > 0, -loads[:, 4] * dy / dist, 0.0)
+    return xv, yv, fx, fy, dist
+
+
+def vein_moment(x, y, loads) -> np.ndarray:
+    """The veins' share of the bending moment at the joints 0..N, shape (N+1,).
+
+    The discrete first integral of the vein term t |r_v - b| (junction on segment k):
+    ``V_j = (f_x y_v - f_y x_v) + [j <= k] ((x_v - x_j) f_y - (y_v - y_j) f_x)``, so that
+    ``m_j = m_0 - F y_j + lam x_j + p G_j + V_j`` (V_0 = 0; it is continuous where the
+    junction passes a joint, its slope jumps).
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (N+1,)
+        Node positions.
+    loads : ndarray, shape (V, 5)
+        :func:`vein_loads`.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    out = np.zeros(x.shape[0])
+    if loads.shape[0] == 0:
+        return out
+    xv, yv, fx, fy, _ = _vein_points(x, y, loads)
+    j = np.arange(x.shape[0])
+    for i, k in enumerate(loads[:, 0].astype(int)):
+        out += fx[i] * yv[i] - fy[i] * xv[i]
+        near = j <= k
+        out[near] += (xv[i] - x[near]) * fy[i] - (yv[i] - y[near]) * fx[i]
+    return out
+
+
+def vein_energy(x, y, loads) -> float:
+    """sum_v t_v |r_v - b_v| at node positions ``x``, ``y`` (N+1,) for :func:`vein_loads` ``loads``."""
+    if loads.shape[0] == 0:
+        return 0.0
+    return float(np.dot(loads[:, 4], _vein_points(np.asarray(x, float), np.asarray(y, float), loads)[4]))
 
 
 def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
@@ -129,7 +199,7 @@ def clear_joint_cache() -> None:
 
 
 def first_integral_residual(theta, x, y, kappa_inner, *, force=1.0, pressure=0.0, reaction=0.0,
-                            moment0=0.0):
+                            moment0=0.0, veins=None):
     """The exact discrete first integral at the interior joints, as a residual, shape (N-1,).
 
     ``kappa_j (theta_j - theta_{j-1}) / h - (M_0 - F y_j + lam x_j + (p/2)(|r_j - c|^2 - |c|^2))``
@@ -148,13 +218,17 @@ def first_integral_residual(theta, x, y, kappa_inner, *, force=1.0, pressure=0.0
         kappa at the interior joints s_j = j/N, j = 1..N-1.
     force, pressure, reaction, moment0 : float
         F, p, the vertical reaction lam and the end moment M_0 = kappa(0) phi'(0).
+    veins : ndarray, shape (V, 5), optional
+        :func:`vein_loads` of a scene with veins (NumPy arrays only); their moment
+        :func:`vein_moment` joins the right side.
     """
     n = theta.shape[0]
     moment = kappa_inner * (theta[1:] - theta[:-1]) * n
-    return moment - joint_moment(x, y, force=force, pressure=pressure, reaction=reaction, moment0=moment0)
+    return moment - joint_moment(x, y, force=force, pressure=pressure, reaction=reaction, moment0=moment0,
+                                 veins=veins)
 
 
-def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0):
+def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0, veins=None):
     """The bending moment the loads put on the interior joints, shape (N-1,).
 
     ``M_j = M_0 - F y_j + lam x_j + p G_j`` with ``G_j = (|r_j - c|^2 - |c|^2) / 2`` and
@@ -168,9 +242,14 @@ def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0):
     x, y : array, shape (N+1,)
         Node positions, r_0 = 0.
     force, pressure, reaction, moment0 : float
+    veins : ndarray, shape (V, 5), optional
+        :func:`vein_loads`; adds :func:`vein_moment` (NumPy arrays only).
     """
     n = x.shape[0] - 1
     cx, cy = 0.5 * x[n], 0.5 * y[n]
     xi, yi = x[1:n], y[1:n]
     g = 0.5 * ((xi - cx) * (xi - cx) + (yi - cy) * (yi - cy) - (cx * cx + cy * cy))
-    return moment0 - force * yi + reaction * xi + pressure * g
+    out = moment0 - force * yi + reaction * xi + pressure * g
+    if veins is not None and len(veins):
+        out = out + vein_moment(x, y, veins)[1:n]
+    return out

@@ -167,7 +167,7 @@ def _coarse_wing(scene: Scene, levels: tuple, options) -> Shape | None:
     finest level with IPOPT.
     """
     nd = scene.nondimensional()
-    if not (_newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"):
+    if not (_newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins):
         return None
     wing = find_wing(scene, max([m for m in levels if m <= SCAN_SEGMENTS], default=min(levels)), options,
                      polish="newton")
@@ -202,13 +202,14 @@ def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> 
 
 
 def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
-    """Smallest q such that every breakpoint of the stiffness sits on a joint when q divides N.
+    """Smallest q such that every breakpoint of the stiffness and every vein junction sits on a joint when q divides N.
 
     1 for a profile without breakpoints; None if no q <= ``limit`` works
     (then Richardson's expansion does not hold and the tolerance solve falls
     back to the second-order scheme with its own error estimate).
     """
-    bps = np.asarray(scene.stiffness.unit_breakpoints, dtype=float)
+    bps = np.asarray(list(scene.stiffness.unit_breakpoints) + [v.s / scene.length for v in scene.veins],
+                     dtype=float)
     if bps.size == 0:
         return 1
     for q in range(1, limit + 1):
@@ -244,7 +245,7 @@ def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
     dy = fine.y[::2] - mid.y
     est = float(np.max(np.hypot(dx, dy)))
     shape = dataclasses.replace(fine, error_estimate=est, message=(
-        f"{fine.message}; stiffness breakpoints off the joints: second-order midpoint result on "
+        f"{fine.message}; stiffness breakpoints or vein junctions off the joints: second-order midpoint result on "
         f"N = {fine.segments}, error estimate max|r(N) - r(N/2)| = {est:.2e}"))
     return shape, est
 
@@ -656,6 +657,7 @@ def _lean_path_applies(nd: Scene, plan: _TolerancePlan, n: int, initial, options
     with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
     return (plan.order == 4 and (initial is None or (isinstance(initial, Shape) and initial.success))
             and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
+            and not nd.veins
             and tolerance_levels(n)[-1] <= plan.max_segments)
 
 

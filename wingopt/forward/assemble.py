@@ -6,7 +6,15 @@ import math
 import numpy as np
 
 from ..discretisation.kinematics import ModelSpec
-from ..discretisation.midpoint import first_integral_residual, moments, node_angles
+from ..discretisation.midpoint import (
+    first_integral_residual,
+    moments,
+    node_angles,
+    vein_energy,
+    vein_loads,
+    vein_moment,
+    vein_segments,
+)
 from ..model.scene import Scene
 from ..results.shape import Shape, segments_cross
 from ..results.status import Status
@@ -32,10 +40,13 @@ def check_segments(segments) -> int:
 
 
 def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> ModelSpec:
-    """The smallest model the nondimensional scene needs."""
+    """The smallest model the nondimensional scene needs (veins and pressure: the lifted formulation)."""
     with_p = (nd.pressure != 0.0) if pressure_term is None else bool(pressure_term)
-    return ModelSpec(segments=segments, start=nd.start, end=nd.end, control=nd.control,
-                     pressure=with_p, formulation="lifted" if with_p else "angles")
+    if not nd.veins:
+        return ModelSpec(segments=segments, start=nd.start, end=nd.end, control=nd.control,
+                         pressure=with_p, formulation="lifted" if with_p else "angles")
+    return ModelSpec(segments=segments, start=nd.start, end=nd.end, control=nd.control, pressure=with_p,
+                     formulation="lifted", veins=tuple(k for k, _ in vein_segments(nd, segments)))
 
 
 def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
@@ -108,6 +119,8 @@ def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray)
         bend += float(kappa_j[-1] * (nd.end_angle - th[-1]) ** 2 / h)
     area = float(h / 2 * (np.dot(np.cos(th), y[:-1]) - np.dot(np.sin(th), x[:-1])))
     action = bend - p * area + (F * x[-1] if nd.control == "load" else 0.0)
+    if nd.veins:
+        action += vein_energy(x, y, vein_loads(nd, n))
     L, F0 = scene.length, scene.force_unit
     return LevelValues(
         segments=n, length=L, x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
@@ -142,10 +155,14 @@ def residuals(theta: np.ndarray, x: np.ndarray, y: np.ndarray, kappa_j: np.ndarr
     n = theta.size
     F, lam, p = force, reaction, nd.pressure
     m = moments(theta, kappa_j, nd)
-    fi = first_integral_residual(theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0])
+    loads = vein_loads(nd, n) if nd.veins else None
+    fi = first_integral_residual(theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0],
+                                 veins=loads)
     first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
     c0, c1 = x[-1] / 2, y[-1] / 2
     end_rhs = m[0] - F * y[-1] + lam * x[-1] + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
+    if loads is not None:
+        end_rhs += vein_moment(x, y, loads)[-1]
     torque = float(abs(m[-1] - end_rhs))
     end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
     return {"first_integral": first_integral, "end_position": float(end_err), "torque": torque}

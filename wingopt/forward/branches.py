@@ -14,7 +14,7 @@ Enumeration
   A vectorised scan over many starting angles brackets every root of
   y_N(theta_0) = 0; Newton refines each to an exact discrete equilibrium,
   minima are confirmed by IPOPT, saddles are reported as saddles.
-- **Other scenes** (clamped ends, pressure): displacement control is robust for
+- **Other scenes** (clamped ends, pressure, veins): displacement control is robust for
   positive chords, so a continuation in the chord d from 0.97 L to 0.03 L traces
   the first-mode branch, F(d) comes out as the multiplier, and every crossing
   F(d) = F seeds a load-control polish.  The trivial straight and inverted
@@ -345,17 +345,17 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
     options = options or SolverOptions()
     nd = scene.nondimensional()
     seeds, found = [], []
-    if nd.pinned_pinned and nd.pressure == 0:
+    if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
         found = _pinned_equilibria(scene, nd, segments, options, max_angle, angles)
     else:
         seeds += [th for _, th in _sweep_seeds(nd, segments, options)[0]]
     if include_trivial:
         n = segments
         trivial = []
-        if nd.pressure == 0 and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
-                                    for e in ("start", "end")):
+        if nd.pressure == 0 and not nd.veins and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
+                                                     for e in ("start", "end")):
             trivial.append(np.zeros(n))
-        if nd.pinned_pinned and nd.pressure == 0:
+        if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
             trivial.append(np.full(n, math.pi))
         seeds += trivial
     shapes = _dedupe(found + _polish(scene, nd, segments, seeds, options))
@@ -381,7 +381,7 @@ def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None,
     """
     options = options or SolverOptions()
     nd = scene.nondimensional()
-    if nd.pinned_pinned and nd.pressure == 0:
+    if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
         shapes = _dedupe(_pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish))
     else:
         shapes = _dedupe(_polish(scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]],

@@ -379,7 +379,7 @@ class _Problem:
         else:
             self.P0[:n + 1], self.dP[:n + 1] = 0.0, self.kappa_j
         # reflection y -> -y maps equilibria to equilibria (then mirror images are not traced twice)
-        self.symmetric = (parameter != "pressure" and nd.pressure == 0
+        self.symmetric = (parameter != "pressure" and nd.pressure == 0 and not nd.veins
                           and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
                                   for e in ("start", "end")))
         self.n_z = self.kkt.n_z
@@ -860,7 +860,7 @@ class _Tracer:
 
 # ============================================================================ seeds
 def _exact_scan_applies(nd: Scene) -> bool:
-    return nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
+    return nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins
 
 
 def _known_solutions(prob: _Problem, mu: float, angles: int):
@@ -886,7 +886,7 @@ def _known_solutions(prob: _Problem, mu: float, angles: int):
             thetas.append(np.asarray(sh.segment_angle, float))
         thetas.append(arc_guess(nd, n))
     level = all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end"))
-    if level and nd.pressure == 0 and not prob.symmetric:
+    if level and nd.pressure == 0 and not nd.veins and not prob.symmetric:
         # y -> -y is a symmetry at this end only (e.g. p = 0 in a pressure diagram): the mirror images
         # found by the scan's (0, pi) convention are distinct branches once p moves
         thetas += [-th for th in thetas if np.ptp(th) > 1e-9]

@@ -99,7 +99,7 @@ def lean_applies(nd: Scene, initial, options) -> bool:
     only the default backend; a first solve under load control, or a sweep
     step from a converged tolerance solve.
     """
-    if not _newton_ok(options) or (nd.pinned_pinned and nd.pressure == 0):
+    if not _newton_ok(options) or (nd.pinned_pinned and nd.pressure == 0) or nd.veins:
         return False
     if initial is None:
         return nd.control == "load"

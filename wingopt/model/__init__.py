@@ -14,6 +14,7 @@ from . import profiles
 from .energy import BendingEnergy, PinchingWork, PressureWork, model_terms
 from .scene import Scene
 from .stiffness import Stiffness
+from .veins import Vein
 
-__all__ = ["Stiffness", "Scene", "BendingEnergy", "PinchingWork", "PressureWork", "model_terms",
+__all__ = ["Stiffness", "Scene", "Vein", "BendingEnergy", "PinchingWork", "PressureWork", "model_terms",
            "profiles"]

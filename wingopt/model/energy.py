@@ -9,7 +9,9 @@ sampled at the joints s_j = j h.  The terms are
   plus, for a clamped end at angle a, the half-segment joint kappa_0 (theta_0 - a)^2 / h;
 - :class:`PinchingWork`:   + F x_N (load control only; -W of the pinching force);
 - :class:`PressureWork`:   - p A with the polygon area A = h/2 sum_k u_k x r_k
-  (only when the scene has p != 0).
+  (only when the scene has p != 0);
+- :class:`VeinWork`:       + sum_v t_v |r_v - b_v| with the junction r_v = (1 - w) r_k + w r_{k+1}
+  on the polygon (s_v = (k + w) h; only when the scene has veins).
 
 Constraints: y_N = 0, and x_N = d under displacement control.  The discrete
 Euler-Lagrange equations reproduce the first integral
@@ -19,7 +21,7 @@ which the result uses as a residual check.
 Two kinematic formulations are offered.  ``"angles"`` keeps only theta as
 unknowns (positions are cumulative sums): for p = 0 the Hessian is tridiagonal.
 ``"lifted"`` adds node coordinates as unknowns tied by equality constraints, so
-that the area term stays sparse; it is used when the pressure term is present.
+that the area and vein terms stay sparse; it is used when either is present.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ import casadi as ca
 if TYPE_CHECKING:   # the terms read the kinematics they are given; no import at run time
     from ..discretisation.kinematics import Kinematics, ModelSpec, Parameters
 
-__all__ = ["ModelSpec", "BendingEnergy", "PinchingWork", "PressureWork", "model_terms"]
+__all__ = ["ModelSpec", "BendingEnergy", "PinchingWork", "PressureWork", "VeinWork", "model_terms"]
 
 
 class BendingEnergy:
@@ -69,6 +71,28 @@ class PressureWork:
         return -par.pressure * area_expression(kin)
 
 
+class VeinWork:
+    """+sum_v t_v |r(s_v) - b_v|: minus the work of the veins' cable tensions (a point force at each junction).
+
+    ``segments`` holds, per vein, the segment k of its junction; the parameters give
+    its position w on that segment, its anchor b and its tension t.
+    """
+
+    name = "veins"
+
+    def __init__(self, segments: tuple):
+        self.segments = tuple(int(k) for k in segments)
+
+    def expression(self, kin: Kinematics, par: Parameters):
+        e = 0
+        for i, k in enumerate(self.segments):
+            w, bx, by, t = (par.veins[j, i] for j in range(4))
+            xv = (1 - w) * kin.x[k] + w * kin.x[k + 1]
+            yv = (1 - w) * kin.y[k] + w * kin.y[k + 1]
+            e += t * ca.sqrt((xv - bx) ** 2 + (yv - by) ** 2)
+        return e
+
+
 def area_expression(kin: Kinematics):
     """Blade area h/2 sum_k (cos theta_k y_k - sin theta_k x_k), positive above the chord."""
     xk, yk = kin.x[:-1], kin.y[:-1]
@@ -82,4 +106,6 @@ def model_terms(spec: ModelSpec):
         terms.append(PinchingWork())
     if spec.pressure:
         terms.append(PressureWork())
+    if spec.veins:
+        terms.append(VeinWork(spec.veins))
     return terms

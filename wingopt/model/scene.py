@@ -20,6 +20,7 @@ import numpy as np
 
 from wingopt._checks import real
 from wingopt.model.stiffness import Stiffness
+from wingopt.model.veins import Vein
 
 __all__ = ["Scene", "BOUNDARY_CONDITIONS"]
 
@@ -49,6 +50,10 @@ class Scene:
         Tangent angle (radians, from the +x chord direction) at a clamped end.
     length : float or None
         Margin length L; defaults to ``stiffness.length``.
+    veins : sequence of Vein
+        Cables pulling margin points towards their anchors (:class:`~wingopt.model.veins.Vein`,
+        in the scene's units; each junction 0 < s < L).  The vein term is only
+        built into the model when a scene has veins.
     """
 
     stiffness: Stiffness
@@ -60,6 +65,7 @@ class Scene:
     start_angle: float | None = None
     end_angle: float | None = None
     length: float | None = None
+    veins: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.stiffness, Stiffness):
@@ -95,6 +101,7 @@ class Scene:
         if abs(self.stiffness.length - length) > 1e-12 * length:
             raise ValueError(f"length = {length} differs from stiffness.length = {self.stiffness.length}; "
                              "use stiffness.with_length(length)")
+        object.__setattr__(self, "veins", _checked_veins(self.veins, length))
 
     # ------------------------------------------------------------------ views
     @property
@@ -124,11 +131,29 @@ class Scene:
                          1.0, k.unit_breakpoints, k.name, dict(k.description, nondimensionalised=True))
         return Scene(stiffness=unit, force=1.0, chord=None if self.chord is None else self.chord / L,
                      pressure=self.pressure * L / F0, start=self.start, end=self.end,
-                     start_angle=self.start_angle, end_angle=self.end_angle, length=1.0)
+                     start_angle=self.start_angle, end_angle=self.end_angle, length=1.0,
+                     veins=tuple(v.scaled(L, F0) for v in self.veins))
 
     def describe(self) -> dict:
         """JSON-friendly summary."""
         return {"stiffness": self.stiffness.name, "stiffness_description": self.stiffness.description,
                 "length": self.length, "force": self.force, "chord": self.chord,
                 "pressure": self.pressure, "control": self.control, "start": self.start, "end": self.end,
-                "start_angle": self.start_angle, "end_angle": self.end_angle}
+                "start_angle": self.start_angle, "end_angle": self.end_angle,
+                "veins": [v.describe() for v in self.veins]}
+
+
+def _checked_veins(veins, length: float) -> tuple:
+    """The veins as a tuple of :class:`Vein`, each junction inside the margin (TypeError / ValueError)."""
+    if isinstance(veins, Vein):
+        return (veins,)
+    if isinstance(veins, (str, bytes, dict)) or not hasattr(veins, "__iter__"):
+        raise TypeError(f"veins must be a sequence of wingopt.Vein, got {type(veins).__name__}")
+    out = tuple(veins)
+    for i, v in enumerate(out):
+        if not isinstance(v, Vein):
+            raise TypeError(f"veins[{i}] must be a wingopt.Vein, got {type(v).__name__}")
+        if not v.s < length:
+            raise ValueError(f"veins[{i}].s must satisfy 0 < s < length = {length} (a junction on the margin), "
+                             f"got {v.s}")
+    return out

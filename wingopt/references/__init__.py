@@ -28,6 +28,8 @@ Modules
 - :mod:`.bvp` -- :func:`bvp_peer`: ``scipy.integrate.solve_bvp`` on the
   pinned-pinned problem; :func:`bvp_scene_peer`: the same on a
   :class:`wingopt.Scene` with pressure and pinned or clamped ends.
+- :mod:`.veins` -- :func:`shoot_veins`: shooting with vein forces (the shear form, restarted at
+  each junction, the junctions as unknowns), pinned-pinned load control.
 - :mod:`.errors` -- :func:`max_shape_error`.
 - :mod:`.solution` -- :class:`ReferenceSolution`, the result of the numerical
   solvers (:class:`EllipticSolution` is the closed form's).
@@ -46,6 +48,7 @@ from .errors import max_shape_error
 from .euler import euler_shooting
 from .shooting import shoot, shoot_all_pinned
 from .solution import ReferenceSolution
+from .veins import shoot_veins
 
 __all__ = [
            "EllipticSolution",
@@ -58,4 +61,5 @@ __all__ = [
            "max_shape_error",
            "shoot",
            "shoot_all_pinned",
+           "shoot_veins",
 ]

@@ -467,6 +467,8 @@ def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=10
     started = time.perf_counter()
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    if scene.veins:
+        raise ValueError("scene: bvp_scene_peer has no vein forces; use wingopt.references.shoot_veins")
     tol = real("tol", tol, positive=True)
     nodes = count("nodes", nodes, 3)
     max_nodes = count("max_nodes", max_nodes, nodes)

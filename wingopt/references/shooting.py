@@ -121,6 +121,8 @@ def _scene_arguments(scene: Scene, given: dict) -> tuple:
         if (value is not None) if default is None else (value != default):
             raise ValueError(f"{name}: the Scene sets the loads and ends, so shoot(scene, "
                              f"{name}={value!r}) is a conflict; use scene.replace({name}=...)")
+    if scene.veins:
+        raise ValueError("scene: shoot has no vein forces; use wingopt.references.shoot_veins for a scene with veins")
     nd = scene.nondimensional()
     return (nd.stiffness, nd.force, nd.pressure, nd.chord, nd.start, nd.end, nd.start_angle,
             nd.end_angle)

@@ -37,7 +37,7 @@ class MarginNLP:
     def __init__(self, spec: ModelSpec, options: SolverOptions = SolverOptions()):
         t0 = time.perf_counter()
         self.spec, self.options = spec, options
-        kin, par = Kinematics(spec), Parameters(spec.segments)
+        kin, par = Kinematics(spec), Parameters(spec.segments, len(spec.veins))
         self.terms = model_terms(spec)
         f = sum(term.expression(kin, par) for term in self.terms)
         g = [kin.lifting, kin.y[spec.segments]]
@@ -117,7 +117,7 @@ class BundleNLP:
         self.specs, self.options = tuple(specs), options
         ws, ps, fs, gs, self._nodes, self._sizes = [], [], [], [], [], []
         for spec in self.specs:
-            kin, par = Kinematics(spec), Parameters(spec.segments)
+            kin, par = Kinematics(spec), Parameters(spec.segments, len(spec.veins))
             fs.append(sum(term.expression(kin, par) for term in model_terms(spec)))
             g = [kin.lifting, kin.y[spec.segments]]
             if spec.control == "displacement":

@@ -50,7 +50,7 @@ class KKTSystem:
     def __init__(self, spec: ModelSpec):
         self.spec = spec
         n = spec.segments
-        kin, par = Kinematics(spec), Parameters(n)
+        kin, par = Kinematics(spec), Parameters(n, len(spec.veins))
         f = sum(term.expression(kin, par) for term in model_terms(spec))
         g = [kin.lifting, kin.y[n]]
         if spec.control == "displacement":

@@ -47,8 +47,8 @@ STATUS = "Newton_KKT_Converged"
 
 
 def supports(spec: ModelSpec) -> bool:
-    """True when the analytic KKT system applies (angle formulation, no pressure term)."""
-    return spec.formulation == "angles" and not spec.pressure
+    """True when the analytic KKT system applies (angle formulation, no pressure term, no veins)."""
+    return spec.formulation == "angles" and not spec.pressure and not spec.veins
 
 
 def _unpack(spec: ModelSpec, params: np.ndarray):

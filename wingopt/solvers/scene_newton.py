@@ -348,6 +348,8 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
         equilibrium (the parity of the reduced-Hessian inertia).
     """
     specs = list(specs)
+    if any(sp.veins for sp in specs):
+        raise ValueError("specs: the first-integral Newton has no vein term; solve scenes with veins by IPOPT")
     if check:
         if len(specs) == 0 or len(thetas) != len(specs) or len(params) != len(specs):
             raise ValueError("specs, thetas and params: one of each per level, at least one level")
