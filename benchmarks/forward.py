@@ -49,6 +49,7 @@ import wingopt.solvers.ipopt  # noqa: E402
 from benchmarks._report import md_table  # noqa: E402
 from wingopt import profiles  # noqa: E402
 from wingopt import references as ref  # noqa: E402
+from wingopt._threads import limited  # noqa: E402
 
 log = logging.getLogger("benchmarks.forward")
 HERE = Path(__file__).resolve().parent
@@ -630,6 +631,7 @@ def plot(all_rows, path):
     plt.close(fig)
 
 
+@limited
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer settings and shorter sweeps (~30 s)")

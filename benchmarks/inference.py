@@ -20,7 +20,7 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
 command without its argument parsing, CSV/JSON writing included) with every cache cleared first.
 Timings are wall-clock seconds of one run each on a shared machine: expect +-20 %.
 
-Threads: ``import wingopt`` caps the BLAS/OpenMP pools at one thread (:mod:`wingopt._threads`);
+Threads: ``main`` caps the BLAS/OpenMP pools at one thread (:func:`wingopt._threads.limited`);
 on a 2-core machine two concurrent runs otherwise oversubscribe the cores.
 """
 from __future__ import annotations
@@ -35,7 +35,8 @@ import warnings  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import wingopt  # first: its import caps the BLAS thread pools (wingopt._threads)
+import wingopt
+from wingopt._threads import limited
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -226,6 +227,7 @@ def study_table(studies) -> list:
                      "**wall s per wing**", "median s per wing inside a worker"], rows)
 
 
+@limited
 def main(argv=None) -> int:
     wings = find_wings()
     if not wings.is_dir():

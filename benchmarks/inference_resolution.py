@@ -27,7 +27,8 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-import wingopt  # noqa: F401  first: its import caps the BLAS thread pools (wingopt._threads)
+import wingopt  # noqa: F401
+from wingopt._threads import limited
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -112,6 +113,7 @@ def run_segments(N, cases, geoms) -> dict:
             "sum_fit": sum(times)}
 
 
+@limited
 def main(argv=None) -> int:
     warnings.filterwarnings("ignore")
     cases = synthetic_cases()

@@ -20,7 +20,8 @@ import time
 import warnings
 from pathlib import Path
 
-import wingopt  # noqa: F401  first: its import caps the BLAS thread pools (wingopt._threads)
+import wingopt  # noqa: F401
+from wingopt._threads import limited
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -62,6 +63,7 @@ def run_variant(path: Path):
     return out + (time.perf_counter() - c,)
 
 
+@limited
 def main(argv=None) -> int:
     from skimage import io
 

@@ -327,11 +327,11 @@ def test_sweep_steps_start_from_the_secant_of_the_last_two():
     s0 = wingopt.solve(scene, tolerance=1e-6)
     s1 = wingopt.solve(scene.replace(force=1.21), tolerance=1e-6, initial=s0)
     step = scene.replace(force=1.22)
-    assert lean._predicted(step, s1) is not None                 # s1 is the last result, s0 its start
-    assert lean._predicted(step.replace(pressure=0.6), s1) is None   # two fields changed
+    assert s1.sweep_start is not None and s1.sweep_start.scene is s0.scene   # s1 records its start, s0
+    assert lean.secant_prediction(step, s1) is not None
+    assert lean.secant_prediction(step.replace(pressure=0.6), s1) is None   # two fields changed
     with_secant = wingopt.solve(step, tolerance=1e-6, initial=s1)
-    lean._LAST.clear()
-    plain = wingopt.solve(step, tolerance=1e-6, initial=s1)
+    plain = wingopt.solve(step, tolerance=1e-6, initial=dataclasses.replace(s1, sweep_start=None))
     assert with_secant.raw.nit < plain.raw.nit
     assert np.max(np.hypot(with_secant.x - plain.x, with_secant.y - plain.y)) < 1e-12
 

@@ -25,10 +25,6 @@ beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 """
 import logging
 
-from ._threads import limit_threads
-
-limit_threads()       # before numpy, scipy and CasADi load their BLAS (see wingopt._threads)
-
 from .forward import (
     Diagram,
     Series,

@@ -1,29 +1,82 @@
-"""Thread pools of the numeric libraries: one thread each, unless the user says otherwise.
+"""Thread pools of the numeric libraries, limited where the work starts (threadpoolctl).
 
 wingopt's linear algebra is small (tridiagonal systems, N <= a few thousand), so
 BLAS threads buy nothing, while two processes on two cores, each with numpy's,
 scipy's and CasADi's own OpenBLAS pools, oversubscribe the cores (measured: two
-concurrent ``wingopt infer`` runs took 75 s instead of 11 s).  :func:`limit_threads`
-sets ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and
-``NUMEXPR_NUM_THREADS`` -- only those the user has not set, and only before the
-libraries load (``import wingopt`` calls it first).  ``WINGOPT_THREADS=N`` chooses N;
-``WINGOPT_THREADS=0`` leaves the environment alone.
+concurrent ``wingopt infer`` runs took 75 s instead of 11 s).  The command line
+and the batch workers therefore run their work inside :func:`limit_threads`;
+``import wingopt`` changes nothing (neither the environment nor a pool).
+
+:func:`limit_threads` loads the libraries whose pools matter first -- numpy,
+scipy's LAPACK and CasADi's IPOPT plugin, which brings CasADi's own OpenBLAS --
+so that threadpoolctl finds them, and teaches threadpoolctl CasADi's OpenBLAS
+(``libcasadi-tp-openblas``, a name it does not know).  ``WINGOPT_THREADS=N``
+chooses N (default 1); ``WINGOPT_THREADS=0`` leaves the pools alone.
 """
 from __future__ import annotations
 
+import contextlib
+import functools
+import logging
 import os
 
-VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+import casadi
+import scipy.linalg  # noqa: F401  (loads scipy's LAPACK, so that its pool is limited too)
+import threadpoolctl
+
+__all__ = ["limit_threads", "limited", "thread_count"]
+
+log = logging.getLogger(__name__)
 
 
-def limit_threads(n: int | None = None) -> None:
-    """Default the numeric libraries' thread pools to ``n`` threads (``$WINGOPT_THREADS`` or 1)."""
+class _CasadiOpenBLAS(threadpoolctl.OpenBLASController):
+    """CasADi's bundled OpenBLAS (used by IPOPT's MUMPS), which threadpoolctl does not know by name."""
+
+    filename_prefixes = ("libcasadi-tp-openblas",)
+
+
+threadpoolctl.register(_CasadiOpenBLAS)
+
+
+def thread_count(n: int | None = None) -> int:
+    """The thread limit: ``n``, else ``$WINGOPT_THREADS``, else 1 (0: no limit)."""
     if n is None:
+        raw = os.environ.get("WINGOPT_THREADS", "1")
         try:
-            n = int(os.environ.get("WINGOPT_THREADS", "1"))
+            n = int(raw)
         except ValueError:
+            log.warning("WINGOPT_THREADS=%r is not an integer; using 1 thread", raw)
             n = 1
-    if n <= 0:
-        return
-    for var in VARIABLES:
-        os.environ.setdefault(var, str(int(n)))
+    if isinstance(n, bool) or not isinstance(n, int):
+        raise TypeError(f"n must be an integer, got {type(n).__name__}")
+    if n < 0:
+        raise ValueError(f"n must be >= 0 (0: no limit), got {n}")
+    return n
+
+
+def limit_threads(n: int | None = None):
+    """A context manager limiting the BLAS and OpenMP pools to ``n`` threads (see :func:`thread_count`).
+
+    Examples
+    --------
+    >>> from wingopt._threads import limit_threads
+    >>> with limit_threads(1):
+    ...     pass
+    """
+    n = thread_count(n)
+    if n == 0:
+        return contextlib.nullcontext()
+    if not casadi.has_nlpsol("ipopt"):       # loads the IPOPT plugin, and with it CasADi's OpenBLAS
+        log.debug("no IPOPT plugin: CasADi's OpenBLAS pool is not limited")
+    return threadpoolctl.threadpool_limits(limits=n)
+
+
+def limited(fn):
+    """Decorator: run ``fn`` inside :func:`limit_threads` (for entry points: the CLI, batch workers)."""
+
+    @functools.wraps(fn)
+    def run(*args, **kwargs):
+        with limit_threads():
+            return fn(*args, **kwargs)
+
+    return run

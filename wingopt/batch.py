@@ -50,6 +50,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from wingopt._threads import limited
 from wingopt.batch_qc import safe_name as _safe
 
 __all__ = ["BatchParams", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many", "read_batch", "kappa_table",
@@ -334,6 +335,7 @@ def _junction_landmarks(job, params: BatchParams, info, y_up):
     return np.asarray(rec.landmarks, float)
 
 
+@limited
 def run_job(job: dict, params) -> dict:
     """Run one wing; never raises.  Returns plain data: ``row`` (the wings-table row),
     ``kappa``/``band_lo``/``band_hi`` on the grid (or None), ``margin``/``rebuilt`` (input

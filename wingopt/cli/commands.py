@@ -31,6 +31,8 @@ import sys
 import time
 from pathlib import Path
 
+from wingopt._threads import limited
+
 __all__ = ["main", "problems_dir", "find_problems"]
 
 PROBLEMS_ENV = "WINGOPT_PROBLEMS"
@@ -379,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@limited
 def main(argv=None) -> int:
     """Entry point of the ``wingopt`` console script.
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..caches import cache_dict
 from .kinematics import Parameters
 
 if TYPE_CHECKING:   # the scene is duck-typed here: the discretisation does not import the model
@@ -47,7 +48,7 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     return np.diff(cells) / integral
 
 
-_JOINT_CACHE: dict = {}
+_JOINT_CACHE: dict = cache_dict()
 
 
 _PROBE = np.array([0.0, 0.1234, 0.2718, 0.5, 0.6180, 0.8413, 1.0])

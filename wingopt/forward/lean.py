@@ -12,9 +12,10 @@ four levels in one triangular band solve per step.
 Starts
 ------
 - a sweep step (``initial`` a converged tolerance solve): the previous levels'
-  angles, or the secant through the last two steps when ``initial`` is this
-  path's last result and the scene changed in the same one scalar (F, p, d or
-  a clamp angle) both times -- one Newton iteration fewer;
+  angles, or the secant through the last two steps when ``initial`` recorded
+  the start it came from (:attr:`~wingopt.results.Shape.sweep_start`) and the
+  scene changed in the same one scalar (F, p, d or a clamp angle) both times
+  -- one Newton iteration fewer (:func:`secant_prediction`);
 - a first solve under load control: the branch search of
   :func:`~.branches.find_wing` for these scenes -- a displacement-control sweep
   of the chord from 0.97 L to 0.03 L (the same 32 chords), each F(d) = F
@@ -54,17 +55,16 @@ IPOPT path, which reports saddles, missing wings and failures.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import logging
 import math
 import time
-import weakref
 
 import numpy as np
 
+from ..caches import cached
 from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import Scene
-from ..results.shape import Shape
+from ..results.shape import Shape, SweepStart
 from ..solvers import scene_newton
 from .accuracy import (
     PLAN_AIM,
@@ -77,7 +77,8 @@ from .accuracy import (
 )
 from .assemble import crosses_itself, level_values, make_shape, model_spec
 
-__all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "SCAN_SEGMENTS", "SCAN_CHORDS"]
+__all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "secant_prediction", "sweep_start_of",
+           "SCAN_SEGMENTS", "SCAN_CHORDS"]
 
 log = logging.getLogger(__name__)
 
@@ -106,7 +107,7 @@ def lean_applies(nd: Scene, initial, options) -> bool:
     return isinstance(initial, Shape) and bool(initial.success) and initial.scheme == "richardson"
 
 
-@functools.lru_cache(maxsize=1)
+@cached(maxsize=1)
 def _chord_table():
     """Amplitudes a and chords 2E(m)/K(m) - 1 (m = sin^2(a/2)) of the uniform elastica, shapes (400,)."""
     from scipy.special import ellipe, ellipk
@@ -197,28 +198,33 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS, polish_sin
     return best[0][2]
 
 
-#: the last result and the start it came from (weakly held): a sweep's next step predicts by the secant
-_LAST: dict = {}
 _SECANT_FIELDS = ("force", "pressure", "chord", "start_angle", "end_angle")
 
 
-def _remember(shape: Shape, initial) -> None:
-    _LAST.clear()
+def sweep_start_of(initial) -> SweepStart | None:
+    """The :class:`~wingopt.results.SweepStart` a solve from ``initial`` records (None for a first solve)."""
     if isinstance(initial, Shape) and initial.level_angles and initial.scene is not None:
-        _LAST.update(result=weakref.ref(shape), scene=initial.scene, angles=initial.level_angles)
+        return SweepStart(scene=initial.scene, level_angles=initial.level_angles)
+    return None
 
 
-def _predicted(scene: Scene, initial: Shape):
+def secant_prediction(scene: Scene, initial: Shape):
     """Level angles for a sweep step by the secant through the last two steps, or None.
 
-    Applies when ``initial`` is the last result of this path, its own start is
-    known, and the scene differs from both in the same one scalar (a sweep in
-    F, p, d or a clamp angle); the prediction only changes Newton's start.
+    Applies when ``initial`` is a tolerance solve that recorded its own start
+    (:attr:`~wingopt.results.Shape.sweep_start`), and the scene differs from
+    both in the same one scalar (a sweep in F, p, d or a clamp angle); the
+    prediction only changes Newton's start.
+
+    Returns
+    -------
+    dict or None
+        Resolution N -> predicted segment angles, shape (N,).
     """
-    ref = _LAST.get("result")
-    if ref is None or ref() is not initial or initial.scene is None or not initial.level_angles:
+    start = getattr(initial, "sweep_start", None)
+    if start is None or initial.scene is None or not initial.level_angles:
         return None
-    s0, s1 = _LAST["scene"], initial.scene
+    s0, s1 = start.scene, initial.scene
     changed = [f for f in _SECANT_FIELDS if getattr(s1, f) != getattr(scene, f)]
     if len(changed) != 1 or s0.stiffness is not s1.stiffness or s1.stiffness is not scene.stiffness:
         return None
@@ -232,7 +238,7 @@ def _predicted(scene: Scene, initial: Shape):
     ratio = (v2 - v1) / (v1 - v0)
     if not (0 < ratio <= 2):
         return None
-    a0, a1 = _LAST["angles"], initial.level_angles
+    a0, a1 = start.level_angles, initial.level_angles
     out = {}
     for m, t1 in a1.items():
         t0 = a0.get(m)
@@ -299,7 +305,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
             return None
         known, secant = {}, False
     else:
-        known = _predicted(scene, initial)
+        known = secant_prediction(scene, initial)
         secant = known is not None
         if not secant:
             known = dict(initial.level_angles or {})
@@ -364,7 +370,6 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     shape = dataclasses.replace(
         shape, stable=True, unstable_directions=0, stability_eigenvalue=float("nan"), error_estimate=rel,
         level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t_start,
-        message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})")
-    shape = _with_branch(shape, searched=searched)
-    _remember(shape, initial)
-    return shape
+        message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})",
+        sweep_start=sweep_start_of(initial))
+    return _with_branch(shape, searched=searched)

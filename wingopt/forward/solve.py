@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import logging
 
-from ..discretisation.midpoint import clear_joint_cache
+from .. import caches
 from ..model.scene import Scene
 from ..results.shape import Shape
 from ..results.status import Status
-from ..solvers.ipopt import clear_nlp_cache
 from ..solvers.options import SolverOptions
 from .accuracy import solve_richardson, solve_to_tolerance
 from .assemble import DEFAULT_SEGMENTS, SolveError, check_segments
@@ -35,9 +34,9 @@ SCHEMES = ("midpoint", "richardson")
 
 
 def clear_caches() -> None:
-    """Forget every built IPOPT problem and cached stiffness sample (the next solve is a first solve)."""
-    clear_nlp_cache()
-    clear_joint_cache()
+    """Empty every cache of :mod:`wingopt.caches`: built IPOPT problems, KKT functions, Newton band
+    structures, stiffness samples and tables (the next solve builds them again; its result is the same)."""
+    caches.clear()
 
 
 def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None = None,

@@ -19,13 +19,35 @@ from scipy.interpolate import CubicSpline
 
 from .status import Status
 
-__all__ = ["Shape", "self_intersects", "segments_cross", "hausdorff"]
+__all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff"]
 
 _ARRAYS = ("s", "x", "y", "phi", "kappa")
 _SCALARS = ("force", "pressure", "chord", "reaction", "area", "bending_energy", "action",
             "success", "status", "solver_status", "message", "nit", "wall_time", "stable",
             "unstable_directions", "stability_eigenvalue", "branch", "self_intersecting",
             "segments", "scheme", "length", "control", "error_estimate")
+
+
+@dataclass(frozen=True)
+class SweepStart:
+    """Where a sweep step started: the scene and level angles of the Shape it was solved from.
+
+    A tolerance solve from a converged Shape records its start here
+    (:attr:`Shape.sweep_start`), so the next step of the sweep can predict its
+    start by the secant through the last two steps (see
+    :func:`wingopt.forward.lean.secant_prediction`).  The history travels with
+    the result: a solve depends on its arguments only.
+
+    Attributes
+    ----------
+    scene : Scene
+        The start's scene.
+    level_angles : dict
+        Resolution N -> segment angles, shape (N,), of the start's levels.
+    """
+
+    scene: object
+    level_angles: dict
 
 
 @dataclass(frozen=True)
@@ -74,6 +96,10 @@ class Shape:
         The margin crosses itself.
     residuals : dict
         ``first_integral``, ``end_position``, ``torque``: nondimensional maxima.
+    level_angles : dict or None
+        Richardson and tolerance solves: resolution N -> segment angles (N,) of each level.
+    sweep_start : SweepStart or None
+        A tolerance solve started from a converged Shape: that start (for the next step's secant).
     """
 
     s: np.ndarray
@@ -109,6 +135,7 @@ class Shape:
     scene: object = field(default=None, repr=False, compare=False)
     raw: object = field(default=None, repr=False, compare=False)
     level_angles: dict = field(default=None, repr=False, compare=False)   # Richardson: N -> angles (N,)
+    sweep_start: SweepStart | None = field(default=None, repr=False, compare=False)
 
     # ------------------------------------------------------------------ views
     def __repr__(self) -> str:

@@ -10,14 +10,15 @@ restricted to the tangent space of the constraints (:func:`reduced_inertia`).
 """
 from __future__ import annotations
 
-import functools
 import logging
+import threading
 import time
 from dataclasses import replace
 
 import casadi as ca
 import numpy as np
 
+from wingopt.caches import cached
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
 from wingopt.model.energy import model_terms
 
@@ -25,10 +26,14 @@ from .options import SolverOptions
 from .raw import RawSolution
 from .stability import _classify, _symmetric_sparse, _upper_csc
 
-__all__ = ["MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "clear_nlp_cache",
+__all__ = ["MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "clear_nlp_cache", "IPOPT_LOCK",
 ]
 
 log = logging.getLogger(__name__)
+
+#: IPOPT (with MUMPS) is not reentrant: concurrent solves from two threads crash the process, and a
+#: solver's ``stats()`` belong to its last call.  Every IPOPT call and its stats hold this lock.
+IPOPT_LOCK = threading.RLock()
 
 
 class MarginNLP:
@@ -67,10 +72,11 @@ class MarginNLP:
         """Solve from initial segment angles ``theta0`` (N,) with packed ``params``."""
         spec = self.spec
         n_g = self.n_lifting + (2 if spec.control == "displacement" else 1)
-        t0 = time.perf_counter()
-        sol = self.solver(x0=self.lift(theta0), p=params, lbg=np.zeros(n_g), ubg=np.zeros(n_g))
-        elapsed = time.perf_counter() - t0
-        stats = self.solver.stats()
+        with IPOPT_LOCK:
+            t0 = time.perf_counter()
+            sol = self.solver(x0=self.lift(theta0), p=params, lbg=np.zeros(n_g), ubg=np.zeros(n_g))
+            elapsed = time.perf_counter() - t0
+            stats = self.solver.stats()
         w = np.asarray(sol["x"]).ravel()
         lam_g = np.asarray(sol["lam_g"]).ravel()
         x, y = (np.asarray(v).ravel() for v in self.nodes(w))
@@ -142,11 +148,12 @@ class BundleNLP:
                 th = np.concatenate([th, np.cumsum(h * np.cos(th)), np.cumsum(h * np.sin(th))])
             lifts.append(th)
         n_g = sum(s[1] for s in self._sizes)
-        t0 = time.perf_counter()
-        sol = self.solver(x0=np.concatenate(lifts), p=np.concatenate(params), lbg=np.zeros(n_g),
-                          ubg=np.zeros(n_g))
-        elapsed = time.perf_counter() - t0
-        stats = self.solver.stats()
+        with IPOPT_LOCK:
+            t0 = time.perf_counter()
+            sol = self.solver(x0=np.concatenate(lifts), p=np.concatenate(params), lbg=np.zeros(n_g),
+                              ubg=np.zeros(n_g))
+            elapsed = time.perf_counter() - t0
+            stats = self.solver.stats()
         w_all = np.asarray(sol["x"]).ravel()
         lam_all = np.asarray(sol["lam_g"]).ravel()
         out, ow, og = [], 0, 0
@@ -164,7 +171,7 @@ class BundleNLP:
         return out
 
 
-@functools.lru_cache(maxsize=64)
+@cached(maxsize=64)
 def _cached(spec: ModelSpec, options: SolverOptions) -> MarginNLP:
     return MarginNLP(spec, options)
 
@@ -184,7 +191,7 @@ def get_bundle(specs: tuple, options: SolverOptions = SolverOptions()) -> Bundle
     return _cached_bundle(specs, _ipopt_key(options))
 
 
-@functools.lru_cache(maxsize=32)
+@cached(maxsize=32)
 def _cached_bundle(specs: tuple, options: SolverOptions) -> BundleNLP:
     return BundleNLP(specs, options)
 

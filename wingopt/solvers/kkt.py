@@ -18,13 +18,12 @@ Hessian block of dR/dz.
 """
 from __future__ import annotations
 
-import functools
-
 import casadi as ca
 import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
+from wingopt.caches import cached
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
 from wingopt.model.energy import model_terms
 
@@ -111,7 +110,7 @@ class KKTSystem:
         return float(self._f(w, params))
 
 
-@functools.lru_cache(maxsize=32)
+@cached(maxsize=32)
 def get_kkt(spec: ModelSpec) -> KKTSystem:
     """The KKT functions for ``spec`` (cached per spec)."""
     return KKTSystem(spec)

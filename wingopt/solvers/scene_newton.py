@@ -43,7 +43,6 @@ directions) (checked against the dense count in the tests).
 """
 from __future__ import annotations
 
-import functools
 import logging
 import time
 
@@ -51,6 +50,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.lapack import dtbtrs as _tbtrs
 
+from wingopt.caches import cached
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.stability import _reduce_by_householder
@@ -125,7 +125,7 @@ class _Structure:
         self.Eu, self.Eq = Eu, Eq
 
 
-@functools.lru_cache(maxsize=64)
+@cached(maxsize=64)
 def _structure(specs: tuple) -> _Structure:
     return _Structure(specs)
 

@@ -28,6 +28,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..results.status import Status
+from ..solvers.ipopt import IPOPT_LOCK
 from ..solvers.options import SolverOptions
 from .energy import Energy, VertexParameters
 from .tissue import Tissue, find_short_edges, t1_eligible_edges, t1_transition
@@ -306,8 +307,9 @@ def _ipopt_solve(energy: Energy, positions: np.ndarray, mask: np.ndarray, tol: f
     if callback is not None:
         opts["iteration_callback"] = callback
     solver = ca.nlpsol("vertex", "ipopt", {"x": x, "f": f}, opts)
-    sol = solver(x0=positions.ravel()[free])
-    st = solver.stats()
+    with IPOPT_LOCK:          # IPOPT is not reentrant (see wingopt.solvers.ipopt)
+        sol = solver(x0=positions.ravel()[free])
+        st = solver.stats()
     p = positions.copy().ravel()
     p[free] = np.asarray(sol["x"]).ravel()
     return p.reshape(positions.shape), st
