@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import logging
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from wingopt import _json
 
 log = logging.getLogger("wingopt.problems")
 
@@ -135,17 +136,8 @@ def write_table_csv(path, rows: list[dict]) -> Path:
 
 
 def write_json(path, obj) -> Path:
-    path = Path(path)
-    path.write_text(json.dumps(obj, indent=2, default=_json_default))
-    return path
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)
+    """Strict JSON (NaN as null, infinities as strings; see :mod:`wingopt._json`)."""
+    return _json.write(path, obj)
 
 
 # ---------------------------------------------------------------------------- measurements

@@ -88,6 +88,33 @@ def test_resume_skips_done_rows_and_checks_parameters(run, monkeypatch):
         batch.infer_many([inp], out=out, pressure=0.1, progress=False)
 
 
+def test_resume_reruns_changed_inputs(tmp_path, margin):
+    """A replaced file is rerun on resume, an INVALID_INPUT row included; unchanged rows are not."""
+    from pathlib import Path
+    real = Path(__file__).resolve().parent / "data" / "wings" / "mosquito_balrog_ae_aegypti_01.png"
+    inp, out = tmp_path / "in", tmp_path / "out"
+    inp.mkdir()
+    (inp / "fake.png").write_bytes(b"not a png at all" * 10)
+    np.savetxt(inp / "syn.csv", margin, delimiter=",", header="x,y", comments="")
+    first = batch.infer_many([inp], out=out, progress=False, qc=False).set_index("file")
+    assert first.loc["fake.png", "status"] == "INVALID_INPUT"
+    assert first.loc["syn.csv", "success"]
+    (inp / "fake.png").write_bytes(real.read_bytes())            # the user puts a real wing there
+    again = batch.infer_many([inp], out=out, progress=False, qc=False)
+    assert again.attrs["skipped"] == 1                           # syn.csv only
+    again = again.set_index("file")
+    assert again.loc["fake.png", "status"] != "INVALID_INPUT"
+    assert again.loc["fake.png", "success"], again.loc["fake.png", "message"]
+    assert again.loc["syn.csv", "rebuild_error"] == first.loc["syn.csv", "rebuild_error"]
+    # a changed CSV (the same bytes scaled) is rerun too; an unchanged folder is all skipped
+    np.savetxt(inp / "syn.csv", 3 * margin, delimiter=",", header="x,y", comments="")
+    third = batch.infer_many([inp], out=out, progress=False, qc=False)
+    assert third.attrs["skipped"] == 1
+    assert third.set_index("file").loc["syn.csv", "length"] == pytest.approx(
+        3 * first.loc["syn.csv", "length"], rel=1e-6)
+    assert batch.infer_many([inp], out=out, progress=False, qc=False).attrs["skipped"] == 2
+
+
 def test_cli_exit_code_and_resume(run, tmp_path, capsys):
     inp, _, _ = run
     from wingopt.cli import main

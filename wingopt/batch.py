@@ -26,9 +26,11 @@ the fit's own status (``REBUILD_MISS``, ``UNDETERMINED``, ...).  The batch never
 Resume
 ------
 With ``out``, every finished wing is stored at once in ``out/records/`` and the
-parameters in ``out/batch.json``.  A rerun with the same ``out`` skips the wings
-already done (rows with status ``ERROR`` -- an unexpected failure -- run again) and
-refuses (``ValueError``) when the parameters differ, naming them; ``restart=True``
+parameters in ``out/batch.json``.  Each record holds the input's fingerprint (the
+SHA-256 of its file's bytes, and of the image a TPS record names, with the scale).  A rerun
+with the same ``out`` skips the wings already done whose input is unchanged; a changed,
+replaced, new or vanished file runs again, and so does a row with status ``ERROR`` (an
+unexpected failure).  It refuses (``ValueError``) when the parameters differ, naming them; ``restart=True``
 discards the old results.
 
 Workers
@@ -40,7 +42,9 @@ return plain arrays and dicts; they write the QC figures themselves.
 """
 from __future__ import annotations
 
+import functools
 import glob as _glob
+import hashlib
 import json
 import logging
 import os
@@ -50,6 +54,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from wingopt import _json
 from wingopt._threads import limited
 from wingopt.batch_qc import safe_name as _safe
 
@@ -192,7 +197,42 @@ def _job(file, path, kind, **kw) -> dict:
                      else str(job["record"]))
     # the resume key: the absolute path (and record), whatever the row's display name
     job["key"] = job["path"] + ("" if job["record"] is None else f"#{job['record']}")
+    job["fingerprint"] = _fingerprint(job)
     return job
+
+
+def _file_hash(path: str) -> str:
+    """SHA-256 of a file's bytes (``"missing"`` when it cannot be read), cached on its
+    size and modification time so that the records of one TPS file hash it once."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return "missing"
+    return _hash_cached(path, st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=4096)
+def _hash_cached(path: str, size: int, mtime_ns: int) -> str:
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return "missing"
+    return h.hexdigest()
+
+
+def _fingerprint(job) -> str:
+    """What a resumed record must match: the bytes of the job's file (and of a TPS
+    record's image), its scale and, for a job that failed on reading, the error."""
+    parts = [_file_hash(job["path"])]
+    if job.get("image") is not None and os.path.abspath(str(job["image"])) != job["path"]:
+        parts.append(_file_hash(os.path.abspath(str(job["image"]))))
+    parts.append(repr(job.get("scale")))
+    if job.get("error"):
+        parts.append(job["error"])
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
 
 
 def expand_inputs(inputs, *, tps=None) -> list[dict]:
@@ -354,7 +394,8 @@ def run_job(job: dict, params) -> dict:
     row = _base_row(job)
     res = {"row": row, "kappa": None, "band_lo": None, "band_hi": None, "margin": None,
            "rebuilt": None, "out_margin": None, "out_rebuilt": None, "hinge": None,
-           "image_shape": None, "outline": None, "junctions": None}
+           "image_shape": None, "outline": None, "junctions": None,
+           "fingerprint": job.get("fingerprint")}
     info, est = {}, None
     try:
         from wingopt.inverse.methods import infer_stiffness, pressure_interval
@@ -428,19 +469,16 @@ def run_job(job: dict, params) -> dict:
 
 # ---------------------------------------------------------------------------------- storage
 def _jsonable(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        return v.item()
-    if isinstance(v, float) and not np.isfinite(v):
-        return repr(v)
-    return v
+    """Strict JSON: a non-finite scalar as its repr ("nan", "inf"), NaN in arrays as null."""
+    if isinstance(v, (float, np.floating)) and not np.isfinite(v):
+        return repr(float(v))
+    return _json.jsonable(v)
 
 
 def _dejson(key, v):
     if isinstance(v, str) and v in ("nan", "inf", "-inf"):
         return float(v)
-    if key != "row" and isinstance(v, list):
+    if key not in ("row", "fingerprint") and isinstance(v, list):
         return np.asarray(v, float)
     return v
 
@@ -453,7 +491,7 @@ def _store(out, res) -> None:
     path = os.path.join(folder, _safe(res["row"]["key"]) + ".json")
     tmp = path + f".{os.getpid()}.tmp"
     with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(d, fh)
+        json.dump(d, fh, allow_nan=False)
     os.replace(tmp, path)
 
 
@@ -466,6 +504,8 @@ def _load_record(out, job):
             d = json.load(fh)
     except (OSError, ValueError):
         return None
+    if d.get("fingerprint") != job.get("fingerprint"):
+        return None                               # the input changed (or an older record): rerun
     res = {k: _dejson(k, v) for k, v in d.items()}
     res["row"] = {k: (float(v) if isinstance(v, str) and v in ("nan", "inf", "-inf") else v)
                   for k, v in d["row"].items()}
@@ -490,7 +530,8 @@ def _check_params(out, params: BatchParams, restart: bool) -> None:
     os.makedirs(out, exist_ok=True)
     from wingopt import __version__
     with open(path, "w", encoding="utf-8") as fh:
-        json.dump({"params": want, "wingopt": __version__}, fh, indent=2)
+        json.dump(_json.jsonable({"params": want, "wingopt": __version__}), fh, indent=2,
+                  allow_nan=False)
 
 
 # ---------------------------------------------------------------------------------- cluster
@@ -544,7 +585,7 @@ def _run(todo, pdict, client, progress, on_result):
                 job = index[fut.key]
                 row = _base_row(job)
                 row.update(status="ERROR", message=f"{type(exc).__name__}: {exc}", worker=None)
-                res = {"row": row, "kappa": None}
+                res = {"row": row, "kappa": None, "fingerprint": job.get("fingerprint")}
             on_result(res)
             bar.update(1)
             fut.release()

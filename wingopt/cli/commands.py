@@ -26,11 +26,11 @@ import contextlib
 import importlib
 import importlib.util
 import io
-import json
 import sys
 import time
 from pathlib import Path
 
+from wingopt import _json
 from wingopt._threads import limited
 
 __all__ = ["main", "problems_dir", "find_problems"]
@@ -210,14 +210,13 @@ def _solve(args) -> int:
     written = []
     for i, sh in enumerate(shapes):
         stem = name if len(shapes) == 1 else f"{name}_{i:02d}"
-        written.append(sh.save(out / f"{stem}.csv"))
+        written.append(sh.save(out / f"{stem}.csv", metadata=False))
     meta = {"scene_file": str(args.scene), "settings": settings, "scene": scene.describe(),
             "segments": segments, "elapsed_s": elapsed, "events": events,
-            "shapes": [dict(sh.metadata(), **({} if v is None else {ser["parameter"]: float(v)}))
-                       for sh, v in zip(shapes, values)]}
-    meta_path = out / f"{name}.json"
-    meta_path.write_text(json.dumps(meta, indent=2, default=_json_default))
-    written.append(meta_path)
+            "shapes": [dict(sh.metadata(), file=path.name,
+                            **({} if v is None else {ser["parameter"]: float(v)}))
+                       for sh, v, path in zip(shapes, values, written)]}
+    written.append(_json.write(out / f"{name}.json", meta))
     written.append(_plot_solution(shapes, values, settings, scene, out / f"{name}.png"))
     if not args.quiet:
         for sh, v in zip(shapes, values):
@@ -229,18 +228,6 @@ def _solve(args) -> int:
         raise CLIError(f"{len(bad)} of {len(shapes)} solve(s) did not converge "
                        f"(first: {shapes[bad[0]].message}); results written to {out}", 1)
     return 0
-
-
-def _json_default(o):
-    try:
-        import numpy as np
-        if isinstance(o, np.generic):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-    except ImportError:  # pragma: no cover
-        pass
-    return str(o)
 
 
 def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
@@ -294,12 +281,11 @@ def _diagram(args) -> int:
     written = [d.to_csv(out / f"{name}_diagram.csv")]
     pts = [{"kind": p.kind, "value": p.value, "branch": p.branch, "unstable_directions": list(p.unstable_directions),
             "chord": p.shape.chord, "phi0_deg": float(p.shape.phi[0] * 180 / 3.141592653589793)} for p in d.points]
-    meta = out / f"{name}_diagram.json"
-    meta.write_text(json.dumps({"scene_file": str(args.scene), "parameter": args.parameter, "range": args.range,
-                                "message": d.message, "status": d.status.name, "points": pts,
-                                "branches": [{"origin": b.origin, "end": b.end, "label": b.label, "points": len(b)}
-                                             for b in d.branches]}, indent=2, default=_json_default))
-    written.append(meta)
+    written.append(_json.write(out / f"{name}_diagram.json", {
+        "scene_file": str(args.scene), "parameter": args.parameter, "range": args.range,
+        "message": d.message, "status": d.status.name, "points": pts,
+        "branches": [{"origin": b.origin, "end": b.end, "label": b.label, "points": len(b)}
+                     for b in d.branches]}))
     d.plot(args.measure, path=out / f"{name}_diagram.png")
     written.append(out / f"{name}_diagram.png")
     if not args.quiet:

@@ -20,13 +20,13 @@ titles every PNG with it, and exits 1.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import sys
 
 import numpy as np
 
+from .. import _json
 from ._args import add_landmark_options, index_pair, point, resolve_landmark_options
 
 __all__ = ["infer_main", "build_parser", "run_inference"]
@@ -171,8 +171,7 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
         "junctions": None if jrows is None else [
             {"landmark": n, "s": s, "distance": d, "s_kappa": sk} for n, s, d, sk in jrows],
     }
-    with open(os.path.join(out, "summary.json"), "w", encoding="utf-8") as fh:
-        json.dump(summary, fh, indent=2, default=float)
+    _json.write(os.path.join(out, "summary.json"), summary)   # strict: NaN null, inf "Infinity"
     _plots(out, pts, info, est, study, jrows)
     return summary
 

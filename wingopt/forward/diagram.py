@@ -234,19 +234,31 @@ class Diagram:
 
     # ------------------------------------------------------------------ output
     def to_csv(self, path) -> Path:
-        """One row per traced point: branch, parameter, stability, measures, special-point kind."""
+        """One row per traced point: branch, parameter, stability, measures, special-point kind.
+
+        Plain numbers (``repr`` of Python floats), one column per name: the parameter's own
+        column is not repeated among the measures (a force diagram has one ``force`` column).
+        """
         path = Path(path)
         marks = {(p.branch, p.index): p.kind for p in self.points}
+        measures = [m for m in ("phi0_deg", "chord", "area", "action", "force", "pressure", "max_height")
+                    if m != self.parameter]
+
+        def value(sh, m):
+            if m == "phi0_deg":
+                return _measure(sh, "phi0")
+            if m == "max_height":
+                return _measure(sh, "max_height")
+            return getattr(sh, m)
+
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["branch", "index", self.parameter, "stable", "unstable_directions", "label", "point",
-                        "phi0_deg", "chord", "area", "action", "force", "pressure", "max_height"])
+                        *measures])
             for k, br in enumerate(self.branches):
                 for i, (v, sh) in enumerate(zip(br.values, br.shapes)):
-                    w.writerow([k, i, repr(float(v)), sh.stable, sh.unstable_directions, sh.branch,
-                                marks.get((k, i), ""), repr(_measure(sh, "phi0")), repr(sh.chord),
-                                repr(sh.area), repr(sh.action), repr(sh.force), repr(sh.pressure),
-                                repr(_measure(sh, "max_height"))])
+                    w.writerow([k, i, repr(float(v)), sh.stable, int(sh.unstable_directions), sh.branch,
+                                marks.get((k, i), ""), *(repr(float(value(sh, m))) for m in measures)])
         return path
 
     def plot(self, measure: str = "phi0", ax=None, insets=None, path=None, exclude=(), title=None):

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .. import _json
 from .status import Status
 
 __all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff"]
@@ -175,28 +176,35 @@ class Shape:
             meta["scene"] = self.scene.describe()
         return meta
 
-    def save(self, path) -> Path:
-        """Write ``.csv`` (with a ``# {json}`` metadata line) or ``.npz``."""
+    def save(self, path, metadata: bool = True) -> Path:
+        """Write ``.npz``, or a plain ``.csv`` (header ``s,x,y,phi,kappa``, one row per node).
+
+        A CSV's metadata (:meth:`metadata`, strict JSON: NaN as null) goes to the ``.json`` of
+        the same stem beside it, unless ``metadata=False`` (a caller that writes its own JSON
+        with a ``"shapes"`` list whose entries name their ``"file"``, as ``wingopt solve`` does).
+        Returns the path of the CSV or NPZ.
+        """
         path = Path(path)
         meta = self.metadata()
         if path.suffix == ".npz":
             np.savez(path, s=self.s, x=self.x, y=self.y, phi=self.phi, kappa=self.kappa,
-                     segment_angle=self.segment_angle, metadata=json.dumps(meta, default=str))
+                     segment_angle=self.segment_angle, metadata=_json.dumps(meta, indent=None))
         elif path.suffix == ".csv":
             buf = io.StringIO()
-            buf.write("# " + json.dumps(meta, default=str) + "\n")
             w = csv.writer(buf, lineterminator="\n")
             w.writerow(_ARRAYS)
             for row in zip(*(getattr(self, a) for a in _ARRAYS)):
                 w.writerow([repr(float(v)) for v in row])
             path.write_text(buf.getvalue())
+            if metadata:
+                _json.write(path.with_suffix(".json"), dict(meta, file=path.name))
         else:
             raise ValueError(f"path must end in .csv or .npz, got {path.name!r}")
         return path
 
     @classmethod
     def load(cls, path) -> Shape:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by :meth:`save` (or a ``wingopt solve`` CSV with its JSON)."""
         path = Path(path)
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as d:
@@ -204,20 +212,48 @@ class Shape:
                 meta = json.loads(str(d["metadata"]))
         elif path.suffix == ".csv":
             lines = path.read_text().splitlines()
-            if not lines or not lines[0].startswith("# "):
-                raise ValueError(f"{path}: not a wingopt shape CSV (missing metadata line)")
-            meta = json.loads(lines[0][2:])
-            data = np.loadtxt(lines[2:], delimiter=",", ndmin=2)
+            if lines and lines[0].startswith("# "):         # files of older versions
+                meta, lines = json.loads(lines[0][2:]), lines[1:]
+            else:
+                meta = _csv_metadata(path)
+            if not lines or lines[0].split(",") != list(_ARRAYS):
+                raise ValueError(f"{path}: not a wingopt shape CSV (expected the header "
+                                 f"{','.join(_ARRAYS)})")
+            data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
             arrays = {a: data[:, i] for i, a in enumerate(_ARRAYS)}
             xs, ys = arrays["x"], arrays["y"]
             arrays["segment_angle"] = np.arctan2(np.diff(ys), np.diff(xs))
         else:
             raise ValueError(f"path must end in .csv or .npz, got {path.name!r}")
         meta.pop("scene", None)
-        residuals = meta.pop("residuals", {})
+        residuals = {k: _json.number(v) for k, v in meta.pop("residuals", {}).items()}
         kwargs = {f.name: meta[f.name] for f in fields(cls) if f.name in meta}
+        for f in fields(cls):
+            if f.name in kwargs and f.type == "float":
+                kwargs[f.name] = _json.number(kwargs[f.name])
         kwargs["status"] = Status[kwargs["status"]] if isinstance(kwargs.get("status"), str) else Status(kwargs.get("status", 0))
         return cls(**arrays, residuals=residuals, **kwargs)
+
+
+def _csv_metadata(path: Path) -> dict:
+    """The metadata of a shape CSV: its own ``.json``, or the entry naming it in the ``"shapes"``
+    list of the JSON of a series (``name_03.csv`` -> ``name.json``)."""
+    stem = path.stem
+    candidates = [path.with_suffix(".json")]
+    if "_" in stem and stem.rsplit("_", 1)[1].isdigit():
+        candidates.append(path.with_name(stem.rsplit("_", 1)[0] + ".json"))
+    for cand in candidates:
+        if not cand.is_file():
+            continue
+        meta = json.loads(cand.read_text())
+        if "shapes" in meta:
+            hits = [m for m in meta["shapes"] if m.get("file") == path.name]
+            if hits:
+                return hits[0]
+        elif meta.get("file", path.name) == path.name and "status" in meta:
+            return meta
+    raise ValueError(f"{path}: no metadata JSON beside it (looked for "
+                     f"{', '.join(c.name for c in candidates)})")
 
 
 def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bool:
