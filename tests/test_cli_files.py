@@ -36,7 +36,7 @@ def check_folder(folder: Path) -> tuple[int, int]:
         assert len(set(cols)) == len(cols), f"{path}: repeated columns {cols}"
         assert not any("." in str(c) and str(c).rsplit(".", 1)[1].isdigit() for c in cols), \
             f"{path}: pandas renamed a repeated column: {cols}"
-        for c in df.select_dtypes(include="object").columns:
+        for c in (c for c in df.columns if not pd.api.types.is_numeric_dtype(df[c])):
             text = df[c].dropna().astype(str)
             assert not text.str.contains(r"np\.|array\(").any(), f"{path}: numpy text in {c!r}"
     for path in jsons:
