@@ -15,7 +15,7 @@ the stable wing is redone with the branch search of :func:`wingopt.solve`.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -23,6 +23,7 @@ from tqdm.auto import tqdm
 from wingopt.forward.solve import solve
 from wingopt.model.scene import Scene
 from wingopt.results.shape import Shape
+from wingopt.results.status import Status
 
 __all__ = ["Series", "series", "PARAMETERS"]
 
@@ -31,25 +32,48 @@ log = logging.getLogger(__name__)
 PARAMETERS = ("force", "chord", "pressure", "stiffness_factor")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Series:
-    """Shapes along a parameter sweep.
+    """Shapes along a parameter sweep (frozen; change with :func:`dataclasses.replace`).
 
     Attributes
     ----------
     parameter : str
         One of ``PARAMETERS``.
     values : ndarray, shape (n,)
-        Parameter values, in sweep order.
-    shapes : list of Shape, length n
-    events : list of dict
+        Parameter values, in sweep order (read-only).
+    shapes : tuple of Shape, length n
+    events : tuple of dict
         Each with ``kind``, ``index``, ``value`` and ``detail``.
+    success : bool
+        Every step of the series succeeded (each Shape's own check holds).
+    status : Status
+        ``SUCCESS``, else the status of the first step that did not succeed.
+    message : str
+        What the sweep found, for a person: steps, failures and events.
+    nit : int
+        Solver iterations over all steps.
+    wall_time : float
+        Seconds over all steps.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.profiles.asymmetric_bump(), force=1.2)
+    >>> ser = wingopt.series(scene, "force", [1.2, 1.3], segments=40)
+    >>> ser.success, ser.status.name, len(ser)
+    (True, 'SUCCESS', 2)
     """
 
     parameter: str
     values: np.ndarray
-    shapes: list
-    events: list = field(default_factory=list)
+    shapes: tuple
+    events: tuple = ()
+    success: bool = True
+    status: Status = Status.SUCCESS
+    message: str = ""
+    nit: int = 0
+    wall_time: float = 0.0
 
     def __len__(self):
         return len(self.shapes)
@@ -64,10 +88,31 @@ class Series:
         """A scalar attribute of every shape, e.g. ``column("area")``, shape (n,)."""
         return np.array([getattr(sh, name) for sh in self.shapes], dtype=float)
 
-    @property
-    def success(self) -> bool:
-        """Every step of the series succeeded."""
-        return all(sh.success for sh in self.shapes)
+    @classmethod
+    def of(cls, parameter: str, values, shapes, events=()) -> Series:
+        """The Series of these steps, with ``success``, ``status`` and ``message`` judged from them."""
+        values = np.array(values, dtype=float)
+        values.setflags(write=False)
+        shapes, events = tuple(shapes), tuple(events)
+        failed = [(i, sh) for i, sh in enumerate(shapes) if not sh.success]
+        kinds = {}
+        for e in events:
+            kinds[e["kind"]] = kinds.get(e["kind"], 0) + 1
+        text = f"{len(shapes)} steps in {parameter}"
+        if values.size:
+            text += f" from {values[0]:.6g} to {values[-1]:.6g}"
+        if failed:
+            i, sh = failed[0]
+            text += (f"; {len(failed)} failed, the first at {parameter} = {values[i]:.6g} "
+                     f"({sh.status.name}: {sh.message})")
+        else:
+            text += "; every step succeeded"
+        if kinds:
+            text += "; events: " + ", ".join(f"{n} {k}" for k, n in kinds.items())
+        return cls(parameter=parameter, values=values, shapes=shapes, events=events, success=not failed,
+                   status=failed[0][1].status if failed else Status.SUCCESS, message=text,
+                   nit=int(sum(max(sh.nit, 0) for sh in shapes)),
+                   wall_time=float(sum(sh.wall_time for sh in shapes)))
 
 
 def _jump(a: Shape, b: Shape) -> float:
@@ -159,4 +204,4 @@ def series(scene: Scene, parameter: str, values, segments: int | None = None, *,
         shapes.append(sh)
     for e in events:
         log.info("series event: %s", e)
-    return Series(parameter, values, shapes, events)
+    return Series.of(parameter, values, shapes, events)

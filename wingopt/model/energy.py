@@ -32,7 +32,7 @@ import casadi as ca
 if TYPE_CHECKING:   # the terms read the kinematics they are given; no import at run time
     from ..discretisation.kinematics import Kinematics, ModelSpec, Parameters
 
-__all__ = ["ModelSpec", "BendingEnergy", "PinchingWork", "PressureWork", "VeinWork", "model_terms"]
+__all__ = ["BendingEnergy", "PinchingWork", "PressureWork", "VeinWork", "model_terms"]
 
 
 class BendingEnergy:

@@ -46,19 +46,21 @@ class RelaxResult:
     ----------
     tissue : Tissue
         Final tissue (positions and topology after T1s).
-    converged : bool
+    success : bool
         True if ``max_force < tol`` with no pending T1.
-    status : str
+    status : Status
+        ``SUCCESS`` when ``success``, else ``NOT_CONVERGED`` (the reason is ``reason``).
+    message : str
+    reason : str
         ``"converged"``, ``"max_steps"``, ``"max_rounds"``, ``"time_limit"``, ``"stalled"`` or
         ``"solver_failed"``.
-    message : str
     max_force : float
         Final largest vertex force norm (constrained components removed).
     energy : float
         Final energy (units K A0^2).
     n_t1 : int
         Number of T1 transitions performed.
-    iterations : int
+    nit : int
         Time steps (dynamics) or IPOPT iterations (summed over rounds).
     wall_time : float
         Seconds.
