@@ -61,6 +61,10 @@ def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
         return "straight" if x[-1] > 0 else "inverted"
     tol = 1e-9 + 1e-6 * height
     if ymin >= -tol or ymax <= tol:
+        # a wing turns through the forward direction (phi from (0, pi) to (-pi, 0), or the mirror image);
+        # a rod folded back over its hinge and bent off the chord line (by a vein) points backwards throughout
+        if turning < math.pi and float(np.cos(phi).max()) < 0:
+            return "inverted"
         return "wing"
     return "buckled"
 

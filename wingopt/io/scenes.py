@@ -22,6 +22,11 @@ A scene file has these tables (see ``problems/scenes/*.toml`` for examples)::
     end = "clamped"
     end_angle_deg = -110.0            # or end_angle (radians); required for a clamped end
 
+    [[veins]]                         # optional, one table per vein (wingopt.Vein)
+    s = 0.55                          # junction: arc length from the anterior hinge (0 < s < L)
+    anchor = [0.4, 0.05]              # the vein's proximal end (x, y); hinge at the origin, chord along +x
+    tension = 0.1                     # cable tension t >= 0 (force units)
+
     [model]                           # optional
     terms = ["bending", "pinching", "pressure"]   # "pressure" must be listed to use pressure != 0
 
@@ -46,6 +51,7 @@ import numpy as np
 from wingopt.model import profiles
 from wingopt.model.scene import Scene
 from wingopt.model.stiffness import Stiffness
+from wingopt.model.veins import Vein
 
 try:  # Python >= 3.11
     import tomllib
@@ -73,11 +79,12 @@ _STIFFNESS_OPTIONAL = {
 }
 SCHEMA = {
     "": {"name": str, "description": str, "stiffness": dict, "loads": dict, "boundary": dict,
-         "model": dict, "solve": dict, "series": dict, "output": dict},
+         "model": dict, "solve": dict, "series": dict, "output": dict, "veins": list},
     "loads": {"force": _NUM, "chord": _NUM, "pressure": _NUM},
     "boundary": {"start": str, "end": str, "start_angle": _NUM, "end_angle": _NUM,
                  "start_angle_deg": _NUM, "end_angle_deg": _NUM},
     "model": {"terms": list},
+    "veins": {"s": _NUM, "anchor": list, "tension": _NUM},
     "solve": {"segments": int},
     "series": {"parameter": str, "values": list, "start": _NUM, "stop": _NUM, "num": int},
     "output": {"dir": str},
@@ -233,6 +240,25 @@ def _boundary(where, bc):
     return kw
 
 
+def _veins(where, tables) -> tuple:
+    """The veins of the [[veins]] tables (each with s, anchor and tension)."""
+    out = []
+    for i, table in enumerate(tables):
+        if not isinstance(table, dict):
+            raise TypeError(f"{where}: [[veins]] must be tables (one [[veins]] per vein), got {table!r}")
+        label = f"veins {i + 1}"
+        _check_table(where, label, table, SCHEMA["veins"], required=("s", "anchor", "tension"))
+        anchor = table["anchor"]
+        if len(anchor) != 2 or any(isinstance(v, bool) or not isinstance(v, _NUM) for v in anchor):
+            raise _err(where, f"[{label}] anchor must be two numbers [x, y], got {anchor!r}")
+        try:
+            out.append(Vein(s=float(table["s"]), anchor=(float(anchor[0]), float(anchor[1])),
+                            tension=float(table["tension"])))
+        except (ValueError, TypeError) as exc:
+            raise _err(where, f"[{label}] {exc}") from None
+    return tuple(out)
+
+
 def _series(where, st, terms, chord):
     """{"parameter", "values"} from the [series] table."""
     if "parameter" not in st:
@@ -288,8 +314,9 @@ def parse_scene(data: dict, where: str = "<scene>") -> tuple[Scene, dict]:
     if segments < 4:
         raise _err(where, f"[solve] segments must be >= 4, got {segments}")
     series = _series(where, data["series"], terms, chord) if "series" in data else None
+    veins = _veins(where, data.get("veins", []))
     try:
-        scene = Scene(stiffness=kappa, force=force, chord=chord, pressure=pressure, **kw)
+        scene = Scene(stiffness=kappa, force=force, chord=chord, pressure=pressure, veins=veins, **kw)
     except (ValueError, TypeError) as exc:
         raise _err(where, str(exc)) from None
     settings = {"name": data.get("name", Path(where).stem), "description": data.get("description", ""),

@@ -91,8 +91,10 @@ class Shape:
     unstable_directions : int
         Number of negative reduced-Hessian eigenvalues (-1: not assessed).
     branch : str
-        ``"wing"`` (one side of the chord), ``"straight"``, ``"inverted"``,
-        ``"buckled"`` (crosses the chord) or ``"wound"`` (turns more than 2 pi).
+        ``"wing"`` (one side of the chord), ``"straight"``, ``"inverted"`` (the rod
+        folded back over its hinge: straight, or bent by veins with its tangent
+        pointing backwards throughout), ``"buckled"`` (crosses the chord) or
+        ``"wound"`` (turns more than 2 pi).
     self_intersecting : bool
         The margin crosses itself.
     residuals : dict

@@ -1,0 +1,285 @@
+"""Veins as force generators: the forward model against an independent shooting reference.
+
+A vein pulls the margin point r(s_v) towards its anchor b with tension t (the
+action term t |r(s_v) - b|).  The discrete solve (IPOPT on the midpoint
+action) is compared with :func:`wingopt.references.shoot_veins` (solve_ivp on
+the shear form of the equilibrium equations, the junctions as unknowns),
+which shares no code with it.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import wingopt
+from wingopt import Scene, Stiffness, Vein
+from wingopt.discretisation.midpoint import pack
+from wingopt.forward.assemble import model_spec
+from wingopt.io.scenes import parse_scene
+from wingopt.model.energy import model_terms
+from wingopt.references import bvp_scene_peer, max_shape_error, shoot, shoot_veins
+
+# three veins, at junctions on the joints of every N divisible by 20 (so Richardson applies)
+VEINS_UNIT = ((0.30, (0.20, 0.05), 0.15), (0.55, (0.45, 0.00), 0.10), (0.80, (0.90, 0.10), 0.20))
+
+
+def _scene(profile: str) -> Scene:
+    """Load control with three veins: a uniform profile in unit scale, an asymmetric two-bump one in
+    dimensional units (L = 2, F = 2.5; junctions, anchors and tensions scaled alike)."""
+    if profile == "uniform":
+        return Scene(Stiffness.constant(0.08), force=1.0,
+                     veins=tuple(Vein(s=s, anchor=b, tension=t) for s, b, t in VEINS_UNIT))
+    L, F = 2.0, 2.5
+    k = Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)]).with_length(L).scaled(F * L * L)
+    return Scene(k, force=F, veins=tuple(Vein(s=s * L, anchor=(b[0] * L, b[1] * L), tension=t * F)
+                                         for s, b, t in VEINS_UNIT))
+
+
+@pytest.fixture(scope="module", params=["uniform", "two-bump"])
+def case(request):
+    scene = _scene(request.param)
+    ref = shoot_veins(scene, steps=4)
+    assert ref.success, ref.message
+    return scene, ref
+
+
+def _error(shape, ref) -> float:
+    """Max node distance to the reference, relative to L."""
+    L = shape.length
+    return max_shape_error(shape.s / L, shape.x / L, shape.y / L, ref)
+
+
+# ----------------------------------------------------------------------------- against shooting
+def test_reference_is_self_consistent(case):
+    _, ref = case
+    # the shear form integrated against the first integral with the vein terms: the two agree
+    assert ref.first_integral_residual < 1e-9
+    assert ref.residual < 1e-10
+
+
+def test_default_solve_matches_shooting(case):
+    scene, ref = case
+    sh = wingopt.solve(scene)
+    assert sh.success and sh.status is wingopt.Status.SUCCESS, sh.message
+    assert sh.branch == "wing" and sh.stable
+    assert _error(sh, ref) < 1e-4
+    # the veins do change the shape: the vein-free wing is far from the reference
+    free = wingopt.solve(scene.replace(veins=()))
+    assert _error(free, ref) > 1e-2
+
+
+def test_tolerance_solve_matches_shooting(case):
+    scene, ref = case
+    sh = wingopt.solve(scene, tolerance=1e-8)
+    assert sh.success, sh.message
+    assert sh.scheme == "richardson" and sh.error_estimate <= 1e-8
+    err = _error(sh, ref)
+    assert err < 1e-7
+    assert err < 3 * sh.error_estimate + 1e-12          # the estimate is honest
+
+
+def test_second_order_convergence(case):
+    scene, ref = case
+    ns = np.array([40, 80, 160, 320])
+    errs = np.array([_error(wingopt.solve(scene, int(n)), ref) for n in ns])
+    order = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
+    assert 1.95 < order < 2.05, (errs, order)
+    ratios = errs[:-1] / errs[1:]
+    assert np.all((ratios > 3.8) & (ratios < 4.2)), ratios
+
+
+def test_junction_off_the_grid_converges_at_second_order():
+    """A junction on no joint: still second order (the constant varies with its place on its segment),
+    and a tolerance solve falls back to the second-order estimate, which it says."""
+    scene = _scene("uniform")
+    scene = scene.replace(veins=(Vein(s=0.3137, anchor=(0.2, 0.05), tension=0.15),) + scene.veins[1:])
+    ref = shoot_veins(scene, steps=4)
+    assert ref.success
+    ns = np.array([50, 100, 200, 400])
+    errs = np.array([_error(wingopt.solve(scene, int(n)), ref) for n in ns])
+    order = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
+    assert 1.8 < order < 2.2, (errs, order)
+    sh = wingopt.solve(scene, tolerance=1e-4)
+    assert sh.success and sh.scheme == "midpoint" and "vein junctions off the joints" in sh.message
+    assert _error(sh, ref) <= sh.error_estimate < 1e-4
+
+
+# ----------------------------------------------------------------------------- exact discrete checks
+def test_first_integral_with_veins_holds_exactly(case):
+    """kappa phi' from the solution against the vein first integral, lam from the pinned start."""
+    scene, _ = case
+    sh = wingopt.solve(scene, 200)
+    nd = scene.nondimensional()
+    L, F0 = scene.length, scene.force
+    n = sh.segments
+    h = 1.0 / n
+    x, y, th = sh.x / L, sh.y / L, sh.segment_angle
+    kappa = sh.kappa / (F0 * L * L)
+    m = kappa[1:n] * np.diff(th) / h                       # kappa phi' at the interior joints
+    s = np.arange(n + 1) * h
+    d = x[-1]
+    rhs = -nd.force * y
+    torque = 0.0
+    for v in nd.veins:
+        k = int(math.floor(v.s * n + 1e-9))
+        w = v.s * n - k
+        xv, yv = (1 - w) * x[k] + w * x[k + 1], (1 - w) * y[k] + w * y[k + 1]
+        e = np.array([xv - v.anchor[0], yv - v.anchor[1]])
+        fx, fy = -v.tension * e / np.hypot(*e)
+        rhs = rhs + np.where(s <= v.s + 1e-12, (xv - x) * fy - (yv - y) * fx, 0.0)
+        torque += xv * fy - yv * fx
+    lam = -torque / d
+    rhs = rhs + lam * (d - x)
+    assert np.max(np.abs(m - rhs[1:n])) < 1e-11
+    assert abs(rhs[0]) < 1e-12                             # pinned start: no moment
+    assert sh.residuals["first_integral"] < 1e-11 and sh.residuals["torque"] < 1e-11
+    # the solver's reaction (the multiplier of y_N = 0) is -lam in this convention
+    assert abs(sh.reaction / F0 + lam) < 1e-9
+
+
+def test_zero_tension_reproduces_the_vein_free_solve():
+    k = Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)])
+    free = wingopt.solve(Scene(k, force=1.0), 200)
+    slack = wingopt.solve(Scene(k, force=1.0, veins=(Vein(s=0.4, anchor=(0.3, 0.1), tension=0.0),
+                                                     Vein(s=0.77, anchor=(0.8, 0.0), tension=0.0))), 200)
+    assert slack.success and slack.stable and slack.branch == "wing"
+    assert np.max(np.hypot(free.x - slack.x, free.y - slack.y)) < 1e-9
+    assert abs(free.action - slack.action) < 1e-10
+
+
+def test_vein_free_scene_builds_the_model_as_before():
+    """No veins: the same spec (angle formulation), parameter vector and terms as a scene never given any."""
+    k = Stiffness.constant(0.08)
+    plain, empty = Scene(k, force=1.0), Scene(k, force=1.0, veins=())
+    for sc in (plain, empty, plain.replace(pressure=0.2)):
+        nd = sc.nondimensional()
+        spec = model_spec(nd, 50)
+        assert spec.veins == ()
+        assert [t.name for t in model_terms(spec)] == ["bending", "pinching"] + (["pressure"] if nd.pressure else [])
+        assert pack(nd, np.ones(51)).shape == (56,)
+    assert model_spec(plain, 50) == model_spec(empty, 50) and model_spec(plain, 50).formulation == "angles"
+    with_vein = Scene(k, force=1.0, veins=(Vein(s=0.5, anchor=(0.5, 0.0), tension=0.1),))
+    spec = model_spec(with_vein, 50)
+    assert spec.formulation == "lifted" and spec.veins == (25,)
+    assert [t.name for t in model_terms(spec)] == ["bending", "pinching", "veins"]
+    assert pack(with_vein, np.ones(51)).shape == (60,)
+
+
+def test_a_vein_pulls_its_junction_towards_its_anchor():
+    """Minimising E + t |r_v - b|: the junction's distance to the anchor falls as the tension rises."""
+    k = Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)])
+    dist = []
+    for t in (0.0, 0.05, 0.1, 0.2):
+        sh = wingopt.solve(Scene(k, force=1.0, veins=(Vein(s=0.5, anchor=(0.4, 0.05), tension=t),)), 100)
+        assert sh.success and sh.branch == "wing" and sh.stable
+        dist.append(math.hypot(sh.x[50] - 0.4, sh.y[50] - 0.05))
+    assert np.all(np.diff(dist) < -1e-3), dist
+
+
+# ----------------------------------------------------------------------------- other entry points
+def test_equilibria_stability_series_and_diagram_accept_veins():
+    scene = _scene("uniform")
+    eq = wingopt.equilibria(scene, 60)
+    wings = [e for e in eq if e.branch == "wing" and e.stable]
+    assert wings and all(e.success for e in eq)
+    ref = wingopt.solve(scene, 60)
+    assert any(np.max(np.hypot(e.x - ref.x, e.y - ref.y)) < 1e-8 for e in wings)
+    ser = wingopt.series(scene, "force", [0.95, 1.0, 1.05], 60)
+    assert ser.success and all(sh.stable for sh in ser.shapes)
+    assert np.max(np.hypot(ser[1].x - ref.x, ser[1].y - ref.y)) < 1e-8
+    dg = wingopt.diagram(scene, "force", (0.95, 1.05), segments=40, deflation=False, trivial=False)
+    assert dg.success, dg.message
+    on = [br for br in dg.branches if np.any(br.stable)]
+    assert on
+
+
+def test_displacement_control_with_a_vein():
+    k = Stiffness.constant(0.08)
+    sc = Scene(k, chord=0.5, veins=(Vein(s=0.5, anchor=(0.25, 0.1), tension=0.2),))
+    sh = wingopt.solve(sc, 100)
+    assert sh.success and abs(sh.chord - 0.5) < 1e-10
+    assert sh.residuals["first_integral"] < 1e-11 and sh.residuals["torque"] < 1e-11
+    # under load control at the force it found, the same shape
+    back = wingopt.solve(sc.replace(chord=None, force=sh.force), 100, initial=sh)
+    assert back.success and np.max(np.hypot(back.x - sh.x, back.y - sh.y)) < 1e-7
+
+
+def test_dimensional_scene_is_the_nondimensional_one_scaled():
+    sd = _scene("two-bump")
+    nd = sd.nondimensional()
+    assert [v.s for v in nd.veins] == pytest.approx([s for s, _, _ in VEINS_UNIT])
+    assert [v.tension for v in nd.veins] == pytest.approx([t for _, _, t in VEINS_UNIT])
+    a, b = wingopt.solve(sd, 80), wingopt.solve(nd, 80)
+    assert np.max(np.abs(a.x / sd.length - b.x)) < 1e-9 and abs(a.force / sd.force - b.force) < 1e-12
+
+
+def test_references_without_veins_refuse_vein_scenes():
+    sc = _scene("uniform")
+    with pytest.raises(ValueError, match="shoot_veins"):
+        shoot(sc)
+    with pytest.raises(ValueError, match="shoot_veins"):
+        bvp_scene_peer(sc)
+    with pytest.raises(ValueError, match="veins"):
+        shoot_veins(sc.replace(veins=()))
+    with pytest.raises(ValueError, match="pinned-pinned load control"):
+        shoot_veins(sc.replace(chord=0.3))
+
+
+# ----------------------------------------------------------------------------- input checks
+@pytest.mark.parametrize("kw, exc, word", [
+    ({"s": 0.0, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be > 0"),
+    ({"s": -0.2, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be > 0"),
+    ({"s": "0.2", "anchor": (0, 0), "tension": 1.0}, TypeError, "s must be a real number"),
+    ({"s": math.nan, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be finite"),
+    ({"s": 0.2, "anchor": (0, 0), "tension": -0.1}, ValueError, "tension must be >= 0"),
+    ({"s": 0.2, "anchor": (0, 0), "tension": math.inf}, ValueError, "tension must be finite"),
+    ({"s": 0.2, "anchor": (0, 0), "tension": None}, TypeError, "tension must be a real number"),
+    ({"s": 0.2, "anchor": (0, 0, 1), "tension": 1.0}, ValueError, "anchor must be a pair"),
+    ({"s": 0.2, "anchor": 0.3, "tension": 1.0}, TypeError, "anchor must be a pair"),
+    ({"s": 0.2, "anchor": "xy", "tension": 1.0}, TypeError, "anchor must be a pair"),
+    ({"s": 0.2, "anchor": (0, "a"), "tension": 1.0}, TypeError, "anchor"),
+    ({"s": 0.2, "anchor": (0, math.inf), "tension": 1.0}, ValueError, "anchor must be finite"),
+])
+def test_vein_rejects_bad_input(kw, exc, word):
+    with pytest.raises(exc, match=word):
+        Vein(**kw)
+
+
+def test_vein_is_frozen_and_normalised():
+    v = Vein(s=1, anchor=np.array([0.5, 0.25]), tension=2)
+    assert v.anchor == (0.5, 0.25) and isinstance(v.s, float) and v.tension == 2.0
+    with pytest.raises(AttributeError):
+        v.s = 0.3
+
+
+def test_scene_checks_its_veins():
+    k = Stiffness.constant(0.08)
+    with pytest.raises(ValueError, match=r"veins\[1\]\.s must satisfy 0 < s < length"):
+        Scene(k, veins=(Vein(s=0.5, anchor=(0, 0)), Vein(s=1.0, anchor=(0, 0))))
+    with pytest.raises(TypeError, match=r"veins\[0\] must be a wingopt.Vein"):
+        Scene(k, veins=((0.5, (0, 0), 1.0),))
+    with pytest.raises(TypeError, match="veins must be a sequence"):
+        Scene(k, veins=3)
+    one = Vein(s=0.5, anchor=(0, 0))
+    assert Scene(k, veins=one).veins == (one,) and Scene(k, veins=[one]).veins == (one,)
+    assert Scene(k, veins=[one]).describe()["veins"] == [{"s": 0.5, "anchor": [0.0, 0.0], "tension": 0.0}]
+
+
+def test_scene_file_veins_table():
+    base = {"stiffness": {"kind": "constant", "value": 0.08}, "loads": {"force": 1.0}}
+    sc, _ = parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.15},
+                                           {"s": 0.8, "anchor": [0.9, 0.1], "tension": 0.2}]}, "v.toml")
+    assert sc.veins == (Vein(s=0.3, anchor=(0.2, 0.05), tension=0.15), Vein(s=0.8, anchor=(0.9, 0.1), tension=0.2))
+    with pytest.raises(ValueError, match=r"v.toml: unknown key 'pull' in \[veins 1\]"):
+        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.1, "pull": 1}]}, "v.toml")
+    with pytest.raises(ValueError, match=r"missing key 'tension' in \[veins 1\]"):
+        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05]}]}, "v.toml")
+    with pytest.raises(ValueError, match=r"\[veins 2\] anchor must be two numbers"):
+        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.1},
+                                       {"s": 0.5, "anchor": [0.2], "tension": 0.1}]}, "v.toml")
+    with pytest.raises(ValueError, match=r"\[veins 1\] tension must be >= 0"):
+        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": -1.0}]}, "v.toml")
+    with pytest.raises(ValueError, match=r"v.toml: veins\[0\].s must satisfy"):
+        parse_scene({**base, "veins": [{"s": 1.3, "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml")
+    with pytest.raises(TypeError, match=r"\[veins 1\] s must be a number"):
+        parse_scene({**base, "veins": [{"s": "a", "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml")
