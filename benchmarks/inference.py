@@ -10,9 +10,9 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
 
 - *segmentation*: ``load_margin`` (read, mask, outline, hinge cut);
 - *smoothing*: ``smooth_margin`` with the CLI's image floor ``IMAGE_MIN_WIDTH``;
-- *fit*: the method's fit (``methods._estimate``, i.e. ``fit_shape`` for the default method),
+- *fit*: the method's fit (``ShapeSpace().estimate``, i.e. ``fit_shape``),
   including the CasADi NLP build, which every fresh ``wingopt infer`` process pays;
-- *rebuild*: the forward-solve check (``methods._with_rebuild``);
+- *rebuild*: the forward-solve check (``wingopt.inverse.estimate.with_rebuild``);
 - *tension*: ``tension_study`` over the CLI's 41 total pressures;
 - *plots*: the CLI's three PNGs (``cli.infer._plots``).
 
@@ -74,7 +74,7 @@ def _imports():
     import skimage.morphology  # noqa: F401
 
     import wingopt.cli.infer  # noqa: F401
-    import wingopt.inverse.methods  # noqa: F401
+    import wingopt.inverse  # noqa: F401
 
 
 def _clear_caches():
@@ -86,9 +86,11 @@ def _clear_caches():
 def run_one(path: Path, out: Path) -> dict:
     """The CLI's pipeline for one image, stage by stage; returns timings and the outcome."""
     from wingopt.cli.infer import _plots, run_inference
-    from wingopt.inverse import methods
+    from wingopt.inverse.estimate import with_rebuild
+    from wingopt.inverse.estimators import ShapeSpace
     from wingopt.inverse.image import validate_points
     from wingopt.inverse.margin import load_margin
+    from wingopt.inverse.pressure import tension_study
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 
     _clear_caches()
@@ -105,17 +107,17 @@ def run_one(path: Path, out: Path) -> dict:
         raise ValueError("straight margin")
 
     c = time.perf_counter()
-    est = methods._estimate(geom, 0.0, methods.method_options("shape"))
+    est = ShapeSpace().estimate(geom, 0.0)
     est = replace(est, max_rebuild_error=0.02)
     t["fit"] = time.perf_counter() - c
 
     c = time.perf_counter()
     if est.success:
-        est = methods._with_rebuild(est)
+        est = with_rebuild(est)
     t["rebuild"] = time.perf_counter() - c
 
     c = time.perf_counter()
-    study = methods.tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
+    study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
     t["tension"] = time.perf_counter() - c
 
     c = time.perf_counter()
@@ -140,8 +142,8 @@ def run_one(path: Path, out: Path) -> dict:
 def _landmark_run(path: Path):
     """The same inference with the hinge cut along TPS landmarks 6 and 12, where the folder's
     TPS file has a record for this image: (success, status, rebuild error), else None."""
+    from wingopt.inverse import infer_stiffness
     from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.methods import infer_stiffness
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps
     for tps in sorted(path.parent.glob("*.tps")):

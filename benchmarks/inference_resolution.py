@@ -46,7 +46,7 @@ IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 def synthetic_cases():
     """(name, points, truth kappa callable, flip, metric) of the synthetic checks."""
     from wingopt import profiles
-    from wingopt.inverse.methods import synthetic_margin
+    from wingopt.inverse import synthetic_margin
     cases = []
     kf = profiles.asymmetric_bump()
     xy, _ = synthetic_margin(kf, points=1000)
@@ -91,20 +91,21 @@ def wing_geometries():
 
 
 def run_segments(N, cases, geoms) -> dict:
-    from wingopt.inverse import fit, methods
-    opts = methods.ShapeSpace(segments=N)
+    from wingopt.inverse import ShapeSpace, fit, infer_stiffness
+    from wingopt.inverse.estimate import with_rebuild
+    opts = ShapeSpace(segments=N)
     rec = []
     for _name, pts, kf, flip, metric in cases:
-        est = methods.infer_stiffness(pts, method=opts)
+        est = infer_stiffness(pts, method=opts)
         rec.append((recovery_error(est, kf, flip, metric), bool(est.success)))
     fit._nlp(N)                                      # built once, as in a batch worker
     times, errs, ok = [], [], 0
     for _name, g in geoms:
         c = time.perf_counter()
-        est = methods._estimate(g, 0.0, opts)
+        est = opts.estimate(g, 0.0)
         times.append(time.perf_counter() - c)
         if est.success:
-            est = methods._with_rebuild(replace(est, max_rebuild_error=0.02))
+            est = with_rebuild(replace(est, max_rebuild_error=0.02))
         errs.append(float(est.rebuild_error))
         ok += bool(est.success)
     return {"N": N, "recovery": rec, "wings": len(geoms), "ok": ok,

@@ -50,8 +50,8 @@ def variants():
 
 
 def run_variant(path: Path):
+    from wingopt.inverse import infer_stiffness
     from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.methods import infer_stiffness
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     c = time.perf_counter()
     try:

@@ -12,8 +12,8 @@ import os
 
 import matplotlib.pyplot as plt
 
+from wingopt.inverse import infer_stiffness, pressure_interval
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.methods import infer_stiffness, pressure_interval
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from wingopt import profiles
-from wingopt.inverse.methods import infer_stiffness, synthetic_margin
+from wingopt.inverse import infer_stiffness, synthetic_margin
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"
 kf = profiles.asymmetric_bump()

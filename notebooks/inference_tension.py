@@ -12,7 +12,7 @@ import numpy as np
 
 import wingopt
 from wingopt import profiles
-from wingopt.inverse.methods import synthetic_margin, tension_study
+from wingopt.inverse import synthetic_margin, tension_study
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"
 xy, _ = synthetic_margin(profiles.asymmetric_bump(), points=600)

@@ -54,8 +54,8 @@ from pathlib import Path
 import numpy as np
 
 from problems import _problem_tools as pt
+from wingopt.inverse import PaperScheme, infer_stiffness
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.methods import PaperScheme, infer_stiffness
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
 NAME = "fig8_inference"

@@ -68,8 +68,9 @@ from pathlib import Path
 import numpy as np
 
 from problems import _problem_tools as pt
+from wingopt.inverse import infer_stiffness, pressure_interval
+from wingopt.inverse.estimators.paper import paper_scheme
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.methods import _paper, infer_stiffness, pressure_interval
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.io.tps import LandmarkHinge
 
@@ -98,8 +99,8 @@ def mirrored(geom):
 def paper_parts(geom, kappa0):
     """Eq. (8) as kappa(P) = kA + P kB (P total pressure p d / F)."""
     d = geom.x[-1]
-    kA, _ = _paper(geom, 0.0, kappa0, 0.0)
-    k1, _ = _paper(geom, 1.0 / d, kappa0, 0.0)
+    kA, _ = paper_scheme(geom, 0.0, kappa0, 0.0)
+    k1, _ = paper_scheme(geom, 1.0 / d, kappa0, 0.0)
     return kA, k1 - kA
 
 
@@ -119,8 +120,8 @@ def threshold(geom, kappa0, sign: float = -1.0) -> dict:
     T = float(cross[i])
     d = geom.x[-1]
     # check by running the scheme just before and after T
-    before = _paper(geom, 0.999 * T / d, kappa0, 0.0)[0][i]
-    after = _paper(geom, 1.001 * T / d, kappa0, 0.0)[0][i]
+    before = paper_scheme(geom, 0.999 * T / d, kappa0, 0.0)[0][i]
+    after = paper_scheme(geom, 1.001 * T / d, kappa0, 0.0)[0][i]
     return {"T": T, "s": float(geom.s[i]), "G": float(G_of(geom)[i]), "y": float(geom.y[i]),
             "phi_deg": float(np.degrees(geom.phi[i])), "kappa_before": float(before),
             "kappa_after": float(after), "kappa_min_P0": float(np.nanmin(kA)),
@@ -202,14 +203,14 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     curves = {}
     for key, geom in (("outline", outline), ("fit", fit)):
         d = geom.x[-1]
-        ks = np.array([_paper(geom, P / d, kappa0, 0.0)[0] for P in totals]) * L**2
+        ks = np.array([paper_scheme(geom, P / d, kappa0, 0.0)[0] for P in totals]) * L**2
         curves[key] = {"geometry": geom, "kappa_px2": ks, "threshold": threshold(geom, kappa0),
                        "threshold_positive": threshold(geom, kappa0, +1.0),
                        "closed_form": closed_form_threshold(geom), "G_region": g_negative_region(geom),
                        "min_kappa_px2": ks.min(axis=1)}
     d = fit.x[-1]
-    k_m = _paper(mirrored(fit), 0.1 / d, kappa0, 0.0)[0]
-    k_o = _paper(fit, -0.1 / d, kappa0, 0.0)[0]
+    k_m = paper_scheme(mirrored(fit), 0.1 / d, kappa0, 0.0)[0]
+    k_o = paper_scheme(fit, -0.1 / d, kappa0, 0.0)[0]
     check = float(np.nanmax(np.abs(k_m - k_o)) / np.nanmax(np.abs(k_o)))
     return {"skipped": None, "image": path.name, "hinge_rule": info.get("rule"), "length_px": L,
             "totals": totals, "curves": curves, "estimate": est, "orientation_check": check,

@@ -16,7 +16,7 @@ VOLATILE = ["time", "fit_time", "worker", "qc"]
 
 @pytest.fixture(scope="module")
 def margin():
-    from wingopt.inverse.methods import synthetic_margin
+    from wingopt.inverse import synthetic_margin
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     return xy
 

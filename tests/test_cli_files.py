@@ -45,7 +45,7 @@ def check_folder(folder: Path) -> tuple[int, int]:
 
 
 def _margin_csv(path: Path) -> Path:
-    from wingopt.inverse.methods import synthetic_margin
+    from wingopt.inverse import synthetic_margin
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     np.savetxt(path, xy, delimiter=",", header="x,y", comments="")
     return path

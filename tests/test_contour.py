@@ -5,10 +5,10 @@ import pytest
 
 from wingopt import profiles
 from wingopt.cli.infer import infer_main
+from wingopt.inverse import synthetic_margin
 from wingopt.inverse.hinge import auto_hinge, select_margin
 from wingopt.inverse.image import read_image, validate_points
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.methods import synthetic_margin
 from wingopt.inverse.segmentation import binary_levels, outline_from_mask, wing_mask
 from wingopt.inverse.smoothing import curvature_content, smooth_margin
 

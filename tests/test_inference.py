@@ -6,12 +6,22 @@ from hypothesis import strategies as st
 
 import wingopt
 from wingopt import profiles
-from wingopt.inverse.methods import (
-    ROUND_TRIP_TOLERANCE,
+from wingopt.inverse import (
+    MomentLeastSquares,
     OutputFit,
+    ShapeSpace,
     infer_stiffness,
     synthetic_margin,
 )
+from wingopt.inverse.bootstrap import bootstrap_kappa
+from wingopt.inverse.estimators import ROUND_TRIP_TOLERANCE
+from wingopt.inverse.estimators.closed import closed_form
+from wingopt.inverse.estimators.lsq import (
+    active_set_nnls,
+    moment_least_squares,
+    moment_least_squares_sweep,
+)
+from wingopt.inverse.estimators.shape import fit_in_frame
 from wingopt.results import Status
 from wingopt.results.shape import hausdorff
 
@@ -57,7 +67,7 @@ def test_rebuild_matches_wingopt_solve(asym):
     est = infer_stiffness(xy)
     shape = wingopt.solve(wingopt.Scene(stiffness=est.stiffness()), segments=400)
     other = np.column_stack([shape.x, shape.y])
-    assert wingopt.inverse.methods.hausdorff(other, est.rebuilt_normalised) < 2e-3
+    assert hausdorff(other, est.rebuilt_normalised) < 2e-3
 
 
 def test_paper_agrees_clean_and_drifts_noisy(asym):
@@ -102,7 +112,7 @@ def test_rebuilt_in_input_coordinates(asym):
     est = infer_stiffness(q)
     assert est.rebuilt.shape[1] == 2
     assert np.allclose(est.rebuilt[0], q[0], atol=1e-6 * 250)
-    assert wingopt.inverse.methods.hausdorff(est.rebuilt, q) / 250.0 < 1e-3
+    assert hausdorff(est.rebuilt, q) / 250.0 < 1e-3
 
 
 def test_pressure_interval_closed_form_check(asym):
@@ -114,8 +124,8 @@ def test_pressure_interval_closed_form_check(asym):
     # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not
     geom = wingopt.inverse.smoothing.smooth_margin(xy)
     sel = (geom.s >= 0.05) & (geom.s <= 0.95)
-    kin, _ = wingopt.inverse.methods._closed(geom, 0.99 * hi_s / geom.chord)
-    kout, _ = wingopt.inverse.methods._closed(geom, 1.05 * hi_s / geom.chord)
+    kin, _ = closed_form(geom, 0.99 * hi_s / geom.chord)
+    kout, _ = closed_form(geom, 1.05 * hi_s / geom.chord)
     assert kin[sel].min() >= 0 > kout[sel].min()
 
 
@@ -150,7 +160,7 @@ def test_output_domains_profile():
 @pytest.mark.parametrize("bad, match", [
     (np.zeros((5, 2)) + np.arange(5)[:, None], "at least 10"),
     (np.array([[0.0, 0.0]] * 3 + [[np.nan, 1.0]] + [[i, i * 0.5] for i in range(4, 20)]), "NaN"),
-    ("abc", "numeric|shape"),
+    ("abc", "points: no file"),
     (np.zeros((20, 3)), "shape"),
 ])
 def test_bad_points(bad, match):
@@ -227,7 +237,6 @@ def test_unreachable_margin_is_reported_as_a_miss():
 def test_minimax_refits_reach_a_notch_least_squares_misses():
     """A notch 4.4 % of L deep: the least-squares fit's rebuild misses it by more than 2 % of L;
     Lawson's minimax refits split the notch and pass, by a distance measured here independently."""
-    from wingopt.inverse.methods import ShapeSpace
     xy, L = _notched(0.06)
     lsq = infer_stiffness(xy, method=ShapeSpace(minimax_rounds=0))
     assert not lsq.success and lsq.status is Status.REBUILD_MISS
@@ -249,7 +258,6 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     back to the margin's own frame: its nodes lie on the data, its kappa is the truth's, and
     the forward equilibrium of that kappa, placed at its first node, is that curve."""
     from wingopt.inverse import fit as shape_fit
-    from wingopt.inverse.methods import _fit_in_frame
     from wingopt.inverse.smoothing import smooth_margin
     kf, xy = asym
     geom = smooth_margin(xy)
@@ -258,7 +266,7 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     assert abs(back.width - geom.width) < 1e-3 * geom.width              # the same smoothing
     assert abs(back.normalised.scale / geom.normalised.scale - 1) < 1e-3   # and the same length
     other = shape_fit.fit_shape(back, 0.0, segments=120)
-    theta, nodes, sj, kj = _fit_in_frame(other, geom, True)
+    theta, nodes, sj, kj = fit_in_frame(other, geom, True)
     assert hausdorff(nodes, geom.data) < 2e-3
     sel = (sj >= 0.1) & (sj <= 0.9)
     assert np.max(np.abs(kj - kf(sj))[sel]) / kf(sj)[sel].max() < 0.02
@@ -275,13 +283,12 @@ def test_active_set_nnls_is_nnls_or_declines(seed, n, warm):
     """The tension sweep's active-set solver, from any guess: NNLS's minimiser to round-off, or None."""
     from scipy.optimize import nnls
 
-    from wingopt.inverse.methods import _active_set_nnls
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((n + 5, n))
     b = rng.standard_normal(n + 5)
     ref = nnls(A, b)[0]
     guess = ref > 0 if warm else rng.random(n) < 0.5
-    x = _active_set_nnls(A.T @ A, A.T @ b, guess)
+    x = active_set_nnls(A.T @ A, A.T @ b, guess)
     if x is not None:
         assert np.all(x >= 0)
         assert np.allclose(x, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
@@ -292,12 +299,61 @@ def test_active_set_nnls_is_nnls_or_declines(seed, n, warm):
 def test_tension_sweep_equals_one_fit_per_pressure(asym):
     """The sweep's shared factorisations and warm active sets give each pressure's own
     kappa >= 0 least squares (GCV lambda, NNLS), and kappa >= 0 is active somewhere."""
-    from wingopt.inverse.methods import _lsq, _lsq_sweep
     from wingopt.inverse.smoothing import smooth_margin
     _, xy = asym
     geom = smooth_margin(xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape))
     ps = np.linspace(-5.0, 20.0, 11)               # outward pressure above ~5 drives kappa to 0
-    sweep = _lsq_sweep(geom, ps)
-    one = np.array([_lsq(geom, float(p))[0] for p in ps])
+    sweep = moment_least_squares_sweep(geom, ps)
+    one = np.array([moment_least_squares(geom, float(p))[0] for p in ps])
     assert np.max(np.abs(sweep - one)) <= 1e-9 * np.max(np.abs(one))
     assert np.any(one <= 0.0)
+
+
+def test_bootstrap_band_is_the_reported_estimators(asym):
+    """The band re-runs the reported method with its own options: a heavily regularised least
+    squares' band holds its own (flattened) kappa, not the GCV fit's, which it excludes."""
+    kf, xy = asym
+    pts = xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape)
+    stiff = MomentLeastSquares(regularisation=1e-3)
+    est = infer_stiffness(pts, method=stiff, band=10, rebuild=False)
+    gcv = infer_stiffness(pts, method="lsq", rebuild=False)
+    assert est.band_kind == "bootstrap" and est.info["band"]["replicates"] == 10
+    lo, hi = est.band
+    sel = (est.s > 0.1) & (est.s < 0.9)
+    inside = lambda k: np.mean((lo[sel] <= k[sel] + 1e-12) & (k[sel] <= hi[sel] + 1e-12))  # noqa: E731
+    assert np.max(np.abs(est.kappa - gcv.kappa)[sel]) > 0.1 * gcv.kappa[sel].max()   # two different estimators
+    assert inside(est.kappa) > 0.8 and inside(gcv.kappa) < 0.1
+    assert infer_stiffness(pts, method="lsq", rebuild=False).band_kind is None
+
+
+def test_default_method_bootstraps_the_shape_fit(asym):
+    """With the default method the replicates are shape fits: every replicate's kappa is positive
+    everywhere (the shape fit's kappa is exp of a fit; the kappa >= 0 least squares reaches 0)."""
+    kf, xy = asym
+    pts = xy + 1e-4 * np.random.default_rng(6).standard_normal(xy.shape)
+    est = infer_stiffness(pts, band=3, rebuild=False)
+    assert est.method == "shape" and est.band_kind == "bootstrap"
+    reps = bootstrap_kappa(pts, method=ShapeSpace(), replicates=3, geom=est.geometry)
+    assert reps.shape == (3, est.s.size) and np.all(reps > 0)
+    q = np.nanquantile(reps, [0.05, 0.95], axis=0)
+    assert np.allclose(est.band, q, rtol=1e-9, atol=0)         # the same replicates (to round-off)
+    sel = (est.s > 0.1) & (est.s < 0.9)
+    assert np.median(np.abs(np.log(np.median(reps, axis=0)[sel] / est.kappa[sel]))) < 0.1
+
+
+@pytest.mark.parametrize("band, error", [("envelopes", ValueError), (-1, ValueError), (True, TypeError),
+                                         (2.5, TypeError)])
+def test_bad_band_names_the_argument(asym, band, error):
+    with pytest.raises(error, match="band"):
+        infer_stiffness(asym[1], method="closed", band=band)
+
+
+def test_a_path_is_read_as_a_margin(asym, tmp_path):
+    """A str or path argument is loaded (load_margin): the same estimate as its points."""
+    kf, xy = asym
+    p = tmp_path / "m.csv"
+    np.savetxt(p, 300 * xy, delimiter=",", header="x,y", comments="")
+    ref = infer_stiffness(300 * xy, method="closed", rebuild=False)
+    for arg in (str(p), p):
+        est = infer_stiffness(arg, method="closed", rebuild=False)
+        assert np.allclose(est.kappa, ref.kappa, rtol=1e-12, atol=0)

@@ -9,8 +9,8 @@ holds, and no success with a rebuild worse than 2 % of L.
 import pytest
 
 from problems._problem_tools import wings_dir
+from wingopt.inverse import infer_stiffness
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.methods import infer_stiffness
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.results import Status
 

@@ -398,7 +398,7 @@ def run_job(job: dict, params) -> dict:
            "fingerprint": job.get("fingerprint")}
     info, est = {}, None
     try:
-        from wingopt.inverse.methods import infer_stiffness, pressure_interval
+        from wingopt.inverse import infer_stiffness, pressure_interval
         from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
         from wingopt.io.morphometrics import mirror_x, wing_side
         pts, info, y_up = _load(job, params)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["point", "index_pair", "add_landmark_options", "resolve_landmark_options"]
+__all__ = ["point", "index_pair", "band_request", "add_landmark_options", "resolve_landmark_options"]
 
 
 def point(text) -> tuple[float, float]:
@@ -80,3 +80,13 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
         args.hinge_landmarks = pair
     if args.hinge_landmarks is None:
         args.hinge_landmarks = (6, 12)
+
+
+def band_request(text):
+    """``--band``: a count of bootstrap replicates (``"20"`` -> 20) or a band kind (``"bootstrap"``)."""
+    text = str(text).strip()
+    if text.isdigit():
+        return int(text)
+    if text == "bootstrap":
+        return text
+    raise argparse.ArgumentTypeError(f"expected a number of bootstrap replicates or 'bootstrap', got {text!r}")

@@ -6,7 +6,7 @@ Writes into ``--out`` (default ``out/infer/<input stem>``):
 - ``margin.csv``      -- the extracted margin in input coordinates, hinge to hinge (x, y);
 - ``rebuilt.csv``     -- the rebuilt margin in input coordinates (x, y);
 - ``contour.png``     -- the image (or points) with outline, margin, hinge points and chord;
-- ``kappa.png``       -- kappa(s) with the bootstrap band;
+- ``kappa.png``       -- kappa(s) with its band, if asked for (``--band``);
 - ``rebuilt.png``     -- the rebuilt margin over the input;
 - ``junctions.csv``   -- with ``--tps`` and ``--junctions``: landmark, s (s/L in ``margin.csv``
   of the landmark's nearest margin point), distance (landmark to margin, input units) and
@@ -27,7 +27,7 @@ import sys
 import numpy as np
 
 from .. import _json
-from ._args import add_landmark_options, index_pair, point, resolve_landmark_options
+from ._args import add_landmark_options, band_request, index_pair, point, resolve_landmark_options
 
 __all__ = ["infer_main", "build_parser", "run_inference"]
 
@@ -53,9 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smoothing", default="gcv",
                    help="'gcv', 'noise' or a window in margin lengths (default gcv; for "
                         "images the automatic window is at least 0.08 L)")
-    p.add_argument("--band", type=int, default=0,
-                   help="bootstrap replicates for an uncertainty band of the kappa >= 0 LSQ fit "
-                        "(default 0: none)")
+    p.add_argument("--band", type=band_request, default=0,
+                   help="a band on kappa: N bootstrap replicates of the estimate's own method, or "
+                        "'bootstrap' for the default count (default 0: none)")
     p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"),
                    help="segmentation method for images")
     p.add_argument("--out", default=None, help="output directory")
@@ -98,9 +98,9 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     """
     import warnings
 
+    from wingopt.inverse import infer_stiffness, tension_study
     from wingopt.inverse.junctions import junction_table, parse_numbers
     from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.methods import infer_stiffness, tension_study
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
     if landmarks is not None:
@@ -158,7 +158,7 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
         "success": bool(est.success), "status": est.status.name, "message": est.message,
         "rebuild_error": est.rebuild_error, "max_rebuild_error": est.max_rebuild_error,
         "equilibrium_error": est.equilibrium_error, "moment_residual": est.residual,
-        "branch": est.branch, "stable": est.stable,
+        "branch": est.branch, "stable": est.stable, "band_kind": est.band_kind,
         "pressure": est.pressure, "total_pressure": est.total_pressure,
         "margin_length_input_units": est.length, "chord": est.chord,
         "smoothing_window": est.geometry.width, "smoothing_rule": est.geometry.rule,
@@ -287,12 +287,7 @@ def _plots(out, pts, info, est, study, jrows=None):
     ax = fig.add_subplot()
     if est.band is not None:
         ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
-                        label="90% bootstrap band of the kappa >= 0 LSQ fit")
-        if est.method != "lsq":    # the band belongs to the LSQ estimate: draw that too
-            from wingopt.inverse.methods import infer_stiffness
-            lsq = infer_stiffness(pts, pressure=est.pressure, method="lsq", rebuild=False,
-                                  smoothing=est.geometry.window)
-            ax.plot(lsq.s, lsq.kappa, "--", color="tab:orange", lw=1, label="kappa (lsq)")
+                        label=f"90% {est.band_kind} band ({est.method})")
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
     ax.axhline(0, color="k", lw=0.5)
     for k, (n, _s, _d, sk) in enumerate(jrows or ()):

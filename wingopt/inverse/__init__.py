@@ -1,14 +1,54 @@
-"""Inverse layer: a wing contour in, kappa(s) out.
+r"""Inverse layer: a wing contour in, kappa(s) out.
+
+Model (nondimensional, L = F = 1, pinned at both hinges).  With the chord along
++x from r(0) = 0 to r(1) = (d, 0) and c = r(1)/2, the equilibrium
+``(kappa phi')' = -sin phi + p u.(r - c)`` integrates once to the moment balance
+
+    kappa(s) phi'(s) = N(s) := C - y(s) + (p/2) (|r(s) - c|^2 - |c|^2),   C = kappa(0) phi'(0) = 0.
+
+Sign convention: the margin runs clockwise (up, over, down) above the chord;
+p > 0 pushes it outward and increases the blade area, p < 0 is blade tension.
+The *total pressure* is ``P = p d`` (the paper's ``p |r(L)|`` in units of F).
+
+Modules, in the order a margin meets them:
 
 - :mod:`.image`: reading images and contour CSVs, checking polylines;
 - :mod:`.segmentation`: the wing mask of an image (:func:`~.segmentation.wing_mask`) and its outline;
 - :mod:`.hinge`: the hinge points and the margin cut out of an outline;
 - :mod:`.margin`: :func:`~.margin.load_margin`, a file to an ordered margin from hinge to hinge;
-- :mod:`.smoothing`: curvature content, normalisation and smoothing of a margin;
-- :mod:`.fit`: the shape-space fit;
-- :mod:`.methods`: the estimators and :func:`infer_stiffness`, the
-  :class:`StiffnessEstimate` result, the pressure interval and tension study.
+- :mod:`.smoothing`: curvature content, normalisation and smoothing of a margin
+  (:class:`~.smoothing.SmoothMargin`);
+- :mod:`.moment`: the moment balance N(s) every estimator starts from;
+- :mod:`.estimators`: one module per method, each a small frozen options object
+  that owns its ``estimate`` (the :class:`~.estimators.base.Estimator` protocol):
+  ``shape`` (default, on :mod:`.fit`, the shape-space fit), ``output``, ``lsq`` (with
+  its GCV, NNLS and active-set linear algebra), ``paper``, ``closed``;
+- :mod:`.estimate`: the :class:`StiffnessEstimate` result and its own check, the
+  forward rebuild of the returned kappa;
+- :mod:`.bootstrap`: the bootstrap band of the reported estimator;
+- :mod:`.infer`: :func:`infer_stiffness`, the one public entry point (smoothing,
+  estimator, rebuild, band);
+- :mod:`.pressure`: the kappa >= 0 pressure interval and the tension study;
+- :mod:`.synthetic`: margins from the independent shooting reference;
+- :mod:`.morphospace`: many profiles at once (PCA of log kappa).
 """
-from .methods import StiffnessEstimate, infer_stiffness, pressure_interval, tension_study
+from .bootstrap import stiffness_band
+from .estimate import StiffnessEstimate
+from .estimators import (
+    METHODS,
+    ClosedForm,
+    MomentLeastSquares,
+    OutputFit,
+    PaperScheme,
+    ShapeSpace,
+)
+from .infer import infer_stiffness
+from .moment import moment_balance
+from .pressure import TensionStudy, pressure_interval, tension_study
+from .synthetic import synthetic_margin
 
-__all__ = ["StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study"]
+__all__ = [
+    "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study", "TensionStudy",
+    "synthetic_margin", "stiffness_band", "moment_balance", "METHODS",
+    "ShapeSpace", "OutputFit", "MomentLeastSquares", "PaperScheme", "ClosedForm",
+]

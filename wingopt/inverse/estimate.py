@@ -1,0 +1,238 @@
+"""The result of an inference, :class:`StiffnessEstimate`, and its own check (the rebuild).
+
+:func:`with_rebuild` forward-solves the returned kappa on the fitted branch at another
+resolution and sets ``success``, ``status`` and ``message`` from what it finds: the
+fitted curve must be an equilibrium of its kappa (``equilibrium_error``) and the rebuilt
+margin must lie within ``max_rebuild_error`` of the data (``rebuild_error``).
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from wingopt.forward.branches import equilibria
+from wingopt.forward.solve import solve
+from wingopt.inverse.smoothing import SmoothMargin
+from wingopt.model.scene import Scene
+from wingopt.model.stiffness import Stiffness
+from wingopt.results.shape import hausdorff
+from wingopt.results.status import Status
+
+__all__ = ["StiffnessEstimate", "BAND_KINDS", "EQUILIBRIUM_FRACTION", "positive_kappa", "rebuild_scene",
+           "with_rebuild"]
+
+log = logging.getLogger(__name__)
+
+#: What ``StiffnessEstimate.band`` can be (``band_kind``): None when no band is attached.
+BAND_KINDS = ("bootstrap",)
+
+
+@dataclass(frozen=True)
+class StiffnessEstimate:
+    """An inferred stiffness profile, with its own quality check.
+
+    ``success`` is True only when the estimate passes its checks: the fit
+    converged, the data determine kappa (the margin is curved), the forward
+    solve of the returned kappa at another resolution is the fitted equilibrium
+    (``equilibrium_error``), and that rebuilt margin lies within
+    ``max_rebuild_error`` of the input (``rebuild_error``).  Otherwise
+    ``status`` names the first check that failed and ``message`` says why.
+
+    Attributes
+    ----------
+    s : ndarray, shape (n,)
+        Arc length in [0, 1] from the first input point.
+    kappa : ndarray, shape (n,)
+        kappa / (F L^2); all NaN when the data cannot determine it.
+    method : str
+    pressure : float
+        p L / F used.
+    total_pressure : float
+        p d (the paper's p |r(L)| / F).
+    chord : float
+        d / L of the smoothed data.
+    geometry : SmoothMargin
+        The smoothed data used.
+    success : bool
+    status : Status
+        ``SUCCESS``, ``UNSTABLE_FIT`` (a good rebuild on a saddle of its own
+        kappa; success stays True and the branch is reported), or the failure:
+        ``UNDETERMINED``, ``FIT_NOT_CONVERGED``, ``NOT_AN_EQUILIBRIUM``, ``REBUILD_MISS``.
+    message : str
+    rebuilt : ndarray, shape (K, 2) or None
+        Forward solution of ``kappa`` (the project's solver, on the fitted branch) in the
+        input's coordinates.
+    rebuilt_normalised : ndarray, shape (K, 2) or None
+        The same in normalised coordinates.
+    rebuild_error : float
+        Symmetric Hausdorff distance between rebuilt and input margins, in margin lengths.
+    equilibrium_error : float
+        Largest distance between the fitted curve and the forward solution of the
+        returned kappa at another resolution, in margin lengths (nan where the method
+        fits no curve).
+    max_rebuild_error : float
+        The allowed rebuild distance used for ``success``.
+    branch : str or None
+        Branch label of the rebuilt equilibrium (``"wing"`` for a margin on one side).
+    stable : bool or None
+        Stability of the rebuilt equilibrium under load control (reduced Hessian).
+    band : ndarray, shape (2, n) or None
+        Lower and upper band on kappa, if computed (what it is: ``band_kind``).
+    band_kind : str or None
+        ``"bootstrap"``: pointwise quantiles of the *reported* estimator (the same
+        method and options) re-run on resampled contour noise
+        (:func:`wingopt.inverse.bootstrap.stiffness_band`); None when no band is attached.
+    residual : float
+        RMS moment residual ``kappa phi' - N`` over s (units of F L).
+    nit : int
+        Solver iterations of the fit.
+    wall_time : float
+        Seconds for the whole estimate.
+    info : dict
+        Method-specific details.
+    """
+
+    s: np.ndarray
+    kappa: np.ndarray
+    method: str
+    pressure: float
+    total_pressure: float
+    chord: float
+    geometry: SmoothMargin
+    success: bool = False
+    status: Status = Status.FIT_NOT_CONVERGED
+    message: str = ""
+    rebuilt: np.ndarray | None = None
+    rebuilt_normalised: np.ndarray | None = None
+    rebuild_error: float = float("nan")
+    equilibrium_error: float = float("nan")
+    max_rebuild_error: float = 0.02
+    branch: str | None = None
+    stable: bool | None = None
+    band: np.ndarray | None = None
+    band_kind: str | None = None
+    residual: float = float("nan")
+    nit: int = 0
+    wall_time: float = float("nan")
+    info: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def length(self) -> float:
+        """Margin length in the input's units."""
+        return self.geometry.normalised.scale
+
+    def kappa_in_input_units(self) -> np.ndarray:
+        """kappa / F in the input's length units squared (e.g. px^2), shape (n,)."""
+        return self.kappa * self.length**2
+
+    def stiffness(self, floor: float = 1e-4):
+        """The estimate as a :class:`wingopt.Stiffness` on [0, 1] (positive part, floored)."""
+        if not np.any(np.isfinite(self.kappa)):
+            raise ValueError(f"this estimate has no kappa ({self.status.name}: {self.message})")
+        k = positive_kappa(self.kappa, floor)
+        return Stiffness.from_samples(self.s, k, kind="pchip", name=f"inferred ({self.method})")
+
+
+def positive_kappa(kappa, floor: float = 1e-4) -> np.ndarray:
+    """Positive part of kappa for a forward solve: non-finite values -> the largest finite
+    value, values below ``floor * median(positive values)`` -> that floor."""
+    k = np.asarray(kappa, dtype=float)
+    fin = k[np.isfinite(k)]
+    pos = fin[fin > 0]
+    scale = float(np.median(pos)) if pos.size else 1.0
+    top = float(fin.max()) if fin.size and fin.max() > 0 else scale
+    out = np.where(np.isfinite(k), k, top)
+    return np.maximum(out, floor * scale)
+
+
+#: The forward solution of the returned kappa at twice the resolution must lie within this
+#: fraction of ``max_rebuild_error`` of the fitted curve: closer to the fit than half the
+#: allowed distance to the data, so that a passing rebuild is not an accident of resolution.
+EQUILIBRIUM_FRACTION = 0.5
+
+
+def rebuild_scene(est: StiffnessEstimate):
+    """The scene of the estimate: its kappa (pchip through the joint values), F = 1, p."""
+    joints = est.info.get("kappa_joints")
+    s, k = joints if joints is not None else (est.s, positive_kappa(est.kappa))
+    stiffness = Stiffness.from_samples(s, k, kind="pchip", name=f"inferred ({est.method})")
+    return Scene(stiffness=stiffness, force=1.0, pressure=est.pressure)
+
+
+def with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
+    """Forward-solve the estimate on its fitted branch at another resolution and judge it."""
+    geom = est.geometry
+    fitted = est.info.get("fitted")
+    theta = est.info.get("theta")
+    if theta is not None:          # the fitted equilibrium selects the branch
+        sf = (np.arange(theta.size) + 0.5) / theta.size
+        segments = 2 * theta.size
+    else:
+        sf, theta, segments = geom.s, geom.phi, 400
+    guess = lambda q: np.interp(q, sf, theta)  # noqa: E731
+    scene = rebuild_scene(est)
+    shape = solve(scene, segments, initial=guess)
+    if not shape.success:
+        log.info("rebuild: warm start failed (%s); using the default branch search", shape.solver_status)
+        shape = solve(scene, segments)
+    # placed like the fit: at its first node (the anterior hinge, or where a fit of the
+    # reversed margin put it; the model is translation invariant)
+    xy = shape.points + np.asarray(est.info.get("anchor", (0.0, 0.0)), float)
+    err = hausdorff(xy, geom.data)
+    eq_err = float("nan")
+    if fitted is not None:
+        eq_err = hausdorff(xy, fitted)
+    out = replace(est, rebuilt=geom.normalised.to_input(xy), rebuilt_normalised=xy, rebuild_error=err,
+                  equilibrium_error=eq_err, branch=shape.branch, stable=shape.stable)
+    where = f"rebuild {err:.2%} of L from the data (allowed {est.max_rebuild_error:.2%})"
+    if not shape.success:
+        return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
+                       message=f"the forward solve of the returned kappa failed ({shape.message}); {where}")
+    eq_tol = EQUILIBRIUM_FRACTION * est.max_rebuild_error
+    if np.isfinite(eq_err) and eq_err > eq_tol:
+        return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
+                       message=(f"the fitted margin is not an equilibrium of the returned kappa at "
+                                f"{segments} segments: the forward solve lies {eq_err:.2%} of L away "
+                                f"(allowed {eq_tol:.2%}), on the {shape.branch} branch; {where}"))
+    if not err <= est.max_rebuild_error:
+        return replace(out, success=False, status=Status.REBUILD_MISS,
+                       message=f"{where}: a miss ({shape.branch} branch, {_stability(shape.stable)})")
+    others = _other_stable_wings(scene, shape, segments, eq_tol)
+    out = replace(out, info={**out.info, "other_stable_wings": others})
+    if shape.stable is False:
+        return replace(out, success=True, status=Status.UNSTABLE_FIT,
+                       message=(f"{where}; the fitted equilibrium is a saddle of its own kappa "
+                                f"({shape.unstable_directions} unstable direction(s)) on the {shape.branch} branch"
+                                + (f"; its kappa has {len(others)} stable wing(s) elsewhere, the nearest "
+                                   f"{min(others):.1%} of L away" if others else "")))
+    which = ("the only stable wing of the returned kappa" if not others else
+             f"one of {len(others) + 1} stable wings of the returned kappa (the others "
+             f"{', '.join(f'{d:.1%}' for d in others)} of L away)")
+    return replace(out, success=True, status=Status.SUCCESS,
+                   message=f"{where}; {which}" if shape.stable else
+                   f"{where}; {_stability(shape.stable)} {shape.branch} equilibrium of the returned kappa")
+
+
+def _other_stable_wings(scene, shape, segments, tol):
+    """Distances (margin lengths) from ``shape`` to the other stable wings of its scene.
+
+    For the pinned p = 0 model :func:`wingopt.equilibria` enumerates every equilibrium
+    exactly (about 0.07 s at 400 segments), so the result can say whether the rebuild is
+    *the* stable wing of its kappa; for pressure scenes the enumeration is a chord sweep
+    that can miss branches, and the list is only what it found.
+    """
+    try:
+        found = equilibria(scene, segments=segments)
+    except (ValueError, RuntimeError) as exc:     # report, do not fail the estimate
+        log.info("equilibria of the rebuilt kappa failed: %s", exc)
+        return []
+    dists = [hausdorff(sh.points, shape.points) for sh in found
+             if sh.branch == "wing" and sh.stable and sh.success]
+    return sorted(d for d in dists if d > tol)
+
+
+def _stability(stable) -> str:
+    return {True: "stable", False: "unstable", None: "stability not assessed"}[stable]
+

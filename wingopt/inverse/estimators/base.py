@@ -1,0 +1,51 @@
+"""The one protocol every estimator follows, and the result it hands back.
+
+An estimator is a small frozen options object that owns its method: ``name`` (a class
+attribute, the string the CLI and :func:`wingopt.infer_stiffness` accept) and
+``estimate(geom, pressure, *, max_rebuild_error)``, which fits the smoothed margin and
+returns a :class:`~wingopt.inverse.estimate.StiffnessEstimate` whose ``success`` says only
+that the fit itself converged; the rebuild check comes after
+(:func:`wingopt.inverse.estimate.with_rebuild`).
+"""
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from wingopt.inverse.estimate import StiffnessEstimate
+from wingopt.inverse.moment import moment_balance
+from wingopt.inverse.smoothing import SmoothMargin
+from wingopt.results.status import Status
+
+__all__ = ["Estimator", "estimate_from_kappa"]
+
+
+@runtime_checkable
+class Estimator(Protocol):
+    """What :func:`wingopt.infer_stiffness` needs of a method's options object."""
+
+    name: str
+
+    def estimate(self, geom: SmoothMargin, pressure: float, *,
+                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+        """Fit ``geom`` at pressure p L / F; ``success`` says the fit converged."""
+        ...
+
+
+def estimate_from_kappa(geom: SmoothMargin, pressure: float, method: str, kappa, info: dict, *,
+                        converged: bool = True, message: str = "fit converged",
+                        nit: int = 0) -> StiffnessEstimate:
+    """The :class:`StiffnessEstimate` of a kappa on ``geom.s``: its RMS moment residual
+    ``kappa phi' - N``, and a failed fit where kappa is not finite everywhere."""
+    d = geom.chord
+    N, _ = moment_balance(geom, pressure)
+    with np.errstate(invalid="ignore"):
+        r = kappa * geom.dphi - N
+    resid = float(np.sqrt(np.nanmean(r * r)))
+    if not np.all(np.isfinite(kappa)):
+        converged, message = False, "kappa has non-finite values (division by phi' ~ 0)"
+    return StiffnessEstimate(geom.s, kappa, method, pressure, pressure * d, d, geom, residual=resid,
+                             success=bool(converged),
+                             status=Status.SUCCESS if converged else Status.FIT_NOT_CONVERGED,
+                             message=message, nit=int(nit), info=info)

@@ -1,0 +1,164 @@
+"""The one public entry point of the inverse layer: :func:`infer_stiffness`.
+
+It smooths the margin, runs one estimator (:mod:`wingopt.inverse.estimators`), checks the
+answer by a forward solve (:func:`wingopt.inverse.estimate.with_rebuild`) and, on request,
+attaches a band (:func:`_attach_band`, the one place the ``band`` argument is read).
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from wingopt._checks import real
+from wingopt.inverse.bootstrap import DEFAULT_REPLICATES, stiffness_band
+from wingopt.inverse.estimate import StiffnessEstimate, with_rebuild
+from wingopt.inverse.estimators import DEFAULT_METHOD, method_options
+from wingopt.inverse.image import validate_points
+from wingopt.inverse.margin import load_margin
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
+from wingopt.results.status import Status
+
+__all__ = ["infer_stiffness"]
+
+
+def _check_pressure(pressure, total_pressure, chord):
+    if total_pressure is not None:
+        if pressure not in (None, 0.0, 0):
+            raise ValueError("give either pressure (p L / F) or total_pressure (p d / F), not both")
+        try:
+            total_pressure = float(total_pressure)
+        except (TypeError, ValueError):
+            raise TypeError("total_pressure must be a real number") from None
+        if not np.isfinite(total_pressure):
+            raise ValueError(f"total_pressure must be finite, got {total_pressure}")
+        return total_pressure / chord
+    try:
+        p = float(0.0 if pressure is None else pressure)
+    except (TypeError, ValueError):
+        raise TypeError(f"pressure must be a real number, got {type(pressure).__name__}") from None
+    if not np.isfinite(p):
+        raise ValueError(f"pressure must be finite, got {p}")
+    return p
+
+
+
+def _band_request(band):
+    """(kind, replicates) asked for by ``infer_stiffness(band=...)``; kind None: no band."""
+    if isinstance(band, (bool, np.bool_)):
+        raise TypeError("band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
+                        f"got {band!r}")
+    if isinstance(band, str):
+        if band == "bootstrap":
+            return "bootstrap", DEFAULT_REPLICATES
+        raise ValueError(f"band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
+                         f"got {band!r}")
+    if band is None:
+        return None, 0
+    if isinstance(band, (int, np.integer)):
+        if band < 0:
+            raise ValueError(f"band must be >= 0 bootstrap replicates, got {band}")
+        return ("bootstrap", int(band)) if band else (None, 0)
+    raise TypeError("band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
+                    f"got {type(band).__name__}")
+
+
+def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int) -> StiffnessEstimate:
+    """``est`` with the band ``band`` asks for (``band``, ``band_kind``, ``info["band"]``).
+
+    The one dispatch on the kind of band: ``"bootstrap"`` re-runs the reported estimator
+    ``opts`` on resampled contour noise (:mod:`wingopt.inverse.bootstrap`).
+    """
+    kind, replicates = _band_request(band)
+    if kind is None:
+        return est
+    # kind == "bootstrap" (the only other kind _band_request returns)
+    lo, hi = stiffness_band(points, pressure=est.pressure, method=opts, replicates=replicates, seed=seed,
+                            geom=est.geometry, max_rebuild_error=est.max_rebuild_error)
+    return replace(est, band=np.vstack([lo, hi]), band_kind=kind,
+                   info={**est.info, "band": {"kind": kind, "replicates": replicates, "level": 0.9,
+                                              "seed": seed}})
+
+
+def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
+                    total_pressure: float | None = None, smoothing="gcv", samples: int = 401,
+                    rebuild: bool = True, max_rebuild_error: float = 0.02, band: int | str = 0,
+                    seed: int = 0, min_width: float | None = None) -> StiffnessEstimate:
+    """Infer kappa(s) / (F L^2) from an ordered open margin, and check the answer.
+
+    Parameters
+    ----------
+    points : array_like, shape (M, 2), or str or path-like
+        The open margin, hinge to hinge, in any units and orientation.  s = 0 is
+        the first point.  At least 10 points, finite, not self-intersecting.  A path
+        is read by :func:`wingopt.inverse.margin.load_margin` (an image or a CSV,
+        with the automatic hinge).
+    pressure : float
+        Blade pressure p L / F (p > 0 pushes outward; p < 0 is tension).
+    method : str or options object
+        ``"shape"`` (default, :class:`ShapeSpace`), ``"output"`` (:class:`OutputFit`),
+        ``"lsq"`` (:class:`MomentLeastSquares`, kappa >= 0 least squares on the moment balance),
+        ``"paper"`` (:class:`PaperScheme`) or ``"closed"`` (:class:`ClosedForm`); an
+        options object carries that method's own settings.
+    total_pressure : float, optional
+        Alternatively the total pressure p d / F (the paper's p |r(L)|).
+    smoothing : {"gcv", "noise"} or float
+        Smoothing rule or width (margin lengths); see :func:`smooth_margin`.
+    samples : int
+        Output grid size n.
+    rebuild : bool
+        Forward-solve the estimate and check it (``rebuilt``, ``rebuild_error``,
+        ``equilibrium_error``, ``success``).  Without it ``success`` only says the
+        fit converged.
+    max_rebuild_error : float
+        The rebuild distance (margin lengths) above which the estimate fails.
+    band : int or "bootstrap"
+        0: no band.  A positive int: that many bootstrap replicates of the reported
+        estimator (the same method and options; ``band_kind="bootstrap"``);
+        ``"bootstrap"``: ``DEFAULT_REPLICATES`` of them
+        (:mod:`wingopt.inverse.bootstrap`).
+    seed : int
+        Bootstrap seed.
+    min_width : float, optional
+        Floor on the automatic smoothing window (margin lengths).  Default: 0 for
+        points, :data:`wingopt.inverse.smoothing.IMAGE_MIN_WIDTH` for an image path (as
+        the CLI uses for image outlines).
+
+    Returns
+    -------
+    StiffnessEstimate
+    """
+    t0 = time.perf_counter()
+    opts = method_options(method)
+    max_rebuild_error = real("max_rebuild_error", max_rebuild_error, positive=True)
+    _band_request(band)                            # bad input fails before the work
+    if isinstance(points, (str, os.PathLike)):
+        if not os.path.isfile(points):
+            raise ValueError(f"points: no file {os.fspath(points)!r} (a str or path is read by "
+                             "wingopt.inverse.margin.load_margin; otherwise give an (M, 2) array of points)")
+        points, source = load_margin(points)
+        if min_width is None:
+            min_width = IMAGE_MIN_WIDTH if source["kind"] == "image" else 0.0
+    min_width = 0.0 if min_width is None else min_width
+    pts = validate_points(points, "points")
+    geom = smooth_margin(pts, smoothing=smoothing, samples=samples, min_width=min_width)
+    d = geom.chord
+    if d <= 1e-6:
+        raise ValueError("points: the hinge points coincide after smoothing (zero chord)")
+    p = _check_pressure(pressure, total_pressure, d)
+    curved = curvature_content(geom.data)
+    if curved.straight:
+        nan = np.full_like(geom.s, np.nan)
+        return StiffnessEstimate(
+            geom.s, nan, opts.name, p, p * d, d, geom, success=False, status=Status.UNDETERMINED,
+            message=(f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
+                     f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"),
+            max_rebuild_error=max_rebuild_error, wall_time=time.perf_counter() - t0)
+    est = opts.estimate(geom, p, max_rebuild_error=max_rebuild_error)
+    est = replace(est, max_rebuild_error=max_rebuild_error)
+    if rebuild and est.success:
+        est = with_rebuild(est)
+    est = _attach_band(est, band, points=pts, opts=opts, seed=seed)
+    return replace(est, wall_time=time.perf_counter() - t0)
