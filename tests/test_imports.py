@@ -34,4 +34,5 @@ def test_star_import(name):
 def test_the_walk_finds_the_layers():
     found = set(modules())
     assert {"wingopt.forward.solve", "wingopt.model.energy", "wingopt.results.shape",
-            "wingopt.solvers.ipopt", "wingopt.references.bvp"} <= found
+            "wingopt.solvers.ipopt", "wingopt.references.bvp", "wingopt.inverse.infer",
+            "wingopt.inverse.estimators.shape", "wingopt.inverse.pressure"} <= found
