@@ -98,9 +98,9 @@ def test_cyclic_shift_is_not_calibrated(synthetic):
 
 
 def _real_profiles(ids):
+    from wingopt.inverse import infer_stiffness
     from wingopt.inverse.junctions import junction_table
     from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.methods import infer_stiffness
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
     if not TPS.is_file():

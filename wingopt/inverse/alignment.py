@@ -122,7 +122,7 @@ class WingProfile:
 
     @classmethod
     def from_estimate(cls, estimate, positions, landmarks, name="wing") -> WingProfile:
-        """From a :class:`~wingopt.inverse.methods.StiffnessEstimate` and the junctions' ``s_kappa``."""
+        """From a :class:`~wingopt.inverse.estimate.StiffnessEstimate` and the junctions' ``s_kappa``."""
         mask, rule = identified_mask(estimate)
         k = np.asarray(estimate.kappa, float)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -563,7 +563,7 @@ def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800
         Junction positions from ``template`` (default :data:`DROSOPHILA_TEMPLATE`).
     """
     from wingopt.forward import solve
-    from wingopt.inverse.methods import infer_stiffness
+    from wingopt.inverse.infer import infer_stiffness
     from wingopt.model import Scene
     rng = np.random.default_rng(seed)
     tpl = dict(DROSOPHILA_TEMPLATE if template is None else template)
