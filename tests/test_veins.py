@@ -176,6 +176,74 @@ def test_a_vein_pulls_its_junction_towards_its_anchor():
     assert np.all(np.diff(dist) < -1e-3), dist
 
 
+def _lagrangian(theta, nd, kappa, reaction):
+    """S + lam y_N of the midpoint scheme with veins, written out here (numpy, no CasADi)."""
+    n = theta.size
+    h = 1.0 / n
+    x = np.concatenate([[0.0], np.cumsum(h * np.cos(theta))])
+    y = np.concatenate([[0.0], np.cumsum(h * np.sin(theta))])
+    out = np.sum(kappa[1:n] * np.diff(theta) ** 2) / (2 * h) + nd.force * x[-1] + reaction * y[-1]
+    for v in nd.veins:
+        k = int(math.floor(v.s * n + 1e-9))
+        w = v.s * n - k
+        out += v.tension * math.hypot((1 - w) * x[k] + w * x[k + 1] - v.anchor[0],
+                                      (1 - w) * y[k] + w * y[k + 1] - v.anchor[1])
+    return out
+
+
+def test_stability_with_veins_is_the_second_variation():
+    """At the stable wing the Lagrangian is stationary and rises along every tangent direction of y_N = 0;
+    at an unstable equilibrium some tangent direction lowers it."""
+    # veins anchored on the chord line: the straight and inverted rods stay equilibria, the straight one unstable
+    scene = Scene(Stiffness.constant(0.08), force=1.0, veins=(Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1),
+                                                             Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05)))
+    n = 60
+    eq = wingopt.equilibria(scene, n)
+    assert {"wing", "straight", "inverted"} <= {sh.branch for sh in eq}
+    rng = np.random.default_rng(0)
+    seen = set()
+    for sh in eq:
+        kappa = sh.kappa
+        th = sh.segment_angle
+        J = (np.cos(th) / n)[None, :]
+        Q = np.linalg.svd(J)[2][1:].T                      # tangent basis of y_N = 0, (n, n-1)
+        L0 = _lagrangian(th, scene, kappa, sh.reaction)
+        eps = 1e-4
+        curv = []
+        for _ in range(40):
+            d = Q @ rng.standard_normal(n - 1)
+            d /= np.max(np.abs(d))
+            up, down = _lagrangian(th + eps * d, scene, kappa, sh.reaction), _lagrangian(th - eps * d, scene, kappa,
+                                                                                        sh.reaction)
+            assert abs(up - down) < 1e-9                    # stationary (first order)
+            curv.append((up + down - 2 * L0) / eps ** 2)
+        # the reduced Hessian's lowest direction, from its eigenvector, for the unstable ones
+        H = np.zeros((n - 1, n - 1))
+        for i in range(n - 1):
+            for j in range(i, n - 1):
+                a, b = Q[:, i] * eps, Q[:, j] * eps
+                H[i, j] = H[j, i] = (_lagrangian(th + a + b, scene, kappa, sh.reaction)
+                                     - _lagrangian(th + a - b, scene, kappa, sh.reaction)
+                                     - _lagrangian(th - a + b, scene, kappa, sh.reaction)
+                                     + _lagrangian(th - a - b, scene, kappa, sh.reaction)) / (4 * eps * eps)
+        negative = int(np.sum(np.linalg.eigvalsh(H) < -1e-6 * n))
+        assert negative == sh.unstable_directions, (sh.branch, negative, sh.unstable_directions)
+        if sh.stable:
+            assert min(curv) > 0
+        seen.add(bool(sh.stable))
+    assert seen == {True, False}
+
+
+def test_tension_continuation_finds_the_swept_wing():
+    """The second seed of a vein scene's branch search (the vein-free wing continued in the tensions)."""
+    from wingopt.forward.branches import _tension_seed
+    from wingopt.solvers.options import SolverOptions
+    scene = _scene("uniform")
+    seed = _tension_seed(scene, scene.nondimensional(), 80, SolverOptions())
+    sh = wingopt.solve(scene, 80)
+    assert seed is not None and np.max(np.abs(seed - sh.segment_angle)) < 1e-7
+
+
 # ----------------------------------------------------------------------------- other entry points
 def test_equilibria_stability_series_and_diagram_accept_veins():
     scene = _scene("uniform")

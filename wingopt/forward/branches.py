@@ -21,7 +21,10 @@ Enumeration
   states are added where they are equilibria.  Here IPOPT (a minimiser) does
   the polishing, so a saddle seed slides to a neighbouring minimum: the list is
   complete only for the pinned-pinned p = 0 model, and only the first-mode
-  branch traced by the chord sweep is searched otherwise.
+  branch traced by the chord sweep is searched otherwise.  A scene with veins
+  also continues the vein-free wing in the tensions (every time in
+  :func:`equilibria`; in :func:`find_wing` when the chord sweep finds no stable
+  wing): the wing the veins grew out of.
 """
 from __future__ import annotations
 
@@ -287,6 +290,31 @@ def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
     return seeds, path
 
 
+VEIN_STEPS = 8     # tension continuation of a vein scene: steps from the vein-free wing
+
+
+def _tension_seed(scene: Scene, nd: Scene, segments: int, options: SolverOptions):
+    """Segment angles from a continuation in the veins' tensions (0 to 1 of them) from the vein-free wing, or None.
+
+    The second seed of a vein scene's branch search, beside the chord sweep: it follows the
+    wing the veins grew out of, and stops (None) where that branch folds or leaves the wing.
+    """
+    free = find_wing(scene.replace(veins=()), segments, options)
+    if not (free.success and free.stable and free.branch == "wing"):
+        return None
+    nlp = get_nlp(model_spec(nd, segments), options)
+    kappa_j = joint_stiffness(nd, segments)
+    theta = free.segment_angle
+    for frac in np.linspace(0.0, 1.0, VEIN_STEPS + 1)[1:]:
+        step = nd.replace(veins=tuple(replace(v, tension=frac * v.tension) for v in nd.veins))
+        raw = nlp.solve(theta, pack(step, kappa_j))
+        if not raw.success or make_shape(raw, step, scene, kappa_j, stability=False).branch != "wing":
+            log.debug("tension continuation stopped at %.3g of the tensions: %s", frac, raw.status)
+            return None
+        theta = raw.theta
+    return theta
+
+
 def _polish(scene: Scene, nd: Scene, segments: int, seeds, options: SolverOptions, stability=True):
     nlp = get_nlp(model_spec(nd, segments), options)
     kappa_j = joint_stiffness(nd, segments)
@@ -349,13 +377,15 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
         found = _pinned_equilibria(scene, nd, segments, options, max_angle, angles)
     else:
         seeds += [th for _, th in _sweep_seeds(nd, segments, options)[0]]
+        if nd.veins:
+            seeds += [th for th in [_tension_seed(scene, nd, segments, options)] if th is not None]
     if include_trivial:
         n = segments
         trivial = []
-        if nd.pressure == 0 and not nd.veins and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
-                                                     for e in ("start", "end")):
+        if nd.pressure == 0 and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
+                                    for e in ("start", "end")):
             trivial.append(np.zeros(n))
-        if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
+        if nd.pinned_pinned and nd.pressure == 0:
             trivial.append(np.full(n, math.pi))
         seeds += trivial
     shapes = _dedupe(found + _polish(scene, nd, segments, seeds, options))
@@ -386,6 +416,10 @@ def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None,
     else:
         shapes = _dedupe(_polish(scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]],
                                  options))
+        if nd.veins and not any(sh.branch == "wing" and sh.stable for sh in shapes):
+            seed = _tension_seed(scene, nd, segments, options)       # the wing the veins grew out of
+            if seed is not None:
+                shapes = _dedupe(shapes + _polish(scene, nd, segments, [seed], options))
     wings = [sh for sh in shapes if sh.branch == "wing"]
     stable = sorted([sh for sh in wings if sh.stable], key=lambda sh: (sh.self_intersecting, sh.action))
     if stable:
