@@ -56,7 +56,7 @@ def one_run(folder, workers, out):
     load0 = os.getloadavg()[0]
     try:
         t1 = time.perf_counter()
-        wings = batch.infer_many([folder], client, out=out, progress=False)
+        wings = batch.infer_many([folder], client, out=out, progress=False).wings
         wall = time.perf_counter() - t1
     finally:
         client.close()

@@ -214,7 +214,7 @@ def run_study(images, workers: int) -> dict:
     _clear_caches()
     with tempfile.TemporaryDirectory(prefix="wingopt-study-") as tmp:
         c = time.perf_counter()
-        df = infer_many([str(p) for p in images], out=tmp, workers=workers, progress=False)
+        df = infer_many([str(p) for p in images], out=tmp, workers=workers, progress=False).wings
         wall = time.perf_counter() - c
         qc = sum(1 for _ in Path(tmp, "qc").glob("*.png"))
     return {"workers": workers, "wings": len(df), "wall": wall, "per_wing": wall / max(len(df), 1),

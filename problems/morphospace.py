@@ -47,8 +47,9 @@ def run(folder=None, out=None, workers: int | None = None, segments: int = SEGME
     import wingopt
     from wingopt.batch import infer_many
     out = Path("out") / NAME if out is None else Path(out)
-    wings = infer_many(files, out=out / "batch", workers=workers, progress=False)
-    ms = wingopt.morphospace(wings, groups=group_of)
+    batch = infer_many(files, out=out / "batch", workers=workers, progress=False)
+    ms = wingopt.morphospace(batch, groups=group_of)
+    wings = batch.wings
     series = {pc: ms.pc_series(pc, steps, segments=segments) for pc in (0, 1)}
     return {"skipped": None, "wings": wings, "ms": ms, "series": series, "folder": str(folder)}
 

@@ -10,6 +10,7 @@ import wingopt  # noqa: E402
 from wingopt import batch  # noqa: E402
 from wingopt.io import morphometrics as mm  # noqa: E402
 from wingopt.io.tps import TpsRecord, read_tps, write_tps  # noqa: E402
+from wingopt.results import Status  # noqa: E402
 
 VOLATILE = ["time", "fit_time", "worker", "qc"]
 
@@ -38,8 +39,8 @@ def run(tmp_path_factory, margin):
     base = tmp_path_factory.mktemp("batch")
     inp = _folder(base / "in", margin)
     out = base / "out"
-    wings = batch.infer_many([inp], out=out, progress=False)
-    return inp, out, wings
+    result = batch.infer_many([inp], out=out, progress=False)
+    return inp, out, result.wings
 
 
 def test_one_row_per_input_failures_with_reasons(run):
@@ -74,6 +75,25 @@ def test_one_row_per_input_failures_with_reasons(run):
     assert (out / "rebuilt.tps").exists()
 
 
+def test_the_batch_result_holds_both_tables_and_judges_itself(run):
+    """infer_many's BatchResult (here read back by read_batch): the wings and kappa tables, and
+    success only when every wing succeeded, with the failures counted by status."""
+    inp, out, wings = run
+    res = batch.read_batch(out)
+    assert isinstance(res, batch.BatchResult) and res.out == str(out) and res.skipped == 5
+    pd.testing.assert_frame_equal(res.kappa, pd.read_csv(out / "kappa.csv"))
+    assert list(res.wings["file"]) == list(wings["file"]) and res.junctions is None
+    assert not res.success and res.status is Status.ITEMS_FAILED and res.failed == 3
+    assert res.message.startswith("3 of 5 wings failed (") and "INVALID_INPUT 2" in res.message
+    assert "UNDETERMINED 1" in res.message
+    ok = batch.BatchResult.of(res.wings[res.wings["success"]], res.kappa)
+    assert ok.success and ok.status is Status.SUCCESS and ok.message == "all 2 wings succeeded"
+    ms = wingopt.morphospace(res)                         # the kappa of the two wings that succeeded
+    assert sorted(ms.files) == ["syn_a.csv", "syn_b.csv"]
+    with pytest.raises(ValueError, match="wings table has no kappa"):
+        wingopt.morphospace(res.wings)
+
+
 def test_resume_skips_done_rows_and_checks_parameters(run, monkeypatch):
     inp, out, wings = run
 
@@ -82,8 +102,8 @@ def test_resume_skips_done_rows_and_checks_parameters(run, monkeypatch):
 
     monkeypatch.setattr(batch, "run_job", boom)
     again = batch.infer_many([inp], out=out, progress=False)
-    assert again.attrs["skipped"] == 5
-    pd.testing.assert_frame_equal(again.drop(columns=VOLATILE), wings.drop(columns=VOLATILE))
+    assert again.skipped == 5
+    pd.testing.assert_frame_equal(again.wings.drop(columns=VOLATILE), wings.drop(columns=VOLATILE))
     with pytest.raises(ValueError, match="other parameters.*pressure"):
         batch.infer_many([inp], out=out, pressure=0.1, progress=False)
 
@@ -96,23 +116,23 @@ def test_resume_reruns_changed_inputs(tmp_path, margin):
     inp.mkdir()
     (inp / "fake.png").write_bytes(b"not a png at all" * 10)
     np.savetxt(inp / "syn.csv", margin, delimiter=",", header="x,y", comments="")
-    first = batch.infer_many([inp], out=out, progress=False, qc=False).set_index("file")
+    first = batch.infer_many([inp], out=out, progress=False, qc=False).wings.set_index("file")
     assert first.loc["fake.png", "status"] == "INVALID_INPUT"
     assert first.loc["syn.csv", "success"]
     (inp / "fake.png").write_bytes(real.read_bytes())            # the user puts a real wing there
     again = batch.infer_many([inp], out=out, progress=False, qc=False)
-    assert again.attrs["skipped"] == 1                           # syn.csv only
-    again = again.set_index("file")
+    assert again.skipped == 1                                    # syn.csv only
+    again = again.wings.set_index("file")
     assert again.loc["fake.png", "status"] != "INVALID_INPUT"
     assert again.loc["fake.png", "success"], again.loc["fake.png", "message"]
     assert again.loc["syn.csv", "rebuild_error"] == first.loc["syn.csv", "rebuild_error"]
     # a changed CSV (the same bytes scaled) is rerun too; an unchanged folder is all skipped
     np.savetxt(inp / "syn.csv", 3 * margin, delimiter=",", header="x,y", comments="")
     third = batch.infer_many([inp], out=out, progress=False, qc=False)
-    assert third.attrs["skipped"] == 1
-    assert third.set_index("file").loc["syn.csv", "length"] == pytest.approx(
+    assert third.skipped == 1
+    assert third.wings.set_index("file").loc["syn.csv", "length"] == pytest.approx(
         3 * first.loc["syn.csv", "length"], rel=1e-6)
-    assert batch.infer_many([inp], out=out, progress=False, qc=False).attrs["skipped"] == 2
+    assert batch.infer_many([inp], out=out, progress=False, qc=False).skipped == 2
 
 
 def test_cli_exit_code_and_resume(run, tmp_path, capsys):
@@ -144,7 +164,8 @@ def test_tps_curves_round_trip(tmp_path, margin):
     tps = tmp_path / "wings.tps"
     write_tps(tps, recs)
     out = tmp_path / "out"
-    wings = batch.infer_many([tps], out=out, progress=False, qc=False, mirror="auto")
+    result = batch.infer_many([tps], out=out, progress=False, qc=False, mirror="auto")
+    wings = result.wings
     assert list(wings["file"]) == ["wings.tps#1", "wings.tps#2", "wings.tps#3"]
     w1, w2, w3 = (wings.iloc[i] for i in range(3))
     assert w1.success and w2.success
@@ -152,7 +173,7 @@ def test_tps_curves_round_trip(tmp_path, margin):
     assert w3.id == "w3" and w1.id == "w1" and w1.side == "right" and not w1.mirrored
     assert w2.side == "left" and w2.mirrored
     assert w1.length_physical == pytest.approx(0.01 * w1.length)
-    kappa = wings.attrs["kappa"]
+    kappa = result.kappa
     k1 = kappa[kappa["file"] == "wings.tps#1"]
     assert np.allclose(k1["kappa_physical"], k1["kappa"] * w1.length_physical**2)
     back = read_tps(out / "rebuilt.tps")
@@ -177,15 +198,15 @@ def test_in_process_and_local_cluster_agree(tmp_path, margin):
     try:
         assert len(client.scheduler_info()["workers"]) == 2
         dist = batch.infer_many([inp], client, out=tmp_path / "two", progress=False, qc=False)
-        pids = set(dist["worker"])
+        pids = set(dist.wings["worker"])
         joined = batch.infer_many([inp], scheduler=cluster.scheduler_address, progress=False)
     finally:
         client.close()
         cluster.close()
     assert os.getpid() not in {int(w.split(":")[1]) for w in pids}
-    pd.testing.assert_frame_equal(local.drop(columns=VOLATILE), dist.drop(columns=VOLATILE))
-    pd.testing.assert_frame_equal(local.attrs["kappa"], dist.attrs["kappa"])
-    pd.testing.assert_frame_equal(local.drop(columns=VOLATILE), joined.drop(columns=VOLATILE))
+    pd.testing.assert_frame_equal(local.wings.drop(columns=VOLATILE), dist.wings.drop(columns=VOLATILE))
+    pd.testing.assert_frame_equal(local.kappa, dist.kappa)
+    pd.testing.assert_frame_equal(local.wings.drop(columns=VOLATILE), joined.wings.drop(columns=VOLATILE))
 
 
 def test_morphospace_recovers_a_one_parameter_family():

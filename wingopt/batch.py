@@ -2,9 +2,10 @@
 
 ``infer_many(inputs, client=None, out=DIR)`` runs the per-wing pipeline
 (:func:`wingopt.inverse.margin.load_margin` -> :func:`wingopt.infer_stiffness`
--> :func:`wingopt.pressure_interval`) on every wing of ``inputs`` and returns the
-wings table as a pandas DataFrame (one row per input, always); the long kappa
-table is ``df.attrs["kappa"]``.
+-> :func:`wingopt.pressure_interval`) on every wing of ``inputs`` and returns a
+:class:`BatchResult`: the wings table (a pandas DataFrame, one row per input, always),
+the long kappa table (and the junctions table), and the batch's own ``success``,
+``status`` and ``message``.
 
 Inputs
 ------
@@ -57,8 +58,9 @@ import numpy as np
 from wingopt import _json
 from wingopt._threads import limited
 from wingopt.batch_qc import safe_name as _safe
+from wingopt.results.status import Status
 
-__all__ = ["BatchParams", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many", "read_batch", "kappa_table",
+__all__ = ["BatchParams", "BatchResult", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many", "read_batch",
            "start_cluster", "THREAD_ENV", "WING_COLUMNS", "IMAGE_SUFFIXES", "CONTOUR_SUFFIXES"]
 
 log = logging.getLogger(__name__)
@@ -81,6 +83,70 @@ WING_COLUMNS = [
 
 #: The long junctions table (``junctions.csv`` with ``junctions=``), in this column order.
 JUNCTION_COLUMNS = ["file", "landmark", "s", "distance", "s_kappa", "success"]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """The tables of a batch, and whether every wing passed its own check.
+
+    Attributes
+    ----------
+    wings : pandas.DataFrame
+        One row per input, in input order (:data:`WING_COLUMNS`), each with the wing's own
+        ``success``, ``status`` and ``message``.
+    kappa : pandas.DataFrame
+        The long kappa table: file, s, kappa[, band_lo, band_hi], kappa_input[, kappa_physical],
+        success (one block of ``grid`` rows per wing that has a kappa).
+    junctions : pandas.DataFrame or None
+        With ``junctions=``: the long junctions table (:data:`JUNCTION_COLUMNS`; s on the input
+        margin, s_kappa on the smoothed one kappa is given on).
+    out : str or None
+        The output folder.
+    skipped : int
+        Wings taken from an earlier run in ``out`` (resume).
+    success : bool
+        Every wing succeeded.
+    status : Status
+        ``SUCCESS``, or ``ITEMS_FAILED`` (the failed rows say why, each in its own status).
+    message : str
+        How many wings succeeded, and the failed ones' statuses with their counts.
+    wall_time : float
+        Seconds for the whole call (nan for :func:`read_batch`).
+    """
+
+    wings: object
+    kappa: object
+    junctions: object = None
+    out: str | None = None
+    skipped: int = 0
+    success: bool = False
+    status: Status = Status.ITEMS_FAILED
+    message: str = ""
+    wall_time: float = float("nan")
+
+    @property
+    def failed(self) -> int:
+        """Number of wings that did not succeed."""
+        return int((~self.wings["success"].astype(bool)).sum())
+
+    @classmethod
+    def of(cls, wings, kappa, junctions=None, *, out=None, skipped: int = 0,
+           wall_time: float = float("nan")) -> BatchResult:
+        """The result of these tables, judged from the wings table's own ``success`` column."""
+        n = len(wings)
+        ok = wings["success"].astype(bool)
+        failed = int((~ok).sum())
+        note = f" ({skipped} from an earlier run)" if skipped else ""
+        if failed:
+            counts = wings.loc[~ok, "status"].astype(str).value_counts()
+            why = ", ".join(f"{name} {count}" for name, count in counts.items())
+            message = f"{failed} of {n} wings failed ({why}){note}"
+        else:
+            message = f"all {n} wings succeeded{note}"
+        success = failed == 0 and n > 0
+        return cls(wings, kappa, junctions, out, int(skipped), success,
+                   Status.SUCCESS if success else Status.ITEMS_FAILED, message, float(wall_time))
+
 
 _RECORDS = "records"
 _PARAMS_FILE = "batch.json"
@@ -597,7 +663,7 @@ def _run(todo, pdict, client, progress, on_result):
 def infer_many(inputs, client=None, *, out=None, workers: int | None = None, scheduler=None,
                params: BatchParams | None = None, restart: bool = False, progress=None,
                overview: bool = True, **kwargs):
-    """Infer kappa(s) for many wings; returns the wings table (pandas DataFrame).
+    """Infer kappa(s) for many wings; returns their tables (:class:`BatchResult`).
 
     Parameters
     ----------
@@ -622,14 +688,12 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
 
     Returns
     -------
-    pandas.DataFrame
-        The wings table (:data:`WING_COLUMNS`, input order); ``.attrs["kappa"]`` is the
-        long kappa table (file, s, kappa[, band_lo, band_hi], kappa_input[, kappa_physical],
-        success), ``.attrs["junctions"]`` (with ``junctions``) the long junctions table
-        (:data:`JUNCTION_COLUMNS`: s on the input margin, s_kappa on the smoothed one kappa is
-        given on), ``.attrs["out"]`` the folder, ``.attrs["skipped"]`` the number of wings
-        taken from an earlier run.
+    BatchResult
+        ``wings`` (the wings table), ``kappa`` (the long kappa table), ``junctions`` (with
+        ``junctions``), ``out``, ``skipped`` (wings taken from an earlier run), and
+        ``success`` (every wing succeeded), ``status`` and ``message``.
     """
+    t0 = time.perf_counter()
     if params is None:
         params = BatchParams(**kwargs)
     elif kwargs:
@@ -675,8 +739,6 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
     ordered = [results[j["key"]] for j in jobs]
     wings, kappa = _tables(ordered, params)
     junc = _junction_frame(ordered) if params.junctions is not None else None
-    wings.attrs["out"] = out
-    wings.attrs["skipped"] = skipped
     if out is not None:
         wings.to_csv(os.path.join(out, "wings.csv"), index=False)
         kappa.to_csv(os.path.join(out, "kappa.csv"), index=False)
@@ -689,10 +751,7 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
                 overview_figure(os.path.join(out, "overview.png"), ordered, params)
             except Exception as exc:      # pragma: no cover - the tables are written already
                 log.warning("overview figure failed: %s: %s", type(exc).__name__, exc)
-    wings.attrs["kappa"] = kappa
-    if junc is not None:
-        wings.attrs["junctions"] = junc
-    return wings
+    return BatchResult.of(wings, kappa, junc, out=out, skipped=skipped, wall_time=time.perf_counter() - t0)
 
 
 def _junction_frame(ordered):
@@ -753,20 +812,14 @@ def _write_tps(out, ordered, params: BatchParams) -> None:
         os.remove(path)
 
 
-def read_batch(out):
-    """``(wings, kappa)`` DataFrames from a batch folder's ``wings.csv`` and ``kappa.csv``."""
+def read_batch(out) -> BatchResult:
+    """The :class:`BatchResult` of a batch folder: its ``wings.csv``, ``kappa.csv`` and, when
+    present, ``junctions.csv`` (every wing counts as taken from the earlier run)."""
     import pandas as pd
+    out = os.path.abspath(os.fspath(out))
     wings = pd.read_csv(os.path.join(out, "wings.csv"))
     kappa = pd.read_csv(os.path.join(out, "kappa.csv"))
-    wings.attrs["kappa"] = kappa
-    wings.attrs["out"] = os.path.abspath(out)
-    return wings, kappa
-
-
-def kappa_table(wings):
-    """The long kappa table of a wings DataFrame from :func:`infer_many` or :func:`read_batch`."""
-    k = getattr(wings, "attrs", {}).get("kappa")
-    if k is None:
-        raise ValueError("wings: no kappa table attached (use infer_many or read_batch)")
-    return k
+    path = os.path.join(out, "junctions.csv")
+    junc = pd.read_csv(path) if os.path.isfile(path) else None
+    return BatchResult.of(wings, kappa, junc, out=out, skipped=len(wings))
 

@@ -67,19 +67,17 @@ def batch_main(argv=None) -> int:
                              max_rebuild_error=args.max_rebuild_error, mask=args.mask,
                              landmarks=args.hinge_landmarks, tps=args.tps, junctions=args.junctions, mirror=args.mirror,
                              grid=args.grid, band=args.band, scale=args.scale, qc=not args.no_qc)
-        wings = infer_many(args.inputs, out=args.out, workers=args.workers,
-                           scheduler=args.scheduler, params=params, restart=args.restart,
-                           progress=False if args.quiet else True)
+        result = infer_many(args.inputs, out=args.out, workers=args.workers,
+                            scheduler=args.scheduler, params=params, restart=args.restart,
+                            progress=False if args.quiet else True)
     except (ValueError, TypeError, OSError) as exc:
         sys.stderr.write(f"wingopt batch: error: {exc}\n")
         return 2
     table = os.path.join(args.out, "wings.csv")
-    n = len(wings)
-    failed = int((~wings["success"]).sum())
-    skipped = wings.attrs.get("skipped", 0)
-    note = f" ({skipped} from the earlier run)" if skipped else ""
-    if failed:
-        sys.stdout.write(f"wingopt batch: {failed} of {n} wings FAILED{note}; table: {table}\n")
+    n = len(result.wings)
+    note = f" ({result.skipped} from the earlier run)" if result.skipped else ""
+    if not result.success:
+        sys.stdout.write(f"wingopt batch: {result.failed} of {n} wings FAILED{note}; table: {table}\n")
         return 1
     sys.stdout.write(f"wingopt batch: all {n} wings succeeded{note}; table: {table}\n")
     return 0

@@ -119,11 +119,12 @@ def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only
 
     Parameters
     ----------
-    table : DataFrame or array
-        The wings table of :func:`wingopt.batch.infer_many` / ``read_batch`` (its
-        ``attrs["kappa"]`` long table is used; with ``success_only`` only wings with
-        ``success``), a long table with columns ``file, s, kappa``, or an array
-        ``(n, m)`` of kappa on ``s`` (default ``linspace(0, 1, m)``).
+    table : BatchResult, DataFrame or array
+        The :class:`~wingopt.batch.BatchResult` of :func:`wingopt.batch.infer_many` or
+        ``read_batch`` (its ``kappa`` long table; with ``success_only`` only the wings of its
+        ``wings`` table with ``success``), a long table with columns ``file, s, kappa``, or an
+        array ``(n, m)`` of kappa on ``s`` (default ``linspace(0, 1, m)``).  The wings table
+        alone has no kappa.
     groups : callable, dict, str or None
         Group of a wing: ``f(file) -> label``, a ``{file: label}`` dict, or a column name of
         the wings table.  None: one group ``"all"``.
@@ -140,16 +141,15 @@ def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only
     if not floor > 0:
         raise ValueError(f"floor must be > 0, got {floor!r}")
     labels = None
+    wings = None
+    if hasattr(table, "wings") and hasattr(table, "kappa"):        # a BatchResult
+        wings, table = table.wings, table.kappa
     if hasattr(table, "columns"):
-        wings = None
         if "kappa" in table.columns and "s" in table.columns:
             long = table
         else:
-            wings = table
-            long = table.attrs.get("kappa")
-            if long is None:
-                raise ValueError("table: a wings table without its kappa table (attrs['kappa']); "
-                                 "use wingopt.batch.infer_many or read_batch")
+            raise ValueError("table: a wings table has no kappa; pass the BatchResult of "
+                             "wingopt.batch.infer_many or read_batch, or its long kappa table")
         if success_only:
             if wings is not None:
                 keep = set(wings.loc[wings["success"].astype(bool), "file"])

@@ -49,6 +49,8 @@ class Status(enum.IntEnum):
     INVALID_INPUT = 20
     #: Batch: an unexpected error in one item (the batch went on).
     ERROR = 21
+    #: Batch: some items failed (each row of the table has its own status and message).
+    ITEMS_FAILED = 22
 
     def __str__(self) -> str:
         return self.name
@@ -61,4 +63,4 @@ class Status(enum.IntEnum):
 #: Statuses that mean the result is not usable (``success`` is False).
 FAILURES = frozenset({Status.NOT_CONVERGED, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE,
                       Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM, Status.FIT_NOT_CONVERGED,
-                      Status.UNDETERMINED, Status.INVALID_INPUT, Status.ERROR})
+                      Status.UNDETERMINED, Status.INVALID_INPUT, Status.ERROR, Status.ITEMS_FAILED})
