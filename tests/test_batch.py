@@ -248,3 +248,11 @@ def test_morphospace_problem_script(tmp_path):
     assert res["ms"].n == 3 and set(res["ms"].groups) == {"drosophila", "mosquito"}
     paths = prob.save(res, tmp_path / "o1") + [prob.plot(res, tmp_path / "o1")]
     assert all(p.stat().st_size > 200 for p in paths)
+
+
+def test_a_bad_band_fails_before_any_wing():
+    assert batch.BatchParams(band="bootstrap").band == "bootstrap"
+    with pytest.raises(ValueError, match="band"):
+        batch.BatchParams(band="envelopes")
+    with pytest.raises(TypeError, match="band"):
+        batch.BatchParams(band=True)

@@ -58,6 +58,7 @@ import numpy as np
 from wingopt import _json
 from wingopt._threads import limited
 from wingopt.batch_qc import safe_name as _safe
+from wingopt.inverse.infer import parse_band
 from wingopt.results.status import Status
 
 __all__ = ["BatchParams", "BatchResult", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many", "read_batch",
@@ -166,7 +167,7 @@ class BatchParams:
     tps: str | None = None
     mirror: str = "auto"
     grid: int = 101
-    band: int = 0
+    band: int | str = 0
     scale: float | None = None
     curve_points: int = 50
     qc: bool = True
@@ -187,6 +188,7 @@ class BatchParams:
         if self.junctions is not None:
             from wingopt.inverse.junctions import parse_numbers
             object.__setattr__(self, "junctions", parse_numbers(self.junctions, name="junctions"))
+        parse_band(self.band)                          # a bad band fails here, not in every wing
         if self.scale is not None and not float(self.scale) > 0:
             raise ValueError(f"scale must be > 0 (units per pixel), got {self.scale!r}")
 

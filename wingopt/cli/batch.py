@@ -16,7 +16,7 @@ import logging
 import os
 import sys
 
-from ._args import add_landmark_options, resolve_landmark_options
+from ._args import add_landmark_options, band_request, resolve_landmark_options
 
 __all__ = ["batch_main", "build_parser"]
 
@@ -45,8 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-rebuild-error", type=float, default=0.02,
                    help="rebuild distance (fraction of L) above which a wing fails (default 0.02)")
     p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"))
-    p.add_argument("--band", type=int, default=0,
-                   help="bootstrap replicates for a kappa band in kappa.csv (default 0: none)")
+    p.add_argument("--band", type=band_request, default=0,
+                   help="a kappa band in kappa.csv: N bootstrap replicates of the method itself, or "
+                        "'bootstrap' for the default count (default 0: none)")
     p.add_argument("--grid", type=int, default=101, help="points of the common s grid (default 101)")
     p.add_argument("--no-qc", action="store_true", help="no per-wing QC figures")
     p.add_argument("--restart", action="store_true",

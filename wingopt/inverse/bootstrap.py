@@ -24,10 +24,11 @@ __all__ = ["DEFAULT_REPLICATES", "bootstrap_kappa", "stiffness_band"]
 
 log = logging.getLogger(__name__)
 
-#: Replicates of ``infer_stiffness(band="bootstrap")``.  With the default method (0.4-1.1 s
-#: a fit on a *Drosophila* photograph, 0.74 s on average) the band costs about 7 s a wing on
-#: one core; its 5 % and 95 % quantiles lie between the two smallest and the two largest
-#: replicates: a coarse band.  Ask for more with ``band=<count>``.
+#: Replicates of ``infer_stiffness(band="bootstrap")``.  With the default method a replicate
+#: is one shape fit (0.4-1.1 s on an idle core for a *Drosophila* photograph): measured
+#: 0.63-1.83 s a replicate on three shared photographs on a loaded 2-core machine, so the
+#: band adds 6-18 s to a wing's 1.0-1.6 s.  Its 5 % and 95 % quantiles lie between the two
+#: smallest and the two largest replicates: a coarse band.  Ask for more with ``band=<count>``.
 DEFAULT_REPLICATES = 10
 
 

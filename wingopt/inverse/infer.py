@@ -21,7 +21,7 @@ from wingopt.inverse.margin import load_margin
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 from wingopt.results.status import Status
 
-__all__ = ["infer_stiffness"]
+__all__ = ["infer_stiffness", "parse_band"]
 
 
 def _check_pressure(pressure, total_pressure, chord):
@@ -45,8 +45,12 @@ def _check_pressure(pressure, total_pressure, chord):
 
 
 
-def _band_request(band):
-    """(kind, replicates) asked for by ``infer_stiffness(band=...)``; kind None: no band."""
+def parse_band(band):
+    """``(kind, replicates)`` asked for by ``infer_stiffness(band=...)``; kind None: no band.
+
+    0 or None: no band; a positive int: that many bootstrap replicates; ``"bootstrap"``:
+    ``DEFAULT_REPLICATES``.  Raises ValueError or TypeError naming ``band`` otherwise.
+    """
     if isinstance(band, (bool, np.bool_)):
         raise TypeError("band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
                         f"got {band!r}")
@@ -71,10 +75,10 @@ def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int) -> St
     The one dispatch on the kind of band: ``"bootstrap"`` re-runs the reported estimator
     ``opts`` on resampled contour noise (:mod:`wingopt.inverse.bootstrap`).
     """
-    kind, replicates = _band_request(band)
+    kind, replicates = parse_band(band)
     if kind is None:
         return est
-    # kind == "bootstrap" (the only other kind _band_request returns)
+    # kind == "bootstrap" (the only other kind parse_band returns)
     lo, hi = stiffness_band(points, pressure=est.pressure, method=opts, replicates=replicates, seed=seed,
                             geom=est.geometry, max_rebuild_error=est.max_rebuild_error)
     return replace(est, band=np.vstack([lo, hi]), band_kind=kind,
@@ -133,7 +137,7 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     t0 = time.perf_counter()
     opts = method_options(method)
     max_rebuild_error = real("max_rebuild_error", max_rebuild_error, positive=True)
-    _band_request(band)                            # bad input fails before the work
+    parse_band(band)                            # bad input fails before the work
     if isinstance(points, (str, os.PathLike)):
         if not os.path.isfile(points):
             raise ValueError(f"points: no file {os.fspath(points)!r} (a str or path is read by "
