@@ -73,6 +73,7 @@ def test_tolerance_solve_matches_shooting(case):
     sh = wingopt.solve(scene, tolerance=1e-8)
     assert sh.success, sh.message
     assert sh.scheme == "richardson" and sh.error_estimate <= 1e-8
+    assert "levels by Newton on the first-integral equations" in sh.message
     err = _error(sh, ref)
     assert err < 1e-7
     assert err < 3 * sh.error_estimate + 1e-12          # the estimate is honest
@@ -242,6 +243,56 @@ def test_tension_continuation_finds_the_swept_wing():
     seed = _tension_seed(scene, scene.nondimensional(), 80, SolverOptions())
     sh = wingopt.solve(scene, 80)
     assert seed is not None and np.max(np.abs(seed - sh.segment_angle)) < 1e-7
+
+
+def test_first_integral_newton_with_veins_solves_the_ipopt_equations():
+    """scene_newton with the vein moment and the junctions as constants: the IPOPT solution to round-off,
+    the exact KKT residual, and the Jacobian sign's parity against the dense inertia (stable and unstable)."""
+    from wingopt.discretisation.midpoint import joint_stiffness
+    from wingopt.solvers import scene_newton
+    chord_line = (Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1), Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05))
+    cases = [(_scene("uniform"), None), (_scene("two-bump").nondimensional(), None),
+             (Scene(Stiffness.constant(0.08), force=1.0, pressure=0.3, end="clamped", end_angle=-1.0,
+                    veins=_scene("uniform").veins), None),
+             (Scene(Stiffness.constant(0.08), chord=0.4, veins=_scene("uniform").veins[:2]), None),
+             (Scene(Stiffness.constant(0.08), force=1.0, veins=chord_line), "straight")]
+    for scene, which in cases:
+        nd = scene.nondimensional()
+        n = 60
+        if which is None:
+            ip = wingopt.solve(nd, n)
+        else:
+            ip = [e for e in wingopt.equilibria(nd, n) if e.branch == which][0]
+        assert ip.success
+        spec, prm = model_spec(nd, n), pack(nd, joint_stiffness(nd, n))
+        start = ip.segment_angle + 0.03 * np.sin(np.linspace(0.0, 3.0, n))
+        (raw,), sign = scene_newton.solve_levels([spec], [start], [prm], with_signs=True)
+        assert raw.success, raw.status
+        assert np.max(np.abs(raw.theta - ip.segment_angle)) < 1e-9
+        assert scene_newton.kkt_residual(raw) < 1e-12
+        unstable = scene_newton.stability(raw)[0]
+        assert unstable == ip.unstable_directions
+        assert sign[0] == scene_newton.STABLE_SIGN[spec.control] * (-1) ** unstable
+
+
+def test_tolerance_solve_with_veins_takes_the_newton_path(case):
+    scene, ref = case
+    sh = wingopt.solve(scene, tolerance=1e-10)
+    assert sh.success and "levels by Newton on the first-integral equations" in sh.message
+    assert _error(sh, ref) < 1e-9 and sh.error_estimate <= 1e-10
+    # a sweep step from it (the tensions changed a little): warm, the same path
+    veins = tuple(Vein(s=v.s, anchor=v.anchor, tension=1.05 * v.tension) for v in scene.veins)
+    step = wingopt.solve(scene.replace(veins=veins), tolerance=1e-10, initial=sh)
+    assert step.success and "levels by Newton" in step.message
+    ref2 = shoot_veins(scene.replace(veins=veins), guess={"phi0": ref.phi0, "reaction": ref.reaction,
+                                                          "junctions": _junctions(scene, ref)})
+    assert ref2.success and _error(step, ref2) < 1e-9
+
+
+def _junctions(scene, ref):
+    s = np.array([v.s for v in scene.veins]) / scene.length
+    x, y, _ = ref.sample(s)
+    return np.column_stack([x, y])
 
 
 # ----------------------------------------------------------------------------- other entry points

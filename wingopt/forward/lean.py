@@ -1,8 +1,8 @@
 """Accuracy-driven solves of pressure and clamped scenes without an IPOPT build.
 
 :func:`solve_to_tolerance_lean` is the lean path of ``solve(scene, tolerance=e)``
-for every scene except the pinned-pinned p = 0 model (which has its own,
-:func:`wingopt.forward.accuracy._fast_first_solve`).  It uses the level set
+for every scene except the pinned-pinned p = 0 model without veins (which has its own,
+:func:`wingopt.forward.accuracy._fast_first_solve`); scenes with veins take it too.  It uses the level set
 N, 2N, 4N, 8N, the sharp Richardson estimate and the re-planning of
 :mod:`.accuracy` (the first N with the changes below), and solves the levels with
 :func:`wingopt.solvers.scene_newton.solve_levels` -- Newton on the exact
@@ -96,11 +96,11 @@ SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radi
 def lean_applies(nd: Scene, initial, options) -> bool:
     """Whether :func:`solve_to_tolerance_lean` may try ``nd`` (nondimensional) with this start and options.
 
-    Not the pinned-pinned p = 0 model (the accuracy module's own fast path);
+    Not the pinned-pinned p = 0 model without veins (the accuracy module's own fast path);
     only the default backend; a first solve under load control, or a sweep
     step from a converged tolerance solve.
     """
-    if not _newton_ok(options) or (nd.pinned_pinned and nd.pressure == 0) or nd.veins:
+    if not _newton_ok(options) or (nd.pinned_pinned and nd.pressure == 0 and not nd.veins):
         return False
     if initial is None:
         return nd.control == "load"
