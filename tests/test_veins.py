@@ -402,3 +402,16 @@ def test_scene_file_veins_table():
         parse_scene({**base, "veins": [{"s": 1.3, "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml")
     with pytest.raises(TypeError, match=r"\[veins 1\] s must be a number"):
         parse_scene({**base, "veins": [{"s": "a", "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml")
+
+
+def test_shipped_vein_scene_solves_from_the_command_line(tmp_path):
+    import json
+    from pathlib import Path
+
+    from wingopt.cli import commands as cli
+    f = Path(__file__).resolve().parents[1] / "problems" / "scenes" / "two_bump_veins.toml"
+    assert cli.main(["solve", str(f), "--out", str(tmp_path), "--segments", "100", "--quiet"]) == 0
+    meta = json.loads((tmp_path / "two_bump_veins.json").read_text())
+    assert len(meta["scene"]["veins"]) == 3
+    assert meta["shapes"][0]["success"] and meta["shapes"][0]["branch"] == "wing"
+    assert (tmp_path / "two_bump_veins.png").stat().st_size > 1000

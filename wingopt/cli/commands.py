@@ -245,6 +245,10 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     for i, (sh, v) in enumerate(zip(shapes, values)):
         col = cmap(i / max(1, len(shapes) - 1)) if len(shapes) > 1 else "k"
         ax.plot(sh.x, sh.y, color=col, lw=1.8, label=None if v is None else f"{par} = {v:g}")
+        for vein in scene.veins:            # each vein: its junction on the margin to its anchor
+            jx, jy = np.interp(vein.s, sh.s, sh.x), np.interp(vein.s, sh.s, sh.y)
+            ax.plot([jx, vein.anchor[0]], [jy, vein.anchor[1]], color="tab:red", lw=0.9)
+            ax.plot([vein.anchor[0]], [vein.anchor[1]], "o", color="tab:red", ms=3)
     ax.plot([0], [0], "k^", ms=7)
     ax.set_aspect("equal")
     ax.set_xlabel("x")
@@ -254,6 +258,8 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
         ax.legend(fontsize=7, frameon=False)
     s = np.linspace(0, scene.length, 400)
     kx.plot(s, scene.stiffness(s), "k-")
+    for vein in scene.veins:
+        kx.axvline(vein.s, color="tab:red", lw=0.8, ls=":")
     kx.set_ylim(0, None)
     kx.set_xlabel("s")
     kx.set_title("$\\kappa(s)$", fontsize=10)
