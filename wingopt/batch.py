@@ -467,6 +467,7 @@ def run_job(job: dict, params) -> dict:
     info, est = {}, None
     try:
         from wingopt.inverse import infer_stiffness, pressure_interval
+        from wingopt.inverse.frame import with_frame_check
         from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
         from wingopt.io.morphometrics import mirror_x, wing_side
         pts, info, y_up = _load(job, params)
@@ -481,6 +482,7 @@ def run_job(job: dict, params) -> dict:
         est = infer_stiffness(pts, pressure=params.pressure, method=params.method,
                               smoothing=_smoothing(params.smoothing), band=params.band,
                               min_width=floor, max_rebuild_error=params.max_rebuild_error)
+        est = with_frame_check(est, info)
         row.update(success=bool(est.success), status=est.status.name, message=est.message,
                    rebuild_error=float(est.rebuild_error), equilibrium_error=float(est.equilibrium_error),
                    length=float(est.length), chord=float(est.chord), branch=est.branch,

@@ -99,6 +99,7 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     import warnings
 
     from wingopt.inverse import infer_stiffness, tension_study
+    from wingopt.inverse.frame import with_frame_check
     from wingopt.inverse.junctions import junction_table, parse_numbers
     from wingopt.inverse.margin import load_margin
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
@@ -125,6 +126,7 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
     est = infer_stiffness(pts, pressure=pressure, method=method, smoothing=sm, band=band,
                           min_width=floor, max_rebuild_error=max_rebuild_error)
+    est = with_frame_check(est, info)          # TRUNCATED when the frame cuts the wing
     study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
     if out is None:
         out = os.path.join("out", "infer", os.path.splitext(os.path.basename(path))[0])
@@ -167,6 +169,7 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
         "tension_interval_lsq_check": list(study.lsq_interval),
         "tension_tolerance": study.tolerance, "violation_at_zero": study.floor,
         "mask_method": info.get("mask_method"), "hinge_rule": info.get("rule"),
+        "truncated": info.get("truncated"),
         "hinge": None if info.get("hinge") is None else np.asarray(info["hinge"]).tolist(),
         "junctions": None if jrows is None else [
             {"landmark": n, "s": s, "distance": d, "s_kappa": sk} for n, s, d, sk in jrows],

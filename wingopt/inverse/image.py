@@ -179,12 +179,18 @@ def read_contour_csv(path) -> np.ndarray:
     return np.asarray(rows, dtype=float)
 
 
+#: Images with more pixels than this are read in float32 (half the memory; grey levels to 1e-7).
+LARGE_IMAGE = 4_000_000
+
+
 def read_image(path) -> np.ndarray:
     """Read an image as grey levels in [0, 1].
 
+    Colour is weighted as :func:`skimage.color.rgb2gray` weights it (alpha dropped).
+
     Returns
     -------
-    ndarray, shape (H, W), float
+    ndarray, shape (H, W), float64 (float32 above :data:`LARGE_IMAGE` pixels)
     """
     from skimage import color, io
     path = os.fspath(path)
@@ -198,16 +204,37 @@ def read_image(path) -> np.ndarray:
         raise ValueError(f"path: {path!r} is not a readable image (the decoder failed: "
                          f"{type(exc).__name__}); is the file truncated or mislabelled?") from None
     im = np.asarray(im)
+    large = im.shape[0] * (im.shape[1] if im.ndim > 1 else 1) > LARGE_IMAGE
+    if im.ndim == 3 and im.shape[-1] in (3, 4) and large:
+        scale = _full_scale(im)
+        w = np.array([0.2125, 0.7154, 0.0721], dtype=np.float32) / np.float32(scale)
+        out = np.zeros(im.shape[:2], dtype=np.float32)
+        for k in range(3):                          # channel by channel: no float copy of all three
+            out += w[k] * im[..., k]
+        return out
     if im.ndim == 3 and im.shape[-1] in (3, 4):
         im = color.rgb2gray(im[..., :3])
     elif im.ndim == 3:
         im = im[..., 0]
     if im.ndim != 2:
         raise ValueError(f"path: expected a 2-D grey or RGB image, got shape {im.shape}")
+    if large:
+        scale = _full_scale(im)
+        out = im.astype(np.float32)
+        if scale != 1.0:
+            out *= np.float32(1.0 / scale)
+        return out
     im = im.astype(float)
     if im.max() > 1.0:
         im = im / (65535.0 if im.max() > 255 else 255.0)
     return im
+
+
+def _full_scale(im):
+    """The full-scale value of an image's levels: 1 (floats and levels <= 1), 255 or 65535."""
+    top = float(im.max())
+    return 1.0 if top <= 1.0 else (65535.0 if top > 255 else 255.0)
+
 
 def _signed_area(xy):
     x, y = xy[:, 0], xy[:, 1]

@@ -6,10 +6,12 @@ wing and trace its outline (:mod:`.segmentation`), and cut the margin at the hin
 """
 from __future__ import annotations
 
+import logging
 import os
 
 import numpy as np
 
+from .frame import frame_contact
 from .hinge import hinge_from_line, select_margin
 from .image import (
     IMAGE_EXTENSIONS,
@@ -18,10 +20,12 @@ from .image import (
     read_image,
     validate_points,
 )
-from .segmentation import outline_from_mask, wing_mask
+from .segmentation import wing_mask
 from .smoothing import curvature_content
 
 __all__ = ["load_margin"]
+
+log = logging.getLogger(__name__)
 
 
 def load_margin(path, hinge=None, *, mask_method: str = "auto"):
@@ -49,7 +53,12 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
     info : dict
         ``kind`` ("image" or "csv"), ``curvature`` (:func:`curvature_content`),
         and for images ``image``, ``mask``, ``mask_method``, ``outline``,
-        ``hinge``, ``rule``.
+        ``hinge``, ``rule``, ``mask_scale`` and ``mask_factor`` (the wing's size over the
+        reference and the block factor of the segmentation: :func:`wing_mask`), ``frame`` (:func:`~wingopt.inverse.frame.frame_contact`: the
+        outline along the image frame) and ``truncated``: True when the frame cuts the wing
+        beyond what the automatic hinge cut explains (never for given hinge points or
+        landmarks).  :func:`~wingopt.inverse.frame.with_frame_check` turns an estimate from
+        a truncated wing into a TRUNCATED failure; a truncated wing is also logged as a warning.
 
     Raises
     ------
@@ -81,9 +90,10 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
         raise ValueError(f"path: unsupported file type {ext!r}; expected an image "
                          f"({', '.join(IMAGE_EXTENSIONS)}) or a .csv contour")
     im = read_image(path)
-    mask, used = wing_mask(im, method=mask_method)
-    outline = outline_from_mask(mask)
+    mask, used, seg = wing_mask(im, method=mask_method, details=True)
+    outline = seg["outline"]
     tol, rule = None, None
+    auto = hinge is None or (isinstance(hinge, str) and hinge == "auto")
     if hasattr(hinge, "points") and callable(hinge.points):     # e.g. tps.LandmarkHinge
         seeds = np.asarray(hinge.points(path, im.shape), dtype=float)
         numbers = getattr(hinge, "numbers", "")
@@ -95,6 +105,11 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
             hinge, rule = seeds, "landmarks: nearest outline points"
     sel = select_margin(outline, hinge, image_shape=im.shape, tolerance=tol)
     pts = validate_points(sel.points, "margin", check_self_intersection=False)
+    frame = frame_contact(outline, sel.points, sel.hinge, im.shape)
+    truncated = auto and frame.truncated
+    if truncated:
+        log.warning("%s: %s", os.path.basename(path), frame.message)
     return pts, {"kind": "image", "image": im, "mask": mask, "mask_method": used,
                  "outline": outline, "hinge": sel.hinge, "rule": rule or sel.rule,
-                 "curvature": curvature_content(pts)}
+                 "curvature": curvature_content(pts), "frame": frame, "truncated": truncated,
+                 "mask_scale": seg["scale"], "mask_factor": seg["factor"]}

@@ -33,7 +33,7 @@ from scipy import ndimage as ndi
 
 from .image import _signed_area
 
-__all__ = ["MASK_METHODS", "binary_levels", "outline_from_mask", "wing_mask"]
+__all__ = ["MASK_METHODS", "REFERENCE_SIZE", "binary_levels", "outline_from_mask", "wing_mask"]
 
 log = logging.getLogger(__name__)
 
@@ -130,14 +130,15 @@ def _background(g):
     return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
 
 
-def _dark_mask(g, r_close, r_open, bright=False, bg=None):
-    """A wing darker (``bright``: brighter) than the background :func:`_background`.
+def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0):
+    """A wing darker (``bright``: brighter) than the background :func:`_background`, its
+    darkness smoothed by a Gaussian of ``smooth`` pixels.
 
     The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
     mask of 1 - g, and one background ``bg`` serves both."""
     from skimage import filters
     bg = _background(g) if bg is None else bg
-    d = ndi.gaussian_filter(g - bg if bright else bg - g, 1.0)
+    d = ndi.gaussian_filter(g - bg if bright else bg - g, smooth)
     if np.ptp(d) < 1e-9:
         return np.zeros_like(g, dtype=bool)
     t = filters.threshold_otsu(d)
@@ -217,40 +218,88 @@ def _plain_mask(g, r_open):
     return _clean(m, 0, r_open)
 
 
-def _at_working_size(fn, g, max_side, *args):
-    """Run a photograph segmentation ``fn(g, *args)`` on ``g`` block-averaged to at most
-    ``max_side`` pixels a side, and bring the mask back to full size (bilinear, 0.5 level).
+#: The wing's size (square root of its area, pixels) for which the default filter widths and
+#: disk radii of the photograph routes were chosen: the shared Drosophila photographs
+#: (310-390 px, median 345).
+REFERENCE_SIZE = 350.0
 
-    The filter widths and disk radii are in working pixels, so photographs of any
-    size are treated alike, and the morphology costs the same for all of them.
-    """
-    f = int(np.ceil(max(g.shape) / max_side)) if max_side else 1
+#: Within this factor of :data:`REFERENCE_SIZE` the widths are used as they are (they serve
+#: the shared photographs from 310 px to the 430 px of the raw mosquito photograph).
+SIZE_TOLERANCE = 1.5
+
+#: The first, size-finding pass runs on the image block-averaged to about this many pixels a side.
+FIRST_PASS_SIDE = 640
+
+
+def _block_mean(g, f):
+    """``g`` averaged over ``f x f`` blocks, float32; a partial last block row or column is
+    averaged over the pixels it has."""
     if f <= 1:
-        return fn(g, *args)
+        return g
     H, W = g.shape
-    h, w = H // f, W // f
-    small = g[:h * f, :w * f].reshape(h, f, w, f).mean(axis=(1, 3))
-    ms = fn(small, *args).astype(float)
-    big = ndi.zoom(ms, (H / h, W / w), order=1, grid_mode=True, mode="nearest") >= 0.5
-    return _clean(big, 0, 0)
+    h, w = -(-H // f), -(-W // f)
+    out = np.zeros((h, w), dtype=np.float64)
+    cnt = np.zeros((h, w), dtype=np.float64)
+    for i in range(f):                       # row by row: no f-fold temporary of the image
+        rows = g[i::f]                                    # (<= h, W)
+        pad = (-W) % f
+        r = np.pad(rows, ((0, 0), (0, pad))) if pad else rows
+        c = np.pad(np.ones(W), (0, pad)) if pad else np.ones(W)
+        out[:rows.shape[0]] += r.reshape(rows.shape[0], w, f).sum(axis=2)
+        cnt[:rows.shape[0]] += c.reshape(w, f).sum(axis=1)[None, :]
+    return (out / cnt).astype(np.float32)
 
 
-def _photo_inside(g, plain, max_side, highpass, energy, closing, op, min_fraction):
+def _upsample(ms, f, shape):
+    """A working-size mask (of :func:`_block_mean`) back to ``shape``: each working pixel
+    becomes its f x f block (the outline, :func:`_outline_at`, runs along the block edges)."""
+    if f <= 1:
+        return ms
+    H, W = shape
+    return np.repeat(np.repeat(ms, f, axis=0)[:H], f, axis=1)[:, :W]
+
+
+def _outline_at(ms, f, shape):
+    """The outline of a working-size mask in full-size pixel coordinates: working pixel i
+    covers full pixels i f .. (i + 1) f - 1, centred at (i + 1/2) f - 1/2 (clipped to the frame
+    lines -1/2 and W - 1/2, H - 1/2, where a partial last block ends)."""
+    xy = outline_from_mask(ms)
+    if f <= 1:
+        return xy
+    H, W = shape
+    xy = (xy + 0.5) * f - 0.5
+    xy[:, 0] = np.clip(xy[:, 0], -0.5, W - 0.5)
+    xy[:, 1] = np.clip(xy[:, 1], -0.5, H - 0.5)
+    return xy
+
+
+def _scale_plan(size, scale):
+    """(block factor f, width factor r) for a wing of ``size`` px (sqrt of area) at full size,
+    or for a given ``scale`` (the wing's size over :data:`REFERENCE_SIZE`)."""
+    s = size / REFERENCE_SIZE if scale is None else float(scale)
+    f = max(1, int(round(s)))
+    r = s / f
+    if 1.0 / SIZE_TOLERANCE <= r <= SIZE_TOLERANCE:
+        r = 1.0
+    return f, r
+
+
+def _photo_inside(g, plain, w, min_fraction):
     """The texture mask of a photograph pasted on a flat canvas (rotated or padded), or None.
 
     A wing cut out onto a flat background fills its plain mask; a photograph on a
     canvas does not: inside it, the texture route finds a wing covering well under
     the plain mask (< 70 %) with solidity >= 0.9.  Its levels are learnt away from
-    the canvas (the plain mask eroded by three filter widths), and it runs at full size.
+    the canvas (the plain mask eroded by three filter widths).
     """
     if not plain.any():
         return None
     h = g.copy()
     h[~plain] = float(np.median(g[plain]))
-    region = ndi.binary_erosion(plain, iterations=int(np.ceil(3 * (highpass + energy))))
+    region = ndi.binary_erosion(plain, iterations=int(np.ceil(3 * (w["highpass"] + w["energy"]))))
     if region.mean() < min_fraction:
         return None
-    mt = _texture_mask(h, highpass, energy, closing, op, region)
+    mt = _texture_mask(h, w["highpass"], w["energy"], w["closing"], w["opening"], region)
     area = float(mt.sum())
     if mt.mean() >= min_fraction and area < 0.7 * float(plain.sum()) and _solidity(mt) >= 0.9:
         return mt
@@ -264,9 +313,40 @@ def _solidity(mask):
     return float(measure.regionprops(mask.astype(np.uint8))[0].solidity)
 
 
+def _photo_mask(g, method, w, min_fraction):
+    """The photograph routes (everything but a binary mask) on ``g`` with widths ``w``:
+    (mask, route).  ``g`` is already at its working size."""
+    if method == "mask":
+        return _plain_mask(g, w["plain_opening"]), "mask"
+    if method == "texture":
+        return _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"]), "texture"
+    if method in ("dark", "bright"):
+        return _dark_mask(g, w["closing"], w["opening"], method == "bright", smooth=w["smooth"]), method
+    flat = np.mean(np.abs(g - _border_level(g)) <= 1e-6)
+    if flat >= 0.2:
+        m = _plain_mask(g, w["plain_opening"])
+        inner = _photo_inside(g, m, w, min_fraction)
+        if inner is not None:
+            log.info("wing_mask auto: a photograph on a flat canvas -> texture inside it")
+            return inner, "texture"
+        return m, "mask"
+    mt = _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"])
+    st = _solidity(mt)
+    m, chosen, best = mt, "texture", st
+    if not (st >= 0.9 and mt.mean() >= min_fraction):
+        bg = _background(g)                          # one background for both polarities
+        for name in ("dark", "bright"):
+            mc = _dark_mask(g, w["closing"], w["opening"], name == "bright", bg, w["smooth"])
+            sc = _solidity(mc)
+            if sc > best:
+                m, chosen, best = mc, name, sc
+    log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
+    return m, chosen
+
+
 def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: float = 4.0,
               closing: int = 6, opening: int | None = None, min_fraction: float = 0.01,
-              max_side: int | None = None):
+              scale: float | None = None, details: bool = False):
     """Segment the wing in a grey image.
 
     Parameters
@@ -279,90 +359,98 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         polarity, unless "texture", "dark" or "bright" is asked for.
     highpass, energy : float
         Gaussian widths in pixels of the high-pass and of the local RMS energy
-        (texture method).
+        (texture method), for a wing of :data:`REFERENCE_SIZE` (see ``scale``).
     closing, opening : int
-        Disk radii in pixels of the closing and opening; ``opening`` defaults to
-        8 for texture/dark and 1 for plain masks.
+        Disk radii in pixels of the closing and opening, for a wing of
+        :data:`REFERENCE_SIZE`; ``opening`` defaults to 8 for texture/dark and 1 for
+        plain masks.
     min_fraction : float
         The wing must cover at least this fraction of the image.
-    max_side : int or None
-        The texture and dark methods run on the image block-averaged to at most
-        this many pixels a side (the mask is brought back to full size); None
-        (default): always at full size.  Faster on large photographs, but the
-        filter widths then act at the coarser scale (on the 1505-px mosquito
-        photograph, 800 halves the time but lets debris into the texture mask).
-        Binary masks are always read at full size.
+    scale : float or None
+        The wing's size (square root of its area) over :data:`REFERENCE_SIZE`.  The
+        photograph routes run on the image block-averaged by ``f = round(scale)`` (at
+        least 1), with every width and radius multiplied by ``scale / f`` (unless that
+        is within :data:`SIZE_TOLERANCE` of 1), and the mask is brought back to full
+        size: the same wing at any pixel size is segmented alike, and a large
+        photograph costs what the reference one does.  None (default): measured by a
+        first pass on the image block-averaged to about :data:`FIRST_PASS_SIDE` px a
+        side (the second pass is skipped when it would repeat the first).  Binary
+        masks are always read at full size.
+    details : bool
+        Also return a dict: ``scale`` (the one used), ``factor`` (f), ``widths``, and
+        ``outline``: the wing's outline traced on the working-size mask, in full-size
+        pixel coordinates (:func:`outline_from_mask` of the mask at full size when f = 1).
+        The same wing at k times the pixels then gives k times the same outline.
 
     Returns
     -------
     mask : ndarray of bool, shape (H, W)
     method : str
         The method used.
+    details : dict, optional
+        Only with ``details=True``.
 
     Raises
     ------
     ValueError
         If no wing-sized component is found ("an image with no wing").
     """
-    g = np.asarray(image, dtype=float)
+    g = np.asarray(image)
     if g.ndim != 2:
         raise ValueError(f"image must be 2-D (grey), got shape {g.shape}")
+    if not np.issubdtype(g.dtype, np.number) or np.issubdtype(g.dtype, np.complexfloating):
+        raise TypeError(f"image must be real numbers, got dtype {g.dtype}")
     if not np.all(np.isfinite(g)):
         raise ValueError("image contains NaN or inf")
     if method not in MASK_METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, MASK_METHODS))}, "
                          f"got {method!r}")
-    if np.ptp(g) < 1e-6:
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale must be a positive number or None, got {scale!r}")
+    lo, span = float(g.min()), float(np.ptp(g))
+    if span < 1e-6:
         raise ValueError("image: no wing found (the image is uniform)")
-    g = (g - g.min()) / np.ptp(g)
-    op = 8 if opening is None else int(opening)
-    chosen = method
-    levels = binary_levels(g) if method in ("auto", "mask", "binary") else None
+    g = (g.astype(np.float32 if g.size > 4e6 else np.float64) - lo) / span
+    k = int(np.ceil(np.sqrt(g.size / 4e6)))          # large images: every k-th pixel tells
+    levels = binary_levels(g[::k, ::k]) if method in ("auto", "mask", "binary") else None
     if method == "binary" and levels is None:
         raise ValueError("image is not a binary mask (fewer than 98 % of its pixels sit at "
                          "two grey levels); use method='auto', 'mask', 'texture' or 'dark'")
+    info = {"scale": 1.0, "factor": 1, "widths": None}
     if levels is not None:
-        chosen = "binary"
-        m = _binary_mask(g, levels)
-    elif method == "auto":
-        flat = np.mean(np.abs(g - _border_level(g)) <= 1e-6)
-        if flat >= 0.2:
-            chosen = "mask"
-            m = _plain_mask(g, 1 if opening is None else op)
-            inner = _photo_inside(g, m, max_side, highpass, energy, closing, op, min_fraction)
-            if inner is not None:
-                m, chosen = inner, "texture"
-                log.info("wing_mask auto: a photograph on a flat canvas -> texture inside it")
-        else:
-            mt = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
-            st = _solidity(mt)
-            if st >= 0.9 and mt.mean() >= min_fraction:
-                m, chosen = mt, "texture"
-            else:
-                m, chosen, best = mt, "texture", st
-                shared = {}                       # one background for both polarities
+        m, chosen = _binary_mask(g, levels), "binary"
+    else:
+        def widths(r):
+            return {"highpass": highpass * r, "energy": energy * r, "smooth": r,
+                    "closing": max(1, int(round(closing * r))),
+                    "opening": max(1, int(round((8 if opening is None else opening) * r))),
+                    "plain_opening": max(1, int(round((1 if opening is None else opening) * r)))}
 
-                def polar(gg, r_close, r_open, bright):
-                    if "bg" not in shared:
-                        shared["bg"] = _background(gg)
-                    return _dark_mask(gg, r_close, r_open, bright, shared["bg"])
-                for name in ("dark", "bright"):
-                    mc = _at_working_size(polar, g, max_side, closing, op, name == "bright")
-                    sc = _solidity(mc)
-                    if sc > best:
-                        m, chosen, best = mc, name, sc
-            log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
-    if chosen == "mask" and method != "auto":
-        m = _plain_mask(g, 1 if opening is None else op)
-    elif chosen == "texture" and method != "auto":
-        m = _at_working_size(_texture_mask, g, max_side, highpass, energy, closing, op)
-    elif chosen in ("dark", "bright") and method != "auto":
-        m = _at_working_size(_dark_mask, g, max_side, closing, op, chosen == "bright")
+        def run(f, r):
+            small = _block_mean(g, f)
+            return _photo_mask(small, method, widths(r), min_fraction)
+
+        if scale is None:
+            f1 = max(1, int(round(max(g.shape) / FIRST_PASS_SIDE)))
+            m1, c1 = run(f1, 1.0)
+            size = float(np.sqrt(m1.sum())) * f1
+            f, r = _scale_plan(size, None) if m1.any() else (f1, 1.0)
+            m, chosen = (m1, c1) if (f, r) == (f1, 1.0) else run(f, r)
+            log.info("wing_mask: wing %.0f px (sqrt of area) -> block factor %d, widths x %.3g",
+                     size, f, r)
+        else:
+            f, r = _scale_plan(None, scale)
+            m, chosen = run(f, r)
+        info = {"scale": f * r, "factor": f, "widths": widths(r), "working_mask": m}
+        m = _upsample(m, f, g.shape)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
         raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
                          f"the image with method {chosen!r})")
-    return m, chosen
+    if not details:
+        return m, chosen
+    info["outline"] = _outline_at(info.pop("working_mask", m), info["factor"], g.shape)
+    return m, chosen, info
 
 
 def outline_from_mask(mask) -> np.ndarray:
@@ -375,11 +463,16 @@ def outline_from_mask(mask) -> np.ndarray:
         traversed so that the signed area in (x, y) is positive.
     """
     from skimage import measure
-    m = np.pad(np.asarray(mask, dtype=float), 1)
+    mask = np.asarray(mask, dtype=bool)
+    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    if rows.size == 0:
+        raise ValueError("mask: no outline found (empty mask)")
+    r0, c0 = int(rows[0]), int(cols[0])                  # trace the bounding box only
+    m = np.pad(mask[r0:rows[-1] + 1, c0:cols[-1] + 1].astype(np.float32), 1)
     cs = measure.find_contours(m, 0.5)
     if not cs:
         raise ValueError("mask: no outline found (empty mask)")
-    c = max(cs, key=len) - 1.0
+    c = max(cs, key=len).astype(float) - 1.0 + np.array([r0, c0], dtype=float)
     xy = np.column_stack([c[:, 1], c[:, 0]])
     if np.allclose(xy[0], xy[-1]):
         xy = xy[:-1]

@@ -45,6 +45,9 @@ class Status(enum.IntEnum):
     UNDETERMINED = 13
     #: Inference: the fitted equilibrium is a saddle of its own kappa, or not its stable wing.
     UNSTABLE_FIT = 14
+    #: Inference: the image frame cuts the wing beyond what a hinge cut explains (its tip,
+    #: base, anterior or posterior part is outside the image); given hinge points override it.
+    TRUNCATED = 15
     #: Batch: the input could not be read or was malformed.
     INVALID_INPUT = 20
     #: Batch: an unexpected error in one item (the batch went on).
@@ -63,4 +66,5 @@ class Status(enum.IntEnum):
 #: Statuses that mean the result is not usable (``success`` is False).
 FAILURES = frozenset({Status.NOT_CONVERGED, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE,
                       Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM, Status.FIT_NOT_CONVERGED,
-                      Status.UNDETERMINED, Status.INVALID_INPUT, Status.ERROR, Status.ITEMS_FAILED})
+                      Status.UNDETERMINED, Status.TRUNCATED, Status.INVALID_INPUT, Status.ERROR,
+                      Status.ITEMS_FAILED})
