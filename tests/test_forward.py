@@ -271,11 +271,8 @@ def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
 
 def _general_path(scene, tolerance, initial=None):
     """``solve(scene, tolerance=...)`` by the general path (the lean path skipped)."""
-    from wingopt.forward import accuracy
-    plan = accuracy._TolerancePlan.of(scene, tolerance, 40000)
-    nd = scene.nondimensional()
-    n = plan.first_segments(nd, initial, 8)
-    return accuracy._general_tolerance_solve(scene, plan, nd, n, initial, None, 8, 40000)
+    from wingopt.forward.accuracy import general_tolerance_solve
+    return general_tolerance_solve(scene, tolerance, initial=initial)
 
 
 @pytest.mark.parametrize("stiffness", [HELD_OUT, profiles.asymmetric_bump(), wingopt.Stiffness.constant(0.06),
@@ -321,20 +318,34 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
 
 
 def test_lean_scan_level_and_segment_crossing():
-    from wingopt.forward.accuracy import _lean_scan_level
-    from wingopt.forward.branches import _scan_end_heights, discrete_shoot
+    from wingopt.forward.accuracy import shooting_scan_level
+    from wingopt.forward.branches import discrete_shoot
     from wingopt.results.shape import segments_cross, self_intersects
-    assert _lean_scan_level((8, 16, 32, 64)) == 32
-    assert _lean_scan_level((11, 22, 44, 88)) == 44
-    assert _lean_scan_level((26, 52, 104, 208)) == 52
-    assert _lean_scan_level((65, 130, 260, 520)) == 32
-    # the lean scan's recursion (y carried as y / h) is the discrete shooting to round-off
+    assert shooting_scan_level((8, 16, 32, 64)) == 32
+    assert shooting_scan_level((11, 22, 44, 88)) == 44
+    assert shooting_scan_level((26, 52, 104, 208)) == 52
+    assert shooting_scan_level((65, 130, 260, 520)) == 32
+    # the shooting recursion (y carried as y / h) is the plain one, theta_j = theta_{j-1} - h F y_j / kappa_j,
+    # to round-off; without sensitivities it gives the same angles and heights; dy_N is y_N's derivative
     kj = wingopt.Scene(stiffness=HELD_OUT).nondimensional().stiffness(np.linspace(0, 1, 45))
     grid = np.linspace(0.01, 3.1, 50)
-    out, y_end = _scan_end_heights(kj, 1.0, grid)
-    theta, _, y_ref, _ = discrete_shoot(kj, 1.0, grid)
-    np.testing.assert_allclose(out, theta, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(y_end, y_ref, rtol=0, atol=1e-14)
+    theta, x_end, y_end, dy_end = discrete_shoot(kj, 1.0, grid)
+    h = 1.0 / 44
+    th, x, y = grid.copy(), h * np.cos(grid), h * np.sin(grid)
+    plain = [th]
+    for j in range(1, 44):
+        th = th - h * 1.0 * y / kj[j]
+        x, y = x + h * np.cos(th), y + h * np.sin(th)
+        plain.append(th)
+    np.testing.assert_allclose(theta, np.array(plain), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(x_end, x, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(y_end, y, rtol=0, atol=1e-14)
+    fast, none_x, fast_y, none_dy = discrete_shoot(kj, 1.0, grid, sensitivity=False)
+    assert none_x is None and none_dy is None
+    assert np.array_equal(fast, theta) and np.array_equal(fast_y, y_end)
+    step = 1e-6
+    fd = (discrete_shoot(kj, 1.0, grid + step)[2] - discrete_shoot(kj, 1.0, grid - step)[2]) / (2 * step)
+    np.testing.assert_allclose(dy_end, fd, rtol=1e-6, atol=1e-8)
     # the pair test without the convex shortcut agrees with self_intersects
     for t in (np.linspace(0, 1.8 * np.pi, 40), np.linspace(-0.3, 2 * np.pi + 0.3, 90)):
         assert segments_cross(np.cos(t), np.sin(t)) == self_intersects(np.cos(t), np.sin(t))

@@ -250,7 +250,7 @@ def test_the_coarse_chord_sweep_picks_the_wing_of_the_full_search():
                             force=0.975)
     for scene in (fig4b(), clamped_clamped(), tension):
         theta = lean.scan_wing(scene, scene.nondimensional())
-        full = wingopt.solve(scene, segments=lean.SCAN_SEGMENTS)     # IPOPT chord sweep + polish
+        full = wingopt.solve(scene, segments=lean.CHORD_SCAN_SEGMENTS)     # IPOPT chord sweep + polish
         assert full.stable and full.branch == "wing"
         assert np.max(np.abs(theta - full.segment_angle)) < 1e-9
 

@@ -11,7 +11,7 @@ With solutions on N, 2N and 4N segments, at the N + 1 coarse nodes,
 ``scheme="richardson"`` returns R2 with the error estimate max |R2 - R1|,
 which bounds R2's error when the expansion holds (it is R1's error to leading
 order).  :func:`solve_to_tolerance` chooses N from a calibrated rule and raises it
-until a sharper estimate (a fourth level 8N, see :func:`_extrapolate_sharp`) meets
+until a sharper estimate (a fourth level 8N, see :func:`extrapolate_sharp`) meets
 the requested tolerance.
 """
 from __future__ import annotations
@@ -32,6 +32,7 @@ from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
 from .assemble import (
+    branch_label,
     check_segments,
     crosses_itself,
     initial_angles,
@@ -43,11 +44,14 @@ from .assemble import (
 from .branches import find_wing, scan_stable_wing, search_status
 from .single import solve_midpoint
 
-__all__ = ["solve_richardson", "solve_to_tolerance", "grid_alignment"]
+__all__ = ["solve_richardson", "solve_to_tolerance", "general_tolerance_solve", "grid_alignment",
+           "tolerance_levels", "TolerancePlan", "extrapolate_sharp", "planned_segments", "newton_applies",
+           "with_branch", "shooting_scan_level", "PLAN_AIM", "COARSE_SEARCH_SEGMENTS", "SHOOTING_SCAN_SEGMENTS",
+           "NEWTON_STATUSES"]
 
 log = logging.getLogger(__name__)
 
-SCAN_SEGMENTS = 64     # the fast branch search scans on the finest level up to this resolution
+COARSE_SEARCH_SEGMENTS = 64     # the exact discrete branch search runs on the finest level up to this resolution
 NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
 
 
@@ -85,7 +89,8 @@ def _extrapolate(coarse: Shape, mid: Shape, fine: Shape, base: Shape | None = No
     return shape, est
 
 
-def _newton_ok(options) -> bool:
+def newton_applies(options) -> bool:
+    """Whether the Newton paths may answer: the default backend (``options`` None or ``backend="auto"``)."""
     return options is None or options.backend == "auto"
 
 
@@ -94,7 +99,7 @@ def _assess_stability(shape: Shape, options) -> Shape:
     raw = shape.raw
     if raw is None or raw.spec is None or not raw.success:
         return shape
-    if _newton_ok(options) and newton.supports(raw.spec):
+    if newton_applies(options) and newton.supports(raw.spec):
         n_neg, ev = newton.stability(raw)        # analytic Hessian: no IPOPT build for this level
     else:
         n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
@@ -130,7 +135,7 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None)
     if not _levels_consistent([coarse, mid, fine]):
         return dataclasses.replace(shape, success=False, status=Status.LEVELS_DISAGREE,
                                    message="Richardson levels landed on different branches; refine segments")
-    return _with_branch(shape, searched=initial is None and scene.control == "load")
+    return with_branch(shape, searched=initial is None and scene.control == "load")
 
 
 def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
@@ -142,7 +147,7 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     the finest level is not stable: the caller then takes the IPOPT path.
     """
     nd = scene.nondimensional()
-    if not (_newton_ok(options) and newton.supports(model_spec(nd, levels[0]))):
+    if not (newton_applies(options) and newton.supports(model_spec(nd, levels[0]))):
         return None
     start = initial if isinstance(initial, Shape) and initial.success else (
         _coarse_wing(scene, levels, options) if initial is None else None)
@@ -161,15 +166,15 @@ def _coarse_wing(scene: Scene, levels: tuple, options) -> Shape | None:
     """The stable wing from the exact discrete branch search on a coarse level, or None.
 
     Only for the pinned-pinned p = 0 load-control model with the default
-    backend; the level is the finest of ``levels`` up to ``SCAN_SEGMENTS``.  No
+    backend; the level is the finest of ``levels`` up to ``COARSE_SEARCH_SEGMENTS``.  No
     solver is built (roots classified by the analytic reduced Hessian).  None
     when the search finds no clear stable wing: the caller then searches on its
     finest level with IPOPT.
     """
     nd = scene.nondimensional()
-    if not (_newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins):
+    if not (newton_applies(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins):
         return None
-    wing = find_wing(scene, max([m for m in levels if m <= SCAN_SEGMENTS], default=min(levels)), options,
+    wing = find_wing(scene, max([m for m in levels if m <= COARSE_SEARCH_SEGMENTS], default=min(levels)), options,
                      polish="newton")
     return wing if wing.success and wing.stable and wing.branch == "wing" else None
 
@@ -188,7 +193,7 @@ def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> 
     thetas = [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms]
     params = [pack(nd, k) for k in kappas]
     raws = None
-    if _newton_ok(options) and all(newton.supports(sp) for sp in specs):
+    if newton_applies(options) and all(newton.supports(sp) for sp in specs):
         raws = newton.solve_levels(specs, thetas, params)
         if not all(r.success for r in raws):
             log.debug("Newton levels %s failed (%s); IPOPT takes over", ms, raws[0].status)
@@ -221,12 +226,12 @@ def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
 def _finish(shape: Shape, finest: Shape, rel: float, options, searched: bool) -> Shape:
     if finest.unstable_directions < 0 and finest.success:
         finest = _assess_stability(finest, options)
-    return _with_branch(dataclasses.replace(
+    return with_branch(dataclasses.replace(
         shape, stable=finest.stable, unstable_directions=finest.unstable_directions,
         stability_eigenvalue=finest.stability_eigenvalue, error_estimate=rel), searched)
 
 
-def _with_branch(shape: Shape, searched: bool = False) -> Shape:
+def with_branch(shape: Shape, searched: bool = False) -> Shape:
     """The shape with its stability and branch stated at the end of its message.
 
     ``searched``: the result answers a load-control branch search, so its
@@ -262,7 +267,7 @@ PLAN_AIM = 0.8           # re-planning aims the estimate at this fraction of the
 _PLAN_GRID = np.linspace(0.0, 1.0, 65)     # where the rule samples the smallest stiffness (a constant table)
 
 
-def _planned_segments(nd: Scene, tolerance: float) -> float:
+def planned_segments(nd: Scene, tolerance: float) -> float:
     """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
     kmin = float(np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min())   # kappa(s) as the profile gives it
     return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance ** -PLAN_TPOWER
@@ -292,11 +297,11 @@ SHARP_SAFETY = 1.25     # the estimate is this times |R2(N) - R2(2N)|
 
 
 def tolerance_levels(n: int) -> tuple:
-    """The four resolutions N, 2N, 4N, 8N of a tolerance solve with base N (see :func:`_extrapolate_sharp`)."""
+    """The four resolutions N, 2N, 4N, 8N of a tolerance solve with base N (see :func:`extrapolate_sharp`)."""
     return (n, 2 * n, 4 * n, 8 * n)
 
 
-def _extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
+def extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
     """R2 on N, 2N, 4N (the result) with an error estimate from R2 on 2N, 4N, 8N.
 
     R2(N) - R2(2N) is R2(N)'s error up to R2(2N)'s, which is 64 times smaller
@@ -322,13 +327,13 @@ def _extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
     return shape, est
 
 
-LEAN_SCAN_SEGMENTS = 32      # the lean first solve scans the discrete shooting on at least this resolution
+SHOOTING_SCAN_SEGMENTS = 32      # the lean first solve's shooting scan: at least this resolution
 
 
-def _lean_scan_level(levels: tuple) -> int:
-    """The resolution of the lean branch scan: the coarsest level from ``LEAN_SCAN_SEGMENTS`` up to
-    ``SCAN_SEGMENTS`` (its stiffness is already sampled), else ``LEAN_SCAN_SEGMENTS``."""
-    return min([m for m in levels if LEAN_SCAN_SEGMENTS <= m <= SCAN_SEGMENTS], default=LEAN_SCAN_SEGMENTS)
+def shooting_scan_level(levels: tuple) -> int:
+    """The resolution of the lean branch scan: the coarsest level from ``SHOOTING_SCAN_SEGMENTS`` up to
+    ``COARSE_SEARCH_SEGMENTS`` (its stiffness is already sampled), else ``SHOOTING_SCAN_SEGMENTS``."""
+    return min([m for m in levels if SHOOTING_SCAN_SEGMENTS <= m <= COARSE_SEARCH_SEGMENTS], default=SHOOTING_SCAN_SEGMENTS)
 
 
 def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
@@ -391,7 +396,9 @@ class _LeanLevels:
         nodes = ends - np.array(ms)
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
-        self.branch = [_label(*v) for v in zip(ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist())]
+        max_cos = np.maximum.reduceat(np.cos(phi), nodes)
+        self.branch = [branch_label(*v) for v in zip(ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist(),
+                                                     max_cos.tolist())]
         self.area_sign = np.sign(area)
 
     def level_xy(self, k: int) -> np.ndarray:
@@ -410,19 +417,6 @@ class _LeanLevels:
         return all(b == ref for b in self.branch) and bool(np.all(self.area_sign == self.area_sign[-1]))
 
 
-def _label(ymax: float, ymin: float, turning: float, chord: float) -> str:
-    """:func:`~.assemble.classify` from a level's extremes."""
-    height = max(abs(ymax), abs(ymin))
-    if turning > 2 * math.pi + 1e-6:
-        return "wound"
-    if height < 1e-6:
-        return "straight" if chord > 0 else "inverted"
-    tol = 1e-9 + 1e-6 * height
-    if ymin >= -tol or ymax <= tol:
-        return "wing"
-    return "buckled"
-
-
 def _richardson3(a, b, c):
     """R2 and R1 of three levels' values at common points: (16 R1 - R0) / 15 and (4 c - b) / 3."""
     r0 = (4 * b - a) / 3
@@ -431,7 +425,7 @@ def _richardson3(a, b, c):
 
 
 def _lean_estimate(lv: _LeanLevels):
-    """(R2 positions (2, N+1), R2 node angles, R2 scalars, estimate) as :func:`_extrapolate_sharp` has them."""
+    """(R2 positions (2, N+1), R2 node angles, R2 scalars, estimate) as :func:`extrapolate_sharp` has them."""
     p0, p1, p2, p3 = (lv.level_xy(k) for k in range(4))
     r2, r1 = _richardson3(p0, p1[:, ::2], p2[:, ::4])
     d = r2 - r1
@@ -449,11 +443,11 @@ def _lean_estimate(lv: _LeanLevels):
     return r2, phi, scalars, est
 
 
-def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: _TolerancePlan, n: int, initial, max_segments: int):
+def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: TolerancePlan, n: int, initial, max_segments: int):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
     A first solve (``initial`` None) starts from one lean branch scan on
-    ``LEAN_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_stable_wing`); a
+    ``SHOOTING_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_stable_wing`); a
     warm solve from a converged ``initial`` Shape (its level angles where it
     has them).  The four levels are solved by one stacked Newton solve
     (:class:`~wingopt.solvers.newton.PinnedLevels`), their values computed
@@ -472,7 +466,7 @@ def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: _TolerancePlan, n: int,
     ms = tolerance_levels(n)
     kappas = scene_joint_stiffness(scene, ms)
     if searched:
-        ns = _lean_scan_level(ms)
+        ns = shooting_scan_level(ms)
         src = scan_stable_wing(kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F)
         if src is None:
             return None
@@ -547,7 +541,7 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
         Sixth-order Richardson result on N, 2N, 4N (N an even multiple of the
         breakpoint alignment, see :func:`grid_alignment`) with
         ``error_estimate`` (relative to L) from a fourth level 8N (see
-        :func:`_extrapolate_sharp`).  For breakpoints that fit no grid the
+        :func:`extrapolate_sharp`).  For breakpoints that fit no grid the
         second-order midpoint result is returned with its own estimate.
         ``converged`` is False, with a message, if the tolerance was not met
         within ``max_segments``.
@@ -560,9 +554,9 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     p = 0 load-control model with the default backend, first solves and solves
     from a converged Shape run the lean path :func:`_lean_tolerance_solve`;
     every other case, and every case it declines, takes the general path
-    :func:`_general_tolerance_solve` (the same N, levels and result).
+    :func:`general_tolerance_solve` (the same N, levels and result).
     """
-    plan = _TolerancePlan.of(scene, tolerance, max_segments)
+    plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional()
     n = plan.first_segments(nd, initial, start_segments)
     if _lean_path_applies(nd, plan, n, initial, options):
@@ -572,7 +566,22 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     return _general_tolerance_solve(scene, plan, nd, n, initial, options, start_segments, max_segments)
 
 
-def _general_tolerance_solve(scene: Scene, plan: _TolerancePlan, nd: Scene, n: int, initial, options,
+def general_tolerance_solve(scene: Scene, tolerance: float, *, initial=None, options=None,
+                            start_segments: int = 8, max_segments: int = 40000) -> Shape:
+    """:func:`solve_to_tolerance` by its general path alone (any model and backend; no lean path).
+
+    The same N, levels and result as :func:`solve_to_tolerance`, reached by
+    per-level Shapes (and IPOPT where Newton declines): the independent code
+    path that the lean paths are checked against.  Parameters as for
+    :func:`solve_to_tolerance`.
+    """
+    plan = TolerancePlan.of(scene, tolerance, max_segments)
+    nd = scene.nondimensional()
+    n = plan.first_segments(nd, initial, start_segments)
+    return _general_tolerance_solve(scene, plan, nd, n, initial, options, start_segments, max_segments)
+
+
+def _general_tolerance_solve(scene: Scene, plan: TolerancePlan, nd: Scene, n: int, initial, options,
                              start_segments: int, max_segments: int) -> Shape:
     """The general path of :func:`solve_to_tolerance` (any model and backend) from the base N ``n``."""
     levels = _LevelCache(scene, nd, options)
@@ -603,7 +612,7 @@ def _checked_tolerance(tolerance) -> float:
 
 
 @dataclasses.dataclass(frozen=True)
-class _TolerancePlan:
+class TolerancePlan:
     """The resolution rules of one tolerance solve: tolerance, grid alignment q, extrapolation order, cap."""
 
     tolerance: float
@@ -612,7 +621,7 @@ class _TolerancePlan:
     max_segments: int
 
     @classmethod
-    def of(cls, scene: Scene, tolerance, max_segments: int) -> _TolerancePlan:
+    def of(cls, scene: Scene, tolerance, max_segments: int) -> TolerancePlan:
         """The plan of ``scene`` (tolerance checked)."""
         tolerance = _checked_tolerance(tolerance)
         q = grid_alignment(scene)
@@ -628,7 +637,7 @@ class _TolerancePlan:
 
     def extrapolate(self, shapes) -> tuple[Shape, float]:
         """(result, error estimate in the scene's length unit) from the level Shapes."""
-        return _extrapolate_sharp(*shapes) if self.order == 4 else _second_order(*shapes)
+        return extrapolate_sharp(*shapes) if self.order == 4 else _second_order(*shapes)
 
     def first_segments(self, nd: Scene, initial, start_segments: int) -> int:
         """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""
@@ -641,7 +650,7 @@ class _TolerancePlan:
         elif initial is None:
             n = max(n, self.up(8))
             if self.order == 4:
-                n = max(n, self.up(_planned_segments(nd, self.tolerance)))
+                n = max(n, self.up(planned_segments(nd, self.tolerance)))
         return n
 
     def next_segments(self, n: int, rel: float, consistent: bool) -> int:
@@ -652,11 +661,11 @@ class _TolerancePlan:
         return self.up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
 
 
-def _lean_path_applies(nd: Scene, plan: _TolerancePlan, n: int, initial, options) -> bool:
+def _lean_path_applies(nd: Scene, plan: TolerancePlan, n: int, initial, options) -> bool:
     """Whether a solve may take :func:`_lean_tolerance_solve`: the pinned-pinned p = 0 load-control model
     with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
     return (plan.order == 4 and (initial is None or (isinstance(initial, Shape) and initial.success))
-            and _newton_ok(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
+            and newton_applies(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
             and not nd.veins
             and tolerance_levels(n)[-1] <= plan.max_segments)
 
@@ -715,7 +724,7 @@ class _LevelCache:
         return [cache[m] for m in ms]
 
 
-def _refine_to_tolerance(levels: _LevelCache, plan: _TolerancePlan, n: int, searched: bool):
+def _refine_to_tolerance(levels: _LevelCache, plan: TolerancePlan, n: int, searched: bool):
     """Raise N from ``n`` until the estimate meets the tolerance: the Shape, or None if Newton's levels are unstable."""
     L, cache, options = levels.scene.length, levels.shapes, levels.options
     while True:
@@ -740,7 +749,7 @@ def _refine_to_tolerance(levels: _LevelCache, plan: _TolerancePlan, n: int, sear
 def _accepted(shape: Shape, finest: Shape, rel: float, options, searched: bool):
     """The finished result that met the tolerance, or None when its levels are Newton's and not stable."""
     shape = _finish(shape, finest, rel, options, searched)
-    if _newton_ok(options) and finest.solver_status in NEWTON_STATUSES and not shape.stable:
+    if newton_applies(options) and finest.solver_status in NEWTON_STATUSES and not shape.stable:
         log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", finest.segments)
         return None
     return shape

@@ -4,7 +4,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import ellipe, ellipk
 
+from ..caches import cached
 from ..discretisation.kinematics import ModelSpec
 from ..discretisation.midpoint import (
     first_integral_residual,
@@ -20,8 +22,9 @@ from ..results.shape import Shape, segments_cross
 from ..results.status import Status
 from ..solvers.raw import RawSolution
 
-__all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "make_shape",
-           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess", "residuals"]
+__all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "branch_label",
+           "one_sided", "WOUND_TURNING", "FLAT_HEIGHT", "make_shape",
+           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess", "chord_table", "residuals"]
 
 
 DEFAULT_SEGMENTS = 400
@@ -49,24 +52,57 @@ def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> M
                      formulation="lifted", veins=tuple(k for k, _ in vein_segments(nd, segments)))
 
 
-def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
-    """Branch label of a nondimensional shape (see :class:`~wingopt.result.Shape`)."""
-    y, phi = np.asarray(y), np.asarray(phi)
-    ymax, ymin = float(y.max()), float(y.min())        # ndarray methods: a few microseconds less a call
-    height = max(abs(ymax), abs(ymin))
-    turning = float(phi.max() - phi.min())
-    if turning > 2 * math.pi + 1e-6:
-        return "wound"
-    if height < 1e-6:
-        return "straight" if x[-1] > 0 else "inverted"
+WOUND_TURNING = 2 * math.pi + 1e-6   # a margin whose tangent turns by more than this (radians) is wound
+FLAT_HEIGHT = 1e-6                   # a margin lower than this (nondimensional) is straight or inverted
+
+
+def one_sided(ymax, ymin):
+    """Whether a margin with these extreme heights stays on one side of its chord (scalars or arrays).
+
+    The side test of :func:`branch_label`, with the tolerance 1e-9 + 1e-6 x height.
+    """
+    height = np.maximum(np.abs(ymax), np.abs(ymin))
     tol = 1e-9 + 1e-6 * height
-    if ymin >= -tol or ymax <= tol:
-        # a wing turns through the forward direction (phi from (0, pi) to (-pi, 0), or the mirror image);
-        # a rod folded back over its hinge and bent off the chord line (by a vein) points backwards throughout
-        if turning < math.pi and float(np.cos(phi).max()) < 0:
-            return "inverted"
-        return "wing"
-    return "buckled"
+    return (ymin >= -tol) | (ymax <= tol)
+
+
+def branch_label(ymax: float, ymin: float, turning: float, chord: float, max_cos: float) -> str:
+    """The branch label of a nondimensional shape from its extremes (see :class:`~wingopt.results.Shape`).
+
+    A wing turns through the forward direction (phi from (0, pi) to (-pi, 0), or
+    the mirror image); a rod folded back over its hinge and bent off the chord
+    line (by a vein) points backwards throughout: it is ``"inverted"``.
+
+    Parameters
+    ----------
+    ymax, ymin : float
+        Largest and smallest node height.
+    turning : float
+        max phi - min phi over the nodes (radians).
+    chord : float
+        x(1).
+    max_cos : float
+        max cos(phi) over the nodes (negative: the rod points backwards throughout).
+
+    Returns
+    -------
+    str
+        ``"wound"``, ``"straight"``, ``"inverted"``, ``"wing"`` or ``"buckled"``.
+    """
+    if turning > WOUND_TURNING:
+        return "wound"
+    if max(abs(ymax), abs(ymin)) < FLAT_HEIGHT:
+        return "straight" if chord > 0 else "inverted"
+    if not one_sided(ymax, ymin):
+        return "buckled"
+    return "inverted" if turning < math.pi and max_cos < 0 else "wing"
+
+
+def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
+    """Branch label of a nondimensional shape (:func:`branch_label` of its nodes)."""
+    y, phi = np.asarray(y), np.asarray(phi)
+    return branch_label(float(y.max()), float(y.min()), float(phi.max() - phi.min()), float(x[-1]),
+                        float(np.cos(phi).max()))
 
 
 def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
@@ -229,15 +265,23 @@ def initial_angles(initial, segments: int, length: float = 1.0) -> np.ndarray:
     return th
 
 
+@cached(maxsize=1)
+def chord_table() -> tuple[np.ndarray, np.ndarray]:
+    """Amplitudes a and chords 2E(m)/K(m) - 1 (m = sin^2(a/2)) of the uniform elastica, shapes (400,).
+
+    x(1) of the first mode theta(s) = a cos(pi s) to first order; read backwards, it gives the
+    amplitude of a plain arc with a given chord (:func:`arc_guess`).
+    """
+    grid = np.linspace(1e-3, math.radians(175), 400)
+    mm = np.sin(grid / 2) ** 2
+    return grid, 2 * ellipe(mm) / ellipk(mm) - 1
+
+
 def arc_guess(nd: Scene, segments: int) -> np.ndarray:
     """A plain first-mode arc theta(s) = a cos(pi s) (plus clamp terms) with chord near the target."""
     mid = (np.arange(segments) + 0.5) / segments
     target = 0.6 if nd.chord is None else nd.chord
-    # uniform-elastica chord for amplitude a: x(1) = 2E(m)/K(m) - 1, m = sin^2(a/2)
-    from scipy.special import ellipe, ellipk
-    grid = np.linspace(1e-3, math.radians(175), 400)
-    mm = np.sin(grid / 2) ** 2
-    chords = 2 * ellipe(mm) / ellipk(mm) - 1
+    grid, chords = chord_table()
     a = float(np.interp(-target, -chords, grid))
     th = a * np.cos(math.pi * mid)
     if nd.start == "clamped":

@@ -37,10 +37,12 @@ import numpy as np
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import (
     DEFAULT_SEGMENTS,
+    FLAT_HEIGHT,
     arc_guess,
     check_segments,
     make_shape,
     model_spec,
+    one_sided,
 )
 from wingopt.model.scene import Scene
 from wingopt.results.shape import Shape, self_intersects
@@ -49,12 +51,13 @@ from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
 from wingopt.solvers.stability import tridiagonal_inertia
 
-__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing"]
+__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing",
+           "chord_crossings", "SWEEP_CHORDS"]
 
 log = logging.getLogger(__name__)
 
 
-def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
+def discrete_shoot(kappa_j: np.ndarray, force: float, theta0, *, sensitivity: bool = True):
     """Shoot the pinned-pinned, p = 0 *discrete* equations from many starts at once.
 
     The midpoint-segment scheme's Euler-Lagrange equations with a pinned start
@@ -63,7 +66,10 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
         theta_j = theta_{j-1} - h F y_j / kappa_j,   y_{j+1} = y_j + h sin theta_j,
 
     so a root of y_N(theta_0) = 0 is an exact equilibrium of the discrete
-    action -- stable or not.
+    action -- stable or not.  The heights are carried as Y = y / h
+    (theta_j = theta_{j-1} - h^2 F / kappa_j Y_j, Y_{j+1} = Y_j + sin theta_j),
+    so a joint costs four numpy calls into preallocated buffers (and three more
+    with ``sensitivity``).
 
     Parameters
     ----------
@@ -73,6 +79,8 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
         Nondimensional force.
     theta0 : ndarray, shape (m,)
         Angles of the first segment.
+    sensitivity : bool
+        Also return x_N and d y_N / d theta_0 (else those two are None).
 
     Returns
     -------
@@ -81,53 +89,43 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0):
     x_end, y_end : ndarray, shape (m,)
     dy_end : ndarray, shape (m,)
         d y_N / d theta_0 (forward sensitivity, for Newton steps).
-    """
-    n = kappa_j.size - 1
-    h = 1.0 / n
-    a = h * force / kappa_j
-    th = np.array(theta0, dtype=float)
-    dth = np.ones_like(th)
-    x = h * np.cos(th)
-    y = h * np.sin(th)
-    dy = h * np.cos(th) * dth
-    out = np.empty((n, th.size))
-    out[0] = th
-    for j in range(1, n):
-        th = th - a[j] * y
-        dth = dth - a[j] * dy
-        c, s = np.cos(th), np.sin(th)
-        x = x + h * c
-        y = y + h * s
-        dy = dy + h * c * dth
-        out[j] = th
-    return out, x, y, dy
 
-
-def _scan_end_heights(kappa_j: np.ndarray, force: float, grid: np.ndarray):
-    """The lean scan: segment angles (N, m) and y_N (m,) of the discrete shooting from ``grid``.
-
-    The two recursions theta_j = theta_{j-1} - a_j y_j and y_{j+1} = y_j + h sin theta_j, with
-    y carried as Y = y / h (theta_j = theta_{j-1} - h a_j Y_j, Y_{j+1} = Y_j + sin theta_j), so
-    a joint costs four numpy calls into preallocated buffers.
+    Examples
+    --------
+    >>> import numpy as np
+    >>> theta, x_end, y_end, dy_end = discrete_shoot(np.full(9, 0.1), 1.0, np.array([0.0, 0.5]))
+    >>> theta.shape, float(y_end[0]), float(x_end[0])
+    ((8, 2), 0.0, 1.0)
     """
     n = kappa_j.size - 1
     h = 1.0 / n
     ah = ((h * h * force) / kappa_j).tolist()
-    out = np.empty((n, grid.size))
-    out[0] = grid
-    Y = np.sin(grid)
+    th0 = np.array(theta0, dtype=float)
+    out = np.empty((n, th0.size))
+    out[0] = th0
+    Y = np.sin(th0)
     tmp = np.empty_like(Y)
     multiply, subtract, sin, add = np.multiply, np.subtract, np.sin, np.add
+    if sensitivity:
+        c = np.cos(th0)
+        X, dth, dY = c.copy(), np.ones_like(th0), c.copy()
     prev = out[0]
     for j in range(1, n):
         row = out[j]
         multiply(Y, ah[j], out=tmp)
         subtract(prev, tmp, out=row)
+        if sensitivity:
+            dth = dth - ah[j] * dY
+            c = np.cos(row)
+            X += c
+            dY += c * dth
         sin(row, out=tmp)
         add(Y, tmp, out=Y)
         prev = row
     Y *= h
-    return out, Y
+    if not sensitivity:
+        return out, None, Y, None
+    return out, h * X, Y, h * dY
 
 
 SCAN_ANGLES = 360
@@ -152,7 +150,7 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     n = kappa_j.size - 1
     h = 1.0 / n
     grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
-    out, y_end = _scan_end_heights(kappa_j, force, grid)
+    out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
     sign = np.sign(y_end)
     idx = np.flatnonzero(sign[:-1] * sign[1:] < 0)
     if idx.size == 0:
@@ -162,9 +160,7 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     starts = out[:, idx] * (1 - w) + out[:, idx + 1] * w           # (N, k)
     ys = np.cumsum(h * np.sin(starts), axis=0)
     top, bottom = ys.max(axis=0), ys.min(axis=0)
-    height = np.maximum(top, -bottom)
-    wing = (bottom >= -1e-9 - 1e-6 * height) | (top <= 1e-9 + 1e-6 * height)
-    wing &= height > 1e-6
+    wing = one_sided(top, bottom) & (np.maximum(np.abs(top), np.abs(bottom)) > FLAT_HEIGHT)
     if not wing.any():
         return None
     kin = kappa_j[1:n] * n
@@ -266,9 +262,45 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
     return shapes
 
 
+#: the chord sweep of the branch search for scenes other than pinned-pinned p = 0 (units of L)
+SWEEP_CHORDS = np.linspace(0.97, 0.03, 32)
+
+
+def chord_crossings(chords, forces, thetas, force: float, linked=None) -> list:
+    """Seeds where the sweep's force F(d) crosses ``force`` between neighbouring chords.
+
+    Parameters
+    ----------
+    chords : sequence of float, length n
+        The chords d of the sweep, in order.
+    forces : sequence of float, length n
+        F(d), the multiplier of the chord constraint at each chord.
+    thetas : sequence of ndarray, length n
+        The segment angles at each chord, shape (N,).
+    force : float
+        The load-control force (all nondimensional).
+    linked : sequence of bool, length n - 1, optional
+        Whether chords i and i + 1 may bracket a crossing (both solved, on one branch); default all.
+
+    Returns
+    -------
+    list of (float, ndarray)
+        The chord and the segment angles interpolated linearly to F(d) = ``force``.
+    """
+    seeds = []
+    for i in range(len(chords) - 1):
+        if linked is not None and not linked[i]:
+            continue
+        g0, g1 = forces[i] - force, forces[i + 1] - force
+        if g0 == 0 or g0 * g1 < 0:
+            w = g0 / (g0 - g1) if g0 != g1 else 0.0
+            seeds.append(((1 - w) * chords[i] + w * chords[i + 1], (1 - w) * thetas[i] + w * thetas[i + 1]))
+    return seeds
+
+
 def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
     """Seeds from a displacement-control continuation in the chord (any boundary conditions)."""
-    chords = np.linspace(0.97, 0.03, 32) if chords is None else np.asarray(chords)
+    chords = SWEEP_CHORDS if chords is None else np.asarray(chords)
     nd_d = nd.replace(chord=float(chords[0]))
     nlp_d = get_nlp(model_spec(nd_d, segments), options)
     kappa_j = joint_stiffness(nd, segments)
@@ -281,12 +313,7 @@ def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
             break
         theta = raw.theta
         path.append((float(d), raw.force, raw.theta.copy()))
-    seeds = []
-    for (d0, f0, t0), (d1, f1, t1) in zip(path[:-1], path[1:]):
-        g0, g1 = f0 - nd.force, f1 - nd.force
-        if g0 == 0 or g0 * g1 < 0:
-            w = g0 / (g0 - g1) if g0 != g1 else 0.0
-            seeds.append(((1 - w) * d0 + w * d1, (1 - w) * t0 + w * t1))
+    seeds = chord_crossings([p[0] for p in path], [p[1] for p in path], [p[2] for p in path], nd.force)
     return seeds, path
 
 

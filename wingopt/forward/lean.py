@@ -21,7 +21,7 @@ Starts
   of the chord from 0.97 L to 0.03 L (the same 32 chords), each F(d) = F
   crossing polished under load control, the stable wing of lowest action
   (self-crossing margins last) -- on a coarse level (the solve's own level with
-  N in ``SCAN_RANGE`` if it has one, else ``SCAN_SEGMENTS`` segments), with all
+  N in ``CHORD_SCAN_RANGE`` if it has one, else ``CHORD_SCAN_SEGMENTS`` segments), with all
   chords solved at once by Newton from plain arcs rather than one after the
   other by IPOPT.  The chords get ``SCAN_ITERATIONS``
   Newton steps (enough to place F(d) to about 1e-4 where the last step is below
@@ -61,30 +61,29 @@ import time
 
 import numpy as np
 
-from ..caches import cached
 from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import Scene
 from ..results.shape import Shape, SweepStart
 from ..solvers import scene_newton
 from .accuracy import (
     PLAN_AIM,
-    _extrapolate_sharp,
-    _newton_ok,
-    _planned_segments,
-    _TolerancePlan,
-    _with_branch,
+    TolerancePlan,
+    extrapolate_sharp,
+    newton_applies,
+    planned_segments,
     tolerance_levels,
+    with_branch,
 )
-from .assemble import crosses_itself, level_values, make_shape, model_spec
+from .assemble import chord_table, crosses_itself, level_values, make_shape, model_spec
+from .branches import SWEEP_CHORDS, chord_crossings
 
 __all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "secant_prediction", "sweep_start_of",
-           "SCAN_SEGMENTS", "SCAN_CHORDS"]
+           "CHORD_SCAN_SEGMENTS", "CHORD_SCAN_RANGE"]
 
 log = logging.getLogger(__name__)
 
-SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search ...
-SCAN_RANGE = (12, 24)                         # ... or the solve's own level in this range, if it has one
-SCAN_CHORDS = np.linspace(0.97, 0.03, 32)     # the chord sweep of branches._sweep_seeds
+CHORD_SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search ...
+CHORD_SCAN_RANGE = (12, 24)                         # ... or the solve's own level in this range, if it has one
 SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
 SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
 LEAN_PLAN = 0.8          # first solves start at this fraction of the calibrated rule's N (see module docstring)
@@ -100,25 +99,16 @@ def lean_applies(nd: Scene, initial, options) -> bool:
     only the default backend; a first solve under load control, or a sweep
     step from a converged tolerance solve.
     """
-    if not _newton_ok(options) or (nd.pinned_pinned and nd.pressure == 0 and not nd.veins):
+    if not newton_applies(options) or (nd.pinned_pinned and nd.pressure == 0 and not nd.veins):
         return False
     if initial is None:
         return nd.control == "load"
     return isinstance(initial, Shape) and bool(initial.success) and initial.scheme == "richardson"
 
 
-@cached(maxsize=1)
-def _chord_table():
-    """Amplitudes a and chords 2E(m)/K(m) - 1 (m = sin^2(a/2)) of the uniform elastica, shapes (400,)."""
-    from scipy.special import ellipe, ellipk
-    grid = np.linspace(1e-3, math.radians(175), 400)
-    mm = np.sin(grid / 2) ** 2
-    return grid, 2 * ellipe(mm) / ellipk(mm) - 1
-
-
 def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
     """:func:`~.assemble.arc_guess` for many chords at once, shape (len(chords), N)."""
-    grid, table = _chord_table()
+    grid, table = chord_table()
     a = np.interp(-chords, -table, grid)[:, None]
     mid = ((np.arange(segments) + 0.5) / segments)[None, :]
     th = a * np.cos(math.pi * mid)
@@ -138,7 +128,7 @@ def _parity_ok(raws, signs) -> bool:
     return all(sg == scene_newton.STABLE_SIGN[r.spec.control] for r, sg in zip(raws, signs))
 
 
-def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS, polish_single: bool = True):
+def scan_wing(scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, polish_single: bool = True):
     """The stable wing of a load-control scene on ``segments`` segments, or None.
 
     The vectorised chord sweep described in the module docstring.  With
@@ -154,28 +144,22 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = SCAN_SEGMENTS, polish_sin
         last), or None when the sweep finds no stable wing.
     """
     k = scene_joint_stiffness(scene, segments)
-    nd_d = nd.replace(chord=float(SCAN_CHORDS[0]))
+    nd_d = nd.replace(chord=float(SWEEP_CHORDS[0]))
     spec_d = model_spec(nd_d, segments)
-    arcs = _unit_arcs(nd, SCAN_CHORDS, segments)
+    arcs = _unit_arcs(nd, SWEEP_CHORDS, segments)
     base = pack(nd_d, k)
     params = []
-    for d in SCAN_CHORDS:
+    for d in SWEEP_CHORDS:
         pr = base.copy()
         pr[segments + 3] = d
         params.append(pr)
-    lanes = scene_newton._newton([spec_d] * SCAN_CHORDS.size, list(arcs), params, max_iterations=SCAN_ITERATIONS)
-    seeds = []
+    lanes = scene_newton._newton([spec_d] * SWEEP_CHORDS.size, list(arcs), params, max_iterations=SCAN_ITERATIONS)
     usable = lanes.ok | (lanes.last_step < SCAN_STEP)
-    for i in range(SCAN_CHORDS.size - 1):
-        if not (usable[i] and usable[i + 1]):          # a crossing needs two (nearly) solved neighbours
-            continue
-        t0, t1 = lanes.theta(i), lanes.theta(i + 1)
-        if np.max(np.abs(t1 - t0)) > SCAN_JUMP:        # neighbours on different branches: no crossing
-            continue
-        g0, g1 = lanes.q[i, 2] - nd.force, lanes.q[i + 1, 2] - nd.force
-        if g0 == 0 or g0 * g1 < 0:
-            w = g0 / (g0 - g1) if g0 != g1 else 0.0
-            seeds.append((1 - w) * t0 + w * t1)
+    thetas = [lanes.theta(i) for i in range(SWEEP_CHORDS.size)]
+    # a crossing needs two (nearly) solved neighbours on one branch (angles within SCAN_JUMP)
+    linked = [bool(usable[i] and usable[i + 1]) and not np.max(np.abs(thetas[i + 1] - thetas[i])) > SCAN_JUMP
+              for i in range(SWEEP_CHORDS.size - 1)]
+    seeds = [th for _, th in chord_crossings(SWEEP_CHORDS, lanes.q[:, 2], thetas, nd.force, linked)]
     if not seeds:
         return None
     if len(seeds) == 1 and not polish_single:
@@ -280,7 +264,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         than asked is redone on a coarser N (see module docstring); stable
         wing only.  None when this path does not apply or declines.
     """
-    plan = _TolerancePlan.of(scene, tolerance, max_segments)
+    plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional()
     if plan.order != 4 or not lean_applies(nd, initial, options):
         return None
@@ -289,15 +273,15 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     n = plan.first_segments(nd, initial, start_segments)
     n_min = max(plan.up(8), plan.up(start_segments))
     if initial is None:
-        n = max(n_min, plan.up(LEAN_PLAN * _planned_segments(nd, plan.tolerance)))
+        n = max(n_min, plan.up(LEAN_PLAN * planned_segments(nd, plan.tolerance)))
     if tolerance_levels(n)[-1] > max_segments:
         return None
     searched = initial is None
     if searched:
         levels = tolerance_levels(n)
-        # the scan on a level of the solve where one is coarse enough, else SCAN_SEGMENTS; kappa sampled
+        # the scan on a level of the solve where one is coarse enough, else CHORD_SCAN_SEGMENTS; kappa sampled
         # once on the finest grid for all of them (when nested)
-        scan_n = next((m for m in levels if SCAN_RANGE[0] <= m <= SCAN_RANGE[1]), SCAN_SEGMENTS)
+        scan_n = next((m for m in levels if CHORD_SCAN_RANGE[0] <= m <= CHORD_SCAN_RANGE[1]), CHORD_SCAN_SEGMENTS)
         scene_joint_stiffness(scene, levels if scan_n in levels else levels + (scan_n,))
         src = scan_wing(scene, nd, scan_n, polish_single=False)
         if src is None:
@@ -336,7 +320,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
                 return None          # the general path takes over
             ms, raws, signs, got, shape, rel = kept
             break
-        shape, est = _extrapolate_sharp(*got)
+        shape, est = extrapolate_sharp(*got)
         rel = est / L
         if rel <= plan.tolerance:
             n_down = plan.up(max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / 6) * 1.02))
@@ -372,4 +356,4 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t_start,
         message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})",
         sweep_start=sweep_start_of(initial))
-    return _with_branch(shape, searched=searched)
+    return with_branch(shape, searched=searched)

@@ -1,0 +1,109 @@
+"""Drawing a bifurcation diagram: stable branches solid, unstable dashed, special points marked.
+
+:meth:`wingopt.Diagram.plot` prepares the numbers (one measure per traced
+point, the special points, the inset shapes) and :func:`draw_diagram` draws
+them; this module knows nothing of the tracer.
+"""
+from __future__ import annotations
+
+import os
+
+import matplotlib
+import matplotlib.pyplot as plt  # the backend is chosen at the first figure (see _plot_axes)
+
+__all__ = ["draw_diagram", "LABELS"]
+
+#: axis labels of the parameters and measures
+LABELS = {"force": "F", "chord": "chord d", "pressure": "p", "stiffness_factor": "stiffness factor c",
+          "phi0": r"$\phi(0)$ (deg)", "area": "area A", "action": "action S", "max_height": "max y",
+          "bending_energy": "bending energy"}
+
+_MARKERS = {"fold": ("o", "k"), "bifurcation": ("s", "r")}
+
+
+def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=None, path=None, title=None):
+    """Draw a diagram's branches, special points and insets.
+
+    Parameters
+    ----------
+    branches : list of (int, str, ndarray, ndarray, ndarray)
+        (index, label, parameter values (n,), measure (n,), stable (n,) bool) per branch.
+    points : dict
+        kind (``"fold"``, ``"bifurcation"``) -> (parameter values, measures).
+    insets : list of (Shape, float, float)
+        (shape, parameter value, measure) of each inset, drawn along the top.
+    parameter, measure : str
+        Names for the axis labels (:data:`LABELS`).
+    ax : matplotlib Axes, optional
+        Draw there (else on a new figure).
+    path : str or Path, optional
+        Save the figure there (PNG; the Agg backend when only saving and none is set).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    plt, fig, ax = _plot_axes(ax, path)
+    colors = plt.get_cmap("tab10")
+    for k, label, values, m, stable in branches:
+        _plot_branch(ax, k, label, values, m, stable, colors(k % 10))
+    for kind, (values, m) in points.items():
+        if len(values):
+            mk, col = _MARKERS[kind]
+            ax.plot(values, m, mk, color=col, mfc="none", ms=7, mew=1.5, label=kind + "s", ls="none")
+    _plot_labels(ax, parameter, measure, title)
+    for j, (sh, v, m) in enumerate(insets):
+        _plot_inset(ax, sh, v, m, j, max(len(insets), 4), parameter)
+    if path is not None:
+        (fig or ax.figure).tight_layout()
+        (fig or ax.figure).savefig(path, dpi=120)
+        if fig is not None:
+            plt.close(fig)
+    return ax
+
+
+def _plot_axes(ax, path):
+    """(pyplot, the figure made here or None, axes): a new figure unless ``ax`` is given (Agg when only saving)."""
+    if ax is None and path is not None and "MPLBACKEND" not in os.environ:
+        matplotlib.use("Agg")
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    return plt, fig, ax
+
+
+def _plot_branch(ax, k: int, label: str, v, m, st, col):
+    """Draw branch ``k`` in colour ``col``: one line per run of equal stability (stable solid, unstable dashed)."""
+    start = 0
+    for i in range(1, len(v) + 1):
+        if i == len(v) or st[i] != st[start]:
+            j = min(i + 1, len(v))
+            ax.plot(v[start:j], m[start:j], "-" if st[start] else "--", color=col, lw=1.6 if st[start] else 1.1,
+                    label=f"{k}: {label}" if start == 0 else None)
+            start = i
+
+
+def _plot_labels(ax, parameter: str, measure: str, title):
+    """Axis labels, the stable / unstable legend entries, the legend and the title."""
+    ax.set_xlabel(LABELS.get(parameter, parameter))
+    ax.set_ylabel(LABELS.get(measure, measure))
+    ax.plot([], [], "k-", label="stable")
+    ax.plot([], [], "k--", lw=1.1, label="unstable")
+    ax.legend(fontsize=7, frameon=False, loc="best", ncol=2)
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def _plot_inset(ax, sh, v: float, m: float, j: int, n: int, parameter: str):
+    """Draw shape ``sh`` (at parameter ``v``, measure ``m``) as inset j of n along the top, linked to its point."""
+    box = [0.02 + j * 0.96 / n, 0.74, 0.8 / n, 0.24]
+    ia = ax.inset_axes(box)
+    ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.2)
+    ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
+    ia.set_aspect("equal", adjustable="datalim")
+    ia.set_xticks([])
+    ia.set_yticks([])
+    ia.set_title(f"{LABELS.get(parameter, parameter)}={v:.3g}", fontsize=6, pad=1)
+    ax.annotate("", xy=(v, m), xytext=(box[0] + box[2] / 2, box[1]),
+                textcoords="axes fraction", arrowprops=dict(arrowstyle="-", color="0.6", lw=0.6))
