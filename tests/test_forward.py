@@ -147,13 +147,13 @@ def test_pressure_term_is_only_built_when_needed():
 
 
 def test_nlp_is_built_once_per_model():
-    from wingopt.solvers.ipopt import _cached
+    from wingopt.solvers.ipopt import nlp_cache_info
     scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), chord=0.5)
     wingopt.solve(scene, segments=123)
-    before = _cached.cache_info()
+    before = nlp_cache_info()
     for d in (0.45, 0.4, 0.35):
         wingopt.solve(scene.replace(chord=d), segments=123)
-    after = _cached.cache_info()
+    after = nlp_cache_info()
     assert after.misses == before.misses
 
 
@@ -353,9 +353,9 @@ def test_lean_scan_level_and_segment_crossing():
     assert segments_cross(s ** 2, s ** 3 - s) and not segments_cross(s, np.sin(3 * s))
 
 
-def test_scalar_pair_test_agrees_with_the_chunked_one(monkeypatch):
+def test_scalar_pair_test_agrees_with_the_chunked_one():
     """Short polylines are tested in plain floats; the answers are the chunked numpy test's."""
-    from wingopt.results import shape as shape_module
+    from wingopt.results.shape import SCALAR_PAIRS, segments_cross
     rng = np.random.default_rng(5)
     polylines = []
     for t in range(600):
@@ -368,7 +368,7 @@ def test_scalar_pair_test_agrees_with_the_chunked_one(monkeypatch):
         else:
             x, y = np.arange(n, dtype=float), 1e-17 * rng.normal(size=n)          # nearly collinear
         polylines.append((x, y))
-    scalar = [shape_module.segments_cross(x, y) for x, y in polylines]
-    monkeypatch.setattr(shape_module, "_SCALAR_PAIRS", 0)
-    chunked = [shape_module.segments_cross(x, y) for x, y in polylines]
+    assert max(x.size - 1 for x, _ in polylines) <= SCALAR_PAIRS          # the default takes the scalar test
+    scalar = [segments_cross(x, y) for x, y in polylines]
+    chunked = [segments_cross(x, y, scalar_pairs=0) for x, y in polylines]
     assert scalar == chunked and 50 < sum(scalar) < 550

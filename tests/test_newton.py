@@ -258,7 +258,8 @@ def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
         g = [h * np.sum(np.sin(th))] + ([] if chord is None else [h * np.sum(np.cos(th)) - chord])
         return f + float(np.dot(lam, g))
 
-    _, _, grad, diag, J, g = newton._single(spec, params, theta, lam)
+    d = newton.lagrangian_derivatives(spec, params, theta, lam)
+    grad, diag, J, g = d["gradient"], d["hessian_diagonal"], d["constraint_jacobian"], d["constraints"]
     eps = 1e-6
     e = np.eye(n)
     fd_grad = np.array([(lagrangian(theta + eps * e[i]) - lagrangian(theta - eps * e[i])) / (2 * eps)
@@ -268,11 +269,11 @@ def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
                         / e2 ** 2 for i in range(n)])
     np.testing.assert_allclose(grad, fd_grad, atol=1e-7)
     np.testing.assert_allclose(diag, fd_diag, rtol=1e-6, atol=1e-6)
-    st = newton._Stack([spec], [params])
     fd_off = np.array([(lagrangian(theta + e2 * (e[i] + e[i + 1])) - lagrangian(theta + e2 * (e[i] - e[i + 1]))
                         - lagrangian(theta - e2 * (e[i] - e[i + 1])) + lagrangian(theta - e2 * (e[i] + e[i + 1])))
                        / (4 * e2 ** 2) for i in range(n - 1)])
-    np.testing.assert_allclose(-st.kin, fd_off, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(d["hessian_offdiagonal"], fd_off, rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(d["multipliers"], lam)
     assert g[0] == pytest.approx(h * np.sum(np.sin(theta)), abs=1e-15)
     np.testing.assert_allclose(J[0], h * np.cos(theta), atol=1e-15)
 

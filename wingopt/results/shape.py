@@ -20,7 +20,7 @@ from scipy.interpolate import CubicSpline
 from .. import _json
 from .status import Status
 
-__all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff"]
+__all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff", "SCALAR_PAIRS"]
 
 _ARRAYS = ("s", "x", "y", "phi", "kappa")
 _SCALARS = ("force", "pressure", "chord", "reaction", "area", "bending_energy", "action",
@@ -276,9 +276,13 @@ def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> b
     return segments_cross(x, y, max_segments)
 
 
-def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bool:
+def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000, *, scalar_pairs: int | None = None) -> bool:
     """:func:`self_intersects` without its convex-arc shortcut: the exact test of every non-adjacent
-    segment pair (for callers that already know the polyline turns by pi or more)."""
+    segment pair (for callers that already know the polyline turns by pi or more).
+
+    Polylines of up to ``scalar_pairs`` segments (default :data:`SCALAR_PAIRS`) are tested in plain
+    floats, longer ones by chunked numpy arrays: the same comparisons and formulas, so the same answer.
+    """
     x, y = np.asarray(x, float), np.asarray(y, float)
     if x.size < 4:
         return False
@@ -288,7 +292,7 @@ def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bo
     n = x.size - 1
     if n < 3:
         return False
-    if n <= _SCALAR_PAIRS:
+    if n <= (SCALAR_PAIRS if scalar_pairs is None else scalar_pairs):
         return _segments_cross_scalar(x.tolist(), y.tolist())
     p = np.column_stack([x[:-1], y[:-1]])
     q = np.column_stack([x[1:], y[1:]])
@@ -317,7 +321,7 @@ def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bo
     return False
 
 
-_SCALAR_PAIRS = 16      # up to this many segments the pairs are tested in plain floats (fewer calls)
+SCALAR_PAIRS = 16       # up to this many segments the pairs are tested in plain floats (fewer calls)
 
 
 def _segments_cross_scalar(X: list, Y: list) -> bool:

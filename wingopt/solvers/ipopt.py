@@ -26,7 +26,7 @@ from .options import SolverOptions
 from .raw import RawSolution
 from .stability import _classify, _symmetric_sparse, _upper_csc
 
-__all__ = ["MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "clear_nlp_cache", "IPOPT_LOCK",
+__all__ = ["MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "clear_nlp_cache", "nlp_cache_info", "IPOPT_LOCK",
 ]
 
 log = logging.getLogger(__name__)
@@ -194,6 +194,11 @@ def get_bundle(specs: tuple, options: SolverOptions = SolverOptions()) -> Bundle
 @cached(maxsize=32)
 def _cached_bundle(specs: tuple, options: SolverOptions) -> BundleNLP:
     return BundleNLP(specs, options)
+
+def nlp_cache_info():
+    """``functools`` statistics (hits, misses, currsize) of the cache of built single-level NLPs."""
+    return _cached.cache_info()
+
 
 def clear_nlp_cache() -> None:
     """Forget every built IPOPT problem (the next solve builds again)."""

@@ -39,7 +39,7 @@ from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.stability import tridiagonal_inertia
 
-__all__ = ["supports", "solve_levels", "stability", "raw_from_angles", "PinnedLevels"]
+__all__ = ["supports", "solve_levels", "stability", "raw_from_angles", "lagrangian_derivatives", "PinnedLevels"]
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +71,32 @@ def _single(spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam=None):
     grad, diag, jy, jx, g = st.evaluate(theta, lam2)
     J = np.vstack([jy] if m == 1 else [jy, jx])
     return st, lam2, grad, diag, J, g[0, :m]
+
+
+def lagrangian_derivatives(spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam=None) -> dict:
+    """The analytic derivatives Newton uses, for one level at segment angles ``theta`` (N,).
+
+    Parameters
+    ----------
+    spec : ModelSpec
+        A model :func:`supports` accepts.
+    params : ndarray, shape (N + 6,)
+        Packed parameters.
+    theta : ndarray, shape (N,)
+    lam : array_like, shape (m,), optional
+        Multipliers (m = 1 under load control, 2 under displacement control); default the
+        least-squares ones at ``theta``.
+
+    Returns
+    -------
+    dict
+        ``multipliers`` (m,), ``gradient`` (N,) and ``hessian_diagonal`` (N,) of the Lagrangian,
+        ``hessian_offdiagonal`` (N - 1,) (its constant bending part), ``constraint_jacobian`` (m, N)
+        and ``constraints`` (m,).
+    """
+    st, lam2, grad, diag, J, g = _single(spec, params, theta, lam)
+    return {"multipliers": lam2[0, :_n_constraints(spec)].copy(), "gradient": grad, "hessian_diagonal": diag,
+            "hessian_offdiagonal": -st.kin, "constraint_jacobian": J, "constraints": g}
 
 
 def raw_from_angles(spec: ModelSpec, theta: np.ndarray, params: np.ndarray, lam=None, *, status: str = STATUS,
