@@ -55,9 +55,9 @@ def tip_s(geom) -> float:
 
 def load_wing(path, records):
     """One wing: margin, estimate, junction rows, landmarks (pixels) and its WingProfile."""
+    from wingopt.inverse.infer import infer_stiffness
     from wingopt.inverse.junctions import junction_table
     from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.methods import infer_stiffness
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, to_pixels
     rec = find_record(records, str(path))

@@ -11,7 +11,7 @@ pinned ends and no pressure the moment balance of [s, L] about r(s) is linear in
 
 so on the smoothed margin (x, y, phi') the unknowns (kappa at the nodes, t) enter one linear
 least-squares problem: min |W (phi' P k - N(t))|^2 + lam |D k|^2, k >= 0, t >= 0 (NNLS on the
-stacked system), the moment least squares of :mod:`wingopt.inverse.methods` (``method="lsq"``)
+stacked system), the moment least squares of :mod:`wingopt.inverse.estimators.lsq` (``method="lsq"``)
 with the tensions as extra columns.  The roughness weight lam follows the discrepancy
 principle: the largest lam whose kappa-alone fit leaves a mean-square moment residual at most
 the contour noise variance above the least one (the moment -y carries the noise of y); both
@@ -209,7 +209,7 @@ class VeinEstimate:
 
 
 def _system(geom, positions, anchors, nodes):
-    from wingopt.inverse.methods import _lsq_system, _lsq_weights
+    from wingopt.inverse.estimators.lsq import _lsq_system, _lsq_weights
     A, b, D, tn, P = _lsq_system(geom, 0.0, nodes)
     G = _lsq_weights(geom)[:, None] * vein_moments(geom, positions, anchors)
     return A, b, D, tn, P, G
@@ -232,7 +232,7 @@ def _discrepancy_lambda(A, b, D, G, geom, lams):
     """The roughness weight: the largest of ``lams`` whose kappa-alone fit leaves a moment
     residual (weighted RSS, i.e. the mean square over s) no more than the contour noise variance
     sigma^2 above the smallest lam's (the moment -y carries the noise of y)."""
-    from wingopt.inverse.methods import _gcv_lambda
+    from wingopt.inverse.estimators.lsq import _gcv_lambda
     sigma2 = max(float(geom.noise), 1e-5) ** 2
     best, floor = None, None
     for lam in np.sort(np.asarray(lams, float)):
@@ -264,7 +264,7 @@ def _cv(A, b, D, G, lam, folds):
 def _rebuild(geom, tn, kn, veins):
     """Forward solve of (kappa, veins) on the data's branch; (points, hausdorff, shape)."""
     from wingopt.forward import solve
-    from wingopt.inverse.methods import _positive
+    from wingopt.inverse.estimate import positive_kappa as _positive
     from wingopt.model import Scene, Stiffness
     from wingopt.results import hausdorff
     st = Stiffness.from_samples(tn, _positive(kn), kind="pchip", name="inferred (veins lsq)")
@@ -310,7 +310,7 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
         Forward-solve both fits (the self-check; False leaves ``success`` False with status
         ``FIT_NOT_CONVERGED`` and says so).
     """
-    from wingopt.inverse.methods import _LAMS
+    from wingopt.inverse.estimators.lsq import _LAMS
     from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
     t0 = time.perf_counter()
     if isinstance(points, SmoothMargin) or hasattr(points, "dphi"):
@@ -387,12 +387,12 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
         ``alone``: (lo, hi), ``veins``: (lo, hi), ``tolerance``, ``totals``, and the violation
         curves ``violation_alone`` and ``violation_veins``.  An end at the scan's edge is +-inf.
     """
-    from wingopt.inverse.methods import _pressure_Q, moment_balance
+    from wingopt.inverse.moment import moment_balance, pressure_moment
     s = geom.s
     sel = (s >= window[0]) & (s <= window[1]) & (geom.dphi != 0)
     sg = np.sign(geom.dphi[sel])
     N0, _ = moment_balance(geom, 0.0)
-    Q = _pressure_Q(geom)
+    Q = pressure_moment(geom)
     d = geom.chord
     G = vein_moments(geom, positions, anchors)[sel]
     P = np.arange(-2.0, 2.0 + 1e-9, 0.02) if totals is None else np.asarray(totals, float)
