@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 __all__ = ["ModelSpec", "Kinematics", "Parameters"]
 
@@ -70,7 +71,6 @@ class Parameters:
     @staticmethod
     def pack(kappa, force, pressure, chord, start_angle, end_angle, veins=()):
         """The numeric parameter vector; ``veins`` is a sequence of (w, b_x, b_y, t), one per vein."""
-        import numpy as np
         parts = [np.asarray(kappa, float),
                  [force, pressure, 0.0 if chord is None else chord,
                   0.0 if start_angle is None else start_angle,

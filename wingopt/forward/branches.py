@@ -47,6 +47,7 @@ from wingopt.forward.assemble import (
 from wingopt.model.scene import Scene
 from wingopt.results.shape import Shape, self_intersects
 from wingopt.results.status import Status
+from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
 from wingopt.solvers.stability import tridiagonal_inertia
@@ -227,7 +228,6 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
     analytic KKT residual and classified with the analytic Hessian
     (:mod:`wingopt.newton`), with no solver build.
     """
-    from wingopt.solvers import newton
     kappa_j = joint_stiffness(nd, segments)
     params = pack(nd, kappa_j)
     shapes = []

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.spatial import cKDTree
 
 from .. import _json
 from .status import Status
@@ -348,8 +349,6 @@ def _segments_cross_scalar(X: list, Y: list) -> bool:
 
 def hausdorff(a, b, densify: int = 4000) -> float:
     """Symmetric Hausdorff distance between two polylines ``(K, 2)`` and ``(M, 2)``."""
-    from scipy.spatial import cKDTree
-
     def dense(p):
         p = np.asarray(p, dtype=float)
         t = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T))]

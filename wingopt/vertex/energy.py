@@ -38,7 +38,9 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
+from scipy.sparse import coo_matrix
 
 from .tissue import Tissue
 
@@ -292,8 +294,6 @@ class Energy:
         -------
         casadi expression, scalar
         """
-        import casadi as ca
-        from scipy.sparse import coo_matrix
         pr = self.params
         n = self.n_vertices
         flat = positions_template.ravel().copy()

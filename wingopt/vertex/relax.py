@@ -24,6 +24,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 from tqdm.auto import tqdm
 
@@ -252,8 +253,6 @@ def relax_dynamics(tissue: Tissue, params: VertexParameters | None = None, kappa
 
 def _make_t1_callback(positions, mask, edges, t1_length):
     """IPOPT iteration callback that stops as soon as an eligible edge is shorter than t1_length."""
-    import casadi as ca
-
     free = mask.ravel()
     nx = int(free.sum())
 
@@ -300,7 +299,6 @@ def _make_t1_callback(positions, mask, edges, t1_length):
 
 def _ipopt_solve(energy: Energy, positions: np.ndarray, mask: np.ndarray, tol: float,
                  max_iter: int, options: dict | None, callback=None):
-    import casadi as ca
     free = mask.ravel()
     x = ca.SX.sym("x", int(free.sum()))
     f = energy.casadi_energy(x, positions, mask)

@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from matplotlib.path import Path
 from scipy.spatial import Voronoi
+from scipy.special import ellipeinc, ellipj, ellipk
 
 __all__ = ["Tissue", "build_tissue", "semicircle_outline", "elastica_outline",
            "outline_from_solution", "t1_transition", "find_short_edges", "t1_eligible_edges"]
@@ -217,7 +218,6 @@ def elastica_outline(alpha_deg: float = 90.0, n: int = 401) -> np.ndarray:
     Closed form with Jacobi elliptic functions (unit length); the curve runs
     from (0, 0) up, over and down to (x(1), 0).  Shape (n, 2).
     """
-    from scipy.special import ellipeinc, ellipj, ellipk
     a = np.deg2rad(float(alpha_deg))
     if not (0 < a < np.pi):
         raise ValueError(f"alpha_deg must lie in (0, 180), got {alpha_deg}")
