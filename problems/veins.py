@@ -17,10 +17,12 @@ with the ml-morph landmarks (1-4: the ends of veins L5, L4, L3, L2 on the margin
    (the margin point farthest from the chord midpoint), because L3 ends close to the tip, where
    the margin's curvature and hence kappa = moment / curvature change fastest; the tip control
    runs on the synthetic wings too (no veins there: a tip signal there is not a vein effect).
-2. **Kappa with veins** (:mod:`wingopt.inverse.veins`): kappa and the four tensions fitted
-   together by the moment least squares, every vein anchored at landmark 12, beside the same
-   least squares without veins; cross-validation over margin stretches picks the model; each
-   vein fit is forward-solved with its veins (``Scene(veins=...)``) and must rebuild within 2 % L.
+2. **Kappa with veins** (:mod:`wingopt.inverse.veins`), every vein anchored at landmark 12:
+   (a) the shape-space fit refitted with the four tensions (0 <= t <= F) against the same NLP
+   with t = 0, chosen by AIC on the misfit (N = 120 observations); (b) the moment least squares
+   on the fitted curve with and without tensions, chosen by cross-validation over margin
+   stretches.  Each vein fit is forward-solved with its veins (``Scene(veins=...)``) and must
+   rebuild within 2 % L.
    The tension bound: total pressures admitting kappa >= 0, with and without veins (0 <= t <= F).
 3. **Forward example**: one wing's inferred kappa solved as it is and with vein L3 pulling.
 
@@ -75,6 +77,7 @@ def vein_fit(wing):
     """kappa with and without veins for one wing (anchors at landmark 12)."""
     from wingopt.inverse.veins import (
         anchors_from_landmarks,
+        fit_shape_with_veins,
         fitted_geometry,
         infer_with_veins,
         vein_pressure_interval,
@@ -84,8 +87,9 @@ def vein_fit(wing):
     pos = [r[3] for r in wing["junctions"]]
     anc = anchors_from_landmarks(est.geometry, wing["landmarks"], ANCHOR, len(pos))
     ve = infer_with_veins(geom, pos, anc, landmarks=JUNCTIONS, nodes=geom.s.size)
+    sv = fit_shape_with_veins(est, pos, anc, landmarks=JUNCTIONS)
     bound = vein_pressure_interval(est.geometry, pos, anc)
-    return ve, bound
+    return ve, sv, bound
 
 
 def _profile_of(wing, s_k, kappa):
@@ -165,17 +169,26 @@ def run(folder=None, ids=IDS, nulls: int = 9999, trials: int = 400, synthetic: i
            "l3_to_tip": [float(w["profile"].positions[w["profile"].landmarks.index(3)] - w["tip"])
                          for w in wings]}
     if veins:
-        rows, vprofs, aprofs = [], [], []
+        rows, vprofs, aprofs, sprofs = [], [], [], []
         for w in wings:
-            ve, bound = vein_fit(w)
-            w["veins"], w["bound"] = ve, bound
+            ve, sv, bound = vein_fit(w)
+            w["veins"], w["shape_veins"], w["bound"] = ve, sv, bound
             pv, pa = _profile_of(w, ve.s, ve.kappa), _profile_of(w, ve.s, ve.kappa_alone)
             vprofs.append(pv)
             aprofs.append(pa)
+            sprofs.append(_profile_of(w, sv.s, sv.kappa) if sv.success else None)
             est = w["estimate"]
             rows.append({
-                "wing": w["name"], "success": ve.success, "status": ve.status.name,
-                "rebuild_shape_fit": est.rebuild_error, "rebuild_lsq_alone": ve.rebuild_error_alone,
+                "wing": w["name"],
+                "shape_veins_success": sv.success, "shape_veins_status": sv.status.name,
+                "misfit_shape_alone": sv.misfit_alone, "misfit_shape_veins": sv.misfit,
+                "delta_aic": sv.delta_aic, "preferred_aic": sv.preferred,
+                "rebuild_shape_fit": est.rebuild_error, "rebuild_shape_veins": sv.rebuild_error,
+                **{f"t_shape_{VEIN_NAMES[n]}": float(t) for n, t in zip(sv.landmarks, sv.tensions)},
+                "roughness_shape_veins": roughness(sv.s, sv.kappa),
+                "extrema_shape_veins": (int(sprofs[-1].extrema().size) if sprofs[-1] is not None else -1),
+                "success": ve.success, "status": ve.status.name,
+                "rebuild_lsq_alone": ve.rebuild_error_alone,
                 "rebuild_lsq_veins": ve.rebuild_error,
                 "roughness_shape_fit": roughness(est.s, est.kappa),
                 "roughness_lsq_alone": roughness(ve.s, ve.kappa_alone),
@@ -191,6 +204,9 @@ def run(folder=None, ids=IDS, nulls: int = 9999, trials: int = 400, synthetic: i
         res["models"] = rows
         res["vein_tests"] = {"alone": al.junction_test(aprofs, nulls=nulls, seed=seed),
                              "veins": al.junction_test(vprofs, nulls=nulls, seed=seed)}
+        ok = [p for p in sprofs if p is not None]
+        if ok:
+            res["vein_tests"]["shape veins"] = al.junction_test(ok, nulls=nulls, seed=seed)
         res["forward"] = forward_example(wings[0])
     return res
 
@@ -208,7 +224,7 @@ def _test_rows(res):
     for label, t in res.get("vein_tests", {}).items():
         for r in t.table():
             lm = r["landmark"]
-            rows.append({"set": f"lsq {label}", "statistic": "extremum",
+            rows.append({"set": label if label.startswith("shape") else f"lsq {label}", "statistic": "extremum",
                          "landmark": lm if lm == "pooled" else f"{lm} ({VEIN_NAMES.get(lm, lm)})",
                          "observed": r["observed"], "null_mean": r["null_mean"], "p_value": r["p_value"],
                          "wings": r["wings"]})
@@ -288,10 +304,14 @@ def plot(res, out):
         ax.semilogy(ve.s, np.maximum(ve.kappa_alone, 1e-6), color="tab:blue", lw=1.2, label="lsq, kappa alone")
         ax.semilogy(ve.s, np.maximum(ve.kappa, 1e-6), color="tab:red", lw=1.2, ls="--",
                     label="lsq with veins")
+        sv = w["shape_veins"]
+        if sv.success:
+            ax.semilogy(sv.s, sv.kappa, color="tab:green", lw=1.2, ls="-.", label="shape fit with veins")
         for q in ve.positions:
             ax.axvline(q, color="k", lw=0.5, ls=":")
-        ts = ", ".join(f"{VEIN_NAMES[n]} {t:.3g}" for n, t in zip(ve.landmarks, ve.tensions))
-        ax.set_title(f"{w['name']}: kappa with/without veins\nt/F: {ts}; CV prefers {ve.preferred}",
+        ts = ", ".join(f"{VEIN_NAMES[n]} {t:.2g}" for n, t in zip(sv.landmarks, sv.tensions))
+        ax.set_title(f"{w['name']}: kappa with/without veins; shape fit t/F: {ts}\n"
+                     f"misfit {sv.misfit:.3g} vs {sv.misfit_alone:.3g} L, dAIC {sv.delta_aic:+.2g}: {sv.preferred}",
                      fontsize=8)
         ax.set_xlim(0.05, 0.95)
         ax.legend(fontsize=6)
@@ -330,8 +350,10 @@ def _report(res):
     for k, c in res["calibration"].items():
         lines.append(f"  calibration {k[0]} {k[1]}: {c.message}")
     for r in res.get("models", []):
-        lines.append(f"  {r['wing']}: {r['status']}, rebuild veins {r['rebuild_lsq_veins']:.2%} alone "
-                     f"{r['rebuild_lsq_alone']:.2%}; prefers {r['preferred']}")
+        lines.append(f"  {r['wing']}: shape fit with veins {r['shape_veins_status']}, misfit "
+                     f"{r['misfit_shape_veins']:.3g} vs {r['misfit_shape_alone']:.3g} L, rebuild "
+                     f"{r['rebuild_shape_veins']:.2%}, AIC prefers {r['preferred_aic']}; lsq {r['status']}, "
+                     f"CV prefers {r['preferred']}")
     return lines
 
 

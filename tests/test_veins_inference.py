@@ -115,3 +115,26 @@ def test_bad_input(plain):
         vein_moments(geom, [1.2], [[0.1, 0.0]])
     with pytest.raises(ValueError, match="differ in length"):
         infer_with_veins(geom, [0.3], [[0.1, 0.0]], landmarks=(1, 2), rebuild=False)
+
+
+def test_shape_fit_with_veins_finds_a_strong_vein_and_no_vein_where_there_is_none(plain):
+    """The shape-space refit with tensions: a vein pulling at 2 F bends the margin beyond what
+    kappa alone reaches within its range (AIC prefers the veins, t > 0.5 F); the same kappa
+    without the vein gives t = 0 and kappa alone (delta AIC = +2 k)."""
+    from wingopt.inverse.veins import fit_shape_with_veins
+    b = (0.5 * plain.chord, 0.0)
+    out = {}
+    for T in (0.0, 2.0):
+        veins = (wingopt.Vein(s=0.5, anchor=b, tension=T),) if T else ()
+        sh = wingopt.solve(wingopt.Scene(stiffness=KAPPA, veins=veins), segments=800, initial=plain)
+        est = wingopt.infer_stiffness(_resampled(sh, noise=3e-4))
+        assert est.success
+        bn = est.geometry.normalised.from_input(np.array([b]))
+        f = fit_shape_with_veins(est, [0.5], bn, tension_cap=6.0)
+        assert f.success and f.status is Status.SUCCESS, f.message
+        assert f.rebuild_error < 0.005
+        assert f.misfit <= f.misfit_alone * (1 + 1e-6)
+        out[T] = f
+    assert out[0.0].tensions[0] == 0.0 and out[0.0].preferred == "kappa alone"
+    assert out[0.0].delta_aic == pytest.approx(2.0, abs=0.01)
+    assert out[2.0].tensions[0] > 0.5 and out[2.0].preferred == "veins"

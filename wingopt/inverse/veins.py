@@ -41,6 +41,7 @@ the tolerance.
 """
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from dataclasses import dataclass, field
@@ -49,7 +50,7 @@ import numpy as np
 
 from wingopt.results import Status
 
-__all__ = ["VeinEstimate", "infer_with_veins", "fitted_geometry", "vein_moments", "anchors_from_landmarks",
+__all__ = ["VeinEstimate", "infer_with_veins", "fitted_geometry", "ShapeVeinFit", "fit_shape_with_veins", "vein_moments", "anchors_from_landmarks",
            "vein_pressure_interval", "roughness"]
 
 log = logging.getLogger(__name__)
@@ -416,3 +417,228 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
 
     return {"alone": interval(v0), "veins": interval(v1), "tolerance": tol, "totals": P,
             "violation_alone": v0, "violation_veins": v1, "tension_cap": float(tension_cap)}
+
+
+# ----------------------------------------------------------------------------- shape space with veins
+@functools.lru_cache(maxsize=8)
+def _vein_nlp(N: int, junction_segments: tuple):
+    """The shape fit's data term and log-kappa penalty (:func:`wingopt.inverse.fit._nlp`) on the
+    equilibrium itself: w = [theta (N), x, y (N+1), u (N-1), t (k)] with u = log kappa at the joints
+    and the discrete first integral with veins as the constraint,
+
+        exp(u_j) (theta_j - theta_{j-1}) / h = M_j(t) = -y_j + sum_i t_i G_ij(r),
+
+    so a curve is admitted exactly when it is an equilibrium of (kappa, t): where the veins turn
+    the moment's sign the curvature turns with it (an inflection), which the shape fit's
+    one-signed formulation cannot express.  Parameters beyond the fit's: per vein its position on
+    its segment and its anchor (3 k values)."""
+    import casadi as ca
+
+    from wingopt.inverse.fit import NPAR
+    from wingopt.solvers.options import SolverOptions
+    k = len(junction_segments)
+    h = 1.0 / N
+    th = ca.MX.sym("theta", N)
+    x = ca.MX.sym("x", N + 1)
+    y = ca.MX.sym("y", N + 1)
+    u = ca.MX.sym("u", N - 1)
+    t = ca.MX.sym("t", k)
+    w = ca.vertcat(th, x, y, u, t)
+    Ad = ca.MX.sym("Ad", N + 1)
+    Ao = ca.MX.sym("Ao", N)
+    bx = ca.MX.sym("bx", N + 1)
+    by = ca.MX.sym("by", N + 1)
+    sc = ca.MX.sym("sc", NPAR)
+    vp = ca.MX.sym("vp", 3 * k)                   # per vein: weight on its segment, anchor x, y
+    c0, inv2s2, alpha_u, alpha_t, _p = (sc[i] for i in range(NPAR))
+    P = ca.vertcat(Ad, Ao, bx, by, sc, vp)
+
+    def quad(v):
+        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
+
+    mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
+    pen_u = h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2)
+    pen_t = h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2)
+    f = mis * inv2s2 + alpha_u * pen_u + alpha_t * pen_t
+    xj, yj = x[1:N], y[1:N]
+    M = -yj
+    sj = np.arange(1, N) / N
+    for i, seg in enumerate(junction_segments):
+        wv, ax, ay = vp[3 * i], vp[3 * i + 1], vp[3 * i + 2]
+        xi = (1 - wv) * x[seg] + wv * x[seg + 1]
+        yi = (1 - wv) * y[seg] + wv * y[seg + 1]
+        nrm = ca.sqrt((ax - xi) ** 2 + (ay - yi) ** 2)
+        ux, uy = (ax - xi) / nrm, (ay - yi) / nrm
+        lam = -(xi * uy - yi * ux) / x[N]
+        before = ca.DM((sj < (seg + 0.5) / N).astype(float))   # joints proximal of the junction
+        G = lam * (x[N] - xj) + before * ((xi - xj) * uy - (yi - yj) * ux)
+        M = M + t[i] * G
+    g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
+                   ca.exp(u) * (th[1:] - th[:-1]) / h - M)
+    opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
+        acceptable_tol=1e-6, constr_viol_tol=1e-8, mu_strategy="adaptive", bound_relax_factor=0.0)
+    solver = ca.nlpsol("shapefit_veins", "ipopt", {"x": w, "p": P, "f": f, "g": g}, opts)
+    aux = ca.Function("aux_veins", [w, P], [mis, M])
+    return solver, aux
+
+
+@dataclass(frozen=True)
+class ShapeVeinFit:
+    """The shape fit refitted with vein tensions (:func:`fit_shape_with_veins`).
+
+    Attributes
+    ----------
+    s, kappa : ndarray, shape (N-1,)
+        Joint positions and kappa of the fit with veins (an exact discrete equilibrium with them).
+    kappa_alone : ndarray, shape (N-1,)
+        The same NLP with every t = 0 (from the same start, same alpha).
+    tensions : ndarray, shape (k,)
+    positions, anchors, landmarks :
+        The veins.
+    misfit, misfit_alone : float
+        RMS data-to-curve distance (L units) with and without veins.
+    delta_aic : float
+        N ln(misfit^2 / misfit_alone^2) + 2 k (N the segments: the fit's resolution, as the
+        number of independent observations); < 0 prefers the veins.
+    preferred : str
+    rebuild_error : float
+        Hausdorff distance of the forward solve with the veins from the data.
+    rebuilt : ndarray or None
+    success : bool
+        Converged, kappa > 0, and the rebuild within ``max_rebuild_error``.
+    status : Status
+    message : str
+    """
+
+    s: np.ndarray
+    kappa: np.ndarray
+    kappa_alone: np.ndarray
+    tensions: np.ndarray
+    positions: np.ndarray
+    anchors: np.ndarray
+    landmarks: tuple
+    misfit: float
+    misfit_alone: float
+    delta_aic: float
+    preferred: str
+    rebuild_error: float
+    rebuilt: np.ndarray | None
+    success: bool
+    status: Status
+    message: str
+    max_rebuild_error: float = 0.02
+    wall_time: float = float("nan")
+
+
+def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tension_cap: float = 1.0,
+                         max_rebuild_error: float = 0.02) -> ShapeVeinFit:
+    """Refit the default estimate's shape with vein tensions 0 <= t_i <= ``tension_cap`` (F).
+
+    The shape-space fit of :mod:`wingopt.inverse.fit` posed on the equilibrium with veins
+    (:func:`_vein_nlp`): any discrete curve with kappa_j dtheta_j / h = M_j(t), M_j(t) = -y_j +
+    sum_i t_i G_ij, is an exact equilibrium of (kappa, t), inflections included where the veins
+    turn the moment's sign, so the veins enlarge the set of margins the model reaches.  Same data
+    term, noise, alpha, kappa range and resolution as ``estimate`` (its ``info``); the start is
+    its fitted curve with t = 0; the comparison fit is the same NLP with t fixed at 0.  The fit with veins is forward-solved with
+    them (``Scene(veins=...)``) and must rebuild within ``max_rebuild_error``.
+
+    Parameters
+    ----------
+    estimate : StiffnessEstimate
+        Of the default method (``info`` has ``theta``, ``fitted``, ``alpha``, ``noise``,
+        ``kappa_max``).
+    positions : array_like, shape (k,)
+        Junctions s/L on the estimate's arc.
+    anchors : array_like, shape (k, 2)
+        Normalised coordinates (:func:`anchors_from_landmarks`).
+    """
+    from wingopt.forward import solve
+    from wingopt.inverse.fit import _normal_equations, _project_on_polygon, full_profile
+    from wingopt.model import Scene, Stiffness, Vein
+    from wingopt.results import hausdorff
+    t0 = time.perf_counter()
+    info = estimate.info or {}
+    need = ("theta", "fitted", "alpha", "noise", "kappa_max")
+    if any(info.get(key) is None for key in need):
+        raise ValueError(f"estimate: needs the shape method's info ({', '.join(need)})")
+    theta0 = np.asarray(info["theta"], float)
+    N = theta0.size
+    pos = np.asarray(positions, float).reshape(-1)
+    anc = np.asarray(anchors, float).reshape(-1, 2)
+    k = pos.size
+    if anc.shape[0] != k or np.any((pos <= 0) | (pos >= 1)):
+        raise ValueError("positions must lie in (0, 1) and match anchors in number")
+    labels = tuple(range(1, k + 1)) if landmarks is None else tuple(int(v) for v in landmarks)
+    segs = tuple(int(min(np.floor(p * N), N - 1)) for p in pos)
+    wts = np.array([p * N - sg for p, sg in zip(pos, segs)])
+    vp = np.ravel(np.column_stack([wts, anc]))
+    d = np.asarray(estimate.geometry.data, float)
+    sd = _project_on_polygon(np.asarray(info["fitted"], float), d)
+    ne = _normal_equations(N, d, sd)
+    sigma = float(info["noise"])
+    contrast = 100.0
+    kmax = float(info["kappa_max"])
+    solver, aux = _vein_nlp(N, segs)
+    par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma ** 2), float(info["alpha"]), 0.0, 0.0, vp]
+    inf = np.inf
+    nw = 3 * N + 2 + (N - 1)
+    lbx, ubx = -inf * np.ones(nw), inf * np.ones(nw)
+    lbx[:N], ubx[:N] = -np.pi, np.pi
+    lbx[N] = ubx[N] = 0.0                                  # x_0
+    lbx[2 * N + 1] = ubx[2 * N + 1] = 0.0                  # y_0
+    lbx[3 * N + 1] = ubx[3 * N + 1] = 0.0                  # y_N
+    lbx[3 * N + 2:], ubx[3 * N + 2:] = np.log(kmax / contrast ** 2), np.log(kmax)
+    lbg = ubg = np.zeros(2 * N + (N - 1))
+    xy0 = np.asarray(info["fitted"], float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k0 = -xy0[1:N, 1] / (np.diff(theta0) * N)
+    k0 = np.clip(np.where(np.isfinite(k0) & (k0 > 0), k0, kmax), kmax / contrast ** 2, kmax)
+    w0 = np.r_[theta0, xy0[:, 0], xy0[:, 1], np.log(k0), np.zeros(k)]
+    def run(cap):
+        lo, hi = np.r_[lbx, np.zeros(k)], np.r_[ubx, np.full(k, cap)]
+        sol = solver(x0=np.clip(w0, lo, hi), p=par, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
+        st = solver.stats()
+        wv = np.asarray(sol["x"]).ravel()
+        mis, M = (np.asarray(v).ravel() for v in aux(wv, par))
+        kap = np.exp(wv[3 * N + 2:3 * N + 2 + N - 1])
+        ok = (bool(st.get("success")) or st.get("return_status") == "Solved_To_Acceptable_Level")
+        return wv, float(np.sqrt(max(mis.item(), 0.0))), kap, ok, st.get("return_status")
+
+    wv, mis_v, kap_v, ok_v, why_v = run(float(tension_cap))
+    _, mis_0, kap_0, ok_0, _ = run(0.0)
+    tens = np.clip(wv[-k:], 0.0, None)
+    tens[tens < 1e-6 * max(float(tension_cap), 1e-12)] = 0.0       # interior-point residue of t = 0
+    dAIC = float(N * np.log(max(mis_v, 1e-300) ** 2 / max(mis_0, 1e-300) ** 2) + 2 * k)
+    preferred = "veins" if dAIC < 0 else "kappa alone"
+    sj = np.arange(1, N) / N
+    good = ok_v and bool(np.all(np.isfinite(kap_v)) and np.all(kap_v > 0))
+    err, rb = float("nan"), None
+    if good:
+        s_f, k_f = full_profile(sj, kap_v)
+        veins = tuple(Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
+                      for p, a, t in zip(pos, anc, tens) if t > 0)
+        scene = Scene(stiffness=Stiffness.from_samples(s_f, k_f, kind="pchip", name="shape fit with veins"),
+                      veins=veins)
+        th = wv[:N]
+        sm = (np.arange(N) + 0.5) / N
+        shape = solve(scene, 2 * N, initial=lambda s: np.interp(s, sm, th))
+        if shape.success:
+            rb = np.asarray(shape.points, float)
+            err = float(hausdorff(rb, d))
+    if not good:
+        status, success = Status.FIT_NOT_CONVERGED, False
+        msg = f"the fit with veins did not converge to kappa > 0 ({why_v})"
+    elif rb is None:
+        status, success = Status.NOT_CONVERGED, False
+        msg = "the forward solve of kappa with its veins failed"
+    elif err <= max_rebuild_error:
+        status, success = Status.SUCCESS, True
+        msg = (f"misfit {mis_v:.3g} L with veins, {mis_0:.3g} L without (delta AIC {dAIC:+.3g}); "
+               f"rebuild with the veins {err:.2%} of L (allowed {max_rebuild_error:.2%})")
+    else:
+        status, success = Status.REBUILD_MISS, False
+        msg = (f"rebuild with the veins {err:.2%} of L from the data: a miss (allowed "
+               f"{max_rebuild_error:.2%})")
+    return ShapeVeinFit(sj, kap_v, kap_0, tens, pos, anc, labels, mis_v, mis_0 if ok_0 else float("nan"),
+                        dAIC, preferred, err, rb, success, status, msg, float(max_rebuild_error),
+                        time.perf_counter() - t0)
