@@ -53,6 +53,9 @@ def parser(name: str, doc: str, segments: int) -> argparse.ArgumentParser:
 def run_main(name: str, doc: str, segments: int, argv, run, save, plot, report=None) -> int:
     """The whole ``main(argv)`` of a problem script: parse, ``run(args)``, write, report.
 
+    A result with a true ``"skipped"`` (what is missing, e.g. the wing images) writes nothing
+    and raises :class:`Skipped` (exit code :data:`SKIPPED`).
+
     Parameters
     ----------
     run : callable
@@ -64,11 +67,35 @@ def run_main(name: str, doc: str, segments: int, argv, run, save, plot, report=N
     """
     args = parser(name, doc, segments).parse_args(argv)
     res = run(args)
+    if isinstance(res, dict) and res.get("skipped"):
+        reason = res.get("skip_reason") or NEED_IMAGES
+        sys.stderr.write(f"{name}: skipped: {reason} ({res['skipped']}); the README's "
+                         "'Wing images' section says where to get them\n")
+        raise Skipped(reason, res["skipped"])
     paths = save(res, args.out) + [plot(res, args.out)]
     for line in (report(res) if report else []):
         say(line)
     say(f"{name}: wrote {', '.join(str(p) for p in paths)}")
     return 0
+
+
+#: The exit code of a problem script that could not run for want of its inputs.
+SKIPPED = 3
+NEED_IMAGES = "need wing images"
+
+
+class Skipped(SystemExit):
+    """A problem script's inputs are missing (the shared wing images): no figure is written.
+
+    A ``SystemExit`` with code :data:`SKIPPED` (3), so ``python -m problems.<name>`` exits
+    with it; ``wingopt reproduce`` reports the script as skipped, with ``reason`` (short,
+    shared by the scripts that need the same inputs) and ``detail`` (where it looked).
+    """
+
+    def __init__(self, reason: str, detail: str = ""):
+        super().__init__(SKIPPED)
+        self.reason = reason
+        self.detail = detail
 
 
 def say(line: str) -> None:

@@ -112,6 +112,25 @@ def test_reproduce_reports_a_failing_script(tmp_path, monkeypatch, capsys):
     assert rc == 1 and "fig1_broken" in err and "boom" in err
 
 
+def test_reproduce_without_wing_images_reports_skips(tmp_path, monkeypatch, capsys):
+    """No wing images: the scripts that need them are skipped with the reason, not [ok]."""
+    monkeypatch.setenv("WINGOPT_WINGS", str(tmp_path / "no_wings"))
+    rc = cli.main(["reproduce", "fig9", "morphospace", "sec23", "--out", str(tmp_path / "o")])
+    out, err = capsys.readouterr()
+    assert rc == 0
+    assert "[skipped] fig9_tension: need wing images" in out
+    assert "[skipped] morphospace: need wing images" in out
+    assert "[ok] fig9" not in out and "[ok] sec23_fixed_area" in out
+    assert "1 reproduced, 2 skipped: need wing images (fig9_tension, morphospace)" in out
+    assert "no_wings" in err                          # where it looked
+    assert not (tmp_path / "o" / "fig9_tension").exists()     # no placeholder figure
+    import importlib
+    fig9 = importlib.import_module("problems.fig9_tension")
+    with pytest.raises(SystemExit) as exc:            # run alone: exit code 3
+        fig9.main(["--out", str(tmp_path / "alone")])
+    assert exc.value.code == cli.SKIPPED == 3
+
+
 def test_infer_delegates_or_explains(capsys):
     rc = cli.main(["infer", "--help"])
     out = capsys.readouterr()

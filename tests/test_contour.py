@@ -1,5 +1,7 @@
 """Image and contour handling: masks on the real wings, hinge selection, CSV input, bad input."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -335,3 +337,27 @@ def test_photograph_polarity_does_not_matter():
     bright, _ = wing_mask(1.0 - g, method="bright")
     assert np.array_equal(dark, bright)
     assert (dark & m).sum() / (dark | m).sum() > 0.95
+
+
+def test_noise_image_has_no_wing_like_object(tmp_path, capsys):
+    """Random noise (grey or colour) is 'no wing-like object', not a rebuild miss; the shipped
+    real wing passes the same check."""
+    from skimage import io
+
+    from wingopt.inverse.segmentation import NoWingFound
+    rng = np.random.default_rng(0)
+    grey, rgb = tmp_path / "noise.png", tmp_path / "noise_rgb.png"
+    io.imsave(grey, (rng.random((300, 400)) * 255).astype(np.uint8), check_contrast=False)
+    io.imsave(rgb, (rng.random((480, 632, 3)) * 255).astype(np.uint8), check_contrast=False)
+    for p in (grey, rgb):
+        with pytest.raises(NoWingFound, match="no wing-like object"):
+            load_margin(p)
+        assert infer_main([str(p), "--out", str(tmp_path / "o")]) == 2
+        assert "no wing-like object" in capsys.readouterr().err
+    real = Path(__file__).resolve().parent / "data" / "wings" / "mosquito_balrog_ae_aegypti_01.png"
+    pts, info = load_margin(real)
+    assert pts.shape[0] > 300
+    pytest.importorskip("pandas")
+    from wingopt.batch import infer_many
+    rows = infer_many([rgb], progress=False, qc=False).wings
+    assert rows.loc[0, "status"] == "NO_WING_FOUND" and "no wing-like" in rows.loc[0, "message"]

@@ -1,4 +1,5 @@
 """Bifurcation diagrams (wingopt.diagram): branch points, stability, agreement with the exact scan and shooting."""
+import json
 import math
 
 import numpy as np
@@ -178,3 +179,53 @@ def test_cli_diagram(tmp_path):
     meta = json.loads((tmp_path / "o" / "s_diagram.json").read_text())
     assert [p["kind"] for p in meta["points"]] == ["bifurcation"]
     assert abs(meta["points"][0]["value"] / math.pi ** 2 - 1) < 5e-3
+
+
+def _const_scene(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[stiffness]\nkind = "constant"\nvalue = 1.0\n[loads]\nforce = 1.0\n')
+    return path
+
+
+def test_cli_diagram_validates_the_measure_first(tmp_path, capsys):
+    """A wrong --measure fails before any computation (no CSV left), and the help and the
+    error list the same measures (one list: wingopt.forward.diagram.MEASURES)."""
+    from wingopt.cli.commands import main
+    from wingopt.forward.diagram import MEASURES
+    out = tmp_path / "o"
+    rc = main(["diagram", str(_const_scene(tmp_path)), "--parameter", "force", "--range", "5", "15",
+               "--measure", "curvature", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "curvature" in err and not out.exists()
+    assert all(m in err for m in MEASURES)
+    assert main(["diagram", "--help"]) == 0
+    helptext = " ".join(capsys.readouterr().out.split())
+    assert ", ".join(MEASURES) in helptext
+
+
+def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, capsys, monkeypatch):
+    import importlib
+
+    from wingopt.cli.commands import main
+    dmod = importlib.import_module("wingopt.forward.diagram")
+    monkeypatch.setattr(dmod, "SEGMENTS_ADVICE", 20)
+    out = tmp_path / "o"
+    rc = main(["diagram", str(_const_scene(tmp_path)), "--parameter", "force", "--range", "15", "5",
+               "--segments", "24", "--out", str(out)])
+    said = capsys.readouterr()
+    assert rc == 0
+    assert "range 15 -> 5: traced over [5, 15], plotted from 15 to 5" in said.out
+    assert "far above what a diagram needs" in said.err
+    assert "diagram in force" in said.err                 # the progress bar
+    meta = json.loads((out / "s_diagram.json").read_text())
+    assert meta["range"] == [15.0, 5.0]
+    assert [p["kind"] for p in meta["points"] if p["kind"] == "bifurcation"] == ["bifurcation"]
+    import matplotlib
+    matplotlib.use("Agg")
+    d = wingopt.diagram(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (15, 5), 24)
+    ax = d.plot()
+    lo, hi = ax.get_xlim()
+    assert lo > hi and lo >= 15 and hi <= 5                 # x runs from start to stop
+    same = wingopt.diagram(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (5, 15), 24)
+    bif = lambda dd: [p.value for p in dd.points if p.kind == "bifurcation"]
+    assert bif(d) == pytest.approx(bif(same), rel=1e-6)

@@ -65,13 +65,16 @@ def test_loops_match_the_elliptic_closed_form(alpha):
     kappa = 1.0 / (math.pi ** 2 * ref.elliptic_uniform(alpha).force_ratio)
     assert ref.elliptic_alpha_for_force(1.0, kappa) == pytest.approx(alpha, abs=1e-9)
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
-    assert shape.success and shape.branch == "wing", shape.message
+    # a loop is a converged saddle: success False (not a stable wing), status NO_STABLE_WING
+    assert shape.branch == "wing" and (shape.success or shape.status is wingopt.Status.NO_STABLE_WING), \
+        shape.message
+    assert shape.residuals["first_integral"] < 1e-8
     ell = ref.elliptic_uniform(alpha, kappa)
     assert shape.phi[0] == pytest.approx(alpha, abs=1e-4)
     assert shape.chord == pytest.approx(ell.chord, abs=1e-4)
     assert max_error(shape, ell) < 1e-4
     if ell.chord > 0:
-        assert shape.stable and not shape.self_intersecting
+        assert shape.stable and not shape.self_intersecting and shape.success
     else:
         assert shape.self_intersecting                       # the ends have crossed: a loop
         assert shape.stable is False and shape.unstable_directions == 1

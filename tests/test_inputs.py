@@ -69,6 +69,40 @@ def test_crossed_ends_under_displacement_control_are_not_silently_wrong():
         assert shape.residuals["first_integral"] < 1e-8 and abs(shape.chord + 0.3) < 1e-9
     else:
         assert shape.message
+    if shape.force < 0:
+        assert "tensile branch" in shape.message and "F = " in shape.message
+
+
+def test_tensile_branch_is_reported_as_such(caplog):
+    """chord = -0.3 on a wing whose pinched chord is +0.3: the same margin turned by 180
+    degrees, held by a pulling end force; the result says so (message and a warning)."""
+    import logging
+    scene = wingopt.Scene(stiffness=wingopt.profiles.asymmetric_bump())
+    pinched = wingopt.solve(scene.replace(chord=0.3), segments=120)
+    with caplog.at_level(logging.WARNING, logger="wingopt"):
+        pulled = wingopt.solve(scene.replace(chord=-0.3), segments=120)
+    assert pinched.force > 0 and "tensile" not in pinched.message
+    assert pulled.force == pytest.approx(-pinched.force, rel=1e-6)
+    assert "tensile branch" in pulled.message and "crossed" in pulled.message
+    assert any("tensile" in r.getMessage() for r in caplog.records)
+    # a self-crossing loop held at its own (negative) chord is pinched, not tensile
+    loop = wingopt.solve(wingopt.Scene(stiffness=wingopt.profiles.two_bump(1.0)), segments=120)
+    assert loop.chord < 0 and loop.success
+    held = wingopt.solve(wingopt.Scene(stiffness=wingopt.profiles.two_bump(1.0), chord=loop.chord),
+                         segments=120)
+    assert held.force > 0 and "tensile" not in held.message
+
+
+def test_no_wing_and_no_stable_wing_are_not_success():
+    """success is True only for a stable wing under load control; NO_WING (below buckling)
+    and NO_STABLE_WING are converged equilibria returned with success False."""
+    below = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.2)), segments=60)
+    assert below.status is wingopt.Status.NO_WING and below.success is False
+    assert below.branch == "straight" and below.residuals["first_integral"] < 1e-8
+    with pytest.raises(wingopt.SolveError):
+        wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.2)), segments=60, strict=True)
+    wing = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.06)), segments=60)
+    assert wing.status is wingopt.Status.SUCCESS and wing.success is True and wing.stable
 
 
 def test_results_are_frozen_and_share_the_contract():

@@ -20,7 +20,8 @@ any other record is a failed row (``INVALID_INPUT``, "image not found").
 Isolation
 ---------
 Each wing runs inside its own ``try``: ``ValueError``/``TypeError`` (an unreadable or
-empty file, no wing in the image, bad points) make a row with status ``INVALID_INPUT``,
+empty file, bad points) make a row with status ``INVALID_INPUT`` (``NO_WING_FOUND`` for an
+image with no wing-like object),
 any other exception a row with ``ERROR`` and the exception text; a failed fit keeps
 the fit's own status (``REBUILD_MISS``, ``UNDETERMINED``, ...).  The batch never stops.
 
@@ -522,7 +523,9 @@ def run_job(job: dict, params) -> dict:
             orb = None if orb is None else mirror_x(orb, c)
         res["out_margin"], res["out_rebuilt"] = _thin(om), None if orb is None else _thin(orb)
     except (ValueError, TypeError) as exc:
-        row.update(success=False, status="INVALID_INPUT", message=str(exc) or type(exc).__name__)
+        from wingopt.inverse.segmentation import NoWingFound
+        status = "NO_WING_FOUND" if isinstance(exc, NoWingFound) else "INVALID_INPUT"
+        row.update(success=False, status=status, message=str(exc) or type(exc).__name__)
     except Exception as exc:        # isolation: one bad wing never stops the batch
         row.update(success=False, status="ERROR", message=f"{type(exc).__name__}: {exc}")
     if out is not None and params.qc:

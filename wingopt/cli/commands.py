@@ -7,6 +7,9 @@ Subcommands
 ``wingopt reproduce [FIG ...] [--out DIR]``
     Run the paper's problem scripts in ``problems/`` (all when no FIG is given);
     FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
+    A script whose inputs are missing (Figs. 8, 9 and the morphospace without the wing
+    images) exits with code 3 and is reported as skipped, with the reason; skips are not
+    failures.
 ``wingopt diagram SCENE.toml --parameter force --range A B [--out DIR]``
     Bifurcation diagram (:func:`wingopt.diagram`): CSV, special points JSON and a PNG.
 ``wingopt infer ...``
@@ -139,10 +142,14 @@ def load_problem(path: Path):
 
 
 # ---------------------------------------------------------------------------- subcommands
+#: A problem script's exit code when its inputs are missing (the figure is skipped).
+SKIPPED = 3
+
+
 def _reproduce(args) -> int:
     scripts = find_problems(args.figures)
     out = Path(args.out)
-    failures = []
+    failures, skipped = [], {}
     t_all = time.perf_counter()
     try:
         from tqdm.auto import tqdm
@@ -154,6 +161,7 @@ def _reproduce(args) -> int:
         if hasattr(bar, "set_postfix_str"):
             bar.set_postfix_str(path.stem)
         t0 = time.perf_counter()
+        reason = None
         try:
             module = load_problem(path)
             argv = ["--out", str(out / path.stem)]
@@ -165,19 +173,31 @@ def _reproduce(args) -> int:
             rc = 0 if rc is None else int(rc)
         except SystemExit as exc:
             rc = exc.code if isinstance(exc.code, int) else 1
+            reason = getattr(exc, "reason", None)
         except CLIError:
             raise
         except Exception as exc:  # a failing figure must not stop the others
             rc = 1
             _say(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", sys.stderr)
         dt = time.perf_counter() - t0
+        if rc == SKIPPED:
+            skipped[path.stem] = reason or "inputs missing"
+            if not args.quiet:
+                _say(f"[skipped] {path.stem}: {skipped[path.stem]}")
+            continue
         if rc:
             failures.append(path.stem)
         if not args.quiet:
             _say(f"[{'ok' if not rc else 'FAILED'}] {path.stem} ({dt:.1f} s) -> {out / path.stem}")
-    if not args.quiet:
-        _say(f"reproduced {len(scripts) - len(failures)}/{len(scripts)} figures in "
-              f"{time.perf_counter() - t_all:.1f} s under {out}")
+    done = len(scripts) - len(failures) - len(skipped)
+    line = f"{done} reproduced"
+    if failures:
+        line += f", {len(failures)} failed"
+    if skipped:
+        reasons = sorted(set(skipped.values()))
+        line += f", {len(skipped)} skipped: {'; '.join(reasons)} ({', '.join(skipped)})"
+    if not args.quiet or skipped:
+        _say(f"{line}; {time.perf_counter() - t_all:.1f} s under {out}")
     if failures:
         raise CLIError(f"{len(failures)} figure(s) failed: {', '.join(failures)}", 1)
     return 0
@@ -225,8 +245,9 @@ def _solve(args) -> int:
         _say(f"wrote {len(written)} files to {out} ({elapsed:.2f} s)")
     bad = [i for i, sh in enumerate(shapes) if not sh.success]
     if bad:
-        raise CLIError(f"{len(bad)} of {len(shapes)} solve(s) did not converge "
-                       f"(first: {shapes[bad[0]].message}); results written to {out}", 1)
+        first = shapes[bad[0]]
+        raise CLIError(f"{len(bad)} of {len(shapes)} solve(s) failed (first: {first.status.name}: "
+                       f"{first.message}); results written to {out}", 1)
     return 0
 
 
@@ -280,8 +301,17 @@ def _diagram(args) -> int:
     name = Path(args.scene).stem
     out = Path(args.out or Path("out") / f"{name}_diagram")
     out.mkdir(parents=True, exist_ok=True)
+    from wingopt.forward.diagram import SEGMENTS_ADVICE
+    segments = args.segments or 100
+    if segments > SEGMENTS_ADVICE:
+        _say(f"wingopt diagram: warning: --segments {segments} is far above what a diagram needs "
+             f"(the midpoint error falls as 1/N^2; 100-400 resolve the curves) and every step costs "
+             f"O(N): expect a long run", sys.stderr)
+    if args.range[0] > args.range[1] and not args.quiet:
+        _say(f"range {args.range[0]:g} -> {args.range[1]:g}: traced over [{args.range[1]:g}, "
+             f"{args.range[0]:g}], plotted from {args.range[0]:g} to {args.range[1]:g}")
     try:
-        d = diagram(scene, args.parameter, tuple(args.range), args.segments or 100)
+        d = diagram(scene, args.parameter, tuple(args.range), segments, progress=not args.quiet)
     except ValueError as exc:
         raise CLIError(str(exc), 2) from None
     written = [d.to_csv(out / f"{name}_diagram.csv")]
@@ -348,7 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--quiet", action="store_true", help="no progress or summary output")
     pr = sub.add_parser("reproduce", help="run the paper's problem scripts",
                         description="Run the problem scripts in problems/ (all when no FIG is given) and "
-                                    "write their PNG and CSV files under OUT/<script>/.")
+                                    "write their PNG and CSV files under OUT/<script>/.  A script whose "
+                                    "inputs are missing (the wing images of Figs. 8, 9 and the "
+                                    "morphospace) is reported as skipped, with the reason.")
     pr.add_argument("figures", nargs="*", metavar="FIG",
                     help="script names or prefixes, e.g. fig2b fig5 fig10 sec23")
     pr.add_argument("--out", default="out", help="output folder (default: out)")
@@ -359,9 +391,15 @@ def build_parser() -> argparse.ArgumentParser:
                                     "and write a CSV, the special points as JSON and a PNG.")
     pd.add_argument("scene", help="scene file (.toml)")
     pd.add_argument("--parameter", required=True, choices=["force", "chord", "pressure", "stiffness_factor"])
-    pd.add_argument("--range", required=True, nargs=2, type=float, metavar=("START", "STOP"))
-    pd.add_argument("--measure", default="phi0", help="plotted measure: phi0, chord, area, action, force")
-    pd.add_argument("--segments", type=int, help="segments (default 100)")
+    from wingopt.forward.diagram import MEASURES, SEGMENTS_ADVICE
+    pd.add_argument("--range", required=True, nargs=2, type=float, metavar=("START", "STOP"),
+                    help="parameter interval, in either order: a reversed range (START > STOP) is a "
+                         "direction, the plot's x axis runs from START to STOP")
+    pd.add_argument("--measure", default="phi0", choices=MEASURES,
+                    help=f"plotted measure, one of {', '.join(MEASURES)} (default phi0)")
+    pd.add_argument("--segments", type=int,
+                    help=f"segments (default 100; above {SEGMENTS_ADVICE} a warning: far more than the "
+                         "curves need, and slow)")
     pd.add_argument("--out", help="output folder (default out/<scene>_diagram)")
     pd.add_argument("--quiet", action="store_true", help="no summary output")
     sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.cli.infer)",

@@ -149,7 +149,7 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     nd = scene.nondimensional()
     if not (newton_applies(options) and newton.supports(model_spec(nd, levels[0]))):
         return None
-    start = initial if isinstance(initial, Shape) and initial.success else (
+    start = initial if isinstance(initial, Shape) and initial.converged else (
         _coarse_wing(scene, levels, options) if initial is None else None)
     if start is None:
         return None
@@ -664,7 +664,7 @@ class TolerancePlan:
 def _lean_path_applies(nd: Scene, plan: TolerancePlan, n: int, initial, options) -> bool:
     """Whether a solve may take :func:`_lean_tolerance_solve`: the pinned-pinned p = 0 load-control model
     with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
-    return (plan.order == 4 and (initial is None or (isinstance(initial, Shape) and initial.success))
+    return (plan.order == 4 and (initial is None or (isinstance(initial, Shape) and initial.converged))
             and newton_applies(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
             and not nd.veins
             and tolerance_levels(n)[-1] <= plan.max_segments)
@@ -688,7 +688,7 @@ class _LevelCache:
         with a minimiser (IPOPT would leave it): each level then repeats the
         branch search, which finds it by exact discrete shooting.
         """
-        if isinstance(initial, Shape) and initial.success:
+        if isinstance(initial, Shape) and initial.converged:
             self.start, self.warm = initial, True
             return None
         anchor = _coarse_wing(self.scene, ms, self.options) if initial is None else None

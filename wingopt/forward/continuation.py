@@ -183,7 +183,7 @@ def series(scene: Scene, parameter: str, values, segments: int | None = None, *,
                 events.append({"kind": "fold", "index": i, "value": float(v),
                                "detail": f"the wing branch ended: the warm start landed on '{landed}'; "
                                          f"the branch search returned '{sh.branch}' (stable={sh.stable})"})
-        if not sh.success:
+        if not sh.converged:
             events.append({"kind": "failed", "index": i, "value": float(v), "detail": sh.message})
         if shapes:
             last = shapes[-1]
@@ -199,7 +199,7 @@ def series(scene: Scene, parameter: str, values, segments: int | None = None, *,
                 if (f1 - f0) * (f2 - f1) < 0:
                     events.append({"kind": "fold", "index": i - 1, "value": float(values[i - 1]),
                                    "detail": f"force extremum F = {f1:.6g} along the chord series"})
-        if sh.success:
+        if sh.converged:
             prev = sh
         shapes.append(sh)
     for e in events:

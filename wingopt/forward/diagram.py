@@ -51,13 +51,17 @@ from wingopt.model.scene import Scene
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
 
-__all__ = ["diagram", "Diagram", "Branch", "SpecialPoint", "shape_measure", "PARAMETERS", "MEASURES"]
+__all__ = ["diagram", "Diagram", "Branch", "SpecialPoint", "shape_measure", "PARAMETERS", "MEASURES",
+           "SEGMENTS_ADVICE"]
 
 log = logging.getLogger(__name__)
 
 PARAMETERS = ("force", "chord", "pressure", "stiffness_factor")
 #: scalar measures for :meth:`Diagram.plot` and :meth:`Branch.measure`
 MEASURES = ("phi0", "chord", "area", "action", "force", "max_height", "bending_energy")
+#: Above this many segments a diagram costs far more than its curves need (the midpoint
+#: shape error falls as 1/N^2: N = 100-400 already resolves a diagram's measures).
+SEGMENTS_ADVICE = 1000
 
 # ============================================================================ results
 @dataclass(frozen=True)
@@ -294,7 +298,8 @@ class Diagram:
         shapes = [self._inset_point(item) for item in insets or ()]
         return draw_diagram([(k, br.label, br.values, br.measure(measure), br.stable) for k, br in shown], points,
                             [(sh, v, shape_measure(sh, measure)) for sh, v in shapes], parameter=self.parameter,
-                            measure=measure, ax=ax, path=path, title=title)
+                            measure=measure, ax=ax, path=path, title=title,
+                            reverse=self.range[0] > self.range[1])
 
     def _inset_point(self, item):
         """(Shape, parameter value) of an inset item: a point index, or (branch, value) for the nearest traced point."""
@@ -377,7 +382,7 @@ def _deflation(prob: ContinuationProblem, mu: float, known: list, max_solutions:
 def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: float = 0.02,
             ds_min: float = 1e-6, ds_max: float = 0.08, max_steps: int = 2000, mirrors: bool = False,
             deflation: bool | None = None, trivial: bool = True, angles: int = 360,
-            ends=("start", "stop"), max_deflated: int = 8) -> Diagram:
+            ends=("start", "stop"), max_deflated: int = 8, progress: bool = False) -> Diagram:
     """The bifurcation diagram of ``scene`` in ``parameter`` over ``range_``.
 
     Parameters
@@ -410,6 +415,12 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
         Ends of the range seeded with known and deflated solutions.
     max_deflated : int
         New solutions the deflated search may add at each end.
+    progress : bool
+        Show a tqdm bar of the continuation steps (and the branches traced).
+
+    A reversed range (start > stop) is a direction: the same interval is traced, the
+    stop end is seeded second, and :meth:`Diagram.plot` runs its x axis from start to stop.
+    More than :data:`SEGMENTS_ADVICE` segments logs a warning (far above what the curves need).
 
     Returns
     -------
@@ -419,16 +430,31 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
     start, stop = _checked_range(scene, parameter, range_)
     lo, hi = min(start, stop), max(start, stop)
     segments = check_segments(segments)
+    if segments > SEGMENTS_ADVICE:
+        log.warning("diagram with %d segments: far above what its curves need (the midpoint error "
+                    "falls as 1/N^2; N = 100-400 resolves them); each step costs O(N), expect a long run",
+                    segments)
     prob = ContinuationProblem(scene, parameter, start, segments)
     tracer = Tracer(prob, lo, hi, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps, mirrors=mirrors)
+    if progress:
+        from tqdm.auto import tqdm
+        tracer.bar = tqdm(desc=f"diagram in {parameter}", unit="step", dynamic_ncols=True)
     deflated = 0
-    for end in ends:
-        mu = start if end == "start" else stop
-        states, n_deflated = _seed_states(prob, mu, angles, trivial, deflation, max_deflated)
-        deflated += n_deflated
-        for u in states:
-            tracer.seed(u, 1.0 if (mu == lo) else -1.0, f"{end} seed at {parameter}={mu:g}")
-            tracer.run_queue()
+    try:
+        for end in ends:
+            mu = start if end == "start" else stop
+            if tracer.bar is not None:
+                tracer.bar.set_postfix_str(f"seeding {parameter} = {mu:g}")
+            states, n_deflated = _seed_states(prob, mu, angles, trivial, deflation, max_deflated)
+            deflated += n_deflated
+            for u in states:
+                tracer.seed(u, 1.0 if (mu == lo) else -1.0, f"{end} seed at {parameter}={mu:g}")
+                tracer.run_queue()
+                if tracer.bar is not None:
+                    tracer.bar.set_postfix_str(f"{len(tracer.branches)} branches")
+    finally:
+        if tracer.bar is not None:
+            tracer.bar.close()
     branches, points = _assemble(prob, tracer)
     return _diagram_result(prob, (start, stop), branches, points, deflated, time.perf_counter() - t_start)
 

@@ -103,7 +103,7 @@ def lean_applies(nd: Scene, initial, options) -> bool:
         return False
     if initial is None:
         return nd.control == "load"
-    return isinstance(initial, Shape) and bool(initial.success) and initial.scheme == "richardson"
+    return isinstance(initial, Shape) and initial.converged and initial.scheme == "richardson"
 
 
 def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:

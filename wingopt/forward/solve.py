@@ -14,6 +14,7 @@ It returns a :class:`~wingopt.results.Shape` in the scene's units.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 from .. import caches
@@ -25,6 +26,9 @@ from .accuracy import solve_richardson, solve_to_tolerance
 from .assemble import DEFAULT_SEGMENTS, SolveError, check_segments
 from .lean import solve_to_tolerance_lean
 from .single import solve_midpoint
+
+#: Load-control outcomes that are converged equilibria but not the stable wing (success False).
+NOT_A_STABLE_WING = frozenset({Status.NO_STABLE_WING, Status.NO_WING})
 
 __all__ = ["solve", "DEFAULT_SEGMENTS", "SolveError", "clear_caches"]
 
@@ -77,6 +81,10 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
     Returns
     -------
     Shape
+        ``success`` is True only when the equations are solved and, for a load-control
+        branch search, the result is a stable wing.  ``status`` NO_STABLE_WING (the best
+        wing saddle) and NO_WING (below buckling: the straight rod) are converged
+        equilibria returned with ``success=False``; ``message`` says what was found.
     """
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
@@ -101,6 +109,18 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
         else:
             shape = solve_midpoint(scene, n, initial=initial, options=options,
                                    stability=True if stability is None else bool(stability))
+    if shape.success and shape.control == "displacement" and shape.force < 0:
+        # the chord is held, but by pulling: a margin in tension (for a chord < 0 with the
+        # ends crossed, often the pinched wing turned by 180 degrees), not a pinched wing
+        log.warning("chord %.6g: the end force F = %.6g < 0 pulls the ends apart (tensile branch)",
+                    shape.chord, shape.force)
+        shape = dataclasses.replace(shape, message=(
+            f"{shape.message}; tensile branch: the end force F = {shape.force:.6g} < 0 pulls the "
+            f"ends apart (a pinched wing has F > 0"
+            + ("; with chord < 0 the ends are crossed)" if shape.chord < 0 else ")")))
+    if shape.success and shape.status in NOT_A_STABLE_WING:
+        # a converged equilibrium, but not the stable wing a load-control solve is asked for
+        shape = dataclasses.replace(shape, success=False)
     if strict and not shape.success:
         raise SolveError(shape.message)
     if strict and initial is None and shape.control == "load" and shape.status is not Status.SUCCESS:

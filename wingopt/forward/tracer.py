@@ -193,6 +193,7 @@ class Tracer:
         self.W[:n] = 1.0 / n
         self.W[-1] = 1.0 / self.span ** 2
         self.ds0, self.ds_min, self.ds_max, self.max_steps = ds, ds_min, ds_max, max_steps
+        self.bar = None         # a tqdm bar counting continuation steps (diagram(progress=True))
         self.mirrors = mirrors
         self.branches = []      # dicts: us, negs, origin, end, success, specials [(index, kind, negs)]
         self.points = []        # (kind, branch, index)
@@ -407,6 +408,8 @@ class Tracer:
         steps = 0
         while steps < self.max_steps:
             steps += 1
+            if self.bar is not None:
+                self.bar.update(1)
             step = self._step(u, t, ds)
             if step is None:
                 ds *= 0.5

@@ -33,11 +33,35 @@ from scipy import ndimage as ndi
 
 from .image import _signed_area
 
-__all__ = ["MASK_METHODS", "REFERENCE_SIZE", "binary_levels", "outline_from_mask", "wing_mask"]
+__all__ = ["MASK_METHODS", "REFERENCE_SIZE", "NoWingFound", "binary_levels", "outline_from_mask",
+           "wing_mask"]
 
 log = logging.getLogger(__name__)
 
 MASK_METHODS = ("auto", "binary", "mask", "texture", "dark", "bright")
+
+#: A segmented region must differ from its surroundings by at least this much, in grey
+#: level (mean difference over the image's standard deviation) or in texture (|log| of the
+#: ratio of high-pass RMS inside to outside).  Real wings: 0.7 and above (photographs),
+#: 2.0 (masks); random noise: below 0.05.
+MIN_CONTRAST = 0.3
+
+
+class NoWingFound(ValueError):
+    """The image holds no wing-like object (a ``ValueError``; batch status ``NO_WING_FOUND``)."""
+
+
+def _contrast(g: np.ndarray, m: np.ndarray) -> float:
+    """How much the region ``m`` differs from the rest of ``g`` (grey level or texture)."""
+    k = max(1, max(g.shape) // 1000)            # statistics on at most ~1000 px a side
+    g, m = g[::k, ::k], m[::k, ::k]
+    if m.all() or not m.any():
+        return 0.0
+    level = abs(float(g[m].mean()) - float(g[~m].mean())) / (float(g.std()) + 1e-12)
+    hp = g - ndi.gaussian_filter(g, 2.0)
+    e_in, e_out = np.sqrt(np.mean(hp[m] ** 2)), np.sqrt(np.mean(hp[~m] ** 2))
+    texture = abs(float(np.log((e_in + 1e-12) / (e_out + 1e-12))))
+    return max(level, texture)
 
 
 def _disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
@@ -392,8 +416,9 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
 
     Raises
     ------
-    ValueError
-        If no wing-sized component is found ("an image with no wing").
+    NoWingFound
+        A ``ValueError``: no wing-sized component, or a region that differs from its
+        surroundings neither in grey level nor in texture (noise), "no wing-like object".
     """
     g = np.asarray(image)
     if g.ndim != 2:
@@ -409,7 +434,7 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         raise ValueError(f"scale must be a positive number or None, got {scale!r}")
     lo, span = float(g.min()), float(np.ptp(g))
     if span < 1e-6:
-        raise ValueError("image: no wing found (the image is uniform)")
+        raise NoWingFound("image: no wing-like object found (the image is uniform)")
     g = (g.astype(np.float32 if g.size > 4e6 else np.float64) - lo) / span
     k = int(np.ceil(np.sqrt(g.size / 4e6)))          # large images: every k-th pixel tells
     levels = binary_levels(g[::k, ::k]) if method in ("auto", "mask", "binary") else None
@@ -445,8 +470,15 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         m = _upsample(m, f, g.shape)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
-        raise ValueError(f"image: no wing found (largest component covers {100 * frac:.2f}% of "
-                         f"the image with method {chosen!r})")
+        raise NoWingFound(f"image: no wing-like object found (largest component covers "
+                          f"{100 * frac:.2f}% of the image with method {chosen!r})")
+    if chosen != "binary":
+        c = _contrast(g, m)
+        if c < MIN_CONTRAST:
+            raise NoWingFound(
+                f"image: no wing-like object found (the segmented region, {100 * frac:.0f}% of the "
+                f"image with method {chosen!r}, differs from its surroundings neither in grey level "
+                f"nor in texture: contrast {c:.2f}, a wing has >= {MIN_CONTRAST})")
     if not details:
         return m, chosen
     info["outline"] = _outline_at(info.pop("working_mask", m), info["factor"], g.shape)

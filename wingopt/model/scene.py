@@ -40,7 +40,10 @@ class Scene:
         only sets the force unit; the force is then an output.
     chord : float or None
         None for load control; otherwise the prescribed end-to-end distance d
-        along the chord (|d| < L): displacement control.
+        along the chord (|d| < L): displacement control.  d < 0 crosses the ends: a
+        self-crossing loop wing (F > 0), or a margin held in tension (F < 0, often the
+        pinched wing turned by 180 degrees), which :func:`wingopt.solve` reports as a
+        tensile branch in its ``message``.
     pressure : float
         Homogeneous blade pressure p (force per length); p < 0 is tension.
         The pressure term is only built into the model when p != 0.

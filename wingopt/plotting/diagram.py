@@ -21,7 +21,8 @@ LABELS = {"force": "F", "chord": "chord d", "pressure": "p", "stiffness_factor":
 _MARKERS = {"fold": ("o", "k"), "bifurcation": ("s", "r")}
 
 
-def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=None, path=None, title=None):
+def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=None, path=None, title=None,
+                 reverse: bool = False):
     """Draw a diagram's branches, special points and insets.
 
     Parameters
@@ -39,6 +40,8 @@ def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=N
     path : str or Path, optional
         Save the figure there (PNG; the Agg backend when only saving and none is set).
     title : str, optional
+    reverse : bool
+        Run the x axis from high to low (a diagram over a reversed range, start > stop).
 
     Returns
     -------
@@ -53,6 +56,8 @@ def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=N
             mk, col = _MARKERS[kind]
             ax.plot(values, m, mk, color=col, mfc="none", ms=7, mew=1.5, label=kind + "s", ls="none")
     _plot_labels(ax, parameter, measure, title)
+    if reverse:
+        ax.set_xlim(max(ax.get_xlim()), min(ax.get_xlim()))
     for j, (sh, v, m) in enumerate(insets):
         _plot_inset(ax, sh, v, m, j, max(len(insets), 4), parameter)
     if path is not None:

@@ -149,6 +149,13 @@ class Shape:
                 f"chord={self.chord:.6g}, area={self.area:.6g}, phi(0)={np.degrees(self.phi[0]):.3f} deg)")
 
     @property
+    def converged(self) -> bool:
+        """The discrete equations were solved: ``success``, or a load-control branch search's
+        ``NO_STABLE_WING`` / ``NO_WING`` equilibrium (a converged saddle or straight rod,
+        returned with ``success=False`` because it is not the stable wing asked for)."""
+        return bool(self.success) or self.status in (Status.NO_STABLE_WING, Status.NO_WING)
+
+    @property
     def points(self) -> np.ndarray:
         """Node positions, shape (segments + 1, 2)."""
         return np.column_stack([self.x, self.y])

@@ -54,6 +54,8 @@ class Status(enum.IntEnum):
     ERROR = 21
     #: Batch: some items failed (each row of the table has its own status and message).
     ITEMS_FAILED = 22
+    #: Inference from an image: segmentation found no wing-like object in it.
+    NO_WING_FOUND = 23
 
     def __str__(self) -> str:
         return self.name
@@ -67,4 +69,4 @@ class Status(enum.IntEnum):
 FAILURES = frozenset({Status.NOT_CONVERGED, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE,
                       Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM, Status.FIT_NOT_CONVERGED,
                       Status.UNDETERMINED, Status.TRUNCATED, Status.INVALID_INPUT, Status.ERROR,
-                      Status.ITEMS_FAILED})
+                      Status.ITEMS_FAILED, Status.NO_WING_FOUND})
