@@ -82,6 +82,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wingopt.discretisation.midpoint import joint_moment
+from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
+from wingopt.results.status import Status
 from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
@@ -90,6 +92,24 @@ __all__ = ["fit_shape", "ShapeFit", "data_correspondence"]
 
 
 # ----------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class FitState:
+    """What a further constrained solve on a fit's NLP needs (:mod:`wingopt.inverse.envelope`).
+
+    ``w`` is the fit's full NLP vector (angles, nodes, curvature and moment magnitudes,
+    log kappa), ``bounds`` its (lbx, ubx, lbg, ubg), ``normal`` the normal equations of
+    the misfit (the data correspondences of the final solve), ``target`` its mean square,
+    ``reference`` the smoothed data curve at the nodes' arc lengths j/N.
+    """
+
+    w: np.ndarray
+    bounds: tuple
+    normal: tuple
+    segments: int
+    target: float
+    reference: np.ndarray          # (N+1, 2) the smoothed data curve at the nodes' arc lengths
+
+
 @dataclass(frozen=True)
 class ShapeFit:
     """Result of :func:`fit_shape` (normalised units: L = 1, F = 1).
@@ -101,16 +121,19 @@ class ShapeFit:
     theta : ndarray (N,)    fitted segment angles
     xy : ndarray (N+1, 2)   fitted nodes
     moment : ndarray (N-1,) M_j = -y_j + p G_j
-    misfit : float          RMS point-to-model distance (L units) of the constrained fit
+    misfit : float          RMS point-to-model distance (L units) of the fit
+    misfit_free : float     RMS of the nearly unregularised fit (lower end of the alpha range)
+    misfit_floor : float    the continuum best RMS: ``misfit_free`` with the absorbed noise added back
     largest : float         largest distance of the 2N rebuild to the data (``max_distance`` given; else NaN)
     minimax_refits : int    Lawson refits made towards the minimax fit (0: least squares only)
-    misfit_free : float     same for the unconstrained fit at the same alpha
     noise : float           sigma, per coordinate
-    alpha : float           smoothing weight (discrepancy principle)
+    alpha : float           smoothing weight (L^3), chosen from ``misfit_floor`` and the fit tolerance
     kappa_max : float       the cap
     active : int            joints where the curvature cap (kappa = kappa_max) is active
-    converged : bool
-    iterations : int        IPOPT iterations over all solves
+    success : bool          the NLP converged and kappa is finite and positive
+    status : Status         SUCCESS or FIT_NOT_CONVERGED
+    message : str
+    nit : int               IPOPT iterations over all solves
     solves : int
     time : float            seconds (fit only, after the data preparation)
     time_total : float      including smoothing and correspondences
@@ -118,7 +141,7 @@ class ShapeFit:
     data : ndarray (M, 2)   normalised data points
     data_s : ndarray (M,)   their arc-length positions
     normalised : object     the NormalisedMargin map of the data
-    message : str
+    weights : ndarray (M,)  the data weights of the final solve (1 without minimax refits)
     """
 
     s: np.ndarray
@@ -128,12 +151,14 @@ class ShapeFit:
     moment: np.ndarray
     misfit: float
     misfit_free: float
+    misfit_floor: float
     noise: float
     alpha: float
     kappa_max: float
     active: int
-    converged: bool
-    iterations: int
+    success: bool
+    status: Status
+    nit: int
     solves: int
     time: float
     time_total: float
@@ -144,6 +169,8 @@ class ShapeFit:
     message: str = ""
     largest: float = float("nan")
     minimax_refits: int = 0
+    weights: np.ndarray | None = field(default=None, repr=False)
+    problem: FitState | None = field(default=None, repr=False)
 
     def kappa_full(self):
         """(s, kappa) on [0, 1] with the end values extrapolated (constant): for Stiffness.from_samples."""
@@ -157,7 +184,9 @@ def full_profile(s, kappa):
 
 # ----------------------------------------------------------------------------- NLP (built once per N)
 NPAR = 5          # c, inv2s2, alpha_u (log-kappa), alpha_t (theta), p
-RESOLUTION_GUESS = 1e-6   # where the resolution search starts (the usual alpha of real outlines)
+ALPHA_GUESS = 3e-5        # where the alpha search starts (about where real outlines end up)
+#: The default fit tolerance: the reported fit's RMS misfit is (1 + FIT_TOLERANCE) x the floor.
+FIT_TOLERANCE = 0.15
 
 
 @functools.lru_cache(maxsize=8)
@@ -367,40 +396,46 @@ def _lift_all(theta, N, p, eps0, m_floor):
 def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, contrast: float = 100.0,
               eps0: float = 1e-3, alpha=None, noise=None, fix_chord: bool = False, refine: int = 1,
               min_width: float = 0.0, smoothing="gcv", noise_floor: float = 1e-6,
-              alpha_range=(1e-12, 1e0), m_floor: float = 1e-9,
-              resolve_tol: float | None = 1e-3, warm_starts: bool = True,
-              max_distance: float | None = None, minimax_rounds: int = 6) -> ShapeFit:
+              alpha_range=(1e-12, 1e0), m_floor: float = 1e-9, fit_tolerance: float = FIT_TOLERANCE,
+              warm_starts: bool = True, max_distance: float | None = None,
+              minimax_rounds: int = 6) -> ShapeFit:
     """Fit the discrete shape theta and return the kappa of which it is an exact equilibrium.
 
     Parameters
     ----------
     geom_or_points : SmoothMargin or array_like (M, 2)
-        A smoothed margin (``wingopt.inverse.contour.smooth_margin``; its ``data`` are
-        used as the data) or ordered raw points from the anterior to the
+        A smoothed margin (:func:`wingopt.inverse.smoothing.smooth_margin`; its ``data``
+        are used as the data) or ordered raw points from the anterior to the
         posterior hinge (any rotation, scale and orientation; reversing the
         points maps s -> 1 - s).
     pressure : float
         p L / F.  Sign condition with M = -y + p G; only one-signed moments
         (M < 0 at every interior joint: no inflection) are fitted.
     segments : int
-        N (segments of the fitted discrete curve).
+        N (segments of the fitted discrete curve): the discretisation, and nothing
+        else.  The smoothing weight does not depend on it.
     contrast : float
         kappa_max = contrast * kappa of the uniform elastica with the data's chord.
     eps0 : float
         Curvature floor |phi'| >= eps0 (1/L), so kappa = |M|/|phi'| stays finite.
     alpha : float, optional
-        Weight of int (log kappa)''^2 ds; default: discrepancy principle (module docstring).
+        Weight of int (log kappa)''^2 ds, in L^3 (a continuum quantity); default: the
+        largest alpha whose RMS misfit is ``1 + fit_tolerance`` times the floor
+        (module docstring).
     noise : float, optional
         sigma per coordinate (L units); default: the estimate of ``smooth_margin``.
-    fix_chord : bool
-        Fix x_N to the data's chord; default: free (load control, as the forward model).
+    fix_chord : bool or float
+        True: fix x_N to the data's chord; a float: allow that much slack; default: free.
     refine : int
-        Rounds of re-projecting the data on the fitted polygon (correspondence update).
+        Rounds of re-projecting the data on a fitted polygon before the alpha search
+        (correspondence update).
     min_width, smoothing :
         Passed to ``smooth_margin`` when raw points are given (used only for the
         normalisation, the initial correspondences, the start and the noise estimate).
     noise_floor : float
         Lower bound on sigma (noise-free synthetic data).
+    fit_tolerance : float
+        Relative excess RMS misfit over the floor that the smoothing may spend.
     max_distance : float, optional
         Target largest distance of the fit's rebuild at 2N to the data (L units):
         when the least-squares fit's exceeds it, at most ``minimax_rounds`` Lawson
@@ -411,12 +446,13 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, con
     -------
     ShapeFit
     """
-    from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
-
     t_all = time.perf_counter()
     N = int(segments)
     if N < 10:
-        raise ValueError("segments must be >= 10")
+        raise ValueError(f"segments must be an integer >= 10, got {segments!r}")
+    fit_tolerance = float(fit_tolerance)
+    if not (np.isfinite(fit_tolerance) and fit_tolerance > 0):
+        raise ValueError(f"fit_tolerance must be a positive number, got {fit_tolerance!r}")
     p = float(pressure)
     geom = geom_or_points if isinstance(geom_or_points, SmoothMargin) else \
         smooth_margin(geom_or_points, smoothing=smoothing, min_width=min_width)
@@ -428,22 +464,29 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, con
     bounds = _bounds(N, fix_chord, chord, np.log(kmax), eps0, m_floor, np.log(kmax / contrast ** 2))
     prob = _FitProblem(N, p, sigma, bounds, _normal_equations(N, d, sd), warm_starts)
     w0 = _lift_all(_start(np.interp((np.arange(N) + 0.5) / N, geom.s, geom.phi), N, eps0), N, p, eps0, m_floor)
+    start = w0
+    a_start = alpha_range[0] if alpha is None else float(alpha)
+    for _ in range(int(refine)):       # correspondences from a first fit's polygon
+        r = prob.solve(start, a_start)
+        if not r["ok"]:
+            break
+        sd = _project_on_polygon(_nodes_of(r["w"], N), d)
+        prob.ne = _normal_equations(N, d, sd)
+        start = r
     if alpha is None:
-        res, ms0 = _discrepancy_alpha(prob, w0, alpha_range, d.shape[0])
+        res, ms0, floor = _tolerance_alpha(prob, start, alpha_range, d.shape[0], fit_tolerance)
     else:
-        res, ms0 = prob.solve(w0, float(alpha)), float("nan")
-    a_disc = res["alpha"]
-    rounds = int(refine)
-    if resolve_tol is not None and alpha is None:
-        res, sd, rounds = _search_with_refine(prob, res, d, sd, rounds, kmax, alpha_range[1], resolve_tol)
-    res, sd = _refine(prob, res, d, sd, rounds)
+        res = prob.solve(start, float(alpha))
+        ms0 = floor = float("nan")
     if max_distance is not None:
         res, largest, minimax_refits = _minimax(prob, res, d, sd, max_distance, minimax_rounds,
                                                 lambda r: _rebuild_score(prob, r, kmax, d))
     else:
         largest, minimax_refits = float("nan"), 0
-    res = dict(res, largest=largest, minimax_refits=minimax_refits)
-    return _shape_fit(prob, res, ms0, a_disc, kmax, (d, sd), geom.normalised, (t0, t_all))
+    res = dict(res, largest=largest, minimax_refits=minimax_refits, floor=floor)
+    sn = np.linspace(0.0, 1.0, N + 1)
+    ref = np.column_stack([np.interp(sn, geom.s, geom.x), np.interp(sn, geom.s, geom.y)])
+    return _shape_fit(prob, res, ms0, kmax, (d, sd, ref), geom.normalised, (t0, t_all))
 
 
 # ----------------------------------------------------------------------------- fit steps
@@ -500,40 +543,77 @@ def _log_ratio(res, target):
     return np.log(max(res["ms"], 1e-300) / target)
 
 
-def _discrepancy_alpha(prob, w0, alpha_range, n_data):
-    """The fit at the discrepancy-principle alpha and the mean square of the low-alpha end: (result, ms0).
+def misfit_floor(ms_unregularised: float, sigma: float, segments: int, n_data: int) -> float:
+    """The continuum best mean-square misfit: the unregularised fit's plus the noise it absorbed.
 
-    The target is the squared misfit of the (nearly) unregularised fit plus the
-    noise variance it absorbed (N of ``n_data`` degrees of freedom).  The lower
-    end is solved first: when it already meets the target to the search
-    tolerance (|F| < 0.01; real outlines, whose model error dwarfs the noise) it
-    is the root; otherwise the range is bracketed (upper end, lower end warm from it).
+    An N-segment fit with (almost) no smoothing absorbs about ``sigma^2 N / n_data`` of
+    the noise variance; adding it back makes the floor a property of the data (the
+    outline's noise and the model's own misfit), not of N.
+    """
+    return float(ms_unregularised + sigma ** 2 * min(segments / n_data, 1.0))
+
+
+def _tolerance_alpha(prob, w0, alpha_range, n_data, fit_tolerance, guess=ALPHA_GUESS):
+    """The fit at the largest alpha whose RMS misfit is ``(1 + fit_tolerance)`` x the floor.
+
+    The floor is :func:`misfit_floor` of the fit at the lower end of ``alpha_range``
+    (nearly unregularised).  The misfit grows with alpha, so the root in log10 alpha
+    is bracketed by decade steps from ``guess`` (warm) and polished by the Illinois
+    secant to 0.1 % in RMS.  Neither the target nor the search depends on N: the
+    regularisation is the continuum problem's.
+
+    Returns (result, unregularised mean square, floor mean square).
     """
     lo, hi = np.log10(alpha_range[0]), np.log10(alpha_range[1])
-    excess = prob.sigma ** 2 * min(prob.N / n_data, 1.0)
     r_lo = prob.solve(w0, 10 ** lo)
-    if abs(_log_ratio(r_lo, r_lo["ms"] + excess)) < 0.01:
-        return r_lo, r_lo["ms"]
-    r_hi = prob.solve(w0, 10 ** hi)
-    r_lo = prob.solve(r_hi["w"], 10 ** lo)
-    target = r_lo["ms"] + excess
-    fl, fh = _log_ratio(r_lo, target), _log_ratio(r_hi, target)
-    if not fh > 0 > fl:
-        return (r_hi if fh <= 0 else r_lo), r_lo["ms"]
-    return _secant_alpha(prob, target, [lo, fl, r_lo], [hi, fh, r_hi])
+    floor = misfit_floor(r_lo["ms"], prob.sigma, prob.N, n_data)
+    target = floor * (1.0 + fit_tolerance) ** 2
+    a = float(np.clip(np.log10(guess), lo, hi))
+    cur = prob.solve(r_lo["w"], 10 ** a)        # cold: a warm start from decades away is slower
+    fc = _log_ratio(cur, target)
+    low, high = [lo, _log_ratio(r_lo, target), r_lo], None
+    if fc > 0:
+        high = [a, fc, cur]
+        while a - 1 > lo:                 # down a decade at a time until below the target
+            a -= 1
+            nxt = prob.solve(cur, 10 ** a)
+            f = _log_ratio(nxt, target)
+            if f <= 0:
+                low = [a, f, nxt]
+                break
+            high, cur = [a, f, nxt], nxt
+    else:
+        low = [a, fc, cur]
+        while a + 1 <= hi:                # up a decade at a time until above the target
+            a += 1
+            nxt = prob.solve(cur, 10 ** a)
+            f = _log_ratio(nxt, target)
+            if f > 0:
+                high = [a, f, nxt]
+                break
+            low, cur = [a, f, nxt], nxt
+    if high is None:                      # the target is met even at the upper end
+        return low[2], r_lo["ms"], floor
+    if low[1] > 0:                        # even the unregularised fit is above it
+        return low[2], r_lo["ms"], floor
+    return _secant_alpha(prob, target, low, high), r_lo["ms"], floor
 
 
-def _secant_alpha(prob, target, low, high):
-    """Illinois secant in log10 alpha on a bracket [log alpha, F, result] x 2: (last result, lower end's ms)."""
+def _secant_alpha(prob, target, low, high, ftol=2e-3, xtol=0.01):
+    """Illinois secant in log10 alpha on a bracket [log alpha, F, result] x 2.
+
+    Returns the first result within ``ftol`` of the target, else (the bracket narrower than
+    ``xtol`` decades) the bracket's end below the target.
+    """
     (lo, fl, r_lo), (hi, fh, r_hi) = low, high
     side = 0
     for _ in range(25):
+        if hi - lo < xtol:
+            break
         la = (lo * fh - hi * fl) / (fh - fl)
         near = r_lo if abs(la - lo) < abs(la - hi) else r_hi
         r = prob.solve(near, 10 ** la)
         fm = _log_ratio(r, target)
-        if abs(fm) < 0.01 or hi - lo < 1e-3:
-            break
         if fm > 0:
             hi, fh, r_hi = la, fm, r
             if side == -1:
@@ -544,67 +624,9 @@ def _secant_alpha(prob, target, low, high):
             if side == 1:
                 fh /= 2
             side = 1
-    return r, r_lo["ms"]
-
-
-def _resolved(prob, res, kmax, resolve_tol):
-    """Whether a result's kappa is resolved: its equilibrium at 2N lies within ``resolve_tol`` of the fit."""
-    dist, ok, _ = resolution_check(_as_fit(res, prob.N, prob.p, kmax))
-    return ok and dist <= resolve_tol
-
-
-def _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol, guess=RESOLUTION_GUESS):
-    """The fit at the smallest alpha on the decade grid res["alpha"] x 10^k (k >= 0) whose kappa is resolved.
-
-    The search starts at the grid point nearest ``guess`` (the usual outcome on real
-    outlines; never below res's alpha): from a resolved start it steps down a decade at a
-    time while the kappa stays resolved, from an unresolved one up until it is resolved
-    (or ``alpha_max``).  Each step is one warm solve.  For a resolution that grows with
-    alpha, this is the answer of an upward scan from res's alpha, in fewer solves.
-    """
-    a0 = res["alpha"]
-    if _resolved(prob, res, kmax, resolve_tol):
-        return res
-    k = max(int(round(np.log10(guess / a0))), 0) if guess is not None else 0
-    # a jump of k decades: a cold solve from res's shape (a primal-dual warm start from so far
-    # away can take several times the iterations of a cold one)
-    cur = prob.solve(res["w"], min(a0 * 10.0 ** k, alpha_max)) if k > 0 else res
-    if cur is not res and cur["ok"] and _resolved(prob, cur, kmax, resolve_tol):
-        best = cur                                   # resolved: down while it stays resolved
-        for j in range(k - 1, 0, -1):
-            nxt = prob.solve(best, a0 * 10.0 ** j)
-            if not (nxt["ok"] and _resolved(prob, nxt, kmax, resolve_tol)):
-                break
-            best = nxt
-        return best
-    for _ in range(16):                              # unresolved: up a decade at a time
-        if cur["alpha"] >= alpha_max:
-            break
-        cur = prob.solve(cur, min(cur["alpha"] * 10.0, alpha_max))
-        if _resolved(prob, cur, kmax, resolve_tol):
-            break
-    return cur
-
-
-def _search_with_refine(prob, res, d, sd, rounds, kmax, alpha_max, resolve_tol):
-    """The resolution search (:func:`_resolution_alpha`) carrying the first correspondence update.
-
-    With ``rounds`` > 0 the data are re-projected on the discrepancy fit's polygon
-    before the search, so that every solve of the search uses them: that spends one
-    refine round without a solve of its own.  If the search made no solve (the
-    discrepancy fit is already resolved) the old correspondences are restored.
-
-    Returns (result, data_s, refine rounds left).
-    """
-    if rounds <= 0:
-        return _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol), sd, rounds
-    sd_new = _project_on_polygon(_nodes_of(res["w"], prob.N), d)
-    ne_old, prob.ne = prob.ne, _normal_equations(prob.N, d, sd_new)
-    found = _resolution_alpha(prob, res, kmax, alpha_max, resolve_tol)
-    if found is res:
-        prob.ne = ne_old
-        return res, sd, rounds
-    return found, sd_new, rounds - (1 if found["ok"] else 0)
+        if abs(fm) < ftol:
+            return r
+    return r_lo
 
 
 def _refine(prob, res, d, sd, rounds):
@@ -679,36 +701,41 @@ def _minimax(prob, res, d, sd, target, rounds, score):
         sc = score(cur)
         if sc < best_score:
             xy = _nodes_of(cur["w"], N)
-            best, best_score = dict(cur, ms=float(np.mean(_distances(xy, d, sd) ** 2))), sc
+            best, best_score = dict(cur, ms=float(np.mean(_distances(xy, d, sd) ** 2)), weights=wt.copy()), sc
         if best_score <= target:
             break
     log.info("fit_shape: %d minimax refit(s), rebuild distance %.4g (target %.4g)", used, best_score, target)
     return best, best_score, used
 
 
-def _shape_fit(prob, res, ms0, a_disc, kmax, data, normalised, times):
+def _shape_fit(prob, res, ms0, kmax, data, normalised, times):
     """The ShapeFit of the final result, with kappa in closed form on its curve (the exact discrete equilibrium)."""
-    (d, sd), (t0, t_all) = data, times
+    (d, sd, ref), (t0, t_all) = data, times
     N, p, a, sigma = prob.N, prob.p, res["alpha"], prob.sigma
     theta = res["w"][:N]
     xy = _nodes_of(res["w"], N)
     M = joint_moment(xy[:, 0], xy[:, 1], pressure=p)
     kappa = (1.0 / N) * M / np.diff(theta)
     fine = bool(np.all(np.isfinite(kappa)) and np.all(kappa > 0) and abs(xy[-1, 1]) < 1e-8)
+    ok = bool(res["ok"] and fine)
     active = int(np.sum(kappa > 0.99 * kmax))
     t_fit = time.perf_counter() - t0
-    msg = (f"{res['status']}; alpha {a:.3g} (discrepancy {a_disc:.3g}), sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
-           f"(unregularised {np.sqrt(ms0):.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
+    floor = float(np.sqrt(res["floor"])) if np.isfinite(res.get("floor", np.nan)) else float("nan")
+    msg = (f"{res['status']}; alpha {a:.3g} L^3, sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
+           f"(floor {floor:.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
            f"cap {kmax:.3g} active at {active} joints, rebuild distance {res.get('largest', np.nan):.3g}"
            + (f" after {res['minimax_refits']} minimax refit(s)" if res.get("minimax_refits") else ""))
     log.info("fit_shape: %s; %.3f s, %d solves", msg, t_fit, prob.solves)
     return ShapeFit(s=np.arange(1, N) / N, kappa=kappa, theta=theta, xy=xy, moment=M,
                     misfit=float(np.sqrt(res["ms"])), misfit_free=float(np.sqrt(ms0)),
-                    noise=sigma, alpha=a, kappa_max=kmax, active=active,
-                    converged=bool(res["ok"] and fine), iterations=prob.iterations,
-                    solves=prob.solves, time=t_fit, time_total=time.perf_counter() - t_all,
-                    pressure=p, data=d, data_s=sd, normalised=normalised, message=msg,
-                    largest=float(res.get("largest", np.nan)), minimax_refits=int(res.get("minimax_refits", 0)))
+                    misfit_floor=floor, noise=sigma, alpha=a, kappa_max=kmax, active=active,
+                    success=ok, status=Status.SUCCESS if ok else Status.FIT_NOT_CONVERGED,
+                    nit=prob.iterations, solves=prob.solves, time=t_fit,
+                    time_total=time.perf_counter() - t_all, pressure=p, data=d, data_s=sd,
+                    normalised=normalised, message=msg, largest=float(res.get("largest", np.nan)),
+                    minimax_refits=int(res.get("minimax_refits", 0)), weights=res.get("weights"),
+                    problem=FitState(w=res["w"], bounds=prob.bounds, normal=prob.ne, segments=N,
+                                     target=float(res["ms"]), reference=ref))
 
 
 # ----------------------------------------------------------------------------- resolution check

@@ -1,0 +1,313 @@
+r"""Strict bounds on what an outline determines about kappa(s): the envelope of every profile that fits.
+
+What is bounded
+---------------
+A margin that fits the data within the model misfit can carry many stiffness
+profiles, and *pointwise* bounds are vacuous: straightening one segment costs a
+misfit of order h^2 and sends kappa there to the cap.  What the outline does
+determine is how much the margin turns over a stretch, against the moment it
+carries there.  So the envelope bounds the **local harmonic mean**
+
+    K_l(s) = l / int_{s - l/2}^{s + l/2} ds' / kappa(s'),
+
+the stiffness of the stretch of length ``l`` centred on s (its compliance
+``int phi' / M ds`` is a turning angle over a moment): a profile cannot lower
+the compliance of a stretch without straightening it, or raise it without
+bending it, and both move the margin.  ``l`` is the envelope's stated
+resolution length; the band widens as l shrinks (at l -> 0 it reaches the cap
+and the floor).
+
+The admissible set
+------------------
+Every profile of the shape fit's reachable set (:mod:`wingopt.inverse.fit`:
+kappa in [floor, cap], one-signed moment, pinned ends, the fitted chord slack)
+whose RMS distance to the data is at most
+
+    misfit_adm = (1 + 2 tau) misfit_floor,
+
+with ``misfit_floor`` the continuum best fit (the unregularised fit's misfit with
+the noise it absorbed added back: it contains the contour noise) and ``tau`` the
+fit tolerance (:data:`wingopt.inverse.fit.FIT_TOLERANCE`).  The reported
+estimate spends half of that excess (it is the smoothest profile with
+misfit (1 + tau) misfit_floor), so it is a member.  No roughness is imposed on
+the members.
+
+How it is computed
+------------------
+At each centre s_i the lower and upper bound are constrained extremisations
+("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
+``sum_j w_ij / kappa_j`` over the NLP of the fit with the misfit as an inequality
+constraint, warm from the fit.  IPOPT finds local extremes of a nonconvex problem;
+each bound is widened to include the estimate and any member supplied, and
+the tests check the envelope against admissible members built independently
+(random directions, other resolutions, other caps).
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wingopt.discretisation.midpoint import joint_moment
+from wingopt.inverse.fit import NPAR, ShapeFit
+from wingopt.solvers.options import SolverOptions
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Envelope", "stiffness_envelope", "window_weights", "harmonic_mean",
+           "RESOLUTION_LENGTH", "IDENTIFIED_DECADES"]
+
+#: Default resolution length l of the envelope (margin lengths).
+RESOLUTION_LENGTH = 0.1
+#: An s is identified where the envelope is narrower than this many decades (and off the cap and floor).
+IDENTIFIED_DECADES = 1.0
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Lower and upper bounds on the local harmonic mean of kappa over every admissible profile.
+
+    Attributes
+    ----------
+    s : ndarray (n,)         centres of the stretches (margin lengths from the anterior hinge)
+    lower, upper : ndarray   bounds on K_l(s) (kappa / (F L^2))
+    estimate : ndarray       K_l(s) of the reported estimate
+    length : float           the resolution length l
+    misfit_admissible : float  the RMS misfit (L) below which a profile is admissible
+    misfit_floor : float     the continuum best RMS misfit
+    kappa_max, kappa_min : float   the reachable set's cap and floor
+    identified : ndarray (n,) bool  narrower than ``IDENTIFIED_DECADES`` and off the cap and floor
+    success : bool           every extremisation converged (a failed one is replaced by the estimate
+                             and the bound reported as not certain)
+    status, message, nit, solves, time
+    """
+
+    s: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    estimate: np.ndarray
+    length: float
+    misfit_admissible: float
+    misfit_floor: float
+    kappa_max: float
+    kappa_min: float
+    identified: np.ndarray
+    success: bool
+    status: object
+    message: str
+    nit: int = 0
+    solves: int = 0
+    time: float = 0.0
+    converged: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def width(self) -> np.ndarray:
+        """Width of the envelope in decades."""
+        return np.log10(self.upper / self.lower)
+
+    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) at arc positions ``s`` (log-linear between the centres; end values outside)."""
+        s = np.asarray(s, float)
+        return (np.exp(np.interp(s, self.s, np.log(self.lower))),
+                np.exp(np.interp(s, self.s, np.log(self.upper))))
+
+    def identified_at(self, s) -> np.ndarray:
+        """The ``identified`` mask at arc positions ``s`` (the nearest centre's)."""
+        s = np.asarray(s, float)
+        i = np.clip(np.searchsorted(self.s, s), 1, self.s.size - 1)
+        nearest = np.where(np.abs(s - self.s[i - 1]) <= np.abs(self.s[i] - s), i - 1, i)
+        return self.identified[nearest] & (s >= self.s[0] - 1e-12) & (s <= self.s[-1] + 1e-12)
+
+    def contains(self, s_joints, kappa_joints, rtol: float = 1e-6) -> np.ndarray:
+        """Whether a profile (joint samples) has K_l inside the envelope at each centre."""
+        k = harmonic_mean(s_joints, kappa_joints, self.s, self.length)
+        return (k >= self.lower * (1 - rtol)) & (k <= self.upper * (1 + rtol))
+
+
+def window_weights(N: int, centres, length: float) -> np.ndarray:
+    """(n, N-1) weights of the joints j/N in the stretches [c - l/2, c + l/2] (clipped to [0, 1]).
+
+    Joint j stands for the cell [(j - 1/2)/N, (j + 1/2)/N]; its weight is the fraction
+    of the stretch it covers, so each row sums to 1 and ``W @ (1 / kappa)`` is the
+    stretch's mean compliance.
+    """
+    c = np.atleast_1d(np.asarray(centres, float))
+    sj = np.arange(1, N) / N
+    lo = np.clip(c - length / 2, 0.0, 1.0)[:, None]
+    hi = np.clip(c + length / 2, 0.0, 1.0)[:, None]
+    a = np.maximum(sj - 0.5 / N, lo)
+    b = np.minimum(sj + 0.5 / N, hi)
+    W = np.maximum(b - a, 0.0)
+    return W / np.maximum(W.sum(axis=1, keepdims=True), 1e-300)
+
+
+def harmonic_mean(s, kappa, centres, length: float, samples: int = 2001) -> np.ndarray:
+    """K_l at ``centres`` of a profile given by samples (s, kappa), log-linear between them.
+
+    Independent of any fit's grid: the compliance is integrated on ``samples`` points.
+    """
+    s = np.asarray(s, float)
+    lk = np.log(np.asarray(kappa, float))
+    t = np.linspace(0.0, 1.0, samples)
+    comp = np.exp(-np.interp(t, s, lk))
+    out = []
+    for c in np.atleast_1d(np.asarray(centres, float)):
+        lo, hi = max(c - length / 2, 0.0), min(c + length / 2, 1.0)
+        tt = np.linspace(lo, hi, 201)
+        out.append(1.0 / np.mean(np.interp(tt, t, comp)))
+    return np.array(out)
+
+
+_IPOPT_SETTINGS = dict(acceptable_tol=1e-4, acceptable_iter=5, constr_viol_tol=1e-6, mu_strategy="adaptive",
+                       bound_relax_factor=0.0)
+
+
+@functools.lru_cache(maxsize=8)
+def _extremiser(N: int):
+    """IPOPT problem: extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit bounded (built once per N)."""
+    import casadi as ca
+    h = 1.0 / N
+    th = ca.SX.sym("theta", N)
+    x = ca.SX.sym("x", N + 1)
+    y = ca.SX.sym("y", N + 1)
+    q = ca.SX.sym("q", N - 1)
+    m = ca.SX.sym("m", N - 1)
+    u = ca.SX.sym("u", N - 1)
+    w = ca.vertcat(th, x, y, q, m, u)
+    Ad = ca.SX.sym("Ad", N + 1)
+    Ao = ca.SX.sym("Ao", N)
+    bx = ca.SX.sym("bx", N + 1)
+    by = ca.SX.sym("by", N + 1)
+    cw = ca.SX.sym("cw", N - 1)         # signed, scaled window weights
+    rx = ca.SX.sym("rx", N - 1)         # the tube: reference curve at the interior nodes
+    ry = ca.SX.sym("ry", N - 1)
+    it2 = ca.SX.sym("it2", N - 1)       # 1 / half-width^2
+    sc = ca.SX.sym("sc", 3)             # c0, mis scale, p
+    c0, mscale, p = sc[0], sc[1], sc[2]
+    P = ca.vertcat(Ad, Ao, bx, by, cw, rx, ry, it2, sc)
+
+    def quad(v):
+        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
+
+    mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
+    f = ca.dot(cw, ca.exp(-u))
+    M = joint_moment(x, y, pressure=p)
+    g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
+                   (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)), mis * mscale,
+                   ((x[1:-1] - rx) ** 2 + (y[1:-1] - ry) ** 2) * it2)
+    opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=300).ipopt(**_IPOPT_SETTINGS)
+    solver = ca.nlpsol("envelope", "ipopt", {"x": w, "p": P, "f": f, "g": g}, opts)
+    aux = ca.Function("envelope_aux", [w, P], [mis])
+    return solver, aux
+
+
+def _fit_tolerance():
+    from wingopt.inverse.fit import FIT_TOLERANCE
+    return FIT_TOLERANCE
+
+
+def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, centres=None,
+                       misfit_admissible: float | None = None, tube: float | None = None,
+                       members=()) -> Envelope:
+    """The envelope of K_l(s) over every admissible profile of a shape fit (module docstring).
+
+    Parameters
+    ----------
+    fit : ShapeFit
+        A converged fit of :func:`wingopt.inverse.fit.fit_shape` (its own frame: s from
+        the first data point).
+    length : float
+        Resolution length l (margin lengths), in (0, 1].
+    centres : array_like, optional
+        Centres of the stretches; default every l/2 from l/2 to 1 - l/2.
+    misfit_admissible : float, optional
+        RMS misfit (L) below which a profile is admissible; default
+        ``(1 + 2 FIT_TOLERANCE) fit.misfit_floor``.
+    members : sequence of (s_joints, kappa_joints)
+        Admissible profiles known beforehand (for example the fit at 2N); the bounds are
+        widened to contain them.
+
+    Returns
+    -------
+    Envelope
+    """
+    from wingopt.results.status import Status
+    t0 = time.perf_counter()
+    if not isinstance(fit, ShapeFit) or fit.problem is None:
+        raise TypeError(f"fit must be a ShapeFit from fit_shape, got {type(fit).__name__}")
+    length = float(length)
+    if not (np.isfinite(length) and 0.0 < length <= 1.0):
+        raise ValueError(f"length must be in (0, 1] (margin lengths), got {length!r}")
+    st = fit.problem
+    N = st.segments
+    if centres is None:
+        centres = np.arange(length / 2, 1.0 - length / 2 + 1e-9, length / 2)
+    centres = np.atleast_1d(np.asarray(centres, float))
+    if misfit_admissible is None:
+        floor = fit.misfit_floor if np.isfinite(fit.misfit_floor) else fit.misfit
+        misfit_admissible = (1.0 + 2.0 * _fit_tolerance()) * floor
+    ms_adm = float(misfit_admissible) ** 2
+    ms_adm = max(ms_adm, st.target * 1.0001)
+    W = window_weights(N, centres, length)
+    kmin = float(np.exp(st.bounds[0][-1]))
+    kmax = float(fit.kappa_max)
+    est_comp = W @ (1.0 / fit.kappa)
+    solver, aux = _extremiser(N)
+    lbx, ubx, lbg, ubg = st.bounds
+    lbg = np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1)]
+    ubg = np.r_[ubg, 1.0, np.ones(N - 1)]
+    ref = st.reference[1:-1]
+    dev = np.hypot(*(fit.xy[1:-1] - ref).T)
+    slack = max(2.0 * fit.noise, _fit_tolerance() * fit.misfit_floor) if tube is None else float(tube)
+    it2 = 1.0 / (dev + slack) ** 2
+    ne = st.normal
+    lower = 1.0 / est_comp
+    upper = 1.0 / est_comp
+    lower, upper = lower.copy(), upper.copy()
+    ok = np.ones((centres.size, 2), bool)
+    nit = solves = 0
+    w0 = np.clip(st.w, lbx, ubx)
+    for i in range(centres.size):
+        for k, sign in enumerate((-1.0, 1.0)):    # max compliance (lower K), min compliance (upper K)
+            cw = sign * W[i] / est_comp[i]
+            par = np.r_[ne[0], ne[1], ne[2], ne[3], cw, ref[:, 0], ref[:, 1], it2, ne[4], 1.0 / ms_adm,
+                        fit.pressure]
+            sol = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            solves += 1
+            nit += int(stats.get("iter_count", 0))
+            wv = np.asarray(sol["x"]).ravel()
+            good = bool(stats.get("success", False)) or stats.get("return_status") == "Solved_To_Acceptable_Level"
+            ms = float(aux(wv, par))
+            u = wv[4 * N + 1 + N - 1:]
+            comp = float(W[i] @ np.exp(-u))
+            feasible = ms <= ms_adm * (1 + 1e-4)
+            log.debug("  s %.3f %s: %s, %d it, K %.4g (estimate %.4g), rms %.4g", centres[i],
+                      "lower" if sign < 0 else "upper", stats.get("return_status"),
+                      stats.get("iter_count", 0), 1.0 / comp, 1.0 / est_comp[i], np.sqrt(ms))
+            if good and feasible:
+                K = 1.0 / comp
+                lower[i] = min(lower[i], K) if sign < 0 else lower[i]
+                upper[i] = max(upper[i], K) if sign > 0 else upper[i]
+            else:
+                ok[i, k] = False
+    for sj, kj in members:
+        Km = harmonic_mean(sj, kj, centres, length)
+        lower, upper = np.minimum(lower, Km), np.maximum(upper, Km)
+    width = np.log10(upper / lower)
+    identified = (width < IDENTIFIED_DECADES) & (upper < 0.9 * kmax) & (lower > 1.1 * kmin)
+    success = bool(ok.all())
+    msg = (f"envelope of K_l at l = {length:g} L over {centres.size} stretches: profiles with RMS misfit "
+           f"<= {np.sqrt(ms_adm):.3g} L (floor {fit.misfit_floor:.3g}); median width "
+           f"{np.median(width):.2f} decades, identified on {identified.mean():.0%} of the stretches")
+    if not success:
+        msg += f"; {int((~ok).sum())} of {ok.size} extremisations failed (bound kept at the estimate)"
+    log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, solves, time.perf_counter() - t0)
+    return Envelope(s=centres, lower=lower, upper=upper, estimate=1.0 / est_comp, length=length,
+                    misfit_admissible=float(np.sqrt(ms_adm)), misfit_floor=float(fit.misfit_floor),
+                    kappa_max=kmax, kappa_min=kmin, identified=identified, success=success,
+                    status=Status.SUCCESS if success else Status.FIT_NOT_CONVERGED, message=msg,
+                    nit=nit, solves=solves, time=time.perf_counter() - t0, converged=ok)
