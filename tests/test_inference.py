@@ -230,8 +230,10 @@ def test_unreachable_margin_is_reported_as_a_miss():
     """A notch 8 % of L deep: no p = 0 pinned margin comes within 2 % of L of it, so the estimate must fail."""
     xy, _ = _notched(0.12)
     est = infer_stiffness(xy)
-    assert not est.success and est.status is Status.REBUILD_MISS
-    assert est.rebuild_error > est.max_rebuild_error
+    assert not est.success
+    # either the rebuild misses the data, or the fitted curve is not the equilibrium of its kappa
+    assert est.status in (Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM)
+    assert est.rebuild_error > est.max_rebuild_error or est.equilibrium_error > 0.5 * est.max_rebuild_error
 
 
 def test_minimax_refits_reach_a_notch_least_squares_misses():

@@ -20,17 +20,23 @@ and the floor).
 The admissible set
 ------------------
 Every profile of the shape fit's reachable set (:mod:`wingopt.inverse.fit`:
-kappa in [floor, cap], one-signed moment, pinned ends, the fitted chord slack)
-whose RMS distance to the data is at most
+kappa in [floor, cap], one-signed moment, pinned ends, the fitted chord slack) that
 
-    misfit_adm = (1 + 2 tau) misfit_floor,
+1. fits the outline as a whole: RMS distance to the data at most
+   ``misfit_adm = (1 + 2 tau) misfit_floor``, with ``misfit_floor`` the continuum best
+   fit (the unregularised fit's misfit with the noise it absorbed added back: it holds
+   the contour noise) and ``tau`` the fit tolerance
+   (:data:`wingopt.inverse.fit.FIT_TOLERANCE`);
+2. follows it everywhere: every node lies within the reported estimate's own
+   distance from the smoothed outline plus ``delta = max(2 sigma, tau misfit_floor)``
+   (sigma the contour noise), so that a stretch the model cannot follow (a notch)
+   widens the tube there and the envelope with it;
+3. is no rougher than ``ROUGHNESS_BUDGET`` times the estimate:
+   ``int (log kappa)''^2 ds <= ROUGHNESS_BUDGET R_est`` (the stated roughness budget;
+   without one, kappa can oscillate joint by joint at no misfit cost).
 
-with ``misfit_floor`` the continuum best fit (the unregularised fit's misfit with
-the noise it absorbed added back: it contains the contour noise) and ``tau`` the
-fit tolerance (:data:`wingopt.inverse.fit.FIT_TOLERANCE`).  The reported
-estimate spends half of that excess (it is the smoothest profile with
-misfit (1 + tau) misfit_floor), so it is a member.  No roughness is imposed on
-the members.
+The reported estimate spends half of the misfit excess (it is the smoothest profile
+with misfit ``(1 + tau) misfit_floor``), so it is a member.
 
 How it is computed
 ------------------
@@ -47,12 +53,14 @@ from __future__ import annotations
 import functools
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
+import casadi as ca
 import numpy as np
 
 from wingopt.discretisation.midpoint import joint_moment
-from wingopt.inverse.fit import NPAR, ShapeFit
+from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit
+from wingopt.results.status import Status
 from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
@@ -80,8 +88,8 @@ class Envelope:
     misfit_floor : float     the continuum best RMS misfit
     kappa_max, kappa_min : float   the reachable set's cap and floor
     identified : ndarray (n,) bool  narrower than ``IDENTIFIED_DECADES`` and off the cap and floor
-    success : bool           every extremisation converged (a failed one is replaced by the estimate
-                             and the bound reported as not certain)
+    success : bool           every extremisation converged to a local extreme (a bound whose solve
+                             stopped early is its most extreme admissible iterate: ``converged``)
     status, message, nit, solves, time
     """
 
@@ -108,18 +116,25 @@ class Envelope:
         """Width of the envelope in decades."""
         return np.log10(self.upper / self.lower)
 
-    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) at arc positions ``s`` (log-linear between the centres; end values outside)."""
+    def stretch_of(self, s) -> np.ndarray:
+        """Index of the stretch whose centre is nearest to each arc position ``s``."""
         s = np.asarray(s, float)
-        return (np.exp(np.interp(s, self.s, np.log(self.lower))),
-                np.exp(np.interp(s, self.s, np.log(self.upper))))
-
-    def identified_at(self, s) -> np.ndarray:
-        """The ``identified`` mask at arc positions ``s`` (the nearest centre's)."""
-        s = np.asarray(s, float)
+        if self.s.size == 1:
+            return np.zeros(s.shape, int)
         i = np.clip(np.searchsorted(self.s, s), 1, self.s.size - 1)
-        nearest = np.where(np.abs(s - self.s[i - 1]) <= np.abs(self.s[i] - s), i - 1, i)
-        return self.identified[nearest] & (s >= self.s[0] - 1e-12) & (s <= self.s[-1] + 1e-12)
+        return np.where(np.abs(s - self.s[i - 1]) <= np.abs(self.s[i] - s), i - 1, i)
+
+    def on(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lower, upper, identified) at arc positions ``s``: each s takes its stretch's values."""
+        i = self.stretch_of(s)
+        return self.lower[i], self.upper[i], self.identified[i]
+
+    def reversed(self) -> Envelope:
+        """The same envelope with s -> 1 - s (a fit of the margin traversed the other way)."""
+        r = slice(None, None, -1)
+        return replace(self, s=(1.0 - self.s)[r], lower=self.lower[r], upper=self.upper[r],
+                       estimate=self.estimate[r], identified=self.identified[r],
+                       converged=None if self.converged is None else self.converged[r])
 
     def contains(self, s_joints, kappa_joints, rtol: float = 1e-6) -> np.ndarray:
         """Whether a profile (joint samples) has K_l inside the envelope at each centre."""
@@ -161,14 +176,23 @@ def harmonic_mean(s, kappa, centres, length: float, samples: int = 2001) -> np.n
     return np.array(out)
 
 
-_IPOPT_SETTINGS = dict(acceptable_tol=1e-4, acceptable_iter=5, constr_viol_tol=1e-6, mu_strategy="adaptive",
-                       bound_relax_factor=0.0)
+def _tube(dx, dy, hw):
+    """<= 1 inside the tube of half-width hw (a length-scaled form: gradient O(1))."""
+    return (dx ** 2 + dy ** 2) / hw + 1 - hw
+
+
+#: IPOPT settings of the extremisations: warm from the fit (a small barrier parameter), at most
+#: ``MAX_ITERATIONS`` iterations; a feasible last iterate is an admissible member either way.
+_IPOPT_SETTINGS = dict(acceptable_tol=1e-4, acceptable_iter=5, constr_viol_tol=1e-7, mu_strategy="adaptive",
+                       bound_relax_factor=0.0, warm_start_init_point="yes", mu_init=1e-4,
+                       warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
+                       warm_start_mult_bound_push=1e-6)
+MAX_ITERATIONS = 150
 
 
 @functools.lru_cache(maxsize=8)
 def _extremiser(N: int):
     """IPOPT problem: extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit bounded (built once per N)."""
-    import casadi as ca
     h = 1.0 / N
     th = ca.SX.sym("theta", N)
     x = ca.SX.sym("x", N + 1)
@@ -184,10 +208,10 @@ def _extremiser(N: int):
     cw = ca.SX.sym("cw", N - 1)         # signed, scaled window weights
     rx = ca.SX.sym("rx", N - 1)         # the tube: reference curve at the interior nodes
     ry = ca.SX.sym("ry", N - 1)
-    it2 = ca.SX.sym("it2", N - 1)       # 1 / half-width^2
-    sc = ca.SX.sym("sc", 3)             # c0, mis scale, p
-    c0, mscale, p = sc[0], sc[1], sc[2]
-    P = ca.vertcat(Ad, Ao, bx, by, cw, rx, ry, it2, sc)
+    hw = ca.SX.sym("hw", N - 1)         # half-widths of the tube
+    sc = ca.SX.sym("sc", 4)             # c0, mis scale, p, roughness scale
+    c0, mscale, p, rscale = sc[0], sc[1], sc[2], sc[3]
+    P = ca.vertcat(Ad, Ao, bx, by, cw, rx, ry, hw, sc)
 
     def quad(v):
         return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
@@ -197,20 +221,33 @@ def _extremiser(N: int):
     M = joint_moment(x, y, pressure=p)
     g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
                    (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)), mis * mscale,
-                   ((x[1:-1] - rx) ** 2 + (y[1:-1] - ry) ** 2) * it2)
-    opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=300).ipopt(**_IPOPT_SETTINGS)
-    solver = ca.nlpsol("envelope", "ipopt", {"x": w, "p": P, "f": f, "g": g}, opts)
-    aux = ca.Function("envelope_aux", [w, P], [mis])
-    return solver, aux
+                   _tube(x[1:-1] - rx, y[1:-1] - ry, hw),
+                   rscale * h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2))
+    opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS).ipopt(**_IPOPT_SETTINGS)
+    prob = {"x": w, "p": P, "f": f, "g": g}
+    solver = ca.nlpsol("envelope", "ipopt", prob, opts)
+    cold = dict(opts, **{"ipopt.warm_start_init_point": "no", "ipopt.mu_init": 0.1,
+                         "ipopt.max_iter": 2 * MAX_ITERATIONS})
+    retry = ca.nlpsol("envelope_cold", "ipopt", prob, cold)
+    aux = ca.Function("envelope_aux", [w, P], [mis, g])
+    return (solver, retry), aux
 
 
-def _fit_tolerance():
-    from wingopt.inverse.fit import FIT_TOLERANCE
-    return FIT_TOLERANCE
+#: The members' roughness int (log kappa)''^2 ds is at most this multiple of the estimate's.
+ROUGHNESS_BUDGET = 10.0
+#: Largest constraint violation of an admissible member (tube and misfit constraints are O(1) there).
+FEASIBILITY = 1e-6
+
+
+def _violation(w, g, bounds) -> float:
+    """Largest violation of an NLP point's bounds and constraints."""
+    lbx, ubx, lbg, ubg = bounds
+    return float(max(np.max(lbx - w), np.max(w - ubx), np.max(lbg - g), np.max(g - ubg), 0.0))
 
 
 def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, centres=None,
                        misfit_admissible: float | None = None, tube: float | None = None,
+                       roughness: float | None = None,
                        members=()) -> Envelope:
     """The envelope of K_l(s) over every admissible profile of a shape fit (module docstring).
 
@@ -222,10 +259,17 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     length : float
         Resolution length l (margin lengths), in (0, 1].
     centres : array_like, optional
-        Centres of the stretches; default every l/2 from l/2 to 1 - l/2.
+        Centres of the stretches; default the centres of the n = round(1 / l) stretches of
+        length 1 / n that tile the margin (``length`` is then taken as 1 / n).
     misfit_admissible : float, optional
         RMS misfit (L) below which a profile is admissible; default
         ``(1 + 2 FIT_TOLERANCE) fit.misfit_floor``.
+    tube : float, optional
+        The tube's slack delta (L) beyond the estimate's own distance; default
+        ``max(2 sigma, FIT_TOLERANCE misfit_floor)``.
+    roughness : float, optional
+        The roughness budget int (log kappa)''^2 ds; default ``ROUGHNESS_BUDGET`` times
+        the estimate's.
     members : sequence of (s_joints, kappa_joints)
         Admissible profiles known beforehand (for example the fit at 2N); the bounds are
         widened to contain them.
@@ -234,7 +278,6 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     -------
     Envelope
     """
-    from wingopt.results.status import Status
     t0 = time.perf_counter()
     if not isinstance(fit, ShapeFit) or fit.problem is None:
         raise TypeError(f"fit must be a ShapeFit from fit_shape, got {type(fit).__name__}")
@@ -244,25 +287,30 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     st = fit.problem
     N = st.segments
     if centres is None:
-        centres = np.arange(length / 2, 1.0 - length / 2 + 1e-9, length / 2)
+        n = max(int(round(1.0 / length)), 1)
+        length = 1.0 / n
+        centres = (np.arange(n) + 0.5) / n
     centres = np.atleast_1d(np.asarray(centres, float))
     if misfit_admissible is None:
         floor = fit.misfit_floor if np.isfinite(fit.misfit_floor) else fit.misfit
-        misfit_admissible = (1.0 + 2.0 * _fit_tolerance()) * floor
+        misfit_admissible = (1.0 + 2.0 * FIT_TOLERANCE) * floor
     ms_adm = float(misfit_admissible) ** 2
     ms_adm = max(ms_adm, st.target * 1.0001)
     W = window_weights(N, centres, length)
     kmin = float(np.exp(st.bounds[0][-1]))
     kmax = float(fit.kappa_max)
     est_comp = W @ (1.0 / fit.kappa)
-    solver, aux = _extremiser(N)
+    solvers, aux = _extremiser(N)
     lbx, ubx, lbg, ubg = st.bounds
-    lbg = np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1)]
-    ubg = np.r_[ubg, 1.0, np.ones(N - 1)]
+    lbg = np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1), -np.inf]
+    ubg = np.r_[ubg, 1.0, np.ones(N - 1), 1.0]
+    u_est = np.log(fit.kappa)
+    rough = float(np.sum((u_est[2:] - 2 * u_est[1:-1] + u_est[:-2]) ** 2) * N ** 3)
+    budget = ROUGHNESS_BUDGET * max(rough, 1e-12) if roughness is None else float(roughness)
     ref = st.reference[1:-1]
     dev = np.hypot(*(fit.xy[1:-1] - ref).T)
-    slack = max(2.0 * fit.noise, _fit_tolerance() * fit.misfit_floor) if tube is None else float(tube)
-    it2 = 1.0 / (dev + slack) ** 2
+    slack = max(2.0 * fit.noise, FIT_TOLERANCE * fit.misfit_floor) if tube is None else float(tube)
+    hw = dev + slack
     ne = st.normal
     lower = 1.0 / est_comp
     upper = 1.0 / est_comp
@@ -273,27 +321,34 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     for i in range(centres.size):
         for k, sign in enumerate((-1.0, 1.0)):    # max compliance (lower K), min compliance (upper K)
             cw = sign * W[i] / est_comp[i]
-            par = np.r_[ne[0], ne[1], ne[2], ne[3], cw, ref[:, 0], ref[:, 1], it2, ne[4], 1.0 / ms_adm,
-                        fit.pressure]
-            sol = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            stats = solver.stats()
-            solves += 1
-            nit += int(stats.get("iter_count", 0))
-            wv = np.asarray(sol["x"]).ravel()
-            good = bool(stats.get("success", False)) or stats.get("return_status") == "Solved_To_Acceptable_Level"
-            ms = float(aux(wv, par))
-            u = wv[4 * N + 1 + N - 1:]
-            comp = float(W[i] @ np.exp(-u))
-            feasible = ms <= ms_adm * (1 + 1e-4)
-            log.debug("  s %.3f %s: %s, %d it, K %.4g (estimate %.4g), rms %.4g", centres[i],
-                      "lower" if sign < 0 else "upper", stats.get("return_status"),
-                      stats.get("iter_count", 0), 1.0 / comp, 1.0 / est_comp[i], np.sqrt(ms))
-            if good and feasible:
-                K = 1.0 / comp
-                lower[i] = min(lower[i], K) if sign < 0 else lower[i]
-                upper[i] = max(upper[i], K) if sign > 0 else upper[i]
+            par = np.r_[ne[0], ne[1], ne[2], ne[3], cw, ref[:, 0], ref[:, 1], hw, ne[4], 1.0 / ms_adm,
+                        fit.pressure, 1.0 / budget]
+            found = None
+            for attempt, slv in enumerate(solvers):      # warm from the fit; cold if that fails
+                sol = slv(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+                stats = slv.stats()
+                solves += 1
+                nit += int(stats.get("iter_count", 0))
+                wv = np.asarray(sol["x"]).ravel()
+                good = bool(stats.get("success", False))
+                mis, gv = (np.asarray(v).ravel() for v in aux(wv, par))
+                comp = float(W[i] @ np.exp(-wv[5 * N:]))
+                viol = _violation(wv, gv, (lbx, ubx, lbg, ubg))
+                log.debug("  s %.3f %s (%s): %s, %d it, K %.4g (estimate %.4g), rms %.4g, violation %.2g",
+                          centres[i], "lower" if sign < 0 else "upper", "warm" if attempt == 0 else "cold",
+                          stats.get("return_status"), stats.get("iter_count", 0), 1.0 / comp,
+                          1.0 / est_comp[i], np.sqrt(float(mis[0])), viol)
+                if viol <= FEASIBILITY:                    # an admissible member: the bound contains it
+                    found = 1.0 / comp if found is None else (min if sign < 0 else max)(found, 1.0 / comp)
+                if good and viol <= FEASIBILITY:
+                    break
+            ok[i, k] = bool(good and viol <= FEASIBILITY)
+            if found is None:                  # no admissible extreme: the bound says nothing
+                found = kmin if sign < 0 else kmax
+            if sign < 0:
+                lower[i] = min(lower[i], found)
             else:
-                ok[i, k] = False
+                upper[i] = max(upper[i], found)
     for sj, kj in members:
         Km = harmonic_mean(sj, kj, centres, length)
         lower, upper = np.minimum(lower, Km), np.maximum(upper, Km)
@@ -304,7 +359,8 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
            f"<= {np.sqrt(ms_adm):.3g} L (floor {fit.misfit_floor:.3g}); median width "
            f"{np.median(width):.2f} decades, identified on {identified.mean():.0%} of the stretches")
     if not success:
-        msg += f"; {int((~ok).sum())} of {ok.size} extremisations failed (bound kept at the estimate)"
+        msg += (f"; {int((~ok).sum())} of {ok.size} extremisations stopped before a local extreme "
+                "(those bounds are the most extreme admissible profile found)")
     log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, solves, time.perf_counter() - t0)
     return Envelope(s=centres, lower=lower, upper=upper, estimate=1.0 / est_comp, length=length,
                     misfit_admissible=float(np.sqrt(ms_adm)), misfit_floor=float(fit.misfit_floor),

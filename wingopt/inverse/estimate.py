@@ -26,7 +26,7 @@ __all__ = ["StiffnessEstimate", "BAND_KINDS", "EQUILIBRIUM_FRACTION", "positive_
 log = logging.getLogger(__name__)
 
 #: What ``StiffnessEstimate.band`` can be (``band_kind``): None when no band is attached.
-BAND_KINDS = ("bootstrap",)
+BAND_KINDS = ("bootstrap", "envelope")
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,14 @@ class StiffnessEstimate:
     band_kind : str or None
         ``"bootstrap"``: pointwise quantiles of the *reported* estimator (the same
         method and options) re-run on resampled contour noise
-        (:func:`wingopt.inverse.bootstrap.stiffness_band`); None when no band is attached.
+        (:func:`wingopt.inverse.bootstrap.stiffness_band`); ``"envelope"``: strict bounds on
+        the local harmonic mean of kappa over every profile that fits, on stretches of the
+        stated resolution length (:mod:`wingopt.inverse.envelope`; each s takes its
+        stretch's bounds; ``info["envelope"]`` is the :class:`~wingopt.inverse.envelope.Envelope`);
+        None when no band is attached.
+    identified : ndarray of bool, shape (n,), or None
+        With an envelope: where it is narrower than one decade and off the cap and the
+        floor -- where the outline determines kappa at the envelope's resolution.
     residual : float
         RMS moment residual ``kappa phi' - N`` over s (units of F L).
     nit : int
@@ -113,6 +120,7 @@ class StiffnessEstimate:
     stable: bool | None = None
     band: np.ndarray | None = None
     band_kind: str | None = None
+    identified: np.ndarray | None = None
     residual: float = float("nan")
     nit: int = 0
     wall_time: float = float("nan")

@@ -25,41 +25,40 @@ margin lies strictly above the chord: M_j < 0 at every interior joint.
 Data term
 ---------
 The raw points (normalised: hinge at 0, chord on +x, margin above, length unit
-the length of the lightly smoothed curve from :func:`wingopt.inverse.contour.smooth_margin`)
+the length of the lightly smoothed curve from :func:`wingopt.inverse.smoothing.smooth_margin`)
 are given arc-length positions s_k by projecting them on that smoothed curve;
 the model position at s_k is the linear interpolation between nodes.  The
 misfit is the mean squared point-to-model distance (a quadratic form in the
 nodes with a tridiagonal matrix, so the NLP is sparse and built once per N).
-Optionally the correspondences are refreshed by projecting the data on the
-fitted polygon (``refine``; the first round on the discrepancy fit, so that the
-resolution search's solves use it at no extra solve).
 
-Regularisation rule (discrepancy principle)
-------------------------------------------
+Regularisation rule (a property of the continuum problem)
+-------------------------------------------------------
+The penalty alpha int (log kappa)''^2 ds has alpha in units of L^3, and alpha is
+chosen from the data alone, never from N:
+
+- the *misfit floor* is the RMS misfit of the nearly unregularised fit (the lower
+  end of ``alpha_range``) with the noise it absorbed added back,
+  ms_floor = ms(alpha_min) + sigma^2 min(N / M, 1) (:func:`misfit_floor`): for pure
+  noise it is sigma^2 at every N; on real outlines it is the model misfit (about
+  0.2-0.7 % of L), which many kappa share;
+- alpha is the largest value whose RMS misfit is ``(1 + fit_tolerance)`` times the
+  floor (default :data:`FIT_TOLERANCE`, 15 %): the smoothest profile that fits
+  nearly as well as any.  It is bracketed by decade steps and polished by an
+  Illinois secant to 0.1 % in RMS (:func:`_tolerance_alpha`).
+
 sigma is the contour noise per coordinate estimated from third differences
-(robust MAD) by ``smooth_margin``.  alpha is the largest value for which the fit
-WITHOUT the sign constraints has a mean squared distance of 2 sigma^2 (the
-expected residual of pure noise); it is found by a bracketed secant search in
-log alpha (when the lower end of the alpha range already meets that target to the
-search tolerance -- real outlines, whose model error dwarfs the noise -- it is the
-root and no bracket is solved).  The sign constraints are then switched on at that alpha: whatever
-misfit they add is model error (concave stretches the p = 0 model cannot
-follow), not noise, and is reported separately.
+(robust MAD) by ``smooth_margin``.  N is then chosen for discretisation error
+alone: ``benchmarks/inference_resolution.py`` shows kappa converging from N to
+2N and 4N, by much less than the envelope of every profile that fits
+(:mod:`wingopt.inverse.envelope`).  The data correspondences are refreshed once
+by projecting the data on a first fit's polygon (``refine``) before alpha is
+chosen, so that the floor, the fit and the envelope see the same misfit.
 
 kappa_max = ``contrast`` x the kappa of the uniform elastica with the data's
 chord (default contrast 100): a stated modelling cap that replaces the infinite
 stiffness a straight or concave stretch would need; kappa_max / contrast^2 is
 the matching floor (without it the joints next to a hinge, where M -> 0, take
 kappa ~ 1e-8, and the forward solvers lose the equilibrium to round-off).
-
-Resolution rule
----------------
-alpha is then raised to the smallest value on the decade grid alpha_disc x 10^k
-whose kappa is *resolved*: its equilibrium at 2N (the project's Newton from the
-fit) lies within ``resolve_tol`` (1e-3 L) of the fitted curve.  The search
-starts at the grid point nearest 1e-6 (where real outlines end up) with one cold
-solve and moves a decade at a time (down while resolved, up until resolved);
-for a resolution that improves with alpha this is the upward scan's answer.
 
 Largest distance (Lawson's minimax refits)
 -----------------------------------------
@@ -79,6 +78,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
 from wingopt.discretisation.midpoint import joint_moment
@@ -201,7 +201,6 @@ def _nlp(N: int):
     the KKT factorisations are about a third cheaper than with u as an
     expression in (m, q), for the same optimum.
     """
-    import casadi as ca
     h = 1.0 / N
     th = ca.MX.sym("theta", N)
     x = ca.MX.sym("x", N + 1)
@@ -629,15 +628,6 @@ def _secant_alpha(prob, target, low, high, ftol=2e-3, xtol=0.01):
     return r_lo
 
 
-def _refine(prob, res, d, sd, rounds):
-    """``rounds`` refits on the data re-projected on the fitted polygon (kept when converged): (result, data_s)."""
-    a = res["alpha"]
-    for _ in range(int(rounds)):
-        sd2 = _project_on_polygon(_nodes_of(res["w"], prob.N), d)
-        r2 = prob.solve(res, a, _normal_equations(prob.N, d, sd2))
-        if r2["ok"]:
-            res, sd = r2, sd2
-    return res, sd
 
 
 def _rebuild_score(prob, res, kmax, d):

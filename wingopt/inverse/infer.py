@@ -6,6 +6,7 @@ attaches a band (:func:`_attach_band`, the one place the ``band`` argument is re
 """
 from __future__ import annotations
 
+import logging
 import os
 import time
 from dataclasses import replace
@@ -14,12 +15,15 @@ import numpy as np
 
 from wingopt._checks import real
 from wingopt.inverse.bootstrap import DEFAULT_REPLICATES, stiffness_band
+from wingopt.inverse.envelope import RESOLUTION_LENGTH, stiffness_envelope
 from wingopt.inverse.estimate import StiffnessEstimate, with_rebuild
 from wingopt.inverse.estimators import DEFAULT_METHOD, method_options
 from wingopt.inverse.image import validate_points
 from wingopt.inverse.margin import load_margin
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 from wingopt.results.status import Status
+
+log = logging.getLogger(__name__)
 
 __all__ = ["infer_stiffness", "parse_band"]
 
@@ -49,36 +53,42 @@ def parse_band(band):
     """``(kind, replicates)`` asked for by ``infer_stiffness(band=...)``; kind None: no band.
 
     0 or None: no band; a positive int: that many bootstrap replicates; ``"bootstrap"``:
-    ``DEFAULT_REPLICATES``.  Raises ValueError or TypeError naming ``band`` otherwise.
+    ``DEFAULT_REPLICATES``; ``"envelope"``: the envelope of every profile that fits
+    (replicates 0).  Raises ValueError or TypeError naming ``band`` otherwise.
     """
     if isinstance(band, (bool, np.bool_)):
-        raise TypeError("band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
+        raise TypeError("band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
                         f"got {band!r}")
     if isinstance(band, str):
         if band == "bootstrap":
             return "bootstrap", DEFAULT_REPLICATES
-        raise ValueError(f"band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
-                         f"got {band!r}")
+        if band == "envelope":
+            return "envelope", 0
+        raise ValueError(f"band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or "
+                         f"'envelope', got {band!r}")
     if band is None:
         return None, 0
     if isinstance(band, (int, np.integer)):
         if band < 0:
             raise ValueError(f"band must be >= 0 bootstrap replicates, got {band}")
         return ("bootstrap", int(band)) if band else (None, 0)
-    raise TypeError("band must be 0 (no band), a number of bootstrap replicates or 'bootstrap', "
+    raise TypeError("band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
                     f"got {type(band).__name__}")
 
 
-def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int) -> StiffnessEstimate:
+def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int,
+                 resolution_length: float) -> StiffnessEstimate:
     """``est`` with the band ``band`` asks for (``band``, ``band_kind``, ``info["band"]``).
 
     The one dispatch on the kind of band: ``"bootstrap"`` re-runs the reported estimator
-    ``opts`` on resampled contour noise (:mod:`wingopt.inverse.bootstrap`).
+    ``opts`` on resampled contour noise (:mod:`wingopt.inverse.bootstrap`); ``"envelope"``
+    bounds every admissible profile of the shape fit (:mod:`wingopt.inverse.envelope`).
     """
     kind, replicates = parse_band(band)
     if kind is None:
         return est
-    # kind == "bootstrap" (the only other kind parse_band returns)
+    if kind == "envelope":
+        return _with_envelope(est, resolution_length)
     lo, hi = stiffness_band(points, pressure=est.pressure, method=opts, replicates=replicates, seed=seed,
                             geom=est.geometry, max_rebuild_error=est.max_rebuild_error)
     return replace(est, band=np.vstack([lo, hi]), band_kind=kind,
@@ -86,10 +96,37 @@ def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int) -> St
                                               "seed": seed}})
 
 
+def _checked(opts, geom, p, max_rebuild_error, rebuild):
+    """One estimate of ``opts`` on ``geom``, with its rebuild check when asked for."""
+    est = opts.estimate(geom, p, max_rebuild_error=max_rebuild_error)
+    est = replace(est, max_rebuild_error=max_rebuild_error)
+    if rebuild and est.success:
+        est = with_rebuild(est)
+    return est
+
+
+def _with_envelope(est: StiffnessEstimate, length: float) -> StiffnessEstimate:
+    """``est`` with the envelope of its shape fit, in the estimate's frame, as its band."""
+    fit = est.info.get("shape_fit")
+    if fit is None or not fit.success:           # a straight margin, or no converged fit to bound
+        return est
+    env = stiffness_envelope(fit, length=length)
+    if est.info.get("reversed_fit"):
+        env = env.reversed()
+    lo, hi, ident = env.on(est.s)
+    return replace(est, band=np.vstack([lo, hi]), band_kind="envelope", identified=ident,
+                   message=est.message + "; " + env.message,
+                   info={**est.info, "envelope": env,
+                         "band": {"kind": "envelope", "length": env.length,
+                                  "misfit_admissible": env.misfit_admissible,
+                                  "success": env.success}})
+
+
 def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
                     total_pressure: float | None = None, smoothing="gcv", samples: int = 401,
                     rebuild: bool = True, max_rebuild_error: float = 0.02, band: int | str = 0,
-                    seed: int = 0, min_width: float | None = None) -> StiffnessEstimate:
+                    seed: int = 0, min_width: float | None = None,
+                    resolution_length: float = RESOLUTION_LENGTH) -> StiffnessEstimate:
     """Infer kappa(s) / (F L^2) from an ordered open margin, and check the answer.
 
     Parameters
@@ -118,17 +155,23 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
         fit converged.
     max_rebuild_error : float
         The rebuild distance (margin lengths) above which the estimate fails.
-    band : int or "bootstrap"
+    band : int, "bootstrap" or "envelope"
         0: no band.  A positive int: that many bootstrap replicates of the reported
         estimator (the same method and options; ``band_kind="bootstrap"``);
         ``"bootstrap"``: ``DEFAULT_REPLICATES`` of them
-        (:mod:`wingopt.inverse.bootstrap`).
+        (:mod:`wingopt.inverse.bootstrap`).  ``"envelope"`` (default method only):
+        strict bounds on kappa's local harmonic mean over every profile that fits
+        (:mod:`wingopt.inverse.envelope`), with ``identified`` -- what the outline
+        determines.  Contour-noise bootstraps cannot see the model misfit; the envelope can.
     seed : int
         Bootstrap seed.
     min_width : float, optional
         Floor on the automatic smoothing window (margin lengths).  Default: 0 for
         points, :data:`wingopt.inverse.smoothing.IMAGE_MIN_WIDTH` for an image path (as
         the CLI uses for image outlines).
+    resolution_length : float
+        The envelope's resolution length l (margin lengths): it bounds kappa averaged
+        over stretches of this length.  Shorter stretches give wider bounds.
 
     Returns
     -------
@@ -137,7 +180,13 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     t0 = time.perf_counter()
     opts = method_options(method)
     max_rebuild_error = real("max_rebuild_error", max_rebuild_error, positive=True)
-    parse_band(band)                            # bad input fails before the work
+    kind, _ = parse_band(band)                  # bad input fails before the work
+    if kind == "envelope" and opts.name != "shape":
+        raise ValueError(f"band='envelope' bounds the shape fit of the default method 'shape'; "
+                         f"method {opts.name!r} has no envelope (use band='bootstrap')")
+    resolution_length = real("resolution_length", resolution_length, positive=True)
+    if resolution_length > 1.0:
+        raise ValueError(f"resolution_length must be in (0, 1] margin lengths, got {resolution_length}")
     if isinstance(points, (str, os.PathLike)):
         if not os.path.isfile(points):
             raise ValueError(f"points: no file {os.fspath(points)!r} (a str or path is read by "
@@ -160,9 +209,16 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
             message=(f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
                      f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"),
             max_rebuild_error=max_rebuild_error, wall_time=time.perf_counter() - t0)
-    est = opts.estimate(geom, p, max_rebuild_error=max_rebuild_error)
-    est = replace(est, max_rebuild_error=max_rebuild_error)
-    if rebuild and est.success:
-        est = with_rebuild(est)
-    est = _attach_band(est, band, points=pts, opts=opts, seed=seed)
+    est = _checked(opts, geom, p, max_rebuild_error, rebuild)
+    finer = getattr(opts, "finer", None)
+    while rebuild and est.status is Status.NOT_AN_EQUILIBRIUM and finer is not None and finer() is not None:
+        # the fitted curve is not resolved at this N: refine the discretisation, not the smoothing
+        coarse, opts = est, finer()
+        log.info("infer_stiffness: not resolved at N = %d (%s); refitting at N = %d",
+                 coarse.info.get("segments", 0), coarse.message, opts.segments)
+        est = _checked(opts, geom, p, max_rebuild_error, rebuild)
+        est = replace(est, message=est.message + f"; refined from N = {coarse.info.get('segments')} "
+                      f"(not resolved there: {coarse.message})")
+        finer = getattr(opts, "finer", None)
+    est = _attach_band(est, band, points=pts, opts=opts, seed=seed, resolution_length=resolution_length)
     return replace(est, wall_time=time.perf_counter() - t0)

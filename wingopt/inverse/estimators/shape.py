@@ -15,7 +15,7 @@ import numpy as np
 
 from wingopt.inverse.estimate import StiffnessEstimate
 from wingopt.inverse.estimators.base import estimate_from_kappa
-from wingopt.inverse.fit import fit_shape
+from wingopt.inverse.fit import FIT_TOLERANCE, fit_shape
 from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
 __all__ = ["ShapeSpace", "MINIMAX_FRACTION", "fit_in_frame"]
@@ -37,9 +37,12 @@ class ShapeSpace:
     capped at ``contrast`` times the uniform rod's for the data's chord); each
     such curve is an exact discrete equilibrium of
     kappa_j = h (-y_j + p G_j) / (theta_j - theta_{j-1}).  The fit minimises the
-    distance to the data plus a penalty on (log kappa)'' whose weight follows the
-    discrepancy principle (the noise estimate), raised until kappa is resolved
-    at 2N.  See :mod:`wingopt.inverse.fit`.
+    distance to the data plus a penalty on (log kappa)'' whose weight is the
+    continuum problem's: the largest weight whose RMS misfit is ``1 + fit_tolerance``
+    times the misfit floor (the best fit's, with the contour noise it absorbed added
+    back), so that ``segments`` sets the discretisation alone.  See
+    :mod:`wingopt.inverse.fit`; ``band="envelope"`` bounds every profile that fits
+    (:mod:`wingopt.inverse.envelope`).
 
     The chord of the fitted curve may differ from the data's by at most
     ``chord_slack`` (margin lengths; default half the allowed rebuild distance):
@@ -51,6 +54,10 @@ class ShapeSpace:
     to ``minimax_rounds`` Lawson refits move it towards the minimax fit (0: least
     squares only); the rest of the allowance is left for the rebuild's distance
     from the fit.
+
+    ``max_segments``: when the fitted curve is not resolved at ``segments`` (it is not the
+    equilibrium of its own kappa at twice the resolution), the fit is repeated at twice the
+    segments, up to this many (:meth:`finer`).
 
     ``reverse_start``: when the fit's own rebuild still misses, the margin is fitted
     once more traversed the other way round (a second start of the nonconvex fit;
@@ -64,7 +71,14 @@ class ShapeSpace:
     chord_slack: float | None = None
     minimax_rounds: int = 6
     reverse_start: bool = True
+    fit_tolerance: float = FIT_TOLERANCE
+    max_segments: int = 480
 
+    def finer(self):
+        """These options at twice the segments (None beyond ``max_segments``): the refinement
+        :func:`~wingopt.inverse.infer.infer_stiffness` makes when the fitted curve is not the
+        equilibrium of its kappa at another resolution (discretisation, not smoothing)."""
+        return replace(self, segments=2 * self.segments) if 2 * self.segments <= self.max_segments else None
 
     def estimate(self, geom: SmoothMargin, pressure: float, *,
                  max_rebuild_error: float = 0.02) -> StiffnessEstimate:
@@ -78,12 +92,13 @@ class ShapeSpace:
                 "segments": self.segments, "kappa_joints": (sf, kf), "solves": fit.solves,
                 "fit_largest_distance": fit.largest, "minimax_refits": fit.minimax_refits,
                 "reversed_fit": reversed_fit, "anchor": xy[0].copy()}
-        conv = fit.converged
+        info["shape_fit"] = fit
+        conv = fit.success
         msg = (("shape fit converged" if conv else "shape fit did not converge") + f" ({fit.message}"
                + ("; fitted hinge to hinge the other way round, whose rebuild lies closer" if reversed_fit else "")
                + ")")
         return estimate_from_kappa(geom, pressure, self.name, k, info, converged=conv, message=msg,
-                                   nit=fit.iterations)
+                                   nit=fit.nit)
 
 
 def _shape_fits(geom, p, opts, max_rebuild_error):
@@ -99,7 +114,8 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
     """
     slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
     kw = dict(segments=opts.segments, contrast=opts.contrast, fix_chord=slack,
-              max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds)
+              max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds,
+              fit_tolerance=opts.fit_tolerance)
     fit = fit_shape(geom, p, **kw)
     if not (opts.reverse_start and fit.largest > max_rebuild_error):
         return fit, False
@@ -107,9 +123,9 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
                          samples=geom.s.size)
     other = fit_shape(back, p, **kw)
     log.info("shape fit: rebuild distance %.4g this way, %.4g the other way round", fit.largest, other.largest)
-    flip = bool(other.converged and other.largest < fit.largest)
+    flip = bool(other.success and other.largest < fit.largest)
     kept = other if flip else fit
-    return replace(kept, solves=fit.solves + other.solves, iterations=fit.iterations + other.iterations), flip
+    return replace(kept, solves=fit.solves + other.solves, nit=fit.nit + other.nit), flip
 
 
 def fit_in_frame(fit, geom: SmoothMargin, reversed_fit: bool):
