@@ -7,6 +7,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import _browser as br
 import numpy as np
@@ -322,3 +323,46 @@ def test_browser_export_round_trips_through_wingopt_solve(tmp_path):
     from wingopt.design.cli import load_input
     back, _ = load_input(csv_path)
     np.testing.assert_allclose(back.kappa, pts["k"], rtol=1e-12)
+
+
+@needs_browser
+def test_browser_page_fits_is_to_scale_and_refuses_quietly(tmp_path):
+    """At 1280 x 800 both plots show; over an image the margin plot is to scale; a refused
+    entry logs one line (no traceback); without an outline the fit button is not primary;
+    under load control the chord slider is disabled and shows the solved chord."""
+    image = Path(__file__).resolve().parent / "data" / "wings" / "mosquito_balrog_ae_aegypti_01.png"
+    with br.design_server(image) as (url, proc), br.browser_page(1280, 800) as page:
+        br.wait_ready(page, url)
+        boxes = [page.locator(".bk-Figure").nth(i).bounding_box() for i in range(2)]
+        assert all(b["x"] + b["width"] <= 1280 and b["y"] + b["height"] <= 800 for b in boxes), boxes
+        r = page.evaluate("() => { const p = Bokeh.documents[0].get_model_by_name('margin-plot'); return "
+                          "[p.x_range.start, p.x_range.end, p.y_range.start, p.y_range.end, p.inner_width, "
+                          "p.inner_height]; }")
+        assert (r[1] - r[0]) / r[4] == pytest.approx((r[3] - r[2]) / r[5], rel=0.01)
+        n = len(br.source_data(page, "kappa-points")["k"])
+        before = br.source_data(page, "margin")
+        br.type_kappa(page, "abc")
+        page.locator(".wingopt-error-text").first.wait_for(state="visible", timeout=10000)
+        br.type_kappa(page, ", ".join(["0.05"] * (n - 1) + ["-0.1"]))
+        deadline = time.monotonic() + 10
+        while "-0.1" not in (br.error_text(page) or "") and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert "refused" in br.error_text(page) and br.source_data(page, "margin") == before
+        status = br.status_text(page)
+        solved = float(status.split("chord = ")[1].split(",")[0])
+        label = page.get_by_text("chord d / L (solved)").first.evaluate(
+            "e => e.closest('.bk-input-group, .bk-slider-title, div').innerText")
+        shown = float(label.split(":")[-1])
+        assert shown == pytest.approx(solved, abs=6e-4), (label, status)
+        time.sleep(0.5)
+        proc.terminate()
+        out = proc.stdout.read()
+    lines = [ln for ln in out.splitlines() if ln.strip() and "serving at" not in ln]
+    assert len(lines) == 2, out[:3000]
+    assert "refused" in lines[0] and "abc" in lines[0] and "-0.1" in lines[1]
+    assert "Traceback" not in out
+    assert 0 < solved < 0.2
+    with br.design_server() as (url, _proc), br.browser_page(1280, 800) as page:
+        br.wait_ready(page, url)
+        cls = page.get_by_text("fit kappa to the outline").evaluate("e => e.closest('button').className")
+        assert "bk-btn-primary" not in cls and "bk-btn-light" in cls

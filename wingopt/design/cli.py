@@ -77,7 +77,14 @@ def design_main(argv=None) -> int:
         start, overlay = load_input(args.input, args.hinge)
     except (ValueError, TypeError) as exc:
         return _fail(str(exc))
+    import logging
+
     from wingopt.design.page import serve
+    handler = logging.StreamHandler(sys.stderr)      # the page's one-line reports (refused entries)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    page_log = logging.getLogger("wingopt.design")
+    page_log.addHandler(handler)
+    page_log.setLevel(logging.INFO)
 
     def ready(url):
         print(f"wingopt design: serving at {url}  (Ctrl-C stops)", flush=True)

@@ -18,7 +18,7 @@ from functools import partial
 
 import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, PointDrawTool
+from bokeh.models import BoxZoomTool, ColumnDataSource, PointDrawTool
 from bokeh.plotting import figure
 
 from wingopt.design.live import LIVE_TOLERANCE, CoalescingSolver, Outcome, display_curve
@@ -42,6 +42,9 @@ POINTS = "control points (drag)"
 LOADED = "loaded / fitted kappa"
 FIT_POINTS = 21
 _STABLE, _UNSTABLE = "#1b9e77", "#d95f02"
+# plot frames in screen pixels: the page fits a 1280 x 800 window (sidebar 300 px)
+MARGIN_FRAME = (470, 400)
+KAPPA_FRAME = (300, 400)
 
 
 def _label(text):
@@ -92,9 +95,10 @@ class DesignApp:
 
     # ------------------------------------------------------------------ figures
     def _build_figures(self):
-        m = figure(width=560, height=460, match_aspect=True, title="margin",
-                   tools="pan,wheel_zoom,box_zoom,reset,save", name="margin-plot",
+        m = figure(frame_width=MARGIN_FRAME[0], frame_height=MARGIN_FRAME[1], title="margin",
+                   tools="pan,wheel_zoom,reset,save", name="margin-plot",
                    x_range=(-0.45, 0.75), y_range=(-0.12, 0.75))
+        m.add_tools(BoxZoomTool(match_aspect=True))
         self.image_src = ColumnDataSource(dict(image=[], x=[], y=[], dw=[], dh=[]), name="image")
         m.image(image="image", x="x", y="y", dw="dw", dh="dh", source=self.image_src,
                 palette="Greys256", alpha=0.6, level="image")
@@ -112,8 +116,10 @@ class DesignApp:
         m.legend.location = "top_left"
         m.legend.background_fill_alpha = 0.6
         self.margin_fig = m
+        self._set_ranges(-0.45, 0.75, -0.12, 0.75)
 
-        k = figure(width=460, height=460, y_axis_type="log", title="kappa(s) / (F L^2), log scale",
+        k = figure(frame_width=KAPPA_FRAME[0], frame_height=KAPPA_FRAME[1], y_axis_type="log",
+                   title="kappa(s) / (F L^2), log scale",
                    tools="pan,wheel_zoom,reset,save", name="kappa-plot", x_range=(-0.03, 1.03),
                    y_range=(3e-3, 1.0), x_axis_label="s / L")
         self.curve_src = ColumnDataSource(dict(s=[], k=[]), name="kappa-curve")
@@ -139,8 +145,17 @@ class DesignApp:
         x0, y0, w, h = ov.extent
         if ov.image is not None:
             self.image_src.data = dict(image=[ov.image], x=[x0], y=[y0], dw=[w], dh=[h])
-        self.margin_fig.x_range.start, self.margin_fig.x_range.end = x0, x0 + w
-        self.margin_fig.y_range.start, self.margin_fig.y_range.end = y0, y0 + h
+        self._set_ranges(x0, x0 + w, y0, y0 + h)
+
+    def _set_ranges(self, x0, x1, y0, y1):
+        """Show at least [x0, x1] x [y0, y1] to scale: one data unit is as many pixels in x as
+        in y (the shorter side is widened about its centre)."""
+        fw, fh = MARGIN_FRAME
+        per_px = max((x1 - x0) / fw, (y1 - y0) / fh)
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        xr, yr = self.margin_fig.x_range, self.margin_fig.y_range
+        xr.start, xr.end = cx - 0.5 * per_px * fw, cx + 0.5 * per_px * fw
+        yr.start, yr.end = cy - 0.5 * per_px * fh, cy + 0.5 * per_px * fh
 
     # ------------------------------------------------------------------ widgets
     def _build_widgets(self):
@@ -157,7 +172,8 @@ class DesignApp:
         self.control = w.RadioButtonGroup(**_label("load"), options=["force F", "chord d"],
                                           value="chord d" if st.control == "chord" else "force F")
         self.force = w.FloatSlider(**_label("F"), start=0.1, end=5.0, step=0.01, value=st.force)
-        self.chord = w.FloatSlider(**_label("chord d / L"), start=-0.9, end=0.95, step=0.005, value=st.chord)
+        self.chord = w.FloatSlider(**_label("chord d / L"), start=-0.9, end=0.95, step=0.001, value=st.chord,
+                                   format="0.000")
         self.pressure = w.FloatSlider(**_label("pressure p L / F"), start=-2.0, end=2.0, step=0.01,
                                       value=st.pressure)
         self.start = w.Select(**_label("start (anterior) end"), options=["pinned", "clamped"], value=st.start)
@@ -167,8 +183,12 @@ class DesignApp:
         self.end_angle = w.FloatSlider(**_label("end angle (deg)"), start=-180, end=180, step=0.5,
                                        value=st.end_angle_deg, visible=st.end == "clamped")
         self.eq_button = w.Button(**_button("all equilibria", "default"))
-        self.fit_button = w.Button(**_button("fit kappa to the outline", "primary"),
-                                   disabled=self.overlay is None)
+        # without an outline the fit button is disabled, and looks it (light, not primary)
+        self.fit_button = w.Button(**_button("fit kappa to the outline",
+                                             "primary" if self.overlay is not None else "light"),
+                                   disabled=self.overlay is None,
+                                   description=None if self.overlay is not None else
+                                   "start the designer on a wing image or outline to fit kappa")
         self.toml_dl = w.FileDownload(callback=self._toml_file, filename="wing.toml",
                                       **_button("export scene (.toml)", "success"))
         self.csv_dl = w.FileDownload(callback=self._csv_file, filename="kappa.csv",
@@ -183,8 +203,7 @@ class DesignApp:
         self.scale.param.watch(lambda e: self._edit(scale=float(e.new)), "value")
         self.npoints.param.watch(self._on_npoints, "value")
         self.kappa_text.param.watch(self._on_kappa_text, "value")
-        self.control.param.watch(lambda e: self._edit(control="chord" if e.new == "chord d" else "force"),
-                                 "value")
+        self.control.param.watch(self._on_control, "value")
         self.force.param.watch(lambda e: self._edit(force=float(e.new)), "value")
         self.chord.param.watch(lambda e: self._edit(chord=float(e.new)), "value")
         self.pressure.param.watch(lambda e: self._edit(pressure=float(e.new)), "value")
@@ -199,7 +218,42 @@ class DesignApp:
             "## wingopt design", self.mode, self.param_box, self.scale, self.npoints, self.kappa_text,
             "### loads", self.control, self.force, self.chord, self.pressure,
             "### ends", self.start, self.start_angle, self.end, self.end_angle,
-            "### actions", self.eq_button, self.fit_button, self.toml_dl, self.csv_dl, width=330)
+            "### actions", self.eq_button, self.fit_button, self.toml_dl, self.csv_dl, width=300)
+        self._sync_load_sliders()
+
+    def _on_control(self, event):
+        """Switch load control; the newly held quantity starts at its solved value (no jump)."""
+        if self._syncing:
+            return
+        changes = {"control": "chord" if event.new == "chord d" else "force"}
+        sh = self.shape
+        if sh is not None and sh.success:
+            if changes["control"] == "chord":
+                changes["chord"] = float(np.clip(round(sh.chord / sh.length, 3), self.chord.start,
+                                                 self.chord.end))
+        self._edit(**changes)
+        self._sync_load_sliders()
+
+    def _sync_load_sliders(self):
+        """The slider of the quantity the solve computes is disabled and shows the solved value
+        (the chord under load control, F under chord control)."""
+        chord_ctl = self.state.control == "chord"
+        self.chord.disabled, self.force.disabled = not chord_ctl, chord_ctl
+        sh = self.shape
+        self._syncing = True
+        try:
+            if sh is not None and np.isfinite(sh.chord) and not chord_ctl:
+                self.chord.value = float(np.clip(sh.chord / sh.length, self.chord.start, self.chord.end))
+            elif sh is not None and np.isfinite(sh.force) and chord_ctl:
+                self.force.value = float(np.clip(sh.force, self.force.start, self.force.end))
+        finally:
+            self._syncing = False
+        for wdg, out, label in ((self.chord, not chord_ctl, "chord d / L"), (self.force, chord_ctl, "F")):
+            text = f"{label} (solved)" if out else label
+            if "label" in pn.widgets.Widget.param:
+                wdg.label = text
+            else:
+                wdg.name = text
 
     def _build_params(self):
         st = self.state
@@ -218,6 +272,17 @@ class DesignApp:
         return ", ".join(f"{v:.4g}" for v in st.kappa)
 
     # ------------------------------------------------------------------ edits
+    def _refuse(self, exc):
+        """A refused entry: the banner in the page, one log line, the widgets back to the state.
+
+        The widgets are reset on the next tick, under the document lock: Panel runs widget
+        callbacks outside it, and changing a Bokeh source there raises (a long traceback per
+        refused entry)."""
+        msg = f"refused: {exc}"
+        log.warning("wingopt design: %s", msg)
+        self._show_error(msg)
+        self._schedule(self._sync_points)
+
     def _show_error(self, msg):
         self.error_message = msg
         self.error.object = f"<span class='wingopt-error-text'>{html.escape(msg)}</span>" if msg else ""
@@ -231,8 +296,7 @@ class DesignApp:
             new = self.state.replace(**changes)
             new.scene()
         except (KappaError, ValueError, TypeError) as exc:
-            self._show_error(f"refused: {exc}")
-            self._sync_points()
+            self._refuse(exc)
             return False
         self.state = new
         self._show_error("")
@@ -253,8 +317,7 @@ class DesignApp:
         try:
             state = self.state.with_points(s, k)
         except (KappaError, ValueError) as exc:
-            self._show_error(f"refused: {exc}")
-            self._sync_points()
+            self._refuse(exc)
             return
         self.state = state
         self._show_error("")
@@ -270,8 +333,7 @@ class DesignApp:
                 raise KappaError(f"kappa must lie in [{KAPPA_MIN:g}, {KAPPA_MAX:g}]")
             state = self.state.with_points(self.state.s, k)
         except (KappaError, ValueError) as exc:
-            self._show_error(f"refused: {exc}")
-            self._sync_points()
+            self._refuse(exc)
             return
         self.state = state
         self._show_error("")
@@ -311,7 +373,7 @@ class DesignApp:
                 new = self.state.replace(mode="profile", profile=event.new, params=params)
                 new = new.resampled(len(new.s))
             except (KappaError, ValueError) as exc:
-                self._show_error(f"refused: {exc}")
+                self._refuse(exc)
                 return
             self.state = new
             self._build_params()
@@ -327,7 +389,7 @@ class DesignApp:
         try:
             new = self.state.replace(params=tuple(params.items())).resampled(len(self.state.s))
         except (KappaError, ValueError) as exc:
-            self._show_error(f"refused: {exc}")
+            self._refuse(exc)
             return
         self.state = new
         self._show_error("")
@@ -337,10 +399,10 @@ class DesignApp:
         try:
             new = self.state.resampled(int(event.new))
         except (KappaError, ValueError) as exc:
-            self._show_error(f"refused: {exc}")
+            self._refuse(exc)
             return
         self.state = new
-        self._sync_points()
+        self._schedule(self._sync_points)
         if new.mode == "points":
             self._submit()
 
@@ -409,6 +471,7 @@ class DesignApp:
             self.margin_src.data = dict(x=x, y=y)
             self._grow_ranges(x, y)
             self.hinge_src.data = dict(x=[0.0, float(sh.x[-1])], y=[0.0, float(sh.y[-1])])
+            self._sync_load_sliders()
             if out.seq == self.solver.submitted and self.error_message.startswith("solve failed"):
                 self._show_error("")
         else:
@@ -419,14 +482,13 @@ class DesignApp:
         self.status.object = f"<div class='wingopt-status-text'>{self._status_html(out)}</div>"
 
     def _grow_ranges(self, x, y):
-        """Widen the margin plot's ranges (never shrink them) so the whole margin shows."""
+        """Widen the margin plot's ranges (never shrink them) so the whole margin shows, to scale."""
         pad = 0.05
-        for rng, v in ((self.margin_fig.x_range, x), (self.margin_fig.y_range, y)):
-            lo, hi = float(np.min(v)) - pad, float(np.max(v)) + pad
-            if lo < rng.start:
-                rng.start = lo
-            if hi > rng.end:
-                rng.end = hi
+        xr, yr = self.margin_fig.x_range, self.margin_fig.y_range
+        x0, x1 = min(xr.start, float(np.min(x)) - pad), max(xr.end, float(np.max(x)) + pad)
+        y0, y1 = min(yr.start, float(np.min(y)) - pad), max(yr.end, float(np.max(y)) + pad)
+        if (x0, x1, y0, y1) != (xr.start, xr.end, yr.start, yr.end):
+            self._set_ranges(x0, x1, y0, y1)
 
     def _status_html(self, out: Outcome) -> str:
         sh = self.shape
@@ -524,7 +586,7 @@ class DesignApp:
                                             pressure=float(est.pressure), mode="scene", loaded=fitted,
                                             scale=1.0).resampled(FIT_POINTS)
         except (KappaError, ValueError) as exc:
-            self._show_error(f"refused: {exc}")
+            self._refuse(exc)
             return
         self._set_mode_widget(LOADED)
         self.scale.value = 1.0
