@@ -49,7 +49,7 @@ import wingopt.solvers.ipopt  # noqa: E402
 from benchmarks._report import md_table  # noqa: E402
 from wingopt import profiles  # noqa: E402
 from wingopt import references as ref  # noqa: E402
-from wingopt._threads import limited  # noqa: E402
+from wingopt.threads import limited  # noqa: E402
 
 log = logging.getLogger("benchmarks.forward")
 HERE = Path(__file__).resolve().parent

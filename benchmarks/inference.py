@@ -20,7 +20,7 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
 command without its argument parsing, CSV/JSON writing included) with every cache cleared first.
 Timings are wall-clock seconds of one run each on a shared machine: expect +-20 %.
 
-Threads: ``main`` caps the BLAS/OpenMP pools at one thread (:func:`wingopt._threads.limited`);
+Threads: ``main`` caps the BLAS/OpenMP pools at one thread (:func:`wingopt.threads.limited`);
 on a 2-core machine two concurrent runs otherwise oversubscribe the cores.
 """
 from __future__ import annotations
@@ -36,7 +36,7 @@ from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import wingopt
-from wingopt._threads import limited
+from wingopt.threads import limited
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:

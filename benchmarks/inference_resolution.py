@@ -28,7 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import wingopt  # noqa: F401
-from wingopt._threads import limited
+from wingopt.threads import limited
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:

@@ -138,7 +138,7 @@ def test_every_module_level_cache_is_in_the_registry():
 def test_import_changes_no_environment_and_the_cli_limits_threads():
     code = ("import os; before = dict(os.environ); import wingopt; "
             "assert dict(os.environ) == before, 'import wingopt changed os.environ'; "
-            "import threadpoolctl; from wingopt._threads import limit_threads\n"
+            "import threadpoolctl; from wingopt.threads import limit_threads\n"
             "with limit_threads(1):\n"
             "    info = threadpoolctl.threadpool_info()\n"
             "    assert info and all(i['num_threads'] == 1 for i in info), info\n"

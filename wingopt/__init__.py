@@ -20,6 +20,10 @@ Layers, each a subpackage (lower layers never import higher ones):
 - :mod:`wingopt.vertex`: the hybrid cell vertex model;
 - :mod:`wingopt.io`, :mod:`wingopt.cli`.
 
+:mod:`wingopt.caches` is the one registry of caches (emptied by :func:`clear_caches`),
+:mod:`wingopt.threads` limits the BLAS thread pools where work starts (the CLI, batch workers)
+and :mod:`wingopt.plotting` draws results.
+
 The paper's figures are the problem scripts of the package :mod:`problems`, installed
 beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 """

@@ -57,10 +57,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from wingopt import _json
-from wingopt._threads import limited
 from wingopt.batch_qc import safe_name as _safe
 from wingopt.inverse.infer import parse_band
 from wingopt.results.status import Status
+from wingopt.threads import limited
 
 __all__ = ["BatchParams", "BatchResult", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many", "read_batch",
            "start_cluster", "THREAD_ENV", "WING_COLUMNS", "IMAGE_SUFFIXES", "CONTOUR_SUFFIXES"]

@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 from wingopt import _json
-from wingopt._threads import limited
+from wingopt.threads import limited
 
 __all__ = ["main", "problems_dir", "find_problems"]
 

@@ -11,7 +11,9 @@ and the batch workers therefore run their work inside :func:`limit_threads`;
 scipy's LAPACK and CasADi's IPOPT plugin, which brings CasADi's own OpenBLAS --
 so that threadpoolctl finds them, and teaches threadpoolctl CasADi's OpenBLAS
 (``libcasadi-tp-openblas``, a name it does not know).  ``WINGOPT_THREADS=N``
-chooses N (default 1); ``WINGOPT_THREADS=0`` leaves the pools alone.
+chooses N (default 1); ``WINGOPT_THREADS=0`` leaves the pools alone.  Scripts
+that run many solves in parallel processes do the same: ``with limit_threads():``
+in each worker, or :func:`limited` on its entry function.
 """
 from __future__ import annotations
 
@@ -59,7 +61,7 @@ def limit_threads(n: int | None = None):
 
     Examples
     --------
-    >>> from wingopt._threads import limit_threads
+    >>> from wingopt.threads import limit_threads
     >>> with limit_threads(1):
     ...     pass
     """
