@@ -80,7 +80,7 @@ WING_COLUMNS = [
     "file", "id", "kind", "image", "record", "success", "status", "message",
     "rebuild_error", "equilibrium_error", "length", "length_units", "scale", "length_physical",
     "chord", "hinge_rule", "pressure_lo", "pressure_hi", "side", "mirrored", "branch", "stable",
-    "method", "kappa_min", "kappa_max", "fit_time", "time", "qc", "worker",
+    "method", "band_kind", "identified_fraction", "kappa_min", "kappa_max", "fit_time", "time", "qc", "worker",
 ]
 
 #: The long junctions table (``junctions.csv`` with ``junctions=``), in this column order.
@@ -97,8 +97,9 @@ class BatchResult:
         One row per input, in input order (:data:`WING_COLUMNS`), each with the wing's own
         ``success``, ``status`` and ``message``.
     kappa : pandas.DataFrame
-        The long kappa table: file, s, kappa[, band_lo, band_hi], kappa_input[, kappa_physical],
-        success (one block of ``grid`` rows per wing that has a kappa).
+        The long kappa table: file, s, kappa, band_lo, band_hi, identified, kappa_input[,
+        kappa_physical], success (one block of ``grid`` rows per wing that has a kappa; the band
+        columns NaN without a band, ``identified`` 1/0 on an envelope's stretches, else NaN).
     junctions : pandas.DataFrame or None
         With ``junctions=``: the long junctions table (:data:`JUNCTION_COLUMNS`; s on the input
         margin, s_kappa on the smoothed one kappa is given on).
@@ -447,7 +448,8 @@ def _junction_landmarks(job, params: BatchParams, info, y_up):
 @limited
 def run_job(job: dict, params) -> dict:
     """Run one wing; never raises.  Returns plain data: ``row`` (the wings-table row),
-    ``kappa``/``band_lo``/``band_hi`` on the grid (or None), ``margin``/``rebuilt`` (input
+    ``kappa``/``band_lo``/``band_hi``/``identified`` on the grid (or None; ``identified`` 1/0
+    from an envelope, NaN for a bootstrap band), ``margin``/``rebuilt`` (input
     coordinates, thinned), ``out_margin``/``out_rebuilt`` (y-up, mirrored as asked: what
     ``rebuilt.tps`` holds), ``hinge`` and ``image_shape``.
 
@@ -461,7 +463,7 @@ def run_job(job: dict, params) -> dict:
         out = p.pop("out", None)
         params = BatchParams(**p)
     row = _base_row(job)
-    res = {"row": row, "kappa": None, "band_lo": None, "band_hi": None, "margin": None,
+    res = {"row": row, "kappa": None, "band_lo": None, "band_hi": None, "identified": None, "margin": None,
            "rebuilt": None, "out_margin": None, "out_rebuilt": None, "hinge": None,
            "image_shape": None, "outline": None, "junctions": None,
            "fingerprint": job.get("fingerprint")}
@@ -487,7 +489,10 @@ def run_job(job: dict, params) -> dict:
         row.update(success=bool(est.success), status=est.status.name, message=est.message,
                    rebuild_error=float(est.rebuild_error), equilibrium_error=float(est.equilibrium_error),
                    length=float(est.length), chord=float(est.chord), branch=est.branch,
-                   stable=est.stable, method=est.method, fit_time=float(est.wall_time))
+                   stable=est.stable, method=est.method, band_kind=est.band_kind,
+                   fit_time=float(est.wall_time))
+        if est.identified is not None:
+            row["identified_fraction"] = float(np.mean(est.identified))
         scale = job.get("scale") if job.get("scale") is not None else params.scale
         row["scale"] = scale
         if scale is not None:
@@ -498,8 +503,8 @@ def run_job(job: dict, params) -> dict:
             res["kappa"] = k
             row["kappa_min"], row["kappa_max"] = float(np.nanmin(k)), float(np.nanmax(k))
             if est.band is not None:
-                res["band_lo"] = np.interp(grid, est.s, est.band[0])
-                res["band_hi"] = np.interp(grid, est.s, est.band[1])
+                from wingopt.inverse.features import band_columns
+                res["band_lo"], res["band_hi"], res["identified"] = band_columns(est, grid)
         try:
             lo, hi = pressure_interval(est.geometry)
             row["pressure_lo"], row["pressure_hi"] = float(lo), float(hi)
@@ -784,17 +789,18 @@ def _tables(ordered, params: BatchParams):
             continue
         row = r["row"]
         d = {"file": row["file"], "s": grid, "kappa": np.asarray(k, float)}
-        if r.get("band_lo") is not None:
-            d["band_lo"], d["band_hi"] = np.asarray(r["band_lo"]), np.asarray(r["band_hi"])
+        nan = np.full(grid.shape, np.nan)
+        for c in ("band_lo", "band_hi", "identified"):      # NaN without a band (and in older records)
+            d[c] = nan if r.get(c) is None else np.asarray(r[c], float)
         L = row.get("length")
         d["kappa_input"] = d["kappa"] * (L**2 if L is not None else np.nan)
         if row.get("length_physical") is not None:
             d["kappa_physical"] = d["kappa"] * row["length_physical"] ** 2
         d["success"] = bool(row["success"])
         parts.append(pd.DataFrame(d))
-    cols = ["file", "s", "kappa", "kappa_input", "success"]
+    cols = ["file", "s", "kappa", "band_lo", "band_hi", "identified", "kappa_input", "success"]
     kappa = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
-    front = [c for c in ("file", "s", "kappa", "band_lo", "band_hi", "kappa_input",
+    front = [c for c in ("file", "s", "kappa", "band_lo", "band_hi", "identified", "kappa_input",
                          "kappa_physical", "success") if c in kappa.columns]
     return wings, kappa[front]
 

@@ -91,7 +91,12 @@ def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
     k = res.get("kappa")
     if k is not None:
         s = np.linspace(0, 1, len(k))
-        if res.get("band_lo") is not None:
+        env = est.info.get("envelope") if est is not None and est.band_kind == "envelope" else None
+        if env is not None:
+            from wingopt.plotting.envelope import draw_envelope
+            draw_envelope(ak, env, label=False, estimate=False)
+            ak.set_yscale("log")
+        elif res.get("band_lo") is not None:
             ak.fill_between(s, res["band_lo"], res["band_hi"], color="tab:orange", alpha=0.3,
                             label="band")
         ak.plot(s, k, color="tab:blue" if row.get("success") else "tab:red")

@@ -83,10 +83,12 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
 
 
 def band_request(text):
-    """``--band``: a count of bootstrap replicates (``"20"`` -> 20) or a band kind (``"bootstrap"``)."""
+    """``--band``: a count of bootstrap replicates (``"20"`` -> 20) or a band kind (``"bootstrap"``,
+    ``"envelope"``)."""
     text = str(text).strip()
     if text.isdigit():
         return int(text)
-    if text == "bootstrap":
+    if text in ("bootstrap", "envelope"):
         return text
-    raise argparse.ArgumentTypeError(f"expected a number of bootstrap replicates or 'bootstrap', got {text!r}")
+    raise argparse.ArgumentTypeError("expected a number of bootstrap replicates, 'bootstrap' or 'envelope', "
+                                     f"got {text!r}")

@@ -46,8 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="rebuild distance (fraction of L) above which a wing fails (default 0.02)")
     p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"))
     p.add_argument("--band", type=band_request, default=0,
-                   help="a kappa band in kappa.csv: N bootstrap replicates of the method itself, or "
-                        "'bootstrap' for the default count (default 0: none)")
+                   help="a kappa band in kappa.csv (band_lo, band_hi, identified): N bootstrap "
+                        "replicates of the method itself, 'bootstrap' for the default count, or "
+                        "'envelope' (method shape: bounds on kappa's harmonic mean over stretches of "
+                        "0.1 L over every profile that fits, ~5-10 s per wing; default 0: none)")
     p.add_argument("--grid", type=int, default=101, help="points of the common s grid (default 101)")
     p.add_argument("--no-qc", action="store_true", help="no per-wing QC figures")
     p.add_argument("--restart", action="store_true",

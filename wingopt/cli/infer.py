@@ -2,11 +2,14 @@
 
 Writes into ``--out`` (default ``out/infer/<input stem>``):
 
-- ``kappa.csv``       -- s, kappa/(F L^2), band, kappa/F in input units^2;
+- ``kappa.csv``       -- s, kappa/(F L^2), band_lo, band_hi, identified, kappa/F in input units^2
+  (the band columns NaN without ``--band``; ``identified`` 1/0 on the envelope's stretches with
+  ``--band envelope``, NaN otherwise);
 - ``margin.csv``      -- the extracted margin in input coordinates, hinge to hinge (x, y);
 - ``rebuilt.csv``     -- the rebuilt margin in input coordinates (x, y);
 - ``contour.png``     -- the image (or points) with outline, margin, hinge points and chord;
-- ``kappa.png``       -- kappa(s) with its band, if asked for (``--band``);
+- ``kappa.png``       -- kappa(s) with its band, if asked for (``--band``; the envelope as a shaded
+  bound per stretch, the identified stretches marked);
 - ``rebuilt.png``     -- the rebuilt margin over the input;
 - ``junctions.csv``   -- with ``--tps`` and ``--junctions``: landmark, s (s/L in ``margin.csv``
   of the landmark's nearest margin point), distance (landmark to margin, input units) and
@@ -54,8 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="'gcv', 'noise' or a window in margin lengths (default gcv; for "
                         "images the automatic window is at least 0.08 L)")
     p.add_argument("--band", type=band_request, default=0,
-                   help="a band on kappa: N bootstrap replicates of the estimate's own method, or "
-                        "'bootstrap' for the default count (default 0: none)")
+                   help="a band on kappa: N bootstrap replicates of the estimate's own method, "
+                        "'bootstrap' for the default count, or 'envelope' (method shape: bounds on "
+                        "kappa's harmonic mean over stretches of --resolution-length, over every "
+                        "profile that fits; default 0: none)")
+    p.add_argument("--resolution-length", type=float, default=None, metavar="L",
+                   help="the envelope's resolution length (margin lengths, default 0.1)")
     p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"),
                    help="segmentation method for images")
     p.add_argument("--out", default=None, help="output directory")
@@ -88,7 +95,8 @@ def _landmark_pixels(tps, path, info):
 
 def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), junctions=None,
                   pressure=0.0, method="shape", smoothing="gcv", band=0, mask="auto", out=None,
-                  max_rebuild_error=0.02, landmarks=None, landmark_numbers=None):
+                  max_rebuild_error=0.02, landmarks=None, landmark_numbers=None,
+                  resolution_length=None):
     """Run the whole pipeline and write the outputs; returns a summary dict.
 
     ``tps`` is the TPS landmarks file (the hinge cut from ``hinge_landmarks``; with
@@ -99,6 +107,8 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     import warnings
 
     from wingopt.inverse import infer_stiffness, tension_study
+    from wingopt.inverse.envelope import RESOLUTION_LENGTH
+    from wingopt.inverse.features import band_columns
     from wingopt.inverse.frame import with_frame_check
     from wingopt.inverse.junctions import junction_table, parse_numbers
     from wingopt.inverse.margin import load_margin
@@ -125,22 +135,18 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
         sm = smoothing
     floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
     est = infer_stiffness(pts, pressure=pressure, method=method, smoothing=sm, band=band,
-                          min_width=floor, max_rebuild_error=max_rebuild_error)
+                          min_width=floor, max_rebuild_error=max_rebuild_error,
+                          resolution_length=RESOLUTION_LENGTH if resolution_length is None
+                          else resolution_length)
     est = with_frame_check(est, info)          # TRUNCATED when the frame cuts the wing
     study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
     if out is None:
         out = os.path.join("out", "infer", os.path.splitext(os.path.basename(path))[0])
     os.makedirs(out, exist_ok=True)
     k_in = est.kappa_in_input_units()
-    cols = [est.s, est.kappa]
-    header = "s,kappa"
-    if est.band is not None:
-        cols += [est.band[0], est.band[1]]
-        header += ",band_lo,band_hi"
-    cols.append(k_in)
-    header += ",kappa_input_units"
-    np.savetxt(os.path.join(out, "kappa.csv"), np.column_stack(cols), delimiter=",",
-               header=header, comments="")
+    band_lo, band_hi, ident = band_columns(est, est.s)
+    np.savetxt(os.path.join(out, "kappa.csv"), np.column_stack([est.s, est.kappa, band_lo, band_hi, ident, k_in]),
+               delimiter=",", header="s,kappa,band_lo,band_hi,identified,kappa_input_units", comments="")
     np.savetxt(os.path.join(out, "margin.csv"), pts, delimiter=",", header="x,y", comments="")
     if est.rebuilt is not None:
         np.savetxt(os.path.join(out, "rebuilt.csv"), est.rebuilt, delimiter=",", header="x,y",
@@ -161,6 +167,7 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
         "rebuild_error": est.rebuild_error, "max_rebuild_error": est.max_rebuild_error,
         "equilibrium_error": est.equilibrium_error, "moment_residual": est.residual,
         "branch": est.branch, "stable": est.stable, "band_kind": est.band_kind,
+        "envelope": _envelope_summary(est.info.get("envelope")),
         "pressure": est.pressure, "total_pressure": est.total_pressure,
         "margin_length_input_units": est.length, "chord": est.chord,
         "smoothing_window": est.geometry.width, "smoothing_rule": est.geometry.rule,
@@ -177,6 +184,18 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     _json.write(os.path.join(out, "summary.json"), summary)   # strict: NaN null, inf "Infinity"
     _plots(out, pts, info, est, study, jrows)
     return summary
+
+
+def _envelope_summary(env):
+    """The envelope in ``summary.json`` (None without one): its stretches, bounds and checks."""
+    if env is None:
+        return None
+    return {"length": env.length, "s": env.s, "lower": env.lower, "upper": env.upper,
+            "estimate": env.estimate, "identified": env.identified, "width_decades": env.width,
+            "identified_fraction": float(np.mean(env.identified)),
+            "misfit_admissible": env.misfit_admissible, "misfit_floor": env.misfit_floor,
+            "kappa_max": env.kappa_max, "kappa_min": env.kappa_min,
+            "success": bool(env.success), "status": env.status, "message": env.message}
 
 
 def _verdict(est) -> str:
@@ -288,7 +307,11 @@ def _plots(out, pts, info, est, study, jrows=None):
     fig.clf()
     fig.set_size_inches(6.5, 4)
     ax = fig.add_subplot()
-    if est.band is not None:
+    env = est.info.get("envelope") if est.band_kind == "envelope" else None
+    if env is not None:
+        from wingopt.plotting.envelope import draw_envelope
+        draw_envelope(ax, env)
+    elif est.band is not None:
         ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
                         label=f"90% {est.band_kind} band ({est.method})")
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
@@ -299,17 +322,24 @@ def _plots(out, pts, info, est, study, jrows=None):
                     textcoords="offset points", fontsize=7, color="tab:green")
     ax.set_xlabel("s / L (anterior -> posterior hinge)")
     ax.set_ylabel("kappa / (F L^2)")
-    ax.set_title(_wrap(f"{_verdict(est)}\ninferred stiffness, total pressure {est.total_pressure:.3g} F"),
-                 fontsize=8, color="k" if est.success else "tab:red")
+    title = f"{_verdict(est)}\ninferred stiffness, total pressure {est.total_pressure:.3g} F"
+    if env is not None:
+        title += (f"; envelope of kappa's harmonic mean over stretches of {env.length:.2g} L: "
+                  f"identified on {int(env.identified.sum())} of {env.s.size} stretches")
+    ax.set_title(_wrap(title), fontsize=8, color="k" if est.success else "tab:red")
     lo = np.nanpercentile(est.kappa, 1)
     hi = np.nanpercentile(est.kappa if est.band is None else np.r_[est.kappa, est.band[1]], 99)
     kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
-    if kpos.size and kpos.max() > 50 * np.median(kpos):     # straight stretches: kappa huge
+    if env is not None:                       # bounds spanning decades: log, cap and floor in view
+        ax.set_yscale("log")
+        both = np.r_[kpos, env.lower, env.upper]
+        ax.set_ylim(both.min() / 3, both.max() * 60)      # headroom for the legend
+    elif kpos.size and kpos.max() > 50 * np.median(kpos):     # straight stretches: kappa huge
         ax.set_yscale("log")
         ax.set_ylim(kpos.min() / 3, kpos.max() * 3)      # not down to the kappa = 0 line
     elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7 if env is not None else 8, loc="upper right" if env is not None else "best", ncol=2 if env is not None else 1)
     _frame(fig, ax, labels=True)
     fig.savefig(os.path.join(out, "kappa.png"), dpi=_DPI, pil_kwargs=_PNG)
 
@@ -364,7 +394,8 @@ def infer_main(argv=None) -> int:
                                 hinge_landmarks=args.hinge_landmarks, junctions=args.junctions,
                                 pressure=args.pressure,
                                 method=args.method, smoothing=args.smoothing, band=args.band,
-                                mask=args.mask, out=args.out, max_rebuild_error=args.max_rebuild_error)
+                                mask=args.mask, out=args.out, max_rebuild_error=args.max_rebuild_error,
+                                resolution_length=args.resolution_length)
     except (ValueError, TypeError, OSError) as exc:
         _say(f"wingopt infer: error: {exc}", sys.stderr)
         return 2

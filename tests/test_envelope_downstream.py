@@ -1,0 +1,153 @@
+"""The envelope downstream: CLI and batch columns, the certified-feature rule."""
+import glob
+import json
+import os
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from wingopt.inverse.features import band_columns, certified_peaks, certified_valleys
+
+MOSQUITO = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "data", "wings", "*.png")))
+
+
+def _env(lower, upper):
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    n = lower.size
+    return SimpleNamespace(lower=lower, upper=upper, s=(np.arange(n) + 0.5) / n, length=1.0 / n,
+                           identified=np.ones(n, bool))
+
+
+# ------------------------------------------------------------------------------ the peak rule
+def test_one_certified_peak_needs_lower_uppers_on_both_sides():
+    #                 0    1    2    3    4
+    env = _env([1, 1, 5, 1, 1], [2, 2, 9, 2, 2])
+    assert certified_peaks(env) == [2]
+    # the upper bound on one side reaches the peak's lower bound: a monotone member fits
+    assert certified_peaks(_env([1, 1, 5, 1, 1], [2, 2, 9, 6, 6])) == []
+    # a peak at an end stretch is never certified (nothing beyond it)
+    assert certified_peaks(_env([5, 1, 1], [9, 2, 2])) == []
+
+
+def test_two_peaks_count_twice_only_with_a_certified_valley():
+    lo = [1, 5, 1, 6, 1]
+    assert certified_peaks(_env(lo, [2, 9, 2, 9, 2])) == [1, 3]
+    assert certified_valleys(_env(lo, [2, 9, 2, 9, 2])) == [2]
+    # the valley's upper bound above the lower peak's lower bound: one plateau may span both
+    one = _env(lo, [2, 9, 5.5, 9, 2])
+    assert certified_peaks(one) == [3]           # the stretch of the higher lower bound stands for it
+    assert certified_valleys(one) == []
+    # a wide envelope everywhere certifies nothing
+    assert certified_peaks(_env([1] * 6, [100] * 6)) == []
+
+
+def test_the_count_is_what_every_member_shows():
+    """Random members inside a two-peak envelope (piecewise constant K_l) all have >= 2 maxima."""
+    lo = np.array([1, 1, 6, 7, 1, 0.5, 5, 1, 1.0])
+    hi = np.array([3, 3, 9, 9, 4, 2.0, 8, 3, 2.0])
+    env = _env(lo, hi)
+    assert len(certified_peaks(env)) == 2
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        k = np.exp(rng.uniform(np.log(lo), np.log(hi)))
+        maxima = sum(1 for i in range(1, k.size - 1) if k[i] > k[i - 1] and k[i] >= k[i + 1])
+        assert maxima >= 2
+
+
+def test_bad_envelopes_are_refused():
+    with pytest.raises(TypeError, match="env"):
+        certified_peaks(np.ones(3))
+    with pytest.raises(ValueError, match="lower <= upper"):
+        certified_peaks(_env([2, 2, 2], [1, 3, 3]))
+
+
+def test_band_columns_without_and_with_a_bootstrap_band():
+    s = np.linspace(0, 1, 5)
+    est = SimpleNamespace(s=s, band=None, band_kind=None, info={})
+    assert all(np.isnan(c).all() for c in band_columns(est, s))
+    est = SimpleNamespace(s=s, band=np.vstack([s, s + 1]), band_kind="bootstrap", info={})
+    lo, hi, ident = band_columns(est, [0.5])
+    assert lo[0] == 0.5 and hi[0] == 1.5 and np.isnan(ident[0])
+
+
+# ------------------------------------------------------------------------------ CLI and batch
+def test_band_request_takes_envelope():
+    import argparse
+
+    from wingopt.cli._args import band_request
+    assert band_request("envelope") == "envelope" and band_request("7") == 7
+    with pytest.raises(argparse.ArgumentTypeError, match="envelope"):
+        band_request("envelop")
+
+
+@pytest.fixture(scope="module")
+def infer_env(tmp_path_factory):
+    if not MOSQUITO:
+        pytest.skip("no shipped mosquito image")
+    from wingopt.cli.infer import infer_main
+    out = tmp_path_factory.mktemp("infer_env")
+    code = infer_main([MOSQUITO[0], "--band", "envelope", "--out", str(out)])
+    return code, out
+
+
+def test_infer_writes_the_envelope(infer_env):
+    pd = pytest.importorskip("pandas")
+    code, out = infer_env
+    assert code == 0
+    k = pd.read_csv(out / "kappa.csv")
+    assert list(k.columns) == ["s", "kappa", "band_lo", "band_hi", "identified", "kappa_input_units"]
+    text = (out / "summary.json").read_text()
+    assert "NaN" not in text
+    summ = json.loads(text)
+    env = summ["envelope"]
+    assert summ["band_kind"] == "envelope" and env["length"] == pytest.approx(0.1)
+    # each s carries its stretch's bounds and mask (independently: the stretch of s is the one
+    # whose [c - l/2, c + l/2] holds it)
+    c = np.asarray(env["s"])
+    i = np.clip(np.floor(k["s"].to_numpy() / env["length"]).astype(int), 0, c.size - 1)
+    inside = np.abs(k["s"].to_numpy() - c[i]) < 0.5 * env["length"] - 1e-9     # away from the edges
+    assert np.allclose(k["band_lo"].to_numpy()[inside], np.asarray(env["lower"])[i][inside])
+    assert np.allclose(k["band_hi"].to_numpy()[inside], np.asarray(env["upper"])[i][inside])
+    assert np.array_equal(k["identified"].to_numpy()[inside], np.asarray(env["identified"], float)[i][inside])
+    assert (k["band_lo"] <= k["band_hi"]).all()
+    assert 0 < env["identified_fraction"] <= 1
+    assert (out / "kappa.png").stat().st_size > 10000
+
+
+def test_infer_without_a_band_has_empty_band_columns(tmp_path):
+    pd = pytest.importorskip("pandas")
+    import wingopt
+    from wingopt.cli.infer import infer_main
+    from wingopt.inverse import synthetic_margin
+    xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=300)
+    np.savetxt(tmp_path / "m.csv", xy, delimiter=",", header="x,y", comments="")
+    assert infer_main([str(tmp_path / "m.csv"), "--out", str(tmp_path / "o")]) == 0
+    k = pd.read_csv(tmp_path / "o" / "kappa.csv")
+    assert list(k.columns)[:5] == ["s", "kappa", "band_lo", "band_hi", "identified"]
+    assert k[["band_lo", "band_hi", "identified"]].isna().all().all()
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["envelope"] is None
+
+
+def test_batch_envelope_columns_and_resume(tmp_path):
+    pd = pytest.importorskip("pandas")
+    if not MOSQUITO:
+        pytest.skip("no shipped mosquito image")
+    from wingopt import batch
+    from wingopt.cli.batch import batch_main
+    out = tmp_path / "out"
+    assert batch_main([MOSQUITO[0], "--out", str(out), "--band", "envelope", "--quiet", "--no-qc"]) == 0
+    wings, kappa = pd.read_csv(out / "wings.csv"), pd.read_csv(out / "kappa.csv")
+    assert wings.loc[0, "band_kind"] == "envelope" and 0 < wings.loc[0, "identified_fraction"] <= 1
+    assert {"band_lo", "band_hi", "identified"} <= set(kappa.columns)
+    assert set(np.unique(kappa["identified"])) <= {0.0, 1.0}
+    assert kappa["identified"].mean() == pytest.approx(wings.loc[0, "identified_fraction"], abs=0.06)
+    assert (kappa["band_lo"] <= kappa["kappa"] * 10).all() and (kappa["band_lo"] <= kappa["band_hi"]).all()
+    rec = glob.glob(str(out / "records" / "*.json"))
+    assert rec and "NaN" not in open(rec[0]).read()
+    again = batch.infer_many([MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band="envelope",
+                                                                                                qc=False))
+    assert again.skipped == 1
+    pd.testing.assert_frame_equal(again.kappa, kappa, check_dtype=False)
+    with pytest.raises(ValueError, match="band"):             # another band: not this folder's run
+        batch.infer_many([MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band=0, qc=False))
