@@ -44,9 +44,14 @@ At each centre s_i the lower and upper bound are constrained extremisations
 ("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
 ``sum_j w_ij / kappa_j`` over the NLP of the fit with the misfit as an inequality
 constraint, warm from the fit.  IPOPT finds local extremes of a nonconvex problem;
-each bound is widened to include the estimate and any member supplied, and
-the tests check the envelope against admissible members built independently
-(random directions, other resolutions, other caps).
+each bound is widened to include the estimate, every other stretch's extremes (each
+is an admissible member) and any member supplied, and the tests check the envelope
+against admissible members built independently (:func:`admissible_members`: random
+directions; fits at other resolutions and with other caps).  The two stretches at
+the hinges carry no such guarantee: there the moment vanishes, kappa = M / phi' is
+0/0, and random members were seen to pass the bounds found by a few hundredths of a
+decade (their envelopes are wide and never identified); claims are made on the
+stretches inside [0.1, 0.9].
 """
 from __future__ import annotations
 
@@ -59,13 +64,14 @@ import casadi as ca
 import numpy as np
 
 from wingopt.discretisation.midpoint import joint_moment
-from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit
+from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit, equilibrium
 from wingopt.results.status import Status
 from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Envelope", "stiffness_envelope", "window_weights", "harmonic_mean",
+__all__ = ["Envelope", "AdmissibleSet", "stiffness_envelope", "admissible_members", "window_weights",
+           "harmonic_mean",
            "RESOLUTION_LENGTH", "IDENTIFIED_DECADES"]
 
 #: Default resolution length l of the envelope (margin lengths).
@@ -245,10 +251,129 @@ def _violation(w, g, bounds) -> float:
     return float(max(np.max(lbx - w), np.max(w - ubx), np.max(lbg - g), np.max(g - ubg), 0.0))
 
 
+class AdmissibleSet:
+    """The profiles that fit a shape fit's data (module docstring), and extremisation over them.
+
+    Parameters
+    ----------
+    fit : ShapeFit
+        A converged fit of :func:`wingopt.inverse.fit.fit_shape`.
+    misfit_admissible, tube, roughness : float, optional
+        See :func:`stiffness_envelope`.
+    """
+
+    def __init__(self, fit: ShapeFit, *, misfit_admissible: float | None = None,
+                 tube: float | None = None, roughness: float | None = None):
+        if not isinstance(fit, ShapeFit) or fit.problem is None:
+            raise TypeError(f"fit must be a ShapeFit from fit_shape, got {type(fit).__name__}")
+        if not fit.success:
+            raise ValueError(f"fit must have converged ({fit.status.name}: {fit.message})")
+        st = fit.problem
+        self.fit, N = fit, st.segments
+        self.N = N
+        if misfit_admissible is None:
+            floor = fit.misfit_floor if np.isfinite(fit.misfit_floor) else fit.misfit
+            misfit_admissible = (1.0 + 2.0 * FIT_TOLERANCE) * floor
+        self.ms_adm = max(float(misfit_admissible) ** 2, st.target * 1.0001)
+        lbx, ubx, lbg, ubg = st.bounds
+        self.bounds = (lbx, ubx, np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1), -np.inf],
+                       np.r_[ubg, 1.0, np.ones(N - 1), 1.0])
+        u_est = np.log(fit.kappa)
+        self.roughness_estimate = float(np.sum((u_est[2:] - 2 * u_est[1:-1] + u_est[:-2]) ** 2) * N ** 3)
+        self.roughness = (ROUGHNESS_BUDGET * max(self.roughness_estimate, 1e-12) if roughness is None
+                          else float(roughness))
+        ref = st.reference[1:-1]
+        dev = np.hypot(*(fit.xy[1:-1] - ref).T)
+        self.tube = max(2.0 * fit.noise, FIT_TOLERANCE * fit.misfit_floor) if tube is None else float(tube)
+        ne = st.normal
+        self._par = (np.r_[ne[0], ne[1], ne[2], ne[3]],
+                     np.r_[ref[:, 0], ref[:, 1], dev + self.tube, ne[4], 1.0 / self.ms_adm,
+                           fit.pressure, 1.0 / self.roughness])
+        self.kappa_min = float(np.exp(lbx[-1]))
+        self.kappa_max = float(fit.kappa_max)
+        self.start = np.clip(st.w, lbx, ubx)
+        self.solvers, self._aux = _extremiser(N)
+        self.solves = self.nit = 0
+
+    def extremise(self, weights):
+        """Minimise ``weights @ (1 / kappa_j)`` over the set, warm from the fit (cold if that fails).
+
+        Returns (kappa_j or None, converged): the most extreme admissible member found
+        (None when no iterate was admissible) and whether the solver reached a local
+        extreme.
+        """
+        par = np.r_[self._par[0], np.asarray(weights, float), self._par[1]]
+        lbx, ubx, lbg, ubg = self.bounds
+        N = self.N
+        best, best_val, good = None, np.inf, False
+        for attempt, slv in enumerate(self.solvers):
+            sol = slv(x0=self.start, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = slv.stats()
+            self.solves += 1
+            self.nit += int(stats.get("iter_count", 0))
+            wv = np.asarray(sol["x"]).ravel()
+            good = bool(stats.get("success", False))
+            mis, gv = (np.asarray(v).ravel() for v in self._aux(wv, par))
+            viol = _violation(wv, gv, self.bounds)
+            val = float(np.dot(weights, np.exp(-wv[5 * N:])))
+            log.debug("  extremise (%s): %s, %d it, value %.4g, rms %.4g, violation %.2g",
+                      "warm" if attempt == 0 else "cold", stats.get("return_status"),
+                      stats.get("iter_count", 0), val, np.sqrt(float(mis[0])), viol)
+            if viol <= FEASIBILITY and val < best_val:      # an admissible member
+                best, best_val = np.exp(wv[5 * N:]), val
+            if good and viol <= FEASIBILITY:
+                break
+        return best, bool(good and best is not None)
+
+    def contains(self, kappa_j) -> bool:
+        """Whether joint stiffnesses kappa_j (N-1,) of this resolution are of the set (its curve solved
+        from the fit by the project's Newton, then every constraint checked)."""
+        raw = equilibrium(np.asarray(kappa_j, float), self.fit.theta, self.fit.pressure)
+        if not raw.success:
+            return False
+        N = self.N
+        theta = np.asarray(raw.theta, float)
+        x, y = np.asarray(raw.x, float), np.asarray(raw.y, float)
+        q = -np.diff(theta) * N
+        kj = np.asarray(kappa_j, float)
+        w = np.r_[theta, x, y, q, kj * q, np.log(kj)]
+        par = np.r_[self._par[0], np.zeros(N - 1), self._par[1]]
+        _, gv = (np.asarray(v).ravel() for v in self._aux(w, par))
+        return _violation(w, gv, self.bounds) <= 1e-5
+
+
+def admissible_members(fit: ShapeFit, count: int = 10, *, seed: int = 0, **admissible):
+    """Random admissible profiles of a shape fit: extremes of random compliance functionals.
+
+    Each member minimises ``c @ (1 / kappa)`` over the admissible set for a random
+    ``c`` (independent normal weights per joint, smoothed over about 0.05 L), so the
+    members spread over the set in many directions; they are what an envelope must
+    contain.  ``admissible`` passes ``misfit_admissible``, ``tube`` and ``roughness``.
+
+    Returns
+    -------
+    list of (s_joints, kappa_joints)
+    """
+    count = int(count)
+    if count < 1:
+        raise ValueError(f"count must be a positive integer, got {count!r}")
+    adm = AdmissibleSet(fit, **admissible)
+    rng = np.random.default_rng(seed)
+    N = adm.N
+    k = max(int(0.05 * N), 1)
+    out = []
+    scale = 1.0 / np.mean(1.0 / fit.kappa)
+    for _ in range(count):
+        c = np.convolve(rng.standard_normal(N - 1 + 2 * k), np.ones(2 * k + 1) / (2 * k + 1), "same")[k:-k]
+        kj, _ = adm.extremise(c * scale / (N - 1))
+        if kj is not None:
+            out.append((fit.s, kj))
+    return out
+
+
 def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, centres=None,
                        misfit_admissible: float | None = None, tube: float | None = None,
-                       roughness: float | None = None,
-                       members=()) -> Envelope:
+                       roughness: float | None = None, members=()) -> Envelope:
     """The envelope of K_l(s) over every admissible profile of a shape fit (module docstring).
 
     Parameters
@@ -279,91 +404,54 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     Envelope
     """
     t0 = time.perf_counter()
-    if not isinstance(fit, ShapeFit) or fit.problem is None:
-        raise TypeError(f"fit must be a ShapeFit from fit_shape, got {type(fit).__name__}")
     length = float(length)
     if not (np.isfinite(length) and 0.0 < length <= 1.0):
         raise ValueError(f"length must be in (0, 1] (margin lengths), got {length!r}")
-    st = fit.problem
-    N = st.segments
+    adm = AdmissibleSet(fit, misfit_admissible=misfit_admissible, tube=tube, roughness=roughness)
     if centres is None:
         n = max(int(round(1.0 / length)), 1)
         length = 1.0 / n
         centres = (np.arange(n) + 0.5) / n
     centres = np.atleast_1d(np.asarray(centres, float))
-    if misfit_admissible is None:
-        floor = fit.misfit_floor if np.isfinite(fit.misfit_floor) else fit.misfit
-        misfit_admissible = (1.0 + 2.0 * FIT_TOLERANCE) * floor
-    ms_adm = float(misfit_admissible) ** 2
-    ms_adm = max(ms_adm, st.target * 1.0001)
-    W = window_weights(N, centres, length)
-    kmin = float(np.exp(st.bounds[0][-1]))
-    kmax = float(fit.kappa_max)
+    W = window_weights(adm.N, centres, length)
     est_comp = W @ (1.0 / fit.kappa)
-    solvers, aux = _extremiser(N)
-    lbx, ubx, lbg, ubg = st.bounds
-    lbg = np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1), -np.inf]
-    ubg = np.r_[ubg, 1.0, np.ones(N - 1), 1.0]
-    u_est = np.log(fit.kappa)
-    rough = float(np.sum((u_est[2:] - 2 * u_est[1:-1] + u_est[:-2]) ** 2) * N ** 3)
-    budget = ROUGHNESS_BUDGET * max(rough, 1e-12) if roughness is None else float(roughness)
-    ref = st.reference[1:-1]
-    dev = np.hypot(*(fit.xy[1:-1] - ref).T)
-    slack = max(2.0 * fit.noise, FIT_TOLERANCE * fit.misfit_floor) if tube is None else float(tube)
-    hw = dev + slack
-    ne = st.normal
-    lower = 1.0 / est_comp
-    upper = 1.0 / est_comp
-    lower, upper = lower.copy(), upper.copy()
+    lower, upper = 1.0 / est_comp, 1.0 / est_comp
     ok = np.ones((centres.size, 2), bool)
-    nit = solves = 0
-    w0 = np.clip(st.w, lbx, ubx)
+    extremes = []
     for i in range(centres.size):
         for k, sign in enumerate((-1.0, 1.0)):    # max compliance (lower K), min compliance (upper K)
-            cw = sign * W[i] / est_comp[i]
-            par = np.r_[ne[0], ne[1], ne[2], ne[3], cw, ref[:, 0], ref[:, 1], hw, ne[4], 1.0 / ms_adm,
-                        fit.pressure, 1.0 / budget]
-            found = None
-            for attempt, slv in enumerate(solvers):      # warm from the fit; cold if that fails
-                sol = slv(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-                stats = slv.stats()
-                solves += 1
-                nit += int(stats.get("iter_count", 0))
-                wv = np.asarray(sol["x"]).ravel()
-                good = bool(stats.get("success", False))
-                mis, gv = (np.asarray(v).ravel() for v in aux(wv, par))
-                comp = float(W[i] @ np.exp(-wv[5 * N:]))
-                viol = _violation(wv, gv, (lbx, ubx, lbg, ubg))
-                log.debug("  s %.3f %s (%s): %s, %d it, K %.4g (estimate %.4g), rms %.4g, violation %.2g",
-                          centres[i], "lower" if sign < 0 else "upper", "warm" if attempt == 0 else "cold",
-                          stats.get("return_status"), stats.get("iter_count", 0), 1.0 / comp,
-                          1.0 / est_comp[i], np.sqrt(float(mis[0])), viol)
-                if viol <= FEASIBILITY:                    # an admissible member: the bound contains it
-                    found = 1.0 / comp if found is None else (min if sign < 0 else max)(found, 1.0 / comp)
-                if good and viol <= FEASIBILITY:
-                    break
-            ok[i, k] = bool(good and viol <= FEASIBILITY)
-            if found is None:                  # no admissible extreme: the bound says nothing
-                found = kmin if sign < 0 else kmax
-            if sign < 0:
-                lower[i] = min(lower[i], found)
+            kj, ok[i, k] = adm.extremise(sign * W[i] / est_comp[i])
+            if kj is None:                         # no admissible extreme: the bound says nothing
+                K = adm.kappa_min if sign < 0 else adm.kappa_max
             else:
-                upper[i] = max(upper[i], found)
+                extremes.append(kj)
+                K = 1.0 / float(W[i] @ (1.0 / kj))
+            log.debug("  s %.3f %s: K %.4g (estimate %.4g)%s", centres[i], "lower" if sign < 0 else "upper",
+                      K, 1.0 / est_comp[i], "" if ok[i, k] else " (not a local extreme)")
+            if sign < 0:
+                lower[i] = min(lower[i], K)
+            else:
+                upper[i] = max(upper[i], K)
+    for kj in extremes:                            # every extreme is a member: the others' stretches too
+        Km = 1.0 / (W @ (1.0 / kj))
+        lower, upper = np.minimum(lower, Km), np.maximum(upper, Km)
     for sj, kj in members:
         Km = harmonic_mean(sj, kj, centres, length)
         lower, upper = np.minimum(lower, Km), np.maximum(upper, Km)
+    kmin, kmax = adm.kappa_min, adm.kappa_max
     width = np.log10(upper / lower)
     identified = (width < IDENTIFIED_DECADES) & (upper < 0.9 * kmax) & (lower > 1.1 * kmin)
     success = bool(ok.all())
     msg = (f"envelope of K_l at l = {length:g} L over {centres.size} stretches: profiles with RMS misfit "
-           f"<= {np.sqrt(ms_adm):.3g} L (floor {fit.misfit_floor:.3g}); median width "
+           f"<= {np.sqrt(adm.ms_adm):.3g} L (floor {fit.misfit_floor:.3g}), within {adm.tube:.3g} L of the "
+           f"estimate's tube and roughness <= {ROUGHNESS_BUDGET:g}x the estimate's; median width "
            f"{np.median(width):.2f} decades, identified on {identified.mean():.0%} of the stretches")
     if not success:
         msg += (f"; {int((~ok).sum())} of {ok.size} extremisations stopped before a local extreme "
                 "(those bounds are the most extreme admissible profile found)")
-    log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, solves, time.perf_counter() - t0)
+    log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, adm.solves, time.perf_counter() - t0)
     return Envelope(s=centres, lower=lower, upper=upper, estimate=1.0 / est_comp, length=length,
-                    misfit_admissible=float(np.sqrt(ms_adm)), misfit_floor=float(fit.misfit_floor),
+                    misfit_admissible=float(np.sqrt(adm.ms_adm)), misfit_floor=float(fit.misfit_floor),
                     kappa_max=kmax, kappa_min=kmin, identified=identified, success=success,
                     status=Status.SUCCESS if success else Status.FIT_NOT_CONVERGED, message=msg,
-                    nit=nit, solves=solves, time=time.perf_counter() - t0, converged=ok)
+                    nit=adm.nit, solves=adm.solves, time=time.perf_counter() - t0, converged=ok)

@@ -1,0 +1,151 @@
+"""The envelope of every kappa that fits (wingopt.inverse.envelope) and the resolution independence of the estimate.
+
+Real outlines: the shipped CC BY 4.0 mosquito wing (tests/data/wings) always, the shared
+photographs when ../shared/wings is there.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from problems._problem_tools import wings_dir
+from wingopt.inverse.envelope import (
+    AdmissibleSet,
+    admissible_members,
+    harmonic_mean,
+    stiffness_envelope,
+    window_weights,
+)
+from wingopt.inverse.estimators import ShapeSpace
+from wingopt.inverse.fit import fit_shape, misfit_floor
+from wingopt.inverse.infer import infer_stiffness
+from wingopt.inverse.margin import load_margin
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
+
+HERE = Path(__file__).resolve().parent
+MOSQUITO = sorted((HERE / "data" / "wings").glob("*.png"))
+SHARED = wings_dir()
+
+
+def _mosquito_geom():
+    if not MOSQUITO:
+        pytest.skip("no shipped wing image under tests/data/wings")
+    pts, _ = load_margin(MOSQUITO[0])
+    return smooth_margin(pts, min_width=IMAGE_MIN_WIDTH)
+
+
+@pytest.fixture(scope="module")
+def mosquito_fit():
+    return fit_shape(_mosquito_geom(), 0.0, segments=120, fix_chord=0.01)
+
+
+def test_window_weights_tile_and_harmonic_mean_of_a_constant():
+    W = window_weights(120, [0.05, 0.5, 0.95], 0.1)
+    assert np.allclose(W.sum(axis=1), 1.0)
+    s = np.linspace(0, 1, 50)
+    assert np.allclose(harmonic_mean(s, np.full_like(s, 0.3), [0.1, 0.5, 0.9], 0.1), 0.3)
+    # a two-level profile: the harmonic mean over a stretch straddling the step
+    k = np.where(s < 0.5, 1.0, 4.0)
+    s2 = np.r_[0.0, 0.5 - 1e-9, 0.5 + 1e-9, 1.0]
+    k2 = np.r_[1.0, 1.0, 4.0, 4.0]
+    assert harmonic_mean(s2, k2, [0.5], 0.2)[0] == pytest.approx(1.0 / (0.5 / 1.0 + 0.5 / 4.0), rel=1e-3)
+    assert k.size == s.size
+
+
+def test_misfit_floor_adds_back_the_absorbed_noise():
+    assert misfit_floor(0.9e-8, 1e-4, 100, 1000) == pytest.approx(1.0e-8)   # + sigma^2 N / M
+    assert misfit_floor(1e-8, 1e-4, 2000, 1000) == pytest.approx(2e-8)    # at most all the noise
+
+
+def test_envelope_contains_the_estimate_and_random_members(mosquito_fit):
+    env = stiffness_envelope(mosquito_fit)
+    assert env.success, env.message
+    assert np.all(env.lower <= env.estimate * (1 + 1e-9)) and np.all(env.estimate <= env.upper * (1 + 1e-9))
+    members = admissible_members(mosquito_fit, 6, seed=1)
+    assert len(members) >= 4
+    c = (env.s > 0.1) & (env.s < 0.9)          # the stretches at the hinges carry no guarantee
+    for sj, kj in members:
+        # a member differs from the estimate, and still lies inside the envelope at its resolution
+        assert np.max(np.abs(np.log(kj / mosquito_fit.kappa))) > 1e-3
+        inside = env.contains(sj, kj, rtol=1e-3)
+        assert inside[c].all(), (inside, env.message)
+
+
+def test_envelope_widens_as_the_resolution_length_shrinks(mosquito_fit):
+    widths = [np.median(stiffness_envelope(mosquito_fit, length=l).width) for l in (0.25, 0.1, 0.05)]
+    assert widths[0] < widths[1] < widths[2], widths
+    assert widths[0] < 1.0                       # informative at 0.25 L
+
+
+def test_fits_with_another_cap_and_the_estimate_lie_inside(mosquito_fit):
+    env = stiffness_envelope(mosquito_fit)
+    adm = AdmissibleSet(mosquito_fit)
+    assert adm.contains(mosquito_fit.kappa)      # the estimate is a member of its own set
+    other = fit_shape(_mosquito_geom(), 0.0, segments=120, fix_chord=0.01, contrast=50.0)
+    inside = env.contains(other.s, other.kappa, rtol=1e-3)
+    c = (env.s > 0.1) & (env.s < 0.9)
+    assert inside[c].mean() >= 0.9
+
+
+def test_estimate_converges_in_N_and_lies_in_the_other_envelope():
+    geom = _mosquito_geom()
+    fits = {N: fit_shape(geom, 0.0, segments=N, fix_chord=0.01) for N in (120, 240)}
+    sg = np.linspace(0.1, 0.9, 81)
+    lk = {N: np.interp(sg, f.s, np.log10(f.kappa)) for N, f in fits.items()}
+    d = np.abs(lk[120] - lk[240])
+    assert np.median(d) < 0.02 and d.max() < 0.1, (np.median(d), d.max())
+    env = {N: stiffness_envelope(f) for N, f in fits.items()}
+    c = (env[120].s > 0.1) & (env[120].s < 0.9)
+    assert env[120].contains(fits[240].s, fits[240].kappa)[c].mean() >= 0.95
+    assert env[240].contains(fits[120].s, fits[120].kappa)[c].mean() >= 0.95
+    # the change from N to 2N is small next to the envelope
+    change = np.abs(np.log10(env[120].estimate / env[240].estimate))
+    assert np.median(change[c]) < 0.25 * np.median(env[120].width[c])
+
+
+def test_infer_stiffness_attaches_the_envelope():
+    if not MOSQUITO:
+        pytest.skip("no shipped wing image")
+    est = infer_stiffness(MOSQUITO[0], band="envelope")
+    assert est.success and est.band_kind == "envelope"
+    assert est.band.shape == (2, est.s.size) and est.identified.shape == est.s.shape
+    assert np.all(est.band[0] <= est.band[1])
+    assert est.identified.mean() >= 0.5
+    env = est.info["envelope"]
+    assert env.length == pytest.approx(0.1)
+    lo, hi, ident = env.on(est.s)
+    assert np.array_equal(ident, est.identified)
+
+
+def test_bad_envelope_requests():
+    with pytest.raises(ValueError, match="band='envelope'"):
+        infer_stiffness(np.column_stack([np.linspace(0, 1, 50), np.sin(np.linspace(0, np.pi, 50))]),
+                        method="lsq", band="envelope")
+    with pytest.raises(ValueError, match="resolution_length"):
+        infer_stiffness(np.zeros((20, 2)), band="envelope", resolution_length=2.0)
+    with pytest.raises(ValueError, match="band"):
+        infer_stiffness(np.zeros((20, 2)), band="envelopes")
+    with pytest.raises(TypeError, match="fit"):
+        stiffness_envelope("not a fit")
+
+
+SHARED_DROSOPHILA = sorted(SHARED.glob("drosophila_*.jpg")) if SHARED.is_dir() else []
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SHARED_DROSOPHILA, reason="../shared/wings is not there")
+@pytest.mark.parametrize("path", SHARED_DROSOPHILA[:2], ids=lambda p: p.stem)
+def test_real_wing_estimate_is_resolution_independent(path):
+    """kappa at N and 2N on a real photograph: close, and inside each other's envelope."""
+    est = {N: infer_stiffness(path, method=ShapeSpace(segments=N), band="envelope") for N in (120, 240)}
+    assert all(e.success for e in est.values()), [e.message for e in est.values()]
+    m = (est[120].s >= 0.1) & (est[120].s <= 0.9)
+    d = np.abs(np.log10(est[120].kappa[m] / est[240].kappa[m]))
+    assert np.median(d) < 0.1
+    e1, e2 = est[120].info["envelope"], est[240].info["envelope"]
+    c = (e1.s > 0.1) & (e1.s < 0.9)
+    assert e1.contains(*est[240].info["kappa_joints"])[c].mean() >= 0.95
+    assert e2.contains(*est[120].info["kappa_joints"])[c].mean() >= 0.95
+    assert est[120].identified[m].mean() >= 0.3      # pooled over the photographs: benchmarks/
