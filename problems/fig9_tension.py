@@ -59,6 +59,17 @@ What we find (numbers in ``fig9_tension_table.csv``):
   P -> -P, so the same data then bound "tension" at -1.02 to -1.05 where our
   convention bounds outward pressure.  No reading of this image gives a
   threshold of 0.01 that is a property of the wing.
+- **Over the envelope** (``band="envelope"``, l = 0.1 L;
+  :func:`wingopt.inverse.pressure.tension_threshold_range`).  Rule: the members at the
+  envelope's bounds are the estimate rescaled on each stretch so that its harmonic mean is
+  the stretch's lower (or upper) bound; on the fit's Q and phi', kappa(s; P) = kappa(s; 0) +
+  P Q / (d phi'), so each member's threshold is max over s of -kappa(s; 0) d phi' / Q, and
+  every member between them has its threshold between theirs.  The threshold sits at the
+  anterior hinge (s < 0.01 L), on a stretch the envelope does not identify (the estimate is at
+  its cap there, the lower bound decades below): T ranges over [-1.08, -0.003] F, from
+  tension-proof to the paper's order.  On the identified stretches tension turns no kappa
+  negative.  So the data do not fix the threshold: it is a property of the hinge stretch,
+  which the outline leaves undetermined.
 """
 from __future__ import annotations
 
@@ -71,6 +82,7 @@ from problems import _problem_tools as pt
 from wingopt.inverse import infer_stiffness, pressure_interval
 from wingopt.inverse.estimators.paper import paper_scheme
 from wingopt.inverse.margin import load_margin
+from wingopt.inverse.pressure import tension_threshold_range
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.io.tps import LandmarkHinge
 
@@ -194,7 +206,7 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     tps = folder / TPS
     hinge = LandmarkHinge(str(tps)) if tps.exists() else None
     pts, info = load_margin(path, hinge)
-    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
+    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")
     L = est.length
     kappa0 = 1.0 / L**2                       # kappa(0) = 1 px^2
     outline = est.geometry
@@ -212,9 +224,17 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     k_m = paper_scheme(mirrored(fit), 0.1 / d, kappa0, 0.0)[0]
     k_o = paper_scheme(fit, -0.1 / d, kappa0, 0.0)[0]
     check = float(np.nanmax(np.abs(k_m - k_o)) / np.nanmax(np.abs(k_o)))
+    env = est.info.get("envelope") if est.band_kind == "envelope" else None
+    envelope_range = None
+    if env is not None:
+        envelope_range = {"all": tension_threshold_range(fit, env, est.s, est.kappa),
+                          "identified": tension_threshold_range(fit, env, est.s, est.kappa,
+                                                                identified_only=True),
+                          "length": env.length, "identified_fraction": float(np.mean(env.identified)),
+                          "envelope_success": bool(env.success)}
     return {"skipped": None, "image": path.name, "hinge_rule": info.get("rule"), "length_px": L,
             "totals": totals, "curves": curves, "estimate": est, "orientation_check": check,
-            "intervals": intervals(pts, fit, outline)}
+            "intervals": intervals(pts, fit, outline), "envelope": env, "envelope_range": envelope_range}
 
 
 def rows(result) -> list[dict]:
@@ -230,6 +250,11 @@ def rows(result) -> list[dict]:
                     "phi0_deg": g["phi0_deg"], "two_tan_phi0": g["two_tan_phi0"],
                     "G_negative_anterior_to_s": g["s_end_anterior"],
                     "G_negative_posterior_from_s": g["s_start_posterior"], "T_paper": -0.01})
+        er = result.get("envelope_range") if key == "fit" else None
+        for part in ("all", "identified"):
+            for k in ("T_lower", "T_upper", "T_estimate", "s_lower", "s_upper"):
+                out[-1][f"envelope_{part}_{k}"] = "" if er is None else er[part][k]
+        out[-1]["envelope_length"] = "" if er is None else er["length"]
     return out
 
 
@@ -291,10 +316,18 @@ def plot(result, out):
     cx.axvline(cf, color="C0", ls=":", label=f"d y / G = {cf:.3g} (first integral)")
     cx.axvline(-0.01, color="C1", ls="-.", label="paper: -0.01")
     cx.axvspan(-0.2, 0, color="C1", alpha=0.1, label="paper's sweep 0 .. -0.2 F")
+    er = result.get("envelope_range")
+    if er is not None:
+        for part, col, hatch in (("all", "C2", None), ("identified", "C4", "//")):
+            a, b = er[part]["T_upper"], er[part]["T_lower"]
+            if np.isfinite(a) and np.isfinite(b):
+                cx.axvspan(a, b, color=col, alpha=0.15, hatch=hatch,
+                           label=f"T over the envelope ({part} stretches): [{a:.3g}, {b:.3g}]")
     cx.set_yscale("symlog", linthresh=1.0)
     cx.set_xlabel("total pressure p|r(L)| / F")
     cx.set_ylabel("min over s of kappa [px$^2$]")
-    cx.set_title("(c) fit: min kappa over the whole margin (ends included)", fontsize=8)
+    cx.set_title("(c) fit: min kappa over the whole margin (ends included); shaded: T of the\n"
+                 "members at the envelope's bounds (the estimate rescaled per stretch)", fontsize=8)
     cx.legend(fontsize=7, frameon=False)
     # (d) the fit with the G < 0 region and the circle on the chord
     dx = axes[1, 0]
@@ -328,12 +361,19 @@ def plot(result, out):
     # (f) the intervals as text
     fx = axes[1, 2]
     fx.axis("off")
-    lines = ["pressure_interval (total pressure / F):"]
+    lines = []
+    if er is not None:
+        lines += [f"tension threshold over the envelope (l = {er['length']:.2g} L):",
+                  *(f"  {part:10s} stretches: T in [{er[part]['T_upper']:.3g}, {er[part]['T_lower']:.3g}]"
+                    f" (estimate {er[part]['T_estimate']:.3g})" if np.isfinite(er[part]["T_lower"]) else
+                    f"  {part:10s} stretches: none where tension can turn kappa < 0"
+                    for part in ("all", "identified")), ""]
+    lines += ["pressure_interval (total pressure / F):"]
     for r in result["intervals"]:
         if r["tolerance"] == "strict" or r["curve"] != "fit":
             lines.append(f"{r['curve'][:22]:22s} {r['window']:11s} {r['tolerance']:6s} {r['convention']:8s} "
                          f"[{r['lo']:.3g}, {r['hi']:.3g}]")
-    fx.text(0, 1, "\n".join(lines[:26]), family="monospace", fontsize=5.6, va="top")
+    fx.text(0, 1, "\n".join(lines[:30]), family="monospace", fontsize=5.6, va="top")
     fig.suptitle(f"Fig. 9: tension threshold on {result['image']} ({result['hinge_rule']}); "
                  "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=9)
     return pt.save_figure(fig, out, NAME)
@@ -354,6 +394,12 @@ def _report(result):
         lines.append(f"  {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} of s at P = 0; T = {t['T']:.4g} "
                      f"at s = {t['s']:.4f} (closed form {c['closed_form']['T']:.4g}, 2 tan(phi0) = "
                      f"{c['G_region']['two_tan_phi0']:.3g}; paper 0.01)")
+    er = result.get("envelope_range")
+    if er is not None:
+        for part in ("all", "identified"):
+            r = er[part]
+            lines.append(f"  fit, envelope ({part} stretches): T in [{r['T_upper']:.4g}, {r['T_lower']:.4g}] "
+                         f"(at s = {r['s_upper']:.3f} and {r['s_lower']:.3f}; estimate {r['T_estimate']:.4g})")
     return lines
 
 

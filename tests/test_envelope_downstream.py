@@ -151,3 +151,49 @@ def test_batch_envelope_columns_and_resume(tmp_path):
     pd.testing.assert_frame_equal(again.kappa, kappa, check_dtype=False)
     with pytest.raises(ValueError, match="band"):             # another band: not this folder's run
         batch.infer_many([MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band=0, qc=False))
+
+
+# ------------------------------------------------------------------------------ Fig. 9's threshold
+def test_tension_threshold_range_against_a_pressure_sweep():
+    """The threshold of each member at the envelope's bounds, against a brute-force sweep of the
+    first integral kappa(s; P) phi' = -y + P Q / d at fixed shape (moment_balance)."""
+    from wingopt.inverse.moment import moment_balance
+    from wingopt.inverse.pressure import tension_threshold_range
+    from wingopt.inverse.smoothing import smooth_margin
+    # a shallow circular arc, clockwise over the chord, leaving the hinges at 30 deg to it: inside
+    # the circle on the chord (Q < 0), where tension lowers kappa
+    a = np.linspace(np.pi / 2 + np.pi / 6, np.pi / 2 - np.pi / 6, 600)
+    xy = np.column_stack([np.cos(a), np.sin(a) - np.sin(np.pi / 3)])
+    xy[:, 1] *= 1 + 0.3 * np.sin(a - np.pi / 3) ** 2        # not symmetric: kappa = y R is not
+    geom = smooth_margin(xy, smoothing=0.02)
+    d = geom.x[-1]
+    N0, _ = moment_balance(geom, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = N0 / geom.dphi
+    inner = slice(3, -3)
+    s, k = geom.s[inner], kappa[inner]
+    n = 10
+    c = (np.arange(n) + 0.5) / n
+    from wingopt.inverse.envelope import harmonic_mean
+    est = harmonic_mean(s, k, c, 1.0 / n)
+    env = SimpleNamespace(s=c, lower=est / 3, upper=est * 2, estimate=est, identified=np.ones(n, bool),
+                          length=1.0 / n, stretch_of=lambda q: np.clip(np.floor(np.asarray(q) * n), 0, n - 1)
+                          .astype(int))
+    r = tension_threshold_range(geom, env, s, k)
+    assert r["T_upper"] < r["T_estimate"] < r["T_lower"] < 0
+    # brute force: the first P < 0 at which a member's kappa(P) = (N(P) / phi') scaled turns negative
+    k0 = np.interp(geom.s, s, k)
+    for key, scale in (("lower", 1 / 3), ("upper", 2.0), ("estimate", 1.0)):
+        member = k0 * scale
+        Ps = np.linspace(0, 3 * r[f"T_{key}"], 3001)
+        first = None
+        for P in Ps[1:]:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                shift = (moment_balance(geom, P / d)[0] - N0) / geom.dphi
+            kp = (member + shift)[3:-3]
+            if np.any(kp < 0):
+                first = P
+                break
+        assert first is not None and first == pytest.approx(r[f"T_{key}"], rel=2e-3, abs=2e-3 * abs(Ps[-1]))
+    with pytest.raises(TypeError, match="env"):
+        tension_threshold_range(geom, object(), s, k)

@@ -161,6 +161,11 @@ def test_fig9_tension_threshold():
     g = res["curves"]["fit"]["G_region"]
     assert g["s_end_anterior"] > 0 or g["s_start_posterior"] < 1      # G < 0 next to a hinge
     assert res["orientation_check"] < 1e-8
+    # the threshold over the envelope: the estimate's between the members at the bounds
+    er = res["envelope_range"]["all"]
+    assert er["T_upper"] <= er["T_estimate"] <= er["T_lower"] < 0
+    row = [r for r in load("fig9_tension").rows(res) if r["curve"] == "fit"][0]
+    assert row["envelope_all_T_lower"] == er["T_lower"] and row["envelope_length"] == pytest.approx(0.1)
 
 
 def test_fig7_load_control_two_inflections():

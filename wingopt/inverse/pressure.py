@@ -17,7 +17,7 @@ from wingopt.inverse.image import validate_points
 from wingopt.inverse.moment import moment_balance, pressure_moment
 from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
-__all__ = ["TensionStudy", "pressure_interval", "tension_study"]
+__all__ = ["TensionStudy", "pressure_interval", "tension_study", "tension_threshold_range"]
 
 
 @dataclass(frozen=True)
@@ -270,3 +270,65 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
                         _depth_interval(geom, w, tol), _interval_from_constraints(geom, w, ntol),
                         lsq_int, tol, ntol, floor, w, geom.chord)
 
+
+
+def tension_threshold_range(geom: SmoothMargin, env, s_kappa, kappa, *, identified_only: bool = False) -> dict:
+    """The tension threshold over an envelope of kappa (:mod:`wingopt.inverse.envelope`).
+
+    At fixed shape the first integral gives ``kappa(s; P) = kappa(s; 0) + P Q(s) / (d phi'(s))``
+    (:mod:`wingopt.inverse.moment`), so a point turns kappa < 0 under tension (P < 0) at
+    ``T(s) = -kappa(s; 0) d phi'(s) / Q(s)``, where ``Q phi' > 0``; the profile's threshold is
+    the T(s) nearest 0.  The rule: the **members at the envelope's bounds** are the estimate
+    ``kappa`` rescaled on each stretch i so that its local harmonic mean is the stretch's
+    lower bound (``kappa * lower_i / estimate_i``: the lower member, the threshold nearest 0)
+    or its upper bound (the upper member, the farthest); ``Q`` and ``phi'`` are the curve
+    ``geom``'s (the fit's, which every member follows within the misfit).  T is monotone in
+    the scale, so every member of that family with K_l inside the envelope -- the estimate
+    among them -- has its threshold in ``[T_upper, T_lower]``.
+
+    Parameters
+    ----------
+    geom : SmoothMargin
+        The curve, in the envelope's frame (s = 0 at the same hinge), L = 1.
+    env : Envelope
+    s_kappa, kappa : array_like
+        The estimate's kappa(s) at P = 0 (the profile whose K_l is ``env.estimate``).
+    identified_only : bool
+        Only the identified stretches (where the envelope is informative).
+
+    Returns
+    -------
+    dict
+        ``T_lower``, ``T_upper``, ``T_estimate`` (total pressure / F, NaN where no point can
+        turn negative under tension) and ``s_lower``, ``s_upper``, ``s_estimate`` (where).
+    """
+    if not isinstance(geom, SmoothMargin):
+        raise TypeError(f"geom must be a SmoothMargin, got {type(geom).__name__}")
+    for name in ("s", "lower", "upper", "estimate", "identified"):
+        if not hasattr(env, name):
+            raise TypeError(f"env must be an Envelope (s, lower, upper, estimate, identified), "
+                            f"got {type(env).__name__}")
+    s_kappa, kappa = np.asarray(s_kappa, float), np.asarray(kappa, float)
+    if s_kappa.ndim != 1 or s_kappa.shape != kappa.shape or s_kappa.size < 2:
+        raise ValueError(f"s_kappa and kappa must be 1-D of one length >= 2, got {s_kappa.shape} and {kappa.shape}")
+    d = float(geom.x[-1])
+    Q = pressure_moment(geom)
+    i = env.stretch_of(geom.s)
+    k0 = np.interp(geom.s, s_kappa, kappa)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = -d * geom.dphi / Q                       # T(s) = kappa(s; 0) * rate(s)
+    sel = np.isfinite(rate) & (rate < 0) & (Q * geom.dphi > 0) & np.isfinite(k0) & (k0 > 0)
+    sel[[0, -1]] = False                                # the pinned ends: Q = 0
+    if identified_only:
+        sel &= np.asarray(env.identified, bool)[i]
+    est = np.asarray(env.estimate, float)[i]
+    out = {}
+    for key, scale in (("lower", np.asarray(env.lower, float)[i] / est),
+                       ("upper", np.asarray(env.upper, float)[i] / est), ("estimate", np.ones_like(est))):
+        T = k0 * scale * rate
+        if np.any(sel):
+            j = int(np.nonzero(sel)[0][np.argmax(T[sel])])
+            out[f"T_{key}"], out[f"s_{key}"] = float(T[j]), float(geom.s[j])
+        else:
+            out[f"T_{key}"], out[f"s_{key}"] = float("nan"), float("nan")
+    return out
