@@ -23,7 +23,7 @@ Starts
   (self-crossing margins last) -- on a coarse level (the solve's own level with
   N in ``CHORD_SCAN_RANGE`` if it has one, else ``CHORD_SCAN_SEGMENTS`` segments), with all
   chords solved at once by Newton from plain arcs rather than one after the
-  other by IPOPT.  The chords get ``SCAN_ITERATIONS``
+  other by IPOPT.  The chords get ``SCAN_ITERATIONS`` (with veins ``VEIN_SCAN_ITERATIONS``)
   Newton steps (enough to place F(d) to about 1e-4 where the last step is below
   ``SCAN_STEP``; the crossings are polished to round-off afterwards); a crossing
   is taken between two such neighbouring chords on the same branch (angles
@@ -85,6 +85,7 @@ log = logging.getLogger(__name__)
 CHORD_SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search ...
 CHORD_SCAN_RANGE = (12, 24)                         # ... or the solve's own level in this range, if it has one
 SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
+VEIN_SCAN_ITERATIONS = 6  # ... with veins (the plain arcs ignore them, so they start further off)
 SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
 LEAN_PLAN = 0.8          # first solves start at this fraction of the calibrated rule's N (see module docstring)
 CONTINUATION_STEP = 0.25  # a sweep step moving the angles further (radians) has its inertia counted densely
@@ -153,7 +154,8 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, poli
         pr = base.copy()
         pr[segments + 3] = d
         params.append(pr)
-    lanes = scene_newton._newton([spec_d] * SWEEP_CHORDS.size, list(arcs), params, max_iterations=SCAN_ITERATIONS)
+    lanes = scene_newton._newton([spec_d] * SWEEP_CHORDS.size, list(arcs), params,
+                                 max_iterations=VEIN_SCAN_ITERATIONS if nd.veins else SCAN_ITERATIONS)
     usable = lanes.ok | (lanes.last_step < SCAN_STEP)
     thetas = [lanes.theta(i) for i in range(SWEEP_CHORDS.size)]
     # a crossing needs two (nearly) solved neighbours on one branch (angles within SCAN_JUMP)
