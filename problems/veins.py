@@ -310,7 +310,7 @@ def plot(res, out):
         for q in ve.positions:
             ax.axvline(q, color="k", lw=0.5, ls=":")
         ts = ", ".join(f"{VEIN_NAMES[n]} {t:.2g}" for n, t in zip(sv.landmarks, sv.tensions))
-        ax.set_title(f"{w['name']}: kappa with/without veins; shape fit t/F: {ts}\n"
+        ax.set_title(f"{w['name']}, shape fit t/F: {ts}\n"
                      f"misfit {sv.misfit:.3g} vs {sv.misfit_alone:.3g} L, dAIC {sv.delta_aic:+.2g}: {sv.preferred}",
                      fontsize=8)
         ax.set_xlim(0.05, 0.95)

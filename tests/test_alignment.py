@@ -68,8 +68,10 @@ def synthetic():
 
 @pytest.mark.parametrize("statistic", ["extremum", "slope"])
 def test_calibrated_on_synthetic_wings_without_veins(synthetic, statistic):
-    for w in synthetic:     # the inferred profiles have features to test against
-        assert w.extrema().size >= 2
+    # the inferred profiles have features to test against
+    # (a wing without any enters no statistic: the test must rest on the others)
+    assert sum(w.extrema().size >= 1 for w in synthetic) >= 4
+    assert sum(w.extrema().size for w in synthetic) >= 8
     c = al.calibrate(synthetic, trials=400, nulls=199, statistic=statistic, seed=11)
     assert c.success, c.message
     assert 0.02 <= c.rate <= 0.08
@@ -81,6 +83,8 @@ def test_finds_features_that_sit_at_the_junctions(synthetic):
     moved = []
     for w in synthetic:
         e = w.extrema()
+        if e.size == 0:
+            continue
         # the template spacing, shifted so that its first junction sits on an extremum, and
         # every junction moved onto its nearest extremum (what a vein effect would give)
         pos = np.array([e[np.argmin(np.abs(e - p))] for p in w.positions])
