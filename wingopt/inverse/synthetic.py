@@ -1,11 +1,26 @@
-"""Synthetic margins from the independent shooting reference, for round trips and studies."""
+"""Synthetic margins from the independent shooting reference, for round trips and studies.
+
+- :func:`synthetic_margin`: the margin of a given kappa(s), by shooting;
+- :func:`random_wing_margin`: a random smooth wing-like kappa
+  (:func:`wingopt.inverse.alignment.random_stiffness`) with a stable wing, and its margin;
+- :func:`observed`: a margin as a measurement sees it (noise, rotation, scale, traversal direction).
+"""
 from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
 
 import numpy as np
 
+from wingopt.forward import solve
+from wingopt.inverse.alignment import random_stiffness
+from wingopt.inverse.image import validate_points
+from wingopt.model import Scene
 from wingopt.references import shoot, shoot_all_pinned
 
-__all__ = ["synthetic_margin"]
+__all__ = ["synthetic_margin", "random_wing_margin", "observed", "Observation"]
+
+log = logging.getLogger(__name__)
 
 
 def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_guess=None,
@@ -48,3 +63,91 @@ def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_g
     xy = np.column_stack([x, y])
     xy[0] = 0.0
     return xy, float(ref.phi0)
+
+
+def random_wing_margin(rng, *, points: int = 1000, tries: int = 50, base: float = 0.05,
+                       amplitude: float = 0.5, modes: int = 6):
+    """A random smooth wing-like kappa and its margin from the shooting reference.
+
+    kappa is :func:`~wingopt.inverse.alignment.random_stiffness` (``base``, ``amplitude``,
+    ``modes``).  It is kept when :func:`wingopt.solve` finds a stable wing under load control
+    (p = 0); the margin is then shot by :func:`synthetic_margin` from that wing's phi(0) (the
+    solve picks the root, the independent integrator makes the shape) and kept if it does not
+    cross itself.  Otherwise kappa is drawn again, at most ``tries`` times.
+
+    Returns
+    -------
+    kappa : Stiffness
+    xy : ndarray, shape (points, 2)
+        The margin at uniform arc length, L = 1, from (0, 0) to (d, 0).
+    """
+    if not isinstance(tries, (int, np.integer)) or tries < 1:
+        raise ValueError(f"tries must be a positive int, got {tries!r}")
+    for k in range(int(tries)):
+        kf = random_stiffness(rng, base=base, amplitude=amplitude, modes=modes)
+        shape = solve(Scene(stiffness=kf))
+        if not shape.success or shape.branch != "wing":
+            log.debug("random_wing_margin: draw %d has no stable wing (%s)", k, shape.status.name)
+            continue
+        phi0 = float(np.arctan2(shape.y[1] - shape.y[0], shape.x[1] - shape.x[0]))
+        try:
+            xy, _ = synthetic_margin(kf, points=points, phi0_guess=phi0)
+            validate_points(xy, "xy")
+        except ValueError as exc:
+            log.debug("random_wing_margin: draw %d: %s", k, exc)
+            continue
+        return kf, xy
+    raise ValueError(f"tries: no stable, non-crossing wing in {tries} draws of random_stiffness"
+                     f" (base={base}, amplitude={amplitude}, modes={modes})")
+
+
+@dataclass(frozen=True)
+class Observation:
+    """A synthetic margin as measured: ``points`` and what was done to it.
+
+    ``reversed`` margins run from the posterior hinge, so the truth at the estimate's
+    s is kappa(1 - s).
+    """
+
+    points: np.ndarray
+    noise: float
+    angle: float
+    scale: float
+    reversed: bool
+
+    def truth_frame(self, s) -> np.ndarray:
+        """Arc positions on the truth's s of the estimate's ``s``."""
+        s = np.asarray(s, float)
+        return 1.0 - s if self.reversed else s
+
+
+def observed(xy, rng, *, noise=(1e-4, 1e-3), scale=(10.0, 500.0), reverse=None) -> Observation:
+    """``xy`` (L = 1) with Gaussian noise, a random rotation, scale and traversal direction.
+
+    Parameters
+    ----------
+    xy : array_like, shape (M, 2)
+    rng : numpy Generator
+    noise : float or (lo, hi)
+        Noise per coordinate in margin lengths; a pair draws it log-uniformly in [lo, hi].
+    scale : float or (lo, hi)
+        Units per margin length; a pair draws it uniformly.
+    reverse : bool, optional
+        Traverse from the other hinge; default a fair coin.
+    """
+    xy = validate_points(xy, "xy")
+    if np.ndim(noise) == 0:
+        sigma = float(noise)
+    else:
+        lo, hi = (float(v) for v in noise)
+        sigma = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise ValueError(f"noise must be >= 0 margin lengths, got {noise!r}")
+    sc = float(scale) if np.ndim(scale) == 0 else float(rng.uniform(*scale))
+    if not (np.isfinite(sc) and sc > 0):
+        raise ValueError(f"scale must be > 0, got {scale!r}")
+    a = float(rng.uniform(0.0, 2.0 * np.pi))
+    flip = bool(rng.random() < 0.5) if reverse is None else bool(reverse)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    pts = sc * (xy + sigma * rng.standard_normal(xy.shape)) @ R.T
+    return Observation(pts[::-1].copy() if flip else pts, sigma, a, sc, flip)

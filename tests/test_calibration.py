@@ -1,0 +1,141 @@
+"""Calibration of the envelope on synthetic margins with a known truth.
+
+Each case: a random smooth wing-like kappa (:func:`wingopt.inverse.synthetic.random_wing_margin`:
+``random_stiffness`` with a stable wing), its margin from the independent shooting integrator,
+then Gaussian noise of 1e-4 .. 1e-3 L (log-uniform), a random rotation, scale and traversal
+direction (:func:`~wingopt.inverse.synthetic.observed`), then ``infer_stiffness(band="envelope")``.
+The truth is averaged at the envelope's resolution: K_l of the true kappa on the envelope's
+stretches (:func:`wingopt.inverse.envelope.harmonic_mean`), on s -> 1 - s for a reversed margin.
+
+Criteria (pooled over the cases):
+
+- coverage: the truth's K_l lies inside the envelope on at least 95 % of the stretches with
+  centres in [0.1, 0.9];
+- informative: the median width of the envelope on stretches with centres in [0.2, 0.8] is at
+  most 0.3 decade;
+- model misfit: a Gaussian dent 0.5 % of L deep (in the normal direction, inward) added to the
+  same margin with the same noise widens the envelope on the notch's stretch, where the truth
+  stays inside or the stretch is marked unidentified.
+"""
+import copy
+
+import numpy as np
+import pytest
+
+from wingopt.inverse import infer_stiffness
+from wingopt.inverse.envelope import harmonic_mean
+from wingopt.inverse.synthetic import observed, random_wing_margin
+
+COVERAGE = 0.95             # fraction of stretches in [0.1, 0.9] whose truth lies inside
+MEDIAN_WIDTH = 0.3          # decades, median over stretches in [0.2, 0.8]
+NOTCH_DEPTH = 0.005         # L
+NOTCH_WIDTH = 0.02          # L (Gaussian exp(-((s - c) / w)^2))
+NOTCH_CENTRES = (0.35, 0.45, 0.55, 0.65)     # stretch centres at l = 0.1 (symmetric under s -> 1 - s)
+RTOL = 1e-6
+_S = np.linspace(0.0, 1.0, 2001)
+
+
+def notched(xy, centre, depth=NOTCH_DEPTH, width=NOTCH_WIDTH):
+    """``xy`` (L = 1, clockwise above the chord) with an inward Gaussian dent at arc ``centre``."""
+    t = np.gradient(xy, axis=0)
+    t /= np.hypot(*t.T)[:, None]
+    outward = np.column_stack([-t[:, 1], t[:, 0]])
+    s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
+    s /= s[-1]
+    return xy - depth * np.exp(-(((s - centre) / width) ** 2))[:, None] * outward
+
+
+def _score(est, kf, ob):
+    """Per-stretch numbers of one estimate against its truth."""
+    assert est.band_kind == "envelope" and est.band.shape == (2, est.s.size), est.message
+    env = est.info["envelope"]
+    truth = harmonic_mean(_S, kf(ob.truth_frame(_S)), env.s, env.length)
+    inside = (truth >= env.lower * (1 - RTOL)) & (truth <= env.upper * (1 + RTOL))
+    return {"s": env.s, "inside": inside, "width": env.width, "identified": env.identified,
+            "truth": truth, "lower": env.lower, "upper": env.upper, "noise": ob.noise,
+            "reversed": ob.reversed, "success": est.success, "message": est.message}
+
+
+def _case(seed, notch=None):
+    """One synthetic case (and, with ``notch`` a centre on the truth's s, the same margin with the
+    dent, the same noise, rotation, scale and direction)."""
+    rng = np.random.default_rng(seed)
+    kf, xy = random_wing_margin(rng)
+    twin = copy.deepcopy(rng)
+    ob = observed(xy, rng)
+    out = {"seed": seed, "clean": _score(infer_stiffness(ob.points, band="envelope"), kf, ob)}
+    if notch is not None:
+        obn = observed(notched(xy, notch), twin)
+        out["notch"] = _score(infer_stiffness(obn.points, band="envelope"), kf, obn)
+        out["centre"] = 1.0 - notch if obn.reversed else notch       # in the estimate's frame
+    return out
+
+
+def _summary(cases):
+    """Pooled coverage on [0.1, 0.9], median width on [0.2, 0.8], and a line per case."""
+    hit, widths, lines = [], [], []
+    for c in cases:
+        r = c["clean"]
+        a = (r["s"] >= 0.1) & (r["s"] <= 0.9)
+        b = (r["s"] >= 0.2) & (r["s"] <= 0.8)
+        hit.append(r["inside"][a])
+        widths.append(r["width"][b])
+        lines.append(f"seed {c['seed']}: noise {r['noise']:.1e}, reversed {r['reversed']}, inside "
+                     f"{int(r['inside'][a].sum())}/{int(a.sum())}, median width {np.median(r['width'][b]):.2f}")
+    hit, widths = np.concatenate(hit), np.concatenate(widths)
+    return float(hit.mean()), float(np.median(widths)), "; ".join(lines)
+
+
+def _check_notch(c):
+    """The notch's stretch: wider with the dent, and the truth inside or the stretch unidentified."""
+    r, n = c["clean"], c["notch"]
+    j = int(np.argmin(np.abs(n["s"] - c["centre"])))
+    assert n["width"][j] > r["width"][j], (
+        f"seed {c['seed']}: the notch at s = {c['centre']:.2f} (noise {r['noise']:.1e}) left its stretch "
+        f"{n['width'][j]:.3f} decade wide against {r['width'][j]:.3f} without it")
+    assert n["inside"][j] or not n["identified"][j], (
+        f"seed {c['seed']}: with the notch the envelope [{n['lower'][j]:.4g}, {n['upper'][j]:.4g}] at "
+        f"s = {n['s'][j]:.2f} excludes the truth {n['truth'][j]:.4g} and says it is identified")
+
+
+def _run(seeds, notches):
+    rng = np.random.default_rng(list(seeds))
+    cases = []
+    for k, seed in enumerate(seeds):
+        centre = float(rng.choice(NOTCH_CENTRES)) if k < notches else None
+        cases.append(_case(seed, centre))
+    return cases
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return _run(range(100, 106), notches=2)
+
+
+def test_truth_lies_inside_the_envelope(cases):
+    assert all(c["clean"]["success"] for c in cases), [c["clean"]["message"] for c in cases]
+    coverage, _, lines = _summary(cases)
+    assert coverage >= COVERAGE, f"coverage {coverage:.3f} < {COVERAGE}: {lines}"
+
+
+def test_envelope_is_informative_where_the_data_determine_kappa(cases):
+    _, width, lines = _summary(cases)
+    assert width <= MEDIAN_WIDTH, f"median width {width:.3f} decade > {MEDIAN_WIDTH}: {lines}"
+
+
+def test_a_notch_widens_the_envelope_there(cases):
+    for c in cases:
+        if "notch" in c:
+            _check_notch(c)
+
+
+@pytest.mark.slow
+def test_calibration_at_scale():
+    """The same criteria on 40 cases, 10 of them with a notch."""
+    cases = _run(range(200, 240), notches=10)
+    coverage, width, lines = _summary(cases)
+    assert coverage >= COVERAGE, f"coverage {coverage:.3f} < {COVERAGE}: {lines}"
+    assert width <= MEDIAN_WIDTH, f"median width {width:.3f} decade > {MEDIAN_WIDTH}: {lines}"
+    for c in cases:
+        if "notch" in c:
+            _check_notch(c)
