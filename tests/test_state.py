@@ -118,7 +118,12 @@ def test_clear_caches_empties_every_cache():
     assert all((len(c) if isinstance(c, dict) else c.cache_info().currsize) == 0 for c in caches.registered())
 
 
-def test_every_module_level_cache_is_in_the_registry():
+def test_clear_caches_finds_plain_functools_caches_in_wingopt_modules_only():
+    """A cache declared with plain functools.lru_cache in any loaded wingopt module is emptied too
+    (the layers' own caches are declared through wingopt.caches); other packages' caches are not touched."""
+    import functools
+    import types
+
     for info in pkgutil.walk_packages(wingopt.__path__, "wingopt."):
         if info.name.endswith("__main__"):
             continue
@@ -126,13 +131,24 @@ def test_every_module_level_cache_is_in_the_registry():
             importlib.import_module(info.name)
         except ImportError:                 # an optional dependency is absent
             continue
-    ids = {id(c) for c in caches.registered()}
-    for name, mod in list(sys.modules.items()):
-        if not name.startswith("wingopt"):
-            continue
-        for attr, obj in vars(mod).items():
-            if hasattr(obj, "cache_clear") and hasattr(obj, "cache_info"):
-                assert id(obj) in ids, f"{name}.{attr}"
+    mine, theirs = types.ModuleType("wingopt._cache_probe"), types.ModuleType("elsewhere_cache_probe")
+    for mod in (mine, theirs):
+        mod.square = functools.lru_cache(maxsize=4)(lambda n: n * n)
+        mod.square(3)
+        sys.modules[mod.__name__] = mod
+    try:
+        found = {id(c) for c in caches.registered()}
+        assert id(mine.square) in found and id(theirs.square) not in found
+        for name, mod in list(sys.modules.items()):          # every loaded wingopt cache is found
+            if name == "wingopt" or name.startswith("wingopt."):
+                for attr, obj in list(vars(mod).items()):
+                    if hasattr(obj, "cache_clear") and hasattr(obj, "cache_info"):
+                        assert id(obj) in found, f"{name}.{attr}"
+        wingopt.clear_caches()
+        assert mine.square.cache_info().currsize == 0
+        assert theirs.square.cache_info().currsize == 1
+    finally:
+        del sys.modules[mine.__name__], sys.modules[theirs.__name__]
 
 
 def test_import_changes_no_environment_and_the_cli_limits_threads():
