@@ -271,8 +271,26 @@ def test_first_integral_newton_with_veins_solves_the_ipopt_equations():
         assert np.max(np.abs(raw.theta - ip.segment_angle)) < 1e-9
         assert scene_newton.kkt_residual(raw) < 1e-12
         unstable = scene_newton.stability(raw)[0]
-        assert unstable == ip.unstable_directions
+        assert unstable == ip.unstable_directions == scene_newton.stability(raw, eigenvalue=True)[0]
         assert sign[0] == scene_newton.STABLE_SIGN[spec.control] * (-1) ** unstable
+
+
+def test_vein_inertia_in_linear_time_matches_the_dense_count():
+    """The tridiagonal-plus-rank-one count (veins without pressure) against the dense reduced Hessian."""
+    from wingopt.solvers.stability import _reduce_by_householder, tridiagonal_lowrank_inertia
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        n, r, m = 40, int(rng.integers(1, 4)), int(rng.integers(1, 3))
+        a = rng.normal(0.0, 1.0, n) + rng.choice([0.0, 2.0])
+        b = rng.normal(0.0, 0.5, n - 1)
+        A = rng.normal(0.0, 1.0, (n, r))
+        w = rng.uniform(0.1, 3.0, r)
+        J = rng.normal(0.0, 1.0, (m, n))
+        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1) + (A * w) @ A.T
+        ev = np.linalg.eigvalsh(_reduce_by_householder(H, J.copy()))
+        assert tridiagonal_lowrank_inertia(a, b, A, w, J) == int(np.sum(ev < 0))
+    with pytest.raises(ValueError, match="weights"):
+        tridiagonal_lowrank_inertia(a, b, A, -w, J)
 
 
 def test_tolerance_solve_with_veins_takes_the_newton_path(case):

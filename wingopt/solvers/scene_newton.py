@@ -57,7 +57,7 @@ from scipy.linalg.lapack import dtbtrs as _tbtrs
 from wingopt.caches import cached
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
-from wingopt.solvers.stability import _reduce_by_householder
+from wingopt.solvers.stability import _reduce_by_householder, tridiagonal_lowrank_inertia
 
 __all__ = ["STATUS", "STABLE_SIGN", "solve_levels", "stability", "lagrangian_hessian", "kkt_residual"]
 
@@ -855,6 +855,8 @@ def stability(raw: RawSolution, eigenvalue: bool = False) -> tuple[int, float]:
     """
     if raw.spec is None or raw.parameters is None:
         raise ValueError("raw: stability needs a solution with its spec and parameters")
+    if raw.spec.veins and not raw.spec.pressure and not eigenvalue:
+        return _vein_inertia(raw), float("nan")
     H, J = lagrangian_hessian(raw)
     R = _reduce_by_householder(H, J.copy())
     if not eigenvalue:
@@ -866,3 +868,38 @@ def stability(raw: RawSolution, eigenvalue: bool = False) -> tuple[int, float]:
     ev = sla.eigvalsh(R, check_finite=False)
     scale = max(1.0, float(np.max(np.abs(ev))))
     return int(np.sum(ev < -1e-11 * scale)), float(ev[0] * raw.spec.segments)
+
+
+def _vein_inertia(raw: RawSolution) -> int:
+    """The reduced-Hessian inertia of a vein scene without pressure in O(N).
+
+    Its Hessian in the angles is the tridiagonal one of the p = 0 model, plus per vein a
+    diagonal and a rank-one term t/|r_v - b| (J_v^T e_perp)(J_v^T e_perp)^T (see
+    :func:`lagrangian_hessian`): :func:`~wingopt.solvers.stability.tridiagonal_lowrank_inertia`.
+    """
+    spec = raw.spec
+    kappa, _, _, _, _, _ = _unpack(spec, raw.parameters)
+    th = np.asarray(raw.theta, dtype=float)
+    n = th.size
+    h = 1.0 / n
+    c, s = np.cos(th), np.sin(th)
+    kin = kappa[1:n] / h
+    diag = np.zeros(n)
+    diag[1:] += kin
+    diag[:-1] += kin
+    if spec.start == "clamped":
+        diag[0] += 2 * kappa[0] / h
+    if spec.end == "clamped":
+        diag[-1] += 2 * kappa[n] / h
+    diag += -raw.force * h * c - raw.reaction * h * s
+    x = np.concatenate([[0.0], np.cumsum(h * c)])
+    y = np.concatenate([[0.0], np.cumsum(h * s)])
+    cols, weights = [], []
+    for jac, cw, e, t, rho in _vein_geometry(spec, raw.parameters, th, x, y):
+        diag -= t * cw * h * (e[0] * c + e[1] * s)
+        if t > 0:
+            cols.append(-e[1] * jac[0] + e[0] * jac[1])
+            weights.append(t / rho)
+    J = (h * c)[None, :] if spec.control == "load" else np.vstack([h * c, -h * s])
+    A = np.column_stack(cols) if cols else np.zeros((n, 0))
+    return tridiagonal_lowrank_inertia(diag, -kin, A, np.array(weights), J)

@@ -11,7 +11,7 @@ from scipy.linalg.lapack import dpttrf as _pttrf
 
 from ..discretisation.kinematics import ModelSpec
 
-__all__ = ["reduced_inertia", "tridiagonal_inertia", "ldlt_pivots"]
+__all__ = ["reduced_inertia", "tridiagonal_inertia", "tridiagonal_lowrank_inertia", "ldlt_pivots"]
 
 log = logging.getLogger(__name__)
 
@@ -265,3 +265,66 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     return int(n_neg_h) + n_pos_s - m
 
 
+
+
+def tridiagonal_lowrank_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, A: np.ndarray,
+                                weights: np.ndarray, J: np.ndarray) -> int:
+    """Negative eigenvalues of H = T + A diag(weights) A^T on the null space of J, T symmetric tridiagonal.
+
+    The veins' share of the Hessian in the angles is of rank one per vein (its cable's
+    transverse stiffness), so with weights s > 0 the bordered matrix
+    K = [[T, A, J^T], [A^T, -diag(1/s), 0], [J, 0, 0]] has In(K) = In(Z^T H Z) + (m, m + r, 0)
+    (r columns of A, m rows of J), and Haynsworth with T gives In(K) = In(T) + In(E - B^T T^-1 B),
+    B = [A, J^T], E = diag(-1/s, 0): O(n (r + m)^2).  When T is nearly singular the reduced
+    Hessian is counted densely instead (up to 1500 unknowns; beyond, -1: not assessed).
+
+    Parameters
+    ----------
+    diagonal : ndarray, shape (n,)
+    off_diagonal : ndarray, shape (n-1,)
+    A : ndarray, shape (n, r)
+    weights : ndarray, shape (r,)
+        Positive.
+    J : ndarray, shape (m, n)
+        Constraint Jacobian (full row rank).
+
+    Returns
+    -------
+    int
+        Number of unstable directions, or -1.
+    """
+    a = np.asarray(diagonal, dtype=float)
+    b = np.asarray(off_diagonal, dtype=float)
+    A = np.asarray(A, dtype=float).reshape(a.size, -1)
+    w = np.asarray(weights, dtype=float).reshape(-1)
+    J = np.atleast_2d(np.asarray(J, dtype=float))
+    if w.size == 0:
+        return tridiagonal_inertia(a, b, J)
+    if np.any(w <= 0):
+        raise ValueError("weights must be > 0")
+    m, r = J.shape[0], w.size
+    scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
+    B = np.hstack([A, J.T])
+    if a.size <= 4000:
+        pivots = ldlt_pivots(a, b)
+        n_neg_t = int(np.count_nonzero(pivots < 0))
+        near_singular = bool(np.abs(pivots).min() < 1e-11 * scale)
+    else:
+        neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
+        n_neg_t = int(np.sum(neg < 0))
+        near_singular = bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
+    if not near_singular:
+        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, B)          # T^-1 B (partial pivoting)
+        near_singular = info != 0 or not (np.max(np.abs(X)) * scale < 1e12 * max(np.max(np.abs(B)), 1e-300))
+    if near_singular:
+        if a.size > 1500:
+            log.warning("stability: singular tridiagonal Hessian of size %d; not assessed", a.size)
+            return -1
+        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1) + (A * w) @ A.T
+        ev = sla.eigvalsh(_reduce_by_householder(H, J.copy()), check_finite=False)
+        return int(np.sum(ev < -1e-11 * max(1.0, float(np.max(np.abs(ev))))))
+    E = np.zeros((r + m, r + m))
+    E[np.arange(r), np.arange(r)] = -1.0 / w
+    S = E - B.T @ X
+    n_neg_s = int(np.sum(np.linalg.eigvalsh(0.5 * (S + S.T)) < 0))
+    return n_neg_t + n_neg_s - m - r
