@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from wingopt.forward.assemble import arc_guess, check_segments
 from wingopt.forward.branches import equilibria
@@ -437,7 +438,6 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
     prob = ContinuationProblem(scene, parameter, start, segments)
     tracer = Tracer(prob, lo, hi, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps, mirrors=mirrors)
     if progress:
-        from tqdm.auto import tqdm
         tracer.bar = tqdm(desc=f"diagram in {parameter}", unit="step", dynamic_ncols=True)
     deflated = 0
     try:
