@@ -284,7 +284,7 @@ def headline_sweeps(scene, quick):
 
 # ----------------------------------------------------------------------------- pressure term and options
 def pressure_cost(scene, quick):
-    """The lifted model with the pressure term at p = 0 against the p = 0 angle model (issue item 7)."""
+    """The lifted model with the pressure term at p = 0 against the p = 0 angle model."""
     import casadi as ca
 
     from wingopt.discretisation.midpoint import joint_stiffness, pack
@@ -692,7 +692,7 @@ def main(argv=None):
     md += ["", "## Summary: the three ratios, one run", "",
            "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
            "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
-           "The goal (issue 13) at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
+           "The goal at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
            "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
            f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).", ""]
     md += md_table(["target e", "first solve wingopt / solve_bvp", "first ratio", "repeat solve wingopt / solve_bvp",
@@ -721,7 +721,7 @@ def main(argv=None):
          "all converged"],
         [[s["family"], s["label"], s["steps"], fmt_t(s["t_resolve"]), fmt_t(s["t_step"]), fmt_t(s["t_step_med"]),
           f"{s['err']:.2e}", s["ok"]] for s in sweeps])
-    md += ["", "## Pressure term at p = 0 (issue item 7; asymmetric kappa)", ""] + md_table(
+    md += ["", "## Pressure term at p = 0 (asymmetric kappa)", ""] + md_table(
         ["N", "model", "unknowns", "NLP build", "warm step", "re-solve", "stability", "IPOPT iterations",
          "shape difference"],
         [[r["n"], r["model"], r["n_w"], fmt_t(r["build"]), fmt_t(r["step"]), fmt_t(r["same"]), fmt_t(r["stab"]),

@@ -1,6 +1,6 @@
 """Fig. 5: a case study of kappa(s) against the margin shape (pinned-pinned, p = 0, F = 1).
 
-(a) symmetric two-peak kappa with a soft distal region -> a mirror-symmetric wing;
+Panels: (a) symmetric two-peak kappa with a soft distal region -> a mirror-symmetric wing;
 (b) the peaks shifted towards the anterior end (s = 0) -> the distal tip moves
 anteriorly and a posterior bulge appears in the soft region behind the second
 peak; (c) a longer, smoother posterior tail -> a smaller bulge.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Bootstrap the project's virtual environment (idempotent): .venv with wingopt and its test, design and batch extras.
+# Bootstrap the project's virtual environment (idempotent): .venv with wingopt and its test, design, batch and docs extras.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -10,6 +10,6 @@ stamp=.venv/.wingopt-installed
 want=$(cat pyproject.toml | sha1sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-  .venv/bin/python -m pip install -q -e ".[test,design,batch]"
+  .venv/bin/python -m pip install -q -e ".[test,design,batch,docs]"
   echo "$want" > "$stamp"
 fi

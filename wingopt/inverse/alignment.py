@@ -10,9 +10,11 @@ Identified stretch
 stand-in :data:`STAND_IN_RULE`: s in [0.1, 0.9] (away from the hinges, where the shape fit
 pins kappa to its cap or floor) and kappa below 0.95 times the fit's cap.
 
-Statistics (one value per junction; a wing's junctions outside its identified stretch are
-left out, in the data and in every null draw alike)
------------------------------------------------------------------------------------------
+Statistics
+----------
+One value per junction; a wing's junctions outside its identified stretch are left out, in the
+data and in every null draw alike.
+
 - ``"extremum"`` (the primary one): the distance in s/L from the junction to the nearest local
   extremum of log kappa inside the identified stretch, an extremum being a peak or trough of
   prominence at least ``prominence`` (in log kappa, default 0.1: a 10 % bump).  Small values

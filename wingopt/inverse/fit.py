@@ -11,7 +11,7 @@ discrete first integral of the pinned-pinned midpoint scheme,
     G_j = (|r_j - c|^2 - |c|^2) / 2,  c = r_N / 2,  y_N = 0,
 
 makes ANY discrete curve with y_N = 0 and sign(dtheta_j) = sign(M_j) an exact
-discrete equilibrium of kappa_j = h M_j / dtheta_j > 0.  So the fit is
+discrete equilibrium of kappa_j = h M_j / dtheta_j > 0.  So the fit is::
 
     min_theta  misfit(theta) / (2 sigma^2) + alpha * h * sum (D2 theta / h^2)^2
     s.t.       y_N = 0,
@@ -32,7 +32,7 @@ misfit is the mean squared point-to-model distance (a quadratic form in the
 nodes with a tridiagonal matrix, so the NLP is sparse and built once per N).
 
 Regularisation rule (a property of the continuum problem)
--------------------------------------------------------
+---------------------------------------------------------
 The penalty alpha int (log kappa)''^2 ds has alpha in units of L^3, and alpha is
 chosen from the data alone, never from N:
 
@@ -61,7 +61,7 @@ the matching floor (without it the joints next to a hinge, where M -> 0, take
 kappa ~ 1e-8, and the forward solvers lose the equilibrium to round-off).
 
 Largest distance (Lawson's minimax refits)
------------------------------------------
+------------------------------------------
 The rebuild is judged by its *largest* distance to the data.  Least squares
 leaves the model error of a stretch the model cannot follow (a notch, the lobes
 by the posterior hinge) as one tall peak.  When the largest distance of the

@@ -141,8 +141,8 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
                knob_fraction: float = 0.1, prominence: float = 0.05, samples: int = 241, details: bool = False):
     """Automatic hinge points: the narrowest neck of the outline near the wing base.
 
-    Rule (geometric; the same for every order)
-    ----
+    Rule (geometric; the same for every order):
+
     1. **Axis.**  The long axis is the principal axis of the area enclosed by the
        outline; ``t`` is the position along it and the width ``w(t)`` is the
        distance between the extreme crossings of the outline with the cut

@@ -39,7 +39,7 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
     path : str or path-like
         Image (``.png``, ``.jpg``, ...) or ``.csv``/``.txt`` file of points.
     hinge : None, "auto", array_like (2, 2), or a landmark hinge
-        None/"auto": :func:`auto_hinge`; two points: snapped to the outline
+        None/"auto": :func:`~wingopt.inverse.hinge.auto_hinge`; two points: snapped to the outline
         (anterior first); an object with ``points(image_path, image_shape)``
         returning two seeds and a ``mode`` ("points" or "line"), e.g.
         ``wingopt.tps.LandmarkHinge("file.tps", (6, 12))``: images only.

@@ -36,7 +36,7 @@ class Estimator(Protocol):
 def estimate_from_kappa(geom: SmoothMargin, pressure: float, method: str, kappa, info: dict, *,
                         converged: bool = True, message: str = "fit converged",
                         nit: int = 0) -> StiffnessEstimate:
-    """The :class:`StiffnessEstimate` of a kappa on ``geom.s``: its RMS moment residual
+    """The :class:`~wingopt.inverse.estimate.StiffnessEstimate` of a kappa on ``geom.s``: its RMS moment residual
     ``kappa phi' - N``, and a failed fit where kappa is not finite everywhere."""
     d = geom.chord
     N, _ = moment_balance(geom, pressure)

@@ -21,7 +21,7 @@ __all__ = ["ClosedForm", "closed_form"]
 
 @dataclass(frozen=True)
 class ClosedForm:
-    """kappa = N / phi' with the 0/0 at the hinges resolved (:mod:`module docstring <.closed>`)."""
+    """kappa = N / phi' with the 0/0 at the hinges resolved (:mod:`wingopt.inverse.estimators.closed`)."""
 
     name = "closed"
 
