@@ -238,6 +238,18 @@ def test_fit_button_loads_the_inferred_kappa(tmp_path):
         assert len(page.state.s) == 21 and page.state.mode == "scene"     # the fit, loaded exactly
         assert page.solver.wait_idle(60)
         assert _shape_distance(page.shape, truth) < 0.02
+        # the fit's envelope on the kappa plot: one box per stretch tiling [0, 1], and the loaded
+        # kappa's harmonic mean over each stretch inside its box
+        from wingopt.inverse.envelope import harmonic_mean
+        env = page.envelope_src.data
+        n = len(env["left"])
+        assert n == 10 and "envelope" in page.info.object
+        assert np.allclose(env["left"], np.arange(n) / n) and np.allclose(env["right"], np.arange(1, n + 1) / n)
+        assert all(b <= q for b, q in zip(env["bottom"], env["top"]))
+        s = np.linspace(0, 1, 801)
+        K = harmonic_mean(s, page.state.stiffness()(s), (np.arange(n) + 0.5) / n, 1.0 / n)
+        assert np.all(K >= np.array(env["bottom"]) * 0.97) and np.all(K <= np.array(env["top"]) * 1.03)
+        assert sum(env["identified"]) >= 5                 # a model-made outline: mostly identified
     finally:
         page.close()
 
@@ -323,6 +335,26 @@ def test_browser_export_round_trips_through_wingopt_solve(tmp_path):
     from wingopt.design.cli import load_input
     back, _ = load_input(csv_path)
     np.testing.assert_allclose(back.kappa, pts["k"], rtol=1e-12)
+
+
+@needs_browser
+def test_browser_fit_shows_the_envelope():
+    """After "fit" on the shipped mosquito image the kappa plot holds the fit's envelope: a box per
+    stretch, identified ones green, and the report says what it bounds."""
+    image = Path(__file__).resolve().parent / "data" / "wings" / "mosquito_balrog_ae_aegypti_01.png"
+    with br.design_server(image) as (url, _proc), br.browser_page(1280, 800) as page:
+        br.wait_ready(page, url)
+        assert br.source_data(page, "kappa-envelope")["left"] == []
+        page.get_by_text("fit kappa to the outline").click()
+        deadline = time.monotonic() + 240                  # fit + envelope on a loaded machine
+        while time.monotonic() < deadline and not (br.source_data(page, "kappa-envelope")["left"]
+                                                   and "harmonic mean" in br.info_text(page)):
+            time.sleep(0.5)
+        env = br.source_data(page, "kappa-envelope")
+        assert len(env["left"]) == 10 and all(b <= t for b, t in zip(env["bottom"], env["top"]))
+        assert set(env["color"]) <= {"#1b9e77", "#999999"} and any(env["identified"])
+        assert [c == "#1b9e77" for c in env["color"]] == list(env["identified"])
+        assert "harmonic mean" in br.info_text(page)
 
 
 @needs_browser

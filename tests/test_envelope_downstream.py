@@ -197,3 +197,57 @@ def test_tension_threshold_range_against_a_pressure_sweep():
         assert first is not None and first == pytest.approx(r[f"T_{key}"], rel=2e-3, abs=2e-3 * abs(Ps[-1]))
     with pytest.raises(TypeError, match="env"):
         tension_threshold_range(geom, object(), s, k)
+
+
+# ------------------------------------------------------------------------------ the morphospace
+def _long_table(half_width_decades, n_wings=12, seed=1, unidentified=None):
+    """A batch kappa table with envelopes: K_l along one axis v1 (strong) and one v2 (weak), piecewise
+    constant on the 10 stretches; the envelope +- ``half_width_decades`` around each."""
+    pd = pytest.importorskip("pandas")
+    rng = np.random.default_rng(seed)
+    c = (np.arange(10) + 0.5) / 10
+    v1 = np.cos(np.pi * c)
+    v1 /= np.linalg.norm(v1)
+    v2 = np.sin(2 * np.pi * c)
+    v2 /= np.linalg.norm(v2)
+    grid = np.linspace(0, 1, 101)
+    stretch = np.clip(np.floor(grid * 10), 0, 9).astype(int)
+    parts, Ks = [], []
+    for w in range(n_wings):
+        logK = np.log(0.1) + rng.normal(0, 1.0) * v1 + rng.normal(0, 0.3) * v2
+        Ks.append(logK)
+        lk = logK[stretch]
+        ident = np.ones(101)
+        if unidentified is not None and w == 0:
+            ident[stretch == unidentified] = 0.0
+        hw = half_width_decades * np.log(10)
+        parts.append(pd.DataFrame({"file": f"w{w}", "s": grid, "kappa": np.exp(lk), "band_lo": np.exp(lk - hw),
+                                   "band_hi": np.exp(lk + hw), "identified": ident, "success": True}))
+    return pd.concat(parts, ignore_index=True), v1, np.array(Ks)
+
+
+def test_envelope_morphospace_keeps_identified_stretches_and_finds_the_axis():
+    from wingopt.inverse.morphospace import envelope_morphospace
+    table, v1, _ = _long_table(0.05, unidentified=3)
+    ms = envelope_morphospace(table)
+    assert ms.n == 12 and not ms.kept[3] and ms.kept.sum() == 9
+    assert np.allclose(ms.s, np.delete((np.arange(10) + 0.5) / 10, 3))
+    # PC 1 along v1 on the kept stretches (K_l of a profile constant on each stretch is that constant,
+    # up to the log-linear ramps at the stretch edges)
+    u = np.delete(v1, 3)
+    assert abs(ms.components[0] @ u) / np.linalg.norm(u) > 0.95
+    assert np.all(ms.lower <= ms.K) and np.all(ms.K <= ms.upper)
+    with pytest.raises(ValueError, match="band='envelope'"):
+        envelope_morphospace(table.drop(columns="identified"))
+
+
+def test_pcs_survive_tight_envelopes_and_not_wide_ones():
+    from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    tight = resample_pcs(envelope_morphospace(_long_table(0.02)[0]), draws=200)
+    assert tight.match[0] > 0.95 and 1 in tight.surviving
+    wide = resample_pcs(envelope_morphospace(_long_table(1.5)[0]), draws=200)
+    assert wide.match[0] < 0.5 and wide.surviving == []
+    # the weak axis (sd 0.3 in log) survives tight bounds only
+    assert tight.match[1] > wide.match[1]
+    with pytest.raises(TypeError, match="EnvelopeMorphospace"):
+        resample_pcs(object())

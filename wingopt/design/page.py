@@ -122,6 +122,15 @@ class DesignApp:
                    title="kappa(s) / (F L^2), log scale",
                    tools="pan,wheel_zoom,reset,save", name="kappa-plot", x_range=(-0.03, 1.03),
                    y_range=(3e-3, 1.0), x_axis_label="s / L")
+        # the fit's envelope: one box per stretch, lower to upper bound of kappa's harmonic mean
+        self.envelope_src = ColumnDataSource(dict(left=[], right=[], bottom=[], top=[], color=[], identified=[]),
+                                             name="kappa-envelope")
+        k.quad(left="left", right="right", bottom="bottom", top="top", source=self.envelope_src,
+               fill_color="color", fill_alpha=0.3, line_color="color", line_alpha=0.6,
+               legend_label="fit's envelope (green: identified)")
+        k.legend.location = "bottom_left"
+        k.legend.background_fill_alpha = 0.5
+        k.legend.label_text_font_size = "8pt"
         self.curve_src = ColumnDataSource(dict(s=[], k=[]), name="kappa-curve")
         k.line("s", "k", source=self.curve_src, color="black", line_width=2)
         self.pts_src = ColumnDataSource(dict(s=[], k=[]), name="kappa-points")
@@ -560,7 +569,7 @@ class DesignApp:
         ov, p = self.overlay, float(self.state.pressure)
 
         def work():
-            est = infer_stiffness(ov.points, pressure=p, min_width=ov.min_width)
+            est = infer_stiffness(ov.points, pressure=p, min_width=ov.min_width, band="envelope")
             return partial(self._load_fit, est)
         self._run_in_thread(self.fit_button, work, "fit")
 
@@ -590,11 +599,31 @@ class DesignApp:
             return
         self._set_mode_widget(LOADED)
         self.scale.value = 1.0
+        env = est.info.get("envelope") if est.band_kind == "envelope" else None
+        self._draw_envelope(env, float(est.s[-1]))
         # the report last, once the fit is loaded (a reader of the message sees the new state)
+        note = ""
+        if env is not None:
+            note = (f" Shaded: the envelope of every kappa that fits, as bounds on kappa's harmonic mean over "
+                    f"stretches of {env.length:.2g} L (green: identified, {int(env.identified.sum())} of "
+                    f"{env.s.size} stretches; grey: undetermined), not pointwise bounds.")
         self.info.object = head + (f"\n\nLoaded exactly ({len(s)} samples, F = 1, pinned-pinned); "
-                                   f"dragging one of its {FIT_POINTS} control points edits a copy.")
+                                   f"dragging one of its {FIT_POINTS} control points edits a copy.{note}")
         self.solver.reset_previous()
         self._submit()
+
+    def _draw_envelope(self, env, length=1.0):
+        """The fit's envelope on the kappa plot (cleared without one); s in margin lengths."""
+        if env is None:
+            self.envelope_src.data = dict(left=[], right=[], bottom=[], top=[], color=[], identified=[])
+            return
+        half = env.length / 2
+        c = np.asarray(env.s, float) / max(length, 1e-300)
+        ok = np.asarray(env.identified, bool)
+        self.envelope_src.data = dict(left=list(c - half), right=list(c + half),
+                                      bottom=list(np.clip(env.lower, KAPPA_MIN, KAPPA_MAX)),
+                                      top=list(np.clip(env.upper, KAPPA_MIN, KAPPA_MAX)),
+                                      color=[_STABLE if v else "#999999" for v in ok], identified=list(ok))
 
     # ------------------------------------------------------------------ export
     def _toml_file(self):

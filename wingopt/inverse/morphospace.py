@@ -9,6 +9,14 @@ generator from PC scores back to kappa and to a margin through the forward solve
 PCA runs on log kappa (kappa floored at ``floor``): stiffness is positive and varies
 over decades along a margin, and a PC score then scales kappa by a factor, not by an
 offset.  ``kappa_at(scores) = exp(log_mean + scores @ components)``.
+
+On what the outlines determine: :func:`envelope_morphospace` takes a batch run with
+``band="envelope"`` and runs the same PCA on log K_l, kappa's harmonic mean over the
+envelope's stretches (:mod:`wingopt.inverse.envelope`), keeping only the stretches the
+envelope identifies on every wing.  :func:`resample_pcs` then says which PCs survive the
+envelope: it redraws every wing's K_l uniformly in log between its lower and upper bound on
+each stretch, recomputes the PCA, and counts the draws whose PC k points along the
+original's (``|cos| > 0.9``).
 """
 from __future__ import annotations
 
@@ -16,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Morphospace", "morphospace"]
+__all__ = ["Morphospace", "morphospace", "EnvelopeMorphospace", "envelope_morphospace", "resample_pcs",
+           "PCResampling", "MATCH_COSINE", "SURVIVAL"]
 
 
 @dataclass(frozen=True)
@@ -207,3 +216,183 @@ def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only
     Vt, scores = Vt * sign[:, None], scores * sign[None, :]
     return Morphospace(s=s, files=tuple(files), groups=tuple(labels), kappa=K, log_mean=mu,
                        components=Vt, scores=scores, explained=explained, sd=sd, floor=floor)
+
+
+#: A resampled PC matches the original's when |cos| of their directions exceeds this.
+MATCH_COSINE = 0.9
+#: A PC survives the envelope when at least this fraction of the resamples match it.
+SURVIVAL = 0.9
+
+
+def _pca(X):
+    """Principal axes (rows, sign by the largest loading), scores and explained fractions of rows X."""
+    mu = X.mean(axis=0)
+    U, S, Vt = np.linalg.svd(X - mu, full_matrices=False)
+    var = S ** 2
+    total = var.sum()
+    explained = var / total if total > 0 else np.zeros_like(var)
+    sign = np.sign(Vt[np.arange(Vt.shape[0]), np.argmax(np.abs(Vt), axis=1)])
+    sign[sign == 0] = 1.0
+    return mu, Vt * sign[:, None], (U * S) * sign[None, :], explained, S / np.sqrt(max(X.shape[0] - 1, 1))
+
+
+@dataclass(frozen=True)
+class EnvelopeMorphospace:
+    """The PCA of log K_l on the stretches every wing's envelope identifies.
+
+    Attributes
+    ----------
+    s : ndarray (m,)          centres of the kept stretches
+    length : float            the stretches' length l
+    files, groups : tuple of str
+    K, lower, upper : ndarray (n, m)   K_l of each wing's estimate and its envelope's bounds
+    log_mean : ndarray (m,)
+    components : ndarray (k, m); scores : ndarray (n, k); explained, sd : ndarray (k,)
+    centres : ndarray         every stretch centre; ``kept`` (bool, same length) the ones used
+    identified : ndarray (n, len(centres)) bool
+    """
+
+    s: np.ndarray
+    length: float
+    files: tuple
+    groups: tuple
+    K: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    log_mean: np.ndarray
+    components: np.ndarray
+    scores: np.ndarray
+    explained: np.ndarray
+    sd: np.ndarray
+    centres: np.ndarray
+    kept: np.ndarray
+    identified: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.K.shape[0]
+
+
+def envelope_morphospace(table, *, groups=None, length: float = 0.1, min_identified: float = 1.0,
+                         success_only: bool = True) -> EnvelopeMorphospace:
+    """The morphospace of K_l on identified stretches, from a batch run with ``band="envelope"``.
+
+    Parameters
+    ----------
+    table : BatchResult or DataFrame
+        :func:`wingopt.batch.infer_many` (or ``read_batch``) with ``band="envelope"``, or its
+        long kappa table (columns ``file, s, kappa, band_lo, band_hi, identified``).
+    groups : callable, dict or None
+        As for :func:`morphospace`.
+    length : float
+        The envelope's resolution length l (the stretches are the n = round(1 / l) that tile
+        the margin, as :func:`wingopt.inverse.envelope.stiffness_envelope` makes them).
+    min_identified : float
+        A stretch is kept when the envelope identifies it on at least this fraction of the
+        wings (default 1: on every wing).
+    """
+    wings = None
+    if hasattr(table, "wings") and hasattr(table, "kappa"):
+        wings, table = table.wings, table.kappa
+    if not hasattr(table, "columns"):
+        raise TypeError(f"table must be a BatchResult or a long kappa table, got {type(table).__name__}")
+    need = {"file", "s", "kappa", "band_lo", "band_hi", "identified"}
+    if not need <= set(table.columns):
+        raise ValueError(f"table: needs the columns {sorted(need)} (a batch run with band='envelope'), "
+                         f"got {sorted(table.columns)}")
+    length = float(length)
+    if not 0.0 < length <= 1.0:
+        raise ValueError(f"length must be in (0, 1], got {length!r}")
+    if not 0.0 < float(min_identified) <= 1.0:
+        raise ValueError(f"min_identified must be in (0, 1], got {min_identified!r}")
+    from wingopt.inverse.envelope import harmonic_mean
+    long = table
+    if success_only:
+        if wings is not None:
+            long = long[long["file"].isin(set(wings.loc[wings["success"].astype(bool), "file"]))]
+        elif "success" in long.columns:
+            long = long[long["success"].astype(bool)]
+    n_str = max(int(round(1.0 / length)), 1)
+    length = 1.0 / n_str
+    centres = (np.arange(n_str) + 0.5) / n_str
+    files, K, lo, hi, ident = [], [], [], [], []
+    for f in dict.fromkeys(long["file"]):
+        part = long[long["file"] == f].sort_values("s")
+        s = part["s"].to_numpy(float)
+        b_lo, b_hi, idf = (part[c].to_numpy(float) for c in ("band_lo", "band_hi", "identified"))
+        if not (np.all(np.isfinite(b_lo)) and np.all(np.isfinite(idf))):
+            continue                                   # no envelope for this wing
+        at = np.argmin(np.abs(s[None, :] - centres[:, None]), axis=1)   # the grid point at each centre
+        files.append(f)
+        K.append(harmonic_mean(s, np.maximum(part["kappa"].to_numpy(float), 1e-300), centres, length))
+        lo.append(b_lo[at])
+        hi.append(b_hi[at])
+        ident.append(idf[at] > 0.5)
+    if len(files) < 2:
+        raise ValueError(f"table: an envelope morphospace needs at least 2 wings with an envelope, got {len(files)}")
+    K, lo, hi, ident = (np.vstack(v) for v in (K, lo, hi, ident))
+    K = np.clip(K, lo, hi)             # the estimate's K_l on the table's grid, inside its own envelope
+    kept = ident.mean(axis=0) >= float(min_identified) - 1e-12
+    if kept.sum() < 2:
+        raise ValueError(f"table: fewer than 2 stretches identified on {min_identified:.0%} of the wings "
+                         f"(per stretch: {np.round(ident.mean(axis=0), 2).tolist()})")
+    fn = _group_fn(groups)
+    labels = tuple(str(fn(f)) for f in files)
+    mu, Vt, scores, explained, sd = _pca(np.log(K[:, kept]))
+    return EnvelopeMorphospace(s=centres[kept], length=length, files=tuple(files), groups=labels, K=K[:, kept],
+                               lower=lo[:, kept], upper=hi[:, kept], log_mean=mu, components=Vt, scores=scores,
+                               explained=explained, sd=sd, centres=centres, kept=kept, identified=ident)
+
+
+@dataclass(frozen=True)
+class PCResampling:
+    """How often each PC of an :class:`EnvelopeMorphospace` comes back when the wings are redrawn
+    inside their envelopes.
+
+    Attributes
+    ----------
+    match : ndarray (k,)       fraction of the draws whose PC k has ``|cos| > cosine`` with the original's
+    cosine_median : ndarray (k,)
+    survives : ndarray (k,) bool   ``match >= SURVIVAL``
+    draws : int; seed : int; cosine : float
+    explained_lo, explained_hi : ndarray (k,)   5-95 % range of the explained fractions over the draws
+    """
+
+    match: np.ndarray
+    cosine_median: np.ndarray
+    survives: np.ndarray
+    draws: int
+    seed: int
+    cosine: float
+    explained_lo: np.ndarray
+    explained_hi: np.ndarray
+
+    @property
+    def surviving(self) -> list[int]:
+        """1-based numbers of the PCs that survive."""
+        return [int(i) + 1 for i in np.nonzero(self.survives)[0]]
+
+
+def resample_pcs(ms: EnvelopeMorphospace, *, draws: int = 500, seed: int = 0, cosine: float = MATCH_COSINE,
+                 survival: float = SURVIVAL) -> PCResampling:
+    """Redraw each wing's K_l uniformly in log between its envelope's bounds (each stretch on its own),
+    recompute the PCA, and compare each PC's direction with the original's (module docstring)."""
+    if not isinstance(ms, EnvelopeMorphospace):
+        raise TypeError(f"ms must be an EnvelopeMorphospace, got {type(ms).__name__}")
+    draws = int(draws)
+    if draws < 1:
+        raise ValueError(f"draws must be >= 1, got {draws}")
+    rng = np.random.default_rng(seed)
+    llo, lhi = np.log(ms.lower), np.log(ms.upper)
+    k = ms.components.shape[0]
+    cos = np.empty((draws, k))
+    expl = np.empty((draws, k))
+    for d in range(draws):
+        X = rng.uniform(llo, lhi)
+        _, Vt, _, ex, _ = _pca(X)
+        cos[d] = np.abs(np.sum(Vt[:k] * ms.components, axis=1))
+        expl[d] = ex[:k]
+    match = np.mean(cos > cosine, axis=0)
+    return PCResampling(match=match, cosine_median=np.median(cos, axis=0), survives=match >= survival,
+                        draws=draws, seed=int(seed), cosine=float(cosine),
+                        explained_lo=np.percentile(expl, 5, axis=0), explained_hi=np.percentile(expl, 95, axis=0))
