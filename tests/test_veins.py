@@ -91,7 +91,8 @@ def test_second_order_convergence(case):
 
 def test_junction_off_the_grid_converges_at_second_order():
     """A junction on no joint: still second order (the constant varies with its place on its segment),
-    and a tolerance solve falls back to the second-order estimate, which it says."""
+    and a tolerance solve falls back to the second-order estimate, which it says (levels by Newton, the
+    inertia counted in O(N), so N ~ 2e4 for 1e-8 costs about a second)."""
     scene = _scene("uniform")
     scene = scene.replace(veins=(Vein(s=0.3137, anchor=(0.2, 0.05), tension=0.15),) + scene.veins[1:])
     ref = shoot_veins(scene, steps=4)
@@ -100,9 +101,11 @@ def test_junction_off_the_grid_converges_at_second_order():
     errs = np.array([_error(wingopt.solve(scene, int(n)), ref) for n in ns])
     order = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
     assert 1.8 < order < 2.2, (errs, order)
-    sh = wingopt.solve(scene, tolerance=1e-4)
-    assert sh.success and sh.scheme == "midpoint" and "vein junctions off the joints" in sh.message
-    assert _error(sh, ref) <= sh.error_estimate < 1e-4
+    for tol in (1e-4, 1e-8):
+        sh = wingopt.solve(scene, tolerance=tol)
+        assert sh.success and sh.stable and sh.scheme == "midpoint", sh.message
+        assert "vein junctions off the joints" in sh.message and "levels by Newton" in sh.message
+        assert _error(sh, ref) <= sh.error_estimate <= tol
 
 
 # ----------------------------------------------------------------------------- exact discrete checks

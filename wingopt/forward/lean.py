@@ -68,10 +68,8 @@ from ..solvers import scene_newton
 from .accuracy import (
     PLAN_AIM,
     TolerancePlan,
-    extrapolate_sharp,
     newton_applies,
     planned_segments,
-    tolerance_levels,
     with_branch,
 )
 from .assemble import chord_table, crosses_itself, level_values, make_shape, model_spec
@@ -268,19 +266,21 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional()
-    if plan.order != 4 or not lean_applies(nd, initial, options):
+    # grid-aligned levels (Richardson); with veins off every grid also second order (the Hessian stays O(N))
+    if not (plan.order == 4 or (plan.order == 2 and nd.veins and not nd.pressure)) \
+            or not lean_applies(nd, initial, options):
         return None
     t_start = time.perf_counter()
     L = scene.length
     n = plan.first_segments(nd, initial, start_segments)
     n_min = max(plan.up(8), plan.up(start_segments))
-    if initial is None:
+    if initial is None and plan.order == 4:
         n = max(n_min, plan.up(LEAN_PLAN * planned_segments(nd, plan.tolerance)))
-    if tolerance_levels(n)[-1] > max_segments:
+    if plan.levels(n)[-1] > max_segments:
         return None
     searched = initial is None
     if searched:
-        levels = tolerance_levels(n)
+        levels = plan.levels(n)
         # the scan on a level of the solve where one is coarse enough, else CHORD_SCAN_SEGMENTS; kappa sampled
         # once on the finest grid for all of them (when nested)
         scan_n = next((m for m in levels if CHORD_SCAN_RANGE[0] <= m <= CHORD_SCAN_RANGE[1]), CHORD_SCAN_SEGMENTS)
@@ -298,7 +298,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         src = np.asarray(initial.segment_angle, dtype=float)
     kept = None            # an accepted result while a coarser N is tried (first solves that overshoot)
     while True:
-        ms = tolerance_levels(n)
+        ms = plan.levels(n)
         specs = [model_spec(nd, m) for m in ms]
         kappas = scene_joint_stiffness(scene, ms)
         thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
@@ -322,10 +322,11 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
                 return None          # the general path takes over
             ms, raws, signs, got, shape, rel = kept
             break
-        shape, est = extrapolate_sharp(*got)
+        shape, est = plan.extrapolate(got)
         rel = est / L
         if rel <= plan.tolerance:
-            n_down = plan.up(max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / 6) * 1.02))
+            rate = 6 if plan.order == 4 else 2          # the error's order in 1/N
+            n_down = plan.up(max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / rate) * 1.02))
             if searched and kept is None and rel < plan.tolerance / OVERSHOOT and n_down < n:
                 # far more accurate than asked: the planning rule's N is too fine for this scene
                 kept = (ms, raws, signs, got, shape, rel)
@@ -336,7 +337,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
             ms, raws, signs, got, shape, rel = kept
             break
         n_next = plan.next_segments(n, rel, True)
-        if tolerance_levels(n_next)[-1] > max_segments:
+        if plan.levels(n_next)[-1] > max_segments:
             return None
         n, known, src, secant = n_next, {}, raws[-1].theta, False
     if not _parity_ok(raws, signs):
