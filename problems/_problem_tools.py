@@ -113,6 +113,24 @@ def save_figure(fig, out, name: str, dpi: int = 110, **layout) -> Path:
     return path
 
 
+def symlog_ticks(ax, linthresh: float) -> None:
+    """Readable ticks on a symlog y axis: 0 and +-10^k a few decades apart, the first two
+    decades above ``linthresh`` (whose labels would sit on top of 0's) left out."""
+    from matplotlib.ticker import FixedFormatter, FixedLocator, NullLocator
+    lo, hi = ax.get_ylim()
+    kmin = int(round(np.log10(linthresh)))
+    top = int(np.ceil(np.log10(max(abs(lo), abs(hi), 10.0 * linthresh))))
+    step = max(1, int(np.ceil((top - kmin) / 4)))
+    ks = list(range(kmin + max(step, 2), top + 1, step)) or [top]
+    ticks = [-(10.0 ** k) for k in reversed(ks)] + [0.0] + [10.0 ** k for k in ks]
+    ticks = [v for v in ticks if lo <= v <= hi]
+    ax.yaxis.set_major_locator(FixedLocator(ticks))
+    ax.yaxis.set_major_formatter(FixedFormatter(
+        ["0" if v == 0 else f"${'-' if v < 0 else ''}10^{{{int(round(np.log10(abs(v))))}}}$" for v in ticks]))
+    ax.yaxis.set_minor_locator(NullLocator())
+    ax.set_ylim(lo, hi)
+
+
 def out_dir(out) -> Path:
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)

@@ -43,7 +43,7 @@ def plot(result: dict, out: Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    fig, (ax, axk) = plt.subplots(1, 2, figsize=(10, 4.2))
+    fig, (ax, axk) = plt.subplots(1, 2, figsize=(10, 4.9))
     for name, sh in result["shapes"].items():
         line, = ax.plot(sh.x, sh.y, lw=2, label=f"{name} ({sh.branch}, {'stable' if sh.stable else 'unstable'}"
                         + (", crosses itself)" if sh.self_intersecting else ")"))
@@ -53,17 +53,18 @@ def plot(result: dict, out: Path) -> list[Path]:
     ax.set_xlabel("x / L")
     ax.set_ylabel("y / L")
     ax.set_title("Stable wing margins at F = 1 (pinned-pinned)")
-    ax.legend(fontsize=7, loc="lower center")
+    # under both panels (inside, it covered the margins); the colours are shared
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8, frameon=False)
     axk.set_xlabel("s / L")
     axk.set_ylabel("kappa / (F L^2)")
     axk.set_title("Stiffness profiles")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     paths.append(out / "demo_margins.png")
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
     eq = result["equilibria"]
-    fig, axes = plt.subplots(1, len(eq), figsize=(2.6 * len(eq), 3.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(eq), figsize=(2.6 * len(eq), 2.45), squeeze=False)
     for a, sh in zip(axes[0], eq):
         a.plot(sh.x, sh.y, lw=2, color="tab:blue" if sh.stable else "tab:red")
         a.axhline(0, color="k", lw=0.6)

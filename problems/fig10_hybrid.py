@@ -222,8 +222,8 @@ def plot(result: dict, path: str) -> str:
     from matplotlib.collections import LineCollection, PolyCollection
 
     cs = result["cases"]
-    fig = plt.figure(figsize=(15, 8.4))
-    gs = fig.add_gridspec(2, 3, height_ratios=[1.0, 1.05])
+    fig = plt.figure(figsize=(15, 7.4), layout="constrained")
+    gs = fig.add_gridspec(2, 3, height_ratios=[0.62, 1.0])
     colors = {"a": "tab:blue", "b": "tab:orange", "c": "tab:green"}
     kmax = max(float(np.max(r["kappa"])) for r in cs)
     for j, r in enumerate(cs):
@@ -244,7 +244,8 @@ def plot(result: dict, path: str) -> str:
         ax.set_xlabel(r"x / $\sqrt{A_0}$", fontsize=8)
         ax.tick_params(labelsize=7)
     fig.colorbar(lc, ax=fig.axes[:3], shrink=0.8, label=r"margin $\kappa_i$ / $K A_0^2$", pad=0.01)
-    ax = fig.add_subplot(gs[1, :2])
+    bottom = gs[1, :].subgridspec(1, 3, width_ratios=[1.5, 0.62, 1.0])
+    ax = fig.add_subplot(bottom[0])
     for r in cs:
         s = r["shape"]
         ax.plot(s[:, 0], s[:, 1], color=colors[r["key"]], lw=2, label=f"({r['key']}) hybrid, {r['label']}")
@@ -258,9 +259,12 @@ def plot(result: dict, path: str) -> str:
     ax.axhline(0, color="0.6", lw=0.5)
     ax.set_title("margins normalised to unit length (s = 0 hinge at origin, chord on y = 0); "
                  f"distal change (a)-(b) = {result['distal_change'][0]:.3f}", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left", ncol=2, framealpha=0.9)
-    ax.set_ylim(top=ax.get_ylim()[1] * 1.45)
-    ax = fig.add_subplot(gs[1, 2])
+    # in its own cell beside the axes (inside it would cover the margins)
+    lax = fig.add_subplot(bottom[1])
+    lax.axis("off")
+    lax.legend(*ax.get_legend_handles_labels(), fontsize=7.5, loc="center left", frameon=False,
+               borderaxespad=0)
+    ax = fig.add_subplot(bottom[2])
     for r in cs:
         u, k = curvature(r["margin"])
         ax.plot(u, k, color=colors[r["key"]], label=f"({r['key']}) bulge index "
@@ -270,11 +274,11 @@ def plot(result: dict, path: str) -> str:
     ax.set_xlabel("normalised arc length u (anterior s = 0 to posterior s = 1)", fontsize=8)
     ax.set_ylabel("curvature (turning per unit length)", fontsize=8)
     ax.legend(fontsize=7)
-    ax.set_title("margin curvature; shaded: bulge window / second stiff peak", fontsize=9)
+    ax.set_title("margin curvature; shaded: second stiff peak (grey), bulge window (green)", fontsize=9)
     fig.suptitle(f"Fig. 10 hybrid model: {result['cells']} cells, Farhadifar case I, "
                  f"margin_force = {result['margin_force']:g}", fontsize=11)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 

@@ -319,8 +319,9 @@ def plot(result, out):
         ax.set_yscale("log")
         ax.set_title(f"{titles[group]}: shape method, kappa / median\n{n_prof} of {n_ok} rebuilt wings: "
                      "2 interior peaks, soft distal region", fontsize=8)
-        ax.legend(fontsize=5, ncol=2, frameon=False)
+        ax.legend(fontsize=6, ncol=2, frameon=False)
         bx.set_yscale("symlog", linthresh=1.0)
+        pt.symlog_ticks(bx, 1.0)
         bx.set_title(f"{titles[group]}: paper's Eq. (8) [px$^2$]\n"
                      "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=8)
         bx.set_xlabel("s / L")

@@ -292,14 +292,16 @@ def plot(result, out):
             ax.plot(g.s, k, color=cmap(i / max(len(totals) - 1, 1)), lw=0.9,
                     label=f"p|r(L)| = {P:+.3f} F" if i in (0, len(totals) - 1) else None)
         ax.axhline(0, color="k", lw=0.6)
-        ax.set_yscale("symlog", linthresh=1e2 if key == "outline" else 1e3)
+        lin = 1e2 if key == "outline" else 1e3
+        ax.set_yscale("symlog", linthresh=lin)
+        pt.symlog_ticks(ax, lin)
         t = c["threshold"]
         ax.set_title(f"({'ab'[j]}) Eq. (8) on the {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} "
                      f"of s at P = 0\nfirst new kappa < 0 at T = {t['T']:.3g} (s = {t['s']:.3f})",
                      fontsize=8)
         ax.set_xlabel("s / L")
         ax.set_ylabel("kappa / F [px$^2$]")
-        ax.legend(fontsize=7, frameon=False)
+        ax.legend(fontsize=7, framealpha=0.9, loc="best")
     # (c) the fit: min kappa over s against P, extended past T
     c = result["curves"]["fit"]
     g = c["geometry"]
@@ -324,6 +326,7 @@ def plot(result, out):
                 cx.axvspan(a, b, color=col, alpha=0.15, hatch=hatch,
                            label=f"T over the envelope ({part} stretches): [{a:.3g}, {b:.3g}]")
     cx.set_yscale("symlog", linthresh=1.0)
+    pt.symlog_ticks(cx, 1.0)
     cx.set_xlabel("total pressure p|r(L)| / F")
     cx.set_ylabel("min over s of kappa [px$^2$]")
     cx.set_title("(c) fit: min kappa over the whole margin (ends included); shaded: T of the\n"
@@ -355,6 +358,7 @@ def plot(result, out):
     ex.plot(g.s, pred, "C3--", lw=1, label="first integral: G / (d phi')")
     ex.axhline(0, color="0.5", lw=0.6)
     ex.set_yscale("symlog", linthresh=1e-2)
+    pt.symlog_ticks(ex, 1e-2)
     ex.set_xlabel("s / L")
     ex.set_title("(e) fit: kappa changes by P G / (d phi'); < 0 only where G < 0", fontsize=8)
     ex.legend(fontsize=7, frameon=False)

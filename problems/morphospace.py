@@ -130,7 +130,7 @@ def plot(result, out):
         am.set_xlabel("x / L (anterior hinge at 0, chord along +x)")
         am.set_title(f"({'ef'[row]}) PC {pc + 1}: the margin of that kappa (wingopt.solve, F = 1)",
                      loc="left", fontsize=10)
-        am.legend(fontsize=7, loc="lower center")
+        am.legend(fontsize=6.5, loc="lower left", handlelength=1.4, framealpha=0.85, borderaxespad=0.3)
     n_fail = int((~result["wings"]["success"]).sum())
     fig.suptitle(f"Stiffness morphospace: {ms.n} rebuilt wings ({n_fail} failed the rebuild check and "
                  f"are left out); PCA over both groups", fontsize=11)

@@ -65,25 +65,62 @@ def save(result: dict, out) -> list[Path]:
     return paths
 
 
+def _legend_below(ax, ncol: int) -> None:
+    """The diagram's legend under its axes (inside it would cover the branches)."""
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=ncol, fontsize=7,
+              frameon=False, columnspacing=1.0, handlelength=2.2)
+
+
+def _insets(ax, items, parameter: str) -> None:
+    """Small margins in a band above the data (the y range is raised to make room), each
+    linked to its point; the band hides no branch and no marker."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + 0.62 * (hi - lo))
+    n = max(len(items), 3)
+    for j, (sh, v, y) in enumerate(items):
+        box = [0.04 + j * 0.96 / n, 0.66, 0.78 / n, 0.25]
+        ia = ax.inset_axes(box)
+        ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.1)
+        ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
+        ia.set_aspect("equal", adjustable="datalim")
+        ia.set_xticks([])
+        ia.set_yticks([])
+        ia.set_title(f"{parameter} = {v:.3g}", fontsize=7, pad=2)
+        ax.annotate("", xy=(v, y), xytext=(box[0] + box[2] / 2, box[1]), textcoords="axes fraction",
+                    arrowprops=dict(arrowstyle="-", color="0.55", lw=0.6))
+
+
 def plot(result: dict, out) -> Path:
     plt = pt.matplotlib_agg()
+    from matplotlib.colors import BoundaryNorm, ListedColormap
     out = pt.out_dir(out)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.6))
     f, c = result["forces"], result["factors"]
-    im = axes[0].pcolormesh(f, c, result["counts"], shading="nearest", cmap="viridis",
-                            vmin=0, vmax=max(1, int(result["counts"].max())))
-    fig.colorbar(im, ax=axes[0], label="stable wings")
+    top = max(1, int(result["counts"].max()))
+    cmap = ListedColormap(plt.get_cmap("viridis")(np.linspace(0.1, 0.9, top + 1)))
+    norm = BoundaryNorm(np.arange(-0.5, top + 1.5), cmap.N)
+    im = axes[0].pcolormesh(f, c, result["counts"], shading="nearest", cmap=cmap, norm=norm)
+    cb = fig.colorbar(im, ax=axes[0], label="stable wings", ticks=range(top + 1))
+    cb.ax.tick_params(labelsize=8)
     axes[0].set_xlabel("F")
     axes[0].set_ylabel("stiffness factor c (two_bump)")
     axes[0].set_title("(a) number of stable wings", fontsize=10)
     k = list(c).index(3.0) if 3.0 in list(c) else 0
-    result["diagrams"][k].plot("phi0", ax=axes[1], exclude=("inverted", "straight"), insets=[0, 1],
-                               title=f"(b) two_bump(c={c[k]:g}): diagram in F")
+    d = result["diagrams"][k]
+    d.plot("phi0", ax=axes[1], exclude=("inverted", "straight"),
+           title=f"(b) two_bump(c={c[k]:g}): diagram in F")
+    _insets(axes[1], [(d.points[i].shape, d.points[i].value, d.branches[d.points[i].branch].measure(
+        "phi0")[d.points[i].index]) for i in (0, 1) if i < len(d.points)], "F")
+    _legend_below(axes[1], 4)
     if result["pressure"] is not None:
-        pd = result["pressure"]
-        ins = [i for i, p in enumerate(pd.points) if p.kind == "fold"][:2]
-        pd.plot("area", ax=axes[2], exclude=("inverted", "straight"), insets=ins,
-                title="(c) uniform kappa 0.09, F = 1: diagram in p")
+        pdg = result["pressure"]
+        ins = [i for i, p in enumerate(pdg.points) if p.kind == "fold"][:2]
+        pdg.plot("area", ax=axes[2], exclude=("straight",),    # the inverted rod bends into a stable wing
+                 title="(c) uniform kappa 0.09, F = 1: diagram in p")
+        _insets(axes[2], [(pdg.points[i].shape, pdg.points[i].value, pdg.points[i].shape.area)
+                          for i in ins], "p")
+        _legend_below(axes[2], 5)
     return pt.save_figure(fig, out, NAME)
 
 

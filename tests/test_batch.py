@@ -256,3 +256,18 @@ def test_a_bad_band_fails_before_any_wing():
         batch.BatchParams(band="envelopes")
     with pytest.raises(TypeError, match="band"):
         batch.BatchParams(band=True)
+
+
+def test_qc_figures_are_readable_and_kappa_is_on_a_log_axis(run):
+    """QC pages at a size whose legends read (>= 1000 px wide); kappa on a log axis whenever it
+    is positive, in the QC pages and the overview alike."""
+    from PIL import Image
+
+    from wingopt.batch_qc import _log_scale
+    _, out, _ = run
+    pages = sorted((out / "qc").glob("*.png"))
+    assert pages
+    for page in pages:
+        with Image.open(page) as im:
+            assert im.size[0] >= 1000 and im.size[1] >= 450, (page.name, im.size)
+    assert _log_scale([0.01, 5.0, 0.3]) and not _log_scale([0.0, 1.0]) and not _log_scale([])

@@ -229,3 +229,16 @@ def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, cap
     same = wingopt.diagram(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (5, 15), 24)
     bif = lambda dd: [p.value for p in dd.points if p.kind == "bifurcation"]
     assert bif(d) == pytest.approx(bif(same), rel=1e-6)
+
+
+def test_phi0_is_unwrapped_along_a_branch():
+    """A branch whose phi(0) passes 180 degrees runs on (no jump of 360 in the plot or CSV)."""
+    import dataclasses
+
+    from wingopt.forward.diagram import Branch
+    sh = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09)), segments=24)
+    angles = np.radians([170.0, 178.0, -178.0, -170.0])      # 170, 178, 182, 190 degrees
+    shapes = [dataclasses.replace(sh, phi=np.r_[a, sh.phi[1:]]) for a in angles]
+    br = Branch(values=np.arange(4.0), shapes=tuple(shapes), origin="test", end="test", success=True)
+    np.testing.assert_allclose(br.measure("phi0"), [170.0, 178.0, 182.0, 190.0])
+    assert np.max(np.abs(np.diff(br.measure("phi0")))) < 10

@@ -55,7 +55,15 @@ def _thumb(image, max_side=320):
     return g[::k, ::k], k
 
 
-def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
+def _log_scale(k) -> bool:
+    """kappa on a log axis whenever it is positive (as ``kappa.png`` of ``wingopt infer``): on a
+    linear one the stiffness cap dominates and the soft stretches flatten to zero."""
+    k = np.asarray(k, float)
+    k = k[np.isfinite(k)]
+    return bool(k.size) and bool(np.all(k > 0))
+
+
+def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
     """``out/qc/<wing>.png``: the image (if any) with outline, hinge, margin and rebuilt
     margin, and kappa(s) beside it.  Returns the path."""
     row = res["row"]
@@ -63,7 +71,7 @@ def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, qc_name(row["file"]))
     fig = _figure(8.0, 3.6, dpi)
-    ax, ak = fig.add_axes([0.02, 0.05, 0.5, 0.72]), fig.add_axes([0.6, 0.14, 0.37, 0.6])
+    ax, ak = fig.add_axes([0.02, 0.04, 0.5, 0.8]), fig.add_axes([0.6, 0.14, 0.37, 0.68])
     if image is not None:
         t, k = _thumb(image)
         H, W = np.shape(image)[:2]
@@ -87,7 +95,7 @@ def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
     ax.set_xticks([])
     ax.set_yticks([])
     if m is not None:
-        ax.legend(fontsize=5, loc="lower left", framealpha=0.5)
+        ax.legend(fontsize=7, loc="lower left", framealpha=0.6)
     k = res.get("kappa")
     if k is not None:
         s = np.linspace(0, 1, len(k))
@@ -100,21 +108,20 @@ def qc_figure(out, res, image=None, est=None, dpi=80) -> str:
             ak.fill_between(s, res["band_lo"], res["band_hi"], color="tab:orange", alpha=0.3,
                             label="band")
         ak.plot(s, k, color="tab:blue" if row.get("success") else "tab:red")
-        kp = k[np.isfinite(k) & (k > 0)]
-        if kp.size and kp.max() > 50 * np.median(kp):
+        if _log_scale(k):
             ak.set_yscale("log")
     else:
         ak.text(0.5, 0.5, "no kappa", ha="center", va="center", transform=ak.transAxes)
-    ak.set_xlabel("s / L (anterior -> posterior)", fontsize=7)
-    ak.set_ylabel("kappa / (F L^2)", fontsize=7)
-    ak.tick_params(labelsize=6)
+    ak.set_xlabel("s / L (anterior -> posterior)", fontsize=8)
+    ak.set_ylabel("kappa / (F L^2)", fontsize=8)
+    ak.tick_params(labelsize=7)
     ok = bool(row.get("success"))
     extra = ""
     if row.get("pressure_hi") is not None:
         extra = f"; kappa >= 0 for p|r(L)|/F in [{row['pressure_lo']:.3g}, {row['pressure_hi']:.3g}]"
     fig.suptitle(_wrap(verdict(row), 110) + f"\n{row['file']} ({row.get('hinge_rule') or '-'}"
                  f"{', ' + str(row['side']) + (' -> mirrored' if row.get('mirrored') else '') if row.get('side') else ''})"
-                 f"{extra}", fontsize=7, color="k" if ok else "tab:red", x=0.02, ha="left", y=0.99)
+                 f"{extra}", fontsize=8, color="k" if ok else "tab:red", x=0.02, ha="left", y=0.99)
     fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
     return path
 
@@ -143,8 +150,7 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         for k in K:
             ak.plot(s, k, color="0.6", lw=0.6)
         ak.plot(s, np.nanmedian(K, axis=0), color="tab:blue", lw=2, label=f"median of {len(ks)}")
-        kp = K[np.isfinite(K) & (K > 0)]
-        if kp.size and kp.max() > 50 * np.median(kp):
+        if _log_scale(K):
             ak.set_yscale("log")
         ak.legend(fontsize=7)
     ak.set_xlabel("s / L", fontsize=8)

@@ -7,8 +7,8 @@ Subcommands
 ``wingopt reproduce [FIG ...] [--out DIR]``
     Run the paper's problem scripts in ``problems/`` (all when no FIG is given);
     FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
-    A script whose inputs are missing (Figs. 8, 9 and the morphospace without the wing
-    images) exits with code 3 and is reported as skipped, with the reason; skips are not
+    A script whose inputs are missing (Figs. 8, 9, the morphospace and the veins figure
+    without the wing images) exits with code 3 and is reported as skipped, with the reason; skips are not
     failures.
 ``wingopt diagram SCENE.toml --parameter force --range A B [--out DIR]``
     Bifurcation diagram (:func:`wingopt.diagram`): CSV, special points JSON and a PNG.
@@ -379,8 +379,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("reproduce", help="run the paper's problem scripts",
                         description="Run the problem scripts in problems/ (all when no FIG is given) and "
                                     "write their PNG and CSV files under OUT/<script>/.  A script whose "
-                                    "inputs are missing (the wing images of Figs. 8, 9 and the "
-                                    "morphospace) is reported as skipped, with the reason.")
+                                    "inputs are missing (the wing images of Figs. 8, 9, the "
+                                    "morphospace and the veins figure) is reported as skipped, with the reason.")
     pr.add_argument("figures", nargs="*", metavar="FIG",
                     help="script names or prefixes, e.g. fig2b fig5 fig10 sec23")
     pr.add_argument("--out", default="out", help="output folder (default: out)")

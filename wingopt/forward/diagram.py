@@ -138,7 +138,10 @@ class Branch:
         return max(set(names), key=names.count) if names else ""
 
     def measure(self, name: str) -> np.ndarray:
-        """A scalar per point: one of :data:`MEASURES` (``"phi0"`` in degrees)."""
+        """A scalar per point: one of :data:`MEASURES` (``"phi0"`` in degrees, unwrapped along the
+        branch: a branch through phi(0) = 180 degrees runs on to 181, not back to -179)."""
+        if name == "phi0":
+            return np.degrees(np.unwrap(np.array([float(sh.phi[0]) for sh in self.shapes])))
         return np.array([shape_measure(sh, name) for sh in self.shapes])
 
     def at(self, value: float) -> list:
@@ -251,9 +254,9 @@ class Diagram:
         measures = [m for m in ("phi0_deg", "chord", "area", "action", "force", "pressure", "max_height")
                     if m != self.parameter]
 
-        def value(sh, m):
+        def value(sh, m, phi0):
             if m == "phi0_deg":
-                return shape_measure(sh, "phi0")
+                return phi0                  # unwrapped along the branch (Branch.measure)
             if m == "max_height":
                 return shape_measure(sh, "max_height")
             return getattr(sh, m)
@@ -263,9 +266,11 @@ class Diagram:
             w.writerow(["branch", "index", self.parameter, "stable", "unstable_directions", "label", "point",
                         *measures])
             for k, br in enumerate(self.branches):
+                phi0 = br.measure("phi0")
                 for i, (v, sh) in enumerate(zip(br.values, br.shapes)):
                     w.writerow([k, i, repr(float(v)), sh.stable, int(sh.unstable_directions), sh.branch,
-                                marks.get((k, i), ""), *(repr(float(value(sh, m))) for m in measures)])
+                                marks.get((k, i), ""),
+                                *(repr(float(value(sh, m, phi0[i]))) for m in measures)])
         return path
 
     def plot(self, measure: str = "phi0", ax=None, insets=None, path=None, exclude=(), title=None):
@@ -295,7 +300,8 @@ class Diagram:
         points = {}
         for kind in ("fold", "bifurcation"):
             pts = [p for p in self.points if p.kind == kind and self.branches[p.branch].label not in exclude]
-            points[kind] = ([p.value for p in pts], [p.measure(measure) for p in pts])
+            points[kind] = ([p.value for p in pts],       # on the branch's (unwrapped) curve
+                            [self.branches[p.branch].measure(measure)[p.index] for p in pts])
         shapes = [self._inset_point(item) for item in insets or ()]
         return draw_diagram([(k, br.label, br.values, br.measure(measure), br.stable) for k, br in shown], points,
                             [(sh, v, shape_measure(sh, measure)) for sh, v in shapes], parameter=self.parameter,
