@@ -66,6 +66,7 @@ import numpy as np
 from wingopt.discretisation.midpoint import joint_moment
 from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit, equilibrium
 from wingopt.results.status import Status
+from wingopt.solvers.ipopt import IPOPT_LOCK
 from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
@@ -307,8 +308,9 @@ class AdmissibleSet:
         N = self.N
         best, best_val, good = None, np.inf, False
         for attempt, slv in enumerate(self.solvers):
-            sol = slv(x0=self.start, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            stats = slv.stats()
+            with IPOPT_LOCK:       # IPOPT is not reentrant; its stats belong to this call
+                sol = slv(x0=self.start, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+                stats = dict(slv.stats())
             self.solves += 1
             self.nit += int(stats.get("iter_count", 0))
             wv = np.asarray(sol["x"]).ravel()

@@ -84,6 +84,7 @@ import numpy as np
 from wingopt.discretisation.midpoint import joint_moment
 from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 from wingopt.results.status import Status
+from wingopt.solvers.ipopt import IPOPT_LOCK
 from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
@@ -508,8 +509,9 @@ class _FitProblem:
         """One fit at ``alpha`` from a vector w (cold) or a previous result dict (primal-dual warm): a result dict."""
         ne = self.ne if ne is None else ne
         par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * self.sigma ** 2), alpha, 0.0, self.p]
-        slv, sol = self._ipopt(start, par)
-        st = slv.stats()
+        with IPOPT_LOCK:           # IPOPT is not reentrant; its stats belong to this call
+            slv, sol = self._ipopt(start, par)
+            st = dict(slv.stats())
         self.iterations += int(st.get("iter_count", 0))
         self.solves += 1
         status = st.get("return_status")
