@@ -123,7 +123,8 @@ FIGURES = DOCS / "figures"
 
 
 def _rst_code(text: str) -> str:
-    """Markdown ``code`` spans as reST literals."""
+    """Markdown ``code`` spans as reST literals (plain text inside bold: reST does not nest)."""
+    text = re.sub(r"\*\*[^*]+\*\*", lambda m: m.group(0).replace("`", ""), text)
     return re.sub(r"(?<!`)`([^`]+)`(?!`)", r"``\1``", text)
 
 

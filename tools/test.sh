@@ -7,4 +7,6 @@ export MPLBACKEND=Agg
 # one thread per numeric library: two pytest workers share two cores
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 .venv/bin/ruff check .                 # the project's own lint configuration (pyproject.toml)
+# the Examples sections of the library's docstrings, run as doctests (about 30 s)
+.venv/bin/python -m pytest -q -p no:cacheprovider --doctest-modules wingopt
 exec .venv/bin/python -m pytest -n 2 -q "$@"

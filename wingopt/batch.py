@@ -704,6 +704,19 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
         ``wings`` (the wings table), ``kappa`` (the long kappa table), ``junctions`` (with
         ``junctions``), ``out``, ``skipped`` (wings taken from an earlier run), and
         ``success`` (every wing succeeded), ``status`` and ``message``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np, wingopt
+    >>> from wingopt.batch import infer_many
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> folder = tempfile.mkdtemp()
+    >>> np.savetxt(os.path.join(folder, "wing.csv"), np.c_[shape.x, shape.y], delimiter=",")
+    >>> result = infer_many([folder], qc=False, overview=False, progress=False)
+    >>> result.success, len(result.wings), result.wings["status"].tolist()
+    (True, 1, ['SUCCESS'])
     """
     t0 = time.perf_counter()
     if params is None:

@@ -424,6 +424,21 @@ def main(argv=None) -> int:
     -------
     int
         Exit code: 0 success, 1 a run failed, 2 bad usage or input.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from pathlib import Path
+    >>> import problems
+    >>> from wingopt.cli import main
+    >>> scene = Path(problems.__file__).parent / "scenes" / "two_bump_wing.toml"
+    >>> out = tempfile.mkdtemp()
+    >>> main(["solve", str(scene), "--out", out])
+    Shape(wing, stable, N=300, ...)
+    wrote 3 files to ...
+    0
+    >>> sorted(os.listdir(out))
+    ['two_bump_wing.csv', 'two_bump_wing.json', 'two_bump_wing.png']
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     try:

@@ -28,6 +28,15 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     breakpoints (jumps or kinks), each joint gets the harmonic mean of kappa over
     its dual cell [s_j - h/2, s_j + h/2]: the moment kappa phi' is continuous
     across a jump, so this keeps the scheme second order wherever the jumps fall.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> from wingopt.discretisation import joint_stiffness
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0)
+    >>> kj = joint_stiffness(scene.nondimensional(), 10)
+    >>> kj.shape, float(kj.min()), float(kj.max())
+    ((11,), 0.05, 0.05)
     """
     s = np.linspace(0.0, 1.0, segments + 1)
     k = nd.stiffness.validated(s)

@@ -36,6 +36,17 @@ def fixed_area(shape, area: float, keep: str = "force"):
     Shape or list of Shape
         ``s, x, y`` scaled by lam, ``kappa``, ``force``, ``pressure`` and the
         energies scaled as described in the module docstring.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 100)
+    >>> scaled = wingopt.fixed_area(shape, 0.1)
+    >>> round(scaled.area, 12), round(shape.area, 4)
+    (0.1, 0.1126)
+    >>> round(scaled.length / shape.length, 4)        # same shape, scaled to the area
+    0.9425
     """
     if keep not in ("force", "stiffness"):
         raise ValueError(f"keep must be 'force' or 'stiffness', got {keep!r}")

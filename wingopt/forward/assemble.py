@@ -31,7 +31,18 @@ DEFAULT_SEGMENTS = 400
 
 
 class SolveError(RuntimeError):
-    """Raised by ``solve(..., strict=True)`` when IPOPT fails or no wing exists."""
+    """Raised by ``solve(..., strict=True)`` when IPOPT fails or no wing exists.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> stiff = wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0), force=1.0)   # below buckling
+    >>> try:
+    ...     wingopt.solve(stiff, 50, strict=True)
+    ... except wingopt.SolveError as err:
+    ...     print("no wing:", "no wing branch" in str(err))
+    no wing: True
+    """
 
 
 def check_segments(segments) -> int:

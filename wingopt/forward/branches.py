@@ -390,6 +390,14 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
     -------
     list of Shape
         Each with ``branch``, ``stable``, ``unstable_directions`` and ``action``.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> found = wingopt.equilibria(wingopt.Scene(stiffness=k, force=1.0), 100)
+    >>> [(sh.branch, sh.stable) for sh in found]
+    [('inverted', True), ('wing', True), ('straight', False)]
     """
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")

@@ -159,6 +159,16 @@ def series(scene: Scene, parameter: str, values, segments: int | None = None, *,
     Returns
     -------
     Series
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> sweep = wingopt.series(wingopt.Scene(stiffness=k, force=1.0), "force", [1.0, 1.1, 1.2], 100)
+    >>> sweep.success, sweep.status.name
+    (True, 'SUCCESS')
+    >>> [round(sh.chord, 3) for sh in sweep.shapes]     # a larger force pinches the chord
+    [0.262, 0.168, 0.097]
     """
     if parameter not in PARAMETERS:
         raise ValueError(f"parameter must be one of {PARAMETERS}, got {parameter!r}")

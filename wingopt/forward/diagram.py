@@ -432,6 +432,20 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
     Returns
     -------
     Diagram
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(1 / np.pi**2), force=1.0)
+    >>> d = wingopt.diagram(scene, "force", (0.9, 1.1), segments=12)
+    >>> d.success, [p.kind for p in d.points]
+    (True, ['bifurcation'])
+
+    The uniform rod buckles at the scheme's own 4 N^2 sin^2(pi / 2N) kappa (F_cr = 1 in the
+    continuum):
+
+    >>> bool(abs(d.points[0].value - 4 * 12**2 * np.sin(np.pi / 24) ** 2 / np.pi**2) < 1e-6)
+    True
     """
     t_start = time.perf_counter()
     start, stop = _checked_range(scene, parameter, range_)

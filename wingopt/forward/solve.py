@@ -39,7 +39,17 @@ SCHEMES = ("midpoint", "richardson")
 
 def clear_caches() -> None:
     """Empty every cache of :mod:`wingopt.caches`: built IPOPT problems, KKT functions, Newton band
-    structures, stiffness samples and tables (the next solve builds them again; its result is the same)."""
+    structures, stiffness samples and tables (the next solve builds them again; its result is the same).
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0)
+    >>> first = wingopt.solve(scene, 100)
+    >>> wingopt.clear_caches()               # the next solve starts from nothing
+    >>> bool((wingopt.solve(scene, 100).x == first.x).all())
+    True
+    """
     caches.clear()
 
 
@@ -85,6 +95,31 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
         branch search, the result is a stable wing.  ``status`` NO_STABLE_WING (the best
         wing saddle) and NO_WING (below buckling: the straight rod) are converged
         equilibria returned with ``success=False``; ``message`` says what was found.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> scene = wingopt.Scene(stiffness=k, force=1.0)
+    >>> shape = wingopt.solve(scene, 200)
+    >>> shape
+    Shape(wing, stable, N=200, F=1, chord=0.26..., area=0.112..., phi(0)=91.3... deg)
+    >>> shape.success, shape.status.name, shape.branch
+    (True, 'SUCCESS', 'wing')
+
+    A target shape error instead of a resolution: the scheme and N are chosen for it, and the
+    estimate it was met with is returned.
+
+    >>> fine = wingopt.solve(scene, tolerance=1e-6)
+    >>> bool(fine.error_estimate < 1e-6), round(fine.chord, 4)
+    (True, 0.2621)
+
+    Below the buckling load there is no wing: a converged straight rod, ``success`` False.
+
+    >>> stiff = wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0), force=1.0)
+    >>> rod = wingopt.solve(stiff, 50)
+    >>> rod.success, rod.status.name, rod.branch
+    (False, 'NO_WING', 'straight')
     """
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")

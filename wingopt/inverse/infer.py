@@ -176,6 +176,18 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     Returns
     -------
     StiffnessEstimate
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> est = wingopt.infer_stiffness(np.c_[shape.x, shape.y])
+    >>> est.success, est.status.name
+    (True, 'SUCCESS')
+    >>> inner = (est.s > 0.1) & (est.s < 0.9)
+    >>> bool(np.max(np.abs(est.kappa[inner] - k(est.s[inner]))) < 0.02 * np.max(k(est.s)))
+    True
     """
     t0 = time.perf_counter()
     opts = method_options(method)

@@ -145,6 +145,14 @@ def junctions(margin, landmarks, numbers=None) -> Junctions:
     Returns
     -------
     Junctions
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> margin = np.c_[np.linspace(0, 1, 101), np.zeros(101)]      # a straight margin, length 1
+    >>> j = wingopt.junctions(margin, [[0.25, 0.1], [0.9, 0.0], [0.5, -0.2]], "1,3")
+    >>> j.landmark.tolist(), j.s.round(3).tolist(), j.distance.round(3).tolist()
+    ([1, 3], [0.25, 0.5], [0.1, 0.2])
     """
     lm = np.asarray(landmarks, dtype=float)
     if lm.ndim != 2 or lm.shape[1] != 2:

@@ -145,6 +145,16 @@ def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only
     Returns
     -------
     Morphospace
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> s = np.linspace(0, 1, 21)
+    >>> rng = np.random.default_rng(0)
+    >>> kappa = np.exp(-2 + rng.standard_normal((8, 1)) * np.sin(np.pi * s))  # one mode of variation
+    >>> ms = wingopt.morphospace(kappa, s=s)
+    >>> bool(ms.explained[0] > 0.99)
+    True
     """
     floor = float(floor)
     if not floor > 0:

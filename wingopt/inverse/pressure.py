@@ -199,6 +199,15 @@ def pressure_interval(points, *, window=(0.05, 0.95), violation_tolerance="auto"
     lo, hi : float
         Interval ends (``-inf``/``inf`` when unbounded; ``nan, nan`` when empty).
         p > 0 pushes the margin outward; P < 0 is tension.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> lo, hi = wingopt.pressure_interval(np.c_[shape.x, shape.y])
+    >>> bool(lo <= 0 <= hi)                  # the shape was made without pressure
+    True
     """
     geom = _geom_for(points, smoothing, samples, min_width)
     w = _check_window(window)

@@ -345,6 +345,27 @@ def load_scene(path) -> tuple[Scene, dict]:
         message names the file and the key.
     TypeError
         A value of the wrong type (the message names file and key).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from wingopt.io import load_scene
+    >>> path = os.path.join(tempfile.mkdtemp(), "veined.toml")
+    >>> with open(path, "w") as fh:
+    ...     _ = fh.write('''
+    ... [stiffness]
+    ... kind = "constant"
+    ... value = 0.05
+    ... [loads]
+    ... force = 1.0
+    ... [[veins]]
+    ... s = 0.5
+    ... anchor = [0.2, 0.0]
+    ... tension = 0.1
+    ... ''')
+    >>> scene, settings = load_scene(path)
+    >>> scene.force, len(scene.veins), scene.veins[0].tension
+    (1.0, 1, 0.1)
     """
     p = Path(path)
     if not p.is_file():

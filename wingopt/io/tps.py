@@ -113,6 +113,17 @@ def read_tps(path) -> list[TpsRecord]:
     ValueError
         Missing/empty file, 3-D landmarks (``LM3=``), a count that does not match
         the lines that follow, or unparsable coordinates (the message names the line).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from wingopt.io.tps import TpsRecord, read_tps, write_tps
+    >>> path = os.path.join(tempfile.mkdtemp(), "two.tps")
+    >>> write_tps(path, [TpsRecord(index=0, id="0", image="a.jpg",
+    ...                            landmarks=np.array([[1.0, 2.0], [3.0, 4.0]]))])
+    >>> [(r.image, r.landmarks.tolist()) for r in read_tps(path)]
+    [('a.jpg', [[1.0, 2.0], [3.0, 4.0]])]
     """
     path = os.fspath(path)
     if not os.path.isfile(path):

@@ -57,6 +57,13 @@ class Scene:
         Cables pulling margin points towards their anchors (:class:`~wingopt.model.veins.Vein`,
         in the scene's units; each junction 0 < s < L).  The vein term is only
         built into the model when a scene has veins.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1), force=1.0)
+    >>> scene.control, scene.replace(chord=0.3).control
+    ('load', 'displacement')
     """
 
     stiffness: Stiffness

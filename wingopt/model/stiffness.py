@@ -44,6 +44,15 @@ class Stiffness:
         Solvers and references place nodes or integration restarts there.
     name : str
         Label used in plots and metadata.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15)])
+    >>> round(float(k(0.25)), 6)             # base plus the bump's amplitude at its centre
+    0.12
+    >>> float(wingopt.Stiffness.constant(0.1)(0.7))
+    0.1
     """
 
     function: Callable[[np.ndarray], np.ndarray]

@@ -44,6 +44,16 @@ class Vein:
     tension : float
         Cable tension t >= 0, in the scene's force unit (nondimensional: t / F).
         t = 0 is a vein that does not pull.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> vein = wingopt.Vein(s=0.5, anchor=(0.15, 0.0), tension=0.1)
+    >>> scene = wingopt.Scene(stiffness=k, force=1.0, veins=(vein,))
+    >>> shape = wingopt.solve(scene, tolerance=1e-4)
+    >>> shape.success, round(shape.chord, 3)
+    (True, 0.263)
     """
 
     s: float

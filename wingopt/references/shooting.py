@@ -391,6 +391,17 @@ def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinne
     ------
     ValueError, TypeError
         Invalid arguments (the message names the argument).
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.references import shoot
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> scene = wingopt.Scene(stiffness=k, force=1.0)
+    >>> ref = shoot(scene)
+    >>> shape = wingopt.solve(scene, tolerance=1e-7)
+    >>> ref.success, bool(abs(ref.chord - shape.chord) < 1e-6)
+    (True, True)
     """
     started = time.perf_counter()
     if isinstance(kappa, Scene):

@@ -104,6 +104,15 @@ class Shape:
         Richardson and tolerance solves: resolution N -> segment angles (N,) of each level.
     sweep_start : SweepStart or None
         A tolerance solve started from a converged Shape: that start (for the next step's secant).
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0), 100)
+    >>> shape.x.shape, shape.success
+    ((101,), True)
+    >>> bool(np.isclose(shape.x[-1], shape.chord) and abs(shape.y[-1]) < 1e-12)   # r(L) = (d, 0)
+    True
     """
 
     s: np.ndarray
@@ -355,7 +364,16 @@ def _segments_cross_scalar(X: list, Y: list) -> bool:
 
 
 def hausdorff(a, b, densify: int = 4000) -> float:
-    """Symmetric Hausdorff distance between two polylines ``(K, 2)`` and ``(M, 2)``."""
+    """Symmetric Hausdorff distance between two polylines ``(K, 2)`` and ``(M, 2)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.results import hausdorff
+    >>> line = np.c_[np.linspace(0, 1, 11), np.zeros(11)]
+    >>> float(hausdorff(line, line + [0.0, 0.01]))
+    0.01
+    """
     def dense(p):
         p = np.asarray(p, dtype=float)
         t = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T))]

@@ -20,7 +20,14 @@ __all__ = ["Status", "FAILURES"]
 
 
 class Status(enum.IntEnum):
-    """The outcome of a solve, a fit or a relaxation."""
+    """The outcome of a solve, a fit or a relaxation.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> wingopt.Status.SUCCESS.value, wingopt.Status["NO_WING"].name
+    (0, 'NO_WING')
+    """
 
     #: Solved, and the result passes its own checks (for a load-control branch
     #: search: a stable wing was found).

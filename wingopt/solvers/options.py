@@ -27,6 +27,13 @@ class SolverOptions:
     - ``"ipopt"``: IPOPT for every level.
 
     Plain midpoint solves (``solve(scene, segments=N)``) always use IPOPT.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> opts = wingopt.SolverOptions(max_iterations=500)
+    >>> opts.max_iterations, opts.backend
+    (500, 'auto')
     """
 
     optimality_tolerance: float = 1e-12

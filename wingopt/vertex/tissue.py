@@ -515,6 +515,15 @@ def build_tissue(margin_curve=None, cells: int = 2107, *, lloyd_iterations: int 
     -------
     Tissue
         Counter-clockwise cells; boundary vertices lie on the (rescaled) outline.
+
+    Examples
+    --------
+    >>> from wingopt.vertex import build_tissue, elastica_outline
+    >>> tissue = build_tissue(elastica_outline(90.0), cells=40, lloyd_iterations=5)
+    >>> tissue.n_faces
+    40
+    >>> bool(abs(tissue.areas().sum() - 40.0) < 1.0)     # cells of unit area fill the outline
+    True
     """
     if margin_curve is None:
         margin_curve = semicircle_outline()

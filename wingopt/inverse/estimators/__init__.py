@@ -68,7 +68,16 @@ DEFAULT_METHOD = "shape"
 
 def method_options(method):
     """The options object for ``method``: a name from ``METHODS``, or an options object (one
-    of ``METHOD_OPTIONS``, or any object that follows :class:`Estimator`) returned as is."""
+    of ``METHOD_OPTIONS``, or any object that follows :class:`Estimator`) returned as is.
+
+    Examples
+    --------
+    >>> from wingopt.inverse.estimators import method_options
+    >>> method_options("shape")
+    ShapeSpace(...)
+    >>> method_options("lsq").name
+    'lsq'
+    """
     if isinstance(method, tuple(METHOD_OPTIONS.values())):
         return method
     if not isinstance(method, (str, type)) and isinstance(method, Estimator):
