@@ -114,14 +114,15 @@ def save_figure(fig, out, name: str, dpi: int = 110, **layout) -> Path:
 
 
 def symlog_ticks(ax, linthresh: float) -> None:
-    """Readable ticks on a symlog y axis: 0 and +-10^k a few decades apart, the first two
-    decades above ``linthresh`` (whose labels would sit on top of 0's) left out."""
+    """Readable ticks on a symlog y axis: 0 and +-10^k one step apart (a step of about a quarter
+    of the decades shown), starting a step above ``linthresh``: a tick at +-linthresh would put
+    its label on top of 0's."""
     from matplotlib.ticker import FixedFormatter, FixedLocator, NullLocator
     lo, hi = ax.get_ylim()
     kmin = int(round(np.log10(linthresh)))
     top = int(np.ceil(np.log10(max(abs(lo), abs(hi), 10.0 * linthresh))))
     step = max(1, int(np.ceil((top - kmin) / 4)))
-    ks = list(range(kmin + max(step, 2), top + 1, step)) or [top]
+    ks = list(range(kmin + step, top + 1, step)) or [top]
     ticks = [-(10.0 ** k) for k in reversed(ks)] + [0.0] + [10.0 ** k for k in ks]
     ticks = [v for v in ticks if lo <= v <= hi]
     ax.yaxis.set_major_locator(FixedLocator(ticks))

@@ -274,7 +274,7 @@ def plot(result: dict, path: str) -> str:
     ax.set_xlabel("normalised arc length u (anterior s = 0 to posterior s = 1)", fontsize=8)
     ax.set_ylabel("curvature (turning per unit length)", fontsize=8)
     ax.legend(fontsize=7)
-    ax.set_title("margin curvature; shaded: second stiff peak (grey), bulge window (green)", fontsize=9)
+    ax.set_title("margin curvature; grey: second stiff peak, green: bulge window", fontsize=9)
     fig.suptitle(f"Fig. 10 hybrid model: {result['cells']} cells, Farhadifar case I, "
                  f"margin_force = {result['margin_force']:g}", fontsize=11)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
