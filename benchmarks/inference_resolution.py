@@ -10,10 +10,13 @@ Run ``python benchmarks/inference_resolution.py`` (a few minutes).  For each N o
   max kappa, the ``ROUND_TRIP_TOLERANCE`` metric: 2 % and 8 %), and two wing-like
   two-bump profiles of contrast kappa max/min = 3 and 10 at noise 1e-4 L, rotated, scaled
   and reversed (relative L2, the issue's 8 % contract);
-- *real wings*, when ``../shared/wings`` (or ``$WINGOPT_WINGS``) is there: the fit and
-  rebuild of every shared image after segmentation and smoothing (the CLI's calls),
-  with the number within the 2 % rebuild distance, the largest rebuild distance and the
-  median fit time (the NLP built once per N, as in a batch worker).
+- *real wings*, when ``../shared/wings`` (or ``$WINGOPT_WINGS``) is there: the estimate and
+  rebuild of every shared image (the CLI's calls), with the number within the 2 % rebuild
+  distance, the largest rebuild distance and the median time;
+- *convergence in N* on the real wings: the change of log10 kappa from each N to the
+  finest, and, with the envelopes at N = 120 and 240 (``band="envelope"``), whether each
+  estimate lies inside the other's envelope, the envelope's width and the share of s
+  identified.
 
 It prints one markdown table and writes it to ``benchmarks/inference_resolution_results.md``.
 """
@@ -24,7 +27,6 @@ import statistics
 import sys
 import time
 import warnings
-from dataclasses import replace
 from pathlib import Path
 
 import wingopt  # noqa: F401
@@ -35,11 +37,14 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 from benchmarks._report import md_table, publish  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-SEGMENTS = (80, 100, 120, 160, 200)
+SEGMENTS = (80, 120, 240)
+#: The envelope's resolution N and the one it is compared with (N and 2N).
+ENVELOPE_SEGMENTS = (120, 240)
 IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 
 
@@ -73,70 +78,117 @@ def recovery_error(est, kf, flip, metric) -> float:
     return float(np.linalg.norm(d) / np.linalg.norm(kt[sel]))
 
 
-def wing_geometries():
+def wing_inputs():
+    """(name, points, min_width) of every shared image, segmented as the CLI does."""
     from problems._problem_tools import wings_dir
-    from wingopt.inverse.image import validate_points
     from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
+    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     folder = wings_dir()
     if not folder.is_dir():
         return []
     out = []
     for p in sorted(q for q in folder.iterdir() if q.suffix.lower() in IMAGE_EXT):
         pts, info = load_margin(p, None, mask_method="auto")
-        floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
-        out.append((p.name, smooth_margin(validate_points(pts, "points"), smoothing="gcv", samples=401,
-                                          min_width=floor)))
+        out.append((p.name, pts, IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0))
     return out
 
 
-def run_segments(N, cases, geoms) -> dict:
-    from wingopt.inverse import ShapeSpace, fit, infer_stiffness
-    from wingopt.inverse.estimate import with_rebuild
+def run_segments(N, cases, wings, band=0) -> dict:
+    from wingopt.inverse import ShapeSpace, infer_stiffness
     opts = ShapeSpace(segments=N)
     rec = []
     for _name, pts, kf, flip, metric in cases:
         est = infer_stiffness(pts, method=opts)
         rec.append((recovery_error(est, kf, flip, metric), bool(est.success)))
-    fit._nlp(N)                                      # built once, as in a batch worker
-    times, errs, ok = [], [], 0
-    for _name, g in geoms:
+    times, errs, ok, ests = [], [], 0, {}
+    for name, pts, floor in tqdm(wings, desc=f"N = {N}", leave=False):
         c = time.perf_counter()
-        est = opts.estimate(g, 0.0)
+        est = infer_stiffness(pts, method=opts, min_width=floor, band=band)
         times.append(time.perf_counter() - c)
-        if est.success:
-            est = with_rebuild(replace(est, max_rebuild_error=0.02))
         errs.append(float(est.rebuild_error))
         ok += bool(est.success)
-    return {"N": N, "recovery": rec, "wings": len(geoms), "ok": ok,
+        ests[name] = est
+    return {"N": N, "recovery": rec, "wings": len(wings), "ok": ok,
             "max_rebuild": max(errs) if errs else float("nan"),
-            "median_fit": statistics.median(times) if times else float("nan"),
-            "sum_fit": sum(times)}
+            "median_time": statistics.median(times) if times else float("nan"),
+            "sum_time": sum(times), "estimates": ests}
+
+
+def convergence_rows(results):
+    """Per wing: the change of log10 kappa from each N to the finest, and the envelopes at N and 2N."""
+    finest = results[-1]
+    env_n, env_2n = (next(r for r in results if r["N"] == n) for n in ENVELOPE_SEGMENTS)
+    rows, pooled = [], {"inside": [], "identified": [], "drosophila_identified": []}
+    for name, ref in finest["estimates"].items():
+        m = (ref.s >= 0.1) & (ref.s <= 0.9)
+        row = [name]
+        for r in results[:-1]:
+            e = r["estimates"][name]
+            ok = e.success and ref.success
+            d = np.abs(np.log10(e.kappa[m] / ref.kappa[m])) if ok else np.array([np.nan])
+            row.append(f"{np.median(d):.3f} / {np.max(d):.3f}" if ok else "failed")
+        a, b = env_n["estimates"][name], env_2n["estimates"][name]
+        ea, eb = a.info.get("envelope"), b.info.get("envelope")
+        if ea is None or eb is None:
+            rows.append(row + ["--"] * 4)
+            continue
+        c = (ea.s > 0.1) & (ea.s < 0.9)
+        ina = ea.contains(*b.info["kappa_joints"])[c]
+        inb = eb.contains(*a.info["kappa_joints"])[c]
+        change = np.abs(np.log10(ea.estimate / eb.estimate))[c]
+        pooled["inside"] += list(ina) + list(inb)
+        ident = a.identified[m].mean()
+        pooled["identified"].append(ident)
+        if name.startswith("drosophila"):
+            pooled["drosophila_identified"].append(ident)
+        rows.append(row + [f"{np.median(change):.3f}", f"{np.median(ea.width[c]):.2f}",
+                           f"{100 * ina.mean():.0f} / {100 * inb.mean():.0f}", f"{100 * ident:.0f}",
+                           f"{ea.time:.1f}"])
+    return rows, pooled
 
 
 @limited
 def main(argv=None) -> int:
     warnings.filterwarnings("ignore")
     cases = synthetic_cases()
-    geoms = wing_geometries()
+    wings = wing_inputs()
     load0 = os.getloadavg()[0]
     results = []
     for N in SEGMENTS:
-        r = run_segments(N, cases, geoms)
+        r = run_segments(N, cases, wings, band="envelope" if N in ENVELOPE_SEGMENTS else 0)
         results.append(r)
-        print(f"N = {N}: wings {r['ok']}/{r['wings']}, median fit {r['median_fit']:.2f} s, recovery "
+        print(f"N = {N}: wings {r['ok']}/{r['wings']}, median {r['median_time']:.2f} s, recovery "
               + ", ".join(f"{100 * e:.1f}%" for e, _ in r["recovery"]), file=sys.stderr, flush=True)
     heads = (["segments N"] + [f"{c[0]} ({'max' if c[4] == 'max' else 'L2'} error %)" for c in cases]
-             + ["real wings within 2 % of L", "largest rebuild distance % L", "median fit s", "fit s, all wings"])
+             + ["real wings within 2 % of L", "largest rebuild distance % L", "median s per wing",
+                "s, all wings"])
     rows = []
     for r in results:
-        rows.append([r["N"]] + [f"{100 * e:.2f}" + ("" if s else " (failed)") for e, s in r["recovery"]]
-                    + [f"{r['ok']}/{r['wings']}", f"{100 * r['max_rebuild']:.2f}", f"{r['median_fit']:.2f}",
-                       f"{r['sum_fit']:.1f}"])
+        band = " (with envelope)" if r["N"] in ENVELOPE_SEGMENTS else ""
+        rows.append([f"{r['N']}{band}"] + [f"{100 * e:.2f}" + ("" if s else " (failed)") for e, s in r["recovery"]]
+                    + [f"{r['ok']}/{r['wings']}", f"{100 * r['max_rebuild']:.2f}", f"{r['median_time']:.2f}",
+                       f"{r['sum_time']:.1f}"])
+    n1, n2 = ENVELOPE_SEGMENTS
+    conv, pooled = convergence_rows(results)
+    cheads = (["wing"] + [f"N = {r['N']} vs {results[-1]['N']}: median / max abs d log10 kappa"
+                          for r in results[:-1]]
+              + [f"K_l change {n1} vs {n2} (median, decades)", f"envelope width at {n1} (median, decades)",
+                 f"% stretches: {n2} in envelope({n1}) / {n1} in envelope({n2})", f"% s identified at {n1}",
+                 f"envelope s at {n1}"])
+    inside = 100 * float(np.mean(pooled["inside"])) if pooled["inside"] else float("nan")
+    droso = pooled["drosophila_identified"]
     md = ["# Resolution trade of the default inference method (`ShapeSpace(segments=N)`)", "",
           f"One run; 1-minute load {load0:.2f} at the start and {os.getloadavg()[0]:.2f} at the end. "
           "Contracts: 2 % (noise 0) and 8 % (noise 1e-4) largest error, 8 % relative L2 for the "
-          "contrast profiles; real wings within 2 % of L.", ""] + md_table(heads, rows)
+          "contrast profiles; real wings within 2 % of L. Times are whole `infer_stiffness` calls "
+          "(smoothing, fit, rebuild; the envelope where marked).", ""] + md_table(heads, rows)
+    md += ["", "## Convergence in N (kappa on s in [0.1, 0.9]; envelopes at l = 0.1 L, stretches inside [0.1, 0.9])",
+           "",
+           f"Pooled over the wings, the estimate at one resolution lies inside the other's envelope on "
+           f"{inside:.1f} % of the stretches; the median share of s identified is "
+           f"{100 * statistics.median(droso) if droso else float('nan'):.0f} % on the Drosophila photographs "
+           f"({100 * statistics.median(pooled['identified']) if pooled['identified'] else float('nan'):.0f} % "
+           "over all wings).", ""] + md_table(cheads, conv)
     publish(md, HERE / "inference_resolution_results.md")
     return 0
 
