@@ -11,9 +11,9 @@ separately).
 """
 from __future__ import annotations
 
+import json
 import os
 import re
-import shutil
 import sys
 from pathlib import Path
 
@@ -96,7 +96,13 @@ def _stage_notebooks() -> None:
         old.unlink()
     books = sorted(NOTEBOOKS.glob("*.ipynb"))
     for nb in books:
-        shutil.copy2(nb, NB_STAGE / nb.name)
+        # a notebook paired by jupytext may carry no language metadata: it is Python
+        data = json.loads(nb.read_text())
+        meta = data.setdefault("metadata", {})
+        meta.setdefault("language_info", {"name": "python"})
+        meta.setdefault("kernelspec", {"name": "python3", "display_name": "Python 3",
+                                       "language": "python"})
+        (NB_STAGE / nb.name).write_text(json.dumps(data, indent=1))
     lines = ["# Notebooks", "",
              "Studies as Jupyter notebooks, in `notebooks/` at the top of the repository. The",
              "site shows each with the outputs it was saved with; CI executes every notebook on",
@@ -200,6 +206,8 @@ html_theme_options = {
     "secondary_sidebar_items": ["page-toc"],
 }
 html_context = {"default_mode": "light"}
+# pages without sub-pages: no empty left sidebar, so wide tables get the room
+html_sidebars = {"index": [], "getting_started": [], "benchmarks": []}
 
 
 def setup(app):
