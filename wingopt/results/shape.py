@@ -73,8 +73,11 @@ class Shape:
         E_bend and the minimised action (E_bend + F x(L) - p A under load
         control, E_bend - p A under displacement control).
     success : bool
-        The discrete equations were solved (IPOPT or Newton converged, and for
-        accuracy-driven solves the error estimate meets the target).
+        The result is what was asked for: the discrete equations were solved (IPOPT or
+        Newton converged, and for accuracy-driven solves the error estimate meets the
+        target) and, for :func:`wingopt.solve` under load control, the result is a stable
+        wing.  Its ``NO_STABLE_WING`` and ``NO_WING`` results are converged equilibria
+        with ``success=False`` (:attr:`converged` is True).
     status : Status
         The outcome, for code to branch on (:class:`~wingopt.results.Status`):
         ``SUCCESS``, ``NO_STABLE_WING`` or ``NO_WING`` for a load-control branch
