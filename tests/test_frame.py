@@ -67,13 +67,14 @@ def test_halves_are_truncated(wings, tmp_path, name):
         assert not info2["truncated"] and info2["frame"].truncated
 
 
-@pytest.mark.xfail(strict=True, reason="known: on the anterior half of 63050 the auto mask is one "
-                   "cell between costa and a vein, off the frame, so no frame contact shows the cut")
-def test_anterior_half_of_63050(wings, tmp_path):
+@pytest.mark.parametrize("name", ["drosophila_mlmorph_63050.jpg", "drosophila_mlmorph_63031.jpg"])
+def test_anterior_half_of_a_dark_photograph(wings, tmp_path, name):
+    """On these the auto mask of the anterior half is the darker cell between costa and a vein,
+    off the frame; the texture route's pale blade runs along the cut and tells."""
     from skimage import io
-    p = _save(tmp_path / "top.png", _halves(io.imread(wings / "drosophila_mlmorph_63050.jpg"))["top"])
+    p = _save(tmp_path / "top.png", _halves(io.imread(wings / name))["top"])
     pts, info = load_margin(p)
-    assert info["truncated"]
+    assert info["truncated"] and "texture route" in info["frame"].message
 
 
 def test_truncated_estimate_is_a_failure(wings, tmp_path):

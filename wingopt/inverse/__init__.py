@@ -15,6 +15,8 @@ Modules, in the order a margin meets them:
 - :mod:`.image`: reading images and contour CSVs, checking polylines;
 - :mod:`.segmentation`: the wing mask of an image (:func:`~.segmentation.wing_mask`) and its outline;
 - :mod:`.hinge`: the hinge points and the margin cut out of an outline;
+- :mod:`.frame`: the outline along the image frame; a wing the frame cuts beyond its hinge
+  is a ``TRUNCATED`` failure (:func:`~.frame.with_frame_check`);
 - :mod:`.margin`: :func:`~.margin.load_margin`, a file to an ordered margin from hinge to hinge;
 - :mod:`.smoothing`: curvature content, normalisation and smoothing of a margin
   (:class:`~.smoothing.SmoothMargin`);

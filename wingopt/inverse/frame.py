@@ -8,8 +8,9 @@ the frame that no hinge cut explains, and a "margin" that is partly the frame.
 
 Rule (:func:`frame_contact`)
 ----
-The outline's points on the frame (on the image's outermost pixel boundary) form
-*runs*: maximal stretches along one edge.  The wing is **truncated** when
+The outline's points on the frame (on the image's outermost pixel boundary, or on the
+edge of a photograph turned or padded on a flat canvas) form *runs*: maximal stretches
+along one edge.  The wing is **truncated** when
 
 1. a run is longer than a cut at the hinge can be: ``hinge_factor`` (1.5) times the
    hinge's width, or ``width_factor`` (0.7) times the wing's largest width
@@ -31,11 +32,9 @@ import numpy as np
 from wingopt.results.status import Status
 
 from .hinge import width_profile
+from .image import frame_edges, frame_runs, image_frame, on_frame
 
 __all__ = ["FrameContact", "FrameRun", "frame_contact", "with_frame_check"]
-
-EDGES = ("left", "right", "top", "bottom")
-
 
 @dataclass(frozen=True)
 class FrameRun:
@@ -88,53 +87,9 @@ class FrameContact:
     message: str
 
 
-def _edge_of(xy, shape):
-    """Index into EDGES of the frame edge each outline point lies on, -1 if none.
-
-    :func:`~wingopt.inverse.segmentation.outline_from_mask` pads the mask by one pixel, so a
-    wing pixel in the first or last row or column gives outline points exactly on the
-    frame line ``-0.5`` / ``W - 0.5`` (``H - 0.5``)."""
-    H, W = shape[:2]
-    x, y = xy[:, 0], xy[:, 1]
-    e = np.full(xy.shape[0], -1)
-    e[x <= -0.25] = 0
-    e[x >= W - 0.75] = 1
-    e[y <= -0.25] = 2
-    e[y >= H - 0.75] = 3
-    return e
-
-
-def _runs(edge, seg, in_margin):
-    """Runs of equal edge index round the closed outline: [(edge, length, length in margin)].
-
-    A segment belongs to a run when both its ends lie on the same edge."""
-    n = edge.size
-    on = (edge >= 0) & (edge == np.roll(edge, -1))            # segment k: point k -> k + 1
-    if not on.any():
-        return []
-    if on.all():
-        return [(int(edge[0]), float(seg.sum()), float(seg[in_margin].sum()))]
-    start = int(np.argmin(on))                                 # begin just after a gap
-    out, cur = [], None
-    for j in range(1, n + 1):
-        k = (start + j) % n
-        if on[k] and cur is not None and cur[0] == edge[k]:
-            cur[1] += seg[k]
-            cur[2] += seg[k] if in_margin[k] else 0.0
-        elif on[k]:
-            if cur is not None:
-                out.append(tuple(cur))
-            cur = [int(edge[k]), float(seg[k]), float(seg[k]) if in_margin[k] else 0.0]
-        elif cur is not None:
-            out.append(tuple(cur))
-            cur = None
-    if cur is not None:
-        out.append(tuple(cur))
-    return out
-
-
-def frame_contact(outline, margin, hinge, image_shape, *, hinge_factor: float = 1.5,
-                  width_factor: float = 0.7, margin_fraction: float = 0.05) -> FrameContact:
+def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance: float = 0.25,
+                  hinge_factor: float = 1.5, width_factor: float = 0.7,
+                  margin_fraction: float = 0.05) -> FrameContact:
     """The outline's runs along the image frame and the truncation rule (module docstring).
 
     Parameters
@@ -148,6 +103,13 @@ def frame_contact(outline, margin, hinge, image_shape, *, hinge_factor: float = 
         The hinge points.
     image_shape : tuple of int
         ``(H, W)`` of the image.
+    frame : array_like, shape (4, 2), optional
+        The corners of the photograph's frame, when it is not the image's (a photograph
+        turned or padded on a flat canvas: :func:`~wingopt.inverse.segmentation.wing_mask`
+        gives it); default :func:`~wingopt.inverse.image.image_frame`.
+    tolerance : float
+        Largest distance (pixels) of an outline point from the frame's line for it to lie
+        on the frame (the outline of a mask that touches the image's edge runs on it).
     hinge_factor, width_factor, margin_fraction : float
         The rule's limits.
 
@@ -173,8 +135,10 @@ def frame_contact(outline, margin, hinge, image_shape, *, hinge_factor: float = 
     d, _ = cKDTree(mg).query(xy)
     in_m = d <= 1e-9
     in_margin = in_m & np.roll(in_m, -1)
-    edge = _edge_of(xy, image_shape)
-    runs = sorted((FrameRun(EDGES[e], length, inm) for e, length, inm in _runs(edge, seg, in_margin)),
+    corners = image_frame(image_shape) if frame is None else np.asarray(frame, dtype=float)
+    names = frame_edges(corners)
+    edge = on_frame(xy, corners, float(tolerance))
+    runs = sorted((FrameRun(names[e], length, inm) for e, length, inm in frame_runs(edge, seg, in_margin)),
                   key=lambda r: -r.length)
     per = float(seg.sum())
     mlen = float(np.hypot(*np.diff(mg, axis=0).T).sum())

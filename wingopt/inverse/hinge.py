@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .image import _signed_area
+from .image import _signed_area, image_frame, on_frame
 
 __all__ = ["MarginSelection", "auto_hinge", "hinge_from_line", "select_margin", "width_profile"]
 
@@ -136,7 +136,8 @@ def _widths_at(t, w, g):
     return out
 
 
-def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
+def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float = 1.0,
+               base_fraction: float = 0.3,
                skip_fraction: float = 0.03, end_fraction: float = 0.25,
                knob_fraction: float = 0.1, prominence: float = 0.05, samples: int = 241, details: bool = False):
     """Automatic hinge points: the narrowest neck of the outline near the wing base.
@@ -147,8 +148,8 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
        outline; ``t`` is the position along it and the width ``w(t)`` is the
        distance between the extreme crossings of the outline with the cut
        perpendicular to the axis at ``t`` (:func:`width_profile`).
-    2. **Base end.**  If ``image_shape`` is given and exactly one end of the axis
-       (its outer 15 %) touches the image border, that end is the base: a wing
+    2. **Base end.**  If ``image_shape`` (or ``frame``) is given and exactly one end of
+       the axis (its outer 15 %) touches the frame, that end is the base: a wing
        cut by the frame is cut at the body.  Otherwise the base is the end whose
        outline is the less convex: the wing narrows into the hinge through a
        neck or notch, while the apex is a convex cap.  Concavity is the area
@@ -178,7 +179,12 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
     outline : ndarray, shape (N, 2)
         Closed outline.
     image_shape : tuple of int, optional
-        ``(H, W)``, used to detect the base by border contact.
+        ``(H, W)``, used to detect the base by contact with the image's frame.
+    frame : array_like, shape (4, 2), optional
+        The photograph's frame when it is not the image's (a photograph turned or padded
+        on a flat canvas, from :func:`~wingopt.inverse.segmentation.wing_mask`).
+    frame_tolerance : float
+        Largest distance (pixels) of an outline point from the frame for contact.
     base_fraction, skip_fraction, end_fraction, knob_fraction : float
         Fractions of the axial length (see the rule).
     prominence : float
@@ -204,10 +210,9 @@ def auto_hinge(outline, *, image_shape=None, base_fraction: float = 0.3,
     tmin, tmax = t.min(), t.max()
     length = tmax - tmin
     base_sign, reason = None, ""
-    if image_shape is not None:
-        H, W = image_shape[:2]
-        on_border = ((xy[:, 0] <= 0.5) | (xy[:, 1] <= 0.5) |
-                     (xy[:, 0] >= W - 1.5) | (xy[:, 1] >= H - 1.5))
+    if image_shape is not None or frame is not None:
+        corners = image_frame(image_shape) if frame is None else frame
+        on_border = on_frame(xy, corners, frame_tolerance) >= 0
         near_lo = bool(np.any(on_border & (t < tmin + 0.15 * length)))
         near_hi = bool(np.any(on_border & (t > tmax - 0.15 * length)))
         if near_lo != near_hi:
@@ -293,7 +298,8 @@ def hinge_from_line(outline, p, q) -> np.ndarray:
     return np.array([x[a], x[b]])
 
 
-def select_margin(outline, hinge=None, *, image_shape=None, tolerance: float | None = None):
+def select_margin(outline, hinge=None, *, image_shape=None, frame=None, frame_tolerance: float = 1.0,
+                  tolerance: float | None = None):
     """Cut the open margin out of a closed outline.
 
     Parameters
@@ -305,7 +311,7 @@ def select_margin(outline, hinge=None, *, image_shape=None, tolerance: float | N
         is snapped to the nearest outline point; the margin is the longer of the
         two arcs between them, ordered from the first point to the second.
         ``None``/``"auto"`` uses :func:`auto_hinge`.
-    image_shape : tuple, optional
+    image_shape, frame, frame_tolerance : optional
         Passed to :func:`auto_hinge`.
     tolerance : float, optional
         Largest allowed distance from a given hinge point to the outline;
@@ -320,7 +326,7 @@ def select_margin(outline, hinge=None, *, image_shape=None, tolerance: float | N
         raise ValueError(f"outline must have shape (N >= 10, 2), got {xy.shape}")
     rule = "user"
     if hinge is None or (isinstance(hinge, str) and hinge == "auto"):
-        hinge = auto_hinge(xy, image_shape=image_shape)
+        hinge = auto_hinge(xy, image_shape=image_shape, frame=frame, frame_tolerance=frame_tolerance)
         rule = "auto: narrowest section near the base"
     hp = np.asarray(hinge, dtype=float)
     if hp.shape != (2, 2) or not np.all(np.isfinite(hp)):

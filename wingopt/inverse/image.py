@@ -239,3 +239,79 @@ def _full_scale(im):
 def _signed_area(xy):
     x, y = xy[:, 0], xy[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+# ----------------------------------------------------------------------------- the frame
+#: Names of the frame's edges, by their outward normals: -x, +x, -y (up in an image), +y.
+EDGE_NAMES = ("left", "right", "top", "bottom")
+
+
+def image_frame(shape) -> np.ndarray:
+    """The frame of an ``(H, W)`` image: its four corners on the outer pixel boundary,
+    ``(x, y) = (column, row)``, clockwise on screen from the top left."""
+    H, W = shape[:2]
+    return np.array([[-0.5, -0.5], [W - 0.5, -0.5], [W - 0.5, H - 0.5], [-0.5, H - 0.5]])
+
+
+def frame_edges(corners):
+    """Edge name (:data:`EDGE_NAMES`) of each side ``corners[k] -> corners[k + 1]`` of a
+    convex quadrilateral frame, by the direction of its outward normal."""
+    c = np.asarray(corners, dtype=float)
+    centre = c.mean(axis=0)
+    out = []
+    for k in range(c.shape[0]):
+        p, q = c[k], c[(k + 1) % c.shape[0]]
+        d = q - p
+        n = np.array([d[1], -d[0]])
+        if n @ (0.5 * (p + q) - centre) < 0:
+            n = -n
+        out.append(EDGE_NAMES[int(np.argmax([-n[0], n[0], -n[1], n[1]]))])
+    return out
+
+
+def on_frame(xy, corners, tol: float) -> np.ndarray:
+    """Index of the frame side (``corners[k] -> corners[k + 1]``) each point lies on, within
+    ``tol`` of the side's line and between its ends (give or take ``tol``); -1 if none."""
+    xy = np.asarray(xy, dtype=float)
+    c = np.asarray(corners, dtype=float)
+    out = np.full(xy.shape[0], -1)
+    best = np.full(xy.shape[0], np.inf)
+    for k in range(c.shape[0]):
+        p, q = c[k], c[(k + 1) % c.shape[0]]
+        length = float(np.hypot(*(q - p)))
+        u = (q - p) / length
+        rel = xy - p
+        d = np.abs(_cross(u, rel))
+        t = rel @ u
+        hit = (d <= tol) & (t >= -tol) & (t <= length + tol) & (d < best)
+        out[hit] = k
+        best[hit] = d[hit]
+    return out
+
+
+def frame_runs(edge, seg, in_margin):
+    """Runs of equal edge index round the closed outline: [(edge, length, length in margin)].
+
+    A segment belongs to a run when both its ends lie on the same edge."""
+    n = edge.size
+    on = (edge >= 0) & (edge == np.roll(edge, -1))            # segment k: point k -> k + 1
+    if not on.any():
+        return []
+    if on.all():
+        return [(int(edge[0]), float(seg.sum()), float(seg[in_margin].sum()))]
+    start = int(np.argmin(on))                                 # begin just after a gap
+    out, cur = [], None
+    for j in range(1, n + 1):
+        k = (start + j) % n
+        if on[k] and cur is not None and cur[0] == edge[k]:
+            cur[1] += seg[k]
+            cur[2] += seg[k] if in_margin[k] else 0.0
+        elif on[k]:
+            if cur is not None:
+                out.append(tuple(cur))
+            cur = [int(edge[k]), float(seg[k]), float(seg[k]) if in_margin[k] else 0.0]
+        elif cur is not None:
+            out.append(tuple(cur))
+            cur = None
+    if cur is not None:
+        out.append(tuple(cur))
+    return out

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import os
+from dataclasses import replace
 
 import numpy as np
 
@@ -103,9 +104,21 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
         else:
             tol = getattr(hinge, "tolerance", None)
             hinge, rule = seeds, "landmarks: nearest outline points"
-    sel = select_margin(outline, hinge, image_shape=im.shape, tolerance=tol)
+    frame, ftol = seg["frame"], seg["frame_tolerance"]
+    sel = select_margin(outline, hinge, image_shape=im.shape, frame=frame,
+                        frame_tolerance=1.0 if ftol is None else ftol, tolerance=tol)
     pts = validate_points(sel.points, "margin", check_self_intersection=False)
-    frame = frame_contact(outline, sel.points, sel.hinge, im.shape)
+    frame = frame_contact(outline, sel.points, sel.hinge, im.shape, frame=frame,
+                          tolerance=0.25 if ftol is None else ftol)
+    along, edge = seg["texture_along_frame"]
+    if not frame.truncated and along > 1.0:
+        # the pale blade (texture route) runs along the frame longer than the wing is wide:
+        # cut along its length, though only its darker part was segmented
+        frame = replace(frame, truncated=True, message=(
+            f"the wing is cut by the image frame along the {edge} edge (the texture route's "
+            f"outline runs {along:.2f} x the wing's width along it; only the darker part, "
+            f"{used}, was segmented); give the hinge points (--hinge or landmarks) if the "
+            "wing is whole"))
     truncated = auto and frame.truncated
     if truncated:
         log.warning("%s: %s", os.path.basename(path), frame.message)

@@ -19,7 +19,15 @@ under 70 % of it: a photograph pasted on a flat canvas), else ``"texture"`` when
 mask has solidity >= 0.9, else whichever of ``"texture"``/``"dark"``/``"bright"`` has
 the largest solidity (on a photograph of one polarity the other's mask is empty: its
 Otsu threshold is not positive).  A (near-)binary image (:func:`binary_levels`) is
-read as a binary mask.
+read as a binary mask.  A photograph turned or padded on a flat canvas (the non-canvas
+pixels fill >= 95 % of their smallest rectangle) is segmented inside that rectangle, which
+is then the wing's frame (``details["frame"]``).
+
+Scale: the photograph routes' widths are set for a wing of :data:`REFERENCE_SIZE` px (the
+square root of its area).  A first pass measures the wing, the routes run on the image
+block-averaged by ``round(size / REFERENCE_SIZE)`` (widths scaled by the remainder when it
+is off by more than :data:`SIZE_TOLERANCE`), and the outline is traced on that working mask
+in full-size coordinates: the same wing at any pixel size gives the same outline, scaled.
 
 :func:`outline_from_mask` gives the longest iso-contour of the 1-px padded mask, in
 pixel coordinates ``(x, y) = (column, row)``.
@@ -31,7 +39,8 @@ import logging
 import numpy as np
 from scipy import ndimage as ndi
 
-from .image import _signed_area
+from .hinge import width_profile
+from .image import _signed_area, frame_edges, frame_runs, image_frame, on_frame
 
 __all__ = ["MASK_METHODS", "REFERENCE_SIZE", "NoWingFound", "binary_levels", "outline_from_mask",
            "wing_mask"]
@@ -126,9 +135,10 @@ def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
     return lab == big
 
 
-def _texture_mask(g, highpass, energy, r_close, r_open, region=None):
+def _texture_mask(g, highpass, energy, r_close, r_open, region=None, within=None):
     """Textured (wing) pixels; ``region`` (bool, like g), if given, is where the levels are
-    learnt and outside which nothing is wing (a photograph on a canvas)."""
+    learnt, and ``within`` (default ``region``) where the wing may be (a photograph on a
+    canvas)."""
     from skimage import filters
     hp = g - ndi.gaussian_filter(g, highpass)
     rms = np.sqrt(ndi.gaussian_filter(hp * hp, energy))
@@ -140,8 +150,9 @@ def _texture_mask(g, highpass, energy, r_close, r_open, region=None):
     t = filters.threshold_otsu(ei)
     hi = np.median(ei[ei >= t])
     m = filters.apply_hysteresis_threshold(e, t, t + 0.5 * (hi - t))
-    if region is not None:
-        m &= region
+    within = region if within is None else within
+    if within is not None:
+        m &= within
     return _clean(m, r_close, r_open)
 
 
@@ -154,12 +165,13 @@ def _background(g):
     return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
 
 
-def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0):
+def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0, within=None):
     """A wing darker (``bright``: brighter) than the background :func:`_background`, its
     darkness smoothed by a Gaussian of ``smooth`` pixels.
 
     The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
-    mask of 1 - g, and one background ``bg`` serves both."""
+    mask of 1 - g, and one background ``bg`` serves both.  ``within`` (bool, like g): where
+    the wing may be."""
     from skimage import filters
     bg = _background(g) if bg is None else bg
     d = ndi.gaussian_filter(g - bg if bright else bg - g, smooth)
@@ -168,7 +180,10 @@ def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0):
     t = filters.threshold_otsu(d)
     if t <= 0:
         return np.zeros_like(g, dtype=bool)
-    return _clean(filters.apply_hysteresis_threshold(d, 0.5 * t, t), r_close, r_open)
+    m = filters.apply_hysteresis_threshold(d, 0.5 * t, t)
+    if within is not None:
+        m &= within
+    return _clean(m, r_close, r_open)
 
 
 def _border_level(g):
@@ -308,25 +323,74 @@ def _scale_plan(size, scale):
     return f, r
 
 
-def _photo_inside(g, plain, w, min_fraction):
-    """The texture mask of a photograph pasted on a flat canvas (rotated or padded), or None.
+def _photo_region(g, level):
+    """The photograph in an image of a photograph on a flat canvas at ``level``: the pixels
+    off that level (flat pixels inside the photograph, isolated or thin, are its own), the
+    largest component, holes filled."""
+    from skimage import measure
+    canvas = np.abs(g - level) <= 1e-6
+    canvas = _disk_morphology(_disk_morphology(canvas, 2, True), 2, False)
+    lab = measure.label(~canvas, connectivity=1)
+    if lab.max() == 0:
+        return np.zeros_like(canvas)
+    big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
+    return ndi.binary_fill_holes(lab == big)
 
-    A wing cut out onto a flat background fills its plain mask; a photograph on a
-    canvas does not: inside it, the texture route finds a wing covering well under
-    the plain mask (< 70 %) with solidity >= 0.9.  Its levels are learnt away from
-    the canvas (the plain mask eroded by three filter widths).
+
+def _rectangle(mask):
+    """The smallest-area rectangle round a mask's outline: (its corners, shape (4, 2), in
+    ``(x, y)``; the mask's area over the rectangle's)."""
+    from scipy.spatial import ConvexHull
+    xy = outline_from_mask(mask)
+    hull = xy[ConvexHull(xy).vertices]
+    best = None
+    for k in range(hull.shape[0]):
+        d = hull[(k + 1) % hull.shape[0]] - hull[k]
+        n = float(np.hypot(*d))
+        if n == 0:
+            continue
+        u = d / n
+        v = np.array([-u[1], u[0]])
+        a, b = hull @ u, hull @ v
+        area = float(np.ptp(a) * np.ptp(b))
+        if best is None or area < best[0]:
+            best = (area, u, v, a.min(), a.max(), b.min(), b.max())
+    area, u, v, a0, a1, b0, b1 = best
+    corners = np.array([a0 * u + b0 * v, a1 * u + b0 * v, a1 * u + b1 * v, a0 * u + b1 * v])
+    return corners, abs(_signed_area(xy)) / max(area, 1e-300)
+
+
+#: Pixels dropped along the edge of a photograph on a canvas (resampled, mixed with the canvas).
+CANVAS_EDGE = 2
+
+
+def _canvas_photo(g, region, w, min_fraction):
+    """The wing in a photograph (``region``) turned or padded on a flat canvas: (mask, route), or None.
+
+    The canvas and the photograph's outer :data:`CANVAS_EDGE` pixels are filled with the
+    nearest photograph pixel (no step at the photograph's edge for the filters to see), the
+    levels are learnt away from the edge (three filter widths in), and the wing may reach
+    the edge.  The texture route, or (solidity under 0.9) the most solid of the texture, dark
+    and bright routes; None unless the wing covers under 70 % of the photograph with
+    solidity >= 0.9.
     """
-    if not plain.any():
+    inner = ndi.binary_erosion(region, iterations=CANVAS_EDGE, border_value=1)   # not at the image's edge
+    learn = ndi.binary_erosion(region, iterations=int(np.ceil(3 * (w["highpass"] + w["energy"]))))
+    if learn.mean() < min_fraction:
         return None
-    h = g.copy()
-    h[~plain] = float(np.median(g[plain]))
-    region = ndi.binary_erosion(plain, iterations=int(np.ceil(3 * (w["highpass"] + w["energy"]))))
-    if region.mean() < min_fraction:
-        return None
-    mt = _texture_mask(h, w["highpass"], w["energy"], w["closing"], w["opening"], region)
-    area = float(mt.sum())
-    if mt.mean() >= min_fraction and area < 0.7 * float(plain.sum()) and _solidity(mt) >= 0.9:
-        return mt
+    idx = ndi.distance_transform_edt(~inner, return_distances=False, return_indices=True)
+    h = g[idx[0], idx[1]]
+    mt = _texture_mask(h, w["highpass"], w["energy"], w["closing"], w["opening"], learn, inner)
+    m, chosen, best = mt, "texture", _solidity(mt)
+    if best < 0.9:                                # as on a plain photograph: the most solid route
+        bg = _background(h)
+        for name in ("dark", "bright"):
+            mc = _dark_mask(h, w["closing"], w["opening"], name == "bright", bg, w["smooth"], inner)
+            sc = _solidity(mc)
+            if sc > best:
+                m, chosen, best = mc, name, sc
+    if m.mean() >= min_fraction and float(m.sum()) < 0.7 * float(region.sum()) and best >= 0.9:
+        return m, chosen
     return None
 
 
@@ -337,23 +401,45 @@ def _solidity(mask):
     return float(measure.regionprops(mask.astype(np.uint8))[0].solidity)
 
 
+def _along_frame(m):
+    """The longest run of a mask's outline along the image frame, over the mask's largest
+    width, and the frame edge it runs along: (ratio, edge) or (0, None)."""
+    if m.mean() < 0.001:
+        return 0.0, None
+    xy = outline_from_mask(m)
+    seg = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
+    corners = image_frame(m.shape)
+    runs = frame_runs(on_frame(xy, corners, 0.25), seg, np.zeros(xy.shape[0], dtype=bool))
+    if not runs:
+        return 0.0, None
+    e, length, _ = max(runs, key=lambda r: r[1])
+    return length / max(float(np.max(width_profile(xy)[1])), 1e-300), frame_edges(corners)[e]
+
+
 def _photo_mask(g, method, w, min_fraction):
     """The photograph routes (everything but a binary mask) on ``g`` with widths ``w``:
-    (mask, route).  ``g`` is already at its working size."""
+    (mask, route, frame).  ``g`` is already at its working size; ``frame`` is None, or the
+    corners of a photograph turned or padded on a flat canvas (its smallest rectangle)."""
     if method == "mask":
-        return _plain_mask(g, w["plain_opening"]), "mask"
+        return _plain_mask(g, w["plain_opening"]), "mask", None
     if method == "texture":
-        return _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"]), "texture"
+        return _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"]), "texture", None
     if method in ("dark", "bright"):
-        return _dark_mask(g, w["closing"], w["opening"], method == "bright", smooth=w["smooth"]), method
-    flat = np.mean(np.abs(g - _border_level(g)) <= 1e-6)
+        return (_dark_mask(g, w["closing"], w["opening"], method == "bright", smooth=w["smooth"]),
+                method, None)
+    level = _border_level(g)
+    flat = np.mean(np.abs(g - level) <= 1e-6)
     if flat >= 0.2:
-        m = _plain_mask(g, w["plain_opening"])
-        inner = _photo_inside(g, m, w, min_fraction)
-        if inner is not None:
-            log.info("wing_mask auto: a photograph on a flat canvas -> texture inside it")
-            return inner, "texture"
-        return m, "mask"
+        region = _photo_region(g, level)
+        corners, fill = _rectangle(region) if region.any() else (image_frame(g.shape), 0.0)
+        if abs(_signed_area(corners)) < 0.98 * g.size:    # else: the flat pixels are clipped ones
+            if fill >= 0.95 and region.mean() >= min_fraction:
+                inner = _canvas_photo(g, region, w, min_fraction)
+                if inner is not None:
+                    log.info("wing_mask auto: a photograph on a flat canvas -> %s inside it",
+                             inner[1])
+                    return inner[0], inner[1], corners
+            return _plain_mask(g, w["plain_opening"]), "mask", None
     mt = _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"])
     st = _solidity(mt)
     m, chosen, best = mt, "texture", st
@@ -365,7 +451,9 @@ def _photo_mask(g, method, w, min_fraction):
             if sc > best:
                 m, chosen, best = mc, name, sc
     log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
-    return m, chosen
+    if chosen != "texture":
+        w["texture_along_frame"] = _along_frame(mt)      # see wing_mask's details
+    return m, chosen, None
 
 
 def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: float = 4.0,
@@ -398,13 +486,21 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         size: the same wing at any pixel size is segmented alike, and a large
         photograph costs what the reference one does.  None (default): measured by a
         first pass on the image block-averaged to about :data:`FIRST_PASS_SIDE` px a
-        side (the second pass is skipped when it would repeat the first).  Binary
+        side (the second pass is skipped when it would repeat the first; measured again
+        on the second, a third pass when that changes the plan).  Binary
         masks are always read at full size.
     details : bool
         Also return a dict: ``scale`` (the one used), ``factor`` (f), ``widths``, and
         ``outline``: the wing's outline traced on the working-size mask, in full-size
         pixel coordinates (:func:`outline_from_mask` of the mask at full size when f = 1).
         The same wing at k times the pixels then gives k times the same outline.
+        ``frame``: None, or the corners (4, 2) of a photograph turned or padded on a flat
+        canvas (the photograph's smallest rectangle), and ``frame_tolerance``: how far
+        from that frame (pixels) the wing's outline may stop where the photograph cuts it.
+        ``texture_along_frame``: when the auto route chose the dark or bright mask, the
+        texture route's (its longest run along the image frame over its largest width, the
+        edge), else ``(0, None)``: a pale blade cut along its length by the frame shows
+        there even when the darker veins alone were segmented.
 
     Returns
     -------
@@ -441,7 +537,8 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
     if method == "binary" and levels is None:
         raise ValueError("image is not a binary mask (fewer than 98 % of its pixels sit at "
                          "two grey levels); use method='auto', 'mask', 'texture' or 'dark'")
-    info = {"scale": 1.0, "factor": 1, "widths": None}
+    info = {"scale": 1.0, "factor": 1, "widths": None, "frame": None, "frame_tolerance": None,
+            "texture_along_frame": (0.0, None)}
     if levels is not None:
         m, chosen = _binary_mask(g, levels), "binary"
     else:
@@ -453,20 +550,34 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
 
         def run(f, r):
             small = _block_mean(g, f)
-            return _photo_mask(small, method, widths(r), min_fraction)
+            ws = widths(r)
+            out = _photo_mask(small, method, ws, min_fraction)
+            info["texture_along_frame"] = ws.get("texture_along_frame", (0.0, None))
+            return out
 
         if scale is None:
             f1 = max(1, int(round(max(g.shape) / FIRST_PASS_SIDE)))
-            m1, c1 = run(f1, 1.0)
-            size = float(np.sqrt(m1.sum())) * f1
-            f, r = _scale_plan(size, None) if m1.any() else (f1, 1.0)
-            m, chosen = (m1, c1) if (f, r) == (f1, 1.0) else run(f, r)
+            out = run(f1, 1.0)
+            size = float(np.sqrt(out[0].sum())) * f1
+            f, r = _scale_plan(size, None) if out[0].any() else (f1, 1.0)
+            if (f, r) != (f1, 1.0):
+                out = run(f, r)
+                # measured again at the planned size (a route's halo at the wrong scale biases
+                # the first pass): one more pass if that changes the plan
+                size2 = float(np.sqrt(out[0].sum())) * f
+                plan = _scale_plan(size2, None) if out[0].any() else (f, r)
+                if plan != (f, r):
+                    (f, r), size = plan, size2
+                    out = run(f, r)
+            m, chosen, frame = out
             log.info("wing_mask: wing %.0f px (sqrt of area) -> block factor %d, widths x %.3g",
                      size, f, r)
         else:
             f, r = _scale_plan(None, scale)
-            m, chosen = run(f, r)
-        info = {"scale": f * r, "factor": f, "widths": widths(r), "working_mask": m}
+            m, chosen, frame = run(f, r)
+        info = {**info, "scale": f * r, "factor": f, "widths": widths(r), "working_mask": m,
+                "frame": None if frame is None else (frame + 0.5) * f - 0.5,
+                "frame_tolerance": None if frame is None else (CANVAS_EDGE + 4.0) * f}
         m = _upsample(m, f, g.shape)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
