@@ -6,6 +6,7 @@
 # Output: docs/_build/html/index.html.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bash tools/env.sh                     # the project's .venv with the docs extra (idempotent)
 export MPLBACKEND=Agg OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 start=$(date +%s)
 .venv/bin/python -m sphinx -E -W --keep-going -n -q -b html docs docs/_build/html "$@"

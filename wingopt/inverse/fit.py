@@ -445,6 +445,16 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, con
     Returns
     -------
     ShapeFit
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=60)
+    >>> fit.success, fit.status.name, bool(fit.misfit < 1e-3)
+    (True, 'SUCCESS', True)
     """
     t_all = time.perf_counter()
     N = int(segments)

@@ -179,7 +179,18 @@ NAMED = {
 
 
 def named(name: str, **kwargs) -> Stiffness:
-    """The profile called ``name`` (a key of :data:`NAMED`), e.g. ``named("fig5_shifted")``."""
+    """The profile called ``name`` (a key of :data:`NAMED`), e.g. ``named("fig5_shifted")``.
+
+    Examples
+    --------
+    >>> from wingopt import profiles
+    >>> float(profiles.named("fig5_shifted")(0.3)) == float(profiles.fig5_shifted()(0.3))
+    True
+    >>> profiles.named("no_such_profile")
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown profile name 'no_such_profile'; known: ...
+    """
     if not isinstance(name, str):
         raise TypeError(f"name must be a string, got {type(name).__name__}")
     try:

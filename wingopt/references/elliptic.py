@@ -165,6 +165,18 @@ def elliptic_uniform(alpha, kappa=1.0, n: int = 401) -> EllipticSolution:
     ------
     ValueError
         ``alpha`` outside ``(0, pi)``, ``kappa <= 0`` or ``n < 2``.
+
+    Examples
+    --------
+    The closed form against the solver, at the closed form's own force:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.references import elliptic_uniform
+    >>> exact = elliptic_uniform(np.pi / 2, kappa=0.1)
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1), force=exact.force)
+    >>> shape = wingopt.solve(scene, tolerance=1e-8)
+    >>> bool(abs(shape.chord - exact.chord) < 1e-7), bool(abs(shape.phi[0] - np.pi / 2) < 1e-6)
+    (True, True)
     """
     started = time.perf_counter()
     alpha = real("alpha", alpha)
