@@ -24,9 +24,30 @@ between the peaks), its position and its depth 1 - k_min / min(peak heights).
 A wing *has the profile* when both peaks are interior (not at the window edge),
 the minimum lies between them, and the depth is at least 0.5.
 
+Certified features.  The shape estimate is one member of a family of profiles that fit
+the outline equally well, so the script also asks for its envelope (``band="envelope"``,
+l = 0.1 L: bounds on kappa's harmonic mean K_l over each of the 10 stretches, over every
+admissible profile; ``fig8_inference_envelopes.png``) and counts only what the envelope
+certifies (:func:`wingopt.inverse.features.certified_peaks`): **a peak is certified at
+stretch i when some stretch j < i and some k > i have upper[j] < lower[i] and upper[k] <
+lower[i]** (then every admissible profile's K_l has a local maximum between j and k), and
+**distinct certified peaks must be separated by a certified valley** (a stretch whose
+upper bound is below both peaks' lower bounds).  A peak at a hinge is never certified (no
+stretch beyond it).  These counts are the figure's claim; the estimate's own peaks (the
+markers, the ``profile`` column) are what one member shows.
+
 What we find (default run; numbers in ``fig8_inference_table.csv`` and the
 summary CSV):
 
+- **Certified.**  On the 14 *Drosophila* the envelope certifies exactly one peak on 10
+  (at s = 0.65, the stretch 0.6-0.7 L) and none on 4 (63001, 63006, 63036, 63064); two
+  peaks on none: the stiff anterior stretch runs into the hinge (a hinge stretch is never
+  a certified peak), and the posterior hinge stretch is undetermined on most wings.  The
+  three mosquitoes: one peak each (s = 0.65-0.75).  The three masks of other orders: two
+  certified peaks each (s = 0.15-0.25 and 0.65-0.75), with a certified valley at s = 0.45.
+  The counts are the same at N = 120 and N = 240 on all 17 Drosophila and mosquito wings
+  (tests/test_envelope_downstream.py), while the estimate's own two-peak count moves from
+  5 to 8 of 14 *Drosophila* between them.
 - **Where the claim holds.**  A soft distal region between two stiffer flanks
   is the norm: the distal minimum is deep (depth >= 0.5) on every wing but a
   few, and it sits near the distal tip.  The *Drosophila* photographs and the
@@ -54,7 +75,8 @@ from pathlib import Path
 import numpy as np
 
 from problems import _problem_tools as pt
-from wingopt.inverse import PaperScheme, infer_stiffness
+from wingopt.inverse import PaperScheme, ShapeSpace, infer_stiffness
+from wingopt.inverse.features import certified_peaks, certified_valleys
 from wingopt.inverse.margin import load_margin
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
@@ -136,12 +158,27 @@ def profile_features(s, kappa, s_tip, kappa_cap=float("inf")) -> dict:
                 profile=bool(ant_int and post_int and ia < im < ip and depth >= DEPTH and k_distal < 1.0))
 
 
-def infer_wing(path) -> dict:
-    """Both estimates for one image, on the common grid, with the image thumbnail."""
+def certified_features(env) -> dict:
+    """The peaks and valleys every admissible profile has (:mod:`wingopt.inverse.features`)."""
+    if env is None:
+        return dict(peaks_certified=0, s_peaks="", s_valleys="", identified_fraction=float("nan"),
+                    two_peaks_certified=False, envelope_length=float("nan"))
+    peaks, valleys = certified_peaks(env), certified_valleys(env)
+    return dict(peaks_certified=len(peaks), s_peaks=" ".join(f"{env.s[i]:.2f}" for i in peaks),
+                s_valleys=" ".join(f"{env.s[i]:.2f}" for i in valleys),
+                identified_fraction=float(np.mean(env.identified)), two_peaks_certified=len(peaks) >= 2,
+                envelope_length=float(env.length))
+
+
+def infer_wing(path, segments: int | None = None) -> dict:
+    """Both estimates for one image, on the common grid, with the image thumbnail; the shape
+    estimate with its envelope (``segments``: the shape fit's N, default its own)."""
     t0 = time.perf_counter()
     pts, info = load_margin(path)
     mw = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
-    shape = infer_stiffness(pts, min_width=mw)
+    method = "shape" if segments is None else ShapeSpace(segments=int(segments))
+    shape = infer_stiffness(pts, min_width=mw, method=method, band="envelope")
+    env = shape.info.get("envelope") if shape.band_kind == "envelope" else None
     L = shape.length
     paper = infer_stiffness(pts, method=PaperScheme(kappa0=1.0 / L**2, dkappa0=0.0), min_width=mw)
     s = np.linspace(0.0, 1.0, GRID)
@@ -152,7 +189,8 @@ def infer_wing(path) -> dict:
             "thumb": thumb, "step": step, "image_shape": None if thumb is None else info["image"].shape,
             "estimates": {"shape": shape, "paper": paper}, "s": s, "kappa": {"shape": ks, "paper": kp},
             "features": profile_features(s, ks, tip_s(shape.geometry),
-                                         shape.info.get("kappa_max", float("inf"))), "length_px": L,
+                                         shape.info.get("kappa_max", float("inf"))),
+            "envelope": env, "certified": certified_features(env), "length_px": L,
             "seconds": time.perf_counter() - t0}
 
 
@@ -171,6 +209,11 @@ def summarise(wings) -> list[dict]:
         if not ws:
             continue
         row = {"group": group, "wings": len(ws), "with_profile": sum(w["features"]["profile"] for w in ws)}
+        cert = [w["certified"]["peaks_certified"] for w in ws]
+        row.update(two_peaks_certified=sum(c >= 2 for c in cert), one_peak_certified=sum(c == 1 for c in cert),
+                   no_peak_certified=sum(c == 0 for c in cert),
+                   identified_fraction_median=float(np.nanmedian([w["certified"]["identified_fraction"]
+                                                                  for w in ws])))
         row["min_distal"] = sum(w["features"]["min_distal"] for w in ws)
         row["ant_capped"] = sum(w["features"]["ant_capped"] for w in ws)
         row["post_capped"] = sum(w["features"]["post_capped"] for w in ws)
@@ -181,15 +224,16 @@ def summarise(wings) -> list[dict]:
     return out
 
 
-def _infer_or_none(path):
+def _infer_or_none(path, segments=None):
     try:
-        return infer_wing(path)
+        return infer_wing(path, segments)
     except ValueError as exc:          # an unreadable image or no margin: reported, not fatal
         pt.log.warning("fig8: %s skipped: %s", Path(path).name, exc)
         return None
 
 
-def run(folder=None, limit: int | None = None, names=None, workers: int = 2) -> dict:
+def run(folder=None, limit: int | None = None, names=None, workers: int = 2,
+        segments: int | None = None) -> dict:
     """Infer kappa(s) from every wing image with both methods.
 
     Parameters
@@ -202,6 +246,8 @@ def run(folder=None, limit: int | None = None, names=None, workers: int = 2) -> 
         Use only images whose name contains one of these.
     workers : int
         Processes (spawned) over which the images are shared; 1 runs in this process.
+    segments : int, optional
+        The shape fit's N (default the method's own); the certified counts do not depend on it.
 
     Returns
     -------
@@ -219,9 +265,9 @@ def run(folder=None, limit: int | None = None, names=None, workers: int = 2) -> 
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            found = list(pool.map(_infer_or_none, files))
+            found = list(pool.map(_infer_or_none, files, [segments] * len(files)))
     else:
-        found = [_infer_or_none(f) for f in files]
+        found = [_infer_or_none(f, segments) for f in files]
     wings = [w for w in found if w is not None]
     return {"wings": wings, "summary": summarise(wings), "folder": str(folder), "skipped": None}
 
@@ -239,6 +285,10 @@ def rows(result) -> list[dict]:
             for key in ("s_tip", "s_ant", "k_ant", "ant_capped", "s_post", "k_post", "post_capped", "s_min",
                         "k_min", "depth", "k_distal", "min_distal", "profile"):
                 row[key] = f.get(key, "")
+            c = w["certified"] if method == "shape" else {}
+            for key in ("peaks_certified", "s_peaks", "s_valleys", "two_peaks_certified", "identified_fraction",
+                        "envelope_length"):
+                row[key] = c.get(key, "")
             out.append(row)
     return out
 
@@ -316,9 +366,12 @@ def plot(result, out):
             bx.plot(w["s"], kp, color=c, lw=0.8)
         n_ok = sum(w["estimates"]["shape"].success for w in ws)
         n_prof = sum(w["features"]["profile"] for w in ws if w["estimates"]["shape"].success)
+        n_cert = sum(w["certified"]["two_peaks_certified"] for w in ws if w["estimates"]["shape"].success)
+        n_one = sum(w["certified"]["peaks_certified"] == 1 for w in ws if w["estimates"]["shape"].success)
         ax.set_yscale("log")
-        ax.set_title(f"{titles[group]}: shape method, kappa / median\n{n_prof} of {n_ok} rebuilt wings: "
-                     "2 interior peaks, soft distal region", fontsize=8)
+        ax.set_title(f"{titles[group]}: shape method, kappa / median\n2 interior peaks on the estimate: "
+                     f"{n_prof} of {n_ok}\ncertified by the envelope: 2 peaks on {n_cert}, 1 peak on {n_one}",
+                     fontsize=8)
         ax.legend(fontsize=6, ncol=2, frameon=False)
         bx.set_yscale("symlog", linthresh=1.0)
         pt.symlog_ticks(bx, 1.0)
@@ -332,7 +385,47 @@ def plot(result, out):
                  "minimum of wings with the paper's profile)", fontsize=9)
     path = pt.save_figure(fig, out, NAME)
     _plot_margins(result, out)
+    _plot_envelopes(result, out)
     return path
+
+
+def _plot_envelopes(result, out):
+    """``fig8_inference_envelopes.png``: each wing's envelope, its certified peaks and valleys."""
+    from wingopt.plotting.envelope import draw_envelope
+    plt = pt.matplotlib_agg()
+    wings = [w for w in result["wings"] if w["envelope"] is not None]
+    ncol = 5
+    nrow = max(1, int(np.ceil(len(wings) / ncol)))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(2.7 * ncol, 2.1 * nrow + 0.9), squeeze=False, sharex=True)
+    for ax in axes.ravel()[len(wings):]:
+        ax.axis("off")
+    for k, (ax, w) in enumerate(zip(axes.ravel(), wings)):
+        env, sh = w["envelope"], w["estimates"]["shape"]
+        draw_envelope(ax, env, label=k == 0)
+        ax.plot(sh.s, sh.kappa, color="C0", lw=0.7, label="kappa (estimate)" if k == 0 else None)
+        peaks, valleys = certified_peaks(env), certified_valleys(env)
+        ax.plot(env.s[peaks], env.lower[peaks], "^", color="C3", ms=6, mec="k", mew=0.5,
+                label="certified peak" if k == 0 else None)
+        ax.plot(env.s[valleys], env.upper[valleys], "v", color="C1", ms=6, mec="k", mew=0.5,
+                label="certified valley" if k == 0 else None)
+        ax.set_yscale("log")
+        ax.set_title(f"{short_name(w['name'])}: {len(peaks)} certified peak{'s' if len(peaks) != 1 else ''}\n"
+                     f"identified {np.mean(env.identified):.0%}"
+                     + ("" if sh.success else f", {sh.status.name}"), fontsize=7)
+        ax.tick_params(labelsize=6)
+        if k % ncol == 0:
+            ax.set_ylabel("kappa / (F L^2)", fontsize=7)
+        if k >= len(wings) - ncol:
+            ax.set_xlabel("s / L", fontsize=7)
+    if wings:
+        fig.legend(*axes.ravel()[0].get_legend_handles_labels(), loc="lower center", ncol=6, fontsize=7,
+                   frameon=False)
+    fig.suptitle("Fig. 8: envelopes of kappa's harmonic mean over stretches of 0.1 L (every profile that fits). "
+                 "A peak is certified at stretch i when stretches on both sides have upper bounds below "
+                 "lower[i];\ntwo peaks count as two only with a certified valley between them (an upper bound "
+                 "below both peaks' lower bounds)", fontsize=8)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.93))
+    return pt.save_figure(fig, out, f"{NAME}_envelopes", dpi=100)
 
 
 def _run(args):
@@ -349,7 +442,9 @@ def _report(result):
         lines.append(f"  {r['group']}: {r['with_profile']} of {r['wings']} rebuilt wings have the two-peak "
                      f"profile; anterior peak s in [{r['s_ant_min']:.2f}, {r['s_ant_max']:.2f}], posterior "
                      f"[{r['s_post_min']:.2f}, {r['s_post_max']:.2f}], distal depth "
-                     f"[{r['depth_min']:.2f}, {r['depth_max']:.2f}]")
+                     f"[{r['depth_min']:.2f}, {r['depth_max']:.2f}]; certified by the envelope: two peaks on "
+                     f"{r['two_peaks_certified']}, one on {r['one_peak_certified']}, none on "
+                     f"{r['no_peak_certified']} (median identified fraction {r['identified_fraction_median']:.0%})")
     return lines
 
 

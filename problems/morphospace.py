@@ -11,20 +11,38 @@ kappa at -1, 0, +1 SD along the axis and the margin the forward solver
 (``wingopt.solve``, F = 1, pinned-pinned, the stable wing) makes of it: what each
 axis does to the wing's shape.
 
+On what the outlines determine (row 3): the batch runs with ``band="envelope"``, and
+:func:`wingopt.inverse.morphospace.envelope_morphospace` runs the PCA on log K_l, kappa's
+harmonic mean over the envelope's stretches of 0.1 L, on the stretches the envelope
+identifies (narrower than a decade, off the cap and the floor) on at least 75 % of the
+wings (on every wing only one stretch is; a wing not identified on a kept stretch enters
+with its estimate there, and the resampling draws it over its own, wider bounds).
+:func:`~wingopt.inverse.morphospace.resample_pcs` redraws every wing's K_l uniformly in log
+between its bounds on each stretch (500 draws), recomputes the PCA and counts the draws
+whose PC k has |cos| > 0.9 with the original's: a PC **survives** when at least 90 % do.
+A PC that does not survive is a direction the envelopes leave free, not a measured axis.
+
 Files: ``morphospace.png`` (the figure), ``morphospace_scores.csv`` (PC scores per
-wing), ``morphospace_axes.csv`` (mean log kappa and the first axes on s).
+wing), ``morphospace_axes.csv`` (mean log kappa and the first axes on s),
+``morphospace_envelope.csv`` (per PC of the envelope morphospace: explained fraction, the
+fraction of resamples that match it, whether it survives; the loadings on the kept stretches).
 """
 from __future__ import annotations
 
 import csv
 from pathlib import Path
 
+import numpy as np
+
 from problems import _problem_tools as pt
+from wingopt.inverse.morphospace import SURVIVAL as SURVIVAL_SHOWN
 
 NAME = "morphospace"
 SEGMENTS = 200
 GROUPS = ("drosophila", "mosquito")
 COLOURS = {"drosophila": "tab:blue", "mosquito": "tab:red"}
+RESAMPLES = 500
+MIN_IDENTIFIED = 0.75           # a stretch is kept when identified on at least this fraction of the wings
 
 
 wings_dir = pt.wings_dir
@@ -47,11 +65,21 @@ def run(folder=None, out=None, workers: int | None = None, segments: int = SEGME
     import wingopt
     from wingopt.batch import infer_many
     out = Path("out") / NAME if out is None else Path(out)
-    batch = infer_many(files, out=out / "batch", workers=workers, progress=False)
+    from wingopt.batch import BatchParams
+    from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    batch = infer_many(files, out=out / "batch_envelope", workers=workers, progress=False,
+                       params=BatchParams(band="envelope"))
     ms = wingopt.morphospace(batch, groups=group_of)
+    try:
+        ems = envelope_morphospace(batch, groups=group_of, min_identified=MIN_IDENTIFIED)
+        resampled, why = resample_pcs(ems, draws=RESAMPLES, seed=0), None
+    except ValueError as exc:          # too few wings or identified stretches: said, not drawn
+        ems = resampled = None
+        why = f"no envelope morphospace: {exc}"
     wings = batch.wings
     series = {pc: ms.pc_series(pc, steps, segments=segments) for pc in (0, 1)}
-    return {"skipped": None, "wings": wings, "ms": ms, "series": series, "folder": str(folder)}
+    return {"skipped": None, "wings": wings, "ms": ms, "series": series, "folder": str(folder),
+            "envelope_ms": ems, "resampled": resampled, "envelope_skipped": why}
 
 
 def save(result, out):
@@ -72,7 +100,19 @@ def save(result, out):
         w.writerow(["s", "log_kappa_mean"] + [f"pc{i + 1}" for i in range(k)])
         for j, s in enumerate(ms.s):
             w.writerow([f"{s:.4f}", f"{ms.log_mean[j]:.6g}"] + [f"{ms.components[i, j]:.6g}" for i in range(k)])
-    return [p1, p2]
+    ems, rs = result["envelope_ms"], result["resampled"]
+    if ems is None:
+        return [p1, p2]
+    p3 = out / f"{NAME}_envelope.csv"
+    with open(p3, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["pc", "explained", "explained_resampled_5", "explained_resampled_95", "match_fraction",
+                    "cosine_median", "survives"] + [f"s={s:.2f}" for s in ems.s])
+        for i in range(ems.components.shape[0]):
+            w.writerow([i + 1, f"{ems.explained[i]:.4f}", f"{rs.explained_lo[i]:.4f}", f"{rs.explained_hi[i]:.4f}",
+                        f"{rs.match[i]:.3f}", f"{rs.cosine_median[i]:.3f}", bool(rs.survives[i])]
+                       + [f"{v:.5f}" for v in ems.components[i]])
+    return [p1, p2, p3]
 
 
 def plot(result, out):
@@ -86,7 +126,7 @@ def plot(result, out):
         plt.close(fig)
         return path
     ms, series = result["ms"], result["series"]
-    fig, axes = plt.subplots(2, 3, figsize=(14, 8.2))
+    fig, axes = plt.subplots(3, 3, figsize=(14, 12.3))
     ax = axes[0, 0]
     for g, d in ms.group_summary().items():
         c = COLOURS.get(g, "k")
@@ -131,10 +171,61 @@ def plot(result, out):
         am.set_title(f"({'ef'[row]}) PC {pc + 1}: the margin of that kappa (wingopt.solve, F = 1)",
                      loc="left", fontsize=10)
         am.legend(fontsize=6.5, loc="lower left", handlelength=1.4, framealpha=0.85, borderaxespad=0.3)
+    _plot_envelope_row(axes[2], result)
     n_fail = int((~result["wings"]["success"]).sum())
     fig.suptitle(f"Stiffness morphospace: {ms.n} rebuilt wings ({n_fail} failed the rebuild check and "
                  f"are left out); PCA over both groups", fontsize=11)
     return pt.save_figure(fig, out, NAME, rect=(0, 0, 1, 0.96))
+
+
+def _plot_envelope_row(axes, result):
+    """Row 3: the envelopes on the kept stretches, the envelope PCA's axes, and their survival."""
+    ems, rs = result["envelope_ms"], result["resampled"]
+    if ems is None:
+        for ax in axes:
+            ax.axis("off")
+        axes[0].text(0, 0.5, result["envelope_skipped"], fontsize=8, wrap=True)
+        return
+    ax = axes[0]
+    half = ems.length / 2
+    for i in range(ems.n):
+        c = COLOURS.get(ems.groups[i], "k")
+        for j, s in enumerate(ems.s):
+            ax.fill_between([s - half * 0.8, s + half * 0.8], ems.lower[i, j], ems.upper[i, j], color=c,
+                            alpha=0.08, lw=0)
+        ax.plot(ems.s, ems.K[i], "o-", color=c, lw=0.5, ms=2, alpha=0.6)
+    for s, keep in zip(ems.centres, ems.kept):
+        if not keep:
+            ax.axvspan(s - half, s + half, color="0.85", zorder=0)
+    ax.set_yscale("log")
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("s / L")
+    ax.set_ylabel("K_l / (F L^2)")
+    ax.set_title(f"(g) K_l and its envelope per wing, l = {ems.length:.2g} L\n(grey: identified on fewer than "
+                 f"{MIN_IDENTIFIED:.0%} of the wings, left out; {int(ems.kept.sum())} of {ems.kept.size} kept)",
+                 loc="left", fontsize=9)
+    ax = axes[1]
+    for i in range(min(3, ems.components.shape[0])):
+        ax.plot(ems.s, ems.components[i], "o-", lw=1.4, ms=3,
+                label=f"PC {i + 1}: {100 * ems.explained[i]:.0f}% ({'survives' if rs.survives[i] else 'does not survive'})")
+    ax.axhline(0, color="0.7", lw=0.6)
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("s / L")
+    ax.set_ylabel("loading on log K_l")
+    ax.set_title(f"(h) PCA of log K_l on the identified stretches ({ems.n} wings)", loc="left", fontsize=9)
+    ax.legend(fontsize=7)
+    ax = axes[2]
+    k = min(6, rs.match.size)
+    x = np.arange(1, k + 1)
+    ax.bar(x, rs.match[:k], color=["tab:green" if v else "0.6" for v in rs.survives[:k]])
+    ax.axhline(SURVIVAL_SHOWN, color="k", ls="--", lw=0.8, label=f"survives: >= {SURVIVAL_SHOWN:.0%} of draws")
+    ax.set_xticks(x)
+    ax.set_xlabel("PC")
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel(f"fraction of draws with |cos| > {rs.cosine:g}")
+    ax.set_title(f"(i) PCs under resampling inside the envelopes\n({rs.draws} draws, uniform in log between "
+                 "the bounds per stretch)", loc="left", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
 
 
 def _run(args):
@@ -147,6 +238,15 @@ def _report(result):
     ms, wings = result["ms"], result["wings"]
     lines = [f"  {len(wings)} wings, {ms.n} in the morphospace; explained: "
              + ", ".join(f"PC{i + 1} {100 * v:.0f}%" for i, v in enumerate(ms.explained[:3]))]
+    ems, rs = result["envelope_ms"], result["resampled"]
+    if ems is None:
+        lines.append(f"  {result['envelope_skipped']}")
+    else:
+        lines.append(f"  envelope morphospace: {ems.n} wings on {int(ems.kept.sum())} of {ems.kept.size} stretches "
+                 f"(identified on >= {MIN_IDENTIFIED:.0%} of the wings); explained "
+                 + ", ".join(f"PC{i + 1} {100 * v:.0f}%" for i, v in enumerate(ems.explained[:3]))
+                 + "; matching resamples " + ", ".join(f"PC{i + 1} {v:.0%}" for i, v in enumerate(rs.match[:4]))
+                 + f"; surviving: {rs.surviving or 'none'}")
     for f in wings.loc[~wings["success"], "file"]:
         lines.append(f"  left out (failed): {f}")
     return lines

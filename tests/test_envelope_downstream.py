@@ -55,6 +55,14 @@ def test_the_count_is_what_every_member_shows():
         assert maxima >= 2
 
 
+def test_a_separation_thinner_than_the_margin_is_not_counted():
+    env = _env([1, 1, 1.2, 1, 1], [1.1, 1.1, 9, 1.1, 1.1])      # 0.04 decade between upper[j] and lower[i]
+    assert certified_peaks(env, margin=0) == [2]
+    assert certified_peaks(env) == []                           # the default 0.1 decade
+    with pytest.raises(ValueError, match="margin"):
+        certified_peaks(env, margin=-1)
+
+
 def test_bad_envelopes_are_refused():
     with pytest.raises(TypeError, match="env"):
         certified_peaks(np.ones(3))
@@ -149,6 +157,8 @@ def test_batch_envelope_columns_and_resume(tmp_path):
                                                                                                 qc=False))
     assert again.skipped == 1
     pd.testing.assert_frame_equal(again.kappa, kappa, check_dtype=False)
+    with pytest.raises(ValueError, match="envelope"):        # no envelope for another method, before any wing
+        batch.BatchParams(band="envelope", method="lsq")
     with pytest.raises(ValueError, match="band"):             # another band: not this folder's run
         batch.infer_many([MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band=0, qc=False))
 
@@ -251,3 +261,30 @@ def test_pcs_survive_tight_envelopes_and_not_wide_ones():
     assert tight.match[1] > wide.match[1]
     with pytest.raises(TypeError, match="EnvelopeMorphospace"):
         resample_pcs(object())
+
+
+# ------------------------------------------------------------------------------ Fig. 8: N and 2N
+def _certified_counts(paths, segments):
+    from problems.fig8_inference import infer_wing
+    out = {}
+    for p in paths:
+        w = infer_wing(p, segments)
+        assert w["envelope"] is not None, w["estimates"]["shape"].message
+        out[os.path.basename(p)] = len(certified_peaks(w["envelope"]))
+    return out
+
+
+def test_fig8_certified_counts_agree_at_n_and_2n_on_a_shipped_mosquito():
+    if not MOSQUITO:
+        pytest.skip("no shipped mosquito image")
+    paths = MOSQUITO[:1]
+    assert _certified_counts(paths, 120) == _certified_counts(paths, 240)
+
+
+@pytest.mark.slow
+def test_fig8_certified_counts_agree_at_n_and_2n_on_the_shared_drosophila():
+    from problems.fig8_inference import wing_files
+    paths = [str(p) for p in wing_files(names=["drosophila"])]
+    if not paths:
+        pytest.skip("shared wing images not found (set WINGOPT_WINGS)")
+    assert _certified_counts(paths, 120) == _certified_counts(paths, 240)

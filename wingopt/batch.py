@@ -190,7 +190,9 @@ class BatchParams:
         if self.junctions is not None:
             from wingopt.inverse.junctions import parse_numbers
             object.__setattr__(self, "junctions", parse_numbers(self.junctions, name="junctions"))
-        parse_band(self.band)                          # a bad band fails here, not in every wing
+        if parse_band(self.band)[0] == "envelope" and self.method != "shape":   # fails here, not in every wing
+            raise ValueError(f"band='envelope' bounds the shape fit of method 'shape'; method {self.method!r} "
+                             "has no envelope (use band='bootstrap')")
         if self.scale is not None and not float(self.scale) > 0:
             raise ValueError(f"scale must be > 0 (units per pixel), got {self.scale!r}")
 

@@ -12,15 +12,24 @@ admissible profile's K_l is then lower at j and at k than at i, so it has a loca
 between j and k.  **Distinct certified peaks** must be separated by a **certified valley**,
 a stretch v between them with ``upper[v]`` below both peaks' ``lower``: otherwise an
 admissible profile may carry one plateau over both and they count once (the stretch with the
-highest lower bound of such a group stands for it).  The rule reads the bounds only, so a
-count holds for every profile in the envelope, and does not depend on the fit's N beyond the
-envelope itself.
+highest lower bound of such a group stands for it).
+
+Every "below" holds with a margin of ``MARGIN_DECADES`` (0.1 decade, a factor 1.26):
+the bounds are local extremes found by IPOPT on a discretisation, and they themselves
+move with N -- between N = 120 and N = 240 on the 17 shared Drosophila and mosquito
+photographs by a median 0.003 decade, 0.075 decade at the 90th percentile -- so a
+separation thinner than that is not resolved.  (Without the margin one wing of the 17
+changed its count between N and 2N, on a 0.014-decade gap; with margins of 0.05 to 0.2
+decade no count changes.)
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["certified_peaks", "certified_valleys", "band_columns"]
+__all__ = ["certified_peaks", "certified_valleys", "band_columns", "MARGIN_DECADES"]
+
+#: A bound is "below" another only by at least this many decades (module docstring).
+MARGIN_DECADES = 0.1
 
 
 def _bounds(env):
@@ -37,7 +46,7 @@ def _bounds(env):
 
 
 def _candidates(lo, hi):
-    """Stretches i with an upper bound below lower[i] on both sides."""
+    """Stretches i with an upper bound below lower[i] on both sides (``hi`` already widened by the margin)."""
     n = lo.size
     out = []
     for i in range(1, n - 1):
@@ -46,14 +55,23 @@ def _candidates(lo, hi):
     return out
 
 
-def certified_peaks(env) -> list[int]:
+def _margin(margin):
+    m = float(MARGIN_DECADES if margin is None else margin)
+    if not (np.isfinite(m) and m >= 0):
+        raise ValueError(f"margin must be >= 0 decades, got {margin!r}")
+    return 10.0 ** m
+
+
+def certified_peaks(env, margin: float | None = None) -> list[int]:
     """Indices of the stretches of ``env`` holding the certified peaks (module docstring).
 
     Each entry is the stretch with the highest lower bound among the candidates of one
     peak; consecutive entries are separated by a certified valley.  ``len(...)`` is the
-    number of peaks every admissible profile has.
+    number of peaks every admissible profile has.  ``margin``: decades by which a bound must
+    be below another (default ``MARGIN_DECADES``; 0 reads the bounds as they are).
     """
     lo, hi = _bounds(env)
+    hi = hi * _margin(margin)
     peaks: list[int] = []
     for i in _candidates(lo, hi):
         if not peaks:
@@ -68,10 +86,10 @@ def certified_peaks(env) -> list[int]:
     return peaks
 
 
-def certified_valleys(env) -> list[int]:
+def certified_valleys(env, margin: float | None = None) -> list[int]:
     """The stretch of the lowest upper bound between each pair of consecutive certified peaks."""
     _, hi = _bounds(env)
-    p = certified_peaks(env)
+    p = certified_peaks(env, margin)
     return [a + 1 + int(np.argmin(hi[a + 1:b])) for a, b in zip(p[:-1], p[1:])]
 
 
