@@ -135,6 +135,9 @@ def test_infer_without_a_band_has_empty_band_columns(tmp_path):
     assert list(k.columns)[:5] == ["s", "kappa", "band_lo", "band_hi", "identified"]
     assert k[["band_lo", "band_hi", "identified"]].isna().all().all()
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["envelope"] is None
+    # an envelope for a method without one: exit 2 and the reason, before any fit
+    assert infer_main([str(tmp_path / "m.csv"), "--band", "envelope", "--method", "lsq",
+                       "--out", str(tmp_path / "o2")]) == 2
 
 
 def test_batch_envelope_columns_and_resume(tmp_path):
