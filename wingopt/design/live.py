@@ -77,6 +77,19 @@ def live_solve(scene, previous=None, tolerance: float = LIVE_TOLERANCE):
     (Shape or None, method, error)
         ``method`` is ``"warm"``, ``"search"`` or ``"plain"``; ``error`` is None
         or the reason every attempt failed (then the shape is None).
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> from wingopt.design import live_solve
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> scene = wingopt.Scene(stiffness=k, force=1.0)
+    >>> shape, method, error = live_solve(scene)                 # first edit: the branch search
+    >>> method, error, shape.branch
+    ('search', None, 'wing')
+    >>> shape2, method, error = live_solve(scene.replace(force=1.02), previous=shape)
+    >>> method, bool(shape2.chord < shape.chord)                 # warm from the last shape
+    ('warm', True)
     """
     reasons = []
     if previous is not None:

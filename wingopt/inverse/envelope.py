@@ -404,6 +404,27 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     Returns
     -------
     Envelope
+
+    Examples
+    --------
+    One stretch of length 0.2 L in the middle of a synthetic margin:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> from wingopt.inverse.envelope import stiffness_envelope
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=40)
+    >>> env = stiffness_envelope(fit, centres=[0.5], length=0.2)
+    >>> env.success, bool(env.lower[0] <= env.estimate[0] <= env.upper[0])
+    (True, True)
+
+    The true stiffness's harmonic mean over the stretch lies inside the bounds:
+
+    >>> s = np.linspace(0.4, 0.6, 2001)
+    >>> true = 1 / np.mean(1 / k(s))
+    >>> bool(env.lower[0] <= true <= env.upper[0])
+    True
     """
     t0 = time.perf_counter()
     length = float(length)
