@@ -9,7 +9,8 @@ with the ml-morph landmarks (1-4: the ends of veins L5, L4, L3, L2 on the margin
 1. **Junction test** (:mod:`wingopt.inverse.alignment`).  Each wing: hinge cut from landmarks 6
    and 12, kappa(s) by the default shape fit, the junctions projected onto the smoothed margin.
    Statistic: the distance from each junction to the nearest extremum of log kappa (prominence
-   >= 0.1) on the identified stretch (the stand-in rule until estimates carry ``identified``);
+   >= 0.1) on the identified stretch (``est.identified`` of the envelope band: where the outline
+   determines kappa at the envelope's 0.1 L resolution);
    second statistic: mean |d log kappa / ds| within 0.03 of the junction.  Null: a rigid shift of
    each wing's junctions inside its identified stretch.  Per landmark and pooled p-values;
    calibration on the real profiles with the junctions placed at random and on synthetic wings
@@ -64,7 +65,7 @@ def load_wing(path, records):
     from wingopt.io.tps import LandmarkHinge, find_record, to_pixels
     rec = find_record(records, str(path))
     pts, info = load_margin(str(path), LandmarkHinge(records, (6, 12)))
-    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
+    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")      # identified
     lm = to_pixels(rec.landmarks, np.shape(info["image"])[0])
     rows = junction_table(pts, est, lm, JUNCTIONS)
     prof = al.WingProfile.from_estimate(est, [r[3] for r in rows], [r[0] for r in rows],

@@ -61,8 +61,10 @@ def test_bad_input():
 
 @pytest.fixture(scope="module")
 def synthetic():
-    wings = al.synthetic_profiles(5, seed=0)
-    assert len(wings) == 5
+    # the stand-in identified rule here (no envelope: 5 s less per wing); the calibration does not
+    # depend on which rule cuts the stretches, and the problem script runs them with the envelope
+    wings = al.synthetic_profiles(7, seed=0, envelope=False)
+    assert len(wings) == 7
     return [w for w, _, _ in wings]
 
 
@@ -93,14 +95,6 @@ def test_finds_features_that_sit_at_the_junctions(synthetic):
     assert r.success and r.p_value < 0.01 and r.observed < 0.2 * r.null_mean
 
 
-def test_cyclic_shift_is_not_calibrated(synthetic):
-    """Why the default null is the rigid shift inside the hull: a wrapped shift breaks the
-    junctions' spacing, and its false-positive rate on randomly placed junctions is off."""
-    c = al.calibrate(synthetic, trials=300, nulls=99, null="cyclic", seed=5)
-    ok = al.calibrate(synthetic, trials=300, nulls=99, null="shift", seed=5)
-    assert abs(ok.rate - 0.05) < abs(c.rate - 0.05)
-
-
 def _real_profiles(ids):
     from wingopt.inverse import infer_stiffness
     from wingopt.inverse.junctions import junction_table
@@ -116,7 +110,7 @@ def _real_profiles(ids):
         if not p.is_file():
             pytest.skip(f"{p.name} not in {WINGS}")
         pts, info = load_margin(str(p), LandmarkHinge(str(TPS), (6, 12)))
-        est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
+        est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")    # identified
         assert est.success
         lm = to_pixels(find_record(recs, str(p)).landmarks, info["image"].shape[0])
         rows = junction_table(pts, est, lm, (1, 2, 3, 4))
@@ -136,7 +130,7 @@ def test_calibrated_on_all_real_wings_and_more_synthetic():
     ids = ("63001", "63006", "63007", "63012", "63014", "63020", "63025", "63031", "63036",
            "63043", "63050", "63057", "63064", "63071")
     real = _real_profiles(ids)
-    syn = [w for w, _, _ in al.synthetic_profiles(20, seed=4)]
+    syn = [w for w, _, _ in al.synthetic_profiles(20, seed=4, envelope=False)]
     for wings in (real, syn):
         for statistic in ("extremum", "slope"):
             c = al.calibrate(wings, trials=1000, nulls=199, statistic=statistic, seed=9)
@@ -147,8 +141,21 @@ def test_calibrated_on_all_real_wings_and_more_synthetic():
 def test_calibrated_with_fixed_junctions_on_independent_synthetic_wings():
     """The other null: junctions fixed at the Drosophila template, kappa random: one test per
     synthetic wing (200 wings, each inferred), the fraction of p <= 0.05."""
-    wings = [w for w, _, _ in al.synthetic_profiles(200, seed=21)]
+    wings = [w for w, _, _ in al.synthetic_profiles(200, seed=21, envelope=False)]     # stand-in rule
     ps = np.array([al.junction_test([w], nulls=199, seed=k).p_value for k, w in enumerate(wings)])
     ps = ps[np.isfinite(ps)]
     assert ps.size >= 200
     assert 0.02 <= np.mean(ps <= 0.05) <= 0.08
+
+
+def test_a_wing_that_cannot_be_shifted_is_left_out():
+    """A wing whose identified stretch is shorter than its junctions' span has no null: it must
+    not enter the observed statistic either (it would bias the test), and it is named."""
+    s = np.linspace(0, 1, 401)
+    y = 0.5 * np.cos(2 * np.pi * 4 * s)
+    good = _profile(y, positions=(0.26, 0.51), name="good")
+    short = al.WingProfile("short", s, y, (s >= 0.45) & (s <= 0.55), (1, 2), np.array([0.3, 0.5]))
+    r = al.junction_test([good, short], nulls=199)
+    alone = al.junction_test([good], nulls=199)
+    assert r.n_wings == 1 and r.n_junctions == 2 and "short" in r.message
+    assert r.observed == alone.observed

@@ -23,7 +23,8 @@ data and in every null draw alike.
   the junction.  Large values mean features; the upper tail.
 
 The pooled statistic is the mean over all wings' junctions; the per-landmark one the mean over
-wings of one landmark's value.
+wings of one landmark's value.  A wing whose identified hull is shorter than its junctions' span
+has no admissible shift: it is left out (and named in the message).
 
 Null
 ----
@@ -351,6 +352,10 @@ def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=
     grid, feats = _tabulated if _tabulated is not None else _tables(wings, statistic, delta, prominence)
     obs = _values(grid, feats, [w.positions for w in wings])
     shifted = [_null_positions(w, rng, int(nulls), null) for w in wings]
+    # a wing whose junctions cannot be shifted (its identified hull is shorter than their span)
+    # has no null: it is left out of the observed statistic too
+    unshiftable = [w.name for w, q in zip(wings, shifted) if not np.isfinite(q).any()]
+    obs = [np.full(o.shape, np.nan) if not np.isfinite(q).any() else o for o, q in zip(obs, shifted)]
     nul = []
     for f, p in zip(feats, shifted):
         idx = np.clip(np.rint(np.nan_to_num(p, nan=0.0) * (_GRID - 1)).astype(int), 0, _GRID - 1)
@@ -384,7 +389,9 @@ def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=
     p = _pvalue(pooled_obs, pooled_null, tail)
     n_w = sum(bool(np.isfinite(v).any()) for v in obs)
     msg = (f"{statistic}: observed {pooled_obs:.4g} against the null's {float(_nanmean(pooled_null)):.4g} "
-           f"(p = {p:.3g}, {int(used.sum())} junctions on {n_w} wings, {int(nulls)} shifts)")
+           f"(p = {p:.3g}, {int(used.sum())} junctions on {n_w} wings, {int(nulls)} shifts)"
+           + (f"; left out (identified stretch shorter than the junctions' span): {', '.join(unshiftable)}"
+              if unshiftable else ""))
     return JunctionTest(True, Status.SUCCESS, msg, statistic, tail, pooled_obs, p,
                         float(_nanmean(pooled_null)), per, n_w, int(used.sum()), int(nulls), rule,
                         pooled_null)
@@ -549,13 +556,15 @@ def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: 
 
 def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800,
                        min_width: float = 0.08, template=None, tries: int = 6,
-                       amplitude: float = 1.0, modes: int = 16):
+                       amplitude: float = 1.0, modes: int = 16, envelope: bool = True):
     """``n`` synthetic wings with no vein effect, inferred like real ones.
 
     Each wing: :func:`random_stiffness` (``amplitude``, ``modes``), its stable wing equilibrium
     under load control by :func:`wingopt.solve` (default tolerance), ``points`` margin points at
     uniform arc length with Gaussian noise of ``noise`` margin lengths per coordinate, then
-    :func:`~wingopt.infer_stiffness` (``min_width`` smoothing floor, as for images).  Profiles
+    :func:`~wingopt.infer_stiffness` (``min_width`` smoothing floor, as for images; with
+    ``envelope`` its envelope band, whose ``identified`` mask the profile uses, as for real
+    wings; without it the stand-in rule).  Profiles
     without a stable wing, and inputs the inference rejects or fails, are drawn again (at most
     ``tries`` times per wing; logged).
 
@@ -583,7 +592,7 @@ def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800
             xy = np.column_stack([np.interp(u, arc, x), np.interp(u, arc, y)]) / arc[-1]
             pts = xy + noise * rng.standard_normal(xy.shape)
             try:
-                est = infer_stiffness(pts, min_width=min_width)
+                est = infer_stiffness(pts, min_width=min_width, band="envelope" if envelope else 0)
             except ValueError as exc:          # e.g. a looped margin
                 log.info("synthetic wing %d: %s; drawn again", i, exc)
                 continue
