@@ -6,6 +6,9 @@ bash tools/env.sh
 export MPLBACKEND=Agg
 # one thread per numeric library: two pytest workers share two cores
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+# the notebooks (notebooks/*.ipynb, run by nbmake in the same session) at their small size;
+# the kernels import this checkout
+export WINGOPT_SMALL=1 PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 .venv/bin/ruff check .                 # the project's own lint configuration (pyproject.toml)
 # the Examples sections of the library's docstrings, run as doctests (about 30 s)
 .venv/bin/python -m pytest -q -p no:cacheprovider --doctest-modules wingopt
