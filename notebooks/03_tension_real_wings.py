@@ -150,18 +150,23 @@ for name, w in wings.items():
           f"{fmt(w['brute']):>24s}")
 
 # %%
+finite = [w[k][0] for w in wings.values() for k in ("outline_interval", "fit_interval") if np.isfinite(w[k][0])]
+left = 1.15 * min(finite + [-10.0])                # every finite bound on the axis
 fig, ax = plt.subplots(figsize=(8, 0.55 * len(wings) + 1.2))
 for i, w in enumerate(wings.values()):
     for dy, key, col, lab in ((0.13, "outline_interval", "tab:grey", "outline, depth rule"),
                               (-0.13, "fit_interval", "tab:blue", "fit, exact")):
         lo, hi = w[key]
-        a, b = max(lo, -12), min(hi, 3)
+        a, b = max(lo, left), min(hi, 3)
         ax.plot([a, b], [i + dy, i + dy], color=col, lw=5, solid_capstyle="butt", label=lab if i == 0 else None)
         if lo == -np.inf:
-            ax.annotate("", xy=(-12.3, i + dy), xytext=(-11.5, i + dy), arrowprops=dict(arrowstyle="->", color=col))
+            ax.annotate("", xy=(left - 0.3, i + dy), xytext=(left + 0.8, i + dy),
+                        arrowprops=dict(arrowstyle="->", color=col))
+        else:
+            ax.text(lo - 0.3, i + dy, f"{lo:.1f}", ha="right", va="center", fontsize=7, color=col)
 ax.axvline(0, color="k", lw=0.8)
 ax.set_yticks(range(len(wings)), list(wings))
-ax.set_xlim(-12.5, 3)
+ax.set_xlim(left - 2.5, 3)
 ax.set(xlabel="total pressure P = p d / F  (P < 0: tension; an arrow: no tension bound)",
        title="total pressures for which a kappa >= 0 fits each margin")
 ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2, frameon=False)
