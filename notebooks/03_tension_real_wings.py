@@ -78,7 +78,7 @@ tps = SHARED / "drosophila_mlmorph_tps-example.tps"
 if SHARED.is_dir() and tps.exists():
     for n in ([63014] if SMALL else [63014, 63001, 63050]):
         cases.append((f"Drosophila {n}", SHARED / f"drosophila_mlmorph_{n}.jpg", LandmarkHinge(str(tps))))
-    print(f"shared wing images found at {SHARED}")
+    print("shared wing folder found (problems._problem_tools.wings_dir()): the Drosophila too")
 else:
     print(f"no shared wing images at {SHARED}: the shipped mosquito wings only")
 print([name for name, *_ in cases])

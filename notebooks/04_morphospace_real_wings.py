@@ -66,7 +66,7 @@ shared = wings_dir()
 if shared.is_dir():
     fly = sorted(shared.glob("drosophila_mlmorph_*.jpg"))
     files += [str(p) for p in (fly[:4] if SMALL else fly)]
-    print(f"shared wing images at {shared}: {len(fly)} Drosophila photographs")
+    print(f"shared wing folder found (wings_dir()): {len(fly)} Drosophila photographs")
 else:
     print(f"no shared wing images at {shared}: the two shipped mosquito wings only")
 print(f"{len(files)} images:", ", ".join(Path(f).name for f in files))

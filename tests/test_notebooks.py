@@ -58,6 +58,9 @@ def test_notebook_is_executed_and_clean(src):
             assert out["output_type"] != "error", f"{ipynb.name}: saved with an error ({out.get('ename')})"
             assert len(json.dumps(out)) <= MAX_OUTPUT, f"{ipynb.name}: an output of {len(json.dumps(out))} bytes"
             assert "application/vnd.jupyter.widget-view+json" not in out.get("data", {})
+            assert out.get("name") != "stderr", f"{ipynb.name}: saved with warnings: {''.join(out['text'])[:300]}"
+            text = json.dumps(out.get("text", "")) + json.dumps(out.get("data", {}).get("text/plain", ""))
+            assert not re.search(r"/(work|home|tmp|root)/", text), f"{ipynb.name}: a machine path in an output"
             pngs += "image/png" in out.get("data", {})
     assert pngs >= 2, f"{ipynb.name}: {pngs} figures"
 
