@@ -195,8 +195,10 @@ vein_gap = float(np.max(np.hypot(xv - veined.x, yv - veined.y)))
 print(f"largest distance to the vein shooting reference: {vein_gap:.1e} L")
 
 fig, ax = plt.subplots(figsize=(7.5, 3.4))
-ax.plot(wing.x, wing.y, color="0.6", lw=1.5, label="no vein")
-ax.plot(veined.x, veined.y, "tab:red", lw=2, label="two veins, tension 0.1 F each")
+ax.plot(xf, yf, color="0.6", lw=1.5, label="no vein")
+xvf, yvf, _ = vref.sample(np.linspace(0, 1, 400))
+ax.plot(xvf, yvf, "tab:red", lw=1.5, label="two veins, tension 0.1 F each (shooting)")
+ax.plot(veined.x, veined.y, "o", color="tab:red", ms=3, label=f"wingopt.solve ({veined.segments} segments)")
 for v in veins:
     j = int(np.argmin(np.abs(veined.s - v.s)))
     ax.plot([veined.x[j], v.anchor[0]], [veined.y[j], v.anchor[1]], "k-", lw=0.8)
