@@ -27,7 +27,7 @@ crossveins and junctions that do not map one-to-one onto L2-L5).
 
 Model choice: K-fold cross-validation over contiguous margin stretches (``folds`` blocks of s):
 both models are fitted without a block and predict its moment balance; the lower summed squared
-error wins (:attr:`VeinEstimate.preferred`).
+error wins (``VeinEstimate.preferred``).
 
 Every estimate checks itself: kappa and the tensions are forward-solved together
 (``Scene(veins=...)``, :func:`wingopt.solve`) and the rebuilt margin must lie within
@@ -422,7 +422,7 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
 # ----------------------------------------------------------------------------- shape space with veins
 @functools.lru_cache(maxsize=8)
 def _vein_nlp(N: int, junction_segments: tuple):
-    """The shape fit's data term and log-kappa penalty (:func:`wingopt.inverse.fit._nlp`) on the
+    """The shape fit's data term and log-kappa penalty (``wingopt.inverse.fit._nlp``) on the
     equilibrium itself: w = [theta (N), x, y (N+1), u (N-1), t (k)] with u = log kappa at the joints
     and the discrete first integral with veins as the constraint,
 
@@ -535,7 +535,7 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
     """Refit the default estimate's shape with vein tensions 0 <= t_i <= ``tension_cap`` (F).
 
     The shape-space fit of :mod:`wingopt.inverse.fit` posed on the equilibrium with veins
-    (:func:`_vein_nlp`): any discrete curve with kappa_j dtheta_j / h = M_j(t), M_j(t) = -y_j +
+    (``_vein_nlp``): any discrete curve with kappa_j dtheta_j / h = M_j(t), M_j(t) = -y_j +
     sum_i t_i G_ij, is an exact equilibrium of (kappa, t), inflections included where the veins
     turn the moment's sign, so the veins enlarge the set of margins the model reaches.  Same data
     term, noise, alpha, kappa range and resolution as ``estimate`` (its ``info``); the start is
