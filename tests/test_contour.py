@@ -311,7 +311,7 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     from scipy import ndimage as ndi
     from skimage import morphology
 
-    from wingopt.inverse.segmentation import _disk_morphology
+    from wingopt.inverse.raster import _disk_morphology
     rng = np.random.default_rng(seed)
     m = ndi.gaussian_filter(rng.random((67, 91)), 2.5) > 0.5
     m[:3] = True                     # the wing touching the border

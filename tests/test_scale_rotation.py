@@ -9,7 +9,8 @@ from wingopt.inverse import infer_stiffness
 from wingopt.inverse.frame import with_frame_check
 from wingopt.inverse.image import frame_edges, image_frame, on_frame
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.segmentation import _block_mean, outline_from_mask, wing_mask
+from wingopt.inverse.raster import _block_mean
+from wingopt.inverse.segmentation import outline_from_mask, wing_mask
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
 WINGS = wings_dir()

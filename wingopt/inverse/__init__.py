@@ -14,6 +14,7 @@ Modules, in the order a margin meets them:
 
 - :mod:`.image`: reading images and contour CSVs, checking polylines;
 - :mod:`.segmentation`: the wing mask of an image (:func:`~.segmentation.wing_mask`) and its outline;
+- :mod:`.raster`: the segmentation's morphology and its working-size block averaging;
 - :mod:`.hinge`: the hinge points and the margin cut out of an outline;
 - :mod:`.frame`: the outline along the image frame; a wing the frame cuts beyond its hinge
   is a ``TRUNCATED`` failure (:func:`~.frame.with_frame_check`);
