@@ -140,11 +140,12 @@ def test_calibrated_on_all_real_wings_and_more_synthetic():
 @pytest.mark.slow
 def test_calibrated_with_fixed_junctions_on_independent_synthetic_wings():
     """The other null: junctions fixed at the Drosophila template, kappa random: one test per
-    synthetic wing (200 wings, each inferred), the fraction of p <= 0.05."""
-    wings = [w for w, _, _ in al.synthetic_profiles(200, seed=21, envelope=False)]     # stand-in rule
+    synthetic wing (at least 200 with a defined p, each inferred), the fraction of p <= 0.05.
+    A wing whose profile has no extremum on its stretch has no p (about 7 % of them)."""
+    wings = [w for w, _, _ in al.synthetic_profiles(225, seed=21, envelope=False)]     # stand-in rule
     ps = np.array([al.junction_test([w], nulls=199, seed=k).p_value for k, w in enumerate(wings)])
-    ps = ps[np.isfinite(ps)]
-    assert ps.size >= 200
+    ps = ps[np.isfinite(ps)][:200]
+    assert ps.size == 200
     assert 0.02 <= np.mean(ps <= 0.05) <= 0.08
 
 
