@@ -46,7 +46,7 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
-exclude_patterns = ["_build", "_problems", "gallery.md", "figures/**/*.md", "**.ipynb_checkpoints",
+exclude_patterns = ["_build", "_problems", "notebooks_intro.md", "gallery.md", "figures/**/*.md", "**.ipynb_checkpoints",
                     "auto_problems/*.ipynb", "auto_problems/*.py", "auto_problems/*.zip",
                     "auto_problems/*.json"]
 templates_path = ["_templates"]
@@ -103,11 +103,9 @@ def _stage_notebooks() -> None:
         meta.setdefault("kernelspec", {"name": "python3", "display_name": "Python 3",
                                        "language": "python"})
         (NB_STAGE / nb.name).write_text(json.dumps(data, indent=1))
-    lines = ["# Notebooks", "",
-             "Studies as Jupyter notebooks, in `notebooks/` at the top of the repository. The",
-             "site shows each with the outputs it was saved with; CI executes every notebook on",
-             "its own (`pytest --nbmake notebooks`). Open them with `jupyter lab notebooks/`.",
-             ""]
+    intro = (DOCS / "notebooks_intro.md").read_text().strip()
+    lines = ["# Notebooks", "", intro, "",
+             "The site shows each notebook with the outputs it was saved with; it runs none.", ""]
     if books:
         lines += ["```{toctree}", ":maxdepth: 1", ""] + [nb.stem for nb in books] + ["```", ""]
     else:
