@@ -5,7 +5,7 @@ Build (from the repository root; CI runs exactly this, see ``tools/docs.sh``)::
     sphinx-build -W --keep-going -n -b html docs docs/_build/html
 
 The build executes nothing: the gallery shows the problem scripts' code beside the figures
-committed under ``docs/figures`` (``wingopt reproduce --out docs/figures`` regenerates them),
+committed under ``docs/figures`` (``bash tools/docs.sh --reproduce`` regenerates them),
 and the notebooks are rendered with the outputs they were saved with (CI executes them
 separately).
 """
@@ -140,7 +140,7 @@ def _stage_problems() -> None:
         "Each script of the ``problems`` package reproduces one figure of the paper (or one\n"
         "study) and is run by ``wingopt reproduce`` (``python -m problems.<name>`` runs one).\n"
         "The figures shown are the committed ones in ``docs/figures``; the site does not run\n"
-        "the scripts. ``wingopt reproduce --out docs/figures`` regenerates them.\n\n"
+        "the scripts. ``bash tools/docs.sh --reproduce`` regenerates them.\n\n"
         "Each script also writes its shapes and summary tables as CSV beside the PNG in its\n"
         "output folder (``docs/figures`` keeps only the PNGs). Units are nondimensional: L = 1,\n"
         "F = 1, kappa means kappa/(F L^2). Scene files in ``problems/scenes/`` declare a problem\n"
