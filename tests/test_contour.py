@@ -311,14 +311,14 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     from scipy import ndimage as ndi
     from skimage import morphology
 
-    from wingopt.inverse.raster import _disk_morphology
+    from wingopt.inverse.raster import disk_morphology
     rng = np.random.default_rng(seed)
     m = ndi.gaussian_filter(rng.random((67, 91)), 2.5) > 0.5
     m[:3] = True                     # the wing touching the border
     m[:, -2:] = True
     fp = morphology.disk(r)
-    assert np.array_equal(_disk_morphology(m, r, True), ndi.binary_erosion(m, fp))
-    assert np.array_equal(_disk_morphology(m, r, False), ndi.binary_dilation(m, fp))
+    assert np.array_equal(disk_morphology(m, r, True), ndi.binary_erosion(m, fp))
+    assert np.array_equal(disk_morphology(m, r, False), ndi.binary_dilation(m, fp))
 
 
 def test_photograph_polarity_does_not_matter():

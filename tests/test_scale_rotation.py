@@ -9,7 +9,7 @@ from wingopt.inverse import infer_stiffness
 from wingopt.inverse.frame import with_frame_check
 from wingopt.inverse.image import frame_edges, image_frame, on_frame
 from wingopt.inverse.margin import load_margin
-from wingopt.inverse.raster import _block_mean
+from wingopt.inverse.raster import block_mean
 from wingopt.inverse.segmentation import outline_from_mask, wing_mask
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
@@ -64,7 +64,7 @@ def _textured_wing(shape=(240, 420), seed=0):
 def test_block_mean_partial_blocks():
     rng = np.random.default_rng(1)
     g = rng.random((23, 31))
-    b = _block_mean(g, 4)
+    b = block_mean(g, 4)
     assert b.shape == (6, 8)
     assert np.isclose(b[0, 0], g[:4, :4].mean()) and np.isclose(b[-1, -1], g[20:, 28:].mean())
     assert np.isclose(b[2, -1], g[8:12, 28:].mean())

@@ -1,8 +1,8 @@
 """Raster operations of the segmentation: disk morphology, clean-up, block averaging and back.
 
-- :func:`_disk_morphology` -- erosion or dilation by a disk, row-decomposed;
-- :func:`_clean` -- closing, hole filling, opening, largest component;
-- :func:`_block_mean` / :func:`_upsample` -- an image to its working size and a working
+- :func:`disk_morphology` -- erosion or dilation by a disk, row-decomposed;
+- :func:`clean_mask` -- closing, hole filling, opening, largest component;
+- :func:`block_mean` / :func:`upsample_mask` -- an image to its working size and a working
   mask back to full size.
 """
 from __future__ import annotations
@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
+__all__ = ["disk_morphology", "clean_mask", "block_mean", "upsample_mask"]
 
-def _disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
+
+def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
     """Binary erosion (or dilation) by ``skimage.morphology.disk(r)``, outside the image 0.
 
     Exactly ``ndi.binary_erosion``/``binary_dilation`` with that footprint, about twice as
@@ -57,15 +59,15 @@ def _disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
     return out
 
 
-def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
+def clean_mask(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
     from skimage import measure
     pad = 2 * r_close + 1
     m = np.pad(mask, pad)
     if r_close > 0:
-        m = _disk_morphology(_disk_morphology(m, r_close, False), r_close, True)
+        m = disk_morphology(disk_morphology(m, r_close, False), r_close, True)
     m = ndi.binary_fill_holes(m[pad:-pad, pad:-pad])
     if r_open > 0:
-        m = _disk_morphology(_disk_morphology(m, r_open, True), r_open, False)
+        m = disk_morphology(disk_morphology(m, r_open, True), r_open, False)
     lab = measure.label(m)
     if lab.max() == 0:
         return np.zeros_like(mask, dtype=bool)
@@ -73,7 +75,7 @@ def _clean(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
     return lab == big
 
 
-def _block_mean(g, f):
+def block_mean(g, f):
     """``g`` averaged over ``f x f`` blocks, float32; a partial last block row or column is
     averaged over the pixels it has."""
     if f <= 1:
@@ -92,8 +94,8 @@ def _block_mean(g, f):
     return (out / cnt).astype(np.float32)
 
 
-def _upsample(ms, f, shape):
-    """A working-size mask (of :func:`_block_mean`) back to ``shape``: each working pixel
+def upsample_mask(ms, f, shape):
+    """A working-size mask (of :func:`block_mean`) back to ``shape``: each working pixel
     becomes its f x f block (the outline, :func:`_outline_at`, runs along the block edges)."""
     if f <= 1:
         return ms

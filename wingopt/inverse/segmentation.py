@@ -41,7 +41,7 @@ from scipy import ndimage as ndi
 
 from .hinge import width_profile
 from .image import _signed_area, frame_edges, frame_runs, image_frame, on_frame
-from .raster import _block_mean, _clean, _disk_morphology, _upsample
+from .raster import block_mean, clean_mask, disk_morphology, upsample_mask
 
 __all__ = ["MASK_METHODS", "REFERENCE_SIZE", "NoWingFound", "binary_levels", "outline_from_mask",
            "wing_mask"]
@@ -92,7 +92,7 @@ def _texture_mask(g, highpass, energy, r_close, r_open, region=None, within=None
     within = region if within is None else within
     if within is not None:
         m &= within
-    return _clean(m, r_close, r_open)
+    return clean_mask(m, r_close, r_open)
 
 
 def _background(g):
@@ -122,7 +122,7 @@ def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0, within=Non
     m = filters.apply_hysteresis_threshold(d, 0.5 * t, t)
     if within is not None:
         m &= within
-    return _clean(m, r_close, r_open)
+    return clean_mask(m, r_close, r_open)
 
 
 def _border_level(g):
@@ -193,7 +193,7 @@ def _plain_mask(g, r_open):
     """Wing on a flat background of either polarity: pixels away from the border level."""
     bgv = _border_level(g)
     m = np.abs(g - bgv) > 0.02 * max(float(np.ptp(g)), 1e-12)
-    return _clean(m, 0, r_open)
+    return clean_mask(m, 0, r_open)
 
 
 #: The wing's size (square root of its area, pixels) for which the default filter widths and
@@ -240,7 +240,7 @@ def _photo_region(g, level):
     largest component, holes filled."""
     from skimage import measure
     canvas = np.abs(g - level) <= 1e-6
-    canvas = _disk_morphology(_disk_morphology(canvas, 2, True), 2, False)
+    canvas = disk_morphology(disk_morphology(canvas, 2, True), 2, False)
     lab = measure.label(~canvas, connectivity=1)
     if lab.max() == 0:
         return np.zeros_like(canvas)
@@ -460,7 +460,7 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
                     "plain_opening": max(1, int(round((1 if opening is None else opening) * r)))}
 
         def run(f, r):
-            small = _block_mean(g, f)
+            small = block_mean(g, f)
             ws = widths(r)
             out = _photo_mask(small, method, ws, min_fraction)
             info["texture_along_frame"] = ws.get("texture_along_frame", (0.0, None))
@@ -489,7 +489,7 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
         info = {**info, "scale": f * r, "factor": f, "widths": widths(r), "working_mask": m,
                 "frame": None if frame is None else (frame + 0.5) * f - 0.5,
                 "frame_tolerance": None if frame is None else (CANVAS_EDGE + 4.0) * f}
-        m = _upsample(m, f, g.shape)
+        m = upsample_mask(m, f, g.shape)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
         raise NoWingFound(f"image: no wing-like object found (largest component covers "
