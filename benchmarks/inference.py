@@ -10,7 +10,8 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
 
 - *segmentation*: ``load_margin`` (read, mask, outline, hinge cut);
 - *smoothing*: ``smooth_margin`` with the CLI's image floor ``IMAGE_MIN_WIDTH``;
-- *fit*: the method's fit (``ShapeSpace().estimate``, i.e. ``fit_shape``),
+- *fit*: the method's fit (``ShapeSpace().estimate``, i.e. ``fit_shape``; refitted at 2N when
+  the rebuild finds it not resolved, as ``infer_stiffness`` does),
   including the CasADi NLP build, which every fresh ``wingopt infer`` process pays;
 - *rebuild*: the forward-solve check (``wingopt.inverse.estimate.with_rebuild``);
 - *tension*: ``tension_study`` over the CLI's 41 total pressures;
@@ -92,6 +93,7 @@ def run_one(path: Path, out: Path) -> dict:
     from wingopt.inverse.margin import load_margin
     from wingopt.inverse.pressure import tension_study
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
+    from wingopt.results.status import Status
 
     _clear_caches()
     t = {}
@@ -106,15 +108,19 @@ def run_one(path: Path, out: Path) -> dict:
     if curvature_content(geom.data).straight:
         raise ValueError("straight margin")
 
-    c = time.perf_counter()
-    est = ShapeSpace().estimate(geom, 0.0)
-    est = replace(est, max_rebuild_error=0.02)
-    t["fit"] = time.perf_counter() - c
-
-    c = time.perf_counter()
-    if est.success:
-        est = with_rebuild(est)
-    t["rebuild"] = time.perf_counter() - c
+    opts = ShapeSpace()
+    t["fit"] = t["rebuild"] = 0.0
+    while True:          # as infer_stiffness: a fit not resolved at N is refitted at 2N
+        c = time.perf_counter()
+        est = replace(opts.estimate(geom, 0.0), max_rebuild_error=0.02)
+        t["fit"] += time.perf_counter() - c
+        c = time.perf_counter()
+        if est.success:
+            est = with_rebuild(est)
+        t["rebuild"] += time.perf_counter() - c
+        if est.status is not Status.NOT_AN_EQUILIBRIUM or opts.finer() is None:
+            break
+        opts = opts.finer()
 
     c = time.perf_counter()
     study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
