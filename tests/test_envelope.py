@@ -149,3 +149,19 @@ def test_real_wing_estimate_is_resolution_independent(path):
     assert e1.contains(*est[240].info["kappa_joints"])[c].mean() >= 0.95
     assert e2.contains(*est[120].info["kappa_joints"])[c].mean() >= 0.95
     assert est[120].identified[m].mean() >= 0.3      # pooled over the photographs: benchmarks/
+
+
+def test_a_poor_local_optimum_is_marked_undetermined():
+    """A model-made margin (noise 3.7e-4 L) whose unregularised fit lands in a poor local optimum
+    (misfit floor about 0.003 L): the estimate rebuilds, so it reports success, but its kappa is
+    off by up to 0.25 decade.  The envelope must say so: it contains the truth's K_l on the
+    stretches inside [0.1, 0.9] and identifies few of them."""
+    case = np.load(HERE / "data" / "synthetic" / "poor_local_optimum.npz")
+    est = infer_stiffness(case["points"], band="envelope")
+    env = est.info["envelope"]
+    c = (env.s > 0.1) & (env.s < 0.9)
+    truth = case["Kt"]                       # K_l of the true kappa on these stretches, estimate's frame
+    assert np.allclose(env.s, case["centres"])
+    inside = (truth >= env.lower * (1 - 1e-6)) & (truth <= env.upper * (1 + 1e-6))
+    assert inside[c].all(), (np.log10(env.lower), np.log10(truth), np.log10(env.upper))
+    assert env.identified[c].mean() <= 0.25
