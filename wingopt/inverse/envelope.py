@@ -63,8 +63,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from wingopt.discretisation.midpoint import joint_moment
-from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit, equilibrium
+from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit, equilibrium, shape_nlp
 from wingopt.results.status import Status
 from wingopt.solvers.ipopt import IPOPT_LOCK
 from wingopt.solvers.options import SolverOptions
@@ -200,36 +199,17 @@ MAX_ITERATIONS = 150
 @functools.lru_cache(maxsize=8)
 def _extremiser(N: int):
     """IPOPT problem: extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit bounded (built once per N)."""
-    h = 1.0 / N
-    th = ca.SX.sym("theta", N)
-    x = ca.SX.sym("x", N + 1)
-    y = ca.SX.sym("y", N + 1)
-    q = ca.SX.sym("q", N - 1)
-    m = ca.SX.sym("m", N - 1)
-    u = ca.SX.sym("u", N - 1)
-    w = ca.vertcat(th, x, y, q, m, u)
-    Ad = ca.SX.sym("Ad", N + 1)
-    Ao = ca.SX.sym("Ao", N)
-    bx = ca.SX.sym("bx", N + 1)
-    by = ca.SX.sym("by", N + 1)
+    v = shape_nlp(N, ca.SX)
+    x, y = v["x"], v["y"]
     cw = ca.SX.sym("cw", N - 1)         # signed, scaled window weights
     rx = ca.SX.sym("rx", N - 1)         # the tube: reference curve at the interior nodes
     ry = ca.SX.sym("ry", N - 1)
     hw = ca.SX.sym("hw", N - 1)         # half-widths of the tube
-    sc = ca.SX.sym("sc", 4)             # c0, mis scale, p, roughness scale
-    c0, mscale, p, rscale = sc[0], sc[1], sc[2], sc[3]
-    P = ca.vertcat(Ad, Ao, bx, by, cw, rx, ry, hw, sc)
-
-    def quad(v):
-        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
-
-    mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
-    f = ca.dot(cw, ca.exp(-u))
-    M = joint_moment(x, y, pressure=p)
-    g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
-                   (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)), mis * mscale,
-                   _tube(x[1:-1] - rx, y[1:-1] - ry, hw),
-                   rscale * h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2))
+    mscale, rscale = ca.SX.sym("mscale"), ca.SX.sym("rscale")
+    P = ca.vertcat(v["data"], cw, rx, ry, hw, v["c0"], mscale, v["p"], rscale)
+    w, mis = v["w"], v["misfit"]
+    f = ca.dot(cw, ca.exp(-v["u"]))
+    g = ca.vertcat(v["g"], mis * mscale, _tube(x[1:-1] - rx, y[1:-1] - ry, hw), rscale * v["roughness"])
     opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS).ipopt(**_IPOPT_SETTINGS)
     prob = {"x": w, "p": P, "f": f, "g": g}
     solver = ca.nlpsol("envelope", "ipopt", prob, opts)

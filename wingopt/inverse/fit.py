@@ -89,7 +89,7 @@ from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
 
-__all__ = ["fit_shape", "ShapeFit", "data_correspondence"]
+__all__ = ["fit_shape", "ShapeFit", "data_correspondence", "shape_nlp"]
 
 
 # ----------------------------------------------------------------------------- result
@@ -190,6 +190,35 @@ ALPHA_GUESS = 3e-5        # where the alpha search starts (about where real outl
 FIT_TOLERANCE = 0.15
 
 
+def shape_nlp(N: int, sym=ca.MX) -> dict:
+    """The shape fit's NLP pieces in ``sym`` (``casadi.MX`` or ``casadi.SX``) symbols, for N segments.
+
+    Variables ``w = [theta (N), x, y (N+1), q, m, u (N-1)]`` (see :func:`_nlp`); the data
+    parameters ``data = [Ad, Ao, bx, by]`` and ``c0`` of the misfit (the normal equations of
+    :func:`_normal_equations`), the pressure ``p``; the expressions ``misfit`` (mean square
+    distance to the data), ``roughness`` (int (log kappa)''^2 ds), ``moment`` (M_j) and ``g``,
+    the equalities that keep the curve in the reachable set (nodes from angles, lifted
+    curvature, moment and log kappa).  The fit (:func:`_nlp`) and the envelope's extremisations
+    (:mod:`wingopt.inverse.envelope`) build on the same pieces.
+    """
+    h = 1.0 / N
+    th, x, y = sym.sym("theta", N), sym.sym("x", N + 1), sym.sym("y", N + 1)
+    q, m, u = sym.sym("q", N - 1), sym.sym("m", N - 1), sym.sym("u", N - 1)
+    Ad, Ao, bx, by = sym.sym("Ad", N + 1), sym.sym("Ao", N), sym.sym("bx", N + 1), sym.sym("by", N + 1)
+    c0, p = sym.sym("c0"), sym.sym("p")
+
+    def quad(v):
+        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
+
+    M = joint_moment(x, y, pressure=p)
+    return {"w": ca.vertcat(th, x, y, q, m, u), "theta": th, "x": x, "y": y, "q": q, "m": m, "u": u,
+            "data": ca.vertcat(Ad, Ao, bx, by), "c0": c0, "p": p, "moment": M,
+            "misfit": quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0,
+            "roughness": h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2),
+            "g": ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
+                            (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)))}
+
+
 @functools.lru_cache(maxsize=8)
 def _nlp(N: int):
     """IPOPT problem in w = [theta (N), x, y (N+1), q, m, u (N-1)], built once per N.
@@ -203,31 +232,15 @@ def _nlp(N: int):
     expression in (m, q), for the same optimum.
     """
     h = 1.0 / N
-    th = ca.MX.sym("theta", N)
-    x = ca.MX.sym("x", N + 1)
-    y = ca.MX.sym("y", N + 1)
-    q = ca.MX.sym("q", N - 1)
-    m = ca.MX.sym("m", N - 1)
-    u = ca.MX.sym("u", N - 1)
-    w = ca.vertcat(th, x, y, q, m, u)
-    Ad = ca.MX.sym("Ad", N + 1)
-    Ao = ca.MX.sym("Ao", N)
-    bx = ca.MX.sym("bx", N + 1)
-    by = ca.MX.sym("by", N + 1)
-    sc = ca.MX.sym("sc", NPAR)
-    c0, inv2s2, alpha_u, alpha_t, p = (sc[i] for i in range(NPAR))
-    P = ca.vertcat(Ad, Ao, bx, by, sc)
-
-    def quad(v):
-        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
-
-    mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
-    pen_u = h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2)
+    v = shape_nlp(N, ca.MX)
+    th = v["theta"]
+    inv2s2, alpha_u, alpha_t = (ca.MX.sym(n) for n in ("inv2s2", "alpha_u", "alpha_t"))
+    w = v["w"]
+    P = ca.vertcat(v["data"], v["c0"], inv2s2, alpha_u, alpha_t, v["p"])   # ne (4 arrays), c0, ..., p
+    mis, pen_u, M, g = v["misfit"], v["roughness"], v["moment"], v["g"]
     pen_t = h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2)
     f = mis * inv2s2 + alpha_u * pen_u + alpha_t * pen_t
-    M = joint_moment(x, y, pressure=p)
-    g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
-                   (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)))
+    m, q = v["m"], v["q"]
     opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
         acceptable_tol=1e-6, constr_viol_tol=1e-4, mu_strategy="adaptive", bound_relax_factor=0.0)
     prob = {"x": w, "p": P, "f": f, "g": g}
