@@ -47,7 +47,11 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.signal import find_peaks
 
+from wingopt.forward import solve
+from wingopt.inverse.infer import infer_stiffness
+from wingopt.model import Scene, Stiffness
 from wingopt.results import Status
 
 __all__ = ["STAND_IN_RULE", "DROSOPHILA_TEMPLATE", "random_stiffness", "synthetic_profiles", "WingProfile", "JunctionTest", "Calibration", "TriggeredAverage",
@@ -149,7 +153,6 @@ class WingProfile:
     def extrema(self, prominence: float = 0.1) -> np.ndarray:
         """s of the peaks and troughs of log kappa of at least ``prominence``, inside the
         identified stretches (a stretch's ends are not extrema)."""
-        from scipy.signal import find_peaks
         out = []
         for i, j in self.runs():
             y = self.log_kappa[i:j]
@@ -541,7 +544,6 @@ DROSOPHILA_TEMPLATE = {4: 0.41, 3: 0.56, 2: 0.62, 1: 0.83}
 def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: int = 6):
     """A random smooth stiffness: log kappa = log(base) + a random cosine/sine series in s
     (``modes`` terms, coefficients N(0, amplitude / k)); no junction anywhere in it."""
-    from wingopt.model import Stiffness
     k = np.arange(1, int(modes) + 1)
     a = rng.normal(0.0, amplitude / k)
     b = rng.normal(0.0, amplitude / k)
@@ -573,9 +575,6 @@ def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800
     list of (WingProfile, StiffnessEstimate, Stiffness)
         Junction positions from ``template`` (default :data:`DROSOPHILA_TEMPLATE`).
     """
-    from wingopt.forward import solve
-    from wingopt.inverse.infer import infer_stiffness
-    from wingopt.model import Scene
     rng = np.random.default_rng(seed)
     tpl = dict(DROSOPHILA_TEMPLATE if template is None else template)
     out = []

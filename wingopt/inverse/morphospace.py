@@ -24,6 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wingopt.forward import solve
+from wingopt.inverse.envelope import harmonic_mean
+from wingopt.model import Scene, Stiffness
+
 __all__ = ["Morphospace", "morphospace", "EnvelopeMorphospace", "envelope_morphospace", "resample_pcs",
            "PCResampling", "MATCH_COSINE", "SURVIVAL"]
 
@@ -89,15 +93,12 @@ class Morphospace:
 
     def stiffness(self, scores):
         """The kappa of ``scores`` as a :class:`wingopt.Stiffness` (pchip on the grid)."""
-        from wingopt.model import Stiffness
         return Stiffness.from_samples(self.s, self.kappa_at(scores), kind="pchip",
                                       name=f"morphospace {np.round(np.atleast_1d(scores), 3).tolist()}")
 
     def margin(self, scores, *, segments: int = 200, force: float = 1.0):
         """The margin of the kappa of ``scores``: ``wingopt.solve`` at ``force`` (pinned-pinned,
         load control, the stable wing).  Returns the :class:`wingopt.Shape` (check ``success``)."""
-        from wingopt.forward import solve
-        from wingopt.model import Scene
         return solve(Scene(stiffness=self.stiffness(scores), force=force), segments=segments)
 
     def pc_series(self, pc: int = 0, steps=(-2.0, -1.0, 0.0, 1.0, 2.0), *, segments: int = 200):
@@ -315,7 +316,6 @@ def envelope_morphospace(table, *, groups=None, length: float = 0.1, min_identif
         raise ValueError(f"length must be in (0, 1], got {length!r}")
     if not 0.0 < float(min_identified) <= 1.0:
         raise ValueError(f"min_identified must be in (0, 1], got {min_identified!r}")
-    from wingopt.inverse.envelope import harmonic_mean
     long = table
     if success_only:
         if wings is not None:
