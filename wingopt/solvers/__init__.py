@@ -9,7 +9,9 @@
   model (a tridiagonal solve per step, no solver build);
 - :mod:`.scene_newton`: Newton's method on the first-integral form of the
   equations of any scene (pressure, clamped ends; a triangular band solve per
-  step for all Richardson levels at once);
+  step for all Richardson levels at once); its band system is in
+  :mod:`.band_stack` (with veins :mod:`.vein_stack`), its checks and stability
+  in :mod:`.scene_stability`;
 - :mod:`.stability`: the inertia of the reduced Hessian (dense, or an O(N)
   Sturm/Haynsworth count for tridiagonal Hessians);
 - :mod:`.raw`: the nondimensional :class:`RawSolution` every solver returns.
