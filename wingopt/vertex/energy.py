@@ -71,6 +71,17 @@ class VertexParameters:
         that an edge that cannot undergo a T1 (it touches the boundary) may
         shrink to zero without a singular gradient.  The energy changes by at
         most about ``Lambda eps`` per such edge.  0 disables it.
+
+    Examples
+    --------
+    >>> from wingopt.vertex import VertexParameters
+    >>> p = VertexParameters()                  # Farhadifar et al. (2007), case I
+    >>> p.line_tension, p.contractility, p.preferred_area
+    (0.12, 0.04, 1.0)
+    >>> VertexParameters(contractility=-0.1)
+    Traceback (most recent call last):
+    ...
+    ValueError: contractility must be >= 0, got -0.1
     """
 
     area_elasticity: float = 1.0
@@ -118,6 +129,25 @@ def margin_stiffness(tissue: Tissue, stiffness, *, scale: float = 1.0,
     Returns
     -------
     ndarray, shape (n_margin,)
+
+    Examples
+    --------
+    A single unit square whose margin runs (0, 0), (0, 1), (1, 1), (1, 0): samples at s = 0
+    and 1 are interpolated at the margin vertices' s = i / 3.
+
+    >>> import numpy as np
+    >>> from wingopt.vertex import Tissue, margin_stiffness
+    >>> square = Tissue(positions=np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]]),
+    ...                 face_offsets=np.array([0, 4]), face_vertices=np.array([0, 1, 2, 3]),
+    ...                 margin=np.array([0, 3, 2, 1]), proximal=np.array([True, True, False, False]))
+    >>> margin_stiffness(square, [0.0, 3.0]).round(6).tolist()
+    [0.0, 1.0, 2.0, 3.0]
+    >>> margin_stiffness(square, lambda s: 1 + s, scale=3.0).round(6).tolist()
+    [3.0, 4.0, 5.0, 6.0]
+    >>> margin_stiffness(square, -1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: stiffness must be finite and >= 0 along the margin
     """
     m = tissue.margin.size
     if assignment == "numbering":
@@ -163,6 +193,28 @@ class Energy:
     Notes
     -----
     The state is the positions array of shape (n_vertices, 2).
+
+    Examples
+    --------
+    One unit square cell (A = A0, so no area term): contractility 0.04/2 P^2 = 0.32 and line
+    tension 0.12 on its four unit edges, 0.48.  With kappa = 1 the margin
+    (0, 0), (0, 1), (1, 1), (1, 0) turns by 90 degrees at its two interior vertices and adds
+    1 - cos(90) = 1 at each:
+
+    >>> import numpy as np
+    >>> from wingopt.vertex import Energy, Tissue, VertexParameters
+    >>> square = Tissue(positions=np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]]),
+    ...                 face_offsets=np.array([0, 4]), face_vertices=np.array([0, 1, 2, 3]),
+    ...                 margin=np.array([0, 3, 2, 1]), proximal=np.array([True, True, False, False]))
+    >>> params = VertexParameters(length_epsilon=0.0)
+    >>> round(Energy(square, params).energy(square.positions), 6)
+    0.8
+    >>> energy = Energy(square, params, kappa=np.ones(4))
+    >>> round(energy.margin_energy(square.positions, gradient=False), 6)
+    2.0
+    >>> e, g = energy(square.positions)
+    >>> round(float(e), 6), g.shape
+    (2.8, (4, 2))
     """
 
     tissue: Tissue
@@ -276,7 +328,7 @@ class Energy:
 
     def energy(self, positions: np.ndarray) -> float:
         """Total energy only."""
-        return self.tissue_energy(positions, False) + self.margin_energy(positions, False)
+        return float(self.tissue_energy(positions, False) + self.margin_energy(positions, False))
 
     # ------------------------------------------------------------- casadi
     def casadi_energy(self, x, positions_template: np.ndarray, free_mask: np.ndarray):
@@ -357,6 +409,21 @@ def check_gradient(fun, positions: np.ndarray, *, step: float = 1e-6, mask: np.n
     -------
     float
         max |analytic - finite difference|.
+
+    Examples
+    --------
+    The hybrid energy's analytic gradient against central differences, and a gradient that
+    is off by a factor of two:
+
+    >>> import numpy as np
+    >>> from wingopt.vertex import Energy, build_tissue, check_gradient, semicircle_outline
+    >>> tissue = build_tissue(semicircle_outline(), cells=12, lloyd_iterations=5)
+    >>> energy = Energy(tissue, kappa=np.full(tissue.margin.size, 2.0))
+    >>> bool(check_gradient(energy, tissue.positions) < 1e-6)
+    True
+    >>> wrong = lambda p: (float(np.sum(p ** 2)), p)          # the gradient is 2 p
+    >>> round(check_gradient(wrong, np.array([[1.0, -3.0]])), 6)
+    3.0
     """
     p = np.asarray(positions, dtype=float)
     _, g = fun(p)
@@ -369,7 +436,7 @@ def check_gradient(fun, positions: np.ndarray, *, step: float = 1e-6, mask: np.n
                 v = v * mask
             fd = (fun(p + step * v)[0] - fun(p - step * v)[0]) / (2 * step)
             err = max(err, abs(fd - float(np.sum(g * v))))
-        return err
+        return float(err)
     idx = np.argwhere(np.ones(p.shape, bool) if mask is None else mask)
     err = 0.0
     for i, j in idx:
@@ -379,4 +446,4 @@ def check_gradient(fun, positions: np.ndarray, *, step: float = 1e-6, mask: np.n
         q[i, j] -= 2 * step
         em = fun(q)[0]
         err = max(err, abs((ep - em) / (2 * step) - g[i, j]))
-    return err
+    return float(err)

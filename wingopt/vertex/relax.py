@@ -68,6 +68,16 @@ class RelaxResult:
     history : dict of lists
         ``"energy"``, ``"max_force"`` and ``"time"`` (dynamics: model time;
         IPOPT: per round), plus ``"t1"`` (T1 count at each record).
+
+    Examples
+    --------
+    >>> from wingopt.vertex import build_tissue, relax_ipopt, semicircle_outline
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> result = relax_ipopt(tissue, progress=False)
+    >>> result.success, result.status.name, result.reason
+    (True, 'SUCCESS', 'converged')
+    >>> bool(result.max_force < 1e-6), result.tissue.n_faces
+    (True, 30)
     """
 
     tissue: Tissue
@@ -88,14 +98,36 @@ def _status(reason: str) -> Status:
 
 
 def free_mask(tissue: Tissue) -> np.ndarray:
-    """Boolean mask of free coordinates, shape (n_vertices, 2): y of proximal vertices is fixed."""
+    """Boolean mask of free coordinates, shape (n_vertices, 2): y of proximal vertices is fixed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.vertex import Tissue, free_mask
+    >>> square = Tissue(positions=np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]]),
+    ...                 face_offsets=np.array([0, 4]), face_vertices=np.array([0, 1, 2, 3]),
+    ...                 margin=np.array([0, 3, 2, 1]), proximal=np.array([True, True, False, False]))
+    >>> free_mask(square).tolist()              # vertices 0 and 1 slide along y = 0
+    [[True, False], [True, False], [True, True], [True, True]]
+    """
     m = np.ones((tissue.n_vertices, 2), bool)
     m[tissue.proximal, 1] = False
     return m
 
 
 def max_force(gradient: np.ndarray, mask: np.ndarray) -> float:
-    """``max_v |F_v|`` over vertices with the constrained components removed."""
+    """``max_v |F_v|`` over vertices with the constrained components removed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.vertex import max_force
+    >>> forces = np.array([[3.0, 4.0], [1.0, 0.0]])
+    >>> max_force(forces, np.ones((2, 2), bool))
+    5.0
+    >>> max_force(forces, np.array([[True, False], [True, True]]))   # vertex 0's y is a reaction
+    3.0
+    """
     g = np.where(mask, gradient, 0.0)
     return float(np.sqrt(np.max(np.einsum("ij,ij->i", g, g))))
 
@@ -106,6 +138,17 @@ def apply_t1s(tissue: Tissue, t1_length: float, new_length: float,
 
     Returns the new tissue and the number of T1s.  Edges adjacent to one that
     was just flipped are re-examined after it.
+
+    Examples
+    --------
+    >>> from wingopt.vertex import apply_t1s, build_tissue, find_short_edges, semicircle_outline
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> n_short = len(find_short_edges(tissue, 0.3))
+    >>> after, count = apply_t1s(tissue, 0.3, 0.45)
+    >>> bool(count >= n_short > 0), after.validate()["n_faces"]
+    (True, 30)
+    >>> apply_t1s(tissue, 0.0, 0.1)[1]           # nothing shorter than 0
+    0
     """
     t = tissue if positions is None else tissue.with_positions(positions)
     count = 0
@@ -178,6 +221,22 @@ def relax_dynamics(tissue: Tissue, params: VertexParameters | None = None, kappa
     Returns
     -------
     RelaxResult
+
+    Examples
+    --------
+    A small tissue relaxed by the dynamics reaches the same energy as :func:`relax_ipopt`,
+    an independent route to the same equilibrium:
+
+    >>> from wingopt.vertex import build_tissue, relax_dynamics, relax_ipopt, semicircle_outline
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> dyn = relax_dynamics(tissue, tol=1e-4, progress=False)
+    >>> dyn.success, dyn.reason, bool(dyn.max_force < 1e-4)
+    (True, 'converged', True)
+    >>> bool(dyn.energy < dyn.history["energy"][0])          # energy went down
+    True
+    >>> quasi = relax_ipopt(tissue, progress=False)
+    >>> bool(abs(dyn.energy - quasi.energy) < 1e-4 * quasi.energy)
+    True
     """
     params, kappa = _check_common(tissue, params, kappa, tol, t1_length)
     if not (np.isfinite(friction) and friction > 0):
@@ -352,6 +411,23 @@ def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=No
     Returns
     -------
     RelaxResult
+
+    Examples
+    --------
+    A stiffer margin costs bending energy at equilibrium, and both relax to ``max|F| < tol``:
+
+    >>> import numpy as np
+    >>> from wingopt.vertex import Energy, build_tissue, relax_ipopt, semicircle_outline
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> soft = relax_ipopt(tissue, progress=False)
+    >>> stiff = relax_ipopt(tissue, kappa=np.full(tissue.margin.size, 5.0), progress=False)
+    >>> soft.success, stiff.success, bool(stiff.max_force < 1e-6)
+    (True, True, True)
+    >>> bool(stiff.energy > soft.energy)
+    True
+    >>> bending = Energy(stiff.tissue, kappa=np.full(tissue.margin.size, 5.0)).margin_energy
+    >>> bool(0 < bending(stiff.tissue.positions, gradient=False) < stiff.energy)
+    True
     """
     params, kappa = _check_common(tissue, params, kappa, tol, t1_length)
     new_len = 1.5 * t1_length if t1_new_length is None else float(t1_new_length)

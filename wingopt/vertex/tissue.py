@@ -51,6 +51,28 @@ class Tissue:
         Margin vertex ids in order from the s = 0 hinge to the s = 1 hinge.
     proximal : ndarray of bool, shape (n_vertices,)
         True for vertices constrained to y = 0.
+
+    Examples
+    --------
+    Two unit squares side by side on the proximal line; the margin runs from the hinge at
+    (0, 0) up, over the top and down to the hinge at (2, 0):
+
+    >>> import numpy as np
+    >>> from wingopt.vertex import Tissue
+    >>> tissue = Tissue(positions=np.array([[0., 0.], [1., 0.], [2., 0.], [2., 1.], [1., 1.], [0., 1.]]),
+    ...                 face_offsets=np.array([0, 4, 8]),
+    ...                 face_vertices=np.array([0, 1, 4, 5, 1, 2, 3, 4]),
+    ...                 margin=np.array([0, 5, 4, 3, 2]),
+    ...                 proximal=np.array([True, True, True, False, False, False]))
+    >>> tissue.areas(), tissue.perimeters()
+    (array([1., 1.]), array([4., 4.]))
+    >>> tissue.edges()[1].tolist()          # faces per edge: only (1, 4) is shared
+    [1, 1, 1, 2, 1, 1, 1]
+    >>> tissue.margin_arclength.tolist()
+    [0.0, 0.25, 0.5, 0.75, 1.0]
+    >>> info = tissue.validate()            # a disc: V - E + F = 6 - 7 + 2
+    >>> info["euler"], info["n_edges"]
+    (1, 7)
     """
 
     positions: np.ndarray
@@ -207,7 +229,18 @@ class Tissue:
 
 # --------------------------------------------------------------------------- outlines
 def semicircle_outline(n: int = 200) -> np.ndarray:
-    """A half circle of unit radius from (-1, 0) over the top to (1, 0), shape (n, 2)."""
+    """A half circle of unit radius from (-1, 0) over the top to (1, 0), shape (n, 2).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.vertex import semicircle_outline
+    >>> semicircle_outline(5).round(3).tolist()
+    [[-1.0, 0.0], [-0.707, 0.707], [0.0, 1.0], [0.707, 0.707], [1.0, 0.0]]
+    >>> c = semicircle_outline(2001)           # its length is pi
+    >>> round(float(np.sum(np.linalg.norm(np.diff(c, axis=0), axis=1))), 5)
+    3.14159
+    """
     t = np.linspace(np.pi, 0.0, int(n))
     return np.stack([np.cos(t), np.sin(t)], axis=1)
 
@@ -217,6 +250,22 @@ def elastica_outline(alpha_deg: float = 90.0, n: int = 401) -> np.ndarray:
 
     Closed form with Jacobi elliptic functions (unit length); the curve runs
     from (0, 0) up, over and down to (x(1), 0).  Shape (n, 2).
+
+    Examples
+    --------
+    The chord of the elastica is ``2 E(m) / K(m) - 1`` with ``m = sin^2(alpha / 2)``, 0.457 at
+    90 degrees; the curve leaves the hinge at the end angle and has unit length:
+
+    >>> import numpy as np
+    >>> from scipy.special import ellipe, ellipk
+    >>> from wingopt.vertex import elastica_outline
+    >>> c = elastica_outline(90.0, n=2001)
+    >>> round(float(c[-1, 0]), 4), round(float(2 * ellipe(0.5) / ellipk(0.5) - 1), 4)
+    (0.4569, 0.4569)
+    >>> round(float(np.degrees(np.arctan2(c[1, 1] - c[0, 1], c[1, 0] - c[0, 0]))), 2)
+    90.0
+    >>> round(float(np.sum(np.linalg.norm(np.diff(c, axis=0), axis=1))), 5)
+    1.0
     """
     a = np.deg2rad(float(alpha_deg))
     if not (0 < a < np.pi):
@@ -233,7 +282,26 @@ def elastica_outline(alpha_deg: float = 90.0, n: int = 401) -> np.ndarray:
 
 
 def outline_from_solution(solution) -> np.ndarray:
-    """Margin points from a pure-margin solution object with ``.x`` and ``.y``, shape (n, 2)."""
+    """Margin points from a pure-margin solution object with ``.x`` and ``.y``, shape (n, 2).
+
+    Examples
+    --------
+    The margin of a uniform stiffness, solved by :func:`wingopt.solve`, as the outline a
+    tissue is built in:
+
+    >>> import wingopt
+    >>> from wingopt.vertex import outline_from_solution
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05)), 40)
+    >>> outline = outline_from_solution(shape)
+    >>> outline.shape, outline[0].tolist()
+    ((41, 2), [0.0, 0.0])
+    >>> bool(abs(outline[-1, 1]) < 1e-9 and outline[1:-1, 1].min() > 0)   # both hinges on y = 0
+    True
+    >>> outline_from_solution([1.0, 2.0])
+    Traceback (most recent call last):
+    ...
+    TypeError: solution must have attributes .x and .y (a wingopt solution)
+    """
     try:
         x = np.asarray(solution.x, dtype=float).ravel()
         y = np.asarray(solution.y, dtype=float).ravel()
@@ -592,6 +660,17 @@ def t1_eligible_edges(tissue: Tissue) -> np.ndarray:
     cells a triangle.  T1s therefore never touch the boundary: the margin
     vertices, their order and numbering, and the proximal vertices are
     invariant under T1s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.vertex import build_tissue, semicircle_outline, t1_eligible_edges
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> edges = t1_eligible_edges(tissue)
+    >>> edges.shape[1], 0 < edges.shape[0] < tissue.edges()[0].shape[0]
+    (2, True)
+    >>> bool(np.isin(edges, tissue.margin).any() or tissue.proximal[edges].any())   # all interior
+    False
     """
     e, counts = tissue.edges()
     src, dst, _ = tissue.half_edges
@@ -616,6 +695,19 @@ def find_short_edges(tissue: Tissue, threshold: float, positions: np.ndarray | N
     Returns
     -------
     ndarray of int, shape (k, 2)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.vertex import build_tissue, find_short_edges, semicircle_outline
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> short = find_short_edges(tissue, 0.5)
+    >>> p = tissue.positions
+    >>> lengths = np.linalg.norm(p[short[:, 1]] - p[short[:, 0]], axis=1)
+    >>> bool(short.shape[0] > 0 and lengths.max() < 0.5 and np.all(np.diff(lengths) >= 0))
+    True
+    >>> find_short_edges(tissue, 0.0).shape
+    (0, 2)
     """
     p = tissue.positions if positions is None else positions
     e = t1_eligible_edges(tissue)
@@ -644,6 +736,26 @@ def t1_transition(tissue: Tissue, edge, new_length: float) -> Tissue:
     -------
     Tissue
         A new tissue (the input is not modified).
+
+    Examples
+    --------
+    The two cells beside the edge lose a side, the two at its ends gain one, and the edge
+    comes back perpendicular to the old one with the new length:
+
+    >>> import numpy as np
+    >>> from wingopt.vertex import build_tissue, find_short_edges, semicircle_outline, t1_transition
+    >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
+    >>> a, b = find_short_edges(tissue, 1.0)[0]
+    >>> after = t1_transition(tissue, (a, b), 0.3)
+    >>> sides = np.diff(after.face_offsets) - np.diff(tissue.face_offsets)
+    >>> sorted(sides[sides != 0].tolist())
+    [-1, -1, 1, 1]
+    >>> old = tissue.positions[b] - tissue.positions[a]
+    >>> new = after.positions[b] - after.positions[a]
+    >>> round(float(np.linalg.norm(new)), 6), round(float(abs(old @ new)), 6)
+    (0.3, 0.0)
+    >>> after.validate()["n_faces"]
+    30
     """
     a, b = int(edge[0]), int(edge[1])
     if not (np.isfinite(new_length) and new_length > 0):
