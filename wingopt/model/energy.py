@@ -25,18 +25,42 @@ that the area and vein terms stay sparse; it is used when either is present.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import casadi as ca
 
-if TYPE_CHECKING:   # the terms read the kinematics they are given; no import at run time
-    from ..discretisation.kinematics import Kinematics, ModelSpec, Parameters
+from ..discretisation.kinematics import Kinematics, ModelSpec, Parameters
 
 __all__ = ["BendingEnergy", "PinchingWork", "PressureWork", "VeinWork", "model_terms"]
 
 
 class BendingEnergy:
-    """E_bend = 1/2 int kappa phi'^2, joint-based (see module docstring)."""
+    """E_bend = 1/2 int kappa phi'^2, joint-based (see module docstring).
+
+    Parameters
+    ----------
+    start, end : {"pinned", "clamped"}
+        The end conditions; a clamped end adds the half-segment joint between the
+        clamp angle and the first (last) segment.
+
+    Examples
+    --------
+    A circular arc from phi(0) = a to phi(1) = -a with uniform kappa has
+    E = 1/2 kappa (2a)^2 = 2 kappa a^2 = 0.05 here.  Pinned ends leave out the two end
+    half-joints, (N - 1)/N of it; clamped at +-a, the sum is exact:
+
+    >>> import casadi as ca, numpy as np
+    >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
+    >>> from wingopt.model import BendingEnergy
+    >>> n, a = 8, 0.5
+    >>> theta = a * (1 - 2 * (np.arange(n) + 0.5) / n)        # segment angles on the arc
+    >>> for end in ("pinned", "clamped"):
+    ...     kin, par = Kinematics(ModelSpec(segments=n, start=end, end=end)), Parameters(n)
+    ...     e = ca.Function("e", [kin.w, par.vector], [BendingEnergy(end, end).expression(kin, par)])
+    ...     angles = (a, -a) if end == "clamped" else (None, None)
+    ...     values = Parameters.pack(np.full(n + 1, 0.1), 1.0, 0.0, None, *angles)
+    ...     print(end, round(float(e(theta, values)), 6))
+    pinned 0.04375
+    clamped 0.05
+    """
 
     name = "bending"
 
@@ -54,7 +78,24 @@ class BendingEnergy:
 
 
 class PinchingWork:
-    """+F x(L): minus the work of the pinching force (load control)."""
+    """+F x(L): minus the work of the pinching force (load control).
+
+    Examples
+    --------
+    Segments on a semicircle (phi from pi/2 to -pi/2): the chord is its diameter, about
+    2/pi = 0.637, so the term is F x(L) = 2 x 0.637:
+
+    >>> import casadi as ca, numpy as np
+    >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
+    >>> from wingopt.model import PinchingWork
+    >>> n = 64
+    >>> kin, par = Kinematics(ModelSpec(segments=n)), Parameters(n)
+    >>> work = ca.Function("w", [kin.w, par.vector], [PinchingWork().expression(kin, par)])
+    >>> theta = np.pi / 2 * (1 - 2 * (np.arange(n) + 0.5) / n)
+    >>> values = Parameters.pack(np.full(n + 1, 0.1), 2.0, 0.0, None, None, None)   # F = 2
+    >>> round(float(work(theta, values)) / 2.0, 3)
+    0.637
+    """
 
     name = "pinching"
 
@@ -63,7 +104,26 @@ class PinchingWork:
 
 
 class PressureWork:
-    """-p A: minus the work of the blade pressure; A is the signed polygon area."""
+    """-p A: minus the work of the blade pressure; A is the signed polygon area.
+
+    Examples
+    --------
+    The n segments on a semicircle of perimeter 1 (radius 1/pi) enclose with the
+    chord the inscribed polygon, of area n/2 R^2 sin(pi/n) with R = h / (2 sin(pi/2n)),
+    just under the half disc's 1/(2 pi):
+
+    >>> import casadi as ca, numpy as np
+    >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
+    >>> from wingopt.model import PressureWork
+    >>> n, p = 64, 2.0
+    >>> kin, par = Kinematics(ModelSpec(segments=n, pressure=True)), Parameters(n)
+    >>> work = ca.Function("w", [kin.w, par.vector], [PressureWork().expression(kin, par)])
+    >>> theta = np.pi / 2 * (1 - 2 * (np.arange(n) + 0.5) / n)
+    >>> area = -float(work(theta, Parameters.pack(np.full(n + 1, 0.1), 1.0, p, None, None, None))) / p
+    >>> R = (1 / n) / (2 * np.sin(np.pi / (2 * n)))
+    >>> bool(abs(area - n / 2 * R ** 2 * np.sin(np.pi / n)) < 1e-12), round(area, 4), round(1 / (2 * np.pi), 4)
+    (True, 0.1591, 0.1592)
+    """
 
     name = "pressure"
 
@@ -76,6 +136,22 @@ class VeinWork:
 
     ``segments`` holds, per vein, the segment k of its junction; the parameters give
     its position w on that segment, its anchor b and its tension t.
+
+    Examples
+    --------
+    A straight margin with a vein at s = 0.5 (segment 2 of 4, w = 0) pulled by t = 0.3
+    towards an anchor 0.2 below it:
+
+    >>> import casadi as ca, numpy as np
+    >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
+    >>> from wingopt.model.energy import VeinWork
+    >>> n = 4
+    >>> kin, par = Kinematics(ModelSpec(segments=n, veins=(2,))), Parameters(n, veins=1)
+    >>> work = ca.Function("w", [kin.w, par.vector], [VeinWork((2,)).expression(kin, par)])
+    >>> values = Parameters.pack(np.full(n + 1, 0.1), 1.0, 0.0, None, None, None,
+    ...                          veins=[(0.0, 0.5, -0.2, 0.3)])
+    >>> round(float(work(np.zeros(n), values)), 6)        # t |r_v - b| = 0.3 x 0.2
+    0.06
     """
 
     name = "veins"
@@ -94,13 +170,42 @@ class VeinWork:
 
 
 def area_expression(kin: Kinematics):
-    """Blade area h/2 sum_k (cos theta_k y_k - sin theta_k x_k), positive above the chord."""
+    """Blade area h/2 sum_k (cos theta_k y_k - sin theta_k x_k), positive above the chord.
+
+    The sum is the polygon's area by the shoelace formula: a margin running
+    clockwise above the chord has A > 0.
+    """
     xk, yk = kin.x[:-1], kin.y[:-1]
     return kin.h / 2 * ca.sum1(ca.cos(kin.theta) * yk - ca.sin(kin.theta) * xk)
 
 
-def model_terms(spec: ModelSpec):
-    """The energy terms a scene needs -- and no others."""
+def model_terms(spec: ModelSpec) -> list:
+    """The energy terms of the NLP that ``spec`` describes -- and no others.
+
+    Bending always; the pinching work under load control (under displacement control
+    the chord is a constraint); the pressure work only when ``spec.pressure``; the
+    vein work only when ``spec.veins``.
+
+    Parameters
+    ----------
+    spec : ModelSpec
+        What the NLP contains (:class:`wingopt.discretisation.ModelSpec`).
+
+    Returns
+    -------
+    list
+        The terms, each with a ``name`` and ``expression(kin, par)``.
+
+    Examples
+    --------
+    >>> from wingopt.discretisation import ModelSpec
+    >>> from wingopt.model import model_terms
+    >>> [t.name for t in model_terms(ModelSpec(segments=100))]
+    ['bending', 'pinching']
+    >>> [t.name for t in model_terms(ModelSpec(segments=100, control="displacement", pressure=True,
+    ...                                        veins=(40,)))]
+    ['bending', 'pressure', 'veins']
+    """
     terms = [BendingEnergy(spec.start, spec.end)]
     if spec.control == "load":
         terms.append(PinchingWork())

@@ -121,10 +121,12 @@ class Scene:
 
     @property
     def force_unit(self) -> float:
+        """The force scale F0 of :meth:`nondimensional`: the ``force`` field, under either control."""
         return self.force
 
     @property
     def pinned_pinned(self) -> bool:
+        """True when both ends are pinned."""
         return self.start == "pinned" and self.end == "pinned"
 
     def replace(self, **changes) -> Scene:
@@ -132,7 +134,28 @@ class Scene:
         return replace(self, **changes)
 
     def nondimensional(self) -> Scene:
-        """The same scene with L = 1 and force unit 1 (kappa/(F L^2), p L/F, d/L)."""
+        """The same scene with L = 1 and force unit 1 (kappa/(F L^2), p L/F, d/L).
+
+        Vein junctions and anchors are divided by L, tensions by F.  A scene already
+        nondimensional is returned as it is.
+
+        Examples
+        --------
+        A margin of length 2 pinched by F = 4 with kappa = 0.8: kappa/(F L^2) = 0.05,
+        the buckling-load ratio F L^2 / (pi^2 kappa) of the uniform rod is unchanged:
+
+        >>> import numpy as np, wingopt
+        >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.8, length=2.0), force=4.0,
+        ...                       pressure=0.5)
+        >>> nd = scene.nondimensional()
+        >>> nd.length, nd.force, round(nd.stiffness(0.5), 6), nd.pressure     # p L / F = 0.25
+        (1.0, 1.0, 0.05, 0.25)
+        >>> ratio = lambda sc: sc.force * sc.length ** 2 / (np.pi ** 2 * sc.stiffness(0.0))
+        >>> round(ratio(scene), 6) == round(ratio(nd), 6)
+        True
+        >>> scene.replace(chord=1.2).nondimensional().chord                 # d / L
+        0.6
+        """
         L, F0 = self.length, self.force_unit
         if L == 1.0 and F0 == 1.0:
             return self
