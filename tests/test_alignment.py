@@ -4,7 +4,7 @@ junctions; its bookkeeping checked by hand on a small case."""
 import numpy as np
 import pytest
 
-from problems._problem_tools import wings_dir
+from problems import wings_dir
 from wingopt.inverse import alignment as al
 from wingopt.results import Status
 

@@ -83,7 +83,7 @@ def test_band_columns_without_and_with_a_bootstrap_band():
 def test_band_request_takes_envelope():
     import argparse
 
-    from wingopt.cli._args import band_request
+    from wingopt.cli.args import band_request
     assert band_request("envelope") == "envelope" and band_request("7") == 7
     with pytest.raises(argparse.ArgumentTypeError, match="envelope"):
         band_request("envelop")

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import wingopt
-from problems._problem_tools import wings_dir
-from wingopt.cli._args import resolve_landmark_options
+from problems import wings_dir
+from wingopt.cli.args import resolve_landmark_options
 from wingopt.inverse.junctions import junctions, project_onto_polyline
 
 WINGS = wings_dir()

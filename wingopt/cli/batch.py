@@ -16,7 +16,7 @@ import logging
 import os
 import sys
 
-from ._args import add_landmark_options, band_request, resolve_landmark_options
+from .args import add_landmark_options, band_request, resolve_landmark_options
 
 __all__ = ["batch_main", "build_parser"]
 

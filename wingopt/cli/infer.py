@@ -30,7 +30,7 @@ import sys
 import numpy as np
 
 from .. import _json
-from ._args import add_landmark_options, band_request, index_pair, point, resolve_landmark_options
+from .args import add_landmark_options, band_request, index_pair, point, resolve_landmark_options
 
 __all__ = ["infer_main", "build_parser", "run_inference"]
 

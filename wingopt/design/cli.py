@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from wingopt.cli._args import point
+from wingopt.cli.args import point
 
 __all__ = ["design_main", "build_parser"]
 

@@ -44,6 +44,16 @@ class Junctions:
         The nearest margin points.
     length : float
         The margin's polyline length L, in its units.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> margin = np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 2.0]])       # an L of length 4
+    >>> j = wingopt.junctions(margin, [[-0.5, 1.0], [1.5, 2.5]])
+    >>> j.length, j.rows()
+    (4.0, [(1, 0.25, 0.5), (2, 0.875, 0.5)])
+    >>> j.point.tolist()
+    [[0.0, 1.0], [1.5, 2.0]]
     """
 
     landmark: np.ndarray
@@ -84,6 +94,19 @@ def project_onto_polyline(margin, points):
     nearest : ndarray, shape (k, 2)
     length : float
         Polyline length.
+
+    Examples
+    --------
+    Each point's foot lies on the nearest segment, or at a vertex when the point is past a
+    segment's end:
+
+    >>> from wingopt.inverse.junctions import project_onto_polyline
+    >>> arc, distance, nearest, length = project_onto_polyline(
+    ...     [[0, 0], [1, 0], [1, 1]], [[0.5, 0.2], [1.3, 0.5], [2, 2]])
+    >>> arc.tolist(), distance.round(4).tolist(), length
+    ([0.5, 1.5, 2.0], [0.2, 0.3, 1.4142], 2.0)
+    >>> nearest.tolist()
+    [[0.5, 0.0], [1.0, 0.5], [1.0, 1.0]]
     """
     m = _polyline(margin)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -105,7 +128,18 @@ def project_onto_polyline(margin, points):
 
 def parse_numbers(numbers, n_landmarks: int | None = None, name: str = "numbers") -> tuple:
     """1-based landmark numbers from ``"1,2,3,4"`` or a sequence of integers (checked
-    against ``n_landmarks`` when given)."""
+    against ``n_landmarks`` when given).
+
+    Examples
+    --------
+    >>> from wingopt.inverse.junctions import parse_numbers
+    >>> parse_numbers("1, 3,4"), parse_numbers([2, 5], n_landmarks=6)
+    ((1, 3, 4), (2, 5))
+    >>> parse_numbers("1,9", n_landmarks=6)
+    Traceback (most recent call last):
+    ...
+    ValueError: numbers: landmark 9 out of range 1..6 (1-based)
+    """
     if isinstance(numbers, str):
         parts = [v for v in numbers.replace(" ", "").split(",") if v]
     else:
@@ -172,6 +206,20 @@ def junction_table(margin, estimate, landmarks, numbers=None) -> list:
     same landmark's position on the estimate's smoothed margin (``estimate.geometry``), the
     arc ``estimate.s`` and ``kappa.csv`` are given on (shorter than the input polyline where
     the smoothing cuts the outline's wiggles).
+
+    Examples
+    --------
+    A landmark 0.1 above the tip of a symmetric margin (uniform kappa, ten units long) sits at
+    s = 0.5 on the input polyline and on the smoothed margin of its estimate alike:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.junctions import junction_table
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05)), 100)
+    >>> margin = 10 * np.c_[shape.x, shape.y]
+    >>> est = wingopt.infer_stiffness(margin, rebuild=False, samples=101)
+    >>> [(n, round(s, 3), round(d, 3), round(sk, 3))
+    ...  for n, s, d, sk in junction_table(margin, est, margin[[50]] + [0.0, 0.1])]
+    [(1, 0.5, 0.1, 0.5)]
     """
     on_margin = junctions(margin, landmarks, numbers)
     g = estimate.geometry
