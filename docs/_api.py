@@ -40,7 +40,7 @@ MODULES = [
     ("wingopt.inverse.alignment", "Junction tests and calibration"),
     ("wingopt.inverse.morphospace", "Morphospace of many wings"),
     ("wingopt.batch", "Many wings at once"),
-    ("wingopt.batch_qc", "Quality-control figures of a batch"),
+    ("wingopt.batch.qc", "Quality-control figures of a batch"),
     ("wingopt.io", "Input and output: scene files"),
     ("wingopt.io.scenes", "Scene files (TOML)"),
     ("wingopt.io.tps", "TPS landmark files"),

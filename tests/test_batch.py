@@ -94,15 +94,15 @@ def test_the_batch_result_holds_both_tables_and_judges_itself(run):
         wingopt.morphospace(res.wings)
 
 
-def test_resume_skips_done_rows_and_checks_parameters(run, monkeypatch):
+def test_resume_skips_done_rows_and_checks_parameters(run):
     inp, out, wings = run
-
-    def boom(job, params):
-        raise AssertionError(f"{job['file']} ran again")
-
-    monkeypatch.setattr(batch, "run_job", boom)
+    records = sorted((out / "records").glob("*.json"))
+    stamps = [p.stat().st_mtime_ns for p in records]
     again = batch.infer_many([inp], out=out, progress=False)
     assert again.skipped == 5
+    # a wing that ran again would have rewritten its record
+    assert sorted((out / "records").glob("*.json")) == records
+    assert [p.stat().st_mtime_ns for p in records] == stamps
     pd.testing.assert_frame_equal(again.wings.drop(columns=VOLATILE), wings.drop(columns=VOLATILE))
     with pytest.raises(ValueError, match="other parameters.*pressure"):
         batch.infer_many([inp], out=out, pressure=0.1, progress=False)
@@ -263,11 +263,11 @@ def test_qc_figures_are_readable_and_kappa_is_on_a_log_axis(run):
     is positive, in the QC pages and the overview alike."""
     from PIL import Image
 
-    from wingopt.batch_qc import _log_scale
+    from wingopt.batch.qc import log_axis
     _, out, _ = run
     pages = sorted((out / "qc").glob("*.png"))
     assert pages
     for page in pages:
         with Image.open(page) as im:
             assert im.size[0] >= 1000 and im.size[1] >= 450, (page.name, im.size)
-    assert _log_scale([0.01, 5.0, 0.3]) and not _log_scale([0.0, 1.0]) and not _log_scale([])
+    assert log_axis([0.01, 5.0, 0.3]) and not log_axis([0.0, 1.0]) and not log_axis([])

@@ -11,23 +11,57 @@ import re
 import textwrap
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-__all__ = ["qc_figure", "overview_figure", "qc_name", "safe_name", "verdict"]
+from wingopt.plotting.envelope import draw_envelope
+
+__all__ = ["qc_figure", "overview_figure", "qc_name", "safe_name", "verdict", "log_axis"]
 
 _PNG = {"compress_level": 1}
 
 
 def safe_name(name: str) -> str:
-    """A file name for a wing: its name's safe characters and a hash of the whole name."""
+    """A file name for a wing: its name's safe characters and a hash of the whole name.
+
+    Two names that differ only in unsafe characters still get two files.
+
+    Examples
+    --------
+    >>> from wingopt.batch.qc import safe_name
+    >>> safe_name("wings/63001.png#2")
+    'wings_63001.png_2-...'
+    >>> safe_name("a b") == safe_name("a_b")
+    False
+    """
     h = hashlib.sha1(name.encode()).hexdigest()[:8]
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name)[-80:].lstrip("._") + "-" + h
 
 
 def qc_name(file: str) -> str:
+    """The QC figure's file name (in ``out/qc/``) of the wing named ``file``.
+
+    Examples
+    --------
+    >>> from wingopt.batch.qc import qc_name
+    >>> qc_name("tps/wings.tps#3")
+    'tps_wings.tps_3-....png'
+    """
     return safe_name(file) + ".png"
 
 
 def verdict(row) -> str:
+    """A figure's headline for a wings-table row: the status and rebuild error, or
+    ``FAILED: <STATUS>: <reason>``.
+
+    Examples
+    --------
+    >>> from wingopt.batch.qc import verdict
+    >>> verdict({"success": True, "status": "SUCCESS", "rebuild_error": 0.0123})
+    'SUCCESS: rebuild 1.23% of L'
+    >>> verdict({"success": False, "status": "INVALID_INPUT", "message": "cannot read the image"})
+    'FAILED: INVALID_INPUT: cannot read the image'
+    """
     if row.get("success"):
         err = row.get("rebuild_error")
         return f"{row['status']}: rebuild {err:.2%} of L" if err is not None else str(row["status"])
@@ -40,8 +74,6 @@ def _wrap(text, width=70, lines=3):
 
 
 def _figure(w, h, dpi):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     fig = Figure(figsize=(w, h), dpi=dpi)
     FigureCanvasAgg(fig)
     return fig
@@ -55,9 +87,17 @@ def _thumb(image, max_side=320):
     return g[::k, ::k], k
 
 
-def _log_scale(k) -> bool:
-    """kappa on a log axis whenever it is positive (as ``kappa.png`` of ``wingopt infer``): on a
-    linear one the stiffness cap dominates and the soft stretches flatten to zero."""
+def log_axis(k) -> bool:
+    """Whether kappa goes on a log axis: whenever it is positive (as ``kappa.png`` of
+    ``wingopt infer``); on a linear one the stiffness cap dominates and the soft stretches
+    flatten to zero.  Both figures of this module follow it.
+
+    Examples
+    --------
+    >>> from wingopt.batch.qc import log_axis
+    >>> log_axis([0.01, 5.0, 0.3]), log_axis([0.0, 1.0]), log_axis([float("nan"), 2.0]), log_axis([])
+    (True, False, True, False)
+    """
     k = np.asarray(k, float)
     k = k[np.isfinite(k)]
     return bool(k.size) and bool(np.all(k > 0))
@@ -65,7 +105,28 @@ def _log_scale(k) -> bool:
 
 def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
     """``out/qc/<wing>.png``: the image (if any) with outline, hinge, margin and rebuilt
-    margin, and kappa(s) beside it.  Returns the path."""
+    margin, and kappa(s) beside it.  Returns the path.
+
+    ``res`` is a wing's result as :func:`~wingopt.batch.run_job` returns it (``row``, and
+    the arrays ``margin``, ``rebuilt``, ``outline``, ``kappa``, ``band_lo``/``band_hi`` that it has).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from matplotlib.image import imread
+    >>> from wingopt.batch.qc import qc_figure
+    >>> t = np.linspace(0.0, np.pi, 60)
+    >>> arc = np.c_[np.cos(t), np.sin(t)]
+    >>> res = {"row": {"file": "arc.csv", "kind": "csv", "success": True, "status": "SUCCESS",
+    ...                "rebuild_error": 0.004}, "margin": arc, "rebuilt": arc, "kappa": np.full(11, 0.1)}
+    >>> out = tempfile.mkdtemp()
+    >>> path = qc_figure(out, res)
+    >>> os.path.relpath(path, out)
+    'qc/arc.csv-....png'
+    >>> imread(path).shape[:2]          # rows, columns: a legend that reads
+    (468, 1040)
+    """
     row = res["row"]
     folder = os.path.join(out, "qc")
     os.makedirs(folder, exist_ok=True)
@@ -101,14 +162,13 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
         s = np.linspace(0, 1, len(k))
         env = est.info.get("envelope") if est is not None and est.band_kind == "envelope" else None
         if env is not None:
-            from wingopt.plotting.envelope import draw_envelope
             draw_envelope(ak, env, label=False, estimate=False)
             ak.set_yscale("log")
         elif res.get("band_lo") is not None:
             ak.fill_between(s, res["band_lo"], res["band_hi"], color="tab:orange", alpha=0.3,
                             label="band")
         ak.plot(s, k, color="tab:blue" if row.get("success") else "tab:red")
-        if _log_scale(k):
+        if log_axis(k):
             ak.set_yscale("log")
     else:
         ak.text(0.5, 0.5, "no kappa", ha="center", va="center", transform=ak.transAxes)
@@ -129,7 +189,24 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
 def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) -> str:
     """One page for the whole batch: every kappa(s) with the median, the status counts, the
     failed wings named, and a contact sheet of margins (input red, rebuilt blue; failures
-    first when there are more wings than panels)."""
+    first when there are more wings than panels).  ``ordered`` are the wings' results, as
+    :func:`~wingopt.batch.run_job` returns them; returns ``path``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from matplotlib.image import imread
+    >>> from wingopt.batch.qc import overview_figure
+    >>> t = np.linspace(0.0, np.pi, 60)
+    >>> ok = {"row": {"file": "arc.csv", "success": True, "status": "SUCCESS"},
+    ...       "margin": np.c_[np.cos(t), np.sin(t)], "kappa": np.linspace(0.05, 0.2, 11)}
+    >>> bad = {"row": {"file": "fake.png", "success": False, "status": "INVALID_INPUT",
+    ...                "message": "cannot read the image"}}
+    >>> path = overview_figure(os.path.join(tempfile.mkdtemp(), "overview.png"), [ok, bad])
+    >>> imread(path).shape[:2]
+    (454, 1080)
+    """
     rows = [r["row"] for r in ordered]
     n, nok = len(rows), sum(bool(r.get("success")) for r in rows)
     fails = [r for r in rows if not r.get("success")]
@@ -150,7 +227,7 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         for k in K:
             ak.plot(s, k, color="0.6", lw=0.6)
         ak.plot(s, np.nanmedian(K, axis=0), color="tab:blue", lw=2, label=f"median of {len(ks)}")
-        if _log_scale(K):
+        if log_axis(K):
             ak.set_yscale("log")
         ak.legend(fontsize=7)
     ak.set_xlabel("s / L", fontsize=8)
