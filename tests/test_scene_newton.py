@@ -258,17 +258,14 @@ def test_the_coarse_chord_sweep_picks_the_wing_of_the_full_search():
 def test_fallback_to_ipopt_when_newton_fails(monkeypatch):
     scene = fig4b()
 
-    original = sn.solve_levels
+    original = lean.polish
     calls = []
 
-    def failing(specs, thetas, params, **kw):      # the scan works, the levels fail
-        raws, signs = original(specs, thetas, params, **{**kw, "with_signs": True})
+    def failing(specs, thetas, params, **kw):      # the scan works, the four levels run out of iterations
         calls.append(len(specs))
-        if len(specs) == 4:
-            raws = [dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations") for r in raws]
-        return (raws, signs) if kw.get("with_signs") else raws
+        return original(specs, thetas, params, **({**kw, "max_iterations": 1} if len(specs) == 4 else kw))
 
-    monkeypatch.setattr(sn, "solve_levels", failing)
+    monkeypatch.setattr(lean, "polish", failing)
     sh = wingopt.solve(scene, tolerance=1e-4)
     assert 4 in calls
     assert sh.success and sh.stable and sh.solver_status != sn.STATUS

@@ -13,11 +13,15 @@ import pytest
 
 import wingopt
 from wingopt import Scene, Stiffness, Vein
-from wingopt.discretisation.midpoint import pack
+from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import model_spec
+from wingopt.forward.branches import tension_seed
 from wingopt.io.scenes import parse_scene
 from wingopt.model.energy import model_terms
 from wingopt.references import bvp_scene_peer, max_shape_error, shoot, shoot_veins
+from wingopt.solvers import polish
+from wingopt.solvers.scene_newton import STABLE_SIGN, kkt_residual, stability
+from wingopt.solvers.stability import reduce_to_tangent_space, tridiagonal_lowrank_inertia
 
 # three veins, at junctions on the joints of every N divisible by 20 (so Richardson applies)
 VEINS_UNIT = ((0.30, (0.20, 0.05), 0.15), (0.55, (0.45, 0.00), 0.10), (0.80, (0.90, 0.10), 0.20))
@@ -240,19 +244,15 @@ def test_stability_with_veins_is_the_second_variation():
 
 def test_tension_continuation_finds_the_swept_wing():
     """The second seed of a vein scene's branch search (the vein-free wing continued in the tensions)."""
-    from wingopt.forward.branches import _tension_seed
-    from wingopt.solvers.options import SolverOptions
     scene = _scene("uniform")
-    seed = _tension_seed(scene, scene.nondimensional(), 80, SolverOptions())
+    seed = tension_seed(scene, 80)
     sh = wingopt.solve(scene, 80)
     assert seed is not None and np.max(np.abs(seed - sh.segment_angle)) < 1e-7
 
 
 def test_first_integral_newton_with_veins_solves_the_ipopt_equations():
-    """scene_newton with the vein moment and the junctions as constants: the IPOPT solution to round-off,
+    """solvers.polish with the vein moment and the junctions as constants: the IPOPT solution to round-off,
     the exact KKT residual, and the Jacobian sign's parity against the dense inertia (stable and unstable)."""
-    from wingopt.discretisation.midpoint import joint_stiffness
-    from wingopt.solvers import scene_newton
     chord_line = (Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1), Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05))
     cases = [(_scene("uniform"), None), (_scene("two-bump").nondimensional(), None),
              (Scene(Stiffness.constant(0.08), force=1.0, pressure=0.3, end="clamped", end_angle=-1.0,
@@ -269,18 +269,19 @@ def test_first_integral_newton_with_veins_solves_the_ipopt_equations():
         assert ip.success
         spec, prm = model_spec(nd, n), pack(nd, joint_stiffness(nd, n))
         start = ip.segment_angle + 0.03 * np.sin(np.linspace(0.0, 3.0, n))
-        (raw,), sign = scene_newton.solve_levels([spec], [start], [prm], with_signs=True)
-        assert raw.success, raw.status
+        eq = polish([spec], [start], [prm])
+        (raw,) = eq.raws
+        assert eq.success and raw.success, raw.status
         assert np.max(np.abs(raw.theta - ip.segment_angle)) < 1e-9
-        assert scene_newton.kkt_residual(raw) < 1e-12
-        unstable = scene_newton.stability(raw)[0]
-        assert unstable == ip.unstable_directions == scene_newton.stability(raw, eigenvalue=True)[0]
-        assert sign[0] == scene_newton.STABLE_SIGN[spec.control] * (-1) ** unstable
+        assert kkt_residual(raw) < 1e-12
+        unstable = stability(raw)[0]
+        assert unstable == ip.unstable_directions == stability(raw, eigenvalue=True)[0] == eq.unstable_directions()
+        assert eq.signs[0] == STABLE_SIGN[spec.control] * (-1) ** unstable
+        assert bool(eq.stable_parity[0]) == (unstable % 2 == 0)
 
 
 def test_vein_inertia_in_linear_time_matches_the_dense_count():
     """The tridiagonal-plus-rank-one count (veins without pressure) against the dense reduced Hessian."""
-    from wingopt.solvers.stability import _reduce_by_householder, tridiagonal_lowrank_inertia
     rng = np.random.default_rng(3)
     for _ in range(30):
         n, r, m = 40, int(rng.integers(1, 4)), int(rng.integers(1, 3))
@@ -290,7 +291,7 @@ def test_vein_inertia_in_linear_time_matches_the_dense_count():
         w = rng.uniform(0.1, 3.0, r)
         J = rng.normal(0.0, 1.0, (m, n))
         H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1) + (A * w) @ A.T
-        ev = np.linalg.eigvalsh(_reduce_by_householder(H, J.copy()))
+        ev = np.linalg.eigvalsh(reduce_to_tangent_space(H, J.copy()))
         assert tridiagonal_lowrank_inertia(a, b, A, w, J) == int(np.sum(ev < 0))
     with pytest.raises(ValueError, match="weights"):
         tridiagonal_lowrank_inertia(a, b, A, -w, J)

@@ -52,7 +52,7 @@ from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
 from wingopt.solvers.stability import tridiagonal_inertia
 
-__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing",
+__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing", "tension_seed",
            "chord_crossings", "SWEEP_CHORDS"]
 
 log = logging.getLogger(__name__)
@@ -320,12 +320,28 @@ def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
 VEIN_STEPS = 8     # tension continuation of a vein scene: steps from the vein-free wing
 
 
-def _tension_seed(scene: Scene, nd: Scene, segments: int, options: SolverOptions):
+def tension_seed(scene: Scene, segments: int, options: SolverOptions | None = None, *, nd: Scene | None = None):
     """Segment angles from a continuation in the veins' tensions (0 to 1 of them) from the vein-free wing, or None.
 
     The second seed of a vein scene's branch search, beside the chord sweep: it follows the
     wing the veins grew out of, and stops (None) where that branch folds or leaves the wing.
+
+    Parameters
+    ----------
+    scene : Scene
+        A load-control scene with veins.
+    segments : int
+        Resolution N.
+    options : SolverOptions, optional
+    nd : Scene, optional
+        ``scene.nondimensional()``, when the caller has it.
+
+    Returns
+    -------
+    ndarray, shape (N,), or None
     """
+    options = options or SolverOptions()
+    nd = scene.nondimensional() if nd is None else nd
     free = find_wing(scene.replace(veins=()), segments, options)
     if not (free.success and free.stable and free.branch == "wing"):
         return None
@@ -413,7 +429,7 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
     else:
         seeds += [th for _, th in _sweep_seeds(nd, segments, options)[0]]
         if nd.veins:
-            seeds += [th for th in [_tension_seed(scene, nd, segments, options)] if th is not None]
+            seeds += [th for th in [tension_seed(scene, segments, options, nd=nd)] if th is not None]
     if include_trivial:
         n = segments
         trivial = []
@@ -452,7 +468,7 @@ def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None,
         shapes = _dedupe(_polish(scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]],
                                  options))
         if nd.veins and not any(sh.branch == "wing" and sh.stable for sh in shapes):
-            seed = _tension_seed(scene, nd, segments, options)       # the wing the veins grew out of
+            seed = tension_seed(scene, segments, options, nd=nd)       # the wing the veins grew out of
             if seed is not None:
                 shapes = _dedupe(shapes + _polish(scene, nd, segments, [seed], options))
     wings = [sh for sh in shapes if sh.branch == "wing"]

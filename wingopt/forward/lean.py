@@ -5,7 +5,7 @@ for every scene except the pinned-pinned p = 0 model without veins (which has it
 :func:`wingopt.forward.accuracy._fast_first_solve`); scenes with veins take it too.  It uses the level set
 N, 2N, 4N, 8N, the sharp Richardson estimate and the re-planning of
 :mod:`.accuracy` (the first N with the changes below), and solves the levels with
-:func:`wingopt.solvers.scene_newton.solve_levels` -- Newton on the exact
+:func:`wingopt.solvers.polish` -- Newton on the exact
 first-integral form of the same discrete equations as the IPOPT model, all
 four levels in one triangular band solve per step.
 
@@ -64,7 +64,7 @@ import numpy as np
 from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import Scene
 from ..results.shape import Shape, SweepStart
-from ..solvers import scene_newton
+from ..solvers.scene_newton import polish, stability
 from .accuracy import (
     PLAN_AIM,
     TolerancePlan,
@@ -119,12 +119,7 @@ def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
 
 
 def _dense_unstable(raw) -> int:
-    return scene_newton.stability(raw)[0]
-
-
-def _parity_ok(raws, signs) -> bool:
-    """Every level's Jacobian determinant has the sign of a stable solution (an even count)."""
-    return all(sg == scene_newton.STABLE_SIGN[r.spec.control] for r, sg in zip(raws, signs))
+    return stability(raw)[0]
 
 
 def scan_wing(scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, polish_single: bool = True):
@@ -152,28 +147,27 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, poli
         pr = base.copy()
         pr[segments + 3] = d
         params.append(pr)
-    lanes = scene_newton._newton([spec_d] * SWEEP_CHORDS.size, list(arcs), params,
-                                 max_iterations=VEIN_SCAN_ITERATIONS if nd.veins else SCAN_ITERATIONS)
-    usable = lanes.ok | (lanes.last_step < SCAN_STEP)
+    lanes = polish([spec_d] * SWEEP_CHORDS.size, list(arcs), params, check=False,
+                   max_iterations=VEIN_SCAN_ITERATIONS if nd.veins else SCAN_ITERATIONS)
+    usable = lanes.level_success | (lanes.last_step < SCAN_STEP)
     thetas = [lanes.theta(i) for i in range(SWEEP_CHORDS.size)]
     # a crossing needs two (nearly) solved neighbours on one branch (angles within SCAN_JUMP)
     linked = [bool(usable[i] and usable[i + 1]) and not np.max(np.abs(thetas[i + 1] - thetas[i])) > SCAN_JUMP
               for i in range(SWEEP_CHORDS.size - 1)]
-    seeds = [th for _, th in chord_crossings(SWEEP_CHORDS, lanes.q[:, 2], thetas, nd.force, linked)]
+    seeds = [th for _, th in chord_crossings(SWEEP_CHORDS, lanes.forces, thetas, nd.force, linked)]
     if not seeds:
         return None
     if len(seeds) == 1 and not polish_single:
         return seeds[0]
     spec = model_spec(nd, segments)
     prm = pack(nd, k)
-    polished, signs = scene_newton.solve_levels([spec] * len(seeds), seeds, [prm] * len(seeds), check=False,
-                                                with_signs=True)
+    polished = polish([spec] * len(seeds), seeds, [prm] * len(seeds), check=False)
     best = []
-    for r, sg in zip(polished, signs):
+    for r, parity in zip(polished.raws, polished.stable_parity):
         if not r.success:
             continue
         lv = level_values(r, nd, scene, k)
-        if lv.branch != "wing" or sg != scene_newton.STABLE_SIGN["load"] or _dense_unstable(r) != 0:
+        if lv.branch != "wing" or not parity or _dense_unstable(r) != 0:
             continue
         best.append((crosses_itself(r.x, r.y, lv.phi), lv.action, r.theta))
     if not best:
@@ -303,14 +297,15 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         kappas = scene_joint_stiffness(scene, ms)
         thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
         params = [pack(nd, k) for k in kappas]
-        raws, signs = scene_newton.solve_levels(specs, thetas, params, check=False, with_signs=True)
-        if secant and not all(r.success for r in raws):
+        levels = polish(specs, thetas, params, check=False)
+        if secant and not levels.success:
             # the secant prediction misled Newton: start again from the previous solution itself
             known, secant = dict(initial.level_angles or {}), False
             thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
-            raws, signs = scene_newton.solve_levels(specs, thetas, params, check=False, with_signs=True)
+            levels = polish(specs, thetas, params, check=False)
+        raws = levels.raws
         got = None
-        if all(r.success for r in raws):
+        if levels.success:
             got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
             got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
             if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
@@ -320,7 +315,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         if got is None:
             if kept is None:
                 return None          # the general path takes over
-            ms, raws, signs, got, shape, rel = kept
+            ms, levels, got, shape, rel = kept
             break
         shape, est = plan.extrapolate(got)
         rel = est / L
@@ -329,18 +324,19 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
             n_down = plan.up(max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / rate) * 1.02))
             if searched and kept is None and rel < plan.tolerance / OVERSHOOT and n_down < n:
                 # far more accurate than asked: the planning rule's N is too fine for this scene
-                kept = (ms, raws, signs, got, shape, rel)
+                kept = (ms, levels, got, shape, rel)
                 n, known, src, secant = n_down, {}, raws[-1].theta, False
                 continue
             break
         if kept is not None:         # the coarser N missed the tolerance: keep the accepted result
-            ms, raws, signs, got, shape, rel = kept
+            ms, levels, got, shape, rel = kept
             break
         n_next = plan.next_segments(n, rel, True)
         if plan.levels(n_next)[-1] > max_segments:
             return None
         n, known, src, secant = n_next, {}, raws[-1].theta, False
-    if not _parity_ok(raws, signs):
+    raws = levels.raws
+    if not levels.stable_parity.all():
         log.debug("lean tolerance solve: a level is not stable (Jacobian sign); general path")
         return None
     # a sweep step from a stable start: the determinant's sign on every level is the continuation test

@@ -15,8 +15,12 @@
 - :mod:`.stability`: the inertia of the reduced Hessian (dense, or an O(N)
   Sturm/Haynsworth count for tridiagonal Hessians);
 - :mod:`.raw`: the nondimensional :class:`RawSolution` every solver returns.
+
+:func:`polish` is the one entry point for "the equilibrium near this start,
+polished" (any scene, several levels at once); it returns :class:`Polished`.
 """
 from .options import SolverOptions
 from .raw import RawSolution
+from .scene_newton import Polished, polish
 
-__all__ = ["SolverOptions", "RawSolution"]
+__all__ = ["SolverOptions", "RawSolution", "polish", "Polished"]

@@ -54,88 +54,20 @@ import numpy as np
 
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
-from wingopt.solvers.scene_stability import kkt_residual, lagrangian_hessian, stability
+from wingopt.solvers.scene_stability import (
+    kkt_residual,
+    lagrangian_hessian,
+    stability,
+    unstable_directions,
+)
 from wingopt.solvers.vein_stack import level_stack
 
-__all__ = ["STATUS", "STABLE_SIGN", "solve_levels", "stability", "lagrangian_hessian", "kkt_residual"]
+__all__ = ["polish", "Polished", "STATUS", "STABLE_SIGN", "solve_levels", "stability", "unstable_directions",
+           "lagrangian_hessian", "kkt_residual"]
 
 log = logging.getLogger(__name__)
 
 STATUS = "Scene_Newton_Converged"
-
-
-def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
-                 max_step: float = 0.5, accuracy: float = 1e-16, check: bool = True, with_signs: bool = False):
-    """Newton-solve several independent levels of any scene from their starts.
-
-    Parameters
-    ----------
-    specs : sequence of ModelSpec
-        One per level (any ends, control and pressure; the formulation is ignored:
-        the equations are the same).
-    thetas : sequence of ndarray, shapes (N_k,)
-        Starting segment angles, one per level.
-    params : sequence of ndarray, shapes (N_k + 6,)
-        Packed parameters (:meth:`wingopt.discretisation.kinematics.Parameters.pack`).
-    lams, forces : sequence of float, optional
-        Starting reaction lam (and force under displacement control) per level;
-        by least squares on the first integral when not given.
-    max_iterations : int
-        Newton iterations before giving up.
-    max_step : float
-        Angle updates longer than this (radians, max norm) are shortened to it, per level.
-    accuracy : float
-        A level has converged once the next update is predicted (from the
-        quadratic contraction of the last two) below this, in radians; the
-        default, 1e-16, is round-off.  Callers that need the angles only to a
-        looser accuracy (a tolerance solve aiming at 1e-4, say) save an
-        iteration with a larger value.
-    check : bool
-        Validate the arguments (internal callers that built them pass False).
-    with_signs : bool
-        Also return the sign of the Newton Jacobian's determinant per level.
-
-    Returns
-    -------
-    list of RawSolution
-        One per level, ``multipliers`` = (lam,) or (lam, F).  Each level converges
-        or fails on its own (``success``; ``status`` says why).
-    signs : ndarray, shape (levels,)
-        Only with ``with_signs``: sign(det) of the Newton Jacobian at the last
-        iterate; ``STABLE_SIGN[control] * (-1)^(unstable directions)`` at an
-        equilibrium (the parity of the reduced-Hessian inertia).
-    """
-    specs = list(specs)
-    if check:
-        if len(specs) == 0 or len(thetas) != len(specs) or len(params) != len(specs):
-            raise ValueError("specs, thetas and params: one of each per level, at least one level")
-        for sp, th, pr in zip(specs, thetas, params):
-            if not isinstance(sp, ModelSpec):
-                raise TypeError(f"specs: expected ModelSpec, got {type(sp).__name__}")
-            if np.shape(th) != (sp.segments,) or not np.all(np.isfinite(th)):
-                raise ValueError(f"thetas: expected {sp.segments} finite angles for N = {sp.segments}")
-            size = sp.segments + 6 + 4 * len(sp.veins)
-            if np.shape(pr) != (size,):
-                raise ValueError(f"params: expected shape ({size},) for N = {sp.segments}"
-                                 + (f" with {len(sp.veins)} vein(s)" if sp.veins else ""))
-    if check and not (1e-16 <= accuracy <= 1e-6):
-        raise ValueError(f"accuracy must lie in [1e-16, 1e-6], got {accuracy}")
-    res = _newton(specs, thetas, params, lams, forces, max_iterations, max_step, accuracy)
-    st, u, q = res.stack, res.u, res.q
-    th, xs, ys = u[0::3], u[1::3], u[2::3]
-    lam = q[:, 1] + 0.5 * st.pressure * xs[st.ends]
-    out = []
-    for k, (sp, pr) in enumerate(zip(specs, params)):
-        a, b = st.offsets[k], st.offsets[k + 1]
-        x = np.concatenate([[0.0], xs[a:b]])
-        y = np.concatenate([[0.0], ys[a:b]])
-        force = float(q[k, 2])
-        mult = np.array([lam[k], force]) if sp.control == "displacement" else np.array([lam[k]])
-        out.append(RawSolution(theta=th[a:b].copy(), x=x, y=y, force=force, reaction=float(lam[k]),
-                               objective=float("nan"), status=res.status[k], success=bool(res.ok[k]), nit=res.nit,
-                               wall_time=res.elapsed, multipliers=mult, parameters=np.asarray(pr, dtype=float),
-                               spec=sp))
-    return (out, res.sign) if with_signs else out
 
 
 #: sign(det) of the Newton Jacobian at a stable equilibrium (an even number of unstable directions)
@@ -247,3 +179,258 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     return _Result(stack=st, u=u, q=q, ok=ok, sign=sign, status=status, nit=it, elapsed=elapsed, done=done,
                    failed=failed, last_step=np.where(failed, np.inf, last))
 
+
+class Polished:
+    """The equilibria Newton found near the starts of a stack of levels (:func:`polish`).
+
+    Each level converges or fails on its own.  The per-level arrays are read-only views of
+    the iteration's result; :attr:`raws` builds the :class:`~wingopt.solvers.RawSolution`
+    of every level on first use.
+
+    Attributes
+    ----------
+    success : bool
+        Every level converged to its equations at round-off (or at the ``accuracy`` asked).
+    status : str
+        :data:`STATUS` when every level converged, else the first failing level's status.
+    message : str
+        What happened, in words.
+    nit : int
+        Newton iterations (the same for every level of the stack).
+    level_success : ndarray of bool, shape (levels,)
+    level_status : tuple of str
+        Per level: ``Scene_Newton_Converged``, ``Newton_Maximum_Iterations``,
+        ``Newton_Singular_Jacobian``, ``Newton_Diverged`` or ``Newton_Residual_Too_Large``.
+    signs : ndarray, shape (levels,)
+        sign(det) of the Newton Jacobian at the last iterate:
+        ``STABLE_SIGN[control] * (-1)^(unstable directions)`` at an equilibrium.
+    last_step : ndarray, shape (levels,)
+        Length (radians, max norm) of each level's last Newton step (inf for a failed level).
+    forces : ndarray, shape (levels,)
+        The end force F of each level (given under load control, solved for under displacement control).
+
+    Examples
+    --------
+    A uniform margin pinched under load control (F = 1, L = 1).  Newton is a root
+    finder: from a deep arc it finds the stable wing, from a shallow one the straight
+    rod, an equilibrium with one unstable direction:
+
+    >>> import numpy as np
+    >>> from wingopt.discretisation import ModelSpec, Parameters
+    >>> from wingopt.solvers import polish
+    >>> n = 40
+    >>> spec = ModelSpec(segments=n)
+    >>> params = Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.0, None, None, None)
+    >>> arc = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    >>> wing = polish([spec], [2.0 * arc], [params])
+    >>> wing.success, wing.status, bool(wing.stable_parity[0]), wing.unstable_directions(0)
+    (True, 'Scene_Newton_Converged', True, 0)
+    >>> round(float(wing.raws[0].x[-1]), 4), bool(abs(wing.raws[0].y[-1]) < 1e-12)
+    (0.0592, True)
+    >>> rod = polish([spec], [1.0 * arc], [params])
+    >>> rod.success, bool(rod.stable_parity[0]), rod.unstable_directions(0), round(float(rod.raws[0].x[-1]), 6)
+    (True, False, 1, 1.0)
+    """
+
+    __slots__ = ("_res", "_specs", "_params", "_raws")
+
+    def __init__(self, result: _Result, specs, params):
+        self._res, self._specs, self._params, self._raws = result, specs, params, None
+
+    @property
+    def success(self) -> bool:
+        return bool(self._res.ok.all())
+
+    @property
+    def level_success(self) -> np.ndarray:
+        return _readonly(self._res.ok)
+
+    @property
+    def level_status(self) -> tuple:
+        return tuple(self._res.status)
+
+    @property
+    def status(self) -> str:
+        return next((s for s in self._res.status if s != STATUS), STATUS)
+
+    @property
+    def message(self) -> str:
+        res = self._res
+        done = int(res.ok.sum())
+        text = f"{done} of {res.ok.size} level(s) converged after {res.nit} Newton iteration(s)"
+        return text if self.success else f"{text}; {self.status}"
+
+    @property
+    def nit(self) -> int:
+        return int(self._res.nit)
+
+    @property
+    def signs(self) -> np.ndarray:
+        return _readonly(self._res.sign)
+
+    @property
+    def stable_parity(self) -> np.ndarray:
+        """Per level: the Jacobian's sign is that of a stable solution (an even number of unstable directions)."""
+        return np.array([sg == STABLE_SIGN[sp.control] for sp, sg in zip(self._specs, self._res.sign)])
+
+    @property
+    def last_step(self) -> np.ndarray:
+        return _readonly(self._res.last_step)
+
+    @property
+    def forces(self) -> np.ndarray:
+        return _readonly(self._res.q[:, 2])
+
+    def theta(self, k: int) -> np.ndarray:
+        """Segment angles of level ``k``, shape (N_k,) (a copy)."""
+        return self._res.theta(k)
+
+    @property
+    def raws(self) -> tuple:
+        """One :class:`~wingopt.solvers.RawSolution` per level, ``multipliers`` = (lam,) or (lam, F)."""
+        if self._raws is None:
+            self._raws = tuple(_raw_solutions(self._res, self._specs, self._params))
+        return self._raws
+
+    def unstable_directions(self, k: int = 0) -> int:
+        """Unstable directions of level ``k`` (:func:`~wingopt.solvers.scene_stability.unstable_directions`)."""
+        return unstable_directions(self.raws[k])
+
+    def __repr__(self) -> str:
+        return f"Polished({self.status}, levels={[sp.segments for sp in self._specs]}, nit={self.nit})"
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def _check_levels(specs, thetas, params, accuracy):
+    if len(specs) == 0 or len(thetas) != len(specs) or len(params) != len(specs):
+        raise ValueError("specs, thetas and params: one of each per level, at least one level")
+    for sp, th, pr in zip(specs, thetas, params):
+        if not isinstance(sp, ModelSpec):
+            raise TypeError(f"specs: expected ModelSpec, got {type(sp).__name__}")
+        if np.shape(th) != (sp.segments,) or not np.all(np.isfinite(th)):
+            raise ValueError(f"thetas: expected {sp.segments} finite angles for N = {sp.segments}")
+        size = sp.segments + 6 + 4 * len(sp.veins)
+        if np.shape(pr) != (size,):
+            raise ValueError(f"params: expected shape ({size},) for N = {sp.segments}"
+                             + (f" with {len(sp.veins)} vein(s)" if sp.veins else ""))
+    if not (1e-16 <= accuracy <= 1e-6):
+        raise ValueError(f"accuracy must lie in [1e-16, 1e-6], got {accuracy}")
+
+
+def polish(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
+           max_step: float = 0.5, accuracy: float = 1e-16, check: bool = True) -> Polished:
+    """The equilibria near these starts, polished by Newton: several independent levels of any scene at once.
+
+    The solvers' one entry point for "the equilibrium near this start": Newton on the
+    first-integral form of the discrete equations (the module docstring), a root finder,
+    so it finds the equilibrium near the start whether or not it is stable
+    (:attr:`Polished.stable_parity`, :meth:`Polished.unstable_directions`).
+
+    Parameters
+    ----------
+    specs : sequence of ModelSpec
+        One per level (any ends, control, pressure and veins; the formulation is ignored:
+        the equations are the same).  Every level of one call has the same number of veins.
+    thetas : sequence of ndarray, shapes (N_k,)
+        Starting segment angles, one per level.
+    params : sequence of ndarray, shapes (N_k + 6 + 4 V,)
+        Packed parameters (:meth:`wingopt.discretisation.Parameters.pack`).
+    lams, forces : sequence of float, optional
+        Starting reaction lam (and force under displacement control) per level;
+        by least squares on the first integral when not given.
+    max_iterations : int
+        Newton iterations before giving up (a few, with :attr:`Polished.last_step`, for a
+        scan that only needs to know which starts are near an equilibrium).
+    max_step : float
+        Angle updates longer than this (radians, max norm) are shortened to it, per level.
+    accuracy : float
+        A level has converged once the next update is predicted (from the
+        quadratic contraction of the last two) below this, in radians; the
+        default, 1e-16, is round-off.  Callers that need the angles only to a
+        looser accuracy (a tolerance solve aiming at 1e-4, say) save an
+        iteration with a larger value.
+    check : bool
+        Validate the arguments (internal callers that built them pass False).
+
+    Returns
+    -------
+    Polished
+        Per level success, status, the Jacobian's sign, the last step, and the
+        :class:`~wingopt.solvers.RawSolution` of each level.
+
+    Examples
+    --------
+    Two resolutions of a clamped-pinned margin under pressure in one call (F = 1, L = 1):
+
+    >>> import numpy as np
+    >>> from wingopt.discretisation import ModelSpec, Parameters
+    >>> specs, params, starts = [], [], []
+    >>> for n in (20, 40):
+    ...     specs.append(ModelSpec(segments=n, start="clamped", pressure=True))
+    ...     params.append(Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.5, None, 1.0, None))
+    ...     starts.append(np.cos(np.pi * (np.arange(n) + 0.5) / n))
+    >>> eq = polish(specs, starts, params)
+    >>> eq.success, eq.level_status, eq.stable_parity.tolist()
+    (True, ('Scene_Newton_Converged', 'Scene_Newton_Converged'), [True, True])
+    >>> [round(float(r.x[-1]), 3) for r in eq.raws]          # the chord, converging as 1/N^2
+    [0.347, 0.357]
+    """
+    specs = list(specs)
+    if check:
+        _check_levels(specs, thetas, params, accuracy)
+    return Polished(_newton(specs, thetas, params, lams, forces, max_iterations, max_step, accuracy), specs, params)
+
+
+def _raw_solutions(res: _Result, specs, params) -> list:
+    """The :class:`~wingopt.solvers.RawSolution` of every level of a Newton result."""
+    st, u, q = res.stack, res.u, res.q
+    th, xs, ys = u[0::3], u[1::3], u[2::3]
+    lam = q[:, 1] + 0.5 * st.pressure * xs[st.ends]
+    out = []
+    for k, (sp, pr) in enumerate(zip(specs, params)):
+        a, b = st.offsets[k], st.offsets[k + 1]
+        x = np.concatenate([[0.0], xs[a:b]])
+        y = np.concatenate([[0.0], ys[a:b]])
+        force = float(q[k, 2])
+        mult = np.array([lam[k], force]) if sp.control == "displacement" else np.array([lam[k]])
+        out.append(RawSolution(theta=th[a:b].copy(), x=x, y=y, force=force, reaction=float(lam[k]),
+                               objective=float("nan"), status=res.status[k], success=bool(res.ok[k]), nit=res.nit,
+                               wall_time=res.elapsed, multipliers=mult, parameters=np.asarray(pr, dtype=float),
+                               spec=sp))
+    return out
+
+
+def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
+                 max_step: float = 0.5, accuracy: float = 1e-16, check: bool = True, with_signs: bool = False):
+    """:func:`polish` returning the levels' :class:`~wingopt.solvers.RawSolution` as a list.
+
+    Parameters as for :func:`polish`; with ``with_signs`` also the sign of the Newton
+    Jacobian's determinant per level (:attr:`Polished.signs`).
+
+    Returns
+    -------
+    list of RawSolution
+        One per level.  Each level converges or fails on its own (``success``;
+        ``status`` says why).
+    signs : ndarray, shape (levels,)
+        Only with ``with_signs``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.discretisation import ModelSpec, Parameters
+    >>> n = 30
+    >>> params = Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.0, None, None, None)
+    >>> (raw,) = solve_levels([ModelSpec(segments=n)], [np.cos(np.pi * (np.arange(n) + 0.5) / n)], [params])
+    >>> raw.success, raw.status
+    (True, 'Scene_Newton_Converged')
+    """
+    got = polish(specs, thetas, params, lams=lams, forces=forces, max_iterations=max_iterations,
+                 max_step=max_step, accuracy=accuracy, check=check)
+    out = list(got.raws)
+    return (out, got._res.sign) if with_signs else out

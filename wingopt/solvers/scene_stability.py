@@ -11,9 +11,13 @@ import scipy.linalg as sla
 
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
-from wingopt.solvers.stability import _reduce_by_householder, tridiagonal_lowrank_inertia
+from wingopt.solvers.stability import (
+    negative_count,
+    reduce_to_tangent_space,
+    tridiagonal_lowrank_inertia,
+)
 
-__all__ = ["kkt_residual", "lagrangian_hessian", "stability"]
+__all__ = ["kkt_residual", "lagrangian_hessian", "stability", "unstable_directions"]
 
 
 def _unpack(spec: ModelSpec, params: np.ndarray):
@@ -75,6 +79,31 @@ def _vein_geometry(spec: ModelSpec, params: np.ndarray, th: np.ndarray, x: np.nd
         yield jac, c, d / rho, t, rho
 
 
+def _angle_terms(raw: RawSolution):
+    """The p = 0 model's Hessian in the angles (tridiagonal) and the constraint Jacobian of a solution.
+
+    Returns (theta, h, cos theta, sin theta, diagonal (N,), kappa_j / h (N - 1,) -- the
+    off-diagonal is its negative -- and J (m, N)).
+    """
+    spec = raw.spec
+    kappa, _, _, _, _, _ = _unpack(spec, raw.parameters)
+    th = np.asarray(raw.theta, dtype=float)
+    n = th.size
+    h = 1.0 / n
+    c, s = np.cos(th), np.sin(th)
+    kin = kappa[1:n] / h
+    diag = np.zeros(n)
+    diag[1:] += kin
+    diag[:-1] += kin
+    if spec.start == "clamped":
+        diag[0] += 2 * kappa[0] / h
+    if spec.end == "clamped":
+        diag[-1] += 2 * kappa[n] / h
+    diag += -raw.force * h * c - raw.reaction * h * s
+    J = (h * c)[None, :] if spec.control == "load" else np.vstack([h * c, -h * s])
+    return th, h, c, s, diag, kin, J
+
+
 def lagrangian_hessian(raw: RawSolution) -> tuple[np.ndarray, np.ndarray]:
     """Hessian of the Lagrangian in the segment angles and the constraint Jacobian.
 
@@ -93,20 +122,9 @@ def lagrangian_hessian(raw: RawSolution) -> tuple[np.ndarray, np.ndarray]:
         d y_N / d theta (and d x_N / d theta under displacement control).
     """
     spec = raw.spec
-    kappa, _, pressure, _, _, _ = _unpack(spec, raw.parameters)
-    th = np.asarray(raw.theta, dtype=float)
+    _, _, pressure, _, _, _ = _unpack(spec, raw.parameters)
+    th, h, c, s, diag, kin, J = _angle_terms(raw)
     n = th.size
-    h = 1.0 / n
-    c, s = np.cos(th), np.sin(th)
-    kin = kappa[1:n] / h
-    diag = np.zeros(n)
-    diag[1:] += kin
-    diag[:-1] += kin
-    if spec.start == "clamped":
-        diag[0] += 2 * kappa[0] / h
-    if spec.end == "clamped":
-        diag[-1] += 2 * kappa[n] / h
-    diag += -raw.force * h * c - raw.reaction * h * s
     p = pressure if spec.pressure else 0.0
     if p:
         S = np.outer(s, c) - np.outer(c, s)                 # sin(theta_m - theta_n)
@@ -128,7 +146,6 @@ def lagrangian_hessian(raw: RawSolution) -> tuple[np.ndarray, np.ndarray]:
             pj = jac - np.outer(e, e @ jac)
             H += (t / rho) * (jac.T @ pj)
             H[np.diag_indices(n)] -= t * cw * h * (e[0] * c + e[1] * s)
-    J = (h * c)[None, :] if spec.control == "load" else np.vstack([h * c, -h * s])
     return H, J
 
 
@@ -154,7 +171,7 @@ def stability(raw: RawSolution, eigenvalue: bool = False) -> tuple[int, float]:
     if raw.spec.veins and not raw.spec.pressure and not eigenvalue:
         return _vein_inertia(raw), float("nan")
     H, J = lagrangian_hessian(raw)
-    R = _reduce_by_householder(H, J.copy())
+    R = reduce_to_tangent_space(H, J.copy())
     if not eigenvalue:
         try:
             sla.cholesky(R, lower=True, check_finite=False)
@@ -162,32 +179,60 @@ def stability(raw: RawSolution, eigenvalue: bool = False) -> tuple[int, float]:
         except np.linalg.LinAlgError:
             pass
     ev = sla.eigvalsh(R, check_finite=False)
-    scale = max(1.0, float(np.max(np.abs(ev))))
-    return int(np.sum(ev < -1e-11 * scale)), float(ev[0] * raw.spec.segments)
+    return negative_count(ev), float(ev[0] * raw.spec.segments)
+
+
+def unstable_directions(raw: RawSolution) -> int:
+    """The number of unstable directions of a solution (the reduced-Hessian inertia of :func:`stability`).
+
+    O(N) for scenes without pressure, with or without veins (a Sturm count of the
+    tridiagonal Hessian in the angles, with the veins as low-rank terms); dense
+    (:func:`stability`) with pressure, whose area term couples every pair of segments.
+
+    Parameters
+    ----------
+    raw : RawSolution
+        A solution with its ``spec`` and ``parameters``.
+
+    Returns
+    -------
+    int
+        0 for a stable equilibrium; -1 when the count could not be made (a nearly
+        singular Hessian beyond 1500 segments).
+
+    Examples
+    --------
+    The straight rod under an end force above the first buckling load is unstable:
+
+    >>> import numpy as np
+    >>> from wingopt.discretisation import ModelSpec, Parameters
+    >>> from wingopt.solvers import RawSolution
+    >>> n = 20
+    >>> spec = ModelSpec(segments=n)
+    >>> params = Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.0, None, None, None)
+    >>> rod = RawSolution(theta=np.zeros(n), x=np.linspace(0, 1, n + 1), y=np.zeros(n + 1), force=1.0,
+    ...                   reaction=0.0, objective=0.0, status="", success=True, nit=0, wall_time=0.0,
+    ...                   parameters=params, spec=spec)
+    >>> unstable_directions(rod) == stability(rod)[0] > 0
+    True
+    """
+    if raw.spec is None or raw.parameters is None:
+        raise ValueError("raw: stability needs a solution with its spec and parameters")
+    if not raw.spec.pressure:
+        return _vein_inertia(raw)
+    return stability(raw)[0]
 
 
 def _vein_inertia(raw: RawSolution) -> int:
-    """The reduced-Hessian inertia of a vein scene without pressure in O(N).
+    """The reduced-Hessian inertia of a scene without pressure (with or without veins) in O(N).
 
     Its Hessian in the angles is the tridiagonal one of the p = 0 model, plus per vein a
     diagonal and a rank-one term t/|r_v - b| (J_v^T e_perp)(J_v^T e_perp)^T (see
     :func:`lagrangian_hessian`): :func:`~wingopt.solvers.stability.tridiagonal_lowrank_inertia`.
     """
     spec = raw.spec
-    kappa, _, _, _, _, _ = _unpack(spec, raw.parameters)
-    th = np.asarray(raw.theta, dtype=float)
+    th, h, c, s, diag, kin, J = _angle_terms(raw)
     n = th.size
-    h = 1.0 / n
-    c, s = np.cos(th), np.sin(th)
-    kin = kappa[1:n] / h
-    diag = np.zeros(n)
-    diag[1:] += kin
-    diag[:-1] += kin
-    if spec.start == "clamped":
-        diag[0] += 2 * kappa[0] / h
-    if spec.end == "clamped":
-        diag[-1] += 2 * kappa[n] / h
-    diag += -raw.force * h * c - raw.reaction * h * s
     x = np.concatenate([[0.0], np.cumsum(h * c)])
     y = np.concatenate([[0.0], np.cumsum(h * s)])
     cols, weights = [], []
@@ -196,6 +241,5 @@ def _vein_inertia(raw: RawSolution) -> int:
         if t > 0:
             cols.append(-e[1] * jac[0] + e[0] * jac[1])
             weights.append(t / rho)
-    J = (h * c)[None, :] if spec.control == "load" else np.vstack([h * c, -h * s])
     A = np.column_stack(cols) if cols else np.zeros((n, 0))
     return tridiagonal_lowrank_inertia(diag, -kin, A, np.array(weights), J)

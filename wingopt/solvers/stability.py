@@ -11,7 +11,8 @@ from scipy.linalg.lapack import dpttrf as _pttrf
 
 from ..discretisation.kinematics import ModelSpec
 
-__all__ = ["reduced_inertia", "tridiagonal_inertia", "tridiagonal_lowrank_inertia", "ldlt_pivots"]
+__all__ = ["reduced_inertia", "tridiagonal_inertia", "tridiagonal_lowrank_inertia", "ldlt_pivots",
+           "reduce_to_tangent_space", "negative_count"]
 
 log = logging.getLogger(__name__)
 
@@ -98,10 +99,33 @@ def _tridiagonal_parts(H):
     return H.diagonal(0).copy(), H.diagonal(1).copy()
 
 
-def _reduce_by_householder(H: np.ndarray, J: np.ndarray) -> np.ndarray:
+def reduce_to_tangent_space(H: np.ndarray, J: np.ndarray) -> np.ndarray:
     """Q^T H Q restricted to the null space of J, with Q the Householder QR factor of J^T.
 
-    Applies the m reflectors from both sides in O(m n^2), shape (n - m, n - m).
+    Applies the m reflectors from both sides in O(m n^2).  ``H`` is overwritten (pass a
+    copy to keep it); ``J`` is not.
+
+    Parameters
+    ----------
+    H : ndarray, shape (n, n)
+        A symmetric matrix (the Hessian of the Lagrangian).
+    J : ndarray, shape (m, n)
+        The constraint Jacobian (full row rank).
+
+    Returns
+    -------
+    ndarray, shape (n - m, n - m)
+        The symmetric reduced matrix; its inertia is that of ``H`` on the tangent space
+        ``J v = 0``.
+
+    Examples
+    --------
+    On the plane x + y + z = 0 the quadratic form diag(1, 2, -3) is indefinite:
+
+    >>> import numpy as np
+    >>> R = reduce_to_tangent_space(np.diag([1.0, 2.0, -3.0]), np.ones((1, 3)))
+    >>> R.shape, negative_count(np.linalg.eigvalsh(R))
+    ((2, 2), 1)
     """
     A = J.T.copy()
     n, m = A.shape
@@ -120,6 +144,37 @@ def _reduce_by_householder(H: np.ndarray, J: np.ndarray) -> np.ndarray:
         H[k:, :] -= 2.0 * np.outer(v, vH)
     R = H[m:, m:]
     return 0.5 * (R + R.T)
+
+
+def negative_count(ev: np.ndarray) -> int:
+    """The number of eigenvalues ``ev`` below -1e-11 times the largest magnitude (at least 1).
+
+    The unstable directions of a reduced Hessian with these eigenvalues: round-off
+    around a zero eigenvalue does not count.
+
+    Examples
+    --------
+    >>> negative_count(np.array([-2.0, -1e-14, 0.5, 3.0]))
+    1
+    """
+    return int(np.sum(ev < -1e-11 * max(1.0, float(np.max(np.abs(ev))))))
+
+
+def _dense_count(H: np.ndarray, J: np.ndarray) -> int:
+    """Unstable directions of H on the null space of J, from all eigenvalues of the reduced matrix."""
+    return negative_count(sla.eigvalsh(reduce_to_tangent_space(H, J.copy()), check_finite=False))
+
+
+def _sturm(a: np.ndarray, b: np.ndarray, scale: float) -> tuple[int, bool]:
+    """Negative eigenvalues of the symmetric tridiagonal (a, b), and whether one is within 1e-11 scale of 0.
+
+    The LDL^T (Sturm) pivots up to 4000 unknowns, LAPACK's bisection beyond.
+    """
+    if a.size <= 4000:         # the Sturm / LDL^T pivots (LAPACK's dpttrf, restarted at each negative pivot)
+        pivots = ldlt_pivots(a, b)
+        return int(np.count_nonzero(pivots < 0)), bool(np.abs(pivots).min() < 1e-11 * scale)
+    neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
+    return int(np.sum(neg < 0)), bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
 
 
 def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -> tuple[int, float]:
@@ -157,7 +212,7 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
         if n > dense_limit and tri is None:
             log.warning("stability: dense reduced Hessian of size %d skipped", n)
             return -1, float("nan")
-        R = _reduce_by_householder(np.array(Hd, dtype=float), np.array(J, dtype=float))
+        R = reduce_to_tangent_space(np.array(Hd, dtype=float), np.array(J, dtype=float))
         try:   # positive definite (the common, stable case): Cholesky is enough for the count
             sla.cholesky(R, lower=True, check_finite=False)
             ev0 = sla.eigvalsh(R, subset_by_index=[0, 0], check_finite=False)[0] if n <= 400 else float("nan")
@@ -165,9 +220,7 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
         except np.linalg.LinAlgError:
             pass
         ev = sla.eigvalsh(R, check_finite=False)
-        scale = max(1.0, float(np.max(np.abs(ev))))
-        neg = int(np.sum(ev < -1e-11 * scale))
-        return neg, float(ev[0] / h)
+        return negative_count(ev), float(ev[0] / h)
     return tridiagonal_inertia(*tri, J), float("nan")
 
 
@@ -239,14 +292,7 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     J = np.atleast_2d(np.asarray(J, dtype=float))
     m = J.shape[0]
     scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
-    if a.size <= 4000:         # the Sturm / LDL^T pivots (LAPACK's dpttrf, restarted at each negative pivot)
-        pivots = ldlt_pivots(a, b)
-        n_neg_h = int(np.count_nonzero(pivots < 0))
-        near_singular = bool(np.abs(pivots).min() < 1e-11 * scale)
-    else:
-        neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
-        n_neg_h = int(np.sum(neg < 0))
-        near_singular = bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
+    n_neg_h, near_singular = _sturm(a, b, scale)
     if not near_singular:
         _, _, _, X, info = sla.lapack.dgtsv(b, a, b, J.T)        # H^-1 J^T (partial pivoting)
         # |H^-1 J^T| far beyond |J| / |H| means an eigenvalue of H near 0 (a tiny pivot need not show it)
@@ -257,14 +303,10 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
         if a.size > 1500:
             log.warning("stability: singular tridiagonal Hessian of size %d; not assessed", a.size)
             return -1
-        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
-        ev = sla.eigvalsh(_reduce_by_householder(H, J.copy()), check_finite=False)
-        return int(np.sum(ev < -1e-11 * max(1.0, float(np.max(np.abs(ev))))))
+        return _dense_count(np.diag(a) + np.diag(b, 1) + np.diag(b, -1), J)
     S = J @ X
     n_pos_s = int(S[0, 0] > 0) if m == 1 else int(np.sum(np.linalg.eigvalsh(0.5 * (S + S.T)) > 0))
     return int(n_neg_h) + n_pos_s - m
-
-
 
 
 def tridiagonal_lowrank_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, A: np.ndarray,
@@ -305,14 +347,7 @@ def tridiagonal_lowrank_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, 
     m, r = J.shape[0], w.size
     scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
     B = np.hstack([A, J.T])
-    if a.size <= 4000:
-        pivots = ldlt_pivots(a, b)
-        n_neg_t = int(np.count_nonzero(pivots < 0))
-        near_singular = bool(np.abs(pivots).min() < 1e-11 * scale)
-    else:
-        neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
-        n_neg_t = int(np.sum(neg < 0))
-        near_singular = bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
+    n_neg_t, near_singular = _sturm(a, b, scale)
     if not near_singular:
         _, _, _, X, info = sla.lapack.dgtsv(b, a, b, B)          # T^-1 B (partial pivoting)
         near_singular = info != 0 or not (np.max(np.abs(X)) * scale < 1e12 * max(np.max(np.abs(B)), 1e-300))
@@ -320,9 +355,7 @@ def tridiagonal_lowrank_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, 
         if a.size > 1500:
             log.warning("stability: singular tridiagonal Hessian of size %d; not assessed", a.size)
             return -1
-        H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1) + (A * w) @ A.T
-        ev = sla.eigvalsh(_reduce_by_householder(H, J.copy()), check_finite=False)
-        return int(np.sum(ev < -1e-11 * max(1.0, float(np.max(np.abs(ev))))))
+        return _dense_count(np.diag(a) + np.diag(b, 1) + np.diag(b, -1) + (A * w) @ A.T, J)
     E = np.zeros((r + m, r + m))
     E[np.arange(r), np.arange(r)] = -1.0 / w
     S = E - B.T @ X
