@@ -41,7 +41,34 @@ threadpoolctl.register(_CasadiOpenBLAS)
 
 
 def thread_count(n: int | None = None) -> int:
-    """The thread limit: ``n``, else ``$WINGOPT_THREADS``, else 1 (0: no limit)."""
+    """The thread limit: ``n``, else ``$WINGOPT_THREADS``, else 1 (0: no limit).
+
+    A ``WINGOPT_THREADS`` that is not an integer is logged and read as 1.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``n`` not an integer, or negative.
+
+    Examples
+    --------
+    >>> import os
+    >>> from unittest import mock
+    >>> from wingopt.threads import thread_count
+    >>> thread_count(4), thread_count(0)
+    (4, 0)
+    >>> with mock.patch.dict(os.environ, {"WINGOPT_THREADS": "2"}):
+    ...     thread_count()
+    2
+    >>> with mock.patch.dict(os.environ):
+    ...     _ = os.environ.pop("WINGOPT_THREADS", None)
+    ...     thread_count()                                   # the default
+    1
+    >>> thread_count(-1)
+    Traceback (most recent call last):
+    ...
+    ValueError: n must be >= 0 (0: no limit), got -1
+    """
     if n is None:
         raw = os.environ.get("WINGOPT_THREADS", "1")
         try:
@@ -59,11 +86,21 @@ def thread_count(n: int | None = None) -> int:
 def limit_threads(n: int | None = None):
     """A context manager limiting the BLAS and OpenMP pools to ``n`` threads (see :func:`thread_count`).
 
+    The pools are restored on leaving.  ``n = 0`` (or ``WINGOPT_THREADS=0``) gives a
+    context that changes nothing.
+
     Examples
     --------
+    Inside, every pool threadpoolctl finds (numpy's and scipy's OpenBLAS, and CasADi's,
+    which the context loads) runs one thread:
+
+    >>> import threadpoolctl
     >>> from wingopt.threads import limit_threads
     >>> with limit_threads(1):
-    ...     pass
+    ...     {pool["num_threads"] for pool in threadpoolctl.threadpool_info()}
+    {1}
+    >>> limit_threads(0)
+    <contextlib.nullcontext object at 0x...>
     """
     n = thread_count(n)
     if n == 0:
@@ -74,7 +111,22 @@ def limit_threads(n: int | None = None):
 
 
 def limited(fn):
-    """Decorator: run ``fn`` inside :func:`limit_threads` (for entry points: the CLI, batch workers)."""
+    """Decorator: run ``fn`` inside :func:`limit_threads` (for entry points: the CLI, batch workers).
+
+    The limit is read from ``WINGOPT_THREADS`` at each call.
+
+    Examples
+    --------
+    >>> import os, threadpoolctl
+    >>> from unittest import mock
+    >>> from wingopt.threads import limited
+    >>> @limited
+    ... def pool_sizes():
+    ...     return {pool["num_threads"] for pool in threadpoolctl.threadpool_info()}
+    >>> with mock.patch.dict(os.environ, {"WINGOPT_THREADS": "1"}):
+    ...     pool_sizes(), pool_sizes.__name__
+    ({1}, 'pool_sizes')
+    """
 
     @functools.wraps(fn)
     def run(*args, **kwargs):

@@ -270,6 +270,21 @@ def bvp_peer(kappa, force=1.0, chord=None, tol=1e-6, guess=None, nodes=50, *,
         Same attributes as :func:`shoot`, arrays of shape ``(n_out,)``; ``sample``
         uses the collocation interpolant; ``nfev`` counts right-hand-side calls;
         ``mesh_size`` is the final mesh (use it as ``nodes`` for a warm restart).
+
+    Examples
+    --------
+    The uniform rod at the closed form's force (load control), then at its chord
+    (displacement control, the force solved for):
+
+    >>> import numpy as np
+    >>> from wingopt.references import bvp_peer, elliptic_uniform
+    >>> exact = elliptic_uniform(np.pi / 2, kappa=0.1)
+    >>> ref = bvp_peer(0.1, force=exact.force, n_out=101)
+    >>> ref.success, bool(abs(ref.chord - exact.chord) < 1e-6), round(ref.phi0, 5)
+    (True, True, 1.5708)
+    >>> held = bvp_peer(0.1, chord=exact.chord, n_out=101)
+    >>> held.success, bool(abs(held.force - exact.force) < 1e-6)
+    (True, True)
     """
     started = time.perf_counter()
     K = Kappa(kappa)
@@ -463,6 +478,22 @@ def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=10
         ``nfev`` (right-hand-side calls), ``wall_time``, arrays of shape
         ``(n_out,)``, ``reaction`` = lam, ``moment0`` = ``m(0)``, ``mesh_size`` (use
         it as ``nodes`` for a warm restart) and ``sample`` on the interpolant.
+
+    Examples
+    --------
+    A clamped start under pressure, in the user's units (L = 2): the peer's result is
+    nondimensional, so its chord is compared with ``wingopt.solve``'s divided by L:
+
+    >>> import wingopt
+    >>> from wingopt.references import bvp_scene_peer
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.2, length=2.0), force=4.0,
+    ...                       pressure=0.5, start="clamped", start_angle=1.2)
+    >>> ref = bvp_scene_peer(scene, n_out=101)
+    >>> shape = wingopt.solve(scene, tolerance=1e-6)
+    >>> ref.success, round(ref.chord, 4), bool(abs(ref.chord - shape.chord / scene.length) < 1e-5)
+    (True, 0.6157, True)
+    >>> round(ref.phi0, 6), bool(ref.moment0 > 0), bool(ref.first_integral_residual < 1e-6)
+    (1.2, True, True)
     """
     started = time.perf_counter()
     if not isinstance(scene, Scene):

@@ -61,6 +61,28 @@ class EllipticSolution:
         0 (nothing is iterated).
     wall_time : float
         Seconds spent in :func:`~wingopt.references.elliptic_uniform`.
+
+    Examples
+    --------
+    At ``phi(0) = pi/2``, ``m = sin^2(pi/4) = 1/2``; the force ratio and the chord are
+    the closed forms ``(2K/pi)^2`` and ``2E/K - 1`` of scipy's complete integrals:
+
+    >>> import numpy as np
+    >>> from scipy import special
+    >>> from wingopt.references import elliptic_uniform
+    >>> sol = elliptic_uniform(np.pi / 2, kappa=0.1)
+    >>> K, E = special.ellipk(0.5), special.ellipe(0.5)
+    >>> round(sol.m, 12), round(sol.force_ratio, 4), round(float(2 * K / np.pi) ** 2, 4)
+    (0.5, 1.3932, 1.3932)
+    >>> round(sol.force / (np.pi ** 2 * 0.1), 4)            # F / F_cr, F_cr = pi^2 kappa / L^2
+    1.3932
+    >>> round(sol.chord, 4), round(float(2 * E / K - 1), 4), round(sol.y_max, 4)
+    (0.4569, 0.4569, 0.3814)
+    >>> x, y, phi = sol.sample(np.array([0.5, 1.0]))          # the top of the arch, the far end
+    >>> np.round(y, 4).tolist(), np.round(phi, 4).tolist()
+    ([0.3814, 0.0], [0.0, -1.5708])
+    >>> sol.success, sol.status.name, sol.nfev
+    (True, 'SUCCESS', 0)
     """
 
     alpha: float
@@ -124,7 +146,16 @@ def _ellipeinc(phi, m: float) -> np.ndarray:
 
 
 def elliptic_fields(m: float, s: np.ndarray):
-    """Closed-form ``(x, y, phi, phi')`` of the first mode with parameter ``m``, each of the shape of ``s``."""
+    """Closed-form ``(x, y, phi, phi')`` of the first mode with parameter ``m``, each of the shape of ``s``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.references.elliptic import elliptic_fields
+    >>> x, y, phi, dphi = elliptic_fields(0.5, np.array([0.0, 0.5, 1.0]))
+    >>> np.round(phi, 6).tolist(), np.round(dphi, 6).tolist()[::2]     # phi(0) = pi/2, no end moments
+    ([1.570796, 0.0, -1.570796], [0.0, 0.0])
+    """
     k = math.sqrt(m)
     K = float(special.ellipk(m))
     E = float(special.ellipe(m))
@@ -226,6 +257,19 @@ def elliptic_alpha_for_force(force, kappa=1.0) -> float:
     ------
     ValueError
         If ``force <= pi^2 kappa`` (below buckling only the straight rod exists).
+
+    Examples
+    --------
+    The inverse of :func:`elliptic_uniform`'s force:
+
+    >>> from wingopt.references import elliptic_alpha_for_force, elliptic_uniform
+    >>> alpha = elliptic_alpha_for_force(2.0, kappa=0.1)
+    >>> round(alpha, 4), round(elliptic_uniform(alpha, kappa=0.1).force, 10)
+    (2.1907, 2.0)
+    >>> elliptic_alpha_for_force(0.9, kappa=0.1)
+    Traceback (most recent call last):
+    ...
+    ValueError: force must exceed the buckling force pi^2 kappa = 0.98696 for a buckled first mode, got 0.9
     """
     force = real("force", force)
     kappa = real("kappa", kappa, positive=True)

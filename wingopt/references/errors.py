@@ -21,6 +21,32 @@ def max_shape_error(s, x, y, ref) -> float:
     -------
     float
         ``max_i sqrt((x_i - x_ref(s_i))^2 + (y_i - y_ref(s_i))^2)``.
+
+    Raises
+    ------
+    ValueError
+        ``s``, ``x``, ``y`` not 1-D of one length.
+    TypeError
+        ``ref`` neither has ``sample`` nor is callable.
+
+    Examples
+    --------
+    The paper's explicit Euler shooting against the closed form: first order, so the
+    error halves when the steps double:
+
+    >>> import numpy as np
+    >>> from wingopt.references import elliptic_uniform, euler_shooting, max_shape_error
+    >>> exact = elliptic_uniform(np.pi / 2, kappa=0.1)
+    >>> errors = [max_shape_error(e.s, e.x, e.y, exact)
+    ...           for e in (euler_shooting(0.1, exact.force, steps=n) for n in (200, 400))]
+    >>> round(errors[0], 4), round(errors[0] / errors[1], 1)
+    (0.0039, 2.0)
+
+    A callable reference: the distance of the arch from the straight rod is its height:
+
+    >>> straight = lambda s: (s, np.zeros_like(s))
+    >>> round(max_shape_error(exact.s, exact.s, exact.y, straight), 4), round(exact.y_max, 4)
+    (0.3814, 0.3814)
     """
     s = np.asarray(s, dtype=float)
     x = np.asarray(x, dtype=float)

@@ -1,7 +1,9 @@
 """The paper's method: explicit Euler shooting on Eq. (3), ``kappa phi'' + kappa' phi' = -F sin phi``.
 
-First-order accurate (position error about 2/N for N steps); a peer in the
-benchmarks, not an oracle.  Pinned-pinned, p = 0, load control only.
+First-order accurate: the largest position error falls as c/N for N steps, c
+about 0.8 for a low uniform arch (phi(0) = pi/2), 4 for ``asymmetric_bump`` at F = 1
+and 6 for a tall uniform arch (phi(0) = 2.5).  A peer in the benchmarks, not an
+oracle.  Pinned-pinned, p = 0, load control only.
 """
 from __future__ import annotations
 
@@ -114,8 +116,9 @@ def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None
     ``steps`` explicit Euler steps, and searches ``phi(0)`` so that ``y(1) = 0``:
     a vectorised scan over ``(0, pi)`` brackets the roots, ``brentq`` polishes the
     chosen one (nearest to ``phi0_hint``, else the first with the margin above
-    the chord).  First-order accurate (position error about 2/N).  ``kappa`` must
-    be differentiable: at a jump the ``kappa'`` term is inconsistent.
+    the chord).  First-order accurate (position error c/N, c from about 1 to 6 for
+    wing-like arches; see the module docstring).  ``kappa`` must be differentiable:
+    at a jump the ``kappa'`` term is inconsistent.
 
     Parameters
     ----------
@@ -138,6 +141,28 @@ def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None
         Arrays of shape ``(steps + 1,)`` on the Euler nodes; ``sample`` interpolates
         linearly; ``nfev`` counts Euler trajectories (the vectorised scan as one).
         No sign change of ``y(1)`` gives ``success=False``, ``Status.NOT_CONVERGED``.
+
+    Examples
+    --------
+    Against the closed form of the uniform rod: ``phi(0)`` converges at first order
+    (error about -4.6/N here), the chord at second order:
+
+    >>> import numpy as np
+    >>> from wingopt.references import elliptic_uniform, euler_shooting
+    >>> exact = elliptic_uniform(np.pi / 2, kappa=0.1)
+    >>> coarse, fine = (euler_shooting(0.1, exact.force, steps=n) for n in (200, 400))
+    >>> coarse.success, coarse.x.shape, round(coarse.phi0 - exact.alpha, 3)
+    (True, (201,), -0.023)
+    >>> round((coarse.phi0 - exact.alpha) / (fine.phi0 - exact.alpha), 1)
+    2.0
+    >>> round((coarse.chord - exact.chord) / (fine.chord - exact.chord), 1)
+    4.0
+
+    Below the buckling load there is no wing, and the result says so:
+
+    >>> low = euler_shooting(0.1, force=0.9, steps=200)
+    >>> low.success, low.status.name
+    (False, 'NOT_CONVERGED')
     """
     started = time.perf_counter()
     K = Kappa(kappa)

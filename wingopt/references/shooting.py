@@ -453,6 +453,19 @@ def shoot_all_pinned(kappa, force=1.0, n=721, *, rtol=1e-11, atol=1e-12, method=
     list of ReferenceSolution
         Sorted by ``phi0``; each has ``is_wing`` and ``crossings`` to classify it,
         arrays of shape ``(n_out,)``, and ``nfev``/``wall_time`` of the whole scan.
+
+    Examples
+    --------
+    Just above buckling (F / F_cr = 1 / (pi^2 0.1) = 1.013) the uniform rod has one wing,
+    the closed form's, besides the inverted straight rod (pi) and the wing's mirror
+    image below the chord (2 pi - phi0):
+
+    >>> from wingopt.references import elliptic_alpha_for_force, shoot_all_pinned
+    >>> roots = shoot_all_pinned(0.1, force=1.0, n=181, n_out=101)
+    >>> [(round(float(r.phi0), 3), r.is_wing) for r in roots]
+    [(0.324, True), (3.142, False), (5.96, False)]
+    >>> round(elliptic_alpha_for_force(1.0, kappa=0.1), 3)
+    0.324
     """
     started = time.perf_counter()
     K = Kappa(kappa)

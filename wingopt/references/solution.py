@@ -82,6 +82,28 @@ class ReferenceSolution:
     mesh_size : int or None
         ``bvp``: the final collocation mesh, nodes summed over the stiffness
         segments (a good ``nodes`` for a warm restart); None for the others.
+
+    Examples
+    --------
+    Shooting on the uniform rod at the closed form's force finds the closed form's
+    wing; the result checks itself, classifies the shape and restarts another solve:
+
+    >>> import numpy as np
+    >>> from wingopt.references import elliptic_uniform, shoot
+    >>> exact = elliptic_uniform(np.pi / 2, kappa=0.1)
+    >>> ref = shoot(0.1, force=exact.force, n_out=101)
+    >>> ref.success, ref.status.name, ref.method, (ref.start, ref.end)
+    (True, 'SUCCESS', 'shoot', ('pinned', 'pinned'))
+    >>> bool(ref.residual < 1e-9), bool(abs(ref.chord - exact.chord) < 1e-9)
+    (True, True)
+    >>> ref.is_wing, ref.crossings, ref.reaction               # pinned-pinned: no end reaction
+    (True, 0, 0.0)
+    >>> x, y, phi = ref.sample(1.0)                       # the far end: (chord, 0), phi = -phi(0)
+    >>> round(float(x), 4), bool(abs(y) < 1e-9), round(float(phi), 4)
+    (0.4569, True, -1.5708)
+    >>> stiffer = shoot(0.1, force=1.5, guess=ref)          # parameters as the start
+    >>> stiffer.success, bool(stiffer.phi0 > ref.phi0)
+    (True, True)
     """
 
     success: bool

@@ -116,6 +116,30 @@ def shoot_veins(scene: Scene, *, rtol: float = 1e-12, atol: float = 1e-13, steps
     -------
     ReferenceSolution
         Nondimensional; ``success`` when the end and junction conditions hold to 1e-10.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``scene`` not a Scene, without veins, or not pinned-pinned load control
+        without pressure; ``steps`` not an integer >= 1.
+
+    Examples
+    --------
+    A vein from mid-margin to an anchor on the chord pulls the margin in: the wing gets
+    lower and wider than without it, and ``wingopt.solve`` agrees:
+
+    >>> import wingopt
+    >>> from wingopt.references import shoot_veins
+    >>> vein = wingopt.Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1)
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.08), force=1.0, veins=(vein,))
+    >>> ref = shoot_veins(scene, rtol=1e-10, atol=1e-11, steps=1, n_out=101)
+    >>> ref.success, round(ref.chord, 4), round(float(ref.y.max()), 3)
+    (True, 0.6371, 0.337)
+    >>> bool(abs(ref.chord - wingopt.solve(scene, tolerance=1e-6).chord) < 1e-6)
+    True
+    >>> free = wingopt.solve(scene.replace(veins=()), tolerance=1e-6)
+    >>> round(free.chord, 4), round(free.max_height, 3)
+    (0.5908, 0.351)
     """
     t_start = time.perf_counter()
     if not isinstance(scene, Scene):
