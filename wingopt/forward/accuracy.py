@@ -543,8 +543,8 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
         ``error_estimate`` (relative to L) from a fourth level 8N (see
         :func:`extrapolate_sharp`).  For breakpoints that fit no grid the
         second-order midpoint result is returned with its own estimate.
-        ``converged`` is False, with a message, if the tolerance was not met
-        within ``max_segments``.
+        ``success`` (and so ``converged``) is False, with a message, if the tolerance was
+        not met within ``max_segments``.
 
     Notes
     -----

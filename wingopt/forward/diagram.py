@@ -49,6 +49,7 @@ from wingopt.forward.branches import equilibria
 from wingopt.forward.single import solve_midpoint
 from wingopt.forward.tracer import ContinuationProblem, Tracer
 from wingopt.model.scene import Scene
+from wingopt.plotting.diagram import draw_diagram
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
 
@@ -293,9 +294,6 @@ class Diagram:
         -------
         matplotlib Axes
         """
-        from wingopt.plotting.diagram import (
-            draw_diagram,  # matplotlib loads only when a diagram is drawn
-        )
         shown = [(k, br) for k, br in enumerate(self.branches) if br.label not in exclude and len(br) >= 2]
         points = {}
         for kind in ("fold", "bifurcation"):

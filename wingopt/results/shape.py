@@ -88,7 +88,15 @@ class Shape:
     message : str
         What was found, for a person.
     nit, wall_time : int, float
-        Solver iterations and seconds.
+        Solver iterations (IPOPT's, or Newton's on the finest level) and seconds.
+    converged : bool
+        (Property.)  The result is an equilibrium of the discrete equations to the
+        accuracy asked for: ``success``, or a load-control branch search's
+        ``NO_STABLE_WING`` / ``NO_WING`` result -- a solved saddle or straight rod that
+        is not the stable wing :func:`wingopt.solve` was asked for.  A failed solve,
+        or a tolerance that was not met, is not converged.  ``success`` answers "is
+        this what I asked for?", ``converged`` "is this an equilibrium?" (a sweep or a
+        warm start may continue from it).
     stable : bool or None
         The reduced Hessian is positive definite (a local minimum of the action
         under the scene's control); None if not assessed.
@@ -116,6 +124,13 @@ class Shape:
     ((101,), True)
     >>> bool(np.isclose(shape.x[-1], shape.chord) and abs(shape.y[-1]) < 1e-12)   # r(L) = (d, 0)
     True
+
+    Below the buckling load the search finds only the straight rod: an equilibrium
+    (``converged``), but not a wing (``success`` False).
+
+    >>> rod = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0), force=1.0), 50)
+    >>> rod.status.name, rod.success, rod.converged
+    ('NO_WING', False, True)
     """
 
     s: np.ndarray
@@ -162,9 +177,9 @@ class Shape:
 
     @property
     def converged(self) -> bool:
-        """The discrete equations were solved: ``success``, or a load-control branch search's
-        ``NO_STABLE_WING`` / ``NO_WING`` equilibrium (a converged saddle or straight rod,
-        returned with ``success=False`` because it is not the stable wing asked for)."""
+        """An equilibrium of the discrete equations to the accuracy asked for: ``success``, or a
+        load-control branch search's ``NO_STABLE_WING`` / ``NO_WING`` equilibrium (a solved saddle
+        or straight rod, returned with ``success=False`` because it is not the stable wing asked for)."""
         return bool(self.success) or self.status in (Status.NO_STABLE_WING, Status.NO_WING)
 
     @property
