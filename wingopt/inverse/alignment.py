@@ -66,7 +66,26 @@ _GRID = 2001            # points of the s grid the per-junction feature function
 
 
 def identified_mask(estimate) -> tuple[np.ndarray, str]:
-    """``(mask over estimate.s, rule)``: ``estimate.identified`` if present, else the stand-in."""
+    """``(mask over estimate.s, rule)``: ``estimate.identified`` if present, else the stand-in.
+
+    Examples
+    --------
+    Without ``identified`` the stand-in keeps s in [0.1, 0.9] where kappa is below 0.95 times
+    the fit's cap (here the hinges' points sit at the cap):
+
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from wingopt.inverse.alignment import identified_mask
+    >>> est = SimpleNamespace(s=np.linspace(0, 1, 11), kappa=np.r_[1.0, np.full(9, 0.05), 1.0],
+    ...                       info={"kappa_max": 1.0})
+    >>> mask, rule = identified_mask(est)
+    >>> mask.astype(int).tolist(), rule.startswith("stand-in")
+    ([0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0], True)
+    >>> est.identified = np.arange(11) % 2 == 0                  # an estimate's own mask wins
+    >>> mask, rule = identified_mask(est)
+    >>> mask.astype(int).tolist(), rule
+    ([1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1], 'est.identified')
+    """
     ident = getattr(estimate, "identified", None)
     s = np.asarray(estimate.s, float)
     if ident is not None:
@@ -99,6 +118,24 @@ class WingProfile:
         The junctions' s/L on the same arc as ``s``.
     rule : str
         How ``identified`` was decided.
+
+    Examples
+    --------
+    A made-up profile: log kappa with a bump at each of four junctions, identified on
+    [0.1, 0.9]:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile
+    >>> s = np.linspace(0, 1, 201)
+    >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
+    >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
+    >>> wing = WingProfile("bumpy", s, np.log(0.05) + bumps, (s >= 0.1) & (s <= 0.9), (4, 3, 2, 1), at)
+    >>> wing.hull, wing.landmarks
+    ((0.1, 0.9), (4, 3, 2, 1))
+    >>> wing.extrema(prominence=0.1).round(3).tolist()     # the bumps and the troughs between
+    [0.41, 0.485, 0.56, 0.59, 0.62, 0.725, 0.83]
+    >>> bool(np.isnan(wing.log_kappa[0]))                   # off the identified stretch
+    True
     """
 
     name: str
@@ -220,7 +257,23 @@ def _shifted(pos, a, b, u):
 
 def random_placement(w: WingProfile, rng) -> np.ndarray | None:
     """The junctions placed at random with their spacing kept: the whole set uniformly among
-    the offsets that keep it inside the identified hull (None if it does not fit)."""
+    the offsets that keep it inside the identified hull (None if it does not fit).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, random_placement
+    >>> s = np.linspace(0, 1, 201)
+    >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
+    >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
+    >>> wing = WingProfile("bumpy", s, np.log(0.05) + bumps, (s >= 0.1) & (s <= 0.9), (4, 3, 2, 1), at)
+    >>> placed = random_placement(wing, np.random.default_rng(0))
+    >>> bool(np.allclose(np.diff(placed), np.diff(at))), bool(0.1 <= placed.min() <= placed.max() <= 0.9)
+    (True, True)
+    >>> narrow = WingProfile("narrow", s, wing.log_kappa, (s >= 0.4) & (s <= 0.6), (4, 3, 2, 1), at)
+    >>> random_placement(narrow, np.random.default_rng(0)) is None       # the span 0.42 does not fit
+    True
+    """
     a, b = w.hull
     span = float(np.ptp(w.positions))
     if not np.isfinite(a) or span >= b - a:
@@ -257,6 +310,21 @@ class JunctionTest:
         The identified-stretch rule of the wings.
     null : ndarray, shape (nulls,)
         The pooled null draws.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, junction_test
+    >>> s = np.linspace(0, 1, 201)
+    >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
+    >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
+    >>> wing = WingProfile("bumpy", s, np.log(0.05) + bumps, (s >= 0.1) & (s <= 0.9), (4, 3, 2, 1), at)
+    >>> result = junction_test([wing], nulls=199)
+    >>> result.success, result.status.name, result.tail, result.n_junctions
+    (True, 'SUCCESS', 'less', 4)
+    >>> row = result.table()[-1]
+    >>> row["landmark"], row["observed"], row["p_value"]
+    ('pooled', 0.0, 0.01)
     """
 
     success: bool
@@ -342,6 +410,26 @@ def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=
     Returns
     -------
     JunctionTest
+
+    Examples
+    --------
+    log kappa has a bump at each junction: every junction sits on an extremum, which few
+    rigid shifts of the set reproduce.  Moved 0.07 off the bumps, the same junctions are
+    unremarkable:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, junction_test
+    >>> s = np.linspace(0, 1, 201)
+    >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
+    >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
+    >>> wing = WingProfile("bumpy", s, np.log(0.05) + bumps, (s >= 0.1) & (s <= 0.9), (4, 3, 2, 1), at)
+    >>> on = junction_test([wing], nulls=199)
+    >>> on.observed, on.p_value, round(on.null_mean, 3)
+    (0.0, 0.01, 0.054)
+    >>> moved = WingProfile("moved", s, wing.log_kappa, wing.identified, wing.landmarks, at - 0.07)
+    >>> off = junction_test([moved], nulls=199)
+    >>> round(off.observed, 3), bool(off.p_value > 0.2)
+    (0.03, True)
     """
     wings = list(wings)
     if not wings or not all(isinstance(w, WingProfile) for w in wings):
@@ -420,6 +508,23 @@ class Calibration:
         ``SUCCESS`` or ``TOLERANCE_NOT_MET``.
     message : str
     band : (float, float)
+
+    Examples
+    --------
+    Three wings of random smooth kappa; ``success`` says whether the false-positive rate lies
+    in ``band``, and each landmark has its own rate:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, calibrate, random_stiffness
+    >>> rng = np.random.default_rng(3)
+    >>> s = np.linspace(0, 1, 201)
+    >>> wings = [WingProfile(f"wing {i}", s, np.log(random_stiffness(rng)(s)), (s >= 0.1) & (s <= 0.9),
+    ...                      (4, 3, 2, 1), [0.41, 0.56, 0.62, 0.83]) for i in range(3)]
+    >>> cal = calibrate(wings, trials=40, nulls=39, band=(0.0, 0.2))
+    >>> sorted(cal.landmark_rates), cal.success == (cal.band[0] <= cal.rate <= cal.band[1])
+    ([1, 2, 3, 4], True)
+    >>> bool(np.all((cal.p_values > 0) & (cal.p_values <= 1)))
+    True
     """
 
     p_values: np.ndarray
@@ -441,6 +546,21 @@ def calibrate(wings, *, trials: int = 200, nulls: int = 199, alpha: float = 0.05
     Each trial replaces every wing's junctions by :func:`random_placement` (spacing kept,
     uniform offset inside the identified hull, independent of kappa) and runs the test with
     ``nulls`` shifts.  The kappa profiles are the wings' own (synthetic or real).
+
+    Examples
+    --------
+    Six wings of random smooth kappa (:func:`random_stiffness`, no junction effect): with
+    junctions placed at random the test rejects at about the rate alpha:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, calibrate, random_stiffness
+    >>> rng = np.random.default_rng(1)
+    >>> s = np.linspace(0, 1, 201)
+    >>> wings = [WingProfile(f"wing {i}", s, np.log(random_stiffness(rng)(s)), (s >= 0.1) & (s <= 0.9),
+    ...                      (4, 3, 2, 1), [0.41, 0.56, 0.62, 0.83]) for i in range(6)]
+    >>> cal = calibrate(wings, trials=100, nulls=99)
+    >>> cal.p_values.shape, cal.rate, cal.success, cal.status.name
+    ((100,), 0.06, True, 'SUCCESS')
     """
     wings = list(wings)
     rng = np.random.default_rng(seed)
@@ -486,6 +606,23 @@ class TriggeredAverage:
         junctions shifted at random (the test's default null).
     wings : dict
         ``landmark -> number of wings`` entering the average at offset 0.
+
+    Examples
+    --------
+    Three identical wings: the standard error vanishes, so the +/- 2 SE band closes on the
+    mean; the null band stays open:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, triggered_average
+    >>> s = np.linspace(0, 1, 201)
+    >>> wing = WingProfile("wavy", s, 0.3 * np.sin(8 * s), (s >= 0.1) & (s <= 0.9), (1,), [0.5])
+    >>> avg = triggered_average([wing] * 3, window=0.1, points=21, nulls=20)
+    >>> avg.offsets.shape, avg.wings
+    ((21,), {1: 3})
+    >>> bool(np.allclose(avg.lo[1], avg.mean[1]) and np.allclose(avg.hi[1], avg.mean[1]))
+    True
+    >>> bool(np.all(avg.null_lo[1] <= avg.null_hi[1]))
+    True
     """
 
     offsets: np.ndarray
@@ -507,7 +644,26 @@ def _aligned(w, centre, offsets):
 
 def triggered_average(wings, *, window: float = 0.12, points: int = 49, nulls: int = 200,
                       seed=2) -> TriggeredAverage:
-    """Junction-triggered average of log kappa, per landmark, with its null envelope."""
+    """Junction-triggered average of log kappa, per landmark, with its null envelope.
+
+    Examples
+    --------
+    At the junction (offset 0) the bumpy profile stands above the 95 % quantile of the same
+    average with the junctions shifted at random:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import WingProfile, triggered_average
+    >>> s = np.linspace(0, 1, 201)
+    >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
+    >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
+    >>> wing = WingProfile("bumpy", s, np.log(0.05) + bumps, (s >= 0.1) & (s <= 0.9), (4, 3, 2, 1), at)
+    >>> avg = triggered_average([wing, wing], nulls=50)
+    >>> centre = len(avg.offsets) // 2
+    >>> float(avg.offsets[centre]), avg.wings[3]
+    (0.0, 2)
+    >>> bool(avg.mean[3][centre] > avg.null_hi[3][centre])
+    True
+    """
     wings = list(wings)
     rng = np.random.default_rng(seed)
     off = np.linspace(-window, window, int(points))
@@ -543,7 +699,19 @@ DROSOPHILA_TEMPLATE = {4: 0.41, 3: 0.56, 2: 0.62, 1: 0.83}
 
 def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: int = 6):
     """A random smooth stiffness: log kappa = log(base) + a random cosine/sine series in s
-    (``modes`` terms, coefficients N(0, amplitude / k)); no junction anywhere in it."""
+    (``modes`` terms, coefficients N(0, amplitude / k)); no junction anywhere in it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import random_stiffness
+    >>> kappa = random_stiffness(np.random.default_rng(0))
+    >>> kappa.name, bool(np.all(kappa(np.linspace(0, 1, 101)) > 0))
+    ('random smooth', True)
+    >>> flat = random_stiffness(np.random.default_rng(0), base=0.05, amplitude=0.0)
+    >>> flat(np.array([0.2, 0.7])).tolist()                  # no amplitude: kappa is the base
+    [0.05, 0.05]
+    """
     k = np.arange(1, int(modes) + 1)
     a = rng.normal(0.0, amplitude / k)
     b = rng.normal(0.0, amplitude / k)
@@ -574,6 +742,16 @@ def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800
     -------
     list of (WingProfile, StiffnessEstimate, Stiffness)
         Junction positions from ``template`` (default :data:`DROSOPHILA_TEMPLATE`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import synthetic_profiles
+    >>> [(wing, est, kappa)] = synthetic_profiles(1, points=200, modes=4, amplitude=0.5, envelope=False)
+    >>> est.success, wing.landmarks, wing.positions.tolist()
+    (True, (4, 3, 2, 1), [0.41, 0.56, 0.62, 0.83])
+    >>> wing.rule.startswith("stand-in"), bool(np.isfinite(wing.log_kappa[wing.identified]).all())
+    (True, True)
     """
     rng = np.random.default_rng(seed)
     tpl = dict(DROSOPHILA_TEMPLATE if template is None else template)

@@ -57,6 +57,27 @@ class Morphospace:
     sd : ndarray (k,)
         Standard deviation of the scores along each axis.
     floor : float
+
+    Examples
+    --------
+    Three wings with log kappa = log 0.05 + a s, a = -1, 0, 1: one axis (along s) carries all
+    the variance, the mean is kappa = 0.05, and a wing's score gives its kappa back:
+
+    >>> import numpy as np, wingopt
+    >>> s = np.linspace(0, 1, 11)
+    >>> kappa = 0.05 * np.exp(np.outer([-1.0, 0.0, 1.0], s))
+    >>> ms = wingopt.morphospace(kappa, s=s, groups={"wing0": "soft", "wing1": "soft", "wing2": "stiff"})
+    >>> ms.n, round(float(ms.explained[0]), 6), ms.scores[:, 0].round(3).tolist()
+    (3, 1.0, [-1.962, 0.0, 1.962])
+    >>> ms.kappa_at([0.0]).round(6).tolist() == [0.05] * 11
+    True
+    >>> bool(np.allclose(ms.kappa_at(ms.scores[2, :1]), kappa[2]))
+    True
+    >>> summary = ms.group_summary()
+    >>> summary["soft"]["n"], round(float(summary["soft"]["mean"][-1]), 4)    # 0.05 exp(-1/2)
+    (2, 0.0303)
+    >>> ms.margin([0.0], segments=40).success              # the mean wing's margin, solved
+    True
     """
 
     s: np.ndarray
@@ -261,6 +282,30 @@ class EnvelopeMorphospace:
     components : ndarray (k, m); scores : ndarray (n, k); explained, sd : ndarray (k,)
     centres : ndarray         every stretch centre; ``kept`` (bool, same length) the ones used
     identified : ndarray (n, len(centres)) bool
+
+    Examples
+    --------
+    Four wings whose K_l differ along one axis, each within 10 % bounds, stretch 1 identified
+    on none (made by :func:`envelope_morphospace`):
+
+    >>> import numpy as np, pytest
+    >>> pd = pytest.importorskip("pandas")
+    >>> from wingopt.inverse.morphospace import envelope_morphospace
+    >>> s = np.linspace(0, 1, 101)
+    >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
+    >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
+    >>> def table(width):                                           # kappa within a factor width
+    ...     return pd.concat([pd.DataFrame({
+    ...         "file": f"w{i}", "s": s, "kappa": 0.1 * np.exp(a * axis[stretch]),
+    ...         "band_lo": 0.1 / width * np.exp(a * axis[stretch]),
+    ...         "band_hi": 0.1 * width * np.exp(a * axis[stretch]),
+    ...         "identified": (stretch != 1).astype(float)})         # stretch 1 is not identified
+    ...         for i, a in enumerate([-1.0, -0.3, 0.4, 1.2])])
+    >>> ms = envelope_morphospace(table(1.1), length=0.2)
+    >>> ms.n, ms.s.round(3).tolist(), ms.K.shape
+    (4, [0.1, 0.5, 0.7, 0.9], (4, 4))
+    >>> bool(np.all((ms.lower <= ms.K) & (ms.K <= ms.upper)))
+    True
     """
 
     s: np.ndarray
@@ -301,6 +346,36 @@ def envelope_morphospace(table, *, groups=None, length: float = 0.1, min_identif
     min_identified : float
         A stretch is kept when the envelope identifies it on at least this fraction of the
         wings (default 1: on every wing).
+
+    Returns
+    -------
+    EnvelopeMorphospace
+
+    Examples
+    --------
+    A long kappa table as a batch run with ``band="envelope"`` writes it (pandas needed):
+    four wings whose K_l differ along one axis, stretch 1 identified on none of them.  PC 1
+    finds the axis on the four kept stretches:
+
+    >>> import numpy as np, pytest
+    >>> pd = pytest.importorskip("pandas")
+    >>> from wingopt.inverse.morphospace import envelope_morphospace
+    >>> s = np.linspace(0, 1, 101)
+    >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
+    >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
+    >>> def table(width):                                           # kappa within a factor width
+    ...     return pd.concat([pd.DataFrame({
+    ...         "file": f"w{i}", "s": s, "kappa": 0.1 * np.exp(a * axis[stretch]),
+    ...         "band_lo": 0.1 / width * np.exp(a * axis[stretch]),
+    ...         "band_hi": 0.1 * width * np.exp(a * axis[stretch]),
+    ...         "identified": (stretch != 1).astype(float)})         # stretch 1 is not identified
+    ...         for i, a in enumerate([-1.0, -0.3, 0.4, 1.2])])
+    >>> ms = envelope_morphospace(table(1.1), length=0.2)
+    >>> ms.kept.tolist(), round(float(ms.explained[0]), 3)
+    ([True, False, True, True, True], 1.0)
+    >>> kept_axis = np.delete(axis, 1)
+    >>> bool(abs(ms.components[0] @ kept_axis) / np.linalg.norm(kept_axis) > 0.999)
+    True
     """
     wings = None
     if hasattr(table, "wings") and hasattr(table, "kappa"):
@@ -366,6 +441,31 @@ class PCResampling:
     survives : ndarray (k,) bool   ``match >= SURVIVAL``
     draws : int; seed : int; cosine : float
     explained_lo, explained_hi : ndarray (k,)   5-95 % range of the explained fractions over the draws
+
+    Examples
+    --------
+    PC 1 of four wings within 10 % bounds survives the redraws; within a factor of ten it
+    does not (the data are made as in :func:`envelope_morphospace`):
+
+    >>> import numpy as np, pytest
+    >>> pd = pytest.importorskip("pandas")
+    >>> from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    >>> s = np.linspace(0, 1, 101)
+    >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
+    >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
+    >>> def table(width):                                           # kappa within a factor width
+    ...     return pd.concat([pd.DataFrame({
+    ...         "file": f"w{i}", "s": s, "kappa": 0.1 * np.exp(a * axis[stretch]),
+    ...         "band_lo": 0.1 / width * np.exp(a * axis[stretch]),
+    ...         "band_hi": 0.1 * width * np.exp(a * axis[stretch]),
+    ...         "identified": (stretch != 1).astype(float)})         # stretch 1 is not identified
+    ...         for i, a in enumerate([-1.0, -0.3, 0.4, 1.2])])
+    >>> tight = resample_pcs(envelope_morphospace(table(1.1), length=0.2), draws=200)
+    >>> tight.surviving, float(tight.match[0]), bool(tight.explained_lo[0] > 0.9)
+    ([1], 1.0, True)
+    >>> wide = resample_pcs(envelope_morphospace(table(10.0), length=0.2), draws=200)
+    >>> wide.surviving, bool(wide.match[0] < 0.5)
+    ([], True)
     """
 
     match: np.ndarray
@@ -386,7 +486,36 @@ class PCResampling:
 def resample_pcs(ms: EnvelopeMorphospace, *, draws: int = 500, seed: int = 0, cosine: float = MATCH_COSINE,
                  survival: float = SURVIVAL) -> PCResampling:
     """Redraw each wing's K_l uniformly in log between its envelope's bounds (each stretch on its own),
-    recompute the PCA, and compare each PC's direction with the original's (module docstring)."""
+    recompute the PCA, and compare each PC's direction with the original's (module docstring).
+
+    Returns
+    -------
+    PCResampling
+
+    Examples
+    --------
+    Four wings whose K_l vary along one axis within 10 % bounds: PC 1 comes back in every
+    draw; the other PCs are noise and do not:
+
+    >>> import numpy as np, pytest
+    >>> pd = pytest.importorskip("pandas")
+    >>> from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    >>> s = np.linspace(0, 1, 101)
+    >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
+    >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
+    >>> def table(width):                                           # kappa within a factor width
+    ...     return pd.concat([pd.DataFrame({
+    ...         "file": f"w{i}", "s": s, "kappa": 0.1 * np.exp(a * axis[stretch]),
+    ...         "band_lo": 0.1 / width * np.exp(a * axis[stretch]),
+    ...         "band_hi": 0.1 * width * np.exp(a * axis[stretch]),
+    ...         "identified": (stretch != 1).astype(float)})         # stretch 1 is not identified
+    ...         for i, a in enumerate([-1.0, -0.3, 0.4, 1.2])])
+    >>> result = resample_pcs(envelope_morphospace(table(1.1), length=0.2), draws=200, seed=0)
+    >>> result.surviving, result.draws
+    ([1], 200)
+    >>> bool(result.match[0] >= 0.99 and result.match[1:].max() < 0.5)
+    True
+    """
     if not isinstance(ms, EnvelopeMorphospace):
         raise TypeError(f"ms must be an EnvelopeMorphospace, got {type(ms).__name__}")
     draws = int(draws)
