@@ -73,17 +73,17 @@ def test_solve_files(tmp_path):
 
 
 def test_json_has_no_nonfinite_tokens_and_reads_back(tmp_path):
-    from wingopt import _json
-    path = _json.write(tmp_path / "x.json", {"a": float("nan"), "b": [-np.inf, np.float64(2.5)],
-                                              "c": np.arange(2), "d": np.inf})
-    d = _strict(path.read_text())
-    assert d == {"a": None, "b": ["-Infinity", 2.5], "c": [0, 1], "d": "Infinity"}
-    assert np.isnan(_json.number(d["a"])) and _json.number(d["b"][0]) == -np.inf
+    """A shape's JSON holds NaN as null and infinities as strings, and reads back as those floats."""
     sh = wingopt.solve(wingopt.Scene(stiffness=wingopt.profiles.asymmetric_bump()), segments=60)
-    bad = sh.__class__(**{**{f: getattr(sh, f) for f in sh.__dataclass_fields__}, "action": float("nan")})
+    fields = {f: getattr(sh, f) for f in sh.__dataclass_fields__}
+    bad = sh.__class__(**{**fields, "action": float("nan"),
+                          "residuals": {**sh.residuals, "up": np.inf, "down": -np.inf}})
     back = wingopt.Shape.load(bad.save(tmp_path / "nan.csv"))
+    meta = _strict((tmp_path / "nan.json").read_text())
+    assert meta["action"] is None
+    assert meta["residuals"]["up"] == "Infinity" and meta["residuals"]["down"] == "-Infinity"
     assert np.isnan(back.action) and back.chord == sh.chord
-    _strict((tmp_path / "nan.json").read_text())
+    assert back.residuals["up"] == np.inf and back.residuals["down"] == -np.inf
 
 
 def test_diagram_files(tmp_path):

@@ -15,8 +15,16 @@ import pytest
 
 import wingopt
 from wingopt.cli import commands as cli
-from wingopt.design import CoalescingSolver, DesignState, KappaError, live_solve
-from wingopt.design.state import parse_kappa_text
+from wingopt.design import (
+    CoalescingSolver,
+    DesignState,
+    KappaError,
+    display_curve,
+    live_solve,
+    load_input,
+    load_overlay,
+    parse_kappa_text,
+)
 from wingopt.io.scenes import load_scene
 from wingopt.results import Shape
 
@@ -31,7 +39,6 @@ needs_browser = pytest.mark.skipif(br.skip_reason() is not None, reason=str(br.s
 
 def _shape_distance(a, b) -> float:
     """Largest distance between two margins compared at equal arc length."""
-    from wingopt.design.live import display_curve
     (ax, ay), (bx, by) = display_curve(a, 401), display_curve(b, 401)
     if len(ax) != len(bx):
         q = np.linspace(0, 1, 401)
@@ -130,7 +137,6 @@ def test_export_round_trips_through_wingopt_solve(tmp_path, name):
 
 
 def test_kappa_csv_reads_back(tmp_path):
-    from wingopt.design.cli import load_input
     st = DesignState().with_points(np.linspace(0, 1, 7), [0.1, 0.05, 0.04, 0.06, 0.08, 0.05, 0.04])
     path = tmp_path / "kappa.csv"
     path.write_text(st.kappa_csv())
@@ -142,7 +148,6 @@ def test_kappa_csv_reads_back(tmp_path):
 
 
 def test_scene_file_loads_into_the_designer(tmp_path):
-    from wingopt.design.cli import load_input
     scenes = cli.problems_dir() / "scenes"
     st, _ = load_input(scenes / "two_bump_wing.toml")
     scene, _ = load_scene(scenes / "two_bump_wing.toml")
@@ -221,7 +226,6 @@ def test_page_keeps_the_last_good_shape_when_a_solve_fails():
 
 @needs_panel
 def test_fit_button_loads_the_inferred_kappa(tmp_path):
-    from wingopt.design.overlay import load_overlay
     from wingopt.design.page import DesignApp
     path, truth = _outline_csv(tmp_path)
     ov = load_overlay(path)
@@ -332,7 +336,6 @@ def test_browser_export_round_trips_through_wingopt_solve(tmp_path):
     q = np.linspace(0, 1, len(shown["x"]))
     d = np.hypot(np.interp(q, solved.s, solved.x) - shown["x"], np.interp(q, solved.s, solved.y) - shown["y"])
     assert d.max() < 2e-3
-    from wingopt.design.cli import load_input
     back, _ = load_input(csv_path)
     np.testing.assert_allclose(back.kappa, pts["k"], rtol=1e-12)
 

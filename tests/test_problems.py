@@ -4,11 +4,19 @@ import importlib
 import numpy as np
 import pytest
 
-from problems import _problem_tools as pt
+from wingopt.references import elliptic_alpha_for_force, elliptic_uniform, shoot
 
 
 def load(name):
     return importlib.import_module(f"problems.{name}")
+
+
+def shooting_distance(shape, kappa, force=1.0) -> float:
+    """max |r - r_ref| over the nodes against an independent shooting of the same wing (L = 1)."""
+    ref = shoot(kappa, force=force, phi0_hint=float(shape.phi[0]))
+    assert ref.success, ref.message
+    x, y, _ = ref.sample(np.asarray(shape.s) / shape.s[-1])
+    return float(np.max(np.hypot(shape.x - x, shape.y - y)))
 
 
 def test_fig2b_matches_elliptic_closed_form(tmp_path):
@@ -20,9 +28,10 @@ def test_fig2b_matches_elliptic_closed_form(tmp_path):
         assert abs(r["y_max"] - r["y_max_exact"]) < 2e-4
         assert r["shape_error"] < 5e-4
     # notes table: alpha = 90 deg -> F/F_cr = 1.393204, x(1) = 0.456947, y_max = 0.381380
-    ex = pt.elliptic(1.393204)
-    assert abs(np.degrees(ex["phi0"]) - 90) < 1e-3
-    assert abs(ex["chord"] - 0.456947) < 1e-5 and abs(ex["y_max"] - 0.381380) < 1e-5
+    phi0 = elliptic_alpha_for_force(1.393204, 1.0 / np.pi**2)
+    ex = elliptic_uniform(phi0, kappa=1.0 / np.pi**2)
+    assert abs(np.degrees(phi0) - 90) < 1e-3
+    assert abs(ex.chord - 0.456947) < 1e-5 and abs(ex.y_max - 0.381380) < 1e-5
     png = mod.plot(res, tmp_path)
     assert png.stat().st_size > 1000
 
@@ -99,7 +108,7 @@ def test_fig6_species_wings():
     assert sp["eustheniidae"]["mirror_error"] < 0.1
     # one reference point for the series
     k = sp["zygaenidae"]
-    assert pt.max_distance(k["shape"], pt.reference_pinned(k["stiffness"], 1.0, k["shape"].phi[0])) < 2e-3
+    assert shooting_distance(k["shape"], k["stiffness"]) < 2e-3
 
 
 def test_fig7_buckled_inflections():
@@ -126,7 +135,7 @@ def test_sec23_fixed_area():
         assert r["force"] == 1.0
     # the series reference point: the nondimensional c = 1 member against shooting
     sh = res["series"].shapes[0]
-    assert pt.max_distance(sh, pt.reference_pinned(res["stiffness"], 1.0, sh.phi[0])) < 1e-3
+    assert shooting_distance(sh, res["stiffness"]) < 1e-3
 
 
 def _wings_or_skip():

@@ -17,7 +17,7 @@ Subcommands
 ``wingopt batch INPUT... --out DIR [--workers N | --scheduler ADDRESS]``
     Inference for many wings, delegated to :func:`wingopt.cli.batch.batch_main`.
 ``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
-    The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.design.cli.design_main`.
+    The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.cli.design.design_main`.
 
 Exit codes: 0 success, 1 a run failed, 2 bad usage or input.  Failures print
 one line to stderr.
@@ -354,7 +354,7 @@ def _batch(argv) -> int:
 
 
 def _design(argv) -> int:
-    from wingopt.design.cli import design_main
+    from .design import design_main
     try:
         rc = design_main(list(argv))
     except SystemExit as exc:              # argparse --help / usage errors
@@ -407,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("batch", help="infer kappa(s) for many wings (wingopt.cli.batch)",
                    add_help=False, description="Delegates to wingopt.cli.batch.batch_main.")
     sub.add_parser("design", help="interactive kappa designer in the browser (extra wingopt[design])",
-                   add_help=False, description="Delegates to wingopt.design.cli.design_main.")
+                   add_help=False, description="Delegates to wingopt.cli.design.design_main.")
     return p
 
 

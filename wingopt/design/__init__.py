@@ -11,11 +11,14 @@ are plain Python.
 """
 from __future__ import annotations
 
-from .live import CoalescingSolver, live_solve
-from .state import DesignState, KappaError
+from .inputs import load_input
+from .live import CoalescingSolver, display_curve, live_solve
+from .overlay import Overlay, load_overlay
+from .state import DesignState, KappaError, parse_kappa_text
 
 __all__ = ["app", "serve", "DesignState", "KappaError", "CoalescingSolver", "live_solve",
-           "require_extra", "EXTRA_HINT"]
+           "require_extra", "EXTRA_HINT", "load_input", "load_overlay", "Overlay",
+           "parse_kappa_text", "display_curve"]
 
 EXTRA_HINT = "pip install 'wingopt[design]'"
 

@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 from wingopt.forward.accuracy import solve_to_tolerance
 from wingopt.forward.lean import solve_to_tolerance_lean
@@ -237,7 +238,6 @@ def display_curve(shape, points: int = 241):
     each piece matches the node positions and tangents (cos phi, sin phi), so the
     drawn curve is smooth (within about 1e-3 L of the exact margin at N = 8).
     """
-    from scipy.interpolate import CubicHermiteSpline
     s, x, y = np.asarray(shape.s), np.asarray(shape.x), np.asarray(shape.y)
     if s.size >= points or s.size < 2:
         return x, y

@@ -12,8 +12,10 @@ import html
 import io
 import logging
 import math
+import socket
 import threading
 import time
+import webbrowser
 from functools import partial
 
 import numpy as np
@@ -22,6 +24,7 @@ from bokeh.models import BoxZoomTool, ColumnDataSource, PointDrawTool
 from bokeh.plotting import figure
 
 from wingopt.design.live import LIVE_TOLERANCE, CoalescingSolver, Outcome, display_curve
+from wingopt.design.overlay import load_overlay
 from wingopt.design.state import (
     KAPPA_MAX,
     KAPPA_MIN,
@@ -31,6 +34,8 @@ from wingopt.design.state import (
     parse_kappa_text,
     profile_parameters,
 )
+from wingopt.forward.branches import equilibria
+from wingopt.inverse import infer_stiffness
 from wingopt.model import profiles
 from wingopt.model.stiffness import Stiffness
 
@@ -543,7 +548,6 @@ class DesignApp:
         result()
 
     def _on_equilibria(self, _event=None):
-        from wingopt.forward.branches import equilibria
         scene = self.state.scene()
 
         def work():
@@ -565,7 +569,6 @@ class DesignApp:
     def _on_fit(self, _event=None):
         if self.overlay is None:
             return
-        from wingopt.inverse import infer_stiffness
         ov, p = self.overlay, float(self.state.pressure)
 
         def work():
@@ -639,7 +642,6 @@ class DesignApp:
 # ---------------------------------------------------------------------------- entry points
 def free_port(address: str = "127.0.0.1") -> int:
     """A TCP port that is free on ``address`` right now."""
-    import socket
     with socket.socket() as sock:
         sock.bind((address, 0))
         return sock.getsockname()[1]
@@ -663,7 +665,6 @@ def app(scene=None, *, overlay=None):
     overlay : Overlay or path, optional
         A wing image or outline to show underneath (and fit).
     """
-    from wingopt.design.overlay import load_overlay
     pn.extension()
     if overlay is not None and not hasattr(overlay, "margin"):
         overlay = load_overlay(overlay)
@@ -692,7 +693,6 @@ def serve(scene=None, *, overlay=None, port: int = 0, address: str = "127.0.0.1"
     if on_ready is not None:
         on_ready(url)
     if show:
-        import webbrowser
         server.io_loop.add_callback(lambda: webbrowser.open(url))
     server.start()
     try:

@@ -9,10 +9,12 @@ bad input or a missing ``design`` extra.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
-from pathlib import Path
 
-from wingopt.cli.args import point
+from wingopt.design import load_input, require_extra
+
+from .args import point
 
 __all__ = ["design_main", "build_parser"]
 
@@ -36,37 +38,9 @@ def _fail(msg: str, code: int = 2) -> int:
     return code
 
 
-def load_input(path, hinge=None):
-    """(scene or DesignState or None, overlay or None) for the command-line input."""
-    from wingopt.design.state import DesignState, is_kappa_csv, read_kappa_csv
-    if path is None:
-        return None, None
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: no such file")
-    if p.suffix.lower() == ".toml":
-        from wingopt.io.scenes import load_scene
-        scene, settings = load_scene(p)
-        return DesignState.from_scene(scene, settings), None
-    if p.suffix.lower() in (".csv", ".txt") and is_kappa_csv(p):
-        s, k = read_kappa_csv(p)
-        if abs(s[0]) > 1e-9 or s[-1] <= 0:
-            raise ValueError(f"{p}: s must run from 0 to L")
-        return DesignState().with_points(s / s[-1], k), None
-    from wingopt.design.overlay import load_overlay
-    hinge_pts = None
-    if hinge:
-        try:
-            hinge_pts = [list(point(h)) for h in hinge]
-        except argparse.ArgumentTypeError as exc:
-            raise ValueError(f"--hinge needs X,Y X,Y: {exc}") from None
-    return None, load_overlay(p, hinge_pts)
-
-
 def design_main(argv=None) -> int:
     """Entry point of ``wingopt design`` (returns an exit code)."""
     args = build_parser().parse_args(argv)
-    from wingopt.design import require_extra
     try:
         require_extra()
     except ImportError as exc:
@@ -74,12 +48,14 @@ def design_main(argv=None) -> int:
     if args.port < 0 or args.port > 65535:
         return _fail(f"--port must be in 0..65535, got {args.port}")
     try:
-        start, overlay = load_input(args.input, args.hinge)
+        hinge = None if not args.hinge else [point(h) for h in args.hinge]
+    except argparse.ArgumentTypeError as exc:
+        return _fail(f"--hinge needs X,Y X,Y: {exc}")
+    try:
+        start, overlay = load_input(args.input, hinge)
     except (ValueError, TypeError) as exc:
         return _fail(str(exc))
-    import logging
-
-    from wingopt.design.page import serve
+    from wingopt.design.page import serve  # Panel and Bokeh (optional): checked above
     handler = logging.StreamHandler(sys.stderr)      # the page's one-line reports (refused entries)
     handler.setFormatter(logging.Formatter("%(message)s"))
     page_log = logging.getLogger("wingopt.design")
