@@ -5,9 +5,11 @@
   paper's named families.
 - :class:`Scene` (:mod:`.scene`): stiffness, loads (F or the chord d, pressure
   p), boundary conditions, and the nondimensional map (L = 1, F = 1).
+- :class:`Vein` (:mod:`.veins`): a cable from a margin point to an anchor, held
+  at a tension.
 - :mod:`.energy`: the action as a sum of small terms (``BendingEnergy``,
-  ``PinchingWork``, ``PressureWork``); :func:`~.energy.model_terms` adds only
-  the terms a scene needs.  The terms are written on the discretisation's
+  ``PinchingWork``, ``PressureWork``, ``VeinWork``); :func:`~.energy.model_terms`
+  adds only the terms a scene needs.  The terms are written on the discretisation's
   kinematics (:mod:`wingopt.discretisation`), which they are handed.
 """
 from . import profiles

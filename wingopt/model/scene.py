@@ -130,7 +130,19 @@ class Scene:
         return self.start == "pinned" and self.end == "pinned"
 
     def replace(self, **changes) -> Scene:
-        """A new scene with the given fields changed (validated again)."""
+        """A new scene with the given fields changed (validated again).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1))
+        >>> scene.replace(end="clamped", end_angle=-1.0).end
+        'clamped'
+        >>> scene.replace(chord=1.5)
+        Traceback (most recent call last):
+        ...
+        ValueError: chord must satisfy |chord| < length = 1.0 (an inextensible margin), got 1.5
+        """
         return replace(self, **changes)
 
     def nondimensional(self) -> Scene:

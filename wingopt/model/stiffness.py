@@ -80,12 +80,29 @@ class Stiffness:
         return float(out[0]) if s_arr.ndim == 0 else out.reshape(s_arr.shape).copy()
 
     def sample(self, n: int = 201) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(s, kappa)`` on ``n`` equally spaced points, shapes ``(n,)``."""
+        """Return ``(s, kappa)`` on ``n`` equally spaced points, shapes ``(n,)``.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> s, kappa = wingopt.Stiffness.from_function(lambda s: 0.05 + 0.1 * s).sample(3)
+        >>> s.tolist(), kappa.round(3).tolist()
+        ([0.0, 0.5, 1.0], [0.05, 0.1, 0.15])
+        """
         s = np.linspace(0.0, self.length, int(n))
         return s, self.validated(s)
 
     def validated(self, s) -> np.ndarray:
-        """Evaluate at ``s`` and raise ``ValueError`` for NaN or non-positive values."""
+        """Evaluate at ``s`` and raise ``ValueError`` for NaN or non-positive values.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> wingopt.Stiffness.from_function(lambda s: 0.1 - s, name="ramp").validated([0.0, 0.5])
+        Traceback (most recent call last):
+        ...
+        ValueError: stiffness 'ramp' must be > 0 everywhere; got min -0.4 at s=0.5
+        """
         k = np.asarray(self(s), dtype=float)
         if not np.all(np.isfinite(k)):
             raise ValueError(f"stiffness '{self.name}' returned non-finite values (NaN or inf)")
@@ -108,7 +125,15 @@ class Stiffness:
 
     # ------------------------------------------------------------------ transforms
     def scaled(self, factor: float) -> Stiffness:
-        """Return ``factor * kappa`` (an overall stiffness factor)."""
+        """Return ``factor * kappa`` (an overall stiffness factor); ``factor * k`` does the same.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15)])
+        >>> round(k.scaled(2.0)(0.25), 6), round((3 * k)(0.25), 6)
+        (0.24, 0.36)
+        """
         factor = _positive("factor", factor)
         f = self.function
         return Stiffness(lambda s: factor * np.asarray(f(s), dtype=float), self.length,
@@ -122,14 +147,31 @@ class Stiffness:
     __rmul__ = __mul__
 
     def with_length(self, length: float) -> Stiffness:
-        """Stretch the same profile shape onto ``[0, length]`` (values unchanged)."""
+        """Stretch the same profile shape onto ``[0, length]`` (values unchanged).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15)])
+        >>> long = k.with_length(2.0)
+        >>> long.length, round(long(0.5), 6) == round(k(0.25), 6)      # the peak moves to s = 0.5
+        (2.0, True)
+        """
         length = _positive("length", length)
         f, L0 = self.function, self.length
         return Stiffness(lambda s: f(np.asarray(s, dtype=float) * (L0 / length)), length,
                          tuple(b * length / L0 for b in self.breakpoints), self.name, self.description)
 
     def reversed(self) -> Stiffness:
-        """Profile read from the other end: ``kappa(L - s)``."""
+        """Profile read from the other end: ``kappa(L - s)``.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15)])
+        >>> round(k.reversed()(0.75), 6), k.reversed().name
+        (0.12, 'bumps (reversed)')
+        """
         f, L = self.function, self.length
         return Stiffness(lambda s: f(L - np.asarray(s, dtype=float)), L,
                          tuple(L - b for b in self.breakpoints), self.name + " (reversed)", self.description)
@@ -138,7 +180,18 @@ class Stiffness:
     @classmethod
     def from_function(cls, function, *, length: float = 1.0, breakpoints: Sequence[float] = (),
                       name: str = "kappa") -> Stiffness:
-        """Wrap a vectorised callable ``s (n,) -> kappa (n,)`` defined on ``[0, length]``."""
+        """Wrap a vectorised callable ``s (n,) -> kappa (n,)`` defined on ``[0, length]``.
+
+        ``breakpoints`` are the interior points where kappa or its derivative jumps.
+
+        Examples
+        --------
+        >>> import numpy as np, wingopt
+        >>> k = wingopt.Stiffness.from_function(lambda s: np.where(s < 0.5, 0.08, 0.04),
+        ...                                     breakpoints=[0.5], name="two domains")
+        >>> k(0.25), k(0.75), k.breakpoints
+        (0.08, 0.04, (0.5,))
+        """
         if not callable(function):
             raise TypeError(f"function must be callable, got {type(function).__name__}")
         return cls(function, length, tuple(breakpoints), name, {"kind": "function"})
@@ -158,6 +211,18 @@ class Stiffness:
         kind : {"linear", "spline", "pchip"}
             Piecewise linear (kinks become breakpoints), a natural cubic spline,
             or a shape-preserving monotone cubic (never overshoots below 0).
+
+        Examples
+        --------
+        Three samples of a stiff middle, read between them in the three ways:
+
+        >>> import wingopt
+        >>> s, values = [0.0, 0.5, 1.0], [0.1, 0.2, 0.1]
+        >>> [round(wingopt.Stiffness.from_samples(s, values, kind=kind)(0.25), 5)
+        ...  for kind in ("linear", "spline", "pchip")]
+        [0.15, 0.16875, 0.175]
+        >>> wingopt.Stiffness.from_samples(s, values).breakpoints       # the linear kink
+        (0.5,)
         """
         s = np.asarray(s, dtype=float)
         values = np.asarray(values, dtype=float)
@@ -197,7 +262,25 @@ class Stiffness:
 
     @classmethod
     def constant(cls, value: float, *, length: float = 1.0, name: str = "uniform") -> Stiffness:
-        """Uniform stiffness ``kappa(s) = value``."""
+        """Uniform stiffness ``kappa(s) = value``.
+
+        Examples
+        --------
+        A uniform rod of length L buckles at F_cr = pi^2 kappa / L^2; above it, the wing
+        is the closed-form elastica of the nondimensional stiffness kappa / (F L^2):
+
+        >>> import numpy as np, wingopt
+        >>> from wingopt.references import elliptic_alpha_for_force, elliptic_uniform
+        >>> k, L = wingopt.Stiffness.constant(0.4, length=2.0), 2.0
+        >>> f_cr = np.pi ** 2 * 0.4 / L ** 2
+        >>> wingopt.solve(wingopt.Scene(stiffness=k, force=0.95 * f_cr), tolerance=1e-6).max_height
+        0.0
+        >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.5 * f_cr), tolerance=1e-6)
+        >>> kappa = 0.4 / (1.5 * f_cr * L ** 2)
+        >>> exact = elliptic_uniform(elliptic_alpha_for_force(1.0, kappa), kappa)
+        >>> round(exact.force_ratio, 6), bool(abs(shape.chord - L * exact.chord) < 1e-5)
+        (1.5, True)
+        """
         value = _positive("value", value)
         return cls(lambda s: np.full(np.shape(s), value), length, (), name,
                    {"kind": "constant", "value": value})
@@ -214,6 +297,17 @@ class Stiffness:
         bumps : sequence of (amplitude, centre, width)
             ``centre`` and ``width`` are in units of the length (in ``[0, 1]``);
             amplitudes may be negative as long as kappa stays positive.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15)], length=2.0)
+        >>> round(k(0.5), 6), round(k(2.0), 4)             # the bump at s/L = 0.25; the base far off
+        (0.12, 0.04)
+        >>> wingopt.Stiffness.gaussian_bumps(0.04, [(-0.05, 0.5, 0.1)])
+        Traceback (most recent call last):
+        ...
+        ValueError: stiffness 'bumps' must be > 0 everywhere; got min -0.01 at s=0.5
         """
         base = _positive("base", base)
         scale = _positive("scale", scale)
@@ -245,6 +339,15 @@ class Stiffness:
         smoothness : float
             Step width in units of the length; 0 gives sharp jumps (then the
             boundaries are reported as breakpoints).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> sharp = wingopt.Stiffness.domains([0.08, 0.03], [0.5], smoothness=0)
+        >>> sharp(0.49), sharp(0.5), sharp.breakpoints
+        (0.08, 0.03, (0.5,))
+        >>> round(wingopt.Stiffness.domains([0.08, 0.03], [0.5])(0.5), 6)   # a tanh step: the mean
+        0.055
         """
         v = np.asarray(values, dtype=float)
         bd = np.asarray(boundaries, dtype=float)

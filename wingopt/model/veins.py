@@ -87,7 +87,14 @@ class Vein:
         object.__setattr__(self, "tension", t)
 
     def scaled(self, length: float, force: float) -> Vein:
-        """The same vein with lengths divided by ``length`` and the tension by ``force``."""
+        """The same vein with lengths divided by ``length`` and the tension by ``force``.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> wingopt.Vein(s=1.0, anchor=(0.4, 0.2), tension=0.5).scaled(2.0, 4.0)
+        Vein(s=0.5, anchor=(0.2, 0.1), tension=0.125)
+        """
         return Vein(s=self.s / length, anchor=(self.anchor[0] / length, self.anchor[1] / length),
                     tension=self.tension / force)
 

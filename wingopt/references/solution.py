@@ -35,7 +35,8 @@ class ReferenceSolution:
     Attributes
     ----------
     success : bool
-        True when the boundary conditions hold to about 1e-9 (shooting) or the
+        True when the boundary conditions hold to 1e-9 (shooting; 1e-10 for the end
+        and junction conditions of :func:`~wingopt.references.shoot_veins`) or the
         solver reported success (``solve_bvp``, Euler search).
     status : Status
         ``Status.SUCCESS`` when ``success``, else ``Status.NOT_CONVERGED`` (the
@@ -43,7 +44,7 @@ class ReferenceSolution:
     message : str
         Human-readable outcome, with numbers.  Code branches on ``status``.
     method : str
-        ``"shoot"``, ``"euler"`` or ``"bvp"``.
+        ``"shoot"``, ``"shoot_veins"``, ``"euler"`` or ``"bvp"``.
     start, end : str
         End conditions, ``"pinned"`` or ``"clamped"`` (the Scene's names).
     s, x, y, phi, kappa_phi_prime : ndarray, shape (n,)
