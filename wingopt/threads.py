@@ -2,8 +2,7 @@
 
 wingopt's linear algebra is small (tridiagonal systems, N <= a few thousand), so
 BLAS threads buy nothing, while two processes on two cores, each with numpy's,
-scipy's and CasADi's own OpenBLAS pools, oversubscribe the cores (measured: two
-concurrent ``wingopt infer`` runs took 75 s instead of 11 s).  The command line
+scipy's and CasADi's own OpenBLAS pools, oversubscribe the cores.  The command line
 and the batch workers therefore run their work inside :func:`limit_threads`;
 ``import wingopt`` changes nothing (neither the environment nor a pool).
 

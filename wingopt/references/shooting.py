@@ -398,7 +398,7 @@ def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinne
     >>> from wingopt.references import shoot
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> scene = wingopt.Scene(stiffness=k, force=1.0)
-    >>> ref = shoot(scene)
+    >>> ref = shoot(scene, rtol=1e-8, atol=1e-9)     # looser than the default: faster, still ~1e-9
     >>> shape = wingopt.solve(scene, tolerance=1e-7)
     >>> ref.success, bool(abs(ref.chord - shape.chord) < 1e-6)
     (True, True)

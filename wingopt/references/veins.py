@@ -132,7 +132,7 @@ def shoot_veins(scene: Scene, *, rtol: float = 1e-12, atol: float = 1e-13, steps
     >>> from wingopt.references import shoot_veins
     >>> vein = wingopt.Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1)
     >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.08), force=1.0, veins=(vein,))
-    >>> ref = shoot_veins(scene, rtol=1e-10, atol=1e-11, steps=1, n_out=101)
+    >>> ref = shoot_veins(scene, rtol=1e-8, atol=1e-9, steps=1, n_out=101)
     >>> ref.success, round(ref.chord, 4), round(float(ref.y.max()), 3)
     (True, 0.6371, 0.337)
     >>> bool(abs(ref.chord - wingopt.solve(scene, tolerance=1e-6).chord) < 1e-6)
