@@ -64,6 +64,12 @@ class Scene:
     >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1), force=1.0)
     >>> scene.control, scene.replace(chord=0.3).control
     ('load', 'displacement')
+
+    Pressure p > 0 pushes the margin outward, so the blade area grows with p:
+
+    >>> wing = wingopt.Scene(stiffness=wingopt.profiles.asymmetric_bump(), force=1.0)
+    >>> [round(wingopt.solve(wing.replace(pressure=p), tolerance=1e-6).area, 3) for p in (-0.3, 0.0, 0.3)]
+    [0.102, 0.113, 0.122]
     """
 
     stiffness: Stiffness

@@ -24,7 +24,14 @@ __all__ = ["ReferenceSolution", "status_of"]
 
 
 def status_of(success: bool) -> Status:
-    """The result status for a solve that did (or did not) pass its own check."""
+    """The result status for a solve that did (or did not) pass its own check.
+
+    Examples
+    --------
+    >>> from wingopt.references.solution import status_of
+    >>> status_of(True).name, status_of(False).name
+    ('SUCCESS', 'NOT_CONVERGED')
+    """
     return Status.SUCCESS if success else Status.NOT_CONVERGED
 
 
