@@ -373,3 +373,63 @@ def test_scalar_pair_test_agrees_with_the_chunked_one():
     scalar = [segments_cross(x, y) for x, y in polylines]
     chunked = [segments_cross(x, y, scalar_pairs=0) for x, y in polylines]
     assert scalar == chunked and 50 < sum(scalar) < 550
+
+
+# ---------------------------------------------------------------- one nondimensionalisation per solve
+def _nondimensional_counter(monkeypatch):
+    """Record the scene of every Scene.nondimensional() call."""
+    calls = []
+    original = wingopt.Scene.nondimensional
+
+    def counted(self):
+        calls.append(self)
+        return original(self)
+
+    monkeypatch.setattr(wingopt.Scene, "nondimensional", counted)
+    return calls
+
+
+_BUMP = profiles.asymmetric_bump()
+_ONE_SOLVE = {
+    "plain": (wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05).with_length(1.5).scaled(2.0 * 1.5 ** 2),
+                            force=2.0), dict(segments=60)),
+    "tolerance": (wingopt.Scene(stiffness=_BUMP, force=1.1), dict(tolerance=1e-4)),
+    "pressure": (wingopt.Scene(stiffness=profiles.fig2c_nonuniform(), force=0.8, end="clamped", end_angle=-1.1,
+                               pressure=1.0), dict(tolerance=1e-4)),
+    "displacement": (wingopt.Scene(stiffness=_BUMP, chord=0.5, pressure=0.7, force=1.3), dict(tolerance=1e-4)),
+    "displacement, N": (wingopt.Scene(stiffness=_BUMP, chord=0.5, force=1.3), dict(segments=60)),
+    "richardson": (wingopt.Scene(stiffness=_BUMP, force=1.2, start="clamped", start_angle=1.3), dict(
+        segments=20, scheme="richardson")),
+}
+
+
+@pytest.mark.parametrize("name", list(_ONE_SOLVE))
+def test_a_solve_nondimensionalises_its_scene_once(name, monkeypatch):
+    scene, kw = _ONE_SOLVE[name]
+    wingopt.clear_caches()
+    calls = _nondimensional_counter(monkeypatch)
+    first = wingopt.solve(scene, **kw)
+    assert first.success, first.message
+    # from cold caches: once for the scene, and at most once for the unit-force scene whose stiffness
+    # samples the joint cache keeps for every force (per profile, length and resolution)
+    assert sum(c is scene for c in calls) == 1
+    assert len(calls) <= 2 and all(c is scene or c.force == 1.0 for c in calls)
+    calls.clear()
+    again = wingopt.solve(scene, **kw)
+    assert len(calls) == 1 and calls[0] is scene
+    assert np.array_equal(again.x, first.x)
+
+
+def test_a_series_step_nondimensionalises_its_scene_once(monkeypatch):
+    scene = wingopt.Scene(stiffness=profiles.fig2c_nonuniform(), force=0.8, end="clamped", end_angle=-1.1,
+                          pressure=1.0)
+    values = [1.0, 1.05, 1.1]
+    wingopt.series(scene, "pressure", values, tolerance=1e-4)       # fills the stiffness caches
+    calls = _nondimensional_counter(monkeypatch)
+    ser = wingopt.series(scene, "pressure", values, tolerance=1e-4)
+    assert ser.success
+    assert len(calls) == len(values)
+    first = wingopt.solve(scene.replace(pressure=1.0), tolerance=1e-4)
+    calls.clear()
+    wingopt.solve(scene.replace(pressure=1.05), tolerance=1e-4, initial=first)
+    assert len(calls) == 1

@@ -113,23 +113,25 @@ def _levels_consistent(shapes) -> bool:
                for sh in shapes)
 
 
-def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None) -> Shape:
+def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None, nd: Scene | None = None) -> Shape:
     """Sixth-order Richardson solve on ``segments``, 2x and 4x segments (see module docstring).
 
     The finest level is solved first (branch search under load control unless
-    ``initial`` is given); the coarser levels start from it.
+    ``initial`` is given); the coarser levels start from it.  ``nd`` is
+    ``scene.nondimensional()`` when the caller has it.
     """
     segments = check_segments(segments)
+    nd = scene.nondimensional() if nd is None else nd
     levels = (segments, 2 * segments, 4 * segments)
-    shapes = _richardson_by_newton(scene, levels, initial, options)
+    shapes = _richardson_by_newton(scene, nd, levels, initial, options)
     if shapes is not None:
         coarse, mid, fine = shapes
     else:
-        fine = solve_midpoint(scene, 4 * segments, initial=initial, options=options)
+        fine = solve_midpoint(scene, 4 * segments, initial=initial, options=options, nd=nd)
         if fine.success and fine.stable is not False:
-            coarse, mid, _ = _solve_levels(scene, scene.nondimensional(), levels, fine, options)
+            coarse, mid, _ = _solve_levels(scene, nd, levels, fine, options)
         else:   # a saddle (or a failure): re-find each level rather than let a minimiser leave it
-            coarse, mid = (solve_midpoint(scene, m, options=options, stability=False) for m in levels[:2])
+            coarse, mid = (solve_midpoint(scene, m, options=options, stability=False, nd=nd) for m in levels[:2])
     shape, _ = _extrapolate(coarse, mid, fine)
     shape = dataclasses.replace(shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)})
     if not _levels_consistent([coarse, mid, fine]):
@@ -138,7 +140,7 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None)
     return with_branch(shape, searched=initial is None and scene.control == "load")
 
 
-def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
+def _richardson_by_newton(scene: Scene, nd: Scene, levels: tuple, initial, options):
     """The three levels by Newton on the analytic KKT system, or None where that does not apply.
 
     It applies to the p = 0 model with the default backend, started from a
@@ -146,11 +148,10 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     discrete branch search on a coarse level.  None also when Newton fails or
     the finest level is not stable: the caller then takes the IPOPT path.
     """
-    nd = scene.nondimensional()
     if not (newton_applies(options) and newton.supports(model_spec(nd, levels[0]))):
         return None
     start = initial if isinstance(initial, Shape) and initial.converged else (
-        _coarse_wing(scene, levels, options) if initial is None else None)
+        _coarse_wing(scene, nd, levels, options) if initial is None else None)
     if start is None:
         return None
     shapes = _solve_levels(scene, nd, levels, start, options)
@@ -162,7 +163,7 @@ def _richardson_by_newton(scene: Scene, levels: tuple, initial, options):
     return shapes
 
 
-def _coarse_wing(scene: Scene, levels: tuple, options) -> Shape | None:
+def _coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None:
     """The stable wing from the exact discrete branch search on a coarse level, or None.
 
     Only for the pinned-pinned p = 0 load-control model with the default
@@ -171,11 +172,10 @@ def _coarse_wing(scene: Scene, levels: tuple, options) -> Shape | None:
     when the search finds no clear stable wing: the caller then searches on its
     finest level with IPOPT.
     """
-    nd = scene.nondimensional()
     if not (newton_applies(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins):
         return None
     wing = find_wing(scene, max([m for m in levels if m <= COARSE_SEARCH_SEGMENTS], default=min(levels)), options,
-                     polish="newton")
+                     polish="newton", nd=nd)
     return wing if wing.success and wing.stable and wing.branch == "wing" else None
 
 
@@ -521,7 +521,7 @@ def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: TolerancePlan, n: int, 
 
 
 def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=None,
-                       start_segments: int = 8, max_segments: int = 40000) -> Shape:
+                       start_segments: int = 8, max_segments: int = 40000, nd: Scene | None = None) -> Shape:
     """Solve to a target max shape error (relative to the margin length).
 
     Parameters
@@ -534,6 +534,9 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
         so a sweep does not search for N again at every step.
     start_segments, max_segments : int
         The coarsest N tried and the cap on the finest level 4N.
+    nd : Scene, optional
+        ``scene.nondimensional()``, when the caller has it (a solve nondimensionalises its
+        scene once).
 
     Returns
     -------
@@ -557,7 +560,7 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
     :func:`general_tolerance_solve` (the same N, levels and result).
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
-    nd = scene.nondimensional()
+    nd = scene.nondimensional() if nd is None else nd
     n = plan.first_segments(nd, initial, start_segments)
     if _lean_path_applies(nd, plan, n, initial, options):
         lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments)
@@ -567,7 +570,7 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
 
 
 def general_tolerance_solve(scene: Scene, tolerance: float, *, initial=None, options=None,
-                            start_segments: int = 8, max_segments: int = 40000) -> Shape:
+                            start_segments: int = 8, max_segments: int = 40000, nd: Scene | None = None) -> Shape:
     """:func:`solve_to_tolerance` by its general path alone (any model and backend; no lean path).
 
     The same N, levels and result as :func:`solve_to_tolerance`, reached by
@@ -576,7 +579,7 @@ def general_tolerance_solve(scene: Scene, tolerance: float, *, initial=None, opt
     :func:`solve_to_tolerance`.
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
-    nd = scene.nondimensional()
+    nd = scene.nondimensional() if nd is None else nd
     n = plan.first_segments(nd, initial, start_segments)
     return _general_tolerance_solve(scene, plan, nd, n, initial, options, start_segments, max_segments)
 
@@ -595,7 +598,7 @@ def _general_tolerance_solve(scene: Scene, plan: TolerancePlan, nd: Scene, n: in
         # results are therefore IPOPT's, exactly as with backend="ipopt".
         return solve_to_tolerance(scene, plan.tolerance, initial=initial,
                                   options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
-                                  start_segments=start_segments, max_segments=max_segments)
+                                  start_segments=start_segments, max_segments=max_segments, nd=nd)
     return shape
 
 
@@ -691,9 +694,9 @@ class _LevelCache:
         if isinstance(initial, Shape) and initial.converged:
             self.start, self.warm = initial, True
             return None
-        anchor = _coarse_wing(self.scene, ms, self.options) if initial is None else None
+        anchor = _coarse_wing(self.scene, self.nd, ms, self.options) if initial is None else None
         if anchor is None:
-            anchor = solve_midpoint(self.scene, ms[-1], initial=initial, options=self.options,
+            anchor = solve_midpoint(self.scene, ms[-1], initial=initial, options=self.options, nd=self.nd,
                                     stability=initial is None)
         if not anchor.success:
             return anchor
@@ -713,14 +716,15 @@ class _LevelCache:
                     cache.setdefault(m, sh)
                 return [cache[m] for m in ms]
             if not cache:          # the warm start failed: fall back to the branch search
-                anchor = solve_midpoint(self.scene, ms[-1], options=self.options)
+                anchor = solve_midpoint(self.scene, ms[-1], options=self.options, nd=self.nd)
                 cache[anchor.segments] = anchor
                 self.start, self.warm = anchor, anchor.stable is not False
                 return self.get(ms)
         for m in ms:
             if m not in cache:
-                cache[m] = (solve_midpoint(self.scene, m, initial=self.start, options=self.options, stability=False)
-                            if self.warm else solve_midpoint(self.scene, m, options=self.options))
+                cache[m] = (solve_midpoint(self.scene, m, initial=self.start, options=self.options, stability=False,
+                                           nd=self.nd)
+                            if self.warm else solve_midpoint(self.scene, m, options=self.options, nd=self.nd))
         return [cache[m] for m in ms]
 
 

@@ -454,14 +454,16 @@ def search_status(shape: Shape) -> Status:
     return Status.SUCCESS if shape.stable else Status.NO_STABLE_WING
 
 
-def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None, polish: str = "ipopt") -> Shape:
+def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None, polish: str = "ipopt", *,
+              nd: Scene | None = None) -> Shape:
     """The stable wing of a load-control scene, with a message saying what was found.
 
     ``polish`` ("ipopt" or "newton") only matters for the pinned-pinned p = 0
-    model; see :func:`_pinned_equilibria`.
+    model; see :func:`_pinned_equilibria`.  ``nd`` is ``scene.nondimensional()``
+    when the caller has it (a solve nondimensionalises its scene once).
     """
     options = options or SolverOptions()
-    nd = scene.nondimensional()
+    nd = scene.nondimensional() if nd is None else nd
     if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
         shapes = _dedupe(_pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish))
     else:

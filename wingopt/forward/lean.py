@@ -234,7 +234,8 @@ def _interp(theta: np.ndarray, m: int) -> np.ndarray:
 
 
 def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, options=None,
-                            start_segments: int = 8, max_segments: int = 40000) -> Shape | None:
+                            start_segments: int = 8, max_segments: int = 40000,
+                            nd: Scene | None = None) -> Shape | None:
     """``solve_to_tolerance`` for pressure and clamped scenes by Newton, or None (take the general path).
 
     Parameters
@@ -248,6 +249,9 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         Only the default backend takes this path.
     start_segments, max_segments : int
         As for :func:`wingopt.forward.accuracy.solve_to_tolerance`.
+    nd : Scene, optional
+        ``scene.nondimensional()``, when the caller has it (a solve nondimensionalises its
+        scene once).
 
     Returns
     -------
@@ -259,7 +263,7 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         wing only.  None when this path does not apply or declines.
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
-    nd = scene.nondimensional()
+    nd = scene.nondimensional() if nd is None else nd
     # grid-aligned levels (Richardson); with veins off every grid also second order (the Hessian stays O(N))
     if not (plan.order == 4 or (plan.order == 2 and nd.veins and not nd.pressure)) \
             or not lean_applies(nd, initial, options):

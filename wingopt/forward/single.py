@@ -18,12 +18,16 @@ __all__ = ["solve_midpoint"]
 
 
 def solve_midpoint(scene: Scene, segments: int, *, initial=None, options: SolverOptions | None = None,
-                   stability: bool = True) -> Shape:
-    """The midpoint-scheme equilibrium on ``segments`` segments (validated by the caller)."""
+                   stability: bool = True, nd: Scene | None = None) -> Shape:
+    """The midpoint-scheme equilibrium on ``segments`` segments (validated by the caller).
+
+    ``nd`` is ``scene.nondimensional()`` when the caller has it (a solve nondimensionalises its
+    scene once).
+    """
     options = options or SolverOptions()
-    nd = scene.nondimensional()
+    nd = scene.nondimensional() if nd is None else nd
     if initial is None and nd.control == "load":
-        return find_wing(scene, segments, options=options)
+        return find_wing(scene, segments, options=options, nd=nd)
     kappa_j = joint_stiffness(nd, segments)
     spec = model_spec(nd, segments)
     nlp = get_nlp(spec, options)

@@ -131,18 +131,20 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
         if given:
             raise ValueError(f"tolerance chooses the scheme and resolution itself: do not pass "
                              f"{' or '.join(given)} with it")
-        # pressure and clamped scenes: Newton on the first-integral equations, IPOPT as the safety net
-        shape = solve_to_tolerance_lean(scene, tolerance, initial=initial, options=options)
+        # pressure and clamped scenes: Newton on the first-integral equations, IPOPT as the safety net;
+        # the scene is nondimensionalised once, here, and travels down to every path
+        nd = scene.nondimensional()
+        shape = solve_to_tolerance_lean(scene, tolerance, initial=initial, options=options, nd=nd)
         if shape is None:
-            shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options)
+            shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options, nd=nd)
     else:
         n = check_segments(DEFAULT_SEGMENTS if segments is None else segments)
         if scheme == "richardson":
             if stability is not None:
                 raise ValueError("scheme='richardson' always classifies its finest level: do not pass stability")
-            shape = solve_richardson(scene, n, initial=initial, options=options)
+            shape = solve_richardson(scene, n, initial=initial, options=options, nd=scene.nondimensional())
         else:
-            shape = solve_midpoint(scene, n, initial=initial, options=options,
+            shape = solve_midpoint(scene, n, initial=initial, options=options, nd=scene.nondimensional(),
                                    stability=True if stability is None else bool(stability))
     if shape.success and shape.control == "displacement" and shape.force < 0:
         # the chord is held, but by pulling: a margin in tension (for a chord < 0 with the
