@@ -42,7 +42,19 @@ _REGISTRY: list = []          # functools-wrapped functions and dicts
 
 
 def cached(maxsize: int = 128) -> Callable:
-    """:func:`functools.lru_cache` (``maxsize`` entries) whose cache :func:`clear` empties."""
+    """:func:`functools.lru_cache` (``maxsize`` entries) whose cache :func:`clear` empties.
+
+    Examples
+    --------
+    >>> from wingopt import caches
+    >>> @caches.cached(maxsize=2)
+    ... def cube(n):
+    ...     return n ** 3
+    >>> cube(2), cube(2), cube.cache_info().hits
+    (8, 8, 1)
+    >>> cube in caches.registered()
+    True
+    """
     if isinstance(maxsize, bool) or not isinstance(maxsize, int) or maxsize < 1:
         raise ValueError(f"maxsize must be a positive integer, got {maxsize!r}")
 
@@ -56,7 +68,17 @@ def cached(maxsize: int = 128) -> Callable:
 
 
 def cache_dict() -> dict:
-    """A new ``dict`` for a hand-keyed cache, registered so that :func:`clear` empties it."""
+    """A new ``dict`` for a hand-keyed cache, registered so that :func:`clear` empties it.
+
+    Examples
+    --------
+    >>> from wingopt import caches
+    >>> table = caches.cache_dict()
+    >>> table[("grid", 11)] = [0.0, 0.1]
+    >>> caches.clear()
+    >>> table
+    {}
+    """
     out: dict = {}
     with _LOCK:
         _REGISTRY.append(out)
@@ -76,7 +98,16 @@ def _module_caches() -> list:
 
 
 def registered() -> list:
-    """Every cache :func:`clear` empties: registered ones, then module-level ``functools`` caches."""
+    """Every cache :func:`clear` empties: registered ones, then module-level ``functools`` caches.
+
+    Examples
+    --------
+    >>> from wingopt import caches
+    >>> all(isinstance(c, dict) or hasattr(c, "cache_clear") for c in caches.registered())
+    True
+    >>> any(isinstance(c, dict) for c in caches.registered())      # the hand-keyed ones
+    True
+    """
     with _LOCK:
         out = list(_REGISTRY)
     seen = {id(c) for c in out}
@@ -84,7 +115,23 @@ def registered() -> list:
 
 
 def clear() -> None:
-    """Empty every cache in :func:`registered`."""
+    """Empty every cache in :func:`registered`.
+
+    :func:`wingopt.clear_caches` calls it.  A result never depends on what a cache holds, so
+    clearing costs time only.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> from wingopt import caches
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05)), 40)
+    >>> caches.clear()
+    >>> sum(len(c) if isinstance(c, dict) else c.cache_info().currsize for c in caches.registered())
+    0
+    >>> again = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05)), 40)
+    >>> bool(abs(again.chord - shape.chord) < 1e-12)
+    True
+    """
     for c in registered():
         if isinstance(c, dict):
             c.clear()

@@ -24,7 +24,19 @@ EXTRA_HINT = "pip install 'wingopt[design]'"
 
 
 def require_extra() -> None:
-    """Raise ImportError with the install command when Panel or Bokeh is missing."""
+    """Raise ImportError with the install command when Panel or Bokeh is missing.
+
+    Examples
+    --------
+    >>> from wingopt.design import EXTRA_HINT, require_extra
+    >>> try:
+    ...     require_extra()
+    ...     ready = True                          # Panel and Bokeh are installed
+    ... except ImportError as exc:
+    ...     ready = EXTRA_HINT in str(exc)        # the message says how to install them
+    >>> ready
+    True
+    """
     missing = []
     for name in ("panel", "bokeh"):
         try:
@@ -37,14 +49,42 @@ def require_extra() -> None:
 
 
 def app(scene=None, **kwargs):
-    """The designer as a Panel layout (see :func:`wingopt.design.page.app`)."""
+    """The designer as a Panel layout, e.g. in a Jupyter cell (see :func:`wingopt.design.page.app`).
+
+    ``scene`` (a :class:`~wingopt.Scene` or :class:`DesignState`) is the starting point;
+    ``overlay=`` (an :class:`Overlay` or a path) a wing to show underneath and fit.  Needs
+    Panel and Bokeh (:func:`require_extra`).
+
+    Examples
+    --------
+    Importing Panel takes seconds, so the example is not run as a test (the test suite builds
+    the page):
+
+    >>> import wingopt
+    >>> layout = wingopt.design.app(wingopt.Scene(stiffness=wingopt.profiles.two_bump()))  # doctest: +SKIP
+    >>> type(layout).__name__                                                            # doctest: +SKIP
+    'Row'
+    """
     require_extra()
     from .page import app as _app
     return _app(scene, **kwargs)
 
 
 def serve(scene=None, **kwargs):
-    """Serve the designer (see :func:`wingopt.design.page.serve`)."""
+    """Serve the designer on ``http://address:port/`` until interrupted (blocking; see
+    :func:`wingopt.design.page.serve`), as ``wingopt design`` does.
+
+    Examples
+    --------
+    Serving blocks until Ctrl-C, so the example is not run as a test (the test suite serves
+    the page to a headless browser):
+
+    >>> import wingopt
+    >>> wingopt.design.serve(wingopt.Scene(stiffness=wingopt.profiles.two_bump()), port=5006,
+    ...                      on_ready=print)                                     # doctest: +SKIP
+    http://127.0.0.1:5006/
+    0
+    """
     require_extra()
     from .page import serve as _serve
     return _serve(scene, **kwargs)

@@ -27,8 +27,8 @@ def load_input(path, hinge=None):
     >>> with open(path, "w") as fh:
     ...     _ = fh.write(DesignState().with_points([0, 0.5, 1], [0.1, 0.05, 0.1]).kappa_csv())
     >>> start, overlay = load_input(path)
-    >>> start.s.tolist(), start.kappa.tolist(), overlay
-    ([0.0, 0.5, 1.0], [0.1, 0.05, 0.1], None)
+    >>> start.s, start.kappa, overlay
+    ((0.0, 0.5, 1.0), (0.1, 0.05, 0.1), None)
     >>> load_input("no-such-scene.toml")
     Traceback (most recent call last):
     ...

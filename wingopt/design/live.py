@@ -136,6 +136,21 @@ class CoalescingSolver:
     submitted, solved, coalesced : int
         Edits received, solves run, and edits dropped because a newer one
         replaced them before their solve began.
+
+    Examples
+    --------
+    Three quick edits: the newest is solved, and the ones a newer edit replaced are not.
+
+    >>> from wingopt.design import CoalescingSolver, DesignState
+    >>> outcomes = []
+    >>> solver = CoalescingSolver(outcomes.append)
+    >>> for force in (1.1, 1.2, 1.3):
+    ...     _ = solver.submit(DesignState().replace(force=force))
+    >>> solver.wait_idle(30)
+    True
+    >>> outcomes[-1].state.force, outcomes[-1].ok, solver.solved + solver.coalesced
+    (1.3, True, 3)
+    >>> solver.close()
     """
 
     def __init__(self, on_result: Callable, solve_state: Callable | None = None):
@@ -237,6 +252,15 @@ def display_curve(shape, points: int = 241):
     Accuracy-driven solves return few, accurate nodes (Richardson on N = 8 and up);
     each piece matches the node positions and tangents (cos phi, sin phi), so the
     drawn curve is smooth (within about 1e-3 L of the exact margin at N = 8).
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> from wingopt.design import display_curve
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.profiles.two_bump()), 8)
+    >>> x, y = display_curve(shape)
+    >>> len(shape.x), len(x), bool(abs(x[-1] - shape.x[-1]) < 1e-12)
+    (9, 241, True)
     """
     s, x, y = np.asarray(shape.s), np.asarray(shape.x), np.asarray(shape.y)
     if s.size >= points or s.size < 2:

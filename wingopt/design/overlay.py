@@ -43,6 +43,23 @@ class Overlay:
     extent : (x0, y0, width, height)
     min_width : float
         Smoothing floor for the fit (``IMAGE_MIN_WIDTH`` for images, else 0).
+
+    Examples
+    --------
+    An outline made on the spot (an image gives ``kind="image"`` and a resampled ``image``):
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from wingopt.design import Overlay, load_overlay
+    >>> t = np.linspace(0.0, np.pi, 300)
+    >>> path = os.path.join(tempfile.mkdtemp(), "arch.csv")
+    >>> np.savetxt(path, np.c_[100 - 100 * np.cos(t), 60 * np.sin(t)], delimiter=",")
+    >>> ov = load_overlay(path)
+    >>> isinstance(ov, Overlay), ov.kind, ov.points.shape, ov.image, ov.min_width
+    (True, 'csv', (300, 2), None, 0.0)
+    >>> x0, y0, width, height = ov.extent              # the margin inside the extent
+    >>> bool(x0 < ov.margin[:, 0].min() and ov.margin[:, 0].max() < x0 + width)
+    True
     """
 
     path: str
@@ -56,7 +73,31 @@ class Overlay:
 
 
 def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
-    """Load an image or contour CSV and align it by its hinges (raises ValueError)."""
+    """Load an image or contour CSV and align it by its hinges (raises ValueError).
+
+    ``hinge`` (two points, anterior first) overrides the automatic hinge of an image;
+    ``pixels`` is the width of the resampled image.
+
+    Examples
+    --------
+    A model-made outline: in designer coordinates its hinges lie on the chord, the anterior
+    one at the origin, and the margin has length 1.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> import wingopt
+    >>> from wingopt.design import load_overlay
+    >>> from wingopt.inverse import synthetic_margin
+    >>> xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
+    >>> path = os.path.join(tempfile.mkdtemp(), "outline.csv")
+    >>> np.savetxt(path, xy, delimiter=",")
+    >>> ov = load_overlay(path)
+    >>> ov.kind, ov.image, ov.margin[0].tolist(), round(float(ov.margin[-1, 1]), 9)
+    ('csv', None, [0.0, 0.0], 0.0)
+    >>> length = np.sum(np.hypot(*np.diff(ov.margin, axis=0).T))
+    >>> round(float(length), 3)
+    1.0
+    """
     path = os.fspath(path)
     points, info = load_margin(path, hinge)
     kind = info.get("kind", "csv")

@@ -36,7 +36,19 @@ PARAM_RANGES = {"c": (0.2, 5.0, 1.0), "shift": (0.4, 0.95, 0.8), "smoothness": (
 
 
 class KappaError(ValueError):
-    """A stiffness the designer refuses (non-positive, non-finite, malformed)."""
+    """A stiffness the designer refuses (non-positive, non-finite, malformed).
+
+    Examples
+    --------
+    >>> from wingopt.design import KappaError, parse_kappa_text
+    >>> try:
+    ...     parse_kappa_text("0.1, -1")
+    ... except KappaError as exc:
+    ...     print(exc)
+    kappa must be > 0 (a bending stiffness); point 2 is -1
+    >>> issubclass(KappaError, ValueError)
+    True
+    """
 
 
 def profile_parameters(name: str) -> dict:
@@ -69,7 +81,18 @@ def _checked_kappa(values) -> np.ndarray:
 def parse_kappa_text(text: str, n: int | None = None) -> np.ndarray:
     """Control-point values typed as ``"0.1, 0.05 0.08"``; refuses non-positive entries.
 
-    Raises :class:`KappaError` naming the first bad entry.
+    Raises :class:`KappaError` naming the first bad entry; with ``n``, also when the count
+    is not ``n``.
+
+    Examples
+    --------
+    >>> from wingopt.design import parse_kappa_text
+    >>> parse_kappa_text("0.1, 0.05 0.08").tolist()
+    [0.1, 0.05, 0.08]
+    >>> parse_kappa_text("0.1, abc")
+    Traceback (most recent call last):
+    ...
+    wingopt.design.state.KappaError: entry 2 ('abc') is not a number
     """
     parts = [q for q in str(text).replace(";", ",").replace(",", " ").split() if q]
     vals = []
@@ -139,6 +162,20 @@ class DesignState:
         Clamping angles (used only for a clamped end).
     segments : int
         Resolution written to exported scene files (``[solve] segments``).
+
+    Examples
+    --------
+    >>> from wingopt.design import DesignState
+    >>> st = DesignState().with_points([0, 0.5, 1], [0.1, 0.05, 0.1]).replace(force=1.5)
+    >>> st.mode, st.kappa, st.scene().force
+    ('points', (0.1, 0.05, 0.1), 1.5)
+    >>> print(st.kappa_csv())
+    # kappa / (F L^2) along the margin; wingopt design reads it back
+    s,kappa
+    0.0,0.1
+    0.5,0.05
+    1.0,0.1
+    <BLANKLINE>
     """
 
     mode: str = "points"

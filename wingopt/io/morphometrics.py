@@ -35,7 +35,14 @@ MIRROR_MODES = ("auto", "none", "x")
 
 
 def signed_area(points) -> float:
-    """Shoelace area of the margin closed by its chord (positive: counterclockwise)."""
+    """Shoelace area of the margin closed by its chord (positive: counterclockwise).
+
+    Examples
+    --------
+    >>> from wingopt.io.morphometrics import signed_area
+    >>> signed_area([[0, 0], [1, 1], [2, 0]]), signed_area([[2, 0], [1, 1], [0, 0]])
+    (-1.0, 1.0)
+    """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     x, y = p[:, 0], p[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
@@ -50,6 +57,16 @@ def wing_side(points, *, y_up: bool = True) -> str:
         The margin, anterior hinge first.
     y_up : bool
         False for image pixel coordinates (rows grow down): the area's sign flips.
+
+    Examples
+    --------
+    An arch from the anterior hinge on the left to the posterior one on the right, wing above
+    the chord (y up), runs clockwise: a right wing.
+
+    >>> from wingopt.io.morphometrics import wing_side
+    >>> arch = [[0, 0], [1, 1], [2, 0]]
+    >>> wing_side(arch), wing_side(arch[::-1]), wing_side(arch, y_up=False)
+    ('right', 'left', 'left')
     """
     a = signed_area(points)
     if not y_up:
@@ -58,14 +75,29 @@ def wing_side(points, *, y_up: bool = True) -> str:
 
 
 def mirror_x(points, centre: float) -> np.ndarray:
-    """Reflect x about the vertical line x = centre (y unchanged; the order is kept)."""
+    """Reflect x about the vertical line x = centre (y unchanged; the order is kept).
+
+    Examples
+    --------
+    >>> from wingopt.io.morphometrics import mirror_x, wing_side
+    >>> left = [[2, 0], [1, 1], [0, 0]]
+    >>> mirror_x(left, centre=1.0).tolist(), wing_side(mirror_x(left, 1.0))
+    ([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]], 'right')
+    """
     p = np.array(points, dtype=float).reshape(-1, 2)
     p[:, 0] = 2.0 * float(centre) - p[:, 0]
     return p
 
 
 def resample_curve(points, n: int) -> np.ndarray:
-    """``n`` points at equal arc length along a polyline (ends kept)."""
+    """``n`` points at equal arc length along a polyline (ends kept).
+
+    Examples
+    --------
+    >>> from wingopt.io.morphometrics import resample_curve
+    >>> resample_curve([[0, 0], [1, 0], [1, 2]], 4).tolist()
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 2.0]]
+    """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     seg = np.hypot(*np.diff(p, axis=0).T)
     s = np.r_[0.0, np.cumsum(seg)]
@@ -83,6 +115,15 @@ def margin_record(index: int, curve, *, id=None, image=None, scale=None, points:
     resampled to ``points`` equally spaced points (geomorph's ``readland.tps(...,
     readcurves=TRUE)`` wants the same count on every specimen).  Coordinates as given
     (TPS: pixels with y up).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.io.morphometrics import margin_record
+    >>> t = np.linspace(0.0, np.pi, 200)
+    >>> rec = margin_record(0, np.c_[1 - np.cos(t), np.sin(t)], id="wing.png", points=5, scale=0.01)
+    >>> rec.landmarks.round(6).tolist(), rec.curves[0].shape, rec.id, rec.scale
+    ([[0.0, 0.0], [2.0, 0.0]], (5, 2), 'wing.png', 0.01)
     """
     c = resample_curve(curve, points)
     return TpsRecord(index, None if id is None else str(id), image, c[[0, -1]].copy(), (c,),

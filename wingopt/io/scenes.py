@@ -296,6 +296,18 @@ def parse_scene(data: dict, where: str = "<scene>") -> tuple[Scene, dict]:
     (Scene, dict)
         The scene and the settings: ``name``, ``segments``, ``terms``,
         ``series`` (None or {"parameter", "values"}), ``output_dir``.
+
+    Examples
+    --------
+    >>> from wingopt.io import parse_scene
+    >>> scene, settings = parse_scene({"stiffness": {"kind": "constant", "value": 0.1},
+    ...                                "loads": {"force": 2.0}, "solve": {"segments": 120}})
+    >>> scene.force, settings["segments"], settings["series"]
+    (2.0, 120, None)
+    >>> parse_scene({"stiffness": {"kind": "constant", "value": 0.1}})
+    Traceback (most recent call last):
+    ...
+    ValueError: <scene>: missing [loads] table (give force, or chord for displacement control)
     """
     if not isinstance(data, dict):
         raise TypeError(f"data must be a mapping, got {type(data).__name__}")

@@ -23,6 +23,7 @@ This module imports nothing from the rest of wingopt.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +42,15 @@ MLMORPH_HINGE = (6, 12)
 @dataclass(frozen=True)
 class TpsRecord:
     """One specimen of a TPS file.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.io.tps import TpsRecord
+    >>> rec = TpsRecord(index=0, id="7", image="63007.jpg", landmarks=np.array([[10.0, 20.0]]),
+    ...                 scale=0.01)
+    >>> rec.landmarks.shape, rec.scale, rec.curves
+    ((1, 2), 0.01, ())
 
     Attributes
     ----------
@@ -205,6 +215,26 @@ def write_tps(path, records) -> None:
     ----------
     path : str or path-like
     records : iterable of TpsRecord
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from wingopt.io.tps import TpsRecord, write_tps
+    >>> path = os.path.join(tempfile.mkdtemp(), "one.tps")
+    >>> write_tps(path, [TpsRecord(0, "0", "a.jpg", np.array([[290.0, 108.5]]),
+    ...                            curves=(np.array([[0.0, 0.0], [1.0, 2.0]]),), scale=0.0123)])
+    >>> print(open(path).read())
+    LM=1
+    290 108.5
+    CURVES=1
+    POINTS=2
+    0 0
+    1 2
+    IMAGE=a.jpg
+    ID=0
+    SCALE=0.0123
+    <BLANKLINE>
     """
     out = []
     for r in records:
@@ -241,6 +271,14 @@ def to_pixels(xy, image_height: float | None, *, y_up: bool = True) -> np.ndarra
     y_up : bool
         True for tpsDig's convention (y from the image bottom); False if the file
         already holds row-down pixel coordinates.
+
+    Examples
+    --------
+    >>> from wingopt.io.tps import to_pixels
+    >>> to_pixels([[290.0, 108.0], [10.0, 0.0]], image_height=480).tolist()
+    [[290.0, 372.0], [10.0, 480.0]]
+    >>> to_pixels([[290.0, 108.0]], None, y_up=False).tolist()
+    [[290.0, 108.0]]
     """
     p = np.array(xy, dtype=float).reshape(-1, 2)
     if y_up:
@@ -251,15 +289,34 @@ def to_pixels(xy, image_height: float | None, *, y_up: bool = True) -> np.ndarra
 
 
 def from_pixels(xy, image_height: float | None, *, y_up: bool = True) -> np.ndarray:
-    """Inverse of :func:`to_pixels` (the map is its own inverse)."""
+    """Inverse of :func:`to_pixels` (the map is its own inverse).
+
+    Examples
+    --------
+    >>> from wingopt.io.tps import from_pixels, to_pixels
+    >>> from_pixels(to_pixels([[290.0, 108.0]], 480), 480).tolist()
+    [[290.0, 108.0]]
+    """
     return to_pixels(xy, image_height, y_up=y_up)
 
 
 def find_record(records, image) -> TpsRecord:
     """The record whose ``IMAGE=`` matches ``image`` (a path or name; compared by the
     file-name stem, and by the trailing digits, so ``drosophila_63001.jpg`` finds
-    ``IMAGE=63001.jpg``)."""
-    import re
+    ``IMAGE=63001.jpg``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.io.tps import TpsRecord, find_record
+    >>> recs = [TpsRecord(i, str(i), f"6300{i}.jpg", np.zeros((1, 2))) for i in (1, 2)]
+    >>> find_record(recs, "wings/drosophila_63002.png").image
+    '63002.jpg'
+    >>> find_record(recs, "63009.png")
+    Traceback (most recent call last):
+    ...
+    ValueError: image: no TPS record with IMAGE= matching '63009' (2 named records)
+    """
     stem = os.path.splitext(os.path.basename(os.fspath(image)))[0]
     named = [r for r in records if r.image is not None]
     for r in named:
@@ -294,6 +351,18 @@ def hinge_from_landmarks(record: TpsRecord, numbers=MLMORPH_HINGE, image_height=
     -------
     ndarray, shape (2, 2)
         Image pixel coordinates ``(column, row)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.io.tps import TpsRecord, hinge_from_landmarks
+    >>> rec = TpsRecord(0, "0", "a.jpg", np.array([[10.0, 400.0], [50.0, 300.0], [12.0, 100.0]]))
+    >>> hinge_from_landmarks(rec, (1, 3), image_height=480).tolist()
+    [[10.0, 80.0], [12.0, 380.0]]
+    >>> hinge_from_landmarks(rec, (1, 4), image_height=480)
+    Traceback (most recent call last):
+    ...
+    ValueError: numbers: landmark 4 out of range 1..3 (1-based) in record 0 (IMAGE=a.jpg)
     """
     if not isinstance(record, TpsRecord):
         raise TypeError(f"record must be a TpsRecord, got {type(record).__name__}")
@@ -335,6 +404,15 @@ class LandmarkHinge:
     tolerance : float
         Largest landmark-to-outline distance accepted, pixels ("points" mode;
         landmarks lie on veins, a few pixels inside the traced outline).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.io.tps import LandmarkHinge, TpsRecord
+    >>> rec = TpsRecord(0, "0", "63001.jpg", np.array([[10.0, 400.0], [12.0, 100.0]]))
+    >>> hinge = LandmarkHinge([rec], numbers=(1, 2), mode="points")
+    >>> hinge.points("images/63001.png", image_shape=(480, 640)).tolist()
+    [[10.0, 80.0], [12.0, 380.0]]
     """
 
     tps: object
@@ -348,6 +426,7 @@ class LandmarkHinge:
             raise ValueError(f"mode must be 'line' or 'points', got {self.mode!r}")
 
     def points(self, image_path, image_shape) -> np.ndarray:
+        """The hinge points (column, row) of the image at ``image_path`` (its record's landmarks)."""
         recs = read_tps(self.tps) if isinstance(self.tps, (str, os.PathLike)) else list(self.tps)
         rec = find_record(recs, image_path)
         return hinge_from_landmarks(rec, self.numbers, image_shape[0], y_up=self.y_up)
