@@ -79,9 +79,7 @@ def _imports():
 
 
 def _clear_caches():
-    from wingopt.inverse import fit
-    wingopt.clear_caches()
-    fit._nlp.cache_clear()
+    wingopt.clear_caches()          # every cache, the fit's built NLPs included
 
 
 def run_one(path: Path, out: Path) -> dict:

@@ -63,7 +63,10 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from wingopt.inverse.fit import FIT_TOLERANCE, ShapeFit, equilibrium, shape_nlp
+from wingopt.inverse.fit import ShapeFit
+from wingopt.inverse.fit_problem import shape_nlp
+from wingopt.inverse.regularisation import FIT_TOLERANCE
+from wingopt.inverse.resolution import equilibrium
 from wingopt.results.status import Status
 from wingopt.solvers.ipopt import IPOPT_LOCK
 from wingopt.solvers.options import SolverOptions

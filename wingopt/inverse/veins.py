@@ -45,10 +45,23 @@ import functools
 import logging
 import time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
+import casadi as ca
 import numpy as np
+from scipy.optimize import linprog, nnls
 
-from wingopt.results import Status
+from wingopt.forward import solve
+from wingopt.inverse.estimate import positive_kappa
+from wingopt.inverse.estimators.lsq import LAMBDAS, gcv_lambda, moment_system, residual_weights
+from wingopt.inverse.fit_problem import normal_equations, project_on_polygon, shape_nlp
+from wingopt.inverse.junctions import project_onto_polyline
+from wingopt.inverse.moment import moment_balance, pressure_moment
+from wingopt.inverse.resolution import full_profile
+from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
+from wingopt.model import Scene, Stiffness, Vein
+from wingopt.results import Status, hausdorff
+from wingopt.solvers.options import SolverOptions
 
 __all__ = ["VeinEstimate", "infer_with_veins", "fitted_geometry", "ShapeVeinFit", "fit_shape_with_veins", "vein_moments", "anchors_from_landmarks",
            "vein_pressure_interval", "roughness"]
@@ -111,7 +124,6 @@ def fitted_geometry(estimate):
     the estimate's contour noise and the RMS distance of the data from the fitted curve (the
     moment error the fit already accepts, which the roughness weight may spend).
     """
-    from types import SimpleNamespace
     xy = (estimate.info or {}).get("fitted")
     theta = (estimate.info or {}).get("theta")
     if xy is None or theta is None:
@@ -123,7 +135,6 @@ def fitted_geometry(estimate):
     dphi = np.r_[0.0, np.diff(theta) * n, 0.0]
     phi = np.r_[theta[0], 0.5 * (theta[1:] + theta[:-1]), theta[-1]]
     g = estimate.geometry
-    from wingopt.inverse.junctions import project_onto_polyline
     dist = project_onto_polyline(xy, g.data)[1]
     noise = max(float(g.noise), float(np.sqrt(np.mean(dist**2))))
     return SimpleNamespace(s=s, x=xy[:, 0], y=xy[:, 1], phi=phi, dphi=dphi, ddphi=np.gradient(dphi, s),
@@ -204,21 +215,18 @@ class VeinEstimate:
 
     def veins(self):
         """The fitted veins as :class:`wingopt.Vein` objects (scene units: L = 1, F = 1)."""
-        from wingopt.model import Vein
         return tuple(Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
                      for p, a, t in zip(self.positions, self.anchors, self.tensions))
 
 
 def _system(geom, positions, anchors, nodes):
-    from wingopt.inverse.estimators.lsq import _lsq_system, _lsq_weights
-    A, b, D, tn, P = _lsq_system(geom, 0.0, nodes)
-    G = _lsq_weights(geom)[:, None] * vein_moments(geom, positions, anchors)
+    A, b, D, tn, P = moment_system(geom, 0.0, nodes)
+    G = residual_weights(geom)[:, None] * vein_moments(geom, positions, anchors)
     return A, b, D, tn, P, G
 
 
 def _fit(A, b, D, G, lam, rows=None):
     """NNLS of the stacked system; returns (kappa nodes, tensions)."""
-    from scipy.optimize import nnls
     if rows is not None:
         A, b, G = A[rows], b[rows], G[rows]
     M = np.hstack([A, -G])
@@ -233,7 +241,6 @@ def _discrepancy_lambda(A, b, D, G, geom, lams):
     """The roughness weight: the largest of ``lams`` whose kappa-alone fit leaves a moment
     residual (weighted RSS, i.e. the mean square over s) no more than the contour noise variance
     sigma^2 above the smallest lam's (the moment -y carries the noise of y)."""
-    from wingopt.inverse.estimators.lsq import _gcv_lambda
     sigma2 = max(float(geom.noise), 1e-5) ** 2
     best, floor = None, None
     for lam in np.sort(np.asarray(lams, float)):
@@ -245,7 +252,7 @@ def _discrepancy_lambda(A, b, D, G, geom, lams):
         else:
             break
     if best is None:
-        return _gcv_lambda(A, b, D, lams)[0], "gcv"
+        return gcv_lambda(A, b, D, lams)[0], "gcv"
     return best, "discrepancy"
 
 
@@ -264,11 +271,7 @@ def _cv(A, b, D, G, lam, folds):
 
 def _rebuild(geom, tn, kn, veins):
     """Forward solve of (kappa, veins) on the data's branch; (points, hausdorff, shape)."""
-    from wingopt.forward import solve
-    from wingopt.inverse.estimate import positive_kappa as _positive
-    from wingopt.model import Scene, Stiffness
-    from wingopt.results import hausdorff
-    st = Stiffness.from_samples(tn, _positive(kn), kind="pchip", name="inferred (veins lsq)")
+    st = Stiffness.from_samples(tn, positive_kappa(kn), kind="pchip", name="inferred (veins lsq)")
     scene = Scene(stiffness=st, veins=tuple(veins)) if veins else Scene(stiffness=st)
     guess = lambda q: np.interp(q, geom.s, geom.phi)  # noqa: E731
     shape = solve(scene, 240, initial=guess)
@@ -311,8 +314,6 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
         Forward-solve both fits (the self-check; False leaves ``success`` False with status
         ``FIT_NOT_CONVERGED`` and says so).
     """
-    from wingopt.inverse.estimators.lsq import _LAMS
-    from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
     t0 = time.perf_counter()
     if isinstance(points, SmoothMargin) or hasattr(points, "dphi"):
         geom = points
@@ -326,14 +327,13 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
     A, b, D, tn, P, G = _system(geom, pos, anc, nodes)
     lam_rule = "user"
     if lam is None:
-        lam, lam_rule = _discrepancy_lambda(A, b, D, G, geom, _LAMS)
+        lam, lam_rule = _discrepancy_lambda(A, b, D, G, geom, LAMBDAS)
     lam = float(lam)
     kv, tv = _fit(A, b, D, G, lam)
     k0, _ = _fit(A, b, D, G[:, :0], lam)
     cv = _cv(A, b, D, G, lam, folds)
     cv0 = _cv(A, b, D, G[:, :0], lam, folds)
     preferred = "veins" if cv < cv0 else "kappa alone"
-    from wingopt.model import Vein
     veins = [Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
              for p, a, t in zip(pos, anc, tv) if t > 0]
     rb = rb0 = None
@@ -361,7 +361,6 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
 
 def _least_violation(sg, N0, Q, d, G, P, cap):
     """min over 0 <= t <= cap of max_j (-(sg_j N_j(P, t)))_+ (a linear programme)."""
-    from scipy.optimize import linprog
     base = sg * (N0 + P * Q / d)
     k = G.shape[1]
     if k == 0:
@@ -388,7 +387,6 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
         ``alone``: (lo, hi), ``veins``: (lo, hi), ``tolerance``, ``totals``, and the violation
         curves ``violation_alone`` and ``violation_veins``.  An end at the scan's edge is +-inf.
     """
-    from wingopt.inverse.moment import moment_balance, pressure_moment
     s = geom.s
     sel = (s >= window[0]) & (s <= window[1]) & (geom.dphi != 0)
     sg = np.sign(geom.dphi[sel])
@@ -422,7 +420,7 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
 # ----------------------------------------------------------------------------- shape space with veins
 @functools.lru_cache(maxsize=8)
 def _vein_nlp(N: int, junction_segments: tuple):
-    """The shape fit's data term and log-kappa penalty (``wingopt.inverse.fit._nlp``) on the
+    """The shape fit's data term and log-kappa penalty (:func:`wingopt.inverse.fit_problem.shape_nlp`) on the
     equilibrium itself: w = [theta (N), x, y (N+1), u (N-1), t (k)] with u = log kappa at the joints
     and the discrete first integral with veins as the constraint,
 
@@ -432,34 +430,17 @@ def _vein_nlp(N: int, junction_segments: tuple):
     the moment's sign the curvature turns with it (an inflection), which the shape fit's
     one-signed formulation cannot express.  Parameters beyond the fit's: per vein its position on
     its segment and its anchor (3 k values)."""
-    import casadi as ca
-
-    from wingopt.inverse.fit import NPAR
-    from wingopt.solvers.options import SolverOptions
     k = len(junction_segments)
-    h = 1.0 / N
-    th = ca.MX.sym("theta", N)
-    x = ca.MX.sym("x", N + 1)
-    y = ca.MX.sym("y", N + 1)
-    u = ca.MX.sym("u", N - 1)
+    v = shape_nlp(N, ca.MX)
+    th, x, y, u = v["theta"], v["x"], v["y"], v["u"]
     t = ca.MX.sym("t", k)
     w = ca.vertcat(th, x, y, u, t)
-    Ad = ca.MX.sym("Ad", N + 1)
-    Ao = ca.MX.sym("Ao", N)
-    bx = ca.MX.sym("bx", N + 1)
-    by = ca.MX.sym("by", N + 1)
-    sc = ca.MX.sym("sc", NPAR)
+    inv2s2, alpha_u, alpha_t = (ca.MX.sym(n) for n in ("inv2s2", "alpha_u", "alpha_t"))
     vp = ca.MX.sym("vp", 3 * k)                   # per vein: weight on its segment, anchor x, y
-    c0, inv2s2, alpha_u, alpha_t, _p = (sc[i] for i in range(NPAR))
-    P = ca.vertcat(Ad, Ao, bx, by, sc, vp)
-
-    def quad(v):
-        return ca.dot(Ad * v, v) + 2 * ca.dot(Ao * v[:-1], v[1:])
-
-    mis = quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0
-    pen_u = h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2)
-    pen_t = h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2)
-    f = mis * inv2s2 + alpha_u * pen_u + alpha_t * pen_t
+    P = ca.vertcat(v["data"], v["c0"], inv2s2, alpha_u, alpha_t, v["p"], vp)   # the fit's, then the veins'
+    mis = v["misfit"]
+    f = mis * inv2s2 + alpha_u * v["roughness"] + alpha_t * v["bending"]
+    h = 1.0 / N
     xj, yj = x[1:N], y[1:N]
     M = -yj
     sj = np.arange(1, N) / N
@@ -473,8 +454,7 @@ def _vein_nlp(N: int, junction_segments: tuple):
         before = ca.DM((sj < (seg + 0.5) / N).astype(float))   # joints proximal of the junction
         G = lam * (x[N] - xj) + before * ((xi - xj) * uy - (yi - yj) * ux)
         M = M + t[i] * G
-    g = ca.vertcat(x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th),
-                   ca.exp(u) * (th[1:] - th[:-1]) / h - M)
+    g = ca.vertcat(v["kinematics"], ca.exp(u) * (th[1:] - th[:-1]) / h - M)
     opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
         acceptable_tol=1e-6, constr_viol_tol=1e-8, mu_strategy="adaptive", bound_relax_factor=0.0)
     solver = ca.nlpsol("shapefit_veins", "ipopt", {"x": w, "p": P, "f": f, "g": g}, opts)
@@ -552,10 +532,6 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
     anchors : array_like, shape (k, 2)
         Normalised coordinates (:func:`anchors_from_landmarks`).
     """
-    from wingopt.forward import solve
-    from wingopt.inverse.fit import _normal_equations, _project_on_polygon, full_profile
-    from wingopt.model import Scene, Stiffness, Vein
-    from wingopt.results import hausdorff
     t0 = time.perf_counter()
     info = estimate.info or {}
     need = ("theta", "fitted", "alpha", "noise", "kappa_max")
@@ -573,8 +549,8 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
     wts = np.array([p * N - sg for p, sg in zip(pos, segs)])
     vp = np.ravel(np.column_stack([wts, anc]))
     d = np.asarray(estimate.geometry.data, float)
-    sd = _project_on_polygon(np.asarray(info["fitted"], float), d)
-    ne = _normal_equations(N, d, sd)
+    sd = project_on_polygon(np.asarray(info["fitted"], float), d)
+    ne = normal_equations(N, d, sd)
     sigma = float(info["noise"])
     contrast = 100.0
     kmax = float(info["kappa_max"])

@@ -22,7 +22,7 @@ from wingopt.inverse.moment import moment_balance
 from wingopt.inverse.smoothing import SmoothMargin
 
 __all__ = ["MomentLeastSquares", "moment_least_squares", "moment_least_squares_sweep", "active_set_nnls",
-           "interp_matrix", "second_difference"]
+           "interp_matrix", "second_difference", "moment_system", "residual_weights", "gcv_lambda", "LAMBDAS"]
 
 
 @dataclass(frozen=True)
@@ -61,8 +61,20 @@ def second_difference(K, hK):
     return D / hK**2
 
 
-def _lsq_weights(geom):
-    """Square roots of the trapezoid weights on the uniform grid."""
+def residual_weights(geom):
+    """Square roots of the trapezoid weights on ``geom``'s uniform grid, shape (n,): the row
+    weights of the moment least squares (:func:`moment_system`), so that a sum of squares
+    of weighted rows is the integral over s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from wingopt.inverse.estimators.lsq import residual_weights
+    >>> w = residual_weights(SimpleNamespace(s=np.linspace(0, 1, 5)))
+    >>> print(np.round(w ** 2, 4), float(np.sum(w ** 2)))
+    [0.125 0.25  0.25  0.25  0.125] 1.0
+    """
     s = geom.s
     h = s[1] - s[0]
     w = np.full(s.size, h)
@@ -70,9 +82,25 @@ def _lsq_weights(geom):
     return np.sqrt(w)
 
 
-def _lsq_system(geom, pressure, nodes):
+def moment_system(geom, pressure, nodes):
+    """The moment least squares' linear system on ``geom`` at pressure p L / F: (A, b, D, tn, P).
+
+    ``|A k - b|^2`` is int (k phi' - N)^2 ds for the kappa nodes k (``nodes`` uniform nodes
+    ``tn`` on [0, 1], piecewise linear: ``P`` the (n, nodes) interpolation matrix), and
+    ``|D k|^2`` is int (k'')^2 ds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.estimators.lsq import moment_system
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> t = np.linspace(np.pi, 0, 300)
+    >>> A, b, D, tn, P = moment_system(smooth_margin(np.c_[np.cos(t), np.sin(t)]), 0.0, 11)
+    >>> A.shape[1], D.shape, tn.size, P.shape[1]
+    (11, (9, 11), 11, 11)
+    """
     N, _ = moment_balance(geom, pressure)
-    sw = _lsq_weights(geom)
+    sw = residual_weights(geom)
     tn = np.linspace(0.0, 1.0, int(nodes))
     P = interp_matrix(geom.s, tn)
     A = sw[:, None] * (geom.dphi[:, None] * P)
@@ -83,7 +111,7 @@ def _lsq_system(geom, pressure, nodes):
 
 
 #: Candidate regularisation weights of the moment least squares (GCV picks one).
-_LAMS = np.geomspace(1e-14, 1e-2, 37)
+LAMBDAS = np.geomspace(1e-14, 1e-2, 37)
 
 
 def _gcv_scores(A, B, D, lams):
@@ -131,7 +159,20 @@ def _gcv_scores(A, B, D, lams):
     return scores
 
 
-def _gcv_lambda(A, b, D, lams):
+def gcv_lambda(A, b, D, lams):
+    """The weight of ``lams`` with the least GCV score of min |A k - b|^2 + lam |D k|^2, and the scores.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.estimators.lsq import LAMBDAS, gcv_lambda, second_difference
+    >>> s = np.linspace(0, 1, 200)
+    >>> A, D = np.eye(200), second_difference(200, s[1] - s[0]) * np.sqrt(s[1] - s[0])
+    >>> b = np.sin(3 * s) + 0.01 * np.random.default_rng(0).standard_normal(200)
+    >>> lam, scores = gcv_lambda(A, b, D, LAMBDAS)
+    >>> bool(LAMBDAS[0] < lam < LAMBDAS[-1]), scores.shape
+    (True, (37,))
+    """
     scores = _gcv_scores(A, b, D, lams)[:, 0]
     return float(lams[int(np.argmin(scores))]), scores
 
@@ -161,10 +202,10 @@ def moment_least_squares(geom: SmoothMargin, pressure: float, nodes: int = 101, 
     ``lam=None``: the GCV choice among 37 weights in [1e-14, 1e-2]; ``nonnegative=False``: no
     kappa >= 0 bound.
     """
-    A, b, D, tn, P = _lsq_system(geom, pressure, nodes)
-    lams = _LAMS
+    A, b, D, tn, P = moment_system(geom, pressure, nodes)
+    lams = LAMBDAS
     if lam is None:
-        lam, scores = _gcv_lambda(A, b, D, lams)
+        lam, scores = gcv_lambda(A, b, D, lams)
         rule = "gcv"
     else:
         lam, scores, rule = float(lam), None, "user"
@@ -217,12 +258,12 @@ def moment_least_squares_sweep(geom: SmoothMargin, pressures, nodes: int = 101) 
     warm from the previous pressure's active set (:func:`active_set_nnls`, KKT-checked),
     with NNLS (:func:`_lsq_solve`) wherever that does not certify its answer.
     """
-    A, _, D, tn, P = _lsq_system(geom, 0.0, nodes)
-    sw = _lsq_weights(geom)
+    A, _, D, tn, P = moment_system(geom, 0.0, nodes)
+    sw = residual_weights(geom)
     pressures = np.asarray(pressures, dtype=float)
     B = np.column_stack([sw * moment_balance(geom, float(p))[0] for p in pressures])
-    scores = _gcv_scores(A, B, D, _LAMS)
-    lam = _LAMS[np.argmin(scores, axis=0)]
+    scores = _gcv_scores(A, B, D, LAMBDAS)
+    lam = LAMBDAS[np.argmin(scores, axis=0)]
     AtA, DtD, AtB = A.T @ A, D.T @ D, A.T @ B
     free = np.ones(A.shape[1], bool)
     out = []
