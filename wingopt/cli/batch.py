@@ -16,6 +16,8 @@ import logging
 import os
 import sys
 
+from wingopt.batch import BatchParams, infer_many
+
 from .args import add_landmark_options, band_request, resolve_landmark_options
 
 __all__ = ["batch_main", "build_parser"]
@@ -63,7 +65,6 @@ def batch_main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
-    from wingopt.batch import BatchParams, infer_many
     try:
         resolve_landmark_options(args, "wingopt batch", sys.stderr)
         params = BatchParams(pressure=args.pressure, method=args.method, smoothing=args.smoothing,

@@ -29,12 +29,29 @@ import contextlib
 import importlib
 import importlib.util
 import io
+import os
+import re
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from tqdm.auto import tqdm
+
+import wingopt
 from wingopt import _json
+from wingopt.forward.continuation import series as run_series
+from wingopt.forward.diagram import MEASURES, SEGMENTS_ADVICE, diagram
+from wingopt.forward.solve import solve
+from wingopt.io.scenes import load_scene
 from wingopt.threads import limited
+
+from .batch import batch_main
+from .design import design_main
+from .infer import infer_main
 
 __all__ = ["main", "problems_dir", "find_problems"]
 
@@ -62,8 +79,6 @@ def problems_dir() -> Path:
     (a wheel ships both). In a source checkout whose installed package does not carry it,
     the ``problems/`` folder next to ``wingopt/`` is used and made importable.
     """
-    import os
-
     env = os.environ.get(PROBLEMS_ENV)
     if env:
         return Path(env)
@@ -72,16 +87,15 @@ def problems_dir() -> Path:
 
 def _problems_package_dir() -> Path:
     """Where ``import problems`` resolves (the checkout's folder when nothing is installed)."""
-    try:
-        import problems
-    except ImportError:
-        import wingopt
+    spec = importlib.util.find_spec("problems")
+    if spec is None or spec.origin is None:
         checkout = Path(wingopt.__file__).resolve().parents[1]
         if not (checkout / "problems" / "__init__.py").is_file():
             return checkout / "problems"          # find_problems reports it missing
         sys.path.insert(0, str(checkout))
-        import problems
-    return Path(problems.__file__).resolve().parent
+        importlib.invalidate_caches()
+        spec = importlib.util.find_spec("problems")
+    return Path(spec.origin).resolve().parent
 
 
 def find_problems(names=None, folder: Path | None = None) -> list[Path]:
@@ -112,7 +126,6 @@ def find_problems(names=None, folder: Path | None = None) -> list[Path]:
 
 
 def _sort_key(stem: str):
-    import re
     m = re.match(r"([a-z]+)(\d+)([a-z]*)", stem)
     if not m:
         return (2, stem)
@@ -151,11 +164,6 @@ def _reproduce(args) -> int:
     out = Path(args.out)
     failures, skipped = [], {}
     t_all = time.perf_counter()
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:  # pragma: no cover
-        def tqdm(x, **_):
-            return x
     bar = tqdm(scripts, desc="reproduce", unit="fig", disable=args.quiet or len(scripts) < 2)
     for path in bar:
         if hasattr(bar, "set_postfix_str"):
@@ -204,12 +212,6 @@ def _reproduce(args) -> int:
 
 
 def _solve(args) -> int:
-    import numpy as np
-
-    from wingopt.forward.continuation import series as run_series
-    from wingopt.forward.solve import solve
-    from wingopt.io.scenes import load_scene
-
     try:
         scene, settings = load_scene(args.scene)
     except (ValueError, TypeError) as exc:
@@ -252,16 +254,10 @@ def _solve(args) -> int:
 
 
 def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
-    import os
-
-    import matplotlib
-    if "MPLBACKEND" not in os.environ:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    fig, (ax, kx) = plt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.4, 1]})
-    cmap = plt.get_cmap("viridis")
+    fig = Figure(figsize=(9, 3.8))            # the object API: no pyplot state, no backend switch
+    FigureCanvasAgg(fig)
+    ax, kx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1]})
+    cmap = colormaps["viridis"]
     par = settings["series"]["parameter"] if settings["series"] else None
     for i, (sh, v) in enumerate(zip(shapes, values)):
         col = cmap(i / max(1, len(shapes) - 1)) if len(shapes) > 1 else "k"
@@ -286,14 +282,10 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     kx.set_title("$\\kappa(s)$", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def _diagram(args) -> int:
-    from wingopt.forward.diagram import diagram
-    from wingopt.io.scenes import load_scene
-
     try:
         scene, settings = load_scene(args.scene)
     except (ValueError, TypeError) as exc:
@@ -301,7 +293,6 @@ def _diagram(args) -> int:
     name = Path(args.scene).stem
     out = Path(args.out or Path("out") / f"{name}_diagram")
     out.mkdir(parents=True, exist_ok=True)
-    from wingopt.forward.diagram import SEGMENTS_ADVICE
     segments = args.segments or 100
     if segments > SEGMENTS_ADVICE:
         _say(f"wingopt diagram: warning: --segments {segments} is far above what a diagram needs "
@@ -336,7 +327,6 @@ def _diagram(args) -> int:
 
 
 def _infer(argv) -> int:
-    from .infer import infer_main
     try:
         rc = infer_main(list(argv))
     except SystemExit as exc:              # argparse --help / usage errors inside infer_main
@@ -345,7 +335,6 @@ def _infer(argv) -> int:
 
 
 def _batch(argv) -> int:
-    from .batch import batch_main
     try:
         rc = batch_main(list(argv))
     except SystemExit as exc:              # argparse --help / usage errors
@@ -354,7 +343,6 @@ def _batch(argv) -> int:
 
 
 def _design(argv) -> int:
-    from .design import design_main
     try:
         rc = design_main(list(argv))
     except SystemExit as exc:              # argparse --help / usage errors
@@ -364,10 +352,9 @@ def _design(argv) -> int:
 
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    from wingopt import __version__
     p = argparse.ArgumentParser(prog="wingopt", description="Mechanics of insect wing margins: solve "
                                 "scene files, reproduce the paper's figures, infer stiffness.")
-    p.add_argument("--version", action="version", version=f"wingopt {__version__}")
+    p.add_argument("--version", action="version", version=f"wingopt {wingopt.__version__}")
     sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,diagram,infer,batch,design}")
     ps = sub.add_parser("solve", help="solve a TOML scene file",
                         description="Solve a TOML scene file (see problems/scenes/) and write the shape "
@@ -391,7 +378,6 @@ def build_parser() -> argparse.ArgumentParser:
                                     "and write a CSV, the special points as JSON and a PNG.")
     pd.add_argument("scene", help="scene file (.toml)")
     pd.add_argument("--parameter", required=True, choices=["force", "chord", "pressure", "stiffness_factor"])
-    from wingopt.forward.diagram import MEASURES, SEGMENTS_ADVICE
     pd.add_argument("--range", required=True, nargs=2, type=float, metavar=("START", "STOP"),
                     help="parameter interval, in either order: a reversed range (START > STOP) is a "
                          "direction, the plot's x axis runs from START to STOP")

@@ -26,8 +26,22 @@ import argparse
 import logging
 import os
 import sys
+import textwrap
+import warnings
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from wingopt.inverse import infer_stiffness, tension_study
+from wingopt.inverse.envelope import RESOLUTION_LENGTH
+from wingopt.inverse.features import band_columns
+from wingopt.inverse.frame import with_frame_check
+from wingopt.inverse.junctions import junction_table, parse_numbers
+from wingopt.inverse.margin import load_margin
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
+from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
+from wingopt.plotting.envelope import draw_envelope
 
 from .. import _json
 from .args import add_landmark_options, band_request, index_pair, point, resolve_landmark_options
@@ -75,7 +89,6 @@ def _hinge(hinge, tps, numbers):
         return hinge
     if hinge is not None:
         raise ValueError("give either --hinge or --tps, not both")
-    from wingopt.io.tps import LandmarkHinge
     try:
         pair = index_pair(numbers)
     except argparse.ArgumentTypeError as exc:
@@ -86,7 +99,6 @@ def _hinge(hinge, tps, numbers):
 def _landmark_pixels(tps, path, info):
     """The TPS record of ``path``, its landmarks in the margin's coordinates (images: pixel
     column, row; tpsDig's y runs up from the image bottom)."""
-    from wingopt.io.tps import find_record, read_tps, to_pixels
     rec = find_record(read_tps(tps), path)
     if info.get("image") is not None:
         return to_pixels(rec.landmarks, np.shape(info["image"])[0], y_up=True)
@@ -104,16 +116,6 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     ``landmarks`` and ``landmark_numbers`` are the deprecated names of ``tps`` and
     ``hinge_landmarks``.
     """
-    import warnings
-
-    from wingopt.inverse import infer_stiffness, tension_study
-    from wingopt.inverse.envelope import RESOLUTION_LENGTH
-    from wingopt.inverse.features import band_columns
-    from wingopt.inverse.frame import with_frame_check
-    from wingopt.inverse.junctions import junction_table, parse_numbers
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
-
     if landmarks is not None:
         warnings.warn("run_inference(landmarks=FILE) is deprecated; use tps=FILE",
                       DeprecationWarning, stacklevel=2)
@@ -267,11 +269,8 @@ def _frame(fig, ax, labels: bool = False) -> None:
 
 
 def _plots(out, pts, info, est, study, jrows=None):
-    # a bare Agg figure: no pyplot (its import alone costs a fresh process ~0.7 s here) and
-    # no GUI backend, whatever the session's matplotlib backend is
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
+    # a bare Agg figure: no pyplot and no GUI backend, whatever the session's matplotlib
+    # backend is
     fig = Figure(figsize=(7, 5.5), dpi=_DPI)          # one figure, cleared for each PNG
     FigureCanvasAgg(fig)
     shown = _Shown(info["image"]) if info.get("image") is not None else None
@@ -309,7 +308,6 @@ def _plots(out, pts, info, est, study, jrows=None):
     ax = fig.add_subplot()
     env = est.info.get("envelope") if est.band_kind == "envelope" else None
     if env is not None:
-        from wingopt.plotting.envelope import draw_envelope
         draw_envelope(ax, env)
     elif est.band is not None:
         ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
@@ -373,7 +371,6 @@ def _junction_points(pts, jrows) -> np.ndarray:
 
 
 def _wrap(text: str, width: int = 90) -> str:
-    import textwrap
     return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
 
 
