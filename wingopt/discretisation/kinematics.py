@@ -11,7 +11,29 @@ __all__ = ["ModelSpec", "Kinematics", "Parameters"]
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """What the NLP contains: the cache key of a built solver."""
+    """What the NLP contains: the cache key of a built solver.
+
+    Attributes
+    ----------
+    segments : int
+        N, the number of straight segments.
+    start, end : {"pinned", "clamped"}
+        The end conditions.
+    control : {"load", "displacement"}
+        An end force F given, or the chord d.
+    pressure : bool
+        Include the pressure term -p A.
+    formulation : {"angles", "lifted"}
+        The unknowns: the segment angles only, or the angles and the node coordinates.
+    veins : tuple of int
+        Per vein, the segment k holding its junction (node k <= s_v N < k + 1).
+
+    Examples
+    --------
+    >>> spec = ModelSpec(segments=40, end="clamped", pressure=True)
+    >>> spec.control, spec.formulation, spec == ModelSpec(40, end="clamped", pressure=True)
+    ('load', 'angles', True)
+    """
 
     segments: int
     start: str = "pinned"
@@ -23,7 +45,34 @@ class ModelSpec:
 
 
 class Kinematics:
-    """Symbolic unknowns and node positions for one :class:`ModelSpec`."""
+    """Symbolic unknowns and node positions for one :class:`ModelSpec`.
+
+    Attributes
+    ----------
+    n, h : int, float
+        N and the segment length 1/N.
+    theta : casadi.SX, shape (N, 1)
+        The segment angles.
+    w : casadi.SX
+        All unknowns: ``theta`` (``"angles"``), or theta, x_1..x_N, y_1..y_N (``"lifted"``).
+    x, y : casadi.SX, shape (N + 1, 1)
+        The node positions, r_0 = (0, 0).
+    lifting : casadi.SX
+        The lifted formulation's equality constraints r_{k+1} - r_k - h (cos, sin) theta_k
+        (empty for ``"angles"``).
+
+    Examples
+    --------
+    >>> import casadi as ca, numpy as np
+    >>> kin = Kinematics(ModelSpec(segments=4))
+    >>> kin.w.shape, kin.x.shape
+    ((4, 1), (5, 1))
+    >>> end = ca.Function("end", [kin.w], [kin.x[-1], kin.y[-1]])
+    >>> [round(float(v), 5) for v in end(np.array([0.3, 0.1, -0.1, -0.3]))]   # a symmetric arc ends on y = 0
+    [0.97517, 0.0]
+    >>> Kinematics(ModelSpec(segments=4, formulation="lifted")).lifting.shape
+    (8, 1)
+    """
 
     def __init__(self, spec: ModelSpec):
         n = spec.segments
@@ -53,6 +102,16 @@ class Parameters:
 
     A vein's junction lies on segment k (the spec's ``veins``) at r_v = (1 - w) r_k + w r_{k+1};
     b is its anchor and t its tension.  Scenes without veins have exactly the first n + 6 entries.
+
+    Examples
+    --------
+    The symbolic vector and the numeric one (:meth:`pack`) have the same layout:
+
+    >>> import numpy as np
+    >>> Parameters(4).vector.shape, Parameters(4, veins=1).vector.shape
+    ((10, 1), (14, 1))
+    >>> Parameters.pack(np.full(5, 0.05), 1.0, 0.5, None, 1.2, None)    # kappa_j, F, p, d, a, b
+    array([0.05, 0.05, 0.05, 0.05, 0.05, 1.  , 0.5 , 0.  , 1.2 , 0.  ])
     """
 
     def __init__(self, n: int, veins: int = 0):

@@ -74,6 +74,15 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
 
     ``segments`` may be an int (returns an array of shape (N+1,)) or a tuple
     of ints (returns a list, one array per resolution, with one probe).
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=2.0)
+    >>> scene_joint_stiffness(scene, 4)                       # kappa / (F L^2)
+    array([0.025, 0.025, 0.025, 0.025, 0.025])
+    >>> [k.size for k in scene_joint_stiffness(scene, (4, 8))]
+    [5, 9]
     """
     k = scene.stiffness
     if probe is None:
@@ -106,6 +115,29 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
 
 
 def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
+    """The numeric parameter vector of a nondimensional scene (:meth:`wingopt.discretisation.Parameters.pack`).
+
+    Parameters
+    ----------
+    nd : Scene
+        Nondimensional (``scene.nondimensional()``).
+    kappa_j : ndarray, shape (N + 1,)
+        Joint stiffness (:func:`joint_stiffness`).
+    force : float, optional
+        Instead of the scene's force.
+
+    Returns
+    -------
+    ndarray, shape (N + 6 + 4 V,)
+        kappa_j, F, p, d, the clamp angles, then (w, b_x, b_y, t) per vein.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=2.0, pressure=1.0).nondimensional()
+    >>> pack(nd, joint_stiffness(nd, 4))
+    array([0.025, 0.025, 0.025, 0.025, 0.025, 1.   , 0.5  , 0.   , 0.   , 0.   ])
+    """
     tail = vein_loads(nd, kappa_j.shape[0] - 1)[:, 1:] if nd.veins else ()
     return Parameters.pack(kappa_j, nd.force if force is None else force, nd.pressure, nd.chord,
                            nd.start_angle, nd.end_angle, tail)
@@ -180,7 +212,18 @@ def vein_energy(x, y, loads) -> float:
 
 
 def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
-    """Tangent angle at the N+1 nodes from segment angles (N,)."""
+    """Tangent angle at the N+1 nodes from segment angles (N,).
+
+    Interior nodes take the mean of their two segments; a pinned end extrapolates
+    (phi' = 0 there), a clamped end takes its clamp angle.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0)
+    >>> node_angles(np.array([0.3, 0.1, -0.1, -0.3]), nd)
+    array([ 0.325,  0.2  ,  0.   , -0.2  , -0.325])
+    """
     phi = np.empty(theta.size + 1)
     phi[1:-1] = 0.5 * (theta[1:] + theta[:-1])
     # pinned: phi' = 0 at the end, so phi(0) = theta_0 - (theta_1 - theta_0)/8 + O(h^3)
@@ -190,7 +233,18 @@ def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
 
 
 def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
-    """Discrete bending moment kappa phi' at the joints 0..N, shape (N+1,)."""
+    """Discrete bending moment kappa phi' at the joints 0..N, shape (N+1,).
+
+    kappa_j (theta_j - theta_{j-1}) / h inside; at a clamped end the clamp's moment,
+    at a pinned end 0.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0)
+    >>> moments(np.array([0.3, 0.1, -0.1, -0.3]), np.full(5, 0.05), nd)
+    array([ 0.  , -0.04, -0.04, -0.04,  0.  ])
+    """
     n = theta.size
     h = 1.0 / n
     m = np.zeros(n + 1)

@@ -192,6 +192,19 @@ class Diagram:
     stats : dict
         ``points`` (continuation points accepted), ``solves`` (Newton iterations),
         ``deflation_solutions`` and timings.
+
+    Examples
+    --------
+    The uniform rod around its buckling load: the straight rod (stable below the
+    bifurcation, unstable above), the wing growing out of it, and the inverted rod.
+
+    >>> import numpy as np, wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(1 / np.pi**2), force=1.0)
+    >>> d = wingopt.diagram(scene, "force", (0.9, 1.1), segments=12)
+    >>> d.status.name, sorted(b.label for b in d.branches), [p.kind for p in d.special("bifurcation")]
+    ('SUCCESS', ['inverted', 'straight', 'wing'], ['bifurcation'])
+    >>> [(sh.branch, sh.stable) for _, sh in d.solutions_at(1.05)]
+    [('inverted', True), ('straight', False), ('wing', True)]
     """
 
     parameter: str

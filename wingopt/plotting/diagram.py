@@ -46,6 +46,20 @@ def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=N
     Returns
     -------
     matplotlib Axes
+
+    Examples
+    --------
+    One stable and one unstable branch meeting at a fold, on arrays made on the spot:
+
+    >>> import numpy as np
+    >>> v = np.linspace(0.0, 1.0, 21)
+    >>> branches = [(0, "wing", v, np.sqrt(v), np.ones(21, bool)), (1, "wing", v, -np.sqrt(v), np.zeros(21, bool))]
+    >>> ax = draw_diagram(branches, {"fold": ([0.0], [0.0])}, [], parameter="force", measure="area")
+    >>> ax.get_xlabel(), ax.get_ylabel()
+    ('F', 'area A')
+    >>> [(line.get_label(), line.get_linestyle()) for line in ax.lines[:3]]     # unstable dashed
+    [('0: wing', '-'), ('1: wing', '--'), ('folds', 'None')]
+    >>> plt.close(ax.figure)
     """
     plt, fig, ax = _plot_axes(ax, path)
     colors = plt.get_cmap("tab10")

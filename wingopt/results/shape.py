@@ -46,6 +46,18 @@ class SweepStart:
         The start's scene.
     level_angles : dict
         Resolution N -> segment angles, shape (N,), of the start's levels.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0, pressure=0.5,
+    ...                       end="clamped", end_angle=-1.0)
+    >>> first = wingopt.solve(scene, tolerance=1e-2)
+    >>> step = wingopt.solve(scene.replace(pressure=0.55), tolerance=1e-2, initial=first)
+    >>> first.sweep_start is None, step.sweep_start.scene is first.scene
+    (True, True)
+    >>> sorted(step.sweep_start.level_angles) == sorted(first.level_angles)
+    True
     """
 
     scene: object
@@ -298,6 +310,15 @@ def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> b
 
     Non-adjacent segment pairs are tested exactly; polylines longer than
     ``max_segments`` are first decimated (a crossing at coarser resolution).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 1.5 * np.pi, 40)
+    >>> self_intersects(np.cos(t), np.sin(t))                              # three quarters of a circle
+    False
+    >>> self_intersects(np.array([0, 1, 1, 0.5, 0.5]), np.array([0, 0, 1, 1, -1]))   # a loop
+    True
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     if x.size < 4:

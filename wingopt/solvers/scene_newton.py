@@ -184,7 +184,7 @@ class Polished:
     """The equilibria Newton found near the starts of a stack of levels (:func:`polish`).
 
     Each level converges or fails on its own.  The per-level arrays are read-only views of
-    the iteration's result; :attr:`raws` builds the :class:`~wingopt.solvers.RawSolution`
+    the iteration's result; ``raws`` builds the :class:`~wingopt.solvers.RawSolution`
     of every level on first use.
 
     Attributes
@@ -192,7 +192,7 @@ class Polished:
     success : bool
         Every level converged to its equations at round-off (or at the ``accuracy`` asked).
     status : str
-        :data:`STATUS` when every level converged, else the first failing level's status.
+        ``"Scene_Newton_Converged"`` when every level converged, else the first failing level's status.
     message : str
         What happened, in words.
     nit : int
@@ -329,7 +329,8 @@ def polish(specs, thetas, params, *, lams=None, forces=None, max_iterations: int
     The solvers' one entry point for "the equilibrium near this start": Newton on the
     first-integral form of the discrete equations (the module docstring), a root finder,
     so it finds the equilibrium near the start whether or not it is stable
-    (:attr:`Polished.stable_parity`, :meth:`Polished.unstable_directions`).
+    (:attr:`Polished.stable_parity <wingopt.solvers.Polished.stable_parity>`,
+    :meth:`Polished.unstable_directions <wingopt.solvers.Polished.unstable_directions>`).
 
     Parameters
     ----------
@@ -344,7 +345,7 @@ def polish(specs, thetas, params, *, lams=None, forces=None, max_iterations: int
         Starting reaction lam (and force under displacement control) per level;
         by least squares on the first integral when not given.
     max_iterations : int
-        Newton iterations before giving up (a few, with :attr:`Polished.last_step`, for a
+        Newton iterations before giving up (a few, with ``Polished.last_step``, for a
         scan that only needs to know which starts are near an equilibrium).
     max_step : float
         Angle updates longer than this (radians, max norm) are shortened to it, per level.
@@ -410,7 +411,7 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
     """:func:`polish` returning the levels' :class:`~wingopt.solvers.RawSolution` as a list.
 
     Parameters as for :func:`polish`; with ``with_signs`` also the sign of the Newton
-    Jacobian's determinant per level (:attr:`Polished.signs`).
+    Jacobian's determinant per level (``Polished.signs``).
 
     Returns
     -------
