@@ -3,8 +3,9 @@
 A shape fit (:mod:`wingopt.inverse.fit`) is an exact discrete equilibrium of its kappa at its
 own N.  Whether it is the equilibrium of the *continuum* kappa is checked at another
 resolution M (default 2N): the joint values are resampled (pchip in log kappa,
-:func:`resample_kappa`), the equilibrium near the fit's angles is found by the project's
-Newton (:func:`equilibrium`), and its distance to the fit (:func:`resolution_check`) or to
+:func:`resample_kappa`), the equilibrium near the fit's angles is found by the solvers' one
+entry point for it (:func:`wingopt.solvers.polish`, Newton on the first integral:
+:func:`equilibrium`), and its distance to the fit (:func:`resolution_check`) or to
 the data (:func:`rebuild_distance`, stable equilibria only) says how well it is resolved.
 
 A *fit-like* object has ``s`` and ``kappa`` (N-1,) at the joints j/N, ``theta`` (N,),
@@ -20,7 +21,7 @@ from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import model_spec
 from wingopt.model import Scene, Stiffness
 from wingopt.results.shape import hausdorff
-from wingopt.solvers import newton, scene_newton
+from wingopt.solvers import polish
 
 __all__ = ["full_profile", "resample_kappa", "equilibrium", "resolution_check", "rebuild_distance"]
 
@@ -58,9 +59,9 @@ def resample_kappa(s, kappa, M):
 def equilibrium(kappa_j, theta0, pressure=0.0):
     """The discrete pinned-pinned equilibrium of joint stiffnesses ``kappa_j`` near ``theta0``.
 
-    The project's Newton on the first integral (:func:`wingopt.solvers.scene_newton.solve_levels`,
-    O(M) per step, any p): a root-finder, not a minimiser, so it finds the
-    equilibrium near the start whether or not it is stable.
+    The solvers' entry point for the equilibrium near a start (:func:`wingopt.solvers.polish`:
+    Newton on the first integral, O(M) per step, any p): a root-finder, not a minimiser, so it
+    finds the equilibrium near the start whether or not it is stable.
 
     Parameters
     ----------
@@ -94,8 +95,7 @@ def equilibrium(kappa_j, theta0, pressure=0.0):
     kj = np.asarray(kappa_j, float)
     ends = np.r_[kj[0], kj, kj[-1]]               # end values: unused with pinned ends
     spec = ModelSpec(segments=M, pressure=bool(pressure), formulation="lifted" if pressure else "angles")
-    return scene_newton.solve_levels([spec], [th0], [Parameters.pack(ends, 1.0, float(pressure), None, None, None)],
-                                     check=False)[0]
+    return polish([spec], [th0], [Parameters.pack(ends, 1.0, float(pressure), None, None, None)], check=False).raws[0]
 
 
 def resolution_check(fit, M=None):
@@ -133,9 +133,9 @@ def rebuild_distance(fit, d):
     """Largest distance to the data ``d`` of the kappa's equilibrium at 2N near the fit; inf if none or unstable.
 
     The same scene as the rebuild (pchip through the joint values, cell averages at 2N).
-    For p = 0 the equilibrium is polished by the project's Newton
-    (:func:`wingopt.solvers.newton.solve_levels`) and must be stable (a saddle would not be
-    the rebuild); for p != 0 by :func:`equilibrium` (stability not tested).  ``fit`` is
+    For p = 0 the equilibrium is polished by :func:`wingopt.solvers.polish` and must be
+    stable (a saddle would not be the rebuild); for p != 0 by :func:`equilibrium` (stability
+    not tested).  ``fit`` is
     fit-like (module docstring), ``d`` (n, 2) the data in the fit's frame.
 
     Examples
@@ -157,7 +157,8 @@ def rebuild_distance(fit, d):
     th0 = np.interp((np.arange(M) + 0.5) / M, (np.arange(N) + 0.5) / N, fit.theta)
     sf, kf = full_profile(fit.s, fit.kappa)
     nd = Scene(stiffness=Stiffness.from_samples(sf, kf, kind="pchip"), force=1.0).nondimensional()
-    raw = newton.solve_levels([model_spec(nd, M)], [th0], [pack(nd, joint_stiffness(nd, M))])[0]
-    if not raw.success or newton.stability(raw)[0] != 0:
+    eq = polish([model_spec(nd, M)], [th0], [pack(nd, joint_stiffness(nd, M))])
+    if not eq.success or eq.unstable_directions(0) != 0:
         return np.inf
+    raw = eq.raws[0]
     return hausdorff(np.column_stack([raw.x, raw.y]), d)
