@@ -116,6 +116,23 @@ def stiffness_band(points, *, pressure: float = 0.0, method=DEFAULT_METHOD,
     -------
     lo, hi : ndarray, shape (n,)
         Pointwise ``(1 - level)/2`` and ``(1 + level)/2`` quantiles of the replicates.
+
+    Examples
+    --------
+    Five replicates of the moment least squares on a margin with noise 1e-4 L: a band a
+    few per cent wide in the middle of the margin:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse import stiffness_band
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 1000)
+    >>> points = np.c_[shape.x, shape.y] + 1e-4 * np.random.default_rng(0).standard_normal((1001, 2))
+    >>> geom = smooth_margin(points)
+    >>> lo, hi = stiffness_band(points, method="lsq", replicates=5, geom=geom)
+    >>> mid = (geom.s > 0.2) & (geom.s < 0.8)
+    >>> lo.shape, bool(np.all(lo <= hi)), bool(1.0 < np.median(hi[mid] / lo[mid]) < 1.1)
+    ((401,), True, True)
     """
     level = float(level)
     if not 0 < level < 1:

@@ -99,6 +99,18 @@ class StiffnessEstimate:
         Seconds for the whole estimate.
     info : dict
         Method-specific details.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> est = wingopt.infer_stiffness(np.c_[shape.x, shape.y], method="lsq")
+    >>> est.success, est.status.name, est.method, est.kappa.shape, est.branch
+    (True, 'SUCCESS', 'lsq', (401,), 'wing')
+    >>> mid = (est.s > 0.1) & (est.s < 0.9)
+    >>> bool(np.max(np.abs(est.kappa[mid] / k(est.s[mid]) - 1)) < 0.01), bool(est.rebuild_error < 1e-3)
+    (True, True)
     """
 
     s: np.ndarray

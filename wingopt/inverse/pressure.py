@@ -46,6 +46,21 @@ class TensionStudy:
     tolerance, noise_tolerance, floor : float
         ``tolerance = max(noise_tolerance, floor)``; ``floor`` is the violation at P = 0.
     window : tuple of float
+
+    Examples
+    --------
+    A margin made without pressure admits kappa >= 0 from any tension up to a blade
+    pressure P of about 1.34; every point of a sweep inside that range has no violation:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse import tension_study
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> study = tension_study(np.c_[shape.x, shape.y], np.linspace(-0.2, 0.2, 9), lsq=False)
+    >>> study.totals.size, bool(np.all(study.violation == 0)), bool(study.min_kappa.min() > 0)
+    (9, True, True)
+    >>> study.interval[0], round(study.interval[1], 2)
+    (-inf, 1.34)
     """
 
     totals: np.ndarray
@@ -252,6 +267,19 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
     Returns
     -------
     TensionStudy
+
+    Examples
+    --------
+    The violation-depth interval, the closed form's exact one and the least squares' check
+    agree on a clean synthetic margin (the sweep's ends are the least squares' limits):
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse import tension_study
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> study = tension_study(np.c_[shape.x, shape.y], np.linspace(-0.2, 0.2, 9))
+    >>> [round(v, 2) for v in (*study.interval, *study.strict_interval, *study.lsq_interval)]
+    [-inf, 1.34, -inf, 1.34, -0.2, 0.2]
     """
     geom = _geom_for(points, smoothing, samples)
     w = _check_window(window)

@@ -47,6 +47,20 @@ def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_g
         Points at uniform arc length, from (0, 0) to (d, 0).
     phi0 : float
         The shooting angle.
+
+    Examples
+    --------
+    The margin's chord against the project's own solver (an independent path):
+
+    >>> import wingopt
+    >>> from wingopt.inverse import synthetic_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> xy, phi0 = synthetic_margin(k, points=200, phi0_guess=1.6, rtol=1e-8)
+    >>> xy.shape, round(phi0, 4)
+    ((200, 2), 1.5946)
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k), tolerance=1e-8)
+    >>> print(f"{xy[-1, 0]:.6f} {shape.chord:.6f}")
+    0.262086 0.262086
     """
     if phi0_guess is None:
         wings = [r for r in shoot_all_pinned(kappa, 1.0, rtol=rtol, atol=rtol * 1e-2)

@@ -21,7 +21,21 @@ __all__ = ["ClosedForm", "closed_form"]
 
 @dataclass(frozen=True)
 class ClosedForm:
-    """kappa = N / phi' with the 0/0 at the hinges resolved (:mod:`wingopt.inverse.estimators.closed`)."""
+    """kappa = N / phi' with the 0/0 at the hinges resolved (:mod:`wingopt.inverse.estimators.closed`).
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> geom = smooth_margin(np.c_[shape.x, shape.y])
+    >>> mid = (geom.s > 0.1) & (geom.s < 0.9)
+    >>> from wingopt.inverse import ClosedForm
+    >>> est = ClosedForm().estimate(geom, 0.0)
+    >>> est.success, est.method, bool(np.max(np.abs(est.kappa[mid] / k(geom.s[mid]) - 1)) < 0.01)
+    (True, 'closed', True)
+    """
 
     name = "closed"
 

@@ -29,7 +29,21 @@ __all__ = ["MomentLeastSquares", "moment_least_squares", "moment_least_squares_s
 class MomentLeastSquares:
     """Constrained least squares on the moment balance, kappa >= 0
     (``regularisation=None``: GCV).  Nodes can reach kappa = 0 (a hinge), whose
-    rebuild is a straight rod: the quality check then reports the miss."""
+    rebuild is a straight rod: the quality check then reports the miss.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> geom = smooth_margin(np.c_[shape.x, shape.y])
+    >>> mid = (geom.s > 0.1) & (geom.s < 0.9)
+    >>> from wingopt.inverse import MomentLeastSquares
+    >>> est = MomentLeastSquares(nodes=51).estimate(geom, 0.0)
+    >>> est.success, est.info["lam_rule"], bool(np.max(np.abs(est.kappa[mid] / k(geom.s[mid]) - 1)) < 0.01)
+    (True, 'gcv', True)
+    """
 
     name = "lsq"
     nodes: int = 101

@@ -26,7 +26,21 @@ __all__ = ["OutputFit", "output_least_squares"]
 @dataclass(frozen=True)
 class OutputFit:
     """Output least squares: log kappa on ``nodes`` points fitted so that its equilibrium
-    matches the contour (``profile="domains"``: a three-domain profile)."""
+    matches the contour (``profile="domains"``: a three-domain profile).
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> geom = smooth_margin(np.c_[shape.x, shape.y])
+    >>> mid = (geom.s > 0.1) & (geom.s < 0.9)
+    >>> from wingopt.inverse import OutputFit
+    >>> est = OutputFit(nodes=21).estimate(geom, 0.0)
+    >>> est.success, est.method, bool(np.max(np.abs(est.kappa[mid] / k(geom.s[mid]) - 1)) < 0.03)
+    (True, 'output', True)
+    """
 
     name = "output"
     nodes: int = 41

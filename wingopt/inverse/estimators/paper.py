@@ -21,7 +21,23 @@ __all__ = ["PaperScheme", "paper_scheme"]
 @dataclass(frozen=True)
 class PaperScheme:
     """The paper's Eq. (8) difference scheme from kappa(0) and kappa'(0)
-    (``kappa0=None``: the moment balance at the hinge)."""
+    (``kappa0=None``: the moment balance at the hinge).
+
+    Examples
+    --------
+    Exact data (no noise): the scheme follows kappa to a fraction of a per cent.
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> geom = smooth_margin(np.c_[shape.x, shape.y])
+    >>> mid = (geom.s > 0.1) & (geom.s < 0.9)
+    >>> from wingopt.inverse import PaperScheme
+    >>> est = PaperScheme().estimate(geom, 0.0)
+    >>> est.success, est.method, bool(np.max(np.abs(est.kappa[mid] / k(geom.s[mid]) - 1)) < 0.01)
+    (True, 'paper', True)
+    """
 
     name = "paper"
     kappa0: float | None = None

@@ -63,6 +63,23 @@ class ShapeSpace:
     once more traversed the other way round (a second start of the nonconvex fit;
     the model is symmetric under s -> 1 - s), and the closer fit is kept
     (``info["reversed_fit"]`` says which).
+
+    Examples
+    --------
+    The fit alone (no rebuild check) at 40 segments on a clean synthetic margin:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> geom = smooth_margin(np.c_[shape.x, shape.y])
+    >>> mid = (geom.s > 0.1) & (geom.s < 0.9)
+    >>> from wingopt.inverse import ShapeSpace
+    >>> est = ShapeSpace(segments=40).estimate(geom, 0.0)
+    >>> est.success, est.method, est.info["segments"]
+    (True, 'shape', 40)
+    >>> bool(np.max(np.abs(est.kappa[mid] / k(geom.s[mid]) - 1)) < 0.02)
+    True
     """
 
     name = "shape"
