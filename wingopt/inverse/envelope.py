@@ -100,6 +100,25 @@ class Envelope:
     success : bool           every extremisation converged to a local extreme (a bound whose solve
                              stopped early is its most extreme admissible iterate: ``converged``)
     status, message, nit, solves, time
+
+    Examples
+    --------
+    One stretch of length 0.2 L in the middle of a synthetic margin:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=40)
+    >>> from wingopt.inverse.envelope import stiffness_envelope
+    >>> env = stiffness_envelope(fit, centres=[0.5], length=0.2)
+    >>> env.success, env.s.tolist(), bool(env.width[0] < 0.1), env.identified.tolist()
+    (True, [0.5], True, [True])
+    >>> lower, upper, identified = env.on([0.45, 0.55])      # each s takes its stretch's bounds
+    >>> bool(lower[0] == env.lower[0] and upper[1] == env.upper[0])
+    True
+    >>> env.contains(fit.s, fit.kappa).tolist(), env.reversed().s.tolist()
+    ([True], [0.5])
     """
 
     s: np.ndarray
@@ -157,6 +176,15 @@ def window_weights(N: int, centres, length: float) -> np.ndarray:
     Joint j stands for the cell [(j - 1/2)/N, (j + 1/2)/N]; its weight is the fraction
     of the stretch it covers, so each row sums to 1 and ``W @ (1 / kappa)`` is the
     stretch's mean compliance.
+
+    Examples
+    --------
+    >>> from wingopt.inverse.envelope import window_weights
+    >>> W = window_weights(10, [0.5, 0.05], 0.2)        # joints at 0.1, ..., 0.9
+    >>> W.round(3).tolist()[0]
+    [0.0, 0.0, 0.0, 0.25, 0.5, 0.25, 0.0, 0.0, 0.0]
+    >>> W.sum(axis=1).tolist()                           # the stretch by the hinge is clipped to [0, 0.15]
+    [1.0, 1.0]
     """
     c = np.atleast_1d(np.asarray(centres, float))
     sj = np.arange(1, N) / N
@@ -172,6 +200,17 @@ def harmonic_mean(s, kappa, centres, length: float, samples: int = 2001) -> np.n
     """K_l at ``centres`` of a profile given by samples (s, kappa), log-linear between them.
 
     Independent of any fit's grid: the compliance is integrated on ``samples`` points.
+
+    Examples
+    --------
+    Half a stretch at kappa = 1 and half at kappa = 3: the harmonic mean 1.5, not 2:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.envelope import harmonic_mean
+    >>> s = np.linspace(0, 1, 1001)
+    >>> K = harmonic_mean(s, np.where(s < 0.5, 1.0, 3.0), [0.5, 0.2], 0.2, samples=4001)
+    >>> K.round(2).tolist()
+    [1.5, 1.0]
     """
     s = np.asarray(s, float)
     lk = np.log(np.asarray(kappa, float))
@@ -244,6 +283,25 @@ class AdmissibleSet:
         A converged fit of :func:`wingopt.inverse.fit.fit_shape`.
     misfit_admissible, tube, roughness : float, optional
         See :func:`stiffness_envelope`.
+
+    Examples
+    --------
+    The fit is a member of its own admissible set; the stiffest stretch found around s = 0.5
+    is a member too, and no softer there than the fit:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=40)
+    >>> from wingopt.inverse.envelope import AdmissibleSet, window_weights
+    >>> adm = AdmissibleSet(fit)
+    >>> adm.contains(fit.kappa), adm.N
+    (True, 40)
+    >>> W = window_weights(40, [0.5], 0.2)[0]
+    >>> kj, converged = adm.extremise(W / (W @ (1 / fit.kappa)))    # minimise the compliance
+    >>> converged, adm.contains(kj), bool(W @ (1 / kj) <= W @ (1 / fit.kappa))
+    (True, True, True)
     """
 
     def __init__(self, fit: ShapeFit, *, misfit_admissible: float | None = None,
@@ -338,6 +396,19 @@ def admissible_members(fit: ShapeFit, count: int = 10, *, seed: int = 0, **admis
     Returns
     -------
     list of (s_joints, kappa_joints)
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=40)
+    >>> from wingopt.inverse.envelope import AdmissibleSet, admissible_members
+    >>> members = admissible_members(fit, 2, seed=1)
+    >>> adm = AdmissibleSet(fit)
+    >>> len(members), [adm.contains(kj) for _, kj in members]
+    (2, [True, True])
     """
     count = int(count)
     if count < 1:

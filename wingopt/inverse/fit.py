@@ -115,6 +115,19 @@ class FitState:
     log kappa), ``bounds`` its (lbx, ubx, lbg, ubg), ``normal`` the normal equations of
     the misfit (the data correspondences of the final solve), ``target`` its mean square,
     ``reference`` the smoothed data curve at the nodes' arc lengths j/N.
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=40)
+    >>> st = fit.problem
+    >>> st.segments, st.w.size, st.reference.shape          # 3N + 2 + 3 (N - 1) NLP variables
+    (40, 239, (41, 2))
+    >>> bool(np.isclose(np.sqrt(st.target), fit.misfit))    # the final solve's mean square is the fit's
+    True
     """
 
     w: np.ndarray
@@ -157,6 +170,27 @@ class ShapeFit:
     data_s : ndarray (M,)   their arc-length positions
     normalised : object     the NormalisedMargin map of the data
     weights : ndarray (M,)  the data weights of the final solve (1 without minimax refits)
+
+    Examples
+    --------
+    The fitted curve is an exact discrete equilibrium of its kappa, kappa_j = h M_j / dtheta_j,
+    close to the true kappa at the joints:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.fit import fit_shape
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
+    >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
+    >>> fit = fit_shape(np.c_[shape.x, shape.y], segments=40)
+    >>> fit.s.shape, fit.kappa.shape, fit.theta.shape, fit.xy.shape
+    ((39,), (39,), (40,), (41, 2))
+    >>> bool(np.allclose(fit.kappa, fit.moment / np.diff(fit.theta) / 40))
+    True
+    >>> mid = (fit.s > 0.1) & (fit.s < 0.9)
+    >>> bool(np.max(np.abs(fit.kappa[mid] / k(fit.s[mid]) - 1)) < 0.05)
+    True
+    >>> s, kappa = fit.kappa_full()                          # extended to s = 0 and 1
+    >>> float(s[0]), float(s[-1]), bool(kappa[0] == fit.kappa[0])
+    (0.0, 1.0, True)
     """
 
     s: np.ndarray

@@ -80,6 +80,29 @@ def vein_moments(geom, positions, anchors) -> np.ndarray:
         Junctions s/L on ``geom``'s arc.
     anchors : array_like, shape (k, 2)
         Anchors in the same normalised coordinates.
+
+    Examples
+    --------
+    The true kappa and tension of a margin made by the forward model balance its moment,
+    ``kappa phi' = -y + t G``, where kappa alone does not:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> from wingopt.inverse.veins import vein_moments
+    >>> G = vein_moments(geom, [0.5], anchors)
+    >>> G.shape, float(G[0, 0]), float(G[-1, 0])
+    ((401, 1), 0.0, 0.0)
+    >>> balance = k(geom.s) * geom.dphi + geom.y
+    >>> bool(np.max(np.abs(balance - 2.0 * G[:, 0])) < 0.01), bool(np.max(np.abs(balance)) > 0.1)
+    (True, True)
     """
     s, x, y = geom.s, geom.x, geom.y
     d = float(x[-1])
@@ -104,7 +127,19 @@ def vein_moments(geom, positions, anchors) -> np.ndarray:
 
 def anchors_from_landmarks(geom, landmarks_input, number: int = 12, count: int = 4) -> np.ndarray:
     """``count`` copies of landmark ``number`` (1-based; input coordinates, the margin's) in
-    ``geom``'s normalised coordinates: every vein anchored at that landmark."""
+    ``geom``'s normalised coordinates: every vein anchored at that landmark.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.inverse.veins import anchors_from_landmarks
+    >>> t = np.linspace(np.pi, 0, 200)
+    >>> geom = smooth_margin(10 * np.c_[np.cos(t), np.sin(t)])      # radius 10: L = 10 pi
+    >>> anchors = anchors_from_landmarks(geom, [[3.0, 4.0], [0.0, 0.0]], number=2, count=3)
+    >>> anchors.shape, (anchors * np.pi * 10).round(3).tolist()[0]  # the centre, (10, 0) from the hinge
+    ((3, 2), [10.0, 0.0])
+    """
     lm = np.asarray(landmarks_input, float).reshape(-1, 2)
     if not 1 <= number <= lm.shape[0]:
         raise ValueError(f"number: landmark {number} out of range 1..{lm.shape[0]}")
@@ -123,6 +158,27 @@ def fitted_geometry(estimate):
     curvatures (theta_j - theta_{j-1}) N.  ``data`` is the estimate's; ``noise`` the larger of
     the estimate's contour noise and the RMS distance of the data from the fitted curve (the
     moment error the fit already accepts, which the roughness weight may spend).
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> est = wingopt.infer_stiffness(points, method=wingopt.inverse.ShapeSpace(segments=60), rebuild=False)
+    >>> from wingopt.inverse.veins import fitted_geometry, infer_with_veins
+    >>> fitted = fitted_geometry(est)
+    >>> fitted.s.size, fitted.rule, bool(fitted.noise >= est.geometry.noise)
+    (61, 'fitted curve', True)
+    >>> ve = infer_with_veins(fitted, [0.5], anchors, rebuild=False)       # the vein fit posed on it
+    >>> ve.preferred, bool(ve.tensions[0] > 0)
+    ('veins', True)
     """
     xy = (estimate.info or {}).get("fitted")
     theta = (estimate.info or {}).get("theta")
@@ -143,7 +199,16 @@ def fitted_geometry(estimate):
 
 
 def roughness(s, kappa, window=(0.1, 0.9)) -> float:
-    """Mean squared second derivative of log kappa over ``window`` (a kappa roughness)."""
+    """Mean squared second derivative of log kappa over ``window`` (a kappa roughness).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.veins import roughness
+    >>> s = np.linspace(0, 1, 101)
+    >>> round(roughness(s, np.exp(s)), 6), round(roughness(s, np.exp(s ** 2)), 6)   # (log kappa)'' = 0, 2
+    (0.0, 4.0)
+    """
     s = np.asarray(s, float)
     k = np.asarray(kappa, float)
     sel = (s >= window[0]) & (s <= window[1]) & np.isfinite(k) & (k > 0)
@@ -189,6 +254,26 @@ class VeinEstimate:
     max_rebuild_error : float
     geometry : SmoothMargin
     wall_time : float
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> from wingopt.inverse.veins import infer_with_veins
+    >>> ve = infer_with_veins(geom, [0.5], anchors)
+    >>> ve.status.name, ve.preferred, bool(ve.rebuild_error < ve.rebuild_error_alone)
+    ('SUCCESS', 'veins', True)
+    >>> (fitted,) = ve.veins()                              # as wingopt.Vein objects
+    >>> fitted.s, bool(1.0 < fitted.tension < 3.0)
+    (0.5, True)
     """
 
     s: np.ndarray
@@ -313,6 +398,30 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
     rebuild : bool
         Forward-solve both fits (the self-check; False leaves ``success`` False with status
         ``FIT_NOT_CONVERGED`` and says so).
+
+    Returns
+    -------
+    VeinEstimate
+
+    Examples
+    --------
+    A margin pulled by one vein at 2 F: the fit finds a tension of the right size, the
+    cross-validation prefers the veins, and the fit with its vein rebuilds within 1e-4 L:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> from wingopt.inverse.veins import infer_with_veins
+    >>> ve = infer_with_veins(geom, [0.5], anchors)
+    >>> ve.success, ve.preferred, bool(1.0 < ve.tensions[0] < 3.0), bool(ve.rebuild_error < 1e-4)
+    (True, 'veins', True, True)
     """
     t0 = time.perf_counter()
     if isinstance(points, SmoothMargin) or hasattr(points, "dphi"):
@@ -386,6 +495,27 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
     dict
         ``alone``: (lo, hi), ``veins``: (lo, hi), ``tolerance``, ``totals``, and the violation
         curves ``violation_alone`` and ``violation_veins``.  An end at the scan's edge is +-inf.
+
+    Examples
+    --------
+    With the veins the admitted range contains the one without:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> from wingopt.inverse.veins import vein_pressure_interval
+    >>> out = vein_pressure_interval(geom, [0.5], anchors, totals=np.round(np.arange(-2, 1.01, 0.1), 10))
+    >>> out["alone"], out["veins"]
+    ((-1.8, inf), (-1.8, inf))
+    >>> bool(np.all(out["violation_veins"] <= out["violation_alone"] + 1e-12))
+    True
     """
     s = geom.s
     sel = (s >= window[0]) & (s <= window[1]) & (geom.dphi != 0)
@@ -488,6 +618,24 @@ class ShapeVeinFit:
         Converged, kappa > 0, and the rebuild within ``max_rebuild_error``.
     status : Status
     message : str
+
+    Examples
+    --------
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> est = wingopt.infer_stiffness(points, method=wingopt.inverse.ShapeSpace(segments=60), rebuild=False)
+    >>> from wingopt.inverse.veins import fit_shape_with_veins
+    >>> fit = fit_shape_with_veins(est, [0.5], anchors, tension_cap=6.0)
+    >>> fit.status.name, fit.kappa.shape, bool(fit.misfit <= fit.misfit_alone), bool(fit.delta_aic < 0)
+    ('SUCCESS', (59,), True, True)
     """
 
     s: np.ndarray
@@ -531,6 +679,30 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
         Junctions s/L on the estimate's arc.
     anchors : array_like, shape (k, 2)
         Normalised coordinates (:func:`anchors_from_landmarks`).
+
+    Returns
+    -------
+    ShapeVeinFit
+
+    Examples
+    --------
+    A margin pulled by one vein at 2 F, refitted from the default estimate:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
+    >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
+    >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
+    >>> vein = wingopt.Vein(s=0.5, anchor=b, tension=2.0)
+    >>> pulled = wingopt.solve(wingopt.Scene(stiffness=k, veins=(vein,)), segments=200, initial=plain)
+    >>> points = np.c_[pulled.x, pulled.y]
+    >>> geom = smooth_margin(points)
+    >>> anchors = geom.normalised.from_input(np.array([b]))
+    >>> est = wingopt.infer_stiffness(points, method=wingopt.inverse.ShapeSpace(segments=60), rebuild=False)
+    >>> from wingopt.inverse.veins import fit_shape_with_veins
+    >>> fit = fit_shape_with_veins(est, [0.5], anchors, tension_cap=6.0)
+    >>> fit.success, fit.preferred, bool(1.0 < fit.tensions[0] < 3.0), bool(fit.rebuild_error < 1e-3)
+    (True, 'veins', True, True)
     """
     t0 = time.perf_counter()
     info = estimate.info or {}
