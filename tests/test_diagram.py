@@ -1,11 +1,16 @@
 """Bifurcation diagrams (wingopt.diagram): branch points, stability, agreement with the exact scan and shooting."""
+import dataclasses
+import importlib
 import json
 import math
 
+import matplotlib
 import numpy as np
 import pytest
 
 import wingopt
+from wingopt.cli.commands import main
+from wingopt.forward.diagram import MEASURES, Branch
 from wingopt.references import shoot
 
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -168,14 +173,12 @@ def test_bad_arguments():
 
 
 def test_cli_diagram(tmp_path):
-    from wingopt.cli.commands import main
     path = tmp_path / "s.toml"
     path.write_text('[stiffness]\nkind = "constant"\nvalue = 1.0\n[loads]\nforce = 1.0\n')
     rc = main(["diagram", str(path), "--parameter", "force", "--range", "5", "15", "--segments", "24",
                "--out", str(tmp_path / "o"), "--quiet"])
     assert rc == 0
     assert (tmp_path / "o" / "s_diagram.csv").is_file() and (tmp_path / "o" / "s_diagram.png").is_file()
-    import json
     meta = json.loads((tmp_path / "o" / "s_diagram.json").read_text())
     assert [p["kind"] for p in meta["points"]] == ["bifurcation"]
     assert abs(meta["points"][0]["value"] / math.pi ** 2 - 1) < 5e-3
@@ -190,8 +193,6 @@ def _const_scene(tmp_path):
 def test_cli_diagram_validates_the_measure_first(tmp_path, capsys):
     """A wrong --measure fails before any computation (no CSV left), and the help and the
     error list the same measures (one list: wingopt.forward.diagram.MEASURES)."""
-    from wingopt.cli.commands import main
-    from wingopt.forward.diagram import MEASURES
     out = tmp_path / "o"
     rc = main(["diagram", str(_const_scene(tmp_path)), "--parameter", "force", "--range", "5", "15",
                "--measure", "curvature", "--out", str(out)])
@@ -204,11 +205,8 @@ def test_cli_diagram_validates_the_measure_first(tmp_path, capsys):
 
 
 def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, capsys, monkeypatch):
-    import importlib
-
-    from wingopt.cli.commands import main
-    dmod = importlib.import_module("wingopt.forward.diagram")
-    monkeypatch.setattr(dmod, "SEGMENTS_ADVICE", 20)
+    for module in ("wingopt.forward.diagram", "wingopt.cli.commands"):     # the CLI holds its own copy
+        monkeypatch.setattr(importlib.import_module(module), "SEGMENTS_ADVICE", 20)
     out = tmp_path / "o"
     rc = main(["diagram", str(_const_scene(tmp_path)), "--parameter", "force", "--range", "15", "5",
                "--segments", "24", "--out", str(out)])
@@ -220,7 +218,6 @@ def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, cap
     meta = json.loads((out / "s_diagram.json").read_text())
     assert meta["range"] == [15.0, 5.0]
     assert [p["kind"] for p in meta["points"] if p["kind"] == "bifurcation"] == ["bifurcation"]
-    import matplotlib
     matplotlib.use("Agg")
     d = wingopt.diagram(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (15, 5), 24)
     ax = d.plot()
@@ -233,9 +230,6 @@ def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, cap
 
 def test_phi0_is_unwrapped_along_a_branch():
     """A branch whose phi(0) passes 180 degrees runs on (no jump of 360 in the plot or CSV)."""
-    import dataclasses
-
-    from wingopt.forward.diagram import Branch
     sh = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09)), segments=24)
     angles = np.radians([170.0, 178.0, -178.0, -170.0])      # 170, 178, 182, 190 degrees
     shapes = [dataclasses.replace(sh, phi=np.r_[a, sh.phi[1:]]) for a in angles]

@@ -16,6 +16,13 @@ from scipy.special import ellipe, ellipk
 import wingopt
 from wingopt import profiles
 from wingopt import references as ref
+from wingopt.discretisation.midpoint import joint_stiffness
+from wingopt.forward.accuracy import NEWTON_STATUSES, general_tolerance_solve, shooting_scan_level
+from wingopt.forward.assemble import model_spec
+from wingopt.forward.branches import discrete_shoot, find_wing, scan_stable_wing
+from wingopt.model.energy import model_terms
+from wingopt.results.shape import SCALAR_PAIRS, segments_cross, self_intersects
+from wingopt.solvers.ipopt import nlp_cache_info
 
 
 def reference_for(shape, scene, **kw):
@@ -138,8 +145,6 @@ def test_dimensional_scene_reports_in_user_units():
 
 # ---------------------------------------------------------------- model only what the scene requires
 def test_pressure_term_is_only_built_when_needed():
-    from wingopt.forward.assemble import model_spec
-    from wingopt.model.energy import model_terms
     base = wingopt.Scene(stiffness=profiles.asymmetric_bump())
     names = lambda sc: [t.name for t in model_terms(model_spec(sc.nondimensional(), 50))]
     assert names(base) == ["bending", "pinching"]
@@ -148,7 +153,6 @@ def test_pressure_term_is_only_built_when_needed():
 
 
 def test_nlp_is_built_once_per_model():
-    from wingopt.solvers.ipopt import nlp_cache_info
     scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), chord=0.5)
     wingopt.solve(scene, segments=123)
     before = nlp_cache_info()
@@ -198,7 +202,6 @@ def test_fixed_area_rescaling_keeps_the_nondimensional_solution():
 
 
 def test_self_intersection_check_on_simple_cases():
-    from wingopt.results.shape import self_intersects
     t = np.linspace(0, np.pi, 50)
     assert not self_intersects(np.cos(t), np.sin(t))                     # convex arc (fast path)
     t = np.linspace(0, 1.8 * np.pi, 80)
@@ -248,8 +251,6 @@ def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
     """The lean scan either starts on the full search's stable wing or declines (None), and
     the tolerance solve lands on that wing either way.  two_bump(2) is the declining case:
     its only stable wing is a loop that crosses itself (phi(0) = 144 deg, chord < 0)."""
-    from wingopt.discretisation.midpoint import joint_stiffness
-    from wingopt.forward.branches import find_wing, scan_stable_wing
     declined = 0
     for k in (HELD_OUT, profiles.two_bump(2.0), profiles.asymmetric_bump()):
         scene = wingopt.Scene(stiffness=k)
@@ -272,7 +273,6 @@ def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
 
 def _general_path(scene, tolerance, initial=None):
     """``solve(scene, tolerance=...)`` by the general path (the lean path skipped)."""
-    from wingopt.forward.accuracy import general_tolerance_solve
     return general_tolerance_solve(scene, tolerance, initial=initial)
 
 
@@ -283,7 +283,6 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
     """The lean path (one scan, stacked Newton, level values on stacked arrays, one Shape) returns what
     the general path returns: the same N, positions to round-off, the same estimate, labels, stability
     and message -- for first solves and for repeat solves from the result."""
-    from wingopt.forward.accuracy import NEWTON_STATUSES
     for length, force in ((1.0, 1.0), (2.0, 1.5)):
         k = stiffness if length == 1.0 else stiffness.with_length(length).scaled(force * length ** 2)
         scene = wingopt.Scene(stiffness=k, force=force, length=length)
@@ -319,9 +318,6 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
 
 
 def test_lean_scan_level_and_segment_crossing():
-    from wingopt.forward.accuracy import shooting_scan_level
-    from wingopt.forward.branches import discrete_shoot
-    from wingopt.results.shape import segments_cross, self_intersects
     assert shooting_scan_level((8, 16, 32, 64)) == 32
     assert shooting_scan_level((11, 22, 44, 88)) == 44
     assert shooting_scan_level((26, 52, 104, 208)) == 52
@@ -356,7 +352,6 @@ def test_lean_scan_level_and_segment_crossing():
 
 def test_scalar_pair_test_agrees_with_the_chunked_one():
     """Short polylines are tested in plain floats; the answers are the chunked numpy test's."""
-    from wingopt.results.shape import SCALAR_PAIRS, segments_cross
     rng = np.random.default_rng(5)
     polylines = []
     for t in range(600):

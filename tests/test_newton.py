@@ -13,8 +13,10 @@ from wingopt import profiles
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.accuracy import NEWTON_STATUSES
 from wingopt.forward.assemble import initial_angles, model_spec
+from wingopt.forward.branches import scan_stable_wing
 from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
+from wingopt.solvers.stability import ldlt_pivots, tridiagonal_inertia
 
 K = profiles.asymmetric_bump()
 SCENES = {
@@ -203,7 +205,6 @@ def test_stiffness_samples_follow_a_callable_changed_in_place():
 
 def test_tridiagonal_inertia_matches_a_dense_count_even_when_H_is_singular():
     """Haynsworth's count needs H^-1; with an eigenvalue of H at 0 the dense path takes over."""
-    from wingopt.solvers.stability import tridiagonal_inertia
     rng = np.random.default_rng(7)
     checked = 0
     for t in range(400):
@@ -282,7 +283,6 @@ def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
 def test_pinned_levels_take_the_same_newton_steps_as_solve_levels(ms):
     """The lean stacked Newton of the tolerance solve (pinned-pinned, load, p = 0) against the general
     solver: the same angles to the last bit, the same iterations and multipliers, the same inertia."""
-    from wingopt.forward.branches import scan_stable_wing
     scene = wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)]))
     nd = scene.nondimensional()
     kappas = [joint_stiffness(nd, m) for m in ms]
@@ -301,7 +301,6 @@ def test_pinned_levels_take_the_same_newton_steps_as_solve_levels(ms):
 
 def test_ldlt_pivots_are_the_sturm_recurrence():
     """dpttrf restarted behind each negative pivot gives the plain recurrence d_i = a_i - b^2 / d_{i-1}."""
-    from wingopt.solvers.stability import ldlt_pivots
     rng = np.random.default_rng(11)
     for t in range(300):
         n = int(rng.integers(1, 40))

@@ -1,11 +1,13 @@
 """Results depend on their arguments only: not on earlier calls, on the caches, or on other threads."""
 import dataclasses
+import functools
 import importlib
 import os
 import pkgutil
 import subprocess
 import sys
 import threading
+import types
 
 import numpy as np
 
@@ -121,8 +123,6 @@ def test_clear_caches_empties_every_cache():
 def test_clear_caches_finds_plain_functools_caches_in_wingopt_modules_only():
     """A cache declared with plain functools.lru_cache in any loaded wingopt module is emptied too
     (the layers' own caches are declared through wingopt.caches); other packages' caches are not touched."""
-    import functools
-    import types
 
     for info in pkgutil.walk_packages(wingopt.__path__, "wingopt."):
         if info.name.endswith("__main__"):

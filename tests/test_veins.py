@@ -6,13 +6,16 @@ action) is compared with :func:`wingopt.references.shoot_veins` (solve_ivp on
 the shear form of the equilibrium equations, the junctions as unknowns),
 which shares no code with it.
 """
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import wingopt
 from wingopt import Scene, Stiffness, Vein
+from wingopt.cli import commands as cli
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import tension_seed
@@ -427,10 +430,6 @@ def test_scene_file_veins_table():
 
 
 def test_shipped_vein_scene_solves_from_the_command_line(tmp_path):
-    import json
-    from pathlib import Path
-
-    from wingopt.cli import commands as cli
     f = Path(__file__).resolve().parents[1] / "problems" / "scenes" / "two_bump_veins.toml"
     assert cli.main(["solve", str(f), "--out", str(tmp_path), "--segments", "100", "--quiet"]) == 0
     meta = json.loads((tmp_path / "two_bump_veins.json").read_text())
