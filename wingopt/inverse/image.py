@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+from skimage import color, io
 
 __all__ = ["IMAGE_EXTENSIONS", "read_contour_csv", "read_image", "validate_points"]
 
@@ -42,6 +43,19 @@ def validate_points(points, name: str = "points", *, min_points: int = 10,
         If ``points`` is not numeric.
     ValueError
         Wrong shape, too few points, NaN/inf, zero length or self-intersection.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.image import validate_points
+    >>> t = np.linspace(0.0, np.pi, 12)
+    >>> pts = np.column_stack([np.cos(t), np.sin(t)])
+    >>> validate_points(np.vstack([pts[:1], pts])).shape       # the duplicate dropped
+    (12, 2)
+    >>> validate_points([[0, 0], [1, 1]], "margin")
+    Traceback (most recent call last):
+    ...
+    ValueError: margin needs at least 10 distinct points, got 2
     """
     try:
         pts = np.asarray(points, dtype=float)
@@ -131,6 +145,16 @@ def read_contour_csv(path) -> np.ndarray:
     ValueError
         No such file, an empty file, rows with fewer than two columns, an
         unparsable row, or a NaN/inf entry (the message names the line).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from wingopt.inverse.image import read_contour_csv
+    >>> path = os.path.join(tempfile.mkdtemp(), "margin.csv")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write("x,y\\n0,0\\n1;2\\n# a comment\\n3\\t4\\n")
+    >>> read_contour_csv(path).tolist()
+    [[0.0, 0.0], [1.0, 2.0], [3.0, 4.0]]
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
@@ -191,8 +215,19 @@ def read_image(path) -> np.ndarray:
     Returns
     -------
     ndarray, shape (H, W), float64 (float32 above :data:`LARGE_IMAGE` pixels)
+
+    Examples
+    --------
+    The shipped *Culex* wing (a processed mask-like image):
+
+    >>> from pathlib import Path
+    >>> import wingopt
+    >>> from wingopt.inverse.image import read_image
+    >>> root = Path(wingopt.__file__).resolve().parents[1]
+    >>> g = read_image(root / "tests" / "data" / "wings" / "mosquito_balrog_cx_pipiens_01.png")
+    >>> g.shape, g.dtype.name, bool(0.0 <= g.min() < g.max() <= 1.0)
+    ((192, 384), 'float64', True)
     """
-    from skimage import color, io
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"path: no such file {path!r}")

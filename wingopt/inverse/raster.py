@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage as ndi
+from skimage import measure, morphology
 
 __all__ = ["disk_morphology", "clean_mask", "block_mean", "upsample_mask"]
 
@@ -29,7 +30,6 @@ def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
     erode : bool
         Erosion if True, else dilation.
     """
-    from skimage import morphology
     rows = morphology.disk(r).sum(axis=1)               # (2r+1,) row lengths, odd
     m8 = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
     filt = ndi.minimum_filter1d if erode else ndi.maximum_filter1d
@@ -60,7 +60,6 @@ def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
 
 
 def clean_mask(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
-    from skimage import measure
     pad = 2 * r_close + 1
     m = np.pad(mask, pad)
     if r_close > 0:
