@@ -50,6 +50,15 @@ class CurvatureContent:
         Chord over length, ``d / L``.
     straight : bool
         ``height < height_tol``: too straight for stiffness inference.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.smoothing import curvature_content
+    >>> line = np.column_stack([np.linspace(0, 1, 20), np.zeros(20)])
+    >>> c = curvature_content(line)
+    >>> c.straight, round(c.chord, 3)
+    (True, 1.0)
     """
 
     height: float
@@ -70,6 +79,23 @@ def curvature_content(points, *, height_tol: float = 0.02, samples: int = 64) ->
         information on kappa: the first integral is 0 = 0).
     samples : int
         Resampling for the turning.
+
+    Returns
+    -------
+    CurvatureContent
+
+    Examples
+    --------
+    A half circle: its height is 1 / pi of its length; the 64 chords of its resampling
+    turn by 63/64 of pi.
+
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, np.pi, 200)
+    >>> arc = np.column_stack([1 - np.cos(t), np.sin(t)])      # a half circle, radius 1
+    >>> from wingopt.inverse.smoothing import curvature_content
+    >>> c = curvature_content(arc)
+    >>> print(f"{c.height:.3f} {c.turning:.3f} {c.straight}")
+    0.318 3.092 False
     """
     pts = np.asarray(points, dtype=float)
     seg = np.hypot(*np.diff(pts, axis=0).T)
@@ -85,7 +111,7 @@ def curvature_content(points, *, height_tol: float = 0.02, samples: int = 64) ->
     r = np.column_stack([np.interp(u, s, pts[:, 0]), np.interp(u, s, pts[:, 1])])
     ang = np.unwrap(np.arctan2(*np.diff(r, axis=0).T[::-1]))
     turning = float(np.sum(np.abs(np.diff(ang))))
-    return CurvatureContent(height, turning, d / L, bool(height < height_tol))
+    return CurvatureContent(height, turning, float(d / L), bool(height < height_tol))
 
 
 # ----------------------------------------------------------------------------- normalisation
@@ -103,6 +129,15 @@ class NormalisedMargin:
         Orthogonal (rotation, possibly times a reflection).
     scale : float
         Length unit (the polyline length unless reset by :meth:`rescaled`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.smoothing import normalise_margin
+    >>> pts = np.array([[10.0, 5.0], [12.0, 9.0], [14.0, 5.0]])
+    >>> nm = normalise_margin(pts)
+    >>> round(nm.scale, 3), np.allclose(nm.to_input(nm.points), pts)
+    (8.944, True)
     """
 
     points: np.ndarray
@@ -137,6 +172,19 @@ def normalise_margin(points) -> NormalisedMargin:
         First point at the origin, last on +x, length 1 (polyline), and the
         margin on the y > 0 side of the chord (by its signed area), so that it
         runs clockwise: up, over, down.
+
+    Examples
+    --------
+    A half circle in pixel coordinates, below its chord: it comes back above it, of
+    length 1.
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.smoothing import normalise_margin
+    >>> t = np.linspace(0.0, np.pi, 200)
+    >>> arc = np.column_stack([100 + 50 * (1 - np.cos(t)), 300 - 50 * np.sin(t)])
+    >>> nm = normalise_margin(arc)
+    >>> print(np.round(nm.points[[0, -1]], 3).tolist(), round(float(nm.points[:, 1].max()), 3))
+    [[0.0, 0.0], [0.637, 0.0]] 0.318
     """
     pts = np.asarray(points, dtype=float)
     origin = pts[0].copy()
@@ -185,6 +233,15 @@ class SmoothMargin:
         float that reproduces this smoothing on the same points, in any units or orientation
         (``width`` is in the smoothed length, which is shorter where the window cuts
         corners).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> t = np.linspace(0.0, np.pi, 300)
+    >>> sm = smooth_margin(np.column_stack([1 - np.cos(t), np.sin(t)]), smoothing=0.05, samples=101)
+    >>> sm.s.shape, sm.rule, round(sm.chord, 3)
+    ((101,), 'user', 0.637)
     """
 
     s: np.ndarray
@@ -291,8 +348,6 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
                   widths=None, min_width: float = 0.0) -> SmoothMargin:
     """Smooth an ordered open margin and compute phi, phi', phi''.
 
-    Method
-    ------
     The points are normalised (:func:`normalise_margin`) and parametrised by the
     arc length ``t`` of a lightly pre-smoothed copy (an 11-point moving average,
     so that noise does not inflate the length), then resampled uniformly in
@@ -332,6 +387,19 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     Returns
     -------
     SmoothMargin
+
+    Examples
+    --------
+    A noisy half circle: the tangent turns by pi at the rate pi per margin length.
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> t = np.linspace(0.0, np.pi, 400)
+    >>> rng = np.random.default_rng(0)
+    >>> arc = np.column_stack([1 - np.cos(t), np.sin(t)]) + 1e-3 * rng.standard_normal((400, 2))
+    >>> sm = smooth_margin(arc, samples=101)
+    >>> print(f"{sm.phi[0] - sm.phi[-1]:.1f} {np.median(np.abs(sm.dphi)):.1f} {sm.rule}")
+    3.1 3.1 gcv
     """
     norm = normalise_margin(points)
     q = norm.points
