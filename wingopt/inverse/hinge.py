@@ -4,6 +4,7 @@
 - :func:`hinge_from_line` -- where a line through two seeds (landmarks) crosses the outline;
 - :func:`select_margin` -- the open margin between two hinge points, given or automatic
   (first point = anterior), as a :class:`MarginSelection`;
+- :func:`anterior_first` -- which end of a margin is the anterior (costal) one;
 - :func:`width_profile` -- the outline's cross-section widths along its long axis.
 """
 from __future__ import annotations
@@ -11,10 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from .image import _signed_area, image_frame, on_frame
 
-__all__ = ["MarginSelection", "auto_hinge", "hinge_from_line", "select_margin", "width_profile"]
+__all__ = ["MarginSelection", "anterior_first", "auto_hinge", "hinge_from_line", "select_margin", "width_profile"]
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,24 @@ class MarginSelection:
         The closed outline it was cut from.
     rule : str
         How the hinge points were found.
+
+    Examples
+    --------
+    A blade with a straight costa along the top and a bowed hind margin, whose stalk
+    (the base) runs off the right edge of a 120 x 200 image:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> yy, xx = np.mgrid[:120, :200]
+    >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
+    >>> wing |= (xx >= 150) & (yy >= 25) & (yy <= 45)          # a stalk cut by the frame
+    >>> outline = outline_from_mask(wing)
+    >>> from wingopt.inverse.hinge import select_margin
+    >>> sel = select_margin(outline, image_shape=wing.shape)
+    >>> sel.hinge.tolist(), sel.rule
+    ([[193.0, 24.5], [196.0, 45.5]], 'auto: narrowest section near the base')
+    >>> bool((sel.points[0] == sel.hinge[0]).all()), sel.points.shape[0] < sel.outline.shape[0]
+    (True, True)
     """
 
     points: np.ndarray
@@ -89,7 +109,6 @@ def _clipped_area(t, w, t0, upper):
 
 def _hull_deficit(t, w, t0, upper):
     """Area between the convex hull and the outline beyond the cut t0, over the hull's area there."""
-    from scipy.spatial import ConvexHull
     hv = ConvexHull(np.column_stack([t, w])).vertices
     ah = _clipped_area(t[hv], w[hv], t0, upper)
     return (ah - _clipped_area(t, w, t0, upper)) / max(ah, 1e-300)
@@ -113,6 +132,17 @@ def width_profile(outline, *, samples: int = 241):
         Distance between the extreme crossings of the outline with each cut.
     centroid, axis : ndarray, shape (2,)
         Area centroid and unit long axis (the principal axis of the area).
+
+    Examples
+    --------
+    A 40 x 10 rectangle: 10 wide all along its long (x) axis.
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.hinge import width_profile
+    >>> rect = np.array([[0, 0], [20, 0], [40, 0], [40, 10], [20, 10], [0, 10]], dtype=float)
+    >>> t, width, centroid, axis = width_profile(rect, samples=5)
+    >>> width.round(6).tolist(), centroid.tolist(), np.abs(axis).round(6).tolist()
+    ([10.0, 10.0, 10.0, 10.0, 10.0], [20.0, 5.0], [1.0, 0.0])
     """
     xy = np.asarray(outline, dtype=float)
     c, ax = _polygon_axes(xy)
@@ -169,10 +199,16 @@ def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float 
        pointed base (mayflies) is thus cut at ``skip_fraction``; a wing cut by
        the frame (Drosophila) at its narrowest section near the frame.
     4. The hinge points are the extreme crossings of that cut, and the margin is
-       the outline on the distal side.  The anterior hinge point is the one with
-       the smaller ``y``, i.e. the upper one in an image (rows grow downwards):
-       all shared images have the costa at the top.  Give the points explicitly
-       (or from landmarks) for other orientations.
+       the outline on the distal side.
+    5. **Anterior.**  The margin's apex is its point farthest from the midpoint of
+       the hinge points; it splits the margin into two halves.  The anterior
+       (costal) half is the straighter one: the one whose area between it and its
+       chord (hinge point to apex), over the chord's square, is the smaller
+       (:func:`anterior_first`).  The rule uses neither the image's axes nor its
+       handedness, so a wing turned by any angle or mirrored gets the same
+       anterior point.  (On the 20 shared wings of five orders the costal half's
+       ratio is 0.07-0.12, the posterior's 0.09-0.20.)  Give the points
+       explicitly (or from landmarks) to override it.
 
     Parameters
     ----------
@@ -200,6 +236,31 @@ def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float 
         Anterior and posterior hinge points (points of the outline).
     dict, optional
         Only with ``details=True``.
+
+    Examples
+    --------
+    A blade with a straight costa along the top and a bowed hind margin, whose stalk
+    (the base) runs off the right edge of a 120 x 200 image:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> yy, xx = np.mgrid[:120, :200]
+    >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
+    >>> wing |= (xx >= 150) & (yy >= 25) & (yy <= 45)          # a stalk cut by the frame
+    >>> outline = outline_from_mask(wing)
+    >>> from wingopt.inverse.hinge import auto_hinge
+    >>> hinge, info = auto_hinge(outline, image_shape=wing.shape, details=True)
+    >>> hinge.tolist()                              # the costal (upper) point first
+    [[193.0, 24.5], [196.0, 45.5]]
+    >>> info["base_reason"], round(info["cut_fraction"], 2)
+    ('base end touches the image border', 0.03)
+
+    Turned by 90 degrees (x, y) -> (y, 199 - x), the same points come back in the same
+    order (the rule does not use the image's axes):
+
+    >>> turned = np.column_stack([outline[:, 1], 199 - outline[:, 0]])
+    >>> auto_hinge(turned, image_shape=(200, 120)).tolist()
+    [[24.5, 6.0], [45.5, 3.0]]
     """
     xy = np.asarray(outline, dtype=float)
     if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] < 10:
@@ -249,12 +310,61 @@ def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float 
     dist01 = np.mean(distal * (t[a01] - tcut) > 0)
     arc = a01 if dist01 >= np.mean(distal * (t[a10] - tcut) > 0) else a10
     pts = xy[arc]
-    hinge = np.array([pts[0], pts[-1]]) if pts[0, 1] <= pts[-1, 1] else np.array([pts[-1], pts[0]])
+    hinge = np.array([pts[0], pts[-1]]) if anterior_first(pts) else np.array([pts[-1], pts[0]])
     if not details:
         return hinge
     return hinge, {"axis": ax, "centroid": c, "base_sign": base_sign, "base_reason": reason,
                    "concavity": conc, "cut_fraction": float(g[k]), "cut_rule": how,
                    "profile": (g, ws / max(wmax, 1e-300))}
+
+
+def _bow(half):
+    """Area between an open curve and its chord, over the chord's square."""
+    chord = float(np.hypot(*(half[-1] - half[0])))
+    return abs(_signed_area(half)) / max(chord * chord, 1e-300)
+
+
+def anterior_first(margin) -> bool:
+    """Whether an open margin runs from its anterior (costal) hinge point: rule 5 of
+    :func:`auto_hinge`.
+
+    The apex is the margin's point farthest from the midpoint of its ends; of the two
+    halves it splits the margin into, the costal one is the straighter (the smaller
+    area between it and its chord, over the chord's square).  Invariant under turning,
+    mirroring and scaling the margin.
+
+    Parameters
+    ----------
+    margin : array_like, shape (M, 2)
+        The open margin from one hinge point to the other.
+
+    Returns
+    -------
+    bool
+        True when the first point is the anterior hinge point.
+
+    Examples
+    --------
+    A blade with a straight leading edge and a bowed trailing edge, drawn either way:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.hinge import anterior_first
+    >>> t = np.linspace(0.0, 1.0, 50)
+    >>> costa = np.column_stack([4 * t, 1 + 0.2 * np.sin(np.pi * t)])
+    >>> back = np.column_stack([4 * t[::-1], -1.5 * np.sin(np.pi * t[::-1])])
+    >>> margin = np.vstack([costa, back[1:]])
+    >>> anterior_first(margin), anterior_first(margin[::-1])
+    (True, False)
+    >>> anterior_first(margin * [1, -1])      # mirrored: still the costa first
+    True
+    """
+    pts = np.asarray(margin, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 3:
+        raise ValueError(f"margin must have shape (M >= 3, 2), got {pts.shape}")
+    mid = 0.5 * (pts[0] + pts[-1])
+    k = int(np.argmax(np.hypot(*(pts - mid).T)))
+    k = min(max(k, 1), pts.shape[0] - 2)
+    return _bow(pts[:k + 1]) <= _bow(pts[k:])
 
 
 def hinge_from_line(outline, p, q) -> np.ndarray:
@@ -274,6 +384,14 @@ def hinge_from_line(outline, p, q) -> np.ndarray:
     -------
     ndarray, shape (2, 2)
         The two crossing points (on the outline's segments).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.hinge import hinge_from_line
+    >>> square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], dtype=float)
+    >>> hinge_from_line(square, [5, 4], [5, 6]).tolist()      # a vertical cut at x = 5
+    [[5.0, 0.0], [5.0, 10.0]]
     """
     xy = np.asarray(outline, dtype=float)
     p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
@@ -320,6 +438,23 @@ def select_margin(outline, hinge=None, *, image_shape=None, frame=None, frame_to
     Returns
     -------
     MarginSelection
+
+    Examples
+    --------
+    A blade with a straight costa along the top and a bowed hind margin, whose stalk
+    (the base) runs off the right edge of a 120 x 200 image:
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> yy, xx = np.mgrid[:120, :200]
+    >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
+    >>> wing |= (xx >= 150) & (yy >= 25) & (yy <= 45)          # a stalk cut by the frame
+    >>> outline = outline_from_mask(wing)
+    >>> from wingopt.inverse.hinge import select_margin
+    >>> auto = select_margin(outline, image_shape=wing.shape)
+    >>> given = select_margin(outline, [[196, 45], [193, 25]])      # given: their order kept
+    >>> given.rule, given.hinge.tolist(), bool(np.allclose(given.points, auto.points[::-1]))
+    ('user', [[196.0, 45.5], [193.0, 24.5]], True)
     """
     xy = np.asarray(outline, dtype=float)
     if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] < 10:
