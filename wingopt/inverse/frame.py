@@ -28,13 +28,14 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from wingopt.results.status import Status
 
 from .hinge import width_profile
 from .image import frame_edges, frame_runs, image_frame, on_frame
 
-__all__ = ["FrameContact", "FrameRun", "frame_contact", "with_frame_check"]
+__all__ = ["FrameContact", "FrameRun", "bridge_gaps", "frame_contact", "with_frame_check"]
 
 @dataclass(frozen=True)
 class FrameRun:
@@ -89,7 +90,7 @@ class FrameContact:
 
 def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance: float = 0.25,
                   hinge_factor: float = 1.5, width_factor: float = 0.7,
-                  margin_fraction: float = 0.05) -> FrameContact:
+                  margin_fraction: float = 0.05, bridge: float = 0.1) -> FrameContact:
     """The outline's runs along the image frame and the truncation rule (module docstring).
 
     Parameters
@@ -112,6 +113,11 @@ def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance:
         on the frame (the outline of a mask that touches the image's edge runs on it).
     hinge_factor, width_factor, margin_fraction : float
         The rule's limits.
+    bridge : float
+        A stretch of the outline that leaves an edge and comes back to it, never farther
+        from that edge's line than ``bridge`` times the wing's largest width (a notch of the
+        mask where the frame cuts the blade), is part of the run along it
+        (:func:`bridge_gaps`).
 
     Returns
     -------
@@ -131,19 +137,19 @@ def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance:
     nxt = np.roll(xy, -1, axis=0)
     seg = np.hypot(*(nxt - xy).T)
     # a segment is in the margin when both its ends are margin points
-    from scipy.spatial import cKDTree
     d, _ = cKDTree(mg).query(xy)
     in_m = d <= 1e-9
     in_margin = in_m & np.roll(in_m, -1)
     corners = image_frame(image_shape) if frame is None else np.asarray(frame, dtype=float)
     names = frame_edges(corners)
     edge = on_frame(xy, corners, float(tolerance))
+    width = float(np.max(width_profile(xy)[1]))
+    edge = bridge_gaps(edge, on_frame(xy, corners, max(float(tolerance), bridge * width)))
     runs = sorted((FrameRun(names[e], length, inm) for e, length, inm in frame_runs(edge, seg, in_margin)),
                   key=lambda r: -r.length)
     per = float(seg.sum())
     mlen = float(np.hypot(*np.diff(mg, axis=0).T).sum())
     hw = float(np.hypot(*(hp[1] - hp[0])))
-    width = float(np.max(width_profile(xy)[1]))
     allowed = min(hinge_factor * hw, width_factor * width)
     contact = float(sum(r.in_margin for r in runs))
     msg = ""
@@ -161,6 +167,43 @@ def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance:
                f"lie on the frame (at most {margin_fraction:g} of the margin may); give the hinge "
                "points (--hinge or landmarks) if the wing is whole")
     return FrameContact(tuple(runs), per, mlen, hw, width, float(allowed), contact, bool(msg), msg)
+
+
+def bridge_gaps(edge, near):
+    """Frame-edge labels with the gaps between two contacts with the same edge filled where
+    the outline stays near that edge.
+
+    Parameters
+    ----------
+    edge : array_like of int, shape (N,)
+        Per point of a closed outline, the frame side it lies on, or -1
+        (:func:`~wingopt.inverse.image.on_frame` with a tight tolerance).
+    near : array_like of int, shape (N,)
+        The same with a loose tolerance.
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        ``edge`` with every maximal stretch of points off side ``e``, between two points on
+        ``e``, set to ``e`` when all its points are near ``e`` (``near == e``).
+
+    Examples
+    --------
+    >>> from wingopt.inverse.frame import bridge_gaps
+    >>> bridge_gaps([0, 0, -1, -1, 0, 0, -1, 2], [0, 0, 0, 0, 0, 0, -1, 2]).tolist()
+    [0, 0, 0, 0, 0, 0, -1, 2]
+    """
+    e = np.asarray(edge, dtype=int).copy()
+    nr = np.asarray(near, dtype=int)
+    n = e.size
+    on = np.nonzero(e >= 0)[0]
+    if on.size < 2 or on.size == n:
+        return e
+    for a, b in zip(on, np.roll(on, -1)):
+        gap = (a + 1 + np.arange((b - a - 1) % n)) % n
+        if gap.size and e[a] == e[b] and np.all(nr[gap] == e[a]):
+            e[gap] = e[a]
+    return e
 
 
 def with_frame_check(est, info):
