@@ -66,6 +66,20 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
     ValueError
         Unreadable or empty file, too few points, NaN/inf, a self-intersecting
         curve, no wing in the image, or hinge points off the outline.
+
+    Examples
+    --------
+    The shipped *Culex* wing (a processed image on a flat background), cut at its hinge:
+
+    >>> from pathlib import Path
+    >>> import wingopt
+    >>> from wingopt.inverse.margin import load_margin
+    >>> root = Path(wingopt.__file__).resolve().parents[1]
+    >>> pts, info = load_margin(root / "tests" / "data" / "wings" / "mosquito_balrog_cx_pipiens_01.png")
+    >>> info["kind"], info["mask_method"], info["truncated"], pts.shape[1]
+    ('image', 'mask', False, 2)
+    >>> bool((pts[0] == info["hinge"][0]).all() and (pts[-1] == info["hinge"][1]).all())
+    True
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()

@@ -14,11 +14,17 @@
   or inverted photographs): ``"dark"`` of the inverted grey levels.
 
 ``"auto"`` picks ``"mask"`` when >= 20 % of pixels sit at the border's grey
-level (unless the texture route finds, inside that mask, a wing covering
-under 70 % of it: a photograph pasted on a flat canvas), else ``"texture"`` when its
-mask has solidity >= 0.9, else whichever of ``"texture"``/``"dark"``/``"bright"`` has
-the largest solidity (on a photograph of one polarity the other's mask is empty: its
-Otsu threshold is not positive).  A (near-)binary image (:func:`binary_levels`) is
+level (unless the photograph routes find, inside that mask, a wing covering
+under 70 % of it: a photograph pasted on a flat canvas).  Otherwise, of the
+``"texture"``/``"dark"``/``"bright"`` masks with solidity >= 0.9 (:data:`SOLID`),
+the one whose outline lies on the sharpest grey-level step (the blade's edge; the
+texture route's outline lies a few energy widths outside it), and with none solid the
+most solid (on a photograph of one polarity the other's mask is empty: its Otsu
+threshold is not positive).  When the dark (bright) mask wins and the texture mask is
+solid and holds it, the two are combined, ``"texture+dark"`` (``"texture+bright"``):
+the dark mask's edge, and the texture mask, pulled in by its halo, where the blade is
+too pale for the dark route (the rule: :func:`_choose_route`).  The choice uses no
+width in pixels: it is the same for the same wing at any size.  A (near-)binary image (:func:`binary_levels`) is
 read as a binary mask.  A photograph turned or padded on a flat canvas (the non-canvas
 pixels fill >= 95 % of their smallest rectangle) is segmented inside that rectangle, which
 is then the wing's frame (``details["frame"]``).
@@ -38,6 +44,8 @@ import logging
 
 import numpy as np
 from scipy import ndimage as ndi
+from scipy.spatial import ConvexHull
+from skimage import filters, measure
 
 from .hinge import width_profile
 from .image import _signed_area, frame_edges, frame_runs, image_frame, on_frame
@@ -58,7 +66,18 @@ MIN_CONTRAST = 0.3
 
 
 class NoWingFound(ValueError):
-    """The image holds no wing-like object (a ``ValueError``; batch status ``NO_WING_FOUND``)."""
+    """The image holds no wing-like object (a ``ValueError``; batch status ``NO_WING_FOUND``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.segmentation import NoWingFound, wing_mask
+    >>> try:
+    ...     wing_mask(np.full((50, 80), 0.5))
+    ... except NoWingFound as exc:
+    ...     print(isinstance(exc, ValueError), exc)
+    True image: no wing-like object found (the image is uniform)
+    """
 
 
 def _contrast(g: np.ndarray, m: np.ndarray) -> float:
@@ -78,7 +97,6 @@ def _texture_mask(g, highpass, energy, r_close, r_open, region=None, within=None
     """Textured (wing) pixels; ``region`` (bool, like g), if given, is where the levels are
     learnt, and ``within`` (default ``region``) where the wing may be (a photograph on a
     canvas)."""
-    from skimage import filters
     hp = g - ndi.gaussian_filter(g, highpass)
     rms = np.sqrt(ndi.gaussian_filter(hp * hp, energy))
     inside = rms if region is None else rms[region]
@@ -111,7 +129,6 @@ def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0, within=Non
     The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
     mask of 1 - g, and one background ``bg`` serves both.  ``within`` (bool, like g): where
     the wing may be."""
-    from skimage import filters
     bg = _background(g) if bg is None else bg
     d = ndi.gaussian_filter(g - bg if bright else bg - g, smooth)
     if np.ptp(d) < 1e-9:
@@ -148,6 +165,17 @@ def binary_levels(image, *, tolerance: float = 0.05, fraction: float = 0.98):
     -------
     (low, high) : tuple of float, or None
         The two levels in the units of ``image``, or None if the image is not binary.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.segmentation import binary_levels
+    >>> img = np.zeros((40, 60))
+    >>> img[10:30, 15:45] = 255.0
+    >>> binary_levels(img)
+    (0.0, 255.0)
+    >>> print(binary_levels(np.random.default_rng(0).random((40, 60))))
+    None
     """
     g = np.asarray(image, dtype=float)
     lo, span = float(g.min()), float(np.ptp(g))
@@ -178,7 +206,6 @@ def _binary_mask(g, levels):
     most of the border pixels.  The wing is the largest component of the other
     class with its holes filled; no morphology, so its edge is the mask's edge.
     """
-    from skimage import measure
     hi = g > 0.5 * (levels[0] + levels[1])
     border = np.r_[hi[0], hi[-1], hi[1:-1, 0], hi[1:-1, -1]]
     wing = ~hi if border.mean() > 0.5 else hi
@@ -238,7 +265,6 @@ def _photo_region(g, level):
     """The photograph in an image of a photograph on a flat canvas at ``level``: the pixels
     off that level (flat pixels inside the photograph, isolated or thin, are its own), the
     largest component, holes filled."""
-    from skimage import measure
     canvas = np.abs(g - level) <= 1e-6
     canvas = disk_morphology(disk_morphology(canvas, 2, True), 2, False)
     lab = measure.label(~canvas, connectivity=1)
@@ -251,7 +277,6 @@ def _photo_region(g, level):
 def _rectangle(mask):
     """The smallest-area rectangle round a mask's outline: (its corners, shape (4, 2), in
     ``(x, y)``; the mask's area over the rectangle's)."""
-    from scipy.spatial import ConvexHull
     xy = outline_from_mask(mask)
     hull = xy[ConvexHull(xy).vertices]
     best = None
@@ -291,25 +316,90 @@ def _canvas_photo(g, region, w, min_fraction):
         return None
     idx = ndi.distance_transform_edt(~inner, return_distances=False, return_indices=True)
     h = g[idx[0], idx[1]]
-    mt = _texture_mask(h, w["highpass"], w["energy"], w["closing"], w["opening"], learn, inner)
-    m, chosen, best = mt, "texture", _solidity(mt)
-    if best < 0.9:                                # as on a plain photograph: the most solid route
-        bg = _background(h)
-        for name in ("dark", "bright"):
-            mc = _dark_mask(h, w["closing"], w["opening"], name == "bright", bg, w["smooth"], inner)
-            sc = _solidity(mc)
-            if sc > best:
-                m, chosen, best = mc, name, sc
-    if m.mean() >= min_fraction and float(m.sum()) < 0.7 * float(region.sum()) and best >= 0.9:
+    masks = {"texture": _texture_mask(h, w["highpass"], w["energy"], w["closing"], w["opening"],
+                                      learn, inner)}
+    bg = _background(h)
+    for name in ("dark", "bright"):
+        masks[name] = _dark_mask(h, w["closing"], w["opening"], name == "bright", bg, w["smooth"], inner)
+    m, chosen = _choose_route(h, masks, w, min_fraction, inner)     # as on a plain photograph
+    if m.mean() >= min_fraction and float(m.sum()) < 0.7 * float(region.sum()) and _solidity(m) >= 0.9:
         return m, chosen
     return None
 
 
 def _solidity(mask):
-    from skimage import measure
+    """The mask's area over its convex hull's (0 for an empty mask)."""
     if not mask.any():
         return 0.0
     return float(measure.regionprops(mask.astype(np.uint8))[0].solidity)
+
+
+#: A route's mask is *solid* (a whole blade, not its veins or a ragged fringe) at this solidity.
+SOLID = 0.9
+
+
+def _edge_strength(g, mask, smooth, within=None):
+    """How sharply the grey level steps across a mask's outline: the mean gradient magnitude
+    (Gaussian derivative of width ``smooth``) on the mask's boundary pixels, over the standard
+    deviation of ``g`` (inside ``within``, default all of it): scale-free at the working size."""
+    b = mask & ~ndi.binary_erosion(mask, border_value=1)
+    if within is not None:
+        b &= within
+    if not b.any():
+        return 0.0
+    gm = ndi.gaussian_gradient_magnitude(g, max(float(smooth), 0.5))
+    sd = float(g[within].std()) if within is not None else float(g.std())
+    return float(gm[b].mean()) / (sd + 1e-12)
+
+
+#: The texture route's halo round a dark (bright) mask of the same blade is at most this many
+#: energy widths (the shared photographs: 1.2-2.5); farther, the dark mask is another region.
+HALO_LIMIT = 4.0
+
+
+def _choose_route(g, masks, w, min_fraction, within=None):
+    """The auto route among the photograph routes' masks (dict route -> mask), found with the
+    widths ``w``: (mask, route).
+
+    Of the solid masks (solidity >= :data:`SOLID`, covering >= ``min_fraction``), the one whose
+    outline lies on the sharpest grey-level step (:func:`_edge_strength`): the blade's edge.
+    The texture route's outline lies a few energy widths outside the blade, on the flank of
+    that step, wherever the blade is darker (or brighter) than its background; it wins only
+    where the grey level alone finds no solid blade (a membrane as pale as the background).
+    With no solid mask, the most solid one.
+
+    When the sharpest is the dark (bright) mask and the texture mask is solid too, holds
+    it (>= 95 % of its pixels) and lies round it by a halo (the median distance of its
+    outline from the dark mask) of at most :data:`HALO_LIMIT` energy widths, the two are
+    combined (route ``"texture+dark"``): the dark mask, where the blade has a grey-level
+    edge, united with the texture mask pulled in by its halo (eroded by it, the image's
+    edge not eroding), which keeps the pale parts of the blade (a pale alula or hind lobe)
+    that the grey level alone loses.  A solid texture mask with a wider halo round the dark
+    one holds more than that blade (the dark route found a darker part): the texture route."""
+    solid = {k: v for k, v in masks.items() if _solidity(v) >= SOLID and v.mean() >= min_fraction}
+    if not solid:
+        k = max(masks, key=lambda q: _solidity(masks[q]))
+        return masks[k], k
+    scores = {k: _edge_strength(g, v, w["smooth"], within) for k, v in solid.items()}
+    log.info("wing_mask auto: solid routes, edge strength %s",
+             ", ".join(f"{k} {v:.3f}" for k, v in scores.items()))
+    k = max(scores, key=scores.get)
+    m, mt = solid[k], solid.get("texture")
+    if k == "texture" or mt is None or np.mean(mt[m]) < 0.95:
+        return m, k
+    edge = mt & ~ndi.binary_erosion(mt, border_value=1)
+    if within is not None:
+        edge &= within
+    halo = float(np.median(ndi.distance_transform_edt(~m)[edge])) if edge.any() else 0.0
+    if halo > HALO_LIMIT * w["energy"]:
+        log.info("wing_mask auto: texture halo %.1f px round the %s mask: texture", halo, k)
+        return mt, "texture"
+    r = int(round(halo))
+    core = mt
+    if r > 0:                                   # outside the image counts as wing: no erosion there
+        core = disk_morphology(np.pad(mt, r, mode="edge"), r, True)[r:-r, r:-r]
+    log.info("wing_mask auto: %s edge, texture halo %.1f px -> texture+%s", k, halo, k)
+    return clean_mask(m | core, 0, 0), f"texture+{k}"
 
 
 def _along_frame(m):
@@ -352,17 +442,13 @@ def _photo_mask(g, method, w, min_fraction):
                     return inner[0], inner[1], corners
             return _plain_mask(g, w["plain_opening"]), "mask", None
     mt = _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"])
-    st = _solidity(mt)
-    m, chosen, best = mt, "texture", st
-    if not (st >= 0.9 and mt.mean() >= min_fraction):
-        bg = _background(g)                          # one background for both polarities
-        for name in ("dark", "bright"):
-            mc = _dark_mask(g, w["closing"], w["opening"], name == "bright", bg, w["smooth"])
-            sc = _solidity(mc)
-            if sc > best:
-                m, chosen, best = mc, name, sc
-    log.info("wing_mask auto: texture solidity %.3f -> %s", st, chosen)
-    if chosen != "texture":
+    bg = _background(g)                              # one background for both polarities
+    masks = {"texture": mt}
+    for name in ("dark", "bright"):
+        masks[name] = _dark_mask(g, w["closing"], w["opening"], name == "bright", bg, w["smooth"])
+    m, chosen = _choose_route(g, masks, w, min_fraction)
+    log.info("wing_mask auto: texture solidity %.3f -> %s", _solidity(mt), chosen)
+    if chosen in ("dark", "bright"):
         w["texture_along_frame"] = _along_frame(mt)      # see wing_mask's details
     return m, chosen, None
 
@@ -417,7 +503,8 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
     -------
     mask : ndarray of bool, shape (H, W)
     method : str
-        The method used.
+        The method used: one of :data:`MASK_METHODS` but ``"auto"``, or ``"texture+dark"``
+        / ``"texture+bright"`` (auto only: see the module docstring).
     details : dict, optional
         Only with ``details=True``.
 
@@ -426,6 +513,26 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
     NoWingFound
         A ``ValueError``: no wing-sized component, or a region that differs from its
         surroundings neither in grey level nor in texture (noise), "no wing-like object".
+
+    Examples
+    --------
+    A half-ellipse blade, dark on a light background: as a binary mask, and blurred and
+    noisy as a photograph (the dark route finds it to within a fraction of a percent of
+    the image's pixels).
+
+    >>> from scipy import ndimage as ndi
+    >>> from wingopt.inverse.segmentation import wing_mask
+    >>> import numpy as np
+    >>> yy, xx = np.mgrid[:120, :200]
+    >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
+    >>> image = np.where(wing, 0.2, 0.9)
+    >>> mask, route = wing_mask(image)
+    >>> route, bool((mask == wing).all())
+    ('binary', True)
+    >>> photo = ndi.gaussian_filter(image, 1.5) + 0.02 * np.random.default_rng(1).standard_normal(image.shape)
+    >>> mask, route = wing_mask(photo, scale=0.3)
+    >>> route, round(float((mask != wing).mean()), 3)
+    ('dark', 0.002)
     """
     g = np.asarray(image)
     if g.ndim != 2:
@@ -515,8 +622,17 @@ def outline_from_mask(mask) -> np.ndarray:
     ndarray, shape (M, 2)
         ``(x, y) = (column, row)`` pixel coordinates, first point not repeated at the end,
         traversed so that the signed area in (x, y) is positive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> mask = np.zeros((10, 12), dtype=bool)
+    >>> mask[2:6, 3:9] = True                         # 4 rows by 6 columns
+    >>> xy = outline_from_mask(mask)
+    >>> xy.min(axis=0).tolist(), xy.max(axis=0).tolist()
+    ([2.5, 1.5], [8.5, 5.5])
     """
-    from skimage import measure
     mask = np.asarray(mask, dtype=bool)
     rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
     if rows.size == 0:
