@@ -46,7 +46,7 @@ def test_smoothing_ends_pinned():
 def test_real_masks(name, method):
     im = read_image(WINGS / name)
     mask, used = wing_mask(im)
-    assert used == method and 0.2 < mask.mean() < 0.7
+    assert used.startswith(method) and 0.2 < mask.mean() < 0.7
     pts, info = load_margin(WINGS / name)
     assert pts.shape[0] > 300 and pts[0, 1] < pts[-1, 1]      # anterior = upper hinge point
 
@@ -121,7 +121,7 @@ def test_binary_mask_any_polarity(tmp_path, wing, background):
     h = info["hinge"]
     assert 200 <= h[:, 0].min() and h[:, 0].max() <= 246, h
     assert np.ptp(h[:, 1]) <= 18
-    assert h[0, 1] < h[1, 1]
+    assert np.array_equal(pts[0], h[0]) and np.array_equal(pts[-1], h[1])   # anterior hinge first
 
 
 def test_binary_levels_jpeg_like_noise():
@@ -299,7 +299,7 @@ def test_photograph_on_a_flat_canvas_is_segmented_inside_it():
     truth = np.zeros_like(inside)
     truth[inside] = ndi.map_coordinates(m.astype(float), [v[inside], u[inside]], order=0) > 0.5
     mask, method = wing_mask(canvas)
-    assert method == "texture"
+    assert method.startswith("texture")
     iou = np.sum(mask & truth) / np.sum(mask | truth)
     assert iou > 0.8, iou
 
@@ -331,7 +331,8 @@ def test_photograph_polarity_does_not_matter():
     g = np.clip(g, 0, 1)
     a, used_a = wing_mask(g)
     b, used_b = wing_mask(1.0 - g)
-    assert used_b == {"dark": "bright", "bright": "dark", "texture": "texture"}[used_a]
+    assert used_b == {"dark": "bright", "bright": "dark", "texture": "texture",
+                      "texture+dark": "texture+bright", "texture+bright": "texture+dark"}[used_a]
     assert np.mean(a != b) < 1e-3
     dark, _ = wing_mask(g, method="dark")
     bright, _ = wing_mask(1.0 - g, method="bright")
