@@ -17,6 +17,7 @@ from wingopt import references as ref
 from wingopt.discretisation.midpoint import pack, scene_joint_stiffness
 from wingopt.forward import lean
 from wingopt.forward.assemble import model_spec
+from wingopt.solvers import newton, polish
 from wingopt.solvers import scene_newton as sn
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
@@ -102,6 +103,31 @@ def test_bad_arguments_are_named():
         sn.solve_levels(["spec"], [np.zeros(10)], [prm])
     with pytest.raises(ValueError, match="one of each"):
         sn.solve_levels([spec], [], [prm])
+
+
+# ---------------------------------------------------------------- the public entry point
+def test_polish_reports_each_level_and_counts_its_stability():
+    """solvers.polish: the levels of solve_levels bit for bit, the per-level report, the stability
+    count against the dense one (and, for p = 0 pinned ends, the analytic KKT Newton's), and a failure."""
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), force=1.2)
+    spec, prm = level(scene, 24)
+    s = (np.arange(24) + 0.5) / 24
+    starts = [a * np.cos(math.pi * s) for a in (0.3, 1.5, 2.5)]
+    eq = polish([spec] * 3, starts, [prm] * 3)
+    raws, signs = sn.solve_levels([spec] * 3, starts, [prm] * 3, with_signs=True)
+    assert eq.success and eq.status == sn.STATUS and eq.level_status == (sn.STATUS,) * 3
+    assert eq.nit == raws[0].nit and "3 of 3 level(s) converged" in eq.message
+    for k, raw in enumerate(raws):
+        assert np.array_equal(eq.raws[k].x, raw.x) and np.array_equal(eq.theta(k), raw.theta)
+        unstable = eq.unstable_directions(k)
+        assert unstable == sn.stability(raw)[0] == newton.stability(
+            newton.raw_from_angles(spec, raw.theta, prm))[0]
+        assert bool(eq.stable_parity[k]) == (unstable % 2 == 0) and eq.signs[k] == signs[k]
+    assert {eq.unstable_directions(k) for k in range(3)} >= {0, 1}      # the wing and the straight rod
+    assert np.array_equal(eq.forces, [r.force for r in raws]) and not eq.forces.flags.writeable
+    cut = polish([spec], [starts[2]], [prm], max_iterations=1)
+    assert not cut.success and cut.status == "Newton_Maximum_Iterations" and cut.status in cut.message
+    assert np.isfinite(cut.last_step[0]) and not cut.raws[0].success
 
 
 # ---------------------------------------------------------------- stability
