@@ -15,7 +15,7 @@ import wingopt
 from wingopt import profiles
 from wingopt import references as ref
 from wingopt.discretisation.midpoint import pack, scene_joint_stiffness
-from wingopt.forward import lean
+from wingopt.forward import assemble, lean
 from wingopt.forward.assemble import model_spec
 from wingopt.solvers import newton, polish
 from wingopt.solvers import scene_newton as sn
@@ -291,7 +291,8 @@ def test_fallback_to_ipopt_when_newton_fails(monkeypatch):
         calls.append(len(specs))
         return original(specs, thetas, params, **({**kw, "max_iterations": 1} if len(specs) == 4 else kw))
 
-    monkeypatch.setattr(lean, "polish", failing)
+    for module in (lean, assemble):             # the chord scan's polish and the levels' (LevelPlan.polish)
+        monkeypatch.setattr(module, "polish", failing)
     sh = wingopt.solve(scene, tolerance=1e-4)
     assert 4 in calls
     assert sh.success and sh.stable and sh.solver_status != sn.STATUS

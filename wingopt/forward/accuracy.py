@@ -32,12 +32,11 @@ from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
 from .assemble import (
+    LevelPlan,
     branch_label,
     check_segments,
     crosses_itself,
     initial_angles,
-    level_values,
-    make_shape,
     model_spec,
     residuals,
 )
@@ -186,24 +185,21 @@ def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> 
     stacked solve), else -- and whenever Newton fails -- by one cached
     multi-level IPOPT problem.
     """
-
-    specs = tuple(model_spec(nd, m) for m in ms)
-    kappas = scene_joint_stiffness(scene, tuple(ms))
     known = start.level_angles or {}
-    thetas = [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms]
-    params = [pack(nd, k) for k in kappas]
+    plan = LevelPlan.of(scene, nd, ms, [known[m] if m in known else initial_angles(start, m, scene.length)
+                                        for m in ms])
+    thetas, params = list(plan.thetas), list(plan.params)
     raws = None
-    if newton_applies(options) and all(newton.supports(sp) for sp in specs):
-        raws = newton.solve_levels(specs, thetas, params)
+    if newton_applies(options) and all(newton.supports(sp) for sp in plan.specs):
+        raws = newton.solve_levels(plan.specs, thetas, params)
         if not all(r.success for r in raws):
             log.debug("Newton levels %s failed (%s); IPOPT takes over", ms, raws[0].status)
             raws = None
     if raws is None:
-        raws = get_bundle(specs, options or SolverOptions()).solve(thetas, params)
+        raws = get_bundle(plan.specs, options or SolverOptions()).solve(thetas, params)
     # only the finest level becomes a full Shape (the result is built from it); the others
     # contribute their positions and scalars to the extrapolation
-    return ([level_values(raw, nd, scene, k) for raw, k in zip(raws[:-1], kappas[:-1])]
-            + [make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False)])
+    return plan.results(raws)
 
 
 def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:

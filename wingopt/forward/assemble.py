@@ -1,7 +1,9 @@
 """Helpers of the forward solve: resolution checks, model choice, starts and the Shape assembly."""
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ellipe, ellipk
@@ -12,6 +14,8 @@ from ..discretisation.midpoint import (
     first_integral_residual,
     moments,
     node_angles,
+    pack,
+    scene_joint_stiffness,
     vein_energy,
     vein_loads,
     vein_moment,
@@ -21,10 +25,12 @@ from ..model.scene import Scene
 from ..results.shape import Shape, segments_cross
 from ..results.status import Status
 from ..solvers.raw import RawSolution
+from ..solvers.scene_newton import Polished, polish
 
 __all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "branch_label",
            "one_sided", "WOUND_TURNING", "FLAT_HEIGHT", "make_shape",
-           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess", "chord_table", "residuals"]
+           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess", "chord_table", "residuals",
+           "LevelPlan"]
 
 
 DEFAULT_SEGMENTS = 400
@@ -302,3 +308,45 @@ def arc_guess(nd: Scene, segments: int) -> np.ndarray:
     return th
 
 
+
+
+@dataclass(frozen=True)
+class LevelPlan:
+    """The levels of one solve round: what travels down to the solvers and comes back up as Shapes.
+
+    Built once per round from the scene and its nondimensional form (:meth:`of`): the
+    resolutions, their model specs, joint stiffness (sampled once for all levels), packed
+    parameters and starting angles.  :meth:`polish` hands them to
+    :func:`wingopt.solvers.polish`; :meth:`results` turns the levels' raw solutions into the
+    per-level values and, for the finest level, the full :class:`~wingopt.results.Shape`.
+    """
+
+    scene: Scene
+    nd: Scene
+    segments: tuple
+    specs: tuple
+    kappas: tuple
+    params: tuple
+    thetas: tuple
+
+    @classmethod
+    def of(cls, scene: Scene, nd: Scene, segments, thetas) -> LevelPlan:
+        """The plan of the resolutions ``segments`` with starting angles ``thetas`` (one per level)."""
+        ms = tuple(int(m) for m in segments)
+        kappas = tuple(scene_joint_stiffness(scene, ms))
+        return cls(scene, nd, ms, tuple(model_spec(nd, m) for m in ms), kappas,
+                   tuple(pack(nd, k) for k in kappas), tuple(thetas))
+
+    def with_starts(self, thetas) -> LevelPlan:
+        """The same levels from other starting angles."""
+        return dataclasses.replace(self, thetas=tuple(thetas))
+
+    def polish(self, **newton) -> Polished:
+        """All levels by Newton on the first-integral equations at once (:func:`wingopt.solvers.polish`)."""
+        return polish(self.specs, list(self.thetas), list(self.params), check=False, **newton)
+
+    def results(self, raws) -> list:
+        """Per-level values of every level but the finest, then the finest level's Shape (not yet classified)."""
+        nd, scene, kappas = self.nd, self.scene, self.kappas
+        return ([level_values(raw, nd, scene, k) for raw, k in zip(raws[:-1], kappas[:-1])]
+                + [make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False)])

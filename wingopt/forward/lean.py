@@ -72,7 +72,7 @@ from .accuracy import (
     planned_segments,
     with_branch,
 )
-from .assemble import chord_table, crosses_itself, level_values, make_shape, model_spec
+from .assemble import LevelPlan, chord_table, crosses_itself, level_values, model_spec
 from .branches import SWEEP_CHORDS, chord_crossings
 
 __all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "secant_prediction", "sweep_start_of",
@@ -297,21 +297,19 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     kept = None            # an accepted result while a coarser N is tried (first solves that overshoot)
     while True:
         ms = plan.levels(n)
-        specs = [model_spec(nd, m) for m in ms]
-        kappas = scene_joint_stiffness(scene, ms)
-        thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
-        params = [pack(nd, k) for k in kappas]
-        levels = polish(specs, thetas, params, check=False)
+        round_ = LevelPlan.of(scene, nd, ms, [known[m] if m in known and known[m].size == m else _interp(src, m)
+                                              for m in ms])
+        levels = round_.polish()
         if secant and not levels.success:
             # the secant prediction misled Newton: start again from the previous solution itself
             known, secant = dict(initial.level_angles or {}), False
-            thetas = [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
-            levels = polish(specs, thetas, params, check=False)
+            round_ = round_.with_starts([known[m] if m in known and known[m].size == m else _interp(src, m)
+                                         for m in ms])
+            levels = round_.polish()
         raws = levels.raws
         got = None
         if levels.success:
-            got = [level_values(r, nd, scene, k) for r, k in zip(raws[:-1], kappas[:-1])]
-            got.append(make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False))
+            got = round_.results(raws)
             if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
                 got = None
         else:
