@@ -74,7 +74,7 @@ def save(result: dict, out) -> list[Path]:
 def plot(result: dict, out) -> Path:
     plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.4, 3.9), gridspec_kw={"width_ratios": [1, 1.2]})
     pmax = float(np.max(np.abs(result["pressures"])))
     cmap = plt.get_cmap("coolwarm")
     for v, sh in zip(result["pressures"], result["shapes"]):
@@ -86,7 +86,7 @@ def plot(result: dict, out) -> Path:
     ax.set_aspect("equal")
     ax.set_xlabel("x / L")
     ax.set_ylabel("y / L")
-    ax.set_title("(b) pressure model: pinned at s = 0, clamped at s = L", fontsize=10)
+    ax.set_title("(b) pressure model: pinned at s = 0,\nclamped at s = L", fontsize=10)
     ax.legend(fontsize=7, loc="upper right", frameon=False, ncol=2)
     ax.set_ylim(-0.02, 0.62)
     rows = result["rows"]

@@ -78,7 +78,7 @@ def plot(result: dict, out) -> Path:
     plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     cases = result["cases"]
-    fig, axes = plt.subplots(2, 3, figsize=(10, 5.6), gridspec_kw={"height_ratios": [1.6, 1]})
+    fig, axes = plt.subplots(2, 3, figsize=(10, 5.4), gridspec_kw={"height_ratios": [1.45, 1]})
     s = np.linspace(0, 1, 500)
     for j, (key, c) in enumerate(cases.items()):
         sh, ax, kx = c["shape"], axes[0, j], axes[1, j]
@@ -97,6 +97,10 @@ def plot(result: dict, out) -> Path:
         ax.set_xlim(-0.15, 0.6)
         ax.set_ylim(-0.03, 0.5)
         ax.set_title(f"({key}1) {c['label']}", fontsize=10)
+        ax.set_xlabel("x / L", labelpad=1)
+        if j == 0:
+            ax.set_ylabel("y / L")
+            kx.set_ylabel("$\\kappa(s)/(F L^2)$")
         ax.legend(fontsize=7, loc="upper right", frameon=False)
         kx.plot(s, c["stiffness"](s), "k-")
         kx.axvline(c["tip"]["s"], color="C0", lw=0.8)

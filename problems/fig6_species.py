@@ -83,28 +83,33 @@ def plot(result: dict, out) -> Path:
     plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     sp = result["species"]
-    fig, axes = plt.subplots(2, len(sp), figsize=(2.6 * len(sp), 6.4), gridspec_kw={"height_ratios": [2.2, 1]})
+    fig, axes = plt.subplots(3, len(sp), figsize=(2.6 * len(sp), 5.3), squeeze=False,
+                             gridspec_kw={"height_ratios": [2.1, 0.55, 1]})
     s = np.linspace(0, 1, 500)
     for j, c in enumerate(sp.values()):
-        sh, ax, kx = c["shape"], axes[0, j], axes[1, j]
+        sh, ax, nx, kx = c["shape"], axes[0, j], axes[1, j], axes[2, j]
         ax.plot(sh.x, sh.y, "k-", lw=2)
         ax.plot([0, sh.chord], [0, 0], "k^", ms=6)
         ax.set_aspect("equal")
         ax.set_xlim(-0.14, 0.36)
         ax.set_ylim(-0.02, 0.5)
         ax.set_title(c["label"], fontsize=9)
-        ax.text(0.0, -0.05, "\n".join(textwrap.wrap(c["note"], 34)), transform=ax.transAxes,
-                fontsize=6.5, va="top")
-        ax.set_xticks([])
+        ax.set_xlabel("x / L", fontsize=8, labelpad=1)
+        ax.tick_params(labelsize=7)
         if j:
-            ax.set_yticks([])
+            ax.set_yticklabels([])
+        else:
+            ax.set_ylabel("y / L", fontsize=8)
+        nx.axis("off")                  # the note in a row of its own: no empty band, no overlap
+        nx.text(0.0, 1.0, "\n".join(textwrap.wrap(c["note"], 36)), transform=nx.transAxes,
+                fontsize=7, va="top")
         kx.plot(s, c["stiffness"](s), "k-")
         kx.set_ylim(0, None)
         kx.set_xlabel("s / L", fontsize=8)
         kx.tick_params(labelsize=7)
         if j == 0:
             kx.set_ylabel("$\\kappa(s)/(F L^2)$", fontsize=8)
-    return pt.save_figure(fig, out, NAME, h_pad=5)
+    return pt.save_figure(fig, out, NAME, h_pad=0.6)
 
 
 def _run(args):

@@ -36,6 +36,8 @@ beside the shooting solution, not in place of it.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 import wingopt
@@ -150,25 +152,32 @@ def plot_load_control(result, out):
     """``fig7_load_control.png``: F = +1, uniform kappa, tension; shooting vs wingopt.solve."""
     plt = pt.matplotlib_agg()
     lc = result.get("load_control", [])
-    fig, axes = plt.subplots(1, max(len(lc), 1), figsize=(4.6 * max(len(lc), 1), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, max(len(lc), 1), figsize=(3.7 * max(len(lc), 1), 4.3), squeeze=False)
     for ax, r in zip(axes[0], lc):
         ref, sh = r["shoot"], r["solve"]
         ax.plot(ref.x, ref.y, "k-", lw=2, label=f"shooting: A = {r['shoot_area']:+.3f}, "
-                f"{len(r['shoot_inflections'])} inflections")
+                f"{len(r['shoot_inflections'])} infl.")
         for s0 in r["shoot_inflections"]:
             i = int(np.argmin(np.abs(np.asarray(ref.s) - s0)))
             ax.plot(ref.x[i], ref.y[i], "o", color="C3", ms=6)
         ax.plot(sh.x, sh.y, "C0--", lw=1.2, label=f"wingopt.solve: A = {r['solve_area']:+.3f}, "
-                f"{len(r['solve_inflections'])} inflections, {'stable' if sh.stable else 'unstable'}")
+                f"{len(r['solve_inflections'])} infl., {'stable' if sh.stable else 'unstable'}")
         ax.plot([0, r["shoot_chord"]], [0, 0], "k^", ms=7)
         ax.axhline(0, color="0.8", lw=0.6)
         ax.set_aspect("equal")
-        ax.set_title(f"F = +1, kappa = {r['kappa']:g} uniform, p = {r['pressure']:g} (load control)\n"
+        ax.set_xlabel("x / L")
+        ax.set_ylabel("y / L")
+        ax.set_title(f"F = +1, $\\kappa$ = {r['kappa']:g} uniform, p = {r['pressure']:g} (load control)\n"
                      f"inflections (red) at s = {', '.join(f'{v:.3f}' for v in r['shoot_inflections'])}",
                      fontsize=8)
-        ax.legend(fontsize=6.5, loc="lower center", frameon=False)
-        ax.set_ylim(-0.45, 0.45)
-    return pt.save_figure(fig, out, f"{NAME}_load_control")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), frameon=False)
+        ax.set_ylim(-0.4, 0.4)
+    # fixed margins (tight_layout leaves the two-line titles and the legends under the axes cut)
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.86, bottom=0.25, wspace=0.35)
+    path = Path(out) / f"{NAME}_load_control.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def plot(result, out):
@@ -196,6 +205,10 @@ def plot(result, out):
         ax.set_ylim(-0.55, 0.55)
         ax.set_xlim(-0.25, 0.45)
         ax.set_title(f"({key}1) {c['label']}", fontsize=9)
+        ax.set_xlabel("x / L", fontsize=8, labelpad=1)
+        if j == 0:
+            ax.set_ylabel("y / L")
+            kx.set_ylabel("$\\kappa(s)/(F_0 L^2)$")
         ax.legend(fontsize=6, loc="lower left" if key != "b" else "upper left", frameon=False)
         kx.plot(s, c["stiffness"](s), "k-")
         kx.set_ylim(0, None)

@@ -276,7 +276,7 @@ def save(result, out):
 def plot(result, out):
     plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.6))
     if result["skipped"]:
         for ax in axes.ravel():
             ax.axis("off")
@@ -301,7 +301,13 @@ def plot(result, out):
                      fontsize=8)
         ax.set_xlabel("s / L")
         ax.set_ylabel("kappa / F [px$^2$]")
-        ax.legend(fontsize=7, framealpha=0.9, loc="best")
+        if key == "outline":         # the outline's kappa fills the axes: a band above it for the legend
+            lo, hi = ax.get_ylim()
+            ax.set_ylim(lo, hi * 1e3)
+            pt.symlog_ticks(ax, lin)
+            ax.legend(fontsize=7, frameon=False, loc="upper center", ncol=2)
+        else:
+            ax.legend(fontsize=7, framealpha=0.9, loc="lower left")
     # (c) the fit: min kappa over s against P, extended past T
     c = result["curves"]["fit"]
     g = c["geometry"]
@@ -331,7 +337,7 @@ def plot(result, out):
     cx.set_ylabel("min over s of kappa [px$^2$]")
     cx.set_title("(c) fit: min kappa over the whole margin (ends included); shaded: T of the\n"
                  "members at the envelope's bounds (the estimate rescaled per stretch)", fontsize=8)
-    cx.legend(fontsize=7, frameon=False)
+    handles, labels = cx.get_legend_handles_labels()      # in (f): inside (c) it would cover the lines
     # (d) the fit with the G < 0 region and the circle on the chord
     dx = axes[1, 0]
     d = g.x[-1]
@@ -346,6 +352,8 @@ def plot(result, out):
     dx.set_aspect("equal")
     dx.set_xlim(-0.1, d + 0.1)
     dx.set_ylim(-0.02, 0.25)
+    dx.set_xlabel("x / L")
+    dx.set_ylabel("y / L")
     gr = c["G_region"]
     dx.set_title(f"(d) fit near the hinges: phi0 = {gr['phi0_deg']:.1f} deg, 2 tan(phi0) = "
                  f"{gr['two_tan_phi0']:.2f}", fontsize=8)
@@ -360,11 +368,14 @@ def plot(result, out):
     ex.set_yscale("symlog", linthresh=1e-2)
     pt.symlog_ticks(ex, 1e-2)
     ex.set_xlabel("s / L")
+    ex.set_ylabel("dkappa / dP")
     ex.set_title("(e) fit: kappa changes by P G / (d phi'); < 0 only where G < 0", fontsize=8)
     ex.legend(fontsize=7, frameon=False)
     # (f) the intervals as text
     fx = axes[1, 2]
     fx.axis("off")
+    fx.legend(handles, labels, fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(-0.02, 1.04),
+              title="lines in (c)", title_fontsize=7, alignment="left")
     lines = []
     if er is not None:
         lines += [f"tension threshold over the envelope (l = {er['length']:.2g} L):",
@@ -377,7 +388,7 @@ def plot(result, out):
         if r["tolerance"] == "strict" or r["curve"] != "fit":
             lines.append(f"{r['curve'][:22]:22s} {r['window']:11s} {r['tolerance']:6s} {r['convention']:8s} "
                          f"[{r['lo']:.3g}, {r['hi']:.3g}]")
-    fx.text(0, 1, "\n".join(lines[:30]), family="monospace", fontsize=5.6, va="top")
+    fx.text(0, 0.57, "\n".join(lines[:30]), family="monospace", fontsize=6.2, va="top")
     fig.suptitle(f"Fig. 9: tension threshold on {result['image']} ({result['hinge_rule']}); "
                  "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=9)
     return pt.save_figure(fig, out, NAME)

@@ -168,14 +168,15 @@ def plot(result, out):
         am.set_aspect("equal", adjustable="datalim")
         am.axhline(0, color="0.7", lw=0.6)
         am.set_xlabel("x / L (anterior hinge at 0, chord along +x)")
-        am.set_title(f"({'ef'[row]}) PC {pc + 1}: the margin of that kappa (wingopt.solve, F = 1)",
-                     loc="left", fontsize=10)
-        am.legend(fontsize=6.5, loc="lower left", handlelength=1.4, framealpha=0.85, borderaxespad=0.3)
+        am.set_ylabel("y / L")
+        am.set_title(f"({'ef'[row]}) PC {pc + 1}: the margins of those kappa (wingopt.solve, F = 1)",
+                     loc="left", fontsize=9)
+        am.legend(fontsize=7, loc="upper right", handlelength=1.4, framealpha=0.85, borderaxespad=0.3)
     _plot_envelope_row(axes[2], result)
     n_fail = int((~result["wings"]["success"]).sum())
     fig.suptitle(f"Stiffness morphospace: {ms.n} rebuilt wings ({n_fail} failed the rebuild check and "
-                 f"are left out); PCA over both groups", fontsize=11)
-    return pt.save_figure(fig, out, NAME, rect=(0, 0, 1, 0.96))
+                 f"are left out); PCA over both groups", fontsize=11, y=0.995)
+    return pt.save_figure(fig, out, NAME, rect=(0, 0, 1, 0.985))
 
 
 def _plot_envelope_row(axes, result):

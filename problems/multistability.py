@@ -117,7 +117,7 @@ def plot(result: dict, out) -> Path:
         pdg = result["pressure"]
         ins = [i for i, p in enumerate(pdg.points) if p.kind == "fold"][:2]
         pdg.plot("area", ax=axes[2], exclude=("straight",),    # the inverted rod bends into a stable wing
-                 title="(c) uniform kappa 0.09, F = 1: diagram in p")
+                 title="(c) uniform $\\kappa$ = 0.09, F = 1: diagram in p")
         _insets(axes[2], [(pdg.points[i].shape, pdg.points[i].value, pdg.points[i].shape.area)
                           for i in ins], "p")
         _legend_below(axes[2], 5)

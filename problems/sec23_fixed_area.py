@@ -54,7 +54,7 @@ def save(result, out):
 def plot(result, out):
     plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(11, 3.8), gridspec_kw={"width_ratios": [1, 1, 1]})
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(11, 3.5), gridspec_kw={"width_ratios": [1, 1, 0.85]})
     cmap = plt.get_cmap("viridis")
     ser = result["series"]
     n = len(ser)
@@ -69,14 +69,18 @@ def plot(result, out):
         a.plot([0], [0], "k^", ms=7)
         a.legend(fontsize=6.5, frameon=False, loc="upper right")
         a.set_xlabel("x")
-    ax.set_xlim(-0.1, 0.95)
-    bx.set_xlim(-0.1, 0.95)
+        a.set_ylabel("y")
+    top = 1.08 * max(max(float(np.max(sh.y)) for sh in ser.shapes), max(float(np.max(rs.y)) for rs in result["rescaled"]))
+    for a in (ax, bx):      # one scale for both panels: the rescaled margins compare with the originals
+        a.set_xlim(-0.1, 0.95)
+        a.set_ylim(-0.03, top)
     rows = result["rows"]
     cx.plot([r["stiffness_factor"] for r in rows], [r["length"] for r in rows], "o-", label="margin length L")
     cx.plot([r["stiffness_factor"] for r in rows], [r["chord"] for r in rows], "s-", label="chord x(L)")
     cx.plot([r["stiffness_factor"] for r in rows], [r["area_nondim"] for r in rows], "^-",
             label="A before rescaling (L = 1)")
     cx.set_xlabel("stiffness factor c")
+    cx.set_ylabel("L, x(L) (length); A (length$^2$)")
     cx.legend(fontsize=7, frameon=False)
     cx.set_title("fixed area: L, x(L) and $\\kappa$ = c $\\lambda^2\\kappa_0$ change", fontsize=9)
     return pt.save_figure(fig, out, NAME)

@@ -296,6 +296,7 @@ def plot(res, out):
                  f"pooled: extremum p = {tst.p_value:.3g}, slope p = {sl.p_value:.3g}; tip control p = "
                  f"{tip.p_value:.3g}; L3 - tip = {np.median(res['l3_to_tip']):+.3f} (median)", fontsize=8)
     ax.set_xlabel("s / L", fontsize=8)
+    ax.set_ylabel("log kappa", fontsize=8)
     ax.tick_params(labelsize=7)
     if res.get("models"):
         w = res["wings"][0]
@@ -317,6 +318,7 @@ def plot(res, out):
         ax.set_xlim(0.05, 0.95)
         ax.legend(fontsize=6)
         ax.set_xlabel("s / L", fontsize=8)
+        ax.set_ylabel("kappa / (F L^2)", fontsize=8)
         ax.tick_params(labelsize=7)
         fw = res["forward"]
         ax = fig.add_subplot(gs[1, 3])
@@ -328,7 +330,11 @@ def plot(res, out):
         yj = np.interp(fw["s"], fw["plain"].s, fw["plain"].y)
         ax.plot([xj, fw["anchor"][0]], [yj, fw["anchor"][1]], color="k", lw=0.5, ls=":")
         ax.set_aspect("equal")
-        ax.legend(fontsize=6, loc="lower right")
+        top = max(float(np.max(fw["plain"].y)), float(np.max(fw["pulled"].y)))
+        ax.set_ylim(-0.42 * top, 1.05 * top)        # a band under the hinge line for the legend
+        ax.legend(fontsize=6.5, loc="lower center", frameon=False)
+        ax.set_xlabel("x / L", fontsize=8)
+        ax.set_ylabel("y / L", fontsize=8)
         ax.set_title(f"forward: {w['name']}'s kappa, one vein pulling\njunction moves "
                      f"{fw['junction_shift']:.3f} L", fontsize=8)
         ax.tick_params(labelsize=7)
