@@ -313,7 +313,10 @@ def _diagram(args) -> int:
         "message": d.message, "status": d.status.name, "points": pts,
         "branches": [{"origin": b.origin, "end": b.end, "label": b.label, "points": len(b)}
                      for b in d.branches]}))
-    d.plot(args.measure, path=out / f"{name}_diagram.png")
+    d.plot(args.measure, path=out / f"{name}_diagram.png",
+           title=f"{settings.get('name') or name}: {len(d.branches)} branches over {args.parameter} "
+                 f"from {args.range[0]:g} to {args.range[1]:g} (N = {segments})"
+                 + ("" if d.success else f"\n{d.status.name}: some branches stopped early"))
     written.append(out / f"{name}_diagram.png")
     if not args.quiet:
         _say(d.message)

@@ -11,7 +11,7 @@ import os
 import matplotlib
 import matplotlib.pyplot as plt  # the backend is chosen at the first figure (see _plot_axes)
 
-__all__ = ["draw_diagram", "LABELS"]
+__all__ = ["draw_diagram", "branch_color", "LABELS"]
 
 #: axis labels of the parameters and measures
 LABELS = {"force": "F", "chord": "chord d", "pressure": "p", "stiffness_factor": "stiffness factor c",
@@ -62,14 +62,13 @@ def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=N
     >>> plt.close(ax.figure)
     """
     plt, fig, ax = _plot_axes(ax, path)
-    colors = plt.get_cmap("tab10")
     for k, label, values, m, stable in branches:
-        _plot_branch(ax, k, label, values, m, stable, colors(k % 10))
+        _plot_branch(ax, k, label, values, m, stable, branch_color(k, len(branches)))
     for kind, (values, m) in points.items():
         if len(values):
             mk, col = _MARKERS[kind]
             ax.plot(values, m, mk, color=col, mfc="none", ms=7, mew=1.5, label=kind + "s", ls="none")
-    _plot_labels(ax, parameter, measure, title)
+    _plot_labels(ax, parameter, measure, title, outside=fig is not None)
     if reverse:
         ax.set_xlim(max(ax.get_xlim()), min(ax.get_xlim()))
     for j, (sh, v, m) in enumerate(insets):
@@ -82,34 +81,58 @@ def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=N
     return ax
 
 
+def branch_color(k: int, n: int):
+    """The colour of branch ``k`` of ``n``: tab10's ten, then (beyond ten branches) tab20's light
+    shades, so that no two of up to twenty branches share a colour.
+
+    Examples
+    --------
+    >>> from wingopt.plotting.diagram import branch_color
+    >>> len({branch_color(k, 20) for k in range(20)})
+    20
+    >>> branch_color(12, 15) == branch_color(2, 15)     # beyond ten: a lighter shade, not a repeat
+    False
+    """
+    if n <= 10:
+        return plt.get_cmap("tab10")(k % 10)
+    return plt.get_cmap("tab20")((2 * k + (k // 10) % 2) % 20)
+
+
 def _plot_axes(ax, path):
     """(pyplot, the figure made here or None, axes): a new figure unless ``ax`` is given (Agg when only saving)."""
     if ax is None and path is not None and "MPLBACKEND" not in os.environ:
         matplotlib.use("Agg")
     fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+        fig, ax = plt.subplots(figsize=(8.5, 4.8))
     return plt, fig, ax
 
 
 def _plot_branch(ax, k: int, label: str, v, m, st, col):
-    """Draw branch ``k`` in colour ``col``: one line per run of equal stability (stable solid, unstable dashed)."""
+    """Draw branch ``k`` in colour ``col``: one line per run of equal stability (stable solid, unstable
+    dashed); its legend entry is a solid line of its colour (the styles have entries of their own)."""
+    ax.plot([], [], "-", color=col, lw=1.6, label=f"{k}: {label}")
     start = 0
     for i in range(1, len(v) + 1):
         if i == len(v) or st[i] != st[start]:
             j = min(i + 1, len(v))
-            ax.plot(v[start:j], m[start:j], "-" if st[start] else "--", color=col, lw=1.6 if st[start] else 1.1,
-                    label=f"{k}: {label}" if start == 0 else None)
+            ax.plot(v[start:j], m[start:j], "-" if st[start] else "--", color=col, lw=1.6 if st[start] else 1.1)
             start = i
 
 
-def _plot_labels(ax, parameter: str, measure: str, title):
-    """Axis labels, the stable / unstable legend entries, the legend and the title."""
+def _plot_labels(ax, parameter: str, measure: str, title, outside: bool = False):
+    """Axis labels, the stable / unstable legend entries, the legend and the title; the legend
+    right of the axes when ``outside`` (a figure of its own: inside, it would cover branches)."""
     ax.set_xlabel(LABELS.get(parameter, parameter))
     ax.set_ylabel(LABELS.get(measure, measure))
     ax.plot([], [], "k-", label="stable")
     ax.plot([], [], "k--", lw=1.1, label="unstable")
-    ax.legend(fontsize=7, frameon=False, loc="best", ncol=2)
+    if outside:
+        n = len(ax.get_legend_handles_labels()[1])
+        ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  ncol=1 if n <= 22 else 2)
+    else:
+        ax.legend(fontsize=7, frameon=False, loc="best", ncol=2)
     if title:
         ax.set_title(title, fontsize=10)
 
