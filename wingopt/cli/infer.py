@@ -44,6 +44,7 @@ from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 from wingopt.plotting.envelope import draw_envelope
 
 from .. import _json
+from ..batch.qc import log_axis
 from .args import add_landmark_options, band_request, index_pair, point, resolve_landmark_options
 
 __all__ = ["infer_main", "build_parser", "run_inference"]
@@ -268,12 +269,57 @@ def _frame(fig, ax, labels: bool = False) -> None:
     fig.subplots_adjust(left=left, right=1.0 - 0.12 / w, bottom=bottom, top=max(top, bottom + 0.3))
 
 
+#: inches of the picture figures (contour.png, rebuilt.png) around the axes: title line, ticks
+#: and axis label, one legend row
+_TITLE_LINE, _BELOW, _LEGEND_ROW = 8 / 72 * 1.3, 0.45, 0.22
+
+
+def _picture_size(info, pts, width: float = 7.0, title_lines: int = 2, legend_rows: int = 1):
+    """(width, height) in inches of a figure that shows the image (or the points) to scale:
+    the axes' height follows the picture's aspect, so no empty bands above and below it."""
+    if info.get("image") is not None:
+        H, W = np.shape(info["image"])[:2]
+    else:
+        span = np.ptp(np.asarray(pts, float), axis=0)
+        W, H = max(float(span[0]), 1e-12), max(float(span[1]), 1e-12)
+    axh = float(np.clip((width - 0.95) * H / W, 1.6, 7.0))
+    return width, axh + title_lines * _TITLE_LINE + 0.2 + _BELOW + legend_rows * _LEGEND_ROW + 0.1
+
+
+def _picture_frame(fig, ax, ncol: int = 5) -> None:
+    """Margins for one picture axes and its legend in rows under the axis label (a legend
+    inside would cover the wing or the image)."""
+    w, h = fig.get_size_inches()
+    handles, labels = ax.get_legend_handles_labels()
+    ncol = max(1, min(ncol, len(labels)))
+    rows = int(np.ceil(len(labels) / ncol))
+    lines = ax.get_title().count("\n") + 1
+    top = 1.0 - (lines * _TITLE_LINE + 0.2) / h
+    bottom = (_BELOW + rows * _LEGEND_ROW + 0.1) / h
+    fig.subplots_adjust(left=0.75 / w, right=1.0 - 0.2 / w, bottom=bottom, top=max(top, bottom + 0.3))
+    if labels:
+        ax.legend(handles, labels, fontsize=7, ncol=ncol, loc="upper center", frameon=False,
+                  bbox_to_anchor=(0.5, (rows * _LEGEND_ROW + 0.1) / h), bbox_transform=fig.transFigure)
+
+
+def _picture_axes(ax, info, shown) -> None:
+    """Axis labels, and the limits of the image (nothing outside it) when it is shown."""
+    unit = " (px)" if info.get("kind") == "image" else ""
+    ax.set_xlabel("x" + unit, fontsize=8)
+    ax.set_ylabel("y" + unit, fontsize=8)
+    ax.tick_params(labelsize=7)
+    if shown is not None:
+        x0, x1, y0, y1 = shown.extent
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+
+
 def _plots(out, pts, info, est, study, jrows=None):
     # a bare Agg figure: no pyplot and no GUI backend, whatever the session's matplotlib
     # backend is
-    fig = Figure(figsize=(7, 5.5), dpi=_DPI)          # one figure, cleared for each PNG
-    FigureCanvasAgg(fig)
     shown = _Shown(info["image"]) if info.get("image") is not None else None
+    fig = Figure(figsize=_picture_size(info, pts, legend_rows=2 if jrows else 1), dpi=_DPI)  # one figure,
+    FigureCanvasAgg(fig)                                                              # cleared for each PNG
 
     ax = fig.add_subplot()
     if shown is not None:
@@ -295,10 +341,10 @@ def _plots(out, pts, info, est, study, jrows=None):
     if info.get("image") is None:
         ax.set_aspect("equal")
         ax.invert_yaxis() if info.get("kind") == "image" else None
-    ax.legend(fontsize=7, loc="best")
+    _picture_axes(ax, info, shown)
     ax.set_title(_wrap(f"{_verdict(est)}\n{os.path.basename(out)}: margin ({info.get('rule', 'given points')})"),
                  fontsize=8, color="k" if est.success else "tab:red")
-    _frame(fig, ax)
+    _picture_frame(fig, ax)
     if shown is not None:
         shown.coarsen(ax, art)
     fig.savefig(os.path.join(out, "contour.png"), dpi=_DPI, pil_kwargs=_PNG)
@@ -332,9 +378,9 @@ def _plots(out, pts, info, est, study, jrows=None):
         ax.set_yscale("log")
         both = np.r_[kpos, env.lower, env.upper]
         ax.set_ylim(both.min() / 3, both.max() * 60)      # headroom for the legend
-    elif kpos.size and kpos.max() > 50 * np.median(kpos):     # straight stretches: kappa huge
-        ax.set_yscale("log")
-        ax.set_ylim(kpos.min() / 3, kpos.max() * 3)      # not down to the kappa = 0 line
+    elif log_axis(est.kappa if est.band is None else np.r_[est.kappa, est.band[0]]):
+        ax.set_yscale("log")                          # a positive kappa: log, as the batch figures
+        ax.set_ylim(kpos.min() / 3, kpos.max() * 6)      # not down to the kappa = 0 line; legend room
     elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
     ax.legend(fontsize=7 if env is not None else 8, loc="upper right" if env is not None else "best", ncol=2 if env is not None else 1)
@@ -342,7 +388,7 @@ def _plots(out, pts, info, est, study, jrows=None):
     fig.savefig(os.path.join(out, "kappa.png"), dpi=_DPI, pil_kwargs=_PNG)
 
     fig.clf()
-    fig.set_size_inches(7, 5.5)
+    fig.set_size_inches(*_picture_size(info, pts))
     ax = fig.add_subplot()
     if shown is not None:
         art = shown.draw(ax, alpha=0.6)
@@ -353,11 +399,12 @@ def _plots(out, pts, info, est, study, jrows=None):
                       + ("" if est.success else f" -- FAILED: {est.status.name}"))
     if info.get("image") is None:
         ax.set_aspect("equal")
-    ax.legend(fontsize=8)
+        ax.invert_yaxis() if info.get("kind") == "image" else None
+    _picture_axes(ax, info, shown)
     lo_t, hi_t = study.interval
     ax.set_title(_wrap(f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
                        f"[{lo_t:.3g}, {hi_t:.3g}] F"), fontsize=8, color="k" if est.success else "tab:red")
-    _frame(fig, ax)
+    _picture_frame(fig, ax, ncol=2)
     if shown is not None:
         shown.coarsen(ax, art)
     fig.savefig(os.path.join(out, "rebuilt.png"), dpi=_DPI, pil_kwargs=_PNG)
