@@ -380,7 +380,9 @@ def _plots(out, pts, info, est, study, jrows=None):
         ax.set_ylim(both.min() / 3, both.max() * 60)      # headroom for the legend
     elif log_axis(est.kappa if est.band is None else np.r_[est.kappa, est.band[0]]):
         ax.set_yscale("log")                          # a positive kappa: log, as the batch figures
-        ax.set_ylim(kpos.min() / 3, kpos.max() * 6)      # not down to the kappa = 0 line; legend room
+        both = kpos if est.band is None else np.r_[kpos, np.ravel(est.band)]
+        both = both[np.isfinite(both) & (both > 0)]
+        ax.set_ylim(both.min() / 3, both.max() * 6)      # not down to the kappa = 0 line; legend room
     elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
     ax.legend(fontsize=7 if env is not None else 8, loc="upper right" if env is not None else "best", ncol=2 if env is not None else 1)
