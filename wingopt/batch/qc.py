@@ -125,18 +125,20 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
     >>> os.path.relpath(path, out)
     'qc/arc.csv-....png'
     >>> imread(path).shape[:2]          # rows, columns: a legend that reads
-    (468, 1040)
+    (507, 1040)
     """
     row = res["row"]
     folder = os.path.join(out, "qc")
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, qc_name(row["file"]))
-    fig = _figure(8.0, 3.6, dpi)
-    ax, ak = fig.add_axes([0.02, 0.04, 0.5, 0.8]), fig.add_axes([0.6, 0.14, 0.37, 0.68])
+    fig = _figure(8.0, 3.9, dpi)
+    ax, ak = fig.add_axes([0.02, 0.2, 0.5, 0.64]), fig.add_axes([0.61, 0.15, 0.36, 0.66])
+    extent = None
     if image is not None:
         t, k = _thumb(image)
         H, W = np.shape(image)[:2]
-        ax.imshow(t, cmap="gray", extent=(-0.5, W - 0.5, H - 0.5, -0.5), interpolation="nearest")
+        extent = (-0.5, W - 0.5, H - 0.5, -0.5)
+        ax.imshow(t, cmap="gray", extent=extent, interpolation="nearest")
     if res.get("outline") is not None:
         o = res["outline"]
         ax.plot(np.r_[o[:, 0], o[:1, 0]], np.r_[o[:, 1], o[:1, 1]], "-", color="tab:orange", lw=0.7,
@@ -151,12 +153,18 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
         r = res["rebuilt"]
         ax.plot(r[:, 0], r[:, 1], "-", color="tab:blue", lw=1.0, label="rebuilt")
     ax.set_aspect("equal")
+    if extent is not None:          # the image's frame, nothing outside it
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
     if image is None and row.get("kind") == "image":
         ax.invert_yaxis()
     ax.set_xticks([])
     ax.set_yticks([])
-    if m is not None:
-        ax.legend(fontsize=7, loc="lower left", framealpha=0.6)
+    if m is not None:               # under the picture: inside, it would cover the wing
+        ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, frameon=False,
+                  handlelength=1.5, columnspacing=1.2)
+    elif image is None:
+        ax.text(0.5, 0.5, "no margin", ha="center", va="center", transform=ax.transAxes, fontsize=9)
     k = res.get("kappa")
     if k is not None:
         s = np.linspace(0, 1, len(k))
@@ -172,16 +180,18 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
             ak.set_yscale("log")
     else:
         ak.text(0.5, 0.5, "no kappa", ha="center", va="center", transform=ak.transAxes)
-    ak.set_xlabel("s / L (anterior -> posterior)", fontsize=8)
-    ak.set_ylabel("kappa / (F L^2)", fontsize=8)
-    ak.tick_params(labelsize=7)
+    ak.set_xlabel("s / L (anterior -> posterior)", fontsize=9)
+    ak.set_ylabel("kappa / (F L^2)", fontsize=9)
+    ak.tick_params(labelsize=8)
     ok = bool(row.get("success"))
     extra = ""
     if row.get("pressure_hi") is not None:
         extra = f"; kappa >= 0 for p|r(L)|/F in [{row['pressure_lo']:.3g}, {row['pressure_hi']:.3g}]"
-    fig.suptitle(_wrap(verdict(row), 110) + f"\n{row['file']} ({row.get('hinge_rule') or '-'}"
-                 f"{', ' + str(row['side']) + (' -> mirrored' if row.get('mirrored') else '') if row.get('side') else ''})"
-                 f"{extra}", fontsize=8, color="k" if ok else "tab:red", x=0.02, ha="left", y=0.99)
+    where = (f"{row['file']} ({row.get('hinge_rule') or '-'}"
+             f"{', ' + str(row['side']) + (' -> mirrored' if row.get('mirrored') else '') if row.get('side') else ''})"
+             f"{extra}")
+    fig.suptitle(_wrap(verdict(row), 120) + "\n" + _wrap(where, 120, 2), fontsize=8, color="k" if ok else "tab:red",
+                 x=0.02, ha="left", y=0.99)
     fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
     return path
 
@@ -219,7 +229,7 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
     H = head + cell * nrow + 0.2
     fig = _figure(12, H, dpi)
     top = (cell * nrow + 0.2) / H               # figure fraction where the contact sheet ends
-    ak = fig.add_axes([0.06, top + 0.7 / H, 0.42, (head - 1.1) / H])
+    ak = fig.add_axes([0.07, top + 0.75 / H, 0.42, (head - 1.25) / H])
     ks = [np.asarray(r["kappa"]) for r in ordered if r.get("kappa") is not None and r["row"].get("success")]
     if ks:
         K = np.vstack(ks)
@@ -229,11 +239,11 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         ak.plot(s, np.nanmedian(K, axis=0), color="tab:blue", lw=2, label=f"median of {len(ks)}")
         if log_axis(K):
             ak.set_yscale("log")
-        ak.legend(fontsize=7)
-    ak.set_xlabel("s / L", fontsize=8)
-    ak.set_ylabel("kappa / (F L^2)", fontsize=8)
-    ak.set_title("kappa(s) of the successful wings", fontsize=9)
-    ak.tick_params(labelsize=7)
+        ak.legend(fontsize=9)
+    ak.set_xlabel("s / L", fontsize=10)
+    ak.set_ylabel("kappa / (F L^2)", fontsize=10)
+    ak.set_title("kappa(s) of the successful wings", fontsize=11)
+    ak.tick_params(labelsize=9)
     at = fig.add_axes([0.53, top + 0.3 / H, 0.45, (head - 0.7) / H])
     at.axis("off")
     counts = {}
@@ -245,12 +255,12 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         lines.append(f"method {params.method}, pressure {params.pressure}, max rebuild "
                      f"{params.max_rebuild_error}, mirror {params.mirror}")
     lines.append("")
-    for r in fails[:14]:
-        t = f"FAILED {r['file']}: {r.get('status')}: {r.get('message')}"
-        lines.append(t if len(t) <= 95 else t[:92] + "...")
-    if len(fails) > 14:
-        lines.append(f"... and {len(fails) - 14} more (wings.csv)")
-    at.text(0, 1, "\n".join(lines), va="top", ha="left", fontsize=7.5, family="monospace",
+    for r in fails[:5]:             # up to three lines of 64 characters each: what fits the panel
+        lines += _wrap(f"FAILED {os.path.basename(str(r['file']))}: {r.get('status')}: {r.get('message')}",
+                       64, 3).split("\n")
+    if len(fails) > 5:
+        lines.append(f"... and {len(fails) - 5} more (wings.csv)")
+    at.text(0, 1, "\n".join(lines), va="top", ha="left", fontsize=8.5, family="monospace",
             color="k", transform=at.transAxes)
     h = cell / H
     for j, i in enumerate(shown):
@@ -260,6 +270,9 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         m = r.get("margin")
         if m is not None:
             a.plot(m[:, 0], m[:, 1], "-", color="tab:red", lw=1.2)
+        else:
+            a.text(0.5, 0.5, "no margin", ha="center", va="center", transform=a.transAxes, fontsize=7.5,
+                   color="0.4")
         if r.get("rebuilt") is not None:
             rb = r["rebuilt"]
             a.plot(rb[:, 0], rb[:, 1], "-", color="tab:blue", lw=0.8)
@@ -270,15 +283,15 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         a.set_yticks([])
         ok = bool(row.get("success"))
         label = os.path.basename(str(row["file"]))
-        label = label if len(label) <= 26 else "..." + label[-23:]
-        a.set_title(label + ("" if ok else f"\nFAILED: {row.get('status')}"), fontsize=6,
+        label = label if len(label) <= 22 else "..." + label[-19:]
+        a.set_title(label + ("" if ok else f"\nFAILED: {row.get('status')}"), fontsize=7.5,
                     color="k" if ok else "tab:red")
         if not ok:
             for sp in a.spines.values():
                 sp.set_color("tab:red")
     if n > len(shown):
         fig.text(0.5, 0.002, f"contact sheet: {len(shown)} of {n} wings (all failures first)",
-                 ha="center", fontsize=7)
-    fig.suptitle(f"wingopt batch: {nok}/{n} wings succeeded", fontsize=11, y=0.995)
+                 ha="center", fontsize=8)
+    fig.suptitle(f"wingopt batch: {nok}/{n} wings succeeded", fontsize=12, y=0.995)
     fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
     return path
