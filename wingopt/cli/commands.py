@@ -261,7 +261,10 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     par = settings["series"]["parameter"] if settings["series"] else None
     for i, (sh, v) in enumerate(zip(shapes, values)):
         col = cmap(i / max(1, len(shapes) - 1)) if len(shapes) > 1 else "k"
-        ax.plot(sh.x, sh.y, color=col, lw=1.8, label=None if v is None else f"{par} = {v:g}")
+        failed = "" if sh.success else f" ({sh.status.name})"      # a failed solve: dashed, named
+        ax.plot(sh.x, sh.y, color=col, lw=1.8, ls="-" if sh.success else "--",
+                label=(None if v is None else f"{par} = {v:g}") if not failed else
+                (f"{par} = {v:g}" if v is not None else "solve") + failed)
         for vein in scene.veins:            # each vein: its junction on the margin to its anchor
             jx, jy = np.interp(vein.s, sh.s, sh.x), np.interp(vein.s, sh.s, sh.y)
             ax.plot([jx, vein.anchor[0]], [jy, vein.anchor[1]], color="tab:red", lw=0.9)
@@ -271,15 +274,16 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_title(settings["name"], fontsize=10)
-    if par:
-        ax.legend(fontsize=7, frameon=False)
+    if ax.get_legend_handles_labels()[1]:   # beside the margins: inside, it would cover them
+        ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     s = np.linspace(0, scene.length, 400)
     kx.plot(s, scene.stiffness(s), "k-")
     for vein in scene.veins:
         kx.axvline(vein.s, color="tab:red", lw=0.8, ls=":")
     kx.set_ylim(0, None)
     kx.set_xlabel("s")
-    kx.set_title("$\\kappa(s)$", fontsize=10)
+    kx.set_ylabel("$\\kappa(s)$")
+    kx.set_title("stiffness", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
