@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from wingopt.cli import commands as cli
+from wingopt import cli
 from wingopt.io.scenes import load_scene
 
 SCENES = Path(__file__).resolve().parents[1] / "problems" / "scenes"

@@ -1,6 +1,7 @@
 """Every file the CLI writes reads in other tools as it is: CSVs with a plain
 ``pandas.read_csv`` (one header row, unique column names, numbers as numbers) and JSON with a
 strict parser (no ``NaN``/``Infinity`` tokens, as ``JSON.parse`` and jq demand)."""
+import csv
 import json
 import shutil
 from pathlib import Path
@@ -11,7 +12,7 @@ import pytest
 pd = pytest.importorskip("pandas")
 
 import wingopt  # noqa: E402
-from wingopt.cli import commands as cli  # noqa: E402
+from wingopt import cli  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data" / "wings"
 AEDES = DATA / "mosquito_balrog_ae_aegypti_01.png"
@@ -33,9 +34,9 @@ def check_folder(folder: Path) -> tuple[int, int]:
         df = pd.read_csv(path)
         cols = list(df.columns)
         assert not any(str(c).startswith("Unnamed") for c in cols), f"{path}: unnamed columns {cols}"
-        assert len(set(cols)) == len(cols), f"{path}: repeated columns {cols}"
-        assert not any("." in str(c) and str(c).rsplit(".", 1)[1].isdigit() for c in cols), \
-            f"{path}: pandas renamed a repeated column: {cols}"
+        header = next(csv.reader([head[0]]))
+        assert len(set(header)) == len(header), f"{path}: repeated columns {header}"
+        assert [str(c) for c in cols] == header, f"{path}: pandas renamed columns {header} -> {cols}"
         for c in (c for c in df.columns if not pd.api.types.is_numeric_dtype(df[c])):
             text = df[c].dropna().astype(str)
             assert not text.str.contains(r"np\.|array\(").any(), f"{path}: numpy text in {c!r}"

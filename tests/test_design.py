@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import wingopt
-from wingopt.cli import commands as cli
+from wingopt import cli
 from wingopt.design import (
     CoalescingSolver,
     DesignState,

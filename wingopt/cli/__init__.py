@@ -1,4 +1,9 @@
-"""Command line: ``wingopt solve | reproduce | infer``.  Only this layer prints."""
-from .commands import main
+"""Command line: ``wingopt solve | reproduce | diagram | infer | batch | design``.  Only this
+layer prints.
 
-__all__ = ["main"]
+:func:`main` is the ``wingopt`` console script; :func:`problems_dir` and :func:`find_problems`
+find the problem scripts ``wingopt reproduce`` runs.
+"""
+from .commands import PROBLEMS_ENV, SKIPPED, CLIError, find_problems, main, problems_dir
+
+__all__ = ["main", "problems_dir", "find_problems", "CLIError", "PROBLEMS_ENV", "SKIPPED"]

@@ -53,8 +53,9 @@ from .batch import batch_main
 from .design import design_main
 from .infer import infer_main
 
-__all__ = ["main", "problems_dir", "find_problems"]
+__all__ = ["main", "problems_dir", "find_problems", "CLIError", "PROBLEMS_ENV", "SKIPPED"]
 
+#: The environment variable naming another folder of problem scripts.
 PROBLEMS_ENV = "WINGOPT_PROBLEMS"
 
 
@@ -64,7 +65,17 @@ def _say(line, stream=None) -> None:
 
 
 class CLIError(Exception):
-    """A failure reported as one line on stderr with exit code ``code``."""
+    """A failure reported as one line on stderr with exit code ``code``.
+
+    Examples
+    --------
+    >>> from wingopt.cli import CLIError, find_problems
+    >>> try:
+    ...     find_problems(["fig99"])
+    ... except CLIError as exc:
+    ...     print(exc.code, exc)
+    2 no problem script matches 'fig99' (known: ...)
+    """
 
     def __init__(self, message: str, code: int = 1):
         super().__init__(message)
@@ -78,6 +89,12 @@ def problems_dir() -> Path:
     The scripts are the top-level package :mod:`problems`, installed beside :mod:`wingopt`
     (a wheel ships both). In a source checkout whose installed package does not carry it,
     the ``problems/`` folder next to ``wingopt/`` is used and made importable.
+
+    Examples
+    --------
+    >>> from wingopt.cli import problems_dir
+    >>> (problems_dir() / "scenes" / "two_bump_wing.toml").is_file()
+    True
     """
     env = os.environ.get(PROBLEMS_ENV)
     if env:
@@ -105,6 +122,12 @@ def find_problems(names=None, folder: Path | None = None) -> list[Path]:
     (``fig5_case_study``), the part before the first underscore (``fig5``), or a
     prefix of that part followed by a letter (``fig2`` matches ``fig2b`` and
     ``fig2c`` but ``fig1`` does not match ``fig10``).
+
+    Examples
+    --------
+    >>> from wingopt.cli import find_problems
+    >>> [p.stem for p in find_problems(["fig2", "sec23"])]
+    ['fig2b_elastica', 'fig2c_nonuniform', 'sec23_fixed_area']
     """
     folder = problems_dir() if folder is None else Path(folder)
     if not folder.is_dir():
