@@ -16,8 +16,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.ticker import FixedFormatter, FixedLocator, NullLocator
 
 from wingopt import _json
+from wingopt.references import elliptic_alpha_for_force, elliptic_uniform, shoot
 
 log = logging.getLogger("wingopt.problems")
 
@@ -103,13 +107,25 @@ def say(line: str) -> None:
     sys.stdout.write(line + "\n")
 
 
+def figure(**kwargs) -> Figure:
+    """A bare Agg figure (``matplotlib.figure.Figure(**kwargs)``): the object API, so no pyplot
+    state and no GUI backend, whatever the session's backend is."""
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, layout=None, **kwargs):
+    """``(fig, axes)`` as ``pyplot.subplots`` gives them, on a :func:`figure`."""
+    fig = figure(figsize=figsize, layout=layout)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
 def save_figure(fig, out, name: str, dpi: int = 110, **layout) -> Path:
-    """Lay out (``tight_layout(**layout)``), write ``out/<name>.png`` and close; returns the path."""
-    import matplotlib.pyplot as plt
+    """Lay out (``tight_layout(**layout)``), write ``out/<name>.png``; returns the path."""
     fig.tight_layout(**layout)
     path = Path(out) / f"{name}.png"
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
     return path
 
 
@@ -117,7 +133,6 @@ def symlog_ticks(ax, linthresh: float) -> None:
     """Readable ticks on a symlog y axis: 0 and +-10^k one step apart (a step of about a quarter
     of the decades shown), starting a step above ``linthresh``: a tick at +-linthresh would put
     its label on top of 0's."""
-    from matplotlib.ticker import FixedFormatter, FixedLocator, NullLocator
     lo, hi = ax.get_ylim()
     kmin = int(round(np.log10(linthresh)))
     top = int(np.ceil(np.log10(max(abs(lo), abs(hi), 10.0 * linthresh))))
@@ -136,15 +151,6 @@ def out_dir(out) -> Path:
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
     return path
-
-
-def matplotlib_agg():
-    """Import pyplot with a non-interactive backend unless one was chosen."""
-    import matplotlib
-    if "MPLBACKEND" not in os.environ:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 # ---------------------------------------------------------------------------- CSV
@@ -262,8 +268,6 @@ def reference_pinned(kappa, force: float = 1.0, phi0_hint: float | None = None):
     callable
         ``sample(s) -> (x, y, phi)``.
     """
-    from wingopt.references import shoot
-
     ref = shoot(kappa, force=force, phi0_hint=phi0_hint)
     if not ref.success:
         raise RuntimeError(f"reference shooting failed: {ref.message}")
@@ -292,8 +296,6 @@ def elliptic(force_ratio: float, n: int = 401) -> dict:
     dict
         ``m``, ``phi0``, ``chord``, ``y_max`` and arrays ``s, x, y`` of length n (L = 1).
     """
-    from wingopt.references import elliptic_alpha_for_force, elliptic_uniform
-
     if not force_ratio > 1.0:
         raise ValueError(f"force_ratio must be > 1 (above buckling), got {force_ratio}")
     kappa = 1.0 / np.pi ** 2

@@ -9,6 +9,7 @@ import argparse
 import logging
 from pathlib import Path
 
+from problems import _problem_tools as pt
 from wingopt.forward.branches import equilibria
 from wingopt.forward.solve import solve
 from wingopt.model import profiles
@@ -36,14 +37,10 @@ def run(segments: int = 300) -> dict:
 
 def plot(result: dict, out: Path) -> list[Path]:
     """Draw the demo figures into ``out``; returns the PNG paths."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    fig, (ax, axk) = plt.subplots(1, 2, figsize=(10, 4.9))
+    fig, (ax, axk) = pt.subplots(1, 2, figsize=(10, 4.9))
     for name, sh in result["shapes"].items():
         line, = ax.plot(sh.x, sh.y, lw=2, label=f"{name} ({sh.branch}, {'stable' if sh.stable else 'unstable'}"
                         + (", crosses itself)" if sh.self_intersecting else ")"))
@@ -61,10 +58,9 @@ def plot(result: dict, out: Path) -> list[Path]:
     fig.tight_layout(rect=(0, 0.12, 1, 1))
     paths.append(out / "demo_margins.png")
     fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
 
     eq = result["equilibria"]
-    fig, axes = plt.subplots(1, len(eq), figsize=(2.6 * len(eq), 2.45), squeeze=False)
+    fig, axes = pt.subplots(1, len(eq), figsize=(2.6 * len(eq), 2.45), squeeze=False)
     for a, sh in zip(axes[0], eq):
         a.plot(sh.x, sh.y, lw=2, color="tab:blue" if sh.stable else "tab:red")
         a.axhline(0, color="k", lw=0.6)
@@ -79,7 +75,6 @@ def plot(result: dict, out: Path) -> list[Path]:
     fig.tight_layout()
     paths.append(out / "demo_equilibria.png")
     fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
     return paths
 
 

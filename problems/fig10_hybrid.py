@@ -43,9 +43,11 @@ import sys
 import time
 
 import numpy as np
+from matplotlib.collections import LineCollection, PolyCollection
 
+from problems import _problem_tools as pt
 from problems._problem_tools import say
-from wingopt import profiles
+from wingopt import Scene, profiles, solve
 from wingopt.model.stiffness import Stiffness
 from wingopt.vertex import (
     VertexParameters,
@@ -131,11 +133,6 @@ def pure_margin(stiffness: Stiffness, chord: float):
     the force then comes out of the solve.
     """
     try:
-        import wingopt
-        solve, Scene = wingopt.solve, wingopt.Scene
-    except (ImportError, AttributeError) as exc:
-        return None, f"pure-margin solver unavailable ({exc})"
-    try:
         sol = solve(Scene(stiffness=stiffness, chord=chord), segments=400)
     except Exception as exc:  # the other solver's failure must not kill the figure
         return None, f"pure-margin solve failed: {exc}"
@@ -215,14 +212,8 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
 
 def plot(result: dict, path: str) -> str:
     """Draw the three tissues and the normalised margins (with pure-margin overlays) to ``path`` (PNG)."""
-    import matplotlib
-    if "matplotlib.pyplot" not in sys.modules:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection, PolyCollection
-
     cs = result["cases"]
-    fig = plt.figure(figsize=(15, 7.4), layout="constrained")
+    fig = pt.figure(figsize=(15, 7.4), layout="constrained")
     gs = fig.add_gridspec(2, 3, height_ratios=[0.62, 1.0])
     colors = {"a": "tab:blue", "b": "tab:orange", "c": "tab:green"}
     kmax = max(float(np.max(r["kappa"])) for r in cs)
@@ -279,7 +270,6 @@ def plot(result: dict, path: str) -> str:
                  f"margin_force = {result['margin_force']:g}", fontsize=11)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

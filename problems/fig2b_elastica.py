@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 import wingopt
 from problems import _problem_tools as pt
@@ -67,11 +68,10 @@ def save(result: dict, out) -> list[Path]:
 
 
 def plot(result: dict, out) -> Path:
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     ser = result["series"]
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
-    cmap = plt.get_cmap("viridis")
+    fig, (ax, bx) = pt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
+    cmap = colormaps["viridis"]
     for i, (sh, ex, f) in enumerate(zip(ser.shapes, result["exact"], ser.values)):
         col = cmap(i / max(1, len(ser) - 1))
         ax.plot(sh.x, sh.y, color=col, lw=2, label=f"F/F$_{{cr}}$ = {f:.2f}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 import wingopt
 from problems import _problem_tools as pt
@@ -66,11 +67,10 @@ def save(result: dict, out) -> list[Path]:
 
 
 def plot(result: dict, out) -> Path:
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     ser = result["series"]
-    fig, (ax, kx) = plt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
-    cmap = plt.get_cmap("plasma")
+    fig, (ax, kx) = pt.subplots(1, 2, figsize=(9, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
+    cmap = colormaps["plasma"]
     for i, (sh, f) in enumerate(zip(ser.shapes, ser.values)):
         ax.plot(sh.x, sh.y, color=cmap(0.85 * i / max(1, len(ser) - 1)), lw=2, label=f"F = {f:.2f}")
     ax.plot([0], [0], "k^", ms=8)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 import wingopt
 from problems import _problem_tools as pt
@@ -72,11 +73,10 @@ def save(result: dict, out) -> list[Path]:
 
 
 def plot(result: dict, out) -> Path:
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.4, 3.9), gridspec_kw={"width_ratios": [1, 1.2]})
+    fig, (ax, bx) = pt.subplots(1, 2, figsize=(8.4, 3.9), gridspec_kw={"width_ratios": [1, 1.2]})
     pmax = float(np.max(np.abs(result["pressures"])))
-    cmap = plt.get_cmap("coolwarm")
+    cmap = colormaps["coolwarm"]
     for v, sh in zip(result["pressures"], result["shapes"]):
         ax.plot(sh.x, sh.y, color=cmap(0.5 + 0.5 * v / pmax), lw=2 if v == 0 else 1.4,
                 label=f"p = {v:+.1f}")

@@ -75,10 +75,9 @@ def save(result: dict, out) -> list[Path]:
 
 
 def plot(result: dict, out) -> Path:
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     cases = result["cases"]
-    fig, axes = plt.subplots(2, 3, figsize=(10, 5.4), gridspec_kw={"height_ratios": [1.45, 1]})
+    fig, axes = pt.subplots(2, 3, figsize=(10, 5.4), gridspec_kw={"height_ratios": [1.45, 1]})
     s = np.linspace(0, 1, 500)
     for j, (key, c) in enumerate(cases.items()):
         sh, ax, kx = c["shape"], axes[0, j], axes[1, j]

@@ -8,6 +8,7 @@ mirror asymmetry).
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -79,11 +80,9 @@ def save(result: dict, out) -> list[Path]:
 
 
 def plot(result: dict, out) -> Path:
-    import textwrap
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     sp = result["species"]
-    fig, axes = plt.subplots(3, len(sp), figsize=(2.6 * len(sp), 5.3), squeeze=False,
+    fig, axes = pt.subplots(3, len(sp), figsize=(2.6 * len(sp), 5.3), squeeze=False,
                              gridspec_kw={"height_ratios": [2.1, 0.55, 1]})
     s = np.linspace(0, 1, 500)
     for j, c in enumerate(sp.values()):

@@ -39,9 +39,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 import wingopt
 from problems import _problem_tools as pt
+from wingopt.references import shoot
 
 NAME = "fig7_buckled"
 SEGMENTS = 150
@@ -101,7 +103,6 @@ def sign_changes(s, phi, rel_tol: float = 1e-6) -> list[float]:
 def load_control(segments: int = SEGMENTS, kappa: float = LOAD_CONTROL["kappa"],
                  pressures=LOAD_CONTROL["pressures"]) -> list[dict]:
     """Load control at F = +1, uniform kappa, tension: shooting and ``wingopt.solve`` side by side."""
-    from wingopt.references import shoot
 
     out = []
     for p in pressures:
@@ -150,9 +151,8 @@ def save(result, out):
 
 def plot_load_control(result, out):
     """``fig7_load_control.png``: F = +1, uniform kappa, tension; shooting vs wingopt.solve."""
-    plt = pt.matplotlib_agg()
     lc = result.get("load_control", [])
-    fig, axes = plt.subplots(1, max(len(lc), 1), figsize=(3.7 * max(len(lc), 1), 4.3), squeeze=False)
+    fig, axes = pt.subplots(1, max(len(lc), 1), figsize=(3.7 * max(len(lc), 1), 4.3), squeeze=False)
     for ax, r in zip(axes[0], lc):
         ref, sh = r["shoot"], r["solve"]
         ax.plot(ref.x, ref.y, "k-", lw=2, label=f"shooting: A = {r['shoot_area']:+.3f}, "
@@ -176,21 +176,19 @@ def plot_load_control(result, out):
     fig.subplots_adjust(left=0.1, right=0.97, top=0.86, bottom=0.25, wspace=0.35)
     path = Path(out) / f"{NAME}_load_control.png"
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def plot(result, out):
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, axes = plt.subplots(2, 3, figsize=(10.5, 5.8), gridspec_kw={"height_ratios": [1.7, 1]})
+    fig, axes = pt.subplots(2, 3, figsize=(10.5, 5.8), gridspec_kw={"height_ratios": [1.7, 1]})
     s = np.linspace(0, 1, 400)
     for j, (key, c) in enumerate(result["cases"].items()):
         ax, kx = axes[0, j], axes[1, j]
         n = len(c["shapes"])
         for i, (p, sh, k) in enumerate(zip(c["pressures"], c["shapes"], c["inflections"])):
             last = i == n - 1
-            ax.plot(sh.x, sh.y, color="k" if last else plt.get_cmap("Greys")(0.3 + 0.4 * i / n),
+            ax.plot(sh.x, sh.y, color="k" if last else colormaps["Greys"](0.3 + 0.4 * i / n),
                     lw=2 if last else 1, label=f"p = {p:+.2g}, F = {sh.force:+.2f}, {k} infl.")
         sh = c["shapes"][-1]
         cu = pt.curvature(sh)

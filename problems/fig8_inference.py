@@ -68,17 +68,21 @@ summary CSV):
 """
 from __future__ import annotations
 
+import multiprocessing
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 from problems import _problem_tools as pt
 from wingopt.inverse import PaperScheme, ShapeSpace, infer_stiffness
 from wingopt.inverse.features import certified_peaks, certified_valleys
 from wingopt.inverse.margin import load_margin
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
+from wingopt.plotting.envelope import draw_envelope
 
 NAME = "fig8_inference"
 SEGMENTS = 200                      # unused by the inference (shape method defaults); CLI symmetry
@@ -262,8 +266,6 @@ def run(folder=None, limit: int | None = None, names=None, workers: int = 2,
                 "skipped": f"no wing images at {folder} (set WINGOPT_WINGS)"}
     workers = max(1, min(int(workers), len(files), os.cpu_count() or 1))
     if workers > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             found = list(pool.map(_infer_or_none, files, [segments] * len(files)))
     else:
@@ -310,11 +312,10 @@ def save(result, out):
 
 
 def _plot_margins(result, out):
-    plt = pt.matplotlib_agg()
     wings = result["wings"]
     ncol = 5
     nrow = int(np.ceil(len(wings) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(2.6 * ncol, 2.2 * nrow), squeeze=False)
+    fig, axes = pt.subplots(nrow, ncol, figsize=(2.6 * ncol, 2.2 * nrow), squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
     for ax, w in zip(axes.ravel(), wings):
@@ -339,9 +340,8 @@ def _plot_margins(result, out):
 def plot(result, out):
     """Two PNGs: kappa(s) by group and method (``fig8_inference.png``, returned) and the margins
     over the images (``fig8_margins.png``)."""
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.4))
+    fig, axes = pt.subplots(2, 3, figsize=(12, 6.4))
     if not result["wings"]:
         for ax in axes.ravel():
             ax.axis("off")
@@ -355,7 +355,7 @@ def plot(result, out):
             sh = w["estimates"]["shape"]
             k = w["kappa"]["shape"]
             med = np.nanmedian(k)
-            c = plt.get_cmap("tab20")(i % 20)
+            c = colormaps["tab20"](i % 20)
             ax.plot(w["s"], k / med, color=c, lw=1.0 if sh.success else 0.6,
                     ls="-" if sh.success else ":", label=short_name(w["name"]))
             f = w["features"]
@@ -391,12 +391,10 @@ def plot(result, out):
 
 def _plot_envelopes(result, out):
     """``fig8_inference_envelopes.png``: each wing's envelope, its certified peaks and valleys."""
-    from wingopt.plotting.envelope import draw_envelope
-    plt = pt.matplotlib_agg()
     wings = [w for w in result["wings"] if w["envelope"] is not None]
     ncol = 5
     nrow = max(1, int(np.ceil(len(wings) / ncol)))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(2.7 * ncol, 2.1 * nrow + 0.9), squeeze=False, sharex=True)
+    fig, axes = pt.subplots(nrow, ncol, figsize=(2.7 * ncol, 2.1 * nrow + 0.9), squeeze=False, sharex=True)
     for ax in axes.ravel()[len(wings):]:
         ax.axis("off")
     for k, (ax, w) in enumerate(zip(axes.ravel(), wings)):

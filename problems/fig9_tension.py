@@ -77,6 +77,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 from problems import _problem_tools as pt
 from wingopt.inverse import infer_stiffness, pressure_interval
@@ -274,15 +275,14 @@ def save(result, out):
 
 
 def plot(result, out):
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7.6))
+    fig, axes = pt.subplots(2, 3, figsize=(13, 7.6))
     if result["skipped"]:
         for ax in axes.ravel():
             ax.axis("off")
         axes[0, 0].text(0, 0.5, result["skipped"], fontsize=9)
         return pt.save_figure(fig, out, NAME)
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     totals = result["totals"]
     for j, key in enumerate(("outline", "fit")):
         c = result["curves"][key]

@@ -34,8 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
+import wingopt
 from problems import _problem_tools as pt
+from wingopt.batch import BatchParams, infer_many
 from wingopt.inverse.morphospace import SURVIVAL as SURVIVAL_SHOWN
+from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
 
 NAME = "morphospace"
 SEGMENTS = 200
@@ -62,11 +65,7 @@ def run(folder=None, out=None, workers: int | None = None, segments: int = SEGME
                    and group_of(p.name) in GROUPS) if folder.is_dir() else []
     if not files:
         return {"skipped": f"no Drosophila or mosquito images at {folder} (set WINGOPT_WINGS)"}
-    import wingopt
-    from wingopt.batch import infer_many
     out = Path("out") / NAME if out is None else Path(out)
-    from wingopt.batch import BatchParams
-    from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
     batch = infer_many(files, out=out / "batch_envelope", workers=workers, progress=False,
                        params=BatchParams(band="envelope"))
     ms = wingopt.morphospace(batch, groups=group_of)
@@ -116,17 +115,15 @@ def save(result, out):
 
 
 def plot(result, out):
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     if result["skipped"]:
-        fig = plt.figure(figsize=(9, 1.2))
+        fig = pt.figure(figsize=(9, 1.2))
         fig.text(0.02, 0.5, result["skipped"], fontsize=8, va="center", wrap=True)
         path = Path(out) / f"{NAME}.png"
         fig.savefig(path, dpi=100)
-        plt.close(fig)
         return path
     ms, series = result["ms"], result["series"]
-    fig, axes = plt.subplots(3, 3, figsize=(14, 12.3))
+    fig, axes = pt.subplots(3, 3, figsize=(14, 12.3))
     ax = axes[0, 0]
     for g, d in ms.group_summary().items():
         c = COLOURS.get(g, "k")

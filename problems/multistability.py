@@ -14,6 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.colors import BoundaryNorm, ListedColormap
 
 import wingopt
 from problems import _problem_tools as pt
@@ -92,13 +94,11 @@ def _insets(ax, items, parameter: str) -> None:
 
 
 def plot(result: dict, out) -> Path:
-    plt = pt.matplotlib_agg()
-    from matplotlib.colors import BoundaryNorm, ListedColormap
     out = pt.out_dir(out)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5.6))
+    fig, axes = pt.subplots(1, 3, figsize=(15, 5.6))
     f, c = result["forces"], result["factors"]
     top = max(1, int(result["counts"].max()))
-    cmap = ListedColormap(plt.get_cmap("viridis")(np.linspace(0.1, 0.9, top + 1)))
+    cmap = ListedColormap(colormaps["viridis"](np.linspace(0.1, 0.9, top + 1)))
     norm = BoundaryNorm(np.arange(-0.5, top + 1.5), cmap.N)
     im = axes[0].pcolormesh(f, c, result["counts"], shading="nearest", cmap=cmap, norm=norm)
     cb = fig.colorbar(im, ax=axes[0], label="stable wings", ticks=range(top + 1))

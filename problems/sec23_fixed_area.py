@@ -10,6 +10,7 @@ rescaled margin is still an equilibrium; only L, kappa and x(L) change.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import colormaps
 
 import wingopt
 from problems import _problem_tools as pt
@@ -52,10 +53,9 @@ def save(result, out):
 
 
 def plot(result, out):
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
-    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(11, 3.5), gridspec_kw={"width_ratios": [1, 1, 0.85]})
-    cmap = plt.get_cmap("viridis")
+    fig, (ax, bx, cx) = pt.subplots(1, 3, figsize=(11, 3.5), gridspec_kw={"width_ratios": [1, 1, 0.85]})
+    cmap = colormaps["viridis"]
     ser = result["series"]
     n = len(ser)
     for i, (c, sh, rs) in enumerate(zip(ser.values, ser.shapes, result["rescaled"])):

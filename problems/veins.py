@@ -36,9 +36,26 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 
 from problems import _problem_tools as pt
+from wingopt.forward import solve
 from wingopt.inverse import alignment as al
+from wingopt.inverse.alignment import STAND_IN_RULE, WingProfile
+from wingopt.inverse.infer import infer_stiffness
+from wingopt.inverse.junctions import junction_table
+from wingopt.inverse.margin import load_margin
+from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
+from wingopt.inverse.veins import (
+    anchors_from_landmarks,
+    fit_shape_with_veins,
+    fitted_geometry,
+    infer_with_veins,
+    roughness,
+    vein_pressure_interval,
+)
+from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
+from wingopt.model import Scene, Vein
 
 NAME = "veins"
 SEGMENTS = 240
@@ -58,11 +75,6 @@ def tip_s(geom) -> float:
 
 def load_wing(path, records):
     """One wing: margin, estimate, junction rows, landmarks (pixels) and its WingProfile."""
-    from wingopt.inverse.infer import infer_stiffness
-    from wingopt.inverse.junctions import junction_table
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
-    from wingopt.io.tps import LandmarkHinge, find_record, to_pixels
     rec = find_record(records, str(path))
     pts, info = load_margin(str(path), LandmarkHinge(records, (6, 12)))
     est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")      # identified
@@ -76,13 +88,6 @@ def load_wing(path, records):
 
 def vein_fit(wing):
     """kappa with and without veins for one wing (anchors at landmark 12)."""
-    from wingopt.inverse.veins import (
-        anchors_from_landmarks,
-        fit_shape_with_veins,
-        fitted_geometry,
-        infer_with_veins,
-        vein_pressure_interval,
-    )
     est = wing["estimate"]
     geom = fitted_geometry(est)
     pos = [r[3] for r in wing["junctions"]]
@@ -95,7 +100,6 @@ def vein_fit(wing):
 
 def _profile_of(wing, s_k, kappa):
     """A WingProfile of another kappa of the wing (log-interpolated onto the profile's s)."""
-    from wingopt.inverse.alignment import STAND_IN_RULE, WingProfile
     s = wing["profile"].s
     k = np.asarray(kappa, float)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -107,9 +111,6 @@ def _profile_of(wing, s_k, kappa):
 
 def forward_example(wing, tension=0.3):
     """The wing's inferred kappa solved without and with vein L3 pulling towards landmark 12."""
-    from wingopt.forward import solve
-    from wingopt.inverse.veins import anchors_from_landmarks
-    from wingopt.model import Scene, Vein
     est = wing["estimate"]
     st = est.stiffness()
     s3 = [r[3] for r in wing["junctions"] if r[0] == 3][0]
@@ -127,8 +128,6 @@ def forward_example(wing, tension=0.3):
 def run(folder=None, ids=IDS, nulls: int = 9999, trials: int = 400, synthetic: int = 8,
         veins: bool = True, seed: int = 0) -> dict:
     """The whole study (see the module docstring); ``ids`` picks the wings."""
-    from wingopt.inverse.veins import roughness
-    from wingopt.io.tps import read_tps
     folder = pt.wings_dir() if folder is None else Path(folder)
     tps = folder / TPS_NAME
     if not tps.is_file():
@@ -255,15 +254,14 @@ def save(res, out):
 
 
 def plot(res, out):
-    plt = pt.matplotlib_agg()
     out = pt.out_dir(out)
     if res["skipped"]:
-        fig, ax = plt.subplots(figsize=(5, 2))
+        fig, ax = pt.subplots(figsize=(5, 2))
         ax.text(0.5, 0.5, f"skipped: {res['skipped']}", ha="center", wrap=True)
         ax.axis("off")
         return pt.save_figure(fig, out, NAME)
     trig = res["triggered"]
-    fig = plt.figure(figsize=(13, 8.2))
+    fig = pt.figure(figsize=(13, 8.2))
     gs = fig.add_gridspec(2, 4, height_ratios=[1, 1.1])
     tst = res["tests"]["extremum"]
     for c, lm in enumerate((4, 3, 2, 1)):
@@ -283,7 +281,7 @@ def plot(res, out):
             ax.legend(fontsize=6, loc="lower left")
         ax.tick_params(labelsize=7)
     ax = fig.add_subplot(gs[1, 0:2])
-    colors = plt.cm.viridis(np.linspace(0, 0.9, len(res["wings"])))
+    colors = colormaps["viridis"](np.linspace(0, 0.9, len(res["wings"])))
     for w, col in zip(res["wings"], colors):
         p = w["profile"]
         ax.plot(p.s, p.log_kappa, color=col, lw=0.8)
