@@ -151,17 +151,50 @@ def test_real_wing_estimate_is_resolution_independent(path):
     assert est[120].identified[m].mean() >= 0.3      # pooled over the photographs: benchmarks/
 
 
-def test_a_poor_local_optimum_is_marked_undetermined():
-    """A model-made margin (noise 3.7e-4 L) whose unregularised fit lands in a poor local optimum
-    (misfit floor about 0.003 L): the estimate rebuilds, so it reports success, but its kappa is
-    off by up to 0.25 decade.  The envelope must say so: it contains the truth's K_l on the
-    stretches inside [0.1, 0.9] and identifies few of them."""
-    case = np.load(HERE / "data" / "synthetic" / "poor_local_optimum.npz")
-    est = infer_stiffness(case["points"], band="envelope")
+def _poor_case():
+    return np.load(HERE / "data" / "synthetic" / "poor_local_optimum.npz")
+
+
+def test_a_fit_on_a_noise_following_smoothing_is_marked_undetermined():
+    """A model-made margin (noise 3.7e-4 L) whose GCV smoothing follows the noise (window 0.9 %
+    of L, the curve 2 % longer than the margin): fitted on that smoothing (given as a width, so
+    that it is kept) the unregularised fit settles on a polygon (misfit floor about 0.003 L) and
+    kappa is off by up to 0.25 decade while the estimate rebuilds and reports success.  The
+    envelope must say so: it contains the truth's K_l on the stretches inside [0.1, 0.9] and
+    identifies few of them."""
+    case = _poor_case()
+    window = smooth_margin(case["points"]).window                 # what GCV picks on this margin
+    est = infer_stiffness(case["points"], smoothing=window, band="envelope")
+    assert "second_smoothing" not in est.info                     # a given width is kept
     env = est.info["envelope"]
     c = (env.s > 0.1) & (env.s < 0.9)
     truth = case["Kt"]                       # K_l of the true kappa on these stretches, estimate's frame
     assert np.allclose(env.s, case["centres"])
+    assert est.info["shape_fit"].misfit_floor > 5 * est.info["shape_fit"].noise
     inside = (truth >= env.lower * (1 - 1e-6)) & (truth <= env.upper * (1 + 1e-6))
     assert inside[c].all(), (np.log10(env.lower), np.log10(truth), np.log10(env.upper))
     assert env.identified[c].mean() <= 0.25
+
+
+def test_a_noise_following_smoothing_is_smoothed_again_and_kappa_recovered():
+    """The same margin through the default pipeline: the fit lies far from the data (floor > 2
+    sigma) and GCV's curve is longer than the noise rule's, so the estimate is repeated on the
+    noise rule's smoothing, whose fit lies at the noise level and whose K_l follows the truth's
+    (0.25 decade off before); the envelope contains the truth and now identifies the stretches."""
+    case = _poor_case()
+    est = infer_stiffness(case["points"], band="envelope")
+    assert est.success, est.message
+    second = est.info["second_smoothing"]
+    assert second["kept"] == "noise" and second["length_inflation"] > 0.01, second
+    assert second["misfit_floor_noise"] < 0.3 * second["misfit_floor_gcv"]
+    fit = est.info["shape_fit"]
+    assert fit.misfit_floor < 1.5 * fit.noise
+    env = est.info["envelope"]
+    c = (env.s > 0.1) & (env.s < 0.9)
+    truth = case["Kt"]
+    assert np.allclose(env.s, case["centres"])
+    K = harmonic_mean(est.s, est.kappa, env.s, env.length)
+    assert np.max(np.abs(np.log10(K[c] / truth[c]))) < 0.05, np.log10(K / truth)
+    inside = (truth >= env.lower * (1 - 1e-6)) & (truth <= env.upper * (1 + 1e-6))
+    assert inside[c].all(), (np.log10(env.lower), np.log10(truth), np.log10(env.upper))
+    assert env.identified[c].mean() >= 0.75

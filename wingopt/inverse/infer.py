@@ -3,6 +3,17 @@
 It smooths the margin, runs one estimator (:mod:`wingopt.inverse.estimators`), checks the
 answer by a forward solve (:func:`wingopt.inverse.estimate.with_rebuild`) and, on request,
 attaches a band (:func:`_attach_band`, the one place the ``band`` argument is read).
+
+A second smoothing (:func:`_second_smoothing`): the margin's smoothed length is the unit of
+length, and on some noise realisations GCV picks a window of about 1 % of L that follows the
+noise, so the smoothed curve is longer than the margin by 0.5-3 %.  The shape fit (a curve of
+length exactly 1) then cannot lie on the data: its misfit floor is several times the noise, it
+settles on a polygon with stretches at the kappa cap, and kappa is off by factors of ten while
+the rebuild still passes.  When the default method's fit lies farther than
+``2 x`` the noise from the data and the GCV curve is longer than the noise rule's (the
+discrepancy principle, ``smoothing="noise"``) by more than :data:`LENGTH_INFLATION`, the
+estimate is repeated on the noise rule's smoothing and the one whose fit lies closer to the
+data (misfit floor in input units) is kept.
 """
 from __future__ import annotations
 
@@ -25,7 +36,15 @@ from wingopt.results.status import Status
 
 log = logging.getLogger(__name__)
 
-__all__ = ["infer_stiffness", "parse_band"]
+__all__ = ["infer_stiffness", "parse_band", "LENGTH_INFLATION"]
+
+#: A GCV smoothing whose curve is longer than the noise rule's by more than this fraction is
+#: taken to follow the noise (module docstring).  On 27 model-made wings (noise 1e-4 .. 1e-3 L)
+#: the wings whose fit stayed far from the data had 0.49-3.2 %, the others at most 0.03 %;
+#: photographs, whose window is raised to ``IMAGE_MIN_WIDTH``, have 0.
+LENGTH_INFLATION = 1e-3
+#: The second smoothing is tried only when the fit's misfit floor exceeds this many noise sigmas.
+FLOOR_NOISE_RATIO = 2.0
 
 
 def _check_pressure(pressure, total_pressure, chord):
@@ -105,6 +124,58 @@ def _checked(opts, geom, p, max_rebuild_error, rebuild):
     return est
 
 
+def _resolved(opts, geom, p, max_rebuild_error, rebuild):
+    """(estimate, options) of ``opts`` on ``geom``, refined in N while the fitted curve is not the
+    equilibrium of its kappa at another resolution (:meth:`ShapeSpace.finer`)."""
+    est = _checked(opts, geom, p, max_rebuild_error, rebuild)
+    finer = getattr(opts, "finer", None)
+    while rebuild and est.status is Status.NOT_AN_EQUILIBRIUM and finer is not None and finer() is not None:
+        # the fitted curve is not resolved at this N: refine the discretisation, not the smoothing
+        coarse, opts = est, finer()
+        log.info("infer_stiffness: not resolved at N = %d (%s); refitting at N = %d",
+                 coarse.info.get("segments", 0), coarse.message, opts.segments)
+        est = _checked(opts, geom, p, max_rebuild_error, rebuild)
+        est = replace(est, message=est.message + f"; refined from N = {coarse.info.get('segments')} "
+                      f"(not resolved there: {coarse.message})")
+        finer = getattr(opts, "finer", None)
+    return est, opts
+
+
+def _fit_floor(est: StiffnessEstimate) -> float:
+    """The shape fit's misfit floor in input units (inf without a converged fit)."""
+    fit = est.info.get("shape_fit")
+    if fit is None or not fit.success or not np.isfinite(fit.misfit_floor):
+        return np.inf
+    return float(fit.misfit_floor * est.geometry.normalised.scale)
+
+
+def _second_smoothing(est, opts, pts, pressure, total_pressure, samples, min_width, max_rebuild_error,
+                      rebuild):
+    """(estimate, options): ``est`` again on the noise rule's smoothing when GCV followed the noise
+    (module docstring), whichever fit lies closer to the data."""
+    fit, geom = est.info.get("shape_fit"), est.geometry
+    if fit is None or not fit.success or not fit.misfit_floor > FLOOR_NOISE_RATIO * fit.noise:
+        return est, opts
+    alt_geom = smooth_margin(pts, smoothing="noise", samples=samples, min_width=min_width)
+    inflation = geom.normalised.scale / alt_geom.normalised.scale - 1.0
+    if not inflation > LENGTH_INFLATION:
+        return est, opts
+    p = _check_pressure(pressure, total_pressure, alt_geom.chord)
+    alt, alt_opts = _resolved(opts, alt_geom, p, max_rebuild_error, rebuild)
+    first, second = _fit_floor(est), _fit_floor(alt)
+    keep = (alt.success, -second) > (est.success, -first)
+    note = (f"GCV's smoothing (window {geom.width:.3g} L) is {inflation:.2%} longer than the noise "
+            f"rule's (window {alt_geom.width:.3g} L): misfit floor {first:.3g} against {second:.3g} "
+            "(input units) on the noise rule's")
+    log.info("infer_stiffness: %s; %s", note, "kept the noise rule's" if keep else "kept GCV's")
+    info = {"length_inflation": inflation, "misfit_floor_gcv": first, "misfit_floor_noise": second,
+            "kept": "noise" if keep else "gcv"}
+    if keep:
+        return replace(alt, message=alt.message + f"; smoothed again by the noise rule: {note}",
+                       info={**alt.info, "second_smoothing": info}), alt_opts
+    return replace(est, info={**est.info, "second_smoothing": info}), opts
+
+
 def _with_envelope(est: StiffnessEstimate, length: float) -> StiffnessEstimate:
     """``est`` with the envelope of its shape fit, in the estimate's frame, as its band."""
     fit = est.info.get("shape_fit")
@@ -146,7 +217,9 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     total_pressure : float, optional
         Alternatively the total pressure p d / F (the paper's p |r(L)|).
     smoothing : {"gcv", "noise"} or float
-        Smoothing rule or width (margin lengths); see :func:`smooth_margin`.
+        Smoothing rule or width (margin lengths); see :func:`smooth_margin`.  With "gcv" and
+        the default method, a GCV smoothing that followed the noise is replaced by the noise
+        rule's when its fit lies closer to the data (module docstring; ``info["second_smoothing"]``).
     samples : int
         Output grid size n.
     rebuild : bool
@@ -221,16 +294,10 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
             message=(f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
                      f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"),
             max_rebuild_error=max_rebuild_error, wall_time=time.perf_counter() - t0)
-    est = _checked(opts, geom, p, max_rebuild_error, rebuild)
-    finer = getattr(opts, "finer", None)
-    while rebuild and est.status is Status.NOT_AN_EQUILIBRIUM and finer is not None and finer() is not None:
-        # the fitted curve is not resolved at this N: refine the discretisation, not the smoothing
-        coarse, opts = est, finer()
-        log.info("infer_stiffness: not resolved at N = %d (%s); refitting at N = %d",
-                 coarse.info.get("segments", 0), coarse.message, opts.segments)
-        est = _checked(opts, geom, p, max_rebuild_error, rebuild)
-        est = replace(est, message=est.message + f"; refined from N = {coarse.info.get('segments')} "
-                      f"(not resolved there: {coarse.message})")
-        finer = getattr(opts, "finer", None)
+    first_opts = opts
+    est, opts = _resolved(opts, geom, p, max_rebuild_error, rebuild)
+    if smoothing == "gcv":
+        est, opts = _second_smoothing(est, first_opts, pts, pressure, total_pressure, samples, min_width,
+                                      max_rebuild_error, rebuild)
     est = _attach_band(est, band, points=pts, opts=opts, seed=seed, resolution_length=resolution_length)
     return replace(est, wall_time=time.perf_counter() - t0)
