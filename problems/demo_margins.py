@@ -55,7 +55,7 @@ def plot(result: dict, out: Path) -> list[Path]:
     axk.set_xlabel("s / L")
     axk.set_ylabel("kappa / (F L^2)")
     axk.set_title("Stiffness profiles")
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     paths.append(out / "demo_margins.png")
     fig.savefig(paths[-1], dpi=120)
 

@@ -233,6 +233,8 @@ def plot(result: dict, path: str) -> str:
         ax.set_title(f"({r['key']}) {r['label']}\n{r['status']}, max|F| = {r['max_force']:.1e}, "
                      f"{r['n_t1']} T1s, {r['wall_time']:.0f} s", fontsize=9)
         ax.set_xlabel(r"x / $\sqrt{A_0}$", fontsize=8)
+        if j == 0:
+            ax.set_ylabel(r"y / $\sqrt{A_0}$", fontsize=8)
         ax.tick_params(labelsize=7)
     fig.colorbar(lc, ax=fig.axes[:3], shrink=0.8, label=r"margin $\kappa_i$ / $K A_0^2$", pad=0.01)
     bottom = gs[1, :].subgridspec(1, 3, width_ratios=[1.5, 0.62, 1.0])
@@ -248,6 +250,8 @@ def plot(result: dict, path: str) -> str:
     ax.plot(s0[:, 0], s0[:, 1], "k:", lw=1, label="initial outline")
     ax.set_aspect("equal")
     ax.axhline(0, color="0.6", lw=0.5)
+    ax.set_xlabel("x / margin length", fontsize=8)
+    ax.set_ylabel("y / margin length", fontsize=8)
     ax.set_title("margins normalised to unit length (s = 0 hinge at origin, chord on y = 0); "
                  f"distal change (a)-(b) = {result['distal_change'][0]:.3f}", fontsize=9)
     # in its own cell beside the axes (inside it would cover the margins)

@@ -328,10 +328,9 @@ def _plot_margins(result, out):
         if sh.rebuilt is not None:
             ax.plot(sh.rebuilt[:, 0], sh.rebuilt[:, 1], color="C0", lw=1.0, ls="--", label="rebuilt (shape)")
         ax.plot(p[[0, -1], 0], p[[0, -1], 1], "^", color="C3", ms=4)
-        ax.set_title(f"{w['name'][:30]}\n{'ok' if sh.success else sh.status.name}, "
-                     f"rebuild {sh.rebuild_error:.1%}", fontsize=6.5)
-        ax.set_aspect("equal")
-    axes.ravel()[0].legend(fontsize=5.5, loc="lower left", frameon=True)
+        ax.set_title(f"{short_name(w['name'])}: {'ok' if sh.success else sh.status.name}, "
+                     f"rebuild {sh.rebuild_error:.1%}", fontsize=7.5)
+        ax.set_aspect("equal")          # the colours are named in the title (a legend covered a wing)
     fig.suptitle("Fig. 8: margins (orange) and the shape-method rebuild (blue dashed); "
                  "triangles: hinge ends", fontsize=9)
     return pt.save_figure(fig, out, f"{NAME}_margins", dpi=100)
@@ -372,7 +371,12 @@ def plot(result, out):
         ax.set_title(f"{titles[group]}: shape method, kappa / median\n2 interior peaks on the estimate: "
                      f"{n_prof} of {n_ok}\ncertified by the envelope: 2 peaks on {n_cert}, 1 peak on {n_one}",
                      fontsize=8)
-        ax.legend(fontsize=6, ncol=2, frameon=False)
+        if ws:                  # a band above the curves for the legend (inside it covered some)
+            rows = int(np.ceil(len(ws) / 2))
+            band = min(0.45, 0.08 + 0.045 * rows)
+            lo, hi = ax.get_ylim()
+            ax.set_ylim(lo, lo * (hi / lo) ** (1.0 / (1.0 - band)))
+            ax.legend(fontsize=6, ncol=2, frameon=False, loc="upper center")
         bx.set_yscale("symlog", linthresh=1.0)
         pt.symlog_ticks(bx, 1.0)
         bx.set_title(f"{titles[group]}: paper's Eq. (8) [px$^2$]\n"
@@ -409,8 +413,8 @@ def _plot_envelopes(result, out):
         ax.set_yscale("log")
         ax.set_title(f"{short_name(w['name'])}: {len(peaks)} certified peak{'s' if len(peaks) != 1 else ''}\n"
                      f"identified {np.mean(env.identified):.0%}"
-                     + ("" if sh.success else f", {sh.status.name}"), fontsize=7)
-        ax.tick_params(labelsize=6)
+                     + ("" if sh.success else f", {sh.status.name}"), fontsize=7.5)
+        ax.tick_params(labelsize=7)
         if k % ncol == 0:
             ax.set_ylabel("kappa / (F L^2)", fontsize=7)
         if k >= len(wings) - ncol:
@@ -422,8 +426,8 @@ def _plot_envelopes(result, out):
                  "A peak is certified at stretch i when stretches on both sides have upper bounds below "
                  "lower[i];\ntwo peaks count as two only with a certified valley between them (an upper bound "
                  "below both peaks' lower bounds)", fontsize=8)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.93))
-    return pt.save_figure(fig, out, f"{NAME}_envelopes", dpi=100)
+    # save_figure lays out once more: the rect goes there (else the legend row sits on the s / L labels)
+    return pt.save_figure(fig, out, f"{NAME}_envelopes", dpi=100, rect=(0, 0.035, 1, 1))
 
 
 def _run(args):
