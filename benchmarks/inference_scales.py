@@ -5,9 +5,9 @@ Run ``python benchmarks/inference_scales.py`` (about ten minutes; ``--quick``: t
 photographs, printed only).  Every shared image (``../shared/wings`` or ``$WINGOPT_WINGS``; without them
 the script says so and exits 0) is
 
-- resized by 0.5 (anti-aliased), 2 and 4 (bilinear), and turned by 15, 30 and 60 degrees
-  (bilinear, on a canvas of the image's border median: its own background) and by 90 and
-  180; each variant should succeed like the original;
+- resized by 0.5 (anti-aliased), 2 and 4 (bilinear), turned by 15, 30, 60, 135 and 250
+  degrees (bilinear, on a canvas of the image's border median: its own background) and by
+  90 and 180, and mirrored; each variant should succeed like the original;
 - cut in halves -- left, right, top, bottom: through the blade, its tip or base half and
   its anterior or posterior half -- each of which must not come back SUCCESS;
 - and three photographs are run at 8x (19 MP) through the CLI itself, in a child process,
@@ -132,7 +132,9 @@ def main(argv=None) -> int:
     variants = {"original": lambda a: a, "0.5x": lambda a: resized(a, 0.5), "2x": lambda a: resized(a, 2),
                 "4x": lambda a: resized(a, 4), "turned 15": lambda a: turned(a, 15),
                 "turned 30": lambda a: turned(a, 30), "turned 60": lambda a: turned(a, 60),
-                "turned 90": lambda a: turned(a, 90), "turned 180": lambda a: turned(a, 180)}
+                "turned 135": lambda a: turned(a, 135), "turned 250": lambda a: turned(a, 250),
+                "turned 90": lambda a: turned(a, 90), "turned 180": lambda a: turned(a, 180),
+                "mirrored": lambda a: np.ascontiguousarray(a[:, ::-1])}
     rows, counts, crop_rows, crop_counts, big_rows = [], {}, [], [0, 0, 0], []
     with tempfile.TemporaryDirectory(prefix="wingopt-scales-") as tmp:
         tmp = Path(tmp)

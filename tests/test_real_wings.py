@@ -2,8 +2,8 @@
 
 The fast tests assert that three hard cases rebuild within 2 % of L: a small-chord
 Drosophila photograph, a mosquito mask and a bee mask.  The slow test runs every
-shared image and asserts honesty: success exactly when the estimate's own check
-holds, and no success with a rebuild worse than 2 % of L.
+shared image and asserts honesty (success exactly when the estimate's own check
+holds, and no success with a rebuild worse than 2 % of L) and that every one succeeds.
 """
 
 import pytest
@@ -46,6 +46,7 @@ def test_hard_wings_rebuild_within_two_percent(wings, name):
 
 @pytest.mark.slow
 def test_every_shared_wing_is_honest(wings):
+    """Success exactly when the estimate's own check holds, and every full shared image succeeds."""
     misses = []
     for path in wings:
         est = _infer(path)
@@ -53,7 +54,7 @@ def test_every_shared_wing_is_honest(wings):
         if not est.success:
             assert est.message and est.status is not Status.SUCCESS
             misses.append(path.name)
-    assert len(misses) <= max(1, len(wings) // 10), misses
+    assert not misses, misses
 
 
 def test_inverted_photograph_is_segmented_like_the_original(wings, tmp_path):

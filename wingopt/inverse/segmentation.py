@@ -373,7 +373,8 @@ def _choose_route(g, masks, w, min_fraction, within=None):
     outline from the dark mask) of at most :data:`HALO_LIMIT` energy widths, the two are
     combined (route ``"texture+dark"``): the dark mask, where the blade has a grey-level
     edge, united with the texture mask pulled in by its halo (eroded by it, the image's
-    edge not eroding), which keeps the pale parts of the blade (a pale alula or hind lobe)
+    edge not eroding, and opened like the routes' masks, so that a speck the halo joined to
+    the blade stays off), which keeps the pale parts of the blade (a pale alula or hind lobe)
     that the grey level alone loses.  A solid texture mask with a wider halo round the dark
     one holds more than that blade (the dark route found a darker part): the texture route."""
     solid = {k: v for k, v in masks.items() if _solidity(v) >= SOLID and v.mean() >= min_fraction}
@@ -394,10 +395,13 @@ def _choose_route(g, masks, w, min_fraction, within=None):
     if halo > HALO_LIMIT * w["energy"]:
         log.info("wing_mask auto: texture halo %.1f px round the %s mask: texture", halo, k)
         return mt, "texture"
-    r = int(round(halo))
+    r, ro = int(round(halo)), int(w["opening"])
     core = mt
     if r > 0:                                   # outside the image counts as wing: no erosion there
         core = disk_morphology(np.pad(mt, r, mode="edge"), r, True)[r:-r, r:-r]
+    if ro > 0:                                  # opened like the routes' masks: no thin links
+        core = disk_morphology(disk_morphology(np.pad(core, ro, mode="edge"), ro, True), ro,
+                               False)[ro:-ro, ro:-ro]
     log.info("wing_mask auto: %s edge, texture halo %.1f px -> texture+%s", k, halo, k)
     return clean_mask(m | core, 0, 0), f"texture+{k}"
 
