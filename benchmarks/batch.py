@@ -22,7 +22,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def wings_dir() -> Path:
-    from problems._problem_tools import wings_dir as shared
+    from problems import wings_dir as shared
     return shared()
 
 

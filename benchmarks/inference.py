@@ -53,7 +53,7 @@ IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 
 
 def find_wings() -> Path:
-    from problems._problem_tools import wings_dir
+    from problems import wings_dir
     return wings_dir()
 
 

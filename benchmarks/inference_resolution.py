@@ -80,7 +80,7 @@ def recovery_error(est, kf, flip, metric) -> float:
 
 def wing_inputs():
     """(name, points, min_width) of every shared image, segmented as the CLI does."""
-    from problems._problem_tools import wings_dir
+    from problems import wings_dir
     from wingopt.inverse.margin import load_margin
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     folder = wings_dir()

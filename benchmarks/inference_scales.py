@@ -115,7 +115,7 @@ def cli_run(path: Path, out: Path):
 def main(argv=None) -> int:
     from skimage import io
 
-    from problems._problem_tools import wings_dir
+    from problems import wings_dir
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="three photographs only")
     args = ap.parse_args(argv)

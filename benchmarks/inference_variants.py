@@ -67,7 +67,7 @@ def run_variant(path: Path):
 def main(argv=None) -> int:
     from skimage import io
 
-    from problems._problem_tools import wings_dir
+    from problems import wings_dir
     warnings.filterwarnings("ignore")
     folder = wings_dir()
     names = [n for n in IMAGES if (folder / n).exists()]

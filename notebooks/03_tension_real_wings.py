@@ -37,7 +37,7 @@
 #
 # Wings: the two CC BY 4.0 mosquito wings shipped in `tests/data/wings` (K. Nolte et al.,
 # MosquitoWingClassifier), always; the *Drosophila* photographs of the shared wing folder
-# (`problems._problem_tools.wings_dir()`, ml-morph, CC BY-NC-SA 3.0 US) when it is present,
+# (`problems.wings_dir()`, ml-morph, CC BY-NC-SA 3.0 US) when it is present,
 # with the hinge cut along the TPS landmarks 6 and 12. What this does not do: it does not
 # measure a pressure; it says which pressures the shape alone excludes under this model.
 
@@ -50,7 +50,7 @@ warnings.filterwarnings("ignore", message="IProgress not found")   # tqdm withou
 import matplotlib.pyplot as plt
 import numpy as np
 
-from problems._problem_tools import wings_dir
+from problems import wings_dir
 from wingopt.inverse import infer_stiffness, pressure_interval, tension_study
 from wingopt.inverse.margin import load_margin
 from wingopt.inverse.pressure import tension_threshold_range
@@ -78,7 +78,7 @@ tps = SHARED / "drosophila_mlmorph_tps-example.tps"
 if SHARED.is_dir() and tps.exists():
     for n in ([63014] if SMALL else [63014, 63001, 63050]):
         cases.append((f"Drosophila {n}", SHARED / f"drosophila_mlmorph_{n}.jpg", LandmarkHinge(str(tps))))
-    print("shared wing folder found (problems._problem_tools.wings_dir()): the Drosophila too")
+    print("shared wing folder found (problems.wings_dir()): the Drosophila too")
 else:
     print(f"no shared wing images at {SHARED}: the shipped mosquito wings only")
 print([name for name, *_ in cases])

@@ -24,7 +24,7 @@
 #
 # Wings: the two CC BY 4.0 mosquito wings shipped in `tests/data/wings` (K. Nolte et al.,
 # MosquitoWingClassifier) always; the *Drosophila* photographs of the shared wing folder
-# (ml-morph, CC BY-NC-SA 3.0 US, `problems._problem_tools.wings_dir()`) when present.
+# (ml-morph, CC BY-NC-SA 3.0 US, `problems.wings_dir()`) when present.
 #
 # What it does and does not say: kappa is relative (units of F L^2, one force per wing), so
 # the PCA compares the *distribution* of stiffness along the margin, not absolute stiffness.
@@ -42,7 +42,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import wingopt
-from problems._problem_tools import wings_dir
+from problems import wings_dir
 from wingopt.batch import infer_many
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"      # CI runs fewer wings

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from problems._problem_tools import wings_dir
+from problems import wings_dir
 from wingopt.inverse.envelope import (
     AdmissibleSet,
     admissible_members,

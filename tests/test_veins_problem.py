@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from problems import veins as V
-from problems._problem_tools import wings_dir
+from problems import wings_dir
 
 
 def test_veins_script_small(tmp_path):
