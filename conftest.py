@@ -4,6 +4,7 @@ A doctest (an Examples section of the library) that needs an optional dependency
 ``batch`` extra's pandas and dask, the ``design`` extra's Panel and Bokeh -- is skipped, not
 failed, when that dependency is not installed.
 """
+
 import doctest
 
 import pytest

@@ -3,13 +3,15 @@
 
 def md_table(headers, rows) -> list:
     """Markdown table lines from a header list and rows of cells."""
-    return (["| " + " | ".join(str(h) for h in headers) + " |", "|---" * len(headers) + "|"]
-            + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
+    return ["| " + " | ".join(str(h) for h in headers) + " |", "|---" * len(headers) + "|"] + [
+        "| " + " | ".join(str(c) for c in row) + " |" for row in rows
+    ]
 
 
 def publish(lines, path) -> str:
     """Print the report and write it to ``path`` (a markdown file); returns its text."""
     from pathlib import Path
+
     text = "\n".join(lines) + "\n"
     print(text)
     Path(path).write_text(text, encoding="utf-8")

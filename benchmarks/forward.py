@@ -28,6 +28,7 @@ Timings
   log-log at 1e-4, 1e-7 and 1e-10.  A method whose cheapest point is already more accurate than the
   target is charged that point's time; a target beyond a method's most accurate point is "n/r".
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,15 +55,24 @@ from wingopt.threads import limited  # noqa: E402
 log = logging.getLogger("benchmarks.forward")
 HERE = Path(__file__).resolve().parent
 TARGETS = (1e-4, 1e-7, 1e-10)
-FRESH_TARGETS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)   # every decade of the issue's range
+FRESH_TARGETS = (
+    1e-3,
+    1e-4,
+    1e-5,
+    1e-6,
+    1e-7,
+    1e-8,
+    1e-9,
+    1e-10,
+)  # every decade of the issue's range
 #: the held-out kappa of the fresh-process first solves (never used to calibrate the N rule)
 HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])"
-DF = 0.003                      # load step of the sweeps (100 steps: F = 1 .. 1.3)
+DF = 0.003  # load step of the sweeps (100 steps: F = 1 .. 1.3)
 
 
 # ----------------------------------------------------------------------------- helpers
 def clear_cache():
-    wingopt.clear_caches()      # built NLPs, multi-level NLPs and stiffness samples
+    wingopt.clear_caches()  # built NLPs, multi-level NLPs and stiffness samples
 
 
 def best_time(fn, repeats, cold=False, budget=0.4):
@@ -71,7 +81,7 @@ def best_time(fn, repeats, cold=False, budget=0.4):
     for _ in range(max(1, repeats)):
         if cold:
             clear_cache()
-        gc.collect()             # like timeit: no collector pauses inside the timed call
+        gc.collect()  # like timeit: no collector pauses inside the timed call
         gc.disable()
         try:
             t0 = time.perf_counter()
@@ -103,7 +113,9 @@ def reference(stiffness, force):
     saddle (phi(0) = 1.74 against the stable, self-crossing wing at 2.57).
     """
     seed = wingopt.solve(wingopt.Scene(stiffness=stiffness, force=force), segments=800)
-    sol = ref.shoot(stiffness, force=force, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
+    sol = ref.shoot(
+        stiffness, force=force, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])}
+    )
     if not sol.success:
         raise RuntimeError(f"reference did not converge: {sol.message}")
     return sol
@@ -114,7 +126,7 @@ def front_time(points, target):
     pts = sorted((e, t) for e, t in points if np.isfinite(e) and e > 0)
     if not pts:
         return math.nan
-    front = []                                   # errors decreasing, times increasing
+    front = []  # errors decreasing, times increasing
     for e, t in sorted(pts, key=lambda p: p[1]):
         if not front or e < front[-1][0]:
             front.append((e, t))
@@ -152,47 +164,105 @@ def methods_for(scene, quick):
     out = []
     Ns = [50, 100, 200, 400, 800] if quick else [50, 100, 200, 400, 800, 1600]
     for n in Ns:
-        out.append(Method("wingopt midpoint", f"N={n}",
-                          lambda F, n=n: wingopt.solve(scene.replace(force=F), segments=n),
-                          lambda F, prev, n=n: wingopt.solve(scene.replace(force=F), segments=n, initial=prev), n))
-    for n in ([16, 32, 64] if quick else [16, 32, 64, 128, 256]):
-        out.append(Method("wingopt richardson", f"N={n}",
-                          lambda F, n=n: wingopt.solve(scene.replace(force=F), segments=n, scheme="richardson"),
-                          lambda F, prev, n=n: wingopt.solve(scene.replace(force=F), segments=n, scheme="richardson",
-                                                             initial=prev), n))
-    tols = [1e-3, 1e-4, 1e-7, 1e-10] if quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11]
-    if K.breakpoints:            # Richardson degrades to second order at jumps: 1e-9 takes ~3 s already
+        out.append(
+            Method(
+                "wingopt midpoint",
+                f"N={n}",
+                lambda F, n=n: wingopt.solve(scene.replace(force=F), segments=n),
+                lambda F, prev, n=n: wingopt.solve(
+                    scene.replace(force=F), segments=n, initial=prev
+                ),
+                n,
+            )
+        )
+    for n in [16, 32, 64] if quick else [16, 32, 64, 128, 256]:
+        out.append(
+            Method(
+                "wingopt richardson",
+                f"N={n}",
+                lambda F, n=n: wingopt.solve(
+                    scene.replace(force=F), segments=n, scheme="richardson"
+                ),
+                lambda F, prev, n=n: wingopt.solve(
+                    scene.replace(force=F), segments=n, scheme="richardson", initial=prev
+                ),
+                n,
+            )
+        )
+    tols = (
+        [1e-3, 1e-4, 1e-7, 1e-10]
+        if quick
+        else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11]
+    )
+    if K.breakpoints:  # Richardson degrades to second order at jumps: 1e-9 takes ~3 s already
         tols = [t for t in tols if t >= 1e-8]
     for tol in tols:
-        out.append(Method("wingopt tolerance", f"tol={tol:g}",
-                          lambda F, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol),
-                          lambda F, prev, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, initial=prev),
-                          tol))
+        out.append(
+            Method(
+                "wingopt tolerance",
+                f"tol={tol:g}",
+                lambda F, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol),
+                lambda F, prev, tol=tol: wingopt.solve(
+                    scene.replace(force=F), tolerance=tol, initial=prev
+                ),
+                tol,
+            )
+        )
     ipopt = wingopt.SolverOptions(backend="ipopt")
-    for tol in ([1e-4, 1e-7] if quick else [1e-3, 1e-4, 1e-7, 1e-10]):
+    for tol in [1e-4, 1e-7] if quick else [1e-3, 1e-4, 1e-7, 1e-10]:
         if K.breakpoints and tol < 1e-8:
             continue
-        out.append(Method("wingopt tolerance (IPOPT)", f"tol={tol:g}",
-                          lambda F, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, options=ipopt),
-                          lambda F, prev, tol=tol: wingopt.solve(scene.replace(force=F), tolerance=tol, initial=prev,
-                                                                 options=ipopt),
-                          tol))
-    for tol in ([1e-3, 1e-5, 1e-7, 1e-9] if quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]):
-        out.append(Method("solve_bvp", f"tol={tol:g}",
-                          lambda F, tol=tol: ref.bvp_peer(K, F, tol=tol),
-                          lambda F, prev, tol=tol: ref.bvp_peer(K, F, tol=tol, guess=prev, nodes=bvp_mesh(prev)),
-                          tol))
-    for rtol in ([1e-5, 1e-8, 1e-11] if quick else [1e-4, 1e-6, 1e-8, 1e-10, 1e-12]):
-        out.append(Method("solve_ivp shooting", f"rtol={rtol:g}",
-                          lambda F, rtol=rtol: ref.shoot(K, force=F, rtol=rtol, atol=rtol / 10),
-                          lambda F, prev, rtol=rtol: ref.shoot(K, force=F, rtol=rtol, atol=rtol / 10,
-                                                              guess={"phi0": prev.phi0}),
-                          rtol))
-    for steps in ([250, 1000] if quick else [250, 1000, 4000]):
-        out.append(Method("Euler shooting (paper)", f"steps={steps}",
-                          lambda F, steps=steps: ref.euler_shooting(K, F, steps=steps),
-                          lambda F, prev, steps=steps: ref.euler_shooting(K, F, steps=steps, phi0_hint=prev.phi0),
-                          steps))
+        out.append(
+            Method(
+                "wingopt tolerance (IPOPT)",
+                f"tol={tol:g}",
+                lambda F, tol=tol: wingopt.solve(
+                    scene.replace(force=F), tolerance=tol, options=ipopt
+                ),
+                lambda F, prev, tol=tol: wingopt.solve(
+                    scene.replace(force=F), tolerance=tol, initial=prev, options=ipopt
+                ),
+                tol,
+            )
+        )
+    for tol in (
+        [1e-3, 1e-5, 1e-7, 1e-9] if quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
+    ):
+        out.append(
+            Method(
+                "solve_bvp",
+                f"tol={tol:g}",
+                lambda F, tol=tol: ref.bvp_peer(K, F, tol=tol),
+                lambda F, prev, tol=tol: ref.bvp_peer(
+                    K, F, tol=tol, guess=prev, nodes=bvp_mesh(prev)
+                ),
+                tol,
+            )
+        )
+    for rtol in [1e-5, 1e-8, 1e-11] if quick else [1e-4, 1e-6, 1e-8, 1e-10, 1e-12]:
+        out.append(
+            Method(
+                "solve_ivp shooting",
+                f"rtol={rtol:g}",
+                lambda F, rtol=rtol: ref.shoot(K, force=F, rtol=rtol, atol=rtol / 10),
+                lambda F, prev, rtol=rtol: ref.shoot(
+                    K, force=F, rtol=rtol, atol=rtol / 10, guess={"phi0": prev.phi0}
+                ),
+                rtol,
+            )
+        )
+    for steps in [250, 1000] if quick else [250, 1000, 4000]:
+        out.append(
+            Method(
+                "Euler shooting (paper)",
+                f"steps={steps}",
+                lambda F, steps=steps: ref.euler_shooting(K, F, steps=steps),
+                lambda F, prev, steps=steps: ref.euler_shooting(
+                    K, F, steps=steps, phi0_hint=prev.phi0
+                ),
+                steps,
+            )
+        )
     return out
 
 
@@ -215,7 +285,9 @@ def run_problem(name, scene, quick, warm_steps, repeats):
         # warm: re-solve and a short load sweep from the cold solution (warm NLP cache)
         prev, t_sum, w_ok = sol, 0.0, ok
         F = scene.force
-        for _ in range(1 if "shooting" in m.family else warm_steps):   # the shooting peers re-scan anyway
+        for _ in range(
+            1 if "shooting" in m.family else warm_steps
+        ):  # the shooting peers re-scan anyway
             F += DF
             t0 = time.perf_counter()
             prev = m.warm(F, prev)
@@ -223,11 +295,30 @@ def run_problem(name, scene, quick, warm_steps, repeats):
             w_ok = w_ok and converged(prev)
         werr = shape_error(prev, R1_short if "shooting" in m.family else R1)
         n_w = 1 if "shooting" in m.family else warm_steps
-        rows.append(dict(family=m.family, label=m.label, key=m.key, err=err, t_cold=t_cold, ok=ok,
-                         werr=werr, t_warm=t_sum / n_w, w_ok=w_ok))
-        log.info("%-10s %-24s %-11s err %.2e cold %8.2f ms | warm err %.2e %7.2f ms/step  (%.1f s)",
-                 name, m.family, m.label, err, 1e3 * t_cold, werr, 1e3 * t_sum / n_w,
-                 time.perf_counter() - t_start)
+        rows.append(
+            dict(
+                family=m.family,
+                label=m.label,
+                key=m.key,
+                err=err,
+                t_cold=t_cold,
+                ok=ok,
+                werr=werr,
+                t_warm=t_sum / n_w,
+                w_ok=w_ok,
+            )
+        )
+        log.info(
+            "%-10s %-24s %-11s err %.2e cold %8.2f ms | warm err %.2e %7.2f ms/step  (%.1f s)",
+            name,
+            m.family,
+            m.label,
+            err,
+            1e3 * t_cold,
+            werr,
+            1e3 * t_sum / n_w,
+            time.perf_counter() - t_start,
+        )
     return rows
 
 
@@ -251,19 +342,27 @@ def headline_sweeps(scene, quick):
     for family, label, key in configs:
         n_steps = steps
         if family == "solve_bvp" and key <= 1e-10:
-            n_steps = min(steps, 10 if quick else 25)         # ~0.4 s per step
+            n_steps = min(steps, 10 if quick else 25)  # ~0.4 s per step
         if family == "wingopt tolerance":
             first = wingopt.solve(scene, tolerance=key)
-            step = lambda F, prev, key=key: wingopt.solve(scene.replace(force=F), tolerance=key, initial=prev)
+            step = lambda F, prev, key=key: wingopt.solve(
+                scene.replace(force=F), tolerance=key, initial=prev
+            )
             resolve = lambda prev, key=key: wingopt.solve(scene, tolerance=key, initial=prev)
         elif family == "wingopt midpoint":
             first = wingopt.solve(scene, segments=key)
-            step = lambda F, prev, key=key: wingopt.solve(scene.replace(force=F), segments=key, initial=prev)
+            step = lambda F, prev, key=key: wingopt.solve(
+                scene.replace(force=F), segments=key, initial=prev
+            )
             resolve = lambda prev, key=key: wingopt.solve(scene, segments=key, initial=prev)
         else:
             first = ref.bvp_peer(K, scene.force, tol=key)
-            step = lambda F, prev, key=key: ref.bvp_peer(K, F, tol=key, guess=prev, nodes=bvp_mesh(prev))
-            resolve = lambda prev, key=key: ref.bvp_peer(K, scene.force, tol=key, guess=prev, nodes=bvp_mesh(prev))
+            step = lambda F, prev, key=key: ref.bvp_peer(
+                K, F, tol=key, guess=prev, nodes=bvp_mesh(prev)
+            )
+            resolve = lambda prev, key=key: ref.bvp_peer(
+                K, scene.force, tol=key, guess=prev, nodes=bvp_mesh(prev)
+            )
         _, t_resolve = best_time(lambda: resolve(first), 5)
         prev, times, ok, worst = first, [], True, 0.0
         F = scene.force
@@ -275,10 +374,30 @@ def headline_sweeps(scene, quick):
             ok = ok and converged(prev)
             if k in (n_steps // 2, n_steps):
                 worst = max(worst, shape_error(prev, ref_at(k)))
-        out.append(dict(family=family, label=label, key=key, steps=n_steps, t_resolve=t_resolve,
-                        t_step=float(np.mean(times)), t_step_med=float(np.median(times)), ok=ok, err=worst))
-        log.info("sweep %-18s %-10s %3d steps: %.2f ms/step (median %.2f), re-solve %.2f ms, err %.2e, ok=%s",
-                 family, label, n_steps, 1e3 * np.mean(times), 1e3 * np.median(times), 1e3 * t_resolve, worst, ok)
+        out.append(
+            dict(
+                family=family,
+                label=label,
+                key=key,
+                steps=n_steps,
+                t_resolve=t_resolve,
+                t_step=float(np.mean(times)),
+                t_step_med=float(np.median(times)),
+                ok=ok,
+                err=worst,
+            )
+        )
+        log.info(
+            "sweep %-18s %-10s %3d steps: %.2f ms/step (median %.2f), re-solve %.2f ms, err %.2e, ok=%s",
+            family,
+            label,
+            n_steps,
+            1e3 * np.mean(times),
+            1e3 * np.median(times),
+            1e3 * t_resolve,
+            worst,
+            ok,
+        )
     return out
 
 
@@ -291,14 +410,18 @@ def pressure_cost(scene, quick):
     from wingopt.forward.assemble import make_shape, model_spec
     from wingopt.solvers.ipopt import MarginNLP
     from wingopt.solvers.options import SolverOptions
+
     nd = scene.nondimensional()
     rows = []
-    for n in ([200, 800] if quick else [200, 800, 1600]):
+    for n in [200, 800] if quick else [200, 800, 1600]:
         base = wingopt.solve(scene, segments=n)
         kj = joint_stiffness(nd, n)
         p_same, p_step = pack(nd, kj), pack(nd, kj, force=nd.force + DF)
         res = {}
-        for tag, with_p in (("angles (no pressure term)", False), ("lifted, pressure term at p = 0", True)):
+        for tag, with_p in (
+            ("angles (no pressure term)", False),
+            ("lifted, pressure term at p = 0", True),
+        ):
             spec = model_spec(nd, n, pressure_term=with_p)
             t0 = time.perf_counter()
             nlp = MarginNLP(spec, SolverOptions())
@@ -311,8 +434,18 @@ def pressure_cost(scene, quick):
                 t_stab = math.nan
             sh = make_shape(raw, nd, scene.replace(force=nd.force + DF), kj, stability=False)
             res[tag] = sh
-            rows.append(dict(n=n, model=tag, n_w=nlp.n_w, build=t_build, step=t_step, same=t_same, stab=t_stab,
-                             iters=raw.nit))
+            rows.append(
+                dict(
+                    n=n,
+                    model=tag,
+                    n_w=nlp.n_w,
+                    build=t_build,
+                    step=t_step,
+                    same=t_same,
+                    stab=t_stab,
+                    iters=raw.nit,
+                )
+            )
         a, b = res.values()
         rows[-1]["diff"] = float(np.max(np.hypot(a.x - b.x, a.y - b.y)))
         rows[-2]["diff"] = 0.0
@@ -325,31 +458,55 @@ def pressure_cost(scene, quick):
     kj = joint_stiffness(nd, n)
     p_step = pack(nd, kj, force=nd.force + DF)
     opts = SolverOptions().ipopt()
-    variants = [("expand=True (default)", dict(expand=True)), ("expand=False", dict(expand=False)),
-                ("nlp_scaling_method=none", dict(expand=True, **{"ipopt.nlp_scaling_method": "none"})),
-                ("calc_lam_p=False", dict(expand=True, calc_lam_p=False)),
-                ("ipopt.tol=1e-10", dict(expand=True, **{"ipopt.tol": 1e-10}))]
-    if not quick:   # code generation: CasADi writes C for every NLP function and compiles it with gcc
-        variants.append(("jit=True (C code generation, gcc -O2)",
-                         dict(expand=True, jit=True, compiler="shell",
-                              jit_options={"flags": ["-O2"], "verbose": False})))
+    variants = [
+        ("expand=True (default)", dict(expand=True)),
+        ("expand=False", dict(expand=False)),
+        ("nlp_scaling_method=none", dict(expand=True, **{"ipopt.nlp_scaling_method": "none"})),
+        ("calc_lam_p=False", dict(expand=True, calc_lam_p=False)),
+        ("ipopt.tol=1e-10", dict(expand=True, **{"ipopt.tol": 1e-10})),
+    ]
+    if (
+        not quick
+    ):  # code generation: CasADi writes C for every NLP function and compiles it with gcc
+        variants.append(
+            (
+                "jit=True (C code generation, gcc -O2)",
+                dict(
+                    expand=True,
+                    jit=True,
+                    compiler="shell",
+                    jit_options={"flags": ["-O2"], "verbose": False},
+                ),
+            )
+        )
     orows = []
     for tag, extra in variants:
         t0 = time.perf_counter()
         try:
             S = ca.nlpsol("bench", "ipopt", nlp_def, dict(opts, **extra))
-        except RuntimeError as exc:          # no C compiler on this machine
+        except RuntimeError as exc:  # no C compiler on this machine
             log.warning("option %s unavailable: %s", tag, str(exc).splitlines()[0])
             continue
         t_build = time.perf_counter() - t0
         _, t_call = best_time(lambda: S(x0=base.segment_angle, p=p_step, lbg=0, ubg=0), 7)
-        orows.append(dict(option=tag, build=t_build, call=t_call, iters=int(S.stats()["iter_count"])))
+        orows.append(
+            dict(option=tag, build=t_build, call=t_call, iters=int(S.stats()["iter_count"]))
+        )
     # the same warm step without IPOPT: Newton on the analytic KKT system (what tolerance solves use)
     from wingopt.solvers import newton
-    raws, t_newton = best_time(lambda: newton.solve_levels([spec], [base.segment_angle], [p_step]), 7)
+
+    raws, t_newton = best_time(
+        lambda: newton.solve_levels([spec], [base.segment_angle], [p_step]), 7
+    )
     diff = float(np.max(np.abs(raws[0].theta - kin_nlp.solve(base.segment_angle, p_step).theta)))
-    orows.append(dict(option=f"no IPOPT: wingopt.solvers.newton (angles differ from IPOPT's by {diff:.0e})", build=0.0,
-                      call=t_newton, iters=raws[0].nit))
+    orows.append(
+        dict(
+            option=f"no IPOPT: wingopt.solvers.newton (angles differ from IPOPT's by {diff:.0e})",
+            build=0.0,
+            call=t_newton,
+            iters=raws[0].nit,
+        )
+    )
     return rows, orows
 
 
@@ -398,6 +555,7 @@ def fresh_first_solves(quick):
     scene again from the result."""
     import json
     import subprocess
+
     script = FRESH_SCRIPT.replace("{held}", HELD_OUT)
     K = eval(HELD_OUT, {"wingopt": wingopt})
     seed = wingopt.solve(wingopt.Scene(stiffness=K), segments=800)
@@ -405,15 +563,22 @@ def fresh_first_solves(quick):
     reps = 3 if quick else 7
 
     def one(tol, r, who):
-        got = subprocess.run([sys.executable, "-c", script, repr(tol), str(r), who], capture_output=True,
-                             text=True, cwd=str(ROOT), check=False)
+        got = subprocess.run(
+            [sys.executable, "-c", script, repr(tol), str(r), who],
+            capture_output=True,
+            text=True,
+            cwd=str(ROOT),
+            check=False,
+        )
         if got.returncode != 0:
             log.warning("fresh %s at %g failed: %s", who, tol, got.stderr.strip().splitlines()[-1:])
             return None
         return json.loads(got.stdout.strip().splitlines()[-1])
 
     # every round runs every method and setting once, so a drift of the machine's load hits all alike
-    jobs = [("bvp", t) for t in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)] + [("wingopt", e) for e in FRESH_TARGETS]
+    jobs = [("bvp", t) for t in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)] + [
+        ("wingopt", e) for e in FRESH_TARGETS
+    ]
     runs = {job: [] for job in jobs}
     for r in range(reps):
         for who, tol in jobs:
@@ -436,10 +601,31 @@ def fresh_first_solves(quick):
         w = best("wingopt", e)
         fast = [(b["t"], b["t_re"], b["err"], t) for t, b in bvp.items() if b["err"] <= e]
         tb, tb_re, eb, tolb = min(fast) if fast else (math.nan, math.nan, math.nan, math.nan)
-        rows.append(dict(target=e, t=w["t"], t_re=w["t_re"], err=w["err"], est=w["est"], N=w["N"],
-                         stable=w["stable"], t_bvp=tb, t_bvp_re=tb_re, err_bvp=eb, tol_bvp=tolb))
-        log.info("fresh %.0e: wingopt %.2f ms (err %.1e, N=%d) solve_bvp %.2f ms (tol %g, err %.1e)", e,
-                 1e3 * w["t"], w["err"], w["N"], 1e3 * tb, tolb, eb)
+        rows.append(
+            dict(
+                target=e,
+                t=w["t"],
+                t_re=w["t_re"],
+                err=w["err"],
+                est=w["est"],
+                N=w["N"],
+                stable=w["stable"],
+                t_bvp=tb,
+                t_bvp_re=tb_re,
+                err_bvp=eb,
+                tol_bvp=tolb,
+            )
+        )
+        log.info(
+            "fresh %.0e: wingopt %.2f ms (err %.1e, N=%d) solve_bvp %.2f ms (tol %g, err %.1e)",
+            e,
+            1e3 * w["t"],
+            w["err"],
+            w["N"],
+            1e3 * tb,
+            tolb,
+            eb,
+        )
     return rows
 
 
@@ -483,11 +669,17 @@ def fresh_first_solve_phases(tol=1e-4, reps=5):
     (the first call after ``import wingopt``), from the process with the median total of ``reps``."""
     import json
     import subprocess
+
     script = FRESH_PHASES_SCRIPT.replace("{held}", HELD_OUT)
     runs = []
     for _ in range(reps):
-        got = subprocess.run([sys.executable, "-c", script, repr(tol)], capture_output=True, text=True,
-                             cwd=str(ROOT), check=False)
+        got = subprocess.run(
+            [sys.executable, "-c", script, repr(tol)],
+            capture_output=True,
+            text=True,
+            cwd=str(ROOT),
+            check=False,
+        )
         if got.returncode == 0:
             runs.append(json.loads(got.stdout.strip().splitlines()[-1]))
     if not runs:
@@ -495,9 +687,19 @@ def fresh_first_solve_phases(tol=1e-4, reps=5):
     # the process with the median total (a preempted process does not set the table; its stages add up)
     med = sorted(runs, key=lambda r: r["total"])[len(runs) // 2]
     total = med["total"]
-    rows = [[label, fmt_t(t), f"{100 * t / total:.0f} %"] for label, t in med.items() if label != "total"]
+    rows = [
+        [label, fmt_t(t), f"{100 * t / total:.0f} %"]
+        for label, t in med.items()
+        if label != "total"
+    ]
     rest = total - sum(t for label, t in med.items() if label != "total")
-    rows.append(["the rest (dispatch, tolerance plan, starts, one Shape)", fmt_t(rest), f"{100 * rest / total:.0f} %"])
+    rows.append(
+        [
+            "the rest (dispatch, tolerance plan, starts, one Shape)",
+            fmt_t(rest),
+            f"{100 * rest / total:.0f} %",
+        ]
+    )
     return rows, total
 
 
@@ -506,10 +708,13 @@ def first_solve_profile(top=14):
     import cProfile
     import io
     import pstats
+
     pr = cProfile.Profile()
     t_plain = []
     for r in range(20):
-        k = wingopt.Stiffness.gaussian_bumps(0.035 * (1 + 1e-4 * r), [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])
+        k = wingopt.Stiffness.gaussian_bumps(
+            0.035 * (1 + 1e-4 * r), [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)]
+        )
         clear_cache()
         t0 = time.perf_counter()
         wingopt.solve(wingopt.Scene(stiffness=k), tolerance=1e-4)
@@ -522,9 +727,18 @@ def first_solve_profile(top=14):
     st = pstats.Stats(pr, stream=buf)
     st.sort_stats("tottime")
     rows = []
-    for (fn, line, name), (_cc, nc, tt, ct, _) in sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]:
+    for (fn, line, name), (_cc, nc, tt, ct, _) in sorted(
+        st.stats.items(), key=lambda kv: -kv[1][2]
+    )[:top]:
         short = fn.split("site-packages/")[-1].split("/work/main/")[-1]
-        rows.append([f"`{short}:{line}({name})`", f"{nc / 20:.1f}", f"{tt / 20 * 1e3:.3f} ms", f"{ct / 20 * 1e3:.3f} ms"])
+        rows.append(
+            [
+                f"`{short}:{line}({name})`",
+                f"{nc / 20:.1f}",
+                f"{tt / 20 * 1e3:.3f} ms",
+                f"{ct / 20 * 1e3:.3f} ms",
+            ]
+        )
     return rows, float(np.min(t_plain)), float(np.median(t_plain))
 
 
@@ -539,17 +753,31 @@ def load_average() -> str:
 def matched_table(all_rows, kind):
     """Rows: problem x target; columns: wingopt tolerance time and the ratio of each peer to it."""
     peers = ["solve_bvp", "solve_ivp shooting", "Euler shooting (paper)"]
-    own = ["wingopt tolerance", "wingopt tolerance (IPOPT)", "wingopt richardson", "wingopt midpoint"]
+    own = [
+        "wingopt tolerance",
+        "wingopt tolerance (IPOPT)",
+        "wingopt richardson",
+        "wingopt midpoint",
+    ]
     ek, tk = ("err", "t_cold") if kind == "first" else ("werr", "t_warm")
-    lines = ["| problem | max error | " + " | ".join(f"{f}" for f in own) + " | "
-             + " | ".join(f"{p} (ratio)" for p in peers) + " |",
-             "|---" * (2 + len(own) + len(peers)) + "|"]
+    lines = [
+        "| problem | max error | "
+        + " | ".join(f"{f}" for f in own)
+        + " | "
+        + " | ".join(f"{p} (ratio)" for p in peers)
+        + " |",
+        "|---" * (2 + len(own) + len(peers)) + "|",
+    ]
     ratios = {}
     for prob, rows in all_rows.items():
         for target in TARGETS:
             fam_t = {}
             for fam in own + peers:
-                pts = [(r[ek], r[tk]) for r in rows if r["family"] == fam and (r["ok"] if kind == "first" else r["w_ok"])]
+                pts = [
+                    (r[ek], r[tk])
+                    for r in rows
+                    if r["family"] == fam and (r["ok"] if kind == "first" else r["w_ok"])
+                ]
                 fam_t[fam] = front_time(pts, target)
             w = fam_t["wingopt tolerance"]
             cells = [fmt_t(fam_t[f]) for f in own]
@@ -562,25 +790,33 @@ def matched_table(all_rows, kind):
 
 
 def raw_table(all_rows):
-    lines = ["| problem | method | setting | max error (first) | first solve | max error (warm) | warm step |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| problem | method | setting | max error (first) | first solve | max error (warm) | warm step |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for prob, rows in all_rows.items():
         for r in rows:
             flag = "" if r["ok"] else " (not converged)"
-            flag += " (another equilibrium)" if r["err"] > 1e-2 and "Euler" not in r["family"] else ""
+            flag += (
+                " (another equilibrium)" if r["err"] > 1e-2 and "Euler" not in r["family"] else ""
+            )
             wflag = "" if r["w_ok"] else " (not converged)"
-            lines.append(f"| {prob} | {r['family']} | {r['label']} | {r['err']:.2e}{flag} | {fmt_t(r['t_cold'])} | "
-                         f"{r['werr']:.2e}{wflag} | {fmt_t(r['t_warm'])} |")
+            lines.append(
+                f"| {prob} | {r['family']} | {r['label']} | {r['err']:.2e}{flag} | {fmt_t(r['t_cold'])} | "
+                f"{r['werr']:.2e}{wflag} | {fmt_t(r['t_warm'])} |"
+            )
     return lines
 
 
 def targets_table(all_rows, sweeps):
     rows = all_rows["asymmetric"]
     bvp_first = [(r["err"], r["t_cold"]) for r in rows if r["family"] == "solve_bvp" and r["ok"]]
-    lines = ["| target | wingopt `solve(tolerance=e)` first solve (error) | solve_bvp first solve at error e | "
-             "first: holds? | wingopt re-solve / sweep step | solve_bvp re-solve / sweep step (tol=e; its error) | "
-             "sweep ratio | warm: >= 3x? |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| target | wingopt `solve(tolerance=e)` first solve (error) | solve_bvp first solve at error e | "
+        "first: holds? | wingopt re-solve / sweep step | solve_bvp re-solve / sweep step (tol=e; its error) | "
+        "sweep ratio | warm: >= 3x? |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     verdict = {}
     for e in TARGETS:
         w = next(r for r in rows if r["family"] == "wingopt tolerance" and r["key"] == e)
@@ -591,28 +827,47 @@ def targets_table(all_rows, sweeps):
         ratio = sb["t_step"] / sw["t_step"]
         ratio_re = sb["t_resolve"] / sw["t_resolve"]
         warm_ok = ratio >= 3 and ratio_re >= 3 and sw["err"] <= max(sb["err"], e)
-        verdict[e] = (first_ok, warm_ok, tb / w["t_cold"] if np.isfinite(tb) else math.nan, ratio_re, ratio)
+        verdict[e] = (
+            first_ok,
+            warm_ok,
+            tb / w["t_cold"] if np.isfinite(tb) else math.nan,
+            ratio_re,
+            ratio,
+        )
         lines.append(
             f"| {e:.0e} | {fmt_t(w['t_cold'])} ({w['err']:.1e}) | {fmt_t(tb)} | "
             f"{'yes' if first_ok else 'NO'} ({fmt_r(tb / w['t_cold'])}) | "
             f"{fmt_t(sw['t_resolve'])} / {fmt_t(sw['t_step'])} ({sw['err']:.1e}) | "
             f"{fmt_t(sb['t_resolve'])} / {fmt_t(sb['t_step'])} ({sb['err']:.1e}, {sb['steps']} steps) | "
-            f"{fmt_r(ratio_re)} / {fmt_r(ratio)} | {'yes' if warm_ok else 'NO'} |")
+            f"{fmt_r(ratio_re)} / {fmt_r(ratio)} | {'yes' if warm_ok else 'NO'} |"
+        )
     return lines, verdict
 
 
 def plot(all_rows, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    styles = {"wingopt midpoint": ("C0", "o-"), "wingopt richardson": ("C1", "s-"), "wingopt tolerance": ("C3", "D-"),
-              "wingopt tolerance (IPOPT)": ("C5", "d:"),
-              "solve_bvp": ("C2", "^--"), "solve_ivp shooting": ("C4", "v--"), "Euler shooting (paper)": ("C7", "x:")}
+
+    styles = {
+        "wingopt midpoint": ("C0", "o-"),
+        "wingopt richardson": ("C1", "s-"),
+        "wingopt tolerance": ("C3", "D-"),
+        "wingopt tolerance (IPOPT)": ("C5", "d:"),
+        "solve_bvp": ("C2", "^--"),
+        "solve_ivp shooting": ("C4", "v--"),
+        "Euler shooting (paper)": ("C7", "x:"),
+    }
     probs = list(all_rows)
     fig, axes = plt.subplots(2, len(probs), figsize=(5.2 * len(probs), 8.5), squeeze=False)
     for j, prob in enumerate(probs):
-        for i, (ek, tk, title) in enumerate((("err", "t_cold", "first solve (build incl.)"),
-                                             ("werr", "t_warm", "warm step of a load sweep"))):
+        for i, (ek, tk, title) in enumerate(
+            (
+                ("err", "t_cold", "first solve (build incl.)"),
+                ("werr", "t_warm", "warm step of a load sweep"),
+            )
+        ):
             ax = axes[i, j]
             for fam, (c, st) in styles.items():
                 pts = sorted((r[tk], r[ek]) for r in all_rows[prob] if r["family"] == fam)
@@ -634,7 +889,9 @@ def plot(all_rows, path):
 @limited
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer settings and shorter sweeps (~30 s)")
+    ap.add_argument(
+        "--quick", action="store_true", help="fewer settings and shorter sweeps (~30 s)"
+    )
     ap.add_argument("--out", default=str(HERE / "forward_results.md"))
     ap.add_argument("--plot", default=str(HERE / "forward_front.png"))
     args = ap.parse_args(argv)
@@ -647,35 +904,72 @@ def main(argv=None):
     load_fresh.append(load_average())
     phase_rows, phase_total = fresh_first_solve_phases()
     prof_rows, prof_min, prof_med = first_solve_profile()
-    problems = {"asymmetric": wingopt.Scene(stiffness=profiles.asymmetric_bump()),
-                "step": wingopt.Scene(stiffness=profiles.step_profile(smoothness=0.0)),
-                "uniform 0.06": wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.06))}
+    problems = {
+        "asymmetric": wingopt.Scene(stiffness=profiles.asymmetric_bump()),
+        "step": wingopt.Scene(stiffness=profiles.step_profile(smoothness=0.0)),
+        "uniform 0.06": wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.06)),
+    }
     warm_steps = 3 if args.quick else 6
     repeats = 2 if args.quick else 3
-    all_rows = {name: run_problem(name, sc, args.quick, warm_steps, repeats) for name, sc in problems.items()}
+    all_rows = {
+        name: run_problem(name, sc, args.quick, warm_steps, repeats)
+        for name, sc in problems.items()
+    }
     sweeps = headline_sweeps(problems["asymmetric"], args.quick)
     p_rows, o_rows = pressure_cost(problems["asymmetric"], args.quick)
 
-    md = ["# Forward solver benchmark", "",
-          f"`python benchmarks/forward.py{' --quick' if args.quick else ''}`; pinned-pinned, F = 1; max node position "
-          "error against `reference.shoot(rtol=1e-13, atol=1e-14)`.  First solves include any NLP build and the "
-          "branch search (`wingopt.clear_caches()` before each call; best of a few calls).  Warm steps: load sweep F -> F + "
-          f"{DF:g}, each started from the previous solution.  Ratios are peer time / wingopt-tolerance time at "
-          "matched accuracy (log-log front interpolation); > 1 means wingopt is faster; n/r: not reached.", ""]
+    md = [
+        "# Forward solver benchmark",
+        "",
+        f"`python benchmarks/forward.py{' --quick' if args.quick else ''}`; pinned-pinned, F = 1; max node position "
+        "error against `reference.shoot(rtol=1e-13, atol=1e-14)`.  First solves include any NLP build and the "
+        "branch search (`wingopt.clear_caches()` before each call; best of a few calls).  Warm steps: load sweep F -> F + "
+        f"{DF:g}, each started from the previous solution.  Ratios are peer time / wingopt-tolerance time at "
+        "matched accuracy (log-log front interpolation); > 1 means wingopt is faster; n/r: not reached.",
+        "",
+    ]
     tl, verdict = targets_table(all_rows, sweeps)
-    md += ["## Targets (asymmetric kappa)", "",
-           "First solve: `solve(scene, tolerance=e)` against solve_bvp's time to error e.  Warm: re-solve of "
-           "the same scene from its own solution / mean step of a "
-           f"{sweeps[0]['steps']}-step load sweep; solve_bvp at tol = e warm-started on its previous mesh.", ""] + tl
-    missed = [f"{kind} at {e:.0e}" for e, v in verdict.items()
-              for ok, kind in ((v[0], "first solve"), (v[1], "warm >= 3x")) if not ok]
-    md += ["", "**All targets hold in this run.**" if not missed else f"**Targets missed in this run:** {', '.join(missed)}."]
+    md += [
+        "## Targets (asymmetric kappa)",
+        "",
+        "First solve: `solve(scene, tolerance=e)` against solve_bvp's time to error e.  Warm: re-solve of "
+        "the same scene from its own solution / mean step of a "
+        f"{sweeps[0]['steps']}-step load sweep; solve_bvp at tol = e warm-started on its previous mesh.",
+        "",
+    ] + tl
+    missed = [
+        f"{kind} at {e:.0e}"
+        for e, v in verdict.items()
+        for ok, kind in ((v[0], "first solve"), (v[1], "warm >= 3x"))
+        if not ok
+    ]
+    md += [
+        "",
+        "**All targets hold in this run.**"
+        if not missed
+        else f"**Targets missed in this run:** {', '.join(missed)}.",
+    ]
     fresh_lines = md_table(
-        ["target e", "wingopt first solve (fresh process): time, error, N", "fastest solve_bvp with error <= e: "
-         "time (tol, error)", "first-solve ratio", "repeat solve wingopt / solve_bvp", "repeat ratio"],
-        [[f"{r['target']:.0e}", f"{fmt_t(r['t'])}, {r['err']:.1e} (estimate {r['est']:.1e}), N={r['N']}",
-          f"{fmt_t(r['t_bvp'])} (tol {r['tol_bvp']:g}, {r['err_bvp']:.1e})", fmt_r(r["t_bvp"] / r["t"]),
-          f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r["t_bvp_re"] / r["t_re"])] for r in fresh])
+        [
+            "target e",
+            "wingopt first solve (fresh process): time, error, N",
+            "fastest solve_bvp with error <= e: time (tol, error)",
+            "first-solve ratio",
+            "repeat solve wingopt / solve_bvp",
+            "repeat ratio",
+        ],
+        [
+            [
+                f"{r['target']:.0e}",
+                f"{fmt_t(r['t'])}, {r['err']:.1e} (estimate {r['est']:.1e}), N={r['N']}",
+                f"{fmt_t(r['t_bvp'])} (tol {r['tol_bvp']:g}, {r['err_bvp']:.1e})",
+                fmt_r(r["t_bvp"] / r["t"]),
+                f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}",
+                fmt_r(r["t_bvp_re"] / r["t_re"]),
+            ]
+            for r in fresh
+        ],
+    )
     summary, goal_missed = [], []
     for r in fresh:
         v = verdict.get(r["target"])
@@ -685,53 +979,144 @@ def main(argv=None):
         ok = r_first >= 3 and r_re >= 3 and err_ok
         if not ok:
             goal_missed.append(f"{e:.0e}")
-        summary.append([f"{e:.0e}", f"{fmt_t(r['t'])} / {fmt_t(r['t_bvp'])}", fmt_r(r_first),
-                        f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}", fmt_r(r_re),
-                        f"{r['err']:.1e} ({r['est']:.1e})", "yes" if err_ok else "NO", "yes" if ok else "NO",
-                        fmt_r(v[4]) if v else "--"])
-    md += ["", "## Summary: the three ratios, one run", "",
-           "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
-           "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
-           "The goal at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
-           "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
-           f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).", ""]
-    md += md_table(["target e", "first solve wingopt / solve_bvp", "first ratio", "repeat solve wingopt / solve_bvp",
-                    "repeat ratio", "wingopt error (estimate)", "error in [e/10, 2e]", "goal met", "sweep-step ratio"],
-                   summary)
-    md += ["", f"**Goal met at every target e = {FRESH_TARGETS[0]:.0e} .. {FRESH_TARGETS[-1]:.0e} in this run.**"
-           if not goal_missed else f"**Goal missed in this run at e = {', '.join(goal_missed)}.**"]
+        summary.append(
+            [
+                f"{e:.0e}",
+                f"{fmt_t(r['t'])} / {fmt_t(r['t_bvp'])}",
+                fmt_r(r_first),
+                f"{fmt_t(r['t_re'])} / {fmt_t(r['t_bvp_re'])}",
+                fmt_r(r_re),
+                f"{r['err']:.1e} ({r['est']:.1e})",
+                "yes" if err_ok else "NO",
+                "yes" if ok else "NO",
+                fmt_r(v[4]) if v else "--",
+            ]
+        )
+    md += [
+        "",
+        "## Summary: the three ratios, one run",
+        "",
+        "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
+        "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
+        "The goal at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
+        "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
+        f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).",
+        "",
+    ]
+    md += md_table(
+        [
+            "target e",
+            "first solve wingopt / solve_bvp",
+            "first ratio",
+            "repeat solve wingopt / solve_bvp",
+            "repeat ratio",
+            "wingopt error (estimate)",
+            "error in [e/10, 2e]",
+            "goal met",
+            "sweep-step ratio",
+        ],
+        summary,
+    )
+    md += [
+        "",
+        f"**Goal met at every target e = {FRESH_TARGETS[0]:.0e} .. {FRESH_TARGETS[-1]:.0e} in this run.**"
+        if not goal_missed
+        else f"**Goal missed in this run at e = {', '.join(goal_missed)}.**",
+    ]
     if phase_rows:
-        md += ["", "## Where a fresh-process first solve goes (held-out kappa, 1e-4)", "",
-               "`perf_counter` around each stage of the lean path in the first `solve` after `import wingopt` "
-               f"and `clear_caches()` (the fresh process with the median total of 5: {fmt_t(phase_total)}; the "
-               "timers add a little).", ""] + md_table(["stage", "time", "share"], phase_rows)
-    md += ["", "## First solves in a fresh process (held-out kappa)", "",
-           f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of {3 if args.quick else 7} fresh processes (`import "
-           "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
-           "methods and settings run round by round, interleaved); solve_bvp from its "
-           "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
-           "scene again from the result (solve_bvp: from its own solution and mesh).", ""] + fresh_lines
-    md += ["", "## Where a later first solve goes in one process (cProfile, 20 new kappas at 1e-4, per solve)", "",
-           f"Without the profiler: min {fmt_t(prof_min)}, median {fmt_t(prof_med)} per first solve (in-process, "
-           "caches cleared before each, so only the process's first-call costs are gone).", ""] + md_table(["function", "calls", "own time", "cumulative"], prof_rows)
+        md += [
+            "",
+            "## Where a fresh-process first solve goes (held-out kappa, 1e-4)",
+            "",
+            "`perf_counter` around each stage of the lean path in the first `solve` after `import wingopt` "
+            f"and `clear_caches()` (the fresh process with the median total of 5: {fmt_t(phase_total)}; the "
+            "timers add a little).",
+            "",
+        ] + md_table(["stage", "time", "share"], phase_rows)
+    md += [
+        "",
+        "## First solves in a fresh process (held-out kappa)",
+        "",
+        f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of {3 if args.quick else 7} fresh processes (`import "
+        "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
+        "methods and settings run round by round, interleaved); solve_bvp from its "
+        "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
+        "scene again from the result (solve_bvp: from its own solution and mesh).",
+        "",
+    ] + fresh_lines
+    md += [
+        "",
+        "## Where a later first solve goes in one process (cProfile, 20 new kappas at 1e-4, per solve)",
+        "",
+        f"Without the profiler: min {fmt_t(prof_min)}, median {fmt_t(prof_med)} per first solve (in-process, "
+        "caches cleared before each, so only the process's first-call costs are gone).",
+        "",
+    ] + md_table(["function", "calls", "own time", "cumulative"], prof_rows)
     md += ["", "## Matched accuracy: first solve", ""] + matched_table(all_rows, "first")[0]
     md += ["", "## Matched accuracy: warm step", ""] + matched_table(all_rows, "warm")[0]
     md += ["", "## Load sweeps (asymmetric kappa)", ""] + md_table(
-        ["method", "setting", "steps", "re-solve", "mean step", "median step", "max error (middle, end)",
-         "all converged"],
-        [[s["family"], s["label"], s["steps"], fmt_t(s["t_resolve"]), fmt_t(s["t_step"]), fmt_t(s["t_step_med"]),
-          f"{s['err']:.2e}", s["ok"]] for s in sweeps])
+        [
+            "method",
+            "setting",
+            "steps",
+            "re-solve",
+            "mean step",
+            "median step",
+            "max error (middle, end)",
+            "all converged",
+        ],
+        [
+            [
+                s["family"],
+                s["label"],
+                s["steps"],
+                fmt_t(s["t_resolve"]),
+                fmt_t(s["t_step"]),
+                fmt_t(s["t_step_med"]),
+                f"{s['err']:.2e}",
+                s["ok"],
+            ]
+            for s in sweeps
+        ],
+    )
     md += ["", "## Pressure term at p = 0 (asymmetric kappa)", ""] + md_table(
-        ["N", "model", "unknowns", "NLP build", "warm step", "re-solve", "stability", "IPOPT iterations",
-         "shape difference"],
-        [[r["n"], r["model"], r["n_w"], fmt_t(r["build"]), fmt_t(r["step"]), fmt_t(r["same"]), fmt_t(r["stab"]),
-          r["iters"], f"{r['diff']:.1e}"] for r in p_rows])
+        [
+            "N",
+            "model",
+            "unknowns",
+            "NLP build",
+            "warm step",
+            "re-solve",
+            "stability",
+            "IPOPT iterations",
+            "shape difference",
+        ],
+        [
+            [
+                r["n"],
+                r["model"],
+                r["n_w"],
+                fmt_t(r["build"]),
+                fmt_t(r["step"]),
+                fmt_t(r["same"]),
+                fmt_t(r["stab"]),
+                r["iters"],
+                f"{r['diff']:.1e}",
+            ]
+            for r in p_rows
+        ],
+    )
     md += ["", "## CasADi/IPOPT options (p = 0 model, N = 400, one warm step)", ""] + md_table(
         ["option", "build", "solve call", "iterations"],
-        [[r["option"], fmt_t(r["build"]), fmt_t(r["call"]), r["iters"]] for r in o_rows])
+        [[r["option"], fmt_t(r["build"]), fmt_t(r["call"]), r["iters"]] for r in o_rows],
+    )
     md += ["", "## All runs", ""] + raw_table(all_rows)
-    md += ["", f"Total benchmark time {time.perf_counter() - t_all:.0f} s; 1-minute load average "
-           f"{load_start} at the start and {load_average()} at the end (2-core machine, shared).", ""]
+    md += [
+        "",
+        f"Total benchmark time {time.perf_counter() - t_all:.0f} s; 1-minute load average "
+        f"{load_start} at the start and {load_average()} at the end (2-core machine, shared).",
+        "",
+    ]
     text = "\n".join(md)
     print(text)
     Path(args.out).write_text(text)

@@ -24,6 +24,7 @@ Timings are wall-clock seconds of one run each on a shared machine: expect +-20 
 Threads: ``main`` caps the BLAS/OpenMP pools at one thread (:func:`wingopt.threads.limited`);
 on a 2-core machine two concurrent runs otherwise oversubscribe the cores.
 """
+
 from __future__ import annotations
 
 import json  # noqa: E402
@@ -54,12 +55,14 @@ IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 
 def find_wings() -> Path:
     from problems import wings_dir
+
     return wings_dir()
 
 
 def _imports():
     """Import everything the pipeline loads lazily, so that no stage is charged an import."""
     import matplotlib
+
     matplotlib.use("Agg")
     import casadi  # noqa: F401
     import matplotlib.pyplot  # noqa: F401
@@ -79,7 +82,7 @@ def _imports():
 
 
 def _clear_caches():
-    wingopt.clear_caches()          # every cache, the fit's built NLPs included
+    wingopt.clear_caches()  # every cache, the fit's built NLPs included
 
 
 def run_one(path: Path, out: Path) -> dict:
@@ -101,14 +104,16 @@ def run_one(path: Path, out: Path) -> dict:
 
     c = time.perf_counter()
     floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
-    geom = smooth_margin(validate_points(pts, "points"), smoothing="gcv", samples=401, min_width=floor)
+    geom = smooth_margin(
+        validate_points(pts, "points"), smoothing="gcv", samples=401, min_width=floor
+    )
     t["smoothing"] = time.perf_counter() - c
     if curvature_content(geom.data).straight:
         raise ValueError("straight margin")
 
     opts = ShapeSpace()
     t["fit"] = t["rebuild"] = 0.0
-    while True:          # as infer_stiffness: a fit not resolved at N is refitted at 2N
+    while True:  # as infer_stiffness: a fit not resolved at N is refitted at 2N
         c = time.perf_counter()
         est = replace(opts.estimate(geom, 0.0), max_rebuild_error=0.02)
         t["fit"] += time.perf_counter() - c
@@ -135,12 +140,21 @@ def run_one(path: Path, out: Path) -> dict:
     summary = run_inference(str(path), out=str(out / "cli"))
     t_cli = time.perf_counter() - c
     landmark = _landmark_run(path)
-    return {"image": path.name, "success": bool(est.success), "status": est.status.name,
-            "landmark": landmark,
-            "rebuild_error": float(est.rebuild_error), "times": t, "total": sum(t.values()),
-            "cli": t_cli, "cli_success": summary["success"],
-            "cli_rebuild_error": summary["rebuild_error"],
-            "solves": est.info.get("solves"), "width": geom.width, "interval": list(study.interval)}
+    return {
+        "image": path.name,
+        "success": bool(est.success),
+        "status": est.status.name,
+        "landmark": landmark,
+        "rebuild_error": float(est.rebuild_error),
+        "times": t,
+        "total": sum(t.values()),
+        "cli": t_cli,
+        "cli_success": summary["success"],
+        "cli_rebuild_error": summary["rebuild_error"],
+        "solves": est.info.get("solves"),
+        "width": geom.width,
+        "interval": list(study.interval),
+    }
 
 
 def _landmark_run(path: Path):
@@ -150,10 +164,11 @@ def _landmark_run(path: Path):
     from wingopt.inverse.margin import load_margin
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps
+
     for tps in sorted(path.parent.glob("*.tps")):
         try:
             find_record(read_tps(tps), path.name)
-        except ValueError:                      # no record for this image
+        except ValueError:  # no record for this image
             continue
         pts, _ = load_margin(path, LandmarkHinge(str(tps), (6, 12)))
         est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH)
@@ -162,23 +177,38 @@ def _landmark_run(path: Path):
 
 
 def table(results) -> list:
-    headers = (["image", "success", "status", "rebuild error %"] + list(STAGES) + ["total", "CLI"]
-               + ["landmark hinge (6, 12)"])
+    headers = (
+        ["image", "success", "status", "rebuild error %"]
+        + list(STAGES)
+        + ["total", "CLI"]
+        + ["landmark hinge (6, 12)"]
+    )
     rows = []
     for r in results:
         lm = r.get("landmark")
         lm_cell = "--" if lm is None else f"{lm[1]}, {100 * lm[2]:.2f} %"
-        rows.append([r["image"], r["success"], r["status"], f"{100 * r['rebuild_error']:.2f}"]
-                    + [f"{r['times'][s]:.2f}" for s in STAGES] + [f"{r['total']:.2f}", f"{r['cli']:.2f}",
-                                                                 lm_cell])
+        rows.append(
+            [r["image"], r["success"], r["status"], f"{100 * r['rebuild_error']:.2f}"]
+            + [f"{r['times'][s]:.2f}" for s in STAGES]
+            + [f"{r['total']:.2f}", f"{r['cli']:.2f}", lm_cell]
+        )
     if results:
         med = lambda v: statistics.median(v)  # noqa: E731
-        rows.append(["**median**", f"{sum(r['success'] for r in results)}/{len(results)}", "",
-                     f"{100 * med([r['rebuild_error'] for r in results]):.2f}"]
-                    + [f"{med([r['times'][s] for r in results]):.2f}" for s in STAGES]
-                    + [f"{med([r['total'] for r in results]):.2f}", f"{med([r['cli'] for r in results]):.2f}",
-                       f"{sum(bool(r['landmark'] and r['landmark'][0]) for r in results)}/"
-                       f"{sum(r['landmark'] is not None for r in results)} succeed"])
+        rows.append(
+            [
+                "**median**",
+                f"{sum(r['success'] for r in results)}/{len(results)}",
+                "",
+                f"{100 * med([r['rebuild_error'] for r in results]):.2f}",
+            ]
+            + [f"{med([r['times'][s] for r in results]):.2f}" for s in STAGES]
+            + [
+                f"{med([r['total'] for r in results]):.2f}",
+                f"{med([r['cli'] for r in results]):.2f}",
+                f"{sum(bool(r['landmark'] and r['landmark'][0]) for r in results)}/"
+                f"{sum(r['landmark'] is not None for r in results)} succeed",
+            ]
+        )
     return md_table(headers, rows)
 
 
@@ -188,11 +218,13 @@ def machine_reference() -> tuple:
     The pipeline is mostly Python-level and small-array work, so the first number is the
     one to scale this table's times by when comparing runs on different days or machines.
     """
+
     def loop():
         s = 0
         for i in range(3_000_000):
             s += i
         return s
+
     a = np.random.default_rng(0).random((300, 300))
     best = [np.inf, np.inf]
     for _ in range(3):
@@ -215,22 +247,49 @@ def run_study(images, workers: int) -> dict:
     this process for ``workers=1`` (its NLP caches cleared first).
     """
     from wingopt.batch import infer_many
+
     _clear_caches()
     with tempfile.TemporaryDirectory(prefix="wingopt-study-") as tmp:
         c = time.perf_counter()
         df = infer_many([str(p) for p in images], out=tmp, workers=workers, progress=False).wings
         wall = time.perf_counter() - c
         qc = sum(1 for _ in Path(tmp, "qc").glob("*.png"))
-    return {"workers": workers, "wings": len(df), "wall": wall, "per_wing": wall / max(len(df), 1),
-            "success": int(df["success"].sum()), "qc": qc,
-            "median_row_time": float(df["time"].median())}
+    return {
+        "workers": workers,
+        "wings": len(df),
+        "wall": wall,
+        "per_wing": wall / max(len(df), 1),
+        "success": int(df["success"].sum()),
+        "qc": qc,
+        "median_row_time": float(df["time"].median()),
+    }
 
 
 def study_table(studies) -> list:
-    rows = [[s["workers"], s["wings"], f"{s['success']}/{s['wings']}", s["qc"], f"{s['wall']:.1f}",
-             f"{s['per_wing']:.2f}", f"{s['median_row_time']:.2f}"] for s in studies]
-    return md_table(["workers", "wings", "success", "QC figures", "wall s (start-up included)",
-                     "**wall s per wing**", "median s per wing inside a worker"], rows)
+    rows = [
+        [
+            s["workers"],
+            s["wings"],
+            f"{s['success']}/{s['wings']}",
+            s["qc"],
+            f"{s['wall']:.1f}",
+            f"{s['per_wing']:.2f}",
+            f"{s['median_row_time']:.2f}",
+        ]
+        for s in studies
+    ]
+    return md_table(
+        [
+            "workers",
+            "wings",
+            "success",
+            "QC figures",
+            "wall s (start-up included)",
+            "**wall s per wing**",
+            "median s per wing inside a worker",
+        ],
+        rows,
+    )
 
 
 @limited
@@ -256,33 +315,58 @@ def main(argv=None) -> int:
                 print(f"{p.name}: error: {exc}", file=sys.stderr)
                 continue
             results.append(r)
-            print(f"{p.name}: {r['status']}, rebuild {100 * r['rebuild_error']:.2f}% L, "
-                  f"total {r['total']:.2f} s, CLI {r['cli']:.2f} s", file=sys.stderr, flush=True)
+            print(
+                f"{p.name}: {r['status']}, rebuild {100 * r['rebuild_error']:.2f}% L, "
+                f"total {r['total']:.2f} s, CLI {r['cli']:.2f} s",
+                file=sys.stderr,
+                flush=True,
+            )
     studies = [run_study(images, w) for w in (1, 2)]
     for st in studies:
-        print(f"study, {st['workers']} worker(s): {st['per_wing']:.2f} s per wing, "
-              f"{st['success']}/{st['wings']} succeed", file=sys.stderr, flush=True)
+        print(
+            f"study, {st['workers']} worker(s): {st['per_wing']:.2f} s per wing, "
+            f"{st['success']}/{st['wings']} succeed",
+            file=sys.stderr,
+            flush=True,
+        )
     import platform
-    md = (["# Inference pipeline timings", "",
-          f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
-          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}, "
-          f"1-minute load {load_start:.2f} at the start and {os.getloadavg()[0]:.2f} at the end; "
-          "wall seconds of one run per stage (see the module docstring).", "",
-          f"Machine reference, same run (to compare tables from different days): a pure-Python loop of "
-          f"3e6 additions {ref[0]:.2f} s, twenty 300 x 300 matrix products {ref[1]:.3f} s.", "",
-          "## A study: `wingopt batch` on the same images", "",
-          "Image -> kappa -> rebuild check -> pressure interval -> one QC figure per wing, no "
-          "bootstrap band (`infer_many(images, out=DIR, workers=W)`, what `wingopt batch IMAGES "
-          "--out DIR --workers W` runs). Wall seconds per wing include the workers' start-up and imports.", ""]
-          + study_table(studies)
-          + ["", "## One wing at a time: `wingopt infer IMAGE`, stage by stage", "",
-             "The full single-wing report: the 41-pressure tension study, three PNGs, CSVs and JSON.", ""]
-          + table(results))
+
+    md = (
+        [
+            "# Inference pipeline timings",
+            "",
+            f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
+            f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}, "
+            f"1-minute load {load_start:.2f} at the start and {os.getloadavg()[0]:.2f} at the end; "
+            "wall seconds of one run per stage (see the module docstring).",
+            "",
+            f"Machine reference, same run (to compare tables from different days): a pure-Python loop of "
+            f"3e6 additions {ref[0]:.2f} s, twenty 300 x 300 matrix products {ref[1]:.3f} s.",
+            "",
+            "## A study: `wingopt batch` on the same images",
+            "",
+            "Image -> kappa -> rebuild check -> pressure interval -> one QC figure per wing, no "
+            "bootstrap band (`infer_many(images, out=DIR, workers=W)`, what `wingopt batch IMAGES "
+            "--out DIR --workers W` runs). Wall seconds per wing include the workers' start-up and imports.",
+            "",
+        ]
+        + study_table(studies)
+        + [
+            "",
+            "## One wing at a time: `wingopt infer IMAGE`, stage by stage",
+            "",
+            "The full single-wing report: the 41-pressure tension study, three PNGs, CSVs and JSON.",
+            "",
+        ]
+        + table(results)
+    )
     text = "\n".join(md) + "\n"
     print(text)
     (HERE / "inference_results.md").write_text(text, encoding="utf-8")
     if os.environ.get("WINGOPT_BENCH_JSON"):
-        Path(os.environ["WINGOPT_BENCH_JSON"]).write_text(json.dumps(results, indent=1, default=float))
+        Path(os.environ["WINGOPT_BENCH_JSON"]).write_text(
+            json.dumps(results, indent=1, default=float)
+        )
     return 0
 
 

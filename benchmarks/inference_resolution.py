@@ -20,6 +20,7 @@ Run ``python benchmarks/inference_resolution.py`` (a few minutes).  For each N o
 
 It prints one markdown table and writes it to ``benchmarks/inference_resolution_results.md``.
 """
+
 from __future__ import annotations
 
 import os
@@ -52,12 +53,20 @@ def synthetic_cases():
     """(name, points, truth kappa callable, flip, metric) of the synthetic checks."""
     from wingopt import profiles
     from wingopt.inverse import synthetic_margin
+
     cases = []
     kf = profiles.asymmetric_bump()
     xy, _ = synthetic_margin(kf, points=1000)
     cases.append(("bump, noise 0", xy, kf, False, "max"))
-    cases.append(("bump, noise 1e-4", xy + 1e-4 * np.random.default_rng(3).standard_normal(xy.shape),
-                  kf, False, "max"))
+    cases.append(
+        (
+            "bump, noise 1e-4",
+            xy + 1e-4 * np.random.default_rng(3).standard_normal(xy.shape),
+            kf,
+            False,
+            "max",
+        )
+    )
     for contrast in (3.0, 10.0):
         k2 = profiles.contrast_profile(contrast)
         xy, _ = synthetic_margin(k2, points=1000)
@@ -83,6 +92,7 @@ def wing_inputs():
     from problems import wings_dir
     from wingopt.inverse.margin import load_margin
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
+
     folder = wings_dir()
     if not folder.is_dir():
         return []
@@ -95,6 +105,7 @@ def wing_inputs():
 
 def run_segments(N, cases, wings, band=0) -> dict:
     from wingopt.inverse import ShapeSpace, infer_stiffness
+
     opts = ShapeSpace(segments=N)
     rec = []
     for _name, pts, kf, flip, metric in cases:
@@ -108,10 +119,16 @@ def run_segments(N, cases, wings, band=0) -> dict:
         errs.append(float(est.rebuild_error))
         ok += bool(est.success)
         ests[name] = est
-    return {"N": N, "recovery": rec, "wings": len(wings), "ok": ok,
-            "max_rebuild": max(errs) if errs else float("nan"),
-            "median_time": statistics.median(times) if times else float("nan"),
-            "sum_time": sum(times), "estimates": ests}
+    return {
+        "N": N,
+        "recovery": rec,
+        "wings": len(wings),
+        "ok": ok,
+        "max_rebuild": max(errs) if errs else float("nan"),
+        "median_time": statistics.median(times) if times else float("nan"),
+        "sum_time": sum(times),
+        "estimates": ests,
+    }
 
 
 def convergence_rows(results):
@@ -141,9 +158,16 @@ def convergence_rows(results):
         pooled["identified"].append(ident)
         if name.startswith("drosophila"):
             pooled["drosophila_identified"].append(ident)
-        rows.append(row + [f"{np.median(change):.3f}", f"{np.median(ea.width[c]):.2f}",
-                           f"{100 * ina.mean():.0f} / {100 * inb.mean():.0f}", f"{100 * ident:.0f}",
-                           f"{ea.time:.1f}"])
+        rows.append(
+            row
+            + [
+                f"{np.median(change):.3f}",
+                f"{np.median(ea.width[c]):.2f}",
+                f"{100 * ina.mean():.0f} / {100 * inb.mean():.0f}",
+                f"{100 * ident:.0f}",
+                f"{ea.time:.1f}",
+            ]
+        )
     return rows, pooled
 
 
@@ -157,38 +181,73 @@ def main(argv=None) -> int:
     for N in SEGMENTS:
         r = run_segments(N, cases, wings, band="envelope" if N in ENVELOPE_SEGMENTS else 0)
         results.append(r)
-        print(f"N = {N}: wings {r['ok']}/{r['wings']}, median {r['median_time']:.2f} s, recovery "
-              + ", ".join(f"{100 * e:.1f}%" for e, _ in r["recovery"]), file=sys.stderr, flush=True)
-    heads = (["segments N"] + [f"{c[0]} ({'max' if c[4] == 'max' else 'L2'} error %)" for c in cases]
-             + ["real wings within 2 % of L", "largest rebuild distance % L", "median s per wing",
-                "s, all wings"])
+        print(
+            f"N = {N}: wings {r['ok']}/{r['wings']}, median {r['median_time']:.2f} s, recovery "
+            + ", ".join(f"{100 * e:.1f}%" for e, _ in r["recovery"]),
+            file=sys.stderr,
+            flush=True,
+        )
+    heads = (
+        ["segments N"]
+        + [f"{c[0]} ({'max' if c[4] == 'max' else 'L2'} error %)" for c in cases]
+        + [
+            "real wings within 2 % of L",
+            "largest rebuild distance % L",
+            "median s per wing",
+            "s, all wings",
+        ]
+    )
     rows = []
     for r in results:
         band = " (with envelope)" if r["N"] in ENVELOPE_SEGMENTS else ""
-        rows.append([f"{r['N']}{band}"] + [f"{100 * e:.2f}" + ("" if s else " (failed)") for e, s in r["recovery"]]
-                    + [f"{r['ok']}/{r['wings']}", f"{100 * r['max_rebuild']:.2f}", f"{r['median_time']:.2f}",
-                       f"{r['sum_time']:.1f}"])
+        rows.append(
+            [f"{r['N']}{band}"]
+            + [f"{100 * e:.2f}" + ("" if s else " (failed)") for e, s in r["recovery"]]
+            + [
+                f"{r['ok']}/{r['wings']}",
+                f"{100 * r['max_rebuild']:.2f}",
+                f"{r['median_time']:.2f}",
+                f"{r['sum_time']:.1f}",
+            ]
+        )
     n1, n2 = ENVELOPE_SEGMENTS
     conv, pooled = convergence_rows(results)
-    cheads = (["wing"] + [f"N = {r['N']} vs {results[-1]['N']}: median / max abs d log10 kappa"
-                          for r in results[:-1]]
-              + [f"K_l change {n1} vs {n2} (median, decades)", f"envelope width at {n1} (median, decades)",
-                 f"% stretches: {n2} in envelope({n1}) / {n1} in envelope({n2})", f"% s identified at {n1}",
-                 f"envelope s at {n1}"])
+    cheads = (
+        ["wing"]
+        + [
+            f"N = {r['N']} vs {results[-1]['N']}: median / max abs d log10 kappa"
+            for r in results[:-1]
+        ]
+        + [
+            f"K_l change {n1} vs {n2} (median, decades)",
+            f"envelope width at {n1} (median, decades)",
+            f"% stretches: {n2} in envelope({n1}) / {n1} in envelope({n2})",
+            f"% s identified at {n1}",
+            f"envelope s at {n1}",
+        ]
+    )
     inside = 100 * float(np.mean(pooled["inside"])) if pooled["inside"] else float("nan")
     droso = pooled["drosophila_identified"]
-    md = ["# Resolution trade of the default inference method (`ShapeSpace(segments=N)`)", "",
-          f"One run; 1-minute load {load0:.2f} at the start and {os.getloadavg()[0]:.2f} at the end. "
-          "Contracts: 2 % (noise 0) and 8 % (noise 1e-4) largest error, 8 % relative L2 for the "
-          "contrast profiles; real wings within 2 % of L. Times are whole `infer_stiffness` calls "
-          "(smoothing, fit, rebuild; the envelope where marked).", ""] + md_table(heads, rows)
-    md += ["", "## Convergence in N (kappa on s in [0.1, 0.9]; envelopes at l = 0.1 L, stretches inside [0.1, 0.9])",
-           "",
-           f"Pooled over the wings, the estimate at one resolution lies inside the other's envelope on "
-           f"{inside:.1f} % of the stretches; the median share of s identified is "
-           f"{100 * statistics.median(droso) if droso else float('nan'):.0f} % on the Drosophila photographs "
-           f"({100 * statistics.median(pooled['identified']) if pooled['identified'] else float('nan'):.0f} % "
-           "over all wings).", ""] + md_table(cheads, conv)
+    md = [
+        "# Resolution trade of the default inference method (`ShapeSpace(segments=N)`)",
+        "",
+        f"One run; 1-minute load {load0:.2f} at the start and {os.getloadavg()[0]:.2f} at the end. "
+        "Contracts: 2 % (noise 0) and 8 % (noise 1e-4) largest error, 8 % relative L2 for the "
+        "contrast profiles; real wings within 2 % of L. Times are whole `infer_stiffness` calls "
+        "(smoothing, fit, rebuild; the envelope where marked).",
+        "",
+    ] + md_table(heads, rows)
+    md += [
+        "",
+        "## Convergence in N (kappa on s in [0.1, 0.9]; envelopes at l = 0.1 L, stretches inside [0.1, 0.9])",
+        "",
+        f"Pooled over the wings, the estimate at one resolution lies inside the other's envelope on "
+        f"{inside:.1f} % of the stretches; the median share of s identified is "
+        f"{100 * statistics.median(droso) if droso else float('nan'):.0f} % on the Drosophila photographs "
+        f"({100 * statistics.median(pooled['identified']) if pooled['identified'] else float('nan'):.0f} % "
+        "over all wings).",
+        "",
+    ] + md_table(cheads, conv)
     publish(md, HERE / "inference_resolution_results.md")
     return 0
 

@@ -7,6 +7,7 @@ fixed wall-clock budget.
 
 Run: ``python -m benchmarks.vertex [--cells 2107] [--dynamics-seconds 60]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,6 +38,7 @@ def main(argv=None) -> int:
     ap.add_argument("--evals", type=int, default=300)
     a = ap.parse_args(argv)
     from problems.fig10_hybrid import cases
+
     rows = []
     t0 = time.perf_counter()
     tissue = build_tissue(elastica_outline(90.0), cells=a.cells)
@@ -55,17 +57,30 @@ def main(argv=None) -> int:
     for key, label, stiff in cases():
         kk = margin_stiffness(tissue, stiff, scale=scale)
         r = relax_ipopt(tissue, None, kk, tol=1e-6, progress=False)
-        rows.append((f"IPOPT+T1 to equilibrium ({key}) {label}", f"{r.wall_time:.1f} s",
-                     f"{r.reason}, max|F| {r.max_force:.1e}, {r.n_t1} T1, {r.nit} it"))
+        rows.append(
+            (
+                f"IPOPT+T1 to equilibrium ({key}) {label}",
+                f"{r.wall_time:.1f} s",
+                f"{r.reason}, max|F| {r.max_force:.1e}, {r.n_t1} T1, {r.nit} it",
+            )
+        )
     kk = margin_stiffness(tissue, cases()[0][2], scale=scale)
-    r = relax_dynamics(tissue, None, kk, tol=1e-6, time_limit=a.dynamics_seconds, max_steps=10 ** 9,
-                       progress=False)
-    rows.append((f"dynamics (a), {a.dynamics_seconds:g} s budget", f"{r.wall_time:.1f} s",
-                 f"{r.reason}, {r.nit} steps, max|F| {r.history['max_force'][0]:.1e} -> "
-                 f"{r.max_force:.1e}, {r.n_t1} T1"))
+    r = relax_dynamics(
+        tissue, None, kk, tol=1e-6, time_limit=a.dynamics_seconds, max_steps=10**9, progress=False
+    )
+    rows.append(
+        (
+            f"dynamics (a), {a.dynamics_seconds:g} s budget",
+            f"{r.wall_time:.1f} s",
+            f"{r.reason}, {r.nit} steps, max|F| {r.history['max_force'][0]:.1e} -> "
+            f"{r.max_force:.1e}, {r.n_t1} T1",
+        )
+    )
     w = max(len(x[0]) for x in rows)
-    print(f"hybrid vertex model, {a.cells} cells, {tissue.n_vertices} vertices, "
-          f"{tissue.margin.size} margin vertices, {os.cpu_count()} CPUs")
+    print(
+        f"hybrid vertex model, {a.cells} cells, {tissue.n_vertices} vertices, "
+        f"{tissue.margin.size} margin vertices, {os.cpu_count()} CPUs"
+    )
     for name, val, note in rows:
         print(f"{name:<{w}}  {val:>16}  {note}")
     return 0

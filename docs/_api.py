@@ -8,6 +8,7 @@ resolves to that page (:func:`resolve_alias`); a reference to a name that exists
 but has no page renders as plain code; a reference to a name that does not exist stays a
 nitpicky warning, so stale names fail the build.
 """
+
 from __future__ import annotations
 
 import builtins
@@ -56,7 +57,7 @@ MODULES = [
     ("wingopt.cli", "Command line"),
 ]
 
-_canonical: dict[int, str] = {}     # id(object) -> documented full name
+_canonical: dict[int, str] = {}  # id(object) -> documented full name
 
 
 def _key(obj) -> int:
@@ -64,8 +65,9 @@ def _key(obj) -> int:
 
 
 def _documentable(obj) -> bool:
-    return inspect.isclass(obj) or inspect.isfunction(obj) or inspect.isbuiltin(obj) \
-        or callable(obj)
+    return (
+        inspect.isclass(obj) or inspect.isfunction(obj) or inspect.isbuiltin(obj) or callable(obj)
+    )
 
 
 def write_pages(out: Path) -> None:
@@ -91,9 +93,16 @@ def write_pages(out: Path) -> None:
             else:
                 _canonical[_key(obj)] = full
                 own.append(name)
-        lines = [f"``{modname}``: {title}", "=" * (len(modname) + len(title) + 6), "",
-                 f".. automodule:: {modname}", "   :no-members:", "",
-                 f".. currentmodule:: {modname}", ""]
+        lines = [
+            f"``{modname}``: {title}",
+            "=" * (len(modname) + len(title) + 6),
+            "",
+            f".. automodule:: {modname}",
+            "   :no-members:",
+            "",
+            f".. currentmodule:: {modname}",
+            "",
+        ]
         if own:
             lines += [".. autosummary::", "   :toctree: generated", "   :nosignatures:", ""]
             lines += [f"   {n}" for n in own] + [""]
@@ -104,14 +113,22 @@ def write_pages(out: Path) -> None:
         if elsewhere or submodules:
             lines += [".. rubric:: Also exported here", ""]
             lines += [f"- :py:obj:`{n}`" for n in elsewhere]
-            lines += [f"- :py:mod:`{m}`" if m in documented_modules else f"- ``{m}``"
-                      for m in submodules]
+            lines += [
+                f"- :py:mod:`{m}`" if m in documented_modules else f"- ``{m}``" for m in submodules
+            ]
             lines.append("")
         pages[modname] = "\n".join(lines)
-    index = ["API reference", "=============", "",
-             "One page per module; every object is documented once, under its most public",
-             "name (``wingopt.solve``, not ``wingopt.forward.solve.solve``).", "",
-             ".. toctree::", "   :maxdepth: 1", ""]
+    index = [
+        "API reference",
+        "=============",
+        "",
+        "One page per module; every object is documented once, under its most public",
+        "name (``wingopt.solve``, not ``wingopt.forward.solve.solve``).",
+        "",
+        ".. toctree::",
+        "   :maxdepth: 1",
+        "",
+    ]
     index += [f"   {m}" for m, _ in MODULES]
     pages["index"] = "\n".join(index) + "\n"
     for name, text in pages.items():
@@ -139,8 +156,10 @@ def _lookup(target: str):
                 obj = getattr(obj, attr)
             except AttributeError as exc:
                 # a dataclass or NamedTuple field without a class-level default
-                fields = {*getattr(obj, "__dataclass_fields__", ()),
-                          *getattr(obj, "__annotations__", ())}
+                fields = {
+                    *getattr(obj, "__dataclass_fields__", ()),
+                    *getattr(obj, "__annotations__", ()),
+                }
                 if inspect.isclass(obj) and attr in fields and attr == parts[-1]:
                     return (obj, attr)
                 raise LookupError(target) from exc
@@ -168,7 +187,7 @@ def resolve_alias(app, env, node, contnode):
             ref = py.resolve_xref(env, node["refdoc"], app.builder, "obj", full, node, contnode)
             if ref is not None:
                 return ref
-        return contnode        # exists, has no page of its own: plain code, no link
+        return contnode  # exists, has no page of its own: plain code, no link
     return None
 
 
@@ -192,7 +211,7 @@ def _source_contexts(node) -> list[str]:
 def escape_bars(app, what, name, obj, options, lines) -> None:
     """``autodoc-process-docstring``: a ``|`` in a docstring is an absolute value, not a
     reST substitution (the docstrings are plain text first); table rows are left alone."""
-    literal = None          # indentation of the line that opened a literal block (::)
+    literal = None  # indentation of the line that opened a literal block (::)
     for i, line in enumerate(lines):
         indent = len(line) - len(line.lstrip())
         if literal is not None and line.strip() and indent <= literal:
@@ -204,8 +223,7 @@ def escape_bars(app, what, name, obj, options, lines) -> None:
             continue
         if "|" in line and not line.lstrip().startswith(("|", "+")):
             parts = _CODE.split(line)
-            lines[i] = "".join(p if j % 2 else p.replace("|", "\\|")
-                               for j, p in enumerate(parts))
+            lines[i] = "".join(p if j % 2 else p.replace("|", "\\|") for j, p in enumerate(parts))
 
 
 _CODE = re.compile(r"(``.*?``|`[^`]*`)")

@@ -9,6 +9,7 @@ committed under ``docs/figures`` (``bash tools/docs.sh --reproduce`` regenerates
 and the notebooks are rendered with the outputs they were saved with (CI executes them
 separately).
 """
+
 from __future__ import annotations
 
 import json
@@ -46,9 +47,18 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
-exclude_patterns = ["_build", "_problems", "notebooks_intro.md", "gallery.md", "figures/**/*.md", "**.ipynb_checkpoints",
-                    "auto_problems/*.ipynb", "auto_problems/*.py", "auto_problems/*.zip",
-                    "auto_problems/*.json"]
+exclude_patterns = [
+    "_build",
+    "_problems",
+    "notebooks_intro.md",
+    "gallery.md",
+    "figures/**/*.md",
+    "**.ipynb_checkpoints",
+    "auto_problems/*.ipynb",
+    "auto_problems/*.py",
+    "auto_problems/*.zip",
+    "auto_problems/*.json",
+]
 templates_path = ["_templates"]
 html_static_path: list[str] = []
 
@@ -57,8 +67,11 @@ nitpicky = True
 default_role = None
 # Plain-language types in numpydoc parameter lists are not objects to link.
 nitpick_ignore_regex = [
-    ("py:class", r"(array[_-]like|array|ndarray of .*|optional|callable|path-like|"
-                 r"file-like|scalar|sequence of .*|iterable of .*|mapping|default .*)"),
+    (
+        "py:class",
+        r"(array[_-]like|array|ndarray of .*|optional|callable|path-like|"
+        r"file-like|scalar|sequence of .*|iterable of .*|mapping|default .*)",
+    ),
 ]
 
 
@@ -82,7 +95,7 @@ numpydoc_validation_checks: set[str] = set()
 # -- MyST, notebooks ---------------------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
-nb_execution_mode = "off"          # CI executes notebooks/*.ipynb separately
+nb_execution_mode = "off"  # CI executes notebooks/*.ipynb separately
 nb_merge_streams = True
 
 # The notebooks live at the top of the repository (notebooks/*.ipynb); the site renders copies.
@@ -100,12 +113,19 @@ def _stage_notebooks() -> None:
         data = json.loads(nb.read_text())
         meta = data.setdefault("metadata", {})
         meta.setdefault("language_info", {"name": "python"})
-        meta.setdefault("kernelspec", {"name": "python3", "display_name": "Python 3",
-                                       "language": "python"})
+        meta.setdefault(
+            "kernelspec", {"name": "python3", "display_name": "Python 3", "language": "python"}
+        )
         (NB_STAGE / nb.name).write_text(json.dumps(data, indent=1))
     intro = (DOCS / "notebooks_intro.md").read_text().strip()
-    lines = ["# Notebooks", "", intro, "",
-             "The site shows each notebook with the outputs it was saved with; it runs none.", ""]
+    lines = [
+        "# Notebooks",
+        "",
+        intro,
+        "",
+        "The site shows each notebook with the outputs it was saved with; it runs none.",
+        "",
+    ]
     if books:
         lines += ["```{toctree}", ":maxdepth: 1", ""] + [nb.stem for nb in books] + ["```", ""]
     else:
@@ -145,7 +165,8 @@ def _stage_problems() -> None:
         "output folder (``docs/figures`` keeps only the PNGs). Units are nondimensional: L = 1,\n"
         "F = 1, kappa means kappa/(F L^2). Scene files in ``problems/scenes/`` declare a problem\n"
         "without Python; copy one and run\n"
-        "``wingopt solve problems/scenes/two_bump_wing.toml --out out/mywing``.\n")
+        "``wingopt solve problems/scenes/two_bump_wing.toml --out out/mywing``.\n"
+    )
     captions = tomllib.loads((DOCS / "gallery_captions.toml").read_text())
     wanted = set()
     for src in sorted(PROBLEMS.glob("*.py")):
@@ -161,8 +182,11 @@ def _stage_problems() -> None:
         figs = sorted((FIGURES / src.stem).glob("*.png"))
         body = [title, "=" * len(title), "", _api.escape_bars_text(rest.strip()), ""]
         for fig in figs:
-            body += [f".. image:: /figures/{src.stem}/{fig.name}",
-                     f"   :alt: {src.stem}: {fig.stem}", ""]
+            body += [
+                f".. image:: /figures/{src.stem}/{fig.name}",
+                f"   :alt: {src.stem}: {fig.stem}",
+                "",
+            ]
             caption = captions.get(src.stem, {}).get(fig.stem)
             if caption:
                 body += [_api.escape_bars_text(_rst_code(caption)), ""]
@@ -171,7 +195,7 @@ def _stage_problems() -> None:
         new = '"""' + "\n".join(body[:-1] if figs else body).rstrip() + '\n"""'
         if figs:
             new += "\n" + body[-1]
-        out = text[: m.start(2)] + new + text[m.end():]
+        out = text[: m.start(2)] + new + text[m.end() :]
         dest = STAGE / f"plot_{src.name}"
         wanted.add(dest.name)
         if not dest.exists() or dest.read_text() != out:
@@ -186,7 +210,7 @@ _stage_problems()
 sphinx_gallery_conf = {
     "examples_dirs": [str(STAGE)],
     "gallery_dirs": ["auto_problems"],
-    "filename_pattern": r"^$",           # execute none: the figures are the committed PNGs
+    "filename_pattern": r"^$",  # execute none: the figures are the committed PNGs
     "plot_gallery": False,
     "download_all_examples": False,
     "within_subsection_order": "FileNameSortKey",

@@ -6,6 +6,7 @@ Contents: the command-line skeleton (``run_main``, ``say``), CSV writing, shape
 measurements the tests assert (inflections, tip, bulge, mirror error), and the
 independent references they compare against (from :mod:`wingopt.references`).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,10 +47,12 @@ def wings_dir() -> Path:
 def parser(name: str, doc: str, segments: int) -> argparse.ArgumentParser:
     """The common ``--out`` / ``--segments`` / ``--quiet`` parser of a problem script."""
     p = argparse.ArgumentParser(prog=name, description=(doc or "").strip().splitlines()[0])
-    p.add_argument("--out", default=str(Path("out") / name),
-                   help=f"output folder (default out/{name})")
-    p.add_argument("--segments", type=int, default=segments,
-                   help=f"segments per solve (default {segments})")
+    p.add_argument(
+        "--out", default=str(Path("out") / name), help=f"output folder (default out/{name})"
+    )
+    p.add_argument(
+        "--segments", type=int, default=segments, help=f"segments per solve (default {segments})"
+    )
     p.add_argument("--progress", action="store_true", help="show a progress bar for series")
     return p
 
@@ -73,11 +76,13 @@ def run_main(name: str, doc: str, segments: int, argv, run, save, plot, report=N
     res = run(args)
     if isinstance(res, dict) and res.get("skipped"):
         reason = res.get("skip_reason") or NEED_IMAGES
-        sys.stderr.write(f"{name}: skipped: {reason} ({res['skipped']}); the README's "
-                         "'Wing images' section says where to get them\n")
+        sys.stderr.write(
+            f"{name}: skipped: {reason} ({res['skipped']}); the README's "
+            "'Wing images' section says where to get them\n"
+        )
         raise Skipped(reason, res["skipped"])
     paths = save(res, args.out) + [plot(res, args.out)]
-    for line in (report(res) if report else []):
+    for line in report(res) if report else []:
         say(line)
     say(f"{name}: wrote {', '.join(str(p) for p in paths)}")
     return 0
@@ -138,11 +143,17 @@ def symlog_ticks(ax, linthresh: float) -> None:
     top = int(np.ceil(np.log10(max(abs(lo), abs(hi), 10.0 * linthresh))))
     step = max(1, int(np.ceil((top - kmin) / 4)))
     ks = list(range(kmin + step, top + 1, step)) or [top]
-    ticks = [-(10.0 ** k) for k in reversed(ks)] + [0.0] + [10.0 ** k for k in ks]
+    ticks = [-(10.0**k) for k in reversed(ks)] + [0.0] + [10.0**k for k in ks]
     ticks = [v for v in ticks if lo <= v <= hi]
     ax.yaxis.set_major_locator(FixedLocator(ticks))
-    ax.yaxis.set_major_formatter(FixedFormatter(
-        ["0" if v == 0 else f"${'-' if v < 0 else ''}10^{{{int(round(np.log10(abs(v))))}}}$" for v in ticks]))
+    ax.yaxis.set_major_formatter(
+        FixedFormatter(
+            [
+                "0" if v == 0 else f"${'-' if v < 0 else ''}10^{{{int(round(np.log10(abs(v))))}}}$"
+                for v in ticks
+            ]
+        )
+    )
     ax.yaxis.set_minor_locator(NullLocator())
     ax.set_ylim(lo, hi)
 
@@ -235,18 +246,32 @@ def posterior_bulge(shape, after_s: float) -> dict:
     c = np.abs(curvature(shape))
     sm = 0.5 * (shape.s[1:] + shape.s[:-1])
     L = shape.s[-1]
-    best = {"s": float("nan"), "curvature": 0.0, "prominence": 0.0, "x": float("nan"),
-            "y": float("nan")}
+    best = {
+        "s": float("nan"),
+        "curvature": 0.0,
+        "prominence": 0.0,
+        "x": float("nan"),
+        "y": float("nan"),
+    }
     i_tip = min(tip(shape)["index"], c.size - 1)
     inner = np.arange(1, c.size - 1)
-    peaks = inner[(c[inner] > c[inner - 1]) & (c[inner] >= c[inner + 1])
-                  & (sm[inner] > after_s * L) & (inner > i_tip)]
+    peaks = inner[
+        (c[inner] > c[inner - 1])
+        & (c[inner] >= c[inner + 1])
+        & (sm[inner] > after_s * L)
+        & (inner > i_tip)
+    ]
     for i in peaks:
-        prom = float(c[i] - np.min(c[i_tip:i + 1]))
+        prom = float(c[i] - np.min(c[i_tip : i + 1]))
         if prom > best["prominence"]:
             xm, ym = 0.5 * (shape.x[i] + shape.x[i + 1]), 0.5 * (shape.y[i] + shape.y[i + 1])
-            best = {"s": float(sm[i]), "curvature": float(c[i]), "prominence": prom,
-                    "x": float(xm), "y": float(ym)}
+            best = {
+                "s": float(sm[i]),
+                "curvature": float(c[i]),
+                "prominence": prom,
+                "x": float(xm),
+                "y": float(ym),
+            }
     return best
 
 
@@ -298,8 +323,16 @@ def elliptic(force_ratio: float, n: int = 401) -> dict:
     """
     if not force_ratio > 1.0:
         raise ValueError(f"force_ratio must be > 1 (above buckling), got {force_ratio}")
-    kappa = 1.0 / np.pi ** 2
+    kappa = 1.0 / np.pi**2
     phi0 = elliptic_alpha_for_force(force_ratio, kappa)
     sol = elliptic_uniform(phi0, kappa=kappa, n=n)
-    return {"m": float(sol.m), "phi0": float(phi0), "chord": float(sol.chord), "y_max": float(sol.y_max),
-            "s": sol.s, "x": sol.x, "y": sol.y, "source": "wingopt.references.elliptic_uniform"}
+    return {
+        "m": float(sol.m),
+        "phi0": float(phi0),
+        "chord": float(sol.chord),
+        "y_max": float(sol.y_max),
+        "s": sol.s,
+        "x": sol.x,
+        "y": sol.y,
+        "source": "wingopt.references.elliptic_uniform",
+    }

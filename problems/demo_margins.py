@@ -3,6 +3,7 @@
 ``python -m problems.demo_margins [--out DIR]`` writes ``demo_margins.png`` and
 ``demo_equilibria.png`` (also run by ``wingopt reproduce``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,8 +43,13 @@ def plot(result: dict, out: Path) -> list[Path]:
     paths = []
     fig, (ax, axk) = pt.subplots(1, 2, figsize=(10, 4.9))
     for name, sh in result["shapes"].items():
-        line, = ax.plot(sh.x, sh.y, lw=2, label=f"{name} ({sh.branch}, {'stable' if sh.stable else 'unstable'}"
-                        + (", crosses itself)" if sh.self_intersecting else ")"))
+        (line,) = ax.plot(
+            sh.x,
+            sh.y,
+            lw=2,
+            label=f"{name} ({sh.branch}, {'stable' if sh.stable else 'unstable'}"
+            + (", crosses itself)" if sh.self_intersecting else ")"),
+        )
         axk.plot(sh.s, sh.kappa, color=line.get_color())
     ax.axhline(0, color="k", lw=0.8)
     ax.set_aspect("equal")
@@ -51,7 +57,9 @@ def plot(result: dict, out: Path) -> list[Path]:
     ax.set_ylabel("y / L")
     ax.set_title("Stable wing margins at F = 1 (pinned-pinned)")
     # under both panels (inside, it covered the margins); the colours are shared
-    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.legend(
+        *ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8, frameon=False
+    )
     axk.set_xlabel("s / L")
     axk.set_ylabel("kappa / (F L^2)")
     axk.set_title("Stiffness profiles")
@@ -67,11 +75,17 @@ def plot(result: dict, out: Path) -> list[Path]:
         a.set_aspect("equal")
         a.set_xlim(-1.05, 1.05)
         a.set_ylim(-0.6, 0.6)
-        a.set_title(f"{sh.branch}\n{'stable' if sh.stable else f'{sh.unstable_directions} unstable dir.'}\n"
-                    f"action {sh.action:.3f}", fontsize=8)
+        a.set_title(
+            f"{sh.branch}\n{'stable' if sh.stable else f'{sh.unstable_directions} unstable dir.'}\n"
+            f"action {sh.action:.3f}",
+            fontsize=8,
+        )
         a.set_xticks([])
         a.set_yticks([])
-    fig.suptitle("All equilibria of one profile (two bumps, c = 2) at F = 1: blue stable, red saddle", fontsize=9)
+    fig.suptitle(
+        "All equilibria of one profile (two bumps, c = 2) at F = 1: blue stable, red saddle",
+        fontsize=9,
+    )
     fig.tight_layout()
     paths.append(out / "demo_equilibria.png")
     fig.savefig(paths[-1], dpi=120)
@@ -79,7 +93,9 @@ def plot(result: dict, out: Path) -> list[Path]:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m problems.demo_margins", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m problems.demo_margins", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     parser.add_argument("--segments", type=int, default=300, help="segments per margin")
     args = parser.parse_args(argv)

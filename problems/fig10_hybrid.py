@@ -33,6 +33,7 @@ force comes out of the solve.
 
 Run: ``python -m problems.fig10_hybrid --out out/fig10 [--cells 2107]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -68,9 +69,11 @@ def cases() -> list[tuple[str, str, Stiffness]]:
     """The three stiffness profiles of Fig. 10: ``(key, label, Stiffness)``."""
     sym = profiles.fig5_symmetric()
     kbar = float(np.mean(sym(np.linspace(0.0, 1.0, 2001))))
-    return [("a", "uniform", Stiffness.constant(kbar)),
-            ("b", "symmetric (Fig. 5a2)", sym),
-            ("c", "shifted (Fig. 5b2)", profiles.fig5_shifted())]
+    return [
+        ("a", "uniform", Stiffness.constant(kbar)),
+        ("b", "symmetric (Fig. 5a2)", sym),
+        ("c", "shifted (Fig. 5b2)", profiles.fig5_shifted()),
+    ]
 
 
 def normalise(points: np.ndarray, n: int = 201) -> np.ndarray:
@@ -94,7 +97,7 @@ def shape_distance(a: np.ndarray, b: np.ndarray, window=(0.0, 1.0)) -> tuple[flo
     u = np.linspace(0.0, 1.0, a.shape[0])
     sel = (u >= window[0]) & (u <= window[1])
     d = np.linalg.norm(a[sel] - b[sel], axis=1)
-    return float(d.max()), float(np.sqrt(np.mean(d ** 2)))
+    return float(d.max()), float(np.sqrt(np.mean(d**2)))
 
 
 def curvature(points: np.ndarray, smooth: int = 5) -> tuple[np.ndarray, np.ndarray]:
@@ -140,9 +143,18 @@ def pure_margin(stiffness: Stiffness, chord: float):
     return sol, ("converged" if sol.success else "not converged") + (f": {msg}" if msg else "")
 
 
-def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: float = 1e-6,
-        t1_length: float = 0.05, lloyd_iterations: int = 40, params: VertexParameters | None = None,
-        compare_pure: bool = True, progress: bool = True) -> dict:
+def run(
+    cells: int = 2107,
+    *,
+    margin_force: float = 1.0,
+    seed: int = 0,
+    tol: float = 1e-6,
+    t1_length: float = 0.05,
+    lloyd_iterations: int = 40,
+    params: VertexParameters | None = None,
+    compare_pure: bool = True,
+    progress: bool = True,
+) -> dict:
     """Relax the three Fig. 10 cases and measure their shapes.
 
     Parameters
@@ -176,8 +188,9 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
     """
     params = VertexParameters() if params is None else params
     t0 = time.perf_counter()
-    tissue0 = build_tissue(elastica_outline(90.0), cells=cells, seed=seed,
-                           lloyd_iterations=lloyd_iterations)
+    tissue0 = build_tissue(
+        elastica_outline(90.0), cells=cells, seed=seed, lloyd_iterations=lloyd_iterations
+    )
     build_time = time.perf_counter() - t0
     m0 = tissue0.positions[tissue0.margin]
     L_ref = float(np.sum(np.linalg.norm(np.diff(m0, axis=0), axis=1)))
@@ -187,11 +200,25 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
         kappa = margin_stiffness(tissue0, stiff, scale=scale)
         res = relax_ipopt(tissue0, params, kappa, tol=tol, t1_length=t1_length, progress=progress)
         margin = res.tissue.positions[res.tissue.margin]
-        rec = dict(key=key, label=label, stiffness=stiff, tissue=res.tissue, kappa=kappa,
-                   margin=margin, shape=normalise(margin), status=res.reason,
-                   success=res.success, max_force=res.max_force, n_t1=res.n_t1,
-                   wall_time=res.wall_time, energy=res.energy, message=res.message,
-                   pure_shape=None, pure_status="not computed", pure_distance=(np.nan, np.nan))
+        rec = dict(
+            key=key,
+            label=label,
+            stiffness=stiff,
+            tissue=res.tissue,
+            kappa=kappa,
+            margin=margin,
+            shape=normalise(margin),
+            status=res.reason,
+            success=res.success,
+            max_force=res.max_force,
+            n_t1=res.n_t1,
+            wall_time=res.wall_time,
+            energy=res.energy,
+            message=res.message,
+            pure_shape=None,
+            pure_status="not computed",
+            pure_distance=(np.nan, np.nan),
+        )
         if compare_pure:
             chord = float(rec["shape"][-1, 0] - rec["shape"][0, 0])
             sol, why = pure_margin(stiff, chord)
@@ -200,14 +227,27 @@ def run(cells: int = 2107, *, margin_force: float = 1.0, seed: int = 0, tol: flo
                 ps = normalise(np.stack([np.asarray(sol.x), np.asarray(sol.y)], axis=1))
                 rec["pure_shape"] = ps
                 rec["pure_distance"] = shape_distance(rec["shape"], ps)
-        log.info("case %s: %s, max|F| = %.2e, %d T1s, %.1f s", key, res.reason, res.max_force,
-                 res.n_t1, res.wall_time)
+        log.info(
+            "case %s: %s, max|F| = %.2e, %d T1s, %.1f s",
+            key,
+            res.reason,
+            res.max_force,
+            res.n_t1,
+            res.wall_time,
+        )
         out.append(rec)
     by = {r["key"]: r for r in out}
-    return {"cases": out, "initial": tissue0, "cells": cells, "margin_force": margin_force,
-            "stiffness_scale": scale, "params": params, "build_time": build_time,
-            "distal_change": shape_distance(by["a"]["shape"], by["b"]["shape"], DISTAL),
-            "bulge_index": {r["key"]: bulge_index(r["margin"]) for r in out}}
+    return {
+        "cases": out,
+        "initial": tissue0,
+        "cells": cells,
+        "margin_force": margin_force,
+        "stiffness_scale": scale,
+        "params": params,
+        "build_time": build_time,
+        "distal_change": shape_distance(by["a"]["shape"], by["b"]["shape"], DISTAL),
+        "bulge_index": {r["key"]: bulge_index(r["margin"]) for r in out},
+    }
 
 
 def plot(result: dict, path: str) -> str:
@@ -230,8 +270,11 @@ def plot(result: dict, path: str) -> str:
         ax.add_collection(lc)
         ax.autoscale()
         ax.set_aspect("equal")
-        ax.set_title(f"({r['key']}) {r['label']}\n{r['status']}, max|F| = {r['max_force']:.1e}, "
-                     f"{r['n_t1']} T1s, {r['wall_time']:.0f} s", fontsize=9)
+        ax.set_title(
+            f"({r['key']}) {r['label']}\n{r['status']}, max|F| = {r['max_force']:.1e}, "
+            f"{r['n_t1']} T1s, {r['wall_time']:.0f} s",
+            fontsize=9,
+        )
         ax.set_xlabel(r"x / $\sqrt{A_0}$", fontsize=8)
         if j == 0:
             ax.set_ylabel(r"y / $\sqrt{A_0}$", fontsize=8)
@@ -241,37 +284,64 @@ def plot(result: dict, path: str) -> str:
     ax = fig.add_subplot(bottom[0])
     for r in cs:
         s = r["shape"]
-        ax.plot(s[:, 0], s[:, 1], color=colors[r["key"]], lw=2, label=f"({r['key']}) hybrid, {r['label']}")
+        ax.plot(
+            s[:, 0],
+            s[:, 1],
+            color=colors[r["key"]],
+            lw=2,
+            label=f"({r['key']}) hybrid, {r['label']}",
+        )
         if r["pure_shape"] is not None:
             p = r["pure_shape"]
-            ax.plot(p[:, 0], p[:, 1], color=colors[r["key"]], lw=1, ls="--",
-                    label=f"({r['key']}) pure margin, same chord: max dist {r['pure_distance'][0]:.2f}")
+            ax.plot(
+                p[:, 0],
+                p[:, 1],
+                color=colors[r["key"]],
+                lw=1,
+                ls="--",
+                label=f"({r['key']}) pure margin, same chord: max dist {r['pure_distance'][0]:.2f}",
+            )
     s0 = normalise(result["initial"].positions[result["initial"].margin])
     ax.plot(s0[:, 0], s0[:, 1], "k:", lw=1, label="initial outline")
     ax.set_aspect("equal")
     ax.axhline(0, color="0.6", lw=0.5)
     ax.set_xlabel("x / margin length", fontsize=8)
     ax.set_ylabel("y / margin length", fontsize=8)
-    ax.set_title("margins normalised to unit length (s = 0 hinge at origin, chord on y = 0); "
-                 f"distal change (a)-(b) = {result['distal_change'][0]:.3f}", fontsize=9)
+    ax.set_title(
+        "margins normalised to unit length (s = 0 hinge at origin, chord on y = 0); "
+        f"distal change (a)-(b) = {result['distal_change'][0]:.3f}",
+        fontsize=9,
+    )
     # in its own cell beside the axes (inside it would cover the margins)
     lax = fig.add_subplot(bottom[1])
     lax.axis("off")
-    lax.legend(*ax.get_legend_handles_labels(), fontsize=7.5, loc="center left", frameon=False,
-               borderaxespad=0)
+    lax.legend(
+        *ax.get_legend_handles_labels(),
+        fontsize=7.5,
+        loc="center left",
+        frameon=False,
+        borderaxespad=0,
+    )
     ax = fig.add_subplot(bottom[2])
     for r in cs:
         u, k = curvature(r["margin"])
-        ax.plot(u, k, color=colors[r["key"]], label=f"({r['key']}) bulge index "
-                f"{result['bulge_index'][r['key']]:.2f}")
+        ax.plot(
+            u,
+            k,
+            color=colors[r["key"]],
+            label=f"({r['key']}) bulge index {result['bulge_index'][r['key']]:.2f}",
+        )
     ax.axvspan(*BULGE, color="tab:green", alpha=0.1)
     ax.axvspan(*PEAK2, color="0.5", alpha=0.1)
     ax.set_xlabel("normalised arc length u (anterior s = 0 to posterior s = 1)", fontsize=8)
     ax.set_ylabel("curvature (turning per unit length)", fontsize=8)
     ax.legend(fontsize=7)
     ax.set_title("margin curvature; grey: second stiff peak, green: bulge window", fontsize=9)
-    fig.suptitle(f"Fig. 10 hybrid model: {result['cells']} cells, Farhadifar case I, "
-                 f"margin_force = {result['margin_force']:g}", fontsize=11)
+    fig.suptitle(
+        f"Fig. 10 hybrid model: {result['cells']} cells, Farhadifar case I, "
+        f"margin_force = {result['margin_force']:g}",
+        fontsize=11,
+    )
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path, dpi=110)
     return path
@@ -288,19 +358,46 @@ def write_csv(result: dict, folder: str) -> list[str]:
             m, k = r["margin"], r["kappa"]
             s = np.linspace(0, 1, m.shape[0])
             for i in range(m.shape[0]):
-                w.writerow([r["key"], i, f"{s[i]:.6f}", f"{m[i, 0]:.8g}", f"{m[i, 1]:.8g}", f"{k[i]:.8g}"])
+                w.writerow(
+                    [r["key"], i, f"{s[i]:.6f}", f"{m[i, 0]:.8g}", f"{m[i, 1]:.8g}", f"{k[i]:.8g}"]
+                )
     p2 = os.path.join(folder, "fig10_summary.csv")
     with open(p2, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["case", "label", "status", "max_force", "n_t1", "wall_time_s", "energy",
-                    "bulge_index", "distal_change_vs_a_max", "pure_distance_max", "pure_distance_rms",
-                    "pure_status"])
+        w.writerow(
+            [
+                "case",
+                "label",
+                "status",
+                "max_force",
+                "n_t1",
+                "wall_time_s",
+                "energy",
+                "bulge_index",
+                "distal_change_vs_a_max",
+                "pure_distance_max",
+                "pure_distance_rms",
+                "pure_status",
+            ]
+        )
         for r in result["cases"]:
             dc = result["distal_change"][0] if r["key"] == "b" else ""
-            w.writerow([r["key"], r["label"], r["status"], f"{r['max_force']:.3e}", r["n_t1"],
-                        f"{r['wall_time']:.2f}", f"{r['energy']:.10g}",
-                        f"{result['bulge_index'][r['key']]:.4f}", dc,
-                        f"{r['pure_distance'][0]:.4f}", f"{r['pure_distance'][1]:.4f}", r["pure_status"]])
+            w.writerow(
+                [
+                    r["key"],
+                    r["label"],
+                    r["status"],
+                    f"{r['max_force']:.3e}",
+                    r["n_t1"],
+                    f"{r['wall_time']:.2f}",
+                    f"{r['energy']:.10g}",
+                    f"{result['bulge_index'][r['key']]:.4f}",
+                    dc,
+                    f"{r['pure_distance'][0]:.4f}",
+                    f"{r['pure_distance'][1]:.4f}",
+                    r["pure_status"],
+                ]
+            )
     return [p1, p2]
 
 
@@ -314,16 +411,27 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress bars")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    res = run(a.cells, margin_force=a.margin_force, seed=a.seed, compare_pure=not a.no_pure,
-              progress=not a.quiet)
+    res = run(
+        a.cells,
+        margin_force=a.margin_force,
+        seed=a.seed,
+        compare_pure=not a.no_pure,
+        progress=not a.quiet,
+    )
     png = plot(res, os.path.join(a.out, "fig10_hybrid.png"))
     paths = write_csv(res, a.out)
-    say(f"{'case':5} {'status':10} {'max|F|':>9} {'T1':>4} {'time/s':>7} {'bulge':>6} {'pure dist':>9}")
+    say(
+        f"{'case':5} {'status':10} {'max|F|':>9} {'T1':>4} {'time/s':>7} {'bulge':>6} {'pure dist':>9}"
+    )
     for r in res["cases"]:
-        say(f"{r['key']:5} {r['status']:10} {r['max_force']:9.2e} {r['n_t1']:4d} {r['wall_time']:7.1f} "
-              f"{res['bulge_index'][r['key']]:6.2f} {r['pure_distance'][0]:9.3f}  {r['pure_status'][:60]}")
-    say(f"distal change (a) vs (b): max {res['distal_change'][0]:.4f}, rms {res['distal_change'][1]:.4f}"
-          " (unit margin length)")
+        say(
+            f"{r['key']:5} {r['status']:10} {r['max_force']:9.2e} {r['n_t1']:4d} {r['wall_time']:7.1f} "
+            f"{res['bulge_index'][r['key']]:6.2f} {r['pure_distance'][0]:9.3f}  {r['pure_status'][:60]}"
+        )
+    say(
+        f"distal change (a) vs (b): max {res['distal_change'][0]:.4f}, rms {res['distal_change'][1]:.4f}"
+        " (unit margin length)"
+    )
     say(" ".join(["wrote", str(png), *map(str, paths)]))
     return 0
 

@@ -4,6 +4,7 @@ kappa = 1/pi^2 (so F_cr = pi^2 kappa = 1 and F is F/F_cr).  Every solution is
 overlaid with the elliptic closed form: x(L) = 2E(m)/K(m) - 1,
 y_max = sqrt(m)/K(m), F/F_cr = (2K(m)/pi)^2, m = sin^2(phi0/2).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -37,18 +38,28 @@ def run(segments: int = SEGMENTS, force_ratios=FORCE_RATIOS, progress: bool = Fa
         ``series`` (wingopt.Series), ``exact`` (list of closed-form dicts) and
         ``rows`` (table of F, chord and height, numerical against exact).
     """
-    kappa = wingopt.Stiffness.constant(1.0 / np.pi ** 2)
+    kappa = wingopt.Stiffness.constant(1.0 / np.pi**2)
     scene = wingopt.Scene(stiffness=kappa, force=float(force_ratios[0]))
-    ser = wingopt.series(scene, "force", np.asarray(force_ratios, float), segments=segments,
-                         progress=progress)
+    ser = wingopt.series(
+        scene, "force", np.asarray(force_ratios, float), segments=segments, progress=progress
+    )
     exact = [pt.elliptic(f) for f in force_ratios]
     rows = []
     for f, sh, ex in zip(force_ratios, ser.shapes, exact):
-        rows.append({"force_ratio": float(f), "chord": sh.chord, "chord_exact": ex["chord"],
-                     "y_max": sh.max_height, "y_max_exact": ex["y_max"],
-                     "phi0_deg": float(np.degrees(sh.phi[0])), "phi0_exact_deg": float(np.degrees(ex["phi0"])),
-                     "shape_error": float(np.max(np.hypot(*_difference(sh, ex)))),
-                     "branch": sh.branch, "stable": sh.stable})
+        rows.append(
+            {
+                "force_ratio": float(f),
+                "chord": sh.chord,
+                "chord_exact": ex["chord"],
+                "y_max": sh.max_height,
+                "y_max_exact": ex["y_max"],
+                "phi0_deg": float(np.degrees(sh.phi[0])),
+                "phi0_exact_deg": float(np.degrees(ex["phi0"])),
+                "shape_error": float(np.max(np.hypot(*_difference(sh, ex)))),
+                "branch": sh.branch,
+                "stable": sh.stable,
+            }
+        )
     return {"series": ser, "exact": exact, "rows": rows, "segments": segments}
 
 
@@ -62,9 +73,12 @@ def _difference(sh, ex):
 def save(result: dict, out) -> list[Path]:
     out = pt.out_dir(out)
     ser = result["series"]
-    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", ser.shapes,
-                                {"force_ratio": [float(v) for v in ser.values]}),
-            pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"])]
+    return [
+        pt.write_shapes_csv(
+            out / f"{NAME}_shapes.csv", ser.shapes, {"force_ratio": [float(v) for v in ser.values]}
+        ),
+        pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"]),
+    ]
 
 
 def plot(result: dict, out) -> Path:
@@ -89,8 +103,20 @@ def plot(result: dict, out) -> Path:
     bx.plot(fr, [c["chord"] for c in curves], "k-", lw=1, label="x(L) exact")
     bx.plot(fr, [c["y_max"] for c in curves], "k--", lw=1, label="y$_{max}$ exact")
     rows = result["rows"]
-    bx.plot([r["force_ratio"] for r in rows], [r["chord"] for r in rows], "o", color="C0", label="x(L) solver")
-    bx.plot([r["force_ratio"] for r in rows], [r["y_max"] for r in rows], "s", color="C1", label="y$_{max}$ solver")
+    bx.plot(
+        [r["force_ratio"] for r in rows],
+        [r["chord"] for r in rows],
+        "o",
+        color="C0",
+        label="x(L) solver",
+    )
+    bx.plot(
+        [r["force_ratio"] for r in rows],
+        [r["y_max"] for r in rows],
+        "s",
+        color="C1",
+        label="y$_{max}$ solver",
+    )
     bx.axhline(0, color="0.7", lw=0.5)
     bx.set_xlabel("F / F$_{cr}$")
     bx.set_title(f"closed form vs solver (N = {result['segments']})", fontsize=9)

@@ -7,6 +7,7 @@ straight at F = 0.505, a wing at F = 0.51), is F_cr = 0.5098; the series starts
 at F = 0.57, about 1.12 F_cr.  The wing grows taller and leans as F rises; r(0) stays
 at the origin, so the s = L end moves with the chord.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -22,7 +23,9 @@ SEGMENTS = 200
 FORCES = (0.57, 0.6, 0.65, 0.72, 0.8, 0.9, 1.0)
 
 
-def run(segments: int = SEGMENTS, forces=FORCES, progress: bool = False, check: bool = True) -> dict:
+def run(
+    segments: int = SEGMENTS, forces=FORCES, progress: bool = False, check: bool = True
+) -> dict:
     """Solve the F series; optionally check one member against independent shooting.
 
     Parameters
@@ -44,26 +47,49 @@ def run(segments: int = SEGMENTS, forces=FORCES, progress: bool = False, check: 
     """
     kappa = wingopt.profiles.fig2c_nonuniform()
     scene = wingopt.Scene(stiffness=kappa, force=float(forces[0]))
-    ser = wingopt.series(scene, "force", np.asarray(forces, float), segments=segments, progress=progress)
-    rows = [{"force": float(f), "chord": sh.chord, "height": sh.max_height, "area": sh.area,
-             "phi0_deg": float(np.degrees(sh.phi[0])), "tip_s": pt.tip(sh)["s"],
-             "first_integral_residual": pt.first_integral_residual(sh), "branch": sh.branch,
-             "stable": sh.stable, "self_intersecting": sh.self_intersecting}
-            for f, sh in zip(ser.values, ser.shapes)]
+    ser = wingopt.series(
+        scene, "force", np.asarray(forces, float), segments=segments, progress=progress
+    )
+    rows = [
+        {
+            "force": float(f),
+            "chord": sh.chord,
+            "height": sh.max_height,
+            "area": sh.area,
+            "phi0_deg": float(np.degrees(sh.phi[0])),
+            "tip_s": pt.tip(sh)["s"],
+            "first_integral_residual": pt.first_integral_residual(sh),
+            "branch": sh.branch,
+            "stable": sh.stable,
+            "self_intersecting": sh.self_intersecting,
+        }
+        for f, sh in zip(ser.values, ser.shapes)
+    ]
     err = float("nan")
     if check:
         k = len(ser) // 2
         sh = ser.shapes[k]
-        err = pt.max_distance(sh, pt.reference_pinned(kappa, float(ser.values[k]), phi0_hint=sh.phi[0]))
-    return {"series": ser, "stiffness": kappa, "rows": rows, "reference_error": err,
-            "segments": segments}
+        err = pt.max_distance(
+            sh, pt.reference_pinned(kappa, float(ser.values[k]), phi0_hint=sh.phi[0])
+        )
+    return {
+        "series": ser,
+        "stiffness": kappa,
+        "rows": rows,
+        "reference_error": err,
+        "segments": segments,
+    }
 
 
 def save(result: dict, out) -> list[Path]:
     out = pt.out_dir(out)
     ser = result["series"]
-    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", ser.shapes, {"force": [float(v) for v in ser.values]}),
-            pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"])]
+    return [
+        pt.write_shapes_csv(
+            out / f"{NAME}_shapes.csv", ser.shapes, {"force": [float(v) for v in ser.values]}
+        ),
+        pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"]),
+    ]
 
 
 def plot(result: dict, out) -> Path:

@@ -7,6 +7,7 @@ the margin outward and increases A = 1/2 int (cos phi y - sin phi x) ds; p < 0
 is blade tension.  Two warm-started sweeps leave p = 0, one towards tension
 and one towards pressure.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -23,8 +24,9 @@ FORCE = 0.8
 PRESSURES = (-0.6, -0.4, -0.2, 0.0, 0.5, 1.0, 1.5, 2.0)
 
 
-def run(segments: int = SEGMENTS, pressures=PRESSURES, force: float = FORCE,
-        progress: bool = False) -> dict:
+def run(
+    segments: int = SEGMENTS, pressures=PRESSURES, force: float = FORCE, progress: bool = False
+) -> dict:
     """Solve the pressure series.
 
     Parameters
@@ -51,25 +53,53 @@ def run(segments: int = SEGMENTS, pressures=PRESSURES, force: float = FORCE,
     base = wingopt.solve(wingopt.Scene(stiffness=kappa, force=force), segments=segments)
     end_angle = float(base.phi[-1])
     scene = wingopt.Scene(stiffness=kappa, force=force, end="clamped", end_angle=end_angle)
-    down = wingopt.series(scene, "pressure", p[p <= 0][::-1], segments=segments, initial=base,
-                          progress=progress)
-    up = wingopt.series(scene, "pressure", p[p >= 0], segments=segments, initial=base, progress=progress)
+    down = wingopt.series(
+        scene, "pressure", p[p <= 0][::-1], segments=segments, initial=base, progress=progress
+    )
+    up = wingopt.series(
+        scene, "pressure", p[p >= 0], segments=segments, initial=base, progress=progress
+    )
     shapes = list(down.shapes[::-1]) + list(up.shapes[1:])
-    events = ([dict(e, sweep="tension") for e in down.events]
-              + [dict(e, sweep="pressure") for e in up.events])
-    rows = [{"pressure": float(v), "area": sh.area, "chord": sh.chord, "height": sh.max_height,
-             "inflections": pt.inflections(sh), "first_integral_residual": pt.first_integral_residual(sh),
-             "branch": sh.branch, "stable": sh.stable, "converged": sh.success}
-            for v, sh in zip(p, shapes)]
-    return {"shapes": shapes, "pressures": p, "rows": rows, "events": events, "stiffness": kappa,
-            "end_angle": end_angle, "base": base, "force": force, "segments": segments}
+    events = [dict(e, sweep="tension") for e in down.events] + [
+        dict(e, sweep="pressure") for e in up.events
+    ]
+    rows = [
+        {
+            "pressure": float(v),
+            "area": sh.area,
+            "chord": sh.chord,
+            "height": sh.max_height,
+            "inflections": pt.inflections(sh),
+            "first_integral_residual": pt.first_integral_residual(sh),
+            "branch": sh.branch,
+            "stable": sh.stable,
+            "converged": sh.success,
+        }
+        for v, sh in zip(p, shapes)
+    ]
+    return {
+        "shapes": shapes,
+        "pressures": p,
+        "rows": rows,
+        "events": events,
+        "stiffness": kappa,
+        "end_angle": end_angle,
+        "base": base,
+        "force": force,
+        "segments": segments,
+    }
 
 
 def save(result: dict, out) -> list[Path]:
     out = pt.out_dir(out)
-    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", result["shapes"],
-                                {"pressure": [float(v) for v in result["pressures"]]}),
-            pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"])]
+    return [
+        pt.write_shapes_csv(
+            out / f"{NAME}_shapes.csv",
+            result["shapes"],
+            {"pressure": [float(v) for v in result["pressures"]]},
+        ),
+        pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"]),
+    ]
 
 
 def plot(result: dict, out) -> Path:
@@ -78,8 +108,13 @@ def plot(result: dict, out) -> Path:
     pmax = float(np.max(np.abs(result["pressures"])))
     cmap = colormaps["coolwarm"]
     for v, sh in zip(result["pressures"], result["shapes"]):
-        ax.plot(sh.x, sh.y, color=cmap(0.5 + 0.5 * v / pmax), lw=2 if v == 0 else 1.4,
-                label=f"p = {v:+.1f}")
+        ax.plot(
+            sh.x,
+            sh.y,
+            color=cmap(0.5 + 0.5 * v / pmax),
+            lw=2 if v == 0 else 1.4,
+            label=f"p = {v:+.1f}",
+        )
     ax.plot([0], [0], "k^", ms=8)
     for sh in result["shapes"]:
         ax.plot([sh.x[-1]], [sh.y[-1]], "ks", ms=5)
@@ -93,8 +128,10 @@ def plot(result: dict, out) -> Path:
     bx.plot([r["pressure"] for r in rows], [r["area"] for r in rows], "o-k")
     bx.set_xlabel("p  (p > 0 outward, p < 0 tension)")
     bx.set_ylabel("blade area A / L$^2$")
-    bx.set_title(f"F = {result['force']:g}, $\\varphi(L)$ = {np.degrees(result['end_angle']):.1f}$^\\circ$",
-                 fontsize=9)
+    bx.set_title(
+        f"F = {result['force']:g}, $\\varphi(L)$ = {np.degrees(result['end_angle']):.1f}$^\\circ$",
+        fontsize=9,
+    )
     return pt.save_figure(fig, out, NAME)
 
 

@@ -13,6 +13,7 @@ behind the distal tip and behind the second kappa peak, and its size is the
 prominence of that maximum (peak |phi'| minus the smallest |phi'| between the
 tip and the peak).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,9 +25,11 @@ from problems import _problem_tools as pt
 
 NAME = "fig5_case_study"
 SEGMENTS = 300
-CASES = {"a": ("symmetric", wingopt.profiles.fig5_symmetric),
-         "b": ("shifted anteriorly", wingopt.profiles.fig5_shifted),
-         "c": ("long posterior tail", wingopt.profiles.fig5_long_tail)}
+CASES = {
+    "a": ("symmetric", wingopt.profiles.fig5_symmetric),
+    "b": ("shifted anteriorly", wingopt.profiles.fig5_shifted),
+    "c": ("long posterior tail", wingopt.profiles.fig5_long_tail),
+}
 SECOND_PEAK_START = {"a": 0.65, "b": 0.52, "c": 0.52}
 
 
@@ -44,11 +47,20 @@ def run(segments: int = SEGMENTS, check: bool = True, progress: bool = False) ->
         kappa = factory()
         sh = wingopt.solve(wingopt.Scene(stiffness=kappa), segments=segments)
         soft = pt.soft_after(kappa, SECOND_PEAK_START[key] + 0.05)
-        info = {"label": label, "stiffness": kappa, "shape": sh, "tip": pt.tip(sh),
-                "bulge": pt.posterior_bulge(sh, soft), "mirror_error": pt.mirror_error(sh),
-                "soft_start": soft, "reference_error": float("nan")}
+        info = {
+            "label": label,
+            "stiffness": kappa,
+            "shape": sh,
+            "tip": pt.tip(sh),
+            "bulge": pt.posterior_bulge(sh, soft),
+            "mirror_error": pt.mirror_error(sh),
+            "soft_start": soft,
+            "reference_error": float("nan"),
+        }
         if check:
-            info["reference_error"] = pt.max_distance(sh, pt.reference_pinned(kappa, 1.0, sh.phi[0]))
+            info["reference_error"] = pt.max_distance(
+                sh, pt.reference_pinned(kappa, 1.0, sh.phi[0])
+            )
         cases[key] = info
     return {"cases": cases, "segments": segments}
 
@@ -57,12 +69,24 @@ def rows(result: dict) -> list[dict]:
     out = []
     for key, c in result["cases"].items():
         sh = c["shape"]
-        out.append({"case": key, "label": c["label"], "chord": sh.chord, "height": sh.max_height,
-                    "tip_s": c["tip"]["s"], "tip_x": c["tip"]["x"], "mirror_error": c["mirror_error"],
-                    "soft_region_start": c["soft_start"], "bulge_s": c["bulge"]["s"],
-                    "bulge_curvature": c["bulge"]["curvature"], "bulge_prominence": c["bulge"]["prominence"],
-                    "reference_error": c["reference_error"], "stable": sh.stable,
-                    "self_intersecting": sh.self_intersecting})
+        out.append(
+            {
+                "case": key,
+                "label": c["label"],
+                "chord": sh.chord,
+                "height": sh.max_height,
+                "tip_s": c["tip"]["s"],
+                "tip_x": c["tip"]["x"],
+                "mirror_error": c["mirror_error"],
+                "soft_region_start": c["soft_start"],
+                "bulge_s": c["bulge"]["s"],
+                "bulge_curvature": c["bulge"]["curvature"],
+                "bulge_prominence": c["bulge"]["prominence"],
+                "reference_error": c["reference_error"],
+                "stable": sh.stable,
+                "self_intersecting": sh.self_intersecting,
+            }
+        )
     return out
 
 
@@ -70,8 +94,10 @@ def save(result: dict, out) -> list[Path]:
     out = pt.out_dir(out)
     keys = list(result["cases"])
     shapes = [result["cases"][k]["shape"] for k in keys]
-    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": keys}),
-            pt.write_table_csv(out / f"{NAME}_table.csv", rows(result))]
+    return [
+        pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": keys}),
+        pt.write_table_csv(out / f"{NAME}_table.csv", rows(result)),
+    ]
 
 
 def plot(result: dict, out) -> Path:
@@ -84,11 +110,22 @@ def plot(result: dict, out) -> Path:
         ax.plot(sh.x, sh.y, "k-", lw=2)
         ax.plot([0, sh.chord], [0, 0], color="0.6", lw=0.8)
         ax.plot([0, sh.chord], [0, 0], "k^", ms=7)
-        ax.plot(c["tip"]["x"], c["tip"]["y"], "o", color="C0", ms=6, label=f"tip, s = {c['tip']['s']:.2f}")
+        ax.plot(
+            c["tip"]["x"],
+            c["tip"]["y"],
+            "o",
+            color="C0",
+            ms=6,
+            label=f"tip, s = {c['tip']['s']:.2f}",
+        )
         b = c["bulge"]
         if b["prominence"] > 0:
-            ax.annotate("", xy=(b["x"], b["y"]), xytext=(b["x"] + 0.12, b["y"] + 0.06),
-                        arrowprops=dict(arrowstyle="->", color="C3", lw=1.5))
+            ax.annotate(
+                "",
+                xy=(b["x"], b["y"]),
+                xytext=(b["x"] + 0.12, b["y"] + 0.06),
+                arrowprops=dict(arrowstyle="->", color="C3", lw=1.5),
+            )
             ax.plot([], [], color="C3", label=f"bulge, s = {b['s']:.2f}")
         if key == "a":
             ax.plot(sh.chord - sh.x, sh.y, "--", color="C1", lw=1, label="mirror image")
@@ -112,8 +149,11 @@ def plot(result: dict, out) -> Path:
 
 
 def _report(res) -> list:
-    return [f"  ({r['case']}) tip s = {r['tip_s']:.3f}, mirror error {r['mirror_error']:.1e}, "
-            f"bulge at s = {r['bulge_s']:.3f} prominence {r['bulge_prominence']:.3f}" for r in rows(res)]
+    return [
+        f"  ({r['case']}) tip s = {r['tip_s']:.3f}, mirror error {r['mirror_error']:.1e}, "
+        f"bulge at s = {r['bulge_s']:.3f} prominence {r['bulge_prominence']:.3f}"
+        for r in rows(res)
+    ]
 
 
 def _run(args):

@@ -34,6 +34,7 @@ a different stable equilibrium: the margin traced below the chord (A < 0),
 where p = -8 acts as outward pressure, with no inflection; it is reported
 beside the shooting solution, not in place of it.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -49,12 +50,24 @@ NAME = "fig7_buckled"
 SEGMENTS = 150
 CHORD = 0.2
 CASES = {
-    "a": dict(label="tension, p < 0 (A > 0)", profile="two_bump", side=+1,
-              pressures=(0.0, -0.75, -1.5, -2.5)),
-    "b": dict(label="p > 0 in Eq. (5), margin below (A < 0)", profile="two_bump_shifted", side=-1,
-              pressures=(0.0, 0.75, 1.5, 2.5)),
-    "c": dict(label="outward pressure, p > 0 (A > 0)", profile="two_bump", side=+1,
-              pressures=(0.0, 2.0, 4.0, 8.0)),
+    "a": dict(
+        label="tension, p < 0 (A > 0)",
+        profile="two_bump",
+        side=+1,
+        pressures=(0.0, -0.75, -1.5, -2.5),
+    ),
+    "b": dict(
+        label="p > 0 in Eq. (5), margin below (A < 0)",
+        profile="two_bump_shifted",
+        side=-1,
+        pressures=(0.0, 0.75, 1.5, 2.5),
+    ),
+    "c": dict(
+        label="outward pressure, p > 0 (A > 0)",
+        profile="two_bump",
+        side=+1,
+        pressures=(0.0, 2.0, 4.0, 8.0),
+    ),
 }
 
 
@@ -80,11 +93,25 @@ def run(segments: int = SEGMENTS, chord: float = CHORD, progress: bool = False) 
         base = wingopt.solve(scene, segments=segments)
         start = base if spec["side"] > 0 else -base.segment_angle
         ps = np.asarray(spec["pressures"], float)
-        ser = wingopt.series(scene, "pressure", ps, segments=segments, initial=start, progress=progress)
-        cases[key] = {"label": spec["label"], "stiffness": kappa, "pressures": ps, "shapes": ser.shapes,
-                      "events": ser.events, "inflections": [pt.inflections(s) for s in ser.shapes],
-                      "forces": [s.force for s in ser.shapes], "areas": [s.area for s in ser.shapes]}
-    return {"cases": cases, "chord": chord, "segments": segments, "load_control": load_control(segments)}
+        ser = wingopt.series(
+            scene, "pressure", ps, segments=segments, initial=start, progress=progress
+        )
+        cases[key] = {
+            "label": spec["label"],
+            "stiffness": kappa,
+            "pressures": ps,
+            "shapes": ser.shapes,
+            "events": ser.events,
+            "inflections": [pt.inflections(s) for s in ser.shapes],
+            "forces": [s.force for s in ser.shapes],
+            "areas": [s.area for s in ser.shapes],
+        }
+    return {
+        "cases": cases,
+        "chord": chord,
+        "segments": segments,
+        "load_control": load_control(segments),
+    }
 
 
 LOAD_CONTROL = dict(kappa=0.09, force=1.0, pressures=(-8.0, -10.0))
@@ -100,20 +127,34 @@ def sign_changes(s, phi, rel_tol: float = 1e-6) -> list[float]:
     return [float(0.5 * (sm[i] + sm[i + 1])) for i in idx]
 
 
-def load_control(segments: int = SEGMENTS, kappa: float = LOAD_CONTROL["kappa"],
-                 pressures=LOAD_CONTROL["pressures"]) -> list[dict]:
+def load_control(
+    segments: int = SEGMENTS,
+    kappa: float = LOAD_CONTROL["kappa"],
+    pressures=LOAD_CONTROL["pressures"],
+) -> list[dict]:
     """Load control at F = +1, uniform kappa, tension: shooting and ``wingopt.solve`` side by side."""
 
     out = []
     for p in pressures:
-        scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa), force=1.0, pressure=float(p))
+        scene = wingopt.Scene(
+            stiffness=wingopt.Stiffness.constant(kappa), force=1.0, pressure=float(p)
+        )
         ref = shoot(scene)
         sh = wingopt.solve(scene, segments=segments)
-        out.append({"pressure": float(p), "kappa": kappa, "shoot": ref, "solve": sh,
-                    "shoot_inflections": sign_changes(np.asarray(ref.s), np.asarray(ref.phi)),
-                    "solve_inflections": sign_changes(sh.s, sh.phi),
-                    "shoot_area": float(ref.area), "solve_area": float(sh.area),
-                    "shoot_chord": float(ref.chord), "solve_chord": float(sh.chord)})
+        out.append(
+            {
+                "pressure": float(p),
+                "kappa": kappa,
+                "shoot": ref,
+                "solve": sh,
+                "shoot_inflections": sign_changes(np.asarray(ref.s), np.asarray(ref.phi)),
+                "solve_inflections": sign_changes(sh.s, sh.phi),
+                "shoot_area": float(ref.area),
+                "solve_area": float(sh.area),
+                "shoot_chord": float(ref.chord),
+                "solve_chord": float(sh.chord),
+            }
+        )
     return out
 
 
@@ -121,10 +162,20 @@ def rows(result):
     out = []
     for key, c in result["cases"].items():
         for p, sh, n in zip(c["pressures"], c["shapes"], c["inflections"]):
-            out.append({"case": key, "pressure": float(p), "inflections": n, "force": sh.force,
-                        "area": sh.area, "y_min": float(np.min(sh.y)), "y_max": float(np.max(sh.y)),
-                        "first_integral_residual": pt.first_integral_residual(sh), "stable": sh.stable,
-                        "converged": sh.success})
+            out.append(
+                {
+                    "case": key,
+                    "pressure": float(p),
+                    "inflections": n,
+                    "force": sh.force,
+                    "area": sh.area,
+                    "y_min": float(np.min(sh.y)),
+                    "y_max": float(np.max(sh.y)),
+                    "first_integral_residual": pt.first_integral_residual(sh),
+                    "stable": sh.stable,
+                    "converged": sh.success,
+                }
+            )
     return out
 
 
@@ -135,15 +186,25 @@ def save(result, out):
         shapes += list(c["shapes"])
         case += [key] * len(c["shapes"])
         pres += [float(p) for p in c["pressures"]]
-    lc = [{"pressure": r["pressure"], "kappa": r["kappa"],
-           "shoot_inflections": len(r["shoot_inflections"]),
-           "shoot_inflection_s": " ".join(f"{v:.3f}" for v in r["shoot_inflections"]),
-           "shoot_area": r["shoot_area"], "shoot_chord": r["shoot_chord"],
-           "solve_inflections": len(r["solve_inflections"]), "solve_area": r["solve_area"],
-           "solve_chord": r["solve_chord"], "solve_stable": r["solve"].stable}
-          for r in result.get("load_control", [])]
-    paths = [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": case, "pressure": pres}),
-             pt.write_table_csv(out / f"{NAME}_table.csv", rows(result))]
+    lc = [
+        {
+            "pressure": r["pressure"],
+            "kappa": r["kappa"],
+            "shoot_inflections": len(r["shoot_inflections"]),
+            "shoot_inflection_s": " ".join(f"{v:.3f}" for v in r["shoot_inflections"]),
+            "shoot_area": r["shoot_area"],
+            "shoot_chord": r["shoot_chord"],
+            "solve_inflections": len(r["solve_inflections"]),
+            "solve_area": r["solve_area"],
+            "solve_chord": r["solve_chord"],
+            "solve_stable": r["solve"].stable,
+        }
+        for r in result.get("load_control", [])
+    ]
+    paths = [
+        pt.write_shapes_csv(out / f"{NAME}_shapes.csv", shapes, {"case": case, "pressure": pres}),
+        pt.write_table_csv(out / f"{NAME}_table.csv", rows(result)),
+    ]
     if lc:
         paths.append(pt.write_table_csv(out / f"{NAME}_load_control.csv", lc))
     return paths
@@ -155,21 +216,34 @@ def plot_load_control(result, out):
     fig, axes = pt.subplots(1, max(len(lc), 1), figsize=(3.7 * max(len(lc), 1), 4.3), squeeze=False)
     for ax, r in zip(axes[0], lc):
         ref, sh = r["shoot"], r["solve"]
-        ax.plot(ref.x, ref.y, "k-", lw=2, label=f"shooting: A = {r['shoot_area']:+.3f}, "
-                f"{len(r['shoot_inflections'])} infl.")
+        ax.plot(
+            ref.x,
+            ref.y,
+            "k-",
+            lw=2,
+            label=f"shooting: A = {r['shoot_area']:+.3f}, {len(r['shoot_inflections'])} infl.",
+        )
         for s0 in r["shoot_inflections"]:
             i = int(np.argmin(np.abs(np.asarray(ref.s) - s0)))
             ax.plot(ref.x[i], ref.y[i], "o", color="C3", ms=6)
-        ax.plot(sh.x, sh.y, "C0--", lw=1.2, label=f"wingopt.solve: A = {r['solve_area']:+.3f}, "
-                f"{len(r['solve_inflections'])} infl., {'stable' if sh.stable else 'unstable'}")
+        ax.plot(
+            sh.x,
+            sh.y,
+            "C0--",
+            lw=1.2,
+            label=f"wingopt.solve: A = {r['solve_area']:+.3f}, "
+            f"{len(r['solve_inflections'])} infl., {'stable' if sh.stable else 'unstable'}",
+        )
         ax.plot([0, r["shoot_chord"]], [0, 0], "k^", ms=7)
         ax.axhline(0, color="0.8", lw=0.6)
         ax.set_aspect("equal")
         ax.set_xlabel("x / L")
         ax.set_ylabel("y / L")
-        ax.set_title(f"F = +1, $\\kappa$ = {r['kappa']:g} uniform, p = {r['pressure']:g} (load control)\n"
-                     f"inflections (red) at s = {', '.join(f'{v:.3f}' for v in r['shoot_inflections'])}",
-                     fontsize=8)
+        ax.set_title(
+            f"F = +1, $\\kappa$ = {r['kappa']:g} uniform, p = {r['pressure']:g} (load control)\n"
+            f"inflections (red) at s = {', '.join(f'{v:.3f}' for v in r['shoot_inflections'])}",
+            fontsize=8,
+        )
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), frameon=False)
         ax.set_ylim(-0.4, 0.4)
     # fixed margins (tight_layout leaves the two-line titles and the legends under the axes cut)
@@ -188,8 +262,13 @@ def plot(result, out):
         n = len(c["shapes"])
         for i, (p, sh, k) in enumerate(zip(c["pressures"], c["shapes"], c["inflections"])):
             last = i == n - 1
-            ax.plot(sh.x, sh.y, color="k" if last else colormaps["Greys"](0.3 + 0.4 * i / n),
-                    lw=2 if last else 1, label=f"p = {p:+.2g}, F = {sh.force:+.2f}, {k} infl.")
+            ax.plot(
+                sh.x,
+                sh.y,
+                color="k" if last else colormaps["Greys"](0.3 + 0.4 * i / n),
+                lw=2 if last else 1,
+                label=f"p = {p:+.2g}, F = {sh.force:+.2f}, {k} infl.",
+            )
         sh = c["shapes"][-1]
         cu = pt.curvature(sh)
         idx = np.nonzero(np.diff(np.sign(cu[np.abs(cu) > 1e-3 * np.abs(cu).max()])))[0]
@@ -212,9 +291,11 @@ def plot(result, out):
         kx.set_ylim(0, None)
         kx.set_xlabel("s / L")
         kx.set_title(f"({key}2) $\\kappa(s)/(F_0 L^2)$", fontsize=9)
-    fig.suptitle(f"pinned-pinned, chord d = {result['chord']:g} L (displacement control); "
-                 "p > 0 increases A = $\\frac{1}{2}\\int (\\cos\\varphi\\, y - \\sin\\varphi\\, x)\\,ds$",
-                 fontsize=9)
+    fig.suptitle(
+        f"pinned-pinned, chord d = {result['chord']:g} L (displacement control); "
+        "p > 0 increases A = $\\frac{1}{2}\\int (\\cos\\varphi\\, y - \\sin\\varphi\\, x)\\,ds$",
+        fontsize=9,
+    )
     path = pt.save_figure(fig, out, NAME)
     if result.get("load_control"):
         plot_load_control(result, out)
@@ -228,13 +309,17 @@ def _run(args):
 
 def _report(result):
     """The summary lines main() prints."""
-    lines = [f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}"
-             for k, c in result["cases"].items()]
+    lines = [
+        f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}"
+        for k, c in result["cases"].items()
+    ]
     for r in result.get("load_control", []):
-        lines.append(f"  load control F = 1, kappa = {r['kappa']}, p = {r['pressure']}: shooting "
-                     f"{len(r['shoot_inflections'])} inflections at s = {r['shoot_inflections']} (A = "
-                     f"{r['shoot_area']:.3f}); wingopt.solve A = {r['solve_area']:.3f}, "
-                     f"{len(r['solve_inflections'])} inflections")
+        lines.append(
+            f"  load control F = 1, kappa = {r['kappa']}, p = {r['pressure']}: shooting "
+            f"{len(r['shoot_inflections'])} inflections at s = {r['shoot_inflections']} (A = "
+            f"{r['shoot_area']:.3f}); wingopt.solve A = {r['solve_area']:.3f}, "
+            f"{len(r['solve_inflections'])} inflections"
+        )
     return lines
 
 

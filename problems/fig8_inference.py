@@ -66,6 +66,7 @@ summary CSV):
   magnitude and changes sign, and no rebuild from it comes near the image.  The
   common-profile test therefore uses the shape method only.
 """
+
 from __future__ import annotations
 
 import multiprocessing
@@ -85,11 +86,11 @@ from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.plotting.envelope import draw_envelope
 
 NAME = "fig8_inference"
-SEGMENTS = 200                      # unused by the inference (shape method defaults); CLI symmetry
+SEGMENTS = 200  # unused by the inference (shape method defaults); CLI symmetry
 GRID = 101
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff")
-EDGE = 0.02                         # peaks are searched on [EDGE, 1 - EDGE]
-DEPTH = 0.5                         # a "soft distal region": k_min <= (1 - DEPTH) * min(peaks)
+EDGE = 0.02  # peaks are searched on [EDGE, 1 - EDGE]
+DEPTH = 0.5  # a "soft distal region": k_min <= (1 - DEPTH) * min(peaks)
 
 
 wings_dir = pt.wings_dir
@@ -143,9 +144,23 @@ def profile_features(s, kappa, s_tip, kappa_cap=float("inf")) -> dict:
     post = inside & (s >= s_tip)
     nan = float("nan")
     if not (np.any(ant) and np.any(post)) or not np.all(np.isfinite(k[inside])):
-        return dict(s_tip=s_tip, s_ant=nan, k_ant=nan, s_post=nan, k_post=nan, s_min=nan, k_min=nan,
-                    depth=nan, ant_interior=False, post_interior=False, ant_capped=False,
-                    post_capped=False, k_distal=nan, min_distal=False, profile=False)
+        return dict(
+            s_tip=s_tip,
+            s_ant=nan,
+            k_ant=nan,
+            s_post=nan,
+            k_post=nan,
+            s_min=nan,
+            k_min=nan,
+            depth=nan,
+            ant_interior=False,
+            post_interior=False,
+            ant_capped=False,
+            post_capped=False,
+            k_distal=nan,
+            min_distal=False,
+            profile=False,
+        )
     ia = np.nonzero(ant)[0][int(np.argmax(k[ant]))]
     ip = np.nonzero(post)[0][int(np.argmax(k[post]))]
     between = np.arange(ia, ip + 1)
@@ -154,24 +169,45 @@ def profile_features(s, kappa, s_tip, kappa_cap=float("inf")) -> dict:
     k_distal = float(np.mean(k[np.abs(s - s_tip) <= 0.1]) / med)
     ant_int = bool(s[ia] > EDGE + 1e-9 and ia < np.nonzero(ant)[0][-1])
     post_int = bool(s[ip] < 1 - EDGE - 1e-9 and ip > np.nonzero(post)[0][0])
-    return dict(s_tip=s_tip, s_ant=float(s[ia]), k_ant=float(k[ia] / med), s_post=float(s[ip]),
-                k_post=float(k[ip] / med), s_min=float(s[im]), k_min=float(k[im] / med),
-                depth=float(depth), ant_interior=ant_int, post_interior=post_int,
-                ant_capped=bool(k[ia] >= 0.99 * kappa_cap), post_capped=bool(k[ip] >= 0.99 * kappa_cap),
-                k_distal=k_distal, min_distal=bool(abs(s[im] - s_tip) <= 0.15),
-                profile=bool(ant_int and post_int and ia < im < ip and depth >= DEPTH and k_distal < 1.0))
+    return dict(
+        s_tip=s_tip,
+        s_ant=float(s[ia]),
+        k_ant=float(k[ia] / med),
+        s_post=float(s[ip]),
+        k_post=float(k[ip] / med),
+        s_min=float(s[im]),
+        k_min=float(k[im] / med),
+        depth=float(depth),
+        ant_interior=ant_int,
+        post_interior=post_int,
+        ant_capped=bool(k[ia] >= 0.99 * kappa_cap),
+        post_capped=bool(k[ip] >= 0.99 * kappa_cap),
+        k_distal=k_distal,
+        min_distal=bool(abs(s[im] - s_tip) <= 0.15),
+        profile=bool(ant_int and post_int and ia < im < ip and depth >= DEPTH and k_distal < 1.0),
+    )
 
 
 def certified_features(env) -> dict:
     """The peaks and valleys every admissible profile has (:mod:`wingopt.inverse.features`)."""
     if env is None:
-        return dict(peaks_certified=0, s_peaks="", s_valleys="", identified_fraction=float("nan"),
-                    two_peaks_certified=False, envelope_length=float("nan"))
+        return dict(
+            peaks_certified=0,
+            s_peaks="",
+            s_valleys="",
+            identified_fraction=float("nan"),
+            two_peaks_certified=False,
+            envelope_length=float("nan"),
+        )
     peaks, valleys = certified_peaks(env), certified_valleys(env)
-    return dict(peaks_certified=len(peaks), s_peaks=" ".join(f"{env.s[i]:.2f}" for i in peaks),
-                s_valleys=" ".join(f"{env.s[i]:.2f}" for i in valleys),
-                identified_fraction=float(np.mean(env.identified)), two_peaks_certified=len(peaks) >= 2,
-                envelope_length=float(env.length))
+    return dict(
+        peaks_certified=len(peaks),
+        s_peaks=" ".join(f"{env.s[i]:.2f}" for i in peaks),
+        s_valleys=" ".join(f"{env.s[i]:.2f}" for i in valleys),
+        identified_fraction=float(np.mean(env.identified)),
+        two_peaks_certified=len(peaks) >= 2,
+        envelope_length=float(env.length),
+    )
 
 
 def infer_wing(path, segments: int | None = None) -> dict:
@@ -189,20 +225,36 @@ def infer_wing(path, segments: int | None = None) -> dict:
     ks = np.interp(s, shape.s, shape.kappa)
     kp = np.interp(s, paper.s, paper.kappa)
     thumb, step = _thumbnail(info["image"]) if "image" in info else (None, 1)
-    return {"name": Path(path).name, "group": group_of(Path(path).name), "points": pts,
-            "thumb": thumb, "step": step, "image_shape": None if thumb is None else info["image"].shape,
-            "estimates": {"shape": shape, "paper": paper}, "s": s, "kappa": {"shape": ks, "paper": kp},
-            "features": profile_features(s, ks, tip_s(shape.geometry),
-                                         shape.info.get("kappa_max", float("inf"))),
-            "envelope": env, "certified": certified_features(env), "length_px": L,
-            "seconds": time.perf_counter() - t0}
+    return {
+        "name": Path(path).name,
+        "group": group_of(Path(path).name),
+        "points": pts,
+        "thumb": thumb,
+        "step": step,
+        "image_shape": None if thumb is None else info["image"].shape,
+        "estimates": {"shape": shape, "paper": paper},
+        "s": s,
+        "kappa": {"shape": ks, "paper": kp},
+        "features": profile_features(
+            s, ks, tip_s(shape.geometry), shape.info.get("kappa_max", float("inf"))
+        ),
+        "envelope": env,
+        "certified": certified_features(env),
+        "length_px": L,
+        "seconds": time.perf_counter() - t0,
+    }
 
 
 def spread(values) -> dict:
     v = np.asarray([x for x in values if np.isfinite(x)], float)
     if v.size == 0:
         return {"n": 0, "median": float("nan"), "min": float("nan"), "max": float("nan")}
-    return {"n": int(v.size), "median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
+    return {
+        "n": int(v.size),
+        "median": float(np.median(v)),
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }
 
 
 def summarise(wings) -> list[dict]:
@@ -212,18 +264,28 @@ def summarise(wings) -> list[dict]:
         ws = [w for w in wings if w["group"] == group and w["estimates"]["shape"].success]
         if not ws:
             continue
-        row = {"group": group, "wings": len(ws), "with_profile": sum(w["features"]["profile"] for w in ws)}
+        row = {
+            "group": group,
+            "wings": len(ws),
+            "with_profile": sum(w["features"]["profile"] for w in ws),
+        }
         cert = [w["certified"]["peaks_certified"] for w in ws]
-        row.update(two_peaks_certified=sum(c >= 2 for c in cert), one_peak_certified=sum(c == 1 for c in cert),
-                   no_peak_certified=sum(c == 0 for c in cert),
-                   identified_fraction_median=float(np.nanmedian([w["certified"]["identified_fraction"]
-                                                                  for w in ws])))
+        row.update(
+            two_peaks_certified=sum(c >= 2 for c in cert),
+            one_peak_certified=sum(c == 1 for c in cert),
+            no_peak_certified=sum(c == 0 for c in cert),
+            identified_fraction_median=float(
+                np.nanmedian([w["certified"]["identified_fraction"] for w in ws])
+            ),
+        )
         row["min_distal"] = sum(w["features"]["min_distal"] for w in ws)
         row["ant_capped"] = sum(w["features"]["ant_capped"] for w in ws)
         row["post_capped"] = sum(w["features"]["post_capped"] for w in ws)
         for key in ("s_ant", "k_ant", "s_post", "k_post", "s_min", "depth", "k_distal"):
             sp = spread([w["features"][key] for w in ws])
-            row.update({f"{key}_median": sp["median"], f"{key}_min": sp["min"], f"{key}_max": sp["max"]})
+            row.update(
+                {f"{key}_median": sp["median"], f"{key}_min": sp["min"], f"{key}_max": sp["max"]}
+            )
         out.append(row)
     return out
 
@@ -231,13 +293,14 @@ def summarise(wings) -> list[dict]:
 def _infer_or_none(path, segments=None):
     try:
         return infer_wing(path, segments)
-    except ValueError as exc:          # an unreadable image or no margin: reported, not fatal
+    except ValueError as exc:  # an unreadable image or no margin: reported, not fatal
         pt.log.warning("fig8: %s skipped: %s", Path(path).name, exc)
         return None
 
 
-def run(folder=None, limit: int | None = None, names=None, workers: int = 2,
-        segments: int | None = None) -> dict:
+def run(
+    folder=None, limit: int | None = None, names=None, workers: int = 2, segments: int | None = None
+) -> dict:
     """Infer kappa(s) from every wing image with both methods.
 
     Parameters
@@ -262,8 +325,12 @@ def run(folder=None, limit: int | None = None, names=None, workers: int = 2,
     folder = wings_dir() if folder is None else Path(folder)
     files = wing_files(folder, limit, names)
     if not files:
-        return {"wings": [], "summary": [], "folder": str(folder),
-                "skipped": f"no wing images at {folder} (set WINGOPT_WINGS)"}
+        return {
+            "wings": [],
+            "summary": [],
+            "folder": str(folder),
+            "skipped": f"no wing images at {folder} (set WINGOPT_WINGS)",
+        }
     workers = max(1, min(int(workers), len(files), os.cpu_count() or 1))
     if workers > 1:
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
@@ -279,17 +346,45 @@ def rows(result) -> list[dict]:
     for w in result["wings"]:
         for method, est in w["estimates"].items():
             k = w["kappa"][method]
-            row = {"image": w["name"], "group": w["group"], "method": method, "success": est.success,
-                   "status": est.status.name, "rebuild_error": est.rebuild_error, "chord": est.chord,
-                   "length_px": w["length_px"], "kappa_min": float(np.nanmin(k)),
-                   "kappa_max": float(np.nanmax(k)), "negative_fraction": float(np.mean(k < 0))}
+            row = {
+                "image": w["name"],
+                "group": w["group"],
+                "method": method,
+                "success": est.success,
+                "status": est.status.name,
+                "rebuild_error": est.rebuild_error,
+                "chord": est.chord,
+                "length_px": w["length_px"],
+                "kappa_min": float(np.nanmin(k)),
+                "kappa_max": float(np.nanmax(k)),
+                "negative_fraction": float(np.mean(k < 0)),
+            }
             f = w["features"] if method == "shape" else {}
-            for key in ("s_tip", "s_ant", "k_ant", "ant_capped", "s_post", "k_post", "post_capped", "s_min",
-                        "k_min", "depth", "k_distal", "min_distal", "profile"):
+            for key in (
+                "s_tip",
+                "s_ant",
+                "k_ant",
+                "ant_capped",
+                "s_post",
+                "k_post",
+                "post_capped",
+                "s_min",
+                "k_min",
+                "depth",
+                "k_distal",
+                "min_distal",
+                "profile",
+            ):
                 row[key] = f.get(key, "")
             c = w["certified"] if method == "shape" else {}
-            for key in ("peaks_certified", "s_peaks", "s_valleys", "two_peaks_certified", "identified_fraction",
-                        "envelope_length"):
+            for key in (
+                "peaks_certified",
+                "s_peaks",
+                "s_valleys",
+                "two_peaks_certified",
+                "identified_fraction",
+                "envelope_length",
+            ):
                 row[key] = c.get(key, "")
             out.append(row)
     return out
@@ -326,13 +421,26 @@ def _plot_margins(result, out):
         p = w["points"]
         ax.plot(p[:, 0], p[:, 1], color="C1", lw=1.6, label="margin (data)")
         if sh.rebuilt is not None:
-            ax.plot(sh.rebuilt[:, 0], sh.rebuilt[:, 1], color="C0", lw=1.0, ls="--", label="rebuilt (shape)")
+            ax.plot(
+                sh.rebuilt[:, 0],
+                sh.rebuilt[:, 1],
+                color="C0",
+                lw=1.0,
+                ls="--",
+                label="rebuilt (shape)",
+            )
         ax.plot(p[[0, -1], 0], p[[0, -1], 1], "^", color="C3", ms=4)
-        ax.set_title(f"{short_name(w['name'])}: {'ok' if sh.success else sh.status.name}, "
-                     f"rebuild {sh.rebuild_error:.1%}", fontsize=7.5)
-        ax.set_aspect("equal")          # the colours are named in the title (a legend covered a wing)
-    fig.suptitle("Fig. 8: margins (orange) and the shape-method rebuild (blue dashed); "
-                 "triangles: hinge ends", fontsize=9)
+        ax.set_title(
+            f"{short_name(w['name'])}: {'ok' if sh.success else sh.status.name}, "
+            f"rebuild {sh.rebuild_error:.1%}",
+            fontsize=7.5,
+        )
+        ax.set_aspect("equal")  # the colours are named in the title (a legend covered a wing)
+    fig.suptitle(
+        "Fig. 8: margins (orange) and the shape-method rebuild (blue dashed); "
+        "triangles: hinge ends",
+        fontsize=9,
+    )
     return pt.save_figure(fig, out, f"{NAME}_margins", dpi=100)
 
 
@@ -355,23 +463,35 @@ def plot(result, out):
             k = w["kappa"]["shape"]
             med = np.nanmedian(k)
             c = colormaps["tab20"](i % 20)
-            ax.plot(w["s"], k / med, color=c, lw=1.0 if sh.success else 0.6,
-                    ls="-" if sh.success else ":", label=short_name(w["name"]))
+            ax.plot(
+                w["s"],
+                k / med,
+                color=c,
+                lw=1.0 if sh.success else 0.6,
+                ls="-" if sh.success else ":",
+                label=short_name(w["name"]),
+            )
             f = w["features"]
             if f["profile"]:
                 ax.plot([f["s_ant"], f["s_post"]], [f["k_ant"], f["k_post"]], "v", color=c, ms=4)
                 ax.plot(f["s_min"], f["k_min"], "o", color=c, ms=3)
-            kp = w["kappa"]["paper"] * w["length_px"] ** 2          # px^2, as the paper plots it
+            kp = w["kappa"]["paper"] * w["length_px"] ** 2  # px^2, as the paper plots it
             bx.plot(w["s"], kp, color=c, lw=0.8)
         n_ok = sum(w["estimates"]["shape"].success for w in ws)
         n_prof = sum(w["features"]["profile"] for w in ws if w["estimates"]["shape"].success)
-        n_cert = sum(w["certified"]["two_peaks_certified"] for w in ws if w["estimates"]["shape"].success)
-        n_one = sum(w["certified"]["peaks_certified"] == 1 for w in ws if w["estimates"]["shape"].success)
+        n_cert = sum(
+            w["certified"]["two_peaks_certified"] for w in ws if w["estimates"]["shape"].success
+        )
+        n_one = sum(
+            w["certified"]["peaks_certified"] == 1 for w in ws if w["estimates"]["shape"].success
+        )
         ax.set_yscale("log")
-        ax.set_title(f"{titles[group]}: shape method, kappa / median\n2 interior peaks on the estimate: "
-                     f"{n_prof} of {n_ok}\ncertified by the envelope: 2 peaks on {n_cert}, 1 peak on {n_one}",
-                     fontsize=8)
-        if ws:                  # a band above the curves for the legend (inside it covered some)
+        ax.set_title(
+            f"{titles[group]}: shape method, kappa / median\n2 interior peaks on the estimate: "
+            f"{n_prof} of {n_ok}\ncertified by the envelope: 2 peaks on {n_cert}, 1 peak on {n_one}",
+            fontsize=8,
+        )
+        if ws:  # a band above the curves for the legend (inside it covered some)
             rows = int(np.ceil(len(ws) / 2))
             band = min(0.45, 0.08 + 0.045 * rows)
             lo, hi = ax.get_ylim()
@@ -379,14 +499,19 @@ def plot(result, out):
             ax.legend(fontsize=6, ncol=2, frameon=False, loc="upper center")
         bx.set_yscale("symlog", linthresh=1.0)
         pt.symlog_ticks(bx, 1.0)
-        bx.set_title(f"{titles[group]}: paper's Eq. (8) [px$^2$]\n"
-                     "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=8)
+        bx.set_title(
+            f"{titles[group]}: paper's Eq. (8) [px$^2$]\nkappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0",
+            fontsize=8,
+        )
         bx.set_xlabel("s / L")
         bx.axhline(0, color="0.6", lw=0.6)
     axes[0, 0].set_ylabel("kappa / median kappa")
     axes[1, 0].set_ylabel("kappa / F [px$^2$] (symlog)")
-    fig.suptitle("Fig. 8: inferred bending stiffness on a common s grid (markers: peaks and distal "
-                 "minimum of wings with the paper's profile)", fontsize=9)
+    fig.suptitle(
+        "Fig. 8: inferred bending stiffness on a common s grid (markers: peaks and distal "
+        "minimum of wings with the paper's profile)",
+        fontsize=9,
+    )
     path = pt.save_figure(fig, out, NAME)
     _plot_margins(result, out)
     _plot_envelopes(result, out)
@@ -398,34 +523,63 @@ def _plot_envelopes(result, out):
     wings = [w for w in result["wings"] if w["envelope"] is not None]
     ncol = 5
     nrow = max(1, int(np.ceil(len(wings) / ncol)))
-    fig, axes = pt.subplots(nrow, ncol, figsize=(2.7 * ncol, 2.1 * nrow + 0.9), squeeze=False, sharex=True)
-    for ax in axes.ravel()[len(wings):]:
+    fig, axes = pt.subplots(
+        nrow, ncol, figsize=(2.7 * ncol, 2.1 * nrow + 0.9), squeeze=False, sharex=True
+    )
+    for ax in axes.ravel()[len(wings) :]:
         ax.axis("off")
     for k, (ax, w) in enumerate(zip(axes.ravel(), wings)):
         env, sh = w["envelope"], w["estimates"]["shape"]
         draw_envelope(ax, env, label=k == 0)
         ax.plot(sh.s, sh.kappa, color="C0", lw=0.7, label="kappa (estimate)" if k == 0 else None)
         peaks, valleys = certified_peaks(env), certified_valleys(env)
-        ax.plot(env.s[peaks], env.lower[peaks], "^", color="C3", ms=6, mec="k", mew=0.5,
-                label="certified peak" if k == 0 else None)
-        ax.plot(env.s[valleys], env.upper[valleys], "v", color="C1", ms=6, mec="k", mew=0.5,
-                label="certified valley" if k == 0 else None)
+        ax.plot(
+            env.s[peaks],
+            env.lower[peaks],
+            "^",
+            color="C3",
+            ms=6,
+            mec="k",
+            mew=0.5,
+            label="certified peak" if k == 0 else None,
+        )
+        ax.plot(
+            env.s[valleys],
+            env.upper[valleys],
+            "v",
+            color="C1",
+            ms=6,
+            mec="k",
+            mew=0.5,
+            label="certified valley" if k == 0 else None,
+        )
         ax.set_yscale("log")
-        ax.set_title(f"{short_name(w['name'])}: {len(peaks)} certified peak{'s' if len(peaks) != 1 else ''}\n"
-                     f"identified {np.mean(env.identified):.0%}"
-                     + ("" if sh.success else f", {sh.status.name}"), fontsize=7.5)
+        ax.set_title(
+            f"{short_name(w['name'])}: {len(peaks)} certified peak{'s' if len(peaks) != 1 else ''}\n"
+            f"identified {np.mean(env.identified):.0%}"
+            + ("" if sh.success else f", {sh.status.name}"),
+            fontsize=7.5,
+        )
         ax.tick_params(labelsize=7)
         if k % ncol == 0:
             ax.set_ylabel("kappa / (F L^2)", fontsize=7)
         if k >= len(wings) - ncol:
             ax.set_xlabel("s / L", fontsize=7)
     if wings:
-        fig.legend(*axes.ravel()[0].get_legend_handles_labels(), loc="lower center", ncol=6, fontsize=7,
-                   frameon=False)
-    fig.suptitle("Fig. 8: envelopes of kappa's harmonic mean over stretches of 0.1 L (every profile that fits). "
-                 "A peak is certified at stretch i when stretches on both sides have upper bounds below "
-                 "lower[i];\ntwo peaks count as two only with a certified valley between them (an upper bound "
-                 "below both peaks' lower bounds)", fontsize=8)
+        fig.legend(
+            *axes.ravel()[0].get_legend_handles_labels(),
+            loc="lower center",
+            ncol=6,
+            fontsize=7,
+            frameon=False,
+        )
+    fig.suptitle(
+        "Fig. 8: envelopes of kappa's harmonic mean over stretches of 0.1 L (every profile that fits). "
+        "A peak is certified at stretch i when stretches on both sides have upper bounds below "
+        "lower[i];\ntwo peaks count as two only with a certified valley between them (an upper bound "
+        "below both peaks' lower bounds)",
+        fontsize=8,
+    )
     # save_figure lays out once more: the rect goes there (else the legend row sits on the s / L labels)
     return pt.save_figure(fig, out, f"{NAME}_envelopes", dpi=100, rect=(0, 0.035, 1, 1))
 
@@ -441,12 +595,14 @@ def _report(result):
         return [f"  skipped: {result['skipped']}"]
     lines = []
     for r in result["summary"]:
-        lines.append(f"  {r['group']}: {r['with_profile']} of {r['wings']} rebuilt wings have the two-peak "
-                     f"profile; anterior peak s in [{r['s_ant_min']:.2f}, {r['s_ant_max']:.2f}], posterior "
-                     f"[{r['s_post_min']:.2f}, {r['s_post_max']:.2f}], distal depth "
-                     f"[{r['depth_min']:.2f}, {r['depth_max']:.2f}]; certified by the envelope: two peaks on "
-                     f"{r['two_peaks_certified']}, one on {r['one_peak_certified']}, none on "
-                     f"{r['no_peak_certified']} (median identified fraction {r['identified_fraction_median']:.0%})")
+        lines.append(
+            f"  {r['group']}: {r['with_profile']} of {r['wings']} rebuilt wings have the two-peak "
+            f"profile; anterior peak s in [{r['s_ant_min']:.2f}, {r['s_ant_max']:.2f}], posterior "
+            f"[{r['s_post_min']:.2f}, {r['s_post_max']:.2f}], distal depth "
+            f"[{r['depth_min']:.2f}, {r['depth_max']:.2f}]; certified by the envelope: two peaks on "
+            f"{r['two_peaks_certified']}, one on {r['one_peak_certified']}, none on "
+            f"{r['no_peak_certified']} (median identified fraction {r['identified_fraction_median']:.0%})"
+        )
     return lines
 
 

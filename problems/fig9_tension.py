@@ -71,6 +71,7 @@ What we find (numbers in ``fig9_tension_table.csv``):
   negative.  So the data do not fix the threshold: it is a property of the hinge stretch,
   which the outline leaves undetermined.
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -91,7 +92,7 @@ NAME = "fig9_tension"
 SEGMENTS = 200
 IMAGE = "drosophila_mlmorph_63014.jpg"
 TPS = "drosophila_mlmorph_tps-example.tps"
-TOTALS = tuple(np.round(np.linspace(0.0, -0.2, 9), 4))       # the paper's range, units of F
+TOTALS = tuple(np.round(np.linspace(0.0, -0.2, 9), 4))  # the paper's range, units of F
 FIT_SMOOTHING = 0.02
 
 
@@ -101,7 +102,7 @@ wings_dir = pt.wings_dir
 def G_of(geom) -> np.ndarray:
     """G = (|r - c|^2 - |c|^2) / 2 with c = r(L)/2 on the geometry's grid."""
     d = geom.x[-1]
-    return 0.5 * ((geom.x - d / 2) ** 2 + geom.y ** 2 - (d / 2) ** 2)
+    return 0.5 * ((geom.x - d / 2) ** 2 + geom.y**2 - (d / 2) ** 2)
 
 
 def mirrored(geom):
@@ -126,8 +127,14 @@ def threshold(geom, kappa0, sign: float = -1.0) -> dict:
         ok = np.isfinite(kA) & (kA >= 0) & np.isfinite(cross) & (np.sign(cross) == sign)
     nan = float("nan")
     if not np.any(ok):
-        return {"T": nan, "s": nan, "G": nan, "phi_deg": nan, "kappa_min_P0": float(np.nanmin(kA)),
-                "negative_fraction_P0": float(np.mean(kA < 0))}
+        return {
+            "T": nan,
+            "s": nan,
+            "G": nan,
+            "phi_deg": nan,
+            "kappa_min_P0": float(np.nanmin(kA)),
+            "negative_fraction_P0": float(np.mean(kA < 0)),
+        }
     idx = np.nonzero(ok)[0]
     i = int(idx[np.argmin(np.abs(cross[idx]))])
     T = float(cross[i])
@@ -135,10 +142,17 @@ def threshold(geom, kappa0, sign: float = -1.0) -> dict:
     # check by running the scheme just before and after T
     before = paper_scheme(geom, 0.999 * T / d, kappa0, 0.0)[0][i]
     after = paper_scheme(geom, 1.001 * T / d, kappa0, 0.0)[0][i]
-    return {"T": T, "s": float(geom.s[i]), "G": float(G_of(geom)[i]), "y": float(geom.y[i]),
-            "phi_deg": float(np.degrees(geom.phi[i])), "kappa_before": float(before),
-            "kappa_after": float(after), "kappa_min_P0": float(np.nanmin(kA)),
-            "negative_fraction_P0": float(np.mean(kA < 0))}
+    return {
+        "T": T,
+        "s": float(geom.s[i]),
+        "G": float(G_of(geom)[i]),
+        "y": float(geom.y[i]),
+        "phi_deg": float(np.degrees(geom.phi[i])),
+        "kappa_before": float(before),
+        "kappa_after": float(after),
+        "kappa_min_P0": float(np.nanmin(kA)),
+        "negative_fraction_P0": float(np.mean(kA < 0)),
+    }
 
 
 def closed_form_threshold(geom) -> dict:
@@ -162,11 +176,14 @@ def g_negative_region(geom) -> dict:
     near1 = s[neg & (s >= 0.5)]
     phi0 = float(geom.phi[1])
     phiL = float(geom.phi[-2])
-    return {"s_end_anterior": float(near0.max()) if near0.size else 0.0,
-            "s_start_posterior": float(near1.min()) if near1.size else 1.0,
-            "phi0_deg": float(np.degrees(phi0)), "phiL_deg": float(np.degrees(phiL)),
-            "two_tan_phi0": float(2 * np.tan(phi0)),
-            "two_tan_phiL": float(-2 * np.tan(phiL))}
+    return {
+        "s_end_anterior": float(near0.max()) if near0.size else 0.0,
+        "s_start_posterior": float(near1.min()) if near1.size else 1.0,
+        "phi0_deg": float(np.degrees(phi0)),
+        "phiL_deg": float(np.degrees(phiL)),
+        "two_tan_phi0": float(2 * np.tan(phi0)),
+        "two_tan_phiL": float(-2 * np.tan(phiL)),
+    }
 
 
 def intervals(points_px, fit_geom, outline_geom) -> list[dict]:
@@ -175,16 +192,26 @@ def intervals(points_px, fit_geom, outline_geom) -> list[dict]:
     p > 0 in Eq. (5) as typed in the counter-clockwise frame, P -> -P)."""
     out = []
     flip = points_px * np.array([1.0, -1.0])
-    cases = [("outline, pixel y down", points_px, dict(min_width=IMAGE_MIN_WIDTH)),
-             ("outline, y up", flip, dict(min_width=IMAGE_MIN_WIDTH)),
-             ("fit", fit_geom, {})]
+    cases = [
+        ("outline, pixel y down", points_px, dict(min_width=IMAGE_MIN_WIDTH)),
+        ("outline, y up", flip, dict(min_width=IMAGE_MIN_WIDTH)),
+        ("fit", fit_geom, {}),
+    ]
     for label, pts, kw in cases:
         for window in ((0.05, 0.95), (0.0, 1.0)):
             for tol in ("strict", "auto"):
                 lo, hi = pressure_interval(pts, window=window, violation_tolerance=tol, **kw)
                 for conv, (a, b) in (("outward", (lo, hi)), ("mirrored", (-hi, -lo))):
-                    out.append({"curve": label, "window": f"[{window[0]:g}, {window[1]:g}]",
-                                "tolerance": tol, "convention": conv, "lo": float(a), "hi": float(b)})
+                    out.append(
+                        {
+                            "curve": label,
+                            "window": f"[{window[0]:g}, {window[1]:g}]",
+                            "tolerance": tol,
+                            "convention": conv,
+                            "lo": float(a),
+                            "hi": float(b),
+                        }
+                    )
     del outline_geom
     return out
 
@@ -209,7 +236,7 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     pts, info = load_margin(path, hinge)
     est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")
     L = est.length
-    kappa0 = 1.0 / L**2                       # kappa(0) = 1 px^2
+    kappa0 = 1.0 / L**2  # kappa(0) = 1 px^2
     outline = est.geometry
     fit = smooth_margin(est.info["fitted"], smoothing=FIT_SMOOTHING)
     totals = np.asarray(totals, float)
@@ -217,10 +244,15 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     for key, geom in (("outline", outline), ("fit", fit)):
         d = geom.x[-1]
         ks = np.array([paper_scheme(geom, P / d, kappa0, 0.0)[0] for P in totals]) * L**2
-        curves[key] = {"geometry": geom, "kappa_px2": ks, "threshold": threshold(geom, kappa0),
-                       "threshold_positive": threshold(geom, kappa0, +1.0),
-                       "closed_form": closed_form_threshold(geom), "G_region": g_negative_region(geom),
-                       "min_kappa_px2": ks.min(axis=1)}
+        curves[key] = {
+            "geometry": geom,
+            "kappa_px2": ks,
+            "threshold": threshold(geom, kappa0),
+            "threshold_positive": threshold(geom, kappa0, +1.0),
+            "closed_form": closed_form_threshold(geom),
+            "G_region": g_negative_region(geom),
+            "min_kappa_px2": ks.min(axis=1),
+        }
     d = fit.x[-1]
     k_m = paper_scheme(mirrored(fit), 0.1 / d, kappa0, 0.0)[0]
     k_o = paper_scheme(fit, -0.1 / d, kappa0, 0.0)[0]
@@ -228,29 +260,53 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     env = est.info.get("envelope") if est.band_kind == "envelope" else None
     envelope_range = None
     if env is not None:
-        envelope_range = {"all": tension_threshold_range(fit, env, est.s, est.kappa),
-                          "identified": tension_threshold_range(fit, env, est.s, est.kappa,
-                                                                identified_only=True),
-                          "length": env.length, "identified_fraction": float(np.mean(env.identified)),
-                          "envelope_success": bool(env.success)}
-    return {"skipped": None, "image": path.name, "hinge_rule": info.get("rule"), "length_px": L,
-            "totals": totals, "curves": curves, "estimate": est, "orientation_check": check,
-            "intervals": intervals(pts, fit, outline), "envelope": env, "envelope_range": envelope_range}
+        envelope_range = {
+            "all": tension_threshold_range(fit, env, est.s, est.kappa),
+            "identified": tension_threshold_range(fit, env, est.s, est.kappa, identified_only=True),
+            "length": env.length,
+            "identified_fraction": float(np.mean(env.identified)),
+            "envelope_success": bool(env.success),
+        }
+    return {
+        "skipped": None,
+        "image": path.name,
+        "hinge_rule": info.get("rule"),
+        "length_px": L,
+        "totals": totals,
+        "curves": curves,
+        "estimate": est,
+        "orientation_check": check,
+        "intervals": intervals(pts, fit, outline),
+        "envelope": env,
+        "envelope_range": envelope_range,
+    }
 
 
 def rows(result) -> list[dict]:
     out = []
     for key, c in result["curves"].items():
         t, tp, cf, g = c["threshold"], c["threshold_positive"], c["closed_form"], c["G_region"]
-        out.append({"curve": key, "image": result["image"], "chord": float(c["geometry"].x[-1]),
-                    "kappa_negative_fraction_P0": t["negative_fraction_P0"],
-                    "kappa_min_P0_px2": t["kappa_min_P0"] * result["length_px"] ** 2,
-                    "T_tension": t["T"], "s_at_T": t["s"], "G_at_T": t["G"],
-                    "T_closed_form": cf["T"], "s_closed_form": cf["s"],
-                    "T_pressure": tp["T"], "s_at_T_pressure": tp["s"],
-                    "phi0_deg": g["phi0_deg"], "two_tan_phi0": g["two_tan_phi0"],
-                    "G_negative_anterior_to_s": g["s_end_anterior"],
-                    "G_negative_posterior_from_s": g["s_start_posterior"], "T_paper": -0.01})
+        out.append(
+            {
+                "curve": key,
+                "image": result["image"],
+                "chord": float(c["geometry"].x[-1]),
+                "kappa_negative_fraction_P0": t["negative_fraction_P0"],
+                "kappa_min_P0_px2": t["kappa_min_P0"] * result["length_px"] ** 2,
+                "T_tension": t["T"],
+                "s_at_T": t["s"],
+                "G_at_T": t["G"],
+                "T_closed_form": cf["T"],
+                "s_closed_form": cf["s"],
+                "T_pressure": tp["T"],
+                "s_at_T_pressure": tp["s"],
+                "phi0_deg": g["phi0_deg"],
+                "two_tan_phi0": g["two_tan_phi0"],
+                "G_negative_anterior_to_s": g["s_end_anterior"],
+                "G_negative_posterior_from_s": g["s_start_posterior"],
+                "T_paper": -0.01,
+            }
+        )
         er = result.get("envelope_range") if key == "fit" else None
         for part in ("all", "identified"):
             for k in ("T_lower", "T_upper", "T_estimate", "s_lower", "s_upper"):
@@ -263,13 +319,17 @@ def save(result, out):
     out = pt.out_dir(out)
     if result["skipped"]:
         return []
-    paths = [pt.write_table_csv(out / f"{NAME}_table.csv", rows(result)),
-             pt.write_table_csv(out / f"{NAME}_intervals.csv", result["intervals"])]
+    paths = [
+        pt.write_table_csv(out / f"{NAME}_table.csv", rows(result)),
+        pt.write_table_csv(out / f"{NAME}_intervals.csv", result["intervals"]),
+    ]
     kap = []
     for key, c in result["curves"].items():
         for P, k in zip(result["totals"], c["kappa_px2"]):
             for s, v in zip(c["geometry"].s, k):
-                kap.append({"curve": key, "total_pressure": float(P), "s": float(s), "kappa_px2": float(v)})
+                kap.append(
+                    {"curve": key, "total_pressure": float(P), "s": float(s), "kappa_px2": float(v)}
+                )
     paths.append(pt.write_table_csv(out / f"{NAME}_kappa.csv", kap))
     return paths
 
@@ -289,19 +349,26 @@ def plot(result, out):
         g = c["geometry"]
         ax = axes[0, j]
         for i, (P, k) in enumerate(zip(totals, c["kappa_px2"])):
-            ax.plot(g.s, k, color=cmap(i / max(len(totals) - 1, 1)), lw=0.9,
-                    label=f"p|r(L)| = {P:+.3f} F" if i in (0, len(totals) - 1) else None)
+            ax.plot(
+                g.s,
+                k,
+                color=cmap(i / max(len(totals) - 1, 1)),
+                lw=0.9,
+                label=f"p|r(L)| = {P:+.3f} F" if i in (0, len(totals) - 1) else None,
+            )
         ax.axhline(0, color="k", lw=0.6)
         lin = 1e2 if key == "outline" else 1e3
         ax.set_yscale("symlog", linthresh=lin)
         pt.symlog_ticks(ax, lin)
         t = c["threshold"]
-        ax.set_title(f"({'ab'[j]}) Eq. (8) on the {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} "
-                     f"of s at P = 0\nfirst new kappa < 0 at T = {t['T']:.3g} (s = {t['s']:.3f})",
-                     fontsize=8)
+        ax.set_title(
+            f"({'ab'[j]}) Eq. (8) on the {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} "
+            f"of s at P = 0\nfirst new kappa < 0 at T = {t['T']:.3g} (s = {t['s']:.3f})",
+            fontsize=8,
+        )
         ax.set_xlabel("s / L")
         ax.set_ylabel("kappa / F [px$^2$]")
-        if key == "outline":         # the outline's kappa fills the axes: a band above it for the legend
+        if key == "outline":  # the outline's kappa fills the axes: a band above it for the legend
             lo, hi = ax.get_ylim()
             ax.set_ylim(lo, hi * 1e3)
             pt.symlog_ticks(ax, lin)
@@ -329,15 +396,24 @@ def plot(result, out):
         for part, col, hatch in (("all", "C2", None), ("identified", "C4", "//")):
             a, b = er[part]["T_upper"], er[part]["T_lower"]
             if np.isfinite(a) and np.isfinite(b):
-                cx.axvspan(a, b, color=col, alpha=0.15, hatch=hatch,
-                           label=f"T over the envelope ({part} stretches): [{a:.3g}, {b:.3g}]")
+                cx.axvspan(
+                    a,
+                    b,
+                    color=col,
+                    alpha=0.15,
+                    hatch=hatch,
+                    label=f"T over the envelope ({part} stretches): [{a:.3g}, {b:.3g}]",
+                )
     cx.set_yscale("symlog", linthresh=1.0)
     pt.symlog_ticks(cx, 1.0)
     cx.set_xlabel("total pressure p|r(L)| / F")
     cx.set_ylabel("min over s of kappa [px$^2$]")
-    cx.set_title("(c) fit: min kappa over the whole margin (ends included); shaded: T of the\n"
-                 "members at the envelope's bounds (the estimate rescaled per stretch)", fontsize=8)
-    handles, labels = cx.get_legend_handles_labels()      # in (f): inside (c) it would cover the lines
+    cx.set_title(
+        "(c) fit: min kappa over the whole margin (ends included); shaded: T of the\n"
+        "members at the envelope's bounds (the estimate rescaled per stretch)",
+        fontsize=8,
+    )
+    handles, labels = cx.get_legend_handles_labels()  # in (f): inside (c) it would cover the lines
     # (d) the fit with the G < 0 region and the circle on the chord
     dx = axes[1, 0]
     d = g.x[-1]
@@ -345,7 +421,13 @@ def plot(result, out):
     dx.plot(g.x, g.y, "k-", lw=1)
     dx.plot(g.x[G < 0], g.y[G < 0], "o", color="C3", ms=2, label="G < 0 (inside the circle)")
     th = np.linspace(0, np.pi, 100)
-    dx.plot(d / 2 + d / 2 * np.cos(th), d / 2 * np.sin(th), color="C0", lw=0.8, label="circle on the chord")
+    dx.plot(
+        d / 2 + d / 2 * np.cos(th),
+        d / 2 * np.sin(th),
+        color="C0",
+        lw=0.8,
+        label="circle on the chord",
+    )
     dx.plot([0, d], [0, 0], "k^", ms=6)
     i = int(np.argmin(np.abs(g.s - c["threshold"]["s"])))
     dx.plot(g.x[i], g.y[i], "*", color="C1", ms=10, label="first kappa < 0 at T")
@@ -355,8 +437,11 @@ def plot(result, out):
     dx.set_xlabel("x / L")
     dx.set_ylabel("y / L")
     gr = c["G_region"]
-    dx.set_title(f"(d) fit near the hinges: phi0 = {gr['phi0_deg']:.1f} deg, 2 tan(phi0) = "
-                 f"{gr['two_tan_phi0']:.2f}", fontsize=8)
+    dx.set_title(
+        f"(d) fit near the hinges: phi0 = {gr['phi0_deg']:.1f} deg, 2 tan(phi0) = "
+        f"{gr['two_tan_phi0']:.2f}",
+        fontsize=8,
+    )
     dx.legend(fontsize=7, frameon=False, loc="upper right")
     # (e) pressure shift of kappa: kB against G / (d phi')
     ex = axes[1, 1]
@@ -374,23 +459,43 @@ def plot(result, out):
     # (f) the intervals as text
     fx = axes[1, 2]
     fx.axis("off")
-    fx.legend(handles, labels, fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(-0.02, 1.04),
-              title="lines in (c)", title_fontsize=7, alignment="left")
+    fx.legend(
+        handles,
+        labels,
+        fontsize=7,
+        frameon=False,
+        loc="upper left",
+        bbox_to_anchor=(-0.02, 1.04),
+        title="lines in (c)",
+        title_fontsize=7,
+        alignment="left",
+    )
     lines = []
     if er is not None:
-        lines += [f"tension threshold over the envelope (l = {er['length']:.2g} L):",
-                  *(f"  {part:10s} stretches: T in [{er[part]['T_upper']:.3g}, {er[part]['T_lower']:.3g}]"
-                    f" (estimate {er[part]['T_estimate']:.3g})" if np.isfinite(er[part]["T_lower"]) else
-                    f"  {part:10s} stretches: none where tension can turn kappa < 0"
-                    for part in ("all", "identified")), ""]
+        lines += [
+            f"tension threshold over the envelope (l = {er['length']:.2g} L):",
+            *(
+                f"  {part:10s} stretches: T in [{er[part]['T_upper']:.3g}, {er[part]['T_lower']:.3g}]"
+                f" (estimate {er[part]['T_estimate']:.3g})"
+                if np.isfinite(er[part]["T_lower"])
+                else f"  {part:10s} stretches: none where tension can turn kappa < 0"
+                for part in ("all", "identified")
+            ),
+            "",
+        ]
     lines += ["pressure_interval (total pressure / F):"]
     for r in result["intervals"]:
         if r["tolerance"] == "strict" or r["curve"] != "fit":
-            lines.append(f"{r['curve'][:22]:22s} {r['window']:11s} {r['tolerance']:6s} {r['convention']:8s} "
-                         f"[{r['lo']:.3g}, {r['hi']:.3g}]")
+            lines.append(
+                f"{r['curve'][:22]:22s} {r['window']:11s} {r['tolerance']:6s} {r['convention']:8s} "
+                f"[{r['lo']:.3g}, {r['hi']:.3g}]"
+            )
     fx.text(0, 0.57, "\n".join(lines[:30]), family="monospace", fontsize=6.2, va="top")
-    fig.suptitle(f"Fig. 9: tension threshold on {result['image']} ({result['hinge_rule']}); "
-                 "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0", fontsize=9)
+    fig.suptitle(
+        f"Fig. 9: tension threshold on {result['image']} ({result['hinge_rule']}); "
+        "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0",
+        fontsize=9,
+    )
     return pt.save_figure(fig, out, NAME)
 
 
@@ -406,15 +511,19 @@ def _report(result):
     lines = []
     for key, c in result["curves"].items():
         t = c["threshold"]
-        lines.append(f"  {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} of s at P = 0; T = {t['T']:.4g} "
-                     f"at s = {t['s']:.4f} (closed form {c['closed_form']['T']:.4g}, 2 tan(phi0) = "
-                     f"{c['G_region']['two_tan_phi0']:.3g}; paper 0.01)")
+        lines.append(
+            f"  {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} of s at P = 0; T = {t['T']:.4g} "
+            f"at s = {t['s']:.4f} (closed form {c['closed_form']['T']:.4g}, 2 tan(phi0) = "
+            f"{c['G_region']['two_tan_phi0']:.3g}; paper 0.01)"
+        )
     er = result.get("envelope_range")
     if er is not None:
         for part in ("all", "identified"):
             r = er[part]
-            lines.append(f"  fit, envelope ({part} stretches): T in [{r['T_upper']:.4g}, {r['T_lower']:.4g}] "
-                         f"(at s = {r['s_upper']:.3f} and {r['s_lower']:.3f}; estimate {r['T_estimate']:.4g})")
+            lines.append(
+                f"  fit, envelope ({part} stretches): T in [{r['T_upper']:.4g}, {r['T_lower']:.4g}] "
+                f"(at s = {r['s_upper']:.3f} and {r['s_lower']:.3f}; estimate {r['T_estimate']:.4g})"
+            )
     return lines
 
 

@@ -27,6 +27,7 @@ wing), ``morphospace_axes.csv`` (mean log kappa and the first axes on s),
 ``morphospace_envelope.csv`` (per PC of the envelope morphospace: explained fraction, the
 fraction of resamples that match it, whether it survives; the loadings on the kept stretches).
 """
+
 from __future__ import annotations
 
 import csv
@@ -45,7 +46,7 @@ SEGMENTS = 200
 GROUPS = ("drosophila", "mosquito")
 COLOURS = {"drosophila": "tab:blue", "mosquito": "tab:red"}
 RESAMPLES = 500
-MIN_IDENTIFIED = 0.75           # a stretch is kept when identified on at least this fraction of the wings
+MIN_IDENTIFIED = 0.75  # a stretch is kept when identified on at least this fraction of the wings
 
 
 wings_dir = pt.wings_dir
@@ -56,29 +57,54 @@ def group_of(file: str) -> str:
     return next((g for g in GROUPS if n.startswith(g)), "other")
 
 
-def run(folder=None, out=None, workers: int | None = None, segments: int = SEGMENTS,
-        steps=(-1.0, 0.0, 1.0)) -> dict:
+def run(
+    folder=None,
+    out=None,
+    workers: int | None = None,
+    segments: int = SEGMENTS,
+    steps=(-1.0, 0.0, 1.0),
+) -> dict:
     """Batch inference on the Drosophila and mosquito images, then the morphospace."""
     folder = wings_dir() if folder is None else Path(folder)
-    files = sorted(str(p) for p in folder.glob("*")
-                   if p.suffix.lower() in (".jpg", ".jpeg", ".png", ".tif", ".tiff")
-                   and group_of(p.name) in GROUPS) if folder.is_dir() else []
+    files = (
+        sorted(
+            str(p)
+            for p in folder.glob("*")
+            if p.suffix.lower() in (".jpg", ".jpeg", ".png", ".tif", ".tiff")
+            and group_of(p.name) in GROUPS
+        )
+        if folder.is_dir()
+        else []
+    )
     if not files:
         return {"skipped": f"no Drosophila or mosquito images at {folder} (set WINGOPT_WINGS)"}
     out = Path("out") / NAME if out is None else Path(out)
-    batch = infer_many(files, out=out / "batch_envelope", workers=workers, progress=False,
-                       params=BatchParams(band="envelope"))
+    batch = infer_many(
+        files,
+        out=out / "batch_envelope",
+        workers=workers,
+        progress=False,
+        params=BatchParams(band="envelope"),
+    )
     ms = wingopt.morphospace(batch, groups=group_of)
     try:
         ems = envelope_morphospace(batch, groups=group_of, min_identified=MIN_IDENTIFIED)
         resampled, why = resample_pcs(ems, draws=RESAMPLES, seed=0), None
-    except ValueError as exc:          # too few wings or identified stretches: said, not drawn
+    except ValueError as exc:  # too few wings or identified stretches: said, not drawn
         ems = resampled = None
         why = f"no envelope morphospace: {exc}"
     wings = batch.wings
     series = {pc: ms.pc_series(pc, steps, segments=segments) for pc in (0, 1)}
-    return {"skipped": None, "wings": wings, "ms": ms, "series": series, "folder": str(folder),
-            "envelope_ms": ems, "resampled": resampled, "envelope_skipped": why}
+    return {
+        "skipped": None,
+        "wings": wings,
+        "ms": ms,
+        "series": series,
+        "folder": str(folder),
+        "envelope_ms": ems,
+        "resampled": resampled,
+        "envelope_skipped": why,
+    }
 
 
 def save(result, out):
@@ -98,19 +124,41 @@ def save(result, out):
         w = csv.writer(fh)
         w.writerow(["s", "log_kappa_mean"] + [f"pc{i + 1}" for i in range(k)])
         for j, s in enumerate(ms.s):
-            w.writerow([f"{s:.4f}", f"{ms.log_mean[j]:.6g}"] + [f"{ms.components[i, j]:.6g}" for i in range(k)])
+            w.writerow(
+                [f"{s:.4f}", f"{ms.log_mean[j]:.6g}"]
+                + [f"{ms.components[i, j]:.6g}" for i in range(k)]
+            )
     ems, rs = result["envelope_ms"], result["resampled"]
     if ems is None:
         return [p1, p2]
     p3 = out / f"{NAME}_envelope.csv"
     with open(p3, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["pc", "explained", "explained_resampled_5", "explained_resampled_95", "match_fraction",
-                    "cosine_median", "survives"] + [f"s={s:.2f}" for s in ems.s])
+        w.writerow(
+            [
+                "pc",
+                "explained",
+                "explained_resampled_5",
+                "explained_resampled_95",
+                "match_fraction",
+                "cosine_median",
+                "survives",
+            ]
+            + [f"s={s:.2f}" for s in ems.s]
+        )
         for i in range(ems.components.shape[0]):
-            w.writerow([i + 1, f"{ems.explained[i]:.4f}", f"{rs.explained_lo[i]:.4f}", f"{rs.explained_hi[i]:.4f}",
-                        f"{rs.match[i]:.3f}", f"{rs.cosine_median[i]:.3f}", bool(rs.survives[i])]
-                       + [f"{v:.5f}" for v in ems.components[i]])
+            w.writerow(
+                [
+                    i + 1,
+                    f"{ems.explained[i]:.4f}",
+                    f"{rs.explained_lo[i]:.4f}",
+                    f"{rs.explained_hi[i]:.4f}",
+                    f"{rs.match[i]:.3f}",
+                    f"{rs.cosine_median[i]:.3f}",
+                    bool(rs.survives[i]),
+                ]
+                + [f"{v:.5f}" for v in ems.components[i]]
+            )
     return [p1, p2, p3]
 
 
@@ -128,7 +176,9 @@ def plot(result, out):
     for g, d in ms.group_summary().items():
         c = COLOURS.get(g, "k")
         ax.fill_between(ms.s, d["lo"], d["hi"], color=c, alpha=0.18)
-        ax.plot(ms.s, d["mean"], color=c, lw=2, label=f"{g} (n = {d['n']}): geometric mean, 10-90% band")
+        ax.plot(
+            ms.s, d["mean"], color=c, lw=2, label=f"{g} (n = {d['n']}): geometric mean, 10-90% band"
+        )
     ax.set_yscale("log")
     ax.set_xlabel("s / L (anterior -> posterior hinge)")
     ax.set_ylabel("kappa / (F L^2)")
@@ -152,8 +202,14 @@ def plot(result, out):
             lab = f"{t:+.0f} SD" if t else "mean"
             ak.plot(ms.s, kap, color=c, lw=1.6, label=lab)
             if shape.success or shape.status.name == "NO_STABLE_WING":
-                am.plot(shape.x, shape.y, color=c, lw=1.6,
-                        label=f"{lab}: chord {shape.chord:.2f} L" + ("" if shape.stable else " (saddle)"))
+                am.plot(
+                    shape.x,
+                    shape.y,
+                    color=c,
+                    lw=1.6,
+                    label=f"{lab}: chord {shape.chord:.2f} L"
+                    + ("" if shape.stable else " (saddle)"),
+                )
             else:
                 am.plot([], [], color=c, label=f"{lab}: no wing ({shape.status.name})")
         ak.set_yscale("log")
@@ -166,13 +222,22 @@ def plot(result, out):
         am.axhline(0, color="0.7", lw=0.6)
         am.set_xlabel("x / L (anterior hinge at 0, chord along +x)")
         am.set_ylabel("y / L")
-        am.set_title(f"({'ef'[row]}) PC {pc + 1}: the margins of those kappa (wingopt.solve, F = 1)",
-                     loc="left", fontsize=9)
-        am.legend(fontsize=7, loc="upper right", handlelength=1.4, framealpha=0.85, borderaxespad=0.3)
+        am.set_title(
+            f"({'ef'[row]}) PC {pc + 1}: the margins of those kappa (wingopt.solve, F = 1)",
+            loc="left",
+            fontsize=9,
+        )
+        am.legend(
+            fontsize=7, loc="upper right", handlelength=1.4, framealpha=0.85, borderaxespad=0.3
+        )
     _plot_envelope_row(axes[2], result)
     n_fail = int((~result["wings"]["success"]).sum())
-    fig.suptitle(f"Stiffness morphospace: {ms.n} rebuilt wings ({n_fail} failed the rebuild check and "
-                 f"are left out); PCA over both groups", fontsize=11, y=0.995)
+    fig.suptitle(
+        f"Stiffness morphospace: {ms.n} rebuilt wings ({n_fail} failed the rebuild check and "
+        f"are left out); PCA over both groups",
+        fontsize=11,
+        y=0.995,
+    )
     return pt.save_figure(fig, out, NAME, rect=(0, 0, 1, 0.985))
 
 
@@ -189,8 +254,14 @@ def _plot_envelope_row(axes, result):
     for i in range(ems.n):
         c = COLOURS.get(ems.groups[i], "k")
         for j, s in enumerate(ems.s):
-            ax.fill_between([s - half * 0.8, s + half * 0.8], ems.lower[i, j], ems.upper[i, j], color=c,
-                            alpha=0.08, lw=0)
+            ax.fill_between(
+                [s - half * 0.8, s + half * 0.8],
+                ems.lower[i, j],
+                ems.upper[i, j],
+                color=c,
+                alpha=0.08,
+                lw=0,
+            )
         ax.plot(ems.s, ems.K[i], "o-", color=c, lw=0.5, ms=2, alpha=0.6)
     for s, keep in zip(ems.centres, ems.kept):
         if not keep:
@@ -199,30 +270,51 @@ def _plot_envelope_row(axes, result):
     ax.set_xlim(0, 1)
     ax.set_xlabel("s / L")
     ax.set_ylabel("K_l / (F L^2)")
-    ax.set_title(f"(g) K_l and its envelope per wing, l = {ems.length:.2g} L\n(grey: identified on fewer than "
-                 f"{MIN_IDENTIFIED:.0%} of the wings, left out; {int(ems.kept.sum())} of {ems.kept.size} kept)",
-                 loc="left", fontsize=9)
+    ax.set_title(
+        f"(g) K_l and its envelope per wing, l = {ems.length:.2g} L\n(grey: identified on fewer than "
+        f"{MIN_IDENTIFIED:.0%} of the wings, left out; {int(ems.kept.sum())} of {ems.kept.size} kept)",
+        loc="left",
+        fontsize=9,
+    )
     ax = axes[1]
     for i in range(min(3, ems.components.shape[0])):
-        ax.plot(ems.s, ems.components[i], "o-", lw=1.4, ms=3,
-                label=f"PC {i + 1}: {100 * ems.explained[i]:.0f}% ({'survives' if rs.survives[i] else 'does not survive'})")
+        ax.plot(
+            ems.s,
+            ems.components[i],
+            "o-",
+            lw=1.4,
+            ms=3,
+            label=f"PC {i + 1}: {100 * ems.explained[i]:.0f}% ({'survives' if rs.survives[i] else 'does not survive'})",
+        )
     ax.axhline(0, color="0.7", lw=0.6)
     ax.set_xlim(0, 1)
     ax.set_xlabel("s / L")
     ax.set_ylabel("loading on log K_l")
-    ax.set_title(f"(h) PCA of log K_l on the identified stretches ({ems.n} wings)", loc="left", fontsize=9)
+    ax.set_title(
+        f"(h) PCA of log K_l on the identified stretches ({ems.n} wings)", loc="left", fontsize=9
+    )
     ax.legend(fontsize=7)
     ax = axes[2]
     k = min(6, rs.match.size)
     x = np.arange(1, k + 1)
     ax.bar(x, rs.match[:k], color=["tab:green" if v else "0.6" for v in rs.survives[:k]])
-    ax.axhline(SURVIVAL_SHOWN, color="k", ls="--", lw=0.8, label=f"survives: >= {SURVIVAL_SHOWN:.0%} of draws")
+    ax.axhline(
+        SURVIVAL_SHOWN,
+        color="k",
+        ls="--",
+        lw=0.8,
+        label=f"survives: >= {SURVIVAL_SHOWN:.0%} of draws",
+    )
     ax.set_xticks(x)
     ax.set_xlabel("PC")
     ax.set_ylim(0, 1.05)
     ax.set_ylabel(f"fraction of draws with |cos| > {rs.cosine:g}")
-    ax.set_title(f"(i) PCs under resampling inside the envelopes\n({rs.draws} draws, uniform in log between "
-                 "the bounds per stretch)", loc="left", fontsize=9)
+    ax.set_title(
+        f"(i) PCs under resampling inside the envelopes\n({rs.draws} draws, uniform in log between "
+        "the bounds per stretch)",
+        loc="left",
+        fontsize=9,
+    )
     ax.legend(fontsize=7, loc="upper right")
 
 
@@ -234,17 +326,22 @@ def _report(result):
     if result["skipped"]:
         return [f"  skipped: {result['skipped']}"]
     ms, wings = result["ms"], result["wings"]
-    lines = [f"  {len(wings)} wings, {ms.n} in the morphospace; explained: "
-             + ", ".join(f"PC{i + 1} {100 * v:.0f}%" for i, v in enumerate(ms.explained[:3]))]
+    lines = [
+        f"  {len(wings)} wings, {ms.n} in the morphospace; explained: "
+        + ", ".join(f"PC{i + 1} {100 * v:.0f}%" for i, v in enumerate(ms.explained[:3]))
+    ]
     ems, rs = result["envelope_ms"], result["resampled"]
     if ems is None:
         lines.append(f"  {result['envelope_skipped']}")
     else:
-        lines.append(f"  envelope morphospace: {ems.n} wings on {int(ems.kept.sum())} of {ems.kept.size} stretches "
-                 f"(identified on >= {MIN_IDENTIFIED:.0%} of the wings); explained "
-                 + ", ".join(f"PC{i + 1} {100 * v:.0f}%" for i, v in enumerate(ems.explained[:3]))
-                 + "; matching resamples " + ", ".join(f"PC{i + 1} {v:.0%}" for i, v in enumerate(rs.match[:4]))
-                 + f"; surviving: {rs.surviving or 'none'}")
+        lines.append(
+            f"  envelope morphospace: {ems.n} wings on {int(ems.kept.sum())} of {ems.kept.size} stretches "
+            f"(identified on >= {MIN_IDENTIFIED:.0%} of the wings); explained "
+            + ", ".join(f"PC{i + 1} {100 * v:.0f}%" for i, v in enumerate(ems.explained[:3]))
+            + "; matching resamples "
+            + ", ".join(f"PC{i + 1} {v:.0%}" for i, v in enumerate(rs.match[:4]))
+            + f"; surviving: {rs.surviving or 'none'}"
+        )
     for f in wings.loc[~wings["success"], "file"]:
         lines.append(f"  left out (failed): {f}")
     return lines

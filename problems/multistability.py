@@ -9,6 +9,7 @@ F/c alone: its bands are rays through the origin, a check of that scaling.
 the p = 0 wing is destroyed by tension at a fold; the branches that survive
 carry the buckled margins of the physics notes.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -40,38 +41,66 @@ def _stable_wings(d, value: float) -> int:
 
 def run(segments: int = SEGMENTS, factors=FACTORS, forces=None, pressure: bool = True) -> dict:
     """Diagrams in F for each stiffness factor, the map on a force grid, and the pressure diagram."""
-    forces = np.linspace(FORCE_RANGE[0] + 0.01, FORCE_RANGE[1] - 0.01, 60) if forces is None else np.asarray(forces)
+    forces = (
+        np.linspace(FORCE_RANGE[0] + 0.01, FORCE_RANGE[1] - 0.01, 60)
+        if forces is None
+        else np.asarray(forces)
+    )
     diagrams, counts = [], np.zeros((len(factors), len(forces)), dtype=int)
     for i, c in enumerate(factors):
-        d = wingopt.diagram(wingopt.Scene(stiffness=wingopt.profiles.two_bump(c), force=1.0), "force",
-                            FORCE_RANGE, segments)
+        d = wingopt.diagram(
+            wingopt.Scene(stiffness=wingopt.profiles.two_bump(c), force=1.0),
+            "force",
+            FORCE_RANGE,
+            segments,
+        )
         diagrams.append(d)
         counts[i] = [_stable_wings(d, f) for f in forces]
     pdiag = None
     if pressure:
         sc = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09), force=1.0)
         pdiag = wingopt.diagram(sc, "pressure", (0.0, -10.0), segments)
-    return {"factors": np.asarray(factors, float), "forces": forces, "counts": counts, "diagrams": diagrams,
-            "pressure": pdiag, "segments": segments}
+    return {
+        "factors": np.asarray(factors, float),
+        "forces": forces,
+        "counts": counts,
+        "diagrams": diagrams,
+        "pressure": pdiag,
+        "segments": segments,
+    }
 
 
 def save(result: dict, out) -> list[Path]:
     out = pt.out_dir(out)
-    rows = [{"stiffness_factor": float(c), "force": float(f), "stable_wings": int(n)}
-            for c, row in zip(result["factors"], result["counts"]) for f, n in zip(result["forces"], row)]
+    rows = [
+        {"stiffness_factor": float(c), "force": float(f), "stable_wings": int(n)}
+        for c, row in zip(result["factors"], result["counts"])
+        for f, n in zip(result["forces"], row)
+    ]
     paths = [pt.write_table_csv(out / f"{NAME}_map.csv", rows)]
     if result["pressure"] is not None:
         paths.append(result["pressure"].to_csv(out / f"{NAME}_pressure_diagram.csv"))
     k = list(result["factors"]).index(3.0) if 3.0 in list(result["factors"]) else 0
-    paths.append(result["diagrams"][k].to_csv(out / f"{NAME}_force_diagram_c{result['factors'][k]:g}.csv"))
+    paths.append(
+        result["diagrams"][k].to_csv(out / f"{NAME}_force_diagram_c{result['factors'][k]:g}.csv")
+    )
     return paths
 
 
 def _legend_below(ax, ncol: int) -> None:
     """The diagram's legend under its axes (inside it would cover the branches)."""
     handles, labels = ax.get_legend_handles_labels()
-    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=ncol, fontsize=7,
-              frameon=False, columnspacing=1.0, handlelength=2.2)
+    ax.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.13),
+        ncol=ncol,
+        fontsize=7,
+        frameon=False,
+        columnspacing=1.0,
+        handlelength=2.2,
+    )
 
 
 def _insets(ax, items, parameter: str) -> None:
@@ -89,8 +118,13 @@ def _insets(ax, items, parameter: str) -> None:
         ia.set_xticks([])
         ia.set_yticks([])
         ia.set_title(f"{parameter} = {v:.3g}", fontsize=7, pad=2)
-        ax.annotate("", xy=(v, y), xytext=(box[0] + box[2] / 2, box[1]), textcoords="axes fraction",
-                    arrowprops=dict(arrowstyle="-", color="0.55", lw=0.6))
+        ax.annotate(
+            "",
+            xy=(v, y),
+            xytext=(box[0] + box[2] / 2, box[1]),
+            textcoords="axes fraction",
+            arrowprops=dict(arrowstyle="-", color="0.55", lw=0.6),
+        )
 
 
 def plot(result: dict, out) -> Path:
@@ -108,18 +142,40 @@ def plot(result: dict, out) -> Path:
     axes[0].set_title("(a) number of stable wings", fontsize=10)
     k = list(c).index(3.0) if 3.0 in list(c) else 0
     d = result["diagrams"][k]
-    d.plot("phi0", ax=axes[1], exclude=("inverted", "straight"),
-           title=f"(b) two_bump(c={c[k]:g}): diagram in F")
-    _insets(axes[1], [(d.points[i].shape, d.points[i].value, d.branches[d.points[i].branch].measure(
-        "phi0")[d.points[i].index]) for i in (0, 1) if i < len(d.points)], "F")
+    d.plot(
+        "phi0",
+        ax=axes[1],
+        exclude=("inverted", "straight"),
+        title=f"(b) two_bump(c={c[k]:g}): diagram in F",
+    )
+    _insets(
+        axes[1],
+        [
+            (
+                d.points[i].shape,
+                d.points[i].value,
+                d.branches[d.points[i].branch].measure("phi0")[d.points[i].index],
+            )
+            for i in (0, 1)
+            if i < len(d.points)
+        ],
+        "F",
+    )
     _legend_below(axes[1], 4)
     if result["pressure"] is not None:
         pdg = result["pressure"]
         ins = [i for i, p in enumerate(pdg.points) if p.kind == "fold"][:2]
-        pdg.plot("area", ax=axes[2], exclude=("straight",),    # the inverted rod bends into a stable wing
-                 title="(c) uniform $\\kappa$ = 0.09, F = 1: diagram in p")
-        _insets(axes[2], [(pdg.points[i].shape, pdg.points[i].value, pdg.points[i].shape.area)
-                          for i in ins], "p")
+        pdg.plot(
+            "area",
+            ax=axes[2],
+            exclude=("straight",),  # the inverted rod bends into a stable wing
+            title="(c) uniform $\\kappa$ = 0.09, F = 1: diagram in p",
+        )
+        _insets(
+            axes[2],
+            [(pdg.points[i].shape, pdg.points[i].value, pdg.points[i].shape.area) for i in ins],
+            "p",
+        )
         _legend_below(axes[2], 5)
     return pt.save_figure(fig, out, NAME)
 

@@ -7,6 +7,7 @@ rescaled with :func:`wingopt.fixed_area` to the same blade area A0
 lam^2).  The nondimensional combinations kappa/(F L^2) are kept, so each
 rescaled margin is still an equilibrium; only L, kappa and x(L) change.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,7 +22,9 @@ FACTORS = (0.94, 1.0, 1.1, 1.2, 1.32, 1.45)
 AREA = 0.1
 
 
-def run(segments: int = SEGMENTS, factors=FACTORS, area: float = AREA, progress: bool = False) -> dict:
+def run(
+    segments: int = SEGMENTS, factors=FACTORS, area: float = AREA, progress: bool = False
+) -> dict:
     """Solve the stiffness-factor series and rescale every member to blade area ``area``.
 
     Returns
@@ -32,29 +35,53 @@ def run(segments: int = SEGMENTS, factors=FACTORS, area: float = AREA, progress:
     """
     kappa = wingopt.profiles.fig5_symmetric()
     scene = wingopt.Scene(stiffness=kappa)
-    ser = wingopt.series(scene, "stiffness_factor", np.asarray(factors, float), segments=segments,
-                         progress=progress)
+    ser = wingopt.series(
+        scene, "stiffness_factor", np.asarray(factors, float), segments=segments, progress=progress
+    )
     rescaled = wingopt.fixed_area(ser.shapes, area, keep="force")
     rows = []
     for c, sh, rs in zip(ser.values, ser.shapes, rescaled):
-        rows.append({"stiffness_factor": float(c), "area_nondim": sh.area, "chord_nondim": sh.chord,
-                     "length": rs.length, "force": rs.force, "kappa_max": float(np.max(rs.kappa)),
-                     "chord": rs.chord, "height": rs.max_height, "area": rs.area,
-                     "branch": sh.branch, "stable": sh.stable})
-    return {"series": ser, "rescaled": rescaled, "rows": rows, "stiffness": kappa, "area": area,
-            "segments": segments}
+        rows.append(
+            {
+                "stiffness_factor": float(c),
+                "area_nondim": sh.area,
+                "chord_nondim": sh.chord,
+                "length": rs.length,
+                "force": rs.force,
+                "kappa_max": float(np.max(rs.kappa)),
+                "chord": rs.chord,
+                "height": rs.max_height,
+                "area": rs.area,
+                "branch": sh.branch,
+                "stable": sh.stable,
+            }
+        )
+    return {
+        "series": ser,
+        "rescaled": rescaled,
+        "rows": rows,
+        "stiffness": kappa,
+        "area": area,
+        "segments": segments,
+    }
 
 
 def save(result, out):
     out = pt.out_dir(out)
     vals = [float(v) for v in result["series"].values]
-    return [pt.write_shapes_csv(out / f"{NAME}_shapes.csv", result["rescaled"], {"stiffness_factor": vals}),
-            pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"])]
+    return [
+        pt.write_shapes_csv(
+            out / f"{NAME}_shapes.csv", result["rescaled"], {"stiffness_factor": vals}
+        ),
+        pt.write_table_csv(out / f"{NAME}_table.csv", result["rows"]),
+    ]
 
 
 def plot(result, out):
     out = pt.out_dir(out)
-    fig, (ax, bx, cx) = pt.subplots(1, 3, figsize=(11, 3.5), gridspec_kw={"width_ratios": [1, 1, 0.85]})
+    fig, (ax, bx, cx) = pt.subplots(
+        1, 3, figsize=(11, 3.5), gridspec_kw={"width_ratios": [1, 1, 0.85]}
+    )
     cmap = colormaps["viridis"]
     ser = result["series"]
     n = len(ser)
@@ -70,15 +97,29 @@ def plot(result, out):
         a.legend(fontsize=6.5, frameon=False, loc="upper right")
         a.set_xlabel("x")
         a.set_ylabel("y")
-    top = 1.08 * max(max(float(np.max(sh.y)) for sh in ser.shapes), max(float(np.max(rs.y)) for rs in result["rescaled"]))
-    for a in (ax, bx):      # one scale for both panels: the rescaled margins compare with the originals
+    top = 1.08 * max(
+        max(float(np.max(sh.y)) for sh in ser.shapes),
+        max(float(np.max(rs.y)) for rs in result["rescaled"]),
+    )
+    for a in (ax, bx):  # one scale for both panels: the rescaled margins compare with the originals
         a.set_xlim(-0.1, 0.95)
         a.set_ylim(-0.03, top)
     rows = result["rows"]
-    cx.plot([r["stiffness_factor"] for r in rows], [r["length"] for r in rows], "o-", label="margin length L")
-    cx.plot([r["stiffness_factor"] for r in rows], [r["chord"] for r in rows], "s-", label="chord x(L)")
-    cx.plot([r["stiffness_factor"] for r in rows], [r["area_nondim"] for r in rows], "^-",
-            label="A before rescaling (L = 1)")
+    cx.plot(
+        [r["stiffness_factor"] for r in rows],
+        [r["length"] for r in rows],
+        "o-",
+        label="margin length L",
+    )
+    cx.plot(
+        [r["stiffness_factor"] for r in rows], [r["chord"] for r in rows], "s-", label="chord x(L)"
+    )
+    cx.plot(
+        [r["stiffness_factor"] for r in rows],
+        [r["area_nondim"] for r in rows],
+        "^-",
+        label="A before rescaling (L = 1)",
+    )
     cx.set_xlabel("stiffness factor c")
     cx.set_ylabel("L, x(L) (length); A (length$^2$)")
     cx.legend(fontsize=7, frameon=False)

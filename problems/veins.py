@@ -31,6 +31,7 @@ Outputs (``--out``): ``veins_junction_test.csv`` (per landmark and pooled, both 
 the tip control), ``veins_calibration.csv``, ``veins_models.csv`` (one row per wing: misfit,
 roughness, extrema, tensions, CV choice, pressure intervals), ``veins.json`` and ``veins.png``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -59,8 +60,22 @@ from wingopt.model import Scene, Vein
 
 NAME = "veins"
 SEGMENTS = 240
-IDS = ("63001", "63006", "63007", "63012", "63014", "63020", "63025", "63031", "63036",
-       "63043", "63050", "63057", "63064", "63071")
+IDS = (
+    "63001",
+    "63006",
+    "63007",
+    "63012",
+    "63014",
+    "63020",
+    "63025",
+    "63031",
+    "63036",
+    "63043",
+    "63050",
+    "63057",
+    "63064",
+    "63071",
+)
 TPS_NAME = "drosophila_mlmorph_tps-example.tps"
 JUNCTIONS = (1, 2, 3, 4)
 ANCHOR = 12
@@ -77,13 +92,24 @@ def load_wing(path, records):
     """One wing: margin, estimate, junction rows, landmarks (pixels) and its WingProfile."""
     rec = find_record(records, str(path))
     pts, info = load_margin(str(path), LandmarkHinge(records, (6, 12)))
-    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")      # identified
+    est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")  # identified
     lm = to_pixels(rec.landmarks, np.shape(info["image"])[0])
     rows = junction_table(pts, est, lm, JUNCTIONS)
-    prof = al.WingProfile.from_estimate(est, [r[3] for r in rows], [r[0] for r in rows],
-                                        name=Path(path).stem.removeprefix("drosophila_mlmorph_"))
-    return {"name": prof.name, "points": pts, "estimate": est, "junctions": rows, "landmarks": lm,
-            "profile": prof, "tip": tip_s(est.geometry)}
+    prof = al.WingProfile.from_estimate(
+        est,
+        [r[3] for r in rows],
+        [r[0] for r in rows],
+        name=Path(path).stem.removeprefix("drosophila_mlmorph_"),
+    )
+    return {
+        "name": prof.name,
+        "points": pts,
+        "estimate": est,
+        "junctions": rows,
+        "landmarks": lm,
+        "profile": prof,
+        "tip": tip_s(est.geometry),
+    }
 
 
 def vein_fit(wing):
@@ -105,8 +131,15 @@ def _profile_of(wing, s_k, kappa):
     with np.errstate(divide="ignore", invalid="ignore"):
         y = np.interp(s, s_k, np.where(k > 0, np.log(np.where(k > 0, k, 1.0)), np.nan))
     ident = wing["profile"].identified & np.isfinite(y)
-    return WingProfile(wing["name"], s, y, ident, wing["profile"].landmarks, wing["profile"].positions,
-                       STAND_IN_RULE)
+    return WingProfile(
+        wing["name"],
+        s,
+        y,
+        ident,
+        wing["profile"].landmarks,
+        wing["profile"].positions,
+        STAND_IN_RULE,
+    )
 
 
 def forward_example(wing, tension=0.3):
@@ -116,17 +149,37 @@ def forward_example(wing, tension=0.3):
     s3 = [r[3] for r in wing["junctions"] if r[0] == 3][0]
     b = anchors_from_landmarks(est.geometry, wing["landmarks"], ANCHOR, 1)[0]
     plain = solve(Scene(stiffness=st), SEGMENTS)
-    pulled = solve(Scene(stiffness=st, veins=(Vein(s=s3, anchor=tuple(b), tension=tension),)), SEGMENTS,
-                   initial=plain)
-    return {"plain": plain, "pulled": pulled, "s": s3, "anchor": b, "tension": tension,
-            "junction_shift": float(np.hypot(*(np.array([np.interp(s3, pulled.s, pulled.x),
-                                                          np.interp(s3, pulled.s, pulled.y)])
-                                                - [np.interp(s3, plain.s, plain.x),
-                                                   np.interp(s3, plain.s, plain.y)])))}
+    pulled = solve(
+        Scene(stiffness=st, veins=(Vein(s=s3, anchor=tuple(b), tension=tension),)),
+        SEGMENTS,
+        initial=plain,
+    )
+    return {
+        "plain": plain,
+        "pulled": pulled,
+        "s": s3,
+        "anchor": b,
+        "tension": tension,
+        "junction_shift": float(
+            np.hypot(
+                *(
+                    np.array([np.interp(s3, pulled.s, pulled.x), np.interp(s3, pulled.s, pulled.y)])
+                    - [np.interp(s3, plain.s, plain.x), np.interp(s3, plain.s, plain.y)]
+                )
+            )
+        ),
+    }
 
 
-def run(folder=None, ids=IDS, nulls: int = 9999, trials: int = 400, synthetic: int = 8,
-        veins: bool = True, seed: int = 0) -> dict:
+def run(
+    folder=None,
+    ids=IDS,
+    nulls: int = 9999,
+    trials: int = 400,
+    synthetic: int = 8,
+    veins: bool = True,
+    seed: int = 0,
+) -> dict:
     """The whole study (see the module docstring); ``ids`` picks the wings."""
     folder = pt.wings_dir() if folder is None else Path(folder)
     tps = folder / TPS_NAME
@@ -145,29 +198,61 @@ def run(folder=None, ids=IDS, nulls: int = 9999, trials: int = 400, synthetic: i
     if not wings:
         return {"skipped": f"no usable Drosophila image in {folder}"}
     profs = [w["profile"] for w in wings]
-    tests = {st: al.junction_test(profs, statistic=st, nulls=nulls, seed=seed) for st in ("extremum", "slope")}
-    tip = [al.WingProfile(w["name"], w["profile"].s, w["profile"].log_kappa, w["profile"].identified,
-                          (0,), [w["tip"]], w["profile"].rule) for w in wings]
-    tip_tests = {st: al.junction_test(tip, statistic=st, nulls=nulls, seed=seed + 1)
-                 for st in ("extremum", "slope")}
+    tests = {
+        st: al.junction_test(profs, statistic=st, nulls=nulls, seed=seed)
+        for st in ("extremum", "slope")
+    }
+    tip = [
+        al.WingProfile(
+            w["name"],
+            w["profile"].s,
+            w["profile"].log_kappa,
+            w["profile"].identified,
+            (0,),
+            [w["tip"]],
+            w["profile"].rule,
+        )
+        for w in wings
+    ]
+    tip_tests = {
+        st: al.junction_test(tip, statistic=st, nulls=nulls, seed=seed + 1)
+        for st in ("extremum", "slope")
+    }
     made = al.synthetic_profiles(synthetic, seed=seed + 2) if synthetic else []
     syn = [w for w, _, _ in made]
-    if made:        # the same tip control on synthetic wings: is a kappa extremum at the tip generic?
-        syn_tip = [al.WingProfile(w.name, w.s, w.log_kappa, w.identified, (0,), [tip_s(e.geometry)], w.rule)
-                   for w, e, _ in made]
-        tip_tests.update({f"{st} (synthetic)": al.junction_test(syn_tip, statistic=st, nulls=nulls,
-                                                                seed=seed + 6)
-                          for st in ("extremum", "slope")})
+    if made:  # the same tip control on synthetic wings: is a kappa extremum at the tip generic?
+        syn_tip = [
+            al.WingProfile(
+                w.name, w.s, w.log_kappa, w.identified, (0,), [tip_s(e.geometry)], w.rule
+            )
+            for w, e, _ in made
+        ]
+        tip_tests.update(
+            {
+                f"{st} (synthetic)": al.junction_test(
+                    syn_tip, statistic=st, nulls=nulls, seed=seed + 6
+                )
+                for st in ("extremum", "slope")
+            }
+        )
     calib = {}
     for st in ("extremum", "slope"):
         calib[("real", st)] = al.calibrate(profs, trials=trials, statistic=st, seed=seed + 3)
         if syn:
             calib[("synthetic", st)] = al.calibrate(syn, trials=trials, statistic=st, seed=seed + 4)
     trig = al.triggered_average(profs, seed=seed + 5)
-    res = {"skipped": None, "wings": wings, "tests": tests, "tip_tests": tip_tests,
-           "calibration": calib, "triggered": trig, "synthetic": len(syn),
-           "l3_to_tip": [float(w["profile"].positions[w["profile"].landmarks.index(3)] - w["tip"])
-                         for w in wings]}
+    res = {
+        "skipped": None,
+        "wings": wings,
+        "tests": tests,
+        "tip_tests": tip_tests,
+        "calibration": calib,
+        "triggered": trig,
+        "synthetic": len(syn),
+        "l3_to_tip": [
+            float(w["profile"].positions[w["profile"].landmarks.index(3)] - w["tip"]) for w in wings
+        ],
+    }
     if veins:
         rows, vprofs, aprofs, sprofs = [], [], [], []
         for w in wings:
@@ -178,32 +263,51 @@ def run(folder=None, ids=IDS, nulls: int = 9999, trials: int = 400, synthetic: i
             aprofs.append(pa)
             sprofs.append(_profile_of(w, sv.s, sv.kappa) if sv.success else None)
             est = w["estimate"]
-            rows.append({
-                "wing": w["name"],
-                "shape_veins_success": sv.success, "shape_veins_status": sv.status.name,
-                "misfit_shape_alone": sv.misfit_alone, "misfit_shape_veins": sv.misfit,
-                "delta_aic": sv.delta_aic, "preferred_aic": sv.preferred,
-                "rebuild_shape_fit": est.rebuild_error, "rebuild_shape_veins": sv.rebuild_error,
-                **{f"t_shape_{VEIN_NAMES[n]}": float(t) for n, t in zip(sv.landmarks, sv.tensions)},
-                "roughness_shape_veins": roughness(sv.s, sv.kappa),
-                "extrema_shape_veins": (int(sprofs[-1].extrema().size) if sprofs[-1] is not None else -1),
-                "success": ve.success, "status": ve.status.name,
-                "rebuild_lsq_alone": ve.rebuild_error_alone,
-                "rebuild_lsq_veins": ve.rebuild_error,
-                "roughness_shape_fit": roughness(est.s, est.kappa),
-                "roughness_lsq_alone": roughness(ve.s, ve.kappa_alone),
-                "roughness_lsq_veins": roughness(ve.s, ve.kappa),
-                "extrema_shape_fit": int(w["profile"].extrema().size),
-                "lam": ve.lam,
-                "extrema_lsq_alone": int(pa.extrema().size), "extrema_lsq_veins": int(pv.extrema().size),
-                **{f"t_{VEIN_NAMES[n]}": float(t) for n, t in zip(ve.landmarks, ve.tensions)},
-                "cv_alone": ve.cv_error_alone, "cv_veins": ve.cv_error, "preferred": ve.preferred,
-                "P_lo_alone": bound["alone"][0], "P_hi_alone": bound["alone"][1],
-                "P_lo_veins": bound["veins"][0], "P_hi_veins": bound["veins"][1],
-            })
+            rows.append(
+                {
+                    "wing": w["name"],
+                    "shape_veins_success": sv.success,
+                    "shape_veins_status": sv.status.name,
+                    "misfit_shape_alone": sv.misfit_alone,
+                    "misfit_shape_veins": sv.misfit,
+                    "delta_aic": sv.delta_aic,
+                    "preferred_aic": sv.preferred,
+                    "rebuild_shape_fit": est.rebuild_error,
+                    "rebuild_shape_veins": sv.rebuild_error,
+                    **{
+                        f"t_shape_{VEIN_NAMES[n]}": float(t)
+                        for n, t in zip(sv.landmarks, sv.tensions)
+                    },
+                    "roughness_shape_veins": roughness(sv.s, sv.kappa),
+                    "extrema_shape_veins": (
+                        int(sprofs[-1].extrema().size) if sprofs[-1] is not None else -1
+                    ),
+                    "success": ve.success,
+                    "status": ve.status.name,
+                    "rebuild_lsq_alone": ve.rebuild_error_alone,
+                    "rebuild_lsq_veins": ve.rebuild_error,
+                    "roughness_shape_fit": roughness(est.s, est.kappa),
+                    "roughness_lsq_alone": roughness(ve.s, ve.kappa_alone),
+                    "roughness_lsq_veins": roughness(ve.s, ve.kappa),
+                    "extrema_shape_fit": int(w["profile"].extrema().size),
+                    "lam": ve.lam,
+                    "extrema_lsq_alone": int(pa.extrema().size),
+                    "extrema_lsq_veins": int(pv.extrema().size),
+                    **{f"t_{VEIN_NAMES[n]}": float(t) for n, t in zip(ve.landmarks, ve.tensions)},
+                    "cv_alone": ve.cv_error_alone,
+                    "cv_veins": ve.cv_error,
+                    "preferred": ve.preferred,
+                    "P_lo_alone": bound["alone"][0],
+                    "P_hi_alone": bound["alone"][1],
+                    "P_lo_veins": bound["veins"][0],
+                    "P_hi_veins": bound["veins"][1],
+                }
+            )
         res["models"] = rows
-        res["vein_tests"] = {"alone": al.junction_test(aprofs, nulls=nulls, seed=seed),
-                             "veins": al.junction_test(vprofs, nulls=nulls, seed=seed)}
+        res["vein_tests"] = {
+            "alone": al.junction_test(aprofs, nulls=nulls, seed=seed),
+            "veins": al.junction_test(vprofs, nulls=nulls, seed=seed),
+        }
         ok = [p for p in sprofs if p is not None]
         if ok:
             res["vein_tests"]["shape veins"] = al.junction_test(ok, nulls=nulls, seed=seed)
@@ -217,17 +321,31 @@ def _test_rows(res):
         for st, t in group.items():
             for r in t.table():
                 lm = r["landmark"]
-                rows.append({"set": label, "statistic": st,
-                             "landmark": lm if lm == "pooled" else f"{lm} ({VEIN_NAMES.get(lm, lm)})",
-                             "observed": r["observed"], "null_mean": r["null_mean"],
-                             "p_value": r["p_value"], "wings": r["wings"]})
+                rows.append(
+                    {
+                        "set": label,
+                        "statistic": st,
+                        "landmark": lm if lm == "pooled" else f"{lm} ({VEIN_NAMES.get(lm, lm)})",
+                        "observed": r["observed"],
+                        "null_mean": r["null_mean"],
+                        "p_value": r["p_value"],
+                        "wings": r["wings"],
+                    }
+                )
     for label, t in res.get("vein_tests", {}).items():
         for r in t.table():
             lm = r["landmark"]
-            rows.append({"set": label if label.startswith("shape") else f"lsq {label}", "statistic": "extremum",
-                         "landmark": lm if lm == "pooled" else f"{lm} ({VEIN_NAMES.get(lm, lm)})",
-                         "observed": r["observed"], "null_mean": r["null_mean"], "p_value": r["p_value"],
-                         "wings": r["wings"]})
+            rows.append(
+                {
+                    "set": label if label.startswith("shape") else f"lsq {label}",
+                    "statistic": "extremum",
+                    "landmark": lm if lm == "pooled" else f"{lm} ({VEIN_NAMES.get(lm, lm)})",
+                    "observed": r["observed"],
+                    "null_mean": r["null_mean"],
+                    "p_value": r["p_value"],
+                    "wings": r["wings"],
+                }
+            )
     return rows
 
 
@@ -236,19 +354,38 @@ def save(res, out):
     if res["skipped"]:
         return [pt.write_json(out / f"{NAME}.json", {"skipped": res["skipped"]})]
     paths = [pt.write_table_csv(out / f"{NAME}_junction_test.csv", _test_rows(res))]
-    cal = [{"profiles": k[0], "statistic": k[1], "rate": c.rate, "alpha": c.alpha, "trials": c.p_values.size,
-            "inside_band": c.success, **{f"rate_landmark_{lm}": v for lm, v in sorted(c.landmark_rates.items())}}
-           for k, c in res["calibration"].items()]
+    cal = [
+        {
+            "profiles": k[0],
+            "statistic": k[1],
+            "rate": c.rate,
+            "alpha": c.alpha,
+            "trials": c.p_values.size,
+            "inside_band": c.success,
+            **{f"rate_landmark_{lm}": v for lm, v in sorted(c.landmark_rates.items())},
+        }
+        for k, c in res["calibration"].items()
+    ]
     paths.append(pt.write_table_csv(out / f"{NAME}_calibration.csv", cal))
     if res.get("models"):
         paths.append(pt.write_table_csv(out / f"{NAME}_models.csv", res["models"]))
-    summary = {"wings": [w["name"] for w in res["wings"]], "rule": res["wings"][0]["profile"].rule,
-               "tests": {k: {"p_value": t.p_value, "observed": t.observed, "null_mean": t.null_mean,
-                             "per_landmark": {str(a): b for a, b in t.per_landmark.items()}}
-                         for k, t in res["tests"].items()},
-               "tip_tests": {k: {"p_value": t.p_value} for k, t in res["tip_tests"].items()},
-               "l3_to_tip": res["l3_to_tip"], "calibration": cal,
-               "junctions": {w["name"]: [list(r) for r in w["junctions"]] for w in res["wings"]}}
+    summary = {
+        "wings": [w["name"] for w in res["wings"]],
+        "rule": res["wings"][0]["profile"].rule,
+        "tests": {
+            k: {
+                "p_value": t.p_value,
+                "observed": t.observed,
+                "null_mean": t.null_mean,
+                "per_landmark": {str(a): b for a, b in t.per_landmark.items()},
+            }
+            for k, t in res["tests"].items()
+        },
+        "tip_tests": {k: {"p_value": t.p_value} for k, t in res["tip_tests"].items()},
+        "l3_to_tip": res["l3_to_tip"],
+        "calibration": cal,
+        "junctions": {w["name"]: [list(r) for r in w["junctions"]] for w in res["wings"]},
+    }
     paths.append(pt.write_json(out / f"{NAME}.json", summary))
     return paths
 
@@ -268,13 +405,17 @@ def plot(res, out):
         ax = fig.add_subplot(gs[0, c])
         o = trig.offsets
         ax.fill_between(o, trig.null_lo[lm], trig.null_hi[lm], color="0.85", label="null 5-95 %")
-        ax.fill_between(o, trig.lo[lm], trig.hi[lm], color="tab:blue", alpha=0.25, label="mean +- 2 SE")
+        ax.fill_between(
+            o, trig.lo[lm], trig.hi[lm], color="tab:blue", alpha=0.25, label="mean +- 2 SE"
+        )
         ax.plot(o, trig.mean[lm], color="tab:blue", lw=1.5, label="mean over wings")
         ax.axvline(0, color="k", lw=0.6, ls=":")
         pl = tst.per_landmark[lm]
-        ax.set_title(f"landmark {lm} ({VEIN_NAMES[lm]}): {trig.wings[lm]} wings\n"
-                     f"extremum distance {pl['observed']:.3f} vs null {pl['null_mean']:.3f}, p = {pl['p_value']:.3g}",
-                     fontsize=8)
+        ax.set_title(
+            f"landmark {lm} ({VEIN_NAMES[lm]}): {trig.wings[lm]} wings\n"
+            f"extremum distance {pl['observed']:.3f} vs null {pl['null_mean']:.3f}, p = {pl['p_value']:.3g}",
+            fontsize=8,
+        )
         ax.set_xlabel("s - s_junction (s/L)", fontsize=8)
         if c == 0:
             ax.set_ylabel("log kappa - wing mean", fontsize=8)
@@ -286,13 +427,21 @@ def plot(res, out):
         p = w["profile"]
         ax.plot(p.s, p.log_kappa, color=col, lw=0.8)
         for q in p.positions:
-            ax.plot([q], [np.interp(q, p.s, np.nan_to_num(p.log_kappa, nan=np.nanmin(p.log_kappa)))], "|",
-                    color="k", ms=6)
+            ax.plot(
+                [q],
+                [np.interp(q, p.s, np.nan_to_num(p.log_kappa, nan=np.nanmin(p.log_kappa)))],
+                "|",
+                color="k",
+                ms=6,
+            )
     sl = res["tests"]["slope"]
     tip = res["tip_tests"]["extremum"]
-    ax.set_title(f"log kappa (shape fit, identified stretch) of {len(res['wings'])} Drosophila; | = junctions\n"
-                 f"pooled: extremum p = {tst.p_value:.3g}, slope p = {sl.p_value:.3g}; tip control p = "
-                 f"{tip.p_value:.3g}; L3 - tip = {np.median(res['l3_to_tip']):+.3f} (median)", fontsize=8)
+    ax.set_title(
+        f"log kappa (shape fit, identified stretch) of {len(res['wings'])} Drosophila; | = junctions\n"
+        f"pooled: extremum p = {tst.p_value:.3g}, slope p = {sl.p_value:.3g}; tip control p = "
+        f"{tip.p_value:.3g}; L3 - tip = {np.median(res['l3_to_tip']):+.3f} (median)",
+        fontsize=8,
+    )
     ax.set_xlabel("s / L", fontsize=8)
     ax.set_ylabel("log kappa", fontsize=8)
     ax.tick_params(labelsize=7)
@@ -301,18 +450,34 @@ def plot(res, out):
         ve = w["veins"]
         ax = fig.add_subplot(gs[1, 2])
         ax.semilogy(w["estimate"].s, w["estimate"].kappa, color="0.5", lw=1, label="shape fit")
-        ax.semilogy(ve.s, np.maximum(ve.kappa_alone, 1e-6), color="tab:blue", lw=1.2, label="lsq, kappa alone")
-        ax.semilogy(ve.s, np.maximum(ve.kappa, 1e-6), color="tab:red", lw=1.2, ls="--",
-                    label="lsq with veins")
+        ax.semilogy(
+            ve.s,
+            np.maximum(ve.kappa_alone, 1e-6),
+            color="tab:blue",
+            lw=1.2,
+            label="lsq, kappa alone",
+        )
+        ax.semilogy(
+            ve.s,
+            np.maximum(ve.kappa, 1e-6),
+            color="tab:red",
+            lw=1.2,
+            ls="--",
+            label="lsq with veins",
+        )
         sv = w["shape_veins"]
         if sv.success:
-            ax.semilogy(sv.s, sv.kappa, color="tab:green", lw=1.2, ls="-.", label="shape fit with veins")
+            ax.semilogy(
+                sv.s, sv.kappa, color="tab:green", lw=1.2, ls="-.", label="shape fit with veins"
+            )
         for q in ve.positions:
             ax.axvline(q, color="k", lw=0.5, ls=":")
         ts = ", ".join(f"{VEIN_NAMES[n]} {t:.2g}" for n, t in zip(sv.landmarks, sv.tensions))
-        ax.set_title(f"{w['name']}, shape fit t/F: {ts}\n"
-                     f"misfit {sv.misfit:.3g} vs {sv.misfit_alone:.3g} L, dAIC {sv.delta_aic:+.2g}: {sv.preferred}",
-                     fontsize=8)
+        ax.set_title(
+            f"{w['name']}, shape fit t/F: {ts}\n"
+            f"misfit {sv.misfit:.3g} vs {sv.misfit_alone:.3g} L, dAIC {sv.delta_aic:+.2g}: {sv.preferred}",
+            fontsize=8,
+        )
         ax.set_xlim(0.05, 0.95)
         ax.legend(fontsize=6)
         ax.set_xlabel("s / L", fontsize=8)
@@ -321,20 +486,28 @@ def plot(res, out):
         fw = res["forward"]
         ax = fig.add_subplot(gs[1, 3])
         ax.plot(fw["plain"].x, fw["plain"].y, color="tab:blue", label="kappa alone")
-        ax.plot(fw["pulled"].x, fw["pulled"].y, color="tab:red", ls="--",
-                label=f"+ L3 pulling, t = {fw['tension']:g} F")
+        ax.plot(
+            fw["pulled"].x,
+            fw["pulled"].y,
+            color="tab:red",
+            ls="--",
+            label=f"+ L3 pulling, t = {fw['tension']:g} F",
+        )
         ax.plot([fw["anchor"][0]], [fw["anchor"][1]], "k^", label="anchor (landmark 12)")
         xj = np.interp(fw["s"], fw["plain"].s, fw["plain"].x)
         yj = np.interp(fw["s"], fw["plain"].s, fw["plain"].y)
         ax.plot([xj, fw["anchor"][0]], [yj, fw["anchor"][1]], color="k", lw=0.5, ls=":")
         ax.set_aspect("equal")
         top = max(float(np.max(fw["plain"].y)), float(np.max(fw["pulled"].y)))
-        ax.set_ylim(-0.42 * top, 1.05 * top)        # a band under the hinge line for the legend
+        ax.set_ylim(-0.42 * top, 1.05 * top)  # a band under the hinge line for the legend
         ax.legend(fontsize=6.5, loc="lower center", frameon=False)
         ax.set_xlabel("x / L", fontsize=8)
         ax.set_ylabel("y / L", fontsize=8)
-        ax.set_title(f"forward: {w['name']}'s kappa, one vein pulling\njunction moves "
-                     f"{fw['junction_shift']:.3f} L", fontsize=8)
+        ax.set_title(
+            f"forward: {w['name']}'s kappa, one vein pulling\njunction moves "
+            f"{fw['junction_shift']:.3f} L",
+            fontsize=8,
+        )
         ax.tick_params(labelsize=7)
     return pt.save_figure(fig, out, NAME)
 
@@ -348,17 +521,21 @@ def _report(res):
         return [f"  skipped: {res['skipped']}"]
     lines = []
     for st, t in res["tests"].items():
-        per = "; ".join(f"{VEIN_NAMES[k]} p = {v['p_value']:.3g}" for k, v in sorted(t.per_landmark.items()))
+        per = "; ".join(
+            f"{VEIN_NAMES[k]} p = {v['p_value']:.3g}" for k, v in sorted(t.per_landmark.items())
+        )
         lines.append(f"  {st}: pooled p = {t.p_value:.3g} ({t.message}); {per}")
     for st, t in res["tip_tests"].items():
         lines.append(f"  tip control ({st}): p = {t.p_value:.3g}")
     for k, c in res["calibration"].items():
         lines.append(f"  calibration {k[0]} {k[1]}: {c.message}")
     for r in res.get("models", []):
-        lines.append(f"  {r['wing']}: shape fit with veins {r['shape_veins_status']}, misfit "
-                     f"{r['misfit_shape_veins']:.3g} vs {r['misfit_shape_alone']:.3g} L, rebuild "
-                     f"{r['rebuild_shape_veins']:.2%}, AIC prefers {r['preferred_aic']}; lsq {r['status']}, "
-                     f"CV prefers {r['preferred']}")
+        lines.append(
+            f"  {r['wing']}: shape fit with veins {r['shape_veins_status']}, misfit "
+            f"{r['misfit_shape_veins']:.3g} vs {r['misfit_shape_alone']:.3g} L, rebuild "
+            f"{r['rebuild_shape_veins']:.2%}, AIC prefers {r['preferred_aic']}; lsq {r['status']}, "
+            f"CV prefers {r['preferred']}"
+        )
     return lines
 
 

@@ -3,6 +3,7 @@
 Playwright's own browser download is not used: the PyPI ``playwright`` package
 drives ``/usr/bin/chromium`` (``apt-get install chromium``) via ``executable_path``.
 """
+
 from __future__ import annotations
 
 import os
@@ -15,13 +16,25 @@ from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 def chromium_path() -> str | None:
-    for p in (os.environ.get("WINGOPT_CHROMIUM"), "/usr/bin/chromium", shutil.which("chromium"),
-              shutil.which("chromium-browser")):
+    for p in (
+        os.environ.get("WINGOPT_CHROMIUM"),
+        "/usr/bin/chromium",
+        shutil.which("chromium"),
+        shutil.which("chromium-browser"),
+    ):
         if p and os.path.isfile(p) and os.access(p, os.X_OK):
             return p
     return None
@@ -29,7 +42,10 @@ def chromium_path() -> str | None:
 
 def skip_reason() -> str | None:
     """Why the browser tests cannot run here (None when they can)."""
-    for mod, hint in (("panel", "pip install 'wingopt[design]'"), ("playwright", "pip install playwright")):
+    for mod, hint in (
+        ("panel", "pip install 'wingopt[design]'"),
+        ("playwright", "pip install playwright"),
+    ):
         try:
             __import__(mod)
         except ImportError:
@@ -50,8 +66,14 @@ def design_server(*args, timeout: float = 60.0):
     """Run ``python -m wingopt design ARGS --port P`` and yield ``(url, process)``."""
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1", MPLBACKEND="Agg")
-    proc = subprocess.Popen([sys.executable, "-m", "wingopt", "design", *map(str, args), "--port", str(port)],
-                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wingopt", "design", *map(str, args), "--port", str(port)],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     url, lines = None, []
     deadline = time.monotonic() + timeout
     try:
@@ -84,13 +106,20 @@ def design_server(*args, timeout: float = 60.0):
 def browser_page(width: int = 1400, height: int = 1000):
     """A Playwright page in Debian's Chromium; collects console errors in ``page.errors``."""
     from playwright.sync_api import sync_playwright
+
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS, headless=True)
+        browser = p.chromium.launch(
+            executable_path=chromium_path(), args=CHROMIUM_ARGS, headless=True
+        )
         try:
-            page = browser.new_page(viewport={"width": width, "height": height}, accept_downloads=True)
+            page = browser.new_page(
+                viewport={"width": width, "height": height}, accept_downloads=True
+            )
             page.errors = []
             page.on("pageerror", lambda e: page.errors.append(f"pageerror: {e}"))
-            page.on("console", lambda m: m.type == "error" and page.errors.append(f"console: {m.text}"))
+            page.on(
+                "console", lambda m: m.type == "error" and page.errors.append(f"console: {m.text}")
+            )
             yield page
         finally:
             browser.close()
@@ -124,32 +153,44 @@ _INSTALL_PROBE = """() => {
 
 def wait_ready(page, url, timeout_ms: int = 60000):
     page.goto(url)
-    page.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0 && "
-                           "Bokeh.documents[0].get_model_by_name('margin') && "
-                           "Bokeh.documents[0].get_model_by_name('margin').data.x.length > 0",
-                           timeout=timeout_ms)
+    page.wait_for_function(
+        "() => window.Bokeh && Bokeh.documents.length > 0 && "
+        "Bokeh.documents[0].get_model_by_name('margin') && "
+        "Bokeh.documents[0].get_model_by_name('margin').data.x.length > 0",
+        timeout=timeout_ms,
+    )
     page.evaluate(_INSTALL_PROBE)
 
 
 def source_data(page, name: str) -> dict:
-    return page.evaluate("(n) => { const d = Bokeh.documents[0].get_model_by_name(n).data; const o = {};"
-                         " for (const k of Object.keys(d)) o[k] = Array.from(d[k]); return o; }", name)
+    return page.evaluate(
+        "(n) => { const d = Bokeh.documents[0].get_model_by_name(n).data; const o = {};"
+        " for (const k of Object.keys(d)) o[k] = Array.from(d[k]); return o; }",
+        name,
+    )
 
 
 def point_xy(page, i: int):
     """Page pixel position of control point ``i`` on the kappa plot."""
-    return page.evaluate("(i) => { const find = " + _FIND_VIEW + "; const pv = find('kappa-plot');"
-                         " const d = Bokeh.documents[0].get_model_by_name('kappa-points').data;"
-                         " const r = pv.canvas_view.el.getBoundingClientRect();"
-                         " return [r.left + pv.frame.x_scale.compute(d.s[i]),"
-                         " r.top + pv.frame.y_scale.compute(d.k[i])]; }", i)
+    return page.evaluate(
+        "(i) => { const find = " + _FIND_VIEW + "; const pv = find('kappa-plot');"
+        " const d = Bokeh.documents[0].get_model_by_name('kappa-points').data;"
+        " const r = pv.canvas_view.el.getBoundingClientRect();"
+        " return [r.left + pv.frame.x_scale.compute(d.s[i]),"
+        " r.top + pv.frame.y_scale.compute(d.k[i])]; }",
+        i,
+    )
 
 
 def _await_redraw(page, n_before: int, timeout_ms: int) -> float:
-    page.wait_for_function("(n) => window.__wd.paints.length > n && window.__wd.up !== null",
-                           arg=n_before, timeout=timeout_ms)
-    return page.evaluate("(n) => window.__wd.paints[window.__wd.paints.length - 1] - window.__wd.up",
-                         n_before)
+    page.wait_for_function(
+        "(n) => window.__wd.paints.length > n && window.__wd.up !== null",
+        arg=n_before,
+        timeout=timeout_ms,
+    )
+    return page.evaluate(
+        "(n) => window.__wd.paints[window.__wd.paints.length - 1] - window.__wd.up", n_before
+    )
 
 
 def drag_point(page, i: int, dy: float, timeout_ms: int = 15000) -> float:

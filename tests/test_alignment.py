@@ -1,6 +1,7 @@
 """The junction test (wingopt.inverse.alignment): calibrated on synthetic wings without veins and
 on real wings with their landmarks moved at random; able to find features that are at the
 junctions; its bookkeeping checked by hand on a small case."""
+
 import numpy as np
 import pytest
 
@@ -20,7 +21,7 @@ def _profile(y, positions=(0.3, 0.5), landmarks=(1, 2), name="w"):
 
 def test_extrema_and_statistic_by_hand():
     s = np.linspace(0, 1, 401)
-    y = 0.5 * np.cos(2 * np.pi * 4 * s)           # extrema every 1/8
+    y = 0.5 * np.cos(2 * np.pi * 4 * s)  # extrema every 1/8
     w = _profile(y, positions=(0.26, 0.51))
     e = w.extrema(0.1)
     # the ones at 1/8 and 7/8 lie 0.025 from the stretch's ends: prominence 0.095 < 0.1
@@ -90,7 +91,9 @@ def test_finds_features_that_sit_at_the_junctions(synthetic):
         # the template spacing, shifted so that its first junction sits on an extremum, and
         # every junction moved onto its nearest extremum (what a vein effect would give)
         pos = np.array([e[np.argmin(np.abs(e - p))] for p in w.positions])
-        moved.append(al.WingProfile(w.name, w.s, w.log_kappa, w.identified, w.landmarks, pos, w.rule))
+        moved.append(
+            al.WingProfile(w.name, w.s, w.log_kappa, w.identified, w.landmarks, pos, w.rule)
+        )
     r = al.junction_test(moved, nulls=999, seed=3)
     assert r.success and r.p_value < 0.01 and r.observed < 0.2 * r.null_mean
 
@@ -101,6 +104,7 @@ def _real_profiles(ids):
     from wingopt.inverse.margin import load_margin
     from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
+
     if not TPS.is_file():
         pytest.skip(f"{TPS} not found (set WINGOPT_WINGS)")
     recs = read_tps(TPS)
@@ -110,7 +114,7 @@ def _real_profiles(ids):
         if not p.is_file():
             pytest.skip(f"{p.name} not in {WINGS}")
         pts, info = load_margin(str(p), LandmarkHinge(str(TPS), (6, 12)))
-        est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")    # identified
+        est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")  # identified
         assert est.success
         lm = to_pixels(find_record(recs, str(p)).landmarks, info["image"].shape[0])
         rows = junction_table(pts, est, lm, (1, 2, 3, 4))
@@ -127,8 +131,22 @@ def test_calibrated_on_real_wings_with_landmarks_moved():
 
 @pytest.mark.slow
 def test_calibrated_on_all_real_wings_and_more_synthetic():
-    ids = ("63001", "63006", "63007", "63012", "63014", "63020", "63025", "63031", "63036",
-           "63043", "63050", "63057", "63064", "63071")
+    ids = (
+        "63001",
+        "63006",
+        "63007",
+        "63012",
+        "63014",
+        "63020",
+        "63025",
+        "63031",
+        "63036",
+        "63043",
+        "63050",
+        "63057",
+        "63064",
+        "63071",
+    )
     real = _real_profiles(ids)
     syn = [w for w, _, _ in al.synthetic_profiles(20, seed=4, envelope=False)]
     for wings in (real, syn):
@@ -142,7 +160,7 @@ def test_calibrated_with_fixed_junctions_on_independent_synthetic_wings():
     """The other null: junctions fixed at the Drosophila template, kappa random: one test per
     synthetic wing (at least 200 with a defined p, each inferred), the fraction of p <= 0.05.
     A wing whose profile has no extremum on its stretch has no p (about 7 % of them)."""
-    wings = [w for w, _, _ in al.synthetic_profiles(225, seed=21, envelope=False)]     # stand-in rule
+    wings = [w for w, _, _ in al.synthetic_profiles(225, seed=21, envelope=False)]  # stand-in rule
     ps = np.array([al.junction_test([w], nulls=199, seed=k).p_value for k, w in enumerate(wings)])
     ps = ps[np.isfinite(ps)][:200]
     assert ps.size == 200

@@ -1,4 +1,5 @@
 """wingopt batch: one row per input, isolation, resume, TPS in and out, dask, morphospace."""
+
 import os
 
 import numpy as np
@@ -18,6 +19,7 @@ VOLATILE = ["time", "fit_time", "worker", "qc"]
 @pytest.fixture(scope="module")
 def margin():
     from wingopt.inverse import synthetic_margin
+
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     return xy
 
@@ -51,13 +53,36 @@ def test_one_row_per_input_failures_with_reasons(run):
     assert by.loc["syn_a.csv", "success"] and by.loc["syn_b.csv", "success"]
     assert by.loc["syn_a.csv", "rebuild_error"] < 0.005
     # the rotated, scaled copy: the same kappa; length in its own units
-    assert by.loc["syn_b.csv", "length"] == pytest.approx(250 * by.loc["syn_a.csv", "length"], rel=1e-3)
-    assert by.loc["corrupt.jpg", "status"] == "INVALID_INPUT" and "image" in by.loc["corrupt.jpg", "message"]
-    assert by.loc["empty.csv", "status"] == "INVALID_INPUT" and "empty" in by.loc["empty.csv", "message"]
-    assert by.loc["line.csv", "status"] == "UNDETERMINED" and "straight" in by.loc["line.csv", "message"]
+    assert by.loc["syn_b.csv", "length"] == pytest.approx(
+        250 * by.loc["syn_a.csv", "length"], rel=1e-3
+    )
+    assert (
+        by.loc["corrupt.jpg", "status"] == "INVALID_INPUT"
+        and "image" in by.loc["corrupt.jpg", "message"]
+    )
+    assert (
+        by.loc["empty.csv", "status"] == "INVALID_INPUT"
+        and "empty" in by.loc["empty.csv", "message"]
+    )
+    assert (
+        by.loc["line.csv", "status"] == "UNDETERMINED"
+        and "straight" in by.loc["line.csv", "message"]
+    )
     assert not wings.loc[~wings["success"], "message"].isna().any()
-    for c in ("file", "id", "success", "status", "message", "rebuild_error", "length", "chord",
-              "hinge_rule", "pressure_lo", "pressure_hi", "time"):
+    for c in (
+        "file",
+        "id",
+        "success",
+        "status",
+        "message",
+        "rebuild_error",
+        "length",
+        "chord",
+        "hinge_rule",
+        "pressure_lo",
+        "pressure_hi",
+        "time",
+    ):
         assert c in wings.columns
     assert by.loc["syn_a.csv", "pressure_hi"] > 0 and by.loc["syn_a.csv", "pressure_lo"] < 0
     # files: tables, a QC figure per wing (FAILED titles are drawn; the file exists), overview
@@ -88,7 +113,7 @@ def test_the_batch_result_holds_both_tables_and_judges_itself(run):
     assert "UNDETERMINED 1" in res.message
     ok = batch.BatchResult.of(res.wings[res.wings["success"]], res.kappa)
     assert ok.success and ok.status is Status.SUCCESS and ok.message == "all 2 wings succeeded"
-    ms = wingopt.morphospace(res)                         # the kappa of the two wings that succeeded
+    ms = wingopt.morphospace(res)  # the kappa of the two wings that succeeded
     assert sorted(ms.files) == ["syn_a.csv", "syn_b.csv"]
     with pytest.raises(ValueError, match="wings table has no kappa"):
         wingopt.morphospace(res.wings)
@@ -111,6 +136,7 @@ def test_resume_skips_done_rows_and_checks_parameters(run):
 def test_resume_reruns_changed_inputs(tmp_path, margin):
     """A replaced file is rerun on resume, an INVALID_INPUT row included; unchanged rows are not."""
     from pathlib import Path
+
     real = Path(__file__).resolve().parent / "data" / "wings" / "mosquito_balrog_ae_aegypti_01.png"
     inp, out = tmp_path / "in", tmp_path / "out"
     inp.mkdir()
@@ -119,9 +145,9 @@ def test_resume_reruns_changed_inputs(tmp_path, margin):
     first = batch.infer_many([inp], out=out, progress=False, qc=False).wings.set_index("file")
     assert first.loc["fake.png", "status"] == "INVALID_INPUT"
     assert first.loc["syn.csv", "success"]
-    (inp / "fake.png").write_bytes(real.read_bytes())            # the user puts a real wing there
+    (inp / "fake.png").write_bytes(real.read_bytes())  # the user puts a real wing there
     again = batch.infer_many([inp], out=out, progress=False, qc=False)
-    assert again.skipped == 1                                    # syn.csv only
+    assert again.skipped == 1  # syn.csv only
     again = again.wings.set_index("file")
     assert again.loc["fake.png", "status"] != "INVALID_INPUT"
     assert again.loc["fake.png", "success"], again.loc["fake.png", "message"]
@@ -131,13 +157,15 @@ def test_resume_reruns_changed_inputs(tmp_path, margin):
     third = batch.infer_many([inp], out=out, progress=False, qc=False)
     assert third.skipped == 1
     assert third.wings.set_index("file").loc["syn.csv", "length"] == pytest.approx(
-        3 * first.loc["syn.csv", "length"], rel=1e-6)
+        3 * first.loc["syn.csv", "length"], rel=1e-6
+    )
     assert batch.infer_many([inp], out=out, progress=False, qc=False).skipped == 2
 
 
 def test_cli_exit_code_and_resume(run, tmp_path, capsys):
     inp, _, _ = run
     from wingopt.cli import main
+
     out = tmp_path / "cli"
     files = [str(inp / "syn_a.csv"), str(inp / "empty.csv")]
     assert main(["batch", *files, "--out", str(out), "--quiet", "--no-qc"]) == 1
@@ -149,18 +177,20 @@ def test_cli_exit_code_and_resume(run, tmp_path, capsys):
 
 
 def test_side_rule_and_mirror(margin):
-    assert mm.wing_side(margin) == "right"                 # chord +x, wing above, y up
+    assert mm.wing_side(margin) == "right"  # chord +x, wing above, y up
     flipped = mm.mirror_x(margin, 0.0)
     assert mm.wing_side(flipped) == "left"
-    img = margin * [1, -1]                                  # the same wing in row-down pixels
+    img = margin * [1, -1]  # the same wing in row-down pixels
     assert mm.wing_side(img, y_up=False) == "right"
 
 
 def test_tps_curves_round_trip(tmp_path, margin):
-    px = 300 * margin + [50, 40]                            # pixels, y up
-    recs = [TpsRecord(0, "w1", None, px[[0, -1]], (px[::4],), 0.01),
-            TpsRecord(1, "w2", None, px[[0, -1]], (mm.mirror_x(px, 50)[::4],), None),
-            TpsRecord(2, "w3", "nowhere.jpg", px[[0, -1]])]
+    px = 300 * margin + [50, 40]  # pixels, y up
+    recs = [
+        TpsRecord(0, "w1", None, px[[0, -1]], (px[::4],), 0.01),
+        TpsRecord(1, "w2", None, px[[0, -1]], (mm.mirror_x(px, 50)[::4],), None),
+        TpsRecord(2, "w3", "nowhere.jpg", px[[0, -1]]),
+    ]
     tps = tmp_path / "wings.tps"
     write_tps(tps, recs)
     out = tmp_path / "out"
@@ -180,7 +210,7 @@ def test_tps_curves_round_trip(tmp_path, margin):
     assert [r.id for r in back] == ["wings.tps#1", "wings.tps#2"]
     assert back[0].scale == 0.01 and back[0].curves[0].shape == (50, 2)
     L = w1.length
-    for r in back:        # both come out as the input's right wing (w2 mirrored back)
+    for r in back:  # both come out as the input's right wing (w2 mirrored back)
         c = r.curves[0]
         d = np.min(np.hypot(*(c[:, None, :] - px[None, :, :]).transpose(2, 0, 1)), axis=1)
         assert d.max() < 0.01 * L
@@ -191,7 +221,7 @@ def test_in_process_and_local_cluster_agree(tmp_path, margin):
     inp = tmp_path / "in"
     inp.mkdir()
     np.savetxt(inp / "a.csv", margin, delimiter=",")
-    np.savetxt(inp / "b.csv", 3 * margin[::-1], delimiter=",")     # traced from the other hinge
+    np.savetxt(inp / "b.csv", 3 * margin[::-1], delimiter=",")  # traced from the other hinge
     (inp / "empty.csv").write_text("")
     local = batch.infer_many([inp], out=tmp_path / "one", progress=False, qc=False)
     client, cluster = batch.start_cluster(2)
@@ -204,22 +234,26 @@ def test_in_process_and_local_cluster_agree(tmp_path, margin):
         client.close()
         cluster.close()
     assert os.getpid() not in {int(w.split(":")[1]) for w in pids}
-    pd.testing.assert_frame_equal(local.wings.drop(columns=VOLATILE), dist.wings.drop(columns=VOLATILE))
+    pd.testing.assert_frame_equal(
+        local.wings.drop(columns=VOLATILE), dist.wings.drop(columns=VOLATILE)
+    )
     pd.testing.assert_frame_equal(local.kappa, dist.kappa)
-    pd.testing.assert_frame_equal(local.wings.drop(columns=VOLATILE), joined.wings.drop(columns=VOLATILE))
+    pd.testing.assert_frame_equal(
+        local.wings.drop(columns=VOLATILE), joined.wings.drop(columns=VOLATILE)
+    )
 
 
 def test_morphospace_recovers_a_one_parameter_family():
     s = np.linspace(0, 1, 101)
     base = wingopt.profiles.asymmetric_bump()(s)
     a = np.linspace(-0.6, 0.6, 15)
-    bump = np.exp(-((s - 0.5) / 0.15) ** 2)
+    bump = np.exp(-(((s - 0.5) / 0.15) ** 2))
     rng = np.random.default_rng(1)
     K = base * np.exp(np.outer(a, bump) + 0.01 * rng.standard_normal((15, 101)))
     ms = wingopt.morphospace(K, groups=lambda f: "low" if int(f[4:]) < 7 else "high")
     assert ms.explained[0] > 0.9
     pc1 = ms.components[0]
-    assert abs(pc1 @ bump / np.linalg.norm(bump)) > 0.99      # the axis is the family's direction
+    assert abs(pc1 @ bump / np.linalg.norm(bump)) > 0.99  # the axis is the family's direction
     assert abs(np.corrcoef(ms.scores[:, 0], a)[0, 1]) > 0.99
     g = ms.group_summary()
     assert set(g) == {"low", "high"} and g["low"]["n"] == 7
@@ -231,18 +265,22 @@ def test_morphospace_recovers_a_one_parameter_family():
 
 def test_morphospace_problem_script(tmp_path):
     from problems import morphospace as prob
+
     empty = tmp_path / "none"
     empty.mkdir()
     res = prob.run(folder=empty, out=tmp_path / "o0")
     assert res["skipped"] and prob.plot(res, tmp_path / "o0").exists()
     shared = prob.wings_dir()
-    pick = ["mosquito_balrog_ae_aegypti_01.png", "mosquito_balrog_cx_pipiens_01.png",
-            "drosophila_mlmorph_63012.jpg"]
+    pick = [
+        "mosquito_balrog_ae_aegypti_01.png",
+        "mosquito_balrog_cx_pipiens_01.png",
+        "drosophila_mlmorph_63012.jpg",
+    ]
     if not all((shared / p).is_file() for p in pick):
         pytest.skip(f"shared wing images not found at {shared} (set WINGOPT_WINGS)")
     folder = tmp_path / "wings"
     folder.mkdir()
-    for p in pick:                       # links in a tmp folder: no image enters the repository
+    for p in pick:  # links in a tmp folder: no image enters the repository
         (folder / p).symlink_to(shared / p)
     res = prob.run(folder=folder, out=tmp_path / "o1", segments=100)
     assert res["ms"].n == 3 and set(res["ms"].groups) == {"drosophila", "mosquito"}
@@ -264,6 +302,7 @@ def test_qc_figures_are_readable_and_kappa_is_on_a_log_axis(run):
     from PIL import Image
 
     from wingopt.batch.qc import log_axis
+
     _, out, _ = run
     pages = sorted((out / "qc").glob("*.png"))
     assert pages

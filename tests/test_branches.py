@@ -22,8 +22,8 @@ def test_default_solve_lands_on_the_stable_wing(c, shift):
     scene = wingopt.Scene(stiffness=profiles.two_bump(c, shift))
     shape = wingopt.solve(scene, segments=200)
     assert shape.success and shape.branch == "wing" and shape.stable, shape.message
-    assert np.all(shape.y >= -1e-12)                       # one side of the chord
-    assert np.all(np.diff(shape.segment_angle) <= 1e-12)   # phi monotone (p = 0, pinned-pinned)
+    assert np.all(shape.y >= -1e-12)  # one side of the chord
+    assert np.all(np.diff(shape.segment_angle) <= 1e-12)  # phi monotone (p = 0, pinned-pinned)
     # it is a local minimum: small random perturbations raise the action
     eq = [e for e in wingopt.equilibria(scene, segments=200) if e.branch == "wing" and e.stable]
     assert any(np.max(np.abs(e.y - shape.y)) < 1e-9 for e in eq)
@@ -45,7 +45,9 @@ def test_equilibria_lists_multistability_with_stability_and_action():
     branches = [e.branch for e in eq]
     assert "inverted" in branches and "straight" in branches
     inverted = next(e for e in eq if e.branch == "inverted")
-    assert inverted.stable and inverted.action == pytest.approx(-1.0)   # the global minimum is not the wing
+    assert inverted.stable and inverted.action == pytest.approx(
+        -1.0
+    )  # the global minimum is not the wing
     straight = next(e for e in eq if e.branch == "straight")
     assert straight.stable is False and straight.unstable_directions >= 1
     assert [e.action for e in eq] == sorted(e.action for e in eq)
@@ -96,7 +98,7 @@ def test_stability_agrees_with_a_finite_difference_hessian():
         def action(t):
             return np.sum(k[1:-1] * np.diff(t) ** 2) / (2 * h) + shape.force * h * np.sum(np.cos(t))
 
-        def project(t):   # back onto y_N = 0 by a rotation-free correction along cos(theta)
+        def project(t):  # back onto y_N = 0 by a rotation-free correction along cos(theta)
             for _ in range(30):
                 g = h * np.sum(np.sin(t))
                 t = t - g * np.cos(t) / (h * np.sum(np.cos(t) ** 2))
@@ -110,17 +112,25 @@ def test_stability_agrees_with_a_finite_difference_hessian():
         f0 = action(th)
         for i in range(n - 1):
             for j in range(i, n - 1):
+
                 def f(a, b):
                     return action(project(th + a * Z[:, i] + b * Z[:, j]))
-                H[i, j] = H[j, i] = (f(eps, eps) - f(eps, -eps) - f(-eps, eps) + f(-eps, -eps)) / (4 * eps ** 2)
+
+                H[i, j] = H[j, i] = (f(eps, eps) - f(eps, -eps) - f(-eps, eps) + f(-eps, -eps)) / (
+                    4 * eps**2
+                )
         n_neg = int(np.sum(np.linalg.eigvalsh(H) < -1e-6 * np.max(np.abs(H))))
         assert n_neg == shape.unstable_directions, (shape, n_neg)
         assert f0 == pytest.approx(shape.action, abs=1e-10)
 
 
 def test_force_series_reports_the_fold_and_stays_on_the_wing():
-    ser = wingopt.series(wingopt.Scene(stiffness=profiles.asymmetric_bump()), "force",
-                         np.linspace(0.5, 2.6, 22), segments=150)
+    ser = wingopt.series(
+        wingopt.Scene(stiffness=profiles.asymmetric_bump()),
+        "force",
+        np.linspace(0.5, 2.6, 22),
+        segments=150,
+    )
     kinds = {e["kind"] for e in ser.events}
     assert "fold" in kinds and "stability change" in kinds
     first_wing = next(i for i, sh in enumerate(ser) if sh.branch == "wing")
@@ -129,18 +139,23 @@ def test_force_series_reports_the_fold_and_stays_on_the_wing():
 
 
 def test_chord_series_is_smooth_and_force_rises():
-    ser = wingopt.series(wingopt.Scene(stiffness=profiles.asymmetric_bump()), "chord",
-                         np.linspace(0.9, 0.1, 9), segments=150)
+    ser = wingopt.series(
+        wingopt.Scene(stiffness=profiles.asymmetric_bump()),
+        "chord",
+        np.linspace(0.9, 0.1, 9),
+        segments=150,
+    )
     assert ser.success
     assert np.all(np.diff(ser.column("force")) > 0)
     area = ser.column("area")
-    assert 0 < np.argmax(area) < len(area) - 1       # the blade area peaks at an intermediate chord
+    assert 0 < np.argmax(area) < len(area) - 1  # the blade area peaks at an intermediate chord
     assert not ser.events
 
 
 # ---------------------------------------------------------------- invariances (property tests)
-settings.register_profile("wingopt", deadline=None, max_examples=8,
-                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile(
+    "wingopt", deadline=None, max_examples=8, suppress_health_check=[HealthCheck.too_slow]
+)
 settings.load_profile("wingopt")
 
 
@@ -157,10 +172,10 @@ def test_only_kappa_over_F_matters(factor):
 def test_lengths_scale(length):
     k = profiles.asymmetric_bump()
     a = wingopt.solve(wingopt.Scene(stiffness=k), segments=100)
-    kd = wingopt.Stiffness.from_function(lambda s: k(s / length) * length ** 2, length=length)
+    kd = wingopt.Stiffness.from_function(lambda s: k(s / length) * length**2, length=length)
     b = wingopt.solve(wingopt.Scene(stiffness=kd), segments=100)
     np.testing.assert_allclose(b.y, a.y * length, atol=1e-9 * length)
-    assert b.area == pytest.approx(a.area * length ** 2, rel=1e-8)
+    assert b.area == pytest.approx(a.area * length**2, rel=1e-8)
 
 
 @given(centre=st.floats(0.2, 0.8), width=st.floats(0.08, 0.3))

@@ -17,6 +17,7 @@ Criteria (pooled over the cases):
   same margin with the same noise widens the envelope on the notch's stretch, where the truth
   stays inside or the stretch is marked unidentified.
 """
+
 import copy
 
 import numpy as np
@@ -26,11 +27,11 @@ from wingopt.inverse import infer_stiffness
 from wingopt.inverse.envelope import harmonic_mean
 from wingopt.inverse.synthetic import observed, random_wing_margin
 
-COVERAGE = 0.95             # fraction of stretches in [0.1, 0.9] whose truth lies inside
-MEDIAN_WIDTH = 0.3          # decades, median over stretches in [0.2, 0.8]
-NOTCH_DEPTH = 0.005         # L
-NOTCH_WIDTH = 0.02          # L (Gaussian exp(-((s - c) / w)^2))
-NOTCH_CENTRES = (0.35, 0.45, 0.55, 0.65)     # stretch centres at l = 0.1 (symmetric under s -> 1 - s)
+COVERAGE = 0.95  # fraction of stretches in [0.1, 0.9] whose truth lies inside
+MEDIAN_WIDTH = 0.3  # decades, median over stretches in [0.2, 0.8]
+NOTCH_DEPTH = 0.005  # L
+NOTCH_WIDTH = 0.02  # L (Gaussian exp(-((s - c) / w)^2))
+NOTCH_CENTRES = (0.35, 0.45, 0.55, 0.65)  # stretch centres at l = 0.1 (symmetric under s -> 1 - s)
 RTOL = 1e-6
 _S = np.linspace(0.0, 1.0, 2001)
 
@@ -53,16 +54,37 @@ def _score(est, kf, ob):
         s = (np.arange(10) + 0.5) / 10
         truth = harmonic_mean(_S, kf(ob.truth_frame(_S)), s, 0.1)
         nan = np.full(s.shape, np.nan)
-        return {"s": s, "inside": np.zeros(s.shape, bool), "width": np.full(s.shape, np.inf),
-                "identified": np.zeros(s.shape, bool), "truth": truth, "lower": nan, "upper": nan,
-                "noise": ob.noise, "reversed": ob.reversed, "success": est.success, "message": est.message,
-                "points": ob.points}
+        return {
+            "s": s,
+            "inside": np.zeros(s.shape, bool),
+            "width": np.full(s.shape, np.inf),
+            "identified": np.zeros(s.shape, bool),
+            "truth": truth,
+            "lower": nan,
+            "upper": nan,
+            "noise": ob.noise,
+            "reversed": ob.reversed,
+            "success": est.success,
+            "message": est.message,
+            "points": ob.points,
+        }
     assert est.band_kind == "envelope" and est.band.shape == (2, est.s.size), est.message
     truth = harmonic_mean(_S, kf(ob.truth_frame(_S)), env.s, env.length)
     inside = (truth >= env.lower * (1 - RTOL)) & (truth <= env.upper * (1 + RTOL))
-    return {"s": env.s, "inside": inside, "width": env.width, "identified": env.identified,
-            "truth": truth, "lower": env.lower, "upper": env.upper, "noise": ob.noise,
-            "reversed": ob.reversed, "success": est.success, "message": est.message, "points": ob.points}
+    return {
+        "s": env.s,
+        "inside": inside,
+        "width": env.width,
+        "identified": env.identified,
+        "truth": truth,
+        "lower": env.lower,
+        "upper": env.upper,
+        "noise": ob.noise,
+        "reversed": ob.reversed,
+        "success": est.success,
+        "message": est.message,
+        "points": ob.points,
+    }
 
 
 def _case(seed, notch=None):
@@ -76,7 +98,7 @@ def _case(seed, notch=None):
     if notch is not None:
         obn = observed(notched(xy, notch), twin)
         out["notch"] = _score(infer_stiffness(obn.points, band="envelope"), kf, obn)
-        out["centre"] = 1.0 - notch if obn.reversed else notch       # in the estimate's frame
+        out["centre"] = 1.0 - notch if obn.reversed else notch  # in the estimate's frame
     return out
 
 
@@ -89,9 +111,11 @@ def _summary(cases):
         b = (r["s"] >= 0.2) & (r["s"] <= 0.8)
         hit.append(r["inside"][a])
         widths.append(r["width"][b])
-        lines.append(f"seed {c['seed']}: {'' if r['success'] else 'FAILED, '}noise {r['noise']:.1e}, "
-                     f"reversed {r['reversed']}, inside "
-                     f"{int(r['inside'][a].sum())}/{int(a.sum())}, median width {np.median(r['width'][b]):.2f}")
+        lines.append(
+            f"seed {c['seed']}: {'' if r['success'] else 'FAILED, '}noise {r['noise']:.1e}, "
+            f"reversed {r['reversed']}, inside "
+            f"{int(r['inside'][a].sum())}/{int(a.sum())}, median width {np.median(r['width'][b]):.2f}"
+        )
     hit, widths = np.concatenate(hit), np.concatenate(widths)
     return float(hit.mean()), float(np.median(widths)), "; ".join(lines)
 
@@ -102,10 +126,12 @@ def _check_notch(c):
     j = int(np.argmin(np.abs(n["s"] - c["centre"])))
     assert n["width"][j] > r["width"][j], (
         f"seed {c['seed']}: the notch at s = {c['centre']:.2f} (noise {r['noise']:.1e}) left its stretch "
-        f"{n['width'][j]:.3f} decade wide against {r['width'][j]:.3f} without it")
+        f"{n['width'][j]:.3f} decade wide against {r['width'][j]:.3f} without it"
+    )
     assert n["inside"][j] or not n["identified"][j], (
         f"seed {c['seed']}: with the notch the envelope [{n['lower'][j]:.4g}, {n['upper'][j]:.4g}] at "
-        f"s = {n['s'][j]:.2f} excludes the truth {n['truth'][j]:.4g} and says it is identified")
+        f"s = {n['s'][j]:.2f} excludes the truth {n['truth'][j]:.4g} and says it is identified"
+    )
 
 
 def _run(seeds, notches):
@@ -155,10 +181,14 @@ def test_calibration_at_scale(many):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: on 10 notched cases every notch stretch widens (0.03-0.26 -> 0.10-0.58 decade), but "
-    "with seed 202 (noise 3.3e-4, reversed, notch at s = 0.65 of the estimate) the envelope "
-    "[10^-0.700, 10^-0.121] excludes the truth 10^-0.715 and marks the stretch identified"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "measured: on 10 notched cases every notch stretch widens (0.03-0.26 -> 0.10-0.58 decade), but "
+        "with seed 202 (noise 3.3e-4, reversed, notch at s = 0.65 of the estimate) the envelope "
+        "[10^-0.700, 10^-0.121] excludes the truth 10^-0.715 and marks the stretch identified"
+    ),
+)
 def test_notches_at_scale(many):
     """The notch criterion on 10 cases."""
     for c in many:

@@ -1,4 +1,5 @@
 """The wingopt command end to end, and scene-file validation."""
+
 import json
 from pathlib import Path
 
@@ -19,7 +20,9 @@ def test_every_shipped_scene_loads():
 
 
 def test_solve_scene_end_to_end(tmp_path, capsys):
-    rc = cli.main(["solve", str(SCENES / "two_bump_wing.toml"), "--out", str(tmp_path), "--segments", "100"])
+    rc = cli.main(
+        ["solve", str(SCENES / "two_bump_wing.toml"), "--out", str(tmp_path), "--segments", "100"]
+    )
     assert rc == 0
     csv = tmp_path / "two_bump_wing.csv"
     meta = json.loads((tmp_path / "two_bump_wing.json").read_text())
@@ -28,8 +31,17 @@ def test_solve_scene_end_to_end(tmp_path, capsys):
 
 
 def test_solve_series_scene(tmp_path):
-    rc = cli.main(["solve", str(SCENES / "uniform_force_series.toml"), "--out", str(tmp_path),
-                   "--segments", "60", "--quiet"])
+    rc = cli.main(
+        [
+            "solve",
+            str(SCENES / "uniform_force_series.toml"),
+            "--out",
+            str(tmp_path),
+            "--segments",
+            "60",
+            "--quiet",
+        ]
+    )
     assert rc == 0
     assert len(list(tmp_path.glob("uniform_force_series_*.csv"))) == 5
 
@@ -49,20 +61,30 @@ force = 1.0
 """
 
 
-@pytest.mark.parametrize("text, exc, needle", [
-    (GOOD + "colour = 'red'\n", ValueError, "colour"),
-    (GOOD.replace("[loads]", "[loads]\nfroce = 2.0"), ValueError, "froce"),
-    (GOOD.replace("force = 1.0", "force = 'big'"), TypeError, "force"),
-    (GOOD.replace("value = 0.05", "value = -0.05"), ValueError, "value"),
-    ("[stiffness]\nkind='domains'\nvalues=[0.1, -0.2]\nboundaries=[0.5]\n[loads]\nforce=1.0\n", ValueError,
-     "values"),
-    ("[stiffness]\nkind='constant'\nvalue=0.05\n", ValueError, "[loads]"),
-    (GOOD.replace("force = 1.0", "pressure = 0.5"), ValueError, "force"),
-    (GOOD.replace("force = 1.0", "force = 1.0\npressure = 0.5") + "[model]\nterms=['bending','pinching']\n",
-     ValueError, "pressure"),
-    (GOOD + "[boundary]\nend = 'clamped'\n", ValueError, "end_angle"),
-    ("[stiffness]\nkind='profile'\nname='nope'\n[loads]\nforce=1.0\n", ValueError, "nope"),
-])
+@pytest.mark.parametrize(
+    "text, exc, needle",
+    [
+        (GOOD + "colour = 'red'\n", ValueError, "colour"),
+        (GOOD.replace("[loads]", "[loads]\nfroce = 2.0"), ValueError, "froce"),
+        (GOOD.replace("force = 1.0", "force = 'big'"), TypeError, "force"),
+        (GOOD.replace("value = 0.05", "value = -0.05"), ValueError, "value"),
+        (
+            "[stiffness]\nkind='domains'\nvalues=[0.1, -0.2]\nboundaries=[0.5]\n[loads]\nforce=1.0\n",
+            ValueError,
+            "values",
+        ),
+        ("[stiffness]\nkind='constant'\nvalue=0.05\n", ValueError, "[loads]"),
+        (GOOD.replace("force = 1.0", "pressure = 0.5"), ValueError, "force"),
+        (
+            GOOD.replace("force = 1.0", "force = 1.0\npressure = 0.5")
+            + "[model]\nterms=['bending','pinching']\n",
+            ValueError,
+            "pressure",
+        ),
+        (GOOD + "[boundary]\nend = 'clamped'\n", ValueError, "end_angle"),
+        ("[stiffness]\nkind='profile'\nname='nope'\n[loads]\nforce=1.0\n", ValueError, "nope"),
+    ],
+)
 def test_bad_scene_names_key_and_file(tmp_path, text, exc, needle):
     p = _write(tmp_path, text)
     with pytest.raises(exc) as info:
@@ -92,7 +114,7 @@ def test_reproduce_selection(tmp_path, capsys):
     if (cli.problems_dir() / "fig10_hybrid.py").exists():
         assert [p.stem for p in cli.find_problems(["fig10"])] == ["fig10_hybrid"]
         with pytest.raises(cli.CLIError):
-            cli.find_problems(["fig1"])                  # fig1 is no prefix of fig10
+            cli.find_problems(["fig1"])  # fig1 is no prefix of fig10
 
 
 def test_reproduce_runs_a_script(tmp_path):
@@ -122,11 +144,12 @@ def test_reproduce_without_wing_images_reports_skips(tmp_path, monkeypatch, caps
     assert "[skipped] morphospace: need wing images" in out
     assert "[ok] fig9" not in out and "[ok] sec23_fixed_area" in out
     assert "1 reproduced, 2 skipped: need wing images (fig9_tension, morphospace)" in out
-    assert "no_wings" in err                          # where it looked
-    assert not (tmp_path / "o" / "fig9_tension").exists()     # no placeholder figure
+    assert "no_wings" in err  # where it looked
+    assert not (tmp_path / "o" / "fig9_tension").exists()  # no placeholder figure
     import importlib
+
     fig9 = importlib.import_module("problems.fig9_tension")
-    with pytest.raises(SystemExit) as exc:            # run alone: exit code 3
+    with pytest.raises(SystemExit) as exc:  # run alone: exit code 3
         fig9.main(["--out", str(tmp_path / "alone")])
     assert exc.value.code == cli.SKIPPED == 3
 

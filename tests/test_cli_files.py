@@ -1,6 +1,7 @@
 """Every file the CLI writes reads in other tools as it is: CSVs with a plain
 ``pandas.read_csv`` (one header row, unique column names, numbers as numbers) and JSON with a
 strict parser (no ``NaN``/``Infinity`` tokens, as ``JSON.parse`` and jq demand)."""
+
 import csv
 import json
 import shutil
@@ -22,6 +23,7 @@ CULEX = DATA / "mosquito_balrog_cx_pipiens_01.png"
 def _strict(text):
     def refuse(token):
         raise ValueError(f"non-standard JSON constant {token}")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -33,10 +35,14 @@ def check_folder(folder: Path) -> tuple[int, int]:
         assert head and not head[0].startswith("#"), f"{path}: starts with a comment line"
         df = pd.read_csv(path)
         cols = list(df.columns)
-        assert not any(str(c).startswith("Unnamed") for c in cols), f"{path}: unnamed columns {cols}"
+        assert not any(str(c).startswith("Unnamed") for c in cols), (
+            f"{path}: unnamed columns {cols}"
+        )
         header = next(csv.reader([head[0]]))
         assert len(set(header)) == len(header), f"{path}: repeated columns {header}"
-        assert [str(c) for c in cols] == header, f"{path}: pandas renamed columns {header} -> {cols}"
+        assert [str(c) for c in cols] == header, (
+            f"{path}: pandas renamed columns {header} -> {cols}"
+        )
         for c in (c for c in df.columns if not pd.api.types.is_numeric_dtype(df[c])):
             text = df[c].dropna().astype(str)
             assert not text.str.contains(r"np\.|array\(").any(), f"{path}: numpy text in {c!r}"
@@ -47,6 +53,7 @@ def check_folder(folder: Path) -> tuple[int, int]:
 
 def _margin_csv(path: Path) -> Path:
     from wingopt.inverse import synthetic_margin
+
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     np.savetxt(path, xy, delimiter=",", header="x,y", comments="")
     return path
@@ -55,9 +62,21 @@ def _margin_csv(path: Path) -> Path:
 def test_solve_files(tmp_path):
     scenes = cli.problems_dir() / "scenes"
     out = tmp_path / "solve"
-    assert cli.main(["solve", str(scenes / "two_bump_wing.toml"), "--out", str(out), "--quiet"]) == 0
-    assert cli.main(["solve", str(scenes / "uniform_force_series.toml"), "--out", str(out / "series"),
-                     "--quiet"]) == 0
+    assert (
+        cli.main(["solve", str(scenes / "two_bump_wing.toml"), "--out", str(out), "--quiet"]) == 0
+    )
+    assert (
+        cli.main(
+            [
+                "solve",
+                str(scenes / "uniform_force_series.toml"),
+                "--out",
+                str(out / "series"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     n_csv, n_json = check_folder(out)
     assert n_csv >= 3 and n_json == 2
     # the metadata sits in the JSON beside the CSV, and the CSV still loads as a Shape
@@ -77,8 +96,13 @@ def test_json_has_no_nonfinite_tokens_and_reads_back(tmp_path):
     """A shape's JSON holds NaN as null and infinities as strings, and reads back as those floats."""
     sh = wingopt.solve(wingopt.Scene(stiffness=wingopt.profiles.asymmetric_bump()), segments=60)
     fields = {f: getattr(sh, f) for f in sh.__dataclass_fields__}
-    bad = sh.__class__(**{**fields, "action": float("nan"),
-                          "residuals": {**sh.residuals, "up": np.inf, "down": -np.inf}})
+    bad = sh.__class__(
+        **{
+            **fields,
+            "action": float("nan"),
+            "residuals": {**sh.residuals, "up": np.inf, "down": -np.inf},
+        }
+    )
     back = wingopt.Shape.load(bad.save(tmp_path / "nan.csv"))
     meta = _strict((tmp_path / "nan.json").read_text())
     assert meta["action"] is None
@@ -91,8 +115,25 @@ def test_diagram_files(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('[stiffness]\nkind = "constant"\nvalue = 1.0\n[loads]\nforce = 1.0\n')
     out = tmp_path / "diagram"
-    assert cli.main(["diagram", str(path), "--parameter", "force", "--range", "5", "15",
-                     "--segments", "24", "--out", str(out), "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "diagram",
+                str(path),
+                "--parameter",
+                "force",
+                "--range",
+                "5",
+                "15",
+                "--segments",
+                "24",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     check_folder(out)
     df = pd.read_csv(out / "s_diagram.csv")
     assert list(df.columns).count("force") == 1
@@ -127,7 +168,7 @@ def test_batch_and_reproduce_files(tmp_path):
     cli.main(["batch", str(inp), "--out", str(out), "--workers", "1"])
     assert (out / "wings.csv").is_file()
     n_csv, n_json = check_folder(out)
-    assert n_csv >= 2 and n_json >= 3          # batch.json and one record per wing
+    assert n_csv >= 2 and n_json >= 3  # batch.json and one record per wing
     rep = tmp_path / "reproduce"
     assert cli.main(["reproduce", "sec23", "--out", str(rep), "--quiet"]) == 0
     n_csv, _ = check_folder(rep)

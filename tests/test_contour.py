@@ -17,6 +17,7 @@ from wingopt.inverse.smoothing import curvature_content, smooth_margin
 
 def _find_wings():
     from problems._problem_tools import wings_dir
+
     return wings_dir()
 
 
@@ -41,18 +42,21 @@ def test_smoothing_ends_pinned():
 
 
 @needs_wings
-@pytest.mark.parametrize("name, method", [("drosophila_mlmorph_63006.jpg", "texture"),
-                                          ("mosquito_balrog_cx_pipiens_01.png", "mask")])
+@pytest.mark.parametrize(
+    "name, method",
+    [("drosophila_mlmorph_63006.jpg", "texture"), ("mosquito_balrog_cx_pipiens_01.png", "mask")],
+)
 def test_real_masks(name, method):
     im = read_image(WINGS / name)
     mask, used = wing_mask(im)
     assert used.startswith(method) and 0.2 < mask.mean() < 0.7
     pts, info = load_margin(WINGS / name)
-    assert pts.shape[0] > 300 and pts[0, 1] < pts[-1, 1]      # anterior = upper hinge point
+    assert pts.shape[0] > 300 and pts[0, 1] < pts[-1, 1]  # anterior = upper hinge point
 
 
 def test_no_wing_image(tmp_path):
     from skimage import io
+
     p = tmp_path / "blank.png"
     io.imsave(p, np.full((60, 80), 200, dtype=np.uint8), check_contrast=False)
     with pytest.raises(ValueError, match="no wing"):
@@ -75,7 +79,14 @@ def test_cli_csv(tmp_path, capsys):
     np.savetxt(p, 300 * xy, delimiter=",", header="x,y", comments="")
     out = tmp_path / "out"
     assert infer_main([str(p), "--out", str(out), "--band", "4", "--method", "lsq"]) == 0
-    for f in ["kappa.csv", "contour.png", "kappa.png", "rebuilt.png", "tension.csv", "summary.json"]:
+    for f in [
+        "kappa.csv",
+        "contour.png",
+        "kappa.png",
+        "rebuilt.png",
+        "tension.csv",
+        "summary.json",
+    ]:
         assert (out / f).exists(), f
     assert "rebuild error" in capsys.readouterr().out
 
@@ -91,15 +102,16 @@ def test_cli_help_and_errors(tmp_path, capsys):
 # ----------------------------------------------------------------------------- masks
 def _stalked_ellipse(shape=(160, 300)):
     """An ellipse (blade) with a narrow stalk and a knob on its right (the base)."""
-    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
     m = ((xx - 120) / 95.0) ** 2 + ((yy - 80) / 50.0) ** 2 <= 1
-    m |= (xx >= 200) & (xx <= 250) & (np.abs(yy - 80) <= 8)          # stalk
-    m |= ((xx - 255) / 12.0) ** 2 + ((yy - 80) / 18.0) ** 2 <= 1      # knob
+    m |= (xx >= 200) & (xx <= 250) & (np.abs(yy - 80) <= 8)  # stalk
+    m |= ((xx - 255) / 12.0) ** 2 + ((yy - 80) / 18.0) ** 2 <= 1  # knob
     return m
 
 
 def _edge_distance(outline, mask):
     from scipy.spatial import cKDTree
+
     din = cKDTree(np.argwhere(mask)[:, ::-1]).query(outline)[0]
     dout = cKDTree(np.argwhere(~mask)[:, ::-1]).query(outline)[0]
     return np.maximum(din, dout)
@@ -108,6 +120,7 @@ def _edge_distance(outline, mask):
 @pytest.mark.parametrize("wing, background", [(255, 0), (90, 255), (0, 200)])
 def test_binary_mask_any_polarity(tmp_path, wing, background):
     from skimage import io
+
     m = _stalked_ellipse()
     im = np.where(m, wing, background).astype(np.uint8)
     p = tmp_path / "mask.png"
@@ -116,12 +129,12 @@ def test_binary_mask_any_polarity(tmp_path, wing, background):
     assert info["mask_method"] == "binary"
     assert np.array_equal(info["mask"], m)
     ed = _edge_distance(info["outline"], m)
-    assert ed.max() <= 0.75          # on the edge between wing and background pixels
+    assert ed.max() <= 0.75  # on the edge between wing and background pixels
     # the hinge cut is at the stalk, distal of the knob, not through the knob
     h = info["hinge"]
     assert 200 <= h[:, 0].min() and h[:, 0].max() <= 246, h
     assert np.ptp(h[:, 1]) <= 18
-    assert np.array_equal(pts[0], h[0]) and np.array_equal(pts[-1], h[1])   # anterior hinge first
+    assert np.array_equal(pts[0], h[0]) and np.array_equal(pts[-1], h[1])  # anterior hinge first
 
 
 def test_binary_levels_jpeg_like_noise():
@@ -139,19 +152,22 @@ def test_base_end_by_concavity():
     """Widths alone cannot tell the ends of an ellipse; a bite (notch) near one end marks the base."""
     yy, xx = np.mgrid[:200, :400]
     m = ((xx - 200) / 150.0) ** 2 + ((yy - 100) / 60.0) ** 2 <= 1
-    m &= (xx - 80) ** 2 + (yy - 48) ** 2 > 20 ** 2
+    m &= (xx - 80) ** 2 + (yy - 48) ** 2 > 20**2
     outline = outline_from_mask(m)
     hinge, det = auto_hinge(outline, details=True)
-    assert det["base_sign"] * det["axis"][0] < 0           # base at small x
+    assert det["base_sign"] * det["axis"][0] < 0  # base at small x
     assert hinge[:, 0].max() < 120
 
 
 # ----------------------------------------------------------------------------- TPS
 def test_tps_round_trip(tmp_path):
     from wingopt.io import tps
+
     p = tmp_path / "a.tps"
-    p.write_text("LM=3\n1 2\n3.5 4\n5 6\nCURVES=2\nPOINTS=2\n0 0\n1 1\nPOINTS=3\n2 2\n3 3\n4 5\n"
-                 "IMAGE=w1.jpg\nID=7\nSCALE=0.01\nLM=2\n10 20\n30 40\nIMAGE=w2.jpg\nID=8\n")
+    p.write_text(
+        "LM=3\n1 2\n3.5 4\n5 6\nCURVES=2\nPOINTS=2\n0 0\n1 1\nPOINTS=3\n2 2\n3 3\n4 5\n"
+        "IMAGE=w1.jpg\nID=7\nSCALE=0.01\nLM=2\n10 20\n30 40\nIMAGE=w2.jpg\nID=8\n"
+    )
     recs = tps.read_tps(p)
     assert len(recs) == 2 and recs[0].id == "7" and recs[0].image == "w1.jpg"
     assert recs[0].scale == 0.01 and recs[1].scale is None
@@ -177,6 +193,7 @@ def test_tps_round_trip(tmp_path):
 
 def test_tps_bad_files(tmp_path):
     from wingopt.io import tps
+
     p = tmp_path / "bad.tps"
     p.write_text("LM=3\n1 2\n3 4\n")
     with pytest.raises(ValueError, match="ends inside"):
@@ -192,13 +209,16 @@ def test_tps_bad_files(tmp_path):
 def test_mlmorph_landmarks_on_image(wings):
     """The ml-morph TPS y runs up from the image bottom: landmarks land inside the wing."""
     from wingopt.io import tps
+
     recs = tps.read_tps(wings / "drosophila_mlmorph_tps-example.tps")
     f = wings / "drosophila_mlmorph_63001.jpg"
     im = read_image(f)
     mask, _ = wing_mask(im)
     rec = tps.find_record(recs, f)
-    inside = lambda p: mask[np.clip(p[:, 1].round().astype(int), 0, im.shape[0] - 1),
-                            np.clip(p[:, 0].round().astype(int), 0, im.shape[1] - 1)]
+    inside = lambda p: mask[
+        np.clip(p[:, 1].round().astype(int), 0, im.shape[0] - 1),
+        np.clip(p[:, 0].round().astype(int), 0, im.shape[1] - 1),
+    ]
     assert inside(tps.to_pixels(rec.landmarks, im.shape[0])).all()
     assert not inside(tps.to_pixels(rec.landmarks, im.shape[0], y_up=False)).all()
     pts, info = load_margin(f, tps.LandmarkHinge(wings / "drosophila_mlmorph_tps-example.tps"))
@@ -285,14 +305,15 @@ def test_photograph_on_a_flat_canvas_is_segmented_inside_it():
     """A textured wing in a photograph (smooth, noisy background) pasted, rotated, on a flat
     canvas: auto must not take the photograph's rectangle for the wing (the plain-mask route)."""
     from scipy import ndimage as ndi
+
     rng = np.random.default_rng(3)
     m = _stalked_ellipse((200, 340))
-    photo = 0.75 + 0.01 * rng.standard_normal(m.shape)                  # background: smooth + sensor noise
-    photo[m] = 0.6 + 0.12 * rng.standard_normal(int(m.sum()))           # wing: textured
+    photo = 0.75 + 0.01 * rng.standard_normal(m.shape)  # background: smooth + sensor noise
+    photo[m] = 0.6 + 0.12 * rng.standard_normal(int(m.sum()))  # wing: textured
     canvas = np.full((420, 520), 0.9)
     yy, xx = np.mgrid[:420, :520]
     a = np.radians(30)
-    u = np.cos(a) * (xx - 260) + np.sin(a) * (yy - 210) + 170           # rotated photograph coordinates
+    u = np.cos(a) * (xx - 260) + np.sin(a) * (yy - 210) + 170  # rotated photograph coordinates
     v = -np.sin(a) * (xx - 260) + np.cos(a) * (yy - 210) + 100
     inside = (u >= 0) & (u <= 339) & (v >= 0) & (v <= 199)
     canvas[inside] = ndi.map_coordinates(photo, [v[inside], u[inside]], order=0)
@@ -312,9 +333,10 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     from skimage import morphology
 
     from wingopt.inverse.raster import disk_morphology
+
     rng = np.random.default_rng(seed)
     m = ndi.gaussian_filter(rng.random((67, 91)), 2.5) > 0.5
-    m[:3] = True                     # the wing touching the border
+    m[:3] = True  # the wing touching the border
     m[:, -2:] = True
     fp = morphology.disk(r)
     assert np.array_equal(disk_morphology(m, r, True), ndi.binary_erosion(m, fp))
@@ -326,13 +348,21 @@ def test_photograph_polarity_does_not_matter():
     the dark route of one is the bright route of the other."""
     m = _stalked_ellipse((170, 320))
     rng = np.random.default_rng(4)
-    yy, xx = np.mgrid[:m.shape[0], :m.shape[1]]
+    yy, xx = np.mgrid[: m.shape[0], : m.shape[1]]
     g = 0.8 + 0.1 * xx / m.shape[1] - 0.35 * m + 0.03 * rng.standard_normal(m.shape)
     g = np.clip(g, 0, 1)
     a, used_a = wing_mask(g)
     b, used_b = wing_mask(1.0 - g)
-    assert used_b == {"dark": "bright", "bright": "dark", "texture": "texture",
-                      "texture+dark": "texture+bright", "texture+bright": "texture+dark"}[used_a]
+    assert (
+        used_b
+        == {
+            "dark": "bright",
+            "bright": "dark",
+            "texture": "texture",
+            "texture+dark": "texture+bright",
+            "texture+bright": "texture+dark",
+        }[used_a]
+    )
     assert np.mean(a != b) < 1e-3
     dark, _ = wing_mask(g, method="dark")
     bright, _ = wing_mask(1.0 - g, method="bright")
@@ -346,6 +376,7 @@ def test_noise_image_has_no_wing_like_object(tmp_path, capsys):
     from skimage import io
 
     from wingopt.inverse.segmentation import NoWingFound
+
     rng = np.random.default_rng(0)
     grey, rgb = tmp_path / "noise.png", tmp_path / "noise_rgb.png"
     io.imsave(grey, (rng.random((300, 400)) * 255).astype(np.uint8), check_contrast=False)
@@ -360,5 +391,6 @@ def test_noise_image_has_no_wing_like_object(tmp_path, capsys):
     assert pts.shape[0] > 300
     pytest.importorskip("pandas")
     from wingopt.batch import infer_many
+
     rows = infer_many([rgb], progress=False, qc=False).wings
     assert rows.loc[0, "status"] == "NO_WING_FOUND" and "no wing-like" in rows.loc[0, "message"]

@@ -1,5 +1,6 @@
 """The interactive kappa designer (``wingopt design``): state, export, coalescing, and the page in
 a real headless browser (Debian's Chromium driven by Playwright; skipped where none is installed)."""
+
 from __future__ import annotations
 
 import statistics
@@ -30,10 +31,13 @@ from wingopt.results import Shape
 
 try:
     import panel  # noqa: F401
+
     HAS_PANEL = True
 except ImportError:
     HAS_PANEL = False
-needs_panel = pytest.mark.skipif(not HAS_PANEL, reason="panel is not installed (pip install 'wingopt[design]')")
+needs_panel = pytest.mark.skipif(
+    not HAS_PANEL, reason="panel is not installed (pip install 'wingopt[design]')"
+)
 needs_browser = pytest.mark.skipif(br.skip_reason() is not None, reason=str(br.skip_reason()))
 
 
@@ -75,8 +79,10 @@ def test_import_wingopt_does_not_import_panel():
 
 
 def test_design_without_the_extra_says_how_to_install():
-    code = ("import sys; sys.modules['panel'] = None; sys.modules['bokeh'] = None\n"
-            "from wingopt.cli import main; raise SystemExit(main(['design']))")
+    code = (
+        "import sys; sys.modules['panel'] = None; sys.modules['bokeh'] = None\n"
+        "from wingopt.cli import main; raise SystemExit(main(['design']))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 2
     assert "pip install 'wingopt[design]'" in out.stderr and "Traceback" not in out.stderr
@@ -111,10 +117,12 @@ STATES = {
     "points": DesignState(),
     "points, chord control": DesignState(control="chord", chord=0.25),
     "points, pressure, clamped end": DesignState(pressure=0.4, end="clamped", end_angle_deg=-105.0),
-    "two_bump with parameters": DesignState(mode="profile", profile="two_bump",
-                                            params=(("c", 1.6), ("shift", 0.7))),
-    "step profile, smooth": DesignState(mode="profile", profile="step_profile",
-                                        params=(("smoothness", 0.03),)),
+    "two_bump with parameters": DesignState(
+        mode="profile", profile="two_bump", params=(("c", 1.6), ("shift", 0.7))
+    ),
+    "step profile, smooth": DesignState(
+        mode="profile", profile="step_profile", params=(("smoothness", 0.03),)
+    ),
     "named profile, scaled": DesignState(mode="profile", profile="fig5_shifted", scale=1.2),
 }
 
@@ -128,12 +136,16 @@ def test_export_round_trips_through_wingopt_solve(tmp_path, name):
     scene, settings = load_scene(path)
     s = np.linspace(0, 1, 1001)
     np.testing.assert_allclose(scene.stiffness(s), st.stiffness()(s), rtol=1e-12, atol=0)
-    assert (scene.start, scene.end, scene.control) == (st.scene().start, st.scene().end, st.scene().control)
+    assert (scene.start, scene.end, scene.control) == (
+        st.scene().start,
+        st.scene().end,
+        st.scene().control,
+    )
     live, method, err = live_solve(st.scene())
     assert err is None, err
     solved = _solve_file(tmp_path, text)
     assert solved.branch == live.branch
-    assert _shape_distance(solved, live) < 2e-3          # N = 400 midpoint against the 1e-4 solve
+    assert _shape_distance(solved, live) < 2e-3  # N = 400 midpoint against the 1e-4 solve
 
 
 def test_kappa_csv_reads_back(tmp_path):
@@ -174,7 +186,7 @@ def test_coalescing_solves_only_the_latest_state():
             solver.submit(i)
         assert solver.wait_idle(10)
         assert solver.submitted == 300
-        assert solver.solved < 10                      # not 300 solves
+        assert solver.solved < 10  # not 300 solves
         assert solver.solved + solver.coalesced == 300
         assert done[-1].state == 299 and done[-1].seq == 300
         assert solver.alive
@@ -190,7 +202,7 @@ def test_coalescing_with_real_solves_and_a_bad_state():
         k = np.array(st.kappa)
         for i in range(40):
             solver.submit(st.with_points(st.s, k * (1 + 0.01 * i)))
-        solver.submit("not a state")                    # raises inside the worker
+        solver.submit("not a state")  # raises inside the worker
         assert solver.wait_idle(60)
         assert outs[-1].error and not outs[-1].ok and solver.alive
         final = st.with_points(st.s, k * 1.5)
@@ -205,6 +217,7 @@ def test_coalescing_with_real_solves_and_a_bad_state():
 @needs_panel
 def test_page_keeps_the_last_good_shape_when_a_solve_fails():
     from wingopt.design.page import DesignApp
+
     page = DesignApp(DesignState())
     try:
         assert page.solver.wait_idle(60)
@@ -227,33 +240,41 @@ def test_page_keeps_the_last_good_shape_when_a_solve_fails():
 @needs_panel
 def test_fit_button_loads_the_inferred_kappa(tmp_path):
     from wingopt.design.page import DesignApp
+
     path, truth = _outline_csv(tmp_path)
     ov = load_overlay(path)
-    assert np.max(np.abs(ov.margin[0])) < 1e-12 and abs(ov.margin[-1, 1]) < 1e-12   # hinges on the chord
-    assert np.max(np.abs(ov.margin[-1] - [truth.x[-1], truth.y[-1]])) < 1e-4      # length unit L
+    assert (
+        np.max(np.abs(ov.margin[0])) < 1e-12 and abs(ov.margin[-1, 1]) < 1e-12
+    )  # hinges on the chord
+    assert np.max(np.abs(ov.margin[-1] - [truth.x[-1], truth.y[-1]])) < 1e-4  # length unit L
     page = DesignApp(DesignState(), overlay=ov)
     try:
         page._on_fit()
-        for _ in range(2400):                               # up to 2 minutes on a loaded machine
+        for _ in range(2400):  # up to 2 minutes on a loaded machine
             if not page._busy.locked() and "fit:" in page.info.object:
                 break
             time.sleep(0.05)
         assert "success = True" in page.info.object, page.info.object
-        assert len(page.state.s) == 21 and page.state.mode == "scene"     # the fit, loaded exactly
+        assert len(page.state.s) == 21 and page.state.mode == "scene"  # the fit, loaded exactly
         assert page.solver.wait_idle(60)
         assert _shape_distance(page.shape, truth) < 0.02
         # the fit's envelope on the kappa plot: one box per stretch tiling [0, 1], and the loaded
         # kappa's harmonic mean over each stretch inside its box
         from wingopt.inverse.envelope import harmonic_mean
+
         env = page.envelope_src.data
         n = len(env["left"])
         assert n == 10 and "envelope" in page.info.object
-        assert np.allclose(env["left"], np.arange(n) / n) and np.allclose(env["right"], np.arange(1, n + 1) / n)
+        assert np.allclose(env["left"], np.arange(n) / n) and np.allclose(
+            env["right"], np.arange(1, n + 1) / n
+        )
         assert all(b <= q for b, q in zip(env["bottom"], env["top"]))
         s = np.linspace(0, 1, 801)
         K = harmonic_mean(s, page.state.stiffness()(s), (np.arange(n) + 0.5) / n, 1.0 / n)
-        assert np.all(K >= np.array(env["bottom"]) * 0.97) and np.all(K <= np.array(env["top"]) * 1.03)
-        assert sum(env["identified"]) >= 5                 # a model-made outline: mostly identified
+        assert np.all(K >= np.array(env["bottom"]) * 0.97) and np.all(
+            K <= np.array(env["top"]) * 1.03
+        )
+        assert sum(env["identified"]) >= 5  # a model-made outline: mostly identified
     finally:
         page.close()
 
@@ -261,6 +282,7 @@ def test_fit_button_loads_the_inferred_kappa(tmp_path):
 @needs_panel
 def test_notebook_app_builds():
     import panel as pn
+
     layout = wingopt.design.app(wingopt.Scene(stiffness=wingopt.profiles.two_bump(), force=1.0))
     assert isinstance(layout, pn.layout.Panel)
     root = layout.get_root()
@@ -283,9 +305,11 @@ def test_browser_drag_redraws_the_margin(tmp_path):
             assert br.error_text(page) is None, br.error_text(page)
         page.screenshot(path=str(tmp_path / "design.png"))
         assert (tmp_path / "design.png").stat().st_size > 10000
-        print(f"edit-to-redraw in the page (ms): {[round(t, 1) for t in latencies]}, "
-              f"median {statistics.median(latencies):.1f}")
-        assert statistics.median(latencies) < 300       # README: measured well under 100 ms
+        print(
+            f"edit-to-redraw in the page (ms): {[round(t, 1) for t in latencies]}, "
+            f"median {statistics.median(latencies):.1f}"
+        )
+        assert statistics.median(latencies) < 300  # README: measured well under 100 ms
 
         # a non-positive kappa typed into the page is refused, the margin stays
         n = len(br.source_data(page, "kappa-points")["k"])
@@ -334,7 +358,9 @@ def test_browser_export_round_trips_through_wingopt_solve(tmp_path):
     solved = _solve_file(tmp_path, toml_path.read_text(), "wing")
     # the page's margin (accuracy-driven solve, drawn as a spline) against wingopt solve at N = 400
     q = np.linspace(0, 1, len(shown["x"]))
-    d = np.hypot(np.interp(q, solved.s, solved.x) - shown["x"], np.interp(q, solved.s, solved.y) - shown["y"])
+    d = np.hypot(
+        np.interp(q, solved.s, solved.x) - shown["x"], np.interp(q, solved.s, solved.y) - shown["y"]
+    )
     assert d.max() < 2e-3
     back, _ = load_input(csv_path)
     np.testing.assert_allclose(back.kappa, pts["k"], rtol=1e-12)
@@ -349,9 +375,10 @@ def test_browser_fit_shows_the_envelope():
         br.wait_ready(page, url)
         assert br.source_data(page, "kappa-envelope")["left"] == []
         page.get_by_text("fit kappa to the outline").click()
-        deadline = time.monotonic() + 240                  # fit + envelope on a loaded machine
-        while time.monotonic() < deadline and not (br.source_data(page, "kappa-envelope")["left"]
-                                                   and "harmonic mean" in br.info_text(page)):
+        deadline = time.monotonic() + 240  # fit + envelope on a loaded machine
+        while time.monotonic() < deadline and not (
+            br.source_data(page, "kappa-envelope")["left"] and "harmonic mean" in br.info_text(page)
+        ):
             time.sleep(0.5)
         env = br.source_data(page, "kappa-envelope")
         assert len(env["left"]) == 10 and all(b <= t for b, t in zip(env["bottom"], env["top"]))
@@ -369,10 +396,14 @@ def test_browser_page_fits_is_to_scale_and_refuses_quietly(tmp_path):
     with br.design_server(image) as (url, proc), br.browser_page(1280, 800) as page:
         br.wait_ready(page, url)
         boxes = [page.locator(".bk-Figure").nth(i).bounding_box() for i in range(2)]
-        assert all(b["x"] + b["width"] <= 1280 and b["y"] + b["height"] <= 800 for b in boxes), boxes
-        r = page.evaluate("() => { const p = Bokeh.documents[0].get_model_by_name('margin-plot'); return "
-                          "[p.x_range.start, p.x_range.end, p.y_range.start, p.y_range.end, p.inner_width, "
-                          "p.inner_height]; }")
+        assert all(b["x"] + b["width"] <= 1280 and b["y"] + b["height"] <= 800 for b in boxes), (
+            boxes
+        )
+        r = page.evaluate(
+            "() => { const p = Bokeh.documents[0].get_model_by_name('margin-plot'); return "
+            "[p.x_range.start, p.x_range.end, p.y_range.start, p.y_range.end, p.inner_width, "
+            "p.inner_height]; }"
+        )
         assert (r[1] - r[0]) / r[4] == pytest.approx((r[3] - r[2]) / r[5], rel=0.01)
         n = len(br.source_data(page, "kappa-points")["k"])
         before = br.source_data(page, "margin")
@@ -386,7 +417,8 @@ def test_browser_page_fits_is_to_scale_and_refuses_quietly(tmp_path):
         status = br.status_text(page)
         solved = float(status.split("chord = ")[1].split(",")[0])
         label = page.get_by_text("chord d / L (solved)").first.evaluate(
-            "e => e.closest('.bk-input-group, .bk-slider-title, div').innerText")
+            "e => e.closest('.bk-input-group, .bk-slider-title, div').innerText"
+        )
         shown = float(label.split(":")[-1])
         assert shown == pytest.approx(solved, abs=6e-4), (label, status)
         time.sleep(0.5)
@@ -399,5 +431,7 @@ def test_browser_page_fits_is_to_scale_and_refuses_quietly(tmp_path):
     assert 0 < solved < 0.2
     with br.design_server() as (url, _proc), br.browser_page(1280, 800) as page:
         br.wait_ready(page, url)
-        cls = page.get_by_text("fit kappa to the outline").evaluate("e => e.closest('button').className")
+        cls = page.get_by_text("fit kappa to the outline").evaluate(
+            "e => e.closest('button').className"
+        )
         assert "bk-btn-primary" not in cls and "bk-btn-light" in cls

@@ -1,4 +1,5 @@
 """Bifurcation diagrams (wingopt.diagram): branch points, stability, agreement with the exact scan and shooting."""
+
 import dataclasses
 import importlib
 import json
@@ -27,14 +28,16 @@ def test_elastica_bifurcations_on_the_straight_branch(elastica):
     assert elastica.success, elastica.message
     straight = [k for k, b in enumerate(elastica.branches) if b.label == "straight"]
     assert len(straight) == 1
-    bps = sorted(p.value for p in elastica.points if p.kind == "bifurcation" and p.branch == straight[0])
+    bps = sorted(
+        p.value for p in elastica.points if p.kind == "bifurcation" and p.branch == straight[0]
+    )
     expected = [(n * math.pi) ** 2 for n in (1, 2, 3)]
     assert len(bps) == 3
     for got, want in zip(bps, expected):
         assert abs(got / want - 1) < 5e-3
     # the discrete critical loads of the midpoint scheme: 4 N^2 sin^2(n pi / 2N) kappa, to the bisection accuracy
     for n, got in zip((1, 2, 3), bps):
-        assert abs(got - 4 * 60 ** 2 * math.sin(n * math.pi / 120) ** 2) < 1e-6 * got
+        assert abs(got - 4 * 60**2 * math.sin(n * math.pi / 120) ** 2) < 1e-6 * got
     # each switch leaves onto a buckled branch; the straight rod gains one unstable direction at each
     pts = sorted((p for p in elastica.points if p.branch == straight[0]), key=lambda p: p.value)
     assert [p.unstable_directions for p in pts] == [(0, 1), (1, 2), (2, 3)]
@@ -42,10 +45,10 @@ def test_elastica_bifurcations_on_the_straight_branch(elastica):
 
 def test_elastica_first_mode_is_stable_and_matches_the_elliptic_oracle(elastica):
     # F / F_cr = 1.393204 at alpha = 90 deg (physics notes, elliptic closed form)
-    F = 1.393204 * math.pi ** 2
+    F = 1.393204 * math.pi**2
     wings = [sh for _, sh in elastica.solutions_at(F) if sh.branch == "wing"]
     assert len(wings) == 1 and wings[0].stable
-    assert abs(abs(np.degrees(wings[0].phi[0])) - 90.0) < 0.5      # O(1/N^2) at N = 60
+    assert abs(abs(np.degrees(wings[0].phi[0])) - 90.0) < 0.5  # O(1/N^2) at N = 60
     assert abs(wings[0].chord - 0.456947) < 2e-3
 
 
@@ -78,9 +81,14 @@ def test_three_wings_at_F1_lie_on_the_diagram(two_bump):
     wings = [e for e in eq if e.branch == "wing" and np.min(e.y) >= -1e-9]
     assert len(wings) == 3 and sum(bool(e.stable) for e in wings) == 1
     sols = d.solutions_at(1.0)
-    for e in eq:                      # every equilibrium of the exact scan, trivial rods included
-        dist = [min(np.max(np.abs(e.segment_angle - sh.segment_angle)),
-                    np.max(np.abs(e.segment_angle + sh.segment_angle))) for _, sh in sols]
+    for e in eq:  # every equilibrium of the exact scan, trivial rods included
+        dist = [
+            min(
+                np.max(np.abs(e.segment_angle - sh.segment_angle)),
+                np.max(np.abs(e.segment_angle + sh.segment_angle)),
+            )
+            for _, sh in sols
+        ]
         j = int(np.argmin(dist))
         assert dist[j] < 1e-8
         assert sols[j][1].stable == e.stable
@@ -96,8 +104,13 @@ def test_branches_agree_with_equilibria_at_sampled_values(two_bump, F):
     sols = d.solutions_at(F)
     assert len(sols) >= len(eq)
     for e in eq:
-        dist = min(min(np.max(np.abs(e.segment_angle - sh.segment_angle)),
-                       np.max(np.abs(e.segment_angle + sh.segment_angle))) for _, sh in sols)
+        dist = min(
+            min(
+                np.max(np.abs(e.segment_angle - sh.segment_angle)),
+                np.max(np.abs(e.segment_angle + sh.segment_angle)),
+            )
+            for _, sh in sols
+        )
         assert dist < 1e-8
 
 
@@ -117,7 +130,7 @@ def test_pressure_branches_agree_with_shooting():
         assert ref.success
         s = sh.s / sh.s[-1]
         xr, yr = np.interp(s, ref.s, ref.x), np.interp(s, ref.s, ref.y)
-        assert np.max(np.hypot(sh.x - xr, sh.y - yr)) < 2e-3      # second order: about 1/N^2
+        assert np.max(np.hypot(sh.x - xr, sh.y - yr)) < 2e-3  # second order: about 1/N^2
     assert [p.kind for p in d.points] == ["fold"] and abs(d.points[0].value + 0.149) < 0.01
 
 
@@ -148,7 +161,7 @@ def test_deflation_finds_disconnected_branches_under_pressure():
     for br in d.branches:
         for sh in br.shapes[::4]:
             assert sh.residuals["first_integral"] < 1e-8
-    assert any(br.label == "buckled" for br in d.branches)        # margins that cross the chord
+    assert any(br.label == "buckled" for br in d.branches)  # margins that cross the chord
 
 
 def test_outputs(tmp_path, two_bump):
@@ -175,13 +188,29 @@ def test_bad_arguments():
 def test_cli_diagram(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('[stiffness]\nkind = "constant"\nvalue = 1.0\n[loads]\nforce = 1.0\n')
-    rc = main(["diagram", str(path), "--parameter", "force", "--range", "5", "15", "--segments", "24",
-               "--out", str(tmp_path / "o"), "--quiet"])
+    rc = main(
+        [
+            "diagram",
+            str(path),
+            "--parameter",
+            "force",
+            "--range",
+            "5",
+            "15",
+            "--segments",
+            "24",
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ]
+    )
     assert rc == 0
-    assert (tmp_path / "o" / "s_diagram.csv").is_file() and (tmp_path / "o" / "s_diagram.png").is_file()
+    assert (tmp_path / "o" / "s_diagram.csv").is_file() and (
+        tmp_path / "o" / "s_diagram.png"
+    ).is_file()
     meta = json.loads((tmp_path / "o" / "s_diagram.json").read_text())
     assert [p["kind"] for p in meta["points"]] == ["bifurcation"]
-    assert abs(meta["points"][0]["value"] / math.pi ** 2 - 1) < 5e-3
+    assert abs(meta["points"][0]["value"] / math.pi**2 - 1) < 5e-3
 
 
 def _const_scene(tmp_path):
@@ -194,8 +223,21 @@ def test_cli_diagram_validates_the_measure_first(tmp_path, capsys):
     """A wrong --measure fails before any computation (no CSV left), and the help and the
     error list the same measures (one list: wingopt.forward.diagram.MEASURES)."""
     out = tmp_path / "o"
-    rc = main(["diagram", str(_const_scene(tmp_path)), "--parameter", "force", "--range", "5", "15",
-               "--measure", "curvature", "--out", str(out)])
+    rc = main(
+        [
+            "diagram",
+            str(_const_scene(tmp_path)),
+            "--parameter",
+            "force",
+            "--range",
+            "5",
+            "15",
+            "--measure",
+            "curvature",
+            "--out",
+            str(out),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 2 and "curvature" in err and not out.exists()
     assert all(m in err for m in MEASURES)
@@ -205,25 +247,42 @@ def test_cli_diagram_validates_the_measure_first(tmp_path, capsys):
 
 
 def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, capsys, monkeypatch):
-    for module in ("wingopt.forward.diagram", "wingopt.cli.commands"):     # the CLI holds its own copy
+    for module in ("wingopt.forward.diagram", "wingopt.cli.commands"):  # the CLI holds its own copy
         monkeypatch.setattr(importlib.import_module(module), "SEGMENTS_ADVICE", 20)
     out = tmp_path / "o"
-    rc = main(["diagram", str(_const_scene(tmp_path)), "--parameter", "force", "--range", "15", "5",
-               "--segments", "24", "--out", str(out)])
+    rc = main(
+        [
+            "diagram",
+            str(_const_scene(tmp_path)),
+            "--parameter",
+            "force",
+            "--range",
+            "15",
+            "5",
+            "--segments",
+            "24",
+            "--out",
+            str(out),
+        ]
+    )
     said = capsys.readouterr()
     assert rc == 0
     assert "range 15 -> 5: traced over [5, 15], plotted from 15 to 5" in said.out
     assert "far above what a diagram needs" in said.err
-    assert "diagram in force" in said.err                 # the progress bar
+    assert "diagram in force" in said.err  # the progress bar
     meta = json.loads((out / "s_diagram.json").read_text())
     assert meta["range"] == [15.0, 5.0]
     assert [p["kind"] for p in meta["points"] if p["kind"] == "bifurcation"] == ["bifurcation"]
     matplotlib.use("Agg")
-    d = wingopt.diagram(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (15, 5), 24)
+    d = wingopt.diagram(
+        wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (15, 5), 24
+    )
     ax = d.plot()
     lo, hi = ax.get_xlim()
-    assert lo > hi and lo >= 15 and hi <= 5                 # x runs from start to stop
-    same = wingopt.diagram(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (5, 15), 24)
+    assert lo > hi and lo >= 15 and hi <= 5  # x runs from start to stop
+    same = wingopt.diagram(
+        wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), "force", (5, 15), 24
+    )
     bif = lambda dd: [p.value for p in dd.points if p.kind == "bifurcation"]
     assert bif(d) == pytest.approx(bif(same), rel=1e-6)
 
@@ -231,8 +290,10 @@ def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, cap
 def test_phi0_is_unwrapped_along_a_branch():
     """A branch whose phi(0) passes 180 degrees runs on (no jump of 360 in the plot or CSV)."""
     sh = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09)), segments=24)
-    angles = np.radians([170.0, 178.0, -178.0, -170.0])      # 170, 178, 182, 190 degrees
+    angles = np.radians([170.0, 178.0, -178.0, -170.0])  # 170, 178, 182, 190 degrees
     shapes = [dataclasses.replace(sh, phi=np.r_[a, sh.phi[1:]]) for a in angles]
-    br = Branch(values=np.arange(4.0), shapes=tuple(shapes), origin="test", end="test", success=True)
+    br = Branch(
+        values=np.arange(4.0), shapes=tuple(shapes), origin="test", end="test", success=True
+    )
     np.testing.assert_allclose(br.measure("phi0"), [170.0, 178.0, 182.0, 190.0])
     assert np.max(np.abs(np.diff(br.measure("phi0")))) < 10

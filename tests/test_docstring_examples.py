@@ -2,6 +2,7 @@
 with a doctest that checks an output (the doctests run in ``pytest --doctest-modules wingopt``,
 tools/test.sh).  The list of documented objects is the reference's own (``docs/_api.py``), so a
 new public name is held to the rule without editing this file."""
+
 import doctest
 import importlib
 import importlib.util

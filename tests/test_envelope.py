@@ -3,6 +3,7 @@
 Real outlines: the shipped CC BY 4.0 mosquito wing (tests/data/wings) always, the shared
 photographs when ../shared/wings is there.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -50,22 +51,26 @@ def test_window_weights_tile_and_harmonic_mean_of_a_constant():
     k = np.where(s < 0.5, 1.0, 4.0)
     s2 = np.r_[0.0, 0.5 - 1e-9, 0.5 + 1e-9, 1.0]
     k2 = np.r_[1.0, 1.0, 4.0, 4.0]
-    assert harmonic_mean(s2, k2, [0.5], 0.2)[0] == pytest.approx(1.0 / (0.5 / 1.0 + 0.5 / 4.0), rel=1e-3)
+    assert harmonic_mean(s2, k2, [0.5], 0.2)[0] == pytest.approx(
+        1.0 / (0.5 / 1.0 + 0.5 / 4.0), rel=1e-3
+    )
     assert k.size == s.size
 
 
 def test_misfit_floor_adds_back_the_absorbed_noise():
-    assert misfit_floor(0.9e-8, 1e-4, 100, 1000) == pytest.approx(1.0e-8)   # + sigma^2 N / M
-    assert misfit_floor(1e-8, 1e-4, 2000, 1000) == pytest.approx(2e-8)    # at most all the noise
+    assert misfit_floor(0.9e-8, 1e-4, 100, 1000) == pytest.approx(1.0e-8)  # + sigma^2 N / M
+    assert misfit_floor(1e-8, 1e-4, 2000, 1000) == pytest.approx(2e-8)  # at most all the noise
 
 
 def test_envelope_contains_the_estimate_and_random_members(mosquito_fit):
     env = stiffness_envelope(mosquito_fit)
     assert env.success, env.message
-    assert np.all(env.lower <= env.estimate * (1 + 1e-9)) and np.all(env.estimate <= env.upper * (1 + 1e-9))
+    assert np.all(env.lower <= env.estimate * (1 + 1e-9)) and np.all(
+        env.estimate <= env.upper * (1 + 1e-9)
+    )
     members = admissible_members(mosquito_fit, 6, seed=1)
     assert len(members) >= 4
-    c = (env.s > 0.1) & (env.s < 0.9)          # the stretches at the hinges carry no guarantee
+    c = (env.s > 0.1) & (env.s < 0.9)  # the stretches at the hinges carry no guarantee
     for sj, kj in members:
         # a member differs from the estimate, and still lies inside the envelope at its resolution
         assert np.max(np.abs(np.log(kj / mosquito_fit.kappa))) > 1e-3
@@ -74,15 +79,17 @@ def test_envelope_contains_the_estimate_and_random_members(mosquito_fit):
 
 
 def test_envelope_widens_as_the_resolution_length_shrinks(mosquito_fit):
-    widths = [np.median(stiffness_envelope(mosquito_fit, length=l).width) for l in (0.25, 0.1, 0.05)]
+    widths = [
+        np.median(stiffness_envelope(mosquito_fit, length=l).width) for l in (0.25, 0.1, 0.05)
+    ]
     assert widths[0] < widths[1] < widths[2], widths
-    assert widths[0] < 1.0                       # informative at 0.25 L
+    assert widths[0] < 1.0  # informative at 0.25 L
 
 
 def test_fits_with_another_cap_and_the_estimate_lie_inside(mosquito_fit):
     env = stiffness_envelope(mosquito_fit)
     adm = AdmissibleSet(mosquito_fit)
-    assert adm.contains(mosquito_fit.kappa)      # the estimate is a member of its own set
+    assert adm.contains(mosquito_fit.kappa)  # the estimate is a member of its own set
     other = fit_shape(_mosquito_geom(), 0.0, segments=120, fix_chord=0.01, contrast=50.0)
     inside = env.contains(other.s, other.kappa, rtol=1e-3)
     c = (env.s > 0.1) & (env.s < 0.9)
@@ -121,8 +128,11 @@ def test_infer_stiffness_attaches_the_envelope():
 
 def test_bad_envelope_requests():
     with pytest.raises(ValueError, match="band='envelope'"):
-        infer_stiffness(np.column_stack([np.linspace(0, 1, 50), np.sin(np.linspace(0, np.pi, 50))]),
-                        method="lsq", band="envelope")
+        infer_stiffness(
+            np.column_stack([np.linspace(0, 1, 50), np.sin(np.linspace(0, np.pi, 50))]),
+            method="lsq",
+            band="envelope",
+        )
     with pytest.raises(ValueError, match="resolution_length"):
         infer_stiffness(np.zeros((20, 2)), band="envelope", resolution_length=2.0)
     with pytest.raises(ValueError, match="band"):
@@ -139,7 +149,9 @@ SHARED_DROSOPHILA = sorted(SHARED.glob("drosophila_*.jpg")) if SHARED.is_dir() e
 @pytest.mark.parametrize("path", SHARED_DROSOPHILA[:2], ids=lambda p: p.stem)
 def test_real_wing_estimate_is_resolution_independent(path):
     """kappa at N and 2N on a real photograph: close, and inside each other's envelope."""
-    est = {N: infer_stiffness(path, method=ShapeSpace(segments=N), band="envelope") for N in (120, 240)}
+    est = {
+        N: infer_stiffness(path, method=ShapeSpace(segments=N), band="envelope") for N in (120, 240)
+    }
     assert all(e.success for e in est.values()), [e.message for e in est.values()]
     m = (est[120].s >= 0.1) & (est[120].s <= 0.9)
     d = np.abs(np.log10(est[120].kappa[m] / est[240].kappa[m]))
@@ -148,7 +160,7 @@ def test_real_wing_estimate_is_resolution_independent(path):
     c = (e1.s > 0.1) & (e1.s < 0.9)
     assert e1.contains(*est[240].info["kappa_joints"])[c].mean() >= 0.95
     assert e2.contains(*est[120].info["kappa_joints"])[c].mean() >= 0.95
-    assert est[120].identified[m].mean() >= 0.3      # pooled over the photographs: benchmarks/
+    assert est[120].identified[m].mean() >= 0.3  # pooled over the photographs: benchmarks/
 
 
 def _poor_case():
@@ -163,12 +175,12 @@ def test_a_fit_on_a_noise_following_smoothing_is_marked_undetermined():
     envelope must say so: it contains the truth's K_l on the stretches inside [0.1, 0.9] and
     identifies few of them."""
     case = _poor_case()
-    window = smooth_margin(case["points"]).window                 # what GCV picks on this margin
+    window = smooth_margin(case["points"]).window  # what GCV picks on this margin
     est = infer_stiffness(case["points"], smoothing=window, band="envelope")
-    assert "second_smoothing" not in est.info                     # a given width is kept
+    assert "second_smoothing" not in est.info  # a given width is kept
     env = est.info["envelope"]
     c = (env.s > 0.1) & (env.s < 0.9)
-    truth = case["Kt"]                       # K_l of the true kappa on these stretches, estimate's frame
+    truth = case["Kt"]  # K_l of the true kappa on these stretches, estimate's frame
     assert np.allclose(env.s, case["centres"])
     assert est.info["shape_fit"].misfit_floor > 5 * est.info["shape_fit"].noise
     inside = (truth >= env.lower * (1 - 1e-6)) & (truth <= env.upper * (1 + 1e-6))

@@ -1,4 +1,5 @@
 """The envelope downstream: CLI and batch columns, the certified-feature rule."""
+
 import glob
 import json
 import os
@@ -15,8 +16,13 @@ MOSQUITO = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "data", "win
 def _env(lower, upper):
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     n = lower.size
-    return SimpleNamespace(lower=lower, upper=upper, s=(np.arange(n) + 0.5) / n, length=1.0 / n,
-                           identified=np.ones(n, bool))
+    return SimpleNamespace(
+        lower=lower,
+        upper=upper,
+        s=(np.arange(n) + 0.5) / n,
+        length=1.0 / n,
+        identified=np.ones(n, bool),
+    )
 
 
 # ------------------------------------------------------------------------------ the peak rule
@@ -36,7 +42,7 @@ def test_two_peaks_count_twice_only_with_a_certified_valley():
     assert certified_valleys(_env(lo, [2, 9, 2, 9, 2])) == [2]
     # the valley's upper bound above the lower peak's lower bound: one plateau may span both
     one = _env(lo, [2, 9, 5.5, 9, 2])
-    assert certified_peaks(one) == [3]           # the stretch of the higher lower bound stands for it
+    assert certified_peaks(one) == [3]  # the stretch of the higher lower bound stands for it
     assert certified_valleys(one) == []
     # a wide envelope everywhere certifies nothing
     assert certified_peaks(_env([1] * 6, [100] * 6)) == []
@@ -56,9 +62,11 @@ def test_the_count_is_what_every_member_shows():
 
 
 def test_a_separation_thinner_than_the_margin_is_not_counted():
-    env = _env([1, 1, 1.2, 1, 1], [1.1, 1.1, 9, 1.1, 1.1])      # 0.04 decade between upper[j] and lower[i]
+    env = _env(
+        [1, 1, 1.2, 1, 1], [1.1, 1.1, 9, 1.1, 1.1]
+    )  # 0.04 decade between upper[j] and lower[i]
     assert certified_peaks(env, margin=0) == [2]
-    assert certified_peaks(env) == []                           # the default 0.1 decade
+    assert certified_peaks(env) == []  # the default 0.1 decade
     with pytest.raises(ValueError, match="margin"):
         certified_peaks(env, margin=-1)
 
@@ -84,6 +92,7 @@ def test_band_request_takes_envelope():
     import argparse
 
     from wingopt.cli.args import band_request
+
     assert band_request("envelope") == "envelope" and band_request("7") == 7
     with pytest.raises(argparse.ArgumentTypeError, match="envelope"):
         band_request("envelop")
@@ -94,6 +103,7 @@ def infer_env(tmp_path_factory):
     if not MOSQUITO:
         pytest.skip("no shipped mosquito image")
     from wingopt.cli.infer import infer_main
+
     out = tmp_path_factory.mktemp("infer_env")
     code = infer_main([MOSQUITO[0], "--band", "envelope", "--out", str(out)])
     return code, out
@@ -104,7 +114,14 @@ def test_infer_writes_the_envelope(infer_env):
     code, out = infer_env
     assert code == 0
     k = pd.read_csv(out / "kappa.csv")
-    assert list(k.columns) == ["s", "kappa", "band_lo", "band_hi", "identified", "kappa_input_units"]
+    assert list(k.columns) == [
+        "s",
+        "kappa",
+        "band_lo",
+        "band_hi",
+        "identified",
+        "kappa_input_units",
+    ]
     text = (out / "summary.json").read_text()
     assert "NaN" not in text
     summ = json.loads(text)
@@ -114,10 +131,12 @@ def test_infer_writes_the_envelope(infer_env):
     # whose [c - l/2, c + l/2] holds it)
     c = np.asarray(env["s"])
     i = np.clip(np.floor(k["s"].to_numpy() / env["length"]).astype(int), 0, c.size - 1)
-    inside = np.abs(k["s"].to_numpy() - c[i]) < 0.5 * env["length"] - 1e-9     # away from the edges
+    inside = np.abs(k["s"].to_numpy() - c[i]) < 0.5 * env["length"] - 1e-9  # away from the edges
     assert np.allclose(k["band_lo"].to_numpy()[inside], np.asarray(env["lower"])[i][inside])
     assert np.allclose(k["band_hi"].to_numpy()[inside], np.asarray(env["upper"])[i][inside])
-    assert np.array_equal(k["identified"].to_numpy()[inside], np.asarray(env["identified"], float)[i][inside])
+    assert np.array_equal(
+        k["identified"].to_numpy()[inside], np.asarray(env["identified"], float)[i][inside]
+    )
     assert (k["band_lo"] <= k["band_hi"]).all()
     assert 0 < env["identified_fraction"] <= 1
     assert (out / "kappa.png").stat().st_size > 10000
@@ -128,6 +147,7 @@ def test_infer_without_a_band_has_empty_band_columns(tmp_path):
     import wingopt
     from wingopt.cli.infer import infer_main
     from wingopt.inverse import synthetic_margin
+
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=300)
     np.savetxt(tmp_path / "m.csv", xy, delimiter=",", header="x,y", comments="")
     assert infer_main([str(tmp_path / "m.csv"), "--out", str(tmp_path / "o")]) == 0
@@ -136,8 +156,20 @@ def test_infer_without_a_band_has_empty_band_columns(tmp_path):
     assert k[["band_lo", "band_hi", "identified"]].isna().all().all()
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["envelope"] is None
     # an envelope for a method without one: exit 2 and the reason, before any fit
-    assert infer_main([str(tmp_path / "m.csv"), "--band", "envelope", "--method", "lsq",
-                       "--out", str(tmp_path / "o2")]) == 2
+    assert (
+        infer_main(
+            [
+                str(tmp_path / "m.csv"),
+                "--band",
+                "envelope",
+                "--method",
+                "lsq",
+                "--out",
+                str(tmp_path / "o2"),
+            ]
+        )
+        == 2
+    )
 
 
 def test_batch_envelope_columns_and_resume(tmp_path):
@@ -146,24 +178,37 @@ def test_batch_envelope_columns_and_resume(tmp_path):
         pytest.skip("no shipped mosquito image")
     from wingopt import batch
     from wingopt.cli.batch import batch_main
+
     out = tmp_path / "out"
-    assert batch_main([MOSQUITO[0], "--out", str(out), "--band", "envelope", "--quiet", "--no-qc"]) == 0
+    assert (
+        batch_main([MOSQUITO[0], "--out", str(out), "--band", "envelope", "--quiet", "--no-qc"])
+        == 0
+    )
     wings, kappa = pd.read_csv(out / "wings.csv"), pd.read_csv(out / "kappa.csv")
     assert wings.loc[0, "band_kind"] == "envelope" and 0 < wings.loc[0, "identified_fraction"] <= 1
     assert {"band_lo", "band_hi", "identified"} <= set(kappa.columns)
     assert set(np.unique(kappa["identified"])) <= {0.0, 1.0}
-    assert kappa["identified"].mean() == pytest.approx(wings.loc[0, "identified_fraction"], abs=0.06)
-    assert (kappa["band_lo"] <= kappa["kappa"] * 10).all() and (kappa["band_lo"] <= kappa["band_hi"]).all()
+    assert kappa["identified"].mean() == pytest.approx(
+        wings.loc[0, "identified_fraction"], abs=0.06
+    )
+    assert (kappa["band_lo"] <= kappa["kappa"] * 10).all() and (
+        kappa["band_lo"] <= kappa["band_hi"]
+    ).all()
     rec = glob.glob(str(out / "records" / "*.json"))
     assert rec and "NaN" not in open(rec[0]).read()
-    again = batch.infer_many([MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band="envelope",
-                                                                                                qc=False))
+    again = batch.infer_many(
+        [MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band="envelope", qc=False)
+    )
     assert again.skipped == 1
     pd.testing.assert_frame_equal(again.kappa, kappa, check_dtype=False)
-    with pytest.raises(ValueError, match="envelope"):        # no envelope for another method, before any wing
+    with pytest.raises(
+        ValueError, match="envelope"
+    ):  # no envelope for another method, before any wing
         batch.BatchParams(band="envelope", method="lsq")
-    with pytest.raises(ValueError, match="band"):             # another band: not this folder's run
-        batch.infer_many([MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band=0, qc=False))
+    with pytest.raises(ValueError, match="band"):  # another band: not this folder's run
+        batch.infer_many(
+            [MOSQUITO[0]], out=out, progress=False, params=batch.BatchParams(band=0, qc=False)
+        )
 
 
 # ------------------------------------------------------------------------------ Fig. 9's threshold
@@ -173,11 +218,12 @@ def test_tension_threshold_range_against_a_pressure_sweep():
     from wingopt.inverse.moment import moment_balance
     from wingopt.inverse.pressure import tension_threshold_range
     from wingopt.inverse.smoothing import smooth_margin
+
     # a shallow circular arc, clockwise over the chord, leaving the hinges at 30 deg to it: inside
     # the circle on the chord (Q < 0), where tension lowers kappa
     a = np.linspace(np.pi / 2 + np.pi / 6, np.pi / 2 - np.pi / 6, 600)
     xy = np.column_stack([np.cos(a), np.sin(a) - np.sin(np.pi / 3)])
-    xy[:, 1] *= 1 + 0.3 * np.sin(a - np.pi / 3) ** 2        # not symmetric: kappa = y R is not
+    xy[:, 1] *= 1 + 0.3 * np.sin(a - np.pi / 3) ** 2  # not symmetric: kappa = y R is not
     geom = smooth_margin(xy, smoothing=0.02)
     d = geom.x[-1]
     N0, _ = moment_balance(geom, 0.0)
@@ -188,10 +234,17 @@ def test_tension_threshold_range_against_a_pressure_sweep():
     n = 10
     c = (np.arange(n) + 0.5) / n
     from wingopt.inverse.envelope import harmonic_mean
+
     est = harmonic_mean(s, k, c, 1.0 / n)
-    env = SimpleNamespace(s=c, lower=est / 3, upper=est * 2, estimate=est, identified=np.ones(n, bool),
-                          length=1.0 / n, stretch_of=lambda q: np.clip(np.floor(np.asarray(q) * n), 0, n - 1)
-                          .astype(int))
+    env = SimpleNamespace(
+        s=c,
+        lower=est / 3,
+        upper=est * 2,
+        estimate=est,
+        identified=np.ones(n, bool),
+        length=1.0 / n,
+        stretch_of=lambda q: np.clip(np.floor(np.asarray(q) * n), 0, n - 1).astype(int),
+    )
     r = tension_threshold_range(geom, env, s, k)
     assert r["T_upper"] < r["T_estimate"] < r["T_lower"] < 0
     # brute force: the first P < 0 at which a member's kappa(P) = (N(P) / phi') scaled turns negative
@@ -207,7 +260,9 @@ def test_tension_threshold_range_against_a_pressure_sweep():
             if np.any(kp < 0):
                 first = P
                 break
-        assert first is not None and first == pytest.approx(r[f"T_{key}"], rel=2e-3, abs=2e-3 * abs(Ps[-1]))
+        assert first is not None and first == pytest.approx(
+            r[f"T_{key}"], rel=2e-3, abs=2e-3 * abs(Ps[-1])
+        )
     with pytest.raises(TypeError, match="env"):
         tension_threshold_range(geom, object(), s, k)
 
@@ -234,13 +289,25 @@ def _long_table(half_width_decades, n_wings=12, seed=1, unidentified=None):
         if unidentified is not None and w == 0:
             ident[stretch == unidentified] = 0.0
         hw = half_width_decades * np.log(10)
-        parts.append(pd.DataFrame({"file": f"w{w}", "s": grid, "kappa": np.exp(lk), "band_lo": np.exp(lk - hw),
-                                   "band_hi": np.exp(lk + hw), "identified": ident, "success": True}))
+        parts.append(
+            pd.DataFrame(
+                {
+                    "file": f"w{w}",
+                    "s": grid,
+                    "kappa": np.exp(lk),
+                    "band_lo": np.exp(lk - hw),
+                    "band_hi": np.exp(lk + hw),
+                    "identified": ident,
+                    "success": True,
+                }
+            )
+        )
     return pd.concat(parts, ignore_index=True), v1, np.array(Ks)
 
 
 def test_envelope_morphospace_keeps_identified_stretches_and_finds_the_axis():
     from wingopt.inverse.morphospace import envelope_morphospace
+
     table, v1, _ = _long_table(0.05, unidentified=3)
     ms = envelope_morphospace(table)
     assert ms.n == 12 and not ms.kept[3] and ms.kept.sum() == 9
@@ -256,6 +323,7 @@ def test_envelope_morphospace_keeps_identified_stretches_and_finds_the_axis():
 
 def test_pcs_survive_tight_envelopes_and_not_wide_ones():
     from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+
     tight = resample_pcs(envelope_morphospace(_long_table(0.02)[0]), draws=200)
     assert tight.match[0] > 0.95 and 1 in tight.surviving
     wide = resample_pcs(envelope_morphospace(_long_table(1.5)[0]), draws=200)
@@ -269,6 +337,7 @@ def test_pcs_survive_tight_envelopes_and_not_wide_ones():
 # ------------------------------------------------------------------------------ Fig. 8: N and 2N
 def _certified_counts(paths, segments):
     from problems.fig8_inference import infer_wing
+
     out = {}
     for p in paths:
         w = infer_wing(p, segments)
@@ -287,6 +356,7 @@ def test_fig8_certified_counts_agree_at_n_and_2n_on_a_shipped_mosquito():
 @pytest.mark.slow
 def test_fig8_certified_counts_agree_at_n_and_2n_on_the_shared_drosophila():
     from problems.fig8_inference import wing_files
+
     paths = [str(p) for p in wing_files(names=["drosophila"])]
     if not paths:
         pytest.skip("shared wing images not found (set WINGOPT_WINGS)")

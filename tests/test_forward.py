@@ -5,6 +5,7 @@
 - the discrete first integral (holds to round-off for the midpoint-segment scheme);
 - the closed-form inverse kappa = -F y / phi' (pinned-pinned, p = 0).
 """
+
 import math
 
 import numpy as np
@@ -34,7 +35,7 @@ def reference_for(shape, scene, **kw):
 # ---------------------------------------------------------------- analytic cases
 @pytest.mark.parametrize("ratio", [1.035121, 1.393204, 1.884801])
 def test_uniform_elastica_matches_elliptic_closed_form(ratio):
-    kappa = 1.0 / (math.pi ** 2 * ratio)          # F / F_cr = ratio with F = 1
+    kappa = 1.0 / (math.pi**2 * ratio)  # F / F_cr = ratio with F = 1
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=800)
     assert shape.success and shape.stable and shape.branch == "wing"
     alpha = ref.elliptic_alpha_for_force(1.0, kappa)
@@ -46,19 +47,21 @@ def test_uniform_elastica_matches_elliptic_closed_form(ratio):
 
 def test_ends_meet_at_130_7099_degrees():
     # F/F_cr = 2.183379 is where the chord vanishes
-    kappa = 1.0 / (math.pi ** 2 * 2.183379)
+    kappa = 1.0 / (math.pi**2 * 2.183379)
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
     assert abs(shape.chord) < 2e-5
     assert math.degrees(shape.phi[0]) == pytest.approx(130.7099, abs=2e-3)
 
 
 def test_below_buckling_there_is_no_wing_and_the_solve_says_so():
-    kappa = 1.05 / math.pi ** 2                   # F = 0.95 F_cr
+    kappa = 1.05 / math.pi**2  # F = 0.95 F_cr
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200)
     assert shape.branch == "straight" and shape.stable
     assert shape.status is wingopt.Status.NO_WING
     with pytest.raises(wingopt.SolveError, match="no wing"):
-        wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200, strict=True)
+        wingopt.solve(
+            wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=200, strict=True
+        )
 
 
 # ---------------------------------------------------------------- convergence rate
@@ -81,12 +84,16 @@ CASES = {
     "bump-displacement": dict(stiffness=profiles.asymmetric_bump(), chord=0.4),
     "step-displacement": dict(stiffness=profiles.step_profile(smoothness=0.0), chord=0.3),
     "bump-clamped": dict(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=-1.2),
-    "bump-clamped-displacement": dict(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=-1.2,
-                                      chord=0.4),
+    "bump-clamped-displacement": dict(
+        stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=-1.2, chord=0.4
+    ),
     "bump-pressure": dict(stiffness=profiles.asymmetric_bump(), pressure=0.5),
-    "bump-tension-displacement": dict(stiffness=profiles.asymmetric_bump(), pressure=-0.5, chord=0.4),
-    "step-pressure-clamped": dict(stiffness=profiles.step_profile(smoothness=0.0), pressure=0.3,
-                                  end="clamped", end_angle=-1.0),
+    "bump-tension-displacement": dict(
+        stiffness=profiles.asymmetric_bump(), pressure=-0.5, chord=0.4
+    ),
+    "step-pressure-clamped": dict(
+        stiffness=profiles.step_profile(smoothness=0.0), pressure=0.3, end="clamped", end_angle=-1.0
+    ),
 }
 
 
@@ -95,7 +102,9 @@ def test_agrees_with_shooting_reference(name):
     scene = wingopt.Scene(**CASES[name])
     shape = wingopt.solve(scene, segments=800)
     # converged; step-pressure-clamped's equilibrium is buckled (NO_WING, success False)
-    assert shape.converged and (shape.success or shape.status is wingopt.Status.NO_WING), shape.message
+    assert shape.converged and (shape.success or shape.status is wingopt.Status.NO_WING), (
+        shape.message
+    )
     sol = reference_for(shape, scene)
     tol = 3e-5 if "step" in name else 1e-5
     assert max_error(shape, sol) < tol
@@ -132,7 +141,7 @@ def test_closed_form_inverse_recovers_the_input_stiffness():
 # ---------------------------------------------------------------- dimensional input
 def test_dimensional_scene_reports_in_user_units():
     k_nd = profiles.asymmetric_bump()
-    L, F = 2.5e-3, 4e-6                                    # metres, newtons
+    L, F = 2.5e-3, 4e-6  # metres, newtons
     k_dim = wingopt.Stiffness.from_function(lambda s: k_nd(s / L) * F * L * L, length=L)
     dim = wingopt.solve(wingopt.Scene(stiffness=k_dim, force=F, pressure=0.3 * F / L), segments=300)
     nd = wingopt.solve(wingopt.Scene(stiffness=k_nd, pressure=0.3), segments=300)
@@ -174,20 +183,30 @@ def test_sample_save_and_load(tmp_path):
     for suffix in (".csv", ".npz"):
         back = wingopt.Shape.load(shape.save(tmp_path / f"shape{suffix}"))
         np.testing.assert_allclose(back.y, shape.y, rtol=1e-15, atol=1e-15)
-        assert back.force == shape.force and back.branch == shape.branch and back.stable == shape.stable
+        assert (
+            back.force == shape.force
+            and back.branch == shape.branch
+            and back.stable == shape.stable
+        )
 
 
 def test_self_intersection_is_flagged():
     shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(1.0)), segments=300)
     assert shape.branch == "wing" and shape.chord < 0
     assert shape.self_intersecting
-    assert not wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=300).self_intersecting
+    assert not wingopt.solve(
+        wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=300
+    ).self_intersecting
 
 
 # ---------------------------------------------------------------- fixed area
 def test_fixed_area_rescaling_keeps_the_nondimensional_solution():
-    ser = wingopt.series(wingopt.Scene(stiffness=profiles.asymmetric_bump()), "stiffness_factor",
-                         [0.8, 1.0, 1.2], segments=200)
+    ser = wingopt.series(
+        wingopt.Scene(stiffness=profiles.asymmetric_bump()),
+        "stiffness_factor",
+        [0.8, 1.0, 1.2],
+        segments=200,
+    )
     scaled = wingopt.fixed_area(ser, area=2.0)
     for sh, sc in zip(ser, scaled):
         assert sc.area == pytest.approx(2.0)
@@ -203,22 +222,26 @@ def test_fixed_area_rescaling_keeps_the_nondimensional_solution():
 
 def test_self_intersection_check_on_simple_cases():
     t = np.linspace(0, np.pi, 50)
-    assert not self_intersects(np.cos(t), np.sin(t))                     # convex arc (fast path)
+    assert not self_intersects(np.cos(t), np.sin(t))  # convex arc (fast path)
     t = np.linspace(0, 1.8 * np.pi, 80)
-    assert not self_intersects(np.cos(t), np.sin(t))                     # convex, turning > pi, open
+    assert not self_intersects(np.cos(t), np.sin(t))  # convex, turning > pi, open
     t = np.linspace(-0.3, 2 * np.pi + 0.3, 90)
-    assert self_intersects(np.cos(t), np.sin(t))                         # overlapping circle
+    assert self_intersects(np.cos(t), np.sin(t))  # overlapping circle
     s = np.linspace(-1.2, 1.2, 101)
-    assert self_intersects(s ** 2, s ** 3 - s)                           # a loop (alpha curve)
-    assert not self_intersects(s, np.sin(3 * s))                         # wavy but a graph
+    assert self_intersects(s**2, s**3 - s)  # a loop (alpha curve)
+    assert not self_intersects(s, np.sin(3 * s))  # wavy but a graph
 
 
 @pytest.mark.parametrize("profile", ["asymmetric", "step", "irrational-step"])
 @pytest.mark.parametrize("tolerance", [1e-4, 1e-7])
 def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
-    k = {"asymmetric": profiles.asymmetric_bump(), "step": profiles.step_profile(0.0),
-         "irrational-step": wingopt.Stiffness.domains([0.128, 0.048, 0.096], [1 / 3, 2 ** -0.5],
-                                                      smoothness=0.0)}[profile]
+    k = {
+        "asymmetric": profiles.asymmetric_bump(),
+        "step": profiles.step_profile(0.0),
+        "irrational-step": wingopt.Stiffness.domains(
+            [0.128, 0.048, 0.096], [1 / 3, 2**-0.5], smoothness=0.0
+        ),
+    }[profile]
     scene = wingopt.Scene(stiffness=k)
     if profile == "irrational-step" and tolerance < 1e-6:
         pytest.skip("second-order fallback: 1e-7 needs ~10^4 segments")
@@ -226,7 +249,7 @@ def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
     assert shape.success and shape.stable
     sol = reference_for(wingopt.solve(scene, segments=800), scene, rtol=1e-13, atol=1e-14)
     err = max_error(shape, sol)
-    assert err <= shape.error_estimate + 1e-12      # the estimate is honest
+    assert err <= shape.error_estimate + 1e-12  # the estimate is honest
     assert shape.error_estimate <= tolerance and err <= tolerance
 
 
@@ -264,11 +287,14 @@ def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
         fast = wingopt.solve(scene, tolerance=1e-6)
         assert fast.stable and fast.branch == full.branch
         x, y, _ = fast.sample(full.s)
-        assert np.max(np.hypot(x - full.x, y - full.y)) < 5e-3      # N = 64 against the converged shape
+        assert np.max(np.hypot(x - full.x, y - full.y)) < 5e-3  # N = 64 against the converged shape
     assert declined <= 1
     # no stable wing (a loop with crossed ends, only a saddle): the scan declines, the full search reports
-    loop = wingopt.Stiffness.constant(1.0 / (math.pi ** 2 * ref.elliptic_uniform(3.1).force_ratio))
-    assert scan_stable_wing(joint_stiffness(wingopt.Scene(stiffness=loop).nondimensional(), 64), 1.0) is None
+    loop = wingopt.Stiffness.constant(1.0 / (math.pi**2 * ref.elliptic_uniform(3.1).force_ratio))
+    assert (
+        scan_stable_wing(joint_stiffness(wingopt.Scene(stiffness=loop).nondimensional(), 64), 1.0)
+        is None
+    )
 
 
 def _general_path(scene, tolerance, initial=None):
@@ -276,29 +302,47 @@ def _general_path(scene, tolerance, initial=None):
     return general_tolerance_solve(scene, tolerance, initial=initial)
 
 
-@pytest.mark.parametrize("stiffness", [HELD_OUT, profiles.asymmetric_bump(), wingopt.Stiffness.constant(0.06),
-                                       profiles.fig6_crambidae()], ids=["held-out", "asymmetric", "uniform", "fig6d"])
+@pytest.mark.parametrize(
+    "stiffness",
+    [
+        HELD_OUT,
+        profiles.asymmetric_bump(),
+        wingopt.Stiffness.constant(0.06),
+        profiles.fig6_crambidae(),
+    ],
+    ids=["held-out", "asymmetric", "uniform", "fig6d"],
+)
 @pytest.mark.parametrize("tolerance", [1e-3, 1e-7, 1e-10])
 def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolerance):
     """The lean path (one scan, stacked Newton, level values on stacked arrays, one Shape) returns what
     the general path returns: the same N, positions to round-off, the same estimate, labels, stability
     and message -- for first solves and for repeat solves from the result."""
     for length, force in ((1.0, 1.0), (2.0, 1.5)):
-        k = stiffness if length == 1.0 else stiffness.with_length(length).scaled(force * length ** 2)
+        k = stiffness if length == 1.0 else stiffness.with_length(length).scaled(force * length**2)
         scene = wingopt.Scene(stiffness=k, force=force, length=length)
         wingopt.clear_caches()
         lean = wingopt.solve(scene, tolerance=tolerance)
-        assert lean.solver_status == "Newton_KKT_Converged"            # the lean path answered
+        assert lean.solver_status == "Newton_KKT_Converged"  # the lean path answered
         for start in (None, lean):
-            got = lean if start is None else wingopt.solve(scene, tolerance=tolerance, initial=start)
-            ref = _general_path(scene, tolerance, initial=None if start is None else _general_path(scene, tolerance))
+            got = (
+                lean if start is None else wingopt.solve(scene, tolerance=tolerance, initial=start)
+            )
+            ref = _general_path(
+                scene, tolerance, initial=None if start is None else _general_path(scene, tolerance)
+            )
             assert got.segments == ref.segments and got.scheme == ref.scheme == "richardson"
             assert got.status is ref.status is wingopt.Status.SUCCESS
-            assert got.stable and ref.stable and got.unstable_directions == ref.unstable_directions == 0
+            assert (
+                got.stable
+                and ref.stable
+                and got.unstable_directions == ref.unstable_directions == 0
+            )
             assert got.branch == ref.branch and got.self_intersecting == ref.self_intersecting
             assert got.solver_status in NEWTON_STATUSES and ref.solver_status in NEWTON_STATUSES
             for name in ("s", "x", "y", "kappa"):
-                np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=0, atol=1e-13 * length)
+                np.testing.assert_allclose(
+                    getattr(got, name), getattr(ref, name), rtol=0, atol=1e-13 * length
+                )
             np.testing.assert_allclose(got.phi, ref.phi, rtol=0, atol=1e-13)
             np.testing.assert_allclose(got.segment_angle, ref.segment_angle, rtol=0, atol=1e-13)
             for name in ("force", "chord", "area", "bending_energy", "action"):
@@ -308,10 +352,14 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
             assert sorted(got.level_angles) == sorted(ref.level_angles)
             for m, th in got.level_angles.items():
                 np.testing.assert_allclose(th, ref.level_angles[m], rtol=0, atol=1e-13)
+
             def richardson(msg):
-                return msg[msg.index("; Richardson"):msg.rindex("):")]
+                return msg[msg.index("; Richardson") : msg.rindex("):")]
+
             assert richardson(got.message) == richardson(ref.message)
-            assert got.message.endswith("; result: stable wing") and ref.message.endswith("; result: stable wing")
+            assert got.message.endswith("; result: stable wing") and ref.message.endswith(
+                "; result: stable wing"
+            )
             for name, value in got.residuals.items():
                 assert value < 1e-12 and ref.residuals[name] < 1e-12
             assert got.raw.spec.segments == 8 * got.segments and got.raw.success
@@ -341,13 +389,15 @@ def test_lean_scan_level_and_segment_crossing():
     assert none_x is None and none_dy is None
     assert np.array_equal(fast, theta) and np.array_equal(fast_y, y_end)
     step = 1e-6
-    fd = (discrete_shoot(kj, 1.0, grid + step)[2] - discrete_shoot(kj, 1.0, grid - step)[2]) / (2 * step)
+    fd = (discrete_shoot(kj, 1.0, grid + step)[2] - discrete_shoot(kj, 1.0, grid - step)[2]) / (
+        2 * step
+    )
     np.testing.assert_allclose(dy_end, fd, rtol=1e-6, atol=1e-8)
     # the pair test without the convex shortcut agrees with self_intersects
     for t in (np.linspace(0, 1.8 * np.pi, 40), np.linspace(-0.3, 2 * np.pi + 0.3, 90)):
         assert segments_cross(np.cos(t), np.sin(t)) == self_intersects(np.cos(t), np.sin(t))
     s = np.linspace(-1.2, 1.2, 101)
-    assert segments_cross(s ** 2, s ** 3 - s) and not segments_cross(s, np.sin(3 * s))
+    assert segments_cross(s**2, s**3 - s) and not segments_cross(s, np.sin(3 * s))
 
 
 def test_scalar_pair_test_agrees_with_the_chunked_one():
@@ -360,11 +410,16 @@ def test_scalar_pair_test_agrees_with_the_chunked_one():
             x, y = np.cumsum(rng.normal(size=n)), np.cumsum(rng.normal(size=n))
         elif t % 3 == 1:
             th = np.cumsum(rng.normal(0.5, 0.3, size=n - 1))
-            x, y = np.concatenate([[0], np.cumsum(np.cos(th))]), np.concatenate([[0], np.cumsum(np.sin(th))])
+            x, y = (
+                np.concatenate([[0], np.cumsum(np.cos(th))]),
+                np.concatenate([[0], np.cumsum(np.sin(th))]),
+            )
         else:
-            x, y = np.arange(n, dtype=float), 1e-17 * rng.normal(size=n)          # nearly collinear
+            x, y = np.arange(n, dtype=float), 1e-17 * rng.normal(size=n)  # nearly collinear
         polylines.append((x, y))
-    assert max(x.size - 1 for x, _ in polylines) <= SCALAR_PAIRS          # the default takes the scalar test
+    assert (
+        max(x.size - 1 for x, _ in polylines) <= SCALAR_PAIRS
+    )  # the default takes the scalar test
     scalar = [segments_cross(x, y) for x, y in polylines]
     chunked = [segments_cross(x, y, scalar_pairs=0) for x, y in polylines]
     assert scalar == chunked and 50 < sum(scalar) < 550
@@ -386,15 +441,33 @@ def _nondimensional_counter(monkeypatch):
 
 _BUMP = profiles.asymmetric_bump()
 _ONE_SOLVE = {
-    "plain": (wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05).with_length(1.5).scaled(2.0 * 1.5 ** 2),
-                            force=2.0), dict(segments=60)),
+    "plain": (
+        wingopt.Scene(
+            stiffness=wingopt.Stiffness.constant(0.05).with_length(1.5).scaled(2.0 * 1.5**2),
+            force=2.0,
+        ),
+        dict(segments=60),
+    ),
     "tolerance": (wingopt.Scene(stiffness=_BUMP, force=1.1), dict(tolerance=1e-4)),
-    "pressure": (wingopt.Scene(stiffness=profiles.fig2c_nonuniform(), force=0.8, end="clamped", end_angle=-1.1,
-                               pressure=1.0), dict(tolerance=1e-4)),
-    "displacement": (wingopt.Scene(stiffness=_BUMP, chord=0.5, pressure=0.7, force=1.3), dict(tolerance=1e-4)),
+    "pressure": (
+        wingopt.Scene(
+            stiffness=profiles.fig2c_nonuniform(),
+            force=0.8,
+            end="clamped",
+            end_angle=-1.1,
+            pressure=1.0,
+        ),
+        dict(tolerance=1e-4),
+    ),
+    "displacement": (
+        wingopt.Scene(stiffness=_BUMP, chord=0.5, pressure=0.7, force=1.3),
+        dict(tolerance=1e-4),
+    ),
     "displacement, N": (wingopt.Scene(stiffness=_BUMP, chord=0.5, force=1.3), dict(segments=60)),
-    "richardson": (wingopt.Scene(stiffness=_BUMP, force=1.2, start="clamped", start_angle=1.3), dict(
-        segments=20, scheme="richardson")),
+    "richardson": (
+        wingopt.Scene(stiffness=_BUMP, force=1.2, start="clamped", start_angle=1.3),
+        dict(segments=20, scheme="richardson"),
+    ),
 }
 
 
@@ -416,10 +489,15 @@ def test_a_solve_nondimensionalises_its_scene_once(name, monkeypatch):
 
 
 def test_a_series_step_nondimensionalises_its_scene_once(monkeypatch):
-    scene = wingopt.Scene(stiffness=profiles.fig2c_nonuniform(), force=0.8, end="clamped", end_angle=-1.1,
-                          pressure=1.0)
+    scene = wingopt.Scene(
+        stiffness=profiles.fig2c_nonuniform(),
+        force=0.8,
+        end="clamped",
+        end_angle=-1.1,
+        pressure=1.0,
+    )
     values = [1.0, 1.05, 1.1]
-    wingopt.series(scene, "pressure", values, tolerance=1e-4)       # fills the stiffness caches
+    wingopt.series(scene, "pressure", values, tolerance=1e-4)  # fills the stiffness caches
     calls = _nondimensional_counter(monkeypatch)
     ser = wingopt.series(scene, "pressure", values, tolerance=1e-4)
     assert ser.success

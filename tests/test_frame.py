@@ -1,5 +1,6 @@
 """A wing cut by the image frame: detected on crops of the shared photographs and on drawn
 masks, not on the full photographs whose hinge runs off the frame; given hinges override it."""
+
 import json
 
 import numpy as np
@@ -14,8 +15,13 @@ from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.results import Status
 
 WINGS = wings_dir()
-CROPPED = ("drosophila_mlmorph_63014.jpg", "drosophila_mlmorph_63001.jpg", "drosophila_mlmorph_63064.jpg",
-           "mosquito_balrog_ae_aegypti_01.png", "mask_salcedo_Hymenoptera_b1.png")
+CROPPED = (
+    "drosophila_mlmorph_63014.jpg",
+    "drosophila_mlmorph_63001.jpg",
+    "drosophila_mlmorph_63064.jpg",
+    "mosquito_balrog_ae_aegypti_01.png",
+    "mask_salcedo_Hymenoptera_b1.png",
+)
 
 
 @pytest.fixture
@@ -29,11 +35,17 @@ def _halves(a):
     """The four halves of an image: the wing's tip or base half (left/right: the shared
     photographs have the long axis along x) and its anterior or posterior half (top/bottom)."""
     H, W = a.shape[:2]
-    return {"left": a[:, :W // 2], "right": a[:, W // 2:], "top": a[:H // 2], "bottom": a[H // 2:]}
+    return {
+        "left": a[:, : W // 2],
+        "right": a[:, W // 2 :],
+        "top": a[: H // 2],
+        "bottom": a[H // 2 :],
+    }
 
 
 def _save(path, a):
     from skimage import io
+
     io.imsave(path, np.ascontiguousarray(a), check_contrast=False)
     return path
 
@@ -51,12 +63,13 @@ def test_full_photographs_are_not_truncated(wings):
 @pytest.mark.parametrize("name", CROPPED)
 def test_halves_are_truncated(wings, tmp_path, name):
     from skimage import io
+
     a = io.imread(wings / name)
     for side, crop in _halves(a).items():
         p = _save(tmp_path / f"{side}.png", crop)
         try:
             pts, info = load_margin(p)
-        except ValueError as exc:           # no wing found is an honest answer too
+        except ValueError as exc:  # no wing found is an honest answer too
             assert "no wing" in str(exc), (name, side, exc)
             continue
         assert info["truncated"], (name, side, info["frame"])
@@ -72,6 +85,7 @@ def test_anterior_half_of_a_dark_photograph(wings, tmp_path, name):
     """On these the auto mask of the anterior half is the darker cell between costa and a vein,
     off the frame; the texture route's pale blade runs along the cut and tells."""
     from skimage import io
+
     p = _save(tmp_path / "top.png", _halves(io.imread(wings / name))["top"])
     pts, info = load_margin(p)
     assert info["truncated"] and "texture route" in info["frame"].message
@@ -79,6 +93,7 @@ def test_anterior_half_of_a_dark_photograph(wings, tmp_path, name):
 
 def test_truncated_estimate_is_a_failure(wings, tmp_path):
     from skimage import io
+
     a = io.imread(wings / "drosophila_mlmorph_63014.jpg")
     p = _save(tmp_path / "tip_half.png", _halves(a)["left"])
     pts, info = load_margin(p)
@@ -93,7 +108,7 @@ def test_truncated_estimate_is_a_failure(wings, tmp_path):
 
 
 def _ellipse(shape, centre, axes):
-    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
     return ((xx - centre[0]) / axes[0]) ** 2 + ((yy - centre[1]) / axes[1]) ** 2 <= 1
 
 
@@ -104,8 +119,11 @@ def test_drawn_masks(tmp_path):
     blade = _ellipse((H, W), (180, 100), (150, 60))
     stalk = (np.abs(np.mgrid[:H, :W][0] - 100) <= 12) & (np.mgrid[:H, :W][1] >= 300)
     whole = blade | stalk
-    cases = {"whole": (whole, False), "tip cut": (whole[:, 180:], True),
-             "side cut": (whole[100:], True)}
+    cases = {
+        "whole": (whole, False),
+        "tip cut": (whole[:, 180:], True),
+        "side cut": (whole[100:], True),
+    }
     for label, (m, expected) in cases.items():
         p = _save(tmp_path / f"{label.replace(' ', '_')}.png", np.where(m, 255, 0).astype(np.uint8))
         pts, info = load_margin(p)
@@ -113,7 +131,7 @@ def test_drawn_masks(tmp_path):
     pts, info = load_margin(tmp_path / "whole.png")
     fc = info["frame"]
     assert [r.edge for r in fc.runs] == ["right"] and fc.runs[0].in_margin == 0
-    assert abs(fc.runs[0].length - 24) <= 2          # the stalk's 25 rows, edge to edge
+    assert abs(fc.runs[0].length - 24) <= 2  # the stalk's 25 rows, edge to edge
 
 
 def test_frame_contact_bad_input():

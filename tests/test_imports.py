@@ -1,4 +1,5 @@
 """Every module's public names import: ``from m import *`` works for each module of wingopt."""
+
 import importlib
 import pkgutil
 
@@ -27,12 +28,19 @@ def test_star_import(name):
     assert names is not None, f"{name} has no __all__"
     assert len(set(names)) == len(names), f"{name}.__all__ lists a name twice"
     namespace = {}
-    exec(f"from {name} import *", namespace)       # AttributeError if __all__ lists a missing name
+    exec(f"from {name} import *", namespace)  # AttributeError if __all__ lists a missing name
     assert set(names) <= set(namespace)
 
 
 def test_the_walk_finds_the_layers():
     found = set(modules())
-    assert {"wingopt.forward.solve", "wingopt.model.energy", "wingopt.results.shape",
-            "wingopt.solvers.ipopt", "wingopt.references.bvp", "wingopt.inverse.infer",
-            "wingopt.inverse.estimators.shape", "wingopt.inverse.pressure"} <= found
+    assert {
+        "wingopt.forward.solve",
+        "wingopt.model.energy",
+        "wingopt.results.shape",
+        "wingopt.solvers.ipopt",
+        "wingopt.references.bvp",
+        "wingopt.inverse.infer",
+        "wingopt.inverse.estimators.shape",
+        "wingopt.inverse.pressure",
+    } <= found

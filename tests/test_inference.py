@@ -1,4 +1,5 @@
 """Round trips, invariances, method agreement, tension interval and bad input for inference."""
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -47,8 +48,10 @@ def test_round_trip(asym, sigma, method):
         pytest.skip("no tolerance stated for the paper's scheme on noisy data")
     kf, xy = asym
     pts = xy + sigma * np.random.default_rng(3).standard_normal(xy.shape)
-    smoothing = "noise" if sigma >= 1e-3 else "gcv"      # see the inference module docstring
-    est = infer_stiffness(pts, method=method, smoothing=smoothing, rebuild=method in ("output", "shape"))
+    smoothing = "noise" if sigma >= 1e-3 else "gcv"  # see the inference module docstring
+    est = infer_stiffness(
+        pts, method=method, smoothing=smoothing, rebuild=method in ("output", "shape")
+    )
     assert _err(est, kf) < tol
     if method in ("output", "shape"):
         assert est.success and est.status is Status.SUCCESS and est.rebuild_error < 0.01
@@ -81,13 +84,21 @@ def test_paper_agrees_clean_and_drifts_noisy(asym):
     a = infer_stiffness(pts, method="paper", smoothing=0.05, rebuild=False)
     b = infer_stiffness(pts, method="closed", smoothing=0.05, rebuild=False)
     dev = np.abs(a.kappa - b.kappa) / b.kappa.max()
-    assert np.nanmax(dev[sel]) > 0.05          # drift: (a) no longer tracks the balance
+    assert np.nanmax(dev[sel]) > 0.05  # drift: (a) no longer tracks the balance
     assert a.residual > 10 * b.residual
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(angle=st.floats(0, 2 * np.pi), scale=st.floats(0.01, 1000), shift=st.floats(-1e3, 1e3),
-       mirror=st.booleans(), reverse=st.booleans(), density=st.sampled_from([500, 1000]))
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    angle=st.floats(0, 2 * np.pi),
+    scale=st.floats(0.01, 1000),
+    shift=st.floats(-1e3, 1e3),
+    mirror=st.booleans(),
+    reverse=st.booleans(),
+    density=st.sampled_from([500, 1000]),
+)
 def test_invariance(asym, angle, scale, shift, mirror, reverse, density):
     kf, xy = asym
     ref = infer_stiffness(xy, method="closed", smoothing=0.02, rebuild=False)
@@ -119,7 +130,7 @@ def test_pressure_interval_closed_form_check(asym):
     kf, xy = asym
     lo, hi = wingopt.pressure_interval(xy)
     lo_s, hi_s = wingopt.pressure_interval(xy, violation_tolerance="strict")
-    assert lo == -np.inf and lo_s == -np.inf          # tension unbounded for clean shapes
+    assert lo == -np.inf and lo_s == -np.inf  # tension unbounded for clean shapes
     assert 0.3 < hi < 1.6 and abs(hi - hi_s) < 2e-3
     # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not
     geom = wingopt.inverse.smoothing.smooth_margin(xy)
@@ -157,12 +168,18 @@ def test_output_domains_profile():
     assert np.allclose(est.info["domain_values"], 1.6 * np.array([0.08, 0.03, 0.06]), rtol=0.1)
 
 
-@pytest.mark.parametrize("bad, match", [
-    (np.zeros((5, 2)) + np.arange(5)[:, None], "at least 10"),
-    (np.array([[0.0, 0.0]] * 3 + [[np.nan, 1.0]] + [[i, i * 0.5] for i in range(4, 20)]), "NaN"),
-    ("abc", "points: no file"),
-    (np.zeros((20, 3)), "shape"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (np.zeros((5, 2)) + np.arange(5)[:, None], "at least 10"),
+        (
+            np.array([[0.0, 0.0]] * 3 + [[np.nan, 1.0]] + [[i, i * 0.5] for i in range(4, 20)]),
+            "NaN",
+        ),
+        ("abc", "points: no file"),
+        (np.zeros((20, 3)), "shape"),
+    ],
+)
 def test_bad_points(bad, match):
     with pytest.raises((ValueError, TypeError), match=match):
         infer_stiffness(bad)
@@ -222,7 +239,7 @@ def test_straight_margin_says_kappa_is_undetermined():
 def _notched(depth):
     t = np.linspace(0, np.pi, 800)
     xy = np.column_stack([0.5 - 0.5 * np.cos(t), 0.35 * np.sin(t)])
-    xy[:, 1] -= depth * np.exp(-((t - 1.6) / 0.12) ** 2)
+    xy[:, 1] -= depth * np.exp(-(((t - 1.6) / 0.12) ** 2))
     return xy, float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
 
 
@@ -233,7 +250,10 @@ def test_unreachable_margin_is_reported_as_a_miss():
     assert not est.success
     # either the rebuild misses the data, or the fitted curve is not the equilibrium of its kappa
     assert est.status in (Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM)
-    assert est.rebuild_error > est.max_rebuild_error or est.equilibrium_error > 0.5 * est.max_rebuild_error
+    assert (
+        est.rebuild_error > est.max_rebuild_error
+        or est.equilibrium_error > 0.5 * est.max_rebuild_error
+    )
 
 
 def test_minimax_refits_reach_a_notch_least_squares_misses():
@@ -261,12 +281,14 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     the forward equilibrium of that kappa, placed at its first node, is that curve."""
     from wingopt.inverse import fit as shape_fit
     from wingopt.inverse.smoothing import smooth_margin
+
     kf, xy = asym
     geom = smooth_margin(xy)
-    back = smooth_margin(geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window,
-                         samples=geom.s.size)
-    assert abs(back.width - geom.width) < 1e-3 * geom.width              # the same smoothing
-    assert abs(back.normalised.scale / geom.normalised.scale - 1) < 1e-3   # and the same length
+    back = smooth_margin(
+        geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window, samples=geom.s.size
+    )
+    assert abs(back.width - geom.width) < 1e-3 * geom.width  # the same smoothing
+    assert abs(back.normalised.scale / geom.normalised.scale - 1) < 1e-3  # and the same length
     other = shape_fit.fit_shape(back, 0.0, segments=120)
     theta, nodes, sj, kj = fit_in_frame(other, geom, True)
     assert hausdorff(nodes, geom.data) < 2e-3
@@ -295,16 +317,17 @@ def test_active_set_nnls_is_nnls_or_declines(seed, n, warm):
         assert np.all(x >= 0)
         assert np.allclose(x, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
     if warm:
-        assert x is not None                 # from the right set: one solve, certified
+        assert x is not None  # from the right set: one solve, certified
 
 
 def test_tension_sweep_equals_one_fit_per_pressure(asym):
     """The sweep's shared factorisations and warm active sets give each pressure's own
     kappa >= 0 least squares (GCV lambda, NNLS), and kappa >= 0 is active somewhere."""
     from wingopt.inverse.smoothing import smooth_margin
+
     _, xy = asym
     geom = smooth_margin(xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape))
-    ps = np.linspace(-5.0, 20.0, 11)               # outward pressure above ~5 drives kappa to 0
+    ps = np.linspace(-5.0, 20.0, 11)  # outward pressure above ~5 drives kappa to 0
     sweep = moment_least_squares_sweep(geom, ps)
     one = np.array([moment_least_squares(geom, float(p))[0] for p in ps])
     assert np.max(np.abs(sweep - one)) <= 1e-9 * np.max(np.abs(one))
@@ -323,7 +346,9 @@ def test_bootstrap_band_is_the_reported_estimators(asym):
     lo, hi = est.band
     sel = (est.s > 0.1) & (est.s < 0.9)
     inside = lambda k: np.mean((lo[sel] <= k[sel] + 1e-12) & (k[sel] <= hi[sel] + 1e-12))  # noqa: E731
-    assert np.max(np.abs(est.kappa - gcv.kappa)[sel]) > 0.1 * gcv.kappa[sel].max()   # two different estimators
+    assert (
+        np.max(np.abs(est.kappa - gcv.kappa)[sel]) > 0.1 * gcv.kappa[sel].max()
+    )  # two different estimators
     assert inside(est.kappa) > 0.8 and inside(gcv.kappa) < 0.1
     assert infer_stiffness(pts, method="lsq", rebuild=False).band_kind is None
 
@@ -338,13 +363,15 @@ def test_default_method_bootstraps_the_shape_fit(asym):
     reps = bootstrap_kappa(pts, method=ShapeSpace(), replicates=3, geom=est.geometry)
     assert reps.shape == (3, est.s.size) and np.all(reps > 0)
     q = np.nanquantile(reps, [0.05, 0.95], axis=0)
-    assert np.allclose(est.band, q, rtol=1e-9, atol=0)         # the same replicates (to round-off)
+    assert np.allclose(est.band, q, rtol=1e-9, atol=0)  # the same replicates (to round-off)
     sel = (est.s > 0.1) & (est.s < 0.9)
     assert np.median(np.abs(np.log(np.median(reps, axis=0)[sel] / est.kappa[sel]))) < 0.1
 
 
-@pytest.mark.parametrize("band, error", [("envelopes", ValueError), (-1, ValueError), (True, TypeError),
-                                         (2.5, TypeError)])
+@pytest.mark.parametrize(
+    "band, error",
+    [("envelopes", ValueError), (-1, ValueError), (True, TypeError), (2.5, TypeError)],
+)
 def test_bad_band_names_the_argument(asym, band, error):
     with pytest.raises(error, match="band"):
         infer_stiffness(asym[1], method="closed", band=band)

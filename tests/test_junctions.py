@@ -1,6 +1,7 @@
 """Junction positions: landmarks projected onto the margin (``wingopt.junctions``, ``infer
 --junctions``, ``batch --junctions``), checked against an independent dense-sampling projection
 of ``margin.csv``; and the ml-morph landmark numbering checked on the shared images."""
+
 import argparse
 import io
 import shutil
@@ -15,8 +16,22 @@ from wingopt.inverse.junctions import junctions, project_onto_polyline
 
 WINGS = wings_dir()
 TPS = WINGS / "drosophila_mlmorph_tps-example.tps"
-IDS = ("63001", "63006", "63007", "63012", "63014", "63020", "63025", "63031", "63036",
-       "63043", "63050", "63057", "63064", "63071")
+IDS = (
+    "63001",
+    "63006",
+    "63007",
+    "63012",
+    "63014",
+    "63020",
+    "63025",
+    "63031",
+    "63036",
+    "63043",
+    "63050",
+    "63057",
+    "63064",
+    "63071",
+)
 
 
 def _need(*names):
@@ -44,8 +59,12 @@ def dense_projection(margin, points, sub=200):
 def test_projection_matches_dense_sampling():
     rng = np.random.default_rng(3)
     u = np.linspace(0, np.pi, 90)
-    margin = np.column_stack([np.cos(u) * 3 + 0.01 * rng.normal(size=u.size),
-                              np.sin(u) * 2 + 0.01 * rng.normal(size=u.size)])
+    margin = np.column_stack(
+        [
+            np.cos(u) * 3 + 0.01 * rng.normal(size=u.size),
+            np.sin(u) * 2 + 0.01 * rng.normal(size=u.size),
+        ]
+    )
     pts = rng.uniform([-3.5, -0.2], [3.5, 2.5], size=(25, 2))
     j = junctions(margin, pts)
     ref = dense_projection(margin, pts, sub=400)
@@ -70,7 +89,9 @@ def test_junctions_bad_input():
 
 
 def _ns(**kw):
-    base = dict(tps=None, hinge_landmarks=None, junctions=None, landmarks=None, landmark_numbers=None)
+    base = dict(
+        tps=None, hinge_landmarks=None, junctions=None, landmarks=None, landmark_numbers=None
+    )
     base.update(kw)
     return argparse.Namespace(**base)
 
@@ -110,8 +131,9 @@ def _check_csv(rows, margin, landmarks, numbers):
 
 def _landmarks_px(wing_id):
     from wingopt.io.tps import find_record, read_tps
+
     rec = find_record(read_tps(TPS), f"{wing_id}.jpg")
-    H = 480.0                                      # the shared photographs are 632 x 480
+    H = 480.0  # the shared photographs are 632 x 480
     return np.column_stack([rec.landmarks[:, 0], H - rec.landmarks[:, 1]])
 
 
@@ -124,6 +146,7 @@ def _read_rows(path):
 @pytest.mark.parametrize("wing_id,old", [("63001", False), ("63036", True)])
 def test_infer_writes_junctions(tmp_path, wing_id, old, capsys):
     from wingopt.cli.infer import infer_main
+
     name = f"drosophila_mlmorph_{wing_id}.jpg"
     _need(name, TPS.name)
     flag = ["--landmarks", str(TPS)] if old else ["--tps", str(TPS)]
@@ -139,14 +162,17 @@ def test_infer_writes_junctions(tmp_path, wing_id, old, capsys):
 
 def test_infer_junctions_need_tps(tmp_path, capsys):
     from wingopt.cli.infer import infer_main
+
     _need("drosophila_mlmorph_63001.jpg")
-    rc = infer_main([str(WINGS / "drosophila_mlmorph_63001.jpg"), "--junctions", "1,2",
-                     "--out", str(tmp_path)])
+    rc = infer_main(
+        [str(WINGS / "drosophila_mlmorph_63001.jpg"), "--junctions", "1,2", "--out", str(tmp_path)]
+    )
     assert rc == 2 and "junctions needs tps" in capsys.readouterr().err
 
 
 def _batch_check(tmp_path, ids, extra=()):
     from wingopt.cli.batch import batch_main
+
     names = [f"drosophila_mlmorph_{i}.jpg" for i in ids]
     _need(*names, TPS.name)
     src = tmp_path / "in"
@@ -154,9 +180,22 @@ def _batch_check(tmp_path, ids, extra=()):
     for n in names:
         shutil.copy(WINGS / n, src / n)
     out = tmp_path / "out"
-    rc = batch_main([str(src), "--tps", str(TPS), "--junctions", "1,2,3,4", "--out", str(out),
-                     "--no-qc", "--quiet", *extra])
+    rc = batch_main(
+        [
+            str(src),
+            "--tps",
+            str(TPS),
+            "--junctions",
+            "1,2,3,4",
+            "--out",
+            str(out),
+            "--no-qc",
+            "--quiet",
+            *extra,
+        ]
+    )
     import pandas as pd
+
     j = pd.read_csv(out / "junctions.csv")
     assert list(j.columns) == ["file", "landmark", "s", "distance", "s_kappa", "success"]
     wings = pd.read_csv(out / "wings.csv")
@@ -166,6 +205,7 @@ def _batch_check(tmp_path, ids, extra=()):
         # batch keeps a thinned margin: re-extract the same margin to check against
         from wingopt.inverse.margin import load_margin
         from wingopt.io.tps import LandmarkHinge
+
         margin, _ = load_margin(str(src / name), LandmarkHinge(str(TPS), (6, 12)))
         rows = part[["landmark", "s", "distance"]].to_numpy()
         _check_csv(rows, margin, _landmarks_px(wing_id), (1, 2, 3, 4))
@@ -188,6 +228,7 @@ def test_mlmorph_landmarks_1_to_4_are_vein_ends_on_the_margin():
     internal vein landmarks 7-11 lie far inside it."""
     from wingopt.inverse.margin import load_margin
     from wingopt.io.tps import LandmarkHinge
+
     _need(TPS.name)
     n = 0
     for wing_id in IDS:

@@ -22,11 +22,15 @@ K = profiles.asymmetric_bump()
 SCENES = {
     "pinned, load": wingopt.Scene(stiffness=K),
     "pinned, chord": wingopt.Scene(stiffness=K, chord=0.5),
-    "clamped-pinned, chord": wingopt.Scene(stiffness=K, start="clamped", start_angle=1.0, chord=0.6),
-    "clamped-clamped, load": wingopt.Scene(stiffness=K, start="clamped", end="clamped", start_angle=1.0,
-                                           end_angle=-1.2),
-    "dimensional, chord": wingopt.Scene(stiffness=K.with_length(2.0).scaled(3.0), length=2.0, force=5.0,
-                                        chord=1.1),
+    "clamped-pinned, chord": wingopt.Scene(
+        stiffness=K, start="clamped", start_angle=1.0, chord=0.6
+    ),
+    "clamped-clamped, load": wingopt.Scene(
+        stiffness=K, start="clamped", end="clamped", start_angle=1.0, end_angle=-1.2
+    ),
+    "dimensional, chord": wingopt.Scene(
+        stiffness=K.with_length(2.0).scaled(3.0), length=2.0, force=5.0, chord=1.1
+    ),
 }
 IPOPT = wingopt.SolverOptions(backend="ipopt")
 
@@ -52,7 +56,9 @@ def test_newton_levels_match_ipopt_to_round_off(name):
         np.testing.assert_allclose(raw.theta, ip.theta, atol=1e-11)
         np.testing.assert_allclose(raw.x, ip.x, atol=1e-12)
         np.testing.assert_allclose(raw.y, ip.y, atol=1e-12)
-        assert raw.force == pytest.approx(ip.force, abs=1e-10)         # multiplier under displacement control
+        assert raw.force == pytest.approx(
+            ip.force, abs=1e-10
+        )  # multiplier under displacement control
         assert raw.reaction == pytest.approx(ip.reaction, abs=1e-10)
         assert newton.stability(raw)[0] == nlp.stability(ip)[0]
 
@@ -60,9 +66,12 @@ def test_newton_levels_match_ipopt_to_round_off(name):
 def test_analytic_stability_matches_ipopt_hessian_on_every_equilibrium():
     """Stable wings, saddles, the straight and the inverted rod: the same inertia both ways."""
     counts = []
-    for scene in (wingopt.Scene(stiffness=profiles.two_bump(1.0)),
-                  wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(0.02, [(0.1, 0.2, 0.1),
-                                                                                (0.1, 0.8, 0.1)]))):
+    for scene in (
+        wingopt.Scene(stiffness=profiles.two_bump(1.0)),
+        wingopt.Scene(
+            stiffness=wingopt.Stiffness.gaussian_bumps(0.02, [(0.1, 0.2, 0.1), (0.1, 0.8, 0.1)])
+        ),
+    ):
         for e in wingopt.equilibria(scene, segments=60):
             n_neg, _ = newton.stability(e.raw)
             assert n_neg == e.unstable_directions, e
@@ -101,7 +110,9 @@ def test_newton_sweep_stays_on_the_stable_wing_and_within_tolerance():
     scene = SCENES["pinned, load"]
     shape = wingopt.solve(scene, tolerance=1e-7)
     for k in range(12):
-        shape = wingopt.solve(scene.replace(force=1.0 + 0.02 * (k + 1)), tolerance=1e-7, initial=shape)
+        shape = wingopt.solve(
+            scene.replace(force=1.0 + 0.02 * (k + 1)), tolerance=1e-7, initial=shape
+        )
         assert shape.success and shape.stable and shape.branch == "wing"
         assert shape.solver_status in NEWTON_STATUSES
     end = scene.replace(force=1.0 + 0.02 * 12)
@@ -114,8 +125,11 @@ def test_failed_newton_falls_back_to_ipopt(monkeypatch):
     good = wingopt.solve(scene, tolerance=1e-6)
 
     def failing(specs, thetas, params, **kw):
-        return [dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations")
-                for r in real(specs, thetas, params, **kw)]
+        return [
+            dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations")
+            for r in real(specs, thetas, params, **kw)
+        ]
+
     real = newton.solve_levels
     monkeypatch.setattr(newton, "solve_levels", failing)
     again = wingopt.solve(scene.replace(chord=0.49), tolerance=1e-6, initial=good)
@@ -132,18 +146,27 @@ def test_backend_is_validated():
 
 
 @settings(deadline=None, max_examples=8, suppress_health_check=[HealthCheck.too_slow])
-@given(base=st.floats(0.02, 0.08), height=st.floats(0.0, 0.15), centre=st.floats(0.15, 0.85),
-       width=st.floats(0.06, 0.3), chord=st.one_of(st.none(), st.floats(0.2, 0.9)))
+@given(
+    base=st.floats(0.02, 0.08),
+    height=st.floats(0.0, 0.15),
+    centre=st.floats(0.15, 0.85),
+    width=st.floats(0.06, 0.3),
+    chord=st.one_of(st.none(), st.floats(0.2, 0.9)),
+)
 def test_backends_agree_on_random_profiles(base, height, centre, width, chord):
     """Property: for any smooth one-bump profile the Newton and IPOPT tolerance solves are the same
     shape (or both say why not)."""
-    scene = wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(base, [(height, centre, width)]), chord=chord)
+    scene = wingopt.Scene(
+        stiffness=wingopt.Stiffness.gaussian_bumps(base, [(height, centre, width)]), chord=chord
+    )
     fast = wingopt.solve(scene, tolerance=1e-6)
     slow = wingopt.solve(scene, tolerance=1e-6, options=IPOPT)
-    assert fast.success == slow.success and fast.branch == slow.branch and fast.stable == slow.stable
+    assert (
+        fast.success == slow.success and fast.branch == slow.branch and fast.stable == slow.stable
+    )
     if fast.success and fast.segments == slow.segments:
         np.testing.assert_allclose(fast.y, slow.y, atol=1e-9)
-    elif fast.success:          # different resolutions: both within the tolerance of each other
+    elif fast.success:  # different resolutions: both within the tolerance of each other
         x, y, _ = slow.sample(fast.s)
         assert np.max(np.hypot(fast.x - x, fast.y - y)) < 3e-6
 
@@ -155,14 +178,18 @@ def test_richardson_scheme_is_the_same_with_either_backend(name):
     slow = wingopt.solve(scene, 32, scheme="richardson", options=IPOPT)
     assert fast.success and slow.success and fast.stable and slow.stable
     np.testing.assert_allclose(fast.y, slow.y, atol=1e-11)
-    step = wingopt.solve(scene.replace(force=scene.force * 1.01), 32, scheme="richardson", initial=fast)
+    step = wingopt.solve(
+        scene.replace(force=scene.force * 1.01), 32, scheme="richardson", initial=fast
+    )
     assert step.success and step.stable and step.solver_status in NEWTON_STATUSES
     assert step.status is wingopt.Status.SUCCESS
 
 
 def test_straight_start_under_displacement_control_is_handled():
     """A straight start makes the chord row of the multiplier estimate vanish: no crash, the wing."""
-    straight = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(3.0, 0.6), force=0.5), tolerance=1e-6)
+    straight = wingopt.solve(
+        wingopt.Scene(stiffness=profiles.two_bump(3.0, 0.6), force=0.5), tolerance=1e-6
+    )
     assert straight.branch == "straight"
     scene = wingopt.Scene(stiffness=profiles.two_bump(3.0, 0.6), chord=0.5)
     for kw in (dict(tolerance=1e-6), dict(segments=16, scheme="richardson")):
@@ -171,7 +198,7 @@ def test_straight_start_under_displacement_control_is_handled():
         assert shape.success == slow.success and shape.branch == slow.branch
         if slow.success:
             assert shape.stable == slow.stable and shape.chord == pytest.approx(0.5, abs=1e-9)
-        else:    # IPOPT from the exactly straight rod: the chord constraint is degenerate; it says so
+        else:  # IPOPT from the exactly straight rod: the chord constraint is degenerate; it says so
             assert shape.status in (wingopt.Status.LEVELS_DISAGREE, wingopt.Status.NOT_CONVERGED)
     assert wingopt.solve(scene, initial=straight, tolerance=1e-6).stable
 
@@ -193,13 +220,14 @@ def test_stiffness_samples_follow_a_callable_changed_in_place():
         scale = 1.0
 
         def __call__(self, s):
-            return self.scale * (0.03 + 0.02 * np.exp(-((s - 0.3) / 0.15) ** 2))
+            return self.scale * (0.03 + 0.02 * np.exp(-(((s - 0.3) / 0.15) ** 2)))
+
     prof = Profile()
     scene = wingopt.Scene(stiffness=wingopt.Stiffness.from_function(prof))
     first = wingopt.solve(scene, tolerance=1e-7)
     prof.scale = 1.3
     again = wingopt.solve(scene, tolerance=1e-7, initial=first)
-    np.testing.assert_allclose(again.kappa, prof(again.s), rtol=1e-12)     # sampled again
+    np.testing.assert_allclose(again.kappa, prof(again.s), rtol=1e-12)  # sampled again
     assert max_error(again, reference_for(again, scene, rtol=1e-13, atol=1e-14)) <= 1e-7
 
 
@@ -210,7 +238,7 @@ def test_tridiagonal_inertia_matches_a_dense_count_even_when_H_is_singular():
     for t in range(400):
         n, m = 12, int(rng.integers(1, 3))
         a, b = rng.normal(size=n), rng.normal(size=n - 1)
-        if t % 2:       # shift an eigenvalue of H exactly onto 0
+        if t % 2:  # shift an eigenvalue of H exactly onto 0
             H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
             a = a - np.linalg.eigvalsh(H)[int(rng.integers(n))]
         H = np.diag(a) + np.diag(b, 1) + np.diag(b, -1)
@@ -229,18 +257,33 @@ def test_series_takes_the_accuracy_driven_solve():
     forces = np.linspace(1.0, 1.2, 9)
     run = wingopt.series(scene, "force", forces, tolerance=1e-8)
     assert run.success and not run.events
-    assert all(sh.stable and sh.solver_status in NEWTON_STATUSES and sh.error_estimate <= 1e-8 for sh in run)
+    assert all(
+        sh.stable and sh.solver_status in NEWTON_STATUSES and sh.error_estimate <= 1e-8
+        for sh in run
+    )
     last = run[-1]
-    err = max_error(last, reference_for(last, scene.replace(force=forces[-1]), rtol=1e-13, atol=1e-14))
+    err = max_error(
+        last, reference_for(last, scene.replace(force=forces[-1]), rtol=1e-13, atol=1e-14)
+    )
     assert err <= 1e-8
 
 
-@pytest.mark.parametrize("start, end, chord", [("pinned", "pinned", None), ("clamped", "pinned", 0.6),
-                                               ("pinned", "clamped", None), ("clamped", "clamped", 0.4)])
+@pytest.mark.parametrize(
+    "start, end, chord",
+    [
+        ("pinned", "pinned", None),
+        ("clamped", "pinned", 0.6),
+        ("pinned", "clamped", None),
+        ("clamped", "clamped", 0.4),
+    ],
+)
 def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
     """Gradient and Hessian diagonal of the Lagrangian against central differences of the action,
     written out here from the model's definition (an independent code path)."""
-    angles = dict(start_angle=0.9 if start == "clamped" else None, end_angle=-0.7 if end == "clamped" else None)
+    angles = dict(
+        start_angle=0.9 if start == "clamped" else None,
+        end_angle=-0.7 if end == "clamped" else None,
+    )
     scene = wingopt.Scene(stiffness=K, start=start, end=end, chord=chord, **angles)
     nd, n = scene.nondimensional(), 24
     h = 1.0 / n
@@ -255,24 +298,47 @@ def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
         f = np.sum(kappa[1:n] * np.diff(th) ** 2) / (2 * h)
         f += kappa[0] * (th[0] - 0.9) ** 2 / h if start == "clamped" else 0.0
         f += kappa[n] * (-0.7 - th[-1]) ** 2 / h if end == "clamped" else 0.0
-        f += h * np.sum(np.cos(th)) if chord is None else 0.0          # F = 1
+        f += h * np.sum(np.cos(th)) if chord is None else 0.0  # F = 1
         g = [h * np.sum(np.sin(th))] + ([] if chord is None else [h * np.sum(np.cos(th)) - chord])
         return f + float(np.dot(lam, g))
 
     d = newton.lagrangian_derivatives(spec, params, theta, lam)
-    grad, diag, J, g = d["gradient"], d["hessian_diagonal"], d["constraint_jacobian"], d["constraints"]
+    grad, diag, J, g = (
+        d["gradient"],
+        d["hessian_diagonal"],
+        d["constraint_jacobian"],
+        d["constraints"],
+    )
     eps = 1e-6
     e = np.eye(n)
-    fd_grad = np.array([(lagrangian(theta + eps * e[i]) - lagrangian(theta - eps * e[i])) / (2 * eps)
-                        for i in range(n)])
-    e2 = 1e-4          # second differences: larger step, round-off ~ 1e-16 |L| / e2^2
-    fd_diag = np.array([(lagrangian(theta + e2 * e[i]) - 2 * lagrangian(theta) + lagrangian(theta - e2 * e[i]))
-                        / e2 ** 2 for i in range(n)])
+    fd_grad = np.array(
+        [
+            (lagrangian(theta + eps * e[i]) - lagrangian(theta - eps * e[i])) / (2 * eps)
+            for i in range(n)
+        ]
+    )
+    e2 = 1e-4  # second differences: larger step, round-off ~ 1e-16 |L| / e2^2
+    fd_diag = np.array(
+        [
+            (lagrangian(theta + e2 * e[i]) - 2 * lagrangian(theta) + lagrangian(theta - e2 * e[i]))
+            / e2**2
+            for i in range(n)
+        ]
+    )
     np.testing.assert_allclose(grad, fd_grad, atol=1e-7)
     np.testing.assert_allclose(diag, fd_diag, rtol=1e-6, atol=1e-6)
-    fd_off = np.array([(lagrangian(theta + e2 * (e[i] + e[i + 1])) - lagrangian(theta + e2 * (e[i] - e[i + 1]))
-                        - lagrangian(theta - e2 * (e[i] - e[i + 1])) + lagrangian(theta - e2 * (e[i] + e[i + 1])))
-                       / (4 * e2 ** 2) for i in range(n - 1)])
+    fd_off = np.array(
+        [
+            (
+                lagrangian(theta + e2 * (e[i] + e[i + 1]))
+                - lagrangian(theta + e2 * (e[i] - e[i + 1]))
+                - lagrangian(theta - e2 * (e[i] - e[i + 1]))
+                + lagrangian(theta - e2 * (e[i] + e[i + 1]))
+            )
+            / (4 * e2**2)
+            for i in range(n - 1)
+        ]
+    )
     np.testing.assert_allclose(d["hessian_offdiagonal"], fd_off, rtol=1e-6, atol=1e-6)
     np.testing.assert_array_equal(d["multipliers"], lam)
     assert g[0] == pytest.approx(h * np.sum(np.sin(theta)), abs=1e-15)
@@ -283,12 +349,16 @@ def test_analytic_kkt_derivatives_match_finite_differences(start, end, chord):
 def test_pinned_levels_take_the_same_newton_steps_as_solve_levels(ms):
     """The lean stacked Newton of the tolerance solve (pinned-pinned, load, p = 0) against the general
     solver: the same angles to the last bit, the same iterations and multipliers, the same inertia."""
-    scene = wingopt.Scene(stiffness=wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)]))
+    scene = wingopt.Scene(
+        stiffness=wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])
+    )
     nd = scene.nondimensional()
     kappas = [joint_stiffness(nd, m) for m in ms]
     src = scan_stable_wing(joint_stiffness(nd, 32), 1.0)
     thetas = [np.interp((np.arange(m) + 0.5) / m, (np.arange(32) + 0.5) / 32, src) for m in ms]
-    raws = newton.solve_levels([model_spec(nd, m) for m in ms], thetas, [pack(nd, k) for k in kappas])
+    raws = newton.solve_levels(
+        [model_spec(nd, m) for m in ms], thetas, [pack(nd, k) for k in kappas]
+    )
     stack = newton.PinnedLevels(ms, kappas, nd.force)
     theta, lam, it, status, ok = stack.solve(np.concatenate(thetas))
     assert ok and status == raws[0].status and it == raws[0].nit

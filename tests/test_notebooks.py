@@ -6,6 +6,7 @@ assertion cell fails the suite. This file checks what the run cannot see: that t
 notebook a reader opens (and the documentation site renders) says what its .py source says,
 carries the outputs of a successful run, and holds no widget state or oversized output.
 """
+
 import json
 import re
 from pathlib import Path
@@ -15,9 +16,11 @@ import pytest
 jupytext = pytest.importorskip("jupytext")
 
 NB = Path(__file__).resolve().parents[1] / "notebooks"
-SOURCES = sorted(p for p in NB.glob("*.py") if not p.name.startswith("_") and p.name != "conftest.py")
-MAX_BYTES = 1_500_000          # a whole notebook, outputs included
-MAX_OUTPUT = 400_000           # one output (a PNG, base64)
+SOURCES = sorted(
+    p for p in NB.glob("*.py") if not p.name.startswith("_") and p.name != "conftest.py"
+)
+MAX_BYTES = 1_500_000  # a whole notebook, outputs included
+MAX_OUTPUT = 400_000  # one output (a PNG, base64)
 
 
 def _cells(nb):
@@ -26,18 +29,25 @@ def _cells(nb):
 
 def test_the_four_studies_are_there():
     stems = {p.stem for p in SOURCES}
-    assert {"01_forward_design", "02_inference_recovery", "03_tension_real_wings",
-            "04_morphospace_real_wings"} <= stems, stems
+    assert {
+        "01_forward_design",
+        "02_inference_recovery",
+        "03_tension_real_wings",
+        "04_morphospace_real_wings",
+    } <= stems, stems
     assert set(p.stem for p in NB.glob("*.ipynb")) == stems
 
 
 @pytest.mark.parametrize("src", SOURCES, ids=[p.stem for p in SOURCES])
 def test_notebook_matches_its_source(src):
     ipynb = src.with_suffix(".ipynb")
-    assert ipynb.exists(), f"{ipynb.name} missing: run .venv/bin/python tools/notebooks.py {src.stem}"
+    assert ipynb.exists(), (
+        f"{ipynb.name} missing: run .venv/bin/python tools/notebooks.py {src.stem}"
+    )
     saved = json.loads(ipynb.read_text())
     assert _cells(saved) == _cells(jupytext.read(src)), (
-        f"{ipynb.name} differs from {src.name}: rebuild it with tools/notebooks.py {src.stem}")
+        f"{ipynb.name} differs from {src.name}: rebuild it with tools/notebooks.py {src.stem}"
+    )
 
 
 @pytest.mark.parametrize("src", SOURCES, ids=[p.stem for p in SOURCES])
@@ -55,12 +65,22 @@ def test_notebook_is_executed_and_clean(src):
     for c in code:
         assert "widgets" not in c["metadata"] and "execution" not in c["metadata"]
         for out in c.get("outputs", []):
-            assert out["output_type"] != "error", f"{ipynb.name}: saved with an error ({out.get('ename')})"
-            assert len(json.dumps(out)) <= MAX_OUTPUT, f"{ipynb.name}: an output of {len(json.dumps(out))} bytes"
+            assert out["output_type"] != "error", (
+                f"{ipynb.name}: saved with an error ({out.get('ename')})"
+            )
+            assert len(json.dumps(out)) <= MAX_OUTPUT, (
+                f"{ipynb.name}: an output of {len(json.dumps(out))} bytes"
+            )
             assert "application/vnd.jupyter.widget-view+json" not in out.get("data", {})
-            assert out.get("name") != "stderr", f"{ipynb.name}: saved with warnings: {''.join(out['text'])[:300]}"
-            text = json.dumps(out.get("text", "")) + json.dumps(out.get("data", {}).get("text/plain", ""))
-            assert not re.search(r"/(work|home|tmp|root)/", text), f"{ipynb.name}: a machine path in an output"
+            assert out.get("name") != "stderr", (
+                f"{ipynb.name}: saved with warnings: {''.join(out['text'])[:300]}"
+            )
+            text = json.dumps(out.get("text", "")) + json.dumps(
+                out.get("data", {}).get("text/plain", "")
+            )
+            assert not re.search(r"/(work|home|tmp|root)/", text), (
+                f"{ipynb.name}: a machine path in an output"
+            )
             pngs += "image/png" in out.get("data", {})
     assert pngs >= 2, f"{ipynb.name}: {pngs} figures"
 

@@ -1,4 +1,5 @@
 """Problem scripts at reduced resolution: the facts the paper states, and a reference check per series."""
+
 import importlib
 
 import numpy as np
@@ -41,8 +42,8 @@ def test_fig2c_series_and_shooting_reference():
     res = mod.run(segments=120, forces=(0.6, 0.8, 1.0), check=True)
     assert all(r["branch"] == "wing" and r["stable"] for r in res["rows"])
     chords = [r["chord"] for r in res["rows"]]
-    assert np.all(np.diff(chords) < 0)          # higher F pinches the ends closer
-    assert res["reference_error"] < 1e-3        # N = 120, O(N^-2)
+    assert np.all(np.diff(chords) < 0)  # higher F pinches the ends closer
+    assert res["reference_error"] < 1e-3  # N = 120, O(N^-2)
     assert max(r["first_integral_residual"] for r in res["rows"]) < 1e-8
 
 
@@ -50,12 +51,12 @@ def test_fig4b_pressure_area_monotone():
     mod = load("fig4b_pressure")
     res = mod.run(segments=80, pressures=(-0.4, 0.0, 1.0, 2.0))
     area = [r["area"] for r in res["rows"]]
-    assert np.all(np.diff(area) > 0)            # p > 0 increases A
+    assert np.all(np.diff(area) > 0)  # p > 0 increases A
     assert all(r["converged"] for r in res["rows"])
     assert max(r["first_integral_residual"] for r in res["rows"]) < 1e-8
     # the p = 0 member is the pinned-pinned wing clamped at its own end angle
     i0 = list(res["pressures"]).index(0.0)
-    assert abs(res["shapes"][i0].chord - res["base"].chord) < 1e-3   # end-angle node extrapolation
+    assert abs(res["shapes"][i0].chord - res["base"].chord) < 1e-3  # end-angle node extrapolation
 
 
 @pytest.fixture(scope="module")
@@ -72,14 +73,14 @@ def test_fig5a_mirror_symmetric(fig5):
 
 def test_fig5b_tip_follows_shift_and_bulge_at_soft_region(fig5):
     a, b = fig5["cases"]["a"], fig5["cases"]["b"]
-    assert b["tip"]["s"] < a["tip"]["s"] - 0.05      # peaks shifted anteriorly -> tip moves anteriorly
+    assert b["tip"]["s"] < a["tip"]["s"] - 0.05  # peaks shifted anteriorly -> tip moves anteriorly
     assert b["mirror_error"] > 0.05
     bulge = b["bulge"]
     assert bulge["prominence"] > 1.0
     k = b["stiffness"]
-    assert bulge["s"] > b["soft_start"] - 0.01       # behind the second peak ...
-    assert k(np.array([bulge["s"]]))[0] < 0.5 * k(np.array([0.65]))[0]   # ... in the soft region
-    assert a["bulge"]["prominence"] == 0.0           # the symmetric wing has none
+    assert bulge["s"] > b["soft_start"] - 0.01  # behind the second peak ...
+    assert k(np.array([bulge["s"]]))[0] < 0.5 * k(np.array([0.65]))[0]  # ... in the soft region
+    assert a["bulge"]["prominence"] == 0.0  # the symmetric wing has none
 
 
 def test_fig5c_longer_tail_smaller_bulge(fig5):
@@ -115,10 +116,10 @@ def test_fig7_buckled_inflections():
     mod = load("fig7_buckled")
     res = mod.run(segments=100)
     a, b, c = (res["cases"][k] for k in "abc")
-    assert a["inflections"][0] == 0 and a["inflections"][-1] >= 1     # tension buckles
+    assert a["inflections"][0] == 0 and a["inflections"][-1] >= 1  # tension buckles
     assert a["areas"][-1] > 0
-    assert b["inflections"][-1] >= 1 and b["areas"][-1] < 0           # p > 0, counter-clockwise side
-    assert all(n == 0 for n in c["inflections"])                      # outward pressure only inflates
+    assert b["inflections"][-1] >= 1 and b["areas"][-1] < 0  # p > 0, counter-clockwise side
+    assert all(n == 0 for n in c["inflections"])  # outward pressure only inflates
     assert np.all(np.diff(c["forces"]) > 0)
     for case in (a, b, c):
         assert all(sh.success for sh in case["shapes"])
@@ -140,6 +141,7 @@ def test_sec23_fixed_area():
 
 def _wings_or_skip():
     from problems.fig8_inference import wing_files, wings_dir
+
     if not wing_files():
         pytest.skip(f"shared wing images not found at {wings_dir()} (set WINGOPT_WINGS)")
 
@@ -168,13 +170,15 @@ def test_fig9_tension_threshold():
     assert np.isfinite(t["T"]) and t["T"] < 0 and np.isfinite(t["s"])
     assert t["kappa_before"] >= 0 > t["kappa_after"]
     g = res["curves"]["fit"]["G_region"]
-    assert g["s_end_anterior"] > 0 or g["s_start_posterior"] < 1      # G < 0 next to a hinge
+    assert g["s_end_anterior"] > 0 or g["s_start_posterior"] < 1  # G < 0 next to a hinge
     assert res["orientation_check"] < 1e-8
     # the threshold over the envelope: the estimate's between the members at the bounds
     er = res["envelope_range"]["all"]
     assert er["T_upper"] <= er["T_estimate"] <= er["T_lower"] < 0
     row = [r for r in load("fig9_tension").rows(res) if r["curve"] == "fit"][0]
-    assert row["envelope_all_T_lower"] == er["T_lower"] and row["envelope_length"] == pytest.approx(0.1)
+    assert row["envelope_all_T_lower"] == er["T_lower"] and row["envelope_length"] == pytest.approx(
+        0.1
+    )
 
 
 def test_fig7_load_control_two_inflections():

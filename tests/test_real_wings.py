@@ -32,8 +32,14 @@ def _infer(path):
     return infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0)
 
 
-@pytest.mark.parametrize("name", ["drosophila_mlmorph_63014.jpg", "mosquito_balrog_ae_aegypti_01.png",
-                                  "mask_salcedo_Hymenoptera_b1.png"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "drosophila_mlmorph_63014.jpg",
+        "mosquito_balrog_ae_aegypti_01.png",
+        "mask_salcedo_Hymenoptera_b1.png",
+    ],
+)
 def test_hard_wings_rebuild_within_two_percent(wings, name):
     path = WINGS / name
     if not path.exists():
@@ -50,7 +56,10 @@ def test_every_shared_wing_is_honest(wings):
     misses = []
     for path in wings:
         est = _infer(path)
-        assert est.success == (est.rebuild_error <= est.max_rebuild_error and est.status is not Status.NOT_AN_EQUILIBRIUM), (path.name, est.message)
+        assert est.success == (
+            est.rebuild_error <= est.max_rebuild_error
+            and est.status is not Status.NOT_AN_EQUILIBRIUM
+        ), (path.name, est.message)
         if not est.success:
             assert est.message and est.status is not Status.SUCCESS
             misses.append(path.name)
@@ -62,6 +71,7 @@ def test_inverted_photograph_is_segmented_like_the_original(wings, tmp_path):
     inverted: the bright route gives the same margin and the fit the same rebuild."""
     import numpy as np
     from skimage import io, util
+
     path = WINGS / "drosophila_mlmorph_63050.jpg"
     if not path.exists():
         pytest.skip(f"{path.name} not in {WINGS}")

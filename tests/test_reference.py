@@ -2,6 +2,7 @@
 
 Oracle values are from /work/shared/notes/physics.md (uniform elastica table).
 """
+
 import dataclasses
 import math
 
@@ -33,8 +34,12 @@ def generalized_first_integral(sol, s):
     """M0 - F y + lam x + (p/2)(|r - c|^2 - |c|^2) with c = (x(1)/2, 0), at s."""
     x, y, _ = sol.sample(s)
     d = sol.chord
-    return (sol.moment0 - sol.force * y + sol.reaction * x
-            + 0.5 * sol.pressure * (x * x + y * y - d * x))
+    return (
+        sol.moment0
+        - sol.force * y
+        + sol.reaction * x
+        + 0.5 * sol.pressure * (x * x + y * y - d * x)
+    )
 
 
 # --------------------------------------------------------------------------- elliptic oracle
@@ -43,7 +48,7 @@ def test_elliptic_matches_oracle_table(alpha_deg, ratio, chord, y_max):
     kappa = 0.3
     e = ref.elliptic_uniform(math.radians(alpha_deg), kappa=kappa, n=401)
     assert e.force_ratio == pytest.approx(ratio, abs=6e-7)
-    assert e.force == pytest.approx(ratio * math.pi ** 2 * kappa, rel=1e-6)
+    assert e.force == pytest.approx(ratio * math.pi**2 * kappa, rel=1e-6)
     assert e.chord == pytest.approx(chord, abs=6e-7)
     assert e.y_max == pytest.approx(y_max, abs=6e-7)
     # Arrays: shape, end conditions, arch height at s = 1/2, symmetry phi(1) = -alpha.
@@ -57,6 +62,7 @@ def test_elliptic_matches_oracle_table(alpha_deg, ratio, chord, y_max):
     assert abs(e.kappa_phi_prime[0]) < 1e-12 and abs(e.kappa_phi_prime[-1]) < 1e-12
     # The closed-form x, y are the integrals of (cos phi, sin phi): check with Simpson.
     from scipy.integrate import cumulative_simpson
+
     x_int = cumulative_simpson(np.cos(e.phi), x=e.s, initial=0.0)
     y_int = cumulative_simpson(np.sin(e.phi), x=e.s, initial=0.0)
     assert np.max(np.abs(x_int - e.x)) < 1e-7 and np.max(np.abs(y_int - e.y)) < 1e-7
@@ -78,13 +84,14 @@ def test_elliptic_ends_meet_and_tallest_arch():
 def test_elliptic_alpha_for_force_inverts(alpha_deg):
     kappa = 0.05
     e = ref.elliptic_uniform(math.radians(alpha_deg), kappa=kappa)
-    assert ref.elliptic_alpha_for_force(e.force, kappa) == pytest.approx(math.radians(alpha_deg),
-                                                                         abs=1e-9)
+    assert ref.elliptic_alpha_for_force(e.force, kappa) == pytest.approx(
+        math.radians(alpha_deg), abs=1e-9
+    )
 
 
 def test_elliptic_alpha_for_force_below_buckling_raises():
     with pytest.raises(ValueError, match="force"):
-        ref.elliptic_alpha_for_force(0.9 * math.pi ** 2, 1.0)
+        ref.elliptic_alpha_for_force(0.9 * math.pi**2, 1.0)
     with pytest.raises(ValueError, match="alpha"):
         ref.elliptic_uniform(math.pi)
 
@@ -105,7 +112,7 @@ def test_shoot_uniform_matches_elliptic(alpha_deg):
     assert sol.reaction == 0.0 and sol.is_wing
     # Second first integral (pendulum energy), not built into the scheme:
     phi_prime = sol.kappa_phi_prime / kappa
-    energy = 0.5 * kappa * phi_prime ** 2 - e.force * np.cos(sol.phi)
+    energy = 0.5 * kappa * phi_prime**2 - e.force * np.cos(sol.phi)
     assert np.max(np.abs(energy + e.force * math.cos(e.alpha))) < 1e-9
 
 
@@ -121,13 +128,13 @@ def test_shoot_accepts_plain_callable_and_samples_dense_output():
 
 
 def test_shoot_all_pinned_uniform_roots():
-    kappa = 1.0 / (1.5 * math.pi ** 2)  # F / F_cr = 1.5 at F = 1: only the first mode
+    kappa = 1.0 / (1.5 * math.pi**2)  # F / F_cr = 1.5 at F = 1: only the first mode
     alpha = ref.elliptic_alpha_for_force(1.0, kappa)
     roots = ref.shoot_all_pinned(kappa, 1.0)
     phi0 = [r.phi0 for r in roots]
     assert len(roots) == 3
     assert phi0[0] == pytest.approx(alpha, abs=1e-9)
-    assert phi0[1] == pytest.approx(math.pi, abs=1e-9)       # inverted straight rod
+    assert phi0[1] == pytest.approx(math.pi, abs=1e-9)  # inverted straight rod
     assert phi0[2] == pytest.approx(2 * math.pi - alpha, abs=1e-9)  # mirror image
     assert roots[0].is_wing and not roots[1].is_wing and not roots[2].is_wing
     assert roots[1].chord == pytest.approx(-1.0, abs=1e-9)
@@ -135,8 +142,9 @@ def test_shoot_all_pinned_uniform_roots():
 
 
 # --------------------------------------------------------------------------- shooting, non-uniform
-@pytest.mark.parametrize("kappa", [profiles.two_bump(2), profiles.asymmetric_bump()],
-                         ids=["two_bump2", "asymmetric"])
+@pytest.mark.parametrize(
+    "kappa", [profiles.two_bump(2), profiles.asymmetric_bump()], ids=["two_bump2", "asymmetric"]
+)
 def test_shoot_nonuniform_first_integral_and_bc(kappa):
     sol = ref.shoot(kappa, force=1.0)
     assert sol.success and sol.is_wing
@@ -232,13 +240,18 @@ def test_pinned_clamped_boundary_conditions_and_first_integral():
     assert pc.success and pc.end == "clamped"
     assert abs(pc.y[-1]) < 1e-9 and abs(pc.phi[-1] - target) < 1e-9
     assert abs(pc.kappa_phi_prime[0]) < 1e-12  # pinned start
-    assert abs(pc.reaction) > 1e-3               # a clamped end carries a vertical reaction
+    assert abs(pc.reaction) > 1e-3  # a clamped end carries a vertical reaction
     assert pc.first_integral_residual < 1e-9
     s, m_fd = fd_moment(pc, kfun)
     assert np.max(np.abs(m_fd - generalized_first_integral(pc, s))) < 1e-8
     # Clamped start, pinned end.
-    cp = ref.shoot(kappa, force=1.0, start="clamped", start_angle=pp.phi0 + 0.1,
-                   guess={"moment": 0.0, "reaction": 0.0})
+    cp = ref.shoot(
+        kappa,
+        force=1.0,
+        start="clamped",
+        start_angle=pp.phi0 + 0.1,
+        guess={"moment": 0.0, "reaction": 0.0},
+    )
     assert cp.success and cp.phi0 == pytest.approx(pp.phi0 + 0.1, abs=1e-15)
     assert abs(cp.y[-1]) < 1e-9 and abs(cp.kappa_phi_prime[-1]) < 1e-9
     s, m_fd = fd_moment(cp, kfun)
@@ -272,25 +285,31 @@ def test_pressure_boundary_conditions_and_first_integral():
 
 
 # --------------------------------------------------------------------------- bad input
-@pytest.mark.parametrize("call, name", [
-    (lambda: ref.shoot(0.1, force=float("nan")), "force"),
-    (lambda: ref.shoot(0.1, force=1.0, end="free"), "end"),
-    (lambda: ref.shoot(0.1, force=1.0, end="fixed", end_angle=0.1), "end"),  # Scene's term: clamped
-    (lambda: ref.shoot(0.1, force=1.0, start="hinged"), "start"),
-    (lambda: ref.shoot(0.1, force=1.0, end="clamped"), "end_angle"),
-    (lambda: ref.shoot(0.1, force=1.0, start="clamped"), "start_angle"),
-    (lambda: ref.shoot(0.1, force=1.0, pressure=float("inf")), "pressure"),
-    (lambda: ref.shoot(0.1, chord=1.5), "chord"),
-    (lambda: ref.shoot(0.1, force=1.0, guess={"phi_0": 1.0}), "guess"),
-    (lambda: ref.shoot(lambda s: 0.1 - s, force=1.0), "kappa"),
-    (lambda: ref.shoot(lambda s: np.full_like(s, np.nan), force=1.0), "kappa"),
-    (lambda: ref.shoot_all_pinned(0.1, force=float("nan")), "force"),
-    (lambda: ref.euler_shooting(0.1, force=float("nan")), "force"),
-    (lambda: ref.bvp_peer(0.1, force=float("nan")), "force"),
-    (lambda: ref.bvp_peer(0.1, tol=-1.0), "tol"),
-    (lambda: ref.elliptic_uniform(0.5, kappa=0.0), "kappa"),
-    (lambda: ref.max_shape_error(np.zeros(3), np.zeros(2), np.zeros(3), lambda s: (s, s)), "x"),
-])
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: ref.shoot(0.1, force=float("nan")), "force"),
+        (lambda: ref.shoot(0.1, force=1.0, end="free"), "end"),
+        (
+            lambda: ref.shoot(0.1, force=1.0, end="fixed", end_angle=0.1),
+            "end",
+        ),  # Scene's term: clamped
+        (lambda: ref.shoot(0.1, force=1.0, start="hinged"), "start"),
+        (lambda: ref.shoot(0.1, force=1.0, end="clamped"), "end_angle"),
+        (lambda: ref.shoot(0.1, force=1.0, start="clamped"), "start_angle"),
+        (lambda: ref.shoot(0.1, force=1.0, pressure=float("inf")), "pressure"),
+        (lambda: ref.shoot(0.1, chord=1.5), "chord"),
+        (lambda: ref.shoot(0.1, force=1.0, guess={"phi_0": 1.0}), "guess"),
+        (lambda: ref.shoot(lambda s: 0.1 - s, force=1.0), "kappa"),
+        (lambda: ref.shoot(lambda s: np.full_like(s, np.nan), force=1.0), "kappa"),
+        (lambda: ref.shoot_all_pinned(0.1, force=float("nan")), "force"),
+        (lambda: ref.euler_shooting(0.1, force=float("nan")), "force"),
+        (lambda: ref.bvp_peer(0.1, force=float("nan")), "force"),
+        (lambda: ref.bvp_peer(0.1, tol=-1.0), "tol"),
+        (lambda: ref.elliptic_uniform(0.5, kappa=0.0), "kappa"),
+        (lambda: ref.max_shape_error(np.zeros(3), np.zeros(2), np.zeros(3), lambda s: (s, s)), "x"),
+    ],
+)
 def test_bad_input_raises_value_error_naming_argument(call, name):
     with pytest.raises(ValueError, match=name):
         call()
@@ -316,10 +335,14 @@ def test_below_buckling_is_reported_not_raised():
 # --------------------------------------------------------------------------- result contract
 def test_results_share_one_frozen_contract():
     kappa = profiles.asymmetric_bump()
-    results = [ref.shoot(kappa, force=1.0), ref.shoot(kappa, chord=0.3),
-               ref.euler_shooting(kappa, force=1.0, steps=500),
-               ref.bvp_peer(kappa, force=1.0, tol=1e-6), *ref.shoot_all_pinned(kappa, 1.0),
-               ref.elliptic_uniform(1.0, kappa=0.1)]
+    results = [
+        ref.shoot(kappa, force=1.0),
+        ref.shoot(kappa, chord=0.3),
+        ref.euler_shooting(kappa, force=1.0, steps=500),
+        ref.bvp_peer(kappa, force=1.0, tol=1e-6),
+        *ref.shoot_all_pinned(kappa, 1.0),
+        ref.elliptic_uniform(1.0, kappa=0.1),
+    ]
     for sol in results:
         assert dataclasses.is_dataclass(sol)
         assert isinstance(sol.success, bool) and sol.success
@@ -344,8 +367,11 @@ def test_fixed_end_is_rejected_with_the_scene_term():
 
 
 # --------------------------------------------------------------------------- Scene input
-@pytest.mark.parametrize("changes", [{}, {"pressure": 0.6, "end": "clamped", "end_angle": -1.0},
-                                     {"chord": 0.8}], ids=["load", "pressure_clamped", "chord"])
+@pytest.mark.parametrize(
+    "changes",
+    [{}, {"pressure": 0.6, "end": "clamped", "end_angle": -1.0}, {"chord": 0.8}],
+    ids=["load", "pressure_clamped", "chord"],
+)
 def test_shoot_accepts_the_scene_given_to_solve(changes):
     # Dimensional units: L = 2, F = 3; shoot works on scene.nondimensional().
     stiffness = profiles.asymmetric_bump().with_length(2.0).scaled(12.0)
@@ -358,14 +384,28 @@ def test_shoot_accepts_the_scene_given_to_solve(changes):
     err = np.max(np.hypot(shape.x - x * scene.length, shape.y - y * scene.length))
     assert err < 1e-4 * scene.length  # the midpoint scheme's O(N^-2) error at N = 400
     nd = scene.nondimensional()
-    same = ref.shoot(nd.stiffness, force=nd.force, pressure=nd.pressure, chord=nd.chord,
-                     start=nd.start, end=nd.end, start_angle=nd.start_angle,
-                     end_angle=nd.end_angle)
+    same = ref.shoot(
+        nd.stiffness,
+        force=nd.force,
+        pressure=nd.pressure,
+        chord=nd.chord,
+        start=nd.start,
+        end=nd.end,
+        start_angle=nd.start_angle,
+        end_angle=nd.end_angle,
+    )
     np.testing.assert_array_equal(sol.y, same.y)
 
 
-@pytest.mark.parametrize("kwargs, name", [({"force": 2.0}, "force"), ({"pressure": 0.1}, "pressure"),
-                                          ({"chord": 0.5}, "chord"), ({"end": "clamped"}, "end")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"force": 2.0}, "force"),
+        ({"pressure": 0.1}, "pressure"),
+        ({"chord": 0.5}, "chord"),
+        ({"end": "clamped"}, "end"),
+    ],
+)
 def test_shoot_scene_conflicting_arguments_raise(kwargs, name):
     scene = Scene(stiffness=profiles.asymmetric_bump(), force=1.0)
     with pytest.raises(ValueError, match=name):
@@ -379,19 +419,35 @@ def _fig4b_scene(pressure=1.0, end="clamped"):
     if end == "pinned":
         return Scene(stiffness=kappa, force=0.8, pressure=pressure)
     base = wingopt.solve(Scene(stiffness=kappa, force=0.8), segments=150)
-    return Scene(stiffness=kappa, force=0.8, pressure=pressure, end="clamped", end_angle=float(base.phi[-1]))
+    return Scene(
+        stiffness=kappa, force=0.8, pressure=pressure, end="clamped", end_angle=float(base.phi[-1])
+    )
 
 
 def _clamped_scene():
     """Clamped-clamped with p != 0 in dimensional units (L = 2, F = 3.6): the benchmark's second scene."""
     stiffness = profiles.asymmetric_bump().with_length(2.0).scaled(12.0)
-    return Scene(stiffness=stiffness, force=3.6, pressure=0.9, start="clamped", start_angle=1.3,
-                 end="clamped", end_angle=-1.6)
+    return Scene(
+        stiffness=stiffness,
+        force=3.6,
+        pressure=0.9,
+        start="clamped",
+        start_angle=1.3,
+        end="clamped",
+        end_angle=-1.6,
+    )
 
 
-@pytest.mark.parametrize("make", [_fig4b_scene, lambda: _fig4b_scene(end="pinned"),
-                                  lambda: _fig4b_scene(pressure=-0.6), _clamped_scene],
-                         ids=["fig4b", "fig4b_kappa_pinned_pinned", "fig4b_tension", "clamped_clamped"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        _fig4b_scene,
+        lambda: _fig4b_scene(end="pinned"),
+        lambda: _fig4b_scene(pressure=-0.6),
+        _clamped_scene,
+    ],
+    ids=["fig4b", "fig4b_kappa_pinned_pinned", "fig4b_tension", "clamped_clamped"],
+)
 def test_bvp_scene_peer_agrees_with_shoot_and_solve(make):
     scene = make()
     nd = scene.nondimensional()
@@ -437,8 +493,14 @@ def test_bvp_scene_peer_contract_and_displacement_control():
         bvp.success = False
     # p = 0 pinned-pinned: the same equilibrium as the p = 0 peer
     p0 = scene.replace(pressure=0.0)
-    assert ref.max_shape_error(bvp.s, *ref.bvp_peer(p0.nondimensional().stiffness, tol=1e-8).sample(bvp.s)[:2],
-                               ref.bvp_scene_peer(p0, tol=1e-8)) < 1e-9
+    assert (
+        ref.max_shape_error(
+            bvp.s,
+            *ref.bvp_peer(p0.nondimensional().stiffness, tol=1e-8).sample(bvp.s)[:2],
+            ref.bvp_scene_peer(p0, tol=1e-8),
+        )
+        < 1e-9
+    )
     # displacement control at the load-control chord gives back F (unit force scale)
     disp = ref.bvp_scene_peer(scene.replace(chord=bvp.chord), tol=1e-8, guess=bvp)
     assert disp.success and disp.force == pytest.approx(1.0, abs=1e-7)

@@ -1,5 +1,6 @@
 """The same wing at any pixel size and orientation: segmentation at the wing's size, the hinge
 and the frame independent of the image's axes (timings and 8x memory: benchmarks/inference_scales.py)."""
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -26,20 +27,29 @@ def wings():
 
 def _resized(a, factor):
     from skimage import transform
-    b = transform.rescale(a.astype(float), factor, order=1, anti_aliasing=factor < 1,
-                          channel_axis=-1 if a.ndim == 3 else None, preserve_range=True)
+
+    b = transform.rescale(
+        a.astype(float),
+        factor,
+        order=1,
+        anti_aliasing=factor < 1,
+        channel_axis=-1 if a.ndim == 3 else None,
+        preserve_range=True,
+    )
     return np.clip(np.round(b), 0, 255).astype(a.dtype)
 
 
 def _turned(a, degrees):
     """Turned anticlockwise on a canvas of the image's own background (its border median)."""
     from skimage import transform
+
     if degrees % 90 == 0:
         return np.ascontiguousarray(np.rot90(a, degrees // 90))
     g = a.astype(float)
     bg = np.median(np.concatenate([g[0], g[-1], g[:, 0], g[:, -1]]))
-    r = transform.rotate(g, degrees, resize=True, order=1, mode="constant", cval=np.nan,
-                         preserve_range=True)
+    r = transform.rotate(
+        g, degrees, resize=True, order=1, mode="constant", cval=np.nan, preserve_range=True
+    )
     r[np.isnan(r)] = bg
     return np.clip(np.round(r), 0, 255).astype(a.dtype)
 
@@ -52,10 +62,11 @@ def _infer(path):
 def _textured_wing(shape=(240, 420), seed=0):
     """A pale textured blade on a stalk running off the right edge, on a smooth background."""
     rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
     m = ((xx - 190) / 160.0) ** 2 + ((yy - 120) / 75.0) ** 2 <= 1
     m |= (np.abs(yy - 120) <= 14) & (xx >= 300)
     from scipy import ndimage as ndi
+
     tex = ndi.gaussian_filter(rng.standard_normal(shape), 0.7)
     g = 0.8 + 0.05 * xx / shape[1] + 0.004 * rng.standard_normal(shape)
     g[m] += 0.08 * tex[m] / tex.std()
@@ -75,11 +86,17 @@ def test_synthetic_wing_at_four_pixel_sizes():
     """The same drawn photograph at 1x and 4x (bilinear): the 4x outline is 4 times the 1x one
     within a pixel of the 1x image, and the mask is segmented at the wing's size."""
     from skimage import transform
+
     g, truth = _textured_wing()
     m1, route1, d1 = wing_mask(g, details=True)
     g4 = transform.rescale(g, 4, order=1)
     m4, route4, d4 = wing_mask(g4, details=True)
-    assert route1 == route4 and route1.startswith("texture") and d1["factor"] == 1 and d4["factor"] >= 2
+    assert (
+        route1 == route4
+        and route1.startswith("texture")
+        and d1["factor"] == 1
+        and d4["factor"] >= 2
+    )
     o1 = d1["outline"]
     o4 = (d4["outline"] + 0.5) / 4 - 0.5
     dist = np.r_[cKDTree(o1).query(o4)[0], cKDTree(o4).query(o1)[0]]
@@ -96,7 +113,7 @@ def test_frame_geometry_of_a_turned_rectangle():
     assert frame_edges(image_frame((100, 200))) == ["top", "right", "bottom", "left"]
     names = frame_edges(corners)
     assert sorted(names) == ["bottom", "left", "right", "top"]
-    mid = 0.5 * (corners[1] + corners[2])                 # on side 1
+    mid = 0.5 * (corners[1] + corners[2])  # on side 1
     pts = np.array([mid, mid + [0.0, 5.0], corners.mean(axis=0)])
     assert list(on_frame(pts, corners, 1.0)) == [1, -1, -1]
 
@@ -106,6 +123,7 @@ def test_photographs_at_other_pixel_sizes(wings, tmp_path, name):
     """0.5x, 2x and 4x rebuild as the original does; at 2x and 4x the segmentation runs at the
     original's size (block factor 2, 4) and the outline is the original's, scaled."""
     from skimage import io
+
     a = io.imread(wings / name)
     est0, info0 = _infer(wings / name)
     assert est0.success
@@ -114,7 +132,11 @@ def test_photographs_at_other_pixel_sizes(wings, tmp_path, name):
         io.imsave(p, _resized(a, k), check_contrast=False)
         est, info = _infer(p)
         assert est.success, (name, k, est.status.name, est.message)
-        assert est.rebuild_error < est0.rebuild_error + 0.006, (k, est.rebuild_error, est0.rebuild_error)
+        assert est.rebuild_error < est0.rebuild_error + 0.006, (
+            k,
+            est.rebuild_error,
+            est0.rebuild_error,
+        )
         assert not info["truncated"]
         if k > 1:
             assert info["mask_factor"] == k
@@ -128,6 +150,7 @@ def test_turned_photographs(wings, tmp_path, degrees):
     """Turned by any angle (on a canvas of its own background) the wing succeeds, and the
     hinge is cut where it is cut unturned: the same hinge width within 10 %."""
     from skimage import io
+
     name = "drosophila_mlmorph_63001.jpg" if degrees in (30, 90) else "drosophila_mlmorph_63031.jpg"
     est0, info0 = _infer(wings / name)
     p = tmp_path / f"turned_{degrees}.png"
@@ -139,7 +162,9 @@ def test_turned_photographs(wings, tmp_path, degrees):
     w = np.hypot(*np.diff(info["hinge"], axis=0)[0])
     assert abs(w / w0 - 1) < 0.1, (w, w0)
     if degrees % 90 and name.endswith("63001.jpg"):
-        assert info["frame"].runs and info["frame"].runs[0].in_margin == 0   # the base on the photo's edge
+        assert (
+            info["frame"].runs and info["frame"].runs[0].in_margin == 0
+        )  # the base on the photo's edge
 
 
 def test_mask_outline_in_full_coordinates():
@@ -167,7 +192,7 @@ def test_anterior_hinge_point_does_not_depend_on_the_frame(degrees, mirror):
     point first (the straighter half of the margin), not the one with the smaller y."""
     xy, shape = _costal_wing()
     h0 = auto_hinge(xy, image_shape=shape)
-    assert h0[0, 1] < h0[1, 1]                    # the costa is at the top of the drawing
+    assert h0[0, 1] < h0[1, 1]  # the costa is at the top of the drawing
     a = np.radians(degrees)
     R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     if mirror:
@@ -176,7 +201,7 @@ def test_anterior_hinge_point_does_not_depend_on_the_frame(degrees, mirror):
     frame = (image_frame(shape) - c) @ R.T + c
     xy2 = (xy - c) @ R.T + c
     h = auto_hinge(xy2, frame=frame, frame_tolerance=1.0)
-    back = (h - c) @ R + c                         # in the drawing's coordinates
+    back = (h - c) @ R + c  # in the drawing's coordinates
     # the stalk is as wide all along, so the cut may move along it; its ends may not swap
     assert np.allclose(back[:, 1], h0[:, 1], atol=1.5) and np.all(back[:, 0] > 150), (back, h0)
 
@@ -212,9 +237,10 @@ def test_auto_route_takes_the_edge_and_keeps_the_pale_lobe():
     lobe, the texture route's outline lies outside the blade's edge; the auto route combines
     them ("texture+dark") and matches the drawing better than either."""
     from scipy import ndimage as ndi
+
     rng = np.random.default_rng(3)
     shape = (240, 420)
-    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
     blade = ((xx - 190) / 160.0) ** 2 + ((yy - 110) / 70.0) ** 2 <= 1
     lobe = ((xx - 300) / 45.0) ** 2 + ((yy - 185) / 30.0) ** 2 <= 1
     truth = blade | lobe
@@ -242,17 +268,26 @@ def _mirrored(a):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, variant", [
-    ("mosquito_balrog_wing-example-1_raw.png", "0.5x"), ("mosquito_balrog_wing-example-1_raw.png", "2x"),
-    ("drosophila_mlmorph_63036.jpg", "0.5x"), ("drosophila_mlmorph_63036.jpg", "4x"),
-    ("drosophila_mlmorph_63036.jpg", "turned 30"), ("drosophila_mlmorph_63036.jpg", "mirrored"),
-    ("drosophila_mlmorph_63071.jpg", "2x"), ("drosophila_mlmorph_63025.jpg", "0.5x"),
-    ("drosophila_mlmorph_63064.jpg", "turned 135"), ("mosquito_balrog_wing-example-1_raw.png", "turned 250"),
-])
+@pytest.mark.parametrize(
+    "name, variant",
+    [
+        ("mosquito_balrog_wing-example-1_raw.png", "0.5x"),
+        ("mosquito_balrog_wing-example-1_raw.png", "2x"),
+        ("drosophila_mlmorph_63036.jpg", "0.5x"),
+        ("drosophila_mlmorph_63036.jpg", "4x"),
+        ("drosophila_mlmorph_63036.jpg", "turned 30"),
+        ("drosophila_mlmorph_63036.jpg", "mirrored"),
+        ("drosophila_mlmorph_63071.jpg", "2x"),
+        ("drosophila_mlmorph_63025.jpg", "0.5x"),
+        ("drosophila_mlmorph_63064.jpg", "turned 135"),
+        ("mosquito_balrog_wing-example-1_raw.png", "turned 250"),
+    ],
+)
 def test_hard_photographs_at_other_sizes_and_orientations(wings, tmp_path, name, variant):
     """The variants that missed 2 % when the texture route's halo was the outline (or the fit
     sat near 2 %): each rebuilds, and the anterior hinge point is the original's, moved."""
     from skimage import io
+
     a = io.imread(wings / name)
     if variant.endswith("x"):
         b = _resized(a, float(variant[:-1]))
@@ -278,9 +313,15 @@ def test_raw_mosquito_halves_are_truncated(wings, tmp_path, half):
     """The raw mosquito photograph cut through the blade (its right half is cut where the
     mask has a notch at the frame): TRUNCATED, never SUCCESS."""
     from skimage import io
+
     a = io.imread(wings / "mosquito_balrog_wing-example-1_raw.png")
     H, W = a.shape[:2]
-    b = {"left": a[:, :W // 2], "right": a[:, W // 2:], "top": a[:H // 2], "bottom": a[H // 2:]}[half]
+    b = {
+        "left": a[:, : W // 2],
+        "right": a[:, W // 2 :],
+        "top": a[: H // 2],
+        "bottom": a[H // 2 :],
+    }[half]
     p = tmp_path / f"{half}.png"
     io.imsave(p, np.ascontiguousarray(b), check_contrast=False)
     est, info = _infer(p)

@@ -1,4 +1,5 @@
 """Results depend on their arguments only: not on earlier calls, on the caches, or on other threads."""
+
 import dataclasses
 import functools
 import importlib
@@ -19,8 +20,15 @@ SKIP = {"wall_time", "scene", "raw", "level_angles", "sweep_start", "residuals",
 
 
 def pressure_scene(force=1.2):
-    return wingopt.Scene(stiffness=profiles.asymmetric_bump(), force=force, start="clamped", start_angle=1.3,
-                         end="clamped", end_angle=-1.3, pressure=0.5)
+    return wingopt.Scene(
+        stiffness=profiles.asymmetric_bump(),
+        force=force,
+        start="clamped",
+        start_angle=1.3,
+        end="clamped",
+        end_angle=-1.3,
+        pressure=0.5,
+    )
 
 
 def pinned_scene():
@@ -78,7 +86,7 @@ def test_solve_a_then_b_then_a_again_is_bit_for_bit_a():
 def test_a_sweep_step_does_not_depend_on_what_ran_in_between():
     s0 = wingopt.solve(pressure_scene(1.2), tolerance=1e-6)
     s1 = wingopt.solve(pressure_scene(1.21), tolerance=1e-6, initial=s0)
-    assert s1.sweep_start is not None          # the secant's history travels with the result
+    assert s1.sweep_start is not None  # the secant's history travels with the result
     step = wingopt.solve(pressure_scene(1.22), tolerance=1e-6, initial=s1)
     # other solves, a sweep of another scene among them, and a cleared cache
     sweep(lambda f: pressure_scene(f).replace(pressure=0.3), [1.0, 1.05])
@@ -87,7 +95,9 @@ def test_a_sweep_step_does_not_depend_on_what_ran_in_between():
     repeat = wingopt.solve(pressure_scene(1.22), tolerance=1e-6, initial=s1)
     assert fingerprint(repeat) == fingerprint(step)
     # the same step from the same start twice in a row, too
-    assert fingerprint(wingopt.solve(pressure_scene(1.22), tolerance=1e-6, initial=s1)) == fingerprint(step)
+    assert fingerprint(
+        wingopt.solve(pressure_scene(1.22), tolerance=1e-6, initial=s1)
+    ) == fingerprint(step)
 
 
 def test_two_threads_at_once_give_the_fresh_results():
@@ -97,7 +107,7 @@ def test_two_threads_at_once_give_the_fresh_results():
     def run(i):
         try:
             got[i] = work()
-        except Exception as exc:            # reported below: a thread's exception is otherwise lost
+        except Exception as exc:  # reported below: a thread's exception is otherwise lost
             errors.append(exc)
 
     threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
@@ -117,7 +127,10 @@ def test_clear_caches_empties_every_cache():
     sizes = [len(c) if isinstance(c, dict) else c.cache_info().currsize for c in found]
     assert sum(sizes) > 0
     wingopt.clear_caches()
-    assert all((len(c) if isinstance(c, dict) else c.cache_info().currsize) == 0 for c in caches.registered())
+    assert all(
+        (len(c) if isinstance(c, dict) else c.cache_info().currsize) == 0
+        for c in caches.registered()
+    )
 
 
 def test_clear_caches_finds_plain_functools_caches_in_wingopt_modules_only():
@@ -129,9 +142,12 @@ def test_clear_caches_finds_plain_functools_caches_in_wingopt_modules_only():
             continue
         try:
             importlib.import_module(info.name)
-        except ImportError:                 # an optional dependency is absent
+        except ImportError:  # an optional dependency is absent
             continue
-    mine, theirs = types.ModuleType("wingopt._cache_probe"), types.ModuleType("elsewhere_cache_probe")
+    mine, theirs = (
+        types.ModuleType("wingopt._cache_probe"),
+        types.ModuleType("elsewhere_cache_probe"),
+    )
     for mod in (mine, theirs):
         mod.square = functools.lru_cache(maxsize=4)(lambda n: n * n)
         mod.square(3)
@@ -139,7 +155,7 @@ def test_clear_caches_finds_plain_functools_caches_in_wingopt_modules_only():
     try:
         found = {id(c) for c in caches.registered()}
         assert id(mine.square) in found and id(theirs.square) not in found
-        for name, mod in list(sys.modules.items()):          # every loaded wingopt cache is found
+        for name, mod in list(sys.modules.items()):  # every loaded wingopt cache is found
             if name == "wingopt" or name.startswith("wingopt."):
                 for attr, obj in list(vars(mod).items()):
                     if hasattr(obj, "cache_clear") and hasattr(obj, "cache_info"):
@@ -152,13 +168,17 @@ def test_clear_caches_finds_plain_functools_caches_in_wingopt_modules_only():
 
 
 def test_import_changes_no_environment_and_the_cli_limits_threads():
-    code = ("import os; before = dict(os.environ); import wingopt; "
-            "assert dict(os.environ) == before, 'import wingopt changed os.environ'; "
-            "import threadpoolctl; from wingopt.threads import limit_threads\n"
-            "with limit_threads(1):\n"
-            "    info = threadpoolctl.threadpool_info()\n"
-            "    assert info and all(i['num_threads'] == 1 for i in info), info\n"
-            "    assert any('casadi' in i['filepath'] for i in info), info\n")
+    code = (
+        "import os; before = dict(os.environ); import wingopt; "
+        "assert dict(os.environ) == before, 'import wingopt changed os.environ'; "
+        "import threadpoolctl; from wingopt.threads import limit_threads\n"
+        "with limit_threads(1):\n"
+        "    info = threadpoolctl.threadpool_info()\n"
+        "    assert info and all(i['num_threads'] == 1 for i in info), info\n"
+        "    assert any('casadi' in i['filepath'] for i in info), info\n"
+    )
     env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr

@@ -6,6 +6,7 @@ action) is compared with :func:`wingopt.references.shoot_veins` (solve_ivp on
 the shear form of the equilibrium equations, the junctions as unknowns),
 which shares no code with it.
 """
+
 import json
 import math
 from pathlib import Path
@@ -34,12 +35,24 @@ def _scene(profile: str) -> Scene:
     """Load control with three veins: a uniform profile in unit scale, an asymmetric two-bump one in
     dimensional units (L = 2, F = 2.5; junctions, anchors and tensions scaled alike)."""
     if profile == "uniform":
-        return Scene(Stiffness.constant(0.08), force=1.0,
-                     veins=tuple(Vein(s=s, anchor=b, tension=t) for s, b, t in VEINS_UNIT))
+        return Scene(
+            Stiffness.constant(0.08),
+            force=1.0,
+            veins=tuple(Vein(s=s, anchor=b, tension=t) for s, b, t in VEINS_UNIT),
+        )
     L, F = 2.0, 2.5
-    k = Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)]).with_length(L).scaled(F * L * L)
-    return Scene(k, force=F, veins=tuple(Vein(s=s * L, anchor=(b[0] * L, b[1] * L), tension=t * F)
-                                         for s, b, t in VEINS_UNIT))
+    k = (
+        Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)])
+        .with_length(L)
+        .scaled(F * L * L)
+    )
+    return Scene(
+        k,
+        force=F,
+        veins=tuple(
+            Vein(s=s * L, anchor=(b[0] * L, b[1] * L), tension=t * F) for s, b, t in VEINS_UNIT
+        ),
+    )
 
 
 @pytest.fixture(scope="module", params=["uniform", "two-bump"])
@@ -83,7 +96,7 @@ def test_tolerance_solve_matches_shooting(case):
     assert "levels by Newton on the first-integral equations" in sh.message
     err = _error(sh, ref)
     assert err < 1e-7
-    assert err < 3 * sh.error_estimate + 1e-12          # the estimate is honest
+    assert err < 3 * sh.error_estimate + 1e-12  # the estimate is honest
 
 
 def test_second_order_convergence(case):
@@ -101,7 +114,9 @@ def test_junction_off_the_grid_converges_at_second_order():
     and a tolerance solve falls back to the second-order estimate, which it says (levels by Newton, the
     inertia counted in O(N), so N ~ 2e4 for 1e-8 costs about a second)."""
     scene = _scene("uniform")
-    scene = scene.replace(veins=(Vein(s=0.3137, anchor=(0.2, 0.05), tension=0.15),) + scene.veins[1:])
+    scene = scene.replace(
+        veins=(Vein(s=0.3137, anchor=(0.2, 0.05), tension=0.15),) + scene.veins[1:]
+    )
     ref = shoot_veins(scene, steps=4)
     assert ref.success
     ns = np.array([50, 100, 200, 400])
@@ -126,7 +141,7 @@ def test_first_integral_with_veins_holds_exactly(case):
     h = 1.0 / n
     x, y, th = sh.x / L, sh.y / L, sh.segment_angle
     kappa = sh.kappa / (F0 * L * L)
-    m = kappa[1:n] * np.diff(th) / h                       # kappa phi' at the interior joints
+    m = kappa[1:n] * np.diff(th) / h  # kappa phi' at the interior joints
     s = np.arange(n + 1) * h
     d = x[-1]
     rhs = -nd.force * y
@@ -142,7 +157,7 @@ def test_first_integral_with_veins_holds_exactly(case):
     lam = -torque / d
     rhs = rhs + lam * (d - x)
     assert np.max(np.abs(m - rhs[1:n])) < 1e-11
-    assert abs(rhs[0]) < 1e-12                             # pinned start: no moment
+    assert abs(rhs[0]) < 1e-12  # pinned start: no moment
     assert sh.residuals["first_integral"] < 1e-11 and sh.residuals["torque"] < 1e-11
     # the solver's reaction (the multiplier of y_N = 0) is -lam in this convention
     assert abs(sh.reaction / F0 + lam) < 1e-9
@@ -151,8 +166,17 @@ def test_first_integral_with_veins_holds_exactly(case):
 def test_zero_tension_reproduces_the_vein_free_solve():
     k = Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)])
     free = wingopt.solve(Scene(k, force=1.0), 200)
-    slack = wingopt.solve(Scene(k, force=1.0, veins=(Vein(s=0.4, anchor=(0.3, 0.1), tension=0.0),
-                                                     Vein(s=0.77, anchor=(0.8, 0.0), tension=0.0))), 200)
+    slack = wingopt.solve(
+        Scene(
+            k,
+            force=1.0,
+            veins=(
+                Vein(s=0.4, anchor=(0.3, 0.1), tension=0.0),
+                Vein(s=0.77, anchor=(0.8, 0.0), tension=0.0),
+            ),
+        ),
+        200,
+    )
     assert slack.success and slack.stable and slack.branch == "wing"
     assert np.max(np.hypot(free.x - slack.x, free.y - slack.y)) < 1e-9
     assert abs(free.action - slack.action) < 1e-10
@@ -166,9 +190,14 @@ def test_vein_free_scene_builds_the_model_as_before():
         nd = sc.nondimensional()
         spec = model_spec(nd, 50)
         assert spec.veins == ()
-        assert [t.name for t in model_terms(spec)] == ["bending", "pinching"] + (["pressure"] if nd.pressure else [])
+        assert [t.name for t in model_terms(spec)] == ["bending", "pinching"] + (
+            ["pressure"] if nd.pressure else []
+        )
         assert pack(nd, np.ones(51)).shape == (56,)
-    assert model_spec(plain, 50) == model_spec(empty, 50) and model_spec(plain, 50).formulation == "angles"
+    assert (
+        model_spec(plain, 50) == model_spec(empty, 50)
+        and model_spec(plain, 50).formulation == "angles"
+    )
     with_vein = Scene(k, force=1.0, veins=(Vein(s=0.5, anchor=(0.5, 0.0), tension=0.1),))
     spec = model_spec(with_vein, 50)
     assert spec.formulation == "lifted" and spec.veins == (25,)
@@ -181,7 +210,9 @@ def test_a_vein_pulls_its_junction_towards_its_anchor():
     k = Stiffness.gaussian_bumps(0.06, [(0.05, 0.25, 0.1), (0.03, 0.7, 0.15)])
     dist = []
     for t in (0.0, 0.05, 0.1, 0.2):
-        sh = wingopt.solve(Scene(k, force=1.0, veins=(Vein(s=0.5, anchor=(0.4, 0.05), tension=t),)), 100)
+        sh = wingopt.solve(
+            Scene(k, force=1.0, veins=(Vein(s=0.5, anchor=(0.4, 0.05), tension=t),)), 100
+        )
         assert sh.success and sh.branch == "wing" and sh.stable
         dist.append(math.hypot(sh.x[50] - 0.4, sh.y[50] - 0.05))
     assert np.all(np.diff(dist) < -1e-3), dist
@@ -197,8 +228,9 @@ def _lagrangian(theta, nd, kappa, reaction):
     for v in nd.veins:
         k = int(math.floor(v.s * n + 1e-9))
         w = v.s * n - k
-        out += v.tension * math.hypot((1 - w) * x[k] + w * x[k + 1] - v.anchor[0],
-                                      (1 - w) * y[k] + w * y[k + 1] - v.anchor[1])
+        out += v.tension * math.hypot(
+            (1 - w) * x[k] + w * x[k + 1] - v.anchor[0], (1 - w) * y[k] + w * y[k + 1] - v.anchor[1]
+        )
     return out
 
 
@@ -206,8 +238,14 @@ def test_stability_with_veins_is_the_second_variation():
     """At the stable wing the Lagrangian is stationary and rises along every tangent direction of y_N = 0;
     at an unstable equilibrium some tangent direction lowers it."""
     # veins anchored on the chord line: the straight and inverted rods stay equilibria, the straight one unstable
-    scene = Scene(Stiffness.constant(0.08), force=1.0, veins=(Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1),
-                                                             Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05)))
+    scene = Scene(
+        Stiffness.constant(0.08),
+        force=1.0,
+        veins=(
+            Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1),
+            Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05),
+        ),
+    )
     n = 60
     eq = wingopt.equilibria(scene, n)
     assert {"wing", "straight", "inverted"} <= {sh.branch for sh in eq}
@@ -217,26 +255,30 @@ def test_stability_with_veins_is_the_second_variation():
         kappa = sh.kappa
         th = sh.segment_angle
         J = (np.cos(th) / n)[None, :]
-        Q = np.linalg.svd(J)[2][1:].T                      # tangent basis of y_N = 0, (n, n-1)
+        Q = np.linalg.svd(J)[2][1:].T  # tangent basis of y_N = 0, (n, n-1)
         L0 = _lagrangian(th, scene, kappa, sh.reaction)
         eps = 1e-4
         curv = []
         for _ in range(40):
             d = Q @ rng.standard_normal(n - 1)
             d /= np.max(np.abs(d))
-            up, down = _lagrangian(th + eps * d, scene, kappa, sh.reaction), _lagrangian(th - eps * d, scene, kappa,
-                                                                                        sh.reaction)
-            assert abs(up - down) < 1e-9                    # stationary (first order)
-            curv.append((up + down - 2 * L0) / eps ** 2)
+            up, down = (
+                _lagrangian(th + eps * d, scene, kappa, sh.reaction),
+                _lagrangian(th - eps * d, scene, kappa, sh.reaction),
+            )
+            assert abs(up - down) < 1e-9  # stationary (first order)
+            curv.append((up + down - 2 * L0) / eps**2)
         # the reduced Hessian's lowest direction, from its eigenvector, for the unstable ones
         H = np.zeros((n - 1, n - 1))
         for i in range(n - 1):
             for j in range(i, n - 1):
                 a, b = Q[:, i] * eps, Q[:, j] * eps
-                H[i, j] = H[j, i] = (_lagrangian(th + a + b, scene, kappa, sh.reaction)
-                                     - _lagrangian(th + a - b, scene, kappa, sh.reaction)
-                                     - _lagrangian(th - a + b, scene, kappa, sh.reaction)
-                                     + _lagrangian(th - a - b, scene, kappa, sh.reaction)) / (4 * eps * eps)
+                H[i, j] = H[j, i] = (
+                    _lagrangian(th + a + b, scene, kappa, sh.reaction)
+                    - _lagrangian(th + a - b, scene, kappa, sh.reaction)
+                    - _lagrangian(th - a + b, scene, kappa, sh.reaction)
+                    + _lagrangian(th - a - b, scene, kappa, sh.reaction)
+                ) / (4 * eps * eps)
         negative = int(np.sum(np.linalg.eigvalsh(H) < -1e-6 * n))
         assert negative == sh.unstable_directions, (sh.branch, negative, sh.unstable_directions)
         if sh.stable:
@@ -256,12 +298,27 @@ def test_tension_continuation_finds_the_swept_wing():
 def test_first_integral_newton_with_veins_solves_the_ipopt_equations():
     """solvers.polish with the vein moment and the junctions as constants: the IPOPT solution to round-off,
     the exact KKT residual, and the Jacobian sign's parity against the dense inertia (stable and unstable)."""
-    chord_line = (Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1), Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05))
-    cases = [(_scene("uniform"), None), (_scene("two-bump").nondimensional(), None),
-             (Scene(Stiffness.constant(0.08), force=1.0, pressure=0.3, end="clamped", end_angle=-1.0,
-                    veins=_scene("uniform").veins), None),
-             (Scene(Stiffness.constant(0.08), chord=0.4, veins=_scene("uniform").veins[:2]), None),
-             (Scene(Stiffness.constant(0.08), force=1.0, veins=chord_line), "straight")]
+    chord_line = (
+        Vein(s=0.5, anchor=(0.3, 0.0), tension=0.1),
+        Vein(s=0.8, anchor=(0.7, 0.0), tension=0.05),
+    )
+    cases = [
+        (_scene("uniform"), None),
+        (_scene("two-bump").nondimensional(), None),
+        (
+            Scene(
+                Stiffness.constant(0.08),
+                force=1.0,
+                pressure=0.3,
+                end="clamped",
+                end_angle=-1.0,
+                veins=_scene("uniform").veins,
+            ),
+            None,
+        ),
+        (Scene(Stiffness.constant(0.08), chord=0.4, veins=_scene("uniform").veins[:2]), None),
+        (Scene(Stiffness.constant(0.08), force=1.0, veins=chord_line), "straight"),
+    ]
     for scene, which in cases:
         nd = scene.nondimensional()
         n = 60
@@ -278,7 +335,12 @@ def test_first_integral_newton_with_veins_solves_the_ipopt_equations():
         assert np.max(np.abs(raw.theta - ip.segment_angle)) < 1e-9
         assert kkt_residual(raw) < 1e-12
         unstable = stability(raw)[0]
-        assert unstable == ip.unstable_directions == stability(raw, eigenvalue=True)[0] == eq.unstable_directions()
+        assert (
+            unstable
+            == ip.unstable_directions
+            == stability(raw, eigenvalue=True)[0]
+            == eq.unstable_directions()
+        )
         assert eq.signs[0] == STABLE_SIGN[spec.control] * (-1) ** unstable
         assert bool(eq.stable_parity[0]) == (unstable % 2 == 0)
 
@@ -309,8 +371,10 @@ def test_tolerance_solve_with_veins_takes_the_newton_path(case):
     veins = tuple(Vein(s=v.s, anchor=v.anchor, tension=1.05 * v.tension) for v in scene.veins)
     step = wingopt.solve(scene.replace(veins=veins), tolerance=1e-10, initial=sh)
     assert step.success and "levels by Newton" in step.message
-    ref2 = shoot_veins(scene.replace(veins=veins), guess={"phi0": ref.phi0, "reaction": ref.reaction,
-                                                          "junctions": _junctions(scene, ref)})
+    ref2 = shoot_veins(
+        scene.replace(veins=veins),
+        guess={"phi0": ref.phi0, "reaction": ref.reaction, "junctions": _junctions(scene, ref)},
+    )
     assert ref2.success and _error(step, ref2) < 1e-9
 
 
@@ -354,7 +418,9 @@ def test_dimensional_scene_is_the_nondimensional_one_scaled():
     assert [v.s for v in nd.veins] == pytest.approx([s for s, _, _ in VEINS_UNIT])
     assert [v.tension for v in nd.veins] == pytest.approx([t for _, _, t in VEINS_UNIT])
     a, b = wingopt.solve(sd, 80), wingopt.solve(nd, 80)
-    assert np.max(np.abs(a.x / sd.length - b.x)) < 1e-9 and abs(a.force / sd.force - b.force) < 1e-12
+    assert (
+        np.max(np.abs(a.x / sd.length - b.x)) < 1e-9 and abs(a.force / sd.force - b.force) < 1e-12
+    )
 
 
 def test_references_without_veins_refuse_vein_scenes():
@@ -370,20 +436,23 @@ def test_references_without_veins_refuse_vein_scenes():
 
 
 # ----------------------------------------------------------------------------- input checks
-@pytest.mark.parametrize("kw, exc, word", [
-    ({"s": 0.0, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be > 0"),
-    ({"s": -0.2, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be > 0"),
-    ({"s": "0.2", "anchor": (0, 0), "tension": 1.0}, TypeError, "s must be a real number"),
-    ({"s": math.nan, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be finite"),
-    ({"s": 0.2, "anchor": (0, 0), "tension": -0.1}, ValueError, "tension must be >= 0"),
-    ({"s": 0.2, "anchor": (0, 0), "tension": math.inf}, ValueError, "tension must be finite"),
-    ({"s": 0.2, "anchor": (0, 0), "tension": None}, TypeError, "tension must be a real number"),
-    ({"s": 0.2, "anchor": (0, 0, 1), "tension": 1.0}, ValueError, "anchor must be a pair"),
-    ({"s": 0.2, "anchor": 0.3, "tension": 1.0}, TypeError, "anchor must be a pair"),
-    ({"s": 0.2, "anchor": "xy", "tension": 1.0}, TypeError, "anchor must be a pair"),
-    ({"s": 0.2, "anchor": (0, "a"), "tension": 1.0}, TypeError, "anchor"),
-    ({"s": 0.2, "anchor": (0, math.inf), "tension": 1.0}, ValueError, "anchor must be finite"),
-])
+@pytest.mark.parametrize(
+    "kw, exc, word",
+    [
+        ({"s": 0.0, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be > 0"),
+        ({"s": -0.2, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be > 0"),
+        ({"s": "0.2", "anchor": (0, 0), "tension": 1.0}, TypeError, "s must be a real number"),
+        ({"s": math.nan, "anchor": (0, 0), "tension": 1.0}, ValueError, "s must be finite"),
+        ({"s": 0.2, "anchor": (0, 0), "tension": -0.1}, ValueError, "tension must be >= 0"),
+        ({"s": 0.2, "anchor": (0, 0), "tension": math.inf}, ValueError, "tension must be finite"),
+        ({"s": 0.2, "anchor": (0, 0), "tension": None}, TypeError, "tension must be a real number"),
+        ({"s": 0.2, "anchor": (0, 0, 1), "tension": 1.0}, ValueError, "anchor must be a pair"),
+        ({"s": 0.2, "anchor": 0.3, "tension": 1.0}, TypeError, "anchor must be a pair"),
+        ({"s": 0.2, "anchor": "xy", "tension": 1.0}, TypeError, "anchor must be a pair"),
+        ({"s": 0.2, "anchor": (0, "a"), "tension": 1.0}, TypeError, "anchor"),
+        ({"s": 0.2, "anchor": (0, math.inf), "tension": 1.0}, ValueError, "anchor must be finite"),
+    ],
+)
 def test_vein_rejects_bad_input(kw, exc, word):
     with pytest.raises(exc, match=word):
         Vein(**kw)
@@ -406,27 +475,57 @@ def test_scene_checks_its_veins():
         Scene(k, veins=3)
     one = Vein(s=0.5, anchor=(0, 0))
     assert Scene(k, veins=one).veins == (one,) and Scene(k, veins=[one]).veins == (one,)
-    assert Scene(k, veins=[one]).describe()["veins"] == [{"s": 0.5, "anchor": [0.0, 0.0], "tension": 0.0}]
+    assert Scene(k, veins=[one]).describe()["veins"] == [
+        {"s": 0.5, "anchor": [0.0, 0.0], "tension": 0.0}
+    ]
 
 
 def test_scene_file_veins_table():
     base = {"stiffness": {"kind": "constant", "value": 0.08}, "loads": {"force": 1.0}}
-    sc, _ = parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.15},
-                                           {"s": 0.8, "anchor": [0.9, 0.1], "tension": 0.2}]}, "v.toml")
-    assert sc.veins == (Vein(s=0.3, anchor=(0.2, 0.05), tension=0.15), Vein(s=0.8, anchor=(0.9, 0.1), tension=0.2))
+    sc, _ = parse_scene(
+        {
+            **base,
+            "veins": [
+                {"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.15},
+                {"s": 0.8, "anchor": [0.9, 0.1], "tension": 0.2},
+            ],
+        },
+        "v.toml",
+    )
+    assert sc.veins == (
+        Vein(s=0.3, anchor=(0.2, 0.05), tension=0.15),
+        Vein(s=0.8, anchor=(0.9, 0.1), tension=0.2),
+    )
     with pytest.raises(ValueError, match=r"v.toml: unknown key 'pull' in \[veins 1\]"):
-        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.1, "pull": 1}]}, "v.toml")
+        parse_scene(
+            {**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.1, "pull": 1}]},
+            "v.toml",
+        )
     with pytest.raises(ValueError, match=r"missing key 'tension' in \[veins 1\]"):
         parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05]}]}, "v.toml")
     with pytest.raises(ValueError, match=r"\[veins 2\] anchor must be two numbers"):
-        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.1},
-                                       {"s": 0.5, "anchor": [0.2], "tension": 0.1}]}, "v.toml")
+        parse_scene(
+            {
+                **base,
+                "veins": [
+                    {"s": 0.3, "anchor": [0.2, 0.05], "tension": 0.1},
+                    {"s": 0.5, "anchor": [0.2], "tension": 0.1},
+                ],
+            },
+            "v.toml",
+        )
     with pytest.raises(ValueError, match=r"\[veins 1\] tension must be >= 0"):
-        parse_scene({**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": -1.0}]}, "v.toml")
+        parse_scene(
+            {**base, "veins": [{"s": 0.3, "anchor": [0.2, 0.05], "tension": -1.0}]}, "v.toml"
+        )
     with pytest.raises(ValueError, match=r"v.toml: veins\[0\].s must satisfy"):
-        parse_scene({**base, "veins": [{"s": 1.3, "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml")
+        parse_scene(
+            {**base, "veins": [{"s": 1.3, "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml"
+        )
     with pytest.raises(TypeError, match=r"\[veins 1\] s must be a number"):
-        parse_scene({**base, "veins": [{"s": "a", "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml")
+        parse_scene(
+            {**base, "veins": [{"s": "a", "anchor": [0.2, 0.05], "tension": 1.0}]}, "v.toml"
+        )
 
 
 def test_shipped_vein_scene_solves_from_the_command_line(tmp_path):

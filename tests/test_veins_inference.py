@@ -1,5 +1,6 @@
 """Inference with veins (wingopt.inverse.veins): the vein moment against the forward vein model,
 the fit's self-check, what the shape can and cannot tell about tensions, and the tension bound."""
+
 import numpy as np
 import pytest
 
@@ -34,7 +35,10 @@ def plain():
 @pytest.fixture(scope="module")
 def pulled(plain):
     b = (0.4 * plain.chord, 0.02)
-    veins = (wingopt.Vein(s=POS[0], anchor=b, tension=0.1), wingopt.Vein(s=POS[1], anchor=b, tension=0.06))
+    veins = (
+        wingopt.Vein(s=POS[0], anchor=b, tension=0.1),
+        wingopt.Vein(s=POS[1], anchor=b, tension=0.06),
+    )
     sh = wingopt.solve(wingopt.Scene(stiffness=KAPPA, veins=veins), segments=800, initial=plain)
     assert sh.success and sh.branch == "wing"
     return sh, veins, b
@@ -43,6 +47,7 @@ def pulled(plain):
 def test_vein_moment_matches_the_forward_vein_model(pulled):
     """kappa phi' of the forward solution (IPOPT on the action) equals -y + sum t_i G_i."""
     from types import SimpleNamespace
+
     sh, veins, b = pulled
     xy = np.column_stack([sh.x, sh.y]) / sh.length
     theta = np.arctan2(*np.diff(xy, axis=0).T[::-1])
@@ -57,7 +62,7 @@ def test_vein_moment_matches_the_forward_vein_model(pulled):
     with_veins = np.max(np.abs(M - (-geom.y + G @ t))[sel]) / scale
     without = np.max(np.abs(M + geom.y)[sel]) / scale
     assert with_veins < 1e-3
-    assert without > 10 * with_veins          # the vein term is needed
+    assert without > 10 * with_veins  # the vein term is needed
 
 
 def test_shape_alone_does_not_identify_tensions(plain, pulled):
@@ -75,7 +80,9 @@ def test_shape_alone_does_not_identify_tensions(plain, pulled):
     # the same fit on data without veins also "finds" tension: the prior, not the data, sets t
     est0 = wingopt.infer_stiffness(_resampled(plain, noise=3e-4))
     g0 = fitted_geometry(est0)
-    ve0 = infer_with_veins(g0, POS, est0.geometry.normalised.from_input(np.array([b, b])), nodes=g0.s.size)
+    ve0 = infer_with_veins(
+        g0, POS, est0.geometry.normalised.from_input(np.array([b, b])), nodes=g0.s.size
+    )
     assert ve0.success
     assert np.max(np.abs(ve0.tensions - ve.tensions)) < 0.5 * max(np.max(ve.tensions), 1e-9) + 0.05
 
@@ -122,6 +129,7 @@ def test_shape_fit_with_veins_finds_a_strong_vein_and_no_vein_where_there_is_non
     kappa alone reaches within its range (AIC prefers the veins, t > 0.5 F); the same kappa
     without the vein gives t = 0 and kappa alone (delta AIC = +2 k)."""
     from wingopt.inverse.veins import fit_shape_with_veins
+
     b = (0.5 * plain.chord, 0.0)
     out = {}
     for T in (0.0, 2.0):

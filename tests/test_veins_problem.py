@@ -1,4 +1,5 @@
 """The veins problem script at a small size: its tables, its self-checks, its figure."""
+
 import numpy as np
 import pytest
 

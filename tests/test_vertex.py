@@ -1,4 +1,5 @@
 """Tests of the hybrid vertex model (wingopt.vertex) on small tissues."""
+
 import numpy as np
 import pytest
 
@@ -46,7 +47,12 @@ def test_boundary_vertices_lie_on_outline():
     c = semicircle_outline(400)
     t = build_tissue(c, cells=80, seed=1, lloyd_iterations=10)
     loop = t.boundary_loop()
-    r = np.linalg.norm(t.positions[loop] - t.positions[t.margin[0]] * [1, 0] - [np.ptp(t.positions[t.margin, 0]) / 2, 0], axis=1)
+    r = np.linalg.norm(
+        t.positions[loop]
+        - t.positions[t.margin[0]] * [1, 0]
+        - [np.ptp(t.positions[t.margin, 0]) / 2, 0],
+        axis=1,
+    )
     on_margin = ~t.proximal[loop]
     R = np.ptp(t.positions[t.margin, 0]) / 2
     assert np.allclose(r[on_margin], R, rtol=2e-4)  # on the polygonal outline (400 points)
@@ -66,6 +72,7 @@ def test_gradient_matches_finite_differences(small, part):
 
 def test_casadi_energy_matches_numpy(small):
     import casadi as ca
+
     k = margin_stiffness(small, profiles.fig5_shifted(), scale=_scale(small))
     e = Energy(small, VertexParameters(contractility=0.05, line_tension=0.1), k)
     p = small.positions * 0.9
@@ -95,8 +102,9 @@ def test_margin_stiffness_assignment(small):
 
 def test_energy_decreases_along_dynamics(small):
     k = margin_stiffness(small, profiles.fig5_symmetric(), scale=_scale(small))
-    res = relax_dynamics(small, None, k, t1_length=0.05, tol=1e-3, max_steps=3000, record_every=1,
-                         progress=False)
+    res = relax_dynamics(
+        small, None, k, t1_length=0.05, tol=1e-3, max_steps=3000, record_every=1, progress=False
+    )
     E = np.array(res.history["energy"])
     t1 = np.array(res.history["t1"])
     same_topology = np.diff(t1) == 0
@@ -152,15 +160,20 @@ def test_t1_transitions_keep_mesh_and_margin_valid():
     # T1s are refused next to the boundary, so the margin numbering cannot change
     m = t.margin
     src, dst, _ = t.half_edges
-    touching = [(int(u), int(v)) for u, v in zip(src, dst) if (u == m[5]) != (v == m[5]) and
-                not (t.proximal[u] or t.proximal[v])]
+    touching = [
+        (int(u), int(v))
+        for u, v in zip(src, dst)
+        if (u == m[5]) != (v == m[5]) and not (t.proximal[u] or t.proximal[v])
+    ]
     with pytest.raises(ValueError):
         t1_transition(t, touching[0], 0.05)
 
 
 def test_relaxation_with_t1s_keeps_mesh_valid():
     t = build_tissue(elastica_outline(90), cells=150, seed=0, lloyd_iterations=20)
-    k = margin_stiffness(t, 0.062, scale=_scale(t, force=2.5))  # stiff margin: forces rearrangements
+    k = margin_stiffness(
+        t, 0.062, scale=_scale(t, force=2.5)
+    )  # stiff margin: forces rearrangements
     res = relax_ipopt(t, None, k, tol=1e-6, progress=False)
     assert res.n_t1 > 0
     assert res.success, res.message
@@ -173,6 +186,7 @@ def test_relaxation_with_t1s_keeps_mesh_valid():
 
 def test_fig10_small_facts():
     from problems.fig10_hybrid import run
+
     r = run(cells=150, lloyd_iterations=20, compare_pure=True, progress=False)
     assert all(c["success"] for c in r["cases"])
     # the hybrid keeps the essential feature of the margin model: at the same chord the

@@ -6,6 +6,7 @@ Starts ``wingopt design IMAGE``, drags control points (recording, in the page, t
 releasing the mouse to the frame painted with the new margin), presses "fit", and saves
 ``design.png`` and ``latency.json``.  Needs the design extra, playwright and Debian's chromium.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,11 +52,17 @@ def main(argv=None) -> int:
         fit = br.info_text(page)
         page.screenshot(path=str(out / "design.png"))
         errors = page.errors
-    stats = {"image": Path(args.image).name, "drags": len(lat), "edit_to_redraw_ms": [round(v, 1) for v in lat],
-             "median_ms": round(statistics.median(lat), 1), "max_ms": round(max(lat), 1),
-             "p90_ms": round(sorted(lat)[int(0.9 * (len(lat) - 1))], 1),
-             "solve_paths": {m: methods.count(m) for m in sorted(set(methods))},
-             "fit": fit.strip().splitlines()[0] if fit.strip() else "", "page_errors": errors}
+    stats = {
+        "image": Path(args.image).name,
+        "drags": len(lat),
+        "edit_to_redraw_ms": [round(v, 1) for v in lat],
+        "median_ms": round(statistics.median(lat), 1),
+        "max_ms": round(max(lat), 1),
+        "p90_ms": round(sorted(lat)[int(0.9 * (len(lat) - 1))], 1),
+        "solve_paths": {m: methods.count(m) for m in sorted(set(methods))},
+        "fit": fit.strip().splitlines()[0] if fit.strip() else "",
+        "page_errors": errors,
+    }
     (out / "latency.json").write_text(json.dumps(stats, indent=2) + "\n")
     print(json.dumps({k: v for k, v in stats.items() if k != "edit_to_redraw_ms"}, indent=2))
     return 0

@@ -10,6 +10,7 @@ documentation site and a reader opening the folder see results. The saved notebo
 clean: no widget state, no per-cell execution timestamps. CI executes the saved .ipynb again
 (``pytest --nbmake``, small size) and tests/test_notebooks.py checks that it matches its .py.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,7 +30,9 @@ KERNEL = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": 
 
 def sources() -> list[Path]:
     """The notebook sources, in reading order."""
-    return sorted(p for p in NOTEBOOKS.glob("*.py") if not p.name.startswith("_") and p.name != "conftest.py")
+    return sorted(
+        p for p in NOTEBOOKS.glob("*.py") if not p.name.startswith("_") and p.name != "conftest.py"
+    )
 
 
 def cells_of(nb) -> list[tuple[str, str]]:
@@ -57,19 +60,22 @@ def build(src: Path, timeout: int = 600) -> float:
     nb = jupytext.read(src)
     nb.metadata["kernelspec"] = dict(KERNEL)
     env = dict(os.environ)
-    env.pop("MPLBACKEND", None)            # inline figures in the saved notebook
-    env.pop("WINGOPT_SMALL", None)         # the full-size run
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    env.pop("MPLBACKEND", None)  # inline figures in the saved notebook
+    env.pop("WINGOPT_SMALL", None)  # the full-size run
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(ROOT)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    )
     t0 = time.perf_counter()
-    client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
-                            resources={"metadata": {"path": str(NOTEBOOKS)}})
+    client = NotebookClient(
+        nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}
+    )
     old = dict(os.environ)
     try:
         os.environ.clear()
-        os.environ.update(env)             # the kernel inherits this environment
+        os.environ.update(env)  # the kernel inherits this environment
         client.execute()
     except Exception:
-        nbformat.write(clean(nb), src.with_suffix(".ipynb"))     # to read where it failed
+        nbformat.write(clean(nb), src.with_suffix(".ipynb"))  # to read where it failed
         raise
     finally:
         os.environ.clear()
@@ -94,7 +100,9 @@ def check() -> list[str]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("names", nargs="*", help="notebooks to rebuild (default all)")
-    p.add_argument("--check", action="store_true", help="only check that every .ipynb matches its .py")
+    p.add_argument(
+        "--check", action="store_true", help="only check that every .ipynb matches its .py"
+    )
     args = p.parse_args(argv)
     if args.check:
         bad = check()
@@ -103,11 +111,15 @@ def main(argv=None) -> int:
         return 1 if bad else 0
     todo = [s for s in sources() if not args.names or s.stem in args.names]
     if args.names and len(todo) != len(args.names):
-        print(f"unknown notebook in {args.names}; have {[s.stem for s in sources()]}", file=sys.stderr)
+        print(
+            f"unknown notebook in {args.names}; have {[s.stem for s in sources()]}", file=sys.stderr
+        )
         return 2
     for src in todo:
         seconds = build(src)
-        print(f"{src.stem}: executed in {seconds:.1f} s -> {src.with_suffix('.ipynb').relative_to(ROOT)}")
+        print(
+            f"{src.stem}: executed in {seconds:.1f} s -> {src.with_suffix('.ipynb').relative_to(ROOT)}"
+        )
     return 0
 
 

@@ -27,6 +27,7 @@ and :mod:`wingopt.plotting` draws results.
 The paper's figures are the problem scripts of the package :mod:`problems`, installed
 beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 """
+
 import logging
 
 from .forward import (
@@ -50,9 +51,28 @@ from .solvers import SolverOptions
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __all__ = [
-    "Stiffness", "Scene", "Vein", "SolverOptions", "Shape", "Status", "Series", "SolveError",
-    "StiffnessEstimate", "solve", "equilibria", "series", "fixed_area", "infer_stiffness",
-    "pressure_interval", "profiles", "clear_caches", "diagram", "Diagram",
-    "morphospace", "Morphospace", "junctions", "Junctions",
+    "Stiffness",
+    "Scene",
+    "Vein",
+    "SolverOptions",
+    "Shape",
+    "Status",
+    "Series",
+    "SolveError",
+    "StiffnessEstimate",
+    "solve",
+    "equilibria",
+    "series",
+    "fixed_area",
+    "infer_stiffness",
+    "pressure_interval",
+    "profiles",
+    "clear_caches",
+    "diagram",
+    "Diagram",
+    "morphospace",
+    "Morphospace",
+    "junctions",
+    "Junctions",
 ]
 __version__ = "0.1.0"

@@ -1,4 +1,5 @@
 """Input checks shared by the public entry points (errors name the argument)."""
+
 from __future__ import annotations
 
 import math

@@ -7,6 +7,7 @@ anything else its ``str``.  :func:`dumps` and :func:`write` then serialise with
 ``allow_nan=False``, so a non-finite number that slipped through fails here, not in a reader.
 :func:`number` reads such a value back as a float.
 """
+
 from __future__ import annotations
 
 import enum
@@ -66,5 +67,5 @@ def number(value) -> float:
     if value is None:
         return math.nan
     if isinstance(value, str):
-        return float(value)        # "Infinity", "-Infinity" (and "nan") parse as floats
+        return float(value)  # "Infinity", "-Infinity" (and "nan") parse as floats
     return float(value)

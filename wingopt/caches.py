@@ -28,6 +28,7 @@ Examples
 >>> square.cache_info().currsize
 0
 """
+
 from __future__ import annotations
 
 import functools
@@ -38,7 +39,7 @@ from collections.abc import Callable
 __all__ = ["cached", "cache_dict", "clear", "registered"]
 
 _LOCK = threading.Lock()
-_REGISTRY: list = []          # functools-wrapped functions and dicts
+_REGISTRY: list = []  # functools-wrapped functions and dicts
 
 
 def cached(maxsize: int = 128) -> Callable:
@@ -92,7 +93,9 @@ def _module_caches() -> list:
         if mod is None or not (name == "wingopt" or name.startswith("wingopt.")):
             continue
         for obj in list(vars(mod).values()):
-            if callable(getattr(obj, "cache_clear", None)) and callable(getattr(obj, "cache_info", None)):
+            if callable(getattr(obj, "cache_clear", None)) and callable(
+                getattr(obj, "cache_info", None)
+            ):
                 found.append(obj)
     return found
 

@@ -14,6 +14,7 @@ chooses N (default 1); ``WINGOPT_THREADS=0`` leaves the pools alone.  Scripts
 that run many solves in parallel processes do the same: ``with limit_threads():``
 in each worker, or :func:`limited` on its entry function.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -104,7 +105,7 @@ def limit_threads(n: int | None = None):
     n = thread_count(n)
     if n == 0:
         return contextlib.nullcontext()
-    if not casadi.has_nlpsol("ipopt"):       # loads the IPOPT plugin, and with it CasADi's OpenBLAS
+    if not casadi.has_nlpsol("ipopt"):  # loads the IPOPT plugin, and with it CasADi's OpenBLAS
         log.debug("no IPOPT plugin: CasADi's OpenBLAS pool is not limited")
     return threadpoolctl.threadpool_limits(limits=n)
 

@@ -50,6 +50,7 @@ Modules
 (dask), :mod:`~wingopt.batch.result` (:class:`BatchResult`), :mod:`~wingopt.batch.run`
 (:func:`infer_many`) and :mod:`~wingopt.batch.qc` (the QC figures).
 """
+
 from __future__ import annotations
 
 from .cluster import start_cluster
@@ -66,6 +67,17 @@ from .params import (
 from .result import BatchResult, read_batch
 from .run import infer_many
 
-__all__ = ["BatchParams", "BatchResult", "JUNCTION_COLUMNS", "expand_inputs", "run_job", "infer_many",
-           "read_batch", "start_cluster", "THREAD_ENV", "WING_COLUMNS", "IMAGE_SUFFIXES",
-           "CONTOUR_SUFFIXES"]
+__all__ = [
+    "BatchParams",
+    "BatchResult",
+    "JUNCTION_COLUMNS",
+    "expand_inputs",
+    "run_job",
+    "infer_many",
+    "read_batch",
+    "start_cluster",
+    "THREAD_ENV",
+    "WING_COLUMNS",
+    "IMAGE_SUFFIXES",
+    "CONTOUR_SUFFIXES",
+]

@@ -4,6 +4,7 @@
 BLAS pinned to one thread (:data:`~wingopt.batch.THREAD_ENV`); :func:`run_jobs` hands the
 jobs to it, largest files first, and turns a worker that died into an ``ERROR`` row.
 """
+
 from __future__ import annotations
 
 import logging
@@ -39,11 +40,21 @@ def start_cluster(workers: int):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     import dask
     from dask.distributed import Client, LocalCluster
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": dict(THREAD_ENV),
-                          "distributed.worker.daemon": False}):
-        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                               env=dict(THREAD_ENV), dashboard_address=None,
-                               silence_logs=logging.ERROR)
+
+    with dask.config.set(
+        {
+            "distributed.nanny.pre-spawn-environ": dict(THREAD_ENV),
+            "distributed.worker.daemon": False,
+        }
+    ):
+        cluster = LocalCluster(
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            env=dict(THREAD_ENV),
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
         client = Client(cluster)
     return client, cluster
 
@@ -56,8 +67,13 @@ def _cost(job) -> float:
 
 
 def _progress(total, progress):
-    return tqdm(total=total, desc="wingopt batch", unit="wing",
-                disable=(None if progress is None else not progress), dynamic_ncols=True)
+    return tqdm(
+        total=total,
+        desc="wingopt batch",
+        unit="wing",
+        disable=(None if progress is None else not progress),
+        dynamic_ncols=True,
+    )
 
 
 def run_jobs(todo, pdict, client, progress, on_result):
@@ -74,6 +90,7 @@ def run_jobs(todo, pdict, client, progress, on_result):
                 bar.update(1)
             return
         from dask.distributed import as_completed
+
         # largest files first (longest-processing-time order): a big image left for last
         # would keep one worker busy while the others idle
         todo = sorted(todo, key=_cost, reverse=True)
@@ -82,7 +99,7 @@ def run_jobs(todo, pdict, client, progress, on_result):
         for fut in as_completed(futures):
             try:
                 res = fut.result()
-            except Exception as exc:          # a worker died: the wing becomes an ERROR row
+            except Exception as exc:  # a worker died: the wing becomes an ERROR row
                 job = index[fut.key]
                 row = base_row(job)
                 row.update(status="ERROR", message=f"{type(exc).__name__}: {exc}", worker=None)

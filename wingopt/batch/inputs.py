@@ -5,6 +5,7 @@ A job is a plain dict (paths, arrays, a TPS record) that a worker process can re
 ``fingerprint`` says whether a stored result still belongs to it: the SHA-256 of the file's
 bytes (and of the image a TPS record names), with the scale and a reading error.
 """
+
 from __future__ import annotations
 
 import glob as _glob
@@ -53,8 +54,13 @@ def _image_for_record(rec, folder: str, images: list[str]):
     m = re.search(r"(\d+)$", stem)
     if not m:
         return None
-    hits = [p for p in images
-            if re.search(r"(?<!\d)0*" + str(int(m.group(1))) + r"$", os.path.splitext(os.path.basename(p))[0])]
+    hits = [
+        p
+        for p in images
+        if re.search(
+            r"(?<!\d)0*" + str(int(m.group(1))) + r"$", os.path.splitext(os.path.basename(p))[0]
+        )
+    ]
     return hits[0] if len(hits) == 1 else None
 
 
@@ -64,34 +70,67 @@ def _tps_jobs(path: str, label: str) -> list[dict]:
     except (ValueError, OSError) as exc:
         return [_job(label, path, "tps", error=str(exc))]
     folder = os.path.dirname(path)
-    images = sorted(os.path.join(folder, f) for f in os.listdir(folder or ".")
-                    if kind_of(f) == "image")
+    images = sorted(
+        os.path.join(folder, f) for f in os.listdir(folder or ".") if kind_of(f) == "image"
+    )
     jobs = []
     for rec in recs:
         name = f"{label}#{rec.index + 1}"
         base = dict(record=rec.index + 1, id=rec.id, scale=rec.scale)
         if rec.curves:
-            jobs.append(_job(name, path, "tps_curve", curve=np.asarray(rec.curves[0], float),
-                             tps_record=rec, **base))
+            jobs.append(
+                _job(
+                    name,
+                    path,
+                    "tps_curve",
+                    curve=np.asarray(rec.curves[0], float),
+                    tps_record=rec,
+                    **base,
+                )
+            )
             continue
         img = _image_for_record(rec, folder, images)
         if img is None:
-            jobs.append(_job(name, path, "tps_image", image=rec.image, **base,
-                             error=(f"image not found: the record has no CURVES and its IMAGE="
-                                    f"{rec.image} is not next to {os.path.basename(path)}"
-                                    if rec.image else "the record has neither CURVES nor IMAGE=")))
+            jobs.append(
+                _job(
+                    name,
+                    path,
+                    "tps_image",
+                    image=rec.image,
+                    **base,
+                    error=(
+                        f"image not found: the record has no CURVES and its IMAGE="
+                        f"{rec.image} is not next to {os.path.basename(path)}"
+                        if rec.image
+                        else "the record has neither CURVES nor IMAGE="
+                    ),
+                )
+            )
         else:
             jobs.append(_job(name, path, "tps_image", image=img, tps_record=rec, **base))
     return jobs
 
 
 def _job(file, path, kind, **kw) -> dict:
-    job = dict(file=file, path=os.path.abspath(path), kind=kind, record=None, id=None,
-               image=None, scale=None, curve=None, tps_record=None, error=None)
+    job = dict(
+        file=file,
+        path=os.path.abspath(path),
+        kind=kind,
+        record=None,
+        id=None,
+        image=None,
+        scale=None,
+        curve=None,
+        tps_record=None,
+        error=None,
+    )
     job.update(kw)
-    if job["id"] is None:         # a TPS record's ID=, else the file's stem (or the record number)
-        job["id"] = (os.path.splitext(os.path.basename(path))[0] if job["record"] is None
-                     else str(job["record"]))
+    if job["id"] is None:  # a TPS record's ID=, else the file's stem (or the record number)
+        job["id"] = (
+            os.path.splitext(os.path.basename(path))[0]
+            if job["record"] is None
+            else str(job["record"])
+        )
     # the resume key: the absolute path (and record), whatever the row's display name
     job["key"] = job["path"] + ("" if job["record"] is None else f"#{job['record']}")
     job["fingerprint"] = fingerprint(job)
@@ -168,7 +207,7 @@ def expand_inputs(inputs, *, tps=None) -> list[dict]:
     """
     if isinstance(inputs, (str, os.PathLike)):
         inputs = [inputs]
-    found: list[tuple[str, bool]] = []          # (path, explicit); explicit TPS files expand
+    found: list[tuple[str, bool]] = []  # (path, explicit); explicit TPS files expand
     missing: list[str] = []
     for item in inputs:
         item = os.fspath(item)
@@ -204,8 +243,15 @@ def expand_inputs(inputs, *, tps=None) -> list[dict]:
         if kind == "tps":
             jobs += _tps_jobs(a, label)
         elif kind == "unknown":
-            jobs.append(_job(label, a, kind, error=f"unsupported file type {os.path.splitext(a)[1]!r} "
-                             f"(images {IMAGE_SUFFIXES}, contours {CONTOUR_SUFFIXES}, TPS .tps)"))
+            jobs.append(
+                _job(
+                    label,
+                    a,
+                    kind,
+                    error=f"unsupported file type {os.path.splitext(a)[1]!r} "
+                    f"(images {IMAGE_SUFFIXES}, contours {CONTOUR_SUFFIXES}, TPS .tps)",
+                )
+            )
         else:
             scale = None
             if records is not None and kind == "image":
@@ -214,6 +260,7 @@ def expand_inputs(inputs, *, tps=None) -> list[dict]:
                 except ValueError:
                     pass
             jobs.append(_job(label, a, kind, image=a if kind == "image" else None, scale=scale))
-    jobs += [_job(m, m, "missing", error=f"no such file, folder or glob match: {m!r}")
-             for m in missing]
+    jobs += [
+        _job(m, m, "missing", error=f"no such file, folder or glob match: {m!r}") for m in missing
+    ]
     return jobs

@@ -5,6 +5,7 @@ Isolation: ``ValueError``/``TypeError`` make a row with status ``INVALID_INPUT``
 (``NO_WING_FOUND`` for an image with no wing-like object), any other exception a row with
 ``ERROR`` and the exception text; a failed fit keeps the fit's own status.
 """
+
 from __future__ import annotations
 
 import os
@@ -35,10 +36,17 @@ MARGIN_KEEP = 400
 def base_row(job) -> dict:
     """The wings-table row of a job before it runs: its names, a failure, this worker."""
     row = {c: None for c in WING_COLUMNS}
-    row.update(file=job["file"], key=job["key"], id=job.get("id"), kind=job["kind"],
-               record=job.get("record"),
-               image=None if job.get("image") is None else os.path.basename(str(job["image"])),
-               scale=job.get("scale"), success=False, worker=f"{os.uname().nodename}:{os.getpid()}")
+    row.update(
+        file=job["file"],
+        key=job["key"],
+        id=job.get("id"),
+        kind=job["kind"],
+        record=job.get("record"),
+        image=None if job.get("image") is None else os.path.basename(str(job["image"])),
+        scale=job.get("scale"),
+        success=False,
+        worker=f"{os.uname().nodename}:{os.getpid()}",
+    )
     return row
 
 
@@ -50,8 +58,14 @@ def _load(job, params: BatchParams):
     if kind == "tps_curve":
         pts = np.asarray(job["curve"], float)
         if pts.ndim != 2 or pts.shape[0] < 10:
-            raise ValueError(f"curve: the TPS curve has {pts.shape[0]} points; a margin needs at least 10")
-        return pts, {"kind": "tps_curve", "rule": "TPS curve", "curvature": curvature_content(pts)}, True
+            raise ValueError(
+                f"curve: the TPS curve has {pts.shape[0]} points; a margin needs at least 10"
+            )
+        return (
+            pts,
+            {"kind": "tps_curve", "rule": "TPS curve", "curvature": curvature_content(pts)},
+            True,
+        )
     if kind == "tps_image":
         hinge = LandmarkHinge([job["tps_record"]], params.landmarks)
         pts, info = load_margin(job["image"], hinge, mask_method=params.mask)
@@ -133,10 +147,22 @@ def run_job(job: dict, params) -> dict:
         out = p.pop("out", None)
         params = BatchParams(**p)
     row = base_row(job)
-    res = {"row": row, "kappa": None, "band_lo": None, "band_hi": None, "identified": None, "margin": None,
-           "rebuilt": None, "out_margin": None, "out_rebuilt": None, "hinge": None,
-           "image_shape": None, "outline": None, "junctions": None,
-           "fingerprint": job.get("fingerprint")}
+    res = {
+        "row": row,
+        "kappa": None,
+        "band_lo": None,
+        "band_hi": None,
+        "identified": None,
+        "margin": None,
+        "rebuilt": None,
+        "out_margin": None,
+        "out_rebuilt": None,
+        "hinge": None,
+        "image_shape": None,
+        "outline": None,
+        "junctions": None,
+        "fingerprint": job.get("fingerprint"),
+    }
     info, est = {}, None
     try:
         pts, info, y_up = _load(job, params)
@@ -148,15 +174,30 @@ def run_job(job: dict, params) -> dict:
         row["hinge_rule"] = info.get("rule", "given points")
         row["length_units"] = "px" if job["kind"] != "csv" else "input"
         floor = IMAGE_MIN_WIDTH if info.get("kind") == "image" else 0.0
-        est = infer_stiffness(pts, pressure=params.pressure, method=params.method,
-                              smoothing=_smoothing(params.smoothing), band=params.band,
-                              min_width=floor, max_rebuild_error=params.max_rebuild_error)
+        est = infer_stiffness(
+            pts,
+            pressure=params.pressure,
+            method=params.method,
+            smoothing=_smoothing(params.smoothing),
+            band=params.band,
+            min_width=floor,
+            max_rebuild_error=params.max_rebuild_error,
+        )
         est = with_frame_check(est, info)
-        row.update(success=bool(est.success), status=est.status.name, message=est.message,
-                   rebuild_error=float(est.rebuild_error), equilibrium_error=float(est.equilibrium_error),
-                   length=float(est.length), chord=float(est.chord), branch=est.branch,
-                   stable=est.stable, method=est.method, band_kind=est.band_kind,
-                   fit_time=float(est.wall_time))
+        row.update(
+            success=bool(est.success),
+            status=est.status.name,
+            message=est.message,
+            rebuild_error=float(est.rebuild_error),
+            equilibrium_error=float(est.equilibrium_error),
+            length=float(est.length),
+            chord=float(est.chord),
+            branch=est.branch,
+            stable=est.stable,
+            method=est.method,
+            band_kind=est.band_kind,
+            fit_time=float(est.wall_time),
+        )
         if est.identified is not None:
             row["identified_fraction"] = float(np.mean(est.identified))
         scale = job.get("scale") if job.get("scale") is not None else params.scale
@@ -194,13 +235,13 @@ def run_job(job: dict, params) -> dict:
     except (ValueError, TypeError) as exc:
         status = "NO_WING_FOUND" if isinstance(exc, NoWingFound) else "INVALID_INPUT"
         row.update(success=False, status=status, message=str(exc) or type(exc).__name__)
-    except Exception as exc:        # isolation: one bad wing never stops the batch
+    except Exception as exc:  # isolation: one bad wing never stops the batch
         row.update(success=False, status="ERROR", message=f"{type(exc).__name__}: {exc}")
     if out is not None and params.qc:
         try:
             path = qc_figure(out, res, info.get("image"), est)
             row["qc"] = os.path.relpath(path, out)
-        except Exception as exc:     # a figure must not lose the row
+        except Exception as exc:  # a figure must not lose the row
             row["qc"] = None
             row["message"] = f"{row['message']} (QC figure failed: {type(exc).__name__}: {exc})"
     row["time"] = time.perf_counter() - t0

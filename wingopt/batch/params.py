@@ -1,4 +1,5 @@
 """What a batch's results depend on: :class:`BatchParams`, the input kinds and the table columns."""
+
 from __future__ import annotations
 
 import os
@@ -8,23 +9,61 @@ from wingopt.inverse.infer import parse_band
 from wingopt.inverse.junctions import parse_numbers
 from wingopt.io.morphometrics import MIRROR_MODES
 
-__all__ = ["BatchParams", "IMAGE_SUFFIXES", "CONTOUR_SUFFIXES", "TPS_SUFFIXES", "THREAD_ENV",
-           "WING_COLUMNS", "JUNCTION_COLUMNS"]
+__all__ = [
+    "BatchParams",
+    "IMAGE_SUFFIXES",
+    "CONTOUR_SUFFIXES",
+    "TPS_SUFFIXES",
+    "THREAD_ENV",
+    "WING_COLUMNS",
+    "JUNCTION_COLUMNS",
+]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
 CONTOUR_SUFFIXES = (".csv", ".txt")
 TPS_SUFFIXES = (".tps",)
 
 #: One BLAS/OpenMP thread per worker process: set before numpy is imported there.
-THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "MPLBACKEND": "Agg"}
+THREAD_ENV = {
+    "OPENBLAS_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "MPLBACKEND": "Agg",
+}
 
 #: The wings table, in this column order.
 WING_COLUMNS = [
-    "file", "id", "kind", "image", "record", "success", "status", "message",
-    "rebuild_error", "equilibrium_error", "length", "length_units", "scale", "length_physical",
-    "chord", "hinge_rule", "pressure_lo", "pressure_hi", "side", "mirrored", "branch", "stable",
-    "method", "band_kind", "identified_fraction", "kappa_min", "kappa_max", "fit_time", "time", "qc", "worker",
+    "file",
+    "id",
+    "kind",
+    "image",
+    "record",
+    "success",
+    "status",
+    "message",
+    "rebuild_error",
+    "equilibrium_error",
+    "length",
+    "length_units",
+    "scale",
+    "length_physical",
+    "chord",
+    "hinge_rule",
+    "pressure_lo",
+    "pressure_hi",
+    "side",
+    "mirrored",
+    "branch",
+    "stable",
+    "method",
+    "band_kind",
+    "identified_fraction",
+    "kappa_min",
+    "kappa_max",
+    "fit_time",
+    "time",
+    "qc",
+    "worker",
 ]
 
 #: The long junctions table (``junctions.csv`` with ``junctions=``), in this column order.
@@ -78,9 +117,13 @@ class BatchParams:
             object.__setattr__(self, "tps", os.path.abspath(os.fspath(self.tps)))
         if self.junctions is not None:
             object.__setattr__(self, "junctions", parse_numbers(self.junctions, name="junctions"))
-        if parse_band(self.band)[0] == "envelope" and self.method != "shape":   # fails here, not in every wing
-            raise ValueError(f"band='envelope' bounds the shape fit of method 'shape'; method {self.method!r} "
-                             "has no envelope (use band='bootstrap')")
+        if (
+            parse_band(self.band)[0] == "envelope" and self.method != "shape"
+        ):  # fails here, not in every wing
+            raise ValueError(
+                f"band='envelope' bounds the shape fit of method 'shape'; method {self.method!r} "
+                "has no envelope (use band='bootstrap')"
+            )
         if self.scale is not None and not float(self.scale) > 0:
             raise ValueError(f"scale must be > 0 (units per pixel), got {self.scale!r}")
 

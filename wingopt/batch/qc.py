@@ -3,6 +3,7 @@
 Both use matplotlib's object API (``Figure`` + Agg canvas: no pyplot state, safe in
 dask workers).  A failed wing's figure title starts with ``FAILED: <STATUS>: <reason>``.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -141,8 +142,14 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
         ax.imshow(t, cmap="gray", extent=extent, interpolation="nearest")
     if res.get("outline") is not None:
         o = res["outline"]
-        ax.plot(np.r_[o[:, 0], o[:1, 0]], np.r_[o[:, 1], o[:1, 1]], "-", color="tab:orange", lw=0.7,
-                label="outline")
+        ax.plot(
+            np.r_[o[:, 0], o[:1, 0]],
+            np.r_[o[:, 1], o[:1, 1]],
+            "-",
+            color="tab:orange",
+            lw=0.7,
+            label="outline",
+        )
     m = res.get("margin")
     if m is not None:
         ax.plot(m[:, 0], m[:, 1], "-", color="tab:red", lw=1.6, alpha=0.8, label="margin")
@@ -153,16 +160,23 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
         r = res["rebuilt"]
         ax.plot(r[:, 0], r[:, 1], "-", color="tab:blue", lw=1.0, label="rebuilt")
     ax.set_aspect("equal")
-    if extent is not None:          # the image's frame, nothing outside it
+    if extent is not None:  # the image's frame, nothing outside it
         ax.set_xlim(extent[0], extent[1])
         ax.set_ylim(extent[2], extent[3])
     if image is None and row.get("kind") == "image":
         ax.invert_yaxis()
     ax.set_xticks([])
     ax.set_yticks([])
-    if m is not None:               # under the picture: inside, it would cover the wing
-        ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, frameon=False,
-                  handlelength=1.5, columnspacing=1.2)
+    if m is not None:  # under the picture: inside, it would cover the wing
+        ax.legend(
+            fontsize=7.5,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.01),
+            ncol=3,
+            frameon=False,
+            handlelength=1.5,
+            columnspacing=1.2,
+        )
     elif image is None:
         ax.text(0.5, 0.5, "no margin", ha="center", va="center", transform=ax.transAxes, fontsize=9)
     k = res.get("kappa")
@@ -173,8 +187,9 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
             draw_envelope(ak, env, label=False, estimate=False)
             ak.set_yscale("log")
         elif res.get("band_lo") is not None:
-            ak.fill_between(s, res["band_lo"], res["band_hi"], color="tab:orange", alpha=0.3,
-                            label="band")
+            ak.fill_between(
+                s, res["band_lo"], res["band_hi"], color="tab:orange", alpha=0.3, label="band"
+            )
         ak.plot(s, k, color="tab:blue" if row.get("success") else "tab:red")
         if log_axis(k):
             ak.set_yscale("log")
@@ -186,12 +201,22 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
     ok = bool(row.get("success"))
     extra = ""
     if row.get("pressure_hi") is not None:
-        extra = f"; kappa >= 0 for p|r(L)|/F in [{row['pressure_lo']:.3g}, {row['pressure_hi']:.3g}]"
-    where = (f"{row['file']} ({row.get('hinge_rule') or '-'}"
-             f"{', ' + str(row['side']) + (' -> mirrored' if row.get('mirrored') else '') if row.get('side') else ''})"
-             f"{extra}")
-    fig.suptitle(_wrap(verdict(row), 120) + "\n" + _wrap(where, 120, 2), fontsize=8, color="k" if ok else "tab:red",
-                 x=0.02, ha="left", y=0.99)
+        extra = (
+            f"; kappa >= 0 for p|r(L)|/F in [{row['pressure_lo']:.3g}, {row['pressure_hi']:.3g}]"
+        )
+    where = (
+        f"{row['file']} ({row.get('hinge_rule') or '-'}"
+        f"{', ' + str(row['side']) + (' -> mirrored' if row.get('mirrored') else '') if row.get('side') else ''})"
+        f"{extra}"
+    )
+    fig.suptitle(
+        _wrap(verdict(row), 120) + "\n" + _wrap(where, 120, 2),
+        fontsize=8,
+        color="k" if ok else "tab:red",
+        x=0.02,
+        ha="left",
+        y=0.99,
+    )
     fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
     return path
 
@@ -220,17 +245,22 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
     rows = [r["row"] for r in ordered]
     n, nok = len(rows), sum(bool(r.get("success")) for r in rows)
     fails = [r for r in rows if not r.get("success")]
-    order = [i for i, r in enumerate(rows) if not r.get("success")] + \
-            [i for i, r in enumerate(rows) if r.get("success")]
+    order = [i for i, r in enumerate(rows) if not r.get("success")] + [
+        i for i, r in enumerate(rows) if r.get("success")
+    ]
     shown = sorted(order[:max_panels]) if n > max_panels else list(range(n))
     cols = 8
     nrow = max(1, int(np.ceil(len(shown) / cols)))
-    head, cell = 3.4, 1.45                      # inches: kappa/summary strip, contact-sheet row
+    head, cell = 3.4, 1.45  # inches: kappa/summary strip, contact-sheet row
     H = head + cell * nrow + 0.2
     fig = _figure(12, H, dpi)
-    top = (cell * nrow + 0.2) / H               # figure fraction where the contact sheet ends
+    top = (cell * nrow + 0.2) / H  # figure fraction where the contact sheet ends
     ak = fig.add_axes([0.07, top + 0.75 / H, 0.42, (head - 1.25) / H])
-    ks = [np.asarray(r["kappa"]) for r in ordered if r.get("kappa") is not None and r["row"].get("success")]
+    ks = [
+        np.asarray(r["kappa"])
+        for r in ordered
+        if r.get("kappa") is not None and r["row"].get("success")
+    ]
     if ks:
         K = np.vstack(ks)
         s = np.linspace(0, 1, K.shape[1])
@@ -249,30 +279,56 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
     counts = {}
     for r in rows:
         counts[r.get("status")] = counts.get(r.get("status"), 0) + 1
-    lines = [f"{nok} of {n} wings succeeded" + (f"; {len(fails)} FAILED" if fails else ""),
-             "status: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items(), key=lambda kv: str(kv[0])))]
+    lines = [
+        f"{nok} of {n} wings succeeded" + (f"; {len(fails)} FAILED" if fails else ""),
+        "status: "
+        + ", ".join(f"{k} {v}" for k, v in sorted(counts.items(), key=lambda kv: str(kv[0]))),
+    ]
     if params is not None:
-        lines.append(f"method {params.method}, pressure {params.pressure}, max rebuild "
-                     f"{params.max_rebuild_error}, mirror {params.mirror}")
+        lines.append(
+            f"method {params.method}, pressure {params.pressure}, max rebuild "
+            f"{params.max_rebuild_error}, mirror {params.mirror}"
+        )
     lines.append("")
-    for r in fails[:5]:             # up to three lines of 64 characters each: what fits the panel
-        lines += _wrap(f"FAILED {os.path.basename(str(r['file']))}: {r.get('status')}: {r.get('message')}",
-                       64, 3).split("\n")
+    for r in fails[:5]:  # up to three lines of 64 characters each: what fits the panel
+        lines += _wrap(
+            f"FAILED {os.path.basename(str(r['file']))}: {r.get('status')}: {r.get('message')}",
+            64,
+            3,
+        ).split("\n")
     if len(fails) > 5:
         lines.append(f"... and {len(fails) - 5} more (wings.csv)")
-    at.text(0, 1, "\n".join(lines), va="top", ha="left", fontsize=8.5, family="monospace",
-            color="k", transform=at.transAxes)
+    at.text(
+        0,
+        1,
+        "\n".join(lines),
+        va="top",
+        ha="left",
+        fontsize=8.5,
+        family="monospace",
+        color="k",
+        transform=at.transAxes,
+    )
     h = cell / H
     for j, i in enumerate(shown):
         r, row = ordered[i], rows[i]
-        a = fig.add_axes([0.005 + (j % cols) / cols, top - (j // cols + 1) * h,
-                          1 / cols - 0.01, h - 0.35 / H])
+        a = fig.add_axes(
+            [0.005 + (j % cols) / cols, top - (j // cols + 1) * h, 1 / cols - 0.01, h - 0.35 / H]
+        )
         m = r.get("margin")
         if m is not None:
             a.plot(m[:, 0], m[:, 1], "-", color="tab:red", lw=1.2)
         else:
-            a.text(0.5, 0.5, "no margin", ha="center", va="center", transform=a.transAxes, fontsize=7.5,
-                   color="0.4")
+            a.text(
+                0.5,
+                0.5,
+                "no margin",
+                ha="center",
+                va="center",
+                transform=a.transAxes,
+                fontsize=7.5,
+                color="0.4",
+            )
         if r.get("rebuilt") is not None:
             rb = r["rebuilt"]
             a.plot(rb[:, 0], rb[:, 1], "-", color="tab:blue", lw=0.8)
@@ -284,14 +340,22 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         ok = bool(row.get("success"))
         label = os.path.basename(str(row["file"]))
         label = label if len(label) <= 22 else "..." + label[-19:]
-        a.set_title(label + ("" if ok else f"\nFAILED: {row.get('status')}"), fontsize=7.5,
-                    color="k" if ok else "tab:red")
+        a.set_title(
+            label + ("" if ok else f"\nFAILED: {row.get('status')}"),
+            fontsize=7.5,
+            color="k" if ok else "tab:red",
+        )
         if not ok:
             for sp in a.spines.values():
                 sp.set_color("tab:red")
     if n > len(shown):
-        fig.text(0.5, 0.002, f"contact sheet: {len(shown)} of {n} wings (all failures first)",
-                 ha="center", fontsize=8)
+        fig.text(
+            0.5,
+            0.002,
+            f"contact sheet: {len(shown)} of {n} wings (all failures first)",
+            ha="center",
+            fontsize=8,
+        )
     fig.suptitle(f"wingopt batch: {nok}/{n} wings succeeded", fontsize=12, y=0.995)
     fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
     return path

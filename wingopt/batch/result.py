@@ -2,6 +2,7 @@
 batch's own status), built from the wings' results (:func:`tables`) or read back from a
 batch folder (:func:`read_batch`).  The tables need the optional pandas.
 """
+
 from __future__ import annotations
 
 import os
@@ -76,8 +77,16 @@ class BatchResult:
         return int((~self.wings["success"].astype(bool)).sum())
 
     @classmethod
-    def of(cls, wings, kappa, junctions=None, *, out=None, skipped: int = 0,
-           wall_time: float = float("nan")) -> BatchResult:
+    def of(
+        cls,
+        wings,
+        kappa,
+        junctions=None,
+        *,
+        out=None,
+        skipped: int = 0,
+        wall_time: float = float("nan"),
+    ) -> BatchResult:
         """The result of these tables, judged from the wings table's own ``success`` column."""
         n = len(wings)
         ok = wings["success"].astype(bool)
@@ -90,24 +99,36 @@ class BatchResult:
         else:
             message = f"all {n} wings succeeded{note}"
         success = failed == 0 and n > 0
-        return cls(wings, kappa, junctions, out, int(skipped), success,
-                   Status.SUCCESS if success else Status.ITEMS_FAILED, message, float(wall_time))
+        return cls(
+            wings,
+            kappa,
+            junctions,
+            out,
+            int(skipped),
+            success,
+            Status.SUCCESS if success else Status.ITEMS_FAILED,
+            message,
+            float(wall_time),
+        )
 
 
 def junction_table(ordered):
     """The long junctions table (:data:`~wingopt.batch.JUNCTION_COLUMNS`) of the wings' results."""
     import pandas as pd
+
     rows = []
     for r in ordered:
-        for n, s, d, sk in (r.get("junctions") if r.get("junctions") is not None else ()):
-            rows.append((r["row"]["file"], int(n), float(s), float(d), float(sk),
-                         bool(r["row"]["success"])))
+        for n, s, d, sk in r.get("junctions") if r.get("junctions") is not None else ():
+            rows.append(
+                (r["row"]["file"], int(n), float(s), float(d), float(sk), bool(r["row"]["success"]))
+            )
     return pd.DataFrame(rows, columns=JUNCTION_COLUMNS)
 
 
 def tables(ordered, params: BatchParams):
     """The wings table and the long kappa table of the wings' results, in their order."""
     import pandas as pd
+
     rows = [{c: r["row"].get(c) for c in WING_COLUMNS} for r in ordered]
     wings = pd.DataFrame(rows, columns=WING_COLUMNS)
     wings["success"] = wings["success"].astype(bool)
@@ -120,7 +141,7 @@ def tables(ordered, params: BatchParams):
         row = r["row"]
         d = {"file": row["file"], "s": grid, "kappa": np.asarray(k, float)}
         nan = np.full(grid.shape, np.nan)
-        for c in ("band_lo", "band_hi", "identified"):      # NaN without a band (and in older records)
+        for c in ("band_lo", "band_hi", "identified"):  # NaN without a band (and in older records)
             d[c] = nan if r.get(c) is None else np.asarray(r[c], float)
         L = row.get("length")
         d["kappa_input"] = d["kappa"] * (L**2 if L is not None else np.nan)
@@ -130,10 +151,22 @@ def tables(ordered, params: BatchParams):
         parts.append(pd.DataFrame(d))
     cols = ["file", "s", "kappa", "band_lo", "band_hi", "identified", "kappa_input", "success"]
     kappa = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
-    front = [c for c in ("file", "s", "kappa", "band_lo", "band_hi", "identified", "kappa_input",
-                         "kappa_physical", "success") if c in kappa.columns]
+    front = [
+        c
+        for c in (
+            "file",
+            "s",
+            "kappa",
+            "band_lo",
+            "band_hi",
+            "identified",
+            "kappa_input",
+            "kappa_physical",
+            "success",
+        )
+        if c in kappa.columns
+    ]
     return wings, kappa[front]
-
 
 
 def read_batch(out) -> BatchResult:
@@ -153,10 +186,10 @@ def read_batch(out) -> BatchResult:
     (['INVALID_INPUT'], 1, '1 of 1 wings failed (INVALID_INPUT 1) (1 from an earlier run)')
     """
     import pandas as pd
+
     out = os.path.abspath(os.fspath(out))
     wings = pd.read_csv(os.path.join(out, "wings.csv"))
     kappa = pd.read_csv(os.path.join(out, "kappa.csv"))
     path = os.path.join(out, "junctions.csv")
     junc = pd.read_csv(path) if os.path.isfile(path) else None
     return BatchResult.of(wings, kappa, junc, out=out, skipped=len(wings))
-

@@ -1,6 +1,7 @@
 """The batch's entry point, :func:`infer_many`: expand the inputs, take the unchanged wings
 from an earlier run, run the others (here or on dask workers), write the tables and figures.
 """
+
 from __future__ import annotations
 
 import logging
@@ -19,9 +20,19 @@ __all__ = ["infer_many"]
 log = logging.getLogger(__name__)
 
 
-def infer_many(inputs, client=None, *, out=None, workers: int | None = None, scheduler=None,
-               params: BatchParams | None = None, restart: bool = False, progress=None,
-               overview: bool = True, **kwargs):
+def infer_many(
+    inputs,
+    client=None,
+    *,
+    out=None,
+    workers: int | None = None,
+    scheduler=None,
+    params: BatchParams | None = None,
+    restart: bool = False,
+    progress=None,
+    overview: bool = True,
+    **kwargs,
+):
     """Infer kappa(s) for many wings; returns their tables (:class:`BatchResult`).
 
     Parameters
@@ -97,6 +108,7 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
     try:
         if todo and client is None and scheduler is not None:
             from dask.distributed import Client
+
             client = own = Client(scheduler)
         elif todo and client is None and workers is not None and int(workers) > 1:
             client, cluster = start_cluster(int(workers))
@@ -120,6 +132,8 @@ def infer_many(inputs, client=None, *, out=None, workers: int | None = None, sch
         if overview:
             try:
                 overview_figure(os.path.join(out, "overview.png"), ordered, params)
-            except Exception as exc:      # pragma: no cover - the tables are written already
+            except Exception as exc:  # pragma: no cover - the tables are written already
                 log.warning("overview figure failed: %s: %s", type(exc).__name__, exc)
-    return BatchResult.of(wings, kappa, junc, out=out, skipped=skipped, wall_time=time.perf_counter() - t0)
+    return BatchResult.of(
+        wings, kappa, junc, out=out, skipped=skipped, wall_time=time.perf_counter() - t0
+    )

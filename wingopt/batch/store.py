@@ -5,6 +5,7 @@ Each record (``out/records/<key>.json``, strict JSON) holds the wing's row and a
 job's fingerprint (:func:`~wingopt.batch.inputs.fingerprint`): :func:`load_record` returns it
 only while the input is unchanged, so a changed, replaced or new file runs again.
 """
+
 from __future__ import annotations
 
 import json
@@ -20,7 +21,14 @@ from wingopt.io.tps import write_tps
 from .params import BatchParams
 from .qc import safe_name
 
-__all__ = ["store_record", "load_record", "check_params", "write_rebuilt_tps", "RECORDS", "PARAMS_FILE"]
+__all__ = [
+    "store_record",
+    "load_record",
+    "check_params",
+    "write_rebuilt_tps",
+    "RECORDS",
+    "PARAMS_FILE",
+]
 
 #: The records' folder in ``out``, and the parameters' file.
 RECORDS = "records"
@@ -89,11 +97,13 @@ def load_record(out, job):
     except (OSError, ValueError):
         return None
     if d.get("fingerprint") != job.get("fingerprint"):
-        return None                               # the input changed (or an older record): rerun
+        return None  # the input changed (or an older record): rerun
     res = {k: _dejson(k, v) for k, v in d.items()}
-    res["row"] = {k: (float(v) if isinstance(v, str) and v in ("nan", "inf", "-inf") else v)
-                  for k, v in d["row"].items()}
-    res["row"]["file"] = job["file"]          # the display name of this run
+    res["row"] = {
+        k: (float(v) if isinstance(v, str) and v in ("nan", "inf", "-inf") else v)
+        for k, v in d["row"].items()
+    }
+    res["row"]["file"] = job["file"]  # the display name of this run
     return res
 
 
@@ -108,14 +118,17 @@ def check_params(out, params: BatchParams, restart: bool) -> None:
         diff = sorted(k for k in set(want) | set(have) if have.get(k) != want.get(k))
         if diff:
             shown = ", ".join(f"{k}: {have.get(k)!r} -> {want.get(k)!r}" for k in diff)
-            raise ValueError(f"out: {out!r} holds a batch run with other parameters ({shown}); "
-                             "use another folder, or restart (--restart, restart=True) to discard it")
+            raise ValueError(
+                f"out: {out!r} holds a batch run with other parameters ({shown}); "
+                "use another folder, or restart (--restart, restart=True) to discard it"
+            )
     if restart and os.path.isdir(os.path.join(out, RECORDS)):
         shutil.rmtree(os.path.join(out, RECORDS))
     os.makedirs(out, exist_ok=True)
     with open(path, "w", encoding="utf-8") as fh:
-        json.dump(_json.jsonable({"params": want, "wingopt": __version__}), fh, indent=2,
-                  allow_nan=False)
+        json.dump(
+            _json.jsonable({"params": want, "wingopt": __version__}), fh, indent=2, allow_nan=False
+        )
 
 
 def write_rebuilt_tps(out, ordered, params: BatchParams) -> None:
@@ -125,11 +138,21 @@ def write_rebuilt_tps(out, ordered, params: BatchParams) -> None:
         row = r["row"]
         if r.get("out_rebuilt") is None or not row.get("success"):
             continue
-        extra = {"COMMENT": f"wingopt rebuilt margin of {row['file']}; side={row['side']}; "
-                            f"mirrored={'yes' if row['mirrored'] else 'no'}"}
-        recs.append(margin_record(len(recs), r["out_rebuilt"], id=row["file"],
-                                  image=row.get("image"), scale=row.get("scale"),
-                                  points=params.curve_points, extra=extra))
+        extra = {
+            "COMMENT": f"wingopt rebuilt margin of {row['file']}; side={row['side']}; "
+            f"mirrored={'yes' if row['mirrored'] else 'no'}"
+        }
+        recs.append(
+            margin_record(
+                len(recs),
+                r["out_rebuilt"],
+                id=row["file"],
+                image=row.get("image"),
+                scale=row.get("scale"),
+                points=params.curve_points,
+                extra=extra,
+            )
+        )
     path = os.path.join(out, "rebuilt.tps")
     if recs:
         write_tps(path, recs)

@@ -4,6 +4,7 @@ layer prints.
 :func:`main` is the ``wingopt`` console script; :func:`problems_dir` and :func:`find_problems`
 find the problem scripts ``wingopt reproduce`` runs.
 """
+
 from .commands import PROBLEMS_ENV, SKIPPED, CLIError, find_problems, main, problems_dir
 
 __all__ = ["main", "problems_dir", "find_problems", "CLIError", "PROBLEMS_ENV", "SKIPPED"]

@@ -1,9 +1,16 @@
 """Argument types shared by the wingopt commands (``infer``, ``batch``, ``design``)."""
+
 from __future__ import annotations
 
 import argparse
 
-__all__ = ["point", "index_pair", "band_request", "add_landmark_options", "resolve_landmark_options"]
+__all__ = [
+    "point",
+    "index_pair",
+    "band_request",
+    "add_landmark_options",
+    "resolve_landmark_options",
+]
 
 
 def point(text) -> tuple[float, float]:
@@ -30,15 +37,26 @@ def add_landmark_options(p: argparse.ArgumentParser) -> None:
     (the cut's two landmarks) and ``--junctions LIST`` (landmarks projected onto the margin).
     ``--landmarks`` and ``--landmark-numbers`` are the old spellings, kept with a deprecation
     message (see :func:`resolve_landmark_options`)."""
-    p.add_argument("--tps", metavar="FILE",
-                   help="TPS landmarks file: the hinge cut of the input is taken from the record "
-                        "whose IMAGE= matches it (the line through --hinge-landmarks)")
-    p.add_argument("--hinge-landmarks", type=index_pair, default=None, metavar="I,J",
-                   help="1-based TPS landmark numbers of the hinge cut (default 6,12: ml-morph's "
-                        "last costal and last vein landmark before the base)")
-    p.add_argument("--junctions", metavar="LIST",
-                   help="1-based TPS landmark numbers to project onto the margin (e.g. 1,2,3,4: "
-                        "the ml-morph vein ends L5, L4, L3, L2); writes junctions.csv (needs --tps)")
+    p.add_argument(
+        "--tps",
+        metavar="FILE",
+        help="TPS landmarks file: the hinge cut of the input is taken from the record "
+        "whose IMAGE= matches it (the line through --hinge-landmarks)",
+    )
+    p.add_argument(
+        "--hinge-landmarks",
+        type=index_pair,
+        default=None,
+        metavar="I,J",
+        help="1-based TPS landmark numbers of the hinge cut (default 6,12: ml-morph's "
+        "last costal and last vein landmark before the base)",
+    )
+    p.add_argument(
+        "--junctions",
+        metavar="LIST",
+        help="1-based TPS landmark numbers to project onto the margin (e.g. 1,2,3,4: "
+        "the ml-morph vein ends L5, L4, L3, L2); writes junctions.csv (needs --tps)",
+    )
     p.add_argument("--landmarks", metavar="FILE|I,J", help=argparse.SUPPRESS)
     p.add_argument("--landmark-numbers", metavar="I,J", help=argparse.SUPPRESS)
 
@@ -60,8 +78,10 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
         if pair is not None:
             stream.write(f"{prog}: --landmarks I,J is deprecated; use --hinge-landmarks {old}\n")
             if args.hinge_landmarks is not None and tuple(args.hinge_landmarks) != pair:
-                raise ValueError(f"--landmarks {old} and --hinge-landmarks "
-                                 f"{','.join(map(str, args.hinge_landmarks))} disagree")
+                raise ValueError(
+                    f"--landmarks {old} and --hinge-landmarks "
+                    f"{','.join(map(str, args.hinge_landmarks))} disagree"
+                )
             args.hinge_landmarks = pair
         else:
             stream.write(f"{prog}: --landmarks FILE is deprecated; use --tps {old}\n")
@@ -90,5 +110,6 @@ def band_request(text):
         return int(text)
     if text in ("bootstrap", "envelope"):
         return text
-    raise argparse.ArgumentTypeError("expected a number of bootstrap replicates, 'bootstrap' or 'envelope', "
-                                     f"got {text!r}")
+    raise argparse.ArgumentTypeError(
+        f"expected a number of bootstrap replicates, 'bootstrap' or 'envelope', got {text!r}"
+    )

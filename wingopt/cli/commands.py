@@ -22,6 +22,7 @@ Subcommands
 Exit codes: 0 success, 1 a run failed, 2 bad usage or input.  Failures print
 one line to stderr.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -108,7 +109,7 @@ def _problems_package_dir() -> Path:
     if spec is None or spec.origin is None:
         checkout = Path(wingopt.__file__).resolve().parents[1]
         if not (checkout / "problems" / "__init__.py").is_file():
-            return checkout / "problems"          # find_problems reports it missing
+            return checkout / "problems"  # find_problems reports it missing
         sys.path.insert(0, str(checkout))
         importlib.invalidate_caches()
         spec = importlib.util.find_spec("problems")
@@ -131,10 +132,15 @@ def find_problems(names=None, folder: Path | None = None) -> list[Path]:
     """
     folder = problems_dir() if folder is None else Path(folder)
     if not folder.is_dir():
-        raise CLIError(f"problems folder not found: {folder} (run from a source checkout "
-                       f"or set {PROBLEMS_ENV})", 2)
-    scripts = sorted((p for p in folder.glob("*.py") if not p.name.startswith("_")),
-                     key=lambda p: _sort_key(p.stem))
+        raise CLIError(
+            f"problems folder not found: {folder} (run from a source checkout "
+            f"or set {PROBLEMS_ENV})",
+            2,
+        )
+    scripts = sorted(
+        (p for p in folder.glob("*.py") if not p.name.startswith("_")),
+        key=lambda p: _sort_key(p.stem),
+    )
     if not names:
         return scripts
     chosen = []
@@ -159,7 +165,7 @@ def _matches(stem: str, name: str) -> bool:
     head = stem.split("_")[0]
     if name in (stem, head):
         return True
-    return head.startswith(name) and head[len(name):].isalpha()
+    return head.startswith(name) and head[len(name) :].isalpha()
 
 
 def load_problem(path: Path):
@@ -196,7 +202,7 @@ def _reproduce(args) -> int:
         try:
             module = load_problem(path)
             argv = ["--out", str(out / path.stem)]
-            if args.quiet:     # the scripts report their files on stdout; --quiet drops that
+            if args.quiet:  # the scripts report their files on stdout; --quiet drops that
                 with contextlib.redirect_stdout(io.StringIO()):
                     rc = module.main(argv)
             else:
@@ -246,8 +252,13 @@ def _solve(args) -> int:
     t0 = time.perf_counter()
     ser = settings["series"]
     if ser:
-        result = run_series(scene, ser["parameter"], np.asarray(ser["values"], float), segments=segments,
-                            progress=not args.quiet)
+        result = run_series(
+            scene,
+            ser["parameter"],
+            np.asarray(ser["values"], float),
+            segments=segments,
+            progress=not args.quiet,
+        )
         shapes, values, events = list(result.shapes), list(result.values), list(result.events)
     else:
         shapes, values, events = [solve(scene, segments=segments)], [None], []
@@ -256,11 +267,20 @@ def _solve(args) -> int:
     for i, sh in enumerate(shapes):
         stem = name if len(shapes) == 1 else f"{name}_{i:02d}"
         written.append(sh.save(out / f"{stem}.csv", metadata=False))
-    meta = {"scene_file": str(args.scene), "settings": settings, "scene": scene.describe(),
-            "segments": segments, "elapsed_s": elapsed, "events": events,
-            "shapes": [dict(sh.metadata(), file=path.name,
-                            **({} if v is None else {ser["parameter"]: float(v)}))
-                       for sh, v, path in zip(shapes, values, written)]}
+    meta = {
+        "scene_file": str(args.scene),
+        "settings": settings,
+        "scene": scene.describe(),
+        "segments": segments,
+        "elapsed_s": elapsed,
+        "events": events,
+        "shapes": [
+            dict(
+                sh.metadata(), file=path.name, **({} if v is None else {ser["parameter"]: float(v)})
+            )
+            for sh, v, path in zip(shapes, values, written)
+        ],
+    }
     written.append(_json.write(out / f"{name}.json", meta))
     written.append(_plot_solution(shapes, values, settings, scene, out / f"{name}.png"))
     if not args.quiet:
@@ -271,24 +291,34 @@ def _solve(args) -> int:
     bad = [i for i, sh in enumerate(shapes) if not sh.success]
     if bad:
         first = shapes[bad[0]]
-        raise CLIError(f"{len(bad)} of {len(shapes)} solve(s) failed (first: {first.status.name}: "
-                       f"{first.message}); results written to {out}", 1)
+        raise CLIError(
+            f"{len(bad)} of {len(shapes)} solve(s) failed (first: {first.status.name}: "
+            f"{first.message}); results written to {out}",
+            1,
+        )
     return 0
 
 
 def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
-    fig = Figure(figsize=(9, 3.8))            # the object API: no pyplot state, no backend switch
+    fig = Figure(figsize=(9, 3.8))  # the object API: no pyplot state, no backend switch
     FigureCanvasAgg(fig)
     ax, kx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1]})
     cmap = colormaps["viridis"]
     par = settings["series"]["parameter"] if settings["series"] else None
     for i, (sh, v) in enumerate(zip(shapes, values)):
         col = cmap(i / max(1, len(shapes) - 1)) if len(shapes) > 1 else "k"
-        failed = "" if sh.success else f" ({sh.status.name})"      # a failed solve: dashed, named
-        ax.plot(sh.x, sh.y, color=col, lw=1.8, ls="-" if sh.success else "--",
-                label=(None if v is None else f"{par} = {v:g}") if not failed else
-                (f"{par} = {v:g}" if v is not None else "solve") + failed)
-        for vein in scene.veins:            # each vein: its junction on the margin to its anchor
+        failed = "" if sh.success else f" ({sh.status.name})"  # a failed solve: dashed, named
+        ax.plot(
+            sh.x,
+            sh.y,
+            color=col,
+            lw=1.8,
+            ls="-" if sh.success else "--",
+            label=(None if v is None else f"{par} = {v:g}")
+            if not failed
+            else (f"{par} = {v:g}" if v is not None else "solve") + failed,
+        )
+        for vein in scene.veins:  # each vein: its junction on the margin to its anchor
             jx, jy = np.interp(vein.s, sh.s, sh.x), np.interp(vein.s, sh.s, sh.y)
             ax.plot([jx, vein.anchor[0]], [jy, vein.anchor[1]], color="tab:red", lw=0.9)
             ax.plot([vein.anchor[0]], [vein.anchor[1]], "o", color="tab:red", ms=3)
@@ -297,8 +327,14 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_title(settings["name"], fontsize=10)
-    if ax.get_legend_handles_labels()[1]:   # beside the margins: inside, it would cover them
-        ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    if ax.get_legend_handles_labels()[1]:  # beside the margins: inside, it would cover them
+        ax.legend(
+            fontsize=7,
+            frameon=False,
+            loc="upper left",
+            bbox_to_anchor=(1.02, 1.0),
+            borderaxespad=0.0,
+        )
     s = np.linspace(0, scene.length, 400)
     kx.plot(s, scene.stiffness(s), "k-")
     for vein in scene.veins:
@@ -322,34 +358,65 @@ def _diagram(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     segments = args.segments or 100
     if segments > SEGMENTS_ADVICE:
-        _say(f"wingopt diagram: warning: --segments {segments} is far above what a diagram needs "
-             f"(the midpoint error falls as 1/N^2; 100-400 resolve the curves) and every step costs "
-             f"O(N): expect a long run", sys.stderr)
+        _say(
+            f"wingopt diagram: warning: --segments {segments} is far above what a diagram needs "
+            f"(the midpoint error falls as 1/N^2; 100-400 resolve the curves) and every step costs "
+            f"O(N): expect a long run",
+            sys.stderr,
+        )
     if args.range[0] > args.range[1] and not args.quiet:
-        _say(f"range {args.range[0]:g} -> {args.range[1]:g}: traced over [{args.range[1]:g}, "
-             f"{args.range[0]:g}], plotted from {args.range[0]:g} to {args.range[1]:g}")
+        _say(
+            f"range {args.range[0]:g} -> {args.range[1]:g}: traced over [{args.range[1]:g}, "
+            f"{args.range[0]:g}], plotted from {args.range[0]:g} to {args.range[1]:g}"
+        )
     try:
         d = diagram(scene, args.parameter, tuple(args.range), segments, progress=not args.quiet)
     except ValueError as exc:
         raise CLIError(str(exc), 2) from None
     written = [d.to_csv(out / f"{name}_diagram.csv")]
-    pts = [{"kind": p.kind, "value": p.value, "branch": p.branch, "unstable_directions": list(p.unstable_directions),
-            "chord": p.shape.chord, "phi0_deg": float(p.shape.phi[0] * 180 / 3.141592653589793)} for p in d.points]
-    written.append(_json.write(out / f"{name}_diagram.json", {
-        "scene_file": str(args.scene), "parameter": args.parameter, "range": args.range,
-        "message": d.message, "status": d.status.name, "points": pts,
-        "branches": [{"origin": b.origin, "end": b.end, "label": b.label, "points": len(b)}
-                     for b in d.branches]}))
-    d.plot(args.measure, path=out / f"{name}_diagram.png",
-           title=f"{settings.get('name') or name}: {len(d.branches)} branches over {args.parameter} "
-                 f"from {args.range[0]:g} to {args.range[1]:g} (N = {segments})"
-                 + ("" if d.success else f"\n{d.status.name}: some branches stopped early"))
+    pts = [
+        {
+            "kind": p.kind,
+            "value": p.value,
+            "branch": p.branch,
+            "unstable_directions": list(p.unstable_directions),
+            "chord": p.shape.chord,
+            "phi0_deg": float(p.shape.phi[0] * 180 / 3.141592653589793),
+        }
+        for p in d.points
+    ]
+    written.append(
+        _json.write(
+            out / f"{name}_diagram.json",
+            {
+                "scene_file": str(args.scene),
+                "parameter": args.parameter,
+                "range": args.range,
+                "message": d.message,
+                "status": d.status.name,
+                "points": pts,
+                "branches": [
+                    {"origin": b.origin, "end": b.end, "label": b.label, "points": len(b)}
+                    for b in d.branches
+                ],
+            },
+        )
+    )
+    d.plot(
+        args.measure,
+        path=out / f"{name}_diagram.png",
+        title=f"{settings.get('name') or name}: {len(d.branches)} branches over {args.parameter} "
+        f"from {args.range[0]:g} to {args.range[1]:g} (N = {segments})"
+        + ("" if d.success else f"\n{d.status.name}: some branches stopped early"),
+    )
     written.append(out / f"{name}_diagram.png")
     if not args.quiet:
         _say(d.message)
         for p in d.points:
-            _say(f"  {p.kind} at {args.parameter} = {p.value:.6g} (branch {p.branch}, unstable directions "
-                  f"{p.unstable_directions[0]} -> {p.unstable_directions[1]})")
+            _say(
+                f"  {p.kind} at {args.parameter} = {p.value:.6g} (branch {p.branch}, unstable directions "
+                f"{p.unstable_directions[0]} -> {p.unstable_directions[1]})"
+            )
         _say(f"wrote {len(written)} files to {out}")
     if not d.success:
         raise CLIError(d.message, 1)
@@ -359,7 +426,7 @@ def _diagram(args) -> int:
 def _infer(argv) -> int:
     try:
         rc = infer_main(list(argv))
-    except SystemExit as exc:              # argparse --help / usage errors inside infer_main
+    except SystemExit as exc:  # argparse --help / usage errors inside infer_main
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
 
@@ -367,7 +434,7 @@ def _infer(argv) -> int:
 def _batch(argv) -> int:
     try:
         rc = batch_main(list(argv))
-    except SystemExit as exc:              # argparse --help / usage errors
+    except SystemExit as exc:  # argparse --help / usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
 
@@ -375,55 +442,100 @@ def _batch(argv) -> int:
 def _design(argv) -> int:
     try:
         rc = design_main(list(argv))
-    except SystemExit as exc:              # argparse --help / usage errors
+    except SystemExit as exc:  # argparse --help / usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
 
 
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="wingopt", description="Mechanics of insect wing margins: solve "
-                                "scene files, reproduce the paper's figures, infer stiffness.")
+    p = argparse.ArgumentParser(
+        prog="wingopt",
+        description="Mechanics of insect wing margins: solve "
+        "scene files, reproduce the paper's figures, infer stiffness.",
+    )
     p.add_argument("--version", action="version", version=f"wingopt {wingopt.__version__}")
     sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,diagram,infer,batch,design}")
-    ps = sub.add_parser("solve", help="solve a TOML scene file",
-                        description="Solve a TOML scene file (see problems/scenes/) and write the shape "
-                                    "CSV, JSON metadata and a PNG.  A [series] table solves a sweep.")
+    ps = sub.add_parser(
+        "solve",
+        help="solve a TOML scene file",
+        description="Solve a TOML scene file (see problems/scenes/) and write the shape "
+        "CSV, JSON metadata and a PNG.  A [series] table solves a sweep.",
+    )
     ps.add_argument("scene", help="scene file (.toml)")
-    ps.add_argument("--out", help="output folder (default: [output] dir of the file, else out/<scene>)")
+    ps.add_argument(
+        "--out", help="output folder (default: [output] dir of the file, else out/<scene>)"
+    )
     ps.add_argument("--segments", type=int, help="override [solve] segments")
     ps.add_argument("--quiet", action="store_true", help="no progress or summary output")
-    pr = sub.add_parser("reproduce", help="run the paper's problem scripts",
-                        description="Run the problem scripts in problems/ (all when no FIG is given) and "
-                                    "write their PNG and CSV files under OUT/<script>/.  A script whose "
-                                    "inputs are missing (the wing images of Figs. 8, 9, the "
-                                    "morphospace and the veins figure) is reported as skipped, with the reason.")
-    pr.add_argument("figures", nargs="*", metavar="FIG",
-                    help="script names or prefixes, e.g. fig2b fig5 fig10 sec23")
+    pr = sub.add_parser(
+        "reproduce",
+        help="run the paper's problem scripts",
+        description="Run the problem scripts in problems/ (all when no FIG is given) and "
+        "write their PNG and CSV files under OUT/<script>/.  A script whose "
+        "inputs are missing (the wing images of Figs. 8, 9, the "
+        "morphospace and the veins figure) is reported as skipped, with the reason.",
+    )
+    pr.add_argument(
+        "figures",
+        nargs="*",
+        metavar="FIG",
+        help="script names or prefixes, e.g. fig2b fig5 fig10 sec23",
+    )
     pr.add_argument("--out", default="out", help="output folder (default: out)")
     pr.add_argument("--list", action="store_true", help="list the matching scripts and exit")
     pr.add_argument("--quiet", action="store_true", help="no progress output")
-    pd = sub.add_parser("diagram", help="bifurcation diagram of a TOML scene file",
-                        description="Trace every branch reachable over a parameter range (wingopt.diagram) "
-                                    "and write a CSV, the special points as JSON and a PNG.")
+    pd = sub.add_parser(
+        "diagram",
+        help="bifurcation diagram of a TOML scene file",
+        description="Trace every branch reachable over a parameter range (wingopt.diagram) "
+        "and write a CSV, the special points as JSON and a PNG.",
+    )
     pd.add_argument("scene", help="scene file (.toml)")
-    pd.add_argument("--parameter", required=True, choices=["force", "chord", "pressure", "stiffness_factor"])
-    pd.add_argument("--range", required=True, nargs=2, type=float, metavar=("START", "STOP"),
-                    help="parameter interval, in either order: a reversed range (START > STOP) is a "
-                         "direction, the plot's x axis runs from START to STOP")
-    pd.add_argument("--measure", default="phi0", choices=MEASURES,
-                    help=f"plotted measure, one of {', '.join(MEASURES)} (default phi0)")
-    pd.add_argument("--segments", type=int,
-                    help=f"segments (default 100; above {SEGMENTS_ADVICE} a warning: far more than the "
-                         "curves need, and slow)")
+    pd.add_argument(
+        "--parameter", required=True, choices=["force", "chord", "pressure", "stiffness_factor"]
+    )
+    pd.add_argument(
+        "--range",
+        required=True,
+        nargs=2,
+        type=float,
+        metavar=("START", "STOP"),
+        help="parameter interval, in either order: a reversed range (START > STOP) is a "
+        "direction, the plot's x axis runs from START to STOP",
+    )
+    pd.add_argument(
+        "--measure",
+        default="phi0",
+        choices=MEASURES,
+        help=f"plotted measure, one of {', '.join(MEASURES)} (default phi0)",
+    )
+    pd.add_argument(
+        "--segments",
+        type=int,
+        help=f"segments (default 100; above {SEGMENTS_ADVICE} a warning: far more than the "
+        "curves need, and slow)",
+    )
     pd.add_argument("--out", help="output folder (default out/<scene>_diagram)")
     pd.add_argument("--quiet", action="store_true", help="no summary output")
-    sub.add_parser("infer", help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
-                   add_help=False, description="Delegates to wingopt.cli.infer.infer_main.")
-    sub.add_parser("batch", help="infer kappa(s) for many wings (wingopt.cli.batch)",
-                   add_help=False, description="Delegates to wingopt.cli.batch.batch_main.")
-    sub.add_parser("design", help="interactive kappa designer in the browser (extra wingopt[design])",
-                   add_help=False, description="Delegates to wingopt.cli.design.design_main.")
+    sub.add_parser(
+        "infer",
+        help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
+        add_help=False,
+        description="Delegates to wingopt.cli.infer.infer_main.",
+    )
+    sub.add_parser(
+        "batch",
+        help="infer kappa(s) for many wings (wingopt.cli.batch)",
+        add_help=False,
+        description="Delegates to wingopt.cli.batch.batch_main.",
+    )
+    sub.add_parser(
+        "design",
+        help="interactive kappa designer in the browser (extra wingopt[design])",
+        add_help=False,
+        description="Delegates to wingopt.cli.design.design_main.",
+    )
     return p
 
 
@@ -467,7 +579,7 @@ def main(argv=None) -> int:
         parser = build_parser()
         try:
             args = parser.parse_args(argv)
-        except SystemExit as exc:          # --help (0) or a usage error (2)
+        except SystemExit as exc:  # --help (0) or a usage error (2)
             return exc.code if isinstance(exc.code, int) else 2
         if args.command is None:
             parser.print_help(sys.stderr)

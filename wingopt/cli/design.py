@@ -6,6 +6,7 @@ control points; an image or an outline CSV is shown under the margin, aligned
 by its hinges, and can be fitted.  Exit codes: 0 after the server stops, 2 for
 bad input or a missing ``design`` extra.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,13 +24,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="wingopt design",
         description="Serve the interactive kappa designer on 127.0.0.1 and print its URL. "
-                    "Needs the optional extra: pip install 'wingopt[design]'.")
-    p.add_argument("input", nargs="?", metavar="IMAGE|CSV|SCENE.toml",
-                   help="scene file, kappa CSV (s,kappa), or a wing image / outline CSV to show and fit")
+        "Needs the optional extra: pip install 'wingopt[design]'.",
+    )
+    p.add_argument(
+        "input",
+        nargs="?",
+        metavar="IMAGE|CSV|SCENE.toml",
+        help="scene file, kappa CSV (s,kappa), or a wing image / outline CSV to show and fit",
+    )
     p.add_argument("--port", type=int, default=0, help="port (default: a free one)")
     p.add_argument("--open", action="store_true", help="open the page in the default browser")
-    p.add_argument("--hinge", nargs=2, metavar="X,Y", help="hinge points of an image/outline "
-                   "(anterior first), as for wingopt infer")
+    p.add_argument(
+        "--hinge",
+        nargs=2,
+        metavar="X,Y",
+        help="hinge points of an image/outline (anterior first), as for wingopt infer",
+    )
     return p
 
 
@@ -56,7 +66,8 @@ def design_main(argv=None) -> int:
     except (ValueError, TypeError) as exc:
         return _fail(str(exc))
     from wingopt.design.page import serve  # Panel and Bokeh (optional): checked above
-    handler = logging.StreamHandler(sys.stderr)      # the page's one-line reports (refused entries)
+
+    handler = logging.StreamHandler(sys.stderr)  # the page's one-line reports (refused entries)
     handler.setFormatter(logging.Formatter("%(message)s"))
     page_log = logging.getLogger("wingopt.design")
     page_log.addHandler(handler)
@@ -67,5 +78,5 @@ def design_main(argv=None) -> int:
 
     try:
         return serve(start, overlay=overlay, port=args.port, show=args.open, on_ready=ready)
-    except OSError as exc:          # port in use, cannot bind
+    except OSError as exc:  # port in use, cannot bind
         return _fail(f"cannot serve on port {args.port}: {exc}")

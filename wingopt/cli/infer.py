@@ -20,6 +20,7 @@ Writes into ``--out`` (default ``out/infer/<input stem>``):
 When the estimate fails its own check the command prints ``FAILED: <reason>``,
 titles every PNG with it, and exits 1.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,30 +57,64 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="wingopt infer",
         description="Infer the margin bending stiffness kappa(s)/(F L^2) from a wing image "
-                    "(PNG/JPEG/TIFF) or a CSV of x, y points.")
+        "(PNG/JPEG/TIFF) or a CSV of x, y points.",
+    )
     p.add_argument("input", help="image or CSV (open margin hinge to hinge, or a closed outline)")
-    p.add_argument("--hinge", nargs=2, type=point, metavar=("X0,Y0", "X1,Y1"),
-                   help="anterior and posterior hinge points in pixel/input coordinates "
-                        "(default: the narrowest section near the base)")
+    p.add_argument(
+        "--hinge",
+        nargs=2,
+        type=point,
+        metavar=("X0,Y0", "X1,Y1"),
+        help="anterior and posterior hinge points in pixel/input coordinates "
+        "(default: the narrowest section near the base)",
+    )
     add_landmark_options(p)
-    p.add_argument("--max-rebuild-error", type=float, default=0.02,
-                   help="rebuild distance (fraction of L) above which the estimate fails (default 0.02)")
-    p.add_argument("--pressure", type=float, default=0.0,
-                   help="blade pressure p L / F (p > 0 pushes outward; p < 0 is tension)")
-    p.add_argument("--method", choices=("shape", "output", "lsq", "paper", "closed"), default="shape",
-                   help="inference method (default: shape, the shape-space fit)")
-    p.add_argument("--smoothing", default="gcv",
-                   help="'gcv', 'noise' or a window in margin lengths (default gcv; for "
-                        "images the automatic window is at least 0.08 L)")
-    p.add_argument("--band", type=band_request, default=0,
-                   help="a band on kappa: N bootstrap replicates of the estimate's own method, "
-                        "'bootstrap' for the default count, or 'envelope' (method shape: bounds on "
-                        "kappa's harmonic mean over stretches of --resolution-length, over every "
-                        "profile that fits; default 0: none)")
-    p.add_argument("--resolution-length", type=float, default=None, metavar="L",
-                   help="the envelope's resolution length (margin lengths, default 0.1)")
-    p.add_argument("--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright"),
-                   help="segmentation method for images")
+    p.add_argument(
+        "--max-rebuild-error",
+        type=float,
+        default=0.02,
+        help="rebuild distance (fraction of L) above which the estimate fails (default 0.02)",
+    )
+    p.add_argument(
+        "--pressure",
+        type=float,
+        default=0.0,
+        help="blade pressure p L / F (p > 0 pushes outward; p < 0 is tension)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("shape", "output", "lsq", "paper", "closed"),
+        default="shape",
+        help="inference method (default: shape, the shape-space fit)",
+    )
+    p.add_argument(
+        "--smoothing",
+        default="gcv",
+        help="'gcv', 'noise' or a window in margin lengths (default gcv; for "
+        "images the automatic window is at least 0.08 L)",
+    )
+    p.add_argument(
+        "--band",
+        type=band_request,
+        default=0,
+        help="a band on kappa: N bootstrap replicates of the estimate's own method, "
+        "'bootstrap' for the default count, or 'envelope' (method shape: bounds on "
+        "kappa's harmonic mean over stretches of --resolution-length, over every "
+        "profile that fits; default 0: none)",
+    )
+    p.add_argument(
+        "--resolution-length",
+        type=float,
+        default=None,
+        metavar="L",
+        help="the envelope's resolution length (margin lengths, default 0.1)",
+    )
+    p.add_argument(
+        "--mask",
+        default="auto",
+        choices=("auto", "binary", "texture", "mask", "dark", "bright"),
+        help="segmentation method for images",
+    )
     p.add_argument("--out", default=None, help="output directory")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
@@ -106,10 +141,24 @@ def _landmark_pixels(tps, path, info):
     return np.asarray(rec.landmarks, float)
 
 
-def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), junctions=None,
-                  pressure=0.0, method="shape", smoothing="gcv", band=0, mask="auto", out=None,
-                  max_rebuild_error=0.02, landmarks=None, landmark_numbers=None,
-                  resolution_length=None):
+def run_inference(
+    path,
+    *,
+    hinge=None,
+    tps=None,
+    hinge_landmarks=(6, 12),
+    junctions=None,
+    pressure=0.0,
+    method="shape",
+    smoothing="gcv",
+    band=0,
+    mask="auto",
+    out=None,
+    max_rebuild_error=0.02,
+    landmarks=None,
+    landmark_numbers=None,
+    resolution_length=None,
+):
     """Run the whole pipeline and write the outputs; returns a summary dict.
 
     ``tps`` is the TPS landmarks file (the hinge cut from ``hinge_landmarks``; with
@@ -118,14 +167,20 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     ``hinge_landmarks``.
     """
     if landmarks is not None:
-        warnings.warn("run_inference(landmarks=FILE) is deprecated; use tps=FILE",
-                      DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            "run_inference(landmarks=FILE) is deprecated; use tps=FILE",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         if tps is not None and tps != landmarks:
             raise ValueError("landmarks and tps name different files; give tps only")
         tps = landmarks
     if landmark_numbers is not None:
-        warnings.warn("run_inference(landmark_numbers=...) is deprecated; use hinge_landmarks=",
-                      DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            "run_inference(landmark_numbers=...) is deprecated; use hinge_landmarks=",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         hinge_landmarks = landmark_numbers
     if junctions is not None:
         if tps is None:
@@ -137,27 +192,42 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
     except (TypeError, ValueError):
         sm = smoothing
     floor = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
-    est = infer_stiffness(pts, pressure=pressure, method=method, smoothing=sm, band=band,
-                          min_width=floor, max_rebuild_error=max_rebuild_error,
-                          resolution_length=RESOLUTION_LENGTH if resolution_length is None
-                          else resolution_length)
-    est = with_frame_check(est, info)          # TRUNCATED when the frame cuts the wing
+    est = infer_stiffness(
+        pts,
+        pressure=pressure,
+        method=method,
+        smoothing=sm,
+        band=band,
+        min_width=floor,
+        max_rebuild_error=max_rebuild_error,
+        resolution_length=RESOLUTION_LENGTH if resolution_length is None else resolution_length,
+    )
+    est = with_frame_check(est, info)  # TRUNCATED when the frame cuts the wing
     study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
     if out is None:
         out = os.path.join("out", "infer", os.path.splitext(os.path.basename(path))[0])
     os.makedirs(out, exist_ok=True)
     k_in = est.kappa_in_input_units()
     band_lo, band_hi, ident = band_columns(est, est.s)
-    np.savetxt(os.path.join(out, "kappa.csv"), np.column_stack([est.s, est.kappa, band_lo, band_hi, ident, k_in]),
-               delimiter=",", header="s,kappa,band_lo,band_hi,identified,kappa_input_units", comments="")
+    np.savetxt(
+        os.path.join(out, "kappa.csv"),
+        np.column_stack([est.s, est.kappa, band_lo, band_hi, ident, k_in]),
+        delimiter=",",
+        header="s,kappa,band_lo,band_hi,identified,kappa_input_units",
+        comments="",
+    )
     np.savetxt(os.path.join(out, "margin.csv"), pts, delimiter=",", header="x,y", comments="")
     if est.rebuilt is not None:
-        np.savetxt(os.path.join(out, "rebuilt.csv"), est.rebuilt, delimiter=",", header="x,y",
-                   comments="")
-    np.savetxt(os.path.join(out, "tension.csv"),
-               np.column_stack([study.totals, study.violation, study.min_kappa, study.lsq_misfit]),
-               delimiter=",", header="total_pressure,violation,min_kappa_closed,lsq_misfit",
-               comments="")
+        np.savetxt(
+            os.path.join(out, "rebuilt.csv"), est.rebuilt, delimiter=",", header="x,y", comments=""
+        )
+    np.savetxt(
+        os.path.join(out, "tension.csv"),
+        np.column_stack([study.totals, study.violation, study.min_kappa, study.lsq_misfit]),
+        delimiter=",",
+        header="total_pressure,violation,min_kappa_closed,lsq_misfit",
+        comments="",
+    )
     jrows = None
     if junctions is not None:
         jrows = junction_table(pts, est, _landmark_pixels(tps, path, info), junctions)
@@ -165,26 +235,42 @@ def run_inference(path, *, hinge=None, tps=None, hinge_landmarks=(6, 12), juncti
             fh.write("landmark,s,distance,s_kappa\n")
             fh.writelines(f"{n},{s:.6f},{d:.4f},{sk:.6f}\n" for n, s, d, sk in jrows)
     summary = {
-        "input": os.path.abspath(path), "kind": info["kind"], "method": est.method,
-        "success": bool(est.success), "status": est.status.name, "message": est.message,
-        "rebuild_error": est.rebuild_error, "max_rebuild_error": est.max_rebuild_error,
-        "equilibrium_error": est.equilibrium_error, "moment_residual": est.residual,
-        "branch": est.branch, "stable": est.stable, "band_kind": est.band_kind,
+        "input": os.path.abspath(path),
+        "kind": info["kind"],
+        "method": est.method,
+        "success": bool(est.success),
+        "status": est.status.name,
+        "message": est.message,
+        "rebuild_error": est.rebuild_error,
+        "max_rebuild_error": est.max_rebuild_error,
+        "equilibrium_error": est.equilibrium_error,
+        "moment_residual": est.residual,
+        "branch": est.branch,
+        "stable": est.stable,
+        "band_kind": est.band_kind,
         "envelope": _envelope_summary(est.info.get("envelope")),
-        "pressure": est.pressure, "total_pressure": est.total_pressure,
-        "margin_length_input_units": est.length, "chord": est.chord,
-        "smoothing_window": est.geometry.width, "smoothing_rule": est.geometry.rule,
-        "noise": est.geometry.noise, "wall_time_fit": est.wall_time,
-        "tension_interval": list(study.interval), "tension_interval_strict": list(study.strict_interval),
+        "pressure": est.pressure,
+        "total_pressure": est.total_pressure,
+        "margin_length_input_units": est.length,
+        "chord": est.chord,
+        "smoothing_window": est.geometry.width,
+        "smoothing_rule": est.geometry.rule,
+        "noise": est.geometry.noise,
+        "wall_time_fit": est.wall_time,
+        "tension_interval": list(study.interval),
+        "tension_interval_strict": list(study.strict_interval),
         "tension_interval_lsq_check": list(study.lsq_interval),
-        "tension_tolerance": study.tolerance, "violation_at_zero": study.floor,
-        "mask_method": info.get("mask_method"), "hinge_rule": info.get("rule"),
+        "tension_tolerance": study.tolerance,
+        "violation_at_zero": study.floor,
+        "mask_method": info.get("mask_method"),
+        "hinge_rule": info.get("rule"),
         "truncated": info.get("truncated"),
         "hinge": None if info.get("hinge") is None else np.asarray(info["hinge"]).tolist(),
-        "junctions": None if jrows is None else [
-            {"landmark": n, "s": s, "distance": d, "s_kappa": sk} for n, s, d, sk in jrows],
+        "junctions": None
+        if jrows is None
+        else [{"landmark": n, "s": s, "distance": d, "s_kappa": sk} for n, s, d, sk in jrows],
     }
-    _json.write(os.path.join(out, "summary.json"), summary)   # strict: NaN null, inf "Infinity"
+    _json.write(os.path.join(out, "summary.json"), summary)  # strict: NaN null, inf "Infinity"
     _plots(out, pts, info, est, study, jrows)
     return summary
 
@@ -193,12 +279,23 @@ def _envelope_summary(env):
     """The envelope in ``summary.json`` (None without one): its stretches, bounds and checks."""
     if env is None:
         return None
-    return {"length": env.length, "s": env.s, "lower": env.lower, "upper": env.upper,
-            "estimate": env.estimate, "identified": env.identified, "width_decades": env.width,
-            "identified_fraction": float(np.mean(env.identified)),
-            "misfit_admissible": env.misfit_admissible, "misfit_floor": env.misfit_floor,
-            "kappa_max": env.kappa_max, "kappa_min": env.kappa_min,
-            "success": bool(env.success), "status": env.status, "message": env.message}
+    return {
+        "length": env.length,
+        "s": env.s,
+        "lower": env.lower,
+        "upper": env.upper,
+        "estimate": env.estimate,
+        "identified": env.identified,
+        "width_decades": env.width,
+        "identified_fraction": float(np.mean(env.identified)),
+        "misfit_admissible": env.misfit_admissible,
+        "misfit_floor": env.misfit_floor,
+        "kappa_max": env.kappa_max,
+        "kappa_min": env.kappa_min,
+        "success": bool(env.success),
+        "status": env.status,
+        "message": env.message,
+    }
 
 
 def _verdict(est) -> str:
@@ -238,7 +335,7 @@ class _Shown:
             g = self.grey
             if k > 1:
                 H, W = self.shape
-                g = g[:H // k * k, :W // k * k].reshape(H // k, k, W // k, k).mean(axis=(1, 3))
+                g = g[: H // k * k, : W // k * k].reshape(H // k, k, W // k, k).mean(axis=(1, 3))
             q = np.clip((g * 256).astype(np.int16), 0, 255).astype(np.uint8)
             self._cache[k] = np.repeat(q[:, :, None], 3, axis=2)
         return self._cache[k]
@@ -296,10 +393,20 @@ def _picture_frame(fig, ax, ncol: int = 5) -> None:
     lines = ax.get_title().count("\n") + 1
     top = 1.0 - (lines * _TITLE_LINE + 0.2) / h
     bottom = (_BELOW + rows * _LEGEND_ROW + 0.1) / h
-    fig.subplots_adjust(left=0.75 / w, right=1.0 - 0.2 / w, bottom=bottom, top=max(top, bottom + 0.3))
+    fig.subplots_adjust(
+        left=0.75 / w, right=1.0 - 0.2 / w, bottom=bottom, top=max(top, bottom + 0.3)
+    )
     if labels:
-        ax.legend(handles, labels, fontsize=7, ncol=ncol, loc="upper center", frameon=False,
-                  bbox_to_anchor=(0.5, (rows * _LEGEND_ROW + 0.1) / h), bbox_transform=fig.transFigure)
+        ax.legend(
+            handles,
+            labels,
+            fontsize=7,
+            ncol=ncol,
+            loc="upper center",
+            frameon=False,
+            bbox_to_anchor=(0.5, (rows * _LEGEND_ROW + 0.1) / h),
+            bbox_transform=fig.transFigure,
+        )
 
 
 def _picture_axes(ax, info, shown) -> None:
@@ -318,16 +425,24 @@ def _plots(out, pts, info, est, study, jrows=None):
     # a bare Agg figure: no pyplot and no GUI backend, whatever the session's matplotlib
     # backend is
     shown = _Shown(info["image"]) if info.get("image") is not None else None
-    fig = Figure(figsize=_picture_size(info, pts, legend_rows=2 if jrows else 1), dpi=_DPI)  # one figure,
-    FigureCanvasAgg(fig)                                                              # cleared for each PNG
+    fig = Figure(
+        figsize=_picture_size(info, pts, legend_rows=2 if jrows else 1), dpi=_DPI
+    )  # one figure,
+    FigureCanvasAgg(fig)  # cleared for each PNG
 
     ax = fig.add_subplot()
     if shown is not None:
         art = shown.draw(ax)
     if info.get("outline") is not None:
         o = info["outline"]
-        ax.plot(np.r_[o[:, 0], o[:1, 0]], np.r_[o[:, 1], o[:1, 1]], "-", color="tab:orange",
-                lw=0.8, label="outline")
+        ax.plot(
+            np.r_[o[:, 0], o[:1, 0]],
+            np.r_[o[:, 1], o[:1, 1]],
+            "-",
+            color="tab:orange",
+            lw=0.8,
+            label="outline",
+        )
     ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:red", lw=1.4, label="margin")
     ax.plot(pts[[0, -1], 0], pts[[0, -1], 1], "--", color="tab:cyan", lw=1.2, label="chord")
     ax.plot(*pts[0], "o", color="lime", label="anterior hinge")
@@ -336,14 +451,25 @@ def _plots(out, pts, info, est, study, jrows=None):
         jp = _junction_points(pts, jrows)
         ax.plot(jp[:, 0], jp[:, 1], "D", color="yellow", mec="k", ms=5, label="junctions")
         for (n, *_), (x, y) in zip(jrows, jp):
-            ax.annotate(str(n), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7,
-                        color="yellow")
+            ax.annotate(
+                str(n),
+                (x, y),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=7,
+                color="yellow",
+            )
     if info.get("image") is None:
         ax.set_aspect("equal")
         ax.invert_yaxis() if info.get("kind") == "image" else None
     _picture_axes(ax, info, shown)
-    ax.set_title(_wrap(f"{_verdict(est)}\n{os.path.basename(out)}: margin ({info.get('rule', 'given points')})"),
-                 fontsize=8, color="k" if est.success else "tab:red")
+    ax.set_title(
+        _wrap(
+            f"{_verdict(est)}\n{os.path.basename(out)}: margin ({info.get('rule', 'given points')})"
+        ),
+        fontsize=8,
+        color="k" if est.success else "tab:red",
+    )
     _picture_frame(fig, ax)
     if shown is not None:
         shown.coarsen(ax, art)
@@ -356,36 +482,55 @@ def _plots(out, pts, info, est, study, jrows=None):
     if env is not None:
         draw_envelope(ax, env)
     elif est.band is not None:
-        ax.fill_between(est.s, est.band[0], est.band[1], color="tab:orange", alpha=0.25,
-                        label=f"90% {est.band_kind} band ({est.method})")
+        ax.fill_between(
+            est.s,
+            est.band[0],
+            est.band[1],
+            color="tab:orange",
+            alpha=0.25,
+            label=f"90% {est.band_kind} band ({est.method})",
+        )
     ax.plot(est.s, est.kappa, color="tab:blue", label=f"kappa ({est.method})")
     ax.axhline(0, color="k", lw=0.5)
     for k, (n, _s, _d, sk) in enumerate(jrows or ()):
         ax.axvline(sk, color="tab:green", lw=0.8, ls=":", label="junctions" if k == 0 else None)
-        ax.annotate(str(n), (sk, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
-                    textcoords="offset points", fontsize=7, color="tab:green")
+        ax.annotate(
+            str(n),
+            (sk, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -10),
+            textcoords="offset points",
+            fontsize=7,
+            color="tab:green",
+        )
     ax.set_xlabel("s / L (anterior -> posterior hinge)")
     ax.set_ylabel("kappa / (F L^2)")
     title = f"{_verdict(est)}\ninferred stiffness, total pressure {est.total_pressure:.3g} F"
     if env is not None:
-        title += (f"; envelope of kappa's harmonic mean over stretches of {env.length:.2g} L: "
-                  f"identified on {int(env.identified.sum())} of {env.s.size} stretches")
+        title += (
+            f"; envelope of kappa's harmonic mean over stretches of {env.length:.2g} L: "
+            f"identified on {int(env.identified.sum())} of {env.s.size} stretches"
+        )
     ax.set_title(_wrap(title), fontsize=8, color="k" if est.success else "tab:red")
     lo = np.nanpercentile(est.kappa, 1)
     hi = np.nanpercentile(est.kappa if est.band is None else np.r_[est.kappa, est.band[1]], 99)
     kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
-    if env is not None:                       # bounds spanning decades: log, cap and floor in view
+    if env is not None:  # bounds spanning decades: log, cap and floor in view
         ax.set_yscale("log")
         both = np.r_[kpos, env.lower, env.upper]
-        ax.set_ylim(both.min() / 3, both.max() * 60)      # headroom for the legend
+        ax.set_ylim(both.min() / 3, both.max() * 60)  # headroom for the legend
     elif log_axis(est.kappa if est.band is None else np.r_[est.kappa, est.band[0]]):
-        ax.set_yscale("log")                          # a positive kappa: log, as the batch figures
+        ax.set_yscale("log")  # a positive kappa: log, as the batch figures
         both = kpos if est.band is None else np.r_[kpos, np.ravel(est.band)]
         both = both[np.isfinite(both) & (both > 0)]
-        ax.set_ylim(both.min() / 3, both.max() * 6)      # not down to the kappa = 0 line; legend room
+        ax.set_ylim(both.min() / 3, both.max() * 6)  # not down to the kappa = 0 line; legend room
     elif np.isfinite(lo) and np.isfinite(hi) and hi > lo:
         ax.set_ylim(min(0, lo) - 0.05 * (hi - lo), hi + 0.1 * (hi - lo))
-    ax.legend(fontsize=7 if env is not None else 8, loc="upper right" if env is not None else "best", ncol=2 if env is not None else 1)
+    ax.legend(
+        fontsize=7 if env is not None else 8,
+        loc="upper right" if env is not None else "best",
+        ncol=2 if env is not None else 1,
+    )
     _frame(fig, ax, labels=True)
     fig.savefig(os.path.join(out, "kappa.png"), dpi=_DPI, pil_kwargs=_PNG)
 
@@ -396,16 +541,28 @@ def _plots(out, pts, info, est, study, jrows=None):
         art = shown.draw(ax, alpha=0.6)
     ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:red", lw=2.5, alpha=0.7, label="input margin")
     if est.rebuilt is not None:
-        ax.plot(est.rebuilt[:, 0], est.rebuilt[:, 1], "-", color="tab:blue", lw=1.2,
-                label=f"rebuilt (max distance {100 * est.rebuild_error:.2f}% L)"
-                      + ("" if est.success else f" -- FAILED: {est.status.name}"))
+        ax.plot(
+            est.rebuilt[:, 0],
+            est.rebuilt[:, 1],
+            "-",
+            color="tab:blue",
+            lw=1.2,
+            label=f"rebuilt (max distance {100 * est.rebuild_error:.2f}% L)"
+            + ("" if est.success else f" -- FAILED: {est.status.name}"),
+        )
     if info.get("image") is None:
         ax.set_aspect("equal")
         ax.invert_yaxis() if info.get("kind") == "image" else None
     _picture_axes(ax, info, shown)
     lo_t, hi_t = study.interval
-    ax.set_title(_wrap(f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
-                       f"[{lo_t:.3g}, {hi_t:.3g}] F"), fontsize=8, color="k" if est.success else "tab:red")
+    ax.set_title(
+        _wrap(
+            f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
+            f"[{lo_t:.3g}, {hi_t:.3g}] F"
+        ),
+        fontsize=8,
+        color="k" if est.success else "tab:red",
+    )
     _picture_frame(fig, ax, ncol=2)
     if shown is not None:
         shown.coarsen(ax, art)
@@ -436,25 +593,40 @@ def infer_main(argv=None) -> int:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     try:
         resolve_landmark_options(args, "wingopt infer", sys.stderr)
-        summary = run_inference(args.input, hinge=args.hinge, tps=args.tps,
-                                hinge_landmarks=args.hinge_landmarks, junctions=args.junctions,
-                                pressure=args.pressure,
-                                method=args.method, smoothing=args.smoothing, band=args.band,
-                                mask=args.mask, out=args.out, max_rebuild_error=args.max_rebuild_error,
-                                resolution_length=args.resolution_length)
+        summary = run_inference(
+            args.input,
+            hinge=args.hinge,
+            tps=args.tps,
+            hinge_landmarks=args.hinge_landmarks,
+            junctions=args.junctions,
+            pressure=args.pressure,
+            method=args.method,
+            smoothing=args.smoothing,
+            band=args.band,
+            mask=args.mask,
+            out=args.out,
+            max_rebuild_error=args.max_rebuild_error,
+            resolution_length=args.resolution_length,
+        )
     except (ValueError, TypeError, OSError) as exc:
         _say(f"wingopt infer: error: {exc}", sys.stderr)
         return 2
-    out = args.out or os.path.join("out", "infer", os.path.splitext(os.path.basename(args.input))[0])
+    out = args.out or os.path.join(
+        "out", "infer", os.path.splitext(os.path.basename(args.input))[0]
+    )
     name = os.path.basename(args.input)
     if not summary["success"]:
-        _say(f"{name}: FAILED: {summary['status']}: {summary['message']} (outputs for inspection in {out})")
+        _say(
+            f"{name}: FAILED: {summary['status']}: {summary['message']} (outputs for inspection in {out})"
+        )
         return 1
     lo, hi = summary["tension_interval"]
-    _say(f"{name}: {summary['status']}, method {summary['method']}, "
-         f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
-         f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
-         f"(violation at 0: {summary['violation_at_zero']:.2e} L); outputs in {out}")
+    _say(
+        f"{name}: {summary['status']}, method {summary['method']}, "
+        f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
+        f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
+        f"(violation at 0: {summary['violation_at_zero']:.2e} L); outputs in {out}"
+    )
     return 0
 
 

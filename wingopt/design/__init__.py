@@ -9,6 +9,7 @@ wingopt`` and ``import wingopt.design`` work without them; the state, export
 and coalescing solver (:mod:`~wingopt.design.state`, :mod:`~wingopt.design.live`)
 are plain Python.
 """
+
 from __future__ import annotations
 
 from .inputs import load_input
@@ -16,9 +17,21 @@ from .live import CoalescingSolver, display_curve, live_solve
 from .overlay import Overlay, load_overlay
 from .state import DesignState, KappaError, parse_kappa_text
 
-__all__ = ["app", "serve", "DesignState", "KappaError", "CoalescingSolver", "live_solve",
-           "require_extra", "EXTRA_HINT", "load_input", "load_overlay", "Overlay",
-           "parse_kappa_text", "display_curve"]
+__all__ = [
+    "app",
+    "serve",
+    "DesignState",
+    "KappaError",
+    "CoalescingSolver",
+    "live_solve",
+    "require_extra",
+    "EXTRA_HINT",
+    "load_input",
+    "load_overlay",
+    "Overlay",
+    "parse_kappa_text",
+    "display_curve",
+]
 
 EXTRA_HINT = "pip install 'wingopt[design]'"
 
@@ -44,8 +57,10 @@ def require_extra() -> None:
         except ImportError:
             missing.append(name)
     if missing:
-        raise ImportError(f"the designer needs {' and '.join(missing)} (the optional 'design' extra); "
-                          f"install it with: {EXTRA_HINT}")
+        raise ImportError(
+            f"the designer needs {' and '.join(missing)} (the optional 'design' extra); "
+            f"install it with: {EXTRA_HINT}"
+        )
 
 
 def app(scene=None, **kwargs):
@@ -67,6 +82,7 @@ def app(scene=None, **kwargs):
     """
     require_extra()
     from .page import app as _app
+
     return _app(scene, **kwargs)
 
 
@@ -87,4 +103,5 @@ def serve(scene=None, **kwargs):
     """
     require_extra()
     from .page import serve as _serve
+
     return _serve(scene, **kwargs)

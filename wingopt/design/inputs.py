@@ -1,4 +1,5 @@
 """What the designer starts on: a scene file, a kappa CSV, or a wing to show under the margin."""
+
 from __future__ import annotations
 
 from pathlib import Path

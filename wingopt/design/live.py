@@ -13,6 +13,7 @@ arrive faster than solves finish; each :meth:`~CoalescingSolver.submit`
 replaces the pending state, so at most one solve runs and at most one waits,
 and the state solved is always the newest one.  Nothing queues up.
 """
+
 from __future__ import annotations
 
 import logging
@@ -60,8 +61,11 @@ class Outcome:
 
 
 def _usable(shape) -> bool:
-    return (shape is not None and shape.status not in FAILURES
-            and bool(np.all(np.isfinite(shape.x)) and np.all(np.isfinite(shape.y))))
+    return (
+        shape is not None
+        and shape.status not in FAILURES
+        and bool(np.all(np.isfinite(shape.x)) and np.all(np.isfinite(shape.y)))
+    )
 
 
 def _good_warm(shape, scene) -> bool:
@@ -95,9 +99,11 @@ def live_solve(scene, previous=None, tolerance: float = LIVE_TOLERANCE):
     reasons = []
     if previous is not None:
         try:
-            cap = int(np.clip(4 * int(getattr(previous, "segments", 16)), WARM_MIN_CAP, WARM_MAX_CAP))
+            cap = int(
+                np.clip(4 * int(getattr(previous, "segments", 16)), WARM_MIN_CAP, WARM_MAX_CAP)
+            )
             sh = solve_to_tolerance_lean(scene, tolerance, initial=previous, max_segments=cap)
-            if sh is None:          # the lean Newton path declined: the general one
+            if sh is None:  # the lean Newton path declined: the general one
                 sh = solve_to_tolerance(scene, tolerance, initial=previous, max_segments=cap)
             if _good_warm(sh, scene):
                 return sh, "warm", None
@@ -240,8 +246,12 @@ def _solve_state(state, previous):
     scene = state.scene()
     if previous is not None and getattr(previous, "scene", None) is not None:
         old = previous.scene
-        if (old.start, old.end, old.control, bool(old.pressure)) != \
-                (scene.start, scene.end, scene.control, bool(scene.pressure)):
+        if (old.start, old.end, old.control, bool(old.pressure)) != (
+            scene.start,
+            scene.end,
+            scene.control,
+            bool(scene.pressure),
+        ):
             previous = None
     return live_solve(scene, previous)
 

@@ -9,6 +9,7 @@ same length then lies on the traced one when kappa is right.  Images are
 resampled onto a grid in those coordinates, so they appear rotated and scaled
 with the outline.
 """
+
 from __future__ import annotations
 
 import os
@@ -125,7 +126,8 @@ def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
         w = pixels
         h = max(2, int(round(pixels * extent[3] / extent[2])))
         gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], w), np.linspace(lo[1], hi[1], h))
-        src = nm.to_input(np.c_[gx.ravel(), gy.ravel()])        # (x, y) = (column, row)
-        image = ndi.map_coordinates(im, [src[:, 1], src[:, 0]], order=1, mode="constant",
-                                    cval=1.0).reshape(h, w)
+        src = nm.to_input(np.c_[gx.ravel(), gy.ravel()])  # (x, y) = (column, row)
+        image = ndi.map_coordinates(
+            im, [src[:, 1], src[:, 0]], order=1, mode="constant", cval=1.0
+        ).reshape(h, w)
     return Overlay(path, kind, np.asarray(points, float), margin, outline, image, extent, min_width)

@@ -6,6 +6,7 @@ handed to a :class:`~wingopt.design.live.CoalescingSolver` and the margin is
 redrawn when the newest state is solved.  All plotting is Bokeh; there is no
 hand-written JavaScript.
 """
+
 from __future__ import annotations
 
 import html
@@ -81,9 +82,9 @@ class DesignApp:
     def __init__(self, state: DesignState | None = None, overlay=None):
         self.state = state or DesignState()
         self.overlay = overlay
-        self.shape = None                 # last good shape
+        self.shape = None  # last good shape
         self.last_outcome = None
-        self.redraw_ms = []               # server-side edit-to-redraw times
+        self.redraw_ms = []  # server-side edit-to-redraw times
         self._syncing = False
         self.error_message = ""
         self._sync_due = False
@@ -93,29 +94,60 @@ class DesignApp:
         self._build_widgets()
         self._sync_points()
         self.solver = CoalescingSolver(self._on_worker_result)
-        self.layout = pn.Row(self.sidebar, pn.Column(self.status, self.error, self.info,
-                                                      pn.Row(self.margin_pane, self.kappa_pane)),
-                             sizing_mode="stretch_width", name="wingopt-design")
+        self.layout = pn.Row(
+            self.sidebar,
+            pn.Column(
+                self.status, self.error, self.info, pn.Row(self.margin_pane, self.kappa_pane)
+            ),
+            sizing_mode="stretch_width",
+            name="wingopt-design",
+        )
         self._submit()
 
     # ------------------------------------------------------------------ figures
     def _build_figures(self):
-        m = figure(frame_width=MARGIN_FRAME[0], frame_height=MARGIN_FRAME[1], title="margin",
-                   tools="pan,wheel_zoom,reset,save", name="margin-plot",
-                   x_range=(-0.45, 0.75), y_range=(-0.12, 0.75))
+        m = figure(
+            frame_width=MARGIN_FRAME[0],
+            frame_height=MARGIN_FRAME[1],
+            title="margin",
+            tools="pan,wheel_zoom,reset,save",
+            name="margin-plot",
+            x_range=(-0.45, 0.75),
+            y_range=(-0.12, 0.75),
+        )
         m.add_tools(BoxZoomTool(match_aspect=True))
         self.image_src = ColumnDataSource(dict(image=[], x=[], y=[], dw=[], dh=[]), name="image")
-        m.image(image="image", x="x", y="y", dw="dw", dh="dh", source=self.image_src,
-                palette="Greys256", alpha=0.6, level="image")
+        m.image(
+            image="image",
+            x="x",
+            y="y",
+            dw="dw",
+            dh="dh",
+            source=self.image_src,
+            palette="Greys256",
+            alpha=0.6,
+            level="image",
+        )
         self.outline_src = ColumnDataSource(dict(x=[], y=[]), name="outline")
         m.line("x", "y", source=self.outline_src, color="#999999", line_width=1, line_dash="dotted")
         self.trace_src = ColumnDataSource(dict(x=[], y=[]), name="trace")
-        m.line("x", "y", source=self.trace_src, color="#ff7f00", line_width=2.5, alpha=0.9,
-               **({"legend_label": "traced margin"} if self.overlay is not None else {}))
+        m.line(
+            "x",
+            "y",
+            source=self.trace_src,
+            color="#ff7f00",
+            line_width=2.5,
+            alpha=0.9,
+            **({"legend_label": "traced margin"} if self.overlay is not None else {}),
+        )
         self.eq_src = ColumnDataSource(dict(xs=[], ys=[], color=[]), name="equilibria")
-        m.multi_line("xs", "ys", source=self.eq_src, color="color", line_dash="dashed", line_width=1.5)
+        m.multi_line(
+            "xs", "ys", source=self.eq_src, color="color", line_dash="dashed", line_width=1.5
+        )
         self.margin_src = ColumnDataSource(dict(x=[], y=[]), name="margin")
-        m.line("x", "y", source=self.margin_src, color="black", line_width=2.5, legend_label="margin")
+        m.line(
+            "x", "y", source=self.margin_src, color="black", line_width=2.5, legend_label="margin"
+        )
         self.hinge_src = ColumnDataSource(dict(x=[0.0, 0.0], y=[0.0, 0.0]), name="hinges")
         m.scatter("x", "y", source=self.hinge_src, marker="triangle", size=10, color="black")
         m.legend.location = "top_left"
@@ -123,16 +155,34 @@ class DesignApp:
         self.margin_fig = m
         self._set_ranges(-0.45, 0.75, -0.12, 0.75)
 
-        k = figure(frame_width=KAPPA_FRAME[0], frame_height=KAPPA_FRAME[1], y_axis_type="log",
-                   title="kappa(s) / (F L^2), log scale",
-                   tools="pan,wheel_zoom,reset,save", name="kappa-plot", x_range=(-0.03, 1.03),
-                   y_range=(3e-3, 1.0), x_axis_label="s / L")
+        k = figure(
+            frame_width=KAPPA_FRAME[0],
+            frame_height=KAPPA_FRAME[1],
+            y_axis_type="log",
+            title="kappa(s) / (F L^2), log scale",
+            tools="pan,wheel_zoom,reset,save",
+            name="kappa-plot",
+            x_range=(-0.03, 1.03),
+            y_range=(3e-3, 1.0),
+            x_axis_label="s / L",
+        )
         # the fit's envelope: one box per stretch, lower to upper bound of kappa's harmonic mean
-        self.envelope_src = ColumnDataSource(dict(left=[], right=[], bottom=[], top=[], color=[], identified=[]),
-                                             name="kappa-envelope")
-        k.quad(left="left", right="right", bottom="bottom", top="top", source=self.envelope_src,
-               fill_color="color", fill_alpha=0.3, line_color="color", line_alpha=0.6,
-               legend_label="fit's envelope (green: identified)")
+        self.envelope_src = ColumnDataSource(
+            dict(left=[], right=[], bottom=[], top=[], color=[], identified=[]),
+            name="kappa-envelope",
+        )
+        k.quad(
+            left="left",
+            right="right",
+            bottom="bottom",
+            top="top",
+            source=self.envelope_src,
+            fill_color="color",
+            fill_alpha=0.3,
+            line_color="color",
+            line_alpha=0.6,
+            legend_label="fit's envelope (green: identified)",
+        )
         k.legend.location = "bottom_left"
         k.legend.background_fill_alpha = 0.5
         k.legend.label_text_font_size = "8pt"
@@ -175,44 +225,98 @@ class DesignApp:
     def _build_widgets(self):
         st = self.state
         w = pn.widgets
-        self.mode = w.Select(**_label("kappa"), options=self._mode_options(st),
-                             value=self._mode_value(st))
+        self.mode = w.Select(
+            **_label("kappa"), options=self._mode_options(st), value=self._mode_value(st)
+        )
         self.param_box = pn.Column()
-        self.scale = w.FloatSlider(**_label("stiffness factor (profile)"), start=0.2, end=5.0, step=0.01,
-                                   value=st.scale, disabled=st.mode == "points")
-        self.npoints = w.IntInput(**_label("control points"), value=len(st.s), start=3, end=MAX_POINTS)
-        self.kappa_text = w.TextInput(**_label("kappa at the control points (> 0)"),
-                                      value=self._kappa_text(st), css_classes=["wingopt-kappa-text"])
-        self.control = w.RadioButtonGroup(**_label("load"), options=["force F", "chord d"],
-                                          value="chord d" if st.control == "chord" else "force F")
+        self.scale = w.FloatSlider(
+            **_label("stiffness factor (profile)"),
+            start=0.2,
+            end=5.0,
+            step=0.01,
+            value=st.scale,
+            disabled=st.mode == "points",
+        )
+        self.npoints = w.IntInput(
+            **_label("control points"), value=len(st.s), start=3, end=MAX_POINTS
+        )
+        self.kappa_text = w.TextInput(
+            **_label("kappa at the control points (> 0)"),
+            value=self._kappa_text(st),
+            css_classes=["wingopt-kappa-text"],
+        )
+        self.control = w.RadioButtonGroup(
+            **_label("load"),
+            options=["force F", "chord d"],
+            value="chord d" if st.control == "chord" else "force F",
+        )
         self.force = w.FloatSlider(**_label("F"), start=0.1, end=5.0, step=0.01, value=st.force)
-        self.chord = w.FloatSlider(**_label("chord d / L"), start=-0.9, end=0.95, step=0.001, value=st.chord,
-                                   format="0.000")
-        self.pressure = w.FloatSlider(**_label("pressure p L / F"), start=-2.0, end=2.0, step=0.01,
-                                      value=st.pressure)
-        self.start = w.Select(**_label("start (anterior) end"), options=["pinned", "clamped"], value=st.start)
-        self.end = w.Select(**_label("end (posterior) end"), options=["pinned", "clamped"], value=st.end)
-        self.start_angle = w.FloatSlider(**_label("start angle (deg)"), start=-180, end=180, step=0.5,
-                                         value=st.start_angle_deg, visible=st.start == "clamped")
-        self.end_angle = w.FloatSlider(**_label("end angle (deg)"), start=-180, end=180, step=0.5,
-                                       value=st.end_angle_deg, visible=st.end == "clamped")
+        self.chord = w.FloatSlider(
+            **_label("chord d / L"),
+            start=-0.9,
+            end=0.95,
+            step=0.001,
+            value=st.chord,
+            format="0.000",
+        )
+        self.pressure = w.FloatSlider(
+            **_label("pressure p L / F"), start=-2.0, end=2.0, step=0.01, value=st.pressure
+        )
+        self.start = w.Select(
+            **_label("start (anterior) end"), options=["pinned", "clamped"], value=st.start
+        )
+        self.end = w.Select(
+            **_label("end (posterior) end"), options=["pinned", "clamped"], value=st.end
+        )
+        self.start_angle = w.FloatSlider(
+            **_label("start angle (deg)"),
+            start=-180,
+            end=180,
+            step=0.5,
+            value=st.start_angle_deg,
+            visible=st.start == "clamped",
+        )
+        self.end_angle = w.FloatSlider(
+            **_label("end angle (deg)"),
+            start=-180,
+            end=180,
+            step=0.5,
+            value=st.end_angle_deg,
+            visible=st.end == "clamped",
+        )
         self.eq_button = w.Button(**_button("all equilibria", "default"))
         # without an outline the fit button is disabled, and looks it (light, not primary)
-        self.fit_button = w.Button(**_button("fit kappa to the outline",
-                                             "primary" if self.overlay is not None else "light"),
-                                   disabled=self.overlay is None,
-                                   description=None if self.overlay is not None else
-                                   "start the designer on a wing image or outline to fit kappa")
-        self.toml_dl = w.FileDownload(callback=self._toml_file, filename="wing.toml",
-                                      **_button("export scene (.toml)", "success"))
-        self.csv_dl = w.FileDownload(callback=self._csv_file, filename="kappa.csv",
-                                     **_button("export kappa (.csv)", "success"))
-        self.status = pn.pane.HTML("solving ...", name="status", css_classes=["wingopt-status"],
-                                   sizing_mode="stretch_width")
-        self.error = pn.pane.Alert("", alert_type="danger", visible=False, name="error",
-                                   css_classes=["wingopt-error"])
-        self.info = pn.pane.Markdown("", visible=False, css_classes=["wingopt-info"],
-                                     sizing_mode="stretch_width")
+        self.fit_button = w.Button(
+            **_button(
+                "fit kappa to the outline", "primary" if self.overlay is not None else "light"
+            ),
+            disabled=self.overlay is None,
+            description=None
+            if self.overlay is not None
+            else "start the designer on a wing image or outline to fit kappa",
+        )
+        self.toml_dl = w.FileDownload(
+            callback=self._toml_file,
+            filename="wing.toml",
+            **_button("export scene (.toml)", "success"),
+        )
+        self.csv_dl = w.FileDownload(
+            callback=self._csv_file,
+            filename="kappa.csv",
+            **_button("export kappa (.csv)", "success"),
+        )
+        self.status = pn.pane.HTML(
+            "solving ...",
+            name="status",
+            css_classes=["wingopt-status"],
+            sizing_mode="stretch_width",
+        )
+        self.error = pn.pane.Alert(
+            "", alert_type="danger", visible=False, name="error", css_classes=["wingopt-error"]
+        )
+        self.info = pn.pane.Markdown(
+            "", visible=False, css_classes=["wingopt-info"], sizing_mode="stretch_width"
+        )
         self.mode.param.watch(self._on_mode, "value")
         self.scale.param.watch(lambda e: self._edit(scale=float(e.new)), "value")
         self.npoints.param.watch(self._on_npoints, "value")
@@ -229,10 +333,29 @@ class DesignApp:
         self.fit_button.on_click(self._on_fit)
         self._build_params()
         self.sidebar = pn.Column(
-            "## wingopt design", self.mode, self.param_box, self.scale, self.npoints, self.kappa_text,
-            "### loads", self.control, self.force, self.chord, self.pressure,
-            "### ends", self.start, self.start_angle, self.end, self.end_angle,
-            "### actions", self.eq_button, self.fit_button, self.toml_dl, self.csv_dl, width=300)
+            "## wingopt design",
+            self.mode,
+            self.param_box,
+            self.scale,
+            self.npoints,
+            self.kappa_text,
+            "### loads",
+            self.control,
+            self.force,
+            self.chord,
+            self.pressure,
+            "### ends",
+            self.start,
+            self.start_angle,
+            self.end,
+            self.end_angle,
+            "### actions",
+            self.eq_button,
+            self.fit_button,
+            self.toml_dl,
+            self.csv_dl,
+            width=300,
+        )
         self._sync_load_sliders()
 
     def _on_control(self, event):
@@ -243,8 +366,9 @@ class DesignApp:
         sh = self.shape
         if sh is not None and sh.success:
             if changes["control"] == "chord":
-                changes["chord"] = float(np.clip(round(sh.chord / sh.length, 3), self.chord.start,
-                                                 self.chord.end))
+                changes["chord"] = float(
+                    np.clip(round(sh.chord / sh.length, 3), self.chord.start, self.chord.end)
+                )
         self._edit(**changes)
         self._sync_load_sliders()
 
@@ -257,12 +381,17 @@ class DesignApp:
         self._syncing = True
         try:
             if sh is not None and np.isfinite(sh.chord) and not chord_ctl:
-                self.chord.value = float(np.clip(sh.chord / sh.length, self.chord.start, self.chord.end))
+                self.chord.value = float(
+                    np.clip(sh.chord / sh.length, self.chord.start, self.chord.end)
+                )
             elif sh is not None and np.isfinite(sh.force) and chord_ctl:
                 self.force.value = float(np.clip(sh.force, self.force.start, self.force.end))
         finally:
             self._syncing = False
-        for wdg, out, label in ((self.chord, not chord_ctl, "chord d / L"), (self.force, chord_ctl, "F")):
+        for wdg, out, label in (
+            (self.chord, not chord_ctl, "chord d / L"),
+            (self.force, chord_ctl, "F"),
+        ):
             text = f"{label} (solved)" if out else label
             if "label" in pn.widgets.Widget.param:
                 wdg.label = text
@@ -275,8 +404,13 @@ class DesignApp:
         if st.mode == "profile":
             given = dict(st.params)
             for pname, (lo, hi, default) in profile_parameters(st.profile).items():
-                s = pn.widgets.FloatSlider(**_label(pname), start=lo, end=hi, step=(hi - lo) / 200,
-                                           value=float(given.get(pname, default)))
+                s = pn.widgets.FloatSlider(
+                    **_label(pname),
+                    start=lo,
+                    end=hi,
+                    step=(hi - lo) / 200,
+                    value=float(given.get(pname, default)),
+                )
                 s.param.watch(partial(self._on_param, pname), "value")
                 sliders.append(s)
         self.param_box.objects = sliders
@@ -299,7 +433,9 @@ class DesignApp:
 
     def _show_error(self, msg):
         self.error_message = msg
-        self.error.object = f"<span class='wingopt-error-text'>{html.escape(msg)}</span>" if msg else ""
+        self.error.object = (
+            f"<span class='wingopt-error-text'>{html.escape(msg)}</span>" if msg else ""
+        )
         self.error.visible = bool(msg)
 
     def _edit(self, **changes):
@@ -424,7 +560,7 @@ class DesignApp:
         changes = {which: event.new}
         angle_widget = self.start_angle if which == "start" else self.end_angle
         angle_widget.visible = event.new == "clamped"
-        if event.new == "clamped" and self.shape is not None:   # clamp at the current angle
+        if event.new == "clamped" and self.shape is not None:  # clamp at the current angle
             phi = self.shape.phi[0 if which == "start" else -1]
             deg = float(np.clip(math.degrees(phi), -180, 180))
             changes[f"{which}_angle_deg"] = deg
@@ -446,7 +582,7 @@ class DesignApp:
             except (ValueError, TypeError):
                 kk = np.interp(s, st.s, st.kappa)
             self.curve_src.data = dict(s=s, k=kk)
-            rng = self.kappa_fig.y_range                 # grow (never shrink) to show all of kappa
+            rng = self.kappa_fig.y_range  # grow (never shrink) to show all of kappa
             lo, hi = float(np.min(kk)) / 1.5, float(np.max(kk)) * 1.5
             if lo < rng.start:
                 rng.start = max(lo, KAPPA_MIN)
@@ -455,7 +591,7 @@ class DesignApp:
             pts = dict(s=list(st.s), k=list(st.kappa))
             shown = self.pts_src.data
             if list(shown.get("s", [])) != pts["s"] or list(shown.get("k", [])) != pts["k"]:
-                self.pts_src.data = pts            # no echo of a drag the browser already shows
+                self.pts_src.data = pts  # no echo of a drag the browser already shows
             text = self._kappa_text(st)
             if self.kappa_text.value != text:
                 self.kappa_text.value = text
@@ -507,19 +643,23 @@ class DesignApp:
     def _status_html(self, out: Outcome) -> str:
         sh = self.shape
         solver = self.solver
-        counts = (f"edits {solver.submitted}, solves {solver.solved}, coalesced {solver.coalesced}")
-        timing = (f"solve {1e3 * out.wall_time:.1f} ms ({out.method}), "
-                  f"edit to redraw {self.redraw_ms[-1]:.1f} ms")
+        counts = f"edits {solver.submitted}, solves {solver.solved}, coalesced {solver.coalesced}"
+        timing = (
+            f"solve {1e3 * out.wall_time:.1f} ms ({out.method}), "
+            f"edit to redraw {self.redraw_ms[-1]:.1f} ms"
+        )
         if sh is None:
             return f"<b>no shape yet</b> | {timing} | {counts}"
         stable = {True: "stable", False: "unstable", None: "stability not classified"}[sh.stable]
         color = _STABLE if sh.stable else _UNSTABLE
-        return (f"<span class='wingopt-branch' style='color:{color}'><b>{sh.branch}, {stable}</b></span>"
-                f" | status <code>{sh.status.name}</code> | F = {_fmt(sh.force)}, chord = "
-                f"{_fmt(sh.chord)}, area = {_fmt(sh.area)}, N = {sh.segments}, error estimate "
-                f"{_fmt(sh.error_estimate, 2)} (target {LIVE_TOLERANCE:g})<br>"
-                f"<small>{html.escape(sh.message)}</small><br><small>{timing} | {counts} | "
-                f"<span class='wingopt-seq'>solved edit {out.seq}</span></small>")
+        return (
+            f"<span class='wingopt-branch' style='color:{color}'><b>{sh.branch}, {stable}</b></span>"
+            f" | status <code>{sh.status.name}</code> | F = {_fmt(sh.force)}, chord = "
+            f"{_fmt(sh.chord)}, area = {_fmt(sh.area)}, N = {sh.segments}, error estimate "
+            f"{_fmt(sh.error_estimate, 2)} (target {LIVE_TOLERANCE:g})<br>"
+            f"<small>{html.escape(sh.message)}</small><br><small>{timing} | {counts} | "
+            f"<span class='wingopt-seq'>solved edit {out.seq}</span></small>"
+        )
 
     # ------------------------------------------------------------------ actions
     def _run_in_thread(self, button, work, label):
@@ -553,17 +693,28 @@ class DesignApp:
         def work():
             eqs = equilibria(scene, segments=200)
             return partial(self._show_equilibria, scene, eqs)
+
         self._run_in_thread(self.eq_button, work, "equilibria")
 
     def _show_equilibria(self, scene, eqs):
-        self.eq_src.data = dict(xs=[np.asarray(e.x) for e in eqs], ys=[np.asarray(e.y) for e in eqs],
-                                color=[_STABLE if e.stable else _UNSTABLE for e in eqs])
-        rows = ["| # | branch | stable | unstable directions | chord | action |", "|---|---|---|---|---|---|"]
+        self.eq_src.data = dict(
+            xs=[np.asarray(e.x) for e in eqs],
+            ys=[np.asarray(e.y) for e in eqs],
+            color=[_STABLE if e.stable else _UNSTABLE for e in eqs],
+        )
+        rows = [
+            "| # | branch | stable | unstable directions | chord | action |",
+            "|---|---|---|---|---|---|",
+        ]
         for i, e in enumerate(eqs):
-            rows.append(f"| {i + 1} | {e.branch} | {e.stable} | {e.unstable_directions} | "
-                        f"{_fmt(e.chord)} | {_fmt(e.action, 6)} |")
-        self.info.object = (f"**{len(eqs)} equilibria** (dashed; green stable, orange unstable), "
-                            "sorted by action:\n\n" + "\n".join(rows))
+            rows.append(
+                f"| {i + 1} | {e.branch} | {e.stable} | {e.unstable_directions} | "
+                f"{_fmt(e.chord)} | {_fmt(e.action, 6)} |"
+            )
+        self.info.object = (
+            f"**{len(eqs)} equilibria** (dashed; green stable, orange unstable), "
+            "sorted by action:\n\n" + "\n".join(rows)
+        )
         self.info.visible = True
 
     def _on_fit(self, _event=None):
@@ -574,18 +725,23 @@ class DesignApp:
         def work():
             est = infer_stiffness(ov.points, pressure=p, min_width=ov.min_width, band="envelope")
             return partial(self._load_fit, est)
+
         self._run_in_thread(self.fit_button, work, "fit")
 
     def _load_fit(self, est):
-        head = (f"**fit:** success = {est.success}, status `{est.status.name}`, rebuild error "
-                f"{_fmt(est.rebuild_error, 3)} L. {est.message}")
+        head = (
+            f"**fit:** success = {est.success}, status `{est.status.name}`, rebuild error "
+            f"{_fmt(est.rebuild_error, 3)} L. {est.message}"
+        )
         k = np.asarray(est.kappa, float)
         if not (np.all(np.isfinite(k)) and np.all(k > 0)):
             self.info.object = head + "\n\nNo usable kappa: the designer keeps the current one."
             return
         s = np.clip(np.asarray(est.s, float) / float(est.s[-1]), 0.0, 1.0)
         s[0], s[-1] = 0.0, 1.0
-        fitted = Stiffness.from_samples(s, np.clip(k, KAPPA_MIN, KAPPA_MAX), kind="pchip", name="fitted")
+        fitted = Stiffness.from_samples(
+            s, np.clip(k, KAPPA_MIN, KAPPA_MAX), kind="pchip", name="fitted"
+        )
         self._syncing = True
         try:
             self.control.value, self.force.value = "force F", 1.0
@@ -594,9 +750,16 @@ class DesignApp:
         finally:
             self._syncing = False
         try:
-            self.state = self.state.replace(control="force", force=1.0, start="pinned", end="pinned",
-                                            pressure=float(est.pressure), mode="scene", loaded=fitted,
-                                            scale=1.0).resampled(FIT_POINTS)
+            self.state = self.state.replace(
+                control="force",
+                force=1.0,
+                start="pinned",
+                end="pinned",
+                pressure=float(est.pressure),
+                mode="scene",
+                loaded=fitted,
+                scale=1.0,
+            ).resampled(FIT_POINTS)
         except (KappaError, ValueError) as exc:
             self._refuse(exc)
             return
@@ -607,26 +770,36 @@ class DesignApp:
         # the report last, once the fit is loaded (a reader of the message sees the new state)
         note = ""
         if env is not None:
-            note = (f" Shaded: the envelope of every kappa that fits, as bounds on kappa's harmonic mean over "
-                    f"stretches of {env.length:.2g} L (green: identified, {int(env.identified.sum())} of "
-                    f"{env.s.size} stretches; grey: undetermined), not pointwise bounds.")
-        self.info.object = head + (f"\n\nLoaded exactly ({len(s)} samples, F = 1, pinned-pinned); "
-                                   f"dragging one of its {FIT_POINTS} control points edits a copy.{note}")
+            note = (
+                f" Shaded: the envelope of every kappa that fits, as bounds on kappa's harmonic mean over "
+                f"stretches of {env.length:.2g} L (green: identified, {int(env.identified.sum())} of "
+                f"{env.s.size} stretches; grey: undetermined), not pointwise bounds."
+            )
+        self.info.object = head + (
+            f"\n\nLoaded exactly ({len(s)} samples, F = 1, pinned-pinned); "
+            f"dragging one of its {FIT_POINTS} control points edits a copy.{note}"
+        )
         self.solver.reset_previous()
         self._submit()
 
     def _draw_envelope(self, env, length=1.0):
         """The fit's envelope on the kappa plot (cleared without one); s in margin lengths."""
         if env is None:
-            self.envelope_src.data = dict(left=[], right=[], bottom=[], top=[], color=[], identified=[])
+            self.envelope_src.data = dict(
+                left=[], right=[], bottom=[], top=[], color=[], identified=[]
+            )
             return
         half = env.length / 2
         c = np.asarray(env.s, float) / max(length, 1e-300)
         ok = np.asarray(env.identified, bool)
-        self.envelope_src.data = dict(left=list(c - half), right=list(c + half),
-                                      bottom=list(np.clip(env.lower, KAPPA_MIN, KAPPA_MAX)),
-                                      top=list(np.clip(env.upper, KAPPA_MIN, KAPPA_MAX)),
-                                      color=[_STABLE if v else "#999999" for v in ok], identified=list(ok))
+        self.envelope_src.data = dict(
+            left=list(c - half),
+            right=list(c + half),
+            bottom=list(np.clip(env.lower, KAPPA_MIN, KAPPA_MAX)),
+            top=list(np.clip(env.upper, KAPPA_MIN, KAPPA_MAX)),
+            color=[_STABLE if v else "#999999" for v in ok],
+            identified=list(ok),
+        )
 
     # ------------------------------------------------------------------ export
     def _toml_file(self):
@@ -671,8 +844,15 @@ def app(scene=None, *, overlay=None):
     return DesignApp(_initial_state(scene), overlay).layout
 
 
-def serve(scene=None, *, overlay=None, port: int = 0, address: str = "127.0.0.1", show: bool = False,
-          on_ready=None):
+def serve(
+    scene=None,
+    *,
+    overlay=None,
+    port: int = 0,
+    address: str = "127.0.0.1",
+    show: bool = False,
+    on_ready=None,
+):
     """Serve the designer on ``http://address:port/`` until interrupted (blocking).
 
     ``on_ready(url)`` is called once the server listens (the command line prints the URL).
@@ -687,8 +867,15 @@ def serve(scene=None, *, overlay=None, port: int = 0, address: str = "127.0.0.1"
         return page.layout
 
     origins = [f"{address}:{port}", f"localhost:{port}", f"127.0.0.1:{port}"]
-    server = pn.serve({"/": session}, port=port, address=address, websocket_origin=origins,
-                      show=False, start=False, title="wingopt design")
+    server = pn.serve(
+        {"/": session},
+        port=port,
+        address=address,
+        websocket_origin=origins,
+        show=False,
+        start=False,
+        title="wingopt design",
+    )
     url = f"http://{address}:{server.port}/"
     if on_ready is not None:
         on_ready(url)

@@ -10,6 +10,7 @@ command line share this module.
 
 Units are nondimensional (L = 1): kappa means kappa / (F L^2) at F = 1.
 """
+
 from __future__ import annotations
 
 import inspect
@@ -22,8 +23,18 @@ from wingopt.model import profiles
 from wingopt.model.scene import Scene
 from wingopt.model.stiffness import Stiffness
 
-__all__ = ["DesignState", "KappaError", "PARAM_RANGES", "profile_parameters", "stiffness_table",
-           "parse_kappa_text", "read_kappa_csv", "KAPPA_MIN", "KAPPA_MAX", "INTERPOLATION"]
+__all__ = [
+    "DesignState",
+    "KappaError",
+    "PARAM_RANGES",
+    "profile_parameters",
+    "stiffness_table",
+    "parse_kappa_text",
+    "read_kappa_csv",
+    "KAPPA_MIN",
+    "KAPPA_MAX",
+    "INTERPOLATION",
+]
 
 #: Bounds a dragged or typed control point is kept in (log scale, always > 0).
 KAPPA_MIN, KAPPA_MAX = 1e-4, 1e2
@@ -209,8 +220,12 @@ class DesignState:
             raise ValueError(f"mode must be points, profile or scene, got {self.mode!r}")
         s = np.asarray(self.s, dtype=float)
         _checked_kappa(self.kappa)
-        if s.shape != (len(self.kappa),) or abs(s[0]) > 1e-12 or abs(s[-1] - 1) > 1e-12 \
-                or np.any(np.diff(s) <= 0):
+        if (
+            s.shape != (len(self.kappa),)
+            or abs(s[0]) > 1e-12
+            or abs(s[-1] - 1) > 1e-12
+            or np.any(np.diff(s) <= 0)
+        ):
             raise KappaError("control points must run strictly increasing from s = 0 to s = 1")
         if self.mode == "profile" and self.profile not in profiles.NAMED:
             raise ValueError(f"unknown profile {self.profile!r}")
@@ -240,7 +255,7 @@ class DesignState:
         s = np.clip(s, 0.0, 1.0)
         s[0], s[-1] = 0.0, 1.0
         gap = 1e-3
-        for i in range(1, len(s) - 1):         # keep points strictly increasing
+        for i in range(1, len(s) - 1):  # keep points strictly increasing
             s[i] = min(max(s[i], s[i - 1] + gap), 1.0 - gap * (len(s) - 1 - i))
         k = np.clip(k, KAPPA_MIN, KAPPA_MAX)
         return self.replace(mode="points", s=tuple(s.tolist()), kappa=tuple(k.tolist()))
@@ -255,8 +270,9 @@ class DesignState:
     def stiffness(self) -> Stiffness:
         """The live kappa(s) on [0, 1]."""
         if self.mode == "points":
-            return Stiffness.from_samples(np.asarray(self.s), np.asarray(self.kappa),
-                                          kind=INTERPOLATION, name=self.name)
+            return Stiffness.from_samples(
+                np.asarray(self.s), np.asarray(self.kappa), kind=INTERPOLATION, name=self.name
+            )
         if self.mode == "profile":
             k = profiles.named(self.profile, **dict(self.params))
         else:
@@ -270,33 +286,49 @@ class DesignState:
         for end in ("start", "end"):
             cond = getattr(self, end)
             kw[end] = cond
-            kw[f"{end}_angle"] = (math.radians(getattr(self, f"{end}_angle_deg"))
-                                  if cond == "clamped" else None)
-        return Scene(stiffness=self.stiffness(), force=float(self.force),
-                     chord=float(self.chord) if self.control == "chord" else None,
-                     pressure=float(self.pressure), **kw)
+            kw[f"{end}_angle"] = (
+                math.radians(getattr(self, f"{end}_angle_deg")) if cond == "clamped" else None
+            )
+        return Scene(
+            stiffness=self.stiffness(),
+            force=float(self.force),
+            chord=float(self.chord) if self.control == "chord" else None,
+            pressure=float(self.pressure),
+            **kw,
+        )
 
     @classmethod
-    def from_scene(cls, scene: Scene, settings: dict | None = None, n_points: int = 11) -> DesignState:
+    def from_scene(
+        cls, scene: Scene, settings: dict | None = None, n_points: int = 11
+    ) -> DesignState:
         """A state holding ``scene`` (nondimensional, L = 1): sampled kappa becomes control points."""
-        if scene.stiffness.length != 1.0:        # the designer works with L = 1
+        if scene.stiffness.length != 1.0:  # the designer works with L = 1
             scene = scene.nondimensional()
             k0 = scene.stiffness
             scene = scene.replace(stiffness=Stiffness.from_function(k0.function, name=k0.name))
         k = scene.stiffness
         desc = k.description or {}
         settings = settings or {}
-        base = dict(force=float(scene.force), pressure=float(scene.pressure),
-                    control="chord" if scene.chord is not None else "force",
-                    chord=float(scene.chord) if scene.chord is not None else 0.3,
-                    start=scene.start, end=scene.end,
-                    name=settings.get("name", cls.name), segments=int(settings.get("segments", 400)))
+        base = dict(
+            force=float(scene.force),
+            pressure=float(scene.pressure),
+            control="chord" if scene.chord is not None else "force",
+            chord=float(scene.chord) if scene.chord is not None else 0.3,
+            start=scene.start,
+            end=scene.end,
+            name=settings.get("name", cls.name),
+            segments=int(settings.get("segments", 400)),
+        )
         for end in ("start", "end"):
             a = getattr(scene, f"{end}_angle")
             if a is not None:
                 base[f"{end}_angle_deg"] = math.degrees(a)
-        if desc.get("kind") == "samples" and desc.get("interpolation") == INTERPOLATION \
-                and "factor" not in desc and len(desc["s"]) <= MAX_POINTS:
+        if (
+            desc.get("kind") == "samples"
+            and desc.get("interpolation") == INTERPOLATION
+            and "factor" not in desc
+            and len(desc["s"]) <= MAX_POINTS
+        ):
             s = np.asarray(desc["s"], float) / k.length
             return cls(mode="points", s=tuple(s.tolist()), kappa=tuple(desc["values"]), **base)
         state = cls(mode="scene", loaded=k, **base)
@@ -306,8 +338,12 @@ class DesignState:
     def to_toml(self) -> str:
         """The scene as a TOML scene file (:func:`wingopt.io.load_scene` reads it back exactly)."""
         table = stiffness_table(self.stiffness(), self.profile if self.mode == "profile" else None)
-        lines = ["# Written by wingopt design.  Solve it with:  wingopt solve FILE.toml",
-                 f"name = {_toml(self.name)}", "", "[stiffness]"]
+        lines = [
+            "# Written by wingopt design.  Solve it with:  wingopt solve FILE.toml",
+            f"name = {_toml(self.name)}",
+            "",
+            "[stiffness]",
+        ]
         lines += [f"{key} = {_toml(value)}" for key, value in table.items()]
         lines += ["", "[loads]"]
         if self.control == "chord":
@@ -348,23 +384,36 @@ def stiffness_table(k: Stiffness, profile_key: str | None = None, samples: int =
         out = {"kind": "constant", "value": float(desc["value"]) * factor}
         return out
     if kind == "gaussian_bumps":
-        return {"kind": "gaussian_bumps", "base": float(desc["base"]),
-                "bumps": [[float(v) for v in b] for b in desc["bumps"]],
-                "scale": float(desc.get("scale", 1.0)) * factor}
+        return {
+            "kind": "gaussian_bumps",
+            "base": float(desc["base"]),
+            "bumps": [[float(v) for v in b] for b in desc["bumps"]],
+            "scale": float(desc.get("scale", 1.0)) * factor,
+        }
     if kind == "domains":
-        out = {"kind": "domains", "values": [float(v) for v in desc["values"]],
-               "boundaries": [float(b) for b in desc["boundaries"]],
-               "smoothness": float(desc.get("smoothness", 0.02))}
+        out = {
+            "kind": "domains",
+            "values": [float(v) for v in desc["values"]],
+            "boundaries": [float(b) for b in desc["boundaries"]],
+            "smoothness": float(desc.get("smoothness", 0.02)),
+        }
     elif kind == "samples" and k.length == 1.0:
-        out = {"kind": "samples", "s": [float(v) for v in desc["s"]],
-               "values": [float(v) for v in desc["values"]],
-               "interpolation": desc.get("interpolation", "linear")}
+        out = {
+            "kind": "samples",
+            "s": [float(v) for v in desc["s"]],
+            "values": [float(v) for v in desc["values"]],
+            "interpolation": desc.get("interpolation", "linear"),
+        }
     elif kind == "profile" and (profile_key or _profile_key(desc.get("name"))):
         out = {"kind": "profile", "name": profile_key or _profile_key(desc.get("name"))}
     else:
         s = np.linspace(0.0, k.length, samples)
-        return {"kind": "samples", "s": (s / k.length).tolist(), "values": k(s).tolist(),
-                "interpolation": "pchip"}
+        return {
+            "kind": "samples",
+            "s": (s / k.length).tolist(),
+            "values": k(s).tolist(),
+            "interpolation": "pchip",
+        }
     if factor != 1.0:
         out["scale"] = factor
     return out

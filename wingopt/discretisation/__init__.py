@@ -9,8 +9,17 @@ branch search and inference alike: joint stiffness (harmonic dual-cell means at
 jumps), node angles, bending moments and the exact discrete first integral.
 Richardson extrapolation over N, 2N, 4N is in :mod:`wingopt.forward.accuracy`.
 """
+
 from .kinematics import Kinematics, ModelSpec, Parameters
 from .midpoint import joint_stiffness, moments, node_angles, pack, scene_joint_stiffness
 
-__all__ = ["ModelSpec", "Kinematics", "Parameters", "joint_stiffness", "scene_joint_stiffness",
-           "node_angles", "moments", "pack"]
+__all__ = [
+    "ModelSpec",
+    "Kinematics",
+    "Parameters",
+    "joint_stiffness",
+    "scene_joint_stiffness",
+    "node_angles",
+    "moments",
+    "pack",
+]

@@ -1,4 +1,5 @@
 """Midpoint-segment kinematics: what the NLP contains, its unknowns and parameters."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -38,10 +39,10 @@ class ModelSpec:
     segments: int
     start: str = "pinned"
     end: str = "pinned"
-    control: str = "load"          # "load" | "displacement"
-    pressure: bool = False         # include the -p A term
-    formulation: str = "angles"    # "angles" | "lifted"
-    veins: tuple = ()              # per vein, the segment k holding its junction (node k <= s_v N < k + 1)
+    control: str = "load"  # "load" | "displacement"
+    pressure: bool = False  # include the -p A term
+    formulation: str = "angles"  # "angles" | "lifted"
+    veins: tuple = ()  # per vein, the segment k holding its junction (node k <= s_v N < k + 1)
 
 
 class Kinematics:
@@ -82,17 +83,18 @@ class Kinematics:
         c, s = ca.cos(self.theta), ca.sin(self.theta)
         if spec.formulation == "angles":
             self.w = self.theta
-            self.x = ca.vertcat(0, ca.cumsum(self.h * c))     # (n+1,)
+            self.x = ca.vertcat(0, ca.cumsum(self.h * c))  # (n+1,)
             self.y = ca.vertcat(0, ca.cumsum(self.h * s))
             self.lifting = ca.SX(0, 1)
         elif spec.formulation == "lifted":
-            xs = ca.SX.sym("x", n)   # nodes 1..n
+            xs = ca.SX.sym("x", n)  # nodes 1..n
             ys = ca.SX.sym("y", n)
             self.w = ca.vertcat(self.theta, xs, ys)
             self.x = ca.vertcat(0, xs)
             self.y = ca.vertcat(0, ys)
-            self.lifting = ca.vertcat(self.x[1:] - self.x[:-1] - self.h * c,
-                                      self.y[1:] - self.y[:-1] - self.h * s)
+            self.lifting = ca.vertcat(
+                self.x[1:] - self.x[:-1] - self.h * c, self.y[1:] - self.y[:-1] - self.h * s
+            )
         else:
             raise ValueError(f"formulation must be 'angles' or 'lifted', got {spec.formulation!r}")
 
@@ -121,8 +123,15 @@ class Parameters:
         self.chord = ca.SX.sym("chord")
         self.start_angle = ca.SX.sym("start_angle")
         self.end_angle = ca.SX.sym("end_angle")
-        parts = [self.kappa, self.force, self.pressure, self.chord, self.start_angle, self.end_angle]
-        self.veins = ca.SX.sym("veins", 4, veins) if veins else None    # columns (w, b_x, b_y, t)
+        parts = [
+            self.kappa,
+            self.force,
+            self.pressure,
+            self.chord,
+            self.start_angle,
+            self.end_angle,
+        ]
+        self.veins = ca.SX.sym("veins", 4, veins) if veins else None  # columns (w, b_x, b_y, t)
         if veins:
             parts.append(ca.vec(self.veins))
         self.vector = ca.vertcat(*parts)
@@ -130,12 +139,16 @@ class Parameters:
     @staticmethod
     def pack(kappa, force, pressure, chord, start_angle, end_angle, veins=()):
         """The numeric parameter vector; ``veins`` is a sequence of (w, b_x, b_y, t), one per vein."""
-        parts = [np.asarray(kappa, float),
-                 [force, pressure, 0.0 if chord is None else chord,
-                  0.0 if start_angle is None else start_angle,
-                  0.0 if end_angle is None else end_angle]]
+        parts = [
+            np.asarray(kappa, float),
+            [
+                force,
+                pressure,
+                0.0 if chord is None else chord,
+                0.0 if start_angle is None else start_angle,
+                0.0 if end_angle is None else end_angle,
+            ],
+        ]
         if len(veins):
             parts.append(np.asarray(veins, dtype=float).ravel())
         return np.concatenate(parts)
-
-

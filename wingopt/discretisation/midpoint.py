@@ -3,6 +3,7 @@
 Joint stiffness, node angles, bending moments and the exact discrete first integral:
 the one home of these equations for the IPOPT model, Newton, the branch search and inference.
 """
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -12,13 +13,23 @@ import numpy as np
 from ..caches import cache_dict
 from .kinematics import Parameters
 
-if TYPE_CHECKING:   # the scene is duck-typed here: the discretisation does not import the model
+if TYPE_CHECKING:  # the scene is duck-typed here: the discretisation does not import the model
     from ..model.scene import Scene
 
-__all__ = ["joint_stiffness", "scene_joint_stiffness", "clear_joint_cache", "pack", "node_angles", "moments",
-           "first_integral_residual", "joint_moment", "vein_segments", "vein_loads", "vein_moment",
-           "vein_energy"]
-
+__all__ = [
+    "joint_stiffness",
+    "scene_joint_stiffness",
+    "clear_joint_cache",
+    "pack",
+    "node_angles",
+    "moments",
+    "first_integral_residual",
+    "joint_moment",
+    "vein_segments",
+    "vein_loads",
+    "vein_moment",
+    "vein_energy",
+]
 
 
 def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
@@ -48,11 +59,13 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     h = 1.0 / segments
     cells = np.clip(np.concatenate([[0.0], (np.arange(segments) + 0.5) * h, [1.0]]), 0.0, 1.0)
     edges = np.unique(np.concatenate([cells, bps]))
-    owner = np.searchsorted(cells, edges[:-1], side="right") - 1          # dual cell of each piece
+    owner = np.searchsorted(cells, edges[:-1], side="right") - 1  # dual cell of each piece
     gx, gw = np.polynomial.legendre.leggauss(4)
     a, b = edges[:-1, None], edges[1:, None]
     pts = 0.5 * (a + b) + 0.5 * (b - a) * gx
-    inv = np.sum(0.5 * (b - a) * gw / nd.stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1)
+    inv = np.sum(
+        0.5 * (b - a) * gw / nd.stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1
+    )
     integral = np.bincount(owner, weights=inv, minlength=segments + 1)
     return np.diff(cells) / integral
 
@@ -99,12 +112,12 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
             if missing:
                 base = scene_joint_stiffness(scene, top, probe) * scene.force_unit
                 for m in ms:
-                    _JOINT_CACHE.setdefault((k, scene.length, m, probe), base[::top // m].copy())
+                    _JOINT_CACHE.setdefault((k, scene.length, m, probe), base[:: top // m].copy())
         return [scene_joint_stiffness(scene, m, probe) for m in ms]
     key = (k, scene.length, segments, probe)
     try:
         base = _JOINT_CACHE.get(key)
-    except TypeError:                         # an unhashable profile: no caching
+    except TypeError:  # an unhashable profile: no caching
         return joint_stiffness(scene.nondimensional(), segments)
     if base is None:
         base = joint_stiffness(scene.replace(force=1.0).nondimensional(), segments)
@@ -139,8 +152,15 @@ def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarr
     array([0.025, 0.025, 0.025, 0.025, 0.025, 1.   , 0.5  , 0.   , 0.   , 0.   ])
     """
     tail = vein_loads(nd, kappa_j.shape[0] - 1)[:, 1:] if nd.veins else ()
-    return Parameters.pack(kappa_j, nd.force if force is None else force, nd.pressure, nd.chord,
-                           nd.start_angle, nd.end_angle, tail)
+    return Parameters.pack(
+        kappa_j,
+        nd.force if force is None else force,
+        nd.pressure,
+        nd.chord,
+        nd.start_angle,
+        nd.end_angle,
+        tail,
+    )
 
 
 def vein_segments(nd: Scene, segments: int) -> list:
@@ -158,7 +178,10 @@ def vein_segments(nd: Scene, segments: int) -> list:
 
 def vein_loads(nd: Scene, segments: int) -> np.ndarray:
     """The veins of a nondimensional scene on N segments, shape (V, 5): columns (k, w, b_x, b_y, t)."""
-    rows = [(k, w, v.anchor[0], v.anchor[1], v.tension) for (k, w), v in zip(vein_segments(nd, segments), nd.veins)]
+    rows = [
+        (k, w, v.anchor[0], v.anchor[1], v.tension)
+        for (k, w), v in zip(vein_segments(nd, segments), nd.veins)
+    ]
     return np.array(rows, dtype=float).reshape(len(rows), 5)
 
 
@@ -208,7 +231,9 @@ def vein_energy(x, y, loads) -> float:
     """sum_v t_v |r_v - b_v| at node positions ``x``, ``y`` (N+1,) for :func:`vein_loads` ``loads``."""
     if loads.shape[0] == 0:
         return 0.0
-    return float(np.dot(loads[:, 4], _vein_points(np.asarray(x, float), np.asarray(y, float), loads)[4]))
+    return float(
+        np.dot(loads[:, 4], _vein_points(np.asarray(x, float), np.asarray(y, float), loads)[4])
+    )
 
 
 def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
@@ -256,14 +281,14 @@ def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
     return m
 
 
-
 def clear_joint_cache() -> None:
     """Forget the cached joint-stiffness samples."""
     _JOINT_CACHE.clear()
 
 
-def first_integral_residual(theta, x, y, kappa_inner, *, force=1.0, pressure=0.0, reaction=0.0,
-                            moment0=0.0, veins=None):
+def first_integral_residual(
+    theta, x, y, kappa_inner, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0, veins=None
+):
     """The exact discrete first integral at the interior joints, as a residual, shape (N-1,).
 
     ``kappa_j (theta_j - theta_{j-1}) / h - (M_0 - F y_j + lam x_j + (p/2)(|r_j - c|^2 - |c|^2))``
@@ -288,8 +313,9 @@ def first_integral_residual(theta, x, y, kappa_inner, *, force=1.0, pressure=0.0
     """
     n = theta.shape[0]
     moment = kappa_inner * (theta[1:] - theta[:-1]) * n
-    return moment - joint_moment(x, y, force=force, pressure=pressure, reaction=reaction, moment0=moment0,
-                                 veins=veins)
+    return moment - joint_moment(
+        x, y, force=force, pressure=pressure, reaction=reaction, moment0=moment0, veins=veins
+    )
 
 
 def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0, veins=None):

@@ -9,6 +9,7 @@ sweeps a parameter with warm starts; :mod:`.area` rescales to a fixed blade
 area; :mod:`.assemble` turns a raw discrete solution into a
 :class:`~wingopt.results.Shape`.
 """
+
 from .area import fixed_area
 from .assemble import DEFAULT_SEGMENTS, SolveError
 from .branches import equilibria
@@ -16,5 +17,15 @@ from .continuation import Series, series
 from .diagram import Diagram, diagram
 from .solve import clear_caches, solve
 
-__all__ = ["solve", "equilibria", "series", "Series", "fixed_area", "clear_caches", "SolveError",
-           "DEFAULT_SEGMENTS", "diagram", "Diagram"]
+__all__ = [
+    "solve",
+    "equilibria",
+    "series",
+    "Series",
+    "fixed_area",
+    "clear_caches",
+    "SolveError",
+    "DEFAULT_SEGMENTS",
+    "diagram",
+    "Diagram",
+]

@@ -14,6 +14,7 @@ order).  :func:`solve_to_tolerance` chooses N from a calibrated rule and raises 
 until a sharper estimate (a fourth level 8N, see :func:`extrapolate_sharp`) meets
 the requested tolerance.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -43,18 +44,35 @@ from .assemble import (
 from .branches import find_wing, scan_stable_wing, search_status
 from .single import solve_midpoint
 
-__all__ = ["solve_richardson", "solve_to_tolerance", "general_tolerance_solve", "grid_alignment",
-           "tolerance_levels", "TolerancePlan", "extrapolate_sharp", "planned_segments", "newton_applies",
-           "with_branch", "shooting_scan_level", "PLAN_AIM", "COARSE_SEARCH_SEGMENTS", "SHOOTING_SCAN_SEGMENTS",
-           "NEWTON_STATUSES"]
+__all__ = [
+    "solve_richardson",
+    "solve_to_tolerance",
+    "general_tolerance_solve",
+    "grid_alignment",
+    "tolerance_levels",
+    "TolerancePlan",
+    "extrapolate_sharp",
+    "planned_segments",
+    "newton_applies",
+    "with_branch",
+    "shooting_scan_level",
+    "PLAN_AIM",
+    "COARSE_SEARCH_SEGMENTS",
+    "SHOOTING_SCAN_SEGMENTS",
+    "NEWTON_STATUSES",
+]
 
 log = logging.getLogger(__name__)
 
-COARSE_SEARCH_SEGMENTS = 64     # the exact discrete branch search runs on the finest level up to this resolution
+COARSE_SEARCH_SEGMENTS = (
+    64  # the exact discrete branch search runs on the finest level up to this resolution
+)
 NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
 
 
-def _extrapolate(coarse: Shape, mid: Shape, fine: Shape, base: Shape | None = None) -> tuple[Shape, float]:
+def _extrapolate(
+    coarse: Shape, mid: Shape, fine: Shape, base: Shape | None = None
+) -> tuple[Shape, float]:
     """R2 and max |R2 - R1| from three levels; the result is ``base`` (default ``fine``, a Shape) updated."""
     base = fine if base is None else base
     n = coarse.segments
@@ -77,14 +95,23 @@ def _extrapolate(coarse: Shape, mid: Shape, fine: Shape, base: Shape | None = No
         r0, r1 = (4 * b - a) / 3, (4 * c - b) / 3
         scalars[name] = (16 * r1 - r0) / 15
     shape = dataclasses.replace(
-        base, s=coarse.s.copy(), x=out["x"], y=out["y"], phi=out["phi"], kappa=coarse.kappa.copy(),
-        segment_angle=coarse.segment_angle.copy(), segments=n, scheme="richardson",
+        base,
+        s=coarse.s.copy(),
+        x=out["x"],
+        y=out["y"],
+        phi=out["phi"],
+        kappa=coarse.kappa.copy(),
+        segment_angle=coarse.segment_angle.copy(),
+        segments=n,
+        scheme="richardson",
         success=coarse.success and mid.success and fine.success,
         nit=coarse.nit + mid.nit + fine.nit,
         wall_time=coarse.wall_time + mid.wall_time + fine.wall_time,
-        error_estimate=est, self_intersecting=crosses_itself(out["x"], out["y"], out["phi"]),
+        error_estimate=est,
+        self_intersecting=crosses_itself(out["x"], out["y"], out["phi"]),
         message=f"{base.message}; Richardson on N = {n}, {2 * n}, {4 * n}, error estimate {est:.2e}",
-        **scalars)
+        **scalars,
+    )
     return shape, est
 
 
@@ -99,20 +126,28 @@ def _assess_stability(shape: Shape, options) -> Shape:
     if raw is None or raw.spec is None or not raw.success:
         return shape
     if newton_applies(options) and newton.supports(raw.spec):
-        n_neg, ev = newton.stability(raw)        # analytic Hessian: no IPOPT build for this level
+        n_neg, ev = newton.stability(raw)  # analytic Hessian: no IPOPT build for this level
     else:
         n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
-    return dataclasses.replace(shape, stable=None if n_neg < 0 else n_neg == 0,
-                               unstable_directions=int(n_neg), stability_eigenvalue=ev)
+    return dataclasses.replace(
+        shape,
+        stable=None if n_neg < 0 else n_neg == 0,
+        unstable_directions=int(n_neg),
+        stability_eigenvalue=ev,
+    )
 
 
 def _levels_consistent(shapes) -> bool:
     ref = shapes[-1]
-    return all(sh.success and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
-               for sh in shapes)
+    return all(
+        sh.success and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
+        for sh in shapes
+    )
 
 
-def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None, nd: Scene | None = None) -> Shape:
+def solve_richardson(
+    scene: Scene, segments: int, *, initial=None, options=None, nd: Scene | None = None
+) -> Shape:
     """Sixth-order Richardson solve on ``segments``, 2x and 4x segments (see module docstring).
 
     The finest level is solved first (branch search under load control unless
@@ -129,13 +164,22 @@ def solve_richardson(scene: Scene, segments: int, *, initial=None, options=None,
         fine = solve_midpoint(scene, 4 * segments, initial=initial, options=options, nd=nd)
         if fine.success and fine.stable is not False:
             coarse, mid, _ = _solve_levels(scene, nd, levels, fine, options)
-        else:   # a saddle (or a failure): re-find each level rather than let a minimiser leave it
-            coarse, mid = (solve_midpoint(scene, m, options=options, stability=False, nd=nd) for m in levels[:2])
+        else:  # a saddle (or a failure): re-find each level rather than let a minimiser leave it
+            coarse, mid = (
+                solve_midpoint(scene, m, options=options, stability=False, nd=nd)
+                for m in levels[:2]
+            )
     shape, _ = _extrapolate(coarse, mid, fine)
-    shape = dataclasses.replace(shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)})
+    shape = dataclasses.replace(
+        shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)}
+    )
     if not _levels_consistent([coarse, mid, fine]):
-        return dataclasses.replace(shape, success=False, status=Status.LEVELS_DISAGREE,
-                                   message="Richardson levels landed on different branches; refine segments")
+        return dataclasses.replace(
+            shape,
+            success=False,
+            status=Status.LEVELS_DISAGREE,
+            message="Richardson levels landed on different branches; refine segments",
+        )
     return with_branch(shape, searched=initial is None and scene.control == "load")
 
 
@@ -149,15 +193,18 @@ def _richardson_by_newton(scene: Scene, nd: Scene, levels: tuple, initial, optio
     """
     if not (newton_applies(options) and newton.supports(model_spec(nd, levels[0]))):
         return None
-    start = initial if isinstance(initial, Shape) and initial.converged else (
-        _coarse_wing(scene, nd, levels, options) if initial is None else None)
+    start = (
+        initial
+        if isinstance(initial, Shape) and initial.converged
+        else (_coarse_wing(scene, nd, levels, options) if initial is None else None)
+    )
     if start is None:
         return None
     shapes = _solve_levels(scene, nd, levels, start, options)
     if not all(sh.success and sh.solver_status in NEWTON_STATUSES for sh in shapes):
         return None
     shapes[-1] = _assess_stability(shapes[-1], options)
-    if not shapes[-1].stable:       # unstable results are IPOPT's (see solve_to_tolerance)
+    if not shapes[-1].stable:  # unstable results are IPOPT's (see solve_to_tolerance)
         return None
     return shapes
 
@@ -171,10 +218,21 @@ def _coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | Non
     when the search finds no clear stable wing: the caller then searches on its
     finest level with IPOPT.
     """
-    if not (newton_applies(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins):
+    if not (
+        newton_applies(options)
+        and nd.pinned_pinned
+        and nd.pressure == 0
+        and nd.control == "load"
+        and not nd.veins
+    ):
         return None
-    wing = find_wing(scene, max([m for m in levels if m <= COARSE_SEARCH_SEGMENTS], default=min(levels)), options,
-                     polish="newton", nd=nd)
+    wing = find_wing(
+        scene,
+        max([m for m in levels if m <= COARSE_SEARCH_SEGMENTS], default=min(levels)),
+        options,
+        polish="newton",
+        nd=nd,
+    )
     return wing if wing.success and wing.stable and wing.branch == "wing" else None
 
 
@@ -186,8 +244,12 @@ def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> 
     multi-level IPOPT problem.
     """
     known = start.level_angles or {}
-    plan = LevelPlan.of(scene, nd, ms, [known[m] if m in known else initial_angles(start, m, scene.length)
-                                        for m in ms])
+    plan = LevelPlan.of(
+        scene,
+        nd,
+        ms,
+        [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms],
+    )
     thetas, params = list(plan.thetas), list(plan.params)
     raws = None
     if newton_applies(options) and all(newton.supports(sp) for sp in plan.specs):
@@ -209,8 +271,10 @@ def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
     (then Richardson's expansion does not hold and the tolerance solve falls
     back to the second-order scheme with its own error estimate).
     """
-    bps = np.asarray(list(scene.stiffness.unit_breakpoints) + [v.s / scene.length for v in scene.veins],
-                     dtype=float)
+    bps = np.asarray(
+        list(scene.stiffness.unit_breakpoints) + [v.s / scene.length for v in scene.veins],
+        dtype=float,
+    )
     if bps.size == 0:
         return 1
     for q in range(1, limit + 1):
@@ -222,9 +286,16 @@ def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
 def _finish(shape: Shape, finest: Shape, rel: float, options, searched: bool) -> Shape:
     if finest.unstable_directions < 0 and finest.success:
         finest = _assess_stability(finest, options)
-    return with_branch(dataclasses.replace(
-        shape, stable=finest.stable, unstable_directions=finest.unstable_directions,
-        stability_eigenvalue=finest.stability_eigenvalue, error_estimate=rel), searched)
+    return with_branch(
+        dataclasses.replace(
+            shape,
+            stable=finest.stable,
+            unstable_directions=finest.unstable_directions,
+            stability_eigenvalue=finest.stability_eigenvalue,
+            error_estimate=rel,
+        ),
+        searched,
+    )
 
 
 def with_branch(shape: Shape, searched: bool = False) -> Shape:
@@ -237,7 +308,9 @@ def with_branch(shape: Shape, searched: bool = False) -> Shape:
         return shape
     kind = {True: "stable", False: "unstable", None: "unclassified"}[shape.stable]
     status = search_status(shape) if searched else shape.status
-    return dataclasses.replace(shape, status=status, message=f"{shape.message}; result: {kind} {shape.branch}")
+    return dataclasses.replace(
+        shape, status=status, message=f"{shape.message}; result: {kind} {shape.branch}"
+    )
 
 
 def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
@@ -245,9 +318,14 @@ def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
     dx = fine.x[::2] - mid.x
     dy = fine.y[::2] - mid.y
     est = float(np.max(np.hypot(dx, dy)))
-    shape = dataclasses.replace(fine, error_estimate=est, message=(
-        f"{fine.message}; stiffness breakpoints or vein junctions off the joints: second-order midpoint result on "
-        f"N = {fine.segments}, error estimate max|r(N) - r(N/2)| = {est:.2e}"))
+    shape = dataclasses.replace(
+        fine,
+        error_estimate=est,
+        message=(
+            f"{fine.message}; stiffness breakpoints or vein junctions off the joints: second-order midpoint result on "
+            f"N = {fine.segments}, error estimate max|r(N) - r(N/2)| = {est:.2e}"
+        ),
+    )
     return shape, est
 
 
@@ -257,16 +335,20 @@ def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
 #: than 1/6, because the error falls faster than N^-6 before the asymptotic range).  A low guess
 #: costs one more Newton solve, a high one overshoots: A = 2.9 sits at the upper middle.
 PLAN_A, PLAN_K, PLAN_KPOWER, PLAN_TPOWER = 2.9, 0.035, 0.2, 0.135
-PLAN_AIM = 0.8           # re-planning aims the estimate at this fraction of the tolerance
+PLAN_AIM = 0.8  # re-planning aims the estimate at this fraction of the tolerance
 
 
-_PLAN_GRID = np.linspace(0.0, 1.0, 65)     # where the rule samples the smallest stiffness (a constant table)
+_PLAN_GRID = np.linspace(
+    0.0, 1.0, 65
+)  # where the rule samples the smallest stiffness (a constant table)
 
 
 def planned_segments(nd: Scene, tolerance: float) -> float:
     """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
-    kmin = float(np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min())   # kappa(s) as the profile gives it
-    return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance ** -PLAN_TPOWER
+    kmin = float(
+        np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min()
+    )  # kappa(s) as the profile gives it
+    return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance**-PLAN_TPOWER
 
 
 def _next_segments(n: int, rel: float, tolerance: float, consistent: bool, up) -> int:
@@ -289,7 +371,7 @@ def _r2_positions(coarse, mid, fine):
     return out[0], out[2], float(np.max(np.hypot(out[1], out[3])))
 
 
-SHARP_SAFETY = 1.25     # the estimate is this times |R2(N) - R2(2N)|
+SHARP_SAFETY = 1.25  # the estimate is this times |R2(N) - R2(2N)|
 
 
 def tolerance_levels(n: int) -> tuple:
@@ -315,21 +397,30 @@ def extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * d if rho >= 4.0 else max(SHARP_SAFETY * d, d_r1)
     n = l0.segments
-    shape = dataclasses.replace(shape, error_estimate=est, wall_time=l0.wall_time + l1.wall_time + l2.wall_time
-                                + l3.wall_time, nit=l0.nit + l1.nit + l2.nit + l3.nit,
-                                success=l0.success and l1.success and l2.success and l3.success,
-                                message=(f"{l3.message}; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate "
-                                         f"against N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}"))
+    shape = dataclasses.replace(
+        shape,
+        error_estimate=est,
+        wall_time=l0.wall_time + l1.wall_time + l2.wall_time + l3.wall_time,
+        nit=l0.nit + l1.nit + l2.nit + l3.nit,
+        success=l0.success and l1.success and l2.success and l3.success,
+        message=(
+            f"{l3.message}; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate "
+            f"against N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}"
+        ),
+    )
     return shape, est
 
 
-SHOOTING_SCAN_SEGMENTS = 32      # the lean first solve's shooting scan: at least this resolution
+SHOOTING_SCAN_SEGMENTS = 32  # the lean first solve's shooting scan: at least this resolution
 
 
 def shooting_scan_level(levels: tuple) -> int:
     """The resolution of the lean branch scan: the coarsest level from ``SHOOTING_SCAN_SEGMENTS`` up to
     ``COARSE_SEARCH_SEGMENTS`` (its stiffness is already sampled), else ``SHOOTING_SCAN_SEGMENTS``."""
-    return min([m for m in levels if SHOOTING_SCAN_SEGMENTS <= m <= COARSE_SEARCH_SEGMENTS], default=SHOOTING_SCAN_SEGMENTS)
+    return min(
+        [m for m in levels if SHOOTING_SCAN_SEGMENTS <= m <= COARSE_SEARCH_SEGMENTS],
+        default=SHOOTING_SCAN_SEGMENTS,
+    )
 
 
 def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
@@ -355,7 +446,9 @@ class _LeanLevels:
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
         mean = np.add.reduceat(theta, stack.starts) / np.array(ms)
         th = theta
-        if np.abs(mean).max() > math.pi:           # a level turned by whole turns (as level_values undoes it)
+        if (
+            np.abs(mean).max() > math.pi
+        ):  # a level turned by whole turns (as level_values undoes it)
             turns = np.round(mean / (2 * math.pi)) if np.all(np.isfinite(mean)) else np.zeros(K)
             th = theta - (2 * math.pi) * turns[stack.level]
         self.th = th
@@ -365,13 +458,13 @@ class _LeanLevels:
         np.multiply(stack.h, np.cos(theta), out=hcs[0])
         np.multiply(stack.h, np.sin(theta), out=hcs[1])
         xy = np.zeros((2, stack.ntot + K))
-        node0 = [a + k for k, a in enumerate(off)]            # first node of each level (and the end)
+        node0 = [a + k for k, a in enumerate(off)]  # first node of each level (and the end)
         mid = 0.5 * (th[1:] + th[:-1])
-        phi = np.empty(stack.ntot + K)                         # node angles (node_angles, pinned ends)
+        phi = np.empty(stack.ntot + K)  # node angles (node_angles, pinned ends)
         for k in range(K):
             a, b, p = off[k], off[k + 1], node0[k]
-            np.cumsum(hcs[:, a:b], axis=1, out=xy[:, p + 1:p + 1 + b - a])
-            phi[p + 1:p + b - a] = mid[a:b - 1]
+            np.cumsum(hcs[:, a:b], axis=1, out=xy[:, p + 1 : p + 1 + b - a])
+            phi[p + 1 : p + b - a] = mid[a : b - 1]
             t0, t1, u1, u0 = th[a], th[a + 1], th[b - 2], th[b - 1]
             phi[p] = t0 - (t1 - t0) / 8
             phi[p + b - a] = u0 + (u0 - u1) / 8
@@ -381,36 +474,45 @@ class _LeanLevels:
         F = nd.force
         dth = th[1:] - th[:-1]
         bend = 0.5 * np.add.reduceat(stack.kin * dth * dth, stack.starts)
-        seg_node = np.arange(stack.ntot) + stack.level         # node at the start of each segment
-        area = 0.5 * np.add.reduceat(hcs[0] * xy[1, seg_node] - hcs[1] * xy[0, seg_node], stack.starts)
+        seg_node = np.arange(stack.ntot) + stack.level  # node at the start of each segment
+        area = 0.5 * np.add.reduceat(
+            hcs[0] * xy[1, seg_node] - hcs[1] * xy[0, seg_node], stack.starts
+        )
         ends = np.array(node0[1:]) - 1
         chord = xy[0, ends]
         F0 = scene.force_unit
-        self.scalars = np.array([np.full(K, F), chord, area, bend, bend + F * chord, lam]) * np.array(
-            [[F0], [L], [L * L], [F0 * L], [F0 * L], [F0]])
+        self.scalars = np.array(
+            [np.full(K, F), chord, area, bend, bend + F * chord, lam]
+        ) * np.array([[F0], [L], [L * L], [F0 * L], [F0 * L], [F0]])
         # branch labels (classify) from per-level extremes
         nodes = ends - np.array(ms)
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
         max_cos = np.maximum.reduceat(np.cos(phi), nodes)
-        self.branch = [branch_label(*v) for v in zip(ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist(),
-                                                     max_cos.tolist())]
+        self.branch = [
+            branch_label(*v)
+            for v in zip(
+                ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist(), max_cos.tolist()
+            )
+        ]
         self.area_sign = np.sign(area)
 
     def level_xy(self, k: int) -> np.ndarray:
         """Dimensional node positions (2, N_k + 1) of level k."""
-        return self.xyd[:, self.node0[k]:self.node0[k + 1]]
+        return self.xyd[:, self.node0[k] : self.node0[k + 1]]
 
     def level_phi(self, k: int) -> np.ndarray:
-        return self.phi[self.node0[k]:self.node0[k + 1]]
+        return self.phi[self.node0[k] : self.node0[k + 1]]
 
     def level_theta(self, k: int) -> np.ndarray:
-        return self.th[self.stack.offsets[k]:self.stack.offsets[k + 1]]
+        return self.th[self.stack.offsets[k] : self.stack.offsets[k + 1]]
 
     def consistent(self, wing: bool) -> bool:
         """Every level on the finest level's branch (a wing, if ``wing``) with its area sign."""
         ref = "wing" if wing else self.branch[-1]
-        return all(b == ref for b in self.branch) and bool(np.all(self.area_sign == self.area_sign[-1]))
+        return all(b == ref for b in self.branch) and bool(
+            np.all(self.area_sign == self.area_sign[-1])
+        )
 
 
 def _richardson3(a, b, c):
@@ -439,7 +541,9 @@ def _lean_estimate(lv: _LeanLevels):
     return r2, phi, scalars, est
 
 
-def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: TolerancePlan, n: int, initial, max_segments: int):
+def _lean_tolerance_solve(
+    scene: Scene, nd: Scene, plan: TolerancePlan, n: int, initial, max_segments: int
+):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
     A first solve (``initial`` None) starts from one lean branch scan on
@@ -463,7 +567,9 @@ def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: TolerancePlan, n: int, 
     kappas = scene_joint_stiffness(scene, ms)
     if searched:
         ns = shooting_scan_level(ms)
-        src = scan_stable_wing(kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F)
+        src = scan_stable_wing(
+            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F
+        )
         if src is None:
             return None
         src_n, known = ns, {}
@@ -472,7 +578,8 @@ def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: TolerancePlan, n: int, 
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
         theta, lam, it, status, ok = stack.solve(
-            np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms]))
+            np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
+        )
         if not ok:
             return None
         lv = _LeanLevels(stack, theta, lam, scene, nd)
@@ -485,39 +592,89 @@ def _lean_tolerance_solve(scene: Scene, nd: Scene, plan: TolerancePlan, n: int, 
         n_next = plan.next_segments(n, rel, True)
         if tolerance_levels(n_next)[-1] > max_segments:
             return None
-        n, src_n, src, known = n_next, ms[-1], theta[stack.offsets[-2]:], {}
+        n, src_n, src, known = n_next, ms[-1], theta[stack.offsets[-2] :], {}
         ms = tolerance_levels(n)
         kappas = scene_joint_stiffness(scene, ms)
     if stack.finest_inertia(theta, lam) != 0:
         return None
     a = stack.offsets[-2]
     nf = ms[-1]
-    x_f, y_f = lv.xy[0, lv.node0[3]:lv.node0[4]].copy(), lv.xy[1, lv.node0[3]:lv.node0[4]].copy()
+    x_f, y_f = (
+        lv.xy[0, lv.node0[3] : lv.node0[4]].copy(),
+        lv.xy[1, lv.node0[3] : lv.node0[4]].copy(),
+    )
     th_f = lv.level_theta(3)
-    raw = RawSolution(theta=theta[a:].copy(), x=x_f, y=y_f, force=F, reaction=float(lam[-1]), objective=float("nan"),
-                      status=status, success=True, nit=it, wall_time=0.0, multipliers=lam[-1:].copy(),
-                      parameters=pack(nd, kappas[-1]), spec=model_spec(nd, nf))
+    raw = RawSolution(
+        theta=theta[a:].copy(),
+        x=x_f,
+        y=y_f,
+        force=F,
+        reaction=float(lam[-1]),
+        objective=float("nan"),
+        status=status,
+        success=True,
+        nit=it,
+        wall_time=0.0,
+        multipliers=lam[-1:].copy(),
+        parameters=pack(nd, kappas[-1]),
+        spec=model_spec(nd, nf),
+    )
     branch = lv.branch[-1]
     force, chord, area, bend, action, reaction = scalars.tolist()
     x, y = xy[0], xy[1]
     elapsed = time.perf_counter() - t0
     raw.wall_time = elapsed
-    msg = (f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "
-           f"N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}; result: stable {branch}")
+    msg = (
+        f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "
+        f"N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}; result: stable {branch}"
+    )
     return Shape(
-        s=np.linspace(0.0, L, n + 1), x=x, y=y, phi=phi, kappa=kappas[0] * scene.force_unit * L * L,
-        segment_angle=lv.level_theta(0).copy(), force=force, pressure=nd.pressure * scene.force_unit / L,
-        chord=chord, reaction=reaction, area=area, bending_energy=bend, action=action, success=True,
-        status=Status.SUCCESS, solver_status=status, message=msg, nit=4 * it, wall_time=elapsed, stable=True,
-        unstable_directions=0, stability_eigenvalue=float("nan"), branch=branch,
+        s=np.linspace(0.0, L, n + 1),
+        x=x,
+        y=y,
+        phi=phi,
+        kappa=kappas[0] * scene.force_unit * L * L,
+        segment_angle=lv.level_theta(0).copy(),
+        force=force,
+        pressure=nd.pressure * scene.force_unit / L,
+        chord=chord,
+        reaction=reaction,
+        area=area,
+        bending_energy=bend,
+        action=action,
+        success=True,
+        status=Status.SUCCESS,
+        solver_status=status,
+        message=msg,
+        nit=4 * it,
+        wall_time=elapsed,
+        stable=True,
+        unstable_directions=0,
+        stability_eigenvalue=float("nan"),
+        branch=branch,
         self_intersecting=crosses_itself(x, y, phi),
-        residuals=residuals(th_f, x_f, y_f, kappas[-1], nd, F, float(lam[-1])), segments=n, scheme="richardson",
-        length=L, control=nd.control, error_estimate=rel, scene=scene, raw=raw,
-        level_angles={m: lv.level_theta(k).copy() for k, m in enumerate(ms)})
+        residuals=residuals(th_f, x_f, y_f, kappas[-1], nd, F, float(lam[-1])),
+        segments=n,
+        scheme="richardson",
+        length=L,
+        control=nd.control,
+        error_estimate=rel,
+        scene=scene,
+        raw=raw,
+        level_angles={m: lv.level_theta(k).copy() for k, m in enumerate(ms)},
+    )
 
 
-def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=None,
-                       start_segments: int = 8, max_segments: int = 40000, nd: Scene | None = None) -> Shape:
+def solve_to_tolerance(
+    scene: Scene,
+    tolerance: float,
+    *,
+    initial=None,
+    options=None,
+    start_segments: int = 8,
+    max_segments: int = 40000,
+    nd: Scene | None = None,
+) -> Shape:
     """Solve to a target max shape error (relative to the margin length).
 
     Parameters
@@ -562,11 +719,21 @@ def solve_to_tolerance(scene: Scene, tolerance: float, *, initial=None, options=
         lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments)
         if lean is not None:
             return lean
-    return _general_tolerance_solve(scene, plan, nd, n, initial, options, start_segments, max_segments)
+    return _general_tolerance_solve(
+        scene, plan, nd, n, initial, options, start_segments, max_segments
+    )
 
 
-def general_tolerance_solve(scene: Scene, tolerance: float, *, initial=None, options=None,
-                            start_segments: int = 8, max_segments: int = 40000, nd: Scene | None = None) -> Shape:
+def general_tolerance_solve(
+    scene: Scene,
+    tolerance: float,
+    *,
+    initial=None,
+    options=None,
+    start_segments: int = 8,
+    max_segments: int = 40000,
+    nd: Scene | None = None,
+) -> Shape:
     """:func:`solve_to_tolerance` by its general path alone (any model and backend; no lean path).
 
     The same N, levels and result as :func:`solve_to_tolerance`, reached by
@@ -577,11 +744,21 @@ def general_tolerance_solve(scene: Scene, tolerance: float, *, initial=None, opt
     plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional() if nd is None else nd
     n = plan.first_segments(nd, initial, start_segments)
-    return _general_tolerance_solve(scene, plan, nd, n, initial, options, start_segments, max_segments)
+    return _general_tolerance_solve(
+        scene, plan, nd, n, initial, options, start_segments, max_segments
+    )
 
 
-def _general_tolerance_solve(scene: Scene, plan: TolerancePlan, nd: Scene, n: int, initial, options,
-                             start_segments: int, max_segments: int) -> Shape:
+def _general_tolerance_solve(
+    scene: Scene,
+    plan: TolerancePlan,
+    nd: Scene,
+    n: int,
+    initial,
+    options,
+    start_segments: int,
+    max_segments: int,
+) -> Shape:
     """The general path of :func:`solve_to_tolerance` (any model and backend) from the base N ``n``."""
     levels = _LevelCache(scene, nd, options)
     failed = levels.anchor(initial, plan.levels(n))
@@ -592,9 +769,15 @@ def _general_tolerance_solve(scene: Scene, plan: TolerancePlan, nd: Scene, n: in
         # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
         # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
         # results are therefore IPOPT's, exactly as with backend="ipopt".
-        return solve_to_tolerance(scene, plan.tolerance, initial=initial,
-                                  options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
-                                  start_segments=start_segments, max_segments=max_segments, nd=nd)
+        return solve_to_tolerance(
+            scene,
+            plan.tolerance,
+            initial=initial,
+            options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
+            start_segments=start_segments,
+            max_segments=max_segments,
+            nd=nd,
+        )
     return shape
 
 
@@ -616,7 +799,9 @@ class TolerancePlan:
 
     tolerance: float
     q: int
-    order: int          # 4: Richardson on the grid-aligned levels; 2: second order (breakpoints off any grid)
+    order: (
+        int  # 4: Richardson on the grid-aligned levels; 2: second order (breakpoints off any grid)
+    )
     max_segments: int
 
     @classmethod
@@ -641,7 +826,11 @@ class TolerancePlan:
     def first_segments(self, nd: Scene, initial, start_segments: int) -> int:
         """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""
         n = self.up(check_segments(start_segments))
-        if isinstance(initial, Shape) and initial.scheme == "richardson" and initial.segments % self.q == 0:
+        if (
+            isinstance(initial, Shape)
+            and initial.scheme == "richardson"
+            and initial.segments % self.q == 0
+        ):
             n = initial.segments
             est0 = initial.error_estimate / initial.length
             if np.isfinite(est0) and est0 > self.tolerance:
@@ -656,17 +845,27 @@ class TolerancePlan:
         """The next base N after the estimate ``rel`` (relative to L) missed the tolerance at N."""
         if self.order == 4:
             return _next_segments(n, rel, self.tolerance, consistent, self.up)
-        predicted = n * (rel / self.tolerance) ** (1 / self.order) * 1.1 if consistent and rel > 0 else 2 * n
+        predicted = (
+            n * (rel / self.tolerance) ** (1 / self.order) * 1.1
+            if consistent and rel > 0
+            else 2 * n
+        )
         return self.up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
 
 
 def _lean_path_applies(nd: Scene, plan: TolerancePlan, n: int, initial, options) -> bool:
     """Whether a solve may take :func:`_lean_tolerance_solve`: the pinned-pinned p = 0 load-control model
     with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
-    return (plan.order == 4 and (initial is None or (isinstance(initial, Shape) and initial.converged))
-            and newton_applies(options) and nd.pinned_pinned and nd.pressure == 0 and nd.control == "load"
-            and not nd.veins
-            and tolerance_levels(n)[-1] <= plan.max_segments)
+    return (
+        plan.order == 4
+        and (initial is None or (isinstance(initial, Shape) and initial.converged))
+        and newton_applies(options)
+        and nd.pinned_pinned
+        and nd.pressure == 0
+        and nd.control == "load"
+        and not nd.veins
+        and tolerance_levels(n)[-1] <= plan.max_segments
+    )
 
 
 class _LevelCache:
@@ -692,8 +891,14 @@ class _LevelCache:
             return None
         anchor = _coarse_wing(self.scene, self.nd, ms, self.options) if initial is None else None
         if anchor is None:
-            anchor = solve_midpoint(self.scene, ms[-1], initial=initial, options=self.options, nd=self.nd,
-                                    stability=initial is None)
+            anchor = solve_midpoint(
+                self.scene,
+                ms[-1],
+                initial=initial,
+                options=self.options,
+                nd=self.nd,
+                stability=initial is None,
+            )
         if not anchor.success:
             return anchor
         self.shapes[anchor.segments] = anchor
@@ -711,16 +916,25 @@ class _LevelCache:
                 for m, sh in zip(ms, got):
                     cache.setdefault(m, sh)
                 return [cache[m] for m in ms]
-            if not cache:          # the warm start failed: fall back to the branch search
+            if not cache:  # the warm start failed: fall back to the branch search
                 anchor = solve_midpoint(self.scene, ms[-1], options=self.options, nd=self.nd)
                 cache[anchor.segments] = anchor
                 self.start, self.warm = anchor, anchor.stable is not False
                 return self.get(ms)
         for m in ms:
             if m not in cache:
-                cache[m] = (solve_midpoint(self.scene, m, initial=self.start, options=self.options, stability=False,
-                                           nd=self.nd)
-                            if self.warm else solve_midpoint(self.scene, m, options=self.options, nd=self.nd))
+                cache[m] = (
+                    solve_midpoint(
+                        self.scene,
+                        m,
+                        initial=self.start,
+                        options=self.options,
+                        stability=False,
+                        nd=self.nd,
+                    )
+                    if self.warm
+                    else solve_midpoint(self.scene, m, options=self.options, nd=self.nd)
+                )
         return [cache[m] for m in ms]
 
 
@@ -730,7 +944,9 @@ def _refine_to_tolerance(levels: _LevelCache, plan: TolerancePlan, n: int, searc
     while True:
         ms = plan.levels(n)
         shape, est = plan.extrapolate(levels.get(ms))
-        shape = dataclasses.replace(shape, level_angles={m: cache[m].segment_angle for m in ms if m in cache})
+        shape = dataclasses.replace(
+            shape, level_angles={m: cache[m].segment_angle for m in ms if m in cache}
+        )
         rel = est / L
         consistent = _levels_consistent([cache[m] for m in ms if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
@@ -740,9 +956,14 @@ def _refine_to_tolerance(levels: _LevelCache, plan: TolerancePlan, n: int, searc
         if plan.levels(n_next)[-1] > plan.max_segments:
             shape = _finish(shape, cache[ms[-1]], rel, options, searched)
             return dataclasses.replace(
-                shape, success=False, status=Status.TOLERANCE_NOT_MET,
-                message=(f"tolerance {plan.tolerance:g} not reached: estimate {rel:.2e} with N up to "
-                         f"{ms[-1]} (max_segments={plan.max_segments})"))
+                shape,
+                success=False,
+                status=Status.TOLERANCE_NOT_MET,
+                message=(
+                    f"tolerance {plan.tolerance:g} not reached: estimate {rel:.2e} with N up to "
+                    f"{ms[-1]} (max_segments={plan.max_segments})"
+                ),
+            )
         n = n_next
 
 
@@ -750,6 +971,8 @@ def _accepted(shape: Shape, finest: Shape, rel: float, options, searched: bool):
     """The finished result that met the tolerance, or None when its levels are Newton's and not stable."""
     shape = _finish(shape, finest, rel, options, searched)
     if newton_applies(options) and finest.solver_status in NEWTON_STATUSES and not shape.stable:
-        log.info("tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", finest.segments)
+        log.info(
+            "tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", finest.segments
+        )
         return None
     return shape

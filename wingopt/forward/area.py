@@ -8,6 +8,7 @@ A_target; then either the force or the stiffness keeps its value:
 - ``keep="force"``: F unchanged, kappa -> lam^2 kappa, p -> p / lam;
 - ``keep="stiffness"``: kappa unchanged, F -> F / lam^2, p -> p / lam^3.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -54,12 +55,25 @@ def fixed_area(shape, area: float, keep: str = "force"):
     if not isinstance(shape, Shape):
         return [fixed_area(sh, area, keep) for sh in shape]
     if not shape.area > 0:
-        raise ValueError(f"shape has blade area {shape.area:.3g}; only a positive area can be rescaled")
+        raise ValueError(
+            f"shape has blade area {shape.area:.3g}; only a positive area can be rescaled"
+        )
     lam = math.sqrt(area / shape.area)
-    f = 1.0 if keep == "force" else 1.0 / lam ** 2     # force factor
-    k = lam ** 2 * f                                     # kappa factor keeps kappa/(F L^2)
+    f = 1.0 if keep == "force" else 1.0 / lam**2  # force factor
+    k = lam**2 * f  # kappa factor keeps kappa/(F L^2)
     return dataclasses.replace(
-        shape, s=shape.s * lam, x=shape.x * lam, y=shape.y * lam, kappa=shape.kappa * k,
-        force=shape.force * f, pressure=shape.pressure * f / lam, chord=shape.chord * lam,
-        reaction=shape.reaction * f, area=area, bending_energy=shape.bending_energy * f * lam,
-        action=shape.action * f * lam, length=shape.length * lam, scene=None)
+        shape,
+        s=shape.s * lam,
+        x=shape.x * lam,
+        y=shape.y * lam,
+        kappa=shape.kappa * k,
+        force=shape.force * f,
+        pressure=shape.pressure * f / lam,
+        chord=shape.chord * lam,
+        reaction=shape.reaction * f,
+        area=area,
+        bending_energy=shape.bending_energy * f * lam,
+        action=shape.action * f * lam,
+        length=shape.length * lam,
+        scene=None,
+    )

@@ -1,4 +1,5 @@
 """Helpers of the forward solve: resolution checks, model choice, starts and the Shape assembly."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -27,10 +28,26 @@ from ..results.status import Status
 from ..solvers.raw import RawSolution
 from ..solvers.scene_newton import Polished, polish
 
-__all__ = ["DEFAULT_SEGMENTS", "SolveError", "check_segments", "model_spec", "classify", "branch_label",
-           "one_sided", "WOUND_TURNING", "FLAT_HEIGHT", "make_shape",
-           "level_values", "LevelValues", "crosses_itself", "initial_angles", "arc_guess", "chord_table", "residuals",
-           "LevelPlan"]
+__all__ = [
+    "DEFAULT_SEGMENTS",
+    "SolveError",
+    "check_segments",
+    "model_spec",
+    "classify",
+    "branch_label",
+    "one_sided",
+    "WOUND_TURNING",
+    "FLAT_HEIGHT",
+    "make_shape",
+    "level_values",
+    "LevelValues",
+    "crosses_itself",
+    "initial_angles",
+    "arc_guess",
+    "chord_table",
+    "residuals",
+    "LevelPlan",
+]
 
 
 DEFAULT_SEGMENTS = 400
@@ -63,14 +80,29 @@ def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> M
     """The smallest model the nondimensional scene needs (veins and pressure: the lifted formulation)."""
     with_p = (nd.pressure != 0.0) if pressure_term is None else bool(pressure_term)
     if not nd.veins:
-        return ModelSpec(segments=segments, start=nd.start, end=nd.end, control=nd.control,
-                         pressure=with_p, formulation="lifted" if with_p else "angles")
-    return ModelSpec(segments=segments, start=nd.start, end=nd.end, control=nd.control, pressure=with_p,
-                     formulation="lifted", veins=tuple(k for k, _ in vein_segments(nd, segments)))
+        return ModelSpec(
+            segments=segments,
+            start=nd.start,
+            end=nd.end,
+            control=nd.control,
+            pressure=with_p,
+            formulation="lifted" if with_p else "angles",
+        )
+    return ModelSpec(
+        segments=segments,
+        start=nd.start,
+        end=nd.end,
+        control=nd.control,
+        pressure=with_p,
+        formulation="lifted",
+        veins=tuple(k for k, _ in vein_segments(nd, segments)),
+    )
 
 
-WOUND_TURNING = 2 * math.pi + 1e-6   # a margin whose tangent turns by more than this (radians) is wound
-FLAT_HEIGHT = 1e-6                   # a margin lower than this (nondimensional) is straight or inverted
+WOUND_TURNING = (
+    2 * math.pi + 1e-6
+)  # a margin whose tangent turns by more than this (radians) is wound
+FLAT_HEIGHT = 1e-6  # a margin lower than this (nondimensional) is straight or inverted
 
 
 def one_sided(ymax, ymin):
@@ -118,8 +150,13 @@ def branch_label(ymax: float, ymin: float, turning: float, chord: float, max_cos
 def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
     """Branch label of a nondimensional shape (:func:`branch_label` of its nodes)."""
     y, phi = np.asarray(y), np.asarray(phi)
-    return branch_label(float(y.max()), float(y.min()), float(phi.max() - phi.min()), float(x[-1]),
-                        float(np.cos(phi).max()))
+    return branch_label(
+        float(y.max()),
+        float(y.min()),
+        float(phi.max() - phi.min()),
+        float(x[-1]),
+        float(np.cos(phi).max()),
+    )
 
 
 def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
@@ -143,9 +180,27 @@ class LevelValues:
     combines; ``success``, ``branch`` and ``area`` for the level-consistency test.
     """
 
-    __slots__ = ("segments", "length", "x", "y", "phi", "kappa", "segment_angle", "force", "chord", "area",
-                 "bending_energy", "action", "reaction", "success", "nit", "wall_time", "branch",
-                 "solver_status", "level_angles")
+    __slots__ = (
+        "segments",
+        "length",
+        "x",
+        "y",
+        "phi",
+        "kappa",
+        "segment_angle",
+        "force",
+        "chord",
+        "area",
+        "bending_energy",
+        "action",
+        "reaction",
+        "success",
+        "nit",
+        "wall_time",
+        "branch",
+        "solver_status",
+        "level_angles",
+    )
 
     def __init__(self, **kw):
         self.level_angles = None
@@ -180,14 +235,36 @@ def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray)
         action += vein_energy(x, y, vein_loads(nd, n))
     L, F0 = scene.length, scene.force_unit
     return LevelValues(
-        segments=n, length=L, x=x * L, y=y * L, phi=phi, kappa=kappa_j * F0 * L * L,
-        segment_angle=th, force=F * F0, chord=float(x[-1] * L), area=area * L * L, bending_energy=bend * F0 * L,
-        action=action * F0 * L, reaction=lam * F0, success=bool(raw.success), nit=raw.nit,
-        wall_time=raw.wall_time, branch=classify(x, y, phi), solver_status=raw.status)
+        segments=n,
+        length=L,
+        x=x * L,
+        y=y * L,
+        phi=phi,
+        kappa=kappa_j * F0 * L * L,
+        segment_angle=th,
+        force=F * F0,
+        chord=float(x[-1] * L),
+        area=area * L * L,
+        bending_energy=bend * F0 * L,
+        action=action * F0 * L,
+        reaction=lam * F0,
+        success=bool(raw.success),
+        nit=raw.nit,
+        wall_time=raw.wall_time,
+        branch=classify(x, y, phi),
+        solver_status=raw.status,
+    )
 
 
-def residuals(theta: np.ndarray, x: np.ndarray, y: np.ndarray, kappa_j: np.ndarray, nd: Scene, force: float,
-              reaction: float) -> dict:
+def residuals(
+    theta: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    kappa_j: np.ndarray,
+    nd: Scene,
+    force: float,
+    reaction: float,
+) -> dict:
     """The residual checks of a nondimensional solution: ``first_integral``, ``end_position``, ``torque``.
 
     Parameters
@@ -213,11 +290,17 @@ def residuals(theta: np.ndarray, x: np.ndarray, y: np.ndarray, kappa_j: np.ndarr
     F, lam, p = force, reaction, nd.pressure
     m = moments(theta, kappa_j, nd)
     loads = vein_loads(nd, n) if nd.veins else None
-    fi = first_integral_residual(theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0],
-                                 veins=loads)
+    fi = first_integral_residual(
+        theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
+    )
     first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
     c0, c1 = x[-1] / 2, y[-1] / 2
-    end_rhs = m[0] - F * y[-1] + lam * x[-1] + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
+    end_rhs = (
+        m[0]
+        - F * y[-1]
+        + lam * x[-1]
+        + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
+    )
     if loads is not None:
         end_rhs += vein_moment(x, y, loads)[-1]
     torque = float(abs(m[-1] - end_rhs))
@@ -225,8 +308,17 @@ def residuals(theta: np.ndarray, x: np.ndarray, y: np.ndarray, kappa_j: np.ndarr
     return {"first_integral": first_integral, "end_position": float(end_err), "torque": torque}
 
 
-def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *, stability: bool = True,
-               nlp=None, scheme: str = "midpoint", check_crossing: bool = True) -> Shape:
+def make_shape(
+    raw: RawSolution,
+    nd: Scene,
+    scene: Scene,
+    kappa_j: np.ndarray,
+    *,
+    stability: bool = True,
+    nlp=None,
+    scheme: str = "midpoint",
+    check_crossing: bool = True,
+) -> Shape:
     """Turn a nondimensional raw solution into a dimensional :class:`Shape`.
 
     ``check_crossing=False`` skips the self-intersection test (for intermediate
@@ -246,14 +338,38 @@ def make_shape(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray, *
     else:
         status, message = Status.NOT_CONVERGED, f"{raw.status}: the solver did not converge"
     return Shape(
-        s=lv.s, x=lv.x, y=lv.y, phi=lv.phi, kappa=lv.kappa, segment_angle=th.copy(), force=lv.force,
-        pressure=p * scene.force_unit / scene.length, chord=lv.chord, reaction=lv.reaction, area=lv.area,
-        bending_energy=lv.bending_energy, action=lv.action, success=lv.success, status=status,
-        solver_status=raw.status, message=message, nit=raw.nit, wall_time=raw.wall_time, stable=stable,
-        unstable_directions=int(n_neg), stability_eigenvalue=ev, branch=lv.branch,
+        s=lv.s,
+        x=lv.x,
+        y=lv.y,
+        phi=lv.phi,
+        kappa=lv.kappa,
+        segment_angle=th.copy(),
+        force=lv.force,
+        pressure=p * scene.force_unit / scene.length,
+        chord=lv.chord,
+        reaction=lv.reaction,
+        area=lv.area,
+        bending_energy=lv.bending_energy,
+        action=lv.action,
+        success=lv.success,
+        status=status,
+        solver_status=raw.status,
+        message=message,
+        nit=raw.nit,
+        wall_time=raw.wall_time,
+        stable=stable,
+        unstable_directions=int(n_neg),
+        stability_eigenvalue=ev,
+        branch=lv.branch,
         self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else False,
         residuals=residuals(th, x, y, kappa_j, nd, raw.force, raw.reaction),
-        segments=n, scheme=scheme, length=lv.length, control=nd.control, scene=scene, raw=raw)
+        segments=n,
+        scheme=scheme,
+        length=lv.length,
+        control=nd.control,
+        scene=scene,
+        raw=raw,
+    )
 
 
 def initial_angles(initial, segments: int, length: float = 1.0) -> np.ndarray:
@@ -273,9 +389,15 @@ def initial_angles(initial, segments: int, length: float = 1.0) -> np.ndarray:
     else:
         th = np.asarray(initial, dtype=float)
         if th.ndim != 1 or th.size < 2:
-            raise ValueError(f"initial must be a Shape, a callable phi(s) or a 1-D array of angles, got shape {th.shape}")
+            raise ValueError(
+                f"initial must be a Shape, a callable phi(s) or a 1-D array of angles, got shape {th.shape}"
+            )
         if th.size != segments:
-            src = (np.arange(th.size) + 0.5) / th.size if th.size != segments + 1 else np.linspace(0, 1, th.size)
+            src = (
+                (np.arange(th.size) + 0.5) / th.size
+                if th.size != segments + 1
+                else np.linspace(0, 1, th.size)
+            )
             th = np.interp(mid, src, th)
     if th.shape != (segments,) or not np.all(np.isfinite(th)):
         raise ValueError("initial must give finite angles at the segment midpoints")
@@ -304,10 +426,8 @@ def arc_guess(nd: Scene, segments: int) -> np.ndarray:
     if nd.start == "clamped":
         th += (nd.start_angle - a) * (1 - mid) ** 2
     if nd.end == "clamped":
-        th += (nd.end_angle + a) * mid ** 2
+        th += (nd.end_angle + a) * mid**2
     return th
-
-
 
 
 @dataclass(frozen=True)
@@ -334,8 +454,15 @@ class LevelPlan:
         """The plan of the resolutions ``segments`` with starting angles ``thetas`` (one per level)."""
         ms = tuple(int(m) for m in segments)
         kappas = tuple(scene_joint_stiffness(scene, ms))
-        return cls(scene, nd, ms, tuple(model_spec(nd, m) for m in ms), kappas,
-                   tuple(pack(nd, k) for k in kappas), tuple(thetas))
+        return cls(
+            scene,
+            nd,
+            ms,
+            tuple(model_spec(nd, m) for m in ms),
+            kappas,
+            tuple(pack(nd, k) for k in kappas),
+            tuple(thetas),
+        )
 
     def with_starts(self, thetas) -> LevelPlan:
         """The same levels from other starting angles."""
@@ -348,5 +475,6 @@ class LevelPlan:
     def results(self, raws) -> list:
         """Per-level values of every level but the finest, then the finest level's Shape (not yet classified)."""
         nd, scene, kappas = self.nd, self.scene, self.kappas
-        return ([level_values(raw, nd, scene, k) for raw, k in zip(raws[:-1], kappas[:-1])]
-                + [make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False)])
+        return [level_values(raw, nd, scene, k) for raw, k in zip(raws[:-1], kappas[:-1])] + [
+            make_shape(raws[-1], nd, scene, kappas[-1], stability=False, check_crossing=False)
+        ]

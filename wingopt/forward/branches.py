@@ -26,6 +26,7 @@ Enumeration
   :func:`equilibria`; in :func:`find_wing` when the chord sweep finds no stable
   wing): the wing the veins grew out of.
 """
+
 from __future__ import annotations
 
 import logging
@@ -52,8 +53,16 @@ from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
 from wingopt.solvers.stability import tridiagonal_inertia
 
-__all__ = ["equilibria", "find_wing", "discrete_shoot", "search_status", "scan_stable_wing", "tension_seed",
-           "chord_crossings", "SWEEP_CHORDS"]
+__all__ = [
+    "equilibria",
+    "find_wing",
+    "discrete_shoot",
+    "search_status",
+    "scan_stable_wing",
+    "tension_seed",
+    "chord_crossings",
+    "SWEEP_CHORDS",
+]
 
 log = logging.getLogger(__name__)
 
@@ -158,7 +167,7 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
         return None
     ya, yb = y_end[idx], y_end[idx + 1]
     w = ya / (ya - yb)
-    starts = out[:, idx] * (1 - w) + out[:, idx + 1] * w           # (N, k)
+    starts = out[:, idx] * (1 - w) + out[:, idx + 1] * w  # (N, k)
     ys = np.cumsum(h * np.sin(starts), axis=0)
     top, bottom = ys.max(axis=0), ys.min(axis=0)
     wing = one_sided(top, bottom) & (np.maximum(np.abs(top), np.abs(bottom)) > FLAT_HEIGHT)
@@ -169,23 +178,30 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     const[1:] += kin
     const[:-1] += kin
     cand = np.flatnonzero(wing)
-    c = np.cos(starts[:, cand])                                      # (N, candidates)
+    c = np.cos(starts[:, cand])  # (N, candidates)
     off = -kin
-    stable = [i for i in range(cand.size)
-              if tridiagonal_inertia(const - force * h * c[:, i], off, (h * c[:, i])[None, :]) == 0]
+    stable = [
+        i
+        for i in range(cand.size)
+        if tridiagonal_inertia(const - force * h * c[:, i], off, (h * c[:, i])[None, :]) == 0
+    ]
     if not stable:
         return None
     if len(stable) == 1:
         return starts[:, cand[stable[0]]].copy()
-    actions = 0.5 * (kin @ np.diff(starts[:, cand[stable]], axis=0) ** 2) + force * h * c[:, stable].sum(axis=0)
+    actions = 0.5 * (kin @ np.diff(starts[:, cand[stable]], axis=0) ** 2) + force * h * c[
+        :, stable
+    ].sum(axis=0)
     best = sorted(zip(actions.tolist(), cand[stable].tolist()))
-    if len(best) > 1:        # several stable wings: a margin that crosses itself ranks last
+    if len(best) > 1:  # several stable wings: a margin that crosses itself ranks last
+
         def crossing(j):
             th = starts[:, j]
             if np.max(th) - np.min(th) < math.pi:
                 return False
             xs = np.concatenate([[0.0], np.cumsum(h * np.cos(th))])
             return self_intersects(xs, np.concatenate([[0.0], ys[:, j]]))
+
         best.sort(key=lambda aj: (crossing(aj[1]), aj[0]))
     return starts[:, best[0][1]].copy()
 
@@ -193,8 +209,11 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
 def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
     """Segment angles (N, k) of every root of y_N(theta_0) = 0 for theta_0 in (0, phi_max)."""
     kappa_j = joint_stiffness(nd, segments)
-    grid = np.linspace(0.0, phi_max, n_angles + 1)[1:-1] if phi_max >= math.pi else \
-        np.linspace(0.0, phi_max, n_angles + 1)[1:]
+    grid = (
+        np.linspace(0.0, phi_max, n_angles + 1)[1:-1]
+        if phi_max >= math.pi
+        else np.linspace(0.0, phi_max, n_angles + 1)[1:]
+    )
     _, _, y_end, _ = discrete_shoot(kappa_j, nd.force, grid)
     sign = np.sign(y_end)
     idx = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
@@ -219,8 +238,15 @@ def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
     return theta
 
 
-def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOptions, phi_max, n_angles,
-                       polish: str = "ipopt"):
+def _pinned_equilibria(
+    scene: Scene,
+    nd: Scene,
+    segments: int,
+    options: SolverOptions,
+    phi_max,
+    n_angles,
+    polish: str = "ipopt",
+):
     """Every pinned-pinned p = 0 equilibrium in the scan range.
 
     ``polish="ipopt"``: minima are confirmed by IPOPT and classified with its
@@ -236,28 +262,43 @@ def _pinned_equilibria(scene: Scene, nd: Scene, segments: int, options: SolverOp
     nlp = get_nlp(spec, options) if polish == "ipopt" else None
     for j in range(roots.shape[1]):
         # an exact root: pinned-pinned, so lam = 0; nodes by cumulative sums
-        raw = newton.raw_from_angles(spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root")
+        raw = newton.raw_from_angles(
+            spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root"
+        )
         if nlp is None:
             sh = make_shape(raw, nd, scene, kappa_j, stability=False)
             if raw.success:
                 n_neg, ev = newton.stability(raw)
-                sh = replace(sh, stable=None if n_neg < 0 else n_neg == 0, unstable_directions=n_neg,
-                             stability_eigenvalue=ev)
-            sh = replace(sh, message="equilibrium from the exact discrete shooting, classified by the "
-                                     "analytic reduced Hessian")
+                sh = replace(
+                    sh,
+                    stable=None if n_neg < 0 else n_neg == 0,
+                    unstable_directions=n_neg,
+                    stability_eigenvalue=ev,
+                )
+            sh = replace(
+                sh,
+                message="equilibrium from the exact discrete shooting, classified by the "
+                "analytic reduced Hessian",
+            )
             shapes.append(sh)
             continue
         sh = make_shape(raw, nd, scene, kappa_j, nlp=nlp)
         if sh.stable:
-            polished = nlp.solve(roots[:, j], params)   # a minimum: IPOPT must stay and confirm it
+            polished = nlp.solve(roots[:, j], params)  # a minimum: IPOPT must stay and confirm it
             if polished.success and np.max(np.abs(polished.theta - roots[:, j])) < 1e-6:
                 sh = make_shape(polished, nd, scene, kappa_j, nlp=nlp)
             else:
-                sh = replace(sh, message=f"equilibrium from the exact discrete shooting; IPOPT's "
-                                         f"confirmation ended with {polished.status}")
+                sh = replace(
+                    sh,
+                    message=f"equilibrium from the exact discrete shooting; IPOPT's "
+                    f"confirmation ended with {polished.status}",
+                )
         else:
-            sh = replace(sh, message="equilibrium from the exact discrete shooting (a saddle of the "
-                                     "action, so IPOPT, a minimiser, would leave it)")
+            sh = replace(
+                sh,
+                message="equilibrium from the exact discrete shooting (a saddle of the "
+                "action, so IPOPT, a minimiser, would leave it)",
+            )
         shapes.append(sh)
     return shapes
 
@@ -294,7 +335,9 @@ def chord_crossings(chords, forces, thetas, force: float, linked=None) -> list:
         g0, g1 = forces[i] - force, forces[i + 1] - force
         if g0 == 0 or g0 * g1 < 0:
             w = g0 / (g0 - g1) if g0 != g1 else 0.0
-            seeds.append(((1 - w) * chords[i] + w * chords[i + 1], (1 - w) * thetas[i] + w * thetas[i + 1]))
+            seeds.append(
+                ((1 - w) * chords[i] + w * chords[i + 1], (1 - w) * thetas[i] + w * thetas[i + 1])
+            )
     return seeds
 
 
@@ -313,14 +356,18 @@ def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
             break
         theta = raw.theta
         path.append((float(d), raw.force, raw.theta.copy()))
-    seeds = chord_crossings([p[0] for p in path], [p[1] for p in path], [p[2] for p in path], nd.force)
+    seeds = chord_crossings(
+        [p[0] for p in path], [p[1] for p in path], [p[2] for p in path], nd.force
+    )
     return seeds, path
 
 
-VEIN_STEPS = 8     # tension continuation of a vein scene: steps from the vein-free wing
+VEIN_STEPS = 8  # tension continuation of a vein scene: steps from the vein-free wing
 
 
-def tension_seed(scene: Scene, segments: int, options: SolverOptions | None = None, *, nd: Scene | None = None):
+def tension_seed(
+    scene: Scene, segments: int, options: SolverOptions | None = None, *, nd: Scene | None = None
+):
     """Segment angles from a continuation in the veins' tensions (0 to 1 of them) from the vein-free wing, or None.
 
     The second seed of a vein scene's branch search, beside the chord sweep: it follows the
@@ -351,7 +398,10 @@ def tension_seed(scene: Scene, segments: int, options: SolverOptions | None = No
     for frac in np.linspace(0.0, 1.0, VEIN_STEPS + 1)[1:]:
         step = nd.replace(veins=tuple(replace(v, tension=frac * v.tension) for v in nd.veins))
         raw = nlp.solve(theta, pack(step, kappa_j))
-        if not raw.success or make_shape(raw, step, scene, kappa_j, stability=False).branch != "wing":
+        if (
+            not raw.success
+            or make_shape(raw, step, scene, kappa_j, stability=False).branch != "wing"
+        ):
             log.debug("tension continuation stopped at %.3g of the tensions: %s", frac, raw.status)
             return None
         theta = raw.theta
@@ -374,15 +424,26 @@ def _dedupe(shapes, tol=1e-6):
     for sh in shapes:
         if not sh.success:
             continue
-        if any(np.max(np.abs(sh.segment_angle - k.segment_angle)) < tol * max(1.0, np.max(np.abs(k.segment_angle)))
-               or (np.max(np.abs(sh.x - k.x)) + np.max(np.abs(sh.y - k.y)) < 1e-7 * sh.length) for k in kept):
+        if any(
+            np.max(np.abs(sh.segment_angle - k.segment_angle))
+            < tol * max(1.0, np.max(np.abs(k.segment_angle)))
+            or (np.max(np.abs(sh.x - k.x)) + np.max(np.abs(sh.y - k.y)) < 1e-7 * sh.length)
+            for k in kept
+        ):
             continue
         kept.append(sh)
     return kept
 
 
-def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: float = math.pi,
-               angles: int = 720, options: SolverOptions | None = None, include_trivial: bool = True) -> list:
+def equilibria(
+    scene: Scene,
+    segments: int = DEFAULT_SEGMENTS,
+    *,
+    max_angle: float = math.pi,
+    angles: int = 720,
+    options: SolverOptions | None = None,
+    include_trivial: bool = True,
+) -> list:
     """Every equilibrium found for a load-control scene, sorted by action.
 
     Parameters
@@ -418,8 +479,10 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
     if scene.control != "load":
-        raise ValueError("equilibria needs a load-control scene (chord=None); under displacement "
-                         "control the chord is prescribed and the solve is unique on the wing branch")
+        raise ValueError(
+            "equilibria needs a load-control scene (chord=None); under displacement "
+            "control the chord is prescribed and the solve is unique on the wing branch"
+        )
     segments = check_segments(segments)
     options = options or SolverOptions()
     nd = scene.nondimensional()
@@ -429,12 +492,15 @@ def equilibria(scene: Scene, segments: int = DEFAULT_SEGMENTS, *, max_angle: flo
     else:
         seeds += [th for _, th in _sweep_seeds(nd, segments, options)[0]]
         if nd.veins:
-            seeds += [th for th in [tension_seed(scene, segments, options, nd=nd)] if th is not None]
+            seeds += [
+                th for th in [tension_seed(scene, segments, options, nd=nd)] if th is not None
+            ]
     if include_trivial:
         n = segments
         trivial = []
-        if nd.pressure == 0 and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
-                                    for e in ("start", "end")):
+        if nd.pressure == 0 and all(
+            getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end")
+        ):
             trivial.append(np.zeros(n))
         if nd.pinned_pinned and nd.pressure == 0:
             trivial.append(np.full(n, math.pi))
@@ -454,8 +520,14 @@ def search_status(shape: Shape) -> Status:
     return Status.SUCCESS if shape.stable else Status.NO_STABLE_WING
 
 
-def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None, polish: str = "ipopt", *,
-              nd: Scene | None = None) -> Shape:
+def find_wing(
+    scene: Scene,
+    segments: int,
+    options: SolverOptions | None = None,
+    polish: str = "ipopt",
+    *,
+    nd: Scene | None = None,
+) -> Shape:
     """The stable wing of a load-control scene, with a message saying what was found.
 
     ``polish`` ("ipopt" or "newton") only matters for the pinned-pinned p = 0
@@ -465,35 +537,65 @@ def find_wing(scene: Scene, segments: int, options: SolverOptions | None = None,
     options = options or SolverOptions()
     nd = scene.nondimensional() if nd is None else nd
     if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
-        shapes = _dedupe(_pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish))
+        shapes = _dedupe(
+            _pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish)
+        )
     else:
-        shapes = _dedupe(_polish(scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]],
-                                 options))
+        shapes = _dedupe(
+            _polish(
+                scene,
+                nd,
+                segments,
+                [th for _, th in _sweep_seeds(nd, segments, options)[0]],
+                options,
+            )
+        )
         if nd.veins and not any(sh.branch == "wing" and sh.stable for sh in shapes):
-            seed = tension_seed(scene, segments, options, nd=nd)       # the wing the veins grew out of
+            seed = tension_seed(scene, segments, options, nd=nd)  # the wing the veins grew out of
             if seed is not None:
                 shapes = _dedupe(shapes + _polish(scene, nd, segments, [seed], options))
     wings = [sh for sh in shapes if sh.branch == "wing"]
-    stable = sorted([sh for sh in wings if sh.stable], key=lambda sh: (sh.self_intersecting, sh.action))
+    stable = sorted(
+        [sh for sh in wings if sh.stable], key=lambda sh: (sh.self_intersecting, sh.action)
+    )
     if stable:
         best = stable[0]
         others = len(shapes) - 1
-        return replace(best, status=Status.SUCCESS, message=(
-            f"{best.solver_status}: stable wing branch"
-            + (f" ({len(stable)} stable wings; lowest action returned)" if len(stable) > 1 else "")
-            + (f"; {others} other equilibria found, see wingopt.equilibria()" if others else "")
-            + ("; the margin crosses itself" if best.self_intersecting else "")))
+        return replace(
+            best,
+            status=Status.SUCCESS,
+            message=(
+                f"{best.solver_status}: stable wing branch"
+                + (
+                    f" ({len(stable)} stable wings; lowest action returned)"
+                    if len(stable) > 1
+                    else ""
+                )
+                + (f"; {others} other equilibria found, see wingopt.equilibria()" if others else "")
+                + ("; the margin crosses itself" if best.self_intersecting else "")
+            ),
+        )
     if wings:
         best = sorted(wings, key=lambda sh: (sh.unstable_directions, sh.action))[0]
         log.warning("no stable wing for %s at F=%g", scene.stiffness.name, scene.force)
-        return replace(best, status=Status.NO_STABLE_WING if best.success else best.status, message=(
-            f"{best.solver_status}: no stable wing at this load; returning a wing equilibrium that is "
-            f"a saddle ({best.unstable_directions} unstable direction(s)); see wingopt.equilibria()"))
+        return replace(
+            best,
+            status=Status.NO_STABLE_WING if best.success else best.status,
+            message=(
+                f"{best.solver_status}: no stable wing at this load; returning a wing equilibrium that is "
+                f"a saddle ({best.unstable_directions} unstable direction(s)); see wingopt.equilibria()"
+            ),
+        )
     # no wing at all: below buckling, or the load destroyed the branch
     rest = _dedupe(shapes + _polish(scene, nd, segments, [np.zeros(segments)], options))
     rest.sort(key=lambda sh: (not sh.stable, sh.action))
     best = rest[0]
-    return replace(best, status=Status.NO_WING if best.success else best.status, message=(
-        f"{best.solver_status}: no wing branch at this load (below the buckling load, or the load "
-        f"destroyed the branch); returning the {'stable' if best.stable else 'unstable'} "
-        f"{best.branch} equilibrium"))
+    return replace(
+        best,
+        status=Status.NO_WING if best.success else best.status,
+        message=(
+            f"{best.solver_status}: no wing branch at this load (below the buckling load, or the load "
+            f"destroyed the branch); returning the {'stable' if best.stable else 'unstable'} "
+            f"{best.branch} equilibrium"
+        ),
+    )

@@ -12,6 +12,7 @@ time on the cached NLP.  Events along the way are reported, not hidden:
 Under load control with ``follow="wing"`` (the default) a step that lands off
 the stable wing is redone with the branch search of :func:`wingopt.solve`.
 """
+
 from __future__ import annotations
 
 import logging
@@ -103,22 +104,35 @@ class Series:
             text += f" from {values[0]:.6g} to {values[-1]:.6g}"
         if failed:
             i, sh = failed[0]
-            text += (f"; {len(failed)} failed, the first at {parameter} = {values[i]:.6g} "
-                     f"({sh.status.name}: {sh.message})")
+            text += (
+                f"; {len(failed)} failed, the first at {parameter} = {values[i]:.6g} "
+                f"({sh.status.name}: {sh.message})"
+            )
         else:
             text += "; every step succeeded"
         if kinds:
             text += "; events: " + ", ".join(f"{n} {k}" for k, n in kinds.items())
-        return cls(parameter=parameter, values=values, shapes=shapes, events=events, success=not failed,
-                   status=failed[0][1].status if failed else Status.SUCCESS, message=text,
-                   nit=int(sum(max(sh.nit, 0) for sh in shapes)),
-                   wall_time=float(sum(sh.wall_time for sh in shapes)))
+        return cls(
+            parameter=parameter,
+            values=values,
+            shapes=shapes,
+            events=events,
+            success=not failed,
+            status=failed[0][1].status if failed else Status.SUCCESS,
+            message=text,
+            nit=int(sum(max(sh.nit, 0) for sh in shapes)),
+            wall_time=float(sum(sh.wall_time for sh in shapes)),
+        )
 
 
 def _jump(a: Shape, b: Shape) -> float:
     """Largest change of tangent angle between two shapes (resampled to a's segments)."""
     mid = lambda n: (np.arange(n) + 0.5) / n
-    return float(np.max(np.abs(a.segment_angle - np.interp(mid(a.segments), mid(b.segments), b.segment_angle))))
+    return float(
+        np.max(
+            np.abs(a.segment_angle - np.interp(mid(a.segments), mid(b.segments), b.segment_angle))
+        )
+    )
 
 
 def _scene_at(scene: Scene, parameter: str, value: float) -> Scene:
@@ -131,8 +145,18 @@ def _scene_at(scene: Scene, parameter: str, value: float) -> Scene:
     return scene.replace(stiffness=scene.stiffness.scaled(value))
 
 
-def series(scene: Scene, parameter: str, values, segments: int | None = None, *, initial=None,
-           follow: str = "wing", progress: bool = False, jump_tolerance: float = 0.5, **solve_options) -> Series:
+def series(
+    scene: Scene,
+    parameter: str,
+    values,
+    segments: int | None = None,
+    *,
+    initial=None,
+    follow: str = "wing",
+    progress: bool = False,
+    jump_tolerance: float = 0.5,
+    **solve_options,
+) -> Series:
     """Solve ``scene`` along ``values`` of ``parameter``, warm-starting each step.
 
     Parameters
@@ -181,34 +205,69 @@ def series(scene: Scene, parameter: str, values, segments: int | None = None, *,
         log.debug("chord series: displacement control")
     shapes, events = [], []
     prev = initial
-    for i, v in enumerate(tqdm(values, desc=f"{parameter} series", disable=not progress, leave=False)):
+    for i, v in enumerate(
+        tqdm(values, desc=f"{parameter} series", disable=not progress, leave=False)
+    ):
         sc = _scene_at(scene, parameter, float(v))
         sh = solve(sc, segments, initial=prev, **solve_options)
-        if prev is not None and sc.control == "load" and follow == "wing" and not (
-                sh.success and sh.branch == "wing" and sh.stable is not False
-                and np.sign(sh.area) == np.sign(prev.area) and _jump(sh, prev) <= jump_tolerance):
+        if (
+            prev is not None
+            and sc.control == "load"
+            and follow == "wing"
+            and not (
+                sh.success
+                and sh.branch == "wing"
+                and sh.stable is not False
+                and np.sign(sh.area) == np.sign(prev.area)
+                and _jump(sh, prev) <= jump_tolerance
+            )
+        ):
             landed = sh.branch if sh.success else "no convergence"
             sh = solve(sc, segments, **solve_options)
             if prev.branch == "wing" and prev.stable:
-                events.append({"kind": "fold", "index": i, "value": float(v),
-                               "detail": f"the wing branch ended: the warm start landed on '{landed}'; "
-                                         f"the branch search returned '{sh.branch}' (stable={sh.stable})"})
+                events.append(
+                    {
+                        "kind": "fold",
+                        "index": i,
+                        "value": float(v),
+                        "detail": f"the wing branch ended: the warm start landed on '{landed}'; "
+                        f"the branch search returned '{sh.branch}' (stable={sh.stable})",
+                    }
+                )
         if not sh.converged:
             events.append({"kind": "failed", "index": i, "value": float(v), "detail": sh.message})
         if shapes:
             last = shapes[-1]
             if sh.stable != last.stable:
-                events.append({"kind": "stability change", "index": i, "value": float(v),
-                               "detail": f"stable {last.stable} -> {sh.stable}"})
+                events.append(
+                    {
+                        "kind": "stability change",
+                        "index": i,
+                        "value": float(v),
+                        "detail": f"stable {last.stable} -> {sh.stable}",
+                    }
+                )
             jump = _jump(sh, last)
             if sh.branch != last.branch or jump > jump_tolerance:
-                events.append({"kind": "branch jump", "index": i, "value": float(v),
-                               "detail": f"{last.branch} -> {sh.branch}, max angle change {jump:.3g} rad"})
+                events.append(
+                    {
+                        "kind": "branch jump",
+                        "index": i,
+                        "value": float(v),
+                        "detail": f"{last.branch} -> {sh.branch}, max angle change {jump:.3g} rad",
+                    }
+                )
             if parameter == "chord" and len(shapes) >= 2:
                 f0, f1, f2 = shapes[-2].force, last.force, sh.force
                 if (f1 - f0) * (f2 - f1) < 0:
-                    events.append({"kind": "fold", "index": i - 1, "value": float(values[i - 1]),
-                                   "detail": f"force extremum F = {f1:.6g} along the chord series"})
+                    events.append(
+                        {
+                            "kind": "fold",
+                            "index": i - 1,
+                            "value": float(values[i - 1]),
+                            "detail": f"force extremum F = {f1:.6g} along the chord series",
+                        }
+                    )
         if sh.converged:
             prev = sh
         shapes.append(sh)

@@ -32,6 +32,7 @@ not traced twice unless ``mirrors=True``.
 This module holds the results and the driver; the continuation itself is
 :mod:`wingopt.forward.tracer`, the drawing :mod:`wingopt.plotting.diagram`.
 """
+
 from __future__ import annotations
 
 import csv
@@ -53,8 +54,16 @@ from wingopt.plotting.diagram import draw_diagram
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
 
-__all__ = ["diagram", "Diagram", "Branch", "SpecialPoint", "shape_measure", "PARAMETERS", "MEASURES",
-           "SEGMENTS_ADVICE"]
+__all__ = [
+    "diagram",
+    "Diagram",
+    "Branch",
+    "SpecialPoint",
+    "shape_measure",
+    "PARAMETERS",
+    "MEASURES",
+    "SEGMENTS_ADVICE",
+]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +73,7 @@ MEASURES = ("phi0", "chord", "area", "action", "force", "max_height", "bending_e
 #: Above this many segments a diagram costs far more than its curves need (the midpoint
 #: shape error falls as 1/N^2: N = 100-400 already resolves a diagram's measures).
 SEGMENTS_ADVICE = 1000
+
 
 # ============================================================================ results
 @dataclass(frozen=True)
@@ -153,7 +163,9 @@ class Branch:
         for i in range(len(v) - 1):
             a, b = v[i] - value, v[i + 1] - value
             if a == 0 or a * b < 0:
-                out.append(self.shapes[i] if a == 0 else (self.shapes[i], self.shapes[i + 1], a / (a - b)))
+                out.append(
+                    self.shapes[i] if a == 0 else (self.shapes[i], self.shapes[i + 1], a / (a - b))
+                )
         if len(v) and v[-1] == value:
             out.append(self.shapes[-1])
         return out
@@ -223,9 +235,11 @@ class Diagram:
 
     def __repr__(self):
         kinds = [p.kind for p in self.points]
-        return (f"Diagram({self.parameter} in [{self.range[0]:g}, {self.range[1]:g}], "
-                f"{len(self.branches)} branches, {kinds.count('fold')} folds, "
-                f"{kinds.count('bifurcation')} bifurcations, {self.status.name}, N={self.segments})")
+        return (
+            f"Diagram({self.parameter} in [{self.range[0]:g}, {self.range[1]:g}], "
+            f"{len(self.branches)} branches, {kinds.count('fold')} folds, "
+            f"{kinds.count('bifurcation')} bifurcations, {self.status.name}, N={self.segments})"
+        )
 
     def special(self, kind: str) -> list:
         """The special points of one kind, sorted by value."""
@@ -265,26 +279,48 @@ class Diagram:
         """
         path = Path(path)
         marks = {(p.branch, p.index): p.kind for p in self.points}
-        measures = [m for m in ("phi0_deg", "chord", "area", "action", "force", "pressure", "max_height")
-                    if m != self.parameter]
+        measures = [
+            m
+            for m in ("phi0_deg", "chord", "area", "action", "force", "pressure", "max_height")
+            if m != self.parameter
+        ]
 
         def value(sh, m, phi0):
             if m == "phi0_deg":
-                return phi0                  # unwrapped along the branch (Branch.measure)
+                return phi0  # unwrapped along the branch (Branch.measure)
             if m == "max_height":
                 return shape_measure(sh, "max_height")
             return getattr(sh, m)
 
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["branch", "index", self.parameter, "stable", "unstable_directions", "label", "point",
-                        *measures])
+            w.writerow(
+                [
+                    "branch",
+                    "index",
+                    self.parameter,
+                    "stable",
+                    "unstable_directions",
+                    "label",
+                    "point",
+                    *measures,
+                ]
+            )
             for k, br in enumerate(self.branches):
                 phi0 = br.measure("phi0")
                 for i, (v, sh) in enumerate(zip(br.values, br.shapes)):
-                    w.writerow([k, i, repr(float(v)), sh.stable, int(sh.unstable_directions), sh.branch,
-                                marks.get((k, i), ""),
-                                *(repr(float(value(sh, m, phi0[i]))) for m in measures)])
+                    w.writerow(
+                        [
+                            k,
+                            i,
+                            repr(float(v)),
+                            sh.stable,
+                            int(sh.unstable_directions),
+                            sh.branch,
+                            marks.get((k, i), ""),
+                            *(repr(float(value(sh, m, phi0[i]))) for m in measures),
+                        ]
+                    )
         return path
 
     def plot(self, measure: str = "phi0", ax=None, insets=None, path=None, exclude=(), title=None):
@@ -307,17 +343,34 @@ class Diagram:
         -------
         matplotlib Axes
         """
-        shown = [(k, br) for k, br in enumerate(self.branches) if br.label not in exclude and len(br) >= 2]
+        shown = [
+            (k, br)
+            for k, br in enumerate(self.branches)
+            if br.label not in exclude and len(br) >= 2
+        ]
         points = {}
         for kind in ("fold", "bifurcation"):
-            pts = [p for p in self.points if p.kind == kind and self.branches[p.branch].label not in exclude]
-            points[kind] = ([p.value for p in pts],       # on the branch's (unwrapped) curve
-                            [self.branches[p.branch].measure(measure)[p.index] for p in pts])
+            pts = [
+                p
+                for p in self.points
+                if p.kind == kind and self.branches[p.branch].label not in exclude
+            ]
+            points[kind] = (
+                [p.value for p in pts],  # on the branch's (unwrapped) curve
+                [self.branches[p.branch].measure(measure)[p.index] for p in pts],
+            )
         shapes = [self._inset_point(item) for item in insets or ()]
-        return draw_diagram([(k, br.label, br.values, br.measure(measure), br.stable) for k, br in shown], points,
-                            [(sh, v, shape_measure(sh, measure)) for sh, v in shapes], parameter=self.parameter,
-                            measure=measure, ax=ax, path=path, title=title,
-                            reverse=self.range[0] > self.range[1])
+        return draw_diagram(
+            [(k, br.label, br.values, br.measure(measure), br.stable) for k, br in shown],
+            points,
+            [(sh, v, shape_measure(sh, measure)) for sh, v in shapes],
+            parameter=self.parameter,
+            measure=measure,
+            ax=ax,
+            path=path,
+            title=title,
+            reverse=self.range[0] > self.range[1],
+        )
 
     def _inset_point(self, item):
         """(Shape, parameter value) of an inset item: a point index, or (branch, value) for the nearest traced point."""
@@ -346,7 +399,7 @@ def _known_solutions(prob: ContinuationProblem, mu: float, angles: int):
             sc = prob.scene.replace(stiffness=prob.scene.stiffness.scaled(mu))
         try:
             found = equilibria(sc, n, angles=angles)
-        except Exception as exc:     # pragma: no cover - report, do not stop the diagram
+        except Exception as exc:  # pragma: no cover - report, do not stop the diagram
             log.warning("equilibria at %g failed: %s", mu, exc)
             found = []
         thetas += [np.asarray(sh.segment_angle, float) for sh in found]
@@ -355,7 +408,9 @@ def _known_solutions(prob: ContinuationProblem, mu: float, angles: int):
         if sh.success:
             thetas.append(np.asarray(sh.segment_angle, float))
         thetas.append(arc_guess(nd, n))
-    level = all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end"))
+    level = all(
+        getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end")
+    )
     if level and nd.pressure == 0 and not nd.veins and not prob.symmetric:
         # y -> -y is a symmetry at this end only (e.g. p = 0 in a pressure diagram): the mirror images
         # found by the scan's (0, pi) convention are distinct branches once p moves
@@ -367,7 +422,13 @@ def _known_solutions(prob: ContinuationProblem, mu: float, angles: int):
     return thetas
 
 
-def _deflation(prob: ContinuationProblem, mu: float, known: list, max_solutions: int = 12, amplitude: float = 0.4):
+def _deflation(
+    prob: ContinuationProblem,
+    mu: float,
+    known: list,
+    max_solutions: int = 12,
+    amplitude: float = 0.4,
+):
     """Deflated Newton at fixed mu from perturbations of the known solutions; returns new states u."""
     n = prob.segments
     s = (np.arange(n) + 0.5) / n
@@ -379,7 +440,7 @@ def _deflation(prob: ContinuationProblem, mu: float, known: list, max_solutions:
         th0 = starts.pop(0)
         try:
             u0 = prob.state(th0, mu)
-        except Exception:       # pragma: no cover - a degenerate start
+        except Exception:  # pragma: no cover - a degenerate start
             continue
         v, ok, _ = prob.newton_fixed(u0, max_iterations=40, deflate=found_theta)
         if not ok:
@@ -397,10 +458,24 @@ def _deflation(prob: ContinuationProblem, mu: float, known: list, max_solutions:
 
 
 # ============================================================================ entry point
-def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: float = 0.02,
-            ds_min: float = 1e-6, ds_max: float = 0.08, max_steps: int = 2000, mirrors: bool = False,
-            deflation: bool | None = None, trivial: bool = True, angles: int = 360,
-            ends=("start", "stop"), max_deflated: int = 8, progress: bool = False) -> Diagram:
+def diagram(
+    scene: Scene,
+    parameter: str,
+    range_,
+    segments: int = 100,
+    *,
+    ds: float = 0.02,
+    ds_min: float = 1e-6,
+    ds_max: float = 0.08,
+    max_steps: int = 2000,
+    mirrors: bool = False,
+    deflation: bool | None = None,
+    trivial: bool = True,
+    angles: int = 360,
+    ends=("start", "stop"),
+    max_deflated: int = 8,
+    progress: bool = False,
+) -> Diagram:
     """The bifurcation diagram of ``scene`` in ``parameter`` over ``range_``.
 
     Parameters
@@ -463,11 +538,15 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
     lo, hi = min(start, stop), max(start, stop)
     segments = check_segments(segments)
     if segments > SEGMENTS_ADVICE:
-        log.warning("diagram with %d segments: far above what its curves need (the midpoint error "
-                    "falls as 1/N^2; N = 100-400 resolves them); each step costs O(N), expect a long run",
-                    segments)
+        log.warning(
+            "diagram with %d segments: far above what its curves need (the midpoint error "
+            "falls as 1/N^2; N = 100-400 resolves them); each step costs O(N), expect a long run",
+            segments,
+        )
     prob = ContinuationProblem(scene, parameter, start, segments)
-    tracer = Tracer(prob, lo, hi, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps, mirrors=mirrors)
+    tracer = Tracer(
+        prob, lo, hi, ds=ds, ds_min=ds_min, ds_max=ds_max, max_steps=max_steps, mirrors=mirrors
+    )
     if progress:
         tracer.bar = tqdm(desc=f"diagram in {parameter}", unit="step", dynamic_ncols=True)
     deflated = 0
@@ -487,7 +566,9 @@ def diagram(scene: Scene, parameter: str, range_, segments: int = 100, *, ds: fl
         if tracer.bar is not None:
             tracer.bar.close()
     branches, points = _assemble(prob, tracer)
-    return _diagram_result(prob, (start, stop), branches, points, deflated, time.perf_counter() - t_start)
+    return _diagram_result(
+        prob, (start, stop), branches, points, deflated, time.perf_counter() - t_start
+    )
 
 
 def _checked_range(scene: Scene, parameter: str, range_) -> tuple:
@@ -506,13 +587,17 @@ def _checked_range(scene: Scene, parameter: str, range_) -> tuple:
     if parameter in ("force", "stiffness_factor") and lo <= 0:
         raise ValueError(f"a {parameter} range must be positive, got {range_!r}")
     if parameter == "chord" and max(abs(lo), abs(hi)) >= scene.length:
-        raise ValueError(f"a chord range must lie inside (-L, L) = (-{scene.length}, {scene.length})")
+        raise ValueError(
+            f"a chord range must lie inside (-L, L) = (-{scene.length}, {scene.length})"
+        )
     if parameter != "chord" and scene.control == "displacement" and parameter == "force":
         raise ValueError("a force diagram needs a load-control scene (chord=None)")
     return start, stop
 
 
-def _seed_states(prob: ContinuationProblem, mu: float, angles: int, trivial: bool, deflation, max_deflated: int):
+def _seed_states(
+    prob: ContinuationProblem, mu: float, angles: int, trivial: bool, deflation, max_deflated: int
+):
     """(distinct converged states at mu from the known and deflated solutions, number found by deflation)."""
     n = prob.segments
     thetas = _known_solutions(prob, mu, angles)
@@ -538,8 +623,15 @@ def _assemble(prob: ContinuationProblem, tracer: Tracer) -> tuple:
             continue
         index_map[k] = len(branches)
         shapes = tuple(prob.shape(u, neg) for u, neg in zip(br["us"], br["negs"]))
-        branches.append(Branch(values=np.array([float(u[-1]) for u in br["us"]]), shapes=shapes,
-                               origin=br["origin"], end=br["end"], success=br["success"]))
+        branches.append(
+            Branch(
+                values=np.array([float(u[-1]) for u in br["us"]]),
+                shapes=shapes,
+                origin=br["origin"],
+                end=br["end"],
+                success=br["success"],
+            )
+        )
     for kind, k, i in tracer.points:
         if k not in index_map:
             continue
@@ -547,26 +639,58 @@ def _assemble(prob: ContinuationProblem, tracer: Tracer) -> tuple:
         before = br["negs"][i - 1] if i > 0 else br["negs"][i]
         after = br["negs"][i + 1] if i + 1 < len(br["negs"]) else br["negs"][i]
         kb = index_map[k]
-        points.append(SpecialPoint(kind=kind, value=float(br["us"][i][-1]), shape=branches[kb].shapes[i],
-                                   branch=kb, index=i, unstable_directions=(int(before), int(after))))
+        points.append(
+            SpecialPoint(
+                kind=kind,
+                value=float(br["us"][i][-1]),
+                shape=branches[kb].shapes[i],
+                branch=kb,
+                index=i,
+                unstable_directions=(int(before), int(after)),
+            )
+        )
     return branches, points
 
 
-def _diagram_result(prob: ContinuationProblem, range_: tuple, branches: list, points: list, deflated: int,
-                    elapsed: float) -> Diagram:
+def _diagram_result(
+    prob: ContinuationProblem,
+    range_: tuple,
+    branches: list,
+    points: list,
+    deflated: int,
+    elapsed: float,
+) -> Diagram:
     """The Diagram with its status, message and statistics."""
     parameter, n = prob.parameter, prob.segments
     lo, hi = min(range_), max(range_)
     bad = [k for k, b in enumerate(branches) if not b.success]
     kinds = [p.kind for p in points]
-    msg = (f"{len(branches)} branches, {kinds.count('fold')} folds, {kinds.count('bifurcation')} "
-           f"bifurcations over {parameter} in [{lo:g}, {hi:g}] (N = {n}, {prob.solves} Newton solves, "
-           f"{elapsed:.2f} s)")
+    msg = (
+        f"{len(branches)} branches, {kinds.count('fold')} folds, {kinds.count('bifurcation')} "
+        f"bifurcations over {parameter} in [{lo:g}, {hi:g}] (N = {n}, {prob.solves} Newton solves, "
+        f"{elapsed:.2f} s)"
+    )
     if bad:
         msg += f"; branches {bad} stopped early ({', '.join(branches[k].end for k in bad)})"
-    stats = {"points": sum(len(b) for b in branches), "solves": prob.solves,
-             "deflation_solutions": deflated, "special_points": len(points),
-             "solves_per_point": prob.solves / max(1, sum(len(b) for b in branches))}
-    return Diagram(parameter=parameter, range=range_, branches=tuple(branches), points=tuple(points),
-                   success=not bad, status=Status.SUCCESS if not bad else Status.NOT_CONVERGED, message=msg,
-                   nit=prob.solves, wall_time=elapsed, segments=n, scene=prob.scene, stats=stats, _problem=prob)
+    stats = {
+        "points": sum(len(b) for b in branches),
+        "solves": prob.solves,
+        "deflation_solutions": deflated,
+        "special_points": len(points),
+        "solves_per_point": prob.solves / max(1, sum(len(b) for b in branches)),
+    }
+    return Diagram(
+        parameter=parameter,
+        range=range_,
+        branches=tuple(branches),
+        points=tuple(points),
+        success=not bad,
+        status=Status.SUCCESS if not bad else Status.NOT_CONVERGED,
+        message=msg,
+        nit=prob.solves,
+        wall_time=elapsed,
+        segments=n,
+        scene=prob.scene,
+        stats=stats,
+        _problem=prob,
+    )

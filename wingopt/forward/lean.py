@@ -52,6 +52,7 @@ Newton fails, the levels disagree or the search finds no stable wing --
 :func:`solve_to_tolerance_lean` returns None and the caller takes the general
 IPOPT path, which reports saddles, missing wings and failures.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -75,20 +76,35 @@ from .accuracy import (
 from .assemble import LevelPlan, chord_table, crosses_itself, level_values, model_spec
 from .branches import SWEEP_CHORDS, chord_crossings
 
-__all__ = ["solve_to_tolerance_lean", "lean_applies", "scan_wing", "secant_prediction", "sweep_start_of",
-           "CHORD_SCAN_SEGMENTS", "CHORD_SCAN_RANGE"]
+__all__ = [
+    "solve_to_tolerance_lean",
+    "lean_applies",
+    "scan_wing",
+    "secant_prediction",
+    "sweep_start_of",
+    "CHORD_SCAN_SEGMENTS",
+    "CHORD_SCAN_RANGE",
+]
 
 log = logging.getLogger(__name__)
 
-CHORD_SCAN_SEGMENTS = 16                            # resolution of the first solve's branch search ...
-CHORD_SCAN_RANGE = (12, 24)                         # ... or the solve's own level in this range, if it has one
-SCAN_ITERATIONS = 3      # Newton iterations per chord; the crossings are polished afterwards
+CHORD_SCAN_SEGMENTS = 16  # resolution of the first solve's branch search ...
+CHORD_SCAN_RANGE = (12, 24)  # ... or the solve's own level in this range, if it has one
+SCAN_ITERATIONS = 3  # Newton iterations per chord; the crossings are polished afterwards
 VEIN_SCAN_ITERATIONS = 6  # ... with veins (the plain arcs ignore them, so they start further off)
-SCAN_STEP = 5e-3         # a chord whose last Newton step was longer (radians) brackets no crossing
-LEAN_PLAN = 0.8          # first solves start at this fraction of the calibrated rule's N (see module docstring)
-CONTINUATION_STEP = 0.25  # a sweep step moving the angles further (radians) has its inertia counted densely
-OVERSHOOT = 10.0         # a first solve whose estimate is this far below the tolerance is redone on a coarser N
-SCAN_JUMP = 0.6          # neighbouring chords whose angles differ by more (radians) are on different branches
+SCAN_STEP = 5e-3  # a chord whose last Newton step was longer (radians) brackets no crossing
+LEAN_PLAN = (
+    0.8  # first solves start at this fraction of the calibrated rule's N (see module docstring)
+)
+CONTINUATION_STEP = (
+    0.25  # a sweep step moving the angles further (radians) has its inertia counted densely
+)
+OVERSHOOT = (
+    10.0  # a first solve whose estimate is this far below the tolerance is redone on a coarser N
+)
+SCAN_JUMP = (
+    0.6  # neighbouring chords whose angles differ by more (radians) are on different branches
+)
 
 
 def lean_applies(nd: Scene, initial, options) -> bool:
@@ -114,7 +130,7 @@ def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
     if nd.start == "clamped":
         th = th + (nd.start_angle - a) * (1 - mid) ** 2
     if nd.end == "clamped":
-        th = th + (nd.end_angle + a) * mid ** 2
+        th = th + (nd.end_angle + a) * mid**2
     return th
 
 
@@ -122,7 +138,9 @@ def _dense_unstable(raw) -> int:
     return stability(raw)[0]
 
 
-def scan_wing(scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, polish_single: bool = True):
+def scan_wing(
+    scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, polish_single: bool = True
+):
     """The stable wing of a load-control scene on ``segments`` segments, or None.
 
     The vectorised chord sweep described in the module docstring.  With
@@ -147,13 +165,21 @@ def scan_wing(scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, poli
         pr = base.copy()
         pr[segments + 3] = d
         params.append(pr)
-    lanes = polish([spec_d] * SWEEP_CHORDS.size, list(arcs), params, check=False,
-                   max_iterations=VEIN_SCAN_ITERATIONS if nd.veins else SCAN_ITERATIONS)
+    lanes = polish(
+        [spec_d] * SWEEP_CHORDS.size,
+        list(arcs),
+        params,
+        check=False,
+        max_iterations=VEIN_SCAN_ITERATIONS if nd.veins else SCAN_ITERATIONS,
+    )
     usable = lanes.level_success | (lanes.last_step < SCAN_STEP)
     thetas = [lanes.theta(i) for i in range(SWEEP_CHORDS.size)]
     # a crossing needs two (nearly) solved neighbours on one branch (angles within SCAN_JUMP)
-    linked = [bool(usable[i] and usable[i + 1]) and not np.max(np.abs(thetas[i + 1] - thetas[i])) > SCAN_JUMP
-              for i in range(SWEEP_CHORDS.size - 1)]
+    linked = [
+        bool(usable[i] and usable[i + 1])
+        and not np.max(np.abs(thetas[i + 1] - thetas[i])) > SCAN_JUMP
+        for i in range(SWEEP_CHORDS.size - 1)
+    ]
     seeds = [th for _, th in chord_crossings(SWEEP_CHORDS, lanes.forces, thetas, nd.force, linked)]
     if not seeds:
         return None
@@ -208,7 +234,10 @@ def secant_prediction(scene: Scene, initial: Shape):
         return None
     f = changed[0]
     others = [g for g in _SECANT_FIELDS if g != f]
-    if any(getattr(s0, g) != getattr(s1, g) for g in others) or (s0.start, s0.end) != (scene.start, scene.end):
+    if any(getattr(s0, g) != getattr(s1, g) for g in others) or (s0.start, s0.end) != (
+        scene.start,
+        scene.end,
+    ):
         return None
     v0, v1, v2 = getattr(s0, f), getattr(s1, f), getattr(scene, f)
     if v0 is None or v1 is None or v2 is None or v1 == v0:
@@ -233,9 +262,16 @@ def _interp(theta: np.ndarray, m: int) -> np.ndarray:
     return np.interp((np.arange(m) + 0.5) / m, (np.arange(n) + 0.5) / n, theta)
 
 
-def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, options=None,
-                            start_segments: int = 8, max_segments: int = 40000,
-                            nd: Scene | None = None) -> Shape | None:
+def solve_to_tolerance_lean(
+    scene: Scene,
+    tolerance: float,
+    *,
+    initial=None,
+    options=None,
+    start_segments: int = 8,
+    max_segments: int = 40000,
+    nd: Scene | None = None,
+) -> Shape | None:
     """``solve_to_tolerance`` for pressure and clamped scenes by Newton, or None (take the general path).
 
     Parameters
@@ -265,8 +301,9 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional() if nd is None else nd
     # grid-aligned levels (Richardson); with veins off every grid also second order (the Hessian stays O(N))
-    if not (plan.order == 4 or (plan.order == 2 and nd.veins and not nd.pressure)) \
-            or not lean_applies(nd, initial, options):
+    if not (
+        plan.order == 4 or (plan.order == 2 and nd.veins and not nd.pressure)
+    ) or not lean_applies(nd, initial, options):
         return None
     t_start = time.perf_counter()
     L = scene.length
@@ -281,11 +318,16 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         levels = plan.levels(n)
         # the scan on a level of the solve where one is coarse enough, else CHORD_SCAN_SEGMENTS; kappa sampled
         # once on the finest grid for all of them (when nested)
-        scan_n = next((m for m in levels if CHORD_SCAN_RANGE[0] <= m <= CHORD_SCAN_RANGE[1]), CHORD_SCAN_SEGMENTS)
+        scan_n = next(
+            (m for m in levels if CHORD_SCAN_RANGE[0] <= m <= CHORD_SCAN_RANGE[1]),
+            CHORD_SCAN_SEGMENTS,
+        )
         scene_joint_stiffness(scene, levels if scan_n in levels else levels + (scan_n,))
         src = scan_wing(scene, nd, scan_n, polish_single=False)
         if src is None:
-            log.debug("lean tolerance solve: no stable wing in the coarse chord sweep; general path")
+            log.debug(
+                "lean tolerance solve: no stable wing in the coarse chord sweep; general path"
+            )
             return None
         known, secant = {}, False
     else:
@@ -294,43 +336,54 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
         if not secant:
             known = dict(initial.level_angles or {})
         src = np.asarray(initial.segment_angle, dtype=float)
-    kept = None            # an accepted result while a coarser N is tried (first solves that overshoot)
+    kept = None  # an accepted result while a coarser N is tried (first solves that overshoot)
     while True:
         ms = plan.levels(n)
-        round_ = LevelPlan.of(scene, nd, ms, [known[m] if m in known and known[m].size == m else _interp(src, m)
-                                              for m in ms])
+        round_ = LevelPlan.of(
+            scene,
+            nd,
+            ms,
+            [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms],
+        )
         levels = round_.polish()
         if secant and not levels.success:
             # the secant prediction misled Newton: start again from the previous solution itself
             known, secant = dict(initial.level_angles or {}), False
-            round_ = round_.with_starts([known[m] if m in known and known[m].size == m else _interp(src, m)
-                                         for m in ms])
+            round_ = round_.with_starts(
+                [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
+            )
             levels = round_.polish()
         raws = levels.raws
         got = None
         if levels.success:
             got = round_.results(raws)
-            if not all(g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got):
+            if not all(
+                g.branch == "wing" and np.sign(g.area) == np.sign(got[-1].area) for g in got
+            ):
                 got = None
         else:
-            log.debug("lean tolerance solve: Newton failed on %s (%s)", ms, [r.status for r in raws])
+            log.debug(
+                "lean tolerance solve: Newton failed on %s (%s)", ms, [r.status for r in raws]
+            )
         if got is None:
             if kept is None:
-                return None          # the general path takes over
+                return None  # the general path takes over
             ms, levels, got, shape, rel = kept
             break
         shape, est = plan.extrapolate(got)
         rel = est / L
         if rel <= plan.tolerance:
-            rate = 6 if plan.order == 4 else 2          # the error's order in 1/N
-            n_down = plan.up(max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / rate) * 1.02))
+            rate = 6 if plan.order == 4 else 2  # the error's order in 1/N
+            n_down = plan.up(
+                max(n_min, n * (rel / (PLAN_AIM * plan.tolerance)) ** (1 / rate) * 1.02)
+            )
             if searched and kept is None and rel < plan.tolerance / OVERSHOOT and n_down < n:
                 # far more accurate than asked: the planning rule's N is too fine for this scene
                 kept = (ms, levels, got, shape, rel)
                 n, known, src, secant = n_down, {}, raws[-1].theta, False
                 continue
             break
-        if kept is not None:         # the coarser N missed the tolerance: keep the accepted result
+        if kept is not None:  # the coarser N missed the tolerance: keep the accepted result
             ms, levels, got, shape, rel = kept
             break
         n_next = plan.next_segments(n, rel, True)
@@ -344,17 +397,32 @@ def solve_to_tolerance_lean(scene: Scene, tolerance: float, *, initial=None, opt
     # a sweep step from a stable start: the determinant's sign on every level is the continuation test
     # (an eigenvalue crossing zero flips it); a first solve counts the inertia densely on N
     prev = None if searched else initial.scene
-    continued = (prev is not None and initial.stable is True and initial.unstable_directions == 0
-                 and (prev.start, prev.end, prev.control) == (scene.start, scene.end, scene.control)
-                 and float(np.max(np.abs(raws[0].theta - _interp(np.asarray(initial.segment_angle, float),
-                                                                  ms[0])))) < CONTINUATION_STEP)
+    continued = (
+        prev is not None
+        and initial.stable is True
+        and initial.unstable_directions == 0
+        and (prev.start, prev.end, prev.control) == (scene.start, scene.end, scene.control)
+        and float(
+            np.max(np.abs(raws[0].theta - _interp(np.asarray(initial.segment_angle, float), ms[0])))
+        )
+        < CONTINUATION_STEP
+    )
     if not continued and _dense_unstable(raws[0]) != 0:
         return None
-    how = ("parity on every level, continued from a stable start" if continued else
-           f"reduced-Hessian inertia on N = {ms[0]}, its parity on every level")
+    how = (
+        "parity on every level, continued from a stable start"
+        if continued
+        else f"reduced-Hessian inertia on N = {ms[0]}, its parity on every level"
+    )
     shape = dataclasses.replace(
-        shape, stable=True, unstable_directions=0, stability_eigenvalue=float("nan"), error_estimate=rel,
-        level_angles={g.segments: g.segment_angle for g in got}, wall_time=time.perf_counter() - t_start,
+        shape,
+        stable=True,
+        unstable_directions=0,
+        stability_eigenvalue=float("nan"),
+        error_estimate=rel,
+        level_angles={g.segments: g.segment_angle for g in got},
+        wall_time=time.perf_counter() - t_start,
         message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})",
-        sweep_start=sweep_start_of(initial))
+        sweep_start=sweep_start_of(initial),
+    )
     return with_branch(shape, searched=searched)

@@ -4,6 +4,7 @@ Load control without a start searches for the stable wing (:mod:`.branches`);
 otherwise IPOPT solves from the given start (or from a plain arc of the right
 chord under displacement control).
 """
+
 from __future__ import annotations
 
 from ..discretisation.midpoint import joint_stiffness, pack
@@ -17,8 +18,15 @@ from .branches import find_wing
 __all__ = ["solve_midpoint"]
 
 
-def solve_midpoint(scene: Scene, segments: int, *, initial=None, options: SolverOptions | None = None,
-                   stability: bool = True, nd: Scene | None = None) -> Shape:
+def solve_midpoint(
+    scene: Scene,
+    segments: int,
+    *,
+    initial=None,
+    options: SolverOptions | None = None,
+    stability: bool = True,
+    nd: Scene | None = None,
+) -> Shape:
     """The midpoint-scheme equilibrium on ``segments`` segments (validated by the caller).
 
     ``nd`` is ``scene.nondimensional()`` when the caller has it (a solve nondimensionalises its
@@ -31,6 +39,10 @@ def solve_midpoint(scene: Scene, segments: int, *, initial=None, options: Solver
     kappa_j = joint_stiffness(nd, segments)
     spec = model_spec(nd, segments)
     nlp = get_nlp(spec, options)
-    theta0 = arc_guess(nd, segments) if initial is None else initial_angles(initial, segments, scene.length)
+    theta0 = (
+        arc_guess(nd, segments)
+        if initial is None
+        else initial_angles(initial, segments, scene.length)
+    )
     raw = nlp.solve(theta0, pack(nd, kappa_j))
     return make_shape(raw, nd, scene, kappa_j, stability=stability, nlp=nlp)

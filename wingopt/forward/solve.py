@@ -12,6 +12,7 @@
 
 It returns a :class:`~wingopt.results.Shape` in the scene's units.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -53,9 +54,17 @@ def clear_caches() -> None:
     caches.clear()
 
 
-def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None = None,
-          scheme: str | None = None, initial=None, strict: bool = False,
-          options: SolverOptions | None = None, stability: bool | None = None) -> Shape:
+def solve(
+    scene: Scene,
+    segments: int | None = None,
+    *,
+    tolerance: float | None = None,
+    scheme: str | None = None,
+    initial=None,
+    strict: bool = False,
+    options: SolverOptions | None = None,
+    stability: bool | None = None,
+) -> Shape:
     """Equilibrium margin of ``scene``.
 
     Parameters
@@ -126,11 +135,16 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
     if scheme is not None and scheme not in SCHEMES:
         raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
     if tolerance is not None:
-        given = [name for name, v in (("segments", segments), ("scheme", scheme), ("stability", stability))
-                 if v is not None]
+        given = [
+            name
+            for name, v in (("segments", segments), ("scheme", scheme), ("stability", stability))
+            if v is not None
+        ]
         if given:
-            raise ValueError(f"tolerance chooses the scheme and resolution itself: do not pass "
-                             f"{' or '.join(given)} with it")
+            raise ValueError(
+                f"tolerance chooses the scheme and resolution itself: do not pass "
+                f"{' or '.join(given)} with it"
+            )
         # pressure and clamped scenes: Newton on the first-integral equations, IPOPT as the safety net;
         # the scene is nondimensionalised once, here, and travels down to every path
         nd = scene.nondimensional()
@@ -141,25 +155,47 @@ def solve(scene: Scene, segments: int | None = None, *, tolerance: float | None 
         n = check_segments(DEFAULT_SEGMENTS if segments is None else segments)
         if scheme == "richardson":
             if stability is not None:
-                raise ValueError("scheme='richardson' always classifies its finest level: do not pass stability")
-            shape = solve_richardson(scene, n, initial=initial, options=options, nd=scene.nondimensional())
+                raise ValueError(
+                    "scheme='richardson' always classifies its finest level: do not pass stability"
+                )
+            shape = solve_richardson(
+                scene, n, initial=initial, options=options, nd=scene.nondimensional()
+            )
         else:
-            shape = solve_midpoint(scene, n, initial=initial, options=options, nd=scene.nondimensional(),
-                                   stability=True if stability is None else bool(stability))
+            shape = solve_midpoint(
+                scene,
+                n,
+                initial=initial,
+                options=options,
+                nd=scene.nondimensional(),
+                stability=True if stability is None else bool(stability),
+            )
     if shape.success and shape.control == "displacement" and shape.force < 0:
         # the chord is held, but by pulling: a margin in tension (for a chord < 0 with the
         # ends crossed, often the pinched wing turned by 180 degrees), not a pinched wing
-        log.warning("chord %.6g: the end force F = %.6g < 0 pulls the ends apart (tensile branch)",
-                    shape.chord, shape.force)
-        shape = dataclasses.replace(shape, message=(
-            f"{shape.message}; tensile branch: the end force F = {shape.force:.6g} < 0 pulls the "
-            f"ends apart (a pinched wing has F > 0"
-            + ("; with chord < 0 the ends are crossed)" if shape.chord < 0 else ")")))
+        log.warning(
+            "chord %.6g: the end force F = %.6g < 0 pulls the ends apart (tensile branch)",
+            shape.chord,
+            shape.force,
+        )
+        shape = dataclasses.replace(
+            shape,
+            message=(
+                f"{shape.message}; tensile branch: the end force F = {shape.force:.6g} < 0 pulls the "
+                f"ends apart (a pinched wing has F > 0"
+                + ("; with chord < 0 the ends are crossed)" if shape.chord < 0 else ")")
+            ),
+        )
     if shape.success and shape.status in NOT_A_STABLE_WING:
         # a converged equilibrium, but not the stable wing a load-control solve is asked for
         shape = dataclasses.replace(shape, success=False)
     if strict and not shape.success:
         raise SolveError(shape.message)
-    if strict and initial is None and shape.control == "load" and shape.status is not Status.SUCCESS:
+    if (
+        strict
+        and initial is None
+        and shape.control == "load"
+        and shape.status is not Status.SUCCESS
+    ):
         raise SolveError(shape.message)
     return shape

@@ -6,6 +6,7 @@ mu); :class:`Tracer` follows its branches, locating folds and branch points and
 switching branches.  :func:`wingopt.forward.diagram.diagram` seeds the tracer
 and assembles the result; :mod:`wingopt.plotting.diagram` draws it.
 """
+
 from __future__ import annotations
 
 import logging
@@ -51,11 +52,17 @@ class ContinuationProblem:
         elif parameter == "chord":
             self.P0[n + 3], self.dP[n + 3] = 0.0, 1.0 / self.L
         else:
-            self.P0[:n + 1], self.dP[:n + 1] = 0.0, self.kappa_j
+            self.P0[: n + 1], self.dP[: n + 1] = 0.0, self.kappa_j
         # reflection y -> -y maps equilibria to equilibria (then mirror images are not traced twice)
-        self.symmetric = (parameter != "pressure" and nd.pressure == 0 and not nd.veins
-                          and all(getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
-                                  for e in ("start", "end")))
+        self.symmetric = (
+            parameter != "pressure"
+            and nd.pressure == 0
+            and not nd.veins
+            and all(
+                getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0
+                for e in ("start", "end")
+            )
+        )
         self.n_z = self.kkt.n_z
         self.solves = 0
 
@@ -146,7 +153,7 @@ class ContinuationProblem:
 
     def raw(self, u) -> RawSolution:
         n, kkt = self.segments, self.kkt
-        w, lam, mu = u[:kkt.n_w], u[kkt.n_w:-1], float(u[-1])
+        w, lam, mu = u[: kkt.n_w], u[kkt.n_w : -1], float(u[-1])
         theta = w[:n]
         h = 1.0 / n
         x = np.concatenate([[0.0], np.cumsum(h * np.cos(theta))])
@@ -154,18 +161,34 @@ class ContinuationProblem:
         P = self.params(mu)
         iy = kkt.n_lifting
         force = float(lam[iy + 1]) if self.spec.control == "displacement" else float(P[n + 1])
-        return RawSolution(theta=theta.copy(), x=x, y=y, force=force, reaction=float(lam[iy]),
-                           objective=float("nan"), status="Arclength_Continuation", success=True, nit=0,
-                           wall_time=0.0, multipliers=lam.copy(), parameters=P, spec=self.spec)
+        return RawSolution(
+            theta=theta.copy(),
+            x=x,
+            y=y,
+            force=force,
+            reaction=float(lam[iy]),
+            objective=float("nan"),
+            status="Arclength_Continuation",
+            success=True,
+            nit=0,
+            wall_time=0.0,
+            multipliers=lam.copy(),
+            parameters=P,
+            spec=self.spec,
+        )
 
     def shape(self, u, neg: int) -> Shape:
         mu = float(u[-1])
         kappa_j = self.kappa_j * (mu if self.parameter == "stiffness_factor" else 1.0)
         sh = make_shape(self.raw(u), self.nd_at(mu), self.scene, kappa_j, stability=False)
-        return replace(sh, stable=None if neg < 0 else neg == 0, unstable_directions=int(neg),
-                       scene=self.scene_at(mu),
-                       message=f"pseudo-arclength continuation: {sh.branch} equilibrium, "
-                               f"{neg} unstable direction(s)")
+        return replace(
+            sh,
+            stable=None if neg < 0 else neg == 0,
+            unstable_directions=int(neg),
+            scene=self.scene_at(mu),
+            message=f"pseudo-arclength continuation: {sh.branch} equilibrium, "
+            f"{neg} unstable direction(s)",
+        )
 
     def inertia(self, u, Jz=None) -> int:
         z, mu = u[:-1], float(u[-1])
@@ -183,21 +206,31 @@ class Tracer:
     ``success``, ``coords``); ``points`` holds (kind, branch, index).
     """
 
-    def __init__(self, prob: ContinuationProblem, lo: float, hi: float, *, ds: float, ds_min: float, ds_max: float,
-                 max_steps: int, mirrors: bool):
+    def __init__(
+        self,
+        prob: ContinuationProblem,
+        lo: float,
+        hi: float,
+        *,
+        ds: float,
+        ds_min: float,
+        ds_max: float,
+        max_steps: int,
+        mirrors: bool,
+    ):
         self.p = prob
         self.lo, self.hi = lo, hi
         self.span = max(hi - lo, 1e-12)
         n = prob.segments
         self.W = np.zeros(prob.n_z + 1)
         self.W[:n] = 1.0 / n
-        self.W[-1] = 1.0 / self.span ** 2
+        self.W[-1] = 1.0 / self.span**2
         self.ds0, self.ds_min, self.ds_max, self.max_steps = ds, ds_min, ds_max, max_steps
-        self.bar = None         # a tqdm bar counting continuation steps (diagram(progress=True))
+        self.bar = None  # a tqdm bar counting continuation steps (diagram(progress=True))
         self.mirrors = mirrors
-        self.branches = []      # dicts: us, negs, origin, end, success, specials [(index, kind, negs)]
-        self.points = []        # (kind, branch, index)
-        self.queue = []         # (u_bp, direction, origin)
+        self.branches = []  # dicts: us, negs, origin, end, success, specials [(index, kind, negs)]
+        self.points = []  # (kind, branch, index)
+        self.queue = []  # (u_bp, direction, origin)
         self.accepted = 0
 
     # ---------------------------------------------------------------- geometry
@@ -266,7 +299,11 @@ class Tracer:
             R, _, B = self._bordered(u, c)
             rhs = np.concatenate([R, [float(np.dot(c, u - pred))]])
             if it > 2 and float(np.max(np.abs(rhs))) < 1e-13:
-                return u, True, it      # at round-off (steps near a branch point need not shrink further)
+                return (
+                    u,
+                    True,
+                    it,
+                )  # at round-off (steps near a branch point need not shrink further)
             try:
                 d = -scipy.sparse.linalg.splu(B).solve(rhs)
             except RuntimeError:
@@ -279,7 +316,9 @@ class Tracer:
             if size > 0.5:
                 return u, False, it
             if size < 1e-11:
-                res = float(np.max(np.abs(self.p.kkt.residual(u[:-1], self.p.params(float(u[-1]))))))
+                res = float(
+                    np.max(np.abs(self.p.kkt.residual(u[:-1], self.p.params(float(u[-1])))))
+                )
                 return u, res < 1e-7, it
         return u, False, max_iterations
 
@@ -291,7 +330,7 @@ class Tracer:
         rhs[-1] = 1.0
         try:
             x = scipy.sparse.linalg.splu(B).solve(rhs)
-        except RuntimeError:       # a fold exactly at the seed: any kernel direction
+        except RuntimeError:  # a fold exactly at the seed: any kernel direction
             x = self.null_vector(u, None)
         self.p.solves += 1
         return sign * x / self.wnorm(x)
@@ -397,7 +436,14 @@ class Tracer:
     def trace(self, u0, t0, origin, prefix=None):
         """Trace one branch from u0 along t0; returns its index."""
         k = len(self.branches)
-        br = {"us": [], "negs": [], "origin": origin, "end": "step limit", "success": False, "coords": np.zeros((0, 0))}
+        br = {
+            "us": [],
+            "negs": [],
+            "origin": origin,
+            "end": "step limit",
+            "success": False,
+            "coords": np.zeros((0, 0)),
+        }
         self.branches.append(br)
         if prefix is not None:
             self._add(k, prefix, self.p.inertia(prefix))
@@ -422,7 +468,7 @@ class Tracer:
             fold = t[-1] != 0 and np.sign(t1[-1]) != np.sign(t[-1])
             dneg = (neg1 - neg) if neg >= 0 and neg1 >= 0 else 0
             if (abs(dneg) > 1 or (fold and abs(dneg) != 1)) and ds > 4 * self.ds_min:
-                ds *= 0.5          # isolate one event per step
+                ds *= 0.5  # isolate one event per step
                 continue
             self._record_special(k, self._locate_special(u, t, t1, neg, ds, fold, dneg))
             end = self._advance(k, u, u1, neg1, ds, steps)
@@ -500,7 +546,10 @@ class Tracer:
     def _queue_switch(self, v, tv, k):
         # the same branch point reached again (from an emanating branch)?
         for kind, kb, i in self.points[:-1]:
-            if kind == "bifurcation" and np.linalg.norm(self.coords(self.branches[kb]["us"][i]) - self.coords(v)) < 1e-5:
+            if (
+                kind == "bifurcation"
+                and np.linalg.norm(self.coords(self.branches[kb]["us"][i]) - self.coords(v)) < 1e-5
+            ):
                 return
         try:
             d = self.null_vector(v, tv)
@@ -508,10 +557,12 @@ class Tracer:
             log.warning("branch point at %g: no null vector, not switched", v[-1])
             return
         mu = float(v[-1])
-        if d[0] < 0:            # the half that starts upwards (a wing above the chord) first
+        if d[0] < 0:  # the half that starts upwards (a wing above the chord) first
             d = -d
         for sign in (1.0, -1.0):
-            self.queue.append((v, sign * d, f"bifurcation at {self.p.parameter}={mu:.6g} on branch {k}"))
+            self.queue.append(
+                (v, sign * d, f"bifurcation at {self.p.parameter}={mu:.6g} on branch {k}")
+            )
 
     def switch(self, v, d, origin):
         """Start the emanating branch at v in direction d (unless it is already traced)."""

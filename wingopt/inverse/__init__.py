@@ -35,6 +35,7 @@ Modules, in the order a margin meets them:
 - :mod:`.synthetic`: margins from the independent shooting reference;
 - :mod:`.morphospace`: many profiles at once (PCA of log kappa).
 """
+
 from .bootstrap import stiffness_band
 from .estimate import StiffnessEstimate
 from .estimators import (
@@ -51,7 +52,18 @@ from .pressure import TensionStudy, pressure_interval, tension_study
 from .synthetic import synthetic_margin
 
 __all__ = [
-    "StiffnessEstimate", "infer_stiffness", "pressure_interval", "tension_study", "TensionStudy",
-    "synthetic_margin", "stiffness_band", "moment_balance", "METHODS",
-    "ShapeSpace", "OutputFit", "MomentLeastSquares", "PaperScheme", "ClosedForm",
+    "StiffnessEstimate",
+    "infer_stiffness",
+    "pressure_interval",
+    "tension_study",
+    "TensionStudy",
+    "synthetic_margin",
+    "stiffness_band",
+    "moment_balance",
+    "METHODS",
+    "ShapeSpace",
+    "OutputFit",
+    "MomentLeastSquares",
+    "PaperScheme",
+    "ClosedForm",
 ]

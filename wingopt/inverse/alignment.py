@@ -41,6 +41,7 @@ spacing, uniformly among the positions that keep them inside [a, b], not the cyc
 null), the test is run, and the fraction of p <= alpha over many placements is reported; a
 calibrated test gives about alpha.
 """
+
 from __future__ import annotations
 
 import logging
@@ -54,15 +55,28 @@ from wingopt.inverse.infer import infer_stiffness
 from wingopt.model import Scene, Stiffness
 from wingopt.results import Status
 
-__all__ = ["STAND_IN_RULE", "DROSOPHILA_TEMPLATE", "random_stiffness", "synthetic_profiles", "WingProfile", "JunctionTest", "Calibration", "TriggeredAverage",
-           "identified_mask", "junction_test", "calibrate", "triggered_average", "random_placement"]
+__all__ = [
+    "STAND_IN_RULE",
+    "DROSOPHILA_TEMPLATE",
+    "random_stiffness",
+    "synthetic_profiles",
+    "WingProfile",
+    "JunctionTest",
+    "Calibration",
+    "TriggeredAverage",
+    "identified_mask",
+    "junction_test",
+    "calibrate",
+    "triggered_average",
+    "random_placement",
+]
 
 log = logging.getLogger(__name__)
 
 #: The identified-stretch rule used until estimates carry ``identified``.
 STAND_IN_RULE = "stand-in: s in [0.1, 0.9] and kappa < 0.95 x the fit's cap"
 
-_GRID = 2001            # points of the s grid the per-junction feature functions are tabulated on
+_GRID = 2001  # points of the s grid the per-junction feature functions are tabulated on
 
 
 def identified_mask(estimate) -> tuple[np.ndarray, str]:
@@ -151,13 +165,17 @@ class WingProfile:
         y = np.asarray(self.log_kappa, float)
         m = np.asarray(self.identified, bool)
         if s.ndim != 1 or s.shape != y.shape or s.shape != m.shape:
-            raise ValueError(f"s, log_kappa and identified must be 1-D of one length, got "
-                             f"{s.shape}, {y.shape}, {m.shape}")
+            raise ValueError(
+                f"s, log_kappa and identified must be 1-D of one length, got "
+                f"{s.shape}, {y.shape}, {m.shape}"
+            )
         if np.any(np.diff(s) <= 0):
             raise ValueError("s must increase")
         p = np.asarray(self.positions, float).reshape(-1)
         if len(tuple(self.landmarks)) != p.size:
-            raise ValueError(f"landmarks ({len(tuple(self.landmarks))}) and positions ({p.size}) differ in length")
+            raise ValueError(
+                f"landmarks ({len(tuple(self.landmarks))}) and positions ({p.size}) differ in length"
+            )
         object.__setattr__(self, "s", s)
         object.__setattr__(self, "log_kappa", np.where(m, y, np.nan))
         object.__setattr__(self, "identified", m)
@@ -345,8 +363,15 @@ class JunctionTest:
     def table(self) -> list[dict]:
         """Rows for a report: one per landmark, then ``"pooled"``."""
         rows = [{"landmark": k, **v} for k, v in sorted(self.per_landmark.items())]
-        rows.append({"landmark": "pooled", "observed": self.observed, "p_value": self.p_value,
-                     "null_mean": self.null_mean, "wings": self.n_wings})
+        rows.append(
+            {
+                "landmark": "pooled",
+                "observed": self.observed,
+                "p_value": self.p_value,
+                "null_mean": self.null_mean,
+                "wings": self.n_wings,
+            }
+        )
         return rows
 
 
@@ -387,9 +412,17 @@ def _null_positions(w: WingProfile, rng, nulls: int, null: str) -> np.ndarray:
     return w.positions[None, :] + rng.uniform(lo, hi, size=(nulls, 1))
 
 
-def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=0,
-                  delta: float = 0.03, prominence: float = 0.1, null: str = "shift",
-                  _tabulated=None) -> JunctionTest:
+def junction_test(
+    wings,
+    *,
+    statistic: str = "extremum",
+    nulls: int = 999,
+    seed=0,
+    delta: float = 0.03,
+    prominence: float = 0.1,
+    null: str = "shift",
+    _tabulated=None,
+) -> JunctionTest:
     """Test whether kappa(s) features sit at the junctions more than a random shift gives.
 
     Parameters
@@ -440,13 +473,17 @@ def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=
         raise ValueError(f"null must be 'shift' or 'cyclic', got {null!r}")
     tail = "less" if statistic == "extremum" else "greater"
     rng = np.random.default_rng(seed)
-    grid, feats = _tabulated if _tabulated is not None else _tables(wings, statistic, delta, prominence)
+    grid, feats = (
+        _tabulated if _tabulated is not None else _tables(wings, statistic, delta, prominence)
+    )
     obs = _values(grid, feats, [w.positions for w in wings])
     shifted = [_null_positions(w, rng, int(nulls), null) for w in wings]
     # a wing whose junctions cannot be shifted (its identified hull is shorter than their span)
     # has no null: it is left out of the observed statistic too
     unshiftable = [w.name for w, q in zip(wings, shifted) if not np.isfinite(q).any()]
-    obs = [np.full(o.shape, np.nan) if not np.isfinite(q).any() else o for o, q in zip(obs, shifted)]
+    obs = [
+        np.full(o.shape, np.nan) if not np.isfinite(q).any() else o for o, q in zip(obs, shifted)
+    ]
     nul = []
     for f, p in zip(feats, shifted):
         idx = np.clip(np.rint(np.nan_to_num(p, nan=0.0) * (_GRID - 1)).astype(int), 0, _GRID - 1)
@@ -456,10 +493,22 @@ def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=
     used = np.isfinite(all_obs)
     rule = wings[0].rule
     if not used.any():
-        return JunctionTest(False, Status.UNDETERMINED,
-                            "no junction lies in an identified stretch with a defined "
-                            f"{statistic} value", statistic, tail, np.nan, np.nan, np.nan, {}, 0, 0,
-                            int(nulls), rule, np.full(int(nulls), np.nan))
+        return JunctionTest(
+            False,
+            Status.UNDETERMINED,
+            f"no junction lies in an identified stretch with a defined {statistic} value",
+            statistic,
+            tail,
+            np.nan,
+            np.nan,
+            np.nan,
+            {},
+            0,
+            0,
+            int(nulls),
+            rule,
+            np.full(int(nulls), np.nan),
+        )
     pooled_obs = float(_nanmean(all_obs))
     pooled_null = _nanmean(np.concatenate(nul, axis=1), axis=1)
     per = {}
@@ -474,18 +523,39 @@ def junction_test(wings, *, statistic: str = "extremum", nulls: int = 999, seed=
         nn = np.column_stack(nn)
         ob = float(_nanmean(o))
         nm = _nanmean(nn, axis=1)
-        per[lm] = {"observed": ob, "p_value": _pvalue(ob, nm, tail),
-                   "null_mean": float(_nanmean(nm)),
-                   "wings": int(np.isfinite(o).sum())}
+        per[lm] = {
+            "observed": ob,
+            "p_value": _pvalue(ob, nm, tail),
+            "null_mean": float(_nanmean(nm)),
+            "wings": int(np.isfinite(o).sum()),
+        }
     p = _pvalue(pooled_obs, pooled_null, tail)
     n_w = sum(bool(np.isfinite(v).any()) for v in obs)
-    msg = (f"{statistic}: observed {pooled_obs:.4g} against the null's {float(_nanmean(pooled_null)):.4g} "
-           f"(p = {p:.3g}, {int(used.sum())} junctions on {n_w} wings, {int(nulls)} shifts)"
-           + (f"; left out (identified stretch shorter than the junctions' span): {', '.join(unshiftable)}"
-              if unshiftable else ""))
-    return JunctionTest(True, Status.SUCCESS, msg, statistic, tail, pooled_obs, p,
-                        float(_nanmean(pooled_null)), per, n_w, int(used.sum()), int(nulls), rule,
-                        pooled_null)
+    msg = (
+        f"{statistic}: observed {pooled_obs:.4g} against the null's {float(_nanmean(pooled_null)):.4g} "
+        f"(p = {p:.3g}, {int(used.sum())} junctions on {n_w} wings, {int(nulls)} shifts)"
+        + (
+            f"; left out (identified stretch shorter than the junctions' span): {', '.join(unshiftable)}"
+            if unshiftable
+            else ""
+        )
+    )
+    return JunctionTest(
+        True,
+        Status.SUCCESS,
+        msg,
+        statistic,
+        tail,
+        pooled_obs,
+        p,
+        float(_nanmean(pooled_null)),
+        per,
+        n_w,
+        int(used.sum()),
+        int(nulls),
+        rule,
+        pooled_null,
+    )
 
 
 @dataclass(frozen=True)
@@ -538,9 +608,19 @@ class Calibration:
     band: tuple
 
 
-def calibrate(wings, *, trials: int = 200, nulls: int = 199, alpha: float = 0.05, seed=1,
-              band=(0.02, 0.08), statistic: str = "extremum", delta: float = 0.03,
-              prominence: float = 0.1, null: str = "shift") -> Calibration:
+def calibrate(
+    wings,
+    *,
+    trials: int = 200,
+    nulls: int = 199,
+    alpha: float = 0.05,
+    seed=1,
+    band=(0.02, 0.08),
+    statistic: str = "extremum",
+    delta: float = 0.03,
+    prominence: float = 0.1,
+    null: str = "shift",
+) -> Calibration:
     """False-positive rate of :func:`junction_test` on randomly placed junctions.
 
     Each trial replaces every wing's junctions by :func:`random_placement` (spacing kept,
@@ -571,11 +651,21 @@ def calibrate(wings, *, trials: int = 200, nulls: int = 199, alpha: float = 0.05
         for w in wings:
             q = random_placement(w, rng)
             if q is not None:
-                placed.append(WingProfile(w.name, w.s, w.log_kappa, w.identified, w.landmarks, q, w.rule))
+                placed.append(
+                    WingProfile(w.name, w.s, w.log_kappa, w.identified, w.landmarks, q, w.rule)
+                )
             else:
                 placed.append(w)
-        r = junction_test(placed, statistic=statistic, nulls=nulls, seed=rng, delta=delta,
-                          prominence=prominence, null=null, _tabulated=tab)
+        r = junction_test(
+            placed,
+            statistic=statistic,
+            nulls=nulls,
+            seed=rng,
+            delta=delta,
+            prominence=prominence,
+            null=null,
+            _tabulated=tab,
+        )
         ps.append(r.p_value)
         for k, v in r.per_landmark.items():
             lp.setdefault(k, []).append(v["p_value"])
@@ -584,10 +674,21 @@ def calibrate(wings, *, trials: int = 200, nulls: int = 199, alpha: float = 0.05
     rate = float(np.mean(ps[ok] <= alpha)) if ok.any() else np.nan
     lrates = {k: float(np.mean(np.asarray(v)[np.isfinite(v)] <= alpha)) for k, v in lp.items()}
     inside = bool(np.isfinite(rate) and band[0] <= rate <= band[1])
-    msg = (f"false-positive rate {rate:.3f} at alpha = {alpha} over {int(ok.sum())} random placements "
-           f"({'inside' if inside else 'OUTSIDE'} [{band[0]}, {band[1]}])")
-    return Calibration(ps, {k: np.asarray(v) for k, v in lp.items()}, float(alpha), rate, lrates,
-                       inside, Status.SUCCESS if inside else Status.TOLERANCE_NOT_MET, msg, tuple(band))
+    msg = (
+        f"false-positive rate {rate:.3f} at alpha = {alpha} over {int(ok.sum())} random placements "
+        f"({'inside' if inside else 'OUTSIDE'} [{band[0]}, {band[1]}])"
+    )
+    return Calibration(
+        ps,
+        {k: np.asarray(v) for k, v in lp.items()},
+        float(alpha),
+        rate,
+        lrates,
+        inside,
+        Status.SUCCESS if inside else Status.TOLERANCE_NOT_MET,
+        msg,
+        tuple(band),
+    )
 
 
 @dataclass(frozen=True)
@@ -642,8 +743,9 @@ def _aligned(w, centre, offsets):
     return np.where(ok, v, np.nan)
 
 
-def triggered_average(wings, *, window: float = 0.12, points: int = 49, nulls: int = 200,
-                      seed=2) -> TriggeredAverage:
+def triggered_average(
+    wings, *, window: float = 0.12, points: int = 49, nulls: int = 200, seed=2
+) -> TriggeredAverage:
     """Junction-triggered average of log kappa, per landmark, with its null envelope.
 
     Examples
@@ -670,7 +772,9 @@ def triggered_average(wings, *, window: float = 0.12, points: int = 49, nulls: i
     lms = sorted({q for w in wings for q in w.landmarks})
     mean, lo, hi, nlo, nhi, nw = {}, {}, {}, {}, {}, {}
     for lm in lms:
-        rows = [_aligned(w, w.positions[w.landmarks.index(lm)], off) for w in wings if lm in w.landmarks]
+        rows = [
+            _aligned(w, w.positions[w.landmarks.index(lm)], off) for w in wings if lm in w.landmarks
+        ]
         A = np.vstack(rows)
         n = np.sum(np.isfinite(A), axis=0)
         m = _nanmean(A, axis=0)
@@ -724,9 +828,19 @@ def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: 
     return Stiffness.from_function(f, name="random smooth")
 
 
-def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800,
-                       min_width: float = 0.08, template=None, tries: int = 6,
-                       amplitude: float = 1.0, modes: int = 16, envelope: bool = True):
+def synthetic_profiles(
+    n: int,
+    *,
+    seed=0,
+    noise: float = 1e-3,
+    points: int = 800,
+    min_width: float = 0.08,
+    template=None,
+    tries: int = 6,
+    amplitude: float = 1.0,
+    modes: int = 16,
+    envelope: bool = True,
+):
     """``n`` synthetic wings with no vein effect, inferred like real ones.
 
     Each wing: :func:`random_stiffness` (``amplitude``, ``modes``), its stable wing equilibrium
@@ -761,7 +875,9 @@ def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800
             kf = random_stiffness(rng, amplitude=amplitude, modes=modes)
             shape = solve(Scene(stiffness=kf))
             if not shape.success or shape.branch != "wing":
-                log.info("synthetic wing %d: no stable wing (%s); drawn again", i, shape.status.name)
+                log.info(
+                    "synthetic wing %d: no stable wing (%s); drawn again", i, shape.status.name
+                )
                 continue
             x, y = np.asarray(shape.x, float), np.asarray(shape.y, float)
             arc = np.r_[0.0, np.cumsum(np.hypot(np.diff(x), np.diff(y)))]
@@ -770,13 +886,20 @@ def synthetic_profiles(n: int, *, seed=0, noise: float = 1e-3, points: int = 800
             pts = xy + noise * rng.standard_normal(xy.shape)
             try:
                 est = infer_stiffness(pts, min_width=min_width, band="envelope" if envelope else 0)
-            except ValueError as exc:          # e.g. a looped margin
+            except ValueError as exc:  # e.g. a looped margin
                 log.info("synthetic wing %d: %s; drawn again", i, exc)
                 continue
             if not est.success:
                 log.info("synthetic wing %d: %s (%s); drawn again", i, est.status.name, est.message)
                 continue
-            out.append((WingProfile.from_estimate(est, list(tpl.values()), list(tpl.keys()),
-                                                  name=f"synthetic {i}"), est, kf))
+            out.append(
+                (
+                    WingProfile.from_estimate(
+                        est, list(tpl.values()), list(tpl.keys()), name=f"synthetic {i}"
+                    ),
+                    est,
+                    kf,
+                )
+            )
             break
     return out

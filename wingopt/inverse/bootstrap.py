@@ -10,6 +10,7 @@ What the band is: the spread of the estimator under contour noise.  It cannot se
 ambiguity of a real outline that the model does not fit exactly (many kappa share a misfit
 of about 1 % of L); it is labelled ``band_kind="bootstrap"`` on the estimate.
 """
+
 from __future__ import annotations
 
 import logging
@@ -32,9 +33,16 @@ log = logging.getLogger(__name__)
 DEFAULT_REPLICATES = 10
 
 
-def bootstrap_kappa(points, *, pressure: float = 0.0, method=DEFAULT_METHOD,
-                    replicates: int = DEFAULT_REPLICATES, seed: int = 0,
-                    geom: SmoothMargin | None = None, max_rebuild_error: float = 0.02) -> np.ndarray:
+def bootstrap_kappa(
+    points,
+    *,
+    pressure: float = 0.0,
+    method=DEFAULT_METHOD,
+    replicates: int = DEFAULT_REPLICATES,
+    seed: int = 0,
+    geom: SmoothMargin | None = None,
+    max_rebuild_error: float = 0.02,
+) -> np.ndarray:
     """kappa of each bootstrap replicate whose fit converged, on ``geom.s``.
 
     Parameters
@@ -105,9 +113,17 @@ def bootstrap_kappa(points, *, pressure: float = 0.0, method=DEFAULT_METHOD,
     return np.asarray(ks)
 
 
-def stiffness_band(points, *, pressure: float = 0.0, method=DEFAULT_METHOD,
-                   replicates: int = DEFAULT_REPLICATES, level: float = 0.9, seed: int = 0,
-                   geom: SmoothMargin | None = None, max_rebuild_error: float = 0.02):
+def stiffness_band(
+    points,
+    *,
+    pressure: float = 0.0,
+    method=DEFAULT_METHOD,
+    replicates: int = DEFAULT_REPLICATES,
+    level: float = 0.9,
+    seed: int = 0,
+    geom: SmoothMargin | None = None,
+    max_rebuild_error: float = 0.02,
+):
     """Bootstrap band on kappa(s) from contour noise (module docstring).
 
     Parameters are those of :func:`bootstrap_kappa`, and ``level`` in (0, 1).
@@ -137,7 +153,14 @@ def stiffness_band(points, *, pressure: float = 0.0, method=DEFAULT_METHOD,
     level = float(level)
     if not 0 < level < 1:
         raise ValueError(f"level must lie in (0, 1), got {level}")
-    ks = bootstrap_kappa(points, pressure=pressure, method=method, replicates=replicates, seed=seed,
-                         geom=geom, max_rebuild_error=max_rebuild_error)
+    ks = bootstrap_kappa(
+        points,
+        pressure=pressure,
+        method=method,
+        replicates=replicates,
+        seed=seed,
+        geom=geom,
+        max_rebuild_error=max_rebuild_error,
+    )
     q = (1 - level) / 2
     return np.nanquantile(ks, q, axis=0), np.nanquantile(ks, 1 - q, axis=0)

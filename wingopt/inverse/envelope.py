@@ -53,6 +53,7 @@ the hinges carry no such guarantee: there the moment vanishes, kappa = M / phi' 
 decade (their envelopes are wide and never identified); claims are made on the
 stretches inside [0.1, 0.9].
 """
+
 from __future__ import annotations
 
 import functools
@@ -73,9 +74,16 @@ from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Envelope", "AdmissibleSet", "stiffness_envelope", "admissible_members", "window_weights",
-           "harmonic_mean",
-           "RESOLUTION_LENGTH", "IDENTIFIED_DECADES"]
+__all__ = [
+    "Envelope",
+    "AdmissibleSet",
+    "stiffness_envelope",
+    "admissible_members",
+    "window_weights",
+    "harmonic_mean",
+    "RESOLUTION_LENGTH",
+    "IDENTIFIED_DECADES",
+]
 
 #: Default resolution length l of the envelope (margin lengths).
 RESOLUTION_LENGTH = 0.1
@@ -160,9 +168,15 @@ class Envelope:
     def reversed(self) -> Envelope:
         """The same envelope with s -> 1 - s (a fit of the margin traversed the other way)."""
         r = slice(None, None, -1)
-        return replace(self, s=(1.0 - self.s)[r], lower=self.lower[r], upper=self.upper[r],
-                       estimate=self.estimate[r], identified=self.identified[r],
-                       converged=None if self.converged is None else self.converged[r])
+        return replace(
+            self,
+            s=(1.0 - self.s)[r],
+            lower=self.lower[r],
+            upper=self.upper[r],
+            estimate=self.estimate[r],
+            identified=self.identified[r],
+            converged=None if self.converged is None else self.converged[r],
+        )
 
     def contains(self, s_joints, kappa_joints, rtol: float = 1e-6) -> np.ndarray:
         """Whether a profile (joint samples) has K_l inside the envelope at each centre."""
@@ -226,15 +240,23 @@ def harmonic_mean(s, kappa, centres, length: float, samples: int = 2001) -> np.n
 
 def _tube(dx, dy, hw):
     """<= 1 inside the tube of half-width hw (a length-scaled form: gradient O(1))."""
-    return (dx ** 2 + dy ** 2) / hw + 1 - hw
+    return (dx**2 + dy**2) / hw + 1 - hw
 
 
 #: IPOPT settings of the extremisations: warm from the fit (a small barrier parameter), at most
 #: ``MAX_ITERATIONS`` iterations; a feasible last iterate is an admissible member either way.
-_IPOPT_SETTINGS = dict(acceptable_tol=1e-4, acceptable_iter=5, constr_viol_tol=1e-7, mu_strategy="adaptive",
-                       bound_relax_factor=0.0, warm_start_init_point="yes", mu_init=1e-4,
-                       warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
-                       warm_start_mult_bound_push=1e-6)
+_IPOPT_SETTINGS = dict(
+    acceptable_tol=1e-4,
+    acceptable_iter=5,
+    constr_viol_tol=1e-7,
+    mu_strategy="adaptive",
+    bound_relax_factor=0.0,
+    warm_start_init_point="yes",
+    mu_init=1e-4,
+    warm_start_bound_push=1e-6,
+    warm_start_slack_bound_push=1e-6,
+    warm_start_mult_bound_push=1e-6,
+)
 MAX_ITERATIONS = 150
 
 
@@ -243,20 +265,30 @@ def _extremiser(N: int):
     """IPOPT problem: extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit bounded (built once per N)."""
     v = shape_nlp(N, ca.SX)
     x, y = v["x"], v["y"]
-    cw = ca.SX.sym("cw", N - 1)         # signed, scaled window weights
-    rx = ca.SX.sym("rx", N - 1)         # the tube: reference curve at the interior nodes
+    cw = ca.SX.sym("cw", N - 1)  # signed, scaled window weights
+    rx = ca.SX.sym("rx", N - 1)  # the tube: reference curve at the interior nodes
     ry = ca.SX.sym("ry", N - 1)
-    hw = ca.SX.sym("hw", N - 1)         # half-widths of the tube
+    hw = ca.SX.sym("hw", N - 1)  # half-widths of the tube
     mscale, rscale = ca.SX.sym("mscale"), ca.SX.sym("rscale")
     P = ca.vertcat(v["data"], cw, rx, ry, hw, v["c0"], mscale, v["p"], rscale)
     w, mis = v["w"], v["misfit"]
     f = ca.dot(cw, ca.exp(-v["u"]))
-    g = ca.vertcat(v["g"], mis * mscale, _tube(x[1:-1] - rx, y[1:-1] - ry, hw), rscale * v["roughness"])
-    opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS).ipopt(**_IPOPT_SETTINGS)
+    g = ca.vertcat(
+        v["g"], mis * mscale, _tube(x[1:-1] - rx, y[1:-1] - ry, hw), rscale * v["roughness"]
+    )
+    opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS).ipopt(
+        **_IPOPT_SETTINGS
+    )
     prob = {"x": w, "p": P, "f": f, "g": g}
     solver = ca.nlpsol("envelope", "ipopt", prob, opts)
-    cold = dict(opts, **{"ipopt.warm_start_init_point": "no", "ipopt.mu_init": 0.1,
-                         "ipopt.max_iter": 2 * MAX_ITERATIONS})
+    cold = dict(
+        opts,
+        **{
+            "ipopt.warm_start_init_point": "no",
+            "ipopt.mu_init": 0.1,
+            "ipopt.max_iter": 2 * MAX_ITERATIONS,
+        },
+    )
     retry = ca.nlpsol("envelope_cold", "ipopt", prob, cold)
     aux = ca.Function("envelope_aux", [w, P], [mis, g])
     return (solver, retry), aux
@@ -304,8 +336,14 @@ class AdmissibleSet:
     (True, True, True)
     """
 
-    def __init__(self, fit: ShapeFit, *, misfit_admissible: float | None = None,
-                 tube: float | None = None, roughness: float | None = None):
+    def __init__(
+        self,
+        fit: ShapeFit,
+        *,
+        misfit_admissible: float | None = None,
+        tube: float | None = None,
+        roughness: float | None = None,
+    ):
         if not isinstance(fit, ShapeFit) or fit.problem is None:
             raise TypeError(f"fit must be a ShapeFit from fit_shape, got {type(fit).__name__}")
         if not fit.success:
@@ -318,19 +356,39 @@ class AdmissibleSet:
             misfit_admissible = (1.0 + 2.0 * FIT_TOLERANCE) * floor
         self.ms_adm = max(float(misfit_admissible) ** 2, st.target * 1.0001)
         lbx, ubx, lbg, ubg = st.bounds
-        self.bounds = (lbx, ubx, np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1), -np.inf],
-                       np.r_[ubg, 1.0, np.ones(N - 1), 1.0])
+        self.bounds = (
+            lbx,
+            ubx,
+            np.r_[lbg, -np.inf, -np.inf * np.ones(N - 1), -np.inf],
+            np.r_[ubg, 1.0, np.ones(N - 1), 1.0],
+        )
         u_est = np.log(fit.kappa)
-        self.roughness_estimate = float(np.sum((u_est[2:] - 2 * u_est[1:-1] + u_est[:-2]) ** 2) * N ** 3)
-        self.roughness = (ROUGHNESS_BUDGET * max(self.roughness_estimate, 1e-12) if roughness is None
-                          else float(roughness))
+        self.roughness_estimate = float(
+            np.sum((u_est[2:] - 2 * u_est[1:-1] + u_est[:-2]) ** 2) * N**3
+        )
+        self.roughness = (
+            ROUGHNESS_BUDGET * max(self.roughness_estimate, 1e-12)
+            if roughness is None
+            else float(roughness)
+        )
         ref = st.reference[1:-1]
         dev = np.hypot(*(fit.xy[1:-1] - ref).T)
-        self.tube = max(2.0 * fit.noise, FIT_TOLERANCE * fit.misfit_floor) if tube is None else float(tube)
+        self.tube = (
+            max(2.0 * fit.noise, FIT_TOLERANCE * fit.misfit_floor) if tube is None else float(tube)
+        )
         ne = st.normal
-        self._par = (np.r_[ne[0], ne[1], ne[2], ne[3]],
-                     np.r_[ref[:, 0], ref[:, 1], dev + self.tube, ne[4], 1.0 / self.ms_adm,
-                           fit.pressure, 1.0 / self.roughness])
+        self._par = (
+            np.r_[ne[0], ne[1], ne[2], ne[3]],
+            np.r_[
+                ref[:, 0],
+                ref[:, 1],
+                dev + self.tube,
+                ne[4],
+                1.0 / self.ms_adm,
+                fit.pressure,
+                1.0 / self.roughness,
+            ],
+        )
         self.kappa_min = float(np.exp(lbx[-1]))
         self.kappa_max = float(fit.kappa_max)
         self.start = np.clip(st.w, lbx, ubx)
@@ -349,7 +407,7 @@ class AdmissibleSet:
         N = self.N
         best, best_val, good = None, np.inf, False
         for attempt, slv in enumerate(self.solvers):
-            with IPOPT_LOCK:       # IPOPT is not reentrant; its stats belong to this call
+            with IPOPT_LOCK:  # IPOPT is not reentrant; its stats belong to this call
                 sol = slv(x0=self.start, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
                 stats = dict(slv.stats())
             self.solves += 1
@@ -358,12 +416,18 @@ class AdmissibleSet:
             good = bool(stats.get("success", False))
             mis, gv = (np.asarray(v).ravel() for v in self._aux(wv, par))
             viol = _violation(wv, gv, self.bounds)
-            val = float(np.dot(weights, np.exp(-wv[5 * N:])))
-            log.debug("  extremise (%s): %s, %d it, value %.4g, rms %.4g, violation %.2g",
-                      "warm" if attempt == 0 else "cold", stats.get("return_status"),
-                      stats.get("iter_count", 0), val, np.sqrt(float(mis[0])), viol)
-            if viol <= FEASIBILITY and val < best_val:      # an admissible member
-                best, best_val = np.exp(wv[5 * N:]), val
+            val = float(np.dot(weights, np.exp(-wv[5 * N :])))
+            log.debug(
+                "  extremise (%s): %s, %d it, value %.4g, rms %.4g, violation %.2g",
+                "warm" if attempt == 0 else "cold",
+                stats.get("return_status"),
+                stats.get("iter_count", 0),
+                val,
+                np.sqrt(float(mis[0])),
+                viol,
+            )
+            if viol <= FEASIBILITY and val < best_val:  # an admissible member
+                best, best_val = np.exp(wv[5 * N :]), val
             if good and viol <= FEASIBILITY:
                 break
         return best, bool(good and best is not None)
@@ -420,16 +484,25 @@ def admissible_members(fit: ShapeFit, count: int = 10, *, seed: int = 0, **admis
     out = []
     scale = 1.0 / np.mean(1.0 / fit.kappa)
     for _ in range(count):
-        c = np.convolve(rng.standard_normal(N - 1 + 2 * k), np.ones(2 * k + 1) / (2 * k + 1), "same")[k:-k]
+        c = np.convolve(
+            rng.standard_normal(N - 1 + 2 * k), np.ones(2 * k + 1) / (2 * k + 1), "same"
+        )[k:-k]
         kj, _ = adm.extremise(c * scale / (N - 1))
         if kj is not None:
             out.append((fit.s, kj))
     return out
 
 
-def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, centres=None,
-                       misfit_admissible: float | None = None, tube: float | None = None,
-                       roughness: float | None = None, members=()) -> Envelope:
+def stiffness_envelope(
+    fit: ShapeFit,
+    *,
+    length: float = RESOLUTION_LENGTH,
+    centres=None,
+    misfit_admissible: float | None = None,
+    tube: float | None = None,
+    roughness: float | None = None,
+    members=(),
+) -> Envelope:
     """The envelope of K_l(s) over every admissible profile of a shape fit (module docstring).
 
     Parameters
@@ -496,20 +569,26 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     ok = np.ones((centres.size, 2), bool)
     extremes = []
     for i in range(centres.size):
-        for k, sign in enumerate((-1.0, 1.0)):    # max compliance (lower K), min compliance (upper K)
+        for k, sign in enumerate((-1.0, 1.0)):  # max compliance (lower K), min compliance (upper K)
             kj, ok[i, k] = adm.extremise(sign * W[i] / est_comp[i])
-            if kj is None:                         # no admissible extreme: the bound says nothing
+            if kj is None:  # no admissible extreme: the bound says nothing
                 K = adm.kappa_min if sign < 0 else adm.kappa_max
             else:
                 extremes.append(kj)
                 K = 1.0 / float(W[i] @ (1.0 / kj))
-            log.debug("  s %.3f %s: K %.4g (estimate %.4g)%s", centres[i], "lower" if sign < 0 else "upper",
-                      K, 1.0 / est_comp[i], "" if ok[i, k] else " (not a local extreme)")
+            log.debug(
+                "  s %.3f %s: K %.4g (estimate %.4g)%s",
+                centres[i],
+                "lower" if sign < 0 else "upper",
+                K,
+                1.0 / est_comp[i],
+                "" if ok[i, k] else " (not a local extreme)",
+            )
             if sign < 0:
                 lower[i] = min(lower[i], K)
             else:
                 upper[i] = max(upper[i], K)
-    for kj in extremes:                            # every extreme is a member: the others' stretches too
+    for kj in extremes:  # every extreme is a member: the others' stretches too
         Km = 1.0 / (W @ (1.0 / kj))
         lower, upper = np.minimum(lower, Km), np.maximum(upper, Km)
     for sj, kj in members:
@@ -519,16 +598,34 @@ def stiffness_envelope(fit: ShapeFit, *, length: float = RESOLUTION_LENGTH, cent
     width = np.log10(upper / lower)
     identified = (width < IDENTIFIED_DECADES) & (upper < 0.9 * kmax) & (lower > 1.1 * kmin)
     success = bool(ok.all())
-    msg = (f"envelope of K_l at l = {length:g} L over {centres.size} stretches: profiles with RMS misfit "
-           f"<= {np.sqrt(adm.ms_adm):.3g} L (floor {fit.misfit_floor:.3g}), within {adm.tube:.3g} L of the "
-           f"estimate's tube and roughness <= {ROUGHNESS_BUDGET:g}x the estimate's; median width "
-           f"{np.median(width):.2f} decades, identified on {identified.mean():.0%} of the stretches")
+    msg = (
+        f"envelope of K_l at l = {length:g} L over {centres.size} stretches: profiles with RMS misfit "
+        f"<= {np.sqrt(adm.ms_adm):.3g} L (floor {fit.misfit_floor:.3g}), within {adm.tube:.3g} L of the "
+        f"estimate's tube and roughness <= {ROUGHNESS_BUDGET:g}x the estimate's; median width "
+        f"{np.median(width):.2f} decades, identified on {identified.mean():.0%} of the stretches"
+    )
     if not success:
-        msg += (f"; {int((~ok).sum())} of {ok.size} extremisations stopped before a local extreme "
-                "(those bounds are the most extreme admissible profile found)")
+        msg += (
+            f"; {int((~ok).sum())} of {ok.size} extremisations stopped before a local extreme "
+            "(those bounds are the most extreme admissible profile found)"
+        )
     log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, adm.solves, time.perf_counter() - t0)
-    return Envelope(s=centres, lower=lower, upper=upper, estimate=1.0 / est_comp, length=length,
-                    misfit_admissible=float(np.sqrt(adm.ms_adm)), misfit_floor=float(fit.misfit_floor),
-                    kappa_max=kmax, kappa_min=kmin, identified=identified, success=success,
-                    status=Status.SUCCESS if success else Status.FIT_NOT_CONVERGED, message=msg,
-                    nit=adm.nit, solves=adm.solves, time=time.perf_counter() - t0, converged=ok)
+    return Envelope(
+        s=centres,
+        lower=lower,
+        upper=upper,
+        estimate=1.0 / est_comp,
+        length=length,
+        misfit_admissible=float(np.sqrt(adm.ms_adm)),
+        misfit_floor=float(fit.misfit_floor),
+        kappa_max=kmax,
+        kappa_min=kmin,
+        identified=identified,
+        success=success,
+        status=Status.SUCCESS if success else Status.FIT_NOT_CONVERGED,
+        message=msg,
+        nit=adm.nit,
+        solves=adm.solves,
+        time=time.perf_counter() - t0,
+        converged=ok,
+    )

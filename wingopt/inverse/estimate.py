@@ -5,6 +5,7 @@ resolution and sets ``success``, ``status`` and ``message`` from what it finds: 
 fitted curve must be an equilibrium of its kappa (``equilibrium_error``) and the rebuilt
 margin must lie within ``max_rebuild_error`` of the data (``rebuild_error``).
 """
+
 from __future__ import annotations
 
 import logging
@@ -20,8 +21,14 @@ from wingopt.model.stiffness import Stiffness
 from wingopt.results.shape import hausdorff
 from wingopt.results.status import Status
 
-__all__ = ["StiffnessEstimate", "BAND_KINDS", "EQUILIBRIUM_FRACTION", "positive_kappa", "rebuild_scene",
-           "with_rebuild"]
+__all__ = [
+    "StiffnessEstimate",
+    "BAND_KINDS",
+    "EQUILIBRIUM_FRACTION",
+    "positive_kappa",
+    "rebuild_scene",
+    "with_rebuild",
+]
 
 log = logging.getLogger(__name__)
 
@@ -186,7 +193,7 @@ def with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     geom = est.geometry
     fitted = est.info.get("fitted")
     theta = est.info.get("theta")
-    if theta is not None:          # the fitted equilibrium selects the branch
+    if theta is not None:  # the fitted equilibrium selects the branch
         sf = (np.arange(theta.size) + 0.5) / theta.size
         segments = 2 * theta.size
     else:
@@ -195,7 +202,9 @@ def with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     scene = rebuild_scene(est)
     shape = solve(scene, segments, initial=guess)
     if not shape.success:
-        log.info("rebuild: warm start failed (%s); using the default branch search", shape.solver_status)
+        log.info(
+            "rebuild: warm start failed (%s); using the default branch search", shape.solver_status
+        )
         shape = solve(scene, segments)
     # placed like the fit: at its first node (the anterior hinge, or where a fit of the
     # reversed margin put it; the model is translation invariant)
@@ -204,35 +213,74 @@ def with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     eq_err = float("nan")
     if fitted is not None:
         eq_err = hausdorff(xy, fitted)
-    out = replace(est, rebuilt=geom.normalised.to_input(xy), rebuilt_normalised=xy, rebuild_error=err,
-                  equilibrium_error=eq_err, branch=shape.branch, stable=shape.stable)
+    out = replace(
+        est,
+        rebuilt=geom.normalised.to_input(xy),
+        rebuilt_normalised=xy,
+        rebuild_error=err,
+        equilibrium_error=eq_err,
+        branch=shape.branch,
+        stable=shape.stable,
+    )
     where = f"rebuild {err:.2%} of L from the data (allowed {est.max_rebuild_error:.2%})"
     if not shape.success:
-        return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
-                       message=f"the forward solve of the returned kappa failed ({shape.message}); {where}")
+        return replace(
+            out,
+            success=False,
+            status=Status.NOT_AN_EQUILIBRIUM,
+            message=f"the forward solve of the returned kappa failed ({shape.message}); {where}",
+        )
     eq_tol = EQUILIBRIUM_FRACTION * est.max_rebuild_error
     if np.isfinite(eq_err) and eq_err > eq_tol:
-        return replace(out, success=False, status=Status.NOT_AN_EQUILIBRIUM,
-                       message=(f"the fitted margin is not an equilibrium of the returned kappa at "
-                                f"{segments} segments: the forward solve lies {eq_err:.2%} of L away "
-                                f"(allowed {eq_tol:.2%}), on the {shape.branch} branch; {where}"))
+        return replace(
+            out,
+            success=False,
+            status=Status.NOT_AN_EQUILIBRIUM,
+            message=(
+                f"the fitted margin is not an equilibrium of the returned kappa at "
+                f"{segments} segments: the forward solve lies {eq_err:.2%} of L away "
+                f"(allowed {eq_tol:.2%}), on the {shape.branch} branch; {where}"
+            ),
+        )
     if not err <= est.max_rebuild_error:
-        return replace(out, success=False, status=Status.REBUILD_MISS,
-                       message=f"{where}: a miss ({shape.branch} branch, {_stability(shape.stable)})")
+        return replace(
+            out,
+            success=False,
+            status=Status.REBUILD_MISS,
+            message=f"{where}: a miss ({shape.branch} branch, {_stability(shape.stable)})",
+        )
     others = _other_stable_wings(scene, shape, segments, eq_tol)
     out = replace(out, info={**out.info, "other_stable_wings": others})
     if shape.stable is False:
-        return replace(out, success=True, status=Status.UNSTABLE_FIT,
-                       message=(f"{where}; the fitted equilibrium is a saddle of its own kappa "
-                                f"({shape.unstable_directions} unstable direction(s)) on the {shape.branch} branch"
-                                + (f"; its kappa has {len(others)} stable wing(s) elsewhere, the nearest "
-                                   f"{min(others):.1%} of L away" if others else "")))
-    which = ("the only stable wing of the returned kappa" if not others else
-             f"one of {len(others) + 1} stable wings of the returned kappa (the others "
-             f"{', '.join(f'{d:.1%}' for d in others)} of L away)")
-    return replace(out, success=True, status=Status.SUCCESS,
-                   message=f"{where}; {which}" if shape.stable else
-                   f"{where}; {_stability(shape.stable)} {shape.branch} equilibrium of the returned kappa")
+        return replace(
+            out,
+            success=True,
+            status=Status.UNSTABLE_FIT,
+            message=(
+                f"{where}; the fitted equilibrium is a saddle of its own kappa "
+                f"({shape.unstable_directions} unstable direction(s)) on the {shape.branch} branch"
+                + (
+                    f"; its kappa has {len(others)} stable wing(s) elsewhere, the nearest "
+                    f"{min(others):.1%} of L away"
+                    if others
+                    else ""
+                )
+            ),
+        )
+    which = (
+        "the only stable wing of the returned kappa"
+        if not others
+        else f"one of {len(others) + 1} stable wings of the returned kappa (the others "
+        f"{', '.join(f'{d:.1%}' for d in others)} of L away)"
+    )
+    return replace(
+        out,
+        success=True,
+        status=Status.SUCCESS,
+        message=f"{where}; {which}"
+        if shape.stable
+        else f"{where}; {_stability(shape.stable)} {shape.branch} equilibrium of the returned kappa",
+    )
 
 
 def _other_stable_wings(scene, shape, segments, tol):
@@ -245,14 +293,16 @@ def _other_stable_wings(scene, shape, segments, tol):
     """
     try:
         found = equilibria(scene, segments=segments)
-    except (ValueError, RuntimeError) as exc:     # report, do not fail the estimate
+    except (ValueError, RuntimeError) as exc:  # report, do not fail the estimate
         log.info("equilibria of the rebuilt kappa failed: %s", exc)
         return []
-    dists = [hausdorff(sh.points, shape.points) for sh in found
-             if sh.branch == "wing" and sh.stable and sh.success]
+    dists = [
+        hausdorff(sh.points, shape.points)
+        for sh in found
+        if sh.branch == "wing" and sh.stable and sh.success
+    ]
     return sorted(d for d in dists if d > tol)
 
 
 def _stability(stable) -> str:
     return {True: "stable", False: "unstable", None: "stability not assessed"}[stable]
-

@@ -22,6 +22,7 @@ separation thinner than that is not resolved.  (Without the margin one wing of t
 changed its count between N and 2N, on a 0.014-decade gap; with margins of 0.05 to 0.2
 decade no count changes.)
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,9 +38,13 @@ def _bounds(env):
         lo = np.asarray(env.lower, float)
         hi = np.asarray(env.upper, float)
     except AttributeError:
-        raise TypeError(f"env must be an Envelope (lower, upper), got {type(env).__name__}") from None
+        raise TypeError(
+            f"env must be an Envelope (lower, upper), got {type(env).__name__}"
+        ) from None
     if lo.ndim != 1 or lo.shape != hi.shape:
-        raise ValueError(f"env: lower and upper must be 1-D of one length, got {lo.shape} and {hi.shape}")
+        raise ValueError(
+            f"env: lower and upper must be 1-D of one length, got {lo.shape} and {hi.shape}"
+        )
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(hi < lo):
         raise ValueError("env: lower and upper must be finite with lower <= upper")
     return lo, hi
@@ -50,7 +55,7 @@ def _candidates(lo, hi):
     n = lo.size
     out = []
     for i in range(1, n - 1):
-        if np.min(hi[:i]) < lo[i] and np.min(hi[i + 1:]) < lo[i]:
+        if np.min(hi[:i]) < lo[i] and np.min(hi[i + 1 :]) < lo[i]:
             out.append(i)
     return out
 
@@ -59,7 +64,7 @@ def _margin(margin):
     m = float(MARGIN_DECADES if margin is None else margin)
     if not (np.isfinite(m) and m >= 0):
         raise ValueError(f"margin must be >= 0 decades, got {margin!r}")
-    return 10.0 ** m
+    return 10.0**m
 
 
 def certified_peaks(env, margin: float | None = None) -> list[int]:
@@ -78,11 +83,11 @@ def certified_peaks(env, margin: float | None = None) -> list[int]:
             peaks.append(i)
             continue
         j = peaks[-1]
-        between = hi[j + 1:i]
+        between = hi[j + 1 : i]
         if between.size and np.min(between) < min(lo[i], lo[j]):
-            peaks.append(i)                     # a certified valley separates them
+            peaks.append(i)  # a certified valley separates them
         elif lo[i] > lo[j]:
-            peaks[-1] = i                       # the same peak: keep its best-bounded stretch
+            peaks[-1] = i  # the same peak: keep its best-bounded stretch
     return peaks
 
 
@@ -90,7 +95,7 @@ def certified_valleys(env, margin: float | None = None) -> list[int]:
     """The stretch of the lowest upper bound between each pair of consecutive certified peaks."""
     _, hi = _bounds(env)
     p = certified_peaks(env, margin)
-    return [a + 1 + int(np.argmin(hi[a + 1:b])) for a, b in zip(p[:-1], p[1:])]
+    return [a + 1 + int(np.argmin(hi[a + 1 : b])) for a, b in zip(p[:-1], p[1:])]
 
 
 def band_columns(est, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -102,7 +107,11 @@ def band_columns(est, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     s = np.asarray(s, float)
     nan = np.full(s.shape, np.nan)
-    env = getattr(est, "info", {}).get("envelope") if getattr(est, "band_kind", None) == "envelope" else None
+    env = (
+        getattr(est, "info", {}).get("envelope")
+        if getattr(est, "band_kind", None) == "envelope"
+        else None
+    )
     if env is not None:
         lo, hi, ident = env.on(s)
         return np.asarray(lo, float), np.asarray(hi, float), np.asarray(ident, float)

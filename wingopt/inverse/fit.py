@@ -70,6 +70,7 @@ the NLP, its bounds, data term and start are :mod:`wingopt.inverse.fit_problem`,
 of alpha :mod:`wingopt.inverse.regularisation`, and the fitted kappa's equilibrium at
 other resolutions :mod:`wingopt.inverse.resolution`.
 """
+
 from __future__ import annotations
 
 import logging
@@ -102,8 +103,19 @@ from wingopt.results.status import Status
 
 log = logging.getLogger(__name__)
 
-__all__ = ["fit_shape", "ShapeFit", "FitState", "FIT_TOLERANCE", "shape_nlp", "data_correspondence",
-           "misfit_floor", "equilibrium", "resample_kappa", "resolution_check", "full_profile"]
+__all__ = [
+    "fit_shape",
+    "ShapeFit",
+    "FitState",
+    "FIT_TOLERANCE",
+    "shape_nlp",
+    "data_correspondence",
+    "misfit_floor",
+    "equilibrium",
+    "resample_kappa",
+    "resolution_check",
+    "full_profile",
+]
 
 
 # ----------------------------------------------------------------------------- result
@@ -135,7 +147,7 @@ class FitState:
     normal: tuple
     segments: int
     target: float
-    reference: np.ndarray          # (N+1, 2) the smoothed data curve at the nodes' arc lengths
+    reference: np.ndarray  # (N+1, 2) the smoothed data curve at the nodes' arc lengths
 
 
 @dataclass(frozen=True)
@@ -226,12 +238,27 @@ class ShapeFit:
         return full_profile(self.s, self.kappa)
 
 
-def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, contrast: float = 100.0,
-              eps0: float = 1e-3, alpha=None, noise=None, fix_chord: bool = False, refine: int = 1,
-              min_width: float = 0.0, smoothing="gcv", noise_floor: float = 1e-6,
-              alpha_range=(1e-12, 1e0), m_floor: float = 1e-9, fit_tolerance: float = FIT_TOLERANCE,
-              warm_starts: bool = True, max_distance: float | None = None,
-              minimax_rounds: int = 6) -> ShapeFit:
+def fit_shape(
+    geom_or_points,
+    pressure: float = 0.0,
+    *,
+    segments: int = 120,
+    contrast: float = 100.0,
+    eps0: float = 1e-3,
+    alpha=None,
+    noise=None,
+    fix_chord: bool = False,
+    refine: int = 1,
+    min_width: float = 0.0,
+    smoothing="gcv",
+    noise_floor: float = 1e-6,
+    alpha_range=(1e-12, 1e0),
+    m_floor: float = 1e-9,
+    fit_tolerance: float = FIT_TOLERANCE,
+    warm_starts: bool = True,
+    max_distance: float | None = None,
+    minimax_rounds: int = 6,
+) -> ShapeFit:
     """Fit the discrete shape theta and return the kappa of which it is an exact equilibrium.
 
     Parameters
@@ -297,19 +324,24 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, con
     if not (np.isfinite(fit_tolerance) and fit_tolerance > 0):
         raise ValueError(f"fit_tolerance must be a positive number, got {fit_tolerance!r}")
     p = float(pressure)
-    geom = geom_or_points if isinstance(geom_or_points, SmoothMargin) else \
-        smooth_margin(geom_or_points, smoothing=smoothing, min_width=min_width)
+    geom = (
+        geom_or_points
+        if isinstance(geom_or_points, SmoothMargin)
+        else smooth_margin(geom_or_points, smoothing=smoothing, min_width=min_width)
+    )
     d, sd = data_correspondence(geom)
     sigma = max(float(geom.noise if noise is None else noise), noise_floor)
     chord = float(d[-1, 0])
     kmax = contrast * uniform_kappa_for_chord(chord)
     t0 = time.perf_counter()
-    bounds = reachable_bounds(N, fix_chord, chord, np.log(kmax), eps0, m_floor, np.log(kmax / contrast ** 2))
+    bounds = reachable_bounds(
+        N, fix_chord, chord, np.log(kmax), eps0, m_floor, np.log(kmax / contrast**2)
+    )
     prob = FitProblem(N, p, sigma, bounds, normal_equations(N, d, sd), warm_starts)
     w0 = initial_point(np.interp((np.arange(N) + 0.5) / N, geom.s, geom.phi), N, p, eps0, m_floor)
     start = w0
     a_start = alpha_range[0] if alpha is None else float(alpha)
-    for _ in range(int(refine)):       # correspondences from a first fit's polygon
+    for _ in range(int(refine)):  # correspondences from a first fit's polygon
         r = prob.solve(start, a_start)
         if not r["ok"]:
             break
@@ -322,8 +354,15 @@ def fit_shape(geom_or_points, pressure: float = 0.0, *, segments: int = 120, con
         res = prob.solve(start, float(alpha))
         ms0 = floor = float("nan")
     if max_distance is not None:
-        res, largest, minimax_refits = _minimax(prob, res, d, sd, max_distance, minimax_rounds,
-                                                lambda r: rebuild_distance(_as_fit(r, N, p, kmax), d))
+        res, largest, minimax_refits = _minimax(
+            prob,
+            res,
+            d,
+            sd,
+            max_distance,
+            minimax_rounds,
+            lambda r: rebuild_distance(_as_fit(r, N, p, kmax), d),
+        )
     else:
         largest, minimax_refits = float("nan"), 0
     res = dict(res, largest=largest, minimax_refits=minimax_refits, floor=floor)
@@ -368,10 +407,18 @@ def _minimax(prob, res, d, sd, target, rounds, score):
         sc = score(cur)
         if sc < best_score:
             xy = prob.nodes(cur["w"])
-            best, best_score = dict(cur, ms=float(np.mean(_distances(xy, d, sd) ** 2)), weights=wt.copy()), sc
+            best, best_score = (
+                dict(cur, ms=float(np.mean(_distances(xy, d, sd) ** 2)), weights=wt.copy()),
+                sc,
+            )
         if best_score <= target:
             break
-    log.info("fit_shape: %d minimax refit(s), rebuild distance %.4g (target %.4g)", used, best_score, target)
+    log.info(
+        "fit_shape: %d minimax refit(s), rebuild distance %.4g (target %.4g)",
+        used,
+        best_score,
+        target,
+    )
     return best, best_score, used
 
 
@@ -394,21 +441,49 @@ def _shape_fit(prob, res, ms0, kmax, data, normalised, times):
     active = int(np.sum(kappa > 0.99 * kmax))
     t_fit = time.perf_counter() - t0
     floor = float(np.sqrt(res["floor"])) if np.isfinite(res.get("floor", np.nan)) else float("nan")
-    msg = (f"{res['status']}; alpha {a:.3g} L^3, sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
-           f"(floor {floor:.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
-           f"cap {kmax:.3g} active at {active} joints, rebuild distance {res.get('largest', np.nan):.3g}"
-           + (f" after {res['minimax_refits']} minimax refit(s)" if res.get("minimax_refits") else ""))
+    msg = (
+        f"{res['status']}; alpha {a:.3g} L^3, sigma {sigma:.3g}, misfit {np.sqrt(res['ms']):.3g} "
+        f"(floor {floor:.3g}), kappa in [{kappa.min():.3g}, {kappa.max():.3g}], "
+        f"cap {kmax:.3g} active at {active} joints, rebuild distance {res.get('largest', np.nan):.3g}"
+        + (f" after {res['minimax_refits']} minimax refit(s)" if res.get("minimax_refits") else "")
+    )
     log.info("fit_shape: %s; %.3f s, %d solves", msg, t_fit, prob.solves)
-    return ShapeFit(s=np.arange(1, N) / N, kappa=kappa, theta=theta, xy=xy, moment=M,
-                    misfit=float(np.sqrt(res["ms"])), misfit_free=float(np.sqrt(ms0)),
-                    misfit_floor=floor, noise=sigma, alpha=a, kappa_max=kmax, active=active,
-                    success=ok, status=Status.SUCCESS if ok else Status.FIT_NOT_CONVERGED,
-                    nit=prob.iterations, solves=prob.solves, time=t_fit,
-                    time_total=time.perf_counter() - t_all, pressure=p, data=d, data_s=sd,
-                    normalised=normalised, message=msg, largest=float(res.get("largest", np.nan)),
-                    minimax_refits=int(res.get("minimax_refits", 0)), weights=res.get("weights"),
-                    problem=FitState(w=res["w"], bounds=prob.bounds, normal=prob.ne, segments=N,
-                                     target=float(res["ms"]), reference=ref))
+    return ShapeFit(
+        s=np.arange(1, N) / N,
+        kappa=kappa,
+        theta=theta,
+        xy=xy,
+        moment=M,
+        misfit=float(np.sqrt(res["ms"])),
+        misfit_free=float(np.sqrt(ms0)),
+        misfit_floor=floor,
+        noise=sigma,
+        alpha=a,
+        kappa_max=kmax,
+        active=active,
+        success=ok,
+        status=Status.SUCCESS if ok else Status.FIT_NOT_CONVERGED,
+        nit=prob.iterations,
+        solves=prob.solves,
+        time=t_fit,
+        time_total=time.perf_counter() - t_all,
+        pressure=p,
+        data=d,
+        data_s=sd,
+        normalised=normalised,
+        message=msg,
+        largest=float(res.get("largest", np.nan)),
+        minimax_refits=int(res.get("minimax_refits", 0)),
+        weights=res.get("weights"),
+        problem=FitState(
+            w=res["w"],
+            bounds=prob.bounds,
+            normal=prob.ne,
+            segments=N,
+            target=float(res["ms"]),
+            reference=ref,
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -423,7 +498,7 @@ class _Lite:
 def _as_fit(res, N, p, kmax):
     w = res["w"]
     theta = w[:N]
-    xy = np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
+    xy = np.column_stack([w[N : 2 * N + 1], w[2 * N + 1 : 3 * N + 2]])
     M = joint_moment(xy[:, 0], xy[:, 1], pressure=p)
     kappa = M / (np.diff(theta) * N)
     kappa = np.where(np.isfinite(kappa) & (kappa > 0), kappa, kmax)

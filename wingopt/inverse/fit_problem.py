@@ -12,6 +12,7 @@ tridiagonal matrix (:func:`normal_equations`): the NLP is sparse and built once 
 smoothed data curve (:func:`data_correspondence`) and are refreshed on a fitted polygon
 (:func:`project_on_polygon`).
 """
+
 from __future__ import annotations
 
 import functools
@@ -29,13 +30,21 @@ from wingopt.solvers.options import SolverOptions
 
 try:
     from scipy.optimize import isotonic_regression
-except ImportError:                     # scipy < 1.12: a running minimum instead
+except ImportError:  # scipy < 1.12: a running minimum instead
     isotonic_regression = None
 
 log = logging.getLogger(__name__)
 
-__all__ = ["shape_nlp", "FitProblem", "reachable_bounds", "initial_point", "data_correspondence",
-           "project_on_polygon", "normal_equations", "uniform_kappa_for_chord"]
+__all__ = [
+    "shape_nlp",
+    "FitProblem",
+    "reachable_bounds",
+    "initial_point",
+    "data_correspondence",
+    "project_on_polygon",
+    "normal_equations",
+    "uniform_kappa_for_chord",
+]
 
 
 # ----------------------------------------------------------------------------- the NLP (built once per N)
@@ -63,7 +72,12 @@ def shape_nlp(N: int, sym=ca.MX) -> dict:
     h = 1.0 / N
     th, x, y = sym.sym("theta", N), sym.sym("x", N + 1), sym.sym("y", N + 1)
     q, m, u = sym.sym("q", N - 1), sym.sym("m", N - 1), sym.sym("u", N - 1)
-    Ad, Ao, bx, by = sym.sym("Ad", N + 1), sym.sym("Ao", N), sym.sym("bx", N + 1), sym.sym("by", N + 1)
+    Ad, Ao, bx, by = (
+        sym.sym("Ad", N + 1),
+        sym.sym("Ao", N),
+        sym.sym("bx", N + 1),
+        sym.sym("by", N + 1),
+    )
     c0, p = sym.sym("c0"), sym.sym("p")
 
     def quad(v):
@@ -71,13 +85,24 @@ def shape_nlp(N: int, sym=ca.MX) -> dict:
 
     M = joint_moment(x, y, pressure=p)
     kx, ky = x[1:] - x[:-1] - h * ca.cos(th), y[1:] - y[:-1] - h * ca.sin(th)
-    return {"w": ca.vertcat(th, x, y, q, m, u), "theta": th, "x": x, "y": y, "q": q, "m": m, "u": u,
-            "data": ca.vertcat(Ad, Ao, bx, by), "c0": c0, "p": p, "moment": M,
-            "misfit": quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0,
-            "roughness": h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h ** 2),
-            "bending": h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h ** 2),
-            "kinematics": ca.vertcat(kx, ky),
-            "g": ca.vertcat(kx, ky, (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q)))}
+    return {
+        "w": ca.vertcat(th, x, y, q, m, u),
+        "theta": th,
+        "x": x,
+        "y": y,
+        "q": q,
+        "m": m,
+        "u": u,
+        "data": ca.vertcat(Ad, Ao, bx, by),
+        "c0": c0,
+        "p": p,
+        "moment": M,
+        "misfit": quad(x) + quad(y) - 2 * ca.dot(bx, x) - 2 * ca.dot(by, y) + c0,
+        "roughness": h * ca.sumsqr((u[2:] - 2 * u[1:-1] + u[:-2]) / h**2),
+        "bending": h * ca.sumsqr((th[2:] - 2 * th[1:-1] + th[:-2]) / h**2),
+        "kinematics": ca.vertcat(kx, ky),
+        "g": ca.vertcat(kx, ky, (th[1:] - th[:-1]) / h + q, m + M, u - (ca.log(m) - ca.log(q))),
+    }
 
 
 @functools.lru_cache(maxsize=8)
@@ -95,18 +120,29 @@ def _fit_solvers(N: int):
     v = shape_nlp(N, ca.MX)
     inv2s2, alpha_u, alpha_t = (ca.MX.sym(n) for n in ("inv2s2", "alpha_u", "alpha_t"))
     w = v["w"]
-    P = ca.vertcat(v["data"], v["c0"], inv2s2, alpha_u, alpha_t, v["p"])   # ne (4 arrays), c0, ..., p
+    P = ca.vertcat(
+        v["data"], v["c0"], inv2s2, alpha_u, alpha_t, v["p"]
+    )  # ne (4 arrays), c0, ..., p
     mis, pen_u, M, g = v["misfit"], v["roughness"], v["moment"], v["g"]
     f = mis * inv2s2 + alpha_u * pen_u + alpha_t * v["bending"]
     m, q = v["m"], v["q"]
     opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
-        acceptable_tol=1e-6, constr_viol_tol=1e-4, mu_strategy="adaptive", bound_relax_factor=0.0)
+        acceptable_tol=1e-6, constr_viol_tol=1e-4, mu_strategy="adaptive", bound_relax_factor=0.0
+    )
     prob = {"x": w, "p": P, "f": f, "g": g}
     solver = ca.nlpsol("shapefit", "ipopt", prob, opts)
     # warm starts (continuation in alpha): primal-dual start, small barrier parameter
-    wopts = dict(opts, **{"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                          "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
-                          "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.mu_strategy": "monotone"})
+    wopts = dict(
+        opts,
+        **{
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": 1e-6,
+            "ipopt.warm_start_bound_push": 1e-9,
+            "ipopt.warm_start_mult_bound_push": 1e-9,
+            "ipopt.warm_start_slack_bound_push": 1e-9,
+            "ipopt.mu_strategy": "monotone",
+        },
+    )
     warm = ca.nlpsol("shapefit_warm", "ipopt", prob, wopts)
     aux = ca.Function("aux", [w, P], [mis, pen_u, M, ca.log(m) - ca.log(q)])
     return (solver, warm), aux
@@ -137,10 +173,10 @@ def reachable_bounds(N, fix_chord, chord, log_kmax, eps0, m_floor, log_kmin=-np.
     ix0, iy0, iq, im = N, 2 * N + 1, 3 * N + 2, 4 * N + 1
     lbx[ix0] = ubx[ix0] = 0.0
     lbx[iy0] = ubx[iy0] = 0.0
-    lbx[iq - 1] = ubx[iq - 1] = 0.0                      # y_N = 0
+    lbx[iq - 1] = ubx[iq - 1] = 0.0  # y_N = 0
     if fix_chord is True:
         lbx[2 * N] = ubx[2 * N] = chord
-    elif fix_chord:                                      # a slack: |x_N - chord| <= fix_chord
+    elif fix_chord:  # a slack: |x_N - chord| <= fix_chord
         lbx[2 * N], ubx[2 * N] = chord - float(fix_chord), chord + float(fix_chord)
     else:
         lbx[2 * N] = -1.0
@@ -204,7 +240,7 @@ class FitProblem:
     def nodes(self, w):
         """The (N+1, 2) nodes of an NLP vector w."""
         N = self.N
-        return np.column_stack([w[N:2 * N + 1], w[2 * N + 1:3 * N + 2]])
+        return np.column_stack([w[N : 2 * N + 1], w[2 * N + 1 : 3 * N + 2]])
 
     def solve(self, start, alpha, ne=None):
         """One fit at ``alpha`` from a vector w (cold) or a previous result dict (primal-dual warm): a result dict.
@@ -214,8 +250,10 @@ class FitProblem:
         the problem's) are the normal equations of this solve's misfit.
         """
         ne = self.ne if ne is None else ne
-        par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * self.sigma ** 2), alpha, 0.0, self.p]
-        with IPOPT_LOCK:           # IPOPT is not reentrant; its stats belong to this call
+        par = np.r_[
+            ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * self.sigma**2), alpha, 0.0, self.p
+        ]
+        with IPOPT_LOCK:  # IPOPT is not reentrant; its stats belong to this call
             slv, sol = self._ipopt(start, par)
             st = dict(slv.stats())
         self.iterations += int(st.get("iter_count", 0))
@@ -224,18 +262,40 @@ class FitProblem:
         ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
         wv = np.asarray(sol["x"]).ravel()
         mis, pen, M, u = (np.asarray(v).ravel() for v in self.aux(wv, par))
-        log.debug("  alpha %.3g: %s, rms %.3g, %d it", alpha, status, np.sqrt(max(mis.item(), 0)),
-                  st.get("iter_count", 0))
-        return {"w": wv, "ok": ok, "ms": max(mis.item(), 0.0), "M": M, "u": u, "status": status,
-                "alpha": alpha, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel()}
+        log.debug(
+            "  alpha %.3g: %s, rms %.3g, %d it",
+            alpha,
+            status,
+            np.sqrt(max(mis.item(), 0)),
+            st.get("iter_count", 0),
+        )
+        return {
+            "w": wv,
+            "ok": ok,
+            "ms": max(mis.item(), 0.0),
+            "M": M,
+            "u": u,
+            "status": status,
+            "alpha": alpha,
+            "lam_x": np.asarray(sol["lam_x"]).ravel(),
+            "lam_g": np.asarray(sol["lam_g"]).ravel(),
+        }
 
     def _ipopt(self, start, par):
         """(solver used, solution): warm from a result dict (cold retry on failure), else cold from clipped w."""
         lbx, ubx, lbg, ubg = self.bounds
         if isinstance(start, dict) and self.warm_starts:
             slv = self.solvers[1]
-            sol = slv(x0=start["w"], lam_x0=start["lam_x"], lam_g0=start["lam_g"], p=par,
-                      lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            sol = slv(
+                x0=start["w"],
+                lam_x0=start["lam_x"],
+                lam_g0=start["lam_g"],
+                p=par,
+                lbx=lbx,
+                ubx=ubx,
+                lbg=lbg,
+                ubg=ubg,
+            )
             if not slv.stats().get("success", False):
                 slv = self.solvers[0]
                 sol = slv(x0=start["w"], p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
@@ -300,8 +360,9 @@ def project_on_polygon(xy, d):
         ab = b - a
         u = np.clip(np.sum((d - a) * ab, 1) / np.maximum(np.sum(ab * ab, 1), 1e-300), 0, 1)
         q = a + u[:, None] * ab
-        better = np.hypot(*(d - q).T) < np.hypot(*(d - np.column_stack([np.interp(s, t, px),
-                                                                         np.interp(s, t, py)])).T)
+        better = np.hypot(*(d - q).T) < np.hypot(
+            *(d - np.column_stack([np.interp(s, t, px), np.interp(s, t, py)])).T
+        )
         s = np.where(better, t[j] + u * (t[j + 1] - t[j]), s)
     s[0], s[-1] = 0.0, 1.0
     return s
@@ -366,14 +427,18 @@ def uniform_kappa_for_chord(chord: float) -> float:
     mm = np.sin(a / 2) ** 2
     K = ellipk(mm)
     chords = 2 * ellipe(mm) / K - 1
-    kap = 1.0 / (4 * K ** 2)            # F / F_cr = (2K/pi)^2, F_cr = pi^2 kappa
+    kap = 1.0 / (4 * K**2)  # F / F_cr = (2K/pi)^2, F_cr = pi^2 kappa
     return float(np.interp(-np.clip(chord, chords.min(), chords.max()), -chords, kap))
 
 
 def _decreasing_start(theta, N, eps0):
     """Strictly decreasing angles (steps <= -eps0 h) close to theta, shifted so that y_N = 0."""
     th = np.asarray(theta, float)
-    th = np.minimum.accumulate(th) if isotonic_regression is None else isotonic_regression(th, increasing=False).x
+    th = (
+        np.minimum.accumulate(th)
+        if isotonic_regression is None
+        else isotonic_regression(th, increasing=False).x
+    )
     step = 2 * eps0 / N / N
     shift = -step * np.arange(N)
     th = np.minimum.accumulate(th - shift) + shift

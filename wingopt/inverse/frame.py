@@ -23,6 +23,7 @@ Given hinge points (``--hinge``) or landmarks override the rule: the user then s
 where the wing is cut (:func:`~wingopt.inverse.margin.load_margin` flags only
 automatic hinges).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -36,6 +37,7 @@ from .hinge import width_profile
 from .image import frame_edges, frame_runs, image_frame, on_frame
 
 __all__ = ["FrameContact", "FrameRun", "bridge_gaps", "frame_contact", "with_frame_check"]
+
 
 @dataclass(frozen=True)
 class FrameRun:
@@ -88,9 +90,19 @@ class FrameContact:
     message: str
 
 
-def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance: float = 0.25,
-                  hinge_factor: float = 1.5, width_factor: float = 0.7,
-                  margin_fraction: float = 0.05, bridge: float = 0.1) -> FrameContact:
+def frame_contact(
+    outline,
+    margin,
+    hinge,
+    image_shape,
+    *,
+    frame=None,
+    tolerance: float = 0.25,
+    hinge_factor: float = 1.5,
+    width_factor: float = 0.7,
+    margin_fraction: float = 0.05,
+    bridge: float = 0.1,
+) -> FrameContact:
     """The outline's runs along the image frame and the truncation rule (module docstring).
 
     Parameters
@@ -145,8 +157,10 @@ def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance:
     edge = on_frame(xy, corners, float(tolerance))
     width = float(np.max(width_profile(xy)[1]))
     edge = bridge_gaps(edge, on_frame(xy, corners, max(float(tolerance), bridge * width)))
-    runs = sorted((FrameRun(names[e], length, inm) for e, length, inm in frame_runs(edge, seg, in_margin)),
-                  key=lambda r: -r.length)
+    runs = sorted(
+        (FrameRun(names[e], length, inm) for e, length, inm in frame_runs(edge, seg, in_margin)),
+        key=lambda r: -r.length,
+    )
     per = float(seg.sum())
     mlen = float(np.hypot(*np.diff(mg, axis=0).T).sum())
     hw = float(np.hypot(*(hp[1] - hp[0])))
@@ -155,17 +169,21 @@ def frame_contact(outline, margin, hinge, image_shape, *, frame=None, tolerance:
     msg = ""
     if runs and runs[0].length > allowed:
         r = runs[0]
-        msg = (f"the wing is cut by the image frame along the {r.edge} edge ({r.length:.0f} px, "
-               f"{r.length / per:.2f} of the outline's length; a cut at the hinge would be at most "
-               f"{allowed:.0f} px: {hinge_factor:g} x the hinge's {hw:.0f} px or {width_factor:g} x the "
-               f"wing's width {width:.0f} px); give the hinge points (--hinge or landmarks) if the "
-               "wing is whole")
+        msg = (
+            f"the wing is cut by the image frame along the {r.edge} edge ({r.length:.0f} px, "
+            f"{r.length / per:.2f} of the outline's length; a cut at the hinge would be at most "
+            f"{allowed:.0f} px: {hinge_factor:g} x the hinge's {hw:.0f} px or {width_factor:g} x the "
+            f"wing's width {width:.0f} px); give the hinge points (--hinge or landmarks) if the "
+            "wing is whole"
+        )
     elif contact > margin_fraction * mlen:
         r = max(runs, key=lambda q: q.in_margin)
-        msg = (f"the wing is cut by the image frame along the {r.edge} edge: {contact:.0f} px of the "
-               f"margin ({contact / mlen:.2f} of its length, {contact / per:.2f} of the outline's) "
-               f"lie on the frame (at most {margin_fraction:g} of the margin may); give the hinge "
-               "points (--hinge or landmarks) if the wing is whole")
+        msg = (
+            f"the wing is cut by the image frame along the {r.edge} edge: {contact:.0f} px of the "
+            f"margin ({contact / mlen:.2f} of its length, {contact / per:.2f} of the outline's) "
+            f"lie on the frame (at most {margin_fraction:g} of the margin may); give the hinge "
+            "points (--hinge or landmarks) if the wing is whole"
+        )
     return FrameContact(tuple(runs), per, mlen, hw, width, float(allowed), contact, bool(msg), msg)
 
 
@@ -215,4 +233,6 @@ def with_frame_check(est, info):
         return est
     fc = info["frame"]
     fit = f"{est.status.name}: {est.message}" if est.message else est.status.name
-    return replace(est, success=False, status=Status.TRUNCATED, message=f"{fc.message}; the fit: {fit}")
+    return replace(
+        est, success=False, status=Status.TRUNCATED, message=f"{fc.message}; the fit: {fit}"
+    )

@@ -7,6 +7,7 @@
 - :func:`anterior_first` -- which end of a margin is the anterior (costal) one;
 - :func:`width_profile` -- the outline's cross-section widths along its long axis.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -16,7 +17,14 @@ from scipy.spatial import ConvexHull
 
 from .image import _signed_area, image_frame, on_frame
 
-__all__ = ["MarginSelection", "anterior_first", "auto_hinge", "hinge_from_line", "select_margin", "width_profile"]
+__all__ = [
+    "MarginSelection",
+    "anterior_first",
+    "auto_hinge",
+    "hinge_from_line",
+    "select_margin",
+    "width_profile",
+]
 
 
 @dataclass(frozen=True)
@@ -166,10 +174,20 @@ def _widths_at(t, w, g):
     return out
 
 
-def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float = 1.0,
-               base_fraction: float = 0.3,
-               skip_fraction: float = 0.03, end_fraction: float = 0.25,
-               knob_fraction: float = 0.1, prominence: float = 0.05, samples: int = 241, details: bool = False):
+def auto_hinge(
+    outline,
+    *,
+    image_shape=None,
+    frame=None,
+    frame_tolerance: float = 1.0,
+    base_fraction: float = 0.3,
+    skip_fraction: float = 0.03,
+    end_fraction: float = 0.25,
+    knob_fraction: float = 0.1,
+    prominence: float = 0.05,
+    samples: int = 241,
+    details: bool = False,
+):
     """Automatic hinge points: the narrowest neck of the outline near the wing base.
 
     Rule (geometric; the same for every order):
@@ -278,8 +296,10 @@ def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float 
         near_hi = bool(np.any(on_border & (t > tmax - 0.15 * length)))
         if near_lo != near_hi:
             base_sign, reason = (-1 if near_lo else 1), "base end touches the image border"
-    conc = (_hull_deficit(t, w, tmin + end_fraction * length, False),
-            _hull_deficit(t, w, tmax - end_fraction * length, True))
+    conc = (
+        _hull_deficit(t, w, tmin + end_fraction * length, False),
+        _hull_deficit(t, w, tmax - end_fraction * length, True),
+    )
     if base_sign is None:
         base_sign = -1 if conc[0] > conc[1] else 1
         reason = f"base end less convex (hull deficit {max(conc):.3f} vs {min(conc):.3f})"
@@ -290,13 +310,21 @@ def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float 
     ws = np.convolve(np.pad(wd, 1, mode="edge"), np.ones(3) / 3, mode="valid")
     wmax = np.ptp(w)
     basal_max = np.maximum.accumulate(ws)
-    necks = [k for k in range(1, samples - 1)
-             if g[k] <= knob_fraction and ws[k] <= ws[k - 1] and ws[k] <= ws[k + 1]
-             and basal_max[k] - ws[k] >= prominence * wmax]
+    necks = [
+        k
+        for k in range(1, samples - 1)
+        if g[k] <= knob_fraction
+        and ws[k] <= ws[k - 1]
+        and ws[k] <= ws[k + 1]
+        and basal_max[k] - ws[k] >= prominence * wmax
+    ]
     k0 = necks[0] if necks else int(np.searchsorted(g, skip_fraction))
     k = k0 + int(np.argmin(ws[k0:]))
-    how = (f"narrowest section distal of the knob (neck at {g[k0]:.3f} L)" if necks else
-           f"narrowest section from {skip_fraction:g} L")
+    how = (
+        f"narrowest section distal of the knob (neck at {g[k0]:.3f} L)"
+        if necks
+        else f"narrowest section from {skip_fraction:g} L"
+    )
     tcut = tt[k]
     side = np.sign(t - tcut)
     side[side == 0] = 1
@@ -313,9 +341,16 @@ def auto_hinge(outline, *, image_shape=None, frame=None, frame_tolerance: float 
     hinge = np.array([pts[0], pts[-1]]) if anterior_first(pts) else np.array([pts[-1], pts[0]])
     if not details:
         return hinge
-    return hinge, {"axis": ax, "centroid": c, "base_sign": base_sign, "base_reason": reason,
-                   "concavity": conc, "cut_fraction": float(g[k]), "cut_rule": how,
-                   "profile": (g, ws / max(wmax, 1e-300))}
+    return hinge, {
+        "axis": ax,
+        "centroid": c,
+        "base_sign": base_sign,
+        "base_reason": reason,
+        "concavity": conc,
+        "cut_fraction": float(g[k]),
+        "cut_rule": how,
+        "profile": (g, ws / max(wmax, 1e-300)),
+    }
 
 
 def _bow(half):
@@ -364,7 +399,7 @@ def anterior_first(margin) -> bool:
     mid = 0.5 * (pts[0] + pts[-1])
     k = int(np.argmax(np.hypot(*(pts - mid).T)))
     k = min(max(k, 1), pts.shape[0] - 2)
-    return _bow(pts[:k + 1]) <= _bow(pts[k:])
+    return _bow(pts[: k + 1]) <= _bow(pts[k:])
 
 
 def hinge_from_line(outline, p, q) -> np.ndarray:
@@ -410,14 +445,22 @@ def hinge_from_line(outline, p, q) -> np.ndarray:
     a = int(np.argmin(np.abs(s)))
     beyond = np.nonzero(s > max(1.0, s[a]))[0]
     if beyond.size == 0:
-        raise ValueError("hinge seeds: the line through them leaves the outline before the "
-                         "second seed")
+        raise ValueError(
+            "hinge seeds: the line through them leaves the outline before the second seed"
+        )
     b = beyond[np.argmin(s[beyond])]
     return np.array([x[a], x[b]])
 
 
-def select_margin(outline, hinge=None, *, image_shape=None, frame=None, frame_tolerance: float = 1.0,
-                  tolerance: float | None = None):
+def select_margin(
+    outline,
+    hinge=None,
+    *,
+    image_shape=None,
+    frame=None,
+    frame_tolerance: float = 1.0,
+    tolerance: float | None = None,
+):
     """Cut the open margin out of a closed outline.
 
     Parameters
@@ -461,7 +504,9 @@ def select_margin(outline, hinge=None, *, image_shape=None, frame=None, frame_to
         raise ValueError(f"outline must have shape (N >= 10, 2), got {xy.shape}")
     rule = "user"
     if hinge is None or (isinstance(hinge, str) and hinge == "auto"):
-        hinge = auto_hinge(xy, image_shape=image_shape, frame=frame, frame_tolerance=frame_tolerance)
+        hinge = auto_hinge(
+            xy, image_shape=image_shape, frame=frame, frame_tolerance=frame_tolerance
+        )
         rule = "auto: narrowest section near the base"
     hp = np.asarray(hinge, dtype=float)
     if hp.shape != (2, 2) or not np.all(np.isfinite(hp)):
@@ -473,8 +518,10 @@ def select_margin(outline, hinge=None, *, image_shape=None, frame=None, frame_to
         d = np.hypot(*(xy - q).T)
         j = int(np.argmin(d))
         if d[j] > tol:
-            raise ValueError(f"hinge point {k} ({q[0]:.4g}, {q[1]:.4g}) is off the contour: "
-                             f"{d[j]:.3g} from the nearest outline point (tolerance {tol:.3g})")
+            raise ValueError(
+                f"hinge point {k} ({q[0]:.4g}, {q[1]:.4g}) is off the contour: "
+                f"{d[j]:.3g} from the nearest outline point (tolerance {tol:.3g})"
+            )
         idx.append(j)
     if idx[0] == idx[1]:
         raise ValueError("hinge points snap to the same outline point; give two distinct points")

@@ -5,6 +5,7 @@
 - :func:`validate_points` -- an open polyline checked (shape, finiteness, length,
   self-intersection) before it is used as a margin.
 """
+
 from __future__ import annotations
 
 import os
@@ -17,8 +18,9 @@ __all__ = ["IMAGE_EXTENSIONS", "read_contour_csv", "read_image", "validate_point
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
 
 
-def validate_points(points, name: str = "points", *, min_points: int = 10,
-                    check_self_intersection: bool = True) -> np.ndarray:
+def validate_points(
+    points, name: str = "points", *, min_points: int = 10, check_self_intersection: bool = True
+) -> np.ndarray:
     """Check an open polyline and return it as a float array.
 
     Parameters
@@ -60,13 +62,15 @@ def validate_points(points, name: str = "points", *, min_points: int = 10,
     try:
         pts = np.asarray(points, dtype=float)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a numeric array of shape (M, 2), "
-                        f"got {type(points).__name__}") from None
+        raise TypeError(
+            f"{name} must be a numeric array of shape (M, 2), got {type(points).__name__}"
+        ) from None
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"{name} must have shape (M, 2), got {pts.shape}")
     if not np.all(np.isfinite(pts)):
-        raise ValueError(f"{name} contains NaN or inf values "
-                         f"({int(np.sum(~np.isfinite(pts)))} entries)")
+        raise ValueError(
+            f"{name} contains NaN or inf values ({int(np.sum(~np.isfinite(pts)))} entries)"
+        )
     if pts.shape[0] >= 2:
         keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
         pts = pts[keep]
@@ -79,11 +83,15 @@ def validate_points(points, name: str = "points", *, min_points: int = 10,
         hit = _first_self_intersection(pts)
         if hit is not None:
             i, j = hit
-            raise ValueError(f"{name} is self-intersecting: segment {i} crosses segment {j} "
-                             f"near ({pts[i, 0]:.4g}, {pts[i, 1]:.4g})")
+            raise ValueError(
+                f"{name} is self-intersecting: segment {i} crosses segment {j} "
+                f"near ({pts[i, 0]:.4g}, {pts[i, 1]:.4g})"
+            )
     if np.linalg.norm(pts[-1] - pts[0]) < 1e-9 * seg.sum():
-        raise ValueError(f"{name} must be the open margin from hinge to hinge, but its ends "
-                         "coincide (a closed outline?); cut it at the hinge points first")
+        raise ValueError(
+            f"{name} must be the open margin from hinge to hinge, but its ends "
+            "coincide (a closed outline?); cut it at the hinge points first"
+        )
     return pts
 
 
@@ -109,8 +117,12 @@ def _first_self_intersection(pts: np.ndarray, max_points: int = 300):
     d = b - a
     for i in range(n - 3):
         j = np.arange(i + 3, n)
-        m = ((lo[j, 0] <= hi[i, 0]) & (hi[j, 0] >= lo[i, 0]) &
-             (lo[j, 1] <= hi[i, 1]) & (hi[j, 1] >= lo[i, 1]))
+        m = (
+            (lo[j, 0] <= hi[i, 0])
+            & (hi[j, 0] >= lo[i, 0])
+            & (lo[j, 1] <= hi[i, 1])
+            & (hi[j, 1] >= lo[i, 1])
+        )
         j = j[m]
         if j.size == 0:
             continue
@@ -166,8 +178,9 @@ def read_contour_csv(path) -> np.ndarray:
             line = line.strip()
             if not line or line.startswith("#"):
                 continue
-            parts = [q.strip() for q in line.replace(";", ",").replace("\t", ",").split(",")
-                     if q.strip()]
+            parts = [
+                q.strip() for q in line.replace(";", ",").replace("\t", ",").split(",") if q.strip()
+            ]
             if len(parts) == 1:
                 parts = line.split()
             if len(parts) < 2:
@@ -177,25 +190,34 @@ def read_contour_csv(path) -> np.ndarray:
                     continue
                 except ValueError:
                     if rows:
-                        raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: "
-                                         f"{line!r}") from None
-                    continue      # one-word header
+                        raise ValueError(
+                            f"path: cannot parse line {k + 1} of {path!r}: {line!r}"
+                        ) from None
+                    continue  # one-word header
             try:
                 xy = [float(parts[0]), float(parts[1])]
             except ValueError:
                 if rows:
-                    raise ValueError(f"path: cannot parse line {k + 1} of {path!r}: {line!r}") from None
-                continue          # header
+                    raise ValueError(
+                        f"path: cannot parse line {k + 1} of {path!r}: {line!r}"
+                    ) from None
+                continue  # header
             if not np.all(np.isfinite(xy)):
-                raise ValueError(f"path: line {k + 1} of {path!r} has a non-finite coordinate "
-                                 f"({line!r}); expected finite x, y")
+                raise ValueError(
+                    f"path: line {k + 1} of {path!r} has a non-finite coordinate "
+                    f"({line!r}); expected finite x, y"
+                )
             rows.append(xy)
     if one_column and not rows:
-        raise ValueError(f"path: {path!r} has a single column ({one_column} numeric rows); "
-                         "expected two columns x, y")
+        raise ValueError(
+            f"path: {path!r} has a single column ({one_column} numeric rows); "
+            "expected two columns x, y"
+        )
     if one_column:
-        raise ValueError(f"path: {one_column} rows of {path!r} have a single column; "
-                         "expected two columns x, y on every row")
+        raise ValueError(
+            f"path: {one_column} rows of {path!r} have a single column; "
+            "expected two columns x, y on every row"
+        )
     if not rows:
         if os.path.getsize(path) == 0:
             raise ValueError(f"path: {path!r} is empty; expected rows of x, y")
@@ -236,15 +258,17 @@ def read_image(path) -> np.ndarray:
     try:
         im = io.imread(path)
     except Exception as exc:  # noqa: BLE001 - any decoder failure
-        raise ValueError(f"path: {path!r} is not a readable image (the decoder failed: "
-                         f"{type(exc).__name__}); is the file truncated or mislabelled?") from None
+        raise ValueError(
+            f"path: {path!r} is not a readable image (the decoder failed: "
+            f"{type(exc).__name__}); is the file truncated or mislabelled?"
+        ) from None
     im = np.asarray(im)
     large = im.shape[0] * (im.shape[1] if im.ndim > 1 else 1) > LARGE_IMAGE
     if im.ndim == 3 and im.shape[-1] in (3, 4) and large:
         scale = _full_scale(im)
         w = np.array([0.2125, 0.7154, 0.0721], dtype=np.float32) / np.float32(scale)
         out = np.zeros(im.shape[:2], dtype=np.float32)
-        for k in range(3):                          # channel by channel: no float copy of all three
+        for k in range(3):  # channel by channel: no float copy of all three
             out += w[k] * im[..., k]
         return out
     if im.ndim == 3 and im.shape[-1] in (3, 4):
@@ -274,6 +298,7 @@ def _full_scale(im):
 def _signed_area(xy):
     x, y = xy[:, 0], xy[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
 
 # ----------------------------------------------------------------------------- the frame
 #: Names of the frame's edges, by their outward normals: -x, +x, -y (up in an image), +y.
@@ -328,12 +353,12 @@ def frame_runs(edge, seg, in_margin):
 
     A segment belongs to a run when both its ends lie on the same edge."""
     n = edge.size
-    on = (edge >= 0) & (edge == np.roll(edge, -1))            # segment k: point k -> k + 1
+    on = (edge >= 0) & (edge == np.roll(edge, -1))  # segment k: point k -> k + 1
     if not on.any():
         return []
     if on.all():
         return [(int(edge[0]), float(seg.sum()), float(seg[in_margin].sum()))]
-    start = int(np.argmin(on))                                 # begin just after a gap
+    start = int(np.argmin(on))  # begin just after a gap
     out, cur = [], None
     for j in range(1, n + 1):
         k = (start + j) % n

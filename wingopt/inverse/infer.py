@@ -15,6 +15,7 @@ discrepancy principle, ``smoothing="noise"``) by more than :data:`LENGTH_INFLATI
 estimate is repeated on the noise rule's smoothing and the one whose fit lies closer to the
 data (misfit floor in input units) is kept.
 """
+
 from __future__ import annotations
 
 import logging
@@ -67,7 +68,6 @@ def _check_pressure(pressure, total_pressure, chord):
     return p
 
 
-
 def parse_band(band):
     """``(kind, replicates)`` asked for by ``infer_stiffness(band=...)``; kind None: no band.
 
@@ -76,27 +76,34 @@ def parse_band(band):
     (replicates 0).  Raises ValueError or TypeError naming ``band`` otherwise.
     """
     if isinstance(band, (bool, np.bool_)):
-        raise TypeError("band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
-                        f"got {band!r}")
+        raise TypeError(
+            "band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
+            f"got {band!r}"
+        )
     if isinstance(band, str):
         if band == "bootstrap":
             return "bootstrap", DEFAULT_REPLICATES
         if band == "envelope":
             return "envelope", 0
-        raise ValueError(f"band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or "
-                         f"'envelope', got {band!r}")
+        raise ValueError(
+            f"band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or "
+            f"'envelope', got {band!r}"
+        )
     if band is None:
         return None, 0
     if isinstance(band, (int, np.integer)):
         if band < 0:
             raise ValueError(f"band must be >= 0 bootstrap replicates, got {band}")
         return ("bootstrap", int(band)) if band else (None, 0)
-    raise TypeError("band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
-                    f"got {type(band).__name__}")
+    raise TypeError(
+        "band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
+        f"got {type(band).__name__}"
+    )
 
 
-def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int,
-                 resolution_length: float) -> StiffnessEstimate:
+def _attach_band(
+    est: StiffnessEstimate, band, *, points, opts, seed: int, resolution_length: float
+) -> StiffnessEstimate:
     """``est`` with the band ``band`` asks for (``band``, ``band_kind``, ``info["band"]``).
 
     The one dispatch on the kind of band: ``"bootstrap"`` re-runs the reported estimator
@@ -108,11 +115,24 @@ def _attach_band(est: StiffnessEstimate, band, *, points, opts, seed: int,
         return est
     if kind == "envelope":
         return _with_envelope(est, resolution_length)
-    lo, hi = stiffness_band(points, pressure=est.pressure, method=opts, replicates=replicates, seed=seed,
-                            geom=est.geometry, max_rebuild_error=est.max_rebuild_error)
-    return replace(est, band=np.vstack([lo, hi]), band_kind=kind,
-                   info={**est.info, "band": {"kind": kind, "replicates": replicates, "level": 0.9,
-                                              "seed": seed}})
+    lo, hi = stiffness_band(
+        points,
+        pressure=est.pressure,
+        method=opts,
+        replicates=replicates,
+        seed=seed,
+        geom=est.geometry,
+        max_rebuild_error=est.max_rebuild_error,
+    )
+    return replace(
+        est,
+        band=np.vstack([lo, hi]),
+        band_kind=kind,
+        info={
+            **est.info,
+            "band": {"kind": kind, "replicates": replicates, "level": 0.9, "seed": seed},
+        },
+    )
 
 
 def _checked(opts, geom, p, max_rebuild_error, rebuild):
@@ -129,14 +149,26 @@ def _resolved(opts, geom, p, max_rebuild_error, rebuild):
     equilibrium of its kappa at another resolution (:meth:`ShapeSpace.finer`)."""
     est = _checked(opts, geom, p, max_rebuild_error, rebuild)
     finer = getattr(opts, "finer", None)
-    while rebuild and est.status is Status.NOT_AN_EQUILIBRIUM and finer is not None and finer() is not None:
+    while (
+        rebuild
+        and est.status is Status.NOT_AN_EQUILIBRIUM
+        and finer is not None
+        and finer() is not None
+    ):
         # the fitted curve is not resolved at this N: refine the discretisation, not the smoothing
         coarse, opts = est, finer()
-        log.info("infer_stiffness: not resolved at N = %d (%s); refitting at N = %d",
-                 coarse.info.get("segments", 0), coarse.message, opts.segments)
+        log.info(
+            "infer_stiffness: not resolved at N = %d (%s); refitting at N = %d",
+            coarse.info.get("segments", 0),
+            coarse.message,
+            opts.segments,
+        )
         est = _checked(opts, geom, p, max_rebuild_error, rebuild)
-        est = replace(est, message=est.message + f"; refined from N = {coarse.info.get('segments')} "
-                      f"(not resolved there: {coarse.message})")
+        est = replace(
+            est,
+            message=est.message + f"; refined from N = {coarse.info.get('segments')} "
+            f"(not resolved there: {coarse.message})",
+        )
         finer = getattr(opts, "finer", None)
     return est, opts
 
@@ -149,8 +181,9 @@ def _fit_floor(est: StiffnessEstimate) -> float:
     return float(fit.misfit_floor * est.geometry.normalised.scale)
 
 
-def _second_smoothing(est, opts, pts, pressure, total_pressure, samples, min_width, max_rebuild_error,
-                      rebuild):
+def _second_smoothing(
+    est, opts, pts, pressure, total_pressure, samples, min_width, max_rebuild_error, rebuild
+):
     """(estimate, options): ``est`` again on the noise rule's smoothing when GCV followed the noise
     (module docstring), whichever fit lies closer to the data."""
     fit, geom = est.info.get("shape_fit"), est.geometry
@@ -164,40 +197,70 @@ def _second_smoothing(est, opts, pts, pressure, total_pressure, samples, min_wid
     alt, alt_opts = _resolved(opts, alt_geom, p, max_rebuild_error, rebuild)
     first, second = _fit_floor(est), _fit_floor(alt)
     keep = (alt.success, -second) > (est.success, -first)
-    note = (f"GCV's smoothing (window {geom.width:.3g} L) is {inflation:.2%} longer than the noise "
-            f"rule's (window {alt_geom.width:.3g} L): misfit floor {first:.3g} against {second:.3g} "
-            "(input units) on the noise rule's")
+    note = (
+        f"GCV's smoothing (window {geom.width:.3g} L) is {inflation:.2%} longer than the noise "
+        f"rule's (window {alt_geom.width:.3g} L): misfit floor {first:.3g} against {second:.3g} "
+        "(input units) on the noise rule's"
+    )
     log.info("infer_stiffness: %s; %s", note, "kept the noise rule's" if keep else "kept GCV's")
-    info = {"length_inflation": inflation, "misfit_floor_gcv": first, "misfit_floor_noise": second,
-            "kept": "noise" if keep else "gcv"}
+    info = {
+        "length_inflation": inflation,
+        "misfit_floor_gcv": first,
+        "misfit_floor_noise": second,
+        "kept": "noise" if keep else "gcv",
+    }
     if keep:
-        return replace(alt, message=alt.message + f"; smoothed again by the noise rule: {note}",
-                       info={**alt.info, "second_smoothing": info}), alt_opts
+        return replace(
+            alt,
+            message=alt.message + f"; smoothed again by the noise rule: {note}",
+            info={**alt.info, "second_smoothing": info},
+        ), alt_opts
     return replace(est, info={**est.info, "second_smoothing": info}), opts
 
 
 def _with_envelope(est: StiffnessEstimate, length: float) -> StiffnessEstimate:
     """``est`` with the envelope of its shape fit, in the estimate's frame, as its band."""
     fit = est.info.get("shape_fit")
-    if fit is None or not fit.success:           # a straight margin, or no converged fit to bound
+    if fit is None or not fit.success:  # a straight margin, or no converged fit to bound
         return est
     env = stiffness_envelope(fit, length=length)
     if est.info.get("reversed_fit"):
         env = env.reversed()
     lo, hi, ident = env.on(est.s)
-    return replace(est, band=np.vstack([lo, hi]), band_kind="envelope", identified=ident,
-                   message=est.message + "; " + env.message,
-                   info={**est.info, "envelope": env,
-                         "band": {"kind": "envelope", "length": env.length,
-                                  "misfit_admissible": env.misfit_admissible,
-                                  "success": env.success}})
+    return replace(
+        est,
+        band=np.vstack([lo, hi]),
+        band_kind="envelope",
+        identified=ident,
+        message=est.message + "; " + env.message,
+        info={
+            **est.info,
+            "envelope": env,
+            "band": {
+                "kind": "envelope",
+                "length": env.length,
+                "misfit_admissible": env.misfit_admissible,
+                "success": env.success,
+            },
+        },
+    )
 
 
-def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
-                    total_pressure: float | None = None, smoothing="gcv", samples: int = 401,
-                    rebuild: bool = True, max_rebuild_error: float = 0.02, band: int | str = 0,
-                    seed: int = 0, min_width: float | None = None,
-                    resolution_length: float = RESOLUTION_LENGTH) -> StiffnessEstimate:
+def infer_stiffness(
+    points,
+    pressure: float = 0.0,
+    *,
+    method=DEFAULT_METHOD,
+    total_pressure: float | None = None,
+    smoothing="gcv",
+    samples: int = 401,
+    rebuild: bool = True,
+    max_rebuild_error: float = 0.02,
+    band: int | str = 0,
+    seed: int = 0,
+    min_width: float | None = None,
+    resolution_length: float = RESOLUTION_LENGTH,
+) -> StiffnessEstimate:
     """Infer kappa(s) / (F L^2) from an ordered open margin, and check the answer.
 
     Parameters
@@ -265,17 +328,23 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     t0 = time.perf_counter()
     opts = method_options(method)
     max_rebuild_error = real("max_rebuild_error", max_rebuild_error, positive=True)
-    kind, _ = parse_band(band)                  # bad input fails before the work
+    kind, _ = parse_band(band)  # bad input fails before the work
     if kind == "envelope" and opts.name != "shape":
-        raise ValueError(f"band='envelope' bounds the shape fit of the default method 'shape'; "
-                         f"method {opts.name!r} has no envelope (use band='bootstrap')")
+        raise ValueError(
+            f"band='envelope' bounds the shape fit of the default method 'shape'; "
+            f"method {opts.name!r} has no envelope (use band='bootstrap')"
+        )
     resolution_length = real("resolution_length", resolution_length, positive=True)
     if resolution_length > 1.0:
-        raise ValueError(f"resolution_length must be in (0, 1] margin lengths, got {resolution_length}")
+        raise ValueError(
+            f"resolution_length must be in (0, 1] margin lengths, got {resolution_length}"
+        )
     if isinstance(points, (str, os.PathLike)):
         if not os.path.isfile(points):
-            raise ValueError(f"points: no file {os.fspath(points)!r} (a str or path is read by "
-                             "wingopt.inverse.margin.load_margin; otherwise give an (M, 2) array of points)")
+            raise ValueError(
+                f"points: no file {os.fspath(points)!r} (a str or path is read by "
+                "wingopt.inverse.margin.load_margin; otherwise give an (M, 2) array of points)"
+            )
         points, source = load_margin(points)
         if min_width is None:
             min_width = IMAGE_MIN_WIDTH if source["kind"] == "image" else 0.0
@@ -290,14 +359,37 @@ def infer_stiffness(points, pressure: float = 0.0, *, method=DEFAULT_METHOD,
     if curved.straight:
         nan = np.full_like(geom.s, np.nan)
         return StiffnessEstimate(
-            geom.s, nan, opts.name, p, p * d, d, geom, success=False, status=Status.UNDETERMINED,
-            message=(f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
-                     f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"),
-            max_rebuild_error=max_rebuild_error, wall_time=time.perf_counter() - t0)
+            geom.s,
+            nan,
+            opts.name,
+            p,
+            p * d,
+            d,
+            geom,
+            success=False,
+            status=Status.UNDETERMINED,
+            message=(
+                f"the margin is (nearly) straight: max height {curved.height:.2%} of L, turning "
+                f"{np.degrees(curved.turning):.1f} deg; a straight margin says nothing about kappa"
+            ),
+            max_rebuild_error=max_rebuild_error,
+            wall_time=time.perf_counter() - t0,
+        )
     first_opts = opts
     est, opts = _resolved(opts, geom, p, max_rebuild_error, rebuild)
     if smoothing == "gcv":
-        est, opts = _second_smoothing(est, first_opts, pts, pressure, total_pressure, samples, min_width,
-                                      max_rebuild_error, rebuild)
-    est = _attach_band(est, band, points=pts, opts=opts, seed=seed, resolution_length=resolution_length)
+        est, opts = _second_smoothing(
+            est,
+            first_opts,
+            pts,
+            pressure,
+            total_pressure,
+            samples,
+            min_width,
+            max_rebuild_error,
+            rebuild,
+        )
+    est = _attach_band(
+        est, band, points=pts, opts=opts, seed=seed, resolution_length=resolution_length
+    )
     return replace(est, wall_time=time.perf_counter() - t0)

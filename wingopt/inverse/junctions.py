@@ -13,14 +13,22 @@ margin (checked against the images: 1 lies on the posterior margin, 3 at the win
 
 This module imports only numpy.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Junctions", "junctions", "project_onto_polyline", "MLMORPH_JUNCTIONS",
-           "MLMORPH_VEINS", "parse_numbers", "junction_table"]
+__all__ = [
+    "Junctions",
+    "junctions",
+    "project_onto_polyline",
+    "MLMORPH_JUNCTIONS",
+    "MLMORPH_VEINS",
+    "parse_numbers",
+    "junction_table",
+]
 
 #: 1-based ml-morph landmark numbers of the vein ends on the margin (L5, L4, L3, L2).
 MLMORPH_JUNCTIONS = (1, 2, 3, 4)
@@ -64,7 +72,9 @@ class Junctions:
 
     def rows(self):
         """``(landmark, s, distance)`` tuples, in landmark order given."""
-        return [(int(n), float(s), float(d)) for n, s, d in zip(self.landmark, self.s, self.distance)]
+        return [
+            (int(n), float(s), float(d)) for n, s, d in zip(self.landmark, self.s, self.distance)
+        ]
 
 
 def _polyline(margin, name="margin") -> np.ndarray:
@@ -112,7 +122,7 @@ def project_onto_polyline(margin, points):
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if not np.all(np.isfinite(p)):
         raise ValueError("points has non-finite coordinates")
-    a, e = m[:-1], np.diff(m, axis=0)                       # segment starts and vectors
+    a, e = m[:-1], np.diff(m, axis=0)  # segment starts and vectors
     seg = np.hypot(e[:, 0], e[:, 1])
     cum = np.r_[0.0, np.cumsum(seg)]
     ee = np.maximum(seg**2, 1e-300)
@@ -146,7 +156,9 @@ def parse_numbers(numbers, n_landmarks: int | None = None, name: str = "numbers"
         try:
             parts = list(numbers)
         except TypeError:
-            raise TypeError(f"{name} must be landmark numbers like '1,2,3,4', got {numbers!r}") from None
+            raise TypeError(
+                f"{name} must be landmark numbers like '1,2,3,4', got {numbers!r}"
+            ) from None
     try:
         out = tuple(int(v) for v in parts)
     except (TypeError, ValueError):
@@ -191,8 +203,9 @@ def junctions(margin, landmarks, numbers=None) -> Junctions:
     lm = np.asarray(landmarks, dtype=float)
     if lm.ndim != 2 or lm.shape[1] != 2:
         raise ValueError(f"landmarks must have shape (n, 2), got {lm.shape}")
-    nums = (tuple(range(1, lm.shape[0] + 1)) if numbers is None
-            else parse_numbers(numbers, lm.shape[0]))
+    nums = (
+        tuple(range(1, lm.shape[0] + 1)) if numbers is None else parse_numbers(numbers, lm.shape[0])
+    )
     arc, dist, foot, length = project_onto_polyline(margin, lm[[q - 1 for q in nums]])
     if not length > 0:
         raise ValueError("margin has zero length")

@@ -4,6 +4,7 @@
 wing and trace its outline (:mod:`.segmentation`), and cut the margin at the hinge
 (:mod:`.hinge`).  The margin is then normalised and smoothed by :mod:`.smoothing`.
 """
+
 from __future__ import annotations
 
 import logging
@@ -86,30 +87,40 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
     if ext in (".csv", ".txt"):
         pts = read_contour_csv(path)
         if pts.shape[0] < 10:
-            raise ValueError(f"path: {path!r} has {pts.shape[0]} points; a margin needs at "
-                             "least 10")
+            raise ValueError(
+                f"path: {path!r} has {pts.shape[0]} points; a margin needs at least 10"
+            )
         closed = np.linalg.norm(pts[0] - pts[-1]) <= 1e-9 * np.ptp(pts)
         if closed or hinge is not None:
             outline = pts[:-1] if closed else pts
             hit = _first_self_intersection(np.vstack([outline, outline[:1]]))
             if hit is not None:
-                raise ValueError(f"path: the closed outline in {path!r} is self-intersecting "
-                                 f"(segment {hit[0]} crosses segment {hit[1]}); expected a "
-                                 "simple closed curve")
+                raise ValueError(
+                    f"path: the closed outline in {path!r} is self-intersecting "
+                    f"(segment {hit[0]} crosses segment {hit[1]}); expected a "
+                    "simple closed curve"
+                )
             sel = select_margin(outline, hinge)
-            return sel.points, {"kind": "csv", "outline": sel.outline, "hinge": sel.hinge,
-                                "rule": sel.rule, "curvature": curvature_content(sel.points)}
+            return sel.points, {
+                "kind": "csv",
+                "outline": sel.outline,
+                "hinge": sel.hinge,
+                "rule": sel.rule,
+                "curvature": curvature_content(sel.points),
+            }
         pts = validate_points(pts, f"the points in {path!r}")
         return pts, {"kind": "csv", "curvature": curvature_content(pts)}
     if ext not in IMAGE_EXTENSIONS:
-        raise ValueError(f"path: unsupported file type {ext!r}; expected an image "
-                         f"({', '.join(IMAGE_EXTENSIONS)}) or a .csv contour")
+        raise ValueError(
+            f"path: unsupported file type {ext!r}; expected an image "
+            f"({', '.join(IMAGE_EXTENSIONS)}) or a .csv contour"
+        )
     im = read_image(path)
     mask, used, seg = wing_mask(im, method=mask_method, details=True)
     outline = seg["outline"]
     tol, rule = None, None
     auto = hinge is None or (isinstance(hinge, str) and hinge == "auto")
-    if hasattr(hinge, "points") and callable(hinge.points):     # e.g. tps.LandmarkHinge
+    if hasattr(hinge, "points") and callable(hinge.points):  # e.g. tps.LandmarkHinge
         seeds = np.asarray(hinge.points(path, im.shape), dtype=float)
         numbers = getattr(hinge, "numbers", "")
         if getattr(hinge, "mode", "points") == "line":
@@ -119,24 +130,51 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
             tol = getattr(hinge, "tolerance", None)
             hinge, rule = seeds, "landmarks: nearest outline points"
     frame, ftol = seg["frame"], seg["frame_tolerance"]
-    sel = select_margin(outline, hinge, image_shape=im.shape, frame=frame,
-                        frame_tolerance=1.0 if ftol is None else ftol, tolerance=tol)
+    sel = select_margin(
+        outline,
+        hinge,
+        image_shape=im.shape,
+        frame=frame,
+        frame_tolerance=1.0 if ftol is None else ftol,
+        tolerance=tol,
+    )
     pts = validate_points(sel.points, "margin", check_self_intersection=False)
-    frame = frame_contact(outline, sel.points, sel.hinge, im.shape, frame=frame,
-                          tolerance=0.25 if ftol is None else ftol)
+    frame = frame_contact(
+        outline,
+        sel.points,
+        sel.hinge,
+        im.shape,
+        frame=frame,
+        tolerance=0.25 if ftol is None else ftol,
+    )
     along, edge = seg["texture_along_frame"]
     if not frame.truncated and along > 1.0:
         # the pale blade (texture route) runs along the frame longer than the wing is wide:
         # cut along its length, though only its darker part was segmented
-        frame = replace(frame, truncated=True, message=(
-            f"the wing is cut by the image frame along the {edge} edge (the texture route's "
-            f"outline runs {along:.2f} x the wing's width along it; only the darker part, "
-            f"{used}, was segmented); give the hinge points (--hinge or landmarks) if the "
-            "wing is whole"))
+        frame = replace(
+            frame,
+            truncated=True,
+            message=(
+                f"the wing is cut by the image frame along the {edge} edge (the texture route's "
+                f"outline runs {along:.2f} x the wing's width along it; only the darker part, "
+                f"{used}, was segmented); give the hinge points (--hinge or landmarks) if the "
+                "wing is whole"
+            ),
+        )
     truncated = auto and frame.truncated
     if truncated:
         log.warning("%s: %s", os.path.basename(path), frame.message)
-    return pts, {"kind": "image", "image": im, "mask": mask, "mask_method": used,
-                 "outline": outline, "hinge": sel.hinge, "rule": rule or sel.rule,
-                 "curvature": curvature_content(pts), "frame": frame, "truncated": truncated,
-                 "mask_scale": seg["scale"], "mask_factor": seg["factor"]}
+    return pts, {
+        "kind": "image",
+        "image": im,
+        "mask": mask,
+        "mask_method": used,
+        "outline": outline,
+        "hinge": sel.hinge,
+        "rule": rule or sel.rule,
+        "curvature": curvature_content(pts),
+        "frame": frame,
+        "truncated": truncated,
+        "mask_scale": seg["scale"],
+        "mask_factor": seg["factor"],
+    }

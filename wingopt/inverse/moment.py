@@ -7,6 +7,7 @@ With the chord along +x from r(0) = 0 to r(1) = (d, 0) and c = r(1)/2, the equil
 
 (nondimensional, L = F = 1; the constant kappa(0) phi'(0) is 0 for pinned ends).
 """
+
 from __future__ import annotations
 
 import numpy as np

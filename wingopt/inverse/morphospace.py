@@ -18,6 +18,7 @@ envelope: it redraws every wing's K_l uniformly in log between its lower and upp
 each stretch, recomputes the PCA, and counts the draws whose PC k points along the
 original's (``|cos| > 0.9``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -28,8 +29,16 @@ from wingopt.forward import solve
 from wingopt.inverse.envelope import harmonic_mean
 from wingopt.model import Scene, Stiffness
 
-__all__ = ["Morphospace", "morphospace", "EnvelopeMorphospace", "envelope_morphospace", "resample_pcs",
-           "PCResampling", "MATCH_COSINE", "SURVIVAL"]
+__all__ = [
+    "Morphospace",
+    "morphospace",
+    "EnvelopeMorphospace",
+    "envelope_morphospace",
+    "resample_pcs",
+    "PCResampling",
+    "MATCH_COSINE",
+    "SURVIVAL",
+]
 
 
 @dataclass(frozen=True)
@@ -101,21 +110,31 @@ class Morphospace:
         out = {}
         for g in dict.fromkeys(self.groups):
             K = self.kappa[[i for i, q in enumerate(self.groups) if q == g]]
-            out[g] = {"n": int(K.shape[0]), "mean": np.exp(np.mean(np.log(K), axis=0)),
-                      "lo": np.percentile(K, band[0], axis=0), "hi": np.percentile(K, band[1], axis=0)}
+            out[g] = {
+                "n": int(K.shape[0]),
+                "mean": np.exp(np.mean(np.log(K), axis=0)),
+                "lo": np.percentile(K, band[0], axis=0),
+                "hi": np.percentile(K, band[1], axis=0),
+            }
         return out
 
     def kappa_at(self, scores) -> np.ndarray:
         """kappa on ``s`` for PC scores (the first ``len(scores)`` axes; the rest at 0)."""
         c = np.atleast_1d(np.asarray(scores, dtype=float))
         if c.ndim != 1 or c.size > self.components.shape[0]:
-            raise ValueError(f"scores: expected at most {self.components.shape[0]} numbers, got {c.shape}")
-        return np.exp(self.log_mean + c @ self.components[:c.size])
+            raise ValueError(
+                f"scores: expected at most {self.components.shape[0]} numbers, got {c.shape}"
+            )
+        return np.exp(self.log_mean + c @ self.components[: c.size])
 
     def stiffness(self, scores):
         """The kappa of ``scores`` as a :class:`wingopt.Stiffness` (pchip on the grid)."""
-        return Stiffness.from_samples(self.s, self.kappa_at(scores), kind="pchip",
-                                      name=f"morphospace {np.round(np.atleast_1d(scores), 3).tolist()}")
+        return Stiffness.from_samples(
+            self.s,
+            self.kappa_at(scores),
+            kind="pchip",
+            name=f"morphospace {np.round(np.atleast_1d(scores), 3).tolist()}",
+        )
 
     def margin(self, scores, *, segments: int = 200, force: float = 1.0):
         """The margin of the kappa of ``scores``: ``wingopt.solve`` at ``force`` (pinned-pinned,
@@ -140,12 +159,15 @@ def _group_fn(groups):
         return groups
     if isinstance(groups, dict):
         return lambda f: groups.get(f, "other")
-    raise TypeError(f"groups must be None, a callable file -> group, a dict or a column name, "
-                    f"got {type(groups).__name__}")
+    raise TypeError(
+        f"groups must be None, a callable file -> group, a dict or a column name, "
+        f"got {type(groups).__name__}"
+    )
 
 
-def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only: bool = True,
-                files=None) -> Morphospace:
+def morphospace(
+    table, *, groups=None, s=None, floor: float = 1e-4, success_only: bool = True, files=None
+) -> Morphospace:
     """Build the stiffness morphospace of many wings.
 
     Parameters
@@ -183,14 +205,16 @@ def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only
         raise ValueError(f"floor must be > 0, got {floor!r}")
     labels = None
     wings = None
-    if hasattr(table, "wings") and hasattr(table, "kappa"):        # a BatchResult
+    if hasattr(table, "wings") and hasattr(table, "kappa"):  # a BatchResult
         wings, table = table.wings, table.kappa
     if hasattr(table, "columns"):
         if "kappa" in table.columns and "s" in table.columns:
             long = table
         else:
-            raise ValueError("table: a wings table has no kappa; pass the BatchResult of "
-                             "wingopt.batch.infer_many or read_batch, or its long kappa table")
+            raise ValueError(
+                "table: a wings table has no kappa; pass the BatchResult of "
+                "wingopt.batch.infer_many or read_batch, or its long kappa table"
+            )
         if success_only:
             if wings is not None:
                 keep = set(wings.loc[wings["success"].astype(bool), "file"])
@@ -246,8 +270,18 @@ def morphospace(table, *, groups=None, s=None, floor: float = 1e-4, success_only
     sign = np.sign(Vt[np.arange(Vt.shape[0]), np.argmax(np.abs(Vt), axis=1)])
     sign[sign == 0] = 1.0
     Vt, scores = Vt * sign[:, None], scores * sign[None, :]
-    return Morphospace(s=s, files=tuple(files), groups=tuple(labels), kappa=K, log_mean=mu,
-                       components=Vt, scores=scores, explained=explained, sd=sd, floor=floor)
+    return Morphospace(
+        s=s,
+        files=tuple(files),
+        groups=tuple(labels),
+        kappa=K,
+        log_mean=mu,
+        components=Vt,
+        scores=scores,
+        explained=explained,
+        sd=sd,
+        floor=floor,
+    )
 
 
 #: A resampled PC matches the original's when |cos| of their directions exceeds this.
@@ -260,12 +294,18 @@ def _pca(X):
     """Principal axes (rows, sign by the largest loading), scores and explained fractions of rows X."""
     mu = X.mean(axis=0)
     U, S, Vt = np.linalg.svd(X - mu, full_matrices=False)
-    var = S ** 2
+    var = S**2
     total = var.sum()
     explained = var / total if total > 0 else np.zeros_like(var)
     sign = np.sign(Vt[np.arange(Vt.shape[0]), np.argmax(np.abs(Vt), axis=1)])
     sign[sign == 0] = 1.0
-    return mu, Vt * sign[:, None], (U * S) * sign[None, :], explained, S / np.sqrt(max(X.shape[0] - 1, 1))
+    return (
+        mu,
+        Vt * sign[:, None],
+        (U * S) * sign[None, :],
+        explained,
+        S / np.sqrt(max(X.shape[0] - 1, 1)),
+    )
 
 
 @dataclass(frozen=True)
@@ -329,8 +369,14 @@ class EnvelopeMorphospace:
         return self.K.shape[0]
 
 
-def envelope_morphospace(table, *, groups=None, length: float = 0.1, min_identified: float = 1.0,
-                         success_only: bool = True) -> EnvelopeMorphospace:
+def envelope_morphospace(
+    table,
+    *,
+    groups=None,
+    length: float = 0.1,
+    min_identified: float = 1.0,
+    success_only: bool = True,
+) -> EnvelopeMorphospace:
     """The morphospace of K_l on identified stretches, from a batch run with ``band="envelope"``.
 
     Parameters
@@ -381,11 +427,15 @@ def envelope_morphospace(table, *, groups=None, length: float = 0.1, min_identif
     if hasattr(table, "wings") and hasattr(table, "kappa"):
         wings, table = table.wings, table.kappa
     if not hasattr(table, "columns"):
-        raise TypeError(f"table must be a BatchResult or a long kappa table, got {type(table).__name__}")
+        raise TypeError(
+            f"table must be a BatchResult or a long kappa table, got {type(table).__name__}"
+        )
     need = {"file", "s", "kappa", "band_lo", "band_hi", "identified"}
     if not need <= set(table.columns):
-        raise ValueError(f"table: needs the columns {sorted(need)} (a batch run with band='envelope'), "
-                         f"got {sorted(table.columns)}")
+        raise ValueError(
+            f"table: needs the columns {sorted(need)} (a batch run with band='envelope'), "
+            f"got {sorted(table.columns)}"
+        )
     length = float(length)
     if not 0.0 < length <= 1.0:
         raise ValueError(f"length must be in (0, 1], got {length!r}")
@@ -406,27 +456,49 @@ def envelope_morphospace(table, *, groups=None, length: float = 0.1, min_identif
         s = part["s"].to_numpy(float)
         b_lo, b_hi, idf = (part[c].to_numpy(float) for c in ("band_lo", "band_hi", "identified"))
         if not (np.all(np.isfinite(b_lo)) and np.all(np.isfinite(idf))):
-            continue                                   # no envelope for this wing
-        at = np.argmin(np.abs(s[None, :] - centres[:, None]), axis=1)   # the grid point at each centre
+            continue  # no envelope for this wing
+        at = np.argmin(
+            np.abs(s[None, :] - centres[:, None]), axis=1
+        )  # the grid point at each centre
         files.append(f)
-        K.append(harmonic_mean(s, np.maximum(part["kappa"].to_numpy(float), 1e-300), centres, length))
+        K.append(
+            harmonic_mean(s, np.maximum(part["kappa"].to_numpy(float), 1e-300), centres, length)
+        )
         lo.append(b_lo[at])
         hi.append(b_hi[at])
         ident.append(idf[at] > 0.5)
     if len(files) < 2:
-        raise ValueError(f"table: an envelope morphospace needs at least 2 wings with an envelope, got {len(files)}")
+        raise ValueError(
+            f"table: an envelope morphospace needs at least 2 wings with an envelope, got {len(files)}"
+        )
     K, lo, hi, ident = (np.vstack(v) for v in (K, lo, hi, ident))
-    K = np.clip(K, lo, hi)             # the estimate's K_l on the table's grid, inside its own envelope
+    K = np.clip(K, lo, hi)  # the estimate's K_l on the table's grid, inside its own envelope
     kept = ident.mean(axis=0) >= float(min_identified) - 1e-12
     if kept.sum() < 2:
-        raise ValueError(f"table: fewer than 2 stretches identified on {min_identified:.0%} of the wings "
-                         f"(per stretch: {np.round(ident.mean(axis=0), 2).tolist()})")
+        raise ValueError(
+            f"table: fewer than 2 stretches identified on {min_identified:.0%} of the wings "
+            f"(per stretch: {np.round(ident.mean(axis=0), 2).tolist()})"
+        )
     fn = _group_fn(groups)
     labels = tuple(str(fn(f)) for f in files)
     mu, Vt, scores, explained, sd = _pca(np.log(K[:, kept]))
-    return EnvelopeMorphospace(s=centres[kept], length=length, files=tuple(files), groups=labels, K=K[:, kept],
-                               lower=lo[:, kept], upper=hi[:, kept], log_mean=mu, components=Vt, scores=scores,
-                               explained=explained, sd=sd, centres=centres, kept=kept, identified=ident)
+    return EnvelopeMorphospace(
+        s=centres[kept],
+        length=length,
+        files=tuple(files),
+        groups=labels,
+        K=K[:, kept],
+        lower=lo[:, kept],
+        upper=hi[:, kept],
+        log_mean=mu,
+        components=Vt,
+        scores=scores,
+        explained=explained,
+        sd=sd,
+        centres=centres,
+        kept=kept,
+        identified=ident,
+    )
 
 
 @dataclass(frozen=True)
@@ -483,8 +555,14 @@ class PCResampling:
         return [int(i) + 1 for i in np.nonzero(self.survives)[0]]
 
 
-def resample_pcs(ms: EnvelopeMorphospace, *, draws: int = 500, seed: int = 0, cosine: float = MATCH_COSINE,
-                 survival: float = SURVIVAL) -> PCResampling:
+def resample_pcs(
+    ms: EnvelopeMorphospace,
+    *,
+    draws: int = 500,
+    seed: int = 0,
+    cosine: float = MATCH_COSINE,
+    survival: float = SURVIVAL,
+) -> PCResampling:
     """Redraw each wing's K_l uniformly in log between its envelope's bounds (each stretch on its own),
     recompute the PCA, and compare each PC's direction with the original's (module docstring).
 
@@ -532,6 +610,13 @@ def resample_pcs(ms: EnvelopeMorphospace, *, draws: int = 500, seed: int = 0, co
         cos[d] = np.abs(np.sum(Vt[:k] * ms.components, axis=1))
         expl[d] = ex[:k]
     match = np.mean(cos > cosine, axis=0)
-    return PCResampling(match=match, cosine_median=np.median(cos, axis=0), survives=match >= survival,
-                        draws=draws, seed=int(seed), cosine=float(cosine),
-                        explained_lo=np.percentile(expl, 5, axis=0), explained_hi=np.percentile(expl, 95, axis=0))
+    return PCResampling(
+        match=match,
+        cosine_median=np.median(cos, axis=0),
+        survives=match >= survival,
+        draws=draws,
+        seed=int(seed),
+        cosine=float(cosine),
+        explained_lo=np.percentile(expl, 5, axis=0),
+        explained_hi=np.percentile(expl, 95, axis=0),
+    )

@@ -5,6 +5,7 @@ in the total pressure P = p d / F, and kappa = N / phi' >= 0 at a point iff ``N 
 :func:`pressure_interval` finds the P for which a kappa >= 0 fit exists, and
 :func:`tension_study` sweeps P and checks that interval against the kappa >= 0 least squares.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -129,7 +130,7 @@ def _violations(geom, totals, window):
             i, j = max(a - 1, 0), min(b, n - 1)
             dist = cache.get((i, j))
             if dist is None:
-                px, py = x[i:j + 1], y[i:j + 1]
+                px, py = x[i : j + 1], y[i : j + 1]
                 ex, ey = px[-1] - px[0], py[-1] - py[0]
                 ln = np.hypot(ex, ey)
                 if ln <= 0:
@@ -156,7 +157,7 @@ def _depth_interval(geom, window, tol, grid=None):
             i += direction
         if i + direction < 0 or i + direction >= grid.size:
             return -np.inf if direction < 0 else np.inf
-        a, b = grid[i], grid[i + direction]        # a ok, b not ok: bisect
+        a, b = grid[i], grid[i + direction]  # a ok, b not ok: bisect
         for _ in range(30):
             m = 0.5 * (a + b)
             if _violation(geom, m, window) <= tol:
@@ -171,16 +172,24 @@ def _depth_interval(geom, window, tol, grid=None):
 def _geom_for(points, smoothing, samples, min_width=0.0):
     if isinstance(points, SmoothMargin):
         return points
-    return smooth_margin(validate_points(points, "points"), smoothing=smoothing, samples=samples,
-                         min_width=min_width)
+    return smooth_margin(
+        validate_points(points, "points"), smoothing=smoothing, samples=samples, min_width=min_width
+    )
 
 
 def _noise_tolerance(geom):
     return max(3.0 * geom.noise, 1e-6)
 
 
-def pressure_interval(points, *, window=(0.05, 0.95), violation_tolerance="auto", smoothing="gcv",
-                      samples: int = 401, min_width: float = 0.0):
+def pressure_interval(
+    points,
+    *,
+    window=(0.05, 0.95),
+    violation_tolerance="auto",
+    smoothing="gcv",
+    samples: int = 401,
+    min_width: float = 0.0,
+):
     """Total pressures P = p |r(L)| / F for which a kappa >= 0 fit exists.
 
     At fixed shape the moment ``N = -y + (P / (2 d)) (|r - c|^2 - |c|^2)`` is
@@ -231,7 +240,9 @@ def pressure_interval(points, *, window=(0.05, 0.95), violation_tolerance="auto"
         if violation_tolerance == "strict":
             return _interval_from_constraints(geom, w, ntol)
         if violation_tolerance != "auto":
-            raise ValueError(f"violation_tolerance must be 'auto', 'strict' or a float, got {violation_tolerance!r}")
+            raise ValueError(
+                f"violation_tolerance must be 'auto', 'strict' or a float, got {violation_tolerance!r}"
+            )
         tol = _auto_depth_tolerance(geom, w)
     else:
         tol = float(violation_tolerance)
@@ -254,8 +265,15 @@ def _check_window(window):
     return (a, b)
 
 
-def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
-                  samples: int = 401, lsq: bool = True) -> TensionStudy:
+def tension_study(
+    points,
+    totals=None,
+    *,
+    window=(0.05, 0.95),
+    smoothing="gcv",
+    samples: int = 401,
+    lsq: bool = True,
+) -> TensionStudy:
     """Sweep total pressure and check the kappa >= 0 interval two ways.
 
     Parameters
@@ -292,24 +310,43 @@ def tension_study(points, totals=None, *, window=(0.05, 0.95), smoothing="gcv",
     mink = np.array([float(np.nanmin(closed_form(geom, P / geom.chord)[0][sel])) for P in totals])
     if lsq:
         ks = moment_least_squares_sweep(geom, totals / geom.chord, nodes=101)
-        mis = np.array([float(np.max(np.abs(k * geom.dphi - moment_balance(geom, P / geom.chord)[0])[sel]))
-                        for k, P in zip(ks, totals)])
+        mis = np.array(
+            [
+                float(np.max(np.abs(k * geom.dphi - moment_balance(geom, P / geom.chord)[0])[sel]))
+                for k, P in zip(ks, totals)
+            ]
+        )
     else:
         mis = np.full(totals.shape, np.nan)
     if lsq:
         mis0 = float(np.interp(0.0, totals, mis)) if totals.min() <= 0 <= totals.max() else 0.0
         ok = mis <= max(tol, mis0) * 1.5
-        lsq_int = ((float(totals[ok].min()), float(totals[ok].max())) if ok.any()
-                   else (float("nan"), float("nan")))
+        lsq_int = (
+            (float(totals[ok].min()), float(totals[ok].max()))
+            if ok.any()
+            else (float("nan"), float("nan"))
+        )
     else:
         lsq_int = (float("nan"), float("nan"))
-    return TensionStudy(totals, viol, mink, mis,
-                        _depth_interval(geom, w, tol), _interval_from_constraints(geom, w, ntol),
-                        lsq_int, tol, ntol, floor, w, geom.chord)
+    return TensionStudy(
+        totals,
+        viol,
+        mink,
+        mis,
+        _depth_interval(geom, w, tol),
+        _interval_from_constraints(geom, w, ntol),
+        lsq_int,
+        tol,
+        ntol,
+        floor,
+        w,
+        geom.chord,
+    )
 
 
-
-def tension_threshold_range(geom: SmoothMargin, env, s_kappa, kappa, *, identified_only: bool = False) -> dict:
+def tension_threshold_range(
+    geom: SmoothMargin, env, s_kappa, kappa, *, identified_only: bool = False
+) -> dict:
     """The tension threshold over an envelope of kappa (:mod:`wingopt.inverse.envelope`).
 
     At fixed shape the first integral gives ``kappa(s; P) = kappa(s; 0) + P Q(s) / (d phi'(s))``
@@ -343,25 +380,32 @@ def tension_threshold_range(geom: SmoothMargin, env, s_kappa, kappa, *, identifi
         raise TypeError(f"geom must be a SmoothMargin, got {type(geom).__name__}")
     for name in ("s", "lower", "upper", "estimate", "identified"):
         if not hasattr(env, name):
-            raise TypeError(f"env must be an Envelope (s, lower, upper, estimate, identified), "
-                            f"got {type(env).__name__}")
+            raise TypeError(
+                f"env must be an Envelope (s, lower, upper, estimate, identified), "
+                f"got {type(env).__name__}"
+            )
     s_kappa, kappa = np.asarray(s_kappa, float), np.asarray(kappa, float)
     if s_kappa.ndim != 1 or s_kappa.shape != kappa.shape or s_kappa.size < 2:
-        raise ValueError(f"s_kappa and kappa must be 1-D of one length >= 2, got {s_kappa.shape} and {kappa.shape}")
+        raise ValueError(
+            f"s_kappa and kappa must be 1-D of one length >= 2, got {s_kappa.shape} and {kappa.shape}"
+        )
     d = float(geom.x[-1])
     Q = pressure_moment(geom)
     i = env.stretch_of(geom.s)
     k0 = np.interp(geom.s, s_kappa, kappa)
     with np.errstate(divide="ignore", invalid="ignore"):
-        rate = -d * geom.dphi / Q                       # T(s) = kappa(s; 0) * rate(s)
+        rate = -d * geom.dphi / Q  # T(s) = kappa(s; 0) * rate(s)
     sel = np.isfinite(rate) & (rate < 0) & (Q * geom.dphi > 0) & np.isfinite(k0) & (k0 > 0)
-    sel[[0, -1]] = False                                # the pinned ends: Q = 0
+    sel[[0, -1]] = False  # the pinned ends: Q = 0
     if identified_only:
         sel &= np.asarray(env.identified, bool)[i]
     est = np.asarray(env.estimate, float)[i]
     out = {}
-    for key, scale in (("lower", np.asarray(env.lower, float)[i] / est),
-                       ("upper", np.asarray(env.upper, float)[i] / est), ("estimate", np.ones_like(est))):
+    for key, scale in (
+        ("lower", np.asarray(env.lower, float)[i] / est),
+        ("upper", np.asarray(env.upper, float)[i] / est),
+        ("estimate", np.ones_like(est)),
+    ):
         T = k0 * scale * rate
         if np.any(sel):
             j = int(np.nonzero(sel)[0][np.argmax(T[sel])])

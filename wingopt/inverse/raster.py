@@ -5,6 +5,7 @@
 - :func:`block_mean` / :func:`upsample_mask` -- an image to its working size and a working
   mask back to full size.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -30,7 +31,7 @@ def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
     erode : bool
         Erosion if True, else dilation.
     """
-    rows = morphology.disk(r).sum(axis=1)               # (2r+1,) row lengths, odd
+    rows = morphology.disk(r).sum(axis=1)  # (2r+1,) row lengths, odd
     m8 = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
     filt = ndi.minimum_filter1d if erode else ndi.maximum_filter1d
     out = np.full(mask.shape, erode, dtype=bool)
@@ -47,15 +48,15 @@ def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
                 out |= e
         elif erode:
             if dy > 0:
-                out[:H - dy] &= e[dy:]
-                out[H - dy:] = False
+                out[: H - dy] &= e[dy:]
+                out[H - dy :] = False
             else:
-                out[-dy:] &= e[:H + dy]
+                out[-dy:] &= e[: H + dy]
                 out[:-dy] = False
         elif dy > 0:
-            out[:H - dy] |= e[dy:]
+            out[: H - dy] |= e[dy:]
         else:
-            out[-dy:] |= e[:H + dy]
+            out[-dy:] |= e[: H + dy]
     return out
 
 
@@ -83,13 +84,13 @@ def block_mean(g, f):
     h, w = -(-H // f), -(-W // f)
     out = np.zeros((h, w), dtype=np.float64)
     cnt = np.zeros((h, w), dtype=np.float64)
-    for i in range(f):                       # row by row: no f-fold temporary of the image
-        rows = g[i::f]                                    # (<= h, W)
+    for i in range(f):  # row by row: no f-fold temporary of the image
+        rows = g[i::f]  # (<= h, W)
         pad = (-W) % f
         r = np.pad(rows, ((0, 0), (0, pad))) if pad else rows
         c = np.pad(np.ones(W), (0, pad)) if pad else np.ones(W)
-        out[:rows.shape[0]] += r.reshape(rows.shape[0], w, f).sum(axis=2)
-        cnt[:rows.shape[0]] += c.reshape(w, f).sum(axis=1)[None, :]
+        out[: rows.shape[0]] += r.reshape(rows.shape[0], w, f).sum(axis=2)
+        cnt[: rows.shape[0]] += c.reshape(w, f).sum(axis=1)[None, :]
     return (out / cnt).astype(np.float32)
 
 

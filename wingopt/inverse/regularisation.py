@@ -13,6 +13,7 @@ chosen from the data alone, never from N:
   nearly as well as any.  It is bracketed by decade steps and polished by an
   Illinois secant to 0.1 % in RMS (:func:`tolerance_alpha`).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -41,7 +42,7 @@ def misfit_floor(ms_unregularised: float, sigma: float, segments: int, n_data: i
     >>> print(f"{misfit_floor(0.9e-6, 1e-3, 100, 1000):.3g}")
     1e-06
     """
-    return float(ms_unregularised + sigma ** 2 * min(segments / n_data, 1.0))
+    return float(ms_unregularised + sigma**2 * min(segments / n_data, 1.0))
 
 
 def _log_ratio(res, target):
@@ -96,18 +97,18 @@ def tolerance_alpha(prob, w0, alpha_range, n_data, fit_tolerance, guess=ALPHA_GU
     1.15
     """
     lo, hi = np.log10(alpha_range[0]), np.log10(alpha_range[1])
-    r_lo = prob.solve(w0, 10 ** lo)
+    r_lo = prob.solve(w0, 10**lo)
     floor = misfit_floor(r_lo["ms"], prob.sigma, prob.N, n_data)
     target = floor * (1.0 + fit_tolerance) ** 2
     a = float(np.clip(np.log10(guess), lo, hi))
-    cur = prob.solve(r_lo["w"], 10 ** a)        # cold: a warm start from decades away is slower
+    cur = prob.solve(r_lo["w"], 10**a)  # cold: a warm start from decades away is slower
     fc = _log_ratio(cur, target)
     low, high = [lo, _log_ratio(r_lo, target), r_lo], None
     if fc > 0:
         high = [a, fc, cur]
-        while a - 1 > lo:                 # down a decade at a time until below the target
+        while a - 1 > lo:  # down a decade at a time until below the target
             a -= 1
-            nxt = prob.solve(cur, 10 ** a)
+            nxt = prob.solve(cur, 10**a)
             f = _log_ratio(nxt, target)
             if f <= 0:
                 low = [a, f, nxt]
@@ -115,17 +116,17 @@ def tolerance_alpha(prob, w0, alpha_range, n_data, fit_tolerance, guess=ALPHA_GU
             high, cur = [a, f, nxt], nxt
     else:
         low = [a, fc, cur]
-        while a + 1 <= hi:                # up a decade at a time until above the target
+        while a + 1 <= hi:  # up a decade at a time until above the target
             a += 1
-            nxt = prob.solve(cur, 10 ** a)
+            nxt = prob.solve(cur, 10**a)
             f = _log_ratio(nxt, target)
             if f > 0:
                 high = [a, f, nxt]
                 break
             low, cur = [a, f, nxt], nxt
-    if high is None:                      # the target is met even at the upper end
+    if high is None:  # the target is met even at the upper end
         return low[2], r_lo["ms"], floor
-    if low[1] > 0:                        # even the unregularised fit is above it
+    if low[1] > 0:  # even the unregularised fit is above it
         return low[2], r_lo["ms"], floor
     return _secant_alpha(prob, target, low, high), r_lo["ms"], floor
 
@@ -143,7 +144,7 @@ def _secant_alpha(prob, target, low, high, ftol=2e-3, xtol=0.01):
             break
         la = (lo * fh - hi * fl) / (fh - fl)
         near = r_lo if abs(la - lo) < abs(la - hi) else r_hi
-        r = prob.solve(near, 10 ** la)
+        r = prob.solve(near, 10**la)
         fm = _log_ratio(r, target)
         if fm > 0:
             hi, fh, r_hi = la, fm, r

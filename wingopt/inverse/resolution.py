@@ -11,6 +11,7 @@ the data (:func:`rebuild_distance`, stable equilibria only) says how well it is 
 A *fit-like* object has ``s`` and ``kappa`` (N-1,) at the joints j/N, ``theta`` (N,),
 ``xy`` (N+1, 2) and ``pressure``: a :class:`~wingopt.inverse.fit.ShapeFit`, for one.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -93,9 +94,13 @@ def equilibrium(kappa_j, theta0, pressure=0.0):
     th0 = np.asarray(theta0, float)
     M = th0.size
     kj = np.asarray(kappa_j, float)
-    ends = np.r_[kj[0], kj, kj[-1]]               # end values: unused with pinned ends
-    spec = ModelSpec(segments=M, pressure=bool(pressure), formulation="lifted" if pressure else "angles")
-    return polish([spec], [th0], [Parameters.pack(ends, 1.0, float(pressure), None, None, None)], check=False).raws[0]
+    ends = np.r_[kj[0], kj, kj[-1]]  # end values: unused with pinned ends
+    spec = ModelSpec(
+        segments=M, pressure=bool(pressure), formulation="lifted" if pressure else "angles"
+    )
+    return polish(
+        [spec], [th0], [Parameters.pack(ends, 1.0, float(pressure), None, None, None)], check=False
+    ).raws[0]
 
 
 def resolution_check(fit, M=None):

@@ -38,6 +38,7 @@ in full-size coordinates: the same wing at any pixel size gives the same outline
 :func:`outline_from_mask` gives the longest iso-contour of the 1-px padded mask, in
 pixel coordinates ``(x, y) = (column, row)``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -51,8 +52,14 @@ from .hinge import width_profile
 from .image import _signed_area, frame_edges, frame_runs, image_frame, on_frame
 from .raster import block_mean, clean_mask, disk_morphology, upsample_mask
 
-__all__ = ["MASK_METHODS", "REFERENCE_SIZE", "NoWingFound", "binary_levels", "outline_from_mask",
-           "wing_mask"]
+__all__ = [
+    "MASK_METHODS",
+    "REFERENCE_SIZE",
+    "NoWingFound",
+    "binary_levels",
+    "outline_from_mask",
+    "wing_mask",
+]
 
 log = logging.getLogger(__name__)
 
@@ -82,7 +89,7 @@ class NoWingFound(ValueError):
 
 def _contrast(g: np.ndarray, m: np.ndarray) -> float:
     """How much the region ``m`` differs from the rest of ``g`` (grey level or texture)."""
-    k = max(1, max(g.shape) // 1000)            # statistics on at most ~1000 px a side
+    k = max(1, max(g.shape) // 1000)  # statistics on at most ~1000 px a side
     g, m = g[::k, ::k], m[::k, ::k]
     if m.all() or not m.any():
         return 0.0
@@ -310,19 +317,30 @@ def _canvas_photo(g, region, w, min_fraction):
     and bright routes; None unless the wing covers under 70 % of the photograph with
     solidity >= 0.9.
     """
-    inner = ndi.binary_erosion(region, iterations=CANVAS_EDGE, border_value=1)   # not at the image's edge
+    inner = ndi.binary_erosion(
+        region, iterations=CANVAS_EDGE, border_value=1
+    )  # not at the image's edge
     learn = ndi.binary_erosion(region, iterations=int(np.ceil(3 * (w["highpass"] + w["energy"]))))
     if learn.mean() < min_fraction:
         return None
     idx = ndi.distance_transform_edt(~inner, return_distances=False, return_indices=True)
     h = g[idx[0], idx[1]]
-    masks = {"texture": _texture_mask(h, w["highpass"], w["energy"], w["closing"], w["opening"],
-                                      learn, inner)}
+    masks = {
+        "texture": _texture_mask(
+            h, w["highpass"], w["energy"], w["closing"], w["opening"], learn, inner
+        )
+    }
     bg = _background(h)
     for name in ("dark", "bright"):
-        masks[name] = _dark_mask(h, w["closing"], w["opening"], name == "bright", bg, w["smooth"], inner)
-    m, chosen = _choose_route(h, masks, w, min_fraction, inner)     # as on a plain photograph
-    if m.mean() >= min_fraction and float(m.sum()) < 0.7 * float(region.sum()) and _solidity(m) >= 0.9:
+        masks[name] = _dark_mask(
+            h, w["closing"], w["opening"], name == "bright", bg, w["smooth"], inner
+        )
+    m, chosen = _choose_route(h, masks, w, min_fraction, inner)  # as on a plain photograph
+    if (
+        m.mean() >= min_fraction
+        and float(m.sum()) < 0.7 * float(region.sum())
+        and _solidity(m) >= 0.9
+    ):
         return m, chosen
     return None
 
@@ -382,8 +400,10 @@ def _choose_route(g, masks, w, min_fraction, within=None):
         k = max(masks, key=lambda q: _solidity(masks[q]))
         return masks[k], k
     scores = {k: _edge_strength(g, v, w["smooth"], within) for k, v in solid.items()}
-    log.info("wing_mask auto: solid routes, edge strength %s",
-             ", ".join(f"{k} {v:.3f}" for k, v in scores.items()))
+    log.info(
+        "wing_mask auto: solid routes, edge strength %s",
+        ", ".join(f"{k} {v:.3f}" for k, v in scores.items()),
+    )
     k = max(scores, key=scores.get)
     m, mt = solid[k], solid.get("texture")
     if k == "texture" or mt is None or np.mean(mt[m]) < 0.95:
@@ -397,11 +417,12 @@ def _choose_route(g, masks, w, min_fraction, within=None):
         return mt, "texture"
     r, ro = int(round(halo)), int(w["opening"])
     core = mt
-    if r > 0:                                   # outside the image counts as wing: no erosion there
+    if r > 0:  # outside the image counts as wing: no erosion there
         core = disk_morphology(np.pad(mt, r, mode="edge"), r, True)[r:-r, r:-r]
-    if ro > 0:                                  # opened like the routes' masks: no thin links
-        core = disk_morphology(disk_morphology(np.pad(core, ro, mode="edge"), ro, True), ro,
-                               False)[ro:-ro, ro:-ro]
+    if ro > 0:  # opened like the routes' masks: no thin links
+        core = disk_morphology(disk_morphology(np.pad(core, ro, mode="edge"), ro, True), ro, False)[
+            ro:-ro, ro:-ro
+        ]
     log.info("wing_mask auto: %s edge, texture halo %.1f px -> texture+%s", k, halo, k)
     return clean_mask(m | core, 0, 0), f"texture+{k}"
 
@@ -428,38 +449,55 @@ def _photo_mask(g, method, w, min_fraction):
     if method == "mask":
         return _plain_mask(g, w["plain_opening"]), "mask", None
     if method == "texture":
-        return _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"]), "texture", None
+        return (
+            _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"]),
+            "texture",
+            None,
+        )
     if method in ("dark", "bright"):
-        return (_dark_mask(g, w["closing"], w["opening"], method == "bright", smooth=w["smooth"]),
-                method, None)
+        return (
+            _dark_mask(g, w["closing"], w["opening"], method == "bright", smooth=w["smooth"]),
+            method,
+            None,
+        )
     level = _border_level(g)
     flat = np.mean(np.abs(g - level) <= 1e-6)
     if flat >= 0.2:
         region = _photo_region(g, level)
         corners, fill = _rectangle(region) if region.any() else (image_frame(g.shape), 0.0)
-        if abs(_signed_area(corners)) < 0.98 * g.size:    # else: the flat pixels are clipped ones
+        if abs(_signed_area(corners)) < 0.98 * g.size:  # else: the flat pixels are clipped ones
             if fill >= 0.95 and region.mean() >= min_fraction:
                 inner = _canvas_photo(g, region, w, min_fraction)
                 if inner is not None:
-                    log.info("wing_mask auto: a photograph on a flat canvas -> %s inside it",
-                             inner[1])
+                    log.info(
+                        "wing_mask auto: a photograph on a flat canvas -> %s inside it", inner[1]
+                    )
                     return inner[0], inner[1], corners
             return _plain_mask(g, w["plain_opening"]), "mask", None
     mt = _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"])
-    bg = _background(g)                              # one background for both polarities
+    bg = _background(g)  # one background for both polarities
     masks = {"texture": mt}
     for name in ("dark", "bright"):
         masks[name] = _dark_mask(g, w["closing"], w["opening"], name == "bright", bg, w["smooth"])
     m, chosen = _choose_route(g, masks, w, min_fraction)
     log.info("wing_mask auto: texture solidity %.3f -> %s", _solidity(mt), chosen)
     if chosen in ("dark", "bright"):
-        w["texture_along_frame"] = _along_frame(mt)      # see wing_mask's details
+        w["texture_along_frame"] = _along_frame(mt)  # see wing_mask's details
     return m, chosen, None
 
 
-def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: float = 4.0,
-              closing: int = 6, opening: int | None = None, min_fraction: float = 0.01,
-              scale: float | None = None, details: bool = False):
+def wing_mask(
+    image,
+    *,
+    method: str = "auto",
+    highpass: float = 1.5,
+    energy: float = 4.0,
+    closing: int = 6,
+    opening: int | None = None,
+    min_fraction: float = 0.01,
+    scale: float | None = None,
+    details: bool = False,
+):
     """Segment the wing in a grey image.
 
     Parameters
@@ -546,29 +584,43 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
     if not np.all(np.isfinite(g)):
         raise ValueError("image contains NaN or inf")
     if method not in MASK_METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, MASK_METHODS))}, "
-                         f"got {method!r}")
+        raise ValueError(
+            f"method must be one of {', '.join(map(repr, MASK_METHODS))}, got {method!r}"
+        )
     if scale is not None and not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be a positive number or None, got {scale!r}")
     lo, span = float(g.min()), float(np.ptp(g))
     if span < 1e-6:
         raise NoWingFound("image: no wing-like object found (the image is uniform)")
     g = (g.astype(np.float32 if g.size > 4e6 else np.float64) - lo) / span
-    k = int(np.ceil(np.sqrt(g.size / 4e6)))          # large images: every k-th pixel tells
+    k = int(np.ceil(np.sqrt(g.size / 4e6)))  # large images: every k-th pixel tells
     levels = binary_levels(g[::k, ::k]) if method in ("auto", "mask", "binary") else None
     if method == "binary" and levels is None:
-        raise ValueError("image is not a binary mask (fewer than 98 % of its pixels sit at "
-                         "two grey levels); use method='auto', 'mask', 'texture' or 'dark'")
-    info = {"scale": 1.0, "factor": 1, "widths": None, "frame": None, "frame_tolerance": None,
-            "texture_along_frame": (0.0, None)}
+        raise ValueError(
+            "image is not a binary mask (fewer than 98 % of its pixels sit at "
+            "two grey levels); use method='auto', 'mask', 'texture' or 'dark'"
+        )
+    info = {
+        "scale": 1.0,
+        "factor": 1,
+        "widths": None,
+        "frame": None,
+        "frame_tolerance": None,
+        "texture_along_frame": (0.0, None),
+    }
     if levels is not None:
         m, chosen = _binary_mask(g, levels), "binary"
     else:
+
         def widths(r):
-            return {"highpass": highpass * r, "energy": energy * r, "smooth": r,
-                    "closing": max(1, int(round(closing * r))),
-                    "opening": max(1, int(round((8 if opening is None else opening) * r))),
-                    "plain_opening": max(1, int(round((1 if opening is None else opening) * r)))}
+            return {
+                "highpass": highpass * r,
+                "energy": energy * r,
+                "smooth": r,
+                "closing": max(1, int(round(closing * r))),
+                "opening": max(1, int(round((8 if opening is None else opening) * r))),
+                "plain_opening": max(1, int(round((1 if opening is None else opening) * r))),
+            }
 
         def run(f, r):
             small = block_mean(g, f)
@@ -592,26 +644,39 @@ def wing_mask(image, *, method: str = "auto", highpass: float = 1.5, energy: flo
                     (f, r), size = plan, size2
                     out = run(f, r)
             m, chosen, frame = out
-            log.info("wing_mask: wing %.0f px (sqrt of area) -> block factor %d, widths x %.3g",
-                     size, f, r)
+            log.info(
+                "wing_mask: wing %.0f px (sqrt of area) -> block factor %d, widths x %.3g",
+                size,
+                f,
+                r,
+            )
         else:
             f, r = _scale_plan(None, scale)
             m, chosen, frame = run(f, r)
-        info = {**info, "scale": f * r, "factor": f, "widths": widths(r), "working_mask": m,
-                "frame": None if frame is None else (frame + 0.5) * f - 0.5,
-                "frame_tolerance": None if frame is None else (CANVAS_EDGE + 4.0) * f}
+        info = {
+            **info,
+            "scale": f * r,
+            "factor": f,
+            "widths": widths(r),
+            "working_mask": m,
+            "frame": None if frame is None else (frame + 0.5) * f - 0.5,
+            "frame_tolerance": None if frame is None else (CANVAS_EDGE + 4.0) * f,
+        }
         m = upsample_mask(m, f, g.shape)
     frac = float(m.mean())
     if frac < min_fraction or frac > 0.98:
-        raise NoWingFound(f"image: no wing-like object found (largest component covers "
-                          f"{100 * frac:.2f}% of the image with method {chosen!r})")
+        raise NoWingFound(
+            f"image: no wing-like object found (largest component covers "
+            f"{100 * frac:.2f}% of the image with method {chosen!r})"
+        )
     if chosen != "binary":
         c = _contrast(g, m)
         if c < MIN_CONTRAST:
             raise NoWingFound(
                 f"image: no wing-like object found (the segmented region, {100 * frac:.0f}% of the "
                 f"image with method {chosen!r}, differs from its surroundings neither in grey level "
-                f"nor in texture: contrast {c:.2f}, a wing has >= {MIN_CONTRAST})")
+                f"nor in texture: contrast {c:.2f}, a wing has >= {MIN_CONTRAST})"
+            )
     if not details:
         return m, chosen
     info["outline"] = _outline_at(info.pop("working_mask", m), info["factor"], g.shape)
@@ -641,8 +706,8 @@ def outline_from_mask(mask) -> np.ndarray:
     rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
     if rows.size == 0:
         raise ValueError("mask: no outline found (empty mask)")
-    r0, c0 = int(rows[0]), int(cols[0])                  # trace the bounding box only
-    m = np.pad(mask[r0:rows[-1] + 1, c0:cols[-1] + 1].astype(np.float32), 1)
+    r0, c0 = int(rows[0]), int(cols[0])  # trace the bounding box only
+    m = np.pad(mask[r0 : rows[-1] + 1, c0 : cols[-1] + 1].astype(np.float32), 1)
     cs = measure.find_contours(m, 0.5)
     if not cs:
         raise ValueError("mask: no outline found (empty mask)")

@@ -14,6 +14,7 @@ at ``y > 0``.  In these coordinates a margin that turns towards the chord has
 ``phi' y <= 0``, and the pinned-pinned first integral reads
 ``kappa phi' = -y + (p/2)(|r - c|^2 - |c|^2)``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -24,8 +25,15 @@ from scipy import ndimage as ndi
 
 from .image import _cross
 
-__all__ = ["IMAGE_MIN_WIDTH", "CurvatureContent", "NormalisedMargin", "SmoothMargin",
-           "curvature_content", "normalise_margin", "smooth_margin"]
+__all__ = [
+    "IMAGE_MIN_WIDTH",
+    "CurvatureContent",
+    "NormalisedMargin",
+    "SmoothMargin",
+    "curvature_content",
+    "normalise_margin",
+    "smooth_margin",
+]
 
 log = logging.getLogger(__name__)
 
@@ -193,11 +201,11 @@ def normalise_margin(points) -> NormalisedMargin:
     if dlen <= 0:
         raise ValueError("points: the hinge points coincide (zero chord)")
     e1 = chord / dlen
-    R = np.array([e1, [-e1[1], e1[0]]])        # rows: new x and y axes
+    R = np.array([e1, [-e1[1], e1[0]]])  # rows: new x and y axes
     q = (pts - origin) @ R.T
     x, y = q[:, 0], q[:, 1]
     area = 0.5 * np.sum(x[:-1] * y[1:] - x[1:] * y[:-1])  # closed by the chord (y = 0)
-    if area > 0:      # counter-clockwise above -> the margin is below the chord: reflect
+    if area > 0:  # counter-clockwise above -> the margin is below the chord: reflect
         R = np.array([R[0], -R[1]])
     q = (pts - origin) @ R.T
     L = np.hypot(*np.diff(q, axis=0).T).sum()
@@ -288,7 +296,7 @@ def _savgol_coeffs(window, derivs=range(4)):
     :func:`scipy.signal.savgol_coeffs` ``(window, 5, deriv=d)``.
     """
     half = window // 2
-    x = np.arange(half, -half - 1, -1, dtype=float) / max(half, 1)      # reversed: convolution
+    x = np.arange(half, -half - 1, -1, dtype=float) / max(half, 1)  # reversed: convolution
     V = x[:, None] ** np.arange(POLYORDER + 1)[None, :]
     Q, R = np.linalg.qr(V)
     out = []
@@ -313,8 +321,9 @@ class _Extended:
     def __init__(self, X, Y, pad):
         self.m = X.size
         self.pad = int(pad)
-        ext = np.pad(np.vstack([X, Y]), ((0, 0), (self.pad, self.pad)), mode="reflect",
-                     reflect_type="odd")
+        ext = np.pad(
+            np.vstack([X, Y]), ((0, 0), (self.pad, self.pad)), mode="reflect", reflect_type="odd"
+        )
         self.n = _fft_len(ext.shape[1] + self.pad)
         self.spec = np.fft.rfft(ext, self.n, axis=1)
 
@@ -325,7 +334,7 @@ class _Extended:
         K = np.fft.rfft(_savgol_coeffs(window, derivs), self.n, axis=1)
         full = np.fft.irfft(self.spec[None, :, :] * K[:, None, :], self.n, axis=2)
         a = self.pad + window // 2
-        return full[:, :, a:a + self.m]
+        return full[:, :, a : a + self.m]
 
 
 def _smooth_xy(X, Y, window):
@@ -344,8 +353,15 @@ def _noise_estimate(X, Y):
     return 1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(20.0)
 
 
-def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int | None = None,
-                  widths=None, min_width: float = 0.0) -> SmoothMargin:
+def smooth_margin(
+    points,
+    *,
+    smoothing="gcv",
+    samples: int = 401,
+    density: int | None = None,
+    widths=None,
+    min_width: float = 0.0,
+) -> SmoothMargin:
     """Smooth an ordered open margin and compute phi, phi', phi''.
 
     The points are normalised (:func:`normalise_margin`) and parametrised by the
@@ -406,7 +422,7 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     t, X, Y, t_raw = _resample(q, density)
     h = t[1] - t[0]
     x0, x1 = X[0], X[-1]
-    Xd = X - (x0 + (x1 - x0) * t)              # the chord line is the trend
+    Xd = X - (x0 + (x1 - x0) * t)  # the chord line is the trend
     noise = _noise_estimate(q[:, 0] - (x0 + (x1 - x0) * t_raw), q[:, 1])
     window, rule, wins, scores = _choose_window(Xd, Y, h, noise, smoothing, widths, min_width)
     width = window * h
@@ -416,20 +432,37 @@ def smooth_margin(points, *, smoothing="gcv", samples: int = 401, density: int |
     derivs = (x1d, x2d / h**2, x3d / h**3, y1d / h, y2d / h**2, y3d / h**3)
     sg, xg, yg, phig, d1, d2, Ls = _on_arc_length(xs, ys, derivs, h, int(samples))
     norm2 = norm.rescaled(Ls)
-    log.debug("smooth_margin: window %.3g (%s), noise %.3g, length factor %.5f",
-              width, rule, noise, Ls)
-    return SmoothMargin(sg, xg, yg, phig, d1, d2, float(width / Ls), float(noise / Ls), rule,
-                        norm2, norm2.points, {"widths": wins * h, "scores": np.asarray(scores),
-                                              "window": float(width)})
+    log.debug(
+        "smooth_margin: window %.3g (%s), noise %.3g, length factor %.5f", width, rule, noise, Ls
+    )
+    return SmoothMargin(
+        sg,
+        xg,
+        yg,
+        phig,
+        d1,
+        d2,
+        float(width / Ls),
+        float(noise / Ls),
+        rule,
+        norm2,
+        norm2.points,
+        {"widths": wins * h, "scores": np.asarray(scores), "window": float(width)},
+    )
 
 
 def _resample(q, density):
     """Uniform resampling in the arc length of a lightly pre-smoothed copy:
     (t (m,), X (m,), Y (m,), t_raw (M,) the raw points' parameters)."""
     k = 5 if q.shape[0] > 30 else 1
-    qs = np.column_stack([ndi.uniform_filter1d(np.pad(q[:, i], 2 * k, mode="reflect",
-                                                      reflect_type="odd"), 2 * k + 1)[2 * k:-2 * k]
-                          for i in (0, 1)])
+    qs = np.column_stack(
+        [
+            ndi.uniform_filter1d(
+                np.pad(q[:, i], 2 * k, mode="reflect", reflect_type="odd"), 2 * k + 1
+            )[2 * k : -2 * k]
+            for i in (0, 1)
+        ]
+    )
     t_raw = np.r_[0.0, np.cumsum(np.hypot(*np.diff(qs, axis=0).T))]
     t_raw /= t_raw[-1]
     m = int(np.clip(q.shape[0] if density is None else density, 400, 4000))
@@ -450,15 +483,16 @@ def _choose_window(Xd, Y, h, noise, smoothing, widths, min_width):
         try:
             width = float(smoothing)
         except (TypeError, ValueError):
-            raise TypeError(f"smoothing must be 'gcv', 'noise' or a float, "
-                            f"got {type(smoothing).__name__}") from None
+            raise TypeError(
+                f"smoothing must be 'gcv', 'noise' or a float, got {type(smoothing).__name__}"
+            ) from None
         if not np.isfinite(width) or width <= 0:
             raise ValueError(f"smoothing width must be > 0, got {width!r}")
         return _window_samples(width, h, m), "user", wins, []
     if smoothing not in ("gcv", "noise"):
         raise ValueError(f"smoothing must be 'gcv', 'noise' or a width > 0, got {smoothing!r}")
     scores, rss_list = [], []
-    ext = _Extended(Xd, Y, int(np.max(wins)))      # one extension and FFT for all windows
+    ext = _Extended(Xd, Y, int(np.max(wins)))  # one extension and FFT for all windows
     for W in wins:
         xs, ys = ext.filter(int(W), (0,))[0]
         rss = float(np.sum((xs - Xd) ** 2 + (ys - Y) ** 2))
@@ -488,7 +522,7 @@ def _on_arc_length(xs, ys, derivs, h, samples):
     qc = x1d * y2d - y1d * x2d
     dq = x1d * y3d - y1d * x3d
     dv2 = 2 * (x1d * x2d + y1d * y2d)
-    k1 = qc / v**3                                  # phi' per unit length
+    k1 = qc / v**3  # phi' per unit length
     dk1_dt = dq / v**3 - 1.5 * qc * dv2 / v**5
     k2 = dk1_dt / v
     phi = np.unwrap(np.arctan2(y1d, x1d))

@@ -5,6 +5,7 @@
   (:func:`wingopt.inverse.alignment.random_stiffness`) with a stable wing, and its margin;
 - :func:`observed`: a margin as a measurement sees it (noise, rotation, scale, traversal direction).
 """
+
 from __future__ import annotations
 
 import logging
@@ -23,8 +24,9 @@ __all__ = ["synthetic_margin", "random_wing_margin", "observed", "Observation"]
 log = logging.getLogger(__name__)
 
 
-def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_guess=None,
-                     rtol: float = 1e-10):
+def synthetic_margin(
+    kappa, *, pressure: float = 0.0, points: int = 1000, phi0_guess=None, rtol: float = 1e-10
+):
     """A margin shape from the independent shooting reference (F = 1, pinned-pinned).
 
     Uses :func:`wingopt.references.shoot` (solve_ivp on the first-integral form,
@@ -63,13 +65,23 @@ def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_g
     0.262086 0.262086
     """
     if phi0_guess is None:
-        wings = [r for r in shoot_all_pinned(kappa, 1.0, rtol=rtol, atol=rtol * 1e-2)
-                 if r.success and 0 < r.phi0 < np.pi and r.is_wing]
+        wings = [
+            r
+            for r in shoot_all_pinned(kappa, 1.0, rtol=rtol, atol=rtol * 1e-2)
+            if r.success and 0 < r.phi0 < np.pi and r.is_wing
+        ]
         if not wings:
             raise ValueError("kappa: no wing-shaped equilibrium found by the phi(0) scan")
         phi0_guess = min(r.phi0 for r in wings)
-    ref = shoot(kappa, force=1.0, pressure=pressure, guess={"phi0": phi0_guess}, rtol=rtol,
-                atol=rtol * 1e-2, phi0_hint=phi0_guess)
+    ref = shoot(
+        kappa,
+        force=1.0,
+        pressure=pressure,
+        guess={"phi0": phi0_guess},
+        rtol=rtol,
+        atol=rtol * 1e-2,
+        phi0_hint=phi0_guess,
+    )
     if not ref.success:
         raise ValueError(f"pressure: shooting with p = {pressure} did not converge ({ref.message})")
     ss = np.linspace(0, 1, int(points))
@@ -79,8 +91,15 @@ def synthetic_margin(kappa, *, pressure: float = 0.0, points: int = 1000, phi0_g
     return xy, float(ref.phi0)
 
 
-def random_wing_margin(rng, *, points: int = 1000, tries: int = 50, base: float = 0.05,
-                       amplitude: float = 0.5, modes: int = 6):
+def random_wing_margin(
+    rng,
+    *,
+    points: int = 1000,
+    tries: int = 50,
+    base: float = 0.05,
+    amplitude: float = 0.5,
+    modes: int = 6,
+):
     """A random smooth wing-like kappa and its margin from the shooting reference.
 
     kappa is :func:`~wingopt.inverse.alignment.random_stiffness` (``base``, ``amplitude``,
@@ -111,8 +130,10 @@ def random_wing_margin(rng, *, points: int = 1000, tries: int = 50, base: float 
             log.debug("random_wing_margin: draw %d: %s", k, exc)
             continue
         return kf, xy
-    raise ValueError(f"tries: no stable, non-crossing wing in {tries} draws of random_stiffness"
-                     f" (base={base}, amplitude={amplitude}, modes={modes})")
+    raise ValueError(
+        f"tries: no stable, non-crossing wing in {tries} draws of random_stiffness"
+        f" (base={base}, amplitude={amplitude}, modes={modes})"
+    )
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ and without veins, by one rule: P is admitted when the least violation of sgn(ph
 the window (minimised over 0 <= t_i <= ``tension_cap`` by a linear programme) does not exceed
 the tolerance.
 """
+
 from __future__ import annotations
 
 import functools
@@ -63,8 +64,17 @@ from wingopt.model import Scene, Stiffness, Vein
 from wingopt.results import Status, hausdorff
 from wingopt.solvers.options import SolverOptions
 
-__all__ = ["VeinEstimate", "infer_with_veins", "fitted_geometry", "ShapeVeinFit", "fit_shape_with_veins", "vein_moments", "anchors_from_landmarks",
-           "vein_pressure_interval", "roughness"]
+__all__ = [
+    "VeinEstimate",
+    "infer_with_veins",
+    "fitted_geometry",
+    "ShapeVeinFit",
+    "fit_shape_with_veins",
+    "vein_moments",
+    "anchors_from_landmarks",
+    "vein_pressure_interval",
+    "roughness",
+]
 
 log = logging.getLogger(__name__)
 
@@ -143,7 +153,7 @@ def anchors_from_landmarks(geom, landmarks_input, number: int = 12, count: int =
     lm = np.asarray(landmarks_input, float).reshape(-1, 2)
     if not 1 <= number <= lm.shape[0]:
         raise ValueError(f"number: landmark {number} out of range 1..{lm.shape[0]}")
-    b = geom.normalised.from_input(lm[number - 1:number])[0]
+    b = geom.normalised.from_input(lm[number - 1 : number])[0]
     return np.tile(b, (int(count), 1))
 
 
@@ -193,9 +203,20 @@ def fitted_geometry(estimate):
     g = estimate.geometry
     dist = project_onto_polyline(xy, g.data)[1]
     noise = max(float(g.noise), float(np.sqrt(np.mean(dist**2))))
-    return SimpleNamespace(s=s, x=xy[:, 0], y=xy[:, 1], phi=phi, dphi=dphi, ddphi=np.gradient(dphi, s),
-                           chord=float(xy[-1, 0]), noise=noise, data=g.data, normalised=g.normalised,
-                           width=g.width, rule="fitted curve")
+    return SimpleNamespace(
+        s=s,
+        x=xy[:, 0],
+        y=xy[:, 1],
+        phi=phi,
+        dphi=dphi,
+        ddphi=np.gradient(dphi, s),
+        chord=float(xy[-1, 0]),
+        noise=noise,
+        data=g.data,
+        normalised=g.normalised,
+        width=g.width,
+        rule="fitted curve",
+    )
 
 
 def roughness(s, kappa, window=(0.1, 0.9)) -> float:
@@ -300,8 +321,10 @@ class VeinEstimate:
 
     def veins(self):
         """The fitted veins as :class:`wingopt.Vein` objects (scene units: L = 1, F = 1)."""
-        return tuple(Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
-                     for p, a, t in zip(self.positions, self.anchors, self.tensions))
+        return tuple(
+            Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
+            for p, a, t in zip(self.positions, self.anchors, self.tensions)
+        )
 
 
 def _system(geom, positions, anchors, nodes):
@@ -319,7 +342,7 @@ def _fit(A, b, D, G, lam, rows=None):
     Aa = np.vstack([M, np.sqrt(lam) * Dz])
     ba = np.r_[b, np.zeros(D.shape[0])]
     x = nnls(Aa, ba, maxiter=50 * Aa.shape[1])[0]
-    return x[:A.shape[1]], x[A.shape[1]:]
+    return x[: A.shape[1]], x[A.shape[1] :]
 
 
 def _discrepancy_lambda(A, b, D, G, geom, lams):
@@ -347,7 +370,7 @@ def _cv(A, b, D, G, lam, folds):
     err = 0.0
     for f in range(int(folds)):
         held = np.zeros(n, bool)
-        held[edges[f]:edges[f + 1]] = True
+        held[edges[f] : edges[f + 1]] = True
         k, t = _fit(A, b, D, G, lam, rows=~held)
         r = A[held] @ k - G[held] @ t - b[held]
         err += float(r @ r)
@@ -368,9 +391,20 @@ def _rebuild(geom, tn, kn, veins):
     return xy, float(hausdorff(xy, geom.data)), shape
 
 
-def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="gcv",
-                     min_width: float = 0.0, nodes: int = 101, lam=None, folds: int = 5,
-                     max_rebuild_error: float = 0.02, rebuild: bool = True) -> VeinEstimate:
+def infer_with_veins(
+    points,
+    positions,
+    anchors,
+    *,
+    landmarks=None,
+    smoothing="gcv",
+    min_width: float = 0.0,
+    nodes: int = 101,
+    lam=None,
+    folds: int = 5,
+    max_rebuild_error: float = 0.02,
+    rebuild: bool = True,
+) -> VeinEstimate:
     """Fit kappa(s) and tensions t_i >= 0 together (see the module docstring).
 
     Parameters
@@ -430,7 +464,9 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
         geom = smooth_margin(np.asarray(points, float), smoothing=smoothing, min_width=min_width)
     pos = np.asarray(positions, float).reshape(-1)
     anc = np.asarray(anchors, float).reshape(-1, 2)
-    labels = tuple(range(1, pos.size + 1)) if landmarks is None else tuple(int(v) for v in landmarks)
+    labels = (
+        tuple(range(1, pos.size + 1)) if landmarks is None else tuple(int(v) for v in landmarks)
+    )
     if len(labels) != pos.size:
         raise ValueError(f"landmarks ({len(labels)}) and positions ({pos.size}) differ in length")
     A, b, D, tn, P, G = _system(geom, pos, anc, nodes)
@@ -443,8 +479,11 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
     cv = _cv(A, b, D, G, lam, folds)
     cv0 = _cv(A, b, D, G[:, :0], lam, folds)
     preferred = "veins" if cv < cv0 else "kappa alone"
-    veins = [Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
-             for p, a, t in zip(pos, anc, tv) if t > 0]
+    veins = [
+        Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
+        for p, a, t in zip(pos, anc, tv)
+        if t > 0
+    ]
     rb = rb0 = None
     err = err0 = float("nan")
     if rebuild:
@@ -455,17 +494,41 @@ def infer_with_veins(points, positions, anchors, *, landmarks=None, smoothing="g
             msg = f"the forward solve of kappa with its veins failed ({shape.message})"
         elif err <= max_rebuild_error:
             status, ok = Status.SUCCESS, True
-            msg = (f"rebuild with {len(veins)} pulling vein(s) {err:.2%} of L from the data "
-                   f"(allowed {max_rebuild_error:.2%}); kappa alone {err0:.2%}")
+            msg = (
+                f"rebuild with {len(veins)} pulling vein(s) {err:.2%} of L from the data "
+                f"(allowed {max_rebuild_error:.2%}); kappa alone {err0:.2%}"
+            )
         else:
             status, ok = Status.REBUILD_MISS, False
-            msg = (f"rebuild with {len(veins)} pulling vein(s) {err:.2%} of L from the data: a miss "
-                   f"(allowed {max_rebuild_error:.2%}); kappa alone {err0:.2%}")
+            msg = (
+                f"rebuild with {len(veins)} pulling vein(s) {err:.2%} of L from the data: a miss "
+                f"(allowed {max_rebuild_error:.2%}); kappa alone {err0:.2%}"
+            )
     else:
         status, ok, msg = Status.FIT_NOT_CONVERGED, False, "not rebuilt (rebuild=False): unchecked"
-    return VeinEstimate(geom.s, P @ kv, tv, pos, anc, labels, P @ k0, lam, cv, cv0, preferred,
-                        err, err0, rb, rb0, ok, status, msg, float(max_rebuild_error), geom,
-                        time.perf_counter() - t0)
+    return VeinEstimate(
+        geom.s,
+        P @ kv,
+        tv,
+        pos,
+        anc,
+        labels,
+        P @ k0,
+        lam,
+        cv,
+        cv0,
+        preferred,
+        err,
+        err0,
+        rb,
+        rb0,
+        ok,
+        status,
+        msg,
+        float(max_rebuild_error),
+        geom,
+        time.perf_counter() - t0,
+    )
 
 
 def _least_violation(sg, N0, Q, d, G, P, cap):
@@ -476,13 +539,26 @@ def _least_violation(sg, N0, Q, d, G, P, cap):
         return float(max(0.0, np.max(-base)))
     # variables (t_1..t_k, v): minimise v s.t. -(base + sg G t) <= v, 0 <= t <= cap, v >= 0
     A_ub = np.hstack([-(sg[:, None] * G), -np.ones((sg.size, 1))])
-    res = linprog(np.r_[np.zeros(k), 1.0], A_ub=A_ub, b_ub=base,
-                  bounds=[(0.0, cap)] * k + [(0.0, None)], method="highs")
+    res = linprog(
+        np.r_[np.zeros(k), 1.0],
+        A_ub=A_ub,
+        b_ub=base,
+        bounds=[(0.0, cap)] * k + [(0.0, None)],
+        method="highs",
+    )
     return float(res.x[-1]) if res.status == 0 else float(max(0.0, np.max(-base)))
 
 
-def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), tension_cap: float = 1.0,
-                           totals=None, tolerance=None):
+def vein_pressure_interval(
+    geom,
+    positions,
+    anchors,
+    *,
+    window=(0.05, 0.95),
+    tension_cap: float = 1.0,
+    totals=None,
+    tolerance=None,
+):
     """Total pressures P admitting kappa >= 0, without and with veins, by one rule.
 
     P is admitted when the least violation ``max_j (-sgn(phi'_j) N_j)_+`` over the window (with
@@ -524,11 +600,18 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
     Q = pressure_moment(geom)
     d = geom.chord
     G = vein_moments(geom, positions, anchors)[sel]
-    P = np.round(np.arange(-2.0, 2.0 + 1e-9, 0.02), 10) if totals is None else np.asarray(totals, float)
+    P = (
+        np.round(np.arange(-2.0, 2.0 + 1e-9, 0.02), 10)
+        if totals is None
+        else np.asarray(totals, float)
+    )
     v0 = np.array([_least_violation(sg, N0[sel], Q[sel], d, G[:, :0], p, tension_cap) for p in P])
     v1 = np.array([_least_violation(sg, N0[sel], Q[sel], d, G, p, tension_cap) for p in P])
-    tol = (_least_violation(sg, N0[sel], Q[sel], d, G[:, :0], 0.0, tension_cap) + 3 * geom.noise
-           if tolerance is None else float(tolerance))
+    tol = (
+        _least_violation(sg, N0[sel], Q[sel], d, G[:, :0], 0.0, tension_cap) + 3 * geom.noise
+        if tolerance is None
+        else float(tolerance)
+    )
 
     def interval(v):
         ok = v <= tol + 1e-12
@@ -543,8 +626,15 @@ def vein_pressure_interval(geom, positions, anchors, *, window=(0.05, 0.95), ten
             hi += 1
         return (-np.inf if lo == 0 else float(P[lo]), np.inf if hi == P.size - 1 else float(P[hi]))
 
-    return {"alone": interval(v0), "veins": interval(v1), "tolerance": tol, "totals": P,
-            "violation_alone": v0, "violation_veins": v1, "tension_cap": float(tension_cap)}
+    return {
+        "alone": interval(v0),
+        "veins": interval(v1),
+        "tolerance": tol,
+        "totals": P,
+        "violation_alone": v0,
+        "violation_veins": v1,
+        "tension_cap": float(tension_cap),
+    }
 
 
 # ----------------------------------------------------------------------------- shape space with veins
@@ -566,8 +656,10 @@ def _vein_nlp(N: int, junction_segments: tuple):
     t = ca.MX.sym("t", k)
     w = ca.vertcat(th, x, y, u, t)
     inv2s2, alpha_u, alpha_t = (ca.MX.sym(n) for n in ("inv2s2", "alpha_u", "alpha_t"))
-    vp = ca.MX.sym("vp", 3 * k)                   # per vein: weight on its segment, anchor x, y
-    P = ca.vertcat(v["data"], v["c0"], inv2s2, alpha_u, alpha_t, v["p"], vp)   # the fit's, then the veins'
+    vp = ca.MX.sym("vp", 3 * k)  # per vein: weight on its segment, anchor x, y
+    P = ca.vertcat(
+        v["data"], v["c0"], inv2s2, alpha_u, alpha_t, v["p"], vp
+    )  # the fit's, then the veins'
     mis = v["misfit"]
     f = mis * inv2s2 + alpha_u * v["roughness"] + alpha_t * v["bending"]
     h = 1.0 / N
@@ -581,12 +673,13 @@ def _vein_nlp(N: int, junction_segments: tuple):
         nrm = ca.sqrt((ax - xi) ** 2 + (ay - yi) ** 2)
         ux, uy = (ax - xi) / nrm, (ay - yi) / nrm
         lam = -(xi * uy - yi * ux) / x[N]
-        before = ca.DM((sj < (seg + 0.5) / N).astype(float))   # joints proximal of the junction
+        before = ca.DM((sj < (seg + 0.5) / N).astype(float))  # joints proximal of the junction
         G = lam * (x[N] - xj) + before * ((xi - xj) * uy - (yi - yj) * ux)
         M = M + t[i] * G
     g = ca.vertcat(v["kinematics"], ca.exp(u) * (th[1:] - th[:-1]) / h - M)
     opts = SolverOptions(optimality_tolerance=1e-9, max_iterations=1000).ipopt(
-        acceptable_tol=1e-6, constr_viol_tol=1e-8, mu_strategy="adaptive", bound_relax_factor=0.0)
+        acceptable_tol=1e-6, constr_viol_tol=1e-8, mu_strategy="adaptive", bound_relax_factor=0.0
+    )
     solver = ca.nlpsol("shapefit_veins", "ipopt", {"x": w, "p": P, "f": f, "g": g}, opts)
     aux = ca.Function("aux_veins", [w, P], [mis, M])
     return solver, aux
@@ -658,8 +751,15 @@ class ShapeVeinFit:
     wall_time: float = float("nan")
 
 
-def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tension_cap: float = 1.0,
-                         max_rebuild_error: float = 0.02) -> ShapeVeinFit:
+def fit_shape_with_veins(
+    estimate,
+    positions,
+    anchors,
+    *,
+    landmarks=None,
+    tension_cap: float = 1.0,
+    max_rebuild_error: float = 0.02,
+) -> ShapeVeinFit:
     """Refit the default estimate's shape with vein tensions 0 <= t_i <= ``tension_cap`` (F).
 
     The shape-space fit of :mod:`wingopt.inverse.fit` posed on the equilibrium with veins
@@ -727,35 +827,38 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
     contrast = 100.0
     kmax = float(info["kappa_max"])
     solver, aux = _vein_nlp(N, segs)
-    par = np.r_[ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma ** 2), float(info["alpha"]), 0.0, 0.0, vp]
+    par = np.r_[
+        ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma**2), float(info["alpha"]), 0.0, 0.0, vp
+    ]
     inf = np.inf
     nw = 3 * N + 2 + (N - 1)
     lbx, ubx = -inf * np.ones(nw), inf * np.ones(nw)
     lbx[:N], ubx[:N] = -np.pi, np.pi
-    lbx[N] = ubx[N] = 0.0                                  # x_0
-    lbx[2 * N + 1] = ubx[2 * N + 1] = 0.0                  # y_0
-    lbx[3 * N + 1] = ubx[3 * N + 1] = 0.0                  # y_N
-    lbx[3 * N + 2:], ubx[3 * N + 2:] = np.log(kmax / contrast ** 2), np.log(kmax)
+    lbx[N] = ubx[N] = 0.0  # x_0
+    lbx[2 * N + 1] = ubx[2 * N + 1] = 0.0  # y_0
+    lbx[3 * N + 1] = ubx[3 * N + 1] = 0.0  # y_N
+    lbx[3 * N + 2 :], ubx[3 * N + 2 :] = np.log(kmax / contrast**2), np.log(kmax)
     lbg = ubg = np.zeros(2 * N + (N - 1))
     xy0 = np.asarray(info["fitted"], float)
     with np.errstate(divide="ignore", invalid="ignore"):
         k0 = -xy0[1:N, 1] / (np.diff(theta0) * N)
-    k0 = np.clip(np.where(np.isfinite(k0) & (k0 > 0), k0, kmax), kmax / contrast ** 2, kmax)
+    k0 = np.clip(np.where(np.isfinite(k0) & (k0 > 0), k0, kmax), kmax / contrast**2, kmax)
     w0 = np.r_[theta0, xy0[:, 0], xy0[:, 1], np.log(k0), np.zeros(k)]
+
     def run(cap):
         lo, hi = np.r_[lbx, np.zeros(k)], np.r_[ubx, np.full(k, cap)]
         sol = solver(x0=np.clip(w0, lo, hi), p=par, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
         st = solver.stats()
         wv = np.asarray(sol["x"]).ravel()
         mis, M = (np.asarray(v).ravel() for v in aux(wv, par))
-        kap = np.exp(wv[3 * N + 2:3 * N + 2 + N - 1])
-        ok = (bool(st.get("success")) or st.get("return_status") == "Solved_To_Acceptable_Level")
+        kap = np.exp(wv[3 * N + 2 : 3 * N + 2 + N - 1])
+        ok = bool(st.get("success")) or st.get("return_status") == "Solved_To_Acceptable_Level"
         return wv, float(np.sqrt(max(mis.item(), 0.0))), kap, ok, st.get("return_status")
 
     wv, mis_v, kap_v, ok_v, why_v = run(float(tension_cap))
     _, mis_0, kap_0, ok_0, _ = run(0.0)
     tens = np.clip(wv[-k:], 0.0, None)
-    tens[tens < 1e-6 * max(float(tension_cap), 1e-12)] = 0.0       # interior-point residue of t = 0
+    tens[tens < 1e-6 * max(float(tension_cap), 1e-12)] = 0.0  # interior-point residue of t = 0
     dAIC = float(N * np.log(max(mis_v, 1e-300) ** 2 / max(mis_0, 1e-300) ** 2) + 2 * k)
     preferred = "veins" if dAIC < 0 else "kappa alone"
     sj = np.arange(1, N) / N
@@ -763,10 +866,15 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
     err, rb = float("nan"), None
     if good:
         s_f, k_f = full_profile(sj, kap_v)
-        veins = tuple(Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
-                      for p, a, t in zip(pos, anc, tens) if t > 0)
-        scene = Scene(stiffness=Stiffness.from_samples(s_f, k_f, kind="pchip", name="shape fit with veins"),
-                      veins=veins)
+        veins = tuple(
+            Vein(s=float(p), anchor=(float(a[0]), float(a[1])), tension=float(t))
+            for p, a, t in zip(pos, anc, tens)
+            if t > 0
+        )
+        scene = Scene(
+            stiffness=Stiffness.from_samples(s_f, k_f, kind="pchip", name="shape fit with veins"),
+            veins=veins,
+        )
         th = wv[:N]
         sm = (np.arange(N) + 0.5) / N
         shape = solve(scene, 2 * N, initial=lambda s: np.interp(s, sm, th))
@@ -781,12 +889,33 @@ def fit_shape_with_veins(estimate, positions, anchors, *, landmarks=None, tensio
         msg = "the forward solve of kappa with its veins failed"
     elif err <= max_rebuild_error:
         status, success = Status.SUCCESS, True
-        msg = (f"misfit {mis_v:.3g} L with veins, {mis_0:.3g} L without (delta AIC {dAIC:+.3g}); "
-               f"rebuild with the veins {err:.2%} of L (allowed {max_rebuild_error:.2%})")
+        msg = (
+            f"misfit {mis_v:.3g} L with veins, {mis_0:.3g} L without (delta AIC {dAIC:+.3g}); "
+            f"rebuild with the veins {err:.2%} of L (allowed {max_rebuild_error:.2%})"
+        )
     else:
         status, success = Status.REBUILD_MISS, False
-        msg = (f"rebuild with the veins {err:.2%} of L from the data: a miss (allowed "
-               f"{max_rebuild_error:.2%})")
-    return ShapeVeinFit(sj, kap_v, kap_0, tens, pos, anc, labels, mis_v, mis_0 if ok_0 else float("nan"),
-                        dAIC, preferred, err, rb, success, status, msg, float(max_rebuild_error),
-                        time.perf_counter() - t0)
+        msg = (
+            f"rebuild with the veins {err:.2%} of L from the data: a miss (allowed "
+            f"{max_rebuild_error:.2%})"
+        )
+    return ShapeVeinFit(
+        sj,
+        kap_v,
+        kap_0,
+        tens,
+        pos,
+        anc,
+        labels,
+        mis_v,
+        mis_0 if ok_0 else float("nan"),
+        dAIC,
+        preferred,
+        err,
+        rb,
+        success,
+        status,
+        msg,
+        float(max_rebuild_error),
+        time.perf_counter() - t0,
+    )

@@ -2,6 +2,7 @@
 
 :func:`load_scene` reads a scene file and says which file and key is wrong.
 """
+
 from .scenes import load_scene, parse_scene
 
 __all__ = ["load_scene", "parse_scene"]

@@ -22,14 +22,21 @@ Physical units: a TPS ``SCALE=`` (units per pixel) multiplies lengths by
 
 This module imports nothing from the rest of wingopt.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from .tps import TpsRecord
 
-__all__ = ["signed_area", "wing_side", "mirror_x", "resample_curve", "margin_record",
-           "MIRROR_MODES"]
+__all__ = [
+    "signed_area",
+    "wing_side",
+    "mirror_x",
+    "resample_curve",
+    "margin_record",
+    "MIRROR_MODES",
+]
 
 MIRROR_MODES = ("auto", "none", "x")
 
@@ -107,8 +114,9 @@ def resample_curve(points, n: int) -> np.ndarray:
     return np.column_stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])])
 
 
-def margin_record(index: int, curve, *, id=None, image=None, scale=None, points: int = 50,
-                  extra=None) -> TpsRecord:
+def margin_record(
+    index: int, curve, *, id=None, image=None, scale=None, points: int = 50, extra=None
+) -> TpsRecord:
     """A TPS record for geomorph / MorphoJ: the two hinges as landmarks and the curve.
 
     ``LM=2`` holds the anterior and posterior ends of ``curve``; ``CURVES=1`` the curve
@@ -126,5 +134,12 @@ def margin_record(index: int, curve, *, id=None, image=None, scale=None, points:
     ([[0.0, 0.0], [2.0, 0.0]], (5, 2), 'wing.png', 0.01)
     """
     c = resample_curve(curve, points)
-    return TpsRecord(index, None if id is None else str(id), image, c[[0, -1]].copy(), (c,),
-                     None if scale is None else float(scale), dict(extra or {}))
+    return TpsRecord(
+        index,
+        None if id is None else str(id),
+        image,
+        c[[0, -1]].copy(),
+        (c,),
+        None if scale is None else float(scale),
+        dict(extra or {}),
+    )

@@ -40,6 +40,7 @@ A scene file has these tables (see ``problems/scenes/*.toml`` for examples)::
 Errors are :class:`ValueError` (or :class:`TypeError` for a wrong type) naming
 the file and the key, e.g. ``scene.toml: [loads] force must be > 0``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -78,11 +79,27 @@ _STIFFNESS_OPTIONAL = {
     "profile": {},
 }
 SCHEMA = {
-    "": {"name": str, "description": str, "stiffness": dict, "loads": dict, "boundary": dict,
-         "model": dict, "solve": dict, "series": dict, "output": dict, "veins": list},
+    "": {
+        "name": str,
+        "description": str,
+        "stiffness": dict,
+        "loads": dict,
+        "boundary": dict,
+        "model": dict,
+        "solve": dict,
+        "series": dict,
+        "output": dict,
+        "veins": list,
+    },
     "loads": {"force": _NUM, "chord": _NUM, "pressure": _NUM},
-    "boundary": {"start": str, "end": str, "start_angle": _NUM, "end_angle": _NUM,
-                 "start_angle_deg": _NUM, "end_angle_deg": _NUM},
+    "boundary": {
+        "start": str,
+        "end": str,
+        "start_angle": _NUM,
+        "end_angle": _NUM,
+        "start_angle_deg": _NUM,
+        "end_angle_deg": _NUM,
+    },
     "model": {"terms": list},
     "veins": {"s": _NUM, "anchor": list, "tension": _NUM},
     "solve": {"segments": int},
@@ -111,8 +128,10 @@ def _check_table(where, table_name, table, allowed, required=()):
         expect = allowed[key]
         ok = isinstance(value, expect) and not (isinstance(value, bool) and expect in (_NUM, int))
         if not ok:
-            raise TypeError(f"{where}: {label} {key} must be {_type_name(expect)}, "
-                            f"got {type(value).__name__} {value!r}")
+            raise TypeError(
+                f"{where}: {label} {key} must be {_type_name(expect)}, "
+                f"got {type(value).__name__} {value!r}"
+            )
         if expect is _NUM and not math.isfinite(float(value)):
             raise _err(where, f"{label} {key} must be finite, got {value!r}")
     for key in required:
@@ -130,17 +149,29 @@ def _numbers(where, key, seq, *, positive=False):
     if not np.all(np.isfinite(arr)):
         raise _err(where, f"[stiffness] {key} must be finite")
     if positive and np.any(arr <= 0):
-        raise _err(where, f"[stiffness] {key} must be > 0 (a bending stiffness), got {arr.tolist()}")
+        raise _err(
+            where, f"[stiffness] {key} must be > 0 (a bending stiffness), got {arr.tolist()}"
+        )
     return arr
 
 
 def _stiffness(where, table) -> Stiffness:
     if "kind" not in table:
-        raise _err(where, f"missing key 'kind' in [stiffness] (one of {', '.join(_STIFFNESS_KEYS)})")
+        raise _err(
+            where, f"missing key 'kind' in [stiffness] (one of {', '.join(_STIFFNESS_KEYS)})"
+        )
     kind = table["kind"]
     if not isinstance(kind, str) or kind not in _STIFFNESS_KEYS:
-        raise _err(where, f"[stiffness] kind must be one of {', '.join(_STIFFNESS_KEYS)}, got {kind!r}")
-    allowed = {"kind": str, "scale": _NUM, "name": str, **_STIFFNESS_KEYS[kind], **_STIFFNESS_OPTIONAL[kind]}
+        raise _err(
+            where, f"[stiffness] kind must be one of {', '.join(_STIFFNESS_KEYS)}, got {kind!r}"
+        )
+    allowed = {
+        "kind": str,
+        "scale": _NUM,
+        "name": str,
+        **_STIFFNESS_KEYS[kind],
+        **_STIFFNESS_OPTIONAL[kind],
+    }
     _check_table(where, "stiffness", table, allowed, required=tuple(_STIFFNESS_KEYS[kind]))
     scale = float(table.get("scale", 1.0))
     if scale <= 0:
@@ -150,7 +181,9 @@ def _stiffness(where, table) -> Stiffness:
         if kind == "constant":
             value = float(table["value"])
             if value <= 0:
-                raise _err(where, f"[stiffness] value must be > 0 (a bending stiffness), got {value}")
+                raise _err(
+                    where, f"[stiffness] value must be > 0 (a bending stiffness), got {value}"
+                )
             k = Stiffness.constant(value * scale, name=name or "uniform")
             scale = 1.0
         elif kind == "gaussian_bumps":
@@ -160,25 +193,38 @@ def _stiffness(where, table) -> Stiffness:
             bumps = table["bumps"]
             for b in bumps:
                 if not isinstance(b, list) or len(b) != 3:
-                    raise _err(where, f"[stiffness] bumps must be [amplitude, centre, width] triples, got {b!r}")
+                    raise _err(
+                        where,
+                        f"[stiffness] bumps must be [amplitude, centre, width] triples, got {b!r}",
+                    )
             rows = [_numbers(where, "bumps", b) for b in bumps]
-            k = Stiffness.gaussian_bumps(base, [tuple(r) for r in rows], scale=scale, name=name or "bumps")
+            k = Stiffness.gaussian_bumps(
+                base, [tuple(r) for r in rows], scale=scale, name=name or "bumps"
+            )
             scale = 1.0
         elif kind == "domains":
             values = _numbers(where, "values", table["values"], positive=True)
             bounds = _numbers(where, "boundaries", table["boundaries"])
-            k = Stiffness.domains(values, bounds, smoothness=float(table.get("smoothness", 0.02)),
-                                  name=name or "domains")
+            k = Stiffness.domains(
+                values,
+                bounds,
+                smoothness=float(table.get("smoothness", 0.02)),
+                name=name or "domains",
+            )
         elif kind == "samples":
             s = _numbers(where, "s", table["s"])
             values = _numbers(where, "values", table["values"], positive=True)
-            k = Stiffness.from_samples(s, values, kind=table.get("interpolation", "linear"),
-                                       name=name or "samples")
+            k = Stiffness.from_samples(
+                s, values, kind=table.get("interpolation", "linear"), name=name or "samples"
+            )
         else:
             pname = table["name"]
             if pname not in profiles.NAMED:
-                raise _err(where, f"[stiffness] name {pname!r} is not a named profile "
-                                  f"(known: {', '.join(sorted(profiles.NAMED))})")
+                raise _err(
+                    where,
+                    f"[stiffness] name {pname!r} is not a named profile "
+                    f"(known: {', '.join(sorted(profiles.NAMED))})",
+                )
             k = profiles.named(pname)
     except (ValueError, TypeError) as exc:
         if str(exc).startswith(where):
@@ -196,13 +242,18 @@ def _stiffness(where, table) -> Stiffness:
 def _loads(where, loads, length):
     """(force, chord, pressure) from the [loads] table."""
     if "force" not in loads and "chord" not in loads:
-        raise _err(where, "missing load in [loads]: give force (load control) or chord (displacement control)")
+        raise _err(
+            where,
+            "missing load in [loads]: give force (load control) or chord (displacement control)",
+        )
     force = float(loads.get("force", 1.0))
     if force <= 0:
         raise _err(where, f"[loads] force must be > 0 (a pinching force), got {force}")
     chord = loads.get("chord")
     if chord is not None and not abs(float(chord)) < length:
-        raise _err(where, f"[loads] chord must satisfy |chord| < margin length {length}, got {chord}")
+        raise _err(
+            where, f"[loads] chord must satisfy |chord| < margin length {length}, got {chord}"
+        )
     return force, None if chord is None else float(chord), float(loads.get("pressure", 0.0))
 
 
@@ -233,7 +284,9 @@ def _boundary(where, bc):
             raise _err(where, f"[boundary] give {end}_angle or {end}_angle_deg, not both")
         angle = math.radians(deg) if deg is not None else (None if rad is None else float(rad))
         if cond == "clamped" and angle is None:
-            raise _err(where, f"[boundary] {end} = 'clamped' needs {end}_angle_deg (or {end}_angle)")
+            raise _err(
+                where, f"[boundary] {end} = 'clamped' needs {end}_angle_deg (or {end}_angle)"
+            )
         if cond == "pinned" and angle is not None:
             raise _err(where, f"[boundary] {end}_angle given but {end} is 'pinned'")
         kw[f"{end}_angle"] = angle
@@ -245,15 +298,22 @@ def _veins(where, tables) -> tuple:
     out = []
     for i, table in enumerate(tables):
         if not isinstance(table, dict):
-            raise TypeError(f"{where}: [[veins]] must be tables (one [[veins]] per vein), got {table!r}")
+            raise TypeError(
+                f"{where}: [[veins]] must be tables (one [[veins]] per vein), got {table!r}"
+            )
         label = f"veins {i + 1}"
         _check_table(where, label, table, SCHEMA["veins"], required=("s", "anchor", "tension"))
         anchor = table["anchor"]
         if len(anchor) != 2 or any(isinstance(v, bool) or not isinstance(v, _NUM) for v in anchor):
             raise _err(where, f"[{label}] anchor must be two numbers [x, y], got {anchor!r}")
         try:
-            out.append(Vein(s=float(table["s"]), anchor=(float(anchor[0]), float(anchor[1])),
-                            tension=float(table["tension"])))
+            out.append(
+                Vein(
+                    s=float(table["s"]),
+                    anchor=(float(anchor[0]), float(anchor[1])),
+                    tension=float(table["tension"]),
+                )
+            )
         except (ValueError, TypeError) as exc:
             raise _err(where, f"[{label}] {exc}") from None
     return tuple(out)
@@ -264,8 +324,11 @@ def _series(where, st, terms, chord):
     if "parameter" not in st:
         raise _err(where, "missing key 'parameter' in [series]")
     if st["parameter"] not in ("force", "chord", "pressure", "stiffness_factor"):
-        raise _err(where, f"[series] parameter must be force, chord, pressure or stiffness_factor, "
-                          f"got {st['parameter']!r}")
+        raise _err(
+            where,
+            f"[series] parameter must be force, chord, pressure or stiffness_factor, "
+            f"got {st['parameter']!r}",
+        )
     if "values" in st:
         values = [float(v) for v in st["values"]]
     elif all(k in st for k in ("start", "stop", "num")):
@@ -328,12 +391,19 @@ def parse_scene(data: dict, where: str = "<scene>") -> tuple[Scene, dict]:
     series = _series(where, data["series"], terms, chord) if "series" in data else None
     veins = _veins(where, data.get("veins", []))
     try:
-        scene = Scene(stiffness=kappa, force=force, chord=chord, pressure=pressure, veins=veins, **kw)
+        scene = Scene(
+            stiffness=kappa, force=force, chord=chord, pressure=pressure, veins=veins, **kw
+        )
     except (ValueError, TypeError) as exc:
         raise _err(where, str(exc)) from None
-    settings = {"name": data.get("name", Path(where).stem), "description": data.get("description", ""),
-                "segments": int(segments), "terms": terms, "series": series,
-                "output_dir": data.get("output", {}).get("dir")}
+    settings = {
+        "name": data.get("name", Path(where).stem),
+        "description": data.get("description", ""),
+        "segments": int(segments),
+        "terms": terms,
+        "series": series,
+        "output_dir": data.get("output", {}).get("dir"),
+    }
     return scene, settings
 
 

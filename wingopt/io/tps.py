@@ -20,6 +20,7 @@ pixel coordinates; check by plotting, and pass ``y_up=False`` then.
 
 This module imports nothing from the rest of wingopt.
 """
+
 from __future__ import annotations
 
 import os
@@ -28,8 +29,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TpsRecord", "read_tps", "write_tps", "to_pixels", "from_pixels", "find_record",
-           "hinge_from_landmarks", "LandmarkHinge", "MLMORPH_HINGE"]
+__all__ = [
+    "TpsRecord",
+    "read_tps",
+    "write_tps",
+    "to_pixels",
+    "from_pixels",
+    "find_record",
+    "hinge_from_landmarks",
+    "LandmarkHinge",
+    "MLMORPH_HINGE",
+]
 
 #: 1-based ml-morph landmark numbers that seed the hinge cut of a Drosophila wing.
 #: No ml-morph landmark lies on the wing base (it runs off the frame): 6 is the
@@ -81,16 +91,18 @@ class TpsRecord:
 
 def _parse_xy(lines, k, n, path, what):
     if k + n > len(lines):
-        raise ValueError(f"path: {path!r} ends inside {what} (expected {n} 'x y' lines "
-                         f"after line {k})")
+        raise ValueError(
+            f"path: {path!r} ends inside {what} (expected {n} 'x y' lines after line {k})"
+        )
     out = np.empty((n, 2))
     for i in range(n):
         parts = lines[k + i].replace(",", " ").split()
         try:
             out[i] = [float(parts[0]), float(parts[1])]
         except (ValueError, IndexError):
-            raise ValueError(f"path: line {k + i + 1} of {path!r} is not 'x y' in {what}: "
-                             f"{lines[k + i]!r}") from None
+            raise ValueError(
+                f"path: line {k + i + 1} of {path!r} is not 'x y' in {what}: {lines[k + i]!r}"
+            ) from None
     if not np.all(np.isfinite(out)):
         raise ValueError(f"path: {what} in {path!r} (from line {k + 1}) has non-finite coordinates")
     return out
@@ -100,7 +112,9 @@ def _int_value(key, val, lineno, path):
     try:
         n = int(val)
     except ValueError:
-        raise ValueError(f"path: line {lineno} of {path!r}: {key}= needs an integer, got {val!r}") from None
+        raise ValueError(
+            f"path: line {lineno} of {path!r}: {key}= needs an integer, got {val!r}"
+        ) from None
     if n < 0:
         raise ValueError(f"path: line {lineno} of {path!r}: {key}= must be >= 0, got {n}")
     return n
@@ -146,8 +160,17 @@ def read_tps(path) -> list[TpsRecord]:
 
     def finish():
         if cur is not None:
-            records.append(TpsRecord(len(records), cur["id"], cur["image"], cur["lm"],
-                                     tuple(cur["curves"]), cur["scale"], cur["extra"]))
+            records.append(
+                TpsRecord(
+                    len(records),
+                    cur["id"],
+                    cur["image"],
+                    cur["lm"],
+                    tuple(cur["curves"]),
+                    cur["scale"],
+                    cur["extra"],
+                )
+            )
 
     while k < len(lines):
         line = lines[k]
@@ -164,8 +187,14 @@ def read_tps(path) -> list[TpsRecord]:
         if key == "LM":
             finish()
             n = _int_value(key, val, k + 1, path)
-            cur = {"id": None, "image": None, "curves": [], "scale": None, "extra": {},
-                   "lm": _parse_xy(lines, k + 1, n, path, f"LM={n} (line {k + 1})")}
+            cur = {
+                "id": None,
+                "image": None,
+                "curves": [],
+                "scale": None,
+                "extra": {},
+                "lm": _parse_xy(lines, k + 1, n, path, f"LM={n} (line {k + 1})"),
+            }
             k += n + 1
             continue
         if cur is None:
@@ -178,11 +207,14 @@ def read_tps(path) -> list[TpsRecord]:
                     k += 1
                 pk, _, pv = lines[k].partition("=") if k < len(lines) else ("", "", "")
                 if pk.strip().upper() != "POINTS":
-                    raise ValueError(f"path: line {k + 1} of {path!r}: expected POINTS= for "
-                                     f"curve {c + 1} of {nc}")
+                    raise ValueError(
+                        f"path: line {k + 1} of {path!r}: expected POINTS= for "
+                        f"curve {c + 1} of {nc}"
+                    )
                 npnt = _int_value("POINTS", pv.strip(), k + 1, path)
-                cur["curves"].append(_parse_xy(lines, k + 1, npnt, path,
-                                               f"curve {c + 1} (line {k + 1})"))
+                cur["curves"].append(
+                    _parse_xy(lines, k + 1, npnt, path, f"curve {c + 1} (line {k + 1})")
+                )
                 k += npnt + 1
             continue
         if key == "IMAGE":
@@ -193,8 +225,9 @@ def read_tps(path) -> list[TpsRecord]:
             try:
                 cur["scale"] = float(val)
             except ValueError:
-                raise ValueError(f"path: line {k + 1} of {path!r}: SCALE= needs a number, "
-                                 f"got {val!r}") from None
+                raise ValueError(
+                    f"path: line {k + 1} of {path!r}: SCALE= needs a number, got {val!r}"
+                ) from None
         else:
             cur["extra"][key] = val
         k += 1
@@ -324,17 +357,23 @@ def find_record(records, image) -> TpsRecord:
             return r
     m = re.search(r"(\d+)$", stem)
     if m:
-        hits = [r for r in named
-                if re.fullmatch(r"\D*0*" + str(int(m.group(1))),
-                                os.path.splitext(os.path.basename(r.image))[0])]
+        hits = [
+            r
+            for r in named
+            if re.fullmatch(
+                r"\D*0*" + str(int(m.group(1))), os.path.splitext(os.path.basename(r.image))[0]
+            )
+        ]
         if len(hits) == 1:
             return hits[0]
-    raise ValueError(f"image: no TPS record with IMAGE= matching {stem!r} "
-                     f"({len(named)} named records)")
+    raise ValueError(
+        f"image: no TPS record with IMAGE= matching {stem!r} ({len(named)} named records)"
+    )
 
 
-def hinge_from_landmarks(record: TpsRecord, numbers=MLMORPH_HINGE, image_height=None, *,
-                         y_up: bool = True) -> np.ndarray:
+def hinge_from_landmarks(
+    record: TpsRecord, numbers=MLMORPH_HINGE, image_height=None, *, y_up: bool = True
+) -> np.ndarray:
     """Hinge points (anterior, posterior) from two landmarks of a record.
 
     Parameters
@@ -373,8 +412,10 @@ def hinge_from_landmarks(record: TpsRecord, numbers=MLMORPH_HINGE, image_height=
     n = record.landmarks.shape[0]
     for q in (i, j):
         if not 1 <= q <= n:
-            raise ValueError(f"numbers: landmark {q} out of range 1..{n} (1-based) "
-                             f"in record {record.index} (IMAGE={record.image})")
+            raise ValueError(
+                f"numbers: landmark {q} out of range 1..{n} (1-based) "
+                f"in record {record.index} (IMAGE={record.image})"
+            )
     if i == j:
         raise ValueError(f"numbers: the two hinge landmarks must differ, got {i} twice")
     return to_pixels(record.landmarks[[i - 1, j - 1]], image_height, y_up=y_up)

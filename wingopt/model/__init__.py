@@ -12,11 +12,20 @@
   adds only the terms a scene needs.  The terms are written on the discretisation's
   kinematics (:mod:`wingopt.discretisation`), which they are handed.
 """
+
 from . import profiles
 from .energy import BendingEnergy, PinchingWork, PressureWork, model_terms
 from .scene import Scene
 from .stiffness import Stiffness
 from .veins import Vein
 
-__all__ = ["Stiffness", "Scene", "Vein", "BendingEnergy", "PinchingWork", "PressureWork", "model_terms",
-           "profiles"]
+__all__ = [
+    "Stiffness",
+    "Scene",
+    "Vein",
+    "BendingEnergy",
+    "PinchingWork",
+    "PressureWork",
+    "model_terms",
+    "profiles",
+]

@@ -23,6 +23,7 @@ unknowns (positions are cumulative sums): for p = 0 the Hessian is tridiagonal.
 ``"lifted"`` adds node coordinates as unknowns tied by equality constraints, so
 that the area and vein terms stay sparse; it is used when either is present.
 """
+
 from __future__ import annotations
 
 import casadi as ca

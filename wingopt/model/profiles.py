@@ -5,15 +5,31 @@ profiles only as plots; these are hand-constructed to follow its description
 (anterior and posterior peaks, a soft distal region), and the problem scripts
 check the shape facts the paper states for them.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from wingopt.model.stiffness import Stiffness
 
-__all__ = ["two_bump", "contrast_profile", "fig5_symmetric", "fig5_shifted", "fig5_long_tail", "step_profile",
-           "asymmetric_bump", "fig2c_nonuniform", "fig6_drosophila_veinless", "fig6_zygaenidae",
-           "fig6_tortricidae", "fig6_crambidae", "fig6_eustheniidae", "SPECIES", "NAMED", "named"]
+__all__ = [
+    "two_bump",
+    "contrast_profile",
+    "fig5_symmetric",
+    "fig5_shifted",
+    "fig5_long_tail",
+    "step_profile",
+    "asymmetric_bump",
+    "fig2c_nonuniform",
+    "fig6_drosophila_veinless",
+    "fig6_zygaenidae",
+    "fig6_tortricidae",
+    "fig6_crambidae",
+    "fig6_eustheniidae",
+    "SPECIES",
+    "NAMED",
+    "named",
+]
 
 
 def two_bump(c: float = 1.0, shift: float | None = None) -> Stiffness:
@@ -39,8 +55,12 @@ def two_bump(c: float = 1.0, shift: float | None = None) -> Stiffness:
     0.060
     """
     second = 0.8 if shift is None else float(shift)
-    return Stiffness.gaussian_bumps(0.01, [(0.05, 0.2, 0.12), (0.05, second, 0.12)], scale=c,
-                                    name=f"two-bump c={c:g}" + ("" if shift is None else f" shift={second:g}"))
+    return Stiffness.gaussian_bumps(
+        0.01,
+        [(0.05, 0.2, 0.12), (0.05, second, 0.12)],
+        scale=c,
+        name=f"two-bump c={c:g}" + ("" if shift is None else f" shift={second:g}"),
+    )
 
 
 def asymmetric_bump() -> Stiffness:
@@ -76,9 +96,11 @@ def contrast_profile(contrast: float) -> Stiffness:
     10.0
     """
     base = 0.06 / np.sqrt(float(contrast))
-    return Stiffness.gaussian_bumps(base, [(base * (contrast - 1), 0.3, 0.12),
-                                           (base * (contrast - 1) * 0.6, 0.72, 0.1)],
-                                    name=f"contrast {contrast:g}")
+    return Stiffness.gaussian_bumps(
+        base,
+        [(base * (contrast - 1), 0.3, 0.12), (base * (contrast - 1) * 0.6, 0.72, 0.1)],
+        name=f"contrast {contrast:g}",
+    )
 
 
 def step_profile(smoothness: float = 0.0) -> Stiffness:
@@ -143,8 +165,10 @@ def fig2c_nonuniform() -> Stiffness:
     >>> shape.success, round(shape.chord, 2), round(shape.max_height, 2)
     (True, 0.03, 0.41)
     """
+
     def f(s):
         return 0.035 + 0.07 * _gauss(s, 0.22, 0.14) + 0.04 * _gauss(s, 0.75, 0.12)
+
     return _profile(f, "fig2c nonuniform")
 
 
@@ -172,8 +196,12 @@ def fig5_symmetric() -> Stiffness:
     >>> bool(abs(shape.phi[0] + shape.phi[-1]) < 1e-6)      # mirror image: phi(L) = -phi(0)
     True
     """
+
     def f(s):
-        return _F5_BASE + _F5_PEAK * (_plateau(s, 0.05, 0.35, _F5_EDGE) + _plateau(s, 0.65, 0.95, _F5_EDGE))
+        return _F5_BASE + _F5_PEAK * (
+            _plateau(s, 0.05, 0.35, _F5_EDGE) + _plateau(s, 0.65, 0.95, _F5_EDGE)
+        )
+
     return _profile(f, "fig5a symmetric")
 
 
@@ -194,8 +222,12 @@ def fig5_shifted() -> Stiffness:
     >>> shape.success, round(shape.chord, 2)
     (True, 0.4)
     """
+
     def f(s):
-        return _F5_BASE + _F5_PEAK * (_plateau(s, 0.0, 0.27, _F5_EDGE) + _plateau(s, 0.52, 0.78, _F5_EDGE))
+        return _F5_BASE + _F5_PEAK * (
+            _plateau(s, 0.0, 0.27, _F5_EDGE) + _plateau(s, 0.52, 0.78, _F5_EDGE)
+        )
+
     return _profile(f, "fig5b shifted")
 
 
@@ -219,9 +251,11 @@ def fig5_long_tail() -> Stiffness:
     >>> [round(float(a), 2) for a in ends]
     [-1.24, -1.47]
     """
+
     def f(s):
         second = _plateau(s, 0.52, 1.5, _F5_EDGE) * _tail(s, 0.72, 0.14)
         return _F5_BASE + _F5_PEAK * (_plateau(s, 0.0, 0.27, _F5_EDGE) + second)
+
     return _profile(f, "fig5c long tail")
 
 
@@ -237,9 +271,15 @@ def fig6_drosophila_veinless() -> Stiffness:
     >>> print(f"{k(0.15):.3f} {k(0.45):.3f} {k(0.7):.3f} {k(1.0):.3f}")   # peak, dip, peak, end
     0.154 0.031 0.133 0.045
     """
+
     def f(s):
-        return (0.045 + 0.11 * _plateau(s, 0.0, 0.30, 0.05) + 0.09 * _plateau(s, 0.58, 0.80, 0.05)
-                - 0.015 * _gauss(s, 0.45, 0.08))
+        return (
+            0.045
+            + 0.11 * _plateau(s, 0.0, 0.30, 0.05)
+            + 0.09 * _plateau(s, 0.58, 0.80, 0.05)
+            - 0.015 * _gauss(s, 0.45, 0.08)
+        )
+
     return _profile(f, "fig6a Drosophila veinless")
 
 
@@ -253,8 +293,12 @@ def fig6_zygaenidae() -> Stiffness:
     >>> print(f"{k(0.2):.3f} {k(0.45):.3f} {k(0.7):.3f}")   # costa, apex, posterior domain
     0.198 0.025 0.114
     """
+
     def f(s):
-        return 0.6 * (0.03 + 0.30 * _plateau(s, 0.0, 0.38, 0.04) + 0.16 * _plateau(s, 0.55, 0.90, 0.05))
+        return 0.6 * (
+            0.03 + 0.30 * _plateau(s, 0.0, 0.38, 0.04) + 0.16 * _plateau(s, 0.55, 0.90, 0.05)
+        )
+
     return _profile(f, "fig6b Zygaenidae")
 
 
@@ -269,9 +313,15 @@ def fig6_tortricidae() -> Stiffness:
     >>> print(" ".join(f"{k(s):.3f}" for s in (0.2, 0.37, 0.46, 0.56, 0.72)))
     0.131 0.041 0.064 0.038 0.116
     """
+
     def f(s):
-        return 0.75 * (0.035 + 0.14 * _plateau(s, 0.0, 0.33, 0.04) + 0.05 * _plateau(s, 0.40, 0.52, 0.02)
-                       + 0.12 * _plateau(s, 0.60, 0.85, 0.04))
+        return 0.75 * (
+            0.035
+            + 0.14 * _plateau(s, 0.0, 0.33, 0.04)
+            + 0.05 * _plateau(s, 0.40, 0.52, 0.02)
+            + 0.12 * _plateau(s, 0.60, 0.85, 0.04)
+        )
+
     return _profile(f, "fig6c Tortricidae")
 
 
@@ -286,9 +336,15 @@ def fig6_crambidae() -> Stiffness:
     >>> print(f"{k(0.2):.3f} {k(0.43):.3f} {k(0.7):.3f}")   # costa, notch, posterior domain
     0.129 0.029 0.069
     """
+
     def f(s):
-        return 0.46 * (0.03 + 0.25 * _plateau(s, 0.0, 0.40, 0.03) - 0.015 * _gauss(s, 0.43, 0.03)
-                       + 0.12 * _plateau(s, 0.48, 0.85, 0.06))
+        return 0.46 * (
+            0.03
+            + 0.25 * _plateau(s, 0.0, 0.40, 0.03)
+            - 0.015 * _gauss(s, 0.43, 0.03)
+            + 0.12 * _plateau(s, 0.48, 0.85, 0.06)
+        )
+
     return _profile(f, "fig6d Crambidae")
 
 
@@ -307,8 +363,12 @@ def fig6_eustheniidae() -> Stiffness:
     >>> round(shape.chord, 2), round(shape.max_height, 2)    # narrow and tall
     (0.1, 0.47)
     """
+
     def f(s):
-        return 0.5 * (0.02 + 0.40 * _plateau(s, 0.0, 0.43, 0.03) + 0.28 * _plateau(s, 0.56, 1.0, 0.03))
+        return 0.5 * (
+            0.02 + 0.40 * _plateau(s, 0.0, 0.43, 0.03) + 0.28 * _plateau(s, 0.56, 1.0, 0.03)
+        )
+
     return _profile(f, "fig6e Eustheniidae")
 
 
@@ -321,9 +381,13 @@ SPECIES = {
 }
 
 NAMED = {
-    "two_bump": two_bump, "asymmetric_bump": asymmetric_bump, "step_profile": step_profile,
-    "fig2c_nonuniform": fig2c_nonuniform, "fig5_symmetric": fig5_symmetric,
-    "fig5_shifted": fig5_shifted, "fig5_long_tail": fig5_long_tail,
+    "two_bump": two_bump,
+    "asymmetric_bump": asymmetric_bump,
+    "step_profile": step_profile,
+    "fig2c_nonuniform": fig2c_nonuniform,
+    "fig5_symmetric": fig5_symmetric,
+    "fig5_shifted": fig5_shifted,
+    "fig5_long_tail": fig5_long_tail,
     **{f"fig6_{k}": v for k, v in SPECIES.items()},
 }
 
@@ -346,5 +410,7 @@ def named(name: str, **kwargs) -> Stiffness:
     try:
         factory = NAMED[name]
     except KeyError:
-        raise ValueError(f"unknown profile name {name!r}; known: {', '.join(sorted(NAMED))}") from None
+        raise ValueError(
+            f"unknown profile name {name!r}; known: {', '.join(sorted(NAMED))}"
+        ) from None
     return factory(**kwargs)

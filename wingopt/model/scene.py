@@ -12,6 +12,7 @@ r(L) = (d, 0); a wing margin runs up, over and down (clockwise) above it.
 Pressure p > 0 pushes the margin outward and increases the blade area; p < 0
 is blade tension.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -86,37 +87,57 @@ class Scene:
     def __post_init__(self):
         if not isinstance(self.stiffness, Stiffness):
             if callable(self.stiffness):
-                raise TypeError("stiffness must be a wingopt.Stiffness; wrap a callable with "
-                                "Stiffness.from_function(f)")
-            raise TypeError(f"stiffness must be a wingopt.Stiffness, got {type(self.stiffness).__name__}")
+                raise TypeError(
+                    "stiffness must be a wingopt.Stiffness; wrap a callable with "
+                    "Stiffness.from_function(f)"
+                )
+            raise TypeError(
+                f"stiffness must be a wingopt.Stiffness, got {type(self.stiffness).__name__}"
+            )
         length = self.stiffness.length if self.length is None else real("length", self.length)
         if length <= 0:
             raise ValueError(f"length must be > 0, got {length}")
         object.__setattr__(self, "length", length)
         force = real("force", self.force)
         if force <= 0:
-            raise ValueError(f"force must be > 0 (a pinching force; the chord direction is fixed), got {force}")
+            raise ValueError(
+                f"force must be > 0 (a pinching force; the chord direction is fixed), got {force}"
+            )
         object.__setattr__(self, "force", force)
         chord = real("chord", self.chord, allow_none=True)
         if chord is not None and abs(chord) >= length:
-            raise ValueError(f"chord must satisfy |chord| < length = {length} (an inextensible margin), got {chord}")
+            raise ValueError(
+                f"chord must satisfy |chord| < length = {length} (an inextensible margin), got {chord}"
+            )
         object.__setattr__(self, "chord", chord)
         object.__setattr__(self, "pressure", real("pressure", self.pressure))
         for end_name, angle_name in (("start", "start_angle"), ("end", "end_angle")):
             bc = getattr(self, end_name)
             if not isinstance(bc, str) or bc.lower() not in BOUNDARY_CONDITIONS:
-                hint = " (did you mean 'clamped'?)" if isinstance(bc, str) and bc.lower() in ("fixed", "clamp") else ""
-                raise ValueError(f"{end_name} must be one of {BOUNDARY_CONDITIONS}, got {bc!r}{hint}")
+                hint = (
+                    " (did you mean 'clamped'?)"
+                    if isinstance(bc, str) and bc.lower() in ("fixed", "clamp")
+                    else ""
+                )
+                raise ValueError(
+                    f"{end_name} must be one of {BOUNDARY_CONDITIONS}, got {bc!r}{hint}"
+                )
             object.__setattr__(self, end_name, bc.lower())
             angle = real(angle_name, getattr(self, angle_name), allow_none=True)
             if bc.lower() == "clamped" and angle is None:
-                raise ValueError(f"{angle_name} is required when {end_name}='clamped' (radians from the chord)")
+                raise ValueError(
+                    f"{angle_name} is required when {end_name}='clamped' (radians from the chord)"
+                )
             if bc.lower() == "pinned" and angle is not None:
-                raise ValueError(f"{angle_name} only applies to a clamped {end_name}; got {end_name}='pinned'")
+                raise ValueError(
+                    f"{angle_name} only applies to a clamped {end_name}; got {end_name}='pinned'"
+                )
             object.__setattr__(self, angle_name, angle)
         if abs(self.stiffness.length - length) > 1e-12 * length:
-            raise ValueError(f"length = {length} differs from stiffness.length = {self.stiffness.length}; "
-                             "use stiffness.with_length(length)")
+            raise ValueError(
+                f"length = {length} differs from stiffness.length = {self.stiffness.length}; "
+                "use stiffness.with_length(length)"
+            )
         object.__setattr__(self, "veins", _checked_veins(self.veins, length))
 
     # ------------------------------------------------------------------ views
@@ -178,20 +199,42 @@ class Scene:
         if L == 1.0 and F0 == 1.0:
             return self
         k = self.stiffness
-        unit = Stiffness(lambda sig: np.asarray(k(np.asarray(sig, dtype=float) * L)) / (F0 * L * L),
-                         1.0, k.unit_breakpoints, k.name, dict(k.description, nondimensionalised=True))
-        return Scene(stiffness=unit, force=1.0, chord=None if self.chord is None else self.chord / L,
-                     pressure=self.pressure * L / F0, start=self.start, end=self.end,
-                     start_angle=self.start_angle, end_angle=self.end_angle, length=1.0,
-                     veins=tuple(v.scaled(L, F0) for v in self.veins))
+        unit = Stiffness(
+            lambda sig: np.asarray(k(np.asarray(sig, dtype=float) * L)) / (F0 * L * L),
+            1.0,
+            k.unit_breakpoints,
+            k.name,
+            dict(k.description, nondimensionalised=True),
+        )
+        return Scene(
+            stiffness=unit,
+            force=1.0,
+            chord=None if self.chord is None else self.chord / L,
+            pressure=self.pressure * L / F0,
+            start=self.start,
+            end=self.end,
+            start_angle=self.start_angle,
+            end_angle=self.end_angle,
+            length=1.0,
+            veins=tuple(v.scaled(L, F0) for v in self.veins),
+        )
 
     def describe(self) -> dict:
         """JSON-friendly summary."""
-        return {"stiffness": self.stiffness.name, "stiffness_description": self.stiffness.description,
-                "length": self.length, "force": self.force, "chord": self.chord,
-                "pressure": self.pressure, "control": self.control, "start": self.start, "end": self.end,
-                "start_angle": self.start_angle, "end_angle": self.end_angle,
-                "veins": [v.describe() for v in self.veins]}
+        return {
+            "stiffness": self.stiffness.name,
+            "stiffness_description": self.stiffness.description,
+            "length": self.length,
+            "force": self.force,
+            "chord": self.chord,
+            "pressure": self.pressure,
+            "control": self.control,
+            "start": self.start,
+            "end": self.end,
+            "start_angle": self.start_angle,
+            "end_angle": self.end_angle,
+            "veins": [v.describe() for v in self.veins],
+        }
 
 
 def _checked_veins(veins, length: float) -> tuple:
@@ -205,6 +248,8 @@ def _checked_veins(veins, length: float) -> tuple:
         if not isinstance(v, Vein):
             raise TypeError(f"veins[{i}] must be a wingopt.Vein, got {type(v).__name__}")
         if not v.s < length:
-            raise ValueError(f"veins[{i}].s must satisfy 0 < s < length = {length} (a junction on the margin), "
-                             f"got {v.s}")
+            raise ValueError(
+                f"veins[{i}].s must satisfy 0 < s < length = {length} (a junction on the margin), "
+                f"got {v.s}"
+            )
     return out

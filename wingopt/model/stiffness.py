@@ -12,6 +12,7 @@ Factories
 - :meth:`Stiffness.constant`, :meth:`Stiffness.gaussian_bumps`,
   :meth:`Stiffness.domains` -- small parametric families.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
@@ -136,8 +137,13 @@ class Stiffness:
         """
         factor = _positive("factor", factor)
         f = self.function
-        return Stiffness(lambda s: factor * np.asarray(f(s), dtype=float), self.length,
-                         self.breakpoints, self.name, dict(self.description, factor=factor))
+        return Stiffness(
+            lambda s: factor * np.asarray(f(s), dtype=float),
+            self.length,
+            self.breakpoints,
+            self.name,
+            dict(self.description, factor=factor),
+        )
 
     def __mul__(self, factor):
         if isinstance(factor, (int, float, np.floating, np.integer)):
@@ -159,8 +165,13 @@ class Stiffness:
         """
         length = _positive("length", length)
         f, L0 = self.function, self.length
-        return Stiffness(lambda s: f(np.asarray(s, dtype=float) * (L0 / length)), length,
-                         tuple(b * length / L0 for b in self.breakpoints), self.name, self.description)
+        return Stiffness(
+            lambda s: f(np.asarray(s, dtype=float) * (L0 / length)),
+            length,
+            tuple(b * length / L0 for b in self.breakpoints),
+            self.name,
+            self.description,
+        )
 
     def reversed(self) -> Stiffness:
         """Profile read from the other end: ``kappa(L - s)``.
@@ -173,13 +184,24 @@ class Stiffness:
         (0.12, 'bumps (reversed)')
         """
         f, L = self.function, self.length
-        return Stiffness(lambda s: f(L - np.asarray(s, dtype=float)), L,
-                         tuple(L - b for b in self.breakpoints), self.name + " (reversed)", self.description)
+        return Stiffness(
+            lambda s: f(L - np.asarray(s, dtype=float)),
+            L,
+            tuple(L - b for b in self.breakpoints),
+            self.name + " (reversed)",
+            self.description,
+        )
 
     # ------------------------------------------------------------------ factories
     @classmethod
-    def from_function(cls, function, *, length: float = 1.0, breakpoints: Sequence[float] = (),
-                      name: str = "kappa") -> Stiffness:
+    def from_function(
+        cls,
+        function,
+        *,
+        length: float = 1.0,
+        breakpoints: Sequence[float] = (),
+        name: str = "kappa",
+    ) -> Stiffness:
         """Wrap a vectorised callable ``s (n,) -> kappa (n,)`` defined on ``[0, length]``.
 
         ``breakpoints`` are the interior points where kappa or its derivative jumps.
@@ -197,8 +219,9 @@ class Stiffness:
         return cls(function, length, tuple(breakpoints), name, {"kind": "function"})
 
     @classmethod
-    def from_samples(cls, s, values, *, kind: str = "linear", length: float | None = None,
-                     name: str = "kappa") -> Stiffness:
+    def from_samples(
+        cls, s, values, *, kind: str = "linear", length: float | None = None, name: str = "kappa"
+    ) -> Stiffness:
         """Build a profile from samples.
 
         Parameters
@@ -227,7 +250,9 @@ class Stiffness:
         s = np.asarray(s, dtype=float)
         values = np.asarray(values, dtype=float)
         if s.ndim != 1 or values.ndim != 1 or s.shape != values.shape:
-            raise ValueError(f"s and values must be 1-D arrays of equal length, got shapes {s.shape} and {values.shape}")
+            raise ValueError(
+                f"s and values must be 1-D arrays of equal length, got shapes {s.shape} and {values.shape}"
+            )
         if s.size < 2:
             raise ValueError(f"s needs at least 2 samples, got {s.size}")
         if not (np.all(np.isfinite(s)) and np.all(np.isfinite(values))):
@@ -254,8 +279,13 @@ class Stiffness:
             bps = ()
         else:
             raise ValueError(f"kind must be 'linear', 'spline' or 'pchip', got {kind!r}")
-        st = cls(fun, L, bps, name, {"kind": "samples", "interpolation": kind,
-                                     "s": s.tolist(), "values": values.tolist()})
+        st = cls(
+            fun,
+            L,
+            bps,
+            name,
+            {"kind": "samples", "interpolation": kind, "s": s.tolist(), "values": values.tolist()},
+        )
         if kind == "spline":
             st.validated(np.linspace(0, L, 20 * s.size + 1))
         return st
@@ -282,12 +312,24 @@ class Stiffness:
         (1.5, True)
         """
         value = _positive("value", value)
-        return cls(lambda s: np.full(np.shape(s), value), length, (), name,
-                   {"kind": "constant", "value": value})
+        return cls(
+            lambda s: np.full(np.shape(s), value),
+            length,
+            (),
+            name,
+            {"kind": "constant", "value": value},
+        )
 
     @classmethod
-    def gaussian_bumps(cls, base: float, bumps: Sequence[Sequence[float]], *, scale: float = 1.0,
-                       length: float = 1.0, name: str = "bumps") -> Stiffness:
+    def gaussian_bumps(
+        cls,
+        base: float,
+        bumps: Sequence[Sequence[float]],
+        *,
+        scale: float = 1.0,
+        length: float = 1.0,
+        name: str = "bumps",
+    ) -> Stiffness:
         """``scale * (base + sum_i a_i exp(-((s/L - c_i)/w_i)^2))``.
 
         Parameters
@@ -318,16 +360,30 @@ class Stiffness:
 
         def fun(s):
             t = np.asarray(s, dtype=float)[..., None] / L
-            return scale * (base + np.sum(b[:, 0] * np.exp(-(((t - b[:, 1]) / b[:, 2]) ** 2)), axis=-1))
+            return scale * (
+                base + np.sum(b[:, 0] * np.exp(-(((t - b[:, 1]) / b[:, 2]) ** 2)), axis=-1)
+            )
 
-        st = cls(fun, length, (), name, {"kind": "gaussian_bumps", "base": base,
-                                         "bumps": b.tolist(), "scale": scale})
+        st = cls(
+            fun,
+            length,
+            (),
+            name,
+            {"kind": "gaussian_bumps", "base": base, "bumps": b.tolist(), "scale": scale},
+        )
         st.validated(np.linspace(0, L, 2001))
         return st
 
     @classmethod
-    def domains(cls, values: Sequence[float], boundaries: Sequence[float], *, smoothness: float = 0.02,
-                length: float = 1.0, name: str = "domains") -> Stiffness:
+    def domains(
+        cls,
+        values: Sequence[float],
+        boundaries: Sequence[float],
+        *,
+        smoothness: float = 0.02,
+        length: float = 1.0,
+        name: str = "domains",
+    ) -> Stiffness:
         """Piecewise-constant domains joined by smooth (tanh) steps.
 
         Parameters
@@ -356,7 +412,9 @@ class Stiffness:
         if np.any(~np.isfinite(v)) or np.any(v <= 0):
             raise ValueError(f"values must be finite and > 0, got {v.tolist()}")
         if bd.shape != (v.size - 1,):
-            raise ValueError(f"boundaries must have len(values) - 1 = {v.size - 1} entries, got {bd.size}")
+            raise ValueError(
+                f"boundaries must have len(values) - 1 = {v.size - 1} entries, got {bd.size}"
+            )
         if np.any(np.diff(bd) <= 0) or np.any((bd <= 0) | (bd >= 1)):
             raise ValueError("boundaries must be strictly increasing inside (0, 1)")
         if smoothness < 0 or not np.isfinite(smoothness):
@@ -373,5 +431,15 @@ class Stiffness:
             return v[0] + np.sum(jumps * steps, axis=-1)
 
         bps = tuple(bd * L) if smoothness == 0 else ()
-        return cls(fun, length, bps, name, {"kind": "domains", "values": v.tolist(),
-                                            "boundaries": bd.tolist(), "smoothness": smoothness})
+        return cls(
+            fun,
+            length,
+            bps,
+            name,
+            {
+                "kind": "domains",
+                "values": v.tolist(),
+                "boundaries": bd.tolist(),
+                "smoothness": smoothness,
+            },
+        )

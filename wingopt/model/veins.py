@@ -16,6 +16,7 @@ gives the first integral (d = x(L), H the Heaviside step)
 with lam = -sum_v (x_v f_y - y_v f_x) / d from the pinned start: kappa phi' is
 continuous at s_v and its slope (the shear) jumps there.
 """
+
 from __future__ import annotations
 
 import math
@@ -63,7 +64,9 @@ class Vein:
     def __post_init__(self):
         s = real("s", self.s)
         if s <= 0:
-            raise ValueError(f"s must be > 0 (the arc length of the vein's junction, inside the margin), got {s}")
+            raise ValueError(
+                f"s must be > 0 (the arc length of the vein's junction, inside the margin), got {s}"
+            )
         object.__setattr__(self, "s", s)
         a = self.anchor
         if isinstance(a, (list, tuple)):
@@ -95,8 +98,11 @@ class Vein:
         >>> wingopt.Vein(s=1.0, anchor=(0.4, 0.2), tension=0.5).scaled(2.0, 4.0)
         Vein(s=0.5, anchor=(0.2, 0.1), tension=0.125)
         """
-        return Vein(s=self.s / length, anchor=(self.anchor[0] / length, self.anchor[1] / length),
-                    tension=self.tension / force)
+        return Vein(
+            s=self.s / length,
+            anchor=(self.anchor[0] / length, self.anchor[1] / length),
+            tension=self.tension / force,
+        )
 
     def describe(self) -> dict:
         """JSON-friendly summary."""

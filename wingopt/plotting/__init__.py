@@ -3,4 +3,5 @@
 - :mod:`.diagram`: bifurcation diagrams (:meth:`wingopt.Diagram.plot`).
 - :mod:`.envelope`: the kappa envelope, a shaded bound per stretch (:func:`.envelope.draw_envelope`).
 """
+
 __all__: list = []

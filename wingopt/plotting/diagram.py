@@ -4,6 +4,7 @@
 point, the special points, the inset shapes) and :func:`draw_diagram` draws
 them; this module knows nothing of the tracer.
 """
+
 from __future__ import annotations
 
 import os
@@ -14,15 +15,33 @@ import matplotlib.pyplot as plt  # the backend is chosen at the first figure (se
 __all__ = ["draw_diagram", "branch_color", "LABELS"]
 
 #: axis labels of the parameters and measures
-LABELS = {"force": "F", "chord": "chord d", "pressure": "p", "stiffness_factor": "stiffness factor c",
-          "phi0": r"$\phi(0)$ (deg)", "area": "area A", "action": "action S", "max_height": "max y",
-          "bending_energy": "bending energy"}
+LABELS = {
+    "force": "F",
+    "chord": "chord d",
+    "pressure": "p",
+    "stiffness_factor": "stiffness factor c",
+    "phi0": r"$\phi(0)$ (deg)",
+    "area": "area A",
+    "action": "action S",
+    "max_height": "max y",
+    "bending_energy": "bending energy",
+}
 
 _MARKERS = {"fold": ("o", "k"), "bifurcation": ("s", "r")}
 
 
-def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=None, path=None, title=None,
-                 reverse: bool = False):
+def draw_diagram(
+    branches,
+    points,
+    insets,
+    *,
+    parameter: str,
+    measure: str,
+    ax=None,
+    path=None,
+    title=None,
+    reverse: bool = False,
+):
     """Draw a diagram's branches, special points and insets.
 
     Parameters
@@ -67,7 +86,9 @@ def draw_diagram(branches, points, insets, *, parameter: str, measure: str, ax=N
     for kind, (values, m) in points.items():
         if len(values):
             mk, col = _MARKERS[kind]
-            ax.plot(values, m, mk, color=col, mfc="none", ms=7, mew=1.5, label=kind + "s", ls="none")
+            ax.plot(
+                values, m, mk, color=col, mfc="none", ms=7, mew=1.5, label=kind + "s", ls="none"
+            )
     _plot_labels(ax, parameter, measure, title, outside=fig is not None)
     if reverse:
         ax.set_xlim(max(ax.get_xlim()), min(ax.get_xlim()))
@@ -116,7 +137,13 @@ def _plot_branch(ax, k: int, label: str, v, m, st, col):
     for i in range(1, len(v) + 1):
         if i == len(v) or st[i] != st[start]:
             j = min(i + 1, len(v))
-            ax.plot(v[start:j], m[start:j], "-" if st[start] else "--", color=col, lw=1.6 if st[start] else 1.1)
+            ax.plot(
+                v[start:j],
+                m[start:j],
+                "-" if st[start] else "--",
+                color=col,
+                lw=1.6 if st[start] else 1.1,
+            )
             start = i
 
 
@@ -129,8 +156,14 @@ def _plot_labels(ax, parameter: str, measure: str, title, outside: bool = False)
     ax.plot([], [], "k--", lw=1.1, label="unstable")
     if outside:
         n = len(ax.get_legend_handles_labels()[1])
-        ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
-                  ncol=1 if n <= 22 else 2)
+        ax.legend(
+            fontsize=7,
+            frameon=False,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            borderaxespad=0.0,
+            ncol=1 if n <= 22 else 2,
+        )
     else:
         ax.legend(fontsize=7, frameon=False, loc="best", ncol=2)
     if title:
@@ -147,5 +180,10 @@ def _plot_inset(ax, sh, v: float, m: float, j: int, n: int, parameter: str):
     ia.set_xticks([])
     ia.set_yticks([])
     ia.set_title(f"{LABELS.get(parameter, parameter)}={v:.3g}", fontsize=6, pad=1)
-    ax.annotate("", xy=(v, m), xytext=(box[0] + box[2] / 2, box[1]),
-                textcoords="axes fraction", arrowprops=dict(arrowstyle="-", color="0.6", lw=0.6))
+    ax.annotate(
+        "",
+        xy=(v, m),
+        xytext=(box[0] + box[2] / 2, box[1]),
+        textcoords="axes fraction",
+        arrowprops=dict(arrowstyle="-", color="0.6", lw=0.6),
+    )

@@ -42,6 +42,7 @@ Every result is a frozen dataclass with ``success``, ``status``
 ``nfev``, ``wall_time`` and ``sample(s) -> (x, y, phi)``.  End conditions use
 the :class:`wingopt.Scene` names ``"pinned"`` and ``"clamped"``.
 """
+
 from .bvp import bvp_peer, bvp_scene_peer
 from .elliptic import EllipticSolution, elliptic_alpha_for_force, elliptic_uniform
 from .errors import max_shape_error
@@ -51,15 +52,15 @@ from .solution import ReferenceSolution
 from .veins import shoot_veins
 
 __all__ = [
-           "EllipticSolution",
-           "ReferenceSolution",
-           "bvp_peer",
-           "bvp_scene_peer",
-           "elliptic_alpha_for_force",
-           "elliptic_uniform",
-           "euler_shooting",
-           "max_shape_error",
-           "shoot",
-           "shoot_all_pinned",
-           "shoot_veins",
+    "EllipticSolution",
+    "ReferenceSolution",
+    "bvp_peer",
+    "bvp_scene_peer",
+    "elliptic_alpha_for_force",
+    "elliptic_uniform",
+    "euler_shooting",
+    "max_shape_error",
+    "shoot",
+    "shoot_all_pinned",
+    "shoot_veins",
 ]

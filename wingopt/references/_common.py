@@ -4,6 +4,7 @@ Nothing here solves anything.  :class:`Kappa` turns a :class:`wingopt.Stiffness`
 a callable on [0, 1] or a positive number into one object with a vectorised
 ``f``, a fast ``scalar`` and the breakpoints where integrators restart.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -47,8 +48,11 @@ def count(name: str, value, minimum: int) -> int:
 def end_name(name: str, value) -> str:
     """An end condition in the Scene's vocabulary (``"pinned"``, ``"clamped"``), lower-cased."""
     if not isinstance(value, str) or value.lower() not in BOUNDARY_CONDITIONS:
-        hint = (" (did you mean 'clamped'?)"
-                if isinstance(value, str) and value.lower() in ("fixed", "clamp") else "")
+        hint = (
+            " (did you mean 'clamped'?)"
+            if isinstance(value, str) and value.lower() in ("fixed", "clamp")
+            else ""
+        )
         raise ValueError(f"{name} must be one of {BOUNDARY_CONDITIONS}, got {value!r}{hint}")
     return value.lower()
 
@@ -100,8 +104,9 @@ class Kappa:
             fun = kappa.on_unit_interval()
             bps = tuple(float(b) for b in kappa.unit_breakpoints)
             self.label = kappa.name
-        elif (isinstance(kappa, (int, float, np.integer, np.floating))
-              and not isinstance(kappa, bool)):
+        elif isinstance(kappa, (int, float, np.integer, np.floating)) and not isinstance(
+            kappa, bool
+        ):
             value = real(name, kappa, positive=True)
             self.constant = value
             fun = lambda s: np.full(np.shape(s), value)
@@ -114,7 +119,8 @@ class Kappa:
         else:
             raise TypeError(
                 f"{name} must be a Stiffness, a callable on [0, 1] or a positive number, "
-                f"got {type(kappa).__name__}")
+                f"got {type(kappa).__name__}"
+            )
         self._fun = fun
         self.breakpoints = tuple(b for b in sorted(set(bps)) if 0.0 < b < 1.0)
         grid = np.unique(np.concatenate([np.linspace(0.0, 1.0, 401), self.breakpoints]))
@@ -125,8 +131,10 @@ class Kappa:
         if not np.all(np.isfinite(vals)):
             raise ValueError(f"{name} returned non-finite values (NaN or inf) on [0, 1]")
         if np.any(vals <= 0):
-            raise ValueError(f"{name} must be > 0 on [0, 1]; got min {vals.min():.3g} "
-                             f"at s={grid[np.argmin(vals)]:.4g}")
+            raise ValueError(
+                f"{name} must be > 0 on [0, 1]; got min {vals.min():.3g} "
+                f"at s={grid[np.argmin(vals)]:.4g}"
+            )
         self.min = float(vals.min())
         self.max = float(vals.max())
         # Rayleigh estimate of the buckling stiffness with the mode phi = cos(pi s):
@@ -183,9 +191,11 @@ def brackets(grid: np.ndarray, values: np.ndarray) -> list[tuple[float, float]]:
 
 def uniform_estimate_for_chord(d: float, kappa_eff: float) -> tuple[float, float]:
     """``(phi0, F)`` of the uniform elastica (stiffness ``kappa_eff``) with chord ``d``."""
+
     def g(alpha):
         m = math.sin(alpha / 2.0) ** 2
         return 2.0 * special.ellipe(m) / special.ellipk(m) - 1.0 - d
+
     lo, hi = 1e-6, math.pi - 1e-9
     if g(lo) * g(hi) > 0:
         alpha = 0.5 * math.pi

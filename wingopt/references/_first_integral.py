@@ -10,6 +10,7 @@ with ``c = (d/2, 0)``; ``q`` is carried only to check the first integral.
 :class:`Case` says which shooting parameters are unknown and which end
 conditions close the problem.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,18 +49,23 @@ def _rhs_factory(K: Kappa, P: Params):
         m = M0 - F * y + lam * x + half_p * (x * x + y * y - d * x)
         k = kscalar(s)
         c, sn = cos(phi), sin(phi)
-        return [m / k, c, sn,
-                -F * sn + lam * c + p * (c * (x - 0.5 * d) + sn * y),
-                0.5 * (c * y - sn * x),
-                0.5 * m * m / k]
+        return [
+            m / k,
+            c,
+            sn,
+            -F * sn + lam * c + p * (c * (x - 0.5 * d) + sn * y),
+            0.5 * (c * y - sn * x),
+            0.5 * m * m / k,
+        ]
 
     return rhs
 
 
 def moment(P: Params, x, y):
     """First-integral bending moment ``kappa phi'`` at positions ``x, y`` (arrays or floats)."""
-    return (P.moment - P.force * y + P.reaction * x
-            + 0.5 * P.pressure * (x * x + y * y - P.chord * x))
+    return (
+        P.moment - P.force * y + P.reaction * x + 0.5 * P.pressure * (x * x + y * y - P.chord * x)
+    )
 
 
 def integrate_state(K: Kappa, P: Params, *, dense: bool, method: str, rtol: float, atol: float):
@@ -81,8 +87,9 @@ def integrate_state(K: Kappa, P: Params, *, dense: bool, method: str, rtol: floa
     z = np.array([P.phi0, 0.0, 0.0, P.moment, 0.0, 0.0])
     pieces = []
     for a, b in K.segments():
-        sol = integrate.solve_ivp(rhs, (a, b), z, method=method, rtol=rtol, atol=atol,
-                                  dense_output=dense)
+        sol = integrate.solve_ivp(
+            rhs, (a, b), z, method=method, rtol=rtol, atol=atol, dense_output=dense
+        )
         if sol.status != 0:
             raise RuntimeError(f"solve_ivp failed on [{a:.4g}, {b:.4g}]: {sol.message}")
         z = sol.y[:, -1].copy()
@@ -112,8 +119,8 @@ class Case:
     end: str
     start_angle: float | None
     end_angle: float | None
-    force: float | None        # None: displacement control
-    chord: float | None        # given chord, or None
+    force: float | None  # None: displacement control
+    chord: float | None  # given chord, or None
     pressure: float
     free_chord: bool | None = None  # None: the chord is unknown iff load control with p != 0
 
@@ -136,8 +143,9 @@ class Case:
         force = values["force"] if self.force is None else self.force
         reaction = values.get("reaction", 0.0) if "reaction" in self.unknowns else 0.0
         chord = self.chord if self.chord is not None else values.get("chord", 0.0)
-        return Params(float(phi0), float(moment0), float(force), float(reaction), float(chord),
-                      self.pressure)
+        return Params(
+            float(phi0), float(moment0), float(force), float(reaction), float(chord), self.pressure
+        )
 
     def residuals(self, P: Params, zend: np.ndarray) -> np.ndarray:
         """The conditions at ``s = 1`` that the unknowns must zero, shape ``(len(unknowns),)``."""
@@ -159,9 +167,19 @@ class Case:
         return np.array(res)
 
 
-def build_result(K: Kappa, case: Case, P: Params, *, method: str, rtol: float, atol: float,
-                 n_out: int, converged_hint: bool, message: str,
-                 nfev: int) -> ReferenceSolution:
+def build_result(
+    K: Kappa,
+    case: Case,
+    P: Params,
+    *,
+    method: str,
+    rtol: float,
+    atol: float,
+    n_out: int,
+    converged_hint: bool,
+    message: str,
+    nfev: int,
+) -> ReferenceSolution:
     """Integrate ``P`` densely and package it; ``success`` needs the hint and a small residual."""
     zend, pieces = integrate_state(K, P, dense=True, method=method, rtol=rtol, atol=atol)
     s = np.linspace(0.0, 1.0, n_out)
@@ -180,9 +198,27 @@ def build_result(K: Kappa, case: Case, P: Params, *, method: str, rtol: float, a
         return Zq[1], Zq[2], Zq[0]
 
     return ReferenceSolution(
-        success=converged, status=status_of(converged), message=message, method="shoot",
-        start=case.start, end=case.end, s=s, x=Z[1].copy(), y=Z[2].copy(), phi=Z[0].copy(),
-        kappa_phi_prime=mom, force=P.force, reaction=P.reaction, chord=float(zend[1]),
-        pressure=P.pressure, phi0=P.phi0, moment0=P.moment, area=float(zend[4]),
-        energy=float(zend[5]), residual=residual,
-        first_integral_residual=float(np.max(np.abs(Z[3] - mom))), nfev=nfev, _sampler=sampler)
+        success=converged,
+        status=status_of(converged),
+        message=message,
+        method="shoot",
+        start=case.start,
+        end=case.end,
+        s=s,
+        x=Z[1].copy(),
+        y=Z[2].copy(),
+        phi=Z[0].copy(),
+        kappa_phi_prime=mom,
+        force=P.force,
+        reaction=P.reaction,
+        chord=float(zend[1]),
+        pressure=P.pressure,
+        phi0=P.phi0,
+        moment0=P.moment,
+        area=float(zend[4]),
+        energy=float(zend[5]),
+        residual=residual,
+        first_integral_residual=float(np.max(np.abs(Z[3] - mom))),
+        nfev=nfev,
+        _sampler=sampler,
+    )

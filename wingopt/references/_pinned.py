@@ -6,6 +6,7 @@ vectorised fixed-step RK4 scan brackets its roots, ``brentq`` on the
 :func:`pinned_first_root` picks the wing root (margin above the chord) nearest
 to a hint.
 """
+
 from __future__ import annotations
 
 import logging
@@ -109,8 +110,9 @@ class PinnedRoots:
         """``y(1)`` of the trajectory starting at ``phi0`` (one integration)."""
         self.nfev += 1
         P = Params(phi0, 0.0, self.force, 0.0, 0.0, 0.0)
-        z, _ = integrate_state(self.K, P, dense=False, method=self.method, rtol=self.rtol,
-                               atol=self.atol)
+        z, _ = integrate_state(
+            self.K, P, dense=False, method=self.method, rtol=self.rtol, atol=self.atol
+        )
         return float(z[2])
 
     def polish(self, a: float, b: float) -> tuple[float | None, str]:
@@ -125,21 +127,38 @@ class PinnedRoots:
             return b, "root at bracket end"
         if fa * fb > 0.0:
             return None, f"bracket [{a:.6g}, {b:.6g}] lost its sign change at full accuracy"
-        root = optimize.brentq(self.y1, a, b, xtol=1e-14, rtol=4 * np.finfo(float).eps,
-                               maxiter=200)
+        root = optimize.brentq(self.y1, a, b, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
         return float(root), "brentq"
 
-    def solution(self, phi0: float, n_out: int, message: str,
-                 success: bool = True) -> ReferenceSolution:
+    def solution(
+        self, phi0: float, n_out: int, message: str, success: bool = True
+    ) -> ReferenceSolution:
         """The result for starting angle ``phi0`` on ``n_out`` nodes."""
         P = Params(phi0, 0.0, self.force, 0.0, 0.0, 0.0)
-        return build_result(self.K, self.case, P, method=self.method, rtol=self.rtol,
-                            atol=self.atol, n_out=n_out, converged_hint=success,
-                            message=message, nfev=self.nfev)
+        return build_result(
+            self.K,
+            self.case,
+            P,
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol,
+            n_out=n_out,
+            converged_hint=success,
+            message=message,
+            nfev=self.nfev,
+        )
 
 
-def pinned_first_root(K: Kappa, force: float, hint: float | None, method: str, rtol: float,
-                      atol: float, n_out: int, n_scan: int = 181) -> ReferenceSolution:
+def pinned_first_root(
+    K: Kappa,
+    force: float,
+    hint: float | None,
+    method: str,
+    rtol: float,
+    atol: float,
+    n_out: int,
+    n_scan: int = 181,
+) -> ReferenceSolution:
     """Scan phi0 in (0, pi), polish brackets and return the chosen wing root as a solution.
 
     Brackets are tried nearest to ``hint`` first (else in scan order); the first
@@ -153,8 +172,10 @@ def pinned_first_root(K: Kappa, force: float, hint: float | None, method: str, r
     found = brackets(grid, vals)
     if not found:
         best = float(grid[np.argmin(np.abs(vals))])
-        msg = (f"no sign change of y(1; phi0) for phi0 in (0, pi) at force={force:g} "
-               f"(below buckling?); returning the scan point phi0={best:.4g} with least |y(1)|")
+        msg = (
+            f"no sign change of y(1; phi0) for phi0 in (0, pi) at force={force:g} "
+            f"(below buckling?); returning the scan point phi0={best:.4g} with least |y(1)|"
+        )
         logger.warning(msg)
         return roots.solution(best, n_out, msg, success=False)
     if hint is not None:
@@ -167,13 +188,16 @@ def pinned_first_root(K: Kappa, force: float, hint: float | None, method: str, r
             continue
         sol = roots.solution(root, n_out, f"pinned-pinned root by scan + {how}")
         if sol.is_wing:
-            logger.debug("pinned-pinned wing root phi0=%.12g after %d integrations", root,
-                         roots.nfev)
+            logger.debug(
+                "pinned-pinned wing root phi0=%.12g after %d integrations", root, roots.nfev
+            )
             return sol
         fallback = fallback or sol
     if fallback is not None:
-        fallback = replace(fallback, message=fallback.message
-                           + "; no first-mode wing root found, returning a non-wing root")
+        fallback = replace(
+            fallback,
+            message=fallback.message + "; no first-mode wing root found, returning a non-wing root",
+        )
         logger.warning(fallback.message)
         return fallback
     msg = "every bracket lost its sign change at full accuracy"

@@ -11,6 +11,7 @@ are stacked (shape ``(4 nseg, n)``), joined by continuity of ``(phi, m, x, y)``,
 so that kappa is evaluated one-sidedly and jumps do not drive endless mesh
 refinement.
 """
+
 from __future__ import annotations
 
 import logging
@@ -77,8 +78,9 @@ def _guess_shape(guess, F_default):
     if isinstance(guess, dict):
         unknown = set(guess) - {"s", "phi", "force", "reaction"}
         if unknown:
-            raise ValueError(f"guess has unknown keys {sorted(unknown)}; "
-                             "allowed: s, phi, force, reaction")
+            raise ValueError(
+                f"guess has unknown keys {sorted(unknown)}; allowed: s, phi, force, reaction"
+            )
         if "s" not in guess or "phi" not in guess:
             raise ValueError("guess must contain 's' and 'phi' arrays")
         s, phi = guess["s"], guess["phi"]
@@ -89,13 +91,17 @@ def _guess_shape(guess, F_default):
         s, phi = guess.s, guess.phi
         force, reaction = getattr(guess, "force", None), getattr(guess, "reaction", None)
     else:
-        raise TypeError(f"guess must be a dict with 's' and 'phi', an (s, phi) tuple or a "
-                        f"solution object, got {type(guess).__name__}")
+        raise TypeError(
+            f"guess must be a dict with 's' and 'phi', an (s, phi) tuple or a "
+            f"solution object, got {type(guess).__name__}"
+        )
     s = np.asarray(s, dtype=float)
     phi = np.asarray(phi, dtype=float)
     if s.ndim != 1 or phi.shape != s.shape or s.size < 2:
-        raise ValueError(f"guess s and phi must be 1-D arrays of equal length >= 2, got shapes "
-                         f"{s.shape} and {phi.shape}")
+        raise ValueError(
+            f"guess s and phi must be 1-D arrays of equal length >= 2, got shapes "
+            f"{s.shape} and {phi.shape}"
+        )
     if not (np.all(np.isfinite(s)) and np.all(np.isfinite(phi))) or np.any(np.diff(s) <= 0):
         raise ValueError("guess s must be strictly increasing and s, phi finite")
     if abs(s[0]) > 1e-9 or abs(s[-1] - 1.0) > 1e-9:
@@ -150,8 +156,9 @@ class _PinnedBvp:
             sm = self.segs.start[i] + self.segs.length[i] * self.segs.t_mesh
             ym = np.interp(sm, gs, gy)
             xm = np.interp(sm, gs, gx)
-            blocks.append(np.vstack([np.interp(sm, gs, gphi), -F_guess * ym + lam_guess * xm,
-                                     xm, ym]))
+            blocks.append(
+                np.vstack([np.interp(sm, gs, gphi), -F_guess * ym + lam_guess * xm, xm, ym])
+            )
         p0 = np.array([lam_guess, F_guess]) if self.disp else np.array([lam_guess])
         return np.vstack(blocks), p0
 
@@ -175,7 +182,7 @@ class _PinnedBvp:
         """Boundary and continuity residuals, shape ``(4 nseg + len(p),)``."""
         res = [ya[1], ya[2], ya[3]]
         for i in range(self.segs.count - 1):
-            res.extend(yb[4 * i:4 * i + 4] - ya[4 * i + 4:4 * i + 8])
+            res.extend(yb[4 * i : 4 * i + 4] - ya[4 * i + 4 : 4 * i + 8])
         last = 4 * (self.segs.count - 1)
         res.extend([yb[last + 1], yb[last + 3]])
         if self.disp:
@@ -211,7 +218,7 @@ def _bvp_result(system: _PinnedBvp, sol, n_out: int) -> ReferenceSolution:
     energy = 0.5 * float(integrate.simpson(m * m / system.K.f(s), x=s))
     res = system.bc(sol.y[:, 0], sol.y[:, -1], sol.p)
     fi = float(np.max(np.abs(m - (-F * y + lam * x))))
-    end_state = sol.sol(1.0)[4 * (nseg - 1):]
+    end_state = sol.sol(1.0)[4 * (nseg - 1) :]
     start_state = sol.sol(0.0)[:4]
 
     def sampler(q):
@@ -221,17 +228,37 @@ def _bvp_result(system: _PinnedBvp, sol, n_out: int) -> ReferenceSolution:
 
     converged = bool(sol.success)
     return ReferenceSolution(
-        success=converged, status=status_of(converged), message=_bvp_message(sol, nseg, y),
-        method="bvp", start="pinned", end="pinned", s=s, x=x, y=y, phi=phi, kappa_phi_prime=m,
-        force=F, reaction=lam, chord=float(end_state[2]), pressure=0.0,
-        phi0=float(start_state[0]), moment0=float(start_state[1]), area=area, energy=energy,
-        residual=float(np.max(np.abs(res))), first_integral_residual=fi, nfev=system.nfev,
-        mesh_size=int(sol.x.size * nseg), _sampler=sampler)
+        success=converged,
+        status=status_of(converged),
+        message=_bvp_message(sol, nseg, y),
+        method="bvp",
+        start="pinned",
+        end="pinned",
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa_phi_prime=m,
+        force=F,
+        reaction=lam,
+        chord=float(end_state[2]),
+        pressure=0.0,
+        phi0=float(start_state[0]),
+        moment0=float(start_state[1]),
+        area=area,
+        energy=energy,
+        residual=float(np.max(np.abs(res))),
+        first_integral_residual=fi,
+        nfev=system.nfev,
+        mesh_size=int(sol.x.size * nseg),
+        _sampler=sampler,
+    )
 
 
 # ============================================================================ public
-def bvp_peer(kappa, force=1.0, chord=None, tol=1e-6, guess=None, nodes=50, *,
-             max_nodes=100000, n_out=2001) -> ReferenceSolution:
+def bvp_peer(
+    kappa, force=1.0, chord=None, tol=1e-6, guess=None, nodes=50, *, max_nodes=100000, n_out=2001
+) -> ReferenceSolution:
     """Pinned-pinned equilibrium with ``scipy.integrate.solve_bvp``.
 
     State ``(phi, m, x, y)`` with ``m = kappa phi'``: ``phi' = m/kappa``,
@@ -297,8 +324,9 @@ def bvp_peer(kappa, force=1.0, chord=None, tol=1e-6, guess=None, nodes=50, *,
     segs = _Segments.of(K, nodes)
     system = _PinnedBvp(K, segs, F0, chord)
     Y0, p0 = system.initial(*_starting_shape(K, guess, chord, F0))
-    sol = integrate.solve_bvp(system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol,
-                              max_nodes=max_nodes)
+    sol = integrate.solve_bvp(
+        system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol, max_nodes=max_nodes
+    )
     return finished(_bvp_result(system, sol, n_out), started)
 
 
@@ -322,10 +350,13 @@ class _SceneBvp:
         gx = integrate.cumulative_trapezoid(np.cos(gphi), gs, initial=0.0)
         gy = integrate.cumulative_trapezoid(np.sin(gphi), gs, initial=0.0)
         cx, cy = 0.5 * gx[-1], 0.5 * gy[-1]
-        gm = (-F_guess * gy + lam_guess * gx
-              + 0.5 * self.pressure * ((gx - cx) ** 2 + (gy - cy) ** 2 - cx * cx - cy * cy))
+        gm = (
+            -F_guess * gy
+            + lam_guess * gx
+            + 0.5 * self.pressure * ((gx - cx) ** 2 + (gy - cy) ** 2 - cx * cx - cy * cy)
+        )
         if self.scene.start == "clamped" or self.scene.end == "clamped":
-            gm = gm - np.interp(0.5, gs, gm)   # an unknown end moment: centre the guess
+            gm = gm - np.interp(0.5, gs, gm)  # an unknown end moment: centre the guess
         blocks = []
         for i in range(self.segs.count):
             sm = self.segs.start[i] + self.segs.length[i] * self.segs.t_mesh
@@ -341,7 +372,7 @@ class _SceneBvp:
         pr = self.pressure
         out = np.empty_like(Y)
         for i in range(self.segs.count):
-            x, y, phi, m = Y[4 * i:4 * i + 4]
+            x, y, phi, m = Y[4 * i : 4 * i + 4]
             c, sn = np.cos(phi), np.sin(phi)
             L = self.segs.length[i]
             out[4 * i] = L * c
@@ -355,10 +386,16 @@ class _SceneBvp:
         sc = self.scene
         res = [ya[0], ya[1], ya[2] - sc.start_angle if sc.start == "clamped" else ya[3]]
         for i in range(self.segs.count - 1):
-            res.extend(yb[4 * i:4 * i + 4] - ya[4 * i + 4:4 * i + 8])
-        xb, yb_, phib, mb = yb[4 * (self.segs.count - 1):]
-        res.extend([phib - sc.end_angle if sc.end == "clamped" else mb, yb_,
-                    p[1] - 0.5 * xb, p[2] - 0.5 * yb_])
+            res.extend(yb[4 * i : 4 * i + 4] - ya[4 * i + 4 : 4 * i + 8])
+        xb, yb_, phib, mb = yb[4 * (self.segs.count - 1) :]
+        res.extend(
+            [
+                phib - sc.end_angle if sc.end == "clamped" else mb,
+                yb_,
+                p[1] - 0.5 * xb,
+                p[2] - 0.5 * yb_,
+            ]
+        )
         if self.disp:
             res.append(xb - sc.chord)
         return np.array(res)
@@ -379,8 +416,12 @@ def _scene_start(K: Kappa, scene: Scene, guess):
         if hasattr(guess, "length") and hasattr(guess, "s") and hasattr(guess, "phi"):
             # a wingopt Shape (scene units): s / L, the reaction in units of the force scale
             unit = getattr(getattr(guess, "scene", None), "force_unit", None) or 1.0
-            guess = {"s": np.asarray(guess.s, float) / guess.length, "phi": guess.phi,
-                     "force": float(guess.force) / unit, "reaction": float(guess.reaction) / unit}
+            guess = {
+                "s": np.asarray(guess.s, float) / guess.length,
+                "phi": guess.phi,
+                "force": float(guess.force) / unit,
+                "reaction": float(guess.reaction) / unit,
+            }
         gs, gphi, F_guess, lam_guess = _guess_shape(guess, scene.force)
         if scene.chord is None:
             F_guess = scene.force
@@ -423,16 +464,36 @@ def _scene_result(system: _SceneBvp, sol, n_out: int) -> ReferenceSolution:
     converged = bool(sol.success)
     sc = system.scene
     return ReferenceSolution(
-        success=converged, status=status_of(converged), message=_bvp_message(sol, nseg, y),
-        method="bvp", start=sc.start, end=sc.end, s=s, x=x, y=y, phi=phi, kappa_phi_prime=m,
-        force=F, reaction=lam, chord=float(x[-1]), pressure=pr, phi0=float(phi[0]), moment0=m0,
-        area=area, energy=energy, residual=float(np.max(np.abs(res))),
-        first_integral_residual=fi_res, nfev=system.nfev, mesh_size=int(sol.x.size * nseg),
-        _sampler=sampler)
+        success=converged,
+        status=status_of(converged),
+        message=_bvp_message(sol, nseg, y),
+        method="bvp",
+        start=sc.start,
+        end=sc.end,
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa_phi_prime=m,
+        force=F,
+        reaction=lam,
+        chord=float(x[-1]),
+        pressure=pr,
+        phi0=float(phi[0]),
+        moment0=m0,
+        area=area,
+        energy=energy,
+        residual=float(np.max(np.abs(res))),
+        first_integral_residual=fi_res,
+        nfev=system.nfev,
+        mesh_size=int(sol.x.size * nseg),
+        _sampler=sampler,
+    )
 
 
-def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=100000,
-                   n_out=2001) -> ReferenceSolution:
+def bvp_scene_peer(
+    scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=100000, n_out=2001
+) -> ReferenceSolution:
     """Equilibrium of a :class:`wingopt.Scene` (pressure, pinned or clamped ends) with ``solve_bvp``.
 
     Solved in the scene's nondimensional form (``scene.nondimensional()``: L = 1,
@@ -499,7 +560,9 @@ def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=10
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
     if scene.veins:
-        raise ValueError("scene: bvp_scene_peer has no vein forces; use wingopt.references.shoot_veins")
+        raise ValueError(
+            "scene: bvp_scene_peer has no vein forces; use wingopt.references.shoot_veins"
+        )
     tol = real("tol", tol, positive=True)
     nodes = count("nodes", nodes, 3)
     max_nodes = count("max_nodes", max_nodes, nodes)
@@ -509,8 +572,9 @@ def bvp_scene_peer(scene: Scene, tol=1e-6, guess=None, nodes=50, *, max_nodes=10
     segs = _Segments.of(K, nodes)
     system = _SceneBvp(K, segs, nd)
     Y0, p0 = system.initial(*_scene_start(K, nd, guess))
-    sol = integrate.solve_bvp(system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol,
-                              max_nodes=max_nodes)
+    sol = integrate.solve_bvp(
+        system.rhs, system.bc, segs.t_mesh, Y0, p=p0, tol=tol, max_nodes=max_nodes
+    )
     return finished(_scene_result(system, sol, n_out), started)
 
 
@@ -523,5 +587,5 @@ def _evaluate_pieces(segs, sol, q) -> np.ndarray:
     for i in range(segs.count):
         sel = idx == i
         if np.any(sel):
-            out[:, sel] = sol.sol((q[sel] - segs.start[i]) / segs.length[i])[4 * i:4 * i + 4]
+            out[:, sel] = sol.sol((q[sel] - segs.start[i]) / segs.length[i])[4 * i : 4 * i + 4]
     return out

@@ -9,6 +9,7 @@ With ``m = sin^2(alpha/2)`` and ``u = 2K(m) s + K(m)`` the solution of
 :func:`elliptic_uniform` evaluates it for a given ``alpha = phi(0)``,
 :func:`elliptic_alpha_for_force` inverts ``F(alpha)``.
 """
+
 from __future__ import annotations
 
 import math
@@ -124,8 +125,13 @@ class EllipticSolution:
     @property
     def parameters(self) -> dict:
         """Shooting parameters usable as ``guess`` for :func:`shoot`."""
-        return {"phi0": self.alpha, "moment": 0.0, "force": self.force, "reaction": 0.0,
-                "chord": self.chord}
+        return {
+            "phi0": self.alpha,
+            "moment": 0.0,
+            "force": self.force,
+            "reaction": 0.0,
+            "chord": self.chord,
+        }
 
 
 def _ellipeinc(phi, m: float) -> np.ndarray:
@@ -141,8 +147,11 @@ def _ellipeinc(phi, m: float) -> np.ndarray:
     sn = np.sin(r)
     c2 = np.cos(r) ** 2
     d = 1.0 - m * sn * sn
-    return (2.0 * j * special.ellipe(m) + sn * special.elliprf(c2, d, 1.0)
-            - (m / 3.0) * sn ** 3 * special.elliprd(c2, d, 1.0))
+    return (
+        2.0 * j * special.ellipe(m)
+        + sn * special.elliprf(c2, d, 1.0)
+        - (m / 3.0) * sn**3 * special.elliprd(c2, d, 1.0)
+    )
 
 
 def elliptic_fields(m: float, s: np.ndarray):
@@ -231,10 +240,22 @@ def elliptic_uniform(alpha, kappa=1.0, n: int = 401) -> EllipticSolution:
     xg, yg, pg, dg = elliptic_fields(m, sg)
     area = 0.25 * float(np.sum(w * (np.cos(pg) * yg - np.sin(pg) * xg)))
     energy = 0.25 * kappa * float(np.sum(w * dg * dg))
-    sol = EllipticSolution(alpha=alpha, kappa=kappa, m=m, force=force,
-                           force_ratio=(2.0 * K / math.pi) ** 2, chord=2.0 * E / K - 1.0,
-                           y_max=math.sqrt(m) / K, area=area, energy=energy,
-                           s=s, x=x, y=y, phi=phi, kappa_phi_prime=kappa * dphi)
+    sol = EllipticSolution(
+        alpha=alpha,
+        kappa=kappa,
+        m=m,
+        force=force,
+        force_ratio=(2.0 * K / math.pi) ** 2,
+        chord=2.0 * E / K - 1.0,
+        y_max=math.sqrt(m) / K,
+        area=area,
+        energy=energy,
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa_phi_prime=kappa * dphi,
+    )
     return finished(sol, started)
 
 
@@ -273,10 +294,12 @@ def elliptic_alpha_for_force(force, kappa=1.0) -> float:
     """
     force = real("force", force)
     kappa = real("kappa", kappa, positive=True)
-    f_cr = math.pi ** 2 * kappa
+    f_cr = math.pi**2 * kappa
     if force <= f_cr:
-        raise ValueError(f"force must exceed the buckling force pi^2 kappa = {f_cr:.6g} "
-                         f"for a buckled first mode, got {force!r}")
+        raise ValueError(
+            f"force must exceed the buckling force pi^2 kappa = {f_cr:.6g} "
+            f"for a buckled first mode, got {force!r}"
+        )
     target = 0.5 * math.sqrt(force / kappa)  # K(m)
     # K as a function of the complementary parameter m1 = cos^2(alpha/2) is monotone.
     g = lambda m1: float(special.ellipkm1(m1)) - target

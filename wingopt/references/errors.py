@@ -1,4 +1,5 @@
 """Distances between shapes: :func:`max_shape_error`."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -52,14 +53,17 @@ def max_shape_error(s, x, y, ref) -> float:
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     if s.ndim != 1 or x.shape != s.shape or y.shape != s.shape:
-        raise ValueError(f"s, x and y must be 1-D arrays of equal length, got shapes "
-                         f"{s.shape}, {x.shape} and {y.shape}")
+        raise ValueError(
+            f"s, x and y must be 1-D arrays of equal length, got shapes "
+            f"{s.shape}, {x.shape} and {y.shape}"
+        )
     if hasattr(ref, "sample"):
         out = ref.sample(s)
     elif callable(ref):
         out = ref(s)
     else:
-        raise TypeError(f"ref must have a sample(s) method or be callable, got "
-                        f"{type(ref).__name__}")
+        raise TypeError(
+            f"ref must have a sample(s) method or be callable, got {type(ref).__name__}"
+        )
     xr, yr = np.asarray(out[0], dtype=float), np.asarray(out[1], dtype=float)
     return float(np.max(np.hypot(x - xr, y - yr)))

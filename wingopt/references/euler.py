@@ -5,6 +5,7 @@ about 0.8 for a low uniform arch (phi(0) = pi/2), 4 for ``asymmetric_bump`` at F
 and 6 for a tall uniform arch (phi(0) = 2.5).  A peer in the benchmarks, not an
 oracle.  Pinned-pinned, p = 0, load control only.
 """
+
 from __future__ import annotations
 
 import logging
@@ -89,8 +90,15 @@ def _choose_root(grid, vals, hint, h, F, klist, kplist):
         if a == b:
             root = a
         else:
-            root, rr = optimize.brentq(_euler_y1, a, b, args=(h, F, klist, kplist), xtol=1e-14,
-                                       rtol=4 * np.finfo(float).eps, full_output=True)
+            root, rr = optimize.brentq(
+                _euler_y1,
+                a,
+                b,
+                args=(h, F, klist, kplist),
+                xtol=1e-14,
+                rtol=4 * np.finfo(float).eps,
+                full_output=True,
+            )
             nfev += rr.function_calls
         path = _euler_path(root, h, F, klist, kplist)
         first = first or (root, path)
@@ -100,15 +108,22 @@ def _choose_root(grid, vals, hint, h, F, klist, kplist):
     if chosen is not None:
         return chosen[0], chosen[1], True, "Euler shooting: scan + brentq on phi(0)", nfev
     if first is not None:
-        return first[0], first[1], True, "Euler shooting: no wing root; returning the first root", nfev
+        return (
+            first[0],
+            first[1],
+            True,
+            "Euler shooting: no wing root; returning the first root",
+            nfev,
+        )
     root = float(grid[np.argmin(np.abs(vals))])
     msg = f"Euler shooting: no sign change of y(1) over (0, pi) at force={F:g}"
     logger.warning(msg)
     return root, _euler_path(root, h, F, klist, kplist), False, msg, nfev
 
 
-def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None,
-                   n_scan=64) -> ReferenceSolution:
+def euler_shooting(
+    kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None, n_scan=64
+) -> ReferenceSolution:
     """The paper's method: explicit Euler on Eq. (3) with a search on ``phi(0)``.
 
     Integrates ``phi' = w``, ``w' = (-F sin phi - kappa' w) / kappa``,
@@ -170,8 +185,11 @@ def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None
     steps = count("steps", steps, 2)
     n_scan = count("n_scan", n_scan, 2)
     if K.breakpoints:
-        logger.warning("euler_shooting: kappa has breakpoints %s; the kappa' term of Eq. (3) "
-                       "is not consistent at jumps", K.breakpoints)
+        logger.warning(
+            "euler_shooting: kappa has breakpoints %s; the kappa' term of Eq. (3) "
+            "is not consistent at jumps",
+            K.breakpoints,
+        )
     s = np.linspace(0.0, 1.0, steps + 1)
     h = 1.0 / steps
     k = K.f(s)
@@ -179,14 +197,33 @@ def euler_shooting(kappa, force=1.0, steps=10000, *, dkappa=None, phi0_hint=None
     hint = None if phi0_hint is None else real("phi0_hint", phi0_hint)
     grid = scan_grid(0.0, math.pi, n_scan)
     vals = _euler_y1_batch(grid, h, F, k, kp)
-    root, (phi, w, x, y), converged, msg, nfev = _choose_root(grid, vals, hint, h, F, k.tolist(),
-                                                              kp.tolist())
+    root, (phi, w, x, y), converged, msg, nfev = _choose_root(
+        grid, vals, hint, h, F, k.tolist(), kp.tolist()
+    )
     area = 0.5 * float(integrate.trapezoid(np.cos(phi) * y - np.sin(phi) * x, s))
     energy = 0.5 * float(integrate.trapezoid(k * w * w, s))
     return ReferenceSolution(
-        success=converged, status=status_of(converged), message=msg, method="euler",
-        start="pinned", end="pinned", s=s, x=x, y=y, phi=phi, kappa_phi_prime=k * w, force=F,
-        reaction=0.0, chord=float(x[-1]), pressure=0.0, phi0=float(root), moment0=0.0,
-        area=area, energy=energy, residual=abs(float(y[-1])),
-        first_integral_residual=float(np.max(np.abs(k * w + F * y))), nfev=nfev,
-        wall_time=time.perf_counter() - started)
+        success=converged,
+        status=status_of(converged),
+        message=msg,
+        method="euler",
+        start="pinned",
+        end="pinned",
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa_phi_prime=k * w,
+        force=F,
+        reaction=0.0,
+        chord=float(x[-1]),
+        pressure=0.0,
+        phi0=float(root),
+        moment0=0.0,
+        area=area,
+        energy=energy,
+        residual=abs(float(y[-1])),
+        first_integral_residual=float(np.max(np.abs(k * w + F * y))),
+        nfev=nfev,
+        wall_time=time.perf_counter() - started,
+    )

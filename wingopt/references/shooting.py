@@ -7,6 +7,7 @@ unknowns, solves the root problem (directly or by continuation in the
 pressure) and builds the result.  The ODE itself is in
 :mod:`wingopt.references._first_integral`.
 """
+
 from __future__ import annotations
 
 import logging
@@ -43,8 +44,15 @@ logger = logging.getLogger(__name__)
 _GUESS_KEYS = ("phi0", "moment", "force", "reaction", "chord")
 _IVP_METHODS = ("DOP853", "Radau", "RK45", "LSODA")
 #: shoot's scene arguments and their defaults (with a Scene given, they must stay at these).
-_SCENE_DEFAULTS = {"force": 1.0, "pressure": 0.0, "chord": None, "start": "pinned",
-                   "end": "pinned", "start_angle": None, "end_angle": None}
+_SCENE_DEFAULTS = {
+    "force": 1.0,
+    "pressure": 0.0,
+    "chord": None,
+    "start": "pinned",
+    "end": "pinned",
+    "start_angle": None,
+    "end_angle": None,
+}
 
 
 # ============================================================================ problem set-up
@@ -66,12 +74,22 @@ class _ShootProblem:
         """The unknown shooting parameters, in root-vector order."""
         return self.case.unknowns
 
-    def result(self, P: Params, *, converged_hint: bool, message: str,
-               nfev: int) -> ReferenceSolution:
+    def result(
+        self, P: Params, *, converged_hint: bool, message: str, nfev: int
+    ) -> ReferenceSolution:
         """The dense result for parameters ``P``."""
-        return build_result(self.K, self.case, P, method=self.method, rtol=self.rtol,
-                            atol=self.atol, n_out=self.n_out, converged_hint=converged_hint,
-                            message=message, nfev=nfev)
+        return build_result(
+            self.K,
+            self.case,
+            P,
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol,
+            n_out=self.n_out,
+            converged_hint=converged_hint,
+            message=message,
+            nfev=nfev,
+        )
 
 
 def _ivp_method(method) -> str:
@@ -89,8 +107,12 @@ def _end_angle(which: str, condition: str, angle) -> float | None:
             raise ValueError(f"{name} is required when {which}='clamped'")
         return real(name, angle)
     if angle is not None:
-        extra = (" (a pinned start has phi(0) free; pass guess={'phi0': ...} or phi0_hint to "
-                 "choose a root)" if which == "start" else "")
+        extra = (
+            " (a pinned start has phi(0) free; pass guess={'phi0': ...} or phi0_hint to "
+            "choose a root)"
+            if which == "start"
+            else ""
+        )
         raise ValueError(f"{name} is only used with {which}='clamped'{extra}")
     return None
 
@@ -102,8 +124,10 @@ def _parse_guess(guess) -> dict:
     if isinstance(guess, (ReferenceSolution, EllipticSolution)):
         return dict(guess.parameters)
     if not isinstance(guess, dict):
-        raise TypeError(f"guess must be a dict of shooting parameters {_GUESS_KEYS} or a "
-                        f"ReferenceSolution, got {type(guess).__name__}")
+        raise TypeError(
+            f"guess must be a dict of shooting parameters {_GUESS_KEYS} or a "
+            f"ReferenceSolution, got {type(guess).__name__}"
+        )
     unknown = set(guess) - set(_GUESS_KEYS)
     if unknown:
         raise ValueError(f"guess has unknown keys {sorted(unknown)}; allowed: {list(_GUESS_KEYS)}")
@@ -119,17 +143,43 @@ def _scene_arguments(scene: Scene, given: dict) -> tuple:
     for name, default in _SCENE_DEFAULTS.items():
         value = given[name]
         if (value is not None) if default is None else (value != default):
-            raise ValueError(f"{name}: the Scene sets the loads and ends, so shoot(scene, "
-                             f"{name}={value!r}) is a conflict; use scene.replace({name}=...)")
+            raise ValueError(
+                f"{name}: the Scene sets the loads and ends, so shoot(scene, "
+                f"{name}={value!r}) is a conflict; use scene.replace({name}=...)"
+            )
     if scene.veins:
-        raise ValueError("scene: shoot has no vein forces; use wingopt.references.shoot_veins for a scene with veins")
+        raise ValueError(
+            "scene: shoot has no vein forces; use wingopt.references.shoot_veins for a scene with veins"
+        )
     nd = scene.nondimensional()
-    return (nd.stiffness, nd.force, nd.pressure, nd.chord, nd.start, nd.end, nd.start_angle,
-            nd.end_angle)
+    return (
+        nd.stiffness,
+        nd.force,
+        nd.pressure,
+        nd.chord,
+        nd.start,
+        nd.end,
+        nd.start_angle,
+        nd.end_angle,
+    )
 
 
-def _prepare_problem(kappa, force, pressure, chord, start, end, start_angle, end_angle, guess,
-                     rtol, atol, phi0_hint, method, n_out) -> _ShootProblem:
+def _prepare_problem(
+    kappa,
+    force,
+    pressure,
+    chord,
+    start,
+    end,
+    start_angle,
+    end_angle,
+    guess,
+    rtol,
+    atol,
+    phi0_hint,
+    method,
+    n_out,
+) -> _ShootProblem:
     """Check every argument of :func:`shoot` and collect them."""
     K = Kappa(kappa)
     start = end_name("start", start)
@@ -157,8 +207,9 @@ def _default_unknowns(problem: _ShootProblem) -> dict:
     out = {"moment": 0.0, "reaction": 0.0}
     case = problem.case
     if case.force is not None:
-        base = pinned_first_root(problem.K, case.force, problem.hint, problem.method,
-                                 problem.rtol, problem.atol, 11)
+        base = pinned_first_root(
+            problem.K, case.force, problem.hint, problem.method, problem.rtol, problem.atol, 11
+        )
         out.update(phi0=base.phi0, chord=base.chord)
         if not base.success:
             logger.warning("default guess: %s", base.message)
@@ -194,8 +245,9 @@ class _Residuals:
             self.nfev += 1
             P = case.params(dict(zip(unknowns, v)))
             try:
-                z, _ = integrate_state(pb.K, P, dense=False, method=pb.method, rtol=pb.rtol,
-                                       atol=pb.atol)
+                z, _ = integrate_state(
+                    pb.K, P, dense=False, method=pb.method, rtol=pb.rtol, atol=pb.atol
+                )
             except RuntimeError:
                 return np.full(len(unknowns), 1e3)
             return case.residuals(P, z)
@@ -236,8 +288,7 @@ def _root_solve(fun, start_vec: np.ndarray) -> _Root | None:
     return best
 
 
-def _continuation(problem: _ShootProblem, residuals: _Residuals,
-                  vec0: np.ndarray) -> _Root | None:
+def _continuation(problem: _ShootProblem, residuals: _Residuals, vec0: np.ndarray) -> _Root | None:
     """Track the branch from p = 0 to the problem's pressure with adaptive secant steps."""
     pressure = problem.case.pressure
     base = _root_solve(residuals.at(0.0), vec0)
@@ -248,8 +299,11 @@ def _continuation(problem: _ShootProblem, residuals: _Residuals,
     last = base
     while p_cur != pressure:
         p_next = pressure if abs(pressure - p_cur) <= abs(dp) * 1.000001 else p_cur + dp
-        pred = v_cur if v_prev is None else v_cur + (v_cur - v_prev) * (
-            (p_next - p_cur) / (p_cur - p_prev))
+        pred = (
+            v_cur
+            if v_prev is None
+            else v_cur + (v_cur - v_prev) * ((p_next - p_cur) / (p_cur - p_prev))
+        )
         step = _root_solve(residuals.at(p_next), pred)
         jump = np.inf if step is None else float(np.max(np.abs(step.x - pred)))
         if _converged(step) and jump < 0.05 + 0.1 * abs(p_next - p_cur):
@@ -268,8 +322,9 @@ def _better(best: _Root | None, candidate: _Root | None) -> bool:
     return candidate is not None and (best is None or candidate.error < best.error)
 
 
-def _solve_root_problem(problem: _ShootProblem, residuals: _Residuals, x0: np.ndarray,
-                        user_complete: bool) -> tuple[_Root | None, bool]:
+def _solve_root_problem(
+    problem: _ShootProblem, residuals: _Residuals, x0: np.ndarray, user_complete: bool
+) -> tuple[_Root | None, bool]:
     """Solve for the unknowns: ``(best root or None, whether p-continuation produced it)``.
 
     With p = 0 or a complete guess the direct solve comes first (continuation
@@ -294,27 +349,50 @@ def _solve_root_problem(problem: _ShootProblem, residuals: _Residuals, x0: np.nd
     return best, True
 
 
-def _root_result(problem: _ShootProblem, best: _Root | None, used_continuation: bool,
-                 x0: np.ndarray, nfev: int) -> ReferenceSolution:
+def _root_result(
+    problem: _ShootProblem, best: _Root | None, used_continuation: bool, x0: np.ndarray, nfev: int
+) -> ReferenceSolution:
     """The result of the root problem (a failed one evaluated at the start vector)."""
     unknowns = problem.unknowns
     if best is None:
         msg = "root finding raised for every method"
         logger.warning(msg)
-        return problem.result(problem.case.params(dict(zip(unknowns, x0))),
-                              converged_hint=False, message=msg, nfev=nfev)
+        return problem.result(
+            problem.case.params(dict(zip(unknowns, x0))),
+            converged_hint=False,
+            message=msg,
+            nfev=nfev,
+        )
     how = f"{best.method}{', p-continuation' if used_continuation else ''}"
     msg = f"root ({how}) on {unknowns}: {best.message}"
     if best.error >= CONVERGED_TOL:
         logger.warning("shoot did not converge: %s (residual %.2e)", msg, best.error)
-    return problem.result(problem.case.params(dict(zip(unknowns, best.x))),
-                          converged_hint=best.error < CONVERGED_TOL, message=msg, nfev=nfev)
+    return problem.result(
+        problem.case.params(dict(zip(unknowns, best.x))),
+        converged_hint=best.error < CONVERGED_TOL,
+        message=msg,
+        nfev=nfev,
+    )
 
 
 # ============================================================================ public
-def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinned",
-          start_angle=None, end_angle=None, guess=None, rtol=1e-11, atol=1e-12, *,
-          phi0_hint=None, method="DOP853", n_out=2001) -> ReferenceSolution:
+def shoot(
+    kappa,
+    force=1.0,
+    pressure=0.0,
+    chord=None,
+    start="pinned",
+    end="pinned",
+    start_angle=None,
+    end_angle=None,
+    guess=None,
+    rtol=1e-11,
+    atol=1e-12,
+    *,
+    phi0_hint=None,
+    method="DOP853",
+    n_out=2001,
+) -> ReferenceSolution:
     """High-accuracy shooting on the first-integral form.
 
     The state ``(phi, x, y)`` is integrated with ``scipy.integrate.solve_ivp``
@@ -405,15 +483,44 @@ def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinne
     """
     started = time.perf_counter()
     if isinstance(kappa, Scene):
-        given = {"force": force, "pressure": pressure, "chord": chord, "start": start,
-                 "end": end, "start_angle": start_angle, "end_angle": end_angle}
-        (kappa, force, pressure, chord, start, end, start_angle,
-         end_angle) = _scene_arguments(kappa, given)
-    problem = _prepare_problem(kappa, force, pressure, chord, start, end, start_angle,
-                               end_angle, guess, rtol, atol, phi0_hint, method, n_out)
+        given = {
+            "force": force,
+            "pressure": pressure,
+            "chord": chord,
+            "start": start,
+            "end": end,
+            "start_angle": start_angle,
+            "end_angle": end_angle,
+        }
+        (kappa, force, pressure, chord, start, end, start_angle, end_angle) = _scene_arguments(
+            kappa, given
+        )
+    problem = _prepare_problem(
+        kappa,
+        force,
+        pressure,
+        chord,
+        start,
+        end,
+        start_angle,
+        end_angle,
+        guess,
+        rtol,
+        atol,
+        phi0_hint,
+        method,
+        n_out,
+    )
     if problem.unknowns == ["phi0"]:  # pinned-pinned, load control, p = 0
-        sol = pinned_first_root(problem.K, problem.case.force, problem.hint, problem.method,
-                                problem.rtol, problem.atol, problem.n_out)
+        sol = pinned_first_root(
+            problem.K,
+            problem.case.force,
+            problem.hint,
+            problem.method,
+            problem.rtol,
+            problem.atol,
+            problem.n_out,
+        )
     else:
         residuals = _Residuals(problem)
         x0, user_complete = _starting_unknowns(problem)
@@ -422,8 +529,9 @@ def shoot(kappa, force=1.0, pressure=0.0, chord=None, start="pinned", end="pinne
     return finished(sol, started)
 
 
-def shoot_all_pinned(kappa, force=1.0, n=721, *, rtol=1e-11, atol=1e-12, method="DOP853",
-                     n_out=2001) -> list[ReferenceSolution]:
+def shoot_all_pinned(
+    kappa, force=1.0, n=721, *, rtol=1e-11, atol=1e-12, method="DOP853", n_out=2001
+) -> list[ReferenceSolution]:
     """Every pinned-pinned (p = 0, load control) equilibrium with ``phi(0)`` in ``(0, 2 pi)``.
 
     ``y(1; phi0)`` is scanned on ``n`` equally spaced angles in ``[0, 2 pi]`` (the
@@ -471,8 +579,13 @@ def shoot_all_pinned(kappa, force=1.0, n=721, *, rtol=1e-11, atol=1e-12, method=
     K = Kappa(kappa)
     force = real("force", force)
     n = count("n", n, 3)
-    roots = PinnedRoots(K, force, _ivp_method(method), real("rtol", rtol, positive=True),
-                        real("atol", atol, positive=True))
+    roots = PinnedRoots(
+        K,
+        force,
+        _ivp_method(method),
+        real("rtol", rtol, positive=True),
+        real("atol", atol, positive=True),
+    )
     grid = np.linspace(0.0, 2.0 * math.pi, n)[1:-1]
     vals = rk4_pinned_y1(K, force, grid)
     found: list[float] = []

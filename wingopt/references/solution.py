@@ -11,6 +11,7 @@ a ``message`` for people, ``nfev`` and ``wall_time``; it has
 All quantities are nondimensional: unit length, forces in units of the force
 scale (see :meth:`wingopt.Scene.nondimensional`).
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -156,15 +157,21 @@ class ReferenceSolution:
     @property
     def parameters(self) -> dict:
         """Shooting parameters of this solution, usable as ``guess`` for :func:`shoot`."""
-        return {"phi0": self.phi0, "moment": self.moment0, "force": self.force,
-                "reaction": self.reaction, "chord": self.chord}
+        return {
+            "phi0": self.phi0,
+            "moment": self.moment0,
+            "force": self.force,
+            "reaction": self.reaction,
+            "chord": self.chord,
+        }
 
     @property
     def is_wing(self) -> bool:
         """True for a first-mode wing: ``0 < phi0 < pi`` and the margin above the chord."""
         inner = self.y[1:-1]
-        return bool(0.0 < self.phi0 < np.pi and inner.size and np.all(inner > -1e-10)
-                    and inner.max() > 1e-8)
+        return bool(
+            0.0 < self.phi0 < np.pi and inner.size and np.all(inner > -1e-10) and inner.max() > 1e-8
+        )
 
     @property
     def crossings(self) -> int:

@@ -21,6 +21,7 @@ The result's ``first_integral_residual`` compares the integrated m with the
 first integral kappa phi' = -F y + lam x + sum_v [(f_x y_v - f_y x_v) + H(s_v - s) ((x_v - x) f_y - (y_v - y) f_x)],
 a check of the two forms against each other.
 """
+
 from __future__ import annotations
 
 import logging
@@ -67,15 +68,22 @@ class _VeinShooting:
         state = np.array([0.0, 0.0, phi0, 0.0])
         out = []
         for a, b in self.pieces:
-            active = sv >= b - 1e-15              # the junctions beyond this piece pull on it
+            active = sv >= b - 1e-15  # the junctions beyond this piece pull on it
             gx, gy = float(f[active, 0].sum()), float(f[active, 1].sum())
 
             def rhs(s, u, gx=gx, gy=gy):
                 c, sn = np.cos(u[2]), np.sin(u[2])
                 return np.array([c, sn, u[3] / K.scalar(s), -F * sn + lam * c + gx * sn - gy * c])
 
-            sol = integrate.solve_ivp(rhs, (a, b), state, method="DOP853", rtol=self.rtol, atol=self.atol,
-                                      dense_output=dense)
+            sol = integrate.solve_ivp(
+                rhs,
+                (a, b),
+                state,
+                method="DOP853",
+                rtol=self.rtol,
+                atol=self.atol,
+                dense_output=dense,
+            )
             if not sol.success:
                 raise RuntimeError(sol.message)
             out.append(sol)
@@ -94,8 +102,15 @@ class _VeinShooting:
         return np.concatenate([[end[1], end[3]], mism.ravel()])
 
 
-def shoot_veins(scene: Scene, *, rtol: float = 1e-12, atol: float = 1e-13, steps: int = 8,
-                guess=None, n_out: int = 2001) -> ReferenceSolution:
+def shoot_veins(
+    scene: Scene,
+    *,
+    rtol: float = 1e-12,
+    atol: float = 1e-13,
+    steps: int = 8,
+    guess=None,
+    n_out: int = 2001,
+) -> ReferenceSolution:
     """The equilibrium of a pinned-pinned, load-control scene with veins, by shooting (see module docstring).
 
     Parameters
@@ -147,16 +162,22 @@ def shoot_veins(scene: Scene, *, rtol: float = 1e-12, atol: float = 1e-13, steps
     if not scene.veins:
         raise ValueError("scene: shoot_veins needs a scene with veins (use shoot for the others)")
     if not scene.pinned_pinned or scene.control != "load" or scene.pressure != 0:
-        raise ValueError("scene: shoot_veins covers pinned-pinned load control without pressure, got "
-                         f"start={scene.start!r}, end={scene.end!r}, chord={scene.chord!r}, pressure={scene.pressure!r}")
+        raise ValueError(
+            "scene: shoot_veins covers pinned-pinned load control without pressure, got "
+            f"start={scene.start!r}, end={scene.end!r}, chord={scene.chord!r}, pressure={scene.pressure!r}"
+        )
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
     nd = scene.nondimensional()
     prob = _VeinShooting(nd, rtol, atol)
     nfev = 0
     if guess is not None:
-        z = np.concatenate([[float(guess["phi0"]), float(guess["reaction"])],
-                            np.asarray(guess["junctions"], dtype=float).ravel()])
+        z = np.concatenate(
+            [
+                [float(guess["phi0"]), float(guess["reaction"])],
+                np.asarray(guess["junctions"], dtype=float).ravel(),
+            ]
+        )
         scales = [1.0]
     else:
         base = shoot(scene.replace(veins=()), rtol=rtol, atol=atol)
@@ -171,13 +192,20 @@ def shoot_veins(scene: Scene, *, rtol: float = 1e-12, atol: float = 1e-13, steps
         nfev += int(sol.nfev)
         res = float(np.max(np.abs(prob.residuals(sol.x, sc))))
         if not np.isfinite(res) or res > 1e-8:
-            return _failed(scene, f"continuation in the tensions stopped at {sc:.3g} of them (residual "
-                                  f"{res:.2e}): {sol.message}", t_start, nfev)
+            return _failed(
+                scene,
+                f"continuation in the tensions stopped at {sc:.3g} of them (residual "
+                f"{res:.2e}): {sol.message}",
+                t_start,
+                nfev,
+            )
         z = sol.x
     return _result(prob, z, nfev, n_out, t_start)
 
 
-def _result(prob: _VeinShooting, z: np.ndarray, nfev: int, n_out: int, t_start: float) -> ReferenceSolution:
+def _result(
+    prob: _VeinShooting, z: np.ndarray, nfev: int, n_out: int, t_start: float
+) -> ReferenceSolution:
     pieces = prob.integrate(z, 1.0, dense=True)
     res = float(np.max(np.abs(prob.residuals(z))))
     knots = np.array([a for a, _ in prob.pieces] + [1.0])
@@ -203,17 +231,38 @@ def _result(prob: _VeinShooting, z: np.ndarray, nfev: int, n_out: int, t_start: 
         fi = fi + (fx * yv - fy * xv) + np.where(s <= sv, (xv - x) * fy - (yv - y) * fx, 0.0)
     kap = prob.K.f(s)
     dphi = m / kap
-    energy = float(integrate.trapezoid(0.5 * kap * dphi ** 2, s))
+    energy = float(integrate.trapezoid(0.5 * kap * dphi**2, s))
     area = float(integrate.trapezoid(0.5 * (np.cos(phi) * y - np.sin(phi) * x), s))
     ok = res < 1e-10
-    msg = (f"shooting with {len(prob.sv)} vein(s): end and junction residual {res:.2e}, "
-           f"first-integral residual {float(np.max(np.abs(fi - m))):.2e}")
+    msg = (
+        f"shooting with {len(prob.sv)} vein(s): end and junction residual {res:.2e}, "
+        f"first-integral residual {float(np.max(np.abs(fi - m))):.2e}"
+    )
     out = ReferenceSolution(
-        success=ok, status=status_of(ok), message=msg, method="shoot_veins", start="pinned", end="pinned",
-        s=s, x=x, y=y, phi=phi, kappa_phi_prime=m, force=prob.F, reaction=lam, chord=float(x[-1]),
-        pressure=0.0, phi0=float(z[0]), moment0=0.0, area=area, energy=energy, residual=res,
-        first_integral_residual=float(np.max(np.abs(fi - m))), nfev=nfev,
-        _sampler=lambda q: sampler(q)[:3])
+        success=ok,
+        status=status_of(ok),
+        message=msg,
+        method="shoot_veins",
+        start="pinned",
+        end="pinned",
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa_phi_prime=m,
+        force=prob.F,
+        reaction=lam,
+        chord=float(x[-1]),
+        pressure=0.0,
+        phi0=float(z[0]),
+        moment0=0.0,
+        area=area,
+        energy=energy,
+        residual=res,
+        first_integral_residual=float(np.max(np.abs(fi - m))),
+        nfev=nfev,
+        _sampler=lambda q: sampler(q)[:3],
+    )
     return replace(out, wall_time=time.perf_counter() - t_start)
 
 
@@ -221,7 +270,27 @@ def _failed(scene: Scene, message: str, t_start: float, nfev: int = 0) -> Refere
     log.info("shoot_veins: %s", message)
     nan = float("nan")
     e = np.zeros(0)
-    return ReferenceSolution(success=False, status=status_of(False), message=message, method="shoot_veins",
-                             start=scene.start, end=scene.end, s=e, x=e, y=e, phi=e, kappa_phi_prime=e,
-                             force=nan, reaction=nan, chord=nan, pressure=0.0, phi0=nan, moment0=0.0, area=nan,
-                             energy=nan, residual=nan, nfev=nfev, wall_time=time.perf_counter() - t_start)
+    return ReferenceSolution(
+        success=False,
+        status=status_of(False),
+        message=message,
+        method="shoot_veins",
+        start=scene.start,
+        end=scene.end,
+        s=e,
+        x=e,
+        y=e,
+        phi=e,
+        kappa_phi_prime=e,
+        force=nan,
+        reaction=nan,
+        chord=nan,
+        pressure=0.0,
+        phi0=nan,
+        moment0=0.0,
+        area=nan,
+        energy=nan,
+        residual=nan,
+        nfev=nfev,
+        wall_time=time.perf_counter() - t_start,
+    )

@@ -7,6 +7,7 @@ contract: ``success``, ``status``, ``message``, ``nit``, ``wall_time``).
 :func:`self_intersects` and :func:`hausdorff` are the geometric checks results
 use.
 """
+
 from .shape import Shape, SweepStart, hausdorff, self_intersects
 from .status import FAILURES, Status
 

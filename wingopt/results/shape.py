@@ -5,6 +5,7 @@ report, stability, the branch label and residual checks.  A failed solve is
 still a Shape (``success=False``, ``message`` holds IPOPT's status), so it can
 be inspected.
 """
+
 from __future__ import annotations
 
 import csv
@@ -24,10 +25,31 @@ from .status import Status
 __all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff", "SCALAR_PAIRS"]
 
 _ARRAYS = ("s", "x", "y", "phi", "kappa")
-_SCALARS = ("force", "pressure", "chord", "reaction", "area", "bending_energy", "action",
-            "success", "status", "solver_status", "message", "nit", "wall_time", "stable",
-            "unstable_directions", "stability_eigenvalue", "branch", "self_intersecting",
-            "segments", "scheme", "length", "control", "error_estimate")
+_SCALARS = (
+    "force",
+    "pressure",
+    "chord",
+    "reaction",
+    "area",
+    "bending_energy",
+    "action",
+    "success",
+    "status",
+    "solver_status",
+    "message",
+    "nit",
+    "wall_time",
+    "stable",
+    "unstable_directions",
+    "stability_eigenvalue",
+    "branch",
+    "self_intersecting",
+    "segments",
+    "scheme",
+    "length",
+    "control",
+    "error_estimate",
+)
 
 
 @dataclass(frozen=True)
@@ -177,15 +199,19 @@ class Shape:
     error_estimate: float = float("nan")
     scene: object = field(default=None, repr=False, compare=False)
     raw: object = field(default=None, repr=False, compare=False)
-    level_angles: dict = field(default=None, repr=False, compare=False)   # Richardson: N -> angles (N,)
+    level_angles: dict = field(
+        default=None, repr=False, compare=False
+    )  # Richardson: N -> angles (N,)
     sweep_start: SweepStart | None = field(default=None, repr=False, compare=False)
 
     # ------------------------------------------------------------------ views
     def __repr__(self) -> str:
         flag = "" if self.success else f" FAILED: {self.status.name}"
         st = {True: "stable", False: "unstable", None: "stability n/a"}[self.stable]
-        return (f"Shape({self.branch}, {st}{flag}, N={self.segments}, F={self.force:.6g}, "
-                f"chord={self.chord:.6g}, area={self.area:.6g}, phi(0)={np.degrees(self.phi[0]):.3f} deg)")
+        return (
+            f"Shape({self.branch}, {st}{flag}, N={self.segments}, F={self.force:.6g}, "
+            f"chord={self.chord:.6g}, area={self.area:.6g}, phi(0)={np.degrees(self.phi[0]):.3f} deg)"
+        )
 
     @property
     def converged(self) -> bool:
@@ -219,7 +245,9 @@ class Shape:
         meta = {}
         for name in _SCALARS:
             v = getattr(self, name)
-            meta[name] = v.name if isinstance(v, Status) else (v.item() if isinstance(v, np.generic) else v)
+            meta[name] = (
+                v.name if isinstance(v, Status) else (v.item() if isinstance(v, np.generic) else v)
+            )
         meta["residuals"] = {k: float(v) for k, v in self.residuals.items()}
         if self.scene is not None:
             meta["scene"] = self.scene.describe()
@@ -236,8 +264,16 @@ class Shape:
         path = Path(path)
         meta = self.metadata()
         if path.suffix == ".npz":
-            np.savez(path, s=self.s, x=self.x, y=self.y, phi=self.phi, kappa=self.kappa,
-                     segment_angle=self.segment_angle, metadata=_json.dumps(meta, indent=None))
+            np.savez(
+                path,
+                s=self.s,
+                x=self.x,
+                y=self.y,
+                phi=self.phi,
+                kappa=self.kappa,
+                segment_angle=self.segment_angle,
+                metadata=_json.dumps(meta, indent=None),
+            )
         elif path.suffix == ".csv":
             buf = io.StringIO()
             w = csv.writer(buf, lineterminator="\n")
@@ -261,13 +297,14 @@ class Shape:
                 meta = json.loads(str(d["metadata"]))
         elif path.suffix == ".csv":
             lines = path.read_text().splitlines()
-            if lines and lines[0].startswith("# "):         # files of older versions
+            if lines and lines[0].startswith("# "):  # files of older versions
                 meta, lines = json.loads(lines[0][2:]), lines[1:]
             else:
                 meta = _csv_metadata(path)
             if not lines or lines[0].split(",") != list(_ARRAYS):
-                raise ValueError(f"{path}: not a wingopt shape CSV (expected the header "
-                                 f"{','.join(_ARRAYS)})")
+                raise ValueError(
+                    f"{path}: not a wingopt shape CSV (expected the header {','.join(_ARRAYS)})"
+                )
             data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
             arrays = {a: data[:, i] for i, a in enumerate(_ARRAYS)}
             xs, ys = arrays["x"], arrays["y"]
@@ -280,7 +317,11 @@ class Shape:
         for f in fields(cls):
             if f.name in kwargs and f.type == "float":
                 kwargs[f.name] = _json.number(kwargs[f.name])
-        kwargs["status"] = Status[kwargs["status"]] if isinstance(kwargs.get("status"), str) else Status(kwargs.get("status", 0))
+        kwargs["status"] = (
+            Status[kwargs["status"]]
+            if isinstance(kwargs.get("status"), str)
+            else Status(kwargs.get("status", 0))
+        )
         return cls(**arrays, residuals=residuals, **kwargs)
 
 
@@ -301,8 +342,9 @@ def _csv_metadata(path: Path) -> dict:
                 return hits[0]
         elif meta.get("file", path.name) == path.name and "status" in meta:
             return meta
-    raise ValueError(f"{path}: no metadata JSON beside it (looked for "
-                     f"{', '.join(c.name for c in candidates)})")
+    raise ValueError(
+        f"{path}: no metadata JSON beside it (looked for {', '.join(c.name for c in candidates)})"
+    )
 
 
 def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> bool:
@@ -332,7 +374,9 @@ def self_intersects(x: np.ndarray, y: np.ndarray, max_segments: int = 4000) -> b
     return segments_cross(x, y, max_segments)
 
 
-def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000, *, scalar_pairs: int | None = None) -> bool:
+def segments_cross(
+    x: np.ndarray, y: np.ndarray, max_segments: int = 4000, *, scalar_pairs: int | None = None
+) -> bool:
     """:func:`self_intersects` without its convex-arc shortcut: the exact test of every non-adjacent
     segment pair (for callers that already know the polyline turns by pi or more).
 
@@ -359,25 +403,34 @@ def segments_cross(x: np.ndarray, y: np.ndarray, max_segments: int = 4000, *, sc
         i = np.arange(i0, min(n, i0 + chunk))[:, None]
         j = np.arange(n)[None, :]
         mask = j > i + 1
-        box = (lo[i, 0] <= hi[j, 0]) & (lo[j, 0] <= hi[i, 0]) & (lo[i, 1] <= hi[j, 1]) & (lo[j, 1] <= hi[i, 1])
+        box = (
+            (lo[i, 0] <= hi[j, 0])
+            & (lo[j, 0] <= hi[i, 0])
+            & (lo[i, 1] <= hi[j, 1])
+            & (lo[j, 1] <= hi[i, 1])
+        )
         cand = np.argwhere(mask & box)
         if cand.size == 0:
             continue
         a, b = cand[:, 0] + i0, cand[:, 1]
+
         # shared end point of the whole curve (closed loops touching) is not a crossing
         def orient(o, u, v):
-            return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
+            return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (
+                v[:, 0] - o[:, 0]
+            )
+
         o1, o2 = orient(p[a], q[a], p[b]), orient(p[a], q[a], q[b])
         o3, o4 = orient(p[b], q[b], p[a]), orient(p[b], q[b], q[a])
         scale = np.hypot(d[a, 0], d[a, 1]) * np.hypot(d[b, 0], d[b, 1])
         eps = 1e-12 * scale
-        hit = (o1 * o2 < -eps ** 2) & (o3 * o4 < -eps ** 2)
+        hit = (o1 * o2 < -(eps**2)) & (o3 * o4 < -(eps**2))
         if np.any(hit):
             return True
     return False
 
 
-SCALAR_PAIRS = 16       # up to this many segments the pairs are tested in plain floats (fewer calls)
+SCALAR_PAIRS = 16  # up to this many segments the pairs are tested in plain floats (fewer calls)
 
 
 def _segments_cross_scalar(X: list, Y: list) -> bool:
@@ -389,7 +442,12 @@ def _segments_cross_scalar(X: list, Y: list) -> bool:
         lox, hix, loy, hiy = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
         for j in range(i + 2, n):
             cx, cy, ex, ey = X[j], Y[j], X[j + 1], Y[j + 1]
-            if not (lox <= max(cx, ex) and min(cx, ex) <= hix and loy <= max(cy, ey) and min(cy, ey) <= hiy):
+            if not (
+                lox <= max(cx, ex)
+                and min(cx, ex) <= hix
+                and loy <= max(cy, ey)
+                and min(cy, ey) <= hiy
+            ):
                 continue
             o1 = dxi * (cy - ay) - dyi * (cx - ax)
             o2 = dxi * (ey - ay) - dyi * (ex - ax)
@@ -397,7 +455,7 @@ def _segments_cross_scalar(X: list, Y: list) -> bool:
             o3 = dxj * (ay - cy) - dyj * (ax - cx)
             o4 = dxj * (by - cy) - dyj * (bx - cx)
             eps = 1e-12 * (math.hypot(dxi, dyi) * math.hypot(dxj, dyj))
-            if o1 * o2 < -eps ** 2 and o3 * o4 < -eps ** 2:
+            if o1 * o2 < -(eps**2) and o3 * o4 < -(eps**2):
                 return True
     return False
 
@@ -413,6 +471,7 @@ def hausdorff(a, b, densify: int = 4000) -> float:
     >>> float(hausdorff(line, line + [0.0, 0.01]))
     0.01
     """
+
     def dense(p):
         p = np.asarray(p, dtype=float)
         t = np.r_[0, np.cumsum(np.hypot(*np.diff(p, axis=0).T))]
@@ -421,5 +480,3 @@ def hausdorff(a, b, densify: int = 4000) -> float:
 
     A, B = dense(a), dense(b)
     return float(max(cKDTree(B).query(A)[0].max(), cKDTree(A).query(B)[0].max()))
-
-

@@ -12,6 +12,7 @@ is a frozen dataclass, changed with :func:`dataclasses.replace`, and carries
   anything from ``message``;
 - ``nit`` (iterations) and ``wall_time`` (seconds), where they apply.
 """
+
 from __future__ import annotations
 
 import enum
@@ -67,13 +68,24 @@ class Status(enum.IntEnum):
     def __str__(self) -> str:
         return self.name
 
-    def __format__(self, spec: str) -> str:       # print and f-strings show the name, not the int
+    def __format__(self, spec: str) -> str:  # print and f-strings show the name, not the int
         return format(self.name, spec)
 
 
-
 #: Statuses that mean the result is not usable (``success`` is False).
-FAILURES = frozenset({Status.NOT_CONVERGED, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE,
-                      Status.REBUILD_MISS, Status.NOT_AN_EQUILIBRIUM, Status.FIT_NOT_CONVERGED,
-                      Status.UNDETERMINED, Status.TRUNCATED, Status.INVALID_INPUT, Status.ERROR,
-                      Status.ITEMS_FAILED, Status.NO_WING_FOUND})
+FAILURES = frozenset(
+    {
+        Status.NOT_CONVERGED,
+        Status.TOLERANCE_NOT_MET,
+        Status.LEVELS_DISAGREE,
+        Status.REBUILD_MISS,
+        Status.NOT_AN_EQUILIBRIUM,
+        Status.FIT_NOT_CONVERGED,
+        Status.UNDETERMINED,
+        Status.TRUNCATED,
+        Status.INVALID_INPUT,
+        Status.ERROR,
+        Status.ITEMS_FAILED,
+        Status.NO_WING_FOUND,
+    }
+)

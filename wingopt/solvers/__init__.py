@@ -19,6 +19,7 @@
 :func:`polish` is the one entry point for "the equilibrium near this start,
 polished" (any scene, several levels at once); it returns :class:`Polished`.
 """
+
 from .options import SolverOptions
 from .raw import RawSolution
 from .scene_newton import Polished, polish

@@ -8,6 +8,7 @@ cached by spec (:func:`get_nlp`).
 The stability of a solution is the inertia of the Hessian of the Lagrangian
 restricted to the tangent space of the constraints (:func:`reduced_inertia`).
 """
+
 from __future__ import annotations
 
 import logging
@@ -26,7 +27,14 @@ from .options import SolverOptions
 from .raw import RawSolution
 from .stability import _classify, _symmetric_sparse, _upper_csc
 
-__all__ = ["MarginNLP", "BundleNLP", "get_nlp", "get_bundle", "clear_nlp_cache", "nlp_cache_info", "IPOPT_LOCK",
+__all__ = [
+    "MarginNLP",
+    "BundleNLP",
+    "get_nlp",
+    "get_bundle",
+    "clear_nlp_cache",
+    "nlp_cache_info",
+    "IPOPT_LOCK",
 ]
 
 log = logging.getLogger(__name__)
@@ -82,12 +90,27 @@ class MarginNLP:
         x, y = (np.asarray(v).ravel() for v in self.nodes(w))
         iy = self.n_lifting
         reaction = float(lam_g[iy])
-        force = float(lam_g[iy + 1]) if spec.control == "displacement" else float(params[spec.segments + 1])
+        force = (
+            float(lam_g[iy + 1])
+            if spec.control == "displacement"
+            else float(params[spec.segments + 1])
+        )
         status = str(stats.get("return_status", "unknown"))
-        return RawSolution(theta=w[:spec.segments].copy(), x=x, y=y, force=force, reaction=reaction,
-                           objective=float(sol["f"]), status=status, success=bool(stats.get("success", False)),
-                           nit=int(stats.get("iter_count", -1)), wall_time=elapsed,
-                           multipliers=lam_g, parameters=np.asarray(params, float).copy(), spec=spec)
+        return RawSolution(
+            theta=w[: spec.segments].copy(),
+            x=x,
+            y=y,
+            force=force,
+            reaction=reaction,
+            objective=float(sol["f"]),
+            status=status,
+            success=bool(stats.get("success", False)),
+            nit=int(stats.get("iter_count", -1)),
+            wall_time=elapsed,
+            multipliers=lam_g,
+            parameters=np.asarray(params, float).copy(),
+            spec=spec,
+        )
 
     # ------------------------------------------------------------------ stability
     def _hessian_functions(self):
@@ -102,13 +125,18 @@ class MarginNLP:
 
             def evaluate(w, params, lam):
                 return hess_l(w, params, 1.0, lam), jac_g(w, params)[1]
+
             self._hess = evaluate
         return self._hess
 
     def stability(self, raw: RawSolution) -> tuple[int, float]:
         """(number of unstable directions, smallest reduced eigenvalue / h or NaN)."""
-        H_upper, J = self._hessian_functions()(self.lift(raw.theta), raw.parameters, raw.multipliers)
-        return _classify(self.spec, self.n_lifting, _symmetric_sparse(H_upper), _upper_csc(J), raw.theta)
+        H_upper, J = self._hessian_functions()(
+            self.lift(raw.theta), raw.parameters, raw.multipliers
+        )
+        return _classify(
+            self.spec, self.n_lifting, _symmetric_sparse(H_upper), _upper_csc(J), raw.theta
+        )
 
 
 class BundleNLP:
@@ -150,23 +178,42 @@ class BundleNLP:
         n_g = sum(s[1] for s in self._sizes)
         with IPOPT_LOCK:
             t0 = time.perf_counter()
-            sol = self.solver(x0=np.concatenate(lifts), p=np.concatenate(params), lbg=np.zeros(n_g),
-                              ubg=np.zeros(n_g))
+            sol = self.solver(
+                x0=np.concatenate(lifts),
+                p=np.concatenate(params),
+                lbg=np.zeros(n_g),
+                ubg=np.zeros(n_g),
+            )
             elapsed = time.perf_counter() - t0
             stats = self.solver.stats()
         w_all = np.asarray(sol["x"]).ravel()
         lam_all = np.asarray(sol["lam_g"]).ravel()
         out, ow, og = [], 0, 0
         for spec, nodes, (nw, ng, _, nl), prm in zip(self.specs, self._nodes, self._sizes, params):
-            w, lam = w_all[ow:ow + nw], lam_all[og:og + ng]
+            w, lam = w_all[ow : ow + nw], lam_all[og : og + ng]
             x, y = (np.asarray(v).ravel() for v in nodes(w))
-            force = float(lam[nl + 1]) if spec.control == "displacement" else float(prm[spec.segments + 1])
-            out.append(RawSolution(theta=w[:spec.segments].copy(), x=x, y=y, force=force,
-                                   reaction=float(lam[nl]), objective=float("nan"),
-                                   status=str(stats.get("return_status", "unknown")),
-                                   success=bool(stats.get("success", False)),
-                                   nit=int(stats.get("iter_count", -1)), wall_time=elapsed,
-                                   multipliers=lam, parameters=np.asarray(prm, float).copy(), spec=spec))
+            force = (
+                float(lam[nl + 1])
+                if spec.control == "displacement"
+                else float(prm[spec.segments + 1])
+            )
+            out.append(
+                RawSolution(
+                    theta=w[: spec.segments].copy(),
+                    x=x,
+                    y=y,
+                    force=force,
+                    reaction=float(lam[nl]),
+                    objective=float("nan"),
+                    status=str(stats.get("return_status", "unknown")),
+                    success=bool(stats.get("success", False)),
+                    nit=int(stats.get("iter_count", -1)),
+                    wall_time=elapsed,
+                    multipliers=lam,
+                    parameters=np.asarray(prm, float).copy(),
+                    spec=spec,
+                )
+            )
             ow, og = ow + nw, og + ng
         return out
 
@@ -194,6 +241,7 @@ def get_bundle(specs: tuple, options: SolverOptions = SolverOptions()) -> Bundle
 @cached(maxsize=32)
 def _cached_bundle(specs: tuple, options: SolverOptions) -> BundleNLP:
     return BundleNLP(specs, options)
+
 
 def nlp_cache_info():
     """``functools`` statistics (hits, misses, currsize) of the cache of built single-level NLPs."""

@@ -16,6 +16,7 @@ these.  Stability uses the project's reduced-Hessian inertia
 (:func:`wingopt.solvers.stability.reduced_inertia` via ``_classify``) on the
 Hessian block of dR/dz.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -60,7 +61,9 @@ class KKTSystem:
         lag = f + ca.dot(lam, g)
         R = ca.vertcat(ca.gradient(lag, kin.w), g)
         z = ca.vertcat(kin.w, lam)
-        self._fun = ca.Function("kkt", [z, par.vector], [R, ca.jacobian(R, z), ca.jacobian(R, par.vector)])
+        self._fun = ca.Function(
+            "kkt", [z, par.vector], [R, ca.jacobian(R, z), ca.jacobian(R, par.vector)]
+        )
         self._res = ca.Function("kkt_residual", [z, par.vector], [R])
         self._f = ca.Function("action", [kin.w, par.vector], [f])
 
@@ -89,22 +92,24 @@ class KKTSystem:
         """Least-squares multipliers for primal unknowns ``w``: min |grad f + J^T lam|."""
         z = np.concatenate([w, np.zeros(self.n_g)])
         R, Jz, _ = self.evaluate(z, params)
-        JT = Jz[:self.n_w, self.n_w:]
+        JT = Jz[: self.n_w, self.n_w :]
         gram = (JT.T @ JT).tocsc()
-        rhs = -(JT.T @ R[:self.n_w])
+        rhs = -(JT.T @ R[: self.n_w])
         try:
             return scipy.sparse.linalg.spsolve(gram, rhs)
-        except (RuntimeError, ValueError):   # pragma: no cover - a degenerate constraint Jacobian
-            return np.linalg.lstsq(JT.toarray(), -R[:self.n_w], rcond=None)[0]
+        except (RuntimeError, ValueError):  # pragma: no cover - a degenerate constraint Jacobian
+            return np.linalg.lstsq(JT.toarray(), -R[: self.n_w], rcond=None)[0]
 
     def inertia(self, z: np.ndarray, params: np.ndarray, jacobian=None) -> tuple[int, float]:
         """Reduced-Hessian inertia at z: (number of unstable directions, smallest eigenvalue / h or NaN)."""
         if jacobian is None:
             _, jacobian, _ = self.evaluate(z, params)
         J = jacobian.tocsr()
-        H = J[:self.n_w, :self.n_w]
-        G = J[self.n_w:, :self.n_w]
-        return _classify(self.spec, self.n_lifting, H, G, np.asarray(z[:self.spec.segments], float))
+        H = J[: self.n_w, : self.n_w]
+        G = J[self.n_w :, : self.n_w]
+        return _classify(
+            self.spec, self.n_lifting, H, G, np.asarray(z[: self.spec.segments], float)
+        )
 
     def action(self, w: np.ndarray, params: np.ndarray) -> float:
         return float(self._f(w, params))

@@ -27,6 +27,7 @@ with the analytic Hessian.
 Several resolutions (the Richardson levels) share one factorisation: their
 Hessians are stacked into one block-tridiagonal matrix.
 """
+
 from __future__ import annotations
 
 import logging
@@ -39,7 +40,14 @@ from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.stability import tridiagonal_inertia
 
-__all__ = ["supports", "solve_levels", "stability", "raw_from_angles", "lagrangian_derivatives", "PinnedLevels"]
+__all__ = [
+    "supports",
+    "solve_levels",
+    "stability",
+    "raw_from_angles",
+    "lagrangian_derivatives",
+    "PinnedLevels",
+]
 
 log = logging.getLogger(__name__)
 
@@ -53,8 +61,8 @@ def supports(spec: ModelSpec) -> bool:
 
 def _unpack(spec: ModelSpec, params: np.ndarray):
     n = spec.segments
-    kappa = params[:n + 1]
-    force, _, chord, a0, a1 = params[n + 1:n + 6]
+    kappa = params[: n + 1]
+    force, _, chord, a0, a1 = params[n + 1 : n + 6]
     return kappa, float(force), float(chord), float(a0), float(a1)
 
 
@@ -67,13 +75,19 @@ def _single(spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam=None):
     st = _Stack([spec], [np.asarray(params, float)])
     theta = np.asarray(theta, dtype=float)
     m = _n_constraints(spec)
-    lam2 = st.multipliers(theta) if lam is None else np.pad(np.asarray(lam, float), (0, 2 - m))[None, :]
+    lam2 = (
+        st.multipliers(theta)
+        if lam is None
+        else np.pad(np.asarray(lam, float), (0, 2 - m))[None, :]
+    )
     grad, diag, jy, jx, g = st.evaluate(theta, lam2)
     J = np.vstack([jy] if m == 1 else [jy, jx])
     return st, lam2, grad, diag, J, g[0, :m]
 
 
-def lagrangian_derivatives(spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam=None) -> dict:
+def lagrangian_derivatives(
+    spec: ModelSpec, params: np.ndarray, theta: np.ndarray, lam=None
+) -> dict:
     """The analytic derivatives Newton uses, for one level at segment angles ``theta`` (N,).
 
     Parameters
@@ -95,12 +109,27 @@ def lagrangian_derivatives(spec: ModelSpec, params: np.ndarray, theta: np.ndarra
         and ``constraints`` (m,).
     """
     st, lam2, grad, diag, J, g = _single(spec, params, theta, lam)
-    return {"multipliers": lam2[0, :_n_constraints(spec)].copy(), "gradient": grad, "hessian_diagonal": diag,
-            "hessian_offdiagonal": -st.kin, "constraint_jacobian": J, "constraints": g}
+    return {
+        "multipliers": lam2[0, : _n_constraints(spec)].copy(),
+        "gradient": grad,
+        "hessian_diagonal": diag,
+        "hessian_offdiagonal": -st.kin,
+        "constraint_jacobian": J,
+        "constraints": g,
+    }
 
 
-def raw_from_angles(spec: ModelSpec, theta: np.ndarray, params: np.ndarray, lam=None, *, status: str = STATUS,
-                    nit: int = 0, wall_time: float = 0.0, success: bool | None = None) -> RawSolution:
+def raw_from_angles(
+    spec: ModelSpec,
+    theta: np.ndarray,
+    params: np.ndarray,
+    lam=None,
+    *,
+    status: str = STATUS,
+    nit: int = 0,
+    wall_time: float = 0.0,
+    success: bool | None = None,
+) -> RawSolution:
     """A :class:`~wingopt.solver.RawSolution` for given angles (nodes by cumulative sums)."""
     theta = np.asarray(theta, dtype=float)
     h = 1.0 / spec.segments
@@ -108,17 +137,28 @@ def raw_from_angles(spec: ModelSpec, theta: np.ndarray, params: np.ndarray, lam=
     y = np.concatenate([[0.0], np.cumsum(h * np.sin(theta))])
     if lam is None or success is None:
         _, lam2, grad, _, _, g = _single(spec, params, theta, lam)
-        lam = lam2[0, :_n_constraints(spec)]
+        lam = lam2[0, : _n_constraints(spec)]
         if success is None:
             # round-off of the gradient grows like max(kappa) N eps: allow for it at large N
-            floor = 1e-9 + 1e-12 * float(np.max(params[:spec.segments + 1])) * spec.segments
+            floor = 1e-9 + 1e-12 * float(np.max(params[: spec.segments + 1])) * spec.segments
             success = bool(np.max(np.abs(g)) < 1e-10 and np.max(np.abs(grad)) < floor)
     lam = np.asarray(lam, dtype=float)
     force = float(lam[1]) if spec.control == "displacement" else float(params[spec.segments + 1])
-    return RawSolution(theta=theta.copy(), x=x, y=y, force=force, reaction=float(lam[0]),
-                       objective=float("nan"), status=status, success=bool(success), nit=nit,
-                       wall_time=wall_time, multipliers=lam.copy(), parameters=np.asarray(params, float).copy(),
-                       spec=spec)
+    return RawSolution(
+        theta=theta.copy(),
+        x=x,
+        y=y,
+        force=force,
+        reaction=float(lam[0]),
+        objective=float("nan"),
+        status=status,
+        success=bool(success),
+        nit=nit,
+        wall_time=wall_time,
+        multipliers=lam.copy(),
+        parameters=np.asarray(params, float).copy(),
+        spec=spec,
+    )
 
 
 class _Stack:
@@ -140,9 +180,9 @@ class _Stack:
         for k, (sp, pr) in enumerate(zip(specs, params)):
             n, a = sp.segments, self.offsets[k]
             kappa, force, chord, a0, a1 = _unpack(sp, np.asarray(pr, float))
-            kin[a:a + n - 1] = kappa[1:n] * n
+            kin[a : a + n - 1] = kappa[1:n] * n
             if sp.control == "load":
-                self.force[a:a + n] = force
+                self.force[a : a + n] = force
             else:
                 self.chord[k] = chord
             if sp.start == "clamped":
@@ -200,11 +240,15 @@ class _Stack:
         """Least-squares multipliers for ``theta`` (K, 2); column 1 is zero under load control."""
         grad, _, jy, jx, _ = self.evaluate(theta, np.zeros((self.starts.size, 2)))
         S = self.gram(jy, jx, jy, jx)
-        r = np.column_stack([self.sums(jy * grad), self.sums(jx * grad) if jx is not None else 0 * self.chord])
+        r = np.column_stack(
+            [self.sums(jy * grad), self.sums(jx * grad) if jx is not None else 0 * self.chord]
+        )
         try:
             return -np.linalg.solve(S, r[..., None])[..., 0]
-        except np.linalg.LinAlgError:      # e.g. a straight start: the chord row vanishes
-            return np.zeros((self.starts.size, 2))   # the multipliers enter linearly; Newton finds them
+        except np.linalg.LinAlgError:  # e.g. a straight start: the chord row vanishes
+            return np.zeros(
+                (self.starts.size, 2)
+            )  # the multipliers enter linearly; Newton finds them
 
 
 def _limited_step(dtheta, dlam, max_step):
@@ -225,7 +269,7 @@ def _stop(it, size, previous, step_tolerance, residual):
     is round-off.  A round-off sized step without seen quadratic contraction counts only if
     the residual (``residual()``, evaluated just then) is tiny.
     """
-    if it > 1 and size < 1e-6 and size ** 3 <= 1e-16 * previous ** 2:
+    if it > 1 and size < 1e-6 and size**3 <= 1e-16 * previous**2:
         return True, STATUS
     if size <= step_tolerance:
         ok = residual() < 1e-9
@@ -233,8 +277,15 @@ def _stop(it, size, previous, step_tolerance, residual):
     return None
 
 
-def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolerance: float = 1e-13,
-                 max_step: float = 0.5):
+def solve_levels(
+    specs,
+    thetas,
+    params,
+    *,
+    max_iterations: int = 30,
+    step_tolerance: float = 1e-13,
+    max_step: float = 0.5,
+):
     """Newton-polish several independent levels from their starts.
 
     Parameters
@@ -262,21 +313,37 @@ def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolera
     specs = list(specs)
     for spec in specs:
         if not supports(spec):
-            raise ValueError(f"specs: the analytic KKT system needs formulation='angles' without pressure, got {spec}")
+            raise ValueError(
+                f"specs: the analytic KKT system needs formulation='angles' without pressure, got {spec}"
+            )
     t0 = time.perf_counter()
     st = _Stack(specs, params)
     theta = np.concatenate([np.asarray(t, float) for t in thetas])
     if theta.size != st.ntot or not np.all(np.isfinite(theta)):
-        raise ValueError("thetas: expected finite starting angles, one array of N_k angles per level")
+        raise ValueError(
+            "thetas: expected finite starting angles, one array of N_k angles per level"
+        )
     # load control, pinned ends: lam = 0 exactly; otherwise least squares (they enter linearly)
-    lam = st.multipliers(theta) if st.any_displacement or st.clamp_idx.size else np.zeros((st.starts.size, 2))
+    lam = (
+        st.multipliers(theta)
+        if st.any_displacement or st.clamp_idx.size
+        else np.zeros((st.starts.size, 2))
+    )
     off = -st.kin
-    converged, status, it, residual, previous = False, "Newton_Maximum_Iterations", 0, np.inf, np.inf
+    converged, status, it, residual, previous = (
+        False,
+        "Newton_Maximum_Iterations",
+        0,
+        np.inf,
+        np.inf,
+    )
     for it in range(1, max_iterations + 1):
         grad, diag, jy, jx, g = st.evaluate(theta, lam)
         residual = max(float(np.max(np.abs(grad))), float(np.max(np.abs(g))))
         # tridiagonal solve with partial pivoting (H may be indefinite on a stable wing)
-        rhs = np.column_stack([grad, jy, jx]) if st.any_displacement else np.column_stack([grad, jy])
+        rhs = (
+            np.column_stack([grad, jy, jx]) if st.any_displacement else np.column_stack([grad, jy])
+        )
         _, _, _, sol, info = _gtsv(off, diag, off, rhs)
         if info != 0:
             status = "Newton_Singular_Hessian"
@@ -293,7 +360,7 @@ def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolera
                 break
             de = dlam[st.level]
             dtheta = -u - xy * de[:, 0] - xx * de[:, 1]
-        else:                       # one constraint per level: the Schur complements are scalars
+        else:  # one constraint per level: the Schur complements are scalars
             dlam = np.zeros((st.starts.size, 2))
             dlam[:, 0] = (g[:, 0] - st.sums(jy * u)) / st.sums(jy * xy)
             dtheta = -u - xy * dlam[st.level, 0]
@@ -313,11 +380,26 @@ def solve_levels(specs, thetas, params, *, max_iterations: int = 30, step_tolera
     out = []
     for k, (sp, pr) in enumerate(zip(specs, params)):
         a, b = st.offsets[k], st.offsets[k + 1]
-        lam_k = lam[k, :_n_constraints(sp)]
-        out.append(raw_from_angles(sp, theta[a:b], pr, lam_k, status=status, nit=it,
-                                   wall_time=elapsed, success=converged))
-    log.debug("Newton on %s levels: %s after %d iterations (%.2f ms)", [sp.segments for sp in specs], status, it,
-              1e3 * elapsed)
+        lam_k = lam[k, : _n_constraints(sp)]
+        out.append(
+            raw_from_angles(
+                sp,
+                theta[a:b],
+                pr,
+                lam_k,
+                status=status,
+                nit=it,
+                wall_time=elapsed,
+                success=converged,
+            )
+        )
+    log.debug(
+        "Newton on %s levels: %s after %d iterations (%.2f ms)",
+        [sp.segments for sp in specs],
+        status,
+        it,
+        1e3 * elapsed,
+    )
     return out
 
 
@@ -354,7 +436,7 @@ class PinnedLevels:
         self.h = np.repeat(1.0 / ns, ns)
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
-            kin[a:a + m - 1] = kappa[1:m] * m
+            kin[a : a + m - 1] = kappa[1:m] * m
         const = np.zeros(self.ntot)
         const[1:] += kin
         const[:-1] += kin
@@ -362,10 +444,24 @@ class PinnedLevels:
         self.off = -kin
         self.force = float(force)
 
-    def solve(self, theta, *, max_iterations: int = 30, step_tolerance: float = 1e-13, max_step: float = 0.5):
+    def solve(
+        self,
+        theta,
+        *,
+        max_iterations: int = 30,
+        step_tolerance: float = 1e-13,
+        max_step: float = 0.5,
+    ):
         """Newton from the stacked start ``theta`` (N_total,): (theta, lam (K,), iterations, status, converged)."""
-        h, level, starts, kin, off, const, F = (self.h, self.level, self.starts, self.kin, self.off,
-                                                self.const_diag, self.force)
+        h, level, starts, kin, off, const, F = (
+            self.h,
+            self.level,
+            self.starts,
+            self.kin,
+            self.off,
+            self.const_diag,
+            self.force,
+        )
         theta = np.array(theta, dtype=float)
         if theta.size != self.ntot or not np.all(np.isfinite(theta)):
             raise ValueError("theta: expected N_total finite starting angles")
@@ -399,8 +495,13 @@ class PinnedLevels:
             dtheta, dlam, size = step
             theta = theta + dtheta
             lam = lam + dlam
-            stop = _stop(it, size, previous, step_tolerance,
-                         lambda: max(float(np.abs(grad).max()), float(np.abs(g).max())))
+            stop = _stop(
+                it,
+                size,
+                previous,
+                step_tolerance,
+                lambda: max(float(np.abs(grad).max()), float(np.abs(g).max())),
+            )
             previous = size
             if stop is not None:
                 converged, status = stop
@@ -416,7 +517,7 @@ class PinnedLevels:
         hs = self.h[a:] * np.sin(th)
         ly = float(lam[-1])
         diag = self.const_diag[a:] - self.force * hc - ly * hs
-        return tridiagonal_inertia(diag, self.off[a:a + n - 1], hc[None, :])
+        return tridiagonal_inertia(diag, self.off[a : a + n - 1], hc[None, :])
 
 
 def stability(raw: RawSolution) -> tuple[int, float]:
@@ -427,6 +528,8 @@ def stability(raw: RawSolution) -> tuple[int, float]:
     """
     spec = raw.spec
     if spec is None or not supports(spec):
-        raise ValueError("raw: stability needs a solution of the angle formulation without pressure")
+        raise ValueError(
+            "raw: stability needs a solution of the angle formulation without pressure"
+        )
     st, _, _, diag, J, _ = _single(spec, raw.parameters, raw.theta, raw.multipliers)
     return tridiagonal_inertia(diag, -st.kin, J), float("nan")

@@ -1,4 +1,5 @@
 """One home for solver settings: IPOPT options and tolerances used by forward, inverse and vertex solves."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,4 +1,5 @@
 """The raw, nondimensional output of one discrete solve (IPOPT, Newton or exact shooting)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -49,9 +50,9 @@ class RawSolution:
     True
     """
 
-    theta: np.ndarray          # (N,) segment angles
-    x: np.ndarray              # (N+1,)
-    y: np.ndarray              # (N+1,)
+    theta: np.ndarray  # (N,) segment angles
+    x: np.ndarray  # (N+1,)
+    y: np.ndarray  # (N+1,)
     force: float
     reaction: float
     objective: float
@@ -62,5 +63,3 @@ class RawSolution:
     multipliers: np.ndarray = field(repr=False, default=None)
     parameters: np.ndarray = field(repr=False, default=None)
     spec: ModelSpec = None
-
-

@@ -45,6 +45,7 @@ of the Newton Jacobian's determinant gives its parity for free
 have a fixed sign, so sign(det) = STABLE_SIGN[control] * (-1)^(unstable
 directions) (checked against the dense count in the tests).
 """
+
 from __future__ import annotations
 
 import logging
@@ -62,8 +63,17 @@ from wingopt.solvers.scene_stability import (
 )
 from wingopt.solvers.vein_stack import level_stack
 
-__all__ = ["polish", "Polished", "STATUS", "STABLE_SIGN", "solve_levels", "stability", "unstable_directions",
-           "lagrangian_hessian", "kkt_residual"]
+__all__ = [
+    "polish",
+    "Polished",
+    "STATUS",
+    "STABLE_SIGN",
+    "solve_levels",
+    "stability",
+    "unstable_directions",
+    "lagrangian_hessian",
+    "kkt_residual",
+]
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +87,19 @@ STABLE_SIGN = {"load": -1.0, "displacement": 1.0}
 class _Result:
     """What :func:`_newton` found: the stack, the iterate (u, q) and per level ok, sign, status."""
 
-    __slots__ = ("stack", "u", "q", "ok", "sign", "status", "nit", "elapsed", "done", "failed", "last_step")
+    __slots__ = (
+        "stack",
+        "u",
+        "q",
+        "ok",
+        "sign",
+        "status",
+        "nit",
+        "elapsed",
+        "done",
+        "failed",
+        "last_step",
+    )
 
     def __init__(self, **kw):
         for k, v in kw.items():
@@ -86,14 +108,23 @@ class _Result:
     def theta(self, k: int) -> np.ndarray:
         """Segment angles of level k, shape (N_k,)."""
         o = self.stack.offsets
-        return self.u[0::3][o[k]:o[k + 1]].copy()
+        return self.u[0::3][o[k] : o[k + 1]].copy()
 
 
-COMPACT_LEVELS = 8      # stacks of at least this many levels drop their converged levels half way
+COMPACT_LEVELS = 8  # stacks of at least this many levels drop their converged levels half way
 
 
-def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int = 40, max_step: float = 0.5,
-            accuracy: float = 1e-16, resume=None):
+def _newton(
+    specs,
+    thetas,
+    params,
+    lams=None,
+    forces=None,
+    max_iterations: int = 40,
+    max_step: float = 0.5,
+    accuracy: float = 1e-16,
+    resume=None,
+):
     """The Newton iteration of :func:`solve_levels` on arrays (no argument checks, no RawSolutions).
 
     ``resume = (u, q, u_start, q_start, previous, it0)`` continues an iteration (on a subset of
@@ -108,7 +139,7 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     else:
         u, q, u_start, q_start, previous, it0 = resume
     nl = st.nl
-    done = np.zeros(nl, dtype=bool)          # converged (or given up) levels: no more updates
+    done = np.zeros(nl, dtype=bool)  # converged (or given up) levels: no more updates
     failed = np.zeros(nl, dtype=bool)
     status = ["Newton_Maximum_Iterations"] * nl
     it, M, sub = it0, None, None
@@ -123,8 +154,13 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
             break
         du, dq, M = got
         size = np.maximum.reduceat(np.abs(du[0::3]), st.starts)
-        bad = ~(np.isfinite(size) & np.isfinite(dq).all(axis=1) & (np.abs(q).max(axis=1) < 1e12)) & ~done
-        if bad.any():                 # a diverging level: frozen at its (finite) start, so it cannot spoil the rest
+        bad = (
+            ~(np.isfinite(size) & np.isfinite(dq).all(axis=1) & (np.abs(q).max(axis=1) < 1e12))
+            & ~done
+        )
+        if (
+            bad.any()
+        ):  # a diverging level: frozen at its (finite) start, so it cannot spoil the rest
             for k in np.nonzero(bad)[0]:
                 status[k] = "Newton_Diverged"
             failed |= bad
@@ -145,7 +181,9 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
         size = np.minimum(size, max_step)
         last = np.where(done, last, size)
         # quadratic convergence: the next step would be ~ size^3 / previous^2; stop when that is below accuracy
-        newly = ~done & (((it > 1) & (size < 1e-4) & (size ** 3 <= accuracy * previous ** 2)) | (size <= 1e-14))
+        newly = ~done & (
+            ((it > 1) & (size < 1e-4) & (size**3 <= accuracy * previous**2)) | (size <= 1e-14)
+        )
         previous = size
         done |= newly
         if done.all():
@@ -153,9 +191,15 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
         if nl >= COMPACT_LEVELS and 2 * int(done.sum()) >= nl and it < max_iterations:
             act = np.nonzero(~done)[0]
             sel = np.repeat(~done, st.s.ns3)
-            sub = _newton([specs[k] for k in act], None, [params[k] for k in act], max_iterations=max_iterations,
-                          max_step=max_step, accuracy=accuracy,
-                          resume=(u[sel], q[act], u_start[sel], q_start[act], previous[act], it))
+            sub = _newton(
+                [specs[k] for k in act],
+                None,
+                [params[k] for k in act],
+                max_iterations=max_iterations,
+                max_step=max_step,
+                accuracy=accuracy,
+                resume=(u[sel], q[act], u_start[sel], q_start[act], previous[act], it),
+            )
             u[sel], q[act] = sub.u, sub.q
             done[act], failed[act], last[act] = sub.done, sub.failed, sub.last_step
             for j, k in enumerate(act):
@@ -174,10 +218,26 @@ def _newton(specs, thetas, params, lams=None, forces=None, max_iterations: int =
     if sub is not None:
         sign[act] = sub.sign
     elapsed = time.perf_counter() - t0
-    log.debug("scene Newton on %s levels: %d converged after %d iterations (%.2f ms)", list(st.ns), int(ok.sum()),
-              it, 1e3 * elapsed)
-    return _Result(stack=st, u=u, q=q, ok=ok, sign=sign, status=status, nit=it, elapsed=elapsed, done=done,
-                   failed=failed, last_step=np.where(failed, np.inf, last))
+    log.debug(
+        "scene Newton on %s levels: %d converged after %d iterations (%.2f ms)",
+        list(st.ns),
+        int(ok.sum()),
+        it,
+        1e3 * elapsed,
+    )
+    return _Result(
+        stack=st,
+        u=u,
+        q=q,
+        ok=ok,
+        sign=sign,
+        status=status,
+        nit=it,
+        elapsed=elapsed,
+        done=done,
+        failed=failed,
+        last_step=np.where(failed, np.inf, last),
+    )
 
 
 class Polished:
@@ -271,7 +331,9 @@ class Polished:
     @property
     def stable_parity(self) -> np.ndarray:
         """Per level: the Jacobian's sign is that of a stable solution (an even number of unstable directions)."""
-        return np.array([sg == STABLE_SIGN[sp.control] for sp, sg in zip(self._specs, self._res.sign)])
+        return np.array(
+            [sg == STABLE_SIGN[sp.control] for sp, sg in zip(self._specs, self._res.sign)]
+        )
 
     @property
     def last_step(self) -> np.ndarray:
@@ -297,7 +359,9 @@ class Polished:
         return unstable_directions(self.raws[k])
 
     def __repr__(self) -> str:
-        return f"Polished({self.status}, levels={[sp.segments for sp in self._specs]}, nit={self.nit})"
+        return (
+            f"Polished({self.status}, levels={[sp.segments for sp in self._specs]}, nit={self.nit})"
+        )
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -316,14 +380,26 @@ def _check_levels(specs, thetas, params, accuracy):
             raise ValueError(f"thetas: expected {sp.segments} finite angles for N = {sp.segments}")
         size = sp.segments + 6 + 4 * len(sp.veins)
         if np.shape(pr) != (size,):
-            raise ValueError(f"params: expected shape ({size},) for N = {sp.segments}"
-                             + (f" with {len(sp.veins)} vein(s)" if sp.veins else ""))
+            raise ValueError(
+                f"params: expected shape ({size},) for N = {sp.segments}"
+                + (f" with {len(sp.veins)} vein(s)" if sp.veins else "")
+            )
     if not (1e-16 <= accuracy <= 1e-6):
         raise ValueError(f"accuracy must lie in [1e-16, 1e-6], got {accuracy}")
 
 
-def polish(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
-           max_step: float = 0.5, accuracy: float = 1e-16, check: bool = True) -> Polished:
+def polish(
+    specs,
+    thetas,
+    params,
+    *,
+    lams=None,
+    forces=None,
+    max_iterations: int = 40,
+    max_step: float = 0.5,
+    accuracy: float = 1e-16,
+    check: bool = True,
+) -> Polished:
     """The equilibria near these starts, polished by Newton: several independent levels of any scene at once.
 
     The solvers' one entry point for "the equilibrium near this start": Newton on the
@@ -384,7 +460,11 @@ def polish(specs, thetas, params, *, lams=None, forces=None, max_iterations: int
     specs = list(specs)
     if check:
         _check_levels(specs, thetas, params, accuracy)
-    return Polished(_newton(specs, thetas, params, lams, forces, max_iterations, max_step, accuracy), specs, params)
+    return Polished(
+        _newton(specs, thetas, params, lams, forces, max_iterations, max_step, accuracy),
+        specs,
+        params,
+    )
 
 
 def _raw_solutions(res: _Result, specs, params) -> list:
@@ -399,15 +479,39 @@ def _raw_solutions(res: _Result, specs, params) -> list:
         y = np.concatenate([[0.0], ys[a:b]])
         force = float(q[k, 2])
         mult = np.array([lam[k], force]) if sp.control == "displacement" else np.array([lam[k]])
-        out.append(RawSolution(theta=th[a:b].copy(), x=x, y=y, force=force, reaction=float(lam[k]),
-                               objective=float("nan"), status=res.status[k], success=bool(res.ok[k]), nit=res.nit,
-                               wall_time=res.elapsed, multipliers=mult, parameters=np.asarray(pr, dtype=float),
-                               spec=sp))
+        out.append(
+            RawSolution(
+                theta=th[a:b].copy(),
+                x=x,
+                y=y,
+                force=force,
+                reaction=float(lam[k]),
+                objective=float("nan"),
+                status=res.status[k],
+                success=bool(res.ok[k]),
+                nit=res.nit,
+                wall_time=res.elapsed,
+                multipliers=mult,
+                parameters=np.asarray(pr, dtype=float),
+                spec=sp,
+            )
+        )
     return out
 
 
-def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iterations: int = 40,
-                 max_step: float = 0.5, accuracy: float = 1e-16, check: bool = True, with_signs: bool = False):
+def solve_levels(
+    specs,
+    thetas,
+    params,
+    *,
+    lams=None,
+    forces=None,
+    max_iterations: int = 40,
+    max_step: float = 0.5,
+    accuracy: float = 1e-16,
+    check: bool = True,
+    with_signs: bool = False,
+):
     """:func:`polish` returning the levels' :class:`~wingopt.solvers.RawSolution` as a list.
 
     Parameters as for :func:`polish`; with ``with_signs`` also the sign of the Newton
@@ -431,7 +535,16 @@ def solve_levels(specs, thetas, params, *, lams=None, forces=None, max_iteration
     >>> raw.success, raw.status
     (True, 'Scene_Newton_Converged')
     """
-    got = polish(specs, thetas, params, lams=lams, forces=forces, max_iterations=max_iterations,
-                 max_step=max_step, accuracy=accuracy, check=check)
+    got = polish(
+        specs,
+        thetas,
+        params,
+        lams=lams,
+        forces=forces,
+        max_iterations=max_iterations,
+        max_step=max_step,
+        accuracy=accuracy,
+        check=check,
+    )
     out = list(got.raws)
     return (out, got._res.sign) if with_signs else out

@@ -4,6 +4,7 @@ For any scene of the midpoint-segment model (bending, clamped or pinned ends, pi
 pressure, veins), from a :class:`~wingopt.solvers.RawSolution` with its ``spec`` and
 ``parameters``; the IPOPT model's quantities, computed in closed form.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,8 +23,8 @@ __all__ = ["kkt_residual", "lagrangian_hessian", "stability", "unstable_directio
 
 def _unpack(spec: ModelSpec, params: np.ndarray):
     n = spec.segments
-    kappa = np.asarray(params[:n + 1], dtype=float)
-    force, pressure, chord, a0, a1 = (float(v) for v in params[n + 1:n + 6])
+    kappa = np.asarray(params[: n + 1], dtype=float)
+    force, pressure, chord, a0, a1 = (float(v) for v in params[n + 1 : n + 6])
     return kappa, force, pressure, chord, a0, a1
 
 
@@ -56,11 +57,13 @@ def kkt_residual(raw: RawSolution) -> float:
     G = 0.5 * ((x - cx) ** 2 + (y - cy) ** 2 - (cx * cx + cy * cy))
     grad = m[:-1] - m[1:] - F * np.diff(y) + lam * np.diff(x) + p * np.diff(G)
     for jac, _, e, t, _ in _vein_geometry(spec, raw.parameters, th, x, y):
-        grad += t * (e @ jac)                      # d(t |r_v - b|)/d theta
+        grad += t * (e @ jac)  # d(t |r_v - b|)/d theta
     return float(np.max(np.abs(grad)))
 
 
-def _vein_geometry(spec: ModelSpec, params: np.ndarray, th: np.ndarray, x: np.ndarray, y: np.ndarray):
+def _vein_geometry(
+    spec: ModelSpec, params: np.ndarray, th: np.ndarray, x: np.ndarray, y: np.ndarray
+):
     """Per vein: (d r_v / d theta (2, N), the weights c_i (N,), e = (r_v - b)/|r_v - b|, t, |r_v - b|).
 
     r_v = r_k + w h u_k depends on theta_i with weight c_i = 1 (i < k), w (i = k), 0 (i > k):
@@ -68,7 +71,7 @@ def _vein_geometry(spec: ModelSpec, params: np.ndarray, th: np.ndarray, x: np.nd
     """
     n = spec.segments
     h = 1.0 / n
-    vp = np.asarray(params[n + 6:n + 6 + 4 * len(spec.veins)], dtype=float).reshape(-1, 4)
+    vp = np.asarray(params[n + 6 : n + 6 + 4 * len(spec.veins)], dtype=float).reshape(-1, 4)
     for k, (w, bx, by, t) in zip(spec.veins, vp):
         c = np.zeros(n)
         c[:k] = 1.0
@@ -127,7 +130,7 @@ def lagrangian_hessian(raw: RawSolution) -> tuple[np.ndarray, np.ndarray]:
     n = th.size
     p = pressure if spec.pressure else 0.0
     if p:
-        S = np.outer(s, c) - np.outer(c, s)                 # sin(theta_m - theta_n)
+        S = np.outer(s, c) - np.outer(c, s)  # sin(theta_m - theta_n)
         A2 = (0.5 * h * h) * np.where(np.arange(n)[:, None] < np.arange(n)[None, :], S, -S)
         np.fill_diagonal(A2, 0.0)
         np.fill_diagonal(A2, -A2.sum(axis=1))

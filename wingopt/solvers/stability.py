@@ -1,4 +1,5 @@
 """Stability: inertia of the Hessian of the Lagrangian on the constraint tangent space."""
+
 from __future__ import annotations
 
 import logging
@@ -11,8 +12,14 @@ from scipy.linalg.lapack import dpttrf as _pttrf
 
 from ..discretisation.kinematics import ModelSpec
 
-__all__ = ["reduced_inertia", "tridiagonal_inertia", "tridiagonal_lowrank_inertia", "ldlt_pivots",
-           "reduce_to_tangent_space", "negative_count"]
+__all__ = [
+    "reduced_inertia",
+    "tridiagonal_inertia",
+    "tridiagonal_lowrank_inertia",
+    "ldlt_pivots",
+    "reduce_to_tangent_space",
+    "negative_count",
+]
 
 log = logging.getLogger(__name__)
 
@@ -25,8 +32,11 @@ def _classify(spec: ModelSpec, n_lifting: int, H, J, theta: np.ndarray) -> tuple
         H_theta = _eliminate_lifting(H.tocsr(), theta, h)
         J_full = J.tocsr()[n_lifting:].toarray()
         a, b = -h * np.sin(theta), h * np.cos(theta)
-        J_theta = (J_full[:, :n] + _rev_cumsum(J_full[:, n:2 * n], axis=1) * a
-                   + _rev_cumsum(J_full[:, 2 * n:], axis=1) * b)
+        J_theta = (
+            J_full[:, :n]
+            + _rev_cumsum(J_full[:, n : 2 * n], axis=1) * a
+            + _rev_cumsum(J_full[:, 2 * n :], axis=1) * b
+        )
         return reduced_inertia(H_theta, J_theta, h)
     return reduced_inertia(H, J.toarray(), h)
 
@@ -58,7 +68,7 @@ def _eliminate_lifting(H, theta: np.ndarray, h: float) -> np.ndarray:
     blocks = [slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)]
     scale = [None, a, b]
 
-    def right(M, j):            # M @ Z_j
+    def right(M, j):  # M @ Z_j
         if j == 0:
             return M
         return _rev_cumsum(M, axis=1) * scale[j][None, :]
@@ -69,7 +79,7 @@ def _eliminate_lifting(H, theta: np.ndarray, h: float) -> np.ndarray:
             block = H[bi, bj]
             if block.nnz == 0:
                 continue
-            M = right(block.toarray(), j)            # H_ij Z_j
+            M = right(block.toarray(), j)  # H_ij Z_j
             out += M if i == 0 else scale[i][:, None] * _rev_cumsum(M, axis=0)
     return 0.5 * (out + out.T)
 
@@ -79,8 +89,9 @@ def _upper_csc(H_upper):
     H_upper = ca.DM(H_upper)
     sp = H_upper.sparsity()
     colind, row = sp.get_ccs()
-    return scipy.sparse.csc_matrix((np.asarray(H_upper.nonzeros(), dtype=float), row, colind),
-                                   shape=(sp.size1(), sp.size2()))
+    return scipy.sparse.csc_matrix(
+        (np.asarray(H_upper.nonzeros(), dtype=float), row, colind), shape=(sp.size1(), sp.size2())
+    )
 
 
 def _symmetric_sparse(H_upper):
@@ -170,10 +181,14 @@ def _sturm(a: np.ndarray, b: np.ndarray, scale: float) -> tuple[int, bool]:
 
     The LDL^T (Sturm) pivots up to 4000 unknowns, LAPACK's bisection beyond.
     """
-    if a.size <= 4000:         # the Sturm / LDL^T pivots (LAPACK's dpttrf, restarted at each negative pivot)
+    if (
+        a.size <= 4000
+    ):  # the Sturm / LDL^T pivots (LAPACK's dpttrf, restarted at each negative pivot)
         pivots = ldlt_pivots(a, b)
         return int(np.count_nonzero(pivots < 0)), bool(np.abs(pivots).min() < 1e-11 * scale)
-    neg = sla.eigvalsh_tridiagonal(a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False)
+    neg = sla.eigvalsh_tridiagonal(
+        a, b, select="v", select_range=(-np.inf, 0.0), check_finite=False
+    )
     return int(np.sum(neg < 0)), bool(neg.size and np.max(np.abs(neg)) < 1e-11 * scale)
 
 
@@ -213,9 +228,13 @@ def reduced_inertia(H, J: np.ndarray, h: float = 1.0, dense_limit: int = 1500) -
             log.warning("stability: dense reduced Hessian of size %d skipped", n)
             return -1, float("nan")
         R = reduce_to_tangent_space(np.array(Hd, dtype=float), np.array(J, dtype=float))
-        try:   # positive definite (the common, stable case): Cholesky is enough for the count
+        try:  # positive definite (the common, stable case): Cholesky is enough for the count
             sla.cholesky(R, lower=True, check_finite=False)
-            ev0 = sla.eigvalsh(R, subset_by_index=[0, 0], check_finite=False)[0] if n <= 400 else float("nan")
+            ev0 = (
+                sla.eigvalsh(R, subset_by_index=[0, 0], check_finite=False)[0]
+                if n <= 400
+                else float("nan")
+            )
             return 0, float(ev0 / h)
         except np.linalg.LinAlgError:
             pass
@@ -249,15 +268,15 @@ def ldlt_pivots(diagonal: np.ndarray, off_diagonal: np.ndarray) -> np.ndarray:
     out = np.empty(n)
     start = 0
     while start < n:
-        if start == n - 1:                   # one pivot left (dpttrf's wrapper needs n >= 2)
+        if start == n - 1:  # one pivot left (dpttrf's wrapper needs n >= 2)
             out[start] = a[start]
             break
         d, _, info = _pttrf(a[start:], b[start:])
         if info == 0:
             out[start:] = d
             break
-        k = start + info - 1                 # d[k] is the first pivot that is not positive
-        out[start:k + 1] = d[:info]
+        k = start + info - 1  # d[k] is the first pivot that is not positive
+        out[start : k + 1] = d[:info]
         if k + 1 < n:
             dk = out[k] if out[k] != 0.0 else 1e-300
             a[k + 1] -= b[k] * b[k] / dk
@@ -294,7 +313,7 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
     n_neg_h, near_singular = _sturm(a, b, scale)
     if not near_singular:
-        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, J.T)        # H^-1 J^T (partial pivoting)
+        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, J.T)  # H^-1 J^T (partial pivoting)
         # |H^-1 J^T| far beyond |J| / |H| means an eigenvalue of H near 0 (a tiny pivot need not show it)
         near_singular = info != 0 or not (np.max(np.abs(X)) * scale < 1e12 * np.max(np.abs(J)))
     if near_singular:
@@ -309,8 +328,13 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     return int(n_neg_h) + n_pos_s - m
 
 
-def tridiagonal_lowrank_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, A: np.ndarray,
-                                weights: np.ndarray, J: np.ndarray) -> int:
+def tridiagonal_lowrank_inertia(
+    diagonal: np.ndarray,
+    off_diagonal: np.ndarray,
+    A: np.ndarray,
+    weights: np.ndarray,
+    J: np.ndarray,
+) -> int:
     """Negative eigenvalues of H = T + A diag(weights) A^T on the null space of J, T symmetric tridiagonal.
 
     The veins' share of the Hessian in the angles is of rank one per vein (its cable's
@@ -349,8 +373,10 @@ def tridiagonal_lowrank_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, 
     B = np.hstack([A, J.T])
     n_neg_t, near_singular = _sturm(a, b, scale)
     if not near_singular:
-        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, B)          # T^-1 B (partial pivoting)
-        near_singular = info != 0 or not (np.max(np.abs(X)) * scale < 1e12 * max(np.max(np.abs(B)), 1e-300))
+        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, B)  # T^-1 B (partial pivoting)
+        near_singular = info != 0 or not (
+            np.max(np.abs(X)) * scale < 1e12 * max(np.max(np.abs(B)), 1e-300)
+        )
     if near_singular:
         if a.size > 1500:
             log.warning("stability: singular tridiagonal Hessian of size %d; not assessed", a.size)

@@ -1,4 +1,5 @@
 """The first-integral band system with veins: the vein moment and the junctions as level constants."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -30,20 +31,30 @@ class VeinLevelStack(LevelStack):
         super().__init__(specs, params)
         nv = {len(sp.veins) for sp in specs}
         if len(nv) != 1:
-            raise ValueError("specs: every level of a Newton stack must have the same number of veins")
+            raise ValueError(
+                "specs: every level of a Newton stack must have the same number of veins"
+            )
         V = nv.pop()
         self.nv = V
         s = self.s
-        vp = np.array([np.asarray(pr[sp.segments + 6:sp.segments + 6 + 4 * V], dtype=float).reshape(V, 4)
-                       for sp, pr in zip(specs, params)])                   # (levels, V, 4)
+        vp = np.array(
+            [
+                np.asarray(pr[sp.segments + 6 : sp.segments + 6 + 4 * V], dtype=float).reshape(V, 4)
+                for sp, pr in zip(specs, params)
+            ]
+        )  # (levels, V, 4)
         if vp.shape != (self.nl, V, 4):
-            raise ValueError("params: expected 4 vein parameters (w, b_x, b_y, t) per vein after the N + 6 entries")
+            raise ValueError(
+                "params: expected 4 vein parameters (w, b_x, b_y, t) per vein after the N + 6 entries"
+            )
         self.w, self.bx, self.by, self.t = (vp[:, :, i] for i in range(4))
-        k = np.array([sp.veins for sp in specs], dtype=int).reshape(self.nl, V)   # segment of each junction
+        k = np.array([sp.veins for sp in specs], dtype=int).reshape(
+            self.nl, V
+        )  # segment of each junction
         self.k = k
         # band indices of the nodes r_k (block k - 1; none for k = 0) and r_{k+1} (block k)
         base = self.starts[:, None]
-        self.ik = 3 * (base + k - 1)                    # x_k at ik + 1, y_k at ik + 2 (unused where k = 0)
+        self.ik = 3 * (base + k - 1)  # x_k at ik + 1, y_k at ik + 2 (unused where k = 0)
         self.ik1 = 3 * (base + k)
         self.k0mask = k > 0
         # rows j (1 <= j <= k) before the junction, per block and vein: (nb, V)
@@ -55,9 +66,15 @@ class VeinLevelStack(LevelStack):
         G = 3 + 4 * V
         idx = [s.ie]
         for v in range(V):
-            idx.append(np.where(self.k0mask[:, v:v + 1], self.ik[:, v:v + 1] + np.array([1, 2]), s.ie[:, :1]))
-            idx.append(self.ik1[:, v:v + 1] + np.array([1, 2]))
-        self.gather = np.concatenate(idx, axis=1)       # (levels, 3 + 4V): u_end, then per vein x_k, y_k, x_k1, y_k1
+            idx.append(
+                np.where(
+                    self.k0mask[:, v : v + 1], self.ik[:, v : v + 1] + np.array([1, 2]), s.ie[:, :1]
+                )
+            )
+            idx.append(self.ik1[:, v : v + 1] + np.array([1, 2]))
+        self.gather = np.concatenate(
+            idx, axis=1
+        )  # (levels, 3 + 4V): u_end, then per vein x_k, y_k, x_k1, y_k1
         Eu = np.zeros((self.nl, 3 + 2 * V, G))
         Eq = np.zeros((self.nl, 3 + 2 * V, 3 + 2 * V))
         Eu[:, :3, :3] = self._Eu
@@ -113,7 +130,7 @@ class VeinLevelStack(LevelStack):
     def _junction_residuals(self, u, q):
         x = u[1::3]
         y = u[2::3]
-        bk = self.ik // 3                      # block of node k (k >= 1)
+        bk = self.ik // 3  # block of node k (k >= 1)
         bk1 = self.ik1 // 3
         xk = np.where(self.k0mask, x[np.maximum(bk, 0)], 0.0)
         yk = np.where(self.k0mask, y[np.maximum(bk, 0)], 0.0)
@@ -160,8 +177,14 @@ class VeinLevelStack(LevelStack):
         Vj, dVx, dVy, dVq, VN, dVN = self._vein_rows(xp, yp, q)
         rhs = self._rhs
         R = rhs[:, 0].reshape(nb, 3)
-        R[:, 0] = (QB[:, 0] - Fb * yp + mub * xp + self.ph * (xp * xp + yp * yp) + Vj
-                   - self.kj * (th - P[:, 0]))
+        R[:, 0] = (
+            QB[:, 0]
+            - Fb * yp
+            + mub * xp
+            + self.ph * (xp * xp + yp * yp)
+            + Vj
+            - self.kj * (th - P[:, 0])
+        )
         R[self.starts, 0] = t0 - th[self.starts]
         R[:, 1] = xp + hc - U[:, 1]
         R[:, 2] = yp + hs - U[:, 2]
@@ -181,7 +204,9 @@ class VeinLevelStack(LevelStack):
         pl = self.pressure
         end = np.empty((self.nl, 3 + 2 * V))
         end[:, 0] = yN
-        end[:, 1] = self.kN * (self.a1 - thN) - (m0 - F * yN + mu * xN + 0.5 * pl * (xN * xN + yN * yN) + VN)
+        end[:, 1] = self.kN * (self.a1 - thN) - (
+            m0 - F * yN + mu * xN + 0.5 * pl * (xN * xN + yN * yN) + VN
+        )
         end[:, 2] = np.where(self.displacement, xN - self.chord, F - self.force)
         end[:, 3:] = self._junction_residuals(u, q)
         Eu, Eq = self._Eu, self._Eq
@@ -190,14 +215,14 @@ class VeinLevelStack(LevelStack):
         Eq[:, 1, 1] = -xN
         Eq[:, 1, 2] = yN
         Eq[:, 1, 3:] = -dVN
-        S = sol[self.gather]                    # (levels, 3 + 4V, 4 + 2V)
+        S = sol[self.gather]  # (levels, 3 + 4V, 4 + 2V)
         M = Eu @ S[:, :, 1:] + Eq
         b = -end - (Eu @ S[:, :, :1])[:, :, 0]
         dq = np.full((self.nl, 3 + 2 * V), np.nan)
         for lv in range(self.nl):
             try:
                 dq[lv] = np.linalg.solve(M[lv], b[lv])
-            except np.linalg.LinAlgError:      # a singular level: non-finite update, it is frozen
+            except np.linalg.LinAlgError:  # a singular level: non-finite update, it is frozen
                 pass
         rep = np.repeat(dq, self.s.ns3, axis=0)
         du = sol[:, 0] + np.einsum("ij,ij->i", sol[:, 1:], rep)
@@ -208,8 +233,8 @@ class VeinLevelStack(LevelStack):
         q = np.zeros((self.nl, 3 + 2 * self.nv))
         q[:, :3] = q3
         q[:, 3:] = 0.0
-        q[:, 3:] = -self._junction_residuals(u, q)            # r_v interpolated on the start's nodes
-        if lams is None:                                      # least-squares mu (and F) with the vein moment
+        q[:, 3:] = -self._junction_residuals(u, q)  # r_v interpolated on the start's nodes
+        if lams is None:  # least-squares mu (and F) with the vein moment
             nf, starts = self.notfirst, self.starts
             xs, ys = u[1::3], u[2::3]
             xp = np.concatenate(([0.0], xs[:-1])) * nf
@@ -239,4 +264,3 @@ class VeinLevelStack(LevelStack):
 def level_stack(specs, params) -> LevelStack:
     """The Newton stack of these levels: with the vein terms when they have veins."""
     return VeinLevelStack(specs, params) if specs[0].veins else LevelStack(specs, params)
-

@@ -16,20 +16,37 @@ The paper used the vertex-model parameters of Fig. 10 of Ishimoto & Morishita
 (2014), which we could not obtain; Farhadifar et al. (2007) case I
 (Lambda/(K A0^{3/2}) = 0.12, Gamma/(K A0) = 0.04) stands in for them.
 """
+
 from .energy import Energy, VertexParameters, check_gradient, margin_stiffness
 from .relax import RelaxResult, apply_t1s, free_mask, max_force, relax_dynamics, relax_ipopt
 from .tissue import (
-                     Tissue,
-                     build_tissue,
-                     elastica_outline,
-                     find_short_edges,
-                     outline_from_solution,
-                     semicircle_outline,
-                     t1_eligible_edges,
-                     t1_transition,
+    Tissue,
+    build_tissue,
+    elastica_outline,
+    find_short_edges,
+    outline_from_solution,
+    semicircle_outline,
+    t1_eligible_edges,
+    t1_transition,
 )
 
-__all__ = ["Tissue", "build_tissue", "semicircle_outline", "elastica_outline",
-           "outline_from_solution", "t1_transition", "find_short_edges", "t1_eligible_edges",
-           "VertexParameters", "Energy", "margin_stiffness", "check_gradient",
-           "RelaxResult", "relax_dynamics", "relax_ipopt", "free_mask", "max_force", "apply_t1s"]
+__all__ = [
+    "Tissue",
+    "build_tissue",
+    "semicircle_outline",
+    "elastica_outline",
+    "outline_from_solution",
+    "t1_transition",
+    "find_short_edges",
+    "t1_eligible_edges",
+    "VertexParameters",
+    "Energy",
+    "margin_stiffness",
+    "check_gradient",
+    "RelaxResult",
+    "relax_dynamics",
+    "relax_ipopt",
+    "free_mask",
+    "max_force",
+    "apply_t1s",
+]

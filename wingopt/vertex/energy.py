@@ -33,6 +33,7 @@ where ``profile`` is the nondimensional pure-margin stiffness (e.g.
 initial tissue and ``n_margin - 1`` its number of edges; this makes
 ``B / (margin_force L_ref^2) = profile(s)``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -92,8 +93,14 @@ class VertexParameters:
     length_epsilon: float = 1e-3
 
     def __post_init__(self):
-        for name in ("area_elasticity", "preferred_area", "contractility", "line_tension",
-                     "boundary_tension_factor", "length_epsilon"):
+        for name in (
+            "area_elasticity",
+            "preferred_area",
+            "contractility",
+            "line_tension",
+            "boundary_tension_factor",
+            "length_epsilon",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
                 raise TypeError(f"{name} must be a real number, got {type(v).__name__}")
@@ -107,8 +114,9 @@ class VertexParameters:
             raise ValueError(f"length_epsilon must be >= 0, got {self.length_epsilon}")
 
 
-def margin_stiffness(tissue: Tissue, stiffness, *, scale: float = 1.0,
-                     assignment: str = "numbering") -> np.ndarray:
+def margin_stiffness(
+    tissue: Tissue, stiffness, *, scale: float = 1.0, assignment: str = "numbering"
+) -> np.ndarray:
     """Bending stiffness kappa_i of every margin vertex.
 
     Parameters
@@ -170,8 +178,10 @@ def margin_stiffness(tissue: Tissue, stiffness, *, scale: float = 1.0,
         elif arr.ndim == 1 and arr.size >= 2:
             k = np.interp(s, np.linspace(0.0, 1.0, arr.size), arr)
         else:
-            raise ValueError(f"stiffness must be a scalar, a 1-D array of >= 2 samples or a callable; "
-                             f"got shape {arr.shape}")
+            raise ValueError(
+                f"stiffness must be a scalar, a 1-D array of >= 2 samples or a callable; "
+                f"got shape {arr.shape}"
+            )
     if not np.all(np.isfinite(k)) or np.any(k < 0):
         raise ValueError("stiffness must be finite and >= 0 along the margin")
     return scale * k
@@ -231,14 +241,17 @@ class Energy:
             self.kappa = np.zeros(t.margin.size)
         self.kappa = np.asarray(self.kappa, dtype=float)
         if self.kappa.shape != (t.margin.size,):
-            raise ValueError(f"kappa must have shape ({t.margin.size},) (one per margin vertex), "
-                             f"got {self.kappa.shape}")
+            raise ValueError(
+                f"kappa must have shape ({t.margin.size},) (one per margin vertex), "
+                f"got {self.kappa.shape}"
+            )
         self.src, self.dst, self.face = t.half_edges
         e, counts = t.edges()
         self.edge = e
         pr = self.params
-        self.edge_tension = np.where(counts == 1, pr.line_tension * pr.boundary_tension_factor,
-                                     pr.line_tension)
+        self.edge_tension = np.where(
+            counts == 1, pr.line_tension * pr.boundary_tension_factor, pr.line_tension
+        )
         self.n_faces = t.n_faces
         self.n_vertices = t.n_vertices
         self.margin = t.margin
@@ -264,13 +277,17 @@ class Energy:
         xs, ys, xd, yd = p[s, 0], p[s, 1], p[d, 0], p[d, 1]
         A = 0.5 * np.bincount(self.face, xs * yd - xd * ys, minlength=self.n_faces)
         dx, dy = xd - xs, yd - ys
-        eps2 = pr.length_epsilon ** 2
+        eps2 = pr.length_epsilon**2
         l = np.sqrt(dx * dx + dy * dy + eps2)
         P = np.bincount(self.face, l, minlength=self.n_faces)
         ev = p[self.edge[:, 1]] - p[self.edge[:, 0]]
         le = np.sqrt(np.einsum("ij,ij->i", ev, ev) + eps2)
         dA = A - pr.preferred_area
-        E = 0.5 * pr.area_elasticity * dA @ dA + 0.5 * pr.contractility * P @ P + self.edge_tension @ le
+        E = (
+            0.5 * pr.area_elasticity * dA @ dA
+            + 0.5 * pr.contractility * P @ P
+            + self.edge_tension @ le
+        )
         if not gradient:
             return E
         cA = 0.5 * pr.area_elasticity * dA[self.face]
@@ -281,9 +298,11 @@ class Energy:
         n = self.n_vertices
         g = np.empty((n, 2))
         g[:, 0] = np.bincount(self._idx, gx, minlength=n) + np.bincount(
-            self._eidx, np.concatenate([-ce * ev[:, 0], ce * ev[:, 0]]), minlength=n)
+            self._eidx, np.concatenate([-ce * ev[:, 0], ce * ev[:, 0]]), minlength=n
+        )
         g[:, 1] = np.bincount(self._idx, gy, minlength=n) + np.bincount(
-            self._eidx, np.concatenate([-ce * ev[:, 1], ce * ev[:, 1]]), minlength=n)
+            self._eidx, np.concatenate([-ce * ev[:, 1], ce * ev[:, 1]]), minlength=n
+        )
         return E, g
 
     # ------------------------------------------------------------- margin part
@@ -361,35 +380,51 @@ class Energy:
         Y = q[1::2]
 
         def sel(idx):
-            return ca.DM(coo_matrix((np.ones(idx.size), (np.arange(idx.size), idx)), shape=(idx.size, n)))
+            return ca.DM(
+                coo_matrix((np.ones(idx.size), (np.arange(idx.size), idx)), shape=(idx.size, n))
+            )
 
         Ss, Sd = sel(self.src), sel(self.dst)
         xs, ys, xd, yd = ca.mtimes(Ss, X), ca.mtimes(Ss, Y), ca.mtimes(Sd, X), ca.mtimes(Sd, Y)
-        Fm = ca.DM(coo_matrix((np.ones(self.face.size), (self.face, np.arange(self.face.size))),
-                              shape=(self.n_faces, self.face.size)))
+        Fm = ca.DM(
+            coo_matrix(
+                (np.ones(self.face.size), (self.face, np.arange(self.face.size))),
+                shape=(self.n_faces, self.face.size),
+            )
+        )
         A = 0.5 * ca.mtimes(Fm, xs * yd - xd * ys)
-        eps2 = pr.length_epsilon ** 2
+        eps2 = pr.length_epsilon**2
         l = ca.sqrt((xd - xs) ** 2 + (yd - ys) ** 2 + eps2)
         P = ca.mtimes(Fm, l)
         E0, E1 = sel(self.edge[:, 0]), sel(self.edge[:, 1])
         ex = ca.mtimes(E1, X) - ca.mtimes(E0, X)
         ey = ca.mtimes(E1, Y) - ca.mtimes(E0, Y)
-        le = ca.sqrt(ex ** 2 + ey ** 2 + eps2)
+        le = ca.sqrt(ex**2 + ey**2 + eps2)
         dA = A - pr.preferred_area
-        E = 0.5 * pr.area_elasticity * ca.sumsqr(dA) + 0.5 * pr.contractility * ca.sumsqr(P) \
+        E = (
+            0.5 * pr.area_elasticity * ca.sumsqr(dA)
+            + 0.5 * pr.contractility * ca.sumsqr(P)
             + ca.dot(ca.DM(self.edge_tension), le)
+        )
         m = self.margin
         Mx, My = ca.mtimes(sel(m), X), ca.mtimes(sel(m), Y)
         dx = Mx[1:] - Mx[:-1]
         dy = My[1:] - My[:-1]
-        L = ca.sqrt(dx ** 2 + dy ** 2)
+        L = ca.sqrt(dx**2 + dy**2)
         c = (dx[:-1] * dx[1:] + dy[:-1] * dy[1:]) / (L[:-1] * L[1:])
         E = E + ca.dot(ca.DM(self.kappa[1:-1]), 1 - c)
         return E
 
 
-def check_gradient(fun, positions: np.ndarray, *, step: float = 1e-6, mask: np.ndarray | None = None,
-                   rng=None, n_dirs: int = 0) -> float:
+def check_gradient(
+    fun,
+    positions: np.ndarray,
+    *,
+    step: float = 1e-6,
+    mask: np.ndarray | None = None,
+    rng=None,
+    n_dirs: int = 0,
+) -> float:
     """Largest absolute difference between an analytic gradient and central differences.
 
     Parameters

@@ -18,6 +18,7 @@ so the margin is pinned there.  T1s act only on interior edges away from the
 boundary (see :func:`wingopt.vertex.tissue.find_short_edges`); the cell count
 is fixed (no T2, no division, no removal).
 """
+
 from __future__ import annotations
 
 import logging
@@ -132,8 +133,9 @@ def max_force(gradient: np.ndarray, mask: np.ndarray) -> float:
     return float(np.sqrt(np.max(np.einsum("ij,ij->i", g, g))))
 
 
-def apply_t1s(tissue: Tissue, t1_length: float, new_length: float,
-              positions: np.ndarray | None = None) -> tuple[Tissue, int]:
+def apply_t1s(
+    tissue: Tissue, t1_length: float, new_length: float, positions: np.ndarray | None = None
+) -> tuple[Tissue, int]:
     """Perform T1s on every eligible edge shorter than ``t1_length``, shortest first.
 
     Returns the new tissue and the number of T1s.  Edges adjacent to one that
@@ -175,8 +177,10 @@ def _check_common(tissue, params, kappa, tol, t1_length):
         kappa = np.zeros(tissue.margin.size)
     kappa = np.asarray(kappa, dtype=float)
     if kappa.shape != (tissue.margin.size,):
-        raise ValueError(f"kappa must have shape ({tissue.margin.size},), got {kappa.shape}; "
-                         "build it with wingopt.vertex.margin_stiffness")
+        raise ValueError(
+            f"kappa must have shape ({tissue.margin.size},), got {kappa.shape}; "
+            "build it with wingopt.vertex.margin_stiffness"
+        )
     if not (np.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be finite and > 0, got {tol}")
     if not (np.isfinite(t1_length) and t1_length >= 0):
@@ -184,11 +188,22 @@ def _check_common(tissue, params, kappa, tol, t1_length):
     return params, kappa
 
 
-def relax_dynamics(tissue: Tissue, params: VertexParameters | None = None, kappa=None, *,
-                   friction: float = 1.0, tol: float = 1e-4, t1_length: float = 0.05,
-                   t1_new_length: float | None = None, max_step_fraction: float = 0.1,
-                   dt_max: float = 1.0, max_steps: int = 200_000, time_limit: float | None = None,
-                   record_every: int = 10, progress: bool = True) -> RelaxResult:
+def relax_dynamics(
+    tissue: Tissue,
+    params: VertexParameters | None = None,
+    kappa=None,
+    *,
+    friction: float = 1.0,
+    tol: float = 1e-4,
+    t1_length: float = 0.05,
+    t1_new_length: float | None = None,
+    max_step_fraction: float = 0.1,
+    dt_max: float = 1.0,
+    max_steps: int = 200_000,
+    time_limit: float | None = None,
+    record_every: int = 10,
+    progress: bool = True,
+) -> RelaxResult:
     """Overdamped dynamics ``friction * dr/dt = -grad E`` to mechanical equilibrium.
 
     Parameters
@@ -306,8 +321,19 @@ def relax_dynamics(tissue: Tissue, params: VertexParameters | None = None, kappa
     hist["t1"].append(n_t1)
     tissue = tissue.with_positions(p)
     log.info("dynamics: %s after %d steps, max|F| = %.3g, %d T1s", status, step, fmax, n_t1)
-    return RelaxResult(tissue, status == "converged", _status(status), message, status, fmax, float(E), n_t1, step,
-                       time.perf_counter() - t0, hist)
+    return RelaxResult(
+        tissue,
+        status == "converged",
+        _status(status),
+        message,
+        status,
+        fmax,
+        float(E),
+        n_t1,
+        step,
+        time.perf_counter() - t0,
+        hist,
+    )
 
 
 def _make_t1_callback(positions, mask, edges, t1_length):
@@ -348,7 +374,7 @@ def _make_t1_callback(positions, mask, edges, t1_length):
             self.flat[free] = np.asarray(arg[0]).ravel()
             p = self.flat.reshape(-1, 2)
             d = p[edges[:, 1]] - p[edges[:, 0]]
-            if np.min(np.einsum("ij,ij->i", d, d)) < t1_length ** 2:
+            if np.min(np.einsum("ij,ij->i", d, d)) < t1_length**2:
                 self.triggered = True
                 return [1]
             return [0]
@@ -356,17 +382,25 @@ def _make_t1_callback(positions, mask, edges, t1_length):
     return _StopOnShortEdge()
 
 
-def _ipopt_solve(energy: Energy, positions: np.ndarray, mask: np.ndarray, tol: float,
-                 max_iter: int, options: dict | None, callback=None):
+def _ipopt_solve(
+    energy: Energy,
+    positions: np.ndarray,
+    mask: np.ndarray,
+    tol: float,
+    max_iter: int,
+    options: dict | None,
+    callback=None,
+):
     free = mask.ravel()
     x = ca.SX.sym("x", int(free.sum()))
     f = energy.casadi_energy(x, positions, mask)
     opts = SolverOptions(optimality_tolerance=tol, max_iterations=max_iter).ipopt(
-        dual_inf_tol=tol, acceptable_iter=0, nlp_scaling_method="none", **(options or {}))
+        dual_inf_tol=tol, acceptable_iter=0, nlp_scaling_method="none", **(options or {})
+    )
     if callback is not None:
         opts["iteration_callback"] = callback
     solver = ca.nlpsol("vertex", "ipopt", {"x": x, "f": f}, opts)
-    with IPOPT_LOCK:          # IPOPT is not reentrant (see wingopt.solvers.ipopt)
+    with IPOPT_LOCK:  # IPOPT is not reentrant (see wingopt.solvers.ipopt)
         sol = solver(x0=positions.ravel()[free])
         st = solver.stats()
     p = positions.copy().ravel()
@@ -374,10 +408,20 @@ def _ipopt_solve(energy: Energy, positions: np.ndarray, mask: np.ndarray, tol: f
     return p.reshape(positions.shape), st
 
 
-def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=None, *,
-                tol: float = 1e-6, t1_length: float = 0.05, t1_new_length: float | None = None,
-                max_rounds: int = 30, max_iter: int = 3000, ipopt_options: dict | None = None,
-                stop_on_short_edge: bool = False, progress: bool = True) -> RelaxResult:
+def relax_ipopt(
+    tissue: Tissue,
+    params: VertexParameters | None = None,
+    kappa=None,
+    *,
+    tol: float = 1e-6,
+    t1_length: float = 0.05,
+    t1_new_length: float | None = None,
+    max_rounds: int = 30,
+    max_iter: int = 3000,
+    ipopt_options: dict | None = None,
+    stop_on_short_edge: bool = False,
+    progress: bool = True,
+) -> RelaxResult:
     """Quasi-static minimisation with IPOPT (exact sparse Hessian), alternating with T1s.
 
     Each round minimises the energy for the current topology, then performs
@@ -449,7 +493,9 @@ def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=No
         if t1_length > 0 and stop_on_short_edge:
             eligible = t1_eligible_edges(tissue)
             cb = _make_t1_callback(tissue.positions, solve_mask, eligible, t1_length)
-        p, st = _ipopt_solve(energy, tissue.positions, solve_mask, 0.5 * tol, max_iter, ipopt_options, cb)
+        p, st = _ipopt_solve(
+            energy, tissue.positions, solve_mask, 0.5 * tol, max_iter, ipopt_options, cb
+        )
         iters += int(st.get("iter_count", 0))
         E, g = energy(p)
         fmax = max_force(g, mask)
@@ -464,27 +510,56 @@ def relax_ipopt(tissue: Tissue, params: VertexParameters | None = None, kappa=No
         hist["t1"].append(n_t1)
         hist["ipopt_status"].append(st.get("return_status", "?"))
         bar.set_postfix(maxF=f"{fmax:.2e}", T1=n_t1, ipopt=st.get("return_status", "?")[:18])
-        log.info("round %d: IPOPT %s (%d it), max|F| = %.3g, %d T1s", rnd, st.get("return_status"),
-                 st.get("iter_count", 0), fmax, k)
+        log.info(
+            "round %d: IPOPT %s (%d it), max|F| = %.3g, %d T1s",
+            rnd,
+            st.get("return_status"),
+            st.get("iter_count", 0),
+            fmax,
+            k,
+        )
         if k == 0 and fmax < tol:
-            status, message = "converged", f"max|F| = {fmax:.3g} < tol = {tol:g} after {rnd + 1} rounds"
+            status, message = (
+                "converged",
+                f"max|F| = {fmax:.3g} < tol = {tol:g} after {rnd + 1} rounds",
+            )
             break
         if k == 0 and cb is not None and cb.triggered:
             log.warning("round %d stopped on a short edge but no T1 was possible", rnd)
-        if k == 0 and len(hist["energy"]) > 1 and hist["energy"][-2] - hist["energy"][-1] <= 1e-12 * abs(E):
+        if (
+            k == 0
+            and len(hist["energy"]) > 1
+            and hist["energy"][-2] - hist["energy"][-1] <= 1e-12 * abs(E)
+        ):
             status, message = "stalled", f"no progress in round {rnd}: max|F| = {fmax:.3g}"
             break
         if k == 0 and not st.get("success", False):
-            status, message = "solver_failed", f"IPOPT: {st.get('return_status')}, max|F| = {fmax:.3g}"
+            status, message = (
+                "solver_failed",
+                f"IPOPT: {st.get('return_status')}, max|F| = {fmax:.3g}",
+            )
             break
     bar.close()
     if np.any(tissue.areas() <= 0):
-        log.warning("relaxed tissue has %d cells with non-positive area", int(np.sum(tissue.areas() <= 0)))
+        log.warning(
+            "relaxed tissue has %d cells with non-positive area", int(np.sum(tissue.areas() <= 0))
+        )
     if status != "converged" or n_t1:
         energy = Energy(tissue, params, kappa)
         E, g = energy(tissue.positions)
         fmax = max_force(g, mask)
         if status == "converged" and fmax >= tol:
             status = "max_rounds"
-    return RelaxResult(tissue, status == "converged", _status(status), message, status, fmax, float(E), n_t1, iters,
-                       time.perf_counter() - t0, hist)
+    return RelaxResult(
+        tissue,
+        status == "converged",
+        _status(status),
+        message,
+        status,
+        fmax,
+        float(E),
+        n_t1,
+        iters,
+        time.perf_counter() - t0,
+        hist,
+    )

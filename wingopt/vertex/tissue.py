@@ -18,6 +18,7 @@ by :func:`build_tissue` from a margin curve: Voronoi cells of Lloyd-relaxed
 seeds, clipped to the region between the margin and the proximal line so that
 every boundary vertex lies on the outline.
 """
+
 from __future__ import annotations
 
 import logging
@@ -28,8 +29,16 @@ from matplotlib.path import Path
 from scipy.spatial import Voronoi
 from scipy.special import ellipeinc, ellipj, ellipk
 
-__all__ = ["Tissue", "build_tissue", "semicircle_outline", "elastica_outline",
-           "outline_from_solution", "t1_transition", "find_short_edges", "t1_eligible_edges"]
+__all__ = [
+    "Tissue",
+    "build_tissue",
+    "semicircle_outline",
+    "elastica_outline",
+    "outline_from_solution",
+    "t1_transition",
+    "find_short_edges",
+    "t1_eligible_edges",
+]
 
 log = logging.getLogger(__name__)
 
@@ -130,7 +139,7 @@ class Tissue:
     def face_loops(self) -> list[np.ndarray]:
         """List of the n_faces vertex loops (each an int array)."""
         o = self.face_offsets
-        return [self.face_vertices[o[f]:o[f + 1]] for f in range(self.n_faces)]
+        return [self.face_vertices[o[f] : o[f + 1]] for f in range(self.n_faces)]
 
     def areas(self, positions: np.ndarray | None = None) -> np.ndarray:
         """Signed cell areas (positive for counter-clockwise loops), shape (n_faces,)."""
@@ -154,7 +163,9 @@ class Tissue:
         nxt = {}
         for a, b in zip(src[is_bnd], dst[is_bnd]):
             if int(b) in nxt:
-                raise ValueError("boundary is not a simple loop (a vertex has two outgoing boundary half-edges)")
+                raise ValueError(
+                    "boundary is not a simple loop (a vertex has two outgoing boundary half-edges)"
+                )
             nxt[int(b)] = int(a)  # walk the outer face: reversed boundary half-edges
         start = int(src[is_bnd][0])
         loop = [start]
@@ -166,8 +177,10 @@ class Tissue:
             if len(loop) > len(nxt):
                 raise ValueError("boundary walk did not close")
         if len(loop) != len(nxt):
-            raise ValueError(f"tissue has {len(nxt)} boundary vertices but the boundary loop has {len(loop)}:"
-                             " more than one boundary component")
+            raise ValueError(
+                f"tissue has {len(nxt)} boundary vertices but the boundary loop has {len(loop)}:"
+                " more than one boundary component"
+            )
         return np.array(loop)
 
     def euler_characteristic(self) -> int:
@@ -187,7 +200,9 @@ class Tissue:
         """Return a copy with new vertex positions (same topology)."""
         positions = np.asarray(positions, dtype=float)
         if positions.shape != self.positions.shape:
-            raise ValueError(f"positions must have shape {self.positions.shape}, got {positions.shape}")
+            raise ValueError(
+                f"positions must have shape {self.positions.shape}, got {positions.shape}"
+            )
         return replace(self, positions=positions.copy())
 
     def validate(self) -> dict:
@@ -205,7 +220,9 @@ class Tissue:
             raise ValueError(f"Euler characteristic is {chi}, expected 1 (a disc)")
         a = self.areas()
         if np.any(a <= 0):
-            raise ValueError(f"{int(np.sum(a <= 0))} cells have non-positive area (min {a.min():.3g})")
+            raise ValueError(
+                f"{int(np.sum(a <= 0))} cells have non-positive area (min {a.min():.3g})"
+            )
         loop = self.boundary_loop()
         m = self.margin
         if not (self.proximal[m[0]] and self.proximal[m[-1]]):
@@ -222,9 +239,16 @@ class Tissue:
         if np.any(np.abs(self.positions[self.proximal, 1]) > 1e-9):
             raise ValueError("proximal vertices must lie on y = 0")
         el = np.linalg.norm(self.positions[e[:, 1]] - self.positions[e[:, 0]], axis=1)
-        return {"n_faces": self.n_faces, "n_vertices": self.n_vertices, "n_edges": int(e.shape[0]),
-                "euler": chi, "min_area": float(a.min()), "max_area": float(a.max()),
-                "min_edge": float(el.min()), "n_margin": int(m.size)}
+        return {
+            "n_faces": self.n_faces,
+            "n_vertices": self.n_vertices,
+            "n_edges": int(e.shape[0]),
+            "euler": chi,
+            "min_area": float(a.min()),
+            "max_area": float(a.max()),
+            "min_edge": float(el.min()),
+            "n_margin": int(m.size),
+        }
 
 
 # --------------------------------------------------------------------------- outlines
@@ -320,8 +344,10 @@ def _check_outline(margin_curve) -> np.ndarray:
     if scale <= 0:
         raise ValueError("margin_curve is degenerate (all points equal)")
     if abs(c[0, 1]) > 1e-6 * scale or abs(c[-1, 1]) > 1e-6 * scale:
-        raise ValueError(f"margin_curve must start and end on the proximal line y = 0; "
-                         f"got y = {c[0, 1]:.3g} and {c[-1, 1]:.3g}")
+        raise ValueError(
+            f"margin_curve must start and end on the proximal line y = 0; "
+            f"got y = {c[0, 1]:.3g} and {c[-1, 1]:.3g}"
+        )
     if np.any(c[1:-1, 1] <= 0):
         raise ValueError("margin_curve must lie above the proximal line (y > 0 between the hinges)")
     if abs(c[0, 0] - c[-1, 0]) <= 1e-6 * scale:
@@ -392,7 +418,9 @@ class _Region:
         j = np.argmin(u, axis=1)
         uu = u[np.arange(a.shape[0]), j]
         if np.any(~np.isfinite(uu)):
-            raise ValueError("internal error: a Voronoi edge leaving the region does not cross the outline")
+            raise ValueError(
+                "internal error: a Voronoi edge leaving the region does not cross the outline"
+            )
         vv = v[np.arange(a.shape[0]), j]
         pts = a + uu[:, None] * d
         t = self.t0[j] + vv * self.seglen[j]
@@ -407,8 +435,9 @@ def _voronoi(seeds: np.ndarray) -> Voronoi:
     return Voronoi(np.vstack([seeds, ring]))
 
 
-def _clip_cells(seeds: np.ndarray, region: _Region, full_outline: bool, vor: Voronoi | None = None,
-                subset=None):
+def _clip_cells(
+    seeds: np.ndarray, region: _Region, full_outline: bool, vor: Voronoi | None = None, subset=None
+):
     """Voronoi cells of ``seeds`` clipped to the region.
 
     Returns (cells, keys, coords): cells is a list of lists of vertex keys, and
@@ -557,8 +586,15 @@ def _collapse_short_edges(cells, coords, boundary_keys, min_length):
     return cells
 
 
-def build_tissue(margin_curve=None, cells: int = 2107, *, lloyd_iterations: int = 40,
-                 cell_area: float = 1.0, seed: int = 0, min_edge_fraction: float = 0.15) -> Tissue:
+def build_tissue(
+    margin_curve=None,
+    cells: int = 2107,
+    *,
+    lloyd_iterations: int = 40,
+    cell_area: float = 1.0,
+    seed: int = 0,
+    min_edge_fraction: float = 0.15,
+) -> Tissue:
     """Build a tissue filling the region between a margin curve and the proximal line y = 0.
 
     Parameters
@@ -620,10 +656,13 @@ def build_tissue(margin_curve=None, cells: int = 2107, *, lloyd_iterations: int 
     seeds = _lloyd(seeds, region, lloyd_iterations)
     cell_keys, coords = _clip_cells(seeds, region, full_outline=False)
     if len(cell_keys) != cells:
-        raise ValueError(f"built {len(cell_keys)} cells, expected {cells}; try more lloyd_iterations")
+        raise ValueError(
+            f"built {len(cell_keys)} cells, expected {cells}; try more lloyd_iterations"
+        )
     boundary_keys = {k for k in coords if k[0] in "xc"}
-    cell_keys = _collapse_short_edges(cell_keys, coords, boundary_keys,
-                                      min_edge_fraction * np.sqrt(cell_area))
+    cell_keys = _collapse_short_edges(
+        cell_keys, coords, boundary_keys, min_edge_fraction * np.sqrt(cell_area)
+    )
     used = sorted({k for cell in cell_keys for k in cell}, key=str)
     index = {k: i for i, k in enumerate(used)}
     positions = np.array([coords[k] for k in used], dtype=float)
@@ -677,7 +716,13 @@ def t1_eligible_edges(tissue: Tissue) -> np.ndarray:
     bnd_v = np.zeros(tissue.n_vertices, bool)
     bnd_v[e[counts == 1].ravel()] = True
     degree = np.bincount(e.ravel(), minlength=tissue.n_vertices)
-    ok = (counts == 2) & ~bnd_v[e[:, 0]] & ~bnd_v[e[:, 1]] & (degree[e[:, 0]] == 3) & (degree[e[:, 1]] == 3)
+    ok = (
+        (counts == 2)
+        & ~bnd_v[e[:, 0]]
+        & ~bnd_v[e[:, 1]]
+        & (degree[e[:, 0]] == 3)
+        & (degree[e[:, 1]] == 3)
+    )
     # the two cells sharing the edge must keep >= 3 vertices
     nv = np.diff(tissue.face_offsets)[tissue.half_edge_face]
     key = np.minimum(src, dst).astype(np.int64) * tissue.n_vertices + np.maximum(src, dst)
@@ -689,7 +734,9 @@ def t1_eligible_edges(tissue: Tissue) -> np.ndarray:
     return e[ok]
 
 
-def find_short_edges(tissue: Tissue, threshold: float, positions: np.ndarray | None = None) -> np.ndarray:
+def find_short_edges(
+    tissue: Tissue, threshold: float, positions: np.ndarray | None = None
+) -> np.ndarray:
     """Eligible edges (see :func:`t1_eligible_edges`) shorter than ``threshold``, shortest first.
 
     Returns

@@ -39,6 +39,7 @@ seeds at sigma = 1e-3.  (*) At sigma = 1e-3 the GCV score is flat and its window
 varies 2x between noise seeds; the tolerance holds with ``smoothing="noise"``
 (discrepancy principle), which the test uses.)
 """
+
 from __future__ import annotations
 
 from wingopt.inverse.estimators.base import Estimator, estimate_from_kappa
@@ -48,20 +49,33 @@ from wingopt.inverse.estimators.output import OutputFit
 from wingopt.inverse.estimators.paper import PaperScheme
 from wingopt.inverse.estimators.shape import ShapeSpace
 
-__all__ = ["Estimator", "ShapeSpace", "OutputFit", "MomentLeastSquares", "PaperScheme", "ClosedForm",
-           "METHODS", "METHOD_OPTIONS", "DEFAULT_METHOD", "ROUND_TRIP_TOLERANCE", "method_options",
-           "estimate_from_kappa"]
+__all__ = [
+    "Estimator",
+    "ShapeSpace",
+    "OutputFit",
+    "MomentLeastSquares",
+    "PaperScheme",
+    "ClosedForm",
+    "METHODS",
+    "METHOD_OPTIONS",
+    "DEFAULT_METHOD",
+    "ROUND_TRIP_TOLERANCE",
+    "method_options",
+    "estimate_from_kappa",
+]
 
 #: Relative max error of kappa on s in [0.1, 0.9] (relative to max kappa there), by noise level
 #: sigma/L and method: the contract checked by tests/test_inference.py.
 ROUND_TRIP_TOLERANCE = {
     0.0: {"paper": 0.03, "closed": 0.01, "lsq": 0.02, "output": 0.02, "shape": 0.02},
     1e-4: {"closed": 0.08, "lsq": 0.08, "output": 0.08, "shape": 0.08},
-    1e-3: {"lsq": 0.20, "output": 0.20},   # with smoothing="noise" (*)
+    1e-3: {"lsq": 0.20, "output": 0.20},  # with smoothing="noise" (*)
 }
 
 
-METHOD_OPTIONS = {m.name: m for m in (ShapeSpace, OutputFit, MomentLeastSquares, PaperScheme, ClosedForm)}
+METHOD_OPTIONS = {
+    m.name: m for m in (ShapeSpace, OutputFit, MomentLeastSquares, PaperScheme, ClosedForm)
+}
 METHODS = tuple(METHOD_OPTIONS)
 DEFAULT_METHOD = "shape"
 
@@ -84,5 +98,7 @@ def method_options(method):
         return method
     if isinstance(method, str) and method in METHOD_OPTIONS:
         return METHOD_OPTIONS[method]()
-    raise ValueError(f"method must be one of {METHODS} or an options object "
-                     f"({', '.join(c.__name__ for c in METHOD_OPTIONS.values())}), got {method!r}")
+    raise ValueError(
+        f"method must be one of {METHODS} or an options object "
+        f"({', '.join(c.__name__ for c in METHOD_OPTIONS.values())}), got {method!r}"
+    )

@@ -7,6 +7,7 @@ returns a :class:`~wingopt.inverse.estimate.StiffnessEstimate` whose ``success``
 that the fit itself converged; the rebuild check comes after
 (:func:`wingopt.inverse.estimate.with_rebuild`).
 """
+
 from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
@@ -51,15 +52,24 @@ class Estimator(Protocol):
 
     name: str
 
-    def estimate(self, geom: SmoothMargin, pressure: float, *,
-                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+    def estimate(
+        self, geom: SmoothMargin, pressure: float, *, max_rebuild_error: float = 0.02
+    ) -> StiffnessEstimate:
         """Fit ``geom`` at pressure p L / F; ``success`` says the fit converged."""
         ...
 
 
-def estimate_from_kappa(geom: SmoothMargin, pressure: float, method: str, kappa, info: dict, *,
-                        converged: bool = True, message: str = "fit converged",
-                        nit: int = 0) -> StiffnessEstimate:
+def estimate_from_kappa(
+    geom: SmoothMargin,
+    pressure: float,
+    method: str,
+    kappa,
+    info: dict,
+    *,
+    converged: bool = True,
+    message: str = "fit converged",
+    nit: int = 0,
+) -> StiffnessEstimate:
     """The :class:`~wingopt.inverse.estimate.StiffnessEstimate` of a kappa on ``geom.s``: its RMS moment residual
     ``kappa phi' - N``, and a failed fit where kappa is not finite everywhere.
 
@@ -88,7 +98,18 @@ def estimate_from_kappa(geom: SmoothMargin, pressure: float, method: str, kappa,
     resid = float(np.sqrt(np.nanmean(r * r)))
     if not np.all(np.isfinite(kappa)):
         converged, message = False, "kappa has non-finite values (division by phi' ~ 0)"
-    return StiffnessEstimate(geom.s, kappa, method, pressure, pressure * d, d, geom, residual=resid,
-                             success=bool(converged),
-                             status=Status.SUCCESS if converged else Status.FIT_NOT_CONVERGED,
-                             message=message, nit=int(nit), info=info)
+    return StiffnessEstimate(
+        geom.s,
+        kappa,
+        method,
+        pressure,
+        pressure * d,
+        d,
+        geom,
+        residual=resid,
+        success=bool(converged),
+        status=Status.SUCCESS if converged else Status.FIT_NOT_CONVERGED,
+        message=message,
+        nit=int(nit),
+        info=info,
+    )

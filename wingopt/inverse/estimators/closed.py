@@ -5,6 +5,7 @@ balance ``kappa phi'' = N'`` (exact where phi' = 0):
 ``kappa = (N phi' + e N' phi'') / (phi'^2 + e phi''^2)`` with
 ``e(s) = l^2 exp(-(min(s, 1-s)/l)^2)``, ``l = max(0.02, w / 6)`` (w the smoothing window).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -39,8 +40,9 @@ class ClosedForm:
 
     name = "closed"
 
-    def estimate(self, geom: SmoothMargin, pressure: float, *,
-                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+    def estimate(
+        self, geom: SmoothMargin, pressure: float, *, max_rebuild_error: float = 0.02
+    ) -> StiffnessEstimate:
         """The closed form on ``geom`` at pressure p L / F (see :class:`~.base.Estimator`)."""
         k, info = closed_form(geom, pressure)
         return estimate_from_kappa(geom, pressure, self.name, k, info)

@@ -7,6 +7,7 @@ the fallback).  The tension sweep (:func:`moment_least_squares_sweep`) shares th
 factorisations over pressures and warm-starts an active-set method
 (:func:`active_set_nnls`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,8 +22,18 @@ from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.moment import moment_balance
 from wingopt.inverse.smoothing import SmoothMargin
 
-__all__ = ["MomentLeastSquares", "moment_least_squares", "moment_least_squares_sweep", "active_set_nnls",
-           "interp_matrix", "second_difference", "moment_system", "residual_weights", "gcv_lambda", "LAMBDAS"]
+__all__ = [
+    "MomentLeastSquares",
+    "moment_least_squares",
+    "moment_least_squares_sweep",
+    "active_set_nnls",
+    "interp_matrix",
+    "second_difference",
+    "moment_system",
+    "residual_weights",
+    "gcv_lambda",
+    "LAMBDAS",
+]
 
 
 @dataclass(frozen=True)
@@ -49,8 +60,9 @@ class MomentLeastSquares:
     nodes: int = 101
     regularisation: float | None = None
 
-    def estimate(self, geom: SmoothMargin, pressure: float, *,
-                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+    def estimate(
+        self, geom: SmoothMargin, pressure: float, *, max_rebuild_error: float = 0.02
+    ) -> StiffnessEstimate:
         """The least squares on ``geom`` at pressure p L / F (see :class:`~.base.Estimator`)."""
         k, info = moment_least_squares(geom, pressure, nodes=self.nodes, lam=self.regularisation)
         return estimate_from_kappa(geom, pressure, self.name, k, info)
@@ -153,7 +165,7 @@ def _gcv_scores(A, B, D, lams):
         Z = (A @ (Ri @ U)).T @ B
         base = np.maximum(np.einsum("ij,ij->j", B, B) - np.einsum("ij,ij->j", Z, Z), 0.0)
         ls = lams[:, None] * sig[None, :]
-        g = (ls / (1.0 + ls)) ** 2                                   # (L, m)
+        g = (ls / (1.0 + ls)) ** 2  # (L, m)
         rss = base[None, :] + g @ (Z * Z)
         tr = np.sum(1.0 / (1.0 + ls), axis=1)
         return n * rss / np.maximum(n - tr, 1e-12)[:, None] ** 2
@@ -208,8 +220,13 @@ def _lsq_solve(A, b, D, lam, nonnegative=True):
         return lsq_linear(Aa, ba, bounds=(0.0, np.inf), method="bvls", lsmr_tol="auto")
 
 
-def moment_least_squares(geom: SmoothMargin, pressure: float, nodes: int = 101, lam: float | None = None,
-                         nonnegative: bool = True):
+def moment_least_squares(
+    geom: SmoothMargin,
+    pressure: float,
+    nodes: int = 101,
+    lam: float | None = None,
+    nonnegative: bool = True,
+):
     """kappa on ``geom.s`` (shape (n,)) by the moment least squares, and its details
     (``lam``, ``lam_rule``, ``nodes``, ``kappa_nodes``, ``active``, ``status``, ``gcv_scores``).
 
@@ -226,9 +243,15 @@ def moment_least_squares(geom: SmoothMargin, pressure: float, nodes: int = 101, 
     res = _lsq_solve(A, b, D, lam, nonnegative)
     kn = res.x
     k = P @ kn
-    return k, {"lam": lam, "lam_rule": rule, "nodes": tn, "kappa_nodes": kn,
-               "active": int(np.sum(kn <= 1e-14)) if nonnegative else 0,
-               "status": int(res.status), "gcv_scores": scores}
+    return k, {
+        "lam": lam,
+        "lam_rule": rule,
+        "nodes": tn,
+        "kappa_nodes": kn,
+        "active": int(np.sum(kn <= 1e-14)) if nonnegative else 0,
+        "status": int(res.status),
+        "gcv_scores": scores,
+    }
 
 
 def active_set_nnls(H, c, free, max_iterations: int = 25, tol: float = 1e-10):
@@ -249,15 +272,21 @@ def active_set_nnls(H, c, free, max_iterations: int = 25, tol: float = 1e-10):
         x = np.zeros(n)
         if free.any():
             try:
-                x[free] = sla.cho_solve(sla.cho_factor(H[np.ix_(free, free)], check_finite=False),
-                                        c[free], check_finite=False)
+                x[free] = sla.cho_solve(
+                    sla.cho_factor(H[np.ix_(free, free)], check_finite=False),
+                    c[free],
+                    check_finite=False,
+                )
             except np.linalg.LinAlgError:
                 return None
         mu = H @ x - c
         new = (free & (x > 0)) | (~free & (mu < 0))
         if np.array_equal(new, free):
-            ok = (x.min() >= -tol * scale and mu[~free].min(initial=0.0) >= -tol * scale
-                  and np.max(np.abs(mu[free]), initial=0.0) <= 1e-8 * scale)
+            ok = (
+                x.min() >= -tol * scale
+                and mu[~free].min(initial=0.0) >= -tol * scale
+                and np.max(np.abs(mu[free]), initial=0.0) <= 1e-8 * scale
+            )
             return np.maximum(x, 0.0) if ok else None
         free = new
     return None
@@ -288,4 +317,3 @@ def moment_least_squares_sweep(geom: SmoothMargin, pressures, nodes: int = 101) 
         free = x > 0
         out.append(P @ x)
     return np.array(out)
-

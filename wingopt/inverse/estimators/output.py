@@ -5,6 +5,7 @@
 scheme, first-integral form) matches the contour; started from the closed form where it
 is positive and from the moment least squares elsewhere.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -47,15 +48,21 @@ class OutputFit:
     regularisation: float | None = None
     profile: str = "free"
 
-    def estimate(self, geom: SmoothMargin, pressure: float, *,
-                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+    def estimate(
+        self, geom: SmoothMargin, pressure: float, *, max_rebuild_error: float = 0.02
+    ) -> StiffnessEstimate:
         """The output fit on ``geom`` at pressure p L / F (see :class:`~.base.Estimator`)."""
         k_init, _ = moment_least_squares(geom, pressure, nodes=101, lam=None)
         kc, _ = closed_form(geom, pressure)
         k_init = np.where(kc > 0, kc, k_init)
-        k, info, conv = output_least_squares(geom, pressure, k_init, nodes=self.nodes,
-                                             reg=self.regularisation, profile=self.profile)
-        msg = "output fit converged" if conv else "IPOPT did not converge (estimate is the last iterate)"
+        k, info, conv = output_least_squares(
+            geom, pressure, k_init, nodes=self.nodes, reg=self.regularisation, profile=self.profile
+        )
+        msg = (
+            "output fit converged"
+            if conv
+            else "IPOPT did not converge (estimate is the last iterate)"
+        )
         return estimate_from_kappa(geom, pressure, self.name, k, info, converged=conv, message=msg)
 
 
@@ -64,9 +71,14 @@ def _discrete_equations(theta, x, y, kj, pressure, h):
     kinematics, the first integral at interior joints (one home:
     :func:`wingopt.discretisation.midpoint.first_integral_residual`) and ``y_N = 0``."""
     N = theta.shape[0]
-    return ca.vertcat(x[0], y[0], x[1:] - x[:-1] - h * ca.cos(theta),
-                      y[1:] - y[:-1] - h * ca.sin(theta),
-                      first_integral_residual(theta, x, y, kj, pressure=pressure), y[N])
+    return ca.vertcat(
+        x[0],
+        y[0],
+        x[1:] - x[:-1] - h * ca.cos(theta),
+        y[1:] - y[:-1] - h * ca.sin(theta),
+        first_integral_residual(theta, x, y, kj, pressure=pressure),
+        y[N],
+    )
 
 
 def _resample_angle(geom, N):
@@ -76,12 +88,14 @@ def _resample_angle(geom, N):
 
 
 def _ipopt_options(verbose=False, max_iter=300):
-    return SolverOptions(optimality_tolerance=1e-10, max_iterations=max_iter, verbose=3 if verbose else 0).ipopt(
-        acceptable_tol=1e-7)
+    return SolverOptions(
+        optimality_tolerance=1e-10, max_iterations=max_iter, verbose=3 if verbose else 0
+    ).ipopt(acceptable_tol=1e-7)
 
 
-def output_least_squares(geom, pressure, kappa_init, nodes=41, segments=200, reg=None, profile="free",
-               verbose=False):
+def output_least_squares(
+    geom, pressure, kappa_init, nodes=41, segments=200, reg=None, profile="free", verbose=False
+):
     """Output least squares with CasADi/IPOPT: kappa on ``geom.s`` (n,), details, converged?"""
     N = int(segments)
     h = 1.0 / N
@@ -146,8 +160,14 @@ def output_least_squares(geom, pressure, kappa_init, nodes=41, segments=200, reg
         get = opti.debug.value
     kj_val = np.asarray(get(kj)).ravel()
     kfull = np.interp(geom.s, sj[1:-1], kj_val)
-    info = {"segments": N, "reg": alpha, "profile": profile, "solver_ok": ok,
-            "misfit_rms": float(np.sqrt(get(mis) / (N + 1))), "theta": np.asarray(get(th)).ravel()}
+    info = {
+        "segments": N,
+        "reg": alpha,
+        "profile": profile,
+        "solver_ok": ok,
+        "misfit_rms": float(np.sqrt(get(mis) / (N + 1))),
+        "theta": np.asarray(get(th)).ravel(),
+    }
     if profile == "domains":
         info["domain_values"] = np.exp(np.asarray(get(lv)).ravel())
         info["domain_boundaries"] = np.asarray(get(bb)).ravel()

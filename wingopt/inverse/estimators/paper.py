@@ -4,6 +4,7 @@ The paper's Eq. (8) scheme for its Eq. (7), with the pressure term, integrated o
 uniform grid from ``kappa(0)`` and ``kappa'(0)``.  A faithful baseline: it integrates a
 first-order ODE whose homogeneous solution ``C / phi'`` lets errors drift.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -43,18 +44,21 @@ class PaperScheme:
     kappa0: float | None = None
     dkappa0: float = 0.0
 
-    def estimate(self, geom: SmoothMargin, pressure: float, *,
-                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+    def estimate(
+        self, geom: SmoothMargin, pressure: float, *, max_rebuild_error: float = 0.02
+    ) -> StiffnessEstimate:
         """The scheme on ``geom`` at pressure p L / F (see :class:`~.base.Estimator`)."""
         k, info = paper_scheme(geom, pressure, self.kappa0, self.dkappa0)
         return estimate_from_kappa(geom, pressure, self.name, k, info)
 
 
-def paper_scheme(geom: SmoothMargin, pressure: float, kappa0: float | None = None, dkappa0: float = 0.0):
+def paper_scheme(
+    geom: SmoothMargin, pressure: float, kappa0: float | None = None, dkappa0: float = 0.0
+):
     """The paper's Eq. (7) with the pressure term, on the uniform grid: kappa (n,) and its start."""
     N, dN = moment_balance(geom, pressure)
     d1, d2 = geom.dphi, geom.ddphi
-    rhs = dN                       # -sin phi + p u.(r - c)
+    rhs = dN  # -sin phi + p u.(r - c)
     h = geom.s[1] - geom.s[0]
     n = geom.s.size
     if kappa0 is None:

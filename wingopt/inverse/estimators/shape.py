@@ -6,6 +6,7 @@ fitted curve is an exact discrete equilibrium of it.  This module holds the meth
 options (:class:`ShapeSpace`), the second start traversed the other way round, and the
 mapping of that fit back to the margin's frame (:func:`fit_in_frame`).
 """
+
 from __future__ import annotations
 
 import logging
@@ -83,7 +84,7 @@ class ShapeSpace:
     """
 
     name = "shape"
-    segments: int = 120         # the resolution trade: benchmarks/inference_resolution.py
+    segments: int = 120  # the resolution trade: benchmarks/inference_resolution.py
     contrast: float = 100.0
     chord_slack: float | None = None
     minimax_rounds: int = 6
@@ -95,27 +96,51 @@ class ShapeSpace:
         """These options at twice the segments (None beyond ``max_segments``): the refinement
         :func:`~wingopt.inverse.infer.infer_stiffness` makes when the fitted curve is not the
         equilibrium of its kappa at another resolution (discretisation, not smoothing)."""
-        return replace(self, segments=2 * self.segments) if 2 * self.segments <= self.max_segments else None
+        return (
+            replace(self, segments=2 * self.segments)
+            if 2 * self.segments <= self.max_segments
+            else None
+        )
 
-    def estimate(self, geom: SmoothMargin, pressure: float, *,
-                 max_rebuild_error: float = 0.02) -> StiffnessEstimate:
+    def estimate(
+        self, geom: SmoothMargin, pressure: float, *, max_rebuild_error: float = 0.02
+    ) -> StiffnessEstimate:
         """The shape fit on ``geom`` at pressure p L / F (see :class:`~.base.Estimator`); the fit
         aims within ``MINIMAX_FRACTION * max_rebuild_error`` of the data."""
         fit, reversed_fit = _shape_fits(geom, pressure, self, max_rebuild_error)
         theta, xy, sf, kf = fit_in_frame(fit, geom, reversed_fit)
         k = np.exp(np.interp(geom.s, sf, np.log(kf)))
-        info = {"theta": theta, "fitted": xy, "alpha": fit.alpha, "misfit": fit.misfit,
-                "noise": fit.noise, "kappa_max": fit.kappa_max, "cap_active": fit.active,
-                "segments": self.segments, "kappa_joints": (sf, kf), "solves": fit.solves,
-                "fit_largest_distance": fit.largest, "minimax_refits": fit.minimax_refits,
-                "reversed_fit": reversed_fit, "anchor": xy[0].copy()}
+        info = {
+            "theta": theta,
+            "fitted": xy,
+            "alpha": fit.alpha,
+            "misfit": fit.misfit,
+            "noise": fit.noise,
+            "kappa_max": fit.kappa_max,
+            "cap_active": fit.active,
+            "segments": self.segments,
+            "kappa_joints": (sf, kf),
+            "solves": fit.solves,
+            "fit_largest_distance": fit.largest,
+            "minimax_refits": fit.minimax_refits,
+            "reversed_fit": reversed_fit,
+            "anchor": xy[0].copy(),
+        }
         info["shape_fit"] = fit
         conv = fit.success
-        msg = (("shape fit converged" if conv else "shape fit did not converge") + f" ({fit.message}"
-               + ("; fitted hinge to hinge the other way round, whose rebuild lies closer" if reversed_fit else "")
-               + ")")
-        return estimate_from_kappa(geom, pressure, self.name, k, info, converged=conv, message=msg,
-                                   nit=fit.nit)
+        msg = (
+            ("shape fit converged" if conv else "shape fit did not converge")
+            + f" ({fit.message}"
+            + (
+                "; fitted hinge to hinge the other way round, whose rebuild lies closer"
+                if reversed_fit
+                else ""
+            )
+            + ")"
+        )
+        return estimate_from_kappa(
+            geom, pressure, self.name, k, info, converged=conv, message=msg, nit=fit.nit
+        )
 
 
 def _shape_fits(geom, p, opts, max_rebuild_error):
@@ -130,16 +155,26 @@ def _shape_fits(geom, p, opts, max_rebuild_error):
     is kept.  Returns (fit, reversed?).
     """
     slack = opts.chord_slack if opts.chord_slack is not None else 0.5 * max_rebuild_error
-    kw = dict(segments=opts.segments, contrast=opts.contrast, fix_chord=slack,
-              max_distance=MINIMAX_FRACTION * max_rebuild_error, minimax_rounds=opts.minimax_rounds,
-              fit_tolerance=opts.fit_tolerance)
+    kw = dict(
+        segments=opts.segments,
+        contrast=opts.contrast,
+        fix_chord=slack,
+        max_distance=MINIMAX_FRACTION * max_rebuild_error,
+        minimax_rounds=opts.minimax_rounds,
+        fit_tolerance=opts.fit_tolerance,
+    )
     fit = fit_shape(geom, p, **kw)
     if not (opts.reverse_start and fit.largest > max_rebuild_error):
         return fit, False
-    back = smooth_margin(geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window,
-                         samples=geom.s.size)
+    back = smooth_margin(
+        geom.normalised.to_input(geom.data)[::-1], smoothing=geom.window, samples=geom.s.size
+    )
     other = fit_shape(back, p, **kw)
-    log.info("shape fit: rebuild distance %.4g this way, %.4g the other way round", fit.largest, other.largest)
+    log.info(
+        "shape fit: rebuild distance %.4g this way, %.4g the other way round",
+        fit.largest,
+        other.largest,
+    )
     flip = bool(other.success and other.largest < fit.largest)
     kept = other if flip else fit
     return replace(kept, solves=fit.solves + other.solves, nit=fit.nit + other.nit), flip
@@ -163,4 +198,3 @@ def fit_in_frame(fit, geom: SmoothMargin, reversed_fit: bool):
     d = np.diff(xy, axis=0)
     theta = np.arctan2(d[:, 1], d[:, 0])
     return theta, xy, (1.0 - sf)[::-1], kf[::-1]
-
