@@ -17,7 +17,8 @@ accuracy-driven solve with ``SolverOptions(backend="ipopt")``: every level by IP
 Timings
 -------
 - *first solve*: a cold call.  ``wingopt.clear_caches()`` runs first (built NLPs, multi-level NLPs,
-  stiffness samples), so any NLP build and the branch search are included.  Peers start from what they would get without help (solve_bvp: its generic
+  stiffness samples), so any NLP build and the branch search are included.  Peers start from what they would
+  get without help (solve_bvp: its generic
   uniform-elastica arc; shooting: its own scan on phi(0)).  Best of ``repeats`` calls (the machine
   is shared; the minimum is the least disturbed measurement).
 - *warm step*: the mean time per step of a load sweep F -> F + 0.003, each step started from the
@@ -923,7 +924,8 @@ def main(argv=None):
         "",
         f"`python benchmarks/forward.py{' --quick' if args.quick else ''}`; pinned-pinned, F = 1; max node position "
         "error against `reference.shoot(rtol=1e-13, atol=1e-14)`.  First solves include any NLP build and the "
-        "branch search (`wingopt.clear_caches()` before each call; best of a few calls).  Warm steps: load sweep F -> F + "
+        "branch search (`wingopt.clear_caches()` before each call; best of a few calls).  "
+        "Warm steps: load sweep F -> F + "
         f"{DF:g}, each started from the previous solution.  Ratios are peer time / wingopt-tolerance time at "
         "matched accuracy (log-log front interpolation); > 1 means wingopt is faster; n/r: not reached.",
         "",
@@ -1037,7 +1039,8 @@ def main(argv=None):
         "",
         "## First solves in a fresh process (held-out kappa)",
         "",
-        f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of {3 if args.quick else 7} fresh processes (`import "
+        f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of "
+        f"{3 if args.quick else 7} fresh processes (`import "
         "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
         "methods and settings run round by round, interleaved); solve_bvp from its "
         "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "

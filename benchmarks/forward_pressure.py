@@ -206,7 +206,8 @@ def table(rows) -> list:
         flag_b = "" if r["ok_b_sweep"] else " (not converged)"
         out.append(
             f"| {r['scene']} | {r['target']:.0e} | {fmt_t(r['t_w'])} ({r['err_w']:.1e}, N={r['N']}){flag_w} | "
-            f"{fmt_t(r['t_b'])} ({r['tol_b'] or math.nan:g}, {r['err_b']:.1e}) | {fmt_r(rf)} | {'yes' if rf >= 1 else 'NO'} | "
+            f"{fmt_t(r['t_b'])} ({r['tol_b'] or math.nan:g}, {r['err_b']:.1e}) | {fmt_r(rf)} | "
+            f"{'yes' if rf >= 1 else 'NO'} | "
             f"{fmt_t(r['step_w'])} ({r['err_w_last']:.1e}) | {fmt_t(r['step_b'])} ({r['tol_b_sweep'] or math.nan:g}, "
             f"{r['err_b_last']:.1e}){flag_b} | "
             f"{fmt_r(rs)} | {'yes' if rs >= 3 else 'NO'} |"

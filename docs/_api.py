@@ -53,6 +53,7 @@ MODULES = [
     ("wingopt.vertex", "The hybrid cell vertex model"),
     ("wingopt.plotting.diagram", "Drawing bifurcation diagrams"),
     ("wingopt.caches", "The cache registry"),
+    ("wingopt.threads", "Thread limits of the numeric libraries"),
     ("wingopt.design", "The interactive kappa designer"),
     ("wingopt.cli", "Command line"),
 ]

@@ -209,7 +209,8 @@ ax.step(np.r_[env.s - half, 1.0], np.r_[K_true, K_true[-1]], where="post", color
 ax.plot(est_env.s, est_env.kappa, color="tab:blue", lw=1, alpha=0.8, label="estimate kappa(s)")
 ax.set_yscale("log")
 ax.set(xlabel="s / L", ylabel="kappa / (F L^2)",
-       title=f"envelope at l = {env.length:g} L: the truth's K_l lies inside on {inside.sum()} of {inside.size} stretches")
+       title=f"envelope at l = {env.length:g} L: the truth's K_l lies inside on "
+             f"{inside.sum()} of {inside.size} stretches")
 ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
 fig.tight_layout()
 

@@ -10,6 +10,7 @@ export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 # the kernels import this checkout
 export WINGOPT_SMALL=1 PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 .venv/bin/ruff check .                 # the project's own lint configuration (pyproject.toml)
+.venv/bin/ruff format --check .        # the code stays as ruff format writes it
 # the Examples sections of the library's docstrings, run as doctests (about 30 s)
 .venv/bin/python -m pytest -q -p no:cacheprovider --doctest-modules wingopt
 exec .venv/bin/python -m pytest -n 2 -q "$@"

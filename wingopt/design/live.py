@@ -2,7 +2,8 @@
 coalescing worker that only ever solves the latest state.
 
 :func:`live_solve` tries ``wingopt.solve(scene, tolerance=1e-4, initial=previous)``
-(about 1 ms warm; its finest level capped at the previous resolution) and accepts it only when it stays on a good branch (a wing;
+(about 1 ms warm; its finest level capped at the previous resolution) and accepts it only
+when it stays on a good branch (a wing;
 under load control a stable one); otherwise it runs the branch search
 ``solve(scene, tolerance=1e-4)`` and, if that fails too, the plain
 ``solve(scene)``.  A solve that still fails is reported with its reason and

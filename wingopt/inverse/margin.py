@@ -56,7 +56,8 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
         ``kind`` ("image" or "csv"), ``curvature`` (:func:`curvature_content`),
         and for images ``image``, ``mask``, ``mask_method``, ``outline``,
         ``hinge``, ``rule``, ``mask_scale`` and ``mask_factor`` (the wing's size over the
-        reference and the block factor of the segmentation: :func:`wing_mask`), ``frame`` (:func:`~wingopt.inverse.frame.frame_contact`: the
+        reference and the block factor of the segmentation: :func:`wing_mask`), ``frame``
+        (:func:`~wingopt.inverse.frame.frame_contact`: the
         outline along the image frame) and ``truncated``: True when the frame cuts the wing
         beyond what the automatic hinge cut explains (never for given hinge points or
         landmarks).  :func:`~wingopt.inverse.frame.with_frame_check` turns an estimate from

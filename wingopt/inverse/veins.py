@@ -767,7 +767,8 @@ def fit_shape_with_veins(
     sum_i t_i G_ij, is an exact equilibrium of (kappa, t), inflections included where the veins
     turn the moment's sign, so the veins enlarge the set of margins the model reaches.  Same data
     term, noise, alpha, kappa range and resolution as ``estimate`` (its ``info``); the start is
-    its fitted curve with t = 0; the comparison fit is the same NLP with t fixed at 0.  The fit with veins is forward-solved with
+    its fitted curve with t = 0; the comparison fit is the same NLP with t fixed at 0.  The fit
+    with veins is forward-solved with
     them (``Scene(veins=...)``) and must rebuild within ``max_rebuild_error``.
 
     Parameters

@@ -25,7 +25,8 @@ log = logging.getLogger(__name__)
 
 #: The shape fit aims for a largest data-to-fit distance of this fraction of ``max_rebuild_error``
 #: (Lawson refits when least squares does not reach it), leaving the rest for the rebuild's own
-#: distance from the fit (at most :data:`wingopt.inverse.estimate.EQUILIBRIUM_FRACTION`, typically a few tenths of a percent of L).
+#: distance from the fit (at most :data:`wingopt.inverse.estimate.EQUILIBRIUM_FRACTION`,
+#: typically a few tenths of a percent of L).
 MINIMAX_FRACTION = 0.75
 
 
