@@ -76,8 +76,10 @@ def draw_diagram(
     >>> ax = draw_diagram(branches, {"fold": ([0.0], [0.0])}, [], parameter="force", measure="area")
     >>> ax.get_xlabel(), ax.get_ylabel()
     ('F', 'area A')
-    >>> [(line.get_label(), line.get_linestyle()) for line in ax.lines[:3]]     # unstable dashed
-    [('0: wing', '-'), ('1: wing', '--'), ('folds', 'None')]
+    >>> [line.get_linestyle() for line in ax.lines if len(line.get_xdata())]    # unstable dashed
+    ['-', '--', 'None']
+    >>> [t.get_text() for t in ax.get_legend().get_texts()]
+    ['0: wing', '1: wing', 'folds', 'stable', 'unstable']
     >>> plt.close(ax.figure)
     """
     plt, fig, ax = _plot_axes(ax, path)
