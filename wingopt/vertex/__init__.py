@@ -5,8 +5,9 @@ Paper Sec. 4 and Fig. 10.  Energy (units K A0^2, lengths sqrt(A0))::
     E = sum_cells K/2 (A - A0)^2 + Gamma/2 P^2 + sum_edges Lambda l
         + sum_margin kappa_i (1 - t_{i-1}.t_i)
 
-- :mod:`.tissue`: :class:`Tissue` (plain arrays), :func:`build_tissue`
-  (Lloyd-relaxed Voronoi cells clipped to the margin outline), T1 transitions;
+- :mod:`.tissue`: :class:`Tissue` (plain arrays, :mod:`.mesh`), :func:`build_tissue`
+  (Lloyd-relaxed Voronoi cells clipped to the margin outline, :mod:`.construction`;
+  outlines in :mod:`.outlines`), T1 transitions (:mod:`.topology`);
 - :mod:`.energy`: :class:`VertexParameters` (default Farhadifar case I),
   :func:`margin_stiffness`, :class:`Energy` (numpy kernel and CasADi expression);
 - :mod:`.relax`: :func:`relax_dynamics` (overdamped, adaptive step) and

@@ -43,7 +43,7 @@ import casadi as ca
 import numpy as np
 from scipy.sparse import coo_matrix
 
-from .tissue import Tissue
+from .mesh import Tissue
 
 __all__ = ["VertexParameters", "margin_stiffness", "Energy", "check_gradient"]
 

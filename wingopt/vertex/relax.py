@@ -33,7 +33,8 @@ from ..results.status import Status
 from ..solvers.ipopt import IPOPT_LOCK
 from ..solvers.options import SolverOptions
 from .energy import Energy, VertexParameters
-from .tissue import Tissue, find_short_edges, t1_eligible_edges, t1_transition
+from .mesh import Tissue
+from .topology import find_short_edges, t1_eligible_edges, t1_transition
 
 __all__ = ["RelaxResult", "free_mask", "max_force", "relax_dynamics", "relax_ipopt", "apply_t1s"]
 
