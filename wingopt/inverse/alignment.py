@@ -40,19 +40,23 @@ Calibration (:func:`calibrate`): the junctions of every wing are *placed* at ran
 spacing, uniformly among the positions that keep them inside [a, b], not the cyclic rule of the
 null), the test is run, and the fraction of p <= alpha over many placements is reported; a
 calibrated test gives about alpha.
+
+Modules
+-------
+The test and its calibration live here; the wing data (:class:`WingProfile`,
+:func:`identified_mask`, :data:`STAND_IN_RULE`) in :mod:`wingopt.inverse.wing_profile`, and
+the synthetic wings without veins (:func:`random_stiffness`, :func:`synthetic_profiles`,
+:data:`DROSOPHILA_TEMPLATE`) in :mod:`wingopt.inverse.synthetic`; all are importable from here.
 """
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import find_peaks
 
-from wingopt.forward import solve
-from wingopt.inverse.infer import infer_stiffness
-from wingopt.model import Scene, Stiffness
+from wingopt.inverse.synthetic import DROSOPHILA_TEMPLATE, random_stiffness, synthetic_profiles
+from wingopt.inverse.wing_profile import STAND_IN_RULE, WingProfile, identified_mask
 from wingopt.results import Status
 
 __all__ = [
@@ -71,152 +75,7 @@ __all__ = [
     "random_placement",
 ]
 
-log = logging.getLogger(__name__)
-
-#: The identified-stretch rule used until estimates carry ``identified``.
-STAND_IN_RULE = "stand-in: s in [0.1, 0.9] and kappa < 0.95 x the fit's cap"
-
 _GRID = 2001  # points of the s grid the per-junction feature functions are tabulated on
-
-
-def identified_mask(estimate) -> tuple[np.ndarray, str]:
-    """``(mask over estimate.s, rule)``: ``estimate.identified`` if present, else the stand-in.
-
-    Examples
-    --------
-    Without ``identified`` the stand-in keeps s in [0.1, 0.9] where kappa is below 0.95 times
-    the fit's cap (here the hinges' points sit at the cap):
-
-    >>> import numpy as np
-    >>> from types import SimpleNamespace
-    >>> from wingopt.inverse.alignment import identified_mask
-    >>> est = SimpleNamespace(s=np.linspace(0, 1, 11), kappa=np.r_[1.0, np.full(9, 0.05), 1.0],
-    ...                       info={"kappa_max": 1.0})
-    >>> mask, rule = identified_mask(est)
-    >>> mask.astype(int).tolist(), rule.startswith("stand-in")
-    ([0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0], True)
-    >>> est.identified = np.arange(11) % 2 == 0                  # an estimate's own mask wins
-    >>> mask, rule = identified_mask(est)
-    >>> mask.astype(int).tolist(), rule
-    ([1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1], 'est.identified')
-    """
-    ident = getattr(estimate, "identified", None)
-    s = np.asarray(estimate.s, float)
-    if ident is not None:
-        m = np.asarray(ident, bool)
-        if m.shape != s.shape:
-            raise ValueError(f"estimate.identified has shape {m.shape}, expected {s.shape}")
-        return m & np.isfinite(estimate.kappa) & (np.asarray(estimate.kappa) > 0), "est.identified"
-    k = np.asarray(estimate.kappa, float)
-    cap = (estimate.info or {}).get("kappa_max")
-    m = (s >= 0.1) & (s <= 0.9) & np.isfinite(k) & (k > 0)
-    if cap is not None and np.isfinite(cap):
-        m &= k < 0.95 * float(cap)
-    return m, STAND_IN_RULE
-
-
-@dataclass(frozen=True)
-class WingProfile:
-    """One wing for the junction test.
-
-    Attributes
-    ----------
-    name : str
-    s : ndarray, shape (n,)
-        Arc positions s/L (increasing, in [0, 1]).
-    log_kappa : ndarray, shape (n,)
-    identified : ndarray of bool, shape (n,)
-    landmarks : tuple of int
-        The junctions' landmark numbers.
-    positions : ndarray, shape (k,)
-        The junctions' s/L on the same arc as ``s``.
-    rule : str
-        How ``identified`` was decided.
-
-    Examples
-    --------
-    A made-up profile: log kappa with a bump at each of four junctions, identified on
-    [0.1, 0.9]:
-
-    >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile
-    >>> s = np.linspace(0, 1, 201)
-    >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
-    >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
-    >>> wing = WingProfile("bumpy", s, np.log(0.05) + bumps, (s >= 0.1) & (s <= 0.9), (4, 3, 2, 1), at)
-    >>> wing.hull, wing.landmarks
-    ((0.1, 0.9), (4, 3, 2, 1))
-    >>> wing.extrema(prominence=0.1).round(3).tolist()     # the bumps and the troughs between
-    [0.41, 0.485, 0.56, 0.59, 0.62, 0.725, 0.83]
-    >>> bool(np.isnan(wing.log_kappa[0]))                   # off the identified stretch
-    True
-    """
-
-    name: str
-    s: np.ndarray
-    log_kappa: np.ndarray
-    identified: np.ndarray
-    landmarks: tuple
-    positions: np.ndarray
-    rule: str = STAND_IN_RULE
-
-    def __post_init__(self):
-        s = np.asarray(self.s, float)
-        y = np.asarray(self.log_kappa, float)
-        m = np.asarray(self.identified, bool)
-        if s.ndim != 1 or s.shape != y.shape or s.shape != m.shape:
-            raise ValueError(
-                f"s, log_kappa and identified must be 1-D of one length, got "
-                f"{s.shape}, {y.shape}, {m.shape}"
-            )
-        if np.any(np.diff(s) <= 0):
-            raise ValueError("s must increase")
-        p = np.asarray(self.positions, float).reshape(-1)
-        if len(tuple(self.landmarks)) != p.size:
-            raise ValueError(
-                f"landmarks ({len(tuple(self.landmarks))}) and positions ({p.size}) differ in length"
-            )
-        object.__setattr__(self, "s", s)
-        object.__setattr__(self, "log_kappa", np.where(m, y, np.nan))
-        object.__setattr__(self, "identified", m)
-        object.__setattr__(self, "positions", p)
-        object.__setattr__(self, "landmarks", tuple(int(v) for v in self.landmarks))
-
-    @classmethod
-    def from_estimate(cls, estimate, positions, landmarks, name="wing") -> WingProfile:
-        """From a :class:`~wingopt.inverse.estimate.StiffnessEstimate` and the junctions' ``s_kappa``."""
-        mask, rule = identified_mask(estimate)
-        k = np.asarray(estimate.kappa, float)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            y = np.log(k)
-        return cls(name, np.asarray(estimate.s, float), y, mask, tuple(landmarks), positions, rule)
-
-    @property
-    def hull(self) -> tuple[float, float]:
-        """First and last identified s."""
-        if not self.identified.any():
-            return (np.nan, np.nan)
-        idx = np.flatnonzero(self.identified)
-        return float(self.s[idx[0]]), float(self.s[idx[-1]])
-
-    def runs(self):
-        """Index ranges ``(i, j)`` (j exclusive) of the identified stretches."""
-        m = np.r_[False, self.identified, False].astype(int)
-        d = np.diff(m)
-        return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
-
-    def extrema(self, prominence: float = 0.1) -> np.ndarray:
-        """s of the peaks and troughs of log kappa of at least ``prominence``, inside the
-        identified stretches (a stretch's ends are not extrema)."""
-        out = []
-        for i, j in self.runs():
-            y = self.log_kappa[i:j]
-            if y.size < 3:
-                continue
-            for sign in (1.0, -1.0):
-                pk, _ = find_peaks(sign * y, prominence=prominence)
-                out.extend(self.s[i + pk])
-        return np.sort(np.asarray(out, float))
 
 
 def _feature(w: WingProfile, statistic: str, delta: float, prominence: float, grid: np.ndarray):
@@ -794,112 +653,3 @@ def triggered_average(
         D = np.vstack(draws)
         nlo[lm], nhi[lm] = _quantile(D, 5), _quantile(D, 95)
     return TriggeredAverage(off, mean, lo, hi, nlo, nhi, nw)
-
-
-#: Junction positions (s/L) of a typical shared Drosophila wing, L2 to L5 (landmarks 4, 3, 2, 1):
-#: the spacing synthetic wings get (their placement is random in :func:`calibrate`).
-DROSOPHILA_TEMPLATE = {4: 0.41, 3: 0.56, 2: 0.62, 1: 0.83}
-
-
-def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: int = 6):
-    """A random smooth stiffness: log kappa = log(base) + a random cosine/sine series in s
-    (``modes`` terms, coefficients N(0, amplitude / k)); no junction anywhere in it.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from wingopt.inverse.alignment import random_stiffness
-    >>> kappa = random_stiffness(np.random.default_rng(0))
-    >>> kappa.name, bool(np.all(kappa(np.linspace(0, 1, 101)) > 0))
-    ('random smooth', True)
-    >>> flat = random_stiffness(np.random.default_rng(0), base=0.05, amplitude=0.0)
-    >>> flat(np.array([0.2, 0.7])).tolist()                  # no amplitude: kappa is the base
-    [0.05, 0.05]
-    """
-    k = np.arange(1, int(modes) + 1)
-    a = rng.normal(0.0, amplitude / k)
-    b = rng.normal(0.0, amplitude / k)
-    lb = np.log(base)
-
-    def f(s):
-        s = np.asarray(s, float)[..., None]
-        return np.exp(lb + np.sum(a * np.cos(k * np.pi * s) + b * np.sin(k * np.pi * s), axis=-1))
-
-    return Stiffness.from_function(f, name="random smooth")
-
-
-def synthetic_profiles(
-    n: int,
-    *,
-    seed=0,
-    noise: float = 1e-3,
-    points: int = 800,
-    min_width: float = 0.08,
-    template=None,
-    tries: int = 6,
-    amplitude: float = 1.0,
-    modes: int = 16,
-    envelope: bool = True,
-):
-    """``n`` synthetic wings with no vein effect, inferred like real ones.
-
-    Each wing: :func:`random_stiffness` (``amplitude``, ``modes``), its stable wing equilibrium
-    under load control by :func:`wingopt.solve` (default tolerance), ``points`` margin points at
-    uniform arc length with Gaussian noise of ``noise`` margin lengths per coordinate, then
-    :func:`~wingopt.infer_stiffness` (``min_width`` smoothing floor, as for images; with
-    ``envelope`` its envelope band, whose ``identified`` mask the profile uses, as for real
-    wings; without it the stand-in rule).  Profiles
-    without a stable wing, and inputs the inference rejects or fails, are drawn again (at most
-    ``tries`` times per wing; logged).
-
-    Returns
-    -------
-    list of (WingProfile, StiffnessEstimate, Stiffness)
-        Junction positions from ``template`` (default :data:`DROSOPHILA_TEMPLATE`).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from wingopt.inverse.alignment import synthetic_profiles
-    >>> [(wing, est, kappa)] = synthetic_profiles(1, points=200, modes=4, amplitude=0.5, envelope=False)
-    >>> est.success, wing.landmarks, wing.positions.tolist()
-    (True, (4, 3, 2, 1), [0.41, 0.56, 0.62, 0.83])
-    >>> wing.rule.startswith("stand-in"), bool(np.isfinite(wing.log_kappa[wing.identified]).all())
-    (True, True)
-    """
-    rng = np.random.default_rng(seed)
-    tpl = dict(DROSOPHILA_TEMPLATE if template is None else template)
-    out = []
-    for i in range(int(n)):
-        for _ in range(int(tries)):
-            kf = random_stiffness(rng, amplitude=amplitude, modes=modes)
-            shape = solve(Scene(stiffness=kf))
-            if not shape.success or shape.branch != "wing":
-                log.info(
-                    "synthetic wing %d: no stable wing (%s); drawn again", i, shape.status.name
-                )
-                continue
-            x, y = np.asarray(shape.x, float), np.asarray(shape.y, float)
-            arc = np.r_[0.0, np.cumsum(np.hypot(np.diff(x), np.diff(y)))]
-            u = np.linspace(0.0, arc[-1], int(points))
-            xy = np.column_stack([np.interp(u, arc, x), np.interp(u, arc, y)]) / arc[-1]
-            pts = xy + noise * rng.standard_normal(xy.shape)
-            try:
-                est = infer_stiffness(pts, min_width=min_width, band="envelope" if envelope else 0)
-            except ValueError as exc:  # e.g. a looped margin
-                log.info("synthetic wing %d: %s; drawn again", i, exc)
-                continue
-            if not est.success:
-                log.info("synthetic wing %d: %s (%s); drawn again", i, est.status.name, est.message)
-                continue
-            out.append(
-                (
-                    WingProfile.from_estimate(
-                        est, list(tpl.values()), list(tpl.keys()), name=f"synthetic {i}"
-                    ),
-                    est,
-                    kf,
-                )
-            )
-            break
-    return out

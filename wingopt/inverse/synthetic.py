@@ -1,9 +1,16 @@
 """Synthetic margins from the independent shooting reference, for round trips and studies.
 
 - :func:`synthetic_margin`: the margin of a given kappa(s), by shooting;
-- :func:`random_wing_margin`: a random smooth wing-like kappa
-  (:func:`wingopt.inverse.alignment.random_stiffness`) with a stable wing, and its margin;
-- :func:`observed`: a margin as a measurement sees it (noise, rotation, scale, traversal direction).
+- :func:`random_stiffness`: a random smooth kappa(s), with no junction anywhere in it;
+- :func:`random_wing_margin`: a random smooth wing-like kappa (:func:`random_stiffness`) with a
+  stable wing, and its margin;
+- :func:`observed`: a margin as a measurement sees it (noise, rotation, scale, traversal direction);
+- :func:`synthetic_profiles`: wings with no vein effect, inferred like real ones, as
+  :class:`~wingopt.inverse.wing_profile.WingProfile` data for the junction test (junctions at
+  :data:`DROSOPHILA_TEMPLATE`).
+
+:func:`random_stiffness`, :func:`synthetic_profiles` and :data:`DROSOPHILA_TEMPLATE` are
+re-exported by :mod:`wingopt.inverse.alignment`.
 """
 
 from __future__ import annotations
@@ -14,12 +21,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from wingopt.forward import solve
-from wingopt.inverse.alignment import random_stiffness
 from wingopt.inverse.image import validate_points
-from wingopt.model import Scene
+from wingopt.inverse.infer import infer_stiffness
+from wingopt.inverse.wing_profile import WingProfile
+from wingopt.model import Scene, Stiffness
 from wingopt.references import shoot, shoot_all_pinned
 
-__all__ = ["synthetic_margin", "random_wing_margin", "observed", "Observation"]
+__all__ = [
+    "synthetic_margin",
+    "random_wing_margin",
+    "observed",
+    "Observation",
+    "DROSOPHILA_TEMPLATE",
+    "random_stiffness",
+    "synthetic_profiles",
+]
 
 log = logging.getLogger(__name__)
 
@@ -102,7 +118,7 @@ def random_wing_margin(
 ):
     """A random smooth wing-like kappa and its margin from the shooting reference.
 
-    kappa is :func:`~wingopt.inverse.alignment.random_stiffness` (``base``, ``amplitude``,
+    kappa is :func:`random_stiffness` (``base``, ``amplitude``,
     ``modes``).  It is kept when :func:`wingopt.solve` finds a stable wing under load control
     (p = 0); the margin is then shot by :func:`synthetic_margin` from that wing's phi(0) (the
     solve picks the root, the independent integrator makes the shape) and kept if it does not
@@ -186,3 +202,113 @@ def observed(xy, rng, *, noise=(1e-4, 1e-3), scale=(10.0, 500.0), reverse=None) 
     R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     pts = sc * (xy + sigma * rng.standard_normal(xy.shape)) @ R.T
     return Observation(pts[::-1].copy() if flip else pts, sigma, a, sc, flip)
+
+
+#: Junction positions (s/L) of a typical shared Drosophila wing, L2 to L5 (landmarks 4, 3, 2, 1):
+#: the spacing synthetic wings get (their placement is random in
+#: :func:`~wingopt.inverse.alignment.calibrate`).
+DROSOPHILA_TEMPLATE = {4: 0.41, 3: 0.56, 2: 0.62, 1: 0.83}
+
+
+def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: int = 6):
+    """A random smooth stiffness: log kappa = log(base) + a random cosine/sine series in s
+    (``modes`` terms, coefficients N(0, amplitude / k)); no junction anywhere in it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import random_stiffness
+    >>> kappa = random_stiffness(np.random.default_rng(0))
+    >>> kappa.name, bool(np.all(kappa(np.linspace(0, 1, 101)) > 0))
+    ('random smooth', True)
+    >>> flat = random_stiffness(np.random.default_rng(0), base=0.05, amplitude=0.0)
+    >>> flat(np.array([0.2, 0.7])).tolist()                  # no amplitude: kappa is the base
+    [0.05, 0.05]
+    """
+    k = np.arange(1, int(modes) + 1)
+    a = rng.normal(0.0, amplitude / k)
+    b = rng.normal(0.0, amplitude / k)
+    lb = np.log(base)
+
+    def f(s):
+        s = np.asarray(s, float)[..., None]
+        return np.exp(lb + np.sum(a * np.cos(k * np.pi * s) + b * np.sin(k * np.pi * s), axis=-1))
+
+    return Stiffness.from_function(f, name="random smooth")
+
+
+def synthetic_profiles(
+    n: int,
+    *,
+    seed=0,
+    noise: float = 1e-3,
+    points: int = 800,
+    min_width: float = 0.08,
+    template=None,
+    tries: int = 6,
+    amplitude: float = 1.0,
+    modes: int = 16,
+    envelope: bool = True,
+):
+    """``n`` synthetic wings with no vein effect, inferred like real ones.
+
+    Each wing: :func:`random_stiffness` (``amplitude``, ``modes``), its stable wing equilibrium
+    under load control by :func:`wingopt.solve` (default tolerance), ``points`` margin points at
+    uniform arc length with Gaussian noise of ``noise`` margin lengths per coordinate, then
+    :func:`~wingopt.infer_stiffness` (``min_width`` smoothing floor, as for images; with
+    ``envelope`` its envelope band, whose ``identified`` mask the profile uses, as for real
+    wings; without it the stand-in rule).  Profiles
+    without a stable wing, and inputs the inference rejects or fails, are drawn again (at most
+    ``tries`` times per wing; logged).
+
+    Returns
+    -------
+    list of (WingProfile, StiffnessEstimate, Stiffness)
+        Junction positions from ``template`` (default :data:`DROSOPHILA_TEMPLATE`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.alignment import synthetic_profiles
+    >>> [(wing, est, kappa)] = synthetic_profiles(1, points=200, modes=4, amplitude=0.5, envelope=False)
+    >>> est.success, wing.landmarks, wing.positions.tolist()
+    (True, (4, 3, 2, 1), [0.41, 0.56, 0.62, 0.83])
+    >>> wing.rule.startswith("stand-in"), bool(np.isfinite(wing.log_kappa[wing.identified]).all())
+    (True, True)
+    """
+    rng = np.random.default_rng(seed)
+    tpl = dict(DROSOPHILA_TEMPLATE if template is None else template)
+    out = []
+    for i in range(int(n)):
+        for _ in range(int(tries)):
+            kf = random_stiffness(rng, amplitude=amplitude, modes=modes)
+            shape = solve(Scene(stiffness=kf))
+            if not shape.success or shape.branch != "wing":
+                log.info(
+                    "synthetic wing %d: no stable wing (%s); drawn again", i, shape.status.name
+                )
+                continue
+            x, y = np.asarray(shape.x, float), np.asarray(shape.y, float)
+            arc = np.r_[0.0, np.cumsum(np.hypot(np.diff(x), np.diff(y)))]
+            u = np.linspace(0.0, arc[-1], int(points))
+            xy = np.column_stack([np.interp(u, arc, x), np.interp(u, arc, y)]) / arc[-1]
+            pts = xy + noise * rng.standard_normal(xy.shape)
+            try:
+                est = infer_stiffness(pts, min_width=min_width, band="envelope" if envelope else 0)
+            except ValueError as exc:  # e.g. a looped margin
+                log.info("synthetic wing %d: %s; drawn again", i, exc)
+                continue
+            if not est.success:
+                log.info("synthetic wing %d: %s (%s); drawn again", i, est.status.name, est.message)
+                continue
+            out.append(
+                (
+                    WingProfile.from_estimate(
+                        est, list(tpl.values()), list(tpl.keys()), name=f"synthetic {i}"
+                    ),
+                    est,
+                    kf,
+                )
+            )
+            break
+    return out
