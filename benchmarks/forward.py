@@ -634,6 +634,7 @@ FRESH_PHASES_SCRIPT = r"""
 import json, sys, time
 import wingopt
 from wingopt.forward import accuracy as acc
+from wingopt.forward import tolerance_plan as plan
 from wingopt.solvers import newton
 T = {}
 def wrap(owner, name, label):
@@ -645,7 +646,7 @@ def wrap(owner, name, label):
         finally:
             T[label] = T.get(label, 0.0) + time.perf_counter() - t0
     setattr(owner, name, timed)
-for owner, name, label in [(acc, "planned_segments", "N plan (kappa_min on 65 points)"),
+for owner, name, label in [(plan, "planned_segments", "N plan (kappa_min on 65 points)"),
                            (acc, "scene_joint_stiffness", "kappa at the joints of every level (one evaluation)"),
                            (acc, "scan_stable_wing", "branch scan (discrete shooting, 358 angles) + classification"),
                            (newton.PinnedLevels, "__init__", "Newton set-up (stacked levels)"),

@@ -7,7 +7,7 @@ theta_i; nodes are cumulative sums and kappa lives on the joints s_j = j h.
 parameters; :mod:`.midpoint` holds the numeric side used by IPOPT, Newton, the
 branch search and inference alike: joint stiffness (harmonic dual-cell means at
 jumps), node angles, bending moments and the exact discrete first integral.
-Richardson extrapolation over N, 2N, 4N is in :mod:`wingopt.forward.accuracy`.
+Richardson extrapolation over N, 2N, 4N is in :mod:`wingopt.forward.richardson`.
 """
 
 from .kinematics import Kinematics, ModelSpec, Parameters

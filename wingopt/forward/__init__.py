@@ -1,8 +1,9 @@
 """Forward layer: kappa(s) in, equilibrium margin out.
 
 :func:`solve` (:mod:`.solve`) is the dispatcher: one midpoint level
-(:mod:`.single`), Richardson levels or a target shape error (:mod:`.accuracy`;
-for pressure and clamped scenes first by the lean Newton path of :mod:`.lean`).
+(:mod:`.single`), Richardson levels (:mod:`.richardson`) or a target shape error
+(:mod:`.accuracy`, with the resolution rules of :mod:`.tolerance_plan`; for pressure
+and clamped scenes first by the lean Newton path of :mod:`.lean`).
 Under load control without a start, :mod:`.branches` enumerates the equilibria
 and returns the stable wing, saying which branch it is on.  :mod:`.continuation`
 sweeps a parameter with warm starts; :mod:`.area` rescales to a fixed blade

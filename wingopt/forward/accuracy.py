@@ -1,18 +1,15 @@
-"""Higher order and accuracy-driven solves: Richardson extrapolation of the midpoint scheme.
+"""Accuracy-driven solves: :func:`solve_to_tolerance` chooses N for a target shape error.
 
-The midpoint-segment scheme's node positions have an error expansion in even
-powers of h = 1/N for smooth kappa (and for kappa with jumps once the harmonic
-dual-cell average is used and the jumps sit on the joints of every level).
-With solutions on N, 2N and 4N segments, at the N + 1 coarse nodes,
+The result is sixth-order Richardson on N, 2N, 4N with an error estimate from
+a fourth level 8N (:mod:`.richardson`, which also holds ``scheme="richardson"``,
+:func:`solve_richardson`); N comes from the rules of :mod:`.tolerance_plan` and
+is raised until the estimate meets the requested tolerance.  The pinned-pinned
+p = 0 load-control model takes a lean path (one stacked Newton solve of the
+four levels, their values computed on the stacked arrays); every other case,
+and every case the lean path declines, takes the general path
+(:func:`general_tolerance_solve`: per-level Shapes, IPOPT where Newton declines).
 
-    R1 = (4 r_4N - r_2N) / 3,   R0 = (4 r_2N - r_N) / 3      (fourth order)
-    R2 = (16 R1 - R0) / 15                                   (sixth order)
-
-``scheme="richardson"`` returns R2 with the error estimate max |R2 - R1|,
-which bounds R2's error when the expansion holds (it is R1's error to leading
-order).  :func:`solve_to_tolerance` chooses N from a calibrated rule and raises it
-until a sharper estimate (a fourth level 8N, see :func:`extrapolate_sharp`) meets
-the requested tolerance.
+The public names of the two helper modules are importable from here too.
 """
 
 from __future__ import annotations
@@ -29,20 +26,31 @@ from ..model.scene import Scene
 from ..results.shape import Shape
 from ..results.status import Status
 from ..solvers import newton
-from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
-from .assemble import (
-    LevelPlan,
-    branch_label,
-    check_segments,
-    crosses_itself,
-    initial_angles,
-    model_spec,
-    residuals,
+from .assemble import branch_label, crosses_itself, model_spec, residuals
+from .branches import scan_stable_wing
+from .richardson import (
+    COARSE_SEARCH_SEGMENTS,
+    NEWTON_STATUSES,
+    SHARP_SAFETY,
+    _assess_stability,
+    _coarse_wing,
+    _levels_consistent,
+    _solve_levels,
+    extrapolate_sharp,
+    newton_applies,
+    solve_richardson,
+    with_branch,
 )
-from .branches import find_wing, scan_stable_wing, search_status
 from .single import solve_midpoint
+from .tolerance_plan import (
+    PLAN_AIM,
+    TolerancePlan,
+    grid_alignment,
+    planned_segments,
+    tolerance_levels,
+)
 
 __all__ = [
     "solve_richardson",
@@ -62,353 +70,8 @@ __all__ = [
     "NEWTON_STATUSES",
 ]
 
+
 log = logging.getLogger(__name__)
-
-COARSE_SEARCH_SEGMENTS = (
-    64  # the exact discrete branch search runs on the finest level up to this resolution
-)
-NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
-
-
-def _extrapolate(
-    coarse: Shape, mid: Shape, fine: Shape, base: Shape | None = None
-) -> tuple[Shape, float]:
-    """R2 and max |R2 - R1| from three levels; the result is ``base`` (default ``fine``, a Shape) updated."""
-    base = fine if base is None else base
-    n = coarse.segments
-    take2 = slice(None, None, 2)
-    take4 = slice(None, None, 4)
-    out = {}
-    est = 0.0
-    for name in ("x", "y", "phi"):
-        a, b, c = getattr(coarse, name), getattr(mid, name)[take2], getattr(fine, name)[take4]
-        r0 = (4 * b - a) / 3
-        r1 = (4 * c - b) / 3
-        r2 = (16 * r1 - r0) / 15
-        out[name] = r2
-        if name != "phi":
-            out["d" + name] = r2 - r1
-    est = float(np.max(np.hypot(out["dx"], out["dy"])))
-    scalars = {}
-    for name in ("force", "chord", "area", "bending_energy", "action", "reaction"):
-        a, b, c = getattr(coarse, name), getattr(mid, name), getattr(fine, name)
-        r0, r1 = (4 * b - a) / 3, (4 * c - b) / 3
-        scalars[name] = (16 * r1 - r0) / 15
-    shape = dataclasses.replace(
-        base,
-        s=coarse.s.copy(),
-        x=out["x"],
-        y=out["y"],
-        phi=out["phi"],
-        kappa=coarse.kappa.copy(),
-        segment_angle=coarse.segment_angle.copy(),
-        segments=n,
-        scheme="richardson",
-        success=coarse.success and mid.success and fine.success,
-        nit=coarse.nit + mid.nit + fine.nit,
-        wall_time=coarse.wall_time + mid.wall_time + fine.wall_time,
-        error_estimate=est,
-        self_intersecting=crosses_itself(out["x"], out["y"], out["phi"]),
-        message=f"{base.message}; Richardson on N = {n}, {2 * n}, {4 * n}, error estimate {est:.2e}",
-        **scalars,
-    )
-    return shape, est
-
-
-def newton_applies(options) -> bool:
-    """Whether the Newton paths may answer: the default backend (``options`` None or ``backend="auto"``)."""
-    return options is None or options.backend == "auto"
-
-
-def _assess_stability(shape: Shape, options) -> Shape:
-    """The shape with the reduced-Hessian stability of a level solved with ``stability=False``."""
-    raw = shape.raw
-    if raw is None or raw.spec is None or not raw.success:
-        return shape
-    if newton_applies(options) and newton.supports(raw.spec):
-        n_neg, ev = newton.stability(raw)  # analytic Hessian: no IPOPT build for this level
-    else:
-        n_neg, ev = get_nlp(raw.spec, options or SolverOptions()).stability(raw)
-    return dataclasses.replace(
-        shape,
-        stable=None if n_neg < 0 else n_neg == 0,
-        unstable_directions=int(n_neg),
-        stability_eigenvalue=ev,
-    )
-
-
-def _levels_consistent(shapes) -> bool:
-    ref = shapes[-1]
-    return all(
-        sh.success and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
-        for sh in shapes
-    )
-
-
-def solve_richardson(
-    scene: Scene, segments: int, *, initial=None, options=None, nd: Scene | None = None
-) -> Shape:
-    """Sixth-order Richardson solve on ``segments``, 2x and 4x segments (see module docstring).
-
-    The finest level is solved first (branch search under load control unless
-    ``initial`` is given); the coarser levels start from it.  ``nd`` is
-    ``scene.nondimensional()`` when the caller has it.
-    """
-    segments = check_segments(segments)
-    nd = scene.nondimensional() if nd is None else nd
-    levels = (segments, 2 * segments, 4 * segments)
-    shapes = _richardson_by_newton(scene, nd, levels, initial, options)
-    if shapes is not None:
-        coarse, mid, fine = shapes
-    else:
-        fine = solve_midpoint(scene, 4 * segments, initial=initial, options=options, nd=nd)
-        if fine.success and fine.stable is not False:
-            coarse, mid, _ = _solve_levels(scene, nd, levels, fine, options)
-        else:  # a saddle (or a failure): re-find each level rather than let a minimiser leave it
-            coarse, mid = (
-                solve_midpoint(scene, m, options=options, stability=False, nd=nd)
-                for m in levels[:2]
-            )
-    shape, _ = _extrapolate(coarse, mid, fine)
-    shape = dataclasses.replace(
-        shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)}
-    )
-    if not _levels_consistent([coarse, mid, fine]):
-        return dataclasses.replace(
-            shape,
-            success=False,
-            status=Status.LEVELS_DISAGREE,
-            message="Richardson levels landed on different branches; refine segments",
-        )
-    return with_branch(shape, searched=initial is None and scene.control == "load")
-
-
-def _richardson_by_newton(scene: Scene, nd: Scene, levels: tuple, initial, options):
-    """The three levels by Newton on the analytic KKT system, or None where that does not apply.
-
-    It applies to the p = 0 model with the default backend, started from a
-    converged Shape or (pinned-pinned, load control, no start) from the exact
-    discrete branch search on a coarse level.  None also when Newton fails or
-    the finest level is not stable: the caller then takes the IPOPT path.
-    """
-    if not (newton_applies(options) and newton.supports(model_spec(nd, levels[0]))):
-        return None
-    start = (
-        initial
-        if isinstance(initial, Shape) and initial.converged
-        else (_coarse_wing(scene, nd, levels, options) if initial is None else None)
-    )
-    if start is None:
-        return None
-    shapes = _solve_levels(scene, nd, levels, start, options)
-    if not all(sh.success and sh.solver_status in NEWTON_STATUSES for sh in shapes):
-        return None
-    shapes[-1] = _assess_stability(shapes[-1], options)
-    if not shapes[-1].stable:  # unstable results are IPOPT's (see solve_to_tolerance)
-        return None
-    return shapes
-
-
-def _coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None:
-    """The stable wing from the exact discrete branch search on a coarse level, or None.
-
-    Only for the pinned-pinned p = 0 load-control model with the default
-    backend; the level is the finest of ``levels`` up to ``COARSE_SEARCH_SEGMENTS``.  No
-    solver is built (roots classified by the analytic reduced Hessian).  None
-    when the search finds no clear stable wing: the caller then searches on its
-    finest level with IPOPT.
-    """
-    if not (
-        newton_applies(options)
-        and nd.pinned_pinned
-        and nd.pressure == 0
-        and nd.control == "load"
-        and not nd.veins
-    ):
-        return None
-    wing = find_wing(
-        scene,
-        max([m for m in levels if m <= COARSE_SEARCH_SEGMENTS], default=min(levels)),
-        options,
-        polish="newton",
-        nd=nd,
-    )
-    return wing if wing.success and wing.stable and wing.branch == "wing" else None
-
-
-def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
-    """Shapes on the resolutions ``ms``, warm-started from ``start``.
-
-    By Newton on the analytic KKT system where it applies (all levels in one
-    stacked solve), else -- and whenever Newton fails -- by one cached
-    multi-level IPOPT problem.
-    """
-    known = start.level_angles or {}
-    plan = LevelPlan.of(
-        scene,
-        nd,
-        ms,
-        [known[m] if m in known else initial_angles(start, m, scene.length) for m in ms],
-    )
-    thetas, params = list(plan.thetas), list(plan.params)
-    raws = None
-    if newton_applies(options) and all(newton.supports(sp) for sp in plan.specs):
-        raws = newton.solve_levels(plan.specs, thetas, params)
-        if not all(r.success for r in raws):
-            log.debug("Newton levels %s failed (%s); IPOPT takes over", ms, raws[0].status)
-            raws = None
-    if raws is None:
-        raws = get_bundle(plan.specs, options or SolverOptions()).solve(thetas, params)
-    # only the finest level becomes a full Shape (the result is built from it); the others
-    # contribute their positions and scalars to the extrapolation
-    return plan.results(raws)
-
-
-def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
-    """Smallest q such that every breakpoint of the stiffness and every vein junction sits on a joint when q divides N.
-
-    1 for a profile without breakpoints; None if no q <= ``limit`` works
-    (then Richardson's expansion does not hold and the tolerance solve falls
-    back to the second-order scheme with its own error estimate).
-    """
-    bps = np.asarray(
-        list(scene.stiffness.unit_breakpoints) + [v.s / scene.length for v in scene.veins],
-        dtype=float,
-    )
-    if bps.size == 0:
-        return 1
-    for q in range(1, limit + 1):
-        if np.all(np.abs(bps * q - np.round(bps * q)) < 1e-9 * q):
-            return q
-    return None
-
-
-def _finish(shape: Shape, finest: Shape, rel: float, options, searched: bool) -> Shape:
-    if finest.unstable_directions < 0 and finest.success:
-        finest = _assess_stability(finest, options)
-    return with_branch(
-        dataclasses.replace(
-            shape,
-            stable=finest.stable,
-            unstable_directions=finest.unstable_directions,
-            stability_eigenvalue=finest.stability_eigenvalue,
-            error_estimate=rel,
-        ),
-        searched,
-    )
-
-
-def with_branch(shape: Shape, searched: bool = False) -> Shape:
-    """The shape with its stability and branch stated at the end of its message.
-
-    ``searched``: the result answers a load-control branch search, so its
-    status says whether a stable wing was found (as :func:`~.branches.find_wing` does).
-    """
-    if not shape.success:
-        return shape
-    kind = {True: "stable", False: "unstable", None: "unclassified"}[shape.stable]
-    status = search_status(shape) if searched else shape.status
-    return dataclasses.replace(
-        shape, status=status, message=f"{shape.message}; result: {kind} {shape.branch}"
-    )
-
-
-def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
-    """The finest midpoint solution, with the conservative estimate max |r_4n - r_2n|."""
-    dx = fine.x[::2] - mid.x
-    dy = fine.y[::2] - mid.y
-    est = float(np.max(np.hypot(dx, dy)))
-    shape = dataclasses.replace(
-        fine,
-        error_estimate=est,
-        message=(
-            f"{fine.message}; stiffness breakpoints or vein junctions off the joints: second-order midpoint result on "
-            f"N = {fine.segments}, error estimate max|r(N) - r(N/2)| = {est:.2e}"
-        ),
-    )
-    return shape, est
-
-
-#: the calibrated planning rule of first solves: N = A (0.035 / kappa_min)^0.2 tol^-0.135
-#: (nondimensional kappa), fitted to the N the estimate needs on the benchmark and test profiles
-#: (A from 1.4 for a uniform kappa to 5 for the Fig. 5 profiles; the exponent of tol, 0.135 rather
-#: than 1/6, because the error falls faster than N^-6 before the asymptotic range).  A low guess
-#: costs one more Newton solve, a high one overshoots: A = 2.9 sits at the upper middle.
-PLAN_A, PLAN_K, PLAN_KPOWER, PLAN_TPOWER = 2.9, 0.035, 0.2, 0.135
-PLAN_AIM = 0.8  # re-planning aims the estimate at this fraction of the tolerance
-
-
-_PLAN_GRID = np.linspace(
-    0.0, 1.0, 65
-)  # where the rule samples the smallest stiffness (a constant table)
-
-
-def planned_segments(nd: Scene, tolerance: float) -> float:
-    """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
-    kmin = float(
-        np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min()
-    )  # kappa(s) as the profile gives it
-    return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance**-PLAN_TPOWER
-
-
-def _next_segments(n: int, rel: float, tolerance: float, consistent: bool, up) -> int:
-    """The next N after an estimate ``rel`` above ``tolerance`` at N (sixth order, aimed at PLAN_AIM)."""
-    if not (consistent and np.isfinite(rel) and rel > 0):
-        return up(2 * n)
-    predicted = n * (rel / (PLAN_AIM * tolerance)) ** (1 / 6) * 1.02
-    return up(max(predicted, n + 1))
-
-
-def _r2_positions(coarse, mid, fine):
-    """Sixth-order positions (x, y) at the coarse nodes and max |R2 - R1|."""
-    out = []
-    for name in ("x", "y"):
-        a, b, c = getattr(coarse, name), getattr(mid, name)[::2], getattr(fine, name)[::4]
-        r0, r1 = (4 * b - a) / 3, (4 * c - b) / 3
-        r2 = (16 * r1 - r0) / 15
-        out.append(r2)
-        out.append(r2 - r1)
-    return out[0], out[2], float(np.max(np.hypot(out[1], out[3])))
-
-
-SHARP_SAFETY = 1.25  # the estimate is this times |R2(N) - R2(2N)|
-
-
-def tolerance_levels(n: int) -> tuple:
-    """The four resolutions N, 2N, 4N, 8N of a tolerance solve with base N (see :func:`extrapolate_sharp`)."""
-    return (n, 2 * n, 4 * n, 8 * n)
-
-
-def extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
-    """R2 on N, 2N, 4N (the result) with an error estimate from R2 on 2N, 4N, 8N.
-
-    R2(N) - R2(2N) is R2(N)'s error up to R2(2N)'s, which is 64 times smaller
-    in the asymptotic range, so 1.25 |R2(N) - R2(2N)| bounds R2(N)'s error as
-    long as R2 gains at least 5x from N to 2N: a sharp estimate (about 1.25x
-    the error), so a target is met without overshooting it.  It is used when
-    the fourth-order differences |R2 - R1| fall from N to 2N (ratio >= 4; 16 in
-    the asymptotic range); otherwise, where the levels are not yet converging
-    (near buckling, say), the estimate is the larger of it and |R2 - R1| of N
-    (R1's error, the estimate of ``scheme="richardson"``).
-    """
-    shape, d_r1 = _extrapolate(l0, l1, l2, base=l3)
-    x2, y2, d_r1_fine = _r2_positions(l1, l2, l3)
-    d = float(np.max(np.hypot(shape.x - x2[::2], shape.y - y2[::2])))
-    rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
-    est = SHARP_SAFETY * d if rho >= 4.0 else max(SHARP_SAFETY * d, d_r1)
-    n = l0.segments
-    shape = dataclasses.replace(
-        shape,
-        error_estimate=est,
-        wall_time=l0.wall_time + l1.wall_time + l2.wall_time + l3.wall_time,
-        nit=l0.nit + l1.nit + l2.nit + l3.nit,
-        success=l0.success and l1.success and l2.success and l3.success,
-        message=(
-            f"{l3.message}; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate "
-            f"against N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}"
-        ),
-    )
-    return shape, est
 
 
 SHOOTING_SCAN_SEGMENTS = 32  # the lean first solve's shooting scan: at least this resolution
@@ -782,77 +445,6 @@ def _general_tolerance_solve(
 
 
 # ----------------------------------------------------------------------------- tolerance-solve steps
-def _checked_tolerance(tolerance) -> float:
-    """The tolerance as a float in [1e-13, 1) (TypeError / ValueError otherwise)."""
-    try:
-        tolerance = float(tolerance)
-    except (TypeError, ValueError):
-        raise TypeError(f"tolerance must be a number, got {type(tolerance).__name__}") from None
-    if not (1e-13 <= tolerance < 1):
-        raise ValueError(f"tolerance must lie in [1e-13, 1), got {tolerance}")
-    return tolerance
-
-
-@dataclasses.dataclass(frozen=True)
-class TolerancePlan:
-    """The resolution rules of one tolerance solve: tolerance, grid alignment q, extrapolation order, cap."""
-
-    tolerance: float
-    q: int
-    order: (
-        int  # 4: Richardson on the grid-aligned levels; 2: second order (breakpoints off any grid)
-    )
-    max_segments: int
-
-    @classmethod
-    def of(cls, scene: Scene, tolerance, max_segments: int) -> TolerancePlan:
-        """The plan of ``scene`` (tolerance checked)."""
-        tolerance = _checked_tolerance(tolerance)
-        q = grid_alignment(scene)
-        return cls(tolerance, q or 1, 4 if q is not None else 2, max_segments)
-
-    def up(self, m) -> int:
-        """m rounded up to a multiple of q."""
-        return int(self.q * math.ceil(m / self.q))
-
-    def levels(self, n: int) -> tuple:
-        """The resolutions solved for base N."""
-        return tolerance_levels(n) if self.order == 4 else (2 * n, 4 * n)
-
-    def extrapolate(self, shapes) -> tuple[Shape, float]:
-        """(result, error estimate in the scene's length unit) from the level Shapes."""
-        return extrapolate_sharp(*shapes) if self.order == 4 else _second_order(*shapes)
-
-    def first_segments(self, nd: Scene, initial, start_segments: int) -> int:
-        """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""
-        n = self.up(check_segments(start_segments))
-        if (
-            isinstance(initial, Shape)
-            and initial.scheme == "richardson"
-            and initial.segments % self.q == 0
-        ):
-            n = initial.segments
-            est0 = initial.error_estimate / initial.length
-            if np.isfinite(est0) and est0 > self.tolerance:
-                n = self.up(n * (est0 / self.tolerance) ** (1 / self.order) * 1.1)
-        elif initial is None:
-            n = max(n, self.up(8))
-            if self.order == 4:
-                n = max(n, self.up(planned_segments(nd, self.tolerance)))
-        return n
-
-    def next_segments(self, n: int, rel: float, consistent: bool) -> int:
-        """The next base N after the estimate ``rel`` (relative to L) missed the tolerance at N."""
-        if self.order == 4:
-            return _next_segments(n, rel, self.tolerance, consistent, self.up)
-        predicted = (
-            n * (rel / self.tolerance) ** (1 / self.order) * 1.1
-            if consistent and rel > 0
-            else 2 * n
-        )
-        return self.up(max(2 * n, predicted)) if predicted > 2.5 * n else 2 * n
-
-
 def _lean_path_applies(nd: Scene, plan: TolerancePlan, n: int, initial, options) -> bool:
     """Whether a solve may take :func:`_lean_tolerance_solve`: the pinned-pinned p = 0 load-control model
     with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
@@ -976,3 +568,18 @@ def _accepted(shape: Shape, finest: Shape, rel: float, options, searched: bool):
         )
         return None
     return shape
+
+
+def _finish(shape: Shape, finest: Shape, rel: float, options, searched: bool) -> Shape:
+    if finest.unstable_directions < 0 and finest.success:
+        finest = _assess_stability(finest, options)
+    return with_branch(
+        dataclasses.replace(
+            shape,
+            stable=finest.stable,
+            unstable_directions=finest.unstable_directions,
+            stability_eigenvalue=finest.stability_eigenvalue,
+            error_estimate=rel,
+        ),
+        searched,
+    )

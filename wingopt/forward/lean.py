@@ -2,9 +2,9 @@
 
 :func:`solve_to_tolerance_lean` is the lean path of ``solve(scene, tolerance=e)``
 for every scene except the pinned-pinned p = 0 model without veins (which has its own,
-:func:`wingopt.forward.accuracy._fast_first_solve`); scenes with veins take it too.  It uses the level set
+:func:`wingopt.forward.accuracy._lean_tolerance_solve`); scenes with veins take it too.  It uses the level set
 N, 2N, 4N, 8N, the sharp Richardson estimate and the re-planning of
-:mod:`.accuracy` (the first N with the changes below), and solves the levels with
+:mod:`.tolerance_plan` (the first N with the changes below), and solves the levels with
 :func:`wingopt.solvers.polish` -- Newton on the exact
 first-integral form of the same discrete equations as the IPOPT model, all
 four levels in one triangular band solve per step.
@@ -66,15 +66,10 @@ from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import Scene
 from ..results.shape import Shape, SweepStart
 from ..solvers.scene_newton import polish, stability
-from .accuracy import (
-    PLAN_AIM,
-    TolerancePlan,
-    newton_applies,
-    planned_segments,
-    with_branch,
-)
 from .assemble import LevelPlan, chord_table, crosses_itself, level_values, model_spec
 from .branches import SWEEP_CHORDS, chord_crossings
+from .richardson import newton_applies, with_branch
+from .tolerance_plan import PLAN_AIM, TolerancePlan, planned_segments
 
 __all__ = [
     "solve_to_tolerance_lean",

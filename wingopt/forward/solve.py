@@ -5,7 +5,7 @@
 - ``solve(scene, segments=N)``: the second-order midpoint scheme on N segments
   (:mod:`.single`);
 - ``solve(scene, segments=N, scheme="richardson")``: sixth-order Richardson
-  extrapolation of the midpoint scheme on N, 2N and 4N (:mod:`.accuracy`);
+  extrapolation of the midpoint scheme on N, 2N and 4N (:mod:`.richardson`);
 - ``solve(scene, tolerance=e)``: scheme and resolution chosen for a target
   shape error e (:mod:`.accuracy`; pressure and clamped scenes first try the
   lean Newton path of :mod:`.lean`, falling back to it).
