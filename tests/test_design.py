@@ -221,18 +221,18 @@ def test_page_keeps_the_last_good_shape_when_a_solve_fails():
     page = DesignApp(DesignState())
     try:
         assert page.solver.wait_idle(60)
-        good = dict(page.margin_src.data)
+        good = dict(page.plots.margin_src.data)
         assert page.shape is not None and page.shape.branch == "wing"
         page.solver._solve_state = lambda state, prev: (None, "failed", "the solver exploded")
-        page._edit(force=1.3)
+        page.edit(force=1.3)
         assert page.solver.wait_idle(10)
-        assert page.error.visible and "the solver exploded" in page.error_message
-        np.testing.assert_array_equal(page.margin_src.data["x"], good["x"])
+        assert page.ui.error.visible and "the solver exploded" in page.error_message
+        np.testing.assert_array_equal(page.plots.margin_src.data["x"], good["x"])
         # a refused entry: the state and the text stay as they were
         before = page.state
-        page.kappa_text.value = "0.1, " * (len(before.s) - 1) + "-1"
+        page.ui.kappa_text.value = "0.1, " * (len(before.s) - 1) + "-1"
         assert page.state is before and "refused" in page.error_message
-        assert page.kappa_text.value == page._kappa_text(before)
+        assert page.ui.kappa_text.value == page.kappa_text_of(before)
     finally:
         page.close()
 
@@ -249,12 +249,12 @@ def test_fit_button_loads_the_inferred_kappa(tmp_path):
     assert np.max(np.abs(ov.margin[-1] - [truth.x[-1], truth.y[-1]])) < 1e-4  # length unit L
     page = DesignApp(DesignState(), overlay=ov)
     try:
-        page._on_fit()
+        page.fit()
         for _ in range(2400):  # up to 2 minutes on a loaded machine
-            if not page._busy.locked() and "fit:" in page.info.object:
+            if not page.busy and "fit:" in page.ui.info.object:
                 break
             time.sleep(0.05)
-        assert "success = True" in page.info.object, page.info.object
+        assert "success = True" in page.ui.info.object, page.ui.info.object
         assert len(page.state.s) == 21 and page.state.mode == "scene"  # the fit, loaded exactly
         assert page.solver.wait_idle(60)
         assert _shape_distance(page.shape, truth) < 0.02
@@ -262,9 +262,9 @@ def test_fit_button_loads_the_inferred_kappa(tmp_path):
         # kappa's harmonic mean over each stretch inside its box
         from wingopt.inverse.envelope import harmonic_mean
 
-        env = page.envelope_src.data
+        env = page.plots.envelope_src.data
         n = len(env["left"])
-        assert n == 10 and "envelope" in page.info.object
+        assert n == 10 and "envelope" in page.ui.info.object
         assert np.allclose(env["left"], np.arange(n) / n) and np.allclose(
             env["right"], np.arange(1, n + 1) / n
         )
