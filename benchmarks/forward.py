@@ -65,7 +65,7 @@ FRESH_TARGETS = (
     1e-8,
     1e-9,
     1e-10,
-)  # every decade of the range
+)  # every decade from 1e-3 to 1e-10
 #: the held-out kappa of the fresh-process first solves (never used to calibrate the N rule)
 HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])"
 DF = 0.003  # load step of the sweeps (100 steps: F = 1 .. 1.3)

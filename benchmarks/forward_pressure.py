@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Pressure and clamped scenes: wingopt against the ``solve_bvp`` peer (issue item 3).
+"""Pressure and clamped scenes: wingopt against the ``solve_bvp`` peer.
 
 Run ``python benchmarks/forward_pressure.py`` (about a minute; ``--quick`` uses fewer repeats).
 It prints one markdown table and writes it to ``benchmarks/forward_pressure_results.md``.
@@ -18,7 +18,7 @@ p = 0.5).  Errors are max node position errors against tight shooting
   ``t`` or, if its error at the last F exceeds e, the next tighter ``t`` that meets e:
   ``guess=prev, nodes=prev.mesh_size``); the error is measured at the last F.
 
-Ratio = solve_bvp time / wingopt time; the issue's goal is first ratio >= 1 and sweep ratio >= 3.
+Ratio = solve_bvp time / wingopt time; the goal is first ratio >= 1 and sweep ratio >= 3.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Run ``python benchmarks/inference_resolution.py`` (a few minutes).  For each N o
   the asymmetric bump without noise and at noise 1e-4 L (largest error relative to
   max kappa, the ``ROUND_TRIP_TOLERANCE`` metric: 2 % and 8 %), and two wing-like
   two-bump profiles of contrast kappa max/min = 3 and 10 at noise 1e-4 L, rotated, scaled
-  and reversed (relative L2, the issue's 8 % contract);
+  and reversed (relative L2, the 8 % contract);
 - *real wings*, when ``../shared/wings`` (or ``$WINGOPT_WINGS``) is there: the estimate and
   rebuild of every shared image (the CLI's calls), with the number within the 2 % rebuild
   distance, the largest rebuild distance and the median time;

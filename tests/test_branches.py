@@ -11,7 +11,7 @@ from wingopt.forward.branches import discrete_shoot
 
 
 def naive_ipopt(scene, segments=200):
-    """What the issue warns about: minimise the action from a plain arc."""
+    """What load control warns about: minimise the action from a plain arc."""
     arc = 2 * (1 - 2 * (np.arange(segments) + 0.5) / segments)
     return wingopt.solve(scene, segments, initial=arc)
 

@@ -258,7 +258,7 @@ HELD_OUT = wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.
 
 @pytest.mark.parametrize("tolerance", [1e-3, 1e-4, 1e-7, 1e-10])
 def test_tolerance_solve_meets_the_target_without_overshooting_it(tolerance):
-    """Issue 13: the sharp estimate bounds the error, meets the target, and the error is within 10x
+    """The sharp estimate bounds the error, meets the target, and the error is within 10x
     of the target (no wasted resolution) on a kappa the N rule was not fitted to."""
     scene = wingopt.Scene(stiffness=HELD_OUT)
     wingopt.clear_caches()
