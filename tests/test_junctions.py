@@ -11,27 +11,12 @@ import pytest
 
 import wingopt
 from problems import wings_dir
+from problems.veins import IDS  # the 14 Drosophila with TPS landmarks
 from wingopt.cli.args import resolve_landmark_options
 from wingopt.inverse.junctions import junctions, project_onto_polyline
 
 WINGS = wings_dir()
 TPS = WINGS / "drosophila_mlmorph_tps-example.tps"
-IDS = (
-    "63001",
-    "63006",
-    "63007",
-    "63012",
-    "63014",
-    "63020",
-    "63025",
-    "63031",
-    "63036",
-    "63043",
-    "63050",
-    "63057",
-    "63064",
-    "63071",
-)
 
 
 def _need(*names):
