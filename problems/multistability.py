@@ -20,6 +20,7 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 
 import wingopt
 from problems import _problem_tools as pt
+from wingopt.plotting.diagram import draw_inset
 
 NAME = "multistability"
 SEGMENTS = 40
@@ -111,20 +112,7 @@ def _insets(ax, items, parameter: str) -> None:
     n = max(len(items), 3)
     for j, (sh, v, y) in enumerate(items):
         box = [0.04 + j * 0.96 / n, 0.66, 0.78 / n, 0.25]
-        ia = ax.inset_axes(box)
-        ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.1)
-        ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
-        ia.set_aspect("equal", adjustable="datalim")
-        ia.set_xticks([])
-        ia.set_yticks([])
-        ia.set_title(f"{parameter} = {v:.3g}", fontsize=7, pad=2)
-        ax.annotate(
-            "",
-            xy=(v, y),
-            xytext=(box[0] + box[2] / 2, box[1]),
-            textcoords="axes fraction",
-            arrowprops=dict(arrowstyle="-", color="0.55", lw=0.6),
-        )
+        draw_inset(ax, sh, v, y, box, f"{parameter} = {v:.3g}", fontsize=7)
 
 
 def plot(result: dict, out) -> Path:

@@ -12,7 +12,7 @@ import os
 import matplotlib
 import matplotlib.pyplot as plt  # the backend is chosen at the first figure (see _plot_axes)
 
-__all__ = ["draw_diagram", "branch_color", "LABELS"]
+__all__ = ["draw_diagram", "draw_inset", "branch_color", "LABELS"]
 
 #: axis labels of the parameters and measures
 LABELS = {
@@ -175,17 +175,42 @@ def _plot_labels(ax, parameter: str, measure: str, title, outside: bool = False)
 def _plot_inset(ax, sh, v: float, m: float, j: int, n: int, parameter: str):
     """Draw shape ``sh`` (at parameter ``v``, measure ``m``) as inset j of n along the top, linked to its point."""
     box = [0.02 + j * 0.96 / n, 0.74, 0.8 / n, 0.24]
+    draw_inset(ax, sh, v, m, box, f"{LABELS.get(parameter, parameter)}={v:.3g}")
+
+
+def draw_inset(ax, shape, value: float, measure: float, box, title: str, *, fontsize: float = 6):
+    """Draw ``shape``'s margin in an inset of ``ax`` at ``box`` (axes fraction: left, bottom,
+    width, height), to scale, solid if stable and dashed if not, with its chord dotted, and a
+    thin line from the inset down to its point ``(value, measure)`` of the diagram.
+
+    Returns
+    -------
+    matplotlib Axes
+        The inset.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> from wingopt.plotting.diagram import draw_inset
+    >>> import matplotlib.figure
+    >>> ax = matplotlib.figure.Figure().add_subplot()
+    >>> sh = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1)), segments=40)
+    >>> ia = draw_inset(ax, sh, 1.0, sh.area, [0.1, 0.6, 0.3, 0.3], "F = 1")
+    >>> ia.get_title(), ia.get_aspect(), [line.get_linestyle() for line in ia.lines]
+    ('F = 1', 1.0, ['-', ':'])
+    """
     ia = ax.inset_axes(box)
-    ia.plot(sh.x, sh.y, "-" if sh.stable else "--", color="k", lw=1.2)
-    ia.plot([0, sh.chord], [0, 0], ":", color="0.5", lw=0.8)
+    ia.plot(shape.x, shape.y, "-" if shape.stable else "--", color="k", lw=1.2)
+    ia.plot([0, shape.chord], [0, 0], ":", color="0.5", lw=0.8)
     ia.set_aspect("equal", adjustable="datalim")
     ia.set_xticks([])
     ia.set_yticks([])
-    ia.set_title(f"{LABELS.get(parameter, parameter)}={v:.3g}", fontsize=6, pad=1)
+    ia.set_title(title, fontsize=fontsize, pad=1 if fontsize <= 6 else 2)
     ax.annotate(
         "",
-        xy=(v, m),
+        xy=(value, measure),
         xytext=(box[0] + box[2] / 2, box[1]),
         textcoords="axes fraction",
         arrowprops=dict(arrowstyle="-", color="0.6", lw=0.6),
     )
+    return ia
