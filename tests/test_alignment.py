@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from problems import wings_dir
+from problems.veins import IDS  # the 14 Drosophila with TPS landmarks
 from wingopt.inverse import alignment as al
 from wingopt.results import Status
 
@@ -131,23 +132,7 @@ def test_calibrated_on_real_wings_with_landmarks_moved():
 
 @pytest.mark.slow
 def test_calibrated_on_all_real_wings_and_more_synthetic():
-    ids = (
-        "63001",
-        "63006",
-        "63007",
-        "63012",
-        "63014",
-        "63020",
-        "63025",
-        "63031",
-        "63036",
-        "63043",
-        "63050",
-        "63057",
-        "63064",
-        "63071",
-    )
-    real = _real_profiles(ids)
+    real = _real_profiles(IDS)
     syn = [w for w, _, _ in al.synthetic_profiles(20, seed=4, envelope=False)]
     for wings in (real, syn):
         for statistic in ("extremum", "slope"):
