@@ -1,16 +1,36 @@
-"""Argument types shared by the wingopt commands (``infer``, ``batch``, ``design``)."""
+"""Argument types and the report line shared by the wingopt commands (``infer``, ``batch``,
+``design``)."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 __all__ = [
+    "say",
     "point",
     "index_pair",
     "band_request",
     "add_landmark_options",
     "resolve_landmark_options",
 ]
+
+
+def say(line: str, stream=None) -> None:
+    """Write one report line of a command to ``stream`` (default stdout): the command line is
+    the layer that prints; the library logs.
+
+    Examples
+    --------
+    >>> import io
+    >>> buf = io.StringIO()
+    >>> say("wingopt infer: ok", buf)
+    >>> buf.getvalue()
+    'wingopt infer: ok\\n'
+    """
+    (stream or sys.stdout).write(f"{line}\n")
+    if stream is None or stream is sys.stdout:
+        sys.stdout.flush()
 
 
 def point(text) -> tuple[float, float]:

@@ -50,6 +50,7 @@ from wingopt.forward.solve import solve
 from wingopt.io.scenes import load_scene
 from wingopt.threads import limited
 
+from .args import say
 from .batch import batch_main
 from .design import design_main
 from .infer import infer_main
@@ -58,11 +59,6 @@ __all__ = ["main", "problems_dir", "find_problems", "CLIError", "PROBLEMS_ENV", 
 
 #: The environment variable naming another folder of problem scripts.
 PROBLEMS_ENV = "WINGOPT_PROBLEMS"
-
-
-def _say(line, stream=None) -> None:
-    """The command line's report (this layer is the one that prints)."""
-    (stream or sys.stdout).write(f"{line}\n")
 
 
 class CLIError(Exception):
@@ -215,17 +211,17 @@ def _reproduce(args) -> int:
             raise
         except Exception as exc:  # a failing figure must not stop the others
             rc = 1
-            _say(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", sys.stderr)
+            say(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", sys.stderr)
         dt = time.perf_counter() - t0
         if rc == SKIPPED:
             skipped[path.stem] = reason or "inputs missing"
             if not args.quiet:
-                _say(f"[skipped] {path.stem}: {skipped[path.stem]}")
+                say(f"[skipped] {path.stem}: {skipped[path.stem]}")
             continue
         if rc:
             failures.append(path.stem)
         if not args.quiet:
-            _say(f"[{'ok' if not rc else 'FAILED'}] {path.stem} ({dt:.1f} s) -> {out / path.stem}")
+            say(f"[{'ok' if not rc else 'FAILED'}] {path.stem} ({dt:.1f} s) -> {out / path.stem}")
     done = len(scripts) - len(failures) - len(skipped)
     line = f"{done} reproduced"
     if failures:
@@ -234,7 +230,7 @@ def _reproduce(args) -> int:
         reasons = sorted(set(skipped.values()))
         line += f", {len(skipped)} skipped: {'; '.join(reasons)} ({', '.join(skipped)})"
     if not args.quiet or skipped:
-        _say(f"{line}; {time.perf_counter() - t_all:.1f} s under {out}")
+        say(f"{line}; {time.perf_counter() - t_all:.1f} s under {out}")
     if failures:
         raise CLIError(f"{len(failures)} figure(s) failed: {', '.join(failures)}", 1)
     return 0
@@ -286,8 +282,8 @@ def _solve(args) -> int:
     if not args.quiet:
         for sh, v in zip(shapes, values):
             tag = "" if v is None else f"{ser['parameter']} = {v:g}: "
-            _say(f"{tag}{sh!r}")
-        _say(f"wrote {len(written)} files to {out} ({elapsed:.2f} s)")
+            say(f"{tag}{sh!r}")
+        say(f"wrote {len(written)} files to {out} ({elapsed:.2f} s)")
     bad = [i for i, sh in enumerate(shapes) if not sh.success]
     if bad:
         first = shapes[bad[0]]
@@ -358,14 +354,14 @@ def _diagram(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     segments = args.segments or 100
     if segments > SEGMENTS_ADVICE:
-        _say(
+        say(
             f"wingopt diagram: warning: --segments {segments} is far above what a diagram needs "
             f"(the midpoint error falls as 1/N^2; 100-400 resolve the curves) and every step costs "
             f"O(N): expect a long run",
             sys.stderr,
         )
     if args.range[0] > args.range[1] and not args.quiet:
-        _say(
+        say(
             f"range {args.range[0]:g} -> {args.range[1]:g}: traced over [{args.range[1]:g}, "
             f"{args.range[0]:g}], plotted from {args.range[0]:g} to {args.range[1]:g}"
         )
@@ -411,13 +407,13 @@ def _diagram(args) -> int:
     )
     written.append(out / f"{name}_diagram.png")
     if not args.quiet:
-        _say(d.message)
+        say(d.message)
         for p in d.points:
-            _say(
+            say(
                 f"  {p.kind} at {args.parameter} = {p.value:.6g} (branch {p.branch}, unstable directions "
                 f"{p.unstable_directions[0]} -> {p.unstable_directions[1]})"
             )
-        _say(f"wrote {len(written)} files to {out}")
+        say(f"wrote {len(written)} files to {out}")
     if not d.success:
         raise CLIError(d.message, 1)
     return 0
@@ -587,20 +583,20 @@ def main(argv=None) -> int:
         if args.command == "reproduce":
             if args.list:
                 for p in find_problems(args.figures):
-                    _say(p)
+                    say(p)
                 return 0
             return _reproduce(args)
         if args.command == "diagram":
             return _diagram(args)
         return _solve(args)
     except CLIError as exc:
-        _say(f"wingopt: error: {exc}", sys.stderr)
+        say(f"wingopt: error: {exc}", sys.stderr)
         return exc.code
     except KeyboardInterrupt:
-        _say("wingopt: interrupted", sys.stderr)
+        say("wingopt: interrupted", sys.stderr)
         return 130
     except Exception as exc:  # last resort: one line, not a traceback
-        _say(f"wingopt: error: {type(exc).__name__}: {exc}", sys.stderr)
+        say(f"wingopt: error: {type(exc).__name__}: {exc}", sys.stderr)
         return 1
 
 

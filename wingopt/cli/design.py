@@ -15,7 +15,7 @@ import sys
 
 from wingopt.design import load_input, require_extra
 
-from .args import point
+from .args import point, say
 
 __all__ = ["design_main", "build_parser"]
 
@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _fail(msg: str, code: int = 2) -> int:
-    print(f"wingopt design: error: {msg}", file=sys.stderr)
+    say(f"wingopt design: error: {msg}", sys.stderr)
     return code
 
 
@@ -74,7 +74,7 @@ def design_main(argv=None) -> int:
     page_log.setLevel(logging.INFO)
 
     def ready(url):
-        print(f"wingopt design: serving at {url}  (Ctrl-C stops)", flush=True)
+        say(f"wingopt design: serving at {url}  (Ctrl-C stops)")
 
     try:
         return serve(start, overlay=overlay, port=args.port, show=args.open, on_ready=ready)

@@ -46,7 +46,14 @@ from wingopt.plotting.envelope import draw_envelope
 
 from .. import _json
 from ..batch.qc import log_axis
-from .args import add_landmark_options, band_request, index_pair, point, resolve_landmark_options
+from .args import (
+    add_landmark_options,
+    band_request,
+    index_pair,
+    point,
+    resolve_landmark_options,
+    say,
+)
 
 __all__ = ["infer_main", "build_parser", "run_inference"]
 
@@ -580,11 +587,6 @@ def _wrap(text: str, width: int = 90) -> str:
     return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
 
 
-def _say(line: str, stream=None) -> None:
-    """The command's one-line report (this module is the ``wingopt infer`` command line)."""
-    (stream or sys.stdout).write(line + "\n")
-
-
 def infer_main(argv=None) -> int:
     """Entry point for ``wingopt infer``; returns the exit code."""
     parser = build_parser()
@@ -609,19 +611,19 @@ def infer_main(argv=None) -> int:
             resolution_length=args.resolution_length,
         )
     except (ValueError, TypeError, OSError) as exc:
-        _say(f"wingopt infer: error: {exc}", sys.stderr)
+        say(f"wingopt infer: error: {exc}", sys.stderr)
         return 2
     out = args.out or os.path.join(
         "out", "infer", os.path.splitext(os.path.basename(args.input))[0]
     )
     name = os.path.basename(args.input)
     if not summary["success"]:
-        _say(
+        say(
             f"{name}: FAILED: {summary['status']}: {summary['message']} (outputs for inspection in {out})"
         )
         return 1
     lo, hi = summary["tension_interval"]
-    _say(
+    say(
         f"{name}: {summary['status']}, method {summary['method']}, "
         f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
         f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
