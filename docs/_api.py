@@ -56,6 +56,7 @@ MODULES = [
     ("wingopt.threads", "Thread limits of the numeric libraries"),
     ("wingopt.design", "The interactive kappa designer"),
     ("wingopt.cli", "Command line"),
+    ("wingopt.cli.args", "The command line's shared grammar"),
 ]
 
 _canonical: dict[int, str] = {}  # id(object) -> documented full name

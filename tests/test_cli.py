@@ -158,3 +158,152 @@ def test_infer_delegates_or_explains(capsys):
     rc = cli.main(["infer", "--help"])
     out = capsys.readouterr()
     assert rc == 0 and "wingopt infer" in out.out
+
+
+# ---------------------------------------------------------------------------- one grammar
+NAMES = ("solve", "reproduce", "diagram", "infer", "batch", "design")
+
+
+def _parser(name):
+    from wingopt.cli import batch, commands, design, infer
+
+    return {
+        "solve": commands.solve_parser,
+        "reproduce": commands.reproduce_parser,
+        "diagram": commands.diagram_parser,
+        "infer": infer.build_parser,
+        "batch": batch.build_parser,
+        "design": design.build_parser,
+    }[name]()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_subcommand_has_one_grammar(name):
+    p = _parser(name)
+    assert p.prog == f"wingopt {name}"
+    flags = {s: a for a in p._actions for s in a.option_strings}
+    for f in ("-q", "--quiet", "-v", "--verbose"):
+        assert f in flags, f"{name} has no {f}"
+    if name != "design":  # the designer writes no files (the page exports through the browser)
+        out = flags["--out"]
+        assert out.default is None and "default:" in out.help and not out.required
+    for a in p._actions:  # every option and argument says what it is
+        assert a.help, f"{name}: {a.option_strings or a.dest} has no help"
+
+
+def test_top_level_help_lists_commands_without_module_names(capsys):
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "wingopt.cli" not in out and "(wingopt." not in out
+    for name in NAMES:
+        assert name in out
+
+
+def test_reproduce_out_defaults_to_out_figures():
+    assert cli.REPRODUCE_OUT == str(Path("out") / "figures")
+    assert "default: out/figures" in _parser("reproduce").format_help()
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["infer", "x.png", "--band", "999999"], "at most 1000"),
+        (["batch", "x.png", "--workers", "0"], ">= 1"),
+        (["batch", "x.png", "--workers", "-3"], ">= 1"),
+        (["diagram", "s.toml", "--parameter", "force"], "--range"),
+        (["nonsense"], "invalid choice"),
+    ],
+)
+def test_absurd_values_refused_at_once_in_one_line(argv, needle, capsys):
+    rc = cli.main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0]
+    assert err[0].startswith(f"wingopt{' ' + argv[0] if argv[0] in NAMES else ''}: error: ")
+
+
+def test_infer_on_a_folder_points_to_batch(tmp_path, capsys):
+    assert cli.main(["infer", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("wingopt infer: error: ") and "folder" in err and "wingopt batch" in err
+
+
+def test_solve_on_an_image_names_the_file(tmp_path, capsys):
+    png = tmp_path / "wing.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))
+    assert cli.main(["solve", str(png)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("wingopt solve: error: ") and str(png) in err[0]
+    assert "codec" not in err[0]
+
+
+def test_diagram_segments_default_to_the_scenes(tmp_path, monkeypatch):
+    from wingopt.cli import commands
+
+    seen = {}
+
+    def fake(scene, parameter, rng, segments, progress):
+        seen["segments"] = segments
+        raise ValueError("stop here")
+
+    monkeypatch.setattr(commands, "diagram", fake)
+    scene = SCENES / "two_bump_wing.toml"
+    assert (
+        cli.main(
+            [
+                "diagram",
+                str(scene),
+                "--parameter",
+                "force",
+                "--range",
+                "1",
+                "2",
+                "--out",
+                str(tmp_path),
+                "-q",
+            ]
+        )
+        == 2
+    )
+    assert seen["segments"] == load_scene(scene)[1]["segments"] == 300
+    cli.main(
+        [
+            "diagram",
+            str(scene),
+            "--parameter",
+            "force",
+            "--range",
+            "1",
+            "2",
+            "--segments",
+            "80",
+            "--out",
+            str(tmp_path),
+            "-q",
+        ]
+    )
+    assert seen["segments"] == 80
+
+
+def test_failed_batch_summary_gives_the_first_reason(tmp_path, capsys):
+    pytest.importorskip("dask")
+    missing = tmp_path / "missing.png"
+    rc = cli.main(["batch", str(missing), "--out", str(tmp_path / "b"), "--no-qc", "-q"])
+    out = capsys.readouterr().out.strip().splitlines()
+    assert rc == 1 and len(out) == 1
+    assert "1 of 1 wings FAILED" in out[0] and "first: missing.png: " in out[0]
+
+
+def test_quiet_solve_prints_nothing(tmp_path, capsys):
+    rc = cli.main(
+        [
+            "solve",
+            str(SCENES / "two_bump_wing.toml"),
+            "--out",
+            str(tmp_path),
+            "-q",
+            "--segments",
+            "60",
+        ]
+    )
+    out, err = capsys.readouterr()
+    assert rc == 0 and out == "" and err == ""

@@ -47,8 +47,31 @@ def check_folder(folder: Path) -> tuple[int, int]:
             text = df[c].dropna().astype(str)
             assert not text.str.contains(r"np\.|array\(").any(), f"{path}: numpy text in {c!r}"
     for path in jsons:
-        _strict(path.read_text())
+        text = _strict(path.read_text())
+        if "records" in path.parts:  # the batch's resume store: read back by the batch alone
+            continue
+        bad = [v for v in _strings(text) if _numeric_text(v)]
+        assert not bad, f"{path}: numbers written as strings {bad[:3]}"
     return len(csvs), len(jsons)
+
+
+def _strings(obj):
+    if isinstance(obj, str):
+        yield obj
+    elif isinstance(obj, dict):
+        for v in obj.values():
+            yield from _strings(v)
+    elif isinstance(obj, list):
+        for v in obj:
+            yield from _strings(v)
+
+
+def _numeric_text(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _margin_csv(path: Path) -> Path:
@@ -147,8 +170,14 @@ def test_infer_files(tmp_path):
     check_folder(out)
     summary = _strict((out / "summary.json").read_text())
     assert summary["success"] is True
-    lo, hi = summary["tension_interval"]
-    assert isinstance(lo, (float, str)) and isinstance(hi, (float, str))
+    lo, hi = summary["tension_interval"]  # a synthetic wing made without pressure: 0 inside
+    assert lo is None or isinstance(lo, float) and lo <= 0  # null: unbounded below
+    assert isinstance(hi, float) and hi >= 0
+    kappa = pd.read_csv(out / "kappa.csv")
+    assert list(kappa.columns)[-1] == "kappa_input"  # as wingopt batch calls it
+    lines = (out / "kappa.csv").read_text().splitlines()
+    assert "nan" not in (out / "kappa.csv").read_text().lower()  # missing: an empty field
+    assert lines[1].split(",")[2] == "" and kappa["band_lo"].isna().all()  # no band asked
     if AEDES.is_file():
         out = tmp_path / "infer_aedes"
         assert cli.main(["infer", str(AEDES), "--out", str(out)]) == 0

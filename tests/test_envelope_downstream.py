@@ -120,7 +120,7 @@ def test_infer_writes_the_envelope(infer_env):
         "band_lo",
         "band_hi",
         "identified",
-        "kappa_input_units",
+        "kappa_input",
     ]
     text = (out / "summary.json").read_text()
     assert "NaN" not in text

@@ -1,10 +1,29 @@
 """Command line: ``wingopt solve | reproduce | diagram | infer | batch | design``.  Only this
 layer prints.
 
-:func:`main` is the ``wingopt`` console script; :func:`problems_dir` and :func:`find_problems`
+:func:`main` is the ``wingopt`` console script (its subcommands in :data:`SUBCOMMANDS`, their
+shared grammar in :mod:`wingopt.cli.args`); :func:`problems_dir` and :func:`find_problems`
 find the problem scripts ``wingopt reproduce`` runs.
 """
 
-from .commands import PROBLEMS_ENV, SKIPPED, CLIError, find_problems, main, problems_dir
+from .commands import (
+    PROBLEMS_ENV,
+    REPRODUCE_OUT,
+    SKIPPED,
+    SUBCOMMANDS,
+    CLIError,
+    find_problems,
+    main,
+    problems_dir,
+)
 
-__all__ = ["main", "problems_dir", "find_problems", "CLIError", "PROBLEMS_ENV", "SKIPPED"]
+__all__ = [
+    "main",
+    "problems_dir",
+    "find_problems",
+    "CLIError",
+    "PROBLEMS_ENV",
+    "SKIPPED",
+    "SUBCOMMANDS",
+    "REPRODUCE_OUT",
+]

@@ -1,12 +1,33 @@
-"""Argument types and the report line shared by the wingopt commands (``infer``, ``batch``,
-``design``)."""
+"""The grammar every ``wingopt`` subcommand shares, its argument types and its report line.
+
+One grammar (:func:`command_parser` builds it; a new subcommand uses the same helpers):
+
+- ``-q/--quiet`` prints nothing but errors and the one-line verdict of a failure;
+- ``-v/--verbose`` also logs each step to stderr (``wingopt.*`` loggers at INFO);
+- ``--out DIR`` is optional everywhere, and its help states its default
+  (:func:`add_out_option`);
+- a failure prints one line, ``wingopt SUBCOMMAND: error: MESSAGE``, to stderr
+  (:func:`error`; argparse's own usage errors have the same form) and exits 2 for bad usage
+  or input, 1 when the work itself failed;
+- progress bars only on a terminal and never with ``--quiet`` (:func:`show_progress`).
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
 __all__ = [
+    "Parser",
+    "command_parser",
+    "add_out_option",
+    "add_verbosity_options",
+    "setup_logging",
+    "show_progress",
+    "error",
+    "positive_int",
+    "MAX_REPLICATES",
     "say",
     "point",
     "index_pair",
@@ -14,6 +35,173 @@ __all__ = [
     "add_landmark_options",
     "resolve_landmark_options",
 ]
+
+
+#: The most bootstrap replicates ``--band N`` accepts (each is a full re-fit: about 0.2 s for
+#: an outline, so 1000 are a few minutes).
+MAX_REPLICATES = 1000
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line, ``PROG: error: MESSAGE (see PROG
+    --help)``, and exit 2 (argparse would print the whole usage first).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> p = Parser(prog="wingopt x")
+    >>> _ = p.add_argument("--n", type=int)
+    >>> buf = io.StringIO()
+    >>> with contextlib.redirect_stderr(buf):
+    ...     try:
+    ...         p.parse_args(["--n", "many"])
+    ...     except SystemExit as exc:
+    ...         print(exc.code)
+    2
+    >>> buf.getvalue()
+    "wingopt x: error: argument --n: invalid int value: 'many' (see wingopt x --help)\\n"
+    """
+
+    def error(self, message):
+        line = " ".join(str(message).split())
+        self.exit(2, f"{self.prog}: error: {line} (see {self.prog} --help)\n")
+
+
+def command_parser(name: str, description: str, **kwargs) -> argparse.ArgumentParser:
+    """The parser of ``wingopt NAME``: its prog is ``wingopt NAME`` (so argparse's usage errors
+    read ``wingopt NAME: error: ...``, as :func:`error` does) and it has ``-q``/``-v``.
+
+    Examples
+    --------
+    >>> p = command_parser("solve", "Solve a scene.")
+    >>> p.prog, p.parse_args(["-q"]).quiet, p.parse_args([]).verbose
+    ('wingopt solve', True, False)
+    """
+    p = Parser(prog=f"wingopt {name}", description=description, **kwargs)
+    add_verbosity_options(p)
+    return p
+
+
+def add_verbosity_options(p: argparse.ArgumentParser) -> None:
+    """``-q/--quiet`` and ``-v/--verbose`` (mutually exclusive), as every subcommand has them
+    (:func:`command_parser` adds them).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> p = argparse.ArgumentParser()
+    >>> add_verbosity_options(p)
+    >>> vars(p.parse_args(["--verbose"]))
+    {'quiet': False, 'verbose': True}
+    """
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="print nothing but errors and the one-line verdict of a failure",
+    )
+    g.add_argument("-v", "--verbose", action="store_true", help="also log each step to stderr")
+
+
+def add_out_option(p: argparse.ArgumentParser, default: str, what: str = "output folder"):
+    """``--out DIR``: optional, ``default`` None in the namespace (the command resolves it, as
+    the help says) and the default stated in the help.
+
+    Examples
+    --------
+    >>> p = command_parser("x", "")
+    >>> add_out_option(p, "out/x")
+    >>> p.parse_args([]).out is None, "default: out/x" in p.format_help()
+    (True, True)
+    """
+    p.add_argument("--out", metavar="DIR", default=None, help=f"{what} (default: {default})")
+
+
+def setup_logging(args) -> None:
+    """The ``wingopt`` loggers on stderr: INFO with ``--verbose``, ERROR with ``--quiet``,
+    WARNING otherwise.
+
+    Examples
+    --------
+    >>> import argparse, logging
+    >>> setup_logging(argparse.Namespace(verbose=True, quiet=False))
+    >>> logging.getLogger("wingopt").level == logging.INFO
+    True
+    >>> setup_logging(argparse.Namespace(verbose=False, quiet=False))
+    """
+    level = (
+        logging.INFO
+        if getattr(args, "verbose", False)
+        else logging.ERROR
+        if getattr(args, "quiet", False)
+        else logging.WARNING
+    )
+    root = logging.getLogger("wingopt")
+    if not any(getattr(h, "_wingopt_cli", False) for h in root.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+        handler._wingopt_cli = True
+        root.addHandler(handler)
+    root.setLevel(level)
+
+
+def show_progress(args, stream=None) -> bool:
+    """Whether a progress bar is drawn: only on a terminal (``stream``, default stderr), never
+    with ``--quiet``.
+
+    Examples
+    --------
+    >>> import argparse, io
+    >>> show_progress(argparse.Namespace(quiet=False), io.StringIO())
+    False
+    """
+    if getattr(args, "quiet", False):
+        return False
+    stream = sys.stderr if stream is None else stream
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+def error(command: str, message: str, code: int = 2) -> int:
+    """Write ``wingopt COMMAND: error: MESSAGE`` (one line) to stderr; returns ``code``.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> buf = io.StringIO()
+    >>> with contextlib.redirect_stderr(buf):
+    ...     error("infer", "no such file: a.png")
+    2
+    >>> buf.getvalue()
+    'wingopt infer: error: no such file: a.png\\n'
+    """
+    line = " ".join(str(message).split())  # one line, whatever the message held
+    say(f"wingopt{' ' + command if command else ''}: error: {line}", sys.stderr)
+    return code
+
+
+def positive_int(text) -> int:
+    """An integer >= 1 (``--workers``, ``--grid``); anything else is a usage error.
+
+    Examples
+    --------
+    >>> positive_int("4")
+    4
+    >>> positive_int("0")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected an integer >= 1, got 0
+    """
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
 
 
 def say(line: str, stream=None) -> None:
@@ -34,7 +222,13 @@ def say(line: str, stream=None) -> None:
 
 
 def point(text) -> tuple[float, float]:
-    """``"X,Y"`` -> (x, y); a pair of numbers passes through."""
+    """``"X,Y"`` -> (x, y); a pair of numbers passes through.
+
+    Examples
+    --------
+    >>> point("10,20.5"), point((1, 2))
+    ((10.0, 20.5), (1.0, 2.0))
+    """
     try:
         x, y = (float(v) for v in (text.split(",") if isinstance(text, str) else text))
     except (TypeError, ValueError):
@@ -43,7 +237,13 @@ def point(text) -> tuple[float, float]:
 
 
 def index_pair(text) -> tuple[int, int]:
-    """``"I,J"`` -> (i, j); a pair of integers passes through."""
+    """``"I,J"`` -> (i, j); a pair of integers passes through.
+
+    Examples
+    --------
+    >>> index_pair("6,12")
+    (6, 12)
+    """
     try:
         i, j = (int(v) for v in (text.split(",") if isinstance(text, str) else text))
     except (TypeError, ValueError):
@@ -56,7 +256,15 @@ def add_landmark_options(p: argparse.ArgumentParser) -> None:
     ``--tps FILE`` (the landmarks file; the hinge cut from its record), ``--hinge-landmarks I,J``
     (the cut's two landmarks) and ``--junctions LIST`` (landmarks projected onto the margin).
     ``--landmarks`` and ``--landmark-numbers`` are the old spellings, kept with a deprecation
-    message (see :func:`resolve_landmark_options`)."""
+    message (see :func:`resolve_landmark_options`).
+
+    Examples
+    --------
+    >>> p = command_parser("x", "")
+    >>> add_landmark_options(p)
+    >>> p.parse_args(["--tps", "w.tps", "--hinge-landmarks", "6,12"]).hinge_landmarks
+    (6, 12)
+    """
     p.add_argument(
         "--tps",
         metavar="FILE",
@@ -88,6 +296,16 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
     ``--landmarks I,J`` (two integers: the old ``batch`` spelling) is ``--hinge-landmarks I,J``;
     ``--landmarks FILE`` (the old ``infer`` spelling) is ``--tps FILE``;
     ``--landmark-numbers I,J`` is ``--hinge-landmarks I,J``.  Raises ValueError on a clash.
+
+    Examples
+    --------
+    >>> import argparse, io
+    >>> args = argparse.Namespace(landmarks="5,11", tps=None, hinge_landmarks=None,
+    ...                           landmark_numbers=None)
+    >>> buf = io.StringIO()
+    >>> resolve_landmark_options(args, "wingopt batch", buf)
+    >>> args.hinge_landmarks, buf.getvalue().strip()
+    ((5, 11), 'wingopt batch: --landmarks I,J is deprecated; use --hinge-landmarks 5,11')
     """
     old = getattr(args, "landmarks", None)
     if old is not None:
@@ -123,13 +341,33 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
 
 
 def band_request(text):
-    """``--band``: a count of bootstrap replicates (``"20"`` -> 20) or a band kind (``"bootstrap"``,
-    ``"envelope"``)."""
+    """``--band``: a count of bootstrap replicates (``"20"`` -> 20, at most
+    :data:`MAX_REPLICATES`), a band kind (``"bootstrap"``, ``"envelope"``) or ``"none"`` (0).
+
+    Examples
+    --------
+    >>> band_request("20"), band_request("envelope"), band_request("none")
+    (20, 'envelope', 0)
+    >>> band_request("999999")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: at most 1000 bootstrap replicates (each is a full re-fit), got 999999
+    """
     text = str(text).strip()
-    if text.isdigit():
-        return int(text)
+    if text.lstrip("+-").isdigit():
+        n = int(text)
+        if n < 0:
+            raise argparse.ArgumentTypeError(f"a replicate count is >= 0, got {n}")
+        if n > MAX_REPLICATES:
+            raise argparse.ArgumentTypeError(
+                f"at most {MAX_REPLICATES} bootstrap replicates (each is a full re-fit), got {n}"
+            )
+        return n
+    if text == "none":
+        return 0
     if text in ("bootstrap", "envelope"):
         return text
     raise argparse.ArgumentTypeError(
-        f"expected a number of bootstrap replicates, 'bootstrap' or 'envelope', got {text!r}"
+        f"expected a number of bootstrap replicates (0..{MAX_REPLICATES}), 'bootstrap', "
+        f"'envelope' or 'none', got {text!r}"
     )

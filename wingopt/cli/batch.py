@@ -1,6 +1,6 @@
-"""``wingopt batch INPUT... --out DIR``: stiffness inference for many wings (:mod:`wingopt.batch`).
+"""``wingopt batch INPUT... [--out DIR]``: stiffness inference for many wings (:mod:`wingopt.batch`).
 
-Writes into ``DIR``: ``wings.csv`` (one row per input, always), ``kappa.csv`` (long form on
+Writes into ``DIR`` (default ``out/batch``): ``wings.csv`` (one row per input, always), ``kappa.csv`` (long form on
 a common s grid), ``rebuilt.tps`` (rebuilt margins as TPS curves, for geomorph and
 MorphoJ), ``junctions.csv`` (with ``--tps`` and ``--junctions``: file, landmark, s, distance, s_kappa),
 ``qc/<wing>.png`` (overlay per wing; ``FAILED: ...`` titles), ``overview.png``
@@ -13,21 +13,34 @@ Exit codes: 0 every wing succeeded, 1 some failed (the count and the table are p
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import sys
 
 from wingopt.batch import BatchParams, infer_many
 
-from .args import add_landmark_options, band_request, resolve_landmark_options
+from .args import (
+    add_landmark_options,
+    add_out_option,
+    band_request,
+    command_parser,
+    error,
+    positive_int,
+    resolve_landmark_options,
+    say,
+    setup_logging,
+    show_progress,
+)
 
-__all__ = ["batch_main", "build_parser"]
+__all__ = ["batch_main", "build_parser", "first_failure", "DEFAULT_OUT"]
+
+#: The output folder when ``--out`` is not given.
+DEFAULT_OUT = os.path.join("out", "batch")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="wingopt batch",
-        description="Infer kappa(s) for many wings: folders, globs, images, contour CSVs or TPS "
+    p = command_parser(
+        "batch",
+        "Infer kappa(s) for many wings: folders, globs, images, contour CSVs or TPS "
         "files.  One row per input in DIR/wings.csv, whatever happens to it.",
     )
     p.add_argument(
@@ -36,12 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="INPUT",
         help="folder (its images and CSVs), glob, image, CSV, or TPS file",
     )
-    p.add_argument(
-        "--out", required=True, metavar="DIR", help="output folder (resumed if it exists)"
-    )
+    add_out_option(p, DEFAULT_OUT, "output folder, resumed if it exists")
     p.add_argument(
         "--workers",
-        type=int,
+        type=positive_int,
         default=1,
         help="dask LocalCluster process workers (one thread each); 1 runs in this "
         "process (default 1)",
@@ -59,13 +70,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="orientation of rebuilt.tps: auto mirrors left wings to right ones "
         "(default), x mirrors all, none keeps them",
     )
-    p.add_argument("--scale", type=float, help="length units per pixel where no SCALE= is given")
-    p.add_argument("--pressure", type=float, default=0.0, help="blade pressure p L / F")
     p.add_argument(
-        "--method", choices=("shape", "output", "lsq", "paper", "closed"), default="shape"
+        "--scale",
+        type=float,
+        help="length units per pixel where no SCALE= is given (default: none, pixels)",
+    )
+    p.add_argument("--pressure", type=float, default=0.0, help="blade pressure p L / F (default 0)")
+    p.add_argument(
+        "--method",
+        choices=("shape", "output", "lsq", "paper", "closed"),
+        default="shape",
+        help="inference method, as for wingopt infer (default: shape, the shape-space fit)",
     )
     p.add_argument(
-        "--smoothing", default="gcv", help="'gcv', 'noise' or a window in margin lengths"
+        "--smoothing",
+        default="gcv",
+        help="'gcv', 'noise' or a window in margin lengths (default gcv)",
     )
     p.add_argument(
         "--max-rebuild-error",
@@ -74,7 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="rebuild distance (fraction of L) above which a wing fails (default 0.02)",
     )
     p.add_argument(
-        "--mask", default="auto", choices=("auto", "binary", "texture", "mask", "dark", "bright")
+        "--mask",
+        default="auto",
+        choices=("auto", "binary", "texture", "mask", "dark", "bright"),
+        help="segmentation method for images (default auto)",
     )
     p.add_argument(
         "--band",
@@ -86,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
         "0.1 L over every profile that fits, ~5-10 s per wing; default 0: none)",
     )
     p.add_argument(
-        "--grid", type=int, default=101, help="points of the common s grid (default 101)"
+        "--grid", type=positive_int, default=101, help="points of the common s grid (default 101)"
     )
     p.add_argument("--no-qc", action="store_true", help="no per-wing QC figures")
     p.add_argument(
@@ -94,15 +117,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="discard an earlier run in DIR instead of resuming it",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
 
 
 def batch_main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if args.verbose:
-        logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    setup_logging(args)
+    out = args.out or DEFAULT_OUT
     try:
         resolve_landmark_options(args, "wingopt batch", sys.stderr)
         params = BatchParams(
@@ -122,26 +143,48 @@ def batch_main(argv=None) -> int:
         )
         result = infer_many(
             args.inputs,
-            out=args.out,
+            out=out,
             workers=args.workers,
             scheduler=args.scheduler,
             params=params,
             restart=args.restart,
-            progress=False if args.quiet else True,
+            progress=show_progress(args),
         )
     except (ValueError, TypeError, OSError) as exc:
-        sys.stderr.write(f"wingopt batch: error: {exc}\n")
-        return 2
-    table = os.path.join(args.out, "wings.csv")
+        return error("batch", exc)
+    table = os.path.join(out, "wings.csv")
     n = len(result.wings)
     note = f" ({result.skipped} from the earlier run)" if result.skipped else ""
     if not result.success:
-        sys.stdout.write(
-            f"wingopt batch: {result.failed} of {n} wings FAILED{note}; table: {table}\n"
+        say(
+            f"wingopt batch: {result.failed} of {n} wings FAILED{note}; first: "
+            f"{first_failure(result.wings)}; table: {table}"
         )
         return 1
-    sys.stdout.write(f"wingopt batch: all {n} wings succeeded{note}; table: {table}\n")
+    if not args.quiet:
+        say(f"wingopt batch: all {n} wings succeeded{note}; table: {table}")
     return 0
+
+
+def first_failure(wings) -> str:
+    """``FILE: STATUS: MESSAGE`` of the first failed row of a ``wings`` table (one line).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> wings = pd.DataFrame({"file": ["a.png", "b.png"], "success": [True, False],
+    ...                       "status": ["SUCCESS", "INVALID_INPUT"],
+    ...                       "message": ["ok", "no such file: b.png"]})
+    >>> first_failure(wings)
+    'b.png: INVALID_INPUT: no such file: b.png'
+    """
+    bad = wings[~wings["success"].astype(bool)]
+    if bad.empty:
+        return "none"
+    row = bad.iloc[0]
+    name = os.path.basename(str(row.get("file", "?")))
+    message = " ".join(str(row.get("message", "")).split())
+    return f"{name}: {row.get('status', '?')}: {message}"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,9 +2,9 @@
 
 Subcommands
 -----------
-``wingopt solve SCENE.toml [--out DIR]``
+``wingopt solve SCENE.toml [--out DIR] [--segments N]``
     Solve a scene file (or its ``[series]``): shape CSV, JSON metadata and a PNG.
-``wingopt reproduce [FIG ...] [--out DIR]``
+``wingopt reproduce [FIG ...] [--out DIR]`` (default ``out/figures``)
     Run the paper's problem scripts in ``problems/`` (all when no FIG is given);
     FIG is a script name or its prefix (``fig2b``, ``fig5``, ``fig10``, ``sec23``).
     A script whose inputs are missing (Figs. 8, 9, the morphospace and the veins figure
@@ -14,13 +14,14 @@ Subcommands
     Bifurcation diagram (:func:`wingopt.diagram`): CSV, special points JSON and a PNG.
 ``wingopt infer ...``
     Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
-``wingopt batch INPUT... --out DIR [--workers N | --scheduler ADDRESS]``
+``wingopt batch INPUT... [--out DIR] [--workers N | --scheduler ADDRESS]``
     Inference for many wings, delegated to :func:`wingopt.cli.batch.batch_main`.
 ``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
     The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.cli.design.design_main`.
 
-Exit codes: 0 success, 1 a run failed, 2 bad usage or input.  Failures print
-one line to stderr.
+Every subcommand takes ``-q/--quiet`` and ``-v/--verbose``, and ``--out DIR`` where it writes
+files (:mod:`wingopt.cli.args`).  Exit codes: 0 success, 1 a run failed, 2 bad usage or input.
+Failures print one line, ``wingopt COMMAND: error: MESSAGE``, to stderr.
 """
 
 from __future__ import annotations
@@ -50,12 +51,30 @@ from wingopt.forward.solve import solve
 from wingopt.io.scenes import load_scene
 from wingopt.threads import limited
 
-from .args import say
+from .args import (
+    Parser,
+    add_out_option,
+    command_parser,
+    error,
+    positive_int,
+    say,
+    setup_logging,
+    show_progress,
+)
 from .batch import batch_main
 from .design import design_main
 from .infer import infer_main
 
-__all__ = ["main", "problems_dir", "find_problems", "CLIError", "PROBLEMS_ENV", "SKIPPED"]
+__all__ = [
+    "main",
+    "problems_dir",
+    "find_problems",
+    "CLIError",
+    "PROBLEMS_ENV",
+    "SKIPPED",
+    "SUBCOMMANDS",
+    "REPRODUCE_OUT",
+]
 
 #: The environment variable naming another folder of problem scripts.
 PROBLEMS_ENV = "WINGOPT_PROBLEMS"
@@ -186,10 +205,12 @@ SKIPPED = 3
 
 def _reproduce(args) -> int:
     scripts = find_problems(args.figures)
-    out = Path(args.out)
+    out = Path(args.out or REPRODUCE_OUT)
     failures, skipped = [], {}
     t_all = time.perf_counter()
-    bar = tqdm(scripts, desc="reproduce", unit="fig", disable=args.quiet or len(scripts) < 2)
+    bar = tqdm(
+        scripts, desc="reproduce", unit="fig", disable=not show_progress(args) or len(scripts) < 2
+    )
     for path in bar:
         if hasattr(bar, "set_postfix_str"):
             bar.set_postfix_str(path.stem)
@@ -236,11 +257,27 @@ def _reproduce(args) -> int:
     return 0
 
 
-def _solve(args) -> int:
+def _scene(path):
+    """``load_scene(path)``, its failures as one usage-error line naming the file."""
+    path = Path(path)
+    if path.is_dir():
+        raise CLIError(f"{path} is a folder; expected a TOML scene file (see problems/scenes/)", 2)
     try:
-        scene, settings = load_scene(args.scene)
+        return load_scene(path)
+    except UnicodeDecodeError:
+        raise CLIError(
+            f"{path} is not a TOML scene file (not UTF-8 text); expected a .toml scene such "
+            f"as problems/scenes/two_bump_wing.toml (for a wing image: wingopt infer {path})",
+            2,
+        ) from None
     except (ValueError, TypeError) as exc:
         raise CLIError(str(exc), 2) from None
+    except OSError as exc:
+        raise CLIError(f"cannot read {path}: {exc.strerror or exc}", 2) from None
+
+
+def _solve(args) -> int:
+    scene, settings = _scene(args.scene)
     segments = args.segments or settings["segments"]
     name = Path(args.scene).stem
     out = Path(args.out or settings.get("output_dir") or Path("out") / name)
@@ -253,7 +290,7 @@ def _solve(args) -> int:
             ser["parameter"],
             np.asarray(ser["values"], float),
             segments=segments,
-            progress=not args.quiet,
+            progress=show_progress(args),
         )
         shapes, values, events = list(result.shapes), list(result.values), list(result.events)
     else:
@@ -345,14 +382,11 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
 
 
 def _diagram(args) -> int:
-    try:
-        scene, settings = load_scene(args.scene)
-    except (ValueError, TypeError) as exc:
-        raise CLIError(str(exc), 2) from None
+    scene, settings = _scene(args.scene)
     name = Path(args.scene).stem
     out = Path(args.out or Path("out") / f"{name}_diagram")
     out.mkdir(parents=True, exist_ok=True)
-    segments = args.segments or 100
+    segments = args.segments or settings["segments"]
     if segments > SEGMENTS_ADVICE:
         say(
             f"wingopt diagram: warning: --segments {segments} is far above what a diagram needs "
@@ -366,7 +400,9 @@ def _diagram(args) -> int:
             f"{args.range[0]:g}], plotted from {args.range[0]:g} to {args.range[1]:g}"
         )
     try:
-        d = diagram(scene, args.parameter, tuple(args.range), segments, progress=not args.quiet)
+        d = diagram(
+            scene, args.parameter, tuple(args.range), segments, progress=show_progress(args)
+        )
     except ValueError as exc:
         raise CLIError(str(exc), 2) from None
     written = [d.to_csv(out / f"{name}_diagram.csv")]
@@ -419,120 +455,158 @@ def _diagram(args) -> int:
     return 0
 
 
-def _infer(argv) -> int:
-    try:
-        rc = infer_main(list(argv))
-    except SystemExit as exc:  # argparse --help / usage errors inside infer_main
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    return 0 if rc is None else int(rc)
+# ---------------------------------------------------------------------------- parsers
+#: ``wingopt reproduce``'s output folder when ``--out`` is not given (as the README and
+#: tools/reproduce.sh use).
+REPRODUCE_OUT = os.path.join("out", "figures")
 
 
-def _batch(argv) -> int:
-    try:
-        rc = batch_main(list(argv))
-    except SystemExit as exc:  # argparse --help / usage errors
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    return 0 if rc is None else int(rc)
-
-
-def _design(argv) -> int:
-    try:
-        rc = design_main(list(argv))
-    except SystemExit as exc:  # argparse --help / usage errors
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    return 0 if rc is None else int(rc)
-
-
-# ---------------------------------------------------------------------------- parser
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="wingopt",
-        description="Mechanics of insect wing margins: solve "
-        "scene files, reproduce the paper's figures, infer stiffness.",
-    )
-    p.add_argument("--version", action="version", version=f"wingopt {wingopt.__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,diagram,infer,batch,design}")
-    ps = sub.add_parser(
+def solve_parser() -> argparse.ArgumentParser:
+    """The parser of ``wingopt solve``."""
+    p = command_parser(
         "solve",
-        help="solve a TOML scene file",
-        description="Solve a TOML scene file (see problems/scenes/) and write the shape "
-        "CSV, JSON metadata and a PNG.  A [series] table solves a sweep.",
+        "Solve a TOML scene file (see problems/scenes/) and write the shape CSV, JSON "
+        "metadata and a PNG.  A [series] table solves a sweep.",
     )
-    ps.add_argument("scene", help="scene file (.toml)")
-    ps.add_argument(
-        "--out", help="output folder (default: [output] dir of the file, else out/<scene>)"
+    p.add_argument("scene", metavar="SCENE.toml", help="scene file (.toml)")
+    add_out_option(p, "the scene's [output] dir, else out/<scene>")
+    p.add_argument(
+        "--segments",
+        type=positive_int,
+        help="rod segments (default: the scene's [solve] segments)",
     )
-    ps.add_argument("--segments", type=int, help="override [solve] segments")
-    ps.add_argument("--quiet", action="store_true", help="no progress or summary output")
-    pr = sub.add_parser(
+    return p
+
+
+def reproduce_parser() -> argparse.ArgumentParser:
+    """The parser of ``wingopt reproduce``."""
+    p = command_parser(
         "reproduce",
-        help="run the paper's problem scripts",
-        description="Run the problem scripts in problems/ (all when no FIG is given) and "
-        "write their PNG and CSV files under OUT/<script>/.  A script whose "
-        "inputs are missing (the wing images of Figs. 8, 9, the "
-        "morphospace and the veins figure) is reported as skipped, with the reason.",
+        "Run the problem scripts in problems/ (all when no FIG is given) and write their PNG "
+        "and CSV files under OUT/<script>/.  A script whose inputs are missing (the wing "
+        "images of Figs. 8, 9, the morphospace and the veins figure) is reported as skipped, "
+        "with the reason.",
     )
-    pr.add_argument(
+    p.add_argument(
         "figures",
         nargs="*",
         metavar="FIG",
-        help="script names or prefixes, e.g. fig2b fig5 fig10 sec23",
+        help="script names or prefixes, e.g. fig2b fig5 fig10 sec23 (default: all)",
     )
-    pr.add_argument("--out", default="out", help="output folder (default: out)")
-    pr.add_argument("--list", action="store_true", help="list the matching scripts and exit")
-    pr.add_argument("--quiet", action="store_true", help="no progress output")
-    pd = sub.add_parser(
+    add_out_option(p, REPRODUCE_OUT)
+    p.add_argument("--list", action="store_true", help="list the matching scripts and exit")
+    return p
+
+
+def diagram_parser() -> argparse.ArgumentParser:
+    """The parser of ``wingopt diagram``."""
+    p = command_parser(
         "diagram",
-        help="bifurcation diagram of a TOML scene file",
-        description="Trace every branch reachable over a parameter range (wingopt.diagram) "
-        "and write a CSV, the special points as JSON and a PNG.",
+        "Trace every branch reachable over a parameter range and write a CSV, the special "
+        "points as JSON and a PNG.",
     )
-    pd.add_argument("scene", help="scene file (.toml)")
-    pd.add_argument(
-        "--parameter", required=True, choices=["force", "chord", "pressure", "stiffness_factor"]
+    p.add_argument("scene", metavar="SCENE.toml", help="scene file (.toml)")
+    p.add_argument(
+        "--parameter",
+        required=True,
+        choices=["force", "chord", "pressure", "stiffness_factor"],
+        help="the parameter varied along the branches (required)",
     )
-    pd.add_argument(
+    p.add_argument(
         "--range",
         required=True,
         nargs=2,
         type=float,
         metavar=("START", "STOP"),
         help="parameter interval, in either order: a reversed range (START > STOP) is a "
-        "direction, the plot's x axis runs from START to STOP",
+        "direction, the plot's x axis runs from START to STOP (required)",
     )
-    pd.add_argument(
+    p.add_argument(
         "--measure",
         default="phi0",
         choices=MEASURES,
         help=f"plotted measure, one of {', '.join(MEASURES)} (default phi0)",
     )
-    pd.add_argument(
+    p.add_argument(
         "--segments",
-        type=int,
-        help=f"segments (default 100; above {SEGMENTS_ADVICE} a warning: far more than the "
-        "curves need, and slow)",
+        type=positive_int,
+        help=f"rod segments (default: the scene's [solve] segments; above {SEGMENTS_ADVICE} "
+        "a warning: far more than the curves need, and slow)",
     )
-    pd.add_argument("--out", help="output folder (default out/<scene>_diagram)")
-    pd.add_argument("--quiet", action="store_true", help="no summary output")
-    sub.add_parser(
-        "infer",
-        help="infer kappa(s) from a wing outline (wingopt.cli.infer)",
-        add_help=False,
-        description="Delegates to wingopt.cli.infer.infer_main.",
-    )
-    sub.add_parser(
-        "batch",
-        help="infer kappa(s) for many wings (wingopt.cli.batch)",
-        add_help=False,
-        description="Delegates to wingopt.cli.batch.batch_main.",
-    )
-    sub.add_parser(
-        "design",
-        help="interactive kappa designer in the browser (extra wingopt[design])",
-        add_help=False,
-        description="Delegates to wingopt.cli.design.design_main.",
-    )
+    add_out_option(p, "out/<scene>_diagram")
     return p
+
+
+def _run(name: str, parser: argparse.ArgumentParser, work, argv) -> int:
+    """Parse ``argv`` with ``parser``, set up logging, run ``work(args)``; a CLIError is one
+    ``wingopt NAME: error: ...`` line and its code."""
+    args = parser.parse_args(argv)
+    setup_logging(args)
+    try:
+        return work(args)
+    except CLIError as exc:
+        return error(name, exc, exc.code)
+
+
+def solve_main(argv=None) -> int:
+    """Entry point of ``wingopt solve`` (returns an exit code)."""
+    return _run("solve", solve_parser(), _solve, argv)
+
+
+def reproduce_main(argv=None) -> int:
+    """Entry point of ``wingopt reproduce`` (returns an exit code)."""
+
+    def work(args):
+        if args.list:
+            for p in find_problems(args.figures):
+                say(p)
+            return 0
+        return _reproduce(args)
+
+    return _run("reproduce", reproduce_parser(), work, argv)
+
+
+def diagram_main(argv=None) -> int:
+    """Entry point of ``wingopt diagram`` (returns an exit code)."""
+    return _run("diagram", diagram_parser(), _diagram, argv)
+
+
+#: The subcommands in the order ``wingopt --help`` lists them: name -> (one-line help, entry
+#: point).  An entry point takes the argument list after the name and returns the exit code;
+#: its parser comes from :func:`wingopt.cli.args.command_parser` (``-q``, ``-v``, ``--out``).
+SUBCOMMANDS = {
+    "solve": ("solve a TOML scene file", solve_main),
+    "reproduce": ("reproduce the paper's figures (problems/)", reproduce_main),
+    "diagram": ("bifurcation diagram of a TOML scene file", diagram_main),
+    "infer": ("infer kappa(s) from one wing image or outline", infer_main),
+    "batch": ("infer kappa(s) for many wings", batch_main),
+    "design": ("interactive kappa designer in the browser (extra wingopt[design])", design_main),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser (its help lists :data:`SUBCOMMANDS`)."""
+    p = Parser(
+        prog="wingopt",
+        description="Mechanics of insect wing margins: solve scene files, reproduce the "
+        "paper's figures, infer stiffness.  'wingopt COMMAND --help' shows a command's "
+        "options; every command takes -q/--quiet, -v/--verbose and (where it writes files) "
+        "--out DIR.",
+        epilog="Exit codes: 0 success, 1 the work failed, 2 bad usage or input.",
+    )
+    p.add_argument("--version", action="version", version=f"wingopt {wingopt.__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (text, _entry) in SUBCOMMANDS.items():
+        sub.add_parser(name, help=text, add_help=False)
+    return p
+
+
+def _call(entry, argv) -> int:
+    try:
+        rc = entry(list(argv))
+    except SystemExit as exc:  # argparse --help (0) or a usage error (2)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return 0 if rc is None else int(rc)
 
 
 @limited
@@ -565,39 +639,22 @@ def main(argv=None) -> int:
     ['two_bump_wing.csv', 'two_bump_wing.json', 'two_bump_wing.png']
     """
     argv = list(sys.argv[1:] if argv is None else argv)
+    name = argv[0] if argv else None
     try:
-        if argv and argv[0] == "infer":
-            return _infer(argv[1:])
-        if argv and argv[0] == "design":
-            return _design(argv[1:])
-        if argv and argv[0] == "batch":
-            return _batch(argv[1:])
+        if name in SUBCOMMANDS:
+            return _call(SUBCOMMANDS[name][1], argv[1:])
         parser = build_parser()
         try:
-            args = parser.parse_args(argv)
-        except SystemExit as exc:  # --help (0) or a usage error (2)
+            parser.parse_args(argv)
+        except SystemExit as exc:  # --help, --version (0) or a usage error (2)
             return exc.code if isinstance(exc.code, int) else 2
-        if args.command is None:
-            parser.print_help(sys.stderr)
-            return 2
-        if args.command == "reproduce":
-            if args.list:
-                for p in find_problems(args.figures):
-                    say(p)
-                return 0
-            return _reproduce(args)
-        if args.command == "diagram":
-            return _diagram(args)
-        return _solve(args)
-    except CLIError as exc:
-        say(f"wingopt: error: {exc}", sys.stderr)
-        return exc.code
+        parser.print_help(sys.stderr)
+        return 2
     except KeyboardInterrupt:
-        say("wingopt: interrupted", sys.stderr)
+        say(f"wingopt{'' if name is None else ' ' + name}: interrupted", sys.stderr)
         return 130
     except Exception as exc:  # last resort: one line, not a traceback
-        say(f"wingopt: error: {type(exc).__name__}: {exc}", sys.stderr)
-        return 1
+        return error(name or "", f"{type(exc).__name__}: {exc}", 1)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,15 +15,16 @@ import sys
 
 from wingopt.design import load_input, require_extra
 
-from .args import point, say
+from .args import command_parser, error, point, say, setup_logging
 
 __all__ = ["design_main", "build_parser"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="wingopt design",
-        description="Serve the interactive kappa designer on 127.0.0.1 and print its URL. "
+    p = command_parser(
+        "design",
+        "Serve the interactive kappa designer on 127.0.0.1 and print its URL (also with "
+        "--quiet; the page's exports go through the browser, so there is no --out). "
         "Needs the optional extra: pip install 'wingopt[design]'.",
     )
     p.add_argument(
@@ -38,19 +39,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--hinge",
         nargs=2,
         metavar="X,Y",
-        help="hinge points of an image/outline (anterior first), as for wingopt infer",
+        help="hinge points of an image/outline (anterior first), as for wingopt infer "
+        "(default: the narrowest section near the base)",
     )
     return p
 
 
 def _fail(msg: str, code: int = 2) -> int:
-    say(f"wingopt design: error: {msg}", sys.stderr)
-    return code
+    return error("design", msg, code)
 
 
 def design_main(argv=None) -> int:
     """Entry point of ``wingopt design`` (returns an exit code)."""
     args = build_parser().parse_args(argv)
+    setup_logging(args)
     try:
         require_extra()
     except ImportError as exc:
@@ -71,7 +73,8 @@ def design_main(argv=None) -> int:
     handler.setFormatter(logging.Formatter("%(message)s"))
     page_log = logging.getLogger("wingopt.design")
     page_log.addHandler(handler)
-    page_log.setLevel(logging.INFO)
+    page_log.setLevel(logging.ERROR if args.quiet else logging.INFO)
+    page_log.propagate = False  # one line per report, not twice through the wingopt handler
 
     def ready(url):
         say(f"wingopt design: serving at {url}  (Ctrl-C stops)")

@@ -48,23 +48,34 @@ from .. import _json
 from ..batch.qc import log_axis
 from .args import (
     add_landmark_options,
+    add_out_option,
     band_request,
+    command_parser,
+    error,
     index_pair,
     point,
     resolve_landmark_options,
     say,
+    setup_logging,
 )
 
-__all__ = ["infer_main", "build_parser", "run_inference"]
+__all__ = [
+    "infer_main",
+    "build_parser",
+    "run_inference",
+    "write_table",
+    "interval_json",
+    "interval_text",
+]
 
 log = logging.getLogger(__name__)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="wingopt infer",
-        description="Infer the margin bending stiffness kappa(s)/(F L^2) from a wing image "
-        "(PNG/JPEG/TIFF) or a CSV of x, y points.",
+    p = command_parser(
+        "infer",
+        "Infer the margin bending stiffness kappa(s)/(F L^2) from one wing image "
+        "(PNG/JPEG/TIFF) or a CSV of x, y points.  For a folder of wings use wingopt batch.",
     )
     p.add_argument("input", help="image or CSV (open margin hinge to hinge, or a closed outline)")
     p.add_argument(
@@ -120,10 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--mask",
         default="auto",
         choices=("auto", "binary", "texture", "mask", "dark", "bright"),
-        help="segmentation method for images",
+        help="segmentation method for images (default auto)",
     )
-    p.add_argument("--out", default=None, help="output directory")
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    add_out_option(p, "out/infer/<input stem>")
     return p
 
 
@@ -216,24 +226,30 @@ def run_inference(
     os.makedirs(out, exist_ok=True)
     k_in = est.kappa_in_input_units()
     band_lo, band_hi, ident = band_columns(est, est.s)
-    np.savetxt(
+    write_table(
         os.path.join(out, "kappa.csv"),
-        np.column_stack([est.s, est.kappa, band_lo, band_hi, ident, k_in]),
-        delimiter=",",
-        header="s,kappa,band_lo,band_hi,identified,kappa_input_units",
-        comments="",
+        {
+            "s": est.s,
+            "kappa": est.kappa,
+            "band_lo": band_lo,
+            "band_hi": band_hi,
+            "identified": ident,
+            "kappa_input": k_in,
+        },
     )
-    np.savetxt(os.path.join(out, "margin.csv"), pts, delimiter=",", header="x,y", comments="")
+    write_table(os.path.join(out, "margin.csv"), {"x": pts[:, 0], "y": pts[:, 1]})
     if est.rebuilt is not None:
-        np.savetxt(
-            os.path.join(out, "rebuilt.csv"), est.rebuilt, delimiter=",", header="x,y", comments=""
+        write_table(
+            os.path.join(out, "rebuilt.csv"), {"x": est.rebuilt[:, 0], "y": est.rebuilt[:, 1]}
         )
-    np.savetxt(
+    write_table(
         os.path.join(out, "tension.csv"),
-        np.column_stack([study.totals, study.violation, study.min_kappa, study.lsq_misfit]),
-        delimiter=",",
-        header="total_pressure,violation,min_kappa_closed,lsq_misfit",
-        comments="",
+        {
+            "total_pressure": study.totals,
+            "violation": study.violation,
+            "min_kappa_closed": study.min_kappa,
+            "lsq_misfit": study.lsq_misfit,
+        },
     )
     jrows = None
     if junctions is not None:
@@ -264,9 +280,9 @@ def run_inference(
         "smoothing_rule": est.geometry.rule,
         "noise": est.geometry.noise,
         "wall_time_fit": est.wall_time,
-        "tension_interval": list(study.interval),
-        "tension_interval_strict": list(study.strict_interval),
-        "tension_interval_lsq_check": list(study.lsq_interval),
+        "tension_interval": interval_json(study.interval),
+        "tension_interval_strict": interval_json(study.strict_interval),
+        "tension_interval_lsq_check": interval_json(study.lsq_interval),
         "tension_tolerance": study.tolerance,
         "violation_at_zero": study.floor,
         "mask_method": info.get("mask_method"),
@@ -280,6 +296,59 @@ def run_inference(
     _json.write(os.path.join(out, "summary.json"), summary)  # strict: NaN null, inf "Infinity"
     _plots(out, pts, info, est, study, jrows)
     return summary
+
+
+def write_table(path, columns: dict) -> str:
+    """A CSV of equal-length numeric columns: a header line, numbers as ``repr`` writes them,
+    and a missing value (NaN) as an empty field -- as ``wingopt batch`` writes its tables
+    (pandas and numpy read an empty field as NaN).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = write_table(os.path.join(tempfile.mkdtemp(), "t.csv"), {"s": [0.0, 0.5],
+    ...                    "band_lo": [float("nan"), 1.25]})
+    >>> print(open(path).read(), end="")
+    s,band_lo
+    0.0,
+    0.5,1.25
+    """
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(",".join(names) + "\n")
+        for row in data.tolist():
+            fh.write(",".join("" if v != v else repr(v) for v in row) + "\n")
+    return path
+
+
+def interval_json(interval):
+    """An interval as ``summary.json`` writes it: ``[lo, hi]`` numbers, ``null`` for an unbounded
+    end (-inf or inf), and ``null`` for the whole interval when it is empty (NaN ends).
+
+    Examples
+    --------
+    >>> interval_json((float("-inf"), 0.25)), interval_json((float("nan"),) * 2)
+    ([None, 0.25], None)
+    """
+    lo, hi = (float(v) for v in interval)
+    if np.isnan(lo) or np.isnan(hi):
+        return None
+    return [None if np.isinf(v) else v for v in (lo, hi)]
+
+
+def interval_text(interval) -> str:
+    """An interval for a person: ``[-inf, 0.25]``, or ``empty``.
+
+    Examples
+    --------
+    >>> interval_text((float("-inf"), 0.25)), interval_text((float("nan"),) * 2)
+    ('[-inf, 0.25]', 'empty')
+    """
+    lo, hi = (float(v) for v in interval)
+    if np.isnan(lo) or np.isnan(hi):
+        return "empty"
+    return f"[{lo:.4g}, {hi:.4g}]"
 
 
 def _envelope_summary(env):
@@ -561,11 +630,10 @@ def _plots(out, pts, info, est, study, jrows=None):
         ax.set_aspect("equal")
         ax.invert_yaxis() if info.get("kind") == "image" else None
     _picture_axes(ax, info, shown)
-    lo_t, hi_t = study.interval
     ax.set_title(
         _wrap(
             f"{_verdict(est)}\nrebuilt margin; kappa >= 0 for total pressure in "
-            f"[{lo_t:.3g}, {hi_t:.3g}] F"
+            f"{interval_text(study.interval)} F"
         ),
         fontsize=8,
         color="k" if est.success else "tab:red",
@@ -591,8 +659,13 @@ def infer_main(argv=None) -> int:
     """Entry point for ``wingopt infer``; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.verbose:
-        logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    setup_logging(args)
+    if os.path.isdir(args.input):
+        return error(
+            "infer",
+            f"{args.input} is a folder; wingopt infer takes one image or CSV "
+            f"(wingopt batch {args.input} --out DIR infers every wing in it)",
+        )
     try:
         resolve_landmark_options(args, "wingopt infer", sys.stderr)
         summary = run_inference(
@@ -611,8 +684,7 @@ def infer_main(argv=None) -> int:
             resolution_length=args.resolution_length,
         )
     except (ValueError, TypeError, OSError) as exc:
-        say(f"wingopt infer: error: {exc}", sys.stderr)
-        return 2
+        return error("infer", exc)
     out = args.out or os.path.join(
         "out", "infer", os.path.splitext(os.path.basename(args.input))[0]
     )
@@ -622,12 +694,19 @@ def infer_main(argv=None) -> int:
             f"{name}: FAILED: {summary['status']}: {summary['message']} (outputs for inspection in {out})"
         )
         return 1
-    lo, hi = summary["tension_interval"]
+    if args.quiet:
+        return 0
+    iv = summary["tension_interval"]
+    iv = (
+        (np.nan, np.nan)
+        if iv is None
+        else [(-np.inf, np.inf)[i] if v is None else v for i, v in enumerate(iv)]
+    )
     say(
         f"{name}: {summary['status']}, method {summary['method']}, "
         f"rebuild error {100 * summary['rebuild_error']:.2f}% of L, "
-        f"kappa >= 0 for total pressure p|r(L)|/F in [{lo:.4g}, {hi:.4g}] "
-        f"(violation at 0: {summary['violation_at_zero']:.2e} L); outputs in {out}"
+        f"kappa >= 0 for total pressure p|r(L)|/F in {interval_text(iv)} "
+        f"(violation at 0: {float(summary['violation_at_zero']):.2e} L); outputs in {out}"
     )
     return 0
 
