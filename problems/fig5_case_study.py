@@ -151,7 +151,11 @@ def plot(result: dict, out) -> Path:
 def _report(res) -> list:
     return [
         f"  ({r['case']}) tip s = {r['tip_s']:.3f}, mirror error {r['mirror_error']:.1e}, "
-        f"bulge at s = {r['bulge_s']:.3f} prominence {r['bulge_prominence']:.3f}"
+        + (
+            f"bulge at s = {r['bulge_s']:.3f} prominence {r['bulge_prominence']:.3f}"
+            if np.isfinite(r["bulge_s"]) and r["bulge_prominence"] > 0
+            else "no bulge"
+        )
         for r in rows(res)
     ]
 

@@ -15,8 +15,11 @@ One grammar (:func:`command_parser` builds it; a new subcommand uses the same he
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import os
 import sys
+import warnings
 
 __all__ = [
     "Parser",
@@ -24,6 +27,7 @@ __all__ = [
     "add_out_option",
     "add_verbosity_options",
     "setup_logging",
+    "warnings_to_log",
     "show_progress",
     "error",
     "positive_int",
@@ -144,6 +148,45 @@ def setup_logging(args) -> None:
         handler._wingopt_cli = True
         root.addHandler(handler)
     root.setLevel(level)
+
+
+@contextlib.contextmanager
+def warnings_to_log(name: str = "wingopt.cli"):
+    """Collect the Python warnings raised inside the block and log each distinct one once, at
+    INFO on logger ``name`` (so shown with ``--verbose``, as one line without its source line).
+
+    A command reports its outcome itself (success, status, message); a numeric library's
+    ``RuntimeWarning`` on the way (an overflow at an absurd pressure, say) is a detail of that,
+    not a second verdict on the terminal.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings_to_log():
+    ...     warnings.warn("overflow in exp", RuntimeWarning)
+    ...     warnings.warn("overflow in exp", RuntimeWarning)
+    ...     print("no warning printed")
+    no warning printed
+    """
+    log = logging.getLogger(name)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield caught
+        finally:
+            seen = set()
+            for w in caught:
+                key = (w.category, str(w.message))
+                if key in seen:
+                    continue
+                seen.add(key)
+                log.info(
+                    "%s: %s (%s:%s)",
+                    w.category.__name__,
+                    " ".join(str(w.message).split()),
+                    os.path.basename(w.filename),
+                    w.lineno,
+                )
 
 
 def show_progress(args, stream=None) -> bool:

@@ -60,6 +60,7 @@ from .args import (
     say,
     setup_logging,
     show_progress,
+    warnings_to_log,
 )
 from .batch import batch_main
 from .design import design_main
@@ -603,7 +604,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _call(entry, argv) -> int:
     try:
-        rc = entry(list(argv))
+        with warnings_to_log():
+            rc = entry(list(argv))
     except SystemExit as exc:  # argparse --help (0) or a usage error (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
