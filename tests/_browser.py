@@ -61,8 +61,13 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+#: How long a browser test waits for an event (the server up, a solve, a fit) before it fails:
+#: generous, since a loaded machine is slow; a test waits on the event itself, never on a clock.
+EVENT_TIMEOUT_S = 600.0
+
+
 @contextmanager
-def design_server(*args, timeout: float = 60.0):
+def design_server(*args, timeout: float = EVENT_TIMEOUT_S):
     """Run ``python -m wingopt design ARGS --port P`` and yield ``(url, process)``."""
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1", MPLBACKEND="Agg")
@@ -151,7 +156,7 @@ _INSTALL_PROBE = """() => {
 }"""
 
 
-def wait_ready(page, url, timeout_ms: int = 60000):
+def wait_ready(page, url, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)):
     page.goto(url)
     page.wait_for_function(
         "() => window.Bokeh && Bokeh.documents.length > 0 && "
@@ -193,7 +198,7 @@ def _await_redraw(page, n_before: int, timeout_ms: int) -> float:
     )
 
 
-def drag_point(page, i: int, dy: float, timeout_ms: int = 15000) -> float:
+def drag_point(page, i: int, dy: float, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)) -> float:
     """Drag control point ``i`` by ``dy`` pixels (up is negative); returns the page-side time in
     ms from releasing the mouse to the frame painted after the new margin arrived."""
     x, y = point_xy(page, i)
@@ -220,6 +225,40 @@ def error_text(page) -> str | None:
     """The error shown in the page, or None when no error is visible."""
     loc = page.locator(".wingopt-error-text")
     return loc.first.inner_text() if loc.count() and loc.first.is_visible() else None
+
+
+def expect_error_containing(page, text: str, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)):
+    """Wait until the page's error pane is visible and holds ``text`` (Playwright's ``expect``
+    re-checks on every change of the page), or fail after ``timeout_ms``."""
+    from playwright.sync_api import expect
+
+    loc = page.locator(".wingopt-error-text").first
+    expect(loc).to_be_visible(timeout=timeout_ms)
+    expect(loc).to_contain_text(text, timeout=timeout_ms)
+
+
+def wait_newest_edit_solved(page, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)) -> str:
+    """Wait until the status line says the newest edit was solved (``edits N, ... solved edit
+    N``); returns the status text."""
+    page.wait_for_function(
+        """() => { const e = document.querySelector('.wingopt-status-text');
+          if (!e) return false; const t = e.innerText;
+          const m = /edits (\\d+)/.exec(t); return m !== null && t.includes('solved edit ' + m[1]); }""",
+        timeout=timeout_ms,
+    )
+    return status_text(page)
+
+
+def wait_envelope_shown(page, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)) -> None:
+    """Wait until the kappa plot holds the fit's envelope boxes and the info pane reports what
+    they bound (after "fit kappa to the outline")."""
+    page.wait_for_function(
+        """() => { const d = Bokeh.documents[0].get_model_by_name('kappa-envelope').data;
+          const i = document.querySelector('.wingopt-info');
+          const t = i ? ((i.shadowRoot || i).textContent || '') : '';
+          return d.left.length > 0 && t.includes('harmonic mean'); }""",
+        timeout=timeout_ms,
+    )
 
 
 def info_text(page) -> str:
