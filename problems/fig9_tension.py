@@ -389,7 +389,7 @@ def plot(result, out):
     cx.axvline(T, color="C3", ls="--", label=f"T = {T:.3g} (Eq. 8)")
     cf = c["closed_form"]["T"]
     cx.axvline(cf, color="C0", ls=":", label=f"d y / G = {cf:.3g} (first integral)")
-    cx.axvline(-0.01, color="C1", ls="-.", label="paper: -0.01")
+    cx.axvline(-0.01, color="C1", ls="-.", label="paper: T ~ -0.01")
     cx.axvspan(-0.2, 0, color="C1", alpha=0.1, label="paper's sweep 0 .. -0.2 F")
     er = result.get("envelope_range")
     if er is not None:
@@ -409,8 +409,8 @@ def plot(result, out):
     cx.set_xlabel("total pressure p|r(L)| / F")
     cx.set_ylabel("min over s of kappa [px$^2$]")
     cx.set_title(
-        "(c) fit: min kappa over the whole margin (ends included); shaded: T of the\n"
-        "members at the envelope's bounds (the estimate rescaled per stretch)",
+        "(c) fit: min kappa over s (ends included); shaded: T of\n"
+        "the envelope's bounding members (estimate rescaled per stretch)",
         fontsize=8,
     )
     handles, labels = cx.get_legend_handles_labels()  # in (f): inside (c) it would cover the lines
@@ -456,7 +456,7 @@ def plot(result, out):
     ex.set_ylabel("dkappa / dP")
     ex.set_title("(e) fit: kappa changes by P G / (d phi'); < 0 only where G < 0", fontsize=8)
     ex.legend(fontsize=7, frameon=False)
-    # (f) the intervals as text
+    # (f) the legend of (c) and the kappa >= 0 intervals as bars
     fx = axes[1, 2]
     fx.axis("off")
     fx.legend(
@@ -465,32 +465,22 @@ def plot(result, out):
         fontsize=7,
         frameon=False,
         loc="upper left",
-        bbox_to_anchor=(-0.02, 1.04),
+        bbox_to_anchor=(-0.02, 1.06),
         title="lines in (c)",
         title_fontsize=7,
         alignment="left",
     )
-    lines = []
+    ix = fx.inset_axes([0.34, 0.0, 0.62, 0.34])
+    _interval_bars(ix, result["intervals"])
     if er is not None:
-        lines += [
-            f"tension threshold over the envelope (l = {er['length']:.2g} L):",
-            *(
-                f"  {part:10s} stretches: T in [{er[part]['T_upper']:.3g}, {er[part]['T_lower']:.3g}]"
-                f" (estimate {er[part]['T_estimate']:.3g})"
-                if np.isfinite(er[part]["T_lower"])
-                else f"  {part:10s} stretches: none where tension can turn kappa < 0"
-                for part in ("all", "identified")
-            ),
-            "",
-        ]
-    lines += ["pressure_interval (total pressure / F):"]
-    for r in result["intervals"]:
-        if r["tolerance"] == "strict" or r["curve"] != "fit":
-            lines.append(
-                f"{r['curve'][:22]:22s} {r['window']:11s} {r['tolerance']:6s} {r['convention']:8s} "
-                f"[{r['lo']:.3g}, {r['hi']:.3g}]"
-            )
-    fx.text(0, 0.57, "\n".join(lines[:30]), family="monospace", fontsize=6.2, va="top")
+        fx.text(
+            0.0,
+            0.56,
+            "\n".join(_envelope_lines(er)),
+            fontsize=7,
+            va="top",
+            transform=fx.transAxes,
+        )
     fig.suptitle(
         f"Fig. 9: tension threshold on {result['image']} ({result['hinge_rule']}); "
         "kappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0",
@@ -514,17 +504,85 @@ def _report(result):
         lines.append(
             f"  {key}: kappa < 0 on {t['negative_fraction_P0']:.0%} of s at P = 0; T = {t['T']:.4g} "
             f"at s = {t['s']:.4f} (closed form {c['closed_form']['T']:.4g}, 2 tan(phi0) = "
-            f"{c['G_region']['two_tan_phi0']:.3g}; paper 0.01)"
+            f"{c['G_region']['two_tan_phi0']:.3g}; paper: T ~ -0.01)"
         )
     er = result.get("envelope_range")
     if er is not None:
         for part in ("all", "identified"):
             r = er[part]
-            lines.append(
-                f"  fit, envelope ({part} stretches): T in [{r['T_upper']:.4g}, {r['T_lower']:.4g}] "
-                f"(at s = {r['s_upper']:.3f} and {r['s_lower']:.3f}; estimate {r['T_estimate']:.4g})"
-            )
+            if _finite(r["T_upper"], r["T_lower"]):
+                lines.append(
+                    f"  fit, envelope ({part} stretches): T in [{r['T_upper']:.4g}, "
+                    f"{r['T_lower']:.4g}] (at s = {r['s_upper']:.3f} and {r['s_lower']:.3f}; "
+                    f"estimate {r['T_estimate']:.4g})"
+                )
+            else:
+                lines.append(f"  fit, envelope ({part} stretches): {_no_threshold(part)}")
     return lines
+
+
+def _finite(*values) -> bool:
+    return all(np.isfinite(v) for v in values)
+
+
+def _no_threshold(part: str) -> str:
+    return f"no T: tension turns kappa < 0 on none of the {part} stretches"
+
+
+def _envelope_lines(er) -> list[str]:
+    """The envelope's tension thresholds, one line per set of stretches."""
+    out = [f"T over the envelope (stretches of {er['length']:.2g} L):"]
+    for part in ("all", "identified"):
+        r = er[part]
+        if _finite(r["T_upper"], r["T_lower"]):
+            out.append(
+                f"  {part}: T in [{r['T_upper']:.3g}, {r['T_lower']:.3g}] "
+                f"(estimate {r['T_estimate']:.3g})"
+            )
+        else:
+            out.append(f"  {part}: no T (tension turns kappa < 0 on none)")
+    return out
+
+
+#: The rows of the interval bars: (curve, label) at the window [0.05, 0.95]
+_BAR_CURVES = (("outline, pixel y down", "outline"), ("fit", "fit"))
+_BAR_CLIP = 2.0
+
+
+def _interval_bars(ax, rows) -> None:
+    """kappa >= 0 intervals of total pressure as bars (outline and fit, window [0.05, 0.95],
+    strict and auto tolerance, wingopt's convention): an end past the axis (or unbounded) runs
+    to its edge with an arrow, an empty interval says so; the full list is in the CSV."""
+    picked = []
+    for curve, label in _BAR_CURVES:
+        for tol in ("strict", "auto"):
+            for r in rows:
+                if (
+                    r["curve"] == curve
+                    and r["window"] == "[0.05, 0.95]"
+                    and r["tolerance"] == tol
+                    and r["convention"] == "outward"
+                ):
+                    picked.append((f"{label}, {tol}", r["lo"], r["hi"]))
+    for i, (_label, lo, hi) in enumerate(picked):
+        y = len(picked) - 1 - i
+        if not _finite(lo, hi) and (np.isnan(lo) or np.isnan(hi)):
+            ax.text(0, y, "empty", ha="center", va="center", fontsize=7, color="0.4")
+            continue
+        a, b = max(lo, -_BAR_CLIP), min(hi, _BAR_CLIP)
+        ax.plot([a, b], [y, y], "-", color="C0", lw=4, solid_capstyle="butt")
+        for end, beyond, marker in ((a, lo < -_BAR_CLIP, "<"), (b, hi > _BAR_CLIP, ">")):
+            if beyond:  # unbounded, or past the axis: an arrow, the number in the label
+                ax.plot([end], [y], marker, color="C0", ms=6)
+        text = f"[{lo:.3g}, {hi:.3g}]".replace("inf", "\u221e")
+        ax.text(_BAR_CLIP, y + 0.3, text, ha="right", va="bottom", fontsize=6, color="0.3")
+    ax.axvline(0, color="0.5", lw=0.6)
+    ax.set_yticks(range(len(picked)), [p[0] for p in picked][::-1], fontsize=7)
+    ax.set_ylim(-0.6, len(picked) - 0.2)
+    ax.set_xlim(-_BAR_CLIP, _BAR_CLIP)
+    ax.tick_params(axis="x", labelsize=7)
+    ax.set_xlabel("total pressure / F", fontsize=7)
+    ax.set_title("kappa >= 0 for total pressure P in", fontsize=7)
 
 
 def main(argv=None) -> int:
