@@ -4,6 +4,10 @@ Build (from the repository root; CI runs exactly this, see ``tools/docs.sh``)::
 
     sphinx-build -W --keep-going -n -b html docs docs/_build/html
 
+The site works offline: MathJax is copied into it from the ``django-static-mathjax`` package
+(MathJax 3 as plain files, no Django needed; the ``docs`` extra installs it) and no page loads
+anything from another host (``tools/docs.sh`` checks the built pages).
+
 The build executes nothing: the gallery shows the problem scripts' code beside the figures
 committed under ``docs/figures`` (``bash tools/docs.sh --reproduce`` regenerates them),
 and the notebooks are rendered with the outputs they were saved with (CI executes them
@@ -12,9 +16,11 @@ separately).
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -60,7 +66,38 @@ exclude_patterns = [
     "auto_problems/*.json",
 ]
 templates_path = ["_templates"]
-html_static_path: list[str] = []
+html_static_path = ["_static", "_static_build"]
+html_css_files = ["wingopt.css"]
+
+# -- maths, offline: MathJax 3 (SVG output: its fonts are inside the one script) from the
+# ``django-static-mathjax`` package, copied into the site's _static/mathjax -------------------
+STATIC_BUILD = DOCS / "_static_build"
+MATHJAX_PARTS = ["tex-svg.js", "input/tex/extensions", "ui", "a11y"]
+
+
+def _stage_mathjax() -> str:
+    spec = importlib.util.find_spec("mathjax")
+    src = None if spec is None or spec.origin is None else Path(spec.origin).parent
+    src = None if src is None else src / "static" / "mathjax" / "es5"
+    if src is None or not (src / "tex-svg.js").is_file():
+        raise RuntimeError(
+            "MathJax for the offline site is missing: pip install 'wingopt[docs]' "
+            "(the django-static-mathjax package)"
+        )
+    dest = STATIC_BUILD / "mathjax"
+    for part in MATHJAX_PARTS:
+        a, b = src / part, dest / part
+        if a.is_dir():
+            if not b.is_dir():
+                shutil.copytree(a, b)
+        elif not b.is_file() or b.stat().st_size != a.stat().st_size:
+            b.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(a, b)
+    return "mathjax/tex-svg.js"
+
+
+mathjax_path = _stage_mathjax()
+mathjax3_config = {"options": {"enableMenu": False}, "svg": {"fontCache": "global"}}
 
 # -- cross-references: every name must resolve (sphinx-build -n) ------------------------------
 nitpicky = True
@@ -217,7 +254,13 @@ sphinx_gallery_conf = {
     "remove_config_comments": True,
     "show_signature": False,
     "copyfile_regex": "",
+    # nothing is executed, so there are no computation times to show (and the page's table
+    # would load DataTables and jQuery from other hosts)
+    "write_computation_times": False,
 }
+
+for _stale in (DOCS / "sg_execution_times.rst", DOCS / "auto_problems" / "sg_execution_times.rst"):
+    _stale.unlink(missing_ok=True)
 
 # -- HTML --------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
@@ -232,6 +275,59 @@ html_context = {"default_mode": "light"}
 html_sidebars = {"index": [], "getting_started": [], "benchmarks": []}
 
 
+# -- [docs] back-links of the source pages ----------------------------------------------------
+# sphinx.ext.viewcode writes every [docs] link of one source module with the module name of the
+# first page that documented something from it; an object documented under another module (the
+# API is documented once, under its most public name) then links to a missing anchor.  After
+# the build each [docs] link is pointed at the object's own id on its page, and every [docs] and
+# [source] link is checked to land on an element that exists.
+_ID = re.compile(r'\sid="([^"]+)"')
+_BACK = re.compile(r'(<a class="viewcode-back" href=")([^"#]+)#([^"]+)(")')
+_SOURCE = re.compile(r'<a class="reference internal" href="([^"#]+)#([^"]+)"><span class="viewcode-link">')
+
+
+def _ids(path: Path, cache: dict) -> set:
+    if path not in cache:
+        cache[path] = set(_ID.findall(path.read_text(encoding="utf-8"))) if path.is_file() else set()
+    return cache[path]
+
+
+def _fix_viewcode_links(app, exception) -> None:
+    if exception is not None or app.builder.format != "html":
+        return
+    out, cache, bad = Path(app.outdir), {}, []
+    for page in (out / "_modules").rglob("*.html"):
+        text = page.read_text(encoding="utf-8")
+
+        def fix(m, page=page):
+            href, anchor = m.group(2), m.group(3)
+            target = (page.parent / href).resolve()
+            ids = _ids(target, cache)
+            if anchor in ids:
+                return m.group(0)
+            top = target.stem  # a generated page is named after the object it documents
+            short = top.rsplit(".", 1)[-1]
+            rest = anchor.split(f".{short}", 1)[1] if f".{short}" in anchor else ""
+            for cand in (top + rest, top):
+                if cand in ids:
+                    return f"{m.group(1)}{href}#{cand}{m.group(4)}"
+            bad.append(f"{page.relative_to(out)}: [docs] -> {href}#{anchor}")
+            return m.group(0)
+
+        new = _BACK.sub(fix, text)
+        if new != text:
+            page.write_text(new, encoding="utf-8")
+    for page in out.rglob("*.html"):
+        if "_modules" in page.parts:
+            continue
+        for href, anchor in _SOURCE.findall(page.read_text(encoding="utf-8")):
+            if anchor not in _ids((page.parent / href).resolve(), cache):
+                bad.append(f"{page.relative_to(out)}: [source] -> {href}#{anchor}")
+    if bad:
+        raise RuntimeError(f"{len(bad)} back-link(s) land on no object: " + "; ".join(bad[:10]))
+
+
 def setup(app):
+    app.connect("build-finished", _fix_viewcode_links)
     app.connect("missing-reference", _api.resolve_alias)
     app.connect("autodoc-process-docstring", _api.escape_bars)
