@@ -89,14 +89,18 @@ def plot(result, out):
         col = cmap(i / max(1, n - 1))
         ax.plot(sh.x, sh.y, color=col, lw=1.5, label=f"c = {c:.2f}")
         bx.plot(rs.x, rs.y, color=col, lw=1.5, label=f"L = {rs.length:.2f}")
+        for a, m in ((ax, sh), (bx, rs)):  # the posterior hinge of each margin, at its chord
+            a.plot([m.x[-1]], [m.y[-1]], "^", color=col, mec="k", mew=0.5, ms=6)
     ax.set_title("nondimensional (L = 1, F = 1, c $\\kappa$)", fontsize=9)
     bx.set_title(f"rescaled to blade area A = {result['area']:g}", fontsize=9)
     for a in (ax, bx):
         a.set_aspect("equal")
-        a.plot([0], [0], "k^", ms=7)
+        a.plot([0], [0], "k^", ms=7)  # the anterior hinge, common to all
         a.legend(fontsize=6.5, frameon=False, loc="upper right")
-        a.set_xlabel("x")
-        a.set_ylabel("y")
+    ax.set_xlabel("x / L")
+    ax.set_ylabel("y / L")
+    bx.set_xlabel(f"x (length units: area A = {result['area']:g})")
+    bx.set_ylabel("y")
     top = 1.08 * max(
         max(float(np.max(sh.y)) for sh in ser.shapes),
         max(float(np.max(rs.y)) for rs in result["rescaled"]),

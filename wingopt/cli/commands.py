@@ -352,14 +352,17 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
             if not failed
             else (f"{par} = {v:g}" if v is not None else "solve") + failed,
         )
+        ax.plot([sh.x[-1]], [sh.y[-1]], "^", color=col, mec="k", mew=0.6, ms=7)  # posterior hinge
         for vein in scene.veins:  # each vein: its junction on the margin to its anchor
             jx, jy = np.interp(vein.s, sh.s, sh.x), np.interp(vein.s, sh.s, sh.y)
             ax.plot([jx, vein.anchor[0]], [jy, vein.anchor[1]], color="tab:red", lw=0.9)
             ax.plot([vein.anchor[0]], [vein.anchor[1]], "o", color="tab:red", ms=3)
-    ax.plot([0], [0], "k^", ms=7)
+    ax.plot([0], [0], "k^", ms=7)  # the anterior hinge; the posterior ones in the loop above
     ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
+    length = float(scene.length)
+    unit = "" if length == 1.0 else f" (L = {length:g})"
+    ax.set_xlabel("x / L" if not unit else "x" + unit)
+    ax.set_ylabel("y / L" if not unit else "y")
     ax.set_title(settings["name"], fontsize=10)
     if ax.get_legend_handles_labels()[1]:  # beside the margins: inside, it would cover them
         ax.legend(
@@ -374,7 +377,7 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
     for vein in scene.veins:
         kx.axvline(vein.s, color="tab:red", lw=0.8, ls=":")
     kx.set_ylim(0, None)
-    kx.set_xlabel("s")
+    kx.set_xlabel("s / L" if not unit else "s" + unit)
     kx.set_ylabel("$\\kappa(s)$")
     kx.set_title("stiffness", fontsize=10)
     fig.tight_layout()
