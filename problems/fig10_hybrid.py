@@ -408,15 +408,17 @@ def main(argv=None) -> int:
     ap.add_argument("--margin-force", type=float, default=1.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-pure", action="store_true", help="skip the pure-margin overlay")
-    ap.add_argument("--quiet", action="store_true", help="no progress bars")
+    ap.add_argument("--quiet", action="store_true", help="no progress bars (none off a terminal)")
     a = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    # warnings only: `wingopt reproduce` runs every script in one process, and a root logger
+    # at INFO here would print the next scripts' progress logs too
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")
     res = run(
         a.cells,
         margin_force=a.margin_force,
         seed=a.seed,
         compare_pure=not a.no_pure,
-        progress=not a.quiet,
+        progress=not a.quiet and sys.stderr.isatty(),  # bars on a terminal, not in a log file
     )
     png = plot(res, os.path.join(a.out, "fig10_hybrid.png"))
     paths = write_csv(res, a.out)

@@ -27,6 +27,7 @@ __all__ = [
     "add_out_option",
     "add_verbosity_options",
     "setup_logging",
+    "command_logging",
     "warnings_to_log",
     "show_progress",
     "error",
@@ -148,6 +149,32 @@ def setup_logging(args) -> None:
         handler._wingopt_cli = True
         root.addHandler(handler)
     root.setLevel(level)
+
+
+@contextlib.contextmanager
+def command_logging(args):
+    """:func:`setup_logging` for the duration of one command, then the ``wingopt`` logger as it
+    was (a command run inside a longer Python session leaves its logging alone).
+
+    Examples
+    --------
+    >>> import argparse, logging
+    >>> before = logging.getLogger("wingopt").level
+    >>> with command_logging(argparse.Namespace(verbose=True, quiet=False)):
+    ...     logging.getLogger("wingopt").level == logging.INFO
+    True
+    >>> logging.getLogger("wingopt").level == before
+    True
+    """
+    log = logging.getLogger("wingopt")
+    level, handlers = log.level, list(log.handlers)
+    setup_logging(args)
+    try:
+        yield
+    finally:
+        for h in [h for h in log.handlers if h not in handlers]:
+            log.removeHandler(h)
+        log.setLevel(level)
 
 
 @contextlib.contextmanager

@@ -22,12 +22,12 @@ from .args import (
     add_landmark_options,
     add_out_option,
     band_request,
+    command_logging,
     command_parser,
     error,
     positive_int,
     resolve_landmark_options,
     say,
-    setup_logging,
     show_progress,
 )
 
@@ -122,7 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def batch_main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    setup_logging(args)
+    with command_logging(args):
+        return _batch(args)
+
+
+def _batch(args) -> int:
     out = args.out or DEFAULT_OUT
     try:
         resolve_landmark_options(args, "wingopt batch", sys.stderr)

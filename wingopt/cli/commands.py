@@ -31,6 +31,7 @@ import contextlib
 import importlib
 import importlib.util
 import io
+import logging
 import os
 import re
 import sys
@@ -54,11 +55,11 @@ from wingopt.threads import limited
 from .args import (
     Parser,
     add_out_option,
+    command_logging,
     command_parser,
     error,
     positive_int,
     say,
-    setup_logging,
     show_progress,
     warnings_to_log,
 )
@@ -217,6 +218,8 @@ def _reproduce(args) -> int:
             bar.set_postfix_str(path.stem)
         t0 = time.perf_counter()
         reason = None
+        root = logging.getLogger()
+        handlers, level = list(root.handlers), root.level  # a script's basicConfig stays its own
         try:
             module = load_problem(path)
             argv = ["--out", str(out / path.stem)]
@@ -234,6 +237,10 @@ def _reproduce(args) -> int:
         except Exception as exc:  # a failing figure must not stop the others
             rc = 1
             say(f"wingopt reproduce: {path.stem} failed: {type(exc).__name__}: {exc}", sys.stderr)
+        finally:
+            for h in [h for h in root.handlers if h not in handlers]:
+                root.removeHandler(h)
+            root.setLevel(level)
         dt = time.perf_counter() - t0
         if rc == SKIPPED:
             skipped[path.stem] = reason or "inputs missing"
@@ -545,11 +552,11 @@ def _run(name: str, parser: argparse.ArgumentParser, work, argv) -> int:
     """Parse ``argv`` with ``parser``, set up logging, run ``work(args)``; a CLIError is one
     ``wingopt NAME: error: ...`` line and its code."""
     args = parser.parse_args(argv)
-    setup_logging(args)
-    try:
-        return work(args)
-    except CLIError as exc:
-        return error(name, exc, exc.code)
+    with command_logging(args):
+        try:
+            return work(args)
+        except CLIError as exc:
+            return error(name, exc, exc.code)
 
 
 def solve_main(argv=None) -> int:

@@ -15,7 +15,7 @@ import sys
 
 from wingopt.design import load_input, require_extra
 
-from .args import command_parser, error, point, say, setup_logging
+from .args import command_logging, command_parser, error, point, say
 
 __all__ = ["design_main", "build_parser"]
 
@@ -52,7 +52,11 @@ def _fail(msg: str, code: int = 2) -> int:
 def design_main(argv=None) -> int:
     """Entry point of ``wingopt design`` (returns an exit code)."""
     args = build_parser().parse_args(argv)
-    setup_logging(args)
+    with command_logging(args):
+        return _design(args)
+
+
+def _design(args) -> int:
     try:
         require_extra()
     except ImportError as exc:

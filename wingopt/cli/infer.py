@@ -50,13 +50,13 @@ from .args import (
     add_landmark_options,
     add_out_option,
     band_request,
+    command_logging,
     command_parser,
     error,
     index_pair,
     point,
     resolve_landmark_options,
     say,
-    setup_logging,
 )
 
 __all__ = [
@@ -659,7 +659,11 @@ def infer_main(argv=None) -> int:
     """Entry point for ``wingopt infer``; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    setup_logging(args)
+    with command_logging(args):
+        return _infer(args)
+
+
+def _infer(args) -> int:
     if os.path.isdir(args.input):
         return error(
             "infer",
