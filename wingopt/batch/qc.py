@@ -221,6 +221,16 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
     return path
 
 
+def _cell_label(name: str, chars: int) -> str:
+    """A wing's name in at most two lines of ``chars`` characters (the middle elided when even
+    that is too short: the start and the end tell wings apart)."""
+    if len(name) <= chars:
+        return name
+    if len(name) <= 2 * chars:
+        return name[:chars] + "\n" + name[chars:]
+    return name[:chars] + "\n..." + name[-(chars - 3) :]
+
+
 def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) -> str:
     """One page for the whole batch: every kappa(s) with the median, the status counts, the
     failed wings named, and a contact sheet of margins (input red, rebuilt blue; failures
@@ -240,7 +250,7 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
     ...                "message": "cannot read the image"}}
     >>> path = overview_figure(os.path.join(tempfile.mkdtemp(), "overview.png"), [ok, bad])
     >>> imread(path).shape[:2]
-    (454, 1080)
+    (594, 1080)
     """
     rows = [r["row"] for r in ordered]
     n, nok = len(rows), sum(bool(r.get("success")) for r in rows)
@@ -249,9 +259,11 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         i for i, r in enumerate(rows) if r.get("success")
     ]
     shown = sorted(order[:max_panels]) if n > max_panels else list(range(n))
-    cols = 8
+    cols = min(8, max(1, len(shown)))  # a few wings: fewer, larger panels across the page
     nrow = max(1, int(np.ceil(len(shown) / cols)))
-    head, cell = 3.4, 1.45  # inches: kappa/summary strip, contact-sheet row
+    head = 3.4  # inches: the kappa/summary strip
+    cell = float(np.clip(0.6 * 12 / cols, 1.45, 3.0))  # a contact-sheet row
+    chars = int(12 / cols * 14)  # the characters of a 7.5 pt name that fit a panel's width
     H = head + cell * nrow + 0.2
     fig = _figure(12, H, dpi)
     top = (cell * nrow + 0.2) / H  # figure fraction where the contact sheet ends
@@ -338,8 +350,7 @@ def overview_figure(path, ordered, params=None, max_panels: int = 48, dpi=90) ->
         a.set_xticks([])
         a.set_yticks([])
         ok = bool(row.get("success"))
-        label = os.path.basename(str(row["file"]))
-        label = label if len(label) <= 22 else "..." + label[-19:]
+        label = _cell_label(os.path.basename(str(row["file"])), chars)
         a.set_title(
             label + ("" if ok else f"\nFAILED: {row.get('status')}"),
             fontsize=7.5,
