@@ -34,6 +34,7 @@ MODULES = [
     ("wingopt.inverse.regularisation", "The shape fit's smoothing weight"),
     ("wingopt.inverse.resolution", "A fitted kappa at another resolution"),
     ("wingopt.inverse.envelope", "Strict bounds on kappa: the envelope"),
+    ("wingopt.inverse.envelope_linear", "The envelope's linearised model"),
     ("wingopt.inverse.veins", "Inference with veins"),
     ("wingopt.inverse.margin", "Loading a margin"),
     ("wingopt.inverse.smoothing", "Margin smoothing and normalisation"),

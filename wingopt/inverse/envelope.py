@@ -40,8 +40,28 @@ with misfit ``(1 + tau) misfit_floor``), so it is a member.
 
 How it is computed
 ------------------
-At each centre s_i the lower and upper bound are constrained extremisations
-("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
+By default (``method="linearised"``) each stretch's bounds come first from a second-order
+model of the admissible set at the fit (:mod:`wingopt.inverse.envelope_linear`): one sparse
+LU of the fit's equalities gives the equilibrium manifold in u = log kappa to second order,
+and the extremes of the stretch's compliance over the misfit and roughness ellipsoids of
+that model are exact by a two-multiplier dual (a few milliseconds for all the stretches).
+The model drops the tube and the bounds of the reachable set (which widens it) and the
+equilibrium map's nonlinearity beyond second order (which can move an extreme either way,
+by a few per cent of the width at 0.1 decade).  So it is kept only where it is safe: a
+stretch is re-solved by IPOPT, as below, when its model width lies between 0.5 and 2
+decades (near the identified threshold) or a model bound lies within a factor 3 of the cap
+or the floor (both tested only inside [0.1, 0.9]: the hinge stretches, where no claim is
+made, keep the model's wider bounds), or when the model's extremisers leave the tube by
+more than three times its squared half-width (the tube binds: photographs, whose model misfit is not noise, are mostly
+re-solved).  What it may miss: on a stretch kept from the model, an extreme the quadratic
+model does not see (a bound a few per cent of the width too narrow on a narrow stretch),
+and on a stretch wider than 2 decades the identification is not attempted by IPOPT (it is
+reported unidentified).  Against ``method="ipopt"`` on synthetic margins the model's bounds
+on the stretches inside [0.1, 0.9] lie within 0.03 decade (most within 0.01), and are wider
+at the hinges (tests/test_envelope.py).
+
+With ``method="ipopt"``, and on the re-solved stretches: at each centre s_i the lower and
+upper bound are constrained extremisations ("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
 ``sum_j w_ij / kappa_j`` over the NLP of the fit with the misfit as an inequality
 constraint, warm from the fit.  IPOPT finds local extremes of a nonconvex problem;
 each bound is widened to include the estimate, every other stretch's extremes (each
@@ -64,6 +84,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
+from wingopt.inverse.envelope_linear import LinearEnvelope, needs_ipopt
 from wingopt.inverse.fit import ShapeFit
 from wingopt.inverse.fit_problem import shape_nlp
 from wingopt.inverse.regularisation import FIT_TOLERANCE
@@ -83,8 +104,11 @@ __all__ = [
     "harmonic_mean",
     "RESOLUTION_LENGTH",
     "IDENTIFIED_DECADES",
+    "ENVELOPE_METHODS",
 ]
 
+#: How the bounds are computed (:func:`stiffness_envelope`'s ``method``).
+ENVELOPE_METHODS = ("linearised", "ipopt")
 #: Default resolution length l of the envelope (margin lengths).
 RESOLUTION_LENGTH = 0.1
 #: An s is identified where the envelope is narrower than this many decades (and off the cap and floor).
@@ -108,6 +132,8 @@ class Envelope:
     success : bool           every extremisation converged to a local extreme (a bound whose solve
                              stopped early is its most extreme admissible iterate: ``converged``)
     status, message, nit, solves, time
+    refined : ndarray (n,) bool   the stretches whose bounds IPOPT computed (all with
+                             ``method="ipopt"``; the others are the linearised model's)
 
     Examples
     --------
@@ -146,6 +172,7 @@ class Envelope:
     solves: int = 0
     time: float = 0.0
     converged: np.ndarray = field(default=None, repr=False)
+    refined: np.ndarray = field(default=None, repr=False)
 
     @property
     def width(self) -> np.ndarray:
@@ -176,6 +203,7 @@ class Envelope:
             estimate=self.estimate[r],
             identified=self.identified[r],
             converged=None if self.converged is None else self.converged[r],
+            refined=None if self.refined is None else self.refined[r],
         )
 
     def contains(self, s_joints, kappa_joints, rtol: float = 1e-6) -> np.ndarray:
@@ -392,8 +420,16 @@ class AdmissibleSet:
         self.kappa_min = float(np.exp(lbx[-1]))
         self.kappa_max = float(fit.kappa_max)
         self.start = np.clip(st.w, lbx, ubx)
-        self.solvers, self._aux = _extremiser(N)
         self.solves = self.nit = 0
+
+    @property
+    def solvers(self):
+        """The IPOPT extremisers (warm, cold retry), built on first use once per N."""
+        return _extremiser(self.N)[0]
+
+    @property
+    def _aux(self):
+        return _extremiser(self.N)[1]
 
     def extremise(self, weights):
         """Minimise ``weights @ (1 / kappa_j)`` over the set, warm from the fit (cold if that fails).
@@ -502,6 +538,7 @@ def stiffness_envelope(
     tube: float | None = None,
     roughness: float | None = None,
     members=(),
+    method: str = "linearised",
 ) -> Envelope:
     """The envelope of K_l(s) over every admissible profile of a shape fit (module docstring).
 
@@ -527,6 +564,11 @@ def stiffness_envelope(
     members : sequence of (s_joints, kappa_joints)
         Admissible profiles known beforehand (for example the fit at 2N); the bounds are
         widened to contain them.
+    method : {"linearised", "ipopt"}
+        ``"linearised"`` (default): the second-order model of the admissible set
+        (:mod:`wingopt.inverse.envelope_linear`) on every stretch, and IPOPT only on the
+        stretches where the model cannot stand (:func:`~wingopt.inverse.envelope_linear.needs_ipopt`);
+        ``"ipopt"``: IPOPT on every stretch (module docstring).
 
     Returns
     -------
@@ -557,6 +599,8 @@ def stiffness_envelope(
     length = float(length)
     if not (np.isfinite(length) and 0.0 < length <= 1.0):
         raise ValueError(f"length must be in (0, 1] (margin lengths), got {length!r}")
+    if method not in ENVELOPE_METHODS:
+        raise ValueError(f"method must be one of {ENVELOPE_METHODS}, got {method!r}")
     adm = AdmissibleSet(fit, misfit_admissible=misfit_admissible, tube=tube, roughness=roughness)
     if centres is None:
         n = max(int(round(1.0 / length)), 1)
@@ -568,7 +612,17 @@ def stiffness_envelope(
     lower, upper = 1.0 / est_comp, 1.0 / est_comp
     ok = np.ones((centres.size, 2), bool)
     extremes = []
-    for i in range(centres.size):
+    refine = np.ones(centres.size, bool)
+    if method == "linearised":
+        lin = LinearEnvelope(adm)
+        model = np.array([lin.bounds(Wi) for Wi in W])
+        hinge = (centres < 0.1) | (centres > 0.9)
+        refine = needs_ipopt(
+            model[:, 0], model[:, 1], adm.kappa_min, adm.kappa_max, model[:, 2], hinge
+        )
+        lower = np.where(refine, lower, np.minimum(lower, model[:, 0]))
+        upper = np.where(refine, upper, np.maximum(upper, model[:, 1]))
+    for i in np.flatnonzero(refine):
         for k, sign in enumerate((-1.0, 1.0)):  # max compliance (lower K), min compliance (upper K)
             kj, ok[i, k] = adm.extremise(sign * W[i] / est_comp[i])
             if kj is None:  # no admissible extreme: the bound says nothing
@@ -609,6 +663,10 @@ def stiffness_envelope(
             f"; {int((~ok).sum())} of {ok.size} extremisations stopped before a local extreme "
             "(those bounds are the most extreme admissible profile found)"
         )
+    if method == "linearised":
+        msg += (
+            f"; linearised bounds on {int((~refine).sum())} stretches, IPOPT on {int(refine.sum())}"
+        )
     log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, adm.solves, time.perf_counter() - t0)
     return Envelope(
         s=centres,
@@ -628,4 +686,5 @@ def stiffness_envelope(
         solves=adm.solves,
         time=time.perf_counter() - t0,
         converged=ok,
+        refined=refine,
     )
