@@ -39,6 +39,7 @@ MODULES = [
     ("wingopt.inverse.margin", "Loading a margin"),
     ("wingopt.inverse.smoothing", "Margin smoothing and normalisation"),
     ("wingopt.inverse.image", "Reading images and contours"),
+    ("wingopt.inverse.polyline", "Checks and measures on polylines"),
     ("wingopt.inverse.segmentation", "Wing segmentation"),
     ("wingopt.inverse.hinge", "The hinge cut"),
     ("wingopt.inverse.junctions", "Vein junctions on the margin"),

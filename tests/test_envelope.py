@@ -120,7 +120,7 @@ def test_infer_stiffness_attaches_the_envelope():
     assert est.band.shape == (2, est.s.size) and est.identified.shape == est.s.shape
     assert np.all(est.band[0] <= est.band[1])
     assert est.identified.mean() >= 0.5
-    env = est.info["envelope"]
+    env = est.envelope
     assert env.length == pytest.approx(0.1)
     lo, hi, ident = env.on(est.s)
     assert np.array_equal(ident, est.identified)
@@ -137,6 +137,9 @@ def test_bad_envelope_requests():
         infer_stiffness(np.zeros((20, 2)), band="envelope", resolution_length=2.0)
     with pytest.raises(ValueError, match="band"):
         infer_stiffness(np.zeros((20, 2)), band="envelopes")
+    for bad in (1, -2, 10**6):
+        with pytest.raises(ValueError, match="band"):
+            infer_stiffness(np.zeros((20, 2)), band=bad)
     with pytest.raises(TypeError, match="fit"):
         stiffness_envelope("not a fit")
 
@@ -156,10 +159,10 @@ def test_real_wing_estimate_is_resolution_independent(path):
     m = (est[120].s >= 0.1) & (est[120].s <= 0.9)
     d = np.abs(np.log10(est[120].kappa[m] / est[240].kappa[m]))
     assert np.median(d) < 0.1
-    e1, e2 = est[120].info["envelope"], est[240].info["envelope"]
+    e1, e2 = est[120].envelope, est[240].envelope
     c = (e1.s > 0.1) & (e1.s < 0.9)
-    assert e1.contains(*est[240].info["kappa_joints"])[c].mean() >= 0.95
-    assert e2.contains(*est[120].info["kappa_joints"])[c].mean() >= 0.95
+    assert e1.contains(*(est[240].curve.s_joints, est[240].curve.kappa_joints))[c].mean() >= 0.95
+    assert e2.contains(*(est[120].curve.s_joints, est[120].curve.kappa_joints))[c].mean() >= 0.95
     assert est[120].identified[m].mean() >= 0.3  # pooled over the photographs: benchmarks/
 
 
@@ -177,12 +180,12 @@ def test_a_fit_on_a_noise_following_smoothing_is_marked_undetermined():
     case = _poor_case()
     window = smooth_margin(case["points"]).window  # what GCV picks on this margin
     est = infer_stiffness(case["points"], smoothing=window, band="envelope")
-    assert "second_smoothing" not in est.info  # a given width is kept
-    env = est.info["envelope"]
+    assert est.second_smoothing is None  # a given width is kept
+    env = est.envelope
     c = (env.s > 0.1) & (env.s < 0.9)
     truth = case["Kt"]  # K_l of the true kappa on these stretches, estimate's frame
     assert np.allclose(env.s, case["centres"])
-    assert est.info["shape_fit"].misfit_floor > 5 * est.info["shape_fit"].noise
+    assert est.shape_fit.misfit_floor > 5 * est.shape_fit.noise
     inside = (truth >= env.lower * (1 - 1e-6)) & (truth <= env.upper * (1 + 1e-6))
     assert inside[c].all(), (np.log10(env.lower), np.log10(truth), np.log10(env.upper))
     assert env.identified[c].mean() <= 0.25
@@ -196,12 +199,12 @@ def test_a_noise_following_smoothing_is_smoothed_again_and_kappa_recovered():
     case = _poor_case()
     est = infer_stiffness(case["points"], band="envelope")
     assert est.success, est.message
-    second = est.info["second_smoothing"]
-    assert second["kept"] == "noise" and second["length_inflation"] > 0.01, second
-    assert second["misfit_floor_noise"] < 0.3 * second["misfit_floor_gcv"]
-    fit = est.info["shape_fit"]
+    second = est.second_smoothing
+    assert second.kept == "noise" and second.length_inflation > 0.01, second
+    assert second.misfit_floor_noise < 0.3 * second.misfit_floor_gcv
+    fit = est.shape_fit
     assert fit.misfit_floor < 1.5 * fit.noise
-    env = est.info["envelope"]
+    env = est.envelope
     c = (env.s > 0.1) & (env.s < 0.9)
     truth = case["Kt"]
     assert np.allclose(env.s, case["centres"])

@@ -105,7 +105,7 @@ def infer_env(tmp_path_factory):
     from wingopt.cli.infer import infer_main
 
     out = tmp_path_factory.mktemp("infer_env")
-    code = infer_main([MOSQUITO[0], "--band", "envelope", "--out", str(out)])
+    code = infer_main([MOSQUITO[0], "--out", str(out)])  # the envelope is the default
     return code, out
 
 
@@ -142,7 +142,7 @@ def test_infer_writes_the_envelope(infer_env):
     assert (out / "kappa.png").stat().st_size > 10000
 
 
-def test_infer_without_a_band_has_empty_band_columns(tmp_path):
+def test_infer_with_band_none_has_empty_band_columns(tmp_path):
     pd = pytest.importorskip("pandas")
     import wingopt
     from wingopt.cli.infer import infer_main
@@ -150,7 +150,9 @@ def test_infer_without_a_band_has_empty_band_columns(tmp_path):
 
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=300)
     np.savetxt(tmp_path / "m.csv", xy, delimiter=",", header="x,y", comments="")
-    assert infer_main([str(tmp_path / "m.csv"), "--out", str(tmp_path / "o")]) == 0
+    assert (
+        infer_main([str(tmp_path / "m.csv"), "--band", "none", "--out", str(tmp_path / "o")]) == 0
+    )
     k = pd.read_csv(tmp_path / "o" / "kappa.csv")
     assert list(k.columns)[:5] == ["s", "kappa", "band_lo", "band_hi", "identified"]
     assert k[["band_lo", "band_hi", "identified"]].isna().all().all()
@@ -170,6 +172,11 @@ def test_infer_without_a_band_has_empty_band_columns(tmp_path):
         )
         == 2
     )
+    # absurd band requests are refused before any work
+    for bad in ("1", "-3", "100000", "envelop"):
+        with pytest.raises(SystemExit):
+            infer_main([str(tmp_path / "m.csv"), "--band", bad, "--out", str(tmp_path / "o3")])
+    assert not (tmp_path / "o3").exists()
 
 
 def test_batch_envelope_columns_and_resume(tmp_path):
@@ -181,8 +188,7 @@ def test_batch_envelope_columns_and_resume(tmp_path):
 
     out = tmp_path / "out"
     assert (
-        batch_main([MOSQUITO[0], "--out", str(out), "--band", "envelope", "--quiet", "--no-qc"])
-        == 0
+        batch_main([MOSQUITO[0], "--out", str(out), "--quiet", "--no-qc"]) == 0  # the default
     )
     wings, kappa = pd.read_csv(out / "wings.csv"), pd.read_csv(out / "kappa.csv")
     assert wings.loc[0, "band_kind"] == "envelope" and 0 < wings.loc[0, "identified_fraction"] <= 1

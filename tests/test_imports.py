@@ -2,6 +2,8 @@
 
 import importlib
 import pkgutil
+import subprocess
+import sys
 
 import pytest
 
@@ -44,3 +46,27 @@ def test_the_walk_finds_the_layers():
         "wingopt.inverse.estimators.shape",
         "wingopt.inverse.pressure",
     } <= found
+
+
+def test_import_wingopt_leaves_the_drawing_and_image_stacks_unloaded():
+    """``import wingopt`` in a fresh process loads neither matplotlib's pyplot (nor its 3-D
+    toolkit) nor scipy.stats, scipy.signal or scikit-image's readers: they load when a function
+    draws, finds junction peaks or reads an image (the lazy attributes of wingopt.plotting and
+    wingopt.inverse)."""
+    heavy = (
+        "matplotlib.pyplot",
+        "mpl_toolkits.mplot3d",
+        "scipy.stats",
+        "scipy.signal",
+        "skimage.io",
+    )
+    code = f"import sys, wingopt; print(','.join(m for m in {heavy!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"import wingopt loaded {out.stdout.strip()}"
+    # and the lazy names still resolve
+    code = (
+        "import sys, wingopt, wingopt.inverse as inv; inv.synthetic_margin; inv.margin.load_margin; "
+        "wingopt.plotting.diagram.draw_diagram; print('scipy.signal' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import asdict, dataclass
 
-from wingopt.inverse.infer import parse_band
+from wingopt.inverse.infer import parse_band, resolve_band
 from wingopt.inverse.junctions import parse_numbers
 from wingopt.io.morphometrics import MIRROR_MODES
 
@@ -98,7 +98,7 @@ class BatchParams:
     tps: str | None = None
     mirror: str = "auto"
     grid: int = 101
-    band: int | str = 0
+    band: int | str = "auto"
     scale: float | None = None
     curve_points: int = 50
     qc: bool = True
@@ -117,6 +117,8 @@ class BatchParams:
             object.__setattr__(self, "tps", os.path.abspath(os.fspath(self.tps)))
         if self.junctions is not None:
             object.__setattr__(self, "junctions", parse_numbers(self.junctions, name="junctions"))
+        if self.band == "auto":  # the envelope with the default method
+            object.__setattr__(self, "band", resolve_band(self.band, self.method))
         if (
             parse_band(self.band)[0] == "envelope" and self.method != "shape"
         ):  # fails here, not in every wing

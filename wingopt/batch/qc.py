@@ -182,7 +182,7 @@ def qc_figure(out, res, image=None, est=None, dpi=130) -> str:
     k = res.get("kappa")
     if k is not None:
         s = np.linspace(0, 1, len(k))
-        env = est.info.get("envelope") if est is not None and est.band_kind == "envelope" else None
+        env = est.envelope if est is not None and est.band_kind == "envelope" else None
         if env is not None:
             draw_envelope(ak, env, label=False, estimate=False)
             ak.set_yscale("log")

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from wingopt.inverse.infer import parse_band
+
 __all__ = [
     "say",
     "point",
@@ -123,13 +125,12 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
 
 
 def band_request(text):
-    """``--band``: a count of bootstrap replicates (``"20"`` -> 20) or a band kind (``"bootstrap"``,
-    ``"envelope"``)."""
+    """``--band``: a count of bootstrap replicates (``"20"`` -> 20) or a band kind (``"auto"``,
+    ``"envelope"``, ``"none"``, ``"bootstrap"``); an absurd count is refused."""
     text = str(text).strip()
-    if text.isdigit():
-        return int(text)
-    if text in ("bootstrap", "envelope"):
-        return text
-    raise argparse.ArgumentTypeError(
-        f"expected a number of bootstrap replicates, 'bootstrap' or 'envelope', got {text!r}"
-    )
+    value = int(text) if text.lstrip("-").isdigit() else text
+    try:
+        parse_band(value)
+    except (TypeError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value

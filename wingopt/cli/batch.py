@@ -79,11 +79,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--band",
         type=band_request,
-        default=0,
-        help="a kappa band in kappa.csv (band_lo, band_hi, identified): N bootstrap "
-        "replicates of the method itself, 'bootstrap' for the default count, or "
-        "'envelope' (method shape: bounds on kappa's harmonic mean over stretches of "
-        "0.1 L over every profile that fits, ~5-10 s per wing; default 0: none)",
+        default="auto",
+        help="a kappa band in kappa.csv (band_lo, band_hi, identified): 'auto' (default: "
+        "the envelope with method shape, none with the others), 'envelope' (bounds on "
+        "kappa's harmonic mean over stretches of 0.1 L over every profile that fits), "
+        "'none' (or 0), or N bootstrap replicates of the method itself (2 .. 10000; "
+        "'bootstrap' for the default count)",
     )
     p.add_argument(
         "--grid", type=int, default=101, help="points of the common s grid (default 101)"

@@ -3,8 +3,8 @@
 Writes into ``--out`` (default ``out/infer/<input stem>``):
 
 - ``kappa.csv``       -- s, kappa/(F L^2), band_lo, band_hi, identified, kappa/F in input units^2
-  (the band columns NaN without ``--band``; ``identified`` 1/0 on the envelope's stretches with
-  ``--band envelope``, NaN otherwise);
+  (``identified`` 1/0 on the envelope's stretches, computed by default with the shape method;
+  the band columns NaN with ``--band none``, ``identified`` NaN with a bootstrap band);
 - ``margin.csv``      -- the extracted margin in input coordinates, hinge to hinge (x, y);
 - ``rebuilt.csv``     -- the rebuilt margin in input coordinates (x, y);
 - ``contour.png``     -- the image (or points) with outline, margin, hinge points and chord;
@@ -103,11 +103,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--band",
         type=band_request,
-        default=0,
-        help="a band on kappa: N bootstrap replicates of the estimate's own method, "
-        "'bootstrap' for the default count, or 'envelope' (method shape: bounds on "
-        "kappa's harmonic mean over stretches of --resolution-length, over every "
-        "profile that fits; default 0: none)",
+        default="auto",
+        help="a band on kappa: 'auto' (default: the envelope with method shape, none with "
+        "the others), 'envelope' (bounds on kappa's harmonic mean over stretches of "
+        "--resolution-length, over every profile that fits; the identified stretches), "
+        "'none' (or 0), or N bootstrap replicates of the estimate's own method "
+        "(2 .. 10000; 'bootstrap' for the default count)",
     )
     p.add_argument(
         "--resolution-length",
@@ -158,7 +159,7 @@ def run_inference(
     pressure=0.0,
     method="shape",
     smoothing="gcv",
-    band=0,
+    band="auto",
     mask="auto",
     out=None,
     max_rebuild_error=0.02,

@@ -45,12 +45,12 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from wingopt import plotting  # its drawing module (and matplotlib) loads when a diagram is drawn
 from wingopt.forward.assemble import arc_guess, check_segments
 from wingopt.forward.branches import equilibria
 from wingopt.forward.single import solve_midpoint
 from wingopt.forward.tracer import ContinuationProblem, Tracer
 from wingopt.model.scene import Scene
-from wingopt.plotting.diagram import draw_diagram
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
 
@@ -360,7 +360,7 @@ class Diagram:
                 [self.branches[p.branch].measure(measure)[p.index] for p in pts],
             )
         shapes = [self._inset_point(item) for item in insets or ()]
-        return draw_diagram(
+        return plotting.diagram.draw_diagram(
             [(k, br.label, br.values, br.measure(measure), br.stable) for k, br in shown],
             points,
             [(sh, v, shape_measure(sh, measure)) for sh, v in shapes],

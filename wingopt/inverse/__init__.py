@@ -36,6 +36,8 @@ Modules, in the order a margin meets them:
 - :mod:`.morphospace`: many profiles at once (PCA of log kappa).
 """
 
+import importlib
+
 from .bootstrap import stiffness_band
 from .estimate import StiffnessEstimate
 from .estimators import (
@@ -49,7 +51,25 @@ from .estimators import (
 from .infer import infer_stiffness
 from .moment import moment_balance
 from .pressure import TensionStudy, pressure_interval, tension_study
-from .synthetic import synthetic_margin
+
+#: Names loaded on first use (``wingopt.inverse.synthetic_margin``): their modules pull in
+#: scipy.signal (the junction profiles), which ``import wingopt`` does not need.
+_LAZY = {"synthetic_margin": "synthetic"}
+#: Submodules loaded on first attribute access (``wingopt.inverse.margin``): the image stage
+#: (scikit-image's readers, scipy.ndimage), needed only when a file is read.
+_SUBMODULES = ("margin", "image", "segmentation", "hinge", "frame", "raster")
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        module = importlib.import_module(f"{__name__}.{_LAZY[name]}")
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "StiffnessEstimate",

@@ -18,7 +18,7 @@ import logging
 import numpy as np
 
 from wingopt.inverse.estimators import DEFAULT_METHOD, method_options
-from wingopt.inverse.image import validate_points
+from wingopt.inverse.polyline import validate_points
 from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
 __all__ = ["DEFAULT_REPLICATES", "bootstrap_kappa", "stiffness_band"]

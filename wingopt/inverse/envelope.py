@@ -105,6 +105,7 @@ __all__ = [
     "RESOLUTION_LENGTH",
     "IDENTIFIED_DECADES",
     "ENVELOPE_METHODS",
+    "ENVELOPE_SOLVER",
 ]
 
 #: How the bounds are computed (:func:`stiffness_envelope`'s ``method``).
@@ -286,10 +287,13 @@ _IPOPT_SETTINGS = dict(
     warm_start_mult_bound_push=1e-6,
 )
 MAX_ITERATIONS = 150
+#: The envelope's solver settings (tolerance, iterations, linear solver, verbosity): the default
+#: of :func:`stiffness_envelope`'s ``solver``; the warm-start settings above are the method's own.
+ENVELOPE_SOLVER = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS)
 
 
 @functools.lru_cache(maxsize=8)
-def _extremiser(N: int):
+def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER):
     """IPOPT problem: extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit bounded (built once per N)."""
     v = shape_nlp(N, ca.SX)
     x, y = v["x"], v["y"]
@@ -304,9 +308,7 @@ def _extremiser(N: int):
     g = ca.vertcat(
         v["g"], mis * mscale, _tube(x[1:-1] - rx, y[1:-1] - ry, hw), rscale * v["roughness"]
     )
-    opts = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS).ipopt(
-        **_IPOPT_SETTINGS
-    )
+    opts = settings.ipopt(**_IPOPT_SETTINGS)
     prob = {"x": w, "p": P, "f": f, "g": g}
     solver = ca.nlpsol("envelope", "ipopt", prob, opts)
     cold = dict(
@@ -314,7 +316,7 @@ def _extremiser(N: int):
         **{
             "ipopt.warm_start_init_point": "no",
             "ipopt.mu_init": 0.1,
-            "ipopt.max_iter": 2 * MAX_ITERATIONS,
+            "ipopt.max_iter": 2 * int(settings.max_iterations),
         },
     )
     retry = ca.nlpsol("envelope_cold", "ipopt", prob, cold)
@@ -343,6 +345,8 @@ class AdmissibleSet:
         A converged fit of :func:`wingopt.inverse.fit.fit_shape`.
     misfit_admissible, tube, roughness : float, optional
         See :func:`stiffness_envelope`.
+    solver : SolverOptions, optional
+        IPOPT settings of the extremisations (default :data:`ENVELOPE_SOLVER`).
 
     Examples
     --------
@@ -371,6 +375,7 @@ class AdmissibleSet:
         misfit_admissible: float | None = None,
         tube: float | None = None,
         roughness: float | None = None,
+        solver: SolverOptions | None = None,
     ):
         if not isinstance(fit, ShapeFit) or fit.problem is None:
             raise TypeError(f"fit must be a ShapeFit from fit_shape, got {type(fit).__name__}")
@@ -421,15 +426,18 @@ class AdmissibleSet:
         self.kappa_max = float(fit.kappa_max)
         self.start = np.clip(st.w, lbx, ubx)
         self.solves = self.nit = 0
+        if solver is not None and not isinstance(solver, SolverOptions):
+            raise TypeError(f"solver must be a SolverOptions, got {type(solver).__name__}")
+        self.solver = ENVELOPE_SOLVER if solver is None else solver
 
     @property
     def solvers(self):
         """The IPOPT extremisers (warm, cold retry), built on first use once per N."""
-        return _extremiser(self.N)[0]
+        return _extremiser(self.N, self.solver)[0]
 
     @property
     def _aux(self):
-        return _extremiser(self.N)[1]
+        return _extremiser(self.N, self.solver)[1]
 
     def extremise(self, weights):
         """Minimise ``weights @ (1 / kappa_j)`` over the set, warm from the fit (cold if that fails).
@@ -539,6 +547,7 @@ def stiffness_envelope(
     roughness: float | None = None,
     members=(),
     method: str = "linearised",
+    solver: SolverOptions | None = None,
 ) -> Envelope:
     """The envelope of K_l(s) over every admissible profile of a shape fit (module docstring).
 
@@ -569,6 +578,9 @@ def stiffness_envelope(
         (:mod:`wingopt.inverse.envelope_linear`) on every stretch, and IPOPT only on the
         stretches where the model cannot stand (:func:`~wingopt.inverse.envelope_linear.needs_ipopt`);
         ``"ipopt"``: IPOPT on every stretch (module docstring).
+    solver : SolverOptions, optional
+        IPOPT settings of the extremisations (tolerance, iterations, linear solver,
+        verbosity; default :data:`ENVELOPE_SOLVER`).
 
     Returns
     -------
@@ -601,7 +613,9 @@ def stiffness_envelope(
         raise ValueError(f"length must be in (0, 1] (margin lengths), got {length!r}")
     if method not in ENVELOPE_METHODS:
         raise ValueError(f"method must be one of {ENVELOPE_METHODS}, got {method!r}")
-    adm = AdmissibleSet(fit, misfit_admissible=misfit_admissible, tube=tube, roughness=roughness)
+    adm = AdmissibleSet(
+        fit, misfit_admissible=misfit_admissible, tube=tube, roughness=roughness, solver=solver
+    )
     if centres is None:
         n = max(int(round(1.0 / length)), 1)
         length = 1.0 / n

@@ -23,6 +23,8 @@ from wingopt.results.status import Status
 
 __all__ = [
     "StiffnessEstimate",
+    "FittedCurve",
+    "SecondSmoothing",
     "BAND_KINDS",
     "EQUILIBRIUM_FRACTION",
     "positive_kappa",
@@ -34,6 +36,62 @@ log = logging.getLogger(__name__)
 
 #: What ``StiffnessEstimate.band`` can be (``band_kind``): None when no band is attached.
 BAND_KINDS = ("bootstrap", "envelope")
+
+
+@dataclass(frozen=True)
+class FittedCurve:
+    """The equilibrium a curve-fitting estimator fitted, in the estimate's frame (normalised units).
+
+    Attributes
+    ----------
+    theta : ndarray (N,)          segment angles of the fitted curve (they select the rebuild's branch)
+    nodes : ndarray (N+1, 2) or None   its nodes (the shape method; None where only angles are fitted)
+    s_joints, kappa_joints : ndarray or None   kappa at the fit's joints, extended to s = 0 and 1
+                                  (the rebuild interpolates these, not the output grid)
+    anchor : ndarray (2,)         where the rebuild is placed: the fit's first node
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.inverse.estimate import FittedCurve
+    >>> c = FittedCurve(theta=np.array([0.3, -0.3]))
+    >>> c.segments, c.anchor.tolist(), c.nodes is None
+    (2, [0.0, 0.0], True)
+    """
+
+    theta: np.ndarray
+    nodes: np.ndarray | None = None
+    s_joints: np.ndarray | None = None
+    kappa_joints: np.ndarray | None = None
+    anchor: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def segments(self) -> int:
+        """N, the fitted curve's segments."""
+        return int(np.asarray(self.theta).size)
+
+
+@dataclass(frozen=True)
+class SecondSmoothing:
+    """The record of a second smoothing by the noise rule (:mod:`wingopt.inverse.infer`).
+
+    Attributes
+    ----------
+    length_inflation : float   how much longer GCV's smoothed curve is than the noise rule's
+    misfit_floor_gcv, misfit_floor_noise : float   the fits' misfit floors (input units)
+    kept : str                 ``"noise"`` or ``"gcv"``: the smoothing whose estimate is reported
+
+    Examples
+    --------
+    >>> from wingopt.inverse.estimate import SecondSmoothing
+    >>> SecondSmoothing(0.012, 3e-3, 1e-3, "noise").kept
+    'noise'
+    """
+
+    length_inflation: float
+    misfit_floor_gcv: float
+    misfit_floor_noise: float
+    kept: str
 
 
 @dataclass(frozen=True)
@@ -93,7 +151,7 @@ class StiffnessEstimate:
         (:func:`wingopt.inverse.bootstrap.stiffness_band`); ``"envelope"``: strict bounds on
         the local harmonic mean of kappa over every profile that fits, on stretches of the
         stated resolution length (:mod:`wingopt.inverse.envelope`; each s takes its
-        stretch's bounds; ``info["envelope"]`` is the :class:`~wingopt.inverse.envelope.Envelope`);
+        stretch's bounds; ``envelope`` is the :class:`~wingopt.inverse.envelope.Envelope`);
         None when no band is attached.
     identified : ndarray of bool, shape (n,), or None
         With an envelope: where it is narrower than one decade and off the cap and the
@@ -104,8 +162,21 @@ class StiffnessEstimate:
         Solver iterations of the fit.
     wall_time : float
         Seconds for the whole estimate.
+    curve : FittedCurve or None
+        The equilibrium the method fitted (shape and output methods), from which the rebuild
+        starts and on which the vein fits are posed.
+    shape_fit : ShapeFit or None
+        The shape method's fit (:class:`wingopt.inverse.fit.ShapeFit`, in its own frame), which
+        the envelope bounds.
+    reversed_fit : bool
+        The shape fit ran over the margin traversed the other way round (its s is 1 - s).
+    envelope : Envelope or None
+        With ``band_kind == "envelope"``: the :class:`~wingopt.inverse.envelope.Envelope`, in
+        the estimate's frame.
+    second_smoothing : SecondSmoothing or None
+        Set when the margin was smoothed again by the noise rule (:mod:`wingopt.inverse.infer`).
     info : dict
-        Method-specific details.
+        Method-specific details, for reading (no layer takes its input from it).
 
     Examples
     --------
@@ -143,6 +214,11 @@ class StiffnessEstimate:
     residual: float = float("nan")
     nit: int = 0
     wall_time: float = float("nan")
+    curve: FittedCurve | None = field(default=None, repr=False, compare=False)
+    shape_fit: object = field(default=None, repr=False, compare=False)
+    reversed_fit: bool = False
+    envelope: object = field(default=None, repr=False, compare=False)
+    second_smoothing: SecondSmoothing | None = None
     info: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -182,8 +258,11 @@ EQUILIBRIUM_FRACTION = 0.5
 
 def rebuild_scene(est: StiffnessEstimate):
     """The scene of the estimate: its kappa (pchip through the joint values), F = 1, p."""
-    joints = est.info.get("kappa_joints")
-    s, k = joints if joints is not None else (est.s, positive_kappa(est.kappa))
+    c = est.curve
+    if c is not None and c.kappa_joints is not None:
+        s, k = c.s_joints, c.kappa_joints
+    else:
+        s, k = est.s, positive_kappa(est.kappa)
     stiffness = Stiffness.from_samples(s, k, kind="pchip", name=f"inferred ({est.method})")
     return Scene(stiffness=stiffness, force=1.0, pressure=est.pressure)
 
@@ -191,8 +270,9 @@ def rebuild_scene(est: StiffnessEstimate):
 def with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
     """Forward-solve the estimate on its fitted branch at another resolution and judge it."""
     geom = est.geometry
-    fitted = est.info.get("fitted")
-    theta = est.info.get("theta")
+    c = est.curve
+    fitted = None if c is None else c.nodes
+    theta = None if c is None else c.theta
     if theta is not None:  # the fitted equilibrium selects the branch
         sf = (np.arange(theta.size) + 0.5) / theta.size
         segments = 2 * theta.size
@@ -208,7 +288,7 @@ def with_rebuild(est: StiffnessEstimate) -> StiffnessEstimate:
         shape = solve(scene, segments)
     # placed like the fit: at its first node (the anterior hinge, or where a fit of the
     # reversed margin put it; the model is translation invariant)
-    xy = shape.points + np.asarray(est.info.get("anchor", (0.0, 0.0)), float)
+    xy = shape.points + (np.zeros(2) if c is None else np.asarray(c.anchor, float))
     err = hausdorff(xy, geom.data)
     eq_err = float("nan")
     if fitted is not None:

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .image import _signed_area, image_frame, on_frame
+from .image import image_frame, on_frame
+from .polyline import signed_area
 
 __all__ = [
     "MarginSelection",
@@ -112,7 +113,7 @@ def _clipped_area(t, w, t0, upper):
             pw.append(w[k] + lam * (w1[k] - w[k]))
     if len(pt) < 3:
         return 0.0
-    return abs(_signed_area(np.column_stack([pt, pw])))
+    return abs(signed_area(np.column_stack([pt, pw])))
 
 
 def _hull_deficit(t, w, t0, upper):
@@ -356,7 +357,7 @@ def auto_hinge(
 def _bow(half):
     """Area between an open curve and its chord, over the chord's square."""
     chord = float(np.hypot(*(half[-1] - half[0])))
-    return abs(_signed_area(half)) / max(chord * chord, 1e-300)
+    return abs(signed_area(half)) / max(chord * chord, 1e-300)
 
 
 def anterior_first(margin) -> bool:

@@ -25,19 +25,20 @@ from dataclasses import replace
 
 import numpy as np
 
+from wingopt import inverse  # its image stage (inverse.margin) loads when a path is read
 from wingopt._checks import real
 from wingopt.inverse.bootstrap import DEFAULT_REPLICATES, stiffness_band
 from wingopt.inverse.envelope import RESOLUTION_LENGTH, stiffness_envelope
-from wingopt.inverse.estimate import StiffnessEstimate, with_rebuild
+from wingopt.inverse.estimate import SecondSmoothing, StiffnessEstimate, with_rebuild
 from wingopt.inverse.estimators import DEFAULT_METHOD, method_options
-from wingopt.inverse.image import validate_points
-from wingopt.inverse.margin import load_margin
+from wingopt.inverse.polyline import validate_points
 from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 from wingopt.results.status import Status
+from wingopt.solvers.options import SolverOptions
 
 log = logging.getLogger(__name__)
 
-__all__ = ["infer_stiffness", "parse_band", "LENGTH_INFLATION"]
+__all__ = ["infer_stiffness", "parse_band", "resolve_band", "LENGTH_INFLATION", "MAX_REPLICATES"]
 
 #: A GCV smoothing whose curve is longer than the noise rule's by more than this fraction is
 #: taken to follow the noise (module docstring).  On 27 model-made wings (noise 1e-4 .. 1e-3 L)
@@ -68,41 +69,73 @@ def _check_pressure(pressure, total_pressure, chord):
     return p
 
 
+#: Most bootstrap replicates a band may ask for (each is a whole estimate).
+MAX_REPLICATES = 10_000
+_BAND_HELP = (
+    "band must be 'auto' (the envelope with the default method, else none), 'envelope', "
+    "'none' or 0 (no band), 'bootstrap' or a number of bootstrap replicates "
+    f"(2 .. {MAX_REPLICATES})"
+)
+
+
+def resolve_band(band, method: str = "shape"):
+    """The band ``band`` names for an estimator called ``method``: ``"auto"`` is the envelope for
+    the default method ``"shape"`` (the only one with an envelope) and no band (0) for the others;
+    any other value is returned as it is, after :func:`parse_band` has checked it.
+
+    Examples
+    --------
+    >>> from wingopt.inverse.infer import resolve_band
+    >>> resolve_band("auto"), resolve_band("auto", "lsq"), resolve_band("none"), resolve_band(20)
+    ('envelope', 0, 'none', 20)
+    """
+    if isinstance(band, str) and band == "auto":
+        return "envelope" if method == "shape" else 0
+    parse_band(band)
+    return band
+
+
 def parse_band(band):
     """``(kind, replicates)`` asked for by ``infer_stiffness(band=...)``; kind None: no band.
 
-    0 or None: no band; a positive int: that many bootstrap replicates; ``"bootstrap"``:
-    ``DEFAULT_REPLICATES``; ``"envelope"``: the envelope of every profile that fits
-    (replicates 0).  Raises ValueError or TypeError naming ``band`` otherwise.
+    0, None or ``"none"``: no band; an int from 2 to :data:`MAX_REPLICATES`: that many bootstrap
+    replicates; ``"bootstrap"``: ``DEFAULT_REPLICATES``; ``"envelope"`` (and ``"auto"``, the
+    default, with the default method -- :func:`resolve_band`): the envelope of every profile
+    that fits (replicates 0).  Raises ValueError or TypeError naming ``band`` otherwise.
+
+    Examples
+    --------
+    >>> from wingopt.inverse.infer import parse_band
+    >>> parse_band("envelope"), parse_band("none"), parse_band(0), parse_band(50)
+    (('envelope', 0), (None, 0), (None, 0), ('bootstrap', 50))
+    >>> parse_band(1)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: band must be 'auto' (...), ... a number of bootstrap replicates (2 .. 10000), got 1
     """
     if isinstance(band, (bool, np.bool_)):
-        raise TypeError(
-            "band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
-            f"got {band!r}"
-        )
+        raise TypeError(f"{_BAND_HELP}, got {band!r}")
     if isinstance(band, str):
         if band == "bootstrap":
             return "bootstrap", DEFAULT_REPLICATES
-        if band == "envelope":
+        if band in ("envelope", "auto"):
             return "envelope", 0
-        raise ValueError(
-            f"band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or "
-            f"'envelope', got {band!r}"
-        )
+        if band == "none":
+            return None, 0
+        raise ValueError(f"{_BAND_HELP}, got {band!r}")
     if band is None:
         return None, 0
     if isinstance(band, (int, np.integer)):
-        if band < 0:
-            raise ValueError(f"band must be >= 0 bootstrap replicates, got {band}")
-        return ("bootstrap", int(band)) if band else (None, 0)
-    raise TypeError(
-        "band must be 0 (no band), a number of bootstrap replicates, 'bootstrap' or 'envelope', "
-        f"got {type(band).__name__}"
-    )
+        if band == 0:
+            return None, 0
+        if not 2 <= band <= MAX_REPLICATES:
+            raise ValueError(f"{_BAND_HELP}, got {band}")
+        return "bootstrap", int(band)
+    raise TypeError(f"{_BAND_HELP}, got {type(band).__name__}")
 
 
 def _attach_band(
-    est: StiffnessEstimate, band, *, points, opts, seed: int, resolution_length: float
+    est: StiffnessEstimate, band, *, points, opts, seed: int, resolution_length: float, solver=None
 ) -> StiffnessEstimate:
     """``est`` with the band ``band`` asks for (``band``, ``band_kind``, ``info["band"]``).
 
@@ -114,7 +147,7 @@ def _attach_band(
     if kind is None:
         return est
     if kind == "envelope":
-        return _with_envelope(est, resolution_length)
+        return _with_envelope(est, resolution_length, solver)
     lo, hi = stiffness_band(
         points,
         pressure=est.pressure,
@@ -159,23 +192,28 @@ def _resolved(opts, geom, p, max_rebuild_error, rebuild):
         coarse, opts = est, finer()
         log.info(
             "infer_stiffness: not resolved at N = %d (%s); refitting at N = %d",
-            coarse.info.get("segments", 0),
+            _segments(coarse),
             coarse.message,
             opts.segments,
         )
         est = _checked(opts, geom, p, max_rebuild_error, rebuild)
         est = replace(
             est,
-            message=est.message + f"; refined from N = {coarse.info.get('segments')} "
+            message=est.message + f"; refined from N = {_segments(coarse)} "
             f"(not resolved there: {coarse.message})",
         )
         finer = getattr(opts, "finer", None)
     return est, opts
 
 
+def _segments(est: StiffnessEstimate) -> int:
+    """N of the estimate's fitted curve (0 without one)."""
+    return 0 if est.curve is None else est.curve.segments
+
+
 def _fit_floor(est: StiffnessEstimate) -> float:
     """The shape fit's misfit floor in input units (inf without a converged fit)."""
-    fit = est.info.get("shape_fit")
+    fit = est.shape_fit
     if fit is None or not fit.success or not np.isfinite(fit.misfit_floor):
         return np.inf
     return float(fit.misfit_floor * est.geometry.normalised.scale)
@@ -186,7 +224,7 @@ def _second_smoothing(
 ):
     """(estimate, options): ``est`` again on the noise rule's smoothing when GCV followed the noise
     (module docstring), whichever fit lies closer to the data."""
-    fit, geom = est.info.get("shape_fit"), est.geometry
+    fit, geom = est.shape_fit, est.geometry
     if fit is None or not fit.success or not fit.misfit_floor > FLOOR_NOISE_RATIO * fit.noise:
         return est, opts
     alt_geom = smooth_margin(pts, smoothing="noise", samples=samples, min_width=min_width)
@@ -203,28 +241,26 @@ def _second_smoothing(
         "(input units) on the noise rule's"
     )
     log.info("infer_stiffness: %s; %s", note, "kept the noise rule's" if keep else "kept GCV's")
-    info = {
-        "length_inflation": inflation,
-        "misfit_floor_gcv": first,
-        "misfit_floor_noise": second,
-        "kept": "noise" if keep else "gcv",
-    }
+    record = SecondSmoothing(inflation, first, second, "noise" if keep else "gcv")
     if keep:
         return replace(
             alt,
             message=alt.message + f"; smoothed again by the noise rule: {note}",
-            info={**alt.info, "second_smoothing": info},
+            second_smoothing=record,
+            info={**alt.info, "second_smoothing": record.__dict__},
         ), alt_opts
-    return replace(est, info={**est.info, "second_smoothing": info}), opts
+    return replace(
+        est, second_smoothing=record, info={**est.info, "second_smoothing": record.__dict__}
+    ), opts
 
 
-def _with_envelope(est: StiffnessEstimate, length: float) -> StiffnessEstimate:
+def _with_envelope(est: StiffnessEstimate, length: float, solver=None) -> StiffnessEstimate:
     """``est`` with the envelope of its shape fit, in the estimate's frame, as its band."""
-    fit = est.info.get("shape_fit")
+    fit = est.shape_fit
     if fit is None or not fit.success:  # a straight margin, or no converged fit to bound
         return est
-    env = stiffness_envelope(fit, length=length)
-    if est.info.get("reversed_fit"):
+    env = stiffness_envelope(fit, length=length, solver=solver)
+    if est.reversed_fit:
         env = env.reversed()
     lo, hi, ident = env.on(est.s)
     return replace(
@@ -233,9 +269,10 @@ def _with_envelope(est: StiffnessEstimate, length: float) -> StiffnessEstimate:
         band_kind="envelope",
         identified=ident,
         message=est.message + "; " + env.message,
+        envelope=env,
         info={
             **est.info,
-            "envelope": env,
+            "envelope": env,  # for reading; est.envelope is the field
             "band": {
                 "kind": "envelope",
                 "length": env.length,
@@ -256,10 +293,11 @@ def infer_stiffness(
     samples: int = 401,
     rebuild: bool = True,
     max_rebuild_error: float = 0.02,
-    band: int | str = 0,
+    band: int | str = "auto",
     seed: int = 0,
     min_width: float | None = None,
     resolution_length: float = RESOLUTION_LENGTH,
+    solver: SolverOptions | None = None,
 ) -> StiffnessEstimate:
     """Infer kappa(s) / (F L^2) from an ordered open margin, and check the answer.
 
@@ -282,7 +320,7 @@ def infer_stiffness(
     smoothing : {"gcv", "noise"} or float
         Smoothing rule or width (margin lengths); see :func:`smooth_margin`.  With "gcv" and
         the default method, a GCV smoothing that followed the noise is replaced by the noise
-        rule's when its fit lies closer to the data (module docstring; ``info["second_smoothing"]``).
+        rule's when its fit lies closer to the data (module docstring; ``second_smoothing``).
     samples : int
         Output grid size n.
     rebuild : bool
@@ -291,9 +329,11 @@ def infer_stiffness(
         fit converged.
     max_rebuild_error : float
         The rebuild distance (margin lengths) above which the estimate fails.
-    band : int, "bootstrap" or "envelope"
-        0: no band.  A positive int: that many bootstrap replicates of the reported
-        estimator (the same method and options; ``band_kind="bootstrap"``);
+    band : "auto", "envelope", "none", 0, "bootstrap" or int
+        ``"auto"`` (default): the envelope with the default method, no band with the others.
+        0 or ``"none"``: no band.  An int from 2 to ``MAX_REPLICATES``: that many bootstrap
+        replicates of the reported estimator (the same method and options;
+        ``band_kind="bootstrap"``);
         ``"bootstrap"``: ``DEFAULT_REPLICATES`` of them
         (:mod:`wingopt.inverse.bootstrap`).  ``"envelope"`` (default method only):
         strict bounds on kappa's local harmonic mean over every profile that fits
@@ -308,6 +348,10 @@ def infer_stiffness(
     resolution_length : float
         The envelope's resolution length l (margin lengths): it bounds kappa averaged
         over stretches of this length.  Shorter stretches give wider bounds.
+    solver : SolverOptions, optional
+        IPOPT settings of the envelope's extremisations (default
+        :data:`wingopt.inverse.envelope.ENVELOPE_SOLVER`); the estimators' own settings are
+        their options objects' (``method``).
 
     Returns
     -------
@@ -328,12 +372,15 @@ def infer_stiffness(
     t0 = time.perf_counter()
     opts = method_options(method)
     max_rebuild_error = real("max_rebuild_error", max_rebuild_error, positive=True)
+    band = resolve_band(band, opts.name)
     kind, _ = parse_band(band)  # bad input fails before the work
     if kind == "envelope" and opts.name != "shape":
         raise ValueError(
             f"band='envelope' bounds the shape fit of the default method 'shape'; "
             f"method {opts.name!r} has no envelope (use band='bootstrap')"
         )
+    if solver is not None and not isinstance(solver, SolverOptions):
+        raise TypeError(f"solver must be a SolverOptions, got {type(solver).__name__}")
     resolution_length = real("resolution_length", resolution_length, positive=True)
     if resolution_length > 1.0:
         raise ValueError(
@@ -345,7 +392,7 @@ def infer_stiffness(
                 f"points: no file {os.fspath(points)!r} (a str or path is read by "
                 "wingopt.inverse.margin.load_margin; otherwise give an (M, 2) array of points)"
             )
-        points, source = load_margin(points)
+        points, source = inverse.margin.load_margin(points)
         if min_width is None:
             min_width = IMAGE_MIN_WIDTH if source["kind"] == "image" else 0.0
     min_width = 0.0 if min_width is None else min_width
@@ -390,6 +437,12 @@ def infer_stiffness(
             rebuild,
         )
     est = _attach_band(
-        est, band, points=pts, opts=opts, seed=seed, resolution_length=resolution_length
+        est,
+        band,
+        points=pts,
+        opts=opts,
+        seed=seed,
+        resolution_length=resolution_length,
+        solver=solver,
     )
     return replace(est, wall_time=time.perf_counter() - t0)

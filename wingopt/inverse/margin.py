@@ -15,13 +15,8 @@ import numpy as np
 
 from .frame import frame_contact
 from .hinge import hinge_from_line, select_margin
-from .image import (
-    IMAGE_EXTENSIONS,
-    _first_self_intersection,
-    read_contour_csv,
-    read_image,
-    validate_points,
-)
+from .image import IMAGE_EXTENSIONS, read_contour_csv, read_image
+from .polyline import first_self_intersection, validate_points
 from .segmentation import wing_mask
 from .smoothing import curvature_content
 
@@ -94,7 +89,7 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
         closed = np.linalg.norm(pts[0] - pts[-1]) <= 1e-9 * np.ptp(pts)
         if closed or hinge is not None:
             outline = pts[:-1] if closed else pts
-            hit = _first_self_intersection(np.vstack([outline, outline[:1]]))
+            hit = first_self_intersection(np.vstack([outline, outline[:1]]))
             if hit is not None:
                 raise ValueError(
                     f"path: the closed outline in {path!r} is self-intersecting "

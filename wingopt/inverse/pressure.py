@@ -14,8 +14,8 @@ import numpy as np
 
 from wingopt.inverse.estimators.closed import closed_form
 from wingopt.inverse.estimators.lsq import moment_least_squares_sweep
-from wingopt.inverse.image import validate_points
 from wingopt.inverse.moment import moment_balance, pressure_moment
+from wingopt.inverse.polyline import validate_points
 from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
 __all__ = ["TensionStudy", "pressure_interval", "tension_study", "tension_threshold_range"]

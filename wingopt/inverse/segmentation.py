@@ -49,7 +49,8 @@ from scipy.spatial import ConvexHull
 from skimage import filters, measure
 
 from .hinge import width_profile
-from .image import _signed_area, frame_edges, frame_runs, image_frame, on_frame
+from .image import frame_edges, frame_runs, image_frame, on_frame
+from .polyline import signed_area
 from .raster import block_mean, clean_mask, disk_morphology, upsample_mask
 
 __all__ = [
@@ -300,7 +301,7 @@ def _rectangle(mask):
             best = (area, u, v, a.min(), a.max(), b.min(), b.max())
     area, u, v, a0, a1, b0, b1 = best
     corners = np.array([a0 * u + b0 * v, a1 * u + b0 * v, a1 * u + b1 * v, a0 * u + b1 * v])
-    return corners, abs(_signed_area(xy)) / max(area, 1e-300)
+    return corners, abs(signed_area(xy)) / max(area, 1e-300)
 
 
 #: Pixels dropped along the edge of a photograph on a canvas (resampled, mixed with the canvas).
@@ -465,7 +466,7 @@ def _photo_mask(g, method, w, min_fraction):
     if flat >= 0.2:
         region = _photo_region(g, level)
         corners, fill = _rectangle(region) if region.any() else (image_frame(g.shape), 0.0)
-        if abs(_signed_area(corners)) < 0.98 * g.size:  # else: the flat pixels are clipped ones
+        if abs(signed_area(corners)) < 0.98 * g.size:  # else: the flat pixels are clipped ones
             if fill >= 0.95 and region.mean() >= min_fraction:
                 inner = _canvas_photo(g, region, w, min_fraction)
                 if inner is not None:
@@ -715,6 +716,6 @@ def outline_from_mask(mask) -> np.ndarray:
     xy = np.column_stack([c[:, 1], c[:, 0]])
     if np.allclose(xy[0], xy[-1]):
         xy = xy[:-1]
-    if _signed_area(xy) < 0:
+    if signed_area(xy) < 0:
         xy = xy[::-1]
     return xy

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage as ndi
 
-from .image import _cross
+from .polyline import cross
 
 __all__ = [
     "IMAGE_MIN_WIDTH",
@@ -113,7 +113,7 @@ def curvature_content(points, *, height_tol: float = 0.02, samples: int = 64) ->
     chord = pts[-1] - pts[0]
     d = float(np.hypot(*chord))
     e = chord / d if d > 0 else np.array([1.0, 0.0])
-    height = float(np.max(np.abs(_cross(e, pts - pts[0])))) / L
+    height = float(np.max(np.abs(cross(e, pts - pts[0])))) / L
     s = np.r_[0.0, np.cumsum(seg)]
     u = np.linspace(0.0, L, int(samples) + 1)
     r = np.column_stack([np.interp(u, s, pts[:, 0]), np.interp(u, s, pts[:, 1])])

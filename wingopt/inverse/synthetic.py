@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from wingopt.forward import solve
-from wingopt.inverse.image import validate_points
 from wingopt.inverse.infer import infer_stiffness
+from wingopt.inverse.polyline import validate_points
 from wingopt.inverse.wing_profile import WingProfile
 from wingopt.model import Scene, Stiffness
 from wingopt.references import shoot, shoot_all_pinned

@@ -145,8 +145,9 @@ def fitted_geometry(estimate):
     >>> ve.preferred, bool(ve.tensions[0] > 0)
     ('veins', True)
     """
-    xy = (estimate.info or {}).get("fitted")
-    theta = (estimate.info or {}).get("theta")
+    curve = getattr(estimate, "curve", None)
+    xy = None if curve is None else curve.nodes
+    theta = None if curve is None else curve.theta
     if xy is None or theta is None:
         raise ValueError("estimate: no fitted curve (use the default shape method)")
     xy = np.asarray(xy, float)

@@ -151,7 +151,7 @@ def fit_shape_with_veins(
     (``_vein_nlp``): any discrete curve with kappa_j dtheta_j / h = M_j(t), M_j(t) = -y_j +
     sum_i t_i G_ij, is an exact equilibrium of (kappa, t), inflections included where the veins
     turn the moment's sign, so the veins enlarge the set of margins the model reaches.  Same data
-    term, noise, alpha, kappa range and resolution as ``estimate`` (its ``info``); the start is
+    term, noise, alpha, kappa range and resolution as ``estimate`` (its ``shape_fit``); the start is
     its fitted curve with t = 0; the comparison fit is the same NLP with t fixed at 0.  The fit
     with veins is forward-solved with
     them (``Scene(veins=...)``) and must rebuild within ``max_rebuild_error``.
@@ -159,8 +159,7 @@ def fit_shape_with_veins(
     Parameters
     ----------
     estimate : StiffnessEstimate
-        Of the default method (``info`` has ``theta``, ``fitted``, ``alpha``, ``noise``,
-        ``kappa_max``).
+        Of the default method (with its ``curve`` and ``shape_fit``).
     positions : array_like, shape (k,)
         Junctions s/L on the estimate's arc.
     anchors : array_like, shape (k, 2)
@@ -191,11 +190,13 @@ def fit_shape_with_veins(
     (True, 'veins', True, True)
     """
     t0 = time.perf_counter()
-    info = estimate.info or {}
-    need = ("theta", "fitted", "alpha", "noise", "kappa_max")
-    if any(info.get(key) is None for key in need):
-        raise ValueError(f"estimate: needs the shape method's info ({', '.join(need)})")
-    theta0 = np.asarray(info["theta"], float)
+    curve, sfit = getattr(estimate, "curve", None), getattr(estimate, "shape_fit", None)
+    if curve is None or curve.nodes is None or sfit is None:
+        raise ValueError(
+            "estimate: needs the shape method's fitted curve and shape fit (estimate.curve, "
+            "estimate.shape_fit)"
+        )
+    theta0 = np.asarray(curve.theta, float)
     N = theta0.size
     pos = np.asarray(positions, float).reshape(-1)
     anc = np.asarray(anchors, float).reshape(-1, 2)
@@ -207,14 +208,14 @@ def fit_shape_with_veins(
     wts = np.array([p * N - sg for p, sg in zip(pos, segs)])
     vp = np.ravel(np.column_stack([wts, anc]))
     d = np.asarray(estimate.geometry.data, float)
-    sd = project_on_polygon(np.asarray(info["fitted"], float), d)
+    sd = project_on_polygon(np.asarray(curve.nodes, float), d)
     ne = normal_equations(N, d, sd)
-    sigma = float(info["noise"])
+    sigma = float(sfit.noise)
     contrast = 100.0
-    kmax = float(info["kappa_max"])
+    kmax = float(sfit.kappa_max)
     solver, aux = _vein_nlp(N, segs)
     par = np.r_[
-        ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma**2), float(info["alpha"]), 0.0, 0.0, vp
+        ne[0], ne[1], ne[2], ne[3], ne[4], 1.0 / (2 * sigma**2), float(sfit.alpha), 0.0, 0.0, vp
     ]
     inf = np.inf
     nw = 3 * N + 2 + (N - 1)
@@ -225,7 +226,7 @@ def fit_shape_with_veins(
     lbx[3 * N + 1] = ubx[3 * N + 1] = 0.0  # y_N
     lbx[3 * N + 2 :], ubx[3 * N + 2 :] = np.log(kmax / contrast**2), np.log(kmax)
     lbg = ubg = np.zeros(2 * N + (N - 1))
-    xy0 = np.asarray(info["fitted"], float)
+    xy0 = np.asarray(curve.nodes, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         k0 = -xy0[1:N, 1] / (np.diff(theta0) * N)
     k0 = np.clip(np.where(np.isfinite(k0) & (k0 > 0), k0, kmax), kmax / contrast**2, kmax)

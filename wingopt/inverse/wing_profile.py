@@ -50,7 +50,8 @@ def identified_mask(estimate) -> tuple[np.ndarray, str]:
             raise ValueError(f"estimate.identified has shape {m.shape}, expected {s.shape}")
         return m & np.isfinite(estimate.kappa) & (np.asarray(estimate.kappa) > 0), "est.identified"
     k = np.asarray(estimate.kappa, float)
-    cap = (estimate.info or {}).get("kappa_max")
+    sfit = getattr(estimate, "shape_fit", None)
+    cap = None if sfit is None else sfit.kappa_max
     m = (s >= 0.1) & (s <= 0.9) & np.isfinite(k) & (k > 0)
     if cap is not None and np.isfinite(cap):
         m &= k < 0.95 * float(cap)

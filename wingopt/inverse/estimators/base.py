@@ -69,9 +69,11 @@ def estimate_from_kappa(
     converged: bool = True,
     message: str = "fit converged",
     nit: int = 0,
+    **fields,
 ) -> StiffnessEstimate:
     """The :class:`~wingopt.inverse.estimate.StiffnessEstimate` of a kappa on ``geom.s``: its RMS moment residual
-    ``kappa phi' - N``, and a failed fit where kappa is not finite everywhere.
+    ``kappa phi' - N``, and a failed fit where kappa is not finite everywhere.  ``fields`` are
+    further :class:`~wingopt.inverse.estimate.StiffnessEstimate` fields (``curve``, ``shape_fit``).
 
     Examples
     --------
@@ -112,4 +114,5 @@ def estimate_from_kappa(
         message=message,
         nit=int(nit),
         info=info,
+        **fields,
     )

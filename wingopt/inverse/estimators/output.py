@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from wingopt.discretisation.midpoint import first_integral_residual
-from wingopt.inverse.estimate import StiffnessEstimate, positive_kappa
+from wingopt.inverse.estimate import FittedCurve, StiffnessEstimate, positive_kappa
 from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.estimators.closed import closed_form
 from wingopt.inverse.estimators.lsq import interp_matrix, moment_least_squares, second_difference
@@ -63,7 +63,10 @@ class OutputFit:
             if conv
             else "IPOPT did not converge (estimate is the last iterate)"
         )
-        return estimate_from_kappa(geom, pressure, self.name, k, info, converged=conv, message=msg)
+        curve = FittedCurve(theta=np.asarray(info["theta"], float))
+        return estimate_from_kappa(
+            geom, pressure, self.name, k, info, converged=conv, message=msg, curve=curve
+        )
 
 
 def _discrete_equations(theta, x, y, kj, pressure, h):

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from wingopt.inverse.estimate import StiffnessEstimate
+from wingopt.inverse.estimate import FittedCurve, StiffnessEstimate
 from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.fit import FIT_TOLERANCE, fit_shape
 from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
@@ -64,7 +64,7 @@ class ShapeSpace:
     ``reverse_start``: when the fit's own rebuild still misses, the margin is fitted
     once more traversed the other way round (a second start of the nonconvex fit;
     the model is symmetric under s -> 1 - s), and the closer fit is kept
-    (``info["reversed_fit"]`` says which).
+    (``reversed_fit`` says which).
 
     Examples
     --------
@@ -127,7 +127,10 @@ class ShapeSpace:
             "reversed_fit": reversed_fit,
             "anchor": xy[0].copy(),
         }
-        info["shape_fit"] = fit
+        info["shape_fit"] = fit  # for reading; the layers use the typed fields
+        curve = FittedCurve(
+            theta=theta, nodes=xy, s_joints=sf, kappa_joints=kf, anchor=xy[0].copy()
+        )
         conv = fit.success
         msg = (
             ("shape fit converged" if conv else "shape fit did not converge")
@@ -140,7 +143,17 @@ class ShapeSpace:
             + ")"
         )
         return estimate_from_kappa(
-            geom, pressure, self.name, k, info, converged=conv, message=msg, nit=fit.nit
+            geom,
+            pressure,
+            self.name,
+            k,
+            info,
+            converged=conv,
+            message=msg,
+            nit=fit.nit,
+            curve=curve,
+            shape_fit=fit,
+            reversed_fit=reversed_fit,
         )
 
 
@@ -190,7 +203,7 @@ def fit_in_frame(fit, geom: SmoothMargin, reversed_fit: bool):
     kappa(s) becomes kappa(1 - s) (the same smoothing window gives the same smoothed length,
     so the length unit is the same).  Its first node is then the posterior end of that fit,
     within the chord slack of the anterior hinge: the rebuild is placed there
-    (``info["anchor"]``).
+    (``FittedCurve.anchor``).
     """
     sf, kf = fit.kappa_full()
     if not reversed_fit:
