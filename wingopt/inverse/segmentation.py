@@ -45,7 +45,7 @@ import logging
 
 import numpy as np
 from scipy import ndimage as ndi
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, QhullError
 from skimage import filters, measure
 
 from .hinge import width_profile
@@ -121,12 +121,25 @@ def _texture_mask(g, highpass, energy, r_close, r_open, region=None, within=None
     return clean_mask(m, r_close, r_open)
 
 
+#: The background's median runs on the working image subsampled to about
+#: ``400 / BACKGROUND_STRIDE`` px a side, over a window of ``15 / BACKGROUND_STRIDE`` of its
+#: pixels: the same 15-px window of the 400-px copy, one sample in ``BACKGROUND_STRIDE**2``.
+BACKGROUND_STRIDE = 3
+
+
 def _background(g):
     """The slowly varying background of a photograph: a large median, then a wide Gaussian
-    (on a copy subsampled to about 400 px a side), brought back to full size."""
-    step = max(1, int(round(max(g.shape) / 400)))
+    (on a copy subsampled to about 400 px a side, the median on every third of its pixels
+    each way: :data:`BACKGROUND_STRIDE`), brought back to full size.
+
+    The Gaussian (a twentieth of the image) is what sets the background; the median only keeps
+    the wing's own dark veins out of it, and on the sparser grid it does so for a ninth of the
+    samples and 1/81 of the work (on the shared photographs the masks move by 1-2 px and the
+    routes stay the same)."""
+    step = max(1, int(round(max(g.shape) / 400))) * BACKGROUND_STRIDE
     small = g[::step, ::step]
-    bg = ndi.gaussian_filter(ndi.median_filter(small, size=15), max(g.shape) / 20 / step)
+    size = (15 + BACKGROUND_STRIDE - 1) // BACKGROUND_STRIDE
+    bg = ndi.gaussian_filter(ndi.median_filter(small, size=size), max(g.shape) / 20 / step)
     return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
 
 
@@ -347,26 +360,40 @@ def _canvas_photo(g, region, w, min_fraction):
 
 
 def _solidity(mask):
-    """The mask's area over its convex hull's (0 for an empty mask)."""
+    """The mask's area over its convex hull's (0 for an empty mask).
+
+    The hull is that of the corners of the mask's boundary pixels (every pixel of the mask
+    lies in it), its area the polygon's: no hull image is rasterised.  It is larger than
+    the pixel count of scikit-image's hull image by about half a pixel per unit of hull
+    perimeter, so on the shared photographs the solidity is 0.001-0.002 lower."""
     if not mask.any():
         return 0.0
-    return float(measure.regionprops(mask.astype(np.uint8))[0].solidity)
+    edge = mask & ~ndi.binary_erosion(mask, border_value=0)
+    r, c = np.nonzero(edge)
+    corners = np.concatenate([np.c_[c + dx, r + dy] for dx in (-0.5, 0.5) for dy in (-0.5, 0.5)])
+    try:
+        area = ConvexHull(corners).volume
+    except QhullError:  # all on one line: a one-pixel-wide mask is its own hull
+        return 1.0
+    return float(mask.sum()) / max(float(area), 1e-300)
 
 
 #: A route's mask is *solid* (a whole blade, not its veins or a ragged fringe) at this solidity.
 SOLID = 0.9
 
 
-def _edge_strength(g, mask, smooth, within=None):
+def _edge_strength(g, mask, smooth, within=None, gm=None):
     """How sharply the grey level steps across a mask's outline: the mean gradient magnitude
-    (Gaussian derivative of width ``smooth``) on the mask's boundary pixels, over the standard
-    deviation of ``g`` (inside ``within``, default all of it): scale-free at the working size."""
+    (Gaussian derivative of width ``smooth``; ``gm``, if given, is that gradient magnitude of
+    ``g``) on the mask's boundary pixels, over the standard deviation of ``g`` (inside
+    ``within``, default all of it): scale-free at the working size."""
     b = mask & ~ndi.binary_erosion(mask, border_value=1)
     if within is not None:
         b &= within
     if not b.any():
         return 0.0
-    gm = ndi.gaussian_gradient_magnitude(g, max(float(smooth), 0.5))
+    if gm is None:
+        gm = ndi.gaussian_gradient_magnitude(g, max(float(smooth), 0.5))
     sd = float(g[within].std()) if within is not None else float(g.std())
     return float(gm[b].mean()) / (sd + 1e-12)
 
@@ -396,11 +423,14 @@ def _choose_route(g, masks, w, min_fraction, within=None):
     the blade stays off), which keeps the pale parts of the blade (a pale alula or hind lobe)
     that the grey level alone loses.  A solid texture mask with a wider halo round the dark
     one holds more than that blade (the dark route found a darker part): the texture route."""
-    solid = {k: v for k, v in masks.items() if _solidity(v) >= SOLID and v.mean() >= min_fraction}
+    solidity = {k: _solidity(v) for k, v in masks.items()}
+    log.info("wing_mask auto: solidity %s", ", ".join(f"{k} {v:.3f}" for k, v in solidity.items()))
+    solid = {k: v for k, v in masks.items() if solidity[k] >= SOLID and v.mean() >= min_fraction}
     if not solid:
-        k = max(masks, key=lambda q: _solidity(masks[q]))
+        k = max(masks, key=solidity.get)
         return masks[k], k
-    scores = {k: _edge_strength(g, v, w["smooth"], within) for k, v in solid.items()}
+    gm = ndi.gaussian_gradient_magnitude(g, max(float(w["smooth"]), 0.5))  # one for every mask
+    scores = {k: _edge_strength(g, v, w["smooth"], within, gm) for k, v in solid.items()}
     log.info(
         "wing_mask auto: solid routes, edge strength %s",
         ", ".join(f"{k} {v:.3f}" for k, v in scores.items()),
@@ -481,7 +511,7 @@ def _photo_mask(g, method, w, min_fraction):
     for name in ("dark", "bright"):
         masks[name] = _dark_mask(g, w["closing"], w["opening"], name == "bright", bg, w["smooth"])
     m, chosen = _choose_route(g, masks, w, min_fraction)
-    log.info("wing_mask auto: texture solidity %.3f -> %s", _solidity(mt), chosen)
+    log.info("wing_mask auto: -> %s", chosen)
     if chosen in ("dark", "bright"):
         w["texture_along_frame"] = _along_frame(mt)  # see wing_mask's details
     return m, chosen, None
