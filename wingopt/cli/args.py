@@ -21,6 +21,8 @@ import os
 import sys
 import warnings
 
+from wingopt.inverse.infer import MAX_REPLICATES, parse_band
+
 __all__ = [
     "Parser",
     "command_parser",
@@ -40,11 +42,6 @@ __all__ = [
     "add_landmark_options",
     "resolve_landmark_options",
 ]
-
-
-#: The most bootstrap replicates ``--band N`` accepts (each is a full re-fit: about 0.2 s for
-#: an outline, so 1000 are a few minutes).
-MAX_REPLICATES = 1000
 
 
 class Parser(argparse.ArgumentParser):
@@ -412,32 +409,22 @@ def resolve_landmark_options(args, prog: str, stream) -> None:
 
 def band_request(text):
     """``--band``: a count of bootstrap replicates (``"20"`` -> 20, at most
-    :data:`MAX_REPLICATES`), a band kind (``"bootstrap"``, ``"envelope"``) or ``"none"`` (0).
+    :data:`MAX_REPLICATES`) or a band kind (``"auto"``, ``"envelope"``, ``"none"``,
+    ``"bootstrap"``); the rule is :func:`wingopt.inverse.infer.parse_band`'s.
 
     Examples
     --------
     >>> band_request("20"), band_request("envelope"), band_request("none")
-    (20, 'envelope', 0)
-    >>> band_request("999999")
+    (20, 'envelope', 'none')
+    >>> band_request("999999")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    argparse.ArgumentTypeError: at most 1000 bootstrap replicates (each is a full re-fit), got 999999
+    argparse.ArgumentTypeError: band must be ... got 999999
     """
     text = str(text).strip()
-    if text.lstrip("+-").isdigit():
-        n = int(text)
-        if n < 0:
-            raise argparse.ArgumentTypeError(f"a replicate count is >= 0, got {n}")
-        if n > MAX_REPLICATES:
-            raise argparse.ArgumentTypeError(
-                f"at most {MAX_REPLICATES} bootstrap replicates (each is a full re-fit), got {n}"
-            )
-        return n
-    if text == "none":
-        return 0
-    if text in ("bootstrap", "envelope"):
-        return text
-    raise argparse.ArgumentTypeError(
-        f"expected a number of bootstrap replicates (0..{MAX_REPLICATES}), 'bootstrap', "
-        f"'envelope' or 'none', got {text!r}"
-    )
+    value = int(text) if text.lstrip("-").isdigit() else text
+    try:
+        parse_band(value)
+    except (TypeError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
