@@ -77,6 +77,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib import colormaps
+from matplotlib.colors import ListedColormap
 
 from problems import _problem_tools as pt
 from wingopt.inverse import PaperScheme, ShapeSpace, infer_stiffness
@@ -444,6 +445,27 @@ def _plot_margins(result, out):
     return pt.save_figure(fig, out, f"{NAME}_margins", dpi=100)
 
 
+def _sign_row(ax, row: int, s, kappa) -> None:
+    """One wing's Eq. (8) kappa as a strip: red where it is negative, grey where positive,
+    white where it is not finite (its magnitude swings over many decades: the sign is what
+    tells the scheme apart from the shape method)."""
+    k = np.asarray(kappa, float)
+    code = np.where(~np.isfinite(k), np.nan, np.where(k < 0, 1.0, 0.0))
+    edges = np.r_[s[0], 0.5 * (np.asarray(s[1:]) + np.asarray(s[:-1])), s[-1]]
+    ax.pcolormesh(
+        edges,
+        [row - 0.4, row + 0.4],
+        code[None, :],
+        cmap=_SIGN_CMAP,
+        vmin=0,
+        vmax=1,
+        shading="flat",
+    )
+
+
+_SIGN_CMAP = ListedColormap(["0.8", "tab:red"])
+
+
 def plot(result, out):
     """Two PNGs: kappa(s) by group and method (``fig8_inference.png``, returned) and the margins
     over the images (``fig8_margins.png``)."""
@@ -475,8 +497,7 @@ def plot(result, out):
             if f["profile"]:
                 ax.plot([f["s_ant"], f["s_post"]], [f["k_ant"], f["k_post"]], "v", color=c, ms=4)
                 ax.plot(f["s_min"], f["k_min"], "o", color=c, ms=3)
-            kp = w["kappa"]["paper"] * w["length_px"] ** 2  # px^2, as the paper plots it
-            bx.plot(w["s"], kp, color=c, lw=0.8)
+            _sign_row(bx, i, w["s"], w["kappa"]["paper"])
         n_ok = sum(w["estimates"]["shape"].success for w in ws)
         n_prof = sum(w["features"]["profile"] for w in ws if w["estimates"]["shape"].success)
         n_cert = sum(
@@ -497,19 +518,22 @@ def plot(result, out):
             lo, hi = ax.get_ylim()
             ax.set_ylim(lo, lo * (hi / lo) ** (1.0 / (1.0 - band)))
             ax.legend(fontsize=6, ncol=2, frameon=False, loc="upper center")
-        bx.set_yscale("symlog", linthresh=1.0)
-        pt.symlog_ticks(bx, 1.0)
+        neg = [float(np.mean(w["kappa"]["paper"] < 0)) for w in ws]
+        bx.set_yticks(range(len(ws)), [short_name(w["name"]) for w in ws], fontsize=6)
+        bx.set_ylim(len(ws) - 0.5, -0.5)
+        bx.set_xlim(0, 1)
         bx.set_title(
-            f"{titles[group]}: paper's Eq. (8) [px$^2$]\nkappa(0) = 1 px$^2$, $\\kappa'(0)$ = 0",
+            f"{titles[group]}: paper's Eq. (8), kappa(0) = 1 px$^2$\n"
+            f"red: kappa < 0 (on {np.median(neg) if neg else np.nan:.0%} of s, median)",
             fontsize=8,
         )
         bx.set_xlabel("s / L")
-        bx.axhline(0, color="0.6", lw=0.6)
     axes[0, 0].set_ylabel("kappa / median kappa")
-    axes[1, 0].set_ylabel("kappa / F [px$^2$] (symlog)")
+    axes[1, 0].set_ylabel("wing")
     fig.suptitle(
         "Fig. 8: inferred bending stiffness on a common s grid (markers: peaks and distal "
-        "minimum of wings with the paper's profile)",
+        "minimum of wings with the paper's profile); below, the sign of the paper's Eq. (8), "
+        "which divides by phi' ~ 0",
         fontsize=9,
     )
     path = pt.save_figure(fig, out, NAME)

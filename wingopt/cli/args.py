@@ -147,6 +147,9 @@ def setup_logging(args) -> None:
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
         handler._wingopt_cli = True
+        # a root handler set up by someone else (a problem script's basicConfig) prints the
+        # record already: not twice
+        handler.addFilter(lambda record: not logging.getLogger().handlers)
         root.addHandler(handler)
     root.setLevel(level)
 
