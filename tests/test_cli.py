@@ -307,3 +307,18 @@ def test_quiet_solve_prints_nothing(tmp_path, capsys):
     )
     out, err = capsys.readouterr()
     assert rc == 0 and out == "" and err == ""
+
+
+def test_diagram_honours_the_scenes_output_dir(tmp_path, monkeypatch):
+    from wingopt.cli import commands
+
+    def fake(scene, parameter, rng, segments, progress):
+        raise ValueError(f"stop at N = {segments}")
+
+    monkeypatch.setattr(commands, "diagram", fake)
+    where = tmp_path / "from_the_scene"
+    scene = _write(
+        tmp_path, GOOD + f"[solve]\nsegments = 50\n[output]\ndir = '{where}'\n", "s.toml"
+    )
+    assert cli.main(["diagram", str(scene), "--parameter", "force", "--range", "1", "2"]) == 2
+    assert where.is_dir()

@@ -395,7 +395,7 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
 def _diagram(args) -> int:
     scene, settings = _scene(args.scene)
     name = Path(args.scene).stem
-    out = Path(args.out or Path("out") / f"{name}_diagram")
+    out = Path(args.out or settings.get("output_dir") or Path("out") / f"{name}_diagram")
     out.mkdir(parents=True, exist_ok=True)
     segments = args.segments or settings["segments"]
     if segments > SEGMENTS_ADVICE:
@@ -544,7 +544,7 @@ def diagram_parser() -> argparse.ArgumentParser:
         help=f"rod segments (default: the scene's [solve] segments; above {SEGMENTS_ADVICE} "
         "a warning: far more than the curves need, and slow)",
     )
-    add_out_option(p, "out/<scene>_diagram")
+    add_out_option(p, "the scene's [output] dir, else out/<scene>_diagram")
     return p
 
 
