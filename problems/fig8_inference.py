@@ -531,9 +531,8 @@ def plot(result, out):
     axes[0, 0].set_ylabel("kappa / median kappa")
     axes[1, 0].set_ylabel("wing")
     fig.suptitle(
-        "Fig. 8: inferred bending stiffness on a common s grid (markers: peaks and distal "
-        "minimum of wings with the paper's profile); below, the sign of the paper's Eq. (8), "
-        "which divides by phi' ~ 0",
+        "Fig. 8: inferred stiffness on a common s grid (markers: peaks and distal minimum of "
+        "wings with the paper's profile); below: the sign of the paper's Eq. (8)",
         fontsize=9,
     )
     path = pt.save_figure(fig, out, NAME)

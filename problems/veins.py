@@ -413,7 +413,7 @@ def plot(res, out):
         pl = tst.per_landmark[lm]
         ax.set_title(
             f"landmark {lm} ({VEIN_NAMES[lm]}): {trig.wings[lm]} wings\n"
-            f"extremum distance {pl['observed']:.3f} vs null {pl['null_mean']:.3f}, p = {pl['p_value']:.3g}",
+            f"extremum at {pl['observed']:.3f} vs null {pl['null_mean']:.3f} (p = {pl['p_value']:.2g})",
             fontsize=8,
         )
         ax.set_xlabel("s - s_junction (s/L)", fontsize=8)
