@@ -7,6 +7,7 @@ drives ``/usr/bin/chromium`` (``apt-get install chromium``) via ``executable_pat
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -239,12 +240,12 @@ def expect_error_containing(page, text: str, timeout_ms: int = int(EVENT_TIMEOUT
 
 def wait_newest_edit_solved(page, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)) -> str:
     """Wait until the status line says the newest edit was solved (``edits N, ... solved edit
-    N``); returns the status text."""
-    page.wait_for_function(
-        """() => { const e = document.querySelector('.wingopt-status-text');
-          if (!e) return false; const t = e.innerText;
-          const m = /edits (\\d+)/.exec(t); return m !== null && t.includes('solved edit ' + m[1]); }""",
-        timeout=timeout_ms,
+    N``: Playwright's ``expect`` re-checks the text, inside Panel's shadow roots too, on every
+    change); returns the status text."""
+    from playwright.sync_api import expect
+
+    expect(page.locator(".wingopt-status-text").first).to_contain_text(
+        re.compile(r"edits (\d+)\b[\s\S]*solved edit \1\b"), timeout=timeout_ms
     )
     return status_text(page)
 
@@ -253,12 +254,21 @@ def wait_envelope_shown(page, timeout_ms: int = int(EVENT_TIMEOUT_S * 1000)) -> 
     """Wait until the kappa plot holds the fit's envelope boxes and the info pane reports what
     they bound (after "fit kappa to the outline")."""
     page.wait_for_function(
-        """() => { const d = Bokeh.documents[0].get_model_by_name('kappa-envelope').data;
-          const i = document.querySelector('.wingopt-info');
-          const t = i ? ((i.shadowRoot || i).textContent || '') : '';
-          return d.left.length > 0 && t.includes('harmonic mean'); }""",
+        "() => Bokeh.documents[0].get_model_by_name('kappa-envelope').data.left.length > 0",
         timeout=timeout_ms,
     )
+    wait_until(page, lambda: "harmonic mean" in info_text(page), timeout_ms, "the envelope report")
+
+
+def wait_until(page, condition, timeout_ms: int, what: str) -> None:
+    """Re-check ``condition()`` (a read of the page, e.g. text inside a shadow root that a
+    selector cannot reach) every 200 ms of the page's own clock until it holds; fail after
+    ``timeout_ms`` naming ``what``."""
+    for _ in range(max(1, timeout_ms // 200)):
+        if condition():
+            return
+        page.wait_for_timeout(200)
+    raise AssertionError(f"{what} did not appear within {timeout_ms / 1000:.0f} s")
 
 
 def info_text(page) -> str:

@@ -322,3 +322,30 @@ def test_diagram_honours_the_scenes_output_dir(tmp_path, monkeypatch):
     )
     assert cli.main(["diagram", str(scene), "--parameter", "force", "--range", "1", "2"]) == 2
     assert where.is_dir()
+
+
+def test_a_numeric_warning_inside_a_command_does_not_leak(tmp_path, monkeypatch, capsys, caplog):
+    """A RuntimeWarning on the way (numpy at an absurd pressure) is logged once at INFO, shown
+    with -v as one line without its source line, and never printed otherwise."""
+    import warnings
+
+    from wingopt.cli import infer
+
+    def noisy(*args, **kwargs):
+        for _ in range(3):
+            warnings.warn("invalid value encountered in det", RuntimeWarning, stacklevel=2)
+        raise ValueError("stop here")
+
+    monkeypatch.setattr(infer, "run_inference", noisy)
+    csv = tmp_path / "m.csv"
+    csv.write_text("x,y\n0,0\n1,1\n")
+    with warnings.catch_warnings(record=True) as escaped:
+        warnings.simplefilter("always")
+        assert cli.main(["infer", str(csv), "--pressure", "1e9"]) == 2
+        assert cli.main(["infer", str(csv), "--pressure", "1e9", "-v"]) == 2
+    assert escaped == []  # none reached Python's warning display
+    err = capsys.readouterr().err
+    assert "RuntimeWarning" not in err.splitlines()[0]
+    assert err.splitlines()[0] == "wingopt infer: error: stop here"
+    logged = [r for r in caplog.records if "invalid value encountered in det" in r.getMessage()]
+    assert len(logged) == 1 and logged[0].levelname == "INFO"  # once, and only with -v

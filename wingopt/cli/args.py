@@ -157,7 +157,8 @@ def setup_logging(args) -> None:
 @contextlib.contextmanager
 def command_logging(args):
     """:func:`setup_logging` for the duration of one command, then the ``wingopt`` logger as it
-    was (a command run inside a longer Python session leaves its logging alone).
+    was (a command run inside a longer Python session leaves its logging alone); the Python
+    warnings raised meanwhile go to the log (:func:`warnings_to_log`).
 
     Examples
     --------
@@ -173,7 +174,8 @@ def command_logging(args):
     level, handlers = log.level, list(log.handlers)
     setup_logging(args)
     try:
-        yield
+        with warnings_to_log():  # inside: a warning is logged at this command's level
+            yield
     finally:
         for h in [h for h in log.handlers if h not in handlers]:
             log.removeHandler(h)

@@ -61,7 +61,6 @@ from .args import (
     positive_int,
     say,
     show_progress,
-    warnings_to_log,
 )
 from .batch import batch_main
 from .design import design_main
@@ -614,8 +613,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _call(entry, argv) -> int:
     try:
-        with warnings_to_log():
-            rc = entry(list(argv))
+        rc = entry(list(argv))  # each entry point logs its warnings (command_logging)
     except SystemExit as exc:  # argparse --help (0) or a usage error (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
