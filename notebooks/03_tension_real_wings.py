@@ -103,12 +103,12 @@ for name, path, hinge in cases:
 
 cols = min(3, len(wings))
 rows = -(-len(wings) // cols)
-fig, axs = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.7 * rows + 0.4), squeeze=False)
+fig, axs = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.5 * rows + 0.4), squeeze=False)
 for ax in axs.flat[len(wings):]:
     ax.set_axis_off()
 for ax, (name, w) in zip(axs.flat, wings.items()):
     img = w["info"]["image"]
-    k = max(1, img.shape[1] // 240)                  # a light figure: the image at about 240 px
+    k = max(1, img.shape[1] // 200)                  # a light figure: the image at about 200 px
     ax.imshow(img[::k, ::k], cmap="gray", extent=(0, img.shape[1], img.shape[0], 0))
     ax.plot(w["points"][:, 0], w["points"][:, 1], "r-", lw=2, alpha=0.6, label="margin from the image")
     ax.plot(w["est"].rebuilt[:, 0], w["est"].rebuilt[:, 1], "b-", lw=0.8,
