@@ -349,3 +349,11 @@ def test_a_numeric_warning_inside_a_command_does_not_leak(tmp_path, monkeypatch,
     assert err.splitlines()[0] == "wingopt infer: error: stop here"
     logged = [r for r in caplog.records if "invalid value encountered in det" in r.getMessage()]
     assert len(logged) == 1 and logged[0].levelname == "INFO"  # once, and only with -v
+
+
+@pytest.mark.parametrize("name", ["infer", "batch"])
+def test_the_bootstrap_limit_is_stated_in_the_help(name):
+    from wingopt.cli.args import MAX_REPLICATES
+
+    text = " ".join(_parser(name).format_help().split())
+    assert f"at most {MAX_REPLICATES} bootstrap replicates" in text

@@ -33,6 +33,7 @@ __all__ = [
     "error",
     "positive_int",
     "MAX_REPLICATES",
+    "BAND_LIMIT",
     "say",
     "point",
     "index_pair",
@@ -45,6 +46,12 @@ __all__ = [
 #: The most bootstrap replicates ``--band N`` accepts (each is a full re-fit: about 0.2 s for
 #: an outline, so 1000 are a few minutes).
 MAX_REPLICATES = 1000
+
+#: The limit as the help of ``infer`` and ``batch`` states it.
+BAND_LIMIT = (
+    f"--band N takes at most {MAX_REPLICATES} bootstrap replicates (each is a full re-fit); "
+    "a larger N is refused at once."
+)
 
 
 class Parser(argparse.ArgumentParser):

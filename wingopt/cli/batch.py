@@ -19,6 +19,7 @@ import sys
 from wingopt.batch import BatchParams, infer_many
 
 from .args import (
+    BAND_LIMIT,
     add_landmark_options,
     add_out_option,
     band_request,
@@ -117,6 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="discard an earlier run in DIR instead of resuming it",
     )
+    p.epilog = BAND_LIMIT
     return p
 
 

@@ -47,6 +47,7 @@ from wingopt.plotting.envelope import draw_envelope
 from .. import _json
 from ..batch.qc import log_axis
 from .args import (
+    BAND_LIMIT,
     add_landmark_options,
     add_out_option,
     band_request,
@@ -134,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="segmentation method for images (default auto)",
     )
     add_out_option(p, "out/infer/<input stem>")
+    p.epilog = BAND_LIMIT
     return p
 
 
