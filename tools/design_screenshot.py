@@ -45,10 +45,8 @@ def main(argv=None) -> int:
             found = re.search(r"solve [0-9.]+ ms \((\w+)\)", br.status_text(page))
             methods.append(found.group(1) if found else "?")
         page.get_by_text("fit kappa to the outline").click()
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and "fit:" not in br.info_text(page):
-            time.sleep(0.25)
-        time.sleep(1.5)
+        br.wait_until(page, lambda: "fit:" in br.info_text(page), 600_000, "the fit report")
+        br.wait_envelope_shown(page)  # the screenshot shows the fit's envelope drawn
         fit = br.info_text(page)
         page.screenshot(path=str(out / "design.png"))
         errors = page.errors
