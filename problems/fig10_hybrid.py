@@ -271,8 +271,10 @@ def plot(result: dict, path: str) -> str:
         ax.autoscale()
         ax.set_aspect("equal")
         ax.set_title(
-            f"({r['key']}) {r['label']}\n{r['status']}, max|F| = {r['max_force']:.1e}, "
-            f"{r['n_t1']} T1s, {r['wall_time']:.0f} s",
+            # no wall time and no last digits of the residual in the picture: they change from
+            # run to run and machine to machine (the CSV and the console have both)
+            f"({r['key']}) {r['label']}\n{r['status']}, max|F| < {_order(r['max_force'])}, "
+            f"{r['n_t1']} T1s",
             fontsize=9,
         )
         ax.set_xlabel(r"x / $\sqrt{A_0}$", fontsize=8)
@@ -399,6 +401,13 @@ def write_csv(result: dict, folder: str) -> list[str]:
                 ]
             )
     return [p1, p2]
+
+
+def _order(value: float) -> str:
+    """The power of ten just above ``value`` (``9.8e-11`` -> ``'1e-10'``)."""
+    if not np.isfinite(value) or value <= 0:
+        return f"{value:.1e}"
+    return f"1e{int(np.floor(np.log10(value))) + 1}"
 
 
 def main(argv=None) -> int:
