@@ -35,6 +35,7 @@ __all__ = [
     "error",
     "positive_int",
     "MAX_REPLICATES",
+    "BAND_LIMIT",
     "say",
     "point",
     "index_pair",
@@ -42,6 +43,13 @@ __all__ = [
     "add_landmark_options",
     "resolve_landmark_options",
 ]
+
+
+#: The limit as the help of ``infer`` and ``batch`` states it.
+BAND_LIMIT = (
+    f"--band N takes at most {MAX_REPLICATES} bootstrap replicates (each is a full re-fit); "
+    "a larger N is refused at once."
+)
 
 
 class Parser(argparse.ArgumentParser):
@@ -144,6 +152,9 @@ def setup_logging(args) -> None:
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
         handler._wingopt_cli = True
+        # a root handler set up by someone else (a problem script's basicConfig) prints the
+        # record already: not twice
+        handler.addFilter(lambda record: not logging.getLogger().handlers)
         root.addHandler(handler)
     root.setLevel(level)
 
@@ -151,7 +162,8 @@ def setup_logging(args) -> None:
 @contextlib.contextmanager
 def command_logging(args):
     """:func:`setup_logging` for the duration of one command, then the ``wingopt`` logger as it
-    was (a command run inside a longer Python session leaves its logging alone).
+    was (a command run inside a longer Python session leaves its logging alone); the Python
+    warnings raised meanwhile go to the log (:func:`warnings_to_log`).
 
     Examples
     --------
@@ -167,7 +179,8 @@ def command_logging(args):
     level, handlers = log.level, list(log.handlers)
     setup_logging(args)
     try:
-        yield
+        with warnings_to_log():  # inside: a warning is logged at this command's level
+            yield
     finally:
         for h in [h for h in log.handlers if h not in handlers]:
             log.removeHandler(h)

@@ -61,7 +61,6 @@ from .args import (
     positive_int,
     say,
     show_progress,
-    warnings_to_log,
 )
 from .batch import batch_main
 from .design import design_main
@@ -395,7 +394,7 @@ def _plot_solution(shapes, values, settings, scene, path: Path) -> Path:
 def _diagram(args) -> int:
     scene, settings = _scene(args.scene)
     name = Path(args.scene).stem
-    out = Path(args.out or Path("out") / f"{name}_diagram")
+    out = Path(args.out or settings.get("output_dir") or Path("out") / f"{name}_diagram")
     out.mkdir(parents=True, exist_ok=True)
     segments = args.segments or settings["segments"]
     if segments > SEGMENTS_ADVICE:
@@ -544,7 +543,7 @@ def diagram_parser() -> argparse.ArgumentParser:
         help=f"rod segments (default: the scene's [solve] segments; above {SEGMENTS_ADVICE} "
         "a warning: far more than the curves need, and slow)",
     )
-    add_out_option(p, "out/<scene>_diagram")
+    add_out_option(p, "the scene's [output] dir, else out/<scene>_diagram")
     return p
 
 
@@ -614,8 +613,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _call(entry, argv) -> int:
     try:
-        with warnings_to_log():
-            rc = entry(list(argv))
+        rc = entry(list(argv))  # each entry point logs its warnings (command_logging)
     except SystemExit as exc:  # argparse --help (0) or a usage error (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return 0 if rc is None else int(rc)
