@@ -43,6 +43,8 @@ MODULES = [
     ("wingopt.inverse.junctions", "Vein junctions on the margin"),
     ("wingopt.inverse.alignment", "Junction tests and calibration"),
     ("wingopt.inverse.morphospace", "Morphospace of many wings"),
+    ("wingopt.studies", "Population studies: group comparisons and the common profile"),
+    ("wingopt.studies.permutation", "The interval-valued permutation test"),
     ("wingopt.batch", "Many wings at once"),
     ("wingopt.batch.qc", "Quality-control figures of a batch"),
     ("wingopt.io", "Input and output: scene files"),

@@ -28,6 +28,7 @@ The paper's figures are the problem scripts of the package :mod:`problems`, inst
 beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 """
 
+import importlib
 import logging
 
 from .forward import (
@@ -49,6 +50,27 @@ from .results import Shape, Status
 from .solvers import SolverOptions
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
+
+#: Names loaded on first use (their modules import matplotlib and scipy's LP solvers).
+_LAZY = {
+    "compare_groups": "wingopt.studies",
+    "GroupComparison": "wingopt.studies",
+    "common_profile": "wingopt.studies",
+    "CommonProfile": "wingopt.studies",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'wingopt' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "Stiffness",
@@ -74,5 +96,9 @@ __all__ = [
     "Morphospace",
     "junctions",
     "Junctions",
+    "compare_groups",
+    "GroupComparison",
+    "common_profile",
+    "CommonProfile",
 ]
 __version__ = "0.1.0"

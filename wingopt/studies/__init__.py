@@ -1,0 +1,24 @@
+"""Population studies of inferred stiffness, each wing's envelope carried through.
+
+- :mod:`.envelopes`: many wings' envelopes on one stretch grid (:func:`envelope_set`);
+- :mod:`.permutation`: the interval-valued max-T permutation test;
+- :mod:`.groups`: where groups of wings differ (:func:`compare_groups`);
+- :mod:`.common`: whether wings share one profile (:func:`common_profile`);
+- :mod:`.domains`: per wing, whether its envelope certifies a domain structure;
+- :mod:`.plot`: their figures (matplotlib, loaded with this package, not with ``import wingopt``).
+"""
+
+from .common import CommonProfile, common_profile
+from .envelopes import EnvelopeSet, envelope_set
+from .groups import GroupComparison, GroupComparisons, compare_groups, read_groups
+
+__all__ = [
+    "compare_groups",
+    "GroupComparison",
+    "GroupComparisons",
+    "read_groups",
+    "common_profile",
+    "CommonProfile",
+    "envelope_set",
+    "EnvelopeSet",
+]

@@ -1,0 +1,408 @@
+r"""Do these wings share one profile?  :func:`common_profile` and :class:`CommonProfile`.
+
+In log10 K_l every wing's envelope is a box on its identified stretches: lo_ik <= x_ik <= hi_ik.
+The wings share a profile g(s) when one g lies inside every box, up to a per-wing offset c_i
+when ``profile=True`` (the unknown pinching force F and any overall stiffness factor):
+
+    lo_ik - delta <= g_k + c_i <= hi_ik + delta      for every identified (i, k).
+
+All are linear programs (scipy.optimize.linprog / milp, HiGHS):
+
+- ``spread``: the smallest widening delta >= 0 (decades, on both sides of every envelope) for
+  which all wings share one profile (min delta: a min-max problem);
+- ``members``: the largest subset of wings sharing a profile with no widening (a maximum
+  feasible subsystem, solved exactly as a mixed-integer program with big-M switches, one binary
+  per wing), checked by a second LP on the subset;
+- ``band``: per stretch the least and greatest g_k over the profiles the members share (with
+  ``profile=True`` g is fixed by mean_k g_k = 0 over the members' stretches);
+- ``departures``: for every other wing, the smallest widening of that wing alone that lets it
+  join the members, and the stretch where its envelope leaves the shared profiles (the largest
+  violation at that LP's solution).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import Bounds, LinearConstraint, linprog, milp
+
+from wingopt.results.status import Status
+from wingopt.studies.envelopes import envelope_set
+from wingopt.studies.plot import plot_common
+
+__all__ = ["common_profile", "CommonProfile"]
+
+#: Feasibility slack of "no widening" (decades): far below any envelope's width.
+EPS = 1e-7
+#: Time limit of the members' mixed-integer program (seconds).
+MILP_TIME = 30.0
+
+
+@dataclass(frozen=True)
+class CommonProfile:
+    """Whether the wings share one profile (see :func:`common_profile`).
+
+    Attributes
+    ----------
+    s, length, names, profile
+    spread : float
+        Smallest widening (decades) of every envelope for which all wings share one profile.
+    shared : ndarray (K,)
+        That profile (log10 K_l; with ``profile`` its mean over the identified stretches is 0),
+        NaN on stretches no wing identifies; ``offsets`` (n,) the wings' offsets c_i.
+    members : tuple of str
+        The largest subset sharing one profile with no widening; ``fraction`` its share.
+    band : ndarray (2, K)
+        Least and greatest log10 K_l over the profiles the members share (NaN where no member
+        identifies the stretch).
+    departures : tuple of dict
+        Per other wing: ``name``, ``s`` (the stretch where it leaves the shared profiles),
+        ``widening`` (decades it alone needs), ``side`` ("below": its envelope lies below the
+        shared profiles there; "above").
+    counts : ndarray (K,)
+        Wings identifying each stretch.
+    success, status, message
+        ``success`` when every program solved to optimality and the checks held
+        (``TRUNCATED``: the member search hit its time limit; its subset is feasible but maybe
+        not the largest).
+
+    Examples
+    --------
+    Two wings whose envelopes overlap share a profile; the band is their intersection:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.studies import EnvelopeSet
+    >>> lo = 10 ** np.array([[-1.0, -1.2], [-0.9, -1.3]])
+    >>> es = EnvelopeSet(["a", "b"], [0.25, 0.75], 0.5, lo, lo * 10**0.2, np.ones((2, 2), bool))
+    >>> cp = wingopt.common_profile(es, profile=False)
+    >>> cp.fraction, cp.spread, cp.band.round(3).tolist()
+    (1.0, 0.0, [[-0.9, -1.2], [-0.8, -1.1]])
+    """
+
+    s: np.ndarray
+    length: float
+    names: tuple
+    profile: bool
+    spread: float
+    shared: np.ndarray
+    offsets: np.ndarray
+    members: tuple
+    fraction: float
+    band: np.ndarray
+    departures: tuple
+    counts: np.ndarray
+    success: bool
+    status: Status
+    message: str
+    time: float = float("nan")
+    data: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def plot(self, path=None, *, title=None):
+        """The envelopes, the band of shared profiles and the min-max profile (PNG at ``path``)."""
+        return plot_common(self, path=path, title=title)
+
+
+class _System:
+    """The rows lo - delta <= g_k + c_i <= hi + delta of identified (i, k), as sparse matrices."""
+
+    def __init__(self, lo, hi, present, profile):
+        self.n, self.K = lo.shape
+        self.profile = profile
+        self.i, self.k = np.nonzero(present)
+        self.lo, self.hi = lo[self.i, self.k], hi[self.i, self.k]
+        self.nv = self.K + (self.n if profile else 0)  # g, c
+        m = self.i.size
+        rows = np.arange(m)
+        cols = [self.k] + ([self.K + self.i] if profile else [])
+        data = np.ones(m)
+        self.B = sparse.csr_matrix(
+            (np.tile(data, len(cols)), (np.tile(rows, len(cols)), np.concatenate(cols))),
+            shape=(m, self.nv),
+        )
+
+    def value(self, x):
+        return self.B @ x[: self.nv]
+
+    def rows_of(self, wings):
+        return np.isin(self.i, wings)
+
+
+def _lp(c, A, b, A_eq=None, b_eq=None, bounds=None):
+    res = linprog(c, A_ub=A, b_ub=b, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    return res
+
+
+def _spread(sys_, weights=None, fixed=None):
+    """min delta s.t. rows of wings with weight 1 widened by delta, rows of ``fixed`` by EPS."""
+    w = np.ones(sys_.i.size) if weights is None else weights
+    m = sys_.i.size
+    B = sys_.B
+    dcol = sparse.csr_matrix(-w.reshape(-1, 1))
+    A = sparse.vstack([sparse.hstack([B, dcol]), sparse.hstack([-B, dcol])]).tocsr()
+    slack = np.where(w > 0, 0.0, EPS) if fixed is not None else np.zeros(m)
+    b = np.r_[sys_.hi + slack, -sys_.lo + slack]
+    c = np.zeros(sys_.nv + 1)
+    c[-1] = 1.0
+    bounds = [(None, None)] * sys_.nv + [(0, None)]
+    return _lp(c, A, b, bounds=bounds)
+
+
+def _members(sys_, time_limit):
+    """The maximum feasible subsystem by wings: a MILP with one binary per wing."""
+    n, nv = sys_.n, sys_.nv
+    span = float(np.max(sys_.hi) - np.min(sys_.lo)) + 1.0
+    M = 4.0 * span
+    m = sys_.i.size
+    Z = sparse.csr_matrix((np.full(m, M), (np.arange(m), sys_.i)), shape=(m, n))
+    A = sparse.vstack([sparse.hstack([sys_.B, Z]), sparse.hstack([-sys_.B, Z])]).tocsr()
+    ub = np.r_[sys_.hi + EPS + M, -sys_.lo + EPS + M]
+    c = np.r_[np.zeros(nv), -np.ones(n)]
+    lo_g, hi_g = np.min(sys_.lo) - span, np.max(sys_.hi) + span
+    lb = np.r_[np.full(sys_.K, lo_g), np.full(nv - sys_.K, -span), np.zeros(n)]
+    ubx = np.r_[np.full(sys_.K, hi_g), np.full(nv - sys_.K, span), np.ones(n)]
+    integrality = np.r_[np.zeros(nv), np.ones(n)]
+    res = milp(
+        c,
+        constraints=LinearConstraint(A, -np.inf, ub),
+        integrality=integrality,
+        bounds=Bounds(lb, ubx),
+        options={"time_limit": float(time_limit), "disp": False},
+    )
+    z = None if res.x is None else np.round(res.x[nv:]).astype(bool)
+    return z, res
+
+
+def _where_it_departs(sub, i):
+    """(stretch, side) where wing ``i`` leaves the profiles the other rows share: the largest
+    excess of the least total (L1) widening of its own rows, so that a per-wing offset cannot
+    spread one stretch's departure over all of them (as the min-max widening does)."""
+    own = sub.i == i
+    q = int(own.sum())
+    m = sub.i.size
+    T = sparse.csr_matrix((-np.ones(q), (np.nonzero(own)[0], np.arange(q))), shape=(m, q))
+    A = sparse.vstack([sparse.hstack([sub.B, T]), sparse.hstack([-sub.B, T])]).tocsr()
+    slack = np.where(own, 0.0, EPS)
+    b = np.r_[sub.hi + slack, -sub.lo + slack]
+    c = np.r_[np.zeros(sub.nv), np.ones(q)]
+    r = _lp(c, A, b, bounds=[(None, None)] * sub.nv + [(0, None)] * q)
+    if r.status != 0:
+        return int(sub.k[own][0]), "unknown"
+    excess = r.x[sub.nv :]
+    j = int(np.argmax(excess))
+    row = np.nonzero(own)[0][j]
+    v = float((sub.B[row] @ r.x[: sub.nv])[0])
+    return int(sub.k[row]), "below" if v > sub.hi[row] else "above"
+
+
+def _band(sys_, wings, used):
+    """Per stretch min and max of g_k over the profiles the ``wings`` share (EPS slack)."""
+    K = sys_.K
+    keep = sys_.rows_of(wings)
+    B = sys_.B[keep]
+    A = sparse.vstack([B, -B]).tocsr()
+    b = np.r_[sys_.hi[keep] + EPS, -sys_.lo[keep] + EPS]
+    A_eq = b_eq = None
+    if sys_.profile and used.any():
+        A_eq = np.zeros((1, sys_.nv))
+        A_eq[0, :K] = used / used.sum()
+        b_eq = [0.0]
+    band = np.full((2, K), np.nan)
+    ok = True
+    for k in np.nonzero(used)[0]:
+        for j, sign in enumerate((1.0, -1.0)):
+            c = np.zeros(sys_.nv)
+            c[k] = sign
+            r = _lp(c, A, b, A_eq, b_eq, bounds=[(None, None)] * sys_.nv)
+            if r.status != 0:
+                ok = False
+                continue
+            band[j, k] = sign * r.fun
+    return band, ok
+
+
+def common_profile(estimates, *, profile: bool = True, names=None, time_limit: float = MILP_TIME):
+    """Is there one profile g(s) inside every wing's envelope (module docstring)?
+
+    Parameters
+    ----------
+    estimates : sequence of StiffnessEstimate or Envelope, BatchResult, batch folder or EnvelopeSet
+        Wings with envelopes (:func:`~wingopt.studies.envelope_set`); only identified stretches
+        constrain.
+    profile : bool
+        True (default): up to a per-wing factor (an offset in log10 K_l), because F differs
+        between wings and is unknown.  False: one profile of kappa / (F L^2) itself.
+    names : sequence of str, optional
+        Wing names for a sequence of estimates.
+    time_limit : float
+        Seconds for the member search (the mixed-integer program).
+
+    Returns
+    -------
+    CommonProfile
+
+    Examples
+    --------
+    Three wings from one profile (each with its own factor) and one with a different stretch:
+
+    >>> import numpy as np, wingopt
+    >>> from wingopt.studies import EnvelopeSet
+    >>> g = np.array([-1.0, -1.4, -1.2, -0.9])
+    >>> mid = np.array([g + 0.1, g - 0.2, g, g + [0, 0.5, 0, 0]])
+    >>> es = EnvelopeSet(["a", "b", "c", "odd"], [0.125, 0.375, 0.625, 0.875], 0.25,
+    ...                  10 ** (mid - 0.05), 10 ** (mid + 0.05), np.ones((4, 4), bool))
+    >>> cp = wingopt.common_profile(es)
+    >>> cp.members, cp.fraction, round(cp.spread, 3)
+    (('a', 'b', 'c'), 0.75, 0.075)
+    >>> d = cp.departures[0]
+    >>> d["name"], d["s"], d["side"], round(d["widening"], 3)
+    ('odd', 0.375, 'above', 0.15)
+    >>> wingopt.common_profile(es, profile=False).members        # without offsets: levels differ
+    ('a', 'c')
+    """
+    t0 = time.perf_counter()
+    es = envelope_set(estimates, names=names)
+    lo, hi = es.log_bounds()
+    present = es.identified.copy()
+    if profile:  # a wing on one stretch only constrains nothing (its offset takes it)
+        present &= (present.sum(axis=1) >= 2)[:, None]
+    sys_ = _System(np.nan_to_num(lo), np.nan_to_num(hi), present, profile)
+    counts = present.sum(axis=0)
+    used = counts > 0
+    n, K = es.n, es.s.size
+    nan = np.full(K, np.nan)
+    if sys_.i.size == 0:
+        return CommonProfile(
+            es.s,
+            es.length,
+            es.names,
+            profile,
+            float("nan"),
+            nan,
+            np.zeros(n),
+            (),
+            0.0,
+            np.full((2, K), np.nan),
+            (),
+            counts,
+            False,
+            Status.UNDETERMINED,
+            "no wing identifies a stretch (profile=True needs two per wing)",
+            time.perf_counter() - t0,
+            {"lo": lo, "hi": hi, "present": present},
+        )
+    problems = []
+    r = _spread(sys_)
+    if r.status != 0:
+        problems.append(f"the min-max LP failed ({r.message})")
+        x = np.zeros(sys_.nv + 1)
+    else:
+        x = r.x
+    spread = float(x[-1])
+    v = sys_.value(x)
+    worst = float(np.max(np.maximum(v - sys_.hi, sys_.lo - v)))  # independent check
+    if worst > spread + 1e-6:
+        problems.append(f"the min-max profile violates an envelope by {worst:.3g} > {spread:.3g}")
+    shared = np.where(used, x[:K], np.nan)
+    offsets = x[K : K + n] if profile else np.zeros(n)
+    if profile:
+        shift = float(np.mean(shared[used]))
+        shared, offsets = shared - shift, offsets + shift
+    z, mres = _members(sys_, time_limit)
+    truncated = False
+    wings_present = np.unique(sys_.i)
+    if z is None:
+        problems.append(f"the member search found no subset ({mres.message})")
+        z = np.zeros(n, bool)
+    elif mres.status != 0:
+        truncated = True
+    z &= np.isin(np.arange(n), wings_present)
+    members = np.nonzero(z)[0]
+    if members.size:  # exact check: the members share a profile with no widening
+        sub = _System(
+            np.nan_to_num(lo[members]), np.nan_to_num(hi[members]), present[members], profile
+        )
+        chk = _spread(sub)
+        if chk.status != 0 or chk.x[-1] > 10 * EPS:
+            problems.append(
+                f"the members need a widening of {chk.x[-1] if chk.x is not None else np.nan:.3g}"
+            )
+    used_m = present[members].any(axis=0) if members.size else np.zeros(K, bool)
+    band, band_ok = (
+        _band(sys_, members, used_m) if members.size else (np.full((2, K), np.nan), True)
+    )
+    if not band_ok:
+        problems.append("a band LP failed")
+    departures = []
+    for i in wings_present:
+        if z[i]:
+            continue
+        wgt = (sys_.i == i).astype(float)
+        keep = sys_.rows_of(np.r_[members, i])
+        sub = _System.__new__(_System)
+        sub.__dict__.update(sys_.__dict__)
+        sub.i, sub.k, sub.lo, sub.hi, sub.B = (
+            sys_.i[keep],
+            sys_.k[keep],
+            sys_.lo[keep],
+            sys_.hi[keep],
+            sys_.B[keep],
+        )
+        rr = _spread(sub, weights=wgt[keep], fixed=True)
+        if rr.status != 0:
+            problems.append(f"the departure LP of {es.names[i]} failed")
+            continue
+        j, side = _where_it_departs(sub, i)
+        departures.append(
+            {
+                "name": es.names[i],
+                "s": float(es.s[j]),
+                "widening": float(rr.x[-1]),
+                "side": side,
+            }
+        )
+    departures.sort(key=lambda d: -d["widening"])
+    frac = float(members.size / max(wings_present.size, 1))
+    what = "up to a per-wing factor" if profile else "in level and shape"
+    msg = (
+        f"{members.size} of {wings_present.size} wings share one profile {what} with no widening "
+        f"(fraction {frac:.2f}); all share one within a widening of {spread:.3f} decade"
+    )
+    if departures:
+        msg += (
+            "; the others depart at "
+            + ", ".join(
+                f"{d['name']} s = {d['s']:.2f} ({d['widening']:.3f} dec)" for d in departures[:5]
+            )
+            + (" ..." if len(departures) > 5 else "")
+        )
+    if n > wings_present.size:
+        msg += f"; {n - wings_present.size} wings constrain nothing (no identified stretch)"
+    status, success = Status.SUCCESS, True
+    if truncated:
+        status, success = Status.TRUNCATED, False
+        msg += f"; the member search stopped at its time limit ({time_limit:g} s): the subset may not be the largest"
+    if problems:
+        status, success = Status.NOT_CONVERGED, False
+        msg += "; " + "; ".join(problems)
+    return CommonProfile(
+        s=es.s.copy(),
+        length=es.length,
+        names=es.names,
+        profile=bool(profile),
+        spread=spread,
+        shared=shared,
+        offsets=offsets,
+        members=tuple(es.names[i] for i in members),
+        fraction=frac,
+        band=band,
+        departures=tuple(departures),
+        counts=counts,
+        success=success,
+        status=status,
+        message=msg,
+        time=time.perf_counter() - t0,
+        data={"lo": lo, "hi": hi, "present": present},
+    )
