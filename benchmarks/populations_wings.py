@@ -9,7 +9,9 @@ with amplitude ``SPREAD``, 4 modes: about 0.05 decade per s) and a level factor 
 (1.5 or 2) on the stretch [0.4, 0.6] L (edges smoothed over 0.01 L).  Each wing is
 forward-solved (stable wing under load control), its margin shot by the independent
 integrator, observed with Gaussian contour noise ``NOISE`` L per coordinate, and inferred with
-``infer_stiffness(band="envelope")`` (l = 0.1 L).  One JSON per wing in the cache folder
+``infer_stiffness(band="envelope")`` (l = 0.1 L).  ``one`` and ``one_x2`` wings (for the
+common-profile check) have no between-wing deviation: the mean profile (raised 2x on
+[0.4, 0.6] for ``one_x2``) times the level factor.  One JSON per wing in the cache folder
 (resumable): the envelope, the wing's true K_l on the stretches and its group.
 """
 
@@ -45,14 +47,14 @@ def window(s):
     return 0.5 * (np.tanh((s - WINDOW[0]) / EDGE) - np.tanh((s - WINDOW[1]) / EDGE))
 
 
-def wing_kappa(index: int, factor: float = 1.0):
+def wing_kappa(index: int, factor: float = 1.0, spread: float = SPREAD):
     """The kappa of wing ``index`` (its deviation and level from its own seed) raised by ``factor``."""
     from wingopt.inverse.synthetic import random_stiffness
     from wingopt.model import Stiffness
 
     k0 = mean_profile()
     rng = np.random.default_rng([20261225, index])
-    dev = random_stiffness(rng, base=1.0, amplitude=SPREAD, modes=4)
+    dev = random_stiffness(rng, base=1.0, amplitude=spread, modes=4)
     level = float(np.exp(rng.normal(0.0, LEVEL)))
     lf = np.log(float(factor))
 
@@ -71,7 +73,7 @@ def make(task):
     from wingopt.inverse.synthetic import synthetic_margin
 
     t0 = time.perf_counter()
-    kf, rng = wing_kappa(index, factor)
+    kf, rng = wing_kappa(index, factor, 0.0 if group.startswith("one") else SPREAD)
     shape = wingopt.solve(wingopt.Scene(stiffness=kf))
     if not shape.success or shape.branch != "wing":
         return {
@@ -112,8 +114,10 @@ def make(task):
     return out
 
 
-def tasks(null: int, treated: int):
+def tasks(null: int, treated: int, one: int = 0, one_x2: int = 0):
     out = [("null", i, 1.0) for i in range(null)]
+    out += [("one", 3000 + i, 1.0) for i in range(one)]
+    out += [("one_x2", 4000 + i, 2.0) for i in range(one_x2)]
     for j in range(treated):
         out.append(("x1.5", 1000 + j, 1.5))
         out.append(("x2", 2000 + j, 2.0))
@@ -156,12 +160,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--null", type=int, default=40)
     ap.add_argument("--treated", type=int, default=24)
+    ap.add_argument("--one", type=int, default=0, help="wings of the mean profile, factors only")
+    ap.add_argument("--one-x2", type=int, default=0, help="the same, kappa x2 on [0.4, 0.6]")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--cache", default=str(CACHE))
     a = ap.parse_args(argv)
     cache = Path(a.cache)
     cache.mkdir(parents=True, exist_ok=True)
-    todo = tasks(a.null, a.treated)
+    todo = tasks(a.null, a.treated, a.one, a.one_x2)
     with ProcessPoolExecutor(a.workers) as pool:
         for task, what in pool.map(_run_one, todo, [cache] * len(todo)):
             print(task, what, flush=True)

@@ -9,6 +9,7 @@
 """
 
 from .common import CommonProfile, common_profile
+from .domains import DomainStructure, domain_structure
 from .envelopes import EnvelopeSet, envelope_set
 from .groups import GroupComparison, GroupComparisons, compare_groups, read_groups
 
@@ -21,4 +22,6 @@ __all__ = [
     "CommonProfile",
     "envelope_set",
     "EnvelopeSet",
+    "domain_structure",
+    "DomainStructure",
 ]

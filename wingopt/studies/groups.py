@@ -18,13 +18,16 @@ import numpy as np
 
 from wingopt.results.status import Status
 from wingopt.studies.envelopes import EnvelopeSet, envelope_set
-from wingopt.studies.permutation import RULES, interval_test
+from wingopt.studies.permutation import CENTRES, RULES, interval_test
 from wingopt.studies.plot import plot_comparison
 
 __all__ = ["compare_groups", "GroupComparison", "GroupComparisons", "read_groups", "labels_for"]
 
 #: Default number of random relabellings (fewer when all splits can be enumerated).
 PERMUTATIONS = 4999
+#: Stretches whose centres lie outside are not compared: the envelope's bounds carry no
+#: guarantee on the two stretches at the hinges (:mod:`wingopt.inverse.envelope`).
+WINDOW = (0.1, 0.9)
 #: A stretch is tested only where both groups have at least this many identified wings.
 MIN_COUNT = 3
 
@@ -240,7 +243,21 @@ def labels_for(names, groups) -> list:
     return [None if g is None or (isinstance(g, float) and np.isnan(g)) else str(g) for g in groups]
 
 
-def _one(es: EnvelopeSet, labels, a, b, *, alpha, profile, rule, permutations, seed, min_count):
+def _one(
+    es: EnvelopeSet,
+    labels,
+    a,
+    b,
+    *,
+    alpha,
+    profile,
+    rule,
+    permutations,
+    seed,
+    min_count,
+    centre,
+    window,
+):
     t0 = time.perf_counter()
     idx = np.array([i for i, g in enumerate(labels) if g in (a, b)], int)
     sub = es.subset(idx)
@@ -257,6 +274,8 @@ def _one(es: EnvelopeSet, labels, a, b, *, alpha, profile, rule, permutations, s
         seed=seed,
         min_count=min_count,
         profile=profile,
+        centre=centre,
+        use=(es.s >= window[0]) & (es.s <= window[1]),
     )
     tested = r["tested"]
     sig = np.where(tested, r["p"] <= alpha, False)
@@ -322,6 +341,8 @@ def compare_groups(
     permutations: int = PERMUTATIONS,
     min_count: int = MIN_COUNT,
     seed: int = 0,
+    centre: str = "weighted",
+    window=WINDOW,
     names=None,
 ):
     """Where along the margin do groups of wings differ in kappa, by how much, and how sure?
@@ -356,6 +377,14 @@ def compare_groups(
         A stretch is tested where both groups have at least this many identified wings.
     seed : int
         Seed of the relabellings.
+    centre : "weighted", "mean" or "median"
+        With ``profile``: what is subtracted from each wing's log10 K_l, each handled exactly as
+        an interval (:func:`~wingopt.studies.permutation.profile_intervals`): the mean weighted
+        by 1 / envelope width (default: the level the envelope determines best, so the least
+        favourable centring widens each stretch least), the plain mean, or the median.
+    window : (float, float)
+        Only stretches with centres in this range are compared (and centred on); default
+        (0.1, 0.9): the envelope carries no guarantee on the hinge stretches.
     names : sequence of str, optional
         Wing names for a sequence of estimates (for a mapping ``groups``).
 
@@ -381,6 +410,8 @@ def compare_groups(
     """
     if rule not in RULES:
         raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
+    if centre not in CENTRES:
+        raise ValueError(f"centre must be one of {CENTRES}, got {centre!r}")
     if not (0.0 < float(alpha) < 1.0):
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
     if int(permutations) < 19:
@@ -401,6 +432,8 @@ def compare_groups(
         permutations=int(permutations),
         seed=seed,
         min_count=int(min_count),
+        centre=centre,
+        window=tuple(float(v) for v in window),
     )
     if len(found) == 2:
         a = str(reference) if reference is not None else found[0]

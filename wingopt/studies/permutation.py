@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-__all__ = ["interval_test", "relabellings", "profile_intervals", "RULES"]
+__all__ = ["interval_test", "relabellings", "profile_intervals", "RULES", "CENTRES"]
 
 RULES = ("interval", "strict")
 
@@ -93,31 +93,77 @@ def _statistics(G, lo, hi, present, min_count: int = 2):
     return dlo, dhi, se, U, V, ok
 
 
-def profile_intervals(lo, hi, present, use):
-    """Each wing's log K_l minus its mean over its present stretches among ``use`` (K,) bool,
-    as exact intervals: x_k - mean_j x_j lies in
-    [(1 - 1/m) lo_k - (S_hi - hi_k)/m, (1 - 1/m) hi_k - (S_lo - lo_k)/m], m the count,
-    S the sums.  Wings with fewer than 2 such stretches become missing.
+CENTRES = ("weighted", "mean", "median")
+
+
+def profile_intervals(lo, hi, present, use, centre="weighted"):
+    """Each wing's log K_l minus its centre over its present stretches among ``use`` (K,) bool,
+    as exact intervals.  Wings with fewer than 2 such stretches become missing.
+
+    - weighted: the mean with weights a_j proportional to 1 / (hi_j - lo_j) (the mean its
+      envelope determines best): x_k - sum_j a_j x_j lies in
+      [(1 - a_k) lo_k - sum_{j != k} a_j hi_j, (1 - a_k) hi_k - sum_{j != k} a_j lo_j];
+    - mean: equal weights, x_k - mean_j x_j lies in [(1 - 1/m) lo_k - (S_hi - hi_k)/m,
+      (1 - 1/m) hi_k - (S_lo - lo_k)/m] (m the count, S the sums);
+    - median: x_k - median(x) is nondecreasing in x_k (the median moves by at most as much)
+      and nonincreasing in the others, so it lies in [lo_k - median(x: x_k = lo_k, others hi),
+      hi_k - median(x: x_k = hi_k, others lo)].  A change confined to a few stretches moves
+      the median little, so it stays where it is instead of spreading over the profile.
 
     Examples
     --------
     >>> import numpy as np
     >>> from wingopt.studies.permutation import profile_intervals
     >>> lo, hi = np.array([[0.0, 1.0]]), np.array([[0.2, 1.0]])
-    >>> plo, phi, pres = profile_intervals(lo, hi, np.ones((1, 2), bool), np.ones(2, bool))
+    >>> plo, phi, pres = profile_intervals(lo, hi, np.ones((1, 2), bool), np.ones(2, bool), "mean")
     >>> plo.round(3).tolist(), phi.round(3).tolist()
     ([[-0.5, 0.4]], [[-0.4, 0.5]])
+    >>> x = np.array([[0.0, 0.0, 0.0, 0.0, 1.0]])              # one stretch raised by 1 decade
+    >>> plo, _, _ = profile_intervals(x, x, np.ones((1, 5), bool), np.ones(5, bool), "median")
+    >>> plo.tolist()
+    [[0.0, 0.0, 0.0, 0.0, 1.0]]
     """
+    if centre not in CENTRES:
+        raise ValueError(f"centre must be one of {CENTRES}, got {centre!r}")
     pres = present & use[None, :]
     m = pres.sum(axis=1, keepdims=True).astype(float)
     L = np.where(pres, lo, 0.0)
     H = np.where(pres, hi, 0.0)
-    sl, sh = L.sum(axis=1, keepdims=True), H.sum(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
-        plo = (1 - 1 / m) * L - (sh - H) / m
-        phi = (1 - 1 / m) * H - (sl - L) / m
+        if centre in ("mean", "weighted"):
+            if centre == "mean":
+                a = np.where(pres, 1.0, 0.0)
+            else:
+                a = np.where(pres, 1.0 / np.maximum(H - L, 1e-3), 0.0)
+            a = a / np.maximum(a.sum(axis=1, keepdims=True), 1e-300)
+            sl, sh = (a * L).sum(axis=1, keepdims=True), (a * H).sum(axis=1, keepdims=True)
+            plo = (1 - a) * L - (sh - a * H)
+            phi = (1 - a) * H - (sl - a * L)
+        else:
+            K = lo.shape[1]
+            eye = np.eye(K, dtype=bool)[None, :, :]  # [i, k, j]: j == k
+            Hn, Ln = np.where(pres, hi, np.nan), np.where(pres, lo, np.nan)
+            up = np.where(eye, Ln[:, :, None], Hn[:, None, :])  # x_k = lo_k, others hi
+            dn = np.where(eye, Hn[:, :, None], Ln[:, None, :])
+            ok = pres[:, :, None] & pres[:, None, :] | eye
+            med_up = _nanmedian(np.where(ok, up, np.nan))
+            med_dn = _nanmedian(np.where(ok, dn, np.nan))
+            plo, phi = L - med_up, H - med_dn
     keep = pres & (m >= 2)
     return np.where(keep, plo, np.nan), np.where(keep, phi, np.nan), keep
+
+
+def _nanmedian(a):
+    """Median over the last axis ignoring NaN (NaN where all are NaN), without warnings."""
+    cnt = np.sum(np.isfinite(a), axis=-1)
+    s = np.sort(np.where(np.isfinite(a), a, np.inf), axis=-1)
+    lo_i = np.clip((cnt - 1) // 2, 0, a.shape[-1] - 1)
+    hi_i = np.clip(cnt // 2, 0, a.shape[-1] - 1)
+    v = 0.5 * (
+        np.take_along_axis(s, lo_i[..., None], -1)[..., 0]
+        + np.take_along_axis(s, hi_i[..., None], -1)[..., 0]
+    )
+    return np.where(cnt > 0, v, np.nan)
 
 
 def interval_test(
@@ -132,6 +178,8 @@ def interval_test(
     seed=0,
     min_count=3,
     profile=False,
+    centre="weighted",
+    use=None,
 ):
     """The interval max-T permutation test of group B against group A (module docstring).
 
@@ -173,8 +221,10 @@ def interval_test(
     present = np.asarray(present, bool) & np.isfinite(lo) & np.isfinite(hi)
     counts = np.array([present[~in_b].sum(axis=0), present[in_b].sum(axis=0)])
     tested = (counts >= int(min_count)).all(axis=0)
+    if use is not None:
+        tested &= np.asarray(use, bool)
     if profile:
-        lo, hi, present = profile_intervals(lo, hi, present, tested)
+        lo, hi, present = profile_intervals(lo, hi, present, tested, centre)
         counts = np.array([present[~in_b].sum(axis=0), present[in_b].sum(axis=0)])
         tested &= (counts >= 2).all(axis=0)
     K = tested.size

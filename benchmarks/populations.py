@@ -1,0 +1,291 @@
+"""Calibration, power and speed of the population studies (wingopt.compare_groups, wingopt.common_profile).
+
+    python benchmarks/populations_wings.py --null 80 --treated 48 --one 20 --one-x2 10   # the wings, once
+    python benchmarks/populations.py [--repeats 200] [--permutations 999] [--write] [--real DIR]
+
+The synthetic wings (benchmarks/populations_wings.py: one mean profile, a between-wing
+deviation of about 0.05 decade per s, a level factor, forward-solved, shot, contour noise
+3e-4 L, envelope at l = 0.1 L) are computed once and cached; the repeats below re-split
+and re-draw those cached wings (the repeats are about the statistics; the wings are reused
+across repeats, so the repeats are not independent wing samples and a rate is a rate over
+this pool of wings).
+
+1. **False positives**: 12 vs 12 wings drawn at random from the null pool (no difference),
+   the rate of "any stretch significant" at alpha = 0.05, for each rule and profile setting;
+   on the real Drosophila too when their envelopes are given (``--real``: a cache written by
+   problems/populations.py), 7 vs 7 random splits of the 14.
+2. **Power**: 12 null wings vs 12 wings with kappa raised 1.5x (2x) on [0.4, 0.6]: the rate at
+   which a changed stretch (centres 0.45, 0.55) is significant, and at which a stretch farther
+   than one resolution length from the change (centres <= 0.25 or >= 0.75) is.
+3. **Common profile**: wings of one profile (factors only) and of two (half of them raised 2x
+   on [0.4, 0.6]).
+4. **Speed**: compare_groups on 50 vs 50 stored estimates (cached wings, repeated) and
+   common_profile over 100, on one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import populations_wings as pw  # noqa: E402
+from _report import md_table, publish  # noqa: E402
+
+from wingopt.studies import EnvelopeSet, common_profile, compare_groups  # noqa: E402
+
+CHANGED = (0.45, 0.55)
+FAR = 0.1  # one resolution length
+
+
+def as_set(wings, prefix="w") -> EnvelopeSet:
+    names = [f"{w['group']}_{w['index']}" for w in wings]
+    return EnvelopeSet(
+        names,
+        np.asarray(wings[0]["s"]),
+        float(wings[0]["length"]),
+        np.array([w["lower"] for w in wings]),
+        np.array([w["upper"] for w in wings]),
+        np.array([w["identified"] for w in wings], bool),
+    )
+
+
+def _stack(a: EnvelopeSet, b: EnvelopeSet) -> EnvelopeSet:
+    return EnvelopeSet(
+        a.names + b.names,
+        a.s,
+        a.length,
+        np.r_[a.lower, b.lower],
+        np.r_[a.upper, b.upper],
+        np.r_[a.identified, b.identified],
+    )
+
+
+SETTINGS = [
+    ("interval", True, "weighted"),
+    ("interval", True, "mean"),
+    ("interval", True, "median"),
+    ("interval", False, "-"),
+    ("strict", True, "weighted"),
+    ("strict", False, "-"),
+]
+
+
+def false_positives(pool: EnvelopeSet, repeats, size, permutations, seed=0):
+    rng = np.random.default_rng(seed)
+    out = {}
+    for rule, profile, centre in SETTINGS:
+        anyhit, per = 0, []
+        for r in range(repeats):
+            idx = rng.choice(pool.n, 2 * size, replace=False)
+            sub = pool.subset(idx)
+            c = compare_groups(
+                sub,
+                ["A"] * size + ["B"] * size,
+                profile=profile,
+                rule=rule,
+                centre="weighted" if centre == "-" else centre,
+                permutations=permutations,
+                seed=r,
+            )
+            anyhit += bool(c.significant.any())
+            per.append(c.significant[c.tested].mean() if c.tested.any() else 0.0)
+        out[(rule, profile, centre)] = (anyhit / repeats, float(np.mean(per)))
+    return out
+
+
+def power(null: EnvelopeSet, treated: EnvelopeSet, repeats, size, permutations, seed=1):
+    rng = np.random.default_rng(seed)
+    s = null.s
+    changed = np.isin(np.round(s, 3), CHANGED)
+    dist = np.maximum(np.maximum(0.4 - s, s - 0.6), 0.0)
+    far = dist > FAR + 1e-9
+    out = {}
+    for rule, profile, centre in SETTINGS:
+        found = far_hit = 0
+        for r in range(repeats):
+            a = null.subset(rng.choice(null.n, size, replace=False))
+            b = treated.subset(rng.choice(treated.n, size, replace=False))
+            c = compare_groups(
+                _stack(a, b),
+                ["A"] * size + ["B"] * size,
+                profile=profile,
+                rule=rule,
+                centre="weighted" if centre == "-" else centre,
+                permutations=permutations,
+                seed=r,
+            )
+            found += bool(c.significant[changed].any())
+            far_hit += bool(c.significant[far].any())
+        out[(rule, profile, centre)] = (found / repeats, far_hit / repeats)
+    return out
+
+
+def common_checks(one: EnvelopeSet, one_x2: EnvelopeSet):
+    rows = []
+    for profile in (True, False):
+        cp = common_profile(one, profile=profile)
+        rows.append(("one profile", one.n, profile, cp.fraction, cp.spread, cp.success, "", ""))
+        two = _stack(one.subset(np.arange(min(one.n, one_x2.n))), one_x2)
+        cp2 = common_profile(two, profile=profile)
+        mem = set(cp2.members)
+        pure = max(
+            sum(n.startswith("one_x2") for n in mem), sum(not n.startswith("one_x2") for n in mem)
+        ) == len(mem)
+        lo, hi = two.log_bounds()
+        hw = np.nanmedian((hi - lo) / 2)
+        rows.append(
+            (
+                "two profiles (x2 on [0.4, 0.6])",
+                two.n,
+                profile,
+                cp2.fraction,
+                cp2.spread,
+                cp2.success,
+                f"members from one profile only: {pure}",
+                f"median half-width {hw:.3f}",
+            )
+        )
+    return rows
+
+
+def speed(pool: EnvelopeSet, permutations=4999):
+    reps = int(np.ceil(100 / pool.n))
+    big = pool
+    for _ in range(reps - 1):
+        big = _stack(big, pool)
+    big = big.subset(np.arange(100))
+    big = EnvelopeSet(
+        [f"w{i}" for i in range(100)], big.s, big.length, big.lower, big.upper, big.identified
+    )
+    t0 = time.process_time()
+    compare_groups(big, ["A"] * 50 + ["B"] * 50, permutations=permutations)
+    t_cmp = time.process_time() - t0
+    t0 = time.process_time()
+    cp = common_profile(big)
+    t_cp = time.process_time() - t0
+    return t_cmp, t_cp, cp
+
+
+def load_real(path):
+    d = json.loads(Path(path).read_text())
+    return EnvelopeSet(d["names"], d["s"], d["length"], d["lower"], d["upper"], d["identified"]), d
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument("--permutations", type=int, default=999)
+    ap.add_argument("--cache", default=str(pw.CACHE))
+    ap.add_argument(
+        "--real", help="the real wings' envelope cache (JSON) of problems/populations.py"
+    )
+    ap.add_argument("--write", action="store_true")
+    a = ap.parse_args(argv)
+    t_all = time.perf_counter()
+    wings = pw.load(a.cache)
+    by = {}
+    for w in wings:
+        by.setdefault(w["group"], []).append(w)
+    sets = {g: as_set(v) for g, v in by.items()}
+    lines = ["# Population studies: calibration, power, speed", ""]
+    lines.append(
+        f"Synthetic wings (benchmarks/populations_wings.py, cached once, {len(wings)} with an envelope): "
+        + ", ".join(f"{g} {s.n}" for g, s in sorted(sets.items()))
+        + f".  Between-wing deviation amplitude {pw.SPREAD} (ln, 4 modes), level factor sd {pw.LEVEL} "
+        f"(ln), contour noise {pw.NOISE} L.  Repeats re-draw and re-split these cached wings "
+        "(the repeats test the statistics; the same wings recur across repeats).  "
+        f"{a.permutations} relabellings per test; {a.repeats} repeats per row."
+    )
+    null = sets["null"]
+    lo, hi = null.log_bounds()
+    lines += [
+        "",
+        f"Null pool: median envelope half-width {np.nanmedian((hi - lo) / 2):.3f} decade; identified "
+        f"{null.identified.mean():.0%} of the stretches; between-wing sd of the envelope midpoints "
+        f"(median over stretches) {np.nanmedian(np.nanstd((hi + lo) / 2, axis=0)):.3f} decade.",
+        "",
+        "## False positives: 12 vs 12 null wings (random draws and splits); target [0.01, 0.07]",
+        "",
+    ]
+    fp = false_positives(null, a.repeats, 12, a.permutations)
+    rows = [
+        [rule, profile, centre, f"{v[0]:.3f}", f"{v[1]:.4f}"]
+        for (rule, profile, centre), v in fp.items()
+    ]
+    if a.real:
+        real, meta = load_real(a.real)
+        dros = real.subset([i for i, g in enumerate(meta["groups"]) if g == "drosophila"])
+        fr = false_positives(dros, a.repeats, dros.n // 2, a.permutations, seed=5)
+        rows += [
+            [
+                rule,
+                profile,
+                centre,
+                f"{v[0]:.3f}",
+                f"{v[1]:.4f}",
+                f"real Drosophila {dros.n // 2} vs {dros.n // 2}",
+            ]
+            for (rule, profile, centre), v in fr.items()
+        ]
+        rows = [r + ["synthetic 12 vs 12"] if len(r) == 5 else r for r in rows]
+        head = ["rule", "profile", "centre", "any stretch significant", "per-stretch rate", "wings"]
+    else:
+        head = ["rule", "profile", "centre", "any stretch significant", "per-stretch rate"]
+    lines += md_table(head, rows)
+    for key, grp in (("x1.5", "1.5x"), ("x2", "2x")):
+        if key not in sets:
+            continue
+        pw_ = power(null, sets[key], a.repeats, 12, a.permutations)
+        lines += [
+            "",
+            f"## Power: 12 null vs 12 wings with kappa {grp} on [0.4, 0.6] L ({sets[key].n} such wings); "
+            f"target found >= {'80' if key == 'x1.5' else '95'}%, far <= 5%",
+            "",
+        ]
+        lines += md_table(
+            [
+                "rule",
+                "profile",
+                "centre",
+                "changed stretch found",
+                "a stretch > l from the change flagged",
+            ],
+            [[r, p, c, f"{v[0]:.3f}", f"{v[1]:.3f}"] for (r, p, c), v in pw_.items()],
+        )
+    if "one" in sets and "one_x2" in sets:
+        lines += ["", "## Common profile", ""]
+        lines += md_table(
+            ["wings", "n", "profile", "fraction", "spread (decades)", "success", "split", "widths"],
+            [
+                [str(v) if not isinstance(v, float) else f"{v:.3f}" for v in r]
+                for r in common_checks(sets["one"], sets["one_x2"])
+            ],
+        )
+    t_cmp, t_cp, cp = speed(null)
+    lines += [
+        "",
+        "## Speed (one core, process time)",
+        "",
+        f"- compare_groups, 50 vs 50 stored estimates (the null pool repeated), 4999 relabellings: {t_cmp:.2f} s",
+        f"- common_profile over 100 wings (MILP member search, band and departure LPs): {t_cp:.2f} s "
+        f"({cp.status.name}; fraction {cp.fraction:.2f})",
+        "",
+        f"Whole run: {time.perf_counter() - t_all:.0f} s.",
+    ]
+    text = "\n".join(lines) + "\n"
+    if a.write:
+        publish(lines, HERE / "populations_results.md")
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
