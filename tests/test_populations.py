@@ -293,3 +293,51 @@ def test_plots_are_drawn(tmp_path):
     common_profile(es).plot(tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 10_000
     assert callable(wingopt.compare_groups) and callable(wingopt.common_profile)
+
+
+def test_compare_command_writes_csv_json_png_and_refuses_a_batch_without_envelopes(
+    tmp_path, capsys
+):
+    from wingopt.cli import main
+
+    groups = _fake_batch(tmp_path)
+    out = tmp_path / "cmp"
+    rc = main(
+        [
+            "compare",
+            str(tmp_path),
+            "--groups",
+            groups,
+            "--column",
+            "genotype",
+            "--reference",
+            "wt",
+            "--no-profile",
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0, capsys.readouterr()
+    assert sorted(os.listdir(out)) == ["compare.csv", "compare.json", "compare.png"]
+    text = (out / "compare.json").read_text()
+    assert "NaN" not in text
+    doc = json.loads(text)
+    sig = [r["s"] for r in doc["comparisons"][0]["stretches"] if r["significant"]]
+    assert sig == [0.55] and doc["settings"]["reference"] == "wt"
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    g2 = _fake_batch(plain, band_kind="")
+    rc = main(["compare", str(plain), "--groups", g2, "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--band envelope" in err
+
+
+def test_batch_tables_get_the_group_column(tmp_path):
+    pd = pytest.importorskip("pandas")
+    from wingopt.studies import label_batch_tables
+
+    groups = _fake_batch(tmp_path)
+    assert label_batch_tables(tmp_path, groups) == 8  # no "group" column: the second is used
+    assert label_batch_tables(tmp_path, {"wing1": "a", "wing5.png": "b"}) == 2
+    k = pd.read_csv(tmp_path / "kappa.csv")
+    assert set(k.loc[k["file"] == "wing5.png", "group"]) == {"b"}

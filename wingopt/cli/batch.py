@@ -18,6 +18,7 @@ import os
 import sys
 
 from wingopt.batch import BatchParams, infer_many
+from wingopt.studies import label_batch_tables, read_groups
 
 from .args import add_landmark_options, band_request, resolve_landmark_options
 
@@ -90,6 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-qc", action="store_true", help="no per-wing QC figures")
     p.add_argument(
+        "--groups",
+        metavar="GROUPS.csv",
+        help="wing -> group table (a file/id column and a 'group' column): adds a group column "
+        "to wings.csv and kappa.csv (for `wingopt compare`)",
+    )
+    p.add_argument(
         "--restart",
         action="store_true",
         help="discard an earlier run in DIR instead of resuming it",
@@ -105,6 +112,7 @@ def batch_main(argv=None) -> int:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     try:
         resolve_landmark_options(args, "wingopt batch", sys.stderr)
+        groups = None if args.groups is None else read_groups(args.groups)
         params = BatchParams(
             pressure=args.pressure,
             method=args.method,
@@ -133,6 +141,9 @@ def batch_main(argv=None) -> int:
         sys.stderr.write(f"wingopt batch: error: {exc}\n")
         return 2
     table = os.path.join(args.out, "wings.csv")
+    if groups is not None:
+        labelled = label_batch_tables(args.out, groups)
+        sys.stdout.write(f"wingopt batch: group labels for {labelled} wings from {args.groups}\n")
     n = len(result.wings)
     note = f" ({result.skipped} from the earlier run)" if result.skipped else ""
     if not result.success:

@@ -16,6 +16,8 @@ Subcommands
     Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
 ``wingopt batch INPUT... --out DIR [--workers N | --scheduler ADDRESS]``
     Inference for many wings, delegated to :func:`wingopt.cli.batch.batch_main`.
+``wingopt compare BATCH_DIR --groups GROUPS.csv --out DIR``
+    Where groups of wings differ, delegated to :func:`wingopt.cli.compare.compare_main`.
 ``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
     The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.cli.design.design_main`.
 
@@ -52,6 +54,7 @@ from wingopt.threads import limited
 
 from .args import say
 from .batch import batch_main
+from .compare import compare_main
 from .design import design_main
 from .infer import infer_main
 
@@ -435,6 +438,14 @@ def _batch(argv) -> int:
     return 0 if rc is None else int(rc)
 
 
+def _compare(argv) -> int:
+    try:
+        rc = compare_main(list(argv))
+    except SystemExit as exc:  # argparse --help / usage errors
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return 0 if rc is None else int(rc)
+
+
 def _design(argv) -> int:
     try:
         rc = design_main(list(argv))
@@ -451,7 +462,9 @@ def build_parser() -> argparse.ArgumentParser:
         "scene files, reproduce the paper's figures, infer stiffness.",
     )
     p.add_argument("--version", action="version", version=f"wingopt {wingopt.__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{solve,reproduce,diagram,infer,batch,design}")
+    sub = p.add_subparsers(
+        dest="command", metavar="{solve,reproduce,diagram,infer,batch,compare,design}"
+    )
     ps = sub.add_parser(
         "solve",
         help="solve a TOML scene file",
@@ -527,6 +540,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Delegates to wingopt.cli.batch.batch_main.",
     )
     sub.add_parser(
+        "compare",
+        help="compare groups of wings of a batch folder (wingopt.cli.compare)",
+        add_help=False,
+        description="Delegates to wingopt.cli.compare.compare_main.",
+    )
+    sub.add_parser(
         "design",
         help="interactive kappa designer in the browser (extra wingopt[design])",
         add_help=False,
@@ -572,6 +591,8 @@ def main(argv=None) -> int:
             return _design(argv[1:])
         if argv and argv[0] == "batch":
             return _batch(argv[1:])
+        if argv and argv[0] == "compare":
+            return _compare(argv[1:])
         parser = build_parser()
         try:
             args = parser.parse_args(argv)

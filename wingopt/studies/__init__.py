@@ -11,13 +11,20 @@
 from .common import CommonProfile, common_profile
 from .domains import DomainStructure, domain_structure
 from .envelopes import EnvelopeSet, envelope_set
-from .groups import GroupComparison, GroupComparisons, compare_groups, read_groups
+from .groups import (
+    GroupComparison,
+    GroupComparisons,
+    compare_groups,
+    label_batch_tables,
+    read_groups,
+)
 
 __all__ = [
     "compare_groups",
     "GroupComparison",
     "GroupComparisons",
     "read_groups",
+    "label_batch_tables",
     "common_profile",
     "CommonProfile",
     "envelope_set",

@@ -21,7 +21,14 @@ from wingopt.studies.envelopes import EnvelopeSet, envelope_set
 from wingopt.studies.permutation import CENTRES, RULES, interval_test
 from wingopt.studies.plot import plot_comparison
 
-__all__ = ["compare_groups", "GroupComparison", "GroupComparisons", "read_groups", "labels_for"]
+__all__ = [
+    "compare_groups",
+    "GroupComparison",
+    "GroupComparisons",
+    "read_groups",
+    "labels_for",
+    "label_batch_tables",
+]
 
 #: Default number of random relabellings (fewer when all splits can be enumerated).
 PERMUTATIONS = 4999
@@ -241,6 +248,44 @@ def labels_for(names, groups) -> list:
             f"groups must give one label per wing ({len(names)}), got {len(groups)} labels"
         )
     return [None if g is None or (isinstance(g, float) and np.isnan(g)) else str(g) for g in groups]
+
+
+def label_batch_tables(out, groups, column: str = "group") -> int:
+    """Add a ``column`` of group labels to a batch folder's ``wings.csv`` and ``kappa.csv``
+    (empty for a wing without one); returns how many wings got a label.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pytest
+    >>> pd = pytest.importorskip("pandas")
+    >>> from wingopt.studies import label_batch_tables
+    >>> out = tempfile.mkdtemp()
+    >>> pd.DataFrame({"file": ["a.png", "b.png"], "success": [True, True]}).to_csv(
+    ...     os.path.join(out, "wings.csv"), index=False)
+    >>> pd.DataFrame({"file": ["a.png", "a.png", "b.png"], "s": [0, 1, 0]}).to_csv(
+    ...     os.path.join(out, "kappa.csv"), index=False)
+    >>> label_batch_tables(out, {"a": "wt"})
+    1
+    >>> pd.read_csv(os.path.join(out, "kappa.csv"))["group"].tolist()
+    ['wt', 'wt', nan]
+    """
+    import pandas as pd
+
+    if not isinstance(groups, (dict, str, os.PathLike)):
+        raise TypeError(f"groups must be a mapping or a CSV path, got {type(groups).__name__}")
+    labelled = 0
+    for table in ("wings.csv", "kappa.csv"):
+        path = os.path.join(out, table)
+        if not os.path.isfile(path):
+            continue
+        df = pd.read_csv(path)
+        names = df["file"].astype(str).tolist()
+        df[column] = labels_for(names, groups)
+        df.to_csv(path, index=False)
+        if table == "wings.csv":
+            labelled = int(df[column].notna().sum())
+    return labelled
 
 
 def _one(

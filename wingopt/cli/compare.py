@@ -1,0 +1,135 @@
+"""``wingopt compare BATCH_DIR --groups GROUPS.csv --out DIR``: where do groups of wings differ?
+
+Reads a batch folder made with ``wingopt batch ... --band envelope`` (its ``wings.csv``,
+``kappa.csv`` and ``batch.json``), takes each wing's group from ``GROUPS.csv`` (a key column
+``file``/``id``/``image``/``name`` matched to the batch's files by name, base name or stem; the
+label column ``--column``, default ``group``), and runs :func:`wingopt.compare_groups`.
+
+Writes into ``DIR``: ``compare.csv`` (one row per comparison and stretch), ``compare.json``
+(strict JSON: the settings, messages and per-stretch values; NaN as null) and ``compare.png``
+(the difference and its simultaneous interval per stretch, significant ones marked, and each
+group's K_l with the wings' envelopes).
+
+Exit codes: 0 the comparison ran, 1 it could not test any stretch, 2 bad usage or input
+(including a batch folder without envelopes: the message says how to rerun).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+
+from wingopt import _json
+from wingopt.studies import compare_groups, read_groups
+
+from .args import say
+
+__all__ = ["compare_main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="wingopt compare",
+        description="Compare groups of wings along the margin: per stretch of the envelope, the "
+        "difference of log10 K_l between groups with a family-wise permutation test, each "
+        "wing's envelope carried through.",
+    )
+    p.add_argument("batch", metavar="BATCH_DIR", help="a `wingopt batch --band envelope` folder")
+    p.add_argument("--groups", required=True, metavar="GROUPS.csv", help="wing -> group table")
+    p.add_argument("--column", help="label column of GROUPS.csv (default 'group', else the second)")
+    p.add_argument("--reference", help="the group the others are compared with")
+    p.add_argument(
+        "--profile",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="compare profile shapes (each wing's weighted mean log K_l removed; default), or "
+        "levels of kappa/(F L^2) with --no-profile (F differs between wings)",
+    )
+    p.add_argument("--alpha", type=float, default=0.05, help="family-wise error (default 0.05)")
+    p.add_argument("--rule", choices=("interval", "strict"), default="interval")
+    p.add_argument("--permutations", type=int, default=4999)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    return p
+
+
+def _write_csv(path, rows):
+    cols = list(rows[0].keys()) if rows else ["s"]
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def compare_main(argv=None) -> int:
+    """Entry point of ``wingopt compare`` (module docstring).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from wingopt.cli.compare import compare_main
+    >>> compare_main([tempfile.mkdtemp(), "--groups", "no.csv", "--out", tempfile.mkdtemp()])
+    2
+    """
+    args = build_parser().parse_args(argv)
+    try:
+        groups = read_groups(args.groups, column=args.column)
+        res = compare_groups(
+            args.batch,
+            groups,
+            alpha=args.alpha,
+            profile=args.profile,
+            reference=args.reference,
+            rule=args.rule,
+            permutations=args.permutations,
+            seed=args.seed,
+        )
+    except (ValueError, TypeError, OSError) as exc:
+        say(f"wingopt compare: error: {exc}", sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    comps = list(res.comparisons.values()) if hasattr(res, "comparisons") else [res]
+    rows = [r for c in comps for r in c.rows()]
+    _write_csv(os.path.join(args.out, "compare.csv"), rows)
+    doc = {
+        "batch": os.path.abspath(args.batch),
+        "groups": os.path.abspath(args.groups),
+        "success": bool(res.success),
+        "status": res.status.name,
+        "message": res.message,
+        "settings": {
+            "alpha": args.alpha,
+            "profile": args.profile,
+            "rule": args.rule,
+            "permutations": args.permutations,
+            "seed": args.seed,
+            "reference": comps[0].labels[0],
+        },
+        "comparisons": [
+            {
+                "group_a": c.labels[0],
+                "group_b": c.labels[1],
+                "success": c.success,
+                "status": c.status.name,
+                "message": c.message,
+                "length": c.length,
+                "permutations": c.permutations,
+                "exact": c.exact,
+                "critical": c.critical,
+                "stretches": c.rows(),
+            }
+            for c in comps
+        ],
+    }
+    _json.write(os.path.join(args.out, "compare.json"), doc)
+    res.plot(os.path.join(args.out, "compare.png"))
+    for c in comps:
+        say(f"wingopt compare: {c.message}")
+    say(f"wingopt compare: wrote compare.csv, compare.json, compare.png to {args.out}")
+    return 0 if res.success else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(compare_main())
