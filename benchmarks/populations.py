@@ -140,6 +140,10 @@ def common_checks(one: EnvelopeSet, one_x2: EnvelopeSet):
         ) == len(mem)
         lo, hi = two.log_bounds()
         hw = np.nanmedian((hi - lo) / 2)
+        # the planted step: log10(2) on 2 of the 8 compared stretches; with offsets the best
+        # offset halves it.  One g inside both widened envelopes needs D <= 2 (h + delta).
+        D = np.log10(2.0) / (2.0 if profile else 1.0)
+        bound = D / 2 - hw
         rows.append(
             (
                 "two profiles (x2 on [0.4, 0.6])",
@@ -149,7 +153,8 @@ def common_checks(one: EnvelopeSet, one_x2: EnvelopeSet):
                 cp2.spread,
                 cp2.success,
                 f"members from one profile only: {pure}",
-                f"median half-width {hw:.3f}",
+                f"planted D {D:.3f}; D/2 - median half-width {hw:.3f} = {bound:.3f} <= spread: "
+                f"{cp2.spread >= bound}",
             )
         )
     return rows
@@ -174,13 +179,33 @@ def speed(pool: EnvelopeSet, permutations=4999):
 
 
 def load_real(path):
-    d = json.loads(Path(path).read_text())
-    return EnvelopeSet(d["names"], d["s"], d["length"], d["lower"], d["upper"], d["identified"]), d
+    """The envelopes problems/populations.py cached (OUT/envelopes.json)."""
+    found = [d for d in json.loads(Path(path).read_text()) if d.get("ok")]
+    es = EnvelopeSet(
+        [d["name"] for d in found],
+        found[0]["s"],
+        found[0]["length"],
+        np.array([d["lower"] for d in found]),
+        np.array([d["upper"] for d in found]),
+        np.array([d["identified"] for d in found], bool),
+    )
+    return es, {"groups": [d["group"] for d in found]}
+
+
+def point_set(wings) -> EnvelopeSet:
+    """The wings with each envelope collapsed to its estimate's K_l (no ambiguity): a check of
+    the permutation machinery itself, not a rule to use."""
+    es = as_set(wings)
+    est = np.array([w["estimate"] for w in wings])
+    return EnvelopeSet(es.names, es.s, es.length, est, est, es.identified)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument(
+        "--fp-repeats", type=int, default=1000, help="repeats of the false-positive rows"
+    )
     ap.add_argument("--permutations", type=int, default=999)
     ap.add_argument("--cache", default=str(pw.CACHE))
     ap.add_argument(
@@ -201,7 +226,9 @@ def main(argv=None):
         + f".  Between-wing deviation amplitude {pw.SPREAD} (ln, 4 modes), level factor sd {pw.LEVEL} "
         f"(ln), contour noise {pw.NOISE} L.  Repeats re-draw and re-split these cached wings "
         "(the repeats test the statistics; the same wings recur across repeats).  "
-        f"{a.permutations} relabellings per test; {a.repeats} repeats per row."
+        f"{a.permutations} relabellings per test; {a.fp_repeats} repeats per false-positive row "
+        f"(binomial sd of a rate of 0.05: {np.sqrt(0.05 * 0.95 / a.fp_repeats):.3f}), {a.repeats} "
+        "per power row."
     )
     null = sets["null"]
     lo, hi = null.log_bounds()
@@ -214,7 +241,7 @@ def main(argv=None):
         "## False positives: 12 vs 12 null wings (random draws and splits); target [0.01, 0.07]",
         "",
     ]
-    fp = false_positives(null, a.repeats, 12, a.permutations)
+    fp = false_positives(null, a.fp_repeats, 12, a.permutations)
     rows = [
         [rule, profile, centre, f"{v[0]:.3f}", f"{v[1]:.4f}"]
         for (rule, profile, centre), v in fp.items()
@@ -222,7 +249,7 @@ def main(argv=None):
     if a.real:
         real, meta = load_real(a.real)
         dros = real.subset([i for i, g in enumerate(meta["groups"]) if g == "drosophila"])
-        fr = false_positives(dros, a.repeats, dros.n // 2, a.permutations, seed=5)
+        fr = false_positives(dros, a.fp_repeats, dros.n // 2, a.permutations, seed=5)
         rows += [
             [
                 rule,
@@ -238,7 +265,17 @@ def main(argv=None):
         head = ["rule", "profile", "centre", "any stretch significant", "per-stretch rate", "wings"]
     else:
         head = ["rule", "profile", "centre", "any stretch significant", "per-stretch rate"]
+    pt = false_positives(point_set(by["null"]), a.fp_repeats, 12, a.permutations, seed=3)
+    v = pt[("interval", False, "-")]
     lines += md_table(head, rows)
+    lines += [
+        "",
+        f"Check of the machinery: with each envelope collapsed to its estimate (no ambiguity; "
+        f"not a rule to use), the same splits give {v[0]:.3f} (profile=False) and "
+        f"{pt[('interval', True, 'weighted')][0]:.3f} (profile=True): the permutation test is "
+        "calibrated; what lowers the rate above is the envelopes' width (the least favourable "
+        "choice).",
+    ]
     for key, grp in (("x1.5", "1.5x"), ("x2", "2x")):
         if key not in sets:
             continue
@@ -262,7 +299,16 @@ def main(argv=None):
     if "one" in sets and "one_x2" in sets:
         lines += ["", "## Common profile", ""]
         lines += md_table(
-            ["wings", "n", "profile", "fraction", "spread (decades)", "success", "split", "widths"],
+            [
+                "wings",
+                "n",
+                "profile",
+                "fraction",
+                "spread (decades)",
+                "success",
+                "split",
+                "spread vs planted",
+            ],
             [
                 [str(v) if not isinstance(v, float) else f"{v:.3f}" for v in r]
                 for r in common_checks(sets["one"], sets["one_x2"])

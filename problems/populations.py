@@ -12,7 +12,9 @@ Fig. 8.  ``WINGOPT_SMALL=1`` takes 4 *Drosophila* and the mosquitoes only.
    factors (``profile=True``) and without; then all wings (across orders).
 2. **Group comparison** (:func:`wingopt.compare_groups`, ``profile=True``, reference
    *Drosophila*): mosquitoes and the other orders against the *Drosophila*, per stretch in
-   [0.1, 0.9], family-wise over the stretches of each comparison.
+   [0.1, 0.9], family-wise over the stretches of each comparison; a stretch is tested where at
+   least 2 wings of each group identify it (the orders have 3 wings each).  The same with
+   ``profile=False`` (levels of kappa / (F L^2)) in the summary.
 3. **Domain structure** (:func:`wingopt.studies.domain_structure`): per wing, whether its
    envelope certifies stiffer anterior (0.1-0.4 L) and posterior (0.6-0.9 L) stretches than a
    distal one (0.4-0.6 L).
@@ -53,6 +55,7 @@ NAME = "populations"
 SEGMENTS = 0  # unused (the inference's own resolution); CLI symmetry
 CACHE = "envelopes.json"
 SPLITS = 200
+MIN_COUNT = 2
 
 
 def _key(path: Path) -> str:
@@ -184,16 +187,10 @@ def run(folder=None, out=None, workers: int = 2, splits: int = SPLITS) -> dict:
         {"drosophila": "Drosophila", "mosquito": "mosquito", "other": "other orders"}[g]
         for g in groups
     ]
-    res["compare"] = (
-        compare_groups(es, labels, reference="Drosophila", profile=True)
-        if len(set(labels)) > 2
-        else compare_groups(es, labels, reference="Drosophila", profile=True)
-    )
-    res["compare_level"] = (
-        compare_groups(es, labels, reference="Drosophila", profile=False)
-        if len(set(labels)) > 2
-        else None
-    )
+    # the orders have 3 wings each: a stretch is tested where 2 of them identify it
+    kw = dict(reference="Drosophila", min_count=MIN_COUNT)
+    res["compare"] = compare_groups(es, labels, profile=True, **kw)
+    res["compare_level"] = compare_groups(es, labels, profile=False, **kw)
     res["domains"] = domain_structure(es)
     res["false_positives"] = real_false_positives(dros, splits) if dros.n >= 6 else {}
     return res
@@ -238,9 +235,7 @@ def save(res, out):
             for k, v in res["common"].items()
         },
         "compare": [c.message for c in _comparisons(res["compare"])],
-        "compare_level": [c.message for c in _comparisons(res["compare_level"])]
-        if res["compare_level"]
-        else [],
+        "compare_level": [c.message for c in _comparisons(res["compare_level"])],
         "domains": res["domains"].message,
         "false_positives": res["false_positives"],
     }
@@ -255,9 +250,11 @@ def plot(res, out):
     res["compare"].plot(
         path, title="Other orders against Drosophila: profile (each wing's weighted mean removed)"
     )
-    res["common"]["drosophila, profile"].plot(
+    cp = res["common"]["drosophila, profile"]
+    cp.plot(
         out / f"{NAME}_common.png",
-        title=f"14 Drosophila: {res['common']['drosophila, profile'].message[:120]}",
+        title=f"{len(cp.names)} Drosophila: {len(cp.members)} share one profile (per-wing factors) "
+        f"with no widening;\nall {len(cp.names)} share one within {cp.spread:.3f} decade",
     )
     res["common"]["all wings, profile"].plot(out / f"{NAME}_all.png")
     del comps

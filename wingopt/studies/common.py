@@ -223,7 +223,14 @@ def _band(sys_, wings, used):
     return band, ok
 
 
-def common_profile(estimates, *, profile: bool = True, names=None, time_limit: float = MILP_TIME):
+def common_profile(
+    estimates,
+    *,
+    profile: bool = True,
+    names=None,
+    window=(0.1, 0.9),
+    time_limit: float = MILP_TIME,
+):
     """Is there one profile g(s) inside every wing's envelope (module docstring)?
 
     Parameters
@@ -236,6 +243,9 @@ def common_profile(estimates, *, profile: bool = True, names=None, time_limit: f
         between wings and is unknown.  False: one profile of kappa / (F L^2) itself.
     names : sequence of str, optional
         Wing names for a sequence of estimates.
+    window : (float, float)
+        Only stretches with centres in this range constrain (default (0.1, 0.9): the envelope
+        carries no guarantee on the hinge stretches).
     time_limit : float
         Seconds for the member search (the mixed-integer program).
 
@@ -265,7 +275,7 @@ def common_profile(estimates, *, profile: bool = True, names=None, time_limit: f
     t0 = time.perf_counter()
     es = envelope_set(estimates, names=names)
     lo, hi = es.log_bounds()
-    present = es.identified.copy()
+    present = es.identified & ((es.s >= window[0]) & (es.s <= window[1]))[None, :]
     if profile:  # a wing on one stretch only constrains nothing (its offset takes it)
         present &= (present.sum(axis=1) >= 2)[:, None]
     sys_ = _System(np.nan_to_num(lo), np.nan_to_num(hi), present, profile)

@@ -111,7 +111,8 @@ class EnvelopeSet:
 
     def subset(self, index) -> EnvelopeSet:
         """The wings at ``index`` (integer positions or a boolean mask)."""
-        idx = np.arange(self.n)[np.asarray(index)]
+        index = np.asarray(index)
+        idx = np.arange(self.n)[index if index.dtype == bool else index.astype(int)]
         names = tuple(self.names[i] for i in idx)
         return EnvelopeSet(
             names,

@@ -346,7 +346,10 @@ def _one(
             + f"; {r['permutations']} {'(all) ' if r['exact'] else ''}relabellings, rule {rule!r}"
         )
         if n_t < tested.size:
-            msg += f"; {tested.size - n_t} stretches untested (< {min_count} identified wings)"
+            msg += (
+                f"; {tested.size - n_t} stretches untested (outside {window[0]:g}-{window[1]:g} L "
+                f"or < {min_count} identified wings in a group)"
+            )
     vlo, vhi, vpres = r["values"]
     return GroupComparison(
         s=es.s.copy(),
@@ -401,12 +404,17 @@ def compare_groups(
     alpha : float
         Family-wise error rate over the stretches.
     profile : bool
-        True (default) compares the *shape* of the profiles: each wing's log10 K_l minus its mean
-        over the tested stretches it identifies (an interval, handled exactly: see
-        :func:`~wingopt.studies.permutation.profile_intervals`).  It is the default because
-        only kappa / F is identified and the pinching force F differs between wings and is
-        unknown: the level of kappa / (F L^2) carries F as much as stiffness.  False compares
-        the levels too.
+        True (default) compares the *shape* of the profiles: each wing's log10 K_l minus its
+        (width-weighted) mean over the tested stretches it identifies, an interval handled
+        exactly (:func:`~wingopt.studies.permutation.profile_intervals`).  It is the default
+        because only kappa / F is identified and the pinching force F differs between wings
+        and is unknown: the level of kappa / (F L^2) carries F as much as stiffness, so a level
+        difference between groups may be a difference of force.  The price, measured in
+        ``benchmarks/populations_results.md``: centring widens every stretch by the ambiguity of
+        the wing's own mean, so under the least favourable rule the shape test is conservative
+        (false-positive rate near 0 at alpha 0.05) and finds a 2x change over 0.2 L in 12 vs 12
+        synthetic wings always but a 1.5x change in about 40 % of repeats.  False compares
+        the levels too: calibrated and more powerful, but a difference is one of kappa / F.
     reference : str, optional
         The group every other group is compared with (required with more than two groups; with
         two, the reference is group A, default the first label met).

@@ -225,8 +225,8 @@ def interval_test(
         tested &= np.asarray(use, bool)
     if profile:
         lo, hi, present = profile_intervals(lo, hi, present, tested, centre)
-        counts = np.array([present[~in_b].sum(axis=0), present[in_b].sum(axis=0)])
-        tested &= (counts >= 2).all(axis=0)
+        used = np.array([present[~in_b].sum(axis=0), present[in_b].sum(axis=0)])
+        tested &= (used >= 2).all(axis=0)
     K = tested.size
     g_obs = in_b.astype(float)[None, :]
     dlo, dhi, se, U, V, _ = _statistics(g_obs, lo, hi, present)
@@ -257,8 +257,8 @@ def interval_test(
     return {
         "tested": tested,
         "counts": counts,
-        "d_lo": np.where(counts.min(axis=0) >= 1, dlo, np.nan),
-        "d_hi": np.where(counts.min(axis=0) >= 1, dhi, np.nan),
+        "d_lo": np.where(np.isfinite(dlo) & (tested | ~profile), dlo, np.nan),
+        "d_hi": np.where(np.isfinite(dhi) & (tested | ~profile), dhi, np.nan),
         "se": se,
         "statistic": np.where(tested, U, np.nan),
         "p": p,

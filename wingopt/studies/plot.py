@@ -25,7 +25,6 @@ def save(fig, path, dpi: int = 110):
 
 def _wings(ax, s, lo, hi, present, in_b, labels, length):
     """Each wing's interval per stretch (small horizontal offsets), and each group's mean."""
-    n = lo.shape[0]
     half = 0.42 * length
     for g, (mask, color) in enumerate(((~in_b, COLORS[0]), (in_b, COLORS[1]))):
         idx = np.nonzero(mask)[0]
@@ -37,26 +36,24 @@ def _wings(ax, s, lo, hi, present, in_b, labels, length):
         for j, i in enumerate(idx):
             ok = present[i]
             ax.vlines(s[ok] + offs[j], lo[i, ok], hi[i, ok], color=color, lw=1.0, alpha=0.55)
-        with np.errstate(invalid="ignore"):
-            m = present[idx]
-            cnt = m.sum(axis=0)
-            mlo = np.where(
-                cnt > 0, np.nansum(np.where(m, lo[idx], 0), axis=0) / np.maximum(cnt, 1), np.nan
+        m = present[idx]
+        cnt = m.sum(axis=0)
+        first = True
+        for k in np.nonzero(cnt > 0)[0]:
+            mlo = float(np.mean(lo[idx, k][m[:, k]]))
+            mhi = float(np.mean(hi[idx, k][m[:, k]]))
+            ax.fill_between(
+                [s[k] - length / 2, s[k] + length / 2],
+                [mlo, mlo],
+                [mhi, mhi],
+                color=color,
+                alpha=0.18,
+                lw=0,
+                label=f"{labels[g]} ({idx.size} wings): each wing; group mean (band)"
+                if first
+                else None,
             )
-            mhi = np.where(
-                cnt > 0, np.nansum(np.where(m, hi[idx], 0), axis=0) / np.maximum(cnt, 1), np.nan
-            )
-        ax.fill_between(
-            np.r_[s - length / 2, s[-1] + length / 2],
-            np.r_[mlo, mlo[-1]],
-            np.r_[mhi, mhi[-1]],
-            step="post",
-            color=color,
-            alpha=0.18,
-            lw=0,
-            label=f"{labels[g]} ({idx.size} wings): wings' envelopes, group mean (band)",
-        )
-    del n
+            first = False
 
 
 def plot_comparison(comparisons, path=None, *, title=None):
@@ -105,7 +102,8 @@ def plot_comparison(comparisons, path=None, *, title=None):
         ax.set_ylabel(f"log10 K_l: {c.labels[1]} / {c.labels[0]} [decades]")
         ax.set_title(
             f"{c.labels[1]} vs {c.labels[0]} ({'profile' if c.profile else 'level'}): "
-            f"{int(sig.sum())} of {int(t.sum())} stretches differ (alpha {c.alpha:g}, grey: untested)",
+            f"{int(sig.sum())} of {int(t.sum())} stretches differ\n(family-wise alpha {c.alpha:g}; "
+            "grey: untested)",
             fontsize=9,
         )
         ax.legend(fontsize=7, loc="lower left", frameon=False)
@@ -115,7 +113,8 @@ def plot_comparison(comparisons, path=None, *, title=None):
         bx.set_xlabel("s / L")
         bx.set_ylabel("log10 K_l minus the wing's mean" if c.profile else "log10 K_l / (F L^2)")
         bx.set_title(
-            f"each wing's envelope on its identified stretches (l = {c.length:.2g} L)", fontsize=9
+            f"each wing's envelope on the tested stretches\n(l = {c.length:.2g} L; identified only)",
+            fontsize=9,
         )
         bx.legend(fontsize=7, loc="best", frameon=False)
     if title:
