@@ -67,12 +67,13 @@ def _stack(a: EnvelopeSet, b: EnvelopeSet) -> EnvelopeSet:
     )
 
 
-SETTINGS = [
+SETTINGS = [  # the first is compare_groups' default
+    ("interval", True, "midpoint"),
     ("interval", True, "weighted"),
     ("interval", True, "mean"),
     ("interval", True, "median"),
     ("interval", False, "-"),
-    ("strict", True, "weighted"),
+    ("strict", True, "midpoint"),
     ("strict", False, "-"),
 ]
 
@@ -90,7 +91,7 @@ def false_positives(pool: EnvelopeSet, repeats, size, permutations, seed=0):
                 ["A"] * size + ["B"] * size,
                 profile=profile,
                 rule=rule,
-                centre="weighted" if centre == "-" else centre,
+                centre="midpoint" if centre == "-" else centre,
                 permutations=permutations,
                 seed=r,
             )
@@ -117,7 +118,7 @@ def power(null: EnvelopeSet, treated: EnvelopeSet, repeats, size, permutations, 
                 ["A"] * size + ["B"] * size,
                 profile=profile,
                 rule=rule,
-                centre="weighted" if centre == "-" else centre,
+                centre="midpoint" if centre == "-" else centre,
                 permutations=permutations,
                 seed=r,
             )
@@ -267,14 +268,26 @@ def main(argv=None):
         head = ["rule", "profile", "centre", "any stretch significant", "per-stretch rate"]
     pt = false_positives(point_set(by["null"]), a.fp_repeats, 12, a.permutations, seed=3)
     v = pt[("interval", False, "-")]
+    lines += ["The first row is compare_groups' default (profile=True, centre='midpoint').", ""]
     lines += md_table(head, rows)
     lines += [
         "",
         f"Check of the machinery: with each envelope collapsed to its estimate (no ambiguity; "
         f"not a rule to use), the same splits give {v[0]:.3f} (profile=False) and "
-        f"{pt[('interval', True, 'weighted')][0]:.3f} (profile=True): the permutation test is "
+        f"{pt[('interval', True, 'midpoint')][0]:.3f} (profile=True): the permutation test is "
         "calibrated; what lowers the rate above is the envelopes' width (the least favourable "
         "choice).",
+    ]
+    d_fp = fp[SETTINGS[0]][0]
+    lv_fp = fp[("interval", False, "-")][0]
+    lines += [
+        "",
+        f"Against the target [0.01, 0.07]: profile=False {lv_fp:.3f} "
+        f"({'inside' if 0.01 <= lv_fp <= 0.07 else 'OUTSIDE'}); the default profile=True "
+        f"{d_fp:.3f} ({'inside' if 0.01 <= d_fp <= 0.07 else 'below: conservative'}).  Under the "
+        "least favourable choice a random split rarely gives every choice one sign: with shapes "
+        "(the level removed) the between-wing spread left is smaller than the envelopes' widths, "
+        "and on the real Drosophila the envelopes are wider still.",
     ]
     for key, grp in (("x1.5", "1.5x"), ("x2", "2x")):
         if key not in sets:

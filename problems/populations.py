@@ -248,7 +248,8 @@ def plot(res, out):
     comps = _comparisons(res["compare"])
     path = out / f"{NAME}.png"
     res["compare"].plot(
-        path, title="Other orders against Drosophila: profile (each wing's weighted mean removed)"
+        path,
+        title="Mosquitoes and other orders against Drosophila: profile=True (each wing's own level removed)",
     )
     cp = res["common"]["drosophila, profile"]
     cp.plot(

@@ -83,7 +83,7 @@ def test_profile_intervals_are_the_exact_ranges():
     hi = lo + rng.uniform(0.0, 0.5, lo.shape)
     pres = rng.uniform(size=lo.shape) > 0.2
     use = np.ones(6, bool)
-    for centre in ("weighted", "mean", "median"):
+    for centre in ("weighted", "mean", "median", "midpoint"):
         plo, phi, keep = profile_intervals(lo, hi, pres, use, centre)
         w = np.where(pres, 1.0 / np.maximum(hi - lo, 1e-3), 0.0)
         for _ in range(300):
@@ -92,10 +92,12 @@ def test_profile_intervals_are_the_exact_ranges():
                 p = pres[i]
                 if p.sum() < 2:
                     continue
+                mids = 0.5 * (lo[i, p] + hi[i, p])
                 c = {
                     "mean": x[i, p].mean(),
                     "median": np.median(x[i, p]),
                     "weighted": np.sum(w[i, p] * x[i, p]) / w[i, p].sum(),
+                    "midpoint": np.sum(w[i, p] * mids) / w[i, p].sum(),
                 }[centre]
                 v = x[i, p] - c
                 assert np.all(v >= plo[i, p] - 1e-9) and np.all(v <= phi[i, p] + 1e-9)

@@ -8,11 +8,12 @@ envelope (bounds on K_l per stretch) the structure is
   with lower_i > upper_j and lower_k > upper_j (every profile that fits the outline is
   stiffer on both flanks than there);
 - **refuted** when no choice inside the envelope can make it hold: for every distal stretch j,
-  every anterior upper bound or every posterior upper bound is at most lower_j;
+  every anterior upper bound or every posterior upper bound is at most lower_j (over every
+  stretch of the domains, identified or not: a wide bound is still a bound);
 - **undetermined** otherwise.
 
-Only identified stretches enter (an unidentified one is missing, and the hinge stretches are
-outside the default domains).
+A certificate uses identified stretches only (the hinge stretches are outside the default
+domains).
 """
 
 from __future__ import annotations
@@ -103,16 +104,21 @@ def domain_structure(estimates, *, domains=None, names=None) -> DomainStructure:
     for i in range(es.n):
         ok = es.identified[i]
         lo, hi = es.lower[i], es.upper[i]
+        bounded = np.isfinite(lo) & np.isfinite(hi)
         a, d, p = (np.nonzero(inside[k] & ok)[0] for k in ("anterior", "distal", "posterior"))
         best = None
-        refuted = a.size > 0 and d.size > 0 and p.size > 0
-        for j in d:
+        for j in d:  # certified: on identified stretches only
             ia = a[lo[a] > hi[j]]
             ip = p[lo[p] > hi[j]]
-            if ia.size and ip.size and best is None:
+            if ia.size and ip.size:
                 best = (ia[np.argmax(lo[ia])], j, ip[np.argmax(lo[ip])])
-            if np.any(hi[a] > lo[j]) and np.any(hi[p] > lo[j]):
-                refuted = False
+                break
+        # refuted: no choice inside any stretch's bounds (identified or not: a wide bound is
+        # still a bound) makes both flanks stiffer than some distal stretch
+        A, D, P = (np.nonzero(inside[k] & bounded)[0] for k in ("anterior", "distal", "posterior"))
+        refuted = bool(A.size and D.size and P.size) and not any(
+            np.any(hi[A] > lo[j]) and np.any(hi[P] > lo[j]) for j in D
+        )
         if best is not None:
             verdicts.append("certified")
             sa.append(es.s[best[0]]), sd.append(es.s[best[1]]), sp.append(es.s[best[2]])

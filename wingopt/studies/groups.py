@@ -389,7 +389,7 @@ def compare_groups(
     permutations: int = PERMUTATIONS,
     min_count: int = MIN_COUNT,
     seed: int = 0,
-    centre: str = "weighted",
+    centre: str = "midpoint",
     window=WINDOW,
     names=None,
 ):
@@ -404,17 +404,17 @@ def compare_groups(
     alpha : float
         Family-wise error rate over the stretches.
     profile : bool
-        True (default) compares the *shape* of the profiles: each wing's log10 K_l minus its
-        (width-weighted) mean over the tested stretches it identifies, an interval handled
-        exactly (:func:`~wingopt.studies.permutation.profile_intervals`).  It is the default
-        because only kappa / F is identified and the pinching force F differs between wings
-        and is unknown: the level of kappa / (F L^2) carries F as much as stiffness, so a level
-        difference between groups may be a difference of force.  The price, measured in
-        ``benchmarks/populations_results.md``: centring widens every stretch by the ambiguity of
-        the wing's own mean, so under the least favourable rule the shape test is conservative
-        (false-positive rate near 0 at alpha 0.05) and finds a 2x change over 0.2 L in 12 vs 12
-        synthetic wings always but a 1.5x change in about 40 % of repeats.  False compares
-        the levels too: calibrated and more powerful, but a difference is one of kappa / F.
+        True (default) compares the *shape* of the profiles: each wing's log10 K_l minus a
+        per-wing level (``centre``).  It is the default because only kappa / F is identified
+        and the pinching force F differs between wings and is unknown: the level of
+        kappa / (F L^2) carries F as much as stiffness, so a level difference between groups
+        may be a difference of force; a per-wing constant removes F from every wing whatever
+        its value.  False compares the levels too: a difference is then one of kappa / F.
+        Measured on 12 vs 12 synthetic wings (``benchmarks/populations_results.md``): False
+        is calibrated (any-stretch false-positive rate 0.053 at alpha 0.05) and finds a 1.5x
+        change over 0.2 L in every repeat; True (default centre) finds it in every repeat too,
+        never flags a stretch farther than one resolution length from it, and its
+        false-positive rate is near 0 (the least favourable choice is conservative).
     reference : str, optional
         The group every other group is compared with (required with more than two groups; with
         two, the reference is group A, default the first label met).
@@ -430,11 +430,15 @@ def compare_groups(
         A stretch is tested where both groups have at least this many identified wings.
     seed : int
         Seed of the relabellings.
-    centre : "weighted", "mean" or "median"
-        With ``profile``: what is subtracted from each wing's log10 K_l, each handled exactly as
-        an interval (:func:`~wingopt.studies.permutation.profile_intervals`): the mean weighted
-        by 1 / envelope width (default: the level the envelope determines best, so the least
-        favourable centring widens each stretch least), the plain mean, or the median.
+    centre : "midpoint", "weighted", "mean" or "median"
+        With ``profile``, the level removed from each wing
+        (:func:`~wingopt.studies.permutation.profile_intervals`).  ``"midpoint"`` (default): a
+        fixed per-wing constant, the mean of the envelope's midpoints over the compared stretches
+        it identifies, weighted by 1 / envelope width; the envelope keeps its width, and the
+        least favourable rule applies to log10 K_l - constant.  ``"weighted"``, ``"mean"``,
+        ``"median"``: the (weighted) mean or median *of the chosen values* themselves, an
+        interval handled exactly; the mean's own ambiguity then widens every stretch, and a
+        1.5x change over 0.2 L is found in 40 % (weighted) or 0 % (mean) of the repeats.
     window : (float, float)
         Only stretches with centres in this range are compared (and centred on); default
         (0.1, 0.9): the envelope carries no guarantee on the hinge stretches.

@@ -93,7 +93,7 @@ def _statistics(G, lo, hi, present, min_count: int = 2):
     return dlo, dhi, se, U, V, ok
 
 
-CENTRES = ("weighted", "mean", "median")
+CENTRES = ("weighted", "mean", "median", "midpoint")
 
 
 def profile_intervals(lo, hi, present, use, centre="weighted"):
@@ -105,6 +105,11 @@ def profile_intervals(lo, hi, present, use, centre="weighted"):
       [(1 - a_k) lo_k - sum_{j != k} a_j hi_j, (1 - a_k) hi_k - sum_{j != k} a_j lo_j];
     - mean: equal weights, x_k - mean_j x_j lies in [(1 - 1/m) lo_k - (S_hi - hi_k)/m,
       (1 - 1/m) hi_k - (S_lo - lo_k)/m] (m the count, S the sums);
+    - midpoint: a fixed per-wing constant, the width-weighted mean of the envelope's midpoints
+      (lo + hi) / 2 (not of the chosen values): the interval keeps its width.  Any per-wing
+      constant removes the wing's unknown F, but this one is not the mean of the profile
+      chosen inside the envelope, so it answers a slightly different question (log K_l
+      relative to the envelope's own level);
     - median: x_k - median(x) is nondecreasing in x_k (the median moves by at most as much)
       and nonincreasing in the others, so it lies in [lo_k - median(x: x_k = lo_k, others hi),
       hi_k - median(x: x_k = hi_k, others lo)].  A change confined to a few stretches moves
@@ -130,7 +135,12 @@ def profile_intervals(lo, hi, present, use, centre="weighted"):
     L = np.where(pres, lo, 0.0)
     H = np.where(pres, hi, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        if centre in ("mean", "weighted"):
+        if centre == "midpoint":
+            a = np.where(pres, 1.0 / np.maximum(H - L, 1e-3), 0.0)
+            a = a / np.maximum(a.sum(axis=1, keepdims=True), 1e-300)
+            c = (a * 0.5 * (L + H)).sum(axis=1, keepdims=True)
+            plo, phi = L - c, H - c
+        elif centre in ("mean", "weighted"):
             if centre == "mean":
                 a = np.where(pres, 1.0, 0.0)
             else:
@@ -178,7 +188,7 @@ def interval_test(
     seed=0,
     min_count=3,
     profile=False,
-    centre="weighted",
+    centre="midpoint",
     use=None,
 ):
     """The interval max-T permutation test of group B against group A (module docstring).

@@ -111,7 +111,7 @@ def plot_comparison(comparisons, path=None, *, title=None):
         _wings(bx, c.s, d["lo"], d["hi"], d["present"], d["in_b"], c.labels, c.length)
         bx.set_xlim(0, 1)
         bx.set_xlabel("s / L")
-        bx.set_ylabel("log10 K_l minus the wing's mean" if c.profile else "log10 K_l / (F L^2)")
+        bx.set_ylabel("log10 K_l minus the wing's level" if c.profile else "log10 K_l / (F L^2)")
         bx.set_title(
             f"each wing's envelope on the tested stretches\n(l = {c.length:.2g} L; identified only)",
             fontsize=9,
