@@ -168,17 +168,18 @@ def run(folder=None, out=None, workers: int = 2, splits: int = SPLITS) -> dict:
         return {"skipped": f"no wing images at {folder} (set WINGOPT_WINGS)"}
     cache = None if out is None else Path(out) / CACHE
     found = [d for d in envelopes(files, cache, workers) if d.get("ok")]
+    if not found:
+        return {"skipped": f"no wing of {folder} has an envelope", "skip_reason": "no envelopes"}
     names = [d["name"] for d in found]
     groups = [d["group"] for d in found]
     es = envelope_set([to_envelope(d) for d in found], names=names)
     dros = es.subset([i for i, g in enumerate(groups) if g == "drosophila"])
-    res = {"skipped": None, "envelopes": es, "groups": groups, "raw": found}
-    res["common"] = {
-        "drosophila, profile": common_profile(dros, profile=True),
-        "drosophila, level": common_profile(dros, profile=False),
-        "all wings, profile": common_profile(es, profile=True),
-        "all wings, level": common_profile(es, profile=False),
-    }
+    res = {"skipped": None, "envelopes": es, "groups": groups, "raw": found, "common": {}}
+    if dros.n >= 2:
+        res["common"]["drosophila, profile"] = common_profile(dros, profile=True)
+        res["common"]["drosophila, level"] = common_profile(dros, profile=False)
+    res["common"]["all wings, profile"] = common_profile(es, profile=True)
+    res["common"]["all wings, level"] = common_profile(es, profile=False)
     for g in ("mosquito", "other"):
         sub = es.subset([i for i, x in enumerate(groups) if x == g])
         if sub.n >= 2:
@@ -187,16 +188,20 @@ def run(folder=None, out=None, workers: int = 2, splits: int = SPLITS) -> dict:
         {"drosophila": "Drosophila", "mosquito": "mosquito", "other": "other orders"}[g]
         for g in groups
     ]
-    # the orders have 3 wings each: a stretch is tested where 2 of them identify it
-    kw = dict(reference="Drosophila", min_count=MIN_COUNT)
-    res["compare"] = compare_groups(es, labels, profile=True, **kw)
-    res["compare_level"] = compare_groups(es, labels, profile=False, **kw)
+    res["compare"] = res["compare_level"] = None
+    if "Drosophila" in labels and len(set(labels)) >= 2:
+        # the orders have 3 wings each: a stretch is tested where 2 of them identify it
+        kw = dict(reference="Drosophila", min_count=MIN_COUNT)
+        res["compare"] = compare_groups(es, labels, profile=True, **kw)
+        res["compare_level"] = compare_groups(es, labels, profile=False, **kw)
     res["domains"] = domain_structure(es)
     res["false_positives"] = real_false_positives(dros, splits) if dros.n >= 6 else {}
     return res
 
 
 def _comparisons(c):
+    if c is None:
+        return []
     return list(c.comparisons.values()) if hasattr(c, "comparisons") else [c]
 
 
@@ -219,7 +224,8 @@ def save(res, out):
         )
     paths = [pt.write_table_csv(out / f"{NAME}_common.csv", rows)]
     crow = [r for c in _comparisons(res["compare"]) for r in c.rows()]
-    paths.append(pt.write_table_csv(out / f"{NAME}_compare.csv", crow))
+    if crow:
+        paths.append(pt.write_table_csv(out / f"{NAME}_compare.csv", crow))
     drow = res["domains"].rows()
     for r, g in zip(drow, res["groups"]):
         r["group"] = g
@@ -236,6 +242,7 @@ def save(res, out):
         },
         "compare": [c.message for c in _comparisons(res["compare"])],
         "compare_level": [c.message for c in _comparisons(res["compare_level"])],
+        "domains_per_wing": res["domains"].rows(),
         "domains": res["domains"].message,
         "false_positives": res["false_positives"],
     }
@@ -244,21 +251,25 @@ def save(res, out):
 
 
 def plot(res, out):
+    """The figures; returns the main one (the comparisons, else the common profile of all)."""
     out = pt.out_dir(out)
-    comps = _comparisons(res["compare"])
-    path = out / f"{NAME}.png"
-    res["compare"].plot(
-        path,
-        title="Mosquitoes and other orders against Drosophila: profile=True (each wing's own level removed)",
-    )
-    cp = res["common"]["drosophila, profile"]
-    cp.plot(
-        out / f"{NAME}_common.png",
-        title=f"{len(cp.names)} Drosophila: {len(cp.members)} share one profile (per-wing factors) "
-        f"with no widening;\nall {len(cp.names)} share one within {cp.spread:.3f} decade",
-    )
-    res["common"]["all wings, profile"].plot(out / f"{NAME}_all.png")
-    del comps
+    path = out / f"{NAME}_all.png"
+    res["common"]["all wings, profile"].plot(path)
+    cp = res["common"].get("drosophila, profile")
+    if cp is not None:
+        cp.plot(
+            out / f"{NAME}_common.png",
+            title=f"{len(cp.names)} Drosophila: {len(cp.members)} share one profile (per-wing "
+            f"factors) with no widening;\nall {len(cp.names)} share one within {cp.spread:.3f} "
+            "decade",
+        )
+    if res["compare"] is not None:
+        path = out / f"{NAME}.png"
+        res["compare"].plot(
+            path,
+            title="Mosquitoes and other orders against Drosophila: profile=True (each wing's own "
+            "level removed)",
+        )
     return path
 
 

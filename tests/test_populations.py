@@ -343,3 +343,21 @@ def test_batch_tables_get_the_group_column(tmp_path):
     assert label_batch_tables(tmp_path, {"wing1": "a", "wing5.png": "b"}) == 2
     k = pd.read_csv(tmp_path / "kappa.csv")
     assert set(k.loc[k["file"] == "wing5.png", "group"]) == {"b"}
+
+
+def test_populations_problem_on_the_shipped_mosquitoes_and_without_images(tmp_path, monkeypatch):
+    from problems import populations
+
+    wings = Path(__file__).resolve().parent / "data" / "wings"
+    res = populations.run(folder=wings, out=tmp_path, workers=1)
+    assert res["skipped"] is None and res["compare"] is None  # one group: nothing to compare
+    assert res["common"]["all wings, profile"].success
+    assert len(res["domains"].verdicts) == res["envelopes"].n >= 2
+    paths = populations.save(res, tmp_path) + [populations.plot(res, tmp_path)]
+    assert all(Path(p).is_file() for p in paths)
+    again = populations.run(folder=wings, out=tmp_path, workers=1)  # from the cache
+    assert np.array_equal(again["envelopes"].lower, res["envelopes"].lower)
+    monkeypatch.setenv("WINGOPT_WINGS", str(tmp_path / "none"))
+    with pytest.raises(SystemExit) as exc:
+        populations.main(["--out", str(tmp_path / "o")])
+    assert exc.value.code == 3
