@@ -161,22 +161,32 @@ def common_checks(one: EnvelopeSet, one_x2: EnvelopeSet):
     return rows
 
 
-def speed(pool: EnvelopeSet, permutations=4999):
-    reps = int(np.ceil(100 / pool.n))
-    big = pool
-    for _ in range(reps - 1):
-        big = _stack(big, pool)
+def _hundred(a: EnvelopeSet, b: EnvelopeSet) -> EnvelopeSet:
+    big = a
+    while big.n < 100:
+        big = _stack(big, b)
     big = big.subset(np.arange(100))
-    big = EnvelopeSet(
+    return EnvelopeSet(
         [f"w{i}" for i in range(100)], big.s, big.length, big.lower, big.upper, big.identified
     )
+
+
+def speed(null: EnvelopeSet, other: EnvelopeSet, permutations=4999):
+    """compare_groups on 50 vs 50 and common_profile over 100 wings, process time (one core)."""
+    big = _hundred(null, null)
     t0 = time.process_time()
     compare_groups(big, ["A"] * 50 + ["B"] * 50, permutations=permutations)
     t_cmp = time.process_time() - t0
-    t0 = time.process_time()
-    cp = common_profile(big)
-    t_cp = time.process_time() - t0
-    return t_cmp, t_cp, cp
+    out = []
+    for name, es in (
+        ("the null pool and repeats of it", big),
+        ("the null pool and wings with kappa 1.5x on [0.4, 0.6]", _hundred(null, other)),
+    ):
+        for profile in (True, False):
+            t0 = time.process_time()
+            cp = common_profile(es, profile=profile)
+            out.append((name, profile, time.process_time() - t0, cp))
+    return t_cmp, out
 
 
 def load_real(path):
@@ -327,14 +337,22 @@ def main(argv=None):
                 for r in common_checks(sets["one"], sets["one_x2"])
             ],
         )
-    t_cmp, t_cp, cp = speed(null)
+    t_cmp, cps = speed(null, sets["x1.5"])
     lines += [
         "",
-        "## Speed (one core, process time)",
+        "## Speed (one core, process time; the machine was shared)",
         "",
-        f"- compare_groups, 50 vs 50 stored estimates (the null pool repeated), 4999 relabellings: {t_cmp:.2f} s",
-        f"- common_profile over 100 wings (MILP member search, band and departure LPs): {t_cp:.2f} s "
-        f"({cp.status.name}; fraction {cp.fraction:.2f})",
+        f"- compare_groups, 50 vs 50 stored estimates, 4999 relabellings: {t_cmp:.2f} s",
+    ]
+    for name, profile, dt, cp in cps:
+        lines.append(
+            f"- common_profile over 100 wings ({name}), profile={profile}: {dt:.2f} s "
+            f"({cp.status.name}; {len(cp.members)} members, spread {cp.spread:.3f})"
+        )
+    lines += [
+        "",
+        "The member search (the mixed-integer program) takes most of the time; on a mixed "
+        "population with per-wing offsets it is the slowest case.",
         "",
         f"Whole run: {time.perf_counter() - t_all:.0f} s.",
     ]

@@ -150,29 +150,141 @@ def _spread(sys_, weights=None, fixed=None):
     return _lp(c, A, b, bounds=bounds)
 
 
-def _members(sys_, time_limit):
-    """The maximum feasible subsystem by wings: a MILP with one binary per wing."""
-    n, nv = sys_.n, sys_.nv
-    span = float(np.max(sys_.hi) - np.min(sys_.lo)) + 1.0
-    M = 4.0 * span
-    m = sys_.i.size
-    Z = sparse.csr_matrix((np.full(m, M), (np.arange(m), sys_.i)), shape=(m, n))
-    A = sparse.vstack([sparse.hstack([sys_.B, Z]), sparse.hstack([-sys_.B, Z])]).tocsr()
-    ub = np.r_[sys_.hi + EPS + M, -sys_.lo + EPS + M]
-    c = np.r_[np.zeros(nv), -np.ones(n)]
-    lo_g, hi_g = np.min(sys_.lo) - span, np.max(sys_.hi) + span
-    lb = np.r_[np.full(sys_.K, lo_g), np.full(nv - sys_.K, -span), np.zeros(n)]
-    ubx = np.r_[np.full(sys_.K, hi_g), np.full(nv - sys_.K, span), np.ones(n)]
-    integrality = np.r_[np.zeros(nv), np.ones(n)]
-    res = milp(
-        c,
-        constraints=LinearConstraint(A, -np.inf, ub),
-        integrality=integrality,
-        bounds=Bounds(lb, ubx),
-        options={"time_limit": float(time_limit), "disp": False},
+def _sub(sys_, keep):
+    """The system restricted to the rows ``keep``."""
+    sub = _System.__new__(_System)
+    sub.__dict__.update(sys_.__dict__)
+    sub.i, sub.k, sub.lo, sub.hi, sub.B = (
+        sys_.i[keep],
+        sys_.k[keep],
+        sys_.lo[keep],
+        sys_.hi[keep],
+        sys_.B[keep],
     )
-    z = None if res.x is None else np.round(res.x[nv:]).astype(bool)
-    return z, res
+    return sub
+
+
+def _elastic(sys_, wings):
+    """Per wing of ``wings`` the widening t_i >= 0 of the least total widening sum_i t_i that lets
+    them share a profile (an LP); None when it fails."""
+    keep = sys_.rows_of(wings)
+    sub = _sub(sys_, keep)
+    pos = {w: j for j, w in enumerate(wings)}
+    m, q = sub.i.size, len(wings)
+    T = sparse.csr_matrix((-np.ones(m), (np.arange(m), [pos[i] for i in sub.i])), shape=(m, q))
+    A = sparse.vstack([sparse.hstack([sub.B, T]), sparse.hstack([-sub.B, T])]).tocsr()
+    r = _lp(
+        np.r_[np.zeros(sub.nv), np.ones(q)],
+        A,
+        np.r_[sub.hi, -sub.lo],
+        bounds=[(None, None)] * sub.nv + [(0, None)] * q,
+    )
+    return None if r.status != 0 else r.x[sub.nv :]
+
+
+def _greedy(sys_, wings):
+    """A maximal subset sharing a profile: drop the wings the least total widening widens,
+    until none is widened, then add back every dropped wing that fits (each by an LP)."""
+    S = list(wings)
+    dropped = []
+    for _ in range(len(S)):
+        t = _elastic(sys_, S)
+        if t is None:
+            return []
+        bad = [w for w, v in zip(S, t) if v > 10 * EPS]
+        if not bad:
+            break
+        dropped += sorted(bad, key=lambda w: float(t[S.index(w)]))
+        S = [w for w in S if w not in bad]
+    for w in dropped:
+        r = _spread(_sub(sys_, sys_.rows_of(S + [w])))
+        if r.status == 0 and r.x[-1] <= EPS:
+            S.append(w)
+    return sorted(S)
+
+
+def _members(sys_, time_limit, at_least=0):
+    """The maximum feasible subsystem by wings: a MILP with one binary per distinct wing.
+
+    Wings with identical boxes join or leave together, so they share one binary weighted by
+    their count (without this, duplicates make the search symmetric and slow).  Without
+    offsets each g_k lies in the hull of the intervals at k, which gives each row its own
+    tight big-M.
+    """
+    n, nv, K = sys_.n, sys_.nv, sys_.K
+    keys = {}
+    rep = np.empty(n, int)
+    for i in range(n):
+        rows = sys_.i == i
+        key = (
+            tuple(sys_.k[rows]),
+            tuple(np.round(sys_.lo[rows], 12)),
+            tuple(np.round(sys_.hi[rows], 12)),
+        )
+        rep[i] = keys.setdefault(key, i)
+    uniq = np.unique(rep)
+    weight = np.array([np.sum(rep == u) for u in uniq], float)
+    col = {u: j for j, u in enumerate(uniq)}
+    keep = np.isin(sys_.i, uniq)
+    B, ri, rk = sys_.B[keep], sys_.i[keep], sys_.k[keep]
+    lo, hi = sys_.lo[keep], sys_.hi[keep]
+    m, nz = ri.size, uniq.size
+    span = float(np.max(hi) - np.min(lo)) + 1.0
+    if sys_.profile:
+        # gauge g_k0 = 0 at the stretch most wings identify; a member identifying k0 then has
+        # c_i in [lo_ik0, hi_ik0] (a non-member's c_i is free: put it there too), and when every
+        # wing identifies k0 each g_k lies in [min_i lo_ik - hi_ik0, max_i hi_ik - lo_ik0]:
+        # bounds that give every row its own big-M
+        k0 = int(np.bincount(rk, minlength=K).argmax())
+        at0 = {int(i): (l0, h0) for i, k, l0, h0 in zip(ri, rk, lo, hi) if k == k0}
+        clo = np.array([at0.get(int(u), (-span, span))[0] for u in uniq])
+        chi = np.array([at0.get(int(u), (-span, span))[1] for u in uniq])
+        gmin = np.full(K, np.min(lo) - span)
+        gmax = np.full(K, np.max(hi) + span)
+        if len(at0) == nz:
+            ci = np.array([col[i] for i in ri])
+            for k in range(K):
+                sel = rk == k
+                if np.any(sel):
+                    gmin[k] = np.min(lo[sel] - chi[ci[sel]])
+                    gmax[k] = np.max(hi[sel] - clo[ci[sel]])
+        gmin[k0] = gmax[k0] = 0.0
+        call_lo = np.full(n, -span)
+        call_hi = np.full(n, span)
+        call_lo[uniq], call_hi[uniq] = clo, chi
+        m_up = gmax[rk] + call_hi[ri] - hi + EPS
+        m_lo = lo - gmin[rk] - call_lo[ri] + EPS
+        lb = np.r_[gmin, call_lo]
+        ubx = np.r_[gmax, call_hi]
+    else:
+        gmin = np.array([lo[rk == k].min() if np.any(rk == k) else 0.0 for k in range(K)])
+        gmax = np.array([hi[rk == k].max() if np.any(rk == k) else 0.0 for k in range(K)])
+        m_up, m_lo = gmax[rk] - hi + EPS, lo - gmin[rk] + EPS
+        lb, ubx = gmin, gmax
+    zc = np.array([col[i] for i in ri])
+    Zu = sparse.csr_matrix((m_up, (np.arange(m), zc)), shape=(m, nz))
+    Zl = sparse.csr_matrix((m_lo, (np.arange(m), zc)), shape=(m, nz))
+    A = sparse.vstack([sparse.hstack([B, Zu]), sparse.hstack([-B, Zl])]).tocsr()
+    ub = np.r_[hi + EPS + m_up, -lo + EPS + m_lo]
+    cons = [LinearConstraint(A, -np.inf, ub)]
+    if at_least:  # a known feasible subset: the optimum has at least as many wings
+        cons.append(LinearConstraint(np.r_[np.zeros(nv), weight][None, :], at_least, np.inf))
+    res = milp(
+        np.r_[np.zeros(nv), -weight],
+        constraints=cons,
+        integrality=np.r_[np.zeros(nv), np.ones(nz)],
+        bounds=Bounds(np.r_[lb, np.zeros(nz)], np.r_[ubx, np.ones(nz)]),
+        # the objective is a whole number of wings: a gap below one wing proves the optimum
+        options={
+            "time_limit": float(time_limit),
+            "disp": False,
+            "mip_rel_gap": 0.9 / max(float(weight.sum()), 1.0),
+        },
+    )
+    if res.x is None:
+        return None, res
+    zu = np.round(res.x[nv:]).astype(bool)
+    return np.array([zu[col[rep[i]]] for i in range(n)]), res
 
 
 def _where_it_departs(sub, i):
@@ -320,14 +432,14 @@ def common_profile(
     if profile:
         shift = float(np.mean(shared[used]))
         shared, offsets = shared - shift, offsets + shift
-    z, mres = _members(sys_, time_limit)
-    truncated = False
     wings_present = np.unique(sys_.i)
-    if z is None:
-        problems.append(f"the member search found no subset ({mres.message})")
-        z = np.zeros(n, bool)
-    elif mres.status != 0:
+    greedy = _greedy(sys_, list(wings_present))
+    z, mres = _members(sys_, time_limit, at_least=len(greedy))
+    truncated = False
+    if z is None or mres.status != 0:  # the time limit (or a failure): keep the greedy subset
         truncated = True
+        gz = np.isin(np.arange(n), greedy)
+        z = gz if z is None or z.sum() < gz.sum() else z
     z &= np.isin(np.arange(n), wings_present)
     members = np.nonzero(z)[0]
     if members.size:  # exact check: the members share a profile with no widening
@@ -351,15 +463,7 @@ def common_profile(
             continue
         wgt = (sys_.i == i).astype(float)
         keep = sys_.rows_of(np.r_[members, i])
-        sub = _System.__new__(_System)
-        sub.__dict__.update(sys_.__dict__)
-        sub.i, sub.k, sub.lo, sub.hi, sub.B = (
-            sys_.i[keep],
-            sys_.k[keep],
-            sys_.lo[keep],
-            sys_.hi[keep],
-            sys_.B[keep],
-        )
+        sub = _sub(sys_, keep)
         rr = _spread(sub, weights=wgt[keep], fixed=True)
         if rr.status != 0:
             problems.append(f"the departure LP of {es.names[i]} failed")
@@ -393,7 +497,10 @@ def common_profile(
     status, success = Status.SUCCESS, True
     if truncated:
         status, success = Status.TRUNCATED, False
-        msg += f"; the member search stopped at its time limit ({time_limit:g} s): the subset may not be the largest"
+        msg += (
+            f"; the exact member search stopped at its time limit ({time_limit:g} s): the subset "
+            "is the larger of its best and a greedy one (both checked), maybe not the largest"
+        )
     if problems:
         status, success = Status.NOT_CONVERGED, False
         msg += "; " + "; ".join(problems)
