@@ -361,3 +361,33 @@ def test_populations_problem_on_the_shipped_mosquitoes_and_without_images(tmp_pa
     with pytest.raises(SystemExit) as exc:
         populations.main(["--out", str(tmp_path / "o")])
     assert exc.value.code == 3
+
+
+def test_wingopt_batch_groups_option_labels_the_tables(tmp_path, capsys):
+    pd = pytest.importorskip("pandas")
+    from wingopt.cli import main
+
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "fake.png").write_bytes(b"not an image")
+    groups = tmp_path / "groups.csv"
+    groups.write_text("file,group\nfake.png,wt\n")
+    out = tmp_path / "out"
+    rc = main(
+        [
+            "batch",
+            str(tmp_path / "in"),
+            "--out",
+            str(out),
+            "--no-qc",
+            "--quiet",
+            "--groups",
+            str(groups),
+        ]
+    )
+    assert rc == 1  # the fake image fails, and says so
+    assert pd.read_csv(out / "wings.csv")["group"].tolist() == ["wt"]
+    assert "group labels for 1 wings" in capsys.readouterr().out
+    rc = main(
+        ["batch", str(tmp_path / "in"), "--out", str(out), "--groups", str(tmp_path / "no.csv")]
+    )
+    assert rc == 2 and "no such file" in capsys.readouterr().err
