@@ -203,6 +203,34 @@ def _greedy(sys_, wings):
     return sorted(S)
 
 
+def _conflicts(sys_, uniq):
+    """Pairs (positions in ``uniq``) of wings that cannot share a profile even by themselves.
+
+    Without offsets: some stretch both identify has disjoint intervals.  With offsets: the
+    offset difference d = c_i - c_j must lie in [lo_ik - hi_jk, hi_ik - lo_jk] on every common
+    stretch k, so the pair conflicts when max_k (lo_ik - hi_jk) > min_k (hi_ik - lo_jk).
+    """
+    nz, K = uniq.size, sys_.K
+    lo = np.full((nz, K), np.nan)
+    hi = np.full((nz, K), np.nan)
+    pos = {int(u): j for j, u in enumerate(uniq)}
+    for i, k, a, b in zip(sys_.i, sys_.k, sys_.lo, sys_.hi):
+        if int(i) in pos:
+            lo[pos[int(i)], k], hi[pos[int(i)], k] = a, b
+    with np.errstate(invalid="ignore"):
+        dlo = lo[:, None, :] - hi[None, :, :]  # lo_ik - hi_jk
+        dhi = hi[:, None, :] - lo[None, :, :]
+        both = np.isfinite(dlo) & np.isfinite(dhi)
+        if sys_.profile:
+            a = np.max(np.where(both, dlo, -np.inf), axis=2)
+            b = np.min(np.where(both, dhi, np.inf), axis=2)
+            bad = a > b + EPS
+        else:
+            bad = np.any(both & ((dlo > EPS) | (dhi < -EPS)), axis=2)
+    i, j = np.nonzero(np.triu(bad, 1))
+    return np.c_[i, j]
+
+
 def _members(sys_, time_limit, at_least=0):
     """The maximum feasible subsystem by wings: a MILP with one binary per distinct wing.
 
@@ -267,6 +295,13 @@ def _members(sys_, time_limit, at_least=0):
     A = sparse.vstack([sparse.hstack([B, Zu]), sparse.hstack([-B, Zl])]).tocsr()
     ub = np.r_[hi + EPS + m_up, -lo + EPS + m_lo]
     cons = [LinearConstraint(A, -np.inf, ub)]
+    conflicts = _conflicts(sys_, uniq)
+    if conflicts.size:  # two wings that cannot share a profile: z_i + z_j <= 1 (valid cuts)
+        rows = np.repeat(np.arange(len(conflicts)), 2)
+        C = sparse.csr_matrix(
+            (np.ones(rows.size), (rows, nv + conflicts.ravel())), shape=(len(conflicts), nv + nz)
+        )
+        cons.append(LinearConstraint(C, -np.inf, 1.0))
     if at_least:  # a known feasible subset: the optimum has at least as many wings
         cons.append(LinearConstraint(np.r_[np.zeros(nv), weight][None, :], at_least, np.inf))
     res = milp(
