@@ -151,10 +151,12 @@ if real is not None:
 # Reading the answer (the guide `docs/guides/populations.md` states it for the full set): the
 # *Drosophila* envelopes, each shifted by its own factor, overlap almost everywhere: a stiff
 # anterior stretch, a soft distal one near 0.45 L, a stiff one near 0.65 L and a soft one near
-# 0.85 L. Across orders the spread grows. The group comparisons have three wings per order,
-# and the envelopes are wide against the differences: with the least favourable rule, no
-# stretch of shape differs. The domain structure is certified wing by wing from each envelope,
-# without any population model.
+# 0.85 L. Across orders the spread grows. With three wings per order the comparisons can say
+# little, but the mosquitoes' distal stretch (0.45 L) is softer and their stretch at 0.85 L
+# stiffer than the *Drosophila* ones, relative to each wing's level, for every choice inside
+# the envelopes; the other orders differ on none of the stretches their envelopes let us test.
+# The domain structure is certified wing by wing from each envelope, without any population
+# model.
 #
 # ## Checks
 #
