@@ -419,11 +419,18 @@ def compare_groups(
         The group every other group is compared with (required with more than two groups; with
         two, the reference is group A, default the first label met).
     rule : "interval" or "strict"
-        How the null treats the envelopes (:mod:`wingopt.studies.permutation`): ``"interval"``
-        relabels the interval-valued statistic (a stretch differs only when every choice of
-        the wings' K_l inside their envelopes gives a difference of one sign, and its least
-        favourable size is extreme among relabellings); ``"strict"`` bounds every choice's own
-        p-value from above (more conservative; calibration in benchmarks/populations_results.md).
+        How the null treats the envelopes (:mod:`wingopt.studies.permutation`).  The statistic
+        is always U = distance of the interval of differences [D_lo, D_hi] from 0 over the
+        pooled standard error of the envelope midpoints: U > 0 only when every choice of the
+        wings' K_l inside their envelopes gives a difference of one sign, and U is then the
+        least favourable |difference| / se.  ``"interval"`` (default): the null is U itself
+        over random relabellings of whole wings, the envelopes taken as the data (exact for
+        exchangeable wings; measured false-positive rate 0.053 with levels, 0.000 with
+        shapes).  It does not bound the p-value of every single choice of values; that is
+        ``"strict"``: the null takes the *largest* |difference| / se over the choices in each
+        relabelling, so its p-value is at least that of every choice (the least favourable
+        choice rule, bounded from above), at a price in power (a 1.5x change over 0.2 L is
+        found in 0.5 % of the repeats, a 2x change in 96.5 %).
     permutations : int
         Random relabellings (all splits are enumerated when there are fewer).
     min_count : int
