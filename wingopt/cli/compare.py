@@ -44,13 +44,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--profile",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="compare profile shapes (each wing's weighted mean log K_l removed; default), or "
-        "levels of kappa/(F L^2) with --no-profile (F differs between wings)",
+        help="compare profile shapes (each wing's own level of log K_l removed, which removes "
+        "its unknown F; default), or levels of kappa/(F L^2) with --no-profile",
     )
     p.add_argument("--alpha", type=float, default=0.05, help="family-wise error (default 0.05)")
-    p.add_argument("--rule", choices=("interval", "strict"), default="interval")
-    p.add_argument("--permutations", type=int, default=4999)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--rule",
+        choices=("interval", "strict"),
+        default="interval",
+        help="interval: the envelopes as the data (default); strict: a p-value at least that "
+        "of every choice of values inside the envelopes",
+    )
+    p.add_argument("--permutations", type=int, default=4999, help="random relabellings")
+    p.add_argument("--seed", type=int, default=0, help="seed of the relabellings")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     return p
 
