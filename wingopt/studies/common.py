@@ -54,7 +54,8 @@ class CommonProfile:
         That profile (log10 K_l; with ``profile`` its mean over the identified stretches is 0),
         NaN on stretches no wing identifies; ``offsets`` (n,) the wings' offsets c_i.
     members : tuple of str
-        The largest subset sharing one profile with no widening; ``fraction`` its share.
+        A largest subset sharing one profile with no widening (there may be several of that
+        size); ``fraction`` its share.
     band : ndarray (2, K)
         Least and greatest log10 K_l over the profiles the members share (NaN where no member
         identifies the stretch).
@@ -487,6 +488,14 @@ def common_profile(
                 f"the members need a widening of {chk.x[-1] if chk.x is not None else np.nan:.3g}"
             )
     used_m = present[members].any(axis=0) if members.size else np.zeros(K, bool)
+    # offsets to draw the envelopes with, in the band's gauge (mean g over used_m = 0): the
+    # members' from their own shared profile, the others' from the min-max profile
+    plot_off = offsets.copy()
+    if profile and members.size and used_m.any():
+        plot_off = plot_off + np.nanmean(shared[used_m])
+        if chk.status == 0:
+            gm, cm = chk.x[:K], chk.x[K : K + members.size]
+            plot_off[members] = cm + np.mean(gm[used_m])
     band, band_ok = (
         _band(sys_, members, used_m) if members.size else (np.full((2, K), np.nan), True)
     )
@@ -556,5 +565,5 @@ def common_profile(
         status=status,
         message=msg,
         time=time.perf_counter() - t0,
-        data={"lo": lo, "hi": hi, "present": present},
+        data={"lo": lo, "hi": hi, "present": present, "plot_offsets": plot_off},
     )

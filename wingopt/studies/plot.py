@@ -128,7 +128,7 @@ def plot_common(cp, path=None, *, title=None):
     fig = Figure(figsize=(8, 4.2), layout="constrained")
     ax = fig.add_subplot()
     lo, hi, present = cp.data["lo"], cp.data["hi"], cp.data["present"]
-    off = cp.offsets if cp.profile else np.zeros(lo.shape[0])
+    off = cp.data.get("plot_offsets", cp.offsets) if cp.profile else np.zeros(lo.shape[0])
     members = set(cp.members)
     n = lo.shape[0]
     w = 0.4 * cp.length
@@ -153,18 +153,18 @@ def plot_common(cp, path=None, *, title=None):
     ax.plot([], [], color=COLORS[1], label="the others")
     b = cp.band
     ok = np.isfinite(b[0])
-    ax.fill_between(
-        np.r_[cp.s - cp.length / 2, cp.s[-1] + cp.length / 2],
-        np.r_[b[0], b[0][-1]],
-        np.r_[b[1], b[1][-1]],
-        step="post",
-        color="tab:green",
-        alpha=0.25,
-        lw=0,
-        label="band of profiles shared by the members",
-    )
+    for j, k in enumerate(np.nonzero(ok)[0]):  # one box per stretch (NaN neighbours elsewhere)
+        ax.fill_between(
+            [cp.s[k] - cp.length / 2, cp.s[k] + cp.length / 2],
+            [b[0][k]] * 2,
+            [b[1][k]] * 2,
+            color="tab:green",
+            alpha=0.25,
+            lw=0,
+            label="band of profiles shared by the members" if j == 0 else None,
+        )
     g = cp.shared - (
-        np.nanmean(cp.shared[ok]) - np.nanmean(0.5 * (b[0] + b[1])[ok])
+        np.nanmean(cp.shared[ok])  # the band's gauge: mean over the members' stretches 0
         if cp.profile and ok.any()
         else 0.0
     )
