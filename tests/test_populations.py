@@ -278,6 +278,11 @@ def test_batch_folder_source_and_its_refusal(tmp_path):
     groups = _fake_batch(tmp_path)
     es = envelope_set(str(tmp_path))
     assert es.n == 8 and es.s.size == 10 and es.identified.all()
+    from wingopt.batch import read_batch
+
+    res = read_batch(tmp_path)  # a BatchResult in memory, with no folder behind it
+    es2 = envelope_set(type(res)(res.wings, res.kappa))
+    assert np.array_equal(es2.lower, es.lower) and es2.names == es.names
     c = compare_groups(str(tmp_path), groups, reference="wt", profile=False)
     assert c.labels == ("wt", "mut") and c.significant.tolist()[5] and c.significant.sum() == 1
     other = tmp_path / "plain"

@@ -166,8 +166,10 @@ def _from_envelopes(items, names) -> EnvelopeSet:
 
 def _batch_length(out) -> float:
     """The resolution length a batch folder's envelopes were made at (its batch.json)."""
+    if out is None:
+        return RESOLUTION_LENGTH
     path = os.path.join(out, "batch.json")
-    if out is not None and os.path.isfile(path):
+    if os.path.isfile(path):
         with open(path, encoding="utf-8") as fh:
             params = json.load(fh).get("params", {})
         for key in ("resolution_length", "envelope_length", "length"):
