@@ -200,9 +200,13 @@ def _from_batch(result, length=None) -> EnvelopeSet:
             rows_lo.append(nan), rows_hi.append(nan), rows_id.append(np.zeros(n_st, bool))
             continue
         s = block["s"].to_numpy(float)
-        j = np.abs(s[None, :] - centres[:, None]).argmin(
-            axis=1
-        )  # the grid point nearest each centre
+        # the grid point nearest each centre (each s carries its stretch's bounds)
+        j = np.abs(s[None, :] - centres[:, None]).argmin(axis=1)
+        if np.any(np.abs(s[j] - centres) >= L / 2):
+            raise ValueError(
+                f"the batch's s grid ({s.size} points) is too coarse for stretches of {L:g} L: "
+                "rerun with a finer --grid"
+            )
         rows_lo.append(block["band_lo"].to_numpy(float)[j])
         rows_hi.append(block["band_hi"].to_numpy(float)[j])
         rows_id.append(block["identified"].to_numpy(float)[j] > 0.5)
