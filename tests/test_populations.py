@@ -107,17 +107,34 @@ def test_profile_intervals_are_the_exact_ranges():
             assert np.isclose(x[0] - x.mean(), plo[i, k])
 
 
-def test_false_positive_rate_of_random_splits_is_at_most_alpha():
+@pytest.mark.parametrize("profile", [False, True])
+def test_false_positive_rate_of_random_splits_is_at_most_alpha(profile):
     rng = np.random.default_rng(6)
-    hits = 0
+    hits = positive = 0
     for r in range(60):
-        mid = rng.normal(0, 0.1, (16, 6))
+        mid = rng.normal(0, 0.1, (16, 6))  # shape spread 0.1 decade, envelopes +-0.01
         es = _set(mid, 0.01)
         c = compare_groups(
-            es, ["a"] * 8 + ["b"] * 8, profile=False, permutations=199, seed=r, window=(0, 1)
+            es, ["a"] * 8 + ["b"] * 8, profile=profile, permutations=199, seed=r, window=(0, 1)
         )
         hits += bool(c.significant.any())
+        positive += bool(np.nanmax(c.statistic) > 0)
     assert hits / 60 <= 0.12  # alpha = 0.05; binomial sd of the rate at 60 repeats ~0.03
+    assert positive / 60 > 0.5  # the widths do not swamp the spread: the rate can reach alpha
+
+
+def test_envelopes_wider_than_the_spread_make_the_interval_rule_conservative_not_wrong():
+    # every split leaves some choice inside the envelopes with no difference (U = 0): the
+    # interval rule flags nothing, and a flagged stretch always has every choice one-signed
+    rng = np.random.default_rng(8)
+    for r in range(20):
+        mid = rng.normal(0, 0.03, (16, 6))
+        wide = compare_groups(_set(mid, 0.1), ["a"] * 8 + ["b"] * 8, permutations=199, seed=r)
+        assert not wide.significant.any() and np.nanmax(wide.statistic) == 0.0
+        mid[8:, 2] += 0.5
+        c = compare_groups(_set(mid, 0.1), ["a"] * 8 + ["b"] * 8, permutations=199, seed=r)
+        assert c.significant[2] and np.all(c.statistic[c.significant] > 0)
+        assert np.all(c.difference_range[:, c.significant].prod(axis=0) > 0)
 
 
 def test_missing_is_missing_and_too_few_wings_are_untested():
@@ -396,3 +413,38 @@ def test_wingopt_batch_groups_option_labels_the_tables(tmp_path, capsys):
         ["batch", str(tmp_path / "in"), "--out", str(out), "--groups", str(tmp_path / "no.csv")]
     )
     assert rc == 2 and "no such file" in capsys.readouterr().err
+
+
+def test_the_member_search_and_wingopt_compare_write_nothing_stray_to_stdout(tmp_path, capfd):
+    import ctypes
+    import threading
+
+    from wingopt.cli import main
+    from wingopt.studies.common import _quiet_stdout
+
+    libc = ctypes.CDLL(None)
+    with _quiet_stdout():  # a C-level line, as HiGHS prints it, is swallowed
+        libc.printf(b"HighsMipSolverData::stray\n")
+        os.write(1, b"raw\n")
+    libc.printf(b"after\n")
+    libc.fflush(None)
+    assert capfd.readouterr().out == "after\n"  # and fd 1 is back
+
+    def in_thread():
+        with _quiet_stdout():
+            os.write(1, b"thread\n")  # outside the main thread fd 1 is left alone
+
+    th = threading.Thread(target=in_thread)
+    th.start()
+    th.join()
+    assert capfd.readouterr().out == "thread\n"
+    _, es = _cached()
+    cp = common_profile(es, profile=False)
+    assert cp.success and capfd.readouterr().out == ""
+    groups = _fake_batch(tmp_path)
+    out = tmp_path / "cmp"
+    rc = main(
+        ["compare", str(tmp_path), "--groups", groups, "--column", "genotype"] + ["--out", str(out)]
+    )
+    text = capfd.readouterr().out
+    assert rc == 0 and "Highs" not in text and str(out) in text

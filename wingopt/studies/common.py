@@ -22,6 +22,11 @@ All are linear programs (scipy.optimize.linprog / milp, HiGHS):
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import os
+import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -129,6 +134,59 @@ class _System:
 
     def rows_of(self, wings):
         return np.isin(self.i, wings)
+
+
+try:
+    _LIBC = ctypes.CDLL(None)
+except OSError:  # no C library to flush: the guard below still silences, a line may be lost
+    _LIBC = None
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence file descriptor 1 (C-level writes included) for the duration of the block.
+
+    HiGHS's MIP solver prints some lines (``HighsMipSolverData::...``) with C stdio whatever
+    its ``log_to_console`` option says.  In the main thread fd 1 is pointed at ``os.devnull``
+    and restored in a ``finally`` (C's stdout buffer flushed before and after, so nothing of
+    the block leaks out later); in any other thread, or when fd 1 cannot be duplicated, the
+    block runs untouched (fd 1 is shared by the whole process).
+
+    Examples
+    --------
+    >>> import os
+    >>> from wingopt.studies.common import _quiet_stdout
+    >>> with _quiet_stdout():
+    ...     _ = os.write(1, b"not shown")
+    >>> print("shown")
+    shown
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    try:
+        sys.stdout.flush()
+    except (AttributeError, OSError, ValueError):
+        pass
+    if _LIBC is not None:
+        _LIBC.fflush(None)
+    try:
+        saved = os.dup(1)
+    except OSError:
+        yield
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 1)
+        finally:
+            os.close(null)
+        yield
+    finally:
+        if _LIBC is not None:
+            _LIBC.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _lp(c, A, b, A_eq=None, b_eq=None, bounds=None):
@@ -305,18 +363,19 @@ def _members(sys_, time_limit, at_least=0):
         cons.append(LinearConstraint(C, -np.inf, 1.0))
     if at_least:  # a known feasible subset: the optimum has at least as many wings
         cons.append(LinearConstraint(np.r_[np.zeros(nv), weight][None, :], at_least, np.inf))
-    res = milp(
-        np.r_[np.zeros(nv), -weight],
-        constraints=cons,
-        integrality=np.r_[np.zeros(nv), np.ones(nz)],
-        bounds=Bounds(np.r_[lb, np.zeros(nz)], np.r_[ubx, np.ones(nz)]),
-        # the objective is a whole number of wings: a gap below one wing proves the optimum
-        options={
-            "time_limit": float(time_limit),
-            "disp": False,
-            "mip_rel_gap": 0.9 / max(float(weight.sum()), 1.0),
-        },
-    )
+    with _quiet_stdout():  # HiGHS's MIP solver prints some lines from C despite disp=False
+        res = milp(
+            np.r_[np.zeros(nv), -weight],
+            constraints=cons,
+            integrality=np.r_[np.zeros(nv), np.ones(nz)],
+            bounds=Bounds(np.r_[lb, np.zeros(nz)], np.r_[ubx, np.ones(nz)]),
+            # the objective is a whole number of wings: a gap below one wing proves the optimum
+            options={
+                "time_limit": float(time_limit),
+                "disp": False,
+                "mip_rel_gap": 0.9 / max(float(weight.sum()), 1.0),
+            },
+        )
     if res.x is None:
         return None, res
     zu = np.round(res.x[nv:]).astype(bool)
