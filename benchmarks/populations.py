@@ -19,7 +19,13 @@ this pool of wings).
    than one resolution length from the change (centres <= 0.25 or >= 0.75) is.
 3. **Common profile**: wings of one profile (factors only) and of two (half of them raised 2x
    on [0.4, 0.6]).
-4. **Speed**: compare_groups on 50 vs 50 stored estimates (cached wings, repeated) and
+4. **Shape spread**: the false-positive rate and the power as a function of the between-wing
+   spread of the profile *shape* relative to the envelopes' widths: further pools of wings
+   with a larger between-wing deviation (``populations_wings.py --spread A``, cached in
+   ``spread_A``), the same seeds (the same wings' deviations, scaled), 12 vs 12 random splits
+   of 24 null wings; with the observed rate of "some stretch has U > 0" (every choice inside
+   the envelopes one-signed), which bounds the rate of the interval rule from above.
+5. **Speed**: compare_groups on 50 vs 50 stored estimates (cached wings, repeated) and
    common_profile over 100, on one core.
 """
 
@@ -211,6 +217,143 @@ def point_set(wings) -> EnvelopeSet:
     return EnvelopeSet(es.names, es.s, es.length, est, est, es.identified)
 
 
+def shape_spread(wings, window=(0.1, 0.9)) -> float:
+    """The between-wing sd of the true profile shape (log10 K_l minus the wing's mean over the
+    stretches inside ``window``), median over those stretches, in decades."""
+    s = np.asarray(wings[0]["s"])
+    use = (s >= window[0] - 1e-9) & (s <= window[1] + 1e-9)
+    x = np.log10(np.array([w["truth"] for w in wings]))[:, use]
+    return float(np.median(np.std(x - x.mean(axis=1, keepdims=True), axis=0, ddof=1)))
+
+
+def _null_rates(pool: EnvelopeSet, repeats, size, permutations, profile, seed):
+    """(any significant, any U > 0) over random size vs size draws and splits of ``pool``."""
+    rng = np.random.default_rng(seed)
+    hit = pos = 0
+    for r in range(repeats):
+        sub = pool.subset(rng.choice(pool.n, 2 * size, replace=False))
+        c = compare_groups(
+            sub, ["A"] * size + ["B"] * size, profile=profile, permutations=permutations, seed=r
+        )
+        hit += bool(c.significant.any())
+        pos += bool(np.nanmax(np.where(c.tested, c.statistic, 0.0)) > 0)
+    return hit / repeats, pos / repeats
+
+
+def spread_study(cache, spreads, fp_repeats, repeats, permutations, size=12, pool=24):
+    """Rows per between-wing amplitude: realised shape spread, envelope half-width, the null
+    rates (interval rule, profile True / False, and with the envelopes collapsed) and power."""
+    rows = []
+    for amp in spreads:
+        wings = [w for w in pw.load(pw.spread_cache(cache, amp)) if w["index"] % 1000 < pool]
+        by = {}
+        for w in wings:
+            by.setdefault(w["group"], []).append(w)
+        if len(by.get("null", [])) < 2 * size:
+            rows.append({"amplitude": amp, "missing": len(by.get("null", []))})
+            continue
+        null = as_set(by["null"])
+        lo, hi = null.log_bounds()
+        row = {
+            "amplitude": amp,
+            "n": null.n,
+            "shape": shape_spread(by["null"]),
+            "half": float(np.nanmedian((hi - lo) / 2)),
+        }
+        pts = point_set(by["null"])
+        for profile in (True, False):
+            row[("fp", profile)] = _null_rates(null, fp_repeats, size, permutations, profile, 11)
+            row[("pt", profile)] = _null_rates(pts, fp_repeats, size, permutations, profile, 13)
+        for key in ("x1.5", "x2"):
+            if len(by.get(key, [])) < size:
+                continue
+            treated = as_set(by[key])
+            s = null.s
+            changed = np.isin(np.round(s, 3), CHANGED)
+            far = np.maximum(np.maximum(0.4 - s, s - 0.6), 0.0) > FAR + 1e-9
+            rng = np.random.default_rng(17)
+            for profile in (True, False):
+                found = far_hit = 0
+                for r in range(repeats):
+                    a = null.subset(rng.choice(null.n, size, replace=False))
+                    b = treated.subset(rng.choice(treated.n, size, replace=False))
+                    c = compare_groups(
+                        _stack(a, b),
+                        ["A"] * size + ["B"] * size,
+                        profile=profile,
+                        permutations=permutations,
+                        seed=r,
+                    )
+                    found += bool(c.significant[changed].any())
+                    far_hit += bool(c.significant[far].any())
+                row[(key, profile)] = (found / repeats, far_hit / repeats)
+        rows.append(row)
+    return rows
+
+
+def spread_lines(rows, fp_repeats, repeats) -> list:
+    out = [
+        "",
+        "## False positives and power against the between-wing spread of the shape",
+        "",
+        f"12 vs 12 random splits of 24 null wings per pool ({fp_repeats} splits per rate; "
+        f"power: 12 of the 24 null wings vs 12 treated wings, {repeats} draws), interval rule, "
+        "centre 'midpoint'.  *Shape sd*: the between-wing sd of the true log10 K_l minus each "
+        "wing's mean over [0.1, 0.9] (median over the stretches); *half-width*: the median "
+        "envelope half-width.  *U > 0*: the rate of splits in which some tested stretch has "
+        "every choice inside the envelopes one-signed (U > 0); the interval rule can flag a "
+        "stretch only then, so its false-positive rate is at most min(alpha, this rate) up "
+        "to the permutation test's own discreteness.  *Collapsed*: the envelopes replaced by "
+        "their estimates (no ambiguity; a check of the permutation machinery, not a rule).",
+        "",
+    ]
+    head = [
+        "amplitude (ln)",
+        "null wings",
+        "shape sd (decade)",
+        "half-width",
+        "sd / half-width",
+        "FP profile=True (U > 0)",
+        "FP profile=False (U > 0)",
+        "FP collapsed, True / False",
+        "1.5x found / far, True",
+        "1.5x found / far, False",
+        "2x found / far, True",
+        "2x found / far, False",
+    ]
+    body = []
+    for r in rows:
+        if "missing" in r:
+            body.append([f"{r['amplitude']:g}", f"{r['missing']} (too few)"] + [""] * 10)
+            continue
+
+        def pair(k):
+            v = r.get(k)
+            return "-" if v is None else f"{v[0]:.3f} / {v[1]:.3f}"
+
+        def fp(k):
+            v = r[k]
+            return f"{v[0]:.3f} ({v[1]:.3f})"
+
+        body.append(
+            [
+                f"{r['amplitude']:g}",
+                r["n"],
+                f"{r['shape']:.3f}",
+                f"{r['half']:.3f}",
+                f"{r['shape'] / r['half']:.2f}",
+                fp(("fp", True)),
+                fp(("fp", False)),
+                f"{r[('pt', True)][0]:.3f} / {r[('pt', False)][0]:.3f}",
+                pair(("x1.5", True)),
+                pair(("x1.5", False)),
+                pair(("x2", True)),
+                pair(("x2", False)),
+            ]
+        )
+    return out + md_table(head, body)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200)
@@ -222,8 +365,19 @@ def main(argv=None):
     ap.add_argument(
         "--real", help="the real wings' envelope cache (JSON) of problems/populations.py"
     )
+    ap.add_argument(
+        "--spreads",
+        default=f"{pw.SPREAD:g},0.2,0.4",
+        help="between-wing amplitudes (ln) of the shape-spread table, comma-separated",
+    )
+    ap.add_argument("--only-spread", action="store_true", help="print the shape-spread table only")
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
+    spreads = [float(v) for v in a.spreads.split(",") if v.strip()]
+    if a.only_spread:
+        rows = spread_study(a.cache, spreads, a.fp_repeats, a.repeats, a.permutations)
+        print("\n".join(spread_lines(rows, a.fp_repeats, a.repeats)))
+        return 0
     t_all = time.perf_counter()
     wings = pw.load(a.cache)
     by = {}

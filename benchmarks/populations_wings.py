@@ -1,6 +1,11 @@
 """Synthetic populations of wings with envelopes, computed once and cached (for benchmarks/populations.py).
 
     python benchmarks/populations_wings.py [--null 40] [--treated 24] [--workers 2] [--cache DIR]
+    python benchmarks/populations_wings.py --spread 0.4 --null 24 --treated 12   # wider shapes
+
+``--spread`` sets the between-wing deviation amplitude (ln, default ``SPREAD``; the pointwise
+sd of log10 kappa is about 0.52 x amplitude decade); a spread other than the default is cached
+in its own subfolder ``spread_<amplitude>`` of the cache.
 
 A population is one mean profile kappa_0(s) (``random_stiffness`` with a fixed seed, base 0.05,
 amplitude 0.5) and, per wing, a smooth between-wing deviation of log kappa (``random_stiffness``
@@ -66,14 +71,15 @@ def wing_kappa(index: int, factor: float = 1.0, spread: float = SPREAD):
 
 def make(task):
     """One wing: (group, index, factor) -> a JSON-ready dict (or the reason it failed)."""
-    group, index, factor = task
+    group, index, factor = task[:3]
+    spread = task[3] if len(task) > 3 else SPREAD
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     import wingopt
     from wingopt.inverse.envelope import harmonic_mean
     from wingopt.inverse.synthetic import synthetic_margin
 
     t0 = time.perf_counter()
-    kf, rng = wing_kappa(index, factor, 0.0 if group.startswith("one") else SPREAD)
+    kf, rng = wing_kappa(index, factor, 0.0 if group.startswith("one") else spread)
     shape = wingopt.solve(wingopt.Scene(stiffness=kf))
     if not shape.success or shape.branch != "wing":
         return {
@@ -93,6 +99,7 @@ def make(task):
         "group": group,
         "index": index,
         "factor": factor,
+        "spread": spread,
         "ok": bool(est.success and env is not None),
     }
     out["status"], out["message"] = est.status.name, est.message
@@ -114,7 +121,7 @@ def make(task):
     return out
 
 
-def tasks(null: int, treated: int, one: int = 0, one_x2: int = 0):
+def tasks(null: int, treated: int, one: int = 0, one_x2: int = 0, spread: float = SPREAD):
     out = [("null", i, 1.0) for i in range(null)]
     out += [("one", 3000 + i, 1.0) for i in range(one)]
     out += [("one_x2", 4000 + i, 2.0) for i in range(one_x2)]
@@ -122,7 +129,14 @@ def tasks(null: int, treated: int, one: int = 0, one_x2: int = 0):
         out.append(("x1.5", 1000 + j, 1.5))
         out.append(("x2", 2000 + j, 2.0))
     # interleave so that a run cut short has some of each
-    return sorted(out, key=lambda t: (t[1] % 1000, t[0]))
+    out = sorted(out, key=lambda t: (t[1] % 1000, t[0]))
+    return out if spread == SPREAD else [t + (spread,) for t in out]
+
+
+def spread_cache(cache, spread: float) -> Path:
+    """The cache folder of the wings with between-wing amplitude ``spread``."""
+    cache = Path(cache)
+    return cache if spread == SPREAD else cache / f"spread_{spread:g}"
 
 
 def _run_one(task, cache):
@@ -163,11 +177,12 @@ def main(argv=None):
     ap.add_argument("--one", type=int, default=0, help="wings of the mean profile, factors only")
     ap.add_argument("--one-x2", type=int, default=0, help="the same, kappa x2 on [0.4, 0.6]")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--spread", type=float, default=SPREAD, help="between-wing amplitude (ln)")
     ap.add_argument("--cache", default=str(CACHE))
     a = ap.parse_args(argv)
-    cache = Path(a.cache)
+    cache = spread_cache(a.cache, a.spread)
     cache.mkdir(parents=True, exist_ok=True)
-    todo = tasks(a.null, a.treated, a.one, a.one_x2)
+    todo = tasks(a.null, a.treated, a.one, a.one_x2, a.spread)
     with ProcessPoolExecutor(a.workers) as pool:
         for task, what in pool.map(_run_one, todo, [cache] * len(todo)):
             print(task, what, flush=True)
