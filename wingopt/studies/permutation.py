@@ -15,7 +15,14 @@ missing.  For labels (group A, group B) and stretch k, with n_A, n_B the wings i
 ``rule="interval"`` (default): the null distribution is that of max_k U over random
 relabellings of the wings (whole wings, so the stretches' correlation is kept), each computed
 the same conservative way.  The intervals are the data; under exchangeable wings the test is
-exact, and the point mass of U at 0 only makes it conservative.
+exact, and the point mass of U at 0 only makes it conservative: a stretch is flagged only when
+U_k > 0, so the family-wise rate is at most min(alpha, P(max_k U > 0)) under the null, and the
+second term is small when the envelopes are wide against the between-wing spread (a random
+split then rarely makes every choice one-signed).  No tie-break among the relabellings with
+max U = 0 (a secondary statistic such as the midpoint t, or a randomized / mid-p value) can
+change the p-value of a stretch with U_k > 0 (those relabellings all rank below it); it could
+raise the rate only by flagging stretches with U_k = 0, where some choice inside the envelopes
+gives no difference, which would give up the least favourable property.  So none is used.
 
 ``rule="strict"``: the null takes the *largest* |difference| / se over the choices in each
 relabelling, V = max(|D_lo|, |D_hi|) / se.  For every fixed choice c of values, its own
