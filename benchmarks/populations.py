@@ -1,6 +1,9 @@
 """Calibration, power and speed of the population studies (wingopt.compare_groups, wingopt.common_profile).
 
     python benchmarks/populations_wings.py --null 80 --treated 48 --one 20 --one-x2 10   # the wings, once
+    python benchmarks/populations_wings.py --spread 0.2 --null 28 --treated 12   # wider shapes, once
+    python benchmarks/populations_wings.py --spread 0.3 --null 32 --treated 14
+    python benchmarks/populations_wings.py --spread 0.4 --null 36 --treated 17
     python benchmarks/populations.py [--repeats 200] [--permutations 999] [--write] [--real DIR]
 
 The synthetic wings (benchmarks/populations_wings.py: one mean profile, a between-wing
@@ -209,6 +212,14 @@ def load_real(path):
     return es, {"groups": [d["group"] for d in found]}
 
 
+def truth_set(wings) -> EnvelopeSet:
+    """The wings with each envelope collapsed to the true K_l (an oracle: no estimation error,
+    only the between-wing variation), the best any test of these wings could see."""
+    es = as_set(wings)
+    tr = np.array([w["truth"] for w in wings])
+    return EnvelopeSet(es.names, es.s, es.length, tr, tr, np.ones_like(es.identified))
+
+
 def point_set(wings) -> EnvelopeSet:
     """The wings with each envelope collapsed to its estimate's K_l (no ambiguity): a check of
     the permutation machinery itself, not a rule to use."""
@@ -224,6 +235,19 @@ def shape_spread(wings, window=(0.1, 0.9)) -> float:
     use = (s >= window[0] - 1e-9) & (s <= window[1] + 1e-9)
     x = np.log10(np.array([w["truth"] for w in wings]))[:, use]
     return float(np.median(np.std(x - x.mean(axis=1, keepdims=True), axis=0, ddof=1)))
+
+
+def midpoint_spread(es: EnvelopeSet, window=(0.1, 0.9)) -> tuple[float, float]:
+    """(sd, half): the between-wing sd of the envelope midpoints minus each wing's mean over the
+    stretches inside ``window`` (median over those stretches) and the median half-width."""
+    lo, hi = es.log_bounds()
+    s = np.asarray(es.s)
+    use = (s >= window[0] - 1e-9) & (s <= window[1] + 1e-9)
+    mid = ((lo + hi) / 2)[:, use]
+    c = mid - np.nanmean(mid, axis=1, keepdims=True)
+    ok = np.sum(np.isfinite(c), axis=0) >= 2
+    sd = np.nanstd(c[:, ok], axis=0, ddof=1)
+    return float(np.median(sd)), float(np.nanmedian(((hi - lo) / 2)[:, use]))
 
 
 def _null_rates(pool: EnvelopeSet, repeats, size, permutations, profile, seed):
@@ -245,10 +269,11 @@ def spread_study(cache, spreads, fp_repeats, repeats, permutations, size=12, poo
     rates (interval rule, profile True / False, and with the envelopes collapsed) and power."""
     rows = []
     for amp in spreads:
-        wings = [w for w in pw.load(pw.spread_cache(cache, amp)) if w["index"] % 1000 < pool]
         by = {}
-        for w in wings:
+        for w in sorted(pw.load(pw.spread_cache(cache, amp)), key=lambda w: w["index"]):
             by.setdefault(w["group"], []).append(w)
+        # the first successful wings of each group (a wide spread leaves some unstable)
+        by = {g: v[: pool if g == "null" else size] for g, v in by.items()}
         if len(by.get("null", [])) < 2 * size:
             rows.append({"amplitude": amp, "missing": len(by.get("null", []))})
             continue
@@ -267,16 +292,21 @@ def spread_study(cache, spreads, fp_repeats, repeats, permutations, size=12, poo
         for key in ("x1.5", "x2"):
             if len(by.get(key, [])) < size:
                 continue
-            treated = as_set(by[key])
             s = null.s
             changed = np.isin(np.round(s, 3), CHANGED)
             far = np.maximum(np.maximum(0.4 - s, s - 0.6), 0.0) > FAR + 1e-9
-            rng = np.random.default_rng(17)
-            for profile in (True, False):
+            sources = {  # the envelopes; collapsed to the estimates; the true K_l (no error)
+                "env": (null, as_set(by[key])),
+                "pt": (pts, point_set(by[key])),
+                "truth": (truth_set(by["null"]), truth_set(by[key])),
+            }
+            for src, profile in (("env", True), ("env", False), ("pt", True), ("truth", True)):
+                n_set, t_set = sources[src]
+                rng = np.random.default_rng(17)
                 found = far_hit = 0
                 for r in range(repeats):
-                    a = null.subset(rng.choice(null.n, size, replace=False))
-                    b = treated.subset(rng.choice(treated.n, size, replace=False))
+                    a = n_set.subset(rng.choice(n_set.n, size, replace=False))
+                    b = t_set.subset(rng.choice(t_set.n, size, replace=False))
                     c = compare_groups(
                         _stack(a, b),
                         ["A"] * size + ["B"] * size,
@@ -286,7 +316,7 @@ def spread_study(cache, spreads, fp_repeats, repeats, permutations, size=12, poo
                     )
                     found += bool(c.significant[changed].any())
                     far_hit += bool(c.significant[far].any())
-                row[(key, profile)] = (found / repeats, far_hit / repeats)
+                row[(key, src, profile)] = (found / repeats, far_hit / repeats)
         rows.append(row)
     return rows
 
@@ -296,8 +326,9 @@ def spread_lines(rows, fp_repeats, repeats) -> list:
         "",
         "## False positives and power against the between-wing spread of the shape",
         "",
-        f"12 vs 12 random splits of 24 null wings per pool ({fp_repeats} splits per rate; "
-        f"power: 12 of the 24 null wings vs 12 treated wings, {repeats} draws), interval rule, "
+        f"12 vs 12 random splits of the first 24 null wings with an envelope per pool (a wing "
+        f"without a stable shape under load is skipped; {fp_repeats} splits per rate; power: 12 "
+        f"of those vs the first 12 treated wings, {repeats} draws), interval rule, "
         "centre 'midpoint'.  *Shape sd*: the between-wing sd of the true log10 K_l minus each "
         "wing's mean over [0.1, 0.9] (median over the stretches); *half-width*: the median "
         "envelope half-width.  *U > 0*: the rate of splits in which some tested stretch has "
@@ -316,20 +347,18 @@ def spread_lines(rows, fp_repeats, repeats) -> list:
         "FP profile=True (U > 0)",
         "FP profile=False (U > 0)",
         "FP collapsed, True / False",
-        "1.5x found / far, True",
-        "1.5x found / far, False",
-        "2x found / far, True",
-        "2x found / far, False",
     ]
-    body = []
+    phead = ["amplitude (ln)", "shape sd (decade)", "change"] + [
+        "found / far: envelopes, profile=True",
+        "envelopes, profile=False",
+        "collapsed, profile=True",
+        "true K_l, profile=True",
+    ]
+    body, pbody = [], []
     for r in rows:
         if "missing" in r:
-            body.append([f"{r['amplitude']:g}", f"{r['missing']} (too few)"] + [""] * 10)
+            body.append([f"{r['amplitude']:g}", f"{r['missing']} (too few)"] + [""] * 6)
             continue
-
-        def pair(k):
-            v = r.get(k)
-            return "-" if v is None else f"{v[0]:.3f} / {v[1]:.3f}"
 
         def fp(k):
             v = r[k]
@@ -345,13 +374,55 @@ def spread_lines(rows, fp_repeats, repeats) -> list:
                 fp(("fp", True)),
                 fp(("fp", False)),
                 f"{r[('pt', True)][0]:.3f} / {r[('pt', False)][0]:.3f}",
-                pair(("x1.5", True)),
-                pair(("x1.5", False)),
-                pair(("x2", True)),
-                pair(("x2", False)),
             ]
         )
-    return out + md_table(head, body)
+        for key, name in (("x1.5", "1.5x"), ("x2", "2x")):
+            cells = [
+                r.get((key, src, prof))
+                for src, prof in (("env", True), ("env", False), ("pt", True), ("truth", True))
+            ]
+            if cells[0] is None:
+                continue
+            pbody.append(
+                [f"{r['amplitude']:g}", f"{r['shape']:.3f}", name]
+                + [f"{v[0]:.3f} / {v[1]:.3f}" for v in cells]
+            )
+    out += md_table(head, body)
+    out += [
+        "",
+        "Power at the same spreads (target: 1.5x found >= 0.80, 2x >= 0.95, a stretch more than "
+        "l = 0.1 L from the change flagged <= 0.05).  *Collapsed*: the envelopes replaced by "
+        "their estimates; *true K_l*: by the wings' true K_l (no estimation error at all: "
+        "what the between-wing variation alone allows).  The far stretches flagged with no "
+        "envelope width are not errors of the test: the change on [0.4, 0.6] moves each wing's "
+        "level (the centre), so the centred log10 K_l of every other stretch truly drops by "
+        "about log10(1.5) x 2 / 8 = 0.044 decade (0.075 for 2x; 2 of the 8 compared stretches "
+        "changed), which a narrow between-wing spread shows; the envelopes' least favourable choice absorbs it.",
+        "",
+    ]
+    return out + md_table(phead, pbody)
+
+
+def spread_verdict(rows, fp_repeats, alpha=0.05) -> list:
+    """Sentences on the shape-spread table: at most alpha everywhere (within 2 binomial sd),
+    inside [0.01, 0.07] where, and the rate against the bound min(alpha, rate of U > 0)."""
+    tol = 2 * np.sqrt(alpha * (1 - alpha) / fp_repeats)
+    out = [""]
+    for profile in (True, False):
+        done = [r for r in rows if "missing" not in r]
+        fps = [(r["amplitude"], r["shape"] / r["half"], *r[("fp", profile)]) for r in done]
+        above = [f"{a:g}" for a, _, f, _ in fps if f > alpha + tol]
+        inside = [f"{a:g} (sd / half-width {q:.2f})" for a, q, f, _ in fps if 0.01 <= f <= 0.07]
+        bound = all(f <= min(alpha, u) + tol for _, _, f, u in fps)
+        out.append(
+            f"- profile={profile}: the rate is at most alpha + 2 sd ({alpha + tol:.3f}) "
+            + ("at every spread" if not above else f"except at amplitude {', '.join(above)}")
+            + "; inside [0.01, 0.07] at "
+            + (", ".join(inside) if inside else "no spread measured")
+            + "; below min(alpha, rate of U > 0) + 2 sd everywhere: "
+            + f"{bound}."
+        )
+    return out
 
 
 def main(argv=None):
@@ -367,7 +438,7 @@ def main(argv=None):
     )
     ap.add_argument(
         "--spreads",
-        default=f"{pw.SPREAD:g},0.2,0.4",
+        default=f"{pw.SPREAD:g},0.2,0.3,0.4",
         help="between-wing amplitudes (ln) of the shape-spread table, comma-separated",
     )
     ap.add_argument("--only-spread", action="store_true", help="print the shape-spread table only")
@@ -376,7 +447,8 @@ def main(argv=None):
     spreads = [float(v) for v in a.spreads.split(",") if v.strip()]
     if a.only_spread:
         rows = spread_study(a.cache, spreads, a.fp_repeats, a.repeats, a.permutations)
-        print("\n".join(spread_lines(rows, a.fp_repeats, a.repeats)))
+        lines = spread_lines(rows, a.fp_repeats, a.repeats) + spread_verdict(rows, a.fp_repeats)
+        print("\n".join(lines))
         return 0
     t_all = time.perf_counter()
     wings = pw.load(a.cache)
@@ -415,6 +487,7 @@ def main(argv=None):
         real, meta = load_real(a.real)
         dros = real.subset([i for i, g in enumerate(meta["groups"]) if g == "drosophila"])
         fr = false_positives(dros, a.fp_repeats, dros.n // 2, a.permutations, seed=5)
+        real_spread = midpoint_spread(dros)
         rows += [
             [
                 rule,
@@ -442,6 +515,15 @@ def main(argv=None):
         "calibrated; what lowers the rate above is the envelopes' width (the least favourable "
         "choice).",
     ]
+    if a.real:
+        sd, half = real_spread
+        lines += [
+            "",
+            f"Real Drosophila ({dros.n}): median envelope half-width {half:.3f} decade; between-wing "
+            f"sd of the centred envelope midpoints {sd:.3f} decade (an upper estimate of the "
+            f"shape spread: it includes each wing's estimation error), sd / half-width "
+            f"{sd / half:.2f}: below the synthetic pools' ratios in the table of the shape spread.",
+        ]
     d_fp = fp[SETTINGS[0]][0]
     lv_fp = fp[("interval", False, "-")][0]
     lines += [
@@ -449,10 +531,15 @@ def main(argv=None):
         f"Against the target [0.01, 0.07]: profile=False {lv_fp:.3f} "
         f"({'inside' if 0.01 <= lv_fp <= 0.07 else 'OUTSIDE'}); the default profile=True "
         f"{d_fp:.3f} ({'inside' if 0.01 <= d_fp <= 0.07 else 'below: conservative'}).  Under the "
-        "least favourable choice a random split rarely gives every choice one sign: with shapes "
-        "(the level removed) the between-wing spread left is smaller than the envelopes' widths, "
-        "and on the real Drosophila the envelopes are wider still.",
+        "least favourable choice a stretch can be flagged only where every choice inside the "
+        "envelopes is one-signed (U > 0), and a random split of this pool almost never makes "
+        "one so: with shapes (the level removed) the between-wing spread left is no larger than "
+        "the envelopes' widths, and on the real Drosophila the envelopes are wider still.  The "
+        "next table measures the rate as that ratio grows.",
     ]
+    srows = spread_study(a.cache, spreads, a.fp_repeats, a.repeats, a.permutations)
+    lines += spread_lines(srows, a.fp_repeats, a.repeats)
+    lines += spread_verdict(srows, a.fp_repeats)
     for key, grp in (("x1.5", "1.5x"), ("x2", "2x")):
         if key not in sets:
             continue
