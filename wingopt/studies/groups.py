@@ -414,7 +414,10 @@ def compare_groups(
         is calibrated (any-stretch false-positive rate 0.053 at alpha 0.05) and finds a 1.5x
         change over 0.2 L in every repeat; True (default centre) finds it in every repeat too,
         never flags a stretch farther than one resolution length from it, and its
-        false-positive rate is near 0 (the least favourable choice is conservative).
+        false-positive rate is at most alpha: 0 where the between-wing spread of the shape is
+        below the envelopes' half-width (a stretch is flagged only when every choice inside
+        the envelopes is one-signed, which a random split then almost never gives), 0.025 to
+        0.056 once that spread is 1.6 to 3 times the half-width.
     reference : str, optional
         The group every other group is compared with (required with more than two groups; with
         two, the reference is group A, default the first label met).
@@ -425,8 +428,9 @@ def compare_groups(
         wings' K_l inside their envelopes gives a difference of one sign, and U is then the
         least favourable |difference| / se.  ``"interval"`` (default): the null is U itself
         over random relabellings of whole wings, the envelopes taken as the data (exact for
-        exchangeable wings; measured false-positive rate 0.053 with levels, 0.000 with
-        shapes).  It does not bound the p-value of every single choice of values; that is
+        exchangeable wings; measured false-positive rate 0.053 with levels; with shapes 0.000
+        on envelopes wider than the shapes' spread, 0.025-0.056 on narrower ones).  It does
+        not bound the p-value of every single choice of values; that is
         ``"strict"``: the null takes the *largest* |difference| / se over the choices in each
         relabelling, so its p-value is at least that of every choice (the least favourable
         choice rule, bounded from above), at a price in power (a 1.5x change over 0.2 L is
