@@ -136,10 +136,10 @@ class _System:
         return np.isin(self.i, wings)
 
 
-try:
-    _LIBC = ctypes.CDLL(None)
-except OSError:  # no C library to flush: the guard below still silences, a line may be lost
-    _LIBC = None
+try:  # C's fflush, to empty stdio's buffer before fd 1 is swapped (None where unavailable)
+    _FFLUSH = ctypes.CDLL(None).fflush
+except (OSError, TypeError, AttributeError):  # the guard below still silences fd 1
+    _FFLUSH = None
 
 
 @contextlib.contextmanager
@@ -168,8 +168,8 @@ def _quiet_stdout():
         sys.stdout.flush()
     except (AttributeError, OSError, ValueError):
         pass
-    if _LIBC is not None:
-        _LIBC.fflush(None)
+    if _FFLUSH is not None:
+        _FFLUSH(None)
     try:
         saved = os.dup(1)
     except OSError:
@@ -183,8 +183,8 @@ def _quiet_stdout():
             os.close(null)
         yield
     finally:
-        if _LIBC is not None:
-            _LIBC.fflush(None)
+        if _FFLUSH is not None:
+            _FFLUSH(None)
         os.dup2(saved, 1)
         os.close(saved)
 
