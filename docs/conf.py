@@ -283,12 +283,16 @@ html_sidebars = {"index": [], "getting_started": [], "benchmarks": []}
 # [source] link is checked to land on an element that exists.
 _ID = re.compile(r'\sid="([^"]+)"')
 _BACK = re.compile(r'(<a class="viewcode-back" href=")([^"#]+)#([^"]+)(")')
-_SOURCE = re.compile(r'<a class="reference internal" href="([^"#]+)#([^"]+)"><span class="viewcode-link">')
+_SOURCE = re.compile(
+    r'<a class="reference internal" href="([^"#]+)#([^"]+)"><span class="viewcode-link">'
+)
 
 
 def _ids(path: Path, cache: dict) -> set:
     if path not in cache:
-        cache[path] = set(_ID.findall(path.read_text(encoding="utf-8"))) if path.is_file() else set()
+        cache[path] = (
+            set(_ID.findall(path.read_text(encoding="utf-8"))) if path.is_file() else set()
+        )
     return cache[path]
 
 

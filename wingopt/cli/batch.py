@@ -17,6 +17,7 @@ import os
 import sys
 
 from wingopt.batch import BatchParams, infer_many
+from wingopt.studies import label_batch_tables, read_groups
 
 from .args import (
     BAND_LIMIT,
@@ -115,6 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-qc", action="store_true", help="no per-wing QC figures")
     p.add_argument(
+        "--groups",
+        metavar="GROUPS.csv",
+        help="wing -> group table (a file/id column and a 'group' column): adds a group column "
+        "to wings.csv and kappa.csv (for `wingopt compare`)",
+    )
+    p.add_argument(
         "--restart",
         action="store_true",
         help="discard an earlier run in DIR instead of resuming it",
@@ -133,6 +140,7 @@ def _batch(args) -> int:
     out = args.out or DEFAULT_OUT
     try:
         resolve_landmark_options(args, "wingopt batch", sys.stderr)
+        groups = None if args.groups is None else read_groups(args.groups)
         params = BatchParams(
             pressure=args.pressure,
             method=args.method,
@@ -160,6 +168,9 @@ def _batch(args) -> int:
     except (ValueError, TypeError, OSError) as exc:
         return error("batch", exc)
     table = os.path.join(out, "wings.csv")
+    if groups is not None:
+        labelled = label_batch_tables(out, groups)
+        say(f"wingopt batch: group labels for {labelled} wings from {args.groups}")
     n = len(result.wings)
     note = f" ({result.skipped} from the earlier run)" if result.skipped else ""
     if not result.success:

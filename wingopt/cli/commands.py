@@ -16,6 +16,8 @@ Subcommands
     Stiffness inference, delegated to :func:`wingopt.cli.infer.infer_main`.
 ``wingopt batch INPUT... [--out DIR] [--workers N | --scheduler ADDRESS]``
     Inference for many wings, delegated to :func:`wingopt.cli.batch.batch_main`.
+``wingopt compare BATCH_DIR --groups GROUPS.csv [--out DIR]``
+    Where groups of wings differ, delegated to :func:`wingopt.cli.compare.compare_main`.
 ``wingopt design [IMAGE|CSV|SCENE.toml] [--port P] [--open]``
     The interactive kappa designer (extra ``wingopt[design]``), :func:`wingopt.cli.design.design_main`.
 
@@ -63,6 +65,7 @@ from .args import (
     show_progress,
 )
 from .batch import batch_main
+from .compare import compare_main
 from .design import design_main
 from .infer import infer_main
 
@@ -590,6 +593,7 @@ SUBCOMMANDS = {
     "diagram": ("bifurcation diagram of a TOML scene file", diagram_main),
     "infer": ("infer kappa(s) from one wing image or outline", infer_main),
     "batch": ("infer kappa(s) for many wings", batch_main),
+    "compare": ("where groups of wings of a batch differ in kappa", compare_main),
     "design": ("interactive kappa designer in the browser (extra wingopt[design])", design_main),
 }
 
