@@ -29,10 +29,13 @@ Load control in the paper's regime (``fig7_load_control.png``): F = +1 (the
 paper's normalisation), uniform kappa = 0.09, p = -8.  Independent shooting
 (``wingopt.references.shoot``) finds the margin above the chord (A > 0) with
 two inflections next to the hinges (phi' changes sign at s ~ 0.02 and 0.98,
-weakly: below 1e-3 of max |phi'|).  ``wingopt.solve`` on the same scene returns
-a different stable equilibrium: the margin traced below the chord (A < 0),
-where p = -8 acts as outward pressure, with no inflection; it is reported
-beside the shooting solution, not in place of it.
+weakly: below 1e-3 of max |phi'|).  ``wingopt.equilibria`` lists the upright
+equilibria (a symmetric one and an asymmetric pair, found by its two-constant discrete
+shooting), and under load control every one of them is a saddle: ``wingopt.solve``
+reports ``NO_STABLE_WING`` and returns the upright saddle with the fewest unstable
+directions.  The stable equilibria there are the inverted rod and the margin traced below
+the chord (A < 0, label ``below``), where p = -8 acts as outward pressure -- the mirror
+side, which is never returned as the wing.
 """
 
 from __future__ import annotations

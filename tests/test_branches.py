@@ -8,6 +8,8 @@ from hypothesis import strategies as st
 import wingopt
 from wingopt import profiles
 from wingopt.forward.branches import discrete_shoot
+from wingopt.references import shoot
+from wingopt.results.shape import self_intersects
 
 
 def naive_ipopt(scene, segments=200):
@@ -19,13 +21,33 @@ def naive_ipopt(scene, segments=200):
 @pytest.mark.parametrize("c", [1.0, 1.5, 2.0, 2.5, 3.0])
 @pytest.mark.parametrize("shift", [None, 0.7])
 def test_default_solve_lands_on_the_stable_wing(c, shift):
+    """The stable wing, or -- where the branch has become a loop that crosses itself (the
+    two-bump profiles are loops at F = 1 up to c = 3, shifted up to c = 1.5) -- NO_WING."""
     scene = wingopt.Scene(stiffness=profiles.two_bump(c, shift))
     shape = wingopt.solve(scene, segments=200)
+    found = wingopt.equilibria(scene, segments=200)
+    if not any(e.branch == "wing" and e.stable for e in found):
+        # every candidate crosses itself (checked here by the independent pair test)
+        assert shape.status is wingopt.Status.NO_WING and not shape.success, shape.message
+        assert shape.branch == "looped" and self_intersects(shape.x, shape.y), shape.message
+        assert "crosses itself" in shape.message
+        assert all(self_intersects(e.x, e.y) for e in found if e.branch == "looped")
+        assert (c, shift) in {
+            (1.0, None),
+            (1.5, None),
+            (2.0, None),
+            (2.5, None),
+            (3.0, None),
+            (1.0, 0.7),
+            (1.5, 0.7),
+        }
+        return
     assert shape.success and shape.branch == "wing" and shape.stable, shape.message
+    assert not self_intersects(shape.x, shape.y) and shape.area > 0
     assert np.all(shape.y >= -1e-12)  # one side of the chord
     assert np.all(np.diff(shape.segment_angle) <= 1e-12)  # phi monotone (p = 0, pinned-pinned)
     # it is a local minimum: small random perturbations raise the action
-    eq = [e for e in wingopt.equilibria(scene, segments=200) if e.branch == "wing" and e.stable]
+    eq = [e for e in found if e.branch == "wing" and e.stable]
     assert any(np.max(np.abs(e.y - shape.y)) < 1e-9 for e in eq)
 
 
@@ -58,7 +80,7 @@ def test_equilibria_lists_multistability_with_stability_and_action():
 def test_symmetric_kappa_has_mirror_pair_of_saddles():
     k = wingopt.Stiffness.gaussian_bumps(0.02, [(0.1, 0.2, 0.1), (0.1, 0.8, 0.1)])
     eq = wingopt.equilibria(wingopt.Scene(stiffness=k, force=1.0), segments=200)
-    wings = [e for e in eq if e.branch == "wing"]
+    wings = [e for e in eq if e.branch in ("wing", "looped")]  # at this load: loops (chord < 0)
     stable = [e for e in wings if e.stable]
     saddles = [e for e in wings if e.stable is False]
     assert len(stable) >= 1
@@ -74,9 +96,15 @@ def test_symmetric_kappa_has_mirror_pair_of_saddles():
 
 
 def test_no_stable_wing_is_reported_not_hidden():
-    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(1.0, 0.6)), segments=200)
-    assert shape.branch == "wing" and shape.stable is False
-    assert shape.status is wingopt.Status.NO_STABLE_WING and shape.stable is False
+    """Strong tension, p = -8 at kappa = 0.09: every upright equilibrium is a saddle; the solve
+    says so and returns an upright one, not the stable margin below the chord (its mirror side)."""
+    scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09), pressure=-8.0)
+    shape = wingopt.solve(scene, segments=200)
+    assert shape.branch == "wing" and shape.stable is False and shape.area > 0
+    assert shape.status is wingopt.Status.NO_STABLE_WING and not shape.success
+    assert shape.converged and "stable below" in shape.message
+    ref = shoot(scene, guess={"phi0": float(shape.phi[0]), "chord": shape.chord})
+    assert ref.success and abs(ref.chord - shape.chord) < 1e-3 and ref.area > 0
 
 
 def test_discrete_shooting_roots_are_ipopt_stationary_points():
@@ -135,7 +163,12 @@ def test_force_series_reports_the_fold_and_stays_on_the_wing():
     assert "fold" in kinds and "stability change" in kinds
     first_wing = next(i for i, sh in enumerate(ser) if sh.branch == "wing")
     assert ser[0].branch == "straight" and first_wing > 0
-    assert all(sh.branch == "wing" for sh in ser.shapes[first_wing:])
+    # the wing until its ends cross (chord < 0): from there on a loop, which is no wing
+    assert all(
+        sh.branch == "wing" or (sh.branch == "looped" and sh.chord < 0 and not sh.success)
+        for sh in ser.shapes[first_wing:]
+    )
+    assert ser.shapes[first_wing].branch == "wing"
 
 
 def test_chord_series_is_smooth_and_force_rises():

@@ -10,10 +10,12 @@ import math
 import numpy as np
 import pytest
 from _helpers import max_error, reference_for  # noqa: E402
+from _shooting_scan import upright_equilibria  # noqa: E402
 
 import wingopt
 from wingopt import profiles
 from wingopt import references as ref
+from wingopt.results.shape import self_intersects
 
 
 def assert_right_or_reported(shape, scene, tol):
@@ -21,10 +23,17 @@ def assert_right_or_reported(shape, scene, tol):
 
     Returns the reference (or None when the solve reported a failure).
     """
+    # the label is what the geometry says (independent pair test and area sign)
+    if shape.converged and shape.branch == "looped":  # crosses itself, or its ends meet
+        assert self_intersects(shape.x, shape.y) or abs(shape.chord) < 1e-9, shape.message
+    if shape.converged and shape.branch == "below":
+        assert shape.area <= 0, shape.message
+    if shape.branch == "wing":
+        assert shape.area > 0 and not self_intersects(shape.x, shape.y), shape.message
     if not shape.success or shape.branch != "wing":
-        assert (not shape.success) or shape.status in (
-            wingopt.Status.NO_WING,
-            wingopt.Status.NO_STABLE_WING,
+        assert not shape.success, shape.message  # never a SUCCESS that is not a wing
+        assert shape.status in (wingopt.Status.NO_WING, wingopt.Status.NO_STABLE_WING) or (
+            not shape.converged
         ), shape.message
         return None
     sol = reference_for(shape, scene)
@@ -62,17 +71,17 @@ def test_just_below_buckling_reports_no_wing():
 # ---------------------------------------------------------------- loops: phi(0) close to pi
 @pytest.mark.parametrize("alpha", [2.2, 2.8, 3.0, 3.1])
 def test_loops_match_the_elliptic_closed_form(alpha):
-    """Up to the ends meeting (alpha = 130.71 deg) the wing is stable; past it (ends crossed, a loop)
-    wingopt still returns the right equilibrium but reports it as a saddle under load control (the
-    reduced eigenvalue passes through 0 at chord 0, where a rigid rotation about the hinges costs
-    nothing)."""
+    """Up to the ends meeting (alpha = 130.71 deg) the wing is stable; past it (ends crossed, a loop
+    that crosses itself) wingopt still returns the right equilibrium, labelled ``looped`` and reported
+    as NO_WING, a saddle under load control (the reduced eigenvalue passes through 0 at chord 0,
+    where a rigid rotation about the hinges costs nothing)."""
     kappa = 1.0 / (math.pi**2 * ref.elliptic_uniform(alpha).force_ratio)
     assert ref.elliptic_alpha_for_force(1.0, kappa) == pytest.approx(alpha, abs=1e-9)
     shape = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(kappa)), segments=1600)
-    # a loop is a converged saddle: success False (not a stable wing), status NO_STABLE_WING
-    assert shape.branch == "wing" and (
-        shape.success or shape.status is wingopt.Status.NO_STABLE_WING
-    ), shape.message
+    # a loop is a converged saddle that crosses itself: no wing, success False, status NO_WING
+    assert shape.converged and shape.branch == ("wing" if shape.chord > 0 else "looped"), (
+        shape.message
+    )
     assert shape.residuals["first_integral"] < 1e-8
     ell = ref.elliptic_uniform(alpha, kappa)
     assert shape.phi[0] == pytest.approx(alpha, abs=1e-4)
@@ -83,7 +92,7 @@ def test_loops_match_the_elliptic_closed_form(alpha):
     else:
         assert shape.self_intersecting  # the ends have crossed: a loop
         assert shape.stable is False and shape.unstable_directions == 1
-        assert shape.stable is False and shape.status is wingopt.Status.NO_STABLE_WING
+        assert shape.status is wingopt.Status.NO_WING and "crosses itself" in shape.message
 
 
 # ---------------------------------------------------------------- stiffness contrast 10^4
@@ -105,7 +114,7 @@ def test_discontinuous_steps(values):
     k = wingopt.Stiffness.domains(values, [0.25, 0.6], smoothness=0)
     scene = wingopt.Scene(stiffness=k)
     shape = wingopt.solve(scene, segments=800)
-    assert shape.success, shape.message
+    assert shape.converged, shape.message  # [0.1, 0.01, 0.05] at F = 1: loops only (NO_WING)
     sol = assert_right_or_reported(shape, scene, 5e-5)
     assert sol is not None or shape.status is wingopt.Status.NO_WING
 
@@ -132,7 +141,7 @@ def test_pressure_below_and_past_buckling(force_ratio, pressure):
 
 
 # ---------------------------------------------------------------- pinned-clamped, extreme clamp angles
-@pytest.mark.parametrize("end_angle", [-3.0, -2.5, -0.05, 0.0, 0.5, 1.5])
+@pytest.mark.parametrize("end_angle", [-3.1, -3.0, -2.5, -0.05, 0.0, 0.5, 1.5, 3.0])
 def test_pinned_clamped_extreme_angles(end_angle):
     scene = wingopt.Scene(stiffness=profiles.asymmetric_bump(), end="clamped", end_angle=end_angle)
     shape = wingopt.solve(scene, segments=800)
@@ -182,7 +191,70 @@ def test_tolerance_solve_at_the_extremes_is_right_or_reported(case):
         assert max_error(shape, sol) <= shape.error_estimate + 1e-12, shape.message
     if case == "F = 0.999 F_cr":
         assert shape.branch == "straight" and shape.status is wingopt.Status.NO_WING
+    if case in ("loop, phi(0) = 3.1 (crossed ends)", "steps"):  # loops that cross themselves
+        assert shape.branch == "looped" and shape.status is wingopt.Status.NO_WING
     if case == "loop, phi(0) = 3.1 (crossed ends)":
-        assert shape.stable is False and shape.status is wingopt.Status.NO_STABLE_WING
-    if case in ("F = 1.001 F_cr", "ends nearly meeting, phi(0) = 2.2", "contrast 1e4", "steps"):
+        assert shape.stable is False
+    if case in ("F = 1.001 F_cr", "ends nearly meeting, phi(0) = 2.2", "contrast 1e4"):
         assert shape.success and shape.branch == "wing" and shape.stable, shape.message
+
+
+# ---------------------------------------------------------------- strong tension and pressure
+TENSION_PROFILES = {
+    "uniform 0.09": lambda: wingopt.Stiffness.constant(0.09),
+    "uniform 0.2": lambda: wingopt.Stiffness.constant(0.2),
+    "bumpy": lambda: wingopt.Stiffness.gaussian_bumps(0.06, [(0.08, 0.3, 0.12), (0.05, 0.72, 0.1)]),
+}
+
+
+def _distance(shape, x, y):
+    """Largest node distance between a Shape and a reference polyline on [0, 1] (same s grid)."""
+    s = np.linspace(0.0, 1.0, x.size)
+    xs, ys, _ = shape.sample(s * shape.length)
+    return float(np.max(np.hypot(xs - x * shape.length, ys - y * shape.length)))
+
+
+@pytest.mark.parametrize("end", ["pinned", "clamped"])
+@pytest.mark.parametrize("pressure", [-10.0, -8.0, -4.0, 4.0])
+@pytest.mark.parametrize("profile", TENSION_PROFILES)
+def test_strong_pressure_finds_every_upright_equilibrium(profile, pressure, end):
+    """Every upright simple equilibrium an independent continuous shooting scan finds is in
+    ``equilibria``; no member below the chord or crossing itself is labelled a wing; and ``solve``
+    returns the stable upright wing or says there is none, never the margin below the chord."""
+    k = TENSION_PROFILES[profile]()
+    clamp = dict(end="clamped", end_angle=-1.2) if end == "clamped" else {}
+    scene = wingopt.Scene(stiffness=k, pressure=pressure, **clamp)
+    found = wingopt.equilibria(scene, segments=200)
+    refs = upright_equilibria(k.on_unit_interval(), p=pressure, end_angle=clamp.get("end_angle"))
+    for x, y, phi in refs:
+        near = min((_distance(e, x, y) for e in found), default=math.inf)
+        assert near < 5e-3, (profile, pressure, end, math.degrees(phi[0]), x[-1], near)
+    for e in found:
+        if e.branch == "wing":
+            assert e.area > 0 and not self_intersects(e.x, e.y), e
+    shape = wingopt.solve(scene, segments=200)
+    assert shape.converged and shape.branch != "below", shape.message
+    if shape.success:
+        assert shape.branch == "wing" and shape.stable and shape.area > 0
+        assert min(_distance(shape, x, y) for x, y, _ in refs) < 5e-3
+    elif shape.status is wingopt.Status.NO_STABLE_WING:
+        assert shape.branch == "wing" and shape.area > 0 and shape.stable is False
+        assert not any(e.branch == "wing" and e.stable for e in found)
+    else:
+        assert shape.status is wingopt.Status.NO_WING
+        assert not any(e.branch == "wing" for e in found)
+
+
+# ---------------------------------------------------------------- a stiff profile at low F: loops
+@pytest.mark.parametrize("force", [0.5, 0.6, 0.8, 1.0, 1.3])
+def test_step_profile_wing_until_it_loops(force):
+    """Three stiffness steps: a wing at low F (checked against shooting), and once the ends have
+    crossed a loop that crosses itself, reported as NO_WING with the loop returned."""
+    scene = wingopt.Scene(stiffness=profiles.step_profile(0.0), force=force)
+    shape = wingopt.solve(scene, segments=400)
+    sol = assert_right_or_reported(shape, scene, 2e-4)
+    if force <= 0.6:
+        assert sol is not None and shape.chord > 0
+    else:
+        assert shape.status is wingopt.Status.NO_WING and shape.branch == "looped"
+        assert shape.chord < 0 and "crosses itself" in shape.message

@@ -192,8 +192,8 @@ def test_sample_save_and_load(tmp_path):
 
 def test_self_intersection_is_flagged():
     shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(1.0)), segments=300)
-    assert shape.branch == "wing" and shape.chord < 0
-    assert shape.self_intersecting
+    assert shape.branch == "looped" and shape.chord < 0  # a loop is never a wing
+    assert shape.self_intersecting and shape.status is wingopt.Status.NO_WING
     assert not wingopt.solve(
         wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=300
     ).self_intersecting
@@ -237,12 +237,12 @@ def test_self_intersection_check_on_simple_cases():
 def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
     k = {
         "asymmetric": profiles.asymmetric_bump(),
-        "step": profiles.step_profile(0.0),
+        "step": profiles.step_profile(0.0),  # at F = 0.6: at F = 1 it is a loop
         "irrational-step": wingopt.Stiffness.domains(
             [0.128, 0.048, 0.096], [1 / 3, 2**-0.5], smoothness=0.0
         ),
     }[profile]
-    scene = wingopt.Scene(stiffness=k)
+    scene = wingopt.Scene(stiffness=k, force=0.6 if profile == "step" else 1.0)
     if profile == "irrational-step" and tolerance < 1e-6:
         pytest.skip("second-order fallback: 1e-7 needs ~10^4 segments")
     shape = wingopt.solve(scene, tolerance=tolerance)
@@ -273,12 +273,19 @@ def test_tolerance_solve_meets_the_target_without_overshooting_it(tolerance):
 def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
     """The lean scan either starts on the full search's stable wing or declines (None), and
     the tolerance solve lands on that wing either way.  two_bump(2) is the declining case:
-    its only stable wing is a loop that crosses itself (phi(0) = 144 deg, chord < 0)."""
+    its equilibria are loops that cross themselves (chord < 0), none a wing: the scan declines
+    and the full search reports NO_WING."""
     declined = 0
     for k in (HELD_OUT, profiles.two_bump(2.0), profiles.asymmetric_bump()):
         scene = wingopt.Scene(stiffness=k)
         full = find_wing(scene, 64, polish="newton")
         start = scan_stable_wing(joint_stiffness(scene.nondimensional(), 64), 1.0)
+        if full.status is wingopt.Status.NO_WING:
+            assert start is None and full.branch == "looped"
+            fast = wingopt.solve(scene, tolerance=1e-6)
+            assert fast.status is wingopt.Status.NO_WING and fast.branch == "looped"
+            declined += 1
+            continue
         assert full.stable
         if start is None:
             declined += 1

@@ -29,7 +29,7 @@ from scipy.interpolate import CubicHermiteSpline
 from wingopt.forward.accuracy import solve_to_tolerance
 from wingopt.forward.lean import solve_to_tolerance_lean
 from wingopt.forward.solve import solve
-from wingopt.results import FAILURES
+from wingopt.results import CONVERGED
 
 __all__ = ["LIVE_TOLERANCE", "Outcome", "live_solve", "CoalescingSolver", "display_curve"]
 
@@ -64,7 +64,7 @@ class Outcome:
 def _usable(shape) -> bool:
     return (
         shape is not None
-        and shape.status not in FAILURES
+        and shape.status in CONVERGED
         and bool(np.all(np.isfinite(shape.x)) and np.all(np.isfinite(shape.y)))
     )
 

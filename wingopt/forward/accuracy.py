@@ -28,18 +28,19 @@ from ..results.status import Status
 from ..solvers import newton
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
-from .assemble import branch_label, crosses_itself, model_spec, residuals
+from .assemble import model_spec, residuals
 from .branches import scan_stable_wing
+from .classify import branch_label, crosses_itself
 from .richardson import (
     COARSE_SEARCH_SEGMENTS,
     NEWTON_STATUSES,
     SHARP_SAFETY,
-    _assess_stability,
-    _coarse_wing,
-    _levels_consistent,
-    _solve_levels,
+    assess_stability,
+    coarse_wing,
     extrapolate_sharp,
+    levels_consistent,
     newton_applies,
+    solve_levels,
     solve_richardson,
     with_branch,
 )
@@ -152,10 +153,21 @@ class _LeanLevels:
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
         max_cos = np.maximum.reduceat(np.cos(phi), nodes)
+        crossing = [
+            bool(t >= math.pi - 1e-12)
+            and crosses_itself(xy[0, a : b + 1], xy[1, a : b + 1], phi[a : b + 1])
+            for t, a, b in zip(turning.tolist(), nodes.tolist(), ends.tolist())
+        ]
         self.branch = [
             branch_label(*v)
             for v in zip(
-                ymax.tolist(), ymin.tolist(), turning.tolist(), chord.tolist(), max_cos.tolist()
+                ymax.tolist(),
+                ymin.tolist(),
+                turning.tolist(),
+                chord.tolist(),
+                max_cos.tolist(),
+                area.tolist(),
+                crossing,
             )
         ]
         self.area_sign = np.sign(area)
@@ -267,6 +279,7 @@ def _lean_tolerance_solve(
         lv.xy[1, lv.node0[3] : lv.node0[4]].copy(),
     )
     th_f = lv.level_theta(3)
+    elapsed = time.perf_counter() - t0
     raw = RawSolution(
         theta=theta[a:].copy(),
         x=x_f,
@@ -277,7 +290,7 @@ def _lean_tolerance_solve(
         status=status,
         success=True,
         nit=it,
-        wall_time=0.0,
+        wall_time=elapsed,
         multipliers=lam[-1:].copy(),
         parameters=pack(nd, kappas[-1]),
         spec=model_spec(nd, nf),
@@ -285,8 +298,6 @@ def _lean_tolerance_solve(
     branch = lv.branch[-1]
     force, chord, area, bend, action, reaction = scalars.tolist()
     x, y = xy[0], xy[1]
-    elapsed = time.perf_counter() - t0
-    raw.wall_time = elapsed
     msg = (
         f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "
         f"N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}; result: stable {branch}"
@@ -423,25 +434,24 @@ def _general_tolerance_solve(
     max_segments: int,
 ) -> Shape:
     """The general path of :func:`solve_to_tolerance` (any model and backend) from the base N ``n``."""
-    levels = _LevelCache(scene, nd, options)
-    failed = levels.anchor(initial, plan.levels(n))
-    if failed is not None:
-        return failed
-    shape = _refine_to_tolerance(levels, plan, n, searched=initial is None and nd.control == "load")
-    if shape is None:
-        # Newton is a root finder: it follows a saddle where IPOPT, a minimiser, slides off it
-        # (and the coarse search's wing may not stay stable on the fine levels).  Unstable
-        # results are therefore IPOPT's, exactly as with backend="ipopt".
-        return solve_to_tolerance(
-            scene,
-            plan.tolerance,
-            initial=initial,
-            options=dataclasses.replace(options or SolverOptions(), backend="ipopt"),
-            start_segments=start_segments,
-            max_segments=max_segments,
-            nd=nd,
+    # the backends in order: the default (Newton where it applies, IPOPT where it declines),
+    # then IPOPT alone.  Newton is a root finder: it follows a saddle where IPOPT, a minimiser,
+    # slides off it (and the coarse search's wing may not stay stable on the fine levels), so
+    # unstable results are IPOPT's, exactly as with backend="ipopt"
+    chain = [options]
+    if newton_applies(options):
+        chain.append(dataclasses.replace(options or SolverOptions(), backend="ipopt"))
+    for opts in chain:
+        levels = _LevelCache(scene, nd, opts)
+        failed = levels.anchor(initial, plan.levels(n))
+        if failed is not None:
+            return failed
+        shape = _refine_to_tolerance(
+            levels, plan, n, searched=initial is None and nd.control == "load"
         )
-    return shape
+        if shape is not None:
+            return shape
+    raise AssertionError("the IPOPT backend always returns a result")  # pragma: no cover
 
 
 # ----------------------------------------------------------------------------- tolerance-solve steps
@@ -481,7 +491,7 @@ class _LevelCache:
         if isinstance(initial, Shape) and initial.converged:
             self.start, self.warm = initial, True
             return None
-        anchor = _coarse_wing(self.scene, self.nd, ms, self.options) if initial is None else None
+        anchor = coarse_wing(self.scene, self.nd, ms, self.options) if initial is None else None
         if anchor is None:
             anchor = solve_midpoint(
                 self.scene,
@@ -491,7 +501,7 @@ class _LevelCache:
                 nd=self.nd,
                 stability=initial is None,
             )
-        if not anchor.success:
+        if not anchor.converged:
             return anchor
         self.shapes[anchor.segments] = anchor
         self.start, self.warm = anchor, anchor.stable is not False
@@ -503,8 +513,8 @@ class _LevelCache:
         if all(m in cache for m in ms):
             return [cache[m] for m in ms]
         if self.warm:
-            got = _solve_levels(self.scene, self.nd, tuple(ms), self.start, self.options)
-            if all(sh.success for sh in got):
+            got = solve_levels(self.scene, self.nd, tuple(ms), self.start, self.options)
+            if all(sh.converged for sh in got):
                 for m, sh in zip(ms, got):
                     cache.setdefault(m, sh)
                 return [cache[m] for m in ms]
@@ -540,7 +550,7 @@ def _refine_to_tolerance(levels: _LevelCache, plan: TolerancePlan, n: int, searc
             shape, level_angles={m: cache[m].segment_angle for m in ms if m in cache}
         )
         rel = est / L
-        consistent = _levels_consistent([cache[m] for m in ms if m in cache])
+        consistent = levels_consistent([cache[m] for m in ms if m in cache])
         log.debug("tolerance solve: N=%d estimate %.3g", n, rel)
         if consistent and rel <= plan.tolerance:
             return _accepted(shape, cache[ms[-1]], rel, options, searched)
@@ -571,8 +581,8 @@ def _accepted(shape: Shape, finest: Shape, rel: float, options, searched: bool):
 
 
 def _finish(shape: Shape, finest: Shape, rel: float, options, searched: bool) -> Shape:
-    if finest.unstable_directions < 0 and finest.success:
-        finest = _assess_stability(finest, options)
+    if finest.unstable_directions < 0 and finest.converged:
+        finest = assess_stability(finest, options)
     return with_branch(
         dataclasses.replace(
             shape,

@@ -23,10 +23,18 @@ from ..discretisation.midpoint import (
     vein_segments,
 )
 from ..model.scene import Scene
-from ..results.shape import Shape, segments_cross
+from ..results.shape import Shape
 from ..results.status import Status
 from ..solvers.raw import RawSolution
 from ..solvers.scene_newton import Polished, polish
+from .classify import (
+    FLAT_HEIGHT,
+    WOUND_TURNING,
+    branch_label,
+    classify,
+    crosses_itself,
+    one_sided,
+)
 
 __all__ = [
     "DEFAULT_SEGMENTS",
@@ -99,80 +107,6 @@ def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> M
     )
 
 
-WOUND_TURNING = (
-    2 * math.pi + 1e-6
-)  # a margin whose tangent turns by more than this (radians) is wound
-FLAT_HEIGHT = 1e-6  # a margin lower than this (nondimensional) is straight or inverted
-
-
-def one_sided(ymax, ymin):
-    """Whether a margin with these extreme heights stays on one side of its chord (scalars or arrays).
-
-    The side test of :func:`branch_label`, with the tolerance 1e-9 + 1e-6 x height.
-    """
-    height = np.maximum(np.abs(ymax), np.abs(ymin))
-    tol = 1e-9 + 1e-6 * height
-    return (ymin >= -tol) | (ymax <= tol)
-
-
-def branch_label(ymax: float, ymin: float, turning: float, chord: float, max_cos: float) -> str:
-    """The branch label of a nondimensional shape from its extremes (see :class:`~wingopt.results.Shape`).
-
-    A wing turns through the forward direction (phi from (0, pi) to (-pi, 0), or
-    the mirror image); a rod folded back over its hinge and bent off the chord
-    line (by a vein) points backwards throughout: it is ``"inverted"``.
-
-    Parameters
-    ----------
-    ymax, ymin : float
-        Largest and smallest node height.
-    turning : float
-        max phi - min phi over the nodes (radians).
-    chord : float
-        x(1).
-    max_cos : float
-        max cos(phi) over the nodes (negative: the rod points backwards throughout).
-
-    Returns
-    -------
-    str
-        ``"wound"``, ``"straight"``, ``"inverted"``, ``"wing"`` or ``"buckled"``.
-    """
-    if turning > WOUND_TURNING:
-        return "wound"
-    if max(abs(ymax), abs(ymin)) < FLAT_HEIGHT:
-        return "straight" if chord > 0 else "inverted"
-    if not one_sided(ymax, ymin):
-        return "buckled"
-    return "inverted" if turning < math.pi and max_cos < 0 else "wing"
-
-
-def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
-    """Branch label of a nondimensional shape (:func:`branch_label` of its nodes)."""
-    y, phi = np.asarray(y), np.asarray(phi)
-    return branch_label(
-        float(y.max()),
-        float(y.min()),
-        float(phi.max() - phi.min()),
-        float(x[-1]),
-        float(np.cos(phi).max()),
-    )
-
-
-def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
-    """The self-intersection test, run only on candidate loops.
-
-    A polyline whose tangent angles span less than pi moves monotonically along
-    the bisecting direction and cannot cross itself, so only shapes turning by
-    pi or more pay for the pair test (:func:`~wingopt.results.shape.segments_cross`;
-    the convex-arc shortcut of :func:`~wingopt.results.shape.self_intersects`
-    applies only to arcs turning by at most pi, so it is skipped).
-    """
-    if float(phi.max() - phi.min()) < math.pi - 1e-12:
-        return False
-    return segments_cross(x, y)
-
-
 class LevelValues:
     """What an intermediate Richardson level contributes, without a full :class:`Shape`.
 
@@ -206,6 +140,11 @@ class LevelValues:
         self.level_angles = None
         for k, v in kw.items():
             setattr(self, k, v)
+
+    @property
+    def converged(self) -> bool:
+        """The level is an equilibrium (its solver converged)."""
+        return bool(self.success)
 
     @property
     def s(self) -> np.ndarray:
@@ -361,7 +300,7 @@ def make_shape(
         unstable_directions=int(n_neg),
         stability_eigenvalue=ev,
         branch=lv.branch,
-        self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else False,
+        self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else lv.branch == "looped",
         residuals=residuals(th, x, y, kappa_j, nd, raw.force, raw.reaction),
         segments=n,
         scheme=scheme,

@@ -19,12 +19,17 @@ Enumeration
   the first-mode branch, F(d) comes out as the multiplier, and every crossing
   F(d) = F seeds a load-control polish.  The trivial straight and inverted
   states are added where they are equilibria.  Here IPOPT (a minimiser) does
-  the polishing, so a saddle seed slides to a neighbouring minimum: the list is
-  complete only for the pinned-pinned p = 0 model, and only the first-mode
-  branch traced by the chord sweep is searched otherwise.  A scene with veins
-  also continues the vein-free wing in the tensions (every time in
-  :func:`equilibria`; in :func:`find_wing` when the chord sweep finds no stable
-  wing): the wing the veins grew out of.
+  the polishing, so a saddle seed slides to a neighbouring minimum.  Without
+  veins the two-constant discrete shooting of :mod:`.shooting` adds every root it
+  brackets in (phi(0), mu), saddles included (every time in :func:`equilibria`;
+  in :func:`find_wing` when the chord sweep finds no stable wing): under strong
+  tension the upright equilibria are not on the sweep's branch.  A scene with
+  veins continues the vein-free wing in the tensions instead (same rule): the
+  wing the veins grew out of.
+
+Every result is labelled by :mod:`.classify`: only a margin above its chord that
+does not cross itself is a ``"wing"``, so a search that finds only loops or the
+margin below the chord reports ``NO_WING`` and says what it found.
 """
 
 from __future__ import annotations
@@ -38,19 +43,27 @@ import numpy as np
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import (
     DEFAULT_SEGMENTS,
-    FLAT_HEIGHT,
     arc_guess,
     check_segments,
     make_shape,
     model_spec,
-    one_sided,
 )
+from wingopt.forward.classify import (
+    FLAT_HEIGHT,
+    described,
+    one_sided,
+    search_status,
+    upright,
+)
+from wingopt.forward.shooting import shooting_roots
 from wingopt.model.scene import Scene
 from wingopt.results.shape import Shape, self_intersects
-from wingopt.results.status import Status
+from wingopt.results.status import Status, succeeded
 from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
+from wingopt.solvers.scene_newton import polish as newton_polish
+from wingopt.solvers.scene_newton import stability as dense_stability
 from wingopt.solvers.stability import tridiagonal_inertia
 
 __all__ = [
@@ -171,6 +184,25 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     ys = np.cumsum(h * np.sin(starts), axis=0)
     top, bottom = ys.max(axis=0), ys.min(axis=0)
     wing = one_sided(top, bottom) & (np.maximum(np.abs(top), np.abs(bottom)) > FLAT_HEIGHT)
+    if not wing.any():
+        return None
+    xs_all = np.cumsum(h * np.cos(starts), axis=0)
+    # the area's sign and the crossing test of classify (a wing is above its chord, not looped)
+    area = (
+        0.5
+        * h
+        * (
+            np.sum(np.cos(starts[1:]) * ys[:-1], axis=0)
+            - np.sum(np.sin(starts[1:]) * xs_all[:-1], axis=0)
+        )
+    )
+    for j in np.flatnonzero(wing):
+        th = starts[:, j]
+        if area[j] <= 0 or (
+            np.max(th) - np.min(th) >= math.pi - 1e-12
+            and self_intersects(np.r_[0.0, xs_all[:, j]], np.r_[0.0, ys[:, j]])
+        ):
+            wing[j] = False
     if not wing.any():
         return None
     kin = kappa_j[1:n] * n
@@ -463,6 +495,14 @@ def equilibria(
     include_trivial : bool
         Add the straight and inverted rods where they are equilibria.
 
+    Notes
+    -----
+    Scenes other than pinned-pinned p = 0: the chord sweep's crossings polished by IPOPT
+    and, without veins, every root of the two-constant discrete shooting
+    (:func:`~wingopt.forward.shooting.shooting_roots`, from 60 x 25 starts in phi(0) and mu):
+    saddles, loops and the margin below the chord included, each labelled by
+    :func:`~wingopt.forward.classify.classify`.
+
     Returns
     -------
     list of Shape
@@ -486,38 +526,122 @@ def equilibria(
     segments = check_segments(segments)
     options = options or SolverOptions()
     nd = scene.nondimensional()
-    seeds, found = [], []
     if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
         found = _pinned_equilibria(scene, nd, segments, options, max_angle, angles)
     else:
-        seeds += [th for _, th in _sweep_seeds(nd, segments, options)[0]]
-        if nd.veins:
-            seeds += [
-                th for th in [tension_seed(scene, segments, options, nd=nd)] if th is not None
-            ]
+        found = _found([], scene, nd, segments, options, "ipopt", complete=True)
+    seeds = []
     if include_trivial:
         n = segments
-        trivial = []
         if nd.pressure == 0 and all(
             getattr(nd, e) == "pinned" or getattr(nd, e + "_angle") == 0 for e in ("start", "end")
         ):
-            trivial.append(np.zeros(n))
+            seeds.append(np.zeros(n))
         if nd.pinned_pinned and nd.pressure == 0:
-            trivial.append(np.full(n, math.pi))
-        seeds += trivial
+            seeds.append(np.full(n, math.pi))
     shapes = _dedupe(found + _polish(scene, nd, segments, seeds, options))
     shapes.sort(key=lambda sh: sh.action)
     return shapes
 
 
-def search_status(shape: Shape) -> Status:
-    """What a load-control branch search found, judged from its result: a stable wing
-    (``SUCCESS``), only saddle wings (``NO_STABLE_WING``) or no wing (``NO_WING``)."""
-    if not shape.success:
-        return shape.status
-    if shape.branch != "wing":
-        return Status.NO_WING
-    return Status.SUCCESS if shape.stable else Status.NO_STABLE_WING
+def restated(shape: Shape, status: Status, message: str) -> Shape:
+    """``shape`` with this status, its ``success`` (a function of the status) and message."""
+    return replace(shape, status=status, success=succeeded(status), message=message)
+
+
+def _shooting_equilibria(scene: Scene, nd: Scene, segments: int) -> list:
+    """Every equilibrium of the two-constant discrete shooting (:mod:`.shooting`), polished by
+    Newton on the first-integral equations and classified by the dense reduced Hessian."""
+    roots = shooting_roots(nd, segments)
+    if roots.shape[1] == 0:
+        return []
+    kappa_j = joint_stiffness(nd, segments)
+    spec, params = model_spec(nd, segments), pack(nd, kappa_j)
+    k = roots.shape[1]
+    done = newton_polish([spec] * k, [roots[:, j] for j in range(k)], [params] * k, check=False)
+    shapes = []
+    for raw in done.raws:
+        if not raw.success:
+            continue
+        sh = make_shape(raw, nd, scene, kappa_j, stability=False)
+        n_neg, ev = dense_stability(raw)
+        shapes.append(
+            replace(
+                sh,
+                stable=None if n_neg < 0 else n_neg == 0,
+                unstable_directions=int(n_neg),
+                stability_eigenvalue=ev,
+                message=f"{raw.status}: {sh.branch} equilibrium from the two-constant discrete "
+                "shooting, classified by the reduced Hessian",
+            )
+        )
+    return shapes
+
+
+def _found(shapes, scene: Scene, nd: Scene, segments: int, options, polish, *, complete: bool):
+    """The equilibria a branch search finds (deduplicated, converged ones only).
+
+    Pinned-pinned p = 0 without veins: the exact discrete shooting in phi(0).  Otherwise the
+    chord sweep's crossings polished by IPOPT, with veins the tension continuation, and
+    without veins the two-constant discrete shooting -- always when ``complete``
+    (:func:`equilibria`), else only where the sweep found no stable wing.
+    """
+    if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
+        return _dedupe(
+            shapes + _pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish)
+        )
+    found = _dedupe(
+        shapes
+        + _polish(
+            scene, nd, segments, [th for _, th in _sweep_seeds(nd, segments, options)[0]], options
+        )
+    )
+    if nd.veins and (complete or not any(sh.branch == "wing" and sh.stable for sh in found)):
+        seed = tension_seed(scene, segments, options, nd=nd)  # the wing the veins grew out of
+        if seed is not None:
+            found = _dedupe(found + _polish(scene, nd, segments, [seed], options))
+    if not nd.veins and (complete or not any(sh.branch == "wing" and sh.stable for sh in found)):
+        found = _dedupe(found + _shooting_equilibria(scene, nd, segments))
+    return found
+
+
+def _fallback_rank(sh: Shape):
+    """Order of the equilibria a search without a wing returns: an upright margin first (it is
+    what the wing became), then the straight and inverted rods, then the other margins, the
+    margin below the chord (the mirror side) last; stable before unstable, then by action."""
+    if upright(sh) or (sh.branch == "looped" and sh.area > 0):
+        kind = 0
+    elif sh.branch in ("straight", "inverted"):
+        kind = 1
+    elif sh.branch != "below":
+        kind = 2
+    else:  # the mirror side: only when nothing else was found
+        kind = 3
+    return (kind, not sh.stable, *_tie(sh))
+
+
+def _tie(sh: Shape) -> tuple:
+    """Action to 10 digits, then the larger phi(0): the order of equilibria whose actions tie
+    (a mirror pair s -> 1 - s of a symmetric kappa) does not turn on round-off, so every level
+    of a Richardson or tolerance solve picks the same one."""
+    return (round(sh.action, 10), -float(sh.phi[0]))
+
+
+def _others(shapes, best) -> str:
+    """A summary of the other equilibria found, by branch and stability."""
+    counts = {}
+    for sh in shapes:
+        if sh is best:
+            continue
+        key = f"{'stable' if sh.stable else 'unstable'} {sh.branch}"
+        counts[key] = counts.get(key, 0) + 1
+    if not counts:
+        return ""
+    return (
+        "; also found: "
+        + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
+        + " (see wingopt.equilibria())"
+    )
 
 
 def find_wing(
@@ -528,74 +652,58 @@ def find_wing(
     *,
     nd: Scene | None = None,
 ) -> Shape:
-    """The stable wing of a load-control scene, with a message saying what was found.
+    """The stable wing of a load-control scene, with a status and message saying what was found.
 
-    ``polish`` ("ipopt" or "newton") only matters for the pinned-pinned p = 0
-    model; see :func:`_pinned_equilibria`.  ``nd`` is ``scene.nondimensional()``
-    when the caller has it (a solve nondimensionalises its scene once).
+    ``SUCCESS``: the stable wing (of lowest action, if several).  ``NO_STABLE_WING``: the
+    wings found are all saddles; the one with fewest unstable directions is returned.
+    ``NO_WING``: no equilibrium found is a wing (:func:`~.classify.classify`); an upright
+    margin is returned before the straight or inverted rod, the margin below the chord
+    (the mirror side) only when nothing else was found.  ``polish`` ("ipopt" or "newton")
+    only matters for the pinned-pinned p = 0 model; see :func:`_pinned_equilibria`.  ``nd``
+    is ``scene.nondimensional()`` when the caller has it.
     """
     options = options or SolverOptions()
     nd = scene.nondimensional() if nd is None else nd
-    if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
-        shapes = _dedupe(
-            _pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish)
-        )
-    else:
-        shapes = _dedupe(
-            _polish(
-                scene,
-                nd,
-                segments,
-                [th for _, th in _sweep_seeds(nd, segments, options)[0]],
-                options,
-            )
-        )
-        if nd.veins and not any(sh.branch == "wing" and sh.stable for sh in shapes):
-            seed = tension_seed(scene, segments, options, nd=nd)  # the wing the veins grew out of
-            if seed is not None:
-                shapes = _dedupe(shapes + _polish(scene, nd, segments, [seed], options))
+    shapes = _found([], scene, nd, segments, options, polish, complete=False)
     wings = [sh for sh in shapes if sh.branch == "wing"]
-    stable = sorted(
-        [sh for sh in wings if sh.stable], key=lambda sh: (sh.self_intersecting, sh.action)
-    )
+    stable = sorted([sh for sh in wings if sh.stable], key=_tie)
     if stable:
         best = stable[0]
-        others = len(shapes) - 1
-        return replace(
+        return restated(
             best,
-            status=Status.SUCCESS,
-            message=(
-                f"{best.solver_status}: stable wing branch"
-                + (
-                    f" ({len(stable)} stable wings; lowest action returned)"
-                    if len(stable) > 1
-                    else ""
-                )
-                + (f"; {others} other equilibria found, see wingopt.equilibria()" if others else "")
-                + ("; the margin crosses itself" if best.self_intersecting else "")
-            ),
+            Status.SUCCESS,
+            f"{best.solver_status}: stable wing branch"
+            + (f" ({len(stable)} stable wings; lowest action returned)" if len(stable) > 1 else "")
+            + _others(shapes, best),
         )
     if wings:
-        best = sorted(wings, key=lambda sh: (sh.unstable_directions, sh.action))[0]
+        best = sorted(wings, key=lambda sh: (sh.unstable_directions, *_tie(sh)))[0]
         log.warning("no stable wing for %s at F=%g", scene.stiffness.name, scene.force)
-        return replace(
+        return restated(
             best,
-            status=Status.NO_STABLE_WING if best.success else best.status,
-            message=(
-                f"{best.solver_status}: no stable wing at this load; returning a wing equilibrium that is "
-                f"a saddle ({best.unstable_directions} unstable direction(s)); see wingopt.equilibria()"
-            ),
+            Status.NO_STABLE_WING,
+            f"{best.solver_status}: no stable wing at this load; returning a wing equilibrium that "
+            f"is a saddle ({best.unstable_directions} unstable direction(s)); "
+            f"{sum(upright(sh) for sh in shapes)} upright equilibria found, none stable"
+            + _others(shapes, best),
         )
     # no wing at all: below buckling, or the load destroyed the branch
-    rest = _dedupe(shapes + _polish(scene, nd, segments, [np.zeros(segments)], options))
-    rest.sort(key=lambda sh: (not sh.stable, sh.action))
-    best = rest[0]
-    return replace(
+    if not any(sh.branch == "straight" for sh in shapes):
+        shapes = _dedupe(shapes + _polish(scene, nd, segments, [np.zeros(segments)], options))
+    if not shapes:
+        failed = _polish(scene, nd, segments, [arc_guess(nd, segments)], options)[0]
+        if not failed.converged:
+            return restated(
+                failed,
+                failed.status,
+                f"{failed.solver_status}: the branch search found no equilibrium",
+            )
+        shapes = [failed]
+    best = sorted(shapes, key=_fallback_rank)[0]
+    return restated(
         best,
-        status=Status.NO_WING if best.success else best.status,
-        message=(
-            f"{best.solver_status}: no wing branch at this load (below the buckling load, or the load "
-            f"destroyed the branch); returning the {'stable' if best.stable else 'unstable'} "
-            f"{best.branch} equilibrium"
-        ),
+        Status.NO_WING,
+        f"{best.solver_status}: no wing branch at this load (below the buckling load, or the load "
+        f"destroyed the branch); returning the {'stable' if best.stable else 'unstable'} "
+        f"{best.branch} equilibrium: {described(best.branch)}" + _others(shapes, best),
     )

@@ -28,16 +28,22 @@ import numpy as np
 
 from ..model.scene import Scene
 from ..results.shape import Shape
-from ..results.status import Status
+from ..results.status import Status, succeeded
 from ..solvers import newton
 from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
-from .assemble import LevelPlan, check_segments, crosses_itself, initial_angles, model_spec
-from .branches import find_wing, search_status
+from .assemble import LevelPlan, check_segments, initial_angles, model_spec
+from .branches import find_wing
+from .classify import classify, crosses_itself, search_status
 from .single import solve_midpoint
 
 __all__ = [
     "solve_richardson",
+    "assess_stability",
+    "coarse_wing",
+    "levels_consistent",
+    "solve_levels",
+    "second_order",
     "extrapolate_sharp",
     "newton_applies",
     "with_branch",
@@ -89,15 +95,24 @@ def _extrapolate(
         segment_angle=coarse.segment_angle.copy(),
         segments=n,
         scheme="richardson",
-        success=coarse.success and mid.success and fine.success,
+        **_joint_status(base, (coarse, mid, fine)),
         nit=coarse.nit + mid.nit + fine.nit,
         wall_time=coarse.wall_time + mid.wall_time + fine.wall_time,
         error_estimate=est,
         self_intersecting=crosses_itself(out["x"], out["y"], out["phi"]),
+        branch=classify(out["x"] / base.length, out["y"] / base.length, out["phi"]),
         message=f"{base.message}; Richardson on N = {n}, {2 * n}, {4 * n}, error estimate {est:.2e}",
         **scalars,
     )
     return shape, est
+
+
+def _joint_status(base: Shape, levels) -> dict:
+    """Status and success of a result extrapolated from ``levels``: the status of ``base``
+    when every level is an equilibrium, else NOT_CONVERGED."""
+    if all(sh.converged for sh in levels):
+        return {"status": base.status, "success": base.success}
+    return {"status": Status.NOT_CONVERGED, "success": False}
 
 
 def newton_applies(options) -> bool:
@@ -105,7 +120,7 @@ def newton_applies(options) -> bool:
     return options is None or options.backend == "auto"
 
 
-def _assess_stability(shape: Shape, options) -> Shape:
+def assess_stability(shape: Shape, options) -> Shape:
     """The shape with the reduced-Hessian stability of a level solved with ``stability=False``."""
     raw = shape.raw
     if raw is None or raw.spec is None or not raw.success:
@@ -122,10 +137,10 @@ def _assess_stability(shape: Shape, options) -> Shape:
     )
 
 
-def _levels_consistent(shapes) -> bool:
+def levels_consistent(shapes) -> bool:
     ref = shapes[-1]
     return all(
-        sh.success and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
+        sh.converged and sh.branch == ref.branch and np.sign(sh.area) == np.sign(ref.area)
         for sh in shapes
     )
 
@@ -147,8 +162,8 @@ def solve_richardson(
         coarse, mid, fine = shapes
     else:
         fine = solve_midpoint(scene, 4 * segments, initial=initial, options=options, nd=nd)
-        if fine.success and fine.stable is not False:
-            coarse, mid, _ = _solve_levels(scene, nd, levels, fine, options)
+        if fine.converged and fine.stable is not False:
+            coarse, mid, _ = solve_levels(scene, nd, levels, fine, options)
         else:  # a saddle (or a failure): re-find each level rather than let a minimiser leave it
             coarse, mid = (
                 solve_midpoint(scene, m, options=options, stability=False, nd=nd)
@@ -158,7 +173,7 @@ def solve_richardson(
     shape = dataclasses.replace(
         shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)}
     )
-    if not _levels_consistent([coarse, mid, fine]):
+    if not levels_consistent([coarse, mid, fine]):
         return dataclasses.replace(
             shape,
             success=False,
@@ -181,20 +196,20 @@ def _richardson_by_newton(scene: Scene, nd: Scene, levels: tuple, initial, optio
     start = (
         initial
         if isinstance(initial, Shape) and initial.converged
-        else (_coarse_wing(scene, nd, levels, options) if initial is None else None)
+        else (coarse_wing(scene, nd, levels, options) if initial is None else None)
     )
     if start is None:
         return None
-    shapes = _solve_levels(scene, nd, levels, start, options)
+    shapes = solve_levels(scene, nd, levels, start, options)
     if not all(sh.success and sh.solver_status in NEWTON_STATUSES for sh in shapes):
         return None
-    shapes[-1] = _assess_stability(shapes[-1], options)
+    shapes[-1] = assess_stability(shapes[-1], options)
     if not shapes[-1].stable:  # unstable results are IPOPT's (see solve_to_tolerance)
         return None
     return shapes
 
 
-def _coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None:
+def coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None:
     """The stable wing from the exact discrete branch search on a coarse level, or None.
 
     Only for the pinned-pinned p = 0 load-control model with the default
@@ -221,7 +236,7 @@ def _coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | Non
     return wing if wing.success and wing.stable and wing.branch == "wing" else None
 
 
-def _solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
+def solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
     """Shapes on the resolutions ``ms``, warm-started from ``start``.
 
     By Newton on the analytic KKT system where it applies (all levels in one
@@ -255,16 +270,19 @@ def with_branch(shape: Shape, searched: bool = False) -> Shape:
     ``searched``: the result answers a load-control branch search, so its
     status says whether a stable wing was found (as :func:`~.branches.find_wing` does).
     """
-    if not shape.success:
+    if not shape.converged:
         return shape
     kind = {True: "stable", False: "unstable", None: "unclassified"}[shape.stable]
     status = search_status(shape) if searched else shape.status
     return dataclasses.replace(
-        shape, status=status, message=f"{shape.message}; result: {kind} {shape.branch}"
+        shape,
+        status=status,
+        success=succeeded(status),
+        message=f"{shape.message}; result: {kind} {shape.branch}",
     )
 
 
-def _second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
+def second_order(mid: Shape, fine: Shape) -> tuple[Shape, float]:
     """The finest midpoint solution, with the conservative estimate max |r_4n - r_2n|."""
     dx = fine.x[::2] - mid.x
     dy = fine.y[::2] - mid.y
@@ -318,7 +336,7 @@ def extrapolate_sharp(l0, l1, l2, l3) -> tuple[Shape, float]:
         error_estimate=est,
         wall_time=l0.wall_time + l1.wall_time + l2.wall_time + l3.wall_time,
         nit=l0.nit + l1.nit + l2.nit + l3.nit,
-        success=l0.success and l1.success and l2.success and l3.success,
+        **_joint_status(l3, (l0, l1, l2, l3)),
         message=(
             f"{l3.message}; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate "
             f"against N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}"

@@ -29,7 +29,7 @@ from .lean import solve_to_tolerance_lean
 from .single import solve_midpoint
 
 #: Load-control outcomes that are converged equilibria but not the stable wing (success False).
-NOT_A_STABLE_WING = frozenset({Status.NO_STABLE_WING, Status.NO_WING})
+NOT_A_STABLE_WING = frozenset({Status.NO_STABLE_WING, Status.NO_WING})  # kept for old imports
 
 __all__ = ["solve", "DEFAULT_SEGMENTS", "SolveError", "clear_caches"]
 
@@ -186,9 +186,6 @@ def solve(
                 + ("; with chord < 0 the ends are crossed)" if shape.chord < 0 else ")")
             ),
         )
-    if shape.success and shape.status in NOT_A_STABLE_WING:
-        # a converged equilibrium, but not the stable wing a load-control solve is asked for
-        shape = dataclasses.replace(shape, success=False)
     if strict and not shape.success:
         raise SolveError(shape.message)
     if (

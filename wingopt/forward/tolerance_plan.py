@@ -18,7 +18,7 @@ import numpy as np
 from ..model.scene import Scene
 from ..results.shape import Shape
 from .assemble import check_segments
-from .richardson import _second_order, extrapolate_sharp
+from .richardson import extrapolate_sharp, second_order
 
 __all__ = [
     "TolerancePlan",
@@ -122,7 +122,7 @@ class TolerancePlan:
 
     def extrapolate(self, shapes) -> tuple[Shape, float]:
         """(result, error estimate in the scene's length unit) from the level Shapes."""
-        return extrapolate_sharp(*shapes) if self.order == 4 else _second_order(*shapes)
+        return extrapolate_sharp(*shapes) if self.order == 4 else second_order(*shapes)
 
     def first_segments(self, nd: Scene, initial, start_segments: int) -> int:
         """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""

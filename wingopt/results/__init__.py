@@ -9,6 +9,16 @@ use.
 """
 
 from .shape import Shape, SweepStart, hausdorff, self_intersects
-from .status import FAILURES, Status
+from .status import CONVERGED, FAILURES, SUCCEEDS, Status, succeeded
 
-__all__ = ["Shape", "SweepStart", "Status", "FAILURES", "self_intersects", "hausdorff"]
+__all__ = [
+    "Shape",
+    "SweepStart",
+    "Status",
+    "FAILURES",
+    "SUCCEEDS",
+    "CONVERGED",
+    "succeeded",
+    "self_intersects",
+    "hausdorff",
+]

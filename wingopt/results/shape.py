@@ -20,7 +20,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from .. import _json
-from .status import Status
+from .status import CONVERGED, Status, succeeded
 
 __all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff", "SCALAR_PAIRS"]
 
@@ -137,10 +137,14 @@ class Shape:
     unstable_directions : int
         Number of negative reduced-Hessian eigenvalues (-1: not assessed).
     branch : str
-        ``"wing"`` (one side of the chord), ``"straight"``, ``"inverted"`` (the rod
-        folded back over its hinge: straight, or bent by veins with its tangent
-        pointing backwards throughout), ``"buckled"`` (crosses the chord) or
-        ``"wound"`` (turns more than 2 pi).
+        ``"wing"`` (above the chord: one side of it, blade area A > 0, not crossing
+        itself), ``"straight"``, ``"inverted"`` (the rod folded back over its hinge:
+        straight, or bent by veins with its tangent pointing backwards throughout),
+        ``"below"`` (one side of the chord but A <= 0: the margin traced below the
+        chord, the mirror side, where the pressure acts with the opposite sign),
+        ``"looped"`` (crosses itself, or its ends meet), ``"buckled"`` (crosses the chord) or
+        ``"wound"`` (turns more than 2 pi).  Only a ``"wing"`` is a wing
+        (:func:`wingopt.forward.classify.branch_label` is the one rule).
     self_intersecting : bool
         The margin crosses itself.
     residuals : dict
@@ -204,6 +208,15 @@ class Shape:
     )  # Richardson: N -> angles (N,)
     sweep_start: SweepStart | None = field(default=None, repr=False, compare=False)
 
+    def __post_init__(self):
+        if not isinstance(self.status, Status):
+            raise TypeError(f"status must be a wingopt.Status, got {type(self.status).__name__}")
+        if bool(self.success) != succeeded(self.status):
+            raise ValueError(
+                f"success={self.success!r} disagrees with status {self.status.name} "
+                f"(success is a function of status: wingopt.results.status.SUCCEEDS)"
+            )
+
     # ------------------------------------------------------------------ views
     def __repr__(self) -> str:
         flag = "" if self.success else f" FAILED: {self.status.name}"
@@ -218,7 +231,7 @@ class Shape:
         """An equilibrium of the discrete equations to the accuracy asked for: ``success``, or a
         load-control branch search's ``NO_STABLE_WING`` / ``NO_WING`` equilibrium (a solved saddle
         or straight rod, returned with ``success=False`` because it is not the stable wing asked for)."""
-        return bool(self.success) or self.status in (Status.NO_STABLE_WING, Status.NO_WING)
+        return self.status in CONVERGED
 
     @property
     def points(self) -> np.ndarray:
@@ -322,6 +335,7 @@ class Shape:
             if isinstance(kwargs.get("status"), str)
             else Status(kwargs.get("status", 0))
         )
+        kwargs["success"] = succeeded(kwargs["status"])  # a function of status (older files agree)
         return cls(**arrays, residuals=residuals, **kwargs)
 
 

@@ -11,13 +11,21 @@ is a frozen dataclass, changed with :func:`dataclasses.replace`, and carries
 - ``message`` (str): the same for a person, with numbers.  No code decides
   anything from ``message``;
 - ``nit`` (iterations) and ``wall_time`` (seconds), where they apply.
+
+``success`` is a function of ``status`` (as in scipy): :func:`succeeded` reads it from one
+table, :data:`SUCCEEDS`.  Two statuses succeed: ``SUCCESS`` and ``UNSTABLE_FIT`` (an inference
+whose rebuild is right, on a saddle of its own kappa: the estimate is usable, and its message
+says it is a saddle).  Every other status is in :data:`FAILURES`, including the load-control
+outcomes ``NO_STABLE_WING`` and ``NO_WING``: a solved equilibrium, but not the stable wing
+that was asked for.  :data:`CONVERGED` adds those two to the successes: the result is an
+equilibrium a sweep or a warm start may continue from (:attr:`wingopt.results.Shape.converged`).
 """
 
 from __future__ import annotations
 
 import enum
 
-__all__ = ["Status", "FAILURES"]
+__all__ = ["Status", "FAILURES", "SUCCEEDS", "CONVERGED", "succeeded"]
 
 
 class Status(enum.IntEnum):
@@ -72,20 +80,27 @@ class Status(enum.IntEnum):
         return format(self.name, spec)
 
 
-#: Statuses that mean the result is not usable (``success`` is False).
-FAILURES = frozenset(
-    {
-        Status.NOT_CONVERGED,
-        Status.TOLERANCE_NOT_MET,
-        Status.LEVELS_DISAGREE,
-        Status.REBUILD_MISS,
-        Status.NOT_AN_EQUILIBRIUM,
-        Status.FIT_NOT_CONVERGED,
-        Status.UNDETERMINED,
-        Status.TRUNCATED,
-        Status.INVALID_INPUT,
-        Status.ERROR,
-        Status.ITEMS_FAILED,
-        Status.NO_WING_FOUND,
-    }
-)
+#: ``success`` of every status: the one table (a status not listed does not succeed).
+SUCCEEDS = {status: status in (Status.SUCCESS, Status.UNSTABLE_FIT) for status in Status}
+
+#: Statuses whose result is not what was asked for (``success`` is False): every status but
+#: ``SUCCESS`` and ``UNSTABLE_FIT``.
+FAILURES = frozenset(status for status, ok in SUCCEEDS.items() if not ok)
+
+#: Statuses whose result is an equilibrium (or fit) to continue from: the successes, and the
+#: load-control ``NO_STABLE_WING`` (a solved saddle wing) and ``NO_WING`` (a solved non-wing).
+CONVERGED = frozenset({Status.SUCCESS, Status.UNSTABLE_FIT, Status.NO_STABLE_WING, Status.NO_WING})
+
+
+def succeeded(status: Status) -> bool:
+    """``success`` of a result with this ``status`` (from :data:`SUCCEEDS`).
+
+    Examples
+    --------
+    >>> from wingopt.results.status import Status, succeeded
+    >>> succeeded(Status.SUCCESS), succeeded(Status.NO_STABLE_WING), succeeded(Status.UNSTABLE_FIT)
+    (True, False, True)
+    """
+    if not isinstance(status, Status):
+        raise TypeError(f"status must be a wingopt.Status, got {type(status).__name__}")
+    return SUCCEEDS[status]

@@ -25,7 +25,7 @@ from wingopt.model.energy import model_terms
 
 from .options import SolverOptions
 from .raw import RawSolution
-from .stability import _classify, _symmetric_sparse, _upper_csc
+from .stability import classify_kkt, symmetric_sparse, upper_csc
 
 __all__ = [
     "MarginNLP",
@@ -134,8 +134,8 @@ class MarginNLP:
         H_upper, J = self._hessian_functions()(
             self.lift(raw.theta), raw.parameters, raw.multipliers
         )
-        return _classify(
-            self.spec, self.n_lifting, _symmetric_sparse(H_upper), _upper_csc(J), raw.theta
+        return classify_kkt(
+            self.spec, self.n_lifting, symmetric_sparse(H_upper), upper_csc(J), raw.theta
         )
 
 

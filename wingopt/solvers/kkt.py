@@ -13,7 +13,7 @@ and :class:`KKTSystem` returns R, its sparse Jacobian dR/dz and the derivative
 dR/dP with respect to the packed parameter vector P (kappa_j, F, p, d, clamp
 angles).  A continuation in any parameter that enters P linearly needs exactly
 these.  Stability uses the project's reduced-Hessian inertia
-(:func:`wingopt.solvers.stability.reduced_inertia` via ``_classify``) on the
+(:func:`wingopt.solvers.stability.reduced_inertia` via ``classify_kkt``) on the
 Hessian block of dR/dz.
 """
 
@@ -28,7 +28,7 @@ from wingopt.caches import cached
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
 from wingopt.model.energy import model_terms
 
-from .stability import _classify, _upper_csc
+from .stability import classify_kkt, upper_csc
 
 __all__ = ["KKTSystem", "get_kkt"]
 
@@ -86,7 +86,7 @@ class KKTSystem:
     def evaluate(self, z: np.ndarray, params: np.ndarray):
         """(R (n_z,), dR/dz (scipy CSC, n_z x n_z), dR/dP (scipy CSC, n_z x len(P)))."""
         R, Jz, Jp = self._fun(z, params)
-        return np.asarray(R).ravel(), _upper_csc(Jz), _upper_csc(Jp)
+        return np.asarray(R).ravel(), upper_csc(Jz), upper_csc(Jp)
 
     def multipliers(self, w: np.ndarray, params: np.ndarray) -> np.ndarray:
         """Least-squares multipliers for primal unknowns ``w``: min |grad f + J^T lam|."""
@@ -107,7 +107,7 @@ class KKTSystem:
         J = jacobian.tocsr()
         H = J[: self.n_w, : self.n_w]
         G = J[self.n_w :, : self.n_w]
-        return _classify(
+        return classify_kkt(
             self.spec, self.n_lifting, H, G, np.asarray(z[: self.spec.segments], float)
         )
 

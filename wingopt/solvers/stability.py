@@ -19,12 +19,15 @@ __all__ = [
     "ldlt_pivots",
     "reduce_to_tangent_space",
     "negative_count",
+    "classify_kkt",
+    "symmetric_sparse",
+    "upper_csc",
 ]
 
 log = logging.getLogger(__name__)
 
 
-def _classify(spec: ModelSpec, n_lifting: int, H, J, theta: np.ndarray) -> tuple[int, float]:
+def classify_kkt(spec: ModelSpec, n_lifting: int, H, J, theta: np.ndarray) -> tuple[int, float]:
     """Reduced-Hessian inertia from the sparse Lagrangian Hessian ``H`` and Jacobian ``J`` of one level."""
     n = spec.segments
     h = 1.0 / n
@@ -84,7 +87,7 @@ def _eliminate_lifting(H, theta: np.ndarray, h: float) -> np.ndarray:
     return 0.5 * (out + out.T)
 
 
-def _upper_csc(H_upper):
+def upper_csc(H_upper):
     """scipy CSC matrix from a CasADi DM (any sparse DM), read straight from its sparsity pattern."""
     H_upper = ca.DM(H_upper)
     sp = H_upper.sparsity()
@@ -94,9 +97,9 @@ def _upper_csc(H_upper):
     )
 
 
-def _symmetric_sparse(H_upper):
+def symmetric_sparse(H_upper):
     """The full symmetric matrix from its upper triangle (scipy sparse)."""
-    U = _upper_csc(H_upper)
+    U = upper_csc(H_upper)
     return (U + scipy.sparse.triu(U, k=1).T).tocsc()
 
 
