@@ -83,7 +83,8 @@ def plot(result: dict, out: Path) -> list[Path]:
         a.set_xticks([])
         a.set_yticks([])
     fig.suptitle(
-        "All equilibria of one profile (two bumps, c = 2) at F = 1: blue stable, red saddle",
+        "All equilibria of one profile (two bumps, c = 2) at F = 1: blue stable, red saddle; "
+        "'looped' margins cross themselves (no wing)",
         fontsize=9,
     )
     fig.tight_layout()

@@ -1,10 +1,13 @@
 """Problem scripts at reduced resolution: the facts the paper states, and a reference check per series."""
 
 import importlib
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from wingopt import cli
 from wingopt.references import elliptic_alpha_for_force, elliptic_uniform, shoot
 
 
@@ -185,3 +188,17 @@ def test_fig7_load_control_two_inflections():
     r = load("fig7_buckled").load_control(segments=100, pressures=(-8.0,))[0]
     assert len(r["shoot_inflections"]) == 2 and r["shoot_area"] > 0
     assert r["shoot_inflections"][0] < 0.1 and r["shoot_inflections"][1] > 0.9
+
+
+SCENES = sorted((Path(__file__).resolve().parents[1] / "problems" / "scenes").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_every_shipped_scene_solves(path, tmp_path):
+    """``wingopt solve`` on every shipped scene file exits 0, and each shape it writes is a wing."""
+    assert cli.main(["solve", str(path), "--out", str(tmp_path), "--quiet"]) == 0
+    meta = json.loads(next(tmp_path.glob("*.json")).read_text())
+    entries = meta.get("shapes", [meta])
+    assert entries and all(
+        m["success"] and m["branch"] == "wing" and m["area"] > 0 for m in entries
+    ), [(m["status"], m["branch"]) for m in entries]
