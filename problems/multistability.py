@@ -2,12 +2,17 @@
 
 (a) The number of stable wing equilibria of the two-bump profile
 :func:`wingopt.profiles.two_bump` against the force F and an overall stiffness
-factor c, counted on the bifurcation diagram in F of each c (mirror images
-y -> -y counted once).  Only kappa/F enters the model, so the map depends on
-F/c alone: its bands are rays through the origin, a check of that scaling.
-(b) The pressure model at F = +1 with uniform kappa = 0.09, p from 0 to -10:
-the p = 0 wing is destroyed by tension at a fold; the branches that survive
-carry the buckled margins of the physics notes.
+factor c: the distinct stable wings where the branches of the bifurcation diagram in F
+of each c cross the cell's F, each solved there (a margin that crosses itself or lies
+below the chord is no wing, so loops and mirror images do not count).  A cell with fewer
+wings than both its neighbours in F is re-solved from their wings (the tracer's misses).
+Only kappa/F enters the model, so the map depends on F/c alone: its bands are rays
+through the origin, a check of that scaling.
+(b) The bifurcation diagram in F of c = 3.
+(c) The pressure model at F = +1 with uniform kappa = 0.09, p from 0 to -10: the p = 0
+wing is destroyed by tension at a fold; the branches that survive carry the buckled
+margins of the physics notes, and the margin below the chord (label ``below``), where
+the tension acts as outward pressure.
 """
 
 from __future__ import annotations
@@ -28,16 +33,39 @@ FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 FORCE_RANGE = (0.4, 2.0)
 
 
-def _stable_wings(d, value: float) -> int:
-    n = 0
-    for br in d.branches:
-        v = br.values
-        for i in range(len(v) - 1):
-            if (v[i] - value) * (v[i + 1] - value) <= 0 and v[i] != v[i + 1]:
-                a, b = br.shapes[i], br.shapes[i + 1]
-                if a.stable and b.stable and a.branch == "wing" and b.branch == "wing":
-                    n += 1
-    return n
+def _distinct(shapes) -> list:
+    """The shapes that differ (max node distance above 1e-6 L)."""
+    kept = []
+    for sh in shapes:
+        if all(np.max(np.hypot(sh.x - k.x, sh.y - k.y)) > 1e-6 * sh.length for k in kept):
+            kept.append(sh)
+    return kept
+
+
+def _stable_wings(d, value: float) -> list:
+    """The distinct stable wings on the diagram's branches at F = ``value``, each solved there."""
+    return _distinct(
+        [sh for _, sh in d.solutions_at(value) if sh.branch == "wing" and sh.stable is True]
+    )
+
+
+def _fill_holes(scene_at, wings: list, segments: int) -> int:
+    """Re-solve each cell that has fewer stable wings than both its neighbours in F, warm-started
+    from their wings (a miss of the tracer, not physics); returns the number of cells changed."""
+    changed = 0
+    for j in range(1, len(wings) - 1):
+        if len(wings[j]) >= min(len(wings[j - 1]), len(wings[j + 1])):
+            continue
+        found = list(wings[j])
+        for start in wings[j - 1] + wings[j + 1]:
+            sh = wingopt.solve(scene_at(j), segments, initial=start)
+            if sh.success and sh.branch == "wing" and sh.stable is True:
+                found.append(sh)
+        found = _distinct(found)
+        if len(found) > len(wings[j]):
+            wings[j] = found
+            changed += 1
+    return changed
 
 
 def run(segments: int = SEGMENTS, factors=FACTORS, forces=None, pressure: bool = True) -> dict:
@@ -48,15 +76,16 @@ def run(segments: int = SEGMENTS, factors=FACTORS, forces=None, pressure: bool =
         else np.asarray(forces)
     )
     diagrams, counts = [], np.zeros((len(factors), len(forces)), dtype=int)
+    refilled = 0
     for i, c in enumerate(factors):
-        d = wingopt.diagram(
-            wingopt.Scene(stiffness=wingopt.profiles.two_bump(c), force=1.0),
-            "force",
-            FORCE_RANGE,
-            segments,
-        )
+        scene = wingopt.Scene(stiffness=wingopt.profiles.two_bump(c), force=1.0)
+        d = wingopt.diagram(scene, "force", FORCE_RANGE, segments)
         diagrams.append(d)
-        counts[i] = [_stable_wings(d, f) for f in forces]
+        wings = [_stable_wings(d, f) for f in forces]
+        refilled += _fill_holes(
+            lambda j, scene=scene: scene.replace(force=float(forces[j])), wings, segments
+        )
+        counts[i] = [len(w) for w in wings]
     pdiag = None
     if pressure:
         sc = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.09), force=1.0)
@@ -68,6 +97,7 @@ def run(segments: int = SEGMENTS, factors=FACTORS, forces=None, pressure: bool =
         "diagrams": diagrams,
         "pressure": pdiag,
         "segments": segments,
+        "refilled": refilled,
     }
 
 
@@ -156,7 +186,9 @@ def plot(result: dict, out) -> Path:
         pdg.plot(
             "area",
             ax=axes[2],
-            exclude=("straight",),  # the inverted rod bends into a stable wing
+            # the inverted rod bends into a stable wing; the loops (most of them closed curves
+            # with the ends met, chord 0, a family of the pinned ends under pressure) are no wings
+            exclude=("straight", "looped"),
             title="(c) uniform $\\kappa$ = 0.09, F = 1: diagram in p",
         )
         _insets(
@@ -173,7 +205,10 @@ def _run(args):
 
 
 def _report(result):
-    lines = [f"max stable wings {int(result['counts'].max())}"]
+    lines = [
+        f"max stable wings {int(result['counts'].max())}; {result.get('refilled', 0)} cells "
+        "re-solved from their neighbours' wings"
+    ]
     if result["pressure"] is not None:
         lines.append(result["pressure"].message)
     return lines

@@ -670,8 +670,12 @@ def _diagram_result(
         f"bifurcations over {parameter} in [{lo:g}, {hi:g}] (N = {n}, {prob.solves} Newton solves, "
         f"{elapsed:.2f} s)"
     )
+    ends = {}
+    for b in branches:
+        ends[b.end] = ends.get(b.end, 0) + 1
     if bad:
         msg += f"; branches {bad} stopped early ({', '.join(branches[k].end for k in bad)})"
+    log.info("diagram: %s; branch ends: %s", msg, ", ".join(f"{n} {e}" for e, n in ends.items()))
     stats = {
         "points": sum(len(b) for b in branches),
         "solves": prob.solves,

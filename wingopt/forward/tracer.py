@@ -477,7 +477,7 @@ class Tracer:
                 break
             u, t, neg = u1, t1, neg1
             ds = self._adapted_step(ds, its)
-        log.info("branch %d (%s): %d points, %s", k, origin, len(br["us"]), br["end"])
+        log.debug("branch %d (%s): %d points, %s", k, origin, len(br["us"]), br["end"])
         return k
 
     def _add(self, k, u, neg, kind=None):
