@@ -118,11 +118,11 @@ STATES = {
     "points, chord control": DesignState(control="chord", chord=0.25),
     "points, pressure, clamped end": DesignState(pressure=0.4, end="clamped", end_angle_deg=-105.0),
     "two_bump with parameters": DesignState(
-        mode="profile", profile="two_bump", params=(("c", 1.6), ("shift", 0.7))
+        mode="profile", profile="two_bump", params=(("c", 2.5), ("shift", 0.7))
     ),
     "step profile, smooth": DesignState(
-        mode="profile", profile="step_profile", params=(("smoothness", 0.03),)
-    ),
+        mode="profile", profile="step_profile", params=(("smoothness", 0.03),), scale=1.6
+    ),  # unscaled (and two_bump at c = 1.6), the margin at F = 1 is a loop: no wing
     "named profile, scaled": DesignState(mode="profile", profile="fig5_shifted", scale=1.2),
 }
 

@@ -64,12 +64,14 @@ def test_defcon_elastica_count():
     sols = [sh for _, sh in d.solutions_at(F) if sh.branch != "inverted"]
     assert len(sols) == 3
     assert sum(bool(sh.stable) for sh in sols) == 2
-    assert sorted(sh.branch for sh in sols) == ["straight", "wing", "wing"]
+    # the mirror image of the wing (y -> -y) lies below the chord: labelled "below"
+    assert sorted(sh.branch for sh in sols) == ["below", "straight", "wing"]
 
 
 @pytest.fixture(scope="module")
 def two_bump():
-    """two_bump(c=3): at F = 1 three first-mode wings (phi(0) ~ 103, 121, 132 deg), one stable."""
+    """two_bump(c=3): at F = 1 three first-mode margins (phi(0) ~ 103, 121, 132 deg), one stable;
+    their ends have crossed, so they are loops (label "looped"), not wings."""
     sc = wingopt.Scene(stiffness=wingopt.profiles.two_bump(3.0), force=1.0)
     return sc, wingopt.diagram(sc, "force", (0.6, 1.4), 50)
 
@@ -78,7 +80,7 @@ def test_three_wings_at_F1_lie_on_the_diagram(two_bump):
     sc, d = two_bump
     assert d.success, d.message
     eq = wingopt.equilibria(sc, 50)
-    wings = [e for e in eq if e.branch == "wing" and np.min(e.y) >= -1e-9]
+    wings = [e for e in eq if e.branch == "looped" and np.min(e.y) >= -1e-9]
     assert len(wings) == 3 and sum(bool(e.stable) for e in wings) == 1
     sols = d.solutions_at(1.0)
     for e in eq:  # every equilibrium of the exact scan, trivial rods included
@@ -161,7 +163,8 @@ def test_deflation_finds_disconnected_branches_under_pressure():
     for br in d.branches:
         for sh in br.shapes[::4]:
             assert sh.residuals["first_integral"] < 1e-8
-    assert any(br.label == "buckled" for br in d.branches)  # margins that cross the chord
+    # margins that cross the chord, or loops (crossing themselves, or their pinned ends met)
+    assert any(br.label in ("buckled", "looped") for br in d.branches)
 
 
 def test_outputs(tmp_path, two_bump):

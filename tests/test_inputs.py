@@ -113,7 +113,7 @@ def test_tensile_branch_is_reported_as_such(caplog):
     assert any("tensile" in r.getMessage() for r in caplog.records)
     # a self-crossing loop held at its own (negative) chord is pinched, not tensile
     loop = wingopt.solve(wingopt.Scene(stiffness=wingopt.profiles.two_bump(1.0)), segments=120)
-    assert loop.chord < 0 and loop.success
+    assert loop.chord < 0 and loop.converged and loop.branch == "looped"  # NO_WING: no wing
     held = wingopt.solve(
         wingopt.Scene(stiffness=wingopt.profiles.two_bump(1.0), chord=loop.chord), segments=120
     )

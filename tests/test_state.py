@@ -76,7 +76,7 @@ def test_solve_a_then_b_then_a_again_is_bit_for_bit_a():
     first = wingopt.solve(scene_a, tolerance=1e-6)
     assert first.success and first.stable
     other = wingopt.solve(scene_b, tolerance=1e-6)
-    assert other.success
+    assert other.converged  # fig2c at F = 1.5 is a loop: NO_WING
     again = wingopt.solve(scene_a, tolerance=1e-6)
     assert fingerprint(again) == fingerprint(first)
     wingopt.clear_caches()
