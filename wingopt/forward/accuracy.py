@@ -28,7 +28,7 @@ from ..results.status import Status
 from ..solvers import newton
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
-from .assemble import model_spec, residuals
+from .assemble import build_shape, model_spec, residuals
 from .branches import scan_stable_wing
 from .classify import branch_label, crosses_itself
 from .richardson import (
@@ -302,39 +302,28 @@ def _lean_tolerance_solve(
         f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "
         f"N = {2 * n}, {4 * n}, {8 * n}): {est:.2e}; result: stable {branch}"
     )
-    return Shape(
+    return build_shape(
+        scene,
+        nd,
+        raw,
         s=np.linspace(0.0, L, n + 1),
         x=x,
         y=y,
         phi=phi,
         kappa=kappas[0] * scene.force_unit * L * L,
         segment_angle=lv.level_theta(0).copy(),
-        force=force,
-        pressure=nd.pressure * scene.force_unit / L,
-        chord=chord,
-        reaction=reaction,
-        area=area,
-        bending_energy=bend,
-        action=action,
-        success=True,
+        scalars=(force, chord, area, bend, action, reaction),
         status=Status.SUCCESS,
-        solver_status=status,
         message=msg,
-        nit=4 * it,
-        wall_time=elapsed,
-        stable=True,
-        unstable_directions=0,
-        stability_eigenvalue=float("nan"),
+        stability=(True, 0, float("nan")),
         branch=branch,
         self_intersecting=crosses_itself(x, y, phi),
         residuals=residuals(th_f, x_f, y_f, kappas[-1], nd, F, float(lam[-1])),
         segments=n,
         scheme="richardson",
-        length=L,
-        control=nd.control,
+        nit=4 * it,
+        wall_time=elapsed,
         error_estimate=rel,
-        scene=scene,
-        raw=raw,
         level_angles={m: lv.level_theta(k).copy() for k, m in enumerate(ms)},
     )
 

@@ -24,7 +24,7 @@ from ..discretisation.midpoint import (
 )
 from ..model.scene import Scene
 from ..results.shape import Shape
-from ..results.status import Status
+from ..results.status import Status, succeeded
 from ..solvers.raw import RawSolution
 from ..solvers.scene_newton import Polished, polish
 from .classify import (
@@ -47,6 +47,7 @@ __all__ = [
     "WOUND_TURNING",
     "FLAT_HEIGHT",
     "make_shape",
+    "build_shape",
     "level_values",
     "LevelValues",
     "crosses_itself",
@@ -266,7 +267,6 @@ def make_shape(
     lv = level_values(raw, nd, scene, kappa_j)
     n, th = lv.segments, lv.segment_angle
     x, y = raw.x, raw.y
-    p = nd.pressure
     if stability and nlp is not None and raw.success:
         n_neg, ev = nlp.stability(raw)
         stable = None if n_neg < 0 else n_neg == 0
@@ -276,38 +276,97 @@ def make_shape(
         status, message = Status.SUCCESS, f"{raw.status}: {lv.branch} equilibrium"
     else:
         status, message = Status.NOT_CONVERGED, f"{raw.status}: the solver did not converge"
-    return Shape(
+    return build_shape(
+        scene,
+        nd,
+        raw,
         s=lv.s,
         x=lv.x,
         y=lv.y,
         phi=lv.phi,
         kappa=lv.kappa,
         segment_angle=th.copy(),
-        force=lv.force,
-        pressure=p * scene.force_unit / scene.length,
-        chord=lv.chord,
-        reaction=lv.reaction,
-        area=lv.area,
-        bending_energy=lv.bending_energy,
-        action=lv.action,
-        success=lv.success,
+        scalars=(lv.force, lv.chord, lv.area, lv.bending_energy, lv.action, lv.reaction),
         status=status,
-        solver_status=raw.status,
         message=message,
-        nit=raw.nit,
-        wall_time=raw.wall_time,
-        stable=stable,
-        unstable_directions=int(n_neg),
-        stability_eigenvalue=ev,
+        stability=(stable, int(n_neg), ev),
         branch=lv.branch,
         self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else lv.branch == "looped",
         residuals=residuals(th, x, y, kappa_j, nd, raw.force, raw.reaction),
         segments=n,
         scheme=scheme,
-        length=lv.length,
+        nit=raw.nit,
+        wall_time=raw.wall_time,
+    )
+
+
+def build_shape(
+    scene: Scene,
+    nd: Scene,
+    raw: RawSolution,
+    *,
+    s,
+    x,
+    y,
+    phi,
+    kappa,
+    segment_angle,
+    scalars: tuple,
+    status: Status,
+    message: str,
+    stability: tuple,
+    branch: str,
+    self_intersecting: bool,
+    residuals: dict,
+    segments: int,
+    scheme: str,
+    nit: int,
+    wall_time: float,
+    error_estimate: float = float("nan"),
+    level_angles: dict | None = None,
+) -> Shape:
+    """The one constructor of a forward :class:`~wingopt.results.Shape` (dimensional arrays in).
+
+    ``scalars`` is (force, chord, area, bending_energy, action, reaction) in the scene's units,
+    ``stability`` (stable, unstable_directions, stability_eigenvalue); ``success`` follows from
+    ``status`` and the pressure, length and control from the scenes.
+    """
+    force, chord, area, bend, action, reaction = scalars
+    stable, n_neg, ev = stability
+    return Shape(
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa=kappa,
+        segment_angle=segment_angle,
+        force=force,
+        pressure=nd.pressure * scene.force_unit / scene.length,
+        chord=chord,
+        reaction=reaction,
+        area=area,
+        bending_energy=bend,
+        action=action,
+        success=succeeded(status),
+        status=status,
+        solver_status=raw.status,
+        message=message,
+        nit=nit,
+        wall_time=wall_time,
+        stable=stable,
+        unstable_directions=n_neg,
+        stability_eigenvalue=ev,
+        branch=branch,
+        self_intersecting=self_intersecting,
+        residuals=residuals,
+        segments=segments,
+        scheme=scheme,
+        length=scene.length,
         control=nd.control,
+        error_estimate=error_estimate,
         scene=scene,
         raw=raw,
+        level_angles=level_angles,
     )
 
 
