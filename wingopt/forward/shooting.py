@@ -36,6 +36,9 @@ SCAN_LEVEL = 64
 #: starts of the coarse scan: theta_0 values x mu values
 SCAN_GRID = (60, 25)
 NEWTON_ITERATIONS = 60
+#: after this many Newton steps, starts whose residual is still above DROP_RESIDUAL are dropped
+DROP_AFTER = 10
+DROP_RESIDUAL = 0.5
 
 
 def shoot_two(kappa_j: np.ndarray, nd: Scene, theta0, mu, *, angles: bool = False):
@@ -116,7 +119,13 @@ def _newton(kappa_j, nd, theta0, mu, iterations, mu_step):
     t, m = np.array(theta0, float), np.array(mu, float)
     ok = np.zeros(t.size, bool)
     scale = 1e-13 * max(1.0, float(np.max(kappa_j)) * (kappa_j.size - 1))
-    for _ in range(iterations):
+    for it in range(iterations):
+        if it == DROP_AFTER:  # starts still far off after a few steps are going nowhere
+            with np.errstate(all="ignore"):
+                res, _, _ = shoot_two(kappa_j, nd, t, m)
+            far = ~(np.isfinite(res).all(axis=0) & (np.abs(res).max(axis=0) < DROP_RESIDUAL))
+            keep = ~far | ok
+            t, m, ok = t[keep], m[keep], ok[keep]
         with np.errstate(all="ignore"):
             res, jac, _ = shoot_two(kappa_j, nd, t, m)
             a, b, c, d = jac[0, 0], jac[0, 1], jac[1, 0], jac[1, 1]
