@@ -258,3 +258,17 @@ def test_step_profile_wing_until_it_loops(force):
     else:
         assert shape.status is wingopt.Status.NO_WING and shape.branch == "looped"
         assert shape.chord < 0 and "crosses itself" in shape.message
+
+
+@pytest.mark.parametrize("profile", ["uniform 0.09", "bumpy"])
+def test_series_into_strong_tension_never_returns_the_mirror(profile):
+    """A pressure series from p = 0 to -10: each step is the stable upright wing, or says there is
+    none; no step returns the margin below the chord, and a SUCCESS step is always a wing."""
+    scene = wingopt.Scene(stiffness=TENSION_PROFILES[profile]())
+    ser = wingopt.series(scene, "pressure", [0.0, -2.0, -4.0, -6.0, -8.0, -10.0], segments=100)
+    for sh in ser:
+        assert sh.converged and sh.branch != "below", sh.message
+        if sh.success:
+            assert sh.branch == "wing" and sh.stable and sh.area > 0
+            assert not self_intersects(sh.x, sh.y)
+    assert ser.shapes[0].success  # the p = 0 wing

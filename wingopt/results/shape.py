@@ -111,7 +111,8 @@ class Shape:
         Newton converged, and for accuracy-driven solves the error estimate meets the
         target) and, for :func:`wingopt.solve` under load control, the result is a stable
         wing.  Its ``NO_STABLE_WING`` and ``NO_WING`` results are converged equilibria
-        with ``success=False`` (:attr:`converged` is True).
+        with ``success=False`` (:attr:`converged` is True).  A function of ``status``
+        (:func:`wingopt.results.succeeded`): a Shape whose two disagree cannot be made.
     status : Status
         The outcome, for code to branch on (:class:`~wingopt.results.Status`):
         ``SUCCESS``, ``NO_STABLE_WING`` or ``NO_WING`` for a load-control branch
