@@ -153,11 +153,14 @@ class _LeanLevels:
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
         max_cos = np.maximum.reduceat(np.cos(phi), nodes)
-        crossing = [
-            bool(t >= math.pi - 1e-12)
-            and crosses_itself(xy[0, a : b + 1], xy[1, a : b + 1], phi[a : b + 1])
-            for t, a, b in zip(turning.tolist(), nodes.tolist(), ends.tolist())
-        ]
+        # the crossing test on the nodes every level shares with the coarsest one (every
+        # (N_k / N_0)-th node: the same points to the discretisation error), so it is run once,
+        # on the coarsest level, for all four (segments_cross decimates long polylines likewise)
+        a0, b0 = nodes[0], ends[0]
+        crossed = bool(turning.max() >= math.pi - 1e-12) and crosses_itself(
+            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1], phi[a0 : b0 + 1]
+        )
+        crossing = [crossed] * K
         self.branch = [
             branch_label(*v)
             for v in zip(
