@@ -6,6 +6,7 @@
 - the closed-form inverse kappa = -F y / phi' (pinned-pinned, p = 0).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -22,6 +23,7 @@ from wingopt.forward.accuracy import NEWTON_STATUSES, general_tolerance_solve, s
 from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import discrete_shoot, find_wing, scan_stable_wing
 from wingopt.model.energy import model_terms
+from wingopt.results import CONVERGED, FAILURES, SUCCEEDS, Status, succeeded
 from wingopt.results.shape import SCALAR_PAIRS, segments_cross, self_intersects
 from wingopt.solvers.ipopt import nlp_cache_info
 
@@ -513,3 +515,16 @@ def test_a_series_step_nondimensionalises_its_scene_once(monkeypatch):
     calls.clear()
     wingopt.solve(scene.replace(pressure=1.05), tolerance=1e-4, initial=first)
     assert len(calls) == 1
+
+
+def test_success_is_a_function_of_status():
+    """One table: SUCCESS and UNSTABLE_FIT succeed, every other status is a failure; a Shape whose
+    success disagrees with its status cannot be made, and a saved Shape reads back consistent."""
+    assert {s for s, ok in SUCCEEDS.items() if ok} == {Status.SUCCESS, Status.UNSTABLE_FIT}
+    assert FAILURES == frozenset(Status) - {Status.SUCCESS, Status.UNSTABLE_FIT}
+    assert {Status.NO_WING, Status.NO_STABLE_WING} <= FAILURES & CONVERGED
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), 40)
+    with pytest.raises(ValueError, match="disagrees with status"):
+        dataclasses.replace(shape, status=Status.NO_WING)
+    rod = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), 20)
+    assert rod.success is succeeded(rod.status) is False and rod.converged
