@@ -6,6 +6,7 @@
 - the closed-form inverse kappa = -F y / phi' (pinned-pinned, p = 0).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -22,6 +23,7 @@ from wingopt.forward.accuracy import NEWTON_STATUSES, general_tolerance_solve, s
 from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import discrete_shoot, find_wing, scan_stable_wing
 from wingopt.model.energy import model_terms
+from wingopt.results import CONVERGED, FAILURES, SUCCEEDS, Status, succeeded
 from wingopt.results.shape import SCALAR_PAIRS, segments_cross, self_intersects
 from wingopt.solvers.ipopt import nlp_cache_info
 
@@ -192,8 +194,8 @@ def test_sample_save_and_load(tmp_path):
 
 def test_self_intersection_is_flagged():
     shape = wingopt.solve(wingopt.Scene(stiffness=profiles.two_bump(1.0)), segments=300)
-    assert shape.branch == "wing" and shape.chord < 0
-    assert shape.self_intersecting
+    assert shape.branch == "looped" and shape.chord < 0  # a loop is never a wing
+    assert shape.self_intersecting and shape.status is wingopt.Status.NO_WING
     assert not wingopt.solve(
         wingopt.Scene(stiffness=profiles.asymmetric_bump()), segments=300
     ).self_intersecting
@@ -237,12 +239,12 @@ def test_self_intersection_check_on_simple_cases():
 def test_tolerance_solve_meets_its_estimate_and_target(profile, tolerance):
     k = {
         "asymmetric": profiles.asymmetric_bump(),
-        "step": profiles.step_profile(0.0),
+        "step": profiles.step_profile(0.0),  # at F = 0.6: at F = 1 it is a loop
         "irrational-step": wingopt.Stiffness.domains(
             [0.128, 0.048, 0.096], [1 / 3, 2**-0.5], smoothness=0.0
         ),
     }[profile]
-    scene = wingopt.Scene(stiffness=k)
+    scene = wingopt.Scene(stiffness=k, force=0.6 if profile == "step" else 1.0)
     if profile == "irrational-step" and tolerance < 1e-6:
         pytest.skip("second-order fallback: 1e-7 needs ~10^4 segments")
     shape = wingopt.solve(scene, tolerance=tolerance)
@@ -273,12 +275,19 @@ def test_tolerance_solve_meets_the_target_without_overshooting_it(tolerance):
 def test_lean_branch_scan_starts_on_the_stable_wing_of_the_full_search():
     """The lean scan either starts on the full search's stable wing or declines (None), and
     the tolerance solve lands on that wing either way.  two_bump(2) is the declining case:
-    its only stable wing is a loop that crosses itself (phi(0) = 144 deg, chord < 0)."""
+    its equilibria are loops that cross themselves (chord < 0), none a wing: the scan declines
+    and the full search reports NO_WING."""
     declined = 0
     for k in (HELD_OUT, profiles.two_bump(2.0), profiles.asymmetric_bump()):
         scene = wingopt.Scene(stiffness=k)
         full = find_wing(scene, 64, polish="newton")
         start = scan_stable_wing(joint_stiffness(scene.nondimensional(), 64), 1.0)
+        if full.status is wingopt.Status.NO_WING:
+            assert start is None and full.branch == "looped"
+            fast = wingopt.solve(scene, tolerance=1e-6)
+            assert fast.status is wingopt.Status.NO_WING and fast.branch == "looped"
+            declined += 1
+            continue
         assert full.stable
         if start is None:
             declined += 1
@@ -506,3 +515,16 @@ def test_a_series_step_nondimensionalises_its_scene_once(monkeypatch):
     calls.clear()
     wingopt.solve(scene.replace(pressure=1.05), tolerance=1e-4, initial=first)
     assert len(calls) == 1
+
+
+def test_success_is_a_function_of_status():
+    """One table: SUCCESS and UNSTABLE_FIT succeed, every other status is a failure; a Shape whose
+    success disagrees with its status cannot be made, and a saved Shape reads back consistent."""
+    assert {s for s, ok in SUCCEEDS.items() if ok} == {Status.SUCCESS, Status.UNSTABLE_FIT}
+    assert FAILURES == frozenset(Status) - {Status.SUCCESS, Status.UNSTABLE_FIT}
+    assert {Status.NO_WING, Status.NO_STABLE_WING} <= FAILURES & CONVERGED
+    shape = wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), 40)
+    with pytest.raises(ValueError, match="disagrees with status"):
+        dataclasses.replace(shape, status=Status.NO_WING)
+    rod = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), 20)
+    assert rod.success is succeeded(rod.status) is False and rod.converged

@@ -23,10 +23,18 @@ from ..discretisation.midpoint import (
     vein_segments,
 )
 from ..model.scene import Scene
-from ..results.shape import Shape, segments_cross
-from ..results.status import Status
+from ..results.shape import Shape
+from ..results.status import Status, succeeded
 from ..solvers.raw import RawSolution
 from ..solvers.scene_newton import Polished, polish
+from .classify import (
+    FLAT_HEIGHT,
+    WOUND_TURNING,
+    branch_label,
+    classify,
+    crosses_itself,
+    one_sided,
+)
 
 __all__ = [
     "DEFAULT_SEGMENTS",
@@ -39,6 +47,7 @@ __all__ = [
     "WOUND_TURNING",
     "FLAT_HEIGHT",
     "make_shape",
+    "build_shape",
     "level_values",
     "LevelValues",
     "crosses_itself",
@@ -99,80 +108,6 @@ def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> M
     )
 
 
-WOUND_TURNING = (
-    2 * math.pi + 1e-6
-)  # a margin whose tangent turns by more than this (radians) is wound
-FLAT_HEIGHT = 1e-6  # a margin lower than this (nondimensional) is straight or inverted
-
-
-def one_sided(ymax, ymin):
-    """Whether a margin with these extreme heights stays on one side of its chord (scalars or arrays).
-
-    The side test of :func:`branch_label`, with the tolerance 1e-9 + 1e-6 x height.
-    """
-    height = np.maximum(np.abs(ymax), np.abs(ymin))
-    tol = 1e-9 + 1e-6 * height
-    return (ymin >= -tol) | (ymax <= tol)
-
-
-def branch_label(ymax: float, ymin: float, turning: float, chord: float, max_cos: float) -> str:
-    """The branch label of a nondimensional shape from its extremes (see :class:`~wingopt.results.Shape`).
-
-    A wing turns through the forward direction (phi from (0, pi) to (-pi, 0), or
-    the mirror image); a rod folded back over its hinge and bent off the chord
-    line (by a vein) points backwards throughout: it is ``"inverted"``.
-
-    Parameters
-    ----------
-    ymax, ymin : float
-        Largest and smallest node height.
-    turning : float
-        max phi - min phi over the nodes (radians).
-    chord : float
-        x(1).
-    max_cos : float
-        max cos(phi) over the nodes (negative: the rod points backwards throughout).
-
-    Returns
-    -------
-    str
-        ``"wound"``, ``"straight"``, ``"inverted"``, ``"wing"`` or ``"buckled"``.
-    """
-    if turning > WOUND_TURNING:
-        return "wound"
-    if max(abs(ymax), abs(ymin)) < FLAT_HEIGHT:
-        return "straight" if chord > 0 else "inverted"
-    if not one_sided(ymax, ymin):
-        return "buckled"
-    return "inverted" if turning < math.pi and max_cos < 0 else "wing"
-
-
-def classify(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> str:
-    """Branch label of a nondimensional shape (:func:`branch_label` of its nodes)."""
-    y, phi = np.asarray(y), np.asarray(phi)
-    return branch_label(
-        float(y.max()),
-        float(y.min()),
-        float(phi.max() - phi.min()),
-        float(x[-1]),
-        float(np.cos(phi).max()),
-    )
-
-
-def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
-    """The self-intersection test, run only on candidate loops.
-
-    A polyline whose tangent angles span less than pi moves monotonically along
-    the bisecting direction and cannot cross itself, so only shapes turning by
-    pi or more pay for the pair test (:func:`~wingopt.results.shape.segments_cross`;
-    the convex-arc shortcut of :func:`~wingopt.results.shape.self_intersects`
-    applies only to arcs turning by at most pi, so it is skipped).
-    """
-    if float(phi.max() - phi.min()) < math.pi - 1e-12:
-        return False
-    return segments_cross(x, y)
-
-
 class LevelValues:
     """What an intermediate Richardson level contributes, without a full :class:`Shape`.
 
@@ -206,6 +141,11 @@ class LevelValues:
         self.level_angles = None
         for k, v in kw.items():
             setattr(self, k, v)
+
+    @property
+    def converged(self) -> bool:
+        """The level is an equilibrium (its solver converged)."""
+        return bool(self.success)
 
     @property
     def s(self) -> np.ndarray:
@@ -327,7 +267,6 @@ def make_shape(
     lv = level_values(raw, nd, scene, kappa_j)
     n, th = lv.segments, lv.segment_angle
     x, y = raw.x, raw.y
-    p = nd.pressure
     if stability and nlp is not None and raw.success:
         n_neg, ev = nlp.stability(raw)
         stable = None if n_neg < 0 else n_neg == 0
@@ -337,38 +276,97 @@ def make_shape(
         status, message = Status.SUCCESS, f"{raw.status}: {lv.branch} equilibrium"
     else:
         status, message = Status.NOT_CONVERGED, f"{raw.status}: the solver did not converge"
-    return Shape(
+    return build_shape(
+        scene,
+        nd,
+        raw,
         s=lv.s,
         x=lv.x,
         y=lv.y,
         phi=lv.phi,
         kappa=lv.kappa,
         segment_angle=th.copy(),
-        force=lv.force,
-        pressure=p * scene.force_unit / scene.length,
-        chord=lv.chord,
-        reaction=lv.reaction,
-        area=lv.area,
-        bending_energy=lv.bending_energy,
-        action=lv.action,
-        success=lv.success,
+        scalars=(lv.force, lv.chord, lv.area, lv.bending_energy, lv.action, lv.reaction),
         status=status,
-        solver_status=raw.status,
         message=message,
-        nit=raw.nit,
-        wall_time=raw.wall_time,
-        stable=stable,
-        unstable_directions=int(n_neg),
-        stability_eigenvalue=ev,
+        stability=(stable, int(n_neg), ev),
         branch=lv.branch,
-        self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else False,
+        self_intersecting=crosses_itself(x, y, lv.phi) if check_crossing else lv.branch == "looped",
         residuals=residuals(th, x, y, kappa_j, nd, raw.force, raw.reaction),
         segments=n,
         scheme=scheme,
-        length=lv.length,
+        nit=raw.nit,
+        wall_time=raw.wall_time,
+    )
+
+
+def build_shape(
+    scene: Scene,
+    nd: Scene,
+    raw: RawSolution,
+    *,
+    s,
+    x,
+    y,
+    phi,
+    kappa,
+    segment_angle,
+    scalars: tuple,
+    status: Status,
+    message: str,
+    stability: tuple,
+    branch: str,
+    self_intersecting: bool,
+    residuals: dict,
+    segments: int,
+    scheme: str,
+    nit: int,
+    wall_time: float,
+    error_estimate: float = float("nan"),
+    level_angles: dict | None = None,
+) -> Shape:
+    """The one constructor of a forward :class:`~wingopt.results.Shape` (dimensional arrays in).
+
+    ``scalars`` is (force, chord, area, bending_energy, action, reaction) in the scene's units,
+    ``stability`` (stable, unstable_directions, stability_eigenvalue); ``success`` follows from
+    ``status`` and the pressure, length and control from the scenes.
+    """
+    force, chord, area, bend, action, reaction = scalars
+    stable, n_neg, ev = stability
+    return Shape(
+        s=s,
+        x=x,
+        y=y,
+        phi=phi,
+        kappa=kappa,
+        segment_angle=segment_angle,
+        force=force,
+        pressure=nd.pressure * scene.force_unit / scene.length,
+        chord=chord,
+        reaction=reaction,
+        area=area,
+        bending_energy=bend,
+        action=action,
+        success=succeeded(status),
+        status=status,
+        solver_status=raw.status,
+        message=message,
+        nit=nit,
+        wall_time=wall_time,
+        stable=stable,
+        unstable_directions=n_neg,
+        stability_eigenvalue=ev,
+        branch=branch,
+        self_intersecting=self_intersecting,
+        residuals=residuals,
+        segments=segments,
+        scheme=scheme,
+        length=scene.length,
         control=nd.control,
+        error_estimate=error_estimate,
         scene=scene,
         raw=raw,
+        level_angles=level_angles,
     )
 
 
