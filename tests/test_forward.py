@@ -18,11 +18,11 @@ from scipy.special import ellipe, ellipk
 import wingopt
 from wingopt import profiles
 from wingopt import references as ref
+from wingopt.discretisation.energy import model_terms
 from wingopt.discretisation.midpoint import joint_stiffness
 from wingopt.forward.accuracy import NEWTON_STATUSES, general_tolerance_solve, shooting_scan_level
 from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import discrete_shoot, find_wing, scan_stable_wing
-from wingopt.model.energy import model_terms
 from wingopt.results import CONVERGED, FAILURES, SUCCEEDS, Status, succeeded
 from wingopt.results.shape import SCALAR_PAIRS, segments_cross, self_intersects
 from wingopt.solvers.ipopt import nlp_cache_info

@@ -38,7 +38,7 @@ def test_the_walk_finds_the_layers():
     found = set(modules())
     assert {
         "wingopt.forward.solve",
-        "wingopt.model.energy",
+        "wingopt.discretisation.energy",
         "wingopt.results.shape",
         "wingopt.solvers.ipopt",
         "wingopt.references.bvp",

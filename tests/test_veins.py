@@ -17,11 +17,11 @@ import pytest
 import wingopt
 from wingopt import Scene, Stiffness, Vein
 from wingopt.cli import commands as cli
+from wingopt.discretisation.energy import model_terms
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import tension_seed
 from wingopt.io.scenes import parse_scene
-from wingopt.model.energy import model_terms
 from wingopt.references import bvp_scene_peer, max_shape_error, shoot, shoot_veins
 from wingopt.solvers import polish
 from wingopt.solvers.scene_newton import STABLE_SIGN, kkt_residual, stability

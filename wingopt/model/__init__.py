@@ -7,14 +7,16 @@
   p), boundary conditions, and the nondimensional map (L = 1, F = 1).
 - :class:`Vein` (:mod:`.veins`): a cable from a margin point to an anchor, held
   at a tension.
-- :mod:`.energy`: the action as a sum of small terms (``BendingEnergy``,
-  ``PinchingWork``, ``PressureWork``, ``VeinWork``); :func:`~.energy.model_terms`
-  adds only the terms a scene needs.  The terms are written on the discretisation's
-  kinematics (:mod:`wingopt.discretisation`), which they are handed.
+
+The discretised action, a sum of small terms written on the midpoint kinematics, lives one
+layer up, in :mod:`wingopt.discretisation.energy`; ``wingopt.model.BendingEnergy`` and its
+siblings still import from here, with a DeprecationWarning.
 """
 
+import importlib
+import warnings
+
 from . import profiles
-from .energy import BendingEnergy, PinchingWork, PressureWork, model_terms
 from .scene import Scene
 from .stiffness import Stiffness
 from .veins import Vein
@@ -23,9 +25,19 @@ __all__ = [
     "Stiffness",
     "Scene",
     "Vein",
-    "BendingEnergy",
-    "PinchingWork",
-    "PressureWork",
-    "model_terms",
     "profiles",
 ]
+
+#: The energy terms that moved to :mod:`wingopt.discretisation.energy`.
+MOVED = ("BendingEnergy", "PinchingWork", "PressureWork", "model_terms")
+
+
+def __getattr__(name):
+    if name in MOVED:
+        warnings.warn(
+            f"wingopt.model.{name} moved to wingopt.discretisation.{name}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(importlib.import_module("wingopt.discretisation.energy"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -20,8 +20,8 @@ import casadi as ca
 import numpy as np
 
 from wingopt.caches import cached
+from wingopt.discretisation.energy import model_terms
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
-from wingopt.model.energy import model_terms
 
 from .options import SolverOptions
 from .raw import RawSolution

@@ -3,7 +3,7 @@
 For one :class:`~wingopt.discretisation.kinematics.ModelSpec` the action f(w; P)
 and the constraints g(w; P) are the same expressions the IPOPT problem of
 :mod:`wingopt.solvers.ipopt` is built from (the energy terms of
-:func:`wingopt.model.energy.model_terms` on the midpoint kinematics).  With the
+:func:`wingopt.discretisation.energy.model_terms` on the midpoint kinematics).  With the
 Lagrangian L = f + lam . g (IPOPT's sign convention) the equilibria are the
 zeros of
 
@@ -25,8 +25,8 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from wingopt.caches import cached
+from wingopt.discretisation.energy import model_terms
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
-from wingopt.model.energy import model_terms
 
 from .stability import classify_kkt, upper_csc
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..discretisation.kinematics import Kinematics, ModelSpec, Parameters
+from .kinematics import Kinematics, ModelSpec, Parameters
 
 __all__ = ["BendingEnergy", "PinchingWork", "PressureWork", "VeinWork", "model_terms"]
 
@@ -50,7 +50,7 @@ class BendingEnergy:
 
     >>> import casadi as ca, numpy as np
     >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
-    >>> from wingopt.model import BendingEnergy
+    >>> from wingopt.discretisation import BendingEnergy
     >>> n, a = 8, 0.5
     >>> theta = a * (1 - 2 * (np.arange(n) + 0.5) / n)        # segment angles on the arc
     >>> for end in ("pinned", "clamped"):
@@ -88,7 +88,7 @@ class PinchingWork:
 
     >>> import casadi as ca, numpy as np
     >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
-    >>> from wingopt.model import PinchingWork
+    >>> from wingopt.discretisation import PinchingWork
     >>> n = 64
     >>> kin, par = Kinematics(ModelSpec(segments=n)), Parameters(n)
     >>> work = ca.Function("w", [kin.w, par.vector], [PinchingWork().expression(kin, par)])
@@ -115,7 +115,7 @@ class PressureWork:
 
     >>> import casadi as ca, numpy as np
     >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
-    >>> from wingopt.model import PressureWork
+    >>> from wingopt.discretisation import PressureWork
     >>> n, p = 64, 2.0
     >>> kin, par = Kinematics(ModelSpec(segments=n, pressure=True)), Parameters(n)
     >>> work = ca.Function("w", [kin.w, par.vector], [PressureWork().expression(kin, par)])
@@ -145,7 +145,7 @@ class VeinWork:
 
     >>> import casadi as ca, numpy as np
     >>> from wingopt.discretisation import Kinematics, ModelSpec, Parameters
-    >>> from wingopt.model.energy import VeinWork
+    >>> from wingopt.discretisation.energy import VeinWork
     >>> n = 4
     >>> kin, par = Kinematics(ModelSpec(segments=n, veins=(2,))), Parameters(n, veins=1)
     >>> work = ca.Function("w", [kin.w, par.vector], [VeinWork((2,)).expression(kin, par)])
@@ -200,7 +200,7 @@ def model_terms(spec: ModelSpec) -> list:
     Examples
     --------
     >>> from wingopt.discretisation import ModelSpec
-    >>> from wingopt.model import model_terms
+    >>> from wingopt.discretisation import model_terms
     >>> [t.name for t in model_terms(ModelSpec(segments=100))]
     ['bending', 'pinching']
     >>> [t.name for t in model_terms(ModelSpec(segments=100, control="displacement", pressure=True,

@@ -1,0 +1,85 @@
+"""The layers of the library: a lower layer never imports a higher one.
+
+The order is the architecture guide's (``docs/guides/architecture.md``): each subpackage
+may import only the shared base modules and subpackages of a lower rank.  The top-level
+``wingopt/__init__.py`` is the facade over all of them and is not ranked.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "wingopt"
+
+#: subpackage -> rank (lower ranks are imported by higher ones, never the reverse); the
+#: private top-level modules (``_checks``, ``_json``, ``caches``, ``threads``) are the base
+RANK = {
+    "results": 1,
+    "model": 2,
+    "discretisation": 3,
+    "io": 3,
+    "imaging": 3,
+    "plotting": 3,
+    "solvers": 4,
+    "references": 5,
+    "forward": 5,
+    "vertex": 5,
+    "inverse": 6,
+    "batch": 7,
+    "studies": 8,
+    "design": 8,
+    "cli": 9,
+}
+BASE = {"_checks", "_json", "caches", "threads", "__init__", "__main__"}
+
+
+def _package(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def _imports(path: Path):
+    rel = path.relative_to(ROOT.parent).with_suffix("")
+    parts = list(rel.parts)
+    is_package = parts[-1] == "__init__"
+    if is_package:
+        parts = parts[:-1]
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith("wingopt."):
+                    yield alias.name, node.lineno
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = parts if is_package else parts[:-1]
+                base = base[: len(base) - (node.level - 1)]
+                name = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                name = node.module or ""
+            if name.startswith("wingopt."):
+                yield name, node.lineno
+
+
+MODULES = sorted(p for p in ROOT.rglob("*.py") if p.parent != ROOT)
+
+
+def test_every_subpackage_has_a_rank():
+    packages = {p.relative_to(ROOT).parts[0] for p in MODULES}
+    assert packages <= set(RANK), f"subpackages without a rank: {sorted(packages - set(RANK))}"
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(ROOT.parent)))
+def test_no_import_reaches_up(path):
+    here = path.relative_to(ROOT).parts[0]
+    bad = []
+    for name, line in _imports(path):
+        there = _package(name)
+        if there == here or there in BASE or there not in RANK:
+            continue
+        if RANK[there] >= RANK[here]:
+            bad.append(f"{name} (line {line}, rank {RANK[there]} >= {RANK[here]})")
+    assert not bad, (
+        f"{path.relative_to(ROOT.parent)} ({here}, rank {RANK[here]}) imports upward: {bad}"
+    )
