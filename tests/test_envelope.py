@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import wingopt
 from problems import wings_dir
+from wingopt.inverse import synthetic_margin
 from wingopt.inverse.envelope import (
     AdmissibleSet,
     admissible_members,
@@ -213,3 +215,49 @@ def test_a_noise_following_smoothing_is_smoothed_again_and_kappa_recovered():
     inside = (truth >= env.lower * (1 - 1e-6)) & (truth <= env.upper * (1 + 1e-6))
     assert inside[c].all(), (np.log10(env.lower), np.log10(truth), np.log10(env.upper))
     assert env.identified[c].mean() >= 0.75
+
+
+@pytest.fixture(scope="module")
+def noisy_synthetic():
+    """A model-made margin (two-bump kappa, shot by the independent integrator) with contour
+    noise 3e-4 L, and its true kappa."""
+    k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.3, 0.12), (0.05, 0.7, 0.1)])
+    xy, _ = synthetic_margin(k, points=600)
+    rng = np.random.default_rng(7)
+    return xy + 3e-4 * rng.standard_normal(xy.shape), k
+
+
+def test_linearised_envelope_agrees_with_ipopt_and_contains_the_truth(noisy_synthetic):
+    """On a noisy model-made margin the tube does not bind, the linearised model stands on the
+    stretches inside [0.1, 0.9], its bounds lie within 0.03 decade of IPOPT's extremes on every
+    stretch, it identifies the same stretches, contains the truth's K_l and random admissible
+    members, and costs a small fraction of the IPOPT envelope's solves."""
+    pts, k = noisy_synthetic
+    est = infer_stiffness(pts, band="none")
+    fit = est.shape_fit
+    lin = stiffness_envelope(fit)
+    ipo = stiffness_envelope(fit, method="ipopt")
+    assert lin.success and ipo.success
+    c = (lin.s > 0.1) & (lin.s < 0.9)
+    assert not lin.refined[c].any(), lin.message
+    d = np.log10(np.r_[lin.lower[c] / ipo.lower[c], lin.upper[c] / ipo.upper[c]])
+    assert np.max(np.abs(d)) < 0.03, d
+    assert np.array_equal(lin.identified[c], ipo.identified[c])
+    assert lin.solves == 0 and ipo.solves >= 2 * lin.s.size
+    s = np.linspace(0, 1, 2001)
+    kt = k(1 - s if est.reversed_fit else s)
+    Kt = harmonic_mean(s, kt, lin.s, lin.length)
+    assert ((Kt >= lin.lower) & (Kt <= lin.upper))[c].all(), (lin.lower, Kt, lin.upper)
+    for sj, kj in admissible_members(fit, 4, seed=3):
+        assert lin.contains(sj, kj, rtol=1e-3)[c].all()
+
+
+def test_the_default_band_is_the_envelope_and_none_opts_out(noisy_synthetic):
+    pts, _ = noisy_synthetic
+    est = infer_stiffness(pts)
+    assert est.band_kind == "envelope" and est.envelope is not None
+    assert est.identified is not None and est.identified.shape == est.s.shape
+    for off in (0, "none"):
+        plain = infer_stiffness(pts, band=off)
+        assert plain.band is None and plain.envelope is None and plain.identified is None
+    assert infer_stiffness(pts, method="lsq", rebuild=False).band is None  # auto: no envelope

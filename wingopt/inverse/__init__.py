@@ -12,7 +12,8 @@ The *total pressure* is ``P = p d`` (the paper's ``p |r(L)|`` in units of F).
 
 Modules, in the order a margin meets them:
 
-- :mod:`.image`: reading images and contour CSVs, checking polylines;
+- :mod:`.polyline`: checks and measures on polylines (NumPy only);
+- :mod:`.image`: reading images and contour CSVs;
 - :mod:`.segmentation`: the wing mask of an image (:func:`~.segmentation.wing_mask`) and its outline;
 - :mod:`.raster`: the segmentation's morphology and its working-size block averaging;
 - :mod:`.hinge`: the hinge points and the margin cut out of an outline;
@@ -28,9 +29,14 @@ Modules, in the order a margin meets them:
   its GCV, NNLS and active-set linear algebra), ``paper``, ``closed``;
 - :mod:`.estimate`: the :class:`StiffnessEstimate` result and its own check, the
   forward rebuild of the returned kappa;
+- :mod:`.envelope`: the default band, the envelope of every profile that fits, on the
+  linearised model of :mod:`.envelope_linear` with IPOPT where it cannot stand;
 - :mod:`.bootstrap`: the bootstrap band of the reported estimator;
 - :mod:`.infer`: :func:`infer_stiffness`, the one public entry point (smoothing,
   estimator, rebuild, band);
+
+The image stage (:mod:`.margin`, :mod:`.segmentation`, ...) loads on first use
+(``wingopt.inverse.margin``), so that ``import wingopt`` does not load scikit-image's readers.
 - :mod:`.pressure`: the kappa >= 0 pressure interval and the tension study;
 - :mod:`.synthetic`: margins from the independent shooting reference;
 - :mod:`.morphospace`: many profiles at once (PCA of log kappa).

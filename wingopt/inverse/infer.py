@@ -1,8 +1,12 @@
 """The one public entry point of the inverse layer: :func:`infer_stiffness`.
 
 It smooths the margin, runs one estimator (:mod:`wingopt.inverse.estimators`), checks the
-answer by a forward solve (:func:`wingopt.inverse.estimate.with_rebuild`) and, on request,
-attaches a band (:func:`_attach_band`, the one place the ``band`` argument is read).
+answer by a forward solve (:func:`wingopt.inverse.estimate.with_rebuild`) and attaches a band
+(:func:`_attach_band`, the one place the ``band`` argument is read): by default
+(``band="auto"``) the envelope of every profile that fits (:mod:`wingopt.inverse.envelope`),
+with the default method; ``band=0`` or ``"none"`` leaves it out.  The layers hand their
+results on in typed fields of :class:`~wingopt.inverse.estimate.StiffnessEstimate`
+(``curve``, ``shape_fit``, ``envelope``, ``second_smoothing``), not through ``info``.
 
 A second smoothing (:func:`_second_smoothing`): the margin's smoothed length is the unit of
 length, and on some noise realisations GCV picks a window of about 1 % of L that follows the
@@ -137,7 +141,8 @@ def parse_band(band):
 def _attach_band(
     est: StiffnessEstimate, band, *, points, opts, seed: int, resolution_length: float, solver=None
 ) -> StiffnessEstimate:
-    """``est`` with the band ``band`` asks for (``band``, ``band_kind``, ``info["band"]``).
+    """``est`` with the band ``band`` asks for (``band``, ``band_kind``, ``envelope``; ``info["band"]``
+    records the request).
 
     The one dispatch on the kind of band: ``"bootstrap"`` re-runs the reported estimator
     ``opts`` on resampled contour noise (:mod:`wingopt.inverse.bootstrap`); ``"envelope"``
