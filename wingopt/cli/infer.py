@@ -256,7 +256,7 @@ def run_inference(
         "branch": est.branch,
         "stable": est.stable,
         "band_kind": est.band_kind,
-        "envelope": _envelope_summary(est.info.get("envelope")),
+        "envelope": _envelope_summary(est.envelope),
         "pressure": est.pressure,
         "total_pressure": est.total_pressure,
         "margin_length_input_units": est.length,
@@ -486,7 +486,7 @@ def _plots(out, pts, info, est, study, jrows=None):
     fig.clf()
     fig.set_size_inches(6.5, 4)
     ax = fig.add_subplot()
-    env = est.info.get("envelope") if est.band_kind == "envelope" else None
+    env = est.envelope if est.band_kind == "envelope" else None
     if env is not None:
         draw_envelope(ax, env)
     elif est.band is not None:

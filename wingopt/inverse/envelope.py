@@ -56,9 +56,11 @@ more than three times its squared half-width (the tube binds: photographs, whose
 re-solved).  What it may miss: on a stretch kept from the model, an extreme the quadratic
 model does not see (a bound a few per cent of the width too narrow on a narrow stretch),
 and on a stretch wider than 2 decades the identification is not attempted by IPOPT (it is
-reported unidentified).  Against ``method="ipopt"`` on synthetic margins the model's bounds
-on the stretches inside [0.1, 0.9] lie within 0.03 decade (most within 0.01), and are wider
-at the hinges (tests/test_envelope.py).
+reported unidentified, and its model bounds may be a decade wider than IPOPT's: on one
+shared photograph 2.04 decades against 1.00, the upper bound at the cap either way).  Against
+``method="ipopt"`` on synthetic margins the model's bounds on the stretches inside [0.1, 0.9]
+lie within 0.03 decade (most within 0.01) with the same identified stretches, and are wider at
+the hinges (tests/test_envelope.py; benchmarks/inference_envelope.py).
 
 With ``method="ipopt"``, and on the re-solved stretches: at each centre s_i the lower and
 upper bound are constrained extremisations ("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
