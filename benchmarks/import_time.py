@@ -74,10 +74,10 @@ def main(argv=None) -> int:
         f"Heavy modules loaded by `import wingopt` (of {', '.join(HEAVY)}): {loaded}.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
     if args.write:
-        publish(HERE / "import_time_results.md", text)
+        publish(lines, HERE / "import_time_results.md")
+    else:
+        print("\n".join(lines))
     return 0
 
 

@@ -57,9 +57,14 @@ def timed(fn):
     return out, time.perf_counter() - t0
 
 
-def measure(name, points, truth=None):
-    plain, t_plain = timed(lambda: wingopt.infer_stiffness(points, band="none"))
-    full, t_full = timed(lambda: wingopt.infer_stiffness(points))
+def measure(name, points, truth=None, repeats: int = 1):
+    tp, tf = [], []
+    for _ in range(repeats):  # alternately, so that a change of load hits both
+        plain, t = timed(lambda: wingopt.infer_stiffness(points, band="none"))
+        tp.append(t)
+        full, t = timed(lambda: wingopt.infer_stiffness(points))
+        tf.append(t)
+    t_plain, t_full = float(np.median(tp)), float(np.median(tf))
     row = {"wing": name, "plain": t_plain, "default": t_full, "ratio": t_full / t_plain}
     fit = plain.shape_fit
     if fit is None or not fit.success:
@@ -93,6 +98,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--photos", type=int, default=6)
     ap.add_argument("--synthetic", type=int, default=8)
+    ap.add_argument("--repeats", type=int, default=3, help="alternate plain/default runs per wing")
     ap.add_argument("--write", action="store_true")
     args = ap.parse_args(argv)
     photos = sorted(WINGS.glob("drosophila_*.jpg"))[: args.photos] if WINGS.is_dir() else []
@@ -108,7 +114,7 @@ def main(argv=None) -> int:
             pts, kt, flip = synthetic(k)
             items.append((f"synthetic {k}", pts, (kt, flip)))
         for name, points, truth in items:
-            rows.append(measure(name, points, truth))
+            rows.append(measure(name, points, truth, args.repeats))
             print(rows[-1]["wing"], f"{rows[-1]['ratio']:.2f}", flush=True)
     wall = time.perf_counter() - t0
     load = os.getloadavg()
@@ -158,7 +164,8 @@ def main(argv=None) -> int:
         f"one BLAS thread, {wall:.0f} s.",
         "",
         "*plain*: `infer_stiffness(points, band='none')`; *default*: `infer_stiffness(points)`, "
-        "the envelope by default; ratio = default / plain, the same wing, one after the other. "
+        f"the envelope by default; ratio = default / plain, the same wing, the medians of "
+        f"{args.repeats} alternate runs of each. "
         "On the plain fit: the envelope by its default method (linearised, IPOPT on the "
         "stretches that need it) and by `method='ipopt'` (IPOPT on every stretch: the envelope "
         "as it was, bit for bit), their largest difference on the stretches inside [0.1, 0.9].",
