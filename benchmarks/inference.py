@@ -88,12 +88,12 @@ def _clear_caches():
 def run_one(path: Path, out: Path) -> dict:
     """The CLI's pipeline for one image, stage by stage; returns timings and the outcome."""
     from wingopt.cli.infer import _plots, run_inference
+    from wingopt.imaging.image import validate_points
+    from wingopt.imaging.margin import load_margin
+    from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
     from wingopt.inverse.estimate import with_rebuild
     from wingopt.inverse.estimators import ShapeSpace
-    from wingopt.inverse.image import validate_points
-    from wingopt.inverse.margin import load_margin
     from wingopt.inverse.pressure import tension_study
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
     from wingopt.results.status import Status
 
     _clear_caches()
@@ -160,9 +160,9 @@ def run_one(path: Path, out: Path) -> dict:
 def _landmark_run(path: Path):
     """The same inference with the hinge cut along TPS landmarks 6 and 12, where the folder's
     TPS file has a record for this image: (success, status, rebuild error), else None."""
+    from wingopt.imaging.margin import load_margin
+    from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
     from wingopt.inverse import infer_stiffness
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps
 
     for tps in sorted(path.parent.glob("*.tps")):

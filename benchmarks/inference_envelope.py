@@ -3,7 +3,7 @@
     python benchmarks/inference_envelope.py [--photos 6] [--synthetic 8] [--write]
 
 On the shared *Drosophila* photographs (``/work/shared/wings``; skipped when absent) and on
-synthetic margins (:func:`wingopt.inverse.synthetic.random_wing_margin`, observed with noise
+synthetic margins (:func:`wingopt.studies.synthetic.random_wing_margin`, observed with noise
 1e-4 .. 1e-3 L, seeds as in ``inference_synthetic.py``), each wing is inferred
 
 - *plain*: ``infer_stiffness(points, band="none")``;
@@ -37,7 +37,7 @@ from _report import md_table, publish  # noqa: E402
 
 import wingopt  # noqa: E402
 from wingopt.inverse.envelope import harmonic_mean, stiffness_envelope  # noqa: E402
-from wingopt.inverse.synthetic import observed, random_wing_margin  # noqa: E402
+from wingopt.studies.synthetic import observed, random_wing_margin  # noqa: E402
 from wingopt.threads import limited  # noqa: E402
 
 WINGS = Path(os.environ.get("WINGOPT_WINGS", "/work/shared/wings"))

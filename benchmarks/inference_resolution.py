@@ -52,7 +52,7 @@ IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 def synthetic_cases():
     """(name, points, truth kappa callable, flip, metric) of the synthetic checks."""
     from wingopt import profiles
-    from wingopt.inverse import synthetic_margin
+    from wingopt.studies import synthetic_margin
 
     cases = []
     kf = profiles.asymmetric_bump()
@@ -90,8 +90,8 @@ def recovery_error(est, kf, flip, metric) -> float:
 def wing_inputs():
     """(name, points, min_width) of every shared image, segmented as the CLI does."""
     from problems import wings_dir
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
+    from wingopt.imaging.margin import load_margin
+    from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 
     folder = wings_dir()
     if not folder.is_dir():

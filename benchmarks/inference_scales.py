@@ -103,10 +103,10 @@ def halves(a):
 
 def run(path: Path):
     """The CLI's calls on one image: (success, status, rebuild % or message, route, scale, s)."""
+    from wingopt.imaging.frame import with_frame_check
+    from wingopt.imaging.margin import load_margin
+    from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
     from wingopt.inverse import infer_stiffness
-    from wingopt.inverse.frame import with_frame_check
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
     t0 = time.perf_counter()
     try:
@@ -242,7 +242,7 @@ def main(argv=None) -> int:
         + f"); 1-minute load "
         f"{os.getloadavg()[0]:.2f} at the end.  `mask scale / factor`: the wing's size over the "
         "reference (350 px, square root of its area) and the block factor the photograph routes "
-        "ran at (`wingopt.inverse.segmentation.wing_mask`).",
+        "ran at (`wingopt.imaging.segmentation.wing_mask`).",
         "",
         "## Resized and turned",
         "",

@@ -4,10 +4,10 @@
         [--workers 2] [--out out/inference_synthetic] [--seed 0] [--write] [--report-only]
 
 1. **Truth.**  ``--wings`` random smooth wing-like kappa
-   (:func:`wingopt.inverse.synthetic.random_wing_margin`: ``random_stiffness`` with a stable
+   (:func:`wingopt.studies.synthetic.random_wing_margin`: ``random_stiffness`` with a stable
    wing under load control, the margin shot by the independent integrator from that wing's
    phi(0)), each observed with Gaussian noise of 1e-4 .. 1e-3 L (log-uniform), a random
-   rotation, scale and traversal direction (:func:`~wingopt.inverse.synthetic.observed`).
+   rotation, scale and traversal direction (:func:`~wingopt.studies.synthetic.observed`).
    Made in dask tasks on the same cluster; written as margin CSVs (``OUT/margins/``) with
    the truth (kappa on 2001 points) and the observation in ``OUT/truth.npz``.
 2. **Plain study.**  ``wingopt.batch.infer_many`` on every CSV (no band, no QC figures),
@@ -49,7 +49,7 @@ PROJECTED = 50_000
 
 def make_wing(seed: int):
     """One synthetic wing (runs in a dask worker): the observed points and the truth."""
-    from wingopt.inverse.synthetic import observed, random_wing_margin
+    from wingopt.studies.synthetic import observed, random_wing_margin
 
     rng = np.random.default_rng([20261218, seed])
     kf, xy = random_wing_margin(rng)

@@ -66,9 +66,9 @@ def variants():
 
 
 def run_variant(path: Path):
+    from wingopt.imaging.margin import load_margin
+    from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
     from wingopt.inverse import infer_stiffness
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
     c = time.perf_counter()
     try:

@@ -42,7 +42,7 @@ CACHE = Path(os.environ.get("WINGOPT_POPULATIONS_CACHE", "/tmp/wingopt_populatio
 
 
 def mean_profile():
-    from wingopt.inverse.synthetic import random_stiffness
+    from wingopt.studies.synthetic import random_stiffness
 
     return random_stiffness(np.random.default_rng(MEAN_SEED), base=0.05, amplitude=0.5)
 
@@ -54,8 +54,8 @@ def window(s):
 
 def wing_kappa(index: int, factor: float = 1.0, spread: float = SPREAD):
     """The kappa of wing ``index`` (its deviation and level from its own seed) raised by ``factor``."""
-    from wingopt.inverse.synthetic import random_stiffness
     from wingopt.model import Stiffness
+    from wingopt.studies.synthetic import random_stiffness
 
     k0 = mean_profile()
     rng = np.random.default_rng([20261225, index])
@@ -76,7 +76,7 @@ def make(task):
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     import wingopt
     from wingopt.inverse.envelope import harmonic_mean
-    from wingopt.inverse.synthetic import synthetic_margin
+    from wingopt.studies.synthetic import synthetic_margin
 
     t0 = time.perf_counter()
     kf, rng = wing_kappa(index, factor, 0.0 if group.startswith("one") else spread)

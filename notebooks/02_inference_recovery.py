@@ -48,8 +48,8 @@ import numpy as np
 from wingopt import profiles
 from wingopt.inverse import ShapeSpace, infer_stiffness, synthetic_margin
 from wingopt.inverse.envelope import harmonic_mean
-from wingopt.inverse.synthetic import observed
 from wingopt.plotting.envelope import draw_envelope
+from wingopt.studies.synthetic import observed
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"      # CI runs fewer methods and resolutions
 plt.rcParams.update({"figure.dpi": 90, "font.size": 9, "axes.titlesize": 9})
@@ -180,7 +180,7 @@ fig.tight_layout()
 # not the smoothing prior, determine kappa.
 #
 # The margin below is "measured": noise 3e-4 L, a random rotation and a scale in pixels
-# (`wingopt.inverse.synthetic.observed`). The truth's K_l is computed independently of any
+# (`wingopt.studies.synthetic.observed`). The truth's K_l is computed independently of any
 # fit by `wingopt.inverse.envelope.harmonic_mean`.
 
 # %%

@@ -51,10 +51,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from problems import wings_dir
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.inverse import infer_stiffness, pressure_interval, tension_study
-from wingopt.inverse.margin import load_margin
 from wingopt.inverse.pressure import tension_threshold_range
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.io.tps import LandmarkHinge
 from wingopt.plotting.envelope import draw_envelope
 

@@ -152,7 +152,7 @@ fig.tight_layout()
 # regularisation near the hinge, not of the wings. The middle of the margin, where kappa is
 # identified, varies less. To compare wings only where their outlines determine kappa, run the
 # batch with `band="envelope"` (about 10 s per wing) and use
-# `wingopt.inverse.morphospace.envelope_morphospace`, which keeps only the stretches identified
+# `wingopt.studies.morphospace.envelope_morphospace`, which keeps only the stretches identified
 # on every wing, and `resample_pcs`, which says which axes survive the envelope's uncertainty.
 #
 # ## Checks

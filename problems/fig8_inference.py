@@ -80,10 +80,10 @@ from matplotlib import colormaps
 from matplotlib.colors import ListedColormap
 
 from problems import _problem_tools as pt
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import PaperScheme, ShapeSpace, infer_stiffness
 from wingopt.inverse.features import certified_peaks, certified_valleys
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.plotting.envelope import draw_envelope
 
 NAME = "fig8_inference"

@@ -81,11 +81,11 @@ import numpy as np
 from matplotlib import colormaps
 
 from problems import _problem_tools as pt
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.inverse import infer_stiffness, pressure_interval
 from wingopt.inverse.estimators.paper import paper_scheme
-from wingopt.inverse.margin import load_margin
 from wingopt.inverse.pressure import tension_threshold_range
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.io.tps import LandmarkHinge
 
 NAME = "fig9_tension"

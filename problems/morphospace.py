@@ -12,12 +12,12 @@ kappa at -1, 0, +1 SD along the axis and the margin the forward solver
 axis does to the wing's shape.
 
 On what the outlines determine (row 3): the batch runs with ``band="envelope"``, and
-:func:`wingopt.inverse.morphospace.envelope_morphospace` runs the PCA on log K_l, kappa's
+:func:`wingopt.studies.morphospace.envelope_morphospace` runs the PCA on log K_l, kappa's
 harmonic mean over the envelope's stretches of 0.1 L, on the stretches the envelope
 identifies (narrower than a decade, off the cap and the floor) on at least 75 % of the
 wings (on every wing only one stretch is; a wing not identified on a kept stretch enters
 with its estimate there, and the resampling draws it over its own, wider bounds).
-:func:`~wingopt.inverse.morphospace.resample_pcs` redraws every wing's K_l uniformly in log
+:func:`~wingopt.studies.morphospace.resample_pcs` redraws every wing's K_l uniformly in log
 between its bounds on each stretch (500 draws), recomputes the PCA and counts the draws
 whose PC k has |cos| > 0.9 with the original's: a PC **survives** when at least 90 % do.
 A PC that does not survive is a direction the envelopes leave free, not a measured axis.
@@ -38,8 +38,8 @@ import numpy as np
 import wingopt
 from problems import _problem_tools as pt
 from wingopt.batch import BatchParams, infer_many
-from wingopt.inverse.morphospace import SURVIVAL as SURVIVAL_SHOWN
-from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+from wingopt.studies.morphospace import SURVIVAL as SURVIVAL_SHOWN
+from wingopt.studies.morphospace import envelope_morphospace, resample_pcs
 
 NAME = "morphospace"
 SEGMENTS = 200

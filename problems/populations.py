@@ -38,10 +38,10 @@ import numpy as np
 
 from problems import _problem_tools as pt
 from problems.fig8_inference import group_of, short_name, wing_files
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import infer_stiffness
 from wingopt.inverse.envelope import Envelope
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.results import Status
 from wingopt.studies import (
     EnvelopeSet,

@@ -6,7 +6,7 @@ such positions", and conjectures that veins as additional force generators would
 tension bound from kappa >= 0.  This script tests both on the 14 shared *Drosophila* photographs
 with the ml-morph landmarks (1-4: the ends of veins L5, L4, L3, L2 on the margin).
 
-1. **Junction test** (:mod:`wingopt.inverse.alignment`).  Each wing: hinge cut from landmarks 6
+1. **Junction test** (:mod:`wingopt.studies.alignment`).  Each wing: hinge cut from landmarks 6
    and 12, kappa(s) by the default shape fit, the junctions projected onto the smoothed margin.
    Statistic: the distance from each junction to the nearest extremum of log kappa (prominence
    >= 0.1) on the identified stretch (``est.identified`` of the envelope band: where the outline
@@ -41,12 +41,10 @@ from matplotlib import colormaps
 
 from problems import _problem_tools as pt
 from wingopt.forward import solve
-from wingopt.inverse import alignment as al
-from wingopt.inverse.alignment import STAND_IN_RULE, WingProfile
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse.infer import infer_stiffness
 from wingopt.inverse.junctions import junction_table
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse.veins import (
     anchors_from_landmarks,
     fit_shape_with_veins,
@@ -57,6 +55,8 @@ from wingopt.inverse.veins import (
 )
 from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 from wingopt.model import Scene, Vein
+from wingopt.studies import alignment as al
+from wingopt.studies.alignment import STAND_IN_RULE, WingProfile
 
 NAME = "veins"
 SEGMENTS = 240

@@ -1,4 +1,4 @@
-"""The junction test (wingopt.inverse.alignment): calibrated on synthetic wings without veins and
+"""The junction test (wingopt.studies.alignment): calibrated on synthetic wings without veins and
 on real wings with their landmarks moved at random; able to find features that are at the
 junctions; its bookkeeping checked by hand on a small case."""
 
@@ -7,8 +7,8 @@ import pytest
 
 from problems import wings_dir
 from problems.veins import IDS  # the 14 Drosophila with TPS landmarks
-from wingopt.inverse import alignment as al
 from wingopt.results import Status
+from wingopt.studies import alignment as al
 
 WINGS = wings_dir()
 TPS = WINGS / "drosophila_mlmorph_tps-example.tps"
@@ -100,10 +100,10 @@ def test_finds_features_that_sit_at_the_junctions(synthetic):
 
 
 def _real_profiles(ids):
+    from wingopt.imaging.margin import load_margin
+    from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
     from wingopt.inverse import infer_stiffness
     from wingopt.inverse.junctions import junction_table
-    from wingopt.inverse.margin import load_margin
-    from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
     from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 
     if not TPS.is_file():

@@ -18,7 +18,7 @@ VOLATILE = ["time", "fit_time", "worker", "qc"]
 
 @pytest.fixture(scope="module")
 def margin():
-    from wingopt.inverse import synthetic_margin
+    from wingopt.studies import synthetic_margin
 
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     return xy

@@ -1,9 +1,9 @@
 """Calibration of the envelope on synthetic margins with a known truth.
 
-Each case: a random smooth wing-like kappa (:func:`wingopt.inverse.synthetic.random_wing_margin`:
+Each case: a random smooth wing-like kappa (:func:`wingopt.studies.synthetic.random_wing_margin`:
 ``random_stiffness`` with a stable wing), its margin from the independent shooting integrator,
 then Gaussian noise of 1e-4 .. 1e-3 L (log-uniform), a random rotation, scale and traversal
-direction (:func:`~wingopt.inverse.synthetic.observed`), then ``infer_stiffness(band="envelope")``.
+direction (:func:`~wingopt.studies.synthetic.observed`), then ``infer_stiffness(band="envelope")``.
 The truth is averaged at the envelope's resolution: K_l of the true kappa on the envelope's
 stretches (:func:`wingopt.inverse.envelope.harmonic_mean`), on s -> 1 - s for a reversed margin.
 
@@ -25,7 +25,7 @@ import pytest
 
 from wingopt.inverse import infer_stiffness
 from wingopt.inverse.envelope import harmonic_mean
-from wingopt.inverse.synthetic import observed, random_wing_margin
+from wingopt.studies.synthetic import observed, random_wing_margin
 
 COVERAGE = 0.95  # fraction of stretches in [0.1, 0.9] whose truth lies inside
 MEDIAN_WIDTH = 0.3  # decades, median over stretches in [0.2, 0.8]

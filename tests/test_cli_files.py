@@ -75,7 +75,7 @@ def _numeric_text(text: str) -> bool:
 
 
 def _margin_csv(path: Path) -> Path:
-    from wingopt.inverse import synthetic_margin
+    from wingopt.studies import synthetic_margin
 
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     np.savetxt(path, xy, delimiter=",", header="x,y", comments="")

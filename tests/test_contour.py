@@ -7,12 +7,12 @@ import pytest
 
 from wingopt import profiles
 from wingopt.cli.infer import infer_main
-from wingopt.inverse import synthetic_margin
-from wingopt.inverse.hinge import auto_hinge, select_margin
-from wingopt.inverse.image import read_image, validate_points
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.segmentation import binary_levels, outline_from_mask, wing_mask
-from wingopt.inverse.smoothing import curvature_content, smooth_margin
+from wingopt.imaging.hinge import auto_hinge, select_margin
+from wingopt.imaging.image import read_image, validate_points
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.segmentation import binary_levels, outline_from_mask, wing_mask
+from wingopt.imaging.smoothing import curvature_content, smooth_margin
+from wingopt.studies import synthetic_margin
 
 
 def _find_wings():
@@ -332,7 +332,7 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     from scipy import ndimage as ndi
     from skimage import morphology
 
-    from wingopt.inverse.raster import disk_morphology
+    from wingopt.imaging.raster import disk_morphology
 
     rng = np.random.default_rng(seed)
     m = ndi.gaussian_filter(rng.random((67, 91)), 2.5) > 0.5
@@ -375,7 +375,7 @@ def test_noise_image_has_no_wing_like_object(tmp_path, capsys):
     real wing passes the same check."""
     from skimage import io
 
-    from wingopt.inverse.segmentation import NoWingFound
+    from wingopt.imaging.segmentation import NoWingFound
 
     rng = np.random.default_rng(0)
     grey, rgb = tmp_path / "noise.png", tmp_path / "noise_rgb.png"

@@ -13,7 +13,8 @@ import pytest
 
 import wingopt
 from problems import wings_dir
-from wingopt.inverse import synthetic_margin
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 from wingopt.inverse.envelope import (
     AdmissibleSet,
     admissible_members,
@@ -24,8 +25,7 @@ from wingopt.inverse.envelope import (
 from wingopt.inverse.estimators import ShapeSpace
 from wingopt.inverse.fit import fit_shape, misfit_floor
 from wingopt.inverse.infer import infer_stiffness
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
+from wingopt.studies import synthetic_margin
 
 HERE = Path(__file__).resolve().parent
 MOSQUITO = sorted((HERE / "data" / "wings").glob("*.png"))

@@ -146,7 +146,7 @@ def test_infer_with_band_none_has_empty_band_columns(tmp_path):
     pd = pytest.importorskip("pandas")
     import wingopt
     from wingopt.cli.infer import infer_main
-    from wingopt.inverse import synthetic_margin
+    from wingopt.studies import synthetic_margin
 
     xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=300)
     np.savetxt(tmp_path / "m.csv", xy, delimiter=",", header="x,y", comments="")
@@ -221,9 +221,9 @@ def test_batch_envelope_columns_and_resume(tmp_path):
 def test_tension_threshold_range_against_a_pressure_sweep():
     """The threshold of each member at the envelope's bounds, against a brute-force sweep of the
     first integral kappa(s; P) phi' = -y + P Q / d at fixed shape (moment_balance)."""
+    from wingopt.imaging.smoothing import smooth_margin
     from wingopt.inverse.moment import moment_balance
     from wingopt.inverse.pressure import tension_threshold_range
-    from wingopt.inverse.smoothing import smooth_margin
 
     # a shallow circular arc, clockwise over the chord, leaving the hinges at 30 deg to it: inside
     # the circle on the chord (Q < 0), where tension lowers kappa
@@ -312,7 +312,7 @@ def _long_table(half_width_decades, n_wings=12, seed=1, unidentified=None):
 
 
 def test_envelope_morphospace_keeps_identified_stretches_and_finds_the_axis():
-    from wingopt.inverse.morphospace import envelope_morphospace
+    from wingopt.studies.morphospace import envelope_morphospace
 
     table, v1, _ = _long_table(0.05, unidentified=3)
     ms = envelope_morphospace(table)
@@ -328,7 +328,7 @@ def test_envelope_morphospace_keeps_identified_stretches_and_finds_the_axis():
 
 
 def test_pcs_survive_tight_envelopes_and_not_wide_ones():
-    from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    from wingopt.studies.morphospace import envelope_morphospace, resample_pcs
 
     tight = resample_pcs(envelope_morphospace(_long_table(0.02)[0]), draws=200)
     assert tight.match[0] > 0.95 and 1 in tight.surviving

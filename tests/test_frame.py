@@ -8,10 +8,10 @@ import pytest
 
 from problems._problem_tools import wings_dir
 from wingopt.cli.infer import infer_main
+from wingopt.imaging.frame import frame_contact, with_frame_check
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import infer_stiffness
-from wingopt.inverse.frame import frame_contact, with_frame_check
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.results import Status
 
 WINGS = wings_dir()

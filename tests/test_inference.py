@@ -133,7 +133,7 @@ def test_pressure_interval_closed_form_check(asym):
     assert lo == -np.inf and lo_s == -np.inf  # tension unbounded for clean shapes
     assert 0.3 < hi < 1.6 and abs(hi - hi_s) < 2e-3
     # just inside the bound, the closed-form kappa >= 0 on the window; just outside, not
-    geom = wingopt.inverse.smoothing.smooth_margin(xy)
+    geom = wingopt.imaging.smoothing.smooth_margin(xy)
     sel = (geom.s >= 0.05) & (geom.s <= 0.95)
     kin, _ = closed_form(geom, 0.99 * hi_s / geom.chord)
     kout, _ = closed_form(geom, 1.05 * hi_s / geom.chord)
@@ -279,8 +279,8 @@ def test_a_fit_of_the_reversed_margin_maps_back(asym):
     """The second start of the shape fit (the margin traversed the other way round), mapped
     back to the margin's own frame: its nodes lie on the data, its kappa is the truth's, and
     the forward equilibrium of that kappa, placed at its first node, is that curve."""
+    from wingopt.imaging.smoothing import smooth_margin
     from wingopt.inverse import fit as shape_fit
-    from wingopt.inverse.smoothing import smooth_margin
 
     kf, xy = asym
     geom = smooth_margin(xy)
@@ -323,7 +323,7 @@ def test_active_set_nnls_is_nnls_or_declines(seed, n, warm):
 def test_tension_sweep_equals_one_fit_per_pressure(asym):
     """The sweep's shared factorisations and warm active sets give each pressure's own
     kappa >= 0 least squares (GCV lambda, NNLS), and kappa >= 0 is active somewhere."""
-    from wingopt.inverse.smoothing import smooth_margin
+    from wingopt.imaging.smoothing import smooth_margin
 
     _, xy = asym
     geom = smooth_margin(xy + 1e-4 * np.random.default_rng(5).standard_normal(xy.shape))

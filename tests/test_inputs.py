@@ -138,7 +138,7 @@ def test_results_are_frozen_and_share_the_contract():
     """Shape and StiffnessEstimate: frozen, with success (bool), an enumerated status and a message."""
     import dataclasses
 
-    from wingopt.inverse import synthetic_margin
+    from wingopt.studies import synthetic_margin
 
     shape = wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), 64)
     with pytest.raises(dataclasses.FrozenInstanceError):

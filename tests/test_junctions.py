@@ -188,7 +188,7 @@ def _batch_check(tmp_path, ids, extra=()):
         part = j[j.file == name]
         assert len(part) == 4
         # batch keeps a thinned margin: re-extract the same margin to check against
-        from wingopt.inverse.margin import load_margin
+        from wingopt.imaging.margin import load_margin
         from wingopt.io.tps import LandmarkHinge
 
         margin, _ = load_margin(str(src / name), LandmarkHinge(str(TPS), (6, 12)))
@@ -211,7 +211,7 @@ def test_mlmorph_landmarks_1_to_4_are_vein_ends_on_the_margin():
     """The numbering claim, checked on all 14 images: landmarks 1-4 lie within 25 px of the
     traced margin and in the order L2 (4), L3 (3), L4 (2), L5 (1) from the anterior hinge; the
     internal vein landmarks 7-11 lie far inside it."""
-    from wingopt.inverse.margin import load_margin
+    from wingopt.imaging.margin import load_margin
     from wingopt.io.tps import LandmarkHinge
 
     _need(TPS.name)

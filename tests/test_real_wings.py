@@ -9,9 +9,9 @@ holds, and no success with a rebuild worse than 2 % of L) and that every one suc
 import pytest
 
 from problems._problem_tools import wings_dir
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import infer_stiffness
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.results import Status
 
 WINGS = wings_dir()

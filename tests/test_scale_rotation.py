@@ -6,14 +6,14 @@ import pytest
 from scipy.spatial import cKDTree
 
 from problems._problem_tools import wings_dir
+from wingopt.imaging.frame import bridge_gaps, frame_contact, with_frame_check
+from wingopt.imaging.hinge import anterior_first, auto_hinge, select_margin
+from wingopt.imaging.image import frame_edges, image_frame, on_frame
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.raster import block_mean
+from wingopt.imaging.segmentation import outline_from_mask, wing_mask
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import infer_stiffness
-from wingopt.inverse.frame import bridge_gaps, frame_contact, with_frame_check
-from wingopt.inverse.hinge import anterior_first, auto_hinge, select_margin
-from wingopt.inverse.image import frame_edges, image_frame, on_frame
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.raster import block_mean
-from wingopt.inverse.segmentation import outline_from_mask, wing_mask
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 
 WINGS = wings_dir()
 

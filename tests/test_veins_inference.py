@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import wingopt
-from wingopt.inverse.smoothing import smooth_margin
+from wingopt.imaging.smoothing import smooth_margin
 from wingopt.inverse.veins import (
     fitted_geometry,
     infer_with_veins,

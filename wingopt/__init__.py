@@ -44,19 +44,21 @@ from .forward import (
 )
 from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
 from .inverse.junctions import Junctions, junctions
-from .inverse.morphospace import Morphospace, morphospace
 from .model import Scene, Stiffness, Vein, profiles
 from .results import Shape, Status
 from .solvers import SolverOptions
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
-#: Names loaded on first use (their modules import matplotlib and scipy's LP solvers).
+#: Names loaded on first use (the studies over many wings: their modules import matplotlib,
+#: scipy's LP solvers and the junction profiles' scipy.signal).
 _LAZY = {
     "compare_groups": "wingopt.studies",
     "GroupComparison": "wingopt.studies",
     "common_profile": "wingopt.studies",
     "CommonProfile": "wingopt.studies",
+    "morphospace": "wingopt.studies.morphospace",
+    "Morphospace": "wingopt.studies.morphospace",
 }
 
 

@@ -1,7 +1,7 @@
 """Stiffness inference for many wings: inputs, isolation, resume, dask workers, tables.
 
 ``infer_many(inputs, client=None, out=DIR)`` runs the per-wing pipeline
-(:func:`wingopt.inverse.margin.load_margin` -> :func:`wingopt.infer_stiffness`
+(:func:`wingopt.imaging.margin.load_margin` -> :func:`wingopt.infer_stiffness`
 -> :func:`wingopt.pressure_interval`) on every wing of ``inputs`` and returns a
 :class:`BatchResult`: the wings table (a pandas DataFrame, one row per input, always),
 the long kappa table (and the junctions table), and the batch's own ``success``,

@@ -13,13 +13,13 @@ import time
 
 import numpy as np
 
+from wingopt.imaging.frame import with_frame_check
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.segmentation import NoWingFound
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, curvature_content
 from wingopt.inverse import infer_stiffness, pressure_interval
 from wingopt.inverse.features import band_columns
-from wingopt.inverse.frame import with_frame_check
 from wingopt.inverse.junctions import junction_table
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.segmentation import NoWingFound
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content
 from wingopt.io.morphometrics import mirror_x, wing_side
 from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 from wingopt.threads import limited

@@ -34,13 +34,13 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from wingopt.imaging.frame import with_frame_check
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import infer_stiffness, tension_study
 from wingopt.inverse.envelope import RESOLUTION_LENGTH
 from wingopt.inverse.features import band_columns
-from wingopt.inverse.frame import with_frame_check
 from wingopt.inverse.junctions import junction_table, parse_numbers
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH
 from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 from wingopt.plotting.envelope import draw_envelope
 

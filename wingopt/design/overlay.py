@@ -1,7 +1,7 @@
 """A wing image or outline under the designed margin, aligned by its hinge points.
 
 :func:`load_overlay` reads an image or a contour CSV with
-:func:`wingopt.inverse.margin.load_margin` (the margin hinge to hinge) and maps
+:func:`wingopt.imaging.margin.load_margin` (the margin hinge to hinge) and maps
 it into the designer's coordinates: anterior hinge at the origin, posterior
 hinge on +x, margin length 1 (the length of the smoothed margin, the unit
 :func:`wingopt.infer_stiffness` uses), wing above the chord.  A solved margin of the
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage as ndi
 
-from wingopt.inverse.margin import load_margin
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, smooth_margin
+from wingopt.imaging.margin import load_margin
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, smooth_margin
 
 __all__ = ["Overlay", "load_overlay"]
 
@@ -88,7 +88,7 @@ def load_overlay(path, hinge=None, *, pixels: int = 360) -> Overlay:
     >>> import numpy as np
     >>> import wingopt
     >>> from wingopt.design import load_overlay
-    >>> from wingopt.inverse import synthetic_margin
+    >>> from wingopt.studies import synthetic_margin
     >>> xy, _ = synthetic_margin(wingopt.profiles.asymmetric_bump(), points=400)
     >>> path = os.path.join(tempfile.mkdtemp(), "outline.csv")
     >>> np.savetxt(path, xy, delimiter=",")

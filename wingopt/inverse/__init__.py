@@ -10,39 +10,41 @@ Sign convention: the margin runs clockwise (up, over, down) above the chord;
 p > 0 pushes it outward and increases the blade area, p < 0 is blade tension.
 The *total pressure* is ``P = p d`` (the paper's ``p |r(L)|`` in units of F).
 
-Modules, in the order a margin meets them:
+The inverse layer takes a margin (from :mod:`wingopt.imaging`, which turns images, masks
+and contour files into an ordered margin from hinge to hinge) on to kappa:
 
-- :mod:`.polyline`: checks and measures on polylines (NumPy only);
-- :mod:`.image`: reading images and contour CSVs;
-- :mod:`.segmentation`: the wing mask of an image (:func:`~.segmentation.wing_mask`) and its outline;
-- :mod:`.raster`: the segmentation's morphology and its working-size block averaging;
-- :mod:`.hinge`: the hinge points and the margin cut out of an outline;
-- :mod:`.frame`: the outline along the image frame; a wing the frame cuts beyond its hinge
-  is a ``TRUNCATED`` failure (:func:`~.frame.with_frame_check`);
-- :mod:`.margin`: :func:`~.margin.load_margin`, a file to an ordered margin from hinge to hinge;
-- :mod:`.smoothing`: curvature content, normalisation and smoothing of a margin
-  (:class:`~.smoothing.SmoothMargin`);
 - :mod:`.moment`: the moment balance N(s) every estimator starts from;
 - :mod:`.estimators`: one module per method, each a small frozen options object
   that owns its ``estimate`` (the :class:`~.estimators.base.Estimator` protocol):
-  ``shape`` (default, on :mod:`.fit`, the shape-space fit), ``output``, ``lsq`` (with
-  its GCV, NNLS and active-set linear algebra), ``paper``, ``closed``;
+  ``shape`` (default, on :mod:`.fit`, the shape-space fit: :mod:`.fit_problem` its NLP,
+  :mod:`.regularisation` its smoothing weight, :mod:`.resolution` kappa at another N),
+  ``output``, ``lsq`` (with its GCV, NNLS and active-set linear algebra), ``paper``, ``closed``;
 - :mod:`.estimate`: the :class:`StiffnessEstimate` result and its own check, the
   forward rebuild of the returned kappa;
 - :mod:`.envelope`: the default band, the envelope of every profile that fits, on the
   linearised model of :mod:`.envelope_linear` with IPOPT where it cannot stand;
+  :mod:`.features` reads what an envelope certifies;
 - :mod:`.bootstrap`: the bootstrap band of the reported estimator;
 - :mod:`.infer`: :func:`infer_stiffness`, the one public entry point (smoothing,
   estimator, rebuild, band);
-
-The image stage (:mod:`.margin`, :mod:`.segmentation`, ...) loads on first use
-(``wingopt.inverse.margin``), so that ``import wingopt`` does not load scikit-image's readers.
 - :mod:`.pressure`: the kappa >= 0 pressure interval and the tension study;
-- :mod:`.synthetic`: margins from the independent shooting reference;
-- :mod:`.morphospace`: many profiles at once (PCA of log kappa).
+- :mod:`.veins` (:mod:`.veins_lsq`, :mod:`.veins_shape`) and :mod:`.junctions`: inference
+  with vein cables, and where the veins meet the margin.
+
+Studies over many wings (synthetic margins, alignment, the morphospace, group comparisons)
+live in :mod:`wingopt.studies`.
+
+The image-stage modules that used to live here (``wingopt.inverse.image``, ``segmentation``,
+``raster``, ``frame``, ``hinge``, ``margin``, ``smoothing``, ``polyline``) and the study modules
+(``morphospace``, ``alignment``, ``wing_profile``, ``synthetic``) still import from their old
+paths, with a :class:`DeprecationWarning` (:data:`MOVED`); the old paths go in the next release.
 """
 
 import importlib
+import importlib.abc
+import importlib.util
+import sys
+import warnings
 
 from .bootstrap import stiffness_band
 from .estimate import StiffnessEstimate
@@ -58,21 +60,55 @@ from .infer import infer_stiffness
 from .moment import moment_balance
 from .pressure import TensionStudy, pressure_interval, tension_study
 
-#: Names loaded on first use (``wingopt.inverse.synthetic_margin``): their modules pull in
-#: scipy.signal (the junction profiles), which ``import wingopt`` does not need.
-_LAZY = {"synthetic_margin": "synthetic"}
-#: Submodules loaded on first attribute access (``wingopt.inverse.margin``): the image stage
-#: (scikit-image's readers, scipy.ndimage), needed only when a file is read.
-_SUBMODULES = ("margin", "image", "segmentation", "hinge", "frame", "raster")
+#: Old module paths and where the modules now live (imported with a DeprecationWarning).
+MOVED = {
+    **{
+        f"{__name__}.{m}": f"wingopt.imaging.{m}"
+        for m in ("image", "segmentation", "raster", "frame", "hinge", "margin", "smoothing")
+        + ("polyline",)
+    },
+    **{
+        f"{__name__}.{m}": f"wingopt.studies.{m}"
+        for m in ("morphospace", "alignment", "wing_profile", "synthetic")
+    },
+}
+#: Old names of this package and their new homes (with a DeprecationWarning).
+MOVED_NAMES = {"synthetic_margin": "wingopt.studies.synthetic"}
+
+
+def _moved(old: str, new: str) -> None:
+    warnings.warn(
+        f"{old} moved to {new}; import it from there (the old path goes in the next release)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+
+
+class _MovedModule(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Import an old module path as the module at its new home, with a DeprecationWarning."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname in MOVED:
+            return importlib.util.spec_from_loader(fullname, self)
+        return None
+
+    def create_module(self, spec):
+        _moved(spec.name, MOVED[spec.name])
+        return importlib.import_module(MOVED[spec.name])
+
+    def exec_module(self, module):  # the module at its new home is already executed
+        pass
+
+
+if not any(isinstance(f, _MovedModule) for f in sys.meta_path):
+    sys.meta_path.insert(0, _MovedModule())
 
 
 def __getattr__(name):
-    if name in _LAZY:
-        module = importlib.import_module(f"{__name__}.{_LAZY[name]}")
-        value = getattr(module, name)
-        globals()[name] = value
-        return value
-    if name in _SUBMODULES:
+    if name in MOVED_NAMES:
+        _moved(f"{__name__}.{name}", f"{MOVED_NAMES[name]}.{name}")
+        return getattr(importlib.import_module(MOVED_NAMES[name]), name)
+    if f"{__name__}.{name}" in MOVED:
         return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
@@ -83,7 +119,6 @@ __all__ = [
     "pressure_interval",
     "tension_study",
     "TensionStudy",
-    "synthetic_margin",
     "stiffness_band",
     "moment_balance",
     "METHODS",

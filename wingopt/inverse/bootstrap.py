@@ -17,9 +17,9 @@ import logging
 
 import numpy as np
 
+from wingopt.imaging.polyline import validate_points
+from wingopt.imaging.smoothing import SmoothMargin, smooth_margin
 from wingopt.inverse.estimators import DEFAULT_METHOD, method_options
-from wingopt.inverse.polyline import validate_points
-from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
 __all__ = ["DEFAULT_REPLICATES", "bootstrap_kappa", "stiffness_band"]
 
@@ -140,7 +140,7 @@ def stiffness_band(
 
     >>> import numpy as np, wingopt
     >>> from wingopt.inverse import stiffness_band
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 1000)
     >>> points = np.c_[shape.x, shape.y] + 1e-4 * np.random.default_rng(0).standard_normal((1001, 2))

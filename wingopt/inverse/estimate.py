@@ -15,7 +15,7 @@ import numpy as np
 
 from wingopt.forward.branches import equilibria
 from wingopt.forward.solve import solve
-from wingopt.inverse.smoothing import SmoothMargin
+from wingopt.imaging.smoothing import SmoothMargin
 from wingopt.model.scene import Scene
 from wingopt.model.stiffness import Stiffness
 from wingopt.results.shape import hausdorff

@@ -25,7 +25,7 @@ margin lies strictly above the chord: M_j < 0 at every interior joint.
 Data term
 ---------
 The raw points (normalised: hinge at 0, chord on +x, margin above, length unit
-the length of the lightly smoothed curve from :func:`wingopt.inverse.smoothing.smooth_margin`)
+the length of the lightly smoothed curve from :func:`wingopt.imaging.smoothing.smooth_margin`)
 are given arc-length positions s_k by projecting them on that smoothed curve;
 the model position at s_k is the linear interpolation between nodes.  The
 misfit is the mean squared point-to-model distance (a quadratic form in the
@@ -80,6 +80,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wingopt.discretisation.midpoint import joint_moment
+from wingopt.imaging.smoothing import SmoothMargin, smooth_margin
 from wingopt.inverse.fit_problem import (
     FitProblem,
     data_correspondence,
@@ -98,7 +99,6 @@ from wingopt.inverse.resolution import (
     resample_kappa,
     resolution_check,
 )
-from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 from wingopt.results.status import Status
 
 log = logging.getLogger(__name__)
@@ -264,7 +264,7 @@ def fit_shape(
     Parameters
     ----------
     geom_or_points : SmoothMargin or array_like (M, 2)
-        A smoothed margin (:func:`wingopt.inverse.smoothing.smooth_margin`; its ``data``
+        A smoothed margin (:func:`wingopt.imaging.smoothing.smooth_margin`; its ``data``
         are used as the data) or ordered raw points from the anterior to the
         posterior hinge (any rotation, scale and orientation; reversing the
         points maps s -> 1 - s).

@@ -316,7 +316,7 @@ def data_correspondence(geom, dense: int = 8000):
     --------
     >>> import numpy as np
     >>> from wingopt.inverse.fit_problem import data_correspondence
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> t = np.linspace(np.pi, 0, 300)
     >>> geom = smooth_margin(np.c_[np.cos(t), np.sin(t)])          # a half circle
     >>> d, s = data_correspondence(geom)

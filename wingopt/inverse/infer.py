@@ -29,14 +29,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from wingopt import inverse  # its image stage (inverse.margin) loads when a path is read
+from wingopt import imaging  # its readers (imaging.margin) load when a path is read
 from wingopt._checks import real
+from wingopt.imaging.polyline import validate_points
+from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 from wingopt.inverse.bootstrap import DEFAULT_REPLICATES, stiffness_band
 from wingopt.inverse.envelope import RESOLUTION_LENGTH, stiffness_envelope
 from wingopt.inverse.estimate import SecondSmoothing, StiffnessEstimate, with_rebuild
 from wingopt.inverse.estimators import DEFAULT_METHOD, method_options
-from wingopt.inverse.polyline import validate_points
-from wingopt.inverse.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
 from wingopt.results.status import Status
 from wingopt.solvers.options import SolverOptions
 
@@ -311,7 +311,7 @@ def infer_stiffness(
     points : array_like, shape (M, 2), or str or path-like
         The open margin, hinge to hinge, in any units and orientation.  s = 0 is
         the first point.  At least 10 points, finite, not self-intersecting.  A path
-        is read by :func:`wingopt.inverse.margin.load_margin` (an image or a CSV,
+        is read by :func:`wingopt.imaging.margin.load_margin` (an image or a CSV,
         with the automatic hinge).
     pressure : float
         Blade pressure p L / F (p > 0 pushes outward; p < 0 is tension).
@@ -348,7 +348,7 @@ def infer_stiffness(
         Bootstrap seed.
     min_width : float, optional
         Floor on the automatic smoothing window (margin lengths).  Default: 0 for
-        points, :data:`wingopt.inverse.smoothing.IMAGE_MIN_WIDTH` for an image path (as
+        points, :data:`wingopt.imaging.smoothing.IMAGE_MIN_WIDTH` for an image path (as
         the CLI uses for image outlines).
     resolution_length : float
         The envelope's resolution length l (margin lengths): it bounds kappa averaged
@@ -395,9 +395,9 @@ def infer_stiffness(
         if not os.path.isfile(points):
             raise ValueError(
                 f"points: no file {os.fspath(points)!r} (a str or path is read by "
-                "wingopt.inverse.margin.load_margin; otherwise give an (M, 2) array of points)"
+                "wingopt.imaging.margin.load_margin; otherwise give an (M, 2) array of points)"
             )
-        points, source = inverse.margin.load_margin(points)
+        points, source = imaging.margin.load_margin(points)
         if min_width is None:
             min_width = IMAGE_MIN_WIDTH if source["kind"] == "image" else 0.0
     min_width = 0.0 if min_width is None else min_width

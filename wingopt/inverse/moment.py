@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wingopt.inverse.smoothing import SmoothMargin
+from wingopt.imaging.smoothing import SmoothMargin
 
 __all__ = ["moment_balance", "pressure_moment"]
 
@@ -37,7 +37,7 @@ def moment_balance(geom: SmoothMargin, pressure: float = 0.0):
 
     >>> import numpy as np
     >>> from wingopt.inverse.moment import moment_balance, pressure_moment
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> t = np.linspace(np.pi, 0, 400)
     >>> geom = smooth_margin(np.c_[np.cos(t), np.sin(t)])
     >>> N, dN = moment_balance(geom)
@@ -63,7 +63,7 @@ def pressure_moment(geom: SmoothMargin) -> np.ndarray:
 
     >>> import numpy as np
     >>> from wingopt.inverse.moment import pressure_moment
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> t = np.linspace(np.pi, 0, 400)
     >>> Q = pressure_moment(smooth_margin(np.c_[np.cos(t), np.sin(t)]))
     >>> abs(float(Q[0])) < 1e-12, abs(float(Q[-1])) < 1e-12

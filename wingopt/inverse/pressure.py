@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wingopt.imaging.polyline import validate_points
+from wingopt.imaging.smoothing import SmoothMargin, smooth_margin
 from wingopt.inverse.estimators.closed import closed_form
 from wingopt.inverse.estimators.lsq import moment_least_squares_sweep
 from wingopt.inverse.moment import moment_balance, pressure_moment
-from wingopt.inverse.polyline import validate_points
-from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
 __all__ = ["TensionStudy", "pressure_interval", "tension_study", "tension_threshold_range"]
 
@@ -216,7 +216,7 @@ def pressure_interval(
         Arc-length window checked (the hinge ends are 0/0).
     violation_tolerance : "auto", "strict" or float
     smoothing, samples, min_width :
-        Passed to :func:`wingopt.inverse.smoothing.smooth_margin`.
+        Passed to :func:`wingopt.imaging.smoothing.smooth_margin`.
 
     Returns
     -------

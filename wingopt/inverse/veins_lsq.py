@@ -15,11 +15,11 @@ import numpy as np
 from scipy.optimize import linprog, nnls
 
 from wingopt.forward import solve
+from wingopt.imaging.smoothing import SmoothMargin, smooth_margin
 from wingopt.inverse.estimate import positive_kappa
 from wingopt.inverse.estimators.lsq import LAMBDAS, gcv_lambda, moment_system, residual_weights
 from wingopt.inverse.junctions import project_onto_polyline
 from wingopt.inverse.moment import moment_balance, pressure_moment
-from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 from wingopt.model import Scene, Stiffness, Vein
 from wingopt.results import Status, hausdorff
 
@@ -52,7 +52,7 @@ def vein_moments(geom, positions, anchors) -> np.ndarray:
     ``kappa phi' = -y + t G``, where kappa alone does not:
 
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
@@ -97,7 +97,7 @@ def anchors_from_landmarks(geom, landmarks_input, number: int = 12, count: int =
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> from wingopt.inverse.veins import anchors_from_landmarks
     >>> t = np.linspace(np.pi, 0, 200)
     >>> geom = smooth_margin(10 * np.c_[np.cos(t), np.sin(t)])      # radius 10: L = 10 pi
@@ -127,7 +127,7 @@ def fitted_geometry(estimate):
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
@@ -235,7 +235,7 @@ class VeinEstimate:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
@@ -399,7 +399,7 @@ def infer_with_veins(
     cross-validation prefers the veins, and the fit with its vein rebuilds within 1e-4 L:
 
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
@@ -533,7 +533,7 @@ def vein_pressure_interval(
     With the veins the admitted range contains the one without:
 
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin

@@ -100,7 +100,7 @@ class ShapeVeinFit:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin
@@ -174,7 +174,7 @@ def fit_shape_with_veins(
     A margin pulled by one vein at 2 F, refitted from the default estimate:
 
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.03, [(0.06, 0.3, 0.2), (0.04, 0.75, 0.2)])
     >>> plain = wingopt.solve(wingopt.Scene(stiffness=k))
     >>> b = (0.5 * plain.chord, 0.0)                       # one vein pulling at 2 F from mid-margin

@@ -423,7 +423,7 @@ def hinge_from_landmarks(
 
 @dataclass(frozen=True)
 class LandmarkHinge:
-    """A hinge given by two landmarks of a TPS file, for ``wingopt.inverse.margin.load_margin(hinge=...)``.
+    """A hinge given by two landmarks of a TPS file, for ``wingopt.imaging.margin.load_margin(hinge=...)``.
 
     ``load_margin`` calls :meth:`points` with the image path and shape, then snaps
     each point to the nearest outline point within ``tolerance`` pixels (landmarks
@@ -441,7 +441,7 @@ class LandmarkHinge:
         "points": the two landmarks are the hinge ends (snapped to the outline);
         "line": they seed the cut -- the hinge ends are where the line through
         them crosses the outline: the crossing nearest the first landmark, and
-        the first crossing beyond the second (:func:`wingopt.inverse.hinge.hinge_from_line`).
+        the first crossing beyond the second (:func:`wingopt.imaging.hinge.hinge_from_line`).
     tolerance : float
         Largest landmark-to-outline distance accepted, pixels ("points" mode;
         landmarks lie on veins, a few pixels inside the traced outline).

@@ -1,5 +1,10 @@
-"""Population studies of inferred stiffness, each wing's envelope carried through.
+"""Studies over many wings: population comparisons of inferred stiffness, each wing's
+envelope carried through, and the tools they stand on.
 
+- :mod:`.synthetic`: margins made by the independent shooting reference, with known kappa;
+- :mod:`.wing_profile` and :mod:`.alignment`: a wing's identified profile and the
+  junction-alignment tests;
+- :mod:`.morphospace`: many profiles at once (PCA of log kappa);
 - :mod:`.envelopes`: many wings' envelopes on one stretch grid (:func:`envelope_set`);
 - :mod:`.permutation`: the interval-valued max-T permutation test;
 - :mod:`.groups`: where groups of wings differ (:func:`compare_groups`);
@@ -18,6 +23,8 @@ from .groups import (
     label_batch_tables,
     read_groups,
 )
+from .morphospace import Morphospace, morphospace
+from .synthetic import synthetic_margin
 
 __all__ = [
     "compare_groups",
@@ -31,4 +38,7 @@ __all__ = [
     "EnvelopeSet",
     "domain_structure",
     "DomainStructure",
+    "synthetic_margin",
+    "morphospace",
+    "Morphospace",
 ]

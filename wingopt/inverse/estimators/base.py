@@ -14,9 +14,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from wingopt.imaging.smoothing import SmoothMargin
 from wingopt.inverse.estimate import StiffnessEstimate
 from wingopt.inverse.moment import moment_balance
-from wingopt.inverse.smoothing import SmoothMargin
 from wingopt.results.status import Status
 
 __all__ = ["Estimator", "estimate_from_kappa"]
@@ -81,7 +81,7 @@ def estimate_from_kappa(
     smoothing); twice that kappa does not:
 
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
     >>> geom = smooth_margin(np.c_[shape.x, shape.y])

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wingopt.imaging.smoothing import SmoothMargin
 from wingopt.inverse.estimate import StiffnessEstimate
 from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.moment import moment_balance
-from wingopt.inverse.smoothing import SmoothMargin
 
 __all__ = ["ClosedForm", "closed_form"]
 
@@ -27,7 +27,7 @@ class ClosedForm:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
     >>> geom = smooth_margin(np.c_[shape.x, shape.y])

@@ -17,10 +17,10 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import lsq_linear, nnls
 
+from wingopt.imaging.smoothing import SmoothMargin
 from wingopt.inverse.estimate import StiffnessEstimate
 from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.moment import moment_balance
-from wingopt.inverse.smoothing import SmoothMargin
 
 __all__ = [
     "MomentLeastSquares",
@@ -45,7 +45,7 @@ class MomentLeastSquares:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
     >>> geom = smooth_margin(np.c_[shape.x, shape.y])
@@ -119,7 +119,7 @@ def moment_system(geom, pressure, nodes):
     --------
     >>> import numpy as np
     >>> from wingopt.inverse.estimators.lsq import moment_system
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> t = np.linspace(np.pi, 0, 300)
     >>> A, b, D, tn, P = moment_system(smooth_margin(np.c_[np.cos(t), np.sin(t)]), 0.0, 11)
     >>> A.shape[1], D.shape, tn.size, P.shape[1]

@@ -14,11 +14,11 @@ import casadi as ca
 import numpy as np
 
 from wingopt.discretisation.midpoint import first_integral_residual
+from wingopt.imaging.smoothing import SmoothMargin
 from wingopt.inverse.estimate import FittedCurve, StiffnessEstimate, positive_kappa
 from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.estimators.closed import closed_form
 from wingopt.inverse.estimators.lsq import interp_matrix, moment_least_squares, second_difference
-from wingopt.inverse.smoothing import SmoothMargin
 from wingopt.solvers.options import SolverOptions
 
 __all__ = ["OutputFit", "output_least_squares"]
@@ -32,7 +32,7 @@ class OutputFit:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
     >>> geom = smooth_margin(np.c_[shape.x, shape.y])

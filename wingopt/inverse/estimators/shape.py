@@ -14,10 +14,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from wingopt.imaging.smoothing import SmoothMargin, smooth_margin
 from wingopt.inverse.estimate import FittedCurve, StiffnessEstimate
 from wingopt.inverse.estimators.base import estimate_from_kappa
 from wingopt.inverse.fit import FIT_TOLERANCE, fit_shape
-from wingopt.inverse.smoothing import SmoothMargin, smooth_margin
 
 __all__ = ["ShapeSpace", "MINIMAX_FRACTION", "fit_in_frame"]
 
@@ -71,7 +71,7 @@ class ShapeSpace:
     The fit alone (no rebuild check) at 40 segments on a clean synthetic margin:
 
     >>> import numpy as np, wingopt
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> shape = wingopt.solve(wingopt.Scene(stiffness=k, force=1.0), 200)
     >>> geom = smooth_margin(np.c_[shape.x, shape.y])

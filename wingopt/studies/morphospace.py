@@ -330,7 +330,7 @@ class EnvelopeMorphospace:
 
     >>> import numpy as np, pytest
     >>> pd = pytest.importorskip("pandas")
-    >>> from wingopt.inverse.morphospace import envelope_morphospace
+    >>> from wingopt.studies.morphospace import envelope_morphospace
     >>> s = np.linspace(0, 1, 101)
     >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
     >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
@@ -405,7 +405,7 @@ def envelope_morphospace(
 
     >>> import numpy as np, pytest
     >>> pd = pytest.importorskip("pandas")
-    >>> from wingopt.inverse.morphospace import envelope_morphospace
+    >>> from wingopt.studies.morphospace import envelope_morphospace
     >>> s = np.linspace(0, 1, 101)
     >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
     >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
@@ -521,7 +521,7 @@ class PCResampling:
 
     >>> import numpy as np, pytest
     >>> pd = pytest.importorskip("pandas")
-    >>> from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    >>> from wingopt.studies.morphospace import envelope_morphospace, resample_pcs
     >>> s = np.linspace(0, 1, 101)
     >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
     >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this
@@ -577,7 +577,7 @@ def resample_pcs(
 
     >>> import numpy as np, pytest
     >>> pd = pytest.importorskip("pandas")
-    >>> from wingopt.inverse.morphospace import envelope_morphospace, resample_pcs
+    >>> from wingopt.studies.morphospace import envelope_morphospace, resample_pcs
     >>> s = np.linspace(0, 1, 101)
     >>> stretch = np.minimum((s * 5).astype(int), 4)                # five stretches of length 0.2
     >>> axis = np.cos(np.pi * (np.arange(5) + 0.5) / 5)             # the wings differ along this

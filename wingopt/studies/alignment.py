@@ -44,9 +44,9 @@ calibrated test gives about alpha.
 Modules
 -------
 The test and its calibration live here; the wing data (:class:`WingProfile`,
-:func:`identified_mask`, :data:`STAND_IN_RULE`) in :mod:`wingopt.inverse.wing_profile`, and
+:func:`identified_mask`, :data:`STAND_IN_RULE`) in :mod:`wingopt.studies.wing_profile`, and
 the synthetic wings without veins (:func:`random_stiffness`, :func:`synthetic_profiles`,
-:data:`DROSOPHILA_TEMPLATE`) in :mod:`wingopt.inverse.synthetic`; all are importable from here.
+:data:`DROSOPHILA_TEMPLATE`) in :mod:`wingopt.studies.synthetic`; all are importable from here.
 """
 
 from __future__ import annotations
@@ -55,9 +55,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wingopt.inverse.synthetic import DROSOPHILA_TEMPLATE, random_stiffness, synthetic_profiles
-from wingopt.inverse.wing_profile import STAND_IN_RULE, WingProfile, identified_mask
 from wingopt.results import Status
+from wingopt.studies.synthetic import DROSOPHILA_TEMPLATE, random_stiffness, synthetic_profiles
+from wingopt.studies.wing_profile import STAND_IN_RULE, WingProfile, identified_mask
 
 __all__ = [
     "STAND_IN_RULE",
@@ -139,7 +139,7 @@ def random_placement(w: WingProfile, rng) -> np.ndarray | None:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, random_placement
+    >>> from wingopt.studies.alignment import WingProfile, random_placement
     >>> s = np.linspace(0, 1, 201)
     >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
     >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
@@ -191,7 +191,7 @@ class JunctionTest:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, junction_test
+    >>> from wingopt.studies.alignment import WingProfile, junction_test
     >>> s = np.linspace(0, 1, 201)
     >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
     >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
@@ -310,7 +310,7 @@ def junction_test(
     unremarkable:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, junction_test
+    >>> from wingopt.studies.alignment import WingProfile, junction_test
     >>> s = np.linspace(0, 1, 201)
     >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
     >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)
@@ -444,7 +444,7 @@ class Calibration:
     in ``band``, and each landmark has its own rate:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, calibrate, random_stiffness
+    >>> from wingopt.studies.alignment import WingProfile, calibrate, random_stiffness
     >>> rng = np.random.default_rng(3)
     >>> s = np.linspace(0, 1, 201)
     >>> wings = [WingProfile(f"wing {i}", s, np.log(random_stiffness(rng)(s)), (s >= 0.1) & (s <= 0.9),
@@ -492,7 +492,7 @@ def calibrate(
     junctions placed at random the test rejects at about the rate alpha:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, calibrate, random_stiffness
+    >>> from wingopt.studies.alignment import WingProfile, calibrate, random_stiffness
     >>> rng = np.random.default_rng(1)
     >>> s = np.linspace(0, 1, 201)
     >>> wings = [WingProfile(f"wing {i}", s, np.log(random_stiffness(rng)(s)), (s >= 0.1) & (s <= 0.9),
@@ -573,7 +573,7 @@ class TriggeredAverage:
     mean; the null band stays open:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, triggered_average
+    >>> from wingopt.studies.alignment import WingProfile, triggered_average
     >>> s = np.linspace(0, 1, 201)
     >>> wing = WingProfile("wavy", s, 0.3 * np.sin(8 * s), (s >= 0.1) & (s <= 0.9), (1,), [0.5])
     >>> avg = triggered_average([wing] * 3, window=0.1, points=21, nulls=20)
@@ -613,7 +613,7 @@ def triggered_average(
     average with the junctions shifted at random:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile, triggered_average
+    >>> from wingopt.studies.alignment import WingProfile, triggered_average
     >>> s = np.linspace(0, 1, 201)
     >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
     >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)

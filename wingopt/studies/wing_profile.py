@@ -4,7 +4,7 @@ A :class:`WingProfile` holds log kappa on the estimate's s grid, the *identified
 the data determine kappa) and the junctions' positions on the same arc (``s_kappa`` of
 :func:`wingopt.inverse.junctions.junction_table`).  :func:`identified_mask` decides the stretch:
 ``est.identified`` when the estimate carries it, else the stand-in :data:`STAND_IN_RULE`.
-The test itself is :func:`wingopt.inverse.alignment.junction_test`; everything here is
+The test itself is :func:`wingopt.studies.alignment.junction_test`; everything here is
 re-exported there.
 """
 
@@ -31,7 +31,7 @@ def identified_mask(estimate) -> tuple[np.ndarray, str]:
 
     >>> import numpy as np
     >>> from types import SimpleNamespace
-    >>> from wingopt.inverse.alignment import identified_mask
+    >>> from wingopt.studies.alignment import identified_mask
     >>> est = SimpleNamespace(s=np.linspace(0, 1, 11), kappa=np.r_[1.0, np.full(9, 0.05), 1.0],
     ...                       info={"kappa_max": 1.0})
     >>> mask, rule = identified_mask(est)
@@ -82,7 +82,7 @@ class WingProfile:
     [0.1, 0.9]:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import WingProfile
+    >>> from wingopt.studies.alignment import WingProfile
     >>> s = np.linspace(0, 1, 201)
     >>> at = np.array([0.41, 0.56, 0.62, 0.83])                # the junctions, s/L
     >>> bumps = sum(0.5 * np.exp(-0.5 * ((s - p) / 0.015) ** 2) for p in at)

@@ -6,11 +6,11 @@
   stable wing, and its margin;
 - :func:`observed`: a margin as a measurement sees it (noise, rotation, scale, traversal direction);
 - :func:`synthetic_profiles`: wings with no vein effect, inferred like real ones, as
-  :class:`~wingopt.inverse.wing_profile.WingProfile` data for the junction test (junctions at
+  :class:`~wingopt.studies.wing_profile.WingProfile` data for the junction test (junctions at
   :data:`DROSOPHILA_TEMPLATE`).
 
 :func:`random_stiffness`, :func:`synthetic_profiles` and :data:`DROSOPHILA_TEMPLATE` are
-re-exported by :mod:`wingopt.inverse.alignment`.
+re-exported by :mod:`wingopt.studies.alignment`.
 """
 
 from __future__ import annotations
@@ -21,11 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from wingopt.forward import solve
+from wingopt.imaging.polyline import validate_points
 from wingopt.inverse.infer import infer_stiffness
-from wingopt.inverse.polyline import validate_points
-from wingopt.inverse.wing_profile import WingProfile
 from wingopt.model import Scene, Stiffness
 from wingopt.references import shoot, shoot_all_pinned
+from wingopt.studies.wing_profile import WingProfile
 
 __all__ = [
     "synthetic_margin",
@@ -71,7 +71,7 @@ def synthetic_margin(
     The margin's chord against the project's own solver (an independent path):
 
     >>> import wingopt
-    >>> from wingopt.inverse import synthetic_margin
+    >>> from wingopt.studies import synthetic_margin
     >>> k = wingopt.Stiffness.gaussian_bumps(0.04, [(0.08, 0.25, 0.15), (0.04, 0.7, 0.1)])
     >>> xy, phi0 = synthetic_margin(k, points=200, phi0_guess=1.6, rtol=1e-8)
     >>> xy.shape, round(phi0, 4)
@@ -206,7 +206,7 @@ def observed(xy, rng, *, noise=(1e-4, 1e-3), scale=(10.0, 500.0), reverse=None) 
 
 #: Junction positions (s/L) of a typical shared Drosophila wing, L2 to L5 (landmarks 4, 3, 2, 1):
 #: the spacing synthetic wings get (their placement is random in
-#: :func:`~wingopt.inverse.alignment.calibrate`).
+#: :func:`~wingopt.studies.alignment.calibrate`).
 DROSOPHILA_TEMPLATE = {4: 0.41, 3: 0.56, 2: 0.62, 1: 0.83}
 
 
@@ -217,7 +217,7 @@ def random_stiffness(rng, *, base: float = 0.05, amplitude: float = 0.5, modes: 
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import random_stiffness
+    >>> from wingopt.studies.alignment import random_stiffness
     >>> kappa = random_stiffness(np.random.default_rng(0))
     >>> kappa.name, bool(np.all(kappa(np.linspace(0, 1, 101)) > 0))
     ('random smooth', True)
@@ -269,7 +269,7 @@ def synthetic_profiles(
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.alignment import synthetic_profiles
+    >>> from wingopt.studies.alignment import synthetic_profiles
     >>> [(wing, est, kappa)] = synthetic_profiles(1, points=200, modes=4, amplitude=0.5, envelope=False)
     >>> est.success, wing.landmarks, wing.positions.tolist()
     (True, (4, 3, 2, 1), [0.41, 0.56, 0.62, 0.83])

@@ -36,7 +36,7 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
     path : str or path-like
         Image (``.png``, ``.jpg``, ...) or ``.csv``/``.txt`` file of points.
     hinge : None, "auto", array_like (2, 2), or a landmark hinge
-        None/"auto": :func:`~wingopt.inverse.hinge.auto_hinge`; two points: snapped to the outline
+        None/"auto": :func:`~wingopt.imaging.hinge.auto_hinge`; two points: snapped to the outline
         (anterior first); an object with ``points(image_path, image_shape)``
         returning two seeds and a ``mode`` ("points" or "line"), e.g.
         ``wingopt.tps.LandmarkHinge("file.tps", (6, 12))``: images only.
@@ -52,10 +52,10 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
         and for images ``image``, ``mask``, ``mask_method``, ``outline``,
         ``hinge``, ``rule``, ``mask_scale`` and ``mask_factor`` (the wing's size over the
         reference and the block factor of the segmentation: :func:`wing_mask`), ``frame``
-        (:func:`~wingopt.inverse.frame.frame_contact`: the
+        (:func:`~wingopt.imaging.frame.frame_contact`: the
         outline along the image frame) and ``truncated``: True when the frame cuts the wing
         beyond what the automatic hinge cut explains (never for given hinge points or
-        landmarks).  :func:`~wingopt.inverse.frame.with_frame_check` turns an estimate from
+        landmarks).  :func:`~wingopt.imaging.frame.with_frame_check` turns an estimate from
         a truncated wing into a TRUNCATED failure; a truncated wing is also logged as a warning.
 
     Raises
@@ -70,7 +70,7 @@ def load_margin(path, hinge=None, *, mask_method: str = "auto"):
 
     >>> from pathlib import Path
     >>> import wingopt
-    >>> from wingopt.inverse.margin import load_margin
+    >>> from wingopt.imaging.margin import load_margin
     >>> root = Path(wingopt.__file__).resolve().parents[1]
     >>> pts, info = load_margin(root / "tests" / "data" / "wings" / "mosquito_balrog_cx_pipiens_01.png")
     >>> info["kind"], info["mask_method"], info["truncated"], pts.shape[1]

@@ -40,7 +40,7 @@ def validate_points(
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.polyline import validate_points
+    >>> from wingopt.imaging.polyline import validate_points
     >>> t = np.linspace(0.0, np.pi, 12)
     >>> pts = np.column_stack([np.cos(t), np.sin(t)])
     >>> validate_points(np.vstack([pts[:1], pts])).shape       # the duplicate dropped
@@ -96,7 +96,7 @@ def first_self_intersection(pts: np.ndarray, max_points: int = 300):
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.polyline import first_self_intersection
+    >>> from wingopt.imaging.polyline import first_self_intersection
     >>> t = np.linspace(0, 2 * np.pi, 40)
     >>> first_self_intersection(np.c_[t, np.sin(t)]) is None
     True
@@ -143,7 +143,7 @@ def cross(u, v):
 
     Examples
     --------
-    >>> from wingopt.inverse.polyline import cross
+    >>> from wingopt.imaging.polyline import cross
     >>> float(cross([1.0, 0.0], [0.0, 2.0]))
     2.0
     """
@@ -158,7 +158,7 @@ def signed_area(xy):
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.polyline import signed_area
+    >>> from wingopt.imaging.polyline import signed_area
     >>> signed_area(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]))
     2.0
     """

@@ -62,7 +62,7 @@ class CurvatureContent:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.smoothing import curvature_content
+    >>> from wingopt.imaging.smoothing import curvature_content
     >>> line = np.column_stack([np.linspace(0, 1, 20), np.zeros(20)])
     >>> c = curvature_content(line)
     >>> c.straight, round(c.chord, 3)
@@ -100,7 +100,7 @@ def curvature_content(points, *, height_tol: float = 0.02, samples: int = 64) ->
     >>> import numpy as np
     >>> t = np.linspace(0.0, np.pi, 200)
     >>> arc = np.column_stack([1 - np.cos(t), np.sin(t)])      # a half circle, radius 1
-    >>> from wingopt.inverse.smoothing import curvature_content
+    >>> from wingopt.imaging.smoothing import curvature_content
     >>> c = curvature_content(arc)
     >>> print(f"{c.height:.3f} {c.turning:.3f} {c.straight}")
     0.318 3.092 False
@@ -141,7 +141,7 @@ class NormalisedMargin:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.smoothing import normalise_margin
+    >>> from wingopt.imaging.smoothing import normalise_margin
     >>> pts = np.array([[10.0, 5.0], [12.0, 9.0], [14.0, 5.0]])
     >>> nm = normalise_margin(pts)
     >>> round(nm.scale, 3), np.allclose(nm.to_input(nm.points), pts)
@@ -187,7 +187,7 @@ def normalise_margin(points) -> NormalisedMargin:
     length 1.
 
     >>> import numpy as np
-    >>> from wingopt.inverse.smoothing import normalise_margin
+    >>> from wingopt.imaging.smoothing import normalise_margin
     >>> t = np.linspace(0.0, np.pi, 200)
     >>> arc = np.column_stack([100 + 50 * (1 - np.cos(t)), 300 - 50 * np.sin(t)])
     >>> nm = normalise_margin(arc)
@@ -245,7 +245,7 @@ class SmoothMargin:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> t = np.linspace(0.0, np.pi, 300)
     >>> sm = smooth_margin(np.column_stack([1 - np.cos(t), np.sin(t)]), smoothing=0.05, samples=101)
     >>> sm.s.shape, sm.rule, round(sm.chord, 3)
@@ -409,7 +409,7 @@ def smooth_margin(
     A noisy half circle: the tangent turns by pi at the rate pi per margin length.
 
     >>> import numpy as np
-    >>> from wingopt.inverse.smoothing import smooth_margin
+    >>> from wingopt.imaging.smoothing import smooth_margin
     >>> t = np.linspace(0.0, np.pi, 400)
     >>> rng = np.random.default_rng(0)
     >>> arc = np.column_stack([1 - np.cos(t), np.sin(t)]) + 1e-3 * rng.standard_normal((400, 2))

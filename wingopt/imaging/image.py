@@ -39,7 +39,7 @@ def read_contour_csv(path) -> np.ndarray:
     Examples
     --------
     >>> import os, tempfile
-    >>> from wingopt.inverse.image import read_contour_csv
+    >>> from wingopt.imaging.image import read_contour_csv
     >>> path = os.path.join(tempfile.mkdtemp(), "margin.csv")
     >>> with open(path, "w") as f:
     ...     _ = f.write("x,y\\n0,0\\n1;2\\n# a comment\\n3\\t4\\n")
@@ -122,7 +122,7 @@ def read_image(path) -> np.ndarray:
 
     >>> from pathlib import Path
     >>> import wingopt
-    >>> from wingopt.inverse.image import read_image
+    >>> from wingopt.imaging.image import read_image
     >>> root = Path(wingopt.__file__).resolve().parents[1]
     >>> g = read_image(root / "tests" / "data" / "wings" / "mosquito_balrog_cx_pipiens_01.png")
     >>> g.shape, g.dtype.name, bool(0.0 <= g.min() < g.max() <= 1.0)

@@ -1,7 +1,7 @@
 """Where a wing's outline runs along the image frame, and whether a hinge cut explains it.
 
 A photograph often cuts the wing at its base: the outline then runs along the frame
-there, and the automatic hinge (:func:`~wingopt.inverse.hinge.auto_hinge`) cuts the
+there, and the automatic hinge (:func:`~wingopt.imaging.hinge.auto_hinge`) cuts the
 margin off distal of it.  A photograph that cuts the blade itself (its tip or base
 half, its anterior or posterior half) gives an outline with a straight stretch along
 the frame that no hinge cut explains, and a "margin" that is partly the frame.
@@ -14,13 +14,13 @@ along one edge.  The wing is **truncated** when
 
 1. a run is longer than a cut at the hinge can be: ``hinge_factor`` (1.5) times the
    hinge's width, or ``width_factor`` (0.7) times the wing's largest width
-   (:func:`~wingopt.inverse.hinge.width_profile`), whichever is smaller -- the frame
+   (:func:`~wingopt.imaging.hinge.width_profile`), whichever is smaller -- the frame
    cuts the wing where it is wider than its base; or
 2. the margin itself lies on the frame over more than ``margin_fraction`` (5 %) of its
    length -- a tip that grazes the frame is tolerated, a cut along the blade is not.
 
 Given hinge points (``--hinge``) or landmarks override the rule: the user then says
-where the wing is cut (:func:`~wingopt.inverse.margin.load_margin` flags only
+where the wing is cut (:func:`~wingopt.imaging.margin.load_margin` flags only
 automatic hinges).
 """
 
@@ -109,7 +109,7 @@ def frame_contact(
     ----------
     outline : array_like, shape (N, 2)
         The closed outline in pixel coordinates ``(x, y) = (column, row)``, as
-        :func:`~wingopt.inverse.segmentation.outline_from_mask` gives it.
+        :func:`~wingopt.imaging.segmentation.outline_from_mask` gives it.
     margin : array_like, shape (M, 2)
         The open margin cut out of it (its points are points of ``outline``).
     hinge : array_like, shape (2, 2)
@@ -118,8 +118,8 @@ def frame_contact(
         ``(H, W)`` of the image.
     frame : array_like, shape (4, 2), optional
         The corners of the photograph's frame, when it is not the image's (a photograph
-        turned or padded on a flat canvas: :func:`~wingopt.inverse.segmentation.wing_mask`
-        gives it); default :func:`~wingopt.inverse.image.image_frame`.
+        turned or padded on a flat canvas: :func:`~wingopt.imaging.segmentation.wing_mask`
+        gives it); default :func:`~wingopt.imaging.image.image_frame`.
     tolerance : float
         Largest distance (pixels) of an outline point from the frame's line for it to lie
         on the frame (the outline of a mask that touches the image's edge runs on it).
@@ -195,7 +195,7 @@ def bridge_gaps(edge, near):
     ----------
     edge : array_like of int, shape (N,)
         Per point of a closed outline, the frame side it lies on, or -1
-        (:func:`~wingopt.inverse.image.on_frame` with a tight tolerance).
+        (:func:`~wingopt.imaging.image.on_frame` with a tight tolerance).
     near : array_like of int, shape (N,)
         The same with a loose tolerance.
 
@@ -207,7 +207,7 @@ def bridge_gaps(edge, near):
 
     Examples
     --------
-    >>> from wingopt.inverse.frame import bridge_gaps
+    >>> from wingopt.imaging.frame import bridge_gaps
     >>> bridge_gaps([0, 0, -1, -1, 0, 0, -1, 2], [0, 0, 0, 0, 0, 0, -1, 2]).tolist()
     [0, 0, 0, 0, 0, 0, -1, 2]
     """
@@ -225,7 +225,7 @@ def bridge_gaps(edge, near):
 
 
 def with_frame_check(est, info):
-    """``est`` as a TRUNCATED failure when ``info`` (from :func:`~wingopt.inverse.margin.load_margin`)
+    """``est`` as a TRUNCATED failure when ``info`` (from :func:`~wingopt.imaging.margin.load_margin`)
     says the automatic hinge cut a wing that the image frame truncates; else ``est`` itself.
 
     The fit's own outcome stays in the message (``"...; the fit: REBUILD_MISS: ..."``)."""

@@ -79,7 +79,7 @@ class NoWingFound(ValueError):
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.segmentation import NoWingFound, wing_mask
+    >>> from wingopt.imaging.segmentation import NoWingFound, wing_mask
     >>> try:
     ...     wing_mask(np.full((50, 80), 0.5))
     ... except NoWingFound as exc:
@@ -190,7 +190,7 @@ def binary_levels(image, *, tolerance: float = 0.05, fraction: float = 0.98):
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.segmentation import binary_levels
+    >>> from wingopt.imaging.segmentation import binary_levels
     >>> img = np.zeros((40, 60))
     >>> img[10:30, 15:45] = 255.0
     >>> binary_levels(img)
@@ -594,7 +594,7 @@ def wing_mask(
     the image's pixels).
 
     >>> from scipy import ndimage as ndi
-    >>> from wingopt.inverse.segmentation import wing_mask
+    >>> from wingopt.imaging.segmentation import wing_mask
     >>> import numpy as np
     >>> yy, xx = np.mgrid[:120, :200]
     >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
@@ -726,7 +726,7 @@ def outline_from_mask(mask) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> from wingopt.imaging.segmentation import outline_from_mask
     >>> mask = np.zeros((10, 12), dtype=bool)
     >>> mask[2:6, 3:9] = True                         # 4 rows by 6 columns
     >>> xy = outline_from_mask(mask)

@@ -49,12 +49,12 @@ class MarginSelection:
     (the base) runs off the right edge of a 120 x 200 image:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> from wingopt.imaging.segmentation import outline_from_mask
     >>> yy, xx = np.mgrid[:120, :200]
     >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
     >>> wing |= (xx >= 150) & (yy >= 25) & (yy <= 45)          # a stalk cut by the frame
     >>> outline = outline_from_mask(wing)
-    >>> from wingopt.inverse.hinge import select_margin
+    >>> from wingopt.imaging.hinge import select_margin
     >>> sel = select_margin(outline, image_shape=wing.shape)
     >>> sel.hinge.tolist(), sel.rule
     ([[193.0, 24.5], [196.0, 45.5]], 'auto: narrowest section near the base')
@@ -147,7 +147,7 @@ def width_profile(outline, *, samples: int = 241):
     A 40 x 10 rectangle: 10 wide all along its long (x) axis.
 
     >>> import numpy as np
-    >>> from wingopt.inverse.hinge import width_profile
+    >>> from wingopt.imaging.hinge import width_profile
     >>> rect = np.array([[0, 0], [20, 0], [40, 0], [40, 10], [20, 10], [0, 10]], dtype=float)
     >>> t, width, centroid, axis = width_profile(rect, samples=5)
     >>> width.round(6).tolist(), centroid.tolist(), np.abs(axis).round(6).tolist()
@@ -237,7 +237,7 @@ def auto_hinge(
         ``(H, W)``, used to detect the base by contact with the image's frame.
     frame : array_like, shape (4, 2), optional
         The photograph's frame when it is not the image's (a photograph turned or padded
-        on a flat canvas, from :func:`~wingopt.inverse.segmentation.wing_mask`).
+        on a flat canvas, from :func:`~wingopt.imaging.segmentation.wing_mask`).
     frame_tolerance : float
         Largest distance (pixels) of an outline point from the frame for contact.
     base_fraction, skip_fraction, end_fraction, knob_fraction : float
@@ -262,12 +262,12 @@ def auto_hinge(
     (the base) runs off the right edge of a 120 x 200 image:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> from wingopt.imaging.segmentation import outline_from_mask
     >>> yy, xx = np.mgrid[:120, :200]
     >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
     >>> wing |= (xx >= 150) & (yy >= 25) & (yy <= 45)          # a stalk cut by the frame
     >>> outline = outline_from_mask(wing)
-    >>> from wingopt.inverse.hinge import auto_hinge
+    >>> from wingopt.imaging.hinge import auto_hinge
     >>> hinge, info = auto_hinge(outline, image_shape=wing.shape, details=True)
     >>> hinge.tolist()                              # the costal (upper) point first
     [[193.0, 24.5], [196.0, 45.5]]
@@ -384,7 +384,7 @@ def anterior_first(margin) -> bool:
     A blade with a straight leading edge and a bowed trailing edge, drawn either way:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.hinge import anterior_first
+    >>> from wingopt.imaging.hinge import anterior_first
     >>> t = np.linspace(0.0, 1.0, 50)
     >>> costa = np.column_stack([4 * t, 1 + 0.2 * np.sin(np.pi * t)])
     >>> back = np.column_stack([4 * t[::-1], -1.5 * np.sin(np.pi * t[::-1])])
@@ -424,7 +424,7 @@ def hinge_from_line(outline, p, q) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np
-    >>> from wingopt.inverse.hinge import hinge_from_line
+    >>> from wingopt.imaging.hinge import hinge_from_line
     >>> square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], dtype=float)
     >>> hinge_from_line(square, [5, 4], [5, 6]).tolist()      # a vertical cut at x = 5
     [[5.0, 0.0], [5.0, 10.0]]
@@ -489,12 +489,12 @@ def select_margin(
     (the base) runs off the right edge of a 120 x 200 image:
 
     >>> import numpy as np
-    >>> from wingopt.inverse.segmentation import outline_from_mask
+    >>> from wingopt.imaging.segmentation import outline_from_mask
     >>> yy, xx = np.mgrid[:120, :200]
     >>> wing = (((xx - 90) / 80) ** 2 + ((yy - 25) / 70) ** 2 <= 1) & (yy >= 25)
     >>> wing |= (xx >= 150) & (yy >= 25) & (yy <= 45)          # a stalk cut by the frame
     >>> outline = outline_from_mask(wing)
-    >>> from wingopt.inverse.hinge import select_margin
+    >>> from wingopt.imaging.hinge import select_margin
     >>> auto = select_margin(outline, image_shape=wing.shape)
     >>> given = select_margin(outline, [[196, 45], [193, 25]])      # given: their order kept
     >>> given.rule, given.hinge.tolist(), bool(np.allclose(given.points, auto.points[::-1]))
