@@ -83,3 +83,23 @@ def test_no_import_reaches_up(path):
     assert not bad, (
         f"{path.relative_to(ROOT.parent)} ({here}, rank {RANK[here]}) imports upward: {bad}"
     )
+
+
+def test_the_inverse_layer_holds_margin_to_kappa_only():
+    inverse = [p for p in (ROOT / "inverse").glob("*.py") if p.name != "__init__.py"]
+    assert len(inverse) <= 20, f"wingopt/inverse has {len(inverse)} modules: split it by stage"
+    assert not (ROOT / "inverse" / "segmentation.py").exists()
+
+
+@pytest.mark.parametrize("old", ["wingopt.inverse.segmentation", "wingopt.inverse.morphospace"])
+def test_a_moved_module_imports_from_its_old_path_with_a_warning(old):
+    import importlib
+    import sys
+
+    import wingopt.inverse
+
+    new = wingopt.inverse.MOVED[old]
+    sys.modules.pop(old, None)
+    with pytest.warns(DeprecationWarning, match="moved to"):
+        module = importlib.import_module(old)
+    assert module is importlib.import_module(new)
