@@ -103,3 +103,12 @@ def test_a_moved_module_imports_from_its_old_path_with_a_warning(old):
     with pytest.warns(DeprecationWarning, match="moved to"):
         module = importlib.import_module(old)
     assert module is importlib.import_module(new)
+
+
+def test_every_status_has_one_domain_a_description_and_a_success_entry():
+    from wingopt.results.status import DESCRIPTIONS, DOMAINS, SUCCEEDS, Status
+
+    for status in Status:
+        assert sum(status in members for members in DOMAINS.values()) == 1, status
+        assert DESCRIPTIONS[status] and status.description == DESCRIPTIONS[status]
+        assert SUCCEEDS[status] == (status in (Status.SUCCESS, Status.UNSTABLE_FIT))

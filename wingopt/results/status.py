@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import enum
 
-__all__ = ["Status", "FAILURES", "SUCCEEDS", "CONVERGED", "succeeded"]
+__all__ = ["Status", "FAILURES", "SUCCEEDS", "CONVERGED", "DOMAINS", "DESCRIPTIONS", "succeeded"]
 
 
 class Status(enum.IntEnum):
@@ -73,6 +73,31 @@ class Status(enum.IntEnum):
     #: Inference from an image: segmentation found no wing-like object in it.
     NO_WING_FOUND = 23
 
+    @property
+    def domain(self) -> str:
+        """The layer that reports this status: ``"forward"``, ``"inference"``, ``"imaging"``,
+        ``"batch"`` or ``"any"`` (:data:`DOMAINS`).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> wingopt.Status.NO_WING.domain, wingopt.Status.NO_WING_FOUND.domain
+        ('forward', 'imaging')
+        """
+        return next(d for d, members in DOMAINS.items() if self in members)
+
+    @property
+    def description(self) -> str:
+        """What this status means, in one line (:data:`DESCRIPTIONS`).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> wingopt.Status.REBUILD_MISS.description
+        'the rebuilt margin misses the input by more than the allowed distance'
+        """
+        return DESCRIPTIONS[self]
+
     def __str__(self) -> str:
         return self.name
 
@@ -104,3 +129,43 @@ def succeeded(status: Status) -> bool:
     if not isinstance(status, Status):
         raise TypeError(f"status must be a wingopt.Status, got {type(status).__name__}")
     return SUCCEEDS[status]
+
+
+#: The layer that reports each status (``Status.domain``): one enum, documented domains.
+DOMAINS = {
+    "any": frozenset({Status.SUCCESS, Status.NOT_CONVERGED}),
+    "forward": frozenset(
+        {Status.NO_STABLE_WING, Status.NO_WING, Status.TOLERANCE_NOT_MET, Status.LEVELS_DISAGREE}
+    ),
+    "inference": frozenset(
+        {
+            Status.REBUILD_MISS,
+            Status.NOT_AN_EQUILIBRIUM,
+            Status.FIT_NOT_CONVERGED,
+            Status.UNDETERMINED,
+            Status.UNSTABLE_FIT,
+        }
+    ),
+    "imaging": frozenset({Status.TRUNCATED, Status.NO_WING_FOUND}),
+    "batch": frozenset({Status.INVALID_INPUT, Status.ERROR, Status.ITEMS_FAILED}),
+}
+
+#: One line per status (``Status.description``); a result's ``message`` adds its numbers.
+DESCRIPTIONS = {
+    Status.SUCCESS: "solved, and the result passes its own check",
+    Status.NO_STABLE_WING: "the only upright wing equilibria are saddles",
+    Status.NO_WING: "no upright, simple wing equilibrium at this load",
+    Status.NOT_CONVERGED: "the solver did not converge",
+    Status.TOLERANCE_NOT_MET: "the accuracy-driven solve did not reach its target shape error",
+    Status.LEVELS_DISAGREE: "the resolution levels landed on different branches",
+    Status.REBUILD_MISS: "the rebuilt margin misses the input by more than the allowed distance",
+    Status.NOT_AN_EQUILIBRIUM: "the rebuild is not an equilibrium of kappa at another resolution",
+    Status.FIT_NOT_CONVERGED: "the fit did not converge",
+    Status.UNDETERMINED: "the data cannot determine the answer",
+    Status.UNSTABLE_FIT: "the fitted equilibrium is a saddle of its own kappa",
+    Status.TRUNCATED: "the image frame cuts the wing beyond what a hinge cut explains",
+    Status.INVALID_INPUT: "the input could not be read or was malformed",
+    Status.ERROR: "an unexpected error in one item (the batch went on)",
+    Status.ITEMS_FAILED: "some items failed (each row has its own status and message)",
+    Status.NO_WING_FOUND: "segmentation found no wing-like object in the image",
+}
