@@ -125,10 +125,12 @@ fig.tight_layout()
 # the hinge angle, polishes every root and classifies each equilibrium as stable or
 # unstable. The *inverted* rod (folded back over its hinge) and the *straight* rod are
 # mathematical equilibria, not wings. `two_bump(3)` is a profile with two stiff stretches
-# at three times the base stiffness; at F = 1 it has one stable wing and two unstable ones,
-# mirror images of each other under swapping the hinges (the profile is symmetric). Shapes
-# that are mirror images across the chord (y -> -y) are listed once. These wings cross
-# over their own chord (negative chord): the hinges are pulled past each other.
+# at three times the base stiffness; at F = 1 it has one stable margin equilibrium and two
+# unstable ones, mirror images of each other under swapping the hinges (the profile is
+# symmetric). Shapes that are mirror images across the chord (y -> -y) are listed once. These
+# margins cross themselves (negative chord: the hinges are pulled past each other), so
+# wingopt labels them `looped`, not `wing`: a real wing margin does not cross itself. From
+# `two_bump(3.5)` on, the stable equilibrium at F = 1 is an upright, simple wing.
 
 # %%
 two_bump = wingopt.profiles.two_bump(3.0)
@@ -137,14 +139,15 @@ found = wingopt.equilibria(scene3)
 for e in found:
     print(f"{e.branch:9s} stable={e.stable!s:5s} unstable directions={e.unstable_directions} "
           f"action={e.action:+.4f} chord={e.chord:+.3f}")
-wings_found = [e for e in found if e.branch == "wing"]
+MARGINS = ("wing", "looped")  # the bent equilibria (not the straight or inverted rod)
+wings_found = [e for e in found if e.branch in MARGINS]
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 3.2))
 for e in wings_found:
     ax.plot(e.x, e.y, "-" if e.stable else "--", lw=2 if e.stable else 1.2,
-            label=f"{'stable' if e.stable else 'unstable'} wing, action {e.action:.4f}")
-ax.set(xlabel="x / L", ylabel="y / L", title="the wing equilibria of two_bump(3) at F = 1")
+            label=f"{'stable' if e.stable else 'unstable'} {e.branch}, action {e.action:.4f}")
+ax.set(xlabel="x / L", ylabel="y / L", title="the bent equilibria of two_bump(3) at F = 1 (loops)")
 ax.set_aspect("equal")
 ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
 fig.tight_layout()
@@ -170,10 +173,10 @@ fig.tight_layout()
 
 # %%
 at_one = diag.solutions_at(1.0)
-wing_angles = sorted(float(np.degrees(sh.phi[0])) for _, sh in at_one if sh.branch == "wing")
+wing_angles = sorted(float(np.degrees(sh.phi[0])) for _, sh in at_one if sh.branch in MARGINS)
 listed = sorted(float(np.degrees(e.phi[0])) for e in wings_found)
-print("phi(0) of the wings at F = 1, diagram:    ", np.round(wing_angles, 2))
-print("phi(0) of the wings at F = 1, equilibria: ", np.round(listed, 2))
+print("phi(0) of the bent equilibria at F = 1, diagram:    ", np.round(wing_angles, 2))
+print("phi(0) of the bent equilibria at F = 1, equilibria: ", np.round(listed, 2))
 
 # %% [markdown]
 # ## 5. A vein pulling on the margin

@@ -177,7 +177,14 @@ def test_infer_files(tmp_path):
     assert list(kappa.columns)[-1] == "kappa_input"  # as wingopt batch calls it
     lines = (out / "kappa.csv").read_text().splitlines()
     assert "nan" not in (out / "kappa.csv").read_text().lower()  # missing: an empty field
-    assert lines[1].split(",")[2] == "" and kappa["band_lo"].isna().all()  # no band asked
+    assert kappa["band_lo"].notna().any() and kappa["identified"].notna().any()  # the envelope
+    assert summary["band_kind"] == "envelope"  # the default band
+    plain = tmp_path / "infer_plain"
+    assert (
+        cli.main(["infer", str(tmp_path / "syn.csv"), "--band", "none", "--out", str(plain)]) == 0
+    )
+    lines = (plain / "kappa.csv").read_text().splitlines()
+    assert lines[1].split(",")[2] == "" and pd.read_csv(plain / "kappa.csv")["band_lo"].isna().all()
     if AEDES.is_file():
         out = tmp_path / "infer_aedes"
         assert cli.main(["infer", str(AEDES), "--out", str(out)]) == 0

@@ -409,8 +409,9 @@ def test_browser_page_fits_is_to_scale_and_refuses_quietly(tmp_path):
         proc.terminate()  # the server logs a refusal before the page shows it (unbuffered)
         out = proc.stdout.read()
     lines = [ln for ln in out.splitlines() if ln.strip() and "serving at" not in ln]
-    assert len(lines) == 2, out[:3000]
-    assert "refused" in lines[0] and "abc" in lines[0] and "-0.1" in lines[1]
+    # one refusal per edit (a browser may deliver the same edit twice: the same line again)
+    assert len(set(lines)) == 2 and all("refused" in ln for ln in lines), out[:3000]
+    assert "abc" in lines[0] and "-0.1" in lines[-1]
     assert "Traceback" not in out
     assert 0 < solved < 0.2
     with br.design_server() as (url, _proc), br.browser_page(1280, 800) as page:

@@ -272,7 +272,7 @@ def test_cli_diagram_reversed_range_is_a_direction_and_big_n_warns(tmp_path, cap
     assert rc == 0
     assert "range 15 -> 5: traced over [5, 15], plotted from 15 to 5" in said.out
     assert "far above what a diagram needs" in said.err
-    assert "diagram in force" in said.err  # the progress bar
+    assert "diagram in force" not in said.err  # progress bars only on a terminal
     meta = json.loads((out / "s_diagram.json").read_text())
     assert meta["range"] == [15.0, 5.0]
     assert [p["kind"] for p in meta["points"] if p["kind"] == "bifurcation"] == ["bifurcation"]

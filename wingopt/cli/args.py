@@ -432,7 +432,7 @@ def band_request(text):
     >>> band_request("999999")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    argparse.ArgumentTypeError: band must be ... got 999999
+    argparse.ArgumentTypeError: band: at most 1000 bootstrap replicates (each is a whole estimate), got 999999
     """
     text = str(text).strip()
     value = int(text) if text.lstrip("-").isdigit() else text

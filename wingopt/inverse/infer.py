@@ -132,7 +132,12 @@ def parse_band(band):
     if isinstance(band, (int, np.integer)):
         if band == 0:
             return None, 0
-        if not 2 <= band <= MAX_REPLICATES:
+        if band > MAX_REPLICATES:
+            raise ValueError(
+                f"band: at most {MAX_REPLICATES} bootstrap replicates (each is a whole "
+                f"estimate), got {band}"
+            )
+        if band < 2:
             raise ValueError(f"{_BAND_HELP}, got {band}")
         return "bootstrap", int(band)
     raise TypeError(f"{_BAND_HELP}, got {type(band).__name__}")
