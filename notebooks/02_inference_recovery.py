@@ -14,7 +14,7 @@
 # The inverse problem: given only the outline of a margin, what was its bending stiffness
 # kappa(s)? To know whether an answer is right we need margins whose kappa we know. So
 # here the margin is *made* from a chosen kappa by an independent integrator
-# (`wingopt.inverse.synthetic_margin`: scipy `solve_ivp` shooting, sharing no code with the
+# (`wingopt.studies.synthetic_margin`: scipy `solve_ivp` shooting, sharing no code with the
 # inference), then measured with noise, and the inference is asked to recover kappa.
 #
 # Three questions:
@@ -46,9 +46,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from wingopt import profiles
-from wingopt.inverse import ShapeSpace, infer_stiffness, synthetic_margin
+from wingopt.inverse import ShapeSpace, infer_stiffness
 from wingopt.inverse.envelope import harmonic_mean
 from wingopt.plotting.envelope import draw_envelope
+from wingopt.studies import synthetic_margin
 from wingopt.studies.synthetic import observed
 
 SMALL = os.environ.get("WINGOPT_SMALL") == "1"      # CI runs fewer methods and resolutions

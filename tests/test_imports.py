@@ -65,8 +65,9 @@ def test_import_wingopt_leaves_the_drawing_and_image_stacks_unloaded():
     assert out.stdout.strip() == "", f"import wingopt loaded {out.stdout.strip()}"
     # and the lazy names still resolve
     code = (
-        "import sys, wingopt, wingopt.inverse as inv; inv.synthetic_margin; inv.margin.load_margin; "
-        "wingopt.plotting.diagram.draw_diagram; print('scipy.signal' in sys.modules)"
+        "import sys, wingopt, wingopt.imaging as im; from wingopt.studies import synthetic_margin; "
+        "im.margin.load_margin; wingopt.plotting.diagram.draw_diagram; "
+        "print('scipy.signal' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "True"

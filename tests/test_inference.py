@@ -12,7 +12,6 @@ from wingopt.inverse import (
     OutputFit,
     ShapeSpace,
     infer_stiffness,
-    synthetic_margin,
 )
 from wingopt.inverse.bootstrap import bootstrap_kappa
 from wingopt.inverse.estimators import ROUND_TRIP_TOLERANCE
@@ -25,6 +24,7 @@ from wingopt.inverse.estimators.lsq import (
 from wingopt.inverse.estimators.shape import fit_in_frame
 from wingopt.results import Status
 from wingopt.results.shape import hausdorff
+from wingopt.studies import synthetic_margin
 
 
 @pytest.fixture(scope="module")
