@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import os
 
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 from .job import base_row, run_job
 from .params import THREAD_ENV

@@ -44,7 +44,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 import wingopt
 from wingopt import _json

@@ -19,7 +19,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 from wingopt.forward.solve import solve
 from wingopt.model.scene import Scene

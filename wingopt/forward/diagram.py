@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 from wingopt import plotting  # its drawing module (and matplotlib) loads when a diagram is drawn
 from wingopt.forward.assemble import arc_guess, check_segments

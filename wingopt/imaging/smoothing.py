@@ -21,7 +21,8 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage as ndi
+
+from wingopt._lazy import LazyModule
 
 from .polyline import cross
 
@@ -34,6 +35,9 @@ __all__ = [
     "normalise_margin",
     "smooth_margin",
 ]
+
+#: Loaded on first use (``import wingopt`` does not need it).
+ndi = LazyModule("scipy.ndimage")
 
 log = logging.getLogger(__name__)
 

@@ -15,8 +15,8 @@ A *fit-like* object has ``s`` and ``kappa`` (N-1,) at the joints j/N, ``theta`` 
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
+from wingopt._lazy import LazyModule
 from wingopt.discretisation.kinematics import ModelSpec, Parameters
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import model_spec
@@ -25,6 +25,9 @@ from wingopt.results.shape import hausdorff
 from wingopt.solvers import polish
 
 __all__ = ["full_profile", "resample_kappa", "equilibrium", "resolution_check", "rebuild_distance"]
+
+#: Loaded on first use (``import wingopt`` does not need it).
+interpolate = LazyModule("scipy.interpolate")
 
 
 def full_profile(s, kappa):
@@ -53,7 +56,7 @@ def resample_kappa(s, kappa, M):
     array([1.284 , 1.6487, 2.117 ])
     """
     sj = np.arange(1, M) / M
-    f = PchipInterpolator(s, np.log(kappa), extrapolate=True)
+    f = interpolate.PchipInterpolator(s, np.log(kappa), extrapolate=True)
     return np.exp(f(sj))
 
 

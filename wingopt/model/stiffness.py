@@ -19,11 +19,15 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from wingopt._checks import real
 
+from .._lazy import LazyModule
+
 __all__ = ["Stiffness"]
+
+#: Loaded on first use (``import wingopt`` does not need it).
+interpolate = LazyModule("scipy.interpolate")
 
 
 def _positive(name: str, value) -> float:
@@ -270,11 +274,11 @@ class Stiffness:
             fun = lambda q: np.interp(q, ss, vv)
             bps = tuple(float(b) for b in s[1:-1])
         elif kind == "spline":
-            cs = CubicSpline(s, values, bc_type="natural")
+            cs = interpolate.CubicSpline(s, values, bc_type="natural")
             fun = lambda q: cs(np.clip(q, 0.0, L))
             bps = ()
         elif kind == "pchip":
-            cs = PchipInterpolator(s, values)
+            cs = interpolate.PchipInterpolator(s, values)
             fun = lambda q: cs(np.clip(q, 0.0, L))
             bps = ()
         else:

@@ -16,13 +16,16 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from .. import _json
+from .._lazy import LazyModule
 from .status import CONVERGED, Status, succeeded
 
 __all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff", "SCALAR_PAIRS"]
+
+#: Loaded on first use (``import wingopt`` does not need it).
+interpolate = LazyModule("scipy.interpolate")
 
 _ARRAYS = ("s", "x", "y", "phi", "kappa")
 _SCALARS = (
@@ -251,7 +254,7 @@ class Shape:
             raise ValueError(f"s must lie in [0, {self.length}]")
         out = []
         for arr in (self.x, self.y, self.phi):
-            out.append(CubicSpline(self.s, arr)(s))
+            out.append(interpolate.CubicSpline(self.s, arr)(s))
         return tuple(out)
 
     # ------------------------------------------------------------------ I/O

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 from ..results.status import Status
 from ..solvers.ipopt import IPOPT_LOCK
