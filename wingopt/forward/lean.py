@@ -293,12 +293,14 @@ def solve_to_tolerance_lean(
         than asked is redone on a coarser N (see module docstring); stable
         wing only.  None when this path does not apply or declines.
     """
-    plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = scene.nondimensional() if nd is None else nd
+    if not lean_applies(
+        nd, initial, options
+    ):  # before the plan: the other paths check the tolerance
+        return None
+    plan = TolerancePlan.of(scene, tolerance, max_segments)
     # grid-aligned levels (Richardson); with veins off every grid also second order (the Hessian stays O(N))
-    if not (
-        plan.order == 4 or (plan.order == 2 and nd.veins and not nd.pressure)
-    ) or not lean_applies(nd, initial, options):
+    if not (plan.order == 4 or (plan.order == 2 and nd.veins and not nd.pressure)):
         return None
     t_start = time.perf_counter()
     L = scene.length
