@@ -120,7 +120,8 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     except TypeError:  # an unhashable profile: no caching
         return joint_stiffness(scene.nondimensional(), segments)
     if base is None:
-        base = joint_stiffness(scene.replace(force=1.0).nondimensional(), segments)
+        unit = scene if scene.force == 1.0 else scene.replace(force=1.0)  # F = 1: already so
+        base = joint_stiffness(unit.nondimensional(), segments)
         if len(_JOINT_CACHE) > 256:
             _JOINT_CACHE.clear()
         _JOINT_CACHE[key] = base

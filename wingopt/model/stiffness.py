@@ -81,7 +81,9 @@ class Stiffness:
         """kappa at arc length ``s``: a float for scalar ``s``, else an array of ``s``'s shape."""
         s_arr = np.asarray(s, dtype=float)
         flat = np.atleast_1d(s_arr).ravel()
-        out = np.broadcast_to(np.asarray(self.function(flat), dtype=float), flat.shape)
+        out = np.asarray(self.function(flat), dtype=float)
+        if out.shape != flat.shape:  # a profile returning a scalar (or a broadcastable array)
+            out = np.broadcast_to(out, flat.shape)
         return float(out[0]) if s_arr.ndim == 0 else out.reshape(s_arr.shape).copy()
 
     def sample(self, n: int = 201) -> tuple[np.ndarray, np.ndarray]:
