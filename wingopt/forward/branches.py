@@ -57,7 +57,7 @@ from wingopt.forward.classify import (
 )
 from wingopt.forward.shooting import shooting_roots
 from wingopt.model.scene import Scene
-from wingopt.results.shape import Shape, self_intersects
+from wingopt.results.shape import Shape, segments_cross, self_intersects
 from wingopt.results.status import Status, succeeded
 from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
@@ -200,7 +200,9 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
         th = starts[:, j]
         if area[j] <= 0 or (
             np.max(th) - np.min(th) >= math.pi - 1e-12
-            and self_intersects(np.r_[0.0, xs_all[:, j]], np.r_[0.0, ys[:, j]])
+            and segments_cross(
+                np.concatenate(([0.0], xs_all[:, j])), np.concatenate(([0.0], ys[:, j]))
+            )
         ):
             wing[j] = False
     if not wing.any():
