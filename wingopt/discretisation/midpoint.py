@@ -49,10 +49,9 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     >>> kj.shape, float(kj.min()), float(kj.max())
     ((11,), 0.05, 0.05)
     """
-    s = np.linspace(0.0, 1.0, segments + 1)
-    k = nd.stiffness.validated(s)
-    # also check between the joints, so a negative dip is not hidden by the grid
-    nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))
+    # checked between the joints too, so a negative dip is not hidden by the grid: one evaluation on
+    # the grid of spacing h / 4 serves both (its every 4th point is s_j = j / N to the last bit)
+    k = nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))[::4].copy()
     bps = np.asarray(nd.stiffness.breakpoints, dtype=float)
     if bps.size == 0:
         return k
