@@ -294,9 +294,8 @@ def solve_to_tolerance_lean(
         wing only.  None when this path does not apply or declines.
     """
     nd = scene.nondimensional() if nd is None else nd
-    if not lean_applies(
-        nd, initial, options
-    ):  # before the plan: the other paths check the tolerance
+    # declined before the plan is built: the other paths check the tolerance
+    if not lean_applies(nd, initial, options):
         return None
     plan = TolerancePlan.of(scene, tolerance, max_segments)
     # grid-aligned levels (Richardson); with veins off every grid also second order (the Hessian stays O(N))
