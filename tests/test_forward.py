@@ -414,7 +414,7 @@ def test_scalar_pair_test_agrees_with_the_chunked_one():
     rng = np.random.default_rng(5)
     polylines = []
     for t in range(600):
-        n = int(rng.integers(4, 17))
+        n = int(rng.integers(4, SCALAR_PAIRS + 2))
         if t % 3 == 0:
             x, y = np.cumsum(rng.normal(size=n)), np.cumsum(rng.normal(size=n))
         elif t % 3 == 1:

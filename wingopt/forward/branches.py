@@ -152,10 +152,6 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0, *, sensitivity: bo
 
 
 SCAN_ANGLES = 360
-#: the scan's crossing test runs in plain floats up to this many segments: a scan runs once per
-#: first solve, often as the process's first pair test, where the array path's first calls cost
-#: more than the plain loop over a 32-segment polyline (the same comparisons, the same answer)
-SCAN_SCALAR_PAIRS = 32
 #: the scan's starting angles theta_0 in (0, pi) (a constant table, built at import)
 _SCAN_GRID = np.linspace(0.0, math.pi, SCAN_ANGLES + 1)[1:-1]
 
@@ -205,9 +201,7 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
         if area[j] <= 0 or (
             np.max(th) - np.min(th) >= math.pi - 1e-12
             and segments_cross(
-                np.concatenate(([0.0], xs_all[:, j])),
-                np.concatenate(([0.0], ys[:, j])),
-                scalar_pairs=SCAN_SCALAR_PAIRS,
+                np.concatenate(([0.0], xs_all[:, j])), np.concatenate(([0.0], ys[:, j]))
             )
         ):
             wing[j] = False

@@ -448,25 +448,28 @@ def segments_cross(
     return False
 
 
-SCALAR_PAIRS = 16  # up to this many segments the pairs are tested in plain floats (fewer calls)
+#: up to this many segments the pairs are tested in plain floats: as fast as the arrays at 32
+#: segments, and several times faster as a process's first pair test (no first numpy calls)
+SCALAR_PAIRS = 32
 
 
 def _segments_cross_scalar(X: list, Y: list) -> bool:
-    """The chunked pair test of :func:`segments_cross` in plain floats (the same comparisons and formulas)."""
+    """The chunked pair test of :func:`segments_cross` in plain floats (the same comparisons and formulas).
+
+    The bounding box of every segment is taken once; a pair's box test compares them.
+    """
     n = len(X) - 1
+    X0, X1, Y0, Y1 = X[:-1], X[1:], Y[:-1], Y[1:]
+    LOX, HIX = list(map(min, X0, X1)), list(map(max, X0, X1))
+    LOY, HIY = list(map(min, Y0, Y1)), list(map(max, Y0, Y1))
     for i in range(n - 2):
+        lox, hix, loy, hiy = LOX[i], HIX[i], LOY[i], HIY[i]
         ax, ay, bx, by = X[i], Y[i], X[i + 1], Y[i + 1]
         dxi, dyi = bx - ax, by - ay
-        lox, hix, loy, hiy = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
         for j in range(i + 2, n):
-            cx, cy, ex, ey = X[j], Y[j], X[j + 1], Y[j + 1]
-            if not (
-                lox <= max(cx, ex)
-                and min(cx, ex) <= hix
-                and loy <= max(cy, ey)
-                and min(cy, ey) <= hiy
-            ):
+            if not (lox <= HIX[j] and LOX[j] <= hix and loy <= HIY[j] and LOY[j] <= hiy):
                 continue
+            cx, cy, ex, ey = X[j], Y[j], X[j + 1], Y[j + 1]
             o1 = dxi * (cy - ay) - dyi * (cx - ax)
             o2 = dxi * (ey - ay) - dyi * (ex - ax)
             dxj, dyj = ex - cx, ey - cy
