@@ -19,11 +19,15 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from wingopt._checks import real
 
+from .._lazy import LazyModule
+
 __all__ = ["Stiffness"]
+
+#: Loaded on first use (``import wingopt`` does not need it).
+interpolate = LazyModule("scipy.interpolate")
 
 
 def _positive(name: str, value) -> float:
@@ -77,7 +81,9 @@ class Stiffness:
         """kappa at arc length ``s``: a float for scalar ``s``, else an array of ``s``'s shape."""
         s_arr = np.asarray(s, dtype=float)
         flat = np.atleast_1d(s_arr).ravel()
-        out = np.broadcast_to(np.asarray(self.function(flat), dtype=float), flat.shape)
+        out = np.asarray(self.function(flat), dtype=float)
+        if out.shape != flat.shape:  # a profile returning a scalar (or a broadcastable array)
+            out = np.broadcast_to(out, flat.shape)
         return float(out[0]) if s_arr.ndim == 0 else out.reshape(s_arr.shape).copy()
 
     def sample(self, n: int = 201) -> tuple[np.ndarray, np.ndarray]:
@@ -270,11 +276,11 @@ class Stiffness:
             fun = lambda q: np.interp(q, ss, vv)
             bps = tuple(float(b) for b in s[1:-1])
         elif kind == "spline":
-            cs = CubicSpline(s, values, bc_type="natural")
+            cs = interpolate.CubicSpline(s, values, bc_type="natural")
             fun = lambda q: cs(np.clip(q, 0.0, L))
             bps = ()
         elif kind == "pchip":
-            cs = PchipInterpolator(s, values)
+            cs = interpolate.PchipInterpolator(s, values)
             fun = lambda q: cs(np.clip(q, 0.0, L))
             bps = ()
         else:
