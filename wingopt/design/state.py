@@ -303,7 +303,7 @@ class DesignState:
     ) -> DesignState:
         """A state holding ``scene`` (nondimensional, L = 1): sampled kappa becomes control points."""
         if scene.stiffness.length != 1.0:  # the designer works with L = 1
-            scene = scene.nondimensional()
+            scene = scene.nondimensional().unit_scene()
             k0 = scene.stiffness
             scene = scene.replace(stiffness=Stiffness.from_function(k0.function, name=k0.name))
         k = scene.stiffness

@@ -6,15 +6,11 @@ the one home of these equations for the IPOPT model, Newton, the branch search a
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from ..caches import cache_dict
+from ..model.scene import NondimensionalScene, Scene, checked_nd, checked_scene
 from .kinematics import Parameters
-
-if TYPE_CHECKING:  # the scene is duck-typed here: the discretisation does not import the model
-    from ..model.scene import Scene
 
 __all__ = [
     "joint_stiffness",
@@ -32,7 +28,7 @@ __all__ = [
 ]
 
 
-def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
+def joint_stiffness(nd: NondimensionalScene, segments: int) -> np.ndarray:
     """kappa at the joints s_j = j/N, shape (N+1,), validated (finite, > 0).
 
     For a smooth profile this is kappa(s_j).  When the profile declares
@@ -49,6 +45,7 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     >>> kj.shape, float(kj.min()), float(kj.max())
     ((11,), 0.05, 0.05)
     """
+    checked_nd("nd", nd)
     # checked between the joints too, so a negative dip is not hidden by the grid: one evaluation on
     # the grid of spacing h / 4 serves both (its every 4th point is s_j = j / N to the last bit)
     k = nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))[::4].copy()
@@ -96,7 +93,7 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     >>> [k.size for k in scene_joint_stiffness(scene, (4, 8))]
     [5, 9]
     """
-    k = scene.stiffness
+    k = checked_scene("scene", scene).stiffness
     if probe is None:
         probe = np.asarray(k.function(_PROBE * k.length), dtype=float).tobytes()
     if not isinstance(segments, (int, np.integer)):
@@ -127,13 +124,13 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     return base / scene.force_unit
 
 
-def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
+def pack(nd: NondimensionalScene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:
     """The numeric parameter vector of a nondimensional scene (:meth:`wingopt.discretisation.Parameters.pack`).
 
     Parameters
     ----------
-    nd : Scene
-        Nondimensional (``scene.nondimensional()``).
+    nd : NondimensionalScene
+        ``scene.nondimensional()``.
     kappa_j : ndarray, shape (N + 1,)
         Joint stiffness (:func:`joint_stiffness`).
     force : float, optional
@@ -151,7 +148,7 @@ def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarr
     >>> pack(nd, joint_stiffness(nd, 4))
     array([0.025, 0.025, 0.025, 0.025, 0.025, 1.   , 0.5  , 0.   , 0.   , 0.   ])
     """
-    tail = vein_loads(nd, kappa_j.shape[0] - 1)[:, 1:] if nd.veins else ()
+    tail = vein_loads(nd, kappa_j.shape[0] - 1)[:, 1:] if checked_nd("nd", nd).veins else ()
     return Parameters.pack(
         kappa_j,
         nd.force if force is None else force,
@@ -163,20 +160,20 @@ def pack(nd: Scene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarr
     )
 
 
-def vein_segments(nd: Scene, segments: int) -> list:
+def vein_segments(nd: NondimensionalScene, segments: int) -> list:
     """Per vein of the nondimensional scene, (k, w): its junction s_v = (k + w) h on segment k, 0 <= w < 1.
 
     A junction within 1e-9 of a node is put on it (w = 0), so a vein at s_v = k h acts at node k.
     """
     out = []
-    for v in nd.veins:
+    for v in checked_nd("nd", nd).veins:
         u = v.s * segments
         k = min(int(np.floor(u + 1e-9)), segments - 1)
         out.append((k, max(u - k, 0.0)))
     return out
 
 
-def vein_loads(nd: Scene, segments: int) -> np.ndarray:
+def vein_loads(nd: NondimensionalScene, segments: int) -> np.ndarray:
     """The veins of a nondimensional scene on N segments, shape (V, 5): columns (k, w, b_x, b_y, t)."""
     rows = [
         (k, w, v.anchor[0], v.anchor[1], v.tension)
@@ -236,7 +233,7 @@ def vein_energy(x, y, loads) -> float:
     )
 
 
-def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
+def node_angles(theta: np.ndarray, nd: NondimensionalScene) -> np.ndarray:
     """Tangent angle at the N+1 nodes from segment angles (N,).
 
     Interior nodes take the mean of their two segments; a pinned end extrapolates
@@ -245,10 +242,11 @@ def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0)
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0).nondimensional()
     >>> node_angles(np.array([0.3, 0.1, -0.1, -0.3]), nd)
     array([ 0.325,  0.2  ,  0.   , -0.2  , -0.325])
     """
+    checked_nd("nd", nd)
     phi = np.empty(theta.size + 1)
     phi[1:-1] = 0.5 * (theta[1:] + theta[:-1])
     # pinned: phi' = 0 at the end, so phi(0) = theta_0 - (theta_1 - theta_0)/8 + O(h^3)
@@ -257,7 +255,7 @@ def node_angles(theta: np.ndarray, nd: Scene) -> np.ndarray:
     return phi
 
 
-def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
+def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: NondimensionalScene) -> np.ndarray:
     """Discrete bending moment kappa phi' at the joints 0..N, shape (N+1,).
 
     kappa_j (theta_j - theta_{j-1}) / h inside; at a clamped end the clamp's moment,
@@ -266,10 +264,11 @@ def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np, wingopt
-    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0)
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0).nondimensional()
     >>> moments(np.array([0.3, 0.1, -0.1, -0.3]), np.full(5, 0.05), nd)
     array([ 0.  , -0.04, -0.04, -0.04,  0.  ])
     """
+    checked_nd("nd", nd)
     n = theta.size
     h = 1.0 / n
     m = np.zeros(n + 1)

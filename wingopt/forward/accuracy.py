@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from ..discretisation.midpoint import pack, scene_joint_stiffness
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, nondimensional_of
 from ..results.shape import Shape
 from ..results.status import Status
 from ..solvers import newton
@@ -104,7 +104,9 @@ class _LeanLevels:
     (positions and angles agree to the last bit, scalars to round-off).
     """
 
-    def __init__(self, stack, theta: np.ndarray, lam: np.ndarray, scene: Scene, nd: Scene):
+    def __init__(
+        self, stack, theta: np.ndarray, lam: np.ndarray, scene: Scene, nd: NondimensionalScene
+    ):
         ms, off = stack.segments, stack.offsets
         K = len(ms)
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
@@ -220,7 +222,7 @@ def _lean_estimate(lv: _LeanLevels):
 
 
 def _lean_tolerance_solve(
-    scene: Scene, nd: Scene, plan: TolerancePlan, n: int, initial, max_segments: int
+    scene: Scene, nd: NondimensionalScene, plan: TolerancePlan, n: int, initial, max_segments: int
 ):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
@@ -238,6 +240,7 @@ def _lean_tolerance_solve(
     Newton fails, the levels disagree, the cap is reached or the finest level
     is not stable.
     """
+    nondimensional_of(scene, nd)
     t0 = time.perf_counter()
     L, F = scene.length, nd.force
     searched = initial is None
@@ -339,7 +342,7 @@ def solve_to_tolerance(
     options=None,
     start_segments: int = 8,
     max_segments: int = 40000,
-    nd: Scene | None = None,
+    nd: NondimensionalScene | None = None,
 ) -> Shape:
     """Solve to a target max shape error (relative to the margin length).
 
@@ -353,7 +356,7 @@ def solve_to_tolerance(
         so a sweep does not search for N again at every step.
     start_segments, max_segments : int
         The coarsest N tried and the cap on the finest level 4N.
-    nd : Scene, optional
+    nd : NondimensionalScene, optional
         ``scene.nondimensional()``, when the caller has it (a solve nondimensionalises its
         scene once).
 
@@ -379,7 +382,7 @@ def solve_to_tolerance(
     :func:`general_tolerance_solve` (the same N, levels and result).
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     n = plan.first_segments(nd, initial, start_segments)
     if _lean_path_applies(nd, plan, n, initial, options):
         lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments)
@@ -398,7 +401,7 @@ def general_tolerance_solve(
     options=None,
     start_segments: int = 8,
     max_segments: int = 40000,
-    nd: Scene | None = None,
+    nd: NondimensionalScene | None = None,
 ) -> Shape:
     """:func:`solve_to_tolerance` by its general path alone (any model and backend; no lean path).
 
@@ -408,7 +411,7 @@ def general_tolerance_solve(
     :func:`solve_to_tolerance`.
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     n = plan.first_segments(nd, initial, start_segments)
     return _general_tolerance_solve(
         scene, plan, nd, n, initial, options, start_segments, max_segments
@@ -418,7 +421,7 @@ def general_tolerance_solve(
 def _general_tolerance_solve(
     scene: Scene,
     plan: TolerancePlan,
-    nd: Scene,
+    nd: NondimensionalScene,
     n: int,
     initial,
     options,
@@ -426,6 +429,7 @@ def _general_tolerance_solve(
     max_segments: int,
 ) -> Shape:
     """The general path of :func:`solve_to_tolerance` (any model and backend) from the base N ``n``."""
+    nondimensional_of(scene, nd)
     # the backends in order: the default (Newton where it applies, IPOPT where it declines),
     # then IPOPT alone.  Newton is a root finder: it follows a saddle where IPOPT, a minimiser,
     # slides off it (and the coarse search's wing may not stay stable on the fine levels), so
@@ -447,7 +451,9 @@ def _general_tolerance_solve(
 
 
 # ----------------------------------------------------------------------------- tolerance-solve steps
-def _lean_path_applies(nd: Scene, plan: TolerancePlan, n: int, initial, options) -> bool:
+def _lean_path_applies(
+    nd: NondimensionalScene, plan: TolerancePlan, n: int, initial, options
+) -> bool:
     """Whether a solve may take :func:`_lean_tolerance_solve`: the pinned-pinned p = 0 load-control model
     with Newton, grid-aligned levels, and no start or a converged Shape as the start."""
     return (
@@ -465,7 +471,8 @@ def _lean_path_applies(nd: Scene, plan: TolerancePlan, n: int, initial, options)
 class _LevelCache:
     """The level Shapes of a tolerance solve by resolution, solved from one start (warm, or by branch search)."""
 
-    def __init__(self, scene: Scene, nd: Scene, options):
+    def __init__(self, scene: Scene, nd: NondimensionalScene, options):
+        nondimensional_of(scene, nd)
         self.scene, self.nd, self.options = scene, nd, options
         self.shapes = {}
         self.start, self.warm = None, True

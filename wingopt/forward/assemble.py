@@ -22,7 +22,7 @@ from ..discretisation.midpoint import (
     vein_moment,
     vein_segments,
 )
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, checked_nd, checked_scene
 from ..results.shape import Shape
 from ..results.status import Status, succeeded
 from ..solvers.raw import RawSolution
@@ -85,8 +85,11 @@ def check_segments(segments) -> int:
     return int(segments)
 
 
-def model_spec(nd: Scene, segments: int, pressure_term: bool | None = None) -> ModelSpec:
+def model_spec(
+    nd: NondimensionalScene, segments: int, pressure_term: bool | None = None
+) -> ModelSpec:
     """The smallest model the nondimensional scene needs (veins and pressure: the lifted formulation)."""
+    checked_nd("nd", nd)
     with_p = (nd.pressure != 0.0) if pressure_term is None else bool(pressure_term)
     if not nd.veins:
         return ModelSpec(
@@ -153,8 +156,12 @@ class LevelValues:
         return np.linspace(0.0, self.length, self.segments + 1)
 
 
-def level_values(raw: RawSolution, nd: Scene, scene: Scene, kappa_j: np.ndarray) -> LevelValues:
+def level_values(
+    raw: RawSolution, nd: NondimensionalScene, scene: Scene, kappa_j: np.ndarray
+) -> LevelValues:
     """The :class:`LevelValues` of a raw solution (the scalars exactly as :func:`make_shape` has them)."""
+    checked_nd("nd", nd)
+    checked_scene("scene", scene)
     n = raw.theta.size
     h = 1.0 / n
     mean = float(raw.theta.sum()) / n
@@ -201,7 +208,7 @@ def residuals(
     x: np.ndarray,
     y: np.ndarray,
     kappa_j: np.ndarray,
-    nd: Scene,
+    nd: NondimensionalScene,
     force: float,
     reaction: float,
 ) -> dict:
@@ -215,7 +222,7 @@ def residuals(
         Nondimensional node positions.
     kappa_j : ndarray, shape (N+1,)
         Nondimensional joint stiffness.
-    nd : Scene
+    nd : NondimensionalScene
         The nondimensional scene.
     force, reaction : float
         Nondimensional F and lam of the solution.
@@ -227,7 +234,7 @@ def residuals(
         the end-torque balance.
     """
     n = theta.size
-    F, lam, p = force, reaction, nd.pressure
+    F, lam, p = force, reaction, checked_nd("nd", nd).pressure
     m = moments(theta, kappa_j, nd)
     loads = vein_loads(nd, n) if nd.veins else None
     fi = first_integral_residual(
@@ -250,7 +257,7 @@ def residuals(
 
 def make_shape(
     raw: RawSolution,
-    nd: Scene,
+    nd: NondimensionalScene,
     scene: Scene,
     kappa_j: np.ndarray,
     *,
@@ -302,7 +309,7 @@ def make_shape(
 
 def build_shape(
     scene: Scene,
-    nd: Scene,
+    nd: NondimensionalScene,
     raw: RawSolution,
     *,
     s,
@@ -331,6 +338,8 @@ def build_shape(
     ``stability`` (stable, unstable_directions, stability_eigenvalue); ``success`` follows from
     ``status`` and the pressure, length and control from the scenes.
     """
+    checked_scene("scene", scene)
+    checked_nd("nd", nd)
     force, chord, area, bend, action, reaction = scalars
     stable, n_neg, ev = stability
     return Shape(
@@ -414,8 +423,9 @@ def chord_table() -> tuple[np.ndarray, np.ndarray]:
     return grid, 2 * ellipe(mm) / ellipk(mm) - 1
 
 
-def arc_guess(nd: Scene, segments: int) -> np.ndarray:
+def arc_guess(nd: NondimensionalScene, segments: int) -> np.ndarray:
     """A plain first-mode arc theta(s) = a cos(pi s) (plus clamp terms) with chord near the target."""
+    checked_nd("nd", nd)
     mid = (np.arange(segments) + 0.5) / segments
     target = 0.6 if nd.chord is None else nd.chord
     grid, chords = chord_table()
@@ -440,16 +450,22 @@ class LevelPlan:
     """
 
     scene: Scene
-    nd: Scene
+    nd: NondimensionalScene
     segments: tuple
     specs: tuple
     kappas: tuple
     params: tuple
     thetas: tuple
 
+    def __post_init__(self):
+        checked_scene("scene", self.scene)
+        checked_nd("nd", self.nd)
+
     @classmethod
-    def of(cls, scene: Scene, nd: Scene, segments, thetas) -> LevelPlan:
+    def of(cls, scene: Scene, nd: NondimensionalScene, segments, thetas) -> LevelPlan:
         """The plan of the resolutions ``segments`` with starting angles ``thetas`` (one per level)."""
+        checked_scene("scene", scene)
+        checked_nd("nd", nd)
         ms = tuple(int(m) for m in segments)
         kappas = tuple(scene_joint_stiffness(scene, ms))
         return cls(

@@ -56,7 +56,7 @@ from wingopt.forward.classify import (
     upright,
 )
 from wingopt.forward.shooting import shooting_roots
-from wingopt.model.scene import Scene
+from wingopt.model.scene import NondimensionalScene, Scene, as_scene, nondimensional_of
 from wingopt.results.shape import Shape, segments_cross, self_intersects
 from wingopt.results.status import Status, succeeded
 from wingopt.solvers import newton
@@ -240,7 +240,7 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     return starts[:, best[0][1]].copy()
 
 
-def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
+def _pinned_roots(nd: NondimensionalScene, segments: int, phi_max: float, n_angles: int):
     """Segment angles (N, k) of every root of y_N(theta_0) = 0 for theta_0 in (0, phi_max)."""
     kappa_j = joint_stiffness(nd, segments)
     grid = (
@@ -274,7 +274,7 @@ def _pinned_roots(nd: Scene, segments: int, phi_max: float, n_angles: int):
 
 def _pinned_equilibria(
     scene: Scene,
-    nd: Scene,
+    nd: NondimensionalScene,
     segments: int,
     options: SolverOptions,
     phi_max,
@@ -375,7 +375,7 @@ def chord_crossings(chords, forces, thetas, force: float, linked=None) -> list:
     return seeds
 
 
-def _sweep_seeds(nd: Scene, segments: int, options: SolverOptions, chords=None):
+def _sweep_seeds(nd: NondimensionalScene, segments: int, options: SolverOptions, chords=None):
     """Seeds from a displacement-control continuation in the chord (any boundary conditions)."""
     chords = SWEEP_CHORDS if chords is None else np.asarray(chords)
     nd_d = nd.replace(chord=float(chords[0]))
@@ -400,7 +400,11 @@ VEIN_STEPS = 8  # tension continuation of a vein scene: steps from the vein-free
 
 
 def tension_seed(
-    scene: Scene, segments: int, options: SolverOptions | None = None, *, nd: Scene | None = None
+    scene: Scene,
+    segments: int,
+    options: SolverOptions | None = None,
+    *,
+    nd: NondimensionalScene | None = None,
 ):
     """Segment angles from a continuation in the veins' tensions (0 to 1 of them) from the vein-free wing, or None.
 
@@ -414,7 +418,7 @@ def tension_seed(
     segments : int
         Resolution N.
     options : SolverOptions, optional
-    nd : Scene, optional
+    nd : NondimensionalScene, optional
         ``scene.nondimensional()``, when the caller has it.
 
     Returns
@@ -422,7 +426,7 @@ def tension_seed(
     ndarray, shape (N,), or None
     """
     options = options or SolverOptions()
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     free = find_wing(scene.replace(veins=()), segments, options)
     if not (free.success and free.stable and free.branch == "wing"):
         return None
@@ -442,7 +446,14 @@ def tension_seed(
     return theta
 
 
-def _polish(scene: Scene, nd: Scene, segments: int, seeds, options: SolverOptions, stability=True):
+def _polish(
+    scene: Scene,
+    nd: NondimensionalScene,
+    segments: int,
+    seeds,
+    options: SolverOptions,
+    stability=True,
+):
     nlp = get_nlp(model_spec(nd, segments), options)
     kappa_j = joint_stiffness(nd, segments)
     params = pack(nd, kappa_j)
@@ -518,8 +529,7 @@ def equilibria(
     >>> [(sh.branch, sh.stable) for sh in found]
     [('inverted', True), ('wing', True), ('straight', False)]
     """
-    if not isinstance(scene, Scene):
-        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    scene = as_scene("scene", scene)
     if scene.control != "load":
         raise ValueError(
             "equilibria needs a load-control scene (chord=None); under displacement "
@@ -551,7 +561,7 @@ def restated(shape: Shape, status: Status, message: str) -> Shape:
     return replace(shape, status=status, success=succeeded(status), message=message)
 
 
-def _shooting_equilibria(scene: Scene, nd: Scene, segments: int) -> list:
+def _shooting_equilibria(scene: Scene, nd: NondimensionalScene, segments: int) -> list:
     """Every equilibrium of the two-constant discrete shooting (:mod:`.shooting`), polished by
     Newton on the first-integral equations and classified by the dense reduced Hessian."""
     roots = shooting_roots(nd, segments)
@@ -580,7 +590,9 @@ def _shooting_equilibria(scene: Scene, nd: Scene, segments: int) -> list:
     return shapes
 
 
-def _found(shapes, scene: Scene, nd: Scene, segments: int, options, polish, *, complete: bool):
+def _found(
+    shapes, scene: Scene, nd: NondimensionalScene, segments: int, options, polish, *, complete: bool
+):
     """The equilibria a branch search finds (deduplicated, converged ones only).
 
     Pinned-pinned p = 0 without veins: the exact discrete shooting in phi(0).  Otherwise the
@@ -588,6 +600,7 @@ def _found(shapes, scene: Scene, nd: Scene, segments: int, options, polish, *, c
     without veins the two-constant discrete shooting -- always when ``complete``
     (:func:`equilibria`), else only where the sweep found no stable wing.
     """
+    nondimensional_of(scene, nd)
     if nd.pinned_pinned and nd.pressure == 0 and not nd.veins:
         return _dedupe(
             shapes + _pinned_equilibria(scene, nd, segments, options, math.pi, 360, polish=polish)
@@ -652,7 +665,7 @@ def find_wing(
     options: SolverOptions | None = None,
     polish: str = "ipopt",
     *,
-    nd: Scene | None = None,
+    nd: NondimensionalScene | None = None,
 ) -> Shape:
     """The stable wing of a load-control scene, with a status and message saying what was found.
 
@@ -665,7 +678,7 @@ def find_wing(
     is ``scene.nondimensional()`` when the caller has it.
     """
     options = options or SolverOptions()
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     shapes = _found([], scene, nd, segments, options, polish, complete=False)
     wings = [sh for sh in shapes if sh.branch == "wing"]
     stable = sorted([sh for sh in wings if sh.stable], key=_tie)

@@ -22,7 +22,7 @@ import numpy as np
 from tqdm.std import tqdm
 
 from wingopt.forward.solve import solve
-from wingopt.model.scene import Scene
+from wingopt.model.scene import Scene, as_scene
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
 
@@ -194,6 +194,7 @@ def series(
     >>> [round(sh.chord, 3) for sh in sweep.shapes]     # a larger force pinches the chord
     [0.262, 0.168, 0.097]
     """
+    scene = as_scene("scene", scene)
     if parameter not in PARAMETERS:
         raise ValueError(f"parameter must be one of {PARAMETERS}, got {parameter!r}")
     if follow not in ("wing", "branch"):

@@ -50,7 +50,7 @@ from wingopt.forward.assemble import arc_guess, check_segments
 from wingopt.forward.branches import equilibria
 from wingopt.forward.single import solve_midpoint
 from wingopt.forward.tracer import ContinuationProblem, Tracer
-from wingopt.model.scene import Scene
+from wingopt.model.scene import NondimensionalScene, Scene, as_scene, checked_nd
 from wingopt.results.shape import Shape
 from wingopt.results.status import Status
 
@@ -384,7 +384,8 @@ class Diagram:
 
 
 # ============================================================================ seeds
-def _exact_scan_applies(nd: Scene) -> bool:
+def _exact_scan_applies(nd: NondimensionalScene) -> bool:
+    checked_nd("nd", nd)
     return nd.pinned_pinned and nd.pressure == 0 and nd.control == "load" and not nd.veins
 
 
@@ -534,6 +535,7 @@ def diagram(
     True
     """
     t_start = time.perf_counter()
+    scene = as_scene("scene", scene)
     start, stop = _checked_range(scene, parameter, range_)
     lo, hi = min(start, stop), max(start, stop)
     segments = check_segments(segments)

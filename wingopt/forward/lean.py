@@ -63,7 +63,7 @@ import time
 import numpy as np
 
 from ..discretisation.midpoint import pack, scene_joint_stiffness
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, checked_nd, nondimensional_of
 from ..results.shape import Shape, SweepStart
 from ..solvers.scene_newton import polish, stability
 from .assemble import LevelPlan, chord_table, crosses_itself, level_values, model_spec
@@ -102,13 +102,14 @@ SCAN_JUMP = (
 )
 
 
-def lean_applies(nd: Scene, initial, options) -> bool:
+def lean_applies(nd: NondimensionalScene, initial, options) -> bool:
     """Whether :func:`solve_to_tolerance_lean` may try ``nd`` (nondimensional) with this start and options.
 
     Not the pinned-pinned p = 0 model without veins (the accuracy module's own fast path);
     only the default backend; a first solve under load control, or a sweep
     step from a converged tolerance solve.
     """
+    checked_nd("nd", nd)
     if not newton_applies(options) or (nd.pinned_pinned and nd.pressure == 0 and not nd.veins):
         return False
     if initial is None:
@@ -116,7 +117,7 @@ def lean_applies(nd: Scene, initial, options) -> bool:
     return isinstance(initial, Shape) and initial.converged and initial.scheme == "richardson"
 
 
-def _unit_arcs(nd: Scene, chords: np.ndarray, segments: int) -> np.ndarray:
+def _unit_arcs(nd: NondimensionalScene, chords: np.ndarray, segments: int) -> np.ndarray:
     """:func:`~.assemble.arc_guess` for many chords at once, shape (len(chords), N)."""
     grid, table = chord_table()
     a = np.interp(-chords, -table, grid)[:, None]
@@ -134,7 +135,10 @@ def _dense_unstable(raw) -> int:
 
 
 def scan_wing(
-    scene: Scene, nd: Scene, segments: int = CHORD_SCAN_SEGMENTS, polish_single: bool = True
+    scene: Scene,
+    nd: NondimensionalScene,
+    segments: int = CHORD_SCAN_SEGMENTS,
+    polish_single: bool = True,
 ):
     """The stable wing of a load-control scene on ``segments`` segments, or None.
 
@@ -150,6 +154,7 @@ def scan_wing(
         Segment angles of the stable wing of lowest action (self-crossing margins
         last), or None when the sweep finds no stable wing.
     """
+    nondimensional_of(scene, nd)
     k = scene_joint_stiffness(scene, segments)
     nd_d = nd.replace(chord=float(SWEEP_CHORDS[0]))
     spec_d = model_spec(nd_d, segments)
@@ -265,7 +270,7 @@ def solve_to_tolerance_lean(
     options=None,
     start_segments: int = 8,
     max_segments: int = 40000,
-    nd: Scene | None = None,
+    nd: NondimensionalScene | None = None,
 ) -> Shape | None:
     """``solve_to_tolerance`` for pressure and clamped scenes by Newton, or None (take the general path).
 
@@ -280,7 +285,7 @@ def solve_to_tolerance_lean(
         Only the default backend takes this path.
     start_segments, max_segments : int
         As for :func:`wingopt.forward.accuracy.solve_to_tolerance`.
-    nd : Scene, optional
+    nd : NondimensionalScene, optional
         ``scene.nondimensional()``, when the caller has it (a solve nondimensionalises its
         scene once).
 
@@ -293,7 +298,7 @@ def solve_to_tolerance_lean(
         than asked is redone on a coarser N (see module docstring); stable
         wing only.  None when this path does not apply or declines.
     """
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     # declined before the plan is built: the other paths check the tolerance
     if not lean_applies(nd, initial, options):
         return None

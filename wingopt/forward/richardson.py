@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, nondimensional_of
 from ..results.shape import Shape
 from ..results.status import Status, succeeded
 from ..solvers import newton
@@ -146,7 +146,12 @@ def levels_consistent(shapes) -> bool:
 
 
 def solve_richardson(
-    scene: Scene, segments: int, *, initial=None, options=None, nd: Scene | None = None
+    scene: Scene,
+    segments: int,
+    *,
+    initial=None,
+    options=None,
+    nd: NondimensionalScene | None = None,
 ) -> Shape:
     """Sixth-order Richardson solve on ``segments``, 2x and 4x segments (see module docstring).
 
@@ -155,7 +160,7 @@ def solve_richardson(
     ``scene.nondimensional()`` when the caller has it.
     """
     segments = check_segments(segments)
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     levels = (segments, 2 * segments, 4 * segments)
     shapes = _richardson_by_newton(scene, nd, levels, initial, options)
     if shapes is not None:
@@ -183,7 +188,7 @@ def solve_richardson(
     return with_branch(shape, searched=initial is None and scene.control == "load")
 
 
-def _richardson_by_newton(scene: Scene, nd: Scene, levels: tuple, initial, options):
+def _richardson_by_newton(scene: Scene, nd: NondimensionalScene, levels: tuple, initial, options):
     """The three levels by Newton on the analytic KKT system, or None where that does not apply.
 
     It applies to the p = 0 model with the default backend, started from a
@@ -209,7 +214,7 @@ def _richardson_by_newton(scene: Scene, nd: Scene, levels: tuple, initial, optio
     return shapes
 
 
-def coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None:
+def coarse_wing(scene: Scene, nd: NondimensionalScene, levels: tuple, options) -> Shape | None:
     """The stable wing from the exact discrete branch search on a coarse level, or None.
 
     Only for the pinned-pinned p = 0 load-control model with the default
@@ -218,6 +223,7 @@ def coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None
     when the search finds no clear stable wing: the caller then searches on its
     finest level with IPOPT.
     """
+    nondimensional_of(scene, nd)
     if not (
         newton_applies(options)
         and nd.pinned_pinned
@@ -236,7 +242,7 @@ def coarse_wing(scene: Scene, nd: Scene, levels: tuple, options) -> Shape | None
     return wing if wing.success and wing.stable and wing.branch == "wing" else None
 
 
-def solve_levels(scene: Scene, nd: Scene, ms: tuple, start: Shape, options) -> list:
+def solve_levels(scene: Scene, nd: NondimensionalScene, ms: tuple, start: Shape, options) -> list:
     """Shapes on the resolutions ``ms``, warm-started from ``start``.
 
     By Newton on the analytic KKT system where it applies (all levels in one

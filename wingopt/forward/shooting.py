@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from ..discretisation.midpoint import joint_stiffness
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, checked_nd
 
 __all__ = ["shoot_two", "shooting_roots", "SCAN_LEVEL", "SCAN_GRID"]
 
@@ -41,14 +41,14 @@ DROP_AFTER = 10
 DROP_RESIDUAL = 0.5
 
 
-def shoot_two(kappa_j: np.ndarray, nd: Scene, theta0, mu, *, angles: bool = False):
+def shoot_two(kappa_j: np.ndarray, nd: NondimensionalScene, theta0, mu, *, angles: bool = False):
     """Shoot the discrete first integral from many (theta_0, mu) at once.
 
     Parameters
     ----------
     kappa_j : ndarray, shape (N+1,)
         Joint stiffness (nondimensional).
-    nd : Scene
+    nd : NondimensionalScene
         The nondimensional load-control scene (no veins).
     theta0, mu : ndarray, shape (K,)
         The two constants of each start.
@@ -73,7 +73,7 @@ def shoot_two(kappa_j: np.ndarray, nd: Scene, theta0, mu, *, angles: bool = Fals
     """
     n = kappa_j.size - 1
     h = 1.0 / n
-    F, p = nd.force, nd.pressure
+    F, p = checked_nd("nd", nd).force, nd.pressure
     th = np.array(theta0, dtype=float)
     mu = np.array(mu, dtype=float)
     k = th.size
@@ -159,7 +159,9 @@ def _distinct(t, m, tol=1e-6):
     return keep
 
 
-def shooting_roots(nd: Scene, segments: int, *, grid=SCAN_GRID, level: int = SCAN_LEVEL):
+def shooting_roots(
+    nd: NondimensionalScene, segments: int, *, grid=SCAN_GRID, level: int = SCAN_LEVEL
+):
     """Segment angles of every equilibrium the two-constant shooting finds, shape (N, k).
 
     Newton from ``grid`` starts in theta_0 in (-pi, pi) and mu in a range set by the
@@ -168,7 +170,7 @@ def shooting_roots(nd: Scene, segments: int, *, grid=SCAN_GRID, level: int = SCA
 
     Parameters
     ----------
-    nd : Scene
+    nd : NondimensionalScene
         A nondimensional load-control scene without veins.
     segments : int
         Resolution N of the returned equilibria.
@@ -189,7 +191,7 @@ def shooting_roots(nd: Scene, segments: int, *, grid=SCAN_GRID, level: int = SCA
     >>> roots.shape[0], roots.shape[1] >= 2
     (100, True)
     """
-    if nd.control != "load" or nd.veins:
+    if checked_nd("nd", nd).control != "load" or nd.veins:
         raise ValueError("shooting_roots needs a load-control scene without veins")
     nt, nm = grid
     span = 0.5 * abs(nd.pressure) + 1e-3

@@ -8,7 +8,7 @@ chord under displacement control).
 from __future__ import annotations
 
 from ..discretisation.midpoint import joint_stiffness, pack
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, nondimensional_of
 from ..results.shape import Shape
 from ..solvers.ipopt import get_nlp
 from ..solvers.options import SolverOptions
@@ -25,7 +25,7 @@ def solve_midpoint(
     initial=None,
     options: SolverOptions | None = None,
     stability: bool = True,
-    nd: Scene | None = None,
+    nd: NondimensionalScene | None = None,
 ) -> Shape:
     """The midpoint-scheme equilibrium on ``segments`` segments (validated by the caller).
 
@@ -33,7 +33,7 @@ def solve_midpoint(
     scene once).
     """
     options = options or SolverOptions()
-    nd = scene.nondimensional() if nd is None else nd
+    nd = nondimensional_of(scene, nd)
     if initial is None and nd.control == "load":
         return find_wing(scene, segments, options=options, nd=nd)
     kappa_j = joint_stiffness(nd, segments)

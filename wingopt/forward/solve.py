@@ -19,7 +19,7 @@ import dataclasses
 import logging
 
 from .. import caches
-from ..model.scene import Scene
+from ..model.scene import Scene, as_scene
 from ..results.shape import Shape
 from ..results.status import Status
 from ..solvers.options import SolverOptions
@@ -130,8 +130,7 @@ def solve(
     >>> rod.success, rod.status.name, rod.branch
     (False, 'NO_WING', 'straight')
     """
-    if not isinstance(scene, Scene):
-        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    scene = as_scene("scene", scene)
     if scheme is not None and scheme not in SCHEMES:
         raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
     if tolerance is not None:

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, checked_nd
 from ..results.shape import Shape
 from .assemble import check_segments
 from .richardson import extrapolate_sharp, second_order
@@ -62,8 +62,9 @@ _PLAN_GRID = np.linspace(
 )  # where the rule samples the smallest stiffness (a constant table)
 
 
-def planned_segments(nd: Scene, tolerance: float) -> float:
+def planned_segments(nd: NondimensionalScene, tolerance: float) -> float:
     """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
+    checked_nd("nd", nd)
     kmin = float(
         np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min()
     )  # kappa(s) as the profile gives it
@@ -124,8 +125,9 @@ class TolerancePlan:
         """(result, error estimate in the scene's length unit) from the level Shapes."""
         return extrapolate_sharp(*shapes) if self.order == 4 else second_order(*shapes)
 
-    def first_segments(self, nd: Scene, initial, start_segments: int) -> int:
+    def first_segments(self, nd: NondimensionalScene, initial, start_segments: int) -> int:
         """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""
+        checked_nd("nd", nd)
         n = self.up(check_segments(start_segments))
         if (
             isinstance(initial, Shape)

@@ -19,7 +19,7 @@ import scipy.sparse.linalg
 
 from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import make_shape, model_spec
-from wingopt.model.scene import Scene
+from wingopt.model.scene import NondimensionalScene, Scene, checked_scene
 from wingopt.results.shape import Shape
 from wingopt.solvers.kkt import get_kkt
 from wingopt.solvers.raw import RawSolution
@@ -33,6 +33,7 @@ class ContinuationProblem:
     """The KKT system along the parameter: u = (w, lam, mu), P(mu) linear in mu."""
 
     def __init__(self, scene: Scene, parameter: str, lo: float, segments: int):
+        checked_scene("scene", scene)
         self.scene, self.parameter, self.segments = scene, parameter, segments
         nd = scene.nondimensional()
         self.nd = nd
@@ -70,7 +71,7 @@ class ContinuationProblem:
     def params(self, mu: float) -> np.ndarray:
         return self.P0 + mu * self.dP
 
-    def nd_at(self, mu: float) -> Scene:
+    def nd_at(self, mu: float) -> NondimensionalScene:
         if self.parameter == "force":
             return self.nd.replace(force=mu / self.F0)
         if self.parameter == "pressure":

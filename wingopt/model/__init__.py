@@ -4,7 +4,8 @@
   function, samples, Gaussian bumps or domains; :mod:`.profiles` holds the
   paper's named families.
 - :class:`Scene` (:mod:`.scene`): stiffness, loads (F or the chord d, pressure
-  p), boundary conditions, and the nondimensional map (L = 1, F = 1).
+  p), boundary conditions, and the nondimensional map (L = 1, F = 1) to a
+  :class:`NondimensionalScene`, the solvers' own type.
 - :class:`Vein` (:mod:`.veins`): a cable from a margin point to an anchor, held
   at a tension.
 
@@ -17,13 +18,14 @@ import importlib
 import warnings
 
 from . import profiles
-from .scene import Scene
+from .scene import NondimensionalScene, Scene
 from .stiffness import Stiffness
 from .veins import Vein
 
 __all__ = [
     "Stiffness",
     "Scene",
+    "NondimensionalScene",
     "Vein",
     "profiles",
 ]

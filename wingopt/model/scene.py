@@ -23,7 +23,15 @@ from wingopt._checks import real
 from wingopt.model.stiffness import Stiffness
 from wingopt.model.veins import Vein
 
-__all__ = ["Scene", "BOUNDARY_CONDITIONS"]
+__all__ = [
+    "Scene",
+    "NondimensionalScene",
+    "BOUNDARY_CONDITIONS",
+    "checked_scene",
+    "checked_nd",
+    "nondimensional_of",
+    "as_scene",
+]
 
 BOUNDARY_CONDITIONS = ("pinned", "clamped")
 
@@ -172,11 +180,13 @@ class Scene:
         """
         return replace(self, **changes)
 
-    def nondimensional(self) -> Scene:
-        """The same scene with L = 1 and force unit 1 (kappa/(F L^2), p L/F, d/L).
+    def nondimensional(self) -> NondimensionalScene:
+        """The scene in units L = 1 and force unit 1 (kappa/(F L^2), p L/F, d/L): what the solvers read.
 
-        Vein junctions and anchors are divided by L, tensions by F.  A scene already
-        nondimensional is returned as it is.
+        A :class:`NondimensionalScene`, its own type, so that it cannot stand in for the
+        scene it came from.  Vein junctions and anchors are divided by L, tensions by F.
+        A scene already in these units (L = 1, F = 1) keeps its stiffness, loads and veins as
+        they are.
 
         Examples
         --------
@@ -187,8 +197,8 @@ class Scene:
         >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.8, length=2.0), force=4.0,
         ...                       pressure=0.5)
         >>> nd = scene.nondimensional()
-        >>> nd.length, nd.force, round(nd.stiffness(0.5), 6), nd.pressure     # p L / F = 0.25
-        (1.0, 1.0, 0.05, 0.25)
+        >>> type(nd).__name__, nd.length, nd.force, round(nd.stiffness(0.5), 6), nd.pressure   # p L / F
+        ('NondimensionalScene', 1.0, 1.0, 0.05, 0.25)
         >>> ratio = lambda sc: sc.force * sc.length ** 2 / (np.pi ** 2 * sc.stiffness(0.0))
         >>> round(ratio(scene), 6) == round(ratio(nd), 6)
         True
@@ -197,7 +207,17 @@ class Scene:
         """
         L, F0 = self.length, self.force_unit
         if L == 1.0 and F0 == 1.0:
-            return self
+            return NondimensionalScene(
+                stiffness=self.stiffness,
+                force=self.force,
+                chord=self.chord,
+                pressure=self.pressure,
+                start=self.start,
+                end=self.end,
+                start_angle=self.start_angle,
+                end_angle=self.end_angle,
+                veins=self.veins,
+            )
         k = self.stiffness
         unit = Stiffness(
             lambda sig: np.asarray(k(np.asarray(sig, dtype=float) * L)) / (F0 * L * L),
@@ -206,7 +226,7 @@ class Scene:
             k.name,
             dict(k.description, nondimensionalised=True),
         )
-        return Scene(
+        return NondimensionalScene(
             stiffness=unit,
             force=1.0,
             chord=None if self.chord is None else self.chord / L,
@@ -215,7 +235,6 @@ class Scene:
             end=self.end,
             start_angle=self.start_angle,
             end_angle=self.end_angle,
-            length=1.0,
             veins=tuple(v.scaled(L, F0) for v in self.veins),
         )
 
@@ -235,6 +254,226 @@ class Scene:
             "end_angle": self.end_angle,
             "veins": [v.describe() for v in self.veins],
         }
+
+
+@dataclass(frozen=True)
+class NondimensionalScene:
+    """A scene in the solvers' units: L = 1 and force unit F0 = 1 (:meth:`Scene.nondimensional`).
+
+    kappa means kappa / (F0 L^2), p means p L / F0, the chord d / L; vein junctions and
+    anchors are in units of L, tensions in units of F0.  ``force`` is F / F0: 1 for the scene
+    itself, other values along a force sweep (:meth:`replace`).  It holds what the solvers
+    read and is its own type, not a :class:`Scene`: a function taking both a scene and its
+    nondimensional form (``scene, nd``) refuses the two swapped with a TypeError, and a
+    dimensional scene passed as ``nd`` is refused too.  The fields are validated as a
+    :class:`Scene` of length 1 would be.  Frozen, hashable and compared by value, like
+    :class:`Scene`.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.4, length=2.0), force=2.0)
+    >>> nd = scene.nondimensional()
+    >>> nd
+    NondimensionalScene(uniform, F=1, load, pinned-pinned)
+    >>> nd.length, nd.force_unit, nd.replace(force=1.5).force
+    (1.0, 1.0, 1.5)
+    >>> nd == scene.nondimensional(), wingopt.Scene(stiffness=nd.stiffness).nondimensional() == nd
+    (False, True)
+    """
+
+    stiffness: Stiffness
+    force: float = 1.0
+    chord: float | None = None
+    pressure: float = 0.0
+    start: str = "pinned"
+    end: str = "pinned"
+    start_angle: float | None = None
+    end_angle: float | None = None
+    veins: tuple = ()
+
+    def __post_init__(self):
+        unit = self.unit_scene()  # the checks of a Scene of length 1
+        for name in (
+            "force",
+            "chord",
+            "pressure",
+            "start",
+            "end",
+            "start_angle",
+            "end_angle",
+            "veins",
+        ):
+            object.__setattr__(self, name, getattr(unit, name))
+
+    def __repr__(self) -> str:
+        loads = [f"F={self.force:g}" if self.chord is None else f"d={self.chord:g}"]
+        if self.pressure:
+            loads.append(f"p={self.pressure:g}")
+        if self.veins:
+            loads.append(f"{len(self.veins)} veins")
+        return (
+            f"NondimensionalScene({self.stiffness.name}, {', '.join(loads)}, {self.control}, "
+            f"{self.start}-{self.end})"
+        )
+
+    @property
+    def length(self) -> float:
+        """The margin length: 1."""
+        return 1.0
+
+    @property
+    def force_unit(self) -> float:
+        """The force unit: 1."""
+        return 1.0
+
+    @property
+    def control(self) -> str:
+        """``"load"`` (force given) or ``"displacement"`` (chord given)."""
+        return "load" if self.chord is None else "displacement"
+
+    @property
+    def pinned_pinned(self) -> bool:
+        """True when both ends are pinned."""
+        return self.start == "pinned" and self.end == "pinned"
+
+    def replace(self, **changes) -> NondimensionalScene:
+        """A new nondimensional scene with the given fields changed (validated again).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1)).nondimensional()
+        >>> nd.replace(chord=0.4).control
+        'displacement'
+        """
+        return replace(self, **changes)
+
+    def unit_scene(self) -> Scene:
+        """The :class:`Scene` of length 1 and force unit 1 with these fields (a user's scene again).
+
+        Its :meth:`Scene.nondimensional` is this scene: solving it gives the nondimensional
+        shape.
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.4, length=2.0), force=2.0).nondimensional()
+        >>> unit = nd.unit_scene()
+        >>> type(unit).__name__, unit.length, unit.nondimensional() == nd
+        ('Scene', 1.0, True)
+        """
+        return Scene(
+            stiffness=self.stiffness,
+            force=self.force,
+            chord=self.chord,
+            pressure=self.pressure,
+            start=self.start,
+            end=self.end,
+            start_angle=self.start_angle,
+            end_angle=self.end_angle,
+            length=1.0,
+            veins=self.veins,
+        )
+
+    def describe(self) -> dict:
+        """JSON-friendly summary (the :meth:`Scene.describe` of :meth:`unit_scene`, marked nondimensional)."""
+        return dict(self.unit_scene().describe(), nondimensional=True)
+
+
+def checked_scene(name: str, value) -> Scene:
+    """``value`` if it is a dimensional :class:`Scene`, else TypeError naming ``name``.
+
+    A :class:`NondimensionalScene` is refused with its own message: where a function takes both
+    ``scene`` and ``nd``, the scene's units (L, F0) turn the nondimensional solution back into the
+    user's, and the nondimensional scene in their place would silently drop them.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1))
+    >>> checked_scene("scene", scene) is scene
+    True
+    >>> checked_scene("scene", scene.nondimensional())
+    Traceback (most recent call last):
+    ...
+    TypeError: scene must be a wingopt.Scene in the user's units, got a NondimensionalScene (is it swapped with nd?)
+    """
+    if isinstance(value, Scene):
+        return value
+    if isinstance(value, NondimensionalScene):
+        raise TypeError(
+            f"{name} must be a wingopt.Scene in the user's units, got a NondimensionalScene "
+            "(is it swapped with nd?)"
+        )
+    raise TypeError(f"{name} must be a wingopt.Scene, got {type(value).__name__}")
+
+
+def checked_nd(name: str, value) -> NondimensionalScene:
+    """``value`` if it is a :class:`NondimensionalScene`, else TypeError naming ``name``.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1))
+    >>> checked_nd("nd", scene)
+    Traceback (most recent call last):
+    ...
+    TypeError: nd must be a NondimensionalScene (scene.nondimensional()), got a Scene (is it swapped with scene?)
+    """
+    if isinstance(value, NondimensionalScene):
+        return value
+    hint = " (is it swapped with scene?)" if isinstance(value, Scene) else ""
+    article = "a " if isinstance(value, Scene) else ""
+    raise TypeError(
+        f"{name} must be a NondimensionalScene (scene.nondimensional()), "
+        f"got {article}{type(value).__name__}{hint}"
+    )
+
+
+def nondimensional_of(scene, nd=None) -> NondimensionalScene:
+    """``nd`` for the dimensional ``scene``: ``scene.nondimensional()`` when ``nd`` is None.
+
+    The check of a function taking both: ``scene`` must be a :class:`Scene` and ``nd`` a
+    :class:`NondimensionalScene` (TypeError naming the argument otherwise, the two swapped
+    included).
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.4, length=2.0), force=2.0)
+    >>> nd = nondimensional_of(scene)
+    >>> nondimensional_of(scene, nd) is nd
+    True
+    >>> nondimensional_of(nd, scene)
+    Traceback (most recent call last):
+    ...
+    TypeError: scene must be a wingopt.Scene in the user's units, got a NondimensionalScene (is it swapped with nd?)
+    """
+    checked_scene("scene", scene)
+    return scene.nondimensional() if nd is None else checked_nd("nd", nd)
+
+
+def as_scene(name: str, value) -> Scene:
+    """A public entry point's scene: a :class:`Scene` as it is, a :class:`NondimensionalScene` as its
+    :meth:`~NondimensionalScene.unit_scene` (solved in units L = 1, F0 = 1), else TypeError naming ``name``.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.4, length=2.0), force=2.0).nondimensional()
+    >>> as_scene("scene", nd).length
+    1.0
+    >>> as_scene("scene", 0.1)
+    Traceback (most recent call last):
+    ...
+    TypeError: scene must be a wingopt.Scene, got float
+    """
+    if isinstance(value, Scene):
+        return value
+    if isinstance(value, NondimensionalScene):
+        return value.unit_scene()
+    raise TypeError(f"{name} must be a wingopt.Scene, got {type(value).__name__}")
 
 
 def _checked_veins(veins, length: float) -> tuple:

@@ -23,7 +23,7 @@ import numpy as np
 from scipy import integrate
 
 from .._checks import real
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, as_scene, checked_nd
 from ._common import Kappa, chord_value, count, finished, uniform_estimate_for_chord
 from .elliptic import elliptic_alpha_for_force
 from .solution import ReferenceSolution, status_of
@@ -338,11 +338,11 @@ class _SceneBvp:
     ``(lam, cx, cy)`` and, under displacement control, ``F``: ``p = (lam, cx, cy[, F])``.
     """
 
-    def __init__(self, K: Kappa, segs: _Segments, scene: Scene):
-        self.K, self.segs, self.scene = K, segs, scene
-        self.disp = scene.chord is not None
-        self.force = scene.force
-        self.pressure = scene.pressure
+    def __init__(self, K: Kappa, segs: _Segments, nd: NondimensionalScene):
+        self.K, self.segs, self.scene = K, segs, checked_nd("nd", nd)
+        self.disp = nd.chord is not None
+        self.force = nd.force
+        self.pressure = nd.pressure
         self.nfev = 0
 
     def initial(self, gs, gphi, F_guess: float, lam_guess: float):
@@ -405,13 +405,14 @@ class _SceneBvp:
         return _evaluate_pieces(self.segs, sol, q)
 
 
-def _scene_start(K: Kappa, scene: Scene, guess):
+def _scene_start(K: Kappa, nd: NondimensionalScene, guess):
     """``(s, phi, force, reaction)`` to start from: the guess (nondimensional) or a plain arc.
 
     The arc has constant curvature: ``phi(0) = a`` and ``phi(1) = -a`` at a pinned end
     (``a`` from the uniform elastica with the Rayleigh-averaged stiffness, as for
     :func:`bvp_peer`), the given angle at a clamped end.
     """
+    checked_nd("nd", nd)
     if guess is not None:
         if hasattr(guess, "length") and hasattr(guess, "s") and hasattr(guess, "phi"):
             # a wingopt Shape (scene units): s / L, the reaction in units of the force scale
@@ -422,21 +423,21 @@ def _scene_start(K: Kappa, scene: Scene, guess):
                 "force": float(guess.force) / unit,
                 "reaction": float(guess.reaction) / unit,
             }
-        gs, gphi, F_guess, lam_guess = _guess_shape(guess, scene.force)
-        if scene.chord is None:
-            F_guess = scene.force
+        gs, gphi, F_guess, lam_guess = _guess_shape(guess, nd.force)
+        if nd.chord is None:
+            F_guess = nd.force
         return gs, gphi, F_guess, lam_guess
-    if scene.chord is not None:
-        a, F_guess = uniform_estimate_for_chord(scene.chord, K.effective)
+    if nd.chord is not None:
+        a, F_guess = uniform_estimate_for_chord(nd.chord, K.effective)
     else:
-        F_guess = scene.force
+        F_guess = nd.force
         try:
-            a = elliptic_alpha_for_force(scene.force, K.effective)
+            a = elliptic_alpha_for_force(nd.force, K.effective)
         except ValueError:
             a = 1.5
         a = min(max(a, 0.3), 2.6)
-    a0 = scene.start_angle if scene.start == "clamped" else a
-    a1 = scene.end_angle if scene.end == "clamped" else -a
+    a0 = nd.start_angle if nd.start == "clamped" else a
+    a1 = nd.end_angle if nd.end == "clamped" else -a
     gs = np.linspace(0.0, 1.0, 401)
     return gs, a0 + (a1 - a0) * gs, F_guess, 0.0
 
@@ -557,8 +558,7 @@ def bvp_scene_peer(
     (1.2, True, True)
     """
     started = time.perf_counter()
-    if not isinstance(scene, Scene):
-        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    scene = as_scene("scene", scene)
     if scene.veins:
         raise ValueError(
             "scene: bvp_scene_peer has no vein forces; use wingopt.references.shoot_veins"

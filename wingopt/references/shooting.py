@@ -21,7 +21,7 @@ import numpy as np
 from scipy import optimize
 
 from .._checks import real
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene
 from ._common import (
     CONVERGED_TOL,
     Kappa,
@@ -430,7 +430,8 @@ def shoot(
         :class:`wingopt.Scene` is solved in its nondimensional form
         (``scene.nondimensional()``: L = 1, forces in units of ``scene.force``);
         its stiffness, force, chord, pressure, ends and end angles are used, and
-        passing any of those arguments as well raises ``ValueError``.  So
+        passing any of those arguments as well raises ``ValueError`` (a
+        :class:`~wingopt.model.NondimensionalScene` is taken as it is).  So
         ``shoot(scene)`` checks ``wingopt.solve(scene)``: compare at
         ``s / scene.length`` and scale positions by ``scene.length``.
     force : float or None
@@ -482,6 +483,8 @@ def shoot(
     (True, True)
     """
     started = time.perf_counter()
+    if isinstance(kappa, NondimensionalScene):
+        kappa = kappa.unit_scene()  # solved in its own units, L = 1 and F0 = 1
     if isinstance(kappa, Scene):
         given = {
             "force": force,

@@ -31,7 +31,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import integrate, optimize
 
-from ..model.scene import Scene
+from ..model.scene import NondimensionalScene, Scene, as_scene, checked_nd
 from ._common import Kappa
 from .shooting import shoot
 from .solution import ReferenceSolution, status_of
@@ -44,8 +44,8 @@ log = logging.getLogger(__name__)
 class _VeinShooting:
     """The shooting problem of one nondimensional, pinned-pinned, load-control scene with veins."""
 
-    def __init__(self, nd: Scene, rtol: float, atol: float):
-        self.K = Kappa(nd.stiffness)
+    def __init__(self, nd: NondimensionalScene, rtol: float, atol: float):
+        self.K = Kappa(checked_nd("nd", nd).stiffness)
         self.F = nd.force
         self.sv = np.array([v.s for v in nd.veins])
         self.b = np.array([v.anchor for v in nd.veins], dtype=float).reshape(-1, 2)
@@ -157,8 +157,7 @@ def shoot_veins(
     (0.5908, 0.351)
     """
     t_start = time.perf_counter()
-    if not isinstance(scene, Scene):
-        raise TypeError(f"scene must be a wingopt.Scene, got {type(scene).__name__}")
+    scene = as_scene("scene", scene)
     if not scene.veins:
         raise ValueError("scene: shoot_veins needs a scene with veins (use shoot for the others)")
     if not scene.pinned_pinned or scene.control != "load" or scene.pressure != 0:
