@@ -87,7 +87,7 @@ def test_newton_reports_failure_instead_of_a_wrong_shape():
     bad[0][3] = np.nan
     with pytest.raises(ValueError, match="thetas"):
         newton.solve_levels(specs, bad, params)
-    pressure = model_spec(wingopt.Scene(stiffness=K, pressure=0.1), 16)
+    pressure = model_spec(wingopt.Scene(stiffness=K, pressure=0.1).nondimensional(), 16)
     with pytest.raises(ValueError, match="specs"):
         newton.solve_levels([pressure], thetas[:1], params[:1])
 

@@ -249,6 +249,7 @@ def solve_levels(scene: Scene, nd: NondimensionalScene, ms: tuple, start: Shape,
     stacked solve), else -- and whenever Newton fails -- by one cached
     multi-level IPOPT problem.
     """
+    nondimensional_of(scene, nd)
     known = start.level_angles or {}
     plan = LevelPlan.of(
         scene,

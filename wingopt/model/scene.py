@@ -349,6 +349,18 @@ class NondimensionalScene:
         """
         return replace(self, **changes)
 
+    def nondimensional(self) -> NondimensionalScene:
+        """Itself: already in units L = 1, F0 = 1 (as :meth:`Scene.nondimensional` of :meth:`unit_scene`).
+
+        Examples
+        --------
+        >>> import wingopt
+        >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.1), force=2.0).nondimensional()
+        >>> nd.nondimensional() is nd
+        True
+        """
+        return self
+
     def unit_scene(self) -> Scene:
         """The :class:`Scene` of length 1 and force unit 1 with these fields (a user's scene again).
 
