@@ -195,14 +195,14 @@ def test_vein_free_scene_builds_the_model_as_before():
         )
         assert pack(nd, np.ones(51)).shape == (56,)
     assert (
-        model_spec(plain, 50) == model_spec(empty, 50)
-        and model_spec(plain, 50).formulation == "angles"
+        model_spec(plain.nondimensional(), 50) == model_spec(empty.nondimensional(), 50)
+        and model_spec(plain.nondimensional(), 50).formulation == "angles"
     )
     with_vein = Scene(k, force=1.0, veins=(Vein(s=0.5, anchor=(0.5, 0.0), tension=0.1),))
-    spec = model_spec(with_vein, 50)
+    spec = model_spec(with_vein.nondimensional(), 50)
     assert spec.formulation == "lifted" and spec.veins == (25,)
     assert [t.name for t in model_terms(spec)] == ["bending", "pinching", "veins"]
-    assert pack(with_vein, np.ones(51)).shape == (60,)
+    assert pack(with_vein.nondimensional(), np.ones(51)).shape == (60,)
 
 
 def test_a_vein_pulls_its_junction_towards_its_anchor():
