@@ -1,9 +1,11 @@
 """The scene: what loads and boundary conditions act on the margin.
 
 A :class:`Scene` is a frozen description in the user's units.  Solvers work on
-its nondimensional form (:meth:`Scene.nondimensional`): lengths in units of the
-margin length L, forces in units of a force scale F0 (the applied force under
-load control, the ``force`` argument as a unit under displacement control), so
+its nondimensional form, a :class:`NondimensionalScene` (:meth:`Scene.nondimensional`;
+its own type, so that the two cannot be swapped where a function takes both): lengths
+in units of the margin length L, forces in units of a force scale F0 (the applied
+force under load control, the ``force`` argument as a unit under displacement
+control), so
 
     kappa~ = kappa / (F0 L^2),   p~ = p L / F0,   d~ = d / L.
 
