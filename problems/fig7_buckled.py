@@ -144,12 +144,15 @@ def load_control(
         )
         ref = shoot(scene)
         sh = wingopt.solve(scene, segments=segments)
+        match, gap = same_equilibrium(ref, wingopt.equilibria(scene, segments=segments))
         out.append(
             {
                 "pressure": float(p),
                 "kappa": kappa,
                 "shoot": ref,
                 "solve": sh,
+                "match": match,
+                "match_gap": gap,
                 "shoot_inflections": sign_changes(np.asarray(ref.s), np.asarray(ref.phi)),
                 "solve_inflections": sign_changes(sh.s, sh.phi),
                 "shoot_area": float(ref.area),
@@ -159,6 +162,20 @@ def load_control(
             }
         )
     return out
+
+
+def same_equilibrium(ref, members):
+    """The member of ``members`` nearest the shooting solution ``ref`` (largest node distance at
+    the same arc lengths) and that distance; (None, inf) when there is none."""
+    best, gap = None, float("inf")
+    s_ref = np.asarray(ref.s)
+    for m in members:
+        xr = np.interp(m.s, s_ref, np.asarray(ref.x))
+        yr = np.interp(m.s, s_ref, np.asarray(ref.y))
+        d = float(np.max(np.hypot(m.x - xr, m.y - yr)))
+        if d < gap:
+            best, gap = m, d
+    return best, gap
 
 
 def rows(result):
@@ -214,28 +231,32 @@ def save(result, out):
 
 
 def plot_load_control(result, out):
-    """``fig7_load_control.png``: F = +1, uniform kappa, tension; shooting vs wingopt.solve."""
+    """``fig7_load_control.png``: F = +1, uniform kappa, tension; shooting, the same equilibrium in
+    ``wingopt.equilibria``, and what ``wingopt.solve`` returns."""
     lc = result.get("load_control", [])
-    fig, axes = pt.subplots(1, max(len(lc), 1), figsize=(3.7 * max(len(lc), 1), 4.3), squeeze=False)
+    n = max(len(lc), 1)
+    fig, axes = pt.subplots(1, n, figsize=(3.9 * n, 3.6), squeeze=False)
     for ax, r in zip(axes[0], lc):
-        ref, sh = r["shoot"], r["solve"]
-        ax.plot(
-            ref.x,
-            ref.y,
-            "k-",
-            lw=2,
-            label=f"shooting: A = {r['shoot_area']:+.3f}, {len(r['shoot_inflections'])} infl.",
-        )
-        for s0 in r["shoot_inflections"]:
+        ref, sh, m = r["shoot"], r["solve"], r.get("match")
+        ax.plot(ref.x, ref.y, "k-", lw=2.4, label="shooting (wingopt.references.shoot)")
+        for j, s0 in enumerate(r["shoot_inflections"]):
             i = int(np.argmin(np.abs(np.asarray(ref.s) - s0)))
-            ax.plot(ref.x[i], ref.y[i], "o", color="C3", ms=6)
+            ax.plot(
+                ref.x[i], ref.y[i], "o", color="C3", ms=6, label="inflection" if j == 0 else None
+            )
+        if m is not None:
+            kind = (
+                "stable" if m.stable else f"a saddle, {m.unstable_directions} unstable directions"
+            )
+            ax.plot(
+                m.x, m.y, ":", color="C1", lw=2.2, label=f"wingopt.equilibria: the same ({kind})"
+            )
         ax.plot(
             sh.x,
             sh.y,
             "C0--",
-            lw=1.2,
-            label=f"wingopt.solve: A = {r['solve_area']:+.3f}, "
-            f"{len(r['solve_inflections'])} infl., {'stable' if sh.stable else 'unstable'}",
+            lw=1.3,
+            label=f"wingopt.solve: {sh.status.name}, the saddle it returns",
         )
         ax.plot([0, r["shoot_chord"]], [0, 0], "k^", ms=7)
         ax.axhline(0, color="0.8", lw=0.6)
@@ -243,14 +264,21 @@ def plot_load_control(result, out):
         ax.set_xlabel("x / L")
         ax.set_ylabel("y / L")
         ax.set_title(
-            f"F = +1, $\\kappa$ = {r['kappa']:g} uniform, p = {r['pressure']:g} (load control)\n"
-            f"inflections (red) at s = {', '.join(f'{v:.3f}' for v in r['shoot_inflections'])}",
-            fontsize=8,
+            f"p = {r['pressure']:g}: shooting A = {r['shoot_area']:+.3f}, "
+            f"{len(r['shoot_inflections'])} inflections\n"
+            f"(s = {', '.join(f'{v:.3f}' for v in r['shoot_inflections'])}); "
+            f"solve A = {r['solve_area']:+.3f}",
+            fontsize=8.5,
         )
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), frameon=False)
-        ax.set_ylim(-0.4, 0.4)
-    # fixed margins (tight_layout leaves the two-line titles and the legends under the axes cut)
-    fig.subplots_adjust(left=0.1, right=0.97, top=0.86, bottom=0.25, wspace=0.35)
+        ax.set_ylim(-0.05, 0.42)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    # one legend for the row: the labels do not depend on the panel (the solve's status aside)
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7.5, frameon=False)
+    kappa = lc[0]["kappa"] if lc else float("nan")
+    fig.suptitle(
+        f"Load control, F = +1, uniform $\\kappa$ = {kappa:g}: no stable upright wing", fontsize=9.5
+    )
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.8, bottom=0.3, wspace=0.25)
     path = Path(out) / f"{NAME}_load_control.png"
     fig.savefig(path, dpi=110)
     return path
@@ -313,7 +341,8 @@ def _run(args):
 def _report(result):
     """The summary lines main() prints."""
     lines = [
-        f"  ({k}) inflections {c['inflections']} at p = {list(c['pressures'])}"
+        f"  ({k}) inflections {list(c['inflections'])} at p = "
+        f"{', '.join(f'{float(p):g}' for p in c['pressures'])}"
         for k, c in result["cases"].items()
     ]
     for r in result.get("load_control", []):
@@ -321,7 +350,18 @@ def _report(result):
             f"  load control F = 1, kappa = {r['kappa']}, p = {r['pressure']}: shooting "
             f"{len(r['shoot_inflections'])} inflections at s = {r['shoot_inflections']} (A = "
             f"{r['shoot_area']:.3f}); wingopt.solve A = {r['solve_area']:.3f}, "
-            f"{len(r['solve_inflections'])} inflections"
+            f"{len(r['solve_inflections'])} inflections ({r['solve'].status.name})"
+            + (
+                f"; the shooting equilibrium is in wingopt.equilibria (within "
+                f"{r['match_gap']:.1e} L), "
+                + (
+                    "stable"
+                    if r["match"].stable
+                    else f"a saddle ({r['match'].unstable_directions} unstable directions)"
+                )
+                if r.get("match") is not None
+                else ""
+            )
         )
     return lines
 
