@@ -255,7 +255,11 @@ def _lean_tolerance_solve(
             return None
         src_n, known = ns, {}
     else:
-        src, src_n, known = initial.segment_angle, initial.segments, initial.level_angles or {}
+        src, src_n, known = (
+            initial.segment_angle,
+            initial.segments,
+            initial._internals.level_angles or {},
+        )
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
         theta, lam, it, status, ok = stack.solve(
@@ -546,7 +550,11 @@ def _refine_to_tolerance(levels: _LevelCache, plan: TolerancePlan, n: int, searc
         ms = plan.levels(n)
         shape, est = plan.extrapolate(levels.get(ms))
         shape = dataclasses.replace(
-            shape, level_angles={m: cache[m].segment_angle for m in ms if m in cache}
+            shape,
+            _internals=dataclasses.replace(
+                shape._internals,
+                level_angles={m: cache[m].segment_angle for m in ms if m in cache},
+            ),
         )
         rel = est / L
         consistent = levels_consistent([cache[m] for m in ms if m in cache])

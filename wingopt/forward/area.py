@@ -75,5 +75,5 @@ def fixed_area(shape, area: float, keep: str = "force"):
         bending_energy=shape.bending_energy * f * lam,
         action=shape.action * f * lam,
         length=shape.length * lam,
-        scene=None,
+        _internals=dataclasses.replace(shape._internals, scene=None),
     )

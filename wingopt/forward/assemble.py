@@ -23,7 +23,7 @@ from ..discretisation.midpoint import (
     vein_segments,
 )
 from ..model.scene import NondimensionalScene, Scene, checked_nd, checked_scene
-from ..results.shape import Shape
+from ..results.shape import Shape, ShapeInternals
 from ..results.status import Status, succeeded
 from ..solvers.raw import RawSolution
 from ..solvers.scene_newton import Polished, polish
@@ -373,9 +373,7 @@ def build_shape(
         length=scene.length,
         control=nd.control,
         error_estimate=error_estimate,
-        scene=scene,
-        raw=raw,
-        level_angles=level_angles,
+        _internals=ShapeInternals(scene=scene, raw=raw, level_angles=level_angles),
     )
 
 

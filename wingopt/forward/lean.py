@@ -13,7 +13,7 @@ Starts
 ------
 - a sweep step (``initial`` a converged tolerance solve): the previous levels'
   angles, or the secant through the last two steps when ``initial`` recorded
-  the start it came from (:attr:`~wingopt.results.Shape.sweep_start`) and the
+  the start it came from (its :class:`~wingopt.results.SweepStart`) and the
   scene changed in the same one scalar (F, p, d or a clamp angle) both times
   -- one Newton iteration fewer (:func:`secant_prediction`);
 - a first solve under load control: the branch search of
@@ -207,8 +207,8 @@ _SECANT_FIELDS = ("force", "pressure", "chord", "start_angle", "end_angle")
 
 def sweep_start_of(initial) -> SweepStart | None:
     """The :class:`~wingopt.results.SweepStart` a solve from ``initial`` records (None for a first solve)."""
-    if isinstance(initial, Shape) and initial.level_angles and initial.scene is not None:
-        return SweepStart(scene=initial.scene, level_angles=initial.level_angles)
+    if isinstance(initial, Shape) and initial._internals.level_angles and initial.scene is not None:
+        return SweepStart(scene=initial.scene, level_angles=initial._internals.level_angles)
     return None
 
 
@@ -216,7 +216,7 @@ def secant_prediction(scene: Scene, initial: Shape):
     """Level angles for a sweep step by the secant through the last two steps, or None.
 
     Applies when ``initial`` is a tolerance solve that recorded its own start
-    (:attr:`~wingopt.results.Shape.sweep_start`), and the scene differs from
+    (its :class:`~wingopt.results.shape.ShapeInternals`), and the scene differs from
     both in the same one scalar (a sweep in F, p, d or a clamp angle); the
     prediction only changes Newton's start.
 
@@ -225,8 +225,8 @@ def secant_prediction(scene: Scene, initial: Shape):
     dict or None
         Resolution N -> predicted segment angles, shape (N,).
     """
-    start = getattr(initial, "sweep_start", None)
-    if start is None or initial.scene is None or not initial.level_angles:
+    start = getattr(getattr(initial, "_internals", None), "sweep_start", None)
+    if start is None or initial.scene is None or not initial._internals.level_angles:
         return None
     s0, s1 = start.scene, initial.scene
     changed = [f for f in _SECANT_FIELDS if getattr(s1, f) != getattr(scene, f)]
@@ -245,7 +245,7 @@ def secant_prediction(scene: Scene, initial: Shape):
     ratio = (v2 - v1) / (v1 - v0)
     if not (0 < ratio <= 2):
         return None
-    a0, a1 = start.level_angles, initial.level_angles
+    a0, a1 = start.level_angles, initial._internals.level_angles
     out = {}
     for m, t1 in a1.items():
         t0 = a0.get(m)
@@ -335,7 +335,7 @@ def solve_to_tolerance_lean(
         known = secant_prediction(scene, initial)
         secant = known is not None
         if not secant:
-            known = dict(initial.level_angles or {})
+            known = dict(initial._internals.level_angles or {})
         src = np.asarray(initial.segment_angle, dtype=float)
     kept = None  # an accepted result while a coarser N is tried (first solves that overshoot)
     while True:
@@ -349,7 +349,7 @@ def solve_to_tolerance_lean(
         levels = round_.polish()
         if secant and not levels.success:
             # the secant prediction misled Newton: start again from the previous solution itself
-            known, secant = dict(initial.level_angles or {}), False
+            known, secant = dict(initial._internals.level_angles or {}), False
             round_ = round_.with_starts(
                 [known[m] if m in known and known[m].size == m else _interp(src, m) for m in ms]
             )
@@ -421,9 +421,12 @@ def solve_to_tolerance_lean(
         unstable_directions=0,
         stability_eigenvalue=float("nan"),
         error_estimate=rel,
-        level_angles={g.segments: g.segment_angle for g in got},
         wall_time=time.perf_counter() - t_start,
         message=f"{shape.message}; levels by Newton on the first-integral equations; stable ({how})",
-        sweep_start=sweep_start_of(initial),
+        _internals=dataclasses.replace(
+            shape._internals,
+            level_angles={g.segments: g.segment_angle for g in got},
+            sweep_start=sweep_start_of(initial),
+        ),
     )
     return with_branch(shape, searched=searched)

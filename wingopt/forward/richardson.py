@@ -122,7 +122,7 @@ def newton_applies(options) -> bool:
 
 def assess_stability(shape: Shape, options) -> Shape:
     """The shape with the reduced-Hessian stability of a level solved with ``stability=False``."""
-    raw = shape.raw
+    raw = shape._internals.raw
     if raw is None or raw.spec is None or not raw.success:
         return shape
     if newton_applies(options) and newton.supports(raw.spec):
@@ -176,7 +176,11 @@ def solve_richardson(
             )
     shape, _ = _extrapolate(coarse, mid, fine)
     shape = dataclasses.replace(
-        shape, level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)}
+        shape,
+        _internals=dataclasses.replace(
+            shape._internals,
+            level_angles={sh.segments: sh.segment_angle for sh in (coarse, mid, fine)},
+        ),
     )
     if not levels_consistent([coarse, mid, fine]):
         return dataclasses.replace(
@@ -250,7 +254,7 @@ def solve_levels(scene: Scene, nd: NondimensionalScene, ms: tuple, start: Shape,
     multi-level IPOPT problem.
     """
     nondimensional_of(scene, nd)
-    known = start.level_angles or {}
+    known = start._internals.level_angles or {}
     plan = LevelPlan.of(
         scene,
         nd,

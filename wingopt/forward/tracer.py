@@ -144,7 +144,7 @@ class ContinuationProblem:
 
     def state_of(self, shape: Shape, values=None) -> np.ndarray:
         """The continuation state u of a Shape this problem made."""
-        raw = shape.raw
+        raw = shape._internals.raw
         mu = float(self.value_of(raw.parameters))
         return np.concatenate([self.kkt.lift(raw.theta), raw.multipliers, [mu]])
 
@@ -186,7 +186,7 @@ class ContinuationProblem:
             sh,
             stable=None if neg < 0 else neg == 0,
             unstable_directions=int(neg),
-            scene=self.scene_at(mu),
+            _internals=replace(sh._internals, scene=self.scene_at(mu)),
             message=f"pseudo-arclength continuation: {sh.branch} equilibrium, "
             f"{neg} unstable direction(s)",
         )

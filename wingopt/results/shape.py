@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -22,7 +23,15 @@ from .. import _json
 from .._lazy import LazyModule
 from .status import CONVERGED, Status, succeeded
 
-__all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff", "SCALAR_PAIRS"]
+__all__ = [
+    "Shape",
+    "ShapeInternals",
+    "SweepStart",
+    "self_intersects",
+    "segments_cross",
+    "hausdorff",
+    "SCALAR_PAIRS",
+]
 
 #: Loaded on first use (``import wingopt`` does not need it).
 interpolate = LazyModule("scipy.interpolate")
@@ -59,11 +68,11 @@ _SCALARS = (
 class SweepStart:
     """Where a sweep step started: the scene and level angles of the Shape it was solved from.
 
-    A tolerance solve from a converged Shape records its start here
-    (:attr:`Shape.sweep_start`), so the next step of the sweep can predict its
-    start by the secant through the last two steps (see
-    :func:`wingopt.forward.lean.secant_prediction`).  The history travels with
-    the result: a solve depends on its arguments only.
+    A tolerance solve from a converged Shape records its start here (in the Shape's
+    :class:`ShapeInternals`), so the next step of the sweep can predict its start by
+    the secant through the last two steps (see
+    :func:`wingopt.forward.lean.secant_prediction`).  The history travels with the
+    result: a solve depends on its arguments only.
 
     Attributes
     ----------
@@ -71,6 +80,31 @@ class SweepStart:
         The start's scene.
     level_angles : dict
         Resolution N -> segment angles, shape (N,), of the start's levels.
+    """
+
+    scene: object
+    level_angles: dict
+
+
+@dataclass(frozen=True, eq=False)
+class ShapeInternals:
+    """What a solve keeps with its :class:`Shape` for the solves that start from it.
+
+    Not part of the result: a Shape's fields are what a solve found, its
+    ``_internals`` what the next warm start, sweep step or refinement reads.  Only
+    :func:`wingopt.forward.assemble.build_shape` makes one; the solver's modules change
+    it with :func:`dataclasses.replace`.  Shapes compare and print without it.
+
+    Attributes
+    ----------
+    scene : Scene or None
+        The scene solved (public as :attr:`Shape.scene`).
+    raw : RawSolution or None
+        The nondimensional solution of the finest level, as the solver returned it.
+    level_angles : dict or None
+        Richardson and tolerance solves: resolution N -> segment angles (N,) of each level.
+    sweep_start : SweepStart or None
+        A tolerance solve started from a converged Shape: that start (for the next step's secant).
 
     Examples
     --------
@@ -79,14 +113,38 @@ class SweepStart:
     ...                       end="clamped", end_angle=-1.0)
     >>> first = wingopt.solve(scene, tolerance=1e-2)
     >>> step = wingopt.solve(scene.replace(pressure=0.55), tolerance=1e-2, initial=first)
-    >>> first.sweep_start is None, step.sweep_start.scene is first.scene
+    >>> first._internals.sweep_start is None, step._internals.sweep_start.scene is first.scene
     (True, True)
-    >>> sorted(step.sweep_start.level_angles) == sorted(first.level_angles)
+    >>> sorted(step._internals.sweep_start.level_angles) == sorted(first._internals.level_angles)
     True
     """
 
-    scene: object
-    level_angles: dict
+    scene: object = None
+    raw: object = None
+    level_angles: dict | None = None
+    sweep_start: SweepStart | None = None
+
+
+_NO_INTERNALS = ShapeInternals()
+
+#: Public names of Shape that moved into its :class:`ShapeInternals` (read with a
+#: DeprecationWarning; the names go in the next release).
+MOVED_TO_INTERNALS = ("raw", "level_angles", "sweep_start")
+
+
+def _internal(name: str):
+    def read(self):
+        warnings.warn(
+            f"Shape.{name} is internal to the solver and goes in the next release "
+            f"(a Shape's fields and Shape.scene are its public result)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(self._internals, name)
+
+    read.__name__ = name
+    read.__doc__ = f"Deprecated: the solver's {name} (read with a DeprecationWarning)."
+    return property(read)
 
 
 @dataclass(frozen=True)
@@ -153,10 +211,19 @@ class Shape:
         The margin crosses itself.
     residuals : dict
         ``first_integral``, ``end_position``, ``torque``: nondimensional maxima.
-    level_angles : dict or None
-        Richardson and tolerance solves: resolution N -> segment angles (N,) of each level.
-    sweep_start : SweepStart or None
-        A tolerance solve started from a converged Shape: that start (for the next step's secant).
+    segments, scheme, length, control : int, str, float, str
+        Resolution N, discretisation (``"midpoint"`` or ``"richardson"``), rod length L
+        and ``"load"`` or ``"displacement"``.
+    error_estimate : float
+        Estimated max node distance to the exact margin (NaN if not estimated): relative
+        to L for a ``tolerance`` solve, in the scene's length unit for ``scheme="richardson"``.
+    scene : Scene or None
+        (Property.)  The scene solved, in its own units (None for a Shape read from a file).
+
+    What the solver keeps for the solves that start from a Shape (the finest level's raw
+    solution, the angles of every level, a sweep step's start) is in its private
+    ``_internals`` (:class:`ShapeInternals`), not in its fields: ``raw``, ``level_angles``
+    and ``sweep_start`` still read, with a DeprecationWarning, until the next release.
 
     Examples
     --------
@@ -205,12 +272,7 @@ class Shape:
     length: float = 1.0
     control: str = "load"
     error_estimate: float = float("nan")
-    scene: object = field(default=None, repr=False, compare=False)
-    raw: object = field(default=None, repr=False, compare=False)
-    level_angles: dict = field(
-        default=None, repr=False, compare=False
-    )  # Richardson: N -> angles (N,)
-    sweep_start: SweepStart | None = field(default=None, repr=False, compare=False)
+    _internals: ShapeInternals = field(default=_NO_INTERNALS, repr=False, compare=False)
 
     def __post_init__(self):
         if not isinstance(self.status, Status):
@@ -229,6 +291,15 @@ class Shape:
             f"Shape({self.branch}, {st}{flag}, N={self.segments}, F={self.force:.6g}, "
             f"chord={self.chord:.6g}, area={self.area:.6g}, phi(0)={np.degrees(self.phi[0]):.3f} deg)"
         )
+
+    @property
+    def scene(self):
+        """The scene solved, in its own units (None for a Shape read from a file)."""
+        return self._internals.scene
+
+    raw = _internal("raw")
+    level_angles = _internal("level_angles")
+    sweep_start = _internal("sweep_start")
 
     @property
     def converged(self) -> bool:
