@@ -8,6 +8,7 @@
 
 import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -24,7 +25,13 @@ from wingopt.forward.accuracy import NEWTON_STATUSES, general_tolerance_solve, s
 from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import discrete_shoot, find_wing, scan_stable_wing
 from wingopt.results import CONVERGED, FAILURES, SUCCEEDS, Status, succeeded
-from wingopt.results.shape import SCALAR_PAIRS, segments_cross, self_intersects
+from wingopt.results.shape import (
+    MOVED_TO_INTERNALS,
+    SCALAR_PAIRS,
+    ShapeInternals,
+    segments_cross,
+    self_intersects,
+)
 from wingopt.solvers.ipopt import nlp_cache_info
 
 
@@ -190,6 +197,38 @@ def test_sample_save_and_load(tmp_path):
             and back.branch == shape.branch
             and back.stable == shape.stable
         )
+
+
+def test_the_solver_internals_are_one_private_attribute():
+    """A Shape's fields are its result; what later solves read is in its ShapeInternals (not compared,
+    not printed), scene is a property, and the old public names read with a DeprecationWarning."""
+    scene = wingopt.Scene(stiffness=profiles.asymmetric_bump())
+    shape = wingopt.solve(scene, 40, scheme="richardson")
+    names = {f.name for f in dataclasses.fields(shape)}
+    assert not names & {"scene", "raw", "level_angles", "sweep_start"} and "_internals" in names
+    it = shape._internals
+    assert isinstance(it, ShapeInternals) and shape.scene is it.scene is scene
+    assert sorted(it.level_angles) == [40, 80, 160] and it.raw.success and it.sweep_start is None
+    for name in MOVED_TO_INTERNALS:
+        with pytest.warns(DeprecationWarning, match=f"Shape.{name} is internal"):
+            assert getattr(shape, name) is getattr(it, name)
+    bare = dataclasses.replace(shape, _internals=ShapeInternals())
+    assert bare == shape and repr(bare) == repr(shape) and bare.scene is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        shape.scene = None
+    # without its scene (whose stiffness may be a local function) a Shape pickles, internals and all
+    back = pickle.loads(
+        pickle.dumps(
+            dataclasses.replace(
+                shape, _internals=ShapeInternals(raw=it.raw, level_angles=it.level_angles)
+            )
+        )
+    )
+    assert repr(back) == repr(shape) and np.array_equal(back.x, shape.x)
+    assert all(
+        np.array_equal(back._internals.level_angles[m], a) for m, a in it.level_angles.items()
+    )
+    assert np.array_equal(back._internals.raw.theta, it.raw.theta)
 
 
 def test_self_intersection_is_flagged():
@@ -358,9 +397,9 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
                 assert getattr(got, name) == pytest.approx(getattr(ref, name), rel=1e-12, abs=1e-13)
             assert abs(got.reaction - ref.reaction) < 1e-12
             assert got.error_estimate == pytest.approx(ref.error_estimate, rel=1e-4, abs=1e-14)
-            assert sorted(got.level_angles) == sorted(ref.level_angles)
-            for m, th in got.level_angles.items():
-                np.testing.assert_allclose(th, ref.level_angles[m], rtol=0, atol=1e-13)
+            assert sorted(got._internals.level_angles) == sorted(ref._internals.level_angles)
+            for m, th in got._internals.level_angles.items():
+                np.testing.assert_allclose(th, ref._internals.level_angles[m], rtol=0, atol=1e-13)
 
             def richardson(msg):
                 return msg[msg.index("; Richardson") : msg.rindex("):")]
@@ -371,7 +410,9 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
             )
             for name, value in got.residuals.items():
                 assert value < 1e-12 and ref.residuals[name] < 1e-12
-            assert got.raw.spec.segments == 8 * got.segments and got.raw.success
+            assert (
+                got._internals.raw.spec.segments == 8 * got.segments and got._internals.raw.success
+            )
 
 
 def test_lean_scan_level_and_segment_crossing():

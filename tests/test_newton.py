@@ -73,7 +73,7 @@ def test_analytic_stability_matches_ipopt_hessian_on_every_equilibrium():
         ),
     ):
         for e in wingopt.equilibria(scene, segments=60):
-            n_neg, _ = newton.stability(e.raw)
+            n_neg, _ = newton.stability(e._internals.raw)
             assert n_neg == e.unstable_directions, e
             counts.append(n_neg)
     assert 0 in counts and max(counts) >= 1

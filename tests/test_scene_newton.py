@@ -388,7 +388,7 @@ def test_sweep_steps_continue_the_stability_of_their_start():
     step = wingopt.solve(scene.replace(force=0.81), tolerance=1e-5, initial=first)
     assert step.stable and "continued from a stable start" in step.message
     # the dense count agrees
-    raw = step.raw
+    raw = step._internals.raw
     assert sn.stability(raw)[0] == 0
     # a start that was not classified stable is counted densely again
     unknown = dataclasses.replace(first, stable=None, unstable_directions=-1)
@@ -402,13 +402,19 @@ def test_sweep_steps_start_from_the_secant_of_the_last_two():
     s1 = wingopt.solve(scene.replace(force=1.21), tolerance=1e-6, initial=s0)
     step = scene.replace(force=1.22)
     assert (
-        s1.sweep_start is not None and s1.sweep_start.scene is s0.scene
+        s1._internals.sweep_start is not None and s1._internals.sweep_start.scene is s0.scene
     )  # s1 records its start, s0
     assert lean.secant_prediction(step, s1) is not None
     assert lean.secant_prediction(step.replace(pressure=0.6), s1) is None  # two fields changed
     with_secant = wingopt.solve(step, tolerance=1e-6, initial=s1)
-    plain = wingopt.solve(step, tolerance=1e-6, initial=dataclasses.replace(s1, sweep_start=None))
-    assert with_secant.raw.nit < plain.raw.nit
+    plain = wingopt.solve(
+        step,
+        tolerance=1e-6,
+        initial=dataclasses.replace(
+            s1, _internals=dataclasses.replace(s1._internals, sweep_start=None)
+        ),
+    )
+    assert with_secant._internals.raw.nit < plain._internals.raw.nit
     assert np.max(np.hypot(with_secant.x - plain.x, with_secant.y - plain.y)) < 1e-12
 
 

@@ -67,7 +67,7 @@ def test_fields_are_validated_as_a_unit_scene():
 
 # ---------------------------------------------------------------------------- swaps raise
 def _raw():
-    return wingopt.solve(DIM, N).raw
+    return wingopt.solve(DIM, N)._internals.raw
 
 
 def _kj():
@@ -165,7 +165,7 @@ def test_functions_of_the_users_scene_refuse_the_nondimensional_one():
 def test_the_pairs_as_the_solve_passes_them_are_accepted():
     shape = wingopt.solve(DIM, N)
     kj = midpoint.scene_joint_stiffness(DIM, N)
-    again = assemble.make_shape(shape.raw, ND, DIM, kj)
+    again = assemble.make_shape(shape._internals.raw, ND, DIM, kj)
     np.testing.assert_array_equal(again.x, shape.x)
     assert dataclasses.replace(again, wall_time=shape.wall_time).action == shape.action
 

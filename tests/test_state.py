@@ -16,7 +16,7 @@ import wingopt
 from wingopt import caches, profiles
 
 ARRAYS = ("s", "x", "y", "phi", "kappa", "segment_angle")
-SKIP = {"wall_time", "scene", "raw", "level_angles", "sweep_start", "residuals", "message"}
+SKIP = {"wall_time", "_internals", "residuals", "message"}
 
 
 def pressure_scene(force=1.2):
@@ -49,7 +49,9 @@ def fingerprint(sh) -> dict:
         out[f.name] = np.asarray(v).tobytes() if f.name in ARRAYS else repr(v)
     out["residuals"] = repr(sorted(sh.residuals.items()))
     out["message"] = sh.message
-    out["level_angles"] = repr({m: a.tobytes() for m, a in sorted((sh.level_angles or {}).items())})
+    out["level_angles"] = repr(
+        {m: a.tobytes() for m, a in sorted((sh._internals.level_angles or {}).items())}
+    )
     return out
 
 
@@ -86,7 +88,7 @@ def test_solve_a_then_b_then_a_again_is_bit_for_bit_a():
 def test_a_sweep_step_does_not_depend_on_what_ran_in_between():
     s0 = wingopt.solve(pressure_scene(1.2), tolerance=1e-6)
     s1 = wingopt.solve(pressure_scene(1.21), tolerance=1e-6, initial=s0)
-    assert s1.sweep_start is not None  # the secant's history travels with the result
+    assert s1._internals.sweep_start is not None  # the secant's history travels with the result
     step = wingopt.solve(pressure_scene(1.22), tolerance=1e-6, initial=s1)
     # other solves, a sweep of another scene among them, and a cleared cache
     sweep(lambda f: pressure_scene(f).replace(pressure=0.3), [1.0, 1.05])

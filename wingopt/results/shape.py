@@ -69,7 +69,7 @@ class SweepStart:
     """Where a sweep step started: the scene and level angles of the Shape it was solved from.
 
     A tolerance solve from a converged Shape records its start here (in the Shape's
-    :class:`ShapeInternals`), so the next step of the sweep can predict its start by
+    private ``_internals``), so the next step of the sweep can predict its start by
     the secant through the last two steps (see
     :func:`wingopt.forward.lean.secant_prediction`).  The history travels with the
     result: a solve depends on its arguments only.
@@ -80,6 +80,17 @@ class SweepStart:
         The start's scene.
     level_angles : dict
         Resolution N -> segment angles, shape (N,), of the start's levels.
+
+    Examples
+    --------
+    >>> import wingopt
+    >>> from wingopt.forward.lean import sweep_start_of
+    >>> scene = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.05), force=1.0, pressure=0.5,
+    ...                       end="clamped", end_angle=-1.0)
+    >>> first = wingopt.solve(scene, tolerance=1e-2)
+    >>> start = sweep_start_of(first)      # what a step solved from ``first`` records
+    >>> start.scene is first.scene, len(start.level_angles)      # N, 2N, 4N and 8N
+    (True, 4)
     """
 
     scene: object
@@ -222,8 +233,9 @@ class Shape:
 
     What the solver keeps for the solves that start from a Shape (the finest level's raw
     solution, the angles of every level, a sweep step's start) is in its private
-    ``_internals`` (:class:`ShapeInternals`), not in its fields: ``raw``, ``level_angles``
-    and ``sweep_start`` still read, with a DeprecationWarning, until the next release.
+    ``_internals`` (a ``wingopt.results.shape.ShapeInternals``), not in its fields:
+    ``raw``, ``level_angles`` and ``sweep_start`` still read, with a DeprecationWarning,
+    until the next release.
 
     Examples
     --------
