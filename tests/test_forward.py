@@ -25,6 +25,7 @@ from wingopt.forward.assemble import model_spec
 from wingopt.forward.branches import discrete_shoot, find_wing, scan_stable_wing
 from wingopt.results import CONVERGED, FAILURES, SUCCEEDS, Status, succeeded
 from wingopt.results.shape import SCALAR_PAIRS, segments_cross, self_intersects
+from wingopt.results.status import SolverStatus
 from wingopt.solvers.ipopt import nlp_cache_info
 
 
@@ -331,7 +332,7 @@ def test_lean_tolerance_solve_is_the_general_path_to_round_off(stiffness, tolera
         scene = wingopt.Scene(stiffness=k, force=force, length=length)
         wingopt.clear_caches()
         lean = wingopt.solve(scene, tolerance=tolerance)
-        assert lean.solver_status == "Newton_KKT_Converged"  # the lean path answered
+        assert lean.solver_status is SolverStatus.NEWTON_KKT_CONVERGED  # the lean path answered
         for start in (None, lean):
             got = (
                 lean if start is None else wingopt.solve(scene, tolerance=tolerance, initial=start)

@@ -77,7 +77,7 @@ def test_failed_solve_returns_success_false_with_ipopt_status():
     shape = wingopt.solve(wingopt.Scene(stiffness=K, chord=0.2), segments=100, options=opts)
     assert not shape.success
     assert (
-        shape.solver_status == "Maximum_Iterations_Exceeded"
+        shape.solver_status is wingopt.results.SolverStatus.MAXIMUM_ITERATIONS_EXCEEDED
         and shape.status is wingopt.Status.NOT_CONVERGED
     )
     assert shape.stable is None

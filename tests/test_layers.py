@@ -6,6 +6,7 @@ may import only the shared base modules and subpackages of a lower rank.  The to
 """
 
 import ast
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -112,3 +113,46 @@ def test_every_status_has_one_domain_a_description_and_a_success_entry():
         assert sum(status in members for members in DOMAINS.values()) == 1, status
         assert DESCRIPTIONS[status] and status.description == DESCRIPTIONS[status]
         assert SUCCEEDS[status] == (status in (Status.SUCCESS, Status.UNSTABLE_FIT))
+
+
+def test_solver_and_relax_sub_statuses_are_enums_with_their_own_tables():
+    from wingopt.results.status import (
+        EXACT_ROOTS,
+        SOLVER_CONVERGED,
+        RelaxStop,
+        SolverStatus,
+        Status,
+    )
+
+    assert SolverStatus.parse("Solve_Succeeded") is SolverStatus.SOLVE_SUCCEEDED
+    assert SolverStatus.parse("not a status") is SolverStatus.UNKNOWN
+    with pytest.raises(TypeError, match="text"):
+        SolverStatus.parse(3)
+    assert (
+        f"{SolverStatus.NEWTON_DIVERGED}" == "Newton_Diverged"
+    )  # messages print the solver's name
+    assert set(EXACT_ROOTS) <= SOLVER_CONVERGED
+    assert all(st.converged == (st in SOLVER_CONVERGED) for st in SolverStatus)
+    assert not SolverStatus.MAXIMUM_ITERATIONS_EXCEEDED.converged
+    for stop in RelaxStop:
+        assert stop.description
+        assert stop.status is (
+            Status.SUCCESS if stop is RelaxStop.CONVERGED else Status.NOT_CONVERGED
+        )
+
+
+def test_raw_solution_reads_a_solver_text_and_keeps_it_as_its_message():
+    import numpy as np
+
+    from wingopt.results.status import SolverStatus
+    from wingopt.solvers import RawSolution
+
+    z = np.zeros(3)
+    raw = RawSolution(z, z, z, 0.0, 0.0, 0.0, "Restoration_Failed", False, 0, 0.0)
+    assert (
+        raw.status is SolverStatus.RESTORATION_FAILED and raw.solver_message == "Restoration_Failed"
+    )
+    odd = RawSolution(z, z, z, 0.0, 0.0, 0.0, "Some_New_Ipopt_Text", False, 0, 0.0)
+    assert odd.status is SolverStatus.UNKNOWN and odd.solver_message == "Some_New_Ipopt_Text"
+    again = dataclasses.replace(raw, status=SolverStatus.NEWTON_DIVERGED)
+    assert again.solver_message == "Newton_Diverged"

@@ -14,6 +14,7 @@ from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.accuracy import NEWTON_STATUSES
 from wingopt.forward.assemble import initial_angles, model_spec
 from wingopt.forward.branches import scan_stable_wing
+from wingopt.results.status import SolverStatus
 from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.stability import ldlt_pivots, tridiagonal_inertia
@@ -82,7 +83,10 @@ def test_analytic_stability_matches_ipopt_hessian_on_every_equilibrium():
 def test_newton_reports_failure_instead_of_a_wrong_shape():
     specs, thetas, params = _levels(SCENES["pinned, load"], kick=0.3)
     raws = newton.solve_levels(specs, thetas, params, max_iterations=1)
-    assert all(not r.success for r in raws) and raws[0].status == "Newton_Maximum_Iterations"
+    assert (
+        all(not r.success for r in raws)
+        and raws[0].status is SolverStatus.NEWTON_MAXIMUM_ITERATIONS
+    )
     bad = [t.copy() for t in thetas]
     bad[0][3] = np.nan
     with pytest.raises(ValueError, match="thetas"):
@@ -126,7 +130,7 @@ def test_failed_newton_falls_back_to_ipopt(monkeypatch):
 
     def failing(specs, thetas, params, **kw):
         return [
-            dataclasses.replace(r, success=False, status="Newton_Maximum_Iterations")
+            dataclasses.replace(r, success=False, status=SolverStatus.NEWTON_MAXIMUM_ITERATIONS)
             for r in real(specs, thetas, params, **kw)
         ]
 

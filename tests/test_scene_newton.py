@@ -18,6 +18,7 @@ from wingopt import references as ref
 from wingopt.discretisation.midpoint import pack, scene_joint_stiffness
 from wingopt.forward import assemble, lean
 from wingopt.forward.assemble import model_spec
+from wingopt.results.status import SolverStatus
 from wingopt.solvers import newton, polish
 from wingopt.solvers import scene_newton as sn
 from wingopt.solvers.ipopt import get_nlp
@@ -150,7 +151,9 @@ def test_polish_reports_each_level_and_counts_its_stability():
     assert np.array_equal(eq.forces, [r.force for r in raws]) and not eq.forces.flags.writeable
     cut = polish([spec], [starts[2]], [prm], max_iterations=1)
     assert (
-        not cut.success and cut.status == "Newton_Maximum_Iterations" and cut.status in cut.message
+        not cut.success
+        and cut.status is SolverStatus.NEWTON_MAXIMUM_ITERATIONS
+        and cut.status in cut.message
     )
     assert np.isfinite(cut.last_step[0]) and not cut.raws[0].success
 
@@ -232,18 +235,18 @@ def test_lean_tolerance_solve_is_the_ipopt_result():
     wingopt.clear_caches()
     sh = wingopt.solve(scene, tolerance=1e-4)
     assert sh.success and sh.status is wingopt.Status.SUCCESS
-    assert sh.solver_status == sn.STATUS and "first-integral" in sh.message
+    assert sh.solver_status is sn.STATUS and "first-integral" in sh.message
     assert sh.stable and sh.unstable_directions == 0 and sh.branch == "wing"
     # the general (IPOPT) path: its own branch search finds the same wing, and from this result at the
     # same resolution it solves the same discrete equations
     cold = wingopt.solve(scene, tolerance=1e-4, options=IPOPT)
-    assert cold.solver_status != sn.STATUS and cold.stable and cold.branch == "wing"
+    assert cold.solver_status is not sn.STATUS and cold.stable and cold.branch == "wing"
     assert cold.chord == pytest.approx(sh.chord, abs=2e-4) and cold.area == pytest.approx(
         sh.area, abs=2e-4
     )
     assert cold.max_height == pytest.approx(sh.max_height, abs=2e-4)
     ip = wingopt.solve(scene, tolerance=1e-4, initial=sh, options=IPOPT)
-    assert ip.solver_status != sn.STATUS and ip.segments == sh.segments and ip.stable
+    assert ip.solver_status is not sn.STATUS and ip.segments == sh.segments and ip.stable
     assert np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10
     assert sh.error_estimate == pytest.approx(ip.error_estimate, rel=1e-6, abs=1e-13)
 
@@ -276,7 +279,7 @@ def _check_error(sh, R, tolerance):
 def test_lean_tolerance_solve_meets_the_target_against_shooting():
     scene = fig4b()
     sh = wingopt.solve(scene, tolerance=1e-5)
-    assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+    assert sh.success and sh.solver_status is sn.STATUS and sh.stable
     _check_error(sh, ref.shoot(scene, rtol=1e-9, atol=1e-10), 1e-5)
 
 
@@ -284,7 +287,7 @@ def test_lean_tolerance_solve_meets_the_target_against_shooting():
 def test_lean_tolerance_solve_meets_the_target_against_solve_bvp(tolerance):
     scene = clamped_clamped()
     sh = wingopt.solve(scene, tolerance=tolerance)
-    assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+    assert sh.success and sh.solver_status is sn.STATUS and sh.stable
     R = ref.bvp_scene_peer(
         scene, tol=1e-8
     )  # error ~1e-11 on this scene (benchmarks/forward_pressure)
@@ -298,12 +301,12 @@ def test_lean_sweep_steps_warm_start_and_stay_on_the_stable_wing():
     for i in range(1, 4):
         sc = scene.replace(force=scene.force + 0.01 * i)
         before, sh = prev, wingopt.solve(sc, tolerance=1e-5, initial=prev)
-        assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+        assert sh.success and sh.solver_status is sn.STATUS and sh.stable
         assert sh.error_estimate <= 1e-5
         prev = sh
     # the IPOPT path from the same start: same resolution, same discrete solution
     ip = wingopt.solve(sc, tolerance=1e-5, initial=before, options=IPOPT)
-    assert ip.segments == sh.segments and ip.solver_status != sn.STATUS
+    assert ip.segments == sh.segments and ip.solver_status is not sn.STATUS
     assert np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10
     _check_error(sh, ref.bvp_scene_peer(sc, tol=1e-8), 1e-5)
 
@@ -342,7 +345,7 @@ def test_fallback_to_ipopt_when_newton_fails(monkeypatch):
         monkeypatch.setattr(module, "polish", failing)
     sh = wingopt.solve(scene, tolerance=1e-4)
     assert 4 in calls
-    assert sh.success and sh.stable and sh.solver_status != sn.STATUS
+    assert sh.success and sh.stable and sh.solver_status is not sn.STATUS
 
 
 def test_fallback_when_the_coarse_sweep_finds_no_stable_wing():
@@ -352,7 +355,7 @@ def test_fallback_when_the_coarse_sweep_finds_no_stable_wing():
     )
     assert lean.scan_wing(scene, scene.nondimensional()) is None
     sh = wingopt.solve(scene, tolerance=1e-4)
-    assert sh.solver_status != sn.STATUS
+    assert sh.solver_status is not sn.STATUS
     ip = wingopt.solve(scene, tolerance=1e-4, options=IPOPT)
     assert ip.segments == sh.segments and np.max(np.abs(ip.x - sh.x)) < 1e-12
 
@@ -371,10 +374,10 @@ def test_lean_displacement_sweep_step_matches_ipopt():
         stiffness=profiles.asymmetric_bump(), chord=0.5, pressure=0.7, end="clamped", end_angle=-1.0
     )
     first = wingopt.solve(scene, tolerance=1e-5)  # displacement first solves: the general path
-    assert first.success and first.solver_status != sn.STATUS
+    assert first.success and first.solver_status is not sn.STATUS
     step = scene.replace(chord=0.48)
     sh = wingopt.solve(step, tolerance=1e-5, initial=first)
-    assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+    assert sh.success and sh.solver_status is sn.STATUS and sh.stable
     ip = wingopt.solve(step, tolerance=1e-5, initial=first, options=IPOPT)
     assert ip.segments == sh.segments
     assert np.max(np.hypot(ip.x - sh.x, ip.y - sh.y)) < 1e-10
@@ -416,10 +419,10 @@ def test_dimensional_scene_and_a_change_of_boundary_conditions():
     kappa = profiles.fig2c_nonuniform().with_length(2.0)
     base = wingopt.Scene(stiffness=kappa, force=0.2)  # pinned-pinned p = 0: its own path
     wing = wingopt.solve(base, tolerance=1e-5)
-    assert wing.success and wing.solver_status != sn.STATUS
+    assert wing.success and wing.solver_status is not sn.STATUS
     scene = base.replace(end="clamped", end_angle=float(wing.phi[-1]), pressure=0.1)
     sh = wingopt.solve(scene, tolerance=1e-5, initial=wing)  # a new scene from the old wing
-    assert sh.success and sh.solver_status == sn.STATUS and sh.stable
+    assert sh.success and sh.solver_status is sn.STATUS and sh.stable
     assert "inertia on N" in sh.message  # counted, not continued
     assert sh.length == 2.0 and sh.error_estimate <= 1e-5  # relative to L, as in the general path
     ip = wingopt.solve(scene, tolerance=1e-5, initial=sh, options=IPOPT)

@@ -571,7 +571,7 @@ def _refine_to_tolerance(levels: _LevelCache, plan: TolerancePlan, n: int, searc
 def _accepted(shape: Shape, finest: Shape, rel: float, options, searched: bool):
     """The finished result that met the tolerance, or None when its levels are Newton's and not stable."""
     shape = _finish(shape, finest, rel, options, searched)
-    if newton_applies(options) and finest.solver_status in NEWTON_STATUSES and not shape.stable:
+    if newton_applies(options) and finest.solver_status.exact_root and not shape.stable:
         log.info(
             "tolerance solve: Newton levels unstable at N=%d; IPOPT takes over", finest.segments
         )

@@ -58,7 +58,7 @@ from wingopt.forward.classify import (
 from wingopt.forward.shooting import shooting_roots
 from wingopt.model.scene import NondimensionalScene, Scene, as_scene, nondimensional_of
 from wingopt.results.shape import Shape, segments_cross, self_intersects
-from wingopt.results.status import Status, succeeded
+from wingopt.results.status import SolverStatus, Status, succeeded
 from wingopt.solvers import newton
 from wingopt.solvers.ipopt import get_nlp
 from wingopt.solvers.options import SolverOptions
@@ -297,7 +297,7 @@ def _pinned_equilibria(
     for j in range(roots.shape[1]):
         # an exact root: pinned-pinned, so lam = 0; nodes by cumulative sums
         raw = newton.raw_from_angles(
-            spec, roots[:, j], params, np.zeros(1), status="Discrete_Shooting_Root"
+            spec, roots[:, j], params, np.zeros(1), status=SolverStatus.DISCRETE_SHOOTING_ROOT
         )
         if nlp is None:
             sh = make_shape(raw, nd, scene, kappa_j, stability=False)

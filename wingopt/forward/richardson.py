@@ -28,7 +28,7 @@ import numpy as np
 
 from ..model.scene import NondimensionalScene, Scene, nondimensional_of
 from ..results.shape import Shape
-from ..results.status import Status, succeeded
+from ..results.status import EXACT_ROOTS, Status, succeeded
 from ..solvers import newton
 from ..solvers.ipopt import get_bundle, get_nlp
 from ..solvers.options import SolverOptions
@@ -58,7 +58,8 @@ log = logging.getLogger(__name__)
 COARSE_SEARCH_SEGMENTS = (
     64  # the exact discrete branch search runs on the finest level up to this resolution
 )
-NEWTON_STATUSES = ("Newton_KKT_Converged", "Discrete_Shooting_Root")
+#: Solver statuses of an exact root of the discrete equations (``SolverStatus.exact_root``).
+NEWTON_STATUSES = EXACT_ROOTS
 
 
 def _extrapolate(
@@ -206,7 +207,7 @@ def _richardson_by_newton(scene: Scene, nd: NondimensionalScene, levels: tuple, 
     if start is None:
         return None
     shapes = solve_levels(scene, nd, levels, start, options)
-    if not all(sh.success and sh.solver_status in NEWTON_STATUSES for sh in shapes):
+    if not all(sh.success and sh.solver_status.exact_root for sh in shapes):
         return None
     shapes[-1] = assess_stability(shapes[-1], options)
     if not shapes[-1].stable:  # unstable results are IPOPT's (see solve_to_tolerance)

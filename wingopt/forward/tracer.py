@@ -21,6 +21,7 @@ from wingopt.discretisation.midpoint import joint_stiffness, pack
 from wingopt.forward.assemble import make_shape, model_spec
 from wingopt.model.scene import NondimensionalScene, Scene, checked_scene
 from wingopt.results.shape import Shape
+from wingopt.results.status import SolverStatus
 from wingopt.solvers.kkt import get_kkt
 from wingopt.solvers.raw import RawSolution
 
@@ -169,7 +170,7 @@ class ContinuationProblem:
             force=force,
             reaction=float(lam[iy]),
             objective=float("nan"),
-            status="Arclength_Continuation",
+            status=SolverStatus.ARCLENGTH_CONTINUATION,
             success=True,
             nit=0,
             wall_time=0.0,

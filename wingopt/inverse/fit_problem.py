@@ -25,7 +25,7 @@ from scipy.spatial import cKDTree
 from scipy.special import ellipe, ellipk
 
 from wingopt.discretisation.midpoint import joint_moment
-from wingopt.solvers.ipopt import IPOPT_LOCK
+from wingopt.solvers.ipopt import IPOPT_LOCK, ipopt_accepted
 from wingopt.solvers.options import SolverOptions
 
 try:
@@ -259,7 +259,7 @@ class FitProblem:
         self.iterations += int(st.get("iter_count", 0))
         self.solves += 1
         status = st.get("return_status")
-        ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        ok = ipopt_accepted(st)
         wv = np.asarray(sol["x"]).ravel()
         mis, pen, M, u = (np.asarray(v).ravel() for v in self.aux(wv, par))
         log.debug(

@@ -18,6 +18,7 @@ from wingopt.inverse.fit_problem import normal_equations, project_on_polygon, sh
 from wingopt.inverse.resolution import full_profile
 from wingopt.model import Scene, Stiffness, Vein
 from wingopt.results import Status, hausdorff
+from wingopt.solvers.ipopt import ipopt_accepted
 from wingopt.solvers.options import SolverOptions
 
 __all__ = ["ShapeVeinFit", "fit_shape_with_veins"]
@@ -239,7 +240,7 @@ def fit_shape_with_veins(
         wv = np.asarray(sol["x"]).ravel()
         mis, M = (np.asarray(v).ravel() for v in aux(wv, par))
         kap = np.exp(wv[3 * N + 2 : 3 * N + 2 + N - 1])
-        ok = bool(st.get("success")) or st.get("return_status") == "Solved_To_Acceptable_Level"
+        ok = ipopt_accepted(st)
         return wv, float(np.sqrt(max(mis.item(), 0.0))), kap, ok, st.get("return_status")
 
     wv, mis_v, kap_v, ok_v, why_v = run(float(tension_cap))

@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from .. import _json
 from .._lazy import LazyModule
-from .status import CONVERGED, Status, succeeded
+from .status import CONVERGED, SolverStatus, Status, succeeded
 
 __all__ = ["Shape", "SweepStart", "self_intersects", "segments_cross", "hausdorff", "SCALAR_PAIRS"]
 
@@ -120,9 +120,10 @@ class Shape:
         The outcome, for code to branch on (:class:`~wingopt.results.Status`):
         ``SUCCESS``, ``NO_STABLE_WING`` or ``NO_WING`` for a load-control branch
         search, ``NOT_CONVERGED``, ``TOLERANCE_NOT_MET``, ``LEVELS_DISAGREE``.
-    solver_status : str
-        The solver's own report (IPOPT's return status, ``"Newton_KKT_Converged"``
-        or ``"Discrete_Shooting_Root"``).
+    solver_status : SolverStatus
+        The solver's own report (:class:`~wingopt.results.status.SolverStatus`: IPOPT's
+        return status, ``NEWTON_KKT_CONVERGED`` or ``DISCRETE_SHOOTING_ROOT``, ...); a str
+        that prints as the solver's name for it.
     message : str
         What was found, for a person.
     nit, wall_time : int, float
@@ -190,7 +191,7 @@ class Shape:
     action: float
     success: bool
     status: Status
-    solver_status: str
+    solver_status: SolverStatus
     message: str
     nit: int
     wall_time: float
@@ -339,6 +340,8 @@ class Shape:
             if isinstance(kwargs.get("status"), str)
             else Status(kwargs.get("status", 0))
         )
+        if "solver_status" in kwargs:
+            kwargs["solver_status"] = SolverStatus.parse(kwargs["solver_status"])
         kwargs["success"] = succeeded(kwargs["status"])  # a function of status (older files agree)
         return cls(**arrays, residuals=residuals, **kwargs)
 

@@ -19,13 +19,39 @@ says it is a saddle).  Every other status is in :data:`FAILURES`, including the 
 outcomes ``NO_STABLE_WING`` and ``NO_WING``: a solved equilibrium, but not the stable wing
 that was asked for.  :data:`CONVERGED` adds those two to the successes: the result is an
 equilibrium a sweep or a warm start may continue from (:attr:`wingopt.results.Shape.converged`).
+
+Two layers report a finer outcome beside their ``Status``, each with its own small enum here
+(no result carries an outcome as a free string):
+
+- :class:`SolverStatus`, the ``"solver"`` domain: what one discrete solve reported
+  (:attr:`wingopt.solvers.RawSolution.status`, :attr:`wingopt.results.Shape.solver_status`):
+  IPOPT's return statuses and wingopt's own Newton and shooting outcomes.  It is a
+  :class:`enum.StrEnum` whose values are the solvers' own names (``"Solve_Succeeded"``,
+  ``"Newton_KKT_Converged"``), so messages print them unchanged; code branches on the members
+  (:attr:`SolverStatus.converged`, :data:`EXACT_ROOTS`), never on the text.  The text IPOPT
+  returned is kept as ``solver_message`` (informational).
+- :class:`RelaxStop`, the ``"vertex"`` domain: why a vertex-model relaxation stopped
+  (:attr:`wingopt.vertex.RelaxResult.stop`); its ``status`` is ``SUCCESS`` for ``CONVERGED``
+  and ``NOT_CONVERGED`` otherwise.
 """
 
 from __future__ import annotations
 
 import enum
 
-__all__ = ["Status", "FAILURES", "SUCCEEDS", "CONVERGED", "DOMAINS", "DESCRIPTIONS", "succeeded"]
+__all__ = [
+    "Status",
+    "FAILURES",
+    "SUCCEEDS",
+    "CONVERGED",
+    "DOMAINS",
+    "DESCRIPTIONS",
+    "succeeded",
+    "SolverStatus",
+    "SOLVER_CONVERGED",
+    "EXACT_ROOTS",
+    "RelaxStop",
+]
 
 
 class Status(enum.IntEnum):
@@ -168,4 +194,154 @@ DESCRIPTIONS = {
     Status.ERROR: "an unexpected error in one item (the batch went on)",
     Status.ITEMS_FAILED: "some items failed (each row has its own status and message)",
     Status.NO_WING_FOUND: "segmentation found no wing-like object in the image",
+}
+
+
+class SolverStatus(enum.StrEnum):
+    """What one discrete solve reported (the ``"solver"`` domain; see the module docstring).
+
+    The values are the solvers' own names: IPOPT's return statuses as CasADi reports them, and
+    the Newton and shooting outcomes of :mod:`wingopt.solvers`.  :meth:`parse` reads a
+    solver's text; a text that is not listed is ``UNKNOWN`` (the text itself stays in the
+    result's ``solver_message``).
+
+    Examples
+    --------
+    >>> from wingopt.results.status import SolverStatus
+    >>> st = SolverStatus.parse("Maximum_Iterations_Exceeded")
+    >>> st is SolverStatus.MAXIMUM_ITERATIONS_EXCEEDED, st.converged, f"{st}"
+    (True, False, 'Maximum_Iterations_Exceeded')
+    >>> SolverStatus.NEWTON_KKT_CONVERGED.converged, SolverStatus.NEWTON_KKT_CONVERGED.exact_root
+    (True, True)
+    >>> SolverStatus.parse("no such status")
+    <SolverStatus.UNKNOWN: 'unknown'>
+    """
+
+    # ---- wingopt's own solvers (wingopt.solvers.newton, scene_newton; forward shooting/tracing)
+    #: The analytic-KKT Newton iteration converged (:mod:`wingopt.solvers.newton`).
+    NEWTON_KKT_CONVERGED = "Newton_KKT_Converged"
+    #: The first-integral Newton iteration converged on every level (:mod:`wingopt.solvers.scene_newton`).
+    SCENE_NEWTON_CONVERGED = "Scene_Newton_Converged"
+    #: A root of the exact discrete shooting (:mod:`wingopt.forward.branches`).
+    DISCRETE_SHOOTING_ROOT = "Discrete_Shooting_Root"
+    #: A point of the arclength continuation (:mod:`wingopt.forward.tracer`).
+    ARCLENGTH_CONTINUATION = "Arclength_Continuation"
+    #: Newton: the iteration limit was reached.
+    NEWTON_MAXIMUM_ITERATIONS = "Newton_Maximum_Iterations"
+    #: Newton: the (tridiagonal) Hessian was singular.
+    NEWTON_SINGULAR_HESSIAN = "Newton_Singular_Hessian"
+    #: Newton: the KKT matrix (Schur complement of the constraints) was singular.
+    NEWTON_SINGULAR_KKT = "Newton_Singular_KKT"
+    #: Newton on the first-integral equations: the Jacobian was singular.
+    NEWTON_SINGULAR_JACOBIAN = "Newton_Singular_Jacobian"
+    #: Newton: a step was not finite, or the iteration ran away.
+    NEWTON_DIVERGED = "Newton_Diverged"
+    #: Newton: the steps stopped shrinking with the residual still too large.
+    NEWTON_RESIDUAL_TOO_LARGE = "Newton_Residual_Too_Large"
+    # ---- IPOPT (its ApplicationReturnStatus, as CasADi names it)
+    SOLVE_SUCCEEDED = "Solve_Succeeded"
+    SOLVED_TO_ACCEPTABLE_LEVEL = "Solved_To_Acceptable_Level"
+    FEASIBLE_POINT_FOUND = "Feasible_Point_Found"
+    INFEASIBLE_PROBLEM_DETECTED = "Infeasible_Problem_Detected"
+    SEARCH_DIRECTION_BECOMES_TOO_SMALL = "Search_Direction_Becomes_Too_Small"
+    DIVERGING_ITERATES = "Diverging_Iterates"
+    USER_REQUESTED_STOP = "User_Requested_Stop"
+    MAXIMUM_ITERATIONS_EXCEEDED = "Maximum_Iterations_Exceeded"
+    MAXIMUM_CPUTIME_EXCEEDED = "Maximum_CpuTime_Exceeded"
+    MAXIMUM_WALLTIME_EXCEEDED = "Maximum_WallTime_Exceeded"
+    RESTORATION_FAILED = "Restoration_Failed"
+    ERROR_IN_STEP_COMPUTATION = "Error_In_Step_Computation"
+    NOT_ENOUGH_DEGREES_OF_FREEDOM = "Not_Enough_Degrees_Of_Freedom"
+    INVALID_PROBLEM_DEFINITION = "Invalid_Problem_Definition"
+    INVALID_OPTION = "Invalid_Option"
+    INVALID_NUMBER_DETECTED = "Invalid_Number_Detected"
+    UNRECOVERABLE_EXCEPTION = "Unrecoverable_Exception"
+    NONIPOPT_EXCEPTION_THROWN = "NonIpopt_Exception_Thrown"
+    INSUFFICIENT_MEMORY = "Insufficient_Memory"
+    INTERNAL_ERROR = "Internal_Error"
+    #: The solver reported nothing, or a text not listed here.
+    UNKNOWN = "unknown"
+
+    @classmethod
+    def parse(cls, text) -> SolverStatus:
+        """The member named by a solver's own text (``UNKNOWN`` for a text not listed)."""
+        if isinstance(text, cls):
+            return text
+        if not isinstance(text, str):
+            raise TypeError(f"text must be a str, got {type(text).__name__}")
+        return cls._value2member_map_.get(text, cls.UNKNOWN)
+
+    @property
+    def converged(self) -> bool:
+        """The solver reports convergence (:data:`SOLVER_CONVERGED`); whether the result
+        passes its own check is the result's ``success``."""
+        return self in SOLVER_CONVERGED
+
+    @property
+    def exact_root(self) -> bool:
+        """A root of the discrete equations to round-off, from Newton on the KKT system or
+        the exact discrete shooting (:data:`EXACT_ROOTS`), rather than an IPOPT optimum."""
+        return self in EXACT_ROOTS
+
+
+#: The solver statuses that report convergence.
+SOLVER_CONVERGED = frozenset(
+    {
+        SolverStatus.NEWTON_KKT_CONVERGED,
+        SolverStatus.SCENE_NEWTON_CONVERGED,
+        SolverStatus.DISCRETE_SHOOTING_ROOT,
+        SolverStatus.ARCLENGTH_CONTINUATION,
+        SolverStatus.SOLVE_SUCCEEDED,
+        SolverStatus.SOLVED_TO_ACCEPTABLE_LEVEL,
+    }
+)
+
+#: The solver statuses of an exact root of the angle formulation's discrete equations (the
+#: Newton-polished levels a Richardson extrapolation can trust to round-off).
+EXACT_ROOTS = (SolverStatus.NEWTON_KKT_CONVERGED, SolverStatus.DISCRETE_SHOOTING_ROOT)
+
+
+class RelaxStop(enum.Enum):
+    """Why a vertex-model relaxation stopped (the ``"vertex"`` domain; see the module docstring).
+
+    Examples
+    --------
+    >>> from wingopt.results.status import RelaxStop
+    >>> RelaxStop.CONVERGED.status.name, RelaxStop.STALLED.status.name
+    ('SUCCESS', 'NOT_CONVERGED')
+    >>> RelaxStop.MAX_ROUNDS.description
+    'the IPOPT relaxation used its max_rounds minimise-then-T1 rounds'
+    """
+
+    #: ``max|F| < tol`` with no pending T1.
+    CONVERGED = "converged"
+    #: The dynamics used its ``max_steps`` time steps.
+    MAX_STEPS = "max_steps"
+    #: The IPOPT relaxation used its ``max_rounds`` rounds (or its last T1s left ``max|F| >= tol``).
+    MAX_ROUNDS = "max_rounds"
+    #: The dynamics reached its wall-clock ``time_limit``.
+    TIME_LIMIT = "time_limit"
+    #: An IPOPT round lowered the energy by no more than round-off.
+    STALLED = "stalled"
+    #: IPOPT failed in a round that needed no T1.
+    SOLVER_FAILED = "solver_failed"
+
+    @property
+    def status(self) -> Status:
+        """``Status.SUCCESS`` for ``CONVERGED``, else ``Status.NOT_CONVERGED``."""
+        return Status.SUCCESS if self is RelaxStop.CONVERGED else Status.NOT_CONVERGED
+
+    @property
+    def description(self) -> str:
+        """What this stop means, in one line."""
+        return _RELAX_DESCRIPTIONS[self]
+
+
+_RELAX_DESCRIPTIONS = {
+    RelaxStop.CONVERGED: "max|F| fell below tol with no pending T1",
+    RelaxStop.MAX_STEPS: "the dynamics used its max_steps time steps",
+    RelaxStop.MAX_ROUNDS: "the IPOPT relaxation used its max_rounds minimise-then-T1 rounds",
+    RelaxStop.TIME_LIMIT: "the dynamics reached its wall-clock time_limit",
+    RelaxStop.STALLED: "an IPOPT round lowered the energy by no more than round-off",
+    RelaxStop.SOLVER_FAILED: "IPOPT failed in a round that needed no T1",
 }

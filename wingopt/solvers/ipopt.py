@@ -23,6 +23,7 @@ from wingopt.caches import cached
 from wingopt.discretisation.energy import model_terms
 from wingopt.discretisation.kinematics import Kinematics, ModelSpec, Parameters
 
+from ..results.status import SolverStatus
 from .options import SolverOptions
 from .raw import RawSolution
 from .stability import classify_kkt, symmetric_sparse, upper_csc
@@ -35,6 +36,8 @@ __all__ = [
     "clear_nlp_cache",
     "nlp_cache_info",
     "IPOPT_LOCK",
+    "ipopt_status",
+    "ipopt_accepted",
 ]
 
 log = logging.getLogger(__name__)
@@ -42,6 +45,34 @@ log = logging.getLogger(__name__)
 #: IPOPT (with MUMPS) is not reentrant: concurrent solves from two threads crash the process, and a
 #: solver's ``stats()`` belong to its last call.  Every IPOPT call and its stats hold this lock.
 IPOPT_LOCK = threading.RLock()
+
+
+def ipopt_status(stats: dict) -> SolverStatus:
+    """The :class:`~wingopt.results.status.SolverStatus` of an IPOPT solver's ``stats()``.
+
+    Examples
+    --------
+    >>> from wingopt.solvers.ipopt import ipopt_status
+    >>> ipopt_status({"return_status": "Restoration_Failed"}).name, ipopt_status({}).name
+    ('RESTORATION_FAILED', 'UNKNOWN')
+    """
+    return SolverStatus.parse(str(stats.get("return_status", "unknown")))
+
+
+def ipopt_accepted(stats: dict) -> bool:
+    """IPOPT's ``success``, or its acceptable level reached (what a fit may use).
+
+    Examples
+    --------
+    >>> from wingopt.solvers.ipopt import ipopt_accepted
+    >>> ipopt_accepted({"success": False, "return_status": "Solved_To_Acceptable_Level"})
+    True
+    >>> ipopt_accepted({"success": False, "return_status": "Maximum_Iterations_Exceeded"})
+    False
+    """
+    return bool(stats.get("success", False)) or (
+        ipopt_status(stats) is SolverStatus.SOLVED_TO_ACCEPTABLE_LEVEL
+    )
 
 
 class MarginNLP:
@@ -95,7 +126,7 @@ class MarginNLP:
             if spec.control == "displacement"
             else float(params[spec.segments + 1])
         )
-        status = str(stats.get("return_status", "unknown"))
+        text = str(stats.get("return_status", "unknown"))
         return RawSolution(
             theta=w[: spec.segments].copy(),
             x=x,
@@ -103,13 +134,14 @@ class MarginNLP:
             force=force,
             reaction=reaction,
             objective=float(sol["f"]),
-            status=status,
+            status=SolverStatus.parse(text),
             success=bool(stats.get("success", False)),
             nit=int(stats.get("iter_count", -1)),
             wall_time=elapsed,
             multipliers=lam_g,
             parameters=np.asarray(params, float).copy(),
             spec=spec,
+            solver_message=text,
         )
 
     # ------------------------------------------------------------------ stability
@@ -186,6 +218,7 @@ class BundleNLP:
             )
             elapsed = time.perf_counter() - t0
             stats = self.solver.stats()
+        text = str(stats.get("return_status", "unknown"))
         w_all = np.asarray(sol["x"]).ravel()
         lam_all = np.asarray(sol["lam_g"]).ravel()
         out, ow, og = [], 0, 0
@@ -205,13 +238,14 @@ class BundleNLP:
                     force=force,
                     reaction=float(lam[nl]),
                     objective=float("nan"),
-                    status=str(stats.get("return_status", "unknown")),
+                    status=SolverStatus.parse(text),
                     success=bool(stats.get("success", False)),
                     nit=int(stats.get("iter_count", -1)),
                     wall_time=elapsed,
                     multipliers=lam,
                     parameters=np.asarray(prm, float).copy(),
                     spec=spec,
+                    solver_message=text,
                 )
             )
             ow, og = ow + nw, og + ng

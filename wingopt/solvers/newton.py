@@ -37,6 +37,7 @@ import numpy as np
 from scipy.linalg.lapack import dgtsv as _gtsv
 
 from wingopt.discretisation.kinematics import ModelSpec
+from wingopt.results.status import SolverStatus
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.stability import tridiagonal_inertia
 
@@ -51,7 +52,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-STATUS = "Newton_KKT_Converged"
+#: The status of a converged level.
+STATUS = SolverStatus.NEWTON_KKT_CONVERGED
 
 
 def supports(spec: ModelSpec) -> bool:
@@ -125,7 +127,7 @@ def raw_from_angles(
     params: np.ndarray,
     lam=None,
     *,
-    status: str = STATUS,
+    status: SolverStatus = STATUS,
     nit: int = 0,
     wall_time: float = 0.0,
     success: bool | None = None,
@@ -273,7 +275,7 @@ def _stop(it, size, previous, step_tolerance, residual):
         return True, STATUS
     if size <= step_tolerance:
         ok = residual() < 1e-9
-        return ok, (STATUS if ok else "Newton_Residual_Too_Large")
+        return ok, (STATUS if ok else SolverStatus.NEWTON_RESIDUAL_TOO_LARGE)
     return None
 
 
@@ -307,7 +309,7 @@ def solve_levels(
     Returns
     -------
     list of RawSolution
-        One per level; all with ``success=False`` and a message in ``status``
+        One per level; all with ``success=False`` and the reason in ``status``
         when Newton did not converge (the caller then falls back to IPOPT).
     """
     specs = list(specs)
@@ -332,7 +334,7 @@ def solve_levels(
     off = -st.kin
     converged, status, it, residual, previous = (
         False,
-        "Newton_Maximum_Iterations",
+        SolverStatus.NEWTON_MAXIMUM_ITERATIONS,
         0,
         np.inf,
         np.inf,
@@ -346,7 +348,7 @@ def solve_levels(
         )
         _, _, _, sol, info = _gtsv(off, diag, off, rhs)
         if info != 0:
-            status = "Newton_Singular_Hessian"
+            status = SolverStatus.NEWTON_SINGULAR_HESSIAN
             break
         u, xy = sol[:, 0], sol[:, 1]
         if st.any_displacement:
@@ -356,7 +358,7 @@ def solve_levels(
             try:
                 dlam = np.linalg.solve(S, (g - Ju)[..., None])[..., 0]
             except np.linalg.LinAlgError:
-                status = "Newton_Singular_KKT"
+                status = SolverStatus.NEWTON_SINGULAR_KKT
                 break
             de = dlam[st.level]
             dtheta = -u - xy * de[:, 0] - xx * de[:, 1]
@@ -366,7 +368,7 @@ def solve_levels(
             dtheta = -u - xy * dlam[st.level, 0]
         step = _limited_step(dtheta, dlam, max_step)
         if step is None:
-            status = "Newton_Diverged"
+            status = SolverStatus.NEWTON_DIVERGED
             break
         dtheta, dlam, size = step
         theta = theta + dtheta
@@ -468,7 +470,7 @@ class PinnedLevels:
         lam = np.zeros(starts.size)
         rhs = np.empty((self.ntot, 2), order="F")
         add_at = np.add.reduceat
-        converged, status, it, previous = False, "Newton_Maximum_Iterations", 0, np.inf
+        converged, status, it, previous = False, SolverStatus.NEWTON_MAXIMUM_ITERATIONS, 0, np.inf
         for it in range(1, max_iterations + 1):
             hc = h * np.cos(theta)
             hs = h * np.sin(theta)
@@ -483,14 +485,14 @@ class PinnedLevels:
             rhs[:, 1] = hc
             _, _, _, sol, info = _gtsv(off, diag, off, rhs, overwrite_d=True, overwrite_b=True)
             if info != 0:
-                status = "Newton_Singular_Hessian"
+                status = SolverStatus.NEWTON_SINGULAR_HESSIAN
                 break
             u, xy = sol[:, 0], sol[:, 1]
             dlam = (g - add_at(hc * u, starts)) / add_at(hc * xy, starts)
             dtheta = -u - xy * dlam[level]
             step = _limited_step(dtheta, dlam, max_step)
             if step is None:
-                status = "Newton_Diverged"
+                status = SolverStatus.NEWTON_DIVERGED
                 break
             dtheta, dlam, size = step
             theta = theta + dtheta

@@ -54,6 +54,7 @@ import time
 import numpy as np
 
 from wingopt.discretisation.kinematics import ModelSpec
+from wingopt.results.status import SolverStatus
 from wingopt.solvers.raw import RawSolution
 from wingopt.solvers.scene_stability import (
     kkt_residual,
@@ -77,7 +78,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-STATUS = "Scene_Newton_Converged"
+#: The status of a converged level.
+STATUS = SolverStatus.SCENE_NEWTON_CONVERGED
 
 
 #: sign(det) of the Newton Jacobian at a stable equilibrium (an even number of unstable directions)
@@ -141,14 +143,14 @@ def _newton(
     nl = st.nl
     done = np.zeros(nl, dtype=bool)  # converged (or given up) levels: no more updates
     failed = np.zeros(nl, dtype=bool)
-    status = ["Newton_Maximum_Iterations"] * nl
+    status = [SolverStatus.NEWTON_MAXIMUM_ITERATIONS] * nl
     it, M, sub = it0, None, None
     last = np.full(nl, np.inf)
     for it in range(it0 + 1, max_iterations + 1):
         got = st.newton_step(u, q)
         if got is None:
             for k in np.nonzero(~done)[0]:
-                status[k] = "Newton_Singular_Jacobian"
+                status[k] = SolverStatus.NEWTON_SINGULAR_JACOBIAN
             failed |= ~done
             done[:] = True
             break
@@ -162,7 +164,7 @@ def _newton(
             bad.any()
         ):  # a diverging level: frozen at its (finite) start, so it cannot spoil the rest
             for k in np.nonzero(bad)[0]:
-                status[k] = "Newton_Diverged"
+                status[k] = SolverStatus.NEWTON_DIVERGED
             failed |= bad
             done |= bad
             mask = np.repeat(bad, st.s.ns3)
@@ -212,7 +214,7 @@ def _newton(
         if ok[k]:
             status[k] = STATUS
         elif done[k] and not failed[k]:
-            status[k] = "Newton_Residual_Too_Large"
+            status[k] = SolverStatus.NEWTON_RESIDUAL_TOO_LARGE
     # the determinant's sign from the last Newton matrix (an iterate within ~1e-10 of the solution)
     sign = np.sign(np.linalg.det(M)) if M is not None else np.full(nl, np.nan)
     if sub is not None:
@@ -251,16 +253,16 @@ class Polished:
     ----------
     success : bool
         Every level converged to its equations at round-off (or at the ``accuracy`` asked).
-    status : str
-        ``"Scene_Newton_Converged"`` when every level converged, else the first failing level's status.
+    status : SolverStatus
+        ``SCENE_NEWTON_CONVERGED`` when every level converged, else the first failing level's status.
     message : str
         What happened, in words.
     nit : int
         Newton iterations (the same for every level of the stack).
     level_success : ndarray of bool, shape (levels,)
-    level_status : tuple of str
-        Per level: ``Scene_Newton_Converged``, ``Newton_Maximum_Iterations``,
-        ``Newton_Singular_Jacobian``, ``Newton_Diverged`` or ``Newton_Residual_Too_Large``.
+    level_status : tuple of SolverStatus
+        Per level: ``SCENE_NEWTON_CONVERGED``, ``NEWTON_MAXIMUM_ITERATIONS``,
+        ``NEWTON_SINGULAR_JACOBIAN``, ``NEWTON_DIVERGED`` or ``NEWTON_RESIDUAL_TOO_LARGE``.
     signs : ndarray, shape (levels,)
         sign(det) of the Newton Jacobian at the last iterate:
         ``STABLE_SIGN[control] * (-1)^(unstable directions)`` at an equilibrium.
@@ -283,8 +285,8 @@ class Polished:
     >>> params = Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.0, None, None, None)
     >>> arc = np.cos(np.pi * (np.arange(n) + 0.5) / n)
     >>> wing = polish([spec], [2.0 * arc], [params])
-    >>> wing.success, wing.status, bool(wing.stable_parity[0]), wing.unstable_directions(0)
-    (True, 'Scene_Newton_Converged', True, 0)
+    >>> wing.success, wing.status.name, bool(wing.stable_parity[0]), wing.unstable_directions(0)
+    (True, 'SCENE_NEWTON_CONVERGED', True, 0)
     >>> round(float(wing.raws[0].x[-1]), 4), bool(abs(wing.raws[0].y[-1]) < 1e-12)
     (0.0592, True)
     >>> rod = polish([spec], [1.0 * arc], [params])
@@ -310,8 +312,8 @@ class Polished:
         return tuple(self._res.status)
 
     @property
-    def status(self) -> str:
-        return next((s for s in self._res.status if s != STATUS), STATUS)
+    def status(self) -> SolverStatus:
+        return next((s for s in self._res.status if s is not STATUS), STATUS)
 
     @property
     def message(self) -> str:
@@ -452,8 +454,8 @@ def polish(
     ...     params.append(Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.5, None, 1.0, None))
     ...     starts.append(np.cos(np.pi * (np.arange(n) + 0.5) / n))
     >>> eq = polish(specs, starts, params)
-    >>> eq.success, eq.level_status, eq.stable_parity.tolist()
-    (True, ('Scene_Newton_Converged', 'Scene_Newton_Converged'), [True, True])
+    >>> eq.success, [st.name for st in eq.level_status], eq.stable_parity.tolist()
+    (True, ['SCENE_NEWTON_CONVERGED', 'SCENE_NEWTON_CONVERGED'], [True, True])
     >>> [round(float(r.x[-1]), 3) for r in eq.raws]          # the chord, converging as 1/N^2
     [0.347, 0.357]
     """
@@ -532,8 +534,8 @@ def solve_levels(
     >>> n = 30
     >>> params = Parameters.pack(np.full(n + 1, 0.05), 1.0, 0.0, None, None, None)
     >>> (raw,) = solve_levels([ModelSpec(segments=n)], [np.cos(np.pi * (np.arange(n) + 0.5) / n)], [params])
-    >>> raw.success, raw.status
-    (True, 'Scene_Newton_Converged')
+    >>> raw.success, raw.status.name, raw.solver_message
+    (True, 'SCENE_NEWTON_CONVERGED', 'Scene_Newton_Converged')
     """
     got = polish(
         specs,
