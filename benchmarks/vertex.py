@@ -61,7 +61,7 @@ def main(argv=None) -> int:
             (
                 f"IPOPT+T1 to equilibrium ({key}) {label}",
                 f"{r.wall_time:.1f} s",
-                f"{r.reason}, max|F| {r.max_force:.1e}, {r.n_t1} T1, {r.nit} it",
+                f"{r.stop.value}, max|F| {r.max_force:.1e}, {r.n_t1} T1, {r.nit} it",
             )
         )
     kk = margin_stiffness(tissue, cases()[0][2], scale=scale)
@@ -72,7 +72,7 @@ def main(argv=None) -> int:
         (
             f"dynamics (a), {a.dynamics_seconds:g} s budget",
             f"{r.wall_time:.1f} s",
-            f"{r.reason}, {r.nit} steps, max|F| {r.history['max_force'][0]:.1e} -> "
+            f"{r.stop.value}, {r.nit} steps, max|F| {r.history['max_force'][0]:.1e} -> "
             f"{r.max_force:.1e}, {r.n_t1} T1",
         )
     )

@@ -208,7 +208,7 @@ def run(
             kappa=kappa,
             margin=margin,
             shape=normalise(margin),
-            status=res.reason,
+            status=res.stop.value,
             success=res.success,
             max_force=res.max_force,
             n_t1=res.n_t1,
@@ -230,7 +230,7 @@ def run(
         log.info(
             "case %s: %s, max|F| = %.2e, %d T1s, %.1f s",
             key,
-            res.reason,
+            res.stop.value,
             res.max_force,
             res.n_t1,
             res.wall_time,

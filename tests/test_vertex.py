@@ -1,5 +1,7 @@
 """Tests of the hybrid vertex model (wingopt.vertex) on small tissues."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -128,6 +130,21 @@ def test_ipopt_reaches_equilibrium_and_keeps_constraints(small):
     # the dynamics started from the IPOPT equilibrium is already converged
     d = relax_dynamics(res.tissue, None, k, tol=1e-6, max_steps=10, progress=False)
     assert d.success
+
+
+def test_relax_result_reports_its_stop_as_an_enum(small):
+    from wingopt.results.status import RelaxStop, SolverStatus, Status
+
+    short = relax_dynamics(small, tol=1e-12, max_steps=5, t1_length=0.0, progress=False)
+    assert short.stop is RelaxStop.MAX_STEPS and short.status is Status.NOT_CONVERGED
+    assert not short.success and "max_steps" in short.message
+    with pytest.warns(DeprecationWarning, match="RelaxResult.stop"):
+        assert short.reason == "max_steps"
+    quasi = relax_ipopt(small, tol=1e-6, progress=False)
+    assert quasi.stop is RelaxStop.CONVERGED and quasi.success and quasi.status is Status.SUCCESS
+    assert all(isinstance(st, SolverStatus) for st in quasi.history["ipopt_status"])
+    with pytest.raises(TypeError, match="stop"):
+        dataclasses.replace(quasi, stop="converged")
 
 
 def test_t1_transitions_keep_mesh_and_margin_valid():

@@ -23,14 +23,15 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 from tqdm.std import tqdm
 
-from ..results.status import Status
-from ..solvers.ipopt import IPOPT_LOCK
+from ..results.status import RelaxStop, Status, succeeded
+from ..solvers.ipopt import IPOPT_LOCK, ipopt_status
 from ..solvers.options import SolverOptions
 from .energy import Energy, VertexParameters
 from .mesh import Tissue
@@ -49,14 +50,12 @@ class RelaxResult:
     ----------
     tissue : Tissue
         Final tissue (positions and topology after T1s).
-    success : bool
-        True if ``max_force < tol`` with no pending T1.
-    status : Status
-        ``SUCCESS`` when ``success``, else ``NOT_CONVERGED`` (the reason is ``reason``).
+    stop : RelaxStop
+        Why the relaxation stopped (:class:`~wingopt.results.status.RelaxStop`):
+        ``CONVERGED``, ``MAX_STEPS``, ``MAX_ROUNDS``, ``TIME_LIMIT``, ``STALLED`` or
+        ``SOLVER_FAILED``.
     message : str
-    reason : str
-        ``"converged"``, ``"max_steps"``, ``"max_rounds"``, ``"time_limit"``, ``"stalled"`` or
-        ``"solver_failed"``.
+        The same for a person, with numbers.
     max_force : float
         Final largest vertex force norm (constrained components removed).
     energy : float
@@ -69,24 +68,32 @@ class RelaxResult:
         Seconds.
     history : dict of lists
         ``"energy"``, ``"max_force"`` and ``"time"`` (dynamics: model time;
-        IPOPT: per round), plus ``"t1"`` (T1 count at each record).
+        IPOPT: per round), plus ``"t1"`` (T1 count at each record); IPOPT also
+        ``"ipopt_status"`` (each round's :class:`~wingopt.results.status.SolverStatus`).
+
+    ``status`` and ``success`` are read from ``stop``:
+
+    status : Status
+        ``SUCCESS`` for ``RelaxStop.CONVERGED``, else ``NOT_CONVERGED`` (``stop`` says why).
+    success : bool
+        True if ``max_force < tol`` with no pending T1 (``succeeded(status)``).
+
+    ``reason`` (the stop as a str) is deprecated: read ``stop``.
 
     Examples
     --------
     >>> from wingopt.vertex import build_tissue, relax_ipopt, semicircle_outline
     >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
     >>> result = relax_ipopt(tissue, progress=False)
-    >>> result.success, result.status.name, result.reason
-    (True, 'SUCCESS', 'converged')
+    >>> result.success, result.status.name, result.stop.name
+    (True, 'SUCCESS', 'CONVERGED')
     >>> bool(result.max_force < 1e-6), result.tissue.n_faces
     (True, 30)
     """
 
     tissue: Tissue
-    success: bool
-    status: Status
+    stop: RelaxStop
     message: str
-    reason: str
     max_force: float
     energy: float
     n_t1: int
@@ -94,9 +101,29 @@ class RelaxResult:
     wall_time: float
     history: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        if not isinstance(self.stop, RelaxStop):
+            raise TypeError(f"stop must be a RelaxStop, got {type(self.stop).__name__}")
 
-def _status(reason: str) -> Status:
-    return Status.SUCCESS if reason == "converged" else Status.NOT_CONVERGED
+    @property
+    def status(self) -> Status:
+        """``Status.SUCCESS`` when the relaxation converged, else ``Status.NOT_CONVERGED``."""
+        return self.stop.status
+
+    @property
+    def success(self) -> bool:
+        """True if ``max_force < tol`` with no pending T1 (from ``status``)."""
+        return succeeded(self.status)
+
+    @property
+    def reason(self) -> str:
+        """Deprecated: ``stop.value`` (``"converged"``, ``"max_steps"``, ...); read ``stop``."""
+        warnings.warn(
+            "RelaxResult.reason is deprecated; read RelaxResult.stop (a RelaxStop)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.stop.value
 
 
 def free_mask(tissue: Tissue) -> np.ndarray:
@@ -246,8 +273,8 @@ def relax_dynamics(
     >>> from wingopt.vertex import build_tissue, relax_dynamics, relax_ipopt, semicircle_outline
     >>> tissue = build_tissue(semicircle_outline(), cells=30, lloyd_iterations=5)
     >>> dyn = relax_dynamics(tissue, tol=1e-4, progress=False)
-    >>> dyn.success, dyn.reason, bool(dyn.max_force < 1e-4)
-    (True, 'converged', True)
+    >>> dyn.success, dyn.stop.name, bool(dyn.max_force < 1e-4)
+    (True, 'CONVERGED', True)
     >>> bool(dyn.energy < dyn.history["energy"][0])          # energy went down
     True
     >>> quasi = relax_ipopt(tissue, progress=False)
@@ -272,16 +299,16 @@ def relax_dynamics(
     model_t = 0.0
     n_t1 = 0
     hist = {"energy": [E], "max_force": [fmax], "time": [0.0], "t1": [0]}
-    status, message = "max_steps", f"reached max_steps = {max_steps}"
+    stop, message = RelaxStop.MAX_STEPS, f"reached max_steps = {max_steps}"
     bar = tqdm(total=max_steps, disable=not progress, desc="vertex dynamics", leave=False)
     step = 0
     accepted = 0
     while step < max_steps:
         if fmax < tol:
-            status, message = "converged", f"max|F| = {fmax:.3g} < tol = {tol:g}"
+            stop, message = RelaxStop.CONVERGED, f"max|F| = {fmax:.3g} < tol = {tol:g}"
             break
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            status, message = "time_limit", f"wall-clock limit {time_limit:g} s reached"
+            stop, message = RelaxStop.TIME_LIMIT, f"wall-clock limit {time_limit:g} s reached"
             break
         dt = min(cap, step_len * friction / fmax)
         q = p - (dt / friction) * g
@@ -321,19 +348,17 @@ def relax_dynamics(
     hist["time"].append(model_t)
     hist["t1"].append(n_t1)
     tissue = tissue.with_positions(p)
-    log.info("dynamics: %s after %d steps, max|F| = %.3g, %d T1s", status, step, fmax, n_t1)
+    log.info("dynamics: %s after %d steps, max|F| = %.3g, %d T1s", stop.value, step, fmax, n_t1)
     return RelaxResult(
-        tissue,
-        status == "converged",
-        _status(status),
-        message,
-        status,
-        fmax,
-        float(E),
-        n_t1,
-        step,
-        time.perf_counter() - t0,
-        hist,
+        tissue=tissue,
+        stop=stop,
+        message=message,
+        max_force=fmax,
+        energy=float(E),
+        n_t1=n_t1,
+        nit=step,
+        wall_time=time.perf_counter() - t0,
+        history=hist,
     )
 
 
@@ -485,7 +510,7 @@ def relax_ipopt(
     solve_mask[tissue.margin[0], 0] = False
     n_t1, iters = 0, 0
     hist = {"energy": [], "max_force": [], "time": [], "t1": [], "ipopt_status": []}
-    status, message = "max_rounds", f"reached max_rounds = {max_rounds}"
+    stop, message = RelaxStop.MAX_ROUNDS, f"reached max_rounds = {max_rounds}"
     fmax, E = np.inf, np.nan
     bar = tqdm(range(max_rounds), disable=not progress, desc="IPOPT rounds", leave=False)
     for rnd in bar:
@@ -509,7 +534,7 @@ def relax_ipopt(
         hist["max_force"].append(fmax)
         hist["time"].append(time.perf_counter() - t0)
         hist["t1"].append(n_t1)
-        hist["ipopt_status"].append(st.get("return_status", "?"))
+        hist["ipopt_status"].append(ipopt_status(st))
         bar.set_postfix(maxF=f"{fmax:.2e}", T1=n_t1, ipopt=st.get("return_status", "?")[:18])
         log.info(
             "round %d: IPOPT %s (%d it), max|F| = %.3g, %d T1s",
@@ -520,8 +545,8 @@ def relax_ipopt(
             k,
         )
         if k == 0 and fmax < tol:
-            status, message = (
-                "converged",
+            stop, message = (
+                RelaxStop.CONVERGED,
                 f"max|F| = {fmax:.3g} < tol = {tol:g} after {rnd + 1} rounds",
             )
             break
@@ -532,11 +557,11 @@ def relax_ipopt(
             and len(hist["energy"]) > 1
             and hist["energy"][-2] - hist["energy"][-1] <= 1e-12 * abs(E)
         ):
-            status, message = "stalled", f"no progress in round {rnd}: max|F| = {fmax:.3g}"
+            stop, message = RelaxStop.STALLED, f"no progress in round {rnd}: max|F| = {fmax:.3g}"
             break
         if k == 0 and not st.get("success", False):
-            status, message = (
-                "solver_failed",
+            stop, message = (
+                RelaxStop.SOLVER_FAILED,
                 f"IPOPT: {st.get('return_status')}, max|F| = {fmax:.3g}",
             )
             break
@@ -545,22 +570,20 @@ def relax_ipopt(
         log.warning(
             "relaxed tissue has %d cells with non-positive area", int(np.sum(tissue.areas() <= 0))
         )
-    if status != "converged" or n_t1:
+    if stop is not RelaxStop.CONVERGED or n_t1:
         energy = Energy(tissue, params, kappa)
         E, g = energy(tissue.positions)
         fmax = max_force(g, mask)
-        if status == "converged" and fmax >= tol:
-            status = "max_rounds"
+        if stop is RelaxStop.CONVERGED and fmax >= tol:
+            stop = RelaxStop.MAX_ROUNDS
     return RelaxResult(
-        tissue,
-        status == "converged",
-        _status(status),
-        message,
-        status,
-        fmax,
-        float(E),
-        n_t1,
-        iters,
-        time.perf_counter() - t0,
-        hist,
+        tissue=tissue,
+        stop=stop,
+        message=message,
+        max_force=fmax,
+        energy=float(E),
+        n_t1=n_t1,
+        nit=iters,
+        wall_time=time.perf_counter() - t0,
+        history=hist,
     )
