@@ -20,7 +20,7 @@ import numpy as np
 from scipy import integrate
 
 from ._common import CONVERGED_TOL, Kappa
-from .solution import ReferenceSolution, status_of
+from .solution import ReferenceSolution
 
 __all__ = ["Case", "Params", "build_result", "dense_eval", "integrate_state", "moment"]
 
@@ -197,9 +197,8 @@ def build_result(
         Zq = dense_eval(pieces, q)
         return Zq[1], Zq[2], Zq[0]
 
-    return ReferenceSolution(
+    return ReferenceSolution.from_solution(
         success=converged,
-        status=status_of(converged),
         message=message,
         method="shoot",
         start=case.start,
@@ -220,5 +219,5 @@ def build_result(
         residual=residual,
         first_integral_residual=float(np.max(np.abs(Z[3] - mom))),
         nfev=nfev,
-        _sampler=sampler,
+        sampler=sampler,
     )

@@ -26,7 +26,7 @@ from .._checks import real
 from ..model.scene import NondimensionalScene, Scene, as_scene, checked_nd
 from ._common import Kappa, chord_value, count, finished, uniform_estimate_for_chord
 from .elliptic import elliptic_alpha_for_force
-from .solution import ReferenceSolution, status_of
+from .solution import ReferenceSolution
 
 __all__ = ["bvp_peer", "bvp_scene_peer"]
 
@@ -226,10 +226,8 @@ def _bvp_result(system: _PinnedBvp, sol, n_out: int) -> ReferenceSolution:
         Yq = system.evaluate(sol, q.ravel())
         return Yq[2].reshape(q.shape), Yq[3].reshape(q.shape), Yq[0].reshape(q.shape)
 
-    converged = bool(sol.success)
-    return ReferenceSolution(
-        success=converged,
-        status=status_of(converged),
+    return ReferenceSolution.from_solution(
+        success=bool(sol.success),
         message=_bvp_message(sol, nseg, y),
         method="bvp",
         start="pinned",
@@ -242,7 +240,6 @@ def _bvp_result(system: _PinnedBvp, sol, n_out: int) -> ReferenceSolution:
         force=F,
         reaction=lam,
         chord=float(end_state[2]),
-        pressure=0.0,
         phi0=float(start_state[0]),
         moment0=float(start_state[1]),
         area=area,
@@ -251,7 +248,7 @@ def _bvp_result(system: _PinnedBvp, sol, n_out: int) -> ReferenceSolution:
         first_integral_residual=fi,
         nfev=system.nfev,
         mesh_size=int(sol.x.size * nseg),
-        _sampler=sampler,
+        sampler=sampler,
     )
 
 
@@ -462,11 +459,9 @@ def _scene_result(system: _SceneBvp, sol, n_out: int) -> ReferenceSolution:
         Yq = system.evaluate(sol, q.ravel())
         return Yq[0].reshape(q.shape), Yq[1].reshape(q.shape), Yq[2].reshape(q.shape)
 
-    converged = bool(sol.success)
     sc = system.scene
-    return ReferenceSolution(
-        success=converged,
-        status=status_of(converged),
+    return ReferenceSolution.from_solution(
+        success=bool(sol.success),
         message=_bvp_message(sol, nseg, y),
         method="bvp",
         start=sc.start,
@@ -478,9 +473,7 @@ def _scene_result(system: _SceneBvp, sol, n_out: int) -> ReferenceSolution:
         kappa_phi_prime=m,
         force=F,
         reaction=lam,
-        chord=float(x[-1]),
         pressure=pr,
-        phi0=float(phi[0]),
         moment0=m0,
         area=area,
         energy=energy,
@@ -488,7 +481,7 @@ def _scene_result(system: _SceneBvp, sol, n_out: int) -> ReferenceSolution:
         first_integral_residual=fi_res,
         nfev=system.nfev,
         mesh_size=int(sol.x.size * nseg),
-        _sampler=sampler,
+        sampler=sampler,
     )
 
 

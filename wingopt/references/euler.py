@@ -17,7 +17,7 @@ from scipy import integrate, optimize
 
 from .._checks import real
 from ._common import Kappa, brackets, count, scan_grid
-from .solution import ReferenceSolution, status_of
+from .solution import ReferenceSolution
 
 __all__ = ["euler_shooting"]
 
@@ -202,9 +202,8 @@ def euler_shooting(
     )
     area = 0.5 * float(integrate.trapezoid(np.cos(phi) * y - np.sin(phi) * x, s))
     energy = 0.5 * float(integrate.trapezoid(k * w * w, s))
-    return ReferenceSolution(
+    return ReferenceSolution.from_solution(
         success=converged,
-        status=status_of(converged),
         message=msg,
         method="euler",
         start="pinned",
@@ -215,9 +214,6 @@ def euler_shooting(
         phi=phi,
         kappa_phi_prime=k * w,
         force=F,
-        reaction=0.0,
-        chord=float(x[-1]),
-        pressure=0.0,
         phi0=float(root),
         moment0=0.0,
         area=area,

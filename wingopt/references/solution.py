@@ -113,6 +113,9 @@ class ReferenceSolution:
     >>> stiffer = shoot(0.1, force=1.5, guess=ref)          # parameters as the start
     >>> stiffer.success, bool(stiffer.phi0 > ref.phi0)
     (True, True)
+
+    Solvers build it with :meth:`from_solution` (the status, the chord, ``phi(0)`` and the
+    start moment follow from what they pass) or :meth:`failed`.
     """
 
     success: bool
@@ -140,6 +143,128 @@ class ReferenceSolution:
     wall_time: float = float("nan")
     mesh_size: int | None = None
     _sampler: Callable | None = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def from_solution(
+        cls,
+        *,
+        method: str,
+        start: str,
+        end: str,
+        s: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        phi: np.ndarray,
+        kappa_phi_prime: np.ndarray,
+        force: float,
+        area: float,
+        energy: float,
+        residual: float,
+        success: bool,
+        message: str,
+        reaction: float = 0.0,
+        pressure: float = 0.0,
+        chord: float | None = None,
+        phi0: float | None = None,
+        moment0: float | None = None,
+        first_integral_residual: float = float("nan"),
+        nfev: int = 0,
+        wall_time: float = float("nan"),
+        mesh_size: int | None = None,
+        sampler: Callable | None = None,
+    ) -> ReferenceSolution:
+        """A solution from the solver's arrays: ``status`` from ``success`` (:func:`status_of`);
+        ``chord``, ``phi0`` and ``moment0`` default to ``x[-1]``, ``phi[0]`` and
+        ``kappa_phi_prime[0]`` (pass them where the solver has them more directly).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from wingopt.references import ReferenceSolution
+        >>> s = np.linspace(0.0, 1.0, 5)
+        >>> rod = ReferenceSolution.from_solution(
+        ...     method="shoot", start="pinned", end="pinned", s=s, x=s, y=0 * s, phi=0 * s,
+        ...     kappa_phi_prime=0 * s, force=0.5, area=0.0, energy=0.0, residual=0.0,
+        ...     success=True, message="the straight rod")
+        >>> rod.status.name, rod.chord, rod.phi0, rod.moment0, rod.is_wing
+        ('SUCCESS', 1.0, 0.0, 0.0, False)
+        """
+        return cls(
+            success=bool(success),
+            status=status_of(success),
+            message=message,
+            method=method,
+            start=start,
+            end=end,
+            s=s,
+            x=x,
+            y=y,
+            phi=phi,
+            kappa_phi_prime=kappa_phi_prime,
+            force=force,
+            reaction=reaction,
+            chord=float(x[-1]) if chord is None else chord,
+            pressure=pressure,
+            phi0=float(phi[0]) if phi0 is None else phi0,
+            moment0=float(kappa_phi_prime[0]) if moment0 is None else moment0,
+            area=area,
+            energy=energy,
+            residual=residual,
+            first_integral_residual=first_integral_residual,
+            nfev=nfev,
+            wall_time=wall_time,
+            mesh_size=mesh_size,
+            _sampler=sampler,
+        )
+
+    @classmethod
+    def failed(
+        cls,
+        *,
+        method: str,
+        start: str,
+        end: str,
+        message: str,
+        nfev: int = 0,
+        wall_time: float = float("nan"),
+    ) -> ReferenceSolution:
+        """A solve that found no solution: ``NOT_CONVERGED``, no nodes, NaN for every quantity
+        (0 for the pressure and the start moment).
+
+        Examples
+        --------
+        >>> from wingopt.references import ReferenceSolution
+        >>> none = ReferenceSolution.failed(method="shoot_veins", start="pinned", end="pinned",
+        ...                                 message="no root")
+        >>> none.success, none.status.name, none.x.shape, none.force
+        (False, 'NOT_CONVERGED', (0,), nan)
+        """
+        nan = float("nan")
+        e = np.zeros(0)
+        return cls(
+            success=False,
+            status=status_of(False),
+            message=message,
+            method=method,
+            start=start,
+            end=end,
+            s=e,
+            x=e,
+            y=e,
+            phi=e,
+            kappa_phi_prime=e,
+            force=nan,
+            reaction=nan,
+            chord=nan,
+            pressure=0.0,
+            phi0=nan,
+            moment0=0.0,
+            area=nan,
+            energy=nan,
+            residual=nan,
+            nfev=nfev,
+            wall_time=wall_time,
+        )
 
     def sample(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, y, phi)`` at arc lengths ``s`` (any shape, in [0, 1]), each of the shape of ``s``.

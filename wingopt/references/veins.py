@@ -34,7 +34,7 @@ from scipy import integrate, optimize
 from ..model.scene import NondimensionalScene, Scene, as_scene, checked_nd
 from ._common import Kappa
 from .shooting import shoot
-from .solution import ReferenceSolution, status_of
+from .solution import ReferenceSolution
 
 __all__ = ["shoot_veins"]
 
@@ -237,9 +237,8 @@ def _result(
         f"shooting with {len(prob.sv)} vein(s): end and junction residual {res:.2e}, "
         f"first-integral residual {float(np.max(np.abs(fi - m))):.2e}"
     )
-    out = ReferenceSolution(
+    out = ReferenceSolution.from_solution(
         success=ok,
-        status=status_of(ok),
         message=msg,
         method="shoot_veins",
         start="pinned",
@@ -251,8 +250,6 @@ def _result(
         kappa_phi_prime=m,
         force=prob.F,
         reaction=lam,
-        chord=float(x[-1]),
-        pressure=0.0,
         phi0=float(z[0]),
         moment0=0.0,
         area=area,
@@ -260,36 +257,18 @@ def _result(
         residual=res,
         first_integral_residual=float(np.max(np.abs(fi - m))),
         nfev=nfev,
-        _sampler=lambda q: sampler(q)[:3],
+        sampler=lambda q: sampler(q)[:3],
     )
     return replace(out, wall_time=time.perf_counter() - t_start)
 
 
 def _failed(scene: Scene, message: str, t_start: float, nfev: int = 0) -> ReferenceSolution:
     log.info("shoot_veins: %s", message)
-    nan = float("nan")
-    e = np.zeros(0)
-    return ReferenceSolution(
-        success=False,
-        status=status_of(False),
-        message=message,
+    return ReferenceSolution.failed(
         method="shoot_veins",
         start=scene.start,
         end=scene.end,
-        s=e,
-        x=e,
-        y=e,
-        phi=e,
-        kappa_phi_prime=e,
-        force=nan,
-        reaction=nan,
-        chord=nan,
-        pressure=0.0,
-        phi0=nan,
-        moment0=0.0,
-        area=nan,
-        energy=nan,
-        residual=nan,
+        message=message,
         nfev=nfev,
         wall_time=time.perf_counter() - t_start,
     )
