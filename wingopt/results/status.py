@@ -269,7 +269,10 @@ class SolverStatus(enum.StrEnum):
             return text
         if not isinstance(text, str):
             raise TypeError(f"text must be a str, got {type(text).__name__}")
-        return cls._value2member_map_.get(text, cls.UNKNOWN)
+        try:
+            return cls(text)
+        except ValueError:
+            return cls.UNKNOWN
 
     @property
     def converged(self) -> bool:
