@@ -133,7 +133,7 @@ class PressureWork:
 
 
 class VeinWork:
-    """+sum_v t_v |r(s_v) - b_v|: minus the work of the veins' cable tensions (a point force at each junction).
+    """``+sum_v t_v |r(s_v) - b_v|``: minus the work of the veins' cable tensions (a point force at each junction).
 
     ``segments`` holds, per vein, the segment k of its junction; the parameters give
     its position w on that segment, its anchor b and its tension t.
