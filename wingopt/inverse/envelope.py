@@ -295,8 +295,9 @@ ENVELOPE_SOLVER = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_IT
 
 
 @functools.lru_cache(maxsize=8)
-def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER):
-    """IPOPT problem: extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit bounded (built once per N)."""
+def _extremiser_problem(N: int):
+    """The extremisation NLP (extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit,
+    the tube and the roughness bounded) and its (misfit, constraints) function, built once per N."""
     v = shape_nlp(N, ca.SX)
     x, y = v["x"], v["y"]
     cw = ca.SX.sym("cw", N - 1)  # signed, scaled window weights
@@ -310,10 +311,20 @@ def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER):
     g = ca.vertcat(
         v["g"], mis * mscale, _tube(x[1:-1] - rx, y[1:-1] - ry, hw), rscale * v["roughness"]
     )
-    opts = settings.ipopt(**_IPOPT_SETTINGS)
     prob = {"x": w, "p": P, "f": f, "g": g}
-    solver = ca.nlpsol("envelope", "ipopt", prob, opts)
-    cold = dict(
+    return prob, ca.Function("envelope_aux", [w, P], [mis, g])
+
+
+@functools.lru_cache(maxsize=16)
+def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER, cold: bool = False):
+    """The IPOPT extremiser of :func:`_extremiser_problem`: warm from the fit, or (``cold``) the
+    retry from IPOPT's own start with twice the iterations.  Each is built on first use, once per
+    N and settings: a process whose warm solves all succeed never builds the retry."""
+    opts = settings.ipopt(**_IPOPT_SETTINGS)
+    prob = _extremiser_problem(N)[0]
+    if not cold:
+        return ca.nlpsol("envelope", "ipopt", prob, opts)
+    opts = dict(
         opts,
         **{
             "ipopt.warm_start_init_point": "no",
@@ -321,9 +332,7 @@ def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER):
             "ipopt.max_iter": 2 * int(settings.max_iterations),
         },
     )
-    retry = ca.nlpsol("envelope_cold", "ipopt", prob, cold)
-    aux = ca.Function("envelope_aux", [w, P], [mis, g])
-    return (solver, retry), aux
+    return ca.nlpsol("envelope_cold", "ipopt", prob, opts)
 
 
 #: The members' roughness int (log kappa)''^2 ds is at most this multiple of the estimate's.
@@ -434,12 +443,13 @@ class AdmissibleSet:
 
     @property
     def solvers(self):
-        """The IPOPT extremisers (warm, cold retry), built on first use once per N."""
-        return _extremiser(self.N, self.solver)[0]
+        """The IPOPT extremisers (warm, cold retry), built on first use once per N (both built
+        here; :meth:`extremise` builds the retry only when a warm solve fails)."""
+        return tuple(_extremiser(self.N, self.solver, cold) for cold in (False, True))
 
     @property
     def _aux(self):
-        return _extremiser(self.N, self.solver)[1]
+        return _extremiser_problem(self.N)[1]
 
     def extremise(self, weights):
         """Minimise ``weights @ (1 / kappa_j)`` over the set, warm from the fit (cold if that fails).
@@ -452,7 +462,8 @@ class AdmissibleSet:
         lbx, ubx, lbg, ubg = self.bounds
         N = self.N
         best, best_val, good = None, np.inf, False
-        for attempt, slv in enumerate(self.solvers):
+        for attempt in range(2):
+            slv = _extremiser(self.N, self.solver, attempt == 1)
             with IPOPT_LOCK:  # IPOPT is not reentrant; its stats belong to this call
                 sol = slv(x0=self.start, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
                 stats = dict(slv.stats())
