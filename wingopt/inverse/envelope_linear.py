@@ -29,6 +29,16 @@ width (at 0.1 decade it is a few per cent of the width).
 :func:`~wingopt.inverse.envelope.stiffness_envelope` therefore re-solves by IPOPT every
 stretch whose linearised bounds sit near the identified threshold or the cap, or whose model
 extremisers leave the tube (:func:`needs_ipopt`).
+
+Where the tube binds: on outlines whose model misfit is not noise (the shared *Drosophila*
+photographs: RMS misfit 2e-3 L to 3.5e-3 L, contour noise about 1.2e-4 L) the extremes
+are set by the tube and the roughness budget, not by the misfit.  At IPOPT's extremes of the
+inner stretches the roughness budget is spent exactly, 14 to 29 of the 119 nodes lie within
+2 % (in squared distance) of the tube's edge, spread along the whole margin, and the misfit
+uses 6 % to 70 % of its allowed excess.  This model, which bounds the misfit and the roughness
+alone, lets its extremisers leave the tube by tens to thousands of times its squared
+half-width there; its bounds are then far wider than IPOPT's, and IPOPT re-solves 8 to 10
+of the 10 stretches.
 """
 
 from __future__ import annotations
