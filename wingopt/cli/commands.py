@@ -64,10 +64,6 @@ from .args import (
     say,
     show_progress,
 )
-from .batch import batch_main
-from .compare import compare_main
-from .design import design_main
-from .infer import infer_main
 
 __all__ = [
     "main",
@@ -582,6 +578,24 @@ def reproduce_main(argv=None) -> int:
 def diagram_main(argv=None) -> int:
     """Entry point of ``wingopt diagram`` (returns an exit code)."""
     return _run("diagram", diagram_parser(), _diagram, argv)
+
+
+def _delegate(module: str, name: str):
+    """The entry point ``wingopt.cli.<module>.<name>``, imported on its first call: a command
+    loads only its own layer (``wingopt infer`` neither the batch nor the studies modules)."""
+
+    def entry(argv=None) -> int:
+        return getattr(importlib.import_module(f"{__package__}.{module}"), name)(argv)
+
+    entry.__name__ = entry.__qualname__ = name
+    entry.__doc__ = f"Entry point of ``wingopt {module}``: :func:`wingopt.cli.{module}.{name}`."
+    return entry
+
+
+infer_main = _delegate("infer", "infer_main")
+batch_main = _delegate("batch", "batch_main")
+compare_main = _delegate("compare", "compare_main")
+design_main = _delegate("design", "design_main")
 
 
 #: The subcommands in the order ``wingopt --help`` lists them: name -> (one-line help, entry
