@@ -52,9 +52,9 @@ def joint_stiffness(nd: Scene, segments: int) -> np.ndarray:
     # checked between the joints too, so a negative dip is not hidden by the grid: one evaluation on
     # the grid of spacing h / 4 serves both (its every 4th point is s_j = j / N to the last bit)
     k = nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))[::4].copy()
-    bps = np.asarray(nd.stiffness.breakpoints, dtype=float)
-    if bps.size == 0:
+    if not nd.stiffness.breakpoints:
         return k
+    bps = np.asarray(nd.stiffness.breakpoints, dtype=float)
     h = 1.0 / segments
     cells = np.clip(np.concatenate([[0.0], (np.arange(segments) + 0.5) * h, [1.0]]), 0.0, 1.0)
     edges = np.unique(np.concatenate([cells, bps]))
@@ -273,7 +273,7 @@ def moments(theta: np.ndarray, kappa_j: np.ndarray, nd: Scene) -> np.ndarray:
     n = theta.size
     h = 1.0 / n
     m = np.zeros(n + 1)
-    m[1:-1] = kappa_j[1:-1] * np.diff(theta) / h
+    m[1:-1] = kappa_j[1:-1] * (theta[1:] - theta[:-1]) / h
     if nd.start == "clamped":
         m[0] = 2 * kappa_j[0] * (theta[0] - nd.start_angle) / h
     if nd.end == "clamped":

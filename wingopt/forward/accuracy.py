@@ -127,7 +127,7 @@ class _LeanLevels:
         phi = np.empty(stack.ntot + K)  # node angles (node_angles, pinned ends)
         for k in range(K):
             a, b, p = off[k], off[k + 1], node0[k]
-            np.cumsum(hcs[:, a:b], axis=1, out=xy[:, p + 1 : p + 1 + b - a])
+            hcs[:, a:b].cumsum(axis=1, out=xy[:, p + 1 : p + 1 + b - a])
             phi[p + 1 : p + b - a] = mid[a : b - 1]
             t0, t1, u1, u0 = th[a], th[a + 1], th[b - 2], th[b - 1]
             phi[p] = t0 - (t1 - t0) / 8
@@ -189,7 +189,7 @@ class _LeanLevels:
         """Every level on the finest level's branch (a wing, if ``wing``) with its area sign."""
         ref = "wing" if wing else self.branch[-1]
         return all(b == ref for b in self.branch) and bool(
-            np.all(self.area_sign == self.area_sign[-1])
+            (self.area_sign == self.area_sign[-1]).all()
         )
 
 
@@ -205,12 +205,12 @@ def _lean_estimate(lv: _LeanLevels):
     p0, p1, p2, p3 = (lv.level_xy(k) for k in range(4))
     r2, r1 = _richardson3(p0, p1[:, ::2], p2[:, ::4])
     d = r2 - r1
-    d_r1 = float(np.max(np.hypot(d[0], d[1])))
+    d_r1 = float(np.hypot(d[0], d[1]).max())
     r2f, r1f = _richardson3(p1, p2[:, ::2], p3[:, ::4])
     d = r2f - r1f
-    d_r1_fine = float(np.max(np.hypot(d[0], d[1])))
+    d_r1_fine = float(np.hypot(d[0], d[1]).max())
     d = r2 - r2f[:, ::2]
-    dd = float(np.max(np.hypot(d[0], d[1])))
+    dd = float(np.hypot(d[0], d[1]).max())
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
     phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])

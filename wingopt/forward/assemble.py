@@ -233,7 +233,7 @@ def residuals(
     fi = first_integral_residual(
         theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
     )
-    first_integral = float(np.max(np.abs(fi))) if n > 2 else 0.0
+    first_integral = float(np.abs(fi).max()) if n > 2 else 0.0
     c0, c1 = x[-1] / 2, y[-1] / 2
     end_rhs = (
         m[0]

@@ -175,31 +175,26 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
     out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
     sign = np.sign(y_end)
-    idx = np.flatnonzero(sign[:-1] * sign[1:] < 0)
+    idx = (sign[:-1] * sign[1:] < 0).nonzero()[0]
     if idx.size == 0:
         return None
     ya, yb = y_end[idx], y_end[idx + 1]
     w = ya / (ya - yb)
     starts = out[:, idx] * (1 - w) + out[:, idx + 1] * w  # (N, k)
-    ys = np.cumsum(h * np.sin(starts), axis=0)
+    sin_s = np.sin(starts)
+    ys = (h * sin_s).cumsum(axis=0)
     top, bottom = ys.max(axis=0), ys.min(axis=0)
     wing = one_sided(top, bottom) & (np.maximum(np.abs(top), np.abs(bottom)) > FLAT_HEIGHT)
     if not wing.any():
         return None
-    xs_all = np.cumsum(h * np.cos(starts), axis=0)
+    cos_s = np.cos(starts)
+    xs_all = (h * cos_s).cumsum(axis=0)
     # the area's sign and the crossing test of classify (a wing is above its chord, not looped)
-    area = (
-        0.5
-        * h
-        * (
-            np.sum(np.cos(starts[1:]) * ys[:-1], axis=0)
-            - np.sum(np.sin(starts[1:]) * xs_all[:-1], axis=0)
-        )
-    )
-    for j in np.flatnonzero(wing):
+    area = 0.5 * h * ((cos_s[1:] * ys[:-1]).sum(axis=0) - (sin_s[1:] * xs_all[:-1]).sum(axis=0))
+    for j in wing.nonzero()[0].tolist():
         th = starts[:, j]
         if area[j] <= 0 or (
-            np.max(th) - np.min(th) >= math.pi - 1e-12
+            th.max() - th.min() >= math.pi - 1e-12
             and segments_cross(
                 np.concatenate(([0.0], xs_all[:, j])), np.concatenate(([0.0], ys[:, j]))
             )
@@ -211,8 +206,8 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     const = np.zeros(n)
     const[1:] += kin
     const[:-1] += kin
-    cand = np.flatnonzero(wing)
-    c = np.cos(starts[:, cand])  # (N, candidates)
+    cand = wing.nonzero()[0]
+    c = cos_s[:, cand]  # (N, candidates)
     off = -kin
     stable = [
         i

@@ -151,7 +151,8 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
     the convex-arc shortcut of :func:`~wingopt.results.shape.self_intersects`
     applies only to arcs turning by at most pi, so it is skipped).
     """
-    if float(np.max(phi) - np.min(phi)) < math.pi - 1e-12:
+    phi = np.asarray(phi)
+    if float(phi.max() - phi.min()) < math.pi - 1e-12:
         return False
     return segments_cross(x, y)
 

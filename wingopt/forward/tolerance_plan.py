@@ -36,12 +36,12 @@ def grid_alignment(scene: Scene, limit: int = 4096) -> int | None:
     (then Richardson's expansion does not hold and the tolerance solve falls
     back to the second-order scheme with its own error estimate).
     """
+    if not scene.stiffness.breakpoints and not scene.veins:
+        return 1
     bps = np.asarray(
         list(scene.stiffness.unit_breakpoints) + [v.s / scene.length for v in scene.veins],
         dtype=float,
     )
-    if bps.size == 0:
-        return 1
     for q in range(1, limit + 1):
         if np.all(np.abs(bps * q - np.round(bps * q)) < 1e-9 * q):
             return q

@@ -80,7 +80,7 @@ class Stiffness:
     def __call__(self, s):
         """kappa at arc length ``s``: a float for scalar ``s``, else an array of ``s``'s shape."""
         s_arr = np.asarray(s, dtype=float)
-        flat = np.atleast_1d(s_arr).ravel()
+        flat = s_arr.reshape(-1)
         out = np.asarray(self.function(flat), dtype=float)
         if out.shape != flat.shape:  # a profile returning a scalar (or a broadcastable array)
             out = np.broadcast_to(out, flat.shape)
@@ -111,9 +111,9 @@ class Stiffness:
         ValueError: stiffness 'ramp' must be > 0 everywhere; got min -0.4 at s=0.5
         """
         k = np.asarray(self(s), dtype=float)
-        if not np.all(np.isfinite(k)):
+        if not np.isfinite(k).all():
             raise ValueError(f"stiffness '{self.name}' returned non-finite values (NaN or inf)")
-        if np.any(k <= 0):
+        if (k <= 0).any():
             bad = np.asarray(s)[np.argmin(k)] if np.ndim(s) else s
             raise ValueError(
                 f"stiffness '{self.name}' must be > 0 everywhere; got min {k.min():.3g} at s={float(bad):.4g}"

@@ -448,9 +448,9 @@ def segments_cross(
     return False
 
 
-#: up to this many segments the pairs are tested in plain floats: as fast as the arrays at 32
+#: up to this many segments the pairs are tested in plain floats: as fast as the arrays at 48
 #: segments, and several times faster as a process's first pair test (no first numpy calls)
-SCALAR_PAIRS = 32
+SCALAR_PAIRS = 48
 
 
 def _segments_cross_scalar(X: list, Y: list) -> bool:

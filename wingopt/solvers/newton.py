@@ -432,8 +432,8 @@ class PinnedLevels:
         self.ntot = offsets[-1]
         ns = np.array(self.segments)
         self.starts = np.array(offsets[:-1])
-        self.level = np.repeat(np.arange(ns.size), ns)
-        self.h = np.repeat(1.0 / ns, ns)
+        self.level = np.arange(ns.size).repeat(ns)
+        self.h = (1.0 / ns).repeat(ns)
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
             kin[a : a + m - 1] = kappa[1:m] * m
@@ -463,7 +463,7 @@ class PinnedLevels:
             self.force,
         )
         theta = np.array(theta, dtype=float)
-        if theta.size != self.ntot or not np.all(np.isfinite(theta)):
+        if theta.size != self.ntot or not np.isfinite(theta).all():
             raise ValueError("theta: expected N_total finite starting angles")
         lam = np.zeros(starts.size)
         rhs = np.empty((self.ntot, 2), order="F")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 
 import casadi as ca
 import numpy as np
@@ -287,6 +288,90 @@ def ldlt_pivots(diagonal: np.ndarray, off_diagonal: np.ndarray) -> np.ndarray:
     return out
 
 
+#: up to this many unknowns a count with one constraint runs in plain floats (no first numpy and
+#: LAPACK calls): the same recurrences as dpttrf and dgtsv, so the same count
+SCALAR_INERTIA = 128
+
+
+def _scalar_ldlt_pivots(a: list, b: list) -> list:
+    """:func:`ldlt_pivots` in plain floats: dpttrf's recurrence d_i = a_i - (b/d_{i-1}) b, restarted
+    behind each pivot that is not positive as :func:`ldlt_pivots` restarts it."""
+    n = len(a)
+    a = list(a)
+    out = [0.0] * n
+    start = 0
+    while start < n:
+        if start == n - 1:
+            out[start] = a[start]
+            break
+        d, i = a[start], start
+        while True:
+            out[i] = d
+            if d <= 0.0 or i == n - 1:
+                break
+            e = b[i]
+            d = a[i + 1] - (e / d) * e
+            i += 1
+        if not out[i] <= 0.0:
+            break
+        k = i  # the first pivot that is not positive
+        if k + 1 < n:
+            dk = out[k] if out[k] != 0.0 else 1e-300
+            a[k + 1] -= b[k] * b[k] / dk
+        start = k + 1
+    return out
+
+
+def _scalar_gtsv(dl: list, d: list, du: list, rhs: list):
+    """LAPACK's dgtsv (one right-hand side, partial pivoting) in plain floats: (solution, info)."""
+    n = len(d)
+    dl, d, du, x = list(dl), list(d), list(du), list(rhs)
+    for i in range(n - 1):
+        if abs(d[i]) >= abs(dl[i]):
+            if d[i] == 0.0:
+                return x, i + 1
+            fact = dl[i] / d[i]
+            d[i + 1] = d[i + 1] - fact * du[i]
+            x[i + 1] = x[i + 1] - fact * x[i]
+            if i < n - 2:
+                dl[i] = 0.0
+        else:
+            fact = d[i] / dl[i]
+            d[i] = dl[i]
+            temp = d[i + 1]
+            d[i + 1] = du[i] - fact * temp
+            if i < n - 2:
+                dl[i] = du[i + 1]
+                du[i + 1] = -fact * dl[i]
+            du[i] = temp
+            temp = x[i]
+            x[i] = x[i + 1]
+            x[i + 1] = temp - fact * x[i + 1]
+    if d[n - 1] == 0.0:
+        return x, n
+    x[n - 1] = x[n - 1] / d[n - 1]
+    if n > 1:
+        x[n - 2] = (x[n - 2] - du[n - 2] * x[n - 1]) / d[n - 2]
+    for i in range(n - 3, -1, -1):
+        x[i] = (x[i] - du[i] * x[i + 1] - dl[i] * x[i + 2]) / d[i]
+    return x, 0
+
+
+def _scalar_inertia(a: list, b: list, j: list):
+    """:func:`tridiagonal_inertia` for one constraint in plain floats, or None where it would count
+    densely (H nearly singular): the same pivots, solve and thresholds."""
+    scale = max(map(abs, a)) + (max(map(abs, b)) if b else 0.0)
+    pivots = _scalar_ldlt_pivots(a, b)
+    if min(map(abs, pivots)) < 1e-11 * scale:
+        return None
+    n_neg = sum(1 for p in pivots if p < 0)
+    x, info = _scalar_gtsv(b, a, b, j)
+    if info != 0 or not (max(map(abs, x)) * scale < 1e12 * max(map(abs, j))):
+        return None
+    s = math.fsum(u * v for u, v in zip(j, x))
+    return n_neg + int(s > 0) - 1
+
+
 def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.ndarray) -> int:
     """Negative eigenvalues of a symmetric tridiagonal H restricted to the null space of J.
 
@@ -313,6 +398,10 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     b = np.asarray(off_diagonal, dtype=float)
     J = np.atleast_2d(np.asarray(J, dtype=float))
     m = J.shape[0]
+    if m == 1 and 2 <= a.size <= SCALAR_INERTIA:
+        got = _scalar_inertia(a.tolist(), b.tolist(), J[0].tolist())
+        if got is not None:
+            return got
     scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
     n_neg_h, near_singular = _sturm(a, b, scale)
     if not near_singular:
