@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import operator
 
 import casadi as ca
 import numpy as np
@@ -297,6 +298,17 @@ def _scalar_ldlt_pivots(a: list, b: list) -> list:
     """:func:`ldlt_pivots` in plain floats: dpttrf's recurrence d_i = a_i - (b/d_{i-1}) b, restarted
     behind each pivot that is not positive as :func:`ldlt_pivots` restarts it."""
     n = len(a)
+    d = a[0]
+    out = [d]
+    if d > 0.0:  # no pivot that is not positive (the common case): the plain recurrence
+        app = out.append
+        for ai, e in zip(a[1:], b):
+            d = ai - (e / d) * e
+            app(d)
+            if not d > 0.0:
+                break
+        else:
+            return out
     a = list(a)
     out = [0.0] * n
     start = 0
@@ -327,12 +339,13 @@ def _scalar_gtsv(dl: list, d: list, du: list, rhs: list):
     n = len(d)
     dl, d, du, x = list(dl), list(d), list(du), list(rhs)
     for i in range(n - 1):
-        if abs(d[i]) >= abs(dl[i]):
-            if d[i] == 0.0:
+        di, dli = d[i], dl[i]
+        if abs(di) >= abs(dli):
+            if di == 0.0:
                 return x, i + 1
-            fact = dl[i] / d[i]
-            d[i + 1] = d[i + 1] - fact * du[i]
-            x[i + 1] = x[i + 1] - fact * x[i]
+            fact = dli / di
+            d[i + 1] -= fact * du[i]
+            x[i + 1] -= fact * x[i]
             if i < n - 2:
                 dl[i] = 0.0
         else:
@@ -357,6 +370,27 @@ def _scalar_gtsv(dl: list, d: list, du: list, rhs: list):
     return x, 0
 
 
+def _scalar_solve(a: list, b: list, rhs: list, pivots: list):
+    """H^-1 rhs as dgtsv computes it (:func:`_scalar_gtsv`), H = (a, b) with these LDL^T pivots.
+
+    When every pivot is positive and dgtsv would interchange no rows (|pivot_i| >= |b_i|), its
+    eliminated diagonal is the pivots (the same recurrence), so only the right-hand side is
+    eliminated and substituted back, with dgtsv's operations."""
+    n = len(a)
+    if not (
+        n > 1 and all(p > 0.0 for p in pivots) and all(abs(p) >= abs(e) for p, e in zip(pivots, b))
+    ):
+        return _scalar_gtsv(b, a, b, rhs)
+    d, x = pivots, list(rhs)
+    for i in range(n - 1):
+        x[i + 1] -= (b[i] / d[i]) * x[i]
+    x[n - 1] = x[n - 1] / d[n - 1]
+    x[n - 2] = (x[n - 2] - b[n - 2] * x[n - 1]) / d[n - 2]
+    for i in range(n - 3, -1, -1):
+        x[i] = (x[i] - b[i] * x[i + 1] - 0.0 * x[i + 2]) / d[i]
+    return x, 0
+
+
 def _scalar_inertia(a: list, b: list, j: list):
     """:func:`tridiagonal_inertia` for one constraint in plain floats, or None where it would count
     densely (H nearly singular): the same pivots, solve and thresholds."""
@@ -365,10 +399,10 @@ def _scalar_inertia(a: list, b: list, j: list):
     if min(map(abs, pivots)) < 1e-11 * scale:
         return None
     n_neg = sum(1 for p in pivots if p < 0)
-    x, info = _scalar_gtsv(b, a, b, j)
+    x, info = _scalar_solve(a, b, j, pivots)
     if info != 0 or not (max(map(abs, x)) * scale < 1e12 * max(map(abs, j))):
         return None
-    s = math.fsum(u * v for u, v in zip(j, x))
+    s = math.fsum(map(operator.mul, j, x))
     return n_neg + int(s > 0) - 1
 
 
