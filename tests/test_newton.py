@@ -386,3 +386,41 @@ def test_ldlt_pivots_are_the_sturm_recurrence():
         if np.min(np.abs(ref)) > 1e-8:
             assert np.sum(got < 0) == np.sum(ref < 0), t
             np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-12)
+
+
+def test_plain_float_inertia_is_lapacks_to_the_last_bit():
+    """Up to SCALAR_INERTIA unknowns the count runs in plain floats: the same pivots as dpttrf
+    (restarted), the same solution as dgtsv, the same count as the LAPACK path."""
+    import scipy.linalg as sla
+
+    from wingopt.solvers import stability as st
+
+    rng = np.random.default_rng(3)
+    fast = 0
+    for t in range(400):
+        n = int(rng.integers(2, st.SCALAR_INERTIA + 1))
+        a = rng.normal(size=n) + rng.uniform(-1, 4)
+        b = rng.normal(size=n - 1) * rng.uniform(0.1, 2)
+        if t % 2:  # diagonally dominant: dgtsv interchanges no rows (the shortcut of _scalar_solve)
+            a, b = 2.5 + rng.random(n), rng.normal(size=n - 1) * rng.uniform(0.1, 1.2)
+        elif t % 7 == 0:
+            a[int(rng.integers(n))] = 0.0
+        J = rng.normal(size=(1, n))
+        pivots = st._scalar_ldlt_pivots(a.tolist(), b.tolist())
+        np.testing.assert_array_equal(pivots, ldlt_pivots(a, b))
+        _, _, _, X, info = sla.lapack.dgtsv(b, a, b, J.T)
+        for x, got in (
+            st._scalar_gtsv(b.tolist(), a.tolist(), b.tolist(), J[0].tolist()),
+            st._scalar_solve(a.tolist(), b.tolist(), J[0].tolist(), pivots),
+        ):
+            assert got == info
+            if info == 0:
+                np.testing.assert_array_equal(x, X[:, 0])
+        fast += all(p > 0 for p in pivots) and all(abs(p) >= abs(e) for p, e in zip(pivots, b))
+        plain = tridiagonal_inertia(a, b, J)
+        limit, st.SCALAR_INERTIA = st.SCALAR_INERTIA, 0
+        try:
+            assert plain == tridiagonal_inertia(a, b, J), t
+        finally:
+            st.SCALAR_INERTIA = limit
+    assert fast > 150
