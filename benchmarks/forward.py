@@ -69,6 +69,8 @@ FRESH_TARGETS = (
 #: the held-out kappa of the fresh-process first solves (never used to calibrate the N rule)
 HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])"
 DF = 0.003  # load step of the sweeps (100 steps: F = 1 .. 1.3)
+#: fresh-process first and repeat solves: solve_bvp time / wingopt time at least this
+GOAL_RATIO = 5.0
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -979,7 +981,7 @@ def main(argv=None):
         e = r["target"]
         r_first, r_re = r["t_bvp"] / r["t"], r["t_bvp_re"] / r["t_re"]
         err_ok = e / 10 <= r["err"] <= 2 * e and r["stable"]
-        ok = r_first >= 3 and r_re >= 3 and err_ok
+        ok = r_first >= GOAL_RATIO and r_re >= GOAL_RATIO and err_ok
         if not ok:
             goal_missed.append(f"{e:.0e}")
         summary.append(
@@ -1001,7 +1003,7 @@ def main(argv=None):
         "",
         "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
         "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
-        "The goal at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
+        f"The goal at a target e: first and repeat ratio >= {GOAL_RATIO:g}x, and the stable wing with an error "
         "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
         f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).",
         "",
