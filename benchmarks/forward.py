@@ -536,6 +536,9 @@ if sys.argv[3] == "wingopt":
                N=sh.segments, stable=bool(sh.stable))
 else:
     k = base
+    # solve_bvp imports scipy.interpolate on its first call; import wingopt no longer loads it, so it is
+    # loaded here, before the clock starts, as for the runs before that change (the peer pays no import)
+    import scipy.interpolate  # noqa: F401
     gc.collect(); gc.disable()
     t0 = time.perf_counter()
     b = ref.bvp_peer(k, 1.0, tol=tol)
@@ -1046,7 +1049,8 @@ def main(argv=None):
         f"{3 if args.quick else 7} fresh processes (`import "
         "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
         "methods and settings run round by round, interleaved); solve_bvp from its "
-        "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
+        "generic arc, also in a fresh process (scipy.interpolate, which solve_bvp imports on its first call, "
+        "loaded before its clock starts); errors against tight DOP853 shooting.  Repeat solve: the same "
         "scene again from the result (solve_bvp: from its own solution and mesh).",
         "",
     ] + fresh_lines
