@@ -749,6 +749,21 @@ def first_solve_profile(top=14):
     return rows, float(np.min(t_plain)), float(np.median(t_plain))
 
 
+def machine() -> str:
+    """The CPU model and the number of cores, for the report."""
+    import os
+
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, shared"
+
+
 def load_average() -> str:
     try:
         return Path("/proc/loadavg").read_text().split()[0]
@@ -1008,7 +1023,7 @@ def main(argv=None):
         "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
         f"The goal at a target e: first and repeat ratio >= {GOAL_RATIO:g}x, and the stable wing with an error "
         "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
-        f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).",
+        f"{load_fresh[0]} at the start, {load_fresh[1]} at the end ({machine()}).",
         "",
     ]
     md += md_table(
@@ -1124,7 +1139,7 @@ def main(argv=None):
     md += [
         "",
         f"Total benchmark time {time.perf_counter() - t_all:.0f} s; 1-minute load average "
-        f"{load_start} at the start and {load_average()} at the end (2-core machine, shared).",
+        f"{load_start} at the start and {load_average()} at the end ({machine()}).",
         "",
     ]
     text = "\n".join(md)
