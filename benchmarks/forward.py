@@ -69,6 +69,8 @@ FRESH_TARGETS = (
 #: the held-out kappa of the fresh-process first solves (never used to calibrate the N rule)
 HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0.72, 0.09)])"
 DF = 0.003  # load step of the sweeps (100 steps: F = 1 .. 1.3)
+#: fresh-process first and repeat solves: solve_bvp time / wingopt time at least this
+GOAL_RATIO = 5.0
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -534,6 +536,9 @@ if sys.argv[3] == "wingopt":
                N=sh.segments, stable=bool(sh.stable))
 else:
     k = base
+    # solve_bvp imports scipy.interpolate on its first call; import wingopt no longer loads it, so it is
+    # loaded here, before the clock starts, as for the runs before that change (the peer pays no import)
+    import scipy.interpolate  # noqa: F401
     gc.collect(); gc.disable()
     t0 = time.perf_counter()
     b = ref.bvp_peer(k, 1.0, tol=tol)
@@ -742,6 +747,21 @@ def first_solve_profile(top=14):
             ]
         )
     return rows, float(np.min(t_plain)), float(np.median(t_plain))
+
+
+def machine() -> str:
+    """The CPU model and the number of cores, for the report."""
+    import os
+
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, shared"
 
 
 def load_average() -> str:
@@ -979,7 +999,7 @@ def main(argv=None):
         e = r["target"]
         r_first, r_re = r["t_bvp"] / r["t"], r["t_bvp_re"] / r["t_re"]
         err_ok = e / 10 <= r["err"] <= 2 * e and r["stable"]
-        ok = r_first >= 3 and r_re >= 3 and err_ok
+        ok = r_first >= GOAL_RATIO and r_re >= GOAL_RATIO and err_ok
         if not ok:
             goal_missed.append(f"{e:.0e}")
         summary.append(
@@ -1001,9 +1021,9 @@ def main(argv=None):
         "",
         "First solve and repeat solve: fresh processes on the held-out kappa (below); sweep step: the "
         "100-step load sweeps on the asymmetric kappa (above).  Ratio = solve_bvp time / wingopt time.  "
-        "The goal at a target e: first and repeat ratio >= 3x, and the stable wing with an error "
+        f"The goal at a target e: first and repeat ratio >= {GOAL_RATIO:g}x, and the stable wing with an error "
         "between e/10 (no overshoot beyond 10x) and 2e.  1-minute load average during the fresh-process runs: "
-        f"{load_fresh[0]} at the start, {load_fresh[1]} at the end (2-core machine, shared).",
+        f"{load_fresh[0]} at the start, {load_fresh[1]} at the end ({machine()}).",
         "",
     ]
     md += md_table(
@@ -1044,7 +1064,8 @@ def main(argv=None):
         f"{3 if args.quick else 7} fresh processes (`import "
         "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
         "methods and settings run round by round, interleaved); solve_bvp from its "
-        "generic arc, also in a fresh process; errors against tight DOP853 shooting.  Repeat solve: the same "
+        "generic arc, also in a fresh process (scipy.interpolate, which solve_bvp imports on its first call, "
+        "loaded before its clock starts); errors against tight DOP853 shooting.  Repeat solve: the same "
         "scene again from the result (solve_bvp: from its own solution and mesh).",
         "",
     ] + fresh_lines
@@ -1118,7 +1139,7 @@ def main(argv=None):
     md += [
         "",
         f"Total benchmark time {time.perf_counter() - t_all:.0f} s; 1-minute load average "
-        f"{load_start} at the start and {load_average()} at the end (2-core machine, shared).",
+        f"{load_start} at the start and {load_average()} at the end ({machine()}).",
         "",
     ]
     text = "\n".join(md)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+import math
+import operator
 
 import casadi as ca
 import numpy as np
@@ -287,6 +289,123 @@ def ldlt_pivots(diagonal: np.ndarray, off_diagonal: np.ndarray) -> np.ndarray:
     return out
 
 
+#: up to this many unknowns a count with one constraint runs in plain floats (no first numpy and
+#: LAPACK calls): the same recurrences as dpttrf and dgtsv, so the same count
+SCALAR_INERTIA = 128
+
+
+def _scalar_ldlt_pivots(a: list, b: list) -> list:
+    """:func:`ldlt_pivots` in plain floats: dpttrf's recurrence d_i = a_i - (b/d_{i-1}) b, restarted
+    behind each pivot that is not positive as :func:`ldlt_pivots` restarts it."""
+    n = len(a)
+    d = a[0]
+    out = [d]
+    if d > 0.0:  # no pivot that is not positive (the common case): the plain recurrence
+        app = out.append
+        for ai, e in zip(a[1:], b):
+            d = ai - (e / d) * e
+            app(d)
+            if not d > 0.0:
+                break
+        else:
+            return out
+    a = list(a)
+    out = [0.0] * n
+    start = 0
+    while start < n:
+        if start == n - 1:
+            out[start] = a[start]
+            break
+        d, i = a[start], start
+        while True:
+            out[i] = d
+            if d <= 0.0 or i == n - 1:
+                break
+            e = b[i]
+            d = a[i + 1] - (e / d) * e
+            i += 1
+        if not out[i] <= 0.0:
+            break
+        k = i  # the first pivot that is not positive
+        if k + 1 < n:
+            dk = out[k] if out[k] != 0.0 else 1e-300
+            a[k + 1] -= b[k] * b[k] / dk
+        start = k + 1
+    return out
+
+
+def _scalar_gtsv(dl: list, d: list, du: list, rhs: list):
+    """LAPACK's dgtsv (one right-hand side, partial pivoting) in plain floats: (solution, info)."""
+    n = len(d)
+    dl, d, du, x = list(dl), list(d), list(du), list(rhs)
+    for i in range(n - 1):
+        di, dli = d[i], dl[i]
+        if abs(di) >= abs(dli):
+            if di == 0.0:
+                return x, i + 1
+            fact = dli / di
+            d[i + 1] -= fact * du[i]
+            x[i + 1] -= fact * x[i]
+            if i < n - 2:
+                dl[i] = 0.0
+        else:
+            fact = d[i] / dl[i]
+            d[i] = dl[i]
+            temp = d[i + 1]
+            d[i + 1] = du[i] - fact * temp
+            if i < n - 2:
+                dl[i] = du[i + 1]
+                du[i + 1] = -fact * dl[i]
+            du[i] = temp
+            temp = x[i]
+            x[i] = x[i + 1]
+            x[i + 1] = temp - fact * x[i + 1]
+    if d[n - 1] == 0.0:
+        return x, n
+    x[n - 1] = x[n - 1] / d[n - 1]
+    if n > 1:
+        x[n - 2] = (x[n - 2] - du[n - 2] * x[n - 1]) / d[n - 2]
+    for i in range(n - 3, -1, -1):
+        x[i] = (x[i] - du[i] * x[i + 1] - dl[i] * x[i + 2]) / d[i]
+    return x, 0
+
+
+def _scalar_solve(a: list, b: list, rhs: list, pivots: list):
+    """H^-1 rhs as dgtsv computes it (:func:`_scalar_gtsv`), H = (a, b) with these LDL^T pivots.
+
+    When every pivot is positive and dgtsv would interchange no rows (|pivot_i| >= |b_i|), its
+    eliminated diagonal is the pivots (the same recurrence), so only the right-hand side is
+    eliminated and substituted back, with dgtsv's operations."""
+    n = len(a)
+    if not (
+        n > 1 and all(p > 0.0 for p in pivots) and all(abs(p) >= abs(e) for p, e in zip(pivots, b))
+    ):
+        return _scalar_gtsv(b, a, b, rhs)
+    d, x = pivots, list(rhs)
+    for i in range(n - 1):
+        x[i + 1] -= (b[i] / d[i]) * x[i]
+    x[n - 1] = x[n - 1] / d[n - 1]
+    x[n - 2] = (x[n - 2] - b[n - 2] * x[n - 1]) / d[n - 2]
+    for i in range(n - 3, -1, -1):
+        x[i] = (x[i] - b[i] * x[i + 1] - 0.0 * x[i + 2]) / d[i]
+    return x, 0
+
+
+def _scalar_inertia(a: list, b: list, j: list):
+    """:func:`tridiagonal_inertia` for one constraint in plain floats, or None where it would count
+    densely (H nearly singular): the same pivots, solve and thresholds."""
+    scale = max(map(abs, a)) + (max(map(abs, b)) if b else 0.0)
+    pivots = _scalar_ldlt_pivots(a, b)
+    if min(map(abs, pivots)) < 1e-11 * scale:
+        return None
+    n_neg = sum(1 for p in pivots if p < 0)
+    x, info = _scalar_solve(a, b, j, pivots)
+    if info != 0 or not (max(map(abs, x)) * scale < 1e12 * max(map(abs, j))):
+        return None
+    s = math.fsum(map(operator.mul, j, x))
+    return n_neg + int(s > 0) - 1
+
+
 def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.ndarray) -> int:
     """Negative eigenvalues of a symmetric tridiagonal H restricted to the null space of J.
 
@@ -313,6 +432,10 @@ def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.nd
     b = np.asarray(off_diagonal, dtype=float)
     J = np.atleast_2d(np.asarray(J, dtype=float))
     m = J.shape[0]
+    if m == 1 and 2 <= a.size <= SCALAR_INERTIA:
+        got = _scalar_inertia(a.tolist(), b.tolist(), J[0].tolist())
+        if got is not None:
+            return got
     scale = float(np.abs(a).max()) + (float(np.abs(b).max()) if b.size else 0.0)
     n_neg_h, near_singular = _sturm(a, b, scale)
     if not near_singular:
