@@ -364,7 +364,7 @@ def solve_to_tolerance_lean(
                 got = None
         else:
             log.debug(
-                "lean tolerance solve: Newton failed on %s (%s)", ms, [r.status for r in raws]
+                "lean tolerance solve: Newton failed on %s (%s)", ms, [str(r.status) for r in raws]
             )
         if got is None:
             if kept is None:
