@@ -835,7 +835,7 @@ def targets_table(all_rows, sweeps):
     bvp_first = [(r["err"], r["t_cold"]) for r in rows if r["family"] == "solve_bvp" and r["ok"]]
     lines = [
         "| target | wingopt `solve(tolerance=e)` first solve (error) | solve_bvp first solve at error e | "
-        "first: holds? | wingopt re-solve / sweep step | solve_bvp re-solve / sweep step (tol=e; its error) | "
+        "first: faster? | wingopt re-solve / sweep step | solve_bvp re-solve / sweep step (tol=e; its error) | "
         "sweep ratio | warm: >= 3x? |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -957,7 +957,9 @@ def main(argv=None):
         "",
         "First solve: `solve(scene, tolerance=e)` against solve_bvp's time to error e.  Warm: re-solve of "
         "the same scene from its own solution / mean step of a "
-        f"{sweeps[0]['steps']}-step load sweep; solve_bvp at tol = e warm-started on its previous mesh.",
+        f"{sweeps[0]['steps']}-step load sweep; solve_bvp at tol = e warm-started on its previous mesh.  "
+        "*first: faster?*: the in-process first solve beats solve_bvp's (the 5x goal is judged on the "
+        "fresh-process runs of the summary below); *warm*: both warm ratios >= 3x.",
         "",
     ] + tl
     missed = [
@@ -968,7 +970,7 @@ def main(argv=None):
     ]
     md += [
         "",
-        "**All targets hold in this run.**"
+        "**All targets of this table hold in this run.**"
         if not missed
         else f"**Targets missed in this run:** {', '.join(missed)}.",
     ]
