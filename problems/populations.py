@@ -282,7 +282,8 @@ def _report(res):
     lines.append(f"  {res['domains'].message}")
     if res["false_positives"]:
         lines.append(
-            f"  random half splits of the Drosophila, rate of any stretch significant: {res['false_positives']}"
+            "  random half splits of the Drosophila, rate of any stretch significant: "
+            + ", ".join(f"{k} {float(v):.3f}" for k, v in res["false_positives"].items())
         )
     return lines
 
