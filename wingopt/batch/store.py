@@ -35,16 +35,27 @@ RECORDS = "records"
 PARAMS_FILE = "batch.json"
 
 
+#: How a record writes a non-finite scalar (strict JSON has no token for it): the strings of the
+#: file-format guide, which ``float()`` reads back.  Records of earlier versions wrote
+#: "nan"/"inf"/"-inf"; both read back.
+NON_FINITE = {"NaN", "Infinity", "-Infinity", "nan", "inf", "-inf"}
+
+
 def _jsonable(v):
-    """Strict JSON: a non-finite scalar as its repr ("nan", "inf"), NaN in arrays as null."""
+    """Strict JSON: a non-finite scalar as "NaN", "Infinity" or "-Infinity", NaN in arrays as null."""
     if isinstance(v, (float, np.floating)) and not np.isfinite(v):
-        return repr(float(v))
+        return "NaN" if np.isnan(v) else ("Infinity" if v > 0 else "-Infinity")
     return _json.jsonable(v)
 
 
+def _finite_or(v):
+    """A stored non-finite string back as its float; anything else as it is."""
+    return float(v) if isinstance(v, str) and v in NON_FINITE else v
+
+
 def _dejson(key, v):
-    """A stored value back: "nan"/"inf" as floats, lists (except the row's) as arrays."""
-    if isinstance(v, str) and v in ("nan", "inf", "-inf"):
+    """A stored value back: the non-finite strings as floats, lists (except the row's) as arrays."""
+    if isinstance(v, str) and v in NON_FINITE:
         return float(v)
     if key not in ("row", "fingerprint") and isinstance(v, list):
         return np.asarray(v, float)
@@ -99,10 +110,7 @@ def load_record(out, job):
     if d.get("fingerprint") != job.get("fingerprint"):
         return None  # the input changed (or an older record): rerun
     res = {k: _dejson(k, v) for k, v in d.items()}
-    res["row"] = {
-        k: (float(v) if isinstance(v, str) and v in ("nan", "inf", "-inf") else v)
-        for k, v in d["row"].items()
-    }
+    res["row"] = {k: _finite_or(v) for k, v in d["row"].items()}
     res["row"]["file"] = job["file"]  # the display name of this run
     return res
 
