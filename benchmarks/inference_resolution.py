@@ -145,7 +145,7 @@ def convergence_rows(results):
             d = np.abs(np.log10(e.kappa[m] / ref.kappa[m])) if ok else np.array([np.nan])
             row.append(f"{np.median(d):.3f} / {np.max(d):.3f}" if ok else "failed")
         a, b = env_n["estimates"][name], env_2n["estimates"][name]
-        ea, eb = a.info.get("envelope"), b.info.get("envelope")
+        ea, eb = a.envelope, b.envelope
         if ea is None or eb is None:
             rows.append(row + ["--"] * 4)
             continue

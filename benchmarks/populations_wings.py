@@ -94,7 +94,7 @@ def make(task):
     noise_rng = np.random.default_rng([777, index, int(round(factor * 100))])
     pts = xy + noise_rng.normal(0.0, NOISE, xy.shape)
     est = wingopt.infer_stiffness(pts, band="envelope")
-    env = est.info.get("envelope")
+    env = est.envelope
     out = {
         "group": group,
         "index": index,

@@ -191,7 +191,7 @@ envelopes = {}
 for l in lengths:
     t0 = time.perf_counter()
     est_env = infer_stiffness(ob.points, band="envelope", resolution_length=l)
-    env = est_env.info["envelope"]
+    env = est_env.envelope
     K_true = harmonic_mean(s_fine, truth(s_fine), env.s, env.length)
     inside = (K_true >= env.lower * (1 - 1e-6)) & (K_true <= env.upper * (1 + 1e-6))
     envelopes[l] = (est_env, env, K_true, inside)

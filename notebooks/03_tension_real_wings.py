@@ -96,7 +96,7 @@ for name, path, hinge in cases:
     pts, info = load_margin(path, hinge)
     est = infer_stiffness(pts, min_width=IMAGE_MIN_WIDTH, band="envelope")
     fit = smooth_margin(est.info["fitted"], smoothing=0.02)       # the model's curve, L = 1
-    wings[name] = dict(points=pts, info=info, est=est, fit=fit, env=est.info["envelope"])
+    wings[name] = dict(points=pts, info=info, est=est, fit=fit, env=est.envelope)
     print(f"{name:15s} {est.status.name}: rebuild {100 * est.rebuild_error:.2f} % L, hinge "
           f"{info.get('rule')}, {int(est.info['envelope'].identified.sum())} of "
           f"{est.info['envelope'].s.size} stretches identified")

@@ -219,7 +219,7 @@ def infer_wing(path, segments: int | None = None) -> dict:
     mw = IMAGE_MIN_WIDTH if info["kind"] == "image" else 0.0
     method = "shape" if segments is None else ShapeSpace(segments=int(segments))
     shape = infer_stiffness(pts, min_width=mw, method=method, band="envelope")
-    env = shape.info.get("envelope") if shape.band_kind == "envelope" else None
+    env = shape.envelope
     L = shape.length
     paper = infer_stiffness(pts, method=PaperScheme(kappa0=1.0 / L**2, dkappa0=0.0), min_width=mw)
     s = np.linspace(0.0, 1.0, GRID)

@@ -257,7 +257,7 @@ def run(image: str | None = None, totals=TOTALS, folder=None) -> dict:
     k_m = paper_scheme(mirrored(fit), 0.1 / d, kappa0, 0.0)[0]
     k_o = paper_scheme(fit, -0.1 / d, kappa0, 0.0)[0]
     check = float(np.nanmax(np.abs(k_m - k_o)) / np.nanmax(np.abs(k_o)))
-    env = est.info.get("envelope") if est.band_kind == "envelope" else None
+    env = est.envelope
     envelope_range = None
     if env is not None:
         envelope_range = {

@@ -75,7 +75,7 @@ def infer_envelope(path) -> dict:
     except ValueError as exc:
         out.update(ok=False, message=str(exc))
         return out
-    env = est.info.get("envelope") if est.band_kind == "envelope" else None
+    env = est.envelope
     out.update(
         ok=bool(est.success and env is not None), status=est.status.name, message=est.message
     )

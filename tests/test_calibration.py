@@ -49,7 +49,7 @@ def notched(xy, centre, depth=NOTCH_DEPTH, width=NOTCH_WIDTH):
 def _score(est, kf, ob):
     """Per-stretch numbers of one estimate against its truth.  An estimate without an envelope
     (the fit failed) covers nothing: its stretches count as outside, with infinite width."""
-    env = est.info.get("envelope")
+    env = est.envelope
     if env is None:
         s = (np.arange(10) + 0.5) / 10
         truth = harmonic_mean(_S, kf(ob.truth_frame(_S)), s, 0.1)

@@ -204,7 +204,7 @@ def test_common_profile_of_one_profile_with_factors_and_of_two():
 def _estimate_with(env, success=True):
     class E:
         band_kind = "envelope"
-        info = {"envelope": env}
+        envelope = env
 
     e = E()
     e.success = success

@@ -488,7 +488,7 @@ class DesignApp:
             return
         self._set_mode_widget(LOADED)
         ui.scale.value = 1.0
-        env = est.info.get("envelope") if est.band_kind == "envelope" else None
+        env = est.envelope
         self.plots.draw_envelope(env, float(est.s[-1]))
         # the report last, once the fit is loaded (a reader of the message sees the new state)
         note = ""

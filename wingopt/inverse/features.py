@@ -107,11 +107,7 @@ def band_columns(est, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     s = np.asarray(s, float)
     nan = np.full(s.shape, np.nan)
-    env = (
-        getattr(est, "info", {}).get("envelope")
-        if getattr(est, "band_kind", None) == "envelope"
-        else None
-    )
+    env = getattr(est, "envelope", None)
     if env is not None:
         lo, hi, ident = env.on(s)
         return np.asarray(lo, float), np.asarray(hi, float), np.asarray(ident, float)

@@ -5,7 +5,7 @@ strict bounds on K_l, kappa's harmonic mean over stretches of the resolution len
 the mask of the stretches the outline identifies.  :func:`envelope_set` collects them from
 
 - a sequence of :class:`~wingopt.StiffnessEstimate` made with ``band="envelope"``
-  (``info["envelope"]``), or of :class:`~wingopt.inverse.envelope.Envelope`;
+  (their ``envelope`` field), or of :class:`~wingopt.inverse.envelope.Envelope`;
 - a :class:`~wingopt.batch.BatchResult` of ``infer_many(band="envelope")`` (its kappa table:
   each s carries its stretch's bounds and mask);
 - a batch output folder (``wingopt batch ... --band envelope --out DIR``);
@@ -134,7 +134,7 @@ def _envelope_of(item):
         raise TypeError(
             f"estimates must hold StiffnessEstimate or Envelope objects, got {type(item).__name__}"
         )
-    env = item.info.get("envelope") if item.band_kind == "envelope" else None
+    env = getattr(item, "envelope", None)
     if env is None:
         raise ValueError(
             f"estimates: an estimate has no envelope (band {item.band_kind!r}); {NO_ENVELOPE}"
