@@ -106,14 +106,7 @@ def make(task):
     if env is not None:
         st = np.linspace(0, 1, 4001)
         out.update(
-            s=env.s.tolist(),
-            lower=env.lower.tolist(),
-            upper=env.upper.tolist(),
-            estimate=env.estimate.tolist(),
-            identified=env.identified.astype(int).tolist(),
-            length=float(env.length),
-            kappa_max=float(env.kappa_max),
-            kappa_min=float(env.kappa_min),
+            env.record(),
             env_success=bool(env.success),
             truth=harmonic_mean(st, kf(st), env.s, env.length).tolist(),
         )

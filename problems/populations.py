@@ -42,7 +42,6 @@ from wingopt.imaging.margin import load_margin
 from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH
 from wingopt.inverse import infer_stiffness
 from wingopt.inverse.envelope import Envelope
-from wingopt.results import Status
 from wingopt.studies import (
     EnvelopeSet,
     common_profile,
@@ -80,16 +79,7 @@ def infer_envelope(path) -> dict:
         ok=bool(est.success and env is not None), status=est.status.name, message=est.message
     )
     if env is not None:
-        out.update(
-            s=env.s.tolist(),
-            lower=env.lower.tolist(),
-            upper=env.upper.tolist(),
-            estimate=env.estimate.tolist(),
-            identified=env.identified.astype(int).tolist(),
-            length=float(env.length),
-            kappa_max=float(env.kappa_max),
-            kappa_min=float(env.kappa_min),
-        )
+        out.update(env.record())
     out["seconds"] = time.perf_counter() - t0
     return out
 
@@ -113,26 +103,6 @@ def envelopes(files, cache_path, workers=2) -> list[dict]:
             Path(cache_path).parent.mkdir(parents=True, exist_ok=True)
             Path(cache_path).write_text(json.dumps(list(cache.values())))
     return [cache[_key(f)] for f in files]
-
-
-def to_envelope(d) -> Envelope:
-    """A cached entry back as an :class:`~wingopt.inverse.envelope.Envelope`."""
-    s = np.asarray(d["s"], float)
-    return Envelope(
-        s,
-        np.asarray(d["lower"]),
-        np.asarray(d["upper"]),
-        np.asarray(d["estimate"]),
-        float(d["length"]),
-        float("nan"),
-        float("nan"),
-        float(d["kappa_max"]),
-        float(d["kappa_min"]),
-        np.asarray(d["identified"], bool),
-        True,
-        Status.SUCCESS,
-        "",
-    )
 
 
 def real_false_positives(es: EnvelopeSet, splits=SPLITS, seed=0) -> dict:
@@ -172,7 +142,7 @@ def run(folder=None, out=None, workers: int = 2, splits: int = SPLITS) -> dict:
         return {"skipped": f"no wing of {folder} has an envelope", "skip_reason": "no envelopes"}
     names = [d["name"] for d in found]
     groups = [d["group"] for d in found]
-    es = envelope_set([to_envelope(d) for d in found], names=names)
+    es = envelope_set([Envelope.from_record(d) for d in found], names=names)
     dros = es.subset([i for i, g in enumerate(groups) if g == "drosophila"])
     res = {"skipped": None, "envelopes": es, "groups": groups, "raw": found, "common": {}}
     if dros.n >= 2:

@@ -209,6 +209,70 @@ class Envelope:
             refined=None if self.refined is None else self.refined[r],
         )
 
+    def record(self) -> dict:
+        """The bounds as a strict-JSON dict (arrays as lists, ``identified`` as 0/1, a non-finite
+        misfit as null), for caches of many wings; :meth:`from_record` reads it back.  The
+        outcome (``success``, ``status``, ``message``) and the per-stretch solver diagnostics
+        are left out: a caller keeps a record only of an envelope it accepted.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from wingopt.inverse.envelope import Envelope
+        >>> from wingopt.results.status import Status
+        >>> env = Envelope(np.array([0.25, 0.75]), np.array([1.0, 2.0]), np.array([2.0, 3.0]),
+        ...                np.array([1.5, 2.5]), 0.5, 1e-3, float("nan"), 100.0, 1e-3,
+        ...                np.array([True, False]), True, Status.SUCCESS, "")
+        >>> d = env.record()
+        >>> d["identified"], d["misfit_floor"]
+        ([1, 0], None)
+        >>> back = Envelope.from_record(d)
+        >>> bool(np.array_equal(back.upper, env.upper)), back.identified.tolist(), back.status.name
+        (True, [True, False], 'SUCCESS')
+        """
+
+        def number(v):
+            v = float(v)
+            return v if np.isfinite(v) else None
+
+        return {
+            "s": self.s.tolist(),
+            "lower": self.lower.tolist(),
+            "upper": self.upper.tolist(),
+            "estimate": self.estimate.tolist(),
+            "identified": self.identified.astype(int).tolist(),
+            "length": float(self.length),
+            "kappa_max": float(self.kappa_max),
+            "kappa_min": float(self.kappa_min),
+            "misfit_admissible": number(self.misfit_admissible),
+            "misfit_floor": number(self.misfit_floor),
+        }
+
+    @classmethod
+    def from_record(cls, d: dict) -> Envelope:
+        """An accepted envelope back from :meth:`record` (``success`` True, status SUCCESS); a
+        record without the misfit fields (older caches) reads them as NaN."""
+
+        def number(key):
+            v = d.get(key)
+            return float("nan") if v is None else float(v)
+
+        return cls(
+            np.asarray(d["s"], float),
+            np.asarray(d["lower"], float),
+            np.asarray(d["upper"], float),
+            np.asarray(d["estimate"], float),
+            float(d["length"]),
+            number("misfit_admissible"),
+            number("misfit_floor"),
+            float(d["kappa_max"]),
+            float(d["kappa_min"]),
+            np.asarray(d["identified"], bool),
+            True,
+            Status.SUCCESS,
+            "",
+        )
+
     def contains(self, s_joints, kappa_joints, rtol: float = 1e-6) -> np.ndarray:
         """Whether a profile (joint samples) has K_l inside the envelope at each centre."""
         k = harmonic_mean(s_joints, kappa_joints, self.s, self.length)
