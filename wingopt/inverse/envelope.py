@@ -65,7 +65,7 @@ the hinges (tests/test_envelope.py; benchmarks/inference_envelope.py).
 With ``method="ipopt"``, and on the re-solved stretches: at each centre s_i the lower and
 upper bound are constrained extremisations ("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
 ``sum_j w_ij / kappa_j`` over the NLP of the fit with the misfit as an inequality
-constraint, warm from the fit.  IPOPT finds local extremes of a nonconvex problem;
+constraint, started from the fit.  IPOPT finds local extremes of a nonconvex problem;
 each bound is widened to include the estimate, every other stretch's extremes (each
 is an admissible member) and any member supplied, and the tests check the envelope
 against admissible members built independently (:func:`admissible_members`: random
@@ -338,23 +338,52 @@ def _tube(dx, dy, hw):
     return (dx**2 + dy**2) / hw + 1 - hw
 
 
-#: IPOPT settings of the extremisations: warm from the fit (a small barrier parameter), at most
-#: ``MAX_ITERATIONS`` iterations; a feasible last iterate is an admissible member either way.
+#: IPOPT settings of the extremisations: from the fit's primal point, pushed into the interior of
+#: its bounds (IPOPT's own initialisation, a barrier parameter of 0.1), at most ``MAX_ITERATIONS``
+#: iterations.  On the shared photographs this takes about 30 % fewer iterations than a primal-dual
+#: warm start with a small barrier parameter, which starts on the tube's edge and creeps along it.
+#: A feasible last iterate is an admissible member either way.
 _IPOPT_SETTINGS = dict(
     acceptable_tol=1e-4,
     acceptable_iter=5,
     constr_viol_tol=1e-7,
     mu_strategy="adaptive",
     bound_relax_factor=0.0,
-    warm_start_init_point="yes",
-    mu_init=1e-4,
-    warm_start_bound_push=1e-6,
-    warm_start_slack_bound_push=1e-6,
-    warm_start_mult_bound_push=1e-6,
+    warm_start_init_point="no",
+    mu_init=0.1,
+    bound_push=1e-3,
+    bound_frac=1e-3,
+    slack_bound_push=1e-3,
+    slack_bound_frac=1e-3,
+)
+#: The retries' settings, in turn (:func:`_extremiser`): primal-dual warm from the fit with a small
+#: barrier parameter, then IPOPT's own start from the fit with twice the iterations.
+_RETRY_SETTINGS = (
+    dict(
+        acceptable_tol=1e-4,
+        acceptable_iter=5,
+        constr_viol_tol=1e-7,
+        mu_strategy="adaptive",
+        bound_relax_factor=0.0,
+        warm_start_init_point="yes",
+        mu_init=1e-4,
+        warm_start_bound_push=1e-6,
+        warm_start_slack_bound_push=1e-6,
+        warm_start_mult_bound_push=1e-6,
+    ),
+    dict(
+        acceptable_tol=1e-4,
+        acceptable_iter=5,
+        constr_viol_tol=1e-7,
+        mu_strategy="adaptive",
+        bound_relax_factor=0.0,
+        warm_start_init_point="no",
+        mu_init=0.1,
+    ),
 )
 MAX_ITERATIONS = 150
 #: The envelope's solver settings (tolerance, iterations, linear solver, verbosity): the default
-#: of :func:`stiffness_envelope`'s ``solver``; the warm-start settings above are the method's own.
+#: of :func:`stiffness_envelope`'s ``solver``; the start settings above are the method's own.
 ENVELOPE_SOLVER = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_ITERATIONS)
 
 
@@ -380,23 +409,18 @@ def _extremiser_problem(N: int):
 
 
 @functools.lru_cache(maxsize=16)
-def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER, cold: bool = False):
-    """The IPOPT extremiser of :func:`_extremiser_problem`: warm from the fit, or (``cold``) the
-    retry from IPOPT's own start with twice the iterations.  Each is built on first use, once per
-    N and settings: a process whose warm solves all succeed never builds the retry."""
-    opts = settings.ipopt(**_IPOPT_SETTINGS)
+def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER, attempt: int = 0):
+    """The IPOPT extremiser of :func:`_extremiser_problem` for a first solve (``attempt`` 0: from
+    the fit pushed into the interior of its bounds) or a retry (1: primal-dual warm from the fit;
+    2: IPOPT's own start from the fit with twice the iterations).  Each is built on first use,
+    once per N and settings: a process whose first solves all succeed never builds the retries."""
     prob = _extremiser_problem(N)[0]
-    if not cold:
-        return ca.nlpsol("envelope", "ipopt", prob, opts)
-    opts = dict(
-        opts,
-        **{
-            "ipopt.warm_start_init_point": "no",
-            "ipopt.mu_init": 0.1,
-            "ipopt.max_iter": 2 * int(settings.max_iterations),
-        },
-    )
-    return ca.nlpsol("envelope_cold", "ipopt", prob, opts)
+    if attempt == 0:
+        return ca.nlpsol("envelope", "ipopt", prob, settings.ipopt(**_IPOPT_SETTINGS))
+    opts = settings.ipopt(**_RETRY_SETTINGS[attempt - 1])
+    if attempt == 2:
+        opts["ipopt.max_iter"] = 2 * int(settings.max_iterations)
+    return ca.nlpsol(f"envelope_retry{attempt}", "ipopt", prob, opts)
 
 
 #: The members' roughness int (log kappa)''^2 ds is at most this multiple of the estimate's.
@@ -507,16 +531,16 @@ class AdmissibleSet:
 
     @property
     def solvers(self):
-        """The IPOPT extremisers (warm, cold retry), built on first use once per N (both built
-        here; :meth:`extremise` builds the retry only when a warm solve fails)."""
-        return tuple(_extremiser(self.N, self.solver, cold) for cold in (False, True))
+        """The IPOPT extremisers (first, retries), built on first use once per N (all built
+        here; :meth:`extremise` builds a retry only when the solves before it fail)."""
+        return tuple(_extremiser(self.N, self.solver, attempt) for attempt in range(3))
 
     @property
     def _aux(self):
         return _extremiser_problem(self.N)[1]
 
     def extremise(self, weights):
-        """Minimise ``weights @ (1 / kappa_j)`` over the set, warm from the fit (cold if that fails).
+        """Minimise ``weights @ (1 / kappa_j)`` over the set, from the fit (retried from other starts if that fails).
 
         Returns (kappa_j or None, converged): the most extreme admissible member found
         (None when no iterate was admissible) and whether the solver reached a local
@@ -526,8 +550,8 @@ class AdmissibleSet:
         lbx, ubx, lbg, ubg = self.bounds
         N = self.N
         best, best_val, good = None, np.inf, False
-        for attempt in range(2):
-            slv = _extremiser(self.N, self.solver, attempt == 1)
+        for attempt in range(3):
+            slv = _extremiser(self.N, self.solver, attempt)
             with IPOPT_LOCK:  # IPOPT is not reentrant; its stats belong to this call
                 sol = slv(x0=self.start, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
                 stats = dict(slv.stats())
@@ -540,7 +564,7 @@ class AdmissibleSet:
             val = float(np.dot(weights, np.exp(-wv[5 * N :])))
             log.debug(
                 "  extremise (%s): %s, %d it, value %.4g, rms %.4g, violation %.2g",
-                "warm" if attempt == 0 else "cold",
+                ("first", "warm retry", "cold retry")[attempt],
                 stats.get("return_status"),
                 stats.get("iter_count", 0),
                 val,
