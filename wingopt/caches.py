@@ -34,7 +34,10 @@ from __future__ import annotations
 import functools
 import sys
 import threading
+import types
 from collections.abc import Callable
+
+from ._lazy import LazyModule
 
 __all__ = ["cached", "cache_dict", "clear", "registered"]
 
@@ -87,12 +90,19 @@ def cache_dict() -> dict:
 
 
 def _module_caches() -> list:
-    """``functools`` caches at module level in the loaded ``wingopt`` modules."""
+    """``functools`` caches at module level in the loaded ``wingopt`` modules.
+
+    A module named at module level (``interpolate = LazyModule("scipy.interpolate")``, or a plain
+    module) is passed over: reading an attribute of a :class:`~wingopt._lazy.LazyModule` imports
+    the module, and a module is not a cache.
+    """
     found = []
     for name, mod in list(sys.modules.items()):
         if mod is None or not (name == "wingopt" or name.startswith("wingopt.")):
             continue
         for obj in list(vars(mod).values()):
+            if isinstance(obj, (LazyModule, types.ModuleType)):
+                continue
             if callable(getattr(obj, "cache_clear", None)) and callable(
                 getattr(obj, "cache_info", None)
             ):

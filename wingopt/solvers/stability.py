@@ -393,6 +393,57 @@ def _scalar_solve(a: list, b: list, rhs: list, pivots: list):
 
 def _scalar_inertia(a: list, b: list, j: list):
     """:func:`tridiagonal_inertia` for one constraint in plain floats, or None where it would count
+    densely (H nearly singular).
+
+    One pass: the LDL^T pivots d_i of H (:func:`_scalar_ldlt_pivots`' recurrence, to the last bit)
+    and, with the same factors, the forward substitution z = L^-1 J^T, so that
+    J H^-1 J^T = sum z_i^2 / d_i (the last pivot of the KKT matrix factored with its constraint
+    last) without a solve of H x = J^T.  The count n_neg(H) + [J H^-1 J^T > 0] - 1 is then
+    :func:`_scalar_solve_inertia`'s.  Where that sum cancels (its terms far larger than it, so
+    that round-off could decide its sign) or is large against J J^T / |H| (H nearly singular), the
+    count is left to :func:`_scalar_solve_inertia` (the solve of H x = J^T and its thresholds).
+    """
+    n = len(a)
+    if n < 2:
+        return _scalar_solve_inertia(a, b, j)
+    d = a[0]
+    z = j[0]
+    dmin = abs(d)
+    if dmin == 0.0:
+        return None
+    neg = int(d < 0.0)
+    t = z * z / d
+    s, size, jj = t, abs(t), z * z
+    for i in range(1, n):
+        e = b[i - 1]
+        ji = j[i]
+        if d > 0.0:
+            f = e / d
+            d = a[i] - f * e
+        else:  # behind a pivot that is not positive, as _scalar_ldlt_pivots restarts
+            f = e / d
+            d = a[i] - e * e / d
+        z = ji - f * z
+        ad = abs(d)
+        if ad < dmin:
+            if ad == 0.0:
+                return None
+            dmin = ad
+        neg += d < 0.0
+        t = z * z / d
+        s += t
+        size += abs(t)
+        jj += ji * ji
+    scale = max(map(abs, a)) + max(map(abs, b))
+    if dmin < 1e-11 * scale:
+        return None
+    if not (abs(s) > 1e-6 * size and size * scale < 1e10 * jj):
+        return _scalar_solve_inertia(a, b, j)
+    return neg + int(s > 0.0) - 1
+
+
+def _scalar_solve_inertia(a: list, b: list, j: list):
+    """:func:`tridiagonal_inertia` for one constraint in plain floats, or None where it would count
     densely (H nearly singular): the same pivots, solve and thresholds."""
     scale = max(map(abs, a)) + (max(map(abs, b)) if b else 0.0)
     pivots = _scalar_ldlt_pivots(a, b)
