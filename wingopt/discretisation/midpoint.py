@@ -46,12 +46,17 @@ def joint_stiffness(nd: NondimensionalScene, segments: int) -> np.ndarray:
     ((11,), 0.05, 0.05)
     """
     checked_nd("nd", nd)
+    return _unit_joint_stiffness(nd.stiffness, segments)
+
+
+def _unit_joint_stiffness(stiffness, segments: int) -> np.ndarray:
+    """:func:`joint_stiffness` of a nondimensional ``stiffness`` (length 1)."""
     # checked between the joints too, so a negative dip is not hidden by the grid: one evaluation on
     # the grid of spacing h / 4 serves both (its every 4th point is s_j = j / N to the last bit)
-    k = nd.stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))[::4].copy()
-    if not nd.stiffness.breakpoints:
+    k = stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))[::4].copy()
+    if not stiffness.breakpoints:
         return k
-    bps = np.asarray(nd.stiffness.breakpoints, dtype=float)
+    bps = np.asarray(stiffness.breakpoints, dtype=float)
     h = 1.0 / segments
     cells = np.clip(np.concatenate([[0.0], (np.arange(segments) + 0.5) * h, [1.0]]), 0.0, 1.0)
     edges = np.unique(np.concatenate([cells, bps]))
@@ -60,7 +65,7 @@ def joint_stiffness(nd: NondimensionalScene, segments: int) -> np.ndarray:
     a, b = edges[:-1, None], edges[1:, None]
     pts = 0.5 * (a + b) + 0.5 * (b - a) * gx
     inv = np.sum(
-        0.5 * (b - a) * gw / nd.stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1
+        0.5 * (b - a) * gw / stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1
     )
     integral = np.bincount(owner, weights=inv, minlength=segments + 1)
     return np.diff(cells) / integral
@@ -116,8 +121,11 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     except TypeError:  # an unhashable profile: no caching
         return joint_stiffness(scene.nondimensional(), segments)
     if base is None:
-        unit = scene if scene.force == 1.0 else scene.replace(force=1.0)  # F = 1: already so
-        base = joint_stiffness(unit.nondimensional(), segments)
+        if scene.length == 1.0:  # in units L = 1, F0 = 1 the profile is the scene's own
+            base = _unit_joint_stiffness(k, segments)
+        else:
+            unit = scene if scene.force == 1.0 else scene.replace(force=1.0)  # F = 1: already so
+            base = joint_stiffness(unit.nondimensional(), segments)
         if len(_JOINT_CACHE) > 256:
             _JOINT_CACHE.clear()
         _JOINT_CACHE[key] = base

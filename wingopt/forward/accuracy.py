@@ -248,8 +248,12 @@ def _lean_tolerance_solve(
     kappas = scene_joint_stiffness(scene, ms)
     if searched:
         ns = shooting_scan_level(ms)
+        # a single candidate is taken unchecked: its levels are labelled and the finest
+        # classified below, and the path declines as the scan would if it is no stable wing
         src = scan_stable_wing(
-            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F
+            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns),
+            F,
+            checked=False,
         )
         if src is None:
             return None

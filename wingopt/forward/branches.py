@@ -156,7 +156,9 @@ SCAN_ANGLES = 360
 _SCAN_GRID = np.linspace(0.0, math.pi, SCAN_ANGLES + 1)[1:-1]
 
 
-def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANGLES):
+def scan_stable_wing(
+    kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANGLES, *, checked: bool = True
+):
     """Segment angles (N,) near the stable wing of the pinned-pinned p = 0 load-control scheme, or None.
 
     The fast branch search of accuracy-driven first solves: one vectorised
@@ -169,6 +171,11 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     :func:`find_wing` does, the crossing test only run on candidates turning by
     more than pi).  None when no candidate is a stable wing: the caller then
     runs the full search, which reports saddles and missing wings.
+
+    With ``checked=False`` a single candidate on one side of its chord is returned without
+    its area, crossing and stability tests (there is no other to choose from): for a caller
+    that solves from it and labels and classifies what it solved, and declines as this
+    function would when that is not a stable wing.
     """
     n = kappa_j.size - 1
     h = 1.0 / n
@@ -187,6 +194,8 @@ def scan_stable_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     wing = one_sided(top, bottom) & (np.maximum(np.abs(top), np.abs(bottom)) > FLAT_HEIGHT)
     if not wing.any():
         return None
+    if not checked and wing.sum() == 1:
+        return starts[:, wing.nonzero()[0][0]].copy()
     cos_s = np.cos(starts)
     xs_all = (h * cos_s).cumsum(axis=0)
     # the area's sign and the crossing test of classify (a wing is above its chord, not looped)
