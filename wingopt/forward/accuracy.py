@@ -29,7 +29,7 @@ from ..solvers import newton
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
 from .assemble import build_shape, model_spec, residuals
-from .branches import scan_stable_wing
+from .branches import scan_single_wing, scan_stable_wing
 from .classify import branch_label, crosses_itself
 from .richardson import (
     COARSE_SEARCH_SEGMENTS,
@@ -68,6 +68,7 @@ __all__ = [
     "PLAN_AIM",
     "COARSE_SEARCH_SEGMENTS",
     "SHOOTING_SCAN_SEGMENTS",
+    "SINGLE_SCAN_SEGMENTS",
     "NEWTON_STATUSES",
 ]
 
@@ -75,16 +76,14 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-SHOOTING_SCAN_SEGMENTS = 32  # the lean first solve's shooting scan: at least this resolution
+SHOOTING_SCAN_SEGMENTS = 32  # the lean first solve's shooting scan: at least this resolution ...
+SINGLE_SCAN_SEGMENTS = 16  # ... after a coarser scan (at least this resolution) that found not one root
 
 
-def shooting_scan_level(levels: tuple) -> int:
-    """The resolution of the lean branch scan: the coarsest level from ``SHOOTING_SCAN_SEGMENTS`` up to
-    ``COARSE_SEARCH_SEGMENTS`` (its stiffness is already sampled), else ``SHOOTING_SCAN_SEGMENTS``."""
-    return min(
-        [m for m in levels if SHOOTING_SCAN_SEGMENTS <= m <= COARSE_SEARCH_SEGMENTS],
-        default=SHOOTING_SCAN_SEGMENTS,
-    )
+def shooting_scan_level(levels: tuple, floor: int = SHOOTING_SCAN_SEGMENTS) -> int:
+    """The resolution of the lean branch scan: the coarsest level from ``floor`` up to
+    ``COARSE_SEARCH_SEGMENTS`` (its stiffness is already sampled), else ``floor``."""
+    return min([m for m in levels if floor <= m <= COARSE_SEARCH_SEGMENTS], default=floor)
 
 
 def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
@@ -216,8 +215,10 @@ def _lean_estimate(lv: _LeanLevels):
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
     phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])
-    sc = lv.scalars
-    scalars, _ = _richardson3(sc[:, 0], sc[:, 1], sc[:, 2])
+    # the six scalars in plain floats: the same formulas as _richardson3, so the same values
+    scalars = [
+        _richardson3(a, b, c)[0] for a, b, c in zip(*(lv.scalars[:, k].tolist() for k in range(3)))
+    ]
     return r2, phi, scalars, est
 
 
@@ -247,14 +248,21 @@ def _lean_tolerance_solve(
     ms = tolerance_levels(n)
     kappas = scene_joint_stiffness(scene, ms)
     if searched:
-        ns = shooting_scan_level(ms)
-        # a single candidate is taken unchecked: its levels are labelled and the finest
-        # classified below, and the path declines as the scan would if it is no stable wing
-        src = scan_stable_wing(
-            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns),
-            F,
-            checked=False,
+        # a coarse scan first: one root on one side of its chord is the start; else the scan on
+        # SHOOTING_SCAN_SEGMENTS or more tells several roots apart.  A single candidate is taken
+        # unchecked: its levels are labelled and the finest classified below, and the path
+        # declines as the scan would if it is no stable wing
+        ns = shooting_scan_level(ms, SINGLE_SCAN_SEGMENTS)
+        src = scan_single_wing(
+            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F
         )
+        if src is None:
+            ns = shooting_scan_level(ms)
+            src = scan_stable_wing(
+                kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns),
+                F,
+                checked=False,
+            )
         if src is None:
             return None
         src_n, known = ns, {}
@@ -310,7 +318,7 @@ def _lean_tolerance_solve(
         spec=model_spec(nd, nf),
     )
     branch = lv.branch[-1]
-    force, chord, area, bend, action, reaction = scalars.tolist()
+    force, chord, area, bend, action, reaction = scalars
     x, y = xy[0], xy[1]
     msg = (
         f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "

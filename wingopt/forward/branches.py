@@ -72,6 +72,7 @@ __all__ = [
     "discrete_shoot",
     "search_status",
     "scan_stable_wing",
+    "scan_single_wing",
     "tension_seed",
     "chord_crossings",
     "SWEEP_CHORDS",
@@ -242,6 +243,42 @@ def scan_stable_wing(
 
         best.sort(key=lambda aj: (crossing(aj[1]), aj[0]))
     return starts[:, best[0][1]].copy()
+
+
+def scan_single_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANGLES):
+    """Segment angles (N,) near the one root of the scan of :func:`scan_stable_wing`, or None.
+
+    The same scan, for a coarse level: when it brackets exactly one root of y_N(theta_0) = 0
+    and that start lies on one side of its chord, the start (unchecked otherwise, like a single
+    candidate of ``scan_stable_wing(..., checked=False)``); else None, and the caller scans
+    finer, where several roots are told apart.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from wingopt.discretisation import joint_stiffness
+    >>> import wingopt
+    >>> nd = wingopt.Scene(stiffness=wingopt.Stiffness.constant(0.06)).nondimensional()
+    >>> start = scan_single_wing(joint_stiffness(nd, 16), 1.0)
+    >>> start.shape, round(float(np.degrees(start[0])))
+    ((16,), 110)
+    """
+    n = kappa_j.size - 1
+    grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
+    out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
+    sign = np.sign(y_end)
+    idx = (sign[:-1] * sign[1:] < 0).nonzero()[0]
+    if idx.size != 1:
+        return None
+    i = int(idx[0])
+    ya, yb = float(y_end[i]), float(y_end[i + 1])
+    w = ya / (ya - yb)
+    start = out[:, i] * (1 - w) + out[:, i + 1] * w
+    ys = ((1.0 / n) * np.sin(start)).cumsum()
+    top, bottom = float(ys.max()), float(ys.min())
+    if not (one_sided(top, bottom) and max(abs(top), abs(bottom)) > FLAT_HEIGHT):
+        return None
+    return start
 
 
 def _pinned_roots(nd: NondimensionalScene, segments: int, phi_max: float, n_angles: int):
