@@ -64,9 +64,7 @@ def _unit_joint_stiffness(stiffness, segments: int) -> np.ndarray:
     gx, gw = np.polynomial.legendre.leggauss(4)
     a, b = edges[:-1, None], edges[1:, None]
     pts = 0.5 * (a + b) + 0.5 * (b - a) * gx
-    inv = np.sum(
-        0.5 * (b - a) * gw / stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1
-    )
+    inv = np.sum(0.5 * (b - a) * gw / stiffness.validated(pts.ravel()).reshape(pts.shape), axis=1)
     integral = np.bincount(owner, weights=inv, minlength=segments + 1)
     return np.diff(cells) / integral
 

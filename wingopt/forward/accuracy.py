@@ -76,8 +76,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-SHOOTING_SCAN_SEGMENTS = 32  # the lean first solve's shooting scan: at least this resolution ...
-SINGLE_SCAN_SEGMENTS = 16  # ... after a coarser scan (at least this resolution) that found not one root
+#: the lean first solve's shooting scans: a coarse one of at least SINGLE_SCAN_SEGMENTS segments,
+#: then, where it does not find exactly one root, one of at least SHOOTING_SCAN_SEGMENTS
+SHOOTING_SCAN_SEGMENTS = 32
+SINGLE_SCAN_SEGMENTS = 16
 
 
 def shooting_scan_level(levels: tuple, floor: int = SHOOTING_SCAN_SEGMENTS) -> int:
