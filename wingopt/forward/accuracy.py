@@ -23,7 +23,7 @@ import numpy as np
 
 from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import NondimensionalScene, Scene, nondimensional_of
-from ..results.shape import Shape
+from ..results.shape import Shape, segments_cross
 from ..results.status import Status
 from ..solvers import newton
 from ..solvers.options import SolverOptions
@@ -95,6 +95,16 @@ def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
     return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
 
 
+def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict) -> np.ndarray:
+    """The stacked Newton start on the levels ``ms``: ``known[m]`` where given, else :func:`_resample`
+    of ``src`` -- those by one interpolation at the midpoints of all of them (the same values:
+    the interpolation is pointwise, and exact at the source's own midpoints)."""
+    if known:
+        return np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
+    mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
+    return np.interp(mids, (np.arange(src_n) + 0.5) / src_n, src)
+
+
 class _LeanLevels:
     """The values of the stacked levels N, 2N, 4N, 8N of one lean Newton solve (nondimensional, then scaled).
 
@@ -160,8 +170,9 @@ class _LeanLevels:
         # (N_k / N_0)-th node: the same points to the discretisation error), so it is run once,
         # on the coarsest level, for all four (segments_cross decimates long polylines likewise)
         a0, b0 = nodes[0], ends[0]
-        crossed = bool(turning.max() >= math.pi - 1e-12) and crosses_itself(
-            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1], phi[a0 : b0 + 1]
+        # (crosses_itself's own test of the turning, on the level's: the same extremes)
+        crossed = bool(turning[0] >= math.pi - 1e-12) and segments_cross(
+            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1]
         )
         crossing = [crossed] * K
         self.branch = [
@@ -277,7 +288,7 @@ def _lean_tolerance_solve(
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
         theta, lam, it, status, ok = stack.solve(
-            np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
+            _stacked_start(src, src_n, ms, known)
         )
         if not ok:
             return None
