@@ -653,8 +653,8 @@ def wrap(owner, name, label):
     setattr(owner, name, timed)
 for owner, name, label in [(plan, "planned_segments", "N plan (kappa_min on 65 points)"),
                            (acc, "scene_joint_stiffness", "kappa at the joints of every level (one evaluation)"),
-                           (acc, "scan_single_wing", "branch scan on the coarsest level of >= 16 segments (358 angles)"),
-                           (acc, "scan_stable_wing", "branch scan on >= 32 segments + classification (where the coarse one finds not one root)"),
+                           (acc, "scan_single_wing", "coarse branch scan (358 angles, N >= 16)"),
+                           (acc, "scan_stable_wing", "branch scan on N >= 32 + classification"),
                            (newton.PinnedLevels, "__init__", "Newton set-up (stacked levels)"),
                            (newton.PinnedLevels, "solve", "Newton iterations (all four levels at once)"),
                            (acc._LeanLevels, "__init__", "level values (nodes, angles, scalars, labels)"),
