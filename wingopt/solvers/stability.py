@@ -403,40 +403,41 @@ def _scalar_inertia(a: list, b: list, j: list):
     that round-off could decide its sign) or is large against J J^T / |H| (H nearly singular), the
     count is left to :func:`_scalar_solve_inertia` (the solve of H x = J^T and its thresholds).
     """
-    n = len(a)
-    if n < 2:
+    if len(a) < 2:
         return _scalar_solve_inertia(a, b, j)
     d = a[0]
     z = j[0]
-    dmin = abs(d)
-    if dmin == 0.0:
+    if d == 0.0:
         return None
-    neg = int(d < 0.0)
     t = z * z / d
-    s, size, jj = t, abs(t), z * z
-    for i in range(1, n):
-        e = b[i - 1]
-        ji = j[i]
+    jj = z * z
+    if d > 0.0:  # the terms z_i^2 / d_i of positive and of negative pivots, and the smallest |d_i|
+        pos, neg_sum, neg, dmin = t, 0.0, 0, d
+    else:
+        pos, neg_sum, neg, dmin = 0.0, t, 1, -d
+    for ai, e, ji in zip(a[1:], b, j[1:]):
+        f = e / d
         if d > 0.0:
-            f = e / d
-            d = a[i] - f * e
+            d = ai - f * e
         else:  # behind a pivot that is not positive, as _scalar_ldlt_pivots restarts
-            f = e / d
-            d = a[i] - e * e / d
+            d = ai - e * e / d
         z = ji - f * z
-        ad = abs(d)
-        if ad < dmin:
-            if ad == 0.0:
-                return None
-            dmin = ad
-        neg += d < 0.0
-        t = z * z / d
-        s += t
-        size += abs(t)
         jj += ji * ji
+        if d > 0.0:
+            pos += z * z / d
+            if d < dmin:
+                dmin = d
+        elif d < 0.0:
+            neg_sum += z * z / d
+            neg += 1
+            if -d < dmin:
+                dmin = -d
+        else:
+            return None
     scale = max(map(abs, a)) + max(map(abs, b))
     if dmin < 1e-11 * scale:
         return None
+    s, size = pos + neg_sum, pos - neg_sum
     if not (abs(s) > 1e-6 * size and size * scale < 1e10 * jj):
         return _scalar_solve_inertia(a, b, j)
     return neg + int(s > 0.0) - 1
