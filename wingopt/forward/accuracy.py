@@ -240,8 +240,9 @@ def _lean_tolerance_solve(
 ):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
-    A first solve (``initial`` None) starts from one lean branch scan on
-    ``SHOOTING_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_stable_wing`); a
+    A first solve (``initial`` None) starts from a lean branch scan on at least
+    ``SINGLE_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_single_wing`: its one root),
+    else on at least ``SHOOTING_SCAN_SEGMENTS`` (:func:`~.branches.scan_stable_wing`); a
     warm solve from a converged ``initial`` Shape (its level angles where it
     has them).  The four levels are solved by one stacked Newton solve
     (:class:`~wingopt.solvers.newton.PinnedLevels`), their values computed
@@ -287,9 +288,7 @@ def _lean_tolerance_solve(
         )
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
-        theta, lam, it, status, ok = stack.solve(
-            _stacked_start(src, src_n, ms, known)
-        )
+        theta, lam, it, status, ok = stack.solve(_stacked_start(src, src_n, ms, known))
         if not ok:
             return None
         lv = _LeanLevels(stack, theta, lam, scene, nd)
