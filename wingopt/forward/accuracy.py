@@ -23,13 +23,13 @@ import numpy as np
 
 from ..discretisation.midpoint import pack, scene_joint_stiffness
 from ..model.scene import NondimensionalScene, Scene, nondimensional_of
-from ..results.shape import Shape
+from ..results.shape import Shape, segments_cross
 from ..results.status import Status
 from ..solvers import newton
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
 from .assemble import build_shape, model_spec, residuals
-from .branches import scan_stable_wing
+from .branches import scan_single_wing, scan_stable_wing
 from .classify import branch_label, crosses_itself
 from .richardson import (
     COARSE_SEARCH_SEGMENTS,
@@ -68,6 +68,7 @@ __all__ = [
     "PLAN_AIM",
     "COARSE_SEARCH_SEGMENTS",
     "SHOOTING_SCAN_SEGMENTS",
+    "SINGLE_SCAN_SEGMENTS",
     "NEWTON_STATUSES",
 ]
 
@@ -75,16 +76,16 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-SHOOTING_SCAN_SEGMENTS = 32  # the lean first solve's shooting scan: at least this resolution
+#: the lean first solve's shooting scans: a coarse one of at least SINGLE_SCAN_SEGMENTS segments,
+#: then, where it does not find exactly one root, one of at least SHOOTING_SCAN_SEGMENTS
+SHOOTING_SCAN_SEGMENTS = 32
+SINGLE_SCAN_SEGMENTS = 16
 
 
-def shooting_scan_level(levels: tuple) -> int:
-    """The resolution of the lean branch scan: the coarsest level from ``SHOOTING_SCAN_SEGMENTS`` up to
-    ``COARSE_SEARCH_SEGMENTS`` (its stiffness is already sampled), else ``SHOOTING_SCAN_SEGMENTS``."""
-    return min(
-        [m for m in levels if SHOOTING_SCAN_SEGMENTS <= m <= COARSE_SEARCH_SEGMENTS],
-        default=SHOOTING_SCAN_SEGMENTS,
-    )
+def shooting_scan_level(levels: tuple, floor: int = SHOOTING_SCAN_SEGMENTS) -> int:
+    """The resolution of the lean branch scan: the coarsest level from ``floor`` up to
+    ``COARSE_SEARCH_SEGMENTS`` (its stiffness is already sampled), else ``floor``."""
+    return min([m for m in levels if floor <= m <= COARSE_SEARCH_SEGMENTS], default=floor)
 
 
 def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
@@ -92,6 +93,16 @@ def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
     if m == src_n:
         return np.asarray(src, float).copy()
     return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
+
+
+def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict) -> np.ndarray:
+    """The stacked Newton start on the levels ``ms``: ``known[m]`` where given, else :func:`_resample`
+    of ``src`` -- those by one interpolation at the midpoints of all of them (the same values:
+    the interpolation is pointwise, and exact at the source's own midpoints)."""
+    if known:
+        return np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
+    mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
+    return np.interp(mids, (np.arange(src_n) + 0.5) / src_n, src)
 
 
 class _LeanLevels:
@@ -159,8 +170,9 @@ class _LeanLevels:
         # (N_k / N_0)-th node: the same points to the discretisation error), so it is run once,
         # on the coarsest level, for all four (segments_cross decimates long polylines likewise)
         a0, b0 = nodes[0], ends[0]
-        crossed = bool(turning.max() >= math.pi - 1e-12) and crosses_itself(
-            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1], phi[a0 : b0 + 1]
+        # (crosses_itself's own test of the turning, on the level's: the same extremes)
+        crossed = bool(turning[0] >= math.pi - 1e-12) and segments_cross(
+            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1]
         )
         crossing = [crossed] * K
         self.branch = [
@@ -216,8 +228,10 @@ def _lean_estimate(lv: _LeanLevels):
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
     phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])
-    sc = lv.scalars
-    scalars, _ = _richardson3(sc[:, 0], sc[:, 1], sc[:, 2])
+    # the six scalars in plain floats: the same formulas as _richardson3, so the same values
+    scalars = [
+        _richardson3(a, b, c)[0] for a, b, c in zip(*(lv.scalars[:, k].tolist() for k in range(3)))
+    ]
     return r2, phi, scalars, est
 
 
@@ -226,8 +240,9 @@ def _lean_tolerance_solve(
 ):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
-    A first solve (``initial`` None) starts from one lean branch scan on
-    ``SHOOTING_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_stable_wing`); a
+    A first solve (``initial`` None) starts from a lean branch scan on at least
+    ``SINGLE_SCAN_SEGMENTS`` segments (:func:`~.branches.scan_single_wing`: its one root),
+    else on at least ``SHOOTING_SCAN_SEGMENTS`` (:func:`~.branches.scan_stable_wing`); a
     warm solve from a converged ``initial`` Shape (its level angles where it
     has them).  The four levels are solved by one stacked Newton solve
     (:class:`~wingopt.solvers.newton.PinnedLevels`), their values computed
@@ -247,10 +262,21 @@ def _lean_tolerance_solve(
     ms = tolerance_levels(n)
     kappas = scene_joint_stiffness(scene, ms)
     if searched:
-        ns = shooting_scan_level(ms)
-        src = scan_stable_wing(
+        # a coarse scan first: one root on one side of its chord is the start; else the scan on
+        # SHOOTING_SCAN_SEGMENTS or more tells several roots apart.  A single candidate is taken
+        # unchecked: its levels are labelled and the finest classified below, and the path
+        # declines as the scan would if it is no stable wing
+        ns = shooting_scan_level(ms, SINGLE_SCAN_SEGMENTS)
+        src = scan_single_wing(
             kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F
         )
+        if src is None:
+            ns = shooting_scan_level(ms)
+            src = scan_stable_wing(
+                kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns),
+                F,
+                checked=False,
+            )
         if src is None:
             return None
         src_n, known = ns, {}
@@ -262,9 +288,7 @@ def _lean_tolerance_solve(
         )
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
-        theta, lam, it, status, ok = stack.solve(
-            np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
-        )
+        theta, lam, it, status, ok = stack.solve(_stacked_start(src, src_n, ms, known))
         if not ok:
             return None
         lv = _LeanLevels(stack, theta, lam, scene, nd)
@@ -306,7 +330,7 @@ def _lean_tolerance_solve(
         spec=model_spec(nd, nf),
     )
     branch = lv.branch[-1]
-    force, chord, area, bend, action, reaction = scalars.tolist()
+    force, chord, area, bend, action, reaction = scalars
     x, y = xy[0], xy[1]
     msg = (
         f"{status}: {branch} equilibrium; Richardson on N = {n}, {2 * n}, {4 * n} (error estimate against "
