@@ -31,22 +31,25 @@ beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 import importlib
 import logging
 
-from .forward import (
-    Diagram,
-    Series,
-    SolveError,
-    clear_caches,
-    diagram,
-    equilibria,
-    fixed_area,
-    series,
-    solve,
-)
-from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
-from .inverse.junctions import Junctions, junctions
-from .model import Scene, Stiffness, Vein, profiles
-from .results import Shape, Status
-from .solvers import SolverOptions
+from ._gc import paused as _paused
+
+with _paused():  # the imports' objects live as long as the process (wingopt._gc)
+    from .forward import (
+        Diagram,
+        Series,
+        SolveError,
+        clear_caches,
+        diagram,
+        equilibria,
+        fixed_area,
+        series,
+        solve,
+    )
+    from .inverse import StiffnessEstimate, infer_stiffness, pressure_interval
+    from .inverse.junctions import Junctions, junctions
+    from .model import Scene, Stiffness, Vein, profiles
+    from .results import Shape, Status
+    from .solvers import SolverOptions
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

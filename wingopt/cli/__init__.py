@@ -6,16 +6,21 @@ shared grammar in :mod:`wingopt.cli.args`); :func:`problems_dir` and :func:`find
 find the problem scripts ``wingopt reproduce`` runs.
 """
 
-from .commands import (
-    PROBLEMS_ENV,
-    REPRODUCE_OUT,
-    SKIPPED,
-    SUBCOMMANDS,
-    CLIError,
-    find_problems,
-    main,
-    problems_dir,
-)
+from .._gc import paused
+
+with paused():  # the command line's imports (wingopt._gc)
+    from .commands import (
+        PROBLEMS_ENV,
+        REPRODUCE_OUT,
+        SKIPPED,
+        SUBCOMMANDS,
+        CLIError,
+        find_problems,
+        main,
+        problems_dir,
+    )
+
+del paused
 
 __all__ = [
     "main",

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import importlib
 import importlib.util
 import io
@@ -48,6 +49,7 @@ from tqdm.std import tqdm
 
 import wingopt
 from wingopt import _json
+from wingopt._gc import paused
 from wingopt.forward.continuation import series as run_series
 from wingopt.forward.diagram import MEASURES, SEGMENTS_ADVICE, diagram
 from wingopt.forward.solve import solve
@@ -585,7 +587,9 @@ def _delegate(module: str, name: str):
     loads only its own layer (``wingopt infer`` neither the batch nor the studies modules)."""
 
     def entry(argv=None) -> int:
-        return getattr(importlib.import_module(f"{__package__}.{module}"), name)(argv)
+        with paused():  # the command's imports (wingopt._gc)
+            command = getattr(importlib.import_module(f"{__package__}.{module}"), name)
+        return command(argv)
 
     entry.__name__ = entry.__qualname__ = name
     entry.__doc__ = f"Entry point of ``wingopt {module}``: :func:`wingopt.cli.{module}.{name}`."
@@ -651,6 +655,15 @@ def main(argv=None) -> int:
     int
         Exit code: 0 success, 1 a run failed, 2 bad usage or input.
 
+    Notes
+    -----
+    Called without ``argv`` (the console script, ``python -m wingopt``) main is the last work
+    of its process: before returning it moves every live object to the collector's permanent
+    generation (:func:`gc.freeze`), so that the interpreter's shutdown, which would otherwise
+    trace the whole heap of the run (numpy, scipy, CasADi and matplotlib included) several
+    times, frees it by reference counts alone.  Called with ``argv`` (from Python) it leaves
+    the collector alone.
+
     Examples
     --------
     >>> import os, tempfile
@@ -666,6 +679,7 @@ def main(argv=None) -> int:
     >>> sorted(os.listdir(out))
     ['two_bump_wing.csv', 'two_bump_wing.json', 'two_bump_wing.png']
     """
+    process = argv is None  # this process's own command line: it ends when main returns
     argv = list(sys.argv[1:] if argv is None else argv)
     name = argv[0] if argv else None
     try:
@@ -683,6 +697,9 @@ def main(argv=None) -> int:
         return 130
     except Exception as exc:  # last resort: one line, not a traceback
         return error(name or "", f"{type(exc).__name__}: {exc}", 1)
+    finally:
+        if process:  # the interpreter's shutdown need not trace every object of the run
+            gc.freeze()
 
 
 if __name__ == "__main__":  # pragma: no cover
