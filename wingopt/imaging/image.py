@@ -11,9 +11,14 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from skimage import color, io
+from skimage import color
 
+from .._lazy import LazyModule
 from .polyline import cross, validate_points
+
+#: scikit-image's readers (with imageio and tifffile), loaded for the files Pillow's fast path
+#: (:func:`_decode`) leaves to them
+io = LazyModule("skimage.io")
 
 __all__ = ["IMAGE_EXTENSIONS", "read_contour_csv", "read_image", "validate_points"]
 
@@ -134,7 +139,7 @@ def read_image(path) -> np.ndarray:
     if os.path.getsize(path) == 0:
         raise ValueError(f"path: {path!r} is empty, not a readable image")
     try:
-        im = io.imread(path)
+        im = _decode(path)
     except Exception as exc:  # noqa: BLE001 - any decoder failure
         raise ValueError(
             f"path: {path!r} is not a readable image (the decoder failed: "
@@ -165,6 +170,31 @@ def read_image(path) -> np.ndarray:
     if im.max() > 1.0:
         im = im / (65535.0 if im.max() > 255 else 255.0)
     return im
+
+
+def _decode(path) -> np.ndarray:
+    """The image's levels as :func:`skimage.io.imread` returns them.
+
+    A single-frame PNG or JPEG in mode L, RGB, RGBA or P is decoded by Pillow directly, with
+    the call and the conversion scikit-image's imageio reader makes (a palette image converted
+    to its palette's mode; no orientation or gamma applied), without importing that reader's
+    stack (imageio, tifffile).  Every other file, and one Pillow does not identify, goes to
+    :func:`skimage.io.imread`.
+    """
+    from PIL import Image
+
+    try:
+        img = Image.open(path)
+    except Exception:  # noqa: BLE001 - scikit-image's readers try it and say why not
+        return io.imread(path)
+    with img:
+        if (
+            img.format in ("PNG", "JPEG")
+            and img.mode in ("L", "RGB", "RGBA", "P")
+            and getattr(img, "n_frames", 1) == 1
+        ):
+            return np.array(img.convert(img.palette.mode) if img.mode == "P" else img)
+    return io.imread(path)
 
 
 def _full_scale(im):
