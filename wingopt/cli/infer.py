@@ -45,7 +45,6 @@ from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 from wingopt.plotting.envelope import draw_envelope
 
 from .. import _json
-from ..batch.qc import log_axis
 from .args import (
     BAND_LIMIT,
     add_landmark_options,
@@ -388,6 +387,10 @@ def _verdict(est) -> str:
 #: several times faster to encode, files about as large: the figures are mostly flat colour).
 _DPI = 110
 _PNG = {"compress_level": 1}
+#: The titles' height in axes fraction, given (the top of the axes, where matplotlib's automatic
+#: placement puts them on these figures: no tick labels or offset text above the axes), so
+#: that a draw does not lay out the axes' ticks once more to place them.
+_TITLE_Y = 1.0
 
 
 class _Shown:
@@ -548,6 +551,7 @@ def _plots(out, pts, info, est, study, jrows=None):
         ),
         fontsize=8,
         color="k" if est.success else "tab:red",
+        y=_TITLE_Y,
     )
     _picture_frame(fig, ax)
     if shown is not None:
@@ -590,7 +594,7 @@ def _plots(out, pts, info, est, study, jrows=None):
             f"; envelope of kappa's harmonic mean over stretches of {env.length:.2g} L: "
             f"identified on {int(env.identified.sum())} of {env.s.size} stretches"
         )
-    ax.set_title(_wrap(title), fontsize=8, color="k" if est.success else "tab:red")
+    ax.set_title(_wrap(title), fontsize=8, color="k" if est.success else "tab:red", y=_TITLE_Y)
     lo = np.nanpercentile(est.kappa, 1)
     hi = np.nanpercentile(est.kappa if est.band is None else np.r_[est.kappa, est.band[1]], 99)
     kpos = est.kappa[np.isfinite(est.kappa) & (est.kappa > 0)]
@@ -598,7 +602,7 @@ def _plots(out, pts, info, est, study, jrows=None):
         ax.set_yscale("log")
         both = np.r_[kpos, env.lower, env.upper]
         ax.set_ylim(both.min() / 3, both.max() * 60)  # headroom for the legend
-    elif log_axis(est.kappa if est.band is None else np.r_[est.kappa, est.band[0]]):
+    elif _log_axis(est.kappa if est.band is None else np.r_[est.kappa, est.band[0]]):
         ax.set_yscale("log")  # a positive kappa: log, as the batch figures
         both = kpos if est.band is None else np.r_[kpos, np.ravel(est.band)]
         both = both[np.isfinite(both) & (both > 0)]
@@ -640,11 +644,20 @@ def _plots(out, pts, info, est, study, jrows=None):
         ),
         fontsize=8,
         color="k" if est.success else "tab:red",
+        y=_TITLE_Y,
     )
     _picture_frame(fig, ax, ncol=2)
     if shown is not None:
         shown.coarsen(ax, art)
     fig.savefig(os.path.join(out, "rebuilt.png"), dpi=_DPI, pil_kwargs=_PNG)
+
+
+def _log_axis(values) -> bool:
+    """:func:`wingopt.batch.qc.log_axis`, imported on first use (with the envelope, the
+    default, the kappa figure does not ask, and ``wingopt infer`` loads no batch module)."""
+    from ..batch.qc import log_axis
+
+    return log_axis(values)
 
 
 def _junction_points(pts, jrows) -> np.ndarray:
