@@ -14,6 +14,8 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
   the rebuild finds it not resolved, as ``infer_stiffness`` does),
   including the CasADi NLP build, which every fresh ``wingopt infer`` process pays;
 - *rebuild*: the forward-solve check (``wingopt.inverse.estimate.with_rebuild``);
+- *envelope*: ``stiffness_envelope`` of the fit at the CLI's resolution length (the default
+  band of ``wingopt infer``);
 - *tension*: ``tension_study`` over the CLI's 41 total pressures;
 - *plots*: the CLI's three PNGs (``cli.infer._plots``).
 
@@ -21,19 +23,31 @@ Stages (in-process, after imports; the same calls and arguments as ``wingopt inf
 command without its argument parsing, CSV/JSON writing included) with every cache cleared first.
 Timings are wall-clock seconds of one run each on a shared machine: expect +-20 %.
 
+The command itself: ``wingopt infer IMAGE --out DIR`` (``python -m wingopt``, the default
+band, the figures) as separate processes, ``CONCURRENCY`` (2) at a time over all the images,
+``CLI_PASSES`` passes; wall seconds per run (interpreter start, imports and shutdown
+included) and the CPU seconds of each process, medians over the runs; beside them the wall
+seconds of a fresh interpreter importing what the command imports before its work
+(``import wingopt.cli, wingopt.cli.infer``) and of ``python -c pass``, alone, medians of 5.
+Whether wingopt's own modules are read from bytecode (``__pycache__``) or compiled at each
+start (a source checkout with ``PYTHONDONTWRITEBYTECODE`` set) is stated with them.
+
 Threads: ``main`` caps the BLAS/OpenMP pools at one thread (:func:`wingopt.threads.limited`);
 on a 2-core machine two concurrent runs otherwise oversubscribe the cores.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json  # noqa: E402
 import os
 import statistics  # noqa: E402
+import subprocess
 import sys
 import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -49,7 +63,9 @@ import numpy as np  # noqa: E402
 from benchmarks._report import md_table  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-STAGES = ("segmentation", "smoothing", "fit", "rebuild", "tension", "plots")
+STAGES = ("segmentation", "smoothing", "fit", "rebuild", "envelope", "tension", "plots")
+#: ``wingopt infer`` processes run at a time, and passes over the images
+CONCURRENCY, CLI_PASSES = 2, 2
 IMAGE_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
 
 
@@ -91,6 +107,7 @@ def run_one(path: Path, out: Path) -> dict:
     from wingopt.imaging.image import validate_points
     from wingopt.imaging.margin import load_margin
     from wingopt.imaging.smoothing import IMAGE_MIN_WIDTH, curvature_content, smooth_margin
+    from wingopt.inverse.envelope import RESOLUTION_LENGTH, stiffness_envelope
     from wingopt.inverse.estimate import with_rebuild
     from wingopt.inverse.estimators import ShapeSpace
     from wingopt.inverse.pressure import tension_study
@@ -124,6 +141,11 @@ def run_one(path: Path, out: Path) -> dict:
         if est.status is not Status.NOT_AN_EQUILIBRIUM or opts.finer() is None:
             break
         opts = opts.finer()
+
+    c = time.perf_counter()
+    if est.success:  # the CLI's default band (infer_stiffness's _with_envelope)
+        stiffness_envelope(est.shape_fit, length=RESOLUTION_LENGTH)
+    t["envelope"] = time.perf_counter() - c
 
     c = time.perf_counter()
     study = tension_study(est.geometry, np.linspace(-0.4, 0.4, 41))
@@ -292,8 +314,126 @@ def study_table(studies) -> list:
     )
 
 
+def _cli_env() -> dict:
+    """The environment of the ``wingopt infer`` processes: this one's, with this checkout
+    first on the path, Agg and one BLAS/OpenMP thread unless set."""
+    env = os.environ.copy()
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
+    env.setdefault("MPLBACKEND", "Agg")
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+def _timed_process(args, env) -> tuple:
+    """(wall s, CPU s of the process, exit code) of ``python ARGS``."""
+    c = time.perf_counter()
+    proc = subprocess.Popen(
+        [sys.executable, *args], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - c
+    proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here, not by Popen
+    return wall, usage.ru_utime + usage.ru_stime, proc.returncode
+
+
+def bytecode_cached() -> bool:
+    """Whether wingopt's modules have bytecode next to them (else each start compiles them)."""
+    import wingopt.cli.infer
+
+    return all(
+        os.path.isfile(importlib.util.cache_from_source(m.__file__))
+        for m in (wingopt, wingopt.cli.infer)
+    )
+
+
+def run_cli(images, out: Path, concurrency: int = CONCURRENCY, passes: int = CLI_PASSES) -> dict:
+    """``wingopt infer IMAGE --out DIR`` on every image, ``concurrency`` processes at a time,
+    ``passes`` times: per-run wall and CPU seconds, and the start-up references."""
+    env = _cli_env()
+    start = [_timed_process(["-c", "pass"], env)[0] for _ in range(5)]
+    imports = [
+        _timed_process(["-c", "import wingopt.cli, wingopt.cli.infer"], env)[0] for _ in range(5)
+    ]
+    jobs = [
+        (k, p, ["-m", "wingopt", "infer", str(p), "--out", str(out / f"cli{k}" / p.stem), "-q"])
+        for k in range(passes)
+        for p in images
+    ]
+    c = time.perf_counter()
+    with ThreadPoolExecutor(concurrency) as pool:
+        runs = list(pool.map(lambda job: _timed_process(job[2], env), jobs))
+    elapsed = time.perf_counter() - c
+    return {
+        "concurrency": concurrency,
+        "passes": passes,
+        "runs": len(runs),
+        "exit_codes": sorted({r[2] for r in runs}),
+        "wall": statistics.median(r[0] for r in runs),
+        "wall_max": max(r[0] for r in runs),
+        "cpu": statistics.median(r[1] for r in runs),
+        "elapsed": elapsed,
+        "python_start": statistics.median(start),
+        "imports": statistics.median(imports),
+        "bytecode": bytecode_cached(),
+        "per_image": {
+            p.name: statistics.median(r[0] for (k, q, _), r in zip(jobs, runs) if q == p)
+            for p in images
+        },
+    }
+
+
+def cli_lines(cli: dict, load: tuple) -> list:
+    """The results file's section on the command, two at a time."""
+    per = sorted(cli["per_image"].items())
+    return [
+        f"## The command: `wingopt infer IMAGE --out DIR`, {cli['concurrency']} at a time",
+        "",
+        f"`python -m wingopt infer IMAGE --out DIR -q` (the default: the envelope band, the three "
+        f"figures, CSVs and JSON) as separate processes, {cli['concurrency']} at a time over the "
+        f"{len(per)} images, {cli['passes']} passes ({cli['runs']} runs, exit codes "
+        f"{cli['exit_codes']}, {cli['elapsed']:.0f} s in all); 1-minute load {load[0]:.2f} before "
+        f"and {load[1]:.2f} after (other work on the machine included).",
+        "",
+        "| median wall s per run | max wall s | median CPU s per run | python start s | "
+        "start-up imports s (alone) | wingopt bytecode cached |",
+        "|---|---|---|---|---|---|",
+        f"| **{cli['wall']:.2f}** | {cli['wall_max']:.2f} | {cli['cpu']:.2f} | "
+        f"{cli['python_start']:.3f} | {cli['imports']:.2f} | "
+        f"{'yes' if cli['bytecode'] else 'no: compiled at each start'} |",
+        "",
+        "Median wall s per image: "
+        + ", ".join(f"{name.rsplit('.', 1)[0]} {t:.2f}" for name, t in per)
+        + ".",
+        "",
+    ]
+
+
+def cpu_model() -> str:
+    """The processor's name (``/proc/cpuinfo``), or the platform's."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 @limited
 def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--cli-only",
+        action="store_true",
+        help="only the command two at a time; print its section, write no results file",
+    )
+    args = ap.parse_args(argv)
     wings = find_wings()
     if not wings.is_dir():
         print(f"benchmarks/inference.py: no wing images at {wings} (set WINGOPT_WINGS); skipped")
@@ -303,6 +443,12 @@ def main(argv=None) -> int:
         print(f"benchmarks/inference.py: no images in {wings}; skipped")
         return 0
     warnings.filterwarnings("ignore")
+    if args.cli_only:
+        load = os.getloadavg()[0]
+        with tempfile.TemporaryDirectory(prefix="wingopt-cli-") as tmp:
+            cli = run_cli(images, Path(tmp))
+        print("\n".join(cli_lines(cli, (load, os.getloadavg()[0]))))
+        return 0
     _imports()
     load_start = os.getloadavg()[0]
     ref = machine_reference()
@@ -321,6 +467,16 @@ def main(argv=None) -> int:
                 file=sys.stderr,
                 flush=True,
             )
+    load_cli = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="wingopt-cli-") as tmp:
+        cli = run_cli(images, Path(tmp))
+    load_cli = (load_cli, os.getloadavg()[0])
+    print(
+        f"wingopt infer, {cli['concurrency']} at a time: median {cli['wall']:.2f} s wall, "
+        f"{cli['cpu']:.2f} s CPU per run",
+        file=sys.stderr,
+        flush=True,
+    )
     studies = [run_study(images, w) for w in (1, 2)]
     for st in studies:
         print(
@@ -335,7 +491,7 @@ def main(argv=None) -> int:
         [
             "# Inference pipeline timings",
             "",
-            f"{len(results)} images from `{wings}`; {os.cpu_count()} cores, "
+            f"{len(results)} images from `{wings}`; {cpu_model()}, {os.cpu_count()} cores, "
             f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, python {platform.python_version()}, "
             f"1-minute load {load_start:.2f} at the start and {os.getloadavg()[0]:.2f} at the end; "
             "wall seconds of one run per stage (see the module docstring).",
@@ -343,6 +499,9 @@ def main(argv=None) -> int:
             f"Machine reference, same run (to compare tables from different days): a pure-Python loop of "
             f"3e6 additions {ref[0]:.2f} s, twenty 300 x 300 matrix products {ref[1]:.3f} s.",
             "",
+        ]
+        + cli_lines(cli, load_cli)
+        + [
             "## A study: `wingopt batch` on the same images",
             "",
             "Image -> kappa -> rebuild check -> pressure interval -> one QC figure per wing, no "
