@@ -31,9 +31,9 @@ beside :mod:`wingopt` (``wingopt reproduce`` runs them).
 import importlib
 import logging
 
-from ._gc import paused as _paused
+from ._gc import loading as _loading
 
-with _paused():  # the imports' objects live as long as the process (wingopt._gc)
+with _loading():  # in the wingopt command's process: no collection over them (wingopt._gc)
     from .forward import (
         Diagram,
         Series,

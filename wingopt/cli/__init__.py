@@ -6,9 +6,9 @@ shared grammar in :mod:`wingopt.cli.args`); :func:`problems_dir` and :func:`find
 find the problem scripts ``wingopt reproduce`` runs.
 """
 
-from .._gc import paused
+from .._gc import loading
 
-with paused():  # the command line's imports (wingopt._gc)
+with loading():  # the command line's imports (wingopt._gc)
     from .commands import (
         PROBLEMS_ENV,
         REPRODUCE_OUT,
@@ -20,7 +20,7 @@ with paused():  # the command line's imports (wingopt._gc)
         problems_dir,
     )
 
-del paused
+del loading
 
 __all__ = [
     "main",

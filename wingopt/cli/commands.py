@@ -48,8 +48,7 @@ from matplotlib.figure import Figure
 from tqdm.std import tqdm
 
 import wingopt
-from wingopt import _json
-from wingopt._gc import paused
+from wingopt import _gc, _json
 from wingopt.forward.continuation import series as run_series
 from wingopt.forward.diagram import MEASURES, SEGMENTS_ADVICE, diagram
 from wingopt.forward.solve import solve
@@ -587,7 +586,7 @@ def _delegate(module: str, name: str):
     loads only its own layer (``wingopt infer`` neither the batch nor the studies modules)."""
 
     def entry(argv=None) -> int:
-        with paused():  # the command's imports (wingopt._gc)
+        with _gc.loading():  # the command's imports (wingopt._gc)
             command = getattr(importlib.import_module(f"{__package__}.{module}"), name)
         return command(argv)
 
@@ -657,12 +656,12 @@ def main(argv=None) -> int:
 
     Notes
     -----
-    Called without ``argv`` (the console script, ``python -m wingopt``) main is the last work
-    of its process: before returning it moves every live object to the collector's permanent
-    generation (:func:`gc.freeze`), so that the interpreter's shutdown, which would otherwise
-    trace the whole heap of the run (numpy, scipy, CasADi and matplotlib included) several
-    times, frees it by reference counts alone.  Called with ``argv`` (from Python) it leaves
-    the collector alone.
+    Called without ``argv`` in the ``wingopt`` command's process (the console script,
+    ``python -m wingopt``), main is the work of that process, which ends when it returns: the
+    modules' objects were frozen as they loaded (:mod:`wingopt._gc`), and before returning
+    main freezes the run's (:func:`gc.freeze`), so that the interpreter's shutdown, which
+    would otherwise trace the whole heap several times, frees it by reference counts alone.
+    Called with ``argv``, or from another program, it leaves the collector alone.
 
     Examples
     --------
@@ -679,7 +678,7 @@ def main(argv=None) -> int:
     >>> sorted(os.listdir(out))
     ['two_bump_wing.csv', 'two_bump_wing.json', 'two_bump_wing.png']
     """
-    process = argv is None  # this process's own command line: it ends when main returns
+    process = argv is None and _gc.COMMAND  # the wingopt command: its process ends after main
     argv = list(sys.argv[1:] if argv is None else argv)
     name = argv[0] if argv else None
     try:
