@@ -51,16 +51,15 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import wingopt
-from wingopt.threads import limited
-
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
+if str(ROOT) not in sys.path:  # this checkout's wingopt, here and in the command's processes
     sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
+import wingopt  # noqa: E402
 from benchmarks._report import md_table  # noqa: E402
+from wingopt.threads import limited  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 STAGES = ("segmentation", "smoothing", "fit", "rebuild", "envelope", "tension", "plots")
@@ -338,12 +337,11 @@ def _timed_process(args, env) -> tuple:
 
 
 def bytecode_cached() -> bool:
-    """Whether wingopt's modules have bytecode next to them (else each start compiles them)."""
-    import wingopt.cli.infer
-
+    """Whether this checkout's wingopt modules have bytecode beside them (``__pycache__``;
+    else each start of the command compiles them)."""
     return all(
-        os.path.isfile(importlib.util.cache_from_source(m.__file__))
-        for m in (wingopt, wingopt.cli.infer)
+        os.path.isfile(importlib.util.cache_from_source(str(ROOT / "wingopt" / f)))
+        for f in ("__init__.py", os.path.join("cli", "infer.py"))
     )
 
 
