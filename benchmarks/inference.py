@@ -28,7 +28,9 @@ band, the figures) as separate processes, ``CONCURRENCY`` (2) at a time over all
 ``CLI_PASSES`` passes; wall seconds per run (interpreter start, imports and shutdown
 included) and the CPU seconds of each process, medians over the runs; beside them the wall
 seconds of a fresh interpreter importing what the command imports before its work
-(``import wingopt.cli, wingopt.cli.infer``) and of ``python -c pass``, alone, medians of 5.
+(``import wingopt.cli, wingopt.cli.infer``: a plain interpreter, not the command's process,
+so its collector runs as usual and its shutdown traces the imported heap) and of
+``python -c pass``, alone, medians of 5.
 Whether wingopt's own modules are read from bytecode (``__pycache__``) or compiled at each
 start (a source checkout with ``PYTHONDONTWRITEBYTECODE`` set) is stated with them.
 
@@ -394,7 +396,8 @@ def cli_lines(cli: dict, load: tuple) -> list:
         f"and {load[1]:.2f} after (other work on the machine included).",
         "",
         "| median wall s per run | max wall s | median CPU s per run | python start s | "
-        "start-up imports s (alone) | wingopt bytecode cached |",
+        "imports in a plain interpreter s (alone, its shutdown included) | "
+        "wingopt bytecode cached |",
         "|---|---|---|---|---|---|",
         f"| **{cli['wall']:.2f}** | {cli['wall_max']:.2f} | {cli['cpu']:.2f} | "
         f"{cli['python_start']:.3f} | {cli['imports']:.2f} | "
