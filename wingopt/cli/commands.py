@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import importlib
 import importlib.util
 import io
@@ -47,7 +48,7 @@ from matplotlib.figure import Figure
 from tqdm.std import tqdm
 
 import wingopt
-from wingopt import _json
+from wingopt import _gc, _json
 from wingopt.forward.continuation import series as run_series
 from wingopt.forward.diagram import MEASURES, SEGMENTS_ADVICE, diagram
 from wingopt.forward.solve import solve
@@ -585,7 +586,9 @@ def _delegate(module: str, name: str):
     loads only its own layer (``wingopt infer`` neither the batch nor the studies modules)."""
 
     def entry(argv=None) -> int:
-        return getattr(importlib.import_module(f"{__package__}.{module}"), name)(argv)
+        with _gc.loading():  # the command's imports (wingopt._gc)
+            command = getattr(importlib.import_module(f"{__package__}.{module}"), name)
+        return command(argv)
 
     entry.__name__ = entry.__qualname__ = name
     entry.__doc__ = f"Entry point of ``wingopt {module}``: :func:`wingopt.cli.{module}.{name}`."
@@ -651,6 +654,15 @@ def main(argv=None) -> int:
     int
         Exit code: 0 success, 1 a run failed, 2 bad usage or input.
 
+    Notes
+    -----
+    Called without ``argv`` in the ``wingopt`` command's process (the console script,
+    ``python -m wingopt``), main is the work of that process, which ends when it returns: the
+    modules' objects were frozen as they loaded (:mod:`wingopt._gc`), and before returning
+    main freezes the run's (:func:`gc.freeze`), so that the interpreter's shutdown, which
+    would otherwise trace the whole heap several times, frees it by reference counts alone.
+    Called with ``argv``, or from another program, it leaves the collector alone.
+
     Examples
     --------
     >>> import os, tempfile
@@ -666,6 +678,7 @@ def main(argv=None) -> int:
     >>> sorted(os.listdir(out))
     ['two_bump_wing.csv', 'two_bump_wing.json', 'two_bump_wing.png']
     """
+    process = argv is None and _gc.COMMAND  # the wingopt command: its process ends after main
     argv = list(sys.argv[1:] if argv is None else argv)
     name = argv[0] if argv else None
     try:
@@ -683,6 +696,9 @@ def main(argv=None) -> int:
         return 130
     except Exception as exc:  # last resort: one line, not a traceback
         return error(name or "", f"{type(exc).__name__}: {exc}", 1)
+    finally:
+        if process:  # the interpreter's shutdown need not trace every object of the run
+            gc.freeze()
 
 
 if __name__ == "__main__":  # pragma: no cover
