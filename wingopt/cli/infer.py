@@ -45,6 +45,7 @@ from wingopt.io.tps import LandmarkHinge, find_record, read_tps, to_pixels
 from wingopt.plotting.envelope import draw_envelope
 
 from .. import _json
+from .._lazy import LazyModule
 from .args import (
     BAND_LIMIT,
     add_landmark_options,
@@ -68,6 +69,8 @@ __all__ = [
     "interval_text",
 ]
 
+#: the batch QC helpers, for the kappa axis of a figure without an envelope (:func:`_log_axis`)
+_qc = LazyModule("wingopt.batch.qc")
 log = logging.getLogger(__name__)
 
 
@@ -655,9 +658,7 @@ def _plots(out, pts, info, est, study, jrows=None):
 def _log_axis(values) -> bool:
     """:func:`wingopt.batch.qc.log_axis`, imported on first use (with the envelope, the
     default, the kappa figure does not ask, and ``wingopt infer`` loads no batch module)."""
-    from ..batch.qc import log_axis
-
-    return log_axis(values)
+    return _qc.log_axis(values)
 
 
 def _junction_points(pts, jrows) -> np.ndarray:

@@ -19,6 +19,8 @@ from .polyline import cross, validate_points
 #: scikit-image's readers (with imageio and tifffile), loaded for the files Pillow's fast path
 #: (:func:`_decode`) leaves to them
 io = LazyModule("skimage.io")
+#: Pillow's image module, for the PNG and JPEG files decoded directly (:func:`_decode`).
+pil_image = LazyModule("PIL.Image")
 
 __all__ = ["IMAGE_EXTENSIONS", "read_contour_csv", "read_image", "validate_points"]
 
@@ -181,10 +183,8 @@ def _decode(path) -> np.ndarray:
     stack (imageio, tifffile).  Every other file, and one Pillow does not identify, goes to
     :func:`skimage.io.imread`.
     """
-    from PIL import Image
-
     try:
-        img = Image.open(path)
+        img = pil_image.open(path)
     except Exception:  # noqa: BLE001 - scikit-image's readers try it and say why not
         return io.imread(path)
     with img:
