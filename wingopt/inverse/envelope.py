@@ -338,17 +338,21 @@ def _tube(dx, dy, hw):
     return (dx**2 + dy**2) / hw + 1 - hw
 
 
+#: IPOPT settings every extremisation shares: the stopping rule and the barrier strategy.
+_STOPPING = dict(
+    acceptable_tol=1e-4,
+    acceptable_iter=5,
+    constr_viol_tol=1e-7,
+    mu_strategy="adaptive",
+    bound_relax_factor=0.0,
+)
 #: IPOPT settings of the extremisations: from the fit's primal point, pushed into the interior of
 #: its bounds (IPOPT's own initialisation, a barrier parameter of 0.1), at most ``MAX_ITERATIONS``
 #: iterations.  On the shared photographs this takes about 30 % fewer iterations than a primal-dual
 #: warm start with a small barrier parameter, which starts on the tube's edge and creeps along it.
 #: A feasible last iterate is an admissible member either way.
 _IPOPT_SETTINGS = dict(
-    acceptable_tol=1e-4,
-    acceptable_iter=5,
-    constr_viol_tol=1e-7,
-    mu_strategy="adaptive",
-    bound_relax_factor=0.0,
+    _STOPPING,
     warm_start_init_point="no",
     mu_init=0.1,
     bound_push=1e-3,
@@ -360,26 +364,14 @@ _IPOPT_SETTINGS = dict(
 #: barrier parameter, then IPOPT's own start from the fit with twice the iterations.
 _RETRY_SETTINGS = (
     dict(
-        acceptable_tol=1e-4,
-        acceptable_iter=5,
-        constr_viol_tol=1e-7,
-        mu_strategy="adaptive",
-        bound_relax_factor=0.0,
+        _STOPPING,
         warm_start_init_point="yes",
         mu_init=1e-4,
         warm_start_bound_push=1e-6,
         warm_start_slack_bound_push=1e-6,
         warm_start_mult_bound_push=1e-6,
     ),
-    dict(
-        acceptable_tol=1e-4,
-        acceptable_iter=5,
-        constr_viol_tol=1e-7,
-        mu_strategy="adaptive",
-        bound_relax_factor=0.0,
-        warm_start_init_point="no",
-        mu_init=0.1,
-    ),
+    dict(_STOPPING, warm_start_init_point="no", mu_init=0.1),
 )
 MAX_ITERATIONS = 150
 #: The envelope's solver settings (tolerance, iterations, linear solver, verbosity): the default
