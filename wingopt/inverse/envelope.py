@@ -382,7 +382,8 @@ ENVELOPE_SOLVER = SolverOptions(optimality_tolerance=1e-7, max_iterations=MAX_IT
 @functools.lru_cache(maxsize=8)
 def _extremiser_problem(N: int):
     """The extremisation NLP (extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit,
-    the tube and the roughness bounded) and its (misfit, constraints) function, built once per N."""
+    the tube and the roughness bounded), its (misfit, constraints) function and its constraint
+    Jacobian, built once per N."""
     v = shape_nlp(N, ca.SX)
     x, y = v["x"], v["y"]
     cw = ca.SX.sym("cw", N - 1)  # signed, scaled window weights
@@ -397,7 +398,21 @@ def _extremiser_problem(N: int):
         v["g"], mis * mscale, _tube(x[1:-1] - rx, y[1:-1] - ry, hw), rscale * v["roughness"]
     )
     prob = {"x": w, "p": P, "f": f, "g": g}
-    return prob, ca.Function("envelope_aux", [w, P], [mis, g])
+    # The constraint Jacobian by blocks of rows.  Whole, it has a dense row (the misfit, in every
+    # node) and dense columns (the chord's end, in every moment), so CasADi's one-direction colouring
+    # needs about N sweeps in either direction (0.3 s at N = 120); by blocks, the local rows
+    # (equalities, tube) take a few forward sweeps and each dense row one reverse sweep.  Same
+    # sparsity, the same values to rounding.
+    ng = v["g"].numel()
+    rows = (g[:ng], g[ng], g[ng + 1 : ng + N], g[ng + N])
+    jac = ca.Function(
+        "envelope_jac_g",
+        [w, P],
+        [g, ca.vertcat(*(ca.jacobian(r, w) for r in rows))],
+        ["x", "p"],
+        ["g", "jac_g_x"],
+    )
+    return prob, ca.Function("envelope_aux", [w, P], [mis, g]), jac
 
 
 @functools.lru_cache(maxsize=16)
@@ -406,13 +421,15 @@ def _extremiser(N: int, settings: SolverOptions = ENVELOPE_SOLVER, attempt: int 
     the fit pushed into the interior of its bounds) or a retry (1: primal-dual warm from the fit;
     2: IPOPT's own start from the fit with twice the iterations).  Each is built on first use,
     once per N and settings: a process whose first solves all succeed never builds the retries."""
-    prob = _extremiser_problem(N)[0]
+    prob, _, jac = _extremiser_problem(N)
     if attempt == 0:
-        return ca.nlpsol("envelope", "ipopt", prob, settings.ipopt(**_IPOPT_SETTINGS))
-    opts = settings.ipopt(**_RETRY_SETTINGS[attempt - 1])
+        opts = settings.ipopt(**_IPOPT_SETTINGS)
+    else:
+        opts = settings.ipopt(**_RETRY_SETTINGS[attempt - 1])
     if attempt == 2:
         opts["ipopt.max_iter"] = 2 * int(settings.max_iterations)
-    return ca.nlpsol(f"envelope_retry{attempt}", "ipopt", prob, opts)
+    name = "envelope" if attempt == 0 else f"envelope_retry{attempt}"
+    return ca.nlpsol(name, "ipopt", prob, dict(opts, jac_g=jac))
 
 
 #: The members' roughness int (log kappa)''^2 ds is at most this multiple of the estimate's.
