@@ -49,11 +49,34 @@ def joint_stiffness(nd: NondimensionalScene, segments: int) -> np.ndarray:
     return _unit_joint_stiffness(nd.stiffness, segments)
 
 
+def grid(stop: float, num: int) -> np.ndarray:
+    """``np.linspace(0.0, stop, num)`` to the last bit, without its generic set-up (``num >= 2``).
+
+    linspace computes ``arange(num) * (stop / (num - 1)) + 0.0`` and sets the last point to
+    ``stop``; adding 0.0 to these non-negative values changes nothing.  A step that underflows
+    to 0 (linspace's special case) is left to linspace.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> bool(all((grid(L, n) == np.linspace(0.0, L, n)).all() for L in (1.0, 0.7) for n in (2, 9, 401)))
+    True
+    """
+    stop = float(stop)
+    step = stop / (num - 1) if num >= 2 else 0.0
+    if not step > 0.0:
+        return np.linspace(0.0, stop, num)
+    y = np.arange(num, dtype=float)
+    y *= step
+    y[-1] = stop
+    return y
+
+
 def _unit_joint_stiffness(stiffness, segments: int) -> np.ndarray:
     """:func:`joint_stiffness` of a nondimensional ``stiffness`` (length 1)."""
     # checked between the joints too, so a negative dip is not hidden by the grid: one evaluation on
     # the grid of spacing h / 4 serves both (its every 4th point is s_j = j / N to the last bit)
-    k = stiffness.validated(np.linspace(0.0, 1.0, 4 * segments + 1))[::4].copy()
+    k = stiffness.validated(grid(1.0, 4 * segments + 1))[::4].copy()
     if not stiffness.breakpoints:
         return k
     bps = np.asarray(stiffness.breakpoints, dtype=float)

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from ..discretisation.midpoint import pack, scene_joint_stiffness
+from ..discretisation.midpoint import grid, pack, scene_joint_stiffness
 from ..model.scene import NondimensionalScene, Scene, nondimensional_of
 from ..results.shape import Shape, segments_cross
 from ..results.status import Status
@@ -95,13 +95,18 @@ def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
     return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
 
 
-def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict) -> np.ndarray:
+def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=None) -> np.ndarray:
     """The stacked Newton start on the levels ``ms``: ``known[m]`` where given, else :func:`_resample`
     of ``src`` -- those by one interpolation at the midpoints of all of them (the same values:
-    the interpolation is pointwise, and exact at the source's own midpoints)."""
+    the interpolation is pointwise, and exact at the source's own midpoints).  ``stack``, the
+    levels' :class:`~wingopt.solvers.newton.PinnedLevels`, gives the midpoints (j + 0.5) / N_k
+    of all levels in one division."""
     if known:
         return np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
-    mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
+    if stack is None:
+        mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
+    else:
+        mids = (stack.local + 0.5) / stack.ns[stack.level]
     return np.interp(mids, (np.arange(src_n) + 0.5) / src_n, src)
 
 
@@ -158,9 +163,17 @@ class _LeanLevels:
         ends = np.array(node0[1:]) - 1
         chord = xy[0, ends]
         F0 = scene.force_unit
-        self.scalars = np.array(
-            [np.full(K, F), chord, area, bend, bend + F * chord, lam]
-        ) * np.array([[F0], [L], [L * L], [F0 * L], [F0 * L], [F0]])
+        # the six scalars per level in plain floats: the products the scaled (6, K) array had
+        chord_l, area_l, bend_l = chord.tolist(), area.tolist(), bend.tolist()
+        LL, FL = L * L, F0 * L
+        self.scalars = [
+            [F * F0] * K,
+            [c * L for c in chord_l],
+            [a * LL for a in area_l],
+            [b * FL for b in bend_l],
+            [(b + F * c) * FL for b, c in zip(bend_l, chord_l)],
+            [v * F0 for v in lam.tolist()],
+        ]
         # branch labels (classify) from per-level extremes
         nodes = ends - np.array(ms)
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
@@ -181,13 +194,16 @@ class _LeanLevels:
                 ymax.tolist(),
                 ymin.tolist(),
                 turning.tolist(),
-                chord.tolist(),
+                chord_l,
                 max_cos.tolist(),
-                area.tolist(),
+                area_l,
                 crossing,
             )
         ]
-        self.area_sign = np.sign(area)
+        # np.sign of each area (NaN for NaN, which equals no sign)
+        self.area_sign = [
+            1.0 if a > 0 else -1.0 if a < 0 else 0.0 if a == 0 else math.nan for a in area_l
+        ]
 
     def level_xy(self, k: int) -> np.ndarray:
         """Dimensional node positions (2, N_k + 1) of level k."""
@@ -202,9 +218,8 @@ class _LeanLevels:
     def consistent(self, wing: bool) -> bool:
         """Every level on the finest level's branch (a wing, if ``wing``) with its area sign."""
         ref = "wing" if wing else self.branch[-1]
-        return all(b == ref for b in self.branch) and bool(
-            (self.area_sign == self.area_sign[-1]).all()
-        )
+        last = self.area_sign[-1]
+        return all(b == ref for b in self.branch) and all(a == last for a in self.area_sign)
 
 
 def _richardson3(a, b, c):
@@ -229,9 +244,7 @@ def _lean_estimate(lv: _LeanLevels):
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
     phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])
     # the six scalars in plain floats: the same formulas as _richardson3, so the same values
-    scalars = [
-        _richardson3(a, b, c)[0] for a, b, c in zip(*(lv.scalars[:, k].tolist() for k in range(3)))
-    ]
+    scalars = [_richardson3(row[0], row[1], row[2])[0] for row in lv.scalars]
     return r2, phi, scalars, est
 
 
@@ -288,7 +301,7 @@ def _lean_tolerance_solve(
         )
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
-        theta, lam, it, status, ok = stack.solve(_stacked_start(src, src_n, ms, known))
+        theta, lam, it, status, ok = stack.solve(_stacked_start(src, src_n, ms, known, stack))
         if not ok:
             return None
         lv = _LeanLevels(stack, theta, lam, scene, nd)
@@ -340,7 +353,7 @@ def _lean_tolerance_solve(
         scene,
         nd,
         raw,
-        s=np.linspace(0.0, L, n + 1),
+        s=grid(L, n + 1),
         x=x,
         y=y,
         phi=phi,

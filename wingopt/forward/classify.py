@@ -67,6 +67,12 @@ def one_sided(ymax, ymin):
     >>> bool(one_sided(0.3, -1e-12)), bool(one_sided(0.3, -0.01))
     (True, False)
     """
+    if type(ymax) is float and type(ymin) is float:  # plain floats: no numpy scalars, the same test
+        a, b = abs(ymax), abs(ymin)
+        if a != a or b != b:  # np.maximum's NaN: a NaN tolerance, so both comparisons fail
+            return False
+        tol = 1e-9 + 1e-6 * (a if a >= b else b)
+        return ymin >= -tol or ymax <= tol
     height = np.maximum(np.abs(ymax), np.abs(ymin))
     tol = 1e-9 + 1e-6 * height
     return (ymin >= -tol) | (ymax <= tol)

@@ -433,6 +433,7 @@ class PinnedLevels:
         self.offsets = offsets
         self.ntot = offsets[-1]
         ns = np.array(self.segments)
+        self.ns = ns
         self.starts = np.array(offsets[:-1])
         self.level = np.arange(ns.size).repeat(ns)
         self.h = (1.0 / ns).repeat(ns)
@@ -445,6 +446,11 @@ class PinnedLevels:
         self.kin, self.const_diag = kin, const
         self.off = -kin
         self.force = float(force)
+
+    @property
+    def local(self) -> np.ndarray:
+        """The index j of every stacked unknown within its level (N_total,)."""
+        return np.arange(self.ntot) - self.starts[self.level]
 
     def solve(
         self,
