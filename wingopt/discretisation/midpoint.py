@@ -135,7 +135,16 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
                 base = scene_joint_stiffness(scene, top, probe) * scene.force_unit
                 for m in ms:
                     _JOINT_CACHE.setdefault((k, scene.length, m, probe), base[:: top // m].copy())
-        return [scene_joint_stiffness(scene, m, probe) for m in ms]
+        # the cached levels looked up here (as the int path does), the others by the int path
+        length, unit, get = scene.length, scene.force_unit, _JOINT_CACHE.get
+        out = []
+        for m in ms:
+            try:
+                base = get((k, length, m, probe))
+            except TypeError:
+                base = None
+            out.append(scene_joint_stiffness(scene, m, probe) if base is None else base / unit)
+        return out
     key = (k, scene.length, segments, probe)
     try:
         base = _JOINT_CACHE.get(key)

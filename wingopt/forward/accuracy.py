@@ -151,7 +151,13 @@ class _LeanLevels:
             phi[p] = t0 - (t1 - t0) / 8
             phi[p + b - a] = u0 + (u0 - u1) / 8
         self.xy, self.node0, self.phi = xy, node0, phi
-        self.xyd = xy * L
+        # dimensional positions and the node angles in one (3, N_total + K) array, so that one
+        # Richardson combination serves both
+        xyp = np.empty((3, xy.shape[1]))
+        np.multiply(xy, L, out=xyp[:2])
+        xyp[2] = phi
+        self.xyp = xyp
+        self.xyd = xyp[:2]
         # scalars per level (level_values' formulas; p = 0, load control)
         F = nd.force
         dth = th[1:] - th[:-1]
@@ -209,6 +215,10 @@ class _LeanLevels:
         """Dimensional node positions (2, N_k + 1) of level k."""
         return self.xyd[:, self.node0[k] : self.node0[k + 1]]
 
+    def level_xyp(self, k: int) -> np.ndarray:
+        """Dimensional node positions and node angles (3, N_k + 1) of level k."""
+        return self.xyp[:, self.node0[k] : self.node0[k + 1]]
+
     def level_phi(self, k: int) -> np.ndarray:
         return self.phi[self.node0[k] : self.node0[k + 1]]
 
@@ -231,9 +241,12 @@ def _richardson3(a, b, c):
 
 def _lean_estimate(lv: _LeanLevels):
     """(R2 positions (2, N+1), R2 node angles, R2 scalars, estimate) as :func:`extrapolate_sharp` has them."""
-    p0, p1, p2, p3 = (lv.level_xy(k) for k in range(4))
-    r2, r1 = _richardson3(p0, p1[:, ::2], p2[:, ::4])
-    d = r2 - r1
+    q0, q1, q2 = (lv.level_xyp(k) for k in range(3))
+    p1, p2, p3 = q1[:2], q2[:2], lv.level_xy(3)
+    # positions and node angles in one combination (the same formulas, row by row)
+    r2p, r1p = _richardson3(q0, q1[:, ::2], q2[:, ::4])
+    r2, phi = r2p[:2], r2p[2]
+    d = r2 - r1p[:2]
     d_r1 = float(np.hypot(d[0], d[1]).max())
     r2f, r1f = _richardson3(p1, p2[:, ::2], p3[:, ::4])
     d = r2f - r1f
@@ -242,7 +255,6 @@ def _lean_estimate(lv: _LeanLevels):
     dd = float(np.hypot(d[0], d[1]).max())
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
-    phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])
     # the six scalars in plain floats: the same formulas as _richardson3, so the same values
     scalars = [_richardson3(row[0], row[1], row[2])[0] for row in lv.scalars]
     return r2, phi, scalars, est

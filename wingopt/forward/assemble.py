@@ -237,17 +237,18 @@ def residuals(
     F, lam, p = force, reaction, checked_nd("nd", nd).pressure
     m = moments(theta, kappa_j, nd)
     loads = vein_loads(nd, n) if nd.veins else None
-    fi = first_integral_residual(
-        theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
-    )
+    if p == 0 and loads is None:
+        # first_integral_residual without its pressure term, which is +-0 here: the same |residual|
+        fi = kappa_j[1:-1] * (theta[1:] - theta[:-1]) * n - (m[0] - F * y[1:n] + lam * x[1:n])
+    else:
+        fi = first_integral_residual(
+            theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
+        )
     first_integral = float(np.abs(fi).max()) if n > 2 else 0.0
-    c0, c1 = x[-1] / 2, y[-1] / 2
-    end_rhs = (
-        m[0]
-        - F * y[-1]
-        + lam * x[-1]
-        + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
-    )
+    end_rhs = m[0] - F * y[-1] + lam * x[-1]
+    if p != 0:
+        c0, c1 = x[-1] / 2, y[-1] / 2
+        end_rhs = end_rhs + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
     if loads is not None:
         end_rhs += vein_moment(x, y, loads)[-1]
     torque = float(abs(m[-1] - end_rhs))

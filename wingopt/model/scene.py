@@ -208,6 +208,13 @@ class Scene:
         0.6
         """
         L, F0 = self.length, self.force_unit
+        if L == 1.0 and F0 == 1.0 and not self.veins:
+            # this scene's fields passed the checks of a Scene of length 1 when it was made: the
+            # nondimensional scene takes them as they are (what its own checks would return)
+            nd = object.__new__(NondimensionalScene)
+            for name in _ND_FIELDS:
+                object.__setattr__(nd, name, getattr(self, name))
+            return nd
         if L == 1.0 and F0 == 1.0:
             return NondimensionalScene(
                 stiffness=self.stiffness,
@@ -393,6 +400,20 @@ class NondimensionalScene:
     def describe(self) -> dict:
         """JSON-friendly summary (the :meth:`Scene.describe` of :meth:`unit_scene`, marked nondimensional)."""
         return dict(self.unit_scene().describe(), nondimensional=True)
+
+
+#: the fields of a NondimensionalScene (all of them a Scene's too)
+_ND_FIELDS = (
+    "stiffness",
+    "force",
+    "chord",
+    "pressure",
+    "start",
+    "end",
+    "start_angle",
+    "end_angle",
+    "veins",
+)
 
 
 def checked_scene(name: str, value) -> Scene:
