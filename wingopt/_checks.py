@@ -32,6 +32,8 @@ def real(name: str, value, *, positive: bool = False, allow_none: bool = False):
     """
     if value is None and allow_none:
         return None
+    if type(value) is float and math.isfinite(value) and not (positive and value <= 0):
+        return value  # a finite float already (what float() of it returns)
     if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iuf":
         value = value.reshape(()).item()
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):

@@ -126,7 +126,8 @@ class _LeanLevels:
         ms, off = stack.segments, stack.offsets
         K = len(ms)
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
-        mean = np.add.reduceat(theta, stack.starts) / np.array(ms)
+        layout = stack.layout
+        mean = np.add.reduceat(theta, stack.starts) / stack.ns
         th = theta
         if (
             np.abs(mean).max() > math.pi
@@ -140,7 +141,7 @@ class _LeanLevels:
         np.multiply(stack.h, np.cos(theta), out=hcs[0])
         np.multiply(stack.h, np.sin(theta), out=hcs[1])
         xy = np.zeros((2, stack.ntot + K))
-        node0 = [a + k for k, a in enumerate(off)]  # first node of each level (and the end)
+        node0 = layout.node0  # first node of each level (and the end)
         mid = 0.5 * (th[1:] + th[:-1])
         phi = np.empty(stack.ntot + K)  # node angles (node_angles, pinned ends)
         for k in range(K):
@@ -162,11 +163,11 @@ class _LeanLevels:
         F = nd.force
         dth = th[1:] - th[:-1]
         bend = 0.5 * np.add.reduceat(stack.kin * dth * dth, stack.starts)
-        seg_node = np.arange(stack.ntot) + stack.level  # node at the start of each segment
+        seg_node = layout.seg_node  # node at the start of each segment
         area = 0.5 * np.add.reduceat(
             hcs[0] * xy[1, seg_node] - hcs[1] * xy[0, seg_node], stack.starts
         )
-        ends = np.array(node0[1:]) - 1
+        ends = layout.ends
         chord = xy[0, ends]
         F0 = scene.force_unit
         # the six scalars per level in plain floats: the products the scaled (6, K) array had
@@ -181,7 +182,7 @@ class _LeanLevels:
             [v * F0 for v in lam.tolist()],
         ]
         # branch labels (classify) from per-level extremes
-        nodes = ends - np.array(ms)
+        nodes = layout.nodes
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
         max_cos = np.maximum.reduceat(np.cos(phi), nodes)

@@ -36,6 +36,7 @@ import time
 import numpy as np
 from scipy.linalg.lapack import dgtsv as _gtsv
 
+from wingopt.caches import cached
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.results.status import SolverStatus
 from wingopt.solvers.raw import RawSolution
@@ -405,6 +406,36 @@ def solve_levels(
     return out
 
 
+class _Layout:
+    """The index arrays of stacked levels N_k that do not depend on the scene (read-only)."""
+
+    def __init__(self, segments: tuple):
+        offsets = [0]
+        for m in segments:
+            offsets.append(offsets[-1] + m)
+        self.offsets = tuple(offsets)
+        ntot = offsets[-1]
+        ns = np.array(segments)
+        self.ns = ns
+        self.starts = np.array(offsets[:-1])
+        self.level = np.arange(ns.size).repeat(ns)
+        self.h = (1.0 / ns).repeat(ns)
+        # the node layout of the levels' positions (N_k + 1 nodes each, stacked): the first node
+        # of each level (and the end)
+        self.node0 = tuple(a + k for k, a in enumerate(offsets))
+        self.seg_node = np.arange(ntot) + self.level  # node at the start of each segment
+        self.ends = np.array([v - 1 for v in self.node0[1:]])  # last node of each level
+        self.nodes = np.array([v - m for v, m in zip(self.node0[1:], segments)])  # first node
+        for a in (ns, self.starts, self.level, self.h, self.seg_node, self.ends, self.nodes):
+            a.flags.writeable = False
+
+
+@cached(maxsize=16)
+def _level_layout(segments: tuple) -> _Layout:
+    """The :class:`_Layout` of the levels ``segments`` (cached: a sweep or a repeat solve reuses it)."""
+    return _Layout(segments)
+
+
 class PinnedLevels:
     """The levels of a pinned-pinned, load-control, p = 0 solve, stacked for Newton with no general set-up.
 
@@ -427,16 +458,12 @@ class PinnedLevels:
 
     def __init__(self, segments, kappas, force: float):
         self.segments = tuple(int(m) for m in segments)
-        offsets = [0]
-        for m in self.segments:
-            offsets.append(offsets[-1] + m)
+        layout = _level_layout(self.segments)
+        offsets = list(layout.offsets)
         self.offsets = offsets
         self.ntot = offsets[-1]
-        ns = np.array(self.segments)
-        self.ns = ns
-        self.starts = np.array(offsets[:-1])
-        self.level = np.arange(ns.size).repeat(ns)
-        self.h = (1.0 / ns).repeat(ns)
+        self.layout = layout
+        self.ns, self.starts, self.level, self.h = layout.ns, layout.starts, layout.level, layout.h
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
             kin[a : a + m - 1] = kappa[1:m] * m
