@@ -31,6 +31,7 @@ Hessians are stacked into one block-tridiagonal matrix.
 from __future__ import annotations
 
 import logging
+import math
 import time
 
 import numpy as np
@@ -257,7 +258,7 @@ class _Stack:
 def _limited_step(dtheta, dlam, max_step):
     """``(dtheta, dlam, size)`` with the step shortened to ``max_step`` (max norm), or None if not finite."""
     size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
-    if not np.isfinite(size):
+    if not math.isfinite(size):
         return None
     if size > max_step:
         scale = max_step / size
