@@ -41,7 +41,7 @@ from wingopt.caches import cached
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.results.status import SolverStatus
 from wingopt.solvers.raw import RawSolution
-from wingopt.solvers.stability import tridiagonal_inertia
+from wingopt.solvers.stability import row_inertia, tridiagonal_inertia
 
 __all__ = [
     "supports",
@@ -553,7 +553,7 @@ class PinnedLevels:
         hs = self.h[a:] * np.sin(th)
         ly = float(lam[-1])
         diag = self.const_diag[a:] - self.force * hc - ly * hs
-        return tridiagonal_inertia(diag, self.off[a : a + n - 1], hc[None, :])
+        return row_inertia(diag, self.off[a : a + n - 1], hc)
 
 
 def stability(raw: RawSolution) -> tuple[int, float]:

@@ -17,6 +17,7 @@ from ..discretisation.kinematics import ModelSpec
 __all__ = [
     "reduced_inertia",
     "tridiagonal_inertia",
+    "row_inertia",
     "tridiagonal_lowrank_inertia",
     "ldlt_pivots",
     "reduce_to_tangent_space",
@@ -456,6 +457,22 @@ def _scalar_solve_inertia(a: list, b: list, j: list):
         return None
     s = math.fsum(map(operator.mul, j, x))
     return n_neg + int(s > 0) - 1
+
+
+def row_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, row: np.ndarray) -> int:
+    """:func:`tridiagonal_inertia` for one constraint ``row`` (n,) and float arrays: the same count.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> row_inertia(np.full(4, 2.0), np.full(3, -1.0), np.ones(4))
+    0
+    """
+    if 2 <= diagonal.size <= SCALAR_INERTIA:
+        got = _scalar_inertia(diagonal.tolist(), off_diagonal.tolist(), row.tolist())
+        if got is not None:
+            return got
+    return tridiagonal_inertia(diagonal, off_diagonal, row[None, :])
 
 
 def tridiagonal_inertia(diagonal: np.ndarray, off_diagonal: np.ndarray, J: np.ndarray) -> int:
