@@ -426,7 +426,7 @@ class _Layout:
         self.node0 = tuple(a + k for k, a in enumerate(offsets))
         self.seg_node = np.arange(ntot) + self.level  # node at the start of each segment
         self.ends = np.array([v - 1 for v in self.node0[1:]])  # last node of each level
-        self.nodes = np.array([v - m for v, m in zip(self.node0[1:], segments)])  # first node
+        self.nodes = np.array(self.node0[:-1])  # first node of each level
         for a in (ns, self.starts, self.level, self.h, self.seg_node, self.ends, self.nodes):
             a.flags.writeable = False
 
