@@ -570,3 +570,33 @@ def test_success_is_a_function_of_status():
         dataclasses.replace(shape, status=Status.NO_WING)
     rod = wingopt.solve(wingopt.Scene(stiffness=wingopt.Stiffness.constant(1.0)), 20)
     assert rod.success is succeeded(rod.status) is False and rod.converged
+
+
+@pytest.mark.parametrize("tol", [1e-3, 1e-6])
+def test_lean_levels_label_inputs_are_per_level(tol, monkeypatch):
+    """The lean path's branch labels read each level's own N_k + 1 nodes (extremes, turning,
+    chord, max cos phi), as the per-level slices give them."""
+    from wingopt.forward import accuracy
+
+    seen, built = [], []
+    label, init = accuracy.branch_label, accuracy._LeanLevels.__init__
+
+    def spy_label(*v):
+        seen.append(v)
+        return label(*v)
+
+    def spy_init(self, *a, **k):
+        init(self, *a, **k)
+        built.append(self)
+
+    monkeypatch.setattr(accuracy, "branch_label", spy_label)
+    monkeypatch.setattr(accuracy._LeanLevels, "__init__", spy_init)
+    wingopt.clear_caches()
+    wingopt.solve(wingopt.Scene(stiffness=profiles.asymmetric_bump()), tolerance=tol)
+    assert built
+    for lv in built:
+        for k in range(len(lv.stack.segments)):
+            xy, phi = lv.xy[:, lv.node0[k] : lv.node0[k + 1]], lv.level_phi(k)
+            assert xy.shape[1] == lv.stack.segments[k] + 1
+            want = (xy[1].max(), xy[1].min(), phi.max() - phi.min(), xy[0, -1], np.cos(phi).max())
+            assert seen.pop(0)[:5] == tuple(float(w) for w in want)
