@@ -148,7 +148,8 @@ class _LeanLevels:
             a, b, p = off[k], off[k + 1], node0[k]
             hcs[:, a:b].cumsum(axis=1, out=xy[:, p + 1 : p + 1 + b - a])
             phi[p + 1 : p + b - a] = mid[a : b - 1]
-            t0, t1, u1, u0 = th[a], th[a + 1], th[b - 2], th[b - 1]
+            # (plain floats: the same IEEE operations as on numpy scalars)
+            t0, t1, u1, u0 = th.item(a), th.item(a + 1), th.item(b - 2), th.item(b - 1)
             phi[p] = t0 - (t1 - t0) / 8
             phi[p + b - a] = u0 + (u0 - u1) / 8
         self.xy, self.node0, self.phi = xy, node0, phi
@@ -189,18 +190,17 @@ class _LeanLevels:
         # the crossing test on the nodes every level shares with the coarsest one (every
         # (N_k / N_0)-th node: the same points to the discretisation error), so it is run once,
         # on the coarsest level, for all four (segments_cross decimates long polylines likewise)
-        a0, b0 = nodes[0], ends[0]
+        a0, b1 = node0[0], node0[1]
+        turning_l = turning.tolist()
         # (crosses_itself's own test of the turning, on the level's: the same extremes)
-        crossed = bool(turning[0] >= math.pi - 1e-12) and segments_cross(
-            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1]
-        )
+        crossed = turning_l[0] >= math.pi - 1e-12 and segments_cross(xy[0, a0:b1], xy[1, a0:b1])
         crossing = [crossed] * K
         self.branch = [
             branch_label(*v)
             for v in zip(
                 ymax.tolist(),
                 ymin.tolist(),
-                turning.tolist(),
+                turning_l,
                 chord_l,
                 max_cos.tolist(),
                 area_l,

@@ -245,14 +245,16 @@ def residuals(
             theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
         )
     first_integral = float(np.abs(fi).max()) if n > 2 else 0.0
-    end_rhs = m[0] - F * y[-1] + lam * x[-1]
-    if p != 0:
+    # the end balance in plain floats (the same IEEE operations as on numpy scalars)
+    m0, mn, xn, yn = m.item(0), m.item(-1), x.item(-1), y.item(-1)
+    end_rhs = m0 - F * yn + lam * xn
+    if p != 0:  # (on the numpy scalars, as the pressure term always was)
         c0, c1 = x[-1] / 2, y[-1] / 2
         end_rhs = end_rhs + 0.5 * p * ((x[-1] - c0) ** 2 + (y[-1] - c1) ** 2 - (c0 * c0 + c1 * c1))
     if loads is not None:
         end_rhs += vein_moment(x, y, loads)[-1]
-    torque = float(abs(m[-1] - end_rhs))
-    end_err = abs(y[-1]) + (abs(x[-1] - nd.chord) if nd.chord is not None else 0.0)
+    torque = float(abs(mn - end_rhs))
+    end_err = abs(yn) + (abs(xn - nd.chord) if nd.chord is not None else 0.0)
     return {"first_integral": first_integral, "end_position": float(end_err), "torque": torque}
 
 
