@@ -128,7 +128,7 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0, *, sensitivity: bo
     out = np.empty((n, th0.size))
     out[0] = th0
     Y = np.sin(th0)
-    tmp = np.empty_like(Y)
+    tmp = np.empty(Y.shape)
     multiply, subtract, sin, add = np.multiply, np.subtract, np.sin, np.add
     if sensitivity:
         c = np.cos(th0)

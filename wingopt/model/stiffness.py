@@ -113,7 +113,7 @@ class Stiffness:
         k = np.asarray(self(s), dtype=float)
         if not np.isfinite(k).all():
             raise ValueError(f"stiffness '{self.name}' returned non-finite values (NaN or inf)")
-        if (k <= 0).any():
+        if k.size and k.min() <= 0:  # (finite by now: the same test as (k <= 0).any())
             bad = np.asarray(s)[np.argmin(k)] if np.ndim(s) else s
             raise ValueError(
                 f"stiffness '{self.name}' must be > 0 everywhere; got min {k.min():.3g} at s={float(bad):.4g}"
