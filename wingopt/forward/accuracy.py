@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from ..discretisation.midpoint import pack, scene_joint_stiffness
+from ..discretisation.midpoint import grid, pack, scene_joint_stiffness
 from ..model.scene import NondimensionalScene, Scene, nondimensional_of
 from ..results.shape import Shape, segments_cross
 from ..results.status import Status
@@ -95,13 +95,18 @@ def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
     return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
 
 
-def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict) -> np.ndarray:
+def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=None) -> np.ndarray:
     """The stacked Newton start on the levels ``ms``: ``known[m]`` where given, else :func:`_resample`
     of ``src`` -- those by one interpolation at the midpoints of all of them (the same values:
-    the interpolation is pointwise, and exact at the source's own midpoints)."""
+    the interpolation is pointwise, and exact at the source's own midpoints).  ``stack``, the
+    levels' :class:`~wingopt.solvers.newton.PinnedLevels`, gives the midpoints (j + 0.5) / N_k
+    of all levels in one division."""
     if known:
         return np.concatenate([known[m] if m in known else _resample(src, src_n, m) for m in ms])
-    mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
+    if stack is None:
+        mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
+    else:
+        mids = (stack.local + 0.5) / stack.ns[stack.level]
     return np.interp(mids, (np.arange(src_n) + 0.5) / src_n, src)
 
 
@@ -121,7 +126,8 @@ class _LeanLevels:
         ms, off = stack.segments, stack.offsets
         K = len(ms)
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
-        mean = np.add.reduceat(theta, stack.starts) / np.array(ms)
+        layout = stack.layout
+        mean = np.add.reduceat(theta, stack.starts) / stack.ns
         th = theta
         if (
             np.abs(mean).max() > math.pi
@@ -135,63 +141,84 @@ class _LeanLevels:
         np.multiply(stack.h, np.cos(theta), out=hcs[0])
         np.multiply(stack.h, np.sin(theta), out=hcs[1])
         xy = np.zeros((2, stack.ntot + K))
-        node0 = [a + k for k, a in enumerate(off)]  # first node of each level (and the end)
+        node0 = layout.node0  # first node of each level (and the end)
         mid = 0.5 * (th[1:] + th[:-1])
         phi = np.empty(stack.ntot + K)  # node angles (node_angles, pinned ends)
         for k in range(K):
             a, b, p = off[k], off[k + 1], node0[k]
             hcs[:, a:b].cumsum(axis=1, out=xy[:, p + 1 : p + 1 + b - a])
             phi[p + 1 : p + b - a] = mid[a : b - 1]
-            t0, t1, u1, u0 = th[a], th[a + 1], th[b - 2], th[b - 1]
+            # (plain floats: the same IEEE operations as on numpy scalars)
+            t0, t1, u1, u0 = th.item(a), th.item(a + 1), th.item(b - 2), th.item(b - 1)
             phi[p] = t0 - (t1 - t0) / 8
             phi[p + b - a] = u0 + (u0 - u1) / 8
         self.xy, self.node0, self.phi = xy, node0, phi
-        self.xyd = xy * L
+        # dimensional positions and the node angles in one (3, N_total + K) array, so that one
+        # Richardson combination serves both
+        xyp = np.empty((3, xy.shape[1]))
+        np.multiply(xy, L, out=xyp[:2])
+        xyp[2] = phi
+        self.xyp = xyp
+        self.xyd = xyp[:2]
         # scalars per level (level_values' formulas; p = 0, load control)
         F = nd.force
         dth = th[1:] - th[:-1]
         bend = 0.5 * np.add.reduceat(stack.kin * dth * dth, stack.starts)
-        seg_node = np.arange(stack.ntot) + stack.level  # node at the start of each segment
+        seg_node = layout.seg_node  # node at the start of each segment
         area = 0.5 * np.add.reduceat(
             hcs[0] * xy[1, seg_node] - hcs[1] * xy[0, seg_node], stack.starts
         )
-        ends = np.array(node0[1:]) - 1
+        ends = layout.ends
         chord = xy[0, ends]
         F0 = scene.force_unit
-        self.scalars = np.array(
-            [np.full(K, F), chord, area, bend, bend + F * chord, lam]
-        ) * np.array([[F0], [L], [L * L], [F0 * L], [F0 * L], [F0]])
+        # the six scalars per level in plain floats: the products the scaled (6, K) array had
+        chord_l, area_l, bend_l = chord.tolist(), area.tolist(), bend.tolist()
+        LL, FL = L * L, F0 * L
+        self.scalars = [
+            [F * F0] * K,
+            [c * L for c in chord_l],
+            [a * LL for a in area_l],
+            [b * FL for b in bend_l],
+            [(b + F * c) * FL for b, c in zip(bend_l, chord_l)],
+            [v * F0 for v in lam.tolist()],
+        ]
         # branch labels (classify) from per-level extremes
-        nodes = ends - np.array(ms)
+        nodes = layout.nodes
         ymax, ymin = np.maximum.reduceat(xy[1], nodes), np.minimum.reduceat(xy[1], nodes)
         turning = np.maximum.reduceat(phi, nodes) - np.minimum.reduceat(phi, nodes)
         max_cos = np.maximum.reduceat(np.cos(phi), nodes)
         # the crossing test on the nodes every level shares with the coarsest one (every
         # (N_k / N_0)-th node: the same points to the discretisation error), so it is run once,
         # on the coarsest level, for all four (segments_cross decimates long polylines likewise)
-        a0, b0 = nodes[0], ends[0]
+        a0, b1 = node0[0], node0[1]
+        turning_l = turning.tolist()
         # (crosses_itself's own test of the turning, on the level's: the same extremes)
-        crossed = bool(turning[0] >= math.pi - 1e-12) and segments_cross(
-            xy[0, a0 : b0 + 1], xy[1, a0 : b0 + 1]
-        )
+        crossed = turning_l[0] >= math.pi - 1e-12 and segments_cross(xy[0, a0:b1], xy[1, a0:b1])
         crossing = [crossed] * K
         self.branch = [
             branch_label(*v)
             for v in zip(
                 ymax.tolist(),
                 ymin.tolist(),
-                turning.tolist(),
-                chord.tolist(),
+                turning_l,
+                chord_l,
                 max_cos.tolist(),
-                area.tolist(),
+                area_l,
                 crossing,
             )
         ]
-        self.area_sign = np.sign(area)
+        # np.sign of each area (NaN for NaN, which equals no sign)
+        self.area_sign = [
+            1.0 if a > 0 else -1.0 if a < 0 else 0.0 if a == 0 else math.nan for a in area_l
+        ]
 
     def level_xy(self, k: int) -> np.ndarray:
         """Dimensional node positions (2, N_k + 1) of level k."""
         return self.xyd[:, self.node0[k] : self.node0[k + 1]]
+
+    def level_xyp(self, k: int) -> np.ndarray:
+        """Dimensional node positions and node angles (3, N_k + 1) of level k."""
+        return self.xyp[:, self.node0[k] : self.node0[k + 1]]
 
     def level_phi(self, k: int) -> np.ndarray:
         return self.phi[self.node0[k] : self.node0[k + 1]]
@@ -202,9 +229,8 @@ class _LeanLevels:
     def consistent(self, wing: bool) -> bool:
         """Every level on the finest level's branch (a wing, if ``wing``) with its area sign."""
         ref = "wing" if wing else self.branch[-1]
-        return all(b == ref for b in self.branch) and bool(
-            (self.area_sign == self.area_sign[-1]).all()
-        )
+        last = self.area_sign[-1]
+        return all(b == ref for b in self.branch) and all(a == last for a in self.area_sign)
 
 
 def _richardson3(a, b, c):
@@ -216,9 +242,12 @@ def _richardson3(a, b, c):
 
 def _lean_estimate(lv: _LeanLevels):
     """(R2 positions (2, N+1), R2 node angles, R2 scalars, estimate) as :func:`extrapolate_sharp` has them."""
-    p0, p1, p2, p3 = (lv.level_xy(k) for k in range(4))
-    r2, r1 = _richardson3(p0, p1[:, ::2], p2[:, ::4])
-    d = r2 - r1
+    q0, q1, q2 = (lv.level_xyp(k) for k in range(3))
+    p1, p2, p3 = q1[:2], q2[:2], lv.level_xy(3)
+    # positions and node angles in one combination (the same formulas, row by row)
+    r2p, r1p = _richardson3(q0, q1[:, ::2], q2[:, ::4])
+    r2, phi = r2p[:2], r2p[2]
+    d = r2 - r1p[:2]
     d_r1 = float(np.hypot(d[0], d[1]).max())
     r2f, r1f = _richardson3(p1, p2[:, ::2], p3[:, ::4])
     d = r2f - r1f
@@ -227,11 +256,8 @@ def _lean_estimate(lv: _LeanLevels):
     dd = float(np.hypot(d[0], d[1]).max())
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
-    phi, _ = _richardson3(lv.level_phi(0), lv.level_phi(1)[::2], lv.level_phi(2)[::4])
     # the six scalars in plain floats: the same formulas as _richardson3, so the same values
-    scalars = [
-        _richardson3(a, b, c)[0] for a, b, c in zip(*(lv.scalars[:, k].tolist() for k in range(3)))
-    ]
+    scalars = [_richardson3(row[0], row[1], row[2])[0] for row in lv.scalars]
     return r2, phi, scalars, est
 
 
@@ -288,7 +314,7 @@ def _lean_tolerance_solve(
         )
     while True:
         stack = newton.PinnedLevels(ms, kappas, F)
-        theta, lam, it, status, ok = stack.solve(_stacked_start(src, src_n, ms, known))
+        theta, lam, it, status, ok = stack.solve(_stacked_start(src, src_n, ms, known, stack))
         if not ok:
             return None
         lv = _LeanLevels(stack, theta, lam, scene, nd)
@@ -340,7 +366,7 @@ def _lean_tolerance_solve(
         scene,
         nd,
         raw,
-        s=np.linspace(0.0, L, n + 1),
+        s=grid(L, n + 1),
         x=x,
         y=y,
         phi=phi,

@@ -31,15 +31,17 @@ Hessians are stacked into one block-tridiagonal matrix.
 from __future__ import annotations
 
 import logging
+import math
 import time
 
 import numpy as np
 from scipy.linalg.lapack import dgtsv as _gtsv
 
+from wingopt.caches import cached
 from wingopt.discretisation.kinematics import ModelSpec
 from wingopt.results.status import SolverStatus
 from wingopt.solvers.raw import RawSolution
-from wingopt.solvers.stability import tridiagonal_inertia
+from wingopt.solvers.stability import row_inertia, tridiagonal_inertia
 
 __all__ = [
     "supports",
@@ -256,7 +258,7 @@ class _Stack:
 def _limited_step(dtheta, dlam, max_step):
     """``(dtheta, dlam, size)`` with the step shortened to ``max_step`` (max norm), or None if not finite."""
     size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
-    if not np.isfinite(size):
+    if not math.isfinite(size):
         return None
     if size > max_step:
         scale = max_step / size
@@ -405,6 +407,36 @@ def solve_levels(
     return out
 
 
+class _Layout:
+    """The index arrays of stacked levels N_k that do not depend on the scene (read-only)."""
+
+    def __init__(self, segments: tuple):
+        offsets = [0]
+        for m in segments:
+            offsets.append(offsets[-1] + m)
+        self.offsets = tuple(offsets)
+        ntot = offsets[-1]
+        ns = np.array(segments)
+        self.ns = ns
+        self.starts = np.array(offsets[:-1])
+        self.level = np.arange(ns.size).repeat(ns)
+        self.h = (1.0 / ns).repeat(ns)
+        # the node layout of the levels' positions (N_k + 1 nodes each, stacked): the first node
+        # of each level (and the end)
+        self.node0 = tuple(a + k for k, a in enumerate(offsets))
+        self.seg_node = np.arange(ntot) + self.level  # node at the start of each segment
+        self.ends = np.array([v - 1 for v in self.node0[1:]])  # last node of each level
+        self.nodes = np.array(self.node0[:-1])  # first node of each level
+        for a in (ns, self.starts, self.level, self.h, self.seg_node, self.ends, self.nodes):
+            a.flags.writeable = False
+
+
+@cached(maxsize=16)
+def _level_layout(segments: tuple) -> _Layout:
+    """The :class:`_Layout` of the levels ``segments`` (cached: a sweep or a repeat solve reuses it)."""
+    return _Layout(segments)
+
+
 class PinnedLevels:
     """The levels of a pinned-pinned, load-control, p = 0 solve, stacked for Newton with no general set-up.
 
@@ -427,15 +459,12 @@ class PinnedLevels:
 
     def __init__(self, segments, kappas, force: float):
         self.segments = tuple(int(m) for m in segments)
-        offsets = [0]
-        for m in self.segments:
-            offsets.append(offsets[-1] + m)
+        layout = _level_layout(self.segments)
+        offsets = list(layout.offsets)
         self.offsets = offsets
         self.ntot = offsets[-1]
-        ns = np.array(self.segments)
-        self.starts = np.array(offsets[:-1])
-        self.level = np.arange(ns.size).repeat(ns)
-        self.h = (1.0 / ns).repeat(ns)
+        self.layout = layout
+        self.ns, self.starts, self.level, self.h = layout.ns, layout.starts, layout.level, layout.h
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
             kin[a : a + m - 1] = kappa[1:m] * m
@@ -445,6 +474,11 @@ class PinnedLevels:
         self.kin, self.const_diag = kin, const
         self.off = -kin
         self.force = float(force)
+
+    @property
+    def local(self) -> np.ndarray:
+        """The index j of every stacked unknown within its level (N_total,)."""
+        return np.arange(self.ntot) - self.starts[self.level]
 
     def solve(
         self,
@@ -519,7 +553,7 @@ class PinnedLevels:
         hs = self.h[a:] * np.sin(th)
         ly = float(lam[-1])
         diag = self.const_diag[a:] - self.force * hc - ly * hs
-        return tridiagonal_inertia(diag, self.off[a : a + n - 1], hc[None, :])
+        return row_inertia(diag, self.off[a : a + n - 1], hc)
 
 
 def stability(raw: RawSolution) -> tuple[int, float]:
