@@ -13,3 +13,6 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   .venv/bin/python -m pip install -q -e ".[test,design,batch,docs]"
   echo "$want" > "$stamp"
 fi
+# the package's bytecode, as a regular (non-editable) install writes it: every `wingopt` run reads
+# it even where PYTHONDONTWRITEBYTECODE is set (quick when nothing changed)
+.venv/bin/python -m compileall -q wingopt >/dev/null
