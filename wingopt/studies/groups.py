@@ -411,13 +411,13 @@ def compare_groups(
         may be a difference of force; a per-wing constant removes F from every wing whatever
         its value.  False compares the levels too: a difference is then one of kappa / F.
         Measured on 12 vs 12 synthetic wings (``benchmarks/populations_results.md``): False
-        is calibrated (any-stretch false-positive rate 0.053 at alpha 0.05) and finds a 1.5x
+        is calibrated (any-stretch false-positive rate 0.045 at alpha 0.05) and finds a 1.5x
         change over 0.2 L in every repeat; True (default centre) finds it in every repeat too,
         never flags a stretch farther than one resolution length from it, and its
         false-positive rate is at most alpha: 0 where the between-wing spread of the shape is
         below the envelopes' half-width (a stretch is flagged only when every choice inside
-        the envelopes is one-signed, which a random split then almost never gives), 0.025 to
-        0.056 once that spread is 1.6 to 3 times the half-width.
+        the envelopes is one-signed, which a random split then almost never gives), 0.017 to
+        0.059 once that spread is 1.65 to 3.15 times the half-width.
     reference : str, optional
         The group every other group is compared with (required with more than two groups; with
         two, the reference is group A, default the first label met).
@@ -428,13 +428,13 @@ def compare_groups(
         wings' K_l inside their envelopes gives a difference of one sign, and U is then the
         least favourable |difference| / se.  ``"interval"`` (default): the null is U itself
         over random relabellings of whole wings, the envelopes taken as the data (exact for
-        exchangeable wings; measured false-positive rate 0.053 with levels; with shapes 0.000
-        on envelopes wider than the shapes' spread, 0.025-0.056 on narrower ones).  It does
+        exchangeable wings; measured false-positive rate 0.045 with levels; with shapes 0.000
+        on envelopes wider than the shapes' spread, 0.017-0.059 on narrower ones).  It does
         not bound the p-value of every single choice of values; that is
         ``"strict"``: the null takes the *largest* |difference| / se over the choices in each
         relabelling, so its p-value is at least that of every choice (the least favourable
         choice rule, bounded from above), at a price in power (a 1.5x change over 0.2 L is
-        found in 0.5 % of the repeats, a 2x change in 96.5 %).
+        found in none of the repeats, a 2x change in 89 %).
     permutations : int
         Random relabellings (all splits are enumerated when there are fewer).
     min_count : int
@@ -449,7 +449,7 @@ def compare_groups(
         least favourable rule applies to log10 K_l - constant.  ``"weighted"``, ``"mean"``,
         ``"median"``: the (weighted) mean or median *of the chosen values* themselves, an
         interval handled exactly; the mean's own ambiguity then widens every stretch, and a
-        1.5x change over 0.2 L is found in 40 % (weighted) or 0 % (mean) of the repeats.
+        1.5x change over 0.2 L is found in 14 % (weighted) or 0 % (mean) of the repeats.
     window : (float, float)
         Only stretches with centres in this range are compared (and centred on); default
         (0.1, 0.9): the envelope carries no guarantee on the hinge stretches.
