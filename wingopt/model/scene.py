@@ -303,16 +303,7 @@ class NondimensionalScene:
 
     def __post_init__(self):
         unit = self.unit_scene()  # the checks of a Scene of length 1
-        for name in (
-            "force",
-            "chord",
-            "pressure",
-            "start",
-            "end",
-            "start_angle",
-            "end_angle",
-            "veins",
-        ):
+        for name in _ND_FIELDS[1:]:  # all but the stiffness
             object.__setattr__(self, name, getattr(unit, name))
 
     def __repr__(self) -> str:
