@@ -59,6 +59,31 @@ def test_window_weights_tile_and_harmonic_mean_of_a_constant():
     assert k.size == s.size
 
 
+@pytest.mark.parametrize("N", [12, 60])
+def test_the_extremisers_blockwise_jacobian_is_casadis_own(N):
+    """The constraint Jacobian the extremisers use (built by blocks of rows) has CasADi's own
+    sparsity and values (the whole Jacobian by CasADi's AD) at random points."""
+    import casadi as ca
+
+    from wingopt.inverse.envelope import _extremiser_problem
+
+    prob, _, jac = _extremiser_problem(N)
+    whole = ca.Function("whole", [prob["x"], prob["p"]], [ca.jacobian(prob["g"], prob["x"])])
+    assert jac.sparsity_out(1) == whole.sparsity_out(0)
+    rng = np.random.default_rng(N)
+    for _ in range(3):
+        w = rng.uniform(0.2, 1.5, prob["x"].numel())
+        p = rng.uniform(0.2, 1.5, prob["p"].numel())
+        g, J = jac(w, p)
+        J0 = whole(w, p)
+        a, b = np.asarray(J.nonzeros()), np.asarray(J0.nonzeros())
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)))
+        assert np.array_equal(
+            np.asarray(g).ravel(),
+            np.asarray(ca.Function("g", [prob["x"], prob["p"]], [prob["g"]])(w, p)).ravel(),
+        )
+
+
 def test_misfit_floor_adds_back_the_absorbed_noise():
     assert misfit_floor(0.9e-8, 1e-4, 100, 1000) == pytest.approx(1.0e-8)  # + sigma^2 N / M
     assert misfit_floor(1e-8, 1e-4, 2000, 1000) == pytest.approx(2e-8)  # at most all the noise
