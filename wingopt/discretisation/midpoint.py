@@ -6,6 +6,8 @@ the one home of these equations for the IPOPT model, Newton, the branch search a
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from ..caches import cache_dict
@@ -373,10 +375,12 @@ def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0, ve
         :func:`vein_loads`; adds :func:`vein_moment` (NumPy arrays only).
     """
     n = x.shape[0] - 1
-    cx, cy = 0.5 * x[n], 0.5 * y[n]
     xi, yi = x[1:n], y[1:n]
-    g = 0.5 * ((xi - cx) * (xi - cx) + (yi - cy) * (yi - cy) - (cx * cx + cy * cy))
-    out = moment0 - force * yi + reaction * xi + pressure * g
+    out = moment0 - force * yi + reaction * xi
+    if not (isinstance(pressure, numbers.Real) and pressure == 0):  # (p = 0 would add +-0)
+        cx, cy = 0.5 * x[n], 0.5 * y[n]
+        g = 0.5 * ((xi - cx) * (xi - cx) + (yi - cy) * (yi - cy) - (cx * cx + cy * cy))
+        out = out + pressure * g
     if veins is not None and len(veins):
         out = out + vein_moment(x, y, veins)[1:n]
     return out

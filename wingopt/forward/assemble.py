@@ -237,13 +237,9 @@ def residuals(
     F, lam, p = force, reaction, checked_nd("nd", nd).pressure
     m = moments(theta, kappa_j, nd)
     loads = vein_loads(nd, n) if nd.veins else None
-    if p == 0 and loads is None:
-        # first_integral_residual without its pressure term, which is +-0 here: the same |residual|
-        fi = kappa_j[1:-1] * (theta[1:] - theta[:-1]) * n - (m[0] - F * y[1:n] + lam * x[1:n])
-    else:
-        fi = first_integral_residual(
-            theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
-        )
+    fi = first_integral_residual(
+        theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
+    )
     first_integral = float(np.abs(fi).max()) if n > 2 else 0.0
     # the end balance in plain floats (the same IEEE operations as on numpy scalars)
     m0, mn, xn, yn = m.item(0), m.item(-1), x.item(-1), y.item(-1)
