@@ -86,7 +86,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from wingopt.inverse.envelope_linear import LinearEnvelope, needs_ipopt
+from wingopt.inverse.envelope_linear import TUBE_EXCESS, LinearEnvelope, needs_ipopt
 from wingopt.inverse.fit import ShapeFit
 from wingopt.inverse.fit_problem import shape_nlp
 from wingopt.inverse.regularisation import FIT_TOLERANCE
@@ -737,9 +737,18 @@ def stiffness_envelope(
     ok = np.ones((centres.size, 2), bool)
     extremes = []
     refine = np.ones(centres.size, bool)
+    tubed = np.zeros(centres.size, bool)
     if method == "linearised":
         lin = LinearEnvelope(adm)
         model = np.array([lin.bounds(Wi) for Wi in W])
+        # where the model's extremisers leave the tube, the model with the tube (a convex QCQP);
+        # a stretch whose QCQP did not converge keeps its excess and goes to IPOPT
+        tubed = model[:, 2] > TUBE_EXCESS
+        if tubed.any():
+            tl, tu, tok = lin.tube_bounds(W[tubed])
+            rows = np.flatnonzero(tubed)[tok]
+            model[rows, 0], model[rows, 1], model[rows, 2] = tl[tok], tu[tok], 0.0
+            tubed[np.flatnonzero(tubed)[~tok]] = False
         hinge = (centres < 0.1) | (centres > 0.9)
         refine = needs_ipopt(
             model[:, 0], model[:, 1], adm.kappa_min, adm.kappa_max, model[:, 2], hinge
@@ -789,7 +798,8 @@ def stiffness_envelope(
         )
     if method == "linearised":
         msg += (
-            f"; linearised bounds on {int((~refine).sum())} stretches, IPOPT on {int(refine.sum())}"
+            f"; linearised bounds on {int((~refine).sum())} stretches"
+            f" ({int((tubed & ~refine).sum())} with the tube), IPOPT on {int(refine.sum())}"
         )
     log.info("stiffness_envelope: %s; %d solves, %.2f s", msg, adm.solves, time.perf_counter() - t0)
     return Envelope(

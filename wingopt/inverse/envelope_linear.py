@@ -53,6 +53,7 @@ from scipy.sparse import csc_matrix
 from scipy.sparse.linalg import splu
 
 from wingopt.inverse.fit_problem import shape_nlp
+from wingopt.inverse.qcqp import TubeQCQP
 
 __all__ = ["LinearEnvelope", "needs_ipopt", "NEAR_THRESHOLD", "NEAR_CAP", "TUBE_EXCESS"]
 
@@ -173,6 +174,8 @@ class LinearEnvelope:
         self._tube_a = np.einsum("kc,kcd->kd", d, self._G)  # (N-1, d)
         self._tube_b = hw**2 - np.sum(d**2, axis=1)
         self._hw2 = hw**2
+        self._tube_d = d
+        self._qcqp = None
 
     def _extreme(self, c):
         """du maximising c' du over the model set (the exact dual, in the joint eigenbasis)."""
@@ -229,6 +232,41 @@ class LinearEnvelope:
         upper = 1.0 / c_min if c_min > 0 else np.inf
         kmin, kmax = np.exp(self.lu_min), np.exp(self.lu_max)
         return float(np.clip(lower, kmin, kmax)), float(np.clip(upper, kmin, kmax)), excess
+
+    def tube_bounds(self, weights) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lower, upper, converged) of each row's harmonic mean over the model set with the tube.
+
+        The model set of :meth:`bounds` intersected with the tube in the linear map,
+        ``|d_k + G_k du|^2 <= hw_k^2`` node by node: a convex QCQP per bound
+        (:class:`~wingopt.inverse.qcqp.TubeQCQP`, all bounds of all rows at once).  Each bound
+        takes the wider of the linear model's value and the exact compliance at the
+        extremiser, as in :meth:`bounds`.  ``converged`` is False for a row whose two solves
+        did not both converge (its bounds are then not to be used).
+        """
+        W = np.atleast_2d(np.asarray(weights, float))
+        kmin, kmax = np.exp(self.lu_min), np.exp(self.lu_max)
+        if self.b[0] <= 0.0 or self.b[1] <= 0.0:  # the fit spends the whole budget: no room
+            K = 1.0 / (W @ np.exp(-self.u))
+            return np.clip(K, kmin, kmax), np.clip(K, kmin, kmax), np.ones(W.shape[0], bool)
+        if self._qcqp is None:
+            Q = np.stack([self._A[0] / self.b[0], self._A[1] / self.b[1]])
+            q = np.stack([self._a[0] / self.b[0], self._a[1] / self.b[1]])
+            self._qcqp = TubeQCQP(Q, q, self._G, self._tube_d, self._hw2)
+        E = W * np.exp(-self.u)  # (rows, d): the compliance's gradient is -E
+        X, ok, _ = self._qcqp.solve(
+            np.concatenate([-E, E])
+        )  # max -E du (lower K), max E du (upper K)
+        r = W.shape[0]
+        C0 = E.sum(axis=1)
+        lin = C0[None, :] - np.einsum("rd,srd->sr", E, np.stack([X[:r], X[r:]]))
+        uu = np.clip(self.u + X, self.lu_min, self.lu_max)
+        exact = np.einsum("rd,srd->sr", W, np.exp(-uu).reshape(2, r, -1))
+        c_max = np.maximum(lin[0], exact[0])
+        c_min = np.minimum(lin[1], exact[1])
+        lower = 1.0 / c_max
+        with np.errstate(divide="ignore"):
+            upper = np.where(c_min > 0, 1.0 / c_min, np.inf)
+        return np.clip(lower, kmin, kmax), np.clip(upper, kmin, kmax), ok[:r] & ok[r:]
 
 
 def needs_ipopt(lower, upper, kappa_min, kappa_max, excess=None, hinge=None) -> np.ndarray:
