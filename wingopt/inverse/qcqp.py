@@ -9,7 +9,7 @@ The problem, for each of several objective directions c at once (the rows of ``C
 with x = 0 strictly feasible.  It is solved by an infeasible primal-dual interior point with
 slacks and Mehrotra's predictor-corrector: each iteration forms the condensed Newton matrix
 ``sum_i lam_i hess f_i + J' diag(lam / s) J`` (d x d; the tube's part is ``G' B G`` with B
-block-diagonal 2 x 2) and takes one Cholesky factorisation for two solves.  All directions
+block-diagonal 2 x 2) and solves it twice (predictor and corrector).  All directions
 advance together as one stack of matrices, and each leaves the stack when it converges
 (complementarity below 1e-10, the constraints and the dual residual satisfied in the scaled
 problem: the objective to about 1e-6 of its scale).
@@ -34,7 +34,6 @@ binds), the largest x_1 is 1.2 at x_0 = 1 (the second binds).
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_triangular
 
 __all__ = ["TubeQCQP"]
 
@@ -74,6 +73,7 @@ class TubeQCQP:
         self.dk = dk * sc[:, None]
         self.h = h * sc**2
         self.n, self.d = n, d
+        self._gnorm2 = np.sum(self.G**2, axis=(1, 2))
 
     def _state(self, X):
         """Constraint values, ellipsoid gradients and tube gradient vectors at the rows of X."""
@@ -97,6 +97,28 @@ class TubeQCQP:
     def _J(self, Jq, V, Y):
         GY = (Y @ self.Gf.T).reshape(Y.shape[0], self.n, 2)
         return np.concatenate([np.sum(Jq * Y[:, None, :], axis=2), np.sum(V * GY, axis=2)], axis=1)
+
+    def _tube_hessian(self, lam, w, V):
+        """sum_k G_k' B_k G_k for each row, B_k = 2 lam_k I + w_k v_k v_k' (the tube's part of the
+        condensed Newton matrix), as M' M with M_k = B_k^(1/2) G_k over the nodes whose term is
+        not negligible (below 1e-13 of the largest: the inactive nodes late in the solve)."""
+        nb, d = lam.shape[0], self.d
+        vv = np.sum(V**2, axis=2)
+        top = 2.0 * lam + w * vv  # B_k's larger eigenvalue (along v_k)
+        a = np.sqrt(2.0 * lam)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            beta = np.where(vv > 0, (np.sqrt(top) - a) / vv, 0.0)
+        size = top * self._gnorm2
+        H = np.empty((nb, d, d))
+        for b in range(nb):
+            k = np.flatnonzero(size[b] > 1e-13 * size[b].max())
+            Gk = self.G[k]  # (nk, 2, d)
+            vk = V[b, k]
+            vG = np.einsum("kc,kcd->kd", vk, Gk)
+            M = a[b, k, None, None] * Gk + (beta[b, k, None] * vk)[:, :, None] * vG[:, None, :]
+            M = M.reshape(-1, d)
+            H[b] = M.T @ M
+        return H
 
     def solve(self, C, maxiter: int = 60):
         """Maximise each row of ``C`` (b, d) over the set.
@@ -146,23 +168,16 @@ class TubeQCQP:
                 f, Jq, V, rd, rp, mu = f[keep], Jq[keep], V[keep], rd[keep], rp[keep], mu[keep]
                 if act.size == 0:
                     break
-            nbk = act.size
-            lk, wk = lam[:, 2:], lam[:, 2:] / s[:, 2:]
-            B = wk[:, :, None, None] * V[:, :, :, None] * V[:, :, None, :]
-            B[:, :, 0, 0] += 2.0 * lk
-            B[:, :, 1, 1] += 2.0 * lk
-            BG = (B @ self.G).reshape(nbk, 2 * self.n, d)
-            H = self.Gf.T @ BG
+            H = self._tube_hessian(lam[:, 2:], lam[:, 2:] / s[:, 2:], V)
             H += (2.0 * lam[:, 0, None, None]) * self.Q[0] + (2.0 * lam[:, 1, None, None]) * self.Q[
                 1
             ]
             H += (Jq * (lam[:, :2] / s[:, :2])[:, :, None]).transpose(0, 2, 1) @ Jq
-            L = _cholesky(H, eye)
+            H = _regularised(H, eye)
 
             def direction(rc):
                 rhs = -rd + self._JT(Jq, V, (rc - lam * rp) / s)
-                y = solve_triangular(L, rhs[:, :, None], lower=True, check_finite=False)
-                dx = solve_triangular(L, y, lower=True, trans="T", check_finite=False)[:, :, 0]
+                dx = np.linalg.solve(H, rhs[:, :, None])[:, :, 0]
                 ds = -rp - self._J(Jq, V, dx)
                 return dx, ds, (-rc - lam * ds) / s
 
@@ -185,19 +200,7 @@ def _step(z, dz):
     return np.minimum(1.0, 0.995 * r.min(axis=1))
 
 
-def _cholesky(H, eye):
-    """Batched lower Cholesky factors, each regularised on the diagonal until positive definite."""
+def _regularised(H, eye):
+    """Each matrix of the stack plus a diagonal shift of 1e-13 of its largest diagonal entry."""
     reg = 1e-13 * np.max(np.diagonal(H, axis1=1, axis2=2), axis=1)
-    try:
-        return np.linalg.cholesky(H + reg[:, None, None] * eye)
-    except np.linalg.LinAlgError:
-        out = np.empty_like(H)
-        for i in range(H.shape[0]):
-            r = reg[i]
-            while True:
-                try:
-                    out[i] = np.linalg.cholesky(H[i] + r * eye)
-                    break
-                except np.linalg.LinAlgError:
-                    r = max(r * 100.0, 1e-300)
-        return out
+    return H + reg[:, None, None] * eye
