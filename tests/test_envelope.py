@@ -105,6 +105,23 @@ def test_envelope_contains_the_estimate_and_random_members(mosquito_fit):
         assert inside[c].all(), (inside, env.message)
 
 
+def test_the_model_with_the_tube_stands_on_a_real_outline(mosquito_fit):
+    """On a photograph the tube binds: the default envelope takes the model with the tube on
+    most stretches and IPOPT on few, and on the stretches inside [0.1, 0.9] its bounds contain
+    IPOPT's extremes (within 0.03 decade) and identify the same stretches."""
+    lin = stiffness_envelope(mosquito_fit)
+    ipo = stiffness_envelope(mosquito_fit, method="ipopt")
+    assert lin.success and ipo.success
+    c = (lin.s > 0.1) & (lin.s < 0.9)
+    assert lin.tubed.sum() >= lin.s.size // 2 and not (lin.tubed & lin.refined).any()
+    assert not ipo.tubed.any() and ipo.refined.all()
+    assert lin.solves <= ipo.solves // 2, (lin.solves, ipo.solves)
+    narrower = np.r_[np.log10(lin.lower / ipo.lower)[c], np.log10(ipo.upper / lin.upper)[c]]
+    assert narrower.max() < 0.03, narrower
+    assert np.array_equal(lin.identified[c], ipo.identified[c])
+    assert lin.identified[c].sum() >= 3
+
+
 def test_envelope_widens_as_the_resolution_length_shrinks(mosquito_fit):
     widths = [
         np.median(stiffness_envelope(mosquito_fit, length=l).width) for l in (0.25, 0.1, 0.05)

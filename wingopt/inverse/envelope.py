@@ -45,22 +45,28 @@ model of the admissible set at the fit (:mod:`wingopt.inverse.envelope_linear`):
 LU of the fit's equalities gives the equilibrium manifold in u = log kappa to second order,
 and the extremes of the stretch's compliance over the misfit and roughness ellipsoids of
 that model are exact by a two-multiplier dual (a few milliseconds for all the stretches).
-The model drops the tube and the bounds of the reachable set (which widens it) and the
-equilibrium map's nonlinearity beyond second order (which can move an extreme either way,
-by a few per cent of the width at 0.1 decade).  So it is kept only where it is safe: a
-stretch is re-solved by IPOPT, as below, when its model width lies between 0.5 and 2
-decades (near the identified threshold) or a model bound lies within a factor 3 of the cap
-or the floor (both tested only inside [0.1, 0.9]: the hinge stretches, where no claim is
-made, keep the model's wider bounds), or when the model's extremisers leave the tube by
-more than three times its squared half-width (the tube binds: photographs, whose model misfit is not noise, are mostly
-re-solved).  What it may miss: on a stretch kept from the model, an extreme the quadratic
-model does not see (a bound a few per cent of the width too narrow on a narrow stretch),
-and on a stretch wider than 2 decades the identification is not attempted by IPOPT (it is
-reported unidentified, and its model bounds may be a decade wider than IPOPT's: on one
-shared photograph 2.04 decades against 1.00, the upper bound at the cap either way).  Against
-``method="ipopt"`` on synthetic margins the model's bounds on the stretches inside [0.1, 0.9]
-lie within 0.03 decade (most within 0.01) with the same identified stretches, and are wider at
-the hinges (tests/test_envelope.py; benchmarks/inference_envelope.py).
+Where that model's extremisers leave the tube by more than three times its squared
+half-width (the tube binds: photographs, whose model misfit is not noise), the tube is added
+to the model, node by node in the linear map, and the bounds are those of a convex QCQP
+(:mod:`wingopt.inverse.qcqp`: all bounds of a wing at once, about 0.1 s).  The model drops
+the bounds of the reachable set (which widens it) and the equilibrium map's nonlinearity
+beyond second order (which can move an extreme either way, by a few per cent of the width at
+0.1 decade).  So it is kept only where it is safe: a stretch is re-solved by IPOPT, as below,
+when its model width lies between 0.5 and 2 decades (near the identified threshold) or a
+model bound lies within a factor 3 of the cap or the floor (both tested only inside [0.1,
+0.9]: the hinge stretches, where no claim is made, keep the model's wider bounds), or when
+its QCQP does not converge.  What it may miss: on a stretch kept from the model, an extreme
+the model does not see.  Against ``method="ipopt"`` on the stretches inside [0.1, 0.9]: on
+synthetic margins (the tube rarely binds) the model's bounds lie within 0.03 decade (most
+within 0.01) with the same identified stretches; on the 20 shared images (the tube binds on
+nearly every stretch) they lie inside IPOPT's by at most 0.02 decade and elsewhere outside
+them, with the same identified stretches (160 of 160), and 0 to 3 of the 10 stretches are
+re-solved instead of 8 to 10 (benchmarks/inference_envelope.py, envelope_reimaged.py;
+tests/test_envelope.py).  The model with the tube is much wider than IPOPT at the two hinge
+stretches (3 to 4 decades against 1 to 3): a hinge stretch is identified on 2 of the 20
+images, where IPOPT identifies one on 10.  On a stretch wider than 2
+decades the identification is not attempted by IPOPT (it is reported unidentified, and its
+model bounds may be a decade wider than IPOPT's).
 
 With ``method="ipopt"``, and on the re-solved stretches: at each centre s_i the lower and
 upper bound are constrained extremisations ("strict bounds", Stark 1992): maximise and minimise the stretch's compliance
@@ -137,6 +143,8 @@ class Envelope:
     status, message, nit, solves, time
     refined : ndarray (n,) bool   the stretches whose bounds IPOPT computed (all with
                              ``method="ipopt"``; the others are the linearised model's)
+    tubed : ndarray (n,) bool     the stretches whose model bounds are those of the model with
+                             the tube (where the tube binds; none with ``method="ipopt"``)
 
     Examples
     --------
@@ -176,6 +184,7 @@ class Envelope:
     time: float = 0.0
     converged: np.ndarray = field(default=None, repr=False)
     refined: np.ndarray = field(default=None, repr=False)
+    tubed: np.ndarray = field(default=None, repr=False)
 
     @property
     def width(self) -> np.ndarray:
@@ -207,6 +216,7 @@ class Envelope:
             identified=self.identified[r],
             converged=None if self.converged is None else self.converged[r],
             refined=None if self.refined is None else self.refined[r],
+            tubed=None if self.tubed is None else self.tubed[r],
         )
 
     def record(self) -> dict:
@@ -821,4 +831,5 @@ def stiffness_envelope(
         time=time.perf_counter() - t0,
         converged=ok,
         refined=refine,
+        tubed=tubed & ~refine,
     )

@@ -27,18 +27,25 @@ widen the model's bounds; the nonlinearity of the equilibrium map beyond second 
 the misfit can move the true extremes either way, by an amount that grows with the
 width (at 0.1 decade it is a few per cent of the width).
 :func:`~wingopt.inverse.envelope.stiffness_envelope` therefore re-solves by IPOPT every
-stretch whose linearised bounds sit near the identified threshold or the cap, or whose model
-extremisers leave the tube (:func:`needs_ipopt`).
+stretch whose linearised bounds sit near the identified threshold or the cap.
 
 Where the tube binds: on outlines whose model misfit is not noise (the shared *Drosophila*
 photographs: RMS misfit 2e-3 L to 3.5e-3 L, contour noise about 1.2e-4 L) the extremes
 are set by the tube and the roughness budget, not by the misfit.  At IPOPT's extremes of the
 inner stretches the roughness budget is spent exactly, 14 to 29 of the 119 nodes lie within
 2 % (in squared distance) of the tube's edge, spread along the whole margin, and the misfit
-uses 6 % to 70 % of its allowed excess.  This model, which bounds the misfit and the roughness
-alone, lets its extremisers leave the tube by tens to thousands of times its squared
-half-width there; its bounds are then far wider than IPOPT's, and IPOPT re-solves 8 to 10
-of the 10 stretches.
+uses 6 % to 70 % of its allowed excess.  The model without the tube lets its extremisers
+leave the tube by tens to thousands of times its squared half-width there, and its bounds
+are far wider than IPOPT's.  So where they leave it by more than :data:`TUBE_EXCESS` (the
+tube excess of :meth:`LinearEnvelope.bounds`) the tube is added in the same linear map,
+``|d_k + G_k du|^2 <= hw_k^2`` at every interior node (d_k the fit's offset from the
+reference curve, G_k the node's rows of Z), and each bound is the maximum of the linear
+objective over the two ellipsoids and the tube: a convex QCQP
+(:meth:`LinearEnvelope.tube_bounds`, :class:`~wingopt.inverse.qcqp.TubeQCQP`).  Its bounds
+on the stretches narrower than half a decade lie within 0.02 decade of IPOPT's on the shared
+images (mostly outside them); on wider stretches the map's nonlinearity matters more (a
+bound a fifth of a decade inside IPOPT's was seen at 0.9 decade), which is why those are
+re-solved.
 """
 
 from __future__ import annotations
