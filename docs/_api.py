@@ -35,6 +35,7 @@ MODULES = [
     ("wingopt.inverse.resolution", "A fitted kappa at another resolution"),
     ("wingopt.inverse.envelope", "Strict bounds on kappa: the envelope"),
     ("wingopt.inverse.envelope_linear", "The envelope's linearised model"),
+    ("wingopt.inverse.qcqp", "The envelope's convex QCQP with the tube"),
     ("wingopt.inverse.veins", "Inference with veins"),
     ("wingopt.imaging", "The image stage: image, mask and contour to margin"),
     ("wingopt.imaging.margin", "Loading a margin"),

@@ -22,7 +22,8 @@ and contour files into an ordered margin from hinge to hinge) on to kappa:
 - :mod:`.estimate`: the :class:`StiffnessEstimate` result and its own check, the
   forward rebuild of the returned kappa;
 - :mod:`.envelope`: the default band, the envelope of every profile that fits, on the
-  linearised model of :mod:`.envelope_linear` with IPOPT where it cannot stand;
+  linearised model of :mod:`.envelope_linear` (with the tube where it binds: the convex
+  QCQP of :mod:`.qcqp`) and IPOPT where it cannot stand;
   :mod:`.features` reads what an envelope certifies;
 - :mod:`.bootstrap`: the bootstrap band of the reported estimator;
 - :mod:`.infer`: :func:`infer_stiffness`, the one public entry point (smoothing,
