@@ -50,6 +50,19 @@ class TubeQCQP:
         The two ellipsoids (right-hand side 1).
     G : array (n, 2, d), dk : array (n, 2), h : array (n,)
         The tube: |G_k x + d_k|^2 <= h_k, with |d_k|^2 < h_k (x = 0 strictly inside).
+
+    Examples
+    --------
+    A box-like set in the plane: the ellipse x_0^2 + 4 x_1^2 <= 1 and the disc |x|^2 <= 0.5 (as a
+    one-node tube); the largest x_1 is 0.5 (the ellipse), the largest x_0 is sqrt(0.5) (the disc).
+
+    >>> import numpy as np
+    >>> from wingopt.inverse.qcqp import TubeQCQP
+    >>> Q = np.stack([np.diag([1.0, 4.0]), 1e-9 * np.eye(2)]); q = np.zeros((2, 2))
+    >>> prob = TubeQCQP(Q, q, np.eye(2)[None], np.zeros((1, 2)), np.array([0.5]))
+    >>> x, ok, _ = prob.solve(np.eye(2))
+    >>> ok.tolist(), np.round(x, 4).tolist()
+    ([True, True], [[0.7071, 0.0], [0.0, 0.5]])
     """
 
     def __init__(self, Q, q, G, dk, h):
