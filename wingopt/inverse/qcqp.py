@@ -1,6 +1,6 @@
 r"""A convex QCQP of the linearised envelope: a linear objective over two ellipsoids and a tube.
 
-The problem, for each of several objective directions c at once (the rows of ``C``):
+The problem, for each of several objective directions c at once (the rows of ``C``)::
 
     maximise  c' x
     subject to  x' Q_i x + 2 q_i' x <= 1          (i = 0, 1: dense, positive semidefinite)
