@@ -1,8 +1,9 @@
 """The envelope's cost and agreement: a wing with its envelope against a plain wing, in one run.
 
-    python benchmarks/inference_envelope.py [--photos 6] [--synthetic 8] [--write]
+    python benchmarks/inference_envelope.py [--photos 20] [--synthetic 8] [--write]
 
-On the shared *Drosophila* photographs (``/work/shared/wings``; skipped when absent) and on
+On every shared image (``/work/shared/wings``: 14 *Drosophila* photographs, 3 mosquitoes, 3
+masks of other orders; skipped when absent) and on
 synthetic margins (:func:`wingopt.studies.synthetic.random_wing_margin`, observed with noise
 1e-4 .. 1e-3 L, seeds as in ``inference_synthetic.py``), each wing is inferred
 
@@ -73,8 +74,13 @@ def measure(name, points, truth=None, repeats: int = 1):
     ipo, row["t_ipopt"] = timed(lambda: stiffness_envelope(fit, method="ipopt"))
     inner = (lin.s > 0.1) & (lin.s < 0.9)
     d = np.log10(np.r_[lin.lower[inner] / ipo.lower[inner], lin.upper[inner] / ipo.upper[inner]])
+    inside = np.r_[
+        np.log10(lin.lower[inner] / ipo.lower[inner]), np.log10(ipo.upper[inner] / lin.upper[inner])
+    ]
     row.update(
         refined=int(lin.refined.sum()),
+        tubed=int(lin.tubed.sum()),
+        narrower=float(max(inside.max(), 0.0)),
         stretches=lin.s.size,
         max_diff=float(np.max(np.abs(d))),
         wider=float(np.mean(d[: inner.sum()] <= 1e-12) + np.mean(d[inner.sum() :] >= -1e-12)) / 2,
@@ -93,15 +99,23 @@ def measure(name, points, truth=None, repeats: int = 1):
     return row
 
 
+def _q(v, q) -> str:
+    return f"{np.percentile(v, q):.2f}x" if v else "nan"
+
+
 @limited
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--photos", type=int, default=6)
+    ap.add_argument("--photos", type=int, default=20, help="shared images (all: 20)")
     ap.add_argument("--synthetic", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=3, help="alternate plain/default runs per wing")
     ap.add_argument("--write", action="store_true")
     args = ap.parse_args(argv)
-    photos = sorted(WINGS.glob("drosophila_*.jpg"))[: args.photos] if WINGS.is_dir() else []
+    photos = (
+        sorted(p for p in WINGS.iterdir() if p.suffix.lower() in (".jpg", ".png"))[: args.photos]
+        if WINGS.is_dir()
+        else []
+    )
     rows = []
     t0 = time.perf_counter()
     if True:  # one BLAS thread: main runs under wingopt.threads.limited
@@ -126,8 +140,9 @@ def main(argv=None) -> int:
             "ratio",
             "lin. env s",
             "IPOPT env s",
-            "IPOPT stretches",
+            "tube model / IPOPT stretches",
             "max diff (dec)",
+            "inside IPOPT's (dec)",
             "ident. same (inner)",
             "ident. lin / IPOPT",
             "status",
@@ -140,8 +155,9 @@ def main(argv=None) -> int:
                 f"{r['ratio']:.2f}",
                 f"{r.get('t_lin', float('nan')):.2f}",
                 f"{r.get('t_ipopt', float('nan')):.2f}",
-                f"{r.get('refined', '-')}/{r.get('stretches', '-')}",
+                f"{r.get('tubed', '-')} / {r.get('refined', '-')} of {r.get('stretches', '-')}",
                 f"{r.get('max_diff', float('nan')):.3f}",
+                f"{r.get('narrower', float('nan')):.3f}",
                 r.get("ident_same", "-"),
                 f"{r.get('identified_lin', float('nan')):.2f} / {r.get('identified_ipopt', float('nan')):.2f}",
                 r.get("status", "-"),
@@ -151,6 +167,7 @@ def main(argv=None) -> int:
     )
     ph = [r["ratio"] for r in rows if not r["wing"].startswith("synthetic")]
     sy = [r["ratio"] for r in rows if r["wing"].startswith("synthetic")]
+    dr = [r["ratio"] for r in rows if r["wing"].startswith("drosophila")]
     cov = {
         k: np.concatenate([r[k] for r in rows if k in r])
         for k in ("cover_lin", "cover_ipopt")
@@ -168,12 +185,17 @@ def main(argv=None) -> int:
         f"{args.repeats} alternate runs of each. "
         "On the plain fit: the envelope by its default method (linearised, IPOPT on the "
         "stretches that need it) and by `method='ipopt'` (IPOPT on every stretch: the envelope "
-        "as it was, bit for bit), their largest difference on the stretches inside [0.1, 0.9].",
+        "as it was, bit for bit), their largest difference on the stretches inside [0.1, 0.9], "
+        "and by how much the default's bounds lie inside IPOPT's there (0: nowhere). "
+        "*tube model / IPOPT stretches*: how many stretches took the model with the tube "
+        "(`Envelope.tubed`) and how many IPOPT.",
         "",
         *table,
         "",
-        f"**Median ratio**: photographs {np.median(ph) if ph else float('nan'):.2f}x "
-        f"({len(ph)} wings), synthetic margins {np.median(sy) if sy else float('nan'):.2f}x "
+        f"**Median ratio**: shared images {np.median(ph) if ph else float('nan'):.2f}x "
+        f"({len(ph)} wings; quartiles {_q(ph, 25)} .. {_q(ph, 75)}, largest {_q(ph, 100)}; "
+        f"the *Drosophila* photographs {np.median(dr) if dr else float('nan'):.2f}x), "
+        f"synthetic margins {np.median(sy) if sy else float('nan'):.2f}x "
         f"({len(sy)} wings), all {np.median(ph + sy):.2f}x.",
         "",
     ]
