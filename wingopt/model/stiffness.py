@@ -363,12 +363,23 @@ class Stiffness:
         if np.any(b[:, 2] <= 0):
             raise ValueError("bumps: every width must be > 0")
         L = float(length)
+        # the bumps along a leading axis, (3, bumps, 1): amplitudes, centres, widths as columns against
+        # a 1-D s, so that the sum over the bumps is one reduction over contiguous rows.  Below 8
+        # bumps numpy adds them in the same order as np.sum(..., axis=-1) over a trailing axis (the
+        # same values to the last bit); from 8 on it adds that axis pairwise, so that form is kept
+        cols = np.ascontiguousarray(b.T)[:, :, None]
+        few = len(b) < 8
 
         def fun(s):
-            t = np.asarray(s, dtype=float)[..., None] / L
-            return scale * (
-                base + np.sum(b[:, 0] * np.exp(-(((t - b[:, 1]) / b[:, 2]) ** 2)), axis=-1)
-            )
+            t = np.asarray(s, dtype=float)
+            if not few:
+                t = t[..., None] / L
+                return scale * (
+                    base + np.sum(b[:, 0] * np.exp(-(((t - b[:, 1]) / b[:, 2]) ** 2)), axis=-1)
+                )
+            t = t / L
+            a, c, w = cols if t.ndim == 1 else cols.reshape((3, -1) + (1,) * t.ndim)
+            return scale * (base + np.add.reduce(a * np.exp(-(((t - c) / w) ** 2)), axis=0))
 
         st = cls(
             fun,
