@@ -134,9 +134,16 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
             except TypeError:
                 missing = False
             if missing:
-                base = scene_joint_stiffness(scene, top, probe) * scene.force_unit
+                if scene.force_unit == 1.0:
+                    # F = 1: the finest level's samples as the int path caches them (x / 1 * 1 is x)
+                    base = _sampled(scene, k, top, (k, scene.length, top, probe))
+                else:
+                    base = scene_joint_stiffness(scene, top, probe) * scene.force_unit
                 for m in ms:
-                    _JOINT_CACHE.setdefault((k, scene.length, m, probe), base[:: top // m].copy())
+                    if m != top:  # (the int path cached the finest level itself)
+                        _JOINT_CACHE.setdefault(
+                            (k, scene.length, m, probe), base[:: top // m].copy()
+                        )
         # the cached levels looked up here (as the int path does), the others by the int path
         length, unit, get = scene.length, scene.force_unit, _JOINT_CACHE.get
         out = []
@@ -153,15 +160,21 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     except TypeError:  # an unhashable profile: no caching
         return joint_stiffness(scene.nondimensional(), segments)
     if base is None:
-        if scene.length == 1.0:  # in units L = 1, F0 = 1 the profile is the scene's own
-            base = _unit_joint_stiffness(k, segments)
-        else:
-            unit = scene if scene.force == 1.0 else scene.replace(force=1.0)  # F = 1: already so
-            base = joint_stiffness(unit.nondimensional(), segments)
-        if len(_JOINT_CACHE) > 256:
-            _JOINT_CACHE.clear()
-        _JOINT_CACHE[key] = base
+        base = _sampled(scene, k, segments, key)
     return base / scene.force_unit
+
+
+def _sampled(scene: Scene, k, segments: int, key) -> np.ndarray:
+    """The joint stiffness of ``scene`` for F = 1 on N = ``segments``, sampled and cached under ``key``."""
+    if scene.length == 1.0:  # in units L = 1, F0 = 1 the profile is the scene's own
+        base = _unit_joint_stiffness(k, segments)
+    else:
+        unit = scene if scene.force == 1.0 else scene.replace(force=1.0)  # F = 1: already so
+        base = joint_stiffness(unit.nondimensional(), segments)
+    if len(_JOINT_CACHE) > 256:
+        _JOINT_CACHE.clear()
+    _JOINT_CACHE[key] = base
+    return base
 
 
 def pack(nd: NondimensionalScene, kappa_j: np.ndarray, force: float | None = None) -> np.ndarray:

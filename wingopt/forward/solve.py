@@ -147,7 +147,13 @@ def solve(
         # pressure and clamped scenes: Newton on the first-integral equations, IPOPT as the safety net;
         # the scene is nondimensionalised once, here, and travels down to every path
         nd = scene.nondimensional()
-        shape = solve_to_tolerance_lean(scene, tolerance, initial=initial, options=options, nd=nd)
+        # (the pinned-pinned p = 0 model without veins has its own lean path in solve_to_tolerance,
+        # which lean_applies refuses: it goes there directly)
+        shape = (
+            None
+            if nd.pinned_pinned and nd.pressure == 0 and not nd.veins
+            else solve_to_tolerance_lean(scene, tolerance, initial=initial, options=options, nd=nd)
+        )
         if shape is None:
             shape = solve_to_tolerance(scene, tolerance, initial=initial, options=options, nd=nd)
     else:

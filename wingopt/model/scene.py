@@ -123,22 +123,19 @@ class Scene:
         object.__setattr__(self, "pressure", real("pressure", self.pressure))
         for end_name, angle_name in (("start", "start_angle"), ("end", "end_angle")):
             bc = getattr(self, end_name)
-            if not isinstance(bc, str) or bc.lower() not in BOUNDARY_CONDITIONS:
-                hint = (
-                    " (did you mean 'clamped'?)"
-                    if isinstance(bc, str) and bc.lower() in ("fixed", "clamp")
-                    else ""
-                )
+            low = bc.lower() if isinstance(bc, str) else None
+            if low not in BOUNDARY_CONDITIONS:
+                hint = " (did you mean 'clamped'?)" if low in ("fixed", "clamp") else ""
                 raise ValueError(
                     f"{end_name} must be one of {BOUNDARY_CONDITIONS}, got {bc!r}{hint}"
                 )
-            object.__setattr__(self, end_name, bc.lower())
+            object.__setattr__(self, end_name, low)
             angle = real(angle_name, getattr(self, angle_name), allow_none=True)
-            if bc.lower() == "clamped" and angle is None:
+            if low == "clamped" and angle is None:
                 raise ValueError(
                     f"{angle_name} is required when {end_name}='clamped' (radians from the chord)"
                 )
-            if bc.lower() == "pinned" and angle is not None:
+            if low == "pinned" and angle is not None:
                 raise ValueError(
                     f"{angle_name} only applies to a clamped {end_name}; got {end_name}='pinned'"
                 )
@@ -504,6 +501,8 @@ def as_scene(name: str, value) -> Scene:
 
 def _checked_veins(veins, length: float) -> tuple:
     """The veins as a tuple of :class:`Vein`, each junction inside the margin (TypeError / ValueError)."""
+    if type(veins) is tuple and not veins:  # none (the default)
+        return veins
     if isinstance(veins, Vein):
         return (veins,)
     if isinstance(veins, (str, bytes, dict)) or not hasattr(veins, "__iter__"):

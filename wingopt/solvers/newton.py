@@ -469,8 +469,9 @@ class PinnedLevels:
         for a, m, kappa in zip(offsets, self.segments, kappas):
             kin[a : a + m - 1] = kappa[1:m] * m
         const = np.zeros(self.ntot)
-        const[1:] += kin
-        const[:-1] += kin
+        above, below = const[1:], const[:-1]
+        above += kin
+        below += kin
         self.kin, self.const_diag = kin, const
         self.off = -kin
         self.force = float(force)
@@ -511,8 +512,10 @@ class PinnedLevels:
             ly = lam[level]
             grad = ly * hc - F * hs
             t = kin * (theta[1:] - theta[:-1])
-            grad[1:] += t
-            grad[:-1] -= t
+            # in place through the views (``grad[1:] += t`` would also copy the view onto itself)
+            above, below = grad[1:], grad[:-1]
+            above += t
+            below -= t
             diag = const - F * hc - ly * hs
             g = add_at(hs, starts)
             rhs[:, 0] = grad
