@@ -106,8 +106,8 @@ def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=No
     if stack is None:
         mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
     else:
-        mids = (stack.local + 0.5) / stack.ns[stack.level]
-    return np.interp(mids, (np.arange(src_n) + 0.5) / src_n, src)
+        mids = (stack.local + 0.5) / stack.ns_float[stack.level]
+    return np.interp(mids, (np.arange(src_n) + 0.5) / float(src_n), src)
 
 
 class _LeanLevels:
@@ -127,7 +127,7 @@ class _LeanLevels:
         K = len(ms)
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
         layout = stack.layout
-        mean = np.add.reduceat(theta, stack.starts) / stack.ns
+        mean = np.add.reduceat(theta, stack.starts) / stack.ns_float
         th = theta
         if (
             np.abs(mean).max() > math.pi
@@ -234,10 +234,14 @@ class _LeanLevels:
 
 
 def _richardson3(a, b, c):
-    """R2 and R1 of three levels' values at common points: (16 R1 - R0) / 15 and (4 c - b) / 3."""
-    r0 = (4 * b - a) / 3
-    r1 = (4 * c - b) / 3
-    return (16 * r1 - r0) / 15, r1
+    """R2 and R1 of three levels' values at common points: (16 R1 - R0) / 15 and (4 c - b) / 3.
+
+    (The constants are floats: on arrays numpy casts an int to the same double, but finds its
+    loop for a Python float, which other array operations of a solve have looked up already.)
+    """
+    r0 = (4.0 * b - a) / 3.0
+    r1 = (4.0 * c - b) / 3.0
+    return (16.0 * r1 - r0) / 15.0, r1
 
 
 def _lean_estimate(lv: _LeanLevels):

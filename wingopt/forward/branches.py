@@ -127,7 +127,8 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0, *, sensitivity: bo
     th0 = np.array(theta0, dtype=float)
     out = np.empty((n, th0.size))
     out[0] = th0
-    Y = np.sin(th0)
+    # (the scans' own angles: their sines are a table built at import, the same values)
+    Y = _SCAN_SIN.copy() if theta0 is _SCAN_GRID else np.sin(th0)
     tmp = np.empty(Y.shape)
     multiply, subtract, sin, add = np.multiply, np.subtract, np.sin, np.add
     if sensitivity:
@@ -136,15 +137,15 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0, *, sensitivity: bo
     prev = out[0]
     for j in range(1, n):
         row = out[j]
-        multiply(Y, ah[j], out=tmp)
-        subtract(prev, tmp, out=row)
+        multiply(Y, ah[j], tmp)  # (the outputs passed by position: a little less parsing per call)
+        subtract(prev, tmp, row)
         if sensitivity:
             dth = dth - ah[j] * dY
             c = np.cos(row)
             X += c
             dY += c * dth
-        sin(row, out=tmp)
-        add(Y, tmp, out=Y)
+        sin(row, tmp)
+        add(Y, tmp, Y)
         prev = row
     Y *= h
     if not sensitivity:
@@ -155,6 +156,8 @@ def discrete_shoot(kappa_j: np.ndarray, force: float, theta0, *, sensitivity: bo
 SCAN_ANGLES = 360
 #: the scan's starting angles theta_0 in (0, pi) (a constant table, built at import)
 _SCAN_GRID = np.linspace(0.0, math.pi, SCAN_ANGLES + 1)[1:-1]
+_SCAN_SIN = np.sin(_SCAN_GRID)  # the first heights of every scan from _SCAN_GRID
+_SCAN_SIN.flags.writeable = False
 
 
 def scan_stable_wing(
@@ -183,7 +186,7 @@ def scan_stable_wing(
     grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
     out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
     sign = np.sign(y_end)
-    idx = (sign[:-1] * sign[1:] < 0).nonzero()[0]
+    idx = (sign[:-1] * sign[1:] < 0.0).nonzero()[0]
     if idx.size == 0:
         return None
     ya, yb = y_end[idx], y_end[idx + 1]
@@ -267,7 +270,7 @@ def scan_single_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
     out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
     sign = np.sign(y_end)
-    idx = (sign[:-1] * sign[1:] < 0).nonzero()[0]
+    idx = (sign[:-1] * sign[1:] < 0.0).nonzero()[0]
     if idx.size != 1:
         return None
     i = int(idx[0])
@@ -291,7 +294,7 @@ def _pinned_roots(nd: NondimensionalScene, segments: int, phi_max: float, n_angl
     )
     _, _, y_end, _ = discrete_shoot(kappa_j, nd.force, grid)
     sign = np.sign(y_end)
-    idx = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+    idx = np.nonzero(sign[:-1] * sign[1:] < 0.0)[0]
     if idx.size == 0:
         return np.zeros((segments, 0))
     a, b = grid[idx], grid[idx + 1]

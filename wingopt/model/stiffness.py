@@ -367,7 +367,9 @@ class Stiffness:
         # a 1-D s, so that the sum over the bumps is one reduction over contiguous rows.  Below 8
         # bumps numpy adds them in the same order as np.sum(..., axis=-1) over a trailing axis (the
         # same values to the last bit); from 8 on it adds that axis pairwise, so that form is kept
+        # (a division by L = 1 and a product with scale = 1 change no bit: they are left out)
         cols = np.ascontiguousarray(b.T)[:, :, None]
+        cols1 = tuple(cols)
         few = len(b) < 8
 
         def fun(s):
@@ -377,9 +379,18 @@ class Stiffness:
                 return scale * (
                     base + np.sum(b[:, 0] * np.exp(-(((t - b[:, 1]) / b[:, 2]) ** 2)), axis=-1)
                 )
-            t = t / L
-            a, c, w = cols if t.ndim == 1 else cols.reshape((3, -1) + (1,) * t.ndim)
-            return scale * (base + np.add.reduce(a * np.exp(-(((t - c) / w) ** 2)), axis=0))
+            if L != 1.0:
+                t = t / L
+            a, c, w = cols1 if t.ndim == 1 else cols.reshape((3, -1) + (1,) * t.ndim)
+            # a * exp(-((t - c) / w)^2), each step in place in one (bumps, ...) array
+            u = t - c
+            np.divide(u, w, u)
+            np.square(u, u)
+            np.negative(u, u)
+            np.exp(u, u)
+            np.multiply(a, u, u)
+            k = base + np.add.reduce(u, axis=0)
+            return k if scale == 1.0 else scale * k
 
         st = cls(
             fun,

@@ -418,16 +418,27 @@ class _Layout:
         ntot = offsets[-1]
         ns = np.array(segments)
         self.ns = ns
+        # N_k as doubles, for the float arithmetic (the values numpy would cast the ints to)
+        self.ns_float = ns.astype(float)
         self.starts = np.array(offsets[:-1])
         self.level = np.arange(ns.size).repeat(ns)
-        self.h = (1.0 / ns).repeat(ns)
+        self.h = (1.0 / self.ns_float).repeat(ns)
         # the node layout of the levels' positions (N_k + 1 nodes each, stacked): the first node
         # of each level (and the end)
         self.node0 = tuple(a + k for k, a in enumerate(offsets))
         self.seg_node = np.arange(ntot) + self.level  # node at the start of each segment
         self.ends = np.array([v - 1 for v in self.node0[1:]])  # last node of each level
         self.nodes = np.array(self.node0[:-1])  # first node of each level
-        for a in (ns, self.starts, self.level, self.h, self.seg_node, self.ends, self.nodes):
+        for a in (
+            ns,
+            self.ns_float,
+            self.starts,
+            self.level,
+            self.h,
+            self.seg_node,
+            self.ends,
+            self.nodes,
+        ):
             a.flags.writeable = False
 
 
@@ -465,9 +476,10 @@ class PinnedLevels:
         self.ntot = offsets[-1]
         self.layout = layout
         self.ns, self.starts, self.level, self.h = layout.ns, layout.starts, layout.level, layout.h
+        self.ns_float = layout.ns_float
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
-            kin[a : a + m - 1] = kappa[1:m] * m
+            kin[a : a + m - 1] = kappa[1:m] * float(m)
         const = np.zeros(self.ntot)
         above, below = const[1:], const[:-1]
         above += kin
