@@ -374,7 +374,12 @@ def _lean_tolerance_solve(
         x=x,
         y=y,
         phi=phi,
-        kappa=kappas[0] * scene.force_unit * L * L,
+        # (in units L = 1, F = 1 the joint samples themselves: a fresh array, x * 1 * 1 * 1 is x)
+        kappa=(
+            kappas[0]
+            if L == 1.0 and scene.force_unit == 1.0
+            else kappas[0] * scene.force_unit * L * L
+        ),
         segment_angle=lv.level_theta(0).copy(),
         scalars=(force, chord, area, bend, action, reaction),
         status=Status.SUCCESS,

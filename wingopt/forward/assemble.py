@@ -235,14 +235,18 @@ def residuals(
     """
     n = theta.size
     F, lam, p = force, reaction, checked_nd("nd", nd).pressure
-    m = moments(theta, kappa_j, nd)
+    if nd.start == "pinned" and nd.end == "pinned":
+        m0 = mn = 0.0  # the end moments of moments(): 0 at pinned ends (its interior is not needed)
+    else:
+        m = moments(theta, kappa_j, nd)
+        m0, mn = m.item(0), m.item(-1)
     loads = vein_loads(nd, n) if nd.veins else None
     fi = first_integral_residual(
-        theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m[0], veins=loads
+        theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m0, veins=loads
     )
     first_integral = float(np.abs(fi).max()) if n > 2 else 0.0
     # the end balance in plain floats (the same IEEE operations as on numpy scalars)
-    m0, mn, xn, yn = m.item(0), m.item(-1), x.item(-1), y.item(-1)
+    xn, yn = x.item(-1), y.item(-1)
     end_rhs = m0 - F * yn + lam * xn
     if p != 0:  # (on the numpy scalars, as the pressure term always was)
         c0, c1 = x[-1] / 2, y[-1] / 2
