@@ -75,6 +75,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+_max = np.maximum.reduce  # ndarray.max without its Python-level wrapper (the same reduction)
+
 
 #: the lean first solve's shooting scans: a coarse one of at least SINGLE_SCAN_SEGMENTS segments,
 #: then, where it does not find exactly one root, one of at least SHOOTING_SCAN_SEGMENTS
@@ -130,7 +132,7 @@ class _LeanLevels:
         mean = np.add.reduceat(theta, stack.starts) / stack.ns_float
         th = theta
         if (
-            np.abs(mean).max() > math.pi
+            _max(np.abs(mean)) > math.pi
         ):  # a level turned by whole turns (as level_values undoes it)
             turns = np.round(mean / (2 * math.pi)) if np.all(np.isfinite(mean)) else np.zeros(K)
             th = theta - (2 * math.pi) * turns[stack.level]
@@ -252,12 +254,12 @@ def _lean_estimate(lv: _LeanLevels):
     r2p, r1p = _richardson3(q0, q1[:, ::2], q2[:, ::4])
     r2, phi = r2p[:2], r2p[2]
     d = r2 - r1p[:2]
-    d_r1 = float(np.hypot(d[0], d[1]).max())
+    d_r1 = float(_max(np.hypot(d[0], d[1])))
     r2f, r1f = _richardson3(p1, p2[:, ::2], p3[:, ::4])
     d = r2f - r1f
-    d_r1_fine = float(np.hypot(d[0], d[1]).max())
+    d_r1_fine = float(_max(np.hypot(d[0], d[1])))
     d = r2 - r2f[:, ::2]
-    dd = float(np.hypot(d[0], d[1]).max())
+    dd = float(_max(np.hypot(d[0], d[1])))
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
     # the six scalars in plain floats: the same formulas as _richardson3, so the same values

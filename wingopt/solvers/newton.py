@@ -257,7 +257,7 @@ class _Stack:
 
 def _limited_step(dtheta, dlam, max_step):
     """``(dtheta, dlam, size)`` with the step shortened to ``max_step`` (max norm), or None if not finite."""
-    size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
+    size = float(np.maximum.reduce(np.abs(dtheta))) if dtheta.size else 0.0
     if not math.isfinite(size):
         return None
     if size > max_step:
@@ -439,7 +439,7 @@ class _Layout:
             self.ends,
             self.nodes,
         ):
-            a.flags.writeable = False
+            a.setflags(write=False)
 
 
 @cached(maxsize=16)
@@ -532,7 +532,8 @@ class PinnedLevels:
             g = add_at(hs, starts)
             rhs[:, 0] = grad
             rhs[:, 1] = hc
-            _, _, _, sol, info = _gtsv(off, diag, off, rhs, overwrite_d=True, overwrite_b=True)
+            # (overwrite_dl, overwrite_d, overwrite_du, overwrite_b by position: less parsing)
+            _, _, _, sol, info = _gtsv(off, diag, off, rhs, 0, 1, 0, 1)
             if info != 0:
                 status = SolverStatus.NEWTON_SINGULAR_HESSIAN
                 break
