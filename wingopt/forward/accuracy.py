@@ -75,6 +75,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+_max = np.maximum.reduce  # ndarray.max without its Python-level wrapper (the same reduction)
+
 
 #: the lean first solve's shooting scans: a coarse one of at least SINGLE_SCAN_SEGMENTS segments,
 #: then, where it does not find exactly one root, one of at least SHOOTING_SCAN_SEGMENTS
@@ -106,8 +108,8 @@ def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=No
     if stack is None:
         mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
     else:
-        mids = (stack.local + 0.5) / stack.ns[stack.level]
-    return np.interp(mids, (np.arange(src_n) + 0.5) / src_n, src)
+        mids = (stack.local + 0.5) / stack.ns_float[stack.level]
+    return np.interp(mids, (np.arange(src_n) + 0.5) / float(src_n), src)
 
 
 class _LeanLevels:
@@ -127,10 +129,10 @@ class _LeanLevels:
         K = len(ms)
         self.stack, self.theta, self.lam, self.scene = stack, theta, lam, scene
         layout = stack.layout
-        mean = np.add.reduceat(theta, stack.starts) / stack.ns
+        mean = np.add.reduceat(theta, stack.starts) / stack.ns_float
         th = theta
         if (
-            np.abs(mean).max() > math.pi
+            _max(np.abs(mean)) > math.pi
         ):  # a level turned by whole turns (as level_values undoes it)
             turns = np.round(mean / (2 * math.pi)) if np.all(np.isfinite(mean)) else np.zeros(K)
             th = theta - (2 * math.pi) * turns[stack.level]
@@ -234,10 +236,14 @@ class _LeanLevels:
 
 
 def _richardson3(a, b, c):
-    """R2 and R1 of three levels' values at common points: (16 R1 - R0) / 15 and (4 c - b) / 3."""
-    r0 = (4 * b - a) / 3
-    r1 = (4 * c - b) / 3
-    return (16 * r1 - r0) / 15, r1
+    """R2 and R1 of three levels' values at common points: (16 R1 - R0) / 15 and (4 c - b) / 3.
+
+    (The constants are floats: on arrays numpy casts an int to the same double, but finds its
+    loop for a Python float, which other array operations of a solve have looked up already.)
+    """
+    r0 = (4.0 * b - a) / 3.0
+    r1 = (4.0 * c - b) / 3.0
+    return (16.0 * r1 - r0) / 15.0, r1
 
 
 def _lean_estimate(lv: _LeanLevels):
@@ -248,12 +254,12 @@ def _lean_estimate(lv: _LeanLevels):
     r2p, r1p = _richardson3(q0, q1[:, ::2], q2[:, ::4])
     r2, phi = r2p[:2], r2p[2]
     d = r2 - r1p[:2]
-    d_r1 = float(np.hypot(d[0], d[1]).max())
+    d_r1 = float(_max(np.hypot(d[0], d[1])))
     r2f, r1f = _richardson3(p1, p2[:, ::2], p3[:, ::4])
     d = r2f - r1f
-    d_r1_fine = float(np.hypot(d[0], d[1]).max())
+    d_r1_fine = float(_max(np.hypot(d[0], d[1])))
     d = r2 - r2f[:, ::2]
-    dd = float(np.hypot(d[0], d[1]).max())
+    dd = float(_max(np.hypot(d[0], d[1])))
     rho = d_r1 / d_r1_fine if d_r1_fine > 0 else math.inf
     est = SHARP_SAFETY * dd if rho >= 4.0 else max(SHARP_SAFETY * dd, d_r1)
     # the six scalars in plain floats: the same formulas as _richardson3, so the same values
@@ -370,7 +376,12 @@ def _lean_tolerance_solve(
         x=x,
         y=y,
         phi=phi,
-        kappa=kappas[0] * scene.force_unit * L * L,
+        # (in units L = 1, F = 1 the joint samples themselves: a fresh array, x * 1 * 1 * 1 is x)
+        kappa=(
+            kappas[0]
+            if L == 1.0 and scene.force_unit == 1.0
+            else kappas[0] * scene.force_unit * L * L
+        ),
         segment_angle=lv.level_theta(0).copy(),
         scalars=(force, chord, area, bend, action, reaction),
         status=Status.SUCCESS,

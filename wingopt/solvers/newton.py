@@ -257,7 +257,7 @@ class _Stack:
 
 def _limited_step(dtheta, dlam, max_step):
     """``(dtheta, dlam, size)`` with the step shortened to ``max_step`` (max norm), or None if not finite."""
-    size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
+    size = float(np.maximum.reduce(np.abs(dtheta))) if dtheta.size else 0.0
     if not math.isfinite(size):
         return None
     if size > max_step:
@@ -418,17 +418,28 @@ class _Layout:
         ntot = offsets[-1]
         ns = np.array(segments)
         self.ns = ns
+        # N_k as doubles, for the float arithmetic (the values numpy would cast the ints to)
+        self.ns_float = ns.astype(float)
         self.starts = np.array(offsets[:-1])
         self.level = np.arange(ns.size).repeat(ns)
-        self.h = (1.0 / ns).repeat(ns)
+        self.h = (1.0 / self.ns_float).repeat(ns)
         # the node layout of the levels' positions (N_k + 1 nodes each, stacked): the first node
         # of each level (and the end)
         self.node0 = tuple(a + k for k, a in enumerate(offsets))
         self.seg_node = np.arange(ntot) + self.level  # node at the start of each segment
         self.ends = np.array([v - 1 for v in self.node0[1:]])  # last node of each level
         self.nodes = np.array(self.node0[:-1])  # first node of each level
-        for a in (ns, self.starts, self.level, self.h, self.seg_node, self.ends, self.nodes):
-            a.flags.writeable = False
+        for a in (
+            ns,
+            self.ns_float,
+            self.starts,
+            self.level,
+            self.h,
+            self.seg_node,
+            self.ends,
+            self.nodes,
+        ):
+            a.setflags(write=False)
 
 
 @cached(maxsize=16)
@@ -465,12 +476,14 @@ class PinnedLevels:
         self.ntot = offsets[-1]
         self.layout = layout
         self.ns, self.starts, self.level, self.h = layout.ns, layout.starts, layout.level, layout.h
+        self.ns_float = layout.ns_float
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
-            kin[a : a + m - 1] = kappa[1:m] * m
+            kin[a : a + m - 1] = kappa[1:m] * float(m)
         const = np.zeros(self.ntot)
-        const[1:] += kin
-        const[:-1] += kin
+        above, below = const[1:], const[:-1]
+        above += kin
+        below += kin
         self.kin, self.const_diag = kin, const
         self.off = -kin
         self.force = float(force)
@@ -511,13 +524,16 @@ class PinnedLevels:
             ly = lam[level]
             grad = ly * hc - F * hs
             t = kin * (theta[1:] - theta[:-1])
-            grad[1:] += t
-            grad[:-1] -= t
+            # in place through the views (``grad[1:] += t`` would also copy the view onto itself)
+            above, below = grad[1:], grad[:-1]
+            above += t
+            below -= t
             diag = const - F * hc - ly * hs
             g = add_at(hs, starts)
             rhs[:, 0] = grad
             rhs[:, 1] = hc
-            _, _, _, sol, info = _gtsv(off, diag, off, rhs, overwrite_d=True, overwrite_b=True)
+            # (overwrite_dl, overwrite_d, overwrite_du, overwrite_b by position: less parsing)
+            _, _, _, sol, info = _gtsv(off, diag, off, rhs, 0, 1, 0, 1)
             if info != 0:
                 status = SolverStatus.NEWTON_SINGULAR_HESSIAN
                 break
