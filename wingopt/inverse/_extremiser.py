@@ -15,6 +15,8 @@ import casadi as ca
 from wingopt.inverse.fit_problem import shape_nlp
 from wingopt.solvers.options import SolverOptions
 
+__all__ = ["extremiser", "extremiser_problem"]
+
 
 def _tube(dx, dy, hw):
     """<= 1 inside the tube of half-width hw (a length-scaled form: gradient O(1))."""
@@ -44,7 +46,7 @@ _IPOPT_SETTINGS = dict(
     slack_bound_push=1e-3,
     slack_bound_frac=1e-3,
 )
-#: The retries' settings, in turn (:func:`_extremiser`): primal-dual warm from the fit with a small
+#: The retries' settings, in turn (:func:`extremiser`): primal-dual warm from the fit with a small
 #: barrier parameter, then IPOPT's own start from the fit with twice the iterations.
 _RETRY_SETTINGS = (
     dict(
@@ -60,7 +62,7 @@ _RETRY_SETTINGS = (
 
 
 @functools.lru_cache(maxsize=8)
-def _extremiser_problem(N: int):
+def extremiser_problem(N: int):
     """The extremisation NLP (extremise sum_j c_j exp(-u_j) over the fit's NLP with the misfit,
     the tube and the roughness bounded), its (misfit, constraints) function and its constraint
     Jacobian, built once per N."""
@@ -96,12 +98,12 @@ def _extremiser_problem(N: int):
 
 
 @functools.lru_cache(maxsize=16)
-def _extremiser(N: int, settings: SolverOptions, attempt: int = 0):
-    """The IPOPT extremiser of :func:`_extremiser_problem` for a first solve (``attempt`` 0: from
+def extremiser(N: int, settings: SolverOptions, attempt: int = 0):
+    """The IPOPT extremiser of :func:`extremiser_problem` for a first solve (``attempt`` 0: from
     the fit pushed into the interior of its bounds) or a retry (1: primal-dual warm from the fit;
     2: IPOPT's own start from the fit with twice the iterations).  Each is built on first use,
     once per N and settings: a process whose first solves all succeed never builds the retries."""
-    prob, _, jac = _extremiser_problem(N)
+    prob, _, jac = extremiser_problem(N)
     if attempt == 0:
         opts = settings.ipopt(**_IPOPT_SETTINGS)
     else:

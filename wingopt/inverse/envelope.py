@@ -90,7 +90,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from wingopt.inverse._extremiser import _extremiser, _extremiser_problem
+from wingopt.inverse._extremiser import extremiser as _extremiser
+from wingopt.inverse._extremiser import extremiser_problem as _extremiser_problem
 from wingopt.inverse.envelope_linear import TUBE_EXCESS, LinearEnvelope, needs_ipopt
 from wingopt.inverse.fit import ShapeFit
 from wingopt.inverse.regularisation import FIT_TOLERANCE
