@@ -60,8 +60,8 @@ the model does not see.  Against ``method="ipopt"`` on the stretches inside [0.1
 synthetic margins (the tube rarely binds) the model's bounds lie within 0.03 decade (most
 within 0.01) with the same identified stretches; on the 20 shared images (the tube binds on
 nearly every stretch) they lie inside IPOPT's by at most 0.02 decade and elsewhere outside
-them, with the same identified stretches (160 of 160), and 0 to 3 of the 10 stretches are
-re-solved instead of 8 to 10 (benchmarks/inference_envelope.py, envelope_reimaged.py;
+them, with the same identified stretches (160 of 160), and 0 to 6 of the 10 stretches (0 to 3
+on the *Drosophila*) are re-solved instead of 8 to 10 (benchmarks/inference_envelope.py, envelope_reimaged.py;
 tests/test_envelope.py).  The model with the tube is much wider than IPOPT at the two hinge
 stretches (3 to 4 decades against 1 to 3): a hinge stretch is identified on 2 of the 20
 images, where IPOPT identifies one on 10.  On a stretch wider than 2

@@ -260,9 +260,8 @@ class LinearEnvelope:
             q = np.stack([self._a[0] / self.b[0], self._a[1] / self.b[1]])
             self._qcqp = TubeQCQP(Q, q, self._G, self._tube_d, self._hw2)
         E = W * np.exp(-self.u)  # (rows, d): the compliance's gradient is -E
-        X, ok, _ = self._qcqp.solve(
-            np.concatenate([-E, E])
-        )  # max -E du (lower K), max E du (upper K)
+        # the first r rows maximise -E du (the lower K), the others E du (the upper K)
+        X, ok, _ = self._qcqp.solve(np.concatenate([-E, E]))
         r = W.shape[0]
         C0 = E.sum(axis=1)
         lin = C0[None, :] - np.einsum("rd,srd->sr", E, np.stack([X[:r], X[r:]]))
