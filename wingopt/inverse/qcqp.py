@@ -34,6 +34,7 @@ binds), the largest x_1 is 1.2 at x_0 = 1 (the second binds).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf, dpotrs
 
 __all__ = ["TubeQCQP"]
 
@@ -123,12 +124,20 @@ class TubeQCQP:
             beta = np.where(vv > 0, (np.sqrt(top) - a) / vv, 0.0)
         size = top * self._gnorm2
         H = np.empty((nb, d, d))
+        # M and its two terms in buffers made once: fresh arrays of this size each cost a
+        # memory mapping of their own (and its page faults), more than the arithmetic
+        buf = np.empty((3,) + self.G.shape)
+        vG = np.empty((self.n, d))
         for b in range(nb):
             k = np.flatnonzero(size[b] > 1e-13 * size[b].max())
-            Gk = self.G[k]  # (nk, 2, d)
+            nk = k.size
+            Gk = np.take(self.G, k, axis=0, out=buf[2, :nk])  # (nk, 2, d)
             vk = V[b, k]
-            vG = np.einsum("kc,kcd->kd", vk, Gk)
-            M = a[b, k, None, None] * Gk + (beta[b, k, None] * vk)[:, :, None] * vG[:, None, :]
+            np.einsum("kc,kcd->kd", vk, Gk, out=vG[:nk])
+            M, T = buf[0, :nk], buf[1, :nk]
+            np.multiply(a[b, k, None, None], Gk, out=M)
+            np.multiply((beta[b, k, None] * vk)[:, :, None], vG[:nk, None, :], out=T)
+            M += T
             M = M.reshape(-1, d)
             H[b] = M.T @ M
         return H
@@ -187,10 +196,11 @@ class TubeQCQP:
             ]
             H += (Jq * (lam[:, :2] / s[:, :2])[:, :, None]).transpose(0, 2, 1) @ Jq
             H = _regularised(H, eye)
+            solve = _factored(H)
 
             def direction(rc):
                 rhs = -rd + self._JT(Jq, V, (rc - lam * rp) / s)
-                dx = np.linalg.solve(H, rhs[:, :, None])[:, :, 0]
+                dx = solve(rhs)
                 ds = -rp - self._J(Jq, V, dx)
                 return dx, ds, (-rc - lam * ds) / s
 
@@ -211,6 +221,27 @@ def _step(z, dz):
     with np.errstate(divide="ignore"):
         r = np.where(dz < 0, -z / dz, np.inf)
     return np.minimum(1.0, 0.995 * r.min(axis=1))
+
+
+def _factored(H):
+    """A solver of the stack of symmetric systems H[b] x_b = r_b: one Cholesky factorisation per
+    matrix (of its lower triangle), reused by every right-hand side; LU where Cholesky finds the
+    matrix not positive definite."""
+    factors = []
+    for Hb in H:
+        c, info = dpotrf(Hb.T, lower=0, clean=0)  # Hb.T: Fortran order, its upper = Hb's lower
+        factors.append((True, c) if info == 0 else (False, Hb))
+
+    def solve(R):
+        out = np.empty(R.shape)
+        for b, (chol, f) in enumerate(factors):
+            if chol:
+                out[b] = dpotrs(f, R[b], lower=0)[0]
+            else:
+                out[b] = np.linalg.solve(f, R[b])
+        return out
+
+    return solve
 
 
 def _regularised(H, eye):
