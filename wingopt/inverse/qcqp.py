@@ -10,10 +10,9 @@ with x = 0 strictly feasible.  It is solved by an infeasible primal-dual interio
 slacks and Mehrotra's predictor-corrector: each iteration forms the condensed Newton matrix
 ``sum_i lam_i hess f_i + J' diag(lam / s) J`` (d x d; the tube's part is ``G' B G`` with B
 block-diagonal 2 x 2), factors it once (Cholesky) and solves it twice (predictor and
-corrector).  All directions
-advance together as one stack of matrices, and each leaves the stack when it converges
-(complementarity below 1e-10, the constraints and the dual residual satisfied in the scaled
-problem: the objective to about 1e-6 of its scale).
+corrector).  All directions advance together as one stack of matrices, and each leaves the
+stack when it converges (complementarity below 1e-10, the constraints and the dual residual
+satisfied in the scaled problem: the objective to about 1e-6 of its scale).
 
 Examples
 --------
