@@ -2,6 +2,8 @@
 
 - :func:`disk_morphology` -- erosion or dilation by a disk, row-decomposed;
 - :func:`clean_mask` -- closing, hole filling, opening, largest component;
+- :func:`fill_holes` / :func:`interior` -- hole filling and the 4-neighbour erosion, as
+  ``scipy.ndimage`` has them, by labelling and by slices;
 - :func:`block_mean` / :func:`upsample_mask` -- an image to its working size and a working
   mask back to full size.
 """
@@ -12,15 +14,53 @@ import numpy as np
 from scipy import ndimage as ndi
 from skimage import measure, morphology
 
-__all__ = ["disk_morphology", "clean_mask", "block_mean", "upsample_mask"]
+__all__ = [
+    "disk_morphology",
+    "clean_mask",
+    "fill_holes",
+    "interior",
+    "block_mean",
+    "upsample_mask",
+]
+
+
+def _row_runs(m: np.ndarray, lengths, erode: bool) -> dict:
+    """The running min (``erode``) or max of ``m`` along its rows over each odd length in
+    ``lengths``, outside the image 0: length -> bool array.
+
+    Exactly ``ndi.minimum_filter1d`` / ``maximum_filter1d(m, n, axis=1, mode="constant",
+    cval=0)``, by a chain of shifted ANDs (ORs): a window of length n + 2 centred at j is the
+    union of those of length n centred at j - 1 and j + 1 (for n >= 3; length 3 is the pixel
+    and its two neighbours)."""
+    op = np.logical_and if erode else np.logical_or
+    out = {1: m}
+    top = max(lengths)
+    if top < 3:
+        return out
+    e = np.zeros_like(m)
+    op(op(m[:, :-2], m[:, 1:-1]), m[:, 2:], out=e[:, 1:-1])
+    if not erode:  # the end pixels' windows reach outside (0): their in-image neighbours
+        e[:, 0] = m[:, 0] | m[:, 1] if m.shape[1] > 1 else m[:, 0]
+        e[:, -1] = m[:, -1] | m[:, -2] if m.shape[1] > 1 else m[:, -1]
+    out[3] = e
+    n = 3
+    while n < top:
+        f = np.zeros_like(m)
+        op(e[:, :-2], e[:, 2:], out=f[:, 1:-1])
+        if not erode:  # (the windows centred on the end pixels: their inner neighbour's holds them)
+            f[:, 0] = e[:, 1] if m.shape[1] > 1 else e[:, 0]
+            f[:, -1] = e[:, -2] if m.shape[1] > 1 else e[:, -1]
+        e, n = f, n + 2
+        out[n] = e
+    return out
 
 
 def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
     """Binary erosion (or dilation) by ``skimage.morphology.disk(r)``, outside the image 0.
 
-    Exactly ``ndi.binary_erosion``/``binary_dilation`` with that footprint, about twice as
-    fast: the disk is the union of its rows, a row is a 1-D running min (max) filter, and
-    the erosion (dilation) by a union is the intersection (union) of the row results,
+    Exactly ``ndi.binary_erosion``/``binary_dilation`` with that footprint, several times as
+    fast: the disk is the union of its rows, a row is a 1-D running min (max) (:func:`_row_runs`),
+    and the erosion (dilation) by a union is the intersection (union) of the row results,
     each shifted by its row offset.
 
     Parameters
@@ -32,15 +72,12 @@ def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
         Erosion if True, else dilation.
     """
     rows = morphology.disk(r).sum(axis=1)  # (2r+1,) row lengths, odd
-    m8 = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
-    filt = ndi.minimum_filter1d if erode else ndi.maximum_filter1d
+    m = np.ascontiguousarray(mask, dtype=bool)
+    runs = _row_runs(m, set(rows.tolist()), erode)
     out = np.full(mask.shape, erode, dtype=bool)
     H = mask.shape[0]
-    done = {}
-    for dy, n in zip(range(-r, r + 1), rows):
-        if n not in done:
-            done[n] = filt(m8, int(n), axis=1, mode="constant", cval=0).view(bool)
-        e = done[n]
+    for dy, n in zip(range(-r, r + 1), rows.tolist()):
+        e = runs[n]
         if dy == 0:
             if erode:
                 out &= e
@@ -60,12 +97,40 @@ def disk_morphology(mask: np.ndarray, r: int, erode: bool) -> np.ndarray:
     return out
 
 
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``ndi.binary_fill_holes(mask)`` of a 2-D mask, by one labelling of its background: the
+    background components (4-connected) that do not reach the image's edge are filled."""
+    lab, n = ndi.label(~mask)
+    if n == 0:
+        return np.ones(mask.shape, dtype=bool)
+    outside = np.zeros(n + 1, dtype=bool)
+    outside[lab[0]] = outside[lab[-1]] = outside[lab[:, 0]] = outside[lab[:, -1]] = True
+    outside[0] = False
+    return ~outside[lab]
+
+
+def interior(mask: np.ndarray, border: bool) -> np.ndarray:
+    """``ndi.binary_erosion(mask, border_value=border)`` of a 2-D bool mask (the 4-neighbour
+    cross): the pixels whose four neighbours are in the mask too (outside the image counts as
+    ``border``)."""
+    m = np.asarray(mask, dtype=bool)
+    e = m.copy()
+    e[1:] &= m[:-1]
+    e[:-1] &= m[1:]
+    e[:, 1:] &= m[:, :-1]
+    e[:, :-1] &= m[:, 1:]
+    if not border:
+        e[0] = e[-1] = False
+        e[:, 0] = e[:, -1] = False
+    return e
+
+
 def clean_mask(mask: np.ndarray, r_close: int, r_open: int) -> np.ndarray:
     pad = 2 * r_close + 1
     m = np.pad(mask, pad)
     if r_close > 0:
         m = disk_morphology(disk_morphology(m, r_close, False), r_close, True)
-    m = ndi.binary_fill_holes(m[pad:-pad, pad:-pad])
+    m = fill_holes(m[pad:-pad, pad:-pad])
     if r_open > 0:
         m = disk_morphology(disk_morphology(m, r_open, True), r_open, False)
     lab = measure.label(m)

@@ -51,7 +51,7 @@ from skimage import filters, measure
 from .hinge import width_profile
 from .image import frame_edges, frame_runs, image_frame, on_frame
 from .polyline import signed_area
-from .raster import block_mean, clean_mask, disk_morphology, upsample_mask
+from .raster import block_mean, clean_mask, disk_morphology, fill_holes, interior, upsample_mask
 
 __all__ = [
     "MASK_METHODS",
@@ -143,15 +143,19 @@ def _background(g):
     return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
 
 
-def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0, within=None):
+def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0, within=None, darkness=None):
     """A wing darker (``bright``: brighter) than the background :func:`_background`, its
     darkness smoothed by a Gaussian of ``smooth`` pixels.
 
     The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
-    mask of 1 - g, and one background ``bg`` serves both.  ``within`` (bool, like g): where
-    the wing may be."""
-    bg = _background(g) if bg is None else bg
-    d = ndi.gaussian_filter(g - bg if bright else bg - g, smooth)
+    mask of 1 - g, and one background ``bg`` serves both; so does one smoothed darkness
+    (``darkness``, if given: the Gaussian of bg - g, whose negative is the Gaussian of g - bg
+    to the last bit).  ``within`` (bool, like g): where the wing may be."""
+    if darkness is not None:
+        d = -darkness if bright else darkness
+    else:
+        bg = _background(g) if bg is None else bg
+        d = ndi.gaussian_filter(g - bg if bright else bg - g, smooth)
     if np.ptp(d) < 1e-9:
         return np.zeros_like(g, dtype=bool)
     t = filters.threshold_otsu(d)
@@ -234,7 +238,7 @@ def _binary_mask(g, levels):
     if lab.max() == 0:
         return np.zeros_like(wing)
     big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
-    return ndi.binary_fill_holes(lab == big)
+    return fill_holes(lab == big)
 
 
 def _plain_mask(g, r_open):
@@ -292,7 +296,7 @@ def _photo_region(g, level):
     if lab.max() == 0:
         return np.zeros_like(canvas)
     big = int(np.argmax(np.bincount(lab.ravel())[1:])) + 1
-    return ndi.binary_fill_holes(lab == big)
+    return fill_holes(lab == big)
 
 
 def _rectangle(mask):
@@ -368,7 +372,7 @@ def _solidity(mask):
     perimeter, so on the shared photographs the solidity is 0.001-0.002 lower."""
     if not mask.any():
         return 0.0
-    edge = mask & ~ndi.binary_erosion(mask, border_value=0)
+    edge = mask & ~interior(mask, False)
     r, c = np.nonzero(edge)
     corners = np.concatenate([np.c_[c + dx, r + dy] for dx in (-0.5, 0.5) for dy in (-0.5, 0.5)])
     try:
@@ -387,7 +391,7 @@ def _edge_strength(g, mask, smooth, within=None, gm=None):
     (Gaussian derivative of width ``smooth``; ``gm``, if given, is that gradient magnitude of
     ``g``) on the mask's boundary pixels, over the standard deviation of ``g`` (inside
     ``within``, default all of it): scale-free at the working size."""
-    b = mask & ~ndi.binary_erosion(mask, border_value=1)
+    b = mask & ~interior(mask, True)
     if within is not None:
         b &= within
     if not b.any():
@@ -401,6 +405,16 @@ def _edge_strength(g, mask, smooth, within=None, gm=None):
 #: The texture route's halo round a dark (bright) mask of the same blade is at most this many
 #: energy widths (the shared photographs: 1.2-2.5); farther, the dark mask is another region.
 HALO_LIMIT = 4.0
+
+
+def _median_distance(m, pixels):
+    """The median distance of the ``pixels`` (bool) from the nearest pixel of ``m`` (non-empty):
+    ``np.median(ndi.distance_transform_edt(~m)[pixels])``, the transform on the smallest
+    rectangle that holds both (every pixel of ``m`` is in it, so the distances are the same)."""
+    rows = np.flatnonzero((m | pixels).any(axis=1))
+    cols = np.flatnonzero((m | pixels).any(axis=0))
+    box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+    return float(np.median(ndi.distance_transform_edt(~m[box])[pixels[box]]))
 
 
 def _choose_route(g, masks, w, min_fraction, within=None):
@@ -439,10 +453,10 @@ def _choose_route(g, masks, w, min_fraction, within=None):
     m, mt = solid[k], solid.get("texture")
     if k == "texture" or mt is None or np.mean(mt[m]) < 0.95:
         return m, k
-    edge = mt & ~ndi.binary_erosion(mt, border_value=1)
+    edge = mt & ~interior(mt, True)
     if within is not None:
         edge &= within
-    halo = float(np.median(ndi.distance_transform_edt(~m)[edge])) if edge.any() else 0.0
+    halo = _median_distance(m, edge) if edge.any() else 0.0
     if halo > HALO_LIMIT * w["energy"]:
         log.info("wing_mask auto: texture halo %.1f px round the %s mask: texture", halo, k)
         return mt, "texture"
@@ -506,10 +520,11 @@ def _photo_mask(g, method, w, min_fraction):
                     return inner[0], inner[1], corners
             return _plain_mask(g, w["plain_opening"]), "mask", None
     mt = _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"])
-    bg = _background(g)  # one background for both polarities
+    # one background and one smoothed darkness for both polarities
+    dark = ndi.gaussian_filter(_background(g) - g, w["smooth"])
     masks = {"texture": mt}
     for name in ("dark", "bright"):
-        masks[name] = _dark_mask(g, w["closing"], w["opening"], name == "bright", bg, w["smooth"])
+        masks[name] = _dark_mask(g, w["closing"], w["opening"], name == "bright", darkness=dark)
     m, chosen = _choose_route(g, masks, w, min_fraction)
     log.info("wing_mask auto: -> %s", chosen)
     if chosen in ("dark", "bright"):
