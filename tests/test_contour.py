@@ -341,6 +341,32 @@ def test_disk_morphology_is_exactly_scipys(r, seed):
     fp = morphology.disk(r)
     assert np.array_equal(disk_morphology(m, r, True), ndi.binary_erosion(m, fp))
     assert np.array_equal(disk_morphology(m, r, False), ndi.binary_dilation(m, fp))
+    # narrow images: rows shorter than the disk, one and two columns
+    for w in (1, 2, 3, 2 * r + 3):
+        n = rng.random((23, w)) > 0.3
+        assert np.array_equal(disk_morphology(n, r, True), ndi.binary_erosion(n, fp)), w
+        assert np.array_equal(disk_morphology(n, r, False), ndi.binary_dilation(n, fp)), w
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fill_holes_and_interior_are_exactly_scipys(seed):
+    """Hole filling by labelling and the 4-neighbour erosion by slices equal scipy's, borders included."""
+    from scipy import ndimage as ndi
+
+    from wingopt.imaging.raster import fill_holes, interior
+
+    rng = np.random.default_rng(seed)
+    for shape in ((67, 91), (1, 9), (9, 1), (2, 2)):
+        m = ndi.gaussian_filter(rng.random(shape), 1.5) > 0.5
+        m[0, : shape[1] // 2] = True
+        assert np.array_equal(fill_holes(m), ndi.binary_fill_holes(m)), shape
+        for border in (False, True):
+            assert np.array_equal(interior(m, border), ndi.binary_erosion(m, border_value=border))
+    assert fill_holes(np.ones((4, 5), bool)).all()
+    ring = np.zeros((7, 7), bool)
+    ring[1:6, 1:6] = True
+    ring[3, 3] = False
+    assert fill_holes(ring)[3, 3] and not fill_holes(ring)[0, 0]
 
 
 def test_photograph_polarity_does_not_matter():
