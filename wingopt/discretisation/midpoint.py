@@ -97,7 +97,10 @@ def _unit_joint_stiffness(stiffness, segments: int) -> np.ndarray:
 _JOINT_CACHE: dict = cache_dict()
 
 
-_PROBE = np.array([0.0, 0.1234, 0.2718, 0.5, 0.6180, 0.8413, 1.0])
+#: where the cache key samples a profile (in units of its length): the 65 points of the tolerance
+#: solves' N plan, so that a first solve's plan samples serve as its key (a constant table)
+PROBE_POINTS = grid(1.0, 65)
+PROBE_POINTS.flags.writeable = False
 
 
 def scene_joint_stiffness(scene: Scene, segments, probe=None):
@@ -106,8 +109,9 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     The nondimensional stiffness is kappa(s L) / (F L^2) and the harmonic
     dual-cell means are linear in kappa, so the samples for F = 1 serve every
     force: a load sweep evaluates the user's profile once per resolution.  The
-    key holds kappa at a few fixed points too, so a profile whose callable is
-    changed in place is sampled again.
+    key holds kappa at fixed points too (``probe``: the bytes of kappa at
+    ``PROBE_POINTS * length``, evaluated here unless the caller has them), so a
+    profile whose callable is changed in place is sampled again.
 
     ``segments`` may be an int (returns an array of shape (N+1,)) or a tuple
     of ints (returns a list, one array per resolution, with one probe).
@@ -123,7 +127,7 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
     """
     k = checked_scene("scene", scene).stiffness
     if probe is None:
-        probe = np.asarray(k.function(_PROBE * k.length), dtype=float).tobytes()
+        probe = np.asarray(k.function(PROBE_POINTS * k.length), dtype=float).tobytes()
     if not isinstance(segments, (int, np.integer)):
         ms = [int(m) for m in segments]
         top = max(ms)
@@ -390,7 +394,8 @@ def joint_moment(x, y, *, force=1.0, pressure=0.0, reaction=0.0, moment0=0.0, ve
     n = x.shape[0] - 1
     xi, yi = x[1:n], y[1:n]
     out = moment0 - force * yi + reaction * xi
-    if not (isinstance(pressure, numbers.Real) and pressure == 0):  # (p = 0 would add +-0)
+    # (p = 0 would add +-0; a float is a numbers.Real, tested without the ABC's instance check)
+    if not ((type(pressure) is float or isinstance(pressure, numbers.Real)) and pressure == 0):
         cx, cy = 0.5 * x[n], 0.5 * y[n]
         g = 0.5 * ((xi - cx) * (xi - cx) + (yi - cy) * (yi - cy) - (cx * cx + cy * cy))
         out = out + pressure * g

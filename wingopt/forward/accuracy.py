@@ -49,6 +49,7 @@ from .tolerance_plan import (
     PLAN_AIM,
     TolerancePlan,
     grid_alignment,
+    plan_samples,
     planned_segments,
     tolerance_levels,
 )
@@ -268,7 +269,13 @@ def _lean_estimate(lv: _LeanLevels):
 
 
 def _lean_tolerance_solve(
-    scene: Scene, nd: NondimensionalScene, plan: TolerancePlan, n: int, initial, max_segments: int
+    scene: Scene,
+    nd: NondimensionalScene,
+    plan: TolerancePlan,
+    n: int,
+    initial,
+    max_segments: int,
+    probe=None,
 ):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
@@ -285,14 +292,16 @@ def _lean_tolerance_solve(
     same fields.  None -- the caller then runs the general path, which reports
     saddles, missing wings and failures -- when the scan finds no stable wing,
     Newton fails, the levels disagree, the cap is reached or the finest level
-    is not stable.
+    is not stable.  ``probe``: the joint-stiffness cache key's samples of the
+    scene's profile, when the caller has them (see
+    :func:`~wingopt.discretisation.midpoint.scene_joint_stiffness`).
     """
     nondimensional_of(scene, nd)
     t0 = time.perf_counter()
     L, F = scene.length, nd.force
     searched = initial is None
     ms = tolerance_levels(n)
-    kappas = scene_joint_stiffness(scene, ms)
+    kappas = scene_joint_stiffness(scene, ms, probe)
     if searched:
         # a coarse scan first: one root on one side of its chord is the start; else the scan on
         # SHOOTING_SCAN_SEGMENTS or more tells several roots apart.  A single candidate is taken
@@ -300,12 +309,12 @@ def _lean_tolerance_solve(
         # declines as the scan would if it is no stable wing
         ns = shooting_scan_level(ms, SINGLE_SCAN_SEGMENTS)
         src = scan_single_wing(
-            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F
+            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns, probe), F
         )
         if src is None:
             ns = shooting_scan_level(ms)
             src = scan_stable_wing(
-                kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns),
+                kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns, probe),
                 F,
                 checked=False,
             )
@@ -335,7 +344,7 @@ def _lean_tolerance_solve(
             return None
         n, src_n, src, known = n_next, ms[-1], theta[stack.offsets[-2] :], {}
         ms = tolerance_levels(n)
-        kappas = scene_joint_stiffness(scene, ms)
+        kappas = scene_joint_stiffness(scene, ms, probe)
     if stack.finest_inertia(theta, lam) != 0:
         return None
     a = stack.offsets[-2]
@@ -448,9 +457,20 @@ def solve_to_tolerance(
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = nondimensional_of(scene, nd)
-    n = plan.first_segments(nd, initial, start_segments)
+    # a first solve samples kappa for its N plan; where the scene's profile is the nondimensional
+    # one (L = 1, F0 = 1, a profile of length 1) those samples are its joint-stiffness cache key
+    # too (the key's own points)
+    samples = plan_samples(nd) if initial is None and plan.order == 4 else None
+    n = plan.first_segments(nd, initial, start_segments, samples)
     if _lean_path_applies(nd, plan, n, initial, options):
-        lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments)
+        probe = (
+            samples.tobytes()
+            if samples is not None
+            and nd.stiffness is scene.stiffness
+            and scene.stiffness.length == 1.0
+            else None
+        )
+        lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments, probe)
         if lean is not None:
             return lean
     return _general_tolerance_solve(

@@ -244,7 +244,8 @@ def residuals(
     fi = first_integral_residual(
         theta, x, y, kappa_j[1:-1], force=F, pressure=p, reaction=lam, moment0=m0, veins=loads
     )
-    first_integral = float(np.abs(fi).max()) if n > 2 else 0.0
+    # (ndarray.max's reduction, without its Python-level wrapper)
+    first_integral = float(np.maximum.reduce(np.abs(fi), axis=None)) if n > 2 else 0.0
     # the end balance in plain floats (the same IEEE operations as on numpy scalars)
     xn, yn = x.item(-1), y.item(-1)
     end_rhs = m0 - F * yn + lam * xn

@@ -37,6 +37,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import replace
+from itertools import accumulate
 
 import numpy as np
 
@@ -277,8 +278,10 @@ def scan_single_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     ya, yb = float(y_end[i]), float(y_end[i + 1])
     w = ya / (ya - yb)
     start = out[:, i] * (1 - w) + out[:, i + 1] * w
-    ys = ((1.0 / n) * np.sin(start)).cumsum()
-    top, bottom = float(ys.max()), float(ys.min())
+    # the heights as ndarray.cumsum has them (a running sum) and their extremes, in plain floats
+    # (NaN once one is NaN: its last height, as max and min of the array would give it)
+    ys = list(accumulate(((1.0 / n) * np.sin(start)).tolist()))
+    top, bottom = (max(ys), min(ys)) if ys[-1] == ys[-1] else (math.nan, math.nan)
     if not (one_sided(top, bottom) and max(abs(top), abs(bottom)) > FLAT_HEIGHT):
         return None
     return start

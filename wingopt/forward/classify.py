@@ -35,6 +35,8 @@ __all__ = [
     "described",
 ]
 
+_max, _min = np.maximum.reduce, np.minimum.reduce
+
 #: a margin whose tangent turns by more than this (radians) is wound
 WOUND_TURNING = 2 * math.pi + 1e-6
 #: a margin lower than this (nondimensional) is straight or inverted
@@ -158,7 +160,8 @@ def crosses_itself(x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> bool:
     applies only to arcs turning by at most pi, so it is skipped).
     """
     phi = np.asarray(phi)
-    if float(phi.max() - phi.min()) < math.pi - 1e-12:
+    # (ndarray.max and .min's reductions, without their Python-level wrappers)
+    if float(_max(phi, axis=None) - _min(phi, axis=None)) < math.pi - 1e-12:
         return False
     return segments_cross(x, y)
 

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from ..discretisation.midpoint import PROBE_POINTS
 from ..model.scene import NondimensionalScene, Scene, checked_nd
 from ..results.shape import Shape
 from .assemble import check_segments
@@ -25,6 +26,7 @@ __all__ = [
     "grid_alignment",
     "tolerance_levels",
     "planned_segments",
+    "plan_samples",
     "PLAN_AIM",
 ]
 
@@ -57,17 +59,25 @@ PLAN_A, PLAN_K, PLAN_KPOWER, PLAN_TPOWER = 2.9, 0.035, 0.2, 0.135
 PLAN_AIM = 0.8  # re-planning aims the estimate at this fraction of the tolerance
 
 
-_PLAN_GRID = np.linspace(
-    0.0, 1.0, 65
-)  # where the rule samples the smallest stiffness (a constant table)
+#: where the rule samples the smallest stiffness: linspace(0, 1, 65) to the last bit, the points
+#: of the joint-stiffness cache key (so that these samples can serve as a key)
+_PLAN_GRID = PROBE_POINTS
 
 
-def planned_segments(nd: NondimensionalScene, tolerance: float) -> float:
-    """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``)."""
+def plan_samples(nd: NondimensionalScene) -> np.ndarray:
+    """kappa(s) of ``nd`` as its profile gives it on the 65 points where :func:`planned_segments` samples it."""
+    return np.asarray(checked_nd("nd", nd).stiffness.function(_PLAN_GRID), dtype=float)
+
+
+def planned_segments(nd: NondimensionalScene, tolerance: float, samples=None) -> float:
+    """N for a first solve at ``tolerance`` from the calibrated rule (see ``PLAN_A``).
+
+    ``samples``: :func:`plan_samples` of ``nd``, when the caller has them.
+    """
     checked_nd("nd", nd)
-    kmin = float(
-        np.asarray(nd.stiffness.function(_PLAN_GRID), dtype=float).min()
-    )  # kappa(s) as the profile gives it
+    if samples is None:
+        samples = plan_samples(nd)
+    kmin = float(np.minimum.reduce(samples, axis=None))  # (ndarray.min's reduction)
     return PLAN_A * (PLAN_K / kmin) ** PLAN_KPOWER * tolerance**-PLAN_TPOWER
 
 
@@ -125,8 +135,11 @@ class TolerancePlan:
         """(result, error estimate in the scene's length unit) from the level Shapes."""
         return extrapolate_sharp(*shapes) if self.order == 4 else second_order(*shapes)
 
-    def first_segments(self, nd: NondimensionalScene, initial, start_segments: int) -> int:
-        """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule."""
+    def first_segments(
+        self, nd: NondimensionalScene, initial, start_segments: int, samples=None
+    ) -> int:
+        """The first base N: a previous tolerance solve's (scaled by its estimate), else the calibrated rule
+        (``samples``: :func:`plan_samples` of ``nd``, when the caller has them)."""
         checked_nd("nd", nd)
         n = self.up(check_segments(start_segments))
         if (
@@ -141,7 +154,7 @@ class TolerancePlan:
         elif initial is None:
             n = max(n, self.up(8))
             if self.order == 4:
-                n = max(n, self.up(planned_segments(nd, self.tolerance)))
+                n = max(n, self.up(planned_segments(nd, self.tolerance, samples)))
         return n
 
     def next_segments(self, n: int, rel: float, consistent: bool) -> int:

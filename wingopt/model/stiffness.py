@@ -15,6 +15,7 @@ Factories
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -111,9 +112,10 @@ class Stiffness:
         ValueError: stiffness 'ramp' must be > 0 everywhere; got min -0.4 at s=0.5
         """
         k = np.asarray(self(s), dtype=float)
-        if not np.isfinite(k).all():
+        # a finite sum has only finite terms (NaN and inf carry through a sum); else the exact test
+        if not math.isfinite(np.add.reduce(k, axis=None)) and not np.isfinite(k).all():
             raise ValueError(f"stiffness '{self.name}' returned non-finite values (NaN or inf)")
-        if k.size and k.min() <= 0:  # (finite by now: the same test as (k <= 0).any())
+        if k.size and np.minimum.reduce(k, axis=None) <= 0:  # (finite by now: as (k <= 0).any())
             bad = np.asarray(s)[np.argmin(k)] if np.ndim(s) else s
             raise ValueError(
                 f"stiffness '{self.name}' must be > 0 everywhere; got min {k.min():.3g} at s={float(bad):.4g}"
@@ -371,6 +373,9 @@ class Stiffness:
         cols = np.ascontiguousarray(b.T)[:, :, None]
         cols1 = tuple(cols)
         few = len(b) < 8
+        # the bumps as plain floats, for a 1-D s: the same operations bump by bump with a scalar
+        # operand (no broadcasting), summed in the reduction's order (rows added one after another)
+        rows = [tuple(r) for r in b.tolist()] if 0 < len(b) < 8 else None
 
         def fun(s):
             t = np.asarray(s, dtype=float)
@@ -381,6 +386,21 @@ class Stiffness:
                 )
             if L != 1.0:
                 t = t / L
+            if rows is not None and t.ndim == 1:
+                k = None
+                for ai, ci, wi in rows:
+                    u = t - ci
+                    np.divide(u, wi, u)
+                    np.square(u, u)
+                    np.negative(u, u)
+                    np.exp(u, u)
+                    np.multiply(u, ai, u)
+                    if k is None:
+                        k = u
+                    else:
+                        np.add(k, u, k)
+                np.add(k, base, k)
+                return k if scale == 1.0 else scale * k
             a, c, w = cols1 if t.ndim == 1 else cols.reshape((3, -1) + (1,) * t.ndim)
             # a * exp(-((t - c) / w)^2), each step in place in one (bumps, ...) array
             u = t - c

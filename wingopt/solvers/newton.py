@@ -419,7 +419,7 @@ class _Layout:
         ns = np.array(segments)
         self.ns = ns
         # N_k as doubles, for the float arithmetic (the values numpy would cast the ints to)
-        self.ns_float = ns.astype(float)
+        self.ns_float = np.array(segments, dtype=float)
         self.starts = np.array(offsets[:-1])
         self.level = np.arange(ns.size).repeat(ns)
         self.h = (1.0 / self.ns_float).repeat(ns)
@@ -512,7 +512,10 @@ class PinnedLevels:
             self.force,
         )
         theta = np.array(theta, dtype=float)
-        if theta.size != self.ntot or not np.isfinite(theta).all():
+        # (a finite sum has only finite terms: the exact test only where the sum is not)
+        if theta.size != self.ntot or (
+            not math.isfinite(np.add.reduce(theta)) and not np.isfinite(theta).all()
+        ):
             raise ValueError("theta: expected N_total finite starting angles")
         lam = np.zeros(starts.size)
         rhs = np.empty((self.ntot, 2), order="F")
