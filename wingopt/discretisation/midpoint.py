@@ -139,8 +139,19 @@ def scene_joint_stiffness(scene: Scene, segments, probe=None):
                 missing = False
             if missing:
                 if scene.force_unit == 1.0:
-                    # F = 1: the finest level's samples as the int path caches them (x / 1 * 1 is x)
-                    base = _sampled(scene, k, top, (k, scene.length, top, probe))
+                    # F = 1: the finest level's samples as the int path caches them (x / 1 * 1 is x),
+                    # each level cached and returned as the look-ups below would find it
+                    length = scene.length
+                    base = _sampled(scene, k, top, (k, length, top, probe))
+                    setdefault, out = _JOINT_CACHE.setdefault, []
+                    for m in ms:
+                        got = (
+                            base
+                            if m == top
+                            else setdefault((k, length, m, probe), base[:: top // m].copy())
+                        )
+                        out.append(got / 1.0)
+                    return out
                 else:
                     base = scene_joint_stiffness(scene, top, probe) * scene.force_unit
                 for m in ms:

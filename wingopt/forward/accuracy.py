@@ -77,6 +77,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 _max = np.maximum.reduce  # ndarray.max without its Python-level wrapper (the same reduction)
+try:  # np.interp's own routine for real samples, without its Python-level wrapper (the same values)
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - another numpy layout
+    _interp = np.interp
 
 
 #: the lean first solve's shooting scans: a coarse one of at least SINGLE_SCAN_SEGMENTS segments,
@@ -91,11 +95,17 @@ def shooting_scan_level(levels: tuple, floor: int = SHOOTING_SCAN_SEGMENTS) -> i
     return min([m for m in levels if floor <= m <= COARSE_SEARCH_SEGMENTS], default=floor)
 
 
+def _lerp(x: np.ndarray, xp: np.ndarray, fp) -> np.ndarray:
+    """``np.interp(x, xp, fp)``: for real ``fp`` by its compiled routine directly (the same values)."""
+    fp = np.asarray(fp)
+    return np.interp(x, xp, fp) if fp.dtype.kind == "c" else _interp(x, xp, fp)
+
+
 def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
     """Segment angles on m segments from angles on ``src_n`` (the same as :func:`initial_angles` does)."""
     if m == src_n:
         return np.asarray(src, float).copy()
-    return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
+    return _lerp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
 
 
 def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=None) -> np.ndarray:
@@ -109,8 +119,14 @@ def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=No
     if stack is None:
         mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
     else:
-        mids = (stack.local + 0.5) / stack.ns_float[stack.level]
-    return np.interp(mids, (np.arange(src_n) + 0.5) / float(src_n), src)
+        # (each unknown's index j in its level as a double, i - start: exact, the value that the
+        # int stack.local + 0.5 casts)
+        level = stack.level
+        mids = (np.arange(stack.ntot, dtype=float) - stack.starts_float[level] + 0.5) / (
+            stack.ns_float[level]
+        )
+    xp = (np.arange(src_n, dtype=float) + 0.5) / float(src_n)  # (the ints' doubles + 0.5)
+    return _lerp(mids, xp, src)
 
 
 class _LeanLevels:

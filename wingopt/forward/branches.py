@@ -271,10 +271,20 @@ def scan_single_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
     out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
     sign = np.sign(y_end)
-    idx = (sign[:-1] * sign[1:] < 0.0).nonzero()[0]
-    if idx.size != 1:
-        return None
-    i = int(idx[0])
+    prod = sign[:-1] * sign[1:]  # -1 at a sign change, else 0 or 1 (NaN next to a NaN height)
+    two = np.abs(prod) - prod  # 2 at a sign change, else 0 (or NaN)
+    # twice the number of sign changes, exactly (a sum of small integers), unless a height is NaN
+    twice = float(np.add.reduce(two))
+    if twice == twice:
+        if twice != 2.0:
+            return None
+        # the one sign change: 2 i is the (exact) sum of 2 j over it
+        i = int(np.add.reduce(two * np.arange(two.size, dtype=float))) // 2
+    else:
+        idx = (prod < 0.0).nonzero()[0]
+        if idx.size != 1:
+            return None
+        i = int(idx[0])
     ya, yb = float(y_end[i]), float(y_end[i + 1])
     w = ya / (ya - yb)
     start = out[:, i] * (1 - w) + out[:, i + 1] * w

@@ -391,7 +391,7 @@ class Stiffness:
                 for ai, ci, wi in rows:
                     u = t - ci
                     np.divide(u, wi, u)
-                    np.square(u, u)
+                    np.multiply(u, u, u)  # (np.square's product)
                     np.negative(u, u)
                     np.exp(u, u)
                     np.multiply(u, ai, u)

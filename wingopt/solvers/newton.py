@@ -415,24 +415,28 @@ class _Layout:
         for m in segments:
             offsets.append(offsets[-1] + m)
         self.offsets = tuple(offsets)
-        ntot = offsets[-1]
         ns = np.array(segments)
         self.ns = ns
         # N_k as doubles, for the float arithmetic (the values numpy would cast the ints to)
         self.ns_float = np.array(segments, dtype=float)
         self.starts = np.array(offsets[:-1])
+        self.starts_float = np.array(offsets[:-1], dtype=float)  # (exact: small integers)
         self.level = np.arange(ns.size).repeat(ns)
         self.h = (1.0 / self.ns_float).repeat(ns)
         # the node layout of the levels' positions (N_k + 1 nodes each, stacked): the first node
         # of each level (and the end)
         self.node0 = tuple(a + k for k, a in enumerate(offsets))
-        self.seg_node = np.arange(ntot) + self.level  # node at the start of each segment
+        # the node at the start of each segment (segment i of level k: node i + k), as ranges
+        self.seg_node = np.concatenate(
+            [np.arange(a, b - 1) for a, b in zip(self.node0[:-1], self.node0[1:])]
+        )
         self.ends = np.array([v - 1 for v in self.node0[1:]])  # last node of each level
         self.nodes = np.array(self.node0[:-1])  # first node of each level
         for a in (
             ns,
             self.ns_float,
             self.starts,
+            self.starts_float,
             self.level,
             self.h,
             self.seg_node,
@@ -476,10 +480,10 @@ class PinnedLevels:
         self.ntot = offsets[-1]
         self.layout = layout
         self.ns, self.starts, self.level, self.h = layout.ns, layout.starts, layout.level, layout.h
-        self.ns_float = layout.ns_float
+        self.ns_float, self.starts_float = layout.ns_float, layout.starts_float
         kin = np.zeros(max(self.ntot - 1, 0))
         for a, m, kappa in zip(offsets, self.segments, kappas):
-            kin[a : a + m - 1] = kappa[1:m] * float(m)
+            np.multiply(kappa[1:m], float(m), out=kin[a : a + m - 1])
         const = np.zeros(self.ntot)
         above, below = const[1:], const[:-1]
         above += kin
