@@ -28,7 +28,7 @@ from ..results.status import Status
 from ..solvers import newton
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
-from .assemble import build_shape, model_spec, residuals
+from .assemble import build_shape, check_segments, model_spec, residuals
 from .branches import scan_single_wing, scan_stable_wing
 from .classify import branch_label, crosses_itself
 from .richardson import (
@@ -476,7 +476,11 @@ def solve_to_tolerance(
     # a first solve samples kappa for its N plan; where the scene's profile is the nondimensional
     # one (L = 1, F0 = 1, a profile of length 1) those samples are its joint-stiffness cache key
     # too (the key's own points)
-    samples = plan_samples(nd) if initial is None and plan.order == 4 else None
+    samples = None
+    if initial is None and plan.order == 4:
+        # (start_segments checked before the profile is sampled, as first_segments checks it)
+        check_segments(start_segments)
+        samples = plan_samples(nd)
     n = plan.first_segments(nd, initial, start_segments, samples)
     if _lean_path_applies(nd, plan, n, initial, options):
         probe = (
