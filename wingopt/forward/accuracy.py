@@ -28,7 +28,7 @@ from ..results.status import Status
 from ..solvers import newton
 from ..solvers.options import SolverOptions
 from ..solvers.raw import RawSolution
-from .assemble import build_shape, model_spec, residuals
+from .assemble import build_shape, check_segments, model_spec, residuals
 from .branches import scan_single_wing, scan_stable_wing
 from .classify import branch_label, crosses_itself
 from .richardson import (
@@ -49,6 +49,7 @@ from .tolerance_plan import (
     PLAN_AIM,
     TolerancePlan,
     grid_alignment,
+    plan_samples,
     planned_segments,
     tolerance_levels,
 )
@@ -76,6 +77,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 _max = np.maximum.reduce  # ndarray.max without its Python-level wrapper (the same reduction)
+try:  # np.interp's own routine for real samples, without its Python-level wrapper (the same values)
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - another numpy layout
+    _interp = np.interp
 
 
 #: the lean first solve's shooting scans: a coarse one of at least SINGLE_SCAN_SEGMENTS segments,
@@ -90,11 +95,17 @@ def shooting_scan_level(levels: tuple, floor: int = SHOOTING_SCAN_SEGMENTS) -> i
     return min([m for m in levels if floor <= m <= COARSE_SEARCH_SEGMENTS], default=floor)
 
 
+def _lerp(x: np.ndarray, xp: np.ndarray, fp) -> np.ndarray:
+    """``np.interp(x, xp, fp)``: for real ``fp`` by its compiled routine directly (the same values)."""
+    fp = np.asarray(fp)
+    return np.interp(x, xp, fp) if fp.dtype.kind == "c" else _interp(x, xp, fp)
+
+
 def _resample(src: np.ndarray, src_n: int, m: int) -> np.ndarray:
     """Segment angles on m segments from angles on ``src_n`` (the same as :func:`initial_angles` does)."""
     if m == src_n:
         return np.asarray(src, float).copy()
-    return np.interp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
+    return _lerp((np.arange(m) + 0.5) / m, (np.arange(src_n) + 0.5) / src_n, src)
 
 
 def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=None) -> np.ndarray:
@@ -108,8 +119,14 @@ def _stacked_start(src: np.ndarray, src_n: int, ms: tuple, known: dict, stack=No
     if stack is None:
         mids = np.concatenate([(np.arange(m) + 0.5) / m for m in ms])
     else:
-        mids = (stack.local + 0.5) / stack.ns_float[stack.level]
-    return np.interp(mids, (np.arange(src_n) + 0.5) / float(src_n), src)
+        # (each unknown's index j in its level as a double, i - start: exact, the value that the
+        # int stack.local + 0.5 casts)
+        level = stack.level
+        mids = (np.arange(stack.ntot, dtype=float) - stack.starts_float[level] + 0.5) / (
+            stack.ns_float[level]
+        )
+    xp = (np.arange(src_n, dtype=float) + 0.5) / float(src_n)  # (the ints' doubles + 0.5)
+    return _lerp(mids, xp, src)
 
 
 class _LeanLevels:
@@ -268,7 +285,13 @@ def _lean_estimate(lv: _LeanLevels):
 
 
 def _lean_tolerance_solve(
-    scene: Scene, nd: NondimensionalScene, plan: TolerancePlan, n: int, initial, max_segments: int
+    scene: Scene,
+    nd: NondimensionalScene,
+    plan: TolerancePlan,
+    n: int,
+    initial,
+    max_segments: int,
+    probe=None,
 ):
     """The accuracy-driven solve of the pinned-pinned p = 0 load-control model by the lean path, or None.
 
@@ -285,14 +308,16 @@ def _lean_tolerance_solve(
     same fields.  None -- the caller then runs the general path, which reports
     saddles, missing wings and failures -- when the scan finds no stable wing,
     Newton fails, the levels disagree, the cap is reached or the finest level
-    is not stable.
+    is not stable.  ``probe``: the joint-stiffness cache key's samples of the
+    scene's profile, when the caller has them (see
+    :func:`~wingopt.discretisation.midpoint.scene_joint_stiffness`).
     """
     nondimensional_of(scene, nd)
     t0 = time.perf_counter()
     L, F = scene.length, nd.force
     searched = initial is None
     ms = tolerance_levels(n)
-    kappas = scene_joint_stiffness(scene, ms)
+    kappas = scene_joint_stiffness(scene, ms, probe)
     if searched:
         # a coarse scan first: one root on one side of its chord is the start; else the scan on
         # SHOOTING_SCAN_SEGMENTS or more tells several roots apart.  A single candidate is taken
@@ -300,12 +325,12 @@ def _lean_tolerance_solve(
         # declines as the scan would if it is no stable wing
         ns = shooting_scan_level(ms, SINGLE_SCAN_SEGMENTS)
         src = scan_single_wing(
-            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns), F
+            kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns, probe), F
         )
         if src is None:
             ns = shooting_scan_level(ms)
             src = scan_stable_wing(
-                kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns),
+                kappas[ms.index(ns)] if ns in ms else scene_joint_stiffness(scene, ns, probe),
                 F,
                 checked=False,
             )
@@ -335,7 +360,7 @@ def _lean_tolerance_solve(
             return None
         n, src_n, src, known = n_next, ms[-1], theta[stack.offsets[-2] :], {}
         ms = tolerance_levels(n)
-        kappas = scene_joint_stiffness(scene, ms)
+        kappas = scene_joint_stiffness(scene, ms, probe)
     if stack.finest_inertia(theta, lam) != 0:
         return None
     a = stack.offsets[-2]
@@ -448,9 +473,24 @@ def solve_to_tolerance(
     """
     plan = TolerancePlan.of(scene, tolerance, max_segments)
     nd = nondimensional_of(scene, nd)
-    n = plan.first_segments(nd, initial, start_segments)
+    # a first solve samples kappa for its N plan; where the scene's profile is the nondimensional
+    # one (L = 1, F0 = 1, a profile of length 1) those samples are its joint-stiffness cache key
+    # too (the key's own points)
+    samples = None
+    if initial is None and plan.order == 4:
+        # (start_segments checked before the profile is sampled, as first_segments checks it)
+        check_segments(start_segments)
+        samples = plan_samples(nd)
+    n = plan.first_segments(nd, initial, start_segments, samples)
     if _lean_path_applies(nd, plan, n, initial, options):
-        lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments)
+        probe = (
+            samples.tobytes()
+            if samples is not None
+            and nd.stiffness is scene.stiffness
+            and scene.stiffness.length == 1.0
+            else None
+        )
+        lean = _lean_tolerance_solve(scene, nd, plan, n, initial, max_segments, probe)
         if lean is not None:
             return lean
     return _general_tolerance_solve(

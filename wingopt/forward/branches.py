@@ -37,6 +37,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import replace
+from itertools import accumulate
 
 import numpy as np
 
@@ -270,15 +271,27 @@ def scan_single_wing(kappa_j: np.ndarray, force: float, n_angles: int = SCAN_ANG
     grid = _SCAN_GRID if n_angles == SCAN_ANGLES else np.linspace(0.0, math.pi, n_angles + 1)[1:-1]
     out, _, y_end, _ = discrete_shoot(kappa_j, force, grid, sensitivity=False)
     sign = np.sign(y_end)
-    idx = (sign[:-1] * sign[1:] < 0.0).nonzero()[0]
-    if idx.size != 1:
-        return None
-    i = int(idx[0])
+    prod = sign[:-1] * sign[1:]  # -1 at a sign change, else 0 or 1 (NaN next to a NaN height)
+    two = np.abs(prod) - prod  # 2 at a sign change, else 0 (or NaN)
+    # twice the number of sign changes, exactly (a sum of small integers), unless a height is NaN
+    twice = float(np.add.reduce(two))
+    if twice == twice:
+        if twice != 2.0:
+            return None
+        # the one sign change: 2 i is the (exact) sum of 2 j over it
+        i = int(np.add.reduce(two * np.arange(two.size, dtype=float))) // 2
+    else:
+        idx = (prod < 0.0).nonzero()[0]
+        if idx.size != 1:
+            return None
+        i = int(idx[0])
     ya, yb = float(y_end[i]), float(y_end[i + 1])
     w = ya / (ya - yb)
     start = out[:, i] * (1 - w) + out[:, i + 1] * w
-    ys = ((1.0 / n) * np.sin(start)).cumsum()
-    top, bottom = float(ys.max()), float(ys.min())
+    # the heights as ndarray.cumsum has them (a running sum) and their extremes, in plain floats
+    # (NaN once one is NaN: its last height, as max and min of the array would give it)
+    ys = list(accumulate(((1.0 / n) * np.sin(start)).tolist()))
+    top, bottom = (max(ys), min(ys)) if ys[-1] == ys[-1] else (math.nan, math.nan)
     if not (one_sided(top, bottom) and max(abs(top), abs(bottom)) > FLAT_HEIGHT):
         return None
     return start
