@@ -48,7 +48,7 @@ import numpy as np  # noqa: E402
 
 import wingopt  # noqa: E402
 import wingopt.solvers.ipopt  # noqa: E402
-from benchmarks._report import md_table  # noqa: E402
+from benchmarks._report import machine_reference, md_table  # noqa: E402
 from wingopt import profiles  # noqa: E402
 from wingopt import references as ref  # noqa: E402
 from wingopt.threads import limited  # noqa: E402
@@ -71,6 +71,9 @@ HELD_OUT = "wingopt.Stiffness.gaussian_bumps(0.035, [(0.07, 0.3, 0.12), (0.05, 0
 DF = 0.003  # load step of the sweeps (100 steps: F = 1 .. 1.3)
 #: fresh-process first and repeat solves: solve_bvp time / wingopt time at least this
 GOAL_RATIO = 5.0
+#: fresh processes per method and setting (the fastest counts: on a shared machine the least
+#: disturbed; 7 left the ratio moving by 1.5x between runs of solve_bvp's time alone)
+FRESH_REPEATS = 15
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -566,7 +569,7 @@ def fresh_first_solves(quick):
     K = eval(HELD_OUT, {"wingopt": wingopt})
     seed = wingopt.solve(wingopt.Scene(stiffness=K), segments=800)
     R = ref.shoot(K, force=1.0, rtol=1e-13, atol=1e-14, guess={"phi0": float(seed.phi[0])})
-    reps = 3 if quick else 7
+    reps = 3 if quick else FRESH_REPEATS
 
     def one(tol, r, who):
         got = subprocess.run(
@@ -921,6 +924,7 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     logging.getLogger("wingopt").setLevel(logging.ERROR)
     t_all = time.perf_counter()
+    ref_start = machine_reference()
     load_start = load_average()
     load_fresh = [load_average()]
     fresh = fresh_first_solves(args.quick)
@@ -1064,7 +1068,7 @@ def main(argv=None):
         "## First solves in a fresh process (held-out kappa)",
         "",
         f"`{HELD_OUT}`, F = 1, pinned-pinned: each time is the fastest of "
-        f"{3 if args.quick else 7} fresh processes (`import "
+        f"{3 if args.quick else FRESH_REPEATS} fresh processes (`import "
         "wingopt`, `wingopt.clear_caches()`, one solve of a kappa never solved before; the processes of all "
         "methods and settings run round by round, interleaved); solve_bvp from its "
         "generic arc, also in a fresh process (scipy.interpolate, which solve_bvp imports on its first call, "
@@ -1139,10 +1143,14 @@ def main(argv=None):
         [[r["option"], fmt_t(r["build"]), fmt_t(r["call"]), r["iters"]] for r in o_rows],
     )
     md += ["", "## All runs", ""] + raw_table(all_rows)
+    ref_end = machine_reference()
     md += [
         "",
         f"Total benchmark time {time.perf_counter() - t_all:.0f} s; 1-minute load average "
-        f"{load_start} at the start and {load_average()} at the end ({machine()}).",
+        f"{load_start} at the start and {load_average()} at the end ({machine()}).  Machine "
+        f"reference (`benchmarks/_report.py:machine_reference`, to compare runs of other hours): a "
+        f"3e6-step Python loop {ref_start[0]:.3f} s at the start and {ref_end[0]:.3f} s at the end, "
+        f"twenty 300 x 300 matrix products {ref_start[1]:.3f} s and {ref_end[1]:.3f} s.",
         "",
     ]
     text = "\n".join(md)

@@ -60,7 +60,7 @@ if str(ROOT) not in sys.path:  # this checkout's wingopt, here and in the comman
 import numpy as np  # noqa: E402
 
 import wingopt  # noqa: E402
-from benchmarks._report import md_table  # noqa: E402
+from benchmarks._report import machine_reference, md_table  # noqa: E402
 from wingopt.threads import limited  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -233,32 +233,6 @@ def table(results) -> list:
             ]
         )
     return md_table(headers, rows)
-
-
-def machine_reference() -> tuple:
-    """Seconds of two fixed workloads (best of 3): a 3e6-step Python loop, twenty 300 x 300 matmuls.
-
-    The pipeline is mostly Python-level and small-array work, so the first number is the
-    one to scale this table's times by when comparing runs on different days or machines.
-    """
-
-    def loop():
-        s = 0
-        for i in range(3_000_000):
-            s += i
-        return s
-
-    a = np.random.default_rng(0).random((300, 300))
-    best = [np.inf, np.inf]
-    for _ in range(3):
-        c = time.perf_counter()
-        loop()
-        best[0] = min(best[0], time.perf_counter() - c)
-        c = time.perf_counter()
-        for _ in range(20):
-            a @ a
-        best[1] = min(best[1], time.perf_counter() - c)
-    return tuple(best)
 
 
 def run_study(images, workers: int) -> dict:
