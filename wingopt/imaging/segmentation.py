@@ -143,19 +143,20 @@ def _background(g):
     return ndi.zoom(bg, (g.shape[0] / bg.shape[0], g.shape[1] / bg.shape[1]), order=1)
 
 
-def _dark_mask(g, r_close, r_open, bright=False, bg=None, smooth=1.0, within=None, darkness=None):
-    """A wing darker (``bright``: brighter) than the background :func:`_background`, its
-    darkness smoothed by a Gaussian of ``smooth`` pixels.
+def _darkness(g, smooth):
+    """How much darker than its background :func:`_background` each pixel is, smoothed by a
+    Gaussian of ``smooth`` pixels.  Its negative is the brightness, to the last bit (the
+    Gaussian of g - bg), so one serves both polarities of :func:`_dark_mask`."""
+    return ndi.gaussian_filter(_background(g) - g, smooth)
 
-    The median and the Gaussian commute with g -> 1 - g, so the bright mask of g is the dark
-    mask of 1 - g, and one background ``bg`` serves both; so does one smoothed darkness
-    (``darkness``, if given: the Gaussian of bg - g, whose negative is the Gaussian of g - bg
-    to the last bit).  ``within`` (bool, like g): where the wing may be."""
-    if darkness is not None:
-        d = -darkness if bright else darkness
-    else:
-        bg = _background(g) if bg is None else bg
-        d = ndi.gaussian_filter(g - bg if bright else bg - g, smooth)
+
+def _dark_mask(g, r_close, r_open, bright=False, smooth=1.0, within=None, darkness=None):
+    """A wing darker (``bright``: brighter) than the background :func:`_background`, its
+    darkness (:func:`_darkness`; ``darkness``, if given, is that of g) smoothed by a Gaussian
+    of ``smooth`` pixels.  The median and the Gaussian commute with g -> 1 - g, so the bright
+    mask of g is the dark mask of 1 - g.  ``within`` (bool, like g): where the wing may be."""
+    darkness = _darkness(g, smooth) if darkness is None else darkness
+    d = -darkness if bright else darkness
     if np.ptp(d) < 1e-9:
         return np.zeros_like(g, dtype=bool)
     t = filters.threshold_otsu(d)
@@ -348,10 +349,10 @@ def _canvas_photo(g, region, w, min_fraction):
             h, w["highpass"], w["energy"], w["closing"], w["opening"], learn, inner
         )
     }
-    bg = _background(h)
+    dark = _darkness(h, w["smooth"])  # one for both polarities
     for name in ("dark", "bright"):
         masks[name] = _dark_mask(
-            h, w["closing"], w["opening"], name == "bright", bg, w["smooth"], inner
+            h, w["closing"], w["opening"], name == "bright", within=inner, darkness=dark
         )
     m, chosen = _choose_route(h, masks, w, min_fraction, inner)  # as on a plain photograph
     if (
@@ -520,8 +521,7 @@ def _photo_mask(g, method, w, min_fraction):
                     return inner[0], inner[1], corners
             return _plain_mask(g, w["plain_opening"]), "mask", None
     mt = _texture_mask(g, w["highpass"], w["energy"], w["closing"], w["opening"])
-    # one background and one smoothed darkness for both polarities
-    dark = ndi.gaussian_filter(_background(g) - g, w["smooth"])
+    dark = _darkness(g, w["smooth"])  # one for both polarities
     masks = {"texture": mt}
     for name in ("dark", "bright"):
         masks[name] = _dark_mask(g, w["closing"], w["opening"], name == "bright", darkness=dark)
